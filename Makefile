@@ -1,0 +1,152 @@
+# dsond build. `make` builds build/dsond; `make run` and `make test` first
+# install what is missing (`make deps`), then build, then serve or test.
+# SANITIZE=address,undefined builds everything with those sanitizers.
+
+CC        ?= cc
+PREFIX    ?= /usr/local
+DESTDIR   ?=
+SANITIZE  ?=
+BUILD     := build
+VERSION   := 0.1.0
+COMMIT    := $(shell git rev-parse --short HEAD 2>/dev/null || echo unknown)
+
+# Debian 12 packages the build and the tests need (curl only for tests).
+DEB_PACKAGES := build-essential pkg-config libmicrohttpd-dev libjansson-dev \
+                libsqlite3-dev zlib1g-dev libcurl4-openssl-dev
+PKGS_CORE    := jansson sqlite3 zlib
+PKGS_SERVER  := libmicrohttpd
+
+PKG_CFLAGS  = $(shell pkg-config --cflags $(PKGS_CORE) $(PKGS_SERVER) 2>/dev/null)
+PKG_LIBS    = $(shell pkg-config --libs $(PKGS_CORE) 2>/dev/null) -lm
+SERVER_LIBS = $(shell pkg-config --libs $(PKGS_SERVER) 2>/dev/null) -lpthread
+CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
+
+WARNINGS := -Wall -Wextra -Werror -Wformat=2 -Wshadow -Wstrict-prototypes \
+            -Wmissing-prototypes -Wpointer-arith -Wvla -Wno-missing-field-initializers
+OPT      := -O2
+ifneq ($(SANITIZE),)
+OPT      := -O1 -fsanitize=$(SANITIZE) -fno-sanitize-recover=all -fno-omit-frame-pointer
+endif
+CFLAGS_ALL  = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -g $(OPT) $(WARNINGS) \
+              -MMD -MP -Icore -I$(BUILD)/gen $(PKG_CFLAGS) $(CFLAGS) \
+              -DDSOND_VERSION='"$(VERSION)"' -DDSOND_COMMIT='"$(COMMIT)"'
+LDFLAGS_ALL = $(if $(SANITIZE),-fsanitize=$(SANITIZE)) $(LDFLAGS)
+
+CORE_SRC   := $(wildcard core/*.c)
+SERVER_SRC := $(wildcard server/*.c)
+UNIT_SRC   := $(wildcard tests/unit/test_*.c)
+FUZZ_SRC   := $(wildcard tests/fuzz/fuzz_*.c)
+BENCH_SRC  := $(wildcard tests/bench/bench_*.c)
+SCHEMA_SQL := $(sort $(wildcard schema/*.sql))
+
+CORE_OBJ   := $(CORE_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/schema_sql.o
+SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/obj/%.o)
+HARNESS_OBJ:= $(BUILD)/obj/tests/unit/harness.o
+UNIT_BIN   := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+FUZZ_BIN   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/tests/%)
+BENCH_BIN  := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
+API_BIN    := $(BUILD)/tests/api_test
+
+.PHONY: all deps run test test-build fuzz bench install clean format
+
+all: $(BUILD)/dsond
+
+deps:
+	@missing=""; \
+	for p in $(DEB_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'ok installed' || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "make deps: installing$$missing"; \
+	  sudo=""; [ "$$(id -u)" -eq 0 ] || sudo=sudo; \
+	  $$sudo apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+# Serves on the embedded defaults with the demo figure ingested (a no-op when
+# it is already in the cache).
+run: deps
+	@$(MAKE) --no-print-directory all
+	$(BUILD)/dsond ingest --as /data/dsond/Demo/DemoFigure.dsf deploy/demo/DemoFigure.dsf
+	exec $(BUILD)/dsond serve
+
+test: deps
+	@$(MAKE) --no-print-directory test-build
+	@tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
+
+test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
+
+bench: deps
+	@$(MAKE) --no-print-directory $(BUILD)/dsond $(BENCH_BIN)
+	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
+
+# libFuzzer builds (clang); `make test` replays the same harnesses' corpora.
+FUZZ_TIME ?= 60
+fuzz:
+	@$(MAKE) --no-print-directory CC=clang SANITIZE=fuzzer,address,undefined $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/fuzz/%)
+	@for f in $(FUZZ_SRC:tests/fuzz/%.c=%); do \
+	  mkdir -p $(BUILD)/fuzz/corpus-$$f; \
+	  $(BUILD)/fuzz/$$f -max_total_time=$(FUZZ_TIME) $(BUILD)/fuzz/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
+	done
+
+install: $(BUILD)/dsond
+	install -d $(DESTDIR)$(PREFIX)/bin
+	install -m 0755 $(BUILD)/dsond $(DESTDIR)$(PREFIX)/bin/dsond
+
+clean:
+	rm -rf $(BUILD)
+
+format:
+	clang-format -i core/*.[ch] server/*.[ch] tests/*/*.[ch]
+
+$(BUILD)/dsond: $(SERVER_OBJ) $(BUILD)/libdsoncore.a
+	$(CC) $(LDFLAGS_ALL) -o $@ $(SERVER_OBJ) $(BUILD)/libdsoncore.a $(PKG_LIBS) $(SERVER_LIBS)
+
+$(BUILD)/libdsoncore.a: $(CORE_OBJ)
+	rm -f $@ && ar rcs $@ $^
+
+$(BUILD)/tests/test_%: $(BUILD)/obj/tests/unit/test_%.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
+
+$(BUILD)/tests/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/replay.o $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
+
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
+
+$(API_BIN): $(BUILD)/obj/tests/api/api_test.o $(BUILD)/obj/tests/api/api_client.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
+
+$(BUILD)/bench/bench_%: $(BUILD)/obj/tests/bench/bench_%.o $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) -c -o $@ $<
+
+$(BUILD)/obj/gen/schema_sql.o: $(BUILD)/gen/schema_sql.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) -c -o $@ $<
+
+# The schema files are embedded in the binary so that a deployed dsond can
+# never run against migrations other than the ones it was built with.
+$(BUILD)/gen/schema_sql.c: $(SCHEMA_SQL) Makefile
+	@mkdir -p $(@D)
+	@{ echo '/* generated from schema/*.sql by the Makefile; do not edit */'; \
+	   echo '#include "schema_sql.h"'; \
+	   echo 'const struct schema_migration schema_migrations[] = {'; \
+	   for f in $(SCHEMA_SQL); do \
+	     printf '    {"%s",\n' "$$(basename $$f)"; \
+	     sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/^/        "/' -e 's/$$/\\n"/' $$f; \
+	     echo '    },'; \
+	   done; \
+	   echo '};'; \
+	   echo 'const int schema_migration_count = (int)(sizeof schema_migrations / sizeof schema_migrations[0]);'; \
+	 } > $@
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -1,0 +1,56 @@
+/*
+ * decode: from the bytes of an upload to a JSON value, within the limits.
+ *
+ * DSON files are gzip streams, zlib streams or plain UTF-8 JSON (with or
+ * without a BOM); which one is decided from the bytes only, never from a
+ * header or a file extension. Inflation is bounded by a cap on the output,
+ * and nesting depth is checked before jansson sees the text (jansson recurses
+ * once per level and its own ceiling is a compile-time 2048).
+ */
+#ifndef DSOND_DECODE_H
+#define DSOND_DECODE_H
+
+#include <jansson.h>
+#include <stddef.h>
+
+#include "err.h"
+
+enum decode_encoding {
+    DECODE_PLAIN = 0, /* UTF-8 JSON, BOM removed if present */
+    DECODE_GZIP,      /* starts with 1f 8b */
+    DECODE_ZLIB       /* 0x78 and (b0*256+b1) % 31 == 0 */
+};
+
+/* "plain", "gzip" or "zlib". Never NULL. */
+const char *decode_encoding_name(enum decode_encoding encoding);
+
+/*
+ * Detects the encoding of `body` and returns the JSON text.
+ * On success: *text is a new NUL-terminated buffer of *text_len bytes (caller
+ * frees with free()), without a UTF-8 BOM; *encoding says what was found.
+ * Concatenated gzip members are inflated one after the other, as gzip(1) does.
+ * Errors (return -1, *text untouched):
+ *   ERR_TOO_LARGE "inflated-too-large"   output would exceed max_inflated
+ *   ERR_INVALID   "truncated-body"       compressed stream ends early
+ *   ERR_INVALID   "corrupt-body"         compressed stream is not valid (offset = input byte)
+ *   ERR_INVALID   "unsupported-encoding" UTF-16/UTF-32 BOM, or NUL bytes in plain text
+ *   ERR_INVALID   "empty-body"           no bytes, or only a BOM/whitespace
+ *   ERR_INTERNAL  "out-of-memory"
+ */
+int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char **text,
+                size_t *text_len, enum decode_encoding *encoding, struct err *err);
+
+/*
+ * Parses JSON text into a new value (caller owns it: json_decref). The top
+ * level may be any JSON value. Duplicate object keys are rejected. One
+ * leniency that real DSON files need: a stray comma before a closing ] or }
+ * is tolerated (at most 64 of them per document).
+ * Errors:
+ *   ERR_INVALID "json-too-deep"  nesting beyond max_depth (offset = where)
+ *   ERR_INVALID "invalid-json"   parse error; offset, and extra members
+ *                                "line" and "column" (1-based)
+ *   ERR_INTERNAL "out-of-memory"
+ */
+int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err);
+
+#endif

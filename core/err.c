@@ -1,0 +1,74 @@
+/*
+ * err: recording errors with a stable code, a detail, and the offending place.
+ */
+#include "err.h"
+
+#include <stdio.h>
+#include <string.h>
+
+void err_clear(struct err *e)
+{
+    if (e == NULL)
+        return;
+    json_decref(e->extra);
+    memset(e, 0, sizeof *e);
+    e->offset = -1;
+}
+
+void err_free(struct err *e)
+{
+    if (e == NULL)
+        return;
+    json_decref(e->extra);
+    e->extra = NULL;
+}
+
+int err_set(struct err *e, enum err_kind kind, const char *code, const char *fmt, ...)
+{
+    if (e == NULL)
+        return -1;
+    json_t *keep_extra = e->extra;
+    memset(e, 0, sizeof *e);
+    e->extra = keep_extra;
+    e->kind = kind;
+    e->offset = -1;
+    snprintf(e->code, sizeof e->code, "%s", code);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(e->detail, sizeof e->detail, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+void err_set_field(struct err *e, const char *field)
+{
+    if (e == NULL || field == NULL)
+        return;
+    snprintf(e->field, sizeof e->field, "%s", field);
+}
+
+void err_set_offset(struct err *e, long long offset)
+{
+    if (e != NULL)
+        e->offset = offset;
+}
+
+void err_add_extra(struct err *e, const char *key, json_t *value)
+{
+    if (e == NULL || value == NULL) {
+        json_decref(value);
+        return;
+    }
+    if (e->extra == NULL)
+        e->extra = json_object();
+    if (e->extra == NULL) {
+        json_decref(value);
+        return;
+    }
+    json_object_set_new(e->extra, key, value);
+}
+
+int err_nomem(struct err *e)
+{
+    return err_set(e, ERR_INTERNAL, "out-of-memory", "out of memory");
+}

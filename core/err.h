@@ -1,0 +1,61 @@
+/*
+ * err: the one error convention of dsond.
+ *
+ * Every fallible function returns 0 on success and -1 on failure, and fills
+ * the caller's `struct err` (when not NULL) with a kind, a stable machine code
+ * and a human detail naming the offending field, key or byte offset. The kind
+ * says what went wrong in domain terms; only server/ maps kinds to HTTP.
+ */
+#ifndef DSOND_ERR_H
+#define DSOND_ERR_H
+
+#include <jansson.h>
+#include <stdarg.h>
+
+enum err_kind {
+    ERR_NONE = 0,
+    ERR_INVALID,       /* malformed input: bad bytes, bad JSON, bad key */
+    ERR_UNPROCESSABLE, /* well-formed input that breaks a DSON or API rule */
+    ERR_TOO_LARGE,     /* a named limit was exceeded */
+    ERR_NOT_FOUND,     /* the file, node or route does not exist */
+    ERR_CONFLICT,      /* the answer depends on something not in the cache, or a cycle */
+    ERR_UNAVAILABLE,   /* the cache is busy or shutting down; retrying may work */
+    ERR_INTERNAL       /* out of memory, I/O failure, a bug */
+};
+
+struct err {
+    enum err_kind kind;
+    char code[48];      /* stable, kebab-case: "invalid-json", "duplicate-node-id" */
+    char detail[480];   /* one sentence for a person */
+    char field[320];    /* offending field, key or JSON pointer; "" when none */
+    long long offset;   /* byte offset in the input; -1 when none */
+    json_t *extra;      /* owned: extension members for the problem body, or NULL */
+};
+
+/* Resets `e` to "no error" and drops its extra members. Accepts NULL. */
+void err_clear(struct err *e);
+
+/* Releases what `e` owns (extra). Accepts NULL. */
+void err_free(struct err *e);
+
+/*
+ * Records an error. Always returns -1 so that callers can write
+ * `return err_set(...)`. A NULL `e` is allowed (the error is dropped).
+ * An error already recorded is overwritten.
+ */
+int err_set(struct err *e, enum err_kind kind, const char *code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+/* Sets the offending field (copied, truncated to fit). Accepts NULL `e`. */
+void err_set_field(struct err *e, const char *field);
+
+/* Sets the byte offset. Accepts NULL `e`. */
+void err_set_offset(struct err *e, long long offset);
+
+/* Adds an extension member; steals `value` (freed even when `e` is NULL). */
+void err_add_extra(struct err *e, const char *key, json_t *value);
+
+/* Shorthand for an out-of-memory error; returns -1. */
+int err_nomem(struct err *e);
+
+#endif

@@ -1,0 +1,80 @@
+/*
+ * xform: the transform maths of the DSON node spec, with the readings fixed
+ * by the transform contract (README "The transform contract").
+ *
+ * Units are cm and degrees; column vectors; double precision. 3x3 matrices
+ * are row-major arrays of 9 doubles (m[row * 3 + col]); the 4x4 world matrix
+ * and the scale matrix handed to clients are column-major (glTF order).
+ * No I/O and no allocation: everything here is a pure function.
+ */
+#ifndef DSOND_XFORM_H
+#define DSOND_XFORM_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+/* Rotation orders as written in DSON: "ABC" applies A first (R = R_C R_B R_A). */
+enum xform_order { XFORM_XYZ = 0, XFORM_XZY, XFORM_YXZ, XFORM_YZX, XFORM_ZXY, XFORM_ZYX };
+
+/* Parses "XYZ" ... "ZYX" (exact, upper case). Returns 0, or -1 when unknown. */
+int xform_order_parse(const char *text, enum xform_order *out);
+/* The three letters of `order`. Never NULL. */
+const char *xform_order_name(enum xform_order order);
+
+/* sin and cos of an angle in degrees, exact (0, +-1) at multiples of 90. */
+void xform_sincos_degrees(double degrees, double *sine, double *cosine);
+
+/*
+ * Rotation matrix for Euler angles (degrees, indexed x, y, z) applied in
+ * `order`: for "YZX", out = R_x * R_z * R_y. Right-handed rotations.
+ */
+void xform_euler(enum xform_order order, const double degrees[3], double out[9]);
+
+/* 3x3 helpers (row-major). `out` may alias neither input. */
+void xform_mat3_mul(const double a[9], const double b[9], double out[9]);
+void xform_mat3_transpose(const double a[9], double out[9]);
+void xform_mat3_apply(const double a[9], const double v[3], double out[3]);
+/*
+ * Inverse of `a` into `out`. Returns 0, or -1 when |det| < 1e-12, in which
+ * case `out` is the identity (the contract: such an inverse counts as I).
+ */
+int xform_mat3_inverse(const double a[9], double out[9]);
+
+/*
+ * Unit quaternion (x, y, z, w) of a rotation matrix, with w >= 0 so that the
+ * same rotation always gives the same four numbers.
+ */
+void xform_quaternion_from_matrix(const double rotation[9], double quaternion[4]);
+
+/* What one node contributes: its evaluated channel values and its parent. */
+struct xform_input {
+    double center[3];      /* center_point */
+    double translation[3];
+    double rotation[3];    /* degrees, x y z */
+    double orientation[3]; /* degrees, always read in XYZ order */
+    double scale[3];
+    double general_scale;
+    enum xform_order order;
+    long parent;           /* index of the parent in the same array, or -1 for a root */
+    bool inherits_scale;   /* effective value (the default rule already applied) */
+};
+
+/* World transform of one node. */
+struct xform_output {
+    double rotation[9];     /* G_rot, row-major */
+    double scale[9];        /* G_scale, row-major */
+    double position[3];     /* G_pos */
+    double local_scale[9];  /* Sl = O diag(s g) O^T, row-major (children that do not
+                               inherit scale cancel it) */
+    double matrix[16];      /* [G_rot G_scale | G_pos], column-major 4x4 */
+    double quaternion[4];   /* of G_rot: x, y, z, w */
+};
+
+/*
+ * Evaluates world transforms of `count` nodes. Parents must come before their
+ * children (in[i].parent < i); returns -1 and evaluates nothing when one does
+ * not, 0 otherwise.
+ */
+int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count);
+
+#endif
