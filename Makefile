@@ -21,8 +21,11 @@ PKG_LIBS    = $(shell pkg-config --libs $(PKGS_CORE) 2>/dev/null) -lm
 SERVER_LIBS = $(shell pkg-config --libs $(PKGS_SERVER) 2>/dev/null) -lpthread
 CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
 
+# -Wno-format-truncation: error details and JSON pointers are cut to fixed
+# buffers on purpose (snprintf), which that warning reports as a fault.
 WARNINGS := -Wall -Wextra -Werror -Wformat=2 -Wshadow -Wstrict-prototypes \
-            -Wmissing-prototypes -Wpointer-arith -Wvla -Wno-missing-field-initializers
+            -Wmissing-prototypes -Wpointer-arith -Wvla -Wno-missing-field-initializers \
+            -Wno-format-truncation
 OPT      := -O2
 ifneq ($(SANITIZE),)
 OPT      := -O1 -fsanitize=$(SANITIZE) -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -137,7 +140,7 @@ $(BUILD)/obj/gen/schema_sql.o: $(BUILD)/gen/schema_sql.c
 # never run against migrations other than the ones it was built with.
 $(BUILD)/gen/schema_sql.c: $(SCHEMA_SQL) Makefile
 	@mkdir -p $(@D)
-	@{ echo '/* generated from schema/*.sql by the Makefile; do not edit */'; \
+	@{ echo '/* generated from the schema/ folder by the Makefile; do not edit */'; \
 	   echo '#include "schema_sql.h"'; \
 	   echo 'const struct schema_migration schema_migrations[] = {'; \
 	   for f in $(SCHEMA_SQL); do \

@@ -64,7 +64,8 @@ CREATE TABLE refs (
     node_id        TEXT    NOT NULL,   -- the referencing node
     field          TEXT    NOT NULL,   -- parent | source
     target         TEXT    NOT NULL,   -- URI as written
-    target_key     TEXT    NOT NULL,   -- path_key of the target file
+    target_path    TEXT    NOT NULL,   -- decoded, normalised path of the target file
+    target_key     TEXT    NOT NULL,   -- its path_key
     target_id      TEXT    NOT NULL,   -- decoded node id in that file
     PRIMARY KEY (file_id, node_id, field),
     FOREIGN KEY (file_id, node_id) REFERENCES nodes(file_id, node_id) ON DELETE CASCADE

@@ -1,0 +1,902 @@
+/*
+ * cache: SQLite connection, migrations, and every statement dsond runs.
+ * All SQL of the project lives in this file and in schema/.
+ */
+#include "cache.h"
+
+#include <errno.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "schema_sql.h"
+#include "uri.h"
+
+/* "DSND" in the database header, so that tools can tell what the file is. */
+#define CACHE_APPLICATION_ID 0x44534e44
+#define CACHE_BUSY_TIMEOUT_MS 5000
+
+enum statement_id {
+    ST_FILE_BY_KEY,
+    ST_FILE_INSERT,
+    ST_FILE_UPDATE,
+    ST_FILE_DELETE,
+    ST_FILE_LIST,
+    ST_NODES_DELETE,
+    ST_NODE_INSERT,
+    ST_CHANNEL_INSERT,
+    ST_REF_INSERT,
+    ST_NODE_GET,
+    ST_NODE_BY_NAME,
+    ST_NODE_LIST,
+    ST_CHANNELS_OF_NODE,
+    ST_REFS_OF_NODE,
+    ST_CHILDREN,
+    ST_RESOLVE,
+    ST_UNRESOLVED_FILE,
+    ST_UNRESOLVED_ALL,
+    ST_TOTALS,
+    ST_COUNT
+};
+
+#define FILE_COLUMNS                                                                     \
+    "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
+    "asset_type, node_count, generation, ingested_at"
+
+#define UNRESOLVED_SELECT                                                                \
+    "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id "           \
+    "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
+    "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                   \
+    "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "   \
+    "                  WHERE t.path_key = r.target_key AND tn.node_id = r.target_id) "
+
+static const char *const statement_sql[ST_COUNT] = {
+    [ST_FILE_BY_KEY] = "SELECT " FILE_COLUMNS " FROM files WHERE path_key = ?1",
+    [ST_FILE_INSERT] = "INSERT INTO files (path, path_key, sha256, bytes, inflated_bytes, "
+                       "encoding, file_version, asset_id, asset_type, node_count, generation, "
+                       "ingested_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, 1, "
+                       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
+    [ST_FILE_UPDATE] = "UPDATE files SET path = ?1, sha256 = ?3, bytes = ?4, inflated_bytes = ?5, "
+                       "encoding = ?6, file_version = ?7, asset_id = ?8, asset_type = ?9, "
+                       "node_count = ?10, generation = generation + 1, "
+                       "ingested_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE file_id = ?11",
+    [ST_FILE_DELETE] = "DELETE FROM files WHERE file_id = ?1",
+    [ST_FILE_LIST] = "SELECT " FILE_COLUMNS ", path_key FROM files WHERE path_key > ?1 "
+                     "ORDER BY path_key LIMIT ?2",
+    [ST_NODES_DELETE] = "DELETE FROM nodes WHERE file_id = ?1",
+    [ST_NODE_INSERT] = "INSERT INTO nodes (file_id, node_id, ordinal, name, type, label, source, "
+                       "parent, rotation_order, inherits_scale, extra) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    [ST_CHANNEL_INSERT] = "INSERT INTO channels (file_id, node_id, property, axis, value, "
+                          "current_value, min, max, clamped, locked, raw) "
+                          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    [ST_REF_INSERT] = "INSERT INTO refs (file_id, node_id, field, target, target_path, "
+                      "target_key, target_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+    [ST_NODE_GET] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
+                    "inherits_scale, extra FROM nodes WHERE file_id = ?1 AND node_id = ?2",
+    [ST_NODE_BY_NAME] = "SELECT node_id FROM nodes WHERE file_id = ?1 AND name = ?2 "
+                        "ORDER BY ordinal LIMIT 1",
+    [ST_NODE_LIST] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
+                     "inherits_scale, extra FROM nodes WHERE file_id = ?1 AND ordinal > ?2 "
+                     "ORDER BY ordinal LIMIT ?3",
+    [ST_CHANNELS_OF_NODE] = "SELECT property, axis, value, current_value, min, max, clamped, "
+                            "locked, raw FROM channels WHERE file_id = ?1 AND node_id = ?2",
+    [ST_REFS_OF_NODE] = "SELECT field, target_path, target_key, target_id FROM refs "
+                        "WHERE file_id = ?1 AND node_id = ?2",
+    [ST_CHILDREN] = "SELECT r.file_id, f.path, r.node_id FROM refs r "
+                    "JOIN files f ON f.file_id = r.file_id "
+                    "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
+                    "WHERE r.target_key = ?1 AND r.target_id = ?2 AND r.field = 'parent' "
+                    "ORDER BY f.path_key, n.ordinal",
+    [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
+                   "WHERE f.path_key = ?1 AND n.node_id = ?2",
+    [ST_UNRESOLVED_FILE] = UNRESOLVED_SELECT "AND r.file_id = ?1 "
+                                             "ORDER BY f.path_key, n.ordinal, r.field "
+                                             "LIMIT ?3 OFFSET ?2",
+    [ST_UNRESOLVED_ALL] = UNRESOLVED_SELECT "ORDER BY f.path_key, n.ordinal, r.field "
+                                            "LIMIT ?3 OFFSET ?2",
+    [ST_TOTALS] = "SELECT (SELECT count(*) FROM files), (SELECT count(*) FROM nodes)",
+};
+
+struct cache {
+    sqlite3 *db;
+    sqlite3_stmt *statements[ST_COUNT];
+};
+
+static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
+{
+    if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)
+        return err_set(err, ERR_UNAVAILABLE, "cache-busy",
+                       "the cache stayed locked while %s; retry", doing);
+    return err_set(err, ERR_INTERNAL, "cache-error", "SQLite error while %s: %s", doing,
+                   cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
+                                                      : sqlite3_errstr(rc));
+}
+
+/* The prepared statement `id`, reset and unbound, ready to bind. */
+static sqlite3_stmt *statement(struct cache *cache, enum statement_id id, struct err *err)
+{
+    sqlite3_stmt *st = cache->statements[id];
+    if (st == NULL) {
+        int rc = sqlite3_prepare_v3(cache->db, statement_sql[id], -1, SQLITE_PREPARE_PERSISTENT,
+                                    &st, NULL);
+        if (rc != SQLITE_OK) {
+            sqlite_error(cache, rc, err, "preparing a statement");
+            return NULL;
+        }
+        cache->statements[id] = st;
+    }
+    sqlite3_reset(st);
+    sqlite3_clear_bindings(st);
+    return st;
+}
+
+static int exec_sql(struct cache *cache, const char *sql, struct err *err, const char *doing)
+{
+    int rc = sqlite3_exec(cache->db, sql, NULL, NULL, NULL);
+    return rc == SQLITE_OK ? 0 : sqlite_error(cache, rc, err, doing);
+}
+
+static void bind_text_or_null(sqlite3_stmt *st, int index, const char *text)
+{
+    if (text != NULL)
+        sqlite3_bind_text(st, index, text, -1, SQLITE_STATIC);
+    else
+        sqlite3_bind_null(st, index);
+}
+
+static char *column_strdup(sqlite3_stmt *st, int column)
+{
+    const unsigned char *text = sqlite3_column_text(st, column);
+    return text != NULL ? strdup((const char *)text) : NULL;
+}
+
+/* Creates every missing folder above `path` (mkdir -p of its dirname). */
+static int make_parent_folders(const char *path, struct err *err)
+{
+    char *copy = strdup(path);
+    int rc = 0;
+    if (copy == NULL)
+        return err_nomem(err);
+    for (char *p = copy + 1; *p; p++) {
+        if (*p != '/')
+            continue;
+        *p = '\0';
+        if (mkdir(copy, 0755) != 0 && errno != EEXIST) {
+            rc = err_set(err, ERR_INTERNAL, "cache-open", "cannot create folder %s: %s", copy,
+                         strerror(errno));
+            break;
+        }
+        *p = '/';
+    }
+    free(copy);
+    return rc;
+}
+
+static int migrate(struct cache *cache, struct err *err)
+{
+    sqlite3_stmt *st = NULL;
+    int version = 0, rc = -1;
+    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting the migration") != 0)
+        return -1;
+    if (sqlite3_prepare_v2(cache->db, "PRAGMA user_version", -1, &st, NULL) != SQLITE_OK ||
+        sqlite3_step(st) != SQLITE_ROW) {
+        sqlite_error(cache, sqlite3_errcode(cache->db), err, "reading the schema version");
+        goto out;
+    }
+    version = sqlite3_column_int(st, 0);
+    if (version > schema_migration_count) {
+        err_set(err, ERR_INTERNAL, "cache-too-new",
+                "the cache has schema version %d; this dsond knows up to %d", version,
+                schema_migration_count);
+        goto out;
+    }
+    for (int i = version; i < schema_migration_count; i++) {
+        char pragma[64];
+        if (exec_sql(cache, schema_migrations[i].sql, err, "applying a schema migration") != 0) {
+            char detail[sizeof err->detail];
+            snprintf(detail, sizeof detail, "%s", err->detail);
+            err_set(err, ERR_INTERNAL, "cache-error", "schema/%s: %s", schema_migrations[i].name,
+                    detail);
+            goto out;
+        }
+        snprintf(pragma, sizeof pragma, "PRAGMA user_version = %d", i + 1);
+        if (exec_sql(cache, pragma, err, "recording the schema version") != 0)
+            goto out;
+    }
+    if (version == 0) {
+        char pragma[64];
+        snprintf(pragma, sizeof pragma, "PRAGMA application_id = %d", CACHE_APPLICATION_ID);
+        if (exec_sql(cache, pragma, err, "setting the application id") != 0)
+            goto out;
+    }
+    rc = exec_sql(cache, "COMMIT", err, "committing the migration");
+out:
+    sqlite3_finalize(st);
+    if (rc != 0)
+        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    return rc;
+}
+
+int cache_open(const char *path, struct cache **out, struct err *err)
+{
+    struct cache *cache = calloc(1, sizeof *cache);
+    int rc;
+    if (cache == NULL)
+        return err_nomem(err);
+    if (make_parent_folders(path, err) != 0)
+        goto fail;
+    rc = sqlite3_open_v2(path, &cache->db,
+                         SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
+    if (rc != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "cache-open", "cannot open the cache %s: %s", path,
+                cache->db != NULL ? sqlite3_errmsg(cache->db) : sqlite3_errstr(rc));
+        goto fail;
+    }
+    sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
+    /* Debian's SQLite defaults to synchronous=FULL and secure_delete=ON; a
+     * cache that can be rebuilt wants neither. WAL lets readers run while
+     * the single writer commits. */
+    if (exec_sql(cache,
+                 "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; "
+                 "PRAGMA secure_delete = OFF; PRAGMA foreign_keys = ON; "
+                 "PRAGMA temp_store = MEMORY; PRAGMA cache_size = -32768;",
+                 err, "configuring the connection") != 0)
+        goto fail;
+    if (migrate(cache, err) != 0)
+        goto fail;
+    *out = cache;
+    return 0;
+fail:
+    cache_close(cache);
+    return -1;
+}
+
+void cache_close(struct cache *cache)
+{
+    if (cache == NULL)
+        return;
+    for (int i = 0; i < ST_COUNT; i++)
+        sqlite3_finalize(cache->statements[i]);
+    if (cache->db != NULL)
+        sqlite3_close(cache->db);
+    free(cache);
+}
+
+int cache_schema_version(struct cache *cache)
+{
+    sqlite3_stmt *st = NULL;
+    int version = -1;
+    if (sqlite3_prepare_v2(cache->db, "PRAGMA user_version", -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+        version = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    return version;
+}
+
+void cache_file_free(struct cache_file *file)
+{
+    if (file == NULL)
+        return;
+    free(file->path);
+    free(file->encoding);
+    free(file->file_version);
+    free(file->asset_id);
+    free(file->asset_type);
+    free(file->ingested_at);
+    memset(file, 0, sizeof *file);
+}
+
+void cache_file_array_free(struct cache_file *files, size_t count)
+{
+    if (files == NULL)
+        return;
+    for (size_t i = 0; i < count; i++)
+        cache_file_free(&files[i]);
+    free(files);
+}
+
+static int read_file_row(sqlite3_stmt *st, struct cache_file *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    out->file_id = sqlite3_column_int64(st, 0);
+    out->path = column_strdup(st, 1);
+    snprintf(out->sha256, sizeof out->sha256, "%s", (const char *)sqlite3_column_text(st, 2));
+    out->bytes = sqlite3_column_int64(st, 3);
+    out->inflated_bytes = sqlite3_column_int64(st, 4);
+    out->encoding = column_strdup(st, 5);
+    out->file_version = column_strdup(st, 6);
+    out->asset_id = column_strdup(st, 7);
+    out->asset_type = column_strdup(st, 8);
+    out->node_count = sqlite3_column_int64(st, 9);
+    out->generation = sqlite3_column_int64(st, 10);
+    out->ingested_at = column_strdup(st, 11);
+    if (out->path == NULL || out->encoding == NULL || out->ingested_at == NULL) {
+        cache_file_free(out);
+        return err_nomem(err);
+    }
+    return 0;
+}
+
+/* 1 found (into *out), 0 absent, -1 error. */
+static int find_file(struct cache *cache, const char *key, struct cache_file *out,
+                     struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_FILE_BY_KEY, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE)
+        return 0;
+    if (rc != SQLITE_ROW)
+        return sqlite_error(cache, rc, err, "reading a file");
+    int result = read_file_row(st, out, err) == 0 ? 1 : -1;
+    sqlite3_reset(st);
+    return result;
+}
+
+int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err)
+{
+    int found = find_file(cache, key, out, err);
+    if (found < 0)
+        return -1;
+    if (found == 0)
+        return err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
+    return 0;
+}
+
+static int step_done(struct cache *cache, sqlite3_stmt *st, struct err *err, const char *doing)
+{
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, doing);
+}
+
+static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
+                       struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_NODE_INSERT, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 3, node->ordinal);
+    sqlite3_bind_text(st, 4, node->name, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 5, node->type, -1, SQLITE_STATIC);
+    bind_text_or_null(st, 6, node->label);
+    bind_text_or_null(st, 7, node->source);
+    bind_text_or_null(st, 8, node->parent);
+    sqlite3_bind_text(st, 9, xform_order_name(node->order), -1, SQLITE_STATIC);
+    if (node->inherits_scale >= 0)
+        sqlite3_bind_int(st, 10, node->inherits_scale);
+    bind_text_or_null(st, 11, node->extra);
+    if (step_done(cache, st, err, "storing a node") != 0)
+        return -1;
+
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        const struct dson_channel *channel = &node->channels[slot];
+        if (!channel->present)
+            continue;
+        st = statement(cache, ST_CHANNEL_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 3, dson_property_name(dson_slot_property(slot)), -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 4, dson_slot_axis_name(slot), -1, SQLITE_STATIC);
+        if (channel->has_value)
+            sqlite3_bind_double(st, 5, channel->value);
+        if (channel->has_current_value)
+            sqlite3_bind_double(st, 6, channel->current_value);
+        if (channel->has_min)
+            sqlite3_bind_double(st, 7, channel->min);
+        if (channel->has_max)
+            sqlite3_bind_double(st, 8, channel->max);
+        sqlite3_bind_int(st, 9, channel->clamped);
+        sqlite3_bind_int(st, 10, channel->locked);
+        sqlite3_bind_text(st, 11, channel->raw != NULL ? channel->raw : "{}", -1, SQLITE_STATIC);
+        if (step_done(cache, st, err, "storing a channel") != 0)
+            return -1;
+    }
+
+    const struct dson_ref *refs[2] = {&node->parent_ref, &node->source_ref};
+    const char *fields[2] = {"parent", "source"};
+    const char *targets[2] = {node->parent, node->source};
+    for (int i = 0; i < 2; i++) {
+        if (refs[i]->key == NULL)
+            continue;
+        st = statement(cache, ST_REF_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 3, fields[i], -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 4, targets[i], -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 5, refs[i]->path, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 6, refs[i]->key, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 7, refs[i]->id, -1, SQLITE_STATIC);
+        if (step_done(cache, st, err, "storing a reference") != 0)
+            return -1;
+    }
+    return 0;
+}
+
+static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload, const char *key)
+{
+    const struct dson_file *doc = upload->doc;
+    sqlite3_bind_text(st, 1, upload->path, -1, SQLITE_STATIC);
+    if (key != NULL)
+        sqlite3_bind_text(st, 2, key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, upload->sha256, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 4, (sqlite3_int64)upload->bytes);
+    sqlite3_bind_int64(st, 5, (sqlite3_int64)upload->inflated_bytes);
+    sqlite3_bind_text(st, 6, upload->encoding, -1, SQLITE_STATIC);
+    bind_text_or_null(st, 7, doc->file_version);
+    bind_text_or_null(st, 8, doc->asset_id);
+    bind_text_or_null(st, 9, doc->asset_type);
+    sqlite3_bind_int64(st, 10, (sqlite3_int64)doc->node_count);
+}
+
+int cache_store(struct cache *cache, const struct cache_upload *upload,
+                enum cache_store_status *status, long long *file_id, struct err *err)
+{
+    struct cache_file existing = {0};
+    char *key = uri_path_key(upload->path);
+    int rc = -1, found;
+    bool in_transaction = false;
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
+        goto out;
+    in_transaction = true;
+    found = find_file(cache, key, &existing, err);
+    if (found < 0)
+        goto out;
+    if (found == 1 && strcmp(existing.sha256, upload->sha256) == 0) {
+        *status = CACHE_UNCHANGED;
+        *file_id = existing.file_id;
+    } else if (found == 1) {
+        sqlite3_stmt *st = statement(cache, ST_NODES_DELETE, err);
+        if (st == NULL)
+            goto out;
+        sqlite3_bind_int64(st, 1, existing.file_id);
+        if (step_done(cache, st, err, "dropping the old version") != 0)
+            goto out;
+        st = statement(cache, ST_FILE_UPDATE, err);
+        if (st == NULL)
+            goto out;
+        bind_file_fields(st, upload, NULL);
+        sqlite3_bind_int64(st, 11, existing.file_id);
+        if (step_done(cache, st, err, "updating a file") != 0)
+            goto out;
+        *status = CACHE_REPLACED;
+        *file_id = existing.file_id;
+    } else {
+        sqlite3_stmt *st = statement(cache, ST_FILE_INSERT, err);
+        if (st == NULL)
+            goto out;
+        bind_file_fields(st, upload, key);
+        if (step_done(cache, st, err, "storing a file") != 0)
+            goto out;
+        *status = CACHE_CREATED;
+        *file_id = sqlite3_last_insert_rowid(cache->db);
+    }
+    if (*status != CACHE_UNCHANGED) {
+        for (size_t i = 0; i < upload->doc->node_count; i++)
+            if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
+                goto out;
+    }
+    if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
+        goto out;
+    in_transaction = false;
+    rc = 0;
+out:
+    if (in_transaction)
+        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache_file_free(&existing);
+    free(key);
+    return rc;
+}
+
+int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
+                      struct err *err)
+{
+    struct cache_file existing = {0};
+    int rc = -1, found;
+    bool in_transaction = false;
+    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a delete") != 0)
+        goto out;
+    in_transaction = true;
+    found = find_file(cache, key, &existing, err);
+    if (found < 0)
+        goto out;
+    if (found == 0) {
+        err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
+        goto out;
+    }
+    sqlite3_stmt *st = statement(cache, ST_FILE_DELETE, err);
+    if (st == NULL)
+        goto out;
+    sqlite3_bind_int64(st, 1, existing.file_id);
+    if (step_done(cache, st, err, "deleting a file") != 0)
+        goto out;
+    if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
+        goto out;
+    in_transaction = false;
+    if (out != NULL) {
+        *out = existing;
+        memset(&existing, 0, sizeof existing);
+    }
+    rc = 0;
+out:
+    if (in_transaction)
+        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache_file_free(&existing);
+    return rc;
+}
+
+/* Grows *array (of `size`-byte items) to hold one more; 0 or -1. */
+static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
+{
+    if (count < *capacity)
+        return 0;
+    size_t wanted = *capacity == 0 ? 16 : *capacity * 2;
+    void *bigger = realloc(*array, wanted * size);
+    if (bigger == NULL)
+        return err_nomem(err);
+    memset((char *)bigger + *capacity * size, 0, (wanted - *capacity) * size);
+    *array = bigger;
+    *capacity = wanted;
+    return 0;
+}
+
+int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
+                     struct cache_file **out, size_t *count, struct err *err)
+{
+    struct cache_file *files = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_FILE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)limit);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&files, &capacity, used, sizeof *files, err) != 0 ||
+            read_file_row(st, &files[used], err) != 0)
+            goto fail;
+        used++;
+    }
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "listing files");
+        goto fail;
+    }
+    sqlite3_reset(st);
+    *out = files;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_file_array_free(files, used);
+    return -1;
+}
+
+int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_TOTALS, err);
+    if (st == NULL)
+        return -1;
+    int rc = sqlite3_step(st);
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "counting");
+    }
+    *files = sqlite3_column_int64(st, 0);
+    *nodes = sqlite3_column_int64(st, 1);
+    sqlite3_reset(st);
+    return 0;
+}
+
+/* Reads the node columns of ST_NODE_GET / ST_NODE_LIST. */
+static int read_node_row(sqlite3_stmt *st, struct dson_node *node, struct err *err)
+{
+    memset(node, 0, sizeof *node);
+    node->id = column_strdup(st, 0);
+    node->ordinal = (long)sqlite3_column_int64(st, 1);
+    node->name = column_strdup(st, 2);
+    node->type = column_strdup(st, 3);
+    node->label = column_strdup(st, 4);
+    node->source = column_strdup(st, 5);
+    node->parent = column_strdup(st, 6);
+    if (xform_order_parse((const char *)sqlite3_column_text(st, 7), &node->order) != 0)
+        node->order = XFORM_XYZ;
+    node->inherits_scale =
+        sqlite3_column_type(st, 8) == SQLITE_NULL ? -1 : (sqlite3_column_int(st, 8) != 0);
+    node->extra = column_strdup(st, 9);
+    if (node->id == NULL || node->name == NULL || node->type == NULL) {
+        dson_node_free(node);
+        return err_nomem(err);
+    }
+    return 0;
+}
+
+static int load_channels(struct cache *cache, long long file_id, struct dson_node *node,
+                         struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_CHANNELS_OF_NODE, err);
+    int rc;
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        enum dson_property property;
+        const char *axis = (const char *)sqlite3_column_text(st, 1);
+        if (dson_property_parse((const char *)sqlite3_column_text(st, 0), &property) != 0)
+            continue;
+        int axis_index = axis[0] == 'y' ? 1 : axis[0] == 'z' ? 2 : 0;
+        struct dson_channel *channel = &node->channels[dson_slot(property, axis_index)];
+        channel->present = true;
+        channel->has_value = sqlite3_column_type(st, 2) != SQLITE_NULL;
+        channel->value = sqlite3_column_double(st, 2);
+        channel->has_current_value = sqlite3_column_type(st, 3) != SQLITE_NULL;
+        channel->current_value = sqlite3_column_double(st, 3);
+        channel->has_min = sqlite3_column_type(st, 4) != SQLITE_NULL;
+        channel->min = sqlite3_column_double(st, 4);
+        channel->has_max = sqlite3_column_type(st, 5) != SQLITE_NULL;
+        channel->max = sqlite3_column_double(st, 5);
+        channel->clamped = sqlite3_column_int(st, 6) != 0;
+        channel->locked = sqlite3_column_int(st, 7) != 0;
+        channel->raw = column_strdup(st, 8);
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading channels");
+}
+
+static int load_refs(struct cache *cache, long long file_id, struct dson_node *node,
+                     struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_REFS_OF_NODE, err);
+    int rc;
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        const char *field = (const char *)sqlite3_column_text(st, 0);
+        struct dson_ref *ref = strcmp(field, "parent") == 0 ? &node->parent_ref
+                                                            : &node->source_ref;
+        dson_ref_free(ref);
+        ref->path = column_strdup(st, 1);
+        ref->key = column_strdup(st, 2);
+        ref->id = column_strdup(st, 3);
+        if (ref->path == NULL || ref->key == NULL || ref->id == NULL) {
+            sqlite3_reset(st);
+            return err_nomem(err);
+        }
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading references");
+}
+
+int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_NODE_GET, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, node_id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        return err_set(err, ERR_NOT_FOUND, "node-not-found", "no node \"%s\" in that file",
+                       node_id);
+    }
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "reading a node");
+    }
+    rc = read_node_row(st, out, err);
+    sqlite3_reset(st);
+    if (rc != 0)
+        return -1;
+    if (load_channels(cache, file_id, out, err) != 0 || load_refs(cache, file_id, out, err) != 0) {
+        dson_node_free(out);
+        return -1;
+    }
+    return 0;
+}
+
+int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
+                            struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_NODE_BY_NAME, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, name, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        *id = column_strdup(st, 0);
+        sqlite3_reset(st);
+        return *id != NULL ? 0 : err_nomem(err);
+    }
+    sqlite3_reset(st);
+    if (rc == SQLITE_DONE)
+        return err_set(err, ERR_NOT_FOUND, "node-not-found", "no node named \"%s\" in that file",
+                       name);
+    return sqlite_error(cache, rc, err, "finding a node by name");
+}
+
+void cache_node_array_free(struct dson_node *nodes, size_t count)
+{
+    if (nodes == NULL)
+        return;
+    for (size_t i = 0; i < count; i++)
+        dson_node_free(&nodes[i]);
+    free(nodes);
+}
+
+int cache_list_nodes(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                     struct dson_node **out, size_t *count, struct err *err)
+{
+    struct dson_node *nodes = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_NODE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, after_ordinal);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&nodes, &capacity, used, sizeof *nodes, err) != 0 ||
+            read_node_row(st, &nodes[used], err) != 0)
+            goto fail;
+        used++;
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "listing nodes");
+        goto fail;
+    }
+    *out = nodes;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_node_array_free(nodes, used);
+    return -1;
+}
+
+void cache_node_key_array_free(struct cache_node_key *keys, size_t count)
+{
+    if (keys == NULL)
+        return;
+    for (size_t i = 0; i < count; i++) {
+        free(keys[i].path);
+        free(keys[i].node_id);
+    }
+    free(keys);
+}
+
+int cache_children(struct cache *cache, const char *target_key, const char *target_id,
+                   struct cache_node_key **out, size_t *count, struct err *err)
+{
+    struct cache_node_key *keys = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_CHILDREN, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, target_id, -1, SQLITE_STATIC);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&keys, &capacity, used, sizeof *keys, err) != 0)
+            goto fail;
+        keys[used].file_id = sqlite3_column_int64(st, 0);
+        keys[used].path = column_strdup(st, 1);
+        keys[used].node_id = column_strdup(st, 2);
+        used++;
+        if (keys[used - 1].path == NULL || keys[used - 1].node_id == NULL) {
+            err_nomem(err);
+            goto fail;
+        }
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "finding children");
+        goto fail;
+    }
+    *out = keys;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_node_key_array_free(keys, used);
+    return -1;
+}
+
+int cache_resolve(struct cache *cache, const char *key, const char *id, long long *file_id,
+                  char **path, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_RESOLVE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        *file_id = sqlite3_column_int64(st, 0);
+        *path = column_strdup(st, 1);
+        sqlite3_reset(st);
+        return *path != NULL ? 1 : err_nomem(err);
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "resolving a reference");
+}
+
+void cache_ref_array_free(struct cache_ref *refs, size_t count)
+{
+    if (refs == NULL)
+        return;
+    for (size_t i = 0; i < count; i++) {
+        free(refs[i].from_path);
+        free(refs[i].from_id);
+        free(refs[i].field);
+        free(refs[i].target);
+        free(refs[i].target_path);
+        free(refs[i].target_id);
+    }
+    free(refs);
+}
+
+int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
+                     struct cache_ref **out, size_t *count, struct err *err)
+{
+    struct cache_ref *refs = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st =
+        statement(cache, file_id >= 0 ? ST_UNRESOLVED_FILE : ST_UNRESOLVED_ALL, err);
+    if (st == NULL)
+        return -1;
+    if (file_id >= 0)
+        sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)offset);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&refs, &capacity, used, sizeof *refs, err) != 0)
+            goto fail;
+        struct cache_ref *ref = &refs[used++];
+        ref->from_path = column_strdup(st, 0);
+        ref->from_id = column_strdup(st, 1);
+        ref->field = column_strdup(st, 2);
+        ref->target = column_strdup(st, 3);
+        ref->target_path = column_strdup(st, 4);
+        ref->target_id = column_strdup(st, 5);
+        if (!ref->from_path || !ref->from_id || !ref->field || !ref->target ||
+            !ref->target_path || !ref->target_id) {
+            err_nomem(err);
+            goto fail;
+        }
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "listing unresolved references");
+        goto fail;
+    }
+    *out = refs;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_ref_array_free(refs, used);
+    return -1;
+}

@@ -1,0 +1,158 @@
+/*
+ * cache: the SQLite store of ingested files, their nodes and channels.
+ *
+ * One `struct cache` is one connection with its prepared statements; it is
+ * not thread-safe, so each thread opens its own and writers serialise (the
+ * server keeps one writer behind a mutex). Schema migrations from schema/
+ * are applied by cache_open. Every write is one transaction: it happens
+ * whole or not at all.
+ *
+ * References (parent, source) are stored by target key and resolved when
+ * read, so a file that arrives later resolves the references to it at once.
+ *
+ * Errors: ERR_NOT_FOUND "file-not-found"/"node-not-found" where stated,
+ * ERR_UNAVAILABLE "cache-busy" when the database stays locked past the busy
+ * timeout, ERR_INTERNAL "cache-error" for anything else SQLite reports.
+ */
+#ifndef DSOND_CACHE_H
+#define DSOND_CACHE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "dson.h"
+#include "err.h"
+
+struct cache;
+
+/*
+ * Opens (creating it and its folder when missing) the cache at `path` and
+ * brings its schema to the newest version. *out is new: cache_close it.
+ * Errors: ERR_INTERNAL "cache-open" (cannot create or open), "cache-too-new"
+ * (written by a newer dsond), "cache-error" (a migration failed; nothing
+ * of it is applied).
+ */
+int cache_open(const char *path, struct cache **out, struct err *err);
+
+/* Finalises statements and closes the connection. Accepts NULL. */
+void cache_close(struct cache *cache);
+
+/* Schema version of the open cache (PRAGMA user_version). */
+int cache_schema_version(struct cache *cache);
+
+struct cache_file {
+    long long file_id;
+    char *path;          /* decoded, normalised content path */
+    char sha256[65];
+    long long bytes;
+    long long inflated_bytes;
+    char *encoding;
+    char *file_version;  /* may be NULL */
+    char *asset_id;      /* may be NULL */
+    char *asset_type;    /* may be NULL */
+    long long node_count;
+    long long generation;
+    char *ingested_at;
+};
+
+/* Releases the members of `file` and zeroes it. Accepts NULL. */
+void cache_file_free(struct cache_file *file);
+/* Releases `count` files and the array. Accepts NULL. */
+void cache_file_array_free(struct cache_file *files, size_t count);
+
+enum cache_store_status { CACHE_CREATED = 0, CACHE_REPLACED, CACHE_UNCHANGED };
+
+/* What one ingest stores; all borrowed. doc's refs must be resolved. */
+struct cache_upload {
+    const char *path;      /* normalised content path */
+    const char *sha256;    /* hex digest of the bytes as uploaded */
+    size_t bytes;
+    size_t inflated_bytes;
+    const char *encoding;
+    const struct dson_file *doc;
+};
+
+/*
+ * Stores `upload` in one transaction: a new file is created; a file at the
+ * same path (case-insensitive) with other bytes is replaced whole; the same
+ * bytes again change nothing. *status and *file_id say which.
+ */
+int cache_store(struct cache *cache, const struct cache_upload *upload,
+                enum cache_store_status *status, long long *file_id, struct err *err);
+
+/* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
+int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err);
+
+/* Deletes the file at `key` and everything of it; *out (may be NULL) gets its
+ * metadata as it was. ERR_NOT_FOUND "file-not-found". */
+int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
+                      struct err *err);
+
+/* Up to `limit` files with path_key > `after_key` ("" from the start), by key. */
+int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
+                     struct cache_file **out, size_t *count, struct err *err);
+
+/* Total files and nodes in the cache. */
+int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err);
+
+/*
+ * Loads node `node_id` of file `file_id`, channels and resolved-ref keys
+ * included, into *out (release with dson_node_free). ERR_NOT_FOUND
+ * "node-not-found".
+ */
+int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, struct err *err);
+
+/* The id of the first node (by ordinal) named `name` in the file; *id is
+ * new. ERR_NOT_FOUND "node-not-found". */
+int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
+                            struct err *err);
+
+/* Up to `limit` nodes of a file with ordinal > `after_ordinal`, in file order,
+ * without their channels. Release with cache_node_array_free. */
+int cache_list_nodes(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                     struct dson_node **out, size_t *count, struct err *err);
+void cache_node_array_free(struct dson_node *nodes, size_t count);
+
+/* A node as a key: which file, which id. */
+struct cache_node_key {
+    long long file_id;
+    char *path;
+    char *node_id;
+};
+void cache_node_key_array_free(struct cache_node_key *keys, size_t count);
+
+/*
+ * The nodes whose parent is (target_key, target_id), ordered by file path
+ * then file order. *out is new (may be NULL when *count is 0).
+ */
+int cache_children(struct cache *cache, const char *target_key, const char *target_id,
+                   struct cache_node_key **out, size_t *count, struct err *err);
+
+/*
+ * Resolves a node key: *file_id and *path (new) of the file at `key` when it
+ * holds node `id`. Returns 1 when found, 0 when not (no error), -1 on error.
+ */
+int cache_resolve(struct cache *cache, const char *key, const char *id, long long *file_id,
+                  char **path, struct err *err);
+
+/* One reference whose target is not in the cache. */
+struct cache_ref {
+    char *from_path;
+    char *from_id;
+    char *field;        /* "parent" | "source" */
+    char *target;       /* as written */
+    char *target_path;  /* decoded, normalised */
+    char *target_id;
+};
+void cache_ref_array_free(struct cache_ref *refs, size_t count);
+
+/*
+ * Unresolved references of file `file_id` (or of every file when it is
+ * -1), ordered by (from path, from ordinal, field), skipping the first
+ * `offset`, at most `limit`.
+ */
+int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
+                     struct cache_ref **out, size_t *count, struct err *err);
+
+#endif

@@ -1,0 +1,47 @@
+/*
+ * catalog: the read-only views of the cache that clients browse (files,
+ * a file's nodes, one node in full, unresolved references), as JSON.
+ *
+ * Paging: `limit_text` is the client's page size (NULL = CATALOG_PAGE_DEFAULT,
+ * at most CATALOG_PAGE_MAX), `cursor` the "next" value of the previous page
+ * (NULL or "" = the first page). Answers carry "next": null on the last page.
+ * Errors: ERR_INVALID "invalid-parameter" (field "limit" or "cursor"),
+ * ERR_NOT_FOUND "file-not-found" / "node-not-found", and the cache's errors.
+ */
+#ifndef DSOND_CATALOG_H
+#define DSOND_CATALOG_H
+
+#include <jansson.h>
+
+#include "cache.h"
+#include "err.h"
+
+#define CATALOG_PAGE_DEFAULT 100
+#define CATALOG_PAGE_MAX 1000
+
+/* {"files": [...], "next": cursor|null}; each file as in catalog_file without "unresolved". */
+int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
+                  json_t **answer, struct err *err);
+
+/* Metadata of the file at decoded content path `path`, with its unresolved references. */
+int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err);
+
+/* {"uri", "path", "nodes": [{uri, id, name, type, label, parent}], "next"} in file order. */
+int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor,
+                       const char *limit_text, json_t **answer, struct err *err);
+
+/*
+ * One node in full: every field read from the file, the effective
+ * inherits_scale, channels with values and limits, parent and children as
+ * URIs. `uri` as the client wrote it (percent-encoded).
+ */
+int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct err *err);
+
+/* {"unresolved": [{from, field, target, target_uri}], "next"} over the whole cache. */
+int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,
+                       json_t **answer, struct err *err);
+
+/* True when a node of `type` under a parent of `parent_type` inherits scale by default. */
+int catalog_default_inherits_scale(const char *type, const char *parent_type);
+
+#endif

@@ -1,0 +1,49 @@
+/*
+ * channel_key: the keys of a transform request's "channels" object.
+ *
+ * Three forms address one transform channel of one node:
+ *   NODE?PROPERTY                    NODE = id (or, failing that, name) of a
+ *                                    node in the request's hierarchy, percent-
+ *                                    encoded as ids are in DSON URIs
+ *   FILE#ID?PROPERTY                 a DSON URI; "#ID?..." is the context file
+ *                                    (an optional "NODE:" prefix is allowed)
+ *   name://@selection/NAME:?PROPERTY the pose-preset form; @selection is the
+ *                                    request's figure, "name://@selection:?..."
+ *                                    the figure itself; id:// searches by id
+ * PROPERTY is translation|rotation|scale|center_point|end_point|orientation
+ * followed by /x, /y or /z, or scale/general (also general_scale); a trailing
+ * /value is allowed.
+ */
+#ifndef DSOND_CHANNEL_KEY_H
+#define DSOND_CHANNEL_KEY_H
+
+#include "err.h"
+#include "uri.h"
+
+enum channel_key_form { CHANNEL_KEY_NODE = 0, CHANNEL_KEY_URI, CHANNEL_KEY_SELECTION };
+
+struct channel_key {
+    enum channel_key_form form;
+    enum uri_scheme scheme; /* SELECTION: match path components by name or by id */
+    char *node;             /* NODE: decoded id-or-name; SELECTION: path below
+                               @selection ("" = the selection itself), '/'-separated */
+    char *file_path;        /* URI: decoded file path, "" = the context file */
+    char *node_id;          /* URI: decoded node id */
+    int slot;               /* channel slot (see dson_slot) */
+};
+
+/*
+ * Parses `text` into `out` (new members; release with channel_key_free).
+ * Errors (ERR_INVALID, field = the key): "invalid-channel-key" for a key of
+ * none of the forms, "unknown-property" for a property outside the list.
+ */
+int channel_key_parse(const char *text, struct channel_key *out, struct err *err);
+
+/* Parses a property path ("rotation/x", "scale/general/value") into a slot.
+ * Returns 0, or -1 when it is not a transform channel. */
+int channel_key_property(const char *property, int *slot);
+
+/* Releases members and zeroes. Accepts NULL. */
+void channel_key_free(struct channel_key *key);
+
+#endif

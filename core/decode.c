@@ -1,0 +1,506 @@
+/*
+ * decode: from the bytes of an upload to a JSON value, within the limits.
+ *
+ * An upload is hostile until proven otherwise, so every step is bounded
+ * before it does work proportional to what the sender controls: inflation
+ * stops the moment the output would pass the cap (a gzip bomb costs us at
+ * most the cap), and nesting is measured by a flat scan before jansson,
+ * which recurses once per level, ever sees the text.
+ */
+#define ZLIB_CONST
+#include "decode.h"
+
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
+
+/* zlib counts in uInt; larger bodies are fed to it in pieces of this size. */
+#define ZCHUNK ((size_t)1 << 30)
+/* First guess at the inflated size when the body gives no better hint. */
+#define INFLATE_MIN_START ((size_t)64 << 10)
+/* Trailing commas tolerated per document (each costs one more parse). */
+#define MAX_COMMA_FIXES 64u
+
+/* jansson counts every value on the path, the innermost scalar too, against
+ * JSON_PARSER_MAX_DEPTH; so one level fewer of arrays and objects is what it
+ * is guaranteed to accept. */
+#ifdef JSON_PARSER_MAX_DEPTH
+#define JANSSON_MAX_DEPTH ((unsigned)JSON_PARSER_MAX_DEPTH - 1u)
+#else
+#define JANSSON_MAX_DEPTH 2047u
+#endif
+
+/* err_set, plus the offset, in one expression so that callers can return it. */
+static int fail_at(struct err *err, enum err_kind kind, const char *code, long long offset,
+                   const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+
+static int fail_at(struct err *err, enum err_kind kind, const char *code, long long offset,
+                   const char *fmt, ...)
+{
+    char detail[sizeof err->detail];
+    va_list ap;
+    if (err == NULL)
+        return -1;
+    va_start(ap, fmt);
+    vsnprintf(detail, sizeof detail, fmt, ap);
+    va_end(ap);
+    err_set(err, kind, code, "%s", detail);
+    err_set_offset(err, offset);
+    return -1;
+}
+
+const char *decode_encoding_name(enum decode_encoding encoding)
+{
+    switch (encoding) {
+    case DECODE_PLAIN:
+        return "plain";
+    case DECODE_GZIP:
+        return "gzip";
+    case DECODE_ZLIB:
+        return "zlib";
+    }
+    /* Only a bug gets here; a string still beats a NULL in a log line. */
+    return "unknown";
+}
+
+static bool is_json_space(unsigned char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+/*
+ * The checks shared by plain bodies and inflated text: refuses what jansson
+ * would misread (UTF-16/32, NUL bytes) and what holds no JSON at all, and
+ * tells where the text starts past a UTF-8 BOM. `input` says whether offsets
+ * in `p` are offsets in the request body (plain) or only in the inflated
+ * text, which the caller cannot map back to body bytes.
+ */
+static int check_text(const unsigned char *p, size_t len, bool input, const char *what,
+                      size_t *start, struct err *err)
+{
+    long long where = input ? 0 : -1;
+    const char *bom = NULL;
+
+    /* UTF-32 first: its little-endian BOM begins with the UTF-16 one. */
+    if (len >= 4 && p[0] == 0x00 && p[1] == 0x00 && p[2] == 0xFE && p[3] == 0xFF)
+        bom = "UTF-32BE";
+    else if (len >= 4 && p[0] == 0xFF && p[1] == 0xFE && p[2] == 0x00 && p[3] == 0x00)
+        bom = "UTF-32LE";
+    else if (len >= 2 && p[0] == 0xFF && p[1] == 0xFE)
+        bom = "UTF-16LE";
+    else if (len >= 2 && p[0] == 0xFE && p[1] == 0xFF)
+        bom = "UTF-16BE";
+    if (bom != NULL)
+        return fail_at(err, ERR_INVALID, "unsupported-encoding", where,
+                       "the %s starts at byte 0 with a %s byte order mark; only UTF-8 is accepted",
+                       what, bom);
+
+    size_t skip = len >= 3 && p[0] == 0xEF && p[1] == 0xBB && p[2] == 0xBF ? 3 : 0;
+    const unsigned char *nul = memchr(p + skip, 0, len - skip);
+    if (nul != NULL) {
+        size_t at = (size_t)(nul - p);
+        return fail_at(err, ERR_INVALID, "unsupported-encoding", input ? (long long)at : -1,
+                       "the %s has a NUL byte at byte %zu; UTF-16/UTF-32 without a byte order "
+                       "mark, or binary data, is not accepted",
+                       what, at);
+    }
+
+    size_t i = skip;
+    while (i < len && is_json_space(p[i]))
+        i++;
+    if (i == len)
+        return fail_at(err, ERR_INVALID, "empty-body", -1,
+                       "the %s holds no JSON text: its %zu bytes (from byte 0) are only a "
+                       "byte order mark and whitespace",
+                       what, len);
+    *start = skip;
+    return 0;
+}
+
+/* Chooses the first buffer size: deflate rarely beats 4:1 on DSON text. */
+static size_t initial_capacity(size_t len, size_t max_inflated)
+{
+    size_t cap = len <= SIZE_MAX / 4 ? len * 4 : SIZE_MAX;
+    if (cap < INFLATE_MIN_START)
+        cap = INFLATE_MIN_START;
+    return cap < max_inflated ? cap : max_inflated;
+}
+
+/*
+ * Inflates a gzip (any number of members) or zlib stream into a buffer that
+ * never holds more than max_inflated bytes. When the buffer is full, inflate
+ * is given a one-byte scratch target: whatever it writes there is proof that
+ * the output would pass the cap, while a stream that ends exactly at the cap
+ * still finishes its trailer into it without writing.
+ */
+static int inflate_body(const unsigned char *body, size_t len, enum decode_encoding encoding,
+                        size_t max_inflated, unsigned char **out, size_t *out_len,
+                        struct err *err)
+{
+    const char *name = decode_encoding_name(encoding);
+    z_stream zs;
+    bool zs_ready = false;
+    unsigned char *buf = NULL;
+    unsigned char scratch;
+    size_t cap, used = 0, fed = 0;
+    unsigned members = 0;
+    int rc = -1;
+
+    memset(&zs, 0, sizeof zs);
+    /* The buffer carries one more byte for the NUL. */
+    if (max_inflated > SIZE_MAX - 1)
+        max_inflated = SIZE_MAX - 1;
+    cap = initial_capacity(len, max_inflated);
+    buf = malloc(cap + 1);
+    if (buf == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (inflateInit2(&zs, encoding == DECODE_GZIP ? 15 + 16 : 15) != Z_OK) {
+        err_nomem(err);
+        goto out;
+    }
+    zs_ready = true;
+
+    for (;;) {
+        if (zs.avail_in == 0 && fed < len) {
+            size_t piece = len - fed < ZCHUNK ? len - fed : ZCHUNK;
+            zs.next_in = body + fed;
+            zs.avail_in = (uInt)piece;
+            fed += piece;
+        }
+        if (used == cap && cap < max_inflated) {
+            size_t grown = cap <= max_inflated / 2 ? cap * 2 : max_inflated;
+            unsigned char *bigger = realloc(buf, grown + 1);
+            if (bigger == NULL) {
+                err_nomem(err);
+                goto out;
+            }
+            buf = bigger;
+            cap = grown;
+        }
+
+        unsigned char *target = used < cap ? buf + used : &scratch;
+        size_t room = used < cap ? cap - used : 1;
+        if (room > ZCHUNK)
+            room = ZCHUNK;
+        zs.next_out = target;
+        zs.avail_out = (uInt)room;
+        int zr = inflate(&zs, Z_NO_FLUSH);
+        size_t produced = room - zs.avail_out;
+        size_t at = fed - zs.avail_in; /* body bytes consumed so far */
+
+        if (target == &scratch && produced > 0) {
+            fail_at(err, ERR_TOO_LARGE, "inflated-too-large", (long long)at,
+                    "the %s body inflates to more than the limit of %zu bytes (passed while "
+                    "reading input byte %zu)",
+                    name, max_inflated, at);
+            goto out;
+        }
+        if (target != &scratch)
+            used += produced;
+
+        switch (zr) {
+        case Z_OK:
+            continue;
+        case Z_STREAM_END:
+            members++;
+            if (at == len)
+                break;
+            /* gzip(1) reads on when another member follows; a zlib stream has no
+             * such thing, and anything else after the end is not ours to guess. */
+            if (encoding == DECODE_GZIP && body[at] == 0x1f) {
+                if (inflateReset(&zs) != Z_OK) {
+                    err_set(err, ERR_INTERNAL, "inflate-failed",
+                            "inflateReset failed at input byte %zu", at);
+                    err_set_offset(err, (long long)at);
+                    goto out;
+                }
+                continue;
+            }
+            fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
+                    "%zu bytes of trailing data follow the end of the %s stream at input "
+                    "byte %zu (after %u member%s)",
+                    len - at, name, at, members, members == 1 ? "" : "s");
+            goto out;
+        case Z_BUF_ERROR:
+            /* Output room is always given, so no progress means no more input. */
+            if (zs.avail_in == 0 && fed == len) {
+                fail_at(err, ERR_INVALID, "truncated-body", (long long)len,
+                        "the %s stream ends early: input byte %zu is the end of the body but "
+                        "the stream is not finished",
+                        name, len);
+                goto out;
+            }
+            err_set(err, ERR_INTERNAL, "inflate-failed",
+                    "inflate made no progress at input byte %zu", at);
+            err_set_offset(err, (long long)at);
+            goto out;
+        case Z_NEED_DICT:
+            fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
+                    "the zlib stream asks for a preset dictionary at input byte %zu", at);
+            goto out;
+        case Z_DATA_ERROR:
+            fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
+                    "the %s stream is corrupt (detected at input byte %zu): %s", name, at,
+                    zs.msg != NULL ? zs.msg : "invalid data");
+            goto out;
+        case Z_MEM_ERROR:
+            err_nomem(err);
+            goto out;
+        default:
+            err_set(err, ERR_INTERNAL, "inflate-failed", "inflate returned %d at input byte %zu",
+                    zr, at);
+            err_set_offset(err, (long long)at);
+            goto out;
+        }
+        break;
+    }
+
+    size_t start = 0;
+    if (check_text(buf, used, false, "inflated text", &start, err) != 0)
+        goto out;
+    if (start > 0) {
+        memmove(buf, buf + start, used - start);
+        used -= start;
+    }
+    buf[used] = '\0';
+    /* The early guess may be far above the text; give the surplus back. */
+    if (cap - used > used / 4 + INFLATE_MIN_START) {
+        unsigned char *fitted = realloc(buf, used + 1);
+        if (fitted != NULL)
+            buf = fitted;
+    }
+    *out = buf;
+    *out_len = used;
+    buf = NULL;
+    rc = 0;
+out:
+    if (zs_ready)
+        inflateEnd(&zs);
+    free(buf);
+    return rc;
+}
+
+int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char **text,
+                size_t *text_len, enum decode_encoding *encoding, struct err *err)
+{
+    if (len == 0)
+        return fail_at(err, ERR_INVALID, "empty-body", -1,
+                       "the body is empty: 0 bytes, nothing at byte 0");
+
+    enum decode_encoding found = DECODE_PLAIN;
+    if (len >= 2 && body[0] == 0x1f && body[1] == 0x8b)
+        found = DECODE_GZIP;
+    else if (len >= 2 && body[0] == 0x78 && ((unsigned)body[0] * 256u + body[1]) % 31u == 0)
+        found = DECODE_ZLIB;
+    else if (len == 1 && body[0] == 0x1f)
+        /* Half a gzip magic: a cut-off gzip upload, not JSON that starts with 0x1f. */
+        return fail_at(err, ERR_INVALID, "truncated-body", 1,
+                       "the body ends at input byte 1, inside the gzip magic");
+
+    if (found != DECODE_PLAIN) {
+        unsigned char *inflated = NULL;
+        size_t inflated_len = 0;
+        if (inflate_body(body, len, found, max_inflated, &inflated, &inflated_len, err) != 0)
+            return -1;
+        *text = (char *)inflated;
+        *text_len = inflated_len;
+        *encoding = found;
+        return 0;
+    }
+
+    size_t start = 0;
+    if (check_text(body, len, true, "body", &start, err) != 0)
+        return -1;
+    char *copy = malloc(len - start + 1);
+    if (copy == NULL)
+        return err_nomem(err);
+    memcpy(copy, body + start, len - start);
+    copy[len - start] = '\0';
+    *text = copy;
+    *text_len = len - start;
+    *encoding = DECODE_PLAIN;
+    return 0;
+}
+
+/*
+ * Nesting depth by a flat scan, so that a hostile `[[[[...` is refused in
+ * linear time and constant stack. It reads strings the way jansson's lexer
+ * does (a backslash always takes the next byte), so wherever jansson is still
+ * parsing, the depth here is at least jansson's.
+ */
+static int check_depth(const char *text, size_t len, unsigned limit, struct err *err)
+{
+    unsigned depth = 0;
+    bool in_string = false, escaped = false;
+
+    for (size_t i = 0; i < len; i++) {
+        char c = text[i];
+        if (in_string) {
+            if (escaped)
+                escaped = false;
+            else if (c == '\\')
+                escaped = true;
+            else if (c == '"')
+                in_string = false;
+            continue;
+        }
+        switch (c) {
+        case '"':
+            in_string = true;
+            break;
+        case '[':
+        case '{':
+            if (depth == limit)
+                return fail_at(err, ERR_INVALID, "json-too-deep", (long long)i,
+                               "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
+                               limit, i, c);
+            depth++;
+            break;
+        case ']':
+        case '}':
+            /* Unbalanced closers are jansson's to report, with its message. */
+            if (depth > 0)
+                depth--;
+            break;
+        default:
+            break;
+        }
+    }
+    return 0;
+}
+
+/*
+ * When jansson stops at a ] or } (its position is one past the token) and the
+ * previous non-blank byte is a comma, that comma is the stray one real DSON
+ * exporters leave behind. Only syntax errors qualify: an unterminated string
+ * or bad UTF-8 can also leave a ']' just before the position, inside a string.
+ */
+static bool find_stray_comma(const char *text, size_t len, const json_error_t *jerr,
+                             size_t *comma)
+{
+    if (json_error_code(jerr) != json_error_invalid_syntax)
+        return false;
+    if (jerr->position < 1 || (size_t)jerr->position > len)
+        return false;
+    size_t i = (size_t)jerr->position - 1;
+    if (text[i] != ']' && text[i] != '}')
+        return false;
+    while (i > 0) {
+        unsigned char c = (unsigned char)text[--i];
+        if (is_json_space(c))
+            continue;
+        if (c != ',')
+            return false;
+        *comma = i;
+        return true;
+    }
+    return false;
+}
+
+/* Maps an offset in the comma-stripped copy back to the caller's text. */
+static size_t original_offset(size_t offset, const size_t *removed, unsigned n_removed)
+{
+    for (unsigned k = 0; k < n_removed && removed[k] <= offset; k++)
+        offset++;
+    return offset;
+}
+
+static int invalid_json(const char *text, size_t len, const json_error_t *jerr,
+                        const size_t *removed, unsigned n_removed, struct err *err)
+{
+    size_t position = jerr->position < 0 ? 0 : (size_t)jerr->position;
+    size_t offset = original_offset(position, removed, n_removed);
+    long long line = jerr->line < 1 ? 1 : jerr->line;
+    long long column = jerr->column;
+
+    if (offset > len)
+        offset = len;
+    /* Dropped commas never held a newline, so only the column can be off, by
+     * one for each comma dropped earlier on the same line. */
+    size_t line_start = offset;
+    while (line_start > 0 && text[line_start - 1] != '\n')
+        line_start--;
+    for (unsigned k = 0; k < n_removed; k++)
+        if (removed[k] >= line_start && removed[k] < offset)
+            column++;
+    if (column < 1)
+        column = 1;
+
+    fail_at(err, ERR_INVALID, "invalid-json", (long long)offset,
+            "invalid JSON at byte %zu (line %lld, column %lld): %s", offset, line, column,
+            jerr->text);
+    err_add_extra(err, "line", json_integer(line));
+    err_add_extra(err, "column", json_integer(column));
+    return -1;
+}
+
+int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err)
+{
+    /* jansson's own ceiling would answer "invalid-json"; ours answers first. */
+    unsigned limit = max_depth < JANSSON_MAX_DEPTH ? max_depth : JANSSON_MAX_DEPTH;
+    char *copy = NULL; /* private text once a comma has been dropped */
+    const char *cur = text;
+    size_t cur_len = len;
+    size_t removed[MAX_COMMA_FIXES]; /* offsets in `text`, ascending */
+    unsigned n_removed = 0;
+    json_t *value = NULL;
+    int rc = -1;
+
+    if (check_depth(text, len, limit, err) != 0)
+        goto out;
+
+    for (;;) {
+        json_error_t jerr;
+        size_t comma;
+        value = json_loadb(cur, cur_len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+        if (value != NULL)
+            break;
+        if (json_error_code(&jerr) == json_error_out_of_memory) {
+            err_nomem(err);
+            goto out;
+        }
+        if (json_error_code(&jerr) == json_error_stack_overflow) {
+            /* Unreachable while check_depth holds; kept so that a jansson built
+             * with a lower ceiling still answers with the right code. */
+            size_t at = original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed,
+                                        n_removed);
+            fail_at(err, ERR_INVALID, "json-too-deep", (long long)at,
+                    "JSON nesting passes jansson's depth limit near byte %zu", at);
+            goto out;
+        }
+        if (n_removed == MAX_COMMA_FIXES || !find_stray_comma(cur, cur_len, &jerr, &comma)) {
+            invalid_json(text, len, &jerr, removed, n_removed, err);
+            goto out;
+        }
+        if (copy == NULL) {
+            copy = malloc(len);
+            if (copy == NULL) {
+                err_nomem(err);
+                goto out;
+            }
+            memcpy(copy, text, len);
+            cur = copy;
+        }
+        size_t at = original_offset(comma, removed, n_removed);
+        unsigned k = n_removed;
+        while (k > 0 && removed[k - 1] > at) {
+            removed[k] = removed[k - 1];
+            k--;
+        }
+        removed[k] = at;
+        n_removed++;
+        memmove(copy + comma, copy + comma + 1, cur_len - comma - 1);
+        cur_len--;
+    }
+    *out = value;
+    rc = 0;
+out:
+    free(copy);
+    return rc;
+}

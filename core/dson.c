@@ -1,0 +1,609 @@
+/*
+ * dson: reading and validating the node_library of a DSON document.
+ */
+#include "dson.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "uri.h"
+
+static const char *const property_names[DSON_PROPERTY_COUNT] = {
+    "center_point", "end_point", "orientation", "rotation", "translation", "scale", "general_scale",
+};
+
+int dson_slot(enum dson_property property, int axis)
+{
+    if (property == DSON_GENERAL_SCALE)
+        return 18;
+    return (int)property * 3 + axis;
+}
+
+enum dson_property dson_slot_property(int slot)
+{
+    return slot >= 18 ? DSON_GENERAL_SCALE : (enum dson_property)(slot / 3);
+}
+
+int dson_slot_axis(int slot)
+{
+    return slot >= 18 ? 0 : slot % 3;
+}
+
+const char *dson_property_name(enum dson_property property)
+{
+    if ((int)property < 0 || property >= DSON_PROPERTY_COUNT)
+        return "?";
+    return property_names[property];
+}
+
+const char *dson_slot_axis_name(int slot)
+{
+    static const char *const axes[] = {"x", "y", "z"};
+    return slot >= 18 ? "general" : axes[slot % 3];
+}
+
+int dson_property_parse(const char *name, enum dson_property *out)
+{
+    for (int i = 0; i < DSON_PROPERTY_COUNT; i++) {
+        if (strcmp(name, property_names[i]) == 0) {
+            *out = (enum dson_property)i;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+double dson_property_default(enum dson_property property)
+{
+    return property == DSON_SCALE || property == DSON_GENERAL_SCALE ? 1.0 : 0.0;
+}
+
+double dson_channel_base(const struct dson_channel *channel, enum dson_property property)
+{
+    if (channel->has_current_value)
+        return channel->current_value;
+    if (channel->has_value)
+        return channel->value;
+    return dson_property_default(property);
+}
+
+void dson_ref_free(struct dson_ref *ref)
+{
+    if (ref == NULL)
+        return;
+    free(ref->path);
+    free(ref->key);
+    free(ref->id);
+    memset(ref, 0, sizeof *ref);
+}
+
+void dson_node_free(struct dson_node *node)
+{
+    if (node == NULL)
+        return;
+    free(node->id);
+    free(node->name);
+    free(node->type);
+    free(node->label);
+    free(node->source);
+    free(node->parent);
+    free(node->extra);
+    for (int i = 0; i < DSON_SLOT_COUNT; i++)
+        free(node->channels[i].raw);
+    dson_ref_free(&node->parent_ref);
+    dson_ref_free(&node->source_ref);
+    memset(node, 0, sizeof *node);
+}
+
+void dson_file_free(struct dson_file *file)
+{
+    if (file == NULL)
+        return;
+    for (size_t i = 0; i < file->node_count; i++)
+        dson_node_free(&file->nodes[i]);
+    free(file->nodes);
+    free(file->file_version);
+    free(file->asset_id);
+    free(file->asset_type);
+    memset(file, 0, sizeof *file);
+}
+
+long dson_find_node(const struct dson_file *file, const char *id)
+{
+    for (size_t i = 0; i < file->node_count; i++)
+        if (strcmp(file->nodes[i].id, id) == 0)
+            return (long)i;
+    return -1;
+}
+
+static int wrong_type(struct err *err, const char *pointer, const char *expected)
+{
+    err_set(err, ERR_UNPROCESSABLE, "invalid-field-type", "%s must be %s", pointer, expected);
+    err_set_field(err, pointer);
+    return -1;
+}
+
+/* Copies an optional string member; absent and JSON null leave *out NULL. */
+static int optional_string(json_t *object, const char *key, const char *pointer_prefix,
+                           char **out, struct err *err)
+{
+    json_t *value = json_object_get(object, key);
+    char pointer[256];
+    if (value == NULL || json_is_null(value))
+        return 0;
+    if (!json_is_string(value)) {
+        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        return wrong_type(err, pointer, "a string");
+    }
+    *out = strdup(json_string_value(value));
+    return *out == NULL ? err_nomem(err) : 0;
+}
+
+static int optional_number(json_t *object, const char *key, const char *pointer_prefix,
+                           bool *present, double *out, struct err *err)
+{
+    json_t *value = json_object_get(object, key);
+    char pointer[300];
+    if (value == NULL || json_is_null(value))
+        return 0;
+    if (!json_is_number(value)) {
+        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        return wrong_type(err, pointer, "a number");
+    }
+    *present = true;
+    *out = json_number_value(value);
+    return 0;
+}
+
+static int optional_bool(json_t *object, const char *key, const char *pointer_prefix, bool *out,
+                         struct err *err)
+{
+    json_t *value = json_object_get(object, key);
+    char pointer[300];
+    if (value == NULL || json_is_null(value))
+        return 0;
+    if (!json_is_boolean(value)) {
+        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        return wrong_type(err, pointer, "true or false");
+    }
+    *out = json_is_true(value);
+    return 0;
+}
+
+static int read_channel(json_t *object, const char *pointer, struct dson_channel *channel,
+                        struct err *err)
+{
+    if (optional_number(object, "value", pointer, &channel->has_value, &channel->value, err) ||
+        optional_number(object, "current_value", pointer, &channel->has_current_value,
+                        &channel->current_value, err) ||
+        optional_number(object, "min", pointer, &channel->has_min, &channel->min, err) ||
+        optional_number(object, "max", pointer, &channel->has_max, &channel->max, err) ||
+        optional_bool(object, "clamped", pointer, &channel->clamped, err) ||
+        optional_bool(object, "locked", pointer, &channel->locked, err))
+        return -1;
+    channel->raw = json_dumps(object, JSON_COMPACT);
+    if (channel->raw == NULL)
+        return err_nomem(err);
+    channel->present = true;
+    return 0;
+}
+
+static int read_general_scale(json_t *value, const char *node_pointer, struct dson_node *node,
+                              struct err *err)
+{
+    char pointer[280];
+    snprintf(pointer, sizeof pointer, "%s/general_scale", node_pointer);
+    /* Real files write one channel object; tolerate a one-element array. */
+    if (json_is_array(value) && json_array_size(value) == 1) {
+        value = json_array_get(value, 0);
+        snprintf(pointer, sizeof pointer, "%s/general_scale/0", node_pointer);
+    }
+    if (!json_is_object(value))
+        return wrong_type(err, pointer, "a channel object");
+    return read_channel(value, pointer, &node->channels[dson_slot(DSON_GENERAL_SCALE, 0)], err);
+}
+
+static int read_vector_property(json_t *value, enum dson_property property,
+                                const char *node_pointer, struct dson_node *node, struct err *err)
+{
+    char pointer[300];
+    snprintf(pointer, sizeof pointer, "%s/%s", node_pointer, dson_property_name(property));
+    if (!json_is_array(value))
+        return wrong_type(err, pointer, "an array of channels");
+    size_t index;
+    json_t *entry;
+    json_array_foreach(value, index, entry)
+    {
+        char entry_pointer[320];
+        snprintf(entry_pointer, sizeof entry_pointer, "%s/%zu", pointer, index);
+        if (!json_is_object(entry))
+            return wrong_type(err, entry_pointer, "a channel object");
+        json_t *id = json_object_get(entry, "id");
+        char id_pointer[330];
+        snprintf(id_pointer, sizeof id_pointer, "%s/id", entry_pointer);
+        if (!json_is_string(id))
+            return wrong_type(err, id_pointer, "a string");
+        const char *axis_name = json_string_value(id);
+        int axis = -1;
+        if (strcmp(axis_name, "x") == 0)
+            axis = 0;
+        else if (strcmp(axis_name, "y") == 0)
+            axis = 1;
+        else if (strcmp(axis_name, "z") == 0)
+            axis = 2;
+        if (axis < 0) {
+            err_set(err, ERR_UNPROCESSABLE, "invalid-channel",
+                    "%s is \"%s\"; transform channels are x, y and z", id_pointer, axis_name);
+            err_set_field(err, id_pointer);
+            return -1;
+        }
+        struct dson_channel *channel = &node->channels[dson_slot(property, axis)];
+        if (channel->present) {
+            err_set(err, ERR_UNPROCESSABLE, "invalid-channel", "%s: channel \"%s\" is given twice",
+                    pointer, axis_name);
+            err_set_field(err, entry_pointer);
+            return -1;
+        }
+        if (read_channel(entry, entry_pointer, channel, err) != 0)
+            return -1;
+    }
+    return 0;
+}
+
+static const char *const node_members_read[] = {
+    "id", "name", "type", "label", "source", "parent", "rotation_order", "inherits_scale",
+    "center_point", "end_point", "orientation", "rotation", "translation", "scale",
+    "general_scale", NULL,
+};
+
+static bool is_member_read(const char *key)
+{
+    for (int i = 0; node_members_read[i] != NULL; i++)
+        if (strcmp(key, node_members_read[i]) == 0)
+            return true;
+    return false;
+}
+
+static int read_node(json_t *object, size_t index, struct dson_node *node, struct err *err)
+{
+    char pointer[64];
+    snprintf(pointer, sizeof pointer, "/node_library/%zu", index);
+    node->ordinal = (long)index;
+    node->inherits_scale = -1;
+    node->order = XFORM_XYZ;
+    if (!json_is_object(object))
+        return wrong_type(err, pointer, "a node object");
+
+    json_t *id = json_object_get(object, "id");
+    if (!json_is_string(id) || json_string_length(id) == 0) {
+        err_set(err, ERR_UNPROCESSABLE, "node-missing-id", "%s has no \"id\" string", pointer);
+        err_set_field(err, pointer);
+        return -1;
+    }
+    node->id = strdup(json_string_value(id));
+    if (node->id == NULL)
+        return err_nomem(err);
+    if (optional_string(object, "name", pointer, &node->name, err) ||
+        optional_string(object, "type", pointer, &node->type, err) ||
+        optional_string(object, "label", pointer, &node->label, err) ||
+        optional_string(object, "source", pointer, &node->source, err) ||
+        optional_string(object, "parent", pointer, &node->parent, err))
+        return -1;
+    /* An empty URI is the spec's default for source: no reference at all. */
+    if (node->source != NULL && node->source[0] == '\0') {
+        free(node->source);
+        node->source = NULL;
+    }
+    if (node->parent != NULL && node->parent[0] == '\0') {
+        free(node->parent);
+        node->parent = NULL;
+    }
+    if (node->name == NULL || node->name[0] == '\0') {
+        free(node->name);
+        node->name = strdup(node->id);
+    }
+    if (node->type == NULL)
+        node->type = strdup("node");
+    if (node->name == NULL || node->type == NULL)
+        return err_nomem(err);
+
+    char *order = NULL;
+    if (optional_string(object, "rotation_order", pointer, &order, err) != 0)
+        return -1;
+    if (order != NULL && xform_order_parse(order, &node->order) != 0) {
+        err_set(err, ERR_UNPROCESSABLE, "unknown-rotation-order",
+                "%s/rotation_order is \"%.16s\"; expected one of XYZ XZY YXZ YZX ZXY ZYX", pointer,
+                order);
+        char field[96];
+        snprintf(field, sizeof field, "%s/rotation_order", pointer);
+        err_set_field(err, field);
+        free(order);
+        return -1;
+    }
+    free(order);
+
+    json_t *inherits = json_object_get(object, "inherits_scale");
+    if (inherits != NULL && !json_is_null(inherits)) {
+        char field[96];
+        snprintf(field, sizeof field, "%s/inherits_scale", pointer);
+        if (!json_is_boolean(inherits))
+            return wrong_type(err, field, "true or false");
+        node->inherits_scale = json_is_true(inherits) ? 1 : 0;
+    }
+
+    for (int p = 0; p < DSON_PROPERTY_COUNT; p++) {
+        json_t *value = json_object_get(object, property_names[p]);
+        if (value == NULL || json_is_null(value))
+            continue;
+        int rc = p == DSON_GENERAL_SCALE
+                     ? read_general_scale(value, pointer, node, err)
+                     : read_vector_property(value, (enum dson_property)p, pointer, node, err);
+        if (rc != 0)
+            return -1;
+    }
+
+    json_t *rest = json_object();
+    if (rest == NULL)
+        return err_nomem(err);
+    const char *key;
+    json_t *member;
+    json_object_foreach(object, key, member)
+    {
+        if (!is_member_read(key))
+            json_object_set(rest, key, member);
+    }
+    if (json_object_size(rest) > 0) {
+        node->extra = json_dumps(rest, JSON_COMPACT);
+        if (node->extra == NULL) {
+            json_decref(rest);
+            return err_nomem(err);
+        }
+    }
+    json_decref(rest);
+    return 0;
+}
+
+struct id_entry {
+    const char *id;
+    size_t index;
+};
+
+static int compare_id_entries(const void *a, const void *b)
+{
+    const struct id_entry *x = a, *y = b;
+    int c = strcmp(x->id, y->id);
+    if (c != 0)
+        return c;
+    return x->index < y->index ? -1 : x->index > y->index;
+}
+
+/* Sorting keeps this O(n log n) for libraries of 100k nodes. */
+static int check_duplicate_ids(const struct dson_file *file, struct err *err)
+{
+    size_t n = file->node_count;
+    if (n < 2)
+        return 0;
+    struct id_entry *entries = malloc(n * sizeof *entries);
+    if (entries == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < n; i++) {
+        entries[i].id = file->nodes[i].id;
+        entries[i].index = i;
+    }
+    qsort(entries, n, sizeof *entries, compare_id_entries);
+    /* Report the duplicate that comes first in the file. */
+    size_t best_second = (size_t)-1, best_first = 0;
+    for (size_t i = 1; i < n; i++) {
+        if (strcmp(entries[i].id, entries[i - 1].id) == 0 && entries[i].index < best_second) {
+            best_second = entries[i].index;
+            best_first = entries[i - 1].index;
+        }
+    }
+    int rc = 0;
+    if (best_second != (size_t)-1) {
+        char field[64];
+        snprintf(field, sizeof field, "/node_library/%zu/id", best_second);
+        err_set(err, ERR_UNPROCESSABLE, "duplicate-node-id",
+                "node id \"%.200s\" at /node_library/%zu is already used at /node_library/%zu",
+                file->nodes[best_second].id, best_second, best_first);
+        err_set_field(err, field);
+        rc = -1;
+    }
+    free(entries);
+    return rc;
+}
+
+static int not_dson(struct err *err, const char *why)
+{
+    err_set(err, ERR_UNPROCESSABLE, "not-dson", "not a DSON document: %s", why);
+    return -1;
+}
+
+int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (!json_is_object(root))
+        return not_dson(err, "the top level is not a JSON object");
+    json_t *version = json_object_get(root, "file_version");
+    if (version == NULL)
+        return not_dson(err, "there is no \"file_version\"");
+    if (!json_is_string(version))
+        return wrong_type(err, "/file_version", "a string");
+    json_t *asset_info = json_object_get(root, "asset_info");
+    if (asset_info == NULL)
+        return not_dson(err, "there is no \"asset_info\"");
+    if (!json_is_object(asset_info))
+        return wrong_type(err, "/asset_info", "an object");
+
+    bool has_content = json_object_get(root, "scene") != NULL;
+    const char *key;
+    json_t *member;
+    json_object_foreach(root, key, member)
+    {
+        size_t len = strlen(key);
+        if (len > 8 && strcmp(key + len - 8, "_library") == 0)
+            has_content = true;
+    }
+    if (!has_content)
+        return not_dson(err, "it has neither a *_library nor a scene");
+
+    out->file_version = strdup(json_string_value(version));
+    if (out->file_version == NULL)
+        return err_nomem(err);
+    if (optional_string(asset_info, "id", "/asset_info", &out->asset_id, err) ||
+        optional_string(asset_info, "type", "/asset_info", &out->asset_type, err))
+        return -1;
+
+    json_t *library = json_object_get(root, "node_library");
+    if (library == NULL || json_is_null(library))
+        return 0;
+    if (!json_is_array(library))
+        return wrong_type(err, "/node_library", "an array of nodes");
+    size_t count = json_array_size(library);
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/node_library has %zu nodes; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/node_library");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->nodes = calloc(count, sizeof *out->nodes);
+    if (out->nodes == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        out->node_count = i + 1;
+        if (read_node(json_array_get(library, i), i, &out->nodes[i], err) != 0)
+            return -1;
+    }
+    return check_duplicate_ids(out, err);
+}
+
+/*
+ * Resolves one reference to (path, key, id). Returns 1 when resolved, 0 when
+ * the URI does not name a node by id (kept as written), -1 on error.
+ */
+static int resolve_ref(const char *text, const char *file_path, const char *file_dir,
+                       struct dson_ref *ref, struct err *err)
+{
+    struct uri parsed;
+    int rc = -1;
+    if (uri_parse(text, &parsed, err) != 0)
+        return -1;
+    if (parsed.scheme != URI_SCHEME_ID || parsed.node_path != NULL || parsed.asset_id == NULL ||
+        parsed.asset_id[0] == '\0' || parsed.file_path == NULL) {
+        rc = 0;
+        goto out;
+    }
+    if (parsed.file_path[0] == '\0')
+        ref->path = strdup(file_path);
+    else if (uri_normalize_path(parsed.file_path, file_dir, &ref->path, err) != 0)
+        goto out;
+    ref->key = ref->path != NULL ? uri_path_key(ref->path) : NULL;
+    ref->id = strdup(parsed.asset_id);
+    if (ref->path == NULL || ref->key == NULL || ref->id == NULL) {
+        dson_ref_free(ref);
+        err_nomem(err);
+        goto out;
+    }
+    rc = 1;
+out:
+    uri_free(&parsed);
+    return rc;
+}
+
+int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err)
+{
+    char *file_key = uri_path_key(file_path);
+    char *file_dir = uri_dirname(file_path);
+    long *same_file_parent = NULL;
+    unsigned char *state = NULL;
+    int rc = -1;
+    if (file_key == NULL || file_dir == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    same_file_parent = malloc((file->node_count + 1) * sizeof *same_file_parent);
+    state = calloc(file->node_count + 1, 1);
+    if (same_file_parent == NULL || state == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < file->node_count; i++) {
+        struct dson_node *node = &file->nodes[i];
+        char field[80];
+        same_file_parent[i] = -1;
+        if (node->parent != NULL) {
+            snprintf(field, sizeof field, "/node_library/%zu/parent", i);
+            int resolved = resolve_ref(node->parent, file_path, file_dir, &node->parent_ref, err);
+            if (resolved < 0) {
+                err_set_field(err, field);
+                goto out;
+            }
+            if (resolved == 0) {
+                err_set(err, ERR_UNPROCESSABLE, "invalid-reference",
+                        "%s \"%.200s\" does not name a node (expected FILE#ID or #ID)", field,
+                        node->parent);
+                err_set_field(err, field);
+                goto out;
+            }
+            if (strcmp(node->parent_ref.key, file_key) == 0) {
+                same_file_parent[i] = dson_find_node(file, node->parent_ref.id);
+                if (same_file_parent[i] < 0) {
+                    err_set(err, ERR_UNPROCESSABLE, "unknown-parent",
+                            "%s \"%.200s\" names no node of this file", field, node->parent);
+                    err_set_field(err, field);
+                    goto out;
+                }
+            }
+        }
+        if (node->source != NULL) {
+            snprintf(field, sizeof field, "/node_library/%zu/source", i);
+            if (resolve_ref(node->source, file_path, file_dir, &node->source_ref, err) < 0) {
+                err_set_field(err, field);
+                goto out;
+            }
+        }
+    }
+    /* Walk each parent chain; state 1 = on the current chain, 2 = known to end at a root. */
+    for (size_t i = 0; i < file->node_count; i++) {
+        long at = (long)i;
+        while (at >= 0 && state[at] == 0) {
+            state[at] = 1;
+            at = same_file_parent[at];
+        }
+        if (at >= 0 && state[at] == 1) {
+            char cycle[360] = "";
+            long walk = at;
+            size_t used = 0;
+            do {
+                int n = snprintf(cycle + used, sizeof cycle - used, "%s%s", used ? " -> " : "",
+                                 file->nodes[walk].id);
+                if (n < 0 || (size_t)n >= sizeof cycle - used)
+                    break;
+                used += (size_t)n;
+                walk = same_file_parent[walk];
+            } while (walk != at);
+            char field[80];
+            snprintf(field, sizeof field, "/node_library/%ld/parent", at);
+            err_set(err, ERR_UNPROCESSABLE, "parent-cycle", "parent cycle: %s -> %s", cycle,
+                    file->nodes[at].id);
+            err_set_field(err, field);
+            goto out;
+        }
+        at = (long)i;
+        while (at >= 0 && state[at] == 1) {
+            state[at] = 2;
+            at = same_file_parent[at];
+        }
+    }
+    rc = 0;
+out:
+    free(file_key);
+    free(file_dir);
+    free(same_file_parent);
+    free(state);
+    return rc;
+}

@@ -1,0 +1,216 @@
+/*
+ * ingest: decode -> parse -> validate -> resolve -> store, in that order,
+ * so that nothing reaches the cache before the whole document is known good.
+ */
+#include "ingest.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "decode.h"
+#include "dson.h"
+#include "sha256.h"
+#include "uri.h"
+
+static const char *status_name(enum cache_store_status status)
+{
+    switch (status) {
+    case CACHE_CREATED:
+        return "created";
+    case CACHE_REPLACED:
+        return "replaced";
+    default:
+        return "unchanged";
+    }
+}
+
+int ingest_unresolved_json(struct cache *cache, long long file_id, json_t **out, int *truncated,
+                           struct err *err)
+{
+    struct cache_ref *refs = NULL;
+    size_t count = 0;
+    json_t *list = NULL;
+    int rc = -1;
+    if (cache_unresolved(cache, file_id, 0, INGEST_UNRESOLVED_LISTED + 1, &refs, &count, err) != 0)
+        return -1;
+    list = json_array();
+    if (list == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < count && i < INGEST_UNRESOLVED_LISTED; i++) {
+        char *from = uri_for_node(refs[i].from_path, refs[i].from_id);
+        char *target = uri_for_node(refs[i].target_path, refs[i].target_id);
+        json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", refs[i].field,
+                                  "target", refs[i].target, "target_uri", target);
+        free(from);
+        free(target);
+        if (entry == NULL || json_array_append_new(list, entry) != 0) {
+            err_nomem(err);
+            goto out;
+        }
+    }
+    if (truncated != NULL)
+        *truncated = count > INGEST_UNRESOLVED_LISTED;
+    *out = list;
+    list = NULL;
+    rc = 0;
+out:
+    json_decref(list);
+    cache_ref_array_free(refs, count);
+    return rc;
+}
+
+/* The content path to store under: the caller's, or asset_info.id decoded. */
+static int content_path(const char *given, const struct dson_file *doc, char **out,
+                        struct err *err)
+{
+    char *decoded = NULL;
+    int rc;
+    if (given != NULL)
+        return uri_normalize_path(given, NULL, out, err);
+    if (doc->asset_id == NULL || doc->asset_id[0] == '\0') {
+        err_set(err, ERR_INVALID, "missing-asset-id",
+                "the document has no asset_info.id; PUT it to /v1/files/{content path} instead");
+        err_set_field(err, "/asset_info/id");
+        return -1;
+    }
+    if (uri_decode(doc->asset_id, strlen(doc->asset_id), &decoded, err) != 0) {
+        err_set_field(err, "/asset_info/id");
+        return -1;
+    }
+    rc = uri_normalize_path(decoded, NULL, out, err);
+    if (rc != 0)
+        err_set_field(err, "/asset_info/id");
+    free(decoded);
+    return rc;
+}
+
+static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
+                           enum cache_store_status status, size_t nodes, json_t *unresolved)
+{
+    char *uri = uri_for_node(path, NULL);
+    json_t *answer = json_pack("{s:s?, s:s, s:s, s:I, s:s, s:I, s:o}", "uri", uri, "path", path,
+                               "sha256", sha256, "bytes", (json_int_t)bytes, "status",
+                               status_name(status), "nodes", (json_int_t)nodes, "unresolved",
+                               unresolved);
+    free(uri);
+    return answer;
+}
+
+int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
+                  const unsigned char *body, size_t len, json_t **answer,
+                  enum cache_store_status *status, struct err *err)
+{
+    char sha[65];
+    char *text = NULL, *stored_path = NULL, *key = NULL;
+    size_t text_len = 0;
+    enum decode_encoding encoding;
+    json_t *root = NULL, *unresolved = NULL;
+    struct dson_file doc = {0};
+    struct cache_file existing = {0};
+    long long file_id = 0;
+    int rc = -1;
+
+    if (len > limits->body_bytes) {
+        err_set(err, ERR_TOO_LARGE, "body-too-large", "the body has %zu bytes; the limit is %zu",
+                len, limits->body_bytes);
+        err_add_extra(err, "limit_bytes", json_integer((json_int_t)limits->body_bytes));
+        return -1;
+    }
+    sha256_hex(body, len, sha);
+
+    /* Identical bytes at a known path: answer without parsing them again. */
+    if (path != NULL) {
+        if (uri_normalize_path(path, NULL, &stored_path, err) != 0)
+            goto out;
+        key = uri_path_key(stored_path);
+        if (key == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+        if (cache_get_file(cache, key, &existing, NULL) == 0 &&
+            strcmp(existing.sha256, sha) == 0) {
+            if (ingest_unresolved_json(cache, existing.file_id, &unresolved, NULL, err) != 0)
+                goto out;
+            *status = CACHE_UNCHANGED;
+            *answer = answer_json(existing.path, sha, len, CACHE_UNCHANGED,
+                                  (size_t)existing.node_count, unresolved);
+            unresolved = NULL;
+            rc = *answer != NULL ? 0 : err_nomem(err);
+            goto out;
+        }
+        free(stored_path);
+        stored_path = NULL;
+    }
+
+    if (decode_body(body, len, limits->inflated_bytes, &text, &text_len, &encoding, err) != 0)
+        goto out;
+    if (decode_json(text, text_len, limits->json_depth, &root, err) != 0)
+        goto out;
+    free(text);
+    text = NULL;
+    if (dson_parse(root, limits, &doc, err) != 0)
+        goto out;
+    json_decref(root);
+    root = NULL;
+    if (content_path(path, &doc, &stored_path, err) != 0)
+        goto out;
+    if (dson_resolve_refs(&doc, stored_path, err) != 0)
+        goto out;
+
+    struct cache_upload upload = {
+        .path = stored_path,
+        .sha256 = sha,
+        .bytes = len,
+        .inflated_bytes = text_len,
+        .encoding = decode_encoding_name(encoding),
+        .doc = &doc,
+    };
+    if (cache_store(cache, &upload, status, &file_id, err) != 0)
+        goto out;
+    if (ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
+        goto out;
+    *answer = answer_json(stored_path, sha, len, *status, doc.node_count, unresolved);
+    unresolved = NULL;
+    rc = *answer != NULL ? 0 : err_nomem(err);
+out:
+    free(text);
+    free(stored_path);
+    free(key);
+    json_decref(root);
+    json_decref(unresolved);
+    dson_file_free(&doc);
+    cache_file_free(&existing);
+    return rc;
+}
+
+int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err)
+{
+    char *normalized = NULL, *key = NULL, *uri = NULL;
+    struct cache_file deleted = {0};
+    int rc = -1;
+    if (uri_normalize_path(path, NULL, &normalized, err) != 0)
+        goto out;
+    key = uri_path_key(normalized);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (cache_delete_file(cache, key, &deleted, err) != 0) {
+        if (err != NULL && err->kind == ERR_NOT_FOUND)
+            err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %.300s in the cache",
+                    normalized);
+        goto out;
+    }
+    uri = uri_for_node(deleted.path, NULL);
+    *answer = json_pack("{s:s?, s:s, s:s, s:I}", "uri", uri, "path", deleted.path, "status",
+                        "deleted", "nodes", (json_int_t)deleted.node_count);
+    rc = *answer != NULL ? 0 : err_nomem(err);
+out:
+    free(normalized);
+    free(key);
+    free(uri);
+    cache_file_free(&deleted);
+    return rc;
+}

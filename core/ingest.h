@@ -1,0 +1,48 @@
+/*
+ * ingest: one upload, from its bytes to the cache, all or nothing.
+ *
+ * The bytes are decoded, parsed, validated and their references resolved
+ * before the cache is touched; the store is one transaction. Whatever goes
+ * wrong, the cache is left as it was.
+ */
+#ifndef DSOND_INGEST_H
+#define DSOND_INGEST_H
+
+#include <jansson.h>
+#include <stddef.h>
+
+#include "cache.h"
+#include "err.h"
+#include "limits.h"
+
+/*
+ * Ingests `body` (borrowed) as the file at content path `path` (decoded, as
+ * it arrives in a URL; NULL = take the document's asset_info.id). On success
+ * *answer is new: {"uri", "path", "sha256", "bytes", "status", "nodes",
+ * "unresolved": [{from, field, target}]} and *status says what happened.
+ * Errors: those of decode_body, decode_json, dson_parse, dson_resolve_refs,
+ * uri_normalize_path and cache_store; ERR_TOO_LARGE "body-too-large" past
+ * limits->body_bytes; ERR_INVALID "missing-asset-id" when `path` is NULL
+ * and the document has no asset_info.id.
+ */
+int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
+                  const unsigned char *body, size_t len, json_t **answer,
+                  enum cache_store_status *status, struct err *err);
+
+/*
+ * Deletes the file at content path `path` (decoded). *answer is new:
+ * {"uri", "path", "status": "deleted", "nodes"}. ERR_NOT_FOUND "file-not-found".
+ */
+int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err);
+
+/* Bound on the unresolved references listed inline in one answer. */
+#define INGEST_UNRESOLVED_LISTED 1000
+
+/*
+ * The unresolved references of one file as a JSON array (new), at most
+ * INGEST_UNRESOLVED_LISTED; `*truncated` (may be NULL) says whether more exist.
+ */
+int ingest_unresolved_json(struct cache *cache, long long file_id, json_t **out, int *truncated,
+                           struct err *err);
+
+#endif

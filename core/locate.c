@@ -1,0 +1,103 @@
+/*
+ * locate: URI -> (file, node id), through the cache.
+ */
+#include "locate.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "uri.h"
+
+void located_node_free(struct located_node *node)
+{
+    if (node == NULL)
+        return;
+    free(node->path);
+    free(node->node_id);
+    memset(node, 0, sizeof *node);
+}
+
+int locate_node(struct cache *cache, const char *uri, const char *context_path,
+                const char *field_name, struct located_node *out, struct err *err)
+{
+    struct uri parsed;
+    struct cache_file file = {0};
+    char *path = NULL, *key = NULL;
+    int rc = -1;
+    memset(out, 0, sizeof *out);
+    if (uri_parse(uri, &parsed, err) != 0) {
+        err_set_field(err, field_name);
+        return -1;
+    }
+    if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
+        parsed.node_path != NULL || parsed.property != NULL) {
+        err_set(err, ERR_INVALID, "invalid-uri",
+                "%s \"%.200s\" is not a node URI (expected /path/file.dsf#node_id)", field_name,
+                uri);
+        err_set_field(err, field_name);
+        goto out;
+    }
+    if (parsed.file_path[0] == '\0') {
+        if (context_path == NULL) {
+            err_set(err, ERR_INVALID, "invalid-uri",
+                    "%s \"%.200s\" names no file, and there is no file to read it against",
+                    field_name, uri);
+            err_set_field(err, field_name);
+            goto out;
+        }
+        path = strdup(context_path);
+        if (path == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+    } else if (uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
+        err_set_field(err, field_name);
+        goto out;
+    }
+    key = uri_path_key(path);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (cache_get_file(cache, key, &file, err) != 0) {
+        if (err != NULL && err->kind == ERR_NOT_FOUND) {
+            err_set(err, ERR_NOT_FOUND, "file-not-found", "%s: no file %.200s in the cache",
+                    field_name, path);
+            err_set_field(err, field_name);
+        }
+        goto out;
+    }
+    char *found_path = NULL;
+    long long file_id = 0;
+    int found = cache_resolve(cache, key, parsed.asset_id, &file_id, &found_path, err);
+    if (found < 0)
+        goto out;
+    free(found_path);
+    if (found == 1) {
+        out->node_id = strdup(parsed.asset_id);
+    } else if (parsed.scheme == URI_SCHEME_NAME) {
+        if (cache_find_node_by_name(cache, file.file_id, parsed.asset_id, &out->node_id, err) != 0)
+            goto not_found;
+    } else {
+        goto not_found;
+    }
+    out->file_id = file.file_id;
+    out->path = strdup(file.path);
+    if (out->path == NULL || out->node_id == NULL) {
+        located_node_free(out);
+        err_nomem(err);
+        goto out;
+    }
+    rc = 0;
+    goto out;
+not_found:
+    err_set(err, ERR_NOT_FOUND, "node-not-found", "%s: file %.200s has no node \"%.100s\"",
+            field_name, file.path, parsed.asset_id);
+    err_set_field(err, field_name);
+out:
+    uri_free(&parsed);
+    cache_file_free(&file);
+    free(path);
+    free(key);
+    return rc;
+}

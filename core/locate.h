@@ -1,0 +1,30 @@
+/*
+ * locate: from a node URI written by a client to a node in the cache.
+ */
+#ifndef DSOND_LOCATE_H
+#define DSOND_LOCATE_H
+
+#include "cache.h"
+#include "err.h"
+
+struct located_node {
+    long long file_id;
+    char *path;     /* decoded content path of the file (as stored) */
+    char *node_id;  /* decoded id */
+};
+
+/* Releases the members of `node`. Accepts NULL. */
+void located_node_free(struct located_node *node);
+
+/*
+ * Finds the node `uri` names: FILE#ID (FILE percent-encoded, matched
+ * case-insensitively), or "#ID" within `context_path` when that is not
+ * NULL. With the name scheme (`name:/FILE#NAME`) the fragment is a node name,
+ * falling back to an id. Fills *out (new members).
+ * Errors: ERR_INVALID "invalid-uri" (field = `field_name`),
+ * ERR_NOT_FOUND "file-not-found" / "node-not-found".
+ */
+int locate_node(struct cache *cache, const char *uri, const char *context_path,
+                const char *field_name, struct located_node *out, struct err *err);
+
+#endif

@@ -1,0 +1,815 @@
+/*
+ * query: load the hierarchy a request needs from the cache, apply the
+ * request's channel values, evaluate world transforms, and answer.
+ *
+ * Nodes are loaded into one array with parent links; a small hash index on
+ * (file key, node id) keeps lookups O(1) so that cross-file hierarchies and
+ * cycles are found without quadratic scans.
+ */
+#include "query.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "catalog.h"
+#include "channel_key.h"
+#include "dson.h"
+#include "locate.h"
+#include "uri.h"
+#include "xform.h"
+
+struct query_node {
+    long long file_id;
+    char *path;
+    char *key;
+    struct dson_node node;
+    long parent;        /* index, or -1 */
+    long first_child;   /* index, or -1; children in load order */
+    long next_sibling;
+    long last_child;
+    bool output;
+    bool supplied[DSON_SLOT_COUNT];
+    double requested[DSON_SLOT_COUNT];
+    const char *supplied_key[DSON_SLOT_COUNT];
+    unsigned visit;     /* epoch marker for traversals */
+};
+
+struct query {
+    struct cache *cache;
+    const struct limits *limits;
+    struct query_node *nodes;
+    size_t count, capacity;
+    long *table;        /* open addressing, -1 = empty */
+    size_t table_size;
+    json_t *missing;    /* URIs of parents not in the cache */
+    long *roots;        /* the @selection roots */
+    size_t root_count;
+    const char *context_path;
+    unsigned epoch;
+};
+
+static uint64_t hash_key(const char *key, const char *id)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (const char *p = key; *p; p++)
+        h = (h ^ (unsigned char)*p) * 1099511628211ull;
+    h = (h ^ 0x1f) * 1099511628211ull;
+    for (const char *p = id; *p; p++)
+        h = (h ^ (unsigned char)*p) * 1099511628211ull;
+    return h;
+}
+
+static long find_index(const struct query *q, const char *key, const char *id)
+{
+    if (q->table_size == 0)
+        return -1;
+    size_t mask = q->table_size - 1;
+    for (size_t at = hash_key(key, id) & mask;; at = (at + 1) & mask) {
+        long index = q->table[at];
+        if (index < 0)
+            return -1;
+        if (strcmp(q->nodes[index].node.id, id) == 0 && strcmp(q->nodes[index].key, key) == 0)
+            return index;
+    }
+}
+
+static int table_insert(struct query *q, long index, struct err *err)
+{
+    if ((q->count + 1) * 2 > q->table_size) {
+        size_t size = q->table_size == 0 ? 64 : q->table_size * 2;
+        long *table = malloc(size * sizeof *table);
+        if (table == NULL)
+            return err_nomem(err);
+        for (size_t i = 0; i < size; i++)
+            table[i] = -1;
+        free(q->table);
+        q->table = table;
+        q->table_size = size;
+        for (size_t i = 0; i < q->count; i++) {
+            size_t at = hash_key(q->nodes[i].key, q->nodes[i].node.id) & (size - 1);
+            while (table[at] >= 0)
+                at = (at + 1) & (size - 1);
+            table[at] = (long)i;
+        }
+        if ((size_t)index < q->count)
+            return 0; /* already re-inserted above */
+    }
+    size_t mask = q->table_size - 1;
+    size_t at = hash_key(q->nodes[index].key, q->nodes[index].node.id) & mask;
+    while (q->table[at] >= 0)
+        at = (at + 1) & mask;
+    q->table[at] = index;
+    return 0;
+}
+
+static void query_free(struct query *q)
+{
+    for (size_t i = 0; i < q->count; i++) {
+        free(q->nodes[i].path);
+        free(q->nodes[i].key);
+        dson_node_free(&q->nodes[i].node);
+    }
+    free(q->nodes);
+    free(q->table);
+    free(q->roots);
+    json_decref(q->missing);
+}
+
+/* Loads node (file_id, path, node_id) from the cache and appends it. */
+static int add_node(struct query *q, long long file_id, const char *path, const char *node_id,
+                    long *index_out, struct err *err)
+{
+    if (q->count >= q->limits->nodes_per_query) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "the request needs more than %zu nodes (nodes_per_query)",
+                q->limits->nodes_per_query);
+        return -1;
+    }
+    if (q->count == q->capacity) {
+        size_t capacity = q->capacity == 0 ? 64 : q->capacity * 2;
+        struct query_node *bigger = realloc(q->nodes, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        q->nodes = bigger;
+        q->capacity = capacity;
+    }
+    struct query_node *n = &q->nodes[q->count];
+    memset(n, 0, sizeof *n);
+    n->parent = n->first_child = n->next_sibling = n->last_child = -1;
+    n->file_id = file_id;
+    n->path = strdup(path);
+    n->key = uri_path_key(path);
+    if (n->path == NULL || n->key == NULL) {
+        free(n->path);
+        free(n->key);
+        return err_nomem(err);
+    }
+    if (cache_load_node(q->cache, file_id, node_id, &n->node, err) != 0) {
+        free(n->path);
+        free(n->key);
+        return -1;
+    }
+    long index = (long)q->count;
+    q->count++;
+    if (table_insert(q, index, err) != 0)
+        return -1;
+    *index_out = index;
+    return 0;
+}
+
+static void link_child(struct query *q, long parent, long child)
+{
+    q->nodes[child].parent = parent;
+    if (q->nodes[parent].last_child < 0)
+        q->nodes[parent].first_child = child;
+    else
+        q->nodes[q->nodes[parent].last_child].next_sibling = child;
+    q->nodes[parent].last_child = child;
+}
+
+static bool is_ancestor_or_self(const struct query *q, long candidate, long of)
+{
+    for (long at = of; at >= 0; at = q->nodes[at].parent)
+        if (at == candidate)
+            return true;
+    return false;
+}
+
+static int cycle_error(struct query *q, long from, long to, struct err *err)
+{
+    json_t *cycle = json_array();
+    for (long at = to; at >= 0; at = q->nodes[at].parent) {
+        char *uri = uri_for_node(q->nodes[at].path, q->nodes[at].node.id);
+        json_array_append_new(cycle, json_string(uri));
+        free(uri);
+        if (at == from)
+            break;
+    }
+    err_set(err, ERR_CONFLICT, "reference-cycle",
+            "the parents of %.200s loop back to it across files", q->nodes[from].node.id);
+    err_add_extra(err, "cycle", cycle);
+    return -1;
+}
+
+/* Adds every node under `root` (breadth first), following parent references
+ * from any file. */
+static int load_subtree(struct query *q, long root, struct err *err)
+{
+    long *queue = NULL;
+    size_t head = 0, tail = 0, capacity = 0;
+    int rc = -1;
+    q->epoch++;
+    q->nodes[root].visit = q->epoch;
+    capacity = 64;
+    queue = malloc(capacity * sizeof *queue);
+    if (queue == NULL)
+        return err_nomem(err);
+    queue[tail++] = root;
+    while (head < tail) {
+        long at = queue[head++];
+        struct cache_node_key *children = NULL;
+        size_t child_count = 0;
+        if (cache_children(q->cache, q->nodes[at].key, q->nodes[at].node.id, &children,
+                           &child_count, err) != 0)
+            goto out;
+        for (size_t i = 0; i < child_count; i++) {
+            char *child_key = uri_path_key(children[i].path);
+            long child = child_key != NULL ? find_index(q, child_key, children[i].node_id) : -1;
+            free(child_key);
+            if (child < 0) {
+                if (add_node(q, children[i].file_id, children[i].path, children[i].node_id,
+                             &child, err) != 0) {
+                    cache_node_key_array_free(children, child_count);
+                    goto out;
+                }
+                link_child(q, at, child);
+            } else if (q->nodes[child].parent < 0 && !is_ancestor_or_self(q, child, at)) {
+                link_child(q, at, child);
+            } else if (q->nodes[child].parent != at) {
+                if (is_ancestor_or_self(q, child, at)) {
+                    cache_node_key_array_free(children, child_count);
+                    rc = cycle_error(q, at, child, err);
+                    goto out;
+                }
+                continue;
+            }
+            if (q->nodes[child].visit == q->epoch)
+                continue;
+            q->nodes[child].visit = q->epoch;
+            if (tail == capacity) {
+                capacity *= 2;
+                long *bigger = realloc(queue, capacity * sizeof *bigger);
+                if (bigger == NULL) {
+                    cache_node_key_array_free(children, child_count);
+                    err_nomem(err);
+                    goto out;
+                }
+                queue = bigger;
+            }
+            queue[tail++] = child;
+        }
+        cache_node_key_array_free(children, child_count);
+    }
+    rc = 0;
+out:
+    free(queue);
+    return rc;
+}
+
+static int note_missing(struct query *q, const struct dson_ref *ref, struct err *err)
+{
+    char *uri = uri_for_node(ref->path, ref->id);
+    if (uri == NULL)
+        return err_nomem(err);
+    size_t i;
+    json_t *seen;
+    json_array_foreach(q->missing, i, seen)
+    {
+        if (strcmp(json_string_value(seen), uri) == 0) {
+            free(uri);
+            return 0;
+        }
+    }
+    json_array_append_new(q->missing, json_string(uri));
+    free(uri);
+    return 0;
+}
+
+/* Links `index` to its parent, loading ancestors as needed, up to a root,
+ * a node already linked, or a parent missing from the cache. */
+static int link_ancestors(struct query *q, long index, struct err *err)
+{
+    long at = index;
+    while (q->nodes[at].parent < 0 && q->nodes[at].node.parent_ref.key != NULL) {
+        const struct dson_ref *ref = &q->nodes[at].node.parent_ref;
+        long parent = find_index(q, ref->key, ref->id);
+        if (parent >= 0) {
+            if (is_ancestor_or_self(q, at, parent))
+                return cycle_error(q, parent, at, err);
+            link_child(q, parent, at);
+            at = parent;
+            continue;
+        }
+        long long file_id = 0;
+        char *path = NULL;
+        int found = cache_resolve(q->cache, ref->key, ref->id, &file_id, &path, err);
+        if (found < 0)
+            return -1;
+        if (found == 0)
+            return note_missing(q, ref, err);
+        int rc = add_node(q, file_id, path, ref->id, &parent, err);
+        free(path);
+        if (rc != 0)
+            return -1;
+        link_child(q, parent, at);
+        at = parent;
+    }
+    return 0;
+}
+
+static long root_of(const struct query *q, long index)
+{
+    while (q->nodes[index].parent >= 0)
+        index = q->nodes[index].parent;
+    return index;
+}
+
+static int add_root(struct query *q, long root, struct err *err)
+{
+    for (size_t i = 0; i < q->root_count; i++)
+        if (q->roots[i] == root)
+            return 0;
+    long *bigger = realloc(q->roots, (q->root_count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return err_nomem(err);
+    q->roots = bigger;
+    q->roots[q->root_count++] = root;
+    return 0;
+}
+
+static int invalid_request(struct err *err, const char *field, const char *detail)
+{
+    err_set(err, ERR_INVALID, "invalid-request", "%s", detail);
+    err_set_field(err, field);
+    return -1;
+}
+
+/* Finds or loads the node `uri` names. */
+static int locate_and_add(struct query *q, const char *uri, const char *field, long *index,
+                          struct err *err)
+{
+    struct located_node where;
+    if (locate_node(q->cache, uri, q->context_path, field, &where, err) != 0)
+        return -1;
+    char *key = uri_path_key(where.path);
+    int rc = -1;
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    *index = find_index(q, key, where.node_id);
+    if (*index < 0 && add_node(q, where.file_id, where.path, where.node_id, index, err) != 0)
+        goto out;
+    rc = 0;
+out:
+    free(key);
+    located_node_free(&where);
+    return rc;
+}
+
+/* Breadth-first search below `from` for a node whose name (or id) is `text`. */
+static long search_below(struct query *q, long from, const char *text, bool by_name)
+{
+    long queue_head = from;
+    /* The child links form a tree, so a level-order walk through sibling
+     * chains needs no queue array: collect indices in an epoch-marked list. */
+    long *order = malloc(q->count * sizeof *order);
+    long result = -1;
+    size_t head = 0, tail = 0;
+    if (order == NULL)
+        return -1;
+    order[tail++] = queue_head;
+    while (head < tail) {
+        long at = order[head++];
+        for (long child = q->nodes[at].first_child; child >= 0;
+             child = q->nodes[child].next_sibling) {
+            const char *value = by_name ? q->nodes[child].node.name : q->nodes[child].node.id;
+            if (strcmp(value, text) == 0) {
+                result = child;
+                goto out;
+            }
+            if (tail < q->count)
+                order[tail++] = child;
+        }
+    }
+out:
+    free(order);
+    return result;
+}
+
+static long match_selection(struct query *q, const struct channel_key *key)
+{
+    for (size_t r = 0; r < q->root_count; r++) {
+        long at = q->roots[r];
+        char *path = strdup(key->node);
+        if (path == NULL)
+            return -1;
+        char *save = NULL;
+        for (char *part = strtok_r(path, "/", &save); part != NULL && at >= 0;
+             part = strtok_r(NULL, "/", &save)) {
+            long found = search_below(q, at, part, key->scheme == URI_SCHEME_NAME);
+            if (found < 0 && key->scheme == URI_SCHEME_NAME)
+                found = search_below(q, at, part, false);
+            at = found;
+        }
+        free(path);
+        if (at >= 0)
+            return at;
+    }
+    return -1;
+}
+
+static long match_key(struct query *q, const struct channel_key *key, struct err *err,
+                      int *failed)
+{
+    *failed = 0;
+    switch (key->form) {
+    case CHANNEL_KEY_NODE:
+        for (size_t i = 0; i < q->count; i++)
+            if (strcmp(q->nodes[i].node.id, key->node) == 0)
+                return (long)i;
+        for (size_t i = 0; i < q->count; i++)
+            if (strcmp(q->nodes[i].node.name, key->node) == 0)
+                return (long)i;
+        return -1;
+    case CHANNEL_KEY_URI: {
+        char *path = NULL, *path_key = NULL;
+        long found = -1;
+        if (key->file_path[0] == '\0') {
+            if (q->context_path == NULL)
+                return -1;
+            path = strdup(q->context_path);
+        } else if (uri_normalize_path(key->file_path, NULL, &path, err) != 0) {
+            *failed = 1;
+            return -1;
+        }
+        path_key = path != NULL ? uri_path_key(path) : NULL;
+        if (path_key == NULL) {
+            free(path);
+            *failed = 1;
+            err_nomem(err);
+            return -1;
+        }
+        found = find_index(q, path_key, key->node_id);
+        free(path);
+        free(path_key);
+        return found;
+    }
+    case CHANNEL_KEY_SELECTION:
+        if (key->node[0] == '\0')
+            return q->root_count > 0 ? q->roots[0] : -1;
+        return match_selection(q, key);
+    }
+    return -1;
+}
+
+static int apply_channels(struct query *q, json_t *channels, json_t *unmatched, struct err *err)
+{
+    const char *text;
+    json_t *value;
+    json_object_foreach(channels, text, value)
+    {
+        struct channel_key key;
+        if (!json_is_number(value) || !isfinite(json_number_value(value))) {
+            err_set(err, ERR_INVALID, "invalid-channel-value",
+                    "the value of channel key \"%.200s\" is not a finite number", text);
+            err_set_field(err, text);
+            return -1;
+        }
+        if (channel_key_parse(text, &key, err) != 0)
+            return -1;
+        int failed = 0;
+        long target = match_key(q, &key, err, &failed);
+        int slot = key.slot;
+        channel_key_free(&key);
+        if (failed) {
+            err_set_field(err, text);
+            return -1;
+        }
+        if (target < 0) {
+            json_array_append_new(unmatched, json_string(text));
+            continue;
+        }
+        struct query_node *n = &q->nodes[target];
+        if (n->supplied[slot]) {
+            err_set(err, ERR_INVALID, "conflicting-channel-keys",
+                    "channel keys \"%.150s\" and \"%.150s\" address the same channel", n->supplied_key[slot],
+                    text);
+            err_set_field(err, text);
+            return -1;
+        }
+        n->supplied[slot] = true;
+        n->supplied_key[slot] = text;
+        n->requested[slot] = json_number_value(value);
+    }
+    return 0;
+}
+
+static json_t *real_array(const double *values, size_t count)
+{
+    json_t *array = json_array();
+    for (size_t i = 0; i < count; i++)
+        json_array_append_new(array, json_real(values[i] + 0.0));
+    return array;
+}
+
+static char *property_path(int slot)
+{
+    char buffer[48];
+    enum dson_property property = dson_slot_property(slot);
+    if (property == DSON_GENERAL_SCALE)
+        snprintf(buffer, sizeof buffer, "general_scale");
+    else
+        snprintf(buffer, sizeof buffer, "%s/%s", dson_property_name(property),
+                 dson_slot_axis_name(slot));
+    return strdup(buffer);
+}
+
+/* Channel values of node `n` into `input` (parent index left to the caller). */
+static int node_input(const struct query *q, const struct query_node *n, bool clamp,
+                      json_t *clamped, struct xform_input *input, struct err *err)
+{
+    double values[DSON_SLOT_COUNT];
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        const struct dson_channel *channel = &n->node.channels[slot];
+        enum dson_property property = dson_slot_property(slot);
+        double v = n->supplied[slot] ? n->requested[slot] : dson_channel_base(channel, property);
+        if (clamp && channel->clamped) {
+            double held = v;
+            if (channel->has_min && held < channel->min)
+                held = channel->min;
+            if (channel->has_max && held > channel->max)
+                held = channel->max;
+            if (held != v && n->supplied[slot]) {
+                char *uri = uri_for_node(n->path, n->node.id);
+                char *prop = property_path(slot);
+                json_t *entry = json_pack("{s:s, s:s?, s:s?, s:f, s:f, s:o, s:o}", "key",
+                                          n->supplied_key[slot], "uri", uri, "property", prop,
+                                          "requested", v, "value", held, "min",
+                                          channel->has_min ? json_real(channel->min) : json_null(),
+                                          "max",
+                                          channel->has_max ? json_real(channel->max) : json_null());
+                free(uri);
+                free(prop);
+                if (entry == NULL || json_array_append_new(clamped, entry) != 0)
+                    return err_nomem(err);
+            }
+            v = held;
+        }
+        values[slot] = v;
+    }
+    for (int axis = 0; axis < 3; axis++) {
+        input->center[axis] = values[dson_slot(DSON_CENTER_POINT, axis)];
+        input->translation[axis] = values[dson_slot(DSON_TRANSLATION, axis)];
+        input->rotation[axis] = values[dson_slot(DSON_ROTATION, axis)];
+        input->orientation[axis] = values[dson_slot(DSON_ORIENTATION, axis)];
+        input->scale[axis] = values[dson_slot(DSON_SCALE, axis)];
+    }
+    input->general_scale = values[dson_slot(DSON_GENERAL_SCALE, 0)];
+    input->order = n->node.order;
+    if (n->node.inherits_scale >= 0)
+        input->inherits_scale = n->node.inherits_scale != 0;
+    else if (n->parent >= 0)
+        input->inherits_scale = catalog_default_inherits_scale(
+                                    n->node.type, q->nodes[n->parent].node.type) != 0;
+    else
+        input->inherits_scale = true;
+    return 0;
+}
+
+static int compare_long(const void *a, const void *b)
+{
+    long x = *(const long *)a, y = *(const long *)b;
+    return x < y ? -1 : x > y;
+}
+
+static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, json_t *unmatched,
+                               json_t **answer, struct err *err)
+{
+    size_t n = q->count;
+    long *order = malloc(n * sizeof *order);       /* position -> index */
+    long *position = malloc(n * sizeof *position); /* index -> position */
+    long *stack = malloc(n * sizeof *stack);
+    long *outputs = malloc(n * sizeof *outputs);
+    struct xform_input *inputs = calloc(n, sizeof *inputs);
+    struct xform_output *results = calloc(n, sizeof *results);
+    json_t *list = NULL;
+    size_t placed = 0, output_count = 0;
+    int rc = -1;
+    if (!order || !position || !stack || !outputs || !inputs || !results) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < n; i++)
+        position[i] = -1;
+    /* Parents first: place each node's unplaced ancestors, topmost first. */
+    for (size_t i = 0; i < n; i++) {
+        size_t depth = 0;
+        for (long at = (long)i; at >= 0 && position[at] < 0; at = q->nodes[at].parent)
+            stack[depth++] = at;
+        while (depth > 0) {
+            long at = stack[--depth];
+            position[at] = (long)placed;
+            order[placed++] = at;
+        }
+    }
+    for (size_t p = 0; p < n; p++) {
+        const struct query_node *node = &q->nodes[order[p]];
+        if (node_input(q, node, clamp, clamped, &inputs[p], err) != 0)
+            goto out;
+        inputs[p].parent = node->parent >= 0 ? position[node->parent] : -1;
+    }
+    if (xform_evaluate(inputs, results, n) != 0) {
+        err_set(err, ERR_INTERNAL, "internal", "node order broken while evaluating");
+        goto out;
+    }
+    for (size_t i = 0; i < n; i++)
+        if (q->nodes[i].output)
+            outputs[output_count++] = position[i];
+    qsort(outputs, output_count, sizeof *outputs, compare_long);
+
+    list = json_array();
+    if (list == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t k = 0; k < output_count; k++) {
+        long p = outputs[k];
+        const struct query_node *node = &q->nodes[order[p]];
+        const struct xform_output *r = &results[p];
+        double scale_columns[9];
+        for (int c = 0; c < 3; c++)
+            for (int row = 0; row < 3; row++)
+                scale_columns[c * 3 + row] = r->scale[row * 3 + c];
+        char *uri = uri_for_node(node->path, node->node.id);
+        char *parent_uri = node->parent >= 0 ? uri_for_node(q->nodes[node->parent].path,
+                                                            q->nodes[node->parent].node.id)
+                                             : NULL;
+        json_t *entry = json_pack("{s:s?, s:s, s:s, s:s, s:s?, s:o, s:o, s:o, s:o}", "uri", uri,
+                                  "id", node->node.id, "name", node->node.name, "type",
+                                  node->node.type, "parent", parent_uri, "matrix",
+                                  real_array(r->matrix, 16), "position",
+                                  real_array(r->position, 3), "rotation",
+                                  real_array(r->quaternion, 4), "scale",
+                                  real_array(scale_columns, 9));
+        free(uri);
+        free(parent_uri);
+        if (entry == NULL || json_array_append_new(list, entry) != 0) {
+            err_nomem(err);
+            goto out;
+        }
+    }
+    *answer = json_pack("{s:o, s:O, s:O}", "nodes", list, "clamped", clamped, "unmatched",
+                        unmatched);
+    list = NULL;
+    rc = *answer != NULL ? 0 : err_nomem(err);
+out:
+    json_decref(list);
+    free(order);
+    free(position);
+    free(stack);
+    free(outputs);
+    free(inputs);
+    free(results);
+    return rc;
+}
+
+static const char *const request_members[] = {"figure", "nodes", "channels", "clamp", "strict",
+                                              NULL};
+
+static int check_request(json_t *request, struct err *err)
+{
+    if (!json_is_object(request))
+        return invalid_request(err, "", "the request must be a JSON object");
+    const char *member;
+    json_t *value;
+    json_object_foreach(request, member, value)
+    {
+        bool known = false;
+        for (int i = 0; request_members[i] != NULL; i++)
+            known = known || strcmp(member, request_members[i]) == 0;
+        if (!known) {
+            err_set(err, ERR_INVALID, "invalid-request",
+                    "unknown member \"%.100s\"; expected figure, nodes, channels, clamp, strict",
+                    member);
+            err_set_field(err, member);
+            return -1;
+        }
+    }
+    json_t *figure = json_object_get(request, "figure");
+    json_t *nodes = json_object_get(request, "nodes");
+    json_t *channels = json_object_get(request, "channels");
+    json_t *clamp = json_object_get(request, "clamp");
+    json_t *strict = json_object_get(request, "strict");
+    if (figure != NULL && !json_is_string(figure))
+        return invalid_request(err, "figure", "figure must be a node URI string");
+    if (nodes != NULL) {
+        if (!json_is_array(nodes))
+            return invalid_request(err, "nodes", "nodes must be an array of node URIs");
+        size_t i;
+        json_t *entry;
+        json_array_foreach(nodes, i, entry)
+        {
+            if (!json_is_string(entry))
+                return invalid_request(err, "nodes", "every entry of nodes must be a URI string");
+        }
+    }
+    if (figure == NULL && (nodes == NULL || json_array_size(nodes) == 0))
+        return invalid_request(err, "figure", "give a figure, nodes, or both");
+    if (channels != NULL && !json_is_object(channels))
+        return invalid_request(err, "channels", "channels must be an object of KEY: number");
+    if (clamp != NULL && !json_is_boolean(clamp))
+        return invalid_request(err, "clamp", "clamp must be true or false");
+    if (strict != NULL && !json_is_boolean(strict))
+        return invalid_request(err, "strict", "strict must be true or false");
+    return 0;
+}
+
+int query_transforms(struct cache *cache, const struct limits *limits, json_t *request,
+                     json_t **answer, struct err *err)
+{
+    struct query q = {.cache = cache, .limits = limits};
+    json_t *clamped = NULL, *unmatched = NULL;
+    int rc = -1;
+
+    if (check_request(request, err) != 0)
+        return -1;
+    json_t *figure = json_object_get(request, "figure");
+    json_t *nodes = json_object_get(request, "nodes");
+    json_t *channels = json_object_get(request, "channels");
+    bool clamp = !json_is_false(json_object_get(request, "clamp"));
+    bool strict = json_is_true(json_object_get(request, "strict"));
+    if (channels != NULL && json_object_size(channels) > limits->channels_per_request) {
+        err_set(err, ERR_TOO_LARGE, "too-many-channels",
+                "the request has %zu channel keys; the limit is %zu (channels_per_request)",
+                json_object_size(channels), limits->channels_per_request);
+        err_set_field(err, "channels");
+        return -1;
+    }
+    q.missing = json_array();
+    clamped = json_array();
+    unmatched = json_array();
+    if (q.missing == NULL || clamped == NULL || unmatched == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+
+    if (figure != NULL) {
+        long root;
+        if (locate_and_add(&q, json_string_value(figure), "figure", &root, err) != 0)
+            goto out;
+        q.context_path = q.nodes[root].path;
+        if (load_subtree(&q, root, err) != 0)
+            goto out;
+        if (nodes == NULL)
+            for (size_t i = 0; i < q.count; i++)
+                q.nodes[i].output = true;
+        if (link_ancestors(&q, root, err) != 0 || add_root(&q, root, err) != 0)
+            goto out;
+        q.context_path = q.nodes[root].path;
+    }
+    if (nodes != NULL) {
+        size_t i;
+        json_t *entry;
+        json_array_foreach(nodes, i, entry)
+        {
+            long index;
+            char field[32];
+            snprintf(field, sizeof field, "nodes/%zu", i);
+            if (locate_and_add(&q, json_string_value(entry), field, &index, err) != 0 ||
+                link_ancestors(&q, index, err) != 0)
+                goto out;
+            q.nodes[index].output = true;
+            if (figure == NULL) {
+                long root = root_of(&q, index);
+                size_t before = q.root_count;
+                if (add_root(&q, root, err) != 0)
+                    goto out;
+                if (q.root_count > before && load_subtree(&q, root, err) != 0)
+                    goto out;
+                if (q.context_path == NULL)
+                    q.context_path = q.nodes[root].path;
+            }
+        }
+    }
+    /* The pointer may have moved with the array; take it again. */
+    q.context_path = q.root_count > 0 ? q.nodes[q.roots[0]].path : NULL;
+
+    if (json_array_size(q.missing) > 0) {
+        char first[300];
+        snprintf(first, sizeof first, "%s", json_string_value(json_array_get(q.missing, 0)));
+        err_set(err, ERR_CONFLICT, "unresolved-parent",
+                "the answer depends on %zu node(s) not in the cache, first %s",
+                json_array_size(q.missing), first);
+        err_add_extra(err, "missing", json_incref(q.missing));
+        goto out;
+    }
+    if (channels != NULL && apply_channels(&q, channels, unmatched, err) != 0)
+        goto out;
+    if (strict && json_array_size(unmatched) > 0) {
+        err_set(err, ERR_UNPROCESSABLE, "unmatched-channel-keys",
+                "%zu channel key(s) address no node of the hierarchy, first \"%.200s\"",
+                json_array_size(unmatched), json_string_value(json_array_get(unmatched, 0)));
+        err_set_field(err, json_string_value(json_array_get(unmatched, 0)));
+        err_add_extra(err, "unmatched", json_incref(unmatched));
+        goto out;
+    }
+    rc = evaluate_and_answer(&q, clamp, clamped, unmatched, answer, err);
+out:
+    json_decref(clamped);
+    json_decref(unmatched);
+    query_free(&q);
+    return rc;
+}

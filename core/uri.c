@@ -1,0 +1,275 @@
+/*
+ * uri: splitting, decoding, encoding and normalising DSON addresses.
+ */
+#include "uri.h"
+
+#include <ctype.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int hex_value(int c)
+{
+    if (c >= '0' && c <= '9')
+        return c - '0';
+    if (c >= 'a' && c <= 'f')
+        return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F')
+        return c - 'A' + 10;
+    return -1;
+}
+
+int uri_decode(const char *text, size_t len, char **out, struct err *err)
+{
+    char *result = malloc(len + 1);
+    size_t used = 0;
+    if (result == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < len; i++) {
+        unsigned char c = (unsigned char)text[i];
+        if (c == '%' && i + 2 < len) {
+            int hi = hex_value((unsigned char)text[i + 1]);
+            int lo = hex_value((unsigned char)text[i + 2]);
+            if (hi >= 0 && lo >= 0) {
+                int byte = hi * 16 + lo;
+                if (byte == 0) {
+                    free(result);
+                    err_set(err, ERR_INVALID, "invalid-uri", "%%00 (NUL) in a URI at offset %zu", i);
+                    err_set_offset(err, (long long)i);
+                    return -1;
+                }
+                result[used++] = (char)byte;
+                i += 2;
+                continue;
+            }
+        }
+        if (c == '\0') {
+            free(result);
+            return err_set(err, ERR_INVALID, "invalid-uri", "NUL byte in a URI at offset %zu", i);
+        }
+        result[used++] = (char)c;
+    }
+    result[used] = '\0';
+    *out = result;
+    return 0;
+}
+
+char *uri_encode(const char *text)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    size_t len = strlen(text);
+    char *out = malloc(len * 3 + 1);
+    size_t used = 0;
+    if (out == NULL)
+        return NULL;
+    for (size_t i = 0; i < len; i++) {
+        unsigned char c = (unsigned char)text[i];
+        bool keep = isalnum(c) || strchr("-._~/!$&'()*+,;=@", c) != NULL;
+        if (c >= 0x80 || c < 0x20)
+            keep = false;
+        if (keep) {
+            out[used++] = (char)c;
+        } else {
+            out[used++] = '%';
+            out[used++] = hex[c >> 4];
+            out[used++] = hex[c & 15];
+        }
+    }
+    out[used] = '\0';
+    return out;
+}
+
+void uri_free(struct uri *u)
+{
+    if (u == NULL)
+        return;
+    free(u->node_path);
+    free(u->node_selector);
+    free(u->file_path);
+    free(u->asset_id);
+    free(u->property);
+    memset(u, 0, sizeof *u);
+}
+
+static int decode_part(const char *start, const char *end, char **out, struct err *err)
+{
+    return uri_decode(start, (size_t)(end - start), out, err);
+}
+
+int uri_parse(const char *text, struct uri *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (text == NULL || text[0] == '\0')
+        return err_set(err, ERR_INVALID, "invalid-uri", "empty URI");
+    for (const char *p = text; *p; p++)
+        if ((unsigned char)*p < 0x20)
+            return err_set(err, ERR_INVALID, "invalid-uri",
+                           "control character in URI at offset %zu", (size_t)(p - text));
+
+    const char *p = text;
+    if (strncmp(p, "name:", 5) == 0) {
+        out->scheme = URI_SCHEME_NAME;
+        out->explicit_scheme = true;
+        p += 5;
+    } else if (strncmp(p, "id:", 3) == 0) {
+        out->scheme = URI_SCHEME_ID;
+        out->explicit_scheme = true;
+        p += 3;
+    }
+    if (out->explicit_scheme && strncmp(p, "//", 2) == 0)
+        p += 2;
+
+    const char *end = p + strlen(p);
+    const char *query = strchr(p, '?');
+    const char *body_end = query != NULL ? query : end;
+    /* The node path ends at the first ':' of the part before '?'. */
+    const char *colon = memchr(p, ':', (size_t)(body_end - p));
+    const char *file_start = p;
+    if (colon != NULL) {
+        const char *node_end = colon;
+        const char *selector = memchr(p, '#', (size_t)(colon - p));
+        if (selector != NULL) {
+            if (decode_part(selector + 1, colon, &out->node_selector, err) != 0)
+                goto fail;
+            node_end = selector;
+        }
+        if (decode_part(p, node_end, &out->node_path, err) != 0)
+            goto fail;
+        file_start = colon + 1;
+    }
+    const char *hash = memchr(file_start, '#', (size_t)(body_end - file_start));
+    const char *file_end = hash != NULL ? hash : body_end;
+    if (file_end > file_start || hash != NULL || colon == NULL) {
+        if (decode_part(file_start, file_end, &out->file_path, err) != 0)
+            goto fail;
+    }
+    if (hash != NULL && decode_part(hash + 1, body_end, &out->asset_id, err) != 0)
+        goto fail;
+    if (query != NULL && decode_part(query + 1, end, &out->property, err) != 0)
+        goto fail;
+    return 0;
+fail:
+    uri_free(out);
+    err_set_field(err, text);
+    return -1;
+}
+
+int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err)
+{
+    char *joined = NULL, *result = NULL;
+    int rc = -1;
+    if (path == NULL || path[0] == '\0') {
+        err_set(err, ERR_INVALID, "invalid-path", "empty content path");
+        goto out;
+    }
+    if (isalpha((unsigned char)path[0]) && path[1] == ':') {
+        err_set(err, ERR_INVALID, "invalid-path",
+                "'%s' is a host path with a drive letter, not a content path", path);
+        err_set_field(err, path);
+        goto out;
+    }
+    bool absolute = path[0] == '/' || path[0] == '\\';
+    size_t base_len = (!absolute && base_dir != NULL) ? strlen(base_dir) : 0;
+    joined = malloc(base_len + strlen(path) + 3);
+    if (joined == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    joined[0] = '\0';
+    if (base_len > 0) {
+        strcpy(joined, base_dir);
+        strcat(joined, "/");
+    }
+    strcat(joined, path);
+
+    result = malloc(strlen(joined) + 2);
+    if (result == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    size_t used = 0;
+    const char *segment = joined;
+    while (*segment != '\0') {
+        while (*segment == '/' || *segment == '\\')
+            segment++;
+        if (*segment == '\0')
+            break;
+        const char *stop = segment;
+        while (*stop != '\0' && *stop != '/' && *stop != '\\') {
+            if ((unsigned char)*stop < 0x20) {
+                err_set(err, ERR_INVALID, "invalid-path", "control character in content path '%s'",
+                        path);
+                err_set_field(err, path);
+                goto out;
+            }
+            stop++;
+        }
+        size_t seg_len = (size_t)(stop - segment);
+        if (seg_len == 2 && segment[0] == '.' && segment[1] == '.') {
+            err_set(err, ERR_INVALID, "path-escape",
+                    "content path '%s' has a '..' segment; content paths cannot leave the root",
+                    path);
+            err_set_field(err, path);
+            goto out;
+        }
+        if (!(seg_len == 1 && segment[0] == '.')) {
+            result[used++] = '/';
+            memcpy(result + used, segment, seg_len);
+            used += seg_len;
+        }
+        segment = stop;
+    }
+    if (used == 0) {
+        err_set(err, ERR_INVALID, "invalid-path", "content path '%s' names no file", path);
+        err_set_field(err, path);
+        goto out;
+    }
+    result[used] = '\0';
+    *out = result;
+    result = NULL;
+    rc = 0;
+out:
+    free(joined);
+    free(result);
+    return rc;
+}
+
+char *uri_path_key(const char *path)
+{
+    char *key = strdup(path);
+    if (key == NULL)
+        return NULL;
+    for (char *p = key; *p; p++)
+        if (*p >= 'A' && *p <= 'Z')
+            *p = (char)(*p - 'A' + 'a');
+    return key;
+}
+
+char *uri_dirname(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL || slash == path)
+        return strdup("/");
+    return strndup(path, (size_t)(slash - path));
+}
+
+char *uri_for_node(const char *path, const char *id)
+{
+    char *encoded_path = uri_encode(path);
+    char *encoded_id = id != NULL ? uri_encode(id) : NULL;
+    char *result = NULL;
+    if (encoded_path == NULL || (id != NULL && encoded_id == NULL))
+        goto out;
+    size_t len = strlen(encoded_path) + (encoded_id ? strlen(encoded_id) + 1 : 0) + 1;
+    result = malloc(len);
+    if (result == NULL)
+        goto out;
+    strcpy(result, encoded_path);
+    if (encoded_id != NULL) {
+        strcat(result, "#");
+        strcat(result, encoded_id);
+    }
+out:
+    free(encoded_path);
+    free(encoded_id);
+    return result;
+}

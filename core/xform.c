@@ -1,0 +1,274 @@
+/*
+ * xform: DSON world transforms, literally as the node spec computes them,
+ * with rotation and scale accumulated in two separate chains (world is not
+ * parent.world * local; that is how DAZ Studio behaves and what the contract
+ * fixes).
+ */
+#include "xform.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *const order_names[] = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
+
+int xform_order_parse(const char *text, enum xform_order *out)
+{
+    if (text == NULL)
+        return -1;
+    for (int i = 0; i < 6; i++) {
+        if (strcmp(text, order_names[i]) == 0) {
+            *out = (enum xform_order)i;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+const char *xform_order_name(enum xform_order order)
+{
+    if ((int)order < 0 || (int)order > 5)
+        return "XYZ";
+    return order_names[order];
+}
+
+void xform_sincos_degrees(double degrees, double *sine, double *cosine)
+{
+    /* Reduce first so that 90-degree multiples come out exactly: sin(pi/2)
+     * is exact in binary but cos(pi/2) is 6e-17, which would leave noise in
+     * every answer of a pose made of right angles. */
+    double reduced = fmod(degrees, 360.0);
+    if (reduced < 0)
+        reduced += 360.0;
+    if (reduced == 0.0) {
+        *sine = 0.0;
+        *cosine = 1.0;
+    } else if (reduced == 90.0) {
+        *sine = 1.0;
+        *cosine = 0.0;
+    } else if (reduced == 180.0) {
+        *sine = 0.0;
+        *cosine = -1.0;
+    } else if (reduced == 270.0) {
+        *sine = -1.0;
+        *cosine = 0.0;
+    } else {
+        double radians = reduced * (M_PI / 180.0);
+        *sine = sin(radians);
+        *cosine = cos(radians);
+    }
+}
+
+static void identity(double out[9])
+{
+    static const double id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    memcpy(out, id, sizeof id);
+}
+
+/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z). */
+static void axis_rotation(int axis, double degrees, double out[9])
+{
+    double s, c;
+    xform_sincos_degrees(degrees, &s, &c);
+    identity(out);
+    int a = (axis + 1) % 3, b = (axis + 2) % 3;
+    out[a * 3 + a] = c;
+    out[a * 3 + b] = -s;
+    out[b * 3 + a] = s;
+    out[b * 3 + b] = c;
+}
+
+void xform_mat3_mul(const double a[9], const double b[9], double out[9])
+{
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            out[r * 3 + c] = a[r * 3] * b[c] + a[r * 3 + 1] * b[3 + c] + a[r * 3 + 2] * b[6 + c];
+}
+
+void xform_mat3_transpose(const double a[9], double out[9])
+{
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            out[c * 3 + r] = a[r * 3 + c];
+}
+
+void xform_mat3_apply(const double a[9], const double v[3], double out[3])
+{
+    for (int r = 0; r < 3; r++)
+        out[r] = a[r * 3] * v[0] + a[r * 3 + 1] * v[1] + a[r * 3 + 2] * v[2];
+}
+
+int xform_mat3_inverse(const double a[9], double out[9])
+{
+    double c00 = a[4] * a[8] - a[5] * a[7];
+    double c01 = a[5] * a[6] - a[3] * a[8];
+    double c02 = a[3] * a[7] - a[4] * a[6];
+    double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+    if (!(fabs(det) >= 1e-12)) {
+        identity(out);
+        return -1;
+    }
+    double inv = 1.0 / det;
+    out[0] = c00 * inv;
+    out[1] = (a[2] * a[7] - a[1] * a[8]) * inv;
+    out[2] = (a[1] * a[5] - a[2] * a[4]) * inv;
+    out[3] = c01 * inv;
+    out[4] = (a[0] * a[8] - a[2] * a[6]) * inv;
+    out[5] = (a[2] * a[3] - a[0] * a[5]) * inv;
+    out[6] = c02 * inv;
+    out[7] = (a[1] * a[6] - a[0] * a[7]) * inv;
+    out[8] = (a[0] * a[4] - a[1] * a[3]) * inv;
+    return 0;
+}
+
+void xform_euler(enum xform_order order, const double degrees[3], double out[9])
+{
+    const char *letters = xform_order_name(order);
+    double acc[9], step[9], next[9];
+    identity(acc);
+    for (int i = 0; i < 3; i++) {
+        int axis = letters[i] - 'X';
+        axis_rotation(axis, degrees[axis], step);
+        /* Each later letter multiplies from the left: it is applied after. */
+        xform_mat3_mul(step, acc, next);
+        memcpy(acc, next, sizeof acc);
+    }
+    memcpy(out, acc, sizeof acc);
+}
+
+void xform_quaternion_from_matrix(const double m[9], double q[4])
+{
+    /* Shepperd's method: divide by the largest of the four candidates so
+     * that no branch loses precision near 180-degree rotations. */
+    double trace = m[0] + m[4] + m[8];
+    double x, y, z, w;
+    if (trace > m[0] && trace > m[4] && trace > m[8]) {
+        double s = 2.0 * sqrt(1.0 + trace);
+        w = 0.25 * s;
+        x = (m[7] - m[5]) / s;
+        y = (m[2] - m[6]) / s;
+        z = (m[3] - m[1]) / s;
+    } else if (m[0] >= m[4] && m[0] >= m[8]) {
+        double s = 2.0 * sqrt(1.0 + m[0] - m[4] - m[8]);
+        w = (m[7] - m[5]) / s;
+        x = 0.25 * s;
+        y = (m[1] + m[3]) / s;
+        z = (m[2] + m[6]) / s;
+    } else if (m[4] >= m[8]) {
+        double s = 2.0 * sqrt(1.0 + m[4] - m[0] - m[8]);
+        w = (m[2] - m[6]) / s;
+        x = (m[1] + m[3]) / s;
+        y = 0.25 * s;
+        z = (m[5] + m[7]) / s;
+    } else {
+        double s = 2.0 * sqrt(1.0 + m[8] - m[0] - m[4]);
+        w = (m[3] - m[1]) / s;
+        x = (m[2] + m[6]) / s;
+        y = (m[5] + m[7]) / s;
+        z = 0.25 * s;
+    }
+    double norm = sqrt(x * x + y * y + z * z + w * w);
+    if (norm > 0) {
+        x /= norm;
+        y /= norm;
+        z /= norm;
+        w /= norm;
+    }
+    if (w < 0) {
+        x = -x;
+        y = -y;
+        z = -z;
+        w = -w;
+    }
+    /* -0.0 would print as "-0"; it is the same rotation. */
+    q[0] = x + 0.0;
+    q[1] = y + 0.0;
+    q[2] = z + 0.0;
+    q[3] = w + 0.0;
+}
+
+/* O * M * O^T. When M is k*I the answer is k*I whatever O is; computing it
+ * would leave 1e-17 noise from O * O^T, and a resting joint must sit exactly
+ * on its center_point. */
+static void conjugate(const double o[9], const double m[9], double out[9])
+{
+    if (m[1] == 0 && m[2] == 0 && m[3] == 0 && m[5] == 0 && m[6] == 0 && m[7] == 0 &&
+        m[0] == m[4] && m[4] == m[8]) {
+        memcpy(out, m, 9 * sizeof *m);
+        return;
+    }
+    double ot[9], tmp[9];
+    xform_mat3_transpose(o, ot);
+    xform_mat3_mul(o, m, tmp);
+    xform_mat3_mul(tmp, ot, out);
+}
+
+int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count)
+{
+    for (size_t i = 0; i < count; i++)
+        if (in[i].parent >= (long)i || in[i].parent < -1)
+            return -1;
+
+    for (size_t i = 0; i < count; i++) {
+        const struct xform_input *node = &in[i];
+        struct xform_output *result = &out[i];
+        double o[9], r[9], rl[9], s[9];
+        xform_euler(XFORM_XYZ, node->orientation, o);
+        xform_euler(node->order, node->rotation, r);
+        conjugate(o, r, rl);
+        memset(s, 0, sizeof s);
+        s[0] = node->scale[0] * node->general_scale;
+        s[4] = node->scale[1] * node->general_scale;
+        s[8] = node->scale[2] * node->general_scale;
+        conjugate(o, s, result->local_scale);
+
+        if (node->parent < 0) {
+            memcpy(result->rotation, rl, sizeof rl);
+            memcpy(result->scale, result->local_scale, sizeof result->scale);
+            for (int k = 0; k < 3; k++)
+                result->position[k] = node->center[k] + node->translation[k];
+        } else {
+            const struct xform_input *pin = &in[node->parent];
+            const struct xform_output *parent = &out[node->parent];
+            xform_mat3_mul(parent->rotation, rl, result->rotation);
+            if (node->inherits_scale) {
+                xform_mat3_mul(parent->scale, result->local_scale, result->scale);
+            } else {
+                double inverse[9], tmp[9];
+                xform_mat3_inverse(parent->local_scale, inverse);
+                xform_mat3_mul(parent->scale, inverse, tmp);
+                xform_mat3_mul(tmp, result->local_scale, result->scale);
+            }
+            /* G_pos = P.G_pos + A (c - P.c + t) with A = P.G_rot P.G_scale,
+             * regrouped as c + (P.G_pos - P.c) + (A - I)(c - P.c) + A t: the
+             * same value, but every term but c is exactly 0 at rest, so a
+             * resting joint sits exactly on its center_point. */
+            double a[9], offset[3], bent[3], moved[3];
+            xform_mat3_mul(parent->rotation, parent->scale, a);
+            for (int k = 0; k < 3; k++)
+                offset[k] = node->center[k] - pin->center[k];
+            double a_minus_identity[9];
+            memcpy(a_minus_identity, a, sizeof a);
+            a_minus_identity[0] -= 1.0;
+            a_minus_identity[4] -= 1.0;
+            a_minus_identity[8] -= 1.0;
+            xform_mat3_apply(a_minus_identity, offset, bent);
+            xform_mat3_apply(a, node->translation, moved);
+            for (int k = 0; k < 3; k++)
+                result->position[k] = node->center[k] + (parent->position[k] - pin->center[k]) +
+                                      bent[k] + moved[k];
+        }
+
+        double world[9];
+        xform_mat3_mul(result->rotation, result->scale, world);
+        for (int c = 0; c < 3; c++) {
+            for (int r2 = 0; r2 < 3; r2++)
+                result->matrix[c * 4 + r2] = world[r2 * 3 + c] + 0.0;
+            result->matrix[c * 4 + 3] = 0.0;
+        }
+        for (int k = 0; k < 3; k++)
+            result->matrix[12 + k] = result->position[k] + 0.0;
+        result->matrix[15] = 1.0;
+        xform_quaternion_from_matrix(result->rotation, result->quaternion);
+    }
+    return 0;
+}

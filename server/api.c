@@ -1,0 +1,95 @@
+/*
+ * api: replies, problem bodies, and the status of each error kind.
+ */
+#include "api.h"
+
+#include <string.h>
+
+unsigned api_status_for(enum err_kind kind)
+{
+    switch (kind) {
+    case ERR_NONE:
+        return 200;
+    case ERR_INVALID:
+        return 400;
+    case ERR_UNPROCESSABLE:
+        return 422;
+    case ERR_TOO_LARGE:
+        return 413;
+    case ERR_NOT_FOUND:
+        return 404;
+    case ERR_CONFLICT:
+        return 409;
+    case ERR_UNAVAILABLE:
+        return 503;
+    case ERR_INTERNAL:
+        return 500;
+    }
+    return 500;
+}
+
+static const char *title_for(unsigned status)
+{
+    switch (status) {
+    case 400:
+        return "Bad Request";
+    case 404:
+        return "Not Found";
+    case 405:
+        return "Method Not Allowed";
+    case 408:
+        return "Request Timeout";
+    case 409:
+        return "Conflict";
+    case 413:
+        return "Content Too Large";
+    case 422:
+        return "Unprocessable Content";
+    case 503:
+        return "Service Unavailable";
+    default:
+        return "Internal Server Error";
+    }
+}
+
+json_t *api_problem_body(const struct err *err, unsigned status, const char *request_id)
+{
+    const char *code = err->code[0] != '\0' ? err->code : "internal";
+    json_t *body = json_pack("{s:s+, s:s, s:i, s:s, s:s}", "type", "/problems/", code, "title",
+                             title_for(status), "status", (int)status, "code", code, "detail",
+                             err->detail);
+    if (body == NULL)
+        return NULL;
+    if (err->field[0] != '\0')
+        json_object_set_new(body, "field", json_string(err->field));
+    if (err->offset >= 0)
+        json_object_set_new(body, "offset", json_integer(err->offset));
+    if (err->extra != NULL)
+        json_object_update_missing(body, err->extra);
+    if (request_id != NULL)
+        json_object_set_new(body, "request_id", json_string(request_id));
+    return body;
+}
+
+void api_reply_json(struct api_reply *reply, unsigned status, json_t *body)
+{
+    json_decref(reply->body);
+    reply->body = body;
+    reply->status = status;
+    reply->is_problem = false;
+    if (body == NULL) {
+        struct err err;
+        err_clear(&err);
+        err_nomem(&err);
+        api_reply_error(reply, &err);
+    }
+}
+
+void api_reply_error(struct api_reply *reply, const struct err *err)
+{
+    json_decref(reply->body);
+    reply->status = api_status_for(err->kind);
+    /* The request id is added by the HTTP layer, which knows it. */
+    reply->body = api_problem_body(err, reply->status, NULL);
+    reply->is_problem = true;
+}

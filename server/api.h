@@ -1,0 +1,67 @@
+/*
+ * api: what an HTTP handler sees of a request and gives back as a reply.
+ *
+ * Handlers are thin: they read parameters, make one core/ call and put its
+ * JSON (or its error) into the reply. Nothing here knows DSON; nothing in
+ * core/ knows HTTP. Statuses come from error kinds in one place
+ * (api_status_for).
+ */
+#ifndef DSOND_API_H
+#define DSOND_API_H
+
+#include <jansson.h>
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "cache.h"
+#include "err.h"
+#include "limits.h"
+
+struct http_server;
+
+struct api_request {
+    const char *method;
+    const char *path;           /* decoded URL path */
+    const char *subpath;        /* decoded rest after a prefix route ("/v1/files/"), or "" */
+    const unsigned char *body;  /* NULL when empty */
+    size_t body_len;
+    const struct limits *limits;
+    struct http_server *server;
+    void *connection;           /* opaque: use api_query_arg / api_query_foreach */
+};
+
+struct api_reply {
+    unsigned status;
+    json_t *body;       /* owned; NULL for an empty body */
+    bool is_problem;    /* body is application/problem+json */
+};
+
+/* One query-string argument (decoded), or NULL. The first one when repeated. */
+const char *api_query_arg(const struct api_request *request, const char *name);
+
+/* Calls fn for every query argument in order (value NULL for "?flag").
+ * Stops early when fn returns non-zero and returns that value. */
+int api_query_foreach(const struct api_request *request,
+                      int (*fn)(void *context, const char *key, const char *value),
+                      void *context);
+
+/* The calling thread's read connection to the cache (opened on first use). */
+struct cache *api_reader(const struct api_request *request, struct err *err);
+
+/* The single writer connection, locked; pair with api_writer_unlock. */
+struct cache *api_writer_lock(const struct api_request *request, struct err *err);
+void api_writer_unlock(const struct api_request *request);
+
+/* HTTP status for an error kind. */
+unsigned api_status_for(enum err_kind kind);
+
+/* Sets a JSON reply; steals `body`. A NULL body (out of memory) becomes a 500. */
+void api_reply_json(struct api_reply *reply, unsigned status, json_t *body);
+
+/* Sets a problem+json reply from `err` (borrowed). */
+void api_reply_error(struct api_reply *reply, const struct err *err);
+
+/* Builds a problem+json body (new) for `err` with `status` and `request_id`. */
+json_t *api_problem_body(const struct err *err, unsigned status, const char *request_id);
+
+#endif

@@ -1,0 +1,118 @@
+/*
+ * api_files: file resources. Writes go through the single writer
+ * connection; reads use the calling thread's own connection.
+ */
+#include "api_files.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "catalog.h"
+#include "ingest.h"
+
+#define NODES_SUFFIX "/nodes"
+
+static void ingest(const struct api_request *request, struct api_reply *reply, const char *path)
+{
+    struct err err;
+    json_t *answer = NULL;
+    enum cache_store_status status = CACHE_UNCHANGED;
+    err_clear(&err);
+    struct cache *writer = api_writer_lock(request, &err);
+    int rc = writer != NULL ? ingest_upload(writer, request->limits, path, request->body,
+                                            request->body_len, &answer, &status, &err)
+                            : -1;
+    api_writer_unlock(request);
+    if (rc == 0)
+        api_reply_json(reply, status == CACHE_CREATED ? 201 : 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}
+
+void api_files_post(const struct api_request *request, struct api_reply *reply)
+{
+    ingest(request, reply, NULL);
+}
+
+void api_files_put(const struct api_request *request, struct api_reply *reply)
+{
+    ingest(request, reply, request->subpath);
+}
+
+void api_files_delete(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *answer = NULL;
+    err_clear(&err);
+    struct cache *writer = api_writer_lock(request, &err);
+    int rc = writer != NULL ? ingest_delete(writer, request->subpath, &answer, &err) : -1;
+    api_writer_unlock(request);
+    if (rc == 0)
+        api_reply_json(reply, 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}
+
+void api_files_list(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *answer = NULL;
+    err_clear(&err);
+    struct cache *reader = api_reader(request, &err);
+    if (reader != NULL && catalog_files(reader, api_query_arg(request, "cursor"),
+                                        api_query_arg(request, "limit"), &answer, &err) == 0)
+        api_reply_json(reply, 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}
+
+void api_files_get(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *answer = NULL;
+    int rc = -1;
+    err_clear(&err);
+    struct cache *reader = api_reader(request, &err);
+    if (reader == NULL)
+        goto out;
+    /* ".../Genesis9.dsf/nodes" lists the nodes of Genesis9.dsf; should no
+     * such file exist, the whole path is taken as a file's path. */
+    size_t len = strlen(request->subpath), suffix = strlen(NODES_SUFFIX);
+    if (len > suffix && strcmp(request->subpath + len - suffix, NODES_SUFFIX) == 0) {
+        char *file = strndup(request->subpath, len - suffix);
+        if (file == NULL) {
+            err_nomem(&err);
+            goto out;
+        }
+        rc = catalog_file_nodes(reader, file, api_query_arg(request, "cursor"),
+                                api_query_arg(request, "limit"), &answer, &err);
+        free(file);
+        if (rc == 0 || err.kind != ERR_NOT_FOUND)
+            goto out;
+        err_clear(&err);
+    }
+    rc = catalog_file(reader, request->subpath, &answer, &err);
+out:
+    if (rc == 0)
+        api_reply_json(reply, 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}
+
+void api_files_unresolved(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *answer = NULL;
+    err_clear(&err);
+    struct cache *reader = api_reader(request, &err);
+    if (reader != NULL && catalog_unresolved(reader, api_query_arg(request, "cursor"),
+                                             api_query_arg(request, "limit"), &answer, &err) == 0)
+        api_reply_json(reply, 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}

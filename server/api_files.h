@@ -1,0 +1,22 @@
+/*
+ * api_files: /v1/files (ingest, list, metadata, delete) and /v1/unresolved.
+ */
+#ifndef DSOND_API_FILES_H
+#define DSOND_API_FILES_H
+
+#include "api.h"
+
+/* GET /v1/files?limit=&cursor= */
+void api_files_list(const struct api_request *request, struct api_reply *reply);
+/* POST /v1/files: content path from the body's asset_info.id */
+void api_files_post(const struct api_request *request, struct api_reply *reply);
+/* PUT /v1/files/{content path} */
+void api_files_put(const struct api_request *request, struct api_reply *reply);
+/* GET /v1/files/{content path} and GET /v1/files/{content path}/nodes */
+void api_files_get(const struct api_request *request, struct api_reply *reply);
+/* DELETE /v1/files/{content path} */
+void api_files_delete(const struct api_request *request, struct api_reply *reply);
+/* GET /v1/unresolved?limit=&cursor= */
+void api_files_unresolved(const struct api_request *request, struct api_reply *reply);
+
+#endif

@@ -1,0 +1,40 @@
+/*
+ * api_health: the routes an operator or a load balancer asks first.
+ */
+#include "api_health.h"
+
+void api_health_index(const struct api_request *request, struct api_reply *reply)
+{
+    (void)request;
+    api_reply_json(
+        reply, 200,
+        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s]}", "service", "dsond", "version",
+                  DSOND_VERSION, "routes", "GET /healthz", "GET /readyz", "GET /v1/files",
+                  "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}",
+                  "GET /v1/files/{path}/nodes", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=",
+                  "GET /v1/unresolved", "GET|POST /v1/transforms"));
+}
+
+void api_health_live(const struct api_request *request, struct api_reply *reply)
+{
+    (void)request;
+    api_reply_json(reply, 200, json_pack("{s:s}", "status", "ok"));
+}
+
+void api_health_ready(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    err_clear(&err);
+    struct cache *reader = api_reader(request, &err);
+    int version = reader != NULL ? cache_schema_version(reader) : -1;
+    if (version < 1) {
+        if (err.kind == ERR_NONE)
+            err_set(&err, ERR_UNAVAILABLE, "not-ready", "the cache schema is not applied");
+        else
+            err.kind = ERR_UNAVAILABLE;
+        api_reply_error(reply, &err);
+    } else {
+        api_reply_json(reply, 200, json_pack("{s:s, s:i}", "status", "ready", "schema", version));
+    }
+    err_free(&err);
+}

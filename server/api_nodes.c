@@ -1,0 +1,26 @@
+/*
+ * api_nodes: one node with every field, its channels, parent and children.
+ */
+#include "api_nodes.h"
+
+#include "catalog.h"
+
+void api_nodes_get(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *answer = NULL;
+    err_clear(&err);
+    const char *uri = api_query_arg(request, "uri");
+    if (uri == NULL || uri[0] == '\0') {
+        err_set(&err, ERR_INVALID, "invalid-parameter", "give the node as ?uri=FILE%%23ID");
+        err_set_field(&err, "uri");
+        api_reply_error(reply, &err);
+        return;
+    }
+    struct cache *reader = api_reader(request, &err);
+    if (reader != NULL && catalog_node(reader, uri, &answer, &err) == 0)
+        api_reply_json(reply, 200, answer);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}

@@ -1,0 +1,118 @@
+/*
+ * api_transforms: turning an HTTP request into a transform query.
+ */
+#include "api_transforms.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "decode.h"
+#include "query.h"
+
+static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
+                   struct err *err)
+{
+    json_t *result = NULL;
+    struct cache *reader = api_reader(request, err);
+    if (reader != NULL && query_transforms(reader, request->limits, query, &result, err) == 0)
+        api_reply_json(reply, 200, result);
+    else
+        api_reply_error(reply, err);
+}
+
+void api_transforms_post(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *query = NULL;
+    err_clear(&err);
+    if (request->body_len == 0) {
+        err_set(&err, ERR_INVALID, "invalid-request",
+                "POST a JSON object {\"figure\", \"nodes\", \"channels\", ...}");
+        api_reply_error(reply, &err);
+    } else if (decode_json((const char *)request->body, request->body_len,
+                           request->limits->json_depth, &query, &err) == 0) {
+        answer(request, reply, query, &err);
+    } else {
+        api_reply_error(reply, &err);
+    }
+    json_decref(query);
+    err_free(&err);
+}
+
+struct get_builder {
+    json_t *query;
+    json_t *nodes;
+    json_t *channels;
+    struct err *err;
+};
+
+/* "true"/"false" (and 1/0) become booleans; anything else stays a string,
+ * which the query rejects with its own message. */
+static json_t *flag_value(const char *value)
+{
+    if (value == NULL || strcmp(value, "true") == 0 || strcmp(value, "1") == 0)
+        return json_true();
+    if (strcmp(value, "false") == 0 || strcmp(value, "0") == 0)
+        return json_false();
+    return json_string(value);
+}
+
+static json_t *number_value(const char *value)
+{
+    if (value == NULL)
+        return json_null();
+    char *end = NULL;
+    errno = 0;
+    double number = strtod(value, &end);
+    if (end == value || *end != '\0' || errno == ERANGE || !isfinite(number))
+        return json_string(value);
+    return json_real(number);
+}
+
+static int add_argument(void *context, const char *key, const char *value)
+{
+    struct get_builder *b = context;
+    if (strcmp(key, "figure") == 0) {
+        json_object_set_new(b->query, "figure", json_string(value != NULL ? value : ""));
+    } else if (strcmp(key, "node") == 0 || strcmp(key, "nodes") == 0) {
+        json_array_append_new(b->nodes, json_string(value != NULL ? value : ""));
+    } else if (strcmp(key, "clamp") == 0 || strcmp(key, "strict") == 0) {
+        json_object_set_new(b->query, key, flag_value(value));
+    } else {
+        if (json_object_get(b->channels, key) != NULL) {
+            err_set(b->err, ERR_INVALID, "conflicting-channel-keys",
+                    "channel key \"%.200s\" is given twice", key);
+            err_set_field(b->err, key);
+            return 1;
+        }
+        json_object_set_new(b->channels, key, number_value(value));
+    }
+    return 0;
+}
+
+void api_transforms_get(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    err_clear(&err);
+    struct get_builder builder = {json_object(), json_array(), json_object(), &err};
+    if (builder.query == NULL || builder.nodes == NULL || builder.channels == NULL) {
+        err_nomem(&err);
+        api_reply_error(reply, &err);
+        goto out;
+    }
+    if (api_query_foreach(request, add_argument, &builder) != 0) {
+        api_reply_error(reply, &err);
+        goto out;
+    }
+    if (json_array_size(builder.nodes) > 0)
+        json_object_set(builder.query, "nodes", builder.nodes);
+    json_object_set(builder.query, "channels", builder.channels);
+    answer(request, reply, builder.query, &err);
+out:
+    json_decref(builder.query);
+    json_decref(builder.nodes);
+    json_decref(builder.channels);
+    err_free(&err);
+}

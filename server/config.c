@@ -1,0 +1,391 @@
+/*
+ * config: parsing flags and environment variables from one option table.
+ */
+#include "config.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum option_kind { OPT_LISTEN, OPT_STRING, OPT_ROOTS, OPT_UINT, OPT_SIZE, OPT_SECONDS };
+
+struct option_spec {
+    const char *flag;
+    const char *env;
+    enum option_kind kind;
+    const char *default_text;
+    const char *help;
+    bool serve_only;
+};
+
+static const struct option_spec options[] = {
+    {"--listen", "DSOND_LISTEN", OPT_LISTEN, "127.0.0.1:8080",
+     "HOST:PORT to serve on ([::1]:8080 for IPv6; port 0 picks a free one)", true},
+    {"--db", "DSOND_DB", OPT_STRING, "./var/dsond.sqlite",
+     "SQLite cache file; created with its folder", false},
+    {"--content-root", "DSOND_CONTENT_ROOTS", OPT_ROOTS, "(none)",
+     "DAZ content directory; repeatable, ordered (environment: colon-separated)", false},
+    {"--threads", "DSOND_THREADS", OPT_UINT, "0", "HTTP worker threads; 0 = one per CPU", true},
+    {"--max-connections", "DSOND_MAX_CONNECTIONS", OPT_UINT, "1024",
+     "open connections at most", true},
+    {"--max-body-bytes", "DSOND_MAX_BODY_BYTES", OPT_SIZE, "256M",
+     "request body as received (K/M/G suffixes)", false},
+    {"--max-inflated-bytes", "DSOND_MAX_INFLATED_BYTES", OPT_SIZE, "1G",
+     "body after gzip/zlib inflation", false},
+    {"--max-json-depth", "DSOND_MAX_JSON_DEPTH", OPT_UINT, "128",
+     "nesting of JSON arrays and objects", false},
+    {"--max-nodes-per-file", "DSOND_MAX_NODES_PER_FILE", OPT_SIZE, "100000",
+     "node_library entries in one file", false},
+    {"--max-channels-per-request", "DSOND_MAX_CHANNELS_PER_REQUEST", OPT_SIZE, "10000",
+     "channel keys in one transform request", false},
+    {"--max-nodes-per-query", "DSOND_MAX_NODES_PER_QUERY", OPT_SIZE, "100000",
+     "nodes evaluated for one transform request", false},
+    {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
+     "seconds a connection may stay idle or a body may take to arrive", true},
+};
+
+#define OPTION_COUNT (sizeof options / sizeof options[0])
+
+static int bad_value(const struct option_spec *spec, const char *value, bool from_env,
+                     const char *why)
+{
+    fprintf(stderr, "dsond: %s %s=\"%s\": %s\n", from_env ? "environment" : "flag",
+            from_env ? spec->env : spec->flag, value, why);
+    return CONFIG_EXIT_CONFIG;
+}
+
+static int parse_unsigned(const char *text, unsigned long long max, bool allow_suffix,
+                          unsigned long long *out)
+{
+    char *end = NULL;
+    if (text[0] == '\0' || text[0] == '-' || text[0] == '+')
+        return -1;
+    errno = 0;
+    unsigned long long value = strtoull(text, &end, 10);
+    if (errno != 0 || end == text)
+        return -1;
+    unsigned long long multiplier = 1;
+    if (allow_suffix && *end != '\0') {
+        switch (*end) {
+        case 'k': case 'K': multiplier = 1ull << 10; break;
+        case 'm': case 'M': multiplier = 1ull << 20; break;
+        case 'g': case 'G': multiplier = 1ull << 30; break;
+        default: return -1;
+        }
+        end++;
+        if (*end == 'i' || *end == 'I')
+            end++;
+        if (*end == 'b' || *end == 'B')
+            end++;
+    }
+    if (*end != '\0' || value > max / multiplier)
+        return -1;
+    *out = value * multiplier;
+    return 0;
+}
+
+static int parse_listen(struct config *config, const char *text)
+{
+    const char *colon;
+    size_t host_len;
+    if (text[0] == '[') {
+        const char *close = strchr(text, ']');
+        if (close == NULL || close[1] != ':')
+            return -1;
+        host_len = (size_t)(close - text - 1);
+        memcpy(config->listen_host, text + 1, host_len < 255 ? host_len : 255);
+        colon = close + 1;
+    } else {
+        colon = strrchr(text, ':');
+        if (colon == NULL)
+            return -1;
+        host_len = (size_t)(colon - text);
+        if (host_len >= sizeof config->listen_host)
+            return -1;
+        memcpy(config->listen_host, text, host_len);
+    }
+    if (host_len == 0 || host_len >= sizeof config->listen_host)
+        return -1;
+    config->listen_host[host_len] = '\0';
+    unsigned long long port;
+    if (parse_unsigned(colon + 1, 65535, false, &port) != 0)
+        return -1;
+    config->listen_port = (unsigned)port;
+    return 0;
+}
+
+static int add_root(struct config *config, const char *root)
+{
+    char **bigger = realloc(config->content_roots,
+                            (config->content_root_count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return -1;
+    config->content_roots = bigger;
+    config->content_roots[config->content_root_count] = strdup(root);
+    if (config->content_roots[config->content_root_count] == NULL)
+        return -1;
+    config->content_root_count++;
+    return 0;
+}
+
+static int apply(struct config *config, const struct option_spec *spec, const char *value,
+                 bool from_env)
+{
+    unsigned long long number;
+    switch (spec->kind) {
+    case OPT_LISTEN:
+        if (parse_listen(config, value) != 0)
+            return bad_value(spec, value, from_env, "expected HOST:PORT with a port 0-65535");
+        return 0;
+    case OPT_STRING:
+        if (value[0] == '\0')
+            return bad_value(spec, value, from_env, "must not be empty");
+        free(config->db_path);
+        config->db_path = strdup(value);
+        return config->db_path != NULL ? 0 : CONFIG_EXIT_CONFIG;
+    case OPT_ROOTS: {
+        if (value[0] == '\0')
+            return bad_value(spec, value, from_env, "must not be empty");
+        if (!from_env)
+            return add_root(config, value) == 0 ? 0 : CONFIG_EXIT_CONFIG;
+        char *copy = strdup(value), *save = NULL;
+        int rc = copy != NULL ? 0 : CONFIG_EXIT_CONFIG;
+        for (char *part = copy ? strtok_r(copy, ":", &save) : NULL; part != NULL && rc == 0;
+             part = strtok_r(NULL, ":", &save))
+            rc = add_root(config, part) == 0 ? 0 : CONFIG_EXIT_CONFIG;
+        free(copy);
+        return rc;
+    }
+    case OPT_UINT:
+    case OPT_SECONDS:
+        if (parse_unsigned(value, spec->kind == OPT_SECONDS ? 86400 : 1000000, false, &number) !=
+            0)
+            return bad_value(spec, value, from_env,
+                             spec->kind == OPT_SECONDS ? "expected seconds from 1 to 86400"
+                                                       : "expected a whole number");
+        if (spec->kind == OPT_SECONDS && number == 0)
+            return bad_value(spec, value, from_env, "expected seconds from 1 to 86400");
+        break;
+    case OPT_SIZE:
+        if (parse_unsigned(value, (unsigned long long)SIZE_MAX / 2, true, &number) != 0 ||
+            number == 0)
+            return bad_value(spec, value, from_env,
+                             "expected a positive whole number, optionally with K, M or G");
+        break;
+    }
+    if (strcmp(spec->flag, "--threads") == 0) {
+        if (number > 256)
+            return bad_value(spec, value, from_env, "at most 256");
+        config->threads = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-connections") == 0) {
+        if (number < 1 || number > 65536)
+            return bad_value(spec, value, from_env, "expected 1 to 65536");
+        config->max_connections = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-body-bytes") == 0) {
+        config->limits.body_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-inflated-bytes") == 0) {
+        config->limits.inflated_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-json-depth") == 0) {
+        /* jansson refuses more than 2048 levels itself. */
+        if (number < 2 || number > 2048)
+            return bad_value(spec, value, from_env, "expected 2 to 2048");
+        config->limits.json_depth = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-nodes-per-file") == 0) {
+        config->limits.nodes_per_file = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-channels-per-request") == 0) {
+        config->limits.channels_per_request = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-nodes-per-query") == 0) {
+        config->limits.nodes_per_query = (size_t)number;
+    } else if (strcmp(spec->flag, "--request-timeout") == 0) {
+        config->limits.request_seconds = (unsigned)number;
+    }
+    return 0;
+}
+
+static const struct option_spec *find_option(const char *flag, size_t len)
+{
+    for (size_t i = 0; i < OPTION_COUNT; i++)
+        if (strlen(options[i].flag) == len && strncmp(options[i].flag, flag, len) == 0)
+            return &options[i];
+    return NULL;
+}
+
+static void set_defaults(struct config *config)
+{
+    memset(config, 0, sizeof *config);
+    config->limits = LIMITS_DEFAULT;
+    config->max_connections = 1024;
+    strcpy(config->listen_host, "127.0.0.1");
+    config->listen_port = 8080;
+    config->db_path = strdup("./var/dsond.sqlite");
+}
+
+static int add_file(struct config *config, const char *file)
+{
+    char **bigger = realloc(config->files, (config->file_count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return -1;
+    config->files = bigger;
+    config->files[config->file_count++] = strdup(file);
+    return config->files[config->file_count - 1] != NULL ? 0 : -1;
+}
+
+int config_load(struct config *config, int argc, char **argv)
+{
+    set_defaults(config);
+    int first = 1;
+    if (argc < 2) {
+        config->command = CONFIG_HELP;
+        return 0;
+    }
+    if (strcmp(argv[1], "serve") == 0) {
+        config->command = CONFIG_SERVE;
+        first = 2;
+    } else if (strcmp(argv[1], "ingest") == 0) {
+        config->command = CONFIG_INGEST;
+        first = 2;
+    } else if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
+               strcmp(argv[1], "help") == 0) {
+        config->command = CONFIG_HELP;
+        return 0;
+    } else if (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "version") == 0) {
+        config->command = CONFIG_VERSION;
+        return 0;
+    } else {
+        fprintf(stderr, "dsond: unknown command \"%s\" (try dsond --help)\n", argv[1]);
+        return CONFIG_EXIT_USAGE;
+    }
+
+    /* Environment first, so that flags given afterwards replace it. */
+    bool roots_from_flags = false;
+    for (size_t i = 0; i < OPTION_COUNT; i++) {
+        const char *value = getenv(options[i].env);
+        if (value == NULL || (options[i].serve_only && config->command != CONFIG_SERVE))
+            continue;
+        int rc = apply(config, &options[i], value, true);
+        if (rc != 0)
+            return rc;
+    }
+    for (int i = first; i < argc; i++) {
+        const char *arg = argv[i];
+        if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
+            config->command = CONFIG_HELP;
+            return 0;
+        }
+        if (config->command == CONFIG_INGEST && strcmp(arg, "--as") == 0) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "dsond: --as needs a content path\n");
+                return CONFIG_EXIT_USAGE;
+            }
+            free(config->ingest_as);
+            config->ingest_as = strdup(argv[++i]);
+            continue;
+        }
+        if (strncmp(arg, "--", 2) != 0) {
+            if (config->command == CONFIG_INGEST) {
+                if (add_file(config, arg) != 0)
+                    return CONFIG_EXIT_CONFIG;
+                continue;
+            }
+            fprintf(stderr, "dsond: unexpected argument \"%s\" (try dsond --help)\n", arg);
+            return CONFIG_EXIT_USAGE;
+        }
+        const char *equals = strchr(arg, '=');
+        size_t name_len = equals != NULL ? (size_t)(equals - arg) : strlen(arg);
+        const struct option_spec *spec = find_option(arg, name_len);
+        if (spec == NULL || (spec->serve_only && config->command != CONFIG_SERVE)) {
+            fprintf(stderr, "dsond: unknown option \"%.*s\" for %s (try dsond --help)\n",
+                    (int)name_len, arg, argv[1]);
+            return CONFIG_EXIT_USAGE;
+        }
+        const char *value = equals != NULL ? equals + 1 : NULL;
+        if (value == NULL) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "dsond: %s needs a value\n", spec->flag);
+                return CONFIG_EXIT_USAGE;
+            }
+            value = argv[++i];
+        }
+        if (spec->kind == OPT_ROOTS && !roots_from_flags) {
+            /* Flags replace the environment's list rather than extend it. */
+            for (size_t r = 0; r < config->content_root_count; r++)
+                free(config->content_roots[r]);
+            config->content_root_count = 0;
+            roots_from_flags = true;
+        }
+        int rc = apply(config, spec, value, false);
+        if (rc != 0)
+            return rc;
+    }
+    if (config->command == CONFIG_INGEST) {
+        if (config->file_count == 0) {
+            fprintf(stderr, "dsond ingest: give at least one FILE\n");
+            return CONFIG_EXIT_USAGE;
+        }
+        if (config->ingest_as != NULL && config->file_count != 1) {
+            fprintf(stderr, "dsond ingest: --as names the content path of exactly one FILE\n");
+            return CONFIG_EXIT_USAGE;
+        }
+    }
+    return 0;
+}
+
+void config_free(struct config *config)
+{
+    if (config == NULL)
+        return;
+    free(config->db_path);
+    for (size_t i = 0; i < config->content_root_count; i++)
+        free(config->content_roots[i]);
+    free(config->content_roots);
+    free(config->ingest_as);
+    for (size_t i = 0; i < config->file_count; i++)
+        free(config->files[i]);
+    free(config->files);
+    memset(config, 0, sizeof *config);
+}
+
+void config_print_help(FILE *out)
+{
+    fprintf(out,
+            "dsond %s - world transforms of DAZ DSON figures over HTTP\n"
+            "\n"
+            "usage:\n"
+            "  dsond serve [OPTION]...            serve the REST API\n"
+            "  dsond ingest [OPTION]... [--as CONTENT_PATH] FILE...\n"
+            "                                     ingest files into the cache offline; the\n"
+            "                                     content path is --as or the file's asset_info.id\n"
+            "  dsond --help | --version\n"
+            "\n"
+            "options (flag, environment variable, default); a flag wins over the environment:\n",
+            DSOND_VERSION);
+    for (size_t i = 0; i < OPTION_COUNT; i++) {
+        fprintf(out, "  %-28s %-32s %s\n      %s%s\n", options[i].flag, options[i].env,
+                options[i].default_text, options[i].help,
+                options[i].serve_only ? " (serve only)" : "");
+    }
+    fprintf(out, "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
+}
+
+char *config_describe(const struct config *config)
+{
+    json_t *roots = json_array();
+    for (size_t i = 0; i < config->content_root_count; i++)
+        json_array_append_new(roots, json_string(config->content_roots[i]));
+    json_t *object = json_pack(
+        "{s:s, s:i, s:s, s:o, s:i, s:i, s:I, s:I, s:i, s:I, s:I, s:I, s:i}", "listen_host",
+        config->listen_host, "listen_port", (int)config->listen_port, "db", config->db_path,
+        "content_roots", roots, "threads", (int)config->threads, "max_connections",
+        (int)config->max_connections, "max_body_bytes", (json_int_t)config->limits.body_bytes,
+        "max_inflated_bytes", (json_int_t)config->limits.inflated_bytes, "max_json_depth",
+        (int)config->limits.json_depth, "max_nodes_per_file",
+        (json_int_t)config->limits.nodes_per_file, "max_channels_per_request",
+        (json_int_t)config->limits.channels_per_request, "max_nodes_per_query",
+        (json_int_t)config->limits.nodes_per_query, "request_timeout",
+        (int)config->limits.request_seconds);
+    char *text = object != NULL ? json_dumps(object, JSON_COMPACT) : NULL;
+    json_decref(object);
+    return text;
+}

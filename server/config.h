@@ -1,0 +1,54 @@
+/*
+ * config: dsond's command line and environment, one table for both.
+ *
+ * Every option has a flag and an environment variable; a flag wins over the
+ * environment, which wins over the default. Bad values are reported with
+ * the option's name and make dsond exit with EX_CONFIG (78).
+ */
+#ifndef DSOND_CONFIG_H
+#define DSOND_CONFIG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include "limits.h"
+
+#define CONFIG_EXIT_USAGE 64  /* EX_USAGE: unknown flag, missing argument */
+#define CONFIG_EXIT_CONFIG 78 /* EX_CONFIG: a value that does not parse or is out of range */
+
+enum config_command { CONFIG_SERVE = 0, CONFIG_INGEST, CONFIG_HELP, CONFIG_VERSION };
+
+struct config {
+    enum config_command command;
+    char listen_host[256];
+    unsigned listen_port;
+    char *db_path;
+    char **content_roots;   /* ordered; first hit wins */
+    size_t content_root_count;
+    unsigned threads;       /* 0 = one per CPU */
+    unsigned max_connections;
+    struct limits limits;
+    /* ingest only */
+    char *ingest_as;        /* content path for the single FILE, or NULL */
+    char **files;
+    size_t file_count;
+};
+
+/*
+ * Fills `config` from argv and the environment. Returns 0, or an exit
+ * status (CONFIG_EXIT_USAGE / CONFIG_EXIT_CONFIG) after printing the reason
+ * to stderr. Release with config_free in both cases.
+ */
+int config_load(struct config *config, int argc, char **argv);
+
+/* Releases what config_load allocated. Accepts NULL. */
+void config_free(struct config *config);
+
+/* The help text: commands, then every option with its variable and default. */
+void config_print_help(FILE *out);
+
+/* The effective configuration as one JSON object text (new; caller frees). */
+char *config_describe(const struct config *config);
+
+#endif

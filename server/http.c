@@ -1,0 +1,532 @@
+/*
+ * http: libmicrohttpd glue. One struct http_request per request, created on
+ * the first callback (headers only), fed the body in chunks within the
+ * limit, dispatched on the last callback, freed in the completion callback.
+ */
+#include "http.h"
+
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <microhttpd.h>
+#include <netdb.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "api.h"
+#include "api_files.h"
+#include "api_health.h"
+#include "api_nodes.h"
+#include "api_transforms.h"
+#include "cache.h"
+#include "log.h"
+
+/* MHD's per-connection pool: headers plus one upload chunk. */
+#define HTTP_CONNECTION_MEMORY (128 * 1024)
+#define HTTP_REQUEST_ID_MAX 64
+
+typedef void (*route_handler)(const struct api_request *, struct api_reply *);
+
+enum route_match { ROUTE_EXACT, ROUTE_PREFIX };
+
+struct route {
+    const char *pattern;     /* exact path, or a prefix ending in '/' */
+    enum route_match match;
+    const char *method;
+    route_handler handler;
+    const char *name;        /* route template for logs */
+};
+
+static const struct route routes[] = {
+    {"/", ROUTE_EXACT, "GET", api_health_index, "/"},
+    {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz"},
+    {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz"},
+    {"/v1/files", ROUTE_EXACT, "GET", api_files_list, "/v1/files"},
+    {"/v1/files", ROUTE_EXACT, "POST", api_files_post, "/v1/files"},
+    {"/v1/files/", ROUTE_PREFIX, "GET", api_files_get, "/v1/files/{path}"},
+    {"/v1/files/", ROUTE_PREFIX, "PUT", api_files_put, "/v1/files/{path}"},
+    {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}"},
+    {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved"},
+    {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes"},
+    {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms"},
+    {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms"},
+};
+
+#define ROUTE_COUNT (sizeof routes / sizeof routes[0])
+
+struct http_server {
+    struct MHD_Daemon *daemon;
+    const struct config *config;
+    struct cache *writer;
+    pthread_mutex_t writer_lock;
+    pthread_key_t reader_key;
+    bool reader_key_made;
+};
+
+struct http_request {
+    char request_id[HTTP_REQUEST_ID_MAX + 1];
+    const struct route *route;
+    const char *route_name;
+    char *path;
+    char method[16];
+    struct timespec started;
+    unsigned char *body;
+    size_t body_len, body_capacity;
+    bool too_large;
+    bool answered;
+    unsigned status;
+    size_t bytes_out;
+};
+
+static double seconds_since(const struct timespec *start)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - start->tv_sec) + (double)(now.tv_nsec - start->tv_nsec) / 1e9;
+}
+
+const char *api_query_arg(const struct api_request *request, const char *name)
+{
+    return MHD_lookup_connection_value(request->connection, MHD_GET_ARGUMENT_KIND, name);
+}
+
+struct foreach_context {
+    int (*fn)(void *, const char *, const char *);
+    void *context;
+    int result;
+};
+
+static enum MHD_Result foreach_argument(void *cls, enum MHD_ValueKind kind, const char *key,
+                                        const char *value)
+{
+    struct foreach_context *fc = cls;
+    (void)kind;
+    fc->result = fc->fn(fc->context, key, value);
+    return fc->result == 0 ? MHD_YES : MHD_NO;
+}
+
+int api_query_foreach(const struct api_request *request,
+                      int (*fn)(void *context, const char *key, const char *value),
+                      void *context)
+{
+    struct foreach_context fc = {fn, context, 0};
+    MHD_get_connection_values(request->connection, MHD_GET_ARGUMENT_KIND, foreach_argument, &fc);
+    return fc.result;
+}
+
+static void close_reader(void *cache)
+{
+    cache_close(cache);
+}
+
+struct cache *api_reader(const struct api_request *request, struct err *err)
+{
+    struct http_server *server = request->server;
+    struct cache *cache = pthread_getspecific(server->reader_key);
+    if (cache != NULL)
+        return cache;
+    if (cache_open(server->config->db_path, &cache, err) != 0)
+        return NULL;
+    pthread_setspecific(server->reader_key, cache);
+    return cache;
+}
+
+struct cache *api_writer_lock(const struct api_request *request, struct err *err)
+{
+    (void)err;
+    pthread_mutex_lock(&request->server->writer_lock);
+    return request->server->writer;
+}
+
+void api_writer_unlock(const struct api_request *request)
+{
+    pthread_mutex_unlock(&request->server->writer_lock);
+}
+
+static bool request_id_is_sane(const char *id)
+{
+    size_t len = strlen(id);
+    if (len == 0 || len > HTTP_REQUEST_ID_MAX)
+        return false;
+    for (const char *p = id; *p; p++) {
+        char c = *p;
+        if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+              c == '.' || c == '_' || c == '-'))
+            return false;
+    }
+    return true;
+}
+
+static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
+{
+    unsigned char bytes[16];
+    int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
+    ssize_t got = fd >= 0 ? read(fd, bytes, sizeof bytes) : -1;
+    if (fd >= 0)
+        close(fd);
+    if (got != (ssize_t)sizeof bytes) {
+        /* Uniqueness, not secrecy, is what a request id needs. */
+        struct timespec now;
+        clock_gettime(CLOCK_REALTIME, &now);
+        unsigned long long seed = (unsigned long long)now.tv_nsec ^ ((unsigned long long)now.tv_sec << 20) ^ (unsigned long long)getpid();
+        for (size_t i = 0; i < sizeof bytes; i++) {
+            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+            bytes[i] = (unsigned char)(seed >> 56);
+        }
+    }
+    for (size_t i = 0; i < sizeof bytes; i++)
+        snprintf(out + i * 2, 3, "%02x", bytes[i]);
+}
+
+static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http_request *req,
+                                  struct api_reply *reply, const char *allow)
+{
+    char *text = NULL;
+    size_t len = 0;
+    if (reply->is_problem && reply->body != NULL)
+        json_object_set_new(reply->body, "request_id", json_string(req->request_id));
+    if (reply->body != NULL) {
+        text = json_dumps(reply->body, JSON_COMPACT | JSON_REAL_PRECISION(17));
+        if (text != NULL) {
+            len = strlen(text);
+            /* One answer per line reads better in a terminal; json_dumps
+             * gives no spare byte, so grow by one. */
+            char *with_newline = realloc(text, len + 2);
+            if (with_newline != NULL) {
+                text = with_newline;
+                text[len++] = '\n';
+                text[len] = '\0';
+            }
+        }
+    }
+    struct MHD_Response *response =
+        text != NULL ? MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE)
+                     : MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    if (response == NULL) {
+        free(text);
+        return MHD_NO;
+    }
+    if (text != NULL)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
+                                reply->is_problem ? "application/problem+json"
+                                                  : "application/json");
+    MHD_add_response_header(response, "X-Request-ID", req->request_id);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    if (allow != NULL)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_ALLOW, allow);
+    enum MHD_Result result = MHD_queue_response(connection, reply->status, response);
+    MHD_destroy_response(response);
+    req->answered = true;
+    req->status = reply->status;
+    req->bytes_out = len;
+    json_decref(reply->body);
+    reply->body = NULL;
+    return result;
+}
+
+static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_request *req,
+                                  unsigned status, const char *code, const char *allow,
+                                  const char *detail_format, ...)
+    __attribute__((format(printf, 6, 7)));
+
+static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_request *req,
+                                  unsigned status, const char *code, const char *allow,
+                                  const char *detail_format, ...)
+{
+    struct err err;
+    char detail[sizeof err.detail];
+    va_list ap;
+    va_start(ap, detail_format);
+    vsnprintf(detail, sizeof detail, detail_format, ap);
+    va_end(ap);
+    err_clear(&err);
+    err_set(&err, ERR_INVALID, code, "%s", detail);
+    struct api_reply reply = {0};
+    reply.status = status;
+    reply.body = api_problem_body(&err, status, NULL);
+    reply.is_problem = true;
+    err_free(&err);
+    return send_reply(connection, req, &reply, allow);
+}
+
+/* The route for (path, method); *allowed lists the methods the path takes. */
+static const struct route *find_route(const char *path, const char *method, char *allowed,
+                                      size_t allowed_size, bool *path_known)
+{
+    const struct route *found = NULL;
+    allowed[0] = '\0';
+    *path_known = false;
+    for (size_t i = 0; i < ROUTE_COUNT; i++) {
+        const struct route *r = &routes[i];
+        bool matches = r->match == ROUTE_EXACT
+                           ? strcmp(path, r->pattern) == 0
+                           : strncmp(path, r->pattern, strlen(r->pattern)) == 0 &&
+                                 path[strlen(r->pattern)] != '\0';
+        if (!matches)
+            continue;
+        *path_known = true;
+        if (strstr(allowed, r->method) == NULL) {
+            if (allowed[0] != '\0')
+                strncat(allowed, ", ", allowed_size - strlen(allowed) - 1);
+            strncat(allowed, r->method, allowed_size - strlen(allowed) - 1);
+            if (strcmp(r->method, "GET") == 0)
+                strncat(allowed, ", HEAD", allowed_size - strlen(allowed) - 1);
+        }
+        bool method_matches = strcmp(method, r->method) == 0 ||
+                              (strcmp(method, "HEAD") == 0 && strcmp(r->method, "GET") == 0);
+        if (method_matches && found == NULL)
+            found = r;
+    }
+    return found;
+}
+
+static void dispatch(struct http_server *server, struct MHD_Connection *connection,
+                     struct http_request *req, struct api_reply *reply)
+{
+    const char *subpath = "";
+    if (req->route->match == ROUTE_PREFIX)
+        subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
+    struct api_request request = {
+        .method = req->method,
+        .path = req->path,
+        .subpath = subpath,
+        .body = req->body,
+        .body_len = req->body_len,
+        .limits = &server->config->limits,
+        .server = server,
+        .connection = connection,
+    };
+    req->route->handler(&request, reply);
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
+                                  const char *method, const char *version,
+                                  const char *upload_data, size_t *upload_data_size,
+                                  void **con_cls)
+{
+    struct http_server *server = cls;
+    struct http_request *req = *con_cls;
+    (void)version;
+
+    if (req == NULL) {
+        req = calloc(1, sizeof *req);
+        if (req == NULL)
+            return MHD_NO;
+        *con_cls = req;
+        clock_gettime(CLOCK_MONOTONIC, &req->started);
+        snprintf(req->method, sizeof req->method, "%s", method);
+        req->path = strdup(url);
+        const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                           "X-Request-ID");
+        if (incoming != NULL && request_id_is_sane(incoming))
+            snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
+        else
+            make_request_id(req->request_id);
+        if (req->path == NULL)
+            return MHD_NO;
+
+        char allowed[64];
+        bool path_known;
+        req->route = find_route(req->path, method, allowed, sizeof allowed, &path_known);
+        req->route_name = req->route != NULL ? req->route->name : "unmatched";
+        if (!path_known)
+            return send_error(connection, req, 404, "route-not-found", NULL,
+                              "no route %.200s; see GET / for the routes", req->path);
+        if (req->route == NULL)
+            return send_error(connection, req, 405, "method-not-allowed", allowed,
+                              "%s is not allowed on %.200s; allowed: %s", method, req->path,
+                              allowed);
+        const char *length = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                         MHD_HTTP_HEADER_CONTENT_LENGTH);
+        if (length != NULL) {
+            unsigned long long declared = strtoull(length, NULL, 10);
+            if (declared > server->config->limits.body_bytes)
+                return send_error(connection, req, 413, "body-too-large", NULL,
+                                  "Content-Length %llu is past the limit of %zu bytes "
+                                  "(max_body_bytes)",
+                                  declared, server->config->limits.body_bytes);
+        }
+        return MHD_YES;
+    }
+
+    if (*upload_data_size > 0) {
+        size_t chunk = *upload_data_size;
+        *upload_data_size = 0;
+        if (req->answered || req->too_large)
+            return MHD_YES;
+        if (seconds_since(&req->started) > server->config->limits.request_seconds)
+            return MHD_NO; /* a body this slow is holding a worker: drop it */
+        if (req->body_len + chunk > server->config->limits.body_bytes) {
+            req->too_large = true;
+            free(req->body);
+            req->body = NULL;
+            req->body_len = req->body_capacity = 0;
+            return MHD_YES;
+        }
+        if (req->body_len + chunk > req->body_capacity) {
+            size_t capacity = req->body_capacity == 0 ? 64 * 1024 : req->body_capacity;
+            while (capacity < req->body_len + chunk)
+                capacity *= 2;
+            if (capacity > server->config->limits.body_bytes)
+                capacity = server->config->limits.body_bytes;
+            unsigned char *bigger = realloc(req->body, capacity);
+            if (bigger == NULL)
+                return MHD_NO;
+            req->body = bigger;
+            req->body_capacity = capacity;
+        }
+        memcpy(req->body + req->body_len, upload_data, chunk);
+        req->body_len += chunk;
+        return MHD_YES;
+    }
+
+    if (req->answered)
+        return MHD_YES;
+    if (req->too_large)
+        return send_error(connection, req, 413, "body-too-large", NULL,
+                          "the body is past the limit of %zu bytes (max_body_bytes)",
+                          server->config->limits.body_bytes);
+    struct api_reply reply = {0};
+    dispatch(server, connection, req, &reply);
+    if (reply.status == 0) {
+        struct err err;
+        err_clear(&err);
+        err_set(&err, ERR_INTERNAL, "internal", "the handler gave no answer");
+        api_reply_error(&reply, &err);
+    }
+    return send_reply(connection, req, &reply, NULL);
+}
+
+static void on_completed(void *cls, struct MHD_Connection *connection, void **con_cls,
+                         enum MHD_RequestTerminationCode code)
+{
+    struct http_request *req = *con_cls;
+    (void)cls;
+    (void)connection;
+    if (req == NULL)
+        return;
+    double ms = seconds_since(&req->started) * 1000.0;
+    json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
+                               req->request_id, "method", req->method, "route", req->route_name,
+                               "path", req->path != NULL ? req->path : "", "status",
+                               (int)req->status, "duration_ms", ms, "bytes_in",
+                               (json_int_t)req->body_len, "bytes_out",
+                               (json_int_t)req->bytes_out, "completed",
+                               code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
+    log_event(req->status >= 500 || req->status == 0 ? "error" : "info", "request", fields);
+    free(req->body);
+    free(req->path);
+    free(req);
+    *con_cls = NULL;
+}
+
+static void on_mhd_log(void *cls, const char *format, va_list ap)
+{
+    char message[512];
+    (void)cls;
+    vsnprintf(message, sizeof message, format, ap);
+    size_t len = strlen(message);
+    while (len > 0 && (message[len - 1] == '\n' || message[len - 1] == '\r'))
+        message[--len] = '\0';
+    log_event("warn", "libmicrohttpd", json_pack("{s:s}", "detail", message));
+}
+
+static int resolve_listen(const struct config *config, struct sockaddr_storage *address,
+                          bool *ipv6, struct err *err)
+{
+    struct addrinfo hints = {0}, *result = NULL;
+    char port[8];
+    snprintf(port, sizeof port, "%u", config->listen_port);
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+    int rc = getaddrinfo(config->listen_host, port, &hints, &result);
+    if (rc != 0 || result == NULL)
+        return err_set(err, ERR_INTERNAL, "listen-failed", "cannot resolve listen host %s: %s",
+                       config->listen_host, gai_strerror(rc));
+    memcpy(address, result->ai_addr, result->ai_addrlen);
+    *ipv6 = result->ai_family == AF_INET6;
+    freeaddrinfo(result);
+    return 0;
+}
+
+int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
+               struct err *err)
+{
+    struct http_server *server = calloc(1, sizeof *server);
+    struct sockaddr_storage address;
+    bool ipv6 = false;
+    if (server == NULL)
+        return err_nomem(err);
+    server->config = config;
+    pthread_mutex_init(&server->writer_lock, NULL);
+    if (pthread_key_create(&server->reader_key, close_reader) != 0) {
+        err_set(err, ERR_INTERNAL, "internal", "cannot create a thread key");
+        goto fail;
+    }
+    server->reader_key_made = true;
+    if (cache_open(config->db_path, &server->writer, err) != 0)
+        goto fail;
+    if (resolve_listen(config, &address, &ipv6, err) != 0)
+        goto fail;
+
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
+    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG |
+                     MHD_USE_ITC;
+    if (ipv6)
+        flags |= MHD_USE_IPv6;
+    struct MHD_OptionItem options[8];
+    size_t count = 0;
+    /* The logger goes first, or MHD prints its earlier messages itself. */
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_EXTERNAL_LOGGER, (intptr_t)on_mhd_log, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_SOCK_ADDR, 0, &address};
+    /* A pool of one is no pool (MHD warns); one thread runs in the poller. */
+    if (threads > 1)
+        options[count++] =
+            (struct MHD_OptionItem){MHD_OPTION_THREAD_POOL_SIZE, (intptr_t)threads, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT,
+                                               (intptr_t)config->max_connections, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_TIMEOUT,
+                                               (intptr_t)config->limits.request_seconds, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+                                               (intptr_t)HTTP_CONNECTION_MEMORY, NULL};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_NOTIFY_COMPLETED, (intptr_t)on_completed, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_END, 0, NULL};
+    server->daemon = MHD_start_daemon(flags, 0, NULL, NULL, on_request, server,
+                                      MHD_OPTION_ARRAY, options, MHD_OPTION_END);
+    if (server->daemon == NULL) {
+        err_set(err, ERR_INTERNAL, "listen-failed", "cannot listen on %s:%u (%s)",
+                config->listen_host, config->listen_port, strerror(errno));
+        goto fail;
+    }
+    const union MHD_DaemonInfo *info = MHD_get_daemon_info(server->daemon,
+                                                           MHD_DAEMON_INFO_BIND_PORT);
+    *bound_port = info != NULL ? info->port : config->listen_port;
+    *out = server;
+    return 0;
+fail:
+    http_stop(server);
+    return -1;
+}
+
+void http_stop(struct http_server *server)
+{
+    if (server == NULL)
+        return;
+    if (server->daemon != NULL)
+        MHD_stop_daemon(server->daemon);
+    cache_close(server->writer);
+    if (server->reader_key_made)
+        pthread_key_delete(server->reader_key);
+    pthread_mutex_destroy(&server->writer_lock);
+    free(server);
+}

@@ -1,0 +1,23 @@
+/*
+ * http: the libmicrohttpd daemon, request lifecycle and route table.
+ */
+#ifndef DSOND_HTTP_H
+#define DSOND_HTTP_H
+
+#include "config.h"
+#include "err.h"
+
+struct http_server;
+
+/*
+ * Opens the cache, binds, and starts serving with `config` (borrowed; must
+ * outlive the server). *bound_port is the port actually bound (useful with
+ * port 0). Errors: the cache's, or ERR_INTERNAL "listen-failed".
+ */
+int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
+               struct err *err);
+
+/* Stops accepting, finishes in-flight requests, closes the cache. Accepts NULL. */
+void http_stop(struct http_server *server);
+
+#endif

@@ -1,0 +1,170 @@
+/*
+ * main: dsond's entry point: `serve` runs the daemon until SIGTERM/SIGINT;
+ * `ingest` loads files into the cache offline (batch jobs, image builds).
+ */
+#include <jansson.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "api.h"
+#include "cache.h"
+#include "config.h"
+#include "http.h"
+#include "ingest.h"
+#include "log.h"
+#include "uri.h"
+
+static int serve(const struct config *config)
+{
+    struct http_server *server = NULL;
+    struct err err;
+    unsigned port = 0;
+    sigset_t signals;
+    int signal_number = 0;
+    err_clear(&err);
+
+    /* Block the stop signals before any thread exists, so that every MHD
+     * thread inherits the mask and only sigwait below receives them. */
+    sigemptyset(&signals);
+    sigaddset(&signals, SIGTERM);
+    sigaddset(&signals, SIGINT);
+    pthread_sigmask(SIG_BLOCK, &signals, NULL);
+
+    char *described = config_describe(config);
+    json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
+    free(described);
+    log_event("info", "configuration", json_pack("{s:s, s:o?}", "version", DSOND_VERSION,
+                                                 "config", effective));
+    if (http_start(config, &server, &port, &err) != 0) {
+        log_event("error", "start-up failed",
+                  json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
+        err_free(&err);
+        return 1;
+    }
+    log_event("info", "listening",
+              json_pack("{s:s, s:i, s:s}", "host", config->listen_host, "port", (int)port, "db",
+                        config->db_path));
+    sigwait(&signals, &signal_number);
+    log_event("info", "shutting down", json_pack("{s:i}", "signal", signal_number));
+    http_stop(server);
+    log_event("info", "stopped", NULL);
+    return 0;
+}
+
+static unsigned char *read_whole_file(const char *path, size_t limit, size_t *size,
+                                      struct err *err)
+{
+    FILE *file = fopen(path, "rb");
+    unsigned char *data = NULL;
+    struct stat info;
+    if (file == NULL) {
+        err_set(err, ERR_NOT_FOUND, "file-not-found", "cannot open %s", path);
+        return NULL;
+    }
+    if (fstat(fileno(file), &info) != 0 || !S_ISREG(info.st_mode)) {
+        err_set(err, ERR_INVALID, "not-a-file", "%s is not a regular file", path);
+        goto out;
+    }
+    if ((unsigned long long)info.st_size > limit) {
+        err_set(err, ERR_TOO_LARGE, "body-too-large", "%s has %lld bytes; the limit is %zu",
+                path, (long long)info.st_size, limit);
+        goto out;
+    }
+    data = malloc((size_t)info.st_size + 1);
+    if (data == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (fread(data, 1, (size_t)info.st_size, file) != (size_t)info.st_size) {
+        err_set(err, ERR_INTERNAL, "read-failed", "cannot read %s", path);
+        free(data);
+        data = NULL;
+        goto out;
+    }
+    *size = (size_t)info.st_size;
+out:
+    fclose(file);
+    return data;
+}
+
+static int ingest_files(const struct config *config)
+{
+    struct cache *cache = NULL;
+    struct err err;
+    int failures = 0;
+    char *as_path = NULL;
+    err_clear(&err);
+    if (cache_open(config->db_path, &cache, &err) != 0) {
+        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+        err_free(&err);
+        return 1;
+    }
+    if (config->ingest_as != NULL &&
+        uri_decode(config->ingest_as, strlen(config->ingest_as), &as_path, &err) != 0) {
+        fprintf(stderr, "dsond ingest: --as: %s\n", err.detail);
+        cache_close(cache);
+        err_free(&err);
+        return 1;
+    }
+    for (size_t i = 0; i < config->file_count; i++) {
+        size_t size = 0;
+        json_t *answer = NULL;
+        enum cache_store_status status;
+        err_clear(&err);
+        unsigned char *data =
+            read_whole_file(config->files[i], config->limits.body_bytes, &size, &err);
+        if (data != NULL &&
+            ingest_upload(cache, &config->limits, as_path, data, size, &answer, &status, &err) ==
+                0) {
+            json_object_set_new(answer, "file", json_string(config->files[i]));
+            char *text = json_dumps(answer, JSON_COMPACT);
+            if (text != NULL)
+                printf("%s\n", text);
+            free(text);
+            json_decref(answer);
+        } else {
+            json_t *problem = api_problem_body(&err, api_status_for(err.kind), NULL);
+            json_object_set_new(problem, "file", json_string(config->files[i]));
+            char *text = json_dumps(problem, JSON_COMPACT);
+            fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
+            free(text);
+            json_decref(problem);
+            failures++;
+        }
+        free(data);
+    }
+    free(as_path);
+    err_free(&err);
+    cache_close(cache);
+    return failures == 0 ? 0 : 1;
+}
+
+int main(int argc, char **argv)
+{
+    struct config config;
+    int rc = config_load(&config, argc, argv);
+    if (rc != 0) {
+        config_free(&config);
+        return rc;
+    }
+    json_object_seed(0);
+    switch (config.command) {
+    case CONFIG_HELP:
+        config_print_help(stdout);
+        break;
+    case CONFIG_VERSION:
+        printf("dsond %s (%s)\n", DSOND_VERSION, DSOND_COMMIT);
+        break;
+    case CONFIG_SERVE:
+        rc = serve(&config);
+        break;
+    case CONFIG_INGEST:
+        rc = ingest_files(&config);
+        break;
+    }
+    config_free(&config);
+    return rc;
+}
