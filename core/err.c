@@ -6,6 +6,14 @@
 #include <stdio.h>
 #include <string.h>
 
+void err_init(struct err *e)
+{
+    if (e == NULL)
+        return;
+    memset(e, 0, sizeof *e);
+    e->offset = -1;
+}
+
 void err_clear(struct err *e)
 {
     if (e == NULL)

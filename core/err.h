@@ -32,7 +32,10 @@ struct err {
     json_t *extra;      /* owned: extension members for the problem body, or NULL */
 };
 
-/* Resets `e` to "no error" and drops its extra members. Accepts NULL. */
+/* Sets uninitialised `e` to "no error". Accepts NULL. */
+void err_init(struct err *e);
+
+/* Resets an initialised `e` to "no error", dropping its extra members. Accepts NULL. */
 void err_clear(struct err *e);
 
 /* Releases what `e` owns (extra). Accepts NULL. */

@@ -79,7 +79,7 @@ void api_reply_json(struct api_reply *reply, unsigned status, json_t *body)
     reply->is_problem = false;
     if (body == NULL) {
         struct err err;
-        err_clear(&err);
+        err_init(&err);
         err_nomem(&err);
         api_reply_error(reply, &err);
     }

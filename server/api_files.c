@@ -17,7 +17,7 @@ static void ingest(const struct api_request *request, struct api_reply *reply, c
     struct err err;
     json_t *answer = NULL;
     enum cache_store_status status = CACHE_UNCHANGED;
-    err_clear(&err);
+    err_init(&err);
     struct cache *writer = api_writer_lock(request, &err);
     int rc = writer != NULL ? ingest_upload(writer, request->limits, path, request->body,
                                             request->body_len, &answer, &status, &err)
@@ -44,7 +44,7 @@ void api_files_delete(const struct api_request *request, struct api_reply *reply
 {
     struct err err;
     json_t *answer = NULL;
-    err_clear(&err);
+    err_init(&err);
     struct cache *writer = api_writer_lock(request, &err);
     int rc = writer != NULL ? ingest_delete(writer, request->subpath, &answer, &err) : -1;
     api_writer_unlock(request);
@@ -59,7 +59,7 @@ void api_files_list(const struct api_request *request, struct api_reply *reply)
 {
     struct err err;
     json_t *answer = NULL;
-    err_clear(&err);
+    err_init(&err);
     struct cache *reader = api_reader(request, &err);
     if (reader != NULL && catalog_files(reader, api_query_arg(request, "cursor"),
                                         api_query_arg(request, "limit"), &answer, &err) == 0)
@@ -74,7 +74,7 @@ void api_files_get(const struct api_request *request, struct api_reply *reply)
     struct err err;
     json_t *answer = NULL;
     int rc = -1;
-    err_clear(&err);
+    err_init(&err);
     struct cache *reader = api_reader(request, &err);
     if (reader == NULL)
         goto out;
@@ -107,7 +107,7 @@ void api_files_unresolved(const struct api_request *request, struct api_reply *r
 {
     struct err err;
     json_t *answer = NULL;
-    err_clear(&err);
+    err_init(&err);
     struct cache *reader = api_reader(request, &err);
     if (reader != NULL && catalog_unresolved(reader, api_query_arg(request, "cursor"),
                                              api_query_arg(request, "limit"), &answer, &err) == 0)

@@ -24,7 +24,7 @@ void api_health_live(const struct api_request *request, struct api_reply *reply)
 void api_health_ready(const struct api_request *request, struct api_reply *reply)
 {
     struct err err;
-    err_clear(&err);
+    err_init(&err);
     struct cache *reader = api_reader(request, &err);
     int version = reader != NULL ? cache_schema_version(reader) : -1;
     if (version < 1) {

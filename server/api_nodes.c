@@ -9,7 +9,7 @@ void api_nodes_get(const struct api_request *request, struct api_reply *reply)
 {
     struct err err;
     json_t *answer = NULL;
-    err_clear(&err);
+    err_init(&err);
     const char *uri = api_query_arg(request, "uri");
     if (uri == NULL || uri[0] == '\0') {
         err_set(&err, ERR_INVALID, "invalid-parameter", "give the node as ?uri=FILE%%23ID");

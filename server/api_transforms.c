@@ -26,7 +26,7 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
 {
     struct err err;
     json_t *query = NULL;
-    err_clear(&err);
+    err_init(&err);
     if (request->body_len == 0) {
         err_set(&err, ERR_INVALID, "invalid-request",
                 "POST a JSON object {\"figure\", \"nodes\", \"channels\", ...}");
@@ -95,7 +95,7 @@ static int add_argument(void *context, const char *key, const char *value)
 void api_transforms_get(const struct api_request *request, struct api_reply *reply)
 {
     struct err err;
-    err_clear(&err);
+    err_init(&err);
     struct get_builder builder = {json_object(), json_array(), json_object(), &err};
     if (builder.query == NULL || builder.nodes == NULL || builder.channels == NULL) {
         err_nomem(&err);

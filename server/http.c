@@ -245,7 +245,7 @@ static enum MHD_Result send_error(struct MHD_Connection *connection, struct http
     va_start(ap, detail_format);
     vsnprintf(detail, sizeof detail, detail_format, ap);
     va_end(ap);
-    err_clear(&err);
+    err_init(&err);
     err_set(&err, ERR_INVALID, code, "%s", detail);
     struct api_reply reply = {0};
     reply.status = status;
@@ -396,7 +396,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
     dispatch(server, connection, req, &reply);
     if (reply.status == 0) {
         struct err err;
-        err_clear(&err);
+        err_init(&err);
         err_set(&err, ERR_INTERNAL, "internal", "the handler gave no answer");
         api_reply_error(&reply, &err);
     }

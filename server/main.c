@@ -24,7 +24,7 @@ static int serve(const struct config *config)
     unsigned port = 0;
     sigset_t signals;
     int signal_number = 0;
-    err_clear(&err);
+    err_init(&err);
 
     /* Block the stop signals before any thread exists, so that every MHD
      * thread inherits the mask and only sigwait below receives them. */
@@ -96,7 +96,7 @@ static int ingest_files(const struct config *config)
     struct err err;
     int failures = 0;
     char *as_path = NULL;
-    err_clear(&err);
+    err_init(&err);
     if (cache_open(config->db_path, &cache, &err) != 0) {
         fprintf(stderr, "dsond ingest: %s\n", err.detail);
         err_free(&err);
