@@ -75,7 +75,7 @@ run: deps
 
 test: deps
 	@$(MAKE) --no-print-directory test-build
-	@tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
+	@DSOND_BIN=$(BUILD)/dsond tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN) tests/readme_examples.sh
 
 test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
 

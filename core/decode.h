@@ -21,7 +21,7 @@ enum decode_encoding {
     DECODE_ZLIB       /* 0x78 and (b0*256+b1) % 31 == 0 */
 };
 
-/* "plain", "gzip" or "zlib". Never NULL. */
+/* "plain", "gzip" or "zlib". Never NULL ("unknown" for a value out of range). */
 const char *decode_encoding_name(enum decode_encoding encoding);
 
 /*
@@ -36,6 +36,11 @@ const char *decode_encoding_name(enum decode_encoding encoding);
  *   ERR_INVALID   "unsupported-encoding" UTF-16/UTF-32 BOM, or NUL bytes in plain text
  *   ERR_INVALID   "empty-body"           no bytes, or only a BOM/whitespace
  *   ERR_INTERNAL  "out-of-memory"
+ * max_inflated bounds what gzip/zlib produce (a BOM in it included); a plain
+ * body is not inflated and is bounded by the caller's body limit instead.
+ * Offsets are body byte offsets; a problem found in the inflated text (NUL,
+ * UTF-16 BOM) has offset -1 and names the inflated offset in the detail. A
+ * body that is the single byte 1f (half a gzip magic) is "truncated-body".
  */
 int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char **text,
                 size_t *text_len, enum decode_encoding *encoding, struct err *err);
@@ -50,6 +55,10 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  *   ERR_INVALID "invalid-json"   parse error; offset, and extra members
  *                                "line" and "column" (1-based)
  *   ERR_INTERNAL "out-of-memory"
+ * Offsets are byte offsets in `text`, also after a dropped comma; for
+ * "invalid-json" it is jansson's position, just past the offending token.
+ * Duplicate keys are "invalid-json" too. max_depth counts arrays and objects
+ * ("[[1]]" is 2) and is capped at 2047, the most jansson itself accepts.
  */
 int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err);
 

@@ -83,7 +83,8 @@ static int run_one(int index)
         failures_in_test = 0;
         tests[index].fn();
         fflush(NULL);
-        _exit(failures_in_test == 0 ? 0 : 1);
+        /* exit, not _exit: LeakSanitizer checks at exit in sanitized builds. */
+        exit(failures_in_test == 0 ? 0 : 1);
     }
     int status = 0;
     if (waitpid(pid, &status, 0) < 0)
