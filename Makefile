@@ -25,7 +25,7 @@ CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
 # buffers on purpose (snprintf), which that warning reports as a fault.
 WARNINGS := -Wall -Wextra -Werror -Wformat=2 -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -Wpointer-arith -Wvla -Wno-missing-field-initializers \
-            -Wno-format-truncation
+            -Wno-format-truncation -Wno-unknown-warning-option
 OPT      := -O2
 ifneq ($(SANITIZE),)
 OPT      := -O1 -fsanitize=$(SANITIZE) -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -50,7 +50,7 @@ FUZZ_BIN   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/tests/%)
 BENCH_BIN  := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
 API_BIN    := $(BUILD)/tests/api_test
 
-.PHONY: all deps run test test-build fuzz bench install clean format
+.PHONY: all deps run test test-build fuzz fuzz-run bench install clean format
 
 all: $(BUILD)/dsond
 
@@ -83,14 +83,25 @@ bench: deps
 	@$(MAKE) --no-print-directory $(BUILD)/dsond $(BENCH_BIN)
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
 
-# libFuzzer builds (clang); `make test` replays the same harnesses' corpora.
+# libFuzzer builds (clang) in their own folder, the core instrumented too;
+# `make test` replays the same harnesses on their corpora with gcc.
 FUZZ_TIME ?= 60
+FUZZ_NAMES := $(FUZZ_SRC:tests/fuzz/%.c=%)
 fuzz:
-	@$(MAKE) --no-print-directory CC=clang SANITIZE=fuzzer,address,undefined $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/fuzz/%)
-	@for f in $(FUZZ_SRC:tests/fuzz/%.c=%); do \
-	  mkdir -p $(BUILD)/fuzz/corpus-$$f; \
-	  $(BUILD)/fuzz/$$f -max_total_time=$(FUZZ_TIME) $(BUILD)/fuzz/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
+	@$(MAKE) --no-print-directory CC=clang SANITIZE=address,undefined \
+	  CFLAGS=-fsanitize=fuzzer-no-link BUILD=$(BUILD)/fuzzing fuzz-run
+
+fuzz-run: $(FUZZ_NAMES:%=$(BUILD)/fuzzer/%)
+	@for f in $(FUZZ_NAMES); do \
+	  mkdir -p $(BUILD)/fuzzer/corpus-$$f; \
+	  echo "== $$f for $(FUZZ_TIME) s"; \
+	  $(BUILD)/fuzzer/$$f -max_total_time=$(FUZZ_TIME) -max_len=65536 \
+	    -artifact_prefix=$(BUILD)/fuzzer/$$f- $(BUILD)/fuzzer/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
 	done
+
+$(BUILD)/fuzzer/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -fsanitize=fuzzer -o $@ $^ $(PKG_LIBS)
 
 install: $(BUILD)/dsond
 	install -d $(DESTDIR)$(PREFIX)/bin
@@ -115,10 +126,6 @@ $(BUILD)/tests/test_%: $(BUILD)/obj/tests/unit/test_%.o $(HARNESS_OBJ) $(BUILD)/
 $(BUILD)/tests/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/replay.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
-
-$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(BUILD)/libdsoncore.a
-	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
 
 $(API_BIN): $(BUILD)/obj/tests/api/api_test.o $(BUILD)/obj/tests/api/api_client.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)

@@ -114,14 +114,15 @@ static int check_text(const unsigned char *p, size_t len, bool input, const char
         i++;
     if (i == len)
         return fail_at(err, ERR_INVALID, "empty-body", -1,
-                       "the %s holds no JSON text: its %zu bytes (from byte 0) are only a "
-                       "byte order mark and whitespace",
+                       "the %s holds no JSON text: its %zu bytes are only a byte order mark "
+                       "and whitespace",
                        what, len);
     *start = skip;
     return 0;
 }
 
-/* Chooses the first buffer size: deflate rarely beats 4:1 on DSON text. */
+/* DSON text deflates about 4-6:1, so 4x the body saves most of the regrowth
+ * without reserving much more than the text will need. */
 static size_t initial_capacity(size_t len, size_t max_inflated)
 {
     size_t cap = len <= SIZE_MAX / 4 ? len * 4 : SIZE_MAX;
@@ -215,17 +216,22 @@ static int inflate_body(const unsigned char *body, size_t len, enum decode_encod
              * such thing, and anything else after the end is not ours to guess. */
             if (encoding == DECODE_GZIP && body[at] == 0x1f) {
                 if (inflateReset(&zs) != Z_OK) {
-                    err_set(err, ERR_INTERNAL, "inflate-failed",
+                    fail_at(err, ERR_INTERNAL, "inflate-failed", (long long)at,
                             "inflateReset failed at input byte %zu", at);
-                    err_set_offset(err, (long long)at);
                     goto out;
                 }
                 continue;
             }
-            fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
-                    "%zu bytes of trailing data follow the end of the %s stream at input "
-                    "byte %zu (after %u member%s)",
-                    len - at, name, at, members, members == 1 ? "" : "s");
+            if (encoding == DECODE_GZIP)
+                fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
+                        "%zu bytes that are not a gzip member follow member %u, at input "
+                        "byte %zu",
+                        len - at, members, at);
+            else
+                fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
+                        "%zu bytes of trailing data follow the end of the zlib stream at "
+                        "input byte %zu",
+                        len - at, at);
             goto out;
         case Z_BUF_ERROR:
             /* Output room is always given, so no progress means no more input. */
@@ -236,9 +242,8 @@ static int inflate_body(const unsigned char *body, size_t len, enum decode_encod
                         name, len);
                 goto out;
             }
-            err_set(err, ERR_INTERNAL, "inflate-failed",
+            fail_at(err, ERR_INTERNAL, "inflate-failed", (long long)at,
                     "inflate made no progress at input byte %zu", at);
-            err_set_offset(err, (long long)at);
             goto out;
         case Z_NEED_DICT:
             fail_at(err, ERR_INVALID, "corrupt-body", (long long)at,
@@ -253,9 +258,8 @@ static int inflate_body(const unsigned char *body, size_t len, enum decode_encod
             err_nomem(err);
             goto out;
         default:
-            err_set(err, ERR_INTERNAL, "inflate-failed", "inflate returned %d at input byte %zu",
-                    zr, at);
-            err_set_offset(err, (long long)at);
+            fail_at(err, ERR_INTERNAL, "inflate-failed", (long long)at,
+                    "inflate returned %d at input byte %zu", zr, at);
             goto out;
         }
         break;
@@ -291,7 +295,7 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
 {
     if (len == 0)
         return fail_at(err, ERR_INVALID, "empty-body", -1,
-                       "the body is empty: 0 bytes, nothing at byte 0");
+                       "the body is empty (0 bytes)");
 
     enum decode_encoding found = DECODE_PLAIN;
     if (len >= 2 && body[0] == 0x1f && body[1] == 0x8b)

@@ -36,6 +36,7 @@ const char *decode_encoding_name(enum decode_encoding encoding);
  *   ERR_INVALID   "unsupported-encoding" UTF-16/UTF-32 BOM, or NUL bytes in plain text
  *   ERR_INVALID   "empty-body"           no bytes, or only a BOM/whitespace
  *   ERR_INTERNAL  "out-of-memory"
+ *   ERR_INTERNAL  "inflate-failed"       zlib broke its own contract (a bug)
  * max_inflated bounds what gzip/zlib produce (a BOM in it included); a plain
  * body is not inflated and is bounded by the caller's body limit instead.
  * Offsets are body byte offsets; a problem found in the inflated text (NUL,

@@ -1,0 +1,111 @@
+/*
+ * api_client: black-box helpers for the API tests. They start a real dsond
+ * (`serve --listen 127.0.0.1:0`) on a temporary database, talk to it with
+ * libcurl and stop it with SIGTERM.
+ *
+ * The binary is $DSOND_BIN, or build/dsond. Every start gets its own
+ * stdout/stderr log files in the server's temporary directory; stopping
+ * fails the running test (harness_fail) when the server did not exit 0 or
+ * when its stderr holds a sanitizer report.
+ */
+#ifndef DSOND_API_CLIENT_H
+#define DSOND_API_CLIENT_H
+
+#include <jansson.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <sys/types.h>
+
+#define API_MAX_ARGS 16
+
+struct api_server {
+    pid_t pid;          /* 0 when not running */
+    int port;
+    int starts;         /* how many times it was started (log file suffix) */
+    char dir[256];      /* temporary directory (mkdtemp) */
+    char db[320];       /* dir/db.sqlite */
+    char out_log[320];  /* stdout of the current run */
+    char err_log[320];  /* stderr of the current run */
+    char *args[API_MAX_ARGS]; /* extra serve arguments (owned copies) */
+    int arg_count;
+};
+
+/*
+ * Creates a temporary directory and starts dsond on a fresh database in it,
+ * with `--threads 2` and `extra_args` (NULL-terminated, may be NULL), and
+ * waits (at most 10 s) for its "listening" log line. Returns 0, or -1 after
+ * recording a test failure.
+ */
+int api_server_start(struct api_server *server, const char *const *extra_args);
+
+/* Starts the server again on the same database and arguments (it must be stopped). */
+int api_server_restart(struct api_server *server);
+
+/*
+ * Sends SIGTERM and waits (at most 15 s, then SIGKILL). Records a failure
+ * unless the exit status is 0 and stderr is free of sanitizer reports.
+ * Returns the exit status (or 128 + signal), 0 when not running.
+ */
+int api_server_stop(struct api_server *server);
+
+/* Stops the server when it still runs and removes its directory. */
+void api_server_cleanup(struct api_server *server);
+
+/* Fails the test when the current stderr log holds a sanitizer report. */
+void api_server_check_stderr(const struct api_server *server);
+
+struct api_response {
+    long status;            /* HTTP status; 0 when the request failed */
+    char content_type[128];
+    char request_id[128];
+    char allow[128];
+    bool has_request_id;
+    bool has_allow;
+    char *body;             /* NUL-terminated, may be empty */
+    size_t body_len;
+    json_t *json;           /* body parsed with json_loadb, or NULL */
+    char error[256];        /* curl's error text when status is 0 */
+};
+
+/*
+ * One request. `path` is sent as is (already percent-encoded, with any
+ * query string). `body` may be NULL; `headers` is a NULL-terminated list of
+ * "Name: value" lines (may be NULL). Returns 0 when an HTTP answer arrived.
+ */
+int api_request(const struct api_server *server, const char *method, const char *path,
+                const void *body, size_t body_len, const char *const *headers,
+                struct api_response *out);
+
+void api_response_free(struct api_response *response);
+
+/* Shorthands. */
+int api_get(const struct api_server *server, const char *path, struct api_response *out);
+int api_put(const struct api_server *server, const char *path, const void *body, size_t len,
+            struct api_response *out);
+int api_post(const struct api_server *server, const char *path, const void *body, size_t len,
+             struct api_response *out);
+int api_delete(const struct api_server *server, const char *path, struct api_response *out);
+/* POST `text` (a NUL-terminated JSON text). */
+int api_post_text(const struct api_server *server, const char *path, const char *text,
+                  struct api_response *out);
+/* POST json_dumps(value) (value borrowed). */
+int api_post_json(const struct api_server *server, const char *path, const json_t *value,
+                  struct api_response *out);
+
+/* Percent-encodes `text` for a query string (curl_easy_escape); caller frees with free(). */
+char *api_escape(const char *text);
+
+/* Compresses `data` with zlib: windowBits 31 = gzip, 15 = zlib. New buffer (free). */
+unsigned char *api_deflate(const void *data, size_t len, int window_bits, size_t *out_len);
+
+/* JSON helpers that never crash on a missing member. */
+const char *api_json_str(const json_t *object, const char *key);  /* NULL unless a string */
+double api_json_num(const json_t *object, const char *key);       /* NAN unless a number */
+double api_json_at(const json_t *array, size_t index);            /* NAN unless a number */
+/* Follows a '.'-separated path of object keys ("channels.center_point.x.base"). */
+json_t *api_json_path(const json_t *root, const char *path);
+
+/* A readable summary of a response for failure messages (static buffer). */
+const char *api_describe(const struct api_response *response);
+
+#endif

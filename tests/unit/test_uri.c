@@ -1,0 +1,494 @@
+/*
+ * test_uri: DSON URI parsing, the percent codec, content-path normalisation,
+ * path keys, folders and node URIs, against core/uri.h and dson-spec §2.
+ */
+#include "harness.h"
+#include "uri.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+/* CHECK_STR that also accepts an expected NULL. */
+#define CHECK_STR_OR_NULL(a, b)                                                     \
+    do {                                                                            \
+        const char *csn_a_ = (a), *csn_b_ = (b);                                    \
+        if (csn_b_ == NULL) {                                                       \
+            CHECK_MSG(csn_a_ == NULL, "%s == \"%s\", expected NULL", #a, csn_a_);   \
+        } else {                                                                    \
+            CHECK_STR(csn_a_, csn_b_);                                              \
+        }                                                                           \
+    } while (0)
+
+struct expected_uri {
+    const char *text;
+    enum uri_scheme scheme;
+    bool explicit_scheme;
+    const char *node_path;
+    const char *node_selector;
+    const char *file_path;
+    const char *asset_id;
+    const char *property;
+};
+
+static void check_parse(const struct expected_uri *want)
+{
+    struct uri u;
+    struct err err;
+    err_init(&err);
+    int rc = uri_parse(want->text, &u, &err);
+    CHECK_MSG(rc == 0, "uri_parse(\"%s\") failed: %s %s", want->text, err.code, err.detail);
+    if (rc == 0) {
+        CHECK_MSG(u.scheme == want->scheme, "%s: scheme %d, expected %d", want->text,
+                  (int)u.scheme, (int)want->scheme);
+        CHECK_MSG(u.explicit_scheme == want->explicit_scheme, "%s: explicit_scheme %d",
+                  want->text, (int)u.explicit_scheme);
+        CHECK_STR_OR_NULL(u.node_path, want->node_path);
+        CHECK_STR_OR_NULL(u.node_selector, want->node_selector);
+        CHECK_STR_OR_NULL(u.file_path, want->file_path);
+        CHECK_STR_OR_NULL(u.asset_id, want->asset_id);
+        CHECK_STR_OR_NULL(u.property, want->property);
+    }
+    uri_free(&u);
+    err_free(&err);
+}
+
+/* ---- uri_parse: the forms of dson-spec §2.2 ----------------------------- */
+
+TEST(parse_definition_uri)
+{
+    struct expected_uri w = {"/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#hip", URI_SCHEME_ID,
+                             false, NULL, NULL, "/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf",
+                             "hip", NULL};
+    check_parse(&w);
+}
+
+TEST(parse_same_document_id)
+{
+    struct expected_uri w = {"#Genesis9", URI_SCHEME_ID, false, NULL, NULL, "", "Genesis9", NULL};
+    check_parse(&w);
+}
+
+TEST(parse_formula_target_same_file)
+{
+    struct expected_uri w = {"lShin:#lShin?translation/x", URI_SCHEME_ID, false, "lShin", NULL,
+                             "", "lShin", "translation/x"};
+    check_parse(&w);
+}
+
+TEST(parse_erc_target_with_node_path_and_file)
+{
+    struct expected_uri w = {"head:/data/Daz%203D/Genesis%209/Base/Genesis9.dsf#head?center_point/y",
+                             URI_SCHEME_ID, false, "head", NULL,
+                             "/data/Daz 3D/Genesis 9/Base/Genesis9.dsf", "head",
+                             "center_point/y"};
+    check_parse(&w);
+}
+
+TEST(parse_name_selection_descendant)
+{
+    struct expected_uri w = {"name://@selection/lShldrBend:?rotation/x/value", URI_SCHEME_NAME,
+                             true, "@selection/lShldrBend", NULL, NULL, NULL, "rotation/x/value"};
+    check_parse(&w);
+}
+
+TEST(parse_name_selection_itself)
+{
+    struct expected_uri w = {"name://@selection:?translation/x/value", URI_SCHEME_NAME, true,
+                             "@selection", NULL, NULL, NULL, "translation/x/value"};
+    check_parse(&w);
+}
+
+TEST(parse_name_selection_with_selector)
+{
+    struct expected_uri w = {"name://@selection#body_ctrl_HipBend:?value/value", URI_SCHEME_NAME,
+                             true, "@selection", "body_ctrl_HipBend", NULL, NULL, "value/value"};
+    check_parse(&w);
+}
+
+TEST(parse_name_selection_parent_form_without_property)
+{
+    struct expected_uri w = {"name://@selection/head:", URI_SCHEME_NAME, true,
+                             "@selection/head", NULL, NULL, NULL, NULL};
+    check_parse(&w);
+}
+
+TEST(parse_encoded_hash_stays_in_file_name)
+{
+    /* dson-spec §2.3: decoding before splitting would give asset GirlMorph.dsf. */
+    struct expected_uri w = {"/foo/bar/my%20file%23GirlMorph.dsf", URI_SCHEME_ID, false, NULL,
+                             NULL, "/foo/bar/my file#GirlMorph.dsf", NULL, NULL};
+    check_parse(&w);
+}
+
+TEST(parse_encoded_fragment)
+{
+    struct expected_uri w = {"#G8F%20arm%20geografts%201_140", URI_SCHEME_ID, false, NULL, NULL,
+                             "", "G8F arm geografts 1_140", NULL};
+    check_parse(&w);
+}
+
+TEST(parse_encoded_structural_characters_stay_in_their_part)
+{
+    /* %3F ('?') and %3A (':') must not split the URI either. */
+    struct expected_uri w = {"/a%3Fb%3Ac.dsf#x%3Fy%3Az?rotation/x", URI_SCHEME_ID, false, NULL,
+                             NULL, "/a?b:c.dsf", "x?y:z", "rotation/x"};
+    check_parse(&w);
+}
+
+TEST(parse_explicit_id_scheme)
+{
+    struct expected_uri w = {"id:/data/x.dsf#a", URI_SCHEME_ID, true, NULL, NULL, "/data/x.dsf",
+                             "a", NULL};
+    check_parse(&w);
+}
+
+TEST(parse_name_scheme_file_form)
+{
+    struct expected_uri w = {"name:/data/x.dsf#My%20Name", URI_SCHEME_NAME, true, NULL, NULL,
+                             "/data/x.dsf", "My Name", NULL};
+    check_parse(&w);
+}
+
+TEST(parse_file_only)
+{
+    struct expected_uri w = {"/data/x.dsf", URI_SCHEME_ID, false, NULL, NULL, "/data/x.dsf", NULL,
+                             NULL};
+    check_parse(&w);
+}
+
+TEST(parse_node_and_property_without_file)
+{
+    /* "NODE?PROP": no ':' and no '#', the node text sits in the file part. */
+    struct expected_uri w = {"my%20node?rotation/x", URI_SCHEME_ID, false, NULL, NULL, "my node",
+                             NULL, "rotation/x"};
+    check_parse(&w);
+}
+
+TEST(parse_rejects_percent_00)
+{
+    const char *bad[] = {"#a%00b", "/data/x%00.dsf#a", "#a?rotation%00/x", "n%00ode:#a?x"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct uri u;
+        struct err err;
+        err_init(&err);
+        int rc = uri_parse(bad[i], &u, &err);
+        CHECK_MSG(rc == -1, "uri_parse(\"%s\") accepted %%00", bad[i]);
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-uri");
+        if (rc == 0)
+            uri_free(&u);
+        err_free(&err);
+    }
+}
+
+TEST(parse_rejects_empty_and_control_characters)
+{
+    const char *bad[] = {"", "#a\tb", "/data/x.dsf#a\n", "\x01#a"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct uri u;
+        struct err err;
+        err_init(&err);
+        int rc = uri_parse(bad[i], &u, &err);
+        CHECK_MSG(rc == -1, "uri_parse(bad[%zu]) accepted it", i);
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-uri");
+        if (rc == 0)
+            uri_free(&u);
+        err_free(&err);
+    }
+}
+
+TEST(parse_keeps_lone_percent)
+{
+    struct expected_uri a = {"#100%", URI_SCHEME_ID, false, NULL, NULL, "", "100%", NULL};
+    struct expected_uri b = {"/data/50%zz.dsf#a%2", URI_SCHEME_ID, false, NULL, NULL,
+                             "/data/50%zz.dsf", "a%2", NULL};
+    struct expected_uri c = {"#%%20x", URI_SCHEME_ID, false, NULL, NULL, "", "% x", NULL};
+    check_parse(&a);
+    check_parse(&b);
+    check_parse(&c);
+}
+
+TEST(uri_free_accepts_null_and_zeroes)
+{
+    uri_free(NULL);
+    struct uri u;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_parse("a:/b.dsf#c?d", &u, &err), 0);
+    uri_free(&u);
+    CHECK(u.node_path == NULL && u.file_path == NULL && u.asset_id == NULL &&
+          u.property == NULL && u.node_selector == NULL);
+    err_free(&err);
+}
+
+/* ---- uri_decode / uri_encode -------------------------------------------- */
+
+static void check_decode(const char *text, size_t len, const char *want)
+{
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    int rc = uri_decode(text, len, &out, &err);
+    CHECK_MSG(rc == 0, "uri_decode(\"%s\", %zu) failed: %s", text, len, err.code);
+    if (rc == 0)
+        CHECK_STR(out, want);
+    free(out);
+    err_free(&err);
+}
+
+TEST(decode_basic)
+{
+    check_decode("a%20b", 5, "a b");
+    check_decode("%2f%2F", 6, "//");
+    check_decode("%C3%A9", 6, "\xC3\xA9");
+    check_decode("abc%20", 3, "abc"); /* only len bytes */
+    check_decode("", 0, "");
+}
+
+TEST(decode_keeps_malformed_percent)
+{
+    check_decode("100%", 4, "100%");
+    check_decode("%2", 2, "%2");
+    check_decode("%g0", 3, "%g0");
+    check_decode("%%41", 4, "%A");
+    check_decode("a%20b", 4, "a "); /* len ends right after the escape */
+    check_decode("a%20b", 3, "a%2"); /* the escape is cut by len */
+}
+
+TEST(decode_rejects_percent_00)
+{
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_decode("ab%00cd", 7, &out, &err), -1);
+    CHECK_INT(err.kind, ERR_INVALID);
+    CHECK_STR(err.code, "invalid-uri");
+    CHECK(out == NULL);
+    err_free(&err);
+}
+
+TEST(encode_reserved_and_specials)
+{
+    char *e = uri_encode("a b#c?d%e");
+    CHECK_STR(e, "a%20b%23c%3Fd%25e");
+    free(e);
+    e = uri_encode("/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf");
+    CHECK_STR(e, "/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf");
+    free(e);
+    /* unreserved, '/' and sub-delimiters stay */
+    e = uri_encode("AZaz09-._~/!$&'()*+,;=");
+    CHECK_STR(e, "AZaz09-._~/!$&'()*+,;=");
+    free(e);
+    /* control and non-ASCII bytes */
+    e = uri_encode("\t\x7f\xC3\xA9");
+    CHECK(e != NULL);
+    if (e != NULL) {
+        CHECK(strstr(e, "%09") == e);
+        CHECK(strstr(e, "%C3%A9") != NULL);
+    }
+    free(e);
+    e = uri_encode("");
+    CHECK_STR(e, "");
+    free(e);
+}
+
+TEST(encode_decode_round_trip)
+{
+    const char *samples[] = {
+        "plain",
+        "with space",
+        "G8F arm geografts 1_140",
+        "my file#GirlMorph.dsf",
+        "q?uestion",
+        "100% sure",
+        "colon:in:it",
+        "/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf",
+        "tab\there",
+        "\xC3\xA9t\xC3\xA9 \xE2\x82\xAC",
+        "%20 literal",
+        "back\\slash",
+    };
+    for (size_t i = 0; i < sizeof samples / sizeof samples[0]; i++) {
+        char *encoded = uri_encode(samples[i]);
+        CHECK(encoded != NULL);
+        if (encoded == NULL)
+            continue;
+        CHECK_MSG(strpbrk(encoded, " #?") == NULL, "encode(\"%s\") = \"%s\" keeps a special",
+                  samples[i], encoded);
+        char *decoded = NULL;
+        struct err err;
+        err_init(&err);
+        CHECK_INT(uri_decode(encoded, strlen(encoded), &decoded, &err), 0);
+        CHECK_STR(decoded, samples[i]);
+        free(decoded);
+        free(encoded);
+        err_free(&err);
+    }
+}
+
+/* ---- uri_normalize_path ------------------------------------------------- */
+
+static void check_norm(const char *path, const char *base, const char *want)
+{
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    int rc = uri_normalize_path(path, base, &out, &err);
+    CHECK_MSG(rc == 0, "normalize(\"%s\", %s) failed: %s %s", path, base ? base : "NULL",
+              err.code, err.detail);
+    if (rc == 0)
+        CHECK_STR(out, want);
+    free(out);
+    err_free(&err);
+}
+
+static void check_norm_error(const char *path, const char *base, const char *code)
+{
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    int rc = uri_normalize_path(path, base, &out, &err);
+    CHECK_MSG(rc == -1, "normalize(\"%s\") accepted it as \"%s\"", path ? path : "NULL",
+              out ? out : "");
+    CHECK_INT(err.kind, ERR_INVALID);
+    CHECK_STR(err.code, code);
+    if (rc == 0)
+        free(out);
+    err_free(&err);
+}
+
+TEST(normalize_separators_and_dots)
+{
+    check_norm("/data/x/y.dsf", NULL, "/data/x/y.dsf");
+    check_norm("\\data\\x\\y.dsf", NULL, "/data/x/y.dsf");
+    check_norm("/data\\x/y.dsf", NULL, "/data/x/y.dsf");
+    check_norm("//data///x//y.dsf", NULL, "/data/x/y.dsf");
+    check_norm("/data/./x/./y.dsf", NULL, "/data/x/y.dsf");
+    check_norm("./data/x.dsf", NULL, "/data/x.dsf");
+    check_norm("/data/x/", NULL, "/data/x");
+    check_norm("data/x.dsf", NULL, "/data/x.dsf");
+    /* Names that merely start with dots are not '..' segments. */
+    check_norm("/data/..x/...y/.z", NULL, "/data/..x/...y/.z");
+    /* Spaces and '#' are ordinary characters in a decoded path. */
+    check_norm("/data/DAZ 3D/my file#1.dsf", NULL, "/data/DAZ 3D/my file#1.dsf");
+}
+
+TEST(normalize_relative_against_base)
+{
+    check_norm("morphs/a.dsf", "/data/fig", "/data/fig/morphs/a.dsf");
+    check_norm("./a.dsf", "/data/fig", "/data/fig/a.dsf");
+    check_norm("a.dsf", "/", "/a.dsf");
+    check_norm("sub\\b.dsf", "/data", "/data/sub/b.dsf");
+    check_norm("/abs/a.dsf", "/data/fig", "/abs/a.dsf");
+    check_norm("\\abs\\a.dsf", "/data/fig", "/abs/a.dsf");
+}
+
+TEST(normalize_rejects_dot_dot)
+{
+    check_norm_error("/data/../x.dsf", NULL, "path-escape");
+    check_norm_error("../x.dsf", "/data/fig", "path-escape");
+    check_norm_error("/data/x/..", NULL, "path-escape");
+    check_norm_error("\\data\\..\\x.dsf", NULL, "path-escape");
+}
+
+TEST(normalize_error_field_is_the_path)
+{
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_normalize_path("/data/../x.dsf", NULL, &out, &err), -1);
+    CHECK_STR(err.field, "/data/../x.dsf");
+    err_clear(&err);
+    CHECK_INT(uri_normalize_path("C:/x.dsf", NULL, &out, &err), -1);
+    CHECK_STR(err.field, "C:/x.dsf");
+    err_free(&err);
+}
+
+TEST(normalize_rejects_drive_letters_empty_and_controls)
+{
+    check_norm_error("C:/dev/x.dsf", NULL, "invalid-path");
+    check_norm_error("c:\\dev\\x.dsf", NULL, "invalid-path");
+    check_norm_error("C:", NULL, "invalid-path");
+    check_norm_error("", NULL, "invalid-path");
+    check_norm_error("", "/data", "invalid-path");
+    check_norm_error("/data/a\x01.dsf", NULL, "invalid-path");
+    check_norm_error("/data/a\n.dsf", NULL, "invalid-path");
+}
+
+/* ---- keys, folders, node URIs ------------------------------------------- */
+
+TEST(path_key_lowercases_ascii_only)
+{
+    char *k = uri_path_key("/Data/DAZ 3D/Genesis9.DSF");
+    CHECK_STR(k, "/data/daz 3d/genesis9.dsf");
+    free(k);
+    /* UTF-8 "ÄÉ" (C3 84 C3 89) must be left byte-for-byte. */
+    k = uri_path_key("/X/\xC3\x84\xC3\x89.dsf");
+    CHECK_STR(k, "/x/\xC3\x84\xC3\x89.dsf");
+    free(k);
+    k = uri_path_key("");
+    CHECK_STR(k, "");
+    free(k);
+}
+
+TEST(dirname_of_paths)
+{
+    char *d = uri_dirname("/data/x/y.dsf");
+    CHECK_STR(d, "/data/x");
+    free(d);
+    d = uri_dirname("/data/y.dsf");
+    CHECK_STR(d, "/data");
+    free(d);
+    d = uri_dirname("/y.dsf");
+    CHECK_STR(d, "/");
+    free(d);
+    d = uri_dirname("/My Dir/sub dir/f.dsf");
+    CHECK_STR(d, "/My Dir/sub dir");
+    free(d);
+}
+
+TEST(for_node_encodes_specials)
+{
+    char *u = uri_for_node("/data/My Fig#1?.dsf", "a b:c%d#e?f");
+    CHECK_STR(u, "/data/My%20Fig%231%3F.dsf#a%20b%3Ac%25d%23e%3Ff");
+    free(u);
+    u = uri_for_node("/data/DAZ 3D/G.dsf", "hip");
+    CHECK_STR(u, "/data/DAZ%203D/G.dsf#hip");
+    free(u);
+    u = uri_for_node("/data/DAZ 3D/G.dsf", NULL);
+    CHECK_STR(u, "/data/DAZ%203D/G.dsf");
+    free(u);
+    u = uri_for_node("/data/a:b.dsf", "x");
+    CHECK_STR(u, "/data/a%3Ab.dsf#x");
+    free(u);
+}
+
+TEST(for_node_parses_back)
+{
+    const char *paths[] = {"/data/My Fig#1?.dsf", "/data/a:b/c.dsf", "/x/100%.dsf"};
+    const char *ids[] = {"a b:c%d#e?f", "G8F arm geografts 1_140", "lShin:x?y"};
+    for (size_t i = 0; i < 3; i++) {
+        char *u = uri_for_node(paths[i], ids[i]);
+        struct uri parsed;
+        struct err err;
+        err_init(&err);
+        CHECK(u != NULL);
+        int rc = u != NULL ? uri_parse(u, &parsed, &err) : -1;
+        CHECK_INT(rc, 0);
+        if (rc == 0) {
+            CHECK(parsed.node_path == NULL);
+            CHECK_STR(parsed.file_path, paths[i]);
+            CHECK_STR(parsed.asset_id, ids[i]);
+            CHECK(parsed.property == NULL);
+            uri_free(&parsed);
+        }
+        free(u);
+        err_free(&err);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "uri");
+}
