@@ -31,7 +31,7 @@ void log_event(const char *level, const char *msg, json_t *fields)
     if (fields != NULL)
         json_object_update(line, fields);
     json_decref(fields);
-    char *text = json_dumps(line, JSON_COMPACT);
+    char *text = json_dumps(line, JSON_COMPACT | JSON_REAL_PRECISION(6));
     json_decref(line);
     if (text == NULL)
         return;
