@@ -21,6 +21,7 @@ PKG_LIBS    = $(shell pkg-config --libs $(PKGS_CORE) 2>/dev/null) -lm
 SERVER_LIBS = $(shell pkg-config --libs $(PKGS_SERVER) 2>/dev/null) -lpthread
 CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
 
+# -iquote core: core/limits.h must not shadow the system <limits.h>.
 # -Wno-format-truncation: error details and JSON pointers are cut to fixed
 # buffers on purpose (snprintf), which that warning reports as a fault.
 WARNINGS := -Wall -Wextra -Werror -Wformat=2 -Wshadow -Wstrict-prototypes \
@@ -31,7 +32,7 @@ ifneq ($(SANITIZE),)
 OPT      := -O1 -fsanitize=$(SANITIZE) -fno-sanitize-recover=all -fno-omit-frame-pointer
 endif
 CFLAGS_ALL  = -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -g $(OPT) $(WARNINGS) \
-              -MMD -MP -Icore -I$(BUILD)/gen $(PKG_CFLAGS) $(CFLAGS) \
+              -MMD -MP -iquote core -iquote $(BUILD)/gen $(PKG_CFLAGS) $(CFLAGS) \
               -DDSOND_VERSION='"$(VERSION)"' -DDSOND_COMMIT='"$(COMMIT)"'
 LDFLAGS_ALL = $(if $(SANITIZE),-fsanitize=$(SANITIZE)) $(LDFLAGS)
 

@@ -8,7 +8,6 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "decode.h"
 
@@ -26,9 +25,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     enum decode_encoding encoding = DECODE_PLAIN;
     json_t *value = NULL;
 
-    /* err_clear drops `extra`, so it needs a zeroed struct to start from. */
-    memset(&err, 0, sizeof err);
-    err_clear(&err);
+    err_init(&err);
     if (decode_body(data, size, FUZZ_MAX_INFLATED, &text, &text_len, &encoding, &err) == 0) {
         /* The contract promises a terminated text: make ASan check it. */
         if (text[text_len] != '\0' || decode_encoding_name(encoding) == NULL)

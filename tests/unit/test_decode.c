@@ -35,7 +35,7 @@ static struct decoded decode(const void *body, size_t len, size_t max_inflated)
     static char sentinel;
     struct decoded d;
     memset(&d, 0, sizeof d);
-    err_clear(&d.err);
+    err_init(&d.err);
     d.text = &sentinel;
     d.len = 12345;
     d.rc = decode_body(body, len, max_inflated, &d.text, &d.len, &d.encoding, &d.err);
@@ -406,8 +406,8 @@ TEST(gzip_zlib_and_plain_twins_are_identical)
 
     json_t *from_plain = NULL, *from_gzip = NULL;
     struct err e1, e2;
-    memset(&e1, 0, sizeof e1);
-    memset(&e2, 0, sizeof e2);
+    err_init(&e1);
+    err_init(&e2);
     CHECK_INT(decode_json(plain.text, plain.len, 128, &from_plain, &e1), 0);
     CHECK_INT(decode_json(gzip.text, gzip.len, 128, &from_gzip, &e2), 0);
     CHECK(json_equal(from_plain, from_gzip));
@@ -738,7 +738,7 @@ static struct parsed parse(const char *text, unsigned max_depth)
 {
     struct parsed p;
     memset(&p, 0, sizeof p);
-    err_clear(&p.err);
+    err_init(&p.err);
     p.rc = decode_json(text, strlen(text), max_depth, &p.value, &p.err);
     if (p.rc != 0)
         CHECK(p.value == NULL);
@@ -785,7 +785,7 @@ TEST(length_bounds_the_text)
 {
     struct parsed p;
     memset(&p, 0, sizeof p);
-    err_clear(&p.err);
+    err_init(&p.err);
     p.rc = decode_json("[1]garbage", 3, 8, &p.value, &p.err);
     CHECK_INT(p.rc, 0);
     CHECK(json_is_array(p.value));
@@ -1037,7 +1037,7 @@ static void check_real_file(const char *relative, enum decode_encoding expected)
     if (d.rc == 0) {
         struct parsed p;
         memset(&p, 0, sizeof p);
-        err_clear(&p.err);
+        err_init(&p.err);
         p.rc = decode_json(d.text, d.len, LIMIT_DEFAULT_JSON_DEPTH, &p.value, &p.err);
         CHECK_MSG(p.rc == 0, "%s: %s", relative, p.err.detail);
         CHECK(json_is_object(p.value));
