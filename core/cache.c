@@ -38,6 +38,10 @@ enum statement_id {
     ST_UNRESOLVED_FILE,
     ST_UNRESOLVED_ALL,
     ST_TOTALS,
+    ST_SET_ORIGIN,
+    ST_SET_UPLOADED,
+    ST_ROOT_FILE,
+    ST_ROOT_KEYS,
     ST_COUNT
 };
 
@@ -98,11 +102,20 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_UNRESOLVED_ALL] = UNRESOLVED_SELECT "ORDER BY f.path_key, n.ordinal, r.field "
                                             "LIMIT ?3 OFFSET ?2",
     [ST_TOTALS] = "SELECT (SELECT count(*) FROM files), (SELECT count(*) FROM nodes)",
+    [ST_SET_ORIGIN] = "UPDATE files SET origin = 'root', host_path = ?2, host_size = ?3, "
+                      "host_mtime_ns = ?4 WHERE file_id = ?1",
+    [ST_SET_UPLOADED] = "UPDATE files SET origin = 'upload', host_path = NULL, host_size = NULL, "
+                        "host_mtime_ns = NULL WHERE file_id = ?1",
+    [ST_ROOT_FILE] = "SELECT file_id, host_path, host_size, host_mtime_ns FROM files "
+                     "WHERE path_key = ?1 AND origin = 'root'",
+    [ST_ROOT_KEYS] = "SELECT path_key FROM files WHERE origin = 'root' ORDER BY path_key",
 };
 
 struct cache {
     sqlite3 *db;
     sqlite3_stmt *statements[ST_COUNT];
+    cache_loader_fn loader;
+    void *loader_context;
 };
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
@@ -424,6 +437,110 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     return 0;
 }
 
+/* Grows *array (of `size`-byte items) to hold one more; 0 or -1. */
+static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
+{
+    if (count < *capacity)
+        return 0;
+    size_t wanted = *capacity == 0 ? 16 : *capacity * 2;
+    void *bigger = realloc(*array, wanted * size);
+    if (bigger == NULL)
+        return err_nomem(err);
+    memset((char *)bigger + *capacity * size, 0, (wanted - *capacity) * size);
+    *array = bigger;
+    *capacity = wanted;
+    return 0;
+}
+
+static int set_origin(struct cache *cache, long long file_id, const struct cache_origin *origin,
+                      struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_SET_ORIGIN, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, origin->host_path, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 3, origin->host_size);
+    sqlite3_bind_int64(st, 4, origin->host_mtime_ns);
+    return step_done(cache, st, err, "recording where a file came from");
+}
+
+int cache_set_origin(struct cache *cache, long long file_id, const struct cache_origin *origin,
+                     struct err *err)
+{
+    return set_origin(cache, file_id, origin, err);
+}
+
+int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_file *out,
+                        struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_ROOT_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        return 0;
+    }
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "reading a root file");
+    }
+    out->file_id = sqlite3_column_int64(st, 0);
+    out->host_path = column_strdup(st, 1);
+    out->host_size = sqlite3_column_int64(st, 2);
+    out->host_mtime_ns = sqlite3_column_int64(st, 3);
+    sqlite3_reset(st);
+    return 1;
+}
+
+int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struct err *err)
+{
+    char **list = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_ROOT_KEYS, err);
+    if (st == NULL)
+        return -1;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
+            goto fail;
+        if ((list[used] = column_strdup(st, 0)) == NULL) {
+            err_nomem(err);
+            goto fail;
+        }
+        used++;
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "listing root files");
+        goto fail;
+    }
+    *keys = list;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    for (size_t i = 0; i < used; i++)
+        free(list[i]);
+    free(list);
+    return -1;
+}
+
+void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context)
+{
+    cache->loader = loader;
+    cache->loader_context = context;
+}
+
+int cache_load_missing(struct cache *cache, const char *content_path, struct err *err)
+{
+    if (cache->loader == NULL)
+        return 0;
+    return cache->loader(cache->loader_context, cache, content_path, err);
+}
+
 static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload, const char *key)
 {
     const struct dson_file *doc = upload->doc;
@@ -491,6 +608,19 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
             if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
                 goto out;
     }
+    /* A new version over HTTP is an upload, whatever the old one was; the
+     * same bytes again keep their origin. */
+    if (upload->origin != NULL) {
+        if (set_origin(cache, *file_id, upload->origin, err) != 0)
+            goto out;
+    } else if (*status != CACHE_UNCHANGED) {
+        sqlite3_stmt *st = statement(cache, ST_SET_UPLOADED, err);
+        if (st == NULL)
+            goto out;
+        sqlite3_bind_int64(st, 1, *file_id);
+        if (step_done(cache, st, err, "recording an upload") != 0)
+            goto out;
+    }
     if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
         goto out;
     in_transaction = false;
@@ -538,21 +668,6 @@ out:
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
     cache_file_free(&existing);
     return rc;
-}
-
-/* Grows *array (of `size`-byte items) to hold one more; 0 or -1. */
-static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
-{
-    if (count < *capacity)
-        return 0;
-    size_t wanted = *capacity == 0 ? 16 : *capacity * 2;
-    void *bigger = realloc(*array, wanted * size);
-    if (bigger == NULL)
-        return err_nomem(err);
-    memset((char *)bigger + *capacity * size, 0, (wanted - *capacity) * size);
-    *array = bigger;
-    *capacity = wanted;
-    return 0;
 }
 
 int cache_list_files(struct cache *cache, const char *after_key, size_t limit,

@@ -62,6 +62,13 @@ void cache_file_array_free(struct cache_file *files, size_t count);
 
 enum cache_store_status { CACHE_CREATED = 0, CACHE_REPLACED, CACHE_UNCHANGED };
 
+/* Where a file read from a content root lives on the host. */
+struct cache_origin {
+    const char *host_path;
+    long long host_size;
+    long long host_mtime_ns;
+};
+
 /* What one ingest stores; all borrowed. doc's refs must be resolved. */
 struct cache_upload {
     const char *path;      /* normalised content path */
@@ -70,6 +77,7 @@ struct cache_upload {
     size_t inflated_bytes;
     const char *encoding;
     const struct dson_file *doc;
+    const struct cache_origin *origin; /* NULL for an upload over HTTP */
 };
 
 /*
@@ -79,6 +87,44 @@ struct cache_upload {
  */
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err);
+
+/* Records that file `file_id` was read from a content root (host path, size,
+ * mtime), as cache_store does for an upload with an origin. */
+int cache_set_origin(struct cache *cache, long long file_id, const struct cache_origin *origin,
+                     struct err *err);
+
+/* A file read from a content root, as the last scan or load saw it. */
+struct cache_root_file {
+    long long file_id;
+    char *host_path;
+    long long host_size;
+    long long host_mtime_ns;
+};
+
+/* Returns 1 and fills *out (host_path new) when the file at `key` came from
+ * a content root, 0 when it is absent or was uploaded, -1 on error. */
+int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_file *out,
+                        struct err *err);
+
+/* Path keys of every file that came from a content root (new array of new
+ * strings; free each and the array). */
+int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struct err *err);
+
+/*
+ * What a cache connection does on a miss: a loader reads the file at a
+ * content path from wherever the backing store is (the content roots) into
+ * the cache. Returns 1 when it loaded the file, 0 when it has none, -1 on
+ * error. `cache` is the connection that missed.
+ */
+typedef int (*cache_loader_fn)(void *context, struct cache *cache, const char *content_path,
+                               struct err *err);
+
+/* Installs (or with NULL removes) the connection's loader. */
+void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context);
+
+/* Asks the loader for `content_path`: 1 loaded, 0 not available (or no
+ * loader), -1 on error. */
+int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
 
 /* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
 int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err);

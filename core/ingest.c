@@ -98,9 +98,39 @@ static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
     return answer;
 }
 
-int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
-                  const unsigned char *body, size_t len, json_t **answer,
-                  enum cache_store_status *status, struct err *err)
+/* Asks the loader for every file that a reference of `file_id` names and
+ * the cache lacks. A file that cannot be loaded stays unresolved: that is
+ * not an error of this ingest. */
+static int load_missing_targets(struct cache *cache, long long file_id, struct err *err)
+{
+    struct cache_ref *refs = NULL;
+    size_t count = 0;
+    if (cache_unresolved(cache, file_id, 0, INGEST_UNRESOLVED_LISTED, &refs, &count, err) != 0)
+        return -1;
+    for (size_t i = 0; i < count; i++) {
+        bool seen = false;
+        for (size_t j = 0; j < i && !seen; j++)
+            seen = strcmp(refs[j].target_path, refs[i].target_path) == 0;
+        if (seen)
+            continue;
+        char *key = uri_path_key(refs[i].target_path);
+        struct cache_file present = {0};
+        if (key != NULL && cache_get_file(cache, key, &present, NULL) != 0) {
+            struct err load_err;
+            err_init(&load_err);
+            cache_load_missing(cache, refs[i].target_path, &load_err);
+            err_free(&load_err);
+        }
+        cache_file_free(&present);
+        free(key);
+    }
+    cache_ref_array_free(refs, count);
+    return 0;
+}
+
+static int ingest_any(struct cache *cache, const struct limits *limits, const char *path,
+                      const struct cache_origin *origin, const unsigned char *body, size_t len,
+                      json_t **answer, enum cache_store_status *status, struct err *err)
 {
     char sha[65];
     char *text = NULL, *stored_path = NULL, *key = NULL;
@@ -131,6 +161,8 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
         }
         if (cache_get_file(cache, key, &existing, NULL) == 0 &&
             strcmp(existing.sha256, sha) == 0) {
+            if (origin != NULL && cache_set_origin(cache, existing.file_id, origin, err) != 0)
+                goto out;
             if (ingest_unresolved_json(cache, existing.file_id, &unresolved, NULL, err) != 0)
                 goto out;
             *status = CACHE_UNCHANGED;
@@ -166,8 +198,11 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
         .inflated_bytes = text_len,
         .encoding = decode_encoding_name(encoding),
         .doc = &doc,
+        .origin = origin,
     };
     if (cache_store(cache, &upload, status, &file_id, err) != 0)
+        goto out;
+    if (load_missing_targets(cache, file_id, err) != 0)
         goto out;
     if (ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
         goto out;
@@ -183,6 +218,20 @@ out:
     dson_file_free(&doc);
     cache_file_free(&existing);
     return rc;
+}
+
+int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
+                  const unsigned char *body, size_t len, json_t **answer,
+                  enum cache_store_status *status, struct err *err)
+{
+    return ingest_any(cache, limits, path, NULL, body, len, answer, status, err);
+}
+
+int ingest_from_root(struct cache *cache, const struct limits *limits, const char *path,
+                     const struct cache_origin *origin, const unsigned char *body, size_t len,
+                     json_t **answer, enum cache_store_status *status, struct err *err)
+{
+    return ingest_any(cache, limits, path, origin, body, len, answer, status, err);
 }
 
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err)

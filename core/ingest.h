@@ -20,6 +20,9 @@
  * it arrives in a URL; NULL = take the document's asset_info.id). On success
  * *answer is new: {"uri", "path", "sha256", "bytes", "status", "nodes",
  * "unresolved": [{from, field, target}]} and *status says what happened.
+ * References to files that are not in the cache are handed to the cache's
+ * loader (cache_load_missing), so that files under a content root arrive
+ * with the file that needs them; what stays missing is listed.
  * Errors: those of decode_body, decode_json, dson_parse, dson_resolve_refs,
  * uri_normalize_path and cache_store; ERR_TOO_LARGE "body-too-large" past
  * limits->body_bytes; ERR_INVALID "missing-asset-id" when `path` is NULL
@@ -28,6 +31,14 @@
 int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
                   const unsigned char *body, size_t len, json_t **answer,
                   enum cache_store_status *status, struct err *err);
+
+/*
+ * The same for a file read from a content root: `origin` (borrowed) says
+ * where it lives on the host, so that a rescan can tell it is unchanged.
+ */
+int ingest_from_root(struct cache *cache, const struct limits *limits, const char *path,
+                     const struct cache_origin *origin, const unsigned char *body, size_t len,
+                     json_t **answer, enum cache_store_status *status, struct err *err);
 
 /*
  * Deletes the file at content path `path` (decoded). *answer is new:

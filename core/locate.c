@@ -59,7 +59,20 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
         err_nomem(err);
         goto out;
     }
-    if (cache_get_file(cache, key, &file, err) != 0) {
+    int got = cache_get_file(cache, key, &file, err);
+    if (got != 0 && err != NULL && err->kind == ERR_NOT_FOUND) {
+        /* Not in the cache: a content root may have it. */
+        int loaded = cache_load_missing(cache, path, err);
+        if (loaded < 0)
+            goto out;
+        if (loaded == 1) {
+            err_clear(err);
+            got = cache_get_file(cache, key, &file, err);
+        } else {
+            err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
+        }
+    }
+    if (got != 0) {
         if (err != NULL && err->kind == ERR_NOT_FOUND) {
             err_set(err, ERR_NOT_FOUND, "file-not-found", "%s: no file %.200s in the cache",
                     field_name, path);

@@ -277,6 +277,24 @@ static int note_missing(struct query *q, const struct dson_ref *ref, struct err 
     return 0;
 }
 
+/* When the file a reference names is not in the cache at all, asks the
+ * cache's loader for it: 1 loaded, 0 not (a load error counts as not: the
+ * reference is then reported missing). */
+static int load_if_absent(struct query *q, const struct dson_ref *ref, struct err *err)
+{
+    struct cache_file present = {0};
+    struct err load_err;
+    (void)err;
+    if (cache_get_file(q->cache, ref->key, &present, NULL) == 0) {
+        cache_file_free(&present);
+        return 0;
+    }
+    err_init(&load_err);
+    int loaded = cache_load_missing(q->cache, ref->path, &load_err);
+    err_free(&load_err);
+    return loaded == 1;
+}
+
 /* Links `index` to its parent, loading ancestors as needed, up to a root,
  * a node already linked, or a parent missing from the cache. */
 static int link_ancestors(struct query *q, long index, struct err *err)
@@ -295,6 +313,8 @@ static int link_ancestors(struct query *q, long index, struct err *err)
         long long file_id = 0;
         char *path = NULL;
         int found = cache_resolve(q->cache, ref->key, ref->id, &file_id, &path, err);
+        if (found == 0 && load_if_absent(q, ref, err) == 1)
+            found = cache_resolve(q->cache, ref->key, ref->id, &file_id, &path, err);
         if (found < 0)
             return -1;
         if (found == 0)

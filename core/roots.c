@@ -113,7 +113,7 @@ static bool inside(const char *root, const char *path)
 
 /* 1 found, 0 absent, -1 escape. */
 static int locate_in(const char *root, const char *content_path, char **host_path,
-                     struct err *err)
+                     char **real_path, struct err *err)
 {
     char *copy = strdup(content_path), *save = NULL;
     char *current = strdup(root);
@@ -146,6 +146,14 @@ static int locate_in(const char *root, const char *content_path, char **host_pat
         goto out;
     }
     free(real);
+    if (real_path != NULL) {
+        /* The folder names as found, which may differ in case from the request. */
+        *real_path = strdup(current + strlen(root));
+        if (*real_path == NULL) {
+            rc = err_nomem(err);
+            goto out;
+        }
+    }
     *host_path = current;
     current = NULL;
     rc = 1;
@@ -156,12 +164,12 @@ out:
 }
 
 int roots_locate(const struct roots *roots, const char *content_path, char **host_path,
-                 size_t *root_index, struct err *err)
+                 char **real_path, size_t *root_index, struct err *err)
 {
     if (roots == NULL)
         return 0;
     for (size_t i = 0; i < roots->count; i++) {
-        int rc = locate_in(roots->dirs[i], content_path, host_path, err);
+        int rc = locate_in(roots->dirs[i], content_path, host_path, real_path, err);
         if (rc != 0) {
             if (rc == 1 && root_index != NULL)
                 *root_index = i;

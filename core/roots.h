@@ -36,11 +36,12 @@ const char *roots_dir(const struct roots *roots, size_t index);
 /*
  * Finds the host file for a normalised content path. Returns 1 with
  * *host_path (new) and *root_index set when found, 0 when no root has it,
+ * `real_path` (may be NULL) gets the content path as spelled on disk (new),
  * -1 on error: ERR_INVALID "path-escape" when the file found resolves
  * (through symbolic links) outside its root, with field = the content path.
  */
 int roots_locate(const struct roots *roots, const char *content_path, char **host_path,
-                 size_t *root_index, struct err *err);
+                 char **real_path, size_t *root_index, struct err *err);
 
 /* True when `name` ends in .dsf or .duf, in any case. */
 bool roots_is_dson_name(const char *name);

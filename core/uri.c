@@ -101,9 +101,9 @@ int uri_parse(const char *text, struct uri *out, struct err *err)
     if (text == NULL || text[0] == '\0')
         return err_set(err, ERR_INVALID, "invalid-uri", "empty URI");
     for (const char *p = text; *p; p++)
-        if ((unsigned char)*p < 0x20)
+        if ((unsigned char)*p < 0x20 || (unsigned char)*p == 0x7f)
             return err_set(err, ERR_INVALID, "invalid-uri",
-                           "control character in URI at offset %zu", (size_t)(p - text));
+                           "NUL or control character in URI at offset %zu", (size_t)(p - text));
 
     const char *p = text;
     if (strncmp(p, "name:", 5) == 0) {
@@ -195,9 +195,9 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
             break;
         const char *stop = segment;
         while (*stop != '\0' && *stop != '/' && *stop != '\\') {
-            if ((unsigned char)*stop < 0x20) {
-                err_set(err, ERR_INVALID, "invalid-path", "control character in content path '%s'",
-                        path);
+            if ((unsigned char)*stop < 0x20 || (unsigned char)*stop == 0x7f) {
+                err_set(err, ERR_INVALID, "invalid-path",
+                        "NUL or control character in content path '%s'", path);
                 err_set_field(err, path);
                 goto out;
             }

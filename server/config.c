@@ -274,6 +274,25 @@ int config_load(struct config *config, int argc, char **argv)
             config->command = CONFIG_HELP;
             return 0;
         }
+        if (config->command == CONFIG_INGEST &&
+            (strcmp(arg, "--root") == 0 || strncmp(arg, "--root=", 7) == 0)) {
+            /* `ingest --root DIR` is --content-root under the name a batch job
+             * reads best. */
+            const char *dir = arg[6] == '=' ? arg + 7 : (i + 1 < argc ? argv[++i] : NULL);
+            if (dir == NULL || dir[0] == '\0') {
+                fprintf(stderr, "dsond: --root needs a directory\n");
+                return CONFIG_EXIT_USAGE;
+            }
+            if (!roots_from_flags) {
+                for (size_t r = 0; r < config->content_root_count; r++)
+                    free(config->content_roots[r]);
+                config->content_root_count = 0;
+                roots_from_flags = true;
+            }
+            if (add_root(config, dir) != 0)
+                return CONFIG_EXIT_CONFIG;
+            continue;
+        }
         if (config->command == CONFIG_INGEST && strcmp(arg, "--as") == 0) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "dsond: --as needs a content path\n");
@@ -320,8 +339,8 @@ int config_load(struct config *config, int argc, char **argv)
             return rc;
     }
     if (config->command == CONFIG_INGEST) {
-        if (config->file_count == 0) {
-            fprintf(stderr, "dsond ingest: give at least one FILE\n");
+        if (config->file_count == 0 && config->content_root_count == 0) {
+            fprintf(stderr, "dsond ingest: give at least one FILE, or --root DIR\n");
             return CONFIG_EXIT_USAGE;
         }
         if (config->ingest_as != NULL && config->file_count != 1) {
@@ -357,6 +376,9 @@ void config_print_help(FILE *out)
             "  dsond ingest [OPTION]... [--as CONTENT_PATH] FILE...\n"
             "                                     ingest files into the cache offline; the\n"
             "                                     content path is --as or the file's asset_info.id\n"
+            "  dsond ingest [OPTION]... --root DIR...\n"
+            "                                     scan content roots into the cache (incremental;\n"
+            "                                     a progress bar on a terminal)\n"
             "  dsond --help | --version\n"
             "\n"
             "options (flag, environment variable, default); a flag wins over the environment:\n",

@@ -6,6 +6,7 @@
 #include "http.h"
 
 #include <arpa/inet.h>
+#include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <microhttpd.h>
@@ -23,9 +24,12 @@
 #include "api_files.h"
 #include "api_health.h"
 #include "api_nodes.h"
+#include "api_scan.h"
 #include "api_transforms.h"
 #include "cache.h"
 #include "log.h"
+#include "roots.h"
+#include "scan.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
@@ -54,6 +58,8 @@ static const struct route routes[] = {
     {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}"},
     {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved"},
     {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes"},
+    {"/v1/scan", ROUTE_EXACT, "GET", api_scan_status, "/v1/scan"},
+    {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan"},
     {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms"},
     {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms"},
 };
@@ -67,6 +73,15 @@ struct http_server {
     pthread_mutex_t writer_lock;
     pthread_key_t reader_key;
     bool reader_key_made;
+    struct roots *roots;
+    struct scan_loader writer_loader; /* used only with writer_lock held */
+    /* The background scan: its thread, and its latest report. */
+    pthread_mutex_t scan_lock;
+    pthread_t scan_thread;
+    bool scan_running;
+    bool scan_joinable;
+    bool stopping;
+    json_t *scan_report;
 };
 
 struct http_request {
@@ -125,6 +140,20 @@ static void close_reader(void *cache)
     cache_close(cache);
 }
 
+/* A reader connection's miss: load the file through the writer. */
+static int load_through_writer(void *context, struct cache *reader, const char *content_path,
+                               struct err *err)
+{
+    struct http_server *server = context;
+    (void)reader;
+    pthread_mutex_lock(&server->writer_lock);
+    int rc = scan_load(&server->writer_loader, server->writer, content_path, err);
+    pthread_mutex_unlock(&server->writer_lock);
+    if (rc == 1)
+        log_event("info", "loaded on demand", json_pack("{s:s}", "path", content_path));
+    return rc;
+}
+
 struct cache *api_reader(const struct api_request *request, struct err *err)
 {
     struct http_server *server = request->server;
@@ -133,8 +162,108 @@ struct cache *api_reader(const struct api_request *request, struct err *err)
         return cache;
     if (cache_open(server->config->db_path, &cache, err) != 0)
         return NULL;
+    cache_set_loader(cache, load_through_writer, server);
     pthread_setspecific(server->reader_key, cache);
     return cache;
+}
+
+static struct cache *scan_acquire(void *context)
+{
+    struct http_server *server = context;
+    pthread_mutex_lock(&server->writer_lock);
+    return server->writer;
+}
+
+static void scan_release(void *context)
+{
+    struct http_server *server = context;
+    pthread_mutex_unlock(&server->writer_lock);
+}
+
+static bool scan_cancelled(void *context)
+{
+    struct http_server *server = context;
+    pthread_mutex_lock(&server->scan_lock);
+    bool stopping = server->stopping;
+    pthread_mutex_unlock(&server->scan_lock);
+    return stopping;
+}
+
+static void scan_report(void *context, const struct scan_progress *progress)
+{
+    struct http_server *server = context;
+    /* A deep copy: the scan thread goes on appending to its own arrays. */
+    json_t *report = scan_progress_json(progress);
+    json_t *copy = report != NULL ? json_deep_copy(report) : NULL;
+    json_decref(report);
+    if (copy == NULL)
+        return;
+    pthread_mutex_lock(&server->scan_lock);
+    json_decref(server->scan_report);
+    server->scan_report = copy;
+    pthread_mutex_unlock(&server->scan_lock);
+}
+
+static void *scan_main(void *argument)
+{
+    struct http_server *server = argument;
+    struct scan_progress progress;
+    struct scan_hooks hooks = {scan_acquire, scan_release, scan_report, scan_cancelled, server};
+    struct err err;
+    err_init(&err);
+    log_event("info", "scan started", NULL);
+    scan_run(server->roots, &server->config->limits, &hooks, &progress, &err);
+    json_t *summary = scan_progress_json(&progress);
+    json_object_del(summary, "failures");
+    json_object_del(summary, "duplicate_paths");
+    log_event(progress.state == SCAN_DONE ? "info" : "warn", "scan finished", summary);
+    scan_progress_free(&progress);
+    err_free(&err);
+    pthread_mutex_lock(&server->scan_lock);
+    server->scan_running = false;
+    pthread_mutex_unlock(&server->scan_lock);
+    return NULL;
+}
+
+int http_scan_start(struct http_server *server, json_t **status, struct err *err)
+{
+    int rc = -1;
+    if (roots_count(server->roots) == 0)
+        return err_set(err, ERR_CONFLICT, "no-content-roots",
+                       "no content root is configured (--content-root or DSOND_CONTENT_ROOTS)");
+    pthread_mutex_lock(&server->scan_lock);
+    if (server->scan_running) {
+        err_set(err, ERR_CONFLICT, "scan-running", "a scan is already running; see GET /v1/scan");
+        goto out;
+    }
+    if (server->scan_joinable) {
+        pthread_join(server->scan_thread, NULL);
+        server->scan_joinable = false;
+    }
+    json_decref(server->scan_report);
+    server->scan_report = json_pack("{s:s}", "state", "walking");
+    if (pthread_create(&server->scan_thread, NULL, scan_main, server) != 0) {
+        err_set(err, ERR_INTERNAL, "internal", "cannot start the scan thread");
+        goto out;
+    }
+    server->scan_running = true;
+    server->scan_joinable = true;
+    *status = json_deep_copy(server->scan_report);
+    rc = 0;
+out:
+    pthread_mutex_unlock(&server->scan_lock);
+    return rc;
+}
+
+json_t *http_scan_status(struct http_server *server)
+{
+    pthread_mutex_lock(&server->scan_lock);
+    json_t *copy = server->scan_report != NULL ? json_deep_copy(server->scan_report)
+                                               : json_pack("{s:s}", "state", "idle");
+    if (copy != NULL)
+        json_object_set_new(copy, "running", json_boolean(server->scan_running));
+    pthread_mutex_unlock(&server->scan_lock);
+    return copy;
 }
 
 struct cache *api_writer_lock(const struct api_request *request, struct err *err)
@@ -437,6 +566,30 @@ static void on_mhd_log(void *cls, const char *format, va_list ap)
     log_event("warn", "libmicrohttpd", json_pack("{s:s}", "detail", message));
 }
 
+/*
+ * Percent-decodes URLs and query arguments in place, as MHD's own does, but
+ * turns %00 into DEL (0x7f): a NUL would silently cut the path short, while
+ * DEL is refused by core/ as the control character it is.
+ */
+static size_t unescape(void *cls, struct MHD_Connection *connection, char *text)
+{
+    (void)cls;
+    (void)connection;
+    char *out = text;
+    for (const char *in = text; *in != '\0'; in++) {
+        if (in[0] == '%' && isxdigit((unsigned char)in[1]) && isxdigit((unsigned char)in[2])) {
+            char hex[3] = {in[1], in[2], '\0'};
+            char byte = (char)strtol(hex, NULL, 16);
+            *out++ = byte == '\0' ? (char)0x7f : byte;
+            in += 2;
+        } else {
+            *out++ = *in;
+        }
+    }
+    *out = '\0';
+    return (size_t)(out - text);
+}
+
 static int resolve_listen(const struct config *config, struct sockaddr_storage *address,
                           bool *ipv6, struct err *err)
 {
@@ -466,6 +619,11 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         return err_nomem(err);
     server->config = config;
     pthread_mutex_init(&server->writer_lock, NULL);
+    pthread_mutex_init(&server->scan_lock, NULL);
+    if (roots_open(config->content_roots, config->content_root_count, &server->roots, err) != 0)
+        goto fail;
+    server->writer_loader.roots = server->roots;
+    server->writer_loader.limits = &config->limits;
     if (pthread_key_create(&server->reader_key, close_reader) != 0) {
         err_set(err, ERR_INTERNAL, "internal", "cannot create a thread key");
         goto fail;
@@ -473,6 +631,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     server->reader_key_made = true;
     if (cache_open(config->db_path, &server->writer, err) != 0)
         goto fail;
+    cache_set_loader(server->writer, scan_load, &server->writer_loader);
     if (resolve_listen(config, &address, &ipv6, err) != 0)
         goto fail;
 
@@ -482,12 +641,14 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
-    struct MHD_OptionItem options[8];
+    struct MHD_OptionItem options[10];
     size_t count = 0;
     /* The logger goes first, or MHD prints its earlier messages itself. */
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_EXTERNAL_LOGGER, (intptr_t)on_mhd_log, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_SOCK_ADDR, 0, &address};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_UNESCAPE_CALLBACK, (intptr_t)unescape, NULL};
     /* A pool of one is no pool (MHD warns); one thread runs in the poller. */
     if (threads > 1)
         options[count++] =
@@ -522,9 +683,18 @@ void http_stop(struct http_server *server)
 {
     if (server == NULL)
         return;
+    pthread_mutex_lock(&server->scan_lock);
+    server->stopping = true;
+    bool join = server->scan_joinable;
+    pthread_mutex_unlock(&server->scan_lock);
+    if (join)
+        pthread_join(server->scan_thread, NULL);
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
     cache_close(server->writer);
+    roots_free(server->roots);
+    json_decref(server->scan_report);
+    pthread_mutex_destroy(&server->scan_lock);
     if (server->reader_key_made)
         pthread_key_delete(server->reader_key);
     pthread_mutex_destroy(&server->writer_lock);

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "api.h"
 #include "cache.h"
@@ -15,6 +16,8 @@
 #include "http.h"
 #include "ingest.h"
 #include "log.h"
+#include "roots.h"
+#include "scan.h"
 #include "uri.h"
 
 static int serve(const struct config *config)
@@ -41,8 +44,10 @@ static int serve(const struct config *config)
     if (http_start(config, &server, &port, &err) != 0) {
         log_event("error", "start-up failed",
                   json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
+        fprintf(stderr, "dsond: %s\n", err.detail);
+        int status = strcmp(err.code, "invalid-content-root") == 0 ? CONFIG_EXIT_CONFIG : 1;
         err_free(&err);
-        return 1;
+        return status;
     }
     log_event("info", "listening",
               json_pack("{s:s, s:i, s:s}", "host", config->listen_host, "port", (int)port, "db",
@@ -90,22 +95,91 @@ out:
     return data;
 }
 
+static struct cache *single_cache(void *context)
+{
+    return context;
+}
+
+/* A one-line progress bar, redrawn in place, for people at a terminal. */
+static void draw_progress(void *context, const struct scan_progress *progress)
+{
+    (void)context;
+    json_t *report = scan_progress_json(progress);
+    double rate = json_real_value(json_object_get(report, "bytes_per_second")) / 1e6;
+    json_t *eta = json_object_get(report, "eta_seconds");
+    size_t width = 30, filled = progress->total > 0 ? width * progress->seen / progress->total : 0;
+    char bar[64];
+    for (size_t i = 0; i < width; i++)
+        bar[i] = i < filled ? '#' : '.';
+    bar[width] = '\0';
+    if (progress->state == SCAN_WALKING)
+        fprintf(stderr, "\rwalking the content roots...");
+    else
+        fprintf(stderr, "\r[%s] %zu/%zu files, %zu failed, %.1f MB/s, ETA %s%.0fs   ", bar,
+                progress->seen, progress->total, progress->failed, rate,
+                json_is_real(eta) ? "" : "-", json_is_real(eta) ? json_real_value(eta) : 0.0);
+    fflush(stderr);
+    json_decref(report);
+}
+
+static int scan_roots(const struct config *config, struct cache *cache, struct roots *roots)
+{
+    struct scan_progress progress;
+    struct err err;
+    bool terminal = isatty(STDERR_FILENO);
+    struct scan_hooks hooks = {single_cache, NULL, terminal ? draw_progress : NULL, NULL, cache};
+    err_init(&err);
+    int rc = scan_run(roots, &config->limits, &hooks, &progress, &err);
+    if (terminal)
+        fputc('\n', stderr);
+    json_t *report = scan_progress_json(&progress);
+    char *text = report != NULL ? json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(6)) : NULL;
+    if (text != NULL)
+        printf("%s\n", text);
+    free(text);
+    json_decref(report);
+    int status = rc == 0 && progress.failed == 0 ? 0 : 1;
+    if (rc != 0)
+        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+    scan_progress_free(&progress);
+    err_free(&err);
+    return status;
+}
+
 static int ingest_files(const struct config *config)
 {
     struct cache *cache = NULL;
+    struct roots *roots = NULL;
+    struct scan_loader loader = {0};
     struct err err;
     int failures = 0;
     char *as_path = NULL;
     err_init(&err);
+    if (roots_open(config->content_roots, config->content_root_count, &roots, &err) != 0) {
+        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+        err_free(&err);
+        return CONFIG_EXIT_CONFIG;
+    }
     if (cache_open(config->db_path, &cache, &err) != 0) {
         fprintf(stderr, "dsond ingest: %s\n", err.detail);
         err_free(&err);
+        roots_free(roots);
         return 1;
+    }
+    loader.roots = roots;
+    loader.limits = &config->limits;
+    cache_set_loader(cache, scan_load, &loader);
+    if (config->file_count == 0) {
+        int status = scan_roots(config, cache, roots);
+        cache_close(cache);
+        roots_free(roots);
+        return status;
     }
     if (config->ingest_as != NULL &&
         uri_decode(config->ingest_as, strlen(config->ingest_as), &as_path, &err) != 0) {
         fprintf(stderr, "dsond ingest: --as: %s\n", err.detail);
         cache_close(cache);
+        roots_free(roots);
         err_free(&err);
         return 1;
     }
@@ -139,6 +213,7 @@ static int ingest_files(const struct config *config)
     free(as_path);
     err_free(&err);
     cache_close(cache);
+    roots_free(roots);
     return failures == 0 ? 0 : 1;
 }
 

@@ -1,0 +1,442 @@
+/*
+ * scan: walking content roots into the cache, incrementally.
+ */
+#include "scan.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+#include "ingest.h"
+#include "uri.h"
+
+/* Folders nested deeper than this are not walked (a loop guard; DAZ
+ * libraries are a dozen levels deep). */
+#define SCAN_MAX_FOLDER_DEPTH 64
+
+struct walk_entry {
+    char *content_path;
+    char *key;
+    char *host_path;
+    long long size;
+    long long mtime_ns;
+    size_t root;
+    size_t order;
+    bool duplicate;
+};
+
+struct walk {
+    struct walk_entry *entries;
+    size_t count, capacity;
+};
+
+static double monotonic_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
+}
+
+void scan_progress_free(struct scan_progress *progress)
+{
+    if (progress == NULL)
+        return;
+    json_decref(progress->failures);
+    json_decref(progress->duplicate_paths);
+    progress->failures = NULL;
+    progress->duplicate_paths = NULL;
+}
+
+static const char *state_name(enum scan_state state)
+{
+    switch (state) {
+    case SCAN_IDLE:
+        return "idle";
+    case SCAN_WALKING:
+        return "walking";
+    case SCAN_INGESTING:
+        return "ingesting";
+    case SCAN_DONE:
+        return "done";
+    case SCAN_CANCELLED:
+        return "cancelled";
+    default:
+        return "failed";
+    }
+}
+
+json_t *scan_progress_json(const struct scan_progress *p)
+{
+    bool over = p->state == SCAN_DONE || p->state == SCAN_FAILED || p->state == SCAN_CANCELLED;
+    double end = over ? p->finished : monotonic_seconds();
+    double elapsed = p->started > 0 ? end - p->started : 0;
+    double files_per_second = elapsed > 0 ? (double)p->seen / elapsed : 0;
+    double bytes_per_second = elapsed > 0 ? (double)p->bytes / elapsed : 0;
+    json_t *eta = json_null();
+    if (p->state == SCAN_INGESTING && files_per_second > 0 && p->total >= p->seen)
+        eta = json_real((double)(p->total - p->seen) / files_per_second);
+    json_t *out = json_pack(
+        "{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:f, s:f, s:f, s:o, s:O, s:O}",
+        "state", state_name(p->state), "files_total", (json_int_t)p->total, "files_seen",
+        (json_int_t)p->seen, "files_read", (json_int_t)p->read, "files_ingested", (json_int_t)p->ingested, "files_unchanged",
+        (json_int_t)p->unchanged, "files_failed", (json_int_t)p->failed, "files_dropped",
+        (json_int_t)p->dropped, "duplicates", (json_int_t)p->duplicates, "bytes",
+        (json_int_t)p->bytes, "elapsed_seconds", elapsed, "files_per_second", files_per_second,
+        "bytes_per_second", bytes_per_second, "eta_seconds", eta, "failures",
+        p->failures != NULL ? p->failures : json_array(), "duplicate_paths",
+        p->duplicate_paths != NULL ? p->duplicate_paths : json_array());
+    if (out != NULL && p->error[0] != '\0')
+        json_object_set_new(out, "error", json_string(p->error));
+    return out;
+}
+
+static void walk_free(struct walk *walk)
+{
+    for (size_t i = 0; i < walk->count; i++) {
+        free(walk->entries[i].content_path);
+        free(walk->entries[i].key);
+        free(walk->entries[i].host_path);
+    }
+    free(walk->entries);
+}
+
+static void record_failure(struct scan_progress *progress, const char *path,
+                           const char *host_path, const char *code, const char *detail)
+{
+    progress->failed++;
+    if (json_array_size(progress->failures) >= SCAN_FAILURES_LISTED)
+        return;
+    json_array_append_new(progress->failures,
+                          json_pack("{s:s?, s:s?, s:s, s:s}", "path", path, "host_path",
+                                    host_path, "code", code, "detail", detail));
+}
+
+static int add_entry(struct walk *walk, const char *content_path, const char *host_path,
+                     const struct stat *info, size_t root, struct err *err)
+{
+    if (walk->count == walk->capacity) {
+        size_t capacity = walk->capacity == 0 ? 256 : walk->capacity * 2;
+        struct walk_entry *bigger = realloc(walk->entries, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        walk->entries = bigger;
+        walk->capacity = capacity;
+    }
+    struct walk_entry *e = &walk->entries[walk->count];
+    memset(e, 0, sizeof *e);
+    e->content_path = strdup(content_path);
+    e->key = uri_path_key(content_path);
+    e->host_path = strdup(host_path);
+    e->size = (long long)info->st_size;
+    e->mtime_ns = (long long)info->st_mtim.tv_sec * 1000000000LL + info->st_mtim.tv_nsec;
+    e->root = root;
+    e->order = walk->count;
+    walk->count++;
+    if (e->content_path == NULL || e->key == NULL || e->host_path == NULL)
+        return err_nomem(err);
+    return 0;
+}
+
+/* Walks `host_dir` (the folder of content path `content_dir`) under `root`. */
+static int walk_folder(struct walk *walk, const char *root_dir, size_t root, const char *host_dir,
+                       const char *content_dir, int depth, struct scan_progress *progress,
+                       struct err *err)
+{
+    if (depth > SCAN_MAX_FOLDER_DEPTH)
+        return 0;
+    DIR *dir = opendir(host_dir);
+    if (dir == NULL) {
+        char detail[400];
+        snprintf(detail, sizeof detail, "cannot read folder %s: %s", host_dir, strerror(errno));
+        record_failure(progress, content_dir, host_dir, "unreadable-folder", detail);
+        return 0;
+    }
+    struct dirent *entry;
+    int rc = 0;
+    while (rc == 0 && (entry = readdir(dir)) != NULL) {
+        const char *name = entry->d_name;
+        if (strcmp(name, ".") == 0 || strcmp(name, "..") == 0)
+            continue;
+        size_t host_len = strlen(host_dir) + strlen(name) + 2;
+        size_t content_len = strlen(content_dir) + strlen(name) + 2;
+        char *host_path = malloc(host_len), *content_path = malloc(content_len);
+        struct stat info;
+        if (host_path == NULL || content_path == NULL) {
+            free(host_path);
+            free(content_path);
+            rc = err_nomem(err);
+            break;
+        }
+        snprintf(host_path, host_len, "%s/%s", host_dir, name);
+        snprintf(content_path, content_len, "%s/%s", strcmp(content_dir, "/") == 0 ? "" : content_dir,
+                 name);
+        if (lstat(host_path, &info) == 0) {
+            if (S_ISDIR(info.st_mode)) {
+                rc = walk_folder(walk, root_dir, root, host_path, content_path, depth + 1,
+                                 progress, err);
+            } else if (roots_is_dson_name(name) && (S_ISREG(info.st_mode) || S_ISLNK(info.st_mode))) {
+                bool ok = S_ISREG(info.st_mode);
+                if (S_ISLNK(info.st_mode)) {
+                    /* A link is followed only when it stays inside its root. */
+                    char *real = realpath(host_path, NULL);
+                    size_t root_len = strlen(root_dir);
+                    ok = real != NULL && strncmp(real, root_dir, root_len) == 0 &&
+                         real[root_len] == '/' && stat(real, &info) == 0 && S_ISREG(info.st_mode);
+                    if (!ok && real != NULL)
+                        record_failure(progress, content_path, host_path, "path-escape",
+                                       "symbolic link out of its content root; not read");
+                    free(real);
+                }
+                if (ok)
+                    rc = add_entry(walk, content_path, host_path, &info, root, err);
+            }
+        }
+        free(host_path);
+        free(content_path);
+    }
+    closedir(dir);
+    return rc;
+}
+
+static int compare_entries(const void *a, const void *b)
+{
+    const struct walk_entry *x = a, *y = b;
+    int c = strcmp(x->key, y->key);
+    if (c != 0)
+        return c;
+    if (x->root != y->root)
+        return x->root < y->root ? -1 : 1;
+    return x->order < y->order ? -1 : x->order > y->order;
+}
+
+static void maybe_report(const struct scan_hooks *hooks, const struct scan_progress *progress,
+                         double *last, bool force)
+{
+    double now = monotonic_seconds();
+    if (hooks->report != NULL && (force || now - *last >= 0.1)) {
+        hooks->report(hooks->context, progress);
+        *last = now;
+    }
+}
+
+static unsigned char *read_host_file(const char *host_path, size_t limit, size_t *size,
+                                     struct stat *info, struct err *err)
+{
+    FILE *file = fopen(host_path, "rb");
+    unsigned char *data = NULL;
+    if (file == NULL) {
+        err_set(err, ERR_NOT_FOUND, "unreadable-file", "cannot open %s: %s", host_path,
+                strerror(errno));
+        return NULL;
+    }
+    if (fstat(fileno(file), info) != 0 || !S_ISREG(info->st_mode)) {
+        err_set(err, ERR_INVALID, "unreadable-file", "%s is not a regular file", host_path);
+        goto out;
+    }
+    if ((unsigned long long)info->st_size > limit) {
+        err_set(err, ERR_TOO_LARGE, "body-too-large", "%s has %lld bytes; the limit is %zu",
+                host_path, (long long)info->st_size, limit);
+        goto out;
+    }
+    data = malloc((size_t)info->st_size + 1);
+    if (data == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (fread(data, 1, (size_t)info->st_size, file) != (size_t)info->st_size) {
+        err_set(err, ERR_INTERNAL, "unreadable-file", "cannot read %s", host_path);
+        free(data);
+        data = NULL;
+        goto out;
+    }
+    *size = (size_t)info->st_size;
+out:
+    fclose(file);
+    return data;
+}
+
+/* Reads and ingests one file into `cache`. 0 or -1 (err set). */
+static int ingest_host_file(struct cache *cache, const struct limits *limits,
+                            const char *content_path, const char *host_path,
+                            enum cache_store_status *status, unsigned long long *bytes,
+                            struct err *err)
+{
+    struct stat info;
+    size_t size = 0;
+    json_t *answer = NULL;
+    unsigned char *data = read_host_file(host_path, limits->body_bytes, &size, &info, err);
+    if (data == NULL)
+        return -1;
+    struct cache_origin origin = {
+        .host_path = host_path,
+        .host_size = (long long)info.st_size,
+        .host_mtime_ns = (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec,
+    };
+    int rc = ingest_from_root(cache, limits, content_path, &origin, data, size, &answer, status,
+                              err);
+    if (bytes != NULL)
+        *bytes += size;
+    json_decref(answer);
+    free(data);
+    return rc;
+}
+
+static bool key_walked(const struct walk *walk, const char *key)
+{
+    size_t low = 0, high = walk->count;
+    while (low < high) {
+        size_t mid = (low + high) / 2;
+        int c = strcmp(walk->entries[mid].key, key);
+        if (c == 0)
+            return true;
+        if (c < 0)
+            low = mid + 1;
+        else
+            high = mid;
+    }
+    return false;
+}
+
+int scan_run(const struct roots *roots, const struct limits *limits,
+             const struct scan_hooks *hooks, struct scan_progress *progress, struct err *err)
+{
+    struct walk walk = {0};
+    char **stored = NULL;
+    size_t stored_count = 0;
+    double last_report = 0;
+    bool cancelled = false;
+    int rc = -1;
+
+    memset(progress, 0, sizeof *progress);
+    progress->failures = json_array();
+    progress->duplicate_paths = json_array();
+    progress->started = monotonic_seconds();
+    progress->state = SCAN_WALKING;
+    maybe_report(hooks, progress, &last_report, true);
+
+    for (size_t r = 0; r < roots_count(roots); r++)
+        if (walk_folder(&walk, roots_dir(roots, r), r, roots_dir(roots, r), "/", 0, progress,
+                        err) != 0)
+            goto out;
+    if (walk.count > 0)
+        qsort(walk.entries, walk.count, sizeof *walk.entries, compare_entries);
+    for (size_t i = 1; i < walk.count; i++) {
+        if (strcmp(walk.entries[i].key, walk.entries[i - 1].key) != 0)
+            continue;
+        walk.entries[i].duplicate = true;
+        progress->duplicates++;
+        size_t first = i - 1;
+        while (walk.entries[first].duplicate)
+            first--;
+        if (json_array_size(progress->duplicate_paths) < SCAN_FAILURES_LISTED)
+            json_array_append_new(progress->duplicate_paths,
+                                  json_pack("{s:s, s:s, s:s}", "path",
+                                            walk.entries[i].content_path, "used",
+                                            walk.entries[first].host_path, "ignored",
+                                            walk.entries[i].host_path));
+    }
+    progress->total = walk.count - progress->duplicates;
+    progress->state = SCAN_INGESTING;
+    maybe_report(hooks, progress, &last_report, true);
+
+    for (size_t i = 0; i < walk.count; i++) {
+        struct walk_entry *e = &walk.entries[i];
+        if (e->duplicate)
+            continue;
+        if (hooks->cancelled != NULL && hooks->cancelled(hooks->context)) {
+            cancelled = true;
+            break;
+        }
+        struct cache_root_file known = {0};
+        struct err file_err;
+        err_init(&file_err);
+        struct cache *cache = hooks->acquire(hooks->context);
+        int found = cache_get_root_file(cache, e->key, &known, &file_err);
+        bool same = found == 1 && known.host_path != NULL &&
+                    strcmp(known.host_path, e->host_path) == 0 && known.host_size == e->size &&
+                    known.host_mtime_ns == e->mtime_ns;
+        free(known.host_path);
+        if (found >= 0 && !same) {
+            enum cache_store_status status = CACHE_UNCHANGED;
+            progress->read++;
+            if (ingest_host_file(cache, limits, e->content_path, e->host_path, &status,
+                                 &progress->bytes, &file_err) == 0) {
+                if (status == CACHE_UNCHANGED)
+                    progress->unchanged++;
+                else
+                    progress->ingested++;
+            } else {
+                record_failure(progress, e->content_path, e->host_path, file_err.code,
+                               file_err.detail);
+            }
+        } else if (same) {
+            progress->unchanged++;
+        } else {
+            record_failure(progress, e->content_path, e->host_path, file_err.code,
+                           file_err.detail);
+        }
+        if (hooks->release != NULL)
+            hooks->release(hooks->context);
+        err_free(&file_err);
+        progress->seen++;
+        maybe_report(hooks, progress, &last_report, false);
+    }
+
+    /* Files that came from a root and are on no root any more; a scan cut
+     * short has not seen every file, so it drops nothing. */
+    if (cancelled) {
+        rc = 0;
+        goto out;
+    }
+    struct cache *cache = hooks->acquire(hooks->context);
+    int listed = cache_list_root_keys(cache, &stored, &stored_count, err);
+    for (size_t i = 0; listed == 0 && i < stored_count; i++) {
+        if (key_walked(&walk, stored[i]))
+            continue;
+        struct err drop_err;
+        err_init(&drop_err);
+        if (cache_delete_file(cache, stored[i], NULL, &drop_err) == 0)
+            progress->dropped++;
+        else
+            record_failure(progress, stored[i], NULL, drop_err.code, drop_err.detail);
+        err_free(&drop_err);
+    }
+    if (hooks->release != NULL)
+        hooks->release(hooks->context);
+    if (listed != 0)
+        goto out;
+    rc = 0;
+out:
+    progress->finished = monotonic_seconds();
+    progress->state = rc != 0 ? SCAN_FAILED : cancelled ? SCAN_CANCELLED : SCAN_DONE;
+    if (rc != 0 && err != NULL)
+        snprintf(progress->error, sizeof progress->error, "%s", err->detail);
+    maybe_report(hooks, progress, &last_report, true);
+    for (size_t i = 0; i < stored_count; i++)
+        free(stored[i]);
+    free(stored);
+    walk_free(&walk);
+    return rc;
+}
+
+int scan_load(void *context, struct cache *cache, const char *content_path, struct err *err)
+{
+    struct scan_loader *loader = context;
+    char *host_path = NULL, *real_path = NULL;
+    enum cache_store_status status;
+    if (loader == NULL || loader->roots == NULL || loader->depth >= SCAN_LOAD_DEPTH)
+        return 0;
+    int found = roots_locate(loader->roots, content_path, &host_path, &real_path, NULL, err);
+    if (found <= 0)
+        return found;
+    loader->depth++;
+    int rc = ingest_host_file(cache, loader->limits, real_path, host_path, &status, NULL, err);
+    loader->depth--;
+    free(host_path);
+    free(real_path);
+    return rc == 0 ? 1 : -1;
+}

@@ -1,0 +1,23 @@
+/*
+ * api_scan: the scan endpoints; the scan itself runs in http.c's scan thread.
+ */
+#include "api_scan.h"
+
+#include "http.h"
+
+void api_scan_start(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    json_t *status = NULL;
+    err_init(&err);
+    if (http_scan_start(request->server, &status, &err) == 0)
+        api_reply_json(reply, 202, status);
+    else
+        api_reply_error(reply, &err);
+    err_free(&err);
+}
+
+void api_scan_status(const struct api_request *request, struct api_reply *reply)
+{
+    api_reply_json(reply, 200, http_scan_status(request->server));
+}
