@@ -35,6 +35,7 @@ enum statement_id {
     ST_REFS_OF_NODE,
     ST_CHILDREN,
     ST_RESOLVE,
+    ST_RESOLVE_NAME,
     ST_UNRESOLVED_FILE,
     ST_UNRESOLVED_ALL,
     ST_TOTALS,
@@ -54,7 +55,8 @@ enum statement_id {
     "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                   \
     "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "   \
-    "                  WHERE t.path_key = r.target_key AND tn.node_id = r.target_id) "
+    "                  WHERE t.path_key = r.target_key AND (tn.node_id = r.target_id "       \
+    "                  OR (r.target_scheme = 'name' AND tn.name = r.target_id))) "
 
 static const char *const statement_sql[ST_COUNT] = {
     [ST_FILE_BY_KEY] = "SELECT " FILE_COLUMNS " FROM files WHERE path_key = ?1",
@@ -77,7 +79,8 @@ static const char *const statement_sql[ST_COUNT] = {
                           "current_value, min, max, clamped, locked, raw) "
                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
     [ST_REF_INSERT] = "INSERT INTO refs (file_id, node_id, field, target, target_path, "
-                      "target_key, target_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                      "target_key, target_id, target_scheme) "
+                      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     [ST_NODE_GET] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
                     "inherits_scale, extra FROM nodes WHERE file_id = ?1 AND node_id = ?2",
     [ST_NODE_BY_NAME] = "SELECT node_id FROM nodes WHERE file_id = ?1 AND name = ?2 "
@@ -87,15 +90,21 @@ static const char *const statement_sql[ST_COUNT] = {
                      "ORDER BY ordinal LIMIT ?3",
     [ST_CHANNELS_OF_NODE] = "SELECT property, axis, value, current_value, min, max, clamped, "
                             "locked, raw FROM channels WHERE file_id = ?1 AND node_id = ?2",
-    [ST_REFS_OF_NODE] = "SELECT field, target_path, target_key, target_id FROM refs "
-                        "WHERE file_id = ?1 AND node_id = ?2",
+    [ST_REFS_OF_NODE] = "SELECT field, target_path, target_key, target_id, target_scheme "
+                        "FROM refs WHERE file_id = ?1 AND node_id = ?2",
+    /* By id, or by name for name-scheme references (which fall back to ids). */
     [ST_CHILDREN] = "SELECT r.file_id, f.path, r.node_id FROM refs r "
                     "JOIN files f ON f.file_id = r.file_id "
                     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
-                    "WHERE r.target_key = ?1 AND r.target_id = ?2 AND r.field = 'parent' "
+                    "WHERE r.target_key = ?1 AND r.field = ?4 AND (r.target_id = ?2 OR "
+                    "(r.target_scheme = 'name' AND r.target_id = ?3)) "
                     "ORDER BY f.path_key, n.ordinal",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
                    "WHERE f.path_key = ?1 AND n.node_id = ?2",
+    [ST_RESOLVE_NAME] = "SELECT f.file_id, f.path, n.node_id FROM files f "
+                        "JOIN nodes n ON n.file_id = f.file_id "
+                        "WHERE f.path_key = ?1 AND (n.name = ?2 OR n.node_id = ?2) "
+                        "ORDER BY n.name = ?2 DESC, n.ordinal LIMIT 1",
     [ST_UNRESOLVED_FILE] = UNRESOLVED_SELECT "AND r.file_id = ?1 "
                                              "ORDER BY f.path_key, n.ordinal, r.field "
                                              "LIMIT ?3 OFFSET ?2",
@@ -431,6 +440,7 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
         sqlite3_bind_text(st, 5, refs[i]->path, -1, SQLITE_STATIC);
         sqlite3_bind_text(st, 6, refs[i]->key, -1, SQLITE_STATIC);
         sqlite3_bind_text(st, 7, refs[i]->id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 8, refs[i]->by_name ? "name" : "id", -1, SQLITE_STATIC);
         if (step_done(cache, st, err, "storing a reference") != 0)
             return -1;
     }
@@ -790,6 +800,8 @@ static int load_refs(struct cache *cache, long long file_id, struct dson_node *n
         ref->path = column_strdup(st, 1);
         ref->key = column_strdup(st, 2);
         ref->id = column_strdup(st, 3);
+        const unsigned char *scheme = sqlite3_column_text(st, 4);
+        ref->by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0;
         if (ref->path == NULL || ref->key == NULL || ref->id == NULL) {
             sqlite3_reset(st);
             return err_nomem(err);
@@ -901,8 +913,9 @@ void cache_node_key_array_free(struct cache_node_key *keys, size_t count)
     free(keys);
 }
 
-int cache_children(struct cache *cache, const char *target_key, const char *target_id,
-                   struct cache_node_key **out, size_t *count, struct err *err)
+static int referrers(struct cache *cache, const char *target_key, const char *target_id,
+                     const char *target_name, const char *field, struct cache_node_key **out,
+                     size_t *count, struct err *err)
 {
     struct cache_node_key *keys = NULL;
     size_t used = 0, capacity = 0;
@@ -912,6 +925,8 @@ int cache_children(struct cache *cache, const char *target_key, const char *targ
         return -1;
     sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 2, target_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, target_name != NULL ? target_name : target_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 4, field, -1, SQLITE_STATIC);
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         if (grow((void **)&keys, &capacity, used, sizeof *keys, err) != 0)
             goto fail;
@@ -936,6 +951,55 @@ fail:
     sqlite3_reset(st);
     cache_node_key_array_free(keys, used);
     return -1;
+}
+
+int cache_children(struct cache *cache, const char *target_key, const char *target_id,
+                   const char *target_name, struct cache_node_key **out, size_t *count,
+                   struct err *err)
+{
+    return referrers(cache, target_key, target_id, target_name, "parent", out, count, err);
+}
+
+int cache_derived(struct cache *cache, const char *target_key, const char *target_id,
+                  const char *target_name, struct cache_node_key **out, size_t *count,
+                  struct err *err)
+{
+    return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
+}
+
+int cache_resolve_ref(struct cache *cache, const struct dson_ref *ref, long long *file_id,
+                      char **path, char **node_id, struct err *err)
+{
+    if (!ref->by_name) {
+        int found = cache_resolve(cache, ref->key, ref->id, file_id, path, err);
+        if (found == 1 && (*node_id = strdup(ref->id)) == NULL) {
+            free(*path);
+            *path = NULL;
+            return err_nomem(err);
+        }
+        return found;
+    }
+    sqlite3_stmt *st = statement(cache, ST_RESOLVE_NAME, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, ref->key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, ref->id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        *file_id = sqlite3_column_int64(st, 0);
+        *path = column_strdup(st, 1);
+        *node_id = column_strdup(st, 2);
+        sqlite3_reset(st);
+        if (*path == NULL || *node_id == NULL) {
+            free(*path);
+            free(*node_id);
+            *path = *node_id = NULL;
+            return err_nomem(err);
+        }
+        return 1;
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "resolving a reference by name");
 }
 
 int cache_resolve(struct cache *cache, const char *key, const char *id, long long *file_id,

@@ -169,11 +169,27 @@ struct cache_node_key {
 void cache_node_key_array_free(struct cache_node_key *keys, size_t count);
 
 /*
- * The nodes whose parent is (target_key, target_id), ordered by file path
- * then file order. *out is new (may be NULL when *count is 0).
+ * The nodes whose parent is the node (target_key, target_id) whose name is
+ * `target_name` (references by id, and name-scheme references by its name
+ * or id), ordered by file path then file order. *out is new (may be NULL
+ * when *count is 0). `target_name` NULL means the id.
  */
 int cache_children(struct cache *cache, const char *target_key, const char *target_id,
-                   struct cache_node_key **out, size_t *count, struct err *err);
+                   const char *target_name, struct cache_node_key **out, size_t *count,
+                   struct err *err);
+
+/* The same for the nodes whose `source` is that node (derived from it). */
+int cache_derived(struct cache *cache, const char *target_key, const char *target_id,
+                  const char *target_name, struct cache_node_key **out, size_t *count,
+                  struct err *err);
+
+/*
+ * Resolves a stored reference, by id or (by_name) by name then id. Returns 1
+ * with *file_id, *path and *node_id (new) when the target is in the cache,
+ * 0 when not, -1 on error.
+ */
+int cache_resolve_ref(struct cache *cache, const struct dson_ref *ref, long long *file_id,
+                      char **path, char **node_id, struct err *err);
 
 /*
  * Resolves a node key: *file_id and *path (new) of the file at `key` when it

@@ -252,14 +252,51 @@ static json_t *channels_json(const struct dson_node *node)
     return out;
 }
 
+static json_t *keys_json(const struct cache_node_key *keys, size_t count)
+{
+    json_t *list = json_array();
+    for (size_t i = 0; list != NULL && i < count; i++) {
+        char *uri = uri_for_node(keys[i].path, keys[i].node_id);
+        json_array_append_new(list, json_string(uri));
+        free(uri);
+    }
+    return list;
+}
+
+/* {"as_written", "uri", "resolved"} of a node's source, or JSON null. */
+static int source_json(struct cache *cache, const struct dson_node *node, json_t **out)
+{
+    if (node->source == NULL) {
+        *out = json_null();
+        return 0;
+    }
+    json_t *resolved = json_null();
+    bool found = false;
+    if (node->source_ref.key != NULL) {
+        long long file_id = 0;
+        char *path = NULL, *id = NULL;
+        found = cache_resolve_ref(cache, &node->source_ref, &file_id, &path, &id, NULL) == 1;
+        char *uri = found ? uri_for_node(path, id)
+                          : uri_for_node(node->source_ref.path, node->source_ref.id);
+        if (uri != NULL)
+            resolved = json_string(uri);
+        free(uri);
+        free(path);
+        free(id);
+    }
+    *out = json_pack("{s:s, s:o, s:b}", "as_written", node->source, "uri", resolved, "resolved",
+                     found);
+    return *out != NULL ? 0 : -1;
+}
+
 int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct err *err)
 {
     struct located_node where = {0};
     struct dson_node node = {0}, parent = {0};
-    struct cache_node_key *children = NULL;
-    size_t child_count = 0;
+    struct cache_node_key *children = NULL, *derived = NULL;
+    size_t child_count = 0, derived_count = 0;
     char *self_uri = NULL, *parent_uri = NULL, *parent_path = NULL, *key = NULL;
-    json_t *out = NULL, *child_list = NULL;
+    json_t *out = NULL, *child_list = NULL, *derived_list = NULL, *source = NULL;
     bool parent_found = false;
     int rc = -1;
 
@@ -269,28 +306,35 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
         goto out;
     if (node.parent_ref.key != NULL) {
         long long parent_file = 0;
-        int found = cache_resolve(cache, node.parent_ref.key, node.parent_ref.id, &parent_file,
-                                  &parent_path, err);
+        char *parent_id = NULL;
+        int found = cache_resolve_ref(cache, &node.parent_ref, &parent_file, &parent_path,
+                                      &parent_id, err);
         if (found < 0)
             goto out;
-        parent_uri = uri_for_node(found ? parent_path : node.parent_ref.path, node.parent_ref.id);
+        parent_uri = found ? uri_for_node(parent_path, parent_id)
+                           : uri_for_node(node.parent_ref.path, node.parent_ref.id);
         if (found == 1) {
-            if (cache_load_node(cache, parent_file, node.parent_ref.id, &parent, err) != 0)
+            int loaded = cache_load_node(cache, parent_file, parent_id, &parent, err);
+            free(parent_id);
+            if (loaded != 0)
                 goto out;
             parent_found = true;
         }
     }
     key = uri_path_key(where.path);
-    if (key == NULL || cache_children(cache, key, node.id, &children, &child_count, err) != 0) {
+    if (key == NULL ||
+        cache_children(cache, key, node.id, node.name, &children, &child_count, err) != 0) {
         if (key == NULL)
             err_nomem(err);
         goto out;
     }
-    child_list = json_array();
-    for (size_t i = 0; i < child_count; i++) {
-        char *child_uri = uri_for_node(children[i].path, children[i].node_id);
-        json_array_append_new(child_list, json_string(child_uri));
-        free(child_uri);
+    child_list = keys_json(children, child_count);
+    if (cache_derived(cache, key, node.id, node.name, &derived, &derived_count, err) != 0)
+        goto out;
+    derived_list = keys_json(derived, derived_count);
+    if (source_json(cache, &node, &source) != 0) {
+        err_nomem(err);
+        goto out;
     }
     self_uri = uri_for_node(where.path, node.id);
 
@@ -304,15 +348,20 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     else
         effective = json_null(); /* depends on a parent that is not in the cache */
 
-    out = json_pack("{s:s?, s:s, s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s?, s:b, s:s, s:o, s:o, s:o}",
+    out = json_pack("{s:s?, s:s, s:s, s:s, s:s, s:s?, s:o, s:s?, s:s?, s:b, s:s, s:o, s:o, s:o}",
                     "uri", self_uri, "file", where.path, "id", node.id, "name", node.name, "type",
-                    node.type, "label", node.label, "source", node.source, "parent", parent_uri,
+                    node.type, "label", node.label, "source", source, "parent", parent_uri,
                     "parent_as_written", node.parent, "parent_resolved",
                     node.parent_ref.key == NULL || parent_found, "rotation_order",
                     xform_order_name(node.order), "inherits_scale",
                     node.inherits_scale >= 0 ? json_boolean(node.inherits_scale) : json_null(),
                     "effective_inherits_scale", effective, "children", child_list);
     child_list = NULL;
+    source = NULL;
+    if (out != NULL) {
+        json_object_set_new(out, "derived", derived_list);
+        derived_list = NULL;
+    }
     if (out == NULL) {
         err_nomem(err);
         goto out;
@@ -329,6 +378,9 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
 out:
     json_decref(out);
     json_decref(child_list);
+    json_decref(derived_list);
+    json_decref(source);
+    cache_node_key_array_free(derived, derived_count);
     located_node_free(&where);
     dson_node_free(&node);
     dson_node_free(&parent);

@@ -492,11 +492,12 @@ static int resolve_ref(const char *text, const char *file_path, const char *file
     int rc = -1;
     if (uri_parse(text, &parsed, err) != 0)
         return -1;
-    if (parsed.scheme != URI_SCHEME_ID || parsed.node_path != NULL || parsed.asset_id == NULL ||
-        parsed.asset_id[0] == '\0' || parsed.file_path == NULL) {
+    if (parsed.node_path != NULL || parsed.asset_id == NULL || parsed.asset_id[0] == '\0' ||
+        parsed.file_path == NULL) {
         rc = 0;
         goto out;
     }
+    ref->by_name = parsed.scheme == URI_SCHEME_NAME;
     if (parsed.file_path[0] == '\0')
         ref->path = strdup(file_path);
     else if (uri_normalize_path(parsed.file_path, file_dir, &ref->path, err) != 0)
@@ -514,8 +515,56 @@ out:
     return rc;
 }
 
+/* Nodes sorted by id (and by name), so that resolving the parents of a
+ * 100k-node library is O(n log n), not a scan per node. */
+struct node_index {
+    struct id_entry *by_id;
+    struct id_entry *by_name;
+    size_t count;
+};
+
+static int compare_entry_keys(const void *key, const void *entry)
+{
+    return strcmp(key, ((const struct id_entry *)entry)->id);
+}
+
+static int index_build(const struct dson_file *file, struct node_index *index, struct err *err)
+{
+    index->count = file->node_count;
+    index->by_id = malloc((file->node_count + 1) * sizeof *index->by_id);
+    index->by_name = malloc((file->node_count + 1) * sizeof *index->by_name);
+    if (index->by_id == NULL || index->by_name == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < file->node_count; i++) {
+        index->by_id[i] = (struct id_entry){file->nodes[i].id, i};
+        index->by_name[i] = (struct id_entry){file->nodes[i].name, i};
+    }
+    qsort(index->by_id, index->count, sizeof *index->by_id, compare_id_entries);
+    qsort(index->by_name, index->count, sizeof *index->by_name, compare_id_entries);
+    return 0;
+}
+
+static void index_free(struct node_index *index)
+{
+    free(index->by_id);
+    free(index->by_name);
+}
+
+/* The first entry (lowest file position) with key `text` in a sorted list. */
+static long index_find(const struct id_entry *entries, size_t count, const char *text)
+{
+    const struct id_entry *hit = bsearch(text, entries, count, sizeof *entries,
+                                         compare_entry_keys);
+    if (hit == NULL)
+        return -1;
+    while (hit > entries && strcmp(hit[-1].id, text) == 0)
+        hit--;
+    return (long)hit->index;
+}
+
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err)
 {
+    struct node_index index = {0};
     char *file_key = uri_path_key(file_path);
     char *file_dir = uri_dirname(file_path);
     long *same_file_parent = NULL;
@@ -531,6 +580,8 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
         err_nomem(err);
         goto out;
     }
+    if (index_build(file, &index, err) != 0)
+        goto out;
     for (size_t i = 0; i < file->node_count; i++) {
         struct dson_node *node = &file->nodes[i];
         char field[80];
@@ -544,13 +595,16 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
             }
             if (resolved == 0) {
                 err_set(err, ERR_UNPROCESSABLE, "invalid-reference",
-                        "%s \"%.200s\" does not name a node (expected FILE#ID or #ID)", field,
-                        node->parent);
+                        "%s \"%.200s\" does not name a node (expected FILE#ID, #ID or "
+                        "name:FILE#NAME)",
+                        field, node->parent);
                 err_set_field(err, field);
                 goto out;
             }
             if (strcmp(node->parent_ref.key, file_key) == 0) {
-                same_file_parent[i] = dson_find_node(file, node->parent_ref.id);
+                long by_id = index_find(index.by_id, index.count, node->parent_ref.id);
+                long by_name = index_find(index.by_name, index.count, node->parent_ref.id);
+                same_file_parent[i] = node->parent_ref.by_name && by_name >= 0 ? by_name : by_id;
                 if (same_file_parent[i] < 0) {
                     err_set(err, ERR_UNPROCESSABLE, "unknown-parent",
                             "%s \"%.200s\" names no node of this file", field, node->parent);
@@ -605,5 +659,6 @@ out:
     free(file_dir);
     free(same_file_parent);
     free(state);
+    index_free(&index);
     return rc;
 }

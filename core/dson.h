@@ -64,9 +64,10 @@ double dson_channel_base(const struct dson_channel *channel, enum dson_property 
 
 /* A reference to a node, resolved to a cache key: never NULL members when set. */
 struct dson_ref {
-    char *path;  /* normalised, decoded content path of the target file */
-    char *key;   /* its lookup key (lower case) */
-    char *id;    /* decoded node id in that file */
+    char *path;   /* normalised, decoded content path of the target file */
+    char *key;    /* its lookup key (lower case) */
+    char *id;     /* decoded node id in that file (a name when by_name) */
+    bool by_name; /* the name scheme: match names first, then ids */
 };
 
 struct dson_node {
@@ -112,7 +113,8 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
 /*
  * Resolves every node's parent and source against the file's own content
  * path `file_path` (normalised): "#id" and "/same/path#id" name this file,
- * other paths are normalised (relative ones against this file's folder).
+ * other paths are normalised (relative ones against this file's folder);
+ * the name scheme ("name:/path#Name") names a node by name, then by id.
  * Checks that same-file parents exist and form no cycle. A source that does
  * not name a node (no '#', or the name scheme) is kept as written, unresolved.
  * Errors (field = JSON pointer of the reference):

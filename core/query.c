@@ -177,6 +177,8 @@ static bool is_ancestor_or_self(const struct query *q, long candidate, long of)
     return false;
 }
 
+/* A new parent link would close a loop: `to` reaches `from` through its
+ * parents. Lists the loop from `to` up to `from`. */
 static int cycle_error(struct query *q, long from, long to, struct err *err)
 {
     json_t *cycle = json_array();
@@ -191,6 +193,77 @@ static int cycle_error(struct query *q, long from, long to, struct err *err)
             "the parents of %.200s loop back to it across files", q->nodes[from].node.id);
     err_add_extra(err, "cycle", cycle);
     return -1;
+}
+
+/*
+ * The children of node `at`: nodes whose parent names it, and nodes of
+ * other files whose parent names the node it is derived from (`source`):
+ * a wearable parented to Genesis9.dsf#hip follows a character's hip. The
+ * source's own children in its own file are the base figure's skeleton,
+ * which the derived figure has its own copy of, so they are not taken.
+ */
+static int children_of(struct query *q, long at, struct cache_node_key **out, size_t *count,
+                       struct err *err)
+{
+    const struct query_node *n = &q->nodes[at];
+    struct cache_node_key *own = NULL, *inherited = NULL;
+    size_t own_count = 0, inherited_count = 0;
+    if (cache_children(q->cache, n->key, n->node.id, n->node.name, &own, &own_count, err) != 0)
+        return -1;
+    const struct dson_ref *source = &n->node.source_ref;
+    if (source->key == NULL || source->by_name) {
+        *out = own;
+        *count = own_count;
+        return 0;
+    }
+    if (cache_children(q->cache, source->key, source->id, NULL, &inherited, &inherited_count,
+                       err) != 0) {
+        cache_node_key_array_free(own, own_count);
+        return -1;
+    }
+    struct cache_node_key *all = realloc(own, (own_count + inherited_count + 1) * sizeof *all);
+    if (all == NULL) {
+        cache_node_key_array_free(own, own_count);
+        cache_node_key_array_free(inherited, inherited_count);
+        return err_nomem(err);
+    }
+    size_t total = own_count;
+    for (size_t i = 0; i < inherited_count; i++) {
+        char *child_key = uri_path_key(inherited[i].path);
+        bool base_file = child_key != NULL && strcmp(child_key, source->key) == 0;
+        free(child_key);
+        if (base_file) {
+            free(inherited[i].path);
+            free(inherited[i].node_id);
+            continue;
+        }
+        all[total++] = inherited[i];
+    }
+    free(inherited);
+    *out = all;
+    *count = total;
+    return 0;
+}
+
+/* The loaded node derived from (key, id) through `source`, or -1. */
+static long find_derived(const struct query *q, const char *key, const char *id)
+{
+    for (size_t i = 0; i < q->count; i++) {
+        const struct dson_ref *source = &q->nodes[i].node.source_ref;
+        if (source->key != NULL && !source->by_name && strcmp(source->id, id) == 0 &&
+            strcmp(source->key, key) == 0)
+            return (long)i;
+    }
+    return -1;
+}
+
+/* A loaded node of the file `key` whose name (then id) is `name`, or -1. */
+static long find_by_name(const struct query *q, const char *key, const char *name)
+{
+    for (size_t i = 0; i < q->count; i++)
+        if (strcmp(q->nodes[i].key, key) == 0 && strcmp(q->nodes[i].node.name, name) == 0)
+            return (long)i;
+    return find_index(q, key, name);
 }
 
 /* Adds every node under `root` (breadth first), following parent references
@@ -211,8 +284,7 @@ static int load_subtree(struct query *q, long root, struct err *err)
         long at = queue[head++];
         struct cache_node_key *children = NULL;
         size_t child_count = 0;
-        if (cache_children(q->cache, q->nodes[at].key, q->nodes[at].node.id, &children,
-                           &child_count, err) != 0)
+        if (children_of(q, at, &children, &child_count, err) != 0)
             goto out;
         for (size_t i = 0; i < child_count; i++) {
             char *child_key = uri_path_key(children[i].path);
@@ -230,7 +302,7 @@ static int load_subtree(struct query *q, long root, struct err *err)
             } else if (q->nodes[child].parent != at) {
                 if (is_ancestor_or_self(q, child, at)) {
                     cache_node_key_array_free(children, child_count);
-                    rc = cycle_error(q, at, child, err);
+                    rc = cycle_error(q, child, at, err);
                     goto out;
                 }
                 continue;
@@ -302,27 +374,39 @@ static int link_ancestors(struct query *q, long index, struct err *err)
     long at = index;
     while (q->nodes[at].parent < 0 && q->nodes[at].node.parent_ref.key != NULL) {
         const struct dson_ref *ref = &q->nodes[at].node.parent_ref;
-        long parent = find_index(q, ref->key, ref->id);
+        /* A parent written against a base figure means the figure derived
+         * from it, when that one is in the hierarchy. */
+        long parent = ref->by_name ? -1 : find_derived(q, ref->key, ref->id);
+        if (parent < 0)
+            parent = ref->by_name ? find_by_name(q, ref->key, ref->id)
+                                  : find_index(q, ref->key, ref->id);
         if (parent >= 0) {
             if (is_ancestor_or_self(q, at, parent))
-                return cycle_error(q, parent, at, err);
+                return cycle_error(q, at, parent, err);
             link_child(q, parent, at);
             at = parent;
             continue;
         }
         long long file_id = 0;
-        char *path = NULL;
-        int found = cache_resolve(q->cache, ref->key, ref->id, &file_id, &path, err);
+        char *path = NULL, *node_id = NULL;
+        int found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
         if (found == 0 && load_if_absent(q, ref, err) == 1)
-            found = cache_resolve(q->cache, ref->key, ref->id, &file_id, &path, err);
+            found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
         if (found < 0)
             return -1;
         if (found == 0)
             return note_missing(q, ref, err);
-        int rc = add_node(q, file_id, path, ref->id, &parent, err);
+        /* By name, the node found may already be loaded under its id. */
+        char *path_key = uri_path_key(path);
+        parent = path_key != NULL ? find_index(q, path_key, node_id) : -1;
+        free(path_key);
+        int rc = parent >= 0 ? 0 : add_node(q, file_id, path, node_id, &parent, err);
         free(path);
+        free(node_id);
         if (rc != 0)
             return -1;
+        if (is_ancestor_or_self(q, at, parent))
+            return cycle_error(q, at, parent, err);
         link_child(q, parent, at);
         at = parent;
     }
@@ -462,7 +546,10 @@ static long match_key(struct query *q, const struct channel_key *key, struct err
             err_nomem(err);
             return -1;
         }
-        found = find_index(q, path_key, key->node_id);
+        /* Keys written against a base figure address the derived node. */
+        found = find_derived(q, path_key, key->node_id);
+        if (found < 0)
+            found = find_index(q, path_key, key->node_id);
         free(path);
         free(path_key);
         return found;
