@@ -49,7 +49,8 @@ HARNESS_OBJ:= $(BUILD)/obj/tests/unit/harness.o
 UNIT_BIN   := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 FUZZ_BIN   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/tests/%)
 BENCH_BIN  := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
-API_BIN    := $(BUILD)/tests/api_test
+API_SRC    := $(wildcard tests/api/*_test.c)
+API_BIN    := $(API_SRC:tests/api/%.c=$(BUILD)/tests/%)
 
 .PHONY: all deps run test test-build fuzz fuzz-run bench install clean format
 
@@ -128,7 +129,7 @@ $(BUILD)/tests/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
 
-$(API_BIN): $(BUILD)/obj/tests/api/api_test.o $(BUILD)/obj/tests/api/api_client.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
+$(BUILD)/tests/%_test: $(BUILD)/obj/tests/api/%_test.o $(BUILD)/obj/tests/api/api_client.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
 

@@ -161,9 +161,15 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
         err_set(err, ERR_INVALID, "invalid-path", "empty content path");
         goto out;
     }
-    if (isalpha((unsigned char)path[0]) && path[1] == ':') {
-        err_set(err, ERR_INVALID, "invalid-path",
-                "'%s' is a host path with a drive letter, not a content path", path);
+    /* "C:\...", "/C:/..." and "file:..." are host paths (real asset_info.id
+     * values carry them), which would name files outside any content root. */
+    const char *first = path;
+    while (*first == '/' || *first == '\\')
+        first++;
+    size_t first_len = strcspn(first, "/\\");
+    if (first_len > 0 && first[first_len - 1] == ':') {
+        err_set(err, ERR_INVALID, "path-escape",
+                "'%s' is an absolute host path, not a path relative to a content root", path);
         err_set_field(err, path);
         goto out;
     }
