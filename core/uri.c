@@ -117,6 +117,8 @@ int uri_parse(const char *text, struct uri *out, struct err *err)
     }
     if (out->explicit_scheme && strncmp(p, "//", 2) == 0)
         p += 2;
+    else if (out->explicit_scheme && strncmp(p, "/@", 2) == 0)
+        p += 1; /* "name:/@selection/..." is written too */
 
     const char *end = p + strlen(p);
     const char *query = strchr(p, '?');

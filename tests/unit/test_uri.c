@@ -183,7 +183,7 @@ TEST(parse_rejects_percent_00)
 
 TEST(parse_rejects_empty_and_control_characters)
 {
-    const char *bad[] = {"", "#a\tb", "/data/x.dsf#a\n", "\x01#a"};
+    const char *bad[] = {"", "#a\tb", "/data/x.dsf#a\n", "\x01#a", "#a\x7f"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         struct uri u;
         struct err err;
@@ -405,15 +405,27 @@ TEST(normalize_error_field_is_the_path)
     err_free(&err);
 }
 
-TEST(normalize_rejects_drive_letters_empty_and_controls)
+TEST(normalize_rejects_host_paths)
 {
-    check_norm_error("C:/dev/x.dsf", NULL, "invalid-path");
-    check_norm_error("c:\\dev\\x.dsf", NULL, "invalid-path");
-    check_norm_error("C:", NULL, "invalid-path");
+    /* uri.h: absolute host paths (a first segment ending in ':') are
+     * "path-escape"; real asset_info.id values carry "/C%3A/..." */
+    check_norm_error("C:/dev/x.dsf", NULL, "path-escape");
+    check_norm_error("c:\\dev\\x.dsf", NULL, "path-escape");
+    check_norm_error("C:", NULL, "path-escape");
+    check_norm_error("/C:/dev/TopSecret/G8F geograft arms - no cap.duf", NULL, "path-escape");
+    check_norm_error("\\C:\\dev\\x.dsf", NULL, "path-escape");
+    check_norm_error("file:/x.dsf", NULL, "path-escape");
+    /* a ':' later in the path is an ordinary character */
+    check_norm("/data/a:b/c.dsf", NULL, "/data/a:b/c.dsf");
+}
+
+TEST(normalize_rejects_empty_and_controls)
+{
     check_norm_error("", NULL, "invalid-path");
     check_norm_error("", "/data", "invalid-path");
     check_norm_error("/data/a\x01.dsf", NULL, "invalid-path");
     check_norm_error("/data/a\n.dsf", NULL, "invalid-path");
+    check_norm_error("/data/a\x7f.dsf", NULL, "invalid-path");
 }
 
 /* ---- keys, folders, node URIs ------------------------------------------- */

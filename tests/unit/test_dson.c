@@ -1,0 +1,891 @@
+/*
+ * test_dson: dson_parse (document -> structs, defaults, validation) and
+ * dson_resolve_refs (parents and sources, cycles), against core/dson.h.
+ *
+ * Documents are written inline with single quotes, which load_doc turns into
+ * double quotes before jansson parses them (no id here contains a quote).
+ */
+#include "dson.h"
+#include "harness.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define HEAD "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Fig.dsf','type':'figure'},"
+#define DOC(nodes) HEAD "'node_library':[" nodes "]}"
+
+static json_t *load_doc(const char *text)
+{
+    char *copy = strdup(text);
+    for (char *p = copy; *p; p++)
+        if (*p == '\'')
+            *p = '"';
+    json_error_t jerr;
+    json_t *root = json_loads(copy, JSON_DECODE_ANY, &jerr);
+    if (root == NULL)
+        harness_fail(__FILE__, __LINE__, "test JSON does not parse: %s (%s)", jerr.text, copy);
+    free(copy);
+    return root;
+}
+
+static int parse_with(const char *text, const struct limits *limits, struct dson_file *out,
+                      struct err *err)
+{
+    json_t *root = load_doc(text);
+    if (root == NULL) {
+        memset(out, 0, sizeof *out);
+        return -2;
+    }
+    int rc = dson_parse(root, limits, out, err);
+    json_decref(root);
+    return rc;
+}
+
+static int parse_text(const char *text, struct dson_file *out, struct err *err)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    return parse_with(text, &limits, out, err);
+}
+
+/* Parses `text`, which must succeed. */
+static int parse_ok(const char *text, struct dson_file *out)
+{
+    struct err err;
+    err_init(&err);
+    int rc = parse_text(text, out, &err);
+    CHECK_MSG(rc == 0, "dson_parse failed: %s %s (field %s)", err.code, err.detail, err.field);
+    err_free(&err);
+    return rc;
+}
+
+static void check_parse_error_at(const char *file, int line, const char *text,
+                                 enum err_kind kind, const char *code, const char *field)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = parse_text(text, &doc, &err);
+    if (rc != -1)
+        harness_fail(file, line, "dson_parse returned %d, expected -1 (%s)", rc, code);
+    if (err.kind != kind)
+        harness_fail(file, line, "kind %d, expected %d (%s: %s)", (int)err.kind, (int)kind,
+                     err.code, err.detail);
+    if (strcmp(err.code, code) != 0)
+        harness_fail(file, line, "code \"%s\", expected \"%s\" (%s)", err.code, code, err.detail);
+    if (field != NULL && strcmp(err.field, field) != 0)
+        harness_fail(file, line, "field \"%s\", expected \"%s\"", err.field, field);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+#define CHECK_PARSE_ERROR(text, kind, code, field)                                  \
+    check_parse_error_at(__FILE__, __LINE__, (text), (kind), (code), (field))
+
+/* Parses and resolves against `path`; returns dson_resolve_refs' result. */
+static int resolve_text(const char *text, const char *path, struct dson_file *doc,
+                        struct err *err)
+{
+    int rc = parse_text(text, doc, err);
+    CHECK_MSG(rc == 0, "dson_parse failed: %s %s", err->code, err->detail);
+    if (rc != 0)
+        return -2;
+    return dson_resolve_refs(doc, path, err);
+}
+
+static void check_resolve_error_at(const char *file, int line, const char *text,
+                                   const char *path, enum err_kind kind, const char *code,
+                                   const char *field)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(text, path, &doc, &err);
+    if (rc != -1)
+        harness_fail(file, line, "dson_resolve_refs returned %d, expected -1 (%s)", rc, code);
+    if (err.kind != kind)
+        harness_fail(file, line, "kind %d, expected %d (%s: %s)", (int)err.kind, (int)kind,
+                     err.code, err.detail);
+    if (strcmp(err.code, code) != 0)
+        harness_fail(file, line, "code \"%s\", expected \"%s\" (%s)", err.code, code, err.detail);
+    if (field != NULL && strcmp(err.field, field) != 0)
+        harness_fail(file, line, "field \"%s\", expected \"%s\"", err.field, field);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+#define CHECK_RESOLVE_ERROR(text, path, kind, code, field)                          \
+    check_resolve_error_at(__FILE__, __LINE__, (text), (path), (kind), (code), (field))
+
+/* ---- slots and property names ------------------------------------------ */
+
+TEST(slots_and_names)
+{
+    CHECK_INT(DSON_SLOT_COUNT, 19);
+    int seen[DSON_SLOT_COUNT] = {0};
+    for (int p = 0; p < DSON_GENERAL_SCALE; p++)
+        for (int a = 0; a < 3; a++) {
+            int s = dson_slot((enum dson_property)p, a);
+            CHECK(s >= 0 && s < DSON_SLOT_COUNT);
+            if (s >= 0 && s < DSON_SLOT_COUNT)
+                seen[s]++;
+            CHECK_INT(dson_slot_property(s), p);
+            CHECK_INT(dson_slot_axis(s), a);
+            CHECK_STR(dson_slot_axis_name(s), a == 0 ? "x" : a == 1 ? "y" : "z");
+        }
+    int g = dson_slot(DSON_GENERAL_SCALE, 0);
+    CHECK(g >= 0 && g < DSON_SLOT_COUNT);
+    CHECK_INT(dson_slot(DSON_GENERAL_SCALE, 2), g);
+    if (g >= 0 && g < DSON_SLOT_COUNT)
+        seen[g]++;
+    CHECK_INT(dson_slot_property(g), DSON_GENERAL_SCALE);
+    CHECK_STR(dson_slot_axis_name(g), "general");
+    for (int s = 0; s < DSON_SLOT_COUNT; s++)
+        CHECK_MSG(seen[s] == 1, "slot %d used %d times", s, seen[s]);
+
+    const char *names[] = {"center_point", "end_point", "orientation", "rotation",
+                           "translation",  "scale",     "general_scale"};
+    for (int p = 0; p < DSON_PROPERTY_COUNT; p++) {
+        CHECK_STR(dson_property_name((enum dson_property)p), names[p]);
+        enum dson_property parsed;
+        CHECK_INT(dson_property_parse(names[p], &parsed), 0);
+        CHECK_INT(parsed, p);
+    }
+    enum dson_property parsed;
+    CHECK_INT(dson_property_parse("Rotation", &parsed), -1);
+    CHECK_INT(dson_property_parse("color", &parsed), -1);
+    CHECK(dson_property_name(DSON_PROPERTY_COUNT) != NULL);
+}
+
+TEST(property_defaults)
+{
+    CHECK_NEAR(dson_property_default(DSON_SCALE), 1.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_GENERAL_SCALE), 1.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_ROTATION), 0.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_TRANSLATION), 0.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_CENTER_POINT), 0.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_END_POINT), 0.0, 0);
+    CHECK_NEAR(dson_property_default(DSON_ORIENTATION), 0.0, 0);
+}
+
+TEST(channel_base_precedence)
+{
+    struct dson_channel c;
+    memset(&c, 0, sizeof c);
+    CHECK_NEAR(dson_channel_base(&c, DSON_ROTATION), 0.0, 0);
+    CHECK_NEAR(dson_channel_base(&c, DSON_SCALE), 1.0, 0);
+    CHECK_NEAR(dson_channel_base(&c, DSON_GENERAL_SCALE), 1.0, 0);
+    c.has_value = true;
+    c.value = 7.5;
+    CHECK_NEAR(dson_channel_base(&c, DSON_ROTATION), 7.5, 0);
+    CHECK_NEAR(dson_channel_base(&c, DSON_SCALE), 7.5, 0);
+    c.value = 0.0; /* a value of 0 is a value, not "absent" */
+    CHECK_NEAR(dson_channel_base(&c, DSON_SCALE), 0.0, 0);
+    c.has_current_value = true;
+    c.current_value = -3.25;
+    CHECK_NEAR(dson_channel_base(&c, DSON_ROTATION), -3.25, 0);
+    c.has_value = false;
+    CHECK_NEAR(dson_channel_base(&c, DSON_GENERAL_SCALE), -3.25, 0);
+}
+
+/* ---- dson_parse: a minimal figure and its defaults ---------------------- */
+
+TEST(minimal_figure_defaults)
+{
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'F','type':'figure'},"
+                     "{'id':'A','name':'boneA','type':'bone','label':'Bone A','parent':'#F'},"
+                     "{'id':'N'}"),
+                 &doc) != 0)
+        return;
+    CHECK_STR(doc.file_version, "0.6.0.0");
+    CHECK_STR(doc.asset_id, "/data/T/Fig.dsf");
+    CHECK_STR(doc.asset_type, "figure");
+    CHECK_INT(doc.node_count, 3);
+    if (doc.node_count == 3) {
+        const struct dson_node *f = &doc.nodes[0], *a = &doc.nodes[1], *n = &doc.nodes[2];
+        CHECK_STR(f->id, "F");
+        CHECK_STR(f->name, "F"); /* falls back to id */
+        CHECK_STR(f->type, "figure");
+        CHECK(f->label == NULL);
+        CHECK(f->parent == NULL);
+        CHECK(f->source == NULL);
+        CHECK(f->extra == NULL);
+        CHECK_INT(f->order, XFORM_XYZ);
+        CHECK_INT(f->inherits_scale, -1);
+        CHECK_INT(f->ordinal, 0);
+        for (int s = 0; s < DSON_SLOT_COUNT; s++) {
+            CHECK_MSG(!f->channels[s].present, "slot %d present", s);
+            CHECK(f->channels[s].raw == NULL);
+            CHECK_NEAR(dson_channel_base(&f->channels[s], dson_slot_property(s)),
+                       dson_property_default(dson_slot_property(s)), 0);
+        }
+        CHECK(f->parent_ref.path == NULL && f->parent_ref.key == NULL && f->parent_ref.id == NULL);
+        CHECK_STR(a->name, "boneA");
+        CHECK_STR(a->label, "Bone A");
+        CHECK_STR(a->parent, "#F");
+        CHECK_INT(a->ordinal, 1);
+        CHECK(a->parent_ref.key == NULL); /* only dson_resolve_refs fills it */
+        CHECK_STR(n->name, "N");
+        CHECK_STR(n->type, "node"); /* default type */
+        CHECK_INT(n->ordinal, 2);
+    }
+    CHECK_INT(dson_find_node(&doc, "A"), 1);
+    CHECK_INT(dson_find_node(&doc, "N"), 2);
+    CHECK_INT(dson_find_node(&doc, "a"), -1); /* ids are case-sensitive */
+    CHECK_INT(dson_find_node(&doc, "nope"), -1);
+    dson_file_free(&doc);
+    CHECK(doc.nodes == NULL && doc.node_count == 0);
+}
+
+TEST(empty_source_and_parent_mean_none)
+{
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'F','name':'','source':'','parent':''}"), &doc) != 0)
+        return;
+    CHECK(doc.nodes[0].source == NULL);
+    CHECK(doc.nodes[0].parent == NULL);
+    CHECK_STR(doc.nodes[0].name, "F");
+    dson_file_free(&doc);
+}
+
+TEST(scene_or_other_library_is_enough)
+{
+    struct dson_file doc;
+    if (parse_ok(HEAD "'scene':{'nodes':[]}}", &doc) == 0) {
+        CHECK_INT(doc.node_count, 0);
+        dson_file_free(&doc);
+    }
+    if (parse_ok(HEAD "'geometry_library':[]}", &doc) == 0) {
+        CHECK_INT(doc.node_count, 0);
+        dson_file_free(&doc);
+    }
+    if (parse_ok(HEAD "'node_library':[]}", &doc) == 0) {
+        CHECK_INT(doc.node_count, 0);
+        dson_file_free(&doc);
+    }
+    if (parse_ok("{'file_version':'0.6.1.0','asset_info':{},'modifier_library':[]}", &doc) == 0) {
+        CHECK(doc.asset_id == NULL);
+        CHECK(doc.asset_type == NULL);
+        dson_file_free(&doc);
+    }
+}
+
+TEST(rotation_orders_and_inherits_scale)
+{
+    const char *orders[] = {"XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"};
+    const enum xform_order want[] = {XFORM_XYZ, XFORM_XZY, XFORM_YXZ,
+                                     XFORM_YZX, XFORM_ZXY, XFORM_ZYX};
+    for (int i = 0; i < 6; i++) {
+        char text[512];
+        snprintf(text, sizeof text, DOC("{'id':'A','rotation_order':'%s'}"), orders[i]);
+        struct dson_file doc;
+        if (parse_ok(text, &doc) == 0) {
+            CHECK_INT(doc.nodes[0].order, want[i]);
+            dson_file_free(&doc);
+        }
+    }
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'T','inherits_scale':true},{'id':'U','inherits_scale':false},"
+                     "{'id':'V'}"),
+                 &doc) == 0) {
+        CHECK_INT(doc.nodes[0].inherits_scale, 1);
+        CHECK_INT(doc.nodes[1].inherits_scale, 0);
+        CHECK_INT(doc.nodes[2].inherits_scale, -1);
+        dson_file_free(&doc);
+    }
+}
+
+TEST(channels_in_any_order)
+{
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'A',"
+                     "'rotation':[{'id':'z','value':3},{'id':'x','value':1},{'id':'y','value':2}],"
+                     "'translation':[{'id':'y','value':-5,'current_value':12}],"
+                     "'center_point':[{'id':'y','value':100},{'id':'x','value':0.5}],"
+                     "'end_point':[{'id':'z','value':9}],"
+                     "'orientation':[{'id':'z','value':90}],"
+                     "'scale':[{'id':'x','value':2},{'id':'z','value':4}]}"),
+                 &doc) != 0)
+        return;
+    const struct dson_node *n = &doc.nodes[0];
+    const struct dson_channel *ch = n->channels;
+    CHECK_NEAR(ch[dson_slot(DSON_ROTATION, 0)].value, 1, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_ROTATION, 1)].value, 2, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_ROTATION, 2)].value, 3, 0);
+    CHECK(ch[dson_slot(DSON_ROTATION, 0)].present && ch[dson_slot(DSON_ROTATION, 0)].has_value);
+    CHECK(!ch[dson_slot(DSON_ROTATION, 0)].has_current_value);
+    const struct dson_channel *ty = &ch[dson_slot(DSON_TRANSLATION, 1)];
+    CHECK(ty->present && ty->has_value && ty->has_current_value);
+    CHECK_NEAR(ty->value, -5, 0);
+    CHECK_NEAR(ty->current_value, 12, 0);
+    CHECK_NEAR(dson_channel_base(ty, DSON_TRANSLATION), 12, 0);
+    CHECK(!ch[dson_slot(DSON_TRANSLATION, 0)].present);
+    CHECK(!ch[dson_slot(DSON_TRANSLATION, 2)].present);
+    CHECK_NEAR(ch[dson_slot(DSON_CENTER_POINT, 0)].value, 0.5, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_CENTER_POINT, 1)].value, 100, 0);
+    CHECK(!ch[dson_slot(DSON_CENTER_POINT, 2)].present);
+    CHECK_NEAR(ch[dson_slot(DSON_END_POINT, 2)].value, 9, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_ORIENTATION, 2)].value, 90, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_SCALE, 0)].value, 2, 0);
+    CHECK(!ch[dson_slot(DSON_SCALE, 1)].present);
+    CHECK_NEAR(dson_channel_base(&ch[dson_slot(DSON_SCALE, 1)], DSON_SCALE), 1, 0);
+    CHECK_NEAR(ch[dson_slot(DSON_SCALE, 2)].value, 4, 0);
+    CHECK(!ch[dson_slot(DSON_GENERAL_SCALE, 0)].present);
+    dson_file_free(&doc);
+}
+
+TEST(general_scale_as_object)
+{
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'A','general_scale':{'id':'general_scale','type':'float',"
+                     "'name':'scale','value':2,'min':-10000,'max':10000}}"),
+                 &doc) != 0)
+        return;
+    const struct dson_channel *g = &doc.nodes[0].channels[dson_slot(DSON_GENERAL_SCALE, 0)];
+    CHECK(g->present);
+    CHECK(g->has_value);
+    CHECK_NEAR(g->value, 2, 0);
+    CHECK(g->has_min && g->has_max);
+    CHECK_NEAR(g->min, -10000, 0);
+    CHECK_NEAR(g->max, 10000, 0);
+    CHECK_NEAR(dson_channel_base(g, DSON_GENERAL_SCALE), 2, 0);
+    dson_file_free(&doc);
+}
+
+TEST(channel_limits_flags_and_raw_json)
+{
+    const char *channel = "{'id':'x','type':'float','name':'XRotate','label':'Bend',"
+                          "'value':1.5,'current_value':-2,'min':-180,'max':180,"
+                          "'clamped':true,'locked':true,'display_as_percent':false,"
+                          "'step_size':0.5,'extra':{'k':[1,2,{'z':null}]}}";
+    char text[1024];
+    snprintf(text, sizeof text, DOC("{'id':'A','rotation':[%s]}"), channel);
+    struct dson_file doc;
+    if (parse_ok(text, &doc) != 0)
+        return;
+    const struct dson_channel *c = &doc.nodes[0].channels[dson_slot(DSON_ROTATION, 0)];
+    CHECK(c->present);
+    CHECK(c->has_value && c->has_current_value && c->has_min && c->has_max);
+    CHECK_NEAR(c->value, 1.5, 0);
+    CHECK_NEAR(c->current_value, -2, 0);
+    CHECK_NEAR(c->min, -180, 0);
+    CHECK_NEAR(c->max, 180, 0);
+    CHECK(c->clamped);
+    CHECK(c->locked);
+    CHECK(c->raw != NULL);
+    if (c->raw != NULL) {
+        json_t *raw = json_loads(c->raw, 0, NULL);
+        json_t *want = load_doc(channel);
+        CHECK_MSG(raw != NULL && want != NULL && json_equal(raw, want),
+                  "raw channel JSON is not the channel verbatim: %s", c->raw);
+        json_decref(raw);
+        json_decref(want);
+    }
+    /* flags default to false */
+    const struct dson_channel *plain = NULL;
+    struct dson_file doc2;
+    if (parse_ok(DOC("{'id':'A','rotation':[{'id':'y','value':0}]}"), &doc2) == 0) {
+        plain = &doc2.nodes[0].channels[dson_slot(DSON_ROTATION, 1)];
+        CHECK(!plain->clamped && !plain->locked && !plain->has_min && !plain->has_max);
+        CHECK(plain->has_value && !plain->has_current_value);
+        dson_file_free(&doc2);
+    }
+    dson_file_free(&doc);
+}
+
+TEST(extra_members_kept)
+{
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'A','name':'a','presentation':{'type':'Actor'},"
+                     "'formulas':[{'output':'#A?rotation/x','operations':[{'op':'push','val':1}]}],"
+                     "'extra':[{'type':'studio_node_channels','channels':[]}],"
+                     "'rotation':[{'id':'x','value':0}],'unknown_member':42}"),
+                 &doc) != 0)
+        return;
+    const char *extra = doc.nodes[0].extra;
+    CHECK(extra != NULL);
+    if (extra != NULL) {
+        json_t *e = json_loads(extra, 0, NULL);
+        json_t *want = load_doc(
+            "{'presentation':{'type':'Actor'},"
+            "'formulas':[{'output':'#A?rotation/x','operations':[{'op':'push','val':1}]}],"
+            "'extra':[{'type':'studio_node_channels','channels':[]}],'unknown_member':42}");
+        CHECK_MSG(e != NULL && json_equal(e, want), "node->extra is %s", extra);
+        json_decref(e);
+        json_decref(want);
+    }
+    dson_file_free(&doc);
+}
+
+/* ---- dson_parse: errors ------------------------------------------------- */
+
+TEST(not_dson)
+{
+    CHECK_PARSE_ERROR("[1,2]", ERR_UNPROCESSABLE, "not-dson", NULL);
+    CHECK_PARSE_ERROR("'just a string'", ERR_UNPROCESSABLE, "not-dson", NULL);
+    CHECK_PARSE_ERROR("{'asset_info':{},'node_library':[]}", ERR_UNPROCESSABLE, "not-dson", NULL);
+    CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','node_library':[]}", ERR_UNPROCESSABLE,
+                      "not-dson", NULL);
+    CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','asset_info':{}}", ERR_UNPROCESSABLE, "not-dson",
+                      NULL);
+    CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','asset_info':{},'library':[],'nodes':[]}",
+                      ERR_UNPROCESSABLE, "not-dson", NULL);
+}
+
+TEST(node_missing_id)
+{
+    CHECK_PARSE_ERROR(DOC("{'id':'A'},{'name':'noid'}"), ERR_UNPROCESSABLE, "node-missing-id",
+                      "/node_library/1");
+    CHECK_PARSE_ERROR(DOC("{'id':''}"), ERR_UNPROCESSABLE, "node-missing-id", "/node_library/0");
+    CHECK_PARSE_ERROR(DOC("{'id':'A'},{'id':'B'},{'id':7}"), ERR_UNPROCESSABLE, "node-missing-id",
+                      "/node_library/2");
+    CHECK_PARSE_ERROR(DOC("{'id':null}"), ERR_UNPROCESSABLE, "node-missing-id", "/node_library/0");
+}
+
+TEST(duplicate_ids_point_at_the_second)
+{
+    CHECK_PARSE_ERROR(DOC("{'id':'A'},{'id':'B'},{'id':'A'}"), ERR_UNPROCESSABLE,
+                      "duplicate-node-id", "/node_library/2/id");
+    /* the duplicate met first in file order is reported */
+    CHECK_PARSE_ERROR(DOC("{'id':'Z'},{'id':'B'},{'id':'B'},{'id':'Z'}"), ERR_UNPROCESSABLE,
+                      "duplicate-node-id", "/node_library/2/id");
+    CHECK_PARSE_ERROR(DOC("{'id':'A'},{'id':'A'},{'id':'A'}"), ERR_UNPROCESSABLE,
+                      "duplicate-node-id", "/node_library/1/id");
+    /* ids are case-sensitive: no duplicate */
+    struct dson_file doc;
+    if (parse_ok(DOC("{'id':'A'},{'id':'a'}"), &doc) == 0)
+        dson_file_free(&doc);
+}
+
+TEST(wrong_field_types)
+{
+    struct {
+        const char *text;
+        const char *field;
+    } cases[] = {
+        {"{'file_version':6,'asset_info':{},'node_library':[]}", "/file_version"},
+        {"{'file_version':'0.6','asset_info':'x','node_library':[]}", "/asset_info"},
+        {"{'file_version':'0.6','asset_info':{'id':5},'node_library':[]}", "/asset_info/id"},
+        {"{'file_version':'0.6','asset_info':{'type':[]},'node_library':[]}", "/asset_info/type"},
+        {HEAD "'node_library':{'id':'A'}}", "/node_library"},
+        {DOC("{'id':'A'},'B'"), "/node_library/1"},
+        {DOC("{'id':'A','name':5}"), "/node_library/0/name"},
+        {DOC("{'id':'A','type':true}"), "/node_library/0/type"},
+        {DOC("{'id':'A','label':{}}"), "/node_library/0/label"},
+        {DOC("{'id':'A','source':1}"), "/node_library/0/source"},
+        {DOC("{'id':'A','parent':['#F']}"), "/node_library/0/parent"},
+        {DOC("{'id':'A','rotation_order':1}"), "/node_library/0/rotation_order"},
+        {DOC("{'id':'A','inherits_scale':'true'}"), "/node_library/0/inherits_scale"},
+        {DOC("{'id':'A','inherits_scale':1}"), "/node_library/0/inherits_scale"},
+        {DOC("{'id':'A','rotation':{'id':'x','value':1}}"), "/node_library/0/rotation"},
+        {DOC("{'id':'A','translation':'0 0 0'}"), "/node_library/0/translation"},
+        {DOC("{'id':'A','center_point':[1,2,3]}"), "/node_library/0/center_point/0"},
+        {DOC("{'id':'A','scale':[{'id':'x'},5]}"), "/node_library/0/scale/1"},
+        {DOC("{'id':'A','orientation':[{'id':1}]}"), "/node_library/0/orientation/0/id"},
+        {DOC("{'id':'A','end_point':[{'id':'x','value':'1'}]}"),
+         "/node_library/0/end_point/0/value"},
+        {DOC("{'id':'A','rotation':[{'id':'y','current_value':true}]}"),
+         "/node_library/0/rotation/0/current_value"},
+        {DOC("{'id':'A','rotation':[{'id':'x'},{'id':'z','min':'-180'}]}"),
+         "/node_library/0/rotation/1/min"},
+        {DOC("{'id':'A','rotation':[{'id':'z','max':[180]}]}"), "/node_library/0/rotation/0/max"},
+        {DOC("{'id':'A','rotation':[{'id':'z','clamped':1}]}"),
+         "/node_library/0/rotation/0/clamped"},
+        {DOC("{'id':'A','rotation':[{'id':'z','locked':'no'}]}"),
+         "/node_library/0/rotation/0/locked"},
+        {DOC("{'id':'A','general_scale':2}"), "/node_library/0/general_scale"},
+        {DOC("{'id':'A','general_scale':{'id':'general_scale','value':'2'}}"),
+         "/node_library/0/general_scale/value"},
+        {DOC("{'id':'A'},{'id':'B','general_scale':{'clamped':'yes'}}"),
+         "/node_library/1/general_scale/clamped"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct dson_file doc;
+        struct err err;
+        err_init(&err);
+        int rc = parse_text(cases[i].text, &doc, &err);
+        CHECK_MSG(rc == -1, "case %zu (%s): accepted", i, cases[i].field);
+        CHECK_MSG(err.kind == ERR_UNPROCESSABLE, "case %zu: kind %d", i, (int)err.kind);
+        CHECK_MSG(strcmp(err.code, "invalid-field-type") == 0, "case %zu (%s): code %s (%s)", i,
+                  cases[i].field, err.code, err.detail);
+        CHECK_MSG(strcmp(err.field, cases[i].field) == 0, "case %zu: field \"%s\", expected \"%s\"",
+                  i, err.field, cases[i].field);
+        dson_file_free(&doc);
+        err_free(&err);
+    }
+}
+
+TEST(unknown_rotation_order)
+{
+    CHECK_PARSE_ERROR(DOC("{'id':'A','rotation_order':'xyz'}"), ERR_UNPROCESSABLE,
+                      "unknown-rotation-order", "/node_library/0/rotation_order");
+    CHECK_PARSE_ERROR(DOC("{'id':'A'},{'id':'B','rotation_order':'XYX'}"), ERR_UNPROCESSABLE,
+                      "unknown-rotation-order", "/node_library/1/rotation_order");
+    CHECK_PARSE_ERROR(DOC("{'id':'A','rotation_order':''}"), ERR_UNPROCESSABLE,
+                      "unknown-rotation-order", "/node_library/0/rotation_order");
+}
+
+TEST(invalid_channels)
+{
+    CHECK_PARSE_ERROR(DOC("{'id':'A','rotation':[{'id':'w','value':1}]}"), ERR_UNPROCESSABLE,
+                      "invalid-channel", "/node_library/0/rotation/0/id");
+    CHECK_PARSE_ERROR(DOC("{'id':'A','translation':[{'id':'y'},{'id':'X'}]}"), ERR_UNPROCESSABLE,
+                      "invalid-channel", "/node_library/0/translation/1/id");
+    CHECK_PARSE_ERROR(DOC("{'id':'A','center_point':[{'id':'general_scale'}]}"),
+                      ERR_UNPROCESSABLE, "invalid-channel", "/node_library/0/center_point/0/id");
+    /* repeated: the field names the second entry */
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = parse_text(DOC("{'id':'A','rotation':[{'id':'x','value':1},{'id':'y'},"
+                            "{'id':'x','value':2}]}"),
+                        &doc, &err);
+    CHECK_INT(rc, -1);
+    CHECK_INT(err.kind, ERR_UNPROCESSABLE);
+    CHECK_STR(err.code, "invalid-channel");
+    CHECK_MSG(strncmp(err.field, "/node_library/0/rotation/2", 26) == 0,
+              "field \"%s\", expected /node_library/0/rotation/2[/id]", err.field);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(too_many_nodes)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    limits.nodes_per_file = 2;
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(parse_with(DOC("{'id':'A'},{'id':'B'},{'id':'C'}"), &limits, &doc, &err), -1);
+    CHECK_INT(err.kind, ERR_TOO_LARGE);
+    CHECK_STR(err.code, "too-many-nodes");
+    dson_file_free(&doc);
+    err_clear(&err);
+    /* exactly at the limit is fine */
+    CHECK_INT(parse_with(DOC("{'id':'A'},{'id':'B'}"), &limits, &doc, &err), 0);
+    CHECK_INT(doc.node_count, 2);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(failed_parse_can_be_freed)
+{
+    /* dson_file_free is safe after every failure (checked under ASan). */
+    const char *texts[] = {DOC("{'id':'A','rotation':[{'id':'x'}]},{'id':'B','name':1}"),
+                           DOC("{'id':'A'},{'id':'A'}"), "[]",
+                           DOC("{'id':'A','general_scale':{'value':1},'scale':[{'id':'q'}]}")};
+    for (size_t i = 0; i < 4; i++) {
+        struct dson_file doc;
+        struct err err;
+        err_init(&err);
+        CHECK_INT(parse_text(texts[i], &doc, &err), -1);
+        dson_file_free(&doc);
+        dson_file_free(&doc);
+        err_free(&err);
+    }
+    dson_file_free(NULL);
+    dson_node_free(NULL);
+    dson_ref_free(NULL);
+}
+
+/* ---- dson_resolve_refs -------------------------------------------------- */
+
+#define FIG_PATH "/data/T/Fig.dsf"
+
+TEST(resolve_same_file_parents)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'F','type':'figure'},{'id':'hip','parent':'#F'},"
+                              "{'id':'G8F arm geografts 1_140','parent':'#hip'},"
+                              "{'id':'arm','parent':'#G8F%20arm%20geografts%201_140'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK(doc.nodes[0].parent_ref.key == NULL);
+        CHECK(doc.nodes[0].parent_ref.path == NULL);
+        CHECK_STR(doc.nodes[1].parent_ref.path, FIG_PATH);
+        CHECK_STR(doc.nodes[1].parent_ref.key, "/data/t/fig.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.id, "F");
+        CHECK_STR(doc.nodes[2].parent_ref.id, "hip");
+        CHECK_STR(doc.nodes[3].parent_ref.id, "G8F arm geografts 1_140");
+        CHECK_STR(doc.nodes[3].parent, "#G8F%20arm%20geografts%201_140"); /* as written */
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(resolve_same_file_absolute_parent_case_insensitive)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'F'},{'id':'A','parent':'/DATA/t/fig.DSF#F'},"
+                              "{'id':'B','parent':'/data/T/Fig.dsf#A'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK_STR(doc.nodes[1].parent_ref.key, "/data/t/fig.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.id, "F");
+        CHECK_STR(doc.nodes[2].parent_ref.key, "/data/t/fig.dsf");
+        CHECK_STR(doc.nodes[2].parent_ref.id, "A");
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+    /* and such a parent is checked in-file: unknown, and cycles */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'/DATA/t/fig.DSF#Nope'}"), FIG_PATH,
+                        ERR_UNPROCESSABLE, "unknown-parent", "/node_library/1/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/t/FIG.dsf#B'},"
+                            "{'id':'B','parent':'/Data/T/Fig.dsf#A'}"),
+                        FIG_PATH, ERR_UNPROCESSABLE, "parent-cycle", NULL);
+}
+
+TEST(resolve_other_file_parent_kept)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(
+        DOC("{'id':'A','parent':'/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#l%20hip'},"
+            "{'id':'B','parent':'\\\\data\\\\Other\\\\X.dsf#b'}"),
+        FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK_STR(doc.nodes[0].parent_ref.path, "/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf");
+        CHECK_STR(doc.nodes[0].parent_ref.key, "/data/daz 3d/genesis 9/base/genesis9.dsf");
+        CHECK_STR(doc.nodes[0].parent_ref.id, "l hip");
+        CHECK_STR(doc.nodes[1].parent_ref.path, "/data/Other/X.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.key, "/data/other/x.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.id, "b");
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(resolve_relative_paths_against_folder)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'F'},{'id':'A','parent':'sub/Other%20File.dsf#x'},"
+                              "{'id':'B','parent':'./Y.dsf#y'},{'id':'C','parent':'Fig.dsf#F'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK_STR(doc.nodes[1].parent_ref.path, "/data/T/sub/Other File.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.key, "/data/t/sub/other file.dsf");
+        CHECK_STR(doc.nodes[2].parent_ref.path, "/data/T/Y.dsf");
+        CHECK_STR(doc.nodes[3].parent_ref.key, "/data/t/fig.dsf");
+        CHECK_STR(doc.nodes[3].parent_ref.id, "F");
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+    /* a relative same-file parent is checked in-file */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'C','parent':'fig.dsf#G'}"), FIG_PATH,
+                        ERR_UNPROCESSABLE, "unknown-parent", "/node_library/1/parent");
+    /* top-level file: relative paths land at the root */
+    err_init(&err);
+    rc = resolve_text(DOC("{'id':'A','parent':'x.dsf#y'}"), "/Top.dsf", &doc, &err);
+    CHECK_INT(rc, 0);
+    if (rc == 0)
+        CHECK_STR(doc.nodes[0].parent_ref.path, "/x.dsf");
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(resolve_unknown_parent)
+{
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'#F'},{'id':'B','parent':'#Nope'}"),
+                        FIG_PATH, ERR_UNPROCESSABLE, "unknown-parent", "/node_library/2/parent");
+    /* ids are case-sensitive */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'#f'}"), FIG_PATH, ERR_UNPROCESSABLE,
+                        "unknown-parent", "/node_library/1/parent");
+}
+
+TEST(resolve_parent_cycle)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'hangerD','parent':'#cycA'},{'id':'cycA','parent':'#cycB'},"
+                              "{'id':'cycB','parent':'#cycC'},{'id':'cycC','parent':'#cycA'},"
+                              "{'id':'rootE'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_INT(rc, -1);
+    CHECK_INT(err.kind, ERR_UNPROCESSABLE);
+    CHECK_STR(err.code, "parent-cycle");
+    CHECK_MSG(strstr(err.detail, "cycA") && strstr(err.detail, "cycB") &&
+                  strstr(err.detail, "cycC"),
+              "detail does not list the cycle: %s", err.detail);
+    CHECK_MSG(strstr(err.detail, "hangerD") == NULL,
+              "detail lists a node that hangs off the cycle: %s", err.detail);
+    CHECK_MSG(strncmp(err.field, "/node_library/", 14) == 0 && strstr(err.field, "/parent"),
+              "field \"%s\"", err.field);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(resolve_self_parent)
+{
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'#A'}"), FIG_PATH, ERR_UNPROCESSABLE,
+                        "parent-cycle", "/node_library/1/parent");
+}
+
+TEST(resolve_invalid_references)
+{
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'name://@selection:'}"), FIG_PATH,
+                        ERR_UNPROCESSABLE, "invalid-reference", "/node_library/1/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'name://@selection/head:'}"), FIG_PATH,
+                        ERR_UNPROCESSABLE, "invalid-reference", "/node_library/1/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'/data/x.dsf'}"), FIG_PATH,
+                        ERR_UNPROCESSABLE, "invalid-reference", "/node_library/1/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F'},{'id':'A','parent':'#'}"), FIG_PATH, ERR_UNPROCESSABLE,
+                        "invalid-reference", "/node_library/1/parent");
+}
+
+TEST(resolve_name_scheme_parents)
+{
+    /* dson.h: "name:/path#Name" names a node by name, then by id */
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'F','name':'Figure'},{'id':'A','name':'boneA','parent':'name:#Figure'},"
+                              "{'id':'B','parent':'name:/data/t/FIG.dsf#boneA'},"
+                              "{'id':'C','parent':'name:/data/T/Fig.dsf#B'},"
+                              "{'id':'D','parent':'name:/data/Other.dsf#Some%20Name'},"
+                              "{'id':'E','parent':'#A'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK(doc.nodes[1].parent_ref.by_name);
+        CHECK_STR(doc.nodes[1].parent_ref.key, "/data/t/fig.dsf");
+        CHECK_STR(doc.nodes[1].parent_ref.id, "Figure");
+        CHECK(doc.nodes[2].parent_ref.by_name);
+        CHECK_STR(doc.nodes[2].parent_ref.id, "boneA");
+        CHECK_STR(doc.nodes[3].parent_ref.id, "B"); /* no node named B: its id */
+        CHECK_STR(doc.nodes[4].parent_ref.path, "/data/Other.dsf");
+        CHECK_STR(doc.nodes[4].parent_ref.id, "Some Name");
+        CHECK(doc.nodes[4].parent_ref.by_name);
+        CHECK(!doc.nodes[5].parent_ref.by_name);
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+    CHECK_RESOLVE_ERROR(DOC("{'id':'F','name':'Figure'},{'id':'A','parent':'name:#Nobody'}"),
+                        FIG_PATH, ERR_UNPROCESSABLE, "unknown-parent", "/node_library/1/parent");
+    /* a loop through names is a loop */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','name':'a','parent':'name:#b'},"
+                            "{'id':'B','name':'b','parent':'name:#a'}"),
+                        FIG_PATH, ERR_UNPROCESSABLE, "parent-cycle", NULL);
+}
+
+TEST(resolve_path_errors)
+{
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/../x.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "path-escape", "/node_library/0/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'../x.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "path-escape", "/node_library/0/parent");
+    /* a decoded control character */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/a%01.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-path", "/node_library/0/parent");
+    /* "C:/x.dsf#a" reads as node path "C" + file "/x.dsf": not a node reference */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'C:/x.dsf#a'}"), FIG_PATH, ERR_UNPROCESSABLE,
+                        "invalid-reference", "/node_library/0/parent");
+    /* %00 in a reference */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/a%00.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-uri", "/node_library/0/parent");
+}
+
+TEST(resolve_sources)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'A','source':'/data/DAZ%203D/G9.dsf#hip'},"
+                              "{'id':'B','source':'name://@selection:'},"
+                              "{'id':'C','source':'/data/DAZ%203D/G9.dsf'},"
+                              "{'id':'D','source':'#A'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        CHECK_STR(doc.nodes[0].source_ref.path, "/data/DAZ 3D/G9.dsf");
+        CHECK_STR(doc.nodes[0].source_ref.key, "/data/daz 3d/g9.dsf");
+        CHECK_STR(doc.nodes[0].source_ref.id, "hip");
+        CHECK(doc.nodes[0].parent_ref.key == NULL);
+        CHECK(doc.nodes[1].source_ref.key == NULL);
+        CHECK_STR(doc.nodes[1].source, "name://@selection:");
+        CHECK(doc.nodes[2].source_ref.key == NULL);
+        CHECK_STR(doc.nodes[2].source, "/data/DAZ%203D/G9.dsf");
+        CHECK_STR(doc.nodes[3].source_ref.path, FIG_PATH);
+        CHECK_STR(doc.nodes[3].source_ref.id, "A");
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(resolve_long_chain_in_any_order)
+{
+    /* 2000 nodes, each the child of the next one: parents after children. */
+    size_t n = 2000;
+    size_t cap = n * 48 + 256;
+    char *text = malloc(cap);
+    size_t used = (size_t)snprintf(text, cap, "%s", HEAD "'node_library':[");
+    for (size_t i = 0; i < n; i++) {
+        if (i + 1 < n)
+            used += (size_t)snprintf(text + used, cap - used, "%s{'id':'n%zu','parent':'#n%zu'}",
+                                     i ? "," : "", i, i + 1);
+        else
+            used += (size_t)snprintf(text + used, cap - used, ",{'id':'n%zu'}", i);
+    }
+    snprintf(text + used, cap - used, "]}");
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(text, FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0)
+        CHECK_STR(doc.nodes[0].parent_ref.id, "n1");
+    dson_file_free(&doc);
+    err_free(&err);
+    free(text);
+}
+
+TEST(resolve_nodes_per_file_is_not_quadratic)
+{
+    /* A file at the default nodes_per_file limit (100000 nodes, each the
+     * child of the one before, as figures are written) must resolve in a
+     * few seconds, not in O(n^2) id lookups. The alarm kills the test (and
+     * fails it) after 10 s so that the suite stays fast. */
+    size_t n = LIMIT_DEFAULT_NODES_PER_FILE;
+    json_t *library = json_array();
+    for (size_t i = 0; i < n; i++) {
+        char id[32], parent[40];
+        snprintf(id, sizeof id, "node%zu", i);
+        json_t *node = json_pack("{s:s}", "id", id);
+        if (i > 0) {
+            snprintf(parent, sizeof parent, "#node%zu", i - 1);
+            json_object_set_new(node, "parent", json_string(parent));
+        }
+        json_array_append_new(library, node);
+    }
+    json_t *root = json_pack("{s:s, s:{}, s:o}", "file_version", "0.6.0.0", "asset_info",
+                             "node_library", library);
+    struct limits limits = LIMITS_DEFAULT;
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    alarm(10);
+    CHECK_INT(dson_parse(root, &limits, &doc, &err), 0);
+    CHECK_INT(dson_resolve_refs(&doc, FIG_PATH, &err), 0);
+    alarm(0);
+    CHECK_STR(doc.nodes[n - 1].parent_ref.id, "node99998");
+    dson_file_free(&doc);
+    json_decref(root);
+    err_free(&err);
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "dson");
+}
