@@ -722,6 +722,27 @@ static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, jso
         err_set(err, ERR_INTERNAL, "internal", "node order broken while evaluating");
         goto out;
     }
+    /* Finite inputs can still overflow (1e308 * 2); an answer with inf or
+     * NaN in it would be invalid JSON, so say which node broke instead. */
+    for (size_t p = 0; p < n; p++) {
+        bool finite = true;
+        for (int k = 0; k < 16; k++)
+            finite = finite && isfinite(results[p].matrix[k]);
+        for (int k = 0; k < 9; k++)
+            finite = finite && isfinite(results[p].scale[k]);
+        for (int k = 0; k < 4; k++)
+            finite = finite && isfinite(results[p].quaternion[k]);
+        if (!finite) {
+            const struct query_node *bad = &q->nodes[order[p]];
+            char *uri = uri_for_node(bad->path, bad->node.id);
+            err_set(err, ERR_UNPROCESSABLE, "non-finite-result",
+                    "the transform of %.300s overflows (a channel value is too large)",
+                    uri != NULL ? uri : bad->node.id);
+            err_set_field(err, uri != NULL ? uri : bad->node.id);
+            free(uri);
+            goto out;
+        }
+    }
     for (size_t i = 0; i < n; i++)
         if (q->nodes[i].output)
             outputs[output_count++] = position[i];

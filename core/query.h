@@ -38,6 +38,7 @@
  *                                      member "missing": [URI, ...]
  *   ERR_CONFLICT "reference-cycle"     parents that loop across files; extra "cycle"
  *   ERR_UNPROCESSABLE "unmatched-channel-keys" with "strict": true; extra "unmatched"
+ *   ERR_UNPROCESSABLE "non-finite-result" values so large that a transform overflows
  */
 int query_transforms(struct cache *cache, const struct limits *limits, json_t *request,
                      json_t **answer, struct err *err);

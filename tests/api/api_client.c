@@ -226,9 +226,20 @@ int api_server_stop(struct api_server *server)
     if (server->pid == 0)
         return 0;
     int status = 0, result;
+    pid_t done = waitpid(server->pid, &status, WNOHANG);
+    if (done == server->pid) {
+        /* It ended on its own (or something else signalled it) mid-test. */
+        server->pid = 0;
+        harness_fail(__FILE__, __LINE__,
+                     "dsond was gone before the test stopped it (status 0x%x); last log "
+                     "lines:\n%s\nstderr:\n%s",
+                     (unsigned)status, file_tail(server->out_log, 600),
+                     file_tail(server->err_log, 1500));
+        api_server_check_stderr(server);
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
     kill(server->pid, SIGTERM);
     double deadline = now_seconds() + STOP_TIMEOUT_SECONDS;
-    pid_t done = 0;
     while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && now_seconds() < deadline)
         sleep_ms(5);
     if (done == 0) {
