@@ -676,6 +676,46 @@ static int node_input(const struct query *q, const struct query_node *n, bool cl
     return 0;
 }
 
+/*
+ * Every file the answer was computed from, with its content hash and
+ * generation, in the order they were first needed: what a client (or an ETag) needs to know that
+ * the answer is still current.
+ */
+static json_t *input_files(struct query *q, struct err *err)
+{
+    json_t *seen = json_object(), *files = json_array();
+    if (seen == NULL || files == NULL)
+        goto nomem;
+    for (size_t i = 0; i < q->count; i++) {
+        if (json_object_get(seen, q->nodes[i].key) != NULL)
+            continue;
+        struct cache_file file = {0};
+        if (cache_get_file(q->cache, q->nodes[i].key, &file, err) != 0)
+            goto fail;
+        char *uri = uri_for_node(file.path, NULL);
+        json_t *entry = json_pack("{s:s?, s:s, s:I}", "uri", uri, "sha256", file.sha256,
+                                  "generation", (json_int_t)file.generation);
+        free(uri);
+        cache_file_free(&file);
+        if (entry == NULL || json_object_set_new(seen, q->nodes[i].key, entry) != 0)
+            goto nomem;
+    }
+    const char *key;
+    json_t *entry;
+    json_object_foreach(seen, key, entry)
+    {
+        json_array_append(files, entry);
+    }
+    json_decref(seen);
+    return files;
+nomem:
+    err_nomem(err);
+fail:
+    json_decref(seen);
+    json_decref(files);
+    return NULL;
+}
+
 static int compare_long(const void *a, const void *b)
 {
     long x = *(const long *)a, y = *(const long *)b;
@@ -779,8 +819,11 @@ static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, jso
             goto out;
         }
     }
-    *answer = json_pack("{s:o, s:O, s:O}", "nodes", list, "clamped", clamped, "unmatched",
-                        unmatched);
+    json_t *files = input_files(q, err);
+    if (files == NULL)
+        goto out;
+    *answer = json_pack("{s:o, s:O, s:O, s:o}", "nodes", list, "clamped", clamped, "unmatched",
+                        unmatched, "files", files);
     list = NULL;
     rc = *answer != NULL ? 0 : err_nomem(err);
 out:

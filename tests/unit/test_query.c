@@ -1871,6 +1871,9 @@ TEST(realdata_gzip_and_plain_mouth_agree)
         CHECK_STR(fig1, fig2);
         json_t *a1 = figure_query(gz.cache, path, fig1, NULL);
         json_t *a2 = figure_query(plain.cache, path, fig2, NULL);
+        /* Only "files" may differ: it carries each input's own sha256. */
+        json_object_del(a1, "files");
+        json_object_del(a2, "files");
         CHECK_MSG(a1 != NULL && a2 != NULL && json_equal(a1, a2), "rest answers differ");
         json_decref(a1);
         json_decref(a2);
@@ -1880,6 +1883,8 @@ TEST(realdata_gzip_and_plain_mouth_agree)
         json_t *rest = figure_query(gz.cache, path, fig1, NULL);
         a1 = figure_query(gz.cache, path, fig1, channels);
         a2 = figure_query(plain.cache, path, fig2, channels);
+        json_object_del(a1, "files");
+        json_object_del(a2, "files");
         CHECK_MSG(a1 != NULL && a2 != NULL && json_equal(a1, a2), "posed answers differ");
         /* rotations and a root translation are rigid (all scales are 1 here):
          * every joint keeps its distance to its parent's joint, and the pose
