@@ -43,6 +43,9 @@ enum statement_id {
     ST_SET_UPLOADED,
     ST_ROOT_FILE,
     ST_ROOT_KEYS,
+    ST_ANIMATION_INSERT,
+    ST_ANIMATIONS_DELETE,
+    ST_ANIMATIONS_OF_FILE,
     ST_COUNT
 };
 
@@ -118,6 +121,11 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_ROOT_FILE] = "SELECT file_id, host_path, host_size, host_mtime_ns FROM files "
                      "WHERE path_key = ?1 AND origin = 'root'",
     [ST_ROOT_KEYS] = "SELECT path_key FROM files WHERE origin = 'root' ORDER BY path_key",
+    [ST_ANIMATION_INSERT] = "INSERT INTO animations (file_id, ordinal, url, keys) "
+                            "VALUES (?1, ?2, ?3, ?4)",
+    [ST_ANIMATIONS_DELETE] = "DELETE FROM animations WHERE file_id = ?1",
+    [ST_ANIMATIONS_OF_FILE] = "SELECT url, keys FROM animations WHERE file_id = ?1 "
+                              "ORDER BY ordinal",
 };
 
 struct cache {
@@ -551,6 +559,75 @@ int cache_load_missing(struct cache *cache, const char *content_path, struct err
     return cache->loader(cache->loader_context, cache, content_path, err);
 }
 
+static int store_animations(struct cache *cache, long long file_id, const struct dson_file *doc,
+                            struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_DELETE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    if (step_done(cache, st, err, "dropping old animations") != 0)
+        return -1;
+    for (size_t i = 0; i < doc->animation_count; i++) {
+        st = statement(cache, ST_ANIMATION_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_int64(st, 2, (sqlite3_int64)i);
+        sqlite3_bind_text(st, 3, doc->animations[i].url, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 4, doc->animations[i].keys, -1, SQLITE_STATIC);
+        if (step_done(cache, st, err, "storing an animation") != 0)
+            return -1;
+    }
+    return 0;
+}
+
+int cache_load_animations(struct cache *cache, long long file_id,
+                          struct dson_animation **out, size_t *count, struct err *err)
+{
+    struct dson_animation *list = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
+            goto fail;
+        list[used].url = column_strdup(st, 0);
+        list[used].keys = column_strdup(st, 1);
+        used++;
+        if (list[used - 1].url == NULL || list[used - 1].keys == NULL) {
+            err_nomem(err);
+            goto fail;
+        }
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "reading animations");
+        goto fail;
+    }
+    *out = list;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_animation_array_free(list, used);
+    return -1;
+}
+
+void cache_animation_array_free(struct dson_animation *animations, size_t count)
+{
+    if (animations == NULL)
+        return;
+    for (size_t i = 0; i < count; i++) {
+        free(animations[i].url);
+        free(animations[i].keys);
+    }
+    free(animations);
+}
+
 static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload, const char *key)
 {
     const struct dson_file *doc = upload->doc;
@@ -617,6 +694,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         for (size_t i = 0; i < upload->doc->node_count; i++)
             if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
                 goto out;
+        if (store_animations(cache, *file_id, upload->doc, err) != 0)
+            goto out;
     }
     /* A new version over HTTP is an upload, whatever the old one was; the
      * same bytes again keep their origin. */

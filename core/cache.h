@@ -126,6 +126,12 @@ void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context
  * loader), -1 on error. */
 int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
 
+/* The animations (scene.animations) of file `file_id`, in file order. *out
+ * is new: cache_animation_array_free. */
+int cache_load_animations(struct cache *cache, long long file_id,
+                          struct dson_animation **out, size_t *count, struct err *err);
+void cache_animation_array_free(struct dson_animation *animations, size_t count);
+
 /* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
 int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err);
 

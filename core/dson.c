@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "anim.h"
 #include "uri.h"
 
 static const char *const property_names[DSON_PROPERTY_COUNT] = {
@@ -100,6 +101,11 @@ void dson_file_free(struct dson_file *file)
 {
     if (file == NULL)
         return;
+    for (size_t i = 0; i < file->animation_count; i++) {
+        free(file->animations[i].url);
+        free(file->animations[i].keys);
+    }
+    free(file->animations);
     for (size_t i = 0; i < file->node_count; i++)
         dson_node_free(&file->nodes[i]);
     free(file->nodes);
@@ -414,6 +420,66 @@ static int check_duplicate_ids(const struct dson_file *file, struct err *err)
     return rc;
 }
 
+/* scene.animations: kept as written once every entry is known good. */
+static int read_animations(json_t *root, const struct limits *limits, struct dson_file *out,
+                           struct err *err)
+{
+    json_t *scene = json_object_get(root, "scene");
+    if (scene == NULL || json_is_null(scene))
+        return 0;
+    if (!json_is_object(scene))
+        return wrong_type(err, "/scene", "an object");
+    json_t *animations = json_object_get(scene, "animations");
+    if (animations == NULL || json_is_null(animations))
+        return 0;
+    if (!json_is_array(animations))
+        return wrong_type(err, "/scene/animations", "an array");
+    size_t count = json_array_size(animations);
+    /* Bounded like node_library: one preset pose is a few hundred entries. */
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/scene/animations has %zu entries; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/scene/animations");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->animations = calloc(count, sizeof *out->animations);
+    if (out->animations == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        json_t *entry = json_array_get(animations, i);
+        char pointer[64];
+        snprintf(pointer, sizeof pointer, "/scene/animations/%zu", i);
+        out->animation_count = i + 1;
+        if (!json_is_object(entry))
+            return wrong_type(err, pointer, "an animation object");
+        json_t *url = json_object_get(entry, "url");
+        if (!json_is_string(url)) {
+            char field[96];
+            snprintf(field, sizeof field, "%s/url", pointer);
+            err_set(err, ERR_UNPROCESSABLE, "invalid-animation", "%s has no \"url\" string",
+                    pointer);
+            err_set_field(err, field);
+            return -1;
+        }
+        char keys_pointer[96];
+        snprintf(keys_pointer, sizeof keys_pointer, "%s/keys", pointer);
+        struct anim_key *keys = NULL;
+        size_t key_count = 0;
+        if (anim_parse_keys(json_object_get(entry, "keys"), keys_pointer, &keys, &key_count,
+                            err) != 0)
+            return -1;
+        free(keys);
+        out->animations[i].url = strdup(json_string_value(url));
+        out->animations[i].keys = json_dumps(json_object_get(entry, "keys"), JSON_COMPACT);
+        if (out->animations[i].url == NULL || out->animations[i].keys == NULL)
+            return err_nomem(err);
+    }
+    return 0;
+}
+
 static int not_dson(struct err *err, const char *why)
 {
     err_set(err, ERR_UNPROCESSABLE, "not-dson", "not a DSON document: %s", why);
@@ -455,6 +521,8 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
         optional_string(asset_info, "type", "/asset_info", &out->asset_type, err))
         return -1;
 
+    if (read_animations(root, limits, out, err) != 0)
+        return -1;
     json_t *library = json_object_get(root, "node_library");
     if (library == NULL || json_is_null(library))
         return 0;

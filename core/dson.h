@@ -86,7 +86,15 @@ struct dson_node {
     struct dson_ref source_ref; /* filled by dson_resolve_refs when source names a node */
 };
 
+/* One entry of scene.animations: a channel URI and its keys. */
+struct dson_animation {
+    char *url;   /* as written, e.g. name://@selection/l_hand:?rotation/x/value */
+    char *keys;  /* the keys array as compact JSON (validated by anim_parse_keys) */
+};
+
 struct dson_file {
+    struct dson_animation *animations;
+    size_t animation_count;
     char *file_version;
     char *asset_id;     /* asset_info.id as written (percent-encoded), or NULL */
     char *asset_type;   /* asset_info.type, or NULL */
@@ -105,6 +113,8 @@ struct dson_file {
  *   ERR_UNPROCESSABLE "unknown-rotation-order"
  *   ERR_UNPROCESSABLE "invalid-channel"     a transform channel whose id is not x/y/z,
  *                                           or given twice
+ *   ERR_UNPROCESSABLE "invalid-animation"   a scene.animations entry without a string
+ *                                           url or with keys anim_parse_keys refuses
  *   ERR_TOO_LARGE     "too-many-nodes"      more than limits->nodes_per_file
  *   ERR_INTERNAL
  */

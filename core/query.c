@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "anim.h"
 #include "catalog.h"
 #include "channel_key.h"
 #include "dson.h"
@@ -31,6 +32,7 @@ struct query_node {
     long last_child;
     bool output;
     bool supplied[DSON_SLOT_COUNT];
+    bool from_pose[DSON_SLOT_COUNT]; /* supplied by the pose preset, not the request */
     double requested[DSON_SLOT_COUNT];
     const char *supplied_key[DSON_SLOT_COUNT];
     unsigned visit;     /* epoch marker for traversals */
@@ -48,6 +50,8 @@ struct query {
     size_t root_count;
     const char *context_path;
     unsigned epoch;
+    struct dson_animation *pose;   /* the preset's animations (their urls are keys) */
+    size_t pose_count;
 };
 
 static uint64_t hash_key(const char *key, const char *id)
@@ -115,6 +119,7 @@ static void query_free(struct query *q)
     free(q->table);
     free(q->roots);
     json_decref(q->missing);
+    cache_animation_array_free(q->pose, q->pose_count);
 }
 
 /* Loads node (file_id, path, node_id) from the cache and appends it. */
@@ -590,7 +595,7 @@ static int apply_channels(struct query *q, json_t *channels, json_t *unmatched, 
             continue;
         }
         struct query_node *n = &q->nodes[target];
-        if (n->supplied[slot]) {
+        if (n->supplied[slot] && !n->from_pose[slot]) {
             err_set(err, ERR_INVALID, "conflicting-channel-keys",
                     "channel keys \"%.150s\" and \"%.150s\" address the same channel", n->supplied_key[slot],
                     text);
@@ -598,10 +603,99 @@ static int apply_channels(struct query *q, json_t *channels, json_t *unmatched, 
             return -1;
         }
         n->supplied[slot] = true;
+        n->from_pose[slot] = false; /* the request's own value wins over the pose */
         n->supplied_key[slot] = text;
         n->requested[slot] = json_number_value(value);
     }
     return 0;
+}
+
+/*
+ * Applies the animations of the preset file `pose_uri` at `time`: each entry
+ * whose URI addresses a transform channel of the hierarchy supplies that
+ * channel's value; the others (modifier dials, materials, nodes the figure
+ * does not have) are listed in `unmatched`. Later entries for one channel
+ * win, as they would when DAZ Studio applies the preset in order.
+ */
+static int apply_pose(struct query *q, const char *pose_uri, double time, json_t *unmatched,
+                      struct err *err)
+{
+    struct uri parsed;
+    char *path = NULL, *key = NULL;
+    struct cache_file file = {0};
+    int rc = -1;
+    if (uri_parse(pose_uri, &parsed, err) != 0) {
+        err_set_field(err, "pose");
+        return -1;
+    }
+    if (parsed.file_path == NULL || parsed.file_path[0] == '\0') {
+        err_set(err, ERR_INVALID, "invalid-uri", "pose \"%.200s\" names no preset file",
+                pose_uri);
+        err_set_field(err, "pose");
+        goto out;
+    }
+    if (uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
+        err_set_field(err, "pose");
+        goto out;
+    }
+    key = uri_path_key(path);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    if (cache_get_file(q->cache, key, &file, NULL) != 0) {
+        if (cache_load_missing(q->cache, path, err) < 0 ||
+            cache_get_file(q->cache, key, &file, NULL) != 0) {
+            err_set(err, ERR_NOT_FOUND, "file-not-found", "pose: no preset %.300s in the cache",
+                    path);
+            err_set_field(err, "pose");
+            goto out;
+        }
+    }
+    if (cache_load_animations(q->cache, file.file_id, &q->pose, &q->pose_count, err) != 0)
+        goto out;
+    for (size_t i = 0; i < q->pose_count; i++) {
+        const char *url = q->pose[i].url;
+        struct channel_key channel;
+        struct err key_err;
+        err_init(&key_err);
+        int parsed_key = channel_key_parse(url, &channel, &key_err);
+        err_free(&key_err);
+        if (parsed_key != 0) {
+            json_array_append_new(unmatched, json_string(url));
+            continue;
+        }
+        int failed = 0;
+        long target = match_key(q, &channel, err, &failed);
+        int slot = channel.slot;
+        channel_key_free(&channel);
+        if (failed)
+            goto out;
+        if (target < 0) {
+            json_array_append_new(unmatched, json_string(url));
+            continue;
+        }
+        json_t *keys_json = json_loads(q->pose[i].keys, 0, NULL);
+        struct anim_key *keys = NULL;
+        size_t key_count = 0;
+        int parsed_keys = anim_parse_keys(keys_json, url, &keys, &key_count, err);
+        json_decref(keys_json);
+        if (parsed_keys != 0)
+            goto out;
+        struct query_node *n = &q->nodes[target];
+        n->supplied[slot] = true;
+        n->from_pose[slot] = true;
+        n->supplied_key[slot] = url;
+        n->requested[slot] = anim_evaluate(keys, key_count, time);
+        free(keys);
+    }
+    rc = 0;
+out:
+    uri_free(&parsed);
+    free(path);
+    free(key);
+    cache_file_free(&file);
+    return rc;
 }
 
 static json_t *real_array(const double *values, size_t count)
@@ -837,8 +931,8 @@ out:
     return rc;
 }
 
-static const char *const request_members[] = {"figure", "nodes", "channels", "clamp", "strict",
-                                              NULL};
+static const char *const request_members[] = {"figure", "nodes", "channels", "clamp",
+                                              "strict", "pose",  "time",     NULL};
 
 static int check_request(json_t *request, struct err *err)
 {
@@ -853,7 +947,8 @@ static int check_request(json_t *request, struct err *err)
             known = known || strcmp(member, request_members[i]) == 0;
         if (!known) {
             err_set(err, ERR_INVALID, "invalid-request",
-                    "unknown member \"%.100s\"; expected figure, nodes, channels, clamp, strict",
+                    "unknown member \"%.100s\"; expected figure, nodes, channels, clamp, strict, "
+                    "pose, time",
                     member);
             err_set_field(err, member);
             return -1;
@@ -885,6 +980,14 @@ static int check_request(json_t *request, struct err *err)
         return invalid_request(err, "clamp", "clamp must be true or false");
     if (strict != NULL && !json_is_boolean(strict))
         return invalid_request(err, "strict", "strict must be true or false");
+    json_t *pose = json_object_get(request, "pose");
+    json_t *time = json_object_get(request, "time");
+    if (pose != NULL && !json_is_string(pose))
+        return invalid_request(err, "pose", "pose must be the URI of an ingested preset file");
+    if (time != NULL && (!json_is_number(time) || !isfinite(json_number_value(time))))
+        return invalid_request(err, "time", "time must be a number of seconds");
+    if (time != NULL && pose == NULL)
+        return invalid_request(err, "time", "time needs a pose");
     return 0;
 }
 
@@ -967,6 +1070,11 @@ int query_transforms(struct cache *cache, const struct limits *limits, json_t *r
         err_add_extra(err, "missing", json_incref(q.missing));
         goto out;
     }
+    json_t *pose = json_object_get(request, "pose");
+    if (pose != NULL &&
+        apply_pose(&q, json_string_value(pose), json_number_value(json_object_get(request, "time")),
+                   unmatched, err) != 0)
+        goto out;
     if (channels != NULL && apply_channels(&q, channels, unmatched, err) != 0)
         goto out;
     if (strict && json_array_size(unmatched) > 0) {

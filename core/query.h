@@ -3,12 +3,14 @@
  *
  * The request is a JSON object:
  *   {"figure": URI, "nodes": [URI, ...], "channels": {KEY: number, ...},
- *    "clamp": true, "strict": false}
+ *    "clamp": true, "strict": false, "pose": URI, "time": seconds}
  * `figure` alone answers every node of the hierarchy under it (itself
  * included); `nodes` alone just those nodes; both, those nodes with the
  * figure as the context of channel keys (see channel_key.h). Values replace
  * the channel's base value (current_value, else value, else the default);
- * with clamp, a channel marked clamped is held to its min/max.
+ * with clamp, a channel marked clamped is held to its min/max. A pose (an
+ * ingested preset's scene.animations, evaluated at `time`, default 0)
+ * supplies values before the request's own channels, which win.
  *
  * The answer: {"nodes": [{uri, id, name, type, parent, matrix[16],
  * position[3], rotation[4], scale[9]}], "clamped": [...], "unmatched": [...]},

@@ -80,6 +80,10 @@ static int add_argument(void *context, const char *key, const char *value)
         json_array_append_new(b->nodes, json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "clamp") == 0 || strcmp(key, "strict") == 0) {
         json_object_set_new(b->query, key, flag_value(value));
+    } else if (strcmp(key, "pose") == 0) {
+        json_object_set_new(b->query, "pose", json_string(value != NULL ? value : ""));
+    } else if (strcmp(key, "time") == 0) {
+        json_object_set_new(b->query, "time", number_value(value));
     } else {
         if (json_object_get(b->channels, key) != NULL) {
             err_set(b->err, ERR_INVALID, "conflicting-channel-keys",
