@@ -46,6 +46,10 @@ enum statement_id {
     ST_ANIMATION_INSERT,
     ST_ANIMATIONS_DELETE,
     ST_ANIMATIONS_OF_FILE,
+    ST_INSTANCE_INSERT,
+    ST_INSTANCES_DELETE,
+    ST_INSTANCES_OF_FILE,
+    ST_INSTANCE_EXISTS,
     ST_COUNT
 };
 
@@ -53,13 +57,24 @@ enum statement_id {
     "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
     "asset_type, node_count, generation, ingested_at"
 
-#define UNRESOLVED_SELECT                                                                \
-    "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id "           \
+/* References (parent, source) and instance definitions (url) whose target is
+ * not in the cache, with sort columns so that the union pages stably. */
+#define UNRESOLVED_SELECT(FILTER)                                                        \
+    "SELECT * FROM ("                                                                    \
+    "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id, "          \
+    "       f.path_key AS sort_key, n.ordinal AS sort_ordinal, r.file_id AS file_id "    \
     "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                   \
     "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "   \
     "                  WHERE t.path_key = r.target_key AND (tn.node_id = r.target_id "       \
-    "                  OR (r.target_scheme = 'name' AND tn.name = r.target_id))) "
+    "                  OR (r.target_scheme = 'name' AND tn.name = r.target_id))) "       \
+    "UNION ALL "                                                                          \
+    "SELECT f.path, i.instance_id, 'url', i.url, i.url_path, i.url_id, "                 \
+    "       f.path_key, 1000000000 + i.ordinal, i.file_id "                              \
+    "FROM instances i JOIN files f ON f.file_id = i.file_id "                            \
+    "WHERE i.url_key IS NOT NULL AND NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn "   \
+    "      ON tn.file_id = t.file_id WHERE t.path_key = i.url_key AND tn.node_id = i.url_id)" \
+    ") " FILTER " ORDER BY sort_key, sort_ordinal, 3 LIMIT ?3 OFFSET ?2"
 
 static const char *const statement_sql[ST_COUNT] = {
     [ST_FILE_BY_KEY] = "SELECT " FILE_COLUMNS " FROM files WHERE path_key = ?1",
@@ -108,11 +123,8 @@ static const char *const statement_sql[ST_COUNT] = {
                         "JOIN nodes n ON n.file_id = f.file_id "
                         "WHERE f.path_key = ?1 AND (n.name = ?2 OR n.node_id = ?2) "
                         "ORDER BY n.name = ?2 DESC, n.ordinal LIMIT 1",
-    [ST_UNRESOLVED_FILE] = UNRESOLVED_SELECT "AND r.file_id = ?1 "
-                                             "ORDER BY f.path_key, n.ordinal, r.field "
-                                             "LIMIT ?3 OFFSET ?2",
-    [ST_UNRESOLVED_ALL] = UNRESOLVED_SELECT "ORDER BY f.path_key, n.ordinal, r.field "
-                                            "LIMIT ?3 OFFSET ?2",
+    [ST_UNRESOLVED_FILE] = UNRESOLVED_SELECT("WHERE file_id = ?1"),
+    [ST_UNRESOLVED_ALL] = UNRESOLVED_SELECT(""),
     [ST_TOTALS] = "SELECT (SELECT count(*) FROM files), (SELECT count(*) FROM nodes)",
     [ST_SET_ORIGIN] = "UPDATE files SET origin = 'root', host_path = ?2, host_size = ?3, "
                       "host_mtime_ns = ?4 WHERE file_id = ?1",
@@ -126,6 +138,17 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_ANIMATIONS_DELETE] = "DELETE FROM animations WHERE file_id = ?1",
     [ST_ANIMATIONS_OF_FILE] = "SELECT url, keys FROM animations WHERE file_id = ?1 "
                               "ORDER BY ordinal",
+    [ST_INSTANCE_INSERT] = "INSERT INTO instances (file_id, instance_id, ordinal, name, label, url, "
+                           "url_path, url_key, url_id, parent, parent_id, parent_in_place, "
+                           "conform_target, rotation_order, inherits_scale, preview, channels) "
+                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
+                           "?15, ?16, ?17)",
+    [ST_INSTANCES_DELETE] = "DELETE FROM instances WHERE file_id = ?1",
+    [ST_INSTANCES_OF_FILE] = "SELECT instance_id, name, label, url, url_path, url_key, url_id, "
+                             "parent, parent_id, parent_in_place, conform_target, rotation_order, "
+                             "inherits_scale, preview, channels FROM instances WHERE file_id = ?1 "
+                             "ORDER BY ordinal",
+    [ST_INSTANCE_EXISTS] = "SELECT 1 FROM instances WHERE file_id = ?1 AND instance_id = ?2",
 };
 
 struct cache {
@@ -582,6 +605,114 @@ static int store_animations(struct cache *cache, long long file_id, const struct
     return 0;
 }
 
+static int store_instances(struct cache *cache, long long file_id, const struct dson_file *doc,
+                           struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCES_DELETE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    if (step_done(cache, st, err, "dropping old instances") != 0)
+        return -1;
+    for (size_t i = 0; i < doc->instance_count; i++) {
+        const struct dson_instance *instance = &doc->instances[i];
+        st = statement(cache, ST_INSTANCE_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_text(st, 2, instance->id, -1, SQLITE_STATIC);
+        sqlite3_bind_int64(st, 3, (sqlite3_int64)i);
+        bind_text_or_null(st, 4, instance->name);
+        bind_text_or_null(st, 5, instance->label);
+        sqlite3_bind_text(st, 6, instance->url, -1, SQLITE_STATIC);
+        bind_text_or_null(st, 7, instance->url_ref.path);
+        bind_text_or_null(st, 8, instance->url_ref.key);
+        bind_text_or_null(st, 9, instance->url_ref.id);
+        bind_text_or_null(st, 10, instance->parent);
+        bind_text_or_null(st, 11, instance->parent_id);
+        sqlite3_bind_int(st, 12, instance->parent_in_place);
+        bind_text_or_null(st, 13, instance->conform_target);
+        bind_text_or_null(st, 14, instance->rotation_order);
+        if (instance->inherits_scale >= 0)
+            sqlite3_bind_int(st, 15, instance->inherits_scale);
+        bind_text_or_null(st, 16, instance->preview);
+        bind_text_or_null(st, 17, instance->channels);
+        if (step_done(cache, st, err, "storing an instance") != 0)
+            return -1;
+    }
+    return 0;
+}
+
+int cache_has_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_EXISTS, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc == SQLITE_ROW)
+        return 1;
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "finding an instance");
+}
+
+void cache_instance_array_free(struct dson_instance *instances, size_t count)
+{
+    struct dson_file holder = {.instances = instances, .instance_count = count};
+    dson_file_free(&holder);
+}
+
+int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                         size_t *count, struct err *err)
+{
+    struct dson_instance *list = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    sqlite3_stmt *st = statement(cache, ST_INSTANCES_OF_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
+            goto fail;
+        struct dson_instance *instance = &list[used++];
+        instance->id = column_strdup(st, 0);
+        instance->name = column_strdup(st, 1);
+        instance->label = column_strdup(st, 2);
+        instance->url = column_strdup(st, 3);
+        instance->url_ref.path = column_strdup(st, 4);
+        instance->url_ref.key = column_strdup(st, 5);
+        instance->url_ref.id = column_strdup(st, 6);
+        instance->parent = column_strdup(st, 7);
+        instance->parent_id = column_strdup(st, 8);
+        instance->parent_in_place = sqlite3_column_int(st, 9) != 0;
+        instance->conform_target = column_strdup(st, 10);
+        instance->rotation_order = column_strdup(st, 11);
+        instance->inherits_scale =
+            sqlite3_column_type(st, 12) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 12) != 0;
+        instance->preview = column_strdup(st, 13);
+        instance->channels = column_strdup(st, 14);
+        if (instance->id == NULL || instance->url == NULL) {
+            err_nomem(err);
+            goto fail;
+        }
+    }
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) {
+        sqlite_error(cache, rc, err, "reading instances");
+        goto fail;
+    }
+    *out = list;
+    *count = used;
+    return 0;
+fail:
+    sqlite3_reset(st);
+    cache_instance_array_free(list, used);
+    return -1;
+}
+
 int cache_load_animations(struct cache *cache, long long file_id,
                           struct dson_animation **out, size_t *count, struct err *err)
 {
@@ -694,7 +825,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         for (size_t i = 0; i < upload->doc->node_count; i++)
             if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
                 goto out;
-        if (store_animations(cache, *file_id, upload->doc, err) != 0)
+        if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
+            store_instances(cache, *file_id, upload->doc, err) != 0)
             goto out;
     }
     /* A new version over HTTP is an upload, whatever the old one was; the

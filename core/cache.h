@@ -126,6 +126,16 @@ void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context
  * loader), -1 on error. */
 int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
 
+/* The instances (scene.nodes) of file `file_id`, in file order. *out is new:
+ * cache_instance_array_free. */
+int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                         size_t *count, struct err *err);
+void cache_instance_array_free(struct dson_instance *instances, size_t count);
+
+/* 1 when file `file_id` has a scene instance `instance_id`, 0 when not, -1 on error. */
+int cache_has_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct err *err);
+
 /* The animations (scene.animations) of file `file_id`, in file order. *out
  * is new: cache_animation_array_free. */
 int cache_load_animations(struct cache *cache, long long file_id,
@@ -208,7 +218,7 @@ int cache_resolve(struct cache *cache, const char *key, const char *id, long lon
 struct cache_ref {
     char *from_path;
     char *from_id;
-    char *field;        /* "parent" | "source" */
+    char *field;        /* "parent" | "source" | "url" (a scene instance's definition) */
     char *target;       /* as written */
     char *target_path;  /* decoded, normalised */
     char *target_id;

@@ -106,6 +106,21 @@ void dson_file_free(struct dson_file *file)
         free(file->animations[i].keys);
     }
     free(file->animations);
+    for (size_t i = 0; i < file->instance_count; i++) {
+        struct dson_instance *instance = &file->instances[i];
+        free(instance->id);
+        free(instance->name);
+        free(instance->label);
+        free(instance->url);
+        dson_ref_free(&instance->url_ref);
+        free(instance->parent);
+        free(instance->parent_id);
+        free(instance->conform_target);
+        free(instance->rotation_order);
+        free(instance->preview);
+        free(instance->channels);
+    }
+    free(file->instances);
     for (size_t i = 0; i < file->node_count; i++)
         dson_node_free(&file->nodes[i]);
     free(file->nodes);
@@ -420,6 +435,251 @@ static int check_duplicate_ids(const struct dson_file *file, struct err *err)
     return rc;
 }
 
+static const char *const channel_fields[] = {"value", "current_value", "min", "max", "clamped",
+                                             "locked", NULL};
+
+/* One axis of an override: only the fields DSON defines, type-checked. */
+static json_t *override_fields(json_t *channel, const char *pointer, struct err *err)
+{
+    json_t *out = json_object();
+    if (out == NULL) {
+        err_nomem(err);
+        return NULL;
+    }
+    for (int f = 0; channel_fields[f] != NULL; f++) {
+        json_t *value = json_object_get(channel, channel_fields[f]);
+        if (value == NULL || json_is_null(value))
+            continue;
+        bool is_flag = f >= 4;
+        if (is_flag ? !json_is_boolean(value) : !json_is_number(value)) {
+            char field[400];
+            snprintf(field, sizeof field, "%s/%s", pointer, channel_fields[f]);
+            json_decref(out);
+            wrong_type(err, field, is_flag ? "true or false" : "a number");
+            return NULL;
+        }
+        json_object_set(out, channel_fields[f], value);
+    }
+    return out;
+}
+
+/*
+ * Normalises one property's override, in any of the three shapes found in
+ * DSON files: [{"id": "z", "current_value": 30}], [x, y, z] and
+ * {"value": [x, y, z]} (one number or object for general_scale), into
+ * {"x": {fields}, ...}. Returns 0, or -1 with err set.
+ */
+static int normalise_override(json_t *value, enum dson_property property, const char *pointer,
+                              json_t *into, struct err *err)
+{
+    static const char *const axes[] = {"x", "y", "z"};
+    json_t *out = json_object();
+    int rc = -1;
+    if (out == NULL)
+        return err_nomem(err);
+    if (property == DSON_GENERAL_SCALE) {
+        json_t *fields = NULL;
+        if (json_is_number(value))
+            fields = json_pack("{s:O}", "value", value);
+        else if (json_is_object(value))
+            fields = override_fields(value, pointer, err);
+        else if (json_is_array(value) && json_array_size(value) == 1 &&
+                 json_is_object(json_array_get(value, 0)))
+            fields = override_fields(json_array_get(value, 0), pointer, err);
+        else {
+            wrong_type(err, pointer, "a channel object or a number");
+            goto out;
+        }
+        if (fields == NULL)
+            goto out;
+        json_object_set_new(out, "general", fields);
+    } else {
+        json_t *numbers = json_is_object(value) ? json_object_get(value, "value") : value;
+        if (json_is_object(value) && !json_is_array(numbers)) {
+            wrong_type(err, pointer, "channels, [x, y, z] or {\"value\": [x, y, z]}");
+            goto out;
+        }
+        if (!json_is_array(numbers)) {
+            wrong_type(err, pointer, "channels, [x, y, z] or {\"value\": [x, y, z]}");
+            goto out;
+        }
+        size_t index;
+        json_t *entry;
+        json_array_foreach(numbers, index, entry)
+        {
+            char where[400];
+            snprintf(where, sizeof where, "%s/%zu", pointer, index);
+            if (json_is_number(entry)) {
+                if (index > 2) {
+                    wrong_type(err, where, "one of three numbers (x, y, z)");
+                    goto out;
+                }
+                json_object_set_new(out, axes[index], json_pack("{s:O}", "value", entry));
+                continue;
+            }
+            json_t *id = json_object_get(entry, "id");
+            const char *axis = json_string_value(id);
+            if (!json_is_object(entry) || axis == NULL ||
+                (strcmp(axis, "x") != 0 && strcmp(axis, "y") != 0 && strcmp(axis, "z") != 0)) {
+                err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
+                        "%s must be a number or a channel with id x, y or z", where);
+                err_set_field(err, where);
+                goto out;
+            }
+            json_t *fields = override_fields(entry, where, err);
+            if (fields == NULL)
+                goto out;
+            json_object_set_new(out, axis, fields);
+        }
+    }
+    json_object_set_new(into, dson_property_name(property), out);
+    out = NULL;
+    rc = 0;
+out:
+    json_decref(out);
+    return rc;
+}
+
+static int read_instance(json_t *entry, size_t index, struct dson_instance *instance,
+                         struct err *err)
+{
+    char pointer[64];
+    snprintf(pointer, sizeof pointer, "/scene/nodes/%zu", index);
+    instance->inherits_scale = -1;
+    if (!json_is_object(entry))
+        return wrong_type(err, pointer, "a node instance object");
+    json_t *id = json_object_get(entry, "id");
+    json_t *url = json_object_get(entry, "url");
+    if (!json_is_string(id) || json_string_length(id) == 0 || !json_is_string(url)) {
+        err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
+                "%s needs an \"id\" and a \"url\" string", pointer);
+        err_set_field(err, pointer);
+        return -1;
+    }
+    instance->id = strdup(json_string_value(id));
+    instance->url = strdup(json_string_value(url));
+    if (instance->id == NULL || instance->url == NULL)
+        return err_nomem(err);
+    if (optional_string(entry, "name", pointer, &instance->name, err) ||
+        optional_string(entry, "label", pointer, &instance->label, err) ||
+        optional_string(entry, "conform_target", pointer, &instance->conform_target, err) ||
+        optional_string(entry, "rotation_order", pointer, &instance->rotation_order, err))
+        return -1;
+    char *parent = NULL, *in_place = NULL;
+    if (optional_string(entry, "parent", pointer, &parent, err) ||
+        optional_string(entry, "parent_in_place", pointer, &in_place, err)) {
+        free(parent);
+        return -1;
+    }
+    instance->parent_in_place = in_place != NULL && parent == NULL;
+    instance->parent = parent != NULL ? parent : in_place;
+    if (parent != NULL)
+        free(in_place);
+    enum xform_order order;
+    if (instance->rotation_order != NULL && xform_order_parse(instance->rotation_order, &order) != 0) {
+        char field[96];
+        snprintf(field, sizeof field, "%s/rotation_order", pointer);
+        err_set(err, ERR_UNPROCESSABLE, "unknown-rotation-order",
+                "%s is \"%.16s\"; expected one of XYZ XZY YXZ YZX ZXY ZYX", field,
+                instance->rotation_order);
+        err_set_field(err, field);
+        return -1;
+    }
+    json_t *inherits = json_object_get(entry, "inherits_scale");
+    if (inherits != NULL && !json_is_null(inherits)) {
+        char field[96];
+        snprintf(field, sizeof field, "%s/inherits_scale", pointer);
+        if (!json_is_boolean(inherits))
+            return wrong_type(err, field, "true or false");
+        instance->inherits_scale = json_is_true(inherits) ? 1 : 0;
+    }
+    json_t *preview = json_object_get(entry, "preview");
+    if (preview != NULL && !json_is_null(preview)) {
+        char field[96];
+        snprintf(field, sizeof field, "%s/preview", pointer);
+        if (!json_is_object(preview))
+            return wrong_type(err, field, "an object");
+        instance->preview = json_dumps(preview, JSON_COMPACT);
+        if (instance->preview == NULL)
+            return err_nomem(err);
+    }
+    json_t *channels = json_object();
+    if (channels == NULL)
+        return err_nomem(err);
+    for (int p = 0; p < DSON_PROPERTY_COUNT; p++) {
+        json_t *value = json_object_get(entry, property_names[p]);
+        if (value == NULL || json_is_null(value))
+            continue;
+        char field[96];
+        snprintf(field, sizeof field, "%s/%s", pointer, property_names[p]);
+        if (normalise_override(value, (enum dson_property)p, field, channels, err) != 0) {
+            json_decref(channels);
+            return -1;
+        }
+    }
+    if (json_object_size(channels) > 0) {
+        instance->channels = json_dumps(channels, JSON_COMPACT);
+        if (instance->channels == NULL) {
+            json_decref(channels);
+            return err_nomem(err);
+        }
+    }
+    json_decref(channels);
+    return 0;
+}
+
+/* scene.nodes: every instance validated before anything is stored. */
+static int read_instances(json_t *root, const struct limits *limits, struct dson_file *out,
+                          struct err *err)
+{
+    json_t *scene = json_object_get(root, "scene");
+    json_t *nodes = json_is_object(scene) ? json_object_get(scene, "nodes") : NULL;
+    if (nodes == NULL || json_is_null(nodes))
+        return 0;
+    if (!json_is_array(nodes))
+        return wrong_type(err, "/scene/nodes", "an array of node instances");
+    size_t count = json_array_size(nodes);
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/scene/nodes has %zu instances; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/scene/nodes");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->instances = calloc(count, sizeof *out->instances);
+    if (out->instances == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        out->instance_count = i + 1;
+        if (read_instance(json_array_get(nodes, i), i, &out->instances[i], err) != 0)
+            return -1;
+    }
+    /* Instance ids are keys: two of one id would make "#id" ambiguous. */
+    struct id_entry *entries = malloc(count * sizeof *entries);
+    if (entries == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++)
+        entries[i] = (struct id_entry){out->instances[i].id, i};
+    qsort(entries, count, sizeof *entries, compare_id_entries);
+    int rc = 0;
+    for (size_t i = 1; i < count && rc == 0; i++) {
+        if (strcmp(entries[i].id, entries[i - 1].id) == 0) {
+            char field[64];
+            snprintf(field, sizeof field, "/scene/nodes/%zu/id", entries[i].index);
+            err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
+                    "instance id \"%.200s\" at /scene/nodes/%zu is already used at "
+                    "/scene/nodes/%zu",
+                    entries[i].id, entries[i].index, entries[i - 1].index);
+            err_set_field(err, field);
+            rc = -1;
+        }
+    }
+    free(entries);
+    return rc;
+}
+
 /* scene.animations: kept as written once every entry is known good. */
 static int read_animations(json_t *root, const struct limits *limits, struct dson_file *out,
                            struct err *err)
@@ -521,7 +781,7 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
         optional_string(asset_info, "type", "/asset_info", &out->asset_type, err))
         return -1;
 
-    if (read_animations(root, limits, out, err) != 0)
+    if (read_animations(root, limits, out, err) != 0 || read_instances(root, limits, out, err) != 0)
         return -1;
     json_t *library = json_object_get(root, "node_library");
     if (library == NULL || json_is_null(library))
@@ -686,6 +946,24 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
             if (resolve_ref(node->source, file_path, file_dir, &node->source_ref, err) < 0) {
                 err_set_field(err, field);
                 goto out;
+            }
+        }
+    }
+    for (size_t i = 0; i < file->instance_count; i++) {
+        struct dson_instance *instance = &file->instances[i];
+        char field[80];
+        snprintf(field, sizeof field, "/scene/nodes/%zu/url", i);
+        if (resolve_ref(instance->url, file_path, file_dir, &instance->url_ref, err) < 0) {
+            err_set_field(err, field);
+            goto out;
+        }
+        /* Instance parents are other instances of this scene: "#id". */
+        if (instance->parent != NULL) {
+            struct uri parent;
+            if (uri_parse(instance->parent, &parent, NULL) == 0) {
+                if (parent.asset_id != NULL && parent.asset_id[0] != '\0')
+                    instance->parent_id = strdup(parent.asset_id);
+                uri_free(&parent);
             }
         }
     }

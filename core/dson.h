@@ -92,7 +92,26 @@ struct dson_animation {
     char *keys;  /* the keys array as compact JSON (validated by anim_parse_keys) */
 };
 
+/* One entry of scene.nodes: an instance of a node definition. */
+struct dson_instance {
+    char *id;               /* instance id (its own namespace) */
+    char *name;             /* NULL when not overridden */
+    char *label;
+    char *url;              /* the definition, as written */
+    struct dson_ref url_ref;/* resolved key of the definition; all NULL when unusable */
+    char *parent;           /* as written (parent or parent_in_place), NULL for a root */
+    char *parent_id;        /* decoded instance id of the parent in this scene */
+    bool parent_in_place;
+    char *conform_target;   /* as written, NULL when none */
+    char *rotation_order;   /* override, NULL when none (validated) */
+    int inherits_scale;     /* override: -1 none, 0, 1 */
+    char *preview;          /* the preview object as JSON, NULL when none */
+    char *channels;         /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
+};
+
 struct dson_file {
+    struct dson_instance *instances;
+    size_t instance_count;
     struct dson_animation *animations;
     size_t animation_count;
     char *file_version;
@@ -113,6 +132,8 @@ struct dson_file {
  *   ERR_UNPROCESSABLE "unknown-rotation-order"
  *   ERR_UNPROCESSABLE "invalid-channel"     a transform channel whose id is not x/y/z,
  *                                           or given twice
+ *   ERR_UNPROCESSABLE "invalid-instance"    a scene.nodes entry without id or url, or
+ *                                           with an id used twice, or a bad override
  *   ERR_UNPROCESSABLE "invalid-animation"   a scene.animations entry without a string
  *                                           url or with keys anim_parse_keys refuses
  *   ERR_TOO_LARGE     "too-many-nodes"      more than limits->nodes_per_file

@@ -8,3 +8,30 @@ CREATE TABLE animations (
     keys           TEXT    NOT NULL,   -- the keys array verbatim (validated at ingest)
     PRIMARY KEY (file_id, ordinal)
 ) STRICT, WITHOUT ROWID;
+
+-- Scene node instances (scene.nodes): keyed by (file, instance id), which is
+-- a namespace apart from the definitions' ids and from names. `url` names
+-- the definition, in this or another file; overrides are kept normalised
+-- (channels as {"rotation": {"x": {...}}, ...}) and merged at query time.
+CREATE TABLE instances (
+    file_id         INTEGER NOT NULL REFERENCES files(file_id) ON DELETE CASCADE,
+    instance_id     TEXT    NOT NULL,
+    ordinal         INTEGER NOT NULL,  -- position in scene.nodes
+    name            TEXT,
+    label           TEXT,
+    url             TEXT    NOT NULL,  -- the definition URI as written
+    url_path        TEXT,              -- its decoded, normalised file path (NULL: unusable URI)
+    url_key         TEXT,
+    url_id          TEXT,
+    parent          TEXT,              -- as written
+    parent_id       TEXT,              -- decoded instance id in this scene
+    parent_in_place INTEGER NOT NULL,
+    conform_target  TEXT,              -- as written
+    rotation_order  TEXT,              -- overrides; NULL when not overridden
+    inherits_scale  INTEGER,
+    preview         TEXT,              -- the stand-in data verbatim
+    channels        TEXT,              -- normalised channel overrides, JSON
+    PRIMARY KEY (file_id, instance_id)
+) STRICT, WITHOUT ROWID;
+
+CREATE INDEX instances_by_url ON instances (url_key, url_id);
