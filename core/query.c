@@ -36,6 +36,13 @@ struct query_node {
     double requested[DSON_SLOT_COUNT];
     const char *supplied_key[DSON_SLOT_COUNT];
     unsigned visit;     /* epoch marker for traversals */
+    /* Scene instances: node.id is the instance id; the definition is kept
+     * apart (its own namespace), or the instance stands in for it. */
+    bool is_instance;
+    bool stand_in;
+    char *definition_uri; /* as resolved, encoded; NULL for definitions */
+    char *definition_key;
+    char *definition_id;
 };
 
 struct query {
@@ -113,6 +120,9 @@ static void query_free(struct query *q)
     for (size_t i = 0; i < q->count; i++) {
         free(q->nodes[i].path);
         free(q->nodes[i].key);
+        free(q->nodes[i].definition_uri);
+        free(q->nodes[i].definition_key);
+        free(q->nodes[i].definition_id);
         dson_node_free(&q->nodes[i].node);
     }
     free(q->nodes);
@@ -123,10 +133,12 @@ static void query_free(struct query *q)
 }
 
 /* Loads node (file_id, path, node_id) from the cache and appends it. */
-static int add_node(struct query *q, long long file_id, const char *path, const char *node_id,
-                    long *index_out, struct err *err)
+/* Appends a node; steals `node` (freed on failure too). */
+static int append_node(struct query *q, long long file_id, const char *path,
+                       struct dson_node *node, long *index_out, struct err *err)
 {
     if (q->count >= q->limits->nodes_per_query) {
+        dson_node_free(node);
         err_set(err, ERR_TOO_LARGE, "too-many-nodes",
                 "the request needs more than %zu nodes (nodes_per_query)",
                 q->limits->nodes_per_query);
@@ -135,8 +147,10 @@ static int add_node(struct query *q, long long file_id, const char *path, const 
     if (q->count == q->capacity) {
         size_t capacity = q->capacity == 0 ? 64 : q->capacity * 2;
         struct query_node *bigger = realloc(q->nodes, capacity * sizeof *bigger);
-        if (bigger == NULL)
+        if (bigger == NULL) {
+            dson_node_free(node);
             return err_nomem(err);
+        }
         q->nodes = bigger;
         q->capacity = capacity;
     }
@@ -149,19 +163,233 @@ static int add_node(struct query *q, long long file_id, const char *path, const 
     if (n->path == NULL || n->key == NULL) {
         free(n->path);
         free(n->key);
+        dson_node_free(node);
         return err_nomem(err);
     }
-    if (cache_load_node(q->cache, file_id, node_id, &n->node, err) != 0) {
-        free(n->path);
-        free(n->key);
-        return -1;
-    }
+    n->node = *node;
+    memset(node, 0, sizeof *node);
     long index = (long)q->count;
     q->count++;
     if (table_insert(q, index, err) != 0)
         return -1;
     *index_out = index;
     return 0;
+}
+
+/* Loads node (file_id, path, node_id) from the cache and appends it. */
+static int add_node(struct query *q, long long file_id, const char *path, const char *node_id,
+                    long *index_out, struct err *err)
+{
+    struct dson_node node;
+    if (cache_load_node(q->cache, file_id, node_id, &node, err) != 0)
+        return -1;
+    return append_node(q, file_id, path, &node, index_out, err);
+}
+
+static int load_if_absent(struct query *q, const struct dson_ref *ref, struct err *err);
+
+/* Merges an instance's normalised channel overrides into `node`, field by
+ * field: a "value" override without a "current_value" one drops the
+ * definition's current_value, so that what the instance says wins. */
+static void merge_overrides(struct dson_node *node, const char *channels_json)
+{
+    json_t *channels = channels_json != NULL ? json_loads(channels_json, 0, NULL) : NULL;
+    const char *property_name;
+    json_t *axes;
+    json_object_foreach(channels, property_name, axes)
+    {
+        enum dson_property property;
+        if (dson_property_parse(property_name, &property) != 0)
+            continue;
+        const char *axis_name;
+        json_t *fields;
+        json_object_foreach(axes, axis_name, fields)
+        {
+            int axis = axis_name[0] == 'y' ? 1 : axis_name[0] == 'z' ? 2 : 0;
+            struct dson_channel *c = &node->channels[dson_slot(property, axis)];
+            json_t *v;
+            c->present = true;
+            if ((v = json_object_get(fields, "value")) != NULL) {
+                c->has_value = true;
+                c->value = json_number_value(v);
+                c->has_current_value = false;
+            }
+            if ((v = json_object_get(fields, "current_value")) != NULL) {
+                c->has_current_value = true;
+                c->current_value = json_number_value(v);
+            }
+            if ((v = json_object_get(fields, "min")) != NULL) {
+                c->has_min = true;
+                c->min = json_number_value(v);
+            }
+            if ((v = json_object_get(fields, "max")) != NULL) {
+                c->has_max = true;
+                c->max = json_number_value(v);
+            }
+            if ((v = json_object_get(fields, "clamped")) != NULL)
+                c->clamped = json_is_true(v);
+            if ((v = json_object_get(fields, "locked")) != NULL)
+                c->locked = json_is_true(v);
+        }
+    }
+    json_decref(channels);
+}
+
+/* A node made of an instance's preview: what DAZ Studio shows when the
+ * definition's file is missing. */
+static int stand_in_node(const struct dson_instance *instance, struct dson_node *node,
+                         struct err *err)
+{
+    json_t *preview = instance->preview != NULL ? json_loads(instance->preview, 0, NULL) : NULL;
+    memset(node, 0, sizeof *node);
+    node->inherits_scale = -1;
+    node->order = XFORM_XYZ;
+    const char *type = json_string_value(json_object_get(preview, "type"));
+    node->type = strdup(type != NULL ? type : "node");
+    const char *order = json_string_value(json_object_get(preview, "rotation_order"));
+    if (order != NULL)
+        xform_order_parse(order, &node->order);
+    const char *points[2] = {"center_point", "end_point"};
+    enum dson_property properties[2] = {DSON_CENTER_POINT, DSON_END_POINT};
+    for (int p = 0; p < 2; p++) {
+        json_t *point = json_object_get(preview, points[p]);
+        for (int axis = 0; axis < 3 && json_is_array(point); axis++) {
+            json_t *v = json_array_get(point, (size_t)axis);
+            if (!json_is_number(v))
+                continue;
+            struct dson_channel *c = &node->channels[dson_slot(properties[p], axis)];
+            c->present = c->has_value = true;
+            c->value = json_number_value(v);
+        }
+    }
+    json_decref(preview);
+    return node->type != NULL ? 0 : err_nomem(err);
+}
+
+static int replace_string(char **field, const char *value, struct err *err)
+{
+    char *copy = strdup(value);
+    if (copy == NULL)
+        return err_nomem(err);
+    free(*field);
+    *field = copy;
+    return 0;
+}
+
+/* Builds the node of one instance (definition + overrides, or stand-in). */
+static int instance_node(struct query *q, const struct dson_instance *instance,
+                         struct dson_node *node, bool *stand_in, char **definition_uri,
+                         struct err *err)
+{
+    long long def_file = 0;
+    char *def_path = NULL, *def_id = NULL;
+    int found = 0;
+    if (instance->url_ref.key != NULL) {
+        found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
+        if (found == 0 && load_if_absent(q, &instance->url_ref, err) == 1)
+            found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id,
+                                      err);
+        if (found < 0)
+            return -1;
+    }
+    if (found == 1) {
+        int rc = cache_load_node(q->cache, def_file, def_id, node, err);
+        *definition_uri = uri_for_node(def_path, def_id);
+        free(def_path);
+        free(def_id);
+        if (rc != 0)
+            return -1;
+        *stand_in = false;
+    } else {
+        if (stand_in_node(instance, node, err) != 0)
+            return -1;
+        *definition_uri = instance->url_ref.key != NULL
+                              ? uri_for_node(instance->url_ref.path, instance->url_ref.id)
+                              : strdup(instance->url);
+        *stand_in = true;
+    }
+    /* Parents of instances are instances; the definition's own parent is not. */
+    dson_ref_free(&node->parent_ref);
+    free(node->parent);
+    node->parent = instance->parent != NULL ? strdup(instance->parent) : NULL;
+    const char *name = instance->name != NULL ? instance->name
+                       : node->name != NULL    ? node->name
+                                               : instance->id;
+    if (replace_string(&node->name, name, err) != 0 ||
+        replace_string(&node->id, instance->id, err) != 0)
+        return -1;
+    if (instance->label != NULL && replace_string(&node->label, instance->label, err) != 0)
+        return -1;
+    if (instance->rotation_order != NULL)
+        xform_order_parse(instance->rotation_order, &node->order);
+    if (instance->inherits_scale >= 0)
+        node->inherits_scale = instance->inherits_scale;
+    merge_overrides(node, instance->channels);
+    return 0;
+}
+
+static bool is_ancestor_or_self(const struct query *q, long candidate, long of);
+static void link_child(struct query *q, long parent, long child);
+
+/* Loads every instance of the scene file into the query (once per file). */
+static int add_scene(struct query *q, long long file_id, const char *path, struct err *err)
+{
+    struct dson_instance *instances = NULL;
+    size_t count = 0;
+    char *key = uri_path_key(path);
+    int rc = -1;
+    if (key == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < q->count; i++)
+        if (q->nodes[i].is_instance && strcmp(q->nodes[i].key, key) == 0) {
+            free(key);
+            return 0;
+        }
+    if (cache_load_instances(q->cache, file_id, &instances, &count, err) != 0)
+        goto out;
+    size_t first = q->count;
+    for (size_t i = 0; i < count; i++) {
+        struct dson_node node;
+        bool stand_in = false;
+        char *definition_uri = NULL;
+        long index;
+        if (instance_node(q, &instances[i], &node, &stand_in, &definition_uri, err) != 0) {
+            dson_node_free(&node);
+            free(definition_uri);
+            goto out;
+        }
+        if (append_node(q, file_id, path, &node, &index, err) != 0) {
+            free(definition_uri);
+            goto out;
+        }
+        struct query_node *n = &q->nodes[index];
+        n->is_instance = true;
+        n->stand_in = stand_in;
+        n->definition_uri = definition_uri;
+        if (instances[i].url_ref.key != NULL) {
+            n->definition_key = strdup(instances[i].url_ref.key);
+            n->definition_id = strdup(instances[i].url_ref.id);
+        }
+    }
+    for (size_t i = 0; i < count; i++) {
+        if (instances[i].parent_id == NULL)
+            continue;
+        long child = (long)(first + i);
+        long parent = find_index(q, key, instances[i].parent_id);
+        if (parent < 0 || !q->nodes[parent].is_instance)
+            continue; /* a parent outside this scene: the instance is a root here */
+        if (is_ancestor_or_self(q, child, parent)) {
+            err_set(err, ERR_UNPROCESSABLE, "parent-cycle",
+                    "scene instance %.200s is its own ancestor", instances[i].id);
+            goto out;
+        }
+        link_child(q, parent, child);
+    }
+    rc = 0;
+out:
+    cache_instance_array_free(instances, count);
+    free(key);
+    return rc;
 }
 
 static void link_child(struct query *q, long parent, long child)
@@ -418,6 +646,14 @@ static int link_ancestors(struct query *q, long index, struct err *err)
     return 0;
 }
 
+/* Marks `root` and everything under it for the answer. */
+static void mark_subtree(struct query *q, long root)
+{
+    q->nodes[root].output = true;
+    for (long child = q->nodes[root].first_child; child >= 0; child = q->nodes[child].next_sibling)
+        mark_subtree(q, child);
+}
+
 static long root_of(const struct query *q, long index)
 {
     while (q->nodes[index].parent >= 0)
@@ -445,10 +681,54 @@ static int invalid_request(struct err *err, const char *field, const char *detai
     return -1;
 }
 
-/* Finds or loads the node `uri` names. */
+/*
+ * When `uri` names an instance of a scene (FILE.duf#instance_id), loads the
+ * scene's instances and sets *index: 1. When it names no instance: 0.
+ */
+static int locate_instance(struct query *q, const char *uri, long *index, struct err *err)
+{
+    struct uri parsed;
+    struct cache_file file = {0};
+    char *path = NULL, *key = NULL;
+    int rc = 0;
+    if (uri_parse(uri, &parsed, NULL) != 0)
+        return 0;
+    if (parsed.asset_id == NULL || parsed.file_path == NULL || parsed.node_path != NULL)
+        goto out;
+    if (parsed.file_path[0] == '\0') {
+        if (q->context_path == NULL || (path = strdup(q->context_path)) == NULL)
+            goto out;
+    } else if (uri_normalize_path(parsed.file_path, NULL, &path, NULL) != 0) {
+        goto out;
+    }
+    key = uri_path_key(path);
+    if (key == NULL || cache_get_file(q->cache, key, &file, NULL) != 0)
+        goto out;
+    rc = cache_has_instance(q->cache, file.file_id, parsed.asset_id, err);
+    if (rc != 1)
+        goto out;
+    if (add_scene(q, file.file_id, file.path, err) != 0) {
+        rc = -1;
+        goto out;
+    }
+    *index = find_index(q, key, parsed.asset_id);
+    rc = *index >= 0 ? 1 : 0;
+out:
+    uri_free(&parsed);
+    cache_file_free(&file);
+    free(path);
+    free(key);
+    return rc;
+}
+
+/* Finds or loads the node `uri` names: a scene instance first, then a
+ * definition. */
 static int locate_and_add(struct query *q, const char *uri, const char *field, long *index,
                           struct err *err)
 {
+    int instance = locate_instance(q, uri, index, err);
+    if (instance != 0)
+        return instance < 0 ? -1 : 0;
     struct located_node where;
     if (locate_node(q->cache, uri, q->context_path, field, &where, err) != 0)
         return -1;
@@ -526,8 +806,14 @@ static long match_key(struct query *q, const struct channel_key *key, struct err
     *failed = 0;
     switch (key->form) {
     case CHANNEL_KEY_NODE:
+        /* Three namespaces, in this order: ids (instance ids for scene
+         * instances), the definition ids instances were made from, names. */
         for (size_t i = 0; i < q->count; i++)
             if (strcmp(q->nodes[i].node.id, key->node) == 0)
+                return (long)i;
+        for (size_t i = 0; i < q->count; i++)
+            if (q->nodes[i].definition_id != NULL &&
+                strcmp(q->nodes[i].definition_id, key->node) == 0)
                 return (long)i;
         for (size_t i = 0; i < q->count; i++)
             if (strcmp(q->nodes[i].node.name, key->node) == 0)
@@ -555,6 +841,11 @@ static long match_key(struct query *q, const struct channel_key *key, struct err
         found = find_derived(q, path_key, key->node_id);
         if (found < 0)
             found = find_index(q, path_key, key->node_id);
+        for (size_t i = 0; found < 0 && i < q->count; i++)
+            if (q->nodes[i].definition_key != NULL &&
+                strcmp(q->nodes[i].definition_key, path_key) == 0 &&
+                strcmp(q->nodes[i].definition_id, key->node_id) == 0)
+                found = (long)i; /* an instance of that definition */
         free(path);
         free(path_key);
         return found;
@@ -912,12 +1203,33 @@ static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, jso
             err_nomem(err);
             goto out;
         }
+        if (node->is_instance) {
+            json_object_set_new(entry, "definition", json_string(node->definition_uri));
+            json_object_set_new(entry, "stand_in", json_boolean(node->stand_in));
+        }
     }
     json_t *files = input_files(q, err);
     if (files == NULL)
         goto out;
-    *answer = json_pack("{s:o, s:O, s:O, s:o}", "nodes", list, "clamped", clamped, "unmatched",
-                        unmatched, "files", files);
+    /* Stand-ins answer from their preview; which definitions they stand for. */
+    json_t *missing = json_array();
+    for (size_t i = 0; missing != NULL && i < n; i++) {
+        const struct query_node *node = &q->nodes[i];
+        if (!node->stand_in || node->definition_uri == NULL)
+            continue;
+        bool seen = false;
+        size_t k;
+        json_t *m;
+        json_array_foreach(missing, k, m)
+        {
+            seen = seen || strcmp(json_string_value(m), node->definition_uri) == 0;
+        }
+        if (!seen)
+            json_array_append_new(missing, json_string(node->definition_uri));
+    }
+    *answer = json_pack("{s:o, s:O, s:O, s:o, s:o}", "nodes", list, "clamped", clamped,
+                        "unmatched", unmatched, "files", files, "unresolved",
+                        missing != NULL ? missing : json_array());
     list = NULL;
     rc = *answer != NULL ? 0 : err_nomem(err);
 out:
@@ -1025,11 +1337,10 @@ int query_transforms(struct cache *cache, const struct limits *limits, json_t *r
         if (locate_and_add(&q, json_string_value(figure), "figure", &root, err) != 0)
             goto out;
         q.context_path = q.nodes[root].path;
-        if (load_subtree(&q, root, err) != 0)
+        if (!q.nodes[root].is_instance && load_subtree(&q, root, err) != 0)
             goto out;
         if (nodes == NULL)
-            for (size_t i = 0; i < q.count; i++)
-                q.nodes[i].output = true;
+            mark_subtree(&q, root);
         if (link_ancestors(&q, root, err) != 0 || add_root(&q, root, err) != 0)
             goto out;
         q.context_path = q.nodes[root].path;
@@ -1051,7 +1362,8 @@ int query_transforms(struct cache *cache, const struct limits *limits, json_t *r
                 size_t before = q.root_count;
                 if (add_root(&q, root, err) != 0)
                     goto out;
-                if (q.root_count > before && load_subtree(&q, root, err) != 0)
+                if (q.root_count > before && !q.nodes[root].is_instance &&
+                    load_subtree(&q, root, err) != 0)
                     goto out;
                 if (q.context_path == NULL)
                     q.context_path = q.nodes[root].path;

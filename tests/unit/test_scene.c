@@ -1,0 +1,447 @@
+/*
+ * test_scene: scene instances (scene.nodes) through the core API: the three
+ * override shapes, instance ids apart from definition ids, a definition in
+ * another file, stand-ins that become real when the definition arrives,
+ * and the real scenes of ../shared/realdata.
+ */
+#define _GNU_SOURCE
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "cache.h"
+#include "harness.h"
+#include "ingest.h"
+#include "query.h"
+
+struct fixture {
+    char dir[64];
+    struct cache *cache;
+    struct limits limits;
+};
+
+static void fixture_open(struct fixture *f)
+{
+    struct err err;
+    char db[128];
+    err_init(&err);
+    f->limits = LIMITS_DEFAULT;
+    snprintf(f->dir, sizeof f->dir, "/tmp/dsond-scene-XXXXXX");
+    if (mkdtemp(f->dir) == NULL)
+        harness_fail(__FILE__, __LINE__, "mkdtemp");
+    snprintf(db, sizeof db, "%s/db.sqlite", f->dir);
+    if (cache_open(db, &f->cache, &err) != 0)
+        harness_fail(__FILE__, __LINE__, "cache_open: %s", err.detail);
+    err_free(&err);
+}
+
+static void fixture_close(struct fixture *f)
+{
+    char command[128];
+    cache_close(f->cache);
+    snprintf(command, sizeof command, "rm -rf %s", f->dir);
+    if (system(command) != 0)
+        harness_fail(__FILE__, __LINE__, "cleanup");
+}
+
+static int ingest_bytes(struct fixture *f, const char *path, const char *data, size_t len,
+                        json_t **answer_out)
+{
+    struct err err;
+    json_t *answer = NULL;
+    enum cache_store_status status;
+    err_init(&err);
+    int rc = ingest_upload(f->cache, &f->limits, path, (const unsigned char *)data, len, &answer,
+                           &status, &err);
+    if (rc != 0)
+        harness_fail(__FILE__, __LINE__, "ingest %s: %s %s", path, err.code, err.detail);
+    if (answer_out != NULL)
+        *answer_out = answer;
+    else
+        json_decref(answer);
+    err_free(&err);
+    return rc;
+}
+
+static int ingest_text(struct fixture *f, const char *path, const char *text)
+{
+    return ingest_bytes(f, path, text, strlen(text), NULL);
+}
+
+static int ingest_realdata(struct fixture *f, const char *path, const char *file)
+{
+    char full[600];
+    size_t len = 0;
+    snprintf(full, sizeof full, "%s/%s", harness_realdata_dir(), file);
+    char *data = harness_read_file(full, &len);
+    if (data == NULL) {
+        harness_fail(__FILE__, __LINE__, "cannot read %s", full);
+        return -1;
+    }
+    int rc = ingest_bytes(f, path, data, len, NULL);
+    free(data);
+    return rc;
+}
+
+static json_t *query(struct fixture *f, json_t *request)
+{
+    struct err err;
+    json_t *answer = NULL;
+    err_init(&err);
+    if (query_transforms(f->cache, &f->limits, request, &answer, &err) != 0) {
+        harness_fail(__FILE__, __LINE__, "query: %s %s", err.code, err.detail);
+        answer = NULL;
+    }
+    json_decref(request);
+    err_free(&err);
+    return answer;
+}
+
+static const json_t *entry_of(const json_t *answer, const char *id)
+{
+    size_t i;
+    json_t *entry;
+    json_array_foreach(json_object_get(answer, "nodes"), i, entry)
+    {
+        if (strcmp(json_string_value(json_object_get(entry, "id")), id) == 0)
+            return entry;
+    }
+    return NULL;
+}
+
+static double coordinate(const json_t *answer, const char *id, int axis)
+{
+    const json_t *entry = entry_of(answer, id);
+    return entry != NULL ? json_number_value(json_array_get(json_object_get(entry, "position"), axis))
+                         : NAN;
+}
+
+#define DEFS "/data/t/Defs.dsf"
+#define SCENE "/data/t/Scene.duf"
+
+static const char *definitions =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+    "{\"id\":\"Fig\",\"type\":\"figure\"},"
+    "{\"id\":\"lThigh\",\"name\":\"lThigh\",\"type\":\"bone\",\"parent\":\"#Fig\","
+    "\"center_point\":[{\"id\":\"y\",\"value\":100}],"
+    "\"rotation\":[{\"id\":\"z\",\"value\":0,\"current_value\":5,\"min\":-45,\"max\":45,"
+    "\"clamped\":true}]},"
+    "{\"id\":\"lShin\",\"type\":\"bone\",\"parent\":\"#lThigh\",\"center_point\":[{\"id\":\"y\","
+    "\"value\":50}]}]}";
+
+/* Three shapes of override, instance ids that are not definition ids, and a
+ * name ("lShin") that is another node's definition id. */
+static const char *scene =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"type\":\"scene\"},\"scene\":{\"nodes\":["
+    "{\"id\":\"Fig-1\",\"url\":\"" DEFS "#Fig\",\"translation\":[10,0,0]},"
+    "{\"id\":\"lThighBend\",\"url\":\"" DEFS "#lThigh\",\"parent\":\"#Fig-1\","
+    "\"rotation\":[{\"id\":\"z\",\"current_value\":90}]},"
+    "{\"id\":\"lShinBend\",\"name\":\"lShin\",\"url\":\"" DEFS "#lShin\",\"parent\":\"#lThighBend\","
+    "\"scale\":{\"value\":[2,2,2]},"
+    "\"preview\":{\"type\":\"bone\",\"center_point\":[0,50,0],\"rotation_order\":\"XYZ\"}}"
+    "]}}";
+
+TEST(instances_overlay_their_definitions)
+{
+    struct fixture f;
+    fixture_open(&f);
+    ingest_text(&f, DEFS, definitions);
+    ingest_text(&f, SCENE, scene);
+    json_t *answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    /* Fig-1 translated by [10,0,0] (a plain array); lThighBend at (10,100,0)
+     * turned 90 about z (override, clamped to 45 by the definition's limits
+     * merged field by field); lShinBend 50 below the thigh, turned with it:
+     * (10,100,0) + Rz(45)(0,-50,0) = (10 + 50 sin45, 100 - 50 cos45, 0). */
+    CHECK_NEAR(coordinate(answer, "Fig-1", 0), 10, 1e-12);
+    CHECK_NEAR(coordinate(answer, "lThighBend", 0), 10, 1e-12);
+    CHECK_NEAR(coordinate(answer, "lThighBend", 1), 100, 1e-12);
+    CHECK_NEAR(coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
+    CHECK_NEAR(coordinate(answer, "lShinBend", 1), 100 - 50 * sqrt(0.5), 1e-9);
+    const json_t *shin = entry_of(answer, "lShinBend");
+    CHECK_STR(json_string_value(json_object_get(shin, "definition")), DEFS "#lShin");
+    CHECK(json_is_false(json_object_get(shin, "stand_in")));
+    CHECK_STR(json_string_value(json_object_get(shin, "name")), "lShin");
+    /* {"value": [2,2,2]} on the shin: its scale is 2 (a bone under a bone
+     * does not inherit the thigh's, which is 1 anyway). */
+    CHECK_NEAR(json_number_value(json_array_get(json_object_get(shin, "scale"), 0)), 2, 1e-12);
+    json_decref(answer);
+
+    /* Keys by instance id, by definition id, and by name. */
+    const char *keys[] = {"lThighBend?rotation/z", "lThigh?rotation/z",
+                          "name://@selection/lThigh:?rotation/z/value",
+                          DEFS "#lThigh?rotation/z", SCENE "#lThighBend?rotation/z"};
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", SCENE "#Fig-1", "channels",
+                                     keys[i], 0.0));
+        CHECK_MSG(fabs(coordinate(answer, "lShinBend", 0) - 10) < 1e-9,
+                  "key %s did not reach lThighBend", keys[i]);
+        CHECK_INT(json_array_size(json_object_get(answer, "unmatched")), 0);
+        json_decref(answer);
+    }
+    fixture_close(&f);
+}
+
+TEST(stand_ins_answer_until_the_definition_arrives)
+{
+    struct fixture f;
+    json_t *ingested = NULL;
+    fixture_open(&f);
+    /* The scene first: its definitions are missing. */
+    ingest_bytes(&f, SCENE, scene, strlen(scene), &ingested);
+    CHECK_INT(json_array_size(json_object_get(ingested, "unresolved")), 3);
+    json_decref(ingested);
+    json_t *answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    const json_t *shin = entry_of(answer, "lShinBend");
+    CHECK(json_is_true(json_object_get(shin, "stand_in")));
+    /* The thigh stands in with no preview (center at the origin, no limits
+     * to hold its 90 degrees); the shin's preview center (0,50,0) is 50 above
+     * it, turned 90 about z to -x: (10,0,0) + (-50,0,0). */
+    CHECK_NEAR(coordinate(answer, "lThighBend", 0), 10, 1e-9);
+    CHECK_NEAR(coordinate(answer, "lShinBend", 0), -40, 1e-9);
+    CHECK_NEAR(coordinate(answer, "lShinBend", 1), 0, 1e-9);
+    CHECK(json_array_size(json_object_get(answer, "unresolved")) == 3);
+    json_decref(answer);
+
+    /* The definitions arrive: the real values take over. */
+    ingest_text(&f, DEFS, definitions);
+    answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    shin = entry_of(answer, "lShinBend");
+    CHECK(json_is_false(json_object_get(shin, "stand_in")));
+    CHECK_NEAR(coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
+    CHECK_INT(json_array_size(json_object_get(answer, "unresolved")), 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(bad_instances_refuse_the_scene)
+{
+    struct fixture f;
+    struct err err;
+    json_t *answer = NULL;
+    enum cache_store_status status;
+    fixture_open(&f);
+    const char *bad[] = {
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"url\":\"#a\"}]}}",
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\"}]}}",
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\"},"
+        "{\"id\":\"a\",\"url\":\"#y\"}]}}",
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "\"rotation\":[{\"id\":\"w\",\"value\":1}]}]}}",
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "\"translation\":{\"value\":3}}]}}",
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "\"rotation_order\":\"ABC\"}]}}",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        err_init(&err);
+        CHECK_MSG(ingest_upload(f.cache, &f.limits, SCENE, (const unsigned char *)bad[i],
+                                strlen(bad[i]), &answer, &status, &err) != 0,
+                  "scene %zu accepted", i);
+        CHECK_MSG(err.kind == ERR_UNPROCESSABLE, "scene %zu: %s", i, err.code);
+        err_free(&err);
+    }
+    fixture_close(&f);
+}
+
+/* The id of the first node of `type` in file `key`, new. */
+static char *first_of_type(struct fixture *f, const char *key, const char *type)
+{
+    struct cache_file file = {0};
+    struct dson_node *nodes = NULL;
+    size_t count = 0;
+    char *id = NULL;
+    struct err err;
+    err_init(&err);
+    if (cache_get_file(f->cache, key, &file, &err) == 0 &&
+        cache_list_nodes(f->cache, file.file_id, -1, 1000, &nodes, &count, &err) == 0)
+        for (size_t i = 0; i < count && id == NULL; i++)
+            if (strcmp(nodes[i].type, type) == 0)
+                id = strdup(nodes[i].id);
+    cache_node_array_free(nodes, count);
+    cache_file_free(&file);
+    err_free(&err);
+    return id;
+}
+
+static char *encode_spaces(const char *text)
+{
+    char *out = malloc(strlen(text) * 3 + 1), *p = out;
+    for (; out != NULL && *text; text++) {
+        if (*text == ' ') {
+            memcpy(p, "%20", 3);
+            p += 3;
+        } else {
+            *p++ = *text;
+        }
+    }
+    if (out != NULL)
+        *p = '\0';
+    return out;
+}
+
+TEST(geograft_scenes_match_their_definitions)
+{
+    const char *files[] = {"danielbui78__DazToGodot/Test/G9 geograft arms.duf",
+                           "danielbui78__DazToGodot/Test/G8F geograft arms - no cap.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_mouth_geograft.duf"};
+    for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+        struct fixture f;
+        fixture_open(&f);
+        if (ingest_realdata(&f, "/data/t/graft.duf", files[k]) != 0) {
+            fixture_close(&f);
+            continue;
+        }
+        char *figure = first_of_type(&f, "/data/t/graft.duf", "figure");
+        char *encoded = figure != NULL ? encode_spaces(figure) : NULL;
+        char uri[400];
+        snprintf(uri, sizeof uri, "/data/t/graft.duf#%s", encoded != NULL ? encoded : "");
+        json_t *by_definition = query(&f, json_pack("{s:s}", "figure", uri));
+        /* The scene's root instance is the one whose url is the figure. */
+        struct cache_file file = {0};
+        struct dson_instance *instances = NULL;
+        size_t count = 0;
+        struct err err;
+        err_init(&err);
+        const char *root = NULL;
+        if (cache_get_file(f.cache, "/data/t/graft.duf", &file, &err) == 0 &&
+            cache_load_instances(f.cache, file.file_id, &instances, &count, &err) == 0)
+            for (size_t i = 0; i < count && root == NULL; i++)
+                if (instances[i].parent_id == NULL && instances[i].url_ref.id != NULL &&
+                    figure != NULL && strcmp(instances[i].url_ref.id, figure) == 0)
+                    root = instances[i].id;
+        CHECK_MSG(root != NULL, "%s: no root instance of %s", files[k], figure);
+        if (root != NULL && by_definition != NULL) {
+            char *encoded_root = encode_spaces(root);
+            snprintf(uri, sizeof uri, "/data/t/graft.duf#%s", encoded_root);
+            free(encoded_root);
+            json_t *by_instance = query(&f, json_pack("{s:s}", "figure", uri));
+            size_t matched = 0, i;
+            json_t *entry;
+            json_array_foreach(json_object_get(by_instance, "nodes"), i, entry)
+            {
+                const char *definition = json_string_value(json_object_get(entry, "definition"));
+                size_t j;
+                json_t *d;
+                json_array_foreach(json_object_get(by_definition, "nodes"), j, d)
+                {
+                    if (definition == NULL ||
+                        strcmp(json_string_value(json_object_get(d, "uri")), definition) != 0)
+                        continue;
+                    CHECK_MSG(json_equal(json_object_get(d, "matrix"),
+                                         json_object_get(entry, "matrix")),
+                              "%s: instance %s differs from %s", files[k],
+                              json_string_value(json_object_get(entry, "id")), definition);
+                    matched++;
+                }
+            }
+            CHECK_MSG(matched == json_array_size(json_object_get(by_definition, "nodes")),
+                      "%s: %zu of %zu definitions matched by instances", files[k], matched,
+                      json_array_size(json_object_get(by_definition, "nodes")));
+            json_decref(by_instance);
+        }
+        json_decref(by_definition);
+        cache_instance_array_free(instances, count);
+        cache_file_free(&file);
+        err_free(&err);
+        free(figure);
+        free(encoded);
+        fixture_close(&f);
+    }
+}
+
+/* Collects `index` and its descendants (by parent URI) into `set`. */
+static void descendants(const json_t *answer, const char *uri, json_t *set)
+{
+    json_object_set_new(set, uri, json_true());
+    size_t i;
+    json_t *entry;
+    json_array_foreach(json_object_get(answer, "nodes"), i, entry)
+    {
+        const char *parent = json_string_value(json_object_get(entry, "parent"));
+        if (parent != NULL && strcmp(parent, uri) == 0)
+            descendants(answer, json_string_value(json_object_get(entry, "uri")), set);
+    }
+}
+
+TEST(mouth_project_lowerjaw_override_moves_exactly_the_jaw_chain)
+{
+    struct fixture f;
+    fixture_open(&f);
+    if (ingest_realdata(&f, "/Scenes/mouth_project_2.duf",
+                        "daz3d__DazToRoblox/InternalAssets/game_engine_mouth_project_2.duf") != 0) {
+        fixture_close(&f);
+        return;
+    }
+    json_t *saved = query(&f, json_pack("{s:s}", "figure", "/Scenes/mouth_project_2.duf#Genesis9Mouth"));
+    json_t *neutral = query(&f, json_pack("{s:s, s:{s:f}}", "figure",
+                                          "/Scenes/mouth_project_2.duf#Genesis9Mouth", "channels",
+                                          "lowerjaw-1?rotation/x", 0.0));
+    CHECK(saved != NULL && neutral != NULL);
+    /* Every node answers from a stand-in: Genesis9Mouth.dsf is not shipped. */
+    CHECK(json_array_size(json_object_get(saved, "unresolved")) >= 1);
+    CHECK(json_is_true(json_object_get(entry_of(saved, "lowerjaw-1"), "stand_in")));
+    json_t *chain = json_object();
+    descendants(saved, "/Scenes/mouth_project_2.duf#lowerjaw-1", chain);
+    CHECK(json_object_size(chain) >= 5);
+    size_t i, moved = 0;
+    json_t *entry;
+    json_array_foreach(json_object_get(saved, "nodes"), i, entry)
+    {
+        const char *uri = json_string_value(json_object_get(entry, "uri"));
+        const json_t *other = entry_of(neutral, json_string_value(json_object_get(entry, "id")));
+        bool changed = !json_equal(json_object_get(entry, "matrix"), json_object_get(other, "matrix"));
+        bool in_chain = json_object_get(chain, uri) != NULL;
+        CHECK_MSG(changed == in_chain, "%s %s", uri,
+                  changed ? "moved but is not in the jaw chain" : "is in the jaw chain but did not move");
+        moved += changed;
+    }
+    CHECK_INT(moved, json_object_size(chain));
+    json_decref(chain);
+    json_decref(saved);
+    json_decref(neutral);
+    fixture_close(&f);
+}
+
+TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
+{
+    struct fixture f;
+    fixture_open(&f);
+    if (ingest_realdata(&f, "/Scenes/QA.duf", "daz3d__DazToBlender/Test/QA-Test-Scene-01.duf") != 0 ||
+        ingest_realdata(&f, "/People/Roblox 01.duf",
+                        "daz3d__DazToRoblox/DazLibraryFiles/People/Genesis 9/Characters/Genesis 9 for Roblox 01.duf") != 0) {
+        fixture_close(&f);
+        return;
+    }
+    json_t *qa = query(&f, json_pack("{s:s}", "figure", "/Scenes/QA.duf#Genesis8_1Female"));
+    CHECK(qa != NULL);
+    CHECK(json_array_size(json_object_get(qa, "nodes")) > 100);
+    CHECK(json_is_true(json_object_get(entry_of(qa, "lThighBend"), "stand_in")));
+    bool lists_figure = false;
+    size_t i;
+    json_t *missing;
+    json_array_foreach(json_object_get(qa, "unresolved"), i, missing)
+    {
+        if (strstr(json_string_value(missing), "Genesis8_1Female.dsf") != NULL)
+            lists_figure = true;
+    }
+    CHECK(lists_figure);
+    /* lThighBend is an instance of the definition lThigh; keys reach it both ways. */
+    CHECK_STR(json_string_value(json_object_get(entry_of(qa, "lThighBend"), "definition")),
+              "/data/Daz%203D/Genesis%208/Female%208_1/Genesis8_1Female.dsf#lThigh");
+    json_decref(qa);
+
+    json_t *roblox = query(&f, json_pack("{s:s}", "figure", "/People/Roblox%2001.duf#Genesis9"));
+    CHECK(roblox != NULL);
+    CHECK(json_array_size(json_object_get(roblox, "nodes")) > 100);
+    CHECK(json_array_size(json_object_get(roblox, "unresolved")) >= 1);
+    json_decref(roblox);
+    fixture_close(&f);
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "scene");
+}
