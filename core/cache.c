@@ -50,6 +50,8 @@ enum statement_id {
     ST_INSTANCES_DELETE,
     ST_INSTANCES_OF_FILE,
     ST_INSTANCE_EXISTS,
+    ST_MODIFIER_INSERT,
+    ST_MODIFIERS_DELETE,
     ST_COUNT
 };
 
@@ -149,6 +151,9 @@ static const char *const statement_sql[ST_COUNT] = {
                              "inherits_scale, preview, channels FROM instances WHERE file_id = ?1 "
                              "ORDER BY ordinal",
     [ST_INSTANCE_EXISTS] = "SELECT 1 FROM instances WHERE file_id = ?1 AND instance_id = ?2",
+    [ST_MODIFIER_INSERT] = "INSERT INTO modifier_instances (file_id, instance_id, ordinal, url, "
+                           "parent, value, raw) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+    [ST_MODIFIERS_DELETE] = "DELETE FROM modifier_instances WHERE file_id = ?1",
 };
 
 struct cache {
@@ -643,6 +648,34 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
     return 0;
 }
 
+static int store_modifiers(struct cache *cache, long long file_id, const struct dson_file *doc,
+                           struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_MODIFIERS_DELETE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    if (step_done(cache, st, err, "dropping old modifier instances") != 0)
+        return -1;
+    for (size_t i = 0; i < doc->modifier_count; i++) {
+        const struct dson_modifier *m = &doc->modifiers[i];
+        st = statement(cache, ST_MODIFIER_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_text(st, 2, m->id, -1, SQLITE_STATIC);
+        sqlite3_bind_int64(st, 3, (sqlite3_int64)i);
+        bind_text_or_null(st, 4, m->url);
+        bind_text_or_null(st, 5, m->parent);
+        if (m->has_value)
+            sqlite3_bind_double(st, 6, m->value);
+        sqlite3_bind_text(st, 7, m->raw, -1, SQLITE_STATIC);
+        if (step_done(cache, st, err, "storing a modifier instance") != 0)
+            return -1;
+    }
+    return 0;
+}
+
 int cache_has_instance(struct cache *cache, long long file_id, const char *instance_id,
                        struct err *err)
 {
@@ -826,7 +859,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
             if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
                 goto out;
         if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
-            store_instances(cache, *file_id, upload->doc, err) != 0)
+            store_instances(cache, *file_id, upload->doc, err) != 0 ||
+            store_modifiers(cache, *file_id, upload->doc, err) != 0)
             goto out;
     }
     /* A new version over HTTP is an upload, whatever the old one was; the

@@ -121,6 +121,13 @@ void dson_file_free(struct dson_file *file)
         free(instance->channels);
     }
     free(file->instances);
+    for (size_t i = 0; i < file->modifier_count; i++) {
+        free(file->modifiers[i].id);
+        free(file->modifiers[i].url);
+        free(file->modifiers[i].parent);
+        free(file->modifiers[i].raw);
+    }
+    free(file->modifiers);
     for (size_t i = 0; i < file->node_count; i++)
         dson_node_free(&file->nodes[i]);
     free(file->nodes);
@@ -680,6 +687,76 @@ static int read_instances(json_t *root, const struct limits *limits, struct dson
     return rc;
 }
 
+/* scene.modifiers: ids, what they act on, their dial value, the rest verbatim. */
+static int read_modifiers(json_t *root, const struct limits *limits, struct dson_file *out,
+                          struct err *err)
+{
+    json_t *scene = json_object_get(root, "scene");
+    json_t *modifiers = json_is_object(scene) ? json_object_get(scene, "modifiers") : NULL;
+    if (modifiers == NULL || json_is_null(modifiers))
+        return 0;
+    if (!json_is_array(modifiers))
+        return wrong_type(err, "/scene/modifiers", "an array");
+    size_t count = json_array_size(modifiers);
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/scene/modifiers has %zu entries; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/scene/modifiers");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->modifiers = calloc(count, sizeof *out->modifiers);
+    if (out->modifiers == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        json_t *entry = json_array_get(modifiers, i);
+        struct dson_modifier *m = &out->modifiers[i];
+        char pointer[64];
+        snprintf(pointer, sizeof pointer, "/scene/modifiers/%zu", i);
+        out->modifier_count = i + 1;
+        if (!json_is_object(entry))
+            return wrong_type(err, pointer, "a modifier instance object");
+        json_t *id = json_object_get(entry, "id");
+        if (!json_is_string(id) || json_string_length(id) == 0) {
+            err_set(err, ERR_UNPROCESSABLE, "invalid-instance", "%s needs an \"id\" string",
+                    pointer);
+            err_set_field(err, pointer);
+            return -1;
+        }
+        m->id = strdup(json_string_value(id));
+        if (m->id == NULL || optional_string(entry, "url", pointer, &m->url, err) ||
+            optional_string(entry, "parent", pointer, &m->parent, err))
+            return m->id == NULL ? err_nomem(err) : -1;
+        json_t *channel = json_object_get(entry, "channel");
+        if (json_is_object(channel)) {
+            json_t *v = json_object_get(channel, "current_value");
+            if (!json_is_number(v))
+                v = json_object_get(channel, "value");
+            if (json_is_number(v)) {
+                m->has_value = true;
+                m->value = json_number_value(v);
+            }
+        }
+        m->raw = json_dumps(entry, JSON_COMPACT);
+        if (m->raw == NULL)
+            return err_nomem(err);
+    }
+    /* Two modifier instances of one id would collide in the cache's key. */
+    for (size_t i = 1; i < count; i++)
+        for (size_t j = 0; j < i && i < 4096; j++)
+            if (strcmp(out->modifiers[i].id, out->modifiers[j].id) == 0) {
+                char field[64];
+                snprintf(field, sizeof field, "/scene/modifiers/%zu/id", i);
+                err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
+                        "modifier instance id \"%.200s\" is used twice", out->modifiers[i].id);
+                err_set_field(err, field);
+                return -1;
+            }
+    return 0;
+}
+
 /* scene.animations: kept as written once every entry is known good. */
 static int read_animations(json_t *root, const struct limits *limits, struct dson_file *out,
                            struct err *err)
@@ -781,7 +858,8 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
         optional_string(asset_info, "type", "/asset_info", &out->asset_type, err))
         return -1;
 
-    if (read_animations(root, limits, out, err) != 0 || read_instances(root, limits, out, err) != 0)
+    if (read_animations(root, limits, out, err) != 0 ||
+        read_instances(root, limits, out, err) != 0 || read_modifiers(root, limits, out, err) != 0)
         return -1;
     json_t *library = json_object_get(root, "node_library");
     if (library == NULL || json_is_null(library))

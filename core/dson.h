@@ -109,7 +109,19 @@ struct dson_instance {
     char *channels;         /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
 };
 
+/* One entry of scene.modifiers, kept for formulas. */
+struct dson_modifier {
+    char *id;
+    char *url;     /* NULL when absent */
+    char *parent;  /* NULL when absent */
+    bool has_value;
+    double value;  /* channel current_value, else value */
+    char *raw;     /* the entry verbatim */
+};
+
 struct dson_file {
+    struct dson_modifier *modifiers;
+    size_t modifier_count;
     struct dson_instance *instances;
     size_t instance_count;
     struct dson_animation *animations;

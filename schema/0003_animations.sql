@@ -35,3 +35,16 @@ CREATE TABLE instances (
 ) STRICT, WITHOUT ROWID;
 
 CREATE INDEX instances_by_url ON instances (url_key, url_id);
+
+-- Modifier instances (scene.modifiers: morph dials, controllers) with their
+-- channel values, kept for formula evaluation.
+CREATE TABLE modifier_instances (
+    file_id         INTEGER NOT NULL REFERENCES files(file_id) ON DELETE CASCADE,
+    instance_id     TEXT    NOT NULL,
+    ordinal         INTEGER NOT NULL,
+    url             TEXT,              -- the modifier definition, as written
+    parent          TEXT,              -- the node or geometry it acts on, as written
+    value           REAL,              -- channel current_value, else value; NULL when none
+    raw             TEXT    NOT NULL,  -- the whole instance verbatim
+    PRIMARY KEY (file_id, instance_id)
+) STRICT, WITHOUT ROWID;
