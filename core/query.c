@@ -40,6 +40,8 @@ struct query_node {
      * apart (its own namespace), or the instance stands in for it. */
     bool is_instance;
     bool stand_in;
+    bool in_place;      /* parent_in_place */
+    long follow;        /* conform_target: the target bone to take the transform of, or -1 */
     char *definition_uri; /* as resolved, encoded; NULL for definitions */
     char *definition_key;
     char *definition_id;
@@ -156,7 +158,7 @@ static int append_node(struct query *q, long long file_id, const char *path,
     }
     struct query_node *n = &q->nodes[q->count];
     memset(n, 0, sizeof *n);
-    n->parent = n->first_child = n->next_sibling = n->last_child = -1;
+    n->parent = n->first_child = n->next_sibling = n->last_child = n->follow = -1;
     n->file_id = file_id;
     n->path = strdup(path);
     n->key = uri_path_key(path);
@@ -331,6 +333,61 @@ static int instance_node(struct query *q, const struct dson_instance *instance,
 static bool is_ancestor_or_self(const struct query *q, long candidate, long of);
 static void link_child(struct query *q, long parent, long child);
 
+/* Breadth first under `target` for a node named `name`, not looking into
+ * the follower's own subtree (followers are usually children of their
+ * target, and carry copies of its bones' names). */
+static long find_namesake(struct query *q, long target, long follower, const char *name,
+                          long *queue)
+{
+    size_t head = 0, tail = 0;
+    queue[tail++] = target;
+    while (head < tail) {
+        long at = queue[head++];
+        if (strcmp(q->nodes[at].node.name, name) == 0)
+            return at;
+        for (long child = q->nodes[at].first_child; child >= 0;
+             child = q->nodes[child].next_sibling)
+            if (child != follower && tail < q->count)
+                queue[tail++] = child;
+    }
+    return -1;
+}
+
+/*
+ * conform_target: every node under the follower (itself included) whose
+ * name is the name of a node under the target takes that node's world
+ * transform; the others evaluate normally under their follower parent.
+ * A target that is not an instance of this scene leaves the follower alone.
+ */
+static void conform(struct query *q, const char *scene_key, long follower, const char *target_uri)
+{
+    struct uri parsed;
+    if (uri_parse(target_uri, &parsed, NULL) != 0)
+        return;
+    long target = parsed.asset_id != NULL ? find_index(q, scene_key, parsed.asset_id) : -1;
+    uri_free(&parsed);
+    if (target < 0 || is_ancestor_or_self(q, follower, target))
+        return;
+    long *stack = malloc(q->count * sizeof *stack);
+    long *queue = malloc(q->count * sizeof *queue);
+    size_t depth = 0;
+    if (stack == NULL || queue == NULL) {
+        free(stack);
+        free(queue);
+        return;
+    }
+    stack[depth++] = follower;
+    while (depth > 0) {
+        long at = stack[--depth];
+        q->nodes[at].follow = find_namesake(q, target, follower, q->nodes[at].node.name, queue);
+        for (long child = q->nodes[at].first_child; child >= 0 && depth < q->count;
+             child = q->nodes[child].next_sibling)
+            stack[depth++] = child;
+    }
+    free(stack);
+    free(queue);
+}
+
 /* Loads every instance of the scene file into the query (once per file). */
 static int add_scene(struct query *q, long long file_id, const char *path, struct err *err)
 {
@@ -384,7 +441,11 @@ static int add_scene(struct query *q, long long file_id, const char *path, struc
             goto out;
         }
         link_child(q, parent, child);
+        q->nodes[child].in_place = instances[i].parent_in_place;
     }
+    for (size_t i = 0; i < count; i++)
+        if (instances[i].conform_target != NULL)
+            conform(q, key, (long)(first + i), instances[i].conform_target);
     rc = 0;
 out:
     cache_instance_array_free(instances, count);
@@ -1009,22 +1070,25 @@ static char *property_path(int slot)
     return strdup(buffer);
 }
 
-/* Channel values of node `n` into `input` (parent index left to the caller). */
+/* Channel values of node `n` into `input` (parent index left to the caller).
+ * With `scene_only`, what the files say, without the pose and the request. */
 static int node_input(const struct query *q, const struct query_node *n, bool clamp,
-                      json_t *clamped, struct xform_input *input, struct err *err)
+                      bool scene_only, json_t *clamped, struct xform_input *input,
+                      struct err *err)
 {
     double values[DSON_SLOT_COUNT];
     for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
         const struct dson_channel *channel = &n->node.channels[slot];
         enum dson_property property = dson_slot_property(slot);
-        double v = n->supplied[slot] ? n->requested[slot] : dson_channel_base(channel, property);
+        bool supplied = n->supplied[slot] && !scene_only;
+        double v = supplied ? n->requested[slot] : dson_channel_base(channel, property);
         if (clamp && channel->clamped) {
             double held = v;
             if (channel->has_min && held < channel->min)
                 held = channel->min;
             if (channel->has_max && held > channel->max)
                 held = channel->max;
-            if (held != v && n->supplied[slot]) {
+            if (held != v && supplied) {
                 char *uri = uri_for_node(n->path, n->node.id);
                 char *prop = property_path(slot);
                 json_t *entry = json_pack("{s:s, s:s?, s:s?, s:f, s:f, s:o, s:o}", "key",
@@ -1117,6 +1181,8 @@ static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, jso
     long *outputs = malloc(n * sizeof *outputs);
     struct xform_input *inputs = calloc(n, sizeof *inputs);
     struct xform_output *results = calloc(n, sizeof *results);
+    struct xform_input *scene_inputs = NULL;
+    struct xform_output *scene_results = NULL;
     json_t *list = NULL;
     size_t placed = 0, output_count = 0;
     int rc = -1;
@@ -1126,25 +1192,71 @@ static int evaluate_and_answer(struct query *q, bool clamp, json_t *clamped, jso
     }
     for (size_t i = 0; i < n; i++)
         position[i] = -1;
-    /* Parents first: place each node's unplaced ancestors, topmost first. */
-    for (size_t i = 0; i < n; i++) {
-        size_t depth = 0;
-        for (long at = (long)i; at >= 0 && position[at] < 0; at = q->nodes[at].parent)
-            stack[depth++] = at;
-        while (depth > 0) {
-            long at = stack[--depth];
-            position[at] = (long)placed;
-            order[placed++] = at;
+    /* Parents first, and the bones followers follow before the followers:
+     * place each node's unplaced ancestors, topmost first, with conform
+     * targets placed before anything else. */
+    for (int round = 0; round < 2; round++) {
+        for (size_t i = 0; i < n; i++) {
+            long start = round == 0 ? q->nodes[i].follow : (long)i;
+            if (start < 0)
+                continue;
+            size_t depth = 0;
+            for (long at = start; at >= 0 && position[at] < 0; at = q->nodes[at].parent)
+                stack[depth++] = at;
+            while (depth > 0) {
+                long at = stack[--depth];
+                position[at] = (long)placed;
+                order[placed++] = at;
+            }
         }
     }
+    bool any_in_place = false;
     for (size_t p = 0; p < n; p++) {
         const struct query_node *node = &q->nodes[order[p]];
-        if (node_input(q, node, clamp, clamped, &inputs[p], err) != 0)
+        if (node_input(q, node, clamp, false, clamped, &inputs[p], err) != 0)
             goto out;
         inputs[p].parent = node->parent >= 0 ? position[node->parent] : -1;
+        if (node->follow >= 0) {
+            inputs[p].follows = true;
+            inputs[p].follow = position[node->follow];
+        }
+        any_in_place = any_in_place || (node->in_place && node->parent >= 0);
+    }
+    if (any_in_place) {
+        /* parent_in_place: where each such node and its parent were at the
+         * scene's own values, the node then being on its own. */
+        scene_inputs = calloc(n, sizeof *scene_inputs);
+        scene_results = calloc(n, sizeof *scene_results);
+        if (scene_inputs == NULL || scene_results == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+        for (size_t p = 0; p < n; p++) {
+            const struct query_node *node = &q->nodes[order[p]];
+            if (node_input(q, node, clamp, true, NULL, &scene_inputs[p], err) != 0)
+                goto out;
+            scene_inputs[p].parent = node->parent >= 0 && !node->in_place ? position[node->parent]
+                                                                          : -1;
+            scene_inputs[p].follows = inputs[p].follows;
+            scene_inputs[p].follow = inputs[p].follow;
+        }
+        if (xform_evaluate(scene_inputs, scene_results, n) != 0) {
+            err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
+                    "followers and their targets depend on each other");
+            goto out;
+        }
+        for (size_t p = 0; p < n; p++) {
+            const struct query_node *node = &q->nodes[order[p]];
+            if (!node->in_place || node->parent < 0)
+                continue;
+            inputs[p].in_place = true;
+            inputs[p].parent_then = &scene_results[position[node->parent]];
+            inputs[p].self_then = &scene_results[p];
+        }
     }
     if (xform_evaluate(inputs, results, n) != 0) {
-        err_set(err, ERR_INTERNAL, "internal", "node order broken while evaluating");
+        err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
+                "followers and their targets depend on each other");
         goto out;
     }
     /* Finite inputs can still overflow (1e308 * 2); an answer with inf or
@@ -1240,6 +1352,8 @@ out:
     free(outputs);
     free(inputs);
     free(results);
+    free(scene_inputs);
+    free(scene_results);
     return rc;
 }
 

@@ -202,10 +202,60 @@ static void conjugate(const double o[9], const double m[9], double out[9])
     xform_mat3_mul(tmp, ot, out);
 }
 
+static void finish_matrix(struct xform_output *result)
+{
+    double world[9];
+    xform_mat3_mul(result->rotation, result->scale, world);
+    for (int c = 0; c < 3; c++) {
+        for (int r = 0; r < 3; r++)
+            result->matrix[c * 4 + r] = world[r * 3 + c] + 0.0;
+        result->matrix[c * 4 + 3] = 0.0;
+    }
+    for (int k = 0; k < 3; k++)
+        result->matrix[12 + k] = result->position[k] + 0.0;
+    result->matrix[15] = 1.0;
+    xform_quaternion_from_matrix(result->rotation, result->quaternion);
+}
+
+/*
+ * parent_in_place: world = P_now * P_then^-1 * self_then. The rotation is
+ * composed from rotations alone (P_now.rot P_then.rot^T self.rot), so it
+ * stays a rotation; the scale takes whatever else the product holds, so
+ * that rotation * scale is the product exactly.
+ */
+static void rebase(const struct xform_output *parent_now, const struct xform_output *parent_then,
+                   const struct xform_output *self_then, struct xform_output *result)
+{
+    double then_transposed[9], tmp[9], a_now[9], a_then[9], a_then_inverse[9], world[9];
+    double relative[9], offset[3], moved[3];
+    xform_mat3_transpose(parent_then->rotation, then_transposed);
+    xform_mat3_mul(parent_now->rotation, then_transposed, tmp);
+    xform_mat3_mul(tmp, self_then->rotation, result->rotation);
+    xform_mat3_mul(parent_now->rotation, parent_now->scale, a_now);
+    xform_mat3_mul(parent_then->rotation, parent_then->scale, a_then);
+    xform_mat3_inverse(a_then, a_then_inverse);
+    xform_mat3_mul(a_now, a_then_inverse, relative);
+    double self_world[9];
+    xform_mat3_mul(self_then->rotation, self_then->scale, self_world);
+    xform_mat3_mul(relative, self_world, world);
+    double rotation_transposed[9];
+    xform_mat3_transpose(result->rotation, rotation_transposed);
+    xform_mat3_mul(rotation_transposed, world, result->scale);
+    for (int k = 0; k < 3; k++)
+        offset[k] = self_then->position[k] - parent_then->position[k];
+    xform_mat3_apply(relative, offset, moved);
+    for (int k = 0; k < 3; k++)
+        result->position[k] = parent_now->position[k] + moved[k];
+    memcpy(result->local_scale, self_then->local_scale, sizeof result->local_scale);
+    finish_matrix(result);
+}
+
 int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count)
 {
     for (size_t i = 0; i < count; i++)
-        if (in[i].parent >= (long)i || in[i].parent < -1)
+        if (in[i].parent >= (long)i || in[i].parent < -1 ||
+            (in[i].follows && (in[i].follow >= (long)i || in[i].follow < 0)) ||
+            (in[i].in_place && (in[i].parent < 0 || !in[i].parent_then || !in[i].self_then)))
             return -1;
 
     for (size_t i = 0; i < count; i++) {
@@ -221,6 +271,19 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
         s[8] = node->scale[2] * node->general_scale;
         conjugate(o, s, result->local_scale);
 
+        if (node->follows) {
+            /* Keep our own local scale: our children cancel it, not the
+             * followed bone's. */
+            double own_local_scale[9];
+            memcpy(own_local_scale, result->local_scale, sizeof own_local_scale);
+            *result = out[node->follow];
+            memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
+            continue;
+        }
+        if (node->in_place) {
+            rebase(&out[node->parent], node->parent_then, node->self_then, result);
+            continue;
+        }
         if (node->parent < 0) {
             memcpy(result->rotation, rl, sizeof rl);
             memcpy(result->scale, result->local_scale, sizeof result->scale);
@@ -258,17 +321,7 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
                                       bent[k] + moved[k];
         }
 
-        double world[9];
-        xform_mat3_mul(result->rotation, result->scale, world);
-        for (int c = 0; c < 3; c++) {
-            for (int r2 = 0; r2 < 3; r2++)
-                result->matrix[c * 4 + r2] = world[r2 * 3 + c] + 0.0;
-            result->matrix[c * 4 + 3] = 0.0;
-        }
-        for (int k = 0; k < 3; k++)
-            result->matrix[12 + k] = result->position[k] + 0.0;
-        result->matrix[15] = 1.0;
-        xform_quaternion_from_matrix(result->rotation, result->quaternion);
+        finish_matrix(result);
     }
     return 0;
 }

@@ -57,6 +57,16 @@ struct xform_input {
     enum xform_order order;
     long parent;           /* index of the parent in the same array, or -1 for a root */
     bool inherits_scale;   /* effective value (the default rule already applied) */
+    /* A follower bone (conform_target) takes the world transform of the node
+     * at index `follow` (< its own) instead of computing one. */
+    bool follows;
+    long follow;
+    /* parent_in_place: the node was attached keeping its world transform
+     * `self_then` while its parent's was `parent_then`, and follows the
+     * parent from there. Only read when in_place is true. */
+    bool in_place;
+    const struct xform_output *parent_then;
+    const struct xform_output *self_then;
 };
 
 /* World transform of one node. */
@@ -71,9 +81,10 @@ struct xform_output {
 };
 
 /*
- * Evaluates world transforms of `count` nodes. Parents must come before their
- * children (in[i].parent < i); returns -1 and evaluates nothing when one does
- * not, 0 otherwise.
+ * Evaluates world transforms of `count` nodes. Parents (and followed nodes)
+ * must come before the nodes that use them (in[i].parent < i, in[i].follow
+ * < i when follows); returns -1 and evaluates nothing when one does not, 0
+ * otherwise.
  */
 int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count);
 

@@ -441,6 +441,107 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
     fixture_close(&f);
 }
 
+
+#define BODY "/data/t/Body.dsf"
+#define SHIRT "/data/t/Shirt.dsf"
+#define PROP "/data/t/Prop.dsf"
+#define DRESSED "/data/t/Dressed.duf"
+
+static const char *body_defs =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+    "{\"id\":\"Fig\",\"type\":\"figure\"},"
+    "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Fig\",\"center_point\":[{\"id\":\"y\",\"value\":100}]},"
+    "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_point\":[{\"id\":\"x\",\"value\":20},"
+    "{\"id\":\"y\",\"value\":140}]}]}";
+static const char *shirt_defs =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+    "{\"id\":\"Shirt\",\"type\":\"figure\"},"
+    "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Shirt\",\"center_point\":[{\"id\":\"y\",\"value\":100}]},"
+    "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_point\":[{\"id\":\"x\",\"value\":20},"
+    "{\"id\":\"y\",\"value\":140}]},"
+    "{\"id\":\"sleeve\",\"type\":\"bone\",\"parent\":\"#arm\",\"center_point\":[{\"id\":\"x\",\"value\":30},"
+    "{\"id\":\"y\",\"value\":140}]}]}";
+static const char *prop_defs =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+    "{\"id\":\"Cup\",\"type\":\"node\",\"center_point\":[{\"id\":\"x\",\"value\":50}]}]}";
+
+/* A figure whose arm the scene turns 90 about z, a shirt conformed to it,
+ * and two cups: one parented in place to the hip, one parented plainly. */
+static const char *dressed =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"scene\":{\"nodes\":["
+    "{\"id\":\"Fig-1\",\"url\":\"" BODY "#Fig\"},"
+    "{\"id\":\"hip-1\",\"url\":\"" BODY "#hip\",\"parent\":\"#Fig-1\"},"
+    "{\"id\":\"arm-1\",\"url\":\"" BODY "#arm\",\"parent\":\"#hip-1\","
+    "\"rotation\":[{\"id\":\"z\",\"current_value\":90}]},"
+    "{\"id\":\"Shirt-1\",\"url\":\"" SHIRT "#Shirt\",\"parent\":\"#Fig-1\",\"conform_target\":\"#Fig-1\"},"
+    "{\"id\":\"shirt_hip\",\"url\":\"" SHIRT "#hip\",\"parent\":\"#Shirt-1\"},"
+    "{\"id\":\"shirt_arm\",\"url\":\"" SHIRT "#arm\",\"parent\":\"#shirt_hip\"},"
+    "{\"id\":\"shirt_sleeve\",\"url\":\"" SHIRT "#sleeve\",\"parent\":\"#shirt_arm\"},"
+    "{\"id\":\"cup-1\",\"url\":\"" PROP "#Cup\",\"parent_in_place\":\"#arm-1\","
+    "\"translation\":[{\"id\":\"y\",\"value\":10}]},"
+    "{\"id\":\"cup-2\",\"url\":\"" PROP "#Cup\",\"parent\":\"#arm-1\","
+    "\"translation\":[{\"id\":\"y\",\"value\":10}]}"
+    "]}}";
+
+TEST(followers_take_the_transforms_of_same_named_target_bones)
+{
+    struct fixture f;
+    fixture_open(&f);
+    ingest_text(&f, BODY, body_defs);
+    ingest_text(&f, SHIRT, shirt_defs);
+    ingest_text(&f, PROP, prop_defs);
+    ingest_text(&f, DRESSED, dressed);
+    json_t *answer = query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
+    /* shirt_arm (name "arm") follows arm-1, turned 90: the same matrix. */
+    CHECK(json_equal(json_object_get(entry_of(answer, "shirt_arm"), "matrix"),
+                     json_object_get(entry_of(answer, "arm-1"), "matrix")));
+    CHECK(json_equal(json_object_get(entry_of(answer, "shirt_hip"), "matrix"),
+                     json_object_get(entry_of(answer, "hip-1"), "matrix")));
+    /* The sleeve has no namesake on the body: it evaluates under the
+     * followed arm, 10 along its +x, turned to +y: (20,150,0). */
+    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 0), 20, 1e-12);
+    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 1), 150, 1e-12);
+    /* A pose of the body's arm carries the shirt's arm and sleeve along. */
+    json_decref(answer);
+    answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
+                                 "arm-1?rotation/z", 0.0));
+    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 0), 30, 1e-12);
+    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 1), 140, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(parent_in_place_keeps_the_world_transform_of_the_scene)
+{
+    struct fixture f;
+    fixture_open(&f);
+    ingest_text(&f, BODY, body_defs);
+    ingest_text(&f, SHIRT, shirt_defs);
+    ingest_text(&f, PROP, prop_defs);
+    ingest_text(&f, DRESSED, dressed);
+    json_t *answer = query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
+    /* At the scene's own values, cup-1 stays where it was on its own:
+     * center (50,0,0) + translation (0,10,0). cup-2, parented plainly to the
+     * turned arm (20,140,0), is turned with it: (50-20, 10-140, 0) rotated 90
+     * about z is (130, 30, 0), so (150, 170, 0). */
+    CHECK_NEAR(coordinate(answer, "cup-1", 0), 50, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-1", 1), 10, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-2", 0), 150, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-2", 1), 170, 1e-12);
+    json_decref(answer);
+    /* Undoing the arm's turn: cup-1 follows from where it was, turned by
+     * -90 about the arm: (30, -130, 0) -> (-130, -30, 0), so (-110, 110, 0);
+     * cup-2 goes back to (50, 10, 0). */
+    answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
+                                 "arm-1?rotation/z", 0.0));
+    CHECK_NEAR(coordinate(answer, "cup-1", 0), -110, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-1", 1), 110, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-2", 0), 50, 1e-12);
+    CHECK_NEAR(coordinate(answer, "cup-2", 1), 10, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "scene");
