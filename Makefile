@@ -68,11 +68,13 @@ deps:
 	  DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 
-# Serves on the embedded defaults with the demo figure ingested (a no-op when
-# it is already in the cache).
+# Serves on the embedded defaults with the demo figure, scene and pose
+# ingested (a no-op when they are already in the cache).
 run: deps
 	@$(MAKE) --no-print-directory all
 	$(BUILD)/dsond ingest --as /data/dsond/Demo/DemoFigure.dsf deploy/demo/DemoFigure.dsf
+	$(BUILD)/dsond ingest --as /Scenes/dsond/DemoScene.duf deploy/demo/DemoScene.duf
+	$(BUILD)/dsond ingest --as /Presets/dsond/DemoWave.duf deploy/demo/DemoWave.duf
 	exec $(BUILD)/dsond serve
 
 test: deps
@@ -105,9 +107,18 @@ $(BUILD)/fuzzer/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -fsanitize=fuzzer -o $@ $^ $(PKG_LIBS)
 
+# The binary, the systemd unit (paths rewritten to PREFIX), the --help text,
+# the environment file example and the OpenAPI document; works unprivileged
+# into a DESTDIR. deploy/Dockerfile runs exactly this.
 install: $(BUILD)/dsond
-	install -d $(DESTDIR)$(PREFIX)/bin
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system $(DESTDIR)$(PREFIX)/share/doc/dsond
 	install -m 0755 $(BUILD)/dsond $(DESTDIR)$(PREFIX)/bin/dsond
+	sed 's|/usr/local/|$(PREFIX)/|g' deploy/systemd/dsond.service > $(DESTDIR)$(PREFIX)/lib/systemd/system/dsond.service
+	chmod 0644 $(DESTDIR)$(PREFIX)/lib/systemd/system/dsond.service
+	$(BUILD)/dsond --help > $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.txt
+	chmod 0644 $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.txt
+	install -m 0644 deploy/systemd/dsond.env $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.env.example
+	install -m 0644 schema/openapi.yaml $(DESTDIR)$(PREFIX)/share/doc/dsond/openapi.yaml
 
 clean:
 	rm -rf $(BUILD)

@@ -15,8 +15,13 @@ cleanup() {
 }
 trap cleanup EXIT
 
-"$bin" ingest --db "$work/db.sqlite" --as /data/dsond/Demo/DemoFigure.dsf deploy/demo/DemoFigure.dsf >/dev/null || {
-    echo "FAIL readme/ingest-demo"; echo "RESULT readme 0 1"; exit 1; }
+# What `make run` ingests before serving.
+for demo in /data/dsond/Demo/DemoFigure.dsf:deploy/demo/DemoFigure.dsf \
+            /Scenes/dsond/DemoScene.duf:deploy/demo/DemoScene.duf \
+            /Presets/dsond/DemoWave.duf:deploy/demo/DemoWave.duf; do
+    "$bin" ingest --db "$work/db.sqlite" --as "${demo%%:*}" "${demo#*:}" >/dev/null || {
+        echo "FAIL readme/ingest-demo ${demo#*:}"; echo "RESULT readme 0 1"; exit 1; }
+done
 "$bin" serve --listen 127.0.0.1:0 --db "$work/db.sqlite" --threads 2 >"$work/log" 2>&1 &
 server_pid=$!
 port=""
