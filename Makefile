@@ -53,6 +53,8 @@ API_SRC    := $(wildcard tests/api/*_test.c)
 API_BIN    := $(API_SRC:tests/api/%.c=$(BUILD)/tests/%)
 
 .PHONY: all deps run test test-build fuzz fuzz-run bench install clean format
+# Keep object files that pattern chains would delete as intermediates.
+.SECONDARY:
 
 all: $(BUILD)/dsond
 
