@@ -285,8 +285,17 @@ static char *encode_spaces(const char *text)
 TEST(geograft_scenes_match_their_definitions)
 {
     const char *files[] = {"danielbui78__DazToGodot/Test/G9 geograft arms.duf",
+                           "danielbui78__DazToGodot/Test/G9 geograft arms - no cap.duf",
                            "danielbui78__DazToGodot/Test/G8F geograft arms - no cap.duf",
-                           "daz3d__DazToRoblox/PluginData/game_engine_mouth_geograft.duf"};
+                           "danielbui78__DazToGodot/Test/G8M geograft arms - no cap.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_mouth_geograft.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_eye_geograft.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_groin_geograft.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_eyebrows.duf",
+                           "daz3d__DazToRoblox/PluginData/game_engine_eyelashes.duf",
+                           "daz3d__DazToRoblox/InternalAssets/game_engine_mouth_geograft.duf",
+                           "daz3d__DazToRoblox/InternalAssets/game_engine_eye_geograft_2.duf",
+                           "daz3d__DazToRoblox/InternalAssets/game_engine_groin_project_3.duf"};
     for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
         struct fixture f;
         fixture_open(&f);
@@ -433,11 +442,24 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
               "/data/Daz%203D/Genesis%208/Female%208_1/Genesis8_1Female.dsf#lThigh");
     json_decref(qa);
 
-    json_t *roblox = query(&f, json_pack("{s:s}", "figure", "/People/Roblox%2001.duf#Genesis9"));
-    CHECK(roblox != NULL);
-    CHECK(json_array_size(json_object_get(roblox, "nodes")) > 100);
-    CHECK(json_array_size(json_object_get(roblox, "unresolved")) >= 1);
-    json_decref(roblox);
+    for (int k = 1; k <= 6; k++) {
+        char file[200], path[64], uri[96];
+        snprintf(file, sizeof file,
+                 "daz3d__DazToRoblox/DazLibraryFiles/People/Genesis 9/Characters/"
+                 "Genesis 9 for Roblox 0%d.duf",
+                 k);
+        snprintf(path, sizeof path, "/People/Roblox 0%d.duf", k);
+        snprintf(uri, sizeof uri, "/People/Roblox%%200%d.duf#Genesis9", k);
+        if (k > 1 && ingest_realdata(&f, path, file) != 0)
+            continue;
+        json_t *roblox = query(&f, json_pack("{s:s}", "figure", uri));
+        CHECK(roblox != NULL);
+        CHECK(json_array_size(json_object_get(roblox, "nodes")) > 100);
+        CHECK(json_is_true(json_object_get(entry_of(roblox, "hip"), "stand_in")));
+        CHECK_STR(json_string_value(json_array_get(json_object_get(roblox, "unresolved"), 0)),
+                  "/data/Daz%203D/Genesis%209/Base/Genesis9.dsf#Genesis9");
+        json_decref(roblox);
+    }
     fixture_close(&f);
 }
 
