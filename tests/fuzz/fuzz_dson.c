@@ -5,6 +5,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 
+#include "anim.h"
 #include "decode.h"
 #include "dson.h"
 
@@ -25,8 +26,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         goto out;
     if (decode_json(text, text_len, 64, &root, &err) != 0)
         goto out;
-    if (dson_parse(root, &limits, &doc, &err) == 0)
+    if (dson_parse(root, &limits, &doc, &err) == 0) {
         dson_resolve_refs(&doc, "/data/fuzz/Figure.dsf", &err);
+        /* Evaluate what was accepted, at the ends, between and outside keys. */
+        for (size_t i = 0; i < doc.animation_count; i++) {
+            json_t *keys_json = json_loads(doc.animations[i].keys, 0, NULL);
+            struct anim_key *keys = NULL;
+            size_t count = 0;
+            if (anim_parse_keys(keys_json, "/keys", &keys, &count, &err) == 0) {
+                const double times[] = {-1, 0, 0.25, 0.5, 1, 1.5, 1e9};
+                for (size_t t = 0; t < sizeof times / sizeof times[0]; t++)
+                    (void)anim_evaluate(keys, count, times[t]);
+            }
+            free(keys);
+            json_decref(keys_json);
+        }
+    }
     dson_file_free(&doc);
 out:
     json_decref(root);
