@@ -810,17 +810,16 @@ out:
 }
 
 /* Breadth-first search below `from` for a node whose name (or id) is `text`. */
+/* The spec's node paths search descendants breadth first: the nearest
+ * match wins, so a figure's own "head" beats a prop's deeper one. */
 static long search_below(struct query *q, long from, const char *text, bool by_name)
 {
-    long queue_head = from;
-    /* The child links form a tree, so a level-order walk through sibling
-     * chains needs no queue array: collect indices in an epoch-marked list. */
     long *order = malloc(q->count * sizeof *order);
     long result = -1;
     size_t head = 0, tail = 0;
     if (order == NULL)
         return -1;
-    order[tail++] = queue_head;
+    order[tail++] = from;
     while (head < tail) {
         long at = order[head++];
         for (long child = q->nodes[at].first_child; child >= 0;
