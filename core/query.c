@@ -809,9 +809,9 @@ out:
     return rc;
 }
 
-/* Breadth-first search below `from` for a node whose name (or id) is `text`. */
-/* The spec's node paths search descendants breadth first: the nearest
- * match wins, so a figure's own "head" beats a prop's deeper one. */
+/* Breadth-first search below `from` for a node whose name (or id) is `text`:
+ * the spec's node paths search descendants breadth first, so the nearest
+ * match wins (a figure's own "head" over a prop's deeper one). */
 static long search_below(struct query *q, long from, const char *text, bool by_name)
 {
     long *order = malloc(q->count * sizeof *order);
