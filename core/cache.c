@@ -38,6 +38,7 @@ enum statement_id {
     ST_RESOLVE_NAME,
     ST_UNRESOLVED_FILE,
     ST_UNRESOLVED_ALL,
+    ST_UNRESOLVED_COUNT,
     ST_TOTALS,
     ST_SET_ORIGIN,
     ST_SET_UPLOADED,
@@ -61,8 +62,7 @@ enum statement_id {
 
 /* References (parent, source) and instance definitions (url) whose target is
  * not in the cache, with sort columns so that the union pages stably. */
-#define UNRESOLVED_SELECT(FILTER)                                                        \
-    "SELECT * FROM ("                                                                    \
+#define UNRESOLVED_ROWS                                                                  \
     "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id, "          \
     "       f.path_key AS sort_key, n.ordinal AS sort_ordinal, r.file_id AS file_id "    \
     "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
@@ -76,7 +76,11 @@ enum statement_id {
     "FROM instances i JOIN files f ON f.file_id = i.file_id "                            \
     "WHERE i.url_key IS NOT NULL AND NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn "   \
     "      ON tn.file_id = t.file_id WHERE t.path_key = i.url_key AND tn.node_id = i.url_id)" \
-    ") " FILTER " ORDER BY sort_key, sort_ordinal, 3 LIMIT ?3 OFFSET ?2"
+    ""
+
+#define UNRESOLVED_SELECT(FILTER)                                                        \
+    "SELECT * FROM (" UNRESOLVED_ROWS ") " FILTER                                         \
+    " ORDER BY sort_key, sort_ordinal, 3 LIMIT ?3 OFFSET ?2"
 
 static const char *const statement_sql[ST_COUNT] = {
     [ST_FILE_BY_KEY] = "SELECT " FILE_COLUMNS " FROM files WHERE path_key = ?1",
@@ -127,6 +131,7 @@ static const char *const statement_sql[ST_COUNT] = {
                         "ORDER BY n.name = ?2 DESC, n.ordinal LIMIT 1",
     [ST_UNRESOLVED_FILE] = UNRESOLVED_SELECT("WHERE file_id = ?1"),
     [ST_UNRESOLVED_ALL] = UNRESOLVED_SELECT(""),
+    [ST_UNRESOLVED_COUNT] = "SELECT count(*) FROM (" UNRESOLVED_ROWS ")",
     [ST_TOTALS] = "SELECT (SELECT count(*) FROM files), (SELECT count(*) FROM nodes)",
     [ST_SET_ORIGIN] = "UPDATE files SET origin = 'root', host_path = ?2, host_size = ?3, "
                       "host_mtime_ns = ?4 WHERE file_id = ?1",
@@ -954,6 +959,21 @@ fail:
     sqlite3_reset(st);
     cache_file_array_free(files, used);
     return -1;
+}
+
+int cache_count_unresolved(struct cache *cache, long long *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_UNRESOLVED_COUNT, err);
+    if (st == NULL)
+        return -1;
+    int rc = sqlite3_step(st);
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "counting unresolved references");
+    }
+    *count = sqlite3_column_int64(st, 0);
+    sqlite3_reset(st);
+    return 0;
 }
 
 int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err)

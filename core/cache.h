@@ -154,6 +154,9 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
 int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
                      struct cache_file **out, size_t *count, struct err *err);
 
+/* How many references in the whole cache are unresolved (as cache_unresolved lists). */
+int cache_count_unresolved(struct cache *cache, long long *count, struct err *err);
+
 /* Total files and nodes in the cache. */
 int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err);
 

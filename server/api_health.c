@@ -1,18 +1,23 @@
 /*
  * api_health: the routes an operator or a load balancer asks first.
+ * Liveness touches nothing; readiness asks the cache and the server.
  */
 #include "api_health.h"
+
+#include "http.h"
+#include "schema_sql.h"
 
 void api_health_index(const struct api_request *request, struct api_reply *reply)
 {
     (void)request;
     api_reply_json(
         reply, 200,
-        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s]}", "service", "dsond", "version",
-                  DSOND_VERSION, "routes", "GET /healthz", "GET /readyz", "GET /v1/files",
-                  "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}",
-                  "GET /v1/files/{path}/nodes", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=",
-                  "GET /v1/unresolved", "GET|POST /v1/transforms"));
+        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s,s,s]}", "service", "dsond", "version",
+                  DSOND_VERSION, "routes", "GET /healthz", "GET /readyz", "GET /metrics",
+                  "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}",
+                  "GET /v1/files/{path}", "GET /v1/files/{path}/nodes",
+                  "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/unresolved",
+                  "GET|POST /v1/scan", "GET|POST /v1/transforms"));
 }
 
 void api_health_live(const struct api_request *request, struct api_reply *reply)
@@ -25,11 +30,25 @@ void api_health_ready(const struct api_request *request, struct api_reply *reply
 {
     struct err err;
     err_init(&err);
+    /* Draining first: a load balancer must move off before the cache goes. */
+    if (http_draining(request->server)) {
+        err_set(&err, ERR_UNAVAILABLE, "draining",
+                "dsond is shutting down: it finishes the requests in flight and takes no new "
+                "connections");
+        api_reply_error(reply, &err);
+        err_free(&err);
+        return;
+    }
     struct cache *reader = api_reader(request, &err);
     int version = reader != NULL ? cache_schema_version(reader) : -1;
-    if (version < 1) {
-        if (err.kind == ERR_NONE)
-            err_set(&err, ERR_UNAVAILABLE, "not-ready", "the cache schema is not applied");
+    if (version < schema_migration_count) {
+        if (err.kind == ERR_NONE && version < 0)
+            err_set(&err, ERR_UNAVAILABLE, "not-ready",
+                    "the cache did not answer (PRAGMA user_version failed)");
+        else if (err.kind == ERR_NONE)
+            err_set(&err, ERR_UNAVAILABLE, "not-ready",
+                    "the cache schema is at version %d, this dsond needs %d", version,
+                    schema_migration_count);
         else
             err.kind = ERR_UNAVAILABLE;
         api_reply_error(reply, &err);

@@ -1,5 +1,8 @@
 /*
  * config: parsing flags and environment variables from one option table.
+ * The environment is applied first and the flags after it, so that a flag
+ * replaces what the environment said; files named by options (the token
+ * file) are read once, after both.
  */
 #include "config.h"
 
@@ -8,8 +11,22 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
-enum option_kind { OPT_LISTEN, OPT_STRING, OPT_ROOTS, OPT_UINT, OPT_SIZE, OPT_SECONDS };
+/* A token longer than this is not a token but the wrong file. */
+#define CONFIG_TOKEN_MAX 4096
+
+enum option_kind {
+    OPT_LISTEN,
+    OPT_STRING,
+    OPT_ROOTS,
+    OPT_UINT,
+    OPT_SIZE,
+    OPT_SECONDS,  /* 1-86400 */
+    OPT_DURATION, /* 0-3600: a wait that may be skipped */
+    OPT_PATH,     /* a file name, read later */
+    OPT_BOOL      /* a flag alone means true */
+};
 
 struct option_spec {
     const char *flag;
@@ -44,6 +61,18 @@ static const struct option_spec options[] = {
      "nodes evaluated for one transform request", false},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle or a body may take to arrive", true},
+    {"--drain-seconds", "DSOND_DRAIN_SECONDS", OPT_DURATION, "10",
+     "on SIGTERM/SIGINT, seconds at most to let in-flight requests finish (0-3600)", true},
+    {"--drain-delay", "DSOND_DRAIN_DELAY", OPT_DURATION, "0",
+     "on SIGTERM/SIGINT, seconds /readyz answers 503 before new connections are refused "
+     "(0-3600)",
+     true},
+    {"--token-file", "DSOND_TOKEN_FILE", OPT_PATH, "(none)",
+     "file holding the bearer token that writes need (PUT/POST/DELETE of files, POST "
+     "/v1/scan); trailing newline stripped",
+     true},
+    {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES", OPT_BOOL, "false",
+     "allow a non-loopback --listen without --token-file (true/false)", true},
 };
 
 #define OPTION_COUNT (sizeof options / sizeof options[0])
@@ -130,11 +159,46 @@ static int add_root(struct config *config, const char *root)
     return 0;
 }
 
+static int parse_bool(const char *text, bool *out)
+{
+    static const char *const yes[] = {"1", "true", "yes", "on"};
+    static const char *const no[] = {"0", "false", "no", "off"};
+    for (size_t i = 0; i < sizeof yes / sizeof yes[0]; i++) {
+        if (strcasecmp(text, yes[i]) == 0) {
+            *out = true;
+            return 0;
+        }
+        if (strcasecmp(text, no[i]) == 0) {
+            *out = false;
+            return 0;
+        }
+    }
+    return -1;
+}
+
 static int apply(struct config *config, const struct option_spec *spec, const char *value,
                  bool from_env)
 {
     unsigned long long number;
     switch (spec->kind) {
+    case OPT_PATH:
+        if (value[0] == '\0')
+            return bad_value(spec, value, from_env, "must not be empty");
+        free(config->token_file);
+        config->token_file = strdup(value);
+        return config->token_file != NULL ? 0 : CONFIG_EXIT_CONFIG;
+    case OPT_BOOL:
+        if (parse_bool(value, &config->allow_anonymous_writes) != 0)
+            return bad_value(spec, value, from_env, "expected true or false (1/0, yes/no, on/off)");
+        return 0;
+    case OPT_DURATION:
+        if (parse_unsigned(value, 3600, false, &number) != 0)
+            return bad_value(spec, value, from_env, "expected whole seconds from 0 to 3600");
+        if (strcmp(spec->flag, "--drain-seconds") == 0)
+            config->drain_seconds = (unsigned)number;
+        else
+            config->drain_delay_seconds = (unsigned)number;
+        return 0;
     case OPT_LISTEN:
         if (parse_listen(config, value) != 0)
             return bad_value(spec, value, from_env, "expected HOST:PORT with a port 0-65535");
@@ -220,6 +284,64 @@ static void set_defaults(struct config *config)
     strcpy(config->listen_host, "127.0.0.1");
     config->listen_port = 8080;
     config->db_path = strdup("./var/dsond.sqlite");
+    config->drain_seconds = 10;
+}
+
+/*
+ * Reads the token: the file's bytes with trailing CR/LF removed, which must
+ * be visible ASCII (no spaces), since that is what fits in an Authorization
+ * header unchanged. Returns 0 or CONFIG_EXIT_CONFIG after saying why.
+ */
+static int read_token(struct config *config, bool from_env)
+{
+    const char *name = from_env ? "environment DSOND_TOKEN_FILE" : "flag --token-file";
+    char *data = NULL;
+    int rc = CONFIG_EXIT_CONFIG;
+    FILE *file = fopen(config->token_file, "rb");
+    if (file == NULL) {
+        fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
+                config->token_file, strerror(errno));
+        return CONFIG_EXIT_CONFIG;
+    }
+    data = malloc(CONFIG_TOKEN_MAX + 2);
+    if (data == NULL)
+        goto out;
+    size_t len = fread(data, 1, CONFIG_TOKEN_MAX + 1, file);
+    if (ferror(file)) {
+        fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
+                config->token_file, strerror(errno));
+        goto out;
+    }
+    if (len > CONFIG_TOKEN_MAX) {
+        fprintf(stderr, "dsond: %s=\"%s\": the token file has more than %d bytes\n", name,
+                config->token_file, CONFIG_TOKEN_MAX);
+        goto out;
+    }
+    while (len > 0 && (data[len - 1] == '\n' || data[len - 1] == '\r'))
+        len--;
+    data[len] = '\0';
+    if (len == 0) {
+        fprintf(stderr, "dsond: %s=\"%s\": the token file is empty\n", name,
+                config->token_file);
+        goto out;
+    }
+    for (size_t i = 0; i < len; i++) {
+        unsigned char c = (unsigned char)data[i];
+        if (c < 0x21 || c > 0x7e) {
+            fprintf(stderr,
+                    "dsond: %s=\"%s\": the token must be one line of visible ASCII "
+                    "characters (byte %zu is 0x%02x)\n",
+                    name, config->token_file, i, c);
+            goto out;
+        }
+    }
+    config->token = data;
+    data = NULL;
+    rc = 0;
+out:
+    free(data);
+    fclose(file);
+    return rc;
 }
 
 static int add_file(struct config *config, const char *file)
@@ -260,6 +382,7 @@ int config_load(struct config *config, int argc, char **argv)
 
     /* Environment first, so that flags given afterwards replace it. */
     bool roots_from_flags = false;
+    bool token_from_env = getenv("DSOND_TOKEN_FILE") != NULL;
     for (size_t i = 0; i < OPTION_COUNT; i++) {
         const char *value = getenv(options[i].env);
         if (value == NULL || (options[i].serve_only && config->command != CONFIG_SERVE))
@@ -320,6 +443,8 @@ int config_load(struct config *config, int argc, char **argv)
             return CONFIG_EXIT_USAGE;
         }
         const char *value = equals != NULL ? equals + 1 : NULL;
+        if (value == NULL && spec->kind == OPT_BOOL)
+            value = "true"; /* a switch: given means on */
         if (value == NULL) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "dsond: %s needs a value\n", spec->flag);
@@ -327,6 +452,8 @@ int config_load(struct config *config, int argc, char **argv)
             }
             value = argv[++i];
         }
+        if (spec->kind == OPT_PATH)
+            token_from_env = false;
         if (spec->kind == OPT_ROOTS && !roots_from_flags) {
             /* Flags replace the environment's list rather than extend it. */
             for (size_t r = 0; r < config->content_root_count; r++)
@@ -335,6 +462,11 @@ int config_load(struct config *config, int argc, char **argv)
             roots_from_flags = true;
         }
         int rc = apply(config, spec, value, false);
+        if (rc != 0)
+            return rc;
+    }
+    if (config->command == CONFIG_SERVE && config->token_file != NULL) {
+        int rc = read_token(config, token_from_env);
         if (rc != 0)
             return rc;
     }
@@ -356,6 +488,14 @@ void config_free(struct config *config)
     if (config == NULL)
         return;
     free(config->db_path);
+    free(config->token_file);
+    if (config->token != NULL) {
+        /* Not left in freed memory for a core dump to show. */
+        volatile char *p = config->token;
+        while (*p != '\0')
+            *p++ = '\0';
+        free(config->token);
+    }
     for (size_t i = 0; i < config->content_root_count; i++)
         free(config->content_roots[i]);
     free(config->content_roots);
@@ -388,7 +528,11 @@ void config_print_help(FILE *out)
                 options[i].default_text, options[i].help,
                 options[i].serve_only ? " (serve only)" : "");
     }
-    fprintf(out, "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
+    fprintf(out,
+            "\nSIGTERM/SIGINT: /readyz answers 503 draining (for --drain-delay), then new\n"
+            "connections are refused, in-flight requests get --drain-seconds to finish, the\n"
+            "cache is closed and dsond exits 0; a second signal ends the wait.\n"
+            "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
 }
 
 char *config_describe(const struct config *config)
@@ -407,6 +551,16 @@ char *config_describe(const struct config *config)
         (json_int_t)config->limits.channels_per_request, "max_nodes_per_query",
         (json_int_t)config->limits.nodes_per_query, "request_timeout",
         (int)config->limits.request_seconds);
+    if (object != NULL) {
+        json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));
+        json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
+        json_object_set_new(object, "token_file", config->token_file != NULL
+                                                      ? json_string(config->token_file)
+                                                      : json_null());
+        json_object_set_new(object, "writes_need_token", json_boolean(config->token != NULL));
+        json_object_set_new(object, "allow_anonymous_writes",
+                            json_boolean(config->allow_anonymous_writes));
+    }
     char *text = object != NULL ? json_dumps(object, JSON_COMPACT) : NULL;
     json_decref(object);
     return text;

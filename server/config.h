@@ -29,6 +29,14 @@ struct config {
     unsigned threads;       /* 0 = one per CPU */
     unsigned max_connections;
     struct limits limits;
+    /* shutdown: readiness turns 503 for drain_delay_seconds, then new
+     * connections are refused and in-flight requests get drain_seconds */
+    unsigned drain_seconds;
+    unsigned drain_delay_seconds;
+    /* writes need "Authorization: Bearer <token>" when token is set */
+    char *token_file;       /* as given, or NULL */
+    char *token;            /* the file's first line; NULL when no token_file */
+    bool allow_anonymous_writes; /* serve on a non-loopback address without a token */
     /* ingest only */
     char *ingest_as;        /* content path for the single FILE, or NULL */
     char **files;
@@ -36,9 +44,10 @@ struct config {
 };
 
 /*
- * Fills `config` from argv and the environment. Returns 0, or an exit
- * status (CONFIG_EXIT_USAGE / CONFIG_EXIT_CONFIG) after printing the reason
- * to stderr. Release with config_free in both cases.
+ * Fills `config` from argv and the environment, and for `serve` reads the
+ * token file. Returns 0, or an exit status (CONFIG_EXIT_USAGE /
+ * CONFIG_EXIT_CONFIG) after printing the reason, naming the option, to
+ * stderr. Release with config_free in both cases.
  */
 int config_load(struct config *config, int argc, char **argv);
 
@@ -48,7 +57,8 @@ void config_free(struct config *config);
 /* The help text: commands, then every option with its variable and default. */
 void config_print_help(FILE *out);
 
-/* The effective configuration as one JSON object text (new; caller frees). */
+/* The effective configuration as one JSON object text (new; caller frees;
+ * NULL when out of memory). The token itself is never in it. */
 char *config_describe(const struct config *config);
 
 #endif

@@ -2,6 +2,11 @@
  * http: libmicrohttpd glue. One struct http_request per request, created on
  * the first callback (headers only), fed the body in chunks within the
  * limit, dispatched on the last callback, freed in the completion callback.
+ *
+ * What every request goes through lives here too, driven by the route
+ * table's flags: the bearer token of writes, ETags and If-None-Match of the
+ * answers that have them, the request counters of /metrics, the in-flight
+ * count that a graceful stop waits for, and one log line per request.
  */
 #include "http.h"
 
@@ -11,12 +16,16 @@
 #include <fcntl.h>
 #include <microhttpd.h>
 #include <netdb.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -28,8 +37,10 @@
 #include "api_transforms.h"
 #include "cache.h"
 #include "log.h"
+#include "metrics.h"
 #include "roots.h"
 #include "scan.h"
+#include "sha256.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
@@ -39,29 +50,39 @@ typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
 enum route_match { ROUTE_EXACT, ROUTE_PREFIX };
 
+enum route_flags {
+    ROUTE_WRITE = 1 << 0,   /* changes the cache: needs the bearer token when one is set */
+    ROUTE_ETAG = 1 << 1,    /* 200 answers carry an ETag; If-None-Match can make them 304 */
+    ROUTE_INGEST = 1 << 2,  /* an upload: counted and logged as an ingest */
+    ROUTE_METRICS = 1 << 3, /* answered by http.c itself in the Prometheus text format */
+};
+
 struct route {
     const char *pattern;     /* exact path, or a prefix ending in '/' */
     enum route_match match;
     const char *method;
-    route_handler handler;
-    const char *name;        /* route template for logs */
+    route_handler handler;   /* NULL for ROUTE_METRICS */
+    const char *name;        /* route template for logs and metrics */
+    unsigned flags;
 };
 
 static const struct route routes[] = {
-    {"/", ROUTE_EXACT, "GET", api_health_index, "/"},
-    {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz"},
-    {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz"},
-    {"/v1/files", ROUTE_EXACT, "GET", api_files_list, "/v1/files"},
-    {"/v1/files", ROUTE_EXACT, "POST", api_files_post, "/v1/files"},
-    {"/v1/files/", ROUTE_PREFIX, "GET", api_files_get, "/v1/files/{path}"},
-    {"/v1/files/", ROUTE_PREFIX, "PUT", api_files_put, "/v1/files/{path}"},
-    {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}"},
-    {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved"},
-    {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes"},
-    {"/v1/scan", ROUTE_EXACT, "GET", api_scan_status, "/v1/scan"},
-    {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan"},
-    {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms"},
-    {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms"},
+    {"/", ROUTE_EXACT, "GET", api_health_index, "/", 0},
+    {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz", 0},
+    {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz", 0},
+    {"/metrics", ROUTE_EXACT, "GET", NULL, "/metrics", ROUTE_METRICS},
+    {"/v1/files", ROUTE_EXACT, "GET", api_files_list, "/v1/files", 0},
+    {"/v1/files", ROUTE_EXACT, "POST", api_files_post, "/v1/files", ROUTE_WRITE | ROUTE_INGEST},
+    {"/v1/files/", ROUTE_PREFIX, "GET", api_files_get, "/v1/files/{path}", ROUTE_ETAG},
+    {"/v1/files/", ROUTE_PREFIX, "PUT", api_files_put, "/v1/files/{path}",
+     ROUTE_WRITE | ROUTE_INGEST},
+    {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}", ROUTE_WRITE},
+    {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved", 0},
+    {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes", ROUTE_ETAG},
+    {"/v1/scan", ROUTE_EXACT, "GET", api_scan_status, "/v1/scan", 0},
+    {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan", ROUTE_WRITE},
+    {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms", ROUTE_ETAG},
+    {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms", ROUTE_ETAG},
 };
 
 #define ROUTE_COUNT (sizeof routes / sizeof routes[0])
@@ -82,6 +103,20 @@ struct http_server {
     bool scan_joinable;
     bool stopping;
     json_t *scan_report;
+    /* Operations. */
+    struct metrics *metrics;
+    double start_time;                 /* Unix seconds */
+    _Atomic long in_flight;            /* requests between first callback and completion */
+    _Atomic bool draining;             /* a stop signal arrived */
+    _Atomic unsigned long write_epoch; /* bumped by every write, so /metrics can reuse counts */
+    int quiesced_fd;                   /* the listening socket after MHD_quiesce_daemon, or -1 */
+    bool has_token;
+    unsigned char token_digest[32];    /* SHA-256 of the token */
+    /* Cache gauges of the last scrape, valid while write_epoch stays the same. */
+    pthread_mutex_t stats_lock;
+    bool stats_valid;
+    unsigned long stats_epoch;
+    long long stats_files, stats_nodes, stats_unresolved;
 };
 
 struct http_request {
@@ -93,8 +128,10 @@ struct http_request {
     struct timespec started;
     unsigned char *body;
     size_t body_len, body_capacity;
+    size_t bytes_received;  /* body bytes that arrived, kept or not */
     bool too_large;
     bool answered;
+    bool authorized;        /* got past the token check (always, for reads) */
     unsigned status;
     size_t bytes_out;
 };
@@ -149,14 +186,17 @@ static int load_through_writer(void *context, struct cache *reader, const char *
     pthread_mutex_lock(&server->writer_lock);
     int rc = scan_load(&server->writer_loader, server->writer, content_path, err);
     pthread_mutex_unlock(&server->writer_lock);
-    if (rc == 1)
+    if (rc == 1) {
+        atomic_fetch_add(&server->write_epoch, 1);
         log_event("info", "loaded on demand", json_pack("{s:s}", "path", content_path));
+    }
     return rc;
 }
 
-struct cache *api_reader(const struct api_request *request, struct err *err)
+/* The calling thread's read connection, opened on first use (owned by
+ * the thread: closed by the key's destructor when the thread ends). */
+static struct cache *thread_reader(struct http_server *server, struct err *err)
 {
-    struct http_server *server = request->server;
     struct cache *cache = pthread_getspecific(server->reader_key);
     if (cache != NULL)
         return cache;
@@ -165,6 +205,11 @@ struct cache *api_reader(const struct api_request *request, struct err *err)
     cache_set_loader(cache, load_through_writer, server);
     pthread_setspecific(server->reader_key, cache);
     return cache;
+}
+
+struct cache *api_reader(const struct api_request *request, struct err *err)
+{
+    return thread_reader(request->server, err);
 }
 
 static struct cache *scan_acquire(void *context)
@@ -198,6 +243,7 @@ static void scan_report(void *context, const struct scan_progress *progress)
     json_decref(report);
     if (copy == NULL)
         return;
+    atomic_fetch_add(&server->write_epoch, 1);
     pthread_mutex_lock(&server->scan_lock);
     json_decref(server->scan_report);
     server->scan_report = copy;
@@ -313,13 +359,106 @@ static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
         snprintf(out + i * 2, 3, "%02x", bytes[i]);
 }
 
-static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http_request *req,
-                                  struct api_reply *reply, const char *allow)
+/*
+ * Whether an If-None-Match value (a list of entity tags, or "*") matches
+ * the tag whose opaque part is `hex`. Comparison is weak, as RFC 9110 wants
+ * for If-None-Match: W/"x" matches "x". Unquoted tags, which some clients
+ * send, are compared as they are.
+ */
+static bool etag_list_matches(const char *list, const char *hex)
+{
+    size_t hex_len = strlen(hex);
+    const char *p = list;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == ',')
+            p++;
+        if (*p == '\0')
+            return false;
+        if (*p == '*')
+            return true;
+        if (p[0] == 'W' && p[1] == '/')
+            p += 2;
+        const char *start, *end;
+        if (*p == '"') {
+            start = ++p;
+            end = strchr(start, '"');
+            if (end == NULL)
+                return false;
+            p = end + 1;
+        } else {
+            start = p;
+            while (*p != '\0' && *p != ',' && *p != ' ' && *p != '\t')
+                p++;
+            end = p;
+        }
+        if ((size_t)(end - start) == hex_len && memcmp(start, hex, hex_len) == 0)
+            return true;
+    }
+}
+
+struct etag_check {
+    const char *hex;
+    bool matched;
+};
+
+static enum MHD_Result check_if_none_match(void *cls, enum MHD_ValueKind kind, const char *key,
+                                           const char *value)
+{
+    struct etag_check *check = cls;
+    (void)kind;
+    /* Every If-None-Match header counts, as if they were one list. */
+    if (key != NULL && value != NULL && strcasecmp(key, MHD_HTTP_HEADER_IF_NONE_MATCH) == 0 &&
+        etag_list_matches(value, check->hex))
+        check->matched = true;
+    return MHD_YES;
+}
+
+/* Logs an upload's outcome: what was stored, or why it was refused. */
+static void log_ingest(const struct http_request *req, const struct api_reply *reply)
+{
+    if (reply->status >= 200 && reply->status < 300) {
+        const json_t *body = reply->body;
+        log_event("info", "file ingested",
+                  json_pack("{s:s, s:O?, s:O?, s:O?, s:O?, s:O?, s:I}", "request_id",
+                            req->request_id, "path", json_object_get(body, "path"), "status",
+                            json_object_get(body, "status"), "sha256",
+                            json_object_get(body, "sha256"), "bytes",
+                            json_object_get(body, "bytes"), "nodes",
+                            json_object_get(body, "nodes"), "unresolved",
+                            (json_int_t)json_array_size(json_object_get(body, "unresolved"))));
+    } else {
+        log_event(reply->status >= 500 ? "error" : "warn", "ingest failed",
+                  json_pack("{s:s, s:s, s:i, s:O?, s:O?}", "request_id", req->request_id,
+                            "path", req->path, "status", (int)reply->status, "code",
+                            json_object_get(reply->body, "code"), "detail",
+                            json_object_get(reply->body, "detail")));
+    }
+}
+
+/* An extra response header, or {NULL, NULL}. */
+struct extra_header {
+    const char *name;
+    const char *value;
+};
+
+static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http_server *server,
+                                  struct http_request *req, struct api_reply *reply,
+                                  struct extra_header extra)
 {
     char *text = NULL;
     size_t len = 0;
+    unsigned status = reply->status;
+    char etag[68] = "";
     if (reply->is_problem && reply->body != NULL)
         json_object_set_new(reply->body, "request_id", json_string(req->request_id));
+    if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
+        log_ingest(req, reply);
+    else if (req->route != NULL && (req->route->flags & ROUTE_WRITE) &&
+             strcmp(req->route->method, "DELETE") == 0 && reply->status == 200)
+        log_event("info", "file deleted",
+                  json_pack("{s:s, s:O?, s:O?}", "request_id", req->request_id, "path",
+                            json_object_get(reply->body, "path"), "nodes",
+                            json_object_get(reply->body, "nodes")));
     if (reply->body != NULL) {
         text = json_dumps(reply->body, JSON_COMPACT | JSON_REAL_PRECISION(17));
         if (text != NULL) {
@@ -332,6 +471,23 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
                 text[len++] = '\n';
                 text[len] = '\0';
             }
+        }
+    }
+    if (text != NULL && status == 200 && !reply->is_problem && req->route != NULL &&
+        (req->route->flags & ROUTE_ETAG)) {
+        /* The tag is the hash of the very bytes sent: equal answers, equal
+         * tags, whatever produced them. */
+        struct etag_check check = {NULL, false};
+        char hex[65];
+        sha256_hex(text, len, hex);
+        snprintf(etag, sizeof etag, "\"%s\"", hex);
+        check.hex = hex;
+        MHD_get_connection_values(connection, MHD_HEADER_KIND, check_if_none_match, &check);
+        if (check.matched) {
+            free(text);
+            text = NULL;
+            len = 0;
+            status = 304;
         }
     }
     struct MHD_Response *response =
@@ -347,26 +503,31 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
                                                   : "application/json");
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-    if (allow != NULL)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_ALLOW, allow);
-    enum MHD_Result result = MHD_queue_response(connection, reply->status, response);
+    if (etag[0] != '\0')
+        MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
+    if (extra.name != NULL)
+        MHD_add_response_header(response, extra.name, extra.value);
+    /* While draining, keep-alive clients are told to go elsewhere. */
+    if (atomic_load(&server->draining))
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    enum MHD_Result result = MHD_queue_response(connection, status, response);
     MHD_destroy_response(response);
     req->answered = true;
-    req->status = reply->status;
+    req->status = status;
     req->bytes_out = len;
     json_decref(reply->body);
     reply->body = NULL;
     return result;
 }
 
-static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_request *req,
-                                  unsigned status, const char *code, const char *allow,
-                                  const char *detail_format, ...)
-    __attribute__((format(printf, 6, 7)));
+static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_server *server,
+                                  struct http_request *req, unsigned status, const char *code,
+                                  struct extra_header extra, const char *detail_format, ...)
+    __attribute__((format(printf, 7, 8)));
 
-static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_request *req,
-                                  unsigned status, const char *code, const char *allow,
-                                  const char *detail_format, ...)
+static enum MHD_Result send_error(struct MHD_Connection *connection, struct http_server *server,
+                                  struct http_request *req, unsigned status, const char *code,
+                                  struct extra_header extra, const char *detail_format, ...)
 {
     struct err err;
     char detail[sizeof err.detail];
@@ -381,16 +542,22 @@ static enum MHD_Result send_error(struct MHD_Connection *connection, struct http
     reply.body = api_problem_body(&err, status, NULL);
     reply.is_problem = true;
     err_free(&err);
-    return send_reply(connection, req, &reply, allow);
+    return send_reply(connection, server, req, &reply, extra);
 }
 
-/* The route for (path, method); *allowed lists the methods the path takes. */
+static const struct extra_header no_header = {NULL, NULL};
+
+/*
+ * The route for (path, method), or NULL; *allowed lists the methods the
+ * path takes and *path_route is the first route whose path matches (NULL
+ * when none does), which names a 405 in logs and metrics.
+ */
 static const struct route *find_route(const char *path, const char *method, char *allowed,
-                                      size_t allowed_size, bool *path_known)
+                                      size_t allowed_size, const struct route **path_route)
 {
     const struct route *found = NULL;
     allowed[0] = '\0';
-    *path_known = false;
+    *path_route = NULL;
     for (size_t i = 0; i < ROUTE_COUNT; i++) {
         const struct route *r = &routes[i];
         bool matches = r->match == ROUTE_EXACT
@@ -399,7 +566,8 @@ static const struct route *find_route(const char *path, const char *method, char
                                  path[strlen(r->pattern)] != '\0';
         if (!matches)
             continue;
-        *path_known = true;
+        if (*path_route == NULL)
+            *path_route = r;
         if (strstr(allowed, r->method) == NULL) {
             if (allowed[0] != '\0')
                 strncat(allowed, ", ", allowed_size - strlen(allowed) - 1);
@@ -413,6 +581,142 @@ static const struct route *find_route(const char *path, const char *method, char
             found = r;
     }
     return found;
+}
+
+/*
+ * The token check of a write: 0 when allowed, 401 when the request has no
+ * bearer token, 403 when it has the wrong one. Tokens are compared by
+ * their SHA-256 digests, byte by byte without an early exit, so that the
+ * time taken says nothing about how much of a guess was right, nor about
+ * the token's length.
+ */
+static unsigned authorize(const struct http_server *server, struct MHD_Connection *connection)
+{
+    if (!server->has_token)
+        return 0;
+    const char *header = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                     MHD_HTTP_HEADER_AUTHORIZATION);
+    if (header == NULL)
+        return 401;
+    while (*header == ' ' || *header == '\t')
+        header++;
+    if (strncasecmp(header, "Bearer", 6) != 0 || (header[6] != ' ' && header[6] != '\t'))
+        return 401;
+    const char *token = header + 7;
+    while (*token == ' ' || *token == '\t')
+        token++;
+    size_t len = strlen(token);
+    while (len > 0 && (token[len - 1] == ' ' || token[len - 1] == '\t'))
+        len--;
+    if (len == 0)
+        return 401;
+    unsigned char digest[32];
+    struct sha256 ctx;
+    sha256_init(&ctx);
+    sha256_update(&ctx, token, len);
+    sha256_final(&ctx, digest);
+    volatile unsigned char difference = 0;
+    for (size_t i = 0; i < sizeof digest; i++)
+        difference |= (unsigned char)(digest[i] ^ server->token_digest[i]);
+    return difference == 0 ? 0 : 403;
+}
+
+/* Files, nodes and unresolved references, recounted only after a write. */
+static void cache_stats(struct http_server *server, struct metrics_snapshot *snapshot)
+{
+    struct err err;
+    unsigned long epoch = atomic_load(&server->write_epoch);
+    pthread_mutex_lock(&server->stats_lock);
+    bool fresh = server->stats_valid && server->stats_epoch == epoch;
+    if (fresh) {
+        snapshot->cache_files = server->stats_files;
+        snapshot->cache_nodes = server->stats_nodes;
+        snapshot->cache_unresolved = server->stats_unresolved;
+    }
+    pthread_mutex_unlock(&server->stats_lock);
+    if (fresh)
+        return;
+    err_init(&err);
+    struct cache *reader = thread_reader(server, &err);
+    long long files = -1, nodes = -1, unresolved = 0;
+    /* The unresolved count joins every reference against the nodes; counts
+     * are kept between writes so that idle scrapes cost nothing. */
+    if (reader == NULL || cache_totals(reader, &files, &nodes, &err) != 0 ||
+        cache_count_unresolved(reader, &unresolved, &err) != 0) {
+        log_event("warn", "metrics: the cache did not answer",
+                  json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
+        err_free(&err);
+        return;
+    }
+    err_free(&err);
+    snapshot->cache_files = files;
+    snapshot->cache_nodes = nodes;
+    snapshot->cache_unresolved = unresolved;
+    pthread_mutex_lock(&server->stats_lock);
+    server->stats_valid = true;
+    server->stats_epoch = epoch;
+    server->stats_files = files;
+    server->stats_nodes = nodes;
+    server->stats_unresolved = unresolved;
+    pthread_mutex_unlock(&server->stats_lock);
+}
+
+static long long json_count(const json_t *object, const char *key)
+{
+    json_t *value = json_object_get(object, key);
+    return json_is_integer(value) ? (long long)json_integer_value(value) : -1;
+}
+
+/* GET /metrics: the snapshot of what other modules own, then the text. */
+static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct http_server *server,
+                                    struct http_request *req)
+{
+    struct metrics_snapshot snapshot = {
+        .version = DSOND_VERSION,
+        .commit = DSOND_COMMIT,
+        .start_time = server->start_time,
+        .in_flight = atomic_load(&server->in_flight),
+        .open_connections = -1,
+        .draining = atomic_load(&server->draining),
+        .cache_files = -1,
+        .cache_nodes = -1,
+        .cache_unresolved = -1,
+    };
+    const union MHD_DaemonInfo *info =
+        MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_CURRENT_CONNECTIONS);
+    if (info != NULL)
+        snapshot.open_connections = (long long)info->num_connections;
+    json_t *scan = http_scan_status(server);
+    snapshot.scan_running = json_is_true(json_object_get(scan, "running")) ? 1 : 0;
+    snapshot.scan_found = json_count(scan, "files_total");
+    snapshot.scan_seen = json_count(scan, "files_seen");
+    snapshot.scan_ingested = json_count(scan, "files_ingested");
+    snapshot.scan_failed = json_count(scan, "files_failed");
+    json_decref(scan);
+    cache_stats(server, &snapshot);
+
+    size_t len = 0;
+    char *text = metrics_render(server->metrics, &snapshot, &len);
+    if (text == NULL)
+        return send_error(connection, server, req, 500, "out-of-memory", no_header,
+                          "cannot render the metrics");
+    struct MHD_Response *response =
+        MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE);
+    if (response == NULL) {
+        free(text);
+        return MHD_NO;
+    }
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
+    MHD_add_response_header(response, "X-Request-ID", req->request_id);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    if (atomic_load(&server->draining))
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    enum MHD_Result result = MHD_queue_response(connection, 200, response);
+    MHD_destroy_response(response);
+    req->answered = true;
+    req->status = 200;
+    req->bytes_out = len;
+    return result;
 }
 
 static void dispatch(struct http_server *server, struct MHD_Connection *connection,
@@ -432,6 +736,8 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         .connection = connection,
     };
     req->route->handler(&request, reply);
+    if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
+        atomic_fetch_add(&server->write_epoch, 1);
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
@@ -448,9 +754,12 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         if (req == NULL)
             return MHD_NO;
         *con_cls = req;
+        /* Counted from here to on_completed, which a graceful stop waits for. */
+        atomic_fetch_add(&server->in_flight, 1);
         clock_gettime(CLOCK_MONOTONIC, &req->started);
         snprintf(req->method, sizeof req->method, "%s", method);
         req->path = strdup(url);
+        req->route_name = METRICS_UNMATCHED;
         const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
                                                            "X-Request-ID");
         if (incoming != NULL && request_id_is_sane(incoming))
@@ -461,22 +770,37 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
             return MHD_NO;
 
         char allowed[64];
-        bool path_known;
-        req->route = find_route(req->path, method, allowed, sizeof allowed, &path_known);
-        req->route_name = req->route != NULL ? req->route->name : "unmatched";
-        if (!path_known)
-            return send_error(connection, req, 404, "route-not-found", NULL,
+        const struct route *path_route;
+        req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
+        if (path_route == NULL)
+            return send_error(connection, server, req, 404, "route-not-found", no_header,
                               "no route %.200s; see GET / for the routes", req->path);
+        req->route_name = path_route->name;
         if (req->route == NULL)
-            return send_error(connection, req, 405, "method-not-allowed", allowed,
+            return send_error(connection, server, req, 405, "method-not-allowed",
+                              (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
                               "%s is not allowed on %.200s; allowed: %s", method, req->path,
                               allowed);
+        req->route_name = req->route->name;
+        /* Before the body is read: a write without the token goes no further. */
+        unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
+        if (denied == 401)
+            return send_error(connection, server, req, 401, "unauthorized",
+                              (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
+                                                    "Bearer realm=\"dsond\""},
+                              "%s %s changes the cache and needs an Authorization: Bearer "
+                              "header with the token",
+                              method, req->route->name);
+        if (denied == 403)
+            return send_error(connection, server, req, 403, "forbidden", no_header,
+                              "the bearer token is not the one this server was given");
+        req->authorized = true;
         const char *length = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
                                                          MHD_HTTP_HEADER_CONTENT_LENGTH);
         if (length != NULL) {
             unsigned long long declared = strtoull(length, NULL, 10);
             if (declared > server->config->limits.body_bytes)
-                return send_error(connection, req, 413, "body-too-large", NULL,
+                return send_error(connection, server, req, 413, "body-too-large", no_header,
                                   "Content-Length %llu is past the limit of %zu bytes "
                                   "(max_body_bytes)",
                                   declared, server->config->limits.body_bytes);
@@ -487,6 +811,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
     if (*upload_data_size > 0) {
         size_t chunk = *upload_data_size;
         *upload_data_size = 0;
+        req->bytes_received += chunk;
         if (req->answered || req->too_large)
             return MHD_YES;
         if (seconds_since(&req->started) > server->config->limits.request_seconds)
@@ -518,9 +843,11 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
     if (req->answered)
         return MHD_YES;
     if (req->too_large)
-        return send_error(connection, req, 413, "body-too-large", NULL,
+        return send_error(connection, server, req, 413, "body-too-large", no_header,
                           "the body is past the limit of %zu bytes (max_body_bytes)",
                           server->config->limits.body_bytes);
+    if (req->route->flags & ROUTE_METRICS)
+        return send_metrics(connection, server, req);
     struct api_reply reply = {0};
     dispatch(server, connection, req, &reply);
     if (reply.status == 0) {
@@ -529,30 +856,36 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         err_set(&err, ERR_INTERNAL, "internal", "the handler gave no answer");
         api_reply_error(&reply, &err);
     }
-    return send_reply(connection, req, &reply, NULL);
+    return send_reply(connection, server, req, &reply, no_header);
 }
 
 static void on_completed(void *cls, struct MHD_Connection *connection, void **con_cls,
                          enum MHD_RequestTerminationCode code)
 {
+    struct http_server *server = cls;
     struct http_request *req = *con_cls;
-    (void)cls;
     (void)connection;
     if (req == NULL)
         return;
-    double ms = seconds_since(&req->started) * 1000.0;
+    double seconds = seconds_since(&req->started);
     json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
                                req->request_id, "method", req->method, "route", req->route_name,
                                "path", req->path != NULL ? req->path : "", "status",
-                               (int)req->status, "duration_ms", ms, "bytes_in",
-                               (json_int_t)req->body_len, "bytes_out",
+                               (int)req->status, "duration_ms", seconds * 1000.0, "bytes_in",
+                               (json_int_t)req->bytes_received, "bytes_out",
                                (json_int_t)req->bytes_out, "completed",
                                code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
     log_event(req->status >= 500 || req->status == 0 ? "error" : "info", "request", fields);
+    metrics_count_request(server->metrics, req->route_name, req->method, req->status, seconds,
+                          req->bytes_received, req->bytes_out);
+    if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
+        metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
+                             req->bytes_received);
     free(req->body);
     free(req->path);
     free(req);
     *con_cls = NULL;
+    atomic_fetch_sub(&server->in_flight, 1);
 }
 
 static void on_mhd_log(void *cls, const char *format, va_list ap)
@@ -601,12 +934,27 @@ static int resolve_listen(const struct config *config, struct sockaddr_storage *
     hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
     int rc = getaddrinfo(config->listen_host, port, &hints, &result);
     if (rc != 0 || result == NULL)
-        return err_set(err, ERR_INTERNAL, "listen-failed", "cannot resolve listen host %s: %s",
-                       config->listen_host, gai_strerror(rc));
+        return err_set(err, ERR_INVALID, "invalid-listen",
+                       "--listen: cannot resolve the host \"%s\": %s", config->listen_host,
+                       gai_strerror(rc));
     memcpy(address, result->ai_addr, result->ai_addrlen);
     *ipv6 = result->ai_family == AF_INET6;
     freeaddrinfo(result);
     return 0;
+}
+
+/* 127.0.0.0/8, ::1, and ::ffff:127.x.y.z: only this machine can connect. */
+static bool is_loopback(const struct sockaddr_storage *address)
+{
+    if (address->ss_family == AF_INET) {
+        const struct sockaddr_in *in = (const struct sockaddr_in *)address;
+        return (ntohl(in->sin_addr.s_addr) >> 24) == 127;
+    }
+    if (address->ss_family == AF_INET6) {
+        const struct in6_addr *in6 = &((const struct sockaddr_in6 *)address)->sin6_addr;
+        return IN6_IS_ADDR_LOOPBACK(in6) || (IN6_IS_ADDR_V4MAPPED(in6) && in6->s6_addr[12] == 127);
+    }
+    return false;
 }
 
 int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
@@ -618,8 +966,41 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     if (server == NULL)
         return err_nomem(err);
     server->config = config;
+    server->quiesced_fd = -1;
+    struct timespec now;
+    clock_gettime(CLOCK_REALTIME, &now);
+    server->start_time = (double)now.tv_sec + (double)now.tv_nsec / 1e9;
+    atomic_init(&server->in_flight, 0);
+    atomic_init(&server->draining, false);
+    atomic_init(&server->write_epoch, 0);
     pthread_mutex_init(&server->writer_lock, NULL);
     pthread_mutex_init(&server->scan_lock, NULL);
+    pthread_mutex_init(&server->stats_lock, NULL);
+    /* Configuration problems first, before anything is created on disk. */
+    if (resolve_listen(config, &address, &ipv6, err) != 0)
+        goto fail;
+    if (config->token == NULL && !config->allow_anonymous_writes && !is_loopback(&address)) {
+        err_set(err, ERR_INVALID, "insecure-listen",
+                "--listen %s is not a loopback address and no --token-file is set, so anyone "
+                "who can reach it could change the cache; give --token-file (or "
+                "--allow-anonymous-writes to accept that)",
+                config->listen_host);
+        goto fail;
+    }
+    if (config->token != NULL) {
+        struct sha256 ctx;
+        sha256_init(&ctx);
+        sha256_update(&ctx, config->token, strlen(config->token));
+        sha256_final(&ctx, server->token_digest);
+        server->has_token = true;
+    }
+    const char *names[ROUTE_COUNT];
+    for (size_t i = 0; i < ROUTE_COUNT; i++)
+        names[i] = routes[i].name;
+    if (metrics_create(names, ROUTE_COUNT, &server->metrics) != 0) {
+        err_nomem(err);
+        goto fail;
+    }
     if (roots_open(config->content_roots, config->content_root_count, &server->roots, err) != 0)
         goto fail;
     server->writer_loader.roots = server->roots;
@@ -632,11 +1013,10 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     if (cache_open(config->db_path, &server->writer, err) != 0)
         goto fail;
     cache_set_loader(server->writer, scan_load, &server->writer_loader);
-    if (resolve_listen(config, &address, &ipv6, err) != 0)
-        goto fail;
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
+    /* MHD_USE_ITC is what MHD_quiesce_daemon needs. */
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG |
                      MHD_USE_ITC;
     if (ipv6)
@@ -660,7 +1040,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
                                                (intptr_t)HTTP_CONNECTION_MEMORY, NULL};
     options[count++] =
-        (struct MHD_OptionItem){MHD_OPTION_NOTIFY_COMPLETED, (intptr_t)on_completed, NULL};
+        (struct MHD_OptionItem){MHD_OPTION_NOTIFY_COMPLETED, (intptr_t)on_completed, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_END, 0, NULL};
     server->daemon = MHD_start_daemon(flags, 0, NULL, NULL, on_request, server,
                                       MHD_OPTION_ARRAY, options, MHD_OPTION_END);
@@ -679,6 +1059,42 @@ fail:
     return -1;
 }
 
+void http_drain_begin(struct http_server *server)
+{
+    atomic_store(&server->draining, true);
+}
+
+bool http_draining(struct http_server *server)
+{
+    return atomic_load(&server->draining);
+}
+
+long http_in_flight(struct http_server *server)
+{
+    return atomic_load(&server->in_flight);
+}
+
+int http_quiesce(struct http_server *server, struct err *err)
+{
+    atomic_store(&server->draining, true);
+    /* A running scan stops between two files; http_stop joins it. */
+    pthread_mutex_lock(&server->scan_lock);
+    server->stopping = true;
+    pthread_mutex_unlock(&server->scan_lock);
+    if (server->quiesced_fd >= 0)
+        return 0;
+    MHD_socket fd = MHD_quiesce_daemon(server->daemon);
+    if (fd == MHD_INVALID_SOCKET)
+        return err_set(err, ERR_INTERNAL, "quiesce-failed",
+                       "cannot stop accepting connections");
+    server->quiesced_fd = fd;
+    /* MHD's threads may still hold the descriptor until MHD_stop_daemon, so
+     * it is not closed yet; shutting it down makes the kernel refuse new
+     * connections now instead of queueing them until the exit. */
+    shutdown(fd, SHUT_RDWR);
+    return 0;
+}
+
 void http_stop(struct http_server *server)
 {
     if (server == NULL)
@@ -689,14 +1105,24 @@ void http_stop(struct http_server *server)
     pthread_mutex_unlock(&server->scan_lock);
     if (join)
         pthread_join(server->scan_thread, NULL);
+    /* Waits for handlers that are running: an ingest in its transaction
+     * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
-    cache_close(server->writer);
+    if (server->quiesced_fd >= 0)
+        close(server->quiesced_fd);
+    if (server->writer != NULL) {
+        cache_close(server->writer);
+        log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
+    }
     roots_free(server->roots);
     json_decref(server->scan_report);
+    metrics_free(server->metrics);
+    pthread_mutex_destroy(&server->stats_lock);
     pthread_mutex_destroy(&server->scan_lock);
     if (server->reader_key_made)
         pthread_key_delete(server->reader_key);
     pthread_mutex_destroy(&server->writer_lock);
+    memset(server->token_digest, 0, sizeof server->token_digest);
     free(server);
 }

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "api.h"
@@ -20,6 +21,62 @@
 #include "scan.h"
 #include "uri.h"
 
+static double monotonic_now(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + (double)now.tv_nsec / 1e9;
+}
+
+/*
+ * Waits until `deadline` (monotonic seconds) or until `until_idle` and no
+ * request is in flight, whichever is first, looking every 50 ms. Returns
+ * the number of a stop signal that arrived meanwhile (the operator asking
+ * twice: stop waiting), or 0.
+ */
+static int wait_for(const sigset_t *signals, struct http_server *server, double deadline,
+                    bool until_idle)
+{
+    for (;;) {
+        if (until_idle && http_in_flight(server) == 0)
+            return 0;
+        double left = deadline - monotonic_now();
+        if (left <= 0)
+            return 0;
+        if (left > 0.05)
+            left = 0.05;
+        struct timespec step = {0, (long)(left * 1e9)};
+        int number = sigtimedwait(signals, NULL, &step);
+        if (number > 0)
+            return number;
+    }
+}
+
+/* The option that an error of http_start is about, when it is one. */
+static const char *config_option_for(const char *code)
+{
+    static const struct {
+        const char *code, *option;
+    } table[] = {
+        {"invalid-content-root", "--content-root"},
+        {"invalid-listen", "--listen"},
+        {"insecure-listen", "--listen"},
+        {"cache-open", "--db"},
+        {"cache-too-new", "--db"},
+    };
+    for (size_t i = 0; i < sizeof table / sizeof table[0]; i++)
+        if (strcmp(code, table[i].code) == 0)
+            return table[i].option;
+    return NULL;
+}
+
+/*
+ * Runs the daemon until SIGTERM or SIGINT, then stops gracefully: readiness
+ * turns 503 for --drain-delay, new connections are refused, in-flight
+ * requests get --drain-seconds to finish, and the cache is closed. Returns
+ * the exit status: 0 after a stop, CONFIG_EXIT_CONFIG when the
+ * configuration cannot be served, 1 for other start-up failures.
+ */
 static int serve(const struct config *config)
 {
     struct http_server *server = NULL;
@@ -39,23 +96,54 @@ static int serve(const struct config *config)
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
     free(described);
-    log_event("info", "configuration", json_pack("{s:s, s:o?}", "version", DSOND_VERSION,
-                                                 "config", effective));
+    log_event("info", "configuration", json_pack("{s:s, s:s, s:o?}", "version", DSOND_VERSION,
+                                                 "commit", DSOND_COMMIT, "config", effective));
     if (http_start(config, &server, &port, &err) != 0) {
+        const char *option = config_option_for(err.code);
         log_event("error", "start-up failed",
                   json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
-        fprintf(stderr, "dsond: %s\n", err.detail);
-        int status = strcmp(err.code, "invalid-content-root") == 0 ? CONFIG_EXIT_CONFIG : 1;
+        if (option != NULL && strstr(err.detail, option) == NULL)
+            fprintf(stderr, "dsond: %s: %s\n", option, err.detail);
+        else
+            fprintf(stderr, "dsond: %s\n", err.detail);
+        int status = option != NULL ? CONFIG_EXIT_CONFIG : 1;
         err_free(&err);
         return status;
     }
     log_event("info", "listening",
-              json_pack("{s:s, s:i, s:s}", "host", config->listen_host, "port", (int)port, "db",
-                        config->db_path));
+              json_pack("{s:s, s:i, s:s, s:b}", "host", config->listen_host, "port", (int)port,
+                        "db", config->db_path, "writes_need_token", config->token != NULL));
     sigwait(&signals, &signal_number);
-    log_event("info", "shutting down", json_pack("{s:i}", "signal", signal_number));
+
+    double started = monotonic_now();
+    log_event("info", "shutting down",
+              json_pack("{s:i, s:I, s:i, s:i}", "signal", signal_number, "in_flight",
+                        (json_int_t)http_in_flight(server), "drain_delay",
+                        (int)config->drain_delay_seconds, "drain_seconds",
+                        (int)config->drain_seconds));
+    http_drain_begin(server);
+    int again = 0;
+    if (config->drain_delay_seconds > 0)
+        again = wait_for(&signals, server, started + config->drain_delay_seconds, false);
+    if (http_quiesce(server, &err) != 0) {
+        log_event("warn", "quiesce failed", json_pack("{s:s}", "detail", err.detail));
+        err_clear(&err);
+    }
+    log_event("info", "draining",
+              json_pack("{s:I}", "in_flight", (json_int_t)http_in_flight(server)));
+    if (again == 0)
+        again = wait_for(&signals, server, monotonic_now() + config->drain_seconds, true);
+    long left = http_in_flight(server);
+    json_t *drained = json_pack("{s:I, s:f}", "in_flight", (json_int_t)left, "seconds",
+                                monotonic_now() - started);
+    if (again != 0)
+        json_object_set_new(drained, "second_signal", json_integer(again));
+    /* Requests still in flight are cut off by http_stop, except those in a
+     * handler, which finish first: no transaction is left half-done. */
+    log_event(left == 0 ? "info" : "warn", left == 0 ? "drained" : "drain cut short", drained);
     http_stop(server);
-    log_event("info", "stopped", NULL);
+    log_event("info", "stopped", json_pack("{s:i}", "exit_status", 0));
+    err_free(&err);
     return 0;
 }
 
@@ -115,9 +203,13 @@ static void draw_progress(void *context, const struct scan_progress *progress)
     if (progress->state == SCAN_WALKING)
         fprintf(stderr, "\rwalking the content roots...");
     else
-        fprintf(stderr, "\r[%s] %zu/%zu files, %zu failed, %.1f MB/s, ETA %s%.0fs   ", bar,
-                progress->seen, progress->total, progress->failed, rate,
-                json_is_real(eta) ? "" : "-", json_is_real(eta) ? json_real_value(eta) : 0.0);
+    {
+        char remaining[32] = "--";
+        if (json_is_real(eta))
+            snprintf(remaining, sizeof remaining, "%.0fs", json_real_value(eta));
+        fprintf(stderr, "\r[%s] %zu/%zu files, %zu failed, %.1f MB/s, ETA %s      ", bar,
+                progress->seen, progress->total, progress->failed, rate, remaining);
+    }
     fflush(stderr);
     json_decref(report);
 }
