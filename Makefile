@@ -12,7 +12,7 @@ COMMIT    := $(shell git rev-parse --short HEAD 2>/dev/null || echo unknown)
 
 # Debian 12 packages the build and the tests need (curl only for tests).
 DEB_PACKAGES := build-essential pkg-config libmicrohttpd-dev libjansson-dev \
-                libsqlite3-dev zlib1g-dev libcurl4-openssl-dev
+                libsqlite3-dev zlib1g-dev libcurl4-openssl-dev curl procps python3-yaml systemd
 PKGS_CORE    := jansson sqlite3 zlib
 PKGS_SERVER  := libmicrohttpd
 
@@ -81,7 +81,7 @@ run: deps
 
 test: deps
 	@$(MAKE) --no-print-directory test-build
-	@DSOND_BIN=$(BUILD)/dsond tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN) tests/readme_examples.sh
+	@DSOND_BIN=$(BUILD)/dsond tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN) tests/readme_examples.sh tests/deploy_check.sh
 
 test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
 

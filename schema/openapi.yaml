@@ -1,1 +1,4875 @@
-{}
+{
+  "openapi": "3.1.0",
+  "x-format-note": "This document is written in the JSON subset of YAML 1.2: it is JSON, and any YAML 1.2 reader takes it as the same data, so that tests/api/openapi_test.c reads it with jansson. Keep it JSON when editing.",
+  "info": {
+    "title": "dsond",
+    "version": "0.1.0",
+    "summary": "World transforms of DAZ DSON figures over HTTP",
+    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
+  },
+  "servers": [
+    {
+      "url": "http://127.0.0.1:8080",
+      "description": "make run"
+    }
+  ],
+  "tags": [
+    {
+      "name": "operations",
+      "description": "probes, the index and metrics"
+    },
+    {
+      "name": "files",
+      "description": "uploading, listing and deleting DSON files"
+    },
+    {
+      "name": "nodes",
+      "description": "reading nodes and references"
+    },
+    {
+      "name": "scan",
+      "description": "content roots"
+    },
+    {
+      "name": "transforms",
+      "description": "world transforms"
+    }
+  ],
+  "paths": {
+    "/": {
+      "get": {
+        "operationId": "getIndex",
+        "summary": "The service, its version and its routes",
+        "description": "",
+        "tags": ["operations"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the index",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/Index"
+                },
+                "examples": {
+                  "index": {
+                    "summary": "The index",
+                    "value": {
+                      "service": "dsond",
+                      "version": "0.1.0",
+                      "routes": ["GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms"]
+                    }
+                  }
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/healthz": {
+      "get": {
+        "operationId": "getLiveness",
+        "summary": "Liveness",
+        "description": "200 while the process serves HTTP; touches nothing else. For liveness and startup probes.",
+        "tags": ["operations"],
+        "parameters": [
+          {
+            "name": "X-Request-ID",
+            "in": "header",
+            "required": false,
+            "description": "echoed when it is 1-64 characters of [A-Za-z0-9._-]; otherwise the server makes one",
+            "schema": {
+              "type": "string",
+              "pattern": "^[A-Za-z0-9._-]{1,64}$"
+            },
+            "examples": {
+              "traced": {
+                "summary": "With the caller's request id, which comes back in X-Request-ID",
+                "value": "probe-0001"
+              }
+            }
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "alive",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "type": "object",
+                  "required": ["status"],
+                  "properties": {
+                    "status": {
+                      "const": "ok"
+                    }
+                  }
+                },
+                "examples": {
+                  "live": {
+                    "summary": "Alive",
+                    "value": {
+                      "status": "ok"
+                    }
+                  },
+                  "traced": {
+                    "summary": "With the caller's request id, which comes back in X-Request-ID",
+                    "value": {
+                      "status": "ok"
+                    }
+                  }
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/readyz": {
+      "get": {
+        "operationId": "getReadiness",
+        "summary": "Readiness",
+        "description": "200 when the cache answers and its schema is current; 503 `draining` from the stop signal on (see --drain-delay), so load balancers move away before the server stops.",
+        "tags": ["operations"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "ready",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "type": "object",
+                  "required": ["status", "schema"],
+                  "properties": {
+                    "status": {
+                      "const": "ready"
+                    },
+                    "schema": {
+                      "type": "integer",
+                      "description": "the cache's schema version"
+                    }
+                  }
+                },
+                "examples": {
+                  "ready": {
+                    "summary": "Ready",
+                    "value": {
+                      "status": "ready",
+                      "schema": 3
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["not-ready", "draining", "cache-open", "cache-error", "cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/metrics": {
+      "get": {
+        "operationId": "getMetrics",
+        "summary": "Prometheus metrics",
+        "description": "The text exposition format 0.0.4: build info, requests by route template, method and status, request durations, bytes, ingests, the scan, the cache's files, nodes and unresolved references, in-flight requests, open connections, draining.",
+        "tags": ["operations"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the metrics",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "text/plain; version=0.0.4; charset=utf-8": {
+                "schema": {
+                  "type": "string"
+                },
+                "examples": {
+                  "scrape": {
+                    "summary": "A scrape",
+                    "value": "# HELP dsond_build_info always 1; the labels say which dsond this is\n# TYPE dsond_build_info gauge\ndsond_build_info{version=\"0.1.0\",commit=\"86f24a0\"} 1\n# HELP dsond_http_requests_total HTTP requests by route template, method and status (\"aborted\": no answer was sent)\n# TYPE dsond_http_requests_total counter\ndsond_http_requests_total{route=\"/v1/files/{path}\",method=\"PUT\",status=\"201\"} 1\n# HELP dsond_cache_files files in the cache\n# TYPE dsond_cache_files gauge\ndsond_cache_files 1\n# HELP dsond_cache_nodes nodes in the cache\n# TYPE dsond_cache_nodes gauge\ndsond_cache_nodes 22\n# HELP dsond_cache_unresolved_references parent and source references whose target is not in the cache\n# TYPE dsond_cache_unresolved_references gauge\ndsond_cache_unresolved_references 0\n"
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The metrics could not be rendered. Codes: `out-of-memory`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["out-of-memory"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/files": {
+      "get": {
+        "operationId": "listFiles",
+        "summary": "List the files in the cache",
+        "description": "By content path, in pages.",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "page size",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "first-page": {
+                "summary": "The first page, one file a page",
+                "value": 1
+              },
+              "bad-limit": {
+                "summary": "A limit out of range",
+                "value": 0
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/Cursor"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "a page of files",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/FileList"
+                },
+                "examples": {
+                  "first-page": {
+                    "summary": "The first page, one file a page",
+                    "value": {
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "inflated_bytes": 54519,
+                          "encoding": "plain",
+                          "file_version": "0.6.0.0",
+                          "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                          "asset_type": "figure",
+                          "nodes": 22,
+                          "generation": 1,
+                          "ingested_at": "2026-12-14T04:44:07.399Z"
+                        }
+                      ],
+                      "next": null
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "A bad `limit` or `cursor`. Codes: `invalid-parameter`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "bad-limit": {
+                    "summary": "A limit out of range",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "limit \"0\" must be an integer from 1 to 1000",
+                      "field": "limit",
+                      "request_id": "0e9cd86c0d1848696c557aee1c54b3a7"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      },
+      "post": {
+        "operationId": "postFile",
+        "summary": "Store a file at the path its asset_info.id names",
+        "description": "The same as PUT /v1/files/{path}, with the content path taken from the document's `asset_info.id` (which real files sometimes get wrong: prefer PUT when you know the path).",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "replaced, or the same bytes again (`status`)",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/IngestResult"
+                },
+                "examples": {
+                  "demo-figure": {
+                    "summary": "The demo figure again (already in the cache: unchanged)",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "unchanged",
+                      "nodes": 22,
+                      "unresolved": []
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "201": {
+            "description": "created",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/IngestResult"
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "The body does not decode, or its path is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`, `missing-asset-id`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri", "missing-asset-id"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "no-asset-id": {
+                    "summary": "A document without asset_info.id",
+                    "value": {
+                      "type": "/problems/missing-asset-id",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "missing-asset-id",
+                      "detail": "the document has no asset_info.id; PUT it to /v1/files/{content path} instead",
+                      "field": "/asset_info/id",
+                      "request_id": "034fd83360df1f7444c768a689b215bb"
+                    }
+                  },
+                  "host-path-id": {
+                    "summary": "An asset_info.id that is a host path",
+                    "value": {
+                      "type": "/problems/path-escape",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "path-escape",
+                      "detail": "'/C:/Users/me/Documents/DAZ 3D/Studio/My Library/data/Hat.dsf' is an absolute host path, not a path relative to a content root",
+                      "field": "/asset_info/id",
+                      "request_id": "6a4617e04f36f155e420746eb73af1ce"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "401": {
+            "description": "The server has a token (--token-file) and the request has no `Authorization: Bearer` header. Codes: `unauthorized`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "WWW-Authenticate": {
+                "$ref": "#/components/headers/WWW-Authenticate"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 401
+                        },
+                        "code": {
+                          "enum": ["unauthorized"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "403": {
+            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 403
+                        },
+                        "code": {
+                          "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "security": [
+          {
+            "bearerToken": []
+          }
+        ],
+        "requestBody": {
+          "required": true,
+          "description": "The file's bytes: gzip (starts 1f 8b), zlib or plain UTF-8 JSON, told apart by the bytes, never by Content-Type or the extension.",
+          "content": {
+            "application/octet-stream": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/octet-stream",
+                "description": "gzip, zlib or plain JSON bytes"
+              },
+              "examples": {
+                "demo-figure": {
+                  "summary": "The demo figure again (already in the cache: unchanged)",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                }
+              }
+            },
+            "application/json": {
+              "schema": {
+                "$ref": "#/components/schemas/DsonDocument"
+              },
+              "examples": {
+                "no-asset-id": {
+                  "summary": "A document without asset_info.id",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "type": "prop"
+                    },
+                    "node_library": []
+                  }
+                },
+                "host-path-id": {
+                  "summary": "An asset_info.id that is a host path",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/C:/Users/me/Documents/DAZ 3D/Studio/My Library/data/Hat.dsf"
+                    },
+                    "node_library": []
+                  }
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/files/{path}": {
+      "get": {
+        "operationId": "getFile",
+        "summary": "A file's metadata and unresolved references",
+        "description": "",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "demo-file": {
+                "summary": "The demo figure",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "missing-file": {
+                "summary": "A file that is not in the cache",
+                "value": "data/dsond/Demo/Nothing Here.dsf"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the file",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/FileDetail"
+                },
+                "examples": {
+                  "demo-file": {
+                    "summary": "The demo figure",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "inflated_bytes": 54519,
+                      "encoding": "plain",
+                      "file_version": "0.6.0.0",
+                      "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                      "asset_type": "figure",
+                      "nodes": 22,
+                      "generation": 1,
+                      "ingested_at": "2026-12-14T04:44:07.571Z",
+                      "unresolved": [],
+                      "unresolved_truncated": false
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A refused content path. Codes: `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file. Codes: `file-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-file": {
+                    "summary": "A file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "no file /data/dsond/Demo/Nothing Here.dsf in the cache",
+                      "request_id": "b35afd019265a927fc0d8c38ea987fbd"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      },
+      "put": {
+        "operationId": "putFile",
+        "summary": "Store a file at a content path",
+        "description": "One ingest is one transaction: a new version replaces the old one whole, a failure leaves the cache as it was, the same bytes again change nothing. References to nodes not in the cache are listed in `unresolved`, not refused; they resolve when their target arrives (an upload, a scan, or an on-demand load from a content root).",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "new-prop": {
+                "summary": "A hat parented to the demo figure's head",
+                "value": "data/dsond/Demo/Hat.dsf"
+              },
+              "dangling-parent": {
+                "summary": "A prop whose parent is in a file the cache does not have yet",
+                "value": "data/dsond/Props/Wand.dsf"
+              },
+              "same-bytes": {
+                "summary": "The demo figure at its own path (unchanged)",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "copy": {
+                "summary": "The demo figure at another path",
+                "value": "data/dsond/Demo/Copy of Demo.dsf"
+              },
+              "truncated-json": {
+                "summary": "JSON that stops in the middle",
+                "value": "data/dsond/Demo/Broken.dsf"
+              },
+              "not-dson": {
+                "summary": "JSON that is not DSON",
+                "value": "data/dsond/Demo/Hello.dsf"
+              },
+              "duplicate-id": {
+                "summary": "Two nodes with one id",
+                "value": "data/dsond/Demo/Twins.dsf"
+              },
+              "escape": {
+                "summary": "A path that leaves the content root (sent as is: a client that removes dot segments sends another path)",
+                "value": "data/../../etc/passwd.dsf"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "replaced, or the same bytes again (`status`)",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/IngestResult"
+                },
+                "examples": {
+                  "same-bytes": {
+                    "summary": "The demo figure at its own path (unchanged)",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "unchanged",
+                      "nodes": 22,
+                      "unresolved": []
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "201": {
+            "description": "created",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/IngestResult"
+                },
+                "examples": {
+                  "new-prop": {
+                    "summary": "A hat parented to the demo figure's head",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Hat.dsf",
+                      "path": "/data/dsond/Demo/Hat.dsf",
+                      "sha256": "d6b2b968d4d510f2b6866dcaf9d3e6643f207bef8255f58bf528d70ef287db90",
+                      "bytes": 318,
+                      "status": "created",
+                      "nodes": 1,
+                      "unresolved": []
+                    }
+                  },
+                  "dangling-parent": {
+                    "summary": "A prop whose parent is in a file the cache does not have yet",
+                    "value": {
+                      "uri": "/data/dsond/Props/Wand.dsf",
+                      "path": "/data/dsond/Props/Wand.dsf",
+                      "sha256": "42a0fda52139ffd8b8501fd674c6d1a988be46d04110546e4e9b695417004439",
+                      "bytes": 216,
+                      "status": "created",
+                      "nodes": 1,
+                      "unresolved": [
+                        {
+                          "from": "/data/dsond/Props/Wand.dsf#wand",
+                          "field": "parent",
+                          "target": "/data/dsond/Props/Missing%20Hand.dsf#grip",
+                          "target_uri": "/data/dsond/Props/Missing%20Hand.dsf#grip"
+                        }
+                      ]
+                    }
+                  },
+                  "copy": {
+                    "summary": "The demo figure at another path",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Copy%20of%20Demo.dsf",
+                      "path": "/data/dsond/Demo/Copy of Demo.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "created",
+                      "nodes": 22,
+                      "unresolved": []
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "The body does not decode, or the path is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "truncated-json": {
+                    "summary": "JSON that stops in the middle",
+                    "value": {
+                      "type": "/problems/invalid-json",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-json",
+                      "detail": "invalid JSON at byte 42 (line 1, column 42): unexpected token near end of file",
+                      "offset": 42,
+                      "line": 1,
+                      "column": 42,
+                      "request_id": "f3d024e22f85fb68ea789effcd4ffd16"
+                    }
+                  },
+                  "escape": {
+                    "summary": "A path that leaves the content root (sent as is: a client that removes dot segments sends another path)",
+                    "value": {
+                      "type": "/problems/path-escape",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "path-escape",
+                      "detail": "content path '/data/../../etc/passwd.dsf' has a '..' segment; content paths cannot leave the root",
+                      "field": "/data/../../etc/passwd.dsf",
+                      "request_id": "d6c958feffb244289b4826a3d1d37e74"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "401": {
+            "description": "The server has a token (--token-file) and the request has no `Authorization: Bearer` header. Codes: `unauthorized`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "WWW-Authenticate": {
+                "$ref": "#/components/headers/WWW-Authenticate"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 401
+                        },
+                        "code": {
+                          "enum": ["unauthorized"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "403": {
+            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 403
+                        },
+                        "code": {
+                          "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "not-dson": {
+                    "summary": "JSON that is not DSON",
+                    "value": {
+                      "type": "/problems/not-dson",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "not-dson",
+                      "detail": "not a DSON document: there is no \"file_version\"",
+                      "request_id": "8a64225661d675635d8a12d2c0fdb961"
+                    }
+                  },
+                  "duplicate-id": {
+                    "summary": "Two nodes with one id",
+                    "value": {
+                      "type": "/problems/duplicate-node-id",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "duplicate-node-id",
+                      "detail": "node id \"a\" at /node_library/1 is already used at /node_library/0",
+                      "field": "/node_library/1/id",
+                      "request_id": "e8c5508edf7dc88140ecdc3c9fa8afc3"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "requestBody": {
+          "required": true,
+          "description": "The file's bytes: gzip (starts 1f 8b), zlib or plain UTF-8 JSON, told apart by the bytes, never by Content-Type or the extension.",
+          "content": {
+            "application/octet-stream": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/octet-stream",
+                "description": "gzip, zlib or plain JSON bytes"
+              },
+              "examples": {
+                "same-bytes": {
+                  "summary": "The demo figure at its own path (unchanged)",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "copy": {
+                  "summary": "The demo figure at another path",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "truncated-json": {
+                  "summary": "JSON that stops in the middle",
+                  "value": "{\"file_version\": \"0.6.0.0\", \"asset_info\": "
+                }
+              }
+            },
+            "application/json": {
+              "schema": {
+                "$ref": "#/components/schemas/DsonDocument"
+              },
+              "examples": {
+                "new-prop": {
+                  "summary": "A hat parented to the demo figure's head",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Hat.dsf",
+                      "type": "prop"
+                    },
+                    "node_library": [
+                      {
+                        "id": "hat",
+                        "name": "hat",
+                        "type": "prop",
+                        "label": "Hat",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#head",
+                        "center_point": [
+                          {
+                            "id": "x",
+                            "value": 0
+                          },
+                          {
+                            "id": "y",
+                            "value": 172
+                          },
+                          {
+                            "id": "z",
+                            "value": 0
+                          }
+                        ]
+                      }
+                    ]
+                  }
+                },
+                "dangling-parent": {
+                  "summary": "A prop whose parent is in a file the cache does not have yet",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Props/Wand.dsf",
+                      "type": "prop"
+                    },
+                    "node_library": [
+                      {
+                        "id": "wand",
+                        "name": "wand",
+                        "type": "prop",
+                        "parent": "/data/dsond/Props/Missing%20Hand.dsf#grip"
+                      }
+                    ]
+                  }
+                },
+                "not-dson": {
+                  "summary": "JSON that is not DSON",
+                  "value": {
+                    "hello": "world"
+                  }
+                },
+                "duplicate-id": {
+                  "summary": "Two nodes with one id",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Twins.dsf"
+                    },
+                    "node_library": [
+                      {
+                        "id": "a",
+                        "type": "bone"
+                      },
+                      {
+                        "id": "a",
+                        "type": "bone"
+                      }
+                    ]
+                  }
+                },
+                "escape": {
+                  "summary": "A path that leaves the content root (sent as is: a client that removes dot segments sends another path)",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Hat.dsf",
+                      "type": "prop"
+                    },
+                    "node_library": [
+                      {
+                        "id": "hat",
+                        "name": "hat",
+                        "type": "prop",
+                        "label": "Hat",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#head",
+                        "center_point": [
+                          {
+                            "id": "x",
+                            "value": 0
+                          },
+                          {
+                            "id": "y",
+                            "value": 172
+                          },
+                          {
+                            "id": "z",
+                            "value": 0
+                          }
+                        ]
+                      }
+                    ]
+                  }
+                }
+              }
+            }
+          }
+        },
+        "security": [
+          {
+            "bearerToken": []
+          }
+        ]
+      },
+      "delete": {
+        "operationId": "deleteFile",
+        "summary": "Remove a file and everything of it",
+        "description": "References from other files to its nodes become unresolved again.",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "delete-demo": {
+                "summary": "Remove the demo figure",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "missing-file": {
+                "summary": "A file that is not in the cache",
+                "value": "data/dsond/Demo/Nothing Here.dsf"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "deleted",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/DeleteResult"
+                },
+                "examples": {
+                  "delete-demo": {
+                    "summary": "Remove the demo figure",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "status": "deleted",
+                      "nodes": 22
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "A refused content path. Codes: `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "401": {
+            "description": "The server has a token (--token-file) and the request has no `Authorization: Bearer` header. Codes: `unauthorized`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "WWW-Authenticate": {
+                "$ref": "#/components/headers/WWW-Authenticate"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 401
+                        },
+                        "code": {
+                          "enum": ["unauthorized"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "403": {
+            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 403
+                        },
+                        "code": {
+                          "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file. Codes: `file-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-file": {
+                    "summary": "A file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "no file /data/dsond/Demo/Nothing Here.dsf in the cache",
+                      "request_id": "ddd90ca2d9c8ab8127db5c43b61cddc5"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "security": [
+          {
+            "bearerToken": []
+          }
+        ]
+      }
+    },
+    "/v1/files/{path}/nodes": {
+      "get": {
+        "operationId": "listFileNodes",
+        "summary": "A file's nodes, in file order",
+        "description": "Served by the GET /v1/files/{path} route: a path ending in `/nodes` lists the nodes of the file before it (should no such file exist, the whole path is taken as a file's path).",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "first-nodes": {
+                "summary": "The demo figure's first three nodes",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "next-page": {
+                "summary": "The page after the third node",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "missing-file": {
+                "summary": "A file that is not in the cache",
+                "value": "data/dsond/Demo/Nothing Here.dsf"
+              },
+              "bad-limit": {
+                "summary": "A limit out of range",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "page size",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "first-nodes": {
+                "summary": "The demo figure's first three nodes",
+                "value": 3
+              },
+              "next-page": {
+                "summary": "The page after the third node",
+                "value": 2
+              },
+              "bad-limit": {
+                "summary": "A limit out of range",
+                "value": 5000
+              }
+            }
+          },
+          {
+            "name": "cursor",
+            "in": "query",
+            "required": false,
+            "description": "the `next` of the previous page; absent or empty: the first page",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "next-page": {
+                "summary": "The page after the third node",
+                "value": "3"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "a page of nodes",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/NodeList"
+                },
+                "examples": {
+                  "first-nodes": {
+                    "summary": "The demo figure's first three nodes",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "id": "DemoFigure",
+                          "name": "DemoFigure",
+                          "type": "figure",
+                          "label": "dsond Demo Figure",
+                          "parent": null
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "id": "hip",
+                          "name": "hip",
+                          "type": "bone",
+                          "label": "Hip",
+                          "parent": "#DemoFigure"
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#pelvis",
+                          "id": "pelvis",
+                          "name": "pelvis",
+                          "type": "bone",
+                          "label": "Pelvis",
+                          "parent": "#hip"
+                        }
+                      ],
+                      "next": "3"
+                    }
+                  },
+                  "next-page": {
+                    "summary": "The page after the third node",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#spine1",
+                          "id": "spine1",
+                          "name": "spine1",
+                          "type": "bone",
+                          "label": "Abdomen Lower",
+                          "parent": "#hip"
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#spine2",
+                          "id": "spine2",
+                          "name": "spine2",
+                          "type": "bone",
+                          "label": "Abdomen Upper",
+                          "parent": "#spine1"
+                        }
+                      ],
+                      "next": "5"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "bad-limit": {
+                    "summary": "A limit out of range",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "limit \"5000\" must be an integer from 1 to 1000",
+                      "field": "limit",
+                      "request_id": "e7a7856b667a8980029f8f366cbeb89c"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file. Codes: `file-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-file": {
+                    "summary": "A file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "no file /data/dsond/Demo/Nothing Here.dsf/nodes in the cache",
+                      "request_id": "c35a2bf9d01adc7da159a3c69aeee816"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/nodes": {
+      "get": {
+        "operationId": "getNode",
+        "summary": "One node in full",
+        "description": "Every field read from the file, the effective inherits_scale, channels with values and limits, parent, children and derived nodes as URIs.",
+        "tags": ["nodes"],
+        "parameters": [
+          {
+            "name": "uri",
+            "in": "query",
+            "required": true,
+            "description": "the node's URI, `FILE#ID` (percent-encode `#` as `%23` in the query)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "forearm": {
+                "summary": "The demo figure's left forearm",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#l_forearm"
+              },
+              "file-uri": {
+                "summary": "A file's URI, not a node's",
+                "value": "/data/dsond/Demo/DemoFigure.dsf"
+              },
+              "missing-node": {
+                "summary": "A node the file does not have",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#tail"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the node",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/Node"
+                },
+                "examples": {
+                  "forearm": {
+                    "summary": "The demo figure's left forearm",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                      "file": "/data/dsond/Demo/DemoFigure.dsf",
+                      "id": "l_forearm",
+                      "name": "l_forearm",
+                      "type": "bone",
+                      "label": "Left Forearm",
+                      "source": null,
+                      "parent": "/data/dsond/Demo/DemoFigure.dsf#l_upperarm",
+                      "parent_as_written": "#l_upperarm",
+                      "parent_resolved": true,
+                      "rotation_order": "XYZ",
+                      "inherits_scale": null,
+                      "effective_inherits_scale": false,
+                      "children": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"],
+                      "derived": [],
+                      "channels": {
+                        "center_point": {
+                          "x": {
+                            "id": "x",
+                            "label": "Origin X",
+                            "visible": false,
+                            "value": 43,
+                            "base": 43.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "Origin Y",
+                            "visible": false,
+                            "value": 141,
+                            "base": 141.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "Origin Z",
+                            "visible": false,
+                            "value": -4,
+                            "base": -4.0,
+                            "present": true
+                          }
+                        },
+                        "end_point": {
+                          "x": {
+                            "id": "x",
+                            "label": "End X",
+                            "visible": false,
+                            "value": 68,
+                            "base": 68.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "End Y",
+                            "visible": false,
+                            "value": 140,
+                            "base": 140.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "End Z",
+                            "visible": false,
+                            "value": -3,
+                            "base": -3.0,
+                            "present": true
+                          }
+                        },
+                        "orientation": {
+                          "x": {
+                            "id": "x",
+                            "label": "Orientation X",
+                            "visible": false,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "Orientation Y",
+                            "visible": false,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "Orientation Z",
+                            "visible": false,
+                            "value": -3,
+                            "base": -3.0,
+                            "present": true
+                          }
+                        },
+                        "rotation": {
+                          "x": {
+                            "id": "x",
+                            "label": "X Rotate",
+                            "min": -80,
+                            "max": 80,
+                            "clamped": true,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "Y Rotate",
+                            "min": -140,
+                            "max": 10,
+                            "clamped": true,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "Z Rotate",
+                            "min": -10,
+                            "max": 10,
+                            "clamped": true,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          }
+                        },
+                        "translation": {
+                          "x": {
+                            "id": "x",
+                            "label": "X Translate",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "Y Translate",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "Z Translate",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 0,
+                            "base": 0.0,
+                            "present": true
+                          }
+                        },
+                        "scale": {
+                          "x": {
+                            "id": "x",
+                            "label": "X Scale",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 1,
+                            "base": 1.0,
+                            "present": true
+                          },
+                          "y": {
+                            "id": "y",
+                            "label": "Y Scale",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 1,
+                            "base": 1.0,
+                            "present": true
+                          },
+                          "z": {
+                            "id": "z",
+                            "label": "Z Scale",
+                            "min": -10000,
+                            "max": 10000,
+                            "clamped": false,
+                            "value": 1,
+                            "base": 1.0,
+                            "present": true
+                          }
+                        },
+                        "general_scale": {
+                          "id": "general_scale",
+                          "label": "Scale",
+                          "min": -10000,
+                          "max": 10000,
+                          "clamped": false,
+                          "value": 1,
+                          "base": 1.0,
+                          "present": true
+                        }
+                      }
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "no-uri": {
+                    "summary": "Without uri",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "give the node as ?uri=FILE%23ID",
+                      "field": "uri",
+                      "request_id": "34f009e04921c0921c7637eae5b73d57"
+                    }
+                  },
+                  "file-uri": {
+                    "summary": "A file's URI, not a node's",
+                    "value": {
+                      "type": "/problems/invalid-uri",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-uri",
+                      "detail": "uri \"/data/dsond/Demo/DemoFigure.dsf\" is not a node URI (expected /path/file.dsf#node_id)",
+                      "field": "uri",
+                      "request_id": "70d781497b90c965f6f7635de9bac6dd"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file or node. Codes: `file-not-found`, `node-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "node-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-node": {
+                    "summary": "A node the file does not have",
+                    "value": {
+                      "type": "/problems/node-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "node-not-found",
+                      "detail": "uri: file /data/dsond/Demo/DemoFigure.dsf has no node \"tail\"",
+                      "field": "uri",
+                      "request_id": "42a47770bbd00a20bc2ac9c0761c4c4b"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/unresolved": {
+      "get": {
+        "operationId": "listUnresolved",
+        "summary": "Every reference whose target is not (yet) in the cache",
+        "description": "",
+        "tags": ["nodes"],
+        "parameters": [
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "page size",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "all": {
+                "summary": "The first page",
+                "value": 10
+              },
+              "bad-limit": {
+                "summary": "A limit that is not a number",
+                "value": "ten"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/Cursor"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "a page of references",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/UnresolvedList"
+                },
+                "examples": {
+                  "all": {
+                    "summary": "The first page",
+                    "value": {
+                      "unresolved": [],
+                      "next": null
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "A bad `limit` or `cursor`. Codes: `invalid-parameter`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "bad-limit": {
+                    "summary": "A limit that is not a number",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "limit \"ten\" must be an integer from 1 to 1000",
+                      "field": "limit",
+                      "request_id": "f7bd1df6a5435979776b16cc90027f0a"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/scan": {
+      "get": {
+        "operationId": "getScan",
+        "summary": "The scan's state, counts, rate and failures",
+        "description": "`idle` before the first scan; the last scan's report after it.",
+        "tags": ["scan"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the scan",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/ScanStatus"
+                },
+                "examples": {
+                  "status": {
+                    "summary": "The scan's state",
+                    "value": {
+                      "state": "idle",
+                      "running": false
+                    }
+                  }
+                }
+              }
+            }
+          }
+        }
+      },
+      "post": {
+        "operationId": "startScan",
+        "summary": "Scan the content roots in the background",
+        "description": "Walks the roots and ingests every .dsf and .duf, each file in its own transaction; rescans read only changed files and drop files gone from disk. Follow it with GET /v1/scan.",
+        "tags": ["scan"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "202": {
+            "description": "started; the first report",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/ScanStatus"
+                },
+                "examples": {
+                  "start": {
+                    "summary": "Start a scan",
+                    "value": {
+                      "state": "walking"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "401": {
+            "description": "The server has a token (--token-file) and the request has no `Authorization: Bearer` header. Codes: `unauthorized`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "WWW-Authenticate": {
+                "$ref": "#/components/headers/WWW-Authenticate"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 401
+                        },
+                        "code": {
+                          "enum": ["unauthorized"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "403": {
+            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 403
+                        },
+                        "code": {
+                          "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "409": {
+            "description": "A scan runs already, or there is no content root. Codes: `scan-running`, `no-content-roots`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 409
+                        },
+                        "code": {
+                          "enum": ["scan-running", "no-content-roots"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "security": [
+          {
+            "bearerToken": []
+          }
+        ]
+      }
+    },
+    "/v1/transforms": {
+      "get": {
+        "operationId": "getTransforms",
+        "summary": "World transforms, with the request in the query",
+        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`; every other parameter is a channel key with its value. The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON.",
+        "tags": ["transforms"],
+        "parameters": [
+          {
+            "name": "figure",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            },
+            "description": "see TransformRequest.figure",
+            "examples": {
+              "posed-figure": {
+                "summary": "The whole demo figure with the left upper arm raised",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              },
+              "missing-pose": {
+                "summary": "A pose preset that is not in the cache",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              }
+            }
+          },
+          {
+            "name": "node",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "see TransformRequest.nodes (repeat the parameter)",
+            "examples": {
+              "hand": {
+                "summary": "The left hand under two channels",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
+              },
+              "two-nodes": {
+                "summary": "Two nodes at rest",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand", "/data/dsond/Demo/DemoFigure.dsf#r_hand"]
+              },
+              "strict": {
+                "summary": "A key that addresses no node, with strict",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#head"]
+              },
+              "unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#head"]
+              }
+            }
+          },
+          {
+            "name": "clamp",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": true
+            }
+          },
+          {
+            "name": "strict",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": false
+            },
+            "examples": {
+              "strict": {
+                "summary": "A key that addresses no node, with strict",
+                "value": true
+              }
+            }
+          },
+          {
+            "name": "pose",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "missing-pose": {
+                "summary": "A pose preset that is not in the cache",
+                "value": "/Presets/dsond/Nothing Here.duf"
+              }
+            }
+          },
+          {
+            "name": "time",
+            "in": "query",
+            "schema": {
+              "type": "number",
+              "default": 0
+            }
+          },
+          {
+            "name": "channels",
+            "in": "query",
+            "schema": {
+              "type": "object",
+              "additionalProperties": {
+                "type": "number"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "channel keys and values, each its own parameter (`l_upperarm?rotation/z=45`)",
+            "examples": {
+              "posed-figure": {
+                "summary": "The whole demo figure with the left upper arm raised",
+                "value": {
+                  "l_upperarm?rotation/z": 45
+                }
+              },
+              "hand": {
+                "summary": "The left hand under two channels",
+                "value": {
+                  "l_upperarm?rotation/z": 45,
+                  "l_forearm?rotation/y": -90
+                }
+              },
+              "strict": {
+                "summary": "A key that addresses no node, with strict",
+                "value": {
+                  "tail?rotation/x": 10
+                }
+              },
+              "unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": {
+                  "head?rotation/w": 10
+                }
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "world transforms, parents before children",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/TransformResult"
+                },
+                "examples": {
+                  "posed-figure": {
+                    "summary": "The whole demo figure with the left upper arm raised",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "id": "DemoFigure",
+                          "name": "DemoFigure",
+                          "type": "figure",
+                          "parent": null,
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                          "position": [0.0, 0.0, 0.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "id": "hip",
+                          "name": "hip",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 100.0, 0.0, 1.0],
+                          "position": [0.0, 100.0, 0.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  },
+                  "hand": {
+                    "summary": "The left hand under two channels",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [-0.035019590135212005, 0.03889319506835546, 0.9986295347545738, 0.0, -0.6682135861181918, 0.7421263713217595, -0.05233595624294437, 0.0, -0.7431448254773946, -0.6691306063588576, 0.0, 0.0, 35.55567566167038, 160.23874242869195, 21.018074325107293, 1.0],
+                          "position": [35.55567566167038, 160.23874242869195, 21.018074325107293],
+                          "rotation": [0.2360370937707823, -0.666548190579078, 0.2705980500730984, 0.6532814824381883],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  },
+                  "two-nodes": {
+                    "summary": "Two nodes at rest",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 68.0, 140.0, -3.0, 1.0],
+                          "position": [68.0, 140.0, -3.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#r_hand",
+                          "id": "r_hand",
+                          "name": "r_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#r_forearm",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -68.0, 140.0, -3.0, 1.0],
+                          "position": [-68.0, 140.0, -3.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "unknown-property": {
+                    "summary": "A property that is not a channel",
+                    "value": {
+                      "type": "/problems/unknown-property",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "unknown-property",
+                      "detail": "channel key \"head?rotation/w\": property \"rotation/w\" is not one of translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, scale/general or general_scale",
+                      "field": "head?rotation/w",
+                      "request_id": "b09e279b88ea65dbceb682ef056c1cb2"
+                    }
+                  },
+                  "nothing": {
+                    "summary": "Neither figure nor node",
+                    "value": {
+                      "type": "/problems/invalid-request",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-request",
+                      "detail": "give a figure, nodes, or both",
+                      "field": "figure",
+                      "request_id": "9b21a527b62639dbc8363c3b04625509"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "A figure, node or pose that is not in the cache. Codes: `file-not-found`, `node-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "node-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-pose": {
+                    "summary": "A pose preset that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "pose: no preset /Presets/dsond/Nothing Here.duf in the cache",
+                      "field": "pose",
+                      "request_id": "633b2df9d38715455d119c8b77afe7e5"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "409": {
+            "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 409
+                        },
+                        "code": {
+                          "enum": ["unresolved-parent", "reference-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `too-many-channels`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "too-many-channels", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Keys that address nothing (strict), or a transform that overflows. Codes: `unmatched-channel-keys`, `non-finite-result`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["unmatched-channel-keys", "non-finite-result", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "strict": {
+                    "summary": "A key that addresses no node, with strict",
+                    "value": {
+                      "type": "/problems/unmatched-channel-keys",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "unmatched-channel-keys",
+                      "detail": "1 channel key(s) address no node of the hierarchy, first \"tail?rotation/x\"",
+                      "field": "tail?rotation/x",
+                      "unmatched": ["tail?rotation/x"],
+                      "request_id": "067a3812c3f8e4a7baacc819db7faf95"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      },
+      "post": {
+        "operationId": "postTransforms",
+        "summary": "World transforms of nodes under the channel values given",
+        "description": "See the README, \"Transform queries\" and \"The transform contract\".",
+        "tags": ["transforms"],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "world transforms, parents before children",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/TransformResult"
+                },
+                "examples": {
+                  "posed-figure": {
+                    "summary": "The whole demo figure with the left upper arm raised",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "id": "DemoFigure",
+                          "name": "DemoFigure",
+                          "type": "figure",
+                          "parent": null,
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                          "position": [0.0, 0.0, 0.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "id": "hip",
+                          "name": "hip",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 100.0, 0.0, 1.0],
+                          "position": [0.0, 100.0, 0.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  },
+                  "preset-keys": {
+                    "summary": "The head under a pose-preset key and a plain key",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#head",
+                          "id": "head",
+                          "name": "head",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#neck1",
+                          "matrix": [0.9396926207859084, 0.17101007166283433, -0.29619813272602386, 0.0, 0.0, 0.8660254037844387, 0.49999999999999994, 0.0, 0.3420201433256687, -0.46984631039295416, 0.8137976813493738, 0.0, 0.0, 154.1602540378444, 2.8660254037844375, 1.0],
+                          "position": [0.0, 154.1602540378444, 2.8660254037844375],
+                          "rotation": [0.25488700224417876, 0.16773125949652062, 0.04494345552754777, 0.9512512425641978],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  },
+                  "clamped": {
+                    "summary": "A value past a clamped limit is held and listed",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [-0.7612071549971353, 0.09230095585080375, 0.6419066916072733, 0.0, 0.09230095585080375, 0.9951627118781572, -0.033640904214061525, 0.0, -0.6419066916072733, 0.033640904214061525, -0.766044443118978, 0.0, 23.23561347761354, 142.34600208860599, 11.315263751276916, 1.0],
+                          "position": [23.23561347761354, 142.34600208860599, 11.315263751276916],
+                          "rotation": [-0.049179711883269014, -0.9384048047077379, 0.0, 0.3420201433256687],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [
+                        {
+                          "key": "l_forearm?rotation/y",
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "property": "rotation/y",
+                          "requested": -900.0,
+                          "value": -140.0,
+                          "min": -140.0,
+                          "max": 10.0
+                        }
+                      ],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  },
+                  "unclamped": {
+                    "summary": "The same with clamp false",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [-0.9945218953682732, 0.10452846326765454, 0.0, 0.0, 0.10452846326765454, 0.9945218953682732, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 18.032424152525515, 142.61868968632308, -5.0, 1.0],
+                          "position": [18.032424152525515, 142.61868968632308, -5.0],
+                          "rotation": [0.052335956242944376, 0.9986295347545739, 0.0, 0.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": []
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "not-a-number": {
+                    "summary": "A value that is not a number",
+                    "value": {
+                      "type": "/problems/invalid-channel-value",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-channel-value",
+                      "detail": "the value of channel key \"head?rotation/y\" is not a finite number",
+                      "field": "head?rotation/y",
+                      "request_id": "1aec6c069912ac849f44001df3a50866"
+                    }
+                  },
+                  "conflicting-keys": {
+                    "summary": "Two keys for one channel",
+                    "value": {
+                      "type": "/problems/conflicting-channel-keys",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "conflicting-channel-keys",
+                      "detail": "channel keys \"head?rotation/y\" and \"head?rotation/y/value\" address the same channel",
+                      "field": "head?rotation/y/value",
+                      "request_id": "272c5cf0c9199ebe7b9aa88897b58f37"
+                    }
+                  },
+                  "unknown-member": {
+                    "summary": "A member the request does not have",
+                    "value": {
+                      "type": "/problems/invalid-request",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-request",
+                      "detail": "unknown member \"frame\"; expected figure, nodes, channels, clamp, strict, pose, time",
+                      "field": "frame",
+                      "request_id": "ec62c82279249c8ec15998afb0f0e9b6"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "A figure, node or pose that is not in the cache. Codes: `file-not-found`, `node-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "node-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-file": {
+                    "summary": "A figure in a file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "figure: no file /data/dsond/Nothing Here.dsf in the cache",
+                      "field": "figure",
+                      "request_id": "28338a3c8555cb04f7366cc358b32301"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "409": {
+            "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 409
+                        },
+                        "code": {
+                          "enum": ["unresolved-parent", "reference-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `too-many-channels`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "too-many-channels", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Keys that address nothing (strict), or a transform that overflows. Codes: `unmatched-channel-keys`, `non-finite-result`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["unmatched-channel-keys", "non-finite-result", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "strict": {
+                    "summary": "A key that addresses no node, with strict",
+                    "value": {
+                      "type": "/problems/unmatched-channel-keys",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "unmatched-channel-keys",
+                      "detail": "1 channel key(s) address no node of the hierarchy, first \"tail?rotation/x\"",
+                      "field": "tail?rotation/x",
+                      "unmatched": ["tail?rotation/x"],
+                      "request_id": "89fb5c68ec8ce186ac0cf883336f6d6d"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "requestBody": {
+          "required": true,
+          "content": {
+            "application/json": {
+              "schema": {
+                "$ref": "#/components/schemas/TransformRequest"
+              },
+              "examples": {
+                "posed-figure": {
+                  "summary": "The whole demo figure with the left upper arm raised",
+                  "value": {
+                    "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                    "channels": {
+                      "l_upperarm?rotation/z": 45
+                    }
+                  }
+                },
+                "preset-keys": {
+                  "summary": "The head under a pose-preset key and a plain key",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#head"],
+                    "channels": {
+                      "name://@selection/neck1:?rotation/x/value": 30,
+                      "head?rotation/y": 20
+                    }
+                  }
+                },
+                "clamped": {
+                  "summary": "A value past a clamped limit is held and listed",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"],
+                    "channels": {
+                      "l_forearm?rotation/y": -900
+                    }
+                  }
+                },
+                "unclamped": {
+                  "summary": "The same with clamp false",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"],
+                    "channels": {
+                      "l_forearm?rotation/y": -900
+                    },
+                    "clamp": false
+                  }
+                },
+                "strict": {
+                  "summary": "A key that addresses no node, with strict",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#head"],
+                    "channels": {
+                      "tail?rotation/x": 10
+                    },
+                    "strict": true
+                  }
+                },
+                "not-a-number": {
+                  "summary": "A value that is not a number",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#head"],
+                    "channels": {
+                      "head?rotation/y": "ninety"
+                    }
+                  }
+                },
+                "conflicting-keys": {
+                  "summary": "Two keys for one channel",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#head"],
+                    "channels": {
+                      "head?rotation/y": 10,
+                      "head?rotation/y/value": 20
+                    }
+                  }
+                },
+                "unknown-member": {
+                  "summary": "A member the request does not have",
+                  "value": {
+                    "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                    "frame": 3
+                  }
+                },
+                "missing-file": {
+                  "summary": "A figure in a file that is not in the cache",
+                  "value": {
+                    "figure": "/data/dsond/Nothing Here.dsf#Figure"
+                  }
+                }
+              }
+            }
+          }
+        }
+      }
+    }
+  },
+  "components": {
+    "schemas": {
+      "ProblemCode": {
+        "type": "string",
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-root", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "method-not-allowed", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-nodes", "too-many-channels", "not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "unmatched-channel-keys", "non-finite-result", "cache-error", "cache-open", "out-of-memory", "internal", "cache-busy", "not-ready", "draining"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `conform-cycle` (422): conform_target followers that follow each other\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `internal` (500): a bug: the handler gave no answer\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere"
+      },
+      "Problem": {
+        "type": "object",
+        "required": ["type", "title", "status", "code", "detail", "request_id"],
+        "description": "RFC 9457 problem details; a failed request changes nothing.",
+        "properties": {
+          "type": {
+            "type": "string",
+            "description": "`/problems/` + code"
+          },
+          "title": {
+            "type": "string"
+          },
+          "status": {
+            "type": "integer"
+          },
+          "code": {
+            "$ref": "#/components/schemas/ProblemCode"
+          },
+          "detail": {
+            "type": "string",
+            "description": "one sentence naming the field, key or byte offset"
+          },
+          "field": {
+            "type": "string",
+            "description": "a JSON pointer into the document, a request member, a parameter or a channel key"
+          },
+          "offset": {
+            "type": "integer",
+            "description": "byte offset in the body"
+          },
+          "line": {
+            "type": "integer"
+          },
+          "column": {
+            "type": "integer"
+          },
+          "missing": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "unresolved-parent: URIs not in the cache"
+          },
+          "cycle": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "reference-cycle: the loop"
+          },
+          "unmatched": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "unmatched-channel-keys"
+          },
+          "request_id": {
+            "type": "string"
+          }
+        }
+      },
+      "Index": {
+        "type": "object",
+        "required": ["service", "version", "routes"],
+        "properties": {
+          "service": {
+            "const": "dsond"
+          },
+          "version": {
+            "type": "string"
+          },
+          "routes": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            }
+          }
+        }
+      },
+      "DsonDocument": {
+        "type": "object",
+        "description": "A DSON document (file_version, asset_info, node_library, scene...). What is read is listed in the README, \"Ingest\"; everything else is kept verbatim.",
+        "properties": {
+          "file_version": {
+            "type": "string"
+          },
+          "asset_info": {
+            "type": "object",
+            "properties": {
+              "id": {
+                "type": "string"
+              },
+              "type": {
+                "type": "string"
+              }
+            }
+          },
+          "node_library": {
+            "type": "array",
+            "items": {
+              "type": "object"
+            }
+          },
+          "scene": {
+            "type": "object"
+          }
+        }
+      },
+      "UnresolvedReference": {
+        "type": "object",
+        "required": ["from", "field", "target"],
+        "properties": {
+          "from": {
+            "type": "string",
+            "description": "URI of the referencing node"
+          },
+          "field": {
+            "type": "string",
+            "description": "`parent`, `source`, or the instance member"
+          },
+          "target": {
+            "type": "string",
+            "description": "the reference as written"
+          },
+          "target_uri": {
+            "type": ["string", "null"],
+            "description": "the reference resolved to an absolute URI"
+          }
+        }
+      },
+      "FileSummary": {
+        "type": "object",
+        "required": ["uri", "path", "sha256", "bytes", "inflated_bytes", "encoding", "nodes", "generation", "ingested_at"],
+        "properties": {
+          "uri": {
+            "type": "string",
+            "description": "the file's URI, percent-encoded as DSON writes it"
+          },
+          "path": {
+            "type": "string",
+            "description": "the content path, decoded"
+          },
+          "sha256": {
+            "type": "string",
+            "pattern": "^[0-9a-f]{64}$"
+          },
+          "bytes": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "as uploaded"
+          },
+          "inflated_bytes": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "encoding": {
+            "type": "string",
+            "enum": ["plain", "gzip", "zlib"]
+          },
+          "file_version": {
+            "type": ["string", "null"]
+          },
+          "asset_id": {
+            "type": ["string", "null"],
+            "description": "asset_info.id as written"
+          },
+          "asset_type": {
+            "type": ["string", "null"]
+          },
+          "nodes": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "generation": {
+            "type": "integer",
+            "minimum": 1,
+            "description": "grows by one each time the path gets new bytes"
+          },
+          "ingested_at": {
+            "type": "string",
+            "format": "date-time"
+          }
+        }
+      },
+      "FileDetail": {
+        "allOf": [
+          {
+            "$ref": "#/components/schemas/FileSummary"
+          },
+          {
+            "type": "object",
+            "required": ["unresolved", "unresolved_truncated"],
+            "properties": {
+              "unresolved": {
+                "type": "array",
+                "items": {
+                  "$ref": "#/components/schemas/UnresolvedReference"
+                }
+              },
+              "unresolved_truncated": {
+                "type": "boolean",
+                "description": "more than 1000: GET /v1/unresolved pages through them all"
+              }
+            }
+          }
+        ]
+      },
+      "FileList": {
+        "type": "object",
+        "required": ["files", "next"],
+        "properties": {
+          "files": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/FileSummary"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
+          }
+        }
+      },
+      "IngestResult": {
+        "type": "object",
+        "required": ["uri", "path", "sha256", "bytes", "status", "nodes", "unresolved"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "path": {
+            "type": "string"
+          },
+          "sha256": {
+            "type": "string",
+            "pattern": "^[0-9a-f]{64}$"
+          },
+          "bytes": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "status": {
+            "type": "string",
+            "enum": ["created", "replaced", "unchanged"]
+          },
+          "nodes": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "unresolved": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/UnresolvedReference"
+            },
+            "description": "references whose target is not in the cache: not an error; they resolve when the target arrives"
+          }
+        }
+      },
+      "DeleteResult": {
+        "type": "object",
+        "required": ["uri", "path", "status", "nodes"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "path": {
+            "type": "string"
+          },
+          "status": {
+            "const": "deleted"
+          },
+          "nodes": {
+            "type": "integer",
+            "minimum": 0
+          }
+        }
+      },
+      "NodeEntry": {
+        "type": "object",
+        "required": ["uri", "id", "name", "type"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "id": {
+            "type": "string"
+          },
+          "name": {
+            "type": "string"
+          },
+          "type": {
+            "type": "string"
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "as written"
+          }
+        }
+      },
+      "NodeList": {
+        "type": "object",
+        "required": ["uri", "path", "nodes", "next"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "path": {
+            "type": "string"
+          },
+          "nodes": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/NodeEntry"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
+          }
+        }
+      },
+      "Channel": {
+        "type": "object",
+        "required": ["base", "present"],
+        "description": "the channel object as the file has it (id, label, value, current_value, min, max, clamped, locked...), plus `base` and `present`",
+        "properties": {
+          "id": {
+            "type": "string"
+          },
+          "value": {
+            "type": "number"
+          },
+          "current_value": {
+            "type": "number"
+          },
+          "min": {
+            "type": "number"
+          },
+          "max": {
+            "type": "number"
+          },
+          "clamped": {
+            "type": "boolean"
+          },
+          "locked": {
+            "type": "boolean"
+          },
+          "base": {
+            "type": "number",
+            "description": "what a query starts from: current_value, else value, else the default"
+          },
+          "present": {
+            "type": "boolean",
+            "description": "whether the file has this channel"
+          }
+        }
+      },
+      "ChannelXYZ": {
+        "type": "object",
+        "required": ["x", "y", "z"],
+        "properties": {
+          "x": {
+            "$ref": "#/components/schemas/Channel"
+          },
+          "y": {
+            "$ref": "#/components/schemas/Channel"
+          },
+          "z": {
+            "$ref": "#/components/schemas/Channel"
+          }
+        }
+      },
+      "Node": {
+        "type": "object",
+        "required": ["uri", "file", "id", "name", "type", "parent", "rotation_order", "effective_inherits_scale", "children", "channels"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "file": {
+            "type": "string"
+          },
+          "id": {
+            "type": "string"
+          },
+          "name": {
+            "type": "string"
+          },
+          "type": {
+            "type": "string"
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "source": {
+            "description": "the resolved source reference, or null",
+            "oneOf": [
+              {
+                "type": "null"
+              },
+              {
+                "type": "object",
+                "properties": {
+                  "as_written": {
+                    "type": "string"
+                  },
+                  "uri": {
+                    "type": ["string", "null"]
+                  },
+                  "resolved": {
+                    "type": "boolean"
+                  }
+                }
+              }
+            ]
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "the parent's absolute URI"
+          },
+          "parent_as_written": {
+            "type": ["string", "null"]
+          },
+          "parent_resolved": {
+            "type": "boolean"
+          },
+          "rotation_order": {
+            "type": "string",
+            "enum": ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
+          },
+          "inherits_scale": {
+            "type": ["boolean", "null"],
+            "description": "as written"
+          },
+          "effective_inherits_scale": {
+            "type": ["boolean", "null"],
+            "description": "null when it depends on a parent that is not in the cache"
+          },
+          "children": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            }
+          },
+          "derived": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "nodes whose source is this one"
+          },
+          "channels": {
+            "type": "object",
+            "properties": {
+              "center_point": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "end_point": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "orientation": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "rotation": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "translation": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "scale": {
+                "$ref": "#/components/schemas/ChannelXYZ"
+              },
+              "general_scale": {
+                "$ref": "#/components/schemas/Channel"
+              }
+            }
+          },
+          "other_fields": {
+            "type": "object",
+            "description": "the node's other members, verbatim"
+          }
+        }
+      },
+      "UnresolvedList": {
+        "type": "object",
+        "required": ["unresolved", "next"],
+        "properties": {
+          "unresolved": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/UnresolvedReference"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
+          }
+        }
+      },
+      "ScanStatus": {
+        "type": "object",
+        "required": ["state"],
+        "properties": {
+          "state": {
+            "type": "string",
+            "enum": ["idle", "walking", "ingesting", "done", "failed", "cancelled"]
+          },
+          "running": {
+            "type": "boolean"
+          },
+          "files_total": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_seen": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_read": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_ingested": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_unchanged": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_failed": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "files_dropped": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "duplicates": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "bytes": {
+            "type": "integer",
+            "minimum": 0
+          },
+          "elapsed_seconds": {
+            "type": "number"
+          },
+          "files_per_second": {
+            "type": "number"
+          },
+          "bytes_per_second": {
+            "type": "number"
+          },
+          "eta_seconds": {
+            "type": ["number", "null"]
+          },
+          "failures": {
+            "type": "array",
+            "items": {
+              "type": "object",
+              "required": ["code", "detail"],
+              "properties": {
+                "path": {
+                  "type": ["string", "null"]
+                },
+                "host_path": {
+                  "type": ["string", "null"]
+                },
+                "code": {
+                  "$ref": "#/components/schemas/ProblemCode"
+                },
+                "detail": {
+                  "type": "string"
+                }
+              }
+            }
+          },
+          "duplicate_paths": {
+            "type": "array",
+            "items": {
+              "type": "object"
+            }
+          },
+          "error": {
+            "type": "string"
+          }
+        }
+      },
+      "TransformRequest": {
+        "type": "object",
+        "additionalProperties": false,
+        "description": "Give `figure`, `nodes`, or both.",
+        "properties": {
+          "figure": {
+            "type": "string",
+            "description": "a node URI (`/data/.../Figure.dsf#id`, or a scene instance `FILE.duf#instance_id`): every node of the hierarchy under it, itself included"
+          },
+          "nodes": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "node URIs: just these (with `figure`, the figure is the context of channel keys)"
+          },
+          "channels": {
+            "type": "object",
+            "additionalProperties": {
+              "type": "number"
+            },
+            "description": "KEY: value. KEY is `NODE?PROPERTY`, `FILE#ID?PROPERTY` or `name://@selection/NAME:?PROPERTY`; PROPERTY is translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, or scale/general (general_scale), optionally + /value"
+          },
+          "clamp": {
+            "type": "boolean",
+            "default": true,
+            "description": "hold `clamped` channels to their min/max"
+          },
+          "strict": {
+            "type": "boolean",
+            "default": false,
+            "description": "422 when a key addresses no node"
+          },
+          "pose": {
+            "type": "string",
+            "description": "a pose preset (.duf with scene.animations) applied before `channels`"
+          },
+          "time": {
+            "type": "number",
+            "default": 0,
+            "description": "seconds into the preset's animations"
+          }
+        }
+      },
+      "NodeTransform": {
+        "type": "object",
+        "required": ["uri", "id", "name", "type", "parent", "matrix", "position", "rotation", "scale"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "id": {
+            "type": "string"
+          },
+          "name": {
+            "type": "string"
+          },
+          "type": {
+            "type": "string"
+          },
+          "parent": {
+            "type": ["string", "null"]
+          },
+          "matrix": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 16,
+            "maxItems": 16,
+            "description": "world matrix, 4x4 column-major (elements 12-14 are the position)"
+          },
+          "position": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "world position, cm"
+          },
+          "rotation": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 4,
+            "maxItems": 4,
+            "description": "world rotation as a unit quaternion x, y, z, w (w >= 0)"
+          },
+          "scale": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 9,
+            "maxItems": 9,
+            "description": "world scale matrix, 3x3 column-major"
+          },
+          "definition": {
+            "type": "string",
+            "description": "scene instances: the URI they instantiate"
+          },
+          "stand_in": {
+            "type": "boolean",
+            "description": "scene instances: answered from the preview, the definition is not in the cache"
+          }
+        }
+      },
+      "TransformResult": {
+        "type": "object",
+        "required": ["nodes", "clamped", "unmatched"],
+        "properties": {
+          "nodes": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/NodeTransform"
+            },
+            "description": "parents before children"
+          },
+          "clamped": {
+            "type": "array",
+            "items": {
+              "type": "object",
+              "required": ["key", "uri", "property", "requested", "value", "min", "max"],
+              "properties": {
+                "key": {
+                  "type": "string"
+                },
+                "uri": {
+                  "type": "string"
+                },
+                "property": {
+                  "type": "string"
+                },
+                "requested": {
+                  "type": "number"
+                },
+                "value": {
+                  "type": "number"
+                },
+                "min": {
+                  "type": "number"
+                },
+                "max": {
+                  "type": "number"
+                }
+              }
+            }
+          },
+          "unmatched": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "keys that address no node of the hierarchy"
+          },
+          "files": {
+            "type": "array",
+            "description": "every file the answer was computed from",
+            "items": {
+              "type": "object",
+              "required": ["uri", "sha256", "generation"],
+              "properties": {
+                "uri": {
+                  "type": "string"
+                },
+                "sha256": {
+                  "type": "string"
+                },
+                "generation": {
+                  "type": "integer"
+                }
+              }
+            }
+          },
+          "unresolved": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "definitions that stand-ins stand for"
+          }
+        }
+      }
+    },
+    "parameters": {
+      "Limit": {
+        "name": "limit",
+        "in": "query",
+        "required": false,
+        "description": "page size",
+        "schema": {
+          "type": "integer",
+          "minimum": 1,
+          "maximum": 1000,
+          "default": 100
+        }
+      },
+      "Cursor": {
+        "name": "cursor",
+        "in": "query",
+        "required": false,
+        "description": "the `next` of the previous page; absent or empty: the first page",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "ContentPath": {
+        "name": "path",
+        "in": "path",
+        "required": true,
+        "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+        "schema": {
+          "type": "string"
+        },
+        "x-dsond-spans-segments": true
+      },
+      "RequestId": {
+        "name": "X-Request-ID",
+        "in": "header",
+        "required": false,
+        "description": "echoed when it is 1-64 characters of [A-Za-z0-9._-]; otherwise the server makes one",
+        "schema": {
+          "type": "string",
+          "pattern": "^[A-Za-z0-9._-]{1,64}$"
+        }
+      },
+      "IfNoneMatch": {
+        "name": "If-None-Match",
+        "in": "header",
+        "required": false,
+        "description": "an ETag of an earlier answer: 304 without a body when the answer is the same",
+        "schema": {
+          "type": "string"
+        }
+      }
+    },
+    "headers": {
+      "X-Request-ID": {
+        "description": "the request's id (the caller's, or a generated one); also in problem bodies and the log",
+        "required": true,
+        "schema": {
+          "type": "string"
+        }
+      },
+      "ETag": {
+        "description": "SHA-256 of the body, quoted; send it back in If-None-Match",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "WWW-Authenticate": {
+        "description": "`Bearer realm=\"dsond\"`",
+        "schema": {
+          "type": "string"
+        }
+      }
+    },
+    "securitySchemes": {
+      "bearerToken": {
+        "type": "http",
+        "scheme": "bearer",
+        "description": "The first line of the file given to --token-file (DSOND_TOKEN_FILE). Without one, a loopback server takes writes from anyone."
+      }
+    }
+  }
+}

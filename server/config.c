@@ -368,6 +368,26 @@ int config_load(struct config *config, int argc, char **argv)
     } else if (strcmp(argv[1], "ingest") == 0) {
         config->command = CONFIG_INGEST;
         first = 2;
+    } else if (strcmp(argv[1], "healthcheck") == 0) {
+        /* Only the listen address matters; nothing else (the token file
+         * above all) is read, so the probe works in any sandbox. */
+        config->command = CONFIG_HEALTHCHECK;
+        const char *listen = getenv("DSOND_LISTEN");
+        for (int i = 2; i < argc; i++) {
+            if (strcmp(argv[i], "--listen") == 0 && i + 1 < argc)
+                listen = argv[++i];
+            else if (strncmp(argv[i], "--listen=", 9) == 0)
+                listen = argv[i] + 9;
+            else {
+                fprintf(stderr, "dsond healthcheck: unexpected argument \"%s\"\n", argv[i]);
+                return CONFIG_EXIT_USAGE;
+            }
+        }
+        if (listen != NULL && parse_listen(config, listen) != 0) {
+            fprintf(stderr, "dsond healthcheck: --listen \"%s\" is not HOST:PORT\n", listen);
+            return CONFIG_EXIT_CONFIG;
+        }
+        return 0;
     } else if (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
                strcmp(argv[1], "help") == 0) {
         config->command = CONFIG_HELP;
@@ -519,6 +539,9 @@ void config_print_help(FILE *out)
             "  dsond ingest [OPTION]... --root DIR...\n"
             "                                     scan content roots into the cache (incremental;\n"
             "                                     a progress bar on a terminal)\n"
+            "  dsond healthcheck [--listen HOST:PORT]\n"
+            "                                     GET /healthz on the listen address; exit 0 when\n"
+            "                                     it answers 200 (for container health checks)\n"
             "  dsond --help | --version\n"
             "\n"
             "options (flag, environment variable, default); a flag wins over the environment:\n",

@@ -17,7 +17,13 @@
 #define CONFIG_EXIT_USAGE 64  /* EX_USAGE: unknown flag, missing argument */
 #define CONFIG_EXIT_CONFIG 78 /* EX_CONFIG: a value that does not parse or is out of range */
 
-enum config_command { CONFIG_SERVE = 0, CONFIG_INGEST, CONFIG_HELP, CONFIG_VERSION };
+enum config_command {
+    CONFIG_SERVE = 0,
+    CONFIG_INGEST,
+    CONFIG_HEALTHCHECK,
+    CONFIG_HELP,
+    CONFIG_VERSION
+};
 
 struct config {
     enum config_command command;

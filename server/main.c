@@ -3,6 +3,9 @@
  * `ingest` loads files into the cache offline (batch jobs, image builds).
  */
 #include <jansson.h>
+#include <netdb.h>
+#include <sys/socket.h>
+#include <sys/time.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -309,6 +312,58 @@ static int ingest_files(const struct config *config)
     return failures == 0 ? 0 : 1;
 }
 
+/*
+ * One GET /healthz over a raw socket: the container image has no curl, and
+ * the probe must not need the token or the database. A wildcard listen
+ * address is probed on loopback.
+ */
+static int healthcheck(const struct config *config)
+{
+    const char *host = config->listen_host;
+    if (strcmp(host, "0.0.0.0") == 0 || strcmp(host, "*") == 0)
+        host = "127.0.0.1";
+    else if (strcmp(host, "::") == 0)
+        host = "::1";
+    char port[8];
+    snprintf(port, sizeof port, "%u", config->listen_port);
+    struct addrinfo hints = {0}, *result = NULL;
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_NUMERICSERV;
+    if (getaddrinfo(host, port, &hints, &result) != 0 || result == NULL) {
+        fprintf(stderr, "dsond healthcheck: cannot resolve %s\n", host);
+        return 1;
+    }
+    int fd = socket(result->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    int status = 1;
+    struct timeval timeout = {2, 0};
+    if (fd < 0)
+        goto out;
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
+    if (connect(fd, result->ai_addr, result->ai_addrlen) != 0) {
+        fprintf(stderr, "dsond healthcheck: cannot connect to %s:%s\n", host, port);
+        goto out;
+    }
+    char request[256], answer[64] = "";
+    int len = snprintf(request, sizeof request,
+                       "GET /healthz HTTP/1.1\r\nHost: %s\r\nConnection: close\r\n\r\n", host);
+    if (write(fd, request, (size_t)len) != len)
+        goto out;
+    ssize_t got = read(fd, answer, sizeof answer - 1);
+    if (got > 0)
+        answer[got] = '\0';
+    if (strncmp(answer, "HTTP/1.1 200", 12) == 0 || strncmp(answer, "HTTP/1.0 200", 12) == 0)
+        status = 0;
+    else
+        fprintf(stderr, "dsond healthcheck: /healthz did not answer 200\n");
+out:
+    if (fd >= 0)
+        close(fd);
+    freeaddrinfo(result);
+    return status;
+}
+
 int main(int argc, char **argv)
 {
     struct config config;
@@ -321,6 +376,9 @@ int main(int argc, char **argv)
     switch (config.command) {
     case CONFIG_HELP:
         config_print_help(stdout);
+        break;
+    case CONFIG_HEALTHCHECK:
+        rc = healthcheck(&config);
         break;
     case CONFIG_VERSION:
         printf("dsond %s (%s)\n", DSOND_VERSION, DSOND_COMMIT);

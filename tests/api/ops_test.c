@@ -1027,6 +1027,29 @@ TEST(health_and_readiness)
     api_server_cleanup(&s);
 }
 
+TEST(healthcheck_command_probes_healthz)
+{
+    struct api_server s;
+    char command[700];
+    if (!start(&s, NULL))
+        return;
+    /* What the container HEALTHCHECK runs: 0 while the server answers. */
+    snprintf(command, sizeof command, "'%s' healthcheck --listen 127.0.0.1:%d 2>/dev/null",
+             dsond_bin(), s.port);
+    CHECK_INT(system(command), 0);
+    snprintf(command, sizeof command,
+             "DSOND_LISTEN=0.0.0.0:%d DSOND_TOKEN_FILE=/nonexistent '%s' healthcheck 2>/dev/null",
+             s.port, dsond_bin());
+    CHECK_INT(system(command), 0);
+    api_server_stop(&s);
+    /* Nothing listening: exit 1. */
+    snprintf(command, sizeof command, "'%s' healthcheck --listen 127.0.0.1:%d 2>/dev/null",
+             dsond_bin(), s.port);
+    int status = system(command);
+    CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 1);
+    api_server_cleanup(&s);
+}
+
 TEST(readiness_is_503_draining_after_sigterm)
 {
     struct api_server s;

@@ -1,0 +1,24 @@
+# Settings of every dsond replica (envFrom in deployment.yaml). Every
+# variable is listed by `dsond --help`.
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: dsond
+  labels:
+    app.kubernetes.io/name: dsond
+data:
+  DSOND_LISTEN: "0.0.0.0:8080"
+  DSOND_DB: /var/lib/dsond/dsond.sqlite
+  DSOND_CONTENT_ROOTS: /content
+  DSOND_TOKEN_FILE: /run/secrets/dsond/token
+  # Threads are one per CPU the node has unless set: match the CPU limit.
+  DSOND_THREADS: "4"
+  DSOND_MAX_CONNECTIONS: "1024"
+  # Keep the inflated bound well below the memory limit.
+  DSOND_MAX_BODY_BYTES: 64M
+  DSOND_MAX_INFLATED_BYTES: 256M
+  DSOND_REQUEST_TIMEOUT: "30"
+  # preStop sleeps 5 s while the endpoints drop the pod; then in-flight
+  # requests get DSOND_DRAIN_SECONDS. terminationGracePeriodSeconds covers both.
+  DSOND_DRAIN_DELAY: "0"
+  DSOND_DRAIN_SECONDS: "20"
