@@ -68,8 +68,10 @@ enum statement_id {
     "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                   \
     "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "   \
-    "                  WHERE t.path_key = r.target_key AND (tn.node_id = r.target_id "       \
-    "                  OR (r.target_scheme = 'name' AND tn.name = r.target_id))) "       \
+    "                  WHERE t.path_key = r.target_key AND tn.node_id = r.target_id) "   \
+    "  AND NOT (r.target_scheme = 'name' AND EXISTS (SELECT 1 FROM files t "             \
+    "           JOIN nodes tn ON tn.file_id = t.file_id "                                 \
+    "           WHERE t.path_key = r.target_key AND tn.name = r.target_id)) "            \
     "UNION ALL "                                                                          \
     "SELECT f.path, i.instance_id, 'url', i.url, i.url_path, i.url_id, "                 \
     "       f.path_key, 1000000000 + i.ordinal, i.file_id "                              \
@@ -97,8 +99,8 @@ static const char *const statement_sql[ST_COUNT] = {
                      "ORDER BY path_key LIMIT ?2",
     [ST_NODES_DELETE] = "DELETE FROM nodes WHERE file_id = ?1",
     [ST_NODE_INSERT] = "INSERT INTO nodes (file_id, node_id, ordinal, name, type, label, source, "
-                       "parent, rotation_order, inherits_scale, extra) "
-                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                       "parent, rotation_order, inherits_scale, extra, channel_pack) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
     [ST_CHANNEL_INSERT] = "INSERT INTO channels (file_id, node_id, property, axis, value, "
                           "current_value, min, max, clamped, locked, raw) "
                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
@@ -106,7 +108,8 @@ static const char *const statement_sql[ST_COUNT] = {
                       "target_key, target_id, target_scheme) "
                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     [ST_NODE_GET] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
-                    "inherits_scale, extra FROM nodes WHERE file_id = ?1 AND node_id = ?2",
+                    "inherits_scale, extra, channel_pack FROM nodes "
+                    "WHERE file_id = ?1 AND node_id = ?2",
     [ST_NODE_BY_NAME] = "SELECT node_id FROM nodes WHERE file_id = ?1 AND name = ?2 "
                         "ORDER BY ordinal LIMIT 1",
     [ST_NODE_LIST] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
@@ -116,13 +119,21 @@ static const char *const statement_sql[ST_COUNT] = {
                             "locked, raw FROM channels WHERE file_id = ?1 AND node_id = ?2",
     [ST_REFS_OF_NODE] = "SELECT field, target_path, target_key, target_id, target_scheme "
                         "FROM refs WHERE file_id = ?1 AND node_id = ?2",
-    /* By id, or by name for name-scheme references (which fall back to ids). */
-    [ST_CHILDREN] = "SELECT r.file_id, f.path, r.node_id FROM refs r "
+    /* By id, or by name for name-scheme references (which fall back to ids).
+     * Two indexed lookups joined by UNION: an OR across them would scan
+     * every reference into the file, once per node of a hierarchy. */
+    [ST_CHILDREN] = "SELECT file_id, path, node_id FROM ("
+                    "SELECT r.file_id, f.path, r.node_id, f.path_key, n.ordinal FROM refs r "
                     "JOIN files f ON f.file_id = r.file_id "
                     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
-                    "WHERE r.target_key = ?1 AND r.field = ?4 AND (r.target_id = ?2 OR "
-                    "(r.target_scheme = 'name' AND r.target_id = ?3)) "
-                    "ORDER BY f.path_key, n.ordinal",
+                    "WHERE r.target_key = ?1 AND r.target_id = ?2 AND r.field = ?4 "
+                    "UNION "
+                    "SELECT r.file_id, f.path, r.node_id, f.path_key, n.ordinal FROM refs r "
+                    "JOIN files f ON f.file_id = r.file_id "
+                    "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
+                    "WHERE r.target_key = ?1 AND r.target_id = ?3 AND r.field = ?4 "
+                    "AND r.target_scheme = 'name') "
+                    "ORDER BY path_key, ordinal",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
                    "WHERE f.path_key = ?1 AND n.node_id = ?2",
     [ST_RESOLVE_NAME] = "SELECT f.file_id, f.path, n.node_id FROM files f "
@@ -418,9 +429,73 @@ static int step_done(struct cache *cache, sqlite3_stmt *st, struct err *err, con
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, doing);
 }
 
+/*
+ * The channel pack: a version byte, then per slot one flags byte and four
+ * doubles (value, current_value, min, max) in the machine's own byte order;
+ * the cache is a local file of this machine, rebuilt from the content.
+ */
+#define PACK_VERSION 1
+#define PACK_SLOT_BYTES (1 + 4 * sizeof(double))
+#define PACK_BYTES (1 + DSON_SLOT_COUNT * PACK_SLOT_BYTES)
+
+enum pack_flag {
+    PACK_PRESENT = 1,
+    PACK_VALUE = 2,
+    PACK_CURRENT = 4,
+    PACK_MIN = 8,
+    PACK_MAX = 16,
+    PACK_CLAMPED = 32,
+    PACK_LOCKED = 64
+};
+
+static void pack_channels(const struct dson_node *node, unsigned char pack[PACK_BYTES])
+{
+    unsigned char *at = pack;
+    *at++ = PACK_VERSION;
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        const struct dson_channel *c = &node->channels[slot];
+        *at++ = (unsigned char)((c->present ? PACK_PRESENT : 0) | (c->has_value ? PACK_VALUE : 0) |
+                                (c->has_current_value ? PACK_CURRENT : 0) |
+                                (c->has_min ? PACK_MIN : 0) | (c->has_max ? PACK_MAX : 0) |
+                                (c->clamped ? PACK_CLAMPED : 0) | (c->locked ? PACK_LOCKED : 0));
+        double values[4] = {c->value, c->current_value, c->min, c->max};
+        memcpy(at, values, sizeof values);
+        at += sizeof values;
+    }
+}
+
+/* 0 when `blob` is a pack of this version (channels filled, raw left NULL). */
+static int unpack_channels(const void *blob, int size, struct dson_node *node)
+{
+    const unsigned char *at = blob;
+    if (blob == NULL || size != (int)PACK_BYTES || at[0] != PACK_VERSION)
+        return -1;
+    at++;
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        struct dson_channel *c = &node->channels[slot];
+        unsigned char flags = *at++;
+        double values[4];
+        memcpy(values, at, sizeof values);
+        at += sizeof values;
+        c->present = flags & PACK_PRESENT;
+        c->has_value = flags & PACK_VALUE;
+        c->has_current_value = flags & PACK_CURRENT;
+        c->has_min = flags & PACK_MIN;
+        c->has_max = flags & PACK_MAX;
+        c->clamped = flags & PACK_CLAMPED;
+        c->locked = flags & PACK_LOCKED;
+        c->value = values[0];
+        c->current_value = values[1];
+        c->min = values[2];
+        c->max = values[3];
+    }
+    return 0;
+}
+
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
                        struct err *err)
 {
+    unsigned char pack[PACK_BYTES];
     sqlite3_stmt *st = statement(cache, ST_NODE_INSERT, err);
     if (st == NULL)
         return -1;
@@ -436,6 +511,8 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     if (node->inherits_scale >= 0)
         sqlite3_bind_int(st, 10, node->inherits_scale);
     bind_text_or_null(st, 11, node->extra);
+    pack_channels(node, pack);
+    sqlite3_bind_blob(st, 12, pack, (int)sizeof pack, SQLITE_STATIC);
     if (step_done(cache, st, err, "storing a node") != 0)
         return -1;
 
@@ -1076,8 +1153,25 @@ static int load_refs(struct cache *cache, long long file_id, struct dson_node *n
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading references");
 }
 
+static int load_node(struct cache *cache, long long file_id, const char *node_id,
+                     struct dson_node *out, bool verbatim, struct err *err);
+
 int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
                     struct dson_node *out, struct err *err)
+{
+    return load_node(cache, file_id, node_id, out, true, err);
+}
+
+int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
+                           struct dson_node *out, struct err *err)
+{
+    return load_node(cache, file_id, node_id, out, false, err);
+}
+
+/* `verbatim`: also each channel's JSON as written (the channels table);
+ * without it the pack in the node row is enough when there is one. */
+static int load_node(struct cache *cache, long long file_id, const char *node_id,
+                     struct dson_node *out, bool verbatim, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_NODE_GET, err);
     if (st == NULL)
@@ -1095,10 +1189,13 @@ int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
         return sqlite_error(cache, rc, err, "reading a node");
     }
     rc = read_node_row(st, out, err);
+    bool packed = rc == 0 && !verbatim &&
+                  unpack_channels(sqlite3_column_blob(st, 10), sqlite3_column_bytes(st, 10), out) == 0;
     sqlite3_reset(st);
     if (rc != 0)
         return -1;
-    if (load_channels(cache, file_id, out, err) != 0 || load_refs(cache, file_id, out, err) != 0) {
+    if ((!packed && load_channels(cache, file_id, out, err) != 0) ||
+        load_refs(cache, file_id, out, err) != 0) {
         dson_node_free(out);
         return -1;
     }

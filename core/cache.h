@@ -168,6 +168,11 @@ int cache_totals(struct cache *cache, long long *files, long long *nodes, struct
 int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
                     struct dson_node *out, struct err *err);
 
+/* The same without the channels' verbatim JSON (dson_channel.raw stays
+ * NULL): what evaluating transforms needs, read from one row. */
+int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
+                           struct dson_node *out, struct err *err);
+
 /* The id of the first node (by ordinal) named `name` in the file; *id is
  * new. ERR_NOT_FOUND "node-not-found". */
 int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,

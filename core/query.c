@@ -183,7 +183,7 @@ static int add_node(struct query *q, long long file_id, const char *path, const 
                     long *index_out, struct err *err)
 {
     struct dson_node node;
-    if (cache_load_node(q->cache, file_id, node_id, &node, err) != 0)
+    if (cache_load_node_values(q->cache, file_id, node_id, &node, err) != 0)
         return -1;
     return append_node(q, file_id, path, &node, index_out, err);
 }
@@ -295,7 +295,7 @@ static int instance_node(struct query *q, const struct dson_instance *instance,
             return -1;
     }
     if (found == 1) {
-        int rc = cache_load_node(q->cache, def_file, def_id, node, err);
+        int rc = cache_load_node_values(q->cache, def_file, def_id, node, err);
         *definition_uri = uri_for_node(def_path, def_id);
         free(def_path);
         free(def_id);
