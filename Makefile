@@ -46,6 +46,7 @@ SCHEMA_SQL := $(sort $(wildcard schema/*.sql))
 CORE_OBJ   := $(CORE_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/schema_sql.o
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/obj/%.o)
 HARNESS_OBJ:= $(BUILD)/obj/tests/unit/harness.o
+FIXTURE_OBJ:= $(BUILD)/obj/tests/unit/fixture.o
 UNIT_BIN   := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 FUZZ_BIN   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/tests/%)
 BENCH_BIN  := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
@@ -134,7 +135,7 @@ $(BUILD)/dsond: $(SERVER_OBJ) $(BUILD)/libdsoncore.a
 $(BUILD)/libdsoncore.a: $(CORE_OBJ)
 	rm -f $@ && ar rcs $@ $^
 
-$(BUILD)/tests/test_%: $(BUILD)/obj/tests/unit/test_%.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
+$(BUILD)/tests/test_%: $(BUILD)/obj/tests/unit/test_%.o $(HARNESS_OBJ) $(FIXTURE_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
 

@@ -409,12 +409,7 @@ int catalog_unresolved(struct cache *cache, const char *cursor, const char *limi
     if (list == NULL)
         goto nomem;
     for (size_t i = 0; i < count && i < limit; i++) {
-        char *from = uri_for_node(refs[i].from_path, refs[i].from_id);
-        char *target = uri_for_node(refs[i].target_path, refs[i].target_id);
-        json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", refs[i].field,
-                                  "target", refs[i].target, "target_uri", target);
-        free(from);
-        free(target);
+        json_t *entry = ingest_ref_json(&refs[i]);
         if (entry == NULL || json_array_append_new(list, entry) != 0)
             goto nomem;
     }

@@ -24,6 +24,17 @@ static const char *status_name(enum cache_store_status status)
     }
 }
 
+json_t *ingest_ref_json(const struct cache_ref *ref)
+{
+    char *from = uri_for_node(ref->from_path, ref->from_id);
+    char *target = uri_for_node(ref->target_path, ref->target_id);
+    json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", ref->field,
+                              "target", ref->target, "target_uri", target);
+    free(from);
+    free(target);
+    return entry;
+}
+
 int ingest_unresolved_json(struct cache *cache, long long file_id, json_t **out, int *truncated,
                            struct err *err)
 {
@@ -39,12 +50,7 @@ int ingest_unresolved_json(struct cache *cache, long long file_id, json_t **out,
         goto out;
     }
     for (size_t i = 0; i < count && i < INGEST_UNRESOLVED_LISTED; i++) {
-        char *from = uri_for_node(refs[i].from_path, refs[i].from_id);
-        char *target = uri_for_node(refs[i].target_path, refs[i].target_id);
-        json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", refs[i].field,
-                                  "target", refs[i].target, "target_uri", target);
-        free(from);
-        free(target);
+        json_t *entry = ingest_ref_json(&refs[i]);
         if (entry == NULL || json_array_append_new(list, entry) != 0) {
             err_nomem(err);
             goto out;

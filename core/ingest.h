@@ -46,6 +46,10 @@ int ingest_from_root(struct cache *cache, const struct limits *limits, const cha
  */
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err);
 
+/* One unresolved reference as {from, field, target, target_uri} (new; NULL
+ * when out of memory). */
+json_t *ingest_ref_json(const struct cache_ref *ref);
+
 /* Bound on the unresolved references listed inline in one answer. */
 #define INGEST_UNRESOLVED_LISTED 1000
 

@@ -13,6 +13,7 @@
 
 #include "anim.h"
 #include "cache.h"
+#include "fixture.h"
 #include "harness.h"
 #include "ingest.h"
 #include "query.h"
@@ -131,69 +132,6 @@ TEST(bad_keys_are_refused)
 
 /* ---- presets through the cache ---- */
 
-struct fixture {
-    char dir[64];
-    struct cache *cache;
-    struct limits limits;
-};
-
-static void fixture_open(struct fixture *f)
-{
-    struct err err;
-    char db[128];
-    err_init(&err);
-    f->limits = LIMITS_DEFAULT;
-    snprintf(f->dir, sizeof f->dir, "/tmp/dsond-pose-XXXXXX");
-    if (mkdtemp(f->dir) == NULL)
-        harness_fail(__FILE__, __LINE__, "mkdtemp");
-    snprintf(db, sizeof db, "%s/db.sqlite", f->dir);
-    if (cache_open(db, &f->cache, &err) != 0)
-        harness_fail(__FILE__, __LINE__, "cache_open: %s", err.detail);
-    err_free(&err);
-}
-
-static void fixture_close(struct fixture *f)
-{
-    char command[128];
-    cache_close(f->cache);
-    snprintf(command, sizeof command, "rm -rf %s", f->dir);
-    if (system(command) != 0)
-        harness_fail(__FILE__, __LINE__, "cleanup");
-}
-
-static int ingest_bytes(struct fixture *f, const char *path, const char *data, size_t len)
-{
-    struct err err;
-    json_t *answer = NULL;
-    enum cache_store_status status;
-    err_init(&err);
-    int rc = ingest_upload(f->cache, &f->limits, path, (const unsigned char *)data, len, &answer,
-                           &status, &err);
-    if (rc != 0)
-        harness_fail(__FILE__, __LINE__, "ingest %s: %s %s", path, err.code, err.detail);
-    json_decref(answer);
-    err_free(&err);
-    return rc;
-}
-
-static int ingest_text(struct fixture *f, const char *path, const char *text)
-{
-    return ingest_bytes(f, path, text, strlen(text));
-}
-
-static int ingest_file(struct fixture *f, const char *path, const char *file)
-{
-    size_t len = 0;
-    char *data = harness_read_file(file, &len);
-    if (data == NULL) {
-        harness_fail(__FILE__, __LINE__, "cannot read %s", file);
-        return -1;
-    }
-    int rc = ingest_bytes(f, path, data, len);
-    free(data);
-    return rc;
-}
-
 static json_t *query(struct fixture *f, const char *request_text, struct err *err)
 {
     json_t *request = json_loads(request_text, 0, NULL);
@@ -247,7 +185,7 @@ TEST(pose_values_apply_and_request_channels_win)
     struct err err;
     fixture_open(&f);
     err_init(&err);
-    ingest_text(&f, "/data/t/F.dsf",
+    fixture_ingest_text(&f, "/data/t/F.dsf",
                 "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
                 "{\"id\":\"F\",\"type\":\"figure\"},"
                 "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#F\",\"center_point\":[{\"id\":\"y\","
@@ -255,7 +193,7 @@ TEST(pose_values_apply_and_request_channels_win)
                 "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#A\",\"center_point\":[{\"id\":\"y\","
                 "\"value\":150}]}]}");
     /* translation/x of A: linear 0 -> 10 over 2 s; rotation/z of A: 90 from t=1. */
-    ingest_text(&f, PRESET,
+    fixture_ingest_text(&f, PRESET,
                 "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
                 "{\"animations\":["
                 "{\"url\":\"name://@selection/A:?translation/x/value\",\"keys\":[[0,0,[\"LINEAR\"]],"
@@ -350,9 +288,9 @@ TEST(roblox_hand_grip_moves_a_genesis9_hand_as_its_keys_say)
     fixture_open(&f);
     err_init(&err);
     realdata(grip, sizeof grip, HAND_GRIP);
-    if (ingest_file(&f, "/data/dsond/Test/HandRig.dsf", "tests/fixtures/unit_g9_hand_skeleton.dsf") !=
+    if (fixture_ingest_file(&f, "/data/dsond/Test/HandRig.dsf", "tests/fixtures/unit_g9_hand_skeleton.dsf") !=
             0 ||
-        ingest_file(&f, GRIP_PATH, grip) != 0) {
+        fixture_ingest_file(&f, GRIP_PATH, grip) != 0) {
         fixture_close(&f);
         return;
     }
@@ -399,8 +337,8 @@ TEST(roblox_hand_grip_on_the_geograft_arms_lists_the_hand_entries_as_unmatched)
     err_init(&err);
     realdata(grip, sizeof grip, HAND_GRIP);
     realdata(arms, sizeof arms, "danielbui78__DazToGodot/Test/G9 geograft arms.duf");
-    if (ingest_file(&f, GRIP_PATH, grip) != 0 ||
-        ingest_file(&f, "/data/Test/G9 geograft arms.duf", arms) != 0) {
+    if (fixture_ingest_file(&f, GRIP_PATH, grip) != 0 ||
+        fixture_ingest_file(&f, "/data/Test/G9 geograft arms.duf", arms) != 0) {
         fixture_close(&f);
         return;
     }

@@ -13,111 +13,10 @@
 #include <unistd.h>
 
 #include "cache.h"
+#include "fixture.h"
 #include "harness.h"
 #include "ingest.h"
 #include "query.h"
-
-struct fixture {
-    char dir[64];
-    struct cache *cache;
-    struct limits limits;
-};
-
-static void fixture_open(struct fixture *f)
-{
-    struct err err;
-    char db[128];
-    err_init(&err);
-    f->limits = LIMITS_DEFAULT;
-    snprintf(f->dir, sizeof f->dir, "/tmp/dsond-scene-XXXXXX");
-    if (mkdtemp(f->dir) == NULL)
-        harness_fail(__FILE__, __LINE__, "mkdtemp");
-    snprintf(db, sizeof db, "%s/db.sqlite", f->dir);
-    if (cache_open(db, &f->cache, &err) != 0)
-        harness_fail(__FILE__, __LINE__, "cache_open: %s", err.detail);
-    err_free(&err);
-}
-
-static void fixture_close(struct fixture *f)
-{
-    char command[128];
-    cache_close(f->cache);
-    snprintf(command, sizeof command, "rm -rf %s", f->dir);
-    if (system(command) != 0)
-        harness_fail(__FILE__, __LINE__, "cleanup");
-}
-
-static int ingest_bytes(struct fixture *f, const char *path, const char *data, size_t len,
-                        json_t **answer_out)
-{
-    struct err err;
-    json_t *answer = NULL;
-    enum cache_store_status status;
-    err_init(&err);
-    int rc = ingest_upload(f->cache, &f->limits, path, (const unsigned char *)data, len, &answer,
-                           &status, &err);
-    if (rc != 0)
-        harness_fail(__FILE__, __LINE__, "ingest %s: %s %s", path, err.code, err.detail);
-    if (answer_out != NULL)
-        *answer_out = answer;
-    else
-        json_decref(answer);
-    err_free(&err);
-    return rc;
-}
-
-static int ingest_text(struct fixture *f, const char *path, const char *text)
-{
-    return ingest_bytes(f, path, text, strlen(text), NULL);
-}
-
-static int ingest_realdata(struct fixture *f, const char *path, const char *file)
-{
-    char full[600];
-    size_t len = 0;
-    snprintf(full, sizeof full, "%s/%s", harness_realdata_dir(), file);
-    char *data = harness_read_file(full, &len);
-    if (data == NULL) {
-        harness_fail(__FILE__, __LINE__, "cannot read %s", full);
-        return -1;
-    }
-    int rc = ingest_bytes(f, path, data, len, NULL);
-    free(data);
-    return rc;
-}
-
-static json_t *query(struct fixture *f, json_t *request)
-{
-    struct err err;
-    json_t *answer = NULL;
-    err_init(&err);
-    if (query_transforms(f->cache, &f->limits, request, &answer, &err) != 0) {
-        harness_fail(__FILE__, __LINE__, "query: %s %s", err.code, err.detail);
-        answer = NULL;
-    }
-    json_decref(request);
-    err_free(&err);
-    return answer;
-}
-
-static const json_t *entry_of(const json_t *answer, const char *id)
-{
-    size_t i;
-    json_t *entry;
-    json_array_foreach(json_object_get(answer, "nodes"), i, entry)
-    {
-        if (strcmp(json_string_value(json_object_get(entry, "id")), id) == 0)
-            return entry;
-    }
-    return NULL;
-}
-
-static double coordinate(const json_t *answer, const char *id, int axis)
-{
-    const json_t *entry = entry_of(answer, id);
-    return entry != NULL ? json_number_value(json_array_get(json_object_get(entry, "position"), axis))
-                         : NAN;
-}
 
 #define DEFS "/data/t/Defs.dsf"
 #define SCENE "/data/t/Scene.duf"
@@ -148,19 +47,19 @@ TEST(instances_overlay_their_definitions)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest_text(&f, DEFS, definitions);
-    ingest_text(&f, SCENE, scene);
-    json_t *answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    fixture_ingest_text(&f, DEFS, definitions);
+    fixture_ingest_text(&f, SCENE, scene);
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
     /* Fig-1 translated by [10,0,0] (a plain array); lThighBend at (10,100,0)
      * turned 90 about z (override, clamped to 45 by the definition's limits
      * merged field by field); lShinBend 50 below the thigh, turned with it:
      * (10,100,0) + Rz(45)(0,-50,0) = (10 + 50 sin45, 100 - 50 cos45, 0). */
-    CHECK_NEAR(coordinate(answer, "Fig-1", 0), 10, 1e-12);
-    CHECK_NEAR(coordinate(answer, "lThighBend", 0), 10, 1e-12);
-    CHECK_NEAR(coordinate(answer, "lThighBend", 1), 100, 1e-12);
-    CHECK_NEAR(coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
-    CHECK_NEAR(coordinate(answer, "lShinBend", 1), 100 - 50 * sqrt(0.5), 1e-9);
-    const json_t *shin = entry_of(answer, "lShinBend");
+    CHECK_NEAR(fixture_coordinate(answer, "Fig-1", 0), 10, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "lThighBend", 0), 10, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "lThighBend", 1), 100, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lShinBend", 1), 100 - 50 * sqrt(0.5), 1e-9);
+    const json_t *shin = fixture_entry(answer, "lShinBend");
     CHECK_STR(json_string_value(json_object_get(shin, "definition")), DEFS "#lShin");
     CHECK(json_is_false(json_object_get(shin, "stand_in")));
     CHECK_STR(json_string_value(json_object_get(shin, "name")), "lShin");
@@ -174,9 +73,9 @@ TEST(instances_overlay_their_definitions)
                           "name://@selection/lThigh:?rotation/z/value",
                           DEFS "#lThigh?rotation/z", SCENE "#lThighBend?rotation/z"};
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
-        answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", SCENE "#Fig-1", "channels",
+        answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", SCENE "#Fig-1", "channels",
                                      keys[i], 0.0));
-        CHECK_MSG(fabs(coordinate(answer, "lShinBend", 0) - 10) < 1e-9,
+        CHECK_MSG(fabs(fixture_coordinate(answer, "lShinBend", 0) - 10) < 1e-9,
                   "key %s did not reach lThighBend", keys[i]);
         CHECK_INT(json_array_size(json_object_get(answer, "unmatched")), 0);
         json_decref(answer);
@@ -190,27 +89,27 @@ TEST(stand_ins_answer_until_the_definition_arrives)
     json_t *ingested = NULL;
     fixture_open(&f);
     /* The scene first: its definitions are missing. */
-    ingest_bytes(&f, SCENE, scene, strlen(scene), &ingested);
+    fixture_ingest(&f, SCENE, scene, strlen(scene), &ingested);
     CHECK_INT(json_array_size(json_object_get(ingested, "unresolved")), 3);
     json_decref(ingested);
-    json_t *answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
-    const json_t *shin = entry_of(answer, "lShinBend");
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    const json_t *shin = fixture_entry(answer, "lShinBend");
     CHECK(json_is_true(json_object_get(shin, "stand_in")));
     /* The thigh stands in with no preview (center at the origin, no limits
      * to hold its 90 degrees); the shin's preview center (0,50,0) is 50 above
      * it, turned 90 about z to -x: (10,0,0) + (-50,0,0). */
-    CHECK_NEAR(coordinate(answer, "lThighBend", 0), 10, 1e-9);
-    CHECK_NEAR(coordinate(answer, "lShinBend", 0), -40, 1e-9);
-    CHECK_NEAR(coordinate(answer, "lShinBend", 1), 0, 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lThighBend", 0), 10, 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lShinBend", 0), -40, 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lShinBend", 1), 0, 1e-9);
     CHECK(json_array_size(json_object_get(answer, "unresolved")) == 3);
     json_decref(answer);
 
     /* The definitions arrive: the real values take over. */
-    ingest_text(&f, DEFS, definitions);
-    answer = query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
-    shin = entry_of(answer, "lShinBend");
+    fixture_ingest_text(&f, DEFS, definitions);
+    answer = fixture_query(&f, json_pack("{s:s}", "figure", SCENE "#Fig-1"));
+    shin = fixture_entry(answer, "lShinBend");
     CHECK(json_is_false(json_object_get(shin, "stand_in")));
-    CHECK_NEAR(coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lShinBend", 0), 10 + 50 * sqrt(0.5), 1e-9);
     CHECK_INT(json_array_size(json_object_get(answer, "unresolved")), 0);
     json_decref(answer);
     fixture_close(&f);
@@ -299,7 +198,7 @@ TEST(geograft_scenes_match_their_definitions)
     for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
         struct fixture f;
         fixture_open(&f);
-        if (ingest_realdata(&f, "/data/t/graft.duf", files[k]) != 0) {
+        if (fixture_ingest_realdata(&f, "/data/t/graft.duf", files[k]) != 0) {
             fixture_close(&f);
             continue;
         }
@@ -307,7 +206,7 @@ TEST(geograft_scenes_match_their_definitions)
         char *encoded = figure != NULL ? encode_spaces(figure) : NULL;
         char uri[400];
         snprintf(uri, sizeof uri, "/data/t/graft.duf#%s", encoded != NULL ? encoded : "");
-        json_t *by_definition = query(&f, json_pack("{s:s}", "figure", uri));
+        json_t *by_definition = fixture_query(&f, json_pack("{s:s}", "figure", uri));
         /* The scene's root instance is the one whose url is the figure. */
         struct cache_file file = {0};
         struct dson_instance *instances = NULL;
@@ -326,7 +225,7 @@ TEST(geograft_scenes_match_their_definitions)
             char *encoded_root = encode_spaces(root);
             snprintf(uri, sizeof uri, "/data/t/graft.duf#%s", encoded_root);
             free(encoded_root);
-            json_t *by_instance = query(&f, json_pack("{s:s}", "figure", uri));
+            json_t *by_instance = fixture_query(&f, json_pack("{s:s}", "figure", uri));
             size_t matched = 0, i;
             json_t *entry;
             json_array_foreach(json_object_get(by_instance, "nodes"), i, entry)
@@ -379,19 +278,19 @@ TEST(mouth_project_lowerjaw_override_moves_exactly_the_jaw_chain)
 {
     struct fixture f;
     fixture_open(&f);
-    if (ingest_realdata(&f, "/Scenes/mouth_project_2.duf",
+    if (fixture_ingest_realdata(&f, "/Scenes/mouth_project_2.duf",
                         "daz3d__DazToRoblox/InternalAssets/game_engine_mouth_project_2.duf") != 0) {
         fixture_close(&f);
         return;
     }
-    json_t *saved = query(&f, json_pack("{s:s}", "figure", "/Scenes/mouth_project_2.duf#Genesis9Mouth"));
-    json_t *neutral = query(&f, json_pack("{s:s, s:{s:f}}", "figure",
+    json_t *saved = fixture_query(&f, json_pack("{s:s}", "figure", "/Scenes/mouth_project_2.duf#Genesis9Mouth"));
+    json_t *neutral = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure",
                                           "/Scenes/mouth_project_2.duf#Genesis9Mouth", "channels",
                                           "lowerjaw-1?rotation/x", 0.0));
     CHECK(saved != NULL && neutral != NULL);
     /* Every node answers from a stand-in: Genesis9Mouth.dsf is not shipped. */
     CHECK(json_array_size(json_object_get(saved, "unresolved")) >= 1);
-    CHECK(json_is_true(json_object_get(entry_of(saved, "lowerjaw-1"), "stand_in")));
+    CHECK(json_is_true(json_object_get(fixture_entry(saved, "lowerjaw-1"), "stand_in")));
     json_t *chain = json_object();
     descendants(saved, "/Scenes/mouth_project_2.duf#lowerjaw-1", chain);
     CHECK(json_object_size(chain) >= 5);
@@ -400,7 +299,7 @@ TEST(mouth_project_lowerjaw_override_moves_exactly_the_jaw_chain)
     json_array_foreach(json_object_get(saved, "nodes"), i, entry)
     {
         const char *uri = json_string_value(json_object_get(entry, "uri"));
-        const json_t *other = entry_of(neutral, json_string_value(json_object_get(entry, "id")));
+        const json_t *other = fixture_entry(neutral, json_string_value(json_object_get(entry, "id")));
         bool changed = !json_equal(json_object_get(entry, "matrix"), json_object_get(other, "matrix"));
         bool in_chain = json_object_get(chain, uri) != NULL;
         CHECK_MSG(changed == in_chain, "%s %s", uri,
@@ -418,16 +317,16 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
 {
     struct fixture f;
     fixture_open(&f);
-    if (ingest_realdata(&f, "/Scenes/QA.duf", "daz3d__DazToBlender/Test/QA-Test-Scene-01.duf") != 0 ||
-        ingest_realdata(&f, "/People/Roblox 01.duf",
+    if (fixture_ingest_realdata(&f, "/Scenes/QA.duf", "daz3d__DazToBlender/Test/QA-Test-Scene-01.duf") != 0 ||
+        fixture_ingest_realdata(&f, "/People/Roblox 01.duf",
                         "daz3d__DazToRoblox/DazLibraryFiles/People/Genesis 9/Characters/Genesis 9 for Roblox 01.duf") != 0) {
         fixture_close(&f);
         return;
     }
-    json_t *qa = query(&f, json_pack("{s:s}", "figure", "/Scenes/QA.duf#Genesis8_1Female"));
+    json_t *qa = fixture_query(&f, json_pack("{s:s}", "figure", "/Scenes/QA.duf#Genesis8_1Female"));
     CHECK(qa != NULL);
     CHECK(json_array_size(json_object_get(qa, "nodes")) > 100);
-    CHECK(json_is_true(json_object_get(entry_of(qa, "lThighBend"), "stand_in")));
+    CHECK(json_is_true(json_object_get(fixture_entry(qa, "lThighBend"), "stand_in")));
     bool lists_figure = false;
     size_t i;
     json_t *missing;
@@ -438,7 +337,7 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
     }
     CHECK(lists_figure);
     /* lThighBend is an instance of the definition lThigh; keys reach it both ways. */
-    CHECK_STR(json_string_value(json_object_get(entry_of(qa, "lThighBend"), "definition")),
+    CHECK_STR(json_string_value(json_object_get(fixture_entry(qa, "lThighBend"), "definition")),
               "/data/Daz%203D/Genesis%208/Female%208_1/Genesis8_1Female.dsf#lThigh");
     json_decref(qa);
 
@@ -450,12 +349,12 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
                  k);
         snprintf(path, sizeof path, "/People/Roblox 0%d.duf", k);
         snprintf(uri, sizeof uri, "/People/Roblox%%200%d.duf#Genesis9", k);
-        if (k > 1 && ingest_realdata(&f, path, file) != 0)
+        if (k > 1 && fixture_ingest_realdata(&f, path, file) != 0)
             continue;
-        json_t *roblox = query(&f, json_pack("{s:s}", "figure", uri));
+        json_t *roblox = fixture_query(&f, json_pack("{s:s}", "figure", uri));
         CHECK(roblox != NULL);
         CHECK(json_array_size(json_object_get(roblox, "nodes")) > 100);
-        CHECK(json_is_true(json_object_get(entry_of(roblox, "hip"), "stand_in")));
+        CHECK(json_is_true(json_object_get(fixture_entry(roblox, "hip"), "stand_in")));
         CHECK_STR(json_string_value(json_array_get(json_object_get(roblox, "unresolved"), 0)),
                   "/data/Daz%203D/Genesis%209/Base/Genesis9.dsf#Genesis9");
         json_decref(roblox);
@@ -509,26 +408,26 @@ TEST(followers_take_the_transforms_of_same_named_target_bones)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest_text(&f, BODY, body_defs);
-    ingest_text(&f, SHIRT, shirt_defs);
-    ingest_text(&f, PROP, prop_defs);
-    ingest_text(&f, DRESSED, dressed);
-    json_t *answer = query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
+    fixture_ingest_text(&f, BODY, body_defs);
+    fixture_ingest_text(&f, SHIRT, shirt_defs);
+    fixture_ingest_text(&f, PROP, prop_defs);
+    fixture_ingest_text(&f, DRESSED, dressed);
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
     /* shirt_arm (name "arm") follows arm-1, turned 90: the same matrix. */
-    CHECK(json_equal(json_object_get(entry_of(answer, "shirt_arm"), "matrix"),
-                     json_object_get(entry_of(answer, "arm-1"), "matrix")));
-    CHECK(json_equal(json_object_get(entry_of(answer, "shirt_hip"), "matrix"),
-                     json_object_get(entry_of(answer, "hip-1"), "matrix")));
+    CHECK(json_equal(json_object_get(fixture_entry(answer, "shirt_arm"), "matrix"),
+                     json_object_get(fixture_entry(answer, "arm-1"), "matrix")));
+    CHECK(json_equal(json_object_get(fixture_entry(answer, "shirt_hip"), "matrix"),
+                     json_object_get(fixture_entry(answer, "hip-1"), "matrix")));
     /* The sleeve has no namesake on the body: it evaluates under the
      * followed arm, 10 along its +x, turned to +y: (20,150,0). */
-    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 0), 20, 1e-12);
-    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 1), 150, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 0), 20, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 1), 150, 1e-12);
     /* A pose of the body's arm carries the shirt's arm and sleeve along. */
     json_decref(answer);
-    answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
+    answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
                                  "arm-1?rotation/z", 0.0));
-    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 0), 30, 1e-12);
-    CHECK_NEAR(coordinate(answer, "shirt_sleeve", 1), 140, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 0), 30, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 1), 140, 1e-12);
     json_decref(answer);
     fixture_close(&f);
 }
@@ -537,29 +436,29 @@ TEST(parent_in_place_keeps_the_world_transform_of_the_scene)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest_text(&f, BODY, body_defs);
-    ingest_text(&f, SHIRT, shirt_defs);
-    ingest_text(&f, PROP, prop_defs);
-    ingest_text(&f, DRESSED, dressed);
-    json_t *answer = query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
+    fixture_ingest_text(&f, BODY, body_defs);
+    fixture_ingest_text(&f, SHIRT, shirt_defs);
+    fixture_ingest_text(&f, PROP, prop_defs);
+    fixture_ingest_text(&f, DRESSED, dressed);
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", DRESSED "#Fig-1"));
     /* At the scene's own values, cup-1 stays where it was on its own:
      * center (50,0,0) + translation (0,10,0). cup-2, parented plainly to the
      * turned arm (20,140,0), is turned with it: (50-20, 10-140, 0) rotated 90
      * about z is (130, 30, 0), so (150, 170, 0). */
-    CHECK_NEAR(coordinate(answer, "cup-1", 0), 50, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-1", 1), 10, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-2", 0), 150, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-2", 1), 170, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-1", 0), 50, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-1", 1), 10, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-2", 0), 150, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-2", 1), 170, 1e-12);
     json_decref(answer);
     /* Undoing the arm's turn: cup-1 follows from where it was, turned by
      * -90 about the arm: (30, -130, 0) -> (-130, -30, 0), so (-110, 110, 0);
      * cup-2 goes back to (50, 10, 0). */
-    answer = query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
+    answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
                                  "arm-1?rotation/z", 0.0));
-    CHECK_NEAR(coordinate(answer, "cup-1", 0), -110, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-1", 1), 110, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-2", 0), 50, 1e-12);
-    CHECK_NEAR(coordinate(answer, "cup-2", 1), 10, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-1", 0), -110, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-1", 1), 110, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-2", 0), 50, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "cup-2", 1), 10, 1e-12);
     json_decref(answer);
     fixture_close(&f);
 }
