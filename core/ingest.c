@@ -134,95 +134,157 @@ static int load_missing_targets(struct cache *cache, long long file_id, struct e
     return 0;
 }
 
+struct ingest_prepared {
+    char sha[65];
+    size_t bytes;
+    size_t inflated_bytes;
+    enum decode_encoding encoding;
+    char *path; /* normalised content path */
+    struct dson_file doc;
+};
+
+void ingest_prepared_free(struct ingest_prepared *prepared)
+{
+    if (prepared == NULL)
+        return;
+    free(prepared->path);
+    dson_file_free(&prepared->doc);
+    free(prepared);
+}
+
+static int check_body_size(const struct limits *limits, size_t len, struct err *err)
+{
+    if (len <= limits->body_bytes)
+        return 0;
+    err_set(err, ERR_TOO_LARGE, "body-too-large", "the body has %zu bytes; the limit is %zu", len,
+            limits->body_bytes);
+    err_add_extra(err, "limit_bytes", json_integer((json_int_t)limits->body_bytes));
+    return -1;
+}
+
+int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
+                           const struct cache_origin *origin, const unsigned char *body,
+                           size_t len, json_t **answer, struct err *err)
+{
+    char sha[65];
+    char *stored_path = NULL, *key = NULL;
+    struct cache_file existing = {0};
+    json_t *unresolved = NULL;
+    int rc = -1;
+    if (check_body_size(limits, len, err) != 0)
+        return -1;
+    if (uri_normalize_path(path, NULL, &stored_path, err) != 0)
+        return -1;
+    key = uri_path_key(stored_path);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    sha256_hex(body, len, sha);
+    if (cache_get_file(cache, key, &existing, NULL) != 0 || strcmp(existing.sha256, sha) != 0) {
+        rc = 0;
+        goto out;
+    }
+    if (origin != NULL && cache_set_origin(cache, existing.file_id, origin, err) != 0)
+        goto out;
+    if (ingest_unresolved_json(cache, existing.file_id, &unresolved, NULL, err) != 0)
+        goto out;
+    *answer = answer_json(existing.path, sha, len, CACHE_UNCHANGED, (size_t)existing.node_count,
+                          unresolved);
+    unresolved = NULL;
+    rc = *answer != NULL ? 1 : err_nomem(err);
+out:
+    free(stored_path);
+    free(key);
+    json_decref(unresolved);
+    cache_file_free(&existing);
+    return rc;
+}
+
+int ingest_prepare(const struct limits *limits, const char *path, const unsigned char *body,
+                   size_t len, struct ingest_prepared **out, struct err *err)
+{
+    struct ingest_prepared *prepared = NULL;
+    char *text = NULL;
+    json_t *root = NULL;
+    int rc = -1;
+    if (check_body_size(limits, len, err) != 0)
+        return -1;
+    prepared = calloc(1, sizeof *prepared);
+    if (prepared == NULL)
+        return err_nomem(err);
+    sha256_hex(body, len, prepared->sha);
+    prepared->bytes = len;
+    /* A given path is checked before the bytes: a bad path is the first
+     * thing a client should hear about. */
+    if (path != NULL && uri_normalize_path(path, NULL, &prepared->path, err) != 0)
+        goto out;
+    if (decode_body(body, len, limits->inflated_bytes, &text, &prepared->inflated_bytes,
+                    &prepared->encoding, err) != 0)
+        goto out;
+    if (decode_json(text, prepared->inflated_bytes, limits->json_depth, &root, err) != 0)
+        goto out;
+    free(text);
+    text = NULL;
+    if (dson_parse(root, limits, &prepared->doc, err) != 0)
+        goto out;
+    json_decref(root);
+    root = NULL;
+    if (prepared->path == NULL && content_path(NULL, &prepared->doc, &prepared->path, err) != 0)
+        goto out;
+    if (dson_resolve_refs(&prepared->doc, prepared->path, err) != 0)
+        goto out;
+    *out = prepared;
+    prepared = NULL;
+    rc = 0;
+out:
+    free(text);
+    json_decref(root);
+    ingest_prepared_free(prepared);
+    return rc;
+}
+
+int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
+                  const struct cache_origin *origin, json_t **answer,
+                  enum cache_store_status *status, struct err *err)
+{
+    json_t *unresolved = NULL;
+    long long file_id = 0;
+    struct cache_upload upload = {
+        .path = prepared->path,
+        .sha256 = prepared->sha,
+        .bytes = prepared->bytes,
+        .inflated_bytes = prepared->inflated_bytes,
+        .encoding = decode_encoding_name(prepared->encoding),
+        .doc = &prepared->doc,
+        .origin = origin,
+    };
+    if (cache_store(cache, &upload, status, &file_id, err) != 0 ||
+        load_missing_targets(cache, file_id, err) != 0 ||
+        ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
+        return -1;
+    *answer = answer_json(prepared->path, prepared->sha, prepared->bytes, *status,
+                          prepared->doc.node_count, unresolved);
+    return *answer != NULL ? 0 : err_nomem(err);
+}
+
+/* The three steps in one, on one connection. */
 static int ingest_any(struct cache *cache, const struct limits *limits, const char *path,
                       const struct cache_origin *origin, const unsigned char *body, size_t len,
                       json_t **answer, enum cache_store_status *status, struct err *err)
 {
-    char sha[65];
-    char *text = NULL, *stored_path = NULL, *key = NULL;
-    size_t text_len = 0;
-    enum decode_encoding encoding;
-    json_t *root = NULL, *unresolved = NULL;
-    struct dson_file doc = {0};
-    struct cache_file existing = {0};
-    long long file_id = 0;
-    int rc = -1;
-
-    if (len > limits->body_bytes) {
-        err_set(err, ERR_TOO_LARGE, "body-too-large", "the body has %zu bytes; the limit is %zu",
-                len, limits->body_bytes);
-        err_add_extra(err, "limit_bytes", json_integer((json_int_t)limits->body_bytes));
-        return -1;
-    }
-    sha256_hex(body, len, sha);
-
-    /* Identical bytes at a known path: answer without parsing them again. */
+    struct ingest_prepared *prepared = NULL;
     if (path != NULL) {
-        if (uri_normalize_path(path, NULL, &stored_path, err) != 0)
-            goto out;
-        key = uri_path_key(stored_path);
-        if (key == NULL) {
-            err_nomem(err);
-            goto out;
-        }
-        if (cache_get_file(cache, key, &existing, NULL) == 0 &&
-            strcmp(existing.sha256, sha) == 0) {
-            if (origin != NULL && cache_set_origin(cache, existing.file_id, origin, err) != 0)
-                goto out;
-            if (ingest_unresolved_json(cache, existing.file_id, &unresolved, NULL, err) != 0)
-                goto out;
+        int unchanged = ingest_check_unchanged(cache, limits, path, origin, body, len, answer, err);
+        if (unchanged != 0) {
             *status = CACHE_UNCHANGED;
-            *answer = answer_json(existing.path, sha, len, CACHE_UNCHANGED,
-                                  (size_t)existing.node_count, unresolved);
-            unresolved = NULL;
-            rc = *answer != NULL ? 0 : err_nomem(err);
-            goto out;
+            return unchanged < 0 ? -1 : 0;
         }
-        free(stored_path);
-        stored_path = NULL;
     }
-
-    if (decode_body(body, len, limits->inflated_bytes, &text, &text_len, &encoding, err) != 0)
-        goto out;
-    if (decode_json(text, text_len, limits->json_depth, &root, err) != 0)
-        goto out;
-    free(text);
-    text = NULL;
-    if (dson_parse(root, limits, &doc, err) != 0)
-        goto out;
-    json_decref(root);
-    root = NULL;
-    if (content_path(path, &doc, &stored_path, err) != 0)
-        goto out;
-    if (dson_resolve_refs(&doc, stored_path, err) != 0)
-        goto out;
-
-    struct cache_upload upload = {
-        .path = stored_path,
-        .sha256 = sha,
-        .bytes = len,
-        .inflated_bytes = text_len,
-        .encoding = decode_encoding_name(encoding),
-        .doc = &doc,
-        .origin = origin,
-    };
-    if (cache_store(cache, &upload, status, &file_id, err) != 0)
-        goto out;
-    if (load_missing_targets(cache, file_id, err) != 0)
-        goto out;
-    if (ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
-        goto out;
-    *answer = answer_json(stored_path, sha, len, *status, doc.node_count, unresolved);
-    unresolved = NULL;
-    rc = *answer != NULL ? 0 : err_nomem(err);
-out:
-    free(text);
-    free(stored_path);
-    free(key);
-    json_decref(root);
-    json_decref(unresolved);
-    dson_file_free(&doc);
-    cache_file_free(&existing);
+    if (ingest_prepare(limits, path, body, len, &prepared, err) != 0)
+        return -1;
+    int rc = ingest_commit(cache, prepared, origin, answer, status, err);
+    ingest_prepared_free(prepared);
     return rc;
 }
 

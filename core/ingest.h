@@ -33,6 +33,31 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
                   enum cache_store_status *status, struct err *err);
 
 /*
+ * ingest_upload in three steps, so that a server can do the expensive part
+ * (decoding and parsing) without holding its single writer:
+ *   ingest_check_unchanged  1 (with *answer, status "unchanged") when the
+ *                           file at `path` already has these bytes, 0 when
+ *                           not, -1 on error (body-too-large, a bad path);
+ *                           needs only a read connection, unless `origin`
+ *                           is given (it is then recorded)
+ *   ingest_prepare          decodes, parses, validates and resolves; no
+ *                           cache involved; *out is new (ingest_prepared_free)
+ *   ingest_commit           stores, loads missing targets, answers
+ * Errors as for ingest_upload.
+ */
+struct ingest_prepared;
+int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
+                           const struct cache_origin *origin, const unsigned char *body,
+                           size_t len, json_t **answer, struct err *err);
+int ingest_prepare(const struct limits *limits, const char *path, const unsigned char *body,
+                   size_t len, struct ingest_prepared **out, struct err *err);
+int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
+                  const struct cache_origin *origin, json_t **answer,
+                  enum cache_store_status *status, struct err *err);
+/* Accepts NULL. */
+void ingest_prepared_free(struct ingest_prepared *prepared);
+
+/*
  * The same for a file read from a content root: `origin` (borrowed) says
  * where it lives on the host, so that a rescan can tell it is unchanged.
  */

@@ -259,6 +259,26 @@ out:
     return data;
 }
 
+/* Reads and prepares (decodes, parses) one file, noting where it lives. */
+static int prepare_host_file(const struct limits *limits, const char *content_path,
+                             const char *host_path, struct cache_origin *origin,
+                             struct ingest_prepared **prepared, unsigned long long *bytes,
+                             struct err *err)
+{
+    struct stat info;
+    size_t size = 0;
+    unsigned char *data = read_host_file(host_path, limits->body_bytes, &size, &info, err);
+    if (data == NULL)
+        return -1;
+    origin->host_path = host_path;
+    origin->host_size = (long long)info.st_size;
+    origin->host_mtime_ns = (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec;
+    *bytes += size;
+    int rc = ingest_prepare(limits, content_path, data, size, prepared, err);
+    free(data);
+    return rc;
+}
+
 /* Reads and ingests one file into `cache`. 0 or -1 (err set). */
 static int ingest_host_file(struct cache *cache, const struct limits *limits,
                             const char *content_path, const char *host_path,
@@ -356,31 +376,44 @@ int scan_run(const struct roots *roots, const struct limits *limits,
         err_init(&file_err);
         struct cache *cache = hooks->acquire(hooks->context);
         int found = cache_get_root_file(cache, e->key, &known, &file_err);
+        if (hooks->release != NULL)
+            hooks->release(hooks->context);
         bool same = found == 1 && known.host_path != NULL &&
                     strcmp(known.host_path, e->host_path) == 0 && known.host_size == e->size &&
                     known.host_mtime_ns == e->mtime_ns;
         free(known.host_path);
         if (found >= 0 && !same) {
+            /* Read and parse without the writer; hold it only to store. */
             enum cache_store_status status = CACHE_UNCHANGED;
+            struct ingest_prepared *prepared = NULL;
+            struct cache_origin origin;
             progress->read++;
-            if (ingest_host_file(cache, limits, e->content_path, e->host_path, &status,
-                                 &progress->bytes, &file_err) == 0) {
-                if (status == CACHE_UNCHANGED)
+            if (prepare_host_file(limits, e->content_path, e->host_path, &origin, &prepared,
+                                  &progress->bytes, &file_err) == 0) {
+                json_t *answer = NULL;
+                cache = hooks->acquire(hooks->context);
+                int committed = ingest_commit(cache, prepared, &origin, &answer, &status, &file_err);
+                if (hooks->release != NULL)
+                    hooks->release(hooks->context);
+                json_decref(answer);
+                if (committed == 0 && status == CACHE_UNCHANGED)
                     progress->unchanged++;
-                else
+                else if (committed == 0)
                     progress->ingested++;
+                else
+                    record_failure(progress, e->content_path, e->host_path, file_err.code,
+                                   file_err.detail);
             } else {
                 record_failure(progress, e->content_path, e->host_path, file_err.code,
                                file_err.detail);
             }
+            ingest_prepared_free(prepared);
         } else if (same) {
             progress->unchanged++;
         } else {
             record_failure(progress, e->content_path, e->host_path, file_err.code,
                            file_err.detail);
         }
-        if (hooks->release != NULL)
-            hooks->release(hooks->context);
         err_free(&file_err);
         progress->seen++;
         maybe_report(hooks, progress, &last_report, false);

@@ -1,6 +1,7 @@
 /*
  * api_files: file resources. Writes go through the single writer
- * connection; reads use the calling thread's own connection.
+ * connection; reads (and the parse of an upload) use the calling thread's
+ * own connection or none.
  */
 #include "api_files.h"
 
@@ -12,21 +13,42 @@
 
 #define NODES_SUFFIX "/nodes"
 
+/*
+ * Uploads are decoded and parsed without the writer (the expensive part,
+ * which concurrent uploads then do side by side); only the store holds it.
+ * Identical bytes are answered from the thread's read connection.
+ */
 static void ingest(const struct api_request *request, struct api_reply *reply, const char *path)
 {
     struct err err;
     json_t *answer = NULL;
+    struct ingest_prepared *prepared = NULL;
     enum cache_store_status status = CACHE_UNCHANGED;
+    int rc = -1;
     err_init(&err);
+    if (path != NULL) {
+        struct cache *reader = api_reader(request, &err);
+        int unchanged = reader != NULL ? ingest_check_unchanged(reader, request->limits, path, NULL,
+                                                                request->body, request->body_len,
+                                                                &answer, &err)
+                                       : -1;
+        if (unchanged != 0) {
+            rc = unchanged < 0 ? -1 : 0;
+            goto out;
+        }
+    }
+    if (ingest_prepare(request->limits, path, request->body, request->body_len, &prepared, &err) !=
+        0)
+        goto out;
     struct cache *writer = api_writer_lock(request, &err);
-    int rc = writer != NULL ? ingest_upload(writer, request->limits, path, request->body,
-                                            request->body_len, &answer, &status, &err)
-                            : -1;
+    rc = writer != NULL ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
     api_writer_unlock(request);
+out:
     if (rc == 0)
         api_reply_json(reply, status == CACHE_CREATED ? 201 : 200, answer);
     else
         api_reply_error(reply, &err);
+    ingest_prepared_free(prepared);
     err_free(&err);
 }
 
