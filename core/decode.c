@@ -22,8 +22,9 @@
 #define ZCHUNK ((size_t)1 << 30)
 /* First guess at the inflated size when the body gives no better hint. */
 #define INFLATE_MIN_START ((size_t)64 << 10)
-/* Trailing commas tolerated per document (each costs one more parse). */
-#define MAX_COMMA_FIXES 64u
+/* Trailing commas tolerated per document. They are all dropped in one pass
+ * once the first is found, so a document costs at most two parses. */
+#define MAX_COMMA_FIXES 65536u
 
 /* jansson counts every value on the path, the innermost scalar too, against
  * JSON_PARSER_MAX_DEPTH; so one level fewer of arrays and objects is what it
@@ -444,67 +445,100 @@ static int invalid_json(const char *text, size_t len, const json_error_t *jerr,
     return -1;
 }
 
+/*
+ * Copies `text` without every comma that stands (blanks aside) just before a
+ * ']' or '}' outside a string: the stray commas of real DSON exporters.
+ * *removed gets their offsets in `text`, ascending (new array).
+ */
+static int drop_stray_commas(const char *text, size_t len, char **out, size_t *out_len,
+                             size_t **removed, unsigned *n_removed, struct err *err)
+{
+    char *copy = malloc(len + 1);
+    size_t *offsets = NULL, capacity = 0, used = 0, count = 0;
+    bool in_string = false, escaped = false;
+    if (copy == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < len; i++) {
+        char c = text[i];
+        if (in_string) {
+            if (escaped)
+                escaped = false;
+            else if (c == '\\')
+                escaped = true;
+            else if (c == '"')
+                in_string = false;
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == ',') {
+            size_t next = i + 1;
+            while (next < len && is_json_space((unsigned char)text[next]))
+                next++;
+            if (next < len && (text[next] == ']' || text[next] == '}') &&
+                count < MAX_COMMA_FIXES) {
+                if (count == capacity) {
+                    capacity = capacity == 0 ? 16 : capacity * 2;
+                    size_t *bigger = realloc(offsets, capacity * sizeof *bigger);
+                    if (bigger == NULL) {
+                        free(copy);
+                        free(offsets);
+                        return err_nomem(err);
+                    }
+                    offsets = bigger;
+                }
+                offsets[count++] = i;
+                continue;
+            }
+        }
+        copy[used++] = c;
+    }
+    copy[used] = '\0';
+    *out = copy;
+    *out_len = used;
+    *removed = offsets;
+    *n_removed = (unsigned)count;
+    return 0;
+}
+
 int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err)
 {
     /* jansson's own ceiling would answer "invalid-json"; ours answers first. */
     unsigned limit = max_depth < JANSSON_MAX_DEPTH ? max_depth : JANSSON_MAX_DEPTH;
-    char *copy = NULL; /* private text once a comma has been dropped */
-    const char *cur = text;
-    size_t cur_len = len;
-    size_t removed[MAX_COMMA_FIXES]; /* offsets in `text`, ascending */
+    char *copy = NULL; /* private text once the stray commas are dropped */
+    size_t copy_len = 0;
+    size_t *removed = NULL; /* offsets in `text`, ascending */
     unsigned n_removed = 0;
     json_t *value = NULL;
+    json_error_t jerr;
+    size_t comma;
     int rc = -1;
 
     if (check_depth(text, len, limit, err) != 0)
         goto out;
-
-    for (;;) {
-        json_error_t jerr;
-        size_t comma;
-        value = json_loadb(cur, cur_len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
-        if (value != NULL)
-            break;
+    value = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    if (value == NULL && find_stray_comma(text, len, &jerr, &comma)) {
+        if (drop_stray_commas(text, len, &copy, &copy_len, &removed, &n_removed, err) != 0)
+            goto out;
+        value = json_loadb(copy, copy_len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    }
+    if (value == NULL) {
         if (json_error_code(&jerr) == json_error_out_of_memory) {
             err_nomem(err);
-            goto out;
-        }
-        if (json_error_code(&jerr) == json_error_stack_overflow) {
+        } else if (json_error_code(&jerr) == json_error_stack_overflow) {
             /* Unreachable while check_depth holds; kept so that a jansson built
              * with a lower ceiling still answers with the right code. */
             size_t at = original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed,
                                         n_removed);
             fail_at(err, ERR_INVALID, "json-too-deep", (long long)at,
                     "JSON nesting passes jansson's depth limit near byte %zu", at);
-            goto out;
-        }
-        if (n_removed == MAX_COMMA_FIXES || !find_stray_comma(cur, cur_len, &jerr, &comma)) {
+        } else {
             invalid_json(text, len, &jerr, removed, n_removed, err);
-            goto out;
         }
-        if (copy == NULL) {
-            copy = malloc(len);
-            if (copy == NULL) {
-                err_nomem(err);
-                goto out;
-            }
-            memcpy(copy, text, len);
-            cur = copy;
-        }
-        size_t at = original_offset(comma, removed, n_removed);
-        unsigned k = n_removed;
-        while (k > 0 && removed[k - 1] > at) {
-            removed[k] = removed[k - 1];
-            k--;
-        }
-        removed[k] = at;
-        n_removed++;
-        memmove(copy + comma, copy + comma + 1, cur_len - comma - 1);
-        cur_len--;
+        goto out;
     }
     *out = value;
     rc = 0;
 out:
     free(copy);
+    free(removed);
     return rc;
 }

@@ -50,7 +50,8 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  * Parses JSON text into a new value (caller owns it: json_decref). The top
  * level may be any JSON value. Duplicate object keys are rejected. One
  * leniency that real DSON files need: a stray comma before a closing ] or }
- * is tolerated (at most 64 of them per document).
+ * is tolerated: when the first parse stops at one, every such comma is dropped
+ * in one string-aware pass and the text parsed again (two parses at most).
  * Errors:
  *   ERR_INVALID "json-too-deep"  nesting beyond max_depth (offset = where)
  *   ERR_INVALID "invalid-json"   parse error; offset, and extra members

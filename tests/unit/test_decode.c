@@ -967,33 +967,37 @@ TEST(trailing_commas_are_tolerated)
     check_same_as("[{},\r\n ]", "[{}]");
 }
 
-TEST(trailing_commas_at_most_64)
+TEST(many_trailing_commas_cost_two_parses_at_most)
 {
-    /* 64 nested arrays, each with a stray comma: all tolerated. */
-    char text[1024];
-    size_t n = 0;
-    for (int i = 0; i < 65; i++)
-        text[n++] = '[';
-    text[n++] = '1';
-    for (int i = 0; i < 64; i++) {
+    /* 1000 nested arrays, each closed after a stray comma: all tolerated in
+     * one pass, and the value is the one without the commas. */
+    enum { DEPTH = 1000 };
+    char *text = malloc(DEPTH * 3 + 8), *clean = malloc(DEPTH * 2 + 8);
+    size_t n = 0, m = 0;
+    for (int i = 0; i < DEPTH; i++)
+        text[n++] = clean[m++] = '[';
+    text[n++] = clean[m++] = '1';
+    for (int i = 0; i < DEPTH; i++) {
         text[n++] = ',';
-        text[n++] = ']';
+        text[n++] = clean[m++] = ']';
     }
-    text[n++] = ']';
-    text[n] = '\0';
-    struct parsed p = parse(text, 100);
-    CHECK_MSG(p.rc == 0, "64 commas: %s", p.err.detail);
+    text[n] = clean[m] = '\0';
+    struct parsed p = parse(text, 2000);
+    CHECK_MSG(p.rc == 0, "%d commas: %s", DEPTH, p.err.detail);
+    json_t *expected = json_loads(clean, JSON_DECODE_ANY, NULL);
+    CHECK(p.value != NULL && expected != NULL && json_equal(p.value, expected));
+    json_decref(expected);
     parsed_free(&p);
 
-    /* The 65th is an error, reported where it is in the caller's text. */
-    memmove(text + n - 1, ",]", 3);
-    n++;
-    p = parse(text, 100);
+    /* An error after the commas is still reported where it is in the
+     * caller's text: "[1,] x" fails at the x, byte 6, column 6. */
+    p = parse("[1,] x", 100);
     CHECK_STR(p.err.code, "invalid-json");
-    CHECK_INT(p.err.offset, n);
-    CHECK_INT(extra_int(&p.err, "line"), 1);
-    CHECK_INT(extra_int(&p.err, "column"), n);
+    CHECK_INT(p.err.offset, 6);
+    CHECK_INT(extra_int(&p.err, "column"), 6);
     parsed_free(&p);
+    free(text);
+    free(clean);
 }
 
 TEST(offsets_after_a_dropped_comma_are_the_callers)
