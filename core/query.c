@@ -6,6 +6,7 @@
  * (file key, node id) keeps lookups O(1) so that cross-file hierarchies and
  * cycles are found without quadratic scans.
  */
+#define _GNU_SOURCE
 #include "query.h"
 
 #include <math.h>
@@ -388,6 +389,115 @@ static void conform(struct query *q, const char *scene_key, long follower, const
     free(queue);
 }
 
+/*
+ * The spec: an instance instantiates its definition "and all its
+ * descendants". DAZ Studio also writes one instance per bone, so only the
+ * definitions' children (in the definition's own file) that no instance of
+ * the scene names are added, as instances with the definition's values and
+ * id, under the instance of their parent.
+ */
+static int instantiate_descendants(struct query *q, long long file_id, const char *path,
+                                   const char *scene_key, size_t first, struct err *err)
+{
+    json_t *named = json_object();
+    long *queue = NULL;
+    size_t head = 0, tail = 0, capacity = 0;
+    int rc = -1;
+    if (named == NULL)
+        return err_nomem(err);
+    for (size_t i = first; i < q->count; i++) {
+        const struct query_node *n = &q->nodes[i];
+        if (n->definition_key == NULL)
+            continue;
+        char *pair = NULL;
+        if (asprintf(&pair, "%s\x1f%s", n->definition_key, n->definition_id) < 0)
+            goto nomem;
+        json_object_set_new(named, pair, json_true());
+        free(pair);
+    }
+    capacity = q->count - first + 16;
+    queue = malloc(capacity * sizeof *queue);
+    if (queue == NULL)
+        goto nomem;
+    for (size_t i = first; i < q->count; i++)
+        if (!q->nodes[i].stand_in && q->nodes[i].definition_key != NULL)
+            queue[tail++] = (long)i;
+    while (head < tail) {
+        long at = queue[head++];
+        struct cache_node_key *children = NULL;
+        size_t child_count = 0;
+        char *def_key = strdup(q->nodes[at].definition_key);
+        char *def_id = strdup(q->nodes[at].definition_id);
+        if (def_key == NULL || def_id == NULL ||
+            cache_children(q->cache, def_key, def_id, NULL, &children, &child_count, err) != 0) {
+            if (def_key == NULL || def_id == NULL)
+                err_nomem(err);
+            free(def_key);
+            free(def_id);
+            goto out;
+        }
+        for (size_t c = 0; c < child_count; c++) {
+            char *child_key = uri_path_key(children[c].path), *pair = NULL;
+            bool same_file = child_key != NULL && strcmp(child_key, def_key) == 0;
+            if (same_file && asprintf(&pair, "%s\x1f%s", child_key, children[c].node_id) < 0)
+                pair = NULL;
+            bool skip = !same_file || pair == NULL || json_object_get(named, pair) != NULL ||
+                        find_index(q, scene_key, children[c].node_id) >= 0;
+            if (!skip) {
+                struct dson_node node;
+                long index;
+                json_object_set_new(named, pair, json_true());
+                int loaded = cache_load_node_values(q->cache, children[c].file_id,
+                                                    children[c].node_id, &node, err);
+                /* Its parent is the instance it hangs under, not a reference. */
+                if (loaded == 0)
+                    dson_ref_free(&node.parent_ref);
+                if (loaded != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
+                    free(child_key);
+                    free(pair);
+                    cache_node_key_array_free(children, child_count);
+                    free(def_key);
+                    free(def_id);
+                    goto out;
+                }
+                struct query_node *n = &q->nodes[index];
+                n->is_instance = true;
+                n->definition_uri = uri_for_node(children[c].path, children[c].node_id);
+                n->definition_key = strdup(child_key);
+                n->definition_id = strdup(children[c].node_id);
+                link_child(q, at, index);
+                if (tail == capacity) {
+                    capacity *= 2;
+                    long *bigger = realloc(queue, capacity * sizeof *bigger);
+                    if (bigger == NULL) {
+                        free(child_key);
+                        free(pair);
+                        cache_node_key_array_free(children, child_count);
+                        free(def_key);
+                        free(def_id);
+                        goto nomem;
+                    }
+                    queue = bigger;
+                }
+                queue[tail++] = index;
+            }
+            free(child_key);
+            free(pair);
+        }
+        cache_node_key_array_free(children, child_count);
+        free(def_key);
+        free(def_id);
+    }
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    json_decref(named);
+    free(queue);
+    return rc;
+}
+
 /* Loads every instance of the scene file into the query (once per file). */
 static int add_scene(struct query *q, long long file_id, const char *path, struct err *err)
 {
@@ -443,6 +553,8 @@ static int add_scene(struct query *q, long long file_id, const char *path, struc
         link_child(q, parent, child);
         q->nodes[child].in_place = instances[i].parent_in_place;
     }
+    if (instantiate_descendants(q, file_id, path, key, first, err) != 0)
+        goto out;
     for (size_t i = 0; i < count; i++)
         if (instances[i].conform_target != NULL)
             conform(q, key, (long)(first + i), instances[i].conform_target);

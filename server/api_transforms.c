@@ -74,6 +74,14 @@ static json_t *number_value(const char *value)
 static int add_argument(void *context, const char *key, const char *value)
 {
     struct get_builder *b = context;
+    static const char *const single[] = {"figure", "clamp", "strict", "pose", "time", NULL};
+    for (int i = 0; single[i] != NULL; i++) {
+        if (strcmp(key, single[i]) == 0 && json_object_get(b->query, key) != NULL) {
+            err_set(b->err, ERR_INVALID, "invalid-request", "%s is given twice", key);
+            err_set_field(b->err, key);
+            return 1;
+        }
+    }
     if (strcmp(key, "figure") == 0) {
         json_object_set_new(b->query, "figure", json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "node") == 0 || strcmp(key, "nodes") == 0) {

@@ -463,6 +463,48 @@ TEST(parent_in_place_keeps_the_world_transform_of_the_scene)
     fixture_close(&f);
 }
 
+TEST(definitions_children_that_no_instance_names_are_instantiated)
+{
+    struct fixture f;
+    fixture_open(&f);
+    fixture_ingest_text(&f, DEFS, definitions);
+    /* Only the figure is instantiated: its bones come with it, at their
+     * definitions' values (lThigh's current_value turns it 5 about z). */
+    fixture_ingest_text(&f, "/data/t/Only.duf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"scene\":{\"nodes\":["
+                        "{\"id\":\"Fig-1\",\"url\":\"" DEFS "#Fig\",\"translation\":[10,0,0]}]}}");
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", "/data/t/Only.duf#Fig-1"));
+    CHECK_INT(json_array_size(json_object_get(answer, "nodes")), 3);
+    CHECK_NEAR(fixture_coordinate(answer, "lThigh", 0), 10, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "lThigh", 1), 100, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "lShin", 0), 10 + 50 * sin(5 * M_PI / 180), 1e-9);
+    CHECK_NEAR(fixture_coordinate(answer, "lShin", 1), 100 - 50 * cos(5 * M_PI / 180), 1e-9);
+    CHECK_STR(json_string_value(json_object_get(fixture_entry(answer, "lShin"), "definition")),
+              DEFS "#lShin");
+    json_decref(answer);
+    /* A key by definition id reaches the implied instance. */
+    answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", "/data/t/Only.duf#Fig-1",
+                                         "channels", "lThigh?rotation/z", 0.0));
+    CHECK_NEAR(fixture_coordinate(answer, "lShin", 0), 10, 1e-12);
+    json_decref(answer);
+
+    /* An instance per bone (as DAZ Studio writes) leaves nothing to add, and
+     * a listed bone's unlisted child hangs under the listed instance. */
+    fixture_ingest_text(&f, "/data/t/Some.duf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"scene\":{\"nodes\":["
+                        "{\"id\":\"Fig-1\",\"url\":\"" DEFS "#Fig\"},"
+                        "{\"id\":\"lThighBend\",\"url\":\"" DEFS "#lThigh\",\"parent\":\"#Fig-1\","
+                        "\"rotation\":[{\"id\":\"z\",\"current_value\":90}]}]}}");
+    answer = fixture_query(&f, json_pack("{s:s}", "figure", "/data/t/Some.duf#Fig-1"));
+    CHECK_INT(json_array_size(json_object_get(answer, "nodes")), 3);
+    CHECK(fixture_entry(answer, "lThigh") == NULL);
+    CHECK_STR(json_string_value(json_object_get(fixture_entry(answer, "lShin"), "parent")),
+              "/data/t/Some.duf#lThighBend");
+    CHECK_NEAR(fixture_coordinate(answer, "lShin", 0), 50 * sqrt(0.5), 1e-9);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "scene");
