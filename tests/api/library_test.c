@@ -672,6 +672,30 @@ TEST(scan_without_roots_and_twice_at_once)
     api_server_cleanup(&s);
 }
 
+TEST(get_transforms_refuses_a_repeated_single_parameter)
+{
+    struct api_server s;
+    struct api_response r;
+    if (api_server_start(&s, NULL) != 0)
+        return;
+    PUT_LIBRARY(&s, BASE_URL, BASE_PATH, 201);
+    const char *paths[] = {
+        "/v1/transforms?figure=%2Fdata%2FTest%2520Co%2FFigures%2FBase%2520Figure.dsf%23BaseFigure"
+        "&figure=%2Fdata%2Fother.dsf%23x",
+        "/v1/transforms?figure=%2Fdata%2FTest%2520Co%2FFigures%2FBase%2520Figure.dsf%23BaseFigure"
+        "&clamp=true&clamp=false",
+    };
+    const char *fields[] = {"figure", "clamp"};
+    for (int i = 0; i < 2; i++) {
+        api_get(&s, paths[i], &r);
+        CHECK_INT(r.status, 400);
+        CHECK_STR(api_json_str(r.json, "code"), "invalid-request");
+        CHECK_STR(api_json_str(r.json, "field"), fields[i]);
+        api_response_free(&r);
+    }
+    api_server_cleanup(&s);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "library");
