@@ -669,15 +669,23 @@ int cache_load_missing(struct cache *cache, const char *content_path, struct err
     return cache->loader(cache->loader_context, cache, content_path, err);
 }
 
-static int store_animations(struct cache *cache, long long file_id, const struct dson_file *doc,
-                            struct err *err)
+/* Runs statement `id`, whose only parameter is a file id, to its end. */
+static int run_for_file(struct cache *cache, enum statement_id id, long long file_id,
+                        const char *doing, struct err *err)
 {
-    sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_DELETE, err);
+    sqlite3_stmt *st = statement(cache, id, err);
     if (st == NULL)
         return -1;
     sqlite3_bind_int64(st, 1, file_id);
-    if (step_done(cache, st, err, "dropping old animations") != 0)
+    return step_done(cache, st, err, doing);
+}
+
+static int store_animations(struct cache *cache, long long file_id, const struct dson_file *doc,
+                            struct err *err)
+{
+    if (run_for_file(cache, ST_ANIMATIONS_DELETE, file_id, "dropping old animations", err) != 0)
         return -1;
+    sqlite3_stmt *st;
     for (size_t i = 0; i < doc->animation_count; i++) {
         st = statement(cache, ST_ANIMATION_INSERT, err);
         if (st == NULL)
@@ -695,12 +703,9 @@ static int store_animations(struct cache *cache, long long file_id, const struct
 static int store_instances(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    sqlite3_stmt *st = statement(cache, ST_INSTANCES_DELETE, err);
-    if (st == NULL)
+    if (run_for_file(cache, ST_INSTANCES_DELETE, file_id, "dropping old instances", err) != 0)
         return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    if (step_done(cache, st, err, "dropping old instances") != 0)
-        return -1;
+    sqlite3_stmt *st;
     for (size_t i = 0; i < doc->instance_count; i++) {
         const struct dson_instance *instance = &doc->instances[i];
         st = statement(cache, ST_INSTANCE_INSERT, err);
@@ -733,12 +738,9 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
 static int store_modifiers(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    sqlite3_stmt *st = statement(cache, ST_MODIFIERS_DELETE, err);
-    if (st == NULL)
+    if (run_for_file(cache, ST_MODIFIERS_DELETE, file_id, "dropping old modifier instances", err) != 0)
         return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    if (step_done(cache, st, err, "dropping old modifier instances") != 0)
-        return -1;
+    sqlite3_stmt *st;
     for (size_t i = 0; i < doc->modifier_count; i++) {
         const struct dson_modifier *m = &doc->modifiers[i];
         st = statement(cache, ST_MODIFIER_INSERT, err);
@@ -911,13 +913,10 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         *status = CACHE_UNCHANGED;
         *file_id = existing.file_id;
     } else if (found == 1) {
-        sqlite3_stmt *st = statement(cache, ST_NODES_DELETE, err);
-        if (st == NULL)
+        if (run_for_file(cache, ST_NODES_DELETE, existing.file_id, "dropping the old version",
+                         err) != 0)
             goto out;
-        sqlite3_bind_int64(st, 1, existing.file_id);
-        if (step_done(cache, st, err, "dropping the old version") != 0)
-            goto out;
-        st = statement(cache, ST_FILE_UPDATE, err);
+        sqlite3_stmt *st = statement(cache, ST_FILE_UPDATE, err);
         if (st == NULL)
             goto out;
         bind_file_fields(st, upload, NULL);
@@ -986,11 +985,7 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
         err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
         goto out;
     }
-    sqlite3_stmt *st = statement(cache, ST_FILE_DELETE, err);
-    if (st == NULL)
-        goto out;
-    sqlite3_bind_int64(st, 1, existing.file_id);
-    if (step_done(cache, st, err, "deleting a file") != 0)
+    if (run_for_file(cache, ST_FILE_DELETE, existing.file_id, "deleting a file", err) != 0)
         goto out;
     if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
