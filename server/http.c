@@ -1016,8 +1016,13 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
-    /* MHD_USE_ITC is what MHD_quiesce_daemon needs. */
-    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG |
+    /* MHD_USE_ITC is what MHD_quiesce_daemon needs. poll, not epoll: with
+     * an epoll thread pool, libmicrohttpd 0.9.75's quiesce removes the
+     * listening socket from each worker's epoll set while the worker may be
+     * removing it too, and aborts the process when it loses that race
+     * ("Failed to remove listen FD from epoll set"). With poll, quiesce only
+     * tells the workers, through the ITC, to stop watching the socket. */
+    unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_POLL | MHD_USE_ERROR_LOG |
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
