@@ -363,15 +363,6 @@ void cache_file_free(struct cache_file *file)
     memset(file, 0, sizeof *file);
 }
 
-void cache_file_array_free(struct cache_file *files, size_t count)
-{
-    if (files == NULL)
-        return;
-    for (size_t i = 0; i < count; i++)
-        cache_file_free(&files[i]);
-    free(files);
-}
-
 static int read_file_row(sqlite3_stmt *st, struct cache_file *out, struct err *err)
 {
     memset(out, 0, sizeof *out);
@@ -623,39 +614,6 @@ int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_
     return 1;
 }
 
-int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struct err *err)
-{
-    char **list = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_ROOT_KEYS, err);
-    if (st == NULL)
-        return -1;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
-            goto fail;
-        if ((list[used] = column_strdup(st, 0)) == NULL) {
-            err_nomem(err);
-            goto fail;
-        }
-        used++;
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "listing root files");
-        goto fail;
-    }
-    *keys = list;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    for (size_t i = 0; i < used; i++)
-        free(list[i]);
-    free(list);
-    return -1;
-}
-
 void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context)
 {
     cache->loader = loader;
@@ -773,107 +731,6 @@ int cache_has_instance(struct cache *cache, long long file_id, const char *insta
     if (rc == SQLITE_ROW)
         return 1;
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "finding an instance");
-}
-
-void cache_instance_array_free(struct dson_instance *instances, size_t count)
-{
-    struct dson_file holder = {.instances = instances, .instance_count = count};
-    dson_file_free(&holder);
-}
-
-int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
-                         size_t *count, struct err *err)
-{
-    struct dson_instance *list = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_INSTANCES_OF_FILE, err);
-    if (st == NULL)
-        return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
-            goto fail;
-        struct dson_instance *instance = &list[used++];
-        instance->id = column_strdup(st, 0);
-        instance->name = column_strdup(st, 1);
-        instance->label = column_strdup(st, 2);
-        instance->url = column_strdup(st, 3);
-        instance->url_ref.path = column_strdup(st, 4);
-        instance->url_ref.key = column_strdup(st, 5);
-        instance->url_ref.id = column_strdup(st, 6);
-        instance->parent = column_strdup(st, 7);
-        instance->parent_id = column_strdup(st, 8);
-        instance->parent_in_place = sqlite3_column_int(st, 9) != 0;
-        instance->conform_target = column_strdup(st, 10);
-        instance->rotation_order = column_strdup(st, 11);
-        instance->inherits_scale =
-            sqlite3_column_type(st, 12) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 12) != 0;
-        instance->preview = column_strdup(st, 13);
-        instance->channels = column_strdup(st, 14);
-        if (instance->id == NULL || instance->url == NULL) {
-            err_nomem(err);
-            goto fail;
-        }
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "reading instances");
-        goto fail;
-    }
-    *out = list;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_instance_array_free(list, used);
-    return -1;
-}
-
-int cache_load_animations(struct cache *cache, long long file_id,
-                          struct dson_animation **out, size_t *count, struct err *err)
-{
-    struct dson_animation *list = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
-    if (st == NULL)
-        return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&list, &capacity, used, sizeof *list, err) != 0)
-            goto fail;
-        list[used].url = column_strdup(st, 0);
-        list[used].keys = column_strdup(st, 1);
-        used++;
-        if (list[used - 1].url == NULL || list[used - 1].keys == NULL) {
-            err_nomem(err);
-            goto fail;
-        }
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "reading animations");
-        goto fail;
-    }
-    *out = list;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_animation_array_free(list, used);
-    return -1;
-}
-
-void cache_animation_array_free(struct dson_animation *animations, size_t count)
-{
-    if (animations == NULL)
-        return;
-    for (size_t i = 0; i < count; i++) {
-        free(animations[i].url);
-        free(animations[i].keys);
-    }
-    free(animations);
 }
 
 static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload, const char *key)
@@ -1000,37 +857,6 @@ out:
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
     cache_file_free(&existing);
     return rc;
-}
-
-int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
-                     struct cache_file **out, size_t *count, struct err *err)
-{
-    struct cache_file *files = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_FILE_LIST, err);
-    if (st == NULL)
-        return -1;
-    sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);
-    sqlite3_bind_int64(st, 2, (sqlite3_int64)limit);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&files, &capacity, used, sizeof *files, err) != 0 ||
-            read_file_row(st, &files[used], err) != 0)
-            goto fail;
-        used++;
-    }
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "listing files");
-        goto fail;
-    }
-    sqlite3_reset(st);
-    *out = files;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_file_array_free(files, used);
-    return -1;
 }
 
 int cache_count_unresolved(struct cache *cache, long long *count, struct err *err)
@@ -1218,112 +1044,6 @@ int cache_find_node_by_name(struct cache *cache, long long file_id, const char *
     return sqlite_error(cache, rc, err, "finding a node by name");
 }
 
-void cache_node_array_free(struct dson_node *nodes, size_t count)
-{
-    if (nodes == NULL)
-        return;
-    for (size_t i = 0; i < count; i++)
-        dson_node_free(&nodes[i]);
-    free(nodes);
-}
-
-int cache_list_nodes(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
-                     struct dson_node **out, size_t *count, struct err *err)
-{
-    struct dson_node *nodes = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_NODE_LIST, err);
-    if (st == NULL)
-        return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    sqlite3_bind_int64(st, 2, after_ordinal);
-    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&nodes, &capacity, used, sizeof *nodes, err) != 0 ||
-            read_node_row(st, &nodes[used], err) != 0)
-            goto fail;
-        used++;
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "listing nodes");
-        goto fail;
-    }
-    *out = nodes;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_node_array_free(nodes, used);
-    return -1;
-}
-
-void cache_node_key_array_free(struct cache_node_key *keys, size_t count)
-{
-    if (keys == NULL)
-        return;
-    for (size_t i = 0; i < count; i++) {
-        free(keys[i].path);
-        free(keys[i].node_id);
-    }
-    free(keys);
-}
-
-static int referrers(struct cache *cache, const char *target_key, const char *target_id,
-                     const char *target_name, const char *field, struct cache_node_key **out,
-                     size_t *count, struct err *err)
-{
-    struct cache_node_key *keys = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
-    sqlite3_stmt *st = statement(cache, ST_CHILDREN, err);
-    if (st == NULL)
-        return -1;
-    sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
-    sqlite3_bind_text(st, 2, target_id, -1, SQLITE_STATIC);
-    sqlite3_bind_text(st, 3, target_name != NULL ? target_name : target_id, -1, SQLITE_STATIC);
-    sqlite3_bind_text(st, 4, field, -1, SQLITE_STATIC);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&keys, &capacity, used, sizeof *keys, err) != 0)
-            goto fail;
-        keys[used].file_id = sqlite3_column_int64(st, 0);
-        keys[used].path = column_strdup(st, 1);
-        keys[used].node_id = column_strdup(st, 2);
-        used++;
-        if (keys[used - 1].path == NULL || keys[used - 1].node_id == NULL) {
-            err_nomem(err);
-            goto fail;
-        }
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "finding children");
-        goto fail;
-    }
-    *out = keys;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_node_key_array_free(keys, used);
-    return -1;
-}
-
-int cache_children(struct cache *cache, const char *target_key, const char *target_id,
-                   const char *target_name, struct cache_node_key **out, size_t *count,
-                   struct err *err)
-{
-    return referrers(cache, target_key, target_id, target_name, "parent", out, count, err);
-}
-
-int cache_derived(struct cache *cache, const char *target_key, const char *target_id,
-                  const char *target_name, struct cache_node_key **out, size_t *count,
-                  struct err *err)
-{
-    return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
-}
-
 int cache_resolve_ref(struct cache *cache, const struct dson_ref *ref, long long *file_id,
                       char **path, char **node_id, struct err *err)
 {
@@ -1378,27 +1098,270 @@ int cache_resolve(struct cache *cache, const char *key, const char *id, long lon
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "resolving a reference");
 }
 
+/*
+ * Lists: every statement that answers many rows is read by collect_rows into
+ * an array of items. A reader fills one zeroed item from the current row and
+ * returns 0, or -1 with err set (the item is then freed, whatever it holds).
+ */
+typedef int (*row_reader)(sqlite3_stmt *st, void *item, struct err *err);
+typedef void (*item_freer)(void *item);
+
+static void free_items(void *items, size_t count, size_t size, item_freer free_item)
+{
+    if (items == NULL)
+        return;
+    for (size_t i = 0; i < count; i++)
+        free_item((char *)items + i * size);
+    free(items);
+}
+
+/* Steps the bound statement `st` to its end; *out (new) and *count. */
+static int collect_rows(struct cache *cache, sqlite3_stmt *st, size_t size, row_reader read,
+                        item_freer free_item, void **out, size_t *count, const char *doing,
+                        struct err *err)
+{
+    char *items = NULL;
+    size_t used = 0, capacity = 0;
+    int rc;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (grow((void **)&items, &capacity, used, size, err) != 0)
+            break;
+        if (read(st, items + used * size, err) != 0) {
+            free_item(items + used * size);
+            break;
+        }
+        used++;
+    }
+    sqlite3_reset(st);
+    if (rc == SQLITE_DONE) {
+        *out = items;
+        *count = used;
+        return 0;
+    }
+    if (rc != SQLITE_ROW) /* SQLite's own failure; the others set err already */
+        sqlite_error(cache, rc, err, doing);
+    free_items(items, used, size, free_item);
+    return -1;
+}
+
+static int read_string_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    char **text = item;
+    *text = column_strdup(st, 0);
+    return *text != NULL ? 0 : err_nomem(err);
+}
+
+static void free_string_item(void *item)
+{
+    free(*(char **)item);
+}
+
+static int read_file_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    return read_file_row(st, item, err);
+}
+
+static void free_file_item(void *item)
+{
+    cache_file_free(item);
+}
+
+static int read_node_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    return read_node_row(st, item, err);
+}
+
+static void free_node_item(void *item)
+{
+    dson_node_free(item);
+}
+
+static int read_key_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_node_key *key = item;
+    key->file_id = sqlite3_column_int64(st, 0);
+    key->path = column_strdup(st, 1);
+    key->node_id = column_strdup(st, 2);
+    return key->path != NULL && key->node_id != NULL ? 0 : err_nomem(err);
+}
+
+static void free_key_item(void *item)
+{
+    struct cache_node_key *key = item;
+    free(key->path);
+    free(key->node_id);
+}
+
+static int read_ref_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_ref *ref = item;
+    ref->from_path = column_strdup(st, 0);
+    ref->from_id = column_strdup(st, 1);
+    ref->field = column_strdup(st, 2);
+    ref->target = column_strdup(st, 3);
+    ref->target_path = column_strdup(st, 4);
+    ref->target_id = column_strdup(st, 5);
+    return ref->from_path && ref->from_id && ref->field && ref->target && ref->target_path &&
+                   ref->target_id
+               ? 0
+               : err_nomem(err);
+}
+
+static void free_ref_item(void *item)
+{
+    struct cache_ref *ref = item;
+    free(ref->from_path);
+    free(ref->from_id);
+    free(ref->field);
+    free(ref->target);
+    free(ref->target_path);
+    free(ref->target_id);
+}
+
+static int read_instance_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct dson_instance *instance = item;
+    instance->id = column_strdup(st, 0);
+    instance->name = column_strdup(st, 1);
+    instance->label = column_strdup(st, 2);
+    instance->url = column_strdup(st, 3);
+    instance->url_ref.path = column_strdup(st, 4);
+    instance->url_ref.key = column_strdup(st, 5);
+    instance->url_ref.id = column_strdup(st, 6);
+    instance->parent = column_strdup(st, 7);
+    instance->parent_id = column_strdup(st, 8);
+    instance->parent_in_place = sqlite3_column_int(st, 9) != 0;
+    instance->conform_target = column_strdup(st, 10);
+    instance->rotation_order = column_strdup(st, 11);
+    instance->inherits_scale =
+        sqlite3_column_type(st, 12) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 12) != 0;
+    instance->preview = column_strdup(st, 13);
+    instance->channels = column_strdup(st, 14);
+    return instance->id != NULL && instance->url != NULL ? 0 : err_nomem(err);
+}
+
+static void free_instance_item(void *item)
+{
+    dson_instance_free(item);
+}
+
+static int read_animation_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct dson_animation *animation = item;
+    animation->url = column_strdup(st, 0);
+    animation->keys = column_strdup(st, 1);
+    return animation->url != NULL && animation->keys != NULL ? 0 : err_nomem(err);
+}
+
+static void free_animation_item(void *item)
+{
+    dson_animation_free(item);
+}
+
+void cache_file_array_free(struct cache_file *files, size_t count)
+{
+    free_items(files, count, sizeof *files, free_file_item);
+}
+
+void cache_node_array_free(struct dson_node *nodes, size_t count)
+{
+    free_items(nodes, count, sizeof *nodes, free_node_item);
+}
+
+void cache_node_key_array_free(struct cache_node_key *keys, size_t count)
+{
+    free_items(keys, count, sizeof *keys, free_key_item);
+}
+
 void cache_ref_array_free(struct cache_ref *refs, size_t count)
 {
-    if (refs == NULL)
-        return;
-    for (size_t i = 0; i < count; i++) {
-        free(refs[i].from_path);
-        free(refs[i].from_id);
-        free(refs[i].field);
-        free(refs[i].target);
-        free(refs[i].target_path);
-        free(refs[i].target_id);
-    }
-    free(refs);
+    free_items(refs, count, sizeof *refs, free_ref_item);
+}
+
+void cache_instance_array_free(struct dson_instance *instances, size_t count)
+{
+    free_items(instances, count, sizeof *instances, free_instance_item);
+}
+
+void cache_animation_array_free(struct dson_animation *animations, size_t count)
+{
+    free_items(animations, count, sizeof *animations, free_animation_item);
+}
+
+int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_ROOT_KEYS, err);
+    if (st == NULL)
+        return -1;
+    return collect_rows(cache, st, sizeof **keys, read_string_item, free_string_item,
+                        (void **)keys, count, "listing root files", err);
+}
+
+int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                         size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCES_OF_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    return collect_rows(cache, st, sizeof **out, read_instance_item, free_instance_item,
+                        (void **)out, count, "reading instances", err);
+}
+
+int cache_load_animations(struct cache *cache, long long file_id,
+                          struct dson_animation **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    return collect_rows(cache, st, sizeof **out, read_animation_item, free_animation_item,
+                        (void **)out, count, "reading animations", err);
+}
+
+int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
+                     struct cache_file **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_FILE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_file_item, free_file_item, (void **)out,
+                        count, "listing files", err);
+}
+
+int cache_list_nodes(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                     struct dson_node **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_NODE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, after_ordinal);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_node_item, free_node_item, (void **)out,
+                        count, "listing nodes", err);
+}
+
+static int referrers(struct cache *cache, const char *target_key, const char *target_id,
+                     const char *target_name, const char *field, struct cache_node_key **out,
+                     size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_CHILDREN, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, target_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, target_name != NULL ? target_name : target_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 4, field, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_key_item, free_key_item, (void **)out,
+                        count, "finding referring nodes", err);
 }
 
 int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
                      struct cache_ref **out, size_t *count, struct err *err)
 {
-    struct cache_ref *refs = NULL;
-    size_t used = 0, capacity = 0;
-    int rc;
     sqlite3_stmt *st =
         statement(cache, file_id >= 0 ? ST_UNRESOLVED_FILE : ST_UNRESOLVED_ALL, err);
     if (st == NULL)
@@ -1407,32 +1370,20 @@ int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size
         sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_int64(st, 2, (sqlite3_int64)offset);
     sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (grow((void **)&refs, &capacity, used, sizeof *refs, err) != 0)
-            goto fail;
-        struct cache_ref *ref = &refs[used++];
-        ref->from_path = column_strdup(st, 0);
-        ref->from_id = column_strdup(st, 1);
-        ref->field = column_strdup(st, 2);
-        ref->target = column_strdup(st, 3);
-        ref->target_path = column_strdup(st, 4);
-        ref->target_id = column_strdup(st, 5);
-        if (!ref->from_path || !ref->from_id || !ref->field || !ref->target ||
-            !ref->target_path || !ref->target_id) {
-            err_nomem(err);
-            goto fail;
-        }
-    }
-    sqlite3_reset(st);
-    if (rc != SQLITE_DONE) {
-        sqlite_error(cache, rc, err, "listing unresolved references");
-        goto fail;
-    }
-    *out = refs;
-    *count = used;
-    return 0;
-fail:
-    sqlite3_reset(st);
-    cache_ref_array_free(refs, used);
-    return -1;
+    return collect_rows(cache, st, sizeof **out, read_ref_item, free_ref_item, (void **)out,
+                        count, "listing unresolved references", err);
+}
+
+int cache_children(struct cache *cache, const char *target_key, const char *target_id,
+                   const char *target_name, struct cache_node_key **out, size_t *count,
+                   struct err *err)
+{
+    return referrers(cache, target_key, target_id, target_name, "parent", out, count, err);
+}
+
+int cache_derived(struct cache *cache, const char *target_key, const char *target_id,
+                  const char *target_name, struct cache_node_key **out, size_t *count,
+                  struct err *err)
+{
+    return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
 }

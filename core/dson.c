@@ -97,29 +97,42 @@ void dson_node_free(struct dson_node *node)
     memset(node, 0, sizeof *node);
 }
 
+void dson_animation_free(struct dson_animation *animation)
+{
+    if (animation == NULL)
+        return;
+    free(animation->url);
+    free(animation->keys);
+    memset(animation, 0, sizeof *animation);
+}
+
+void dson_instance_free(struct dson_instance *instance)
+{
+    if (instance == NULL)
+        return;
+    free(instance->id);
+    free(instance->name);
+    free(instance->label);
+    free(instance->url);
+    dson_ref_free(&instance->url_ref);
+    free(instance->parent);
+    free(instance->parent_id);
+    free(instance->conform_target);
+    free(instance->rotation_order);
+    free(instance->preview);
+    free(instance->channels);
+    memset(instance, 0, sizeof *instance);
+}
+
 void dson_file_free(struct dson_file *file)
 {
     if (file == NULL)
         return;
-    for (size_t i = 0; i < file->animation_count; i++) {
-        free(file->animations[i].url);
-        free(file->animations[i].keys);
-    }
+    for (size_t i = 0; i < file->animation_count; i++)
+        dson_animation_free(&file->animations[i]);
     free(file->animations);
-    for (size_t i = 0; i < file->instance_count; i++) {
-        struct dson_instance *instance = &file->instances[i];
-        free(instance->id);
-        free(instance->name);
-        free(instance->label);
-        free(instance->url);
-        dson_ref_free(&instance->url_ref);
-        free(instance->parent);
-        free(instance->parent_id);
-        free(instance->conform_target);
-        free(instance->rotation_order);
-        free(instance->preview);
-        free(instance->channels);
-    }
+    for (size_t i = 0; i < file->instance_count; i++)
+        dson_instance_free(&file->instances[i]);
     free(file->instances);
     for (size_t i = 0; i < file->modifier_count; i++) {
         free(file->modifiers[i].id);

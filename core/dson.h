@@ -175,6 +175,10 @@ long dson_find_node(const struct dson_file *file, const char *id);
 void dson_node_free(struct dson_node *node);
 /* Releases a ref's members and zeroes it. Accepts NULL. */
 void dson_ref_free(struct dson_ref *ref);
+/* Release the members of one animation / instance and zero it. Accept NULL. */
+void dson_animation_free(struct dson_animation *animation);
+void dson_instance_free(struct dson_instance *instance);
+
 /* Releases everything of `file` and zeroes it. Accepts NULL. */
 void dson_file_free(struct dson_file *file);
 
