@@ -67,14 +67,11 @@ out:
     return rc;
 }
 
-/* The content path to store under: the caller's, or asset_info.id decoded. */
-static int content_path(const char *given, const struct dson_file *doc, char **out,
-                        struct err *err)
+/* The content path asset_info.id gives, decoded and normalised. */
+static int content_path(const struct dson_file *doc, char **out, struct err *err)
 {
     char *decoded = NULL;
     int rc;
-    if (given != NULL)
-        return uri_normalize_path(given, NULL, out, err);
     if (doc->asset_id == NULL || doc->asset_id[0] == '\0') {
         err_set(err, ERR_INVALID, "missing-asset-id",
                 "the document has no asset_info.id; PUT it to /v1/files/{content path} instead");
@@ -230,7 +227,7 @@ int ingest_prepare(const struct limits *limits, const char *path, const unsigned
         goto out;
     json_decref(root);
     root = NULL;
-    if (prepared->path == NULL && content_path(NULL, &prepared->doc, &prepared->path, err) != 0)
+    if (prepared->path == NULL && content_path(&prepared->doc, &prepared->path, err) != 0)
         goto out;
     if (dson_resolve_refs(&prepared->doc, prepared->path, err) != 0)
         goto out;
@@ -269,13 +266,13 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
 }
 
 /* The three steps in one, on one connection. */
-static int ingest_any(struct cache *cache, const struct limits *limits, const char *path,
-                      const struct cache_origin *origin, const unsigned char *body, size_t len,
-                      json_t **answer, enum cache_store_status *status, struct err *err)
+int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
+                  const unsigned char *body, size_t len, json_t **answer,
+                  enum cache_store_status *status, struct err *err)
 {
     struct ingest_prepared *prepared = NULL;
     if (path != NULL) {
-        int unchanged = ingest_check_unchanged(cache, limits, path, origin, body, len, answer, err);
+        int unchanged = ingest_check_unchanged(cache, limits, path, NULL, body, len, answer, err);
         if (unchanged != 0) {
             *status = CACHE_UNCHANGED;
             return unchanged < 0 ? -1 : 0;
@@ -283,23 +280,9 @@ static int ingest_any(struct cache *cache, const struct limits *limits, const ch
     }
     if (ingest_prepare(limits, path, body, len, &prepared, err) != 0)
         return -1;
-    int rc = ingest_commit(cache, prepared, origin, answer, status, err);
+    int rc = ingest_commit(cache, prepared, NULL, answer, status, err);
     ingest_prepared_free(prepared);
     return rc;
-}
-
-int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
-                  const unsigned char *body, size_t len, json_t **answer,
-                  enum cache_store_status *status, struct err *err)
-{
-    return ingest_any(cache, limits, path, NULL, body, len, answer, status, err);
-}
-
-int ingest_from_root(struct cache *cache, const struct limits *limits, const char *path,
-                     const struct cache_origin *origin, const unsigned char *body, size_t len,
-                     json_t **answer, enum cache_store_status *status, struct err *err)
-{
-    return ingest_any(cache, limits, path, origin, body, len, answer, status, err);
 }
 
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err)

@@ -58,14 +58,6 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
 void ingest_prepared_free(struct ingest_prepared *prepared);
 
 /*
- * The same for a file read from a content root: `origin` (borrowed) says
- * where it lives on the host, so that a rescan can tell it is unchanged.
- */
-int ingest_from_root(struct cache *cache, const struct limits *limits, const char *path,
-                     const struct cache_origin *origin, const unsigned char *body, size_t len,
-                     json_t **answer, enum cache_store_status *status, struct err *err);
-
-/*
  * Deletes the file at content path `path` (decoded). *answer is new:
  * {"uri", "path", "status": "deleted", "nodes"}. ERR_NOT_FOUND "file-not-found".
  */

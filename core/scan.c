@@ -223,8 +223,8 @@ static void maybe_report(const struct scan_hooks *hooks, const struct scan_progr
     }
 }
 
-static unsigned char *read_host_file(const char *host_path, size_t limit, size_t *size,
-                                     struct stat *info, struct err *err)
+unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
+                              struct stat *info, struct err *err)
 {
     FILE *file = fopen(host_path, "rb");
     unsigned char *data = NULL;
@@ -267,7 +267,7 @@ static int prepare_host_file(const struct limits *limits, const char *content_pa
 {
     struct stat info;
     size_t size = 0;
-    unsigned char *data = read_host_file(host_path, limits->body_bytes, &size, &info, err);
+    unsigned char *data = scan_read_file(host_path, limits->body_bytes, &size, &info, err);
     if (data == NULL)
         return -1;
     origin->host_path = host_path;
@@ -275,32 +275,6 @@ static int prepare_host_file(const struct limits *limits, const char *content_pa
     origin->host_mtime_ns = (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec;
     *bytes += size;
     int rc = ingest_prepare(limits, content_path, data, size, prepared, err);
-    free(data);
-    return rc;
-}
-
-/* Reads and ingests one file into `cache`. 0 or -1 (err set). */
-static int ingest_host_file(struct cache *cache, const struct limits *limits,
-                            const char *content_path, const char *host_path,
-                            enum cache_store_status *status, unsigned long long *bytes,
-                            struct err *err)
-{
-    struct stat info;
-    size_t size = 0;
-    json_t *answer = NULL;
-    unsigned char *data = read_host_file(host_path, limits->body_bytes, &size, &info, err);
-    if (data == NULL)
-        return -1;
-    struct cache_origin origin = {
-        .host_path = host_path,
-        .host_size = (long long)info.st_size,
-        .host_mtime_ns = (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec,
-    };
-    int rc = ingest_from_root(cache, limits, content_path, &origin, data, size, &answer, status,
-                              err);
-    if (bytes != NULL)
-        *bytes += size;
-    json_decref(answer);
     free(data);
     return rc;
 }
@@ -466,9 +440,18 @@ int scan_load(void *context, struct cache *cache, const char *content_path, stru
     int found = roots_locate(loader->roots, content_path, &host_path, &real_path, NULL, err);
     if (found <= 0)
         return found;
+    struct ingest_prepared *prepared = NULL;
+    struct cache_origin origin;
+    unsigned long long bytes = 0;
+    json_t *answer = NULL;
     loader->depth++;
-    int rc = ingest_host_file(cache, loader->limits, real_path, host_path, &status, NULL, err);
+    int rc = prepare_host_file(loader->limits, real_path, host_path, &origin, &prepared, &bytes,
+                               err);
+    if (rc == 0)
+        rc = ingest_commit(cache, prepared, &origin, &answer, &status, err);
     loader->depth--;
+    json_decref(answer);
+    ingest_prepared_free(prepared);
     free(host_path);
     free(real_path);
     return rc == 0 ? 1 : -1;

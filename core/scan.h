@@ -17,6 +17,7 @@
 #include <jansson.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <sys/stat.h>
 
 #include "cache.h"
 #include "err.h"
@@ -80,6 +81,15 @@ void scan_progress_free(struct scan_progress *progress);
 
 /* A report: state, counts, bytes, rate (files/s, MB/s), ETA, failures (new). */
 json_t *scan_progress_json(const struct scan_progress *progress);
+
+/*
+ * Reads the whole regular file `host_path`, at most `limit` bytes, into a new
+ * buffer (*size bytes, caller frees); *info gets its stat. Errors:
+ * ERR_NOT_FOUND / ERR_INVALID / ERR_INTERNAL "unreadable-file" (cannot open,
+ * not a regular file, cannot read), ERR_TOO_LARGE "body-too-large".
+ */
+unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
+                              struct stat *info, struct err *err);
 
 /* What an on-demand loader needs; `depth` is its nesting guard. */
 struct scan_loader {

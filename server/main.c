@@ -150,42 +150,6 @@ static int serve(const struct config *config)
     return 0;
 }
 
-static unsigned char *read_whole_file(const char *path, size_t limit, size_t *size,
-                                      struct err *err)
-{
-    FILE *file = fopen(path, "rb");
-    unsigned char *data = NULL;
-    struct stat info;
-    if (file == NULL) {
-        err_set(err, ERR_NOT_FOUND, "file-not-found", "cannot open %s", path);
-        return NULL;
-    }
-    if (fstat(fileno(file), &info) != 0 || !S_ISREG(info.st_mode)) {
-        err_set(err, ERR_INVALID, "not-a-file", "%s is not a regular file", path);
-        goto out;
-    }
-    if ((unsigned long long)info.st_size > limit) {
-        err_set(err, ERR_TOO_LARGE, "body-too-large", "%s has %lld bytes; the limit is %zu",
-                path, (long long)info.st_size, limit);
-        goto out;
-    }
-    data = malloc((size_t)info.st_size + 1);
-    if (data == NULL) {
-        err_nomem(err);
-        goto out;
-    }
-    if (fread(data, 1, (size_t)info.st_size, file) != (size_t)info.st_size) {
-        err_set(err, ERR_INTERNAL, "read-failed", "cannot read %s", path);
-        free(data);
-        data = NULL;
-        goto out;
-    }
-    *size = (size_t)info.st_size;
-out:
-    fclose(file);
-    return data;
-}
-
 static struct cache *single_cache(void *context)
 {
     return context;
@@ -283,8 +247,9 @@ static int ingest_files(const struct config *config)
         json_t *answer = NULL;
         enum cache_store_status status;
         err_clear(&err);
+        struct stat info;
         unsigned char *data =
-            read_whole_file(config->files[i], config->limits.body_bytes, &size, &err);
+            scan_read_file(config->files[i], config->limits.body_bytes, &size, &info, &err);
         if (data != NULL &&
             ingest_upload(cache, &config->limits, as_path, data, size, &answer, &status, &err) ==
                 0) {
