@@ -106,30 +106,11 @@ out:
     return rc;
 }
 
-/* Normalises and looks up a decoded content path. */
+/* File views answer from the cache as it is: no on-demand loads. */
 static int find_file(struct cache *cache, const char *path, struct cache_file *file,
                      struct err *err)
 {
-    char *normalized = NULL, *key = NULL;
-    int rc = -1;
-    if (uri_normalize_path(path, NULL, &normalized, err) != 0)
-        return -1;
-    key = uri_path_key(normalized);
-    if (key == NULL) {
-        err_nomem(err);
-        goto out;
-    }
-    if (cache_get_file(cache, key, file, err) != 0) {
-        if (err != NULL && err->kind == ERR_NOT_FOUND)
-            err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %.300s in the cache",
-                    normalized);
-        goto out;
-    }
-    rc = 0;
-out:
-    free(normalized);
-    free(key);
-    return rc;
+    return locate_file(cache, path, false, NULL, file, err);
 }
 
 int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err)

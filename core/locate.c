@@ -17,6 +17,56 @@ void located_node_free(struct located_node *node)
     memset(node, 0, sizeof *node);
 }
 
+int locate_file(struct cache *cache, const char *path, bool load, const char *field,
+                struct cache_file *out, struct err *err)
+{
+    char *normalized = NULL, *key = NULL;
+    struct err lookup;
+    int rc = -1;
+    memset(out, 0, sizeof *out);
+    err_init(&lookup);
+    if (uri_normalize_path(path, NULL, &normalized, err) != 0) {
+        err_set_field(err, field);
+        return -1;
+    }
+    key = uri_path_key(normalized);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    int got = cache_get_file(cache, key, out, &lookup);
+    if (got != 0 && lookup.kind == ERR_NOT_FOUND && load) {
+        /* Not in the cache: a content root may have it. */
+        int loaded = cache_load_missing(cache, normalized, err);
+        if (loaded < 0)
+            goto out;
+        if (loaded == 1) {
+            err_clear(&lookup);
+            got = cache_get_file(cache, key, out, &lookup);
+        }
+    }
+    if (got != 0 && lookup.kind == ERR_NOT_FOUND) {
+        err_set(err, ERR_NOT_FOUND, "file-not-found", "%s%sno file %.300s in the cache",
+                field != NULL ? field : "", field != NULL ? ": " : "", normalized);
+        err_set_field(err, field);
+        goto out;
+    }
+    if (got != 0) {
+        if (err != NULL) {
+            err_free(err);
+            *err = lookup; /* the cache's own error, extra members and all */
+            err_init(&lookup);
+        }
+        goto out;
+    }
+    rc = 0;
+out:
+    err_free(&lookup);
+    free(normalized);
+    free(key);
+    return rc;
+}
+
 int locate_node(struct cache *cache, const char *uri, const char *context_path,
                 const char *field_name, struct located_node *out, struct err *err)
 {
@@ -50,34 +100,15 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
             err_nomem(err);
             goto out;
         }
-    } else if (uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
-        err_set_field(err, field_name);
-        goto out;
-    }
-    key = uri_path_key(path);
-    if (key == NULL) {
+    } else if ((path = strdup(parsed.file_path)) == NULL) {
         err_nomem(err);
         goto out;
     }
-    int got = cache_get_file(cache, key, &file, err);
-    if (got != 0 && err != NULL && err->kind == ERR_NOT_FOUND) {
-        /* Not in the cache: a content root may have it. */
-        int loaded = cache_load_missing(cache, path, err);
-        if (loaded < 0)
-            goto out;
-        if (loaded == 1) {
-            err_clear(err);
-            got = cache_get_file(cache, key, &file, err);
-        } else {
-            err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
-        }
-    }
-    if (got != 0) {
-        if (err != NULL && err->kind == ERR_NOT_FOUND) {
-            err_set(err, ERR_NOT_FOUND, "file-not-found", "%s: no file %.200s in the cache",
-                    field_name, path);
-            err_set_field(err, field_name);
-        }
+    if (locate_file(cache, path, true, field_name, &file, err) != 0)
+        goto out;
+    key = uri_path_key(file.path);
+    if (key == NULL) {
+        err_nomem(err);
         goto out;
     }
     char *found_path = NULL;

@@ -4,6 +4,8 @@
 #ifndef DSOND_LOCATE_H
 #define DSOND_LOCATE_H
 
+#include <stdbool.h>
+
 #include "cache.h"
 #include "err.h"
 
@@ -12,6 +14,17 @@ struct located_node {
     char *path;     /* decoded content path of the file (as stored) */
     char *node_id;  /* decoded id */
 };
+
+/*
+ * The file at content path `path` (decoded; normalised here) into *out
+ * (release with cache_file_free). With `load`, a file that is not in the
+ * cache is asked of the cache's loader (the content roots) first.
+ * Errors: uri_normalize_path's; ERR_NOT_FOUND "file-not-found" naming the
+ * path; the loader's and the cache's. `field` (may be NULL) names the
+ * request member in the detail and as the error's field.
+ */
+int locate_file(struct cache *cache, const char *path, bool load, const char *field,
+                struct cache_file *out, struct err *err);
 
 /* Releases the members of `node`. Accepts NULL. */
 void located_node_free(struct located_node *node);

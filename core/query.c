@@ -862,20 +862,19 @@ static int locate_instance(struct query *q, const char *uri, long *index, struct
 {
     struct uri parsed;
     struct cache_file file = {0};
-    char *path = NULL, *key = NULL;
+    const char *path = NULL;
+    char *key = NULL;
     int rc = 0;
     if (uri_parse(uri, &parsed, NULL) != 0)
         return 0;
     if (parsed.asset_id == NULL || parsed.file_path == NULL || parsed.node_path != NULL)
         goto out;
-    if (parsed.file_path[0] == '\0') {
-        if (q->context_path == NULL || (path = strdup(q->context_path)) == NULL)
-            goto out;
-    } else if (uri_normalize_path(parsed.file_path, NULL, &path, NULL) != 0) {
+    path = parsed.file_path[0] != '\0' ? parsed.file_path : q->context_path;
+    /* A probe: what is not an instance is looked up as a definition next. */
+    if (path == NULL || locate_file(q->cache, path, false, NULL, &file, NULL) != 0)
         goto out;
-    }
-    key = uri_path_key(path);
-    if (key == NULL || cache_get_file(q->cache, key, &file, NULL) != 0)
+    key = uri_path_key(file.path);
+    if (key == NULL)
         goto out;
     rc = cache_has_instance(q->cache, file.file_id, parsed.asset_id, err);
     if (rc != 1)
@@ -889,7 +888,6 @@ static int locate_instance(struct query *q, const char *uri, long *index, struct
 out:
     uri_free(&parsed);
     cache_file_free(&file);
-    free(path);
     free(key);
     return rc;
 }
@@ -1084,7 +1082,6 @@ static int apply_pose(struct query *q, const char *pose_uri, double time, json_t
                       struct err *err)
 {
     struct uri parsed;
-    char *path = NULL, *key = NULL;
     struct cache_file file = {0};
     int rc = -1;
     if (uri_parse(pose_uri, &parsed, err) != 0) {
@@ -1097,24 +1094,8 @@ static int apply_pose(struct query *q, const char *pose_uri, double time, json_t
         err_set_field(err, "pose");
         goto out;
     }
-    if (uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
-        err_set_field(err, "pose");
+    if (locate_file(q->cache, parsed.file_path, true, "pose", &file, err) != 0)
         goto out;
-    }
-    key = uri_path_key(path);
-    if (key == NULL) {
-        err_nomem(err);
-        goto out;
-    }
-    if (cache_get_file(q->cache, key, &file, NULL) != 0) {
-        if (cache_load_missing(q->cache, path, err) < 0 ||
-            cache_get_file(q->cache, key, &file, NULL) != 0) {
-            err_set(err, ERR_NOT_FOUND, "file-not-found", "pose: no preset %.300s in the cache",
-                    path);
-            err_set_field(err, "pose");
-            goto out;
-        }
-    }
     if (cache_load_animations(q->cache, file.file_id, &q->pose, &q->pose_count, err) != 0)
         goto out;
     for (size_t i = 0; i < q->pose_count; i++) {
@@ -1155,8 +1136,6 @@ static int apply_pose(struct query *q, const char *pose_uri, double time, json_t
     rc = 0;
 out:
     uri_free(&parsed);
-    free(path);
-    free(key);
     cache_file_free(&file);
     return rc;
 }
