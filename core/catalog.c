@@ -11,13 +11,6 @@
 #include "locate.h"
 #include "uri.h"
 
-int catalog_default_inherits_scale(const char *type, const char *parent_type)
-{
-    /* The spec: true, except a bone whose parent is a bone. */
-    return !(type != NULL && parent_type != NULL && strcmp(type, "bone") == 0 &&
-             strcmp(parent_type, "bone") == 0);
-}
-
 static int parse_limit(const char *text, size_t *out, struct err *err)
 {
     if (text == NULL || text[0] == '\0') {
@@ -325,7 +318,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     else if (node.parent_ref.key == NULL)
         effective = json_true();
     else if (parent_found)
-        effective = json_boolean(catalog_default_inherits_scale(node.type, parent.type));
+        effective = json_boolean(dson_default_inherits_scale(node.type, parent.type));
     else
         effective = json_null(); /* depends on a parent that is not in the cache */
 

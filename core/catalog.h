@@ -41,7 +41,5 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
 int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,
                        json_t **answer, struct err *err);
 
-/* True when a node of `type` under a parent of `parent_type` inherits scale by default. */
-int catalog_default_inherits_scale(const char *type, const char *parent_type);
 
 #endif

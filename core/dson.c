@@ -60,6 +60,13 @@ double dson_property_default(enum dson_property property)
     return property == DSON_SCALE || property == DSON_GENERAL_SCALE ? 1.0 : 0.0;
 }
 
+bool dson_default_inherits_scale(const char *type, const char *parent_type)
+{
+    /* The spec: true, except a bone whose parent is a bone. */
+    return !(type != NULL && parent_type != NULL && strcmp(type, "bone") == 0 &&
+             strcmp(parent_type, "bone") == 0);
+}
+
 double dson_channel_base(const struct dson_channel *channel, enum dson_property property)
 {
     if (channel->has_current_value)

@@ -59,6 +59,10 @@ struct dson_channel {
     char *raw;              /* the channel object as compact JSON, or NULL */
 };
 
+/* Whether a node of `type` under a parent of `parent_type` inherits scale
+ * when it does not say (the spec: yes, unless a bone under a bone). */
+bool dson_default_inherits_scale(const char *type, const char *parent_type);
+
 /* current_value when present, else value, else the property's default. */
 double dson_channel_base(const struct dson_channel *channel, enum dson_property property);
 

@@ -15,7 +15,6 @@
 #include <string.h>
 
 #include "anim.h"
-#include "catalog.h"
 #include "channel_key.h"
 #include "dson.h"
 #include "locate.h"
@@ -1208,7 +1207,7 @@ static int node_input(const struct query *q, const struct query_node *n, bool cl
     if (n->node.inherits_scale >= 0)
         input->inherits_scale = n->node.inherits_scale != 0;
     else if (n->parent >= 0)
-        input->inherits_scale = catalog_default_inherits_scale(
+        input->inherits_scale = dson_default_inherits_scale(
                                     n->node.type, q->nodes[n->parent].node.type) != 0;
     else
         input->inherits_scale = true;

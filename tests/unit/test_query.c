@@ -1645,12 +1645,12 @@ TEST(catalog_views)
 
 TEST(default_inherits_rule)
 {
-    CHECK(!catalog_default_inherits_scale("bone", "bone"));
-    CHECK(catalog_default_inherits_scale("bone", "figure"));
-    CHECK(catalog_default_inherits_scale("bone", "node"));
-    CHECK(catalog_default_inherits_scale("node", "bone"));
-    CHECK(catalog_default_inherits_scale("figure", "bone"));
-    CHECK(catalog_default_inherits_scale("bone", NULL));
+    CHECK(!dson_default_inherits_scale("bone", "bone"));
+    CHECK(dson_default_inherits_scale("bone", "figure"));
+    CHECK(dson_default_inherits_scale("bone", "node"));
+    CHECK(dson_default_inherits_scale("node", "bone"));
+    CHECK(dson_default_inherits_scale("figure", "bone"));
+    CHECK(dson_default_inherits_scale("bone", NULL));
 }
 
 /* ---- real data ---------------------------------------------------------- */
