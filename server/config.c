@@ -417,25 +417,6 @@ int config_load(struct config *config, int argc, char **argv)
             config->command = CONFIG_HELP;
             return 0;
         }
-        if (config->command == CONFIG_INGEST &&
-            (strcmp(arg, "--root") == 0 || strncmp(arg, "--root=", 7) == 0)) {
-            /* `ingest --root DIR` is --content-root under the name a batch job
-             * reads best. */
-            const char *dir = arg[6] == '=' ? arg + 7 : (i + 1 < argc ? argv[++i] : NULL);
-            if (dir == NULL || dir[0] == '\0') {
-                fprintf(stderr, "dsond: --root needs a directory\n");
-                return CONFIG_EXIT_USAGE;
-            }
-            if (!roots_from_flags) {
-                for (size_t r = 0; r < config->content_root_count; r++)
-                    free(config->content_roots[r]);
-                config->content_root_count = 0;
-                roots_from_flags = true;
-            }
-            if (add_root(config, dir) != 0)
-                return CONFIG_EXIT_CONFIG;
-            continue;
-        }
         if (config->command == CONFIG_INGEST && strcmp(arg, "--as") == 0) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "dsond: --as needs a content path\n");
@@ -457,6 +438,11 @@ int config_load(struct config *config, int argc, char **argv)
         const char *equals = strchr(arg, '=');
         size_t name_len = equals != NULL ? (size_t)(equals - arg) : strlen(arg);
         const struct option_spec *spec = find_option(arg, name_len);
+        /* `ingest --root DIR` is --content-root under the name a batch job
+         * reads best. */
+        if (spec == NULL && config->command == CONFIG_INGEST && name_len == 6 &&
+            strncmp(arg, "--root", 6) == 0)
+            spec = find_option("--content-root", strlen("--content-root"));
         if (spec == NULL || (spec->serve_only && config->command != CONFIG_SERVE)) {
             fprintf(stderr, "dsond: unknown option \"%.*s\" for %s (try dsond --help)\n",
                     (int)name_len, arg, argv[1]);
