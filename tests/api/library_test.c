@@ -670,6 +670,30 @@ TEST(scan_without_roots_and_twice_at_once)
     CHECK_STR(api_json_str(r.json, "state"), "idle");
     api_response_free(&r);
     api_server_cleanup(&s);
+
+    /* A second scan asked for while one runs is refused; 2,000 files keep
+     * the first busy for about a second here, far longer than two requests. */
+    char dir[] = "/tmp/dsond-twice-XXXXXX";
+    if (mkdtemp(dir) == NULL)
+        return;
+    generate_root(dir, 2000);
+    const char *args[] = {"--content-root", dir, NULL};
+    if (api_server_start(&s, args) != 0)
+        return;
+    api_post(&s, "/v1/scan", NULL, 0, &r);
+    CHECK_INT(r.status, 202);
+    api_response_free(&r);
+    api_post(&s, "/v1/scan", NULL, 0, &r);
+    CHECK_INT(r.status, 409);
+    CHECK_STR(api_json_str(r.json, "code"), "scan-running");
+    api_response_free(&r);
+    json_t *report = wait_for_scan(&s);
+    CHECK_INT(api_json_num(report, "files_ingested"), 2000);
+    json_decref(report);
+    api_server_cleanup(&s);
+    char command[700];
+    snprintf(command, sizeof command, "rm -rf %s", dir);
+    CHECK(system(command) == 0);
 }
 
 TEST(get_transforms_refuses_a_repeated_single_parameter)
