@@ -47,6 +47,16 @@ struct query_node {
     char *definition_id;
 };
 
+struct text_entry {
+    const char *text; /* borrowed from the node */
+    long index;
+};
+
+struct text_index {
+    struct text_entry *entries; /* sorted by (text, index) */
+    size_t count;
+};
+
 struct query {
     struct cache *cache;
     const struct limits *limits;
@@ -61,6 +71,10 @@ struct query {
     unsigned epoch;
     struct dson_animation *pose;   /* the preset's animations (their urls are keys) */
     size_t pose_count;
+    /* Channel keys name nodes by id, definition id or name: sorted lists,
+     * built on the first key, make each lookup O(log n), not a scan. */
+    struct text_index by_id, by_definition, by_name;
+    bool indexed;
 };
 
 static uint64_t hash_key(const char *key, const char *id)
@@ -132,9 +146,11 @@ static void query_free(struct query *q)
     free(q->roots);
     json_decref(q->missing);
     cache_animation_array_free(q->pose, q->pose_count);
+    free(q->by_id.entries);
+    free(q->by_definition.entries);
+    free(q->by_name.entries);
 }
 
-/* Loads node (file_id, path, node_id) from the cache and appends it. */
 /* Appends a node; steals `node` (freed on failure too). */
 static int append_node(struct query *q, long long file_id, const char *path,
                        struct dson_node *node, long *index_out, struct err *err)
@@ -918,11 +934,109 @@ out:
     return rc;
 }
 
+static int compare_text_entries(const void *a, const void *b)
+{
+    const struct text_entry *x = a, *y = b;
+    int c = strcmp(x->text, y->text);
+    return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
+}
+
+/* Which text of a node an index is about. */
+enum text_field { TEXT_ID, TEXT_DEFINITION_ID, TEXT_NAME };
+
+static const char *text_of(const struct query_node *n, enum text_field field)
+{
+    return field == TEXT_ID ? n->node.id : field == TEXT_NAME ? n->node.name : n->definition_id;
+}
+
+static int build_index(const struct query *q, enum text_field field, struct text_index *out,
+                       struct err *err)
+{
+    out->entries = malloc((q->count + 1) * sizeof *out->entries);
+    out->count = 0;
+    if (out->entries == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < q->count; i++) {
+        const char *text = text_of(&q->nodes[i], field);
+        if (text != NULL)
+            out->entries[out->count++] = (struct text_entry){text, (long)i};
+    }
+    qsort(out->entries, out->count, sizeof *out->entries, compare_text_entries);
+    return 0;
+}
+
+static int build_indexes(struct query *q, struct err *err)
+{
+    if (q->indexed)
+        return 0;
+    if (build_index(q, TEXT_ID, &q->by_id, err) != 0 ||
+        build_index(q, TEXT_DEFINITION_ID, &q->by_definition, err) != 0 ||
+        build_index(q, TEXT_NAME, &q->by_name, err) != 0)
+        return -1;
+    q->indexed = true;
+    return 0;
+}
+
+/* The entries whose text is `text`: *first and the count (0 when none);
+ * they are in ascending node index. */
+static size_t index_range(const struct text_index *index, const char *text, size_t *first)
+{
+    size_t low = 0, high = index->count;
+    while (low < high) {
+        size_t mid = (low + high) / 2;
+        if (strcmp(index->entries[mid].text, text) < 0)
+            low = mid + 1;
+        else
+            high = mid;
+    }
+    size_t end = low;
+    while (end < index->count && strcmp(index->entries[end].text, text) == 0)
+        end++;
+    *first = low;
+    return end - low;
+}
+
+/* The node with the lowest index whose text is `text`, or -1. */
+static long index_first(const struct text_index *index, const char *text)
+{
+    size_t first;
+    return index_range(index, text, &first) > 0 ? index->entries[first].index : -1;
+}
+
 /* Breadth-first search below `from` for a node whose name (or id) is `text`:
  * the spec's node paths search descendants breadth first, so the nearest
  * match wins (a figure's own "head" over a prop's deeper one). */
 static long search_below(struct query *q, long from, const char *text, bool by_name)
 {
+    /* The index gives the candidates; the nearest descendant is the answer
+     * when only one candidate is that near. A tie at one depth is settled
+     * by walking the levels, which is what decides breadth-first order. */
+    if (q->indexed) {
+        const struct text_index *index = by_name ? &q->by_name : &q->by_id;
+        size_t first, count = index_range(index, text, &first);
+        long best = -1;
+        size_t best_depth = (size_t)-1, at_best = 0;
+        for (size_t k = 0; k < count; k++) {
+            long candidate = index->entries[first + k].index;
+            size_t depth = 0;
+            long at = candidate;
+            while (at >= 0 && at != from) {
+                at = q->nodes[at].parent;
+                depth++;
+            }
+            if (at != from || candidate == from)
+                continue; /* not below `from` */
+            if (depth < best_depth) {
+                best = candidate;
+                best_depth = depth;
+                at_best = 1;
+            } else if (depth == best_depth) {
+                at_best++;
+            }
+        }
+        if (at_best <= 1)
+            return best;
+    }
     long *order = malloc(q->count * sizeof *order);
     long result = -1;
     size_t head = 0, tail = 0;
@@ -973,21 +1087,21 @@ static long match_key(struct query *q, const struct channel_key *key, struct err
                       int *failed)
 {
     *failed = 0;
+    if (build_indexes(q, err) != 0) {
+        *failed = 1;
+        return -1;
+    }
     switch (key->form) {
-    case CHANNEL_KEY_NODE:
+    case CHANNEL_KEY_NODE: {
         /* Three namespaces, in this order: ids (instance ids for scene
          * instances), the definition ids instances were made from, names. */
-        for (size_t i = 0; i < q->count; i++)
-            if (strcmp(q->nodes[i].node.id, key->node) == 0)
-                return (long)i;
-        for (size_t i = 0; i < q->count; i++)
-            if (q->nodes[i].definition_id != NULL &&
-                strcmp(q->nodes[i].definition_id, key->node) == 0)
-                return (long)i;
-        for (size_t i = 0; i < q->count; i++)
-            if (strcmp(q->nodes[i].node.name, key->node) == 0)
-                return (long)i;
-        return -1;
+        long found = index_first(&q->by_id, key->node);
+        if (found < 0)
+            found = index_first(&q->by_definition, key->node);
+        if (found < 0)
+            found = index_first(&q->by_name, key->node);
+        return found;
+    }
     case CHANNEL_KEY_URI: {
         char *path = NULL, *path_key = NULL;
         long found = -1;

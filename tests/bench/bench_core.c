@@ -114,10 +114,32 @@ static void bench_figure(struct cache *cache, size_t bones)
     }
     double query_s = (now_seconds() - start) / rounds;
     json_decref(request);
+
+    /* One channel key per bone (up to the channels_per_request limit), by id
+     * and in the pose-preset form: what a full-body pose costs on top of the
+     * hierarchy. */
+    json_t *keys = json_object();
+    size_t key_count = bones < limits.channels_per_request ? bones : limits.channels_per_request;
+    for (size_t i = 0; i < key_count; i++) {
+        char key[96];
+        if (i % 2 == 0)
+            snprintf(key, sizeof key, "bone%zu?rotation/x", i);
+        else
+            snprintf(key, sizeof key, "name://@selection/bone%zu:?rotation/x/value", i);
+        json_object_set_new(keys, key, json_real(5.0));
+    }
+    request = json_pack("{s:s, s:o}", "figure", figure, "channels", keys);
+    start = now_seconds();
+    if (query_transforms(cache, &limits, request, &answer, &err) != 0)
+        printf("posed query failed: %s\n", err.detail);
+    double posed_s = now_seconds() - start;
+    json_decref(answer);
+    answer = NULL;
+    json_decref(request);
     printf("figure of %5zu bones: %8.2f MB JSON, ingest %7.1f ms (%6.1f MB/s), "
-           "whole-figure query %7.2f ms (%.1f us/node)\n",
+           "whole-figure query %7.2f ms (%.1f us/node), with %zu keys %8.2f ms\n",
            bones, (double)len / 1e6, ingest_s * 1e3, (double)len / 1e6 / ingest_s, query_s * 1e3,
-           query_s * 1e6 / (double)(bones + 1));
+           query_s * 1e6 / (double)(bones + 1), key_count, posed_s * 1e3);
 out:
     free(text);
     err_free(&err);
