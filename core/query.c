@@ -48,7 +48,8 @@ struct query_node {
 };
 
 struct text_entry {
-    const char *text; /* borrowed from the node */
+    const char *text;   /* borrowed from the node */
+    const char *second; /* for (file key, id) pairs; NULL for single texts */
     long index;
 };
 
@@ -74,6 +75,7 @@ struct query {
     /* Channel keys name nodes by id, definition id or name: sorted lists,
      * built on the first key, make each lookup O(log n), not a scan. */
     struct text_index by_id, by_definition, by_name;
+    struct text_index by_source, by_definition_ref; /* (file key, id) pairs */
     bool indexed;
 };
 
@@ -149,6 +151,8 @@ static void query_free(struct query *q)
     free(q->by_id.entries);
     free(q->by_definition.entries);
     free(q->by_name.entries);
+    free(q->by_source.entries);
+    free(q->by_definition_ref.entries);
 }
 
 /* Appends a node; steals `node` (freed on failure too). */
@@ -667,8 +671,13 @@ static int children_of(struct query *q, long at, struct cache_node_key **out, si
 }
 
 /* The loaded node derived from (key, id) through `source`, or -1. */
+static long index_pair_first(const struct text_index *index, const char *text,
+                             const char *second);
+
 static long find_derived(const struct query *q, const char *key, const char *id)
 {
+    if (q->indexed)
+        return index_pair_first(&q->by_source, key, id);
     for (size_t i = 0; i < q->count; i++) {
         const struct dson_ref *source = &q->nodes[i].node.source_ref;
         if (source->key != NULL && !source->by_name && strcmp(source->id, id) == 0 &&
@@ -934,19 +943,50 @@ out:
     return rc;
 }
 
+static int compare_texts(const char *a, const char *b)
+{
+    return strcmp(a != NULL ? a : "", b != NULL ? b : "");
+}
+
 static int compare_text_entries(const void *a, const void *b)
 {
     const struct text_entry *x = a, *y = b;
     int c = strcmp(x->text, y->text);
+    if (c == 0)
+        c = compare_texts(x->second, y->second);
     return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
 }
 
 /* Which text of a node an index is about. */
-enum text_field { TEXT_ID, TEXT_DEFINITION_ID, TEXT_NAME };
+enum text_field { TEXT_ID, TEXT_DEFINITION_ID, TEXT_NAME, TEXT_SOURCE, TEXT_DEFINITION_REF };
 
-static const char *text_of(const struct query_node *n, enum text_field field)
+/* The text (and second text) of `n` for `field`; false when it has none. */
+static bool text_of(const struct query_node *n, enum text_field field, const char **text,
+                    const char **second)
 {
-    return field == TEXT_ID ? n->node.id : field == TEXT_NAME ? n->node.name : n->definition_id;
+    *second = NULL;
+    switch (field) {
+    case TEXT_ID:
+        *text = n->node.id;
+        break;
+    case TEXT_NAME:
+        *text = n->node.name;
+        break;
+    case TEXT_DEFINITION_ID:
+        *text = n->definition_id;
+        break;
+    case TEXT_SOURCE:
+        if (n->node.source_ref.by_name)
+            return false;
+        *text = n->node.source_ref.key;
+        *second = n->node.source_ref.id;
+        break;
+    case TEXT_DEFINITION_REF:
+        *text = n->definition_key;
+        *second = n->definition_id;
+        break;
+    }
+    return *text != NULL;
 }
 
 static int build_index(const struct query *q, enum text_field field, struct text_index *out,
@@ -957,9 +997,9 @@ static int build_index(const struct query *q, enum text_field field, struct text
     if (out->entries == NULL)
         return err_nomem(err);
     for (size_t i = 0; i < q->count; i++) {
-        const char *text = text_of(&q->nodes[i], field);
-        if (text != NULL)
-            out->entries[out->count++] = (struct text_entry){text, (long)i};
+        const char *text, *second;
+        if (text_of(&q->nodes[i], field, &text, &second))
+            out->entries[out->count++] = (struct text_entry){text, second, (long)i};
     }
     qsort(out->entries, out->count, sizeof *out->entries, compare_text_entries);
     return 0;
@@ -971,29 +1011,47 @@ static int build_indexes(struct query *q, struct err *err)
         return 0;
     if (build_index(q, TEXT_ID, &q->by_id, err) != 0 ||
         build_index(q, TEXT_DEFINITION_ID, &q->by_definition, err) != 0 ||
-        build_index(q, TEXT_NAME, &q->by_name, err) != 0)
+        build_index(q, TEXT_NAME, &q->by_name, err) != 0 ||
+        build_index(q, TEXT_SOURCE, &q->by_source, err) != 0 ||
+        build_index(q, TEXT_DEFINITION_REF, &q->by_definition_ref, err) != 0)
         return -1;
     q->indexed = true;
     return 0;
 }
 
-/* The entries whose text is `text`: *first and the count (0 when none);
- * they are in ascending node index. */
-static size_t index_range(const struct text_index *index, const char *text, size_t *first)
+/* The entries whose text is (`text`, `second`): *first and the count (0 when
+ * none); they are in ascending node index. */
+static size_t index_range_of(const struct text_index *index, const char *text,
+                             const char *second, size_t *first)
 {
+    struct text_entry probe = {text, second, -1};
     size_t low = 0, high = index->count;
     while (low < high) {
         size_t mid = (low + high) / 2;
-        if (strcmp(index->entries[mid].text, text) < 0)
+        if (compare_text_entries(&index->entries[mid], &probe) < 0)
             low = mid + 1;
         else
             high = mid;
     }
     size_t end = low;
-    while (end < index->count && strcmp(index->entries[end].text, text) == 0)
+    while (end < index->count && strcmp(index->entries[end].text, text) == 0 &&
+           compare_texts(index->entries[end].second, second) == 0)
         end++;
     *first = low;
     return end - low;
+}
+
+static size_t index_range(const struct text_index *index, const char *text, size_t *first)
+{
+    return index_range_of(index, text, NULL, first);
+}
+
+/* The node with the lowest index whose (text, second) is given, or -1. */
+static long index_pair_first(const struct text_index *index, const char *text,
+                             const char *second)
+{
+    size_t first;
+    return index_range_of(index, text, second, &first) > 0 ? index->entries[first].index : -1;
 }
 
 /* The node with the lowest index whose text is `text`, or -1. */
@@ -1124,11 +1182,8 @@ static long match_key(struct query *q, const struct channel_key *key, struct err
         found = find_derived(q, path_key, key->node_id);
         if (found < 0)
             found = find_index(q, path_key, key->node_id);
-        for (size_t i = 0; found < 0 && i < q->count; i++)
-            if (q->nodes[i].definition_key != NULL &&
-                strcmp(q->nodes[i].definition_key, path_key) == 0 &&
-                strcmp(q->nodes[i].definition_id, key->node_id) == 0)
-                found = (long)i; /* an instance of that definition */
+        if (found < 0) /* an instance of that definition */
+            found = index_pair_first(&q->by_definition_ref, path_key, key->node_id);
         free(path);
         free(path_key);
         return found;
