@@ -27,21 +27,21 @@
 #define STOP_TIMEOUT_SECONDS 15.0
 #define REQUEST_TIMEOUT_SECONDS 30L
 
-static double now_seconds(void)
+double api_now_seconds(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
 }
 
-static void sleep_ms(long ms)
+void api_sleep_ms(long ms)
 {
     struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
     while (nanosleep(&ts, &ts) != 0 && errno == EINTR)
         continue;
 }
 
-static const char *server_binary(void)
+const char *api_dsond_bin(void)
 {
     const char *bin = getenv("DSOND_BIN");
     return bin != NULL && bin[0] != '\0' ? bin : "build/dsond";
@@ -114,7 +114,7 @@ static int find_listening(struct api_server *server)
 
 static int launch(struct api_server *server)
 {
-    const char *bin = server_binary();
+    const char *bin = api_dsond_bin();
     char *argv[API_MAX_ARGS + 12];
     int argc = 0;
     server->starts++;
@@ -173,8 +173,8 @@ static int launch(struct api_server *server)
     server->pid = pid;
     server->port = 0;
 
-    double deadline = now_seconds() + START_TIMEOUT_SECONDS;
-    while (now_seconds() < deadline) {
+    double deadline = api_now_seconds() + START_TIMEOUT_SECONDS;
+    while (api_now_seconds() < deadline) {
         if (find_listening(server))
             return 0;
         int status = 0;
@@ -187,7 +187,7 @@ static int launch(struct api_server *server)
                          file_tail(server->err_log, 1500));
             return -1;
         }
-        sleep_ms(5);
+        api_sleep_ms(5);
     }
     harness_fail(__FILE__, __LINE__, "%s did not log \"listening\" within %.0f s; stderr:\n%s",
                  bin, START_TIMEOUT_SECONDS, file_tail(server->err_log, 1500));
@@ -239,9 +239,9 @@ int api_server_stop(struct api_server *server)
         return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     }
     kill(server->pid, SIGTERM);
-    double deadline = now_seconds() + STOP_TIMEOUT_SECONDS;
-    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && now_seconds() < deadline)
-        sleep_ms(5);
+    double deadline = api_now_seconds() + STOP_TIMEOUT_SECONDS;
+    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
+        api_sleep_ms(5);
     if (done == 0) {
         harness_fail(__FILE__, __LINE__, "dsond (pid %d) did not stop within %.0f s of SIGTERM",
                      (int)server->pid, STOP_TIMEOUT_SECONDS);

@@ -92,6 +92,13 @@ int api_post_text(const struct api_server *server, const char *path, const char 
 int api_post_json(const struct api_server *server, const char *path, const json_t *value,
                   struct api_response *out);
 
+/* The dsond binary under test: $DSOND_BIN, or build/dsond. */
+const char *api_dsond_bin(void);
+/* CLOCK_MONOTONIC in seconds. */
+double api_now_seconds(void);
+/* Sleeps `ms` milliseconds, resuming after signals. */
+void api_sleep_ms(long ms);
+
 /* Percent-encodes `text` for a query string (curl_easy_escape); caller frees with free(). */
 char *api_escape(const char *text);
 

@@ -42,26 +42,6 @@
 
 /* ---- small helpers ---- */
 
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
-}
-
-static void sleep_ms(long ms)
-{
-    struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
-    while (nanosleep(&ts, &ts) != 0 && errno == EINTR)
-        continue;
-}
-
-static const char *dsond_bin(void)
-{
-    const char *bin = getenv("DSOND_BIN");
-    return bin != NULL && bin[0] != '\0' ? bin : "build/dsond";
-}
-
 static char *fixture(const char *name, size_t *len)
 {
     const char *dir = getenv("DSOND_FIXTURES");
@@ -127,10 +107,10 @@ static int stop_with(struct api_server *server, int signal_number, double second
     if (server->pid == 0)
         return -1;
     kill(server->pid, signal_number);
-    double deadline = now_seconds() + seconds;
+    double deadline = api_now_seconds() + seconds;
     pid_t done;
-    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && now_seconds() < deadline)
-        sleep_ms(5);
+    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
+        api_sleep_ms(5);
     if (done == 0) {
         harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal",
                      seconds);
@@ -210,7 +190,7 @@ static size_t on_read(char *buffer, size_t size, size_t count, void *context)
     if (sent >= b->len)
         return 0;
     if (sent > 0 && b->delay_ms > 0)
-        sleep_ms(b->delay_ms);
+        api_sleep_ms(b->delay_ms);
     size_t n = size * count;
     if (n > b->chunk)
         n = b->chunk;
@@ -378,7 +358,7 @@ static void check_problem_at(const struct ops_response *r, long status, const ch
 static json_t *log_lines(const struct api_server *s, const char *msg, const char *request_id)
 {
     json_t *found = json_array();
-    double deadline = now_seconds() + 2.0;
+    double deadline = api_now_seconds() + 2.0;
     do {
         json_array_clear(found);
         char *data = harness_read_file(s->out_log, NULL);
@@ -396,8 +376,8 @@ static json_t *log_lines(const struct api_server *s, const char *msg, const char
         free(data);
         if (json_array_size(found) > 0)
             break;
-        sleep_ms(20);
-    } while (now_seconds() < deadline);
+        api_sleep_ms(20);
+    } while (api_now_seconds() < deadline);
     return found;
 }
 
@@ -992,10 +972,10 @@ static void *upload_main(void *argument)
 /* Waits at most `seconds` until the upload has sent `bytes` (or ended). */
 static bool wait_sent(struct upload_thread *u, size_t bytes, double seconds)
 {
-    double deadline = now_seconds() + seconds;
+    double deadline = api_now_seconds() + seconds;
     while (atomic_load(&u->body.sent) < bytes && !atomic_load(&u->done) &&
-           now_seconds() < deadline)
-        sleep_ms(2);
+           api_now_seconds() < deadline)
+        api_sleep_ms(2);
     return atomic_load(&u->body.sent) >= bytes;
 }
 
@@ -1035,16 +1015,16 @@ TEST(healthcheck_command_probes_healthz)
         return;
     /* What the container HEALTHCHECK runs: 0 while the server answers. */
     snprintf(command, sizeof command, "'%s' healthcheck --listen 127.0.0.1:%d 2>/dev/null",
-             dsond_bin(), s.port);
+             api_dsond_bin(), s.port);
     CHECK_INT(system(command), 0);
     snprintf(command, sizeof command,
              "DSOND_LISTEN=0.0.0.0:%d DSOND_TOKEN_FILE=/nonexistent '%s' healthcheck 2>/dev/null",
-             s.port, dsond_bin());
+             s.port, api_dsond_bin());
     CHECK_INT(system(command), 0);
     api_server_stop(&s);
     /* Nothing listening: exit 1. */
     snprintf(command, sizeof command, "'%s' healthcheck --listen 127.0.0.1:%d 2>/dev/null",
-             dsond_bin(), s.port);
+             api_dsond_bin(), s.port);
     int status = system(command);
     CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 1);
     api_server_cleanup(&s);
@@ -1060,11 +1040,11 @@ TEST(readiness_is_503_draining_after_sigterm)
     get(&s, "/readyz", NULL, &r);
     CHECK_STATUS(r, 200);
     ops_response_free(&r);
-    double signalled = now_seconds();
+    double signalled = api_now_seconds();
     kill(s.pid, SIGTERM);
     /* The delay keeps the listener open: the 503 can be seen. */
     bool seen = false;
-    while (!seen && now_seconds() < signalled + 1.5) {
+    while (!seen && api_now_seconds() < signalled + 1.5) {
         get(&s, "/readyz", NULL, &r);
         if (r.status == 503) {
             seen = true;
@@ -1077,7 +1057,7 @@ TEST(readiness_is_503_draining_after_sigterm)
         }
         ops_response_free(&r);
         if (!seen)
-            sleep_ms(10);
+            api_sleep_ms(10);
     }
     CHECK_MSG(seen, "/readyz never answered 503 after SIGTERM");
     get(&s, "/healthz", NULL, &r);
@@ -1088,8 +1068,8 @@ TEST(readiness_is_503_draining_after_sigterm)
         CHECK_INT(prom_get(p, "dsond_draining", ""), 1);
     free(p);
     CHECK_INT(stop_with(&s, 0, 10.0), 0); /* signal 0: just wait */
-    CHECK_MSG(now_seconds() - signalled >= 1.9, "exited %.2f s after SIGTERM, before the delay",
-              now_seconds() - signalled);
+    CHECK_MSG(api_now_seconds() - signalled >= 1.9, "exited %.2f s after SIGTERM, before the delay",
+              api_now_seconds() - signalled);
     /* The shutdown, in order, in the log. */
     static const char *const steps[] = {"shutting down", "draining", "drained", "cache closed",
                                         "stopped"};
@@ -1113,11 +1093,11 @@ TEST(a_second_signal_ends_the_drain_wait)
     static const char *const args[] = {"--drain-delay", "30", NULL};
     if (!start(&s, args))
         return;
-    double t0 = now_seconds();
+    double t0 = api_now_seconds();
     kill(s.pid, SIGTERM);
-    sleep_ms(200);
+    api_sleep_ms(200);
     CHECK_INT(stop_with(&s, SIGINT, 5.0), 0);
-    CHECK_MSG(now_seconds() - t0 < 5.0, "took %.1f s", now_seconds() - t0);
+    CHECK_MSG(api_now_seconds() - t0 < 5.0, "took %.1f s", api_now_seconds() - t0);
     json_t *lines = log_lines(&s, "drained", NULL);
     CHECK_INT(json_integer_value(json_object_get(json_array_get(lines, 0), "second_signal")),
               SIGINT);
@@ -1214,7 +1194,7 @@ TEST(metrics_are_well_formed_and_move)
     CHECK(unresolved_count >= 1);
 
     /* A request is counted when it ends, a moment after its answer left. */
-    sleep_ms(50);
+    api_sleep_ms(50);
     struct prom *after = SCRAPE(&s);
     if (before == NULL || after == NULL)
         goto out;
@@ -1311,7 +1291,7 @@ TEST(scan_progress_is_in_metrics)
     CHECK_STATUS(r, 202);
     ops_response_free(&r);
     json_t *status = NULL;
-    for (double deadline = now_seconds() + 10; now_seconds() < deadline; sleep_ms(20)) {
+    for (double deadline = api_now_seconds() + 10; api_now_seconds() < deadline; api_sleep_ms(20)) {
         get(&s, "/v1/scan", NULL, &r);
         json_decref(status);
         status = json_incref(r.json);
@@ -1541,7 +1521,7 @@ static int run_dsond(const char *dir, const char *const *args, const char *env_n
     const char *argv[40];
     int argc = 0, status = 0;
     snprintf(err_path, sizeof err_path, "%s/stderr.txt", dir);
-    argv[argc++] = dsond_bin();
+    argv[argc++] = api_dsond_bin();
     for (int i = 0; args[i] != NULL && argc < 39; i++)
         argv[argc++] = args[i];
     argv[argc] = NULL;
@@ -1566,10 +1546,10 @@ static int run_dsond(const char *dir, const char *const *args, const char *env_n
         harness_fail(__FILE__, __LINE__, "fork: %s", strerror(errno));
         return -1;
     }
-    double deadline = now_seconds() + 5.0;
+    double deadline = api_now_seconds() + 5.0;
     pid_t done;
-    while ((done = waitpid(pid, &status, WNOHANG)) == 0 && now_seconds() < deadline)
-        sleep_ms(2);
+    while ((done = waitpid(pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
+        api_sleep_ms(2);
     if (done == 0) {
         kill(pid, SIGKILL);
         waitpid(pid, &status, 0);
@@ -1704,7 +1684,7 @@ TEST(help_lists_every_option_with_its_variable)
     char out_path[320];
     snprintf(out_path, sizeof out_path, "%s/help.txt", dir);
     char command[900];
-    snprintf(command, sizeof command, "'%s' --help > '%s'", dsond_bin(), out_path);
+    snprintf(command, sizeof command, "'%s' --help > '%s'", api_dsond_bin(), out_path);
     CHECK_INT(system(command), 0);
     char *help = harness_read_file(out_path, NULL);
     static const char *const flags[] = {
@@ -1998,7 +1978,7 @@ TEST(sigterm_while_the_ingest_runs_is_all_or_nothing)
     u.body.delay_ms = 0;
     pthread_create(&u.thread, NULL, upload_main, &u);
     CHECK(wait_sent(&u, u.body.len, 10));
-    sleep_ms(30);
+    api_sleep_ms(30);
     kill(s.pid, SIGTERM);
     CHECK_INT(stop_with(&s, 0, 30.0), 0);
     pthread_join(u.thread, NULL);
