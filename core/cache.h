@@ -22,6 +22,7 @@
 
 #include "dson.h"
 #include "err.h"
+#include "formula.h"
 
 struct cache;
 
@@ -240,5 +241,113 @@ void cache_ref_array_free(struct cache_ref *refs, size_t count);
  */
 int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
                      struct cache_ref **out, size_t *count, struct err *err);
+
+/* ---- Modifiers and formulas (schema 5) ---------------------------------- */
+
+/* A modifier_library entry as stored (its morph deltas and skin weights are
+ * counted, not kept). */
+struct cache_modifier {
+    long long file_id;
+    char *path;          /* content path of its file */
+    char *id;
+    char *name;          /* falls back to id */
+    char *label;         /* NULL when absent */
+    char *parent;        /* as written, NULL when absent */
+    char *parent_path;   /* the file the parent names (the modifier's own file when
+                            the parent is "#id" or absent), normalised */
+    char *parent_key;    /* uri_path_key(parent_path) */
+    char *parent_id;     /* decoded id the parent names, NULL when absent */
+    char *channel_id;    /* the channel's id ("value"), NULL when there is no channel */
+    char *type;          /* float | int | bool | alias (default float) */
+    bool has_value;
+    double value;
+    bool has_current_value;
+    double current_value;
+    bool has_min, has_max;
+    double min, max;
+    bool clamped;
+    bool locked;
+    char *target_channel;       /* an alias's target as written, NULL otherwise */
+    struct formula_url target;  /* parsed; all NULL when not an alias */
+    char *region;        /* NULL when absent */
+    char *group;         /* NULL when absent */
+    long long delta_count;  /* morph.deltas.count (or the array's length); 0 when none */
+    long long skin_count;   /* skin joints; 0 when none */
+    long long formula_count;
+    long ordinal;        /* index in modifier_library */
+};
+void cache_modifier_free(struct cache_modifier *modifier);
+void cache_modifier_array_free(struct cache_modifier *modifiers, size_t count);
+
+/* A formula as stored, decoded. */
+struct cache_formula {
+    long long file_id;
+    char *path;          /* content path of the file that holds the formula */
+    char *owner_kind;    /* "node" | "modifier" */
+    char *owner_id;      /* the node or modifier the formula is written in */
+    long ordinal;        /* index among the file's formulas, in file order */
+    char *output_text;   /* output as written */
+    char *operations;    /* the operations array as written (compact JSON) */
+    struct formula formula; /* parsed: output, stage, operations, inputs */
+};
+void cache_formula_free(struct cache_formula *formula);
+void cache_formula_array_free(struct cache_formula *formulas, size_t count);
+
+/*
+ * The modifiers whose parent names a node (or a non-node id, such as a
+ * geometry) of the file at path key `parent_key`, ordered by file path then
+ * ordinal. *out is new (may be NULL when *count is 0).
+ */
+int cache_modifiers_by_parent_key(struct cache *cache, const char *parent_key,
+                                  struct cache_modifier **out, size_t *count, struct err *err);
+
+/* The formulas (in any file) whose output names an asset of the file at
+ * path key `output_key`, ordered by file path then ordinal. */
+int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
+                                 struct cache_formula **out, size_t *count, struct err *err);
+
+/* Modifier `id` of file `file_id`. ERR_NOT_FOUND "modifier-not-found". */
+int cache_get_modifier(struct cache *cache, long long file_id, const char *id,
+                       struct cache_modifier *out, struct err *err);
+
+/* Up to `limit` modifiers of a file with ordinal > `after_ordinal`, in file order. */
+int cache_list_modifiers(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_modifier **out, size_t *count, struct err *err);
+
+/* The formulas written in node or modifier `owner_id` ("node"/"modifier"
+ * `owner_kind`) of file `file_id`, in order. */
+int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *owner_kind,
+                            const char *owner_id, struct cache_formula **out, size_t *count,
+                            struct err *err);
+
+/* The modifier instances (scene.modifiers) of file `file_id`, in file
+ * order. Release with cache_modifier_instance_array_free. */
+int cache_load_modifier_instances(struct cache *cache, long long file_id,
+                                  struct dson_modifier **out, size_t *count, struct err *err);
+void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t count);
+
+/* ---- Snapshots and change notices ---------------------------------------- */
+
+/*
+ * Opens a read transaction: every read until cache_read_end sees one
+ * version of the cache, whatever writers commit meanwhile. Not nested.
+ * Errors: ERR_UNAVAILABLE "cache-busy", ERR_INTERNAL "cache-error".
+ */
+int cache_read_begin(struct cache *cache, struct err *err);
+/* Ends the read transaction (a no-op when none is open). */
+void cache_read_end(struct cache *cache);
+
+/*
+ * Told after each committed write of this connection (a store that changed
+ * something, a delete): `path_key` is the file's key and `touched_keys` the
+ * path keys of every file the new version refers to (parents, sources,
+ * modifier parents, formula outputs and inputs, instance definitions,
+ * alias targets), deduplicated; none for a delete. Borrowed for the call.
+ */
+typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
+                                        const char *const *touched_keys, size_t touched_count);
+/* Installs (or with NULL removes) the connection's listener. */
+void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener,
+                              void *context);
 
 #endif

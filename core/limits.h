@@ -23,6 +23,12 @@
 #define LIMIT_DEFAULT_CHANNELS_PER_REQUEST ((size_t)10000)
 /* Nodes evaluated for one transform request. Past it: 413 too-many-nodes. */
 #define LIMIT_DEFAULT_NODES_PER_QUERY ((size_t)100000)
+/* Formulas (of nodes and modifiers together) in one file. Past it: 413
+ * too-many-formulas. */
+#define LIMIT_DEFAULT_FORMULAS_PER_FILE ((size_t)1000000)
+/* Memory the compiled rigs of transform queries may hold together; the
+ * least recently used rig goes first. */
+#define LIMIT_DEFAULT_RIG_CACHE_BYTES ((size_t)256 << 20)
 /* Seconds a request may take from its first byte to its answer. */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
 
@@ -33,6 +39,8 @@ struct limits {
     size_t nodes_per_file;
     size_t channels_per_request;
     size_t nodes_per_query;
+    size_t formulas_per_file;
+    size_t rig_cache_bytes;
     unsigned request_seconds;
 };
 
@@ -44,6 +52,8 @@ struct limits {
         .nodes_per_file = LIMIT_DEFAULT_NODES_PER_FILE,                                 \
         .channels_per_request = LIMIT_DEFAULT_CHANNELS_PER_REQUEST,                     \
         .nodes_per_query = LIMIT_DEFAULT_NODES_PER_QUERY,                               \
+        .formulas_per_file = LIMIT_DEFAULT_FORMULAS_PER_FILE,                           \
+        .rig_cache_bytes = LIMIT_DEFAULT_RIG_CACHE_BYTES,                               \
         .request_seconds = LIMIT_DEFAULT_REQUEST_SECONDS,                               \
     })
 

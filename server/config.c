@@ -59,6 +59,11 @@ static const struct option_spec options[] = {
      "channel keys in one transform request", false},
     {"--max-nodes-per-query", "DSOND_MAX_NODES_PER_QUERY", OPT_SIZE, "100000",
      "nodes evaluated for one transform request", false},
+    {"--max-formulas-per-file", "DSOND_MAX_FORMULAS_PER_FILE", OPT_SIZE, "1000000",
+     "formulas of nodes and modifiers in one file", false},
+    {"--rig-cache-bytes", "DSOND_RIG_CACHE_BYTES", OPT_SIZE, "256M",
+     "memory for compiled rigs (figures ready to evaluate); least recently used go first",
+     true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle or a body may take to arrive", true},
     {"--drain-seconds", "DSOND_DRAIN_SECONDS", OPT_DURATION, "10",
@@ -262,6 +267,10 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->limits.channels_per_request = (size_t)number;
     } else if (strcmp(spec->flag, "--max-nodes-per-query") == 0) {
         config->limits.nodes_per_query = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-formulas-per-file") == 0) {
+        config->limits.formulas_per_file = (size_t)number;
+    } else if (strcmp(spec->flag, "--rig-cache-bytes") == 0) {
+        config->limits.rig_cache_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--request-timeout") == 0) {
         config->limits.request_seconds = (unsigned)number;
     }
@@ -561,6 +570,10 @@ char *config_describe(const struct config *config)
         (json_int_t)config->limits.nodes_per_query, "request_timeout",
         (int)config->limits.request_seconds);
     if (object != NULL) {
+        json_object_set_new(object, "max_formulas_per_file",
+                            json_integer((json_int_t)config->limits.formulas_per_file));
+        json_object_set_new(object, "rig_cache_bytes",
+                            json_integer((json_int_t)config->limits.rig_cache_bytes));
         json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));
         json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
         json_object_set_new(object, "token_file", config->token_file != NULL

@@ -1504,7 +1504,7 @@ static const char *const option_envs[] = {
     "DSOND_LISTEN", "DSOND_DB", "DSOND_CONTENT_ROOTS", "DSOND_THREADS", "DSOND_MAX_CONNECTIONS",
     "DSOND_MAX_BODY_BYTES", "DSOND_MAX_INFLATED_BYTES", "DSOND_MAX_JSON_DEPTH",
     "DSOND_MAX_NODES_PER_FILE", "DSOND_MAX_CHANNELS_PER_REQUEST", "DSOND_MAX_NODES_PER_QUERY",
-    "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
+    "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
     "DSOND_ALLOW_ANONYMOUS_WRITES", NULL};
 
 /*
@@ -1594,6 +1594,8 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--max-nodes-per-file", "DSOND_MAX_NODES_PER_FILE"},
         {"--max-channels-per-request", "DSOND_MAX_CHANNELS_PER_REQUEST"},
         {"--max-nodes-per-query", "DSOND_MAX_NODES_PER_QUERY"},
+        {"--max-formulas-per-file", "DSOND_MAX_FORMULAS_PER_FILE"},
+        {"--rig-cache-bytes", "DSOND_RIG_CACHE_BYTES"},
         {"--request-timeout", "DSOND_REQUEST_TIMEOUT"},
         {"--drain-seconds", "DSOND_DRAIN_SECONDS"},
         {"--drain-delay", "DSOND_DRAIN_DELAY"},
@@ -1610,9 +1612,10 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {4, "65537"},         {5, "0"},               {5, "12X"},          {6, "-5"},
         {6, "1T"},            {7, "1"},               {7, "2049"},         {8, "0"},
         {8, "ten"},           {9, "0"},               {10, "1.5"},         {11, "0"},
-        {11, "86401"},        {12, "3601"},           {12, "-1"},          {12, "soon"},
-        {13, "x"},            {13, "10s"},            {14, ""},            {14, missing_file},
-        {14, empty_file},     {14, spaced_file},      {15, "maybe"},       {15, "2"},
+        {12, "lots"},         {13, "0"},
+        {13, "86401"},        {14, "3601"},           {14, "-1"},          {14, "soon"},
+        {15, "x"},            {15, "10s"},            {16, ""},            {16, missing_file},
+        {16, empty_file},     {16, spaced_file},      {17, "maybe"},       {17, "2"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1690,7 +1693,8 @@ TEST(help_lists_every_option_with_its_variable)
     static const char *const flags[] = {
         "--listen", "--db", "--content-root", "--threads", "--max-connections",
         "--max-body-bytes", "--max-inflated-bytes", "--max-json-depth", "--max-nodes-per-file",
-        "--max-channels-per-request", "--max-nodes-per-query", "--request-timeout",
+        "--max-channels-per-request", "--max-nodes-per-query", "--max-formulas-per-file",
+        "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
