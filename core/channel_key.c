@@ -43,6 +43,7 @@ void channel_key_free(struct channel_key *key)
     free(key->node);
     free(key->file_path);
     free(key->node_id);
+    free(key->modifier);
     memset(key, 0, sizeof *key);
 }
 
@@ -68,7 +69,11 @@ int channel_key_parse(const char *text, struct channel_key *out, struct err *err
         invalid(text, err, "the property after '?' is empty");
         goto out;
     }
-    if (channel_key_property(parsed.property, &out->slot) != 0) {
+    bool is_value = strcmp(parsed.property, "value") == 0 ||
+                    strcmp(parsed.property, "value/value") == 0;
+    if (is_value) {
+        out->slot = CHANNEL_KEY_VALUE;
+    } else if (channel_key_property(parsed.property, &out->slot) != 0) {
         err_set(err, ERR_INVALID, "unknown-property",
                 "channel key \"%.200s\": property \"%.60s\" is not one of "
                 "translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, "
@@ -81,7 +86,9 @@ int channel_key_parse(const char *text, struct channel_key *out, struct err *err
     const char *node_path = parsed.node_path;
     if (node_path != NULL && strncmp(node_path, "@selection", 10) == 0 &&
         (node_path[10] == '\0' || node_path[10] == '/')) {
-        if (parsed.node_selector != NULL ||
+        bool modifier_ok = is_value && parsed.node_selector != NULL &&
+                           parsed.node_selector[0] != '\0' && strchr(parsed.node_selector, '/') == NULL;
+        if ((parsed.node_selector != NULL && !modifier_ok) ||
             (parsed.file_path != NULL && parsed.file_path[0] != '\0') || parsed.asset_id != NULL) {
             invalid(text, err, "an @selection key addresses a node's own channels only");
             goto out;
@@ -89,6 +96,8 @@ int channel_key_parse(const char *text, struct channel_key *out, struct err *err
         out->form = CHANNEL_KEY_SELECTION;
         out->node = strdup(node_path[10] == '/' ? node_path + 11 : "");
         if (out->node == NULL)
+            goto nomem;
+        if (modifier_ok && (out->modifier = strdup(parsed.node_selector)) == NULL)
             goto nomem;
     } else if (parsed.asset_id != NULL) {
         if (parsed.asset_id[0] == '\0') {

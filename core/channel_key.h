@@ -13,6 +13,11 @@
  * PROPERTY is translation|rotation|scale|center_point|end_point|orientation
  * followed by /x, /y or /z, or scale/general (also general_scale); a trailing
  * /value is allowed.
+ *
+ * PROPERTY "value" addresses a modifier's dial instead (slot
+ * CHANNEL_KEY_VALUE): MODIFIER?value (an id, else a name, of the figure's
+ * modifiers), FILE#MODIFIER?value, and the preset form
+ * name://@selection#NAME:?value/value (a name, else an id).
  */
 #ifndef DSOND_CHANNEL_KEY_H
 #define DSOND_CHANNEL_KEY_H
@@ -22,6 +27,9 @@
 
 enum channel_key_form { CHANNEL_KEY_NODE = 0, CHANNEL_KEY_URI, CHANNEL_KEY_SELECTION };
 
+/* channel_key.slot of a modifier's "value". */
+#define CHANNEL_KEY_VALUE (-1)
+
 struct channel_key {
     enum channel_key_form form;
     enum uri_scheme scheme; /* SELECTION: match path components by name or by id */
@@ -29,7 +37,9 @@ struct channel_key {
                                @selection ("" = the selection itself), '/'-separated */
     char *file_path;        /* URI: decoded file path, "" = the context file */
     char *node_id;          /* URI: decoded node id */
-    int slot;               /* channel slot (see dson_slot) */
+    char *modifier;         /* SELECTION with slot CHANNEL_KEY_VALUE: the decoded NAME after
+                               '#' ("@selection#NAME:"), NULL otherwise */
+    int slot;               /* channel slot (see dson_slot), or CHANNEL_KEY_VALUE */
 };
 
 /*

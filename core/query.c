@@ -1212,7 +1212,7 @@ static int apply_channels(struct query *q, json_t *channels, json_t *unmatched, 
         if (channel_key_parse(text, &key, err) != 0)
             return -1;
         int failed = 0;
-        long target = match_key(q, &key, err, &failed);
+        long target = key.slot == CHANNEL_KEY_VALUE ? -1 : match_key(q, &key, err, &failed);
         int slot = key.slot;
         channel_key_free(&key);
         if (failed) {
@@ -1278,7 +1278,7 @@ static int apply_pose(struct query *q, const char *pose_uri, double time, json_t
             continue;
         }
         int failed = 0;
-        long target = match_key(q, &channel, err, &failed);
+        long target = channel.slot == CHANNEL_KEY_VALUE ? -1 : match_key(q, &channel, err, &failed);
         int slot = channel.slot;
         channel_key_free(&channel);
         if (failed)

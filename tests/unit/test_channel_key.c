@@ -270,8 +270,32 @@ TEST(error_unknown_property)
     check_error("A?color/x", "unknown-property");
     check_error("A?rotation", "unknown-property");
     check_error("A?rotation/x/y", "unknown-property");
-    check_error("#A?value", "unknown-property");
-    check_error("name://@selection#body_ctrl_HipBend:?value/value", "unknown-property");
+    check_error("A?value/x", "unknown-property");
+}
+
+TEST(modifier_value_keys)
+{
+    struct channel_key k;
+    CHECK_INT(channel_key_parse("CTRLHipBend?value", &k, NULL), 0);
+    CHECK_INT(k.form, CHANNEL_KEY_NODE);
+    CHECK_INT(k.slot, CHANNEL_KEY_VALUE);
+    CHECK_STR(k.node, "CTRLHipBend");
+    channel_key_free(&k);
+    CHECK_INT(channel_key_parse("/data/x/Morphs.dsf#Long%20Arms?value/value", &k, NULL), 0);
+    CHECK_INT(k.form, CHANNEL_KEY_URI);
+    CHECK_INT(k.slot, CHANNEL_KEY_VALUE);
+    CHECK_STR(k.file_path, "/data/x/Morphs.dsf");
+    CHECK_STR(k.node_id, "Long Arms");
+    channel_key_free(&k);
+    CHECK_INT(channel_key_parse("name://@selection#body_ctrl_HipBend:?value/value", &k, NULL), 0);
+    CHECK_INT(k.form, CHANNEL_KEY_SELECTION);
+    CHECK_INT(k.slot, CHANNEL_KEY_VALUE);
+    CHECK_STR(k.node, "");
+    CHECK_STR(k.modifier, "body_ctrl_HipBend");
+    channel_key_free(&k);
+    /* A modifier selector needs the value property, and names one modifier. */
+    check_error("name://@selection#body_ctrl_HipBend:?rotation/x", "invalid-channel-key");
+    check_error("name://@selection#a/b:?value", "invalid-channel-key");
 }
 
 TEST(error_empty_node)
