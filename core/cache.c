@@ -177,6 +177,7 @@ struct cache {
     sqlite3_stmt *statements[ST_COUNT];
     cache_loader_fn loader;
     void *loader_context;
+    long long loads; /* files the loader brought in on this connection */
 };
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
@@ -624,7 +625,10 @@ int cache_load_missing(struct cache *cache, const char *content_path, struct err
 {
     if (cache->loader == NULL)
         return 0;
-    return cache->loader(cache->loader_context, cache, content_path, err);
+    int loaded = cache->loader(cache->loader_context, cache, content_path, err);
+    if (loaded == 1)
+        cache->loads++;
+    return loaded;
 }
 
 /* Runs statement `id`, whose only parameter is a file id, to its end. */
@@ -1386,4 +1390,9 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err)
 {
     return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
+}
+
+long long cache_load_count(const struct cache *cache)
+{
+    return cache->loads;
 }

@@ -127,6 +127,11 @@ void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context
  * loader), -1 on error. */
 int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
 
+/* How many files the loader has brought in through this connection: a
+ * reader inside a read transaction does not see them until it starts a
+ * new one, so it compares counts to know. */
+long long cache_load_count(const struct cache *cache);
+
 /* The instances (scene.nodes) of file `file_id`, in file order. *out is new:
  * cache_instance_array_free. */
 int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,

@@ -3,18 +3,27 @@
  *
  * The request is a JSON object:
  *   {"figure": URI, "nodes": [URI, ...], "channels": {KEY: number, ...},
- *    "clamp": true, "strict": false, "pose": URI, "time": seconds}
+ *    "clamp": true, "strict": false, "pose": URI, "time": seconds,
+ *    "include": ["values"]}
  * `figure` alone answers every node of the hierarchy under it (itself
  * included); `nodes` alone just those nodes; both, those nodes with the
  * figure as the context of channel keys (see channel_key.h). Values replace
- * the channel's base value (current_value, else value, else the default);
- * with clamp, a channel marked clamped is held to its min/max. A pose (an
- * ingested preset's scene.animations, evaluated at `time`, default 0)
- * supplies values before the request's own channels, which win.
+ * the channel's own value (current_value, else value, else the default); a
+ * pose (an ingested preset's scene.animations, evaluated at `time`, default
+ * 0) supplies values before the request's own channels, which win. Then the
+ * formulas of the figure's nodes and modifiers run (see eval.h) and, with
+ * clamp, a channel marked clamped is held to its min/max.
  *
- * The answer: {"nodes": [{uri, id, name, type, parent, matrix[16],
- * position[3], rotation[4], scale[9]}], "clamped": [...], "unmatched": [...]},
- * parents before children.
+ * The answer (see answer.h): nodes parents before children, each with its
+ * world matrix, position, rotation and scale; the keys that were held
+ * (`clamped`) or matched nothing (`unmatched`); the files it was computed
+ * from; what is missing (`unresolved`); `warnings` (formula-cycle,
+ * formula-not-finite). With include values, final channel values and dials.
+ *
+ * The data path is one way: the request is checked and its keys parsed
+ * before anything is read; the rig is taken from the rig cache (compiled
+ * when missing, see rig.h); keys become slots (keys.h); eval.h evaluates;
+ * answer.h writes.
  */
 #ifndef DSOND_QUERY_H
 #define DSOND_QUERY_H
@@ -24,9 +33,12 @@
 #include "cache.h"
 #include "err.h"
 #include "limits.h"
+#include "rig_cache.h"
 
 /*
- * Answers `request` (borrowed). *answer is new.
+ * Answers `request` (borrowed) as JSON text (*text new, ending in a
+ * newline). `rig_cache` may be NULL: the rig is then compiled for this
+ * request alone.
  * Errors:
  *   ERR_INVALID "invalid-request"      not an object, an unknown member, a member of the
  *                                      wrong type, neither figure nor nodes
@@ -40,8 +52,16 @@
  *                                      member "missing": [URI, ...]
  *   ERR_CONFLICT "reference-cycle"     parents that loop across files; extra "cycle"
  *   ERR_UNPROCESSABLE "unmatched-channel-keys" with "strict": true; extra "unmatched"
+ *   ERR_UNPROCESSABLE "formula-cycle"  with "strict": true, formulas on a cycle; extra
+ *                                      "outputs"
  *   ERR_UNPROCESSABLE "non-finite-result" values so large that a transform overflows
  */
+int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
+                          const struct limits *limits, json_t *request, char **text,
+                          size_t *len, struct err *err);
+
+/* The same as a JSON value (*answer new), with no rig cache: for callers
+ * that want the tree (tests, tools). Errors as above. */
 int query_transforms(struct cache *cache, const struct limits *limits, json_t *request,
                      json_t **answer, struct err *err);
 

@@ -1,0 +1,320 @@
+/*
+ * answer: a growing text buffer and the few JSON shapes of an answer.
+ * Numbers are formatted as jansson formats reals (17 significant digits,
+ * ".0" kept on whole numbers), so that answers read the same as the rest of
+ * the API's.
+ */
+#include "answer.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dson.h"
+
+struct text {
+    char *data;
+    size_t len, capacity;
+    bool failed;
+};
+
+static bool reserve(struct text *t, size_t more)
+{
+    if (t->failed)
+        return false;
+    if (t->len + more + 1 <= t->capacity)
+        return true;
+    size_t capacity = t->capacity == 0 ? 4096 : t->capacity;
+    while (capacity < t->len + more + 1)
+        capacity *= 2;
+    char *bigger = realloc(t->data, capacity);
+    if (bigger == NULL) {
+        t->failed = true;
+        return false;
+    }
+    t->data = bigger;
+    t->capacity = capacity;
+    return true;
+}
+
+static void put(struct text *t, const char *s, size_t n)
+{
+    if (!reserve(t, n))
+        return;
+    memcpy(t->data + t->len, s, n);
+    t->len += n;
+    t->data[t->len] = '\0';
+}
+
+#define PUT_LITERAL(t, s) put((t), (s), sizeof(s) - 1)
+
+static void put_string(struct text *t, const char *s)
+{
+    static const char hex[] = "0123456789abcdef";
+    if (s == NULL) {
+        PUT_LITERAL(t, "null");
+        return;
+    }
+    size_t n = strlen(s);
+    if (!reserve(t, n * 6 + 2))
+        return;
+    char *out = t->data + t->len;
+    *out++ = '"';
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        unsigned char c = *p;
+        if (c == '"' || c == '\\') {
+            *out++ = '\\';
+            *out++ = (char)c;
+        } else if (c < 0x20) {
+            const char *named = c == '\n' ? "\\n" : c == '\t' ? "\\t" : c == '\r' ? "\\r"
+                                : c == '\b' ? "\\b" : c == '\f' ? "\\f" : NULL;
+            if (named != NULL) {
+                *out++ = named[0];
+                *out++ = named[1];
+            } else {
+                memcpy(out, "\\u00", 4);
+                out[4] = hex[c >> 4];
+                out[5] = hex[c & 15];
+                out += 6;
+            }
+        } else {
+            *out++ = (char)c;
+        }
+    }
+    *out++ = '"';
+    t->len = (size_t)(out - t->data);
+    t->data[t->len] = '\0';
+}
+
+static void put_number(struct text *t, double v)
+{
+    char buffer[40];
+    int n;
+    v += 0.0; /* no -0 */
+    if (v == floor(v) && fabs(v) < 1e15) {
+        n = snprintf(buffer, sizeof buffer, "%lld.0", (long long)v);
+    } else {
+        n = snprintf(buffer, sizeof buffer, "%.17g", v);
+        if (strpbrk(buffer, ".eni") == NULL && n < (int)sizeof buffer - 3) {
+            buffer[n++] = '.';
+            buffer[n++] = '0';
+            buffer[n] = '\0';
+        }
+    }
+    put(t, buffer, (size_t)n);
+}
+
+static void put_numbers(struct text *t, const double *values, size_t count)
+{
+    PUT_LITERAL(t, "[");
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0)
+            PUT_LITERAL(t, ",");
+        put_number(t, values[i]);
+    }
+    PUT_LITERAL(t, "]");
+}
+
+static void put_key(struct text *t, const char *key)
+{
+    put_string(t, key);
+    PUT_LITERAL(t, ":");
+}
+
+static void put_json(struct text *t, json_t *value)
+{
+    char *dumped = json_dumps(value, JSON_COMPACT | JSON_REAL_PRECISION(17) | JSON_ENCODE_ANY);
+    if (dumped == NULL) {
+        t->failed = true;
+        return;
+    }
+    put(t, dumped, strlen(dumped));
+    free(dumped);
+}
+
+static void put_values(struct text *t, const double *v)
+{
+    static const enum dson_property properties[] = {DSON_CENTER_POINT, DSON_END_POINT,
+                                                    DSON_ORIENTATION,  DSON_ROTATION,
+                                                    DSON_TRANSLATION,  DSON_SCALE};
+    PUT_LITERAL(t, "{");
+    for (size_t p = 0; p < sizeof properties / sizeof properties[0]; p++) {
+        double axes[3];
+        for (int axis = 0; axis < 3; axis++)
+            axes[axis] = v[dson_slot(properties[p], axis)];
+        put_key(t, dson_property_name(properties[p]));
+        put_numbers(t, axes, 3);
+        PUT_LITERAL(t, ",");
+    }
+    put_key(t, "general_scale");
+    put_number(t, v[dson_slot(DSON_GENERAL_SCALE, 0)]);
+    PUT_LITERAL(t, "}");
+}
+
+static void put_node(struct text *t, const struct rig *rig, const struct eval_result *result,
+                     long index, bool values)
+{
+    const struct rig_node *n = &rig->nodes[index];
+    const struct xform_output *r = &result->transforms[result->position[index]];
+    double scale_columns[9];
+    for (int c = 0; c < 3; c++)
+        for (int row = 0; row < 3; row++)
+            scale_columns[c * 3 + row] = r->scale[row * 3 + c];
+    PUT_LITERAL(t, "{");
+    put_key(t, "uri");
+    put_string(t, n->uri);
+    PUT_LITERAL(t, ",");
+    put_key(t, "id");
+    put_string(t, n->id);
+    PUT_LITERAL(t, ",");
+    put_key(t, "name");
+    put_string(t, n->name);
+    PUT_LITERAL(t, ",");
+    put_key(t, "type");
+    put_string(t, n->type);
+    PUT_LITERAL(t, ",");
+    put_key(t, "parent");
+    put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
+    PUT_LITERAL(t, ",");
+    put_key(t, "matrix");
+    put_numbers(t, r->matrix, 16);
+    PUT_LITERAL(t, ",");
+    put_key(t, "position");
+    put_numbers(t, r->position, 3);
+    PUT_LITERAL(t, ",");
+    put_key(t, "rotation");
+    put_numbers(t, r->quaternion, 4);
+    PUT_LITERAL(t, ",");
+    put_key(t, "scale");
+    put_numbers(t, scale_columns, 9);
+    if (n->is_instance) {
+        PUT_LITERAL(t, ",");
+        put_key(t, "definition");
+        put_string(t, n->definition_uri);
+        PUT_LITERAL(t, ",");
+        put_key(t, "stand_in");
+        if (n->stand_in)
+            PUT_LITERAL(t, "true");
+        else
+            PUT_LITERAL(t, "false");
+    }
+    if (values) {
+        PUT_LITERAL(t, ",");
+        put_key(t, "values");
+        put_values(t, &result->values[rig_node_slot(index, 0)]);
+    }
+    PUT_LITERAL(t, "}");
+}
+
+static void put_strings(struct text *t, char *const *items, size_t count)
+{
+    PUT_LITERAL(t, "[");
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0)
+            PUT_LITERAL(t, ",");
+        put_string(t, items[i]);
+    }
+    PUT_LITERAL(t, "]");
+}
+
+int answer_write(const struct rig *rig, const struct eval_result *result, json_t *unmatched,
+                 bool values, char **out, size_t *len, struct err *err)
+{
+    struct text t = {0};
+    PUT_LITERAL(&t, "{\"nodes\":[");
+    bool first = true;
+    for (size_t k = 0; k < rig->evaluated_count; k++) {
+        long index = rig->evaluated[k];
+        if (!rig->nodes[index].output)
+            continue;
+        if (!first)
+            PUT_LITERAL(&t, ",");
+        first = false;
+        put_node(&t, rig, result, index, values);
+    }
+    PUT_LITERAL(&t, "],");
+    put_key(&t, "clamped");
+    put_json(&t, result->clamped);
+    PUT_LITERAL(&t, ",");
+    put_key(&t, "unmatched");
+    put_json(&t, unmatched);
+    PUT_LITERAL(&t, ",");
+    put_key(&t, "files");
+    PUT_LITERAL(&t, "[");
+    for (size_t i = 0; i < rig->file_count; i++) {
+        if (i > 0)
+            PUT_LITERAL(&t, ",");
+        PUT_LITERAL(&t, "{");
+        put_key(&t, "uri");
+        put_string(&t, rig->files[i].uri);
+        PUT_LITERAL(&t, ",");
+        put_key(&t, "sha256");
+        put_string(&t, rig->files[i].sha256);
+        PUT_LITERAL(&t, ",");
+        put_key(&t, "generation");
+        char number[32];
+        int n = snprintf(number, sizeof number, "%lld", rig->files[i].generation);
+        put(&t, number, (size_t)n);
+        PUT_LITERAL(&t, "}");
+    }
+    PUT_LITERAL(&t, "],");
+    put_key(&t, "unresolved");
+    put_strings(&t, rig->unresolved, rig->unresolved_count);
+    PUT_LITERAL(&t, ",");
+    put_key(&t, "warnings");
+    PUT_LITERAL(&t, "[");
+    for (size_t i = 0; i < rig->cycle_count; i++) {
+        if (i > 0)
+            PUT_LITERAL(&t, ",");
+        PUT_LITERAL(&t, "{\"code\":\"formula-cycle\",\"output\":");
+        put_string(&t, rig->cycle_outputs[i]);
+        PUT_LITERAL(&t, "}");
+    }
+    size_t i;
+    json_t *warning;
+    json_array_foreach(result->warnings, i, warning)
+    {
+        if (rig->cycle_count > 0 || i > 0)
+            PUT_LITERAL(&t, ",");
+        put_json(&t, warning);
+    }
+    PUT_LITERAL(&t, "]");
+    if (values) {
+        PUT_LITERAL(&t, ",");
+        put_key(&t, "modifiers");
+        PUT_LITERAL(&t, "[");
+        bool any = false;
+        for (size_t m = 0; m < rig->modifier_count; m++) {
+            const struct rig_modifier *modifier = &rig->modifiers[m];
+            double v = result->values[modifier->slot];
+            if (v == 0.0)
+                continue;
+            if (any)
+                PUT_LITERAL(&t, ",");
+            any = true;
+            PUT_LITERAL(&t, "{");
+            put_key(&t, "uri");
+            put_string(&t, modifier->uri);
+            PUT_LITERAL(&t, ",");
+            put_key(&t, "name");
+            put_string(&t, modifier->name);
+            PUT_LITERAL(&t, ",");
+            put_key(&t, "figure");
+            put_string(&t, rig->nodes[modifier->figure].uri);
+            PUT_LITERAL(&t, ",");
+            put_key(&t, "value");
+            put_number(&t, v);
+            PUT_LITERAL(&t, "}");
+        }
+        PUT_LITERAL(&t, "]");
+    }
+    PUT_LITERAL(&t, "}\n");
+    if (t.failed) {
+        free(t.data);
+        return err_nomem(err);
+    }
+    *out = t.data;
+    *len = t.len;
+    return 0;
+}

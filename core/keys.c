@@ -1,0 +1,247 @@
+/*
+ * keys: channel keys to rig slots, through the rig's sorted indexes, so
+ * that each lookup is O(log n) rather than a scan of the hierarchy.
+ */
+#include "keys.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "uri.h"
+
+static int compare_texts(const char *a, const char *b)
+{
+    return strcmp(a != NULL ? a : "", b != NULL ? b : "");
+}
+
+/* The entries whose text is (`text`, `second`): *first and the count; they
+ * are in ascending index. */
+static size_t index_range(const struct rig_text_index *index, const char *text,
+                          const char *second, size_t *first)
+{
+    size_t low = 0, high = index->count;
+    while (low < high) {
+        size_t mid = (low + high) / 2;
+        const struct rig_text_entry *e = &index->entries[mid];
+        int c = strcmp(e->text, text);
+        if (c == 0)
+            c = compare_texts(e->second, second);
+        if (c < 0)
+            low = mid + 1;
+        else
+            high = mid;
+    }
+    size_t end = low;
+    while (end < index->count && strcmp(index->entries[end].text, text) == 0 &&
+           compare_texts(index->entries[end].second, second) == 0)
+        end++;
+    *first = low;
+    return end - low;
+}
+
+static long index_first(const struct rig_text_index *index, const char *text, const char *second)
+{
+    size_t first;
+    return index_range(index, text, second, &first) > 0 ? index->entries[first].index : -1;
+}
+
+/* Breadth-first search below `from` for a node whose name (or id) is
+ * `text`: the spec's node paths search descendants breadth first, so the
+ * nearest match wins (a figure's own "head" over a prop's deeper one). */
+static long search_below(const struct rig *rig, long from, const char *text, bool by_name)
+{
+    /* The index gives the candidates; the nearest descendant is the answer
+     * when only one candidate is that near. A tie at one depth is settled
+     * by walking the levels, which is what decides breadth-first order. */
+    const struct rig_text_index *index = by_name ? &rig->by_name : &rig->by_id;
+    size_t first, count = index_range(index, text, NULL, &first);
+    long best = -1;
+    size_t best_depth = (size_t)-1, at_best = 0;
+    for (size_t k = 0; k < count; k++) {
+        long candidate = index->entries[first + k].index;
+        size_t depth = 0;
+        long at = candidate;
+        while (at >= 0 && at != from) {
+            at = rig->nodes[at].parent;
+            depth++;
+        }
+        if (at != from || candidate == from)
+            continue; /* not below `from` */
+        if (depth < best_depth) {
+            best = candidate;
+            best_depth = depth;
+            at_best = 1;
+        } else if (depth == best_depth) {
+            at_best++;
+        }
+    }
+    if (at_best <= 1)
+        return best;
+    long *order = malloc((rig->node_count + 1) * sizeof *order);
+    long result = -1;
+    size_t head = 0, tail = 0;
+    if (order == NULL)
+        return best;
+    order[tail++] = from;
+    while (head < tail && result < 0) {
+        long at = order[head++];
+        for (long child = rig->nodes[at].first_child; child >= 0;
+             child = rig->nodes[child].next_sibling) {
+            const char *value = by_name ? rig->nodes[child].name : rig->nodes[child].id;
+            if (strcmp(value, text) == 0) {
+                result = child;
+                break;
+            }
+            if (tail < rig->node_count)
+                order[tail++] = child;
+        }
+    }
+    free(order);
+    return result;
+}
+
+static long match_selection(const struct rig *rig, const struct channel_key *key)
+{
+    for (size_t r = 0; r < rig->root_count; r++) {
+        long at = rig->roots[r];
+        if (key->node[0] == '\0')
+            return at;
+        char *path = strdup(key->node);
+        if (path == NULL)
+            return -1;
+        char *save = NULL;
+        for (char *part = strtok_r(path, "/", &save); part != NULL && at >= 0;
+             part = strtok_r(NULL, "/", &save)) {
+            long found = search_below(rig, at, part, key->scheme == URI_SCHEME_NAME);
+            if (found < 0 && key->scheme == URI_SCHEME_NAME)
+                found = search_below(rig, at, part, false);
+            at = found;
+        }
+        free(path);
+        if (at >= 0)
+            return at;
+    }
+    return -1;
+}
+
+/* The context file of "#id" keys, normalised and keyed; NULL when none. */
+static char *key_file(const struct rig *rig, const struct channel_key *key, int *failed,
+                      struct err *err)
+{
+    char *path = NULL;
+    *failed = 0;
+    if (key->file_path[0] == '\0') {
+        if (rig->context_path == NULL)
+            return NULL;
+        path = strdup(rig->context_path);
+    } else if (uri_normalize_path(key->file_path, NULL, &path, err) != 0) {
+        *failed = 1;
+        return NULL;
+    }
+    char *path_key = path != NULL ? uri_path_key(path) : NULL;
+    free(path);
+    if (path_key == NULL) {
+        *failed = 1;
+        err_nomem(err);
+    }
+    return path_key;
+}
+
+static long match_node(const struct rig *rig, const struct channel_key *key, struct err *err,
+                       int *failed)
+{
+    *failed = 0;
+    switch (key->form) {
+    case CHANNEL_KEY_NODE: {
+        long found = index_first(&rig->by_id, key->node, NULL);
+        if (found < 0)
+            found = index_first(&rig->by_definition, key->node, NULL);
+        if (found < 0)
+            found = index_first(&rig->by_name, key->node, NULL);
+        return found;
+    }
+    case CHANNEL_KEY_URI: {
+        char *path_key = key_file(rig, key, failed, err);
+        if (path_key == NULL)
+            return -1;
+        /* Keys written against a base figure address the derived node. */
+        long found = index_first(&rig->by_source, path_key, key->node_id);
+        if (found < 0)
+            found = index_first(&rig->by_file_id, path_key, key->node_id);
+        if (found < 0) /* an instance of that definition */
+            found = index_first(&rig->by_definition_ref, path_key, key->node_id);
+        free(path_key);
+        return found;
+    }
+    case CHANNEL_KEY_SELECTION:
+        return match_selection(rig, key);
+    }
+    return -1;
+}
+
+/* Of the modifiers listed under (text, second), the one of `figure`, else
+ * the first; -1 when none. */
+static long modifier_of(const struct rig *rig, const struct rig_text_index *index,
+                        const char *text, const char *second, long figure)
+{
+    size_t first, count = index_range(index, text, second, &first);
+    for (size_t k = 0; k < count; k++)
+        if (rig->modifiers[index->entries[first + k].index].figure == figure)
+            return index->entries[first + k].index;
+    return count > 0 ? index->entries[first].index : -1;
+}
+
+static long match_modifier(const struct rig *rig, const struct channel_key *key,
+                           struct err *err, int *failed)
+{
+    *failed = 0;
+    long figure = rig->root_count > 0 ? rig->nodes[rig->roots[0]].figure : -1;
+    switch (key->form) {
+    case CHANNEL_KEY_NODE: {
+        long found = modifier_of(rig, &rig->modifier_by_id, key->node, NULL, figure);
+        return found >= 0 ? found : modifier_of(rig, &rig->modifier_by_name, key->node, NULL, figure);
+    }
+    case CHANNEL_KEY_URI: {
+        char *path_key = key_file(rig, key, failed, err);
+        if (path_key == NULL)
+            return -1;
+        long found = modifier_of(rig, &rig->modifier_by_file_id, path_key, key->node_id, figure);
+        free(path_key);
+        return found;
+    }
+    case CHANNEL_KEY_SELECTION: {
+        if (key->modifier == NULL)
+            return -1;
+        long node = match_selection(rig, key);
+        if (node < 0)
+            return -1;
+        figure = rig->nodes[node].figure;
+        /* Presets write the name (body_ctrl_HipBend for id CTRLHipBend). */
+        long found = modifier_of(rig, &rig->modifier_by_name, key->modifier, NULL, figure);
+        return found >= 0 ? found : modifier_of(rig, &rig->modifier_by_id, key->modifier, NULL, figure);
+    }
+    }
+    return -1;
+}
+
+int keys_match(const struct rig *rig, const struct channel_key *key, long *slot,
+               struct err *err)
+{
+    int failed = 0;
+    *slot = -1;
+    if (key->slot == CHANNEL_KEY_VALUE) {
+        long m = match_modifier(rig, key, err, &failed);
+        if (m >= 0)
+            *slot = (long)rig->modifiers[m].slot;
+    } else {
+        long node = match_node(rig, key, err, &failed);
+        if (node >= 0)
+            *slot = (long)rig_node_slot(node, key->slot);
+    }
+    if (failed)
+        return -1;
+    /* A key that sets an alias sets its target. */
+    for (int hops = 0; *slot >= 0 && rig->slots[*slot].alias >= 0 && hops < 64; hops++)
+        *slot = rig->slots[*slot].alias;
+    return 0;
+}

@@ -1,0 +1,1542 @@
+/*
+ * rig: compile a hierarchy, its modifiers and their formulas into the
+ * immutable structure queries evaluate (see rig.h).
+ *
+ * The compile reads the cache in one read transaction: the hierarchy
+ * (hierarchy.c), the modifiers whose parent names a node of it, and the
+ * formulas whose output names an asset of one of its files. Formula URLs
+ * are resolved to slots within the figure the formula's modifier belongs
+ * to, inputs that are not there are reported, and the formulas are put in
+ * dependency order with Tarjan's strongly connected components, so that a
+ * cycle is found and left out rather than evaluated.
+ */
+#define _GNU_SOURCE
+#include "rig.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hierarchy.h"
+#include "uri.h"
+
+/* A compile that loaded files on demand starts again on the new version;
+ * each attempt can only add files, so this bounds a chain of loads. */
+#define RIG_COMPILE_ATTEMPTS 16
+
+/* ---- a text → index map (open addressing; keys owned) ---------------- */
+
+struct name_map {
+    char **keys;
+    long *values;
+    size_t size;  /* a power of two, or 0 */
+    size_t count;
+};
+
+static uint64_t hash_text(const char *text)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (const unsigned char *p = (const unsigned char *)text; *p; p++)
+        h = (h ^ *p) * 1099511628211ull;
+    return h;
+}
+
+static long map_get(const struct name_map *map, const char *key)
+{
+    if (map->size == 0)
+        return -1;
+    for (size_t at = hash_text(key) & (map->size - 1);; at = (at + 1) & (map->size - 1)) {
+        if (map->keys[at] == NULL)
+            return -1;
+        if (strcmp(map->keys[at], key) == 0)
+            return map->values[at];
+    }
+}
+
+/* Stores key → value unless key is there; steals `key` either way. */
+static int map_put(struct name_map *map, char *key, long value, struct err *err)
+{
+    if (key == NULL)
+        return err_nomem(err);
+    if ((map->count + 1) * 2 > map->size) {
+        size_t size = map->size == 0 ? 64 : map->size * 2;
+        char **keys = calloc(size, sizeof *keys);
+        long *values = calloc(size, sizeof *values);
+        if (keys == NULL || values == NULL) {
+            free(keys);
+            free(values);
+            free(key);
+            return err_nomem(err);
+        }
+        for (size_t i = 0; i < map->size; i++) {
+            if (map->keys[i] == NULL)
+                continue;
+            size_t at = hash_text(map->keys[i]) & (size - 1);
+            while (keys[at] != NULL)
+                at = (at + 1) & (size - 1);
+            keys[at] = map->keys[i];
+            values[at] = map->values[i];
+        }
+        free(map->keys);
+        free(map->values);
+        map->keys = keys;
+        map->values = values;
+        map->size = size;
+    }
+    size_t at = hash_text(key) & (map->size - 1);
+    while (map->keys[at] != NULL) {
+        if (strcmp(map->keys[at], key) == 0) {
+            free(key);
+            return 0;
+        }
+        at = (at + 1) & (map->size - 1);
+    }
+    map->keys[at] = key;
+    map->values[at] = value;
+    map->count++;
+    return 0;
+}
+
+static void map_free(struct name_map *map)
+{
+    for (size_t i = 0; i < map->size; i++)
+        free(map->keys[i]);
+    free(map->keys);
+    free(map->values);
+    memset(map, 0, sizeof *map);
+}
+
+static char *pair_text(const char *key, const char *id)
+{
+    char *text = NULL;
+    return asprintf(&text, "%s\x1f%s", key, id) < 0 ? NULL : text;
+}
+
+static char *copy_text(const char *key, const char *id, long figure)
+{
+    char *text = NULL;
+    return asprintf(&text, "%s\x1f%s\x1f%ld", key, id, figure) < 0 ? NULL : text;
+}
+
+static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
+{
+    if (count < *capacity)
+        return 0;
+    size_t bigger = *capacity == 0 ? 16 : *capacity * 2;
+    void *grown = realloc(*array, bigger * size);
+    if (grown == NULL)
+        return err_nomem(err);
+    *array = grown;
+    *capacity = bigger;
+    return 0;
+}
+
+/* A list of texts without repeats (the map remembers what is in). */
+struct text_set {
+    char **items;
+    size_t count, capacity;
+    struct name_map seen;
+};
+
+static int set_add(struct text_set *set, const char *text, struct err *err)
+{
+    if (map_get(&set->seen, text) >= 0)
+        return 0;
+    char *copy = strdup(text);
+    if (copy == NULL ||
+        grow((void **)&set->items, &set->capacity, set->count, sizeof *set->items, err) != 0) {
+        free(copy);
+        return err_nomem(err);
+    }
+    set->items[set->count] = copy;
+    if (map_put(&set->seen, strdup(text), (long)set->count, err) != 0) {
+        free(copy);
+        return -1;
+    }
+    set->count++;
+    return 0;
+}
+
+static void set_free(struct text_set *set)
+{
+    for (size_t i = 0; i < set->count; i++)
+        free(set->items[i]);
+    free(set->items);
+    map_free(&set->seen);
+    memset(set, 0, sizeof *set);
+}
+
+/* Hands the items over (the caller frees them and the array). */
+static char **set_release(struct text_set *set, size_t *count)
+{
+    char **items = set->items;
+    *count = set->count;
+    set->items = NULL;
+    set->count = set->capacity = 0;
+    map_free(&set->seen);
+    return items;
+}
+
+/* ---- compile state --------------------------------------------------- */
+
+/* Lists of rig nodes (or modifiers) per (file key, id): several figures of
+ * one rig can hold a copy of the same definition. */
+struct link {
+    long index;
+    long next;
+};
+
+struct compile {
+    struct cache *cache;
+    const struct limits *limits;
+    struct hierarchy h;
+    struct rig *rig;
+    long *position;                 /* hierarchy index → rig index */
+    struct name_map node_heads;     /* (key, id) → index into node_lists */
+    struct link *node_links;
+    size_t node_link_count, node_link_capacity;
+    struct name_map modifier_copies; /* (key, id, figure) → modifier index */
+    struct name_map modifier_heads;  /* (key, id) → first modifier of that definition */
+    struct cache_modifier **definitions; /* per modifier copy, borrowed from `batches` */
+    struct cache_modifier **batches;
+    size_t *batch_counts;
+    size_t batch_count, batch_capacity;
+    size_t modifier_capacity, definition_capacity;
+    struct text_set file_keys;      /* in the order first needed */
+    struct text_set depends;
+    struct text_set unresolved;
+    struct text_set asked;          /* files asked of the loader */
+    long *figures;                  /* distinct figure nodes */
+    size_t figure_count;
+    size_t formula_capacity;
+};
+
+/* ---- nodes: (key, id) lists ------------------------------------------ */
+
+static int node_pair_add(struct compile *c, const char *key, const char *id, long index,
+                         struct err *err)
+{
+    char *text = pair_text(key, id);
+    if (text == NULL)
+        return err_nomem(err);
+    if (grow((void **)&c->node_links, &c->node_link_capacity, c->node_link_count,
+             sizeof *c->node_links, err) != 0) {
+        free(text);
+        return -1;
+    }
+    long link = (long)c->node_link_count++;
+    c->node_links[link] = (struct link){index, -1};
+    long head = map_get(&c->node_heads, text);
+    if (head >= 0) {
+        free(text);
+        /* One node once per list. */
+        for (long at = head; at >= 0; at = c->node_links[at].next)
+            if (c->node_links[at].index == index) {
+                c->node_link_count--;
+                return 0;
+            }
+        long tail_slot = -1;
+        for (long at = head; at >= 0; at = c->node_links[at].next)
+            tail_slot = at;
+        c->node_links[tail_slot].next = link;
+        return 0;
+    }
+    return map_put(&c->node_heads, text, link, err);
+}
+
+/* The rig node for (key, id): the one of figure `figure` when there is
+ * one, else the first; -1 when none. */
+static long node_lookup(const struct compile *c, const char *key, const char *id, long figure)
+{
+    char *text = pair_text(key, id);
+    if (text == NULL)
+        return -1;
+    long head = map_get(&c->node_heads, text);
+    free(text);
+    if (head < 0)
+        return -1;
+    for (long at = head; at >= 0; at = c->node_links[at].next)
+        if (figure < 0 || c->rig->nodes[c->node_links[at].index].figure == figure)
+            return c->node_links[at].index;
+    return c->node_links[head].index;
+}
+
+/* ---- step 1: nodes, parent-first ------------------------------------- */
+
+static char *dup_or_null(const char *text, bool *failed)
+{
+    if (text == NULL)
+        return NULL;
+    char *copy = strdup(text);
+    if (copy == NULL)
+        *failed = true;
+    return copy;
+}
+
+static int freeze_nodes(struct compile *c, struct err *err)
+{
+    struct hierarchy *h = &c->h;
+    struct rig *rig = c->rig;
+    size_t n = h->count;
+    long *order = malloc((n + 1) * sizeof *order);
+    long *stack = malloc((n + 1) * sizeof *stack);
+    c->position = malloc((n + 1) * sizeof *c->position);
+    rig->nodes = calloc(n + 1, sizeof *rig->nodes);
+    int rc = -1;
+    if (order == NULL || stack == NULL || c->position == NULL || rig->nodes == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < n; i++)
+        c->position[i] = -1;
+    /* Parents first, and the bones followers follow before the followers:
+     * place each node's unplaced ancestors, topmost first, with conform
+     * targets placed before anything else. */
+    size_t placed = 0;
+    for (int round = 0; round < 2; round++) {
+        for (size_t i = 0; i < n; i++) {
+            long start = round == 0 ? h->nodes[i].follow : (long)i;
+            if (start < 0)
+                continue;
+            size_t depth = 0;
+            for (long at = start; at >= 0 && c->position[at] < 0; at = h->nodes[at].parent)
+                stack[depth++] = at;
+            while (depth > 0) {
+                long at = stack[--depth];
+                c->position[at] = (long)placed;
+                order[placed++] = at;
+            }
+        }
+    }
+    rig->node_count = n;
+    bool failed = false;
+    for (size_t p = 0; p < n; p++) {
+        struct hierarchy_node *from = &h->nodes[order[p]];
+        struct rig_node *to = &rig->nodes[p];
+        to->path = dup_or_null(from->path, &failed);
+        to->key = dup_or_null(from->key, &failed);
+        to->id = dup_or_null(from->node.id, &failed);
+        to->name = dup_or_null(from->node.name, &failed);
+        to->type = dup_or_null(from->node.type, &failed);
+        to->uri = uri_for_node(from->path, from->node.id);
+        failed = failed || to->uri == NULL;
+        to->parent = from->parent >= 0 ? c->position[from->parent] : -1;
+        to->follow = from->follow >= 0 ? c->position[from->follow] : -1;
+        to->first_child = to->next_sibling = -1;
+        to->in_place = from->in_place && from->parent >= 0;
+        to->output = from->output;
+        to->is_instance = from->is_instance;
+        to->stand_in = from->stand_in;
+        to->order = from->node.order;
+        if (from->node.inherits_scale >= 0)
+            to->inherits_scale = from->node.inherits_scale != 0;
+        else if (from->parent >= 0)
+            to->inherits_scale = dson_default_inherits_scale(
+                                     from->node.type, h->nodes[from->parent].node.type) != 0;
+        else
+            to->inherits_scale = true;
+        to->definition_uri = dup_or_null(from->definition_uri, &failed);
+        to->definition_key = dup_or_null(from->definition_key, &failed);
+        to->definition_id = dup_or_null(from->definition_id, &failed);
+        const struct dson_ref *source = &from->node.source_ref;
+        if (source->key != NULL && !source->by_name) {
+            to->source_key = dup_or_null(source->key, &failed);
+            to->source_id = dup_or_null(source->id, &failed);
+        }
+        bool figure_typed = to->type != NULL && strcmp(to->type, "figure") == 0;
+        to->figure = figure_typed || to->parent < 0 ? (long)p : rig->nodes[to->parent].figure;
+        rig->any_in_place = rig->any_in_place || to->in_place;
+    }
+    if (failed) {
+        err_nomem(err);
+        goto out;
+    }
+    /* Children in the hierarchy's order: breadth-first key searches rely on it. */
+    for (size_t i = 0; i < n; i++) {
+        long last = -1;
+        for (long child = h->nodes[i].first_child; child >= 0;
+             child = h->nodes[child].next_sibling) {
+            long to = c->position[child];
+            if (rig->nodes[to].parent != c->position[i])
+                continue;
+            if (last < 0)
+                rig->nodes[c->position[i]].first_child = to;
+            else
+                rig->nodes[last].next_sibling = to;
+            last = to;
+        }
+    }
+    rig->roots = malloc((h->root_count + 1) * sizeof *rig->roots);
+    if (rig->roots == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t r = 0; r < h->root_count; r++)
+        rig->roots[r] = c->position[h->roots[r]];
+    rig->root_count = h->root_count;
+    rig->context_path = rig->root_count > 0 ? rig->nodes[rig->roots[0]].path : NULL;
+    rc = 0;
+out:
+    free(order);
+    free(stack);
+    return rc;
+}
+
+/* The nodes an answer needs: answered nodes, their ancestors, the bones
+ * followers follow and theirs. */
+static int mark_evaluated(struct rig *rig, struct err *err)
+{
+    long *work = malloc((rig->node_count + 1) * sizeof *work);
+    size_t depth = 0;
+    if (work == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < rig->node_count; i++)
+        if (rig->nodes[i].output && !rig->nodes[i].evaluated) {
+            rig->nodes[i].evaluated = true;
+            work[depth++] = (long)i;
+        }
+    while (depth > 0) {
+        long at = work[--depth];
+        long next[2] = {rig->nodes[at].parent, rig->nodes[at].follow};
+        for (int k = 0; k < 2; k++)
+            if (next[k] >= 0 && !rig->nodes[next[k]].evaluated) {
+                rig->nodes[next[k]].evaluated = true;
+                work[depth++] = next[k];
+            }
+    }
+    free(work);
+    rig->evaluated = malloc((rig->node_count + 1) * sizeof *rig->evaluated);
+    if (rig->evaluated == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < rig->node_count; i++)
+        if (rig->nodes[i].evaluated)
+            rig->evaluated[rig->evaluated_count++] = (long)i;
+    return 0;
+}
+
+/* ---- step 2: files and what a write would change ---------------------- */
+
+static int note_file(struct compile *c, const char *key, struct err *err)
+{
+    return set_add(&c->file_keys, key, err) != 0 || set_add(&c->depends, key, err) != 0 ? -1
+                                                                                         : 0;
+}
+
+static int note_nodes_files(struct compile *c, struct err *err)
+{
+    for (size_t i = 0; i < c->h.count; i++) {
+        const struct hierarchy_node *n = &c->h.nodes[i];
+        if (note_file(c, n->key, err) != 0)
+            return -1;
+        if (n->definition_key == NULL)
+            continue;
+        if (n->stand_in) {
+            /* The definition is missing: its arrival changes the answer. */
+            if (set_add(&c->depends, n->definition_key, err) != 0 ||
+                (n->definition_uri != NULL && set_add(&c->unresolved, n->definition_uri, err) != 0))
+                return -1;
+        } else if (note_file(c, n->definition_key, err) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* ---- step 3: modifiers ----------------------------------------------- */
+
+static int add_figure(struct compile *c, long figure, struct err *err)
+{
+    for (size_t i = 0; i < c->figure_count; i++)
+        if (c->figures[i] == figure)
+            return 0;
+    long *bigger = realloc(c->figures, (c->figure_count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return err_nomem(err);
+    c->figures = bigger;
+    c->figures[c->figure_count++] = figure;
+    return 0;
+}
+
+/* (key, id) pairs of every node: derived-from pairs first (a morph written
+ * for Genesis 9 acts on a character derived from it), then definitions. */
+static int index_node_pairs(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    for (size_t i = 0; i < rig->node_count; i++) {
+        const struct rig_node *n = &rig->nodes[i];
+        if (n->source_key != NULL && node_pair_add(c, n->source_key, n->source_id, (long)i, err))
+            return -1;
+    }
+    for (size_t i = 0; i < rig->node_count; i++) {
+        const struct rig_node *n = &rig->nodes[i];
+        if (n->definition_key != NULL && !n->stand_in &&
+            node_pair_add(c, n->definition_key, n->definition_id, (long)i, err) != 0)
+            return -1;
+        if (!n->is_instance && node_pair_add(c, n->key, n->id, (long)i, err) != 0)
+            return -1;
+        if (add_figure(c, n->figure, err) != 0)
+            return -1;
+    }
+    return 0;
+}
+
+/* The nodes a modifier whose parent is not a node of file `key` acts on:
+ * that file's root figures (its top nodes in the rig, figures first). */
+static size_t file_roots(const struct compile *c, const char *key, long *out, size_t capacity)
+{
+    const struct rig *rig = c->rig;
+    size_t count = 0;
+    for (int want_figure = 1; want_figure >= 0 && count == 0; want_figure--) {
+        for (size_t i = 0; i < rig->node_count && count < capacity; i++) {
+            const struct rig_node *n = &rig->nodes[i];
+            const char *node_key = n->definition_key != NULL ? n->definition_key : n->key;
+            if (n->stand_in || strcmp(node_key, key) != 0)
+                continue;
+            if (n->parent >= 0) {
+                const struct rig_node *p = &rig->nodes[n->parent];
+                const char *parent_key = p->definition_key != NULL ? p->definition_key : p->key;
+                if (strcmp(parent_key, key) == 0)
+                    continue;
+            }
+            if (want_figure && (n->type == NULL || strcmp(n->type, "figure") != 0))
+                continue;
+            out[count++] = (long)i;
+        }
+    }
+    return count;
+}
+
+static int add_modifier_copy(struct compile *c, struct cache_modifier *definition, long figure,
+                             struct err *err)
+{
+    struct rig *rig = c->rig;
+    char *key = uri_path_key(definition->path);
+    if (key == NULL)
+        return err_nomem(err);
+    char *copy = copy_text(key, definition->id, figure);
+    if (copy == NULL || map_get(&c->modifier_copies, copy) >= 0) {
+        free(copy);
+        free(key);
+        return copy == NULL ? err_nomem(err) : 0;
+    }
+    if (grow((void **)&rig->modifiers, &c->modifier_capacity, rig->modifier_count,
+             sizeof *rig->modifiers, err) != 0 ||
+        grow((void **)&c->definitions, &c->definition_capacity, rig->modifier_count,
+             sizeof *c->definitions, err) != 0) {
+        free(copy);
+        free(key);
+        return -1;
+    }
+    long index = (long)rig->modifier_count;
+    struct rig_modifier *m = &rig->modifiers[index];
+    memset(m, 0, sizeof *m);
+    m->key = key;
+    m->uri = uri_for_node(definition->path, definition->id);
+    m->id = strdup(definition->id);
+    m->name = strdup(definition->name != NULL ? definition->name : definition->id);
+    m->figure = figure;
+    c->definitions[index] = definition;
+    rig->modifier_count++;
+    if (m->uri == NULL || m->id == NULL || m->name == NULL) {
+        free(copy);
+        return err_nomem(err);
+    }
+    if (map_put(&c->modifier_copies, copy, index, err) != 0 ||
+        map_put(&c->modifier_heads, pair_text(key, definition->id), index, err) != 0)
+        return -1;
+    return note_file(c, key, err);
+}
+
+static int attach_modifiers(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    /* Every file a node of the rig is defined in (or derived from). */
+    struct text_set keys = {0};
+    long *targets = malloc((rig->node_count + 1) * sizeof *targets);
+    int rc = -1;
+    if (targets == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < rig->node_count; i++) {
+        const struct rig_node *n = &rig->nodes[i];
+        if ((!n->is_instance && set_add(&keys, n->key, err) != 0) ||
+            (n->definition_key != NULL && !n->stand_in &&
+             set_add(&keys, n->definition_key, err) != 0) ||
+            (n->source_key != NULL && set_add(&keys, n->source_key, err) != 0))
+            goto out;
+    }
+    for (size_t k = 0; k < keys.count; k++) {
+        struct cache_modifier *found = NULL;
+        size_t found_count = 0;
+        if (cache_modifiers_by_parent_key(c->cache, keys.items[k], &found, &found_count, err) != 0)
+            goto out;
+        if (found_count == 0)
+            continue;
+        if (grow((void **)&c->batches, &c->batch_capacity, c->batch_count, sizeof *c->batches,
+                 err) != 0 ||
+            (c->batch_counts = realloc(c->batch_counts,
+                                       c->batch_capacity * sizeof *c->batch_counts)) == NULL) {
+            cache_modifier_array_free(found, found_count);
+            if (c->batch_counts == NULL)
+                err_nomem(err);
+            goto out;
+        }
+        c->batches[c->batch_count] = found;
+        c->batch_counts[c->batch_count++] = found_count;
+        for (size_t m = 0; m < found_count; m++) {
+            struct cache_modifier *definition = &found[m];
+            size_t target_count = 0;
+            long node = definition->parent_id != NULL
+                            ? node_lookup(c, keys.items[k], definition->parent_id, -1)
+                            : -1;
+            if (node >= 0) {
+                /* Every figure holding a copy of that node gets a copy. */
+                char *text = pair_text(keys.items[k], definition->parent_id);
+                long head = text != NULL ? map_get(&c->node_heads, text) : -1;
+                free(text);
+                for (long at = head; at >= 0 && target_count < rig->node_count;
+                     at = c->node_links[at].next)
+                    targets[target_count++] = c->node_links[at].index;
+            } else {
+                target_count = file_roots(c, keys.items[k], targets, rig->node_count);
+            }
+            for (size_t t = 0; t < target_count; t++)
+                if (add_modifier_copy(c, definition, rig->nodes[targets[t]].figure, err) != 0)
+                    goto out;
+        }
+    }
+    rc = 0;
+out:
+    free(targets);
+    set_free(&keys);
+    return rc;
+}
+
+/* The modifier copy for (key, id) in `figure`, else any copy; -1 when none. */
+static long modifier_lookup(const struct compile *c, const char *key, const char *id,
+                            long figure)
+{
+    char *text = copy_text(key, id, figure);
+    long found = text != NULL ? map_get(&c->modifier_copies, text) : -1;
+    free(text);
+    if (found >= 0)
+        return found;
+    text = pair_text(key, id);
+    found = text != NULL ? map_get(&c->modifier_heads, text) : -1;
+    free(text);
+    return found;
+}
+
+/* ---- step 4: slots --------------------------------------------------- */
+
+static void modifier_slot(const struct cache_modifier *d, struct rig_slot *slot)
+{
+    memset(slot, 0, sizeof *slot);
+    slot->alias = -1;
+    slot->base = d->has_current_value ? d->current_value : d->has_value ? d->value : 0.0;
+    slot->clamped = d->clamped;
+    /* The spec's defaults for a float channel's limits. */
+    slot->has_min = slot->has_max = true;
+    slot->min = d->has_min ? d->min : 0.0;
+    slot->max = d->has_max ? d->max : 1.0;
+    slot->boolean = d->type != NULL && strcmp(d->type, "bool") == 0;
+    slot->integer = d->type != NULL && strcmp(d->type, "int") == 0;
+}
+
+static int build_slots(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    rig->slot_count = rig->node_count * DSON_SLOT_COUNT + rig->modifier_count;
+    rig->slots = calloc(rig->slot_count + 1, sizeof *rig->slots);
+    if (rig->slots == NULL)
+        return err_nomem(err);
+    for (size_t h = 0; h < c->h.count; h++) {
+        const struct dson_node *node = &c->h.nodes[h].node;
+        long at = c->position[h];
+        for (int s = 0; s < DSON_SLOT_COUNT; s++) {
+            const struct dson_channel *channel = &node->channels[s];
+            struct rig_slot *slot = &rig->slots[rig_node_slot(at, s)];
+            slot->alias = -1;
+            slot->base = dson_channel_base(channel, dson_slot_property(s));
+            slot->clamped = channel->clamped;
+            slot->has_min = channel->has_min;
+            slot->has_max = channel->has_max;
+            slot->min = channel->min;
+            slot->max = channel->max;
+        }
+    }
+    for (size_t m = 0; m < rig->modifier_count; m++) {
+        rig->modifiers[m].slot = rig->node_count * DSON_SLOT_COUNT + m;
+        modifier_slot(c->definitions[m], &rig->slots[rig->modifiers[m].slot]);
+    }
+    return 0;
+}
+
+/* When the file at `path` is not in the cache, asks the loader for it once
+ * (the compile then starts again); records the key as a dependency. */
+static int want_file(struct compile *c, const char *path, const char *key, struct err *err)
+{
+    if (set_add(&c->depends, key, err) != 0)
+        return -1;
+    if (map_get(&c->asked.seen, key) >= 0)
+        return 0;
+    if (set_add(&c->asked, key, err) != 0)
+        return -1;
+    struct cache_file present = {0};
+    if (cache_get_file(c->cache, key, &present, NULL) == 0) {
+        cache_file_free(&present);
+        return 0;
+    }
+    struct err load_err;
+    err_init(&load_err);
+    /* A load that fails leaves the input unresolved, as a missing file does. */
+    (void)cache_load_missing(c->cache, path, &load_err);
+    err_free(&load_err);
+    return 0;
+}
+
+/* The slot a formula URL names within `figure` (any figure when none
+ * there), following aliases; -1 when it names nothing of the rig. */
+static long resolve_url(const struct compile *c, const struct formula_url *url, long figure)
+{
+    const struct rig *rig = c->rig;
+    long slot = -1;
+    if (url->slot == FORMULA_PROPERTY_VALUE) {
+        long m = modifier_lookup(c, url->key, url->asset, figure);
+        if (m >= 0)
+            slot = (long)rig->modifiers[m].slot;
+    } else if (url->slot >= 0) {
+        long node = node_lookup(c, url->key, url->asset, figure);
+        if (node >= 0)
+            slot = (long)rig_node_slot(node, url->slot);
+    }
+    for (int hops = 0; slot >= 0 && rig->slots[slot].alias >= 0 && hops < 64; hops++)
+        slot = rig->slots[slot].alias;
+    return slot;
+}
+
+static int resolve_aliases(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    for (size_t m = 0; m < rig->modifier_count; m++) {
+        const struct cache_modifier *d = c->definitions[m];
+        if (d->type == NULL || strcmp(d->type, "alias") != 0 || d->target.key == NULL)
+            continue;
+        /* Resolved one level here; resolve_url follows chains. */
+        long target = -1;
+        if (d->target.slot == FORMULA_PROPERTY_VALUE) {
+            long t = modifier_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            target = t >= 0 ? (long)rig->modifiers[t].slot : -1;
+        } else if (d->target.slot >= 0) {
+            long node = node_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            target = node >= 0 ? (long)rig_node_slot(node, d->target.slot) : -1;
+        }
+        if (target == (long)rig->modifiers[m].slot)
+            target = -1;
+        if (target < 0) {
+            char *text = formula_url_text(&d->target);
+            int rc = text != NULL ? set_add(&c->unresolved, text, err) : err_nomem(err);
+            free(text);
+            if (rc != 0 || want_file(c, d->target.path, d->target.key, err) != 0)
+                return -1;
+            continue;
+        }
+        rig->slots[rig->modifiers[m].slot].alias = target;
+    }
+    /* An alias loop reads nothing: break it where it closes. */
+    for (size_t m = 0; m < rig->modifier_count; m++) {
+        long start = (long)rig->modifiers[m].slot, at = rig->slots[start].alias;
+        for (int hops = 0; at >= 0 && hops < 64; hops++) {
+            if (at == start) {
+                rig->slots[start].alias = -1;
+                break;
+            }
+            at = rig->slots[at].alias;
+        }
+    }
+    return 0;
+}
+
+/* scene.modifiers of the scenes in the rig: their dial values replace the
+ * definitions' for the figure instance they belong to. */
+static int apply_scene_modifiers(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    for (size_t s = 0; s < c->h.scene_count; s++) {
+        const struct hierarchy_scene *scene = &c->h.scenes[s];
+        struct dson_modifier *instances = NULL;
+        size_t count = 0;
+        char *scene_key = uri_path_key(scene->path);
+        char *folder = uri_dirname(scene->path);
+        int rc = -1;
+        if (scene_key == NULL || folder == NULL) {
+            err_nomem(err);
+            goto next;
+        }
+        if (cache_load_modifier_instances(c->cache, scene->file_id, &instances, &count, err) != 0)
+            goto next;
+        for (size_t i = 0; i < count; i++) {
+            const struct dson_modifier *instance = &instances[i];
+            if (!instance->has_value || instance->url == NULL)
+                continue;
+            struct uri url;
+            char *path = NULL, *key = NULL;
+            if (uri_parse(instance->url, &url, NULL) != 0)
+                continue;
+            if (url.asset_id != NULL && url.file_path != NULL &&
+                (url.file_path[0] == '\0'
+                     ? (path = strdup(scene->path)) != NULL
+                     : uri_normalize_path(url.file_path, folder, &path, NULL) == 0))
+                key = uri_path_key(path);
+            long figure = -1;
+            struct uri parent;
+            if (instance->parent != NULL && uri_parse(instance->parent, &parent, NULL) == 0) {
+                long h = parent.asset_id != NULL ? hierarchy_find(&c->h, scene_key, parent.asset_id)
+                                                 : -1;
+                if (h >= 0)
+                    figure = rig->nodes[c->position[h]].figure;
+                uri_free(&parent);
+            }
+            bool applied = false;
+            for (size_t m = 0; key != NULL && m < rig->modifier_count; m++) {
+                const struct rig_modifier *copy = &rig->modifiers[m];
+                if (strcmp(copy->key, key) != 0 || strcmp(copy->id, url.asset_id) != 0)
+                    continue;
+                if (figure >= 0 ? copy->figure != figure
+                                : strcmp(rig->nodes[copy->figure].key, scene_key) != 0)
+                    continue;
+                rig->slots[copy->slot].base = instance->value;
+                applied = true;
+            }
+            if (!applied && key != NULL) {
+                char *uri = uri_for_node(path, url.asset_id);
+                int failed = uri == NULL || set_add(&c->unresolved, uri, err) != 0 ||
+                             want_file(c, path, key, err) != 0;
+                free(uri);
+                if (failed) {
+                    free(path);
+                    free(key);
+                    uri_free(&url);
+                    goto next;
+                }
+            }
+            free(path);
+            free(key);
+            uri_free(&url);
+        }
+        rc = 0;
+    next:
+        cache_modifier_instance_array_free(instances, count);
+        free(scene_key);
+        free(folder);
+        if (rc != 0)
+            return -1;
+    }
+    return 0;
+}
+
+/* ---- step 5: formulas ------------------------------------------------ */
+
+static void rig_formula_free(struct rig_formula *f)
+{
+    for (size_t i = 0; i < f->op_count; i++)
+        free(f->ops[i].knots);
+    free(f->ops);
+    free(f->inputs);
+    free(f->label);
+}
+
+/* One formula of the rig: the program copied, inputs as slots. */
+static int add_formula(struct compile *c, const struct formula *formula, long output,
+                       const long *inputs, struct err *err)
+{
+    struct rig *rig = c->rig;
+    if (grow((void **)&rig->formulas, &c->formula_capacity, rig->formula_count,
+             sizeof *rig->formulas, err) != 0)
+        return -1;
+    struct rig_formula *f = &rig->formulas[rig->formula_count];
+    memset(f, 0, sizeof *f);
+    f->output = (size_t)output;
+    f->stage = formula->stage;
+    f->ops = calloc(formula->op_count + 1, sizeof *f->ops);
+    f->inputs = malloc((formula->input_count + 1) * sizeof *f->inputs);
+    f->label = formula_url_text(&formula->output);
+    if (f->ops == NULL || f->inputs == NULL || f->label == NULL) {
+        rig_formula_free(f);
+        return err_nomem(err);
+    }
+    rig->formula_count++;
+    f->op_count = formula->op_count;
+    for (size_t i = 0; i < formula->op_count; i++) {
+        f->ops[i] = formula->ops[i];
+        f->ops[i].knots = NULL;
+        if (formula->ops[i].knot_count > 0 && formula->ops[i].knots != NULL) {
+            size_t size = formula->ops[i].knot_count * 5 * sizeof(double);
+            f->ops[i].knots = malloc(size);
+            if (f->ops[i].knots == NULL)
+                return err_nomem(err);
+            memcpy(f->ops[i].knots, formula->ops[i].knots, size);
+        }
+    }
+    f->input_count = formula->input_count;
+    for (size_t i = 0; i < formula->input_count; i++)
+        f->inputs[i] = (size_t)inputs[i];
+    rig->bytes += sizeof *f + formula->op_count * sizeof *f->ops +
+                  formula->input_count * sizeof *f->inputs + strlen(f->label) + 1;
+    return 0;
+}
+
+/* Compiles `formula` for figure `figure`: 1 added, 0 when its output is not
+ * in the rig or an input is missing (then listed), -1 on error. */
+static int compile_formula(struct compile *c, const struct formula *formula, long figure,
+                           long *inputs, struct err *err)
+{
+    if (formula->output.slot == FORMULA_PROPERTY_OTHER)
+        return 0;
+    long output = resolve_url(c, &formula->output, figure);
+    if (output < 0)
+        return 0;
+    bool complete = true;
+    for (size_t i = 0; i < formula->input_count; i++) {
+        const struct formula_url *input = &formula->inputs[i];
+        inputs[i] = resolve_url(c, input, figure);
+        if (inputs[i] < 0)
+            inputs[i] = resolve_url(c, input, -1);
+        if (inputs[i] >= 0)
+            continue;
+        complete = false;
+        char *text = formula_url_text(input);
+        int rc = text != NULL ? set_add(&c->unresolved, text, err) : err_nomem(err);
+        free(text);
+        if (rc != 0 || want_file(c, input->path, input->key, err) != 0)
+            return -1;
+    }
+    if (!complete)
+        return 0;
+    return add_formula(c, formula, output, inputs, err) == 0 ? 1 : -1;
+}
+
+static int collect_formulas(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    /* Formulas are found by the file their output names: the rig's files. */
+    size_t key_count = c->file_keys.count;
+    char **keys = calloc(key_count + 1, sizeof *keys);
+    int rc = -1;
+    if (keys == NULL)
+        return err_nomem(err);
+    for (size_t k = 0; k < key_count; k++)
+        keys[k] = c->file_keys.items[k]; /* borrowed: the set only grows */
+    long *inputs = NULL;
+    size_t input_capacity = 0;
+    for (size_t k = 0; k < key_count; k++) {
+        struct cache_formula *found = NULL;
+        size_t count = 0;
+        const char *key = keys[k];
+        if (cache_formulas_by_output_key(c->cache, key, &found, &count, err) != 0)
+            goto out;
+        for (size_t i = 0; i < count; i++) {
+            const struct cache_formula *stored = &found[i];
+            const struct formula *formula = &stored->formula;
+            if (formula->input_count + 1 > input_capacity) {
+                input_capacity = formula->input_count + 16;
+                long *bigger = realloc(inputs, input_capacity * sizeof *bigger);
+                if (bigger == NULL) {
+                    cache_formula_array_free(found, count);
+                    err_nomem(err);
+                    goto out;
+                }
+                inputs = bigger;
+            }
+            char *owner_key = uri_path_key(stored->path);
+            if (owner_key == NULL || note_file(c, owner_key, err) != 0) {
+                free(owner_key);
+                cache_formula_array_free(found, count);
+                if (owner_key == NULL)
+                    err_nomem(err);
+                goto out;
+            }
+            /* A modifier's formulas act for each figure holding a copy of
+             * it; other formulas for each figure their output is in. */
+            bool done = false;
+            if (strcmp(stored->owner_kind, "modifier") == 0) {
+                for (size_t m = 0; m < rig->modifier_count; m++) {
+                    const struct rig_modifier *copy = &rig->modifiers[m];
+                    if (strcmp(copy->key, owner_key) != 0 || strcmp(copy->id, stored->owner_id))
+                        continue;
+                    done = true;
+                    if (compile_formula(c, formula, copy->figure, inputs, err) < 0) {
+                        free(owner_key);
+                        cache_formula_array_free(found, count);
+                        goto out;
+                    }
+                }
+            }
+            free(owner_key);
+            for (size_t f = 0; !done && f < c->figure_count; f++) {
+                long figure = c->figures[f];
+                long output = resolve_url(c, &formula->output, figure);
+                if (output < 0)
+                    continue;
+                /* Only the figure whose own copy the output is. */
+                bool own = output >= (long)(rig->node_count * DSON_SLOT_COUNT)
+                               ? rig->modifiers[output - (long)(rig->node_count *
+                                                                DSON_SLOT_COUNT)]
+                                         .figure == figure
+                               : rig->nodes[output / DSON_SLOT_COUNT].figure == figure;
+                if (!own)
+                    continue;
+                if (compile_formula(c, formula, figure, inputs, err) < 0) {
+                    cache_formula_array_free(found, count);
+                    goto out;
+                }
+            }
+        }
+        cache_formula_array_free(found, count);
+    }
+    rc = 0;
+out:
+    free(inputs);
+    free(keys);
+    return rc;
+}
+
+/* ---- step 6: order --------------------------------------------------- */
+
+/*
+ * Orders formulas by dependency (Tarjan's strongly connected components,
+ * iteratively: a chain of formulas can be deeper than the stack). A formula
+ * whose output and an input are in one component is on a cycle: it is
+ * dropped and its output listed. What is left is acyclic, in the order
+ * components are completed, which is dependencies first.
+ */
+static int order_formulas(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    size_t fc = rig->formula_count;
+    long *computed = NULL, *slots = NULL, *first = NULL, *edge_start = NULL, *edges = NULL;
+    long *index = NULL, *low = NULL, *component = NULL, *stack = NULL, *emitted = NULL;
+    size_t *frame_node = NULL, *frame_edge = NULL;
+    bool *on_stack = NULL, *dropped = NULL, *needed = NULL;
+    struct rig_formula *ordered = NULL;
+    int rc = -1;
+    computed = malloc((rig->slot_count + 1) * sizeof *computed);
+    /* Group by output, stably (a counting sort): formulas of one output keep
+     * the order they were found in, so sums add up the same every time. */
+    {
+        size_t *starts = calloc(rig->slot_count + 1, sizeof *starts);
+        struct rig_formula *grouped = malloc((fc + 1) * sizeof *grouped);
+        if (starts == NULL || grouped == NULL) {
+            free(starts);
+            free(grouped);
+            goto nomem;
+        }
+        for (size_t i = 0; i < fc; i++)
+            starts[rig->formulas[i].output + 1]++;
+        for (size_t s = 1; s <= rig->slot_count; s++)
+            starts[s] += starts[s - 1];
+        for (size_t i = 0; i < fc; i++)
+            grouped[starts[rig->formulas[i].output]++] = rig->formulas[i];
+        free(starts);
+        free(rig->formulas);
+        rig->formulas = grouped;
+    }
+    slots = malloc((fc + 1) * sizeof *slots);
+    first = malloc((fc + 2) * sizeof *first);
+    if (computed == NULL || slots == NULL || first == NULL)
+        goto nomem;
+    for (size_t s = 0; s < rig->slot_count; s++)
+        computed[s] = -1;
+    size_t n = 0;
+    for (size_t i = 0; i < fc; i++) {
+        if (i == 0 || rig->formulas[i].output != rig->formulas[i - 1].output) {
+            computed[rig->formulas[i].output] = (long)n;
+            slots[n] = (long)rig->formulas[i].output;
+            first[n++] = (long)i;
+        }
+    }
+    first[n] = (long)fc;
+    /* Edges: a computed slot → the computed slots its formulas read. */
+    size_t edge_count = 0;
+    for (size_t i = 0; i < fc; i++)
+        edge_count += rig->formulas[i].input_count;
+    edge_start = malloc((n + 1) * sizeof *edge_start);
+    edges = malloc((edge_count + 1) * sizeof *edges);
+    index = malloc((n + 1) * sizeof *index);
+    low = malloc((n + 1) * sizeof *low);
+    component = malloc((n + 1) * sizeof *component);
+    stack = malloc((n + 1) * sizeof *stack);
+    emitted = malloc((n + 1) * sizeof *emitted);
+    frame_node = malloc((n + 1) * sizeof *frame_node);
+    frame_edge = malloc((n + 1) * sizeof *frame_edge);
+    on_stack = calloc(n + 1, sizeof *on_stack);
+    dropped = calloc(fc + 1, sizeof *dropped);
+    needed = calloc(n + 1, sizeof *needed);
+    if (!edge_start || !edges || !index || !low || !component || !stack || !emitted ||
+        !frame_node || !frame_edge || !on_stack || !dropped || !needed)
+        goto nomem;
+    size_t e = 0;
+    for (size_t v = 0; v < n; v++) {
+        edge_start[v] = (long)e;
+        for (long i = first[v]; i < first[v + 1]; i++)
+            for (size_t k = 0; k < rig->formulas[i].input_count; k++)
+                if (computed[rig->formulas[i].inputs[k]] >= 0)
+                    edges[e++] = computed[rig->formulas[i].inputs[k]];
+    }
+    for (size_t v = 0; v < n; v++)
+        index[v] = -1;
+    long counter = 0;
+    size_t stack_depth = 0, emitted_count = 0, component_count = 0;
+    for (size_t root = 0; root < n; root++) {
+        if (index[root] >= 0)
+            continue;
+        size_t frames = 0;
+        frame_node[frames] = root;
+        frame_edge[frames++] = 0;
+        index[root] = low[root] = counter++;
+        stack[stack_depth++] = (long)root;
+        on_stack[root] = true;
+        while (frames > 0) {
+            size_t v = frame_node[frames - 1];
+            size_t end = (size_t)(v + 1 < n ? edge_start[v + 1] : (long)e);
+            bool descended = false;
+            while (frame_edge[frames - 1] + (size_t)edge_start[v] < end) {
+                size_t w = (size_t)edges[edge_start[v] + (long)frame_edge[frames - 1]++];
+                if (index[w] < 0) {
+                    index[w] = low[w] = counter++;
+                    stack[stack_depth++] = (long)w;
+                    on_stack[w] = true;
+                    frame_node[frames] = w;
+                    frame_edge[frames++] = 0;
+                    descended = true;
+                    break;
+                }
+                if (on_stack[w] && index[w] < low[v])
+                    low[v] = index[w];
+            }
+            if (descended)
+                continue;
+            if (low[v] == index[v]) {
+                long w;
+                do {
+                    w = stack[--stack_depth];
+                    on_stack[w] = false;
+                    component[w] = (long)component_count;
+                    emitted[emitted_count++] = w;
+                } while (w != (long)v);
+                component_count++;
+            }
+            frames--;
+            if (frames > 0) {
+                size_t parent = frame_node[frames - 1];
+                if (low[v] < low[parent])
+                    low[parent] = low[v];
+            }
+        }
+    }
+    /* Formulas on a cycle. */
+    for (size_t v = 0; v < n; v++)
+        for (long i = first[v]; i < first[v + 1]; i++)
+            for (size_t k = 0; k < rig->formulas[i].input_count && !dropped[i]; k++) {
+                long w = computed[rig->formulas[i].inputs[k]];
+                if (w >= 0 && component[w] == component[v])
+                    dropped[i] = true;
+            }
+    /* What the evaluated nodes' transforms depend on: dependents come after
+     * their inputs in `emitted`, so one backward pass marks it all. */
+    for (size_t k = 0; k < rig->evaluated_count; k++)
+        for (int s = 0; s < DSON_SLOT_COUNT; s++) {
+            long v = computed[rig_node_slot(rig->evaluated[k], s)];
+            if (v >= 0)
+                needed[v] = true;
+        }
+    for (size_t k = emitted_count; k-- > 0;) {
+        long v = emitted[k];
+        if (!needed[v])
+            continue;
+        for (long i = first[v]; i < first[v + 1]; i++)
+            for (size_t j = 0; j < rig->formulas[i].input_count && !dropped[i]; j++) {
+                long w = computed[rig->formulas[i].inputs[j]];
+                if (w >= 0)
+                    needed[w] = true;
+            }
+    }
+    ordered = calloc(fc + 1, sizeof *ordered);
+    rig->all_steps = calloc(n + 1, sizeof *rig->all_steps);
+    rig->transform_steps = calloc(n + 1, sizeof *rig->transform_steps);
+    if (ordered == NULL || rig->all_steps == NULL || rig->transform_steps == NULL)
+        goto nomem;
+    struct text_set cycles = {0};
+    size_t kept = 0;
+    for (size_t k = 0; k < emitted_count; k++) {
+        long v = emitted[k];
+        struct rig_step step = {(size_t)slots[v], kept, 0};
+        for (long i = first[v]; i < first[v + 1]; i++) {
+            if (dropped[i]) {
+                if (set_add(&cycles, rig->formulas[i].label, err) != 0) {
+                    set_free(&cycles);
+                    goto out;
+                }
+                rig_formula_free(&rig->formulas[i]);
+                continue;
+            }
+            ordered[kept++] = rig->formulas[i];
+            step.count++;
+        }
+        if (step.count == 0)
+            continue;
+        rig->all_steps[rig->all_step_count++] = step;
+        if (needed[v])
+            rig->transform_steps[rig->transform_step_count++] = step;
+    }
+    free(rig->formulas);
+    rig->formulas = ordered;
+    rig->formula_count = kept;
+    ordered = NULL;
+    rig->cycle_outputs = set_release(&cycles, &rig->cycle_count);
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    free(ordered);
+    free(computed);
+    free(slots);
+    free(first);
+    free(edge_start);
+    free(edges);
+    free(index);
+    free(low);
+    free(component);
+    free(stack);
+    free(emitted);
+    free(frame_node);
+    free(frame_edge);
+    free(on_stack);
+    free(dropped);
+    free(needed);
+    return rc;
+}
+
+/* ---- step 7: files and indexes ---------------------------------------- */
+
+static int read_files(struct compile *c, struct err *err)
+{
+    struct rig *rig = c->rig;
+    rig->files = calloc(c->file_keys.count + 1, sizeof *rig->files);
+    if (rig->files == NULL)
+        return err_nomem(err);
+    for (size_t k = 0; k < c->file_keys.count; k++) {
+        struct cache_file file = {0};
+        struct err lookup;
+        err_init(&lookup);
+        int found = cache_get_file(c->cache, c->file_keys.items[k], &file, &lookup);
+        if (found != 0) {
+            bool absent = lookup.kind == ERR_NOT_FOUND;
+            if (!absent && err != NULL) {
+                err_free(err);
+                *err = lookup;
+                return -1;
+            }
+            err_free(&lookup);
+            continue;
+        }
+        struct rig_file *to = &rig->files[rig->file_count];
+        to->uri = uri_for_node(file.path, NULL);
+        to->key = strdup(c->file_keys.items[k]);
+        memcpy(to->sha256, file.sha256, sizeof to->sha256);
+        to->generation = file.generation;
+        cache_file_free(&file);
+        rig->file_count++;
+        if (to->uri == NULL || to->key == NULL)
+            return err_nomem(err);
+    }
+    return 0;
+}
+
+static int compare_texts(const char *a, const char *b)
+{
+    return strcmp(a != NULL ? a : "", b != NULL ? b : "");
+}
+
+static int compare_text_entries(const void *a, const void *b)
+{
+    const struct rig_text_entry *x = a, *y = b;
+    int c = strcmp(x->text, y->text);
+    if (c == 0)
+        c = compare_texts(x->second, y->second);
+    return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
+}
+
+enum text_field {
+    TEXT_ID,
+    TEXT_DEFINITION_ID,
+    TEXT_NAME,
+    TEXT_SOURCE,
+    TEXT_DEFINITION_REF,
+    TEXT_FILE_ID,
+    TEXT_MODIFIER_FILE_ID,
+    TEXT_MODIFIER_ID,
+    TEXT_MODIFIER_NAME
+};
+
+static bool text_of(const struct rig *rig, size_t i, enum text_field field, const char **text,
+                    const char **second)
+{
+    *second = NULL;
+    *text = NULL;
+    const struct rig_node *n = field < TEXT_MODIFIER_FILE_ID ? &rig->nodes[i] : NULL;
+    const struct rig_modifier *m = n == NULL ? &rig->modifiers[i] : NULL;
+    switch (field) {
+    case TEXT_ID:
+        *text = n->id;
+        break;
+    case TEXT_NAME:
+        *text = n->name;
+        break;
+    case TEXT_DEFINITION_ID:
+        *text = n->definition_id;
+        break;
+    case TEXT_SOURCE:
+        *text = n->source_key;
+        *second = n->source_id;
+        break;
+    case TEXT_DEFINITION_REF:
+        *text = n->definition_key;
+        *second = n->definition_id;
+        break;
+    case TEXT_FILE_ID:
+        *text = n->key;
+        *second = n->id;
+        break;
+    case TEXT_MODIFIER_FILE_ID:
+        *text = m->key;
+        *second = m->id;
+        break;
+    case TEXT_MODIFIER_ID:
+        *text = m->id;
+        break;
+    case TEXT_MODIFIER_NAME:
+        *text = m->name;
+        break;
+    }
+    return *text != NULL;
+}
+
+static int build_index(struct rig *rig, enum text_field field, struct rig_text_index *out,
+                       struct err *err)
+{
+    size_t count = field < TEXT_MODIFIER_FILE_ID ? rig->node_count : rig->modifier_count;
+    out->entries = malloc((count + 1) * sizeof *out->entries);
+    out->count = 0;
+    if (out->entries == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        const char *text, *second;
+        if (text_of(rig, i, field, &text, &second))
+            out->entries[out->count++] = (struct rig_text_entry){text, second, (long)i};
+    }
+    qsort(out->entries, out->count, sizeof *out->entries, compare_text_entries);
+    rig->bytes += out->count * sizeof *out->entries;
+    return 0;
+}
+
+static int build_indexes(struct rig *rig, struct err *err)
+{
+    if (build_index(rig, TEXT_ID, &rig->by_id, err) != 0 ||
+        build_index(rig, TEXT_DEFINITION_ID, &rig->by_definition, err) != 0 ||
+        build_index(rig, TEXT_NAME, &rig->by_name, err) != 0 ||
+        build_index(rig, TEXT_SOURCE, &rig->by_source, err) != 0 ||
+        build_index(rig, TEXT_DEFINITION_REF, &rig->by_definition_ref, err) != 0 ||
+        build_index(rig, TEXT_FILE_ID, &rig->by_file_id, err) != 0 ||
+        build_index(rig, TEXT_MODIFIER_FILE_ID, &rig->modifier_by_file_id, err) != 0 ||
+        build_index(rig, TEXT_MODIFIER_ID, &rig->modifier_by_id, err) != 0 ||
+        build_index(rig, TEXT_MODIFIER_NAME, &rig->modifier_by_name, err) != 0)
+        return -1;
+    return 0;
+}
+
+static int compare_strings(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+static size_t text_bytes(const char *text)
+{
+    return text != NULL ? strlen(text) + 1 : 0;
+}
+
+static void count_bytes(struct rig *rig)
+{
+    rig->bytes += sizeof *rig + rig->slot_count * sizeof *rig->slots +
+                  rig->node_count * (sizeof *rig->nodes + sizeof(long)) +
+                  rig->modifier_count * sizeof *rig->modifiers +
+                  (rig->all_step_count + rig->transform_step_count) * sizeof(struct rig_step);
+    for (size_t i = 0; i < rig->node_count; i++) {
+        const struct rig_node *n = &rig->nodes[i];
+        rig->bytes += text_bytes(n->path) + text_bytes(n->key) + text_bytes(n->id) +
+                      text_bytes(n->name) + text_bytes(n->type) + text_bytes(n->uri) +
+                      text_bytes(n->definition_uri) + text_bytes(n->definition_key) +
+                      text_bytes(n->definition_id) + text_bytes(n->source_key) +
+                      text_bytes(n->source_id);
+    }
+    for (size_t i = 0; i < rig->modifier_count; i++) {
+        const struct rig_modifier *m = &rig->modifiers[i];
+        rig->bytes += text_bytes(m->uri) + text_bytes(m->key) + text_bytes(m->id) +
+                      text_bytes(m->name);
+    }
+    for (size_t i = 0; i < rig->depend_count; i++)
+        rig->bytes += text_bytes(rig->depends[i]) + sizeof(char *);
+}
+
+/* ---- the compile ---------------------------------------------------- */
+
+static void compile_free(struct compile *c)
+{
+    hierarchy_free(&c->h);
+    free(c->position);
+    map_free(&c->node_heads);
+    free(c->node_links);
+    map_free(&c->modifier_copies);
+    map_free(&c->modifier_heads);
+    free(c->definitions);
+    for (size_t b = 0; b < c->batch_count; b++)
+        cache_modifier_array_free(c->batches[b], c->batch_counts[b]);
+    free(c->batches);
+    free(c->batch_counts);
+    set_free(&c->file_keys);
+    set_free(&c->depends);
+    set_free(&c->unresolved);
+    set_free(&c->asked);
+    free(c->figures);
+}
+
+static int compile_once(struct cache *cache, const struct limits *limits,
+                        const struct rig_spec *spec, struct rig **out, struct err *err)
+{
+    struct compile c = {.cache = cache, .limits = limits};
+    int rc = -1;
+    c.rig = calloc(1, sizeof *c.rig);
+    if (c.rig == NULL)
+        return err_nomem(err);
+    if (cache_read_begin(cache, err) != 0)
+        goto out;
+    if (hierarchy_build(cache, limits, spec->figure, spec->nodes, spec->node_count, &c.h, err) !=
+            0 ||
+        freeze_nodes(&c, err) != 0 || mark_evaluated(c.rig, err) != 0 ||
+        note_nodes_files(&c, err) != 0 || index_node_pairs(&c, err) != 0 ||
+        attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
+        resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
+        collect_formulas(&c, err) != 0 || order_formulas(&c, err) != 0 ||
+        read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
+        goto out;
+    c.rig->unresolved = set_release(&c.unresolved, &c.rig->unresolved_count);
+    c.rig->depends = set_release(&c.depends, &c.rig->depend_count);
+    qsort(c.rig->depends, c.rig->depend_count, sizeof *c.rig->depends, compare_strings);
+    count_bytes(c.rig);
+    *out = c.rig;
+    c.rig = NULL;
+    rc = 0;
+out:
+    cache_read_end(cache);
+    rig_free(c.rig);
+    compile_free(&c);
+    return rc;
+}
+
+int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
+                struct rig **out, struct err *err)
+{
+    *out = NULL;
+    for (int attempt = 0;; attempt++) {
+        long long loads = cache_load_count(cache);
+        struct rig *rig = NULL;
+        struct err attempt_err;
+        err_init(&attempt_err);
+        int rc = compile_once(cache, limits, spec, &rig, &attempt_err);
+        /* Files loaded meanwhile are not in the snapshot just read. */
+        if (cache_load_count(cache) != loads && attempt + 1 < RIG_COMPILE_ATTEMPTS) {
+            rig_free(rig);
+            err_free(&attempt_err);
+            continue;
+        }
+        if (rc != 0) {
+            if (err != NULL) {
+                err_free(err);
+                *err = attempt_err;
+            } else {
+                err_free(&attempt_err);
+            }
+            return -1;
+        }
+        err_free(&attempt_err);
+        *out = rig;
+        return 0;
+    }
+}
+
+static void free_texts(char **texts, size_t count)
+{
+    for (size_t i = 0; i < count; i++)
+        free(texts[i]);
+    free(texts);
+}
+
+void rig_free(struct rig *rig)
+{
+    if (rig == NULL)
+        return;
+    for (size_t i = 0; i < rig->node_count; i++) {
+        struct rig_node *n = &rig->nodes[i];
+        free(n->path);
+        free(n->key);
+        free(n->id);
+        free(n->name);
+        free(n->type);
+        free(n->uri);
+        free(n->definition_uri);
+        free(n->definition_key);
+        free(n->definition_id);
+        free(n->source_key);
+        free(n->source_id);
+    }
+    free(rig->nodes);
+    for (size_t i = 0; i < rig->modifier_count; i++) {
+        free(rig->modifiers[i].uri);
+        free(rig->modifiers[i].key);
+        free(rig->modifiers[i].id);
+        free(rig->modifiers[i].name);
+    }
+    free(rig->modifiers);
+    free(rig->slots);
+    for (size_t i = 0; i < rig->formula_count; i++)
+        rig_formula_free(&rig->formulas[i]);
+    free(rig->formulas);
+    free(rig->transform_steps);
+    free(rig->all_steps);
+    free(rig->evaluated);
+    free(rig->roots);
+    for (size_t i = 0; i < rig->file_count; i++) {
+        free(rig->files[i].uri);
+        free(rig->files[i].key);
+    }
+    free(rig->files);
+    free_texts(rig->unresolved, rig->unresolved_count);
+    free_texts(rig->cycle_outputs, rig->cycle_count);
+    free_texts(rig->depends, rig->depend_count);
+    struct rig_text_index *indexes[] = {&rig->by_id,
+                                        &rig->by_definition,
+                                        &rig->by_name,
+                                        &rig->by_source,
+                                        &rig->by_definition_ref,
+                                        &rig->by_file_id,
+                                        &rig->modifier_by_file_id,
+                                        &rig->modifier_by_id,
+                                        &rig->modifier_by_name};
+    for (size_t i = 0; i < sizeof indexes / sizeof indexes[0]; i++)
+        free(indexes[i]->entries);
+    free(rig);
+}

@@ -1,0 +1,175 @@
+/*
+ * rig: a figure (or scene, or set of nodes) compiled from the cache into an
+ * immutable structure that transform queries evaluate without SQL.
+ *
+ * A rig holds its nodes parent-first, every channel as a numbered value
+ * slot (19 per node, then one per modifier copy), the formulas that drive
+ * those slots as small programs over slot numbers, and the order in which
+ * to run them. Everything is read in one read transaction, so a rig is one
+ * version of the cache even while writers commit. Once built it is never
+ * changed: many queries share it at once (see rig_cache.h).
+ *
+ * Modifiers belong to the figure whose hierarchy holds the node their
+ * parent names; each figure of the rig (two instances of one figure in a
+ * scene, say) has its own copy of them and so its own dial values.
+ */
+#ifndef DSOND_RIG_H
+#define DSOND_RIG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "cache.h"
+#include "dson.h"
+#include "err.h"
+#include "formula.h"
+#include "limits.h"
+#include "xform.h"
+
+/* What a query asks for, which decides the hierarchy it needs. */
+struct rig_spec {
+    const char *figure;       /* node URI, or NULL */
+    const char *const *nodes; /* node URIs (may be NULL when node_count is 0) */
+    size_t node_count;
+};
+
+struct rig_node {
+    char *path;           /* content path of the node's file (scene instances: the scene's) */
+    char *key;            /* uri_path_key(path) */
+    char *id;             /* node id (instances: the instance id) */
+    char *name;
+    char *type;
+    char *uri;            /* uri_for_node(path, id) */
+    long parent;          /* index (< own), or -1 */
+    long first_child;     /* index, or -1; then next_sibling: children in load order */
+    long next_sibling;
+    long follow;          /* conform_target: index of the node whose transform it takes, or -1 */
+    long figure;          /* index of the figure it belongs to (nearest figure-typed ancestor
+                             or itself, else its root): the scope of its modifiers */
+    bool in_place;        /* parent_in_place */
+    bool output;          /* answered */
+    bool evaluated;       /* needed by an answered node (itself, an ancestor, a followed bone) */
+    bool is_instance;
+    bool stand_in;
+    enum xform_order order;
+    bool inherits_scale;  /* effective */
+    char *definition_uri; /* instances: the definition, encoded; NULL for definitions */
+    char *definition_key; /* instances: the definition's file key and id; NULL otherwise */
+    char *definition_id;
+    char *source_key;     /* `source` by id: the node it is derived from; NULL otherwise */
+    char *source_id;
+};
+
+struct rig_modifier {
+    char *uri;     /* its definition: uri_for_node(path, id) */
+    char *key;     /* its file's key */
+    char *id;
+    char *name;
+    long figure;   /* the rig node (a figure) this copy belongs to */
+    size_t slot;
+};
+
+/* A channel slot: what the files say of it. */
+struct rig_slot {
+    double base;         /* the value before the pose and the request */
+    double min, max;
+    bool has_min, has_max;
+    bool clamped;
+    bool boolean;        /* a bool channel: 0 or 1 */
+    bool integer;        /* an int channel: whole numbers */
+    long alias;          /* an alias reads and sets this slot instead; -1 when none */
+};
+
+struct rig_formula {
+    size_t output;             /* slot */
+    enum formula_stage stage;
+    struct formula_op *ops;    /* owned (knots too) */
+    size_t op_count;
+    size_t *inputs;            /* slot of each formula input */
+    size_t input_count;
+    char *label;               /* output URL, for warnings */
+};
+
+/* Formulas [first, first + count) all drive `slot`; steps run in order. */
+struct rig_step {
+    size_t slot;
+    size_t first;
+    size_t count;
+};
+
+struct rig_file {
+    char *uri;
+    char *key;
+    char sha256[65];
+    long long generation;
+};
+
+/* Sorted (text, second) → index lists for channel keys (see keys.h). */
+struct rig_text_entry {
+    const char *text;
+    const char *second; /* NULL for single texts */
+    long index;
+};
+struct rig_text_index {
+    struct rig_text_entry *entries;
+    size_t count;
+};
+
+struct rig {
+    struct rig_node *nodes;        /* parent-first */
+    size_t node_count;
+    struct rig_modifier *modifiers;
+    size_t modifier_count;
+    struct rig_slot *slots;        /* node i's slot s is i * DSON_SLOT_COUNT + s; then modifiers */
+    size_t slot_count;
+    struct rig_formula *formulas;  /* grouped by output slot, in step order */
+    size_t formula_count;
+    struct rig_step *transform_steps; /* what the evaluated nodes' transforms depend on */
+    size_t transform_step_count;
+    struct rig_step *all_steps;       /* every formula (for include=values) */
+    size_t all_step_count;
+    long *evaluated;                  /* indexes of the evaluated nodes, ascending */
+    size_t evaluated_count;
+    bool any_in_place;
+    long *roots;                      /* the @selection roots, first = the figure */
+    size_t root_count;
+    const char *context_path;         /* the first root's file path (borrowed from nodes) */
+    struct rig_file *files;           /* every file the rig was built from, first needed first */
+    size_t file_count;
+    char **unresolved;                /* stand-ins' definitions and formula inputs not in the
+                                         cache, as URIs */
+    size_t unresolved_count;
+    char **cycle_outputs;             /* outputs of formulas on a cycle (they contribute nothing) */
+    size_t cycle_count;
+    char **depends;                   /* sorted path keys whose writes make the rig stale */
+    size_t depend_count;
+    /* channel-key indexes over nodes */
+    struct rig_text_index by_id, by_definition, by_name, by_source, by_definition_ref,
+        by_file_id;
+    /* and over modifiers: (key, id), id, name */
+    struct rig_text_index modifier_by_file_id, modifier_by_id, modifier_by_name;
+    size_t bytes;                     /* memory held, roughly */
+};
+
+/*
+ * Compiles the rig `spec` asks for from `cache` (one read transaction;
+ * files that a content root can supply are loaded on demand, then the
+ * compile starts again on the new version). *out is new (rig_free).
+ * Errors: those query_transforms lists for locating nodes and walking
+ * parents ("invalid-uri", "file-not-found", "node-not-found",
+ * "unresolved-parent" with extra "missing", "reference-cycle",
+ * "too-many-nodes", "parent-cycle"), and the cache's.
+ */
+int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
+                struct rig **out, struct err *err);
+
+/* Releases everything of `rig`. Accepts NULL. */
+void rig_free(struct rig *rig);
+
+/* Slot of node `node`'s channel `slot`. */
+static inline size_t rig_node_slot(long node, int slot)
+{
+    return (size_t)node * DSON_SLOT_COUNT + (size_t)slot;
+}
+
+#endif
