@@ -71,11 +71,12 @@ deps:
 	  DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 
-# Serves on the embedded defaults with the demo figure, scene and pose
-# ingested (a no-op when they are already in the cache).
+# Serves on the embedded defaults with the demo figure, its morphs, scene
+# and pose ingested (a no-op when they are already in the cache).
 run: deps
 	@$(MAKE) --no-print-directory all
 	$(BUILD)/dsond ingest --as /data/dsond/Demo/DemoFigure.dsf deploy/demo/DemoFigure.dsf
+	$(BUILD)/dsond ingest --as /data/dsond/Demo/Morphs/DemoMorphs.dsf deploy/demo/DemoMorphs.dsf
 	$(BUILD)/dsond ingest --as /Scenes/dsond/DemoScene.duf deploy/demo/DemoScene.duf
 	$(BUILD)/dsond ingest --as /Presets/dsond/DemoWave.duf deploy/demo/DemoWave.duf
 	exec $(BUILD)/dsond serve

@@ -17,6 +17,7 @@ trap cleanup EXIT
 
 # What `make run` ingests before serving.
 for demo in /data/dsond/Demo/DemoFigure.dsf:deploy/demo/DemoFigure.dsf \
+            /data/dsond/Demo/Morphs/DemoMorphs.dsf:deploy/demo/DemoMorphs.dsf \
             /Scenes/dsond/DemoScene.duf:deploy/demo/DemoScene.duf \
             /Presets/dsond/DemoWave.duf:deploy/demo/DemoWave.duf; do
     "$bin" ingest --db "$work/db.sqlite" --as "${demo%%:*}" "${demo#*:}" >/dev/null || {
