@@ -38,14 +38,19 @@ struct formula_url {
     char *key;   /* uri_path_key(path) */
     char *asset; /* decoded ASSET id */
     int slot;    /* dson_slot of a node channel, or FORMULA_PROPERTY_* */
+    char *property; /* decoded PROPERTY as written when slot is FORMULA_PROPERTY_OTHER
+                       (formula_url_text needs it back); NULL otherwise, as the slot
+                       says all there is */
 };
 
 /*
  * Parses `text` against the file `file_path` (normalised) into *out (new
- * members; formula_url_free). Errors: ERR_UNPROCESSABLE "invalid-formula-url"
- * (no '#ASSET', a path that uri_normalize_path refuses, bad encoding);
+ * members; formula_url_free, also after a failure). Errors:
+ * ERR_UNPROCESSABLE "invalid-formula-url" (field = `text`: no '#ASSET', an
+ * empty asset, no '?PROPERTY', a path that uri_normalize_path refuses, bad
+ * encoding such as %00, control characters, the name:// scheme);
  * ERR_INTERNAL. A property outside the list is not an error: slot is
- * FORMULA_PROPERTY_OTHER.
+ * FORMULA_PROPERTY_OTHER. "value" and "value/value" are FORMULA_PROPERTY_VALUE.
  */
 int formula_url_parse(const char *text, const char *file_path, struct formula_url *out,
                       struct err *err);
@@ -118,6 +123,9 @@ void formula_free(struct formula *formula);
  * decoding is much cheaper than parsing JSON again. *out is new (free).
  * formula_decode errors: ERR_INTERNAL "cache-corrupt" for bytes that
  * formula_encode did not write; *out is new (formula_free).
+ * formula_encode errors: ERR_INTERNAL "internal" for a formula that
+ * formula_parse cannot have made (so that decode never calls it corrupt);
+ * "out-of-memory".
  */
 int formula_encode(const struct formula *formula, unsigned char **out, size_t *size,
                    struct err *err);
