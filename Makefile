@@ -87,9 +87,17 @@ test: deps
 
 test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
 
+# What only `make bench` needs (the HTTP load generator), installed the way
+# `make deps` installs DEB_PACKAGES; not a build or test dependency.
+BENCH_PACKAGES := wrk
+
+# The core benchmarks, then tests/bench/http_bench.sh: a real dsond under
+# wrk, each figure as a ratio to /healthz in the same run (about 2 minutes).
 bench: deps
+	@$(MAKE) --no-print-directory deps DEB_PACKAGES='$(BENCH_PACKAGES)'
 	@$(MAKE) --no-print-directory $(BUILD)/dsond $(BENCH_BIN)
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
+	@echo "== tests/bench/http_bench.sh"; DSOND_BIN=$(BUILD)/dsond tests/bench/http_bench.sh
 
 # libFuzzer builds (clang) in their own folder, the core instrumented too;
 # `make test` replays the same harnesses on their corpora with gcc.
