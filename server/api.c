@@ -3,6 +3,7 @@
  */
 #include "api.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 unsigned api_status_for(enum err_kind kind)
@@ -89,9 +90,22 @@ void api_reply_json(struct api_reply *reply, unsigned status, json_t *body)
     }
 }
 
+void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t len)
+{
+    json_decref(reply->body);
+    reply->body = NULL;
+    free(reply->text);
+    reply->text = text;
+    reply->text_len = len;
+    reply->status = status;
+    reply->is_problem = false;
+}
+
 void api_reply_error(struct api_reply *reply, const struct err *err)
 {
     json_decref(reply->body);
+    free(reply->text);
+    reply->text = NULL;
     reply->status = api_status_for(err->kind);
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);

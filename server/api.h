@@ -16,6 +16,7 @@
 #include "cache.h"
 #include "err.h"
 #include "limits.h"
+#include "rig_cache.h"
 
 struct http_server;
 
@@ -33,6 +34,8 @@ struct api_request {
 struct api_reply {
     unsigned status;
     json_t *body;       /* owned; NULL for an empty body */
+    char *text;         /* owned: a JSON body already written (wins over body), or NULL */
+    size_t text_len;
     bool is_problem;    /* body is application/problem+json */
 };
 
@@ -44,6 +47,9 @@ const char *api_query_arg(const struct api_request *request, const char *name);
 int api_query_foreach(const struct api_request *request,
                       int (*fn)(void *context, const char *key, const char *value),
                       void *context);
+
+/* The server's compiled rigs, shared by every thread. */
+struct rig_cache *api_rig_cache(const struct api_request *request);
 
 /* The calling thread's read connection to the cache (opened on first use). */
 struct cache *api_reader(const struct api_request *request, struct err *err);
@@ -57,6 +63,9 @@ unsigned api_status_for(enum err_kind kind);
 
 /* Sets a JSON reply; steals `body`. A NULL body (out of memory) becomes a 500. */
 void api_reply_json(struct api_reply *reply, unsigned status, json_t *body);
+
+/* Sets a JSON reply from text core wrote; steals `text` (ends in a newline). */
+void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t len);
 
 /* Sets a problem+json reply from `err` (borrowed). */
 void api_reply_error(struct api_reply *reply, const struct err *err);

@@ -14,10 +14,12 @@
 static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
                    struct err *err)
 {
-    json_t *result = NULL;
+    char *text = NULL;
+    size_t len = 0;
     struct cache *reader = api_reader(request, err);
-    if (reader != NULL && query_transforms(reader, request->limits, query, &result, err) == 0)
-        api_reply_json(reply, 200, result);
+    if (reader != NULL && query_transforms_text(api_rig_cache(request), reader, request->limits,
+                                                query, &text, &len, err) == 0)
+        api_reply_text(reply, 200, text, len);
     else
         api_reply_error(reply, err);
 }
@@ -88,6 +90,14 @@ static int add_argument(void *context, const char *key, const char *value)
         json_array_append_new(b->nodes, json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "clamp") == 0 || strcmp(key, "strict") == 0) {
         json_object_set_new(b->query, key, flag_value(value));
+    } else if (strcmp(key, "include") == 0) {
+        /* include=values, repeatable or comma-free: kept as a list. */
+        json_t *include = json_object_get(b->query, "include");
+        if (include == NULL) {
+            include = json_array();
+            json_object_set_new(b->query, "include", include);
+        }
+        json_array_append_new(include, json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "pose") == 0) {
         json_object_set_new(b->query, "pose", json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "time") == 0) {

@@ -40,6 +40,7 @@
 #include "metrics.h"
 #include "roots.h"
 #include "scan.h"
+#include "rig_cache.h"
 #include "sha256.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. */
@@ -92,6 +93,7 @@ struct http_server {
     const struct config *config;
     struct cache *writer;
     pthread_mutex_t writer_lock;
+    struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
     pthread_key_t reader_key;
     bool reader_key_made;
     struct roots *roots;
@@ -205,6 +207,11 @@ static struct cache *thread_reader(struct http_server *server, struct err *err)
     cache_set_loader(cache, load_through_writer, server);
     pthread_setspecific(server->reader_key, cache);
     return cache;
+}
+
+struct rig_cache *api_rig_cache(const struct api_request *request)
+{
+    return request->server->rigs;
 }
 
 struct cache *api_reader(const struct api_request *request, struct err *err)
@@ -459,7 +466,11 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
                   json_pack("{s:s, s:O?, s:O?}", "request_id", req->request_id, "path",
                             json_object_get(reply->body, "path"), "nodes",
                             json_object_get(reply->body, "nodes")));
-    if (reply->body != NULL) {
+    if (reply->text != NULL) {
+        text = reply->text; /* written by core, newline included */
+        len = reply->text_len;
+        reply->text = NULL;
+    } else if (reply->body != NULL) {
         text = json_dumps(reply->body, JSON_COMPACT | JSON_REAL_PRECISION(17));
         if (text != NULL) {
             len = strlen(text);
@@ -1013,6 +1024,11 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     if (cache_open(config->db_path, &server->writer, err) != 0)
         goto fail;
     cache_set_loader(server->writer, scan_load, &server->writer_loader);
+    /* Every write goes through this one connection, so its listener sees
+     * every change a compiled rig could depend on. */
+    if (rig_cache_new(config->limits.rig_cache_bytes, &server->rigs, err) != 0)
+        goto fail;
+    cache_set_write_listener(server->writer, rig_cache_file_written, server->rigs);
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
@@ -1118,6 +1134,7 @@ void http_stop(struct http_server *server)
         close(server->quiesced_fd);
     if (server->writer != NULL) {
         cache_close(server->writer);
+        rig_cache_free(server->rigs);
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
     roots_free(server->roots);
