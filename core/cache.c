@@ -53,12 +53,37 @@ enum statement_id {
     ST_INSTANCE_EXISTS,
     ST_MODIFIER_INSERT,
     ST_MODIFIERS_DELETE,
+    ST_MODIFIERS_OF_FILE,
+    ST_MODIFIER_DEF_INSERT,
+    ST_MODIFIER_DEFS_DELETE,
+    ST_MODIFIER_DEF_GET,
+    ST_MODIFIER_DEF_LIST,
+    ST_MODIFIER_DEFS_BY_PARENT,
+    ST_FORMULA_INSERT,
+    ST_FORMULAS_DELETE,
+    ST_FORMULAS_BY_OUTPUT,
+    ST_FORMULAS_OF_OWNER,
     ST_COUNT
 };
 
 #define FILE_COLUMNS                                                                     \
     "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
-    "asset_type, node_count, generation, ingested_at"
+    "asset_type, node_count, generation, ingested_at, modifier_count, formula_count, "  \
+    "stale"
+
+/* What read_modifier_row reads, in order. */
+#define MODIFIER_SELECT                                                                  \
+    "SELECT m.file_id, f.path, m.modifier_id, m.name, m.label, m.parent, m.parent_path, " \
+    "m.parent_key, m.parent_id, m.parent_scheme, m.channel_id, m.type, m.value, "        \
+    "m.current_value, m.min, m.max, m.clamped, m.locked, m.target_channel, "             \
+    "m.target_node, m.target_path, m.target_key, m.target_asset, m.target_slot, "        \
+    "m.target_property, m.region, m.group_path, m.delta_count, m.skin_count, "           \
+    "m.formula_count, m.ordinal FROM modifiers m JOIN files f ON f.file_id = m.file_id "
+
+/* What read_formula_row reads, in order. */
+#define FORMULA_SELECT                                                                   \
+    "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, fo.output, "     \
+    "fo.operations, fo.program FROM formulas fo JOIN files f ON f.file_id = fo.file_id "
 
 /* References (parent, source) and instance definitions (url) whose target is
  * not in the cache, with sort columns so that the union pages stably. */
@@ -88,12 +113,14 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_FILE_BY_KEY] = "SELECT " FILE_COLUMNS " FROM files WHERE path_key = ?1",
     [ST_FILE_INSERT] = "INSERT INTO files (path, path_key, sha256, bytes, inflated_bytes, "
                        "encoding, file_version, asset_id, asset_type, node_count, generation, "
-                       "ingested_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, 1, "
-                       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
+                       "ingested_at, modifier_count, formula_count, stale) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, 1, "
+                       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?12, ?13, 0)",
     [ST_FILE_UPDATE] = "UPDATE files SET path = ?1, sha256 = ?3, bytes = ?4, inflated_bytes = ?5, "
                        "encoding = ?6, file_version = ?7, asset_id = ?8, asset_type = ?9, "
                        "node_count = ?10, generation = generation + 1, "
-                       "ingested_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE file_id = ?11",
+                       "ingested_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), "
+                       "modifier_count = ?12, formula_count = ?13, stale = 0 WHERE file_id = ?11",
     [ST_FILE_DELETE] = "DELETE FROM files WHERE file_id = ?1",
     [ST_FILE_LIST] = "SELECT " FILE_COLUMNS ", path_key FROM files WHERE path_key > ?1 "
                      "ORDER BY path_key LIMIT ?2",
@@ -170,6 +197,29 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_MODIFIER_INSERT] = "INSERT INTO modifier_instances (file_id, instance_id, ordinal, url, "
                            "parent, value, raw) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
     [ST_MODIFIERS_DELETE] = "DELETE FROM modifier_instances WHERE file_id = ?1",
+    [ST_MODIFIERS_OF_FILE] = "SELECT instance_id, url, parent, value, raw FROM modifier_instances "
+                             "WHERE file_id = ?1 ORDER BY ordinal",
+    [ST_MODIFIER_DEF_INSERT] =
+        "INSERT INTO modifiers (file_id, modifier_id, ordinal, name, label, parent, parent_path, "
+        "parent_key, parent_id, parent_scheme, channel_id, type, value, current_value, min, max, "
+        "clamped, locked, target_channel, target_node, target_path, target_key, target_asset, "
+        "target_slot, target_property, region, group_path, delta_count, skin_count, "
+        "formula_count) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
+        "?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30)",
+    [ST_MODIFIER_DEFS_DELETE] = "DELETE FROM modifiers WHERE file_id = ?1",
+    [ST_MODIFIER_DEF_GET] = MODIFIER_SELECT "WHERE m.file_id = ?1 AND m.modifier_id = ?2",
+    [ST_MODIFIER_DEF_LIST] = MODIFIER_SELECT "WHERE m.file_id = ?1 AND m.ordinal > ?2 "
+                                             "ORDER BY m.ordinal LIMIT ?3",
+    [ST_MODIFIER_DEFS_BY_PARENT] = MODIFIER_SELECT "WHERE m.parent_key = ?1 "
+                                                   "ORDER BY f.path_key, m.ordinal",
+    [ST_FORMULA_INSERT] = "INSERT INTO formulas (file_id, ordinal, owner_kind, owner_id, output, "
+                          "output_key, output_asset, output_slot, stage, operations, program) "
+                          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    [ST_FORMULAS_DELETE] = "DELETE FROM formulas WHERE file_id = ?1",
+    [ST_FORMULAS_BY_OUTPUT] = FORMULA_SELECT "WHERE fo.output_key = ?1 "
+                                             "ORDER BY f.path_key, fo.ordinal",
+    [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
+                                            "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
 };
 
 struct cache {
@@ -177,6 +227,9 @@ struct cache {
     sqlite3_stmt *statements[ST_COUNT];
     cache_loader_fn loader;
     void *loader_context;
+    cache_write_listener_fn listener;
+    void *listener_context;
+    bool reading; /* inside cache_read_begin */
 };
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
@@ -378,6 +431,9 @@ static int read_file_row(sqlite3_stmt *st, struct cache_file *out, struct err *e
     out->node_count = sqlite3_column_int64(st, 9);
     out->generation = sqlite3_column_int64(st, 10);
     out->ingested_at = column_strdup(st, 11);
+    out->modifier_count = sqlite3_column_int64(st, 12);
+    out->formula_count = sqlite3_column_int64(st, 13);
+    out->stale = sqlite3_column_int(st, 14) != 0;
     if (out->path == NULL || out->encoding == NULL || out->ingested_at == NULL) {
         cache_file_free(out);
         return err_nomem(err);
@@ -718,6 +774,164 @@ static int store_modifiers(struct cache *cache, long long file_id, const struct 
     return 0;
 }
 
+static int store_modifier_defs(struct cache *cache, long long file_id,
+                               const struct dson_file *doc, struct err *err)
+{
+    if (run_for_file(cache, ST_MODIFIER_DEFS_DELETE, file_id, "dropping old modifiers", err) != 0)
+        return -1;
+    for (size_t i = 0; i < doc->modifier_def_count; i++) {
+        const struct dson_modifier_def *m = &doc->modifier_defs[i];
+        sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEF_INSERT, err);
+        if (st == NULL)
+            return -1;
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_text(st, 2, m->id, -1, SQLITE_STATIC);
+        sqlite3_bind_int64(st, 3, m->ordinal);
+        sqlite3_bind_text(st, 4, m->name, -1, SQLITE_STATIC);
+        bind_text_or_null(st, 5, m->label);
+        bind_text_or_null(st, 6, m->parent);
+        sqlite3_bind_text(st, 7, m->parent_ref.path, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 8, m->parent_ref.key, -1, SQLITE_STATIC);
+        bind_text_or_null(st, 9, m->parent_ref.id);
+        sqlite3_bind_text(st, 10, m->parent_ref.by_name ? "name" : "id", -1, SQLITE_STATIC);
+        bind_text_or_null(st, 11, m->channel_id);
+        sqlite3_bind_text(st, 12, m->type, -1, SQLITE_STATIC);
+        if (m->has_value)
+            sqlite3_bind_double(st, 13, m->value);
+        if (m->has_current_value)
+            sqlite3_bind_double(st, 14, m->current_value);
+        if (m->has_min)
+            sqlite3_bind_double(st, 15, m->min);
+        if (m->has_max)
+            sqlite3_bind_double(st, 16, m->max);
+        sqlite3_bind_int(st, 17, m->clamped);
+        sqlite3_bind_int(st, 18, m->locked);
+        bind_text_or_null(st, 19, m->target_channel);
+        if (m->target_channel != NULL) {
+            bind_text_or_null(st, 20, m->target.node);
+            bind_text_or_null(st, 21, m->target.path);
+            bind_text_or_null(st, 22, m->target.key);
+            bind_text_or_null(st, 23, m->target.asset);
+            sqlite3_bind_int(st, 24, m->target.slot);
+            bind_text_or_null(st, 25, m->target.property);
+        }
+        bind_text_or_null(st, 26, m->region);
+        bind_text_or_null(st, 27, m->group);
+        sqlite3_bind_int64(st, 28, m->delta_count);
+        sqlite3_bind_int64(st, 29, m->skin_count);
+        sqlite3_bind_int64(st, 30, (sqlite3_int64)m->formula_count);
+        if (step_done(cache, st, err, "storing a modifier") != 0)
+            return -1;
+    }
+    return 0;
+}
+
+static int store_formulas(struct cache *cache, long long file_id, const struct dson_file *doc,
+                          struct err *err)
+{
+    if (run_for_file(cache, ST_FORMULAS_DELETE, file_id, "dropping old formulas", err) != 0)
+        return -1;
+    for (size_t i = 0; i < doc->formula_count; i++) {
+        const struct dson_formula *f = &doc->formulas[i];
+        unsigned char *program = NULL;
+        size_t program_size = 0;
+        if (formula_encode(&f->formula, &program, &program_size, err) != 0)
+            return -1;
+        sqlite3_stmt *st = statement(cache, ST_FORMULA_INSERT, err);
+        if (st == NULL) {
+            free(program);
+            return -1;
+        }
+        sqlite3_bind_int64(st, 1, file_id);
+        sqlite3_bind_int64(st, 2, (sqlite3_int64)i);
+        sqlite3_bind_text(st, 3, f->owner_kind == DSON_OWNER_NODE ? "node" : "modifier", -1,
+                          SQLITE_STATIC);
+        sqlite3_bind_text(st, 4, f->owner_id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 5, f->output, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 6, f->formula.output.key, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 7, f->formula.output.asset, -1, SQLITE_STATIC);
+        sqlite3_bind_int(st, 8, f->formula.output.slot);
+        sqlite3_bind_text(st, 9, f->formula.stage == FORMULA_STAGE_MULT ? "mult" : "sum", -1,
+                          SQLITE_STATIC);
+        sqlite3_bind_text(st, 10, f->operations, -1, SQLITE_STATIC);
+        sqlite3_bind_blob(st, 11, program, (int)program_size, SQLITE_STATIC);
+        int rc = step_done(cache, st, err, "storing a formula");
+        free(program);
+        if (rc != 0)
+            return -1;
+    }
+    return 0;
+}
+
+static int compare_key_pointers(const void *a, const void *b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* Adds `key` to the list unless it is NULL or the file's own key. */
+static void touch(const char **keys, size_t *count, const char *key, const char *own_key)
+{
+    if (key != NULL && strcmp(key, own_key) != 0)
+        keys[(*count)++] = key;
+}
+
+/*
+ * The path keys of the other files `doc` refers to, sorted and unique:
+ * borrowed from `doc` into the new array *out (free it; NULL when *count
+ * is 0). Made before the store commits, so that a listener is never told
+ * less for want of memory.
+ */
+static int touched_keys(const struct dson_file *doc, const char *own_key, const char ***out,
+                        size_t *count, struct err *err)
+{
+    size_t capacity = doc->node_count * 2 + doc->modifier_def_count * 2 + doc->instance_count;
+    for (size_t i = 0; i < doc->formula_count; i++)
+        capacity += 1 + doc->formulas[i].formula.input_count;
+    *out = NULL;
+    *count = 0;
+    if (capacity == 0)
+        return 0;
+    const char **keys = malloc(capacity * sizeof *keys);
+    size_t used = 0;
+    if (keys == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < doc->node_count; i++) {
+        touch(keys, &used, doc->nodes[i].parent_ref.key, own_key);
+        touch(keys, &used, doc->nodes[i].source_ref.key, own_key);
+    }
+    for (size_t i = 0; i < doc->modifier_def_count; i++) {
+        touch(keys, &used, doc->modifier_defs[i].parent_ref.key, own_key);
+        touch(keys, &used, doc->modifier_defs[i].target.key, own_key);
+    }
+    for (size_t i = 0; i < doc->formula_count; i++) {
+        const struct formula *f = &doc->formulas[i].formula;
+        touch(keys, &used, f->output.key, own_key);
+        for (size_t j = 0; j < f->input_count; j++)
+            touch(keys, &used, f->inputs[j].key, own_key);
+    }
+    for (size_t i = 0; i < doc->instance_count; i++)
+        touch(keys, &used, doc->instances[i].url_ref.key, own_key);
+    qsort(keys, used, sizeof *keys, compare_key_pointers);
+    size_t unique = 0;
+    for (size_t i = 0; i < used; i++)
+        if (unique == 0 || strcmp(keys[unique - 1], keys[i]) != 0)
+            keys[unique++] = keys[i];
+    if (unique == 0) {
+        free(keys);
+        keys = NULL;
+    }
+    *out = keys;
+    *count = unique;
+    return 0;
+}
+
+void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener,
+                              void *context)
+{
+    cache->listener = listener;
+    cache->listener_context = context;
+}
+
 int cache_has_instance(struct cache *cache, long long file_id, const char *instance_id,
                        struct err *err)
 {
@@ -747,6 +961,8 @@ static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload
     bind_text_or_null(st, 8, doc->asset_id);
     bind_text_or_null(st, 9, doc->asset_type);
     sqlite3_bind_int64(st, 10, (sqlite3_int64)doc->node_count);
+    sqlite3_bind_int64(st, 12, (sqlite3_int64)doc->modifier_def_count);
+    sqlite3_bind_int64(st, 13, (sqlite3_int64)doc->formula_count);
 }
 
 int cache_store(struct cache *cache, const struct cache_upload *upload,
@@ -754,19 +970,24 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
 {
     struct cache_file existing = {0};
     char *key = uri_path_key(upload->path);
+    const char **touched = NULL;
+    size_t touched_count = 0;
     int rc = -1, found;
     bool in_transaction = false;
     if (key == NULL) {
         err_nomem(err);
         goto out;
     }
+    if (cache->listener != NULL &&
+        touched_keys(upload->doc, key, &touched, &touched_count, err) != 0)
+        goto out;
     if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
         goto out;
     in_transaction = true;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
-    if (found == 1 && strcmp(existing.sha256, upload->sha256) == 0) {
+    if (found == 1 && strcmp(existing.sha256, upload->sha256) == 0 && !existing.stale) {
         *status = CACHE_UNCHANGED;
         *file_id = existing.file_id;
     } else if (found == 1) {
@@ -798,7 +1019,9 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
                 goto out;
         if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
             store_instances(cache, *file_id, upload->doc, err) != 0 ||
-            store_modifiers(cache, *file_id, upload->doc, err) != 0)
+            store_modifiers(cache, *file_id, upload->doc, err) != 0 ||
+            store_modifier_defs(cache, *file_id, upload->doc, err) != 0 ||
+            store_formulas(cache, *file_id, upload->doc, err) != 0)
             goto out;
     }
     /* A new version over HTTP is an upload, whatever the old one was; the
@@ -817,11 +1040,14 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
         goto out;
     in_transaction = false;
+    if (cache->listener != NULL && *status != CACHE_UNCHANGED)
+        cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
 out:
     if (in_transaction)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
     cache_file_free(&existing);
+    free(touched);
     free(key);
     return rc;
 }
@@ -847,6 +1073,8 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
     if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
     in_transaction = false;
+    if (cache->listener != NULL)
+        cache->listener(cache->listener_context, key, NULL, 0);
     if (out != NULL) {
         *out = existing;
         memset(&existing, 0, sizeof existing);
@@ -1386,4 +1614,266 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err)
 {
     return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
+}
+
+/* ---- Modifiers and formulas ---------------------------------------------- */
+
+void cache_modifier_free(struct cache_modifier *modifier)
+{
+    if (modifier == NULL)
+        return;
+    free(modifier->path);
+    free(modifier->id);
+    free(modifier->name);
+    free(modifier->label);
+    free(modifier->parent);
+    free(modifier->parent_path);
+    free(modifier->parent_key);
+    free(modifier->parent_id);
+    free(modifier->channel_id);
+    free(modifier->type);
+    free(modifier->target_channel);
+    formula_url_free(&modifier->target);
+    free(modifier->region);
+    free(modifier->group);
+    memset(modifier, 0, sizeof *modifier);
+}
+
+void cache_formula_free(struct cache_formula *formula)
+{
+    if (formula == NULL)
+        return;
+    free(formula->path);
+    free(formula->owner_kind);
+    free(formula->owner_id);
+    free(formula->output_text);
+    free(formula->operations);
+    formula_free(&formula->formula);
+    memset(formula, 0, sizeof *formula);
+}
+
+static bool column_double(sqlite3_stmt *st, int column, double *out)
+{
+    if (sqlite3_column_type(st, column) == SQLITE_NULL)
+        return false;
+    *out = sqlite3_column_double(st, column);
+    return true;
+}
+
+/* Reads the columns of MODIFIER_SELECT. */
+static int read_modifier_row(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_modifier *m = item;
+    m->file_id = sqlite3_column_int64(st, 0);
+    m->path = column_strdup(st, 1);
+    m->id = column_strdup(st, 2);
+    m->name = column_strdup(st, 3);
+    m->label = column_strdup(st, 4);
+    m->parent = column_strdup(st, 5);
+    m->parent_path = column_strdup(st, 6);
+    m->parent_key = column_strdup(st, 7);
+    m->parent_id = column_strdup(st, 8);
+    const unsigned char *scheme = sqlite3_column_text(st, 9);
+    m->parent_by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0;
+    m->channel_id = column_strdup(st, 10);
+    m->type = column_strdup(st, 11);
+    m->has_value = column_double(st, 12, &m->value);
+    m->has_current_value = column_double(st, 13, &m->current_value);
+    m->has_min = column_double(st, 14, &m->min);
+    m->has_max = column_double(st, 15, &m->max);
+    m->clamped = sqlite3_column_int(st, 16) != 0;
+    m->locked = sqlite3_column_int(st, 17) != 0;
+    m->target_channel = column_strdup(st, 18);
+    m->target.node = column_strdup(st, 19);
+    m->target.path = column_strdup(st, 20);
+    m->target.key = column_strdup(st, 21);
+    m->target.asset = column_strdup(st, 22);
+    m->target.slot = sqlite3_column_type(st, 23) == SQLITE_NULL ? FORMULA_PROPERTY_OTHER
+                                                                : sqlite3_column_int(st, 23);
+    m->target.property = column_strdup(st, 24);
+    m->region = column_strdup(st, 25);
+    m->group = column_strdup(st, 26);
+    m->delta_count = sqlite3_column_int64(st, 27);
+    m->skin_count = sqlite3_column_int64(st, 28);
+    m->formula_count = sqlite3_column_int64(st, 29);
+    m->ordinal = (long)sqlite3_column_int64(st, 30);
+    /* Every NOT NULL column must have come back; a NULL there is memory. */
+    bool complete = m->path && m->id && m->name && m->parent_path && m->parent_key && m->type &&
+                    (m->target_channel == NULL || (m->target.path && m->target.key &&
+                                                   m->target.asset));
+    return complete ? 0 : err_nomem(err);
+}
+
+static void free_modifier_item(void *item)
+{
+    cache_modifier_free(item);
+}
+
+/* Reads the columns of FORMULA_SELECT, decoding the program. */
+static int read_formula_row(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_formula *f = item;
+    f->file_id = sqlite3_column_int64(st, 0);
+    f->path = column_strdup(st, 1);
+    f->owner_kind = column_strdup(st, 2);
+    f->owner_id = column_strdup(st, 3);
+    f->ordinal = (long)sqlite3_column_int64(st, 4);
+    f->output_text = column_strdup(st, 5);
+    f->operations = column_strdup(st, 6);
+    if (!(f->path && f->owner_kind && f->owner_id && f->output_text && f->operations))
+        return err_nomem(err);
+    return formula_decode(sqlite3_column_blob(st, 7), (size_t)sqlite3_column_bytes(st, 7),
+                          &f->formula, err);
+}
+
+static void free_formula_item(void *item)
+{
+    cache_formula_free(item);
+}
+
+static int read_modifier_instance_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct dson_modifier *m = item;
+    m->id = column_strdup(st, 0);
+    m->url = column_strdup(st, 1);
+    m->parent = column_strdup(st, 2);
+    m->has_value = column_double(st, 3, &m->value);
+    m->raw = column_strdup(st, 4);
+    return m->id != NULL && m->raw != NULL ? 0 : err_nomem(err);
+}
+
+static void free_modifier_instance_item(void *item)
+{
+    dson_modifier_free(item);
+}
+
+void cache_modifier_array_free(struct cache_modifier *modifiers, size_t count)
+{
+    free_items(modifiers, count, sizeof *modifiers, free_modifier_item);
+}
+
+void cache_formula_array_free(struct cache_formula *formulas, size_t count)
+{
+    free_items(formulas, count, sizeof *formulas, free_formula_item);
+}
+
+void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t count)
+{
+    free_items(modifiers, count, sizeof *modifiers, free_modifier_instance_item);
+}
+
+int cache_modifiers_by_parent_key(struct cache *cache, const char *parent_key,
+                                  struct cache_modifier **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEFS_BY_PARENT, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, parent_key, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_modifier_row, free_modifier_item,
+                        (void **)out, count, "finding the modifiers of a file", err);
+}
+
+int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
+                                 struct cache_formula **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_FORMULAS_BY_OUTPUT, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, output_key, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item,
+                        (void **)out, count, "finding the formulas that drive a file", err);
+}
+
+int cache_get_modifier(struct cache *cache, long long file_id, const char *id,
+                       struct cache_modifier *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEF_GET, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        return err_set(err, ERR_NOT_FOUND, "modifier-not-found",
+                       "no modifier \"%.200s\" in that file", id);
+    }
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "reading a modifier");
+    }
+    rc = read_modifier_row(st, out, err);
+    sqlite3_reset(st);
+    if (rc != 0)
+        cache_modifier_free(out);
+    return rc;
+}
+
+int cache_list_modifiers(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_modifier **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEF_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, after_ordinal);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_modifier_row, free_modifier_item,
+                        (void **)out, count, "listing modifiers", err);
+}
+
+int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *owner_kind,
+                            const char *owner_id, struct cache_formula **out, size_t *count,
+                            struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_FORMULAS_OF_OWNER, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, owner_kind, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, owner_id, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item,
+                        (void **)out, count, "reading formulas", err);
+}
+
+int cache_load_modifier_instances(struct cache *cache, long long file_id,
+                                  struct dson_modifier **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_MODIFIERS_OF_FILE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    return collect_rows(cache, st, sizeof **out, read_modifier_instance_item,
+                        free_modifier_instance_item, (void **)out, count,
+                        "reading modifier instances", err);
+}
+
+/* ---- Snapshots ----------------------------------------------------------- */
+
+int cache_read_begin(struct cache *cache, struct err *err)
+{
+    /* A deferred BEGIN takes its snapshot at the first read, so read at
+     * once: the snapshot is then the cache as it was at this call. */
+    if (cache->reading)
+        return err_set(err, ERR_INTERNAL, "cache-error", "a read transaction is already open");
+    if (exec_sql(cache, "BEGIN DEFERRED; SELECT 1 FROM files LIMIT 1", err,
+                 "starting a read") != 0) {
+        if (!sqlite3_get_autocommit(cache->db))
+            sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+        return -1;
+    }
+    cache->reading = true;
+    return 0;
+}
+
+void cache_read_end(struct cache *cache)
+{
+    if (cache == NULL || !cache->reading)
+        return;
+    cache->reading = false;
+    /* A read-only transaction has nothing to keep; a failed COMMIT (a
+     * statement still stepping) is the same as a rollback. */
+    if (sqlite3_exec(cache->db, "COMMIT", NULL, NULL, NULL) != SQLITE_OK)
+        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
 }

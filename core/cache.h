@@ -52,6 +52,9 @@ struct cache_file {
     char *asset_id;      /* may be NULL */
     char *asset_type;    /* may be NULL */
     long long node_count;
+    long long modifier_count; /* modifier_library entries */
+    long long formula_count;  /* formulas of nodes and modifiers */
+    bool stale;               /* stored by a dsond that read less: the same bytes are stored again */
     long long generation;
     char *ingested_at;
 };
@@ -257,6 +260,7 @@ struct cache_modifier {
                             the parent is "#id" or absent), normalised */
     char *parent_key;    /* uri_path_key(parent_path) */
     char *parent_id;     /* decoded id the parent names, NULL when absent */
+    bool parent_by_name; /* the parent was written with the name scheme */
     char *channel_id;    /* the channel's id ("value"), NULL when there is no channel */
     char *type;          /* float | int | bool | alias (default float) */
     bool has_value;
@@ -268,7 +272,8 @@ struct cache_modifier {
     bool clamped;
     bool locked;
     char *target_channel;       /* an alias's target as written, NULL otherwise */
-    struct formula_url target;  /* parsed; all NULL when not an alias */
+    struct formula_url target;  /* parsed; all NULL (slot FORMULA_PROPERTY_OTHER) when
+                                   not an alias */
     char *region;        /* NULL when absent */
     char *group;         /* NULL when absent */
     long long delta_count;  /* morph.deltas.count (or the array's length); 0 when none */
@@ -330,7 +335,9 @@ void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t 
 
 /*
  * Opens a read transaction: every read until cache_read_end sees one
- * version of the cache, whatever writers commit meanwhile. Not nested.
+ * version of the cache, whatever writers commit meanwhile (the cache is in
+ * WAL mode, so writers are not held up). Not nested, and no write of this
+ * connection (a store, an on-demand load) may happen inside it.
  * Errors: ERR_UNAVAILABLE "cache-busy", ERR_INTERNAL "cache-error".
  */
 int cache_read_begin(struct cache *cache, struct err *err);
@@ -340,9 +347,12 @@ void cache_read_end(struct cache *cache);
 /*
  * Told after each committed write of this connection (a store that changed
  * something, a delete): `path_key` is the file's key and `touched_keys` the
- * path keys of every file the new version refers to (parents, sources,
- * modifier parents, formula outputs and inputs, instance definitions,
- * alias targets), deduplicated; none for a delete. Borrowed for the call.
+ * path keys of every other file the new version refers to (parents,
+ * sources, modifier parents, formula outputs and inputs, instance
+ * definitions, alias targets), sorted and deduplicated, `path_key` itself
+ * left out; none (NULL, 0) for a delete. Borrowed for the call. The list is
+ * made before the commit, so running out of memory fails the write rather
+ * than the notice.
  */
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);

@@ -4,6 +4,7 @@
 #include "catalog.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -53,12 +54,13 @@ static json_t *file_json(const struct cache_file *file)
 {
     char *uri = uri_for_node(file->path, NULL);
     json_t *out = json_pack(
-        "{s:s?, s:s, s:s, s:I, s:I, s:s, s:s?, s:s?, s:s?, s:I, s:I, s:s}", "uri", uri, "path",
-        file->path, "sha256", file->sha256, "bytes", (json_int_t)file->bytes, "inflated_bytes",
-        (json_int_t)file->inflated_bytes, "encoding", file->encoding, "file_version",
-        file->file_version, "asset_id", file->asset_id, "asset_type", file->asset_type, "nodes",
-        (json_int_t)file->node_count, "generation", (json_int_t)file->generation, "ingested_at",
-        file->ingested_at);
+        "{s:s?, s:s, s:s, s:I, s:I, s:s, s:s?, s:s?, s:s?, s:I, s:I, s:I, s:I, s:s}", "uri", uri,
+        "path", file->path, "sha256", file->sha256, "bytes", (json_int_t)file->bytes,
+        "inflated_bytes", (json_int_t)file->inflated_bytes, "encoding", file->encoding,
+        "file_version", file->file_version, "asset_id", file->asset_id, "asset_type",
+        file->asset_type, "nodes", (json_int_t)file->node_count, "modifiers",
+        (json_int_t)file->modifier_count, "formulas", (json_int_t)file->formula_count,
+        "generation", (json_int_t)file->generation, "ingested_at", file->ingested_at);
     free(uri);
     return out;
 }
@@ -363,6 +365,248 @@ out:
     free(parent_uri);
     free(parent_path);
     free(key);
+    return rc;
+}
+
+/* ---- modifiers ------------------------------------------------------------ */
+
+static json_t *optional_real(bool present, double value)
+{
+    return present ? json_real(value) : json_null();
+}
+
+/* The parent the modifier names, as an absolute URI (new), or NULL when it
+ * has none; *failed when memory ran out. */
+static char *parent_uri(const struct cache_modifier *m, bool *failed)
+{
+    *failed = false;
+    if (m->parent == NULL)
+        return NULL;
+    char *uri = uri_for_node(m->parent_path, m->parent_id);
+    if (uri != NULL && m->parent_by_name) {
+        char *named = malloc(strlen(uri) + sizeof "name:");
+        if (named != NULL)
+            sprintf(named, "name:%s", uri);
+        free(uri);
+        uri = named;
+    }
+    *failed = uri == NULL;
+    return uri;
+}
+
+static json_t *modifier_summary_json(const struct cache_modifier *m)
+{
+    bool failed;
+    char *uri = uri_for_node(m->path, m->id);
+    char *parent = parent_uri(m, &failed);
+    json_t *out = NULL;
+    if (uri != NULL && !failed)
+        out = json_pack("{s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s, s:s?, s:s?, s:I}", "uri", uri,
+                        "id", m->id, "name", m->name, "label", m->label, "parent", m->parent,
+                        "parent_uri", parent, "type", m->type, "region", m->region, "group",
+                        m->group, "formula_count", (json_int_t)m->formula_count);
+    free(uri);
+    free(parent);
+    return out;
+}
+
+int catalog_file_modifiers(struct cache *cache, const char *path, const char *cursor,
+                           const char *limit_text, json_t **answer, struct err *err)
+{
+    struct cache_file file = {0};
+    struct cache_modifier *modifiers = NULL;
+    size_t count = 0, limit;
+    long long after = 0;
+    json_t *list = NULL;
+    char *uri = NULL;
+    int rc = -1;
+    if (parse_limit(limit_text, &limit, err) != 0 || parse_offset_cursor(cursor, &after, err) != 0)
+        return -1;
+    if (find_file(cache, path, &file, err) != 0)
+        return -1;
+    /* As for nodes: the cursor is the ordinal of the next modifier. */
+    if (cache_list_modifiers(cache, file.file_id, (long)after - 1, limit + 1, &modifiers, &count,
+                             err) != 0)
+        goto out;
+    list = json_array();
+    uri = uri_for_node(file.path, NULL);
+    if (list == NULL || uri == NULL)
+        goto nomem;
+    for (size_t i = 0; i < count && i < limit; i++)
+        if (json_array_append_new(list, modifier_summary_json(&modifiers[i])) != 0)
+            goto nomem;
+    json_t *next = count > limit ? json_sprintf("%ld", modifiers[limit].ordinal) : json_null();
+    *answer = json_pack("{s:s, s:s, s:o, s:o}", "uri", uri, "path", file.path, "modifiers", list,
+                        "next", next);
+    list = NULL;
+    if (*answer == NULL)
+        goto nomem;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    json_decref(list);
+    free(uri);
+    cache_modifier_array_free(modifiers, count);
+    cache_file_free(&file);
+    return rc;
+}
+
+static json_t *modifier_channel_json(const struct cache_modifier *m)
+{
+    char *target = m->target_channel != NULL ? formula_url_text(&m->target) : NULL;
+    json_t *out = NULL;
+    if (m->target_channel == NULL || target != NULL)
+        out = json_pack("{s:s?, s:s, s:o, s:o, s:o, s:o, s:b, s:b, s:s?, s:s?}", "id",
+                        m->channel_id, "type", m->type, "value",
+                        optional_real(m->has_value, m->value), "current_value",
+                        optional_real(m->has_current_value, m->current_value), "min",
+                        optional_real(m->has_min, m->min), "max",
+                        optional_real(m->has_max, m->max), "clamped", m->clamped, "locked",
+                        m->locked, "target_channel", m->target_channel, "target_uri", target);
+    free(target);
+    return out;
+}
+
+/* A JSON array of the URLs' texts, or NULL out of memory. */
+static json_t *url_texts_json(const struct formula_url *urls, size_t count)
+{
+    json_t *list = json_array();
+    for (size_t i = 0; list != NULL && i < count; i++) {
+        char *text = formula_url_text(&urls[i]);
+        if (text == NULL || json_array_append_new(list, json_string(text)) != 0) {
+            json_decref(list);
+            list = NULL;
+        }
+        free(text);
+    }
+    return list;
+}
+
+static json_t *formula_json(const struct cache_formula *f)
+{
+    json_t *operations = json_loads(f->operations, 0, NULL);
+    char *output = formula_url_text(&f->formula.output);
+    json_t *inputs = url_texts_json(f->formula.inputs, f->formula.input_count);
+    json_t *out = NULL;
+    if (operations != NULL && output != NULL && inputs != NULL)
+        out = json_pack("{s:s, s:s, s:O, s:s, s:O}", "output", f->output_text, "stage",
+                        f->formula.stage == FORMULA_STAGE_MULT ? "mult" : "sum", "operations",
+                        operations, "output_uri", output, "inputs", inputs);
+    json_decref(operations);
+    json_decref(inputs);
+    free(output);
+    return out;
+}
+
+/* The formulas as written and resolved, and the outputs they drive once each. */
+static int formulas_json(const struct cache_formula *formulas, size_t count, json_t **list_out,
+                         json_t **drives_out)
+{
+    json_t *list = json_array(), *drives = json_array();
+    for (size_t i = 0; list != NULL && drives != NULL && i < count; i++) {
+        json_t *entry = formula_json(&formulas[i]);
+        json_t *output = json_object_get(entry, "output_uri");
+        bool seen = false;
+        size_t j;
+        json_t *driven;
+        json_array_foreach(drives, j, driven) seen = seen || json_equal(driven, output);
+        if (entry == NULL || json_array_append_new(list, entry) != 0 ||
+            (!seen && json_array_append(drives, output) != 0)) {
+            json_decref(list);
+            list = NULL;
+        }
+    }
+    if (list == NULL || drives == NULL) {
+        json_decref(list);
+        json_decref(drives);
+        return -1;
+    }
+    *list_out = list;
+    *drives_out = drives;
+    return 0;
+}
+
+/* FILE#ID of a modifier: *path and *id new (decoded). */
+static int parse_modifier_uri(const char *uri, char **path, char **id, struct err *err)
+{
+    struct uri parsed;
+    int rc = -1;
+    if (uri_parse(uri, &parsed, err) != 0) {
+        err_set_field(err, "uri");
+        return -1;
+    }
+    if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
+        parsed.file_path[0] == '\0' || parsed.node_path != NULL || parsed.property != NULL) {
+        err_set(err, ERR_INVALID, "invalid-uri",
+                "uri \"%.200s\" is not a modifier URI (expected /path/file.dsf#modifier_id)", uri);
+        err_set_field(err, "uri");
+        goto out;
+    }
+    *path = parsed.file_path;
+    *id = parsed.asset_id;
+    parsed.file_path = parsed.asset_id = NULL;
+    rc = 0;
+out:
+    uri_free(&parsed);
+    return rc;
+}
+
+int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, struct err *err)
+{
+    struct cache_file file = {0};
+    struct cache_modifier m = {0};
+    struct cache_formula *formulas = NULL;
+    size_t formula_count = 0;
+    char *path = NULL, *id = NULL, *self = NULL, *parent = NULL;
+    json_t *out = NULL, *channel = NULL, *list = NULL, *drives = NULL;
+    bool failed = false;
+    int rc = -1;
+    if (parse_modifier_uri(uri, &path, &id, err) != 0)
+        return -1;
+    if (locate_file(cache, path, true, "uri", &file, err) != 0)
+        goto out;
+    if (cache_get_modifier(cache, file.file_id, id, &m, err) != 0) {
+        if (err != NULL && err->kind == ERR_NOT_FOUND)
+            err_set(err, ERR_NOT_FOUND, "modifier-not-found",
+                    "uri: file %.200s has no modifier \"%.100s\"", file.path, id);
+        err_set_field(err, "uri");
+        goto out;
+    }
+    if (cache_formulas_of_owner(cache, file.file_id, "modifier", m.id, &formulas, &formula_count,
+                                err) != 0)
+        goto out;
+    self = uri_for_node(m.path, m.id);
+    parent = parent_uri(&m, &failed);
+    channel = modifier_channel_json(&m);
+    if (self == NULL || failed || channel == NULL ||
+        formulas_json(formulas, formula_count, &list, &drives) != 0)
+        goto nomem;
+    out = json_pack("{s:s, s:s, s:s, s:s, s:s?, s:s?, s:s?, s:O, s:s?, s:s?, s:I, s:I, s:O, "
+                    "s:O}",
+                    "uri", self, "file", m.path, "id", m.id, "name", m.name, "label", m.label,
+                    "parent", m.parent, "parent_uri", parent, "channel", channel, "region",
+                    m.region, "group", m.group, "delta_count", (json_int_t)m.delta_count,
+                    "skin_count", (json_int_t)m.skin_count, "formulas", list, "drives", drives);
+    if (out == NULL)
+        goto nomem;
+    *answer = out;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    json_decref(channel);
+    json_decref(list);
+    json_decref(drives);
+    cache_formula_array_free(formulas, formula_count);
+    cache_modifier_free(&m);
+    cache_file_free(&file);
+    free(path);
+    free(id);
+    free(self);
+    free(parent);
     return rc;
 }
 

@@ -1,12 +1,14 @@
 /*
  * catalog: the read-only views of the cache that clients browse (files,
- * a file's nodes, one node in full, unresolved references), as JSON.
+ * a file's nodes and modifiers, one node or modifier in full, unresolved
+ * references), as JSON.
  *
  * Paging: `limit_text` is the client's page size (NULL = CATALOG_PAGE_DEFAULT,
  * at most CATALOG_PAGE_MAX), `cursor` the "next" value of the previous page
  * (NULL or "" = the first page). Answers carry "next": null on the last page.
  * Errors: ERR_INVALID "invalid-parameter" (field "limit" or "cursor"),
- * ERR_NOT_FOUND "file-not-found" / "node-not-found", and the cache's errors.
+ * ERR_NOT_FOUND "file-not-found" / "node-not-found" / "modifier-not-found",
+ * and the cache's errors.
  */
 #ifndef DSOND_CATALOG_H
 #define DSOND_CATALOG_H
@@ -36,6 +38,25 @@ int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor
  * URIs. `uri` as the client wrote it (percent-encoded).
  */
 int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct err *err);
+
+/*
+ * {"uri", "path", "modifiers": [{uri, id, name, label, parent, parent_uri,
+ * type, region, group, formula_count}], "next"}: a file's modifier_library
+ * in file order, paged as catalog_file_nodes pages nodes.
+ */
+int catalog_file_modifiers(struct cache *cache, const char *path, const char *cursor,
+                           const char *limit_text, json_t **answer, struct err *err);
+
+/*
+ * One modifier in full: {uri, file, id, name, label, parent (as written),
+ * parent_uri, channel {id, type, value, current_value, min, max, clamped,
+ * locked, target_channel, target_uri}, region, group, delta_count,
+ * skin_count, formulas [{output, stage, operations (as written), output_uri,
+ * inputs}], drives [the outputs its formulas drive, once each]}. `uri` as
+ * the client wrote it, FILE#ID. Errors: ERR_INVALID "invalid-uri" (field
+ * "uri"), ERR_NOT_FOUND "file-not-found" / "modifier-not-found".
+ */
+int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, struct err *err);
 
 /* {"unresolved": [{from, field, target, target_uri}], "next"} over the whole cache. */
 int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,

@@ -131,22 +131,65 @@ void dson_instance_free(struct dson_instance *instance)
     memset(instance, 0, sizeof *instance);
 }
 
+void dson_modifier_free(struct dson_modifier *modifier)
+{
+    if (modifier == NULL)
+        return;
+    free(modifier->id);
+    free(modifier->url);
+    free(modifier->parent);
+    free(modifier->raw);
+    memset(modifier, 0, sizeof *modifier);
+}
+
+void dson_modifier_def_free(struct dson_modifier_def *modifier)
+{
+    if (modifier == NULL)
+        return;
+    free(modifier->id);
+    free(modifier->name);
+    free(modifier->label);
+    free(modifier->parent);
+    dson_ref_free(&modifier->parent_ref);
+    free(modifier->channel_id);
+    free(modifier->type);
+    free(modifier->target_channel);
+    formula_url_free(&modifier->target);
+    free(modifier->region);
+    free(modifier->group);
+    memset(modifier, 0, sizeof *modifier);
+}
+
+void dson_formula_free(struct dson_formula *formula)
+{
+    if (formula == NULL)
+        return;
+    free(formula->owner_id);
+    json_decref(formula->object);
+    free(formula->output);
+    free(formula->operations);
+    formula_free(&formula->formula);
+    memset(formula, 0, sizeof *formula);
+}
+
 void dson_file_free(struct dson_file *file)
 {
     if (file == NULL)
         return;
+    for (size_t i = 0; i < file->formula_count; i++)
+        dson_formula_free(&file->formulas[i]);
+    free(file->formulas);
+    for (size_t i = 0; i < file->modifier_def_count; i++)
+        dson_modifier_def_free(&file->modifier_defs[i]);
+    free(file->modifier_defs);
     for (size_t i = 0; i < file->animation_count; i++)
         dson_animation_free(&file->animations[i]);
     free(file->animations);
     for (size_t i = 0; i < file->instance_count; i++)
         dson_instance_free(&file->instances[i]);
     free(file->instances);
-    for (size_t i = 0; i < file->modifier_count; i++) {
-        free(file->modifiers[i].id);
-        free(file->modifiers[i].url);
-        free(file->modifiers[i].parent);
-        free(file->modifiers[i].raw);
-    }
+    for (size_t i = 0; i < file->modifier_count; i++)
+        dson_modifier_free(&file->modifiers[i]);
     free(file->modifiers);
     for (size_t i = 0; i < file->node_count; i++)
         dson_node_free(&file->nodes[i]);
@@ -161,6 +204,14 @@ long dson_find_node(const struct dson_file *file, const char *id)
 {
     for (size_t i = 0; i < file->node_count; i++)
         if (strcmp(file->nodes[i].id, id) == 0)
+            return (long)i;
+    return -1;
+}
+
+long dson_find_modifier_def(const struct dson_file *file, const char *id)
+{
+    for (size_t i = 0; i < file->modifier_def_count; i++)
+        if (strcmp(file->modifier_defs[i].id, id) == 0)
             return (long)i;
     return -1;
 }
@@ -426,21 +477,24 @@ static int compare_id_entries(const void *a, const void *b)
     return x->index < y->index ? -1 : x->index > y->index;
 }
 
-/* Sorting keeps this O(n log n) for libraries of 100k nodes. */
-static int check_duplicate_ids(const struct dson_file *file, struct err *err)
+/*
+ * The first entry (by file position) whose id an earlier entry has: 1 with
+ * *first and *second (indexes), 0 when ids are unique, -1 out of memory.
+ * Sorting keeps this O(n log n) for libraries of 100k entries.
+ */
+static int first_duplicate(const char *(*id_of)(const struct dson_file *, size_t),
+                           const struct dson_file *file, size_t n, size_t *first, size_t *second)
 {
-    size_t n = file->node_count;
     if (n < 2)
         return 0;
     struct id_entry *entries = malloc(n * sizeof *entries);
     if (entries == NULL)
-        return err_nomem(err);
+        return -1;
     for (size_t i = 0; i < n; i++) {
-        entries[i].id = file->nodes[i].id;
+        entries[i].id = id_of(file, i);
         entries[i].index = i;
     }
     qsort(entries, n, sizeof *entries, compare_id_entries);
-    /* Report the duplicate that comes first in the file. */
     size_t best_second = (size_t)-1, best_first = 0;
     for (size_t i = 1; i < n; i++) {
         if (strcmp(entries[i].id, entries[i - 1].id) == 0 && entries[i].index < best_second) {
@@ -448,18 +502,39 @@ static int check_duplicate_ids(const struct dson_file *file, struct err *err)
             best_first = entries[i - 1].index;
         }
     }
-    int rc = 0;
-    if (best_second != (size_t)-1) {
-        char field[64];
-        snprintf(field, sizeof field, "/node_library/%zu/id", best_second);
-        err_set(err, ERR_UNPROCESSABLE, "duplicate-node-id",
-                "node id \"%.200s\" at /node_library/%zu is already used at /node_library/%zu",
-                file->nodes[best_second].id, best_second, best_first);
-        err_set_field(err, field);
-        rc = -1;
-    }
     free(entries);
-    return rc;
+    if (best_second == (size_t)-1)
+        return 0;
+    *first = best_first;
+    *second = best_second;
+    return 1;
+}
+
+static const char *node_id_of(const struct dson_file *file, size_t i)
+{
+    return file->nodes[i].id;
+}
+
+static const char *modifier_def_id_of(const struct dson_file *file, size_t i)
+{
+    return file->modifier_defs[i].id;
+}
+
+static int check_duplicate_ids(const struct dson_file *file, struct err *err)
+{
+    size_t first = 0, second = 0;
+    int found = first_duplicate(node_id_of, file, file->node_count, &first, &second);
+    if (found < 0)
+        return err_nomem(err);
+    if (found == 0)
+        return 0;
+    char field[64];
+    snprintf(field, sizeof field, "/node_library/%zu/id", second);
+    err_set(err, ERR_UNPROCESSABLE, "duplicate-node-id",
+            "node id \"%.200s\" at /node_library/%zu is already used at /node_library/%zu",
+            file->nodes[second].id, second, first);
+    err_set_field(err, field);
+    return -1;
 }
 
 static const char *const channel_fields[] = {"value", "current_value", "min", "max", "clamped",
@@ -837,6 +912,285 @@ static int read_animations(json_t *root, const struct limits *limits, struct dso
     return 0;
 }
 
+/* A channel value: a number, or for bool channels true/false as 1/0. */
+static int modifier_channel_number(json_t *channel, const char *key, const char *pointer,
+                                   const char *type, bool *present, double *out,
+                                   struct err *err)
+{
+    json_t *value = json_object_get(channel, key);
+    if (value == NULL || json_is_null(value))
+        return 0;
+    bool is_bool = strcmp(type, "bool") == 0;
+    if (is_bool && json_is_boolean(value)) {
+        *present = true;
+        *out = json_is_true(value) ? 1.0 : 0.0;
+        return 0;
+    }
+    if (json_is_number(value)) {
+        *present = true;
+        *out = json_number_value(value);
+        return 0;
+    }
+    bool known = is_bool || strcmp(type, "float") == 0 || strcmp(type, "int") == 0 ||
+                 strcmp(type, "alias") == 0;
+    if (!known)
+        return 0; /* a channel type dsond does not evaluate: kept by type only */
+    char field[320];
+    snprintf(field, sizeof field, "%s/%s", pointer, key);
+    return wrong_type(err, field, is_bool ? "a number or true or false" : "a number");
+}
+
+static int read_modifier_channel(json_t *channel, const char *modifier_pointer,
+                                 struct dson_modifier_def *m, struct err *err)
+{
+    char pointer[96];
+    snprintf(pointer, sizeof pointer, "%s/channel", modifier_pointer);
+    if (!json_is_object(channel))
+        return wrong_type(err, pointer, "a channel object");
+    if (optional_string(channel, "id", pointer, &m->channel_id, err) ||
+        optional_string(channel, "type", pointer, &m->type, err))
+        return -1;
+    if (m->type == NULL && (m->type = strdup("float")) == NULL)
+        return err_nomem(err);
+    if (modifier_channel_number(channel, "value", pointer, m->type, &m->has_value, &m->value,
+                                err) ||
+        modifier_channel_number(channel, "current_value", pointer, m->type,
+                                &m->has_current_value, &m->current_value, err) ||
+        optional_number(channel, "min", pointer, &m->has_min, &m->min, err) ||
+        optional_number(channel, "max", pointer, &m->has_max, &m->max, err) ||
+        optional_bool(channel, "clamped", pointer, &m->clamped, err) ||
+        optional_bool(channel, "locked", pointer, &m->locked, err))
+        return -1;
+    if (strcmp(m->type, "alias") == 0 &&
+        optional_string(channel, "target_channel", pointer, &m->target_channel, err) != 0)
+        return -1;
+    return 0;
+}
+
+/* The sizes of what a modifier carries but dsond does not keep. Shapes
+ * that do not match are counted as 0: the data is not read either way. */
+static void count_modifier_data(json_t *object, struct dson_modifier_def *m)
+{
+    json_t *deltas = json_object_get(json_object_get(object, "morph"), "deltas");
+    json_t *count = json_object_get(deltas, "count");
+    if (json_is_integer(count) && json_integer_value(count) >= 0)
+        m->delta_count = (long long)json_integer_value(count);
+    else if (json_is_array(json_object_get(deltas, "values")))
+        m->delta_count = (long long)json_array_size(json_object_get(deltas, "values"));
+    json_t *joints = json_object_get(json_object_get(object, "skin"), "joints");
+    if (json_is_array(joints))
+        m->skin_count = (long long)json_array_size(joints);
+}
+
+static int read_modifier_def(json_t *object, size_t index, struct dson_modifier_def *m,
+                             struct err *err)
+{
+    char pointer[64];
+    snprintf(pointer, sizeof pointer, "/modifier_library/%zu", index);
+    m->ordinal = (long)index;
+    m->target.slot = FORMULA_PROPERTY_OTHER;
+    if (!json_is_object(object))
+        return wrong_type(err, pointer, "a modifier object");
+    json_t *id = json_object_get(object, "id");
+    if (!json_is_string(id) || json_string_length(id) == 0) {
+        err_set(err, ERR_UNPROCESSABLE, "modifier-missing-id", "%s has no \"id\" string",
+                pointer);
+        err_set_field(err, pointer);
+        return -1;
+    }
+    m->id = strdup(json_string_value(id));
+    if (m->id == NULL)
+        return err_nomem(err);
+    if (optional_string(object, "name", pointer, &m->name, err) ||
+        optional_string(object, "label", pointer, &m->label, err) ||
+        optional_string(object, "parent", pointer, &m->parent, err) ||
+        optional_string(object, "region", pointer, &m->region, err) ||
+        optional_string(object, "group", pointer, &m->group, err))
+        return -1;
+    if (m->parent != NULL && m->parent[0] == '\0') {
+        free(m->parent);
+        m->parent = NULL;
+    }
+    if (m->name == NULL || m->name[0] == '\0') {
+        free(m->name);
+        if ((m->name = strdup(m->id)) == NULL)
+            return err_nomem(err);
+    }
+    json_t *channel = json_object_get(object, "channel");
+    if (channel != NULL && !json_is_null(channel)) {
+        if (read_modifier_channel(channel, pointer, m, err) != 0)
+            return -1;
+    } else if ((m->type = strdup("float")) == NULL) {
+        return err_nomem(err);
+    }
+    count_modifier_data(object, m);
+    return 0;
+}
+
+/* modifier_library: every entry validated, ids unique. */
+static int read_modifier_library(json_t *root, const struct limits *limits,
+                                 struct dson_file *out, struct err *err)
+{
+    json_t *library = json_object_get(root, "modifier_library");
+    if (library == NULL || json_is_null(library))
+        return 0;
+    if (!json_is_array(library))
+        return wrong_type(err, "/modifier_library", "an array of modifiers");
+    size_t count = json_array_size(library);
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/modifier_library has %zu modifiers; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/modifier_library");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->modifier_defs = calloc(count, sizeof *out->modifier_defs);
+    if (out->modifier_defs == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        out->modifier_def_count = i + 1;
+        if (read_modifier_def(json_array_get(library, i), i, &out->modifier_defs[i], err) != 0)
+            return -1;
+    }
+    size_t first = 0, second = 0;
+    int found = first_duplicate(modifier_def_id_of, out, count, &first, &second);
+    if (found < 0)
+        return err_nomem(err);
+    if (found == 1) {
+        char field[64];
+        snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
+        err_set(err, ERR_UNPROCESSABLE, "duplicate-modifier-id",
+                "modifier id \"%.200s\" at /modifier_library/%zu is already used at "
+                "/modifier_library/%zu",
+                out->modifier_defs[second].id, second, first);
+        err_set_field(err, field);
+        return -1;
+    }
+    return 0;
+}
+
+/* The formulas array of entry `index` of `library_name` (the entry is a
+ * validated object), NULL when it has none. */
+static int formulas_of(json_t *library, const char *library_name, size_t index, json_t **out,
+                       struct err *err)
+{
+    json_t *formulas = json_object_get(json_array_get(library, index), "formulas");
+    *out = NULL;
+    if (formulas == NULL || json_is_null(formulas))
+        return 0;
+    if (!json_is_array(formulas)) {
+        char field[96];
+        snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, index);
+        return wrong_type(err, field, "an array of formulas");
+    }
+    *out = formulas;
+    return 0;
+}
+
+/* Counts the formulas of every entry of `library_name`, within the limit. */
+static int count_formulas(json_t *root, const char *library_name, size_t entries,
+                          const struct limits *limits, size_t *total, struct err *err)
+{
+    json_t *library = json_object_get(root, library_name);
+    for (size_t i = 0; i < entries; i++) {
+        json_t *formulas;
+        if (formulas_of(library, library_name, i, &formulas, err) != 0)
+            return -1;
+        size_t size = json_array_size(formulas);
+        if (size > limits->formulas_per_file - *total) {
+            char field[96];
+            snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, i);
+            err_set(err, ERR_TOO_LARGE, "too-many-formulas",
+                    "the file has more than %zu formulas (formulas_per_file) by %s", 
+                    limits->formulas_per_file, field);
+            err_set_field(err, field);
+            return -1;
+        }
+        *total += size;
+    }
+    return 0;
+}
+
+/* Keeps each formula object of `library_name`'s entries, in order. */
+static int keep_formulas(json_t *root, const char *library_name, enum dson_owner_kind kind,
+                         size_t entries, struct dson_file *out, struct err *err)
+{
+    json_t *library = json_object_get(root, library_name);
+    for (size_t i = 0; i < entries; i++) {
+        json_t *formulas;
+        if (formulas_of(library, library_name, i, &formulas, err) != 0)
+            return -1;
+        const char *owner_id =
+            kind == DSON_OWNER_NODE ? out->nodes[i].id : out->modifier_defs[i].id;
+        if (kind == DSON_OWNER_MODIFIER)
+            out->modifier_defs[i].formula_count = json_array_size(formulas);
+        for (size_t f = 0; f < json_array_size(formulas); f++) {
+            struct dson_formula *formula = &out->formulas[out->formula_count];
+            formula->owner_kind = kind;
+            formula->owner_index = i;
+            formula->index = f;
+            formula->owner_id = strdup(owner_id);
+            formula->object = json_incref(json_array_get(formulas, f));
+            out->formula_count++;
+            if (formula->owner_id == NULL)
+                return err_nomem(err);
+        }
+    }
+    return 0;
+}
+
+/* The formulas of node_library, then of modifier_library, kept unparsed. */
+static int read_formulas(json_t *root, const struct limits *limits, struct dson_file *out,
+                         struct err *err)
+{
+    size_t total = 0;
+    if (count_formulas(root, "node_library", out->node_count, limits, &total, err) != 0 ||
+        count_formulas(root, "modifier_library", out->modifier_def_count, limits, &total,
+                       err) != 0)
+        return -1;
+    if (total == 0)
+        return 0;
+    out->formulas = calloc(total, sizeof *out->formulas);
+    if (out->formulas == NULL)
+        return err_nomem(err);
+    if (keep_formulas(root, "node_library", DSON_OWNER_NODE, out->node_count, out, err) != 0 ||
+        keep_formulas(root, "modifier_library", DSON_OWNER_MODIFIER, out->modifier_def_count,
+                      out, err) != 0)
+        return -1;
+    return 0;
+}
+
+static int read_node_library(json_t *root, const struct limits *limits, struct dson_file *out,
+                             struct err *err)
+{
+    json_t *library = json_object_get(root, "node_library");
+    if (library == NULL || json_is_null(library))
+        return 0;
+    if (!json_is_array(library))
+        return wrong_type(err, "/node_library", "an array of nodes");
+    size_t count = json_array_size(library);
+    if (count > limits->nodes_per_file) {
+        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+                "/node_library has %zu nodes; the limit is %zu (nodes_per_file)", count,
+                limits->nodes_per_file);
+        err_set_field(err, "/node_library");
+        return -1;
+    }
+    if (count == 0)
+        return 0;
+    out->nodes = calloc(count, sizeof *out->nodes);
+    if (out->nodes == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < count; i++) {
+        out->node_count = i + 1;
+        if (read_node(json_array_get(library, i), i, &out->nodes[i], err) != 0)
+            return -1;
+    }
+    return check_duplicate_ids(out, err);
+}
+
 static int not_dson(struct err *err, const char *why)
 {
     err_set(err, ERR_UNPROCESSABLE, "not-dson", "not a DSON document: %s", why);
@@ -879,32 +1233,13 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
         return -1;
 
     if (read_animations(root, limits, out, err) != 0 ||
-        read_instances(root, limits, out, err) != 0 || read_modifiers(root, limits, out, err) != 0)
+        read_instances(root, limits, out, err) != 0 ||
+        read_modifiers(root, limits, out, err) != 0 ||
+        read_node_library(root, limits, out, err) != 0 ||
+        read_modifier_library(root, limits, out, err) != 0 ||
+        read_formulas(root, limits, out, err) != 0)
         return -1;
-    json_t *library = json_object_get(root, "node_library");
-    if (library == NULL || json_is_null(library))
-        return 0;
-    if (!json_is_array(library))
-        return wrong_type(err, "/node_library", "an array of nodes");
-    size_t count = json_array_size(library);
-    if (count > limits->nodes_per_file) {
-        err_set(err, ERR_TOO_LARGE, "too-many-nodes",
-                "/node_library has %zu nodes; the limit is %zu (nodes_per_file)", count,
-                limits->nodes_per_file);
-        err_set_field(err, "/node_library");
-        return -1;
-    }
-    if (count == 0)
-        return 0;
-    out->nodes = calloc(count, sizeof *out->nodes);
-    if (out->nodes == NULL)
-        return err_nomem(err);
-    for (size_t i = 0; i < count; i++) {
-        out->node_count = i + 1;
-        if (read_node(json_array_get(library, i), i, &out->nodes[i], err) != 0)
-            return -1;
-    }
-    return check_duplicate_ids(out, err);
+    return 0;
 }
 
 /*
@@ -986,6 +1321,71 @@ static long index_find(const struct id_entry *entries, size_t count, const char 
     while (hit > entries && strcmp(hit[-1].id, text) == 0)
         hit--;
     return (long)hit->index;
+}
+
+/* Modifier parents (an absent one is this file) and alias targets. */
+static int resolve_modifier_defs(struct dson_file *file, const char *file_path,
+                                 const char *file_dir, struct err *err)
+{
+    for (size_t i = 0; i < file->modifier_def_count; i++) {
+        struct dson_modifier_def *m = &file->modifier_defs[i];
+        char field[96];
+        dson_ref_free(&m->parent_ref);
+        if (m->parent == NULL) {
+            m->parent_ref.path = strdup(file_path);
+            m->parent_ref.key = uri_path_key(file_path);
+            if (m->parent_ref.path == NULL || m->parent_ref.key == NULL)
+                return err_nomem(err);
+        } else {
+            snprintf(field, sizeof field, "/modifier_library/%zu/parent", i);
+            int resolved = resolve_ref(m->parent, file_path, file_dir, &m->parent_ref, err);
+            if (resolved < 0) {
+                err_set_field(err, field);
+                return -1;
+            }
+            if (resolved == 0) {
+                err_set(err, ERR_UNPROCESSABLE, "invalid-reference",
+                        "%s \"%.200s\" does not name an asset (expected FILE#ID or #ID)", field,
+                        m->parent);
+                err_set_field(err, field);
+                return -1;
+            }
+        }
+        if (m->target_channel != NULL) {
+            snprintf(field, sizeof field, "/modifier_library/%zu/channel/target_channel", i);
+            formula_url_free(&m->target);
+            if (formula_url_parse(m->target_channel, file_path, &m->target, err) != 0) {
+                formula_url_free(&m->target);
+                m->target.slot = FORMULA_PROPERTY_OTHER;
+                err_set_field(err, field);
+                return -1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* Every formula kept by dson_parse through formula_parse. */
+static int parse_formulas(struct dson_file *file, const char *file_path, struct err *err)
+{
+    for (size_t i = 0; i < file->formula_count; i++) {
+        struct dson_formula *f = &file->formulas[i];
+        if (f->object == NULL)
+            continue; /* parsed by an earlier call */
+        char pointer[96];
+        snprintf(pointer, sizeof pointer, "/%s/%zu/formulas/%zu",
+                 f->owner_kind == DSON_OWNER_NODE ? "node_library" : "modifier_library",
+                 f->owner_index, f->index);
+        if (formula_parse(f->object, file_path, pointer, &f->formula, err) != 0)
+            return -1;
+        f->output = strdup(json_string_value(json_object_get(f->object, "output")));
+        f->operations = json_dumps(json_object_get(f->object, "operations"), JSON_COMPACT);
+        if (f->output == NULL || f->operations == NULL)
+            return err_nomem(err);
+        json_decref(f->object);
+        f->object = NULL;
+    }
+    return 0;
 }
 
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err)
@@ -1097,6 +1497,9 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
             at = same_file_parent[at];
         }
     }
+    if (resolve_modifier_defs(file, file_path, file_dir, err) != 0 ||
+        parse_formulas(file, file_path, err) != 0)
+        goto out;
     rc = 0;
 out:
     free(file_key);

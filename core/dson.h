@@ -1,11 +1,16 @@
 /*
  * dson: a DSON document (a .dsf or .duf file) read into plain structs.
  *
- * Everything of a node that the DSON spec defines is read with the spec's
- * defaults; each transform channel is found by its id (x/y/z) in any order
- * and is kept verbatim too, so that nothing a later feature needs is lost.
- * Validation is complete before anything is stored: a document either
- * parses whole or is rejected with the JSON pointer of the offending field.
+ * What is read: node_library (every field of a node that the DSON spec
+ * defines, with the spec's defaults; each transform channel found by its id
+ * (x/y/z) in any order and kept verbatim too, so that nothing a later
+ * feature needs is lost), modifier_library (ids, parents, the one channel,
+ * region and group; morph deltas and skin weights are counted, not kept),
+ * the formulas of nodes and modifiers (checked by formula_parse, their
+ * operations kept as written), and the scene (node instances, modifier
+ * instances, animations). Validation is complete before anything is stored:
+ * a document either parses and resolves whole or is rejected with the JSON
+ * pointer of the offending field.
  */
 #ifndef DSOND_DSON_H
 #define DSOND_DSON_H
@@ -15,6 +20,7 @@
 #include <stddef.h>
 
 #include "err.h"
+#include "formula.h"
 #include "limits.h"
 #include "xform.h"
 
@@ -123,7 +129,59 @@ struct dson_modifier {
     char *raw;     /* the entry verbatim */
 };
 
+/* A modifier_library entry: a morph, a skin binding or a pure dial. */
+struct dson_modifier_def {
+    char *id;
+    char *name;              /* falls back to id */
+    char *label;             /* NULL when absent */
+    char *parent;            /* URI as written, NULL when absent */
+    /* Filled by dson_resolve_refs: the file the parent names (this file for
+     * "#id" and when there is no parent) and the id, NULL without a parent.
+     * The id may name a geometry or another non-node asset. */
+    struct dson_ref parent_ref;
+    char *channel_id;        /* channel.id, NULL when there is no channel */
+    char *type;              /* channel.type: float (default), int, bool, alias, or as written */
+    bool has_value;
+    double value;            /* for bool channels, true and false read as 1 and 0 */
+    bool has_current_value;
+    double current_value;
+    bool has_min, has_max;
+    double min, max;
+    bool clamped;
+    bool locked;
+    char *target_channel;    /* an alias's channel.target_channel as written, else NULL */
+    struct formula_url target; /* it parsed by dson_resolve_refs; all NULL otherwise */
+    char *region;            /* NULL when absent */
+    char *group;             /* NULL when absent */
+    long long delta_count;   /* morph.deltas.count, else the length of morph.deltas.values */
+    long long skin_count;    /* the length of skin.joints */
+    size_t formula_count;    /* entries of its formulas array */
+    long ordinal;            /* index in modifier_library */
+};
+
+enum dson_owner_kind { DSON_OWNER_NODE = 0, DSON_OWNER_MODIFIER };
+
+/*
+ * One formula of a node_library or modifier_library entry. dson_parse keeps
+ * the object as written; dson_resolve_refs parses it (URLs are relative to
+ * the file) and fills output, operations and formula, dropping the object.
+ */
+struct dson_formula {
+    enum dson_owner_kind owner_kind;
+    char *owner_id;          /* the node's or the modifier's id */
+    size_t owner_index;      /* index in nodes or modifier_defs */
+    size_t index;            /* index in the owner's formulas array */
+    json_t *object;          /* owned reference until parsed, then NULL */
+    char *output;            /* output as written (after parsing) */
+    char *operations;        /* the operations array as compact JSON (after parsing) */
+    struct formula formula;  /* parsed (after parsing) */
+};
+
 struct dson_file {
+    struct dson_modifier_def *modifier_defs;
+    size_t modifier_def_count;
+    struct dson_formula *formulas; /* node formulas in node order, then modifier formulas */
+    size_t formula_count;
     struct dson_modifier *modifiers;
     size_t modifier_count;
     struct dson_instance *instances;
@@ -152,8 +210,15 @@ struct dson_file {
  *                                           with an id used twice, or a bad override
  *   ERR_UNPROCESSABLE "invalid-animation"   a scene.animations entry without a string
  *                                           url or with keys anim_parse_keys refuses
- *   ERR_TOO_LARGE     "too-many-nodes"      more than limits->nodes_per_file
+ *   ERR_UNPROCESSABLE "modifier-missing-id" a modifier_library entry without a non-empty
+ *                                           string id
+ *   ERR_UNPROCESSABLE "duplicate-modifier-id" two modifier_library entries with one id
+ *   ERR_TOO_LARGE     "too-many-nodes"      more than limits->nodes_per_file entries in
+ *                                           node_library, modifier_library or a scene list
+ *   ERR_TOO_LARGE     "too-many-formulas"   more than limits->formulas_per_file formulas
+ *                                           (field: the formulas array that goes past it)
  *   ERR_INTERNAL
+ * Formulas are checked by dson_resolve_refs, which needs the file's path.
  */
 int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out, struct err *err);
 
@@ -164,10 +229,17 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
  * the name scheme ("name:/path#Name") names a node by name, then by id.
  * Checks that same-file parents exist and form no cycle. A source that does
  * not name a node (no '#', or the name scheme) is kept as written, unresolved.
- * Errors (field = JSON pointer of the reference):
+ * Modifier parents resolve the same way (an absent one names this file,
+ * id NULL; "#geometry" need not be a node); alias targets are parsed with
+ * formula_url_parse and every formula with formula_parse, against the same
+ * path. Errors (field = JSON pointer of the reference):
  *   ERR_UNPROCESSABLE "unknown-parent"   "#id" parent that is not a node of this file
  *   ERR_UNPROCESSABLE "parent-cycle"     (detail lists the cycle)
- *   ERR_UNPROCESSABLE "invalid-reference" a parent that cannot name a node
+ *   ERR_UNPROCESSABLE "invalid-reference" a node or modifier parent that cannot name
+ *                                        an asset
+ *   ERR_UNPROCESSABLE "invalid-formula-url" an alias target_channel that does not parse
+ *   ERR_UNPROCESSABLE formula_parse's codes, field = the formula's pointer
+ *                                        ("/modifier_library/4/formulas/0/operations/2")
  *   ERR_INVALID       "path-escape" / "invalid-path" from uri_normalize_path
  */
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err);
@@ -182,6 +254,14 @@ void dson_ref_free(struct dson_ref *ref);
 /* Release the members of one animation / instance and zero it. Accept NULL. */
 void dson_animation_free(struct dson_animation *animation);
 void dson_instance_free(struct dson_instance *instance);
+/* Release the members of one modifier instance / definition / formula and
+ * zero it. Accept NULL. */
+void dson_modifier_free(struct dson_modifier *modifier);
+void dson_modifier_def_free(struct dson_modifier_def *modifier);
+void dson_formula_free(struct dson_formula *formula);
+
+/* Index of the modifier_library entry with `id`, or -1. */
+long dson_find_modifier_def(const struct dson_file *file, const char *id);
 
 /* Releases everything of `file` and zeroes it. Accepts NULL. */
 void dson_file_free(struct dson_file *file);

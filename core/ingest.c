@@ -89,14 +89,23 @@ static int content_path(const struct dson_file *doc, char **out, struct err *err
     return rc;
 }
 
+/* What one file holds, as the answer counts it. */
+struct answer_counts {
+    long long nodes;
+    long long modifiers;
+    long long formulas;
+};
+
 static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
-                           enum cache_store_status status, size_t nodes, json_t *unresolved)
+                           enum cache_store_status status, const struct answer_counts *counts,
+                           json_t *unresolved)
 {
     char *uri = uri_for_node(path, NULL);
-    json_t *answer = json_pack("{s:s?, s:s, s:s, s:I, s:s, s:I, s:o}", "uri", uri, "path", path,
-                               "sha256", sha256, "bytes", (json_int_t)bytes, "status",
-                               status_name(status), "nodes", (json_int_t)nodes, "unresolved",
-                               unresolved);
+    json_t *answer = json_pack("{s:s?, s:s, s:s, s:I, s:s, s:I, s:I, s:I, s:o}", "uri", uri,
+                               "path", path, "sha256", sha256, "bytes", (json_int_t)bytes,
+                               "status", status_name(status), "nodes", (json_int_t)counts->nodes,
+                               "modifiers", (json_int_t)counts->modifiers, "formulas",
+                               (json_int_t)counts->formulas, "unresolved", unresolved);
     free(uri);
     return answer;
 }
@@ -178,7 +187,8 @@ int ingest_check_unchanged(struct cache *cache, const struct limits *limits, con
         goto out;
     }
     sha256_hex(body, len, sha);
-    if (cache_get_file(cache, key, &existing, NULL) != 0 || strcmp(existing.sha256, sha) != 0) {
+    if (cache_get_file(cache, key, &existing, NULL) != 0 || strcmp(existing.sha256, sha) != 0 ||
+        existing.stale) {
         rc = 0;
         goto out;
     }
@@ -186,8 +196,9 @@ int ingest_check_unchanged(struct cache *cache, const struct limits *limits, con
         goto out;
     if (ingest_unresolved_json(cache, existing.file_id, &unresolved, NULL, err) != 0)
         goto out;
-    *answer = answer_json(existing.path, sha, len, CACHE_UNCHANGED, (size_t)existing.node_count,
-                          unresolved);
+    struct answer_counts counts = {existing.node_count, existing.modifier_count,
+                                   existing.formula_count};
+    *answer = answer_json(existing.path, sha, len, CACHE_UNCHANGED, &counts, unresolved);
     unresolved = NULL;
     rc = *answer != NULL ? 1 : err_nomem(err);
 out:
@@ -260,8 +271,11 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
         load_missing_targets(cache, file_id, err) != 0 ||
         ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
         return -1;
-    *answer = answer_json(prepared->path, prepared->sha, prepared->bytes, *status,
-                          prepared->doc.node_count, unresolved);
+    struct answer_counts counts = {(long long)prepared->doc.node_count,
+                                   (long long)prepared->doc.modifier_def_count,
+                                   (long long)prepared->doc.formula_count};
+    *answer = answer_json(prepared->path, prepared->sha, prepared->bytes, *status, &counts,
+                          unresolved);
     return *answer != NULL ? 0 : err_nomem(err);
 }
 

@@ -19,7 +19,8 @@
  * Ingests `body` (borrowed) as the file at content path `path` (decoded, as
  * it arrives in a URL; NULL = take the document's asset_info.id). On success
  * *answer is new: {"uri", "path", "sha256", "bytes", "status", "nodes",
- * "unresolved": [{from, field, target}]} and *status says what happened.
+ * "modifiers", "formulas", "unresolved": [{from, field, target}]} and
+ * *status says what happened.
  * References to files that are not in the cache are handed to the cache's
  * loader (cache_load_missing), so that files under a content root arrive
  * with the file that needs them; what stays missing is listed.

@@ -5,7 +5,7 @@
     "title": "dsond",
     "version": "0.1.0",
     "summary": "World transforms of DAZ DSON figures over HTTP",
-    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
+    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`) and its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
   },
   "servers": [
     {
@@ -25,6 +25,10 @@
     {
       "name": "nodes",
       "description": "reading nodes and references"
+    },
+    {
+      "name": "modifiers",
+      "description": "modifier definitions (morph dials, controllers, aliases) and their formulas"
     },
     {
       "name": "scan",
@@ -66,7 +70,7 @@
                     "value": {
                       "service": "dsond",
                       "version": "0.1.0",
-                      "routes": ["GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms"]
+                      "routes": ["GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms"]
                     }
                   }
                 }
@@ -347,6 +351,8 @@
                           "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
                           "asset_type": "figure",
                           "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
                           "generation": 1,
                           "ingested_at": "2026-12-14T04:44:07.399Z"
                         }
@@ -494,6 +500,8 @@
                       "bytes": 54519,
                       "status": "unchanged",
                       "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": []
                     }
                   }
@@ -512,6 +520,22 @@
               "application/json": {
                 "schema": {
                   "$ref": "#/components/schemas/IngestResult"
+                },
+                "examples": {
+                  "new-morph": {
+                    "summary": "A dial that tilts the demo figure's left hand",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Hand%20Dial.dsf",
+                      "path": "/data/dsond/Demo/Hand Dial.dsf",
+                      "sha256": "10c9fc3034f9109de31208fdeb7600b21a94a4487014a026eb14f4ad25271117",
+                      "bytes": 455,
+                      "status": "created",
+                      "nodes": 0,
+                      "modifiers": 1,
+                      "formulas": 1,
+                      "unresolved": []
+                    }
+                  }
                 }
               }
             }
@@ -633,7 +657,7 @@
             }
           },
           "413": {
-            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`.",
+            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`, `too-many-formulas`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -652,7 +676,7 @@
                           "const": 413
                         },
                         "code": {
-                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes"]
+                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes", "too-many-formulas"]
                         }
                       }
                     }
@@ -662,7 +686,7 @@
             }
           },
           "422": {
-            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`.",
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -681,11 +705,25 @@
                           "const": 422
                         },
                         "code": {
-                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle"]
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long"]
                         }
                       }
                     }
                   ]
+                },
+                "examples": {
+                  "bad-formula": {
+                    "summary": "A formula whose mult finds one number on the stack",
+                    "value": {
+                      "type": "/problems/formula-stack-underflow",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "formula-stack-underflow",
+                      "detail": "/modifier_library/0/formulas/0/operations/1: mult pops 2 numbers but the stack holds 1",
+                      "field": "/modifier_library/0/formulas/0/operations/1",
+                      "request_id": "261b652a0f2e6e3621b8fd63570f6f4c"
+                    }
+                  }
                 }
               }
             }
@@ -795,6 +833,82 @@
                     },
                     "node_library": []
                   }
+                },
+                "new-morph": {
+                  "summary": "A dial that tilts the demo figure's left hand",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Hand Dial.dsf",
+                      "type": "modifier"
+                    },
+                    "modifier_library": [
+                      {
+                        "id": "HandTilt",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                        "channel": {
+                          "id": "value",
+                          "type": "float",
+                          "value": 0,
+                          "min": 0,
+                          "max": 1,
+                          "clamped": true
+                        },
+                        "formulas": [
+                          {
+                            "output": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                            "operations": [
+                              {
+                                "op": "push",
+                                "url": "DemoFigure:#HandTilt?value"
+                              },
+                              {
+                                "op": "push",
+                                "val": 30
+                              },
+                              {
+                                "op": "mult"
+                              }
+                            ]
+                          }
+                        ]
+                      }
+                    ]
+                  }
+                },
+                "bad-formula": {
+                  "summary": "A formula whose mult finds one number on the stack",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Broken Morph.dsf"
+                    },
+                    "modifier_library": [
+                      {
+                        "id": "Broken",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                        "channel": {
+                          "id": "value",
+                          "type": "float",
+                          "value": 0
+                        },
+                        "formulas": [
+                          {
+                            "output": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                            "operations": [
+                              {
+                                "op": "push",
+                                "val": 20
+                              },
+                              {
+                                "op": "mult"
+                              }
+                            ]
+                          }
+                        ]
+                      }
+                    ]
+                  }
                 }
               }
             }
@@ -866,6 +980,8 @@
                       "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
                       "asset_type": "figure",
                       "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "generation": 1,
                       "ingested_at": "2026-12-14T04:44:07.571Z",
                       "unresolved": [],
@@ -1065,6 +1181,14 @@
               "escape": {
                 "summary": "A path that leaves the content root (sent as is: a client that removes dot segments sends another path)",
                 "value": "data/../../etc/passwd.dsf"
+              },
+              "new-morph": {
+                "summary": "A dial that tilts the demo figure's left hand",
+                "value": "data/dsond/Demo/Hand Dial.dsf"
+              },
+              "bad-formula": {
+                "summary": "A formula whose mult finds one number on the stack",
+                "value": "data/dsond/Demo/Broken Morph.dsf"
               }
             }
           },
@@ -1095,6 +1219,8 @@
                       "bytes": 54519,
                       "status": "unchanged",
                       "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": []
                     }
                   }
@@ -1124,6 +1250,8 @@
                       "bytes": 318,
                       "status": "created",
                       "nodes": 1,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": []
                     }
                   },
@@ -1136,6 +1264,8 @@
                       "bytes": 216,
                       "status": "created",
                       "nodes": 1,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": [
                         {
                           "from": "/data/dsond/Props/Wand.dsf#wand",
@@ -1155,6 +1285,22 @@
                       "bytes": 54519,
                       "status": "created",
                       "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
+                      "unresolved": []
+                    }
+                  },
+                  "new-morph": {
+                    "summary": "A dial that tilts the demo figure's left hand",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Hand%20Dial.dsf",
+                      "path": "/data/dsond/Demo/Hand Dial.dsf",
+                      "sha256": "10c9fc3034f9109de31208fdeb7600b21a94a4487014a026eb14f4ad25271117",
+                      "bytes": 455,
+                      "status": "created",
+                      "nodes": 0,
+                      "modifiers": 1,
+                      "formulas": 1,
                       "unresolved": []
                     }
                   }
@@ -1281,7 +1427,7 @@
             }
           },
           "413": {
-            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`.",
+            "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-nodes`, `too-many-formulas`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1300,7 +1446,7 @@
                           "const": 413
                         },
                         "code": {
-                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes"]
+                          "enum": ["body-too-large", "inflated-too-large", "too-many-nodes", "too-many-formulas"]
                         }
                       }
                     }
@@ -1310,7 +1456,7 @@
             }
           },
           "422": {
-            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`.",
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1329,7 +1475,7 @@
                           "const": 422
                         },
                         "code": {
-                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle"]
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long"]
                         }
                       }
                     }
@@ -1357,6 +1503,18 @@
                       "detail": "node id \"a\" at /node_library/1 is already used at /node_library/0",
                       "field": "/node_library/1/id",
                       "request_id": "e8c5508edf7dc88140ecdc3c9fa8afc3"
+                    }
+                  },
+                  "bad-formula": {
+                    "summary": "A formula whose mult finds one number on the stack",
+                    "value": {
+                      "type": "/problems/formula-stack-underflow",
+                      "title": "Unprocessable Content",
+                      "status": 422,
+                      "code": "formula-stack-underflow",
+                      "detail": "/modifier_library/0/formulas/0/operations/1: mult pops 2 numbers but the stack holds 1",
+                      "field": "/modifier_library/0/formulas/0/operations/1",
+                      "request_id": "261b652a0f2e6e3621b8fd63570f6f4c"
                     }
                   }
                 }
@@ -1555,6 +1713,82 @@
                           {
                             "id": "z",
                             "value": 0
+                          }
+                        ]
+                      }
+                    ]
+                  }
+                },
+                "new-morph": {
+                  "summary": "A dial that tilts the demo figure's left hand",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Hand Dial.dsf",
+                      "type": "modifier"
+                    },
+                    "modifier_library": [
+                      {
+                        "id": "HandTilt",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                        "channel": {
+                          "id": "value",
+                          "type": "float",
+                          "value": 0,
+                          "min": 0,
+                          "max": 1,
+                          "clamped": true
+                        },
+                        "formulas": [
+                          {
+                            "output": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                            "operations": [
+                              {
+                                "op": "push",
+                                "url": "DemoFigure:#HandTilt?value"
+                              },
+                              {
+                                "op": "push",
+                                "val": 30
+                              },
+                              {
+                                "op": "mult"
+                              }
+                            ]
+                          }
+                        ]
+                      }
+                    ]
+                  }
+                },
+                "bad-formula": {
+                  "summary": "A formula whose mult finds one number on the stack",
+                  "value": {
+                    "file_version": "0.6.0.0",
+                    "asset_info": {
+                      "id": "/data/dsond/Demo/Broken Morph.dsf"
+                    },
+                    "modifier_library": [
+                      {
+                        "id": "Broken",
+                        "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                        "channel": {
+                          "id": "value",
+                          "type": "float",
+                          "value": 0
+                        },
+                        "formulas": [
+                          {
+                            "output": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                            "operations": [
+                              {
+                                "op": "push",
+                                "val": 20
+                              },
+                              {
+                                "op": "mult"
+                              }
+                            ]
                           }
                         ]
                       }
@@ -2147,6 +2381,323 @@
         }
       }
     },
+    "/v1/files/{path}/modifiers": {
+      "get": {
+        "operationId": "listFileModifiers",
+        "summary": "A file's modifiers, in file order",
+        "description": "Served by the GET /v1/files/{path} route: a path ending in `/modifiers` lists the modifier_library of the file before it (should no such file exist, the whole path is taken as a file's path). Paged like the nodes.",
+        "tags": ["files"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "The content path without its leading `/` (`data/dsond/Demo/DemoFigure.dsf`). It spans segments: `/` goes as is (or as `%2F`); other reserved characters are percent-encoded (`Copy%20of%20Demo.dsf`, `Jacket%20%231.dsf`). Matched case-insensitively.",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "first-modifiers": {
+                "summary": "The demo morphs' first two modifiers",
+                "value": "data/dsond/Demo/Morphs/DemoMorphs.dsf"
+              },
+              "next-page": {
+                "summary": "The page after the second modifier",
+                "value": "data/dsond/Demo/Morphs/DemoMorphs.dsf"
+              },
+              "missing-file": {
+                "summary": "A file that is not in the cache",
+                "value": "data/dsond/Demo/Nothing Here.dsf"
+              },
+              "bad-limit": {
+                "summary": "A limit out of range",
+                "value": "data/dsond/Demo/Morphs/DemoMorphs.dsf"
+              }
+            }
+          },
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "page size",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "first-modifiers": {
+                "summary": "The demo morphs' first two modifiers",
+                "value": 2
+              },
+              "next-page": {
+                "summary": "The page after the second modifier",
+                "value": 2
+              },
+              "bad-limit": {
+                "summary": "A limit out of range",
+                "value": 5000
+              }
+            }
+          },
+          {
+            "name": "cursor",
+            "in": "query",
+            "required": false,
+            "description": "the `next` of the previous page; absent or empty: the first page",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "next-page": {
+                "summary": "The page after the second modifier",
+                "value": "2"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "a page of modifiers",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/ModifierList"
+                },
+                "examples": {
+                  "first-modifiers": {
+                    "summary": "The demo morphs' first two modifiers",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                      "path": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                      "modifiers": [
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms",
+                          "id": "LongArms",
+                          "name": "LongArms",
+                          "label": "Long Arms",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "parent_uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "type": "float",
+                          "region": "Arms",
+                          "group": "/Actor/People/Shape",
+                          "formula_count": 10
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#CTRLArmsUp",
+                          "id": "CTRLArmsUp",
+                          "name": "body_ctrl_ArmsUp",
+                          "label": "Arms Up",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "parent_uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "type": "float",
+                          "region": "Arms",
+                          "group": "/Pose Controls/Arms",
+                          "formula_count": 6
+                        }
+                      ],
+                      "next": "2"
+                    }
+                  },
+                  "next-page": {
+                    "summary": "The page after the second modifier",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                      "path": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                      "modifiers": [
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L",
+                          "id": "pJCMForearmBend_L",
+                          "name": "pJCMForearmBend_L",
+                          "label": "pJCMForearmBend_L",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "parent_uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "type": "float",
+                          "region": "Arms",
+                          "group": "/Joint Corrective",
+                          "formula_count": 2
+                        }
+                      ],
+                      "next": null
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "bad-limit": {
+                    "summary": "A limit out of range",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "limit \"5000\" must be an integer from 1 to 1000",
+                      "field": "limit",
+                      "request_id": "e7a7856b667a8980029f8f366cbeb89c"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file. Codes: `file-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-file": {
+                    "summary": "A file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "no file /data/dsond/Demo/Nothing Here.dsf/modifiers in the cache",
+                      "request_id": "6e5e2861fcae68a64df60f7442b19756"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
     "/v1/nodes": {
       "get": {
         "operationId": "getNode",
@@ -2514,6 +3065,327 @@
                       "detail": "uri: file /data/dsond/Demo/DemoFigure.dsf has no node \"tail\"",
                       "field": "uri",
                       "request_id": "42a47770bbd00a20bc2ac9c0761c4c4b"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/modifiers": {
+      "get": {
+        "operationId": "getModifier",
+        "summary": "One modifier with its formulas",
+        "description": "A modifier_library entry: its parent as written and resolved, its channel (an alias's target too), region and group, how many morph deltas and skin joints it has (they are not kept), its formulas as written and resolved, and the outputs they drive.",
+        "tags": ["modifiers"],
+        "parameters": [
+          {
+            "name": "uri",
+            "in": "query",
+            "required": true,
+            "description": "the modifier's URI, `FILE#ID` (percent-encode `#` as `%23` in the query)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "corrective": {
+                "summary": "The demo morphs' forearm corrective",
+                "value": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L"
+              },
+              "file-uri": {
+                "summary": "A file's URI, not a modifier's",
+                "value": "/data/dsond/Demo/Morphs/DemoMorphs.dsf"
+              },
+              "missing-modifier": {
+                "summary": "A modifier the file does not have",
+                "value": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#NoSuchDial"
+              },
+              "missing-file": {
+                "summary": "A file that is not in the cache",
+                "value": "/data/dsond/Demo/Nothing Here.dsf#LongArms"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the modifier",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/Modifier"
+                },
+                "examples": {
+                  "corrective": {
+                    "summary": "The demo morphs' forearm corrective",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L",
+                      "file": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                      "id": "pJCMForearmBend_L",
+                      "name": "pJCMForearmBend_L",
+                      "label": "pJCMForearmBend_L",
+                      "parent": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                      "parent_uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                      "channel": {
+                        "id": "value",
+                        "type": "float",
+                        "value": 0.0,
+                        "current_value": null,
+                        "min": 0.0,
+                        "max": 1.0,
+                        "clamped": true,
+                        "locked": false,
+                        "target_channel": null,
+                        "target_uri": null
+                      },
+                      "region": "Arms",
+                      "group": "/Joint Corrective",
+                      "delta_count": 0,
+                      "skin_count": 0,
+                      "formulas": [
+                        {
+                          "output": "DemoFigure:#pJCMForearmBend_L?value",
+                          "stage": "sum",
+                          "operations": [
+                            {
+                              "op": "push",
+                              "url": "l_forearm:/data/dsond/Demo/DemoFigure.dsf#l_forearm?rotation/y"
+                            },
+                            {
+                              "op": "push",
+                              "val": [-90, 1, 0, 0, 0]
+                            },
+                            {
+                              "op": "push",
+                              "val": [0, 0, 0, 0, 0]
+                            },
+                            {
+                              "op": "push",
+                              "val": 2
+                            },
+                            {
+                              "op": "spline_tcb"
+                            }
+                          ],
+                          "output_uri": "DemoFigure:/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L?value",
+                          "inputs": ["l_forearm:/data/dsond/Demo/DemoFigure.dsf#l_forearm?rotation/y"]
+                        },
+                        {
+                          "output": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                          "stage": "sum",
+                          "operations": [
+                            {
+                              "op": "push",
+                              "url": "DemoFigure:#pJCMForearmBend_L?value"
+                            },
+                            {
+                              "op": "push",
+                              "val": 20
+                            },
+                            {
+                              "op": "mult"
+                            }
+                          ],
+                          "output_uri": "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x",
+                          "inputs": ["DemoFigure:/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L?value"]
+                        }
+                      ],
+                      "drives": ["DemoFigure:/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L?value", "l_hand:/data/dsond/Demo/DemoFigure.dsf#l_hand?rotation/x"]
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "no-uri": {
+                    "summary": "Without uri",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "give the modifier as ?uri=FILE%23ID",
+                      "field": "uri",
+                      "request_id": "34f009e04921c0921c7637eae5b73d57"
+                    }
+                  },
+                  "file-uri": {
+                    "summary": "A file's URI, not a modifier's",
+                    "value": {
+                      "type": "/problems/invalid-uri",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-uri",
+                      "detail": "uri \"/data/dsond/Demo/Morphs/DemoMorphs.dsf\" is not a modifier URI (expected /path/file.dsf#modifier_id)",
+                      "field": "uri",
+                      "request_id": "8b4d6a42d114fd515f47b5e97f122b10"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "No such file or modifier. Codes: `file-not-found`, `modifier-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "modifier-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "missing-modifier": {
+                    "summary": "A modifier the file does not have",
+                    "value": {
+                      "type": "/problems/modifier-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "modifier-not-found",
+                      "detail": "uri: file /data/dsond/Demo/Morphs/DemoMorphs.dsf has no modifier \"NoSuchDial\"",
+                      "field": "uri",
+                      "request_id": "aa757246d3ec0fc997922b664e606182"
+                    }
+                  },
+                  "missing-file": {
+                    "summary": "A file that is not in the cache",
+                    "value": {
+                      "type": "/problems/file-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "file-not-found",
+                      "detail": "uri: no file /data/dsond/Demo/Nothing Here.dsf in the cache",
+                      "field": "uri",
+                      "request_id": "26ca3e56e93e4be796cc6702eb8b4073"
                     }
                   }
                 }
@@ -4008,8 +4880,8 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "method-not-allowed", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-nodes", "too-many-channels", "not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "unmatched-channel-keys", "non-finite-result", "cache-error", "cache-open", "out-of-memory", "internal", "cache-busy", "not-ready", "draining"],
-        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `conform-cycle` (422): conform_target followers that follow each other\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `internal` (500): a bug: the handler gave no answer\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere"
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "cache-busy", "not-ready", "draining"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `internal` (500): a bug: the handler gave no answer\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere"
       },
       "Problem": {
         "type": "object",
@@ -4144,7 +5016,7 @@
       },
       "FileSummary": {
         "type": "object",
-        "required": ["uri", "path", "sha256", "bytes", "inflated_bytes", "encoding", "nodes", "generation", "ingested_at"],
+        "required": ["uri", "path", "sha256", "bytes", "inflated_bytes", "encoding", "nodes", "modifiers", "formulas", "generation", "ingested_at"],
         "properties": {
           "uri": {
             "type": "string",
@@ -4184,6 +5056,16 @@
           "nodes": {
             "type": "integer",
             "minimum": 0
+          },
+          "modifiers": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "modifier_library entries"
+          },
+          "formulas": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "formulas of nodes and modifiers"
           },
           "generation": {
             "type": "integer",
@@ -4237,7 +5119,7 @@
       },
       "IngestResult": {
         "type": "object",
-        "required": ["uri", "path", "sha256", "bytes", "status", "nodes", "unresolved"],
+        "required": ["uri", "path", "sha256", "bytes", "status", "nodes", "modifiers", "formulas", "unresolved"],
         "properties": {
           "uri": {
             "type": "string"
@@ -4260,6 +5142,16 @@
           "nodes": {
             "type": "integer",
             "minimum": 0
+          },
+          "modifiers": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "modifier_library entries"
+          },
+          "formulas": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "formulas of nodes and modifiers"
           },
           "unresolved": {
             "type": "array",
@@ -4787,6 +5679,202 @@
               "type": "string"
             },
             "description": "definitions that stand-ins stand for"
+          }
+        }
+      },
+      "ModifierEntry": {
+        "type": "object",
+        "required": ["uri", "id", "name", "type", "formula_count"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "id": {
+            "type": "string"
+          },
+          "name": {
+            "type": "string",
+            "description": "falls back to the id"
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "as written"
+          },
+          "parent_uri": {
+            "type": ["string", "null"],
+            "description": "the parent resolved against the file: an absolute URI (`name:` kept for the name scheme); null without a parent"
+          },
+          "type": {
+            "type": "string",
+            "description": "the channel's type: float (the default), int, bool, alias, or as written"
+          },
+          "region": {
+            "type": ["string", "null"]
+          },
+          "group": {
+            "type": ["string", "null"]
+          },
+          "formula_count": {
+            "type": "integer",
+            "minimum": 0
+          }
+        }
+      },
+      "ModifierList": {
+        "type": "object",
+        "required": ["uri", "path", "modifiers", "next"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "path": {
+            "type": "string"
+          },
+          "modifiers": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/ModifierEntry"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
+          }
+        }
+      },
+      "ModifierChannel": {
+        "type": "object",
+        "required": ["id", "type", "value", "current_value", "min", "max", "clamped", "locked", "target_channel", "target_uri"],
+        "properties": {
+          "id": {
+            "type": ["string", "null"],
+            "description": "null when the modifier has no channel"
+          },
+          "type": {
+            "type": "string"
+          },
+          "value": {
+            "type": ["number", "null"],
+            "description": "bool channels: 1 or 0"
+          },
+          "current_value": {
+            "type": ["number", "null"]
+          },
+          "min": {
+            "type": ["number", "null"]
+          },
+          "max": {
+            "type": ["number", "null"]
+          },
+          "clamped": {
+            "type": "boolean"
+          },
+          "locked": {
+            "type": "boolean"
+          },
+          "target_channel": {
+            "type": ["string", "null"],
+            "description": "an alias's target, as written"
+          },
+          "target_uri": {
+            "type": ["string", "null"],
+            "description": "the alias's target, normalised"
+          }
+        }
+      },
+      "Formula": {
+        "type": "object",
+        "required": ["output", "stage", "operations", "output_uri", "inputs"],
+        "properties": {
+          "output": {
+            "type": "string",
+            "description": "as written"
+          },
+          "stage": {
+            "type": "string",
+            "enum": ["sum", "mult"]
+          },
+          "operations": {
+            "type": "array",
+            "items": {
+              "type": "object"
+            },
+            "description": "as written"
+          },
+          "output_uri": {
+            "type": "string",
+            "description": "the output normalised: [NODE:]FILE#ASSET?PROPERTY with the file always written"
+          },
+          "inputs": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "each push of a url, normalised, in operation order"
+          }
+        }
+      },
+      "Modifier": {
+        "type": "object",
+        "required": ["uri", "file", "id", "name", "label", "parent", "parent_uri", "channel", "region", "group", "delta_count", "skin_count", "formulas", "drives"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "file": {
+            "type": "string",
+            "description": "the content path, decoded"
+          },
+          "id": {
+            "type": "string"
+          },
+          "name": {
+            "type": "string"
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "as written"
+          },
+          "parent_uri": {
+            "type": ["string", "null"]
+          },
+          "channel": {
+            "$ref": "#/components/schemas/ModifierChannel"
+          },
+          "region": {
+            "type": ["string", "null"]
+          },
+          "group": {
+            "type": ["string", "null"]
+          },
+          "delta_count": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "morph deltas (counted, not kept)"
+          },
+          "skin_count": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "skin binding joints (counted, not kept)"
+          },
+          "formulas": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/Formula"
+            }
+          },
+          "drives": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "the normalised outputs of its formulas, once each"
           }
         }
       }

@@ -11,7 +11,15 @@
 #include "catalog.h"
 #include "ingest.h"
 
-#define NODES_SUFFIX "/nodes"
+/* A file path with one of these after it lists that part of the file. */
+static const struct {
+    const char *suffix;
+    int (*list)(struct cache *, const char *, const char *, const char *, json_t **,
+                struct err *);
+} file_lists[] = {
+    {"/nodes", catalog_file_nodes},
+    {"/modifiers", catalog_file_modifiers},
+};
 
 /*
  * Uploads are decoded and parsed without the writer (the expensive part,
@@ -102,19 +110,23 @@ void api_files_get(const struct api_request *request, struct api_reply *reply)
         goto out;
     /* ".../Genesis9.dsf/nodes" lists the nodes of Genesis9.dsf; should no
      * such file exist, the whole path is taken as a file's path. */
-    size_t len = strlen(request->subpath), suffix = strlen(NODES_SUFFIX);
-    if (len > suffix && strcmp(request->subpath + len - suffix, NODES_SUFFIX) == 0) {
+    size_t len = strlen(request->subpath);
+    for (size_t i = 0; i < sizeof file_lists / sizeof file_lists[0]; i++) {
+        size_t suffix = strlen(file_lists[i].suffix);
+        if (len <= suffix || strcmp(request->subpath + len - suffix, file_lists[i].suffix) != 0)
+            continue;
         char *file = strndup(request->subpath, len - suffix);
         if (file == NULL) {
             err_nomem(&err);
             goto out;
         }
-        rc = catalog_file_nodes(reader, file, api_query_arg(request, "cursor"),
+        rc = file_lists[i].list(reader, file, api_query_arg(request, "cursor"),
                                 api_query_arg(request, "limit"), &answer, &err);
         free(file);
         if (rc == 0 || err.kind != ERR_NOT_FOUND)
             goto out;
         err_clear(&err);
+        break;
     }
     rc = catalog_file(reader, request->subpath, &answer, &err);
 out:

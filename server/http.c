@@ -32,6 +32,7 @@
 #include "api.h"
 #include "api_files.h"
 #include "api_health.h"
+#include "api_modifiers.h"
 #include "api_nodes.h"
 #include "api_scan.h"
 #include "api_transforms.h"
@@ -79,6 +80,7 @@ static const struct route routes[] = {
     {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}", ROUTE_WRITE},
     {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved", 0},
     {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes", ROUTE_ETAG},
+    {"/v1/modifiers", ROUTE_EXACT, "GET", api_modifiers_get, "/v1/modifiers", ROUTE_ETAG},
     {"/v1/scan", ROUTE_EXACT, "GET", api_scan_status, "/v1/scan", 0},
     {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan", ROUTE_WRITE},
     {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms", ROUTE_ETAG},

@@ -20,10 +20,10 @@
  *   examples_succeed                each response example is a request (the
  *                                   parameters and body examples of its name, path
  *                                   templates filled in) sent to a dsond holding
- *                                   the demo figure: the status, content type,
- *                                   problem code and documented headers are as
- *                                   documented and the body validates against
- *                                   the response schema
+ *                                   the demo figure and its morphs: the status,
+ *                                   content type, problem code and documented
+ *                                   headers are as documented and the body
+ *                                   validates against the response schema
  *   writes_need_the_documented_token  operations with bearer security answer the
  *                                   documented 401 without it and 403 with a wrong one
  *   etags_answer_304                operations documenting 304 answer it to
@@ -56,6 +56,9 @@
 #define ROUTE_SOURCE "server/http.c"
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
 #define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define MORPHS_FILE "deploy/demo/DemoMorphs.dsf"
+#define MORPHS_URL "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
+#define SERVER_FILES 2 /* what start_server puts */
 #define TOKEN "openapi-test-token-8c1f"
 
 static const char *const methods[] = {"get", "put", "post", "delete", "patch", "head", "options",
@@ -776,27 +779,35 @@ static void setup_remove(struct setup *s)
     rmdir(s->dir);
 }
 
-/* A dsond with the demo figure, as the document's examples expect. */
+/* PUTs the repository file `file` at `url`; 0 when it was created. */
+static int put_file(const struct api_server *server, const char *file, const char *url)
+{
+    size_t len = 0;
+    char *data = harness_read_file(file, &len);
+    if (data == NULL) {
+        harness_fail(__FILE__, __LINE__, "cannot read %s", file);
+        return -1;
+    }
+    struct request put = {.method = "PUT", .body = data, .body_len = len};
+    snprintf(put.target, sizeof put.target, "%s", url);
+    struct answer a;
+    send_request(server, &put, "Authorization: Bearer " TOKEN, &a);
+    CHECK_MSG(a.status == 201, "PUT %s: %ld %s", file, a.status, a.body);
+    int rc = a.status == 201 ? 0 : -1;
+    answer_free(&a);
+    request_free(&put);
+    return rc;
+}
+
+/* A dsond with the demo figure and its morphs, as the document's examples expect. */
 static int start_server(const struct setup *s, struct api_server *server)
 {
     const char *args[] = {"--content-root", s->root, "--token-file", s->token_file, NULL};
     if (api_server_start(server, args) != 0)
         return -1;
-    size_t len = 0;
-    char *demo = harness_read_file(DEMO_FILE, &len);
-    if (demo == NULL) {
-        harness_fail(__FILE__, __LINE__, "cannot read %s", DEMO_FILE);
+    if (put_file(server, DEMO_FILE, DEMO_URL) != 0 || put_file(server, MORPHS_FILE, MORPHS_URL) != 0)
         return -1;
-    }
-    struct request put = {.method = "PUT", .body = demo, .body_len = len};
-    snprintf(put.target, sizeof put.target, "%s", DEMO_URL);
-    struct answer a;
-    send_request(server, &put, "Authorization: Bearer " TOKEN, &a);
-    CHECK_MSG(a.status == 201, "PUT the demo figure: %ld %s", a.status, a.body);
-    int rc = a.status == 201 ? 0 : -1;
-    answer_free(&a);
-    request_free(&put);
-    return rc;
+    return 0;
 }
 
 static void stop_server(struct api_server *server)
@@ -1464,7 +1475,7 @@ static void auth_operation(json_t *doc, const char *path, const char *method, js
             snprintf(list.target, sizeof list.target, "/v1/files?limit=1000");
             send_request(&server, &list, NULL, &a);
             json_t *files = json_object_get(a.json, "files");
-            CHECK_MSG(json_array_size(files) == 1, "%s %s refused with %ld changed the cache: %s",
+            CHECK_MSG(json_array_size(files) == SERVER_FILES, "%s %s refused with %ld changed the cache: %s",
                       method, path, attempts[k].status, a.body);
             answer_free(&a);
             request_free(&list);
