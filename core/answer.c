@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "decimal.h"
 #include "dson.h"
 
 struct text {
@@ -89,20 +90,9 @@ static void put_string(struct text *t, const char *s)
 
 static void put_number(struct text *t, double v)
 {
-    char buffer[40];
-    int n;
-    v += 0.0; /* no -0 */
-    if (v == floor(v) && fabs(v) < 1e15) {
-        n = snprintf(buffer, sizeof buffer, "%lld.0", (long long)v);
-    } else {
-        n = snprintf(buffer, sizeof buffer, "%.17g", v);
-        if (strpbrk(buffer, ".eni") == NULL && n < (int)sizeof buffer - 3) {
-            buffer[n++] = '.';
-            buffer[n++] = '0';
-            buffer[n] = '\0';
-        }
-    }
-    put(t, buffer, (size_t)n);
+    char buffer[DECIMAL_MAX];
+    size_t n = decimal_format(v, buffer);
+    put(t, buffer, n);
 }
 
 static void put_numbers(struct text *t, const double *values, size_t count)

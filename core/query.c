@@ -18,6 +18,7 @@
 #include "keys.h"
 #include "locate.h"
 #include "rig.h"
+#include "sha256.h"
 #include "uri.h"
 
 static const char *const request_members[] = {"figure", "pose",  "nodes",   "channels", "clamp",
@@ -208,6 +209,8 @@ struct pose_entry {
 struct pose {
     struct pose_entry *entries;
     size_t count;
+    char sha256[65];       /* of the preset file, for the answer's tag */
+    long long generation;
 };
 
 static void pose_free(void *value)
@@ -274,6 +277,8 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
             goto out;
         *bytes += sizeof *entry + strlen(entry->url) * 2 + entry->key_count * 64;
     }
+    memcpy(pose->sha256, file.sha256, sizeof pose->sha256);
+    pose->generation = file.generation;
     key = uri_path_key(file.path);
     if (key == NULL || copy_depends(&key, 1, depends, depend_count, err) != 0)
         goto nomem;
@@ -443,11 +448,47 @@ out:
     return rc;
 }
 
+/* The answer's validator: a hash of what the answer is a function of. */
+static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request,
+                      char tag[65], struct err *err)
+{
+    struct sha256 hash;
+    char *request_text = json_dumps(request, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (request_text == NULL)
+        return err_nomem(err);
+    sha256_init(&hash);
+    static const char build[] = "dsond " DSOND_VERSION " " DSOND_COMMIT "\n";
+    sha256_update(&hash, build, sizeof build - 1);
+    sha256_update(&hash, request_text, strlen(request_text) + 1);
+    free(request_text);
+    for (size_t i = 0; i < rig->file_count; i++) {
+        char line[160];
+        int n = snprintf(line, sizeof line, "%s %lld\n", rig->files[i].sha256,
+                         rig->files[i].generation);
+        sha256_update(&hash, rig->files[i].uri, strlen(rig->files[i].uri) + 1);
+        sha256_update(&hash, line, (size_t)n);
+    }
+    if (pose != NULL) {
+        char line[160];
+        int n = snprintf(line, sizeof line, "pose %s %lld\n", pose->sha256, pose->generation);
+        sha256_update(&hash, line, (size_t)n);
+    }
+    unsigned char digest[32];
+    sha256_final(&hash, digest);
+    static const char hex[] = "0123456789abcdef";
+    for (int i = 0; i < 32; i++) {
+        tag[i * 2] = hex[digest[i] >> 4];
+        tag[i * 2 + 1] = hex[digest[i] & 15];
+    }
+    tag[64] = '\0';
+    return 0;
+}
+
 /* ---- the query ------------------------------------------------------- */
 
 int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
                           const struct limits *limits, json_t *request, char **text,
-                          size_t *len, struct err *err)
+                          size_t *len, char tag[65], struct err *err)
 {
     struct request_key *keys = NULL;
     size_t key_count = 0;
@@ -539,6 +580,11 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
     if (eval_run(rig, inputs, input_count, clamp, values, &result, err) != 0 ||
         answer_write(rig, &result, unmatched, values, text, len, err) != 0)
         goto out;
+    if (tag != NULL && answer_tag(rig, pose, request, tag, err) != 0) {
+        free(*text);
+        *text = NULL;
+        goto out;
+    }
     rc = 0;
 out:
     eval_result_free(&result);
@@ -560,7 +606,7 @@ int query_transforms(struct cache *cache, const struct limits *limits, json_t *r
 {
     char *text = NULL;
     size_t len = 0;
-    if (query_transforms_text(NULL, cache, limits, request, &text, &len, err) != 0)
+    if (query_transforms_text(NULL, cache, limits, request, &text, &len, NULL, err) != 0)
         return -1;
     json_error_t parse_error;
     *answer = json_loadb(text, len, 0, &parse_error);

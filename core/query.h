@@ -38,7 +38,10 @@
 /*
  * Answers `request` (borrowed) as JSON text (*text new, ending in a
  * newline). `rig_cache` may be NULL: the rig is then compiled for this
- * request alone.
+ * request alone. `tag` (may be NULL) gets a strong validator of the
+ * answer: the hex SHA-256 of everything it is computed from (this build of
+ * dsond, the request as written, the sha256 and generation of every input
+ * file), so equal tags mean equal answers without hashing the answer.
  * Errors:
  *   ERR_INVALID "invalid-request"      not an object, an unknown member, a member of the
  *                                      wrong type, neither figure nor nodes
@@ -58,7 +61,7 @@
  */
 int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
                           const struct limits *limits, json_t *request, char **text,
-                          size_t *len, struct err *err);
+                          size_t *len, char tag[65], struct err *err);
 
 /* The same as a JSON value (*answer new), with no rig cache: for callers
  * that want the tree (tests, tools). Errors as above. */

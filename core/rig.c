@@ -963,12 +963,14 @@ static int collect_formulas(struct compile *c, struct err *err)
              * it; other formulas for each figure their output is in. */
             bool done = false;
             if (strcmp(stored->owner_kind, "modifier") == 0) {
-                for (size_t m = 0; m < rig->modifier_count; m++) {
-                    const struct rig_modifier *copy = &rig->modifiers[m];
-                    if (strcmp(copy->key, owner_key) != 0 || strcmp(copy->id, stored->owner_id))
+                for (size_t f = 0; f < c->figure_count; f++) {
+                    char *text = copy_text(owner_key, stored->owner_id, c->figures[f]);
+                    long copy = text != NULL ? map_get(&c->modifier_copies, text) : -1;
+                    free(text);
+                    if (copy < 0)
                         continue;
                     done = true;
-                    if (compile_formula(c, formula, copy->figure, inputs, err) < 0) {
+                    if (compile_formula(c, formula, rig->modifiers[copy].figure, inputs, err) < 0) {
                         free(owner_key);
                         cache_formula_array_free(found, count);
                         goto out;

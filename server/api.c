@@ -97,6 +97,7 @@ void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t
     free(reply->text);
     reply->text = text;
     reply->text_len = len;
+    reply->tag[0] = '\0';
     reply->status = status;
     reply->is_problem = false;
 }

@@ -36,6 +36,7 @@ struct api_reply {
     json_t *body;       /* owned; NULL for an empty body */
     char *text;         /* owned: a JSON body already written (wins over body), or NULL */
     size_t text_len;
+    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256) */
     bool is_problem;    /* body is application/problem+json */
 };
 

@@ -14,14 +14,16 @@
 static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
                    struct err *err)
 {
-    char *text = NULL;
+    char *text = NULL, tag[65];
     size_t len = 0;
     struct cache *reader = api_reader(request, err);
     if (reader != NULL && query_transforms_text(api_rig_cache(request), reader, request->limits,
-                                                query, &text, &len, err) == 0)
+                                                query, &text, &len, tag, err) == 0) {
         api_reply_text(reply, 200, text, len);
-    else
+        memcpy(reply->tag, tag, sizeof reply->tag);
+    } else {
         api_reply_error(reply, err);
+    }
 }
 
 void api_transforms_post(const struct api_request *request, struct api_reply *reply)

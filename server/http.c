@@ -492,7 +492,10 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
          * tags, whatever produced them. */
         struct etag_check check = {NULL, false};
         char hex[65];
-        sha256_hex(text, len, hex);
+        if (reply->tag[0] != '\0')
+            memcpy(hex, reply->tag, sizeof hex);
+        else
+            sha256_hex(text, len, hex);
         snprintf(etag, sizeof etag, "\"%s\"", hex);
         check.hex = hex;
         MHD_get_connection_values(connection, MHD_HEADER_KIND, check_if_none_match, &check);

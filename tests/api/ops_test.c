@@ -1776,7 +1776,9 @@ TEST(non_loopback_without_a_token_is_refused)
 
 /* ---- tests: ETags ---- */
 
-/* GET (or POST) and return the ETag, checking it is the body's quoted SHA-256. */
+/* GET (or POST) and return the ETag, checking it is the body's quoted
+ * SHA-256; a transform answer's is the SHA-256 of its inputs instead (the
+ * build, the request, every input file's hash), so only its form is checked. */
 static void etag_of_at(const struct api_server *s, const char *method, const char *path,
                        const char *body, char *etag, size_t size, const char *file, int line)
 {
@@ -1789,7 +1791,10 @@ static void etag_of_at(const struct api_server *s, const char *method, const cha
         harness_fail(file, line, "%s %s: no ETag", method, path);
     sha256_hex(r.body, r.body_len, hex);
     snprintf(expected, sizeof expected, "\"%s\"", hex);
-    if (strcmp(etag, expected) != 0)
+    bool of_inputs = strncmp(path, "/v1/transforms", 14) == 0;
+    if (of_inputs && (strlen(etag) != 66 || strspn(etag + 1, "0123456789abcdef") != 64))
+        harness_fail(file, line, "%s %s: ETag %s is not a quoted SHA-256", method, path, etag);
+    else if (!of_inputs && strcmp(etag, expected) != 0)
         harness_fail(file, line, "%s %s: ETag %s is not the body's SHA-256 %s", method, path,
                      etag, expected);
     ops_response_free(&r);

@@ -1,0 +1,90 @@
+/*
+ * test_decimal: decimal_format against printf's "%.17g" (plus jansson's
+ * ".0" on whole numbers), for chosen hard cases and a few million random
+ * doubles of every magnitude the answers carry.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "decimal.h"
+#include "harness.h"
+
+static void reference(double v, char *out)
+{
+    v += 0.0;
+    int n = snprintf(out, 64, "%.17g", v);
+    if (strpbrk(out, ".eni") == NULL) {
+        out[n++] = '.';
+        out[n++] = '0';
+        out[n] = '\0';
+    }
+}
+
+static int check_one(double v)
+{
+    char got[DECIMAL_MAX], want[64];
+    size_t n = decimal_format(v, got);
+    reference(v, want);
+    if (strcmp(got, want) != 0 || n != strlen(want)) {
+        harness_fail(__FILE__, __LINE__, "%a: \"%s\", printf says \"%s\"", v, got, want);
+        return 1;
+    }
+    return 0;
+}
+
+TEST(chosen_values)
+{
+    static const double values[] = {0.0, -0.0, 1.0, -1.0, 0.5, 0.1, 0.2, 0.3, 1.0 / 3.0,
+                                    2.0 / 3.0, 10.0, 100.0, 1e15, 1e16, 1e17, 1e20, 1e37,
+                                    9.9999999999999999e37, 1e-6, 1e-5, 1e-4, 9.99999e-5,
+                                    123456789012345678.0, 0.70710678118654757, 6.123233995736766e-17,
+                                    1e300, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
+                                    99999999999999999.0, 9999999999999998.0, 0.1 + 0.2, 140.0,
+                                    -3.0, 49.848484848484851, 184.56030000000001, 1e-7, 4.35,
+                                    0.000123456, 12345.678};
+    for (size_t i = 0; i < sizeof values / sizeof values[0]; i++)
+        check_one(values[i]);
+}
+
+TEST(random_doubles_match_printf)
+{
+    uint64_t state = 0x9e3779b97f4a7c15ull;
+    int failures = 0;
+    for (int i = 0; i < 2000000 && failures < 10; i++) {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        double v;
+        if (i % 2 == 0) {
+            /* Any bit pattern that is a finite double. */
+            memcpy(&v, &state, sizeof v);
+            if (!isfinite(v))
+                continue;
+        } else {
+            /* Magnitudes answers carry: cm positions, unit matrices, degrees. */
+            double unit = (double)(state >> 11) / 9007199254740992.0;
+            int scale = (int)(state % 24) - 12;
+            v = (unit - 0.5) * pow(10.0, scale);
+        }
+        failures += check_one(v);
+    }
+}
+
+TEST(whole_numbers_and_ties)
+{
+    for (int i = -1000; i <= 1000; i++)
+        check_one((double)i);
+    /* Halfway cases at the 17th digit round to even as printf does. */
+    check_one(1.00000000000000005);
+    check_one(0.125);
+    check_one(0.375);
+    check_one(2.5e-6);
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "decimal");
+}
