@@ -64,10 +64,12 @@ static void put_string(struct text *t, const char *s)
     *out++ = '"';
     for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
         unsigned char c = *p;
-        if (c == '"' || c == '\\') {
+        if (c >= 0x20 && c != '"' && c != '\\') {
+            *out++ = (char)c;
+        } else if (c == '"' || c == '\\') {
             *out++ = '\\';
             *out++ = (char)c;
-        } else if (c < 0x20) {
+        } else {
             const char *named = c == '\n' ? "\\n" : c == '\t' ? "\\t" : c == '\r' ? "\\r"
                                 : c == '\b' ? "\\b" : c == '\f' ? "\\f" : NULL;
             if (named != NULL) {
@@ -79,8 +81,6 @@ static void put_string(struct text *t, const char *s)
                 out[5] = hex[c & 15];
                 out += 6;
             }
-        } else {
-            *out++ = (char)c;
         }
     }
     *out++ = '"';
@@ -90,20 +90,26 @@ static void put_string(struct text *t, const char *s)
 
 static void put_number(struct text *t, double v)
 {
-    char buffer[DECIMAL_MAX];
-    size_t n = decimal_format(v, buffer);
-    put(t, buffer, n);
+    if (!reserve(t, DECIMAL_MAX))
+        return;
+    t->len += decimal_format(v, t->data + t->len);
 }
 
+/* [v, v, ...], formatted straight into the buffer. */
 static void put_numbers(struct text *t, const double *values, size_t count)
 {
-    PUT_LITERAL(t, "[");
+    if (!reserve(t, count * (DECIMAL_MAX + 1) + 2))
+        return;
+    char *out = t->data + t->len;
+    *out++ = '[';
     for (size_t i = 0; i < count; i++) {
         if (i > 0)
-            PUT_LITERAL(t, ",");
-        put_number(t, values[i]);
+            *out++ = ',';
+        out += decimal_format(values[i], out);
     }
-    PUT_LITERAL(t, "]");
+    *out++ = ']';
+    *out = '\0';
+    t->len = (size_t)(out - t->data);
 }
 
 static void put_key(struct text *t, const char *key)
@@ -151,32 +157,23 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     for (int c = 0; c < 3; c++)
         for (int row = 0; row < 3; row++)
             scale_columns[c * 3 + row] = r->scale[row * 3 + c];
-    PUT_LITERAL(t, "{");
-    put_key(t, "uri");
+    PUT_LITERAL(t, "{\"uri\":");
     put_string(t, n->uri);
-    PUT_LITERAL(t, ",");
-    put_key(t, "id");
+    PUT_LITERAL(t, ",\"id\":");
     put_string(t, n->id);
-    PUT_LITERAL(t, ",");
-    put_key(t, "name");
+    PUT_LITERAL(t, ",\"name\":");
     put_string(t, n->name);
-    PUT_LITERAL(t, ",");
-    put_key(t, "type");
+    PUT_LITERAL(t, ",\"type\":");
     put_string(t, n->type);
-    PUT_LITERAL(t, ",");
-    put_key(t, "parent");
+    PUT_LITERAL(t, ",\"parent\":");
     put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
-    PUT_LITERAL(t, ",");
-    put_key(t, "matrix");
+    PUT_LITERAL(t, ",\"matrix\":");
     put_numbers(t, r->matrix, 16);
-    PUT_LITERAL(t, ",");
-    put_key(t, "position");
+    PUT_LITERAL(t, ",\"position\":");
     put_numbers(t, r->position, 3);
-    PUT_LITERAL(t, ",");
-    put_key(t, "rotation");
+    PUT_LITERAL(t, ",\"rotation\":");
     put_numbers(t, r->quaternion, 4);
-    PUT_LITERAL(t, ",");
-    put_key(t, "scale");
+    PUT_LITERAL(t, ",\"scale\":");
     put_numbers(t, scale_columns, 9);
     if (n->is_instance) {
         PUT_LITERAL(t, ",");

@@ -17,12 +17,14 @@ typedef unsigned __int128 u128;
 static const uint64_t ten_16 = 10000000000000000ull;
 static const uint64_t ten_17 = 100000000000000000ull;
 
-static u128 power_of_ten(int n)
+/* 10^0 .. 10^38, filled before main (no lock needed afterwards). */
+static u128 powers_of_ten[39];
+
+__attribute__((constructor)) static void fill_powers(void)
 {
-    u128 p = 1;
-    while (n-- > 0)
-        p *= 10;
-    return p;
+    powers_of_ten[0] = 1;
+    for (int i = 1; i < 39; i++)
+        powers_of_ten[i] = powers_of_ten[i - 1] * 10;
 }
 
 /* D and k with |v| ~ D * 10^k, or false outside the exact range. */
@@ -31,37 +33,60 @@ static bool digits_of(double v, uint64_t *digits, int *exponent)
     double magnitude = fabs(v);
     if (!(magnitude >= 1e-6 && magnitude < 1e38))
         return false;
-    int e2;
-    double fraction = frexp(magnitude, &e2);
-    uint64_t m = (uint64_t)ldexp(fraction, 53);
-    int e = e2 - 53;
-    int k = (int)floor(log10(magnitude)) - 16;
-    for (int attempt = 0; attempt < 3; attempt++) {
+    uint64_t bits;
+    memcpy(&bits, &magnitude, sizeof bits);
+    int biased = (int)(bits >> 52); /* normal here: the range excludes subnormals */
+    uint64_t m = (bits & ((1ull << 52) - 1)) | (1ull << 52);
+    int e = biased - 1075;          /* |v| = m * 2^e */
+    /* floor(log10(2^(e + 52))) from the binary exponent (78913 / 2^18 is
+     * log10(2) to 6 digits); the loop corrects it by one either way. */
+    int k = (((e + 52) * 78913) >> 18) - 16;
+    for (int attempt = 0; attempt < 4; attempt++) {
         /* m * 10^23 would not fit in 128 bits. */
-        if (k < -22)
+        if (k < -22 || k > 38)
             return false;
-        u128 numerator = m, denominator = 1;
-        if (e >= 0)
-            numerator <<= e;
-        else
-            denominator <<= -e;
-        if (k >= 0)
-            denominator *= power_of_ten(k);
-        else
-            numerator *= power_of_ten(-k);
-        u128 quotient = numerator / denominator, remainder = numerator % denominator;
-        /* The digit count is decided before rounding: a value just under
-         * 10^n rounds up to 10^n at the wrong k otherwise. */
-        if (quotient < ten_16) {
-            k--;
-            continue;
+        u128 quotient, remainder, half;
+        bool exact_half;
+        if (e < 0 && k <= 0) {
+            /* m * 10^-k / 2^-e: a shift, not a division. */
+            u128 numerator = (u128)m * powers_of_ten[-k];
+            int shift = -e;
+            quotient = numerator >> shift;
+            remainder = numerator & ((((u128)1) << shift) - 1);
+            half = ((u128)1) << (shift - 1);
+            exact_half = remainder == half;
+            bool above = remainder > half;
+            if (quotient < ten_16) {
+                k--;
+                continue;
+            }
+            if (above || (exact_half && (quotient & 1)))
+                quotient++;
+        } else {
+            u128 numerator = m, denominator = 1;
+            if (e >= 0)
+                numerator <<= e;
+            else
+                denominator <<= -e;
+            if (k >= 0)
+                denominator *= powers_of_ten[k];
+            else
+                numerator *= powers_of_ten[-k];
+            quotient = numerator / denominator;
+            remainder = numerator % denominator;
+            /* The digit count is decided before rounding: a value just
+             * under 10^n rounds up to 10^n at the wrong k otherwise. */
+            if (quotient < ten_16) {
+                k--;
+                continue;
+            }
+            u128 twice = remainder << 1;
+            if (twice > denominator || (twice == denominator && (quotient & 1)))
+                quotient++;
         }
-        u128 twice = remainder << 1;
-        if (twice > denominator || (twice == denominator && (quotient & 1)))
-            quotient++;
         if (quotient >= ten_17) {
             /* 99999999999999999.5 rounds up to 10^17: one digit fewer. */
-            if (quotient == ten_17) {
+            if (quotient == ten_17 && remainder != 0) {
                 *digits = ten_16;
                 *exponent = k + 1;
                 return true;
@@ -98,11 +123,23 @@ size_t decimal_format(double v, char out[DECIMAL_MAX])
     int k;
     if (!digits_of(v, &digits, &k))
         return fallback(v, out);
-    char text[17];
-    for (int i = 16; i >= 0; i--) {
-        text[i] = (char)('0' + digits % 10);
-        digits /= 10;
+    /* Two digits at a time from a table: 17 digits as 1 + 8 pairs. */
+    static const char pairs[] = "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+                                "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+                                "8081828384858687888990919293949596979899";
+    char text[18];
+    uint64_t high = digits / 100000000ull;   /* 9 digits */
+    uint32_t low = (uint32_t)(digits % 100000000ull);
+    for (int i = 16; i >= 10; i -= 2) {
+        memcpy(text + i - 1, pairs + (low % 100) * 2, 2);
+        low /= 100;
     }
+    uint32_t top = (uint32_t)high;
+    for (int i = 8; i >= 2; i -= 2) {
+        memcpy(text + i - 1, pairs + (top % 100) * 2, 2);
+        top /= 100;
+    }
+    text[0] = (char)('0' + top);
     int count = 17;
     while (count > 1 && text[count - 1] == '0')
         count--;
