@@ -1,6 +1,7 @@
 /*
  * test_dson: dson_parse (document -> structs, defaults, validation) and
- * dson_resolve_refs (parents and sources, cycles), against core/dson.h.
+ * dson_resolve_refs (parents and sources, cycles, modifier parents, alias
+ * targets, formulas), against core/dson.h.
  *
  * Documents are written inline with single quotes, which load_doc turns into
  * double quotes before jansson parses them (no id here contains a quote).
@@ -882,6 +883,368 @@ TEST(resolve_nodes_per_file_is_not_quadratic)
     CHECK_STR(doc.nodes[n - 1].parent_ref.id, "node99998");
     dson_file_free(&doc);
     json_decref(root);
+    err_free(&err);
+}
+
+/* ---- modifier_library ------------------------------------------------------ */
+
+#define MORPH_PATH "/data/T/Morphs/Morph.dsf"
+#define MHEAD "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Morphs/Morph.dsf'},"
+#define MDOC(modifiers) MHEAD "'modifier_library':[" modifiers "]}"
+
+/* Parses and resolves against MORPH_PATH, which must succeed. */
+static int morph_ok(const char *text, struct dson_file *doc)
+{
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(text, MORPH_PATH, doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s (field %s)", err.code, err.detail, err.field);
+    err_free(&err);
+    return rc;
+}
+
+TEST(modifier_defaults_and_channel)
+{
+    struct dson_file doc;
+    if (morph_ok(MDOC("{'id':'Bare'},"
+                      "{'id':'Dial','name':'','label':'A Dial','region':'Head','group':'/Shapes',"
+                      " 'channel':{'id':'value','type':'float','value':0.5,'current_value':0.75,"
+                      "  'min':-1,'max':2,'clamped':true,'locked':true,'visible':false}},"
+                      "{'id':'Counted','channel':{'id':'value','value':1}}"),
+                 &doc) != 0)
+        return;
+    CHECK_INT(doc.node_count, 0); /* a morph file: a modifier_library alone is DSON */
+    CHECK_INT(doc.modifier_def_count, 3);
+    if (doc.modifier_def_count == 3) {
+        const struct dson_modifier_def *bare = &doc.modifier_defs[0], *dial = &doc.modifier_defs[1],
+                                       *counted = &doc.modifier_defs[2];
+        CHECK_STR(bare->id, "Bare");
+        CHECK_STR(bare->name, "Bare");
+        CHECK(bare->label == NULL && bare->parent == NULL && bare->region == NULL &&
+              bare->group == NULL && bare->channel_id == NULL && bare->target_channel == NULL);
+        CHECK_STR(bare->type, "float");
+        CHECK(!bare->has_value && !bare->has_current_value && !bare->has_min && !bare->has_max);
+        CHECK(!bare->clamped && !bare->locked);
+        CHECK_INT(bare->delta_count, 0);
+        CHECK_INT(bare->skin_count, 0);
+        CHECK_INT(bare->formula_count, 0);
+        CHECK_INT(bare->ordinal, 0);
+        /* No parent: the modifier's own file, no id. */
+        CHECK_STR(bare->parent_ref.path, MORPH_PATH);
+        CHECK_STR(bare->parent_ref.key, "/data/t/morphs/morph.dsf");
+        CHECK(bare->parent_ref.id == NULL);
+
+        CHECK_STR(dial->name, "Dial"); /* an empty name falls back to the id */
+        CHECK_STR(dial->label, "A Dial");
+        CHECK_STR(dial->region, "Head");
+        CHECK_STR(dial->group, "/Shapes");
+        CHECK_STR(dial->channel_id, "value");
+        CHECK_STR(dial->type, "float");
+        CHECK(dial->has_value && dial->has_current_value && dial->has_min && dial->has_max);
+        CHECK_NEAR(dial->value, 0.5, 0);
+        CHECK_NEAR(dial->current_value, 0.75, 0);
+        CHECK_NEAR(dial->min, -1, 0);
+        CHECK_NEAR(dial->max, 2, 0);
+        CHECK(dial->clamped && dial->locked);
+        CHECK_INT(dial->ordinal, 1);
+
+        CHECK_STR(counted->type, "float"); /* a channel without a type is a float */
+        CHECK(counted->has_value && !counted->has_current_value);
+    }
+    CHECK_INT(dson_find_modifier_def(&doc, "Counted"), 2);
+    CHECK_INT(dson_find_modifier_def(&doc, "counted"), -1);
+    dson_file_free(&doc);
+    CHECK(doc.modifier_defs == NULL && doc.modifier_def_count == 0);
+}
+
+TEST(modifier_bool_values)
+{
+    struct dson_file doc;
+    if (morph_ok(MDOC("{'id':'On','channel':{'id':'value','type':'bool','value':true,"
+                      " 'current_value':false}},"
+                      "{'id':'Num','channel':{'id':'value','type':'bool','value':1}}"),
+                 &doc) != 0)
+        return;
+    CHECK_STR(doc.modifier_defs[0].type, "bool");
+    CHECK(doc.modifier_defs[0].has_value && doc.modifier_defs[0].has_current_value);
+    CHECK_NEAR(doc.modifier_defs[0].value, 1, 0);
+    CHECK_NEAR(doc.modifier_defs[0].current_value, 0, 0);
+    CHECK_NEAR(doc.modifier_defs[1].value, 1, 0);
+    dson_file_free(&doc);
+    /* true is 1 only where the channel is a bool. */
+    CHECK_PARSE_ERROR(MDOC("{'id':'F','channel':{'id':'value','type':'float','value':true}}"),
+                      ERR_UNPROCESSABLE, "invalid-field-type", "/modifier_library/0/channel/value");
+    CHECK_PARSE_ERROR(MDOC("{'id':'B','channel':{'id':'value','type':'bool','current_value':'yes'}}"),
+                      ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library/0/channel/current_value");
+}
+
+TEST(modifier_alias_target)
+{
+    struct dson_file doc;
+    if (morph_ok(MDOC("{'id':'XRotate2','channel':{'id':'value','type':'alias',"
+                      " 'target_channel':'lShldrTwist:/data/T/Fig.dsf#lShldrTwist?rotation/x'}},"
+                      "{'id':'Own','channel':{'id':'value','type':'alias',"
+                      " 'target_channel':'Fig:#Dial?value'}},"
+                      "{'id':'NotAlias','channel':{'id':'value','type':'float',"
+                      " 'target_channel':'ignored'}}"),
+                 &doc) != 0)
+        return;
+    const struct dson_modifier_def *alias = &doc.modifier_defs[0], *own = &doc.modifier_defs[1];
+    CHECK_STR(alias->type, "alias");
+    CHECK_STR(alias->target_channel, "lShldrTwist:/data/T/Fig.dsf#lShldrTwist?rotation/x");
+    CHECK_STR(alias->target.node, "lShldrTwist");
+    CHECK_STR(alias->target.path, "/data/T/Fig.dsf");
+    CHECK_STR(alias->target.key, "/data/t/fig.dsf");
+    CHECK_STR(alias->target.asset, "lShldrTwist");
+    CHECK_INT(alias->target.slot, dson_slot(DSON_ROTATION, 0));
+    /* An empty FILE is the alias's own file. */
+    CHECK_STR(own->target.path, MORPH_PATH);
+    CHECK_STR(own->target.asset, "Dial");
+    CHECK_INT(own->target.slot, FORMULA_PROPERTY_VALUE);
+    /* target_channel means something only for aliases. */
+    CHECK(doc.modifier_defs[2].target_channel == NULL);
+    CHECK(doc.modifier_defs[2].target.path == NULL);
+    dson_file_free(&doc);
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'A','channel':{'id':'value','type':'alias',"
+                             " 'target_channel':'lShldrTwist:/data/T/Fig.dsf'}}"),
+                        MORPH_PATH, ERR_UNPROCESSABLE, "invalid-formula-url",
+                        "/modifier_library/0/channel/target_channel");
+}
+
+TEST(modifier_counts_deltas_and_joints_not_data)
+{
+    struct dson_file doc;
+    if (morph_ok(MDOC("{'id':'Counted','morph':{'vertex_count':9,'deltas':{'count':3,"
+                      " 'values':[[0,1,2,3],[4,1,2,3],[8,1,2,3]]}}},"
+                      "{'id':'Listed','morph':{'deltas':{'values':[[0,1,2,3],[5,0,0,1]]}}},"
+                      "{'id':'Skin','skin':{'node':'#Fig','vertex_count':9,'joints':["
+                      " {'id':'hip','node':'#hip','node_weights':{'count':2,'values':[[0,1],[1,1]]}},"
+                      " {'id':'pelvis','node':'#pelvis'},{'id':'head','node':'#head'}]}},"
+                      "{'id':'Odd','morph':'not an object','skin':{'joints':{}}}"),
+                 &doc) != 0)
+        return;
+    CHECK_INT(doc.modifier_defs[0].delta_count, 3);
+    CHECK_INT(doc.modifier_defs[0].skin_count, 0);
+    CHECK_INT(doc.modifier_defs[1].delta_count, 2); /* no count: the values' length */
+    CHECK_INT(doc.modifier_defs[2].skin_count, 3);
+    CHECK_INT(doc.modifier_defs[2].delta_count, 0);
+    /* Shapes not read are counted as nothing, not refused. */
+    CHECK_INT(doc.modifier_defs[3].delta_count, 0);
+    CHECK_INT(doc.modifier_defs[3].skin_count, 0);
+    dson_file_free(&doc);
+}
+
+TEST(modifier_parents_resolve)
+{
+    struct dson_file doc;
+    if (morph_ok(MDOC("{'id':'Geo','parent':'#geometry'},"
+                      "{'id':'Other','parent':'/data/T/Fig.dsf#Fig'},"
+                      "{'id':'Encoded','parent':'/data/T/My%20Fig.dsf#Fig%20Root'},"
+                      "{'id':'Relative','parent':'Sub/Fig.dsf#Fig'},"
+                      "{'id':'Named','parent':'name:/data/T/Fig.dsf#Figure'},"
+                      "{'id':'None','parent':''}"),
+                 &doc) != 0)
+        return;
+    const struct dson_modifier_def *m = doc.modifier_defs;
+    /* "#geometry" is this file, and need not be a node. */
+    CHECK_STR(m[0].parent, "#geometry");
+    CHECK_STR(m[0].parent_ref.path, MORPH_PATH);
+    CHECK_STR(m[0].parent_ref.id, "geometry");
+    CHECK(!m[0].parent_ref.by_name);
+    CHECK_STR(m[1].parent_ref.path, "/data/T/Fig.dsf");
+    CHECK_STR(m[1].parent_ref.key, "/data/t/fig.dsf");
+    CHECK_STR(m[1].parent_ref.id, "Fig");
+    CHECK_STR(m[2].parent_ref.path, "/data/T/My Fig.dsf");
+    CHECK_STR(m[2].parent_ref.id, "Fig Root");
+    CHECK_STR(m[3].parent_ref.path, "/data/T/Morphs/Sub/Fig.dsf");
+    CHECK_STR(m[4].parent_ref.id, "Figure");
+    CHECK(m[4].parent_ref.by_name);
+    CHECK(m[5].parent == NULL); /* an empty parent is none */
+    CHECK_STR(m[5].parent_ref.path, MORPH_PATH);
+    CHECK(m[5].parent_ref.id == NULL);
+    dson_file_free(&doc);
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','parent':'/data/T/Fig.dsf'}"), MORPH_PATH,
+                        ERR_UNPROCESSABLE, "invalid-reference", "/modifier_library/0/parent");
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','parent':'/data/../Fig.dsf#Fig'}"), MORPH_PATH,
+                        ERR_INVALID, "path-escape", "/modifier_library/0/parent");
+}
+
+TEST(modifier_library_errors)
+{
+    CHECK_PARSE_ERROR(MHEAD "'modifier_library':{}}", ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A'},7"), ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library/1");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A'},{'parent':'#A'}"), ERR_UNPROCESSABLE, "modifier-missing-id",
+                      "/modifier_library/1");
+    CHECK_PARSE_ERROR(MDOC("{'id':''}"), ERR_UNPROCESSABLE, "modifier-missing-id",
+                      "/modifier_library/0");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A'},{'id':'B'},{'id':'A'},{'id':'B'}"), ERR_UNPROCESSABLE,
+                      "duplicate-modifier-id", "/modifier_library/2/id");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A','channel':[]}"), ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library/0/channel");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A','channel':{'clamped':1}}"), ERR_UNPROCESSABLE,
+                      "invalid-field-type", "/modifier_library/0/channel/clamped");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A','label':5}"), ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library/0/label");
+    CHECK_PARSE_ERROR(MDOC("{'id':'A','formulas':{}}"), ERR_UNPROCESSABLE, "invalid-field-type",
+                      "/modifier_library/0/formulas");
+    /* A modifier and a node may share an id: two namespaces. */
+    struct dson_file doc;
+    if (morph_ok(HEAD "'node_library':[{'id':'X'}],'modifier_library':[{'id':'X'}]}", &doc) == 0)
+        dson_file_free(&doc);
+}
+
+TEST(modifier_library_counts_against_nodes_per_file)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    limits.nodes_per_file = 2;
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(parse_with(MDOC("{'id':'A'},{'id':'B'}"), &limits, &doc, &err), 0);
+    dson_file_free(&doc);
+    CHECK_INT(parse_with(MDOC("{'id':'A'},{'id':'B'},{'id':'C'}"), &limits, &doc, &err), -1);
+    CHECK_STR(err.code, "too-many-nodes");
+    CHECK_INT(err.kind, ERR_TOO_LARGE);
+    CHECK_STR(err.field, "/modifier_library");
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+/* ---- formulas ---------------------------------------------------------------- */
+
+#define PUSH_DIAL "{'op':'push','url':'Fig:#Dial?value'}"
+
+TEST(formulas_of_nodes_then_modifiers)
+{
+    struct dson_file doc;
+    if (morph_ok(MHEAD "'modifier_library':["
+                       "{'id':'Dial','parent':'/data/T/Fig.dsf#Fig','formulas':["
+                       " {'output':'hip:/data/T/Fig.dsf#hip?rotation/x','operations':[" PUSH_DIAL
+                       ",{'op':'push','val':0.025},{'op':'mult'}]},"
+                       " {'output':'Fig:#Other?value','stage':'mult','operations':[" PUSH_DIAL
+                       "]}]},"
+                       "{'id':'Other'}],"
+                       "'node_library':[{'id':'a'},{'id':'twist','formulas':["
+                       " {'output':'#twist?rotation/y','operations':["
+                       "  {'op':'push','url':'bend:/data/T/Fig.dsf#bend?rotation/y'},"
+                       "  {'op':'push','val':0.5},{'op':'mult'}]}]}]}",
+                 &doc) != 0)
+        return;
+    CHECK_INT(doc.formula_count, 3);
+    if (doc.formula_count == 3) {
+        const struct dson_formula *twist = &doc.formulas[0], *hip = &doc.formulas[1],
+                                  *gate = &doc.formulas[2];
+        /* node_library first, whatever the order of the members. */
+        CHECK_INT(twist->owner_kind, DSON_OWNER_NODE);
+        CHECK_STR(twist->owner_id, "twist");
+        CHECK_INT(twist->owner_index, 1);
+        CHECK_INT(twist->index, 0);
+        CHECK_STR(twist->output, "#twist?rotation/y");
+        CHECK_STR(twist->formula.output.path, MORPH_PATH);
+        CHECK_INT(twist->formula.output.slot, dson_slot(DSON_ROTATION, 1));
+        CHECK_INT(twist->formula.input_count, 1);
+        CHECK_STR(twist->formula.inputs[0].key, "/data/t/fig.dsf");
+        CHECK(twist->object == NULL); /* parsed, the JSON is let go */
+
+        CHECK_INT(hip->owner_kind, DSON_OWNER_MODIFIER);
+        CHECK_STR(hip->owner_id, "Dial");
+        CHECK_INT(hip->owner_index, 0);
+        CHECK_STR(hip->output, "hip:/data/T/Fig.dsf#hip?rotation/x");
+        CHECK_STR(hip->formula.output.key, "/data/t/fig.dsf");
+        CHECK_STR(hip->formula.output.node, "hip");
+        CHECK_INT(hip->formula.stage, FORMULA_STAGE_SUM);
+        json_t *ops = json_loads(hip->operations, 0, NULL);
+        CHECK_INT(json_array_size(ops), 3);
+        CHECK_STR(json_string_value(json_object_get(json_array_get(ops, 2), "op")), "mult");
+        CHECK_NEAR(json_number_value(json_object_get(json_array_get(ops, 1), "val")), 0.025, 0);
+        json_decref(ops);
+
+        CHECK_INT(gate->index, 1);
+        CHECK_INT(gate->formula.stage, FORMULA_STAGE_MULT);
+        CHECK_STR(gate->formula.output.asset, "Other");
+    }
+    CHECK_INT(doc.modifier_defs[0].formula_count, 2);
+    CHECK_INT(doc.modifier_defs[1].formula_count, 0);
+    /* The node keeps its formulas verbatim among its other members too. */
+    CHECK(doc.nodes[1].extra != NULL && strstr(doc.nodes[1].extra, "\"formulas\"") != NULL);
+    dson_file_free(&doc);
+}
+
+/* A modifier file whose one formula has `operations`, refused at resolve. */
+#define BAD_FORMULA(operations)                                                     \
+    MDOC("{'id':'Dial'},{'id':'M','formulas':[{'output':'Fig:#Dial?value',"       \
+         "'operations':[" PUSH_DIAL "]},{'output':'Fig:#Dial?value','operations':[" \
+         operations "]}]}")
+#define POINTER "/modifier_library/1/formulas/1"
+
+TEST(bad_formulas_are_refused_with_their_pointer)
+{
+    CHECK_RESOLVE_ERROR(BAD_FORMULA(PUSH_DIAL ",{'op':'pow'}"), MORPH_PATH, ERR_UNPROCESSABLE,
+                        "unknown-formula-operation", POINTER "/operations/1");
+    CHECK_RESOLVE_ERROR(BAD_FORMULA("{'op':'push'}"), MORPH_PATH, ERR_UNPROCESSABLE,
+                        "invalid-formula-push", POINTER "/operations/0");
+    CHECK_RESOLVE_ERROR(BAD_FORMULA("{'op':'push','val':2},{'op':'mult'}"), MORPH_PATH,
+                        ERR_UNPROCESSABLE, "formula-stack-underflow", POINTER "/operations/1");
+    CHECK_RESOLVE_ERROR(BAD_FORMULA(PUSH_DIAL ",{'op':'push','val':2}"), MORPH_PATH,
+                        ERR_UNPROCESSABLE, "formula-stack-result", POINTER "/operations");
+    CHECK_RESOLVE_ERROR(BAD_FORMULA(PUSH_DIAL ",{'op':'push','val':[0,0]},{'op':'push','val':2},"
+                                              "{'op':'spline_linear'}"),
+                        MORPH_PATH, ERR_UNPROCESSABLE, "invalid-formula-spline",
+                        POINTER "/operations/3");
+    CHECK_RESOLVE_ERROR(BAD_FORMULA("{'op':'push','url':'Fig:Dial?value'}"), MORPH_PATH,
+                        ERR_UNPROCESSABLE, "invalid-formula-url", POINTER "/operations/0");
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','formulas':[{'output':'no asset','operations':["
+                             PUSH_DIAL "]}]}"),
+                        MORPH_PATH, ERR_UNPROCESSABLE, "invalid-formula-url",
+                        "/modifier_library/0/formulas/0/output");
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','formulas':[7]}"), MORPH_PATH, ERR_UNPROCESSABLE,
+                        "invalid-formula", "/modifier_library/0/formulas/0");
+    CHECK_RESOLVE_ERROR(HEAD "'node_library':[{'id':'a'},{'id':'b','formulas':[{'output':"
+                             "'#b?rotation/x','operations':[{'op':'neg'}]}]}]}",
+                        "/data/T/Fig.dsf", ERR_UNPROCESSABLE, "formula-stack-underflow",
+                        "/node_library/1/formulas/0/operations/0");
+    CHECK_PARSE_ERROR(HEAD "'node_library':[{'id':'a','formulas':'none'}]}", ERR_UNPROCESSABLE,
+                      "invalid-field-type", "/node_library/0/formulas");
+}
+
+TEST(formulas_per_file_limit)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    limits.formulas_per_file = 3;
+    const char *formula = "{'output':'#a?rotation/x','operations':[{'op':'push','val':1}]}";
+    char text[2048];
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    /* Three in all, nodes and modifiers together: within the limit. */
+    snprintf(text, sizeof text,
+             HEAD "'node_library':[{'id':'a','formulas':[%s,%s]}],"
+                  "'modifier_library':[{'id':'m','formulas':[%s]}]}",
+             formula, formula, formula);
+    CHECK_INT(parse_with(text, &limits, &doc, &err), 0);
+    CHECK_INT(doc.formula_count, 3);
+    dson_file_free(&doc);
+    /* A fourth, in the modifiers, goes past it there. */
+    snprintf(text, sizeof text,
+             HEAD "'node_library':[{'id':'a','formulas':[%s,%s]}],"
+                  "'modifier_library':[{'id':'m'},{'id':'n','formulas':[%s,%s]}]}",
+             formula, formula, formula, formula);
+    CHECK_INT(parse_with(text, &limits, &doc, &err), -1);
+    CHECK_INT(err.kind, ERR_TOO_LARGE);
+    CHECK_STR(err.code, "too-many-formulas");
+    CHECK_STR(err.field, "/modifier_library/1/formulas");
+    dson_file_free(&doc);
+    err_clear(&err);
+    limits.formulas_per_file = 1;
+    snprintf(text, sizeof text, HEAD "'node_library':[{'id':'a','formulas':[%s,%s]}]}", formula,
+             formula);
+    CHECK_INT(parse_with(text, &limits, &doc, &err), -1);
+    CHECK_STR(err.code, "too-many-formulas");
+    CHECK_STR(err.field, "/node_library/0/formulas");
+    dson_file_free(&doc);
     err_free(&err);
 }
 

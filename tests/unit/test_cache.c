@@ -1,0 +1,572 @@
+/*
+ * test_cache: what core/cache.h stores and reads of modifiers and formulas
+ * (schema 5), through the core API on a temporary cache: reads by file, by
+ * parent key, by output key and by owner; replacement and deletion; files
+ * stored by an older dsond read again; the write listener's keys; and read
+ * snapshots while another connection commits.
+ */
+#include "cache.h"
+#include "fixture.h"
+#include "harness.h"
+#include "ingest.h"
+
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define FIG_PATH "/data/T/Fig.dsf"
+#define FIG_KEY "/data/t/fig.dsf"
+#define MORPH_PATH "/data/T/Morphs/B Morph.dsf"
+#define MORPH_KEY "/data/t/morphs/b morph.dsf"
+#define OTHER_KEY "/data/t/other.dsf"
+
+static const char figure[] =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Fig.dsf\"},"
+    "\"node_library\":[{\"id\":\"Fig\",\"type\":\"figure\"},"
+    "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Fig\"},"
+    "{\"id\":\"twist\",\"type\":\"bone\",\"parent\":\"#hip\",\"formulas\":["
+    " {\"output\":\"twist:#twist?rotation/y\",\"operations\":["
+    "  {\"op\":\"push\",\"url\":\"hip:#hip?rotation/y\"},{\"op\":\"push\",\"val\":0.5},"
+    "  {\"op\":\"mult\"}]}]}]}";
+
+/* A morph file: a dial driving the figure's hip, a corrective reading the
+ * hip, a bool gate and an alias into a third file. */
+static const char morph[] =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Morphs/B Morph.dsf\"},"
+    "\"modifier_library\":["
+    "{\"id\":\"Dial\",\"label\":\"A Dial\",\"parent\":\"/data/T/Fig.dsf#Fig\","
+    " \"channel\":{\"id\":\"value\",\"type\":\"float\",\"value\":0,\"min\":-1,\"max\":1,"
+    "  \"clamped\":true},\"region\":\"Legs\",\"group\":\"/Shapes\","
+    " \"morph\":{\"deltas\":{\"count\":2,\"values\":[[0,1,2,3],[1,1,2,3]]}},"
+    " \"formulas\":[{\"output\":\"hip:/data/T/Fig.dsf#hip?rotation/x\",\"operations\":["
+    "  {\"op\":\"push\",\"url\":\"Fig:#Dial?value\"},{\"op\":\"push\",\"val\":30},"
+    "  {\"op\":\"mult\"}]}]},"
+    "{\"id\":\"Corrective\",\"parent\":\"#geometry\",\"formulas\":["
+    " {\"output\":\"Fig:#Corrective?value\",\"operations\":["
+    "  {\"op\":\"push\",\"url\":\"hip:/data/T/Fig.dsf#hip?rotation/x\"},"
+    "  {\"op\":\"push\",\"val\":[0,0]},{\"op\":\"push\",\"val\":[90,1]},{\"op\":\"push\",\"val\":2},"
+    "  {\"op\":\"spline_linear\"}]},"
+    " {\"output\":\"Fig:#Corrective?value\",\"stage\":\"mult\",\"operations\":["
+    "  {\"op\":\"push\",\"url\":\"Fig:#Gate?value\"}]}]},"
+    "{\"id\":\"Gate\",\"channel\":{\"id\":\"value\",\"type\":\"bool\",\"value\":true}},"
+    "{\"id\":\"Alias\",\"parent\":\"/data/T/Fig.dsf#Fig\",\"channel\":{\"id\":\"value\","
+    " \"type\":\"alias\",\"target_channel\":\"thing:/data/T/Other.dsf#thing?rotation/z\"}}]}";
+
+/* A second morph file for the same figure, earlier by path. */
+static const char morph_a[] =
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Morphs/A Morph.dsf\"},"
+    "\"modifier_library\":[{\"id\":\"First\",\"parent\":\"/data/T/Fig.dsf#hip\","
+    " \"formulas\":[{\"output\":\"hip:/data/T/Fig.dsf#hip?rotation/z\",\"operations\":["
+    "  {\"op\":\"push\",\"url\":\"Fig:#First?value\"}]}]}]}";
+
+static int ingest_as(struct fixture *f, struct cache *cache, const char *path, const char *text,
+                     enum cache_store_status *status)
+{
+    struct err err;
+    json_t *answer = NULL;
+    enum cache_store_status ignored;
+    err_init(&err);
+    int rc = ingest_upload(cache, &f->limits, path, (const unsigned char *)text, strlen(text),
+                           &answer, status != NULL ? status : &ignored, &err);
+    CHECK_MSG(rc == 0, "ingest %s: %s %s (%s)", path, err.code, err.detail, err.field);
+    json_decref(answer);
+    err_free(&err);
+    return rc;
+}
+
+static struct cache_file get_file(struct cache *cache, const char *key)
+{
+    struct cache_file file = {0};
+    struct err err;
+    err_init(&err);
+    CHECK_MSG(cache_get_file(cache, key, &file, &err) == 0, "%s: %s", key, err.detail);
+    err_free(&err);
+    return file;
+}
+
+TEST(modifiers_are_stored_and_read_back)
+{
+    struct fixture f;
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    if (ingest_as(&f, f.cache, FIG_PATH, figure, NULL) != 0 ||
+        ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
+        goto out;
+    struct cache_file file = get_file(f.cache, MORPH_KEY);
+    CHECK_INT(file.modifier_count, 4);
+    CHECK_INT(file.formula_count, 3);
+    CHECK_INT(file.node_count, 0);
+    CHECK(!file.stale);
+    struct cache_file fig = get_file(f.cache, FIG_KEY);
+    CHECK_INT(fig.modifier_count, 0);
+    CHECK_INT(fig.formula_count, 1);
+    cache_file_free(&fig);
+
+    struct cache_modifier m;
+    CHECK_INT(cache_get_modifier(f.cache, file.file_id, "Dial", &m, &err), 0);
+    CHECK_INT(m.file_id, file.file_id);
+    CHECK_STR(m.path, MORPH_PATH);
+    CHECK_STR(m.id, "Dial");
+    CHECK_STR(m.name, "Dial");
+    CHECK_STR(m.label, "A Dial");
+    CHECK_STR(m.parent, "/data/T/Fig.dsf#Fig");
+    CHECK_STR(m.parent_path, FIG_PATH);
+    CHECK_STR(m.parent_key, FIG_KEY);
+    CHECK_STR(m.parent_id, "Fig");
+    CHECK(!m.parent_by_name);
+    CHECK_STR(m.channel_id, "value");
+    CHECK_STR(m.type, "float");
+    CHECK(m.has_value && !m.has_current_value && m.has_min && m.has_max);
+    CHECK_NEAR(m.min, -1, 0);
+    CHECK_NEAR(m.max, 1, 0);
+    CHECK(m.clamped && !m.locked);
+    CHECK(m.target_channel == NULL && m.target.path == NULL && m.target.key == NULL);
+    CHECK_INT(m.target.slot, FORMULA_PROPERTY_OTHER);
+    CHECK_STR(m.region, "Legs");
+    CHECK_STR(m.group, "/Shapes");
+    CHECK_INT(m.delta_count, 2);
+    CHECK_INT(m.skin_count, 0);
+    CHECK_INT(m.formula_count, 1);
+    CHECK_INT(m.ordinal, 0);
+    cache_modifier_free(&m);
+
+    CHECK_INT(cache_get_modifier(f.cache, file.file_id, "Corrective", &m, &err), 0);
+    CHECK(m.parent_path != NULL && strcmp(m.parent_path, MORPH_PATH) == 0); /* "#geometry" */
+    CHECK_STR(m.parent_id, "geometry");
+    CHECK(m.channel_id == NULL);
+    CHECK_STR(m.type, "float");
+    cache_modifier_free(&m);
+
+    CHECK_INT(cache_get_modifier(f.cache, file.file_id, "Gate", &m, &err), 0);
+    CHECK_STR(m.type, "bool");
+    CHECK_NEAR(m.value, 1, 0);
+    CHECK(m.parent == NULL && m.parent_id == NULL);
+    CHECK_STR(m.parent_key, MORPH_KEY);
+    cache_modifier_free(&m);
+
+    CHECK_INT(cache_get_modifier(f.cache, file.file_id, "Alias", &m, &err), 0);
+    CHECK_STR(m.type, "alias");
+    CHECK_STR(m.target_channel, "thing:/data/T/Other.dsf#thing?rotation/z");
+    CHECK_STR(m.target.node, "thing");
+    CHECK_STR(m.target.path, "/data/T/Other.dsf");
+    CHECK_STR(m.target.key, OTHER_KEY);
+    CHECK_STR(m.target.asset, "thing");
+    CHECK_INT(m.target.slot, dson_slot(DSON_ROTATION, 2));
+    cache_modifier_free(&m);
+
+    CHECK_INT(cache_get_modifier(f.cache, file.file_id, "dial", &m, &err), -1);
+    CHECK_INT(err.kind, ERR_NOT_FOUND);
+    CHECK_STR(err.code, "modifier-not-found");
+    err_clear(&err);
+
+    /* Pages in file order, as the nodes are listed. */
+    struct cache_modifier *list = NULL;
+    size_t count = 0;
+    CHECK_INT(cache_list_modifiers(f.cache, file.file_id, -1, 3, &list, &count, &err), 0);
+    CHECK_INT(count, 3);
+    if (count == 3) {
+        CHECK_STR(list[0].id, "Dial");
+        CHECK_STR(list[2].id, "Gate");
+    }
+    cache_modifier_array_free(list, count);
+    CHECK_INT(cache_list_modifiers(f.cache, file.file_id, 2, 3, &list, &count, &err), 0);
+    CHECK_INT(count, 1);
+    if (count == 1)
+        CHECK_STR(list[0].id, "Alias");
+    cache_modifier_array_free(list, count);
+    cache_file_free(&file);
+out:
+    err_free(&err);
+    fixture_close(&f);
+}
+
+TEST(modifiers_by_parent_and_formulas_by_output)
+{
+    struct fixture f;
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    if (ingest_as(&f, f.cache, FIG_PATH, figure, NULL) != 0 ||
+        ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0 ||
+        ingest_as(&f, f.cache, "/data/T/Morphs/A Morph.dsf", morph_a, NULL) != 0)
+        goto out;
+
+    /* By the parent's file, whichever node or id: file path, then file order. */
+    struct cache_modifier *mods = NULL;
+    size_t count = 0;
+    CHECK_INT(cache_modifiers_by_parent_key(f.cache, FIG_KEY, &mods, &count, &err), 0);
+    CHECK_INT(count, 3);
+    if (count == 3) {
+        CHECK_STR(mods[0].id, "First");
+        CHECK_STR(mods[0].parent_id, "hip");
+        CHECK_STR(mods[1].id, "Dial");
+        CHECK_STR(mods[2].id, "Alias");
+    }
+    cache_modifier_array_free(mods, count);
+    CHECK_INT(cache_modifiers_by_parent_key(f.cache, MORPH_KEY, &mods, &count, &err), 0);
+    CHECK_INT(count, 2); /* "#geometry" and no parent: the file itself */
+    cache_modifier_array_free(mods, count);
+    CHECK_INT(cache_modifiers_by_parent_key(f.cache, "/nothing.dsf", &mods, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_modifier_array_free(mods, count);
+
+    /* Every formula that drives the figure's file, decoded. */
+    struct cache_formula *formulas = NULL;
+    CHECK_INT(cache_formulas_by_output_key(f.cache, FIG_KEY, &formulas, &count, &err), 0);
+    CHECK_INT(count, 3);
+    if (count == 3) {
+        CHECK_STR(formulas[0].path, FIG_PATH); /* "/data/t/fig.dsf" sorts first */
+        CHECK_STR(formulas[0].owner_kind, "node");
+        CHECK_STR(formulas[0].owner_id, "twist");
+        CHECK_STR(formulas[0].output_text, "twist:#twist?rotation/y");
+        CHECK_STR(formulas[1].path, "/data/T/Morphs/A Morph.dsf");
+        CHECK_STR(formulas[2].owner_id, "Dial");
+        CHECK_STR(formulas[2].owner_kind, "modifier");
+        CHECK_INT(formulas[2].ordinal, 0);
+        const struct formula *dial = &formulas[2].formula;
+        CHECK_STR(dial->output.asset, "hip");
+        CHECK_INT(dial->output.slot, dson_slot(DSON_ROTATION, 0));
+        CHECK_INT(dial->input_count, 1);
+        CHECK_STR(dial->inputs[0].key, MORPH_KEY);
+        CHECK_STR(dial->inputs[0].asset, "Dial");
+        CHECK_INT(dial->op_count, 3);
+        double inputs[1] = {0.5}, result = 0;
+        CHECK_INT(formula_evaluate(dial->ops, dial->op_count, inputs, &result), 0);
+        CHECK_NEAR(result, 15, 1e-12);
+        json_t *ops = json_loads(formulas[2].operations, 0, NULL);
+        CHECK_INT(json_array_size(ops), 3);
+        json_decref(ops);
+    }
+    cache_formula_array_free(formulas, count);
+
+    /* A modifier's own formulas, in order. */
+    struct cache_file file = get_file(f.cache, MORPH_KEY);
+    CHECK_INT(cache_formulas_of_owner(f.cache, file.file_id, "modifier", "Corrective", &formulas,
+                                      &count, &err),
+              0);
+    CHECK_INT(count, 2);
+    if (count == 2) {
+        CHECK_INT(formulas[0].ordinal, 1);
+        CHECK_INT(formulas[0].formula.stage, FORMULA_STAGE_SUM);
+        CHECK_INT(formulas[0].formula.op_count, 2); /* the knots folded into the spline */
+        CHECK_INT(formulas[1].formula.stage, FORMULA_STAGE_MULT);
+    }
+    cache_formula_array_free(formulas, count);
+    CHECK_INT(cache_formulas_of_owner(f.cache, file.file_id, "node", "Corrective", &formulas,
+                                      &count, &err),
+              0);
+    CHECK_INT(count, 0);
+    cache_formula_array_free(formulas, count);
+    cache_file_free(&file);
+out:
+    err_free(&err);
+    fixture_close(&f);
+}
+
+TEST(replace_and_delete_take_modifiers_and_formulas_along)
+{
+    struct fixture f;
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    const char *smaller =
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"modifier_library\":["
+        "{\"id\":\"Gate\",\"channel\":{\"id\":\"value\",\"type\":\"bool\",\"value\":false}}]}";
+    enum cache_store_status status;
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0 ||
+        ingest_as(&f, f.cache, MORPH_PATH, smaller, &status) != 0)
+        goto out;
+    CHECK_INT(status, CACHE_REPLACED);
+    struct cache_file file = get_file(f.cache, MORPH_KEY);
+    CHECK_INT(file.modifier_count, 1);
+    CHECK_INT(file.formula_count, 0);
+    struct cache_modifier *mods = NULL;
+    struct cache_formula *formulas = NULL;
+    size_t count = 0;
+    CHECK_INT(cache_list_modifiers(f.cache, file.file_id, -1, 100, &mods, &count, &err), 0);
+    CHECK_INT(count, 1);
+    if (count == 1)
+        CHECK_NEAR(mods[0].value, 0, 0);
+    cache_modifier_array_free(mods, count);
+    CHECK_INT(cache_formulas_by_output_key(f.cache, FIG_KEY, &formulas, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_formula_array_free(formulas, count);
+
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
+        goto out;
+    CHECK_INT(cache_delete_file(f.cache, MORPH_KEY, NULL, &err), 0);
+    CHECK_INT(cache_list_modifiers(f.cache, file.file_id, -1, 100, &mods, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_modifier_array_free(mods, count);
+    CHECK_INT(cache_modifiers_by_parent_key(f.cache, FIG_KEY, &mods, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_modifier_array_free(mods, count);
+    CHECK_INT(cache_formulas_by_output_key(f.cache, FIG_KEY, &formulas, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_formula_array_free(formulas, count);
+    cache_file_free(&file);
+out:
+    err_free(&err);
+    fixture_close(&f);
+}
+
+TEST(modifier_instances_of_a_scene)
+{
+    struct fixture f;
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    const char *scene =
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"scene\":{\"modifiers\":["
+        "{\"id\":\"Dial-1\",\"url\":\"/data/T/Morphs/B%20Morph.dsf#Dial\",\"parent\":\"#Fig\","
+        " \"channel\":{\"id\":\"value\",\"current_value\":0.25}},"
+        "{\"id\":\"Bare\"}]}}";
+    if (ingest_as(&f, f.cache, "/Scenes/S.duf", scene, NULL) != 0)
+        goto out;
+    struct cache_file file = get_file(f.cache, "/scenes/s.duf");
+    struct dson_modifier *instances = NULL;
+    size_t count = 0;
+    CHECK_INT(cache_load_modifier_instances(f.cache, file.file_id, &instances, &count, &err), 0);
+    CHECK_INT(count, 2);
+    if (count == 2) {
+        CHECK_STR(instances[0].id, "Dial-1");
+        CHECK_STR(instances[0].url, "/data/T/Morphs/B%20Morph.dsf#Dial");
+        CHECK_STR(instances[0].parent, "#Fig");
+        CHECK(instances[0].has_value);
+        CHECK_NEAR(instances[0].value, 0.25, 0);
+        CHECK(instances[0].raw != NULL && strstr(instances[0].raw, "Dial-1") != NULL);
+        CHECK_STR(instances[1].id, "Bare");
+        CHECK(instances[1].url == NULL && !instances[1].has_value);
+    }
+    cache_modifier_instance_array_free(instances, count);
+    cache_file_free(&file);
+out:
+    err_free(&err);
+    fixture_close(&f);
+}
+
+/* Runs `sql` on the fixture's database through a connection of its own. */
+static void run_sql(const struct fixture *f, const char *sql, char *first_value, size_t size)
+{
+    char path[128];
+    sqlite3 *db = NULL;
+    sqlite3_stmt *st = NULL;
+    snprintf(path, sizeof path, "%s/db.sqlite", f->dir);
+    CHECK_INT(sqlite3_open(path, &db), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    CHECK_MSG(sqlite3_prepare_v2(db, sql, -1, &st, NULL) == SQLITE_OK, "%s: %s", sql,
+              sqlite3_errmsg(db));
+    int rc = sqlite3_step(st);
+    CHECK_MSG(rc == SQLITE_ROW || rc == SQLITE_DONE, "%s: %s", sql, sqlite3_errmsg(db));
+    if (first_value != NULL)
+        snprintf(first_value, size, "%s",
+                 rc == SQLITE_ROW && sqlite3_column_text(st, 0) != NULL
+                     ? (const char *)sqlite3_column_text(st, 0)
+                     : "");
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
+TEST(files_stored_by_an_older_dsond_are_stored_again)
+{
+    struct fixture f;
+    struct err err;
+    json_t *answer = NULL;
+    err_init(&err);
+    fixture_open(&f);
+    enum cache_store_status status;
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
+        goto out;
+    /* What migration 5 leaves of a file stored before it. */
+    run_sql(&f, "UPDATE files SET stale = 1, modifier_count = 0, formula_count = 0", NULL, 0);
+    run_sql(&f, "DELETE FROM modifiers", NULL, 0);
+    struct cache_file file = get_file(f.cache, MORPH_KEY);
+    CHECK(file.stale);
+    cache_file_free(&file);
+    CHECK_INT(ingest_check_unchanged(f.cache, &f.limits, MORPH_PATH, NULL,
+                                     (const unsigned char *)morph, strlen(morph), &answer, &err),
+              0);
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, &status) != 0)
+        goto out;
+    CHECK_INT(status, CACHE_REPLACED);
+    file = get_file(f.cache, MORPH_KEY);
+    CHECK(!file.stale);
+    CHECK_INT(file.modifier_count, 4);
+    CHECK_INT(file.generation, 2);
+    cache_file_free(&file);
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, &status) != 0)
+        goto out;
+    CHECK_INT(status, CACHE_UNCHANGED);
+out:
+    json_decref(answer);
+    err_free(&err);
+    fixture_close(&f);
+}
+
+/* ---- the write listener ------------------------------------------------------ */
+
+struct notice {
+    char path_key[128];
+    char keys[512]; /* touched keys joined by '|' */
+    size_t count;
+};
+
+struct notices {
+    struct notice items[8];
+    size_t count;
+};
+
+static void record_write(void *context, const char *path_key, const char *const *touched_keys,
+                         size_t touched_count)
+{
+    struct notices *notices = context;
+    if (notices->count == sizeof notices->items / sizeof notices->items[0])
+        return;
+    struct notice *n = &notices->items[notices->count++];
+    snprintf(n->path_key, sizeof n->path_key, "%s", path_key);
+    n->count = touched_count;
+    n->keys[0] = '\0';
+    for (size_t i = 0; i < touched_count; i++) {
+        size_t used = strlen(n->keys);
+        snprintf(n->keys + used, sizeof n->keys - used, "%s%s", i ? "|" : "", touched_keys[i]);
+    }
+}
+
+TEST(write_listener_tells_the_keys_of_each_write)
+{
+    struct fixture f;
+    struct notices notices = {0};
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    cache_set_write_listener(f.cache, record_write, &notices);
+    enum cache_store_status status;
+
+    /* A figure whose references are all its own: nothing else touched. */
+    if (ingest_as(&f, f.cache, FIG_PATH, figure, NULL) != 0)
+        goto out;
+    CHECK_INT(notices.count, 1);
+    CHECK_STR(notices.items[0].path_key, FIG_KEY);
+    CHECK_INT(notices.items[0].count, 0);
+
+    /* Modifier parents, formula outputs and inputs, the alias target: each
+     * file once, sorted, the morph's own key left out. */
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
+        goto out;
+    CHECK_INT(notices.count, 2);
+    CHECK_STR(notices.items[1].path_key, MORPH_KEY);
+    CHECK_STR(notices.items[1].keys, FIG_KEY "|" OTHER_KEY);
+    CHECK_INT(notices.items[1].count, 2);
+
+    /* The same bytes again change nothing: no notice. */
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, &status) != 0)
+        goto out;
+    CHECK_INT(status, CACHE_UNCHANGED);
+    CHECK_INT(notices.count, 2);
+
+    /* A replacement: the keys of the new version only. */
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph_a, &status) != 0)
+        goto out;
+    CHECK_INT(status, CACHE_REPLACED);
+    CHECK_INT(notices.count, 3);
+    CHECK_STR(notices.items[2].path_key, MORPH_KEY);
+    CHECK_STR(notices.items[2].keys, FIG_KEY);
+
+    /* Node parents and sources in other files, scene instance definitions. */
+    const char *scene =
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},"
+        "\"node_library\":[{\"id\":\"hat\",\"parent\":\"/data/T/Fig.dsf#hip\","
+        " \"source\":\"/data/T/Base%20Hat.dsf#hat\"}],"
+        "\"scene\":{\"nodes\":[{\"id\":\"Fig-1\",\"url\":\"/data/T/Fig.dsf#Fig\"},"
+        " {\"id\":\"Prop-1\",\"url\":\"/data/T/Props/Prop.dsf#prop\"},"
+        " {\"id\":\"Hat-1\",\"url\":\"#hat\"}]}}";
+    if (ingest_as(&f, f.cache, "/Scenes/S.duf", scene, NULL) != 0)
+        goto out;
+    CHECK_INT(notices.count, 4);
+    CHECK_STR(notices.items[3].path_key, "/scenes/s.duf");
+    CHECK_STR(notices.items[3].keys, "/data/t/base hat.dsf|" FIG_KEY "|/data/t/props/prop.dsf");
+
+    /* A delete: the file's key, no touched keys. */
+    CHECK_INT(cache_delete_file(f.cache, MORPH_KEY, NULL, &err), 0);
+    CHECK_INT(notices.count, 5);
+    CHECK_STR(notices.items[4].path_key, MORPH_KEY);
+    CHECK_INT(notices.items[4].count, 0);
+
+    /* A failed write tells nothing; with no listener nothing is told. */
+    CHECK_INT(cache_delete_file(f.cache, MORPH_KEY, NULL, &err), -1);
+    err_clear(&err);
+    CHECK_INT(notices.count, 5);
+    cache_set_write_listener(f.cache, NULL, NULL);
+    if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
+        goto out;
+    CHECK_INT(notices.count, 5);
+out:
+    err_free(&err);
+    fixture_close(&f);
+}
+
+/* ---- read snapshots ------------------------------------------------------- */
+
+TEST(read_transaction_sees_one_snapshot)
+{
+    struct fixture f;
+    struct cache *writer = NULL;
+    struct err err;
+    char db[128], mode[32];
+    long long files = 0, nodes = 0;
+    err_init(&err);
+    fixture_open(&f);
+    snprintf(db, sizeof db, "%s/db.sqlite", f.dir);
+    /* Readers do not hold the writer up only in WAL mode. */
+    run_sql(&f, "PRAGMA journal_mode", mode, sizeof mode);
+    CHECK_STR(mode, "wal");
+    if (cache_open(db, &writer, &err) != 0 || ingest_as(&f, f.cache, FIG_PATH, figure, NULL) != 0)
+        goto out;
+
+    CHECK_INT(cache_read_begin(f.cache, &err), 0);
+    CHECK_INT(cache_read_begin(f.cache, &err), -1); /* not nested */
+    err_clear(&err);
+    CHECK_INT(cache_totals(f.cache, &files, &nodes, &err), 0);
+    CHECK_INT(files, 1);
+    /* Another connection commits a file and replaces the figure meanwhile. */
+    if (ingest_as(&f, writer, MORPH_PATH, morph, NULL) != 0 ||
+        ingest_as(&f, writer, FIG_PATH, morph_a, NULL) != 0)
+        goto end;
+    CHECK_INT(cache_totals(f.cache, &files, &nodes, &err), 0);
+    CHECK_INT(files, 1);
+    CHECK_INT(nodes, 3);
+    struct cache_file file = {0};
+    CHECK_INT(cache_get_file(f.cache, MORPH_KEY, &file, &err), -1);
+    CHECK_STR(err.code, "file-not-found");
+    err_clear(&err);
+    file = get_file(f.cache, FIG_KEY);
+    CHECK_INT(file.generation, 1);
+    CHECK_INT(file.node_count, 3);
+    cache_file_free(&file);
+    struct cache_modifier *mods = NULL;
+    size_t count = 0;
+    CHECK_INT(cache_modifiers_by_parent_key(f.cache, FIG_KEY, &mods, &count, &err), 0);
+    CHECK_INT(count, 0);
+    cache_modifier_array_free(mods, count);
+end:
+    cache_read_end(f.cache);
+    cache_read_end(f.cache); /* a no-op once ended */
+    CHECK_INT(cache_totals(f.cache, &files, &nodes, &err), 0);
+    CHECK_INT(files, 2);
+    struct cache_file after = get_file(f.cache, FIG_KEY);
+    CHECK_INT(after.generation, 2);
+    cache_file_free(&after);
+    /* The connection writes again once the read is over. */
+    ingest_as(&f, f.cache, "/data/T/Third.dsf", figure, NULL);
+out:
+    cache_close(writer);
+    err_free(&err);
+    fixture_close(&f);
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "cache");
+}
