@@ -1,5 +1,6 @@
 /*
- * cache: the SQLite store of ingested files, their nodes and channels.
+ * cache: the SQLite store of ingested files, their nodes and channels,
+ * modifiers and formulas.
  *
  * One `struct cache` is one connection with its prepared statements; it is
  * not thread-safe, so each thread opens its own and writers serialise (the
@@ -54,7 +55,8 @@ struct cache_file {
     long long node_count;
     long long modifier_count; /* modifier_library entries */
     long long formula_count;  /* formulas of nodes and modifiers */
-    bool stale;               /* stored by a dsond that read less: the same bytes are stored again */
+    bool stale;               /* stored by a dsond that read less: the same bytes are
+                                 stored again */
     long long generation;
     char *ingested_at;
 };

@@ -1103,8 +1103,8 @@ static int count_formulas(json_t *root, const char *library_name, size_t entries
             char field[96];
             snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, i);
             err_set(err, ERR_TOO_LARGE, "too-many-formulas",
-                    "the file has more than %zu formulas (formulas_per_file) by %s", 
-                    limits->formulas_per_file, field);
+                    "%s takes the file past %zu formulas (formulas_per_file)", field,
+                    limits->formulas_per_file);
             err_set_field(err, field);
             return -1;
         }

@@ -150,7 +150,8 @@ struct dson_modifier_def {
     bool clamped;
     bool locked;
     char *target_channel;    /* an alias's channel.target_channel as written, else NULL */
-    struct formula_url target; /* it parsed by dson_resolve_refs; all NULL otherwise */
+    struct formula_url target; /* target_channel parsed by dson_resolve_refs; all NULL
+                                  (slot FORMULA_PROPERTY_OTHER) otherwise */
     char *region;            /* NULL when absent */
     char *group;             /* NULL when absent */
     long long delta_count;   /* morph.deltas.count, else the length of morph.deltas.values */

@@ -258,8 +258,8 @@ TEST(one_modifier_in_full)
 
     /* Formulas as written (operations verbatim) and as resolved. */
     json_t *written = parse(morph_text);
-    json_t *written_formulas =
-        json_object_get(json_array_get(json_object_get(written, "modifier_library"), 0), "formulas");
+    json_t *written_formulas = json_object_get(
+        json_array_get(json_object_get(written, "modifier_library"), 0), "formulas");
     json_t *formulas = json_object_get(m, "formulas");
     CHECK_INT(json_array_size(formulas), 3);
     for (size_t i = 0; i < json_array_size(formulas) && i < 3; i++) {
@@ -281,8 +281,10 @@ TEST(one_modifier_in_full)
     /* Two formulas on l_hand's rotation/x: it is driven once. */
     json_t *drives = json_object_get(m, "drives");
     CHECK_INT(json_array_size(drives), 2);
-    CHECK_STR(json_string_value(json_array_get(drives, 0)), "hip:" FIGURE_URI "#hip?center_point/y");
-    CHECK_STR(json_string_value(json_array_get(drives, 1)), "l_hand:" FIGURE_URI "#l_hand?rotation/x");
+    CHECK_STR(json_string_value(json_array_get(drives, 0)),
+              "hip:" FIGURE_URI "#hip?center_point/y");
+    CHECK_STR(json_string_value(json_array_get(drives, 1)),
+              "l_hand:" FIGURE_URI "#l_hand?rotation/x");
     json_decref(written);
     json_decref(m);
 

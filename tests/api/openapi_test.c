@@ -805,7 +805,8 @@ static int start_server(const struct setup *s, struct api_server *server)
     const char *args[] = {"--content-root", s->root, "--token-file", s->token_file, NULL};
     if (api_server_start(server, args) != 0)
         return -1;
-    if (put_file(server, DEMO_FILE, DEMO_URL) != 0 || put_file(server, MORPHS_FILE, MORPHS_URL) != 0)
+    if (put_file(server, DEMO_FILE, DEMO_URL) != 0 ||
+        put_file(server, MORPHS_FILE, MORPHS_URL) != 0)
         return -1;
     return 0;
 }

@@ -974,7 +974,8 @@ TEST(modifier_bool_values)
     /* true is 1 only where the channel is a bool. */
     CHECK_PARSE_ERROR(MDOC("{'id':'F','channel':{'id':'value','type':'float','value':true}}"),
                       ERR_UNPROCESSABLE, "invalid-field-type", "/modifier_library/0/channel/value");
-    CHECK_PARSE_ERROR(MDOC("{'id':'B','channel':{'id':'value','type':'bool','current_value':'yes'}}"),
+    CHECK_PARSE_ERROR(MDOC("{'id':'B','channel':{'id':'value','type':'bool',"
+                           "'current_value':'yes'}}"),
                       ERR_UNPROCESSABLE, "invalid-field-type",
                       "/modifier_library/0/channel/current_value");
 }
@@ -1019,7 +1020,8 @@ TEST(modifier_counts_deltas_and_joints_not_data)
                       " 'values':[[0,1,2,3],[4,1,2,3],[8,1,2,3]]}}},"
                       "{'id':'Listed','morph':{'deltas':{'values':[[0,1,2,3],[5,0,0,1]]}}},"
                       "{'id':'Skin','skin':{'node':'#Fig','vertex_count':9,'joints':["
-                      " {'id':'hip','node':'#hip','node_weights':{'count':2,'values':[[0,1],[1,1]]}},"
+                      " {'id':'hip','node':'#hip',"
+                      "  'node_weights':{'count':2,'values':[[0,1],[1,1]]}},"
                       " {'id':'pelvis','node':'#pelvis'},{'id':'head','node':'#head'}]}},"
                       "{'id':'Odd','morph':'not an object','skin':{'joints':{}}}"),
                  &doc) != 0)
