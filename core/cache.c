@@ -880,7 +880,13 @@ static void touch(const char **keys, size_t *count, const char *key, const char 
 }
 
 /*
- * The path keys of the other files `doc` refers to, sorted and unique:
+ * The path keys of the other files whose rigs `doc` can join, sorted and
+ * unique: the targets of node parents and sources (a wearable parented to
+ * a figure, a character derived from one), of modifier parents (a morph of
+ * a figure) and of formula outputs (formulas that drive another file's
+ * assets). What a file only reads (formula inputs, alias targets, scene
+ * instance definitions) changes nothing of another file's rig: a rig that
+ * reads a missing file lists it among its own dependencies instead.
  * borrowed from `doc` into the new array *out (free it; NULL when *count
  * is 0). Made before the store commits, so that a listener is never told
  * less for want of memory.
@@ -905,16 +911,11 @@ static int touched_keys(const struct dson_file *doc, const char *own_key, const 
     }
     for (size_t i = 0; i < doc->modifier_def_count; i++) {
         touch(keys, &used, doc->modifier_defs[i].parent_ref.key, own_key);
-        touch(keys, &used, doc->modifier_defs[i].target.key, own_key);
     }
     for (size_t i = 0; i < doc->formula_count; i++) {
         const struct formula *f = &doc->formulas[i].formula;
         touch(keys, &used, f->output.key, own_key);
-        for (size_t j = 0; j < f->input_count; j++)
-            touch(keys, &used, f->inputs[j].key, own_key);
     }
-    for (size_t i = 0; i < doc->instance_count; i++)
-        touch(keys, &used, doc->instances[i].url_ref.key, own_key);
     qsort(keys, used, sizeof *keys, compare_key_pointers);
     size_t unique = 0;
     for (size_t i = 0; i < used; i++)

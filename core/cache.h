@@ -354,9 +354,9 @@ void cache_read_end(struct cache *cache);
 /*
  * Told after each committed write of this connection (a store that changed
  * something, a delete): `path_key` is the file's key and `touched_keys` the
- * path keys of every other file the new version refers to (parents,
- * sources, modifier parents, formula outputs and inputs, instance
- * definitions, alias targets), sorted and deduplicated, `path_key` itself
+ * path keys of every other file whose rigs the new version can join (the
+ * targets of node parents and sources, modifier parents and formula
+ * outputs; not what it only reads), sorted and deduplicated, `path_key` itself
  * left out; none (NULL, 0) for a delete. Borrowed for the call. The list is
  * made before the commit, so running out of memory fails the write rather
  * than the notice.

@@ -452,14 +452,15 @@ TEST(write_listener_tells_the_keys_of_each_write)
     CHECK_STR(notices.items[0].path_key, FIG_KEY);
     CHECK_INT(notices.items[0].count, 0);
 
-    /* Modifier parents, formula outputs and inputs, the alias target: each
-     * file once, sorted, the morph's own key left out. */
+    /* Modifier parents and formula outputs: each file once, sorted, the
+     * morph's own key left out; what it only reads (formula inputs, the
+     * alias target) joins nobody's rig. */
     if (ingest_as(&f, f.cache, MORPH_PATH, morph, NULL) != 0)
         goto out;
     CHECK_INT(notices.count, 2);
     CHECK_STR(notices.items[1].path_key, MORPH_KEY);
-    CHECK_STR(notices.items[1].keys, FIG_KEY "|" OTHER_KEY);
-    CHECK_INT(notices.items[1].count, 2);
+    CHECK_STR(notices.items[1].keys, FIG_KEY);
+    CHECK_INT(notices.items[1].count, 1);
 
     /* The same bytes again change nothing: no notice. */
     if (ingest_as(&f, f.cache, MORPH_PATH, morph, &status) != 0)
@@ -475,7 +476,8 @@ TEST(write_listener_tells_the_keys_of_each_write)
     CHECK_STR(notices.items[2].path_key, MORPH_KEY);
     CHECK_STR(notices.items[2].keys, FIG_KEY);
 
-    /* Node parents and sources in other files, scene instance definitions. */
+    /* Node parents and sources in other files; not the scene's instance
+     * definitions (a scene joins no figure's rig). */
     const char *scene =
         "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},"
         "\"node_library\":[{\"id\":\"hat\",\"parent\":\"/data/T/Fig.dsf#hip\","
@@ -487,7 +489,7 @@ TEST(write_listener_tells_the_keys_of_each_write)
         goto out;
     CHECK_INT(notices.count, 4);
     CHECK_STR(notices.items[3].path_key, "/scenes/s.duf");
-    CHECK_STR(notices.items[3].keys, "/data/t/base hat.dsf|" FIG_KEY "|/data/t/props/prop.dsf");
+    CHECK_STR(notices.items[3].keys, "/data/t/base hat.dsf|" FIG_KEY);
 
     /* A delete: the file's key, no touched keys. */
     CHECK_INT(cache_delete_file(f.cache, MORPH_KEY, NULL, &err), 0);
