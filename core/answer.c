@@ -157,16 +157,21 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     for (int c = 0; c < 3; c++)
         for (int row = 0; row < 3; row++)
             scale_columns[c * 3 + row] = r->scale[row * 3 + c];
-    PUT_LITERAL(t, "{\"uri\":");
-    put_string(t, n->uri);
-    PUT_LITERAL(t, ",\"id\":");
-    put_string(t, n->id);
-    PUT_LITERAL(t, ",\"name\":");
-    put_string(t, n->name);
-    PUT_LITERAL(t, ",\"type\":");
-    put_string(t, n->type);
-    PUT_LITERAL(t, ",\"parent\":");
-    put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
+    PUT_LITERAL(t, "{");
+    if (n->head != NULL) {
+        put(t, n->head, n->head_len);
+    } else {
+        PUT_LITERAL(t, "\"uri\":");
+        put_string(t, n->uri);
+        PUT_LITERAL(t, ",\"id\":");
+        put_string(t, n->id);
+        PUT_LITERAL(t, ",\"name\":");
+        put_string(t, n->name);
+        PUT_LITERAL(t, ",\"type\":");
+        put_string(t, n->type);
+        PUT_LITERAL(t, ",\"parent\":");
+        put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
+    }
     PUT_LITERAL(t, ",\"matrix\":");
     put_numbers(t, r->matrix, 16);
     PUT_LITERAL(t, ",\"position\":");

@@ -27,6 +27,52 @@ __attribute__((constructor)) static void fill_powers(void)
         powers_of_ten[i] = powers_of_ten[i - 1] * 10;
 }
 
+/* 10^0 .. 10^22: every one a double exactly. */
+static const double exact_tens[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                      1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/*
+ * The same for 1e-6 <= |v| < 1e17 without integer division: with n =
+ * 16 - X (X the decimal exponent) 10^n is a double exactly, and
+ * v * 10^n = p + r exactly, p the rounded product and r = fma(v, 10^n, -p)
+ * its error. In [10^16, 10^17) p is a whole number and |r| is at most half
+ * its spacing, so rounding p + r to a whole number, half to even, is exact.
+ */
+static bool digits_by_fma(double magnitude, int x, uint64_t *digits, int *exponent)
+{
+    for (int attempt = 0; attempt < 3; attempt++) {
+        int n = 16 - x;
+        if (n < 0 || n > 22)
+            return false;
+        double p = magnitude * exact_tens[n];
+        double r = fma(magnitude, exact_tens[n], -p);
+        /* The digit count is decided on the exact product, before rounding. */
+        if (p < 1e16 || (p == 1e16 && r < 0)) {
+            x--;
+            continue;
+        }
+        if (p > 1e17 || (p == 1e17 && r >= 0)) {
+            x++;
+            continue;
+        }
+        double whole = floor(r);
+        double fraction = r - whole;
+        int64_t q = (int64_t)p + (int64_t)whole;
+        if (fraction > 0.5 || (fraction == 0.5 && (q & 1)))
+            q++;
+        if ((uint64_t)q >= ten_17) {
+            *digits = ten_16; /* 99999999999999999.5 and up: one digit fewer */
+            *exponent = x + 1 - 16;
+            return true;
+        }
+        *digits = (uint64_t)q;
+        *exponent = x - 16;
+        return true;
+    }
+    return false;
+}
+
 /* D and k with |v| ~ D * 10^k, or false outside the exact range. */
 static bool digits_of(double v, uint64_t *digits, int *exponent)
 {
@@ -39,8 +85,11 @@ static bool digits_of(double v, uint64_t *digits, int *exponent)
     uint64_t m = (bits & ((1ull << 52) - 1)) | (1ull << 52);
     int e = biased - 1075;          /* |v| = m * 2^e */
     /* floor(log10(2^(e + 52))) from the binary exponent (78913 / 2^18 is
-     * log10(2) to 6 digits); the loop corrects it by one either way. */
-    int k = (((e + 52) * 78913) >> 18) - 16;
+     * log10(2) to 6 digits); the loops correct it by one either way. */
+    int x = ((e + 52) * 78913) >> 18;
+    if (magnitude < 1e17 && digits_by_fma(magnitude, x, digits, exponent))
+        return true;
+    int k = x - 16;
     for (int attempt = 0; attempt < 4; attempt++) {
         /* m * 10^23 would not fit in 128 bits. */
         if (k < -22 || k > 38)
@@ -128,18 +177,19 @@ size_t decimal_format(double v, char out[DECIMAL_MAX])
                                 "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
                                 "8081828384858687888990919293949596979899";
     char text[18];
-    uint64_t high = digits / 100000000ull;   /* 9 digits */
-    uint32_t low = (uint32_t)(digits % 100000000ull);
-    for (int i = 16; i >= 10; i -= 2) {
-        memcpy(text + i - 1, pairs + (low % 100) * 2, 2);
-        low /= 100;
-    }
-    uint32_t top = (uint32_t)high;
-    for (int i = 8; i >= 2; i -= 2) {
-        memcpy(text + i - 1, pairs + (top % 100) * 2, 2);
-        top /= 100;
-    }
-    text[0] = (char)('0' + top);
+    uint32_t high = (uint32_t)(digits / 100000000ull); /* 9 digits */
+    uint32_t low = (uint32_t)(digits % 100000000ull);   /* 8 digits */
+    /* Each pair from its own quotient, so the divisions (multiplications by
+     * constants) do not wait for one another. */
+    memcpy(text + 1, pairs + (high / 1000000 % 100) * 2, 2);
+    memcpy(text + 3, pairs + (high / 10000 % 100) * 2, 2);
+    memcpy(text + 5, pairs + (high / 100 % 100) * 2, 2);
+    memcpy(text + 7, pairs + (high % 100) * 2, 2);
+    memcpy(text + 9, pairs + (low / 1000000) * 2, 2);
+    memcpy(text + 11, pairs + (low / 10000 % 100) * 2, 2);
+    memcpy(text + 13, pairs + (low / 100 % 100) * 2, 2);
+    memcpy(text + 15, pairs + (low % 100) * 2, 2);
+    text[0] = (char)('0' + high / 100000000);
     int count = 17;
     while (count > 1 && text[count - 1] == '0')
         count--;

@@ -384,6 +384,36 @@ out:
     return rc;
 }
 
+/* A text as a JSON string (new), or NULL when jansson refuses it. */
+static char *json_text(const char *text)
+{
+    if (text == NULL)
+        return strdup("null");
+    json_t *string = json_string(text);
+    char *dumped = string != NULL ? json_dumps(string, JSON_ENCODE_ANY) : NULL;
+    json_decref(string);
+    return dumped;
+}
+
+static int build_heads(struct rig *rig)
+{
+    for (size_t i = 0; i < rig->node_count; i++) {
+        struct rig_node *n = &rig->nodes[i];
+        char *parts[5] = {json_text(n->uri), json_text(n->id), json_text(n->name),
+                          json_text(n->type),
+                          json_text(n->parent >= 0 ? rig->nodes[n->parent].uri : NULL)};
+        if (parts[0] && parts[1] && parts[2] && parts[3] && parts[4] &&
+            asprintf(&n->head, "\"uri\":%s,\"id\":%s,\"name\":%s,\"type\":%s,\"parent\":%s",
+                     parts[0], parts[1], parts[2], parts[3], parts[4]) >= 0)
+            n->head_len = strlen(n->head);
+        else
+            n->head = NULL;
+        for (int k = 0; k < 5; k++)
+            free(parts[k]);
+    }
+    return 0; /* a missing head only costs the answer its own escaping */
+}
+
 /* The nodes an answer needs: answered nodes, their ancestors, the bones
  * followers follow and theirs. */
 static int mark_evaluated(struct rig *rig, struct err *err)
@@ -1383,7 +1413,7 @@ static void count_bytes(struct rig *rig)
                       text_bytes(n->name) + text_bytes(n->type) + text_bytes(n->uri) +
                       text_bytes(n->definition_uri) + text_bytes(n->definition_key) +
                       text_bytes(n->definition_id) + text_bytes(n->source_key) +
-                      text_bytes(n->source_id);
+                      text_bytes(n->source_id) + text_bytes(n->head);
     }
     for (size_t i = 0; i < rig->modifier_count; i++) {
         const struct rig_modifier *m = &rig->modifiers[i];
@@ -1429,6 +1459,7 @@ static int compile_once(struct cache *cache, const struct limits *limits,
     if (hierarchy_build(cache, limits, spec->figure, spec->nodes, spec->node_count, &c.h, err) !=
             0 ||
         freeze_nodes(&c, err) != 0 || mark_evaluated(c.rig, err) != 0 ||
+        build_heads(c.rig) != 0 ||
         note_nodes_files(&c, err) != 0 || index_node_pairs(&c, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
@@ -1504,6 +1535,7 @@ void rig_free(struct rig *rig)
         free(n->definition_id);
         free(n->source_key);
         free(n->source_id);
+        free(n->head);
     }
     free(rig->nodes);
     for (size_t i = 0; i < rig->modifier_count; i++) {
