@@ -56,6 +56,13 @@ static int warn(json_t *warnings, const char *code, const char *output, struct e
     return 0;
 }
 
+static int warn_slot(const struct rig *rig, json_t *warnings, size_t slot, struct err *err)
+{
+    char label[600];
+    rig_slot_label(rig, slot, label, sizeof label);
+    return warn(warnings, "formula-not-finite", label, err);
+}
+
 /* Runs `steps` over `values` (final values so far) with own values `own`;
  * `prehold` (may be NULL) gets each computed slot's value before holding. */
 static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t step_count,
@@ -68,11 +75,12 @@ static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t
         double sum = own[step->slot], product = 1.0;
         for (size_t i = step->first; i < step->first + step->count; i++) {
             const struct rig_formula *f = &rig->formulas[i];
+            const size_t *slots = rig->inputs + f->first_input;
             for (size_t j = 0; j < f->input_count; j++)
-                inputs[j] = values[f->inputs[j]];
+                inputs[j] = values[slots[j]];
             double result;
-            if (formula_evaluate(f->ops, f->op_count, inputs, &result) != 0) {
-                if (warnings != NULL && warn(warnings, "formula-not-finite", f->label, err) != 0)
+            if (formula_evaluate(rig->ops + f->first_op, f->op_count, inputs, &result) != 0) {
+                if (warnings != NULL && warn_slot(rig, warnings, step->slot, err) != 0)
                     return -1;
                 continue;
             }
@@ -83,8 +91,7 @@ static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t
         }
         double v = sum * product;
         if (!isfinite(v)) {
-            if (warnings != NULL &&
-                warn(warnings, "formula-not-finite", rig->formulas[step->first].label, err) != 0)
+            if (warnings != NULL && warn_slot(rig, warnings, step->slot, err) != 0)
                 return -1;
             v = own[step->slot];
         }

@@ -210,7 +210,7 @@ struct compile {
     struct text_set asked;          /* files asked of the loader */
     long *figures;                  /* distinct figure nodes */
     size_t figure_count;
-    size_t formula_capacity;
+    size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
 };
 
 /* ---- nodes: (key, id) lists ------------------------------------------ */
@@ -246,15 +246,31 @@ static int node_pair_add(struct compile *c, const char *key, const char *id, lon
     return map_put(&c->node_heads, text, link, err);
 }
 
+/* "key\x1fid[\x1ffigure]" in `buffer` when it fits, else in a new string
+ * (*spill, freed by the caller); NULL when out of memory. Lookups run for
+ * every formula input, so they do not allocate. */
+static const char *lookup_text(char *buffer, size_t size, char **spill, const char *key,
+                               const char *id, long figure)
+{
+    int n = figure >= 0 ? snprintf(buffer, size, "%s\x1f%s\x1f%ld", key, id, figure)
+                        : snprintf(buffer, size, "%s\x1f%s", key, id);
+    *spill = NULL;
+    if (n >= 0 && (size_t)n < size)
+        return buffer;
+    *spill = figure >= 0 ? copy_text(key, id, figure) : pair_text(key, id);
+    return *spill;
+}
+
 /* The rig node for (key, id): the one of figure `figure` when there is
  * one, else the first; -1 when none. */
 static long node_lookup(const struct compile *c, const char *key, const char *id, long figure)
 {
-    char *text = pair_text(key, id);
+    char buffer[512], *spill;
+    const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
     if (text == NULL)
         return -1;
     long head = map_get(&c->node_heads, text);
-    free(text);
+    free(spill);
     if (head < 0)
         return -1;
     for (long at = head; at >= 0; at = c->node_links[at].next)
@@ -649,14 +665,15 @@ out:
 static long modifier_lookup(const struct compile *c, const char *key, const char *id,
                             long figure)
 {
-    char *text = copy_text(key, id, figure);
+    char buffer[512], *spill;
+    const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
     long found = text != NULL ? map_get(&c->modifier_copies, text) : -1;
-    free(text);
+    free(spill);
     if (found >= 0)
         return found;
-    text = pair_text(key, id);
+    text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
     found = text != NULL ? map_get(&c->modifier_heads, text) : -1;
-    free(text);
+    free(spill);
     return found;
 }
 
@@ -870,16 +887,9 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
 
 /* ---- step 5: formulas ------------------------------------------------ */
 
-static void rig_formula_free(struct rig_formula *f)
-{
-    for (size_t i = 0; i < f->op_count; i++)
-        free(f->ops[i].knots);
-    free(f->ops);
-    free(f->inputs);
-    free(f->label);
-}
-
-/* One formula of the rig: the program copied, inputs as slots. */
+/* One formula of the rig: the program copied into the pools, inputs as
+ * slots. Knots are placed by index now and pointed to once the pool stops
+ * moving (finish_pools). */
 static int add_formula(struct compile *c, const struct formula *formula, long output,
                        const long *inputs, struct err *err)
 {
@@ -887,35 +897,56 @@ static int add_formula(struct compile *c, const struct formula *formula, long ou
     if (grow((void **)&rig->formulas, &c->formula_capacity, rig->formula_count,
              sizeof *rig->formulas, err) != 0)
         return -1;
-    struct rig_formula *f = &rig->formulas[rig->formula_count];
-    memset(f, 0, sizeof *f);
+    size_t knots = 0;
+    for (size_t i = 0; i < formula->op_count; i++)
+        knots += formula->ops[i].knot_count;
+    while (rig->op_count + formula->op_count > c->op_capacity ||
+           rig->input_count + formula->input_count > c->input_capacity ||
+           rig->knot_count + knots * 5 > c->knot_capacity) {
+        if (rig->op_count + formula->op_count > c->op_capacity &&
+            grow((void **)&rig->ops, &c->op_capacity, c->op_capacity, sizeof *rig->ops, err) != 0)
+            return -1;
+        if (rig->input_count + formula->input_count > c->input_capacity &&
+            grow((void **)&rig->inputs, &c->input_capacity, c->input_capacity,
+                 sizeof *rig->inputs, err) != 0)
+            return -1;
+        if (rig->knot_count + knots * 5 > c->knot_capacity &&
+            grow((void **)&rig->knots, &c->knot_capacity, c->knot_capacity,
+                 sizeof *rig->knots, err) != 0)
+            return -1;
+    }
+    struct rig_formula *f = &rig->formulas[rig->formula_count++];
     f->output = (size_t)output;
     f->stage = formula->stage;
-    f->ops = calloc(formula->op_count + 1, sizeof *f->ops);
-    f->inputs = malloc((formula->input_count + 1) * sizeof *f->inputs);
-    f->label = formula_url_text(&formula->output);
-    if (f->ops == NULL || f->inputs == NULL || f->label == NULL) {
-        rig_formula_free(f);
-        return err_nomem(err);
-    }
-    rig->formula_count++;
+    f->first_op = rig->op_count;
     f->op_count = formula->op_count;
+    f->first_input = rig->input_count;
+    f->input_count = formula->input_count;
     for (size_t i = 0; i < formula->op_count; i++) {
-        f->ops[i] = formula->ops[i];
-        f->ops[i].knots = NULL;
-        if (formula->ops[i].knot_count > 0 && formula->ops[i].knots != NULL) {
-            size_t size = formula->ops[i].knot_count * 5 * sizeof(double);
-            f->ops[i].knots = malloc(size);
-            if (f->ops[i].knots == NULL)
-                return err_nomem(err);
-            memcpy(f->ops[i].knots, formula->ops[i].knots, size);
+        struct formula_op *op = &rig->ops[rig->op_count++];
+        *op = formula->ops[i];
+        op->knots = NULL;
+        if (op->knot_count > 0) {
+            memcpy(rig->knots + rig->knot_count, formula->ops[i].knots,
+                   op->knot_count * 5 * sizeof *rig->knots);
+            op->input = rig->knot_count; /* a spline has no input of its own */
+            rig->knot_count += op->knot_count * 5;
         }
     }
-    f->input_count = formula->input_count;
     for (size_t i = 0; i < formula->input_count; i++)
-        f->inputs[i] = (size_t)inputs[i];
-    rig->bytes += sizeof *f + formula->op_count * sizeof *f->ops +
-                  formula->input_count * sizeof *f->inputs + strlen(f->label) + 1;
+        rig->inputs[rig->input_count++] = (size_t)inputs[i];
+    return 0;
+}
+
+static int finish_pools(struct rig *rig)
+{
+    for (size_t i = 0; i < rig->op_count; i++)
+        if (rig->ops[i].knot_count > 0) {
+            rig->ops[i].knots = rig->knots + rig->ops[i].input;
+            rig->ops[i].input = 0;
+        }
+    rig->bytes += rig->formula_count * sizeof *rig->formulas + rig->op_count * sizeof *rig->ops +
+                  rig->input_count * sizeof *rig->inputs + rig->knot_count * sizeof *rig->knots;
     return 0;
 }
 
@@ -994,9 +1025,11 @@ static int collect_formulas(struct compile *c, struct err *err)
             bool done = false;
             if (strcmp(stored->owner_kind, "modifier") == 0) {
                 for (size_t f = 0; f < c->figure_count; f++) {
-                    char *text = copy_text(owner_key, stored->owner_id, c->figures[f]);
+                    char buffer[512], *spill;
+                    const char *text = lookup_text(buffer, sizeof buffer, &spill, owner_key,
+                                                   stored->owner_id, c->figures[f]);
                     long copy = text != NULL ? map_get(&c->modifier_copies, text) : -1;
-                    free(text);
+                    free(spill);
                     if (copy < 0)
                         continue;
                     done = true;
@@ -1115,8 +1148,8 @@ static int order_formulas(struct compile *c, struct err *err)
         edge_start[v] = (long)e;
         for (long i = first[v]; i < first[v + 1]; i++)
             for (size_t k = 0; k < rig->formulas[i].input_count; k++)
-                if (computed[rig->formulas[i].inputs[k]] >= 0)
-                    edges[e++] = computed[rig->formulas[i].inputs[k]];
+                if (computed[rig->inputs[rig->formulas[i].first_input + k]] >= 0)
+                    edges[e++] = computed[rig->inputs[rig->formulas[i].first_input + k]];
     }
     for (size_t v = 0; v < n; v++)
         index[v] = -1;
@@ -1173,7 +1206,7 @@ static int order_formulas(struct compile *c, struct err *err)
     for (size_t v = 0; v < n; v++)
         for (long i = first[v]; i < first[v + 1]; i++)
             for (size_t k = 0; k < rig->formulas[i].input_count && !dropped[i]; k++) {
-                long w = computed[rig->formulas[i].inputs[k]];
+                long w = computed[rig->inputs[rig->formulas[i].first_input + k]];
                 if (w >= 0 && component[w] == component[v])
                     dropped[i] = true;
             }
@@ -1191,7 +1224,7 @@ static int order_formulas(struct compile *c, struct err *err)
             continue;
         for (long i = first[v]; i < first[v + 1]; i++)
             for (size_t j = 0; j < rig->formulas[i].input_count && !dropped[i]; j++) {
-                long w = computed[rig->formulas[i].inputs[j]];
+                long w = computed[rig->inputs[rig->formulas[i].first_input + j]];
                 if (w >= 0)
                     needed[w] = true;
             }
@@ -1208,11 +1241,12 @@ static int order_formulas(struct compile *c, struct err *err)
         struct rig_step step = {(size_t)slots[v], kept, 0};
         for (long i = first[v]; i < first[v + 1]; i++) {
             if (dropped[i]) {
-                if (set_add(&cycles, rig->formulas[i].label, err) != 0) {
+                char label[600];
+                rig_slot_label(rig, rig->formulas[i].output, label, sizeof label);
+                if (set_add(&cycles, label, err) != 0) {
                     set_free(&cycles);
                     goto out;
                 }
-                rig_formula_free(&rig->formulas[i]);
                 continue;
             }
             ordered[kept++] = rig->formulas[i];
@@ -1463,7 +1497,7 @@ static int compile_once(struct cache *cache, const struct limits *limits,
         note_nodes_files(&c, err) != 0 || index_node_pairs(&c, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
-        collect_formulas(&c, err) != 0 || order_formulas(&c, err) != 0 ||
+        collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
         read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
         goto out;
     c.rig->unresolved = set_release(&c.unresolved, &c.rig->unresolved_count);
@@ -1511,6 +1545,23 @@ int rig_compile(struct cache *cache, const struct limits *limits, const struct r
     }
 }
 
+void rig_slot_label(const struct rig *rig, size_t slot, char *buffer, size_t size)
+{
+    size_t node_slots = rig->node_count * DSON_SLOT_COUNT;
+    if (slot >= node_slots) {
+        snprintf(buffer, size, "%s?value", rig->modifiers[slot - node_slots].uri);
+        return;
+    }
+    int s = (int)(slot % DSON_SLOT_COUNT);
+    enum dson_property property = dson_slot_property(s);
+    const char *uri = rig->nodes[slot / DSON_SLOT_COUNT].uri;
+    if (property == DSON_GENERAL_SCALE)
+        snprintf(buffer, size, "%s?general_scale", uri);
+    else
+        snprintf(buffer, size, "%s?%s/%s", uri, dson_property_name(property),
+                 dson_slot_axis_name(s));
+}
+
 static void free_texts(char **texts, size_t count)
 {
     for (size_t i = 0; i < count; i++)
@@ -1546,9 +1597,10 @@ void rig_free(struct rig *rig)
     }
     free(rig->modifiers);
     free(rig->slots);
-    for (size_t i = 0; i < rig->formula_count; i++)
-        rig_formula_free(&rig->formulas[i]);
     free(rig->formulas);
+    free(rig->ops);
+    free(rig->inputs);
+    free(rig->knots);
     free(rig->transform_steps);
     free(rig->all_steps);
     free(rig->evaluated);

@@ -84,14 +84,14 @@ struct rig_slot {
     long alias;          /* an alias reads and sets this slot instead; -1 when none */
 };
 
+/* A formula as a program over slots: its operations are
+ * rig->ops[first_op ..] and the slots its inputs read rig->inputs[first_input ..]
+ * (pools, so that 20,000 formulas are a few allocations, not 60,000). */
 struct rig_formula {
     size_t output;             /* slot */
     enum formula_stage stage;
-    struct formula_op *ops;    /* owned (knots too) */
-    size_t op_count;
-    size_t *inputs;            /* slot of each formula input */
-    size_t input_count;
-    char *label;               /* output URL, for warnings */
+    size_t first_op, op_count;
+    size_t first_input, input_count;
 };
 
 /* Formulas [first, first + count) all drive `slot`; steps run in order. */
@@ -128,6 +128,12 @@ struct rig {
     size_t slot_count;
     struct rig_formula *formulas;  /* grouped by output slot, in step order */
     size_t formula_count;
+    struct formula_op *ops;        /* every formula's operations; spline knots in `knots` */
+    size_t op_count;
+    size_t *inputs;                /* every formula's input slots */
+    size_t input_count;
+    double *knots;
+    size_t knot_count;
     struct rig_step *transform_steps; /* what the evaluated nodes' transforms depend on */
     size_t transform_step_count;
     struct rig_step *all_steps;       /* every formula (for include=values) */
@@ -166,6 +172,10 @@ struct rig {
  */
 int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
                 struct rig **out, struct err *err);
+
+/* What slot `slot` is, as "URI?property" ("...#l_forearm?rotation/y",
+ * "...Morphs.dsf#LongArms?value"), into `buffer` (truncated to `size`). */
+void rig_slot_label(const struct rig *rig, size_t slot, char *buffer, size_t size);
 
 /* Releases everything of `rig`. Accepts NULL. */
 void rig_free(struct rig *rig);
