@@ -1231,6 +1231,309 @@ TEST(the_three_dial_key_forms)
     fixture_close(&f);
 }
 
+/* ---- the other test cases of formulas.md 7 ------------------------------ */
+
+TEST(an_erc_chain_of_dials_reads_final_values)
+{
+    struct fixture f;
+    /* formulas.md 7.6: A = 10; B has own 5 and [A, 1, mult] -> 15; C has own
+     * 2 and [B, 2, mult, 1, add] -> 33. (DA, DB, DC: dials, not the bones.) */
+    open_with(&f, "{'id':'DA'," ON_FIG ",'channel':{'id':'value','type':'float','value':10,"
+                  "'min':0,'max':100}},"
+                  "{'id':'DB'," ON_FIG ",'channel':{'id':'value','type':'float','value':5,"
+                  "'min':0,'max':100},'formulas':["
+                  FORMULA(DIAL_URL("DB"), PUSH(DIAL_URL("DA")) "," VAL(1) "," OP("mult")) "]},"
+                  "{'id':'DC'," ON_FIG ",'channel':{'id':'value','type':'float','value':2,"
+                  "'min':0,'max':100},'formulas':["
+                  FORMULA(DIAL_URL("DC"), PUSH(DIAL_URL("DB")) "," VAL(2) "," OP("mult") ","
+                          VAL(1) "," OP("add")) "]}");
+    json_t *answer = ask_values(&f, "");
+    CHECK_NEAR(dial(answer, MORPH "#DA"), 10, 0);
+    CHECK_NEAR(dial(answer, MORPH "#DB"), 15, 0);
+    CHECK_NEAR(dial(answer, MORPH "#DC"), 33, 0);
+    json_decref(answer);
+    /* DA = 1: DB 6, DC 2 + 13 = 15. */
+    answer = ask_values(&f, "'DA?value':1");
+    CHECK_NEAR(dial(answer, MORPH "#DB"), 6, 0);
+    CHECK_NEAR(dial(answer, MORPH "#DC"), 15, 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(two_clamped_controls_multiply_into_a_corrective)
+{
+    struct fixture f;
+    /* formulas.md 7.2: Y = clamp01(B rot y * -0.009090909), Z = clamp01(B rot
+     * z * -0.025), JCM = Y (sum) * Z (mult); JCM turns C by 100 * JCM about x. */
+    open_with(&f, "{'id':'Y'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+                  "'clamped':true},'formulas':["
+                  FORMULA(DIAL_URL("Y"), PUSH(BONE("B", "rotation/y")) "," VAL(-0.009090909) ","
+                          OP("mult")) "]},"
+                  "{'id':'Z'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+                  "'clamped':true},'formulas':["
+                  FORMULA(DIAL_URL("Z"), PUSH(BONE("B", "rotation/z")) "," VAL(-0.025) ","
+                          OP("mult")) "]},"
+                  "{'id':'JCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+                  "'clamped':true},'formulas':["
+                  FORMULA(DIAL_URL("JCM"), PUSH(DIAL_URL("Y"))) ","
+                  MULT(DIAL_URL("JCM"), PUSH(DIAL_URL("Z"))) ","
+                  FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("JCM")) "," VAL(100) ","
+                          OP("mult")) "]}");
+    /* rot y -55: Y = 0.499999995; rot z -20: Z = 0.5; JCM = 0.2499999975. */
+    json_t *answer = ask_values(&f, "'B?rotation/y':-55,'B?rotation/z':-20");
+    CHECK_NEAR(dial(answer, MORPH "#JCM"), 0.25, 1e-8);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 0), 25, 1e-6);
+    json_decref(answer);
+    /* rot y +30: Y held to 0, so JCM 0. */
+    answer = ask_values(&f, "'B?rotation/y':30,'B?rotation/z':-20");
+    CHECK_NEAR(dial(answer, MORPH "#JCM"), 0, 0);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 0), 0, 0);
+    json_decref(answer);
+    /* rot y -200, z -80: both held to 1, JCM 1. */
+    answer = ask_values(&f, "'B?rotation/y':-200,'B?rotation/z':-80");
+    CHECK_NEAR(dial(answer, MORPH "#JCM"), 1, 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_gate_in_another_file_drives_a_corrective_of_a_morph_file)
+{
+    struct fixture f;
+    /* formulas.md 1 and 7.3: BaseJointCorrectives-like file holding the bool
+     * "JCMs On" (true) and a mult-stage formula whose output is pJCM, a
+     * modifier of another file. pJCM = A rot z * -0.025 (rot z -20: 0.5) and
+     * turns C by 10 per unit about x. */
+    fixture_open(&f);
+    ingest(&f, FIG, fig_text);
+    ingest(&f, "/data/rig/Morphs/JCM.dsf",
+           MORPH_HEAD "{'id':'pJCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+           "'min':-0.5,'max':1,'clamped':true},'formulas':["
+           FORMULA(DIAL_URL("pJCM"), PUSH(BONE("A", "rotation/z")) "," VAL(-0.025) ","
+                   OP("mult")) ","
+           FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("pJCM")) "," VAL(10) "," OP("mult"))
+           "]}" MORPH_TAIL);
+    ingest(&f, "/data/rig/Base/Joint Correctives.dsf",
+           MORPH_HEAD "{'id':'JCMs On'," ON_FIG ",'channel':{'id':'value','type':'bool',"
+           "'value':true},'formulas':["
+           MULT("Fig:/data/rig/Morphs/JCM.dsf#pJCM?value", PUSH("Fig:#JCMs%20On?value")) "]}"
+           MORPH_TAIL);
+    json_t *answer = ask_values(&f, "'A?rotation/z':-20");
+    CHECK_NEAR(dial(answer, "/data/rig/Morphs/JCM.dsf#pJCM"), 0.5, 1e-12);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 0), 5, 1e-12);
+    json_decref(answer);
+    /* Off: 0, by the key of an id with a space (percent-encoded). */
+    answer = ask_values(&f, "'A?rotation/z':-20,'JCMs%20On?value':0");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(dial(answer, "/data/rig/Morphs/JCM.dsf#pJCM"), 0, 0);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 0), 0, 0);
+    json_decref(answer);
+    /* The same without include values: C's world rotation is Rz(-20) Rx(5). */
+    answer = ask(&f, "{'nodes':['" FIG "#C'],'channels':{'A?rotation/z':-20}}");
+    json_t *q = json_object_get(fixture_entry(answer, "C"), "rotation");
+    CHECK_NEAR(json_number_value(json_array_get(q, 0)), cos(-10 * DEG) * sin(2.5 * DEG), 1e-12);
+    CHECK_NEAR(json_number_value(json_array_get(q, 3)), cos(-10 * DEG) * cos(2.5 * DEG), 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_dial_scales_a_bone)
+{
+    struct fixture f;
+    /* formulas.md 7.8: SCL 0.5 -> A's general_scale 1 + 0.5 = 1.5. B (a bone
+     * under a bone) does not inherit it, but its offset from A is scaled:
+     * B at (0, 100 + 1.5 * 50, 0), with scale 1. */
+    open_with(&f, DIAL("SCL", FORMULA(BONE("A", "scale/general"), PUSH(DIAL_URL("SCL")))));
+    json_t *answer = ask_values(&f, "'SCL?value':0.5");
+    CHECK_NEAR(value_of(answer, "A", "general_scale", 0), 1.5, 0);
+    CHECK_NEAR(pos(answer, "B", 1), 175, 1e-12);
+    json_t *scale = json_object_get(fixture_entry(answer, "A"), "scale");
+    CHECK_NEAR(json_number_value(json_array_get(scale, 0)), 1.5, 1e-12);
+    scale = json_object_get(fixture_entry(answer, "B"), "scale");
+    CHECK_NEAR(json_number_value(json_array_get(scale, 0)), 1, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_dial_turns_a_bones_orientation)
+{
+    struct fixture f;
+    fixture_open(&f);
+    /* formulas.md 7.10: N's orientation/z = 90 M, rotation/x = 30. N's local
+     * rotation is O R O^T with O = Rz(90 M): M = 0 turns about world +X, M = 1
+     * about world +Y. Tip is 100 along +z of N: M = 0, Rx(30)(0,0,100) =
+     * (0, -50, 86.60); M = 1, Rz(90) Rx(30) (0,0,100) = (50, 0, 86.60). */
+    ingest(&f, "/data/rig/Orient.dsf",
+           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+           "{'id':'O','type':'figure'},"
+           "{'id':'N','type':'bone','parent':'#O','center_point':[{'id':'y','value':100}],"
+           " 'rotation':[{'id':'x','value':30}]},"
+           "{'id':'Tip','type':'bone','parent':'#N',"
+           " 'center_point':[{'id':'y','value':100},{'id':'z','value':100}]}],"
+           "'modifier_library':[{'id':'M','parent':'#O','channel':{'id':'value','type':'float',"
+           " 'value':0},'formulas':[{'output':'N:#N?orientation/z','operations':["
+           "  {'op':'push','url':'O:#M?value'},{'op':'push','val':90},{'op':'mult'}]}]}]}");
+    json_t *answer = ask(&f, "{'figure':'/data/rig/Orient.dsf#O','channels':{'M?value':0}}");
+    CHECK_NEAR(pos(answer, "Tip", 0), 0, 1e-9);
+    CHECK_NEAR(pos(answer, "Tip", 1), 50, 1e-9);
+    CHECK_NEAR(pos(answer, "Tip", 2), 50 * sqrt(3), 1e-9);
+    json_decref(answer);
+    answer = ask(&f, "{'figure':'/data/rig/Orient.dsf#O','channels':{'M?value':1}}");
+    CHECK_NEAR(pos(answer, "Tip", 0), 50, 1e-9);
+    CHECK_NEAR(pos(answer, "Tip", 1), 100, 1e-9);
+    CHECK_NEAR(pos(answer, "Tip", 2), 50 * sqrt(3), 1e-9);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(an_int_dial_is_a_whole_number)
+{
+    struct fixture f;
+    /* Steps (int) turns A by 10 per step; 2.6 is 3 steps, -1.4 is -1. */
+    open_with(&f, "{'id':'Steps'," ON_FIG ",'channel':{'id':'value','type':'int','value':0,"
+                  "'min':-10,'max':10},'formulas':["
+                  FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Steps")) "," VAL(10) ","
+                          OP("mult")) "]}");
+    json_t *answer = ask_values(&f, "'Steps?value':2.6");
+    CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
+    CHECK_NEAR(dial(answer, MORPH "#Steps"), 3, 0);
+    json_decref(answer);
+    answer = ask_values(&f, "'Steps?value':-1.4");
+    CHECK_NEAR(value_of(answer, "A", "rotation", 2), -10, 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+/* ---- how formula URLs and modifier parents resolve ----------------------- */
+
+TEST(a_modifier_parented_to_a_bone_belongs_to_its_figure)
+{
+    struct fixture f;
+    /* CTRLMD's parent is bone B (as DAZ's CTRLMD_N_* are); formulas name it
+     * B:#CTRLMD?value. It turns C by 40 per unit about z. */
+    open_with(&f, "{'id':'CTRLMD','parent':'" FIG "#B','channel':{'id':'value','type':'float',"
+                  "'value':0},'formulas':["
+                  FORMULA(BONE("C", "rotation/z"), PUSH("B:#CTRLMD?value") "," VAL(40) ","
+                          OP("mult")) "]}");
+    json_t *answer = ask_values(&f, "'CTRLMD?value':0.5");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 2), 20, 1e-12);
+    CHECK_STR(json_string_value(json_object_get(dial_entry(answer, MORPH "#CTRLMD", NULL),
+                                                "figure")),
+              FIGURE);
+    json_decref(answer);
+    /* A query of B's subtree alone still has it. */
+    answer = ask(&f, "{'figure':'" FIG "#B','channels':{'CTRLMD?value':0.5},"
+                     "'include':['values']}");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(value_of(answer, "C", "rotation", 2), 20, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(formula_urls_match_paths_in_any_case_and_decode_ids)
+{
+    struct fixture f;
+    /* The output's path in other case, the dial's id with a space. */
+    open_with(&f, "{'id':'Dial One'," ON_FIG ",'channel':{'id':'value','type':'float',"
+                  "'value':0},'formulas':["
+                  FORMULA("A:/DATA/Rig/fig.DSF#A?rotation/z", PUSH("Fig:#Dial%20One?value") ","
+                          VAL(30) "," OP("mult")) "]}");
+    json_t *answer = ask_values(&f, "'Dial%20One?value':1");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
+    CHECK_NEAR(dial(answer, MORPH "#Dial%20One"), 1, 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(an_alias_as_a_formula_output_drives_its_target)
+{
+    struct fixture f;
+    /* D * 5 is written to XRot2, an alias of B?rotation/x. */
+    open_with(&f, "{'id':'XRot2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+                  " 'target_channel':'" BONE("B", "rotation/x") "'}},"
+                  DIAL("D", FORMULA(DIAL_URL("XRot2"), PUSH(DIAL_URL("D")) "," VAL(5) ","
+                                    OP("mult"))));
+    json_t *answer = ask_values(&f, "'D?value':3");
+    CHECK_NEAR(value_of(answer, "B", "rotation", 0), 15, 0);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_morph_for_the_base_figure_acts_on_a_derived_figure)
+{
+    struct fixture f;
+    /* Character.dsf is derived from FIG (its nodes' `source`); the morph
+     * was written for FIG. Keys and formulas written against the base
+     * address the derived nodes (README: source is provenance). */
+    fixture_open(&f);
+    ingest(&f, FIG, fig_text);
+    ingest(&f, MORPH, dials);
+    ingest(&f, "/data/rig/Character.dsf",
+           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+           "{'id':'Char','type':'figure','source':'" FIGURE "'},"
+           "{'id':'A','type':'bone','parent':'#Char','source':'" FIG "#A',"
+           " 'center_point':[{'id':'y','value':100}]},"
+           "{'id':'B','type':'bone','parent':'#A','source':'" FIG "#B',"
+           " 'center_point':[{'id':'y','value':150}]}]}");
+    /* A key written against the base turns the derived A: B at (-25, ...). */
+    json_t *answer = ask(&f, "{'figure':'/data/rig/Character.dsf#Char','channels':"
+                             "{'" FIG "#A?rotation/z':30}}");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(pos(answer, "B", 0), -25, 1e-9);
+    json_decref(answer);
+    /* The base's dial is the derived figure's, and so are its formulas:
+     * D = 1 turns the derived A by 30 as it turns the base's. */
+    answer = ask(&f, "{'figure':'/data/rig/Character.dsf#Char','channels':"
+                     "{'D?value':1},'include':['values']}");
+    CHECK_MSG(count_of(answer, "unmatched") == 0, "D is unmatched on the derived figure");
+    CHECK_NEAR(dial(answer, MORPH "#D"), 1, 0);
+    CHECK_MSG(fabs(value_of(answer, "A", "rotation", 2) - 30) < 1e-12,
+              "the morph's formula (output " FIG "#A?rotation/z) did not act on the derived A: "
+              "rotation/z %g", value_of(answer, "A", "rotation", 2));
+    CHECK_NEAR(pos(answer, "B", 0), -25, 1e-9);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_twist_formula_acts_in_each_scene_instance)
+{
+    struct fixture f;
+    fixture_open(&f);
+    /* The figure's node formula (Twist = Bend / 2 about x) in two
+     * instances, bent differently by the scene. */
+    ingest(&f, "/data/rig/Arm.dsf",
+           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+           "{'id':'Arm','type':'figure'},"
+           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+           "{'id':'Twist','type':'bone','parent':'#Bend',"
+           " 'center_point':[{'id':'x','value':30},{'id':'y','value':100}],"
+           " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
+           "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
+           "  {'op':'mult'}]}]}]}");
+    ingest(&f, "/Scenes/rig/Arms.duf",
+           "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
+           "{'id':'Arm-1','url':'/data/rig/Arm.dsf#Arm'},"
+           "{'id':'Bend-1','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-1',"
+           " 'rotation':[{'id':'x','current_value':40}]},"
+           "{'id':'Twist-1','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-1'},"
+           "{'id':'Arm-2','url':'/data/rig/Arm.dsf#Arm'},"
+           "{'id':'Bend-2','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-2',"
+           " 'rotation':[{'id':'x','current_value':-20}]},"
+           "{'id':'Twist-2','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-2'}]}}");
+    json_t *answer = ask(&f, "{'nodes':['/Scenes/rig/Arms.duf#Twist-1',"
+                             "'/Scenes/rig/Arms.duf#Twist-2'],'include':['values']}");
+    CHECK_NEAR(value_of(answer, "Twist-1", "rotation", 0), 20, 1e-12);
+    CHECK_NEAR(value_of(answer, "Twist-2", "rotation", 0), -10, 1e-12);
+    /* Twist-1's world rotation: Rx(60); Twist-2's: Rx(-30). */
+    json_t *q = json_object_get(fixture_entry(answer, "Twist-1"), "rotation");
+    CHECK_NEAR(json_number_value(json_array_get(q, 0)), 0.5, 1e-12);
+    q = json_object_get(fixture_entry(answer, "Twist-2"), "rotation");
+    CHECK_NEAR(json_number_value(json_array_get(q, 0)), -sin(15 * DEG), 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
 /* ---- bad formulas at ingest: the cache unchanged ------------------------- */
 
 TEST(a_bad_formula_changes_nothing_in_the_cache)
