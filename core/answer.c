@@ -279,7 +279,11 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         bool any = false;
         for (size_t m = 0; m < rig->modifier_count; m++) {
             const struct rig_modifier *modifier = &rig->modifiers[m];
-            double v = result->values[modifier->slot];
+            size_t slot = modifier->slot;
+            /* An alias shows what it reads: its target's value. */
+            for (int hops = 0; rig->slots[slot].alias >= 0 && hops < 64; hops++)
+                slot = (size_t)rig->slots[slot].alias;
+            double v = result->values[slot];
             if (v == 0.0)
                 continue;
             if (any)

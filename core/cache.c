@@ -1887,3 +1887,16 @@ long long cache_load_count(const struct cache *cache)
 {
     return cache->loads;
 }
+
+int cache_data_version(struct cache *cache, long long *version, struct err *err)
+{
+    sqlite3_stmt *st = NULL;
+    int rc = sqlite3_prepare_v2(cache->db, "PRAGMA data_version", -1, &st, NULL);
+    if (rc == SQLITE_OK && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+        *version = sqlite3_column_int64(st, 0);
+        sqlite3_finalize(st);
+        return 0;
+    }
+    sqlite3_finalize(st);
+    return sqlite_error(cache, rc, err, "reading the data version");
+}

@@ -341,6 +341,15 @@ void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t 
 /* ---- Snapshots and change notices ---------------------------------------- */
 
 /*
+ * SQLite's data_version of this connection: it changes when another
+ * connection (in this process or another) has committed since the last
+ * call. On a connection that only this process writes through, a change
+ * means someone else wrote (`dsond ingest` into a served cache).
+ * Errors: ERR_INTERNAL "cache-error".
+ */
+int cache_data_version(struct cache *cache, long long *version, struct err *err);
+
+/*
  * Opens a read transaction: every read until cache_read_end sees one
  * version of the cache, whatever writers commit meanwhile (the cache is in
  * WAL mode, so writers are not held up). Not nested, and no write of this

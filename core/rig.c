@@ -208,6 +208,7 @@ struct compile {
     struct text_set depends;
     struct text_set unresolved;
     struct text_set asked;          /* files asked of the loader */
+    struct text_set asset_keys;     /* files the rig's nodes are defined in or derived from */
     long *figures;                  /* distinct figure nodes */
     size_t figure_count;
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
@@ -598,8 +599,10 @@ static int add_modifier_copy(struct compile *c, struct cache_modifier *definitio
 static int attach_modifiers(struct compile *c, struct err *err)
 {
     struct rig *rig = c->rig;
-    /* Every file a node of the rig is defined in (or derived from). */
-    struct text_set keys = {0};
+    /* Every file a node of the rig is defined in (or derived from): what
+     * names one of them (a morph's parent, a formula's output) belongs to
+     * the rig, so a write that names one of them makes the rig stale. */
+    struct text_set *keys = &c->asset_keys;
     long *targets = malloc((rig->node_count + 1) * sizeof *targets);
     int rc = -1;
     if (targets == NULL) {
@@ -608,16 +611,19 @@ static int attach_modifiers(struct compile *c, struct err *err)
     }
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
-        if ((!n->is_instance && set_add(&keys, n->key, err) != 0) ||
+        if ((!n->is_instance && set_add(keys, n->key, err) != 0) ||
             (n->definition_key != NULL && !n->stand_in &&
-             set_add(&keys, n->definition_key, err) != 0) ||
-            (n->source_key != NULL && set_add(&keys, n->source_key, err) != 0))
+             set_add(keys, n->definition_key, err) != 0) ||
+            (n->source_key != NULL && set_add(keys, n->source_key, err) != 0))
             goto out;
     }
-    for (size_t k = 0; k < keys.count; k++) {
+    for (size_t k = 0; k < keys->count; k++)
+        if (set_add(&c->depends, keys->items[k], err) != 0)
+            goto out;
+    for (size_t k = 0; k < keys->count; k++) {
         struct cache_modifier *found = NULL;
         size_t found_count = 0;
-        if (cache_modifiers_by_parent_key(c->cache, keys.items[k], &found, &found_count, err) != 0)
+        if (cache_modifiers_by_parent_key(c->cache, keys->items[k], &found, &found_count, err) != 0)
             goto out;
         if (found_count == 0)
             continue;
@@ -636,18 +642,18 @@ static int attach_modifiers(struct compile *c, struct err *err)
             struct cache_modifier *definition = &found[m];
             size_t target_count = 0;
             long node = definition->parent_id != NULL
-                            ? node_lookup(c, keys.items[k], definition->parent_id, -1)
+                            ? node_lookup(c, keys->items[k], definition->parent_id, -1)
                             : -1;
             if (node >= 0) {
                 /* Every figure holding a copy of that node gets a copy. */
-                char *text = pair_text(keys.items[k], definition->parent_id);
+                char *text = pair_text(keys->items[k], definition->parent_id);
                 long head = text != NULL ? map_get(&c->node_heads, text) : -1;
                 free(text);
                 for (long at = head; at >= 0 && target_count < rig->node_count;
                      at = c->node_links[at].next)
                     targets[target_count++] = c->node_links[at].index;
             } else {
-                target_count = file_roots(c, keys.items[k], targets, rig->node_count);
+                target_count = file_roots(c, keys->items[k], targets, rig->node_count);
             }
             for (size_t t = 0; t < target_count; t++)
                 if (add_modifier_copy(c, definition, rig->nodes[targets[t]].figure, err) != 0)
@@ -657,7 +663,6 @@ static int attach_modifiers(struct compile *c, struct err *err)
     rc = 0;
 out:
     free(targets);
-    set_free(&keys);
     return rc;
 }
 
@@ -983,16 +988,20 @@ static int compile_formula(struct compile *c, const struct formula *formula, lon
 static int collect_formulas(struct compile *c, struct err *err)
 {
     struct rig *rig = c->rig;
-    /* Formulas are found by the file their output names: the rig's files. */
-    size_t key_count = c->file_keys.count;
-    char **keys = calloc(key_count + 1, sizeof *keys);
-    int rc = -1;
-    if (keys == NULL)
-        return err_nomem(err);
-    for (size_t k = 0; k < key_count; k++)
-        keys[k] = c->file_keys.items[k]; /* borrowed: the set only grows */
+    /* Formulas are found by the file their output names: the files of the
+     * rig's nodes (and what they derive from) and of its modifiers. */
+    struct text_set output_keys = {0};
     long *inputs = NULL;
     size_t input_capacity = 0;
+    int rc = -1;
+    for (size_t k = 0; k < c->asset_keys.count; k++)
+        if (set_add(&output_keys, c->asset_keys.items[k], err) != 0)
+            goto out;
+    for (size_t m = 0; m < rig->modifier_count; m++)
+        if (set_add(&output_keys, rig->modifiers[m].key, err) != 0)
+            goto out;
+    size_t key_count = output_keys.count;
+    char **keys = output_keys.items;
     for (size_t k = 0; k < key_count; k++) {
         struct cache_formula *found = NULL;
         size_t count = 0;
@@ -1065,7 +1074,7 @@ static int collect_formulas(struct compile *c, struct err *err)
     rc = 0;
 out:
     free(inputs);
-    free(keys);
+    set_free(&output_keys);
     return rc;
 }
 
@@ -1477,6 +1486,7 @@ static void compile_free(struct compile *c)
     set_free(&c->depends);
     set_free(&c->unresolved);
     set_free(&c->asked);
+    set_free(&c->asset_keys);
     free(c->figures);
 }
 

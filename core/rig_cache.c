@@ -22,6 +22,7 @@ struct rig_cache_entry {
     unsigned refs;  /* holders, plus one while in the table */
     bool ready;     /* built; false while a build runs */
     bool in_table;
+    bool stale;     /* cleared while building: used once, not kept */
     char **written; /* while building: files written meanwhile */
     size_t written_count, written_capacity;
     struct rig_cache_entry *hash_next;
@@ -247,7 +248,7 @@ int rig_cache_get(struct rig_cache *rc, const char *key, struct cache *cache,
     e->depends = depends;
     e->depend_count = depend_count;
     qsort(e->depends, e->depend_count, sizeof *e->depends, compare_keys);
-    bool stale = false;
+    bool stale = e->stale;
     for (size_t i = 0; i < e->written_count && !stale; i++)
         stale = depends_on(e, e->written[i]);
     if (stale || e->bytes > rc->max_bytes) {
@@ -316,6 +317,25 @@ void rig_cache_file_written(void *context, const char *path_key, const char *con
                     rc->stats.invalidations++;
                     remove_entry(rc, e);
                 }
+            }
+            e = next;
+        }
+    }
+    pthread_mutex_unlock(&rc->lock);
+}
+
+void rig_cache_clear(struct rig_cache *rc)
+{
+    pthread_mutex_lock(&rc->lock);
+    for (size_t b = 0; b < rc->bucket_count; b++) {
+        struct rig_cache_entry *e = rc->buckets[b];
+        while (e != NULL) {
+            struct rig_cache_entry *next = e->hash_next;
+            if (e->ready) {
+                rc->stats.invalidations++;
+                remove_entry(rc, e);
+            } else {
+                e->stale = true;
             }
             e = next;
         }

@@ -60,6 +60,10 @@ void rig_cache_release(struct rig_cache *rig_cache, struct rig_cache_entry *entr
 void rig_cache_file_written(void *context, const char *path_key, const char *const *touched_keys,
                             size_t touched_count);
 
+/* Drops every entry (the cache was written by someone who does not tell
+ * the listener); entries in use stay valid until released. */
+void rig_cache_clear(struct rig_cache *rig_cache);
+
 struct rig_cache_stats {
     size_t entries;
     size_t bytes;

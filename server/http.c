@@ -96,6 +96,9 @@ struct http_server {
     struct cache *writer;
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
+    _Atomic double outside_check;  /* when notice_outside_writes last looked */
+    long long data_version;        /* the writer's, under writer_lock */
+    bool data_version_known;
     pthread_key_t reader_key;
     bool reader_key_made;
     struct roots *roots;
@@ -211,8 +214,36 @@ static struct cache *thread_reader(struct http_server *server, struct err *err)
     return cache;
 }
 
+/*
+ * Writes through this server reach the rig cache through the writer's
+ * listener; a write by another process (`dsond ingest` into the served
+ * cache) does not. Such a write changes the writer connection's
+ * data_version, since nothing else writes through it: looked at once a
+ * second at most, so that a hit stays free of SQL.
+ */
+static void notice_outside_writes(struct http_server *server)
+{
+    struct timespec clock;
+    clock_gettime(CLOCK_MONOTONIC, &clock);
+    double now = (double)clock.tv_sec + (double)clock.tv_nsec / 1e9;
+    double last = atomic_load(&server->outside_check);
+    if (now - last < 1.0 || !atomic_compare_exchange_strong(&server->outside_check, &last, now))
+        return;
+    if (pthread_mutex_trylock(&server->writer_lock) != 0)
+        return; /* a write is under way; the next second looks again */
+    long long version = 0;
+    if (cache_data_version(server->writer, &version, NULL) == 0) {
+        if (server->data_version_known && version != server->data_version)
+            rig_cache_clear(server->rigs);
+        server->data_version = version;
+        server->data_version_known = true;
+    }
+    pthread_mutex_unlock(&server->writer_lock);
+}
+
 struct rig_cache *api_rig_cache(const struct api_request *request)
 {
+    notice_outside_writes(request->server);
     return request->server->rigs;
 }
 
