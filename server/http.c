@@ -741,6 +741,17 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     snapshot.scan_failed = json_count(scan, "files_failed");
     json_decref(scan);
     cache_stats(server, &snapshot);
+    if (server->rigs != NULL) {
+        struct rig_cache_stats rigs;
+        rig_cache_stats(server->rigs, &rigs);
+        snapshot.has_rig_cache = true;
+        snapshot.rig_entries = rigs.entries;
+        snapshot.rig_bytes = rigs.bytes;
+        snapshot.rig_hits = rigs.hits;
+        snapshot.rig_builds = rigs.builds;
+        snapshot.rig_invalidations = rigs.invalidations;
+        snapshot.rig_evictions = rigs.evictions;
+    }
 
     size_t len = 0;
     char *text = metrics_render(server->metrics, &snapshot, &len);

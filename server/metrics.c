@@ -370,6 +370,31 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
                "parent and source references whose target is not in the cache",
                s->cache_unresolved);
 
+    if (s->has_rig_cache) {
+        text_gauge(&t, "dsond_rig_cache_entries",
+                   "compiled rigs and parsed pose presets held in memory (builds in progress "
+                   "included)",
+                   (long long)s->rig_entries);
+        text_gauge(&t, "dsond_rig_cache_bytes",
+                   "memory the rig cache holds, roughly, in bytes (at most --rig-cache-bytes)",
+                   (long long)s->rig_bytes);
+        text_counter(&t, "dsond_rig_cache_hits_total",
+                     "rig cache lookups answered by an entry already built (a query with a pose "
+                     "looks up two)",
+                     s->rig_hits);
+        text_counter(&t, "dsond_rig_cache_builds_total",
+                     "rigs and pose presets built from the SQLite cache, kept or not",
+                     s->rig_builds);
+        text_counter(&t, "dsond_rig_cache_invalidations_total",
+                     "rig cache entries dropped because a file they depend on was written (all "
+                     "of them when another process wrote the SQLite cache)",
+                     s->rig_invalidations);
+        text_counter(&t, "dsond_rig_cache_evictions_total",
+                     "rig cache entries dropped, least recently used first, to stay within "
+                     "--rig-cache-bytes",
+                     s->rig_evictions);
+    }
+
     if (t.failed) {
         free(t.data);
         return NULL;

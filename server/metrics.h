@@ -5,9 +5,9 @@
  * What is counted here (requests, durations, ingests) is updated from any
  * HTTP thread: fixed series are C11 atomics, the request series (which
  * appear as route/method/status combinations are seen) sit behind a mutex.
- * What other modules own (cache totals, scan progress, open connections)
- * is not copied in as it changes; the caller hands a snapshot to
- * metrics_render at scrape time.
+ * What other modules own (cache totals, scan progress, open connections,
+ * the rig cache's counts) is not copied in as it changes; the caller hands
+ * a snapshot to metrics_render at scrape time.
  */
 #ifndef DSOND_METRICS_H
 #define DSOND_METRICS_H
@@ -64,6 +64,15 @@ struct metrics_snapshot {
     long long cache_files;      /* -1 when the cache did not answer */
     long long cache_nodes;
     long long cache_unresolved;
+    /* The rig cache (rig_cache_stats): compiled rigs and parsed pose presets. */
+    bool has_rig_cache;         /* false: the rig cache series are left out */
+    unsigned long long rig_entries;       /* held now, builds in progress included */
+    unsigned long long rig_bytes;         /* memory they hold, roughly */
+    unsigned long long rig_hits;          /* lookups that found a built entry */
+    unsigned long long rig_builds;        /* entries built (kept or not) */
+    unsigned long long rig_invalidations; /* dropped because a file they read changed, or
+                                             all of them after another process wrote */
+    unsigned long long rig_evictions;     /* dropped for memory (least recently used) */
 };
 
 /*

@@ -1253,7 +1253,9 @@ TEST(metrics_are_well_formed_and_move)
         "dsond_ingest_bytes_total", "dsond_ingest_failures_total", "dsond_scan_running",
         "dsond_scan_files_found", "dsond_scan_files_seen", "dsond_scan_files_ingested",
         "dsond_scan_files_failed", "dsond_cache_files", "dsond_cache_nodes",
-        "dsond_cache_unresolved_references"};
+        "dsond_cache_unresolved_references", "dsond_rig_cache_entries", "dsond_rig_cache_bytes",
+        "dsond_rig_cache_hits_total", "dsond_rig_cache_builds_total",
+        "dsond_rig_cache_invalidations_total", "dsond_rig_cache_evictions_total"};
     for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
         CHECK_MSG(prom_find_family(after, families[i]) >= 0, "no family %s", families[i]);
     /* A delete changes the cache gauges at once. */
@@ -1274,6 +1276,156 @@ out:
     free(figure);
     free(missing);
     api_server_cleanup(&s);
+}
+
+/* One transform query that must answer 200: GET `path`, or POST `body` when given. */
+static void transform_at(const struct api_server *s, const char *path, const char *body,
+                         const char *file, int line)
+{
+    struct ops_response r;
+    if (body != NULL)
+        ops_request(s->port, "POST", "/v1/transforms", body, strlen(body), NULL, NULL, &r);
+    else
+        get(s, path, NULL, &r);
+    if (r.status != 200)
+        harness_fail(file, line, "transform query: %s", describe(&r));
+    ops_response_free(&r);
+}
+#define TRANSFORM(s, path, body) transform_at((s), (path), (body), __FILE__, __LINE__)
+
+#define RIG_QUERY_FIGURE "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FF.dsf%23F"
+#define RIG_QUERY_NODES "{\"nodes\": [\"" FIGURE_PATH "#B\"], \"channels\": {\"A?rotation/z\": 9}}"
+
+/* The rig cache's series, read from one scrape. */
+struct rig_counts {
+    double entries, bytes, hits, builds, invalidations, evictions;
+};
+
+static struct rig_counts rig_counts_at(const struct api_server *s, const char *file, int line)
+{
+    struct rig_counts c = {NAN, NAN, NAN, NAN, NAN, NAN};
+    struct prom *p = scrape_at(s, file, line);
+    if (p == NULL)
+        return c;
+    c.entries = prom_get(p, "dsond_rig_cache_entries", "");
+    c.bytes = prom_get(p, "dsond_rig_cache_bytes", "");
+    c.hits = prom_get(p, "dsond_rig_cache_hits_total", "");
+    c.builds = prom_get(p, "dsond_rig_cache_builds_total", "");
+    c.invalidations = prom_get(p, "dsond_rig_cache_invalidations_total", "");
+    c.evictions = prom_get(p, "dsond_rig_cache_evictions_total", "");
+    free(p);
+    return c;
+}
+#define RIG_COUNTS(s) rig_counts_at((s), __FILE__, __LINE__)
+
+TEST(rig_cache_is_in_metrics)
+{
+    struct api_server s;
+    if (!start(&s, NULL))
+        return;
+    size_t len = 0;
+    char *figure = fixture("api_figure.dsf", &len);
+    struct ops_response r;
+    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+    CHECK_STATUS(r, 201);
+    ops_response_free(&r);
+
+    struct rig_counts c = RIG_COUNTS(&s);
+    CHECK_INT(c.entries, 0);
+    CHECK_INT(c.bytes, 0);
+    CHECK_INT(c.hits, 0);
+    CHECK_INT(c.builds, 0);
+    CHECK_INT(c.invalidations, 0);
+    CHECK_INT(c.evictions, 0);
+
+    /* The first query builds the figure's rig, the second finds it. */
+    TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+    c = RIG_COUNTS(&s);
+    CHECK_INT(c.entries, 1);
+    CHECK_INT(c.builds, 1);
+    CHECK_INT(c.hits, 0);
+    CHECK(c.bytes > 0);
+    double figure_bytes = c.bytes;
+    TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+    c = RIG_COUNTS(&s);
+    CHECK_INT(c.builds, 1);
+    CHECK_INT(c.hits, 1);
+    CHECK_INT(c.bytes, figure_bytes);
+    /* Another node set is another rig; its channel values are not part of the key. */
+    TRANSFORM(&s, NULL, RIG_QUERY_NODES);
+    TRANSFORM(&s, NULL,
+              "{\"nodes\": [\"" FIGURE_PATH "#B\"], \"channels\": {\"A?rotation/z\": 30}}");
+    c = RIG_COUNTS(&s);
+    CHECK_INT(c.entries, 2);
+    CHECK_INT(c.builds, 2);
+    CHECK_INT(c.hits, 2);
+    CHECK(c.bytes > figure_bytes);
+    double both_bytes = c.bytes;
+    CHECK_INT(c.invalidations, 0);
+    CHECK_INT(c.evictions, 0);
+
+    /* New bytes for the figure drop both rigs; the next query builds again. */
+    char *changed = malloc(len + 2);
+    memcpy(changed, figure, len);
+    changed[len] = '\n';
+    ops_request(s.port, "PUT", FIGURE_URL, changed, len + 1, NULL, NULL, &r);
+    CHECK_STATUS(r, 200);
+    ops_response_free(&r);
+    c = RIG_COUNTS(&s);
+    CHECK_INT(c.entries, 0);
+    CHECK_INT(c.bytes, 0);
+    CHECK_INT(c.invalidations, 2);
+    TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+    c = RIG_COUNTS(&s);
+    CHECK_INT(c.entries, 1);
+    CHECK_INT(c.builds, 3);
+    CHECK_INT(c.hits, 2);
+    CHECK_INT(c.evictions, 0);
+    api_server_cleanup(&s);
+
+    /* Room for one of the two rigs only: the second pushes the first out. */
+    char limit[32];
+    snprintf(limit, sizeof limit, "%.0f", both_bytes - 1);
+    const char *small[] = {"--rig-cache-bytes", limit, NULL};
+    if (start(&s, small)) {
+        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+        CHECK_STATUS(r, 201);
+        ops_response_free(&r);
+        TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+        TRANSFORM(&s, NULL, RIG_QUERY_NODES);
+        c = RIG_COUNTS(&s);
+        CHECK_INT(c.builds, 2);
+        CHECK_INT(c.evictions, 1);
+        CHECK_INT(c.entries, 1);
+        CHECK(c.bytes > 0 && c.bytes <= both_bytes - 1);
+        TRANSFORM(&s, NULL, RIG_QUERY_NODES); /* the one kept */
+        TRANSFORM(&s, RIG_QUERY_FIGURE, NULL); /* built again */
+        c = RIG_COUNTS(&s);
+        CHECK_INT(c.hits, 1);
+        CHECK_INT(c.builds, 3);
+        CHECK_INT(c.evictions, 2);
+        CHECK_INT(c.invalidations, 0);
+        api_server_cleanup(&s);
+    }
+
+    /* A budget below any rig keeps nothing: each query builds a rig and uses it once. */
+    const char *none[] = {"--rig-cache-bytes", "1", NULL};
+    if (start(&s, none)) {
+        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+        CHECK_STATUS(r, 201);
+        ops_response_free(&r);
+        TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+        TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
+        c = RIG_COUNTS(&s);
+        CHECK_INT(c.builds, 2);
+        CHECK_INT(c.hits, 0);
+        CHECK_INT(c.entries, 0);
+        CHECK_INT(c.bytes, 0);
+        CHECK_INT(c.evictions, 0);
+        api_server_cleanup(&s);
+    }
+    free(changed);
+    free(figure);
 }
 
 TEST(scan_progress_is_in_metrics)
