@@ -513,6 +513,161 @@ TEST(morph_writes_are_seen_by_the_next_query)
     api_server_cleanup(&s);
 }
 
+/* ---- which rigs a write drops, by /metrics ----------------------------------- */
+
+/* The value of the unlabelled series `name` in one scrape, NAN when absent. */
+static double metric(const struct api_server *s, const char *name)
+{
+    struct api_response r;
+    api_get(s, "/metrics", &r);
+    double value = NAN;
+    size_t n = strlen(name);
+    for (const char *line = r.body; line != NULL && *line != '\0';) {
+        if (strncmp(line, name, n) == 0 && line[n] == ' ')
+            value = strtod(line + n + 1, NULL);
+        const char *next = strchr(line, '\n');
+        line = next != NULL ? next + 1 : NULL;
+    }
+    api_response_free(&r);
+    if (isnan(value))
+        harness_fail(__FILE__, __LINE__, "no %s in /metrics", name);
+    return value;
+}
+
+#define CHECK_RIGS(s, want_builds, want_hits, want_invalidations, want_entries)             \
+    do {                                                                                    \
+        double b_ = metric((s), "dsond_rig_cache_builds_total"),                            \
+               h_ = metric((s), "dsond_rig_cache_hits_total"),                              \
+               i_ = metric((s), "dsond_rig_cache_invalidations_total"),                     \
+               e_ = metric((s), "dsond_rig_cache_entries");                                 \
+        CHECK_MSG(b_ == (want_builds) && h_ == (want_hits) && i_ == (want_invalidations) && \
+                      e_ == (want_entries),                                                 \
+                  "builds %g hits %g invalidations %g entries %g, expected %d %d %d %d", b_,  \
+                  h_, i_, e_, (want_builds), (want_hits), (want_invalidations),             \
+                  (want_entries));                                                          \
+    } while (0)
+
+#define OTHER_PATH "/data/dsond/Rigs/Other.dsf"
+
+/* A second figure, FigB > hipB (0,90,0) > tipB (x,140,0). */
+static char *other_figure(int x)
+{
+    char *text = NULL;
+    if (asprintf(&text,
+                 "{\"file_version\": \"0.6.0.0\", \"asset_info\": {}, \"node_library\": ["
+                 "{\"id\": \"FigB\", \"type\": \"figure\"},"
+                 "{\"id\": \"hipB\", \"type\": \"bone\", \"parent\": \"#FigB\", \"center_point\":"
+                 " [{\"id\": \"y\", \"value\": 90}]},"
+                 "{\"id\": \"tipB\", \"type\": \"bone\", \"parent\": \"#hipB\", \"center_point\":"
+                 " [{\"id\": \"x\", \"value\": %d}, {\"id\": \"y\", \"value\": 140}]}]}",
+                 x) < 0)
+        return NULL;
+    return text;
+}
+
+static const char query_a[] =
+    "{\"figure\": \"" FIGURE "\", \"channels\": {\"CTRLBend?value\": 0.5}}";
+static const char query_b[] = "{\"figure\": \"" OTHER_PATH "#FigB\"}";
+static const char query_s[] = "{\"figure\": \"" SCENE "#Fig-1\"}";
+
+/* The three queries, checked: A turned by `a` about z by the request's
+ * CTRLBend 0.5 (30 per unit, or 60 in the second morph version), the
+ * scene's A-1 by `scene_a` (its own dial value), tipB at x = `tip_b`. */
+static void ask_three(const struct api_server *s, double a, double scene_a, int tip_b)
+{
+    json_t *answer = post_ok(s, query_a);
+    CHECK_NEAR(pos(answer, "B", 0), -50 * sin(a * DEG), 1e-9);
+    json_decref(answer);
+    answer = post_ok(s, query_b);
+    CHECK_NEAR(pos(answer, "tipB", 0), tip_b, 0);
+    json_decref(answer);
+    answer = post_ok(s, query_s);
+    CHECK_NEAR(pos(answer, "B-1", 0), -50 * sin(scene_a * DEG), 1e-9);
+    json_decref(answer);
+}
+
+static bool put_text(const struct api_server *s, const char *path, const char *text,
+                     long expected)
+{
+    char url[512];
+    snprintf(url, sizeof url, "/v1/files%s", path);
+    struct api_response r;
+    api_put(s, url, text, strlen(text), &r);
+    CHECK_MSG(r.status == expected, "PUT %s: expected %ld, %s", path, expected, api_describe(&r));
+    bool ok = r.status == expected;
+    api_response_free(&r);
+    return ok;
+}
+
+TEST(a_write_drops_exactly_the_rigs_built_from_it)
+{
+    struct api_server s;
+    char *b1 = other_figure(0), *b2 = other_figure(5);
+    char *morphs = harness_read_file(FIXTURES "RigMorphs.dsf", NULL);
+    char *scene = harness_read_file(FIXTURES "Two.duf", NULL);
+    if (b1 == NULL || b2 == NULL || morphs == NULL || scene == NULL || !start_with_rig(&s)) {
+        free(b1), free(b2), free(morphs), free(scene);
+        return;
+    }
+    put_text(&s, SCENE, scene, 201);
+    put_text(&s, OTHER_PATH, b1, 201);
+    CHECK_RIGS(&s, 0, 0, 0, 0);
+    /* Figure A (with its morphs), figure B, and the scene of A. */
+    ask_three(&s, 15, 30, 0);
+    CHECK_RIGS(&s, 3, 0, 0, 3);
+    ask_three(&s, 15, 30, 0);
+    CHECK_RIGS(&s, 3, 3, 0, 3);
+
+    /* A new version of A's morphs: A's rig and the scene's go, B's stays. */
+    char *morphs2 = strdup(morphs);
+    char *at = strstr(morphs2, "\"val\": 30}");
+    if (at != NULL)
+        memcpy(at, "\"val\": 60}", 10);
+    put_text(&s, MORPHS, morphs2, 200);
+    CHECK_RIGS(&s, 3, 3, 2, 1);
+    ask_three(&s, 30, 60, 0);
+    CHECK_RIGS(&s, 5, 4, 2, 3);
+    /* The same bytes again drop nothing, even a second later (when
+     * writes from outside the server would be looked for). */
+    put_text(&s, MORPHS, morphs2, 200);
+    api_sleep_ms(1100);
+    ask_three(&s, 30, 60, 0);
+    CHECK_RIGS(&s, 5, 7, 2, 3);
+
+    /* B's figure: only B's rig. */
+    put_text(&s, OTHER_PATH, b2, 200);
+    CHECK_RIGS(&s, 5, 7, 3, 2);
+    ask_three(&s, 30, 60, 5);
+    CHECK_RIGS(&s, 6, 9, 3, 3);
+
+    /* The scene, its Fig-1 dial at 0 now: only the scene's rig. */
+    char *scene2 = strdup(scene);
+    at = strstr(scene2, "\"current_value\": 1}");
+    if (at != NULL)
+        memcpy(at, "\"current_value\": 0}", 19);
+    put_text(&s, SCENE, scene2, 200);
+    CHECK_RIGS(&s, 6, 9, 4, 2);
+    ask_three(&s, 30, 0, 5);
+    CHECK_RIGS(&s, 7, 11, 4, 3);
+
+    /* A's figure: A's rig and the scene's (its instances' definitions). */
+    char *figure = harness_read_file(FIXTURES "Figure.dsf", NULL);
+    if (figure != NULL) {
+        char *touched = NULL;
+        if (asprintf(&touched, "%s\n", figure) >= 0) {
+            put_text(&s, FIGURE_PATH, touched, 200);
+            free(touched);
+        }
+        free(figure);
+    }
+    CHECK_RIGS(&s, 7, 11, 6, 1);
+    ask_three(&s, 30, 0, 5);
+    CHECK_RIGS(&s, 9, 12, 6, 3);
+    free(b1), free(b2), free(morphs), free(morphs2), free(scene), free(scene2);
+    api_server_stop(&s);
+    api_server_cleanup(&s);
+}
+
 /* ---- queries while the figure is re-ingested -------------------------------- */
 
 /*
