@@ -225,7 +225,7 @@
       "get": {
         "operationId": "getMetrics",
         "summary": "Prometheus metrics",
-        "description": "The text exposition format 0.0.4: build info, requests by route template, method and status, request durations, bytes, ingests, the scan, the cache's files, nodes and unresolved references, in-flight requests, open connections, draining.",
+        "description": "The text exposition format 0.0.4: build info, requests by route template, method and status, request durations, bytes, ingests, the scan, the cache's files, nodes and unresolved references, the rig cache (entries, bytes, hits, builds, invalidations, evictions), in-flight requests, open connections, draining.",
         "tags": ["operations"],
         "parameters": [
           {
@@ -248,7 +248,7 @@
                 "examples": {
                   "scrape": {
                     "summary": "A scrape",
-                    "value": "# HELP dsond_build_info always 1; the labels say which dsond this is\n# TYPE dsond_build_info gauge\ndsond_build_info{version=\"0.1.0\",commit=\"86f24a0\"} 1\n# HELP dsond_http_requests_total HTTP requests by route template, method and status (\"aborted\": no answer was sent)\n# TYPE dsond_http_requests_total counter\ndsond_http_requests_total{route=\"/v1/files/{path}\",method=\"PUT\",status=\"201\"} 1\n# HELP dsond_cache_files files in the cache\n# TYPE dsond_cache_files gauge\ndsond_cache_files 1\n# HELP dsond_cache_nodes nodes in the cache\n# TYPE dsond_cache_nodes gauge\ndsond_cache_nodes 22\n# HELP dsond_cache_unresolved_references parent and source references whose target is not in the cache\n# TYPE dsond_cache_unresolved_references gauge\ndsond_cache_unresolved_references 0\n"
+                    "value": "# HELP dsond_build_info always 1; the labels say which dsond this is\n# TYPE dsond_build_info gauge\ndsond_build_info{version=\"0.1.0\",commit=\"86f24a0\"} 1\n# HELP dsond_http_requests_total HTTP requests by route template, method and status (\"aborted\": no answer was sent)\n# TYPE dsond_http_requests_total counter\ndsond_http_requests_total{route=\"/v1/files/{path}\",method=\"PUT\",status=\"201\"} 1\n# HELP dsond_cache_files files in the cache\n# TYPE dsond_cache_files gauge\ndsond_cache_files 1\n# HELP dsond_cache_nodes nodes in the cache\n# TYPE dsond_cache_nodes gauge\ndsond_cache_nodes 22\n# HELP dsond_cache_unresolved_references parent and source references whose target is not in the cache\n# TYPE dsond_cache_unresolved_references gauge\ndsond_cache_unresolved_references 0\n# HELP dsond_rig_cache_entries compiled rigs and parsed pose presets held in memory (builds in progress included)\n# TYPE dsond_rig_cache_entries gauge\ndsond_rig_cache_entries 1\n# HELP dsond_rig_cache_bytes memory the rig cache holds, roughly, in bytes (at most --rig-cache-bytes)\n# TYPE dsond_rig_cache_bytes gauge\ndsond_rig_cache_bytes 65871\n# HELP dsond_rig_cache_hits_total rig cache lookups answered by an entry already built (a query with a pose looks up two)\n# TYPE dsond_rig_cache_hits_total counter\ndsond_rig_cache_hits_total 41\n# HELP dsond_rig_cache_builds_total rigs and pose presets built from the SQLite cache, kept or not\n# TYPE dsond_rig_cache_builds_total counter\ndsond_rig_cache_builds_total 2\n"
                   }
                 }
               }
@@ -3792,7 +3792,7 @@
       "get": {
         "operationId": "getTransforms",
         "summary": "World transforms, with the request in the query",
-        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`; every other parameter is a channel key with its value. The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON.",
+        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`, `include` (`include=values`); every other parameter is a channel key with its value, a dial's too (`LongArms?value=1`). The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON, with `%23` for a `#` inside it (`/data/dsond/Demo/Morphs/DemoMorphs.dsf%23LongArms?value=0.5`).",
         "tags": ["transforms"],
         "parameters": [
           {
@@ -3841,6 +3841,14 @@
               "unknown-property": {
                 "summary": "A property that is not a channel",
                 "value": ["/data/dsond/Demo/DemoFigure.dsf#head"]
+              },
+              "dial-values": {
+                "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
+              },
+              "dial-by-uri": {
+                "summary": "A dial by its URI (in the URL the key's # is %23)",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
               }
             }
           },
@@ -3888,6 +3896,26 @@
             }
           },
           {
+            "name": "include",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string",
+                "enum": ["values"]
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "`include=values`: see TransformRequest.include",
+            "examples": {
+              "dial-values": {
+                "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
+                "value": ["values"]
+              }
+            }
+          },
+          {
             "name": "channels",
             "in": "query",
             "schema": {
@@ -3923,6 +3951,19 @@
                 "summary": "A property that is not a channel",
                 "value": {
                   "head?rotation/w": 10
+                }
+              },
+              "dial-values": {
+                "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
+                "value": {
+                  "LongArms?value": 1,
+                  "l_forearm?rotation/y": -45
+                }
+              },
+              "dial-by-uri": {
+                "summary": "A dial by its URI (in the URL the key's # is %23)",
+                "value": {
+                  "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value": 0.5
                 }
               }
             }
@@ -3985,9 +4026,15 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
                     }
                   },
                   "hand": {
@@ -4000,9 +4047,9 @@
                           "name": "l_hand",
                           "type": "bone",
                           "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
-                          "matrix": [-0.035019590135212005, 0.03889319506835546, 0.9986295347545738, 0.0, -0.6682135861181918, 0.7421263713217595, -0.05233595624294437, 0.0, -0.7431448254773946, -0.6691306063588576, 0.0, 0.0, 35.55567566167038, 160.23874242869195, 21.018074325107293, 1.0],
+                          "matrix": [-0.035019590135212005, 0.03889319506835546, 0.9986295347545738, 0.0, -0.8820858757056615, 0.46851452893123235, -0.04917971188326902, 0.0, -0.4697852021800364, -0.8825992610226455, 0.01789995125529776, 0.0, 35.55567566167038, 160.23874242869195, 21.018074325107293, 1.0],
                           "position": [35.55567566167038, 160.23874242869195, 21.018074325107293],
-                          "rotation": [0.2360370937707823, -0.666548190579078, 0.2705980500730984, 0.6532814824381883],
+                          "rotation": [0.34589229887287815, -0.6094329675631167, 0.38223193628321966, 0.6023692576093418],
                           "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
                         }
                       ],
@@ -4013,9 +4060,15 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
                     }
                   },
                   "two-nodes": {
@@ -4052,9 +4105,106 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
+                    }
+                  },
+                  "dial-values": {
+                    "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [0.707909031035839, 0.015307839032043545, 0.7061377159181264, 0.0, -0.1075442489904518, 0.99044390827646, 0.0863429155584331, 0.0, -0.6980680756824359, -0.13706398003202752, 0.7027904574557061, 0.0, 68.51582537612501, 140.49704453036986, 17.928245368289605, 1.0],
+                          "position": [68.51582537612501, 140.49704453036986, 17.928245368289605],
+                          "rotation": [0.06056951647419828, -0.3807047477327131, 0.03330734957710912, 0.9221094561883646],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                          "values": {
+                            "center_point": [78.0, 140.0, -3.0],
+                            "end_point": [88.0, 140.0, -3.0],
+                            "orientation": [0.0, 0.0, 0.0],
+                            "rotation": [10.0, 0.0, 0.0],
+                            "translation": [0.0, 0.0, 0.0],
+                            "scale": [1.0, 1.0, 1.0],
+                            "general_scale": 1.0
+                          }
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": [],
+                      "modifiers": [
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms",
+                          "name": "LongArms",
+                          "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "value": 1.0
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#pJCMForearmBend_L",
+                          "name": "pJCMForearmBend_L",
+                          "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "value": 0.5
+                        }
+                      ]
+                    }
+                  },
+                  "dial-by-uri": {
+                    "summary": "A dial by its URI (in the URL the key's # is %23)",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 73.0, 140.0, -3.0, 1.0],
+                          "position": [73.0, 140.0, -3.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": []
                     }
                   }
                 }
@@ -4161,7 +4311,7 @@
                       "title": "Not Found",
                       "status": 404,
                       "code": "file-not-found",
-                      "detail": "pose: no preset /Presets/dsond/Nothing Here.duf in the cache",
+                      "detail": "pose: no file /Presets/dsond/Nothing Here.duf in the cache",
                       "field": "pose",
                       "request_id": "633b2df9d38715455d119c8b77afe7e5"
                     }
@@ -4229,7 +4379,7 @@
             }
           },
           "422": {
-            "description": "Keys that address nothing (strict), or a transform that overflows. Codes: `unmatched-channel-keys`, `non-finite-result`, `conform-cycle`.",
+            "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4335,7 +4485,7 @@
       "post": {
         "operationId": "postTransforms",
         "summary": "World transforms of nodes under the channel values given",
-        "description": "See the README, \"Transform queries\" and \"The transform contract\".",
+        "description": "See the README, \"Transform queries\", \"Modifiers, formulas and dials\" and \"The transform contract\".",
         "tags": ["transforms"],
         "parameters": [
           {
@@ -4396,9 +4546,15 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
                     }
                   },
                   "preset-keys": {
@@ -4424,9 +4580,15 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
                     }
                   },
                   "clamped": {
@@ -4439,9 +4601,9 @@
                           "name": "l_hand",
                           "type": "bone",
                           "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
-                          "matrix": [-0.7612071549971353, 0.09230095585080375, 0.6419066916072733, 0.0, 0.09230095585080375, 0.9951627118781572, -0.033640904214061525, 0.0, -0.6419066916072733, 0.033640904214061525, -0.766044443118978, 0.0, 23.23561347761354, 142.34600208860599, 11.315263751276916, 1.0],
+                          "matrix": [-0.7612071549971353, 0.09230095585080375, 0.6419066916072733, 0.0, -0.13281049156073924, 0.9466529237140958, -0.2936147396759041, 0.0, -0.6347637674856387, -0.30875358390240926, -0.7083404435120558, 0.0, 23.23561347761354, 142.34600208860599, 11.315263751276916, 1.0],
                           "position": [23.23561347761354, 142.34600208860599, 11.315263751276916],
-                          "rotation": [-0.049179711883269014, -0.9384048047077379, 0.0, 0.3420201433256687],
+                          "rotation": [0.010958613060334752, -0.9241483271400873, 0.16295228425139036, 0.34536405618017957],
                           "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
                         }
                       ],
@@ -4462,9 +4624,15 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
                     }
                   },
                   "unclamped": {
@@ -4477,9 +4645,9 @@
                           "name": "l_hand",
                           "type": "bone",
                           "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
-                          "matrix": [-0.9945218953682732, 0.10452846326765454, 0.0, 0.0, 0.10452846326765454, 0.9945218953682732, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 18.032424152525515, 142.61868968632308, -5.0, 1.0],
+                          "matrix": [-0.9945218953682732, 0.10452846326765454, 0.0, 0.0, 0.09822462559470585, 0.9345448862875816, -0.3420201433256687, 0.0, -0.035750839988415106, -0.3401465211943725, -0.9396926207859084, 0.0, 18.032424152525515, 142.61868968632308, -5.0, 1.0],
                           "position": [18.032424152525515, 142.61868968632308, -5.0],
-                          "rotation": [0.052335956242944376, 0.9986295347545739, 0.0, 0.0],
+                          "rotation": [-0.051540855469359284, -0.9834581082132786, 0.17341019887450623, 0.009088043428043497],
                           "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
                         }
                       ],
@@ -4490,9 +4658,116 @@
                           "uri": "/data/dsond/Demo/DemoFigure.dsf",
                           "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
                           "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
                         }
                       ],
-                      "unresolved": []
+                      "unresolved": [],
+                      "warnings": []
+                    }
+                  },
+                  "dials": {
+                    "summary": "A shape dial by URI and a pose control in the preset form, with include values",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [0.5735764363510459, 0.8191520442889915, 0.0, 0.0, -0.8191520442889915, 0.5735764363510459, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 52.88932820509231, 188.52326694390305, -3.0, 1.0],
+                          "position": [52.88932820509231, 188.52326694390305, -3.0],
+                          "rotation": [0.0, 0.0, 0.4617486132350338, 0.8870108331782218],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                          "values": {
+                            "center_point": [73.0, 140.0, -3.0],
+                            "end_point": [83.0, 140.0, -3.0],
+                            "orientation": [0.0, 0.0, 0.0],
+                            "rotation": [0.0, 0.0, 0.0],
+                            "translation": [0.0, 0.0, 0.0],
+                            "scale": [1.0, 1.0, 1.0],
+                            "general_scale": 1.0
+                          }
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": [],
+                      "modifiers": [
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms",
+                          "name": "LongArms",
+                          "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "value": 0.5
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#CTRLArmsUp",
+                          "name": "body_ctrl_ArmsUp",
+                          "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "value": 1.0
+                        }
+                      ]
+                    }
+                  },
+                  "dial-clamped": {
+                    "summary": "A dial past its clamped maximum is held and listed",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 78.0, 140.0, -3.0, 1.0],
+                          "position": [78.0, 140.0, -3.0],
+                          "rotation": [0.0, 0.0, 0.0, 1.0],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                        }
+                      ],
+                      "clamped": [
+                        {
+                          "key": "LongArms?value",
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms",
+                          "property": "value",
+                          "requested": 5.0,
+                          "value": 1.0,
+                          "min": 0.0,
+                          "max": 1.0
+                        }
+                      ],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": []
                     }
                   }
                 }
@@ -4568,9 +4843,21 @@
                       "title": "Bad Request",
                       "status": 400,
                       "code": "invalid-request",
-                      "detail": "unknown member \"frame\"; expected figure, nodes, channels, clamp, strict, pose, time",
+                      "detail": "unknown member \"frame\"; expected figure, nodes, channels, clamp, strict, pose, time, include",
                       "field": "frame",
                       "request_id": "ec62c82279249c8ec15998afb0f0e9b6"
+                    }
+                  },
+                  "unknown-include": {
+                    "summary": "include knows only \"values\"",
+                    "value": {
+                      "type": "/problems/invalid-request",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-request",
+                      "detail": "include knows only \"values\"",
+                      "field": "include",
+                      "request_id": "44706a0f9e8c197a53a680300d64d745"
                     }
                   }
                 }
@@ -4679,7 +4966,7 @@
             }
           },
           "422": {
-            "description": "Keys that address nothing (strict), or a transform that overflows. Codes: `unmatched-channel-keys`, `non-finite-result`, `conform-cycle`.",
+            "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4868,6 +5155,33 @@
                   "value": {
                     "figure": "/data/dsond/Nothing Here.dsf#Figure"
                   }
+                },
+                "dials": {
+                  "summary": "A shape dial by URI and a pose control in the preset form, with include values",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"],
+                    "channels": {
+                      "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value": 0.5,
+                      "name://@selection#body_ctrl_ArmsUp:?value/value": 1
+                    },
+                    "include": ["values"]
+                  }
+                },
+                "dial-clamped": {
+                  "summary": "A dial past its clamped maximum is held and listed",
+                  "value": {
+                    "nodes": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"],
+                    "channels": {
+                      "LongArms?value": 5
+                    }
+                  }
+                },
+                "unknown-include": {
+                  "summary": "include knows only \"values\"",
+                  "value": {
+                    "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                    "include": ["everything"]
+                  }
                 }
               }
             }
@@ -4939,6 +5253,13 @@
               "type": "string"
             },
             "description": "unmatched-channel-keys"
+          },
+          "outputs": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "formula-cycle: the channels the formulas on a cycle drive, `URI?property`"
           },
           "request_id": {
             "type": "string"
@@ -5518,7 +5839,7 @@
             "additionalProperties": {
               "type": "number"
             },
-            "description": "KEY: value. KEY is `NODE?PROPERTY`, `FILE#ID?PROPERTY` or `name://@selection/NAME:?PROPERTY`; PROPERTY is translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, or scale/general (general_scale), optionally + /value"
+            "description": "KEY: value. A node's channel is `NODE?PROPERTY`, `FILE#ID?PROPERTY` or `name://@selection/NAME:?PROPERTY`; PROPERTY is translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, or scale/general (general_scale), optionally + /value. A modifier's dial is `MODIFIER?value` (the figure's modifier with that id, else with that name: `LongArms?value`, `body_ctrl_ArmsUp?value`), `FILE#MODIFIER?value` (`/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value`) or `name://@selection#NAME:?value/value`, the form pose presets write (NAME is a name, else an id). A value replaces the channel's own value; formulas that drive the channel then add to it or scale it"
           },
           "clamp": {
             "type": "boolean",
@@ -5528,7 +5849,7 @@
           "strict": {
             "type": "boolean",
             "default": false,
-            "description": "422 when a key addresses no node"
+            "description": "422 `unmatched-channel-keys` when a key addresses nothing of the hierarchy, 422 `formula-cycle` when formulas of the rig are on a cycle"
           },
           "pose": {
             "type": "string",
@@ -5538,6 +5859,14 @@
             "type": "number",
             "default": 0,
             "description": "seconds into the preset's animations"
+          },
+          "include": {
+            "type": "array",
+            "items": {
+              "type": "string",
+              "enum": ["values"]
+            },
+            "description": "`[\"values\"]`: every answered node also carries `values` (its final channel values) and the answer `modifiers` (the dials whose final value is not 0); every formula of the rig runs then, not only those the transforms need"
           }
         }
       },
@@ -5603,12 +5932,16 @@
           "stand_in": {
             "type": "boolean",
             "description": "scene instances: answered from the preview, the definition is not in the cache"
+          },
+          "values": {
+            "$ref": "#/components/schemas/ChannelValues",
+            "description": "with `include: [\"values\"]` only"
           }
         }
       },
       "TransformResult": {
         "type": "object",
-        "required": ["nodes", "clamped", "unmatched"],
+        "required": ["nodes", "clamped", "unmatched", "files", "unresolved", "warnings"],
         "properties": {
           "nodes": {
             "type": "array",
@@ -5630,7 +5963,8 @@
                   "type": "string"
                 },
                 "property": {
-                  "type": "string"
+                  "type": "string",
+                  "description": "`rotation/z`..., or `value` for a dial"
                 },
                 "requested": {
                   "type": "number"
@@ -5639,24 +5973,25 @@
                   "type": "number"
                 },
                 "min": {
-                  "type": "number"
+                  "type": ["number", "null"]
                 },
                 "max": {
-                  "type": "number"
+                  "type": ["number", "null"]
                 }
               }
-            }
+            },
+            "description": "each supplied value (request or pose) that limits held"
           },
           "unmatched": {
             "type": "array",
             "items": {
               "type": "string"
             },
-            "description": "keys that address no node of the hierarchy"
+            "description": "keys that address nothing of the hierarchy (a node it does not have, a dial no modifier of it has)"
           },
           "files": {
             "type": "array",
-            "description": "every file the answer was computed from",
+            "description": "every file the rig was built from (the figure, files parented into it, morph files, files formulas read); the pose preset is not listed, but its sha256 and generation are in the ETag",
             "items": {
               "type": "object",
               "required": ["uri", "sha256", "generation"],
@@ -5678,7 +6013,21 @@
             "items": {
               "type": "string"
             },
-            "description": "definitions that stand-ins stand for"
+            "description": "what the answer needed and the cache lacks: the definitions that stand-ins stand for, and inputs of formulas (which then contribute nothing)"
+          },
+          "warnings": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/TransformWarning"
+            },
+            "description": "always present; empty when every formula evaluated"
+          },
+          "modifiers": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/ModifierValue"
+            },
+            "description": "with `include: [\"values\"]` only: the dials whose final value is not 0, in rig order"
           }
         }
       },
@@ -5877,6 +6226,107 @@
             "description": "the normalised outputs of its formulas, once each"
           }
         }
+      },
+      "ChannelValues": {
+        "type": "object",
+        "description": "a node's final channel values, as the transform used them: the own value (the file's, or the pose's or request's in its place), then what formulas add and multiply, then the limits when clamped (and `clamp`). `end_point` is computed but moves nothing",
+        "required": ["center_point", "end_point", "orientation", "rotation", "translation", "scale", "general_scale"],
+        "additionalProperties": false,
+        "properties": {
+          "center_point": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "cm"
+          },
+          "end_point": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "cm"
+          },
+          "orientation": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "degrees, XYZ"
+          },
+          "rotation": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "degrees, x y z (applied in the node's rotation_order)"
+          },
+          "translation": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "cm"
+          },
+          "scale": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 3,
+            "maxItems": 3,
+            "description": "x y z factors"
+          },
+          "general_scale": {
+            "type": "number"
+          }
+        }
+      },
+      "TransformWarning": {
+        "type": "object",
+        "required": ["code", "output"],
+        "properties": {
+          "code": {
+            "type": "string",
+            "enum": ["formula-cycle", "formula-not-finite"],
+            "description": "`formula-cycle`: the formulas driving `output` are on a cycle (A drives B drives A) and contribute nothing; listed in every answer about the figure. `formula-not-finite`: a formula driving `output` gave no finite number (a division by zero) and contributes nothing to this answer"
+          },
+          "output": {
+            "type": "string",
+            "description": "the channel the formula drives, `URI?property` (`/data/dsond/Demo/DemoFigure.dsf#head?rotation/y`, `/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value`)"
+          }
+        }
+      },
+      "ModifierValue": {
+        "type": "object",
+        "required": ["uri", "name", "figure", "value"],
+        "properties": {
+          "uri": {
+            "type": "string",
+            "description": "the modifier, `FILE#ID`"
+          },
+          "name": {
+            "type": "string"
+          },
+          "figure": {
+            "type": "string",
+            "description": "the figure node whose dial this is: each figure of the answer (two instances of one figure in a scene) has its own"
+          },
+          "value": {
+            "type": "number",
+            "description": "the dial's final value"
+          }
+        }
       }
     },
     "parameters": {
@@ -5940,7 +6390,7 @@
         }
       },
       "ETag": {
-        "description": "SHA-256 of the body, quoted; send it back in If-None-Match",
+        "description": "a strong validator, quoted; send it back in If-None-Match. File metadata, node and modifier answers: the SHA-256 of the body. Transform answers: the SHA-256 of what the answer is computed from (this build of dsond, the request as written, and the sha256 and generation of every input file, the pose preset's included), so equal tags mean equal answers without the answer being hashed; it changes when any input file gets new bytes, and differs between builds",
         "schema": {
           "type": "string"
         }
