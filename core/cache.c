@@ -216,8 +216,11 @@ static const char *const statement_sql[ST_COUNT] = {
                           "output_key, output_asset, output_slot, stage, operations, program) "
                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
     [ST_FORMULAS_DELETE] = "DELETE FROM formulas WHERE file_id = ?1",
-    [ST_FORMULAS_BY_OUTPUT] = FORMULA_SELECT "WHERE fo.output_key = ?1 "
-                                             "ORDER BY f.path_key, fo.ordinal",
+    /* For compiling rigs: the program, not the text it was written as. */
+    [ST_FORMULAS_BY_OUTPUT] = "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, "
+                              "NULL, NULL, fo.program FROM formulas fo "
+                              "JOIN files f ON f.file_id = fo.file_id WHERE fo.output_key = ?1 "
+                              "ORDER BY f.path_key, fo.ordinal",
     [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
                                             "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
 };
@@ -1725,7 +1728,9 @@ static int read_formula_row(sqlite3_stmt *st, void *item, struct err *err)
     f->ordinal = (long)sqlite3_column_int64(st, 4);
     f->output_text = column_strdup(st, 5);
     f->operations = column_strdup(st, 6);
-    if (!(f->path && f->owner_kind && f->owner_id && f->output_text && f->operations))
+    bool texts_read = (f->output_text != NULL || sqlite3_column_type(st, 5) == SQLITE_NULL) &&
+                      (f->operations != NULL || sqlite3_column_type(st, 6) == SQLITE_NULL);
+    if (!(f->path && f->owner_kind && f->owner_id && texts_read))
         return err_nomem(err);
     return formula_decode(sqlite3_column_blob(st, 7), (size_t)sqlite3_column_bytes(st, 7),
                           &f->formula, err);

@@ -314,7 +314,8 @@ int cache_modifiers_by_parent_key(struct cache *cache, const char *parent_key,
                                   struct cache_modifier **out, size_t *count, struct err *err);
 
 /* The formulas (in any file) whose output names an asset of the file at
- * path key `output_key`, ordered by file path then ordinal. */
+ * path key `output_key`, ordered by file path then ordinal: what compiling
+ * a rig needs, so output_text and operations are NULL (the program is all). */
 int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
                                  struct cache_formula **out, size_t *count, struct err *err);
 

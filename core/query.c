@@ -211,6 +211,7 @@ struct pose {
     size_t count;
     char sha256[65];       /* of the preset file, for the answer's tag */
     long long generation;
+    char *key;             /* the preset file's path key */
 };
 
 static void pose_free(void *value)
@@ -224,6 +225,7 @@ static void pose_free(void *value)
         free(pose->entries[i].keys);
     }
     free(pose->entries);
+    free(pose->key);
     free(pose);
 }
 
@@ -282,6 +284,8 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
     key = uri_path_key(file.path);
     if (key == NULL || copy_depends(&key, 1, depends, depend_count, err) != 0)
         goto nomem;
+    pose->key = key;
+    key = NULL;
     *value = pose;
     pose = NULL;
     rc = 0;
@@ -295,6 +299,70 @@ out:
     cache_file_free(&file);
     uri_free(&parsed);
     return rc;
+}
+
+/* Which slot each pose entry sets in one rig: matching 500 keys costs more
+ * than evaluating the figure, and the answer is the same for every query
+ * of that rig with that pose, so it is kept beside them. */
+struct binding {
+    const struct rig *rig; /* the rig it was made for */
+    long *slots;           /* per pose entry; -1 unmatched */
+    size_t count;
+};
+
+struct binding_request {
+    const struct rig *rig;
+    const struct pose *pose;
+};
+
+static void binding_free(void *value)
+{
+    struct binding *binding = value;
+    if (binding != NULL)
+        free(binding->slots);
+    free(binding);
+}
+
+static int build_binding(void *context, struct cache *cache, void **value, size_t *bytes,
+                         char ***depends, size_t *depend_count, struct err *err)
+{
+    const struct binding_request *request = context;
+    const struct pose *pose = request->pose;
+    (void)cache;
+    struct binding *binding = calloc(1, sizeof *binding);
+    if (binding == NULL || (binding->slots = calloc(pose->count + 1, sizeof *binding->slots)) ==
+                               NULL) {
+        binding_free(binding);
+        return err_nomem(err);
+    }
+    binding->rig = request->rig;
+    binding->count = pose->count;
+    for (size_t i = 0; i < pose->count; i++) {
+        binding->slots[i] = -1;
+        if (pose->entries[i].parsed &&
+            keys_match(request->rig, &pose->entries[i].key, &binding->slots[i], err) != 0) {
+            binding_free(binding);
+            return -1;
+        }
+    }
+    /* Stale when the rig or the preset is. */
+    size_t count = request->rig->depend_count + 1;
+    char **all = calloc(count + 1, sizeof *all);
+    if (all == NULL) {
+        binding_free(binding);
+        return err_nomem(err);
+    }
+    memcpy(all, request->rig->depends, request->rig->depend_count * sizeof *all);
+    all[count - 1] = pose->key;
+    int rc = copy_depends(all, count, depends, depend_count, err);
+    free(all);
+    if (rc != 0) {
+        binding_free(binding);
+        return -1;
+    }
+    *value = binding;
+    *bytes = sizeof *binding + pose->count * sizeof *binding->slots;
+    return 0;
 }
 
 /* Takes the value at `key` from the rig cache, or builds it for this
@@ -381,7 +449,8 @@ static int compare_owners(const void *a, const void *b)
  * the request's own value wins over the pose; two request keys for one
  * channel are an error.
  */
-static int bind_inputs(const struct rig *rig, const struct pose *pose, double time,
+static int bind_inputs(const struct rig *rig, const struct pose *pose,
+                       const struct binding *binding, double time,
                        const struct request_key *keys, size_t key_count, json_t *unmatched,
                        struct eval_input **inputs, size_t *input_count, struct err *err)
 {
@@ -393,9 +462,7 @@ static int bind_inputs(const struct rig *rig, const struct pose *pose, double ti
     *input_count = 0;
     for (size_t i = 0; pose != NULL && i < pose->count; i++) {
         const struct pose_entry *entry = &pose->entries[i];
-        long slot = -1;
-        if (entry->parsed && keys_match(rig, &entry->key, &slot, err) != 0)
-            goto out;
+        long slot = binding->slots[i];
         if (slot < 0) {
             if (json_array_append_new(unmatched, json_string(entry->url)) != 0)
                 goto nomem;
@@ -495,9 +562,9 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
     struct eval_input *inputs = NULL;
     size_t input_count = 0;
     struct eval_result result = {0};
-    struct rig_cache_entry *rig_entry = NULL, *pose_entry = NULL;
-    void *own_rig = NULL, *own_pose = NULL;
-    const void *rig_value = NULL, *pose_value = NULL;
+    struct rig_cache_entry *rig_entry = NULL, *pose_entry = NULL, *binding_entry = NULL;
+    void *own_rig = NULL, *own_pose = NULL, *own_binding = NULL;
+    const void *rig_value = NULL, *pose_value = NULL, *binding_value = NULL;
     const char **node_uris = NULL;
     json_t *unmatched = NULL;
     char *key = NULL, *pose_key = NULL;
@@ -554,9 +621,37 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
             goto out;
         pose = pose_value;
     }
+    const struct binding *binding = NULL;
+    if (pose != NULL) {
+        struct binding_request binding_request = {rig, pose};
+        char *binding_key = NULL;
+        if (asprintf(&binding_key, "bind\x1e%s\x1e%s", key, pose_key) < 0) {
+            err_nomem(err);
+            goto out;
+        }
+        int got = obtain(rig_cache, binding_key, cache, build_binding, binding_free,
+                         &binding_request, &binding_entry, &own_binding, &binding_value, err);
+        free(binding_key);
+        if (got != 0)
+            goto out;
+        binding = binding_value;
+        if (binding->rig != rig) {
+            /* Made for a rig since replaced by an identical one: make our own. */
+            size_t bytes;
+            char **depends = NULL;
+            size_t depend_count = 0;
+            if (build_binding(&binding_request, cache, &own_binding, &bytes, &depends,
+                              &depend_count, err) != 0)
+                goto out;
+            for (size_t d = 0; d < depend_count; d++)
+                free(depends[d]);
+            free(depends);
+            binding = own_binding;
+        }
+    }
     double time = json_number_value(json_object_get(request, "time"));
-    if (bind_inputs(rig, pose, time, keys, key_count, unmatched, &inputs, &input_count, err) !=
-        0)
+    if (bind_inputs(rig, pose, binding, time, keys, key_count, unmatched, &inputs, &input_count,
+                    err) != 0)
         goto out;
     if (strict && json_array_size(unmatched) > 0) {
         err_set(err, ERR_UNPROCESSABLE, "unmatched-channel-keys",
@@ -596,6 +691,8 @@ out:
     free(pose_key);
     rig_cache_release(rig_cache, rig_entry);
     rig_cache_release(rig_cache, pose_entry);
+    rig_cache_release(rig_cache, binding_entry);
+    binding_free(own_binding);
     rig_free(own_rig);
     pose_free(own_pose);
     return rc;

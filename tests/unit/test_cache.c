@@ -221,7 +221,9 @@ TEST(modifiers_by_parent_and_formulas_by_output)
         CHECK_STR(formulas[0].path, FIG_PATH); /* "/data/t/fig.dsf" sorts first */
         CHECK_STR(formulas[0].owner_kind, "node");
         CHECK_STR(formulas[0].owner_id, "twist");
-        CHECK_STR(formulas[0].output_text, "twist:#twist?rotation/y");
+        /* A rig needs the program, not the text it was written as. */
+        CHECK(formulas[0].output_text == NULL && formulas[0].operations == NULL);
+        CHECK_STR(formulas[0].formula.output.asset, "twist");
         CHECK_STR(formulas[1].path, "/data/T/Morphs/A Morph.dsf");
         CHECK_STR(formulas[2].owner_id, "Dial");
         CHECK_STR(formulas[2].owner_kind, "modifier");
@@ -236,9 +238,6 @@ TEST(modifiers_by_parent_and_formulas_by_output)
         double inputs[1] = {0.5}, result = 0;
         CHECK_INT(formula_evaluate(dial->ops, dial->op_count, inputs, &result), 0);
         CHECK_NEAR(result, 15, 1e-12);
-        json_t *ops = json_loads(formulas[2].operations, 0, NULL);
-        CHECK_INT(json_array_size(ops), 3);
-        json_decref(ops);
     }
     cache_formula_array_free(formulas, count);
 
