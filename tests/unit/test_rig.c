@@ -923,6 +923,8 @@ TEST(setting_an_alias_sets_its_target)
     CHECK_NEAR(value_of(answer, "B", "rotation", 0), 25, 0);
     CHECK_NEAR(value_of(answer, "C", "rotation", 1), 25, 0);
     CHECK_INT(count_of(answer, "unmatched"), 0);
+    /* The alias is listed with what it stands for. */
+    CHECK_NEAR(dial(answer, MORPH "#XRot2"), 25, 0);
     json_decref(answer);
     /* AliasD = 0.5 sets D: A turns 15. */
     answer = ask_values(&f, "'AliasD?value':0.5");
@@ -1530,6 +1532,126 @@ TEST(a_twist_formula_acts_in_each_scene_instance)
     CHECK_NEAR(json_number_value(json_array_get(q, 0)), 0.5, 1e-12);
     q = json_object_get(fixture_entry(answer, "Twist-2"), "rotation");
     CHECK_NEAR(json_number_value(json_array_get(q, 0)), -sin(15 * DEG), 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(an_alias_loop_reads_nothing_and_answers)
+{
+    struct fixture f;
+    /* L1 stands for L2 and L2 for L1; D reads L1 onto A (30 per unit). */
+    open_with(&f, "{'id':'L1'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+                  " 'target_channel':'" DIAL_URL("L2") "'}},"
+                  "{'id':'L2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+                  " 'target_channel':'" DIAL_URL("L1") "'}},"
+                  DIAL("D", FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("L1")) "," VAL(30) ","
+                                    OP("mult"))));
+    json_t *answer = ask_values(&f, "'L1?value':1");
+    CHECK(answer != NULL);
+    CHECK_INT(count_of(answer, "nodes"), 6);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_dials_own_value_is_its_current_value)
+{
+    struct fixture f;
+    /* value 0.2, current_value 0.7: 0.7 * 30 = 21 degrees on A; "multiply"
+     * is the spec's spelling of the mult stage (times 2 here). */
+    open_with(&f, "{'id':'Cur'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.2,"
+                  "'current_value':0.7},'formulas':["
+                  FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Cur")) "," VAL(30) ","
+                          OP("mult")) ","
+                  "{'output':'" BONE("A", "rotation/z") "','stage':'multiply','operations':["
+                  VAL(2) "]}]}");
+    json_t *answer = ask_values(&f, "");
+    CHECK_NEAR(dial(answer, MORPH "#Cur"), 0.7, 0);
+    CHECK_NEAR(value_of(answer, "A", "rotation", 2), 42, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_dial_translates_a_bone)
+{
+    struct fixture f;
+    /* T moves C 10 along x per unit, in B's frame: with A at 90 about z,
+     * +x is +y, so C at B + (-50, 0, 0) + (0, 10 T, 0). */
+    open_with(&f, DIAL("T", FORMULA(BONE("C", "translation/x"),
+                                    PUSH(DIAL_URL("T")) "," VAL(10) "," OP("mult"))));
+    json_t *answer = ask_values(&f, "'T?value':0.5,'A?rotation/z':90");
+    CHECK_NEAR(value_of(answer, "C", "translation", 0), 5, 0);
+    CHECK_NEAR(pos(answer, "C", 0), -100, 1e-12);
+    CHECK_NEAR(pos(answer, "C", 1), 105, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_same_file_dial_key)
+{
+    struct fixture f;
+    fixture_open(&f);
+    ingest(&f, FIG, fig_text);
+    ingest(&f, MORPH, dials);
+    /* "#ID?value" is the figure's own file: FIG has no D, so unmatched. */
+    json_t *answer = ask(&f, "{'figure':'" FIGURE "','channels':{'#D?value':1}}");
+    CHECK(listed(json_object_get(answer, "unmatched"), "#D?value"));
+    json_decref(answer);
+    /* A modifier of the figure's own file is found by it. */
+    ingest(&f, "/data/rig/Arm.dsf",
+           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+           "{'id':'Arm','type':'figure'},"
+           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+           "{'id':'Hand','type':'bone','parent':'#Bend',"
+           " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}],"
+           "'modifier_library':[{'id':'Own','parent':'#Arm',"
+           " 'channel':{'id':'value','type':'float','value':0},'formulas':["
+           "  {'output':'Bend:#Bend?rotation/z','operations':[{'op':'push','url':'Arm:#Own?value'},"
+           "   {'op':'push','val':90},{'op':'mult'}]}]}]}");
+    answer = ask(&f, "{'figure':'/data/rig/Arm.dsf#Arm','channels':{'#Own?value':1}}");
+    CHECK_INT(count_of(answer, "unmatched"), 0);
+    CHECK_NEAR(pos(answer, "Hand", 1), 160, 1e-12);
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(sums_that_overflow_together_warn_and_contribute_nothing)
+{
+    struct fixture f;
+    /* Each formula is finite: 1e308 D (sum) and 10 (mult); their
+     * combination is not, so A keeps its own value (0). */
+    open_with(&f, DIAL("D", FORMULA(BONE("A", "rotation/z"),
+                                    PUSH(DIAL_URL("D")) "," VAL(1e308) "," OP("mult"))
+                            "," MULT(BONE("A", "rotation/z"), VAL(10))));
+    json_t *answer = ask_values(&f, "'D?value':1");
+    CHECK_NEAR(value_of(answer, "A", "rotation", 2), 0, 0);
+    json_t *w = json_array_get(json_object_get(answer, "warnings"), 0);
+    CHECK_STR(json_string_value(json_object_get(w, "code")), "formula-not-finite");
+    CHECK(names_output(json_string_value(json_object_get(w, "output")), FIG "#A?rotation/z"));
+    json_decref(answer);
+    fixture_close(&f);
+}
+
+TEST(a_scene_dial_of_a_missing_morph_is_unresolved)
+{
+    struct fixture f;
+    fixture_open(&f);
+    ingest(&f, FIG, fig_text);
+    /* The scene sets a dial of a morph file that is not in the cache. */
+    ingest(&f, SCENE,
+           "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
+           "{'id':'Fig-1','url':'" FIGURE "'}],"
+           "'modifiers':[{'id':'CTRLBend-1','url':'" BEND_MORPH_URI "#CTRLBend',"
+           " 'parent':'#Fig-1','channel':{'id':'value','current_value':1}}]}}");
+    json_t *answer = ask(&f, "{'figure':'" SCENE "#Fig-1'}");
+    CHECK_MSG(listed(json_object_get(answer, "unresolved"), BEND_MORPH_URI "#CTRLBend"),
+              "unresolved: %s", json_dumps(json_object_get(answer, "unresolved"), 0));
+    check_bent(answer, "B", "C", 0, 0, 0);
+    json_decref(answer);
+    /* It arrives: the scene's value applies. */
+    ingest(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
+    answer = ask(&f, "{'figure':'" SCENE "#Fig-1'}");
+    CHECK_INT(count_of(answer, "unresolved"), 0);
+    check_bent(answer, "B", "C", 0, 30, 20);
     json_decref(answer);
     fixture_close(&f);
 }

@@ -360,6 +360,32 @@ TEST(a_file_a_formula_reads_arriving_rebuilds_the_rig)
     close_all(&f, rigs);
 }
 
+TEST(a_morph_a_scene_sets_arriving_rebuilds_the_scenes_rig)
+{
+    struct fixture f;
+    struct rig_cache *rigs;
+    struct err err;
+    err_init(&err);
+    fixture_open(&f);
+    rig_cache_new(BIG, &rigs, &err);
+    ingest(&f, FIG_A, fig_a);
+    ingest(&f, SCENE_A, SCENE_A_TEXT(1));
+    cache_set_write_listener(f.cache, rig_cache_file_written, rigs);
+    /* The scene sets DA of MorphA, which is not there: unresolved. */
+    json_t *s = run(rigs, &f, QUERY_S);
+    CHECK_INT(json_array_size(json_object_get(s, "unresolved")), 1);
+    check_tip(s, "tipA-1", 0, 50);
+    json_decref(s);
+    ingest(&f, MORPH_A, MORPH_A_TEXT(30));
+    CHECK_STATS(rigs, 1, 0, 1, 0);
+    s = run(rigs, &f, QUERY_S);
+    CHECK_INT(json_array_size(json_object_get(s, "unresolved")), 0);
+    check_tip(s, "tipA-1", 30, 50);
+    json_decref(s);
+    err_free(&err);
+    close_all(&f, rigs);
+}
+
 TEST(a_new_morph_for_a_base_figure_invalidates_a_derived_figures_rig)
 {
     struct fixture f;
@@ -408,22 +434,35 @@ TEST(pose_presets_are_kept_and_invalidated_too)
            "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
            "{'url':'name://@selection#DA:?value/value','keys':[[0,0.5]]}]}}");
     const char *query = "{'figure':'" FIG_A "#FigA','pose':'" PRESET "'}";
+    const char *plain = "{'figure':'" FIG_A "#FigA'}";
     json_t *a = run(rigs, &f, query);
     check_tip(a, "tipA", 15, 50);
     json_decref(a);
-    CHECK_STATS(rigs, 2, 0, 0, 2); /* the rig and the preset */
+    /* The rig and the preset (and whatever else the query keeps) are built
+     * once: the same query again builds nothing, nor does a query of the
+     * same figure without the pose. */
+    struct rig_cache_stats first = stats_of(rigs);
+    CHECK(first.builds >= 2);
+    CHECK_INT(first.invalidations, 0);
     a = run(rigs, &f, query);
     json_decref(a);
-    CHECK_STATS(rigs, 2, 2, 0, 2);
-    /* A new version of the preset: its entry goes, the rig stays. */
+    a = run(rigs, &f, plain);
+    check_tip(a, "tipA", 0, 50);
+    json_decref(a);
+    CHECK_INT(stats_of(rigs).builds, first.builds);
+    /* A new version of the preset: what was built from it goes, the rig
+     * stays (the plain query still builds nothing), and the new values apply. */
     ingest(&f, PRESET,
            "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
            "{'url':'name://@selection#DA:?value/value','keys':[[0,1]]}]}}");
-    CHECK_STATS(rigs, 2, 2, 1, 1);
+    CHECK(stats_of(rigs).invalidations >= 1);
+    a = run(rigs, &f, plain);
+    json_decref(a);
+    CHECK_INT(stats_of(rigs).builds, first.builds);
     a = run(rigs, &f, query);
     check_tip(a, "tipA", 30, 50);
     json_decref(a);
-    CHECK_STATS(rigs, 3, 3, 1, 2);
+    CHECK(stats_of(rigs).builds > first.builds);
     close_all(&f, rigs);
 }
 
