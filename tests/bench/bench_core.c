@@ -17,6 +17,7 @@
 #include "ingest.h"
 #include "limits.h"
 #include "query.h"
+#include "rig_cache.h"
 
 static double now_seconds(void)
 {
@@ -113,6 +114,31 @@ static void bench_figure(struct cache *cache, size_t bones)
         answer = NULL;
     }
     double query_s = (now_seconds() - start) / rounds;
+
+    /* The same query against a rig cache: the first compiles the rig, the
+     * others evaluate it (what a serving dsond does on a hit). */
+    struct rig_cache *rigs = NULL;
+    double compile_s = 0, warm_s = 0;
+    if (rig_cache_new(LIMIT_DEFAULT_RIG_CACHE_BYTES, &rigs, &err) == 0) {
+        int warm_rounds = bones >= 5000 ? 20 : 500;
+        for (int i = 0; i <= warm_rounds; i++) {
+            char *answer_text = NULL;
+            size_t answer_len = 0;
+            double at = now_seconds();
+            if (query_transforms_text(rigs, cache, &limits, request, &answer_text, &answer_len,
+                                      NULL, &err) != 0) {
+                printf("cached query failed: %s\n", err.detail);
+                break;
+            }
+            free(answer_text);
+            if (i == 0)
+                compile_s = now_seconds() - at;
+            else
+                warm_s += now_seconds() - at;
+        }
+        warm_s /= warm_rounds;
+        rig_cache_free(rigs);
+    }
     json_decref(request);
 
     /* One channel key per bone (up to the channels_per_request limit), by id
@@ -137,9 +163,11 @@ static void bench_figure(struct cache *cache, size_t bones)
     answer = NULL;
     json_decref(request);
     printf("figure of %5zu bones: %8.2f MB JSON, ingest %7.1f ms (%6.1f MB/s), "
-           "whole-figure query %7.2f ms (%.1f us/node), with %zu keys %8.2f ms\n",
+           "whole-figure query %7.2f ms (%.1f us/node), with %zu keys %8.2f ms; "
+           "rig cache: first query %7.2f ms, then %7.3f ms (%.2f us/node)\n",
            bones, (double)len / 1e6, ingest_s * 1e3, (double)len / 1e6 / ingest_s, query_s * 1e3,
-           query_s * 1e6 / (double)(bones + 1), key_count, posed_s * 1e3);
+           query_s * 1e6 / (double)(bones + 1), key_count, posed_s * 1e3, compile_s * 1e3,
+           warm_s * 1e3, warm_s * 1e6 / (double)(bones + 1));
 out:
     free(text);
     err_free(&err);
