@@ -663,6 +663,29 @@ TEST(a_write_drops_exactly_the_rigs_built_from_it)
     CHECK_RIGS(&s, 7, 11, 6, 1);
     ask_three(&s, 30, 0, 5);
     CHECK_RIGS(&s, 9, 12, 6, 3);
+
+    /* A refused write (a bad formula) and the delete of a file no rig was
+     * built from drop nothing. */
+    char *bad = strdup(morphs);
+    at = strstr(bad, "{\"op\": \"mult\"}");
+    if (at != NULL)
+        memcpy(at, "{\"op\": \"pow\"} ", 14);
+    struct api_response r;
+    api_put(&s, "/v1/files" MORPHS, bad, strlen(bad), &r);
+    CHECK_STATUS(r, 422);
+    CHECK_STR(api_json_str(r.json, "code"), "unknown-formula-operation");
+    api_response_free(&r);
+    put_text(&s, "/data/dsond/Rigs/Unrelated.dsf",
+             "{\"file_version\": \"0.6.0.0\", \"asset_info\": {}, \"node_library\": "
+             "[{\"id\": \"U\"}]}",
+             201);
+    api_delete(&s, "/v1/files/data/dsond/Rigs/Unrelated.dsf", &r);
+    CHECK_STATUS(r, 200);
+    api_response_free(&r);
+    CHECK_RIGS(&s, 9, 12, 6, 3);
+    ask_three(&s, 30, 0, 5);
+    CHECK_RIGS(&s, 9, 15, 6, 3);
+    free(bad);
     free(b1), free(b2), free(morphs), free(morphs2), free(scene), free(scene2);
     api_server_stop(&s);
     api_server_cleanup(&s);
