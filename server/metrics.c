@@ -372,18 +372,18 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
 
     if (s->has_rig_cache) {
         text_gauge(&t, "dsond_rig_cache_entries",
-                   "compiled rigs and parsed pose presets held in memory (builds in progress "
-                   "included)",
+                   "rig cache entries held in memory: compiled rigs, parsed pose presets, "
+                   "presets bound to a rig (builds in progress included)",
                    (long long)s->rig_entries);
         text_gauge(&t, "dsond_rig_cache_bytes",
                    "memory the rig cache holds, roughly, in bytes (at most --rig-cache-bytes)",
                    (long long)s->rig_bytes);
         text_counter(&t, "dsond_rig_cache_hits_total",
-                     "rig cache lookups answered by an entry already built (a query with a pose "
-                     "looks up two)",
+                     "rig cache lookups answered by an entry already built (a query looks up its "
+                     "rig, and with a pose also the preset and its binding)",
                      s->rig_hits);
         text_counter(&t, "dsond_rig_cache_builds_total",
-                     "rigs and pose presets built from the SQLite cache, kept or not",
+                     "rig cache entries built from the SQLite cache, kept or not",
                      s->rig_builds);
         text_counter(&t, "dsond_rig_cache_invalidations_total",
                      "rig cache entries dropped because a file they depend on was written (all "

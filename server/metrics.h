@@ -64,7 +64,7 @@ struct metrics_snapshot {
     long long cache_files;      /* -1 when the cache did not answer */
     long long cache_nodes;
     long long cache_unresolved;
-    /* The rig cache (rig_cache_stats): compiled rigs and parsed pose presets. */
+    /* The rig cache (rig_cache_stats): compiled rigs, pose presets, bindings. */
     bool has_rig_cache;         /* false: the rig cache series are left out */
     unsigned long long rig_entries;       /* held now, builds in progress included */
     unsigned long long rig_bytes;         /* memory they hold, roughly */
