@@ -39,8 +39,17 @@ static const double exact_tens[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  
  * its error. In [10^16, 10^17) p is a whole number and |r| is at most half
  * its spacing, so rounding p + r to a whole number, half to even, is exact.
  */
+/* 10^-7 .. 10^17 as the nearest doubles: good enough to guess the decimal
+ * exponent, which the exact test below then confirms. */
+static const double nearest_tens[25] = {1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0,  1e1,
+                                        1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10,
+                                        1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17};
+
 static bool digits_by_fma(double magnitude, int x, uint64_t *digits, int *exponent)
 {
+    /* The binary exponent guesses x or one less. */
+    if (x >= -8 && x <= 16 && magnitude >= nearest_tens[x + 8])
+        x++;
     for (int attempt = 0; attempt < 3; attempt++) {
         int n = 16 - x;
         if (n < 0 || n > 22)
@@ -167,6 +176,24 @@ size_t decimal_format(double v, char out[DECIMAL_MAX])
     if (v == 0.0) {
         memcpy(out, "0.0", 4);
         return 3;
+    }
+    /* Whole numbers (1, -1, 140) are common in answers: printed directly. */
+    double magnitude = fabs(v);
+    if (magnitude < 1e15 && magnitude == (double)(int64_t)magnitude) {
+        char reversed[20];
+        int n = 0;
+        uint64_t whole = (uint64_t)magnitude;
+        do {
+            reversed[n++] = (char)('0' + whole % 10);
+            whole /= 10;
+        } while (whole != 0);
+        char *p = out;
+        if (v < 0)
+            *p++ = '-';
+        while (n > 0)
+            *p++ = reversed[--n];
+        memcpy(p, ".0", 3);
+        return (size_t)(p + 2 - out);
     }
     uint64_t digits;
     int k;
