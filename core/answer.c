@@ -133,6 +133,10 @@ static void put_key(struct text *t, const char *key)
 
 static void put_json(struct text *t, json_t *value)
 {
+    if (json_is_array(value) && json_array_size(value) == 0) {
+        PUT_LITERAL(t, "[]");
+        return;
+    }
     char *dumped = json_dumps(value, JSON_COMPACT | JSON_REAL_PRECISION(17) | JSON_ENCODE_ANY);
     if (dumped == NULL) {
         t->failed = true;

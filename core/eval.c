@@ -28,17 +28,7 @@ void eval_property_path(int slot, char *buffer, size_t size)
 
 static double hold(const struct rig_slot *slot, double v, bool clamp)
 {
-    if (clamp && slot->clamped) {
-        if (slot->has_min && v < slot->min)
-            v = slot->min;
-        if (slot->has_max && v > slot->max)
-            v = slot->max;
-    }
-    if (slot->boolean)
-        v = v != 0.0 ? 1.0 : 0.0;
-    else if (slot->integer)
-        v = round(v);
-    return v;
+    return rig_slot_hold(slot, v, clamp);
 }
 
 static int warn(json_t *warnings, const char *code, const char *output, struct err *err)
@@ -173,12 +163,13 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     if (own == NULL || xin == NULL || out->values == NULL || out->transforms == NULL ||
         out->position == NULL || out->clamped == NULL || out->warnings == NULL)
         goto nomem;
-    for (size_t s = 0; s < slots; s++)
-        own[s] = rig->slots[s].base;
-    for (size_t i = 0; i < input_count; i++)
-        own[inputs[i].slot] = inputs[i].value;
-    for (size_t s = 0; s < slots; s++)
-        out->values[s] = hold(&rig->slots[s], own[s], clamp);
+    memcpy(own, rig->base_values, slots * sizeof *own);
+    memcpy(out->values, rig->held_values[clamp], slots * sizeof *out->values);
+    for (size_t i = 0; i < input_count; i++) {
+        long slot = inputs[i].slot;
+        own[slot] = inputs[i].value;
+        out->values[slot] = hold(&rig->slots[slot], own[slot], clamp);
+    }
     if (input_count > 0) {
         prehold = malloc((slots + 1) * sizeof *prehold);
         if (prehold == NULL)
@@ -224,10 +215,8 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
         if (scene_values == NULL || scene_in == NULL || scene_out == NULL)
             goto nomem;
         double *base = own; /* reused: the request's values are no longer needed */
-        for (size_t s = 0; s < slots; s++) {
-            base[s] = rig->slots[s].base;
-            scene_values[s] = hold(&rig->slots[s], base[s], clamp);
-        }
+        memcpy(base, rig->base_values, slots * sizeof *base);
+        memcpy(scene_values, rig->held_values[clamp], slots * sizeof *scene_values);
         if (run_steps(rig, rig->transform_steps, rig->transform_step_count, base, scene_values,
                       NULL, clamp, NULL, err) != 0)
             goto out;

@@ -727,6 +727,40 @@ static int build_slots(struct compile *c, struct err *err)
     return 0;
 }
 
+/* The slots' values before any request, as arrays a query copies whole
+ * (after the scene's dials and the aliases are in). */
+static int base_arrays(struct rig *rig, struct err *err)
+{
+    size_t n = rig->slot_count + 1;
+    rig->base_values = malloc(n * sizeof *rig->base_values);
+    rig->held_values[0] = malloc(n * sizeof *rig->held_values[0]);
+    rig->held_values[1] = malloc(n * sizeof *rig->held_values[1]);
+    if (rig->base_values == NULL || rig->held_values[0] == NULL || rig->held_values[1] == NULL)
+        return err_nomem(err);
+    for (size_t s = 0; s < rig->slot_count; s++) {
+        rig->base_values[s] = rig->slots[s].base;
+        rig->held_values[0][s] = rig_slot_hold(&rig->slots[s], rig->slots[s].base, false);
+        rig->held_values[1][s] = rig_slot_hold(&rig->slots[s], rig->slots[s].base, true);
+    }
+    rig->bytes += 3 * n * sizeof(double);
+    return 0;
+}
+
+double rig_slot_hold(const struct rig_slot *slot, double v, bool clamp)
+{
+    if (clamp && slot->clamped) {
+        if (slot->has_min && v < slot->min)
+            v = slot->min;
+        if (slot->has_max && v > slot->max)
+            v = slot->max;
+    }
+    if (slot->boolean)
+        v = v != 0.0 ? 1.0 : 0.0;
+    else if (slot->integer)
+        v = round(v);
+    return v;
+}
+
 /* When the file at `path` is not in the cache, asks the loader for it once
  * (the compile then starts again); records the key as a dependency. */
 static int want_file(struct compile *c, const char *path, const char *key, struct err *err)
@@ -1507,6 +1541,7 @@ static int compile_once(struct cache *cache, const struct limits *limits,
         note_nodes_files(&c, err) != 0 || index_node_pairs(&c, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
+        base_arrays(c.rig, err) != 0 ||
         collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
         read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
         goto out;
@@ -1607,6 +1642,9 @@ void rig_free(struct rig *rig)
     }
     free(rig->modifiers);
     free(rig->slots);
+    free(rig->base_values);
+    free(rig->held_values[0]);
+    free(rig->held_values[1]);
     free(rig->formulas);
     free(rig->ops);
     free(rig->inputs);

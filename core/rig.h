@@ -126,6 +126,8 @@ struct rig {
     size_t modifier_count;
     struct rig_slot *slots;        /* node i's slot s is i * DSON_SLOT_COUNT + s; then modifiers */
     size_t slot_count;
+    double *base_values;           /* slots[s].base, as one array to copy */
+    double *held_values[2];        /* the same held to limits: [0] clamp off, [1] clamp on */
     struct rig_formula *formulas;  /* grouped by output slot, in step order */
     size_t formula_count;
     struct formula_op *ops;        /* every formula's operations; spline knots in `knots` */
@@ -172,6 +174,10 @@ struct rig {
  */
 int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
                 struct rig **out, struct err *err);
+
+/* `v` held to the slot's limits when it is clamped and `clamp` is on,
+ * then made 0/1 for a bool channel, whole for an int one. */
+double rig_slot_hold(const struct rig_slot *slot, double v, bool clamp);
 
 /* What slot `slot` is, as "URI?property" ("...#l_forearm?rotation/y",
  * "...Morphs.dsf#LongArms?value"), into `buffer` (truncated to `size`). */

@@ -519,8 +519,9 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     }
     if (text != NULL && status == 200 && !reply->is_problem && req->route != NULL &&
         (req->route->flags & ROUTE_ETAG)) {
-        /* The tag is the hash of the very bytes sent: equal answers, equal
-         * tags, whatever produced them. */
+        /* The tag is the hash of the very bytes sent (equal answers, equal
+         * tags), unless core gave one: a transform answer's is the hash of
+         * its inputs, which names the same bytes without hashing 100 KB. */
         struct etag_check check = {NULL, false};
         char hex[65];
         if (reply->tag[0] != '\0')
