@@ -95,34 +95,17 @@ static void put_number(struct text *t, double v)
     t->len += decimal_format(v, t->data + t->len);
 }
 
-/* [v, v, ...], formatted straight into the buffer. `spans` (may be NULL)
- * gets where each number's text starts and ends, so that a value repeated
- * later in the answer is copied rather than formatted again. */
-static void put_numbers_noting(struct text *t, const double *values, size_t count,
-                               size_t (*spans)[2])
+/* [v, v, ...], formatted straight into the buffer. */
+static void put_numbers(struct text *t, const double *values, size_t count)
 {
     if (!reserve(t, count * (DECIMAL_MAX + 1) + 2))
         return;
     char *out = t->data + t->len;
     *out++ = '[';
-    for (size_t i = 0; i < count; i++) {
-        if (i > 0)
-            *out++ = ',';
-        size_t at = (size_t)(out - t->data);
-        out += decimal_format(values[i], out);
-        if (spans != NULL) {
-            spans[i][0] = at;
-            spans[i][1] = (size_t)(out - t->data);
-        }
-    }
+    out += decimal_format_list(values, count, out);
     *out++ = ']';
     *out = '\0';
     t->len = (size_t)(out - t->data);
-}
-
-static void put_numbers(struct text *t, const double *values, size_t count)
-{
-    put_numbers_noting(t, values, count, NULL);
 }
 
 static void put_key(struct text *t, const char *key)
@@ -190,14 +173,20 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
     }
     PUT_LITERAL(t, ",\"matrix\":");
-    size_t spans[16][2];
-    put_numbers_noting(t, r->matrix, 16, spans);
+    size_t matrix_at = t->len;
+    put_numbers(t, r->matrix, 16);
     PUT_LITERAL(t, ",\"position\":");
-    /* The position is the matrix's translation column: the same text. */
+    /* The position is the matrix's translation column (its 13th to 15th
+     * numbers): the same text, copied rather than formatted again. */
     if (!t->failed && r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
         r->position[2] == r->matrix[14]) {
-        size_t start = spans[12][0] - 1, end = spans[14][1] + 1; /* "[" ... "]" */
-        size_t length = end - start;
+        size_t start = matrix_at, commas = 0;
+        while (commas < 12)
+            commas += t->data[++start] == ',';
+        size_t end = start;
+        while (commas < 15)
+            commas += t->data[++end] == ',';
+        size_t length = end - start + 1; /* ",x,y,z," becomes "[x,y,z]" */
         if (reserve(t, length)) {
             memcpy(t->data + t->len, t->data + start, length);
             t->data[t->len] = '[';

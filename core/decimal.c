@@ -170,35 +170,9 @@ static size_t fallback(double v, char *out)
     return (size_t)n;
 }
 
-size_t decimal_format(double v, char out[DECIMAL_MAX])
+/* 17 digits D and exponent k of |v| ~ D * 10^k, written out as %.17g does. */
+static size_t layout(double v, uint64_t digits, int k, char *out)
 {
-    v += 0.0; /* no -0 */
-    if (v == 0.0) {
-        memcpy(out, "0.0", 4);
-        return 3;
-    }
-    /* Whole numbers (1, -1, 140) are common in answers: printed directly. */
-    double magnitude = fabs(v);
-    if (magnitude < 1e15 && magnitude == (double)(int64_t)magnitude) {
-        char reversed[20];
-        int n = 0;
-        uint64_t whole = (uint64_t)magnitude;
-        do {
-            reversed[n++] = (char)('0' + whole % 10);
-            whole /= 10;
-        } while (whole != 0);
-        char *p = out;
-        if (v < 0)
-            *p++ = '-';
-        while (n > 0)
-            *p++ = reversed[--n];
-        memcpy(p, ".0", 3);
-        return (size_t)(p + 2 - out);
-    }
-    uint64_t digits;
-    int k;
-    if (!digits_of(v, &digits, &k))
-        return fallback(v, out);
     /* Two digits at a time from a table: 17 digits as 1 + 8 pairs. */
     static const char pairs[] = "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
                                 "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
@@ -249,6 +223,89 @@ size_t decimal_format(double v, char out[DECIMAL_MAX])
             *p++ = '0';
         memcpy(p, text, (size_t)count);
         p += count;
+    }
+    *p = '\0';
+    return (size_t)(p - out);
+}
+
+/* What kind of text a value becomes; digits and k for DIGITS. */
+enum shape { SHAPE_ZERO, SHAPE_WHOLE, SHAPE_DIGITS, SHAPE_FALLBACK };
+
+static enum shape shape_of(double v, uint64_t *digits, int *k)
+{
+    if (v == 0.0)
+        return SHAPE_ZERO;
+    double magnitude = fabs(v);
+    if (magnitude < 1e15 && magnitude == (double)(int64_t)magnitude)
+        return SHAPE_WHOLE;
+    return digits_of(v, digits, k) ? SHAPE_DIGITS : SHAPE_FALLBACK;
+}
+
+static size_t write_whole(double v, char *out)
+{
+    char reversed[20];
+    int n = 0;
+    uint64_t whole = (uint64_t)fabs(v);
+    do {
+        reversed[n++] = (char)('0' + whole % 10);
+        whole /= 10;
+    } while (whole != 0);
+    char *p = out;
+    if (v < 0)
+        *p++ = '-';
+    while (n > 0)
+        *p++ = reversed[--n];
+    memcpy(p, ".0", 3);
+    return (size_t)(p + 2 - out);
+}
+
+static size_t write_shape(double v, enum shape shape, uint64_t digits, int k, char *out)
+{
+    switch (shape) {
+    case SHAPE_ZERO:
+        memcpy(out, "0.0", 4);
+        return 3;
+    case SHAPE_WHOLE:
+        return write_whole(v, out);
+    case SHAPE_DIGITS:
+        return layout(v, digits, k, out);
+    case SHAPE_FALLBACK:
+        break;
+    }
+    return fallback(v, out);
+}
+
+size_t decimal_format(double v, char out[DECIMAL_MAX])
+{
+    uint64_t digits = 0;
+    int k = 0;
+    v += 0.0; /* no -0 */
+    enum shape shape = shape_of(v, &digits, &k);
+    return write_shape(v, shape, digits, k, out);
+}
+
+size_t decimal_format_list(const double *values, size_t count, char *out)
+{
+    /* Digits of every value first, then the text: the conversions of
+     * different values do not depend on one another, so the processor
+     * overlaps them, where one value at a time waits on each. */
+    enum { BATCH = 16 };
+    char *p = out;
+    for (size_t start = 0; start < count; start += BATCH) {
+        size_t n = count - start < BATCH ? count - start : BATCH;
+        uint64_t digits[BATCH] = {0};
+        int k[BATCH] = {0};
+        enum shape shapes[BATCH];
+        double v[BATCH];
+        for (size_t i = 0; i < n; i++) {
+            v[i] = values[start + i] + 0.0;
+            shapes[i] = shape_of(v[i], &digits[i], &k[i]);
+        }
+        for (size_t i = 0; i < n; i++) {
+            if (start + i > 0)
+                *p++ = ',';
+            p += write_shape(v[i], shapes[i], digits[i], k[i], p);
+        }
     }
     *p = '\0';
     return (size_t)(p - out);

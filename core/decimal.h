@@ -20,4 +20,9 @@
 /* Writes finite `v` into `out` (DECIMAL_MAX bytes); returns the length. */
 size_t decimal_format(double v, char out[DECIMAL_MAX]);
 
+/* Writes `count` finite values separated by ',' into `out` (room for
+ * count * (DECIMAL_MAX + 1) bytes), NUL-terminated; returns the length.
+ * The same text as decimal_format's, faster for many values. */
+size_t decimal_format_list(const double *values, size_t count, char *out);
+
 #endif

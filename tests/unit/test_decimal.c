@@ -84,6 +84,26 @@ TEST(whole_numbers_and_ties)
     check_one(2.5e-6);
 }
 
+TEST(lists_write_what_single_values_do)
+{
+    static const double values[] = {0.0, -0.0, 1.0, -140.0, 0.70710678118654757, 1e-7, 1e300,
+                                    49.848418089998347, 2.5e-6, 123456789.125, -3.0, 0.1,
+                                    5e-324, 99999999999999999.0, 0.5, 7.0, -0.25, 1e16, 33.0};
+    size_t count = sizeof values / sizeof values[0];
+    char list[sizeof values / sizeof values[0] * (DECIMAL_MAX + 1)];
+    char expected[sizeof list];
+    size_t at = 0;
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0)
+            expected[at++] = ',';
+        at += decimal_format(values[i], expected + at);
+    }
+    expected[at] = '\0';
+    size_t n = decimal_format_list(values, count, list);
+    CHECK_INT(n, at);
+    CHECK_STR(list, expected);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "decimal");
