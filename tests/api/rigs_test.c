@@ -30,6 +30,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "../unit/harness.h"
 #include "api_client.h"
@@ -516,6 +517,39 @@ TEST(morph_writes_are_seen_by_the_next_query)
 /* ---- which rigs a write drops, by /metrics ----------------------------------- */
 
 /* The value of the unlabelled series `name` in one scrape, NAN when absent. */
+/* The rig cache hears of writes through the server's own writer; a
+ * `dsond ingest` into the served database is noticed by the writer's
+ * data_version, looked at once a second at most. */
+TEST(an_ingest_by_another_process_is_seen_within_seconds)
+{
+    struct api_server s;
+    if (!start(&s) || !put_fixture(&s, FIGURE_PATH, "Figure.dsf", NULL))
+        return;
+    const char *request = "{\"figure\": \"" FIGURE "\", \"channels\": {\"CTRLBend?value\": 0.5}}";
+    json_t *answer = post_ok(&s, request);
+    CHECK_INT(json_array_size(json_object_get(answer, "unmatched")), 1);
+    json_decref(answer);
+    char command[1400];
+    snprintf(command, sizeof command,
+             "'%s' ingest --db '%s' --as '%s' '%s' >/dev/null", api_dsond_bin(), s.db, MORPHS,
+             FIXTURES "RigMorphs.dsf");
+    CHECK_INT(system(command), 0);
+    /* A deadline, not a timing: the check runs at most once a second. */
+    bool seen = false;
+    for (int attempt = 0; attempt < 40 && !seen; attempt++) {
+        answer = post_ok(&s, request);
+        seen = json_array_size(json_object_get(answer, "unmatched")) == 0;
+        if (seen)
+            check_bent(answer, "B", "C", 0, 15, 10);
+        json_decref(answer);
+        if (!seen)
+            usleep(100000);
+    }
+    CHECK_MSG(seen, "the morph ingested by another process was not seen within 4 s");
+    api_server_stop(&s);
+    api_server_cleanup(&s);
+}
+
 static double metric(const struct api_server *s, const char *name)
 {
     struct api_response r;
