@@ -3,8 +3,30 @@
  */
 #include "err.h"
 
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
+
+#include "utf8.h"
+
+/*
+ * Makes a detail or field that was just written UTF-8, in place: problem
+ * bodies and log lines are built with jansson, which refuses anything else,
+ * and a refused body is an answer without one. Details quote what the
+ * client sent (a key, a path, an id), which may not be UTF-8, and a
+ * "%.200s" or the buffer's end may cut a character in two.
+ */
+static void make_utf8(char *text, size_t size, bool cut_short)
+{
+    size_t len = strlen(text);
+    if (cut_short)
+        text[utf8_cut(text, len)] = '\0';
+    if (utf8_valid(text, strlen(text), NULL))
+        return;
+    char copy[sizeof ((struct err *)0)->detail];
+    snprintf(copy, sizeof copy, "%s", text);
+    utf8_scrub(copy, text, size);
+}
 
 void err_init(struct err *e)
 {
@@ -43,8 +65,9 @@ int err_set(struct err *e, enum err_kind kind, const char *code, const char *fmt
     snprintf(e->code, sizeof e->code, "%s", code);
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(e->detail, sizeof e->detail, fmt, ap);
+    int written = vsnprintf(e->detail, sizeof e->detail, fmt, ap);
     va_end(ap);
+    make_utf8(e->detail, sizeof e->detail, written >= (int)sizeof e->detail);
     return -1;
 }
 
@@ -52,7 +75,9 @@ void err_set_field(struct err *e, const char *field)
 {
     if (e == NULL || field == NULL)
         return;
+    bool cut_short = strlen(field) >= sizeof e->field;
     snprintf(e->field, sizeof e->field, "%s", field);
+    make_utf8(e->field, sizeof e->field, cut_short);
 }
 
 void err_set_offset(struct err *e, long long offset)

@@ -5,6 +5,9 @@
  * the caller's `struct err` (when not NULL) with a kind, a stable machine code
  * and a human detail naming the offending field, key or byte offset. The kind
  * says what went wrong in domain terms; only server/ maps kinds to HTTP.
+ * Detail and field are always UTF-8, whatever was quoted into them (bytes
+ * that are not become U+FFFD; a character cut by the buffer's end is
+ * dropped), so that a problem body can always be built.
  */
 #ifndef DSOND_ERR_H
 #define DSOND_ERR_H
