@@ -1458,11 +1458,27 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
         /* Instance parents are other instances of this scene: "#id". */
         if (instance->parent != NULL) {
             struct uri parent;
-            if (uri_parse(instance->parent, &parent, NULL) == 0) {
-                if (parent.asset_id != NULL && parent.asset_id[0] != '\0')
-                    instance->parent_id = strdup(parent.asset_id);
+            struct err parse_err;
+            err_init(&parse_err);
+            if (uri_parse(instance->parent, &parent, &parse_err) == 0) {
+                if (parent.asset_id != NULL && parent.asset_id[0] != '\0' &&
+                    (instance->parent_id = strdup(parent.asset_id)) == NULL)
+                    err_nomem(&parse_err);
                 uri_free(&parent);
             }
+            /* A parent that does not parse leaves a root, as it always has;
+             * but an id that decodes to text that is not UTF-8 is refused
+             * like every other decoded id, and memory running out is not a
+             * root either. */
+            if (parse_err.kind == ERR_INTERNAL || strcmp(parse_err.code, "invalid-utf8") == 0) {
+                snprintf(field, sizeof field, "/scene/nodes/%zu/%s", i,
+                         instance->parent_in_place ? "parent_in_place" : "parent");
+                err_set(err, parse_err.kind, parse_err.code, "%s: %s", field, parse_err.detail);
+                err_set_field(err, field);
+                err_free(&parse_err);
+                goto out;
+            }
+            err_free(&parse_err);
         }
     }
     /* Walk each parent chain; state 1 = on the current chain, 2 = known to end at a root. */

@@ -242,6 +242,10 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
  *   ERR_UNPROCESSABLE formula_parse's codes, field = the formula's pointer
  *                                        ("/modifier_library/4/formulas/0/operations/2")
  *   ERR_INVALID       "path-escape" / "invalid-path" from uri_normalize_path
+ *   ERR_INVALID       "invalid-utf8"     a parent, source, instance url or parent, alias
+ *                                        target or formula url whose path or id is not
+ *                                        UTF-8 once percent-decoded ("#bone%ff"); ids
+ *                                        as written are JSON strings, UTF-8 already
  */
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err);
 

@@ -44,6 +44,14 @@ static int bad_url(const char *text, struct err *err, const char *why)
     return -1;
 }
 
+/* A url that decodes to text that is not UTF-8: invalid-utf8, as anywhere else. */
+static int not_utf8(const char *text, struct err *err, const char *why)
+{
+    err_set(err, ERR_INVALID, "invalid-utf8", "formula url \"%.200s\": %s", text, why);
+    err_set_field(err, text);
+    return -1;
+}
+
 /* uri_parse checks the raw text only; a decoded %01 would slip through. */
 static bool has_control(const char *text)
 {
@@ -80,6 +88,8 @@ int formula_url_parse(const char *text, const char *file_path, struct formula_ur
     if (uri_parse(text, &parsed, &inner) != 0) {
         if (inner.kind == ERR_INTERNAL)
             err_nomem(err);
+        else if (strcmp(inner.code, "invalid-utf8") == 0)
+            not_utf8(text, err, inner.detail); /* the client's own 400, not a DSON rule */
         else
             bad_url(text, err, inner.detail);
         goto out;

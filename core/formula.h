@@ -49,7 +49,8 @@ struct formula_url {
  * ERR_UNPROCESSABLE "invalid-formula-url" (field = `text`: no '#ASSET', an
  * empty asset, no '?PROPERTY', a path that uri_normalize_path refuses, bad
  * encoding such as %00, control characters, the name:// scheme);
- * ERR_INTERNAL. A property outside the list is not an error: slot is
+ * ERR_INVALID "invalid-utf8" (field = `text`) when it, or a part of it once
+ * percent-decoded, is not UTF-8; ERR_INTERNAL. A property outside the list is not an error: slot is
  * FORMULA_PROPERTY_OTHER. "value" and "value/value" are FORMULA_PROPERTY_VALUE.
  */
 int formula_url_parse(const char *text, const char *file_path, struct formula_url *out,
@@ -111,6 +112,8 @@ struct formula {
  *   "invalid-formula-spline"     N not a literal whole number, N not matching the knots
  *                                before it, a knot anywhere but under a spline
  *   "formula-too-long"           more than FORMULA_MAX_OPERATIONS operations
+ * and ERR_INVALID "invalid-utf8" for a url that decodes to text that is not
+ * UTF-8 (field as for "invalid-formula-url").
  */
 int formula_parse(json_t *object, const char *file_path, const char *pointer,
                   struct formula *out, struct err *err);

@@ -274,6 +274,9 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
     struct answer_counts counts = {(long long)prepared->doc.node_count,
                                    (long long)prepared->doc.modifier_def_count,
                                    (long long)prepared->doc.formula_count};
+    /* The path was checked to be UTF-8 before the store, and references are
+     * answered as written (JSON strings) and encoded (ASCII): only memory
+     * can fail this answer now, not the text that was just committed. */
     *answer = answer_json(prepared->path, prepared->sha, prepared->bytes, *status, &counts,
                           unresolved);
     return *answer != NULL ? 0 : err_nomem(err);

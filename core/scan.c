@@ -13,6 +13,7 @@
 
 #include "ingest.h"
 #include "uri.h"
+#include "utf8.h"
 
 /* Folders nested deeper than this are not walked (a loop guard; DAZ
  * libraries are a dozen levels deep). */
@@ -104,15 +105,31 @@ static void walk_free(struct walk *walk)
     free(walk->entries);
 }
 
+/*
+ * A report names files on disk, whose names need not be UTF-8 (that is one
+ * reason a file fails): such names are shown with U+FFFD for their bad
+ * bytes rather than lost, since jansson refuses them as they are. New
+ * string, or NULL for NULL or out of memory.
+ */
+static char *shown_name(const char *name)
+{
+    if (name == NULL)
+        return NULL;
+    return utf8_valid(name, strlen(name), NULL) ? strdup(name) : utf8_scrub_dup(name);
+}
+
 static void record_failure(struct scan_progress *progress, const char *path,
                            const char *host_path, const char *code, const char *detail)
 {
     progress->failed++;
     if (json_array_size(progress->failures) >= SCAN_FAILURES_LISTED)
         return;
+    char *shown_path = shown_name(path), *shown_host = shown_name(host_path);
     json_array_append_new(progress->failures,
-                          json_pack("{s:s?, s:s?, s:s, s:s}", "path", path, "host_path",
-                                    host_path, "code", code, "detail", detail));
+                          json_pack("{s:s?, s:s?, s:s, s:s}", "path", shown_path, "host_path",
+                                    shown_host, "code", code, "detail", detail));
+    free(shown_path);
+    free(shown_host);
 }
 
 static int add_entry(struct walk *walk, const char *content_path, const char *host_path,
@@ -180,7 +197,20 @@ static int walk_folder(struct walk *walk, const char *root_dir, size_t root, con
                                  progress, err);
             } else if (roots_is_dson_name(name) && (S_ISREG(info.st_mode) || S_ISLNK(info.st_mode))) {
                 bool ok = S_ISREG(info.st_mode);
-                if (S_ISLNK(info.st_mode)) {
+                /* The content path is the file's name under its root, and what
+                 * is not UTF-8 could be stored but never listed: skipped, with
+                 * the reason, before it is read. A folder's name counts too. */
+                struct err name_err;
+                err_init(&name_err);
+                bool named = utf8_check(content_path, strlen(content_path),
+                                        "the file's content path", NULL, &name_err) == 0;
+                if (!named) {
+                    record_failure(progress, content_path, host_path, name_err.code,
+                                   name_err.detail);
+                    ok = false;
+                }
+                err_free(&name_err);
+                if (named && S_ISLNK(info.st_mode)) {
                     /* A link is followed only when it stays inside its root. */
                     char *real = realpath(host_path, NULL);
                     size_t root_len = strlen(root_dir);
@@ -326,12 +356,17 @@ int scan_run(const struct roots *roots, const struct limits *limits,
         size_t first = i - 1;
         while (walk.entries[first].duplicate)
             first--;
-        if (json_array_size(progress->duplicate_paths) < SCAN_FAILURES_LISTED)
+        if (json_array_size(progress->duplicate_paths) < SCAN_FAILURES_LISTED) {
+            /* Content paths are UTF-8 by now; the roots' own folders need not be. */
+            char *used = shown_name(walk.entries[first].host_path);
+            char *ignored = shown_name(walk.entries[i].host_path);
             json_array_append_new(progress->duplicate_paths,
-                                  json_pack("{s:s, s:s, s:s}", "path",
-                                            walk.entries[i].content_path, "used",
-                                            walk.entries[first].host_path, "ignored",
-                                            walk.entries[i].host_path));
+                                  json_pack("{s:s, s:s?, s:s?}", "path",
+                                            walk.entries[i].content_path, "used", used,
+                                            "ignored", ignored));
+            free(used);
+            free(ignored);
+        }
     }
     progress->total = walk.count - progress->duplicates;
     progress->state = SCAN_INGESTING;

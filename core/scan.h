@@ -6,7 +6,9 @@
  * skips files whose size and mtime are what the cache last saw, and drops
  * from the cache the root files that are gone from disk. Uploaded files are
  * never dropped. Each file is its own transaction, so a scan can run while
- * the cache serves, and a failure of one file is reported, not fatal.
+ * the cache serves, and a failure of one file is reported, not fatal. A
+ * file whose content path (its name, or a folder's) is not UTF-8 is not
+ * read: it is reported with code "invalid-utf8".
  *
  * The same module loads single files on demand (scan_load), which is what
  * a cache connection's loader calls on a miss.
@@ -51,7 +53,8 @@ struct scan_progress {
     unsigned long long bytes; /* bytes read */
     double started;     /* CLOCK_MONOTONIC seconds */
     double finished;
-    json_t *failures;   /* owned: [{path, host_path, code, detail}] */
+    json_t *failures;   /* owned: [{path, host_path, code, detail}]; a name that is not
+                           UTF-8 is shown with U+FFFD for its bad bytes */
     json_t *duplicate_paths; /* owned: [{path, used, ignored}] */
     char error[480];    /* why the scan as a whole failed (state SCAN_FAILED) */
 };

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "utf8.h"
+
 static int hex_value(int c)
 {
     if (c >= '0' && c <= '9')
@@ -49,6 +51,13 @@ int uri_decode(const char *text, size_t len, char **out, struct err *err)
         result[used++] = (char)c;
     }
     result[used] = '\0';
+    /* What decodes is what gets stored and shown (paths, ids), so it is
+     * checked here, once for every caller: "%ff" or "%c0%af" are ASCII as
+     * written and become bytes that are not UTF-8 only now. */
+    if (utf8_check(result, used, "the percent-decoded text", NULL, err) != 0) {
+        free(result);
+        return -1;
+    }
     *out = result;
     return 0;
 }
@@ -104,6 +113,10 @@ int uri_parse(const char *text, struct uri *out, struct err *err)
         if ((unsigned char)*p < 0x20 || (unsigned char)*p == 0x7f)
             return err_set(err, ERR_INVALID, "invalid-uri",
                            "NUL or control character in URI at offset %zu", (size_t)(p - text));
+    /* The text as written too: "\xc3%a9" decodes to UTF-8 but is not, and
+     * callers echo what was written (an unmatched channel key). */
+    if (utf8_check(text, strlen(text), "the URI", NULL, err) != 0)
+        return -1;
 
     const char *p = text;
     if (strncmp(p, "name:", 5) == 0) {
@@ -163,6 +176,11 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
         err_set(err, ERR_INVALID, "invalid-path", "empty content path");
         goto out;
     }
+    /* Every content path goes through here before it is stored or looked
+     * up: one that is not UTF-8 could be stored but never listed. The field
+     * names it rather than quoting it, which would not be UTF-8 either. */
+    if (utf8_check(path, strlen(path), "the content path", "path", err) != 0)
+        goto out;
     /* "C:\...", "/C:/..." and "file:..." are host paths (real asset_info.id
      * values carry them), which would name files outside any content root. */
     const char *first = path;

@@ -36,7 +36,9 @@ struct uri {
 /*
  * Parses `text` into `out` (all strings new, release with uri_free).
  * Errors: ERR_INVALID "invalid-uri" (empty text, %00, text with control
- * characters); ERR_INTERNAL "out-of-memory".
+ * characters); ERR_INVALID "invalid-utf8" (the text, or a part once
+ * decoded, is not UTF-8: every part of a parsed URI is); ERR_INTERNAL
+ * "out-of-memory".
  */
 int uri_parse(const char *text, struct uri *out, struct err *err);
 
@@ -47,6 +49,8 @@ void uri_free(struct uri *u);
  * Percent-decodes `len` bytes of `text` into a new NUL-terminated string
  * (caller frees). A '%' not followed by two hex digits is kept literally, as
  * real files contain such text. Errors: ERR_INVALID "invalid-uri" for %00;
+ * ERR_INVALID "invalid-utf8" when the decoded text is not UTF-8 ("%ff",
+ * an overlong "%c0%af"), so that nothing decoded can fail to be shown;
  * ERR_INTERNAL.
  */
 int uri_decode(const char *text, size_t len, char **out, struct err *err);
@@ -67,7 +71,9 @@ char *uri_encode(const char *text);
  * Errors (ERR_INVALID, field = the path): "path-escape" for ".." segments
  * and absolute host paths (a first segment ending in ':', as in "C:/..." or
  * "/C:/..."), "invalid-path" for an empty path or a NUL or control
- * character. On success *out is new (caller frees).
+ * character; ERR_INVALID "invalid-utf8" with field "path" for a path that is
+ * not UTF-8 (callers with a JSON pointer put theirs in its place). On
+ * success *out is new (caller frees).
  */
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err);
 

@@ -541,7 +541,7 @@
             }
           },
           "400": {
-            "description": "The body does not decode, or its path is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`, `missing-asset-id`.",
+            "description": "The body does not decode, or its path, or a reference in it once percent-decoded, is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`, `missing-asset-id`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -560,7 +560,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri", "missing-asset-id"]
+                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri", "missing-asset-id", "invalid-utf8"]
                         }
                       }
                     }
@@ -1004,7 +1004,7 @@
             }
           },
           "400": {
-            "description": "A refused content path. Codes: `invalid-path`, `path-escape`.",
+            "description": "A refused content path. Codes: `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1023,7 +1023,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-path", "path-escape"]
+                          "enum": ["invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -1309,7 +1309,7 @@
             }
           },
           "400": {
-            "description": "The body does not decode, or the path is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`.",
+            "description": "The body does not decode, or the path, or a reference in it once percent-decoded, is refused. Codes: `invalid-json`, `json-too-deep`, `truncated-body`, `corrupt-body`, `inflate-failed`, `unsupported-encoding`, `empty-body`, `invalid-path`, `path-escape`, `invalid-uri`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1328,7 +1328,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri"]
+                          "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8"]
                         }
                       }
                     }
@@ -1863,7 +1863,7 @@
             }
           },
           "400": {
-            "description": "A refused content path. Codes: `invalid-path`, `path-escape`.",
+            "description": "A refused content path. Codes: `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1882,7 +1882,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-path", "path-escape"]
+                          "enum": ["invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -2236,7 +2236,7 @@
             }
           },
           "400": {
-            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`.",
+            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2255,7 +2255,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-path", "path-escape"]
+                          "enum": ["invalid-parameter", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -2553,7 +2553,7 @@
             }
           },
           "400": {
-            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`.",
+            "description": "A bad `limit`, `cursor` or path. Codes: `invalid-parameter`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2572,7 +2572,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-path", "path-escape"]
+                          "enum": ["invalid-parameter", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -2974,7 +2974,7 @@
             }
           },
           "400": {
-            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`.",
+            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2993,7 +2993,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape"]
+                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -3283,7 +3283,7 @@
             }
           },
           "400": {
-            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`.",
+            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3302,7 +3302,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape"]
+                          "enum": ["invalid-parameter", "invalid-uri", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -4223,7 +4223,7 @@
             }
           },
           "400": {
-            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`.",
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4242,7 +4242,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape"]
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }
@@ -4786,7 +4786,7 @@
             }
           },
           "400": {
-            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`.",
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4805,7 +4805,7 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape"]
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape", "invalid-utf8"]
                         }
                       }
                     }

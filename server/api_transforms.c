@@ -10,6 +10,7 @@
 
 #include "decode.h"
 #include "query.h"
+#include "utf8.h"
 
 static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
                    struct err *err)
@@ -79,6 +80,15 @@ static int add_argument(void *context, const char *key, const char *value)
 {
     struct get_builder *b = context;
     static const char *const single[] = {"figure", "clamp", "strict", "pose", "time", NULL};
+    /* The arguments become JSON strings and keys, and jansson drops what is
+     * not UTF-8 without a word: a figure would be gone, a key ignored. */
+    if (utf8_check(key, strlen(key), "a query parameter's name", key, b->err) != 0)
+        return 1;
+    if (value != NULL && !utf8_valid(value, strlen(value), NULL)) {
+        char what[320];
+        snprintf(what, sizeof what, "the value of query parameter %.200s", key);
+        return utf8_check(value, strlen(value), what, key, b->err) != 0;
+    }
     for (int i = 0; single[i] != NULL; i++) {
         if (strcmp(key, single[i]) == 0 && json_object_get(b->query, key) != NULL) {
             err_set(b->err, ERR_INVALID, "invalid-request", "%s is given twice", key);

@@ -43,6 +43,7 @@
 #include "scan.h"
 #include "rig_cache.h"
 #include "sha256.h"
+#include "utf8.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
@@ -453,6 +454,20 @@ static enum MHD_Result check_if_none_match(void *cls, enum MHD_ValueKind kind, c
     return MHD_YES;
 }
 
+/*
+ * A request path as logged. Paths are logged as received, and one that is
+ * not UTF-8 (its handler refuses it) would make jansson drop the whole log
+ * line: it is logged with U+FFFD for its bad bytes. Free *owned after use.
+ */
+static const char *loggable(const char *text, char **owned)
+{
+    *owned = NULL;
+    if (text == NULL || utf8_valid(text, strlen(text), NULL))
+        return text;
+    *owned = utf8_scrub_dup(text);
+    return *owned != NULL ? *owned : "(not UTF-8)";
+}
+
 /* Logs an upload's outcome: what was stored, or why it was refused. */
 static void log_ingest(const struct http_request *req, const struct api_reply *reply)
 {
@@ -467,11 +482,13 @@ static void log_ingest(const struct http_request *req, const struct api_reply *r
                             json_object_get(body, "nodes"), "unresolved",
                             (json_int_t)json_array_size(json_object_get(body, "unresolved"))));
     } else {
+        char *owned;
         log_event(reply->status >= 500 ? "error" : "warn", "ingest failed",
                   json_pack("{s:s, s:s, s:i, s:O?, s:O?}", "request_id", req->request_id,
-                            "path", req->path, "status", (int)reply->status, "code",
-                            json_object_get(reply->body, "code"), "detail",
+                            "path", loggable(req->path, &owned), "status", (int)reply->status,
+                            "code", json_object_get(reply->body, "code"), "detail",
                             json_object_get(reply->body, "detail")));
+        free(owned);
     }
 }
 
@@ -927,14 +944,17 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     if (req == NULL)
         return;
     double seconds = seconds_since(&req->started);
+    char *owned_path;
+    const char *path = loggable(req->path != NULL ? req->path : "", &owned_path);
     json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
                                req->request_id, "method", req->method, "route", req->route_name,
-                               "path", req->path != NULL ? req->path : "", "status",
+                               "path", path, "status",
                                (int)req->status, "duration_ms", seconds * 1000.0, "bytes_in",
                                (json_int_t)req->bytes_received, "bytes_out",
                                (json_int_t)req->bytes_out, "completed",
                                code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
     log_event(req->status >= 500 || req->status == 0 ? "error" : "info", "request", fields);
+    free(owned_path);
     metrics_count_request(server->metrics, req->route_name, req->method, req->status, seconds,
                           req->bytes_received, req->bytes_out);
     if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)

@@ -23,6 +23,7 @@
 #include "roots.h"
 #include "scan.h"
 #include "uri.h"
+#include "utf8.h"
 
 static double monotonic_now(void)
 {
@@ -205,6 +206,16 @@ static int scan_roots(const struct config *config, struct cache *cache, struct r
     return status;
 }
 
+/* A file named on the command line, as a JSON string: its name need not be
+ * UTF-8, which jansson would refuse, so such bytes are shown as U+FFFD. */
+static json_t *shown_file(const char *name)
+{
+    char *shown = utf8_scrub_dup(name);
+    json_t *out = json_string(shown != NULL ? shown : "");
+    free(shown);
+    return out;
+}
+
 static int ingest_files(const struct config *config)
 {
     struct cache *cache = NULL;
@@ -253,7 +264,7 @@ static int ingest_files(const struct config *config)
         if (data != NULL &&
             ingest_upload(cache, &config->limits, as_path, data, size, &answer, &status, &err) ==
                 0) {
-            json_object_set_new(answer, "file", json_string(config->files[i]));
+            json_object_set_new(answer, "file", shown_file(config->files[i]));
             char *text = json_dumps(answer, JSON_COMPACT);
             if (text != NULL)
                 printf("%s\n", text);
@@ -261,7 +272,7 @@ static int ingest_files(const struct config *config)
             json_decref(answer);
         } else {
             json_t *problem = api_problem_body(&err, api_status_for(err.kind), NULL);
-            json_object_set_new(problem, "file", json_string(config->files[i]));
+            json_object_set_new(problem, "file", shown_file(config->files[i]));
             char *text = json_dumps(problem, JSON_COMPACT);
             fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
             free(text);

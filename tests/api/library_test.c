@@ -696,6 +696,101 @@ TEST(scan_without_roots_and_twice_at_once)
     CHECK(system(command) == 0);
 }
 
+/* Writes `text` to root/relative (the folders must exist). */
+static void write_root_file(const char *root, const char *relative, const char *text)
+{
+    char path[700];
+    snprintf(path, sizeof path, "%s/%s", root, relative);
+    FILE *f = fopen(path, "w");
+    CHECK_MSG(f != NULL, "cannot write %s", path);
+    if (f == NULL)
+        return;
+    fputs(text, f);
+    fclose(f);
+}
+
+TEST(scan_skips_file_names_that_are_not_utf8_with_their_reason)
+{
+    /* Issue 10, finding 2: a content-root file named with byte 0xff was
+     * stored through a scan, after which the listings answered 500; the scan
+     * counted it as failed with no reason given. */
+    struct api_server s;
+    char dir[] = "/tmp/dsond-utf8-XXXXXX";
+    if (mkdtemp(dir) == NULL)
+        return;
+    char path[700];
+    snprintf(path, sizeof path, "%s/data", dir);
+    CHECK(mkdir(path, 0755) == 0);
+    snprintf(path, sizeof path, "%s/data/Dir\xFE", dir);
+    CHECK(mkdir(path, 0755) == 0);
+#define FIGURE_DOC(id) \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":\"" id \
+    "\",\"type\":\"figure\"}]}"
+    write_root_file(dir, "data/Good.dsf", FIGURE_DOC("good"));
+    write_root_file(dir, "data/caf\xC3\xA9.dsf", FIGURE_DOC("cafe"));
+    write_root_file(dir, "data/Bad\xFF.dsf", FIGURE_DOC("bad"));
+    write_root_file(dir, "data/Dir\xFE/Inner.dsf", FIGURE_DOC("inner"));
+    /* A good name whose reference decodes to the bad one. */
+    write_root_file(dir, "data/Ref.dsf",
+                    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":"
+                    "\"r\",\"parent\":\"/data/Bad%ff.dsf#bad\"}]}");
+#undef FIGURE_DOC
+    const char *args[] = {"--content-root", dir, NULL};
+    if (api_server_start(&s, args) != 0)
+        return;
+    for (int pass = 0; pass < 2; pass++) {
+        /* Refused files are not in the cache, so the rescan reports them again. */
+        json_t *report = scan(&s);
+        CHECK_STR(api_json_str(report, "state"), "done");
+        CHECK_INT(api_json_num(report, "files_failed"), 3);
+        CHECK_INT(api_json_num(report, pass == 0 ? "files_ingested" : "files_unchanged"), 2);
+        json_t *failures = json_object_get(report, "failures");
+        CHECK_INT(json_array_size(failures), 3);
+        bool bad_seen = false, inner_seen = false, ref_seen = false;
+        size_t i;
+        json_t *failure;
+        json_array_foreach(failures, i, failure)
+        {
+            const char *failed = api_json_str(failure, "path");
+            const char *detail = api_json_str(failure, "detail");
+            CHECK_STR(api_json_str(failure, "code"), "invalid-utf8");
+            CHECK_MSG(detail != NULL && strstr(detail, "UTF-8") != NULL, "failure without a "
+                      "reason: %s", detail != NULL ? detail : "(none)");
+            CHECK(api_json_str(failure, "host_path") != NULL);
+            if (failed == NULL)
+                continue;
+            /* The names are shown with U+FFFD for the bytes that are not UTF-8. */
+            bad_seen = bad_seen || strcmp(failed, "/data/Bad\xEF\xBF\xBD.dsf") == 0;
+            inner_seen = inner_seen || strcmp(failed, "/data/Dir\xEF\xBF\xBD/Inner.dsf") == 0;
+            ref_seen = ref_seen || strcmp(failed, "/data/Ref.dsf") == 0;
+        }
+        char *text = json_dumps(failures, 0);
+        CHECK_MSG(bad_seen && inner_seen && ref_seen, "failures: %s", text ? text : "");
+        free(text);
+        json_decref(report);
+
+        struct api_response r;
+        api_get(&s, "/v1/files", &r);
+        CHECK_INT(r.status, 200);
+        CHECK_INT(json_array_size(json_object_get(r.json, "files")), 2);
+        api_response_free(&r);
+        api_get(&s, "/v1/unresolved", &r);
+        CHECK_INT(r.status, 200);
+        api_response_free(&r);
+        api_get(&s, "/v1/files/data/caf%C3%A9.dsf/nodes", &r);
+        CHECK_INT(r.status, 200);
+        api_response_free(&r);
+        long status = 0;
+        json_t *answer = transforms(&s, "{\"figure\": \"/data/Good.dsf#good\"}", &status);
+        CHECK_INT(status, 200);
+        json_decref(answer);
+    }
+    api_server_cleanup(&s);
+    char command[700];
+    snprintf(command, sizeof command, "rm -rf %s", dir);
+    CHECK(system(command) == 0);
+}
+
 TEST(get_transforms_refuses_a_repeated_single_parameter)
 {
     struct api_server s;

@@ -798,6 +798,49 @@ TEST(resolve_path_errors)
                         "invalid-uri", "/node_library/0/parent");
 }
 
+TEST(resolve_refuses_references_that_decode_to_bytes_that_are_not_utf8)
+{
+    /* Issue 10: these decoded into the cache, which then could not answer. */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A'},{'id':'B','parent':'#A%ff'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-utf8", "/node_library/1/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/x%ff.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-utf8", "/node_library/0/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'name:/data/x.dsf#%c0%af'}"), FIG_PATH,
+                        ERR_INVALID, "invalid-utf8", "/node_library/0/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','source':'/data/x%ed%a0%80.dsf#a'}"), FIG_PATH,
+                        ERR_INVALID, "invalid-utf8", "/node_library/0/source");
+    /* Even a source that names no node is parsed, and refused. */
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','source':'/data/x%ff.dsf'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-utf8", "/node_library/0/source");
+    CHECK_RESOLVE_ERROR(HEAD "'modifier_library':[{'id':'m','parent':'#geo%ff'}]}", FIG_PATH,
+                        ERR_INVALID, "invalid-utf8", "/modifier_library/0/parent");
+    CHECK_RESOLVE_ERROR(HEAD "'modifier_library':[{'id':'m','channel':{'id':'v','type':'alias',"
+                             "'target_channel':'A:#A%ff?rotation/x'}}]}",
+                        FIG_PATH, ERR_INVALID, "invalid-utf8",
+                        "/modifier_library/0/channel/target_channel");
+    CHECK_RESOLVE_ERROR(HEAD "'modifier_library':[{'id':'m','channel':{'id':'value'},"
+                             "'formulas':[{'output':'A:#A?rotation/x','operations':["
+                             "{'op':'push','url':'#m%e2%82?value'}]}]}]}",
+                        FIG_PATH, ERR_INVALID, "invalid-utf8",
+                        "/modifier_library/0/formulas/0/operations/0");
+    CHECK_RESOLVE_ERROR(HEAD "'scene':{'nodes':[{'id':'i','url':'/data/x%ff.dsf#F'}]}}", FIG_PATH,
+                        ERR_INVALID, "invalid-utf8", "/scene/nodes/0/url");
+    CHECK_RESOLVE_ERROR(HEAD "'scene':{'nodes':[{'id':'i','url':'/data/F.dsf#F'},"
+                             "{'id':'j','url':'/data/F.dsf#A','parent':'#i%ff'}]}}",
+                        FIG_PATH, ERR_INVALID, "invalid-utf8", "/scene/nodes/1/parent");
+    /* Ids are not decoded: "a%ffb" is five characters, and "#a%25ffb" names it. */
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(resolve_text(DOC("{'id':'a%ffb'},{'id':'c','parent':'#a%25ffb'}"), FIG_PATH, &doc,
+                           &err),
+              0);
+    CHECK_STR(doc.nodes[0].id, "a%ffb");
+    CHECK_STR(doc.nodes[1].parent_ref.id, "a%ffb");
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
 TEST(resolve_sources)
 {
     struct dson_file doc;

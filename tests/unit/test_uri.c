@@ -4,6 +4,7 @@
  */
 #include "harness.h"
 #include "uri.h"
+#include "utf8.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -181,6 +182,34 @@ TEST(parse_rejects_percent_00)
     }
 }
 
+TEST(parse_refuses_parts_that_are_not_utf8)
+{
+    /* Each part is decoded, then checked: "%ff" is ASCII as written. The
+     * text as written is checked too ("\xC3%A9" decodes to UTF-8). */
+    const char *bad[] = {"#bone%ff",      "/data/x%ff.dsf#a", "#a?rotation%c0%af",
+                         "n%ed%a0%80:#a?x", "name://@selection/a%e2%82:?x", "#\xff",
+                         "\xC3%A9#a",      "#a%f4%90%80%80"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct uri u;
+        struct err err;
+        err_init(&err);
+        int rc = uri_parse(bad[i], &u, &err);
+        CHECK_MSG(rc == -1, "uri_parse(bad[%zu]) accepted it", i);
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-utf8");
+        CHECK(utf8_valid(err.detail, strlen(err.detail), NULL));
+        CHECK(utf8_valid(err.field, strlen(err.field), NULL));
+        if (rc == 0)
+            uri_free(&u);
+        err_free(&err);
+    }
+    /* UTF-8, written or encoded, is any other text. */
+    struct expected_uri ok = {"/data/caf%C3%A9.dsf#\xC3\xA9t\xC3\xA9%F0%9F%98%80",
+                              URI_SCHEME_ID, false, NULL, NULL, "/data/caf\xC3\xA9.dsf",
+                              "\xC3\xA9t\xC3\xA9\xF0\x9F\x98\x80", NULL};
+    check_parse(&ok);
+}
+
 TEST(parse_rejects_empty_and_control_characters)
 {
     const char *bad[] = {"", "#a\tb", "/data/x.dsf#a\n", "\x01#a", "#a\x7f"};
@@ -266,6 +295,27 @@ TEST(decode_rejects_percent_00)
     CHECK_STR(err.code, "invalid-uri");
     CHECK(out == NULL);
     err_free(&err);
+}
+
+TEST(decode_refuses_what_decodes_to_bytes_that_are_not_utf8)
+{
+    const char *bad[] = {"%ff", "a%c3", "%c3%28", "%c0%af", "%ed%bf%bf", "%f4%90%80%80",
+                         "%e2%82", "\xff"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        char *out = NULL;
+        struct err err;
+        err_init(&err);
+        CHECK_MSG(uri_decode(bad[i], strlen(bad[i]), &out, &err) == -1,
+                  "uri_decode(bad[%zu]) gave \"%s\"", i, out != NULL ? out : "");
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-utf8");
+        CHECK(out == NULL);
+        free(out);
+        err_free(&err);
+    }
+    check_decode("%C3%A9%E2%82%AC%F0%9F%98%80", 27, "\xC3\xA9\xE2\x82\xAC\xF0\x9F\x98\x80");
+    /* A sequence split between an escape and a raw byte is still one. */
+    check_decode("%C3\xA9", 4, "\xC3\xA9");
 }
 
 TEST(encode_reserved_and_specials)
@@ -426,6 +476,23 @@ TEST(normalize_rejects_empty_and_controls)
     check_norm_error("/data/a\x01.dsf", NULL, "invalid-path");
     check_norm_error("/data/a\n.dsf", NULL, "invalid-path");
     check_norm_error("/data/a\x7f.dsf", NULL, "invalid-path");
+}
+
+TEST(normalize_refuses_paths_that_are_not_utf8_naming_path)
+{
+    check_norm_error("/d/\xff.dsf", NULL, "invalid-utf8");
+    check_norm_error("/d\xfe/x.dsf", "/data", "invalid-utf8");
+    check_norm_error("/data/..\xc0\xaf..\xc0\xafx.dsf", NULL, "invalid-utf8");
+    check_norm_error("x\xed\xa0\x80.dsf", "/data", "invalid-utf8");
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_normalize_path("/d/\xff.dsf", NULL, &out, &err), -1);
+    /* The field names the path rather than quoting what cannot be shown. */
+    CHECK_STR(err.field, "path");
+    CHECK_MSG(strstr(err.detail, "0xFF") != NULL, "detail: %s", err.detail);
+    err_free(&err);
+    check_norm("/d/caf\xC3\xA9/\xF0\x9F\x98\x80.dsf", NULL, "/d/caf\xC3\xA9/\xF0\x9F\x98\x80.dsf");
 }
 
 /* ---- keys, folders, node URIs ------------------------------------------- */
