@@ -50,10 +50,27 @@ static int parse_offset_cursor(const char *text, long long *out, struct err *err
     return 0;
 }
 
-static json_t *file_json(const struct cache_file *file)
+/*
+ * Why a view could not be built, when jansson refused it (`jerr` from the
+ * json_pack_ex that returned NULL). Ingest and scans refuse text that is not
+ * UTF-8, so only a cache written by an earlier dsond holds such a path; that
+ * is reported as what it is rather than as memory running out.
+ */
+static int build_failed(struct err *err, const json_error_t *jerr)
+{
+    if (json_error_code(jerr) != json_error_invalid_utf8)
+        return err_nomem(err);
+    return err_set(err, ERR_INTERNAL, "cache-corrupt",
+                   "the cache holds a content path that is not UTF-8, stored by an earlier "
+                   "dsond; remove the cache file and ingest again, or rescan if the file "
+                   "came from a content root (the scan drops it)");
+}
+
+/* The file's metadata, or NULL with *jerr saying why. */
+static json_t *file_json(const struct cache_file *file, json_error_t *jerr)
 {
     char *uri = uri_for_node(file->path, NULL);
-    json_t *out = json_pack(
+    json_t *out = json_pack_ex(jerr, 0,
         "{s:s?, s:s, s:s, s:I, s:I, s:s, s:s?, s:s?, s:s?, s:I, s:I, s:I, s:I, s:s}", "uri", uri,
         "path", file->path, "sha256", file->sha256, "bytes", (json_int_t)file->bytes,
         "inflated_bytes", (json_int_t)file->inflated_bytes, "encoding", file->encoding,
@@ -72,6 +89,7 @@ int catalog_files(struct cache *cache, const char *cursor, const char *limit_tex
     size_t count = 0, limit;
     json_t *list = NULL;
     char *next = NULL;
+    json_error_t jerr = {0};
     int rc = -1;
     if (parse_limit(limit_text, &limit, err) != 0)
         return -1;
@@ -82,18 +100,21 @@ int catalog_files(struct cache *cache, const char *cursor, const char *limit_tex
     if (list == NULL)
         goto nomem;
     for (size_t i = 0; i < count && i < limit; i++)
-        if (json_array_append_new(list, file_json(&files[i])) != 0)
-            goto nomem;
+        if (json_array_append_new(list, file_json(&files[i], &jerr)) != 0)
+            goto failed;
     if (count > limit && (next = uri_path_key(files[limit - 1].path)) == NULL)
         goto nomem;
-    *answer = json_pack("{s:o, s:s?}", "files", list, "next", next);
+    *answer = json_pack_ex(&jerr, 0, "{s:o, s:s?}", "files", list, "next", next);
     list = NULL;
     if (*answer == NULL)
-        goto nomem;
+        goto failed;
     rc = 0;
     goto out;
 nomem:
     err_nomem(err);
+    goto out;
+failed:
+    build_failed(err, &jerr);
 out:
     json_decref(list);
     free(next);
@@ -112,14 +133,15 @@ int catalog_file(struct cache *cache, const char *path, json_t **answer, struct 
 {
     struct cache_file file = {0};
     json_t *unresolved = NULL;
+    json_error_t jerr = {0};
     int truncated = 0, rc = -1;
     if (find_file(cache, path, &file, err) != 0)
         return -1;
     if (ingest_unresolved_json(cache, file.file_id, &unresolved, &truncated, err) != 0)
         goto out;
-    *answer = file_json(&file);
+    *answer = file_json(&file, &jerr);
     if (*answer == NULL) {
-        err_nomem(err);
+        build_failed(err, &jerr);
         goto out;
     }
     json_object_set_new(*answer, "unresolved", unresolved);

@@ -21,7 +21,9 @@
 #define CATALOG_PAGE_DEFAULT 100
 #define CATALOG_PAGE_MAX 1000
 
-/* {"files": [...], "next": cursor|null}; each file as in catalog_file without "unresolved". */
+/* {"files": [...], "next": cursor|null}; each file as in catalog_file without "unresolved".
+ * ERR_INTERNAL "cache-corrupt" when a file's path is not UTF-8 (only a cache
+ * written by a dsond that did not check can hold one). */
 int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
                   json_t **answer, struct err *err);
 

@@ -6,6 +6,7 @@
  * snapshots while another connection commits.
  */
 #include "cache.h"
+#include "catalog.h"
 #include "fixture.h"
 #include "harness.h"
 #include "ingest.h"
@@ -399,6 +400,28 @@ TEST(files_stored_by_an_older_dsond_are_stored_again)
     if (ingest_as(&f, f.cache, MORPH_PATH, morph, &status) != 0)
         goto out;
     CHECK_INT(status, CACHE_UNCHANGED);
+out:
+    json_decref(answer);
+    err_free(&err);
+    fixture_close(&f);
+}
+
+TEST(a_path_that_is_not_utf8_from_an_older_dsond_is_not_out_of_memory)
+{
+    /* Before ingest checked, PUT /v1/files/d/%ff.dsf stored "/d/\xff.dsf"; a
+     * listing of such a cache cannot be built, and says why. */
+    struct fixture f;
+    struct err err;
+    json_t *answer = NULL;
+    err_init(&err);
+    fixture_open(&f);
+    if (ingest_as(&f, f.cache, FIG_PATH, figure, NULL) != 0)
+        goto out;
+    run_sql(&f, "UPDATE files SET path = CAST(X'2F642FFF2E647366' AS TEXT)", NULL, 0);
+    CHECK_INT(catalog_files(f.cache, NULL, NULL, &answer, &err), -1);
+    CHECK_INT(err.kind, ERR_INTERNAL);
+    CHECK_STR(err.code, "cache-corrupt");
+    CHECK_MSG(strstr(err.detail, "UTF-8") != NULL, "detail: %s", err.detail);
 out:
     json_decref(answer);
     err_free(&err);
