@@ -4,8 +4,9 @@
  * An upload is hostile until proven otherwise, so every step is bounded
  * before it does work proportional to what the sender controls: inflation
  * stops the moment the output would pass the cap (a gzip bomb costs us at
- * most the cap), and nesting is measured by a flat scan before jansson,
- * which recurses once per level, ever sees the text.
+ * most the cap), nesting and the number of values are measured by a flat
+ * scan before jansson, which recurses once per level and allocates for each
+ * value, ever sees the text, and what jansson does allocate is counted.
  */
 #define ZLIB_CONST
 #include "decode.h"
@@ -333,48 +334,124 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
     return 0;
 }
 
-/*
- * Nesting depth by a flat scan, so that a hostile `[[[[...` is refused in
- * linear time and constant stack. It reads strings the way jansson's lexer
- * does (a backslash always takes the next byte), so wherever jansson is still
- * parsing, the depth here is at least jansson's.
- */
-static int check_depth(const char *text, size_t len, unsigned limit, struct err *err)
+/* Words of the bit set that says which open levels are objects: one bit for
+ * each level up to the deepest the scan lets through. */
+#define LEVEL_WORDS ((JANSSON_MAX_DEPTH + 64u) / 64u)
+
+/* The bytes that may continue a number or a literal once it has started. */
+static bool is_token_byte(unsigned char c)
 {
+    return (c >= '0' && c <= '9') || ((c | 0x20) >= 'a' && (c | 0x20) <= 'z') || c == '.' ||
+           c == '+' || c == '-';
+}
+
+/*
+ * Where the string whose first content byte is `from` ends: the offset of
+ * its closing quote, or `len` when it has none. A quote preceded by an odd
+ * run of backslashes is escaped: that is jansson's lexer, where a backslash
+ * always takes the next byte. memchr finds the quotes; each backslash is
+ * looked at once, so the whole scan stays linear.
+ */
+static size_t string_end(const char *text, size_t len, size_t from)
+{
+    size_t i = from;
+    while (i < len) {
+        const char *quote = memchr(text + i, '"', len - i);
+        if (quote == NULL)
+            break;
+        size_t at = (size_t)(quote - text), slashes = 0;
+        while (at - slashes > from && text[at - slashes - 1] == '\\')
+            slashes++;
+        if (slashes % 2 == 0)
+            return at;
+        i = at + 1;
+    }
+    return len;
+}
+
+/*
+ * Nesting depth and the number of values by one flat scan, so that a
+ * hostile `[[[[...` or `[],[],[],...` is refused in linear time, constant
+ * stack and no allocation. Strings are read as jansson's lexer reads them,
+ * and a string right after `{` or after a comma inside an object is a key,
+ * which is not a value. Wherever jansson is still parsing, the depth and the
+ * count here are at least jansson's (exactly, for valid JSON); once it would
+ * stop at an error, what follows only makes the count larger, never smaller.
+ */
+static int check_shape(const char *text, size_t len, unsigned depth_limit, size_t value_limit,
+                       struct err *err)
+{
+    uint64_t is_object[LEVEL_WORDS] = {0}; /* bit d: level d+1 is an object */
     unsigned depth = 0;
-    bool in_string = false, escaped = false;
+    size_t values = 0;
+    bool key_next = false; /* a string here would be an object key */
 
     for (size_t i = 0; i < len; i++) {
-        char c = text[i];
-        if (in_string) {
-            if (escaped)
-                escaped = false;
-            else if (c == '\\')
-                escaped = true;
-            else if (c == '"')
-                in_string = false;
-            continue;
-        }
+        unsigned char c = (unsigned char)text[i];
+        size_t start = i;
+        bool value = true;
         switch (c) {
         case '"':
-            in_string = true;
+            value = !key_next;
+            i = string_end(text, len, i + 1);
+            key_next = false;
             break;
         case '[':
         case '{':
-            if (depth == limit)
+            if (depth == depth_limit)
                 return fail_at(err, ERR_INVALID, "json-too-deep", (long long)i,
                                "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
-                               limit, i, c);
+                               depth_limit, i, c);
+            if (c == '{')
+                is_object[depth / 64] |= (uint64_t)1 << (depth % 64);
+            else
+                is_object[depth / 64] &= ~((uint64_t)1 << (depth % 64));
             depth++;
+            key_next = c == '{';
             break;
         case ']':
         case '}':
             /* Unbalanced closers are jansson's to report, with its message. */
             if (depth > 0)
                 depth--;
+            key_next = false;
+            value = false;
+            break;
+        case ',':
+            key_next = depth > 0 && ((is_object[(depth - 1) / 64] >> ((depth - 1) % 64)) & 1);
+            value = false;
+            break;
+        case '-':
+        case '0':
+        case '1':
+        case '2':
+        case '3':
+        case '4':
+        case '5':
+        case '6':
+        case '7':
+        case '8':
+        case '9':
+        case 't':
+        case 'f':
+        case 'n':
+            /* A number or a literal, counted once however long it is. */
+            while (i + 1 < len && is_token_byte((unsigned char)text[i + 1]))
+                i++;
+            key_next = false;
             break;
         default:
+            /* Blanks, colons, and bytes jansson will refuse. */
+            value = false;
             break;
+        }
+        if (value && ++values > value_limit) {
+            fail_at(err, ERR_TOO_LARGE, "too-many-json-values", (long long)start,
+                    "the JSON text holds more than the limit of %zu values "
+                    "(--max-json-values): value %zu starts at byte %zu",
+                    value_limit, values, start);
+            err_add_extra(err, "limit_values", json_integer((json_int_t)value_limit));
+            return -1;
         }
     }
     return 0;
@@ -499,32 +576,124 @@ static int drop_stray_commas(const char *text, size_t len, char **out, size_t *o
     return 0;
 }
 
-int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err)
+/*
+ * What one parse may allocate, and what became of its requests. jansson
+ * takes a single, process-wide pair of allocation functions, so the budget
+ * of the parse running on this thread is found through a thread-local
+ * pointer; other threads, and this one outside decode_json, allocate freely.
+ */
+struct parse_budget {
+    size_t limit;
+    size_t used;  /* charged so far; frees are not given back */
+    bool refused; /* a request would have passed the limit */
+    bool failed;  /* malloc itself returned NULL */
+};
+
+static _Thread_local struct parse_budget *current_budget;
+
+/* The heap a request takes in glibc: an 8-byte header, rounded up to 16
+ * bytes, 32 at least; close enough to what RSS sees for any malloc. */
+static size_t block_cost(size_t size)
+{
+    if (size > SIZE_MAX - 64)
+        return SIZE_MAX;
+    size_t cost = (size + 8 + 15) & ~(size_t)15;
+    return cost < 32 ? 32 : cost;
+}
+
+void *decode_jansson_malloc(size_t size)
+{
+    struct parse_budget *budget = current_budget;
+    if (budget != NULL) {
+        size_t cost = block_cost(size);
+        if (cost > budget->limit - budget->used) {
+            budget->refused = true;
+            return NULL;
+        }
+        budget->used += cost;
+    }
+    void *block = malloc(size);
+    if (block == NULL && budget != NULL)
+        budget->failed = true;
+    return block;
+}
+
+/* Installed before main, while there is one thread: jansson reads its
+ * allocation functions without a lock, so replacing them later would race
+ * with any thread already using jansson. */
+__attribute__((constructor)) static void install_jansson_malloc(void)
+{
+    json_set_alloc_funcs(decode_jansson_malloc, free);
+}
+
+/* json_loadb, its allocations charged to `budget` (reset first). jansson
+ * frees what it built when it fails, so a failed parse leaves nothing. */
+static json_t *parse_counted(const char *text, size_t len, size_t limit,
+                             struct parse_budget *budget, json_error_t *jerr)
+{
+    *budget = (struct parse_budget){.limit = limit};
+    current_budget = budget;
+    json_t *value = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, jerr);
+    current_budget = NULL;
+    return value;
+}
+
+/*
+ * Why a parse that returned NULL failed, when memory is the reason: jansson
+ * reports some failed allocations as json_error_out_of_memory and returns
+ * NULL from others with no error set at all (an "invalid-json" at byte 0
+ * with an empty message), so the budget's own record comes first.
+ */
+static bool memory_failure(const struct parse_budget *budget, const json_error_t *jerr,
+                           struct err *err)
+{
+    if (budget->refused) {
+        err_set(err, ERR_TOO_LARGE, "parse-too-large",
+                "parsing the JSON text takes more than the limit of %zu bytes of memory "
+                "(--max-parse-bytes)",
+                budget->limit);
+        err_add_extra(err, "limit_bytes", json_integer((json_int_t)budget->limit));
+        return true;
+    }
+    if (budget->failed || json_error_code(jerr) == json_error_out_of_memory) {
+        err_set(err, ERR_INTERNAL, "out-of-memory",
+                "out of memory while parsing the JSON text (after %zu bytes)", budget->used);
+        return true;
+    }
+    return false;
+}
+
+int decode_json(const char *text, size_t len, const struct limits *limits, json_t **out,
+                struct err *err)
 {
     /* jansson's own ceiling would answer "invalid-json"; ours answers first. */
-    unsigned limit = max_depth < JANSSON_MAX_DEPTH ? max_depth : JANSSON_MAX_DEPTH;
+    unsigned depth_limit =
+        limits->json_depth < JANSSON_MAX_DEPTH ? limits->json_depth : JANSSON_MAX_DEPTH;
     char *copy = NULL; /* private text once the stray commas are dropped */
     size_t copy_len = 0;
     size_t *removed = NULL; /* offsets in `text`, ascending */
     unsigned n_removed = 0;
     json_t *value = NULL;
+    struct parse_budget budget;
     json_error_t jerr;
     size_t comma;
     int rc = -1;
 
-    if (check_depth(text, len, limit, err) != 0)
+    if (check_shape(text, len, depth_limit, limits->json_values, err) != 0)
         goto out;
-    value = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    value = parse_counted(text, len, limits->parse_bytes, &budget, &jerr);
+    if (value == NULL && memory_failure(&budget, &jerr, err))
+        goto out;
     if (value == NULL && find_stray_comma(text, len, &jerr, &comma)) {
         if (drop_stray_commas(text, len, &copy, &copy_len, &removed, &n_removed, err) != 0)
             goto out;
-        value = json_loadb(copy, copy_len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+        value = parse_counted(copy, copy_len, limits->parse_bytes, &budget, &jerr);
+        if (value == NULL && memory_failure(&budget, &jerr, err))
+            goto out;
     }
     if (value == NULL) {
-        if (json_error_code(&jerr) == json_error_out_of_memory) {
-            err_nomem(err);
-        } else if (json_error_code(&jerr) == json_error_stack_overflow) {
-            /* Unreachable while check_depth holds; kept so that a jansson built
+        if (json_error_code(&jerr) == json_error_stack_overflow) {
+            /* Unreachable while check_shape holds; kept so that a jansson built
              * with a lower ceiling still answers with the right code. */
             size_t at = original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed,
                                         n_removed);

@@ -3,9 +3,17 @@
  *
  * DSON files are gzip streams, zlib streams or plain UTF-8 JSON (with or
  * without a BOM); which one is decided from the bytes only, never from a
- * header or a file extension. Inflation is bounded by a cap on the output,
- * and nesting depth is checked before jansson sees the text (jansson recurses
- * once per level and its own ceiling is a compile-time 2048).
+ * header or a file extension. Inflation is bounded by a cap on the output;
+ * nesting depth and the number of values are checked before jansson sees the
+ * text (jansson recurses once per level and its own ceiling is a
+ * compile-time 2048; each value it builds costs 30 to 230 bytes), and what
+ * jansson allocates while it parses is counted and capped.
+ *
+ * To count jansson's allocations, decode installs its own allocation
+ * functions (json_set_alloc_funcs) before main runs: plain malloc and free,
+ * counted only while the calling thread is inside decode_json. Code that
+ * replaces them (an allocation-failure test) should allocate through
+ * decode_jansson_malloc, or decode_json's byte limit no longer holds.
  */
 #ifndef DSOND_DECODE_H
 #define DSOND_DECODE_H
@@ -14,6 +22,7 @@
 #include <stddef.h>
 
 #include "err.h"
+#include "limits.h"
 
 enum decode_encoding {
     DECODE_PLAIN = 0, /* UTF-8 JSON, BOM removed if present */
@@ -52,16 +61,38 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  * leniency that real DSON files need: a stray comma before a closing ] or }
  * is tolerated: when the first parse stops at one, every such comma is dropped
  * in one string-aware pass and the text parsed again (two parses at most).
+ * Of `limits` (borrowed) it reads json_depth, json_values and parse_bytes.
  * Errors:
- *   ERR_INVALID "json-too-deep"  nesting beyond max_depth (offset = where)
- *   ERR_INVALID "invalid-json"   parse error; offset, and extra members
- *                                "line" and "column" (1-based)
- *   ERR_INTERNAL "out-of-memory"
+ *   ERR_INVALID "json-too-deep"         nesting beyond json_depth (offset = where)
+ *   ERR_TOO_LARGE "too-many-json-values" more than json_values values; offset =
+ *                                       the first byte of the first value past
+ *                                       the limit; extra "limit_values"
+ *   ERR_TOO_LARGE "parse-too-large"     jansson would allocate more than
+ *                                       parse_bytes; extra "limit_bytes"
+ *   ERR_INVALID "invalid-json"          parse error; offset, and extra members
+ *                                       "line" and "column" (1-based)
+ *   ERR_INTERNAL "out-of-memory"        malloc failed, during the parse or not
  * Offsets are byte offsets in `text`, also after a dropped comma; for
  * "invalid-json" it is jansson's position, just past the offending token.
- * Duplicate keys are "invalid-json" too. max_depth counts arrays and objects
+ * Duplicate keys are "invalid-json" too. json_depth counts arrays and objects
  * ("[[1]]" is 2) and is capped at 2047, the most jansson itself accepts.
+ * Values are counted ("[1,\"a\",{\"k\":null}]" is 5: the array, 1, "a", the
+ * object and null; the key is not) and depth checked in one flat scan of the
+ * text before jansson runs, so text past either limit costs no allocation.
+ * parse_bytes is charged for every block jansson asks for, as glibc's malloc
+ * sizes it (8 bytes of header, rounded up to 16, 32 at least); frees during
+ * the parse are not subtracted, so the charge bounds the peak from above.
+ * It bounds each of the (at most two) parses, not their sum.
  */
-int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err);
+int decode_json(const char *text, size_t len, const struct limits *limits, json_t **out,
+                struct err *err);
+
+/*
+ * The malloc that decode installs for jansson: malloc, charged to the
+ * calling thread's parse when one is running. For allocation functions that
+ * wrap it (see above); returns NULL when the parse's budget is spent or
+ * malloc fails.
+ */
+void *decode_jansson_malloc(size_t size);
 
 #endif

@@ -230,7 +230,7 @@ int ingest_prepare(const struct limits *limits, const char *path, const unsigned
     if (decode_body(body, len, limits->inflated_bytes, &text, &prepared->inflated_bytes,
                     &prepared->encoding, err) != 0)
         goto out;
-    if (decode_json(text, prepared->inflated_bytes, limits->json_depth, &root, err) != 0)
+    if (decode_json(text, prepared->inflated_bytes, limits, &root, err) != 0)
         goto out;
     free(text);
     text = NULL;

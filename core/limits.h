@@ -17,6 +17,41 @@
 /* Nesting of JSON arrays and objects. Past it: 400 json-too-deep. jansson's
  * own compile-time ceiling is 2048; ours is checked before parsing. */
 #define LIMIT_DEFAULT_JSON_DEPTH 128u
+/*
+ * JSON values in one document: every object, array, string, number, true,
+ * false and null counts one, object keys do not. Past it: 413
+ * too-many-json-values, found by the flat scan before jansson allocates
+ * anything. The inflated-bytes limit bounds the text, not the tree jansson
+ * builds from it, and the tree is what costs: 64 bytes a value in real DSON,
+ * and more than 100 for each `[]` or `{}` of a 3-byte `[],` (1 GiB of text is
+ * 358 million of them, tens of gigabytes of tree).
+ *
+ * Measured (values / bytes of text, gunzipped):
+ *   ../shared/realdata, 28 DSON files: 2,725 to 96,263 values, 9.2 to 24.8
+ *     bytes a value; the most is the Genesis 9 UV set (0.9 MB), the densest
+ *     text the UV sets (9.2 to 9.8 bytes a value)
+ *   tests/bench/gen_rig_figure.py's morph file: 365,408 values in 5.2 MB
+ *   tests/bench/gen_big_figure.py, a Genesis-like figure of 300,000 vertices
+ *     (quads, UVs, 4 joint weights a vertex, DAZ Studio's indentation):
+ *     7,891,735 values in 72 MB, 9.1 bytes a value; a 44 MB figure at that
+ *     density holds 4.8 million
+ * 16 million is twice the 300,000-vertex figure, 3.3 times a 44 MB one and
+ * 166 times the largest real file; at 64 bytes a value it is also about what
+ * LIMIT_DEFAULT_PARSE_BYTES holds.
+ */
+#define LIMIT_DEFAULT_JSON_VALUES ((size_t)16000000)
+/*
+ * Bytes jansson may allocate while parsing one document (counted per parse
+ * in decode_json, each block as glibc's malloc sizes it). Past it: 413
+ * parse-too-large. Its own limit rather than a multiple of the values limit
+ * because it is what a memory budget is written in, and because a value's
+ * cost depends on what it is (a number 32 bytes, a string 80 and up, an
+ * empty array 128, an empty object 224, and each member's key 112 more).
+ * Measured: real DSON takes 7 to 13 times its text (the 300,000-vertex
+ * figure 505 MB for its 72 MB, so a 44 MB figure about 310 MB; the realdata
+ * files 0.4 to 11 MB; the generated morph file 67 MB for its 5.2 MB).
+ */
+#define LIMIT_DEFAULT_PARSE_BYTES ((size_t)1 << 30)
 /* Entries of node_library in one file. Past it: 413 too-many-nodes. */
 #define LIMIT_DEFAULT_NODES_PER_FILE ((size_t)100000)
 /* Channel keys in one transform request. Past it: 413 too-many-channels. */
@@ -36,6 +71,8 @@ struct limits {
     size_t body_bytes;
     size_t inflated_bytes;
     unsigned json_depth;
+    size_t json_values;
+    size_t parse_bytes;
     size_t nodes_per_file;
     size_t channels_per_request;
     size_t nodes_per_query;
@@ -49,6 +86,8 @@ struct limits {
         .body_bytes = LIMIT_DEFAULT_BODY_BYTES,                                         \
         .inflated_bytes = LIMIT_DEFAULT_INFLATED_BYTES,                                 \
         .json_depth = LIMIT_DEFAULT_JSON_DEPTH,                                         \
+        .json_values = LIMIT_DEFAULT_JSON_VALUES,                                       \
+        .parse_bytes = LIMIT_DEFAULT_PARSE_BYTES,                                       \
         .nodes_per_file = LIMIT_DEFAULT_NODES_PER_FILE,                                 \
         .channels_per_request = LIMIT_DEFAULT_CHANNELS_PER_REQUEST,                     \
         .nodes_per_query = LIMIT_DEFAULT_NODES_PER_QUERY,                               \

@@ -35,8 +35,8 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
         err_set(&err, ERR_INVALID, "invalid-request",
                 "POST a JSON object {\"figure\", \"nodes\", \"channels\", ...}");
         api_reply_error(reply, &err);
-    } else if (decode_json((const char *)request->body, request->body_len,
-                           request->limits->json_depth, &query, &err) == 0) {
+    } else if (decode_json((const char *)request->body, request->body_len, request->limits,
+                           &query, &err) == 0) {
         answer(request, reply, query, &err);
     } else {
         api_reply_error(reply, &err);

@@ -53,6 +53,13 @@ static const struct option_spec options[] = {
      "body after gzip/zlib inflation", false},
     {"--max-json-depth", "DSOND_MAX_JSON_DEPTH", OPT_UINT, "128",
      "nesting of JSON arrays and objects", false},
+    {"--max-json-values", "DSOND_MAX_JSON_VALUES", OPT_SIZE, "16000000",
+     "JSON values in one document (objects, arrays, strings, numbers, true, false, null; "
+     "keys do not count)",
+     false},
+    {"--max-parse-bytes", "DSOND_MAX_PARSE_BYTES", OPT_SIZE, "1G",
+     "memory the JSON parser may allocate for one document (its tree takes 7-13x the text)",
+     false},
     {"--max-nodes-per-file", "DSOND_MAX_NODES_PER_FILE", OPT_SIZE, "100000",
      "node_library entries in one file", false},
     {"--max-channels-per-request", "DSOND_MAX_CHANNELS_PER_REQUEST", OPT_SIZE, "10000",
@@ -261,6 +268,10 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         if (number < 2 || number > 2048)
             return bad_value(spec, value, from_env, "expected 2 to 2048");
         config->limits.json_depth = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-json-values") == 0) {
+        config->limits.json_values = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-parse-bytes") == 0) {
+        config->limits.parse_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--max-nodes-per-file") == 0) {
         config->limits.nodes_per_file = (size_t)number;
     } else if (strcmp(spec->flag, "--max-channels-per-request") == 0) {
@@ -572,6 +583,10 @@ char *config_describe(const struct config *config)
     if (object != NULL) {
         json_object_set_new(object, "max_formulas_per_file",
                             json_integer((json_int_t)config->limits.formulas_per_file));
+        json_object_set_new(object, "max_json_values",
+                            json_integer((json_int_t)config->limits.json_values));
+        json_object_set_new(object, "max_parse_bytes",
+                            json_integer((json_int_t)config->limits.parse_bytes));
         json_object_set_new(object, "rig_cache_bytes",
                             json_integer((json_int_t)config->limits.rig_cache_bytes));
         json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));

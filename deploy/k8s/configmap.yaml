@@ -17,6 +17,8 @@ data:
   # Keep the inflated bound well below the memory limit.
   DSOND_MAX_BODY_BYTES: 64M
   DSOND_MAX_INFLATED_BYTES: 256M
+  # The parsed tree takes 7-13x the text; 512M still fits a 44 MB figure.
+  DSOND_MAX_PARSE_BYTES: 512M
   DSOND_REQUEST_TIMEOUT: "30"
   # preStop sleeps 5 s while the endpoints drop the pod; then in-flight
   # requests get DSOND_DRAIN_SECONDS. terminationGracePeriodSeconds covers both.

@@ -1657,7 +1657,7 @@ static const char *const option_envs[] = {
     "DSOND_MAX_BODY_BYTES", "DSOND_MAX_INFLATED_BYTES", "DSOND_MAX_JSON_DEPTH",
     "DSOND_MAX_NODES_PER_FILE", "DSOND_MAX_CHANNELS_PER_REQUEST", "DSOND_MAX_NODES_PER_QUERY",
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
-    "DSOND_ALLOW_ANONYMOUS_WRITES", NULL};
+    "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1753,6 +1753,8 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--drain-delay", "DSOND_DRAIN_DELAY"},
         {"--token-file", "DSOND_TOKEN_FILE"},
         {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES"},
+        {"--max-json-values", "DSOND_MAX_JSON_VALUES"},
+        {"--max-parse-bytes", "DSOND_MAX_PARSE_BYTES"},
     };
     const struct {
         int option; /* index into names */
@@ -1768,6 +1770,8 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {13, "86401"},        {14, "3601"},           {14, "-1"},          {14, "soon"},
         {15, "x"},            {15, "10s"},            {16, ""},            {16, missing_file},
         {16, empty_file},     {16, spaced_file},      {17, "maybe"},       {17, "2"},
+        {18, "0"},            {18, "many"},           {18, "-3"},          {18, "1.5M"},
+        {19, "0"},            {19, "1T"},             {19, "lots"},        {19, "-1G"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1847,7 +1851,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--max-body-bytes", "--max-inflated-bytes", "--max-json-depth", "--max-nodes-per-file",
         "--max-channels-per-request", "--max-nodes-per-query", "--max-formulas-per-file",
         "--rig-cache-bytes", "--request-timeout",
-        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes", NULL};
+        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
+        "--max-json-values", "--max-parse-bytes", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1862,7 +1867,9 @@ TEST(flag_beats_environment_beats_default)
     struct api_server s;
     setenv("DSOND_DRAIN_SECONDS", "5", 1);
     setenv("DSOND_DRAIN_DELAY", "0", 1);
-    static const char *const args[] = {"--drain-seconds", "7", NULL};
+    setenv("DSOND_MAX_JSON_VALUES", "5000", 1);
+    setenv("DSOND_MAX_PARSE_BYTES", "1M", 1);
+    static const char *const args[] = {"--drain-seconds", "7", "--max-parse-bytes", "2G", NULL};
     if (!start(&s, args))
         return;
     json_t *lines = log_lines(&s, "configuration", NULL);
@@ -1870,7 +1877,11 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "drain_seconds")), 7);
     CHECK_INT(json_integer_value(json_object_get(config, "drain_delay")), 0);
     CHECK_INT(json_integer_value(json_object_get(config, "request_timeout")), 60);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_json_values")), 5000);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_parse_bytes")), 2LL << 30);
     json_decref(lines);
+    unsetenv("DSOND_MAX_JSON_VALUES");
+    unsetenv("DSOND_MAX_PARSE_BYTES");
     CHECK_INT(api_server_stop(&s), 0);
     unsetenv("DSOND_DRAIN_SECONDS");
     setenv("DSOND_ALLOW_ANONYMOUS_WRITES", "yes", 1);
@@ -1882,6 +1893,7 @@ TEST(flag_beats_environment_beats_default)
     config = json_object_get(json_array_get(lines, 0), "config");
     CHECK_INT(json_integer_value(json_object_get(config, "drain_seconds")), 7);
     CHECK(json_is_true(json_object_get(config, "allow_anonymous_writes")));
+    CHECK_INT(json_integer_value(json_object_get(config, "max_json_values")), 16000000);
     json_decref(lines);
     api_server_cleanup(&s);
     unsetenv("DSOND_ALLOW_ANONYMOUS_WRITES");

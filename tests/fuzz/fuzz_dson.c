@@ -22,9 +22,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     struct dson_file doc;
     err_init(&err);
     limits.nodes_per_file = 1000;
+    limits.json_depth = 64;
     if (decode_body(data, size, (size_t)1 << 20, &text, &text_len, &encoding, &err) != 0)
         goto out;
-    if (decode_json(text, text_len, 64, &root, &err) != 0)
+    if (decode_json(text, text_len, &limits, &root, &err) != 0)
         goto out;
     if (dson_parse(root, &limits, &doc, &err) == 0) {
         dson_resolve_refs(&doc, "/data/fuzz/Figure.dsf", &err);

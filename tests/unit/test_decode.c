@@ -11,8 +11,12 @@
 #include "harness.h"
 #include "limits.h"
 
+#include <dirent.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <zlib.h>
 
@@ -178,6 +182,14 @@ static const char *realdata_path(char *buf, size_t size, const char *relative)
 {
     snprintf(buf, size, "%s/%s", harness_realdata_dir(), relative);
     return buf;
+}
+
+/* The default limits, with another depth limit. */
+static struct limits with_depth(unsigned depth)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    limits.json_depth = depth;
+    return limits;
 }
 
 static double seconds_since(const struct timespec *start)
@@ -408,8 +420,9 @@ TEST(gzip_zlib_and_plain_twins_are_identical)
     struct err e1, e2;
     err_init(&e1);
     err_init(&e2);
-    CHECK_INT(decode_json(plain.text, plain.len, 128, &from_plain, &e1), 0);
-    CHECK_INT(decode_json(gzip.text, gzip.len, 128, &from_gzip, &e2), 0);
+    struct limits limits = LIMITS_DEFAULT;
+    CHECK_INT(decode_json(plain.text, plain.len, &limits, &from_plain, &e1), 0);
+    CHECK_INT(decode_json(gzip.text, gzip.len, &limits, &from_gzip, &e2), 0);
     CHECK(json_equal(from_plain, from_gzip));
     json_decref(from_plain);
     json_decref(from_gzip);
@@ -739,7 +752,8 @@ static struct parsed parse(const char *text, unsigned max_depth)
     struct parsed p;
     memset(&p, 0, sizeof p);
     err_init(&p.err);
-    p.rc = decode_json(text, strlen(text), max_depth, &p.value, &p.err);
+    struct limits limits = with_depth(max_depth);
+    p.rc = decode_json(text, strlen(text), &limits, &p.value, &p.err);
     if (p.rc != 0)
         CHECK(p.value == NULL);
     return p;
@@ -786,7 +800,8 @@ TEST(length_bounds_the_text)
     struct parsed p;
     memset(&p, 0, sizeof p);
     err_init(&p.err);
-    p.rc = decode_json("[1]garbage", 3, 8, &p.value, &p.err);
+    struct limits limits = with_depth(8);
+    p.rc = decode_json("[1]garbage", 3, &limits, &p.value, &p.err);
     CHECK_INT(p.rc, 0);
     CHECK(json_is_array(p.value));
     parsed_free(&p);
@@ -1025,6 +1040,243 @@ TEST(offsets_after_a_dropped_comma_are_the_callers)
     }
 }
 
+/* ------------------------------------------------- values and parse memory */
+
+static struct parsed parse_limited(const char *text, size_t len, size_t values, size_t parse_bytes)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    limits.json_values = values;
+    limits.parse_bytes = parse_bytes;
+    struct parsed p;
+    memset(&p, 0, sizeof p);
+    err_init(&p.err);
+    p.rc = decode_json(text, len, &limits, &p.value, &p.err);
+    if (p.rc != 0)
+        CHECK(p.value == NULL);
+    return p;
+}
+
+/* The values decode_json counts in `text`: the least limit it is parsed
+ * under. -2 when it is refused for something else. */
+static long long values_in(const char *text)
+{
+    for (size_t n = 0; n <= 64; n++) {
+        struct parsed p = parse_limited(text, strlen(text), n, LIMIT_DEFAULT_PARSE_BYTES);
+        bool parsed = p.rc == 0;
+        bool counted = p.rc != 0 && strcmp(p.err.code, "too-many-json-values") == 0;
+        parsed_free(&p);
+        if (parsed)
+            return (long long)n;
+        if (!counted)
+            return -2;
+    }
+    return -1;
+}
+
+TEST(every_value_counts_one_and_keys_none)
+{
+    static const struct {
+        const char *text;
+        long long values;
+    } cases[] = {
+        {"1", 1},
+        {"-0.5e+3", 1},
+        {"\"s\"", 1},
+        {"true", 1},
+        {"false", 1},
+        {"null", 1},
+        {"[]", 1},
+        {"{}", 1},
+        {"[1,2,3]", 4},
+        {"{\"a\":1}", 2},
+        {"{\"a\":\"b\",\"c\":\"d\"}", 3},
+        {"{\"a\":{\"b\":[true,false,null]}}", 6},
+        {"[\"a\",{\"k\":\"v\",\"k2\":[]},-1.5e+3,{}]", 7},
+        /* Keys and strings that hold syntax, quotes and backslashes. */
+        {"{\"a,b\":\"c:d\",\"{[\":\"]}\"}", 3},
+        {"[\"\\\"{[\",\"\\\\\",\"x\"]", 4},
+        {"{\"k\\\"\":[\"\\\\\\\"\"]}", 3},
+        {"[\"\\\\\",{\"\\\\\":\"\\\\\"}]", 4},
+        /* Stray commas add nothing. */
+        {"[1,2,]", 3},
+        {"{\"a\":1,}", 2},
+        {"[[1,],{\"a\":[],},]", 5},
+        /* Blanks of every kind. */
+        {" \t\r\n[ 1 ,\n\t{ \"a\" :\r\n null } ] ", 4},
+        /* A DSON channel: the node, "hip", the array, the channel, "x", 0, -45, 45. */
+        {"{\"id\":\"hip\",\"rotation\":[{\"id\":\"x\",\"value\":0,\"min\":-45,\"max\":45}]}", 8},
+        /* Objects in arrays in objects: a comma's key-ness follows the level. */
+        {"{\"a\":[{\"b\":1},\"s\"],\"c\":\"t\"}", 6},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+        CHECK_MSG(values_in(cases[i].text) == cases[i].values, "%s: %lld values, expected %lld",
+                  cases[i].text, values_in(cases[i].text), cases[i].values);
+}
+
+TEST(the_refusal_names_the_limit_and_the_first_value_past_it)
+{
+    /* [1,"two",{"k":[3]}]: values start at bytes 0, 1, 3, 9, 14 and 15. */
+    const char *text = "[1,\"two\",{\"k\":[3]}]";
+    static const long long starts[] = {0, 1, 3, 9, 14, 15};
+    for (size_t limit = 0; limit < 6; limit++) {
+        struct parsed p = parse_limited(text, strlen(text), limit, LIMIT_DEFAULT_PARSE_BYTES);
+        CHECK_INT(p.rc, -1);
+        CHECK_INT(p.err.kind, ERR_TOO_LARGE);
+        CHECK_STR(p.err.code, "too-many-json-values");
+        CHECK_INT(p.err.offset, starts[limit]);
+        CHECK_INT(extra_int(&p.err, "limit_values"), limit);
+        char want[96];
+        snprintf(want, sizeof want,
+                 "limit of %zu values (--max-json-values): value %zu starts at byte %lld", limit,
+                 limit + 1, starts[limit]);
+        CHECK_MSG(strstr(p.err.detail, want) != NULL, "detail \"%s\" lacks \"%s\"", p.err.detail,
+                  want);
+        parsed_free(&p);
+    }
+    struct parsed p = parse_limited(text, strlen(text), 6, LIMIT_DEFAULT_PARSE_BYTES);
+    CHECK_INT(p.rc, 0);
+    parsed_free(&p);
+}
+
+/* "[" + "[],"*(n-2) + "[]]": n values, the issue's shape. */
+static char *empty_arrays(size_t values, size_t *len)
+{
+    size_t inner = values - 1, n = 0;
+    char *text = malloc(3 * inner + 2);
+    if (text == NULL)
+        return NULL;
+    text[n++] = '[';
+    for (size_t i = 0; i < inner; i++) {
+        text[n++] = '[';
+        text[n++] = ']';
+        text[n++] = i + 1 < inner ? ',' : ']';
+    }
+    text[n] = '\0';
+    *len = n;
+    return text;
+}
+
+TEST(a_million_values_pass_at_a_million_and_one_more_does_not)
+{
+    size_t at_len = 0, past_len = 0;
+    char *at = empty_arrays(1000000, &at_len);
+    char *past = empty_arrays(1000001, &past_len);
+    CHECK(at != NULL && past != NULL);
+    if (at == NULL || past == NULL)
+        return;
+    struct parsed p = parse_limited(at, at_len, 1000000, LIMIT_DEFAULT_PARSE_BYTES);
+    CHECK_MSG(p.rc == 0, "%s", p.err.detail);
+    CHECK_INT(json_array_size(p.value), 999999);
+    parsed_free(&p);
+    /* Value 1,000,001 is the millionth inner array, at byte 1 + 3 * 999,999;
+     * and it is found before jansson runs: no parse memory at all is needed
+     * to say so. */
+    p = parse_limited(past, past_len, 1000000, 0);
+    CHECK_STR(p.err.code, "too-many-json-values");
+    CHECK_INT(p.err.offset, 2999998);
+    parsed_free(&p);
+    free(at);
+    free(past);
+}
+
+TEST(parse_memory_is_bounded_and_refusals_are_not_invalid_json)
+{
+    /* Every budget below what a document needs is refused as
+     * parse-too-large (never "invalid-json" at byte 0, which is what
+     * jansson's NULL looked like), and leaves nothing behind (ASan). */
+    const char *text = "{\"a\":[1,2.5,\"three\",{\"b\":null}],\"c\":{},\"d\":\"x\"}";
+    size_t needed = 0;
+    for (size_t budget = 0; budget < 16384 && needed == 0; budget++) {
+        struct parsed p = parse_limited(text, strlen(text), LIMIT_DEFAULT_JSON_VALUES, budget);
+        if (p.rc == 0) {
+            needed = budget;
+        } else {
+            CHECK_MSG(strcmp(p.err.code, "parse-too-large") == 0 && p.err.kind == ERR_TOO_LARGE,
+                      "budget %zu: %s %s", budget, p.err.code, p.err.detail);
+            CHECK_INT(extra_int(&p.err, "limit_bytes"), budget);
+            CHECK(strstr(p.err.detail, "--max-parse-bytes") != NULL);
+        }
+        parsed_free(&p);
+    }
+    printf("# %zu bytes of text take %zu bytes of parse memory\n", strlen(text), needed);
+    CHECK(needed > strlen(text));
+    struct parsed p = parse_limited(text, strlen(text), LIMIT_DEFAULT_JSON_VALUES, needed + 1);
+    CHECK_INT(p.rc, 0);
+    parsed_free(&p);
+
+    /* The parse after a stray comma has the same budget. */
+    char *doc = make_document(300000);
+    size_t len = doc != NULL ? strlen(doc) : 0;
+    char *lenient = len > 2 ? malloc(len + 2) : NULL;
+    CHECK(lenient != NULL && strcmp(doc + len - 2, "]}") == 0);
+    if (lenient == NULL) {
+        free(doc);
+        return;
+    }
+    memcpy(lenient, doc, len - 2);
+    memcpy(lenient + len - 2, ",]}", 4);
+    p = parse_limited(lenient, len + 1, LIMIT_DEFAULT_JSON_VALUES, (size_t)1 << 20);
+    CHECK_STR(p.err.code, "parse-too-large");
+    parsed_free(&p);
+    p = parse_limited(lenient, len + 1, LIMIT_DEFAULT_JSON_VALUES, LIMIT_DEFAULT_PARSE_BYTES);
+    CHECK_MSG(p.rc == 0, "%s", p.err.detail);
+    parsed_free(&p);
+    free(lenient);
+    free(doc);
+}
+
+#if defined(__SANITIZE_ADDRESS__)
+#define UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define UNDER_ASAN 1
+#endif
+#endif
+
+TEST(a_failed_allocation_is_out_of_memory)
+{
+#ifdef UNDER_ASAN
+    /* AddressSanitizer reserves terabytes of address space: no RLIMIT_AS. */
+    printf("# skipped under AddressSanitizer\n");
+#else
+    /* Three million empty objects need about 700 MB of tree; this process
+     * gets 128 MB of address space more than it has. Before, jansson's
+     * NULL was reported as "invalid-json" at byte 0 with an empty message. */
+    size_t len = 0;
+    char *text = malloc(9000002);
+    CHECK(text != NULL);
+    if (text == NULL)
+        return;
+    text[len++] = '[';
+    for (int i = 0; i < 3000000; i++) {
+        memcpy(text + len, i + 1 < 3000000 ? "{}," : "{}]", 3);
+        len += 3;
+    }
+    text[len] = '\0';
+    long size_kb = -1;
+    FILE *status = fopen("/proc/self/status", "r");
+    char line[256];
+    while (status != NULL && fgets(line, sizeof line, status) != NULL)
+        if (strncmp(line, "VmSize:", 7) == 0)
+            size_kb = strtol(line + 7, NULL, 10);
+    if (status != NULL)
+        fclose(status);
+    struct rlimit before, capped;
+    CHECK(size_kb > 0 && getrlimit(RLIMIT_AS, &before) == 0);
+    capped = before;
+    capped.rlim_cur = (rlim_t)(size_kb + 128L * 1024) * 1024;
+    CHECK(setrlimit(RLIMIT_AS, &capped) == 0);
+    struct parsed p =
+        parse_limited(text, len, LIMIT_DEFAULT_JSON_VALUES, LIMIT_DEFAULT_PARSE_BYTES);
+    setrlimit(RLIMIT_AS, &before);
+    CHECK_INT(p.rc, -1);
+    CHECK_INT(p.err.kind, ERR_INTERNAL);
+    CHECK_STR(p.err.code, "out-of-memory");
+    parsed_free(&p);
+    free(text);
+#endif
+}
+
 /* ------------------------------------------------------------ real files */
 
 static void check_real_file(const char *relative, enum decode_encoding expected)
@@ -1042,7 +1294,8 @@ static void check_real_file(const char *relative, enum decode_encoding expected)
         struct parsed p;
         memset(&p, 0, sizeof p);
         err_init(&p.err);
-        p.rc = decode_json(d.text, d.len, LIMIT_DEFAULT_JSON_DEPTH, &p.value, &p.err);
+        struct limits limits = LIMITS_DEFAULT;
+        p.rc = decode_json(d.text, d.len, &limits, &p.value, &p.err);
         CHECK_MSG(p.rc == 0, "%s: %s", relative, p.err.detail);
         CHECK(json_is_object(p.value));
         CHECK(json_is_string(json_object_get(p.value, "file_version")));
@@ -1094,6 +1347,61 @@ TEST(real_gzip_file_truncated)
     CHECK_STR(d.err.code, "inflated-too-large");
     decoded_free(&d);
     free(bytes);
+}
+
+/* Every .duf and .dsf under `dir`, recursively, into `out` (at most `max`). */
+static void collect_dson(const char *dir, char (*out)[1024], size_t max, size_t *count)
+{
+    DIR *d = opendir(dir);
+    if (d == NULL)
+        return;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        if (e->d_name[0] == '.')
+            continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        struct stat info;
+        size_t len = strlen(e->d_name);
+        if (stat(path, &info) != 0)
+            continue;
+        if (S_ISDIR(info.st_mode))
+            collect_dson(path, out, max, count);
+        else if (len > 4 &&
+                 (strcmp(e->d_name + len - 4, ".duf") == 0 ||
+                  strcmp(e->d_name + len - 4, ".dsf") == 0) &&
+                 *count < max)
+            snprintf(out[(*count)++], 1024, "%s", path);
+    }
+    closedir(d);
+}
+
+TEST(every_real_file_fits_the_default_limits_ten_times_over)
+{
+    /* A tenth of the default values and parse memory is still enough for
+     * each real DAZ file (limits.h gives their numbers). */
+    static char paths[64][1024];
+    size_t count = 0;
+    collect_dson(harness_realdata_dir(), paths, 64, &count);
+    CHECK_MSG(count >= 28, "%zu DSON files under %s (set DSOND_REALDATA?)", count,
+              harness_realdata_dir());
+    for (size_t i = 0; i < count; i++) {
+        size_t size = 0;
+        char *bytes = harness_read_file(paths[i], &size);
+        CHECK_MSG(bytes != NULL, "cannot read %s", paths[i]);
+        if (bytes == NULL)
+            continue;
+        struct decoded d = decode(bytes, size, LIMIT_DEFAULT_INFLATED_BYTES);
+        CHECK_MSG(d.rc == 0, "%s: %s", paths[i], d.err.detail);
+        if (d.rc == 0) {
+            struct parsed p = parse_limited(d.text, d.len, LIMIT_DEFAULT_JSON_VALUES / 10,
+                                            LIMIT_DEFAULT_PARSE_BYTES / 10);
+            CHECK_MSG(p.rc == 0, "%s: %s", paths[i], p.err.detail);
+            parsed_free(&p);
+        }
+        decoded_free(&d);
+        free(bytes);
+    }
 }
 
 int main(int argc, char **argv)
