@@ -10,6 +10,7 @@
 #define ZLIB_CONST
 #include "decode.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -541,4 +542,51 @@ out:
     free(copy);
     free(removed);
     return rc;
+}
+
+static bool is_digit(char c)
+{
+    return c >= '0' && c <= '9';
+}
+
+int decode_json_number(const char *text, double *out)
+{
+    /* The grammar is checked here, not left to strtod, which also reads hex,
+     * inf, nan, a '+', leading space and the current locale's decimal point. */
+    const char *p = text;
+    if (p == NULL)
+        return -1;
+    if (*p == '-')
+        p++;
+    if (*p == '0')
+        p++;
+    else if (*p >= '1' && *p <= '9')
+        while (is_digit(*p))
+            p++;
+    else
+        return -1;
+    if (*p == '.') {
+        p++;
+        if (!is_digit(*p))
+            return -1;
+        while (is_digit(*p))
+            p++;
+    }
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-')
+            p++;
+        if (!is_digit(*p))
+            return -1;
+        while (is_digit(*p))
+            p++;
+    }
+    if (*p != '\0')
+        return -1;
+    char *end = NULL;
+    double value = strtod(text, &end);
+    if (end != p || !isfinite(value))
+        return -1;
+    *out = value;
+    return 0;
 }

@@ -64,4 +64,17 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  */
 int decode_json(const char *text, size_t len, unsigned max_depth, json_t **out, struct err *err);
 
+/*
+ * Reads `text` (NUL-terminated), which must be exactly one number as JSON
+ * writes it (RFC 8259: an optional '-', digits with no leading zero, then an
+ * optional fraction and exponent; nothing before or after), into *out. This
+ * is the grammar of a number in a POSTed body, so that query parameters that
+ * are numbers accept what the body accepts and no more: strtod's hex
+ * ("0x10"), "inf", "nan", a leading '+' or space, ".5" and "5." are refused.
+ * A magnitude past the double range is refused (jansson refuses it too); one
+ * below it reads as strtod rounds it, to 0 or a subnormal, as in a body.
+ * Returns 0, or -1 with *out untouched; the caller names the field.
+ */
+int decode_json_number(const char *text, double *out);
+
 #endif

@@ -3,8 +3,6 @@
  */
 #include "api_transforms.h"
 
-#include <errno.h>
-#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -63,16 +61,28 @@ static json_t *flag_value(const char *value)
     return json_string(value);
 }
 
-static json_t *number_value(const char *value)
+/*
+ * A number parameter (time, a channel value) as JSON writes numbers, so that
+ * GET accepts what POST accepts: "0x10", "inf", "+1" or " 1" are refused
+ * here rather than read by strtod. Returns the number (new), or NULL after
+ * recording the error: `code` with `field`.
+ */
+static json_t *number_value(const char *value, const char *code, const char *field,
+                            struct err *err)
 {
-    if (value == NULL)
-        return json_null();
-    char *end = NULL;
-    errno = 0;
-    double number = strtod(value, &end);
-    if (end == value || *end != '\0' || errno == ERANGE || !isfinite(number))
-        return json_string(value);
-    return json_real(number);
+    double number;
+    if (value != NULL && decode_json_number(value, &number) == 0) {
+        json_t *real = json_real(number);
+        if (real == NULL)
+            err_nomem(err);
+        return real;
+    }
+    err_set(err, ERR_INVALID, code,
+            "%.200s: \"%.60s\" is not a number as JSON writes one (an optional '-', digits, "
+            "an optional fraction and exponent)",
+            field, value != NULL ? value : "");
+    err_set_field(err, field);
+    return NULL;
 }
 
 static int add_argument(void *context, const char *key, const char *value)
@@ -103,7 +113,10 @@ static int add_argument(void *context, const char *key, const char *value)
     } else if (strcmp(key, "pose") == 0) {
         json_object_set_new(b->query, "pose", json_string(value != NULL ? value : ""));
     } else if (strcmp(key, "time") == 0) {
-        json_object_set_new(b->query, "time", number_value(value));
+        json_t *time = number_value(value, "invalid-parameter", key, b->err);
+        if (time == NULL)
+            return 1;
+        json_object_set_new(b->query, "time", time);
     } else {
         if (json_object_get(b->channels, key) != NULL) {
             err_set(b->err, ERR_INVALID, "conflicting-channel-keys",
@@ -111,7 +124,10 @@ static int add_argument(void *context, const char *key, const char *value)
             err_set_field(b->err, key);
             return 1;
         }
-        json_object_set_new(b->channels, key, number_value(value));
+        json_t *number = number_value(value, "invalid-channel-value", key, b->err);
+        if (number == NULL)
+            return 1;
+        json_object_set_new(b->channels, key, number);
     }
     return 0;
 }

@@ -1096,6 +1096,46 @@ TEST(real_gzip_file_truncated)
     free(bytes);
 }
 
+/* ---- decode_json_number --------------------------------------------- */
+
+TEST(json_numbers_are_read)
+{
+    static const struct {
+        const char *text;
+        double value;
+    } good[] = {
+        {"0", 0},          {"-0", -0.0},        {"7", 7},       {"-12.5", -12.5},
+        {"1.5e1", 15},     {"2E-1", 0.2},       {"1e+2", 100},  {"0.25", 0.25},
+        {"-0.0e0", -0.0},  {"123456789012345678901234567890", 1.2345678901234568e29},
+        {"1e-400", 0},     {"4.9e-324", 4.9e-324},
+    };
+    for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
+        double got = 12345;
+        CHECK_MSG(decode_json_number(good[i].text, &got) == 0, "\"%s\" refused", good[i].text);
+        CHECK_MSG(got == good[i].value, "\"%s\" read as %.17g", good[i].text, got);
+    }
+    double negative_zero = 1;
+    CHECK_INT(decode_json_number("-0", &negative_zero), 0);
+    CHECK(signbit(negative_zero));
+}
+
+TEST(what_strtod_reads_and_json_does_not_write_is_refused)
+{
+    static const char *const bad[] = {
+        "0x10", "0X1p3", "0x", "inf", "-inf", "INF", "infinity", "nan", "NAN", "nan(1)",
+        "+1", " 1", "1 ", "\t1", "1\n", "1.", ".5", "-.5", "01", "-01", "00", "1e", "1e+",
+        "1E-", "--1", "-", "", "1e5x", "1,5", "1_000", "\xef\xbc\x91", "1e999", "-1e999",
+        "1.0.0", "e5", "0e",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        double got = 12345;
+        CHECK_MSG(decode_json_number(bad[i], &got) == -1, "\"%s\" read as %.17g", bad[i], got);
+        CHECK_MSG(got == 12345, "\"%s\": *out changed on failure", bad[i]);
+    }
+    double got = 12345;
+    CHECK_INT(decode_json_number(NULL, &got), -1);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "decode");
