@@ -126,7 +126,17 @@ struct http_server {
     long long stats_files, stats_nodes, stats_unresolved;
 };
 
+/* What on_uri found wrong with a request's URL, answered before routing. */
+struct url_problem {
+    bool found;
+    char detail[200];
+    char field[160];   /* the query argument's name, or the URL (path) as sent */
+};
+
 struct http_request {
+    bool begun;             /* on_request has set up the members below */
+    uintptr_t raw_uri_end;  /* where on_uri's copy of the URL ended (its NUL) */
+    struct url_problem url; /* from on_uri */
     char request_id[HTTP_REQUEST_ID_MAX + 1];
     const struct route *route;
     const char *route_name;
@@ -778,6 +788,125 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     return result;
 }
 
+static bool is_hex(char c)
+{
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F');
+}
+
+/* Whether text[i] starts "%00"; `len` bounds the text. */
+static bool is_percent_00(const char *text, size_t i, size_t len)
+{
+    return i + 2 < len && text[i] == '%' && text[i + 1] == '0' && text[i + 2] == '0';
+}
+
+/*
+ * `len` bytes of a URL for a problem's field: printable ASCII as it is, other
+ * bytes as %XX, so that the field is text whatever was sent. With
+ * `decode`, escapes of printable ASCII are decoded (a query argument's name
+ * reads as the key it is); a %00 and a '%' without two hex digits stay as
+ * written. Stops at '=' when `stop_at_equals`.
+ */
+static void url_field(const char *text, size_t len, bool decode, bool stop_at_equals, char *out,
+                      size_t size)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    size_t used = 0;
+    for (size_t i = 0; i < len && used + 4 < size; i++) {
+        unsigned char c = (unsigned char)text[i];
+        if (stop_at_equals && c == '=')
+            break;
+        if (decode && c == '%' && i + 2 < len && is_hex(text[i + 1]) && is_hex(text[i + 2])) {
+            char pair[3] = {text[i + 1], text[i + 2], '\0'};
+            unsigned char byte = (unsigned char)strtol(pair, NULL, 16);
+            if (byte >= 0x20 && byte < 0x7f) {
+                out[used++] = (char)byte;
+                i += 2;
+                continue;
+            }
+        }
+        if (c >= 0x20 && c < 0x7f) {
+            out[used++] = (char)c;
+        } else {
+            out[used++] = '%';
+            out[used++] = hex[c >> 4];
+            out[used++] = hex[c & 15];
+        }
+    }
+    out[used] = '\0';
+}
+
+/*
+ * The URL as received, before MHD splits and decodes it in place: the only
+ * moment a %00 can be told from the rest. The path must be well-formed
+ * percent-encoding (a '%' and two hex digits; %25 for a '%' itself), and no
+ * part of the URL may encode a NUL. A '%' without two hex digits in a query
+ * argument is left to whoever reads the argument: a channel key or a URI
+ * refuses it with its own code and field, and a route that ignores the
+ * argument ignores it. The request object starts here (on_request finds it
+ * in *con_cls), so that what was found reaches the answer.
+ */
+static void *on_uri(void *cls, const char *uri, struct MHD_Connection *connection)
+{
+    (void)cls;
+    (void)connection;
+    struct http_request *req = calloc(1, sizeof *req);
+    if (req == NULL || uri == NULL)
+        return req;
+    size_t len = strlen(uri);
+    req->raw_uri_end = (uintptr_t)(uri + len);
+    /* Should a raw NUL have cut the URL short, the field shows where. */
+    url_field(uri, len, false, false, req->url.field, sizeof req->url.field);
+    const char *query = strchr(uri, '?');
+    size_t path_len = query != NULL ? (size_t)(query - uri) : len;
+    for (size_t i = 0; i < path_len; i++) {
+        if (uri[i] != '%')
+            continue;
+        if (is_percent_00(uri, i, path_len)) {
+            snprintf(req->url.detail, sizeof req->url.detail,
+                     "the URL path has %%00 (a NUL byte) at offset %zu", i);
+        } else if (i + 2 >= path_len || !is_hex(uri[i + 1]) || !is_hex(uri[i + 2])) {
+            snprintf(req->url.detail, sizeof req->url.detail,
+                     "the URL path has a '%%' not followed by two hex digits at offset %zu "
+                     "(a '%%' itself is written %%25)",
+                     i);
+        } else {
+            continue;
+        }
+        url_field(uri, path_len, false, false, req->url.field, sizeof req->url.field);
+        req->url.found = true;
+        return req;
+    }
+    /* Query arguments: "name=value" between '&'s, as MHD splits them. */
+    for (const char *arg = query; arg != NULL;) {
+        arg++;
+        size_t arg_len = strcspn(arg, "&");
+        for (size_t i = 0; i < arg_len; i++) {
+            if (!is_percent_00(arg, i, arg_len))
+                continue;
+            url_field(arg, arg_len, true, true, req->url.field, sizeof req->url.field);
+            snprintf(req->url.detail, sizeof req->url.detail,
+                     "query argument \"%.120s\" has %%00 (a NUL byte)", req->url.field);
+            req->url.found = true;
+            return req;
+        }
+        arg = arg[arg_len] == '&' ? arg + arg_len : NULL;
+    }
+    return req;
+}
+
+static enum MHD_Result send_url_problem(struct MHD_Connection *connection,
+                                        struct http_server *server, struct http_request *req)
+{
+    struct err err;
+    err_init(&err);
+    err_set(&err, ERR_INVALID, "invalid-path", "%s", req->url.detail);
+    err_set_field(&err, req->url.field);
+    struct api_reply reply = {0};
+    api_reply_error(&reply, &err);
+    err_free(&err);
+    return send_reply(connection, server, req, &reply, no_header);
+}
+
 static void dispatch(struct http_server *server, struct MHD_Connection *connection,
                      struct http_request *req, struct api_reply *reply)
 {
@@ -806,13 +935,11 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
 {
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
-    (void)version;
 
-    if (req == NULL) {
-        req = calloc(1, sizeof *req);
-        if (req == NULL)
-            return MHD_NO;
-        *con_cls = req;
+    if (req == NULL)
+        return MHD_NO; /* on_uri, called first for every request, ran out of memory */
+    if (!req->begun) {
+        req->begun = true;
         /* Counted from here to on_completed, which a graceful stop waits for. */
         atomic_fetch_add(&server->in_flight, 1);
         clock_gettime(CLOCK_MONOTONIC, &req->started);
@@ -827,6 +954,21 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
             make_request_id(req->request_id);
         if (req->path == NULL)
             return MHD_NO;
+        /* A NUL in the URL (raw, or %00 that MHD decodes in place) would cut
+         * the path or an argument short, "/healthz\0/x" being served as
+         * /healthz; a raw NUL shows as on_uri's copy of the URL ending before
+         * the HTTP version that MHD split off after it. */
+        if (version != NULL && version[0] != '\0' &&
+            (uintptr_t)version > req->raw_uri_end + 1 &&
+            (uintptr_t)version - req->raw_uri_end <= HTTP_CONNECTION_MEMORY) {
+            snprintf(req->url.detail, sizeof req->url.detail,
+                     "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
+                     "string can hold one",
+                     req->url.field);
+            req->url.found = true;
+        }
+        if (req->url.found)
+            return send_url_problem(connection, server, req);
 
         char allowed[64];
         const struct route *path_route;
@@ -926,6 +1068,12 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     (void)connection;
     if (req == NULL)
         return;
+    if (!req->begun) {
+        /* MHD refused the request itself after on_uri: nothing to count. */
+        free(req);
+        *con_cls = NULL;
+        return;
+    }
     double seconds = seconds_since(&req->started);
     json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
                                req->request_id, "method", req->method, "route", req->route_name,
@@ -960,8 +1108,8 @@ static void on_mhd_log(void *cls, const char *format, va_list ap)
 
 /*
  * Percent-decodes URLs and query arguments in place, as MHD's own does, but
- * turns %00 into DEL (0x7f): a NUL would silently cut the path short, while
- * DEL is refused by core/ as the control character it is.
+ * turns %00 into DEL (0x7f). on_uri has had such a request refused already;
+ * this keeps a NUL from ever cutting a decoded string short all the same.
  */
 static size_t unescape(void *cls, struct MHD_Connection *connection, char *text)
 {
@@ -1090,12 +1238,14 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
-    struct MHD_OptionItem options[10];
+    struct MHD_OptionItem options[11];
     size_t count = 0;
     /* The logger goes first, or MHD prints its earlier messages itself. */
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_EXTERNAL_LOGGER, (intptr_t)on_mhd_log, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_SOCK_ADDR, 0, &address};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK, (intptr_t)on_uri, NULL};
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_UNESCAPE_CALLBACK, (intptr_t)unescape, NULL};
     /* A pool of one is no pool (MHD warns); one thread runs in the poller. */

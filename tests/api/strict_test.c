@@ -201,6 +201,184 @@ TEST(get_numbers_are_json_numbers)
     api_server_cleanup(&s);
 }
 
+/* ==== NUL in the URL ==== */
+
+/*
+ * Sends `len` bytes as they are (curl cannot put a raw NUL in a URL) and
+ * reads the answer of a "Connection: close" request: its status (0 when
+ * none came) and body (new, NUL-terminated).
+ */
+static long raw_request(const struct api_server *s, const char *request, size_t len,
+                        char **body)
+{
+    *body = NULL;
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd < 0)
+        return 0;
+    struct sockaddr_in address = {0};
+    address.sin_family = AF_INET;
+    address.sin_port = htons((unsigned short)s->port);
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    struct timeval timeout = {5, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    size_t cap = 1 << 16, used = 0;
+    char *answer = malloc(cap);
+    long status = 0;
+    if (answer == NULL || connect(fd, (struct sockaddr *)&address, sizeof address) != 0 ||
+        write(fd, request, len) != (ssize_t)len)
+        goto out;
+    for (;;) {
+        ssize_t got = read(fd, answer + used, cap - used - 1);
+        if (got <= 0)
+            break;
+        used += (size_t)got;
+        if (used + 1 == cap)
+            break;
+    }
+    answer[used] = '\0';
+    if (sscanf(answer, "HTTP/1.%*d %ld", &status) != 1)
+        status = 0;
+    const char *start = strstr(answer, "\r\n\r\n");
+    *body = strdup(start != NULL ? start + 4 : "");
+out:
+    free(answer);
+    close(fd);
+    return status;
+}
+
+/* A raw GET of `target` (`len` bytes, NULs allowed). */
+static long raw_get(const struct api_server *s, const char *target, size_t len, char **body)
+{
+    char request[4096];
+    static const char head[] = "GET ";
+    static const char tail[] = " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+    if (len + sizeof head + sizeof tail > sizeof request)
+        return 0;
+    memcpy(request, head, sizeof head - 1);
+    memcpy(request + sizeof head - 1, target, len);
+    memcpy(request + sizeof head - 1 + len, tail, sizeof tail - 1);
+    return raw_request(s, request, sizeof head - 1 + len + sizeof tail - 1, body);
+}
+
+TEST(nul_in_the_url_is_400_invalid_path)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    /* Raw NUL bytes, which libmicrohttpd hands on as the end of the string. */
+    static const struct {
+        const char *target;
+        size_t len;
+    } raw[] = {
+        {"/healthz\0/x", 11},
+        {"/healthz?a=\0b", 13},
+        {"/v1/files\0/data/dsond/Test/Keys.dsf", 35},
+        {KNOWN_QUERY "\0" "0", sizeof KNOWN_QUERY + 1},
+    };
+    for (size_t i = 0; i < sizeof raw / sizeof raw[0]; i++) {
+        char *body = NULL;
+        long status = raw_get(&s, raw[i].target, raw[i].len, &body);
+        json_t *problem = body != NULL ? json_loads(body, 0, NULL) : NULL;
+        const char *code = api_json_str(problem, "code");
+        const char *field = api_json_str(problem, "field");
+        CHECK_MSG(status == 400 && code != NULL && strcmp(code, "invalid-path") == 0 &&
+                      field != NULL && strcmp(field, raw[i].target) == 0,
+                  "raw NUL in \"%s\": status %ld, %s", raw[i].target, status,
+                  body != NULL ? body : "(no answer)");
+        json_decref(problem);
+        free(body);
+        CHECK_UNHARMED(&s, known, "a raw NUL");
+    }
+    /* %00, decoded in place by libmicrohttpd, anywhere in the URL. */
+    static const struct {
+        const char *method, *url, *field;
+    } encoded[] = {
+        {"GET", "/healthz%00/x", ""},
+        {"GET", "/healthz%00", ""},
+        {"GET", "/healthz?x=%00", "x"},
+        {"GET", "/healthz?a%00b=1", "a%00b"},
+        {"GET", "/v1/files/data/dsond/Test/Keys.dsf%00/nodes", ""},
+        {"GET", "/v1/files?limit=1%00", "limit"},
+        {"GET", KNOWN_QUERY "%00", "hip?rotation/z"},
+        {"GET", "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%00%23Fig", "figure"},
+        {"GET", "/v1/nodes?uri=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23hip%00", "uri"},
+        {"DELETE", "/v1/files/data/dsond/Test/Keys.dsf%00", ""},
+        {"PUT", "/v1/files/data/dsond/Test/Keys.dsf%00.txt", ""},
+    };
+    size_t len = 0;
+    char *data = fixture("api_keys.dsf", &len);
+    for (size_t i = 0; i < sizeof encoded / sizeof encoded[0]; i++) {
+        struct api_response r;
+        bool put = strcmp(encoded[i].method, "PUT") == 0;
+        api_request(&s, encoded[i].method, encoded[i].url, put ? data : NULL, put ? len : 0,
+                    NULL, &r);
+        char what[300], path[300];
+        snprintf(what, sizeof what, "%s %s", encoded[i].method, encoded[i].url);
+        /* A NUL in the path is named by the path as sent, one in a query
+         * argument by the argument's name. */
+        snprintf(path, sizeof path, "%.*s", (int)strcspn(encoded[i].url, "?"), encoded[i].url);
+        CHECK_PROBLEM(r, 400, "invalid-path", encoded[i].field[0] != '\0' ? encoded[i].field : path,
+                      what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
+    }
+    free(data);
+    /* The file is there still, and no other arrived. */
+    json_t *files = NULL;
+    struct api_response r;
+    api_get(&s, "/v1/files", &r);
+    files = json_object_get(r.json, "files");
+    CHECK_MSG(r.status == 200 && json_array_size(files) == 1, "files after the refusals: %s",
+              api_describe(&r));
+    api_response_free(&r);
+    free(known);
+    api_server_cleanup(&s);
+}
+
+TEST(bad_percent_encoding_in_the_url_path_is_400_invalid_path)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    static const char *const urls[] = {
+        "/v1/files/data/dsond/Test/Keys%zz.dsf", "/v1/files/data/dsond/Test/Keys.dsf%4",
+        "/v1/files/data/dsond/Test/Keys.dsf%",   "/v1/files/data/100%.dsf",
+        "/v1/files/data/%g0.dsf",                "/healthz%2",
+        "/v1/transforms%zz",                     "/%",
+    };
+    static const char *const methods[] = {"GET", "PUT", "DELETE"};
+    size_t len = 0;
+    char *data = fixture("api_keys.dsf", &len);
+    for (size_t i = 0; i < sizeof urls / sizeof urls[0]; i++) {
+        for (size_t m = 0; m < sizeof methods / sizeof methods[0]; m++) {
+            struct api_response r;
+            bool put = strcmp(methods[m], "PUT") == 0;
+            api_request(&s, methods[m], urls[i], put ? data : NULL, put ? len : 0, NULL, &r);
+            char what[300];
+            snprintf(what, sizeof what, "%s %s", methods[m], urls[i]);
+            CHECK_PROBLEM(r, 400, "invalid-path", urls[i], what);
+            api_response_free(&r);
+            CHECK_UNHARMED(&s, known, what);
+        }
+    }
+    /* %25 is how a '%' of a file name is written, and it works. */
+    struct api_response r;
+    api_put(&s, "/v1/files/data/100%25.dsf", data, len, &r);
+    CHECK_MSG(r.status == 201 && api_json_str(r.json, "path") != NULL &&
+                  strcmp(api_json_str(r.json, "path"), "/data/100%.dsf") == 0,
+              "PUT /v1/files/data/100%%25.dsf: %s", api_describe(&r));
+    api_response_free(&r);
+    api_get(&s, "/v1/files/data/100%25.dsf", &r);
+    CHECK_MSG(r.status == 200, "GET /v1/files/data/100%%25.dsf: %s", api_describe(&r));
+    api_response_free(&r);
+    free(data);
+    CHECK_UNHARMED(&s, known, "a file named with a '%'");
+    free(known);
+    api_server_cleanup(&s);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "strict");
