@@ -533,7 +533,7 @@ static int parse_modifier_uri(const char *uri, char **path, char **id, struct er
 {
     struct uri parsed;
     int rc = -1;
-    if (uri_parse(uri, &parsed, err) != 0) {
+    if (uri_parse_strict(uri, &parsed, err) != 0) {
         err_set_field(err, "uri");
         return -1;
     }

@@ -3,6 +3,7 @@
  */
 #include "channel_key.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -54,15 +55,23 @@ static int invalid(const char *text, struct err *err, const char *why)
     return -1;
 }
 
-int channel_key_parse(const char *text, struct channel_key *out, struct err *err)
+static int parse_key(const char *text, bool strict, struct channel_key *out, struct err *err)
 {
     struct uri parsed;
     int rc = -1;
     memset(out, 0, sizeof *out);
     if (strchr(text, '?') == NULL)
         return invalid(text, err, "there is no '?PROPERTY' part");
-    if (uri_parse(text, &parsed, err) != 0) {
-        err_set_field(err, text);
+    /* A request's key is parsed strictly: "%zz" and "%4" would otherwise stay
+     * in the id as written, and the key be listed as unmatched. */
+    if ((strict ? uri_parse_strict : uri_parse)(text, &parsed, err) != 0) {
+        if (err != NULL && err->kind == ERR_INVALID) {
+            char why[sizeof err->detail];
+            snprintf(why, sizeof why, "%s", err->detail);
+            long long offset = err->offset;
+            invalid(text, err, why);
+            err_set_offset(err, offset);
+        }
         return -1;
     }
     if (parsed.property == NULL || parsed.property[0] == '\0') {
@@ -138,4 +147,14 @@ out:
         channel_key_free(out);
     uri_free(&parsed);
     return rc;
+}
+
+int channel_key_parse(const char *text, struct channel_key *out, struct err *err)
+{
+    return parse_key(text, true, out, err);
+}
+
+int channel_key_parse_document(const char *text, struct channel_key *out, struct err *err)
+{
+    return parse_key(text, false, out, err);
 }

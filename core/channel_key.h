@@ -45,9 +45,17 @@ struct channel_key {
 /*
  * Parses `text` into `out` (new members; release with channel_key_free).
  * Errors (ERR_INVALID, field = the key): "invalid-channel-key" for a key of
- * none of the forms, "unknown-property" for a property outside the list.
+ * none of the forms or one that is not a URI (a control character, %00, a
+ * '%' not followed by two hex digits: keys are parsed with
+ * uri_parse_strict; offset = where), "unknown-property" for a property
+ * outside the list; ERR_INTERNAL.
  */
 int channel_key_parse(const char *text, struct channel_key *out, struct err *err);
+
+/* channel_key_parse for a key a document wrote (a pose preset's animation
+ * url): a '%' not followed by two hex digits stays as written, as in every
+ * other reference of a document (uri_decode). */
+int channel_key_parse_document(const char *text, struct channel_key *out, struct err *err);
 
 /* Parses a property path ("rotation/x", "scale/general/value") into a slot.
  * Returns 0, or -1 when it is not a transform channel. */

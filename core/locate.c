@@ -75,7 +75,7 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
     char *path = NULL, *key = NULL;
     int rc = -1;
     memset(out, 0, sizeof *out);
-    if (uri_parse(uri, &parsed, err) != 0) {
+    if (uri_parse_strict(uri, &parsed, err) != 0) {
         err_set_field(err, field_name);
         return -1;
     }

@@ -31,6 +31,19 @@ static int invalid_request(struct err *err, const char *field, const char *detai
     return -1;
 }
 
+/* A URI member of the request (figure, nodes/N, pose) parses, strictly:
+ * checked before anything is loaded. */
+static int check_uri(json_t *value, const char *field, struct err *err)
+{
+    struct uri parsed;
+    if (uri_parse_strict(json_string_value(value), &parsed, err) != 0) {
+        err_set_field(err, field);
+        return -1;
+    }
+    uri_free(&parsed);
+    return 0;
+}
+
 static int check_request(json_t *request, struct err *err)
 {
     if (!json_is_object(request))
@@ -66,10 +79,16 @@ static int check_request(json_t *request, struct err *err)
         json_t *entry;
         json_array_foreach(nodes, i, entry)
         {
+            char field[32];
+            snprintf(field, sizeof field, "nodes/%zu", i);
             if (!json_is_string(entry))
                 return invalid_request(err, "nodes", "every entry of nodes must be a URI string");
+            if (check_uri(entry, field, err) != 0)
+                return -1;
         }
     }
+    if (figure != NULL && check_uri(figure, "figure", err) != 0)
+        return -1;
     if (figure == NULL && (nodes == NULL || json_array_size(nodes) == 0))
         return invalid_request(err, "figure", "give a figure, nodes, or both");
     if (channels != NULL && !json_is_object(channels))
@@ -93,6 +112,8 @@ static int check_request(json_t *request, struct err *err)
     json_t *time = json_object_get(request, "time");
     if (pose != NULL && !json_is_string(pose))
         return invalid_request(err, "pose", "pose must be the URI of an ingested preset file");
+    if (pose != NULL && check_uri(pose, "pose", err) != 0)
+        return -1;
     if (time != NULL && (!json_is_number(time) || !isfinite(json_number_value(time))))
         return invalid_request(err, "time", "time must be a number of seconds");
     if (time != NULL && pose == NULL)
@@ -244,7 +265,7 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
     struct pose *pose = NULL;
     char *key = NULL;
     int rc = -1;
-    if (uri_parse(request->uri, &parsed, err) != 0) {
+    if (uri_parse_strict(request->uri, &parsed, err) != 0) {
         err_set_field(err, "pose");
         return -1;
     }
@@ -269,7 +290,7 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
             goto nomem;
         struct err key_err;
         err_init(&key_err);
-        entry->parsed = channel_key_parse(entry->url, &entry->key, &key_err) == 0;
+        entry->parsed = channel_key_parse_document(entry->url, &entry->key, &key_err) == 0;
         err_free(&key_err);
         json_t *keys_json = json_loads(animations[i].keys, 0, NULL);
         int parsed_keys = anim_parse_keys(keys_json, entry->url, &entry->keys, &entry->key_count,

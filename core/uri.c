@@ -18,7 +18,13 @@ static int hex_value(int c)
     return -1;
 }
 
-int uri_decode(const char *text, size_t len, char **out, struct err *err)
+/*
+ * Percent-decodes `len` bytes of `text`; `offset` is where they start in the
+ * text the caller was given, for the error's offset. With `strict`, a '%'
+ * not followed by two hex digits is an error; without, it stays as written.
+ */
+static int decode(const char *text, size_t len, size_t offset, bool strict, char **out,
+                  struct err *err)
 {
     char *result = malloc(len + 1);
     size_t used = 0;
@@ -26,31 +32,47 @@ int uri_decode(const char *text, size_t len, char **out, struct err *err)
         return err_nomem(err);
     for (size_t i = 0; i < len; i++) {
         unsigned char c = (unsigned char)text[i];
-        if (c == '%' && i + 2 < len) {
-            int hi = hex_value((unsigned char)text[i + 1]);
-            int lo = hex_value((unsigned char)text[i + 2]);
+        if (c == '%') {
+            int hi = i + 2 < len ? hex_value((unsigned char)text[i + 1]) : -1;
+            int lo = i + 2 < len ? hex_value((unsigned char)text[i + 2]) : -1;
             if (hi >= 0 && lo >= 0) {
                 int byte = hi * 16 + lo;
                 if (byte == 0) {
                     free(result);
-                    err_set(err, ERR_INVALID, "invalid-uri", "%%00 (NUL) in a URI at offset %zu", i);
-                    err_set_offset(err, (long long)i);
+                    err_set(err, ERR_INVALID, "invalid-uri", "%%00 (NUL) in a URI at offset %zu",
+                            offset + i);
+                    err_set_offset(err, (long long)(offset + i));
                     return -1;
                 }
                 result[used++] = (char)byte;
                 i += 2;
                 continue;
             }
+            if (strict) {
+                free(result);
+                err_set(err, ERR_INVALID, "invalid-uri",
+                        "'%%' not followed by two hex digits at offset %zu (a '%%' itself is "
+                        "written %%25)",
+                        offset + i);
+                err_set_offset(err, (long long)(offset + i));
+                return -1;
+            }
         }
         if (c == '\0') {
             free(result);
-            return err_set(err, ERR_INVALID, "invalid-uri", "NUL byte in a URI at offset %zu", i);
+            return err_set(err, ERR_INVALID, "invalid-uri", "NUL byte in a URI at offset %zu",
+                           offset + i);
         }
         result[used++] = (char)c;
     }
     result[used] = '\0';
     *out = result;
     return 0;
+}
+
+int uri_decode(const char *text, size_t len, char **out, struct err *err)
+{
+    return decode(text, len, 0, false, out, err);
 }
 
 char *uri_encode(const char *text)
@@ -90,13 +112,20 @@ void uri_free(struct uri *u)
     memset(u, 0, sizeof *u);
 }
 
-static int decode_part(const char *start, const char *end, char **out, struct err *err)
+struct part_decoder {
+    const char *text; /* the whole URI, for offsets */
+    bool strict;
+};
+
+static int decode_part(const struct part_decoder *d, const char *start, const char *end,
+                       char **out, struct err *err)
 {
-    return uri_decode(start, (size_t)(end - start), out, err);
+    return decode(start, (size_t)(end - start), (size_t)(start - d->text), d->strict, out, err);
 }
 
-int uri_parse(const char *text, struct uri *out, struct err *err)
+static int parse(const char *text, bool strict, struct uri *out, struct err *err)
 {
+    const struct part_decoder d = {text, strict};
     memset(out, 0, sizeof *out);
     if (text == NULL || text[0] == '\0')
         return err_set(err, ERR_INVALID, "invalid-uri", "empty URI");
@@ -130,29 +159,39 @@ int uri_parse(const char *text, struct uri *out, struct err *err)
         const char *node_end = colon;
         const char *selector = memchr(p, '#', (size_t)(colon - p));
         if (selector != NULL) {
-            if (decode_part(selector + 1, colon, &out->node_selector, err) != 0)
+            if (decode_part(&d, selector + 1, colon, &out->node_selector, err) != 0)
                 goto fail;
             node_end = selector;
         }
-        if (decode_part(p, node_end, &out->node_path, err) != 0)
+        if (decode_part(&d, p, node_end, &out->node_path, err) != 0)
             goto fail;
         file_start = colon + 1;
     }
     const char *hash = memchr(file_start, '#', (size_t)(body_end - file_start));
     const char *file_end = hash != NULL ? hash : body_end;
     if (file_end > file_start || hash != NULL || colon == NULL) {
-        if (decode_part(file_start, file_end, &out->file_path, err) != 0)
+        if (decode_part(&d, file_start, file_end, &out->file_path, err) != 0)
             goto fail;
     }
-    if (hash != NULL && decode_part(hash + 1, body_end, &out->asset_id, err) != 0)
+    if (hash != NULL && decode_part(&d, hash + 1, body_end, &out->asset_id, err) != 0)
         goto fail;
-    if (query != NULL && decode_part(query + 1, end, &out->property, err) != 0)
+    if (query != NULL && decode_part(&d, query + 1, end, &out->property, err) != 0)
         goto fail;
     return 0;
 fail:
     uri_free(out);
     err_set_field(err, text);
     return -1;
+}
+
+int uri_parse(const char *text, struct uri *out, struct err *err)
+{
+    return parse(text, false, out, err);
+}
+
+int uri_parse_strict(const char *text, struct uri *out, struct err *err)
+{
+    return parse(text, true, out, err);
 }
 
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err)

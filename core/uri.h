@@ -40,14 +40,25 @@ struct uri {
  */
 int uri_parse(const char *text, struct uri *out, struct err *err);
 
+/*
+ * uri_parse for the URIs a request gives (channel keys, figure, nodes, pose,
+ * ?uri=): a '%' must be followed by two hex digits there, as RFC 3986 and
+ * uri_encode write it. Documents stay lenient (uri_parse, uri_decode), since
+ * real files contain such text and a reference that is refused here would
+ * make a whole file refused; a client can always write "%25".
+ * Errors: uri_parse's, and ERR_INVALID "invalid-uri" for a '%' that is not
+ * followed by two hex digits (offset = where, field = the text).
+ */
+int uri_parse_strict(const char *text, struct uri *out, struct err *err);
+
 /* Releases the strings of `u` and zeroes it. Accepts NULL. */
 void uri_free(struct uri *u);
 
 /*
  * Percent-decodes `len` bytes of `text` into a new NUL-terminated string
  * (caller frees). A '%' not followed by two hex digits is kept literally, as
- * real files contain such text. Errors: ERR_INVALID "invalid-uri" for %00;
- * ERR_INTERNAL.
+ * real files contain such text (uri_parse_strict refuses it in requests).
+ * Errors: ERR_INVALID "invalid-uri" for %00; ERR_INTERNAL.
  */
 int uri_decode(const char *text, size_t len, char **out, struct err *err);
 

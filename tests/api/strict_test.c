@@ -13,6 +13,7 @@
  */
 #include <arpa/inet.h>
 #include <jansson.h>
+#include <math.h>
 #include <netinet/in.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -375,6 +376,145 @@ TEST(bad_percent_encoding_in_the_url_path_is_400_invalid_path)
     api_response_free(&r);
     free(data);
     CHECK_UNHARMED(&s, known, "a file named with a '%'");
+    free(known);
+    api_server_cleanup(&s);
+}
+
+/* ==== percent-encoding in channel keys and request URIs ==== */
+
+TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    static const char *const keys[] = {
+        "hip%zz?rotation/x", "hip%4?rotation/x", "hip%?rotation/x", "#hip%g1?rotation/x",
+        KEYS_PATH "%zz#hip?rotation/x", "name://@selection/hip%2:?rotation/x",
+        "hip?rotation/x%", "Long%zzArms?value",
+    };
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        char what[300];
+        struct api_response r;
+        json_t *request = json_pack("{s:s, s:{s:i}}", "figure", KEYS_FIG, "channels", keys[i], 5);
+        api_post_json(&s, "/v1/transforms", request, &r);
+        json_decref(request);
+        snprintf(what, sizeof what, "POST key \"%s\"", keys[i]);
+        CHECK_PROBLEM(r, 400, "invalid-channel-key", keys[i], what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
+
+        /* GET, the key encoded for the URL (what curl --data-urlencode sends). */
+        char *path = keys_query(keys[i], "5");
+        api_get(&s, path, &r);
+        snprintf(what, sizeof what, "GET key \"%s\"", keys[i]);
+        CHECK_PROBLEM(r, 400, "invalid-channel-key", keys[i], what);
+        api_response_free(&r);
+        free(path);
+        CHECK_UNHARMED(&s, known, what);
+    }
+    /* And written into the URL as it is: HTTP's decoding keeps "%zz". */
+    struct api_response r;
+    api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%zz%3Frotation%2Fx=5",
+            &r);
+    CHECK_PROBLEM(r, 400, "invalid-channel-key", "hip%zz?rotation/x", "a raw %zz in the URL");
+    api_response_free(&r);
+    CHECK_UNHARMED(&s, known, "a raw %zz in the URL");
+    free(known);
+    api_server_cleanup(&s);
+}
+
+TEST(bad_percent_encoding_in_request_uris_is_400_invalid_uri)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    static const struct {
+        const char *body, *field;
+    } posts[] = {
+        {"{\"figure\": \"" KEYS_PATH "%zz#Fig\"}", "figure"},
+        {"{\"figure\": \"" KEYS_PATH "#Fig%4\"}", "figure"},
+        {"{\"nodes\": [\"" KEYS_PATH "#hip\", \"" KEYS_PATH "#hip%\"]}", "nodes/1"},
+        {"{\"figure\": \"" KEYS_FIG "\", \"pose\": \"/Presets/Wave%zz.duf\"}", "pose"},
+    };
+    for (size_t i = 0; i < sizeof posts / sizeof posts[0]; i++) {
+        struct api_response r;
+        api_post_text(&s, "/v1/transforms", posts[i].body, &r);
+        CHECK_PROBLEM(r, 400, "invalid-uri", posts[i].field, posts[i].body);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, posts[i].body);
+    }
+    static const struct {
+        const char *url, *field;
+    } gets[] = {
+        {"/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%25zz%23Fig", "figure"},
+        {"/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%zz%23Fig", "figure"},
+        {"/v1/transforms?node=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23hip%254", "nodes/0"},
+        {"/v1/nodes?uri=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23hip%25", "uri"},
+        {"/v1/nodes?uri=%2Fdata%2Fdsond%2FTest%2FKeys%zz.dsf%23hip", "uri"},
+        {"/v1/modifiers?uri=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23m%25g0", "uri"},
+    };
+    for (size_t i = 0; i < sizeof gets / sizeof gets[0]; i++) {
+        struct api_response r;
+        api_get(&s, gets[i].url, &r);
+        CHECK_PROBLEM(r, 400, "invalid-uri", gets[i].field, gets[i].url);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, gets[i].url);
+    }
+    /* "%2525zz" in the URL is "%25zz" in the URI: a file named "Keys.dsf%zz". */
+    struct api_response r;
+    api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%2525zz%23Fig", &r);
+    CHECK_PROBLEM(r, 404, "file-not-found", "figure", "a file named with %zz");
+    api_response_free(&r);
+    free(known);
+    api_server_cleanup(&s);
+}
+
+TEST(documents_keep_a_lone_percent_and_requests_reach_it_as_25)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    /* A bone whose id has a '%' as real files write it, and a child that
+     * names it so; the request writes the '%' as %25. */
+    const char *doc =
+        "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"/data/dsond/Test/Pct.dsf\"},"
+        " \"node_library\": [{\"id\": \"Fig\", \"type\": \"figure\"},"
+        " {\"id\": \"50%off\", \"type\": \"bone\", \"parent\": \"#Fig\"},"
+        " {\"id\": \"tip\", \"type\": \"bone\", \"parent\": \"#50%off\","
+        " \"center_point\": [{\"id\": \"x\", \"value\": 10}, {\"id\": \"y\", \"value\": 0},"
+        " {\"id\": \"z\", \"value\": 0}]}]}";
+    struct api_response r;
+    api_put(&s, "/v1/files/data/dsond/Test/Pct.dsf", doc, strlen(doc), &r);
+    CHECK_MSG(r.status == 201 && json_array_size(json_object_get(r.json, "unresolved")) == 0,
+              "PUT Pct.dsf: %s", api_describe(&r));
+    api_response_free(&r);
+    api_post_text(&s, "/v1/transforms",
+                  "{\"figure\": \"/data/dsond/Test/Pct.dsf#Fig\", \"channels\": "
+                  "{\"50%25off?rotation/z\": 90}}",
+                  &r);
+    json_t *unmatched = json_object_get(r.json, "unmatched");
+    json_t *tip = NULL;
+    size_t i;
+    json_t *entry;
+    json_array_foreach(json_object_get(r.json, "nodes"), i, entry)
+        if (strcmp(api_json_str(entry, "id") != NULL ? api_json_str(entry, "id") : "", "tip") == 0)
+            tip = entry;
+    json_t *position = json_object_get(tip, "position");
+    CHECK_MSG(r.status == 200 && json_array_size(unmatched) == 0 && tip != NULL &&
+                  fabs(api_json_at(position, 0)) < 1e-9 &&
+                  fabs(api_json_at(position, 1) - 10) < 1e-9,
+              "the %%25 key: %s", api_describe(&r));
+    api_response_free(&r);
+    /* A node URI in answers is written with %25, which reads back. */
+    api_get(&s, "/v1/nodes?uri=%2Fdata%2Fdsond%2FTest%2FPct.dsf%2350%2525off", &r);
+    CHECK_MSG(r.status == 200 && api_json_str(r.json, "uri") != NULL &&
+                  strcmp(api_json_str(r.json, "uri"), "/data/dsond/Test/Pct.dsf#50%25off") == 0,
+              "GET /v1/nodes of 50%%off: %s", api_describe(&r));
+    api_response_free(&r);
+    CHECK_UNHARMED(&s, known, "a '%' in a document");
     free(known);
     api_server_cleanup(&s);
 }

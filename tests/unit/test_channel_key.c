@@ -326,6 +326,53 @@ TEST(error_percent_00)
     err_free(&err);
 }
 
+TEST(error_bad_percent_encoding)
+{
+    /* Keys are a request's: a '%' without two hex digits is refused, not
+     * kept in the id (where the key would then match nothing). */
+    static const char *const bad[] = {
+        "hip%zz?rotation/x",         "h%4?rotation/x",          "hip%?rotation/x",
+        "#a%?rotation/x",            "/data/x%zz.dsf#a?rotation/x", "hip?rotation/x%",
+        "name://@selection/h%g0:?rotation/x", "A%00?rotation/x",  "/data/x.dsf#100%?value",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        check_error(bad[i], "invalid-channel-key");
+    struct channel_key k;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(channel_key_parse("hip%zz?rotation/x", &k, &err), -1);
+    CHECK_INT(err.offset, 3);
+    err_free(&err);
+    /* %25 is a '%' of the id. */
+    if (parse_ok("hip%25zz?rotation/x", &k) == 0) {
+        CHECK_STR(k.node, "hip%zz");
+        channel_key_free(&k);
+    }
+}
+
+TEST(document_keys_keep_a_lone_percent)
+{
+    /* A pose preset's animation urls are a document's text, kept as written. */
+    struct channel_key k;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(channel_key_parse_document("/data/50%zz.dsf#a%2?rotation/x", &k, &err), 0);
+    CHECK_INT(k.form, CHANNEL_KEY_URI);
+    CHECK_STR(k.file_path, "/data/50%zz.dsf");
+    CHECK_STR(k.node_id, "a%2");
+    channel_key_free(&k);
+    CHECK_INT(channel_key_parse_document("name://@selection/l%zz:?rotation/x/value", &k, &err), 0);
+    CHECK_STR(k.node, "l%zz");
+    channel_key_free(&k);
+    /* Everything else is refused as in a request. */
+    CHECK_INT(channel_key_parse_document("A%00?rotation/x", &k, &err), -1);
+    CHECK_STR(err.code, "invalid-channel-key");
+    err_clear(&err);
+    CHECK_INT(channel_key_parse_document("A?rotation/w", &k, &err), -1);
+    CHECK_STR(err.code, "unknown-property");
+    err_free(&err);
+}
+
 TEST(free_accepts_null_and_zeroes)
 {
     channel_key_free(NULL);

@@ -209,6 +209,76 @@ TEST(parse_keeps_lone_percent)
     check_parse(&c);
 }
 
+TEST(parse_strict_refuses_bad_percent_encoding)
+{
+    /* What a request gives is strict; each text says where its bad '%' is. */
+    static const struct {
+        const char *text;
+        long long offset;
+    } bad[] = {
+        {"#100%", 4},
+        {"/data/50%zz.dsf#a", 8},
+        {"/data/x.dsf#a%2", 13},
+        {"#%%20x", 1},
+        {"a%4?rotation/x", 1},
+        {"#a?rotation%2", 11},
+        {"name://@selection/l%g0:?rotation/x", 19},
+        {"n%:/data/x.dsf#a", 1},
+        {"#sel%zz:/data/x.dsf#a", 4},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct uri u;
+        struct err err;
+        err_init(&err);
+        int rc = uri_parse_strict(bad[i].text, &u, &err);
+        CHECK_MSG(rc == -1, "uri_parse_strict(\"%s\") accepted it", bad[i].text);
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-uri");
+        CHECK_STR(err.field, bad[i].text);
+        CHECK_MSG(err.offset == bad[i].offset, "\"%s\": offset %lld, expected %lld",
+                  bad[i].text, err.offset, bad[i].offset);
+        if (rc == 0)
+            uri_free(&u);
+        err_free(&err);
+        /* The same text from a document is kept as written. */
+        err_init(&err);
+        CHECK_MSG(uri_parse(bad[i].text, &u, &err) == 0, "uri_parse(\"%s\"): %s", bad[i].text,
+                  err.detail);
+        uri_free(&u);
+        err_free(&err);
+    }
+}
+
+TEST(parse_strict_reads_well_formed_uris_as_uri_parse_does)
+{
+    static const char *const good[] = {
+        "/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#hip",
+        "head:/data/Daz%203D/G.dsf#head?center_point/y",
+        "/a%3Fb%3Ac.dsf#x%3Fy%3Az?rotation/x",
+        "name://@selection/hip/l%20thigh:?rotation/z",
+        "#100%25",
+        "/data/x%2f%2F.dsf#%C3%A9",
+        "plain?rotation/x",
+    };
+    for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
+        struct uri lenient, strict;
+        struct err err;
+        err_init(&err);
+        CHECK_MSG(uri_parse(good[i], &lenient, &err) == 0, "uri_parse(\"%s\")", good[i]);
+        CHECK_MSG(uri_parse_strict(good[i], &strict, &err) == 0, "uri_parse_strict(\"%s\"): %s",
+                  good[i], err.detail);
+        CHECK_INT(strict.scheme, lenient.scheme);
+        CHECK_STR_OR_NULL(strict.node_path, lenient.node_path);
+        CHECK_STR_OR_NULL(strict.node_selector, lenient.node_selector);
+        CHECK_STR_OR_NULL(strict.file_path, lenient.file_path);
+        CHECK_STR_OR_NULL(strict.asset_id, lenient.asset_id);
+        CHECK_STR_OR_NULL(strict.property, lenient.property);
+        uri_free(&lenient);
+        uri_free(&strict);
+        err_free(&err);
+    }
+}
+
 TEST(uri_free_accepts_null_and_zeroes)
 {
     uri_free(NULL);
