@@ -1261,8 +1261,13 @@ static int resolve_ref(const char *text, const char *file_path, const char *file
     ref->by_name = parsed.scheme == URI_SCHEME_NAME;
     if (parsed.file_path[0] == '\0')
         ref->path = strdup(file_path);
-    else if (uri_normalize_path(parsed.file_path, file_dir, &ref->path, err) != 0)
+    else if (uri_normalize_path(parsed.file_path, file_dir, &ref->path, err) != 0) {
+        /* A request naming such a path is told its URI is too long (414);
+         * here the request is fine and the document is what cannot be used. */
+        if (err != NULL && err->kind == ERR_TOO_LONG)
+            err->kind = ERR_UNPROCESSABLE;
         goto out;
+    }
     ref->key = ref->path != NULL ? uri_path_key(ref->path) : NULL;
     ref->id = strdup(parsed.asset_id);
     if (ref->path == NULL || ref->key == NULL || ref->id == NULL) {

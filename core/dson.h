@@ -242,6 +242,8 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
  *   ERR_UNPROCESSABLE formula_parse's codes, field = the formula's pointer
  *                                        ("/modifier_library/4/formulas/0/operations/2")
  *   ERR_INVALID       "path-escape" / "invalid-path" from uri_normalize_path
+ *   ERR_UNPROCESSABLE "path-too-long"   a reference whose path is past
+ *                                        LIMIT_CONTENT_PATH_BYTES
  */
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err);
 

@@ -17,6 +17,7 @@ enum err_kind {
     ERR_INVALID,       /* malformed input: bad bytes, bad JSON, bad key */
     ERR_UNPROCESSABLE, /* well-formed input that breaks a DSON or API rule */
     ERR_TOO_LARGE,     /* a named limit was exceeded */
+    ERR_TOO_LONG,      /* a content path a request names is past its length limit */
     ERR_NOT_FOUND,     /* the file, node or route does not exist */
     ERR_CONFLICT,      /* the answer depends on something not in the cache, or a cycle */
     ERR_UNAVAILABLE,   /* the cache is busy or shutting down; retrying may work */

@@ -25,7 +25,9 @@
  * loader (cache_load_missing), so that files under a content root arrive
  * with the file that needs them; what stays missing is listed.
  * Errors: those of decode_body, decode_json, dson_parse, dson_resolve_refs,
- * uri_normalize_path and cache_store; ERR_TOO_LARGE "body-too-large" past
+ * uri_normalize_path (ERR_TOO_LONG "path-too-long" for `path` or an
+ * asset_info.id past LIMIT_CONTENT_PATH_BYTES, which is the request's own
+ * path) and cache_store; ERR_TOO_LARGE "body-too-large" past
  * limits->body_bytes; ERR_INVALID "missing-asset-id" when `path` is NULL
  * and the document has no asset_info.id.
  */
@@ -60,7 +62,8 @@ void ingest_prepared_free(struct ingest_prepared *prepared);
 
 /*
  * Deletes the file at content path `path` (decoded). *answer is new:
- * {"uri", "path", "status": "deleted", "nodes"}. ERR_NOT_FOUND "file-not-found".
+ * {"uri", "path", "status": "deleted", "nodes"}. Errors: uri_normalize_path's;
+ * ERR_NOT_FOUND "file-not-found".
  */
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err);
 

@@ -1,9 +1,9 @@
 /*
  * limits: every bound on input that dsond enforces, in one place.
  *
- * Each limit is configurable (flag and environment variable, see
- * server/config.c) and has its own error code when exceeded, so that a caller
- * can tell which one it hit.
+ * Each limit but the content path length is configurable (flag and
+ * environment variable, see server/config.c), and each has its own error code
+ * when exceeded, so that a caller can tell which one it hit.
  */
 #ifndef DSOND_LIMITS_H
 #define DSOND_LIMITS_H
@@ -29,6 +29,11 @@
 /* Memory the compiled rigs of transform queries may hold together; the
  * least recently used rig goes first. */
 #define LIMIT_DEFAULT_RIG_CACHE_BYTES ((size_t)256 << 20)
+/* Bytes of a content path, decoded and normalised (as stored). Past it: 414
+ * path-too-long (422 for a reference inside a document). Fixed, not a flag:
+ * it is Linux's PATH_MAX, so no file under a content root has a longer
+ * relative path, and a longer one names nothing dsond could ever load. */
+#define LIMIT_CONTENT_PATH_BYTES ((size_t)4096)
 /* Seconds a request may take from its first byte to its answer. */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
 

@@ -34,7 +34,9 @@ void located_node_free(struct located_node *node);
  * case-insensitively), or "#ID" within `context_path` when that is not
  * NULL. With the name scheme (`name:/FILE#NAME`) the fragment is a node name,
  * falling back to an id. Fills *out (new members).
- * Errors: ERR_INVALID "invalid-uri" (field = `field_name`),
+ * `uri` is a request's, parsed with uri_parse_strict.
+ * Errors: ERR_INVALID "invalid-uri" (field = `field_name`), locate_file's
+ * (uri_normalize_path's: ERR_TOO_LONG "path-too-long"...),
  * ERR_NOT_FOUND "file-not-found" / "node-not-found".
  */
 int locate_node(struct cache *cache, const char *uri, const char *context_path,

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "limits.h"
+
 static int hex_value(int c)
 {
     if (c >= '0' && c <= '9')
@@ -259,6 +261,14 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
             goto out;
         }
         if (!(seg_len == 1 && segment[0] == '.')) {
+            if (used + 1 + seg_len > LIMIT_CONTENT_PATH_BYTES) {
+                err_set(err, ERR_TOO_LONG, "path-too-long",
+                        "the content path '%.80s...' is longer than %zu bytes; no file under a "
+                        "content root can have such a path",
+                        path, LIMIT_CONTENT_PATH_BYTES);
+                err_set_field(err, path);
+                goto out;
+            }
             result[used++] = '/';
             memcpy(result + used, segment, seg_len);
             used += seg_len;

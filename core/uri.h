@@ -75,10 +75,12 @@ char *uri_encode(const char *text);
  * "." segments go, a leading '/' is ensured. A path without a leading '/' is
  * taken relative to `base_dir` (the referencing file's folder, itself a
  * normalised path) when `base_dir` is not NULL.
- * Errors (ERR_INVALID, field = the path): "path-escape" for ".." segments
+ * Errors (field = the path): ERR_INVALID "path-escape" for ".." segments
  * and absolute host paths (a first segment ending in ':', as in "C:/..." or
- * "/C:/..."), "invalid-path" for an empty path or a NUL or control
- * character. On success *out is new (caller frees).
+ * "/C:/..."), ERR_INVALID "invalid-path" for an empty path or a NUL or
+ * control character, ERR_TOO_LONG "path-too-long" for a result past
+ * LIMIT_CONTENT_PATH_BYTES; ERR_INTERNAL. On success *out is new (caller
+ * frees).
  */
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err);
 

@@ -685,8 +685,37 @@
               }
             }
           },
+          "414": {
+            "description": "The path of the upload (its asset_info.id) is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "422": {
-            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`.",
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -705,7 +734,7 @@
                           "const": 422
                         },
                         "code": {
-                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long"]
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "path-too-long"]
                         }
                       }
                     }
@@ -1070,6 +1099,35 @@
                       "request_id": "b35afd019265a927fc0d8c38ea987fbd"
                     }
                   }
+                }
+              }
+            }
+          },
+          "414": {
+            "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
                 }
               }
             }
@@ -1455,8 +1513,37 @@
               }
             }
           },
+          "414": {
+            "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "422": {
-            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`.",
+            "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1475,7 +1562,7 @@
                           "const": 422
                         },
                         "code": {
-                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long"]
+                          "enum": ["not-dson", "node-missing-id", "duplicate-node-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "conform-cycle", "modifier-missing-id", "duplicate-modifier-id", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "path-too-long"]
                         }
                       }
                     }
@@ -1994,6 +2081,35 @@
               }
             }
           },
+          "414": {
+            "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -2320,6 +2436,35 @@
               }
             }
           },
+          "414": {
+            "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -2633,6 +2778,35 @@
                       "request_id": "6e5e2861fcae68a64df60f7442b19756"
                     }
                   }
+                }
+              }
+            }
+          },
+          "414": {
+            "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
                 }
               }
             }
@@ -3071,6 +3245,35 @@
               }
             }
           },
+          "414": {
+            "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -3388,6 +3591,35 @@
                       "request_id": "26ca3e56e93e4be796cc6702eb8b4073"
                     }
                   }
+                }
+              }
+            }
+          },
+          "414": {
+            "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
                 }
               }
             }
@@ -4397,6 +4629,35 @@
               }
             }
           },
+          "414": {
+            "description": "The file path of a figure, node, pose or channel key is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
@@ -4984,6 +5245,35 @@
               }
             }
           },
+          "414": {
+            "description": "The file path of a figure, node, pose or channel key is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
@@ -5213,8 +5503,8 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "cache-busy", "not-ready", "draining"],
-        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `internal` (500): a bug: the handler gave no answer\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere"
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "cache-busy", "not-ready", "draining"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `internal` (500): a bug: the handler gave no answer\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere"
       },
       "Problem": {
         "type": "object",

@@ -17,6 +17,8 @@ unsigned api_status_for(enum err_kind kind)
         return 422;
     case ERR_TOO_LARGE:
         return 413;
+    case ERR_TOO_LONG:
+        return 414;
     case ERR_NOT_FOUND:
         return 404;
     case ERR_CONFLICT:
@@ -48,6 +50,8 @@ static const char *title_for(unsigned status)
         return "Conflict";
     case 413:
         return "Content Too Large";
+    case 414:
+        return "URI Too Long";
     case 422:
         return "Unprocessable Content";
     case 503:

@@ -11,6 +11,7 @@
  *   long paths         content paths past 4,096 bytes
  *   scene cycles       conform_target loops and instance parent loops
  */
+#define _GNU_SOURCE /* strcasestr */
 #include <arpa/inet.h>
 #include <jansson.h>
 #include <math.h>
@@ -205,29 +206,34 @@ TEST(get_numbers_are_json_numbers)
 /* ==== NUL in the URL ==== */
 
 /*
- * Sends `len` bytes as they are (curl cannot put a raw NUL in a URL) and
- * reads the answer of a "Connection: close" request: its status (0 when
- * none came) and body (new, NUL-terminated).
+ * Sends `len` bytes as they are, for what curl cannot send (a raw NUL in a
+ * URL) or api_request cuts (URLs past 8 KB), and reads the answer of a
+ * "Connection: close" request into *out (status 0 when none came; release
+ * with api_response_free).
  */
-static long raw_request(const struct api_server *s, const char *request, size_t len,
-                        char **body)
+static void raw_request(const struct api_server *s, const char *request, size_t len,
+                        struct api_response *out)
 {
-    *body = NULL;
+    memset(out, 0, sizeof *out);
     int fd = socket(AF_INET, SOCK_STREAM, 0);
     if (fd < 0)
-        return 0;
+        return;
     struct sockaddr_in address = {0};
     address.sin_family = AF_INET;
     address.sin_port = htons((unsigned short)s->port);
     address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    struct timeval timeout = {5, 0};
+    struct timeval timeout = {10, 0};
     setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
     size_t cap = 1 << 16, used = 0;
     char *answer = malloc(cap);
-    long status = 0;
-    if (answer == NULL || connect(fd, (struct sockaddr *)&address, sizeof address) != 0 ||
-        write(fd, request, len) != (ssize_t)len)
+    if (answer == NULL || connect(fd, (struct sockaddr *)&address, sizeof address) != 0)
         goto out;
+    for (size_t sent = 0; sent < len;) {
+        ssize_t n = write(fd, request + sent, len - sent);
+        if (n <= 0)
+            goto out;
+        sent += (size_t)n;
+    }
     for (;;) {
         ssize_t got = read(fd, answer + used, cap - used - 1);
         if (got <= 0)
@@ -237,28 +243,47 @@ static long raw_request(const struct api_server *s, const char *request, size_t 
             break;
     }
     answer[used] = '\0';
-    if (sscanf(answer, "HTTP/1.%*d %ld", &status) != 1)
-        status = 0;
+    if (sscanf(answer, "HTTP/1.%*d %ld", &out->status) != 1)
+        out->status = 0;
+    const char *type = strcasestr(answer, "\r\nContent-Type:");
+    if (type != NULL)
+        sscanf(type + 15, " %127[^\r\n]", out->content_type);
     const char *start = strstr(answer, "\r\n\r\n");
-    *body = strdup(start != NULL ? start + 4 : "");
+    out->body = strdup(start != NULL ? start + 4 : "");
+    out->body_len = out->body != NULL ? strlen(out->body) : 0;
+    out->json = out->body != NULL ? json_loads(out->body, 0, NULL) : NULL;
 out:
     free(answer);
     close(fd);
-    return status;
 }
 
-/* A raw GET of `target` (`len` bytes, NULs allowed). */
-static long raw_get(const struct api_server *s, const char *target, size_t len, char **body)
+/* A raw METHOD of `target` (`len` bytes, NULs allowed) with `body`. */
+static void raw_call(const struct api_server *s, const char *method, const char *target,
+                     size_t len, const char *body, size_t body_len, struct api_response *out)
 {
-    char request[4096];
-    static const char head[] = "GET ";
-    static const char tail[] = " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
-    if (len + sizeof head + sizeof tail > sizeof request)
-        return 0;
-    memcpy(request, head, sizeof head - 1);
-    memcpy(request + sizeof head - 1, target, len);
-    memcpy(request + sizeof head - 1 + len, tail, sizeof tail - 1);
-    return raw_request(s, request, sizeof head - 1 + len + sizeof tail - 1, body);
+    char head[160];
+    int head_len = snprintf(head, sizeof head,
+                            " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n"
+                            "Content-Length: %zu\r\n\r\n",
+                            body_len);
+    size_t total = strlen(method) + 1 + len + (size_t)head_len + body_len;
+    char *request = malloc(total);
+    if (request == NULL) {
+        memset(out, 0, sizeof *out);
+        return;
+    }
+    size_t at = 0;
+    memcpy(request + at, method, strlen(method));
+    at += strlen(method);
+    request[at++] = ' ';
+    memcpy(request + at, target, len);
+    at += len;
+    memcpy(request + at, head, (size_t)head_len);
+    at += (size_t)head_len;
+    if (body_len > 0)
+        memcpy(request + at, body, body_len);
+    raw_request(s, request, total, out);
+    free(request);
 }
 
 TEST(nul_in_the_url_is_400_invalid_path)
@@ -278,18 +303,14 @@ TEST(nul_in_the_url_is_400_invalid_path)
         {KNOWN_QUERY "\0" "0", sizeof KNOWN_QUERY + 1},
     };
     for (size_t i = 0; i < sizeof raw / sizeof raw[0]; i++) {
-        char *body = NULL;
-        long status = raw_get(&s, raw[i].target, raw[i].len, &body);
-        json_t *problem = body != NULL ? json_loads(body, 0, NULL) : NULL;
-        const char *code = api_json_str(problem, "code");
-        const char *field = api_json_str(problem, "field");
-        CHECK_MSG(status == 400 && code != NULL && strcmp(code, "invalid-path") == 0 &&
-                      field != NULL && strcmp(field, raw[i].target) == 0,
-                  "raw NUL in \"%s\": status %ld, %s", raw[i].target, status,
-                  body != NULL ? body : "(no answer)");
-        json_decref(problem);
-        free(body);
-        CHECK_UNHARMED(&s, known, "a raw NUL");
+        struct api_response r;
+        raw_call(&s, "GET", raw[i].target, raw[i].len, NULL, 0, &r);
+        char what[300];
+        snprintf(what, sizeof what, "a raw NUL after \"%s\"", raw[i].target);
+        /* The field is the URL as far as the NUL. */
+        CHECK_PROBLEM(r, 400, "invalid-path", raw[i].target, what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
     }
     /* %00, decoded in place by libmicrohttpd, anywhere in the URL. */
     static const struct {
@@ -515,6 +536,127 @@ TEST(documents_keep_a_lone_percent_and_requests_reach_it_as_25)
               "GET /v1/nodes of 50%%off: %s", api_describe(&r));
     api_response_free(&r);
     CHECK_UNHARMED(&s, known, "a '%' in a document");
+    free(known);
+    api_server_cleanup(&s);
+}
+
+/* ==== content paths past 4,096 bytes ==== */
+
+/* "/data/" then segments of 'p' up to `len` bytes in all (new). */
+static char *long_content_path(size_t len)
+{
+    char *path = malloc(len + 1);
+    if (path == NULL)
+        return NULL;
+    memcpy(path, "/data/", 6);
+    for (size_t i = 6; i < len; i++)
+        path[i] = i % 100 == 0 ? '/' : 'p';
+    path[len] = '\0';
+    return path;
+}
+
+/* `prefix` + `middle` + `suffix` (new). */
+static char *concat3(const char *prefix, const char *middle, const char *suffix)
+{
+    size_t size = strlen(prefix) + strlen(middle) + strlen(suffix) + 1;
+    char *out = malloc(size);
+    if (out != NULL)
+        snprintf(out, size, "%s%s%s", prefix, middle, suffix);
+    return out;
+}
+
+TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    size_t len = 0;
+    char *data = fixture("api_keys.dsf", &len);
+    struct api_response r;
+    /* At the limit a path is stored, one byte past it is refused, and so is
+     * the 120 KB path of the hardening run. */
+    char *at_limit = long_content_path(4096);
+    char *url = concat3("/v1/files", at_limit, "");
+    api_put(&s, url, data, len, &r);
+    CHECK_MSG(r.status == 201, "PUT a 4096-byte path: %s", api_describe(&r));
+    api_response_free(&r);
+    api_delete(&s, url, &r);
+    CHECK_MSG(r.status == 200, "DELETE a 4096-byte path: %s", api_describe(&r));
+    api_response_free(&r);
+    free(url);
+    free(at_limit);
+    CHECK_UNHARMED(&s, known, "a 4096-byte path");
+
+    static const size_t lengths[] = {4097, 120 * 1024};
+    for (size_t l = 0; l < sizeof lengths / sizeof lengths[0]; l++) {
+        char *path = long_content_path(lengths[l]);
+        char *file_url = concat3("/v1/files", path, "");
+        char *nodes_url = concat3("/v1/files", path, "/nodes");
+        char *escaped = api_escape(path);
+        char *figure = concat3("/v1/transforms?figure=", escaped, "%23Fig");
+        char *node = concat3("/v1/nodes?uri=", escaped, "%23Fig");
+        char what[160];
+        snprintf(what, sizeof what, "PUT a %zu-byte path", lengths[l]);
+        raw_call(&s, "PUT", file_url, strlen(file_url), data, len, &r);
+        CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
+        const char *const gets[] = {file_url, nodes_url, figure, node};
+        for (size_t i = 0; i < sizeof gets / sizeof gets[0]; i++) {
+            snprintf(what, sizeof what, "GET %.60s... (%zu-byte path)", gets[i], lengths[l]);
+            raw_call(&s, "GET", gets[i], strlen(gets[i]), NULL, 0, &r);
+            CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+            api_response_free(&r);
+            CHECK_UNHARMED(&s, known, what);
+        }
+        snprintf(what, sizeof what, "DELETE a %zu-byte path", lengths[l]);
+        raw_call(&s, "DELETE", file_url, strlen(file_url), NULL, 0, &r);
+        CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+        api_response_free(&r);
+
+        /* The path of a POST is its asset_info.id: the same 414. */
+        json_t *doc = json_loads(data, 0, NULL);
+        json_object_set_new(json_object_get(doc, "asset_info"), "id", json_string(path));
+        snprintf(what, sizeof what, "POST an asset_info.id of %zu bytes", lengths[l]);
+        api_post_json(&s, "/v1/files", doc, &r);
+        CHECK_PROBLEM(r, 414, "path-too-long", "/asset_info/id", what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
+
+        /* A document that references such a path is unprocessable. */
+        json_object_set_new(json_object_get(doc, "asset_info"), "id",
+                            json_string("/data/dsond/Test/Long.dsf"));
+        char *parent = concat3(path, "#hip", "");
+        json_object_set_new(json_array_get(json_object_get(doc, "node_library"), 1), "parent",
+                            json_string(parent));
+        snprintf(what, sizeof what, "a parent with a %zu-byte path", lengths[l]);
+        api_post_json(&s, "/v1/files", doc, &r);
+        CHECK_PROBLEM(r, 422, "path-too-long", "/node_library/1/parent", what);
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
+        /* In a POSTed query, the figure is the request's: 414. */
+        json_t *query = json_pack("{s:s}", "figure", parent);
+        snprintf(what, sizeof what, "POST a figure with a %zu-byte path", lengths[l]);
+        api_post_json(&s, "/v1/transforms", query, &r);
+        CHECK_PROBLEM(r, 414, "path-too-long", "figure", what);
+        api_response_free(&r);
+        json_decref(query);
+        free(parent);
+        json_decref(doc);
+        free(path);
+        free(file_url);
+        free(nodes_url);
+        free(escaped);
+        free(figure);
+        free(node);
+    }
+    /* Nothing of it was stored. */
+    api_get(&s, "/v1/files", &r);
+    CHECK_MSG(r.status == 200 && json_array_size(json_object_get(r.json, "files")) == 1,
+              "files after the refusals: %s", api_describe(&r));
+    api_response_free(&r);
+    free(data);
     free(known);
     api_server_cleanup(&s);
 }

@@ -798,6 +798,32 @@ TEST(resolve_path_errors)
                         "invalid-uri", "/node_library/0/parent");
 }
 
+TEST(resolve_references_past_4096_bytes_are_422)
+{
+    /* A request naming such a path is told 414; a document is unprocessable. */
+    size_t len = 4200;
+    char *path = malloc(len + 1);
+    for (size_t i = 0; i < len; i++)
+        path[i] = i % 100 == 0 ? '/' : 'p';
+    path[len] = '\0';
+    static const struct {
+        const char *before, *after, *field;
+    } cases[] = {
+        {HEAD "'node_library':[{'id':'A'},{'id':'B','parent':'", "#a'}]}", "/node_library/1/parent"},
+        {HEAD "'node_library':[{'id':'A','source':'", "#a'}]}", "/node_library/0/source"},
+        {HEAD "'scene':{'nodes':[{'id':'i','url':'", "#a'}]}}", "/scene/nodes/0/url"},
+        {HEAD "'modifier_library':[{'id':'m','parent':'", "#a'}]}", "/modifier_library/0/parent"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        size_t size = strlen(cases[i].before) + len + strlen(cases[i].after) + 1;
+        char *text = malloc(size);
+        snprintf(text, size, "%s%s%s", cases[i].before, path, cases[i].after);
+        CHECK_RESOLVE_ERROR(text, FIG_PATH, ERR_UNPROCESSABLE, "path-too-long", cases[i].field);
+        free(text);
+    }
+    free(path);
+}
+
 TEST(resolve_sources)
 {
     struct dson_file doc;

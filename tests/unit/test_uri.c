@@ -3,6 +3,7 @@
  * path keys, folders and node URIs, against core/uri.h and dson-spec §2.
  */
 #include "harness.h"
+#include "limits.h"
 #include "uri.h"
 
 #include <stdlib.h>
@@ -426,6 +427,63 @@ static void check_norm_error(const char *path, const char *base, const char *cod
     if (rc == 0)
         free(out);
     err_free(&err);
+}
+
+/* "/" then `len` - 1 bytes of "aaaa...", with a '/' every 200 bytes (new). */
+static char *long_path(size_t len)
+{
+    char *path = malloc(len + 1);
+    for (size_t i = 0; i < len; i++)
+        path[i] = i % 200 == 0 ? '/' : 'a';
+    path[len] = '\0';
+    if (len > 1 && path[len - 1] == '/')
+        path[len - 1] = 'b';
+    return path;
+}
+
+TEST(normalize_refuses_paths_past_4096_bytes)
+{
+    CHECK_INT(LIMIT_CONTENT_PATH_BYTES, 4096);
+    /* At the limit: stored. */
+    char *path = long_path(LIMIT_CONTENT_PATH_BYTES);
+    check_norm(path, NULL, path);
+    free(path);
+    /* One byte past it, and 120 KB, as the hardening run sent. */
+    static const size_t lengths[] = {LIMIT_CONTENT_PATH_BYTES + 1, 120 * 1024};
+    for (size_t i = 0; i < sizeof lengths / sizeof lengths[0]; i++) {
+        path = long_path(lengths[i]);
+        char *out = NULL;
+        struct err err;
+        err_init(&err);
+        CHECK_INT(uri_normalize_path(path, NULL, &out, &err), -1);
+        CHECK_INT(err.kind, ERR_TOO_LONG);
+        CHECK_STR(err.code, "path-too-long");
+        CHECK(strncmp(err.field, path, 100) == 0);
+        CHECK(out == NULL);
+        err_free(&err);
+        free(path);
+    }
+    /* What counts is the normalised path: "." segments and doubled '/' go. */
+    size_t dots = 3000;
+    char *padded = malloc(dots * 2 + 16);
+    strcpy(padded, "/data");
+    for (size_t i = 0; i < dots; i++)
+        strcat(padded, "/.");
+    strcat(padded, "//x.dsf");
+    check_norm(padded, NULL, "/data/x.dsf");
+    free(padded);
+    /* A relative path counts with the folder it is read against. */
+    char *base = long_path(4050);
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_normalize_path("sub/folder/that/goes/past/the/limit/by/a/little/more/than/"
+                                 "ninety/six/bytes/in/all/x.dsf",
+                                 base, &out, &err),
+              -1);
+    CHECK_STR(err.code, "path-too-long");
+    err_free(&err);
+    free(base);
 }
 
 TEST(normalize_separators_and_dots)
