@@ -1393,6 +1393,189 @@ static int parse_formulas(struct dson_file *file, const char *file_path, struct 
     return 0;
 }
 
+/* The index of the scene instance a "#id" reference names, or -1. */
+static long instance_named(const struct id_entry *by_id, size_t count, const char *uri)
+{
+    struct uri parsed;
+    long found = -1;
+    if (uri == NULL || uri_parse(uri, &parsed, NULL) != 0)
+        return -1;
+    /* As hierarchy.c reads them: the fragment names an instance of this
+     * scene, whatever file part is written before it. */
+    if (parsed.asset_id != NULL && parsed.asset_id[0] != '\0')
+        found = index_find(by_id, count, parsed.asset_id);
+    uri_free(&parsed);
+    return found;
+}
+
+/* "a -> b -> ... -> a" of a loop in `next` from `at`, into `out`. */
+static void describe_loop(const struct dson_file *file, const long *next, long at, char *out,
+                          size_t size)
+{
+    size_t used = 0;
+    long walk = at;
+    out[0] = '\0';
+    do {
+        int n = snprintf(out + used, size - used, "%s%s", used ? " -> " : "",
+                         file->instances[walk].id);
+        if (n < 0 || (size_t)n >= size - used)
+            return;
+        used += (size_t)n;
+        walk = next[walk];
+    } while (walk != at);
+    snprintf(out + used, size - used, " -> %s", file->instances[at].id);
+}
+
+/*
+ * The first loop in `next` (each instance's one successor, -1 for none),
+ * as the index of an instance on it; -1 when there is none. `state` is
+ * scratch of `count` bytes: 1 = on the chain being walked, 2 = known to
+ * end. Linear: every instance is walked once.
+ */
+static long find_loop(const long *next, size_t count, unsigned char *state)
+{
+    memset(state, 0, count);
+    for (size_t i = 0; i < count; i++) {
+        long at = (long)i;
+        while (at >= 0 && state[at] == 0) {
+            state[at] = 1;
+            at = next[at];
+        }
+        if (at >= 0 && state[at] == 1)
+            return at;
+        at = (long)i;
+        while (at >= 0 && state[at] == 1) {
+            state[at] = 2;
+            at = next[at];
+        }
+    }
+    return -1;
+}
+
+/*
+ * Scene instances whose parents loop, and followers that follow themselves:
+ * refused at ingest rather than found by every query. A query refuses the
+ * parent loop too, but a conform_target naming the follower or one of its
+ * own descendants is silently ignored there, and conform_targets that follow
+ * each other round make every answer 422 conform-cycle once the names of
+ * their nodes match.
+ */
+static int check_scene_cycles(const struct dson_file *file, struct err *err)
+{
+    size_t count = file->instance_count;
+    struct id_entry *by_id = NULL;
+    long *parent = NULL, *target = NULL, *first_child = NULL, *next_sibling = NULL;
+    long *stack = NULL;
+    size_t *enter = NULL, *leave = NULL;
+    unsigned char *state = NULL;
+    char loop[360], field[96];
+    int rc = -1;
+    if (count == 0)
+        return 0;
+    by_id = malloc(count * sizeof *by_id);
+    parent = malloc(count * sizeof *parent);
+    target = malloc(count * sizeof *target);
+    first_child = malloc(count * sizeof *first_child);
+    next_sibling = malloc(count * sizeof *next_sibling);
+    stack = malloc(count * sizeof *stack);
+    enter = malloc(count * sizeof *enter);
+    leave = malloc(count * sizeof *leave);
+    state = malloc(count);
+    if (by_id == NULL || parent == NULL || target == NULL || first_child == NULL ||
+        next_sibling == NULL || stack == NULL || enter == NULL || leave == NULL || state == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    for (size_t i = 0; i < count; i++)
+        by_id[i] = (struct id_entry){file->instances[i].id, i};
+    qsort(by_id, count, sizeof *by_id, compare_id_entries);
+    for (size_t i = 0; i < count; i++) {
+        const struct dson_instance *instance = &file->instances[i];
+        parent[i] = instance->parent_id != NULL ? index_find(by_id, count, instance->parent_id)
+                                                : -1;
+        target[i] = instance_named(by_id, count, instance->conform_target);
+    }
+
+    long at = find_loop(parent, count, state);
+    if (at >= 0) {
+        describe_loop(file, parent, at, loop, sizeof loop);
+        snprintf(field, sizeof field, "/scene/nodes/%ld/%s", at,
+                 file->instances[at].parent_in_place ? "parent_in_place" : "parent");
+        err_set(err, ERR_UNPROCESSABLE, "parent-cycle", "scene instance parent cycle: %s", loop);
+        err_set_field(err, field);
+        goto out;
+    }
+
+    /* The parent forest in depth-first order: b is under a (or is a) when
+     * enter[a] <= enter[b] < leave[a]. Children are listed in reverse file
+     * order, which the test does not mind. */
+    for (size_t i = 0; i < count; i++)
+        first_child[i] = next_sibling[i] = -1;
+    for (size_t i = 0; i < count; i++) {
+        if (parent[i] >= 0) {
+            next_sibling[i] = first_child[parent[i]];
+            first_child[parent[i]] = (long)i;
+        }
+    }
+    size_t clock = 0;
+    for (size_t root = 0; root < count; root++) {
+        if (parent[root] >= 0)
+            continue;
+        size_t depth = 0;
+        stack[depth++] = (long)root;
+        enter[root] = clock++;
+        while (depth > 0) {
+            long top = stack[depth - 1];
+            long child = first_child[top];
+            if (child >= 0) {
+                first_child[top] = next_sibling[child]; /* consumed */
+                enter[child] = clock++;
+                stack[depth++] = child;
+            } else {
+                leave[top] = clock;
+                depth--;
+            }
+        }
+    }
+
+    for (size_t i = 0; i < count; i++) {
+        long t = target[i];
+        if (t < 0 || !(enter[i] <= enter[t] && enter[t] < leave[i]))
+            continue;
+        snprintf(field, sizeof field, "/scene/nodes/%zu/conform_target", i);
+        if ((size_t)t == i)
+            err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
+                    "scene instance %.200s has itself as its conform_target", file->instances[i].id);
+        else
+            err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
+                    "scene instance %.150s follows %.150s, which is under it",
+                    file->instances[i].id, file->instances[t].id);
+        err_set_field(err, field);
+        goto out;
+    }
+    at = find_loop(target, count, state);
+    if (at >= 0) {
+        describe_loop(file, target, at, loop, sizeof loop);
+        snprintf(field, sizeof field, "/scene/nodes/%ld/conform_target", at);
+        err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
+                "scene instances follow each other round: %s", loop);
+        err_set_field(err, field);
+        goto out;
+    }
+    rc = 0;
+out:
+    free(by_id);
+    free(parent);
+    free(target);
+    free(first_child);
+    free(next_sibling);
+    free(stack);
+    free(enter);
+    free(leave);
+    free(state);
+    return rc;
+}
+
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err)
 {
     struct node_index index = {0};
@@ -1470,6 +1653,8 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
             }
         }
     }
+    if (check_scene_cycles(file, err) != 0)
+        goto out;
     /* Walk each parent chain; state 1 = on the current chain, 2 = known to end at a root. */
     for (size_t i = 0; i < file->node_count; i++) {
         long at = (long)i;

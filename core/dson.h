@@ -228,14 +228,23 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
  * path `file_path` (normalised): "#id" and "/same/path#id" name this file,
  * other paths are normalised (relative ones against this file's folder);
  * the name scheme ("name:/path#Name") names a node by name, then by id.
- * Checks that same-file parents exist and form no cycle. A source that does
+ * Checks that same-file parents exist and form no cycle, and that scene
+ * instances (by their "#id" parent and conform_target) do not loop either;
+ * references to ids that are no instance of the scene are left alone, as a
+ * query leaves them. A source that does
  * not name a node (no '#', or the name scheme) is kept as written, unresolved.
  * Modifier parents resolve the same way (an absent one names this file,
  * id NULL; "#geometry" need not be a node); alias targets are parsed with
  * formula_url_parse and every formula with formula_parse, against the same
  * path. Errors (field = JSON pointer of the reference):
  *   ERR_UNPROCESSABLE "unknown-parent"   "#id" parent that is not a node of this file
- *   ERR_UNPROCESSABLE "parent-cycle"     (detail lists the cycle)
+ *   ERR_UNPROCESSABLE "parent-cycle"     node parents, or scene instance parents, that
+ *                                        loop (detail lists the cycle; field: the
+ *                                        parent or parent_in_place of one on it)
+ *   ERR_UNPROCESSABLE "conform-cycle"    a scene instance whose conform_target is itself
+ *                                        or one of its own descendants, or instances
+ *                                        whose conform_targets follow each other round
+ *                                        (field: the conform_target of one of them)
  *   ERR_UNPROCESSABLE "invalid-reference" a node or modifier parent that cannot name
  *                                        an asset
  *   ERR_UNPROCESSABLE "invalid-formula-url" an alias target_channel that does not parse

@@ -661,6 +661,79 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
     api_server_cleanup(&s);
 }
 
+/* ==== scene cycles ==== */
+
+#define SCENE_URL "/v1/files/Scenes/dsond/Loop.duf"
+#define SCENE_OPEN "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"/Scenes/dsond/Loop.duf\"}, \"scene\": {\"nodes\": ["
+#define SCENE_CLOSE "]}}"
+/* An instance of the keys figure, with more members. */
+#define INSTANCE(id, more) \
+    "{\"id\": \"" id "\", \"url\": \"/data/dsond/Test/Keys.dsf#Fig\"" more "}"
+
+TEST(scene_parent_and_conform_loops_are_422_at_ingest)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    static const struct {
+        const char *what, *doc, *code, *field;
+    } cases[] = {
+        {"conformed to itself",
+         SCENE_OPEN INSTANCE("Fig", "") ", " INSTANCE("Shirt", ", \"conform_target\": \"#Shirt\"")
+             SCENE_CLOSE,
+         "conform-cycle", "/scene/nodes/1/conform_target"},
+        {"conformed to its own child",
+         SCENE_OPEN INSTANCE("Shirt", ", \"conform_target\": \"#Sleeve\"") ", "
+             INSTANCE("Sleeve", ", \"parent\": \"#Shirt\"") SCENE_CLOSE,
+         "conform-cycle", "/scene/nodes/0/conform_target"},
+        {"conformed to each other",
+         SCENE_OPEN INSTANCE("Fig", "") ", "
+             INSTANCE("A", ", \"parent\": \"#Fig\", \"conform_target\": \"#B\"") ", "
+             INSTANCE("B", ", \"parent\": \"#Fig\", \"conform_target\": \"#A\"") SCENE_CLOSE,
+         "conform-cycle", "/scene/nodes/1/conform_target"},
+        {"its own parent", SCENE_OPEN INSTANCE("A", ", \"parent\": \"#A\"") SCENE_CLOSE,
+         "parent-cycle", "/scene/nodes/0/parent"},
+        {"parents round three instances",
+         SCENE_OPEN INSTANCE("A", ", \"parent\": \"#C\"") ", " INSTANCE("B", ", \"parent\": \"#A\"")
+             ", " INSTANCE("C", ", \"parent\": \"#B\"") SCENE_CLOSE,
+         "parent-cycle", "/scene/nodes/0/parent"},
+        {"parent_in_place round two",
+         SCENE_OPEN INSTANCE("A", ", \"parent_in_place\": \"#B\"") ", "
+             INSTANCE("B", ", \"parent\": \"#A\"") SCENE_CLOSE,
+         "parent-cycle", "/scene/nodes/0/parent_in_place"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct api_response r;
+        api_put(&s, SCENE_URL, cases[i].doc, strlen(cases[i].doc), &r);
+        CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
+        api_response_free(&r);
+        /* By POST (the path from asset_info.id) the same. */
+        api_post_text(&s, "/v1/files", cases[i].doc, &r);
+        CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
+        api_response_free(&r);
+        api_get(&s, SCENE_URL, &r);
+        CHECK_MSG(r.status == 404, "%s: the scene was stored: %s", cases[i].what,
+                  api_describe(&r));
+        api_response_free(&r);
+        CHECK_UNHARMED(&s, known, cases[i].what);
+    }
+    /* A follower as DAZ Studio writes it (parented to the figure and
+     * conformed to it) is no loop, and answers. */
+    const char *good = SCENE_OPEN INSTANCE("Fig", "") ", "
+        INSTANCE("Shirt", ", \"parent\": \"#Fig\", \"conform_target\": \"#Fig\"") SCENE_CLOSE;
+    struct api_response r;
+    api_put(&s, SCENE_URL, good, strlen(good), &r);
+    CHECK_MSG(r.status == 201, "a conformed follower: %s", api_describe(&r));
+    api_response_free(&r);
+    api_post_text(&s, "/v1/transforms", "{\"figure\": \"/Scenes/dsond/Loop.duf#Fig\"}", &r);
+    CHECK_MSG(r.status == 200, "a query of the good scene: %s", api_describe(&r));
+    api_response_free(&r);
+    CHECK_UNHARMED(&s, known, "the good scene");
+    free(known);
+    api_server_cleanup(&s);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "strict");

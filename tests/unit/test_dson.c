@@ -912,6 +912,152 @@ TEST(resolve_nodes_per_file_is_not_quadratic)
     err_free(&err);
 }
 
+/* ---- scene instances: parent and conform_target loops ------------------ */
+
+#define SCENE_PATH "/Scenes/T/Scene.duf"
+#define SCENE(instances) "{'file_version':'0.6.0.0','asset_info':{'id':'/Scenes/T/Scene.duf'}," \
+                         "'scene':{'nodes':[" instances "]}}"
+#define INST(id, extra) "{'id':'" id "','url':'/data/T/Fig.dsf#F'" extra "}"
+
+static void check_scene_ok_at(const char *file, int line, const char *text)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(text, SCENE_PATH, &doc, &err);
+    if (rc != 0)
+        harness_fail(file, line, "refused: %s %s (field %s)", err.code, err.detail, err.field);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+#define CHECK_SCENE_OK(text) check_scene_ok_at(__FILE__, __LINE__, (text))
+
+TEST(scene_parent_loops_are_parent_cycle)
+{
+    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent':'#A'")), SCENE_PATH, ERR_UNPROCESSABLE,
+                        "parent-cycle", "/scene/nodes/0/parent");
+    CHECK_RESOLVE_ERROR(SCENE(INST("Root", "") "," INST("A", ",'parent':'#B'") ","
+                              INST("B", ",'parent':'#C'") "," INST("C", ",'parent':'#A'") ","
+                              INST("Hanger", ",'parent':'#A'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", "/scene/nodes/1/parent");
+    /* parent_in_place loops as well, and is named as written. */
+    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent_in_place':'#B'") ","
+                              INST("B", ",'parent_in_place':'#A'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle",
+                        "/scene/nodes/0/parent_in_place");
+    /* The file part of the reference does not matter: "#id" is an instance. */
+    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent':'/Scenes/T/Scene.duf#B'") ","
+                              INST("B", ",'parent':'#A'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", NULL);
+
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(resolve_text(SCENE(INST("A", ",'parent':'#B'") "," INST("B", ",'parent':'#A'")),
+                           SCENE_PATH, &doc, &err),
+              -1);
+    CHECK_MSG(strstr(err.detail, "A -> B -> A") != NULL, "detail: %s", err.detail);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(scene_conform_loops_are_conform_cycle)
+{
+    /* Itself. */
+    CHECK_RESOLVE_ERROR(SCENE(INST("Fig", "") "," INST("Shirt", ",'conform_target':'#Shirt'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
+                        "/scene/nodes/1/conform_target");
+    /* One of its own descendants, near or far. */
+    CHECK_RESOLVE_ERROR(SCENE(INST("Shirt", ",'conform_target':'#Sleeve'") ","
+                              INST("Sleeve", ",'parent':'#Shirt'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
+                        "/scene/nodes/0/conform_target");
+    CHECK_RESOLVE_ERROR(SCENE(INST("Cuff", ",'parent':'#Sleeve'") ","
+                              INST("Shirt", ",'conform_target':'#Cuff'") ","
+                              INST("Sleeve", ",'parent_in_place':'#Shirt'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
+                        "/scene/nodes/1/conform_target");
+    /* Followers that follow each other round. */
+    CHECK_RESOLVE_ERROR(SCENE(INST("Fig", "") "," INST("A", ",'parent':'#Fig','conform_target':'#B'") ","
+                              INST("B", ",'parent':'#Fig','conform_target':'#A'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
+                        "/scene/nodes/1/conform_target");
+    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'conform_target':'#B'") ","
+                              INST("B", ",'conform_target':'#C'") ","
+                              INST("C", ",'conform_target':'#B'")),
+                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
+                        "/scene/nodes/1/conform_target");
+
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(resolve_text(SCENE(INST("A", ",'conform_target':'#B'") ","
+                                 INST("B", ",'conform_target':'#C'") ","
+                                 INST("C", ",'conform_target':'#A'")),
+                           SCENE_PATH, &doc, &err),
+              -1);
+    CHECK_MSG(strstr(err.detail, "A -> B -> C -> A") != NULL, "detail: %s", err.detail);
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
+TEST(scene_followers_as_daz_studio_writes_them_are_accepted)
+{
+    /* Clothing parented to the figure and conformed to it; two garments on
+     * one figure; a chain of followers; a target that is not an instance of
+     * this scene (a query leaves such a follower alone); a parent outside
+     * the scene (the instance is a root here). */
+    CHECK_SCENE_OK(SCENE(INST("Fig", "") ","
+                         INST("Shirt", ",'parent':'#Fig','conform_target':'#Fig'") ","
+                         INST("Pants", ",'parent':'#Fig','conform_target':'#Fig'") ","
+                         INST("Belt", ",'parent':'#Pants','conform_target':'#Pants'") ","
+                         INST("Hat", ",'conform_target':'#Fig'") ","
+                         INST("Scarf", ",'conform_target':'#Nobody'") ","
+                         INST("Prop", ",'parent':'#Elsewhere'")));
+    /* A follower's sibling subtree may hold its target. */
+    CHECK_SCENE_OK(SCENE(INST("Root", "") "," INST("A", ",'parent':'#Root','conform_target':'#C'") ","
+                         INST("B", ",'parent':'#Root'") "," INST("C", ",'parent':'#B'")));
+}
+
+TEST(scene_cycle_checks_are_linear)
+{
+    /* 100000 instances, each the child of the one before and conformed to
+     * the first: found in linear time, as the node parents are. */
+    size_t n = LIMIT_DEFAULT_NODES_PER_FILE;
+    json_t *nodes = json_array();
+    for (size_t i = 0; i < n; i++) {
+        char id[32], parent[40];
+        snprintf(id, sizeof id, "i%zu", i);
+        json_t *node = json_pack("{s:s, s:s}", "id", id, "url", "/data/T/Fig.dsf#F");
+        if (i > 0) {
+            snprintf(parent, sizeof parent, "#i%zu", i - 1);
+            json_object_set_new(node, "parent", json_string(parent));
+            json_object_set_new(node, "conform_target", json_string("#i0"));
+        }
+        json_array_append_new(nodes, node);
+    }
+    json_t *root = json_pack("{s:s, s:{}, s:{s:o}}", "file_version", "0.6.0.0", "asset_info",
+                             "scene", "nodes", nodes);
+    struct limits limits = LIMITS_DEFAULT;
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    alarm(10);
+    CHECK_INT(dson_parse(root, &limits, &doc, &err), 0);
+    CHECK_INT(dson_resolve_refs(&doc, SCENE_PATH, &err), 0);
+    /* Closing the chain into a loop is found as fast. */
+    dson_file_free(&doc);
+    json_object_set_new(json_array_get(nodes, 0), "parent", json_string("#i99999"));
+    err_clear(&err);
+    CHECK_INT(dson_parse(root, &limits, &doc, &err), 0);
+    CHECK_INT(dson_resolve_refs(&doc, SCENE_PATH, &err), -1);
+    CHECK_STR(err.code, "parent-cycle");
+    alarm(0);
+    dson_file_free(&doc);
+    json_decref(root);
+    err_free(&err);
+}
+
 /* ---- modifier_library ------------------------------------------------------ */
 
 #define MORPH_PATH "/data/T/Morphs/Morph.dsf"
