@@ -12,6 +12,16 @@
 #include "locate.h"
 #include "uri.h"
 
+/* Whether `text` is decimal digits only: strtoll alone would also take a
+ * sign and leading space ("+5", " 5"), which no cursor of ours has. */
+static bool all_digits(const char *text)
+{
+    for (const char *p = text; *p != '\0'; p++)
+        if (*p < '0' || *p > '9')
+            return false;
+    return text[0] != '\0';
+}
+
 static int parse_limit(const char *text, size_t *out, struct err *err)
 {
     if (text == NULL || text[0] == '\0') {
@@ -20,8 +30,8 @@ static int parse_limit(const char *text, size_t *out, struct err *err)
     }
     char *end = NULL;
     errno = 0;
-    long long value = strtoll(text, &end, 10);
-    if (errno != 0 || end == text || *end != '\0' || value < 1 || value > CATALOG_PAGE_MAX) {
+    long long value = all_digits(text) ? strtoll(text, &end, 10) : -1;
+    if (errno != 0 || value < 1 || value > CATALOG_PAGE_MAX) {
         err_set(err, ERR_INVALID, "invalid-parameter",
                 "limit \"%.40s\" must be an integer from 1 to %d", text, CATALOG_PAGE_MAX);
         err_set_field(err, "limit");
@@ -39,8 +49,8 @@ static int parse_offset_cursor(const char *text, long long *out, struct err *err
     }
     char *end = NULL;
     errno = 0;
-    long long value = strtoll(text, &end, 10);
-    if (errno != 0 || end == text || *end != '\0' || value < 0) {
+    long long value = all_digits(text) ? strtoll(text, &end, 10) : -1;
+    if (errno != 0 || value < 0) {
         err_set(err, ERR_INVALID, "invalid-parameter",
                 "cursor \"%.40s\" is not one this server handed out", text);
         err_set_field(err, "cursor");

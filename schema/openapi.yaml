@@ -297,7 +297,7 @@
             "name": "limit",
             "in": "query",
             "required": false,
-            "description": "page size",
+            "description": "page size, in decimal digits (no sign, no space)",
             "schema": {
               "type": "integer",
               "minimum": 1,
@@ -2215,7 +2215,7 @@
             "name": "limit",
             "in": "query",
             "required": false,
-            "description": "page size",
+            "description": "page size, in decimal digits (no sign, no space)",
             "schema": {
               "type": "integer",
               "minimum": 1,
@@ -2565,7 +2565,7 @@
             "name": "limit",
             "in": "query",
             "required": false,
-            "description": "page size",
+            "description": "page size, in decimal digits (no sign, no space)",
             "schema": {
               "type": "integer",
               "minimum": 1,
@@ -3696,7 +3696,7 @@
             "name": "limit",
             "in": "query",
             "required": false,
-            "description": "page size",
+            "description": "page size, in decimal digits (no sign, no space)",
             "schema": {
               "type": "integer",
               "minimum": 1,
@@ -6643,7 +6643,7 @@
         "name": "limit",
         "in": "query",
         "required": false,
-        "description": "page size",
+        "description": "page size, in decimal digits (no sign, no space)",
         "schema": {
           "type": "integer",
           "minimum": 1,

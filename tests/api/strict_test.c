@@ -203,6 +203,45 @@ TEST(get_numbers_are_json_numbers)
     api_server_cleanup(&s);
 }
 
+TEST(limits_and_cursors_are_decimal_digits)
+{
+    struct api_server s;
+    char *known;
+    if (!start(&s, &known))
+        return;
+    /* strtoll reads a sign and leading space as well; no page size or
+     * cursor of ours has them. */
+    static const char *const bad[] = {"%2B5", "%205", "5%20", "-1", "0x5", "5.0", "1e2", "%09" "5"};
+    static const char *const lists[] = {"/v1/files", "/v1/unresolved", KEYS_URL "/nodes",
+                                        KEYS_URL "/modifiers"};
+    for (size_t l = 0; l < sizeof lists / sizeof lists[0]; l++) {
+        for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+            char url[300], what[300];
+            struct api_response r;
+            snprintf(url, sizeof url, "%s?limit=%s", lists[l], bad[i]);
+            api_get(&s, url, &r);
+            snprintf(what, sizeof what, "GET %s", url);
+            CHECK_PROBLEM(r, 400, "invalid-parameter", "limit", what);
+            api_response_free(&r);
+            if (l == 0)
+                continue; /* the file list's cursor is a path */
+            snprintf(url, sizeof url, "%s?cursor=%s", lists[l], bad[i]);
+            api_get(&s, url, &r);
+            snprintf(what, sizeof what, "GET %s", url);
+            CHECK_PROBLEM(r, 400, "invalid-parameter", "cursor", what);
+            api_response_free(&r);
+            CHECK_UNHARMED(&s, known, what);
+        }
+    }
+    struct api_response r;
+    api_get(&s, KEYS_URL "/nodes?limit=2&cursor=1", &r);
+    CHECK_MSG(r.status == 200 && json_array_size(json_object_get(r.json, "nodes")) == 2,
+              "limit=2&cursor=1: %s", api_describe(&r));
+    api_response_free(&r);
+    free(known);
+    api_server_cleanup(&s);
+}
+
 /* ==== NUL in the URL ==== */
 
 /*
