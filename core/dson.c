@@ -1416,8 +1416,8 @@ static void describe_loop(const struct dson_file *file, const long *next, long a
     long walk = at;
     out[0] = '\0';
     do {
-        int n = snprintf(out + used, size - used, "%s%s", used ? " -> " : "",
-                         file->instances[walk].id);
+        int n =
+            snprintf(out + used, size - used, "%s%s", used ? " -> " : "", file->instances[walk].id);
         if (n < 0 || (size_t)n >= size - used)
             return;
         used += (size_t)n;
@@ -1491,8 +1491,8 @@ static int check_scene_cycles(const struct dson_file *file, struct err *err)
     qsort(by_id, count, sizeof *by_id, compare_id_entries);
     for (size_t i = 0; i < count; i++) {
         const struct dson_instance *instance = &file->instances[i];
-        parent[i] = instance->parent_id != NULL ? index_find(by_id, count, instance->parent_id)
-                                                : -1;
+        parent[i] =
+            instance->parent_id != NULL ? index_find(by_id, count, instance->parent_id) : -1;
         target[i] = instance_named(by_id, count, instance->conform_target);
     }
 
@@ -1545,7 +1545,8 @@ static int check_scene_cycles(const struct dson_file *file, struct err *err)
         snprintf(field, sizeof field, "/scene/nodes/%zu/conform_target", i);
         if ((size_t)t == i)
             err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
-                    "scene instance %.200s has itself as its conform_target", file->instances[i].id);
+                    "scene instance %.200s has itself as its conform_target",
+                    file->instances[i].id);
         else
             err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
                     "scene instance %.150s follows %.150s, which is under it",

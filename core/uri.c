@@ -119,8 +119,8 @@ struct part_decoder {
     bool strict;
 };
 
-static int decode_part(const struct part_decoder *d, const char *start, const char *end,
-                       char **out, struct err *err)
+static int decode_part(const struct part_decoder *d, const char *start, const char *end, char **out,
+                       struct err *err)
 {
     return decode(start, (size_t)(end - start), (size_t)(start - d->text), d->strict, out, err);
 }

@@ -67,8 +67,7 @@ static json_t *flag_value(const char *value)
  * here rather than read by strtod. Returns the number (new), or NULL after
  * recording the error: `code` with `field`.
  */
-static json_t *number_value(const char *value, const char *code, const char *field,
-                            struct err *err)
+static json_t *number_value(const char *value, const char *code, const char *field, struct err *err)
 {
     double number;
     if (value != NULL && decode_json_number(value, &number) == 0) {

@@ -130,7 +130,7 @@ struct http_server {
 struct url_problem {
     bool found;
     char detail[200];
-    char field[160];   /* the query argument's name, or the URL (path) as sent */
+    char field[160]; /* the query argument's name, or the URL (path) as sent */
 };
 
 struct http_request {
@@ -958,8 +958,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
          * the path or an argument short, "/healthz\0/x" being served as
          * /healthz; a raw NUL shows as on_uri's copy of the URL ending before
          * the HTTP version that MHD split off after it. */
-        if (version != NULL && version[0] != '\0' &&
-            (uintptr_t)version > req->raw_uri_end + 1 &&
+        if (version != NULL && version[0] != '\0' && (uintptr_t)version > req->raw_uri_end + 1 &&
             (uintptr_t)version - req->raw_uri_end <= HTTP_CONNECTION_MEMORY) {
             snprintf(req->url.detail, sizeof req->url.detail,
                      "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
@@ -1244,8 +1243,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_EXTERNAL_LOGGER, (intptr_t)on_mhd_log, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_SOCK_ADDR, 0, &address};
-    options[count++] =
-        (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK, (intptr_t)on_uri, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK, (intptr_t)on_uri, NULL};
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_UNESCAPE_CALLBACK, (intptr_t)unescape, NULL};
     /* A pool of one is no pool (MHD warns); one thread runs in the poller. */

@@ -4,7 +4,8 @@
  * that the daemon is unharmed: /healthz answers and a known transform
  * query answers byte for byte what it answered before.
  *
- *   GET numbers        time and channel values are JSON numbers, no more
+ *   GET numbers        time and channel values are JSON numbers, no more;
+ *                      limit and cursor are decimal digits
  *   NUL in the URL     raw or %00, in the path or a query argument
  *   percent-encoding   '%' without two hex digits in the URL path, in
  *                      channel keys and in request URIs
@@ -171,6 +172,7 @@ TEST(get_numbers_are_json_numbers)
     api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&time", &r);
     CHECK_PROBLEM(r, 400, "invalid-parameter", "time", "time without a value");
     api_response_free(&r);
+    CHECK_UNHARMED(&s, known, "time without a value");
 
     /* JSON numbers of every shape answer as the same number in a POST does. */
     static const char *const numbers[] = {"0", "-0", "7", "-12.5", "1.5e1", "2E-1", "1e+2",
@@ -223,6 +225,7 @@ TEST(limits_and_cursors_are_decimal_digits)
             snprintf(what, sizeof what, "GET %s", url);
             CHECK_PROBLEM(r, 400, "invalid-parameter", "limit", what);
             api_response_free(&r);
+            CHECK_UNHARMED(&s, known, what);
             if (l == 0)
                 continue; /* the file list's cursor is a path */
             snprintf(url, sizeof url, "%s?cursor=%s", lists[l], bad[i]);
@@ -653,6 +656,7 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
         raw_call(&s, "DELETE", file_url, strlen(file_url), NULL, 0, &r);
         CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
         api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
 
         /* The path of a POST is its asset_info.id: the same 414. */
         json_t *doc = json_loads(data, 0, NULL);
@@ -680,6 +684,7 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
         api_post_json(&s, "/v1/transforms", query, &r);
         CHECK_PROBLEM(r, 414, "path-too-long", "figure", what);
         api_response_free(&r);
+        CHECK_UNHARMED(&s, known, what);
         json_decref(query);
         free(parent);
         json_decref(doc);
@@ -747,6 +752,7 @@ TEST(scene_parent_and_conform_loops_are_422_at_ingest)
         api_put(&s, SCENE_URL, cases[i].doc, strlen(cases[i].doc), &r);
         CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
         api_response_free(&r);
+        CHECK_UNHARMED(&s, known, cases[i].what);
         /* By POST (the path from asset_info.id) the same. */
         api_post_text(&s, "/v1/files", cases[i].doc, &r);
         CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);

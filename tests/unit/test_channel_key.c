@@ -331,9 +331,15 @@ TEST(error_bad_percent_encoding)
     /* Keys are a request's: a '%' without two hex digits is refused, not
      * kept in the id (where the key would then match nothing). */
     static const char *const bad[] = {
-        "hip%zz?rotation/x",         "h%4?rotation/x",          "hip%?rotation/x",
-        "#a%?rotation/x",            "/data/x%zz.dsf#a?rotation/x", "hip?rotation/x%",
-        "name://@selection/h%g0:?rotation/x", "A%00?rotation/x",  "/data/x.dsf#100%?value",
+        "hip%zz?rotation/x",
+        "h%4?rotation/x",
+        "hip%?rotation/x",
+        "#a%?rotation/x",
+        "/data/x%zz.dsf#a?rotation/x",
+        "hip?rotation/x%",
+        "name://@selection/h%g0:?rotation/x",
+        "A%00?rotation/x",
+        "/data/x.dsf#100%?value",
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
         check_error(bad[i], "invalid-channel-key");

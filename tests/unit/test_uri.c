@@ -236,8 +236,8 @@ TEST(parse_strict_refuses_bad_percent_encoding)
         CHECK_INT(err.kind, ERR_INVALID);
         CHECK_STR(err.code, "invalid-uri");
         CHECK_STR(err.field, bad[i].text);
-        CHECK_MSG(err.offset == bad[i].offset, "\"%s\": offset %lld, expected %lld",
-                  bad[i].text, err.offset, bad[i].offset);
+        CHECK_MSG(err.offset == bad[i].offset, "\"%s\": offset %lld, expected %lld", bad[i].text,
+                  err.offset, bad[i].offset);
         if (rc == 0)
             uri_free(&u);
         err_free(&err);
