@@ -42,16 +42,27 @@ struct uri {
  */
 int uri_parse(const char *text, struct uri *out, struct err *err);
 
+/*
+ * uri_parse for the URIs a request gives (channel keys, figure, nodes, pose,
+ * ?uri=): a '%' must be followed by two hex digits there, as RFC 3986 and
+ * uri_encode write it. Documents stay lenient (uri_parse, uri_decode), since
+ * real files contain such text and a reference that is refused here would
+ * make a whole file refused; a client can always write "%25".
+ * Errors: uri_parse's, and ERR_INVALID "invalid-uri" for a '%' that is not
+ * followed by two hex digits (offset = where, field = the text).
+ */
+int uri_parse_strict(const char *text, struct uri *out, struct err *err);
+
 /* Releases the strings of `u` and zeroes it. Accepts NULL. */
 void uri_free(struct uri *u);
 
 /*
  * Percent-decodes `len` bytes of `text` into a new NUL-terminated string
  * (caller frees). A '%' not followed by two hex digits is kept literally, as
- * real files contain such text. Errors: ERR_INVALID "invalid-uri" for %00;
- * ERR_INVALID "invalid-utf8" when the decoded text is not UTF-8 ("%ff",
- * an overlong "%c0%af"), so that nothing decoded can fail to be shown;
- * ERR_INTERNAL.
+ * real files contain such text (uri_parse_strict refuses it in requests).
+ * Errors: ERR_INVALID "invalid-uri" for %00; ERR_INVALID "invalid-utf8"
+ * when the decoded text is not UTF-8 ("%ff", an overlong "%c0%af"), so that
+ * nothing decoded can fail to be shown; ERR_INTERNAL.
  */
 int uri_decode(const char *text, size_t len, char **out, struct err *err);
 
@@ -68,12 +79,13 @@ char *uri_encode(const char *text);
  * "." segments go, a leading '/' is ensured. A path without a leading '/' is
  * taken relative to `base_dir` (the referencing file's folder, itself a
  * normalised path) when `base_dir` is not NULL.
- * Errors (ERR_INVALID, field = the path): "path-escape" for ".." segments
+ * Errors (field = the path): ERR_INVALID "path-escape" for ".." segments
  * and absolute host paths (a first segment ending in ':', as in "C:/..." or
- * "/C:/..."), "invalid-path" for an empty path or a NUL or control
- * character; ERR_INVALID "invalid-utf8" with field "path" for a path that is
- * not UTF-8 (callers with a JSON pointer put theirs in its place). On
- * success *out is new (caller frees).
+ * "/C:/..."), ERR_INVALID "invalid-path" for an empty path or a NUL or
+ * control character; ERR_INVALID "invalid-utf8" with field "path" for a path
+ * that is not UTF-8 (callers with a JSON pointer put theirs in its place);
+ * ERR_TOO_LONG "path-too-long" for a result past LIMIT_CONTENT_PATH_BYTES;
+ * ERR_INTERNAL. On success *out is new (caller frees).
  */
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err);
 

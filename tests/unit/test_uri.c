@@ -3,6 +3,7 @@
  * path keys, folders and node URIs, against core/uri.h and dson-spec §2.
  */
 #include "harness.h"
+#include "limits.h"
 #include "uri.h"
 #include "utf8.h"
 
@@ -238,6 +239,76 @@ TEST(parse_keeps_lone_percent)
     check_parse(&c);
 }
 
+TEST(parse_strict_refuses_bad_percent_encoding)
+{
+    /* What a request gives is strict; each text says where its bad '%' is. */
+    static const struct {
+        const char *text;
+        long long offset;
+    } bad[] = {
+        {"#100%", 4},
+        {"/data/50%zz.dsf#a", 8},
+        {"/data/x.dsf#a%2", 13},
+        {"#%%20x", 1},
+        {"a%4?rotation/x", 1},
+        {"#a?rotation%2", 11},
+        {"name://@selection/l%g0:?rotation/x", 19},
+        {"n%:/data/x.dsf#a", 1},
+        {"#sel%zz:/data/x.dsf#a", 4},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        struct uri u;
+        struct err err;
+        err_init(&err);
+        int rc = uri_parse_strict(bad[i].text, &u, &err);
+        CHECK_MSG(rc == -1, "uri_parse_strict(\"%s\") accepted it", bad[i].text);
+        CHECK_INT(err.kind, ERR_INVALID);
+        CHECK_STR(err.code, "invalid-uri");
+        CHECK_STR(err.field, bad[i].text);
+        CHECK_MSG(err.offset == bad[i].offset, "\"%s\": offset %lld, expected %lld", bad[i].text,
+                  err.offset, bad[i].offset);
+        if (rc == 0)
+            uri_free(&u);
+        err_free(&err);
+        /* The same text from a document is kept as written. */
+        err_init(&err);
+        CHECK_MSG(uri_parse(bad[i].text, &u, &err) == 0, "uri_parse(\"%s\"): %s", bad[i].text,
+                  err.detail);
+        uri_free(&u);
+        err_free(&err);
+    }
+}
+
+TEST(parse_strict_reads_well_formed_uris_as_uri_parse_does)
+{
+    static const char *const good[] = {
+        "/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#hip",
+        "head:/data/Daz%203D/G.dsf#head?center_point/y",
+        "/a%3Fb%3Ac.dsf#x%3Fy%3Az?rotation/x",
+        "name://@selection/hip/l%20thigh:?rotation/z",
+        "#100%25",
+        "/data/x%2f%2F.dsf#%C3%A9",
+        "plain?rotation/x",
+    };
+    for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
+        struct uri lenient, strict;
+        struct err err;
+        err_init(&err);
+        CHECK_MSG(uri_parse(good[i], &lenient, &err) == 0, "uri_parse(\"%s\")", good[i]);
+        CHECK_MSG(uri_parse_strict(good[i], &strict, &err) == 0, "uri_parse_strict(\"%s\"): %s",
+                  good[i], err.detail);
+        CHECK_INT(strict.scheme, lenient.scheme);
+        CHECK_STR_OR_NULL(strict.node_path, lenient.node_path);
+        CHECK_STR_OR_NULL(strict.node_selector, lenient.node_selector);
+        CHECK_STR_OR_NULL(strict.file_path, lenient.file_path);
+        CHECK_STR_OR_NULL(strict.asset_id, lenient.asset_id);
+        CHECK_STR_OR_NULL(strict.property, lenient.property);
+        uri_free(&lenient);
+        uri_free(&strict);
+        err_free(&err);
+    }
+}
+
 TEST(uri_free_accepts_null_and_zeroes)
 {
     uri_free(NULL);
@@ -406,6 +477,63 @@ static void check_norm_error(const char *path, const char *base, const char *cod
     if (rc == 0)
         free(out);
     err_free(&err);
+}
+
+/* "/" then `len` - 1 bytes of "aaaa...", with a '/' every 200 bytes (new). */
+static char *long_path(size_t len)
+{
+    char *path = malloc(len + 1);
+    for (size_t i = 0; i < len; i++)
+        path[i] = i % 200 == 0 ? '/' : 'a';
+    path[len] = '\0';
+    if (len > 1 && path[len - 1] == '/')
+        path[len - 1] = 'b';
+    return path;
+}
+
+TEST(normalize_refuses_paths_past_4096_bytes)
+{
+    CHECK_INT(LIMIT_CONTENT_PATH_BYTES, 4096);
+    /* At the limit: stored. */
+    char *path = long_path(LIMIT_CONTENT_PATH_BYTES);
+    check_norm(path, NULL, path);
+    free(path);
+    /* One byte past it, and 120 KB, as the hardening run sent. */
+    static const size_t lengths[] = {LIMIT_CONTENT_PATH_BYTES + 1, 120 * 1024};
+    for (size_t i = 0; i < sizeof lengths / sizeof lengths[0]; i++) {
+        path = long_path(lengths[i]);
+        char *out = NULL;
+        struct err err;
+        err_init(&err);
+        CHECK_INT(uri_normalize_path(path, NULL, &out, &err), -1);
+        CHECK_INT(err.kind, ERR_TOO_LONG);
+        CHECK_STR(err.code, "path-too-long");
+        CHECK(strncmp(err.field, path, 100) == 0);
+        CHECK(out == NULL);
+        err_free(&err);
+        free(path);
+    }
+    /* What counts is the normalised path: "." segments and doubled '/' go. */
+    size_t dots = 3000;
+    char *padded = malloc(dots * 2 + 16);
+    strcpy(padded, "/data");
+    for (size_t i = 0; i < dots; i++)
+        strcat(padded, "/.");
+    strcat(padded, "//x.dsf");
+    check_norm(padded, NULL, "/data/x.dsf");
+    free(padded);
+    /* A relative path counts with the folder it is read against. */
+    char *base = long_path(4050);
+    char *out = NULL;
+    struct err err;
+    err_init(&err);
+    CHECK_INT(uri_normalize_path("sub/folder/that/goes/past/the/limit/by/a/little/more/than/"
+                                 "ninety/six/bytes/in/all/x.dsf",
+                                 base, &out, &err),
+              -1);
+    CHECK_STR(err.code, "path-too-long");
+    err_free(&err);
+    free(base);
 }
 
 TEST(normalize_separators_and_dots)
