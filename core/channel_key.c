@@ -65,7 +65,10 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
     /* A request's key is parsed strictly: "%zz" and "%4" would otherwise stay
      * in the id as written, and the key be listed as unmatched. */
     if ((strict ? uri_parse_strict : uri_parse)(text, &parsed, err) != 0) {
-        if (err != NULL && err->kind == ERR_INVALID) {
+        /* Text that is not UTF-8 keeps its own code: it says what to fix. */
+        if (err != NULL && err->kind == ERR_INVALID && strcmp(err->code, "invalid-utf8") == 0) {
+            err_set_field(err, text);
+        } else if (err != NULL && err->kind == ERR_INVALID) {
             char why[sizeof err->detail];
             snprintf(why, sizeof why, "%s", err->detail);
             long long offset = err->offset;

@@ -47,7 +47,8 @@ struct channel_key {
  * Errors (ERR_INVALID, field = the key): "invalid-channel-key" for a key of
  * none of the forms or one that is not a URI (a control character, %00, a
  * '%' not followed by two hex digits: keys are parsed with
- * uri_parse_strict; offset = where), "unknown-property" for a property
+ * uri_parse_strict; offset = where), "invalid-utf8" for a key that
+ * decodes to text that is not UTF-8, "unknown-property" for a property
  * outside the list; ERR_INTERNAL.
  */
 int channel_key_parse(const char *text, struct channel_key *out, struct err *err);
