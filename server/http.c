@@ -7,6 +7,14 @@
  * table's flags: the bearer token of writes, ETags and If-None-Match of the
  * answers that have them, the request counters of /metrics, the in-flight
  * count that a graceful stop waits for, and one log line per request.
+ *
+ * So do the HTTP-level refusals. libmicrohttpd 0.9.75 answers malformed
+ * requests itself, with HTML bodies and no hook to replace them, so what
+ * dsond can see first it refuses first, as problem+json, in the handler's
+ * first call: versions other than 1.0 and 1.1, framing that is ambiguous or
+ * not chunked, request targets and heads past dsond's bounds (which sit well
+ * inside the connection memory, so that libmicrohttpd's own 414 and 431
+ * only meet requests far beyond them).
  */
 #include "http.h"
 
@@ -44,9 +52,16 @@
 #include "rig_cache.h"
 #include "sha256.h"
 
-/* MHD's per-connection pool: headers plus one upload chunk. */
+/* MHD's per-connection pool: headers plus one upload chunk. MHD reads
+ * the head into half of it at first and grows into the rest, so heads up
+ * to about 100 KiB fit; beyond, MHD answers 414 or 431 itself, in HTML. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
 #define HTTP_REQUEST_ID_MAX 64
+/* The request target as sent (path and query), at most: 414 uri-too-long.
+ * A 4,096-byte content path percent-encoded whole is 12 KiB. */
+#define HTTP_TARGET_MAX (16 * 1024)
+/* The request line and headers together, at most: 431 headers-too-large. */
+#define HTTP_HEAD_MAX (32 * 1024)
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -126,8 +141,18 @@ struct http_server {
     long long stats_files, stats_nodes, stats_unresolved;
 };
 
+/*
+ * One request, from its request line (the URI log callback, which is the
+ * first thing libmicrohttpd tells) to its completion callback. The access
+ * handler's first call, with the headers, is `head_done`.
+ */
 struct http_request {
     char request_id[HTTP_REQUEST_ID_MAX + 1];
+    char target[201];       /* the request target as sent, cut to 200 bytes, for logs */
+    size_t target_len;      /* its whole length */
+    bool head_done;         /* the handler's first call happened */
+    bool in_flight;         /* counted in server->in_flight */
+    bool must_close;        /* the answer carries Connection: close */
     const struct route *route;
     const char *route_name;
     char *path;
@@ -555,8 +580,9 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
     if (extra.name != NULL)
         MHD_add_response_header(response, extra.name, extra.value);
-    /* While draining, keep-alive clients are told to go elsewhere. */
-    if (atomic_load(&server->draining))
+    /* While draining, keep-alive clients are told to go elsewhere; after
+     * a refused framing nothing more can be read from the connection. */
+    if (atomic_load(&server->draining) || req->must_close)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result result = MHD_queue_response(connection, status, response);
     MHD_destroy_response(response);
@@ -768,7 +794,7 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-    if (atomic_load(&server->draining))
+    if (atomic_load(&server->draining) || req->must_close)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result result = MHD_queue_response(connection, 200, response);
     MHD_destroy_response(response);
@@ -799,6 +825,213 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         atomic_fetch_add(&server->write_epoch, 1);
 }
 
+/*
+ * MHD_OPTION_URI_LOG_CALLBACK, called once the request line is in: the
+ * request starts here rather than at the handler's first call, so that what
+ * MHD refuses after this point (a Content-Length that is not a number, a
+ * header line without a colon) still reaches on_completed and its log
+ * line, and so that the target is measured as sent.
+ */
+static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *connection)
+{
+    (void)cls;
+    (void)connection;
+    struct http_request *req = calloc(1, sizeof *req);
+    if (req == NULL)
+        return NULL;
+    clock_gettime(CLOCK_MONOTONIC, &req->started);
+    req->route_name = METRICS_UNMATCHED;
+    if (uri != NULL) {
+        req->target_len = strlen(uri);
+        /* For the log line, which must stay valid UTF-8 JSON. */
+        size_t i = 0;
+        for (; uri[i] != '\0' && i < sizeof req->target - 1; i++) {
+            unsigned char c = (unsigned char)uri[i];
+            req->target[i] = c >= 0x20 && c < 0x7f ? (char)c : '?';
+        }
+        req->target[i] = '\0';
+    }
+    return req;
+}
+
+/* What a request says about its body's length, from every header. */
+struct framing {
+    unsigned lengths;          /* Content-Length headers */
+    const char *length;        /* the first one's value */
+    bool lengths_differ;
+    unsigned encodings;        /* Transfer-Encoding headers */
+    const char *encoding;      /* the first one's value */
+    unsigned codings;          /* transfer codings in all of them */
+    unsigned chunked;          /* how many of those are chunked */
+    bool last_chunked;         /* the final coding is chunked */
+    bool empty_coding;         /* an empty list element */
+};
+
+static enum MHD_Result collect_framing(void *cls, enum MHD_ValueKind kind, const char *key,
+                                       const char *value)
+{
+    struct framing *f = cls;
+    (void)kind;
+    if (key == NULL || value == NULL)
+        return MHD_YES;
+    if (strcasecmp(key, MHD_HTTP_HEADER_CONTENT_LENGTH) == 0) {
+        /* MHD checked the first one only, and uses it. */
+        if (f->lengths++ == 0)
+            f->length = value;
+        else if (strcmp(value, f->length) != 0)
+            f->lengths_differ = true;
+    } else if (strcasecmp(key, MHD_HTTP_HEADER_TRANSFER_ENCODING) == 0) {
+        if (f->encodings++ == 0)
+            f->encoding = value;
+        for (const char *p = value;; p++) {
+            while (*p == ' ' || *p == '\t')
+                p++;
+            const char *start = p;
+            while (*p != '\0' && *p != ',')
+                p++;
+            const char *end = p;
+            while (end > start && (end[-1] == ' ' || end[-1] == '\t'))
+                end--;
+            size_t len = (size_t)(end - start);
+            f->codings++;
+            f->last_chunked = len == 7 && strncasecmp(start, "chunked", 7) == 0;
+            f->chunked += f->last_chunked;
+            f->empty_coding |= len == 0;
+            if (*p == '\0')
+                break;
+        }
+    }
+    return MHD_YES;
+}
+
+/*
+ * The handler's first call: the request line and headers are in, the body
+ * is not. Everything that refuses a request on its headers alone answers
+ * here, since a response queued now tells MHD to skip the body.
+ */
+static enum MHD_Result begin_request(struct http_server *server, struct MHD_Connection *connection,
+                                     struct http_request *req, const char *url,
+                                     const char *method, const char *version)
+{
+    req->head_done = true;
+    /* Counted from here to on_completed, which a graceful stop waits for. */
+    req->in_flight = true;
+    atomic_fetch_add(&server->in_flight, 1);
+    snprintf(req->method, sizeof req->method, "%s", method);
+    req->path = strdup(url);
+    const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                       "X-Request-ID");
+    if (incoming != NULL && request_id_is_sane(incoming))
+        snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
+    else
+        make_request_id(req->request_id);
+    if (req->path == NULL)
+        return MHD_NO;
+
+    /* The protocol's refusals first, on any route: after them nothing more
+     * of the connection can be read as a request, so each one closes it.
+     * MHD itself answers HTTP/0.x and 2+ (in HTML); 1.2 to 1.9 reach here. */
+    if (strcmp(version, MHD_HTTP_VERSION_1_1) != 0 && strcmp(version, MHD_HTTP_VERSION_1_0) != 0) {
+        req->must_close = true;
+        return send_error(connection, server, req, 505, "http-version-not-supported", no_header,
+                          "%.20s is not supported; dsond speaks HTTP/1.1 and HTTP/1.0", version);
+    }
+    struct framing framing = {0};
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, collect_framing, &framing);
+    /* Exactly what MHD decodes as chunked: one header, that one word. */
+    bool chunked = framing.encodings == 1 && strcasecmp(framing.encoding, "chunked") == 0;
+    if (framing.encodings > 0 && !chunked) {
+        /* Otherwise MHD reads the body until the client closes, and answers
+         * nothing. RFC 9112 6.1: 501 for a coding the server does not know,
+         * 400 when chunked is not the final one (the length is unknowable). */
+        req->must_close = true;
+        if (framing.last_chunked && framing.chunked == 1 && framing.codings > 1 &&
+            !framing.empty_coding)
+            return send_error(connection, server, req, 501, "unsupported-transfer-encoding",
+                              no_header,
+                              "Transfer-Encoding \"%.100s\": dsond decodes no transfer coding but "
+                              "chunked (send a gzip body as it is: it is recognised by its bytes)",
+                              framing.encoding);
+        return send_error(connection, server, req, 400, "invalid-transfer-encoding", no_header,
+                          "Transfer-Encoding \"%.100s\" leaves the body's length unknown: "
+                          "chunked must be its one and final coding",
+                          framing.encoding);
+    }
+    if (framing.lengths > 0 && framing.encodings > 0) {
+        req->must_close = true;
+        return send_error(connection, server, req, 400, "invalid-content-length", no_header,
+                          "Content-Length together with Transfer-Encoding: the body's length is "
+                          "ambiguous");
+    }
+    if (framing.lengths_differ) {
+        req->must_close = true;
+        return send_error(connection, server, req, 400, "invalid-content-length", no_header,
+                          "two different Content-Length values: the body's length is ambiguous");
+    }
+    if (req->target_len > HTTP_TARGET_MAX) {
+        req->must_close = true;
+        return send_error(connection, server, req, 414, "uri-too-long", no_header,
+                          "the request target has %zu bytes, past the limit of %d (many channel "
+                          "keys fit in the body of POST /v1/transforms)",
+                          req->target_len, HTTP_TARGET_MAX);
+    }
+    const union MHD_ConnectionInfo *head =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    if (head != NULL && head->header_size > HTTP_HEAD_MAX) {
+        req->must_close = true;
+        return send_error(connection, server, req, 431, "headers-too-large", no_header,
+                          "the request line and headers have %zu bytes, past the limit of %d",
+                          head->header_size, HTTP_HEAD_MAX);
+    }
+
+    char allowed[64];
+    const struct route *path_route;
+    req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
+    if (path_route != NULL)
+        req->route_name = path_route->name;
+    if (path_route == NULL)
+        return send_error(connection, server, req, 404, "route-not-found", no_header,
+                          "no route %.200s; see GET / for the routes", req->path);
+    if (req->route == NULL)
+        return send_error(connection, server, req, 405, "method-not-allowed",
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
+                          "%s is not allowed on %.200s; allowed: %s", method, req->path,
+                          allowed);
+    req->route_name = req->route->name;
+    /* Before the body is read: a write without the token goes no further. */
+    unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
+    if (denied == 401)
+        return send_error(connection, server, req, 401, "unauthorized",
+                          (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
+                                                "Bearer realm=\"dsond\""},
+                          "%s %s changes the cache and needs an Authorization: Bearer "
+                          "header with the token",
+                          method, req->route->name);
+    if (denied == 403)
+        return send_error(connection, server, req, 403, "forbidden", no_header,
+                          "the bearer token is not the one this server was given");
+    req->authorized = true;
+    /* An upload without either header has no body by definition (RFC 9112
+     * 6.3): most likely a client that forgot it, or one that means to send
+     * it until it closes, which HTTP/1.1 requests cannot do. */
+    if ((req->route->flags & ROUTE_INGEST) && framing.lengths == 0 && !chunked) {
+        req->must_close = true;
+        return send_error(connection, server, req, 411, "length-required", no_header,
+                          "%s %s uploads a file: send it with Content-Length or "
+                          "Transfer-Encoding: chunked",
+                          method, req->route->name);
+    }
+    if (framing.lengths > 0) {
+        unsigned long long declared = strtoull(framing.length, NULL, 10);
+        if (declared > server->config->limits.body_bytes)
+            return send_error(connection, server, req, 413, "body-too-large", no_header,
+                              "Content-Length %llu is past the limit of %zu bytes "
+                              "(max_body_bytes)",
+                              declared, server->config->limits.body_bytes);
+    }
+    return MHD_YES;
+}
+
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
                                   const char *method, const char *version,
                                   const char *upload_data, size_t *upload_data_size,
@@ -806,66 +1039,16 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
 {
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
-    (void)version;
 
     if (req == NULL) {
-        req = calloc(1, sizeof *req);
+        /* on_request_line had no memory; start here, as best we can. */
+        req = on_request_line(server, NULL, connection);
         if (req == NULL)
             return MHD_NO;
         *con_cls = req;
-        /* Counted from here to on_completed, which a graceful stop waits for. */
-        atomic_fetch_add(&server->in_flight, 1);
-        clock_gettime(CLOCK_MONOTONIC, &req->started);
-        snprintf(req->method, sizeof req->method, "%s", method);
-        req->path = strdup(url);
-        req->route_name = METRICS_UNMATCHED;
-        const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                           "X-Request-ID");
-        if (incoming != NULL && request_id_is_sane(incoming))
-            snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
-        else
-            make_request_id(req->request_id);
-        if (req->path == NULL)
-            return MHD_NO;
-
-        char allowed[64];
-        const struct route *path_route;
-        req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
-        if (path_route == NULL)
-            return send_error(connection, server, req, 404, "route-not-found", no_header,
-                              "no route %.200s; see GET / for the routes", req->path);
-        req->route_name = path_route->name;
-        if (req->route == NULL)
-            return send_error(connection, server, req, 405, "method-not-allowed",
-                              (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
-                              "%s is not allowed on %.200s; allowed: %s", method, req->path,
-                              allowed);
-        req->route_name = req->route->name;
-        /* Before the body is read: a write without the token goes no further. */
-        unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
-        if (denied == 401)
-            return send_error(connection, server, req, 401, "unauthorized",
-                              (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
-                                                    "Bearer realm=\"dsond\""},
-                              "%s %s changes the cache and needs an Authorization: Bearer "
-                              "header with the token",
-                              method, req->route->name);
-        if (denied == 403)
-            return send_error(connection, server, req, 403, "forbidden", no_header,
-                              "the bearer token is not the one this server was given");
-        req->authorized = true;
-        const char *length = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                         MHD_HTTP_HEADER_CONTENT_LENGTH);
-        if (length != NULL) {
-            unsigned long long declared = strtoull(length, NULL, 10);
-            if (declared > server->config->limits.body_bytes)
-                return send_error(connection, server, req, 413, "body-too-large", no_header,
-                                  "Content-Length %llu is past the limit of %zu bytes "
-                                  "(max_body_bytes)",
-                                  declared, server->config->limits.body_bytes);
-        }
-        return MHD_YES;
     }
+    if (!req->head_done)
+        return begin_request(server, connection, req, url, method, version);
 
     if (*upload_data_size > 0) {
         size_t chunk = *upload_data_size;
@@ -923,28 +1106,40 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
 {
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
-    (void)connection;
     if (req == NULL)
         return;
+    if (!req->head_done) {
+        /* Refused by MHD after the request line, or abandoned. */
+        const union MHD_ConnectionInfo *info =
+            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_HTTP_STATUS);
+        req->status = info != NULL ? info->http_status : 0;
+        make_request_id(req->request_id);
+    }
     double seconds = seconds_since(&req->started);
-    json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
-                               req->request_id, "method", req->method, "route", req->route_name,
-                               "path", req->path != NULL ? req->path : "", "status",
-                               (int)req->status, "duration_ms", seconds * 1000.0, "bytes_in",
-                               (json_int_t)req->bytes_received, "bytes_out",
-                               (json_int_t)req->bytes_out, "completed",
-                               code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
-    log_event(req->status >= 500 || req->status == 0 ? "error" : "info", "request", fields);
-    metrics_count_request(server->metrics, req->route_name, req->method, req->status, seconds,
-                          req->bytes_received, req->bytes_out);
+    json_t *fields = json_pack(
+        "{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id", req->request_id,
+        "method", req->method, "route", req->route_name, "path",
+        req->path != NULL ? req->path : req->target, "status", (int)req->status,
+        "duration_ms", seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received,
+        "bytes_out", (json_int_t)req->bytes_out, "completed",
+        code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
+    /* A client that leaves before its headers are in is no failure of
+     * dsond's; one that gets an answer here got libmicrohttpd's. */
+    if (!req->head_done && req->status != 0 && fields != NULL)
+        json_object_set_new(fields, "answered_by", json_string("libmicrohttpd"));
+    bool failed = req->status >= 500 || (req->status == 0 && req->head_done);
+    log_event(failed ? "error" : "info", "request", fields);
+    metrics_count_request(server->metrics, req->route_name, req->method, req->status,
+                          seconds, req->bytes_received, req->bytes_out);
     if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
         metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
                              req->bytes_received);
+    if (req->in_flight)
+        atomic_fetch_sub(&server->in_flight, 1);
     free(req->body);
     free(req->path);
     free(req);
     *con_cls = NULL;
-    atomic_fetch_sub(&server->in_flight, 1);
 }
 
 static void on_mhd_log(void *cls, const char *format, va_list ap)
@@ -1090,7 +1285,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
-    struct MHD_OptionItem options[10];
+    struct MHD_OptionItem options[11];
     size_t count = 0;
     /* The logger goes first, or MHD prints its earlier messages itself. */
     options[count++] =
@@ -1104,6 +1299,8 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
             (struct MHD_OptionItem){MHD_OPTION_THREAD_POOL_SIZE, (intptr_t)threads, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT,
                                                (intptr_t)config->max_connections, NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK,
+                                               (intptr_t)on_request_line, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_TIMEOUT,
                                                (intptr_t)config->limits.request_seconds, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,

@@ -1,0 +1,460 @@
+/*
+ * http_test: dsond's HTTP layer against a real dsond, over plain sockets,
+ * since what is tested here is what a well-behaved client never sends:
+ * ambiguous framing, transfer codings other than chunked, HTTP versions
+ * other than 1.0 and 1.1, request heads past dsond's bounds.
+ *
+ * Every refusal of dsond's is application/problem+json with a stable code,
+ * and closes the connection when the request's framing cannot be trusted.
+ * What libmicrohttpd 0.9.75 refuses before dsond sees a request (README,
+ * "HTTP-level refusals") is pinned too, by status and close: its bodies
+ * are its own HTML, which no hook of that version can replace.
+ *
+ * After each refusal /healthz must still answer, byte for byte.
+ */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <jansson.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "../unit/harness.h"
+#include "api_client.h"
+
+#define FIGURE_URL "/v1/files/data/dsond/Http/F.dsf"
+/* A DSON document small enough to write into a request by hand. */
+#define FIGURE                                                                              \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/dsond/Http/F.dsf\"},"       \
+    "\"node_library\":[{\"id\":\"root\",\"type\":\"bone\"}]}"
+#define HEALTHZ_ANSWER "{\"status\":\"ok\"}\n"
+
+/* ---- raw requests ---- */
+
+struct raw_reply {
+    int status;              /* of the first status line; 0 when none arrived */
+    char content_type[128];  /* of the first answer's head */
+    char retry_after[32];
+    char connection[32];
+    char *text;              /* every byte received, NUL-terminated */
+    size_t len;
+    const char *body;        /* into text: after the first head */
+    json_t *json;            /* body parsed, or NULL */
+    bool closed;             /* the server closed the connection (end or reset) */
+    double seconds;          /* from the last byte sent to the close (or the timeout) */
+};
+
+static void raw_reply_free(struct raw_reply *r)
+{
+    free(r->text);
+    json_decref(r->json);
+    memset(r, 0, sizeof *r);
+}
+
+static const char *raw_describe(const struct raw_reply *r)
+{
+    static char text[700];
+    snprintf(text, sizeof text, "status %d, %s after %.2f s: %.500s", r->status,
+             r->closed ? "closed" : "still open", r->seconds, r->text != NULL ? r->text : "");
+    return text;
+}
+
+/* A TCP connection to 127.0.0.1:port, from `source` (an address of the
+ * loopback network) when not NULL. Returns the socket or -1. */
+static int raw_connect(int port, const char *source)
+{
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd < 0)
+        return -1;
+    if (source != NULL) {
+        struct sockaddr_in from = {.sin_family = AF_INET};
+        inet_pton(AF_INET, source, &from.sin_addr);
+        if (bind(fd, (struct sockaddr *)&from, sizeof from) != 0) {
+            close(fd);
+            return -1;
+        }
+    }
+    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+    if (connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* Sends all of `data`; false when the server closed first. */
+static bool raw_send(int fd, const void *data, size_t len)
+{
+    const char *p = data;
+    while (len > 0) {
+        ssize_t n = send(fd, p, len, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return false;
+        p += n;
+        len -= (size_t)n;
+    }
+    return true;
+}
+
+static void header_value(const char *head, size_t head_len, const char *name, char *out,
+                         size_t size)
+{
+    size_t name_len = strlen(name);
+    out[0] = '\0';
+    for (const char *line = head; line < head + head_len;) {
+        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
+        if (end == NULL)
+            end = head + head_len;
+        if ((size_t)(end - line) > name_len && strncasecmp(line, name, name_len) == 0 &&
+            line[name_len] == ':') {
+            const char *v = line + name_len + 1;
+            while (v < end && (*v == ' ' || *v == '\t'))
+                v++;
+            size_t n = (size_t)(end - v);
+            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
+                n--;
+            if (n >= size)
+                n = size - 1;
+            memcpy(out, v, n);
+            out[n] = '\0';
+            return;
+        }
+        line = end + 1;
+    }
+}
+
+/* Reads until the server closes or `timeout` seconds pass, then parses the
+ * first answer. */
+static void raw_read(int fd, double timeout, struct raw_reply *out)
+{
+    size_t cap = 4096;
+    memset(out, 0, sizeof *out);
+    out->text = malloc(cap);
+    out->text[0] = '\0';
+    double start = api_now_seconds(), deadline = start + timeout;
+    for (;;) {
+        double left = deadline - api_now_seconds();
+        if (left <= 0)
+            break;
+        struct pollfd p = {.fd = fd, .events = POLLIN};
+        int ready = poll(&p, 1, (int)(left * 1000) + 1);
+        if (ready < 0 && errno == EINTR)
+            continue;
+        if (ready <= 0)
+            break;
+        if (out->len + 4096 + 1 > cap) {
+            cap *= 2;
+            out->text = realloc(out->text, cap);
+        }
+        ssize_t n = recv(fd, out->text + out->len, cap - out->len - 1, 0);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0) {
+            out->closed = true;
+            break;
+        }
+        out->len += (size_t)n;
+        out->text[out->len] = '\0';
+    }
+    out->seconds = api_now_seconds() - start;
+    if (strncmp(out->text, "HTTP/1.", 7) == 0 && out->len >= 12)
+        out->status = atoi(out->text + 9);
+    const char *end = strstr(out->text, "\r\n\r\n");
+    if (end != NULL) {
+        size_t head_len = (size_t)(end - out->text);
+        header_value(out->text, head_len, "Content-Type", out->content_type,
+                     sizeof out->content_type);
+        header_value(out->text, head_len, "Retry-After", out->retry_after,
+                     sizeof out->retry_after);
+        header_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
+        char length[32];
+        header_value(out->text, head_len, "Content-Length", length, sizeof length);
+        out->body = end + 4;
+        size_t body_len = strlen(out->body);
+        if (length[0] != '\0' && (size_t)atol(length) < body_len)
+            body_len = (size_t)atol(length);
+        out->json = json_loadb(out->body, body_len, 0, NULL);
+    }
+}
+
+/* One request on a new connection; the answer as raw_read gives it. */
+static void raw_exchange(int port, const void *request, size_t len, double timeout,
+                         struct raw_reply *out)
+{
+    int fd = raw_connect(port, NULL);
+    if (fd < 0) {
+        memset(out, 0, sizeof *out);
+        out->text = strdup("(cannot connect)");
+        return;
+    }
+    raw_send(fd, request, len);
+    raw_read(fd, timeout, out);
+    close(fd);
+}
+
+/* A problem+json answer of `status` with `code`, and the connection closed. */
+static void check_problem_at(const struct raw_reply *r, int status, const char *code,
+                             const char *what, const char *file, int line)
+{
+    if (r->status != status)
+        harness_fail(file, line, "%s: expected %d %s, got %s", what, status, code,
+                     raw_describe(r));
+    if (strncmp(r->content_type, "application/problem+json", 24) != 0)
+        harness_fail(file, line, "%s: Content-Type \"%s\", not application/problem+json", what,
+                     r->content_type);
+    const char *got = json_string_value(json_object_get(r->json, "code"));
+    if (got == NULL || strcmp(got, code) != 0)
+        harness_fail(file, line, "%s: code \"%s\", expected \"%s\"", what,
+                     got != NULL ? got : "(none)", code);
+    if (json_integer_value(json_object_get(r->json, "status")) != status)
+        harness_fail(file, line, "%s: the body's status is not %d", what, status);
+    if (!r->closed)
+        harness_fail(file, line, "%s: the connection was left open", what);
+}
+#define CHECK_PROBLEM(r, status, code, what)                                                 \
+    check_problem_at(r, status, code, what, __FILE__, __LINE__)
+
+/* GET /healthz answers 200 with its one known body. */
+static void check_healthz_at(int port, const char *after, const char *file, int line)
+{
+    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+    struct raw_reply r;
+    raw_exchange(port, request, sizeof request - 1, 5.0, &r);
+    if (r.status != 200 || r.body == NULL || strcmp(r.body, HEALTHZ_ANSWER) != 0)
+        harness_fail(file, line, "after %s: /healthz gave %s", after, raw_describe(&r));
+    raw_reply_free(&r);
+}
+#define CHECK_HEALTHZ(port, after) check_healthz_at(port, after, __FILE__, __LINE__)
+
+static bool start(struct api_server *server, const char *const *args)
+{
+    if (api_server_start(server, args) == 0)
+        return true;
+    api_server_cleanup(server);
+    return false;
+}
+
+/* A request with a head of `pad` more bytes (in one header, or in `count`
+ * headers of equal size) or a target of `target_pad` more bytes. New. */
+static char *padded_request(const char *path, size_t target_pad, size_t pad, size_t count,
+                            size_t *len)
+{
+    size_t cap = strlen(path) + target_pad + pad + count * 32 + 256;
+    char *text = malloc(cap), *p = text;
+    p += sprintf(p, "GET %s", path);
+    memset(p, 'a', target_pad);
+    p += target_pad;
+    p += sprintf(p, " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n");
+    for (size_t i = 0; i < count; i++) {
+        p += sprintf(p, "X-Pad-%zu: ", i);
+        memset(p, 'b', pad / count);
+        p += pad / count;
+        p += sprintf(p, "\r\n");
+    }
+    p += sprintf(p, "\r\n");
+    *len = (size_t)(p - text);
+    return text;
+}
+
+/* ---- refusals dsond makes ---- */
+
+TEST(framing_versions_and_big_heads_are_refused_as_problems)
+{
+    struct api_server s;
+    static const char *const args[] = {"--max-body-bytes", "1K", NULL};
+    if (!start(&s, args))
+        return;
+    static const struct {
+        const char *what, *request;
+        int status;
+        const char *code;
+    } cases[] = {
+        {"two different Content-Length values",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\n"
+         "hello!",
+         400, "invalid-content-length"},
+        {"Content-Length with chunked",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5\r\n"
+         "Transfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n",
+         400, "invalid-content-length"},
+        {"Transfer-Encoding: gzip",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: gzip\r\n\r\nabc", 400,
+         "invalid-transfer-encoding"},
+        {"chunked not last",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked, gzip\r\n\r\n"
+         "3\r\nabc\r\n0\r\n\r\n",
+         400, "invalid-transfer-encoding"},
+        {"chunked twice",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n"
+         "Transfer-Encoding: chunked\r\n\r\n3\r\nabc\r\n0\r\n\r\n",
+         400, "invalid-transfer-encoding"},
+        {"a coding before chunked",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: gzip, chunked\r\n\r\n"
+         "3\r\nabc\r\n0\r\n\r\n",
+         501, "unsupported-transfer-encoding"},
+        {"HTTP/1.2", "GET /healthz HTTP/1.2\r\nHost: t\r\n\r\n", 505,
+         "http-version-not-supported"},
+        {"HTTP/1.9", "GET /v1/files HTTP/1.9\r\nHost: t\r\n\r\n", 505,
+         "http-version-not-supported"},
+        {"PUT without a length", "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\n\r\n", 411,
+         "length-required"},
+        {"POST /v1/files without a length", "POST /v1/files HTTP/1.1\r\nHost: t\r\n\r\n", 411,
+         "length-required"},
+        {"Content-Length past --max-body-bytes",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5000\r\n\r\nabc", 413,
+         "body-too-large"},
+        {"a chunked body past --max-body-bytes", NULL, 413, "body-too-large"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char chunked[4096];
+        const char *request = cases[i].request;
+        if (request == NULL) {
+            /* Three chunks of 600 bytes: over 1K only once they are in (and
+             * then read whole, so the connection could go on but for the
+             * Connection: close asked). */
+            char *p = chunked;
+            p += sprintf(p, "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+                            "Transfer-Encoding: chunked\r\n\r\n");
+            for (int c = 0; c < 3; c++) {
+                p += sprintf(p, "258\r\n");
+                memset(p, ' ', 600);
+                p += 600;
+                p += sprintf(p, "\r\n");
+            }
+            sprintf(p, "0\r\n\r\n");
+            request = chunked;
+        }
+        struct raw_reply r;
+        raw_exchange(s.port, request, strlen(request), 5.0, &r);
+        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
+        raw_reply_free(&r);
+        CHECK_HEALTHZ(s.port, cases[i].what);
+    }
+
+    /* Heads: the target past 16 KiB, the whole head past 32 KiB (in one
+     * header or in many), well inside what libmicrohttpd itself holds. */
+    static const struct {
+        const char *what, *path;
+        size_t target_pad, pad, count;
+        int status;
+        const char *code;
+    } heads[] = {
+        {"a 20 KiB path", "/v1/files/", 20 * 1024, 0, 0, 414, "uri-too-long"},
+        {"a 20 KiB query", "/v1/transforms?figure=", 20 * 1024, 0, 0, 414, "uri-too-long"},
+        {"a 40 KiB header", "/healthz", 0, 40 * 1024, 1, 431, "headers-too-large"},
+        {"400 headers of 100 bytes", "/healthz", 0, 40000, 400, 431, "headers-too-large"},
+    };
+    for (size_t i = 0; i < sizeof heads / sizeof heads[0]; i++) {
+        size_t len;
+        char *request = padded_request(heads[i].path, heads[i].target_pad, heads[i].pad,
+                                       heads[i].count, &len);
+        struct raw_reply r;
+        raw_exchange(s.port, request, len, 5.0, &r);
+        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
+        raw_reply_free(&r);
+        free(request);
+        CHECK_HEALTHZ(s.port, heads[i].what);
+    }
+    /* Just inside both bounds is served. */
+    size_t len;
+    char *request = padded_request("/healthz?x=", 15 * 1024, 15 * 1024, 3, &len);
+    struct raw_reply r;
+    raw_exchange(s.port, request, len, 5.0, &r);
+    CHECK_MSG(r.status == 200, "a 15 KiB target with 15 KiB of headers: %s", raw_describe(&r));
+    raw_reply_free(&r);
+    free(request);
+
+    /* The same Content-Length twice is no ambiguity (RFC 9110 8.6). */
+    char twice[1024];
+    snprintf(twice, sizeof twice,
+             "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+             "Content-Length: %zu\r\nContent-Length: %zu\r\n\r\n%s",
+             strlen(FIGURE), strlen(FIGURE), FIGURE);
+    raw_exchange(s.port, twice, strlen(twice), 5.0, &r);
+    CHECK_MSG(r.status == 201, "the same Content-Length twice: %s", raw_describe(&r));
+    raw_reply_free(&r);
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+/*
+ * What libmicrohttpd 0.9.75 refuses before calling dsond at all: request
+ * lines it cannot parse or whose version it does not take, a first
+ * Content-Length that is not a number, header lines without a colon, heads
+ * past its connection memory, bad chunk sizes. It answers in HTML, which
+ * no hook replaces; pinned here by status and close so that a change of
+ * the library shows.
+ */
+TEST(what_libmicrohttpd_refuses_itself_still_closes)
+{
+    struct api_server s;
+    if (!start(&s, NULL))
+        return;
+    static const struct {
+        const char *what, *request;
+        int status;
+    } cases[] = {
+        {"a request line without a space (closed unanswered)", "GETnospace\r\n\r\n", 0},
+        {"an HTTP/0.9 request line", "GET /healthz\r\n\r\n", 400},
+        {"HTTP/0.9 named", "GET /healthz HTTP/0.9\r\nHost: t\r\n\r\n", 505},
+        {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: t\r\n\r\n", 505},
+        {"Content-Length: abc",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: abc\r\n\r\n", 400},
+        {"Content-Length past 2^64",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 99999999999999999999\r\n\r\n",
+         413},
+        {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: t\r\nnonsense\r\n\r\n",
+         400},
+        {"a chunk size that is not hex",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
+         400},
+        {"a chunk size past 2^64",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\n"
+         "10000000000000000\r\nab\r\n",
+         413},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct raw_reply r;
+        raw_exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
+        CHECK_MSG(r.status == cases[i].status && r.closed, "%s: expected %d and a close, got %s",
+                  cases[i].what, cases[i].status, raw_describe(&r));
+        raw_reply_free(&r);
+        CHECK_HEALTHZ(s.port, cases[i].what);
+    }
+    static const struct {
+        const char *what, *path;
+        size_t target_pad, pad;
+        int status;
+    } heads[] = {
+        {"a 200 KiB header", "/healthz", 0, 200 * 1024, 431},
+        {"a 200 KiB path", "/v1/files/", 200 * 1024, 0, 414},
+    };
+    for (size_t i = 0; i < sizeof heads / sizeof heads[0]; i++) {
+        size_t len;
+        char *request = padded_request(heads[i].path, heads[i].target_pad, heads[i].pad,
+                                       heads[i].pad > 0 ? 1 : 0, &len);
+        struct raw_reply r;
+        raw_exchange(s.port, request, len, 5.0, &r);
+        CHECK_MSG(r.status == heads[i].status && r.closed, "%s: expected %d and a close, got %s",
+                  heads[i].what, heads[i].status, raw_describe(&r));
+        raw_reply_free(&r);
+        free(request);
+        CHECK_HEALTHZ(s.port, heads[i].what);
+    }
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "http");
+}
