@@ -29,7 +29,8 @@
 /* Memory the compiled rigs of transform queries may hold together; the
  * least recently used rig goes first. */
 #define LIMIT_DEFAULT_RIG_CACHE_BYTES ((size_t)256 << 20)
-/* Seconds a request may take from its first byte to its answer. */
+/* Seconds a connection may stay idle (nothing received or sent); slow
+ * headers and bodies have their own deadlines (server/conns.c). */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
 
 struct limits {

@@ -46,7 +46,13 @@ static const struct option_spec options[] = {
      "DAZ content directory; repeatable, ordered (environment: colon-separated)", false},
     {"--threads", "DSOND_THREADS", OPT_UINT, "0", "HTTP worker threads; 0 = one per CPU", true},
     {"--max-connections", "DSOND_MAX_CONNECTIONS", OPT_UINT, "1024",
-     "open connections at most", true},
+     "connections served at once (1-65536); up to an eighth more (at least 16) are accepted to "
+     "be answered 503 too-many-connections, GET /healthz 200",
+     true},
+    {"--max-connections-per-ip", "DSOND_MAX_CONNECTIONS_PER_IP", OPT_UINT, "0",
+     "open connections from one client address at most, more are closed unanswered "
+     "(0-65536, 0 = no cap: behind a proxy every client is the proxy)",
+     true},
     {"--max-body-bytes", "DSOND_MAX_BODY_BYTES", OPT_SIZE, "256M",
      "request body as received (K/M/G suffixes)", false},
     {"--max-inflated-bytes", "DSOND_MAX_INFLATED_BYTES", OPT_SIZE, "1G",
@@ -65,7 +71,15 @@ static const struct option_spec options[] = {
      "memory for compiled rigs (figures ready to evaluate); least recently used go first",
      true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
-     "seconds a connection may stay idle or a body may take to arrive", true},
+     "seconds a connection may stay idle: nothing received or sent (1-86400)", true},
+    {"--header-timeout", "DSOND_HEADER_TIMEOUT", OPT_SECONDS, "10",
+     "seconds a request line and its headers may take to arrive, from the connection's accept "
+     "or its previous answer; later: 408 header-timeout (1-86400)",
+     true},
+    {"--min-body-rate", "DSOND_MIN_BODY_RATE", OPT_SIZE, "8K",
+     "bytes per second a request body must average after its first --header-timeout seconds; "
+     "slower: 408 body-timeout (K/M/G suffixes)",
+     true},
     {"--drain-seconds", "DSOND_DRAIN_SECONDS", OPT_DURATION, "10",
      "on SIGTERM/SIGINT, seconds at most to let in-flight requests finish (0-3600)", true},
     {"--drain-delay", "DSOND_DRAIN_DELAY", OPT_DURATION, "0",
@@ -252,6 +266,10 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         if (number < 1 || number > 65536)
             return bad_value(spec, value, from_env, "expected 1 to 65536");
         config->max_connections = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-connections-per-ip") == 0) {
+        if (number > 65536)
+            return bad_value(spec, value, from_env, "expected 0 to 65536");
+        config->max_connections_per_ip = (unsigned)number;
     } else if (strcmp(spec->flag, "--max-body-bytes") == 0) {
         config->limits.body_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--max-inflated-bytes") == 0) {
@@ -273,6 +291,10 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->limits.rig_cache_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--request-timeout") == 0) {
         config->limits.request_seconds = (unsigned)number;
+    } else if (strcmp(spec->flag, "--header-timeout") == 0) {
+        config->header_timeout = (unsigned)number;
+    } else if (strcmp(spec->flag, "--min-body-rate") == 0) {
+        config->min_body_rate = (size_t)number;
     }
     return 0;
 }
@@ -290,6 +312,8 @@ static void set_defaults(struct config *config)
     memset(config, 0, sizeof *config);
     config->limits = LIMITS_DEFAULT;
     config->max_connections = 1024;
+    config->header_timeout = 10;
+    config->min_body_rate = 8 * 1024;
     strcpy(config->listen_host, "127.0.0.1");
     config->listen_port = 8080;
     config->db_path = strdup("./var/dsond.sqlite");
@@ -574,6 +598,11 @@ char *config_describe(const struct config *config)
                             json_integer((json_int_t)config->limits.formulas_per_file));
         json_object_set_new(object, "rig_cache_bytes",
                             json_integer((json_int_t)config->limits.rig_cache_bytes));
+        json_object_set_new(object, "max_connections_per_ip",
+                            json_integer(config->max_connections_per_ip));
+        json_object_set_new(object, "header_timeout", json_integer(config->header_timeout));
+        json_object_set_new(object, "min_body_rate",
+                            json_integer((json_int_t)config->min_body_rate));
         json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));
         json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
         json_object_set_new(object, "token_file", config->token_file != NULL

@@ -33,7 +33,13 @@ struct config {
     char **content_roots;   /* ordered; first hit wins */
     size_t content_root_count;
     unsigned threads;       /* 0 = one per CPU */
-    unsigned max_connections;
+    unsigned max_connections;        /* served at once; an overflow beyond is answered 503 */
+    unsigned max_connections_per_ip; /* 0 = no cap */
+    /* slow clients: a request's line and headers must arrive within
+     * header_timeout seconds; its body must then average min_body_rate
+     * bytes/s after a first header_timeout seconds */
+    unsigned header_timeout;
+    size_t min_body_rate;
     struct limits limits;
     /* shutdown: readiness turns 503 for drain_delay_seconds, then new
      * connections are refused and in-flight requests get drain_seconds */

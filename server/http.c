@@ -14,7 +14,10 @@
  * first call: versions other than 1.0 and 1.1, framing that is ambiguous or
  * not chunked, request targets and heads past dsond's bounds (which sit well
  * inside the connection memory, so that libmicrohttpd's own 414 and 431
- * only meet requests far beyond them).
+ * only meet requests far beyond them). Deadlines for slow clients, and the
+ * overflow beyond --max-connections, are conns.c's; what they need from
+ * libmicrohttpd (a start and an end per connection, the request line) is
+ * wired here.
  */
 #include "http.h"
 
@@ -33,7 +36,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -45,6 +50,7 @@
 #include "api_scan.h"
 #include "api_transforms.h"
 #include "cache.h"
+#include "conns.h"
 #include "log.h"
 #include "metrics.h"
 #include "roots.h"
@@ -62,6 +68,14 @@
 #define HTTP_TARGET_MAX (16 * 1024)
 /* The request line and headers together, at most: 431 headers-too-large. */
 #define HTTP_HEAD_MAX (32 * 1024)
+/* Seconds an overflow connection (beyond --max-connections) gets for its
+ * request line and headers: a real client sends them at once, and each
+ * overflow slot a slow client holds is one a health probe cannot have. */
+#define HTTP_OVERFLOW_HEADER_SECONDS 1u
+/* Connections accepted beyond --max-connections to be answered 503 (and
+ * GET /healthz 200) rather than left in the listen queue: an eighth more,
+ * at least 16. */
+#define HTTP_OVERFLOW_SLOTS(max) ((max) / 8 > 16 ? (max) / 8 : 16u)
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -108,6 +122,7 @@ static const struct route routes[] = {
 struct http_server {
     struct MHD_Daemon *daemon;
     const struct config *config;
+    struct conns *conns;       /* every connection's deadline (conns.c) */
     struct cache *writer;
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
@@ -148,10 +163,12 @@ struct http_server {
  */
 struct http_request {
     char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct conn *conn;      /* its connection's deadlines (NULL when untracked) */
     char target[201];       /* the request target as sent, cut to 200 bytes, for logs */
     size_t target_len;      /* its whole length */
     bool head_done;         /* the handler's first call happened */
     bool in_flight;         /* counted in server->in_flight */
+    bool body_expected;     /* the connection's body deadline runs */
     bool must_close;        /* the answer carries Connection: close */
     const struct route *route;
     const char *route_name;
@@ -825,6 +842,36 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         atomic_fetch_add(&server->write_epoch, 1);
 }
 
+/* The deadlines of the connection `connection` (NULL when untracked). */
+static struct conn *connection_conn(struct MHD_Connection *connection)
+{
+    const union MHD_ConnectionInfo *info =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return info != NULL ? info->socket_context : NULL;
+}
+
+/* MHD_OPTION_NOTIFY_CONNECTION: every connection is known from its accept
+ * to its close, so that its deadlines run whatever it sends. */
+static void on_connection(void *cls, struct MHD_Connection *connection, void **socket_context,
+                          enum MHD_ConnectionNotificationCode code)
+{
+    struct http_server *server = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *info =
+            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (info == NULL)
+            return;
+        *socket_context = conns_open(server->conns, info->connect_fd);
+        /* A connection without deadlines is what a slow client wants; out of
+         * memory, this one is not served: MHD reads the end and closes it. */
+        if (*socket_context == NULL)
+            shutdown(info->connect_fd, SHUT_RDWR);
+    } else if (*socket_context != NULL) {
+        conns_close(server->conns, *socket_context);
+        *socket_context = NULL;
+    }
+}
+
 /*
  * MHD_OPTION_URI_LOG_CALLBACK, called once the request line is in: the
  * request starts here rather than at the handler's first call, so that what
@@ -835,12 +882,12 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
 static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *connection)
 {
     (void)cls;
-    (void)connection;
     struct http_request *req = calloc(1, sizeof *req);
     if (req == NULL)
         return NULL;
     clock_gettime(CLOCK_MONOTONIC, &req->started);
     req->route_name = METRICS_UNMATCHED;
+    req->conn = connection_conn(connection);
     if (uri != NULL) {
         req->target_len = strlen(uri);
         /* For the log line, which must stay valid UTF-8 JSON. */
@@ -914,6 +961,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                                      const char *method, const char *version)
 {
     req->head_done = true;
+    if (req->conn != NULL && !conn_begin(server->conns, req->conn))
+        return MHD_NO; /* cut while its headers came in: the sweeper answered it */
     /* Counted from here to on_completed, which a graceful stop waits for. */
     req->in_flight = true;
     atomic_fetch_add(&server->in_flight, 1);
@@ -989,6 +1038,18 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
     if (path_route != NULL)
         req->route_name = path_route->name;
+    /* Beyond --max-connections: told to come back, at once, rather than
+     * left unaccepted; liveness still answers, since a probe that fails
+     * under load would have the process restarted. */
+    if (req->conn != NULL && conn_is_overflow(req->conn)) {
+        req->must_close = true;
+        if (req->route == NULL || req->route->handler != api_health_live)
+            return send_error(connection, server, req, 503, "too-many-connections",
+                              (struct extra_header){MHD_HTTP_HEADER_RETRY_AFTER, "1"},
+                              "dsond is serving --max-connections (%u) connections; retry in "
+                              "a moment",
+                              server->config->max_connections);
+    }
     if (path_route == NULL)
         return send_error(connection, server, req, 404, "route-not-found", no_header,
                           "no route %.200s; see GET / for the routes", req->path);
@@ -1021,14 +1082,19 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "Transfer-Encoding: chunked",
                           method, req->route->name);
     }
+    unsigned long long declared = 0;
     if (framing.lengths > 0) {
-        unsigned long long declared = strtoull(framing.length, NULL, 10);
+        declared = strtoull(framing.length, NULL, 10);
         if (declared > server->config->limits.body_bytes)
             return send_error(connection, server, req, 413, "body-too-large", no_header,
                               "Content-Length %llu is past the limit of %zu bytes "
                               "(max_body_bytes)",
                               declared, server->config->limits.body_bytes);
     }
+    req->body_expected = chunked || declared > 0;
+    if (req->body_expected && req->conn != NULL)
+        conn_expect_body(server->conns, req->conn, req->route_name, req->method,
+                         req->request_id);
     return MHD_YES;
 }
 
@@ -1054,10 +1120,11 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         size_t chunk = *upload_data_size;
         *upload_data_size = 0;
         req->bytes_received += chunk;
+        /* Too slow a body is cut by the sweeper (408), which answered it. */
+        if (req->conn != NULL && !conn_body(server->conns, req->conn, chunk))
+            return MHD_NO;
         if (req->answered || req->too_large)
             return MHD_YES;
-        if (seconds_since(&req->started) > server->config->limits.request_seconds)
-            return MHD_NO; /* a body this slow is holding a worker: drop it */
         if (req->body_len + chunk > server->config->limits.body_bytes) {
             req->too_large = true;
             free(req->body);
@@ -1084,6 +1151,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
 
     if (req->answered)
         return MHD_YES;
+    if (req->body_expected && req->conn != NULL && !conn_body_done(server->conns, req->conn))
+        return MHD_NO;
     if (req->too_large)
         return send_error(connection, server, req, 413, "body-too-large", no_header,
                           "the body is past the limit of %zu bytes (max_body_bytes)",
@@ -1108,38 +1177,125 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     struct http_request *req = *con_cls;
     if (req == NULL)
         return;
-    if (!req->head_done) {
-        /* Refused by MHD after the request line, or abandoned. */
-        const union MHD_ConnectionInfo *info =
-            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_HTTP_STATUS);
-        req->status = info != NULL ? info->http_status : 0;
-        make_request_id(req->request_id);
+    /* A request the sweeper cut was logged and counted as it was cut. */
+    bool cut = req->conn != NULL && conn_end(server->conns, req->conn);
+    if (!cut) {
+        if (!req->head_done) {
+            /* Refused by MHD after the request line, or abandoned. */
+            const union MHD_ConnectionInfo *info =
+                MHD_get_connection_info(connection, MHD_CONNECTION_INFO_HTTP_STATUS);
+            req->status = info != NULL ? info->http_status : 0;
+            make_request_id(req->request_id);
+        }
+        double seconds = seconds_since(&req->started);
+        json_t *fields = json_pack(
+            "{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id", req->request_id,
+            "method", req->method, "route", req->route_name, "path",
+            req->path != NULL ? req->path : req->target, "status", (int)req->status,
+            "duration_ms", seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received,
+            "bytes_out", (json_int_t)req->bytes_out, "completed",
+            code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
+        /* A client that leaves before its headers are in is no failure of
+         * dsond's; one that gets an answer here got libmicrohttpd's. */
+        if (!req->head_done && req->status != 0 && fields != NULL)
+            json_object_set_new(fields, "answered_by", json_string("libmicrohttpd"));
+        bool failed = req->status >= 500 || (req->status == 0 && req->head_done);
+        log_event(failed ? "error" : "info", "request", fields);
+        metrics_count_request(server->metrics, req->route_name, req->method, req->status,
+                              seconds, req->bytes_received, req->bytes_out);
+        if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
+            metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
+                                 req->bytes_received);
     }
-    double seconds = seconds_since(&req->started);
-    json_t *fields = json_pack(
-        "{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id", req->request_id,
-        "method", req->method, "route", req->route_name, "path",
-        req->path != NULL ? req->path : req->target, "status", (int)req->status,
-        "duration_ms", seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received,
-        "bytes_out", (json_int_t)req->bytes_out, "completed",
-        code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
-    /* A client that leaves before its headers are in is no failure of
-     * dsond's; one that gets an answer here got libmicrohttpd's. */
-    if (!req->head_done && req->status != 0 && fields != NULL)
-        json_object_set_new(fields, "answered_by", json_string("libmicrohttpd"));
-    bool failed = req->status >= 500 || (req->status == 0 && req->head_done);
-    log_event(failed ? "error" : "info", "request", fields);
-    metrics_count_request(server->metrics, req->route_name, req->method, req->status,
-                          seconds, req->bytes_received, req->bytes_out);
-    if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
-        metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
-                             req->bytes_received);
     if (req->in_flight)
         atomic_fetch_sub(&server->in_flight, 1);
     free(req->body);
     free(req->path);
     free(req);
     *con_cls = NULL;
+}
+
+/* An HTTP date (RFC 9110 5.6.7) of now. */
+static void http_date(char *out, size_t size)
+{
+    time_t now = time(NULL);
+    struct tm tm;
+    static const char *const days[] = {"Sun", "Mon", "Tue", "Wed", "Thu", "Fri", "Sat"};
+    static const char *const months[] = {"Jan", "Feb", "Mar", "Apr", "May", "Jun",
+                                         "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"};
+    if (gmtime_r(&now, &tm) == NULL) {
+        snprintf(out, size, "Thu, 01 Jan 1970 00:00:00 GMT");
+        return;
+    }
+    snprintf(out, size, "%s, %02d %s %04d %02d:%02d:%02d GMT", days[tm.tm_wday % 7], tm.tm_mday,
+             months[tm.tm_mon % 12], tm.tm_year + 1900, tm.tm_hour, tm.tm_min, tm.tm_sec);
+}
+
+/*
+ * conns' cut callback, on the sweeper's thread: a 408 problem written to
+ * the socket directly (MHD can answer only from inside the handler, which a
+ * slow request never reaches), then its log line and count, since MHD will
+ * report the connection's end as an abort.
+ */
+static void on_cut(void *context, const struct conn_cut *cut)
+{
+    struct http_server *server = context;
+    char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct err err;
+    bool header = strcmp(cut->code, "header-timeout") == 0;
+    if (cut->request_id[0] != '\0')
+        snprintf(request_id, sizeof request_id, "%s", cut->request_id);
+    else
+        make_request_id(request_id);
+    err_init(&err);
+    if (header && cut->overflow)
+        err_set(&err, ERR_INVALID, cut->code,
+                "no request line and headers within %u s, all that a connection beyond "
+                "--max-connections gets",
+                HTTP_OVERFLOW_HEADER_SECONDS);
+    else if (header)
+        err_set(&err, ERR_INVALID, cut->code,
+                "no request line and headers within %u s (--header-timeout)",
+                server->config->header_timeout);
+    else
+        err_set(&err, ERR_INVALID, cut->code,
+                "%zu bytes of the body in %.1f s: less than %zu bytes/s after the first %u s "
+                "(--min-body-rate, --header-timeout)",
+                cut->bytes_in, cut->seconds, server->config->min_body_rate,
+                server->config->header_timeout);
+    json_t *body = api_problem_body(&err, 408, request_id);
+    err_free(&err);
+    char *text = body != NULL ? json_dumps(body, JSON_COMPACT) : NULL;
+    json_decref(body);
+    size_t text_len = text != NULL ? strlen(text) : 0;
+    size_t body_len = text != NULL ? text_len + 1 : 0; /* with a newline, as send_reply's */
+    char date[40], head[512];
+    http_date(date, sizeof date);
+    int head_len = snprintf(head, sizeof head,
+                            "HTTP/1.1 408 Request Timeout\r\n"
+                            "Date: %s\r\n"
+                            "Connection: close\r\n"
+                            "Content-Type: application/problem+json\r\n"
+                            "Content-Length: %zu\r\n"
+                            "Cache-Control: no-cache\r\n"
+                            "X-Request-ID: %s\r\n\r\n",
+                            date, body_len, request_id);
+    struct iovec parts[3] = {{head, (size_t)head_len}, {text, text_len}, {(void *)"\n", 1}};
+    struct msghdr message = {.msg_iov = parts, .msg_iovlen = text != NULL ? 3 : 1};
+    /* The socket is non-blocking and its send buffer empty (nothing is
+     * being answered): the few hundred bytes go at once or not at all. */
+    ssize_t sent = sendmsg(cut->fd, &message, MSG_DONTWAIT | MSG_NOSIGNAL);
+    free(text);
+    size_t bytes_out = sent > 0 ? (size_t)sent : 0;
+    log_event("info", "request",
+              json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
+                        request_id, "method", cut->method, "route",
+                        cut->route != NULL ? cut->route : METRICS_UNMATCHED, "path", "",
+                        "status", 408, "code", cut->code, "duration_ms", cut->seconds * 1000.0,
+                        "bytes_in", (json_int_t)cut->bytes_in, "bytes_out",
+                        (json_int_t)bytes_out, "completed", false));
+    metrics_count_request(server->metrics, cut->route != NULL ? cut->route : METRICS_UNMATCHED,
+                          cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
 }
 
 static void on_mhd_log(void *cls, const char *format, va_list ap)
@@ -1211,6 +1367,35 @@ static bool is_loopback(const struct sockaddr_storage *address)
     return false;
 }
 
+/*
+ * MHD stops accepting while accept() fails for want of descriptors, which
+ * would leave the overflow unanswered in the listen queue: the soft limit
+ * is raised (within the hard one) to cover every connection MHD may hold,
+ * the cache's files and the threads' own. A limit that cannot be raised
+ * enough is said at start-up rather than found under load.
+ */
+static void ensure_descriptors(unsigned connections, unsigned threads)
+{
+    struct rlimit limit;
+    if (getrlimit(RLIMIT_NOFILE, &limit) != 0)
+        return;
+    rlim_t want = (rlim_t)connections + 64 + 4 * (rlim_t)threads;
+    if (limit.rlim_cur >= want)
+        return;
+    rlim_t was = limit.rlim_cur;
+    limit.rlim_cur = limit.rlim_max == RLIM_INFINITY || limit.rlim_max >= want ? want
+                                                                               : limit.rlim_max;
+    if (limit.rlim_cur > was && setrlimit(RLIMIT_NOFILE, &limit) != 0)
+        limit.rlim_cur = was;
+    if (limit.rlim_cur < want)
+        log_event("warn", "too few file descriptors",
+                  json_pack("{s:I, s:I, s:s}", "open_files_limit", (json_int_t)limit.rlim_cur,
+                            "wanted", (json_int_t)want, "detail",
+                            "RLIMIT_NOFILE is below what --max-connections and its overflow "
+                            "need: lower --max-connections or raise the limit (LimitNOFILE=, "
+                            "ulimit -n)"));
+}
+
 int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
                struct err *err)
 {
@@ -1275,6 +1460,21 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
+    unsigned connection_limit =
+        config->max_connections + HTTP_OVERFLOW_SLOTS(config->max_connections);
+    ensure_descriptors(connection_limit, threads);
+    struct conns_options guard = {
+        .header_seconds = config->header_timeout,
+        .overflow_seconds = config->header_timeout < HTTP_OVERFLOW_HEADER_SECONDS
+                                ? config->header_timeout
+                                : HTTP_OVERFLOW_HEADER_SECONDS,
+        .min_body_rate = config->min_body_rate,
+        .max_connections = config->max_connections,
+        .cut = on_cut,
+        .context = server,
+    };
+    if (conns_start(&guard, &server->conns, err) != 0)
+        goto fail;
     /* MHD_USE_ITC is what MHD_quiesce_daemon needs. poll, not epoll: with
      * an epoll thread pool, libmicrohttpd 0.9.75's quiesce removes the
      * listening socket from each worker's epoll set while the worker may be
@@ -1285,7 +1485,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
-    struct MHD_OptionItem options[11];
+    struct MHD_OptionItem options[14];
     size_t count = 0;
     /* The logger goes first, or MHD prints its earlier messages itself. */
     options[count++] =
@@ -1297,8 +1497,18 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     if (threads > 1)
         options[count++] =
             (struct MHD_OptionItem){MHD_OPTION_THREAD_POOL_SIZE, (intptr_t)threads, NULL};
+    /* MHD's own limit sits above --max-connections: at it MHD stops
+     * accepting, and what it does not accept waits unanswered. */
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT,
-                                               (intptr_t)config->max_connections, NULL};
+                                               (intptr_t)connection_limit, NULL};
+    /* Past it MHD closes the connection at once, unanswered: a client that
+     * opens that many is not owed one, and the slot stays free. */
+    if (config->max_connections_per_ip > 0)
+        options[count++] = (struct MHD_OptionItem){MHD_OPTION_PER_IP_CONNECTION_LIMIT,
+                                                   (intptr_t)config->max_connections_per_ip,
+                                                   NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_NOTIFY_CONNECTION,
+                                               (intptr_t)on_connection, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK,
                                                (intptr_t)on_request_line, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_TIMEOUT,
@@ -1375,6 +1585,8 @@ void http_stop(struct http_server *server)
      * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
+    /* After the daemon: every connection has been closed and told. */
+    conns_stop(server->conns);
     if (server->quiesced_fd >= 0)
         close(server->quiesced_fd);
     if (server->writer != NULL) {

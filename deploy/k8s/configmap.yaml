@@ -18,6 +18,11 @@ data:
   DSOND_MAX_BODY_BYTES: 64M
   DSOND_MAX_INFLATED_BYTES: 256M
   DSOND_REQUEST_TIMEOUT: "30"
+  # Slow clients: headers within 10 s, bodies at 8 KiB/s at least. No
+  # per-address cap: through an ingress every client is the ingress.
+  DSOND_HEADER_TIMEOUT: "10"
+  DSOND_MIN_BODY_RATE: 8K
+  DSOND_MAX_CONNECTIONS_PER_IP: "0"
   # preStop sleeps 5 s while the endpoints drop the pod; then in-flight
   # requests get DSOND_DRAIN_SECONDS. terminationGracePeriodSeconds covers both.
   DSOND_DRAIN_DELAY: "0"

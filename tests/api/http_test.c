@@ -2,13 +2,16 @@
  * http_test: dsond's HTTP layer against a real dsond, over plain sockets,
  * since what is tested here is what a well-behaved client never sends:
  * ambiguous framing, transfer codings other than chunked, HTTP versions
- * other than 1.0 and 1.1, request heads past dsond's bounds.
+ * other than 1.0 and 1.1, request heads past dsond's bounds, headers and
+ * bodies that come too slowly, more connections than --max-connections,
+ * and one client address past --max-connections-per-ip.
  *
  * Every refusal of dsond's is application/problem+json with a stable code,
  * and closes the connection when the request's framing cannot be trusted.
  * What libmicrohttpd 0.9.75 refuses before dsond sees a request (README,
- * "HTTP-level refusals") is pinned too, by status and close: its bodies
- * are its own HTML, which no hook of that version can replace.
+ * "HTTP-level refusals and slow clients") is pinned too, by status and
+ * close: its bodies are its own HTML, which no hook of that version can
+ * replace.
  *
  * After each refusal /healthz must still answer, byte for byte.
  */
@@ -17,6 +20,8 @@
 #include <jansson.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -450,6 +455,276 @@ TEST(what_libmicrohttpd_refuses_itself_still_closes)
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
     }
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+/* ---- slow clients ---- */
+
+TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
+{
+    struct api_server s;
+    static const char *const args[] = {"--header-timeout", "1", "--min-body-rate", "2K", NULL};
+    if (!start(&s, args))
+        return;
+    /* A chunk that claims 2^64-1 bytes never ends: before, the connection
+     * was held until the idle timeout and closed with no answer. */
+    static const char endless[] = "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\n"
+                                  "Transfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nabc";
+    struct raw_reply r;
+    raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
+    CHECK_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
+    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5",
+              r.seconds);
+    raw_reply_free(&r);
+
+    /* 100 bytes of a declared 100,000, then nothing: cut once the grace
+     * (--header-timeout) and the bytes' share (100 / 2048 s) are spent. */
+    char stalled[512];
+    int n = snprintf(stalled, sizeof stalled,
+                     "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 100000\r\n\r\n");
+    memset(stalled + n, ' ', 100);
+    raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
+    CHECK_PROBLEM(&r, 408, "body-timeout", "a stalled body");
+    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5",
+              r.seconds);
+    raw_reply_free(&r);
+    CHECK_HEALTHZ(s.port, "the cut bodies");
+
+    /* 12 KiB at 4 KiB/s, for three seconds (three times the grace): the
+     * average stays above 2K, so it is stored. */
+    size_t body_len = 12 * 1024;
+    char *body = malloc(body_len);
+    memset(body, ' ', body_len);
+    memcpy(body, FIGURE, strlen(FIGURE));
+    int fd = raw_connect(s.port, NULL);
+    char head[256];
+    n = snprintf(head, sizeof head,
+                 "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+                 "Content-Length: %zu\r\n\r\n",
+                 body_len);
+    bool sent = fd >= 0 && raw_send(fd, head, (size_t)n);
+    for (size_t off = 0; sent && off < body_len; off += 1024) {
+        if (off > 0)
+            api_sleep_ms(250);
+        sent = raw_send(fd, body + off, 1024);
+    }
+    raw_read(fd, 5.0, &r);
+    CHECK_MSG(sent && r.status == 201, "a steady 4 KiB/s body: %s", raw_describe(&r));
+    raw_reply_free(&r);
+    if (fd >= 0)
+        close(fd);
+    free(body);
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
+{
+    struct api_server s;
+    static const char *const args[] = {"--header-timeout", "2", NULL};
+    if (!start(&s, args))
+        return;
+    /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
+     * that, the header deadline does, counted from the accept. */
+    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: ";
+    int fd = raw_connect(s.port, NULL);
+    double opened = api_now_seconds();
+    bool alive = fd >= 0;
+    for (size_t i = 0; alive && api_now_seconds() - opened < 6.0; i++) {
+        struct pollfd p = {.fd = fd, .events = POLLIN};
+        if (poll(&p, 1, 250) > 0)
+            break;
+        alive = raw_send(fd, i < sizeof line - 1 ? line + i : "a", 1);
+    }
+    struct raw_reply r;
+    raw_read(fd, 3.0, &r);
+    double lived = api_now_seconds() - opened;
+    CHECK_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
+    CHECK_MSG(lived >= 1.9 && lived <= 3.3, "the dribbler lived %.2f s, expected 2-3.3", lived);
+    raw_reply_free(&r);
+    if (fd >= 0)
+        close(fd);
+
+    /* A keep-alive connection idle after its answer: the next request's
+     * deadline runs from that answer. */
+    static const char get[] = "GET /healthz HTTP/1.1\r\nHost: t\r\n\r\n";
+    fd = raw_connect(s.port, NULL);
+    raw_send(fd, get, sizeof get - 1);
+    raw_read(fd, 5.0, &r);
+    CHECK_MSG(r.status == 200 && r.closed && r.seconds >= 1.9 && r.seconds <= 3.3,
+              "an idle keep-alive connection: %s", raw_describe(&r));
+    const char *second = strstr(r.text, "HTTP/1.1 408 ");
+    CHECK_MSG(second != NULL && strstr(second, "\"code\":\"header-timeout\"") != NULL,
+              "no 408 header-timeout after the idle period: %s", r.text);
+    raw_reply_free(&r);
+    close(fd);
+    CHECK_HEALTHZ(s.port, "the dribblers");
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+/* A slow client that reconnects as soon as it is cut, until told to stop. */
+struct dribbler {
+    int port;
+    _Atomic bool *stop;
+    int cut;               /* connections the server closed */
+    int answered;          /* of those, with a 408 header-timeout problem */
+    double longest;        /* the longest a connection lived */
+    char unexpected[300];  /* the first other answer */
+};
+
+static void *dribble_main(void *argument)
+{
+    struct dribbler *d = argument;
+    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: ";
+    while (!atomic_load(d->stop)) {
+        int fd = raw_connect(d->port, NULL);
+        if (fd < 0) {
+            api_sleep_ms(20);
+            continue;
+        }
+        double opened = api_now_seconds();
+        bool readable = false;
+        for (size_t i = 0; !atomic_load(d->stop); i++) {
+            if (!raw_send(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
+                readable = true;
+                break;
+            }
+            struct pollfd p = {.fd = fd, .events = POLLIN};
+            if (poll(&p, 1, 250) > 0) {
+                readable = true;
+                break;
+            }
+        }
+        if (readable) {
+            struct raw_reply r;
+            raw_read(fd, 2.0, &r);
+            double lived = api_now_seconds() - opened;
+            d->cut++;
+            if (lived > d->longest)
+                d->longest = lived;
+            const char *code = json_string_value(json_object_get(r.json, "code"));
+            if (r.status == 408 && code != NULL && strcmp(code, "header-timeout") == 0)
+                d->answered++;
+            else if (d->unexpected[0] == '\0')
+                snprintf(d->unexpected, sizeof d->unexpected, "%s", raw_describe(&r));
+            raw_reply_free(&r);
+        }
+        close(fd);
+    }
+    return NULL;
+}
+
+TEST(healthz_answers_while_slow_clients_hold_every_connection)
+{
+    struct api_server s;
+    /* 16 connections served, 16 more accepted as overflow; 24 slow
+     * clients take all 16 and half the overflow, forever reconnecting. */
+    static const char *const args[] = {"--max-connections", "16", "--header-timeout", "2", NULL};
+    if (!start(&s, args))
+        return;
+    enum { DRIBBLERS = 24 };
+    _Atomic bool stop = false;
+    struct dribbler dribblers[DRIBBLERS];
+    pthread_t threads[DRIBBLERS];
+    for (int i = 0; i < DRIBBLERS; i++) {
+        dribblers[i] = (struct dribbler){.port = s.port, .stop = &stop};
+        pthread_create(&threads[i], NULL, dribble_main, &dribblers[i]);
+    }
+    api_sleep_ms(300);
+    double slowest = 0;
+    int probes = 0, refused = 0;
+    double until = api_now_seconds() + 5.0;
+    while (api_now_seconds() < until) {
+        static const char health[] =
+            "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+        struct raw_reply r;
+        double asked = api_now_seconds();
+        raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+        double took = api_now_seconds() - asked;
+        CHECK_MSG(r.status == 200 && r.body != NULL && strcmp(r.body, HEALTHZ_ANSWER) == 0,
+                  "/healthz while the slow clients hold on: %s", raw_describe(&r));
+        if (took > slowest)
+            slowest = took;
+        probes++;
+        raw_reply_free(&r);
+        /* Any other route, beyond --max-connections, is told to come back. */
+        static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: t\r\n\r\n";
+        raw_exchange(s.port, files, sizeof files - 1, 3.0, &r);
+        if (r.status == 503) {
+            CHECK_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
+            CHECK_STR(r.retry_after, "1");
+            refused++;
+        } else {
+            CHECK_MSG(r.status == 200, "GET /v1/files: %s", raw_describe(&r));
+        }
+        raw_reply_free(&r);
+        api_sleep_ms(200);
+    }
+    atomic_store(&stop, true);
+    int cut = 0, answered = 0;
+    double longest = 0;
+    for (int i = 0; i < DRIBBLERS; i++) {
+        pthread_join(threads[i], NULL);
+        cut += dribblers[i].cut;
+        answered += dribblers[i].answered;
+        if (dribblers[i].longest > longest)
+            longest = dribblers[i].longest;
+        CHECK_MSG(dribblers[i].unexpected[0] == '\0', "a slow client got %s",
+                  dribblers[i].unexpected);
+    }
+    printf("# %d probes, the slowest %.3f s; %d refused 503; %d slow connections cut (%d with "
+           "their 408), the longest lived %.2f s\n",
+           probes, slowest, refused, cut, answered, longest);
+    CHECK_MSG(probes >= 10, "only %d probes in 5 s", probes);
+    CHECK_MSG(slowest < 1.0, "a /healthz took %.3f s", slowest);
+    CHECK_MSG(refused > 0, "no request was refused 503 beyond --max-connections");
+    /* Each of the 24 is cut at least twice in 5 s (2 s, overflow 1 s). */
+    CHECK_MSG(cut >= 2 * DRIBBLERS, "only %d slow connections were cut", cut);
+    CHECK_MSG(answered == cut, "%d of %d cut connections got no 408", cut - answered, cut);
+    CHECK_MSG(longest <= 3.3, "a slow connection lived %.2f s, past 2 s and the linger", longest);
+    CHECK_HEALTHZ(s.port, "the slow clients");
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+}
+
+TEST(one_address_past_its_cap_is_closed_others_get_in)
+{
+    struct api_server s;
+    static const char *const args[] = {"--max-connections-per-ip", "4", "--header-timeout", "30",
+                                       NULL};
+    if (!start(&s, args))
+        return;
+    int held[4];
+    for (int i = 0; i < 4; i++)
+        held[i] = raw_connect(s.port, NULL);
+    api_sleep_ms(200); /* all four accepted */
+    static const char health[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+    struct raw_reply r;
+    raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+    CHECK_MSG(r.status == 0 && r.closed && r.seconds < 1.0,
+              "a fifth connection from 127.0.0.1 was not closed at once: %s", raw_describe(&r));
+    raw_reply_free(&r);
+
+    /* Another address of this machine is another client. */
+    int other = raw_connect(s.port, "127.0.0.2");
+    CHECK_MSG(other >= 0, "cannot connect from 127.0.0.2");
+    if (other >= 0) {
+        raw_send(other, health, sizeof health - 1);
+        raw_read(other, 3.0, &r);
+        CHECK_MSG(r.status == 200, "from 127.0.0.2: %s", raw_describe(&r));
+        raw_reply_free(&r);
+        close(other);
+    }
+
+    /* One of the four goes: the address has a slot again. */
+    close(held[0]);
+    api_sleep_ms(300);
+    CHECK_HEALTHZ(s.port, "one of four connections closed");
+    for (int i = 1; i < 4; i++)
+        if (held[i] >= 0)
+            close(held[i]);
     CHECK_INT(api_server_stop(&s), 0);
     api_server_cleanup(&s);
 }

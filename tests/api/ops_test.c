@@ -1657,7 +1657,8 @@ static const char *const option_envs[] = {
     "DSOND_MAX_BODY_BYTES", "DSOND_MAX_INFLATED_BYTES", "DSOND_MAX_JSON_DEPTH",
     "DSOND_MAX_NODES_PER_FILE", "DSOND_MAX_CHANNELS_PER_REQUEST", "DSOND_MAX_NODES_PER_QUERY",
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
-    "DSOND_ALLOW_ANONYMOUS_WRITES", NULL};
+    "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT",
+    "DSOND_MIN_BODY_RATE", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1753,6 +1754,9 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--drain-delay", "DSOND_DRAIN_DELAY"},
         {"--token-file", "DSOND_TOKEN_FILE"},
         {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES"},
+        {"--max-connections-per-ip", "DSOND_MAX_CONNECTIONS_PER_IP"},
+        {"--header-timeout", "DSOND_HEADER_TIMEOUT"},
+        {"--min-body-rate", "DSOND_MIN_BODY_RATE"},
     };
     const struct {
         int option; /* index into names */
@@ -1768,6 +1772,9 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {13, "86401"},        {14, "3601"},           {14, "-1"},          {14, "soon"},
         {15, "x"},            {15, "10s"},            {16, ""},            {16, missing_file},
         {16, empty_file},     {16, spaced_file},      {17, "maybe"},       {17, "2"},
+        {18, "many"},         {18, "-1"},             {18, "65537"},       {19, "0"},
+        {19, "86401"},        {19, "soon"},           {20, "0"},           {20, "fast"},
+        {20, "-1"},           {20, "8T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1847,7 +1854,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--max-body-bytes", "--max-inflated-bytes", "--max-json-depth", "--max-nodes-per-file",
         "--max-channels-per-request", "--max-nodes-per-query", "--max-formulas-per-file",
         "--rig-cache-bytes", "--request-timeout",
-        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes", NULL};
+        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
+        "--max-connections-per-ip", "--header-timeout", "--min-body-rate", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1870,6 +1878,10 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "drain_seconds")), 7);
     CHECK_INT(json_integer_value(json_object_get(config, "drain_delay")), 0);
     CHECK_INT(json_integer_value(json_object_get(config, "request_timeout")), 60);
+    /* The slow-client bounds' defaults (README, Configuration). */
+    CHECK_INT(json_integer_value(json_object_get(config, "header_timeout")), 10);
+    CHECK_INT(json_integer_value(json_object_get(config, "min_body_rate")), 8192);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     json_decref(lines);
     CHECK_INT(api_server_stop(&s), 0);
     unsetenv("DSOND_DRAIN_SECONDS");
