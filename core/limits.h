@@ -69,7 +69,8 @@
  * it is Linux's PATH_MAX, so no file under a content root has a longer
  * relative path, and a longer one names nothing dsond could ever load. */
 #define LIMIT_CONTENT_PATH_BYTES ((size_t)4096)
-/* Seconds a request may take from its first byte to its answer. */
+/* Seconds a connection may stay idle (nothing received or sent); slow
+ * headers and bodies have their own deadlines (server/conns.c). */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
 
 struct limits {

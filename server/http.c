@@ -7,6 +7,17 @@
  * table's flags: the bearer token of writes, ETags and If-None-Match of the
  * answers that have them, the request counters of /metrics, the in-flight
  * count that a graceful stop waits for, and one log line per request.
+ *
+ * So do the HTTP-level refusals. libmicrohttpd 0.9.75 answers malformed
+ * requests itself, with HTML bodies and no hook to replace them, so what
+ * dsond can see first it refuses first, as problem+json, in the handler's
+ * first call: versions other than 1.0 and 1.1, framing that is ambiguous or
+ * not chunked, request targets and heads past dsond's bounds (which sit well
+ * inside the connection memory, so that libmicrohttpd's own 414 and 431
+ * only meet requests far beyond them). Deadlines for slow clients, and the
+ * overflow beyond --max-connections, are conns.c's; what they need from
+ * libmicrohttpd (a start and an end per connection, the request line) is
+ * wired here.
  */
 #include "http.h"
 
@@ -25,7 +36,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -37,17 +50,32 @@
 #include "api_scan.h"
 #include "api_transforms.h"
 #include "cache.h"
+#include "conns.h"
 #include "log.h"
 #include "metrics.h"
 #include "roots.h"
 #include "scan.h"
 #include "rig_cache.h"
 #include "sha256.h"
-#include "utf8.h"
 
-/* MHD's per-connection pool: headers plus one upload chunk. */
+/* MHD's per-connection pool: headers plus one upload chunk. MHD reads
+ * the head into half of it at first and grows into the rest, so heads up
+ * to about 100 KiB fit; beyond, MHD answers 414 or 431 itself, in HTML. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
 #define HTTP_REQUEST_ID_MAX 64
+/* The request target as sent (path and query), at most: 414 uri-too-long.
+ * A 4,096-byte content path percent-encoded whole is 12 KiB. */
+#define HTTP_TARGET_MAX (16 * 1024)
+/* The request line and headers together, at most: 431 headers-too-large. */
+#define HTTP_HEAD_MAX (32 * 1024)
+/* Seconds an overflow connection (beyond --max-connections) gets for its
+ * request line and headers: a real client sends them at once, and each
+ * overflow slot a slow client holds is one a health probe cannot have. */
+#define HTTP_OVERFLOW_HEADER_SECONDS 1u
+/* Connections accepted beyond --max-connections to be answered 503 (and
+ * GET /healthz 200) rather than left in the listen queue: an eighth more,
+ * at least 16. */
+#define HTTP_OVERFLOW_SLOTS(max) ((max) / 8 > 16 ? (max) / 8 : 16u)
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -94,6 +122,7 @@ static const struct route routes[] = {
 struct http_server {
     struct MHD_Daemon *daemon;
     const struct config *config;
+    struct conns *conns;       /* every connection's deadline (conns.c) */
     struct cache *writer;
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
@@ -127,18 +156,29 @@ struct http_server {
     long long stats_files, stats_nodes, stats_unresolved;
 };
 
-/* What on_uri found wrong with a request's URL, answered before routing. */
+/* What on_request_line found wrong with a request's URL, answered before routing. */
 struct url_problem {
     bool found;
     char detail[200];
     char field[160]; /* the query argument's name, or the URL (path) as sent */
 };
 
+/*
+ * One request, from its request line (the URI log callback, which is the
+ * first thing libmicrohttpd tells) to its completion callback. The access
+ * handler's first call, with the headers, is `head_done`.
+ */
 struct http_request {
-    bool begun;             /* on_request has set up the members below */
-    uintptr_t raw_uri_end;  /* where on_uri's copy of the URL ended (its NUL) */
-    struct url_problem url; /* from on_uri */
     char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct conn *conn;      /* its connection's deadlines (NULL when untracked) */
+    char target[201];       /* the request target as sent, cut to 200 bytes, for logs */
+    size_t target_len;      /* its whole length */
+    bool head_done;         /* the handler's first call happened */
+    uintptr_t raw_uri_end;  /* where the request line's copy of the URL ended (its NUL) */
+    struct url_problem url; /* what scan_url found */
+    bool in_flight;         /* counted in server->in_flight */
+    bool body_expected;     /* the connection's body deadline runs */
+    bool must_close;        /* the answer carries Connection: close */
     const struct route *route;
     const char *route_name;
     char *path;
@@ -464,20 +504,6 @@ static enum MHD_Result check_if_none_match(void *cls, enum MHD_ValueKind kind, c
     return MHD_YES;
 }
 
-/*
- * A request path as logged. Paths are logged as received, and one that is
- * not UTF-8 (its handler refuses it) would make jansson drop the whole log
- * line: it is logged with U+FFFD for its bad bytes. Free *owned after use.
- */
-static const char *loggable(const char *text, char **owned)
-{
-    *owned = NULL;
-    if (text == NULL || utf8_valid(text, strlen(text), NULL))
-        return text;
-    *owned = utf8_scrub_dup(text);
-    return *owned != NULL ? *owned : "(not UTF-8)";
-}
-
 /* Logs an upload's outcome: what was stored, or why it was refused. */
 static void log_ingest(const struct http_request *req, const struct api_reply *reply)
 {
@@ -492,13 +518,11 @@ static void log_ingest(const struct http_request *req, const struct api_reply *r
                             json_object_get(body, "nodes"), "unresolved",
                             (json_int_t)json_array_size(json_object_get(body, "unresolved"))));
     } else {
-        char *owned;
         log_event(reply->status >= 500 ? "error" : "warn", "ingest failed",
                   json_pack("{s:s, s:s, s:i, s:O?, s:O?}", "request_id", req->request_id,
-                            "path", loggable(req->path, &owned), "status", (int)reply->status,
-                            "code", json_object_get(reply->body, "code"), "detail",
+                            "path", req->path, "status", (int)reply->status, "code",
+                            json_object_get(reply->body, "code"), "detail",
                             json_object_get(reply->body, "detail")));
-        free(owned);
     }
 }
 
@@ -582,8 +606,9 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
     if (extra.name != NULL)
         MHD_add_response_header(response, extra.name, extra.value);
-    /* While draining, keep-alive clients are told to go elsewhere. */
-    if (atomic_load(&server->draining))
+    /* While draining, keep-alive clients are told to go elsewhere; after
+     * a refused framing nothing more can be read from the connection. */
+    if (atomic_load(&server->draining) || req->must_close)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result result = MHD_queue_response(connection, status, response);
     MHD_destroy_response(response);
@@ -795,7 +820,7 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-    if (atomic_load(&server->draining))
+    if (atomic_load(&server->draining) || req->must_close)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result result = MHD_queue_response(connection, 200, response);
     MHD_destroy_response(response);
@@ -803,6 +828,57 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     req->status = 200;
     req->bytes_out = len;
     return result;
+}
+
+static void dispatch(struct http_server *server, struct MHD_Connection *connection,
+                     struct http_request *req, struct api_reply *reply)
+{
+    const char *subpath = "";
+    if (req->route->match == ROUTE_PREFIX)
+        subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
+    struct api_request request = {
+        .method = req->method,
+        .path = req->path,
+        .subpath = subpath,
+        .body = req->body,
+        .body_len = req->body_len,
+        .limits = &server->config->limits,
+        .server = server,
+        .connection = connection,
+    };
+    req->route->handler(&request, reply);
+    if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
+        atomic_fetch_add(&server->write_epoch, 1);
+}
+
+/* The deadlines of the connection `connection` (NULL when untracked). */
+static struct conn *connection_conn(struct MHD_Connection *connection)
+{
+    const union MHD_ConnectionInfo *info =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return info != NULL ? info->socket_context : NULL;
+}
+
+/* MHD_OPTION_NOTIFY_CONNECTION: every connection is known from its accept
+ * to its close, so that its deadlines run whatever it sends. */
+static void on_connection(void *cls, struct MHD_Connection *connection, void **socket_context,
+                          enum MHD_ConnectionNotificationCode code)
+{
+    struct http_server *server = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *info =
+            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (info == NULL)
+            return;
+        *socket_context = conns_open(server->conns, info->connect_fd);
+        /* A connection without deadlines is what a slow client wants; out of
+         * memory, this one is not served: MHD reads the end and closes it. */
+        if (*socket_context == NULL)
+            shutdown(info->connect_fd, SHUT_RDWR);
+    } else if (*socket_context != NULL) {
+        conns_close(server->conns, *socket_context);
+        *socket_context = NULL;
+    }
 }
 
 static bool is_hex(char c)
@@ -862,13 +938,8 @@ static void url_field(const char *text, size_t len, bool decode, bool stop_at_eq
  * argument ignores it. The request object starts here (on_request finds it
  * in *con_cls), so that what was found reaches the answer.
  */
-static void *on_uri(void *cls, const char *uri, struct MHD_Connection *connection)
+static void scan_url(struct http_request *req, const char *uri)
 {
-    (void)cls;
-    (void)connection;
-    struct http_request *req = calloc(1, sizeof *req);
-    if (req == NULL || uri == NULL)
-        return req;
     size_t len = strlen(uri);
     req->raw_uri_end = (uintptr_t)(uri + len);
     /* Should a raw NUL have cut the URL short, the field shows where. */
@@ -891,7 +962,7 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *connectio
         }
         url_field(uri, path_len, false, false, req->url.field, sizeof req->url.field);
         req->url.found = true;
-        return req;
+        return;
     }
     /* Query arguments: "name=value" between '&'s, as MHD splits them. */
     for (const char *arg = query; arg != NULL;) {
@@ -904,11 +975,10 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *connectio
             snprintf(req->url.detail, sizeof req->url.detail,
                      "query argument \"%.120s\" has %%00 (a NUL byte)", req->url.field);
             req->url.found = true;
-            return req;
+            return;
         }
         arg = arg[arg_len] == '&' ? arg + arg_len : NULL;
     }
-    return req;
 }
 
 static enum MHD_Result send_url_problem(struct MHD_Connection *connection,
@@ -924,25 +994,246 @@ static enum MHD_Result send_url_problem(struct MHD_Connection *connection,
     return send_reply(connection, server, req, &reply, no_header);
 }
 
-static void dispatch(struct http_server *server, struct MHD_Connection *connection,
-                     struct http_request *req, struct api_reply *reply)
+/*
+ * MHD_OPTION_URI_LOG_CALLBACK, called once the request line is in: the
+ * request starts here rather than at the handler's first call, so that what
+ * MHD refuses after this point (a Content-Length that is not a number, a
+ * header line without a colon) still reaches on_completed and its log
+ * line, and so that the target is measured as sent.
+ */
+static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *connection)
 {
-    const char *subpath = "";
-    if (req->route->match == ROUTE_PREFIX)
-        subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
-    struct api_request request = {
-        .method = req->method,
-        .path = req->path,
-        .subpath = subpath,
-        .body = req->body,
-        .body_len = req->body_len,
-        .limits = &server->config->limits,
-        .server = server,
-        .connection = connection,
-    };
-    req->route->handler(&request, reply);
-    if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
-        atomic_fetch_add(&server->write_epoch, 1);
+    (void)cls;
+    struct http_request *req = calloc(1, sizeof *req);
+    if (req == NULL)
+        return NULL;
+    clock_gettime(CLOCK_MONOTONIC, &req->started);
+    req->route_name = METRICS_UNMATCHED;
+    req->conn = connection_conn(connection);
+    if (uri != NULL) {
+        scan_url(req, uri);
+        req->target_len = strlen(uri);
+        /* For the log line, which must stay valid UTF-8 JSON. */
+        size_t i = 0;
+        for (; uri[i] != '\0' && i < sizeof req->target - 1; i++) {
+            unsigned char c = (unsigned char)uri[i];
+            req->target[i] = c >= 0x20 && c < 0x7f ? (char)c : '?';
+        }
+        req->target[i] = '\0';
+    }
+    return req;
+}
+
+/* What a request says about its body's length, from every header. */
+struct framing {
+    unsigned lengths;          /* Content-Length headers */
+    const char *length;        /* the first one's value */
+    bool lengths_differ;
+    unsigned encodings;        /* Transfer-Encoding headers */
+    const char *encoding;      /* the first one's value */
+    unsigned codings;          /* transfer codings in all of them */
+    unsigned chunked;          /* how many of those are chunked */
+    bool last_chunked;         /* the final coding is chunked */
+    bool empty_coding;         /* an empty list element */
+};
+
+static enum MHD_Result collect_framing(void *cls, enum MHD_ValueKind kind, const char *key,
+                                       const char *value)
+{
+    struct framing *f = cls;
+    (void)kind;
+    if (key == NULL || value == NULL)
+        return MHD_YES;
+    if (strcasecmp(key, MHD_HTTP_HEADER_CONTENT_LENGTH) == 0) {
+        /* MHD checked the first one only, and uses it. */
+        if (f->lengths++ == 0)
+            f->length = value;
+        else if (strcmp(value, f->length) != 0)
+            f->lengths_differ = true;
+    } else if (strcasecmp(key, MHD_HTTP_HEADER_TRANSFER_ENCODING) == 0) {
+        if (f->encodings++ == 0)
+            f->encoding = value;
+        for (const char *p = value;; p++) {
+            while (*p == ' ' || *p == '\t')
+                p++;
+            const char *start = p;
+            while (*p != '\0' && *p != ',')
+                p++;
+            const char *end = p;
+            while (end > start && (end[-1] == ' ' || end[-1] == '\t'))
+                end--;
+            size_t len = (size_t)(end - start);
+            f->codings++;
+            f->last_chunked = len == 7 && strncasecmp(start, "chunked", 7) == 0;
+            f->chunked += f->last_chunked;
+            f->empty_coding |= len == 0;
+            if (*p == '\0')
+                break;
+        }
+    }
+    return MHD_YES;
+}
+
+/*
+ * The handler's first call: the request line and headers are in, the body
+ * is not. Everything that refuses a request on its headers alone answers
+ * here, since a response queued now tells MHD to skip the body.
+ */
+static enum MHD_Result begin_request(struct http_server *server, struct MHD_Connection *connection,
+                                     struct http_request *req, const char *url,
+                                     const char *method, const char *version)
+{
+    req->head_done = true;
+    if (req->conn != NULL && !conn_begin(server->conns, req->conn))
+        return MHD_NO; /* cut while its headers came in: the sweeper answered it */
+    /* Counted from here to on_completed, which a graceful stop waits for. */
+    req->in_flight = true;
+    atomic_fetch_add(&server->in_flight, 1);
+    snprintf(req->method, sizeof req->method, "%s", method);
+    req->path = strdup(url);
+    const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                       "X-Request-ID");
+    if (incoming != NULL && request_id_is_sane(incoming))
+        snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
+    else
+        make_request_id(req->request_id);
+    if (req->path == NULL)
+        return MHD_NO;
+
+    /* The protocol's refusals first, on any route: after them nothing more
+     * of the connection can be read as a request, so each one closes it.
+     * MHD itself answers HTTP/0.x and 2+ (in HTML); 1.2 to 1.9 reach here. */
+    if (strcmp(version, MHD_HTTP_VERSION_1_1) != 0 && strcmp(version, MHD_HTTP_VERSION_1_0) != 0) {
+        req->must_close = true;
+        return send_error(connection, server, req, 505, "http-version-not-supported", no_header,
+                          "%.20s is not supported; dsond speaks HTTP/1.1 and HTTP/1.0", version);
+    }
+    struct framing framing = {0};
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, collect_framing, &framing);
+    /* Exactly what MHD decodes as chunked: one header, that one word. */
+    bool chunked = framing.encodings == 1 && strcasecmp(framing.encoding, "chunked") == 0;
+    if (framing.encodings > 0 && !chunked) {
+        /* Otherwise MHD reads the body until the client closes, and answers
+         * nothing. RFC 9112 6.1: 501 for a coding the server does not know,
+         * 400 when chunked is not the final one (the length is unknowable). */
+        req->must_close = true;
+        if (framing.last_chunked && framing.chunked == 1 && framing.codings > 1 &&
+            !framing.empty_coding)
+            return send_error(connection, server, req, 501, "unsupported-transfer-encoding",
+                              no_header,
+                              "Transfer-Encoding \"%.100s\": dsond decodes no transfer coding but "
+                              "chunked (send a gzip body as it is: it is recognised by its bytes)",
+                              framing.encoding);
+        return send_error(connection, server, req, 400, "invalid-transfer-encoding", no_header,
+                          "Transfer-Encoding \"%.100s\" leaves the body's length unknown: "
+                          "chunked must be its one and final coding",
+                          framing.encoding);
+    }
+    if (framing.lengths > 0 && framing.encodings > 0) {
+        req->must_close = true;
+        return send_error(connection, server, req, 400, "invalid-content-length", no_header,
+                          "Content-Length together with Transfer-Encoding: the body's length is "
+                          "ambiguous");
+    }
+    if (framing.lengths_differ) {
+        req->must_close = true;
+        return send_error(connection, server, req, 400, "invalid-content-length", no_header,
+                          "two different Content-Length values: the body's length is ambiguous");
+    }
+    if (req->target_len > HTTP_TARGET_MAX) {
+        req->must_close = true;
+        return send_error(connection, server, req, 414, "uri-too-long", no_header,
+                          "the request target has %zu bytes, past the limit of %d (many channel "
+                          "keys fit in the body of POST /v1/transforms)",
+                          req->target_len, HTTP_TARGET_MAX);
+    }
+    const union MHD_ConnectionInfo *head =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    if (head != NULL && head->header_size > HTTP_HEAD_MAX) {
+        req->must_close = true;
+        return send_error(connection, server, req, 431, "headers-too-large", no_header,
+                          "the request line and headers have %zu bytes, past the limit of %d",
+                          head->header_size, HTTP_HEAD_MAX);
+    }
+    /* A NUL in the URL (raw, or %00 that MHD decodes in place) would cut
+     * the path or an argument short, "/healthz\0/x" being served as
+     * /healthz; a raw NUL shows as the request line's copy of the URL ending
+     * before the HTTP version that MHD split off after it. */
+    if (version != NULL && version[0] != '\0' && req->raw_uri_end != 0 &&
+        (uintptr_t)version > req->raw_uri_end + 1 &&
+        (uintptr_t)version - req->raw_uri_end <= HTTP_CONNECTION_MEMORY) {
+        snprintf(req->url.detail, sizeof req->url.detail,
+                 "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
+                 "string can hold one",
+                 req->url.field);
+        req->url.found = true;
+    }
+    if (req->url.found)
+        return send_url_problem(connection, server, req);
+
+    char allowed[64];
+    const struct route *path_route;
+    req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
+    if (path_route != NULL)
+        req->route_name = path_route->name;
+    /* Beyond --max-connections: told to come back, at once, rather than
+     * left unaccepted; liveness still answers, since a probe that fails
+     * under load would have the process restarted. */
+    if (req->conn != NULL && conn_is_overflow(req->conn)) {
+        req->must_close = true;
+        if (req->route == NULL || req->route->handler != api_health_live)
+            return send_error(connection, server, req, 503, "too-many-connections",
+                              (struct extra_header){MHD_HTTP_HEADER_RETRY_AFTER, "1"},
+                              "dsond is serving --max-connections (%u) connections; retry in "
+                              "a moment",
+                              server->config->max_connections);
+    }
+    if (path_route == NULL)
+        return send_error(connection, server, req, 404, "route-not-found", no_header,
+                          "no route %.200s; see GET / for the routes", req->path);
+    if (req->route == NULL)
+        return send_error(connection, server, req, 405, "method-not-allowed",
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
+                          "%s is not allowed on %.200s; allowed: %s", method, req->path,
+                          allowed);
+    req->route_name = req->route->name;
+    /* Before the body is read: a write without the token goes no further. */
+    unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
+    if (denied == 401)
+        return send_error(connection, server, req, 401, "unauthorized",
+                          (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
+                                                "Bearer realm=\"dsond\""},
+                          "%s %s changes the cache and needs an Authorization: Bearer "
+                          "header with the token",
+                          method, req->route->name);
+    if (denied == 403)
+        return send_error(connection, server, req, 403, "forbidden", no_header,
+                          "the bearer token is not the one this server was given");
+    req->authorized = true;
+    /* An upload without either header has no body by definition (RFC 9112
+     * 6.3): most likely a client that forgot it, or one that means to send
+     * it until it closes, which HTTP/1.1 requests cannot do. */
+    if ((req->route->flags & ROUTE_INGEST) && framing.lengths == 0 && !chunked) {
+        req->must_close = true;
+        return send_error(connection, server, req, 411, "length-required", no_header,
+                          "%s %s uploads a file: send it with Content-Length or "
+                          "Transfer-Encoding: chunked",
+                          method, req->route->name);
+    }
+    unsigned long long declared = 0;
+    if (framing.lengths > 0) {
+        declared = strtoull(framing.length, NULL, 10);
+        if (declared > server->config->limits.body_bytes)
+            return send_error(connection, server, req, 413, "body-too-large", no_header,
+                              "Content-Length %llu is past the limit of %zu bytes "
+                              "(max_body_bytes)",
+                              declared, server->config->limits.body_bytes);
+    }
+    req->body_expected = chunked || declared > 0;
+    if (req->body_expected && req->conn != NULL)
+        conn_expect_body(server->conns, req->conn, req->route_name, req->method,
+                         req->request_id);
+    return MHD_YES;
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
@@ -953,86 +1244,25 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
 
-    if (req == NULL)
-        return MHD_NO; /* on_uri, called first for every request, ran out of memory */
-    if (!req->begun) {
-        req->begun = true;
-        /* Counted from here to on_completed, which a graceful stop waits for. */
-        atomic_fetch_add(&server->in_flight, 1);
-        clock_gettime(CLOCK_MONOTONIC, &req->started);
-        snprintf(req->method, sizeof req->method, "%s", method);
-        req->path = strdup(url);
-        req->route_name = METRICS_UNMATCHED;
-        const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                           "X-Request-ID");
-        if (incoming != NULL && request_id_is_sane(incoming))
-            snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
-        else
-            make_request_id(req->request_id);
-        if (req->path == NULL)
+    if (req == NULL) {
+        /* on_request_line had no memory; start here, as best we can. */
+        req = on_request_line(server, NULL, connection);
+        if (req == NULL)
             return MHD_NO;
-        /* A NUL in the URL (raw, or %00 that MHD decodes in place) would cut
-         * the path or an argument short, "/healthz\0/x" being served as
-         * /healthz; a raw NUL shows as on_uri's copy of the URL ending before
-         * the HTTP version that MHD split off after it. */
-        if (version != NULL && version[0] != '\0' && (uintptr_t)version > req->raw_uri_end + 1 &&
-            (uintptr_t)version - req->raw_uri_end <= HTTP_CONNECTION_MEMORY) {
-            snprintf(req->url.detail, sizeof req->url.detail,
-                     "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
-                     "string can hold one",
-                     req->url.field);
-            req->url.found = true;
-        }
-        if (req->url.found)
-            return send_url_problem(connection, server, req);
-
-        char allowed[64];
-        const struct route *path_route;
-        req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
-        if (path_route == NULL)
-            return send_error(connection, server, req, 404, "route-not-found", no_header,
-                              "no route %.200s; see GET / for the routes", req->path);
-        req->route_name = path_route->name;
-        if (req->route == NULL)
-            return send_error(connection, server, req, 405, "method-not-allowed",
-                              (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
-                              "%s is not allowed on %.200s; allowed: %s", method, req->path,
-                              allowed);
-        req->route_name = req->route->name;
-        /* Before the body is read: a write without the token goes no further. */
-        unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
-        if (denied == 401)
-            return send_error(connection, server, req, 401, "unauthorized",
-                              (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
-                                                    "Bearer realm=\"dsond\""},
-                              "%s %s changes the cache and needs an Authorization: Bearer "
-                              "header with the token",
-                              method, req->route->name);
-        if (denied == 403)
-            return send_error(connection, server, req, 403, "forbidden", no_header,
-                              "the bearer token is not the one this server was given");
-        req->authorized = true;
-        const char *length = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                         MHD_HTTP_HEADER_CONTENT_LENGTH);
-        if (length != NULL) {
-            unsigned long long declared = strtoull(length, NULL, 10);
-            if (declared > server->config->limits.body_bytes)
-                return send_error(connection, server, req, 413, "body-too-large", no_header,
-                                  "Content-Length %llu is past the limit of %zu bytes "
-                                  "(max_body_bytes)",
-                                  declared, server->config->limits.body_bytes);
-        }
-        return MHD_YES;
+        *con_cls = req;
     }
+    if (!req->head_done)
+        return begin_request(server, connection, req, url, method, version);
 
     if (*upload_data_size > 0) {
         size_t chunk = *upload_data_size;
         *upload_data_size = 0;
         req->bytes_received += chunk;
+        /* Too slow a body is cut by the sweeper (408), which answered it. */
+        if (req->conn != NULL && !conn_body(server->conns, req->conn, chunk))
+            return MHD_NO;
         if (req->answered || req->too_large)
             return MHD_YES;
-        if (seconds_since(&req->started) > server->config->limits.request_seconds)
-            return MHD_NO; /* a body this slow is holding a worker: drop it */
         if (req->body_len + chunk > server->config->limits.body_bytes) {
             req->too_large = true;
             free(req->body);
@@ -1059,6 +1289,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
 
     if (req->answered)
         return MHD_YES;
+    if (req->body_expected && req->conn != NULL && !conn_body_done(server->conns, req->conn))
+        return MHD_NO;
     if (req->too_large)
         return send_error(connection, server, req, 413, "body-too-large", no_header,
                           "the body is past the limit of %zu bytes (max_body_bytes)",
@@ -1081,37 +1313,127 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
 {
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
-    (void)connection;
     if (req == NULL)
         return;
-    if (!req->begun) {
-        /* MHD refused the request itself after on_uri: nothing to count. */
-        free(req);
-        *con_cls = NULL;
-        return;
+    /* A request the sweeper cut was logged and counted as it was cut. */
+    bool cut = req->conn != NULL && conn_end(server->conns, req->conn);
+    if (!cut) {
+        if (!req->head_done) {
+            /* Refused by MHD after the request line, or abandoned. */
+            const union MHD_ConnectionInfo *info =
+                MHD_get_connection_info(connection, MHD_CONNECTION_INFO_HTTP_STATUS);
+            req->status = info != NULL ? info->http_status : 0;
+            make_request_id(req->request_id);
+        }
+        double seconds = seconds_since(&req->started);
+        json_t *fields = json_pack(
+            "{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id", req->request_id,
+            "method", req->method, "route", req->route_name, "path",
+            req->path != NULL ? req->path : req->target, "status", (int)req->status,
+            "duration_ms", seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received,
+            "bytes_out", (json_int_t)req->bytes_out, "completed",
+            code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
+        /* A client that leaves before its headers are in is no failure of
+         * dsond's; one that gets an answer here got libmicrohttpd's. */
+        if (!req->head_done && req->status != 0 && fields != NULL)
+            json_object_set_new(fields, "answered_by", json_string("libmicrohttpd"));
+        bool failed = req->status >= 500 || (req->status == 0 && req->head_done);
+        log_event(failed ? "error" : "info", "request", fields);
+        metrics_count_request(server->metrics, req->route_name, req->method, req->status,
+                              seconds, req->bytes_received, req->bytes_out);
+        if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
+            metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
+                                 req->bytes_received);
     }
-    double seconds = seconds_since(&req->started);
-    char *owned_path;
-    const char *path = loggable(req->path != NULL ? req->path : "", &owned_path);
-    json_t *fields = json_pack("{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id",
-                               req->request_id, "method", req->method, "route", req->route_name,
-                               "path", path, "status",
-                               (int)req->status, "duration_ms", seconds * 1000.0, "bytes_in",
-                               (json_int_t)req->bytes_received, "bytes_out",
-                               (json_int_t)req->bytes_out, "completed",
-                               code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
-    log_event(req->status >= 500 || req->status == 0 ? "error" : "info", "request", fields);
-    free(owned_path);
-    metrics_count_request(server->metrics, req->route_name, req->method, req->status, seconds,
-                          req->bytes_received, req->bytes_out);
-    if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
-        metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
-                             req->bytes_received);
+    if (req->in_flight)
+        atomic_fetch_sub(&server->in_flight, 1);
     free(req->body);
     free(req->path);
     free(req);
     *con_cls = NULL;
-    atomic_fetch_sub(&server->in_flight, 1);
+}
+
+/* An HTTP date (RFC 9110 5.6.7) of now. */
+static void http_date(char *out, size_t size)
+{
+    time_t now = time(NULL);
+    struct tm tm;
+    static const char *const days[] = {"Sun", "Mon", "Tue", "Wed", "Thu", "Fri", "Sat"};
+    static const char *const months[] = {"Jan", "Feb", "Mar", "Apr", "May", "Jun",
+                                         "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"};
+    if (gmtime_r(&now, &tm) == NULL) {
+        snprintf(out, size, "Thu, 01 Jan 1970 00:00:00 GMT");
+        return;
+    }
+    snprintf(out, size, "%s, %02d %s %04d %02d:%02d:%02d GMT", days[tm.tm_wday % 7], tm.tm_mday,
+             months[tm.tm_mon % 12], tm.tm_year + 1900, tm.tm_hour, tm.tm_min, tm.tm_sec);
+}
+
+/*
+ * conns' cut callback, on the sweeper's thread: a 408 problem written to
+ * the socket directly (MHD can answer only from inside the handler, which a
+ * slow request never reaches), then its log line and count, since MHD will
+ * report the connection's end as an abort.
+ */
+static void on_cut(void *context, const struct conn_cut *cut)
+{
+    struct http_server *server = context;
+    char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct err err;
+    bool header = strcmp(cut->code, "header-timeout") == 0;
+    if (cut->request_id[0] != '\0')
+        snprintf(request_id, sizeof request_id, "%s", cut->request_id);
+    else
+        make_request_id(request_id);
+    err_init(&err);
+    if (header && cut->overflow)
+        err_set(&err, ERR_INVALID, cut->code,
+                "no request line and headers within %u s, all that a connection beyond "
+                "--max-connections gets",
+                HTTP_OVERFLOW_HEADER_SECONDS);
+    else if (header)
+        err_set(&err, ERR_INVALID, cut->code,
+                "no request line and headers within %u s (--header-timeout)",
+                server->config->header_timeout);
+    else
+        err_set(&err, ERR_INVALID, cut->code,
+                "%zu bytes of the body in %.1f s: less than %zu bytes/s after the first %u s "
+                "(--min-body-rate, --header-timeout)",
+                cut->bytes_in, cut->seconds, server->config->min_body_rate,
+                server->config->header_timeout);
+    json_t *body = api_problem_body(&err, 408, request_id);
+    err_free(&err);
+    char *text = body != NULL ? json_dumps(body, JSON_COMPACT) : NULL;
+    json_decref(body);
+    size_t text_len = text != NULL ? strlen(text) : 0;
+    size_t body_len = text != NULL ? text_len + 1 : 0; /* with a newline, as send_reply's */
+    char date[40], head[512];
+    http_date(date, sizeof date);
+    int head_len = snprintf(head, sizeof head,
+                            "HTTP/1.1 408 Request Timeout\r\n"
+                            "Date: %s\r\n"
+                            "Connection: close\r\n"
+                            "Content-Type: application/problem+json\r\n"
+                            "Content-Length: %zu\r\n"
+                            "Cache-Control: no-cache\r\n"
+                            "X-Request-ID: %s\r\n\r\n",
+                            date, body_len, request_id);
+    struct iovec parts[3] = {{head, (size_t)head_len}, {text, text_len}, {(void *)"\n", 1}};
+    struct msghdr message = {.msg_iov = parts, .msg_iovlen = text != NULL ? 3 : 1};
+    /* The socket is non-blocking and its send buffer empty (nothing is
+     * being answered): the few hundred bytes go at once or not at all. */
+    ssize_t sent = sendmsg(cut->fd, &message, MSG_DONTWAIT | MSG_NOSIGNAL);
+    free(text);
+    size_t bytes_out = sent > 0 ? (size_t)sent : 0;
+    log_event("info", "request",
+              json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
+                        request_id, "method", cut->method, "route",
+                        cut->route != NULL ? cut->route : METRICS_UNMATCHED, "path", "",
+                        "status", 408, "code", cut->code, "duration_ms", cut->seconds * 1000.0,
+                        "bytes_in", (json_int_t)cut->bytes_in, "bytes_out",
+                        (json_int_t)bytes_out, "completed", false));
+    metrics_count_request(server->metrics, cut->route != NULL ? cut->route : METRICS_UNMATCHED,
+                          cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
 }
 
 static void on_mhd_log(void *cls, const char *format, va_list ap)
@@ -1127,8 +1449,8 @@ static void on_mhd_log(void *cls, const char *format, va_list ap)
 
 /*
  * Percent-decodes URLs and query arguments in place, as MHD's own does, but
- * turns %00 into DEL (0x7f). on_uri has had such a request refused already;
- * this keeps a NUL from ever cutting a decoded string short all the same.
+ * turns %00 into DEL (0x7f): a NUL would silently cut the path short, while
+ * DEL is refused by core/ as the control character it is.
  */
 static size_t unescape(void *cls, struct MHD_Connection *connection, char *text)
 {
@@ -1181,6 +1503,35 @@ static bool is_loopback(const struct sockaddr_storage *address)
         return IN6_IS_ADDR_LOOPBACK(in6) || (IN6_IS_ADDR_V4MAPPED(in6) && in6->s6_addr[12] == 127);
     }
     return false;
+}
+
+/*
+ * MHD stops accepting while accept() fails for want of descriptors, which
+ * would leave the overflow unanswered in the listen queue: the soft limit
+ * is raised (within the hard one) to cover every connection MHD may hold,
+ * the cache's files and the threads' own. A limit that cannot be raised
+ * enough is said at start-up rather than found under load.
+ */
+static void ensure_descriptors(unsigned connections, unsigned threads)
+{
+    struct rlimit limit;
+    if (getrlimit(RLIMIT_NOFILE, &limit) != 0)
+        return;
+    rlim_t want = (rlim_t)connections + 64 + 4 * (rlim_t)threads;
+    if (limit.rlim_cur >= want)
+        return;
+    rlim_t was = limit.rlim_cur;
+    limit.rlim_cur = limit.rlim_max == RLIM_INFINITY || limit.rlim_max >= want ? want
+                                                                               : limit.rlim_max;
+    if (limit.rlim_cur > was && setrlimit(RLIMIT_NOFILE, &limit) != 0)
+        limit.rlim_cur = was;
+    if (limit.rlim_cur < want)
+        log_event("warn", "too few file descriptors",
+                  json_pack("{s:I, s:I, s:s}", "open_files_limit", (json_int_t)limit.rlim_cur,
+                            "wanted", (json_int_t)want, "detail",
+                            "RLIMIT_NOFILE is below what --max-connections and its overflow "
+                            "need: lower --max-connections or raise the limit (LimitNOFILE=, "
+                            "ulimit -n)"));
 }
 
 int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
@@ -1247,6 +1598,21 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
+    unsigned connection_limit =
+        config->max_connections + HTTP_OVERFLOW_SLOTS(config->max_connections);
+    ensure_descriptors(connection_limit, threads);
+    struct conns_options guard = {
+        .header_seconds = config->header_timeout,
+        .overflow_seconds = config->header_timeout < HTTP_OVERFLOW_HEADER_SECONDS
+                                ? config->header_timeout
+                                : HTTP_OVERFLOW_HEADER_SECONDS,
+        .min_body_rate = config->min_body_rate,
+        .max_connections = config->max_connections,
+        .cut = on_cut,
+        .context = server,
+    };
+    if (conns_start(&guard, &server->conns, err) != 0)
+        goto fail;
     /* MHD_USE_ITC is what MHD_quiesce_daemon needs. poll, not epoll: with
      * an epoll thread pool, libmicrohttpd 0.9.75's quiesce removes the
      * listening socket from each worker's epoll set while the worker may be
@@ -1257,21 +1623,32 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                      MHD_USE_ITC;
     if (ipv6)
         flags |= MHD_USE_IPv6;
-    struct MHD_OptionItem options[11];
+    struct MHD_OptionItem options[14];
     size_t count = 0;
     /* The logger goes first, or MHD prints its earlier messages itself. */
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_EXTERNAL_LOGGER, (intptr_t)on_mhd_log, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_SOCK_ADDR, 0, &address};
-    options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK, (intptr_t)on_uri, NULL};
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_UNESCAPE_CALLBACK, (intptr_t)unescape, NULL};
     /* A pool of one is no pool (MHD warns); one thread runs in the poller. */
     if (threads > 1)
         options[count++] =
             (struct MHD_OptionItem){MHD_OPTION_THREAD_POOL_SIZE, (intptr_t)threads, NULL};
+    /* MHD's own limit sits above --max-connections: at it MHD stops
+     * accepting, and what it does not accept waits unanswered. */
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT,
-                                               (intptr_t)config->max_connections, NULL};
+                                               (intptr_t)connection_limit, NULL};
+    /* Past it MHD closes the connection at once, unanswered: a client that
+     * opens that many is not owed one, and the slot stays free. */
+    if (config->max_connections_per_ip > 0)
+        options[count++] = (struct MHD_OptionItem){MHD_OPTION_PER_IP_CONNECTION_LIMIT,
+                                                   (intptr_t)config->max_connections_per_ip,
+                                                   NULL};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_NOTIFY_CONNECTION,
+                                               (intptr_t)on_connection, server};
+    options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK,
+                                               (intptr_t)on_request_line, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_TIMEOUT,
                                                (intptr_t)config->limits.request_seconds, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
@@ -1346,6 +1723,8 @@ void http_stop(struct http_server *server)
      * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
+    /* After the daemon: every connection has been closed and told. */
+    conns_stop(server->conns);
     if (server->quiesced_fd >= 0)
         close(server->quiesced_fd);
     if (server->writer != NULL) {

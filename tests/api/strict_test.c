@@ -630,7 +630,7 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
     free(at_limit);
     CHECK_UNHARMED(&s, known, "a 4096-byte path");
 
-    static const size_t lengths[] = {4097, 120 * 1024};
+    static const size_t lengths[] = {4097, 12 * 1024, 120 * 1024};
     for (size_t l = 0; l < sizeof lengths / sizeof lengths[0]; l++) {
         char *path = long_content_path(lengths[l]);
         char *file_url = concat3("/v1/files", path, "");
@@ -639,22 +639,25 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
         char *figure = concat3("/v1/transforms?figure=", escaped, "%23Fig");
         char *node = concat3("/v1/nodes?uri=", escaped, "%23Fig");
         char what[160];
+        /* Past 16 KiB the request target itself is refused first (414
+         * uri-too-long, the HTTP layer's); below it the path's own 414. */
+        const char *in_url = strlen(file_url) > 16384 ? "uri-too-long" : "path-too-long";
         snprintf(what, sizeof what, "PUT a %zu-byte path", lengths[l]);
         raw_call(&s, "PUT", file_url, strlen(file_url), data, len, &r);
-        CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+        CHECK_PROBLEM(r, 414, in_url, NULL, what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
         const char *const gets[] = {file_url, nodes_url, figure, node};
         for (size_t i = 0; i < sizeof gets / sizeof gets[0]; i++) {
             snprintf(what, sizeof what, "GET %.60s... (%zu-byte path)", gets[i], lengths[l]);
             raw_call(&s, "GET", gets[i], strlen(gets[i]), NULL, 0, &r);
-            CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+            CHECK_PROBLEM(r, 414, in_url, NULL, what);
             api_response_free(&r);
             CHECK_UNHARMED(&s, known, what);
         }
         snprintf(what, sizeof what, "DELETE a %zu-byte path", lengths[l]);
         raw_call(&s, "DELETE", file_url, strlen(file_url), NULL, 0, &r);
-        CHECK_PROBLEM(r, 414, "path-too-long", NULL, what);
+        CHECK_PROBLEM(r, 414, in_url, NULL, what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
 
