@@ -147,18 +147,21 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_REFS_OF_NODE] = "SELECT field, target_path, target_key, target_id, target_scheme "
                         "FROM refs WHERE file_id = ?1 AND node_id = ?2",
     /* By id, or by name for name-scheme references (which fall back to ids).
-     * Two indexed lookups joined by UNION: an OR across them would scan
-     * every reference into the file, once per node of a hierarchy. */
+     * Two indexed lookups: an OR across them would scan every reference
+     * into the file, once per node of a hierarchy. UNION ALL, with the name
+     * lookup skipped when the name is the id (the one row both would give):
+     * a UNION builds a temporary B-tree on every call, which tripled the
+     * cost of the query that a hierarchy walk runs once per node. */
     [ST_CHILDREN] = "SELECT file_id, path, node_id FROM ("
                     "SELECT r.file_id, f.path, r.node_id, f.path_key, n.ordinal FROM refs r "
                     "JOIN files f ON f.file_id = r.file_id "
                     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
                     "WHERE r.target_key = ?1 AND r.target_id = ?2 AND r.field = ?4 "
-                    "UNION "
+                    "UNION ALL "
                     "SELECT r.file_id, f.path, r.node_id, f.path_key, n.ordinal FROM refs r "
                     "JOIN files f ON f.file_id = r.file_id "
                     "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
-                    "WHERE r.target_key = ?1 AND r.target_id = ?3 AND r.field = ?4 "
+                    "WHERE ?3 <> ?2 AND r.target_key = ?1 AND r.target_id = ?3 AND r.field = ?4 "
                     "AND r.target_scheme = 'name') "
                     "ORDER BY path_key, ordinal",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "

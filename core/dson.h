@@ -52,17 +52,19 @@ int dson_property_parse(const char *name, enum dson_property *out);
 /* The spec's default value: 1 for scale and general_scale, else 0. */
 double dson_property_default(enum dson_property property);
 
+/* The doubles first and the flags together: 19 of these are in every node
+ * a query loads, so 48 bytes rather than 72 is a third less memory to touch. */
 struct dson_channel {
+    double value;
+    double current_value;
+    double min, max;
+    char *raw;              /* the channel object as compact JSON, or NULL */
     bool present;           /* the file has this channel */
     bool has_value;
-    double value;
     bool has_current_value;
-    double current_value;
     bool has_min, has_max;
-    double min, max;
     bool clamped;
     bool locked;
-    char *raw;              /* the channel object as compact JSON, or NULL */
 };
 
 /* Whether a node of `type` under a parent of `parent_type` inherits scale

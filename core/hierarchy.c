@@ -14,6 +14,9 @@
 #include "uri.h"
 #include "xform.h"
 
+/* Loops that do little per step read the clock every this many steps. */
+#define DEADLINE_STRIDE 256u
+
 static uint64_t hash_key(const char *key, const char *id)
 {
     uint64_t h = 1469598103934665603ull;
@@ -25,47 +28,194 @@ static uint64_t hash_key(const char *key, const char *id)
     return h;
 }
 
-long hierarchy_find(const struct hierarchy *q, const char *key, const char *id)
+/* ---- indexes: nodes by two of their texts, instead of scans ---------- */
+
+enum index_kind { INDEX_ID, INDEX_NAME, INDEX_SOURCE };
+
+/* The two texts of `n` that index `kind` is keyed by; NULLs when it has none. */
+static void index_pair(const struct hierarchy_node *n, enum index_kind kind, const char **a,
+                       const char **b)
 {
-    if (q->table_size == 0)
+    *a = *b = NULL;
+    switch (kind) {
+    case INDEX_ID:
+        *a = n->key;
+        *b = n->node.id;
+        break;
+    case INDEX_NAME:
+        *a = n->key;
+        *b = n->node.name;
+        break;
+    case INDEX_SOURCE:
+        /* A source by name names whatever has that name: no derivation. */
+        if (n->node.source_ref.key != NULL && !n->node.source_ref.by_name) {
+            *a = n->node.source_ref.key;
+            *b = n->node.source_ref.id;
+        }
+        break;
+    }
+    if (*a == NULL || *b == NULL)
+        *a = *b = NULL;
+}
+
+static long index_find(const struct hierarchy *q, const struct hierarchy_index *index,
+                       enum index_kind kind, const char *a, const char *b)
+{
+    if (index->size == 0)
         return -1;
-    size_t mask = q->table_size - 1;
-    for (size_t at = hash_key(key, id) & mask;; at = (at + 1) & mask) {
-        long index = q->table[at];
-        if (index < 0)
+    size_t mask = index->size - 1;
+    uint64_t hash = hash_key(a, b);
+    for (size_t at = hash & mask;; at = (at + 1) & mask) {
+        const struct hierarchy_slot *slot = &index->slots[at];
+        if (slot->node < 0)
             return -1;
-        if (strcmp(q->nodes[index].node.id, id) == 0 && strcmp(q->nodes[index].key, key) == 0)
-            return index;
+        if (slot->hash != hash)
+            continue;
+        const char *fa, *fb;
+        index_pair(&q->nodes[slot->node], kind, &fa, &fb);
+        if (strcmp(fb, b) == 0 && strcmp(fa, a) == 0)
+            return slot->node;
     }
 }
 
-static int table_insert(struct hierarchy *q, long index, struct err *err)
+/* Adds node `node` unless a node with its pair is there already: the first
+ * one loaded is the one found (what a scan in load order found), and a
+ * thousand namesakes do not make one long probe chain. One probe finds
+ * either the pair or the empty slot it goes into. */
+static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum index_kind kind,
+                     long node, struct err *err)
 {
-    if ((q->count + 1) * 2 > q->table_size) {
-        size_t size = q->table_size == 0 ? 64 : q->table_size * 2;
-        long *table = malloc(size * sizeof *table);
-        if (table == NULL)
+    const char *a, *b;
+    index_pair(&q->nodes[node], kind, &a, &b);
+    if (a == NULL)
+        return 0;
+    if ((index->count + 1) * 2 > index->size) {
+        size_t size = index->size == 0 ? 64 : index->size * 2;
+        struct hierarchy_slot *slots = malloc(size * sizeof *slots);
+        if (slots == NULL)
             return err_nomem(err);
         for (size_t i = 0; i < size; i++)
-            table[i] = -1;
-        free(q->table);
-        q->table = table;
-        q->table_size = size;
-        for (size_t i = 0; i < q->count; i++) {
-            size_t at = hash_key(q->nodes[i].key, q->nodes[i].node.id) & (size - 1);
-            while (table[at] >= 0)
+            slots[i].node = -1;
+        for (size_t i = 0; i < index->size; i++) {
+            if (index->slots[i].node < 0)
+                continue;
+            size_t at = index->slots[i].hash & (size - 1);
+            while (slots[at].node >= 0)
                 at = (at + 1) & (size - 1);
-            table[at] = (long)i;
+            slots[at] = index->slots[i];
         }
-        if ((size_t)index < q->count)
-            return 0; /* already re-inserted above */
+        free(index->slots);
+        index->slots = slots;
+        index->size = size;
     }
-    size_t mask = q->table_size - 1;
-    size_t at = hash_key(q->nodes[index].key, q->nodes[index].node.id) & mask;
-    while (q->table[at] >= 0)
-        at = (at + 1) & mask;
-    q->table[at] = index;
+    size_t mask = index->size - 1;
+    uint64_t hash = hash_key(a, b);
+    size_t at = hash & mask;
+    for (; index->slots[at].node >= 0; at = (at + 1) & mask) {
+        if (index->slots[at].hash != hash)
+            continue;
+        const char *fa, *fb;
+        index_pair(&q->nodes[index->slots[at].node], kind, &fa, &fb);
+        if (strcmp(fb, b) == 0 && strcmp(fa, a) == 0)
+            return 0;
+    }
+    index->slots[at] = (struct hierarchy_slot){hash, node};
+    index->count++;
     return 0;
+}
+
+/* The shared path and key of file `file_id` (`path` as the cache gives it),
+ * stored on first use; NULL when out of memory. */
+static const struct hierarchy_file *file_entry(struct hierarchy *q, long long file_id,
+                                               const char *path)
+{
+    if ((q->file_count + 1) * 2 > q->file_size) {
+        size_t size = q->file_size == 0 ? 16 : q->file_size * 2;
+        struct hierarchy_file *files = calloc(size, sizeof *files);
+        if (files == NULL)
+            return NULL;
+        for (size_t i = 0; i < q->file_size; i++) {
+            if (q->files[i].path == NULL)
+                continue;
+            size_t at = (size_t)((uint64_t)q->files[i].file_id * 0x9e3779b97f4a7c15ull) & (size - 1);
+            while (files[at].path != NULL)
+                at = (at + 1) & (size - 1);
+            files[at] = q->files[i];
+        }
+        free(q->files);
+        q->files = files;
+        q->file_size = size;
+    }
+    size_t mask = q->file_size - 1;
+    size_t at = (size_t)((uint64_t)file_id * 0x9e3779b97f4a7c15ull) & mask;
+    while (q->files[at].path != NULL && q->files[at].file_id != file_id)
+        at = (at + 1) & mask;
+    struct hierarchy_file *f = &q->files[at];
+    if (f->path != NULL)
+        return f;
+    f->path = strdup(path);
+    f->key = uri_path_key(path);
+    if (f->path == NULL || f->key == NULL) {
+        free(f->path);
+        free(f->key);
+        f->path = f->key = NULL;
+        return NULL;
+    }
+    f->file_id = file_id;
+    q->file_count++;
+    return f;
+}
+
+long hierarchy_find(const struct hierarchy *q, const char *key, const char *id)
+{
+    return index_find(q, &q->by_id, INDEX_ID, key, id);
+}
+
+/* ---- trees: union-find, so that a link's cycle check is not a walk ---- */
+
+static long set_find(struct hierarchy *q, long x)
+{
+    long top = x;
+    while (q->nodes[top].set != top)
+        top = q->nodes[top].set;
+    while (q->nodes[x].set != top) { /* path compression */
+        long next = q->nodes[x].set;
+        q->nodes[x].set = top;
+        x = next;
+    }
+    return top;
+}
+
+/* The root of the tree `x` is in. */
+static long tree_root(struct hierarchy *q, long x)
+{
+    return q->nodes[set_find(q, x)].set_root;
+}
+
+/* Hangs `child`, a root, with its tree under `parent`. Links only ever
+ * join a root to a node, so a parent link is never undone and a tree's
+ * root changes only by its own root being linked. The caller has checked
+ * that this closes no loop: tree_root(parent) != child. */
+static void link_child(struct hierarchy *q, long parent, long child)
+{
+    q->nodes[child].parent = parent;
+    if (q->nodes[parent].last_child < 0)
+        q->nodes[parent].first_child = child;
+    else
+        q->nodes[q->nodes[parent].last_child].next_sibling = child;
+    q->nodes[parent].last_child = child;
+    long big = set_find(q, parent), small = set_find(q, child);
+    long root = q->nodes[big].set_root;
+    if (big != small) {
+        if (q->nodes[big].set_size < q->nodes[small].set_size) {
+            long swap = big;
+            big = small;
+            small = swap;
+        }
+        q->nodes[small].set = big;
+        q->nodes[big].set_size += q->nodes[small].set_size;
+    }
+    q->nodes[big].set_root = root;
 }
 
 void hierarchy_free(struct hierarchy *q)
@@ -73,8 +223,6 @@ void hierarchy_free(struct hierarchy *q)
     if (q == NULL)
         return;
     for (size_t i = 0; i < q->count; i++) {
-        free(q->nodes[i].path);
-        free(q->nodes[i].key);
         free(q->nodes[i].definition_uri);
         free(q->nodes[i].definition_key);
         free(q->nodes[i].definition_id);
@@ -82,11 +230,23 @@ void hierarchy_free(struct hierarchy *q)
     }
     for (size_t i = 0; i < q->scene_count; i++)
         free(q->scenes[i].path);
+    for (size_t i = 0; i < q->scene_count; i++)
+        free(q->scenes[i].key);
     free(q->scenes);
     free(q->nodes);
-    free(q->table);
+    for (size_t i = 0; i < q->file_size; i++) {
+        free(q->files[i].path);
+        free(q->files[i].key);
+    }
+    free(q->files);
+    free(q->by_id.slots);
+    free(q->by_name.slots);
+    free(q->by_source.slots);
+    free(q->claims);
+    free(q->conforms);
     free(q->roots);
     json_decref(q->missing);
+    json_decref(q->missing_seen);
     memset(q, 0, sizeof *q);
 }
 
@@ -115,32 +275,43 @@ static int append_node(struct hierarchy *q, long long file_id, const char *path,
     memset(n, 0, sizeof *n);
     n->parent = n->first_child = n->next_sibling = n->last_child = n->follow = -1;
     n->file_id = file_id;
-    n->path = strdup(path);
-    n->key = uri_path_key(path);
-    if (n->path == NULL || n->key == NULL) {
-        free(n->path);
-        free(n->key);
+    const struct hierarchy_file *file = file_entry(q, file_id, path);
+    if (file == NULL) {
         dson_node_free(node);
         return err_nomem(err);
     }
+    n->path = file->path;
+    n->key = file->key;
     n->node = *node;
     memset(node, 0, sizeof *node);
     long index = (long)q->count;
+    n->set = n->set_root = index;
+    n->set_size = 1;
     q->count++;
-    if (table_insert(q, index, err) != 0)
+    /* The name index is made the first time a name is looked up (most
+     * walks never do): until then it costs nothing per node. */
+    if (index_add(q, &q->by_id, INDEX_ID, index, err) != 0 ||
+        (q->by_name_built && index_add(q, &q->by_name, INDEX_NAME, index, err) != 0) ||
+        index_add(q, &q->by_source, INDEX_SOURCE, index, err) != 0)
         return -1;
     *index_out = index;
     return 0;
 }
 
-/* Loads node (file_id, path, node_id) from the cache and appends it. */
+/* Loads node (file_id, path, node_id) from the cache and appends it.
+ * Errors: "node-not-found" when the file has no such node, and the cache's. */
 static int add_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
                     long *index_out, struct err *err)
 {
     struct dson_node node;
     if (cache_load_node_values(q->cache, file_id, node_id, &node, err) != 0)
         return -1;
-    return append_node(q, file_id, path, &node, index_out, err);
+    if (append_node(q, file_id, path, &node, index_out, err) != 0)
+        return -1;
+    q->last_file_id = file_id;
+    q->last_file_key = q->nodes[*index_out].key;
+    q->last_file_path = q->nodes[*index_out].path;
+    return 0;
 }
 
 static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
@@ -285,64 +456,6 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
     return 0;
 }
 
-static bool is_ancestor_or_self(const struct hierarchy *q, long candidate, long of);
-static void link_child(struct hierarchy *q, long parent, long child);
-
-/* Breadth first under `target` for a node named `name`, not looking into
- * the follower's own subtree (followers are usually children of their
- * target, and carry copies of its bones' names). */
-static long find_namesake(struct hierarchy *q, long target, long follower, const char *name,
-                          long *queue)
-{
-    size_t head = 0, tail = 0;
-    queue[tail++] = target;
-    while (head < tail) {
-        long at = queue[head++];
-        if (strcmp(q->nodes[at].node.name, name) == 0)
-            return at;
-        for (long child = q->nodes[at].first_child; child >= 0;
-             child = q->nodes[child].next_sibling)
-            if (child != follower && tail < q->count)
-                queue[tail++] = child;
-    }
-    return -1;
-}
-
-/*
- * conform_target: every node under the follower (itself included) whose
- * name is the name of a node under the target takes that node's world
- * transform; the others evaluate normally under their follower parent.
- * A target that is not an instance of this scene leaves the follower alone.
- */
-static void conform(struct hierarchy *q, const char *scene_key, long follower, const char *target_uri)
-{
-    struct uri parsed;
-    if (uri_parse(target_uri, &parsed, NULL) != 0)
-        return;
-    long target = parsed.asset_id != NULL ? hierarchy_find(q, scene_key, parsed.asset_id) : -1;
-    uri_free(&parsed);
-    if (target < 0 || is_ancestor_or_self(q, follower, target))
-        return;
-    long *stack = malloc(q->count * sizeof *stack);
-    long *queue = malloc(q->count * sizeof *queue);
-    size_t depth = 0;
-    if (stack == NULL || queue == NULL) {
-        free(stack);
-        free(queue);
-        return;
-    }
-    stack[depth++] = follower;
-    while (depth > 0) {
-        long at = stack[--depth];
-        q->nodes[at].follow = find_namesake(q, target, follower, q->nodes[at].node.name, queue);
-        for (long child = q->nodes[at].first_child; child >= 0 && depth < q->count;
-             child = q->nodes[child].next_sibling)
-            stack[depth++] = child;
-    }
-    free(stack);
-    free(queue);
-}
-
 /*
  * The spec: an instance instantiates its definition "and all its
  * descendants". DAZ Studio also writes one instance per bone, so only the
@@ -380,6 +493,8 @@ static int instantiate_descendants(struct hierarchy *q, long long file_id, const
         long at = queue[head++];
         struct cache_node_key *children = NULL;
         size_t child_count = 0;
+        if (deadline_check(q->deadline, err) != 0)
+            goto out;
         char *def_key = strdup(q->nodes[at].definition_key);
         char *def_id = strdup(q->nodes[at].definition_id);
         if (def_key == NULL || def_id == NULL ||
@@ -452,6 +567,31 @@ out:
     return rc;
 }
 
+/* Remembers that `follower` conforms to the instance `target_uri` names in
+ * the scene `scene_key`. A target that is not an instance of this scene
+ * leaves the follower alone. */
+static int note_conform(struct hierarchy *q, const char *scene_key, long follower,
+                        const char *target_uri, struct err *err)
+{
+    struct uri parsed;
+    if (uri_parse(target_uri, &parsed, NULL) != 0)
+        return 0;
+    long target = parsed.asset_id != NULL ? hierarchy_find(q, scene_key, parsed.asset_id) : -1;
+    uri_free(&parsed);
+    if (target < 0)
+        return 0;
+    if (q->conform_count == q->conform_capacity) {
+        size_t capacity = q->conform_capacity == 0 ? 16 : q->conform_capacity * 2;
+        struct hierarchy_conform *bigger = realloc(q->conforms, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        q->conforms = bigger;
+        q->conform_capacity = capacity;
+    }
+    q->conforms[q->conform_count++] = (struct hierarchy_conform){follower, target};
+    return 0;
+}
+
 /* Loads every instance of the scene file into the query (once per file). */
 static int add_scene(struct hierarchy *q, long long file_id, const char *path, struct err *err)
 {
@@ -461,8 +601,8 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
     int rc = -1;
     if (key == NULL)
         return err_nomem(err);
-    for (size_t i = 0; i < q->count; i++)
-        if (q->nodes[i].is_instance && strcmp(q->nodes[i].key, key) == 0) {
+    for (size_t i = 0; i < q->scene_count; i++)
+        if (strcmp(q->scenes[i].key, key) == 0) {
             free(key);
             return 0;
         }
@@ -474,7 +614,10 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
     q->scenes = scenes;
     scenes[q->scene_count].file_id = file_id;
     scenes[q->scene_count].path = strdup(path);
-    if (scenes[q->scene_count].path == NULL) {
+    scenes[q->scene_count].key = strdup(key);
+    if (scenes[q->scene_count].path == NULL || scenes[q->scene_count].key == NULL) {
+        free(scenes[q->scene_count].path);
+        free(scenes[q->scene_count].key);
         err_nomem(err);
         goto out;
     }
@@ -487,6 +630,8 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
         bool stand_in = false;
         char *definition_uri = NULL;
         long index;
+        if (deadline_check(q->deadline, err) != 0)
+            goto out;
         if (instance_node(q, &instances[i], &node, &stand_in, &definition_uri, err) != 0) {
             dson_node_free(&node);
             free(definition_uri);
@@ -512,7 +657,9 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
         long parent = hierarchy_find(q, key, instances[i].parent_id);
         if (parent < 0 || !q->nodes[parent].is_instance)
             continue; /* a parent outside this scene: the instance is a root here */
-        if (is_ancestor_or_self(q, child, parent)) {
+        /* The child is still a root (each instance has one parent), so it
+         * is its parent's ancestor exactly when it is that tree's root. */
+        if (tree_root(q, parent) == child) {
             err_set(err, ERR_UNPROCESSABLE, "parent-cycle",
                     "scene instance %.200s is its own ancestor", instances[i].id);
             goto out;
@@ -522,32 +669,17 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
     }
     if (instantiate_descendants(q, file_id, path, key, first, err) != 0)
         goto out;
+    /* Followers take their targets' bones at the end, when the trees are
+     * whole and numbered (see apply_conforms). */
     for (size_t i = 0; i < count; i++)
-        if (instances[i].conform_target != NULL)
-            conform(q, key, (long)(first + i), instances[i].conform_target);
+        if (instances[i].conform_target != NULL &&
+            note_conform(q, key, (long)(first + i), instances[i].conform_target, err) != 0)
+            goto out;
     rc = 0;
 out:
     cache_instance_array_free(instances, count);
     free(key);
     return rc;
-}
-
-static void link_child(struct hierarchy *q, long parent, long child)
-{
-    q->nodes[child].parent = parent;
-    if (q->nodes[parent].last_child < 0)
-        q->nodes[parent].first_child = child;
-    else
-        q->nodes[q->nodes[parent].last_child].next_sibling = child;
-    q->nodes[parent].last_child = child;
-}
-
-static bool is_ancestor_or_self(const struct hierarchy *q, long candidate, long of)
-{
-    for (long at = of; at >= 0; at = q->nodes[at].parent)
-        if (at == candidate)
-            return true;
-    return false;
 }
 
 /* A new parent link would close a loop: `to` reaches `from` through its
@@ -618,25 +750,45 @@ static int children_of(struct hierarchy *q, long at, struct cache_node_key **out
     return 0;
 }
 
-/* The loaded node derived from (key, id) through `source`, or -1. */
+/* The first loaded node derived from (key, id) through `source`, or -1. */
 static long find_derived(const struct hierarchy *q, const char *key, const char *id)
 {
-    for (size_t i = 0; i < q->count; i++) {
-        const struct dson_ref *source = &q->nodes[i].node.source_ref;
-        if (source->key != NULL && !source->by_name && strcmp(source->id, id) == 0 &&
-            strcmp(source->key, key) == 0)
-            return (long)i;
-    }
-    return -1;
+    return index_find(q, &q->by_source, INDEX_SOURCE, key, id);
 }
 
-/* A loaded node of the file `key` whose name (then id) is `name`, or -1. */
-static long find_by_name(const struct hierarchy *q, const char *key, const char *name)
+/* The first loaded node of the file `key` whose name (then id) is `name`:
+ * 1 and *found, 0 when none, -1 when out of memory. */
+static int find_by_name(struct hierarchy *q, const char *key, const char *name, long *found,
+                        struct err *err)
 {
-    for (size_t i = 0; i < q->count; i++)
-        if (strcmp(q->nodes[i].key, key) == 0 && strcmp(q->nodes[i].node.name, name) == 0)
-            return (long)i;
-    return hierarchy_find(q, key, name);
+    if (!q->by_name_built) {
+        for (size_t i = 0; i < q->count; i++)
+            if (index_add(q, &q->by_name, INDEX_NAME, (long)i, err) != 0)
+                return -1;
+        q->by_name_built = true;
+    }
+    *found = index_find(q, &q->by_name, INDEX_NAME, key, name);
+    if (*found < 0)
+        *found = hierarchy_find(q, key, name);
+    return *found >= 0;
+}
+
+/* `child`'s parent reference names `parent` too, but it hangs under another
+ * node (two nodes derived from one base, say). That is a loop only when
+ * `child` is above `parent`, which needs the whole tree to tell: checked
+ * at the end (check_claims), not by walking up from here every time. */
+static int note_claim(struct hierarchy *q, long child, long parent, struct err *err)
+{
+    if (q->claim_count == q->claim_capacity) {
+        size_t capacity = q->claim_capacity == 0 ? 16 : q->claim_capacity * 2;
+        struct hierarchy_claim *bigger = realloc(q->claims, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        q->claims = bigger;
+        q->claim_capacity = capacity;
+    }
+    q->claims[q->claim_count++] = (struct hierarchy_claim){child, parent};
+    return 0;
 }
 
 /* Adds every node under `root` (breadth first), following parent references
@@ -657,12 +809,18 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
         long at = queue[head++];
         struct cache_node_key *children = NULL;
         size_t child_count = 0;
-        if (children_of(q, at, &children, &child_count, err) != 0)
+        if (deadline_check(q->deadline, err) != 0 ||
+            children_of(q, at, &children, &child_count, err) != 0)
             goto out;
         for (size_t i = 0; i < child_count; i++) {
-            char *child_key = uri_path_key(children[i].path);
-            long child = child_key != NULL ? hierarchy_find(q, child_key, children[i].node_id) : -1;
-            free(child_key);
+            const struct hierarchy_file *file =
+                file_entry(q, children[i].file_id, children[i].path);
+            if (file == NULL) {
+                cache_node_key_array_free(children, child_count);
+                err_nomem(err);
+                goto out;
+            }
+            long child = hierarchy_find(q, file->key, children[i].node_id);
             if (child < 0) {
                 if (add_node(q, children[i].file_id, children[i].path, children[i].node_id,
                              &child, err) != 0) {
@@ -670,12 +828,17 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
                     goto out;
                 }
                 link_child(q, at, child);
-            } else if (q->nodes[child].parent < 0 && !is_ancestor_or_self(q, child, at)) {
-                link_child(q, at, child);
-            } else if (q->nodes[child].parent != at) {
-                if (is_ancestor_or_self(q, child, at)) {
+            } else if (q->nodes[child].parent < 0) {
+                /* A root is above `at` exactly when it is the root of at's tree. */
+                if (tree_root(q, at) == child) {
                     cache_node_key_array_free(children, child_count);
                     rc = cycle_error(q, child, at, err);
+                    goto out;
+                }
+                link_child(q, at, child);
+            } else if (q->nodes[child].parent != at) {
+                if (note_claim(q, child, at, err) != 0) {
+                    cache_node_key_array_free(children, child_count);
                     goto out;
                 }
                 continue;
@@ -703,21 +866,17 @@ out:
     return rc;
 }
 
+/* Lists the URI of `ref` once (an object remembers what is listed, so that
+ * many missing parents are not a scan each). */
 static int note_missing(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
 {
     char *uri = uri_for_node(ref->path, ref->id);
     if (uri == NULL)
         return err_nomem(err);
-    size_t i;
-    json_t *seen;
-    json_array_foreach(q->missing, i, seen)
-    {
-        if (strcmp(json_string_value(seen), uri) == 0) {
-            free(uri);
-            return 0;
-        }
+    if (json_object_get(q->missing_seen, uri) == NULL) {
+        json_object_set_new(q->missing_seen, uri, json_true());
+        json_array_append_new(q->missing, json_string(uri));
     }
-    json_array_append_new(q->missing, json_string(uri));
     free(uri);
     return 0;
 }
@@ -745,20 +904,50 @@ static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struc
 static int link_ancestors(struct hierarchy *q, long index, struct err *err)
 {
     long at = index;
+    /* `at` is a root all along: it is its new parent's ancestor exactly
+     * when it is the root of that parent's tree. */
     while (q->nodes[at].parent < 0 && q->nodes[at].node.parent_ref.key != NULL) {
         const struct dson_ref *ref = &q->nodes[at].node.parent_ref;
+        if (deadline_check(q->deadline, err) != 0)
+            return -1;
         /* A parent written against a base figure means the figure derived
          * from it, when that one is in the hierarchy. */
         long parent = ref->by_name ? -1 : find_derived(q, ref->key, ref->id);
-        if (parent < 0)
-            parent = ref->by_name ? find_by_name(q, ref->key, ref->id)
-                                  : hierarchy_find(q, ref->key, ref->id);
+        if (parent < 0 && ref->by_name && find_by_name(q, ref->key, ref->id, &parent, err) < 0)
+            return -1;
+        if (parent < 0 && !ref->by_name)
+            parent = hierarchy_find(q, ref->key, ref->id);
         if (parent >= 0) {
-            if (is_ancestor_or_self(q, at, parent))
+            if (tree_root(q, parent) == at)
                 return cycle_error(q, at, parent, err);
             link_child(q, parent, at);
             at = parent;
             continue;
+        }
+        /* A parent in the file the last node came from (a chain's next link)
+         * is loaded straight away: the file is known to be there, so the
+         * lookup that finds it is one query per node saved. */
+        if (!ref->by_name && q->last_file_key != NULL && strcmp(ref->key, q->last_file_key) == 0) {
+            struct err attempt;
+            err_init(&attempt);
+            int loaded = add_node(q, q->last_file_id, q->last_file_path, ref->id, &parent, &attempt);
+            bool absent = loaded != 0 && attempt.kind == ERR_NOT_FOUND;
+            if (loaded != 0 && !absent && err != NULL) {
+                err_free(err);
+                *err = attempt;
+                return -1;
+            }
+            err_free(&attempt);
+            if (loaded != 0 && !absent)
+                return -1;
+            if (loaded == 0) {
+                if (tree_root(q, parent) == at)
+                    return cycle_error(q, at, parent, err);
+                link_child(q, parent, at);
+                at = parent;
+                continue;
+            }
+            ref = &q->nodes[at].node.parent_ref; /* not in that file: the slow way */
         }
         long long file_id = 0;
         char *path = NULL, *node_id = NULL;
@@ -769,16 +958,19 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             return -1;
         if (found == 0)
             return note_missing(q, ref, err);
-        /* By name, the node found may already be loaded under its id. */
-        char *path_key = uri_path_key(path);
-        parent = path_key != NULL ? hierarchy_find(q, path_key, node_id) : -1;
-        free(path_key);
+        /* By name, the node found may already be loaded under its id (by
+         * id it is not: it was looked up above). */
+        parent = -1;
+        if (ref->by_name) {
+            const struct hierarchy_file *file = file_entry(q, file_id, path);
+            parent = file != NULL ? hierarchy_find(q, file->key, node_id) : -1;
+        }
         int rc = parent >= 0 ? 0 : add_node(q, file_id, path, node_id, &parent, err);
         free(path);
         free(node_id);
         if (rc != 0)
             return -1;
-        if (is_ancestor_or_self(q, at, parent))
+        if (tree_root(q, parent) == at)
             return cycle_error(q, at, parent, err);
         link_child(q, parent, at);
         at = parent;
@@ -806,23 +998,16 @@ static void mark_subtree(struct hierarchy *q, long root)
     }
 }
 
-static long root_of(const struct hierarchy *q, long index)
-{
-    while (q->nodes[index].parent >= 0)
-        index = q->nodes[index].parent;
-    return index;
-}
-
 static int add_root(struct hierarchy *q, long root, struct err *err)
 {
-    for (size_t i = 0; i < q->root_count; i++)
-        if (q->roots[i] == root)
-            return 0;
+    if (q->nodes[root].root_listed)
+        return 0;
     long *bigger = realloc(q->roots, (q->root_count + 1) * sizeof *bigger);
     if (bigger == NULL)
         return err_nomem(err);
     q->roots = bigger;
     q->roots[q->root_count++] = root;
+    q->nodes[root].root_listed = true;
     return 0;
 }
 
@@ -891,7 +1076,271 @@ out:
     return rc;
 }
 
-int hierarchy_build(struct cache *cache, const struct limits *limits, const char *figure,
+/* ---- the checks that need whole trees ------------------------------- */
+
+/* Pre-order numbers of the forest: node a is above-or-at x exactly when
+ * pre[a] <= pre[x] <= end[a]; depth counts from the root. */
+struct numbering {
+    long *pre, *end, *depth;
+};
+
+static void numbering_free(struct numbering *f)
+{
+    free(f->pre);
+    free(f->end);
+    free(f->depth);
+}
+
+/* Numbers every tree by one iterative walk (no recursion: a chain is as
+ * deep as it is long). */
+static int number_forest(const struct hierarchy *q, struct numbering *f, struct err *err)
+{
+    size_t n = q->count;
+    f->pre = malloc((n + 1) * sizeof *f->pre);
+    f->end = malloc((n + 1) * sizeof *f->end);
+    f->depth = malloc((n + 1) * sizeof *f->depth);
+    if (f->pre == NULL || f->end == NULL || f->depth == NULL)
+        return err_nomem(err);
+    long counter = 0;
+    for (size_t r = 0; r < n; r++) {
+        if (q->nodes[r].parent >= 0)
+            continue;
+        long at = (long)r;
+        f->depth[at] = 0;
+        for (;;) {
+            f->pre[at] = counter++;
+            long child = q->nodes[at].first_child;
+            if (child >= 0) {
+                f->depth[child] = f->depth[at] + 1;
+                at = child;
+                continue;
+            }
+            /* A leaf: close it and each ancestor it is the last of. */
+            while (at != (long)r && q->nodes[at].next_sibling < 0) {
+                f->end[at] = counter - 1;
+                at = q->nodes[at].parent;
+            }
+            f->end[at] = counter - 1;
+            if (at == (long)r)
+                break;
+            long sibling = q->nodes[at].next_sibling;
+            f->depth[sibling] = f->depth[at];
+            at = sibling;
+        }
+    }
+    return 0;
+}
+
+static bool is_above_or_at(const struct numbering *f, long above, long node)
+{
+    return f->pre[above] <= f->pre[node] && f->pre[node] <= f->end[above];
+}
+
+/* A child claimed by a second parent that it is above: the references loop. */
+static int check_claims(struct hierarchy *q, const struct numbering *f, struct err *err)
+{
+    for (size_t i = 0; i < q->claim_count; i++)
+        if (is_above_or_at(f, q->claims[i].child, q->claims[i].parent))
+            return cycle_error(q, q->claims[i].child, q->claims[i].parent, err);
+    return 0;
+}
+
+/*
+ * conform_target (DAZ Studio's "fit to"): every node under a follower
+ * (itself included) whose name is the name of a node under the target
+ * takes that node's world transform; the others evaluate normally under
+ * their follower parent. The namesake is the first breadth first under the
+ * target, not looking into the follower's own subtree (followers are
+ * usually children of their target and carry copies of its bones' names).
+ * When followers nest, the one listed last wins, as if each were applied
+ * in turn; a follower above its own target is left alone.
+ *
+ * Breadth-first order is (depth, pre-order number), so the namesake is the
+ * node of that name with the least (depth, pre) in the target's pre range
+ * less the follower's: a range minimum over the nodes sorted by (name,
+ * pre). O(n log n) in all, where a search per node was O(n) each.
+ */
+struct namesake {
+    const char *name;
+    long pre;
+    long node;
+};
+
+static int compare_namesakes(const void *a, const void *b)
+{
+    const struct namesake *x = a, *y = b;
+    int c = strcmp(x->name, y->name);
+    return c != 0 ? c : (x->pre > y->pre) - (x->pre < y->pre);
+}
+
+struct namesakes {
+    struct namesake *sorted;
+    size_t count;
+    long *tree; /* a minimum segment tree over `sorted`: positions, -1 = none */
+    size_t leaves;
+    const struct numbering *f;
+};
+
+static long earlier(const struct namesakes *s, long a, long b)
+{
+    if (a < 0 || b < 0)
+        return a < 0 ? b : a;
+    long da = s->f->depth[s->sorted[a].node], db = s->f->depth[s->sorted[b].node];
+    if (da != db)
+        return da < db ? a : b;
+    return s->sorted[a].pre < s->sorted[b].pre ? a : b;
+}
+
+/* The breadth-first-earliest of sorted[lo, hi). */
+static long range_earliest(const struct namesakes *s, size_t lo, size_t hi)
+{
+    long best = -1;
+    for (lo += s->leaves, hi += s->leaves; lo < hi; lo >>= 1, hi >>= 1) {
+        if (lo & 1)
+            best = earlier(s, best, s->tree[lo++]);
+        if (hi & 1)
+            best = earlier(s, best, s->tree[--hi]);
+    }
+    return best;
+}
+
+/* First position in sorted[lo, hi) whose pre is at least `pre`. */
+static size_t first_pre(const struct namesakes *s, size_t lo, size_t hi, long pre)
+{
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (s->sorted[mid].pre < pre)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+static long namesake_of(const struct namesakes *s, long target, long follower, const char *name)
+{
+    size_t lo = 0, hi = s->count;
+    while (lo < hi) { /* the first entry of `name` */
+        size_t mid = lo + (hi - lo) / 2;
+        if (strcmp(s->sorted[mid].name, name) < 0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    size_t group = lo;
+    hi = s->count;
+    while (lo < hi) { /* past the last */
+        size_t mid = lo + (hi - lo) / 2;
+        if (strcmp(s->sorted[mid].name, name) <= 0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    size_t group_end = lo;
+    const struct numbering *f = s->f;
+    long ranges[2][2] = {{f->pre[target], f->end[target]}, {1, 0}};
+    if (is_above_or_at(f, target, follower)) {
+        ranges[0][1] = f->pre[follower] - 1;
+        ranges[1][0] = f->end[follower] + 1;
+        ranges[1][1] = f->end[target];
+    }
+    long best = -1;
+    for (int r = 0; r < 2; r++) {
+        if (ranges[r][0] > ranges[r][1])
+            continue;
+        size_t from = first_pre(s, group, group_end, ranges[r][0]);
+        size_t to = first_pre(s, from, group_end, ranges[r][1] + 1);
+        best = earlier(s, best, range_earliest(s, from, to));
+    }
+    return best >= 0 ? s->sorted[best].node : -1;
+}
+
+static int apply_conforms(struct hierarchy *q, const struct numbering *f, struct err *err)
+{
+    size_t n = q->count;
+    long *governs = malloc((n + 1) * sizeof *governs);
+    long *by_pre = malloc((n + 1) * sizeof *by_pre);
+    struct namesakes s = {.f = f};
+    int rc = -1;
+    if (governs == NULL || by_pre == NULL)
+        goto nomem;
+    /* Which follower's conform decides each node: the last listed of those
+     * it is under, found top-down in pre-order (parents before children). */
+    for (size_t i = 0; i < n; i++)
+        governs[i] = -1;
+    bool any = false;
+    for (size_t r = 0; r < q->conform_count; r++) {
+        const struct hierarchy_conform *c = &q->conforms[r];
+        if (is_above_or_at(f, c->follower, c->target))
+            continue;
+        governs[c->follower] = (long)r;
+        any = true;
+    }
+    if (!any) {
+        rc = 0;
+        goto out;
+    }
+    for (size_t i = 0; i < n; i++)
+        by_pre[f->pre[i]] = (long)i;
+    for (size_t k = 0; k < n; k++) {
+        long at = by_pre[k], parent = q->nodes[at].parent;
+        if (parent >= 0 && governs[parent] > governs[at])
+            governs[at] = governs[parent];
+    }
+    s.sorted = malloc((n + 1) * sizeof *s.sorted);
+    s.count = n;
+    for (s.leaves = 1; s.leaves < n; s.leaves <<= 1)
+        ;
+    s.tree = malloc(2 * s.leaves * sizeof *s.tree);
+    if (s.sorted == NULL || s.tree == NULL)
+        goto nomem;
+    for (size_t i = 0; i < n; i++) {
+        const char *name = q->nodes[i].node.name;
+        s.sorted[i] = (struct namesake){name != NULL ? name : "", f->pre[i], (long)i};
+    }
+    qsort(s.sorted, n, sizeof *s.sorted, compare_namesakes);
+    for (size_t i = 0; i < s.leaves; i++)
+        s.tree[s.leaves + i] = i < n ? (long)i : -1;
+    for (size_t i = s.leaves - 1; i >= 1; i--)
+        s.tree[i] = earlier(&s, s.tree[2 * i], s.tree[2 * i + 1]);
+    for (size_t k = 0; k < n; k++) {
+        if ((k % DEADLINE_STRIDE) == 0 && deadline_check(q->deadline, err) != 0)
+            goto out;
+        long at = by_pre[k];
+        if (governs[at] < 0)
+            continue;
+        const struct hierarchy_conform *c = &q->conforms[governs[at]];
+        const char *name = q->nodes[at].node.name;
+        q->nodes[at].follow = namesake_of(&s, c->target, c->follower, name != NULL ? name : "");
+    }
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    free(governs);
+    free(by_pre);
+    free(s.sorted);
+    free(s.tree);
+    return rc;
+}
+
+/* The checks left for the end: claims, then conform targets. */
+static int finish_trees(struct hierarchy *q, struct err *err)
+{
+    struct numbering f = {0};
+    int rc = -1;
+    if (q->claim_count == 0 && q->conform_count == 0)
+        return 0;
+    if (number_forest(q, &f, err) == 0 && check_claims(q, &f, err) == 0 &&
+        apply_conforms(q, &f, err) == 0)
+        rc = 0;
+    numbering_free(&f);
+    return rc;
+}
+
+int hierarchy_build(struct cache *cache, const struct limits *limits,
+                    const struct deadline *deadline, const char *figure,
                     const char *const *nodes, size_t node_count, struct hierarchy *out,
                     struct err *err)
 {
@@ -899,8 +1348,10 @@ int hierarchy_build(struct cache *cache, const struct limits *limits, const char
     memset(q, 0, sizeof *q);
     q->cache = cache;
     q->limits = limits;
+    q->deadline = deadline;
     q->missing = json_array();
-    if (q->missing == NULL)
+    q->missing_seen = json_object();
+    if (q->missing == NULL || q->missing_seen == NULL)
         return err_nomem(err);
     if (figure != NULL) {
         long root;
@@ -919,12 +1370,13 @@ int hierarchy_build(struct cache *cache, const struct limits *limits, const char
         long index;
         char field[32];
         snprintf(field, sizeof field, "nodes/%zu", i);
-        if (locate_and_add(q, nodes[i], field, &index, err) != 0 ||
+        if (deadline_check(q->deadline, err) != 0 ||
+            locate_and_add(q, nodes[i], field, &index, err) != 0 ||
             link_ancestors(q, index, err) != 0)
             return -1;
         q->nodes[index].output = true;
         if (figure == NULL) {
-            long root = root_of(q, index);
+            long root = tree_root(q, index);
             size_t before = q->root_count;
             if (add_root(q, root, err) != 0)
                 return -1;
@@ -937,6 +1389,8 @@ int hierarchy_build(struct cache *cache, const struct limits *limits, const char
     }
     /* The pointer may have moved with the array; take it again. */
     q->context_path = q->root_count > 0 ? q->nodes[q->roots[0]].path : NULL;
+    if (finish_trees(q, err) != 0)
+        return -1;
     if (json_array_size(q->missing) > 0) {
         char first[300];
         snprintf(first, sizeof first, "%s", json_string_value(json_array_get(q->missing, 0)));

@@ -6,8 +6,14 @@
  * derived nodes (`source`), and for a scene instance the whole scene with
  * its instanced descendants, stand-ins and followers. The result is a flat
  * array with parent links, in load order; core/rig.c turns it into a rig.
- * Nodes are found through a small hash on (file key, node id), so cross-file
- * hierarchies and cycles are found without quadratic scans.
+ *
+ * Every walk is iterative (a chain can be deeper than any stack) and linear
+ * in the nodes it loads: nodes are found through hashes on (file key, node
+ * id), (file key, name) and (source key, source id), never by scanning what
+ * is loaded; each tree's root is kept by union-find, so a new parent link is
+ * checked for a cycle without walking to the root; the checks that need
+ * the whole tree (a child claimed by two parents, conform_target followers)
+ * run once at the end over a pre-order numbering of the forest.
  */
 #ifndef DSOND_HIERARCHY_H
 #define DSOND_HIERARCHY_H
@@ -17,14 +23,15 @@
 #include <stddef.h>
 
 #include "cache.h"
+#include "deadline.h"
 #include "dson.h"
 #include "err.h"
 #include "limits.h"
 
 struct hierarchy_node {
     long long file_id;
-    char *path;
-    char *key;
+    const char *path;   /* the file's content path and key, shared by its nodes (owned by */
+    const char *key;    /* the hierarchy's `files`) */
     struct dson_node node;
     long parent;        /* index, or -1 */
     long first_child;   /* index, or -1; children in load order */
@@ -32,6 +39,10 @@ struct hierarchy_node {
     long last_child;
     bool output;
     unsigned visit;     /* epoch marker for traversals */
+    long set;           /* union-find over the forest: towards the representative of its tree */
+    long set_root;      /* at a representative: the root of the tree */
+    size_t set_size;    /* at a representative: the nodes of the tree */
+    bool root_listed;   /* in `roots` */
     /* Scene instances: node.id is the instance id; the definition is kept
      * apart (its own namespace), or the instance stands in for it. */
     bool is_instance;
@@ -47,16 +58,57 @@ struct hierarchy_node {
 struct hierarchy_scene {
     long long file_id;
     char *path;
+    char *key;
+};
+
+/* Node indexes by two texts of the node (open addressing); the first node
+ * stored for a pair is the one found. Slots keep the hash, so that a probe
+ * reads the node (a cache miss) only when the hash matches. */
+struct hierarchy_slot {
+    unsigned long long hash;
+    long node;          /* -1 = empty */
+};
+struct hierarchy_index {
+    struct hierarchy_slot *slots;
+    size_t size;        /* a power of two, or 0 */
+    size_t count;
+};
+
+/* A file's path and key, once per file rather than once per node. */
+struct hierarchy_file {
+    long long file_id;
+    char *path;         /* NULL = empty slot */
+    char *key;
+};
+
+/* Checks left for the end of the walk (see hierarchy.c). */
+struct hierarchy_claim {
+    long child, parent; /* `child`'s parent reference names `parent`, but it hangs elsewhere */
+};
+struct hierarchy_conform {
+    long follower, target;
 };
 
 struct hierarchy {
     struct cache *cache;
     const struct limits *limits;
+    const struct deadline *deadline; /* may be NULL */
     struct hierarchy_node *nodes;
     size_t count, capacity;
-    long *table;        /* open addressing, -1 = empty */
-    size_t table_size;
+    struct hierarchy_file *files;     /* open addressing on file_id */
+    size_t file_size, file_count;
+    long long last_file_id;           /* the file the last node loaded came from */
+    const char *last_file_key, *last_file_path; /* borrowed from `files`; NULL before */
+    struct hierarchy_index by_id;     /* (key, node.id) */
+    struct hierarchy_index by_name;   /* (key, node.name), once by_name_built */
+    bool by_name_built;
+    struct hierarchy_index by_source; /* (source key, source id), sources by id only */
     json_t *missing;    /* URIs of parents not in the cache */
+    json_t *missing_seen; /* the same as an object's keys */
+    struct hierarchy_claim *claims;
+    size_t claim_count, claim_capacity;
+    struct hierarchy_conform *conforms;
+    size_t conform_count, conform_capacity;
     long *roots;        /* the @selection roots */
     size_t root_count;
     const char *context_path;
@@ -70,11 +122,14 @@ struct hierarchy {
  * as a transform query describes them, into *out (zeroed first; release
  * with hierarchy_free even on failure). Nodes named by `nodes`, or every
  * node under `figure` when there are none, are marked `output`.
+ * `deadline` (borrowed, may be NULL) is checked as the walk goes.
  * Errors: "invalid-uri", "file-not-found", "node-not-found",
  * "too-many-nodes", "parent-cycle", "reference-cycle" (extra "cycle"),
- * "unresolved-parent" (extra "missing"), and the cache's.
+ * "unresolved-parent" (extra "missing"), ERR_UNAVAILABLE "query-timeout",
+ * and the cache's.
  */
-int hierarchy_build(struct cache *cache, const struct limits *limits, const char *figure,
+int hierarchy_build(struct cache *cache, const struct limits *limits,
+                    const struct deadline *deadline, const char *figure,
                     const char *const *nodes, size_t node_count, struct hierarchy *out,
                     struct err *err);
 

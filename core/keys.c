@@ -50,54 +50,24 @@ static long index_first(const struct rig_text_index *index, const char *text, co
  * nearest match wins (a figure's own "head" over a prop's deeper one). */
 static long search_below(const struct rig *rig, long from, const char *text, bool by_name)
 {
-    /* The index gives the candidates; the nearest descendant is the answer
-     * when only one candidate is that near. A tie at one depth is settled
-     * by walking the levels, which is what decides breadth-first order. */
+    /* The index gives the candidates; the rig's pre-order numbers say in
+     * O(1) whether one is below `from` and how deep, with no walk up a
+     * chain. Breadth-first order is (depth, pre-order): among the
+     * shallowest, the first in pre-order is the one a search would meet. */
     const struct rig_text_index *index = by_name ? &rig->by_name : &rig->by_id;
+    const struct rig_node *top = &rig->nodes[from];
     size_t first, count = index_range(index, text, NULL, &first);
     long best = -1;
-    size_t best_depth = (size_t)-1, at_best = 0;
     for (size_t k = 0; k < count; k++) {
         long candidate = index->entries[first + k].index;
-        size_t depth = 0;
-        long at = candidate;
-        while (at >= 0 && at != from) {
-            at = rig->nodes[at].parent;
-            depth++;
-        }
-        if (at != from || candidate == from)
+        const struct rig_node *n = &rig->nodes[candidate];
+        if (n->pre <= top->pre || n->pre > top->last)
             continue; /* not below `from` */
-        if (depth < best_depth) {
+        if (best < 0 || n->depth < rig->nodes[best].depth ||
+            (n->depth == rig->nodes[best].depth && n->pre < rig->nodes[best].pre))
             best = candidate;
-            best_depth = depth;
-            at_best = 1;
-        } else if (depth == best_depth) {
-            at_best++;
-        }
     }
-    if (at_best <= 1)
-        return best;
-    long *order = malloc((rig->node_count + 1) * sizeof *order);
-    long result = -1;
-    size_t head = 0, tail = 0;
-    if (order == NULL)
-        return best;
-    order[tail++] = from;
-    while (head < tail && result < 0) {
-        long at = order[head++];
-        for (long child = rig->nodes[at].first_child; child >= 0;
-             child = rig->nodes[child].next_sibling) {
-            const char *value = by_name ? rig->nodes[child].name : rig->nodes[child].id;
-            if (strcmp(value, text) == 0) {
-                result = child;
-                break;
-            }
-            if (tail < rig->node_count)
-                order[tail++] = child;
-        }
-    }
-    free(order);
-    return result;
+    return best;
 }
 
 static long match_selection(const struct rig *rig, const struct channel_key *key)

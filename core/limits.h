@@ -31,6 +31,9 @@
 #define LIMIT_DEFAULT_RIG_CACHE_BYTES ((size_t)256 << 20)
 /* Seconds a request may take from its first byte to its answer. */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
+/* Seconds a transform query may spend walking, compiling and evaluating
+ * (decimal: 0.001 is a millisecond). Past it: 503 query-timeout. */
+#define LIMIT_DEFAULT_QUERY_SECONDS 10.0
 
 struct limits {
     size_t body_bytes;
@@ -42,6 +45,7 @@ struct limits {
     size_t formulas_per_file;
     size_t rig_cache_bytes;
     unsigned request_seconds;
+    double query_seconds;
 };
 
 #define LIMITS_DEFAULT                                                                  \
@@ -55,6 +59,7 @@ struct limits {
         .formulas_per_file = LIMIT_DEFAULT_FORMULAS_PER_FILE,                           \
         .rig_cache_bytes = LIMIT_DEFAULT_RIG_CACHE_BYTES,                               \
         .request_seconds = LIMIT_DEFAULT_REQUEST_SECONDS,                               \
+        .query_seconds = LIMIT_DEFAULT_QUERY_SECONDS,                                   \
     })
 
 #endif

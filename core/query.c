@@ -14,6 +14,7 @@
 #include "anim.h"
 #include "answer.h"
 #include "channel_key.h"
+#include "deadline.h"
 #include "eval.h"
 #include "keys.h"
 #include "locate.h"
@@ -100,6 +101,84 @@ static int check_request(json_t *request, struct err *err)
     return 0;
 }
 
+/* ---- the request's URIs, checked before anything is read -------------- */
+
+/* What locating `uri` would refuse without reading the cache: a URI that
+ * does not parse, is not FILE#ID, has a file path that leaves the content,
+ * or is "#id" with no file before it to read it against (`has_context`).
+ * Checked up front so that a bad request costs no walk and loads nothing. */
+static int check_node_uri(const char *uri, const char *field, bool has_context, struct err *err)
+{
+    struct uri parsed;
+    char *path = NULL;
+    int rc = -1;
+    if (uri_parse(uri, &parsed, err) != 0) {
+        err_set_field(err, field);
+        return -1;
+    }
+    if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
+        parsed.node_path != NULL) {
+        err_set(err, ERR_INVALID, "invalid-uri",
+                "%s \"%.200s\" is not a node URI (expected /path/file.dsf#node_id)", field, uri);
+        err_set_field(err, field);
+        goto out;
+    }
+    if (parsed.file_path[0] == '\0' && !has_context) {
+        err_set(err, ERR_INVALID, "invalid-uri",
+                "%s \"%.200s\" names no file, and there is no file to read it against", field,
+                uri);
+        err_set_field(err, field);
+        goto out;
+    }
+    if (parsed.file_path[0] != '\0' && uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
+        err_set_field(err, field);
+        goto out;
+    }
+    rc = 0;
+out:
+    free(path);
+    uri_free(&parsed);
+    return rc;
+}
+
+static int check_uris(json_t *request, struct err *err)
+{
+    json_t *figure = json_object_get(request, "figure");
+    json_t *pose = json_object_get(request, "pose");
+    if (figure != NULL && check_node_uri(json_string_value(figure), "figure", false, err) != 0)
+        return -1;
+    size_t i;
+    json_t *entry;
+    json_array_foreach(json_object_get(request, "nodes"), i, entry)
+    {
+        char field[32];
+        snprintf(field, sizeof field, "nodes/%zu", i);
+        if (check_node_uri(json_string_value(entry), field, figure != NULL || i > 0, err) != 0)
+            return -1;
+    }
+    if (pose == NULL)
+        return 0;
+    struct uri parsed;
+    char *path = NULL;
+    int rc = -1;
+    if (uri_parse(json_string_value(pose), &parsed, err) != 0) {
+        err_set_field(err, "pose");
+        return -1;
+    }
+    if (parsed.file_path == NULL || parsed.file_path[0] == '\0') {
+        err_set(err, ERR_INVALID, "invalid-uri", "pose \"%.200s\" names no preset file",
+                json_string_value(pose));
+        err_set_field(err, "pose");
+    } else if (uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
+        err_set_field(err, "pose");
+    } else {
+        rc = 0;
+    }
+    free(path);
+    uri_free(&parsed);
+    return rc;
+}
+
 /* ---- the request's channel keys, parsed before anything is read ------- */
 
 struct request_key {
@@ -154,6 +233,7 @@ static int parse_channels(json_t *channels, struct request_key **out, size_t *co
 struct rig_request {
     const struct limits *limits;
     struct rig_spec spec;
+    const struct deadline *deadline;
 };
 
 static int copy_depends(char *const *depends, size_t count, char ***out, size_t *out_count,
@@ -181,7 +261,7 @@ static int build_rig(void *context, struct cache *cache, void **value, size_t *b
 {
     const struct rig_request *request = context;
     struct rig *rig = NULL;
-    if (rig_compile(cache, request->limits, &request->spec, &rig, err) != 0)
+    if (rig_compile(cache, request->limits, request->deadline, &request->spec, &rig, err) != 0)
         return -1;
     if (copy_depends(rig->depends, rig->depend_count, depends, depend_count, err) != 0) {
         rig_free(rig);
@@ -568,9 +648,13 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
     const char **node_uris = NULL;
     json_t *unmatched = NULL;
     char *key = NULL, *pose_key = NULL;
+    struct deadline deadline;
     int rc = -1;
 
-    if (check_request(request, err) != 0)
+    /* From here the query has limits->query_seconds; nothing is read
+     * before the whole request is checked and its keys parsed. */
+    deadline_start(&deadline, limits->query_seconds);
+    if (check_request(request, err) != 0 || check_uris(request, err) != 0)
         return -1;
     json_t *figure = json_object_get(request, "figure");
     json_t *nodes = json_object_get(request, "nodes");
@@ -602,8 +686,9 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
         node_uris[i] = json_string_value(entry);
     }
     struct rig_request rig_request = {
-        limits, {figure != NULL ? json_string_value(figure) : NULL, node_uris,
-                 json_array_size(nodes)}};
+        limits,
+        {figure != NULL ? json_string_value(figure) : NULL, node_uris, json_array_size(nodes)},
+        &deadline};
     if (obtain(rig_cache, key, cache, build_rig, free_rig, &rig_request, &rig_entry, &own_rig,
                &rig_value, err) != 0)
         goto out;
@@ -672,7 +757,10 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
         err_add_extra(err, "outputs", outputs);
         goto out;
     }
-    if (eval_run(rig, inputs, input_count, clamp, values, &result, err) != 0 ||
+    /* A rig built by another request that this one waited for may have
+     * used up its time. */
+    if (deadline_check(&deadline, err) != 0 ||
+        eval_run(rig, inputs, input_count, clamp, values, &result, err) != 0 ||
         answer_write(rig, &result, unmatched, values, text, len, err) != 0)
         goto out;
     if (tag != NULL && answer_tag(rig, pose, request, tag, err) != 0) {

@@ -58,6 +58,10 @@
  *   ERR_UNPROCESSABLE "formula-cycle"  with "strict": true, formulas on a cycle; extra
  *                                      "outputs"
  *   ERR_UNPROCESSABLE "non-finite-result" values so large that a transform overflows
+ *   ERR_UNAVAILABLE "query-timeout"    the walk, the rig compile or the evaluation took
+ *                                      longer than limits->query_seconds (from the call)
+ * Everything that can be checked without the cache (the request's shape, its URIs, its
+ * channel keys) is checked first, so a bad request loads nothing.
  */
 int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
                           const struct limits *limits, json_t *request, char **text,

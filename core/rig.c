@@ -186,15 +186,21 @@ static char **set_release(struct text_set *set, size_t *count)
 struct link {
     long index;
     long next;
+    long last; /* at a list's head: its last link, so that appending is not a walk */
 };
+
+/* Loops that do little per step read the clock every this many steps. */
+#define DEADLINE_STRIDE 256u
 
 struct compile {
     struct cache *cache;
     const struct limits *limits;
+    const struct deadline *deadline; /* may be NULL */
     struct hierarchy h;
     struct rig *rig;
     long *position;                 /* hierarchy index → rig index */
     struct name_map node_heads;     /* (key, id) → index into node_lists */
+    struct name_map node_by_figure; /* (key, id, figure) → the first such node of that list */
     struct link *node_links;
     size_t node_link_count, node_link_capacity;
     struct name_map modifier_copies; /* (key, id, figure) → modifier index */
@@ -211,6 +217,7 @@ struct compile {
     struct text_set asset_keys;     /* files the rig's nodes are defined in or derived from */
     long *figures;                  /* distinct figure nodes */
     size_t figure_count;
+    bool *figure_listed;            /* per rig node: in `figures` */
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
 };
 
@@ -228,23 +235,30 @@ static int node_pair_add(struct compile *c, const char *key, const char *id, lon
         return -1;
     }
     long link = (long)c->node_link_count++;
-    c->node_links[link] = (struct link){index, -1};
+    c->node_links[link] = (struct link){index, -1, link};
     long head = map_get(&c->node_heads, text);
-    if (head >= 0) {
-        free(text);
-        /* One node once per list. */
-        for (long at = head; at >= 0; at = c->node_links[at].next)
-            if (c->node_links[at].index == index) {
-                c->node_link_count--;
-                return 0;
-            }
-        long tail_slot = -1;
-        for (long at = head; at >= 0; at = c->node_links[at].next)
-            tail_slot = at;
-        c->node_links[tail_slot].next = link;
-        return 0;
-    }
-    return map_put(&c->node_heads, text, link, err);
+    if (head < 0)
+        return map_put(&c->node_heads, text, link, err);
+    free(text);
+    /* A list of one answers every figure with its node; from the second
+     * on, lookups by figure need the map (the first of each figure). */
+    if (head == c->node_links[head].last &&
+        map_put(&c->node_by_figure,
+                copy_text(key, id, c->rig->nodes[c->node_links[head].index].figure),
+                c->node_links[head].index, err) != 0)
+        return -1;
+    if (map_put(&c->node_by_figure, copy_text(key, id, c->rig->nodes[index].figure), index,
+                err) != 0)
+        return -1;
+    c->node_links[c->node_links[head].last].next = link;
+    c->node_links[head].last = link;
+    return 0;
+}
+
+static bool same_pair(const char *key, const char *id, const char *other_key, const char *other_id)
+{
+    return key != NULL && other_key != NULL && strcmp(key, other_key) == 0 &&
+           strcmp(id, other_id) == 0;
 }
 
 /* "key\x1fid[\x1ffigure]" in `buffer` when it fits, else in a new string
@@ -263,7 +277,8 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
 }
 
 /* The rig node for (key, id): the one of figure `figure` when there is
- * one, else the first; -1 when none. */
+ * one, else the first; -1 when none. Two lookups, not a walk of the list:
+ * a scene of a thousand copies of one figure has lists that long. */
 static long node_lookup(const struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
@@ -274,9 +289,13 @@ static long node_lookup(const struct compile *c, const char *key, const char *id
     free(spill);
     if (head < 0)
         return -1;
-    for (long at = head; at >= 0; at = c->node_links[at].next)
-        if (figure < 0 || c->rig->nodes[c->node_links[at].index].figure == figure)
-            return c->node_links[at].index;
+    if (figure >= 0 && c->node_links[head].last != head) {
+        text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
+        long found = text != NULL ? map_get(&c->node_by_figure, text) : -1;
+        free(spill);
+        if (found >= 0)
+            return found;
+    }
     return c->node_links[head].index;
 }
 
@@ -290,6 +309,40 @@ static char *dup_or_null(const char *text, bool *failed)
     if (copy == NULL)
         *failed = true;
     return copy;
+}
+
+/* Pre-order numbers and depths of the rig's trees, by one iterative walk
+ * (a chain is as deep as it is long): the key searches below a node ask
+ * "is it under, and how far down" in O(1) with them (see keys.c). */
+static void number_nodes(struct rig *rig)
+{
+    long counter = 0;
+    for (size_t r = 0; r < rig->node_count; r++) {
+        if (rig->nodes[r].parent >= 0)
+            continue;
+        long at = (long)r;
+        rig->nodes[at].depth = 0;
+        for (;;) {
+            rig->nodes[at].pre = counter++;
+            long child = rig->nodes[at].first_child;
+            if (child >= 0) {
+                rig->nodes[child].depth = rig->nodes[at].depth + 1;
+                at = child;
+                continue;
+            }
+            /* A leaf: close it and each ancestor it is the last of. */
+            while (at != (long)r && rig->nodes[at].next_sibling < 0) {
+                rig->nodes[at].last = counter - 1;
+                at = rig->nodes[at].parent;
+            }
+            rig->nodes[at].last = counter - 1;
+            if (at == (long)r)
+                break;
+            long sibling = rig->nodes[at].next_sibling;
+            rig->nodes[sibling].depth = rig->nodes[at].depth;
+            at = sibling;
+        }
+    }
 }
 
 static int freeze_nodes(struct compile *c, struct err *err)
@@ -310,7 +363,8 @@ static int freeze_nodes(struct compile *c, struct err *err)
         c->position[i] = -1;
     /* Parents first, and the bones followers follow before the followers:
      * place each node's unplaced ancestors, topmost first, with conform
-     * targets placed before anything else. */
+     * targets placed before anything else. Linear: a node is placed once,
+     * and each climb stops at the first ancestor already placed. */
     size_t placed = 0;
     for (int round = 0; round < 2; round++) {
         for (size_t i = 0; i < n; i++) {
@@ -330,6 +384,8 @@ static int freeze_nodes(struct compile *c, struct err *err)
     rig->node_count = n;
     bool failed = false;
     for (size_t p = 0; p < n; p++) {
+        if (p % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
+            goto out;
         struct hierarchy_node *from = &h->nodes[order[p]];
         struct rig_node *to = &rig->nodes[p];
         to->path = dup_or_null(from->path, &failed);
@@ -385,6 +441,7 @@ static int freeze_nodes(struct compile *c, struct err *err)
             last = to;
         }
     }
+    number_nodes(rig);
     rig->roots = malloc((h->root_count + 1) * sizeof *rig->roots);
     if (rig->roots == NULL) {
         err_nomem(err);
@@ -412,10 +469,13 @@ static char *json_text(const char *text)
     return dumped;
 }
 
-static int build_heads(struct rig *rig)
+static int build_heads(struct compile *c, struct err *err)
 {
+    struct rig *rig = c->rig;
     for (size_t i = 0; i < rig->node_count; i++) {
         struct rig_node *n = &rig->nodes[i];
+        if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
+            return -1;
         char *parts[5] = {json_text(n->uri), json_text(n->id), json_text(n->name),
                           json_text(n->type),
                           json_text(n->parent >= 0 ? rig->nodes[n->parent].uri : NULL)};
@@ -495,33 +555,46 @@ static int note_nodes_files(struct compile *c, struct err *err)
 
 static int add_figure(struct compile *c, long figure, struct err *err)
 {
-    for (size_t i = 0; i < c->figure_count; i++)
-        if (c->figures[i] == figure)
-            return 0;
+    if (c->figure_listed[figure])
+        return 0;
     long *bigger = realloc(c->figures, (c->figure_count + 1) * sizeof *bigger);
     if (bigger == NULL)
         return err_nomem(err);
     c->figures = bigger;
     c->figures[c->figure_count++] = figure;
+    c->figure_listed[figure] = true;
     return 0;
 }
 
 /* (key, id) pairs of every node: derived-from pairs first (a morph written
- * for Genesis 9 acts on a character derived from it), then definitions. */
+ * for Genesis 9 acts on a character derived from it), then definitions.
+ * A node is in a list once: only its own pairs can repeat it, so they are
+ * compared with each other rather than the list searched. */
 static int index_node_pairs(struct compile *c, struct err *err)
 {
     struct rig *rig = c->rig;
+    c->figure_listed = calloc(rig->node_count + 1, sizeof *c->figure_listed);
+    if (c->figure_listed == NULL)
+        return err_nomem(err);
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
+        if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
+            return -1;
         if (n->source_key != NULL && node_pair_add(c, n->source_key, n->source_id, (long)i, err))
             return -1;
     }
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
-        if (n->definition_key != NULL && !n->stand_in &&
+        if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
+            return -1;
+        bool definition = n->definition_key != NULL && !n->stand_in;
+        if (definition && !same_pair(n->definition_key, n->definition_id, n->source_key,
+                                     n->source_id) &&
             node_pair_add(c, n->definition_key, n->definition_id, (long)i, err) != 0)
             return -1;
-        if (!n->is_instance && node_pair_add(c, n->key, n->id, (long)i, err) != 0)
+        if (!n->is_instance && !same_pair(n->key, n->id, n->source_key, n->source_id) &&
+            !(definition && same_pair(n->key, n->id, n->definition_key, n->definition_id)) &&
+            node_pair_add(c, n->key, n->id, (long)i, err) != 0)
             return -1;
         if (add_figure(c, n->figure, err) != 0)
             return -1;
@@ -604,8 +677,9 @@ static int attach_modifiers(struct compile *c, struct err *err)
      * the rig, so a write that names one of them makes the rig stale. */
     struct text_set *keys = &c->asset_keys;
     long *targets = malloc((rig->node_count + 1) * sizeof *targets);
+    long *roots = malloc((rig->node_count + 1) * sizeof *roots);
     int rc = -1;
-    if (targets == NULL) {
+    if (targets == NULL || roots == NULL) {
         err_nomem(err);
         goto out;
     }
@@ -623,7 +697,11 @@ static int attach_modifiers(struct compile *c, struct err *err)
     for (size_t k = 0; k < keys->count; k++) {
         struct cache_modifier *found = NULL;
         size_t found_count = 0;
-        if (cache_modifiers_by_parent_key(c->cache, keys->items[k], &found, &found_count, err) != 0)
+        /* The file's roots are the same for each of its modifiers: found
+         * once, when the first needs them (it is a pass over the nodes). */
+        size_t root_count = (size_t)-1;
+        if (deadline_check(c->deadline, err) != 0 ||
+            cache_modifiers_by_parent_key(c->cache, keys->items[k], &found, &found_count, err) != 0)
             goto out;
         if (found_count == 0)
             continue;
@@ -653,7 +731,10 @@ static int attach_modifiers(struct compile *c, struct err *err)
                      at = c->node_links[at].next)
                     targets[target_count++] = c->node_links[at].index;
             } else {
-                target_count = file_roots(c, keys->items[k], targets, rig->node_count);
+                if (root_count == (size_t)-1)
+                    root_count = file_roots(c, keys->items[k], roots, rig->node_count);
+                memcpy(targets, roots, root_count * sizeof *targets);
+                target_count = root_count;
             }
             for (size_t t = 0; t < target_count; t++)
                 if (add_modifier_copy(c, definition, rig->nodes[targets[t]].figure, err) != 0)
@@ -663,6 +744,7 @@ static int attach_modifiers(struct compile *c, struct err *err)
     rc = 0;
 out:
     free(targets);
+    free(roots);
     return rc;
 }
 
@@ -887,13 +969,23 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
                 uri_free(&parent);
             }
             bool applied = false;
-            for (size_t m = 0; key != NULL && m < rig->modifier_count; m++) {
+            if (key != NULL && figure >= 0) {
+                /* That figure's copy, by its key rather than by a scan of
+                 * every copy for each scene dial. */
+                char *copy_key = copy_text(key, url.asset_id, figure);
+                long m = copy_key != NULL ? map_get(&c->modifier_copies, copy_key) : -1;
+                free(copy_key);
+                if (m >= 0) {
+                    rig->slots[rig->modifiers[m].slot].base = instance->value;
+                    applied = true;
+                }
+            }
+            for (size_t m = 0; key != NULL && figure < 0 && m < rig->modifier_count; m++) {
                 const struct rig_modifier *copy = &rig->modifiers[m];
                 if (strcmp(copy->key, key) != 0 || strcmp(copy->id, url.asset_id) != 0)
                     continue;
-                if (figure >= 0 ? copy->figure != figure
-                                : strcmp(rig->nodes[copy->figure].key, scene_key) != 0)
-                    continue;
+                if (strcmp(rig->nodes[copy->figure].key, scene_key) != 0)
+                    continue; /* no figure named: the copies of this scene's figures */
                 rig->slots[copy->slot].base = instance->value;
                 applied = true;
             }
@@ -1040,11 +1132,16 @@ static int collect_formulas(struct compile *c, struct err *err)
         struct cache_formula *found = NULL;
         size_t count = 0;
         const char *key = keys[k];
-        if (cache_formulas_by_output_key(c->cache, key, &found, &count, err) != 0)
+        if (deadline_check(c->deadline, err) != 0 ||
+            cache_formulas_by_output_key(c->cache, key, &found, &count, err) != 0)
             goto out;
         for (size_t i = 0; i < count; i++) {
             const struct cache_formula *stored = &found[i];
             const struct formula *formula = &stored->formula;
+            if (i % DEADLINE_STRIDE == DEADLINE_STRIDE - 1 && deadline_check(c->deadline, err) != 0) {
+                cache_formula_array_free(found, count);
+                goto out;
+            }
             if (formula->input_count + 1 > input_capacity) {
                 input_capacity = formula->input_count + 16;
                 long *bigger = realloc(inputs, input_capacity * sizeof *bigger);
@@ -1199,6 +1296,8 @@ static int order_formulas(struct compile *c, struct err *err)
     long counter = 0;
     size_t stack_depth = 0, emitted_count = 0, component_count = 0;
     for (size_t root = 0; root < n; root++) {
+        if (root % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
+            goto out;
         if (index[root] >= 0)
             continue;
         size_t frames = 0;
@@ -1508,6 +1607,7 @@ static void compile_free(struct compile *c)
     hierarchy_free(&c->h);
     free(c->position);
     map_free(&c->node_heads);
+    map_free(&c->node_by_figure);
     free(c->node_links);
     map_free(&c->modifier_copies);
     map_free(&c->modifier_heads);
@@ -1522,28 +1622,32 @@ static void compile_free(struct compile *c)
     set_free(&c->asked);
     set_free(&c->asset_keys);
     free(c->figures);
+    free(c->figure_listed);
 }
 
 static int compile_once(struct cache *cache, const struct limits *limits,
-                        const struct rig_spec *spec, struct rig **out, struct err *err)
+                        const struct deadline *deadline, const struct rig_spec *spec,
+                        struct rig **out, struct err *err)
 {
-    struct compile c = {.cache = cache, .limits = limits};
+    struct compile c = {.cache = cache, .limits = limits, .deadline = deadline};
     int rc = -1;
     c.rig = calloc(1, sizeof *c.rig);
     if (c.rig == NULL)
         return err_nomem(err);
     if (cache_read_begin(cache, err) != 0)
         goto out;
-    if (hierarchy_build(cache, limits, spec->figure, spec->nodes, spec->node_count, &c.h, err) !=
-            0 ||
+    /* The deadline is checked between the steps and inside the long ones. */
+    if (hierarchy_build(cache, limits, deadline, spec->figure, spec->nodes, spec->node_count,
+                        &c.h, err) != 0 ||
         freeze_nodes(&c, err) != 0 || mark_evaluated(c.rig, err) != 0 ||
-        build_heads(c.rig) != 0 ||
-        note_nodes_files(&c, err) != 0 || index_node_pairs(&c, err) != 0 ||
+        build_heads(&c, err) != 0 || note_nodes_files(&c, err) != 0 ||
+        index_node_pairs(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
-        base_arrays(c.rig, err) != 0 ||
+        base_arrays(c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
         collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
-        read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
+        deadline_check(deadline, err) != 0 || read_files(&c, err) != 0 ||
+        build_indexes(c.rig, err) != 0)
         goto out;
     c.rig->unresolved = set_release(&c.unresolved, &c.rig->unresolved_count);
     c.rig->depends = set_release(&c.depends, &c.rig->depend_count);
@@ -1559,8 +1663,9 @@ out:
     return rc;
 }
 
-int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
-                struct rig **out, struct err *err)
+int rig_compile(struct cache *cache, const struct limits *limits,
+                const struct deadline *deadline, const struct rig_spec *spec, struct rig **out,
+                struct err *err)
 {
     *out = NULL;
     for (int attempt = 0;; attempt++) {
@@ -1568,9 +1673,11 @@ int rig_compile(struct cache *cache, const struct limits *limits, const struct r
         struct rig *rig = NULL;
         struct err attempt_err;
         err_init(&attempt_err);
-        int rc = compile_once(cache, limits, spec, &rig, &attempt_err);
-        /* Files loaded meanwhile are not in the snapshot just read. */
-        if (cache_load_count(cache) != loads && attempt + 1 < RIG_COMPILE_ATTEMPTS) {
+        int rc = compile_once(cache, limits, deadline, spec, &rig, &attempt_err);
+        /* Files loaded meanwhile are not in the snapshot just read; out of
+         * time, there is no point in another attempt. */
+        if (cache_load_count(cache) != loads && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
+            !deadline_passed(deadline)) {
             rig_free(rig);
             err_free(&attempt_err);
             continue;

@@ -20,6 +20,7 @@
 #include <stddef.h>
 
 #include "cache.h"
+#include "deadline.h"
 #include "dson.h"
 #include "err.h"
 #include "formula.h"
@@ -43,6 +44,9 @@ struct rig_node {
     long parent;          /* index (< own), or -1 */
     long first_child;     /* index, or -1; then next_sibling: children in load order */
     long next_sibling;
+    long pre, last;       /* pre-order number, and the last one of its subtree: node x is
+                             under-or-at n exactly when n.pre <= x.pre <= n.last */
+    long depth;           /* 0 for a root */
     long follow;          /* conform_target: index of the node whose transform it takes, or -1 */
     long figure;          /* index of the figure it belongs to (nearest figure-typed ancestor
                              or itself, else its root): the scope of its modifiers */
@@ -167,13 +171,18 @@ struct rig {
  * Compiles the rig `spec` asks for from `cache` (one read transaction;
  * files that a content root can supply are loaded on demand, then the
  * compile starts again on the new version). *out is new (rig_free).
+ * `deadline` (borrowed, may be NULL) is checked all along: the walk and
+ * the compile are linear in the rig's nodes, modifiers and formulas, and
+ * give up once it passes.
  * Errors: those query_transforms lists for locating nodes and walking
  * parents ("invalid-uri", "file-not-found", "node-not-found",
  * "unresolved-parent" with extra "missing", "reference-cycle",
- * "too-many-nodes", "parent-cycle"), and the cache's.
+ * "too-many-nodes", "parent-cycle"), ERR_UNAVAILABLE "query-timeout",
+ * and the cache's.
  */
-int rig_compile(struct cache *cache, const struct limits *limits, const struct rig_spec *spec,
-                struct rig **out, struct err *err);
+int rig_compile(struct cache *cache, const struct limits *limits,
+                const struct deadline *deadline, const struct rig_spec *spec, struct rig **out,
+                struct err *err);
 
 /* `v` held to the slot's limits when it is clamped and `clamp` is on,
  * then made 0/1 for a bool channel, whole for an int one. */
