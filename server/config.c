@@ -24,6 +24,7 @@ enum option_kind {
     OPT_SIZE,
     OPT_SECONDS,  /* 1-86400 */
     OPT_DURATION, /* 0-3600: a wait that may be skipped */
+    OPT_DECIMAL_SECONDS, /* 0.001-86400, with a fraction: a budget finer than a second */
     OPT_PATH,     /* a file name, read later */
     OPT_BOOL      /* a flag alone means true */
 };
@@ -66,6 +67,10 @@ static const struct option_spec options[] = {
      true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle or a body may take to arrive", true},
+    {"--query-timeout", "DSOND_QUERY_TIMEOUT", OPT_DECIMAL_SECONDS, "10",
+     "seconds a transform query may spend walking, compiling and evaluating (0.001-86400, "
+     "decimal); past it 503 query-timeout",
+     true},
     {"--drain-seconds", "DSOND_DRAIN_SECONDS", OPT_DURATION, "10",
      "on SIGTERM/SIGINT, seconds at most to let in-flight requests finish (0-3600)", true},
     {"--drain-delay", "DSOND_DRAIN_DELAY", OPT_DURATION, "0",
@@ -117,6 +122,32 @@ static int parse_unsigned(const char *text, unsigned long long max, bool allow_s
     if (*end != '\0' || value > max / multiplier)
         return -1;
     *out = value * multiplier;
+    return 0;
+}
+
+/* Decimal seconds: digits, optionally a '.' and more digits (no sign, no
+ * exponent, no hex, no inf or nan: what a person writes in a unit file). */
+static int parse_decimal_seconds(const char *text, double *out)
+{
+    const char *p = text;
+    size_t digits = 0;
+    while (*p >= '0' && *p <= '9') {
+        p++;
+        digits++;
+    }
+    if (*p == '.') {
+        p++;
+        while (*p >= '0' && *p <= '9') {
+            p++;
+            digits++;
+        }
+    }
+    if (digits == 0 || *p != '\0' || strlen(text) > 32)
+        return -1;
+    double value = strtod(text, NULL);
+    if (!(value >= 0.001) || value > 86400.0)
+        return -1;
+    *out = value;
     return 0;
 }
 
@@ -195,6 +226,11 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
     case OPT_BOOL:
         if (parse_bool(value, &config->allow_anonymous_writes) != 0)
             return bad_value(spec, value, from_env, "expected true or false (1/0, yes/no, on/off)");
+        return 0;
+    case OPT_DECIMAL_SECONDS:
+        if (parse_decimal_seconds(value, &config->limits.query_seconds) != 0)
+            return bad_value(spec, value, from_env,
+                             "expected seconds from 0.001 to 86400 (a fraction is fine: 0.5)");
         return 0;
     case OPT_DURATION:
         if (parse_unsigned(value, 3600, false, &number) != 0)
@@ -574,6 +610,7 @@ char *config_describe(const struct config *config)
                             json_integer((json_int_t)config->limits.formulas_per_file));
         json_object_set_new(object, "rig_cache_bytes",
                             json_integer((json_int_t)config->limits.rig_cache_bytes));
+        json_object_set_new(object, "query_timeout", json_real(config->limits.query_seconds));
         json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));
         json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
         json_object_set_new(object, "token_file", config->token_file != NULL

@@ -1657,7 +1657,7 @@ static const char *const option_envs[] = {
     "DSOND_MAX_BODY_BYTES", "DSOND_MAX_INFLATED_BYTES", "DSOND_MAX_JSON_DEPTH",
     "DSOND_MAX_NODES_PER_FILE", "DSOND_MAX_CHANNELS_PER_REQUEST", "DSOND_MAX_NODES_PER_QUERY",
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
-    "DSOND_ALLOW_ANONYMOUS_WRITES", NULL};
+    "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_QUERY_TIMEOUT", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1753,6 +1753,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--drain-delay", "DSOND_DRAIN_DELAY"},
         {"--token-file", "DSOND_TOKEN_FILE"},
         {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES"},
+        {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
     };
     const struct {
         int option; /* index into names */
@@ -1768,6 +1769,9 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {13, "86401"},        {14, "3601"},           {14, "-1"},          {14, "soon"},
         {15, "x"},            {15, "10s"},            {16, ""},            {16, missing_file},
         {16, empty_file},     {16, spaced_file},      {17, "maybe"},       {17, "2"},
+        {18, "0"},            {18, "-1"},             {18, "0.0001"},      {18, "86400.5"},
+        {18, "1e3"},          {18, "0x10"},           {18, "inf"},         {18, "nan"},
+        {18, "."},            {18, ""},               {18, "10s"},         {18, "1,5"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1847,7 +1851,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--max-body-bytes", "--max-inflated-bytes", "--max-json-depth", "--max-nodes-per-file",
         "--max-channels-per-request", "--max-nodes-per-query", "--max-formulas-per-file",
         "--rig-cache-bytes", "--request-timeout",
-        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes", NULL};
+        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
+        "--query-timeout", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1870,10 +1875,12 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "drain_seconds")), 7);
     CHECK_INT(json_integer_value(json_object_get(config, "drain_delay")), 0);
     CHECK_INT(json_integer_value(json_object_get(config, "request_timeout")), 60);
+    CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
     json_decref(lines);
     CHECK_INT(api_server_stop(&s), 0);
     unsetenv("DSOND_DRAIN_SECONDS");
     setenv("DSOND_ALLOW_ANONYMOUS_WRITES", "yes", 1);
+    setenv("DSOND_QUERY_TIMEOUT", "0.25", 1);
     if (api_server_restart(&s) != 0) {
         api_server_cleanup(&s);
         return;
@@ -1882,9 +1889,11 @@ TEST(flag_beats_environment_beats_default)
     config = json_object_get(json_array_get(lines, 0), "config");
     CHECK_INT(json_integer_value(json_object_get(config, "drain_seconds")), 7);
     CHECK(json_is_true(json_object_get(config, "allow_anonymous_writes")));
+    CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 0.25, 0);
     json_decref(lines);
     api_server_cleanup(&s);
     unsetenv("DSOND_ALLOW_ANONYMOUS_WRITES");
+    unsetenv("DSOND_QUERY_TIMEOUT");
     unsetenv("DSOND_DRAIN_DELAY");
 }
 
@@ -2151,6 +2160,146 @@ TEST(sigterm_while_the_ingest_runs_is_all_or_nothing)
     }
     ops_response_free(&u.response);
     free((void *)u.body.data);
+    api_server_cleanup(&s);
+}
+
+/* ---- tests: the query deadline ---- */
+
+#define CHAIN_PATH "/data/dsond/Ops/Chain.dsf"
+/* Long enough that no machine walks and compiles it within a millisecond,
+ * short enough to upload in a moment. */
+#define CHAIN_NODES 20000
+
+/* n0 .. n{CHAIN_NODES-1}, each the parent of the next, each 1 along x. */
+static char *chain_document(size_t *len)
+{
+    size_t capacity = 256 + CHAIN_NODES * 96, used = 0;
+    char *text = malloc(capacity);
+    if (text == NULL)
+        return NULL;
+    used += (size_t)snprintf(text + used, capacity - used,
+                             "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"%s\"},"
+                             "\"node_library\":[",
+                             CHAIN_PATH);
+    for (int i = 0; i < CHAIN_NODES; i++) {
+        char parent[40] = "";
+        if (i > 0)
+            snprintf(parent, sizeof parent, ",\"parent\":\"#n%d\"", i - 1);
+        used += (size_t)snprintf(text + used, capacity - used,
+                                 "%s{\"id\":\"n%d\",\"type\":\"bone\"%s,"
+                                 "\"translation\":[{\"id\":\"x\",\"value\":1}]}",
+                                 i > 0 ? "," : "", i, parent);
+    }
+    used += (size_t)snprintf(text + used, capacity - used, "]}");
+    *len = used;
+    return text;
+}
+
+struct deep_reader {
+    const struct api_server *server;
+    const char *request;
+    int queries;
+    int timeouts;       /* 503 query-timeout */
+    char other[200];    /* the first other answer */
+};
+
+static void *deep_reader_main(void *argument)
+{
+    struct deep_reader *reader = argument;
+    for (int i = 0; i < reader->queries; i++) {
+        struct api_response r;
+        api_post_text(reader->server, "/v1/transforms", reader->request, &r);
+        const char *code = api_json_str(r.json, "code");
+        if (r.status == 503 && code != NULL && strcmp(code, "query-timeout") == 0)
+            reader->timeouts++;
+        else if (reader->other[0] == '\0')
+            snprintf(reader->other, sizeof reader->other, "%s", api_describe(&r));
+        api_response_free(&r);
+    }
+    return NULL;
+}
+
+/*
+ * A query that cannot finish within --query-timeout answers 503
+ * query-timeout (problem+json), every time (a failed rig is not kept), and
+ * /healthz answers all the while several of them run. The same query
+ * answers 200 under the default timeout. Fails before the deadline
+ * existed: dsond did not know --query-timeout (exit 64), and a deep walk
+ * held its worker for as long as it took.
+ */
+TEST(a_query_past_query_timeout_is_503_and_healthz_answers_meanwhile)
+{
+    struct api_server s;
+    size_t len = 0;
+    char *chain = chain_document(&len);
+    char request[160];
+    snprintf(request, sizeof request, "{\"nodes\":[\"%s#n%d\"]}", CHAIN_PATH, CHAIN_NODES - 1);
+
+    /* The default deadline: the chain answers, its leaf at the sum. */
+    if (chain == NULL || !start(&s, NULL)) {
+        free(chain);
+        return;
+    }
+    struct api_response r;
+    api_put(&s, "/v1/files" CHAIN_PATH, chain, len, &r);
+    CHECK_MSG(r.status == 201, "PUT chain: %s", api_describe(&r));
+    api_response_free(&r);
+    api_post_text(&s, "/v1/transforms", request, &r);
+    CHECK_MSG(r.status == 200, "default timeout: %s", api_describe(&r));
+    json_t *leaf = json_array_get(json_object_get(r.json, "nodes"), 0);
+    CHECK_NEAR(api_json_at(json_object_get(leaf, "position"), 0), CHAIN_NODES, 0);
+    api_response_free(&r);
+    api_server_cleanup(&s);
+
+    /* A millisecond: walking 20,000 nodes out of SQLite takes longer. */
+    static const char *const args[] = {"--query-timeout", "0.001", NULL};
+    if (!start(&s, args)) {
+        free(chain);
+        return;
+    }
+    api_put(&s, "/v1/files" CHAIN_PATH, chain, len, &r);
+    CHECK_MSG(r.status == 201, "PUT chain: %s", api_describe(&r));
+    api_response_free(&r);
+    char path[200];
+    snprintf(path, sizeof path, "/v1/transforms?node=%%2Fdata%%2Fdsond%%2FOps%%2FChain.dsf%%23n%d",
+             CHAIN_NODES - 1);
+    for (int attempt = 0; attempt < 2; attempt++) {
+        struct ops_response o;
+        get(&s, path, NULL, &o);
+        CHECK_PROBLEM(o, 503, "query-timeout");
+        const char *detail = api_json_str(o.json, "detail");
+        CHECK(detail != NULL && strstr(detail, "query_timeout") != NULL);
+        ops_response_free(&o);
+    }
+
+    enum { READERS = 3 };
+    struct deep_reader readers[READERS];
+    pthread_t threads[READERS];
+    for (int i = 0; i < READERS; i++) {
+        readers[i] = (struct deep_reader){.server = &s, .request = request, .queries = 10};
+        pthread_create(&threads[i], NULL, deep_reader_main, &readers[i]);
+    }
+    int healthy = 0;
+    for (int i = 0; i < 20; i++) {
+        api_get(&s, "/healthz", &r);
+        if (r.status == 200)
+            healthy++;
+        else
+            harness_fail(__FILE__, __LINE__, "/healthz during deep queries: %s",
+                         api_describe(&r));
+        api_response_free(&r);
+    }
+    for (int i = 0; i < READERS; i++) {
+        pthread_join(threads[i], NULL);
+        CHECK_MSG(readers[i].timeouts == readers[i].queries, "reader %d: %d of %d timed out; %s",
+                  i, readers[i].timeouts, readers[i].queries, readers[i].other);
+    }
+    CHECK_INT(healthy, 20);
+    /* Small work still fits: a request refused before any walk is not late. */
+    api_post_text(&s, "/v1/transforms", "{\"nodes\":[\"#x\"]}", &r);
+    CHECK_STR(api_json_str(r.json, "code"), "invalid-uri");
+    api_response_free(&r);
+    free(chain);
     api_server_cleanup(&s);
 }
 
