@@ -197,6 +197,10 @@ struct compile {
     const struct limits *limits;
     const struct deadline *deadline; /* may be NULL */
     struct hierarchy h;
+    struct name_map shared;         /* text → index into rig->file_texts */
+    char *scratch;                  /* build_heads' escaping space */
+    size_t scratch_size;
+    const char *last_shared_from, *last_shared; /* the last shared_text, again */
     struct rig *rig;
     long *position;                 /* hierarchy index → rig index */
     struct name_map node_heads;     /* (key, id) → index into node_lists */
@@ -345,6 +349,35 @@ static void number_nodes(struct rig *rig)
     }
 }
 
+/* The rig's own copy of a path or key that nodes share (one per file
+ * rather than one per node: a 100,000-node file is one path, not 100,000).
+ * NULL when out of memory. */
+static const char *shared_text(struct compile *c, const char *text)
+{
+    if (text == c->last_shared_from)
+        return c->last_shared;
+    struct rig *rig = c->rig;
+    long found = map_get(&c->shared, text);
+    if (found < 0) {
+        char *copy = strdup(text);
+        char **bigger = realloc(rig->file_texts, (rig->file_text_count + 1) * sizeof *bigger);
+        if (copy == NULL || bigger == NULL) {
+            free(copy);
+            if (bigger != NULL)
+                rig->file_texts = bigger;
+            return NULL;
+        }
+        rig->file_texts = bigger;
+        found = (long)rig->file_text_count;
+        rig->file_texts[rig->file_text_count++] = copy;
+        if (map_put(&c->shared, strdup(text), found, NULL) != 0)
+            return NULL;
+    }
+    c->last_shared_from = text;
+    c->last_shared = rig->file_texts[found];
+    return c->last_shared;
+}
+
 static int freeze_nodes(struct compile *c, struct err *err)
 {
     struct hierarchy *h = &c->h;
@@ -388,8 +421,9 @@ static int freeze_nodes(struct compile *c, struct err *err)
             goto out;
         struct hierarchy_node *from = &h->nodes[order[p]];
         struct rig_node *to = &rig->nodes[p];
-        to->path = dup_or_null(from->path, &failed);
-        to->key = dup_or_null(from->key, &failed);
+        to->path = shared_text(c, from->path);
+        to->key = shared_text(c, from->key);
+        failed = failed || to->path == NULL || to->key == NULL;
         to->id = dup_or_null(from->node.id, &failed);
         to->name = dup_or_null(from->node.name, &failed);
         to->type = dup_or_null(from->node.type, &failed);
@@ -458,15 +492,91 @@ out:
     return rc;
 }
 
-/* A text as a JSON string (new), or NULL when jansson refuses it. */
-static char *json_text(const char *text)
+/* The length of the UTF-8 sequence at `p` when it is one jansson takes
+ * (no overlong forms, surrogates or code points past U+10FFFF), else 0. */
+static size_t utf8_length(const unsigned char *p)
 {
-    if (text == NULL)
-        return strdup("null");
-    json_t *string = json_string(text);
-    char *dumped = string != NULL ? json_dumps(string, JSON_ENCODE_ANY) : NULL;
-    json_decref(string);
-    return dumped;
+    unsigned char c = p[0];
+    size_t n;
+    unsigned long code;
+    if (c < 0x80)
+        return 1;
+    if (c >= 0xC2 && c <= 0xDF) {
+        n = 2;
+        code = c & 0x1F;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+        n = 3;
+        code = c & 0x0F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+        n = 4;
+        code = c & 0x07;
+    } else {
+        return 0;
+    }
+    for (size_t i = 1; i < n; i++) {
+        if ((p[i] & 0xC0) != 0x80)
+            return 0;
+        code = (code << 6) | (p[i] & 0x3F);
+    }
+    if ((n == 3 && code < 0x800) || (n == 4 && code < 0x10000) || code > 0x10FFFF ||
+        (code >= 0xD800 && code <= 0xDFFF))
+        return 0;
+    return n;
+}
+
+/*
+ * `text` as a JSON string appended at out[*used] (out has room for
+ * 6 * strlen + 2 more bytes), escaped exactly as json_dumps writes it
+ * (\" \\ \b \f \n \r \t, other controls \u00XX in capitals, the rest
+ * as is), or "null" for NULL. False when the text is not UTF-8, which
+ * jansson would refuse. By hand: json_string and json_dumps per text were
+ * a tenth of a compile.
+ */
+static bool put_json_text(char *out, size_t *used, const char *text)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    char *at = out + *used;
+    if (text == NULL) {
+        memcpy(at, "null", 4);
+        *used += 4;
+        return true;
+    }
+    *at++ = '"';
+    for (const unsigned char *p = (const unsigned char *)text; *p != '\0';) {
+        size_t n = utf8_length(p);
+        if (n == 0)
+            return false;
+        unsigned char c = *p;
+        if (n > 1) {
+            memcpy(at, p, n);
+            at += n;
+            p += n;
+            continue;
+        }
+        p++;
+        const char *named = c == '"'    ? "\\\""
+                            : c == '\\' ? "\\\\"
+                            : c == '\b'  ? "\\b"
+                            : c == '\f'  ? "\\f"
+                            : c == '\n'  ? "\\n"
+                            : c == '\r'  ? "\\r"
+                            : c == '\t'  ? "\\t"
+                                         : NULL;
+        if (named != NULL) {
+            *at++ = named[0];
+            *at++ = named[1];
+        } else if (c < 0x20) {
+            memcpy(at, "\\u00", 4);
+            at[4] = hex[c >> 4];
+            at[5] = hex[c & 15];
+            at += 6;
+        } else {
+            *at++ = (char)c;
+        }
+    }
+    *at++ = '"';
+    *used = (size_t)(at - out);
+    return true;
 }
 
 static int build_heads(struct compile *c, struct err *err)
@@ -476,17 +586,36 @@ static int build_heads(struct compile *c, struct err *err)
         struct rig_node *n = &rig->nodes[i];
         if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             return -1;
-        char *parts[5] = {json_text(n->uri), json_text(n->id), json_text(n->name),
-                          json_text(n->type),
-                          json_text(n->parent >= 0 ? rig->nodes[n->parent].uri : NULL)};
-        if (parts[0] && parts[1] && parts[2] && parts[3] && parts[4] &&
-            asprintf(&n->head, "\"uri\":%s,\"id\":%s,\"name\":%s,\"type\":%s,\"parent\":%s",
-                     parts[0], parts[1], parts[2], parts[3], parts[4]) >= 0)
-            n->head_len = strlen(n->head);
-        else
-            n->head = NULL;
+        static const char *const names[5] = {"\"uri\":", ",\"id\":", ",\"name\":",
+                                             ",\"type\":", ",\"parent\":"};
+        const char *parts[5] = {n->uri, n->id, n->name, n->type,
+                                n->parent >= 0 ? rig->nodes[n->parent].uri : NULL};
+        size_t size = 64;
         for (int k = 0; k < 5; k++)
-            free(parts[k]);
+            size += (parts[k] != NULL ? strlen(parts[k]) * 6 : 4) + 2;
+        /* Escaped into scratch space, kept at its own size: the worst case
+         * is six times the text. */
+        if (size > c->scratch_size) {
+            char *bigger = realloc(c->scratch, size);
+            if (bigger == NULL)
+                continue; /* no head: the answer escapes for itself */
+            c->scratch = bigger;
+            c->scratch_size = size;
+        }
+        size_t used = 0;
+        bool escaped = true;
+        for (int k = 0; k < 5 && escaped; k++) {
+            size_t name_len = strlen(names[k]);
+            memcpy(c->scratch + used, names[k], name_len);
+            used += name_len;
+            escaped = put_json_text(c->scratch, &used, parts[k]);
+        }
+        n->head = escaped ? malloc(used + 1) : NULL;
+        if (n->head != NULL) {
+            memcpy(n->head, c->scratch, used);
+            n->head[used] = '\0';
+            n->head_len = used;
+        }
     }
     return 0; /* a missing head only costs the answer its own escaping */
 }
@@ -815,16 +944,32 @@ static int base_arrays(struct rig *rig, struct err *err)
 {
     size_t n = rig->slot_count + 1;
     rig->base_values = malloc(n * sizeof *rig->base_values);
-    rig->held_values[0] = malloc(n * sizeof *rig->held_values[0]);
-    rig->held_values[1] = malloc(n * sizeof *rig->held_values[1]);
-    if (rig->base_values == NULL || rig->held_values[0] == NULL || rig->held_values[1] == NULL)
+    if (rig->base_values == NULL)
         return err_nomem(err);
-    for (size_t s = 0; s < rig->slot_count; s++) {
+    for (size_t s = 0; s < rig->slot_count; s++)
         rig->base_values[s] = rig->slots[s].base;
-        rig->held_values[0][s] = rig_slot_hold(&rig->slots[s], rig->slots[s].base, false);
-        rig->held_values[1][s] = rig_slot_hold(&rig->slots[s], rig->slots[s].base, true);
+    rig->bytes += n * sizeof(double);
+    /* Held values that are the base values (nothing clamped past its
+     * limits, no bool or int dial off its grid: the usual case) are the
+     * same array rather than two more copies to allocate and fault in. */
+    for (int clamp = 0; clamp < 2; clamp++) {
+        size_t s = 0;
+        while (s < rig->slot_count &&
+               rig_slot_hold(&rig->slots[s], rig->base_values[s], clamp != 0) ==
+                   rig->base_values[s])
+            s++;
+        if (s == rig->slot_count) {
+            rig->held_values[clamp] = rig->base_values;
+            continue;
+        }
+        rig->held_values[clamp] = malloc(n * sizeof *rig->held_values[clamp]);
+        if (rig->held_values[clamp] == NULL)
+            return err_nomem(err);
+        for (s = 0; s < rig->slot_count; s++)
+            rig->held_values[clamp][s] =
+                rig_slot_hold(&rig->slots[s], rig->base_values[s], clamp != 0);
+        rig->bytes += n * sizeof(double);
     }
-    rig->bytes += 3 * n * sizeof(double);
     return 0;
 }
 
@@ -1228,6 +1373,13 @@ static int order_formulas(struct compile *c, struct err *err)
     bool *on_stack = NULL, *dropped = NULL, *needed = NULL;
     struct rig_formula *ordered = NULL;
     int rc = -1;
+    if (fc == 0) {
+        /* Nothing to order: no arrays over every slot (30 MB of fresh
+         * memory for a 100,000-node rig, faulted in for nothing). */
+        rig->all_steps = calloc(1, sizeof *rig->all_steps);
+        rig->transform_steps = calloc(1, sizeof *rig->transform_steps);
+        return rig->all_steps != NULL && rig->transform_steps != NULL ? 0 : err_nomem(err);
+    }
     computed = malloc((rig->slot_count + 1) * sizeof *computed);
     /* Group by output, stably (a counting sort): formulas of one output keep
      * the order they were found in, so sums add up the same every time. */
@@ -1473,7 +1625,8 @@ static int compare_texts(const char *a, const char *b)
 static int compare_text_entries(const void *a, const void *b)
 {
     const struct rig_text_entry *x = a, *y = b;
-    int c = strcmp(x->text, y->text);
+    /* A file's key is one string for all its nodes: equal without reading it. */
+    int c = x->text == y->text ? 0 : strcmp(x->text, y->text);
     if (c == 0)
         c = compare_texts(x->second, y->second);
     return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
@@ -1583,9 +1736,11 @@ static void count_bytes(struct rig *rig)
                   rig->node_count * (sizeof *rig->nodes + sizeof(long)) +
                   rig->modifier_count * sizeof *rig->modifiers +
                   (rig->all_step_count + rig->transform_step_count) * sizeof(struct rig_step);
+    for (size_t i = 0; i < rig->file_text_count; i++)
+        rig->bytes += text_bytes(rig->file_texts[i]) + sizeof(char *);
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
-        rig->bytes += text_bytes(n->path) + text_bytes(n->key) + text_bytes(n->id) +
+        rig->bytes += text_bytes(n->id) +
                       text_bytes(n->name) + text_bytes(n->type) + text_bytes(n->uri) +
                       text_bytes(n->definition_uri) + text_bytes(n->definition_key) +
                       text_bytes(n->definition_id) + text_bytes(n->source_key) +
@@ -1608,6 +1763,8 @@ static void compile_free(struct compile *c)
     free(c->position);
     map_free(&c->node_heads);
     map_free(&c->node_by_figure);
+    map_free(&c->shared);
+    free(c->scratch);
     free(c->node_links);
     map_free(&c->modifier_copies);
     map_free(&c->modifier_heads);
@@ -1727,8 +1884,6 @@ void rig_free(struct rig *rig)
         return;
     for (size_t i = 0; i < rig->node_count; i++) {
         struct rig_node *n = &rig->nodes[i];
-        free(n->path);
-        free(n->key);
         free(n->id);
         free(n->name);
         free(n->type);
@@ -1741,6 +1896,7 @@ void rig_free(struct rig *rig)
         free(n->head);
     }
     free(rig->nodes);
+    free_texts(rig->file_texts, rig->file_text_count);
     for (size_t i = 0; i < rig->modifier_count; i++) {
         free(rig->modifiers[i].uri);
         free(rig->modifiers[i].key);
@@ -1750,8 +1906,9 @@ void rig_free(struct rig *rig)
     free(rig->modifiers);
     free(rig->slots);
     free(rig->base_values);
-    free(rig->held_values[0]);
-    free(rig->held_values[1]);
+    for (int clamp = 0; clamp < 2; clamp++)
+        if (rig->held_values[clamp] != rig->base_values)
+            free(rig->held_values[clamp]);
     free(rig->formulas);
     free(rig->ops);
     free(rig->inputs);

@@ -35,8 +35,8 @@ struct rig_spec {
 };
 
 struct rig_node {
-    char *path;           /* content path of the node's file (scene instances: the scene's) */
-    char *key;            /* uri_path_key(path) */
+    const char *path;     /* content path of the node's file (scene instances: the scene's), */
+    const char *key;      /* and uri_path_key(path): one copy per file, in rig->file_texts */
     char *id;             /* node id (instances: the instance id) */
     char *name;
     char *type;
@@ -126,12 +126,15 @@ struct rig_text_index {
 struct rig {
     struct rig_node *nodes;        /* parent-first */
     size_t node_count;
+    char **file_texts;             /* the paths and keys nodes point to, one per file (owned) */
+    size_t file_text_count;
     struct rig_modifier *modifiers;
     size_t modifier_count;
     struct rig_slot *slots;        /* node i's slot s is i * DSON_SLOT_COUNT + s; then modifiers */
     size_t slot_count;
     double *base_values;           /* slots[s].base, as one array to copy */
-    double *held_values[2];        /* the same held to limits: [0] clamp off, [1] clamp on */
+    double *held_values[2];        /* the same held to limits: [0] clamp off, [1] clamp on;
+                                      base_values itself when holding changes nothing */
     struct rig_formula *formulas;  /* grouped by output slot, in step order */
     size_t formula_count;
     struct formula_op *ops;        /* every formula's operations; spline knots in `knots` */

@@ -60,17 +60,19 @@ static char *chain_text(size_t count, size_t *len)
 }
 
 /* The chain in a fresh fixture whose limits fit it. The query deadline
- * stays on (fixture_open's default, 10 s; a minute under sanitizers): a
- * walk that is quadratic again fails here with query-timeout rather than
- * passing slowly. */
+ * stays on, at 15 s (90 under sanitizers): the linear walk takes a few
+ * seconds on a busy two-core machine, the quadratic one took 19 on an idle
+ * one, so a walk that is quadratic again fails here with query-timeout
+ * rather than passing slowly. */
 static int open_chain(struct fixture *f)
 {
     size_t len = 0;
     fixture_open(f);
     f->limits.nodes_per_file = CHAIN_LENGTH;
     f->limits.nodes_per_query = CHAIN_LENGTH;
+    f->limits.query_seconds = 15;
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_UNDEFINED__)
-    f->limits.query_seconds = 60;
+    f->limits.query_seconds = 90;
 #endif
     char *text = chain_text(CHAIN_LENGTH, &len);
     if (text == NULL) {
