@@ -70,8 +70,12 @@ static void put_string(struct text *t, const char *s)
             *out++ = '\\';
             *out++ = (char)c;
         } else {
-            const char *named = c == '\n' ? "\\n" : c == '\t' ? "\\t" : c == '\r' ? "\\r"
-                                : c == '\b' ? "\\b" : c == '\f' ? "\\f" : NULL;
+            const char *named = c == '\n'   ? "\\n"
+                                : c == '\t' ? "\\t"
+                                : c == '\r' ? "\\r"
+                                : c == '\b' ? "\\b"
+                                : c == '\f' ? "\\f"
+                                            : NULL;
             if (named != NULL) {
                 *out++ = named[0];
                 *out++ = named[1];

@@ -41,8 +41,8 @@ static const double exact_tens[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  
  */
 /* 10^-7 .. 10^17 as the nearest doubles: good enough to guess the decimal
  * exponent, which the exact test below then confirms. */
-static const double nearest_tens[25] = {1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0,  1e1,
-                                        1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10,
+static const double nearest_tens[25] = {1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0, 1e1,
+                                        1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9, 1e10,
                                         1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17};
 
 static bool digits_by_fma(double magnitude, int x, uint64_t *digits, int *exponent)
@@ -92,7 +92,7 @@ static bool digits_of(double v, uint64_t *digits, int *exponent)
     memcpy(&bits, &magnitude, sizeof bits);
     int biased = (int)(bits >> 52); /* normal here: the range excludes subnormals */
     uint64_t m = (bits & ((1ull << 52) - 1)) | (1ull << 52);
-    int e = biased - 1075;          /* |v| = m * 2^e */
+    int e = biased - 1075; /* |v| = m * 2^e */
     /* floor(log10(2^(e + 52))) from the binary exponent (78913 / 2^18 is
      * log10(2) to 6 digits); the loops correct it by one either way. */
     int x = ((e + 52) * 78913) >> 18;
@@ -174,12 +174,13 @@ static size_t fallback(double v, char *out)
 static size_t layout(double v, uint64_t digits, int k, char *out)
 {
     /* Two digits at a time from a table: 17 digits as 1 + 8 pairs. */
-    static const char pairs[] = "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
-                                "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
-                                "8081828384858687888990919293949596979899";
+    static const char pairs[] =
+        "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+        "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+        "8081828384858687888990919293949596979899";
     char text[18];
     uint32_t high = (uint32_t)(digits / 100000000ull); /* 9 digits */
-    uint32_t low = (uint32_t)(digits % 100000000ull);   /* 8 digits */
+    uint32_t low = (uint32_t)(digits % 100000000ull);  /* 8 digits */
     /* Each pair from its own quotient, so the divisions (multiplications by
      * constants) do not wait for one another. */
     memcpy(text + 1, pairs + (high / 1000000 % 100) * 2, 2);

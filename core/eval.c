@@ -123,8 +123,8 @@ static int clamped_entry(const struct rig *rig, long slot, const char *key, doub
         eval_property_path(-1, property, sizeof property);
     }
     json_t *entry = json_pack("{s:s, s:s, s:s, s:f, s:f, s:o, s:o}", "key", key, "uri", uri,
-                              "property", property, "requested", requested, "value", value,
-                              "min", s->has_min ? json_real(s->min) : json_null(), "max",
+                              "property", property, "requested", requested, "value", value, "min",
+                              s->has_min ? json_real(s->min) : json_null(), "max",
                               s->has_max ? json_real(s->max) : json_null());
     if (entry == NULL || json_array_append_new(clamped, entry) != 0)
         return err_nomem(err);
@@ -143,8 +143,8 @@ void eval_result_free(struct eval_result *result)
     memset(result, 0, sizeof *result);
 }
 
-int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count,
-             bool clamp, bool all_formulas, struct eval_result *out, struct err *err)
+int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count, bool clamp,
+             bool all_formulas, struct eval_result *out, struct err *err)
 {
     size_t slots = rig->slot_count, count = rig->evaluated_count;
     double *own = malloc((slots + 1) * sizeof *own);
@@ -188,8 +188,8 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
         for (size_t j = i + 1; j < input_count && last; j++)
             last = inputs[j].slot != slot;
         if (last && prehold[slot] != out->values[slot] && rig->slots[slot].clamped && clamp &&
-            clamped_entry(rig, slot, inputs[i].key, prehold[slot], out->values[slot],
-                          out->clamped, err) != 0)
+            clamped_entry(rig, slot, inputs[i].key, prehold[slot], out->values[slot], out->clamped,
+                          err) != 0)
             goto out;
     }
     for (size_t i = 0; i < rig->node_count; i++)

@@ -24,7 +24,7 @@
 struct eval_input {
     long slot;
     double value;
-    const char *key;   /* the channel key as written (borrowed), for `clamped` */
+    const char *key; /* the channel key as written (borrowed), for `clamped` */
 };
 
 struct eval_result {
@@ -43,8 +43,8 @@ struct eval_result {
  * Errors: ERR_UNPROCESSABLE "non-finite-result" (field = the node's URI)
  * when a transform overflows, "conform-cycle"; ERR_INTERNAL.
  */
-int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count,
-             bool clamp, bool all_formulas, struct eval_result *out, struct err *err);
+int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count, bool clamp,
+             bool all_formulas, struct eval_result *out, struct err *err);
 
 /* Releases what eval_run filled and zeroes it. Accepts NULL. */
 void eval_result_free(struct eval_result *result);

@@ -137,7 +137,8 @@ static const struct hierarchy_file *file_entry(struct hierarchy *q, long long fi
         for (size_t i = 0; i < q->file_size; i++) {
             if (q->files[i].path == NULL)
                 continue;
-            size_t at = (size_t)((uint64_t)q->files[i].file_id * 0x9e3779b97f4a7c15ull) & (size - 1);
+            size_t at =
+                (size_t)((uint64_t)q->files[i].file_id * 0x9e3779b97f4a7c15ull) & (size - 1);
             while (files[at].path != NULL)
                 at = (at + 1) & (size - 1);
             files[at] = q->files[i];
@@ -415,8 +416,8 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
     if (instance->url_ref.key != NULL) {
         found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
         if (found == 0 && load_if_absent(q, &instance->url_ref, err) == 1)
-            found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id,
-                                      err);
+            found =
+                cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
         if (found < 0)
             return -1;
     }
@@ -441,8 +442,8 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
     free(node->parent);
     node->parent = instance->parent != NULL ? strdup(instance->parent) : NULL;
     const char *name = instance->name != NULL ? instance->name
-                       : node->name != NULL    ? node->name
-                                               : instance->id;
+                       : node->name != NULL   ? node->name
+                                              : instance->id;
     if (replace_string(&node->name, name, err) != 0 ||
         replace_string(&node->id, instance->id, err) != 0)
         return -1;
@@ -822,8 +823,8 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
             }
             long child = hierarchy_find(q, file->key, children[i].node_id);
             if (child < 0) {
-                if (add_node(q, children[i].file_id, children[i].path, children[i].node_id,
-                             &child, err) != 0) {
+                if (add_node(q, children[i].file_id, children[i].path, children[i].node_id, &child,
+                             err) != 0) {
                     cache_node_key_array_free(children, child_count);
                     goto out;
                 }
@@ -930,7 +931,8 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
         if (!ref->by_name && q->last_file_key != NULL && strcmp(ref->key, q->last_file_key) == 0) {
             struct err attempt;
             err_init(&attempt);
-            int loaded = add_node(q, q->last_file_id, q->last_file_path, ref->id, &parent, &attempt);
+            int loaded =
+                add_node(q, q->last_file_id, q->last_file_path, ref->id, &parent, &attempt);
             bool absent = loaded != 0 && attempt.kind == ERR_NOT_FOUND;
             if (loaded != 0 && !absent && err != NULL) {
                 err_free(err);
@@ -1340,9 +1342,8 @@ static int finish_trees(struct hierarchy *q, struct err *err)
 }
 
 int hierarchy_build(struct cache *cache, const struct limits *limits,
-                    const struct deadline *deadline, const char *figure,
-                    const char *const *nodes, size_t node_count, struct hierarchy *out,
-                    struct err *err)
+                    const struct deadline *deadline, const char *figure, const char *const *nodes,
+                    size_t node_count, struct hierarchy *out, struct err *err)
 {
     struct hierarchy *q = out;
     memset(q, 0, sizeof *q);

@@ -30,25 +30,25 @@
 
 struct hierarchy_node {
     long long file_id;
-    const char *path;   /* the file's content path and key, shared by its nodes (owned by */
-    const char *key;    /* the hierarchy's `files`) */
+    const char *path; /* the file's content path and key, shared by its nodes (owned by */
+    const char *key;  /* the hierarchy's `files`) */
     struct dson_node node;
-    long parent;        /* index, or -1 */
-    long first_child;   /* index, or -1; children in load order */
+    long parent;      /* index, or -1 */
+    long first_child; /* index, or -1; children in load order */
     long next_sibling;
     long last_child;
     bool output;
-    unsigned visit;     /* epoch marker for traversals */
-    long set;           /* union-find over the forest: towards the representative of its tree */
-    long set_root;      /* at a representative: the root of the tree */
-    size_t set_size;    /* at a representative: the nodes of the tree */
-    bool root_listed;   /* in `roots` */
+    unsigned visit;   /* epoch marker for traversals */
+    long set;         /* union-find over the forest: towards the representative of its tree */
+    long set_root;    /* at a representative: the root of the tree */
+    size_t set_size;  /* at a representative: the nodes of the tree */
+    bool root_listed; /* in `roots` */
     /* Scene instances: node.id is the instance id; the definition is kept
      * apart (its own namespace), or the instance stands in for it. */
     bool is_instance;
     bool stand_in;
-    bool in_place;      /* parent_in_place */
-    long follow;        /* conform_target: the target bone to take the transform of, or -1 */
+    bool in_place;        /* parent_in_place */
+    long follow;          /* conform_target: the target bone to take the transform of, or -1 */
     char *definition_uri; /* as resolved, encoded; NULL for definitions */
     char *definition_key;
     char *definition_id;
@@ -66,18 +66,18 @@ struct hierarchy_scene {
  * reads the node (a cache miss) only when the hash matches. */
 struct hierarchy_slot {
     unsigned long long hash;
-    long node;          /* -1 = empty */
+    long node; /* -1 = empty */
 };
 struct hierarchy_index {
     struct hierarchy_slot *slots;
-    size_t size;        /* a power of two, or 0 */
+    size_t size; /* a power of two, or 0 */
     size_t count;
 };
 
 /* A file's path and key, once per file rather than once per node. */
 struct hierarchy_file {
     long long file_id;
-    char *path;         /* NULL = empty slot */
+    char *path; /* NULL = empty slot */
     char *key;
 };
 
@@ -95,21 +95,21 @@ struct hierarchy {
     const struct deadline *deadline; /* may be NULL */
     struct hierarchy_node *nodes;
     size_t count, capacity;
-    struct hierarchy_file *files;     /* open addressing on file_id */
+    struct hierarchy_file *files; /* open addressing on file_id */
     size_t file_size, file_count;
-    long long last_file_id;           /* the file the last node loaded came from */
+    long long last_file_id;                     /* the file the last node loaded came from */
     const char *last_file_key, *last_file_path; /* borrowed from `files`; NULL before */
-    struct hierarchy_index by_id;     /* (key, node.id) */
-    struct hierarchy_index by_name;   /* (key, node.name), once by_name_built */
+    struct hierarchy_index by_id;               /* (key, node.id) */
+    struct hierarchy_index by_name;             /* (key, node.name), once by_name_built */
     bool by_name_built;
     struct hierarchy_index by_source; /* (source key, source id), sources by id only */
-    json_t *missing;    /* URIs of parents not in the cache */
-    json_t *missing_seen; /* the same as an object's keys */
+    json_t *missing;                  /* URIs of parents not in the cache */
+    json_t *missing_seen;             /* the same as an object's keys */
     struct hierarchy_claim *claims;
     size_t claim_count, claim_capacity;
     struct hierarchy_conform *conforms;
     size_t conform_count, conform_capacity;
-    long *roots;        /* the @selection roots */
+    long *roots; /* the @selection roots */
     size_t root_count;
     const char *context_path;
     unsigned epoch;
@@ -129,9 +129,8 @@ struct hierarchy {
  * and the cache's.
  */
 int hierarchy_build(struct cache *cache, const struct limits *limits,
-                    const struct deadline *deadline, const char *figure,
-                    const char *const *nodes, size_t node_count, struct hierarchy *out,
-                    struct err *err);
+                    const struct deadline *deadline, const char *figure, const char *const *nodes,
+                    size_t node_count, struct hierarchy *out, struct err *err);
 
 /* The node at (file key, id), or -1. */
 long hierarchy_find(const struct hierarchy *h, const char *key, const char *id);

@@ -16,8 +16,8 @@ static int compare_texts(const char *a, const char *b)
 
 /* The entries whose text is (`text`, `second`): *first and the count; they
  * are in ascending index. */
-static size_t index_range(const struct rig_text_index *index, const char *text,
-                          const char *second, size_t *first)
+static size_t index_range(const struct rig_text_index *index, const char *text, const char *second,
+                          size_t *first)
 {
     size_t low = 0, high = index->count;
     while (low < high) {
@@ -151,8 +151,8 @@ static long match_node(const struct rig *rig, const struct channel_key *key, str
 
 /* Of the modifiers listed under (text, second), the one of `figure`, else
  * the first; -1 when none. */
-static long modifier_of(const struct rig *rig, const struct rig_text_index *index,
-                        const char *text, const char *second, long figure)
+static long modifier_of(const struct rig *rig, const struct rig_text_index *index, const char *text,
+                        const char *second, long figure)
 {
     size_t first, count = index_range(index, text, second, &first);
     for (size_t k = 0; k < count; k++)
@@ -161,15 +161,16 @@ static long modifier_of(const struct rig *rig, const struct rig_text_index *inde
     return count > 0 ? index->entries[first].index : -1;
 }
 
-static long match_modifier(const struct rig *rig, const struct channel_key *key,
-                           struct err *err, int *failed)
+static long match_modifier(const struct rig *rig, const struct channel_key *key, struct err *err,
+                           int *failed)
 {
     *failed = 0;
     long figure = rig->root_count > 0 ? rig->nodes[rig->roots[0]].figure : -1;
     switch (key->form) {
     case CHANNEL_KEY_NODE: {
         long found = modifier_of(rig, &rig->modifier_by_id, key->node, NULL, figure);
-        return found >= 0 ? found : modifier_of(rig, &rig->modifier_by_name, key->node, NULL, figure);
+        return found >= 0 ? found
+                          : modifier_of(rig, &rig->modifier_by_name, key->node, NULL, figure);
     }
     case CHANNEL_KEY_URI: {
         char *path_key = key_file(rig, key, failed, err);
@@ -188,14 +189,14 @@ static long match_modifier(const struct rig *rig, const struct channel_key *key,
         figure = rig->nodes[node].figure;
         /* Presets write the name (body_ctrl_HipBend for id CTRLHipBend). */
         long found = modifier_of(rig, &rig->modifier_by_name, key->modifier, NULL, figure);
-        return found >= 0 ? found : modifier_of(rig, &rig->modifier_by_id, key->modifier, NULL, figure);
+        return found >= 0 ? found
+                          : modifier_of(rig, &rig->modifier_by_id, key->modifier, NULL, figure);
     }
     }
     return -1;
 }
 
-int keys_match(const struct rig *rig, const struct channel_key *key, long *slot,
-               struct err *err)
+int keys_match(const struct rig *rig, const struct channel_key *key, long *slot, struct err *err)
 {
     int failed = 0;
     *slot = -1;

@@ -23,7 +23,6 @@
  * key whose file path uri_normalize_path refuses ("path-escape",
  * "invalid-path") or when out of memory.
  */
-int keys_match(const struct rig *rig, const struct channel_key *key, long *slot,
-               struct err *err);
+int keys_match(const struct rig *rig, const struct channel_key *key, long *slot, struct err *err);
 
 #endif

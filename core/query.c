@@ -22,7 +22,7 @@
 #include "sha256.h"
 #include "uri.h"
 
-static const char *const request_members[] = {"figure", "pose",  "nodes",   "channels", "clamp",
+static const char *const request_members[] = {"figure", "pose", "nodes",   "channels", "clamp",
                                               "strict", "time", "include", NULL};
 
 static int invalid_request(struct err *err, const char *field, const char *detail)
@@ -146,12 +146,12 @@ static int check_node_uri(const char *uri, const char *field, bool has_context, 
     }
     if (parsed.file_path[0] == '\0' && !has_context) {
         err_set(err, ERR_INVALID, "invalid-uri",
-                "%s \"%.200s\" names no file, and there is no file to read it against", field,
-                uri);
+                "%s \"%.200s\" names no file, and there is no file to read it against", field, uri);
         err_set_field(err, field);
         goto out;
     }
-    if (parsed.file_path[0] != '\0' && uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
+    if (parsed.file_path[0] != '\0' &&
+        uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
         err_set_field(err, field);
         goto out;
     }
@@ -301,7 +301,7 @@ static void free_rig(void *value)
 /* A pose preset's animations, parsed once. */
 struct pose_entry {
     char *url;
-    bool parsed;            /* the url is a channel key */
+    bool parsed; /* the url is a channel key */
     struct channel_key key;
     struct anim_key *keys;
     size_t key_count;
@@ -310,9 +310,9 @@ struct pose_entry {
 struct pose {
     struct pose_entry *entries;
     size_t count;
-    char sha256[65];       /* of the preset file, for the answer's tag */
+    char sha256[65]; /* of the preset file, for the answer's tag */
     long long generation;
-    char *key;             /* the preset file's path key */
+    char *key; /* the preset file's path key */
 };
 
 static void pose_free(void *value)
@@ -373,8 +373,8 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
         entry->parsed = channel_key_parse_document(entry->url, &entry->key, &key_err) == 0;
         err_free(&key_err);
         json_t *keys_json = json_loads(animations[i].keys, 0, NULL);
-        int parsed_keys = anim_parse_keys(keys_json, entry->url, &entry->keys, &entry->key_count,
-                                          err);
+        int parsed_keys =
+            anim_parse_keys(keys_json, entry->url, &entry->keys, &entry->key_count, err);
         json_decref(keys_json);
         if (parsed_keys != 0)
             goto out;
@@ -431,8 +431,8 @@ static int build_binding(void *context, struct cache *cache, void **value, size_
     const struct pose *pose = request->pose;
     (void)cache;
     struct binding *binding = calloc(1, sizeof *binding);
-    if (binding == NULL || (binding->slots = calloc(pose->count + 1, sizeof *binding->slots)) ==
-                               NULL) {
+    if (binding == NULL ||
+        (binding->slots = calloc(pose->count + 1, sizeof *binding->slots)) == NULL) {
         binding_free(binding);
         return err_nomem(err);
     }
@@ -470,14 +470,12 @@ static int build_binding(void *context, struct cache *cache, void **value, size_
  * request alone when there is none. */
 static int obtain(struct rig_cache *rig_cache, const char *key, struct cache *cache,
                   rig_cache_build_fn build, rig_cache_free_fn free_value, void *context,
-                  struct rig_cache_entry **entry, void **owned, const void **value,
-                  struct err *err)
+                  struct rig_cache_entry **entry, void **owned, const void **value, struct err *err)
 {
     *entry = NULL;
     *owned = NULL;
     if (rig_cache != NULL)
-        return rig_cache_get(rig_cache, key, cache, build, free_value, context, entry, value,
-                             err);
+        return rig_cache_get(rig_cache, key, cache, build, free_value, context, entry, value, err);
     size_t bytes = 0;
     char **depends = NULL;
     size_t depend_count = 0;
@@ -504,8 +502,8 @@ static char *rig_key(json_t *figure, json_t *nodes)
     if (key == NULL)
         return NULL;
     /* \x1e cannot be in a URI (control characters are refused). */
-    size_t at = (size_t)snprintf(key, size, "rig\x1e%s", figure != NULL ? json_string_value(figure)
-                                                                      : "");
+    size_t at =
+        (size_t)snprintf(key, size, "rig\x1e%s", figure != NULL ? json_string_value(figure) : "");
     json_array_foreach(nodes, i, entry)
     {
         at += (size_t)snprintf(key + at, size - at, "\x1e%s", json_string_value(entry));
@@ -551,9 +549,9 @@ static int compare_owners(const void *a, const void *b)
  * channel are an error.
  */
 static int bind_inputs(const struct rig *rig, const struct pose *pose,
-                       const struct binding *binding, double time,
-                       const struct request_key *keys, size_t key_count, json_t *unmatched,
-                       struct eval_input **inputs, size_t *input_count, struct err *err)
+                       const struct binding *binding, double time, const struct request_key *keys,
+                       size_t key_count, json_t *unmatched, struct eval_input **inputs,
+                       size_t *input_count, struct err *err)
 {
     size_t capacity = 0;
     struct slot_owner *owners = NULL;
@@ -588,8 +586,7 @@ static int bind_inputs(const struct rig *rig, const struct pose *pose,
             continue;
         }
         owners[owner_count++] = (struct slot_owner){slot, i};
-        if (add_input(inputs, input_count, &capacity, slot, keys[i].value, keys[i].text, err) !=
-            0)
+        if (add_input(inputs, input_count, &capacity, slot, keys[i].value, keys[i].text, err) != 0)
             goto out;
     }
     qsort(owners, owner_count, sizeof *owners, compare_owners);
@@ -617,8 +614,8 @@ out:
 }
 
 /* The answer's validator: a hash of what the answer is a function of. */
-static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request,
-                      char tag[65], struct err *err)
+static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request, char tag[65],
+                      struct err *err)
 {
     struct sha256 hash;
     char *request_text = json_dumps(request, JSON_COMPACT | JSON_REAL_PRECISION(17));
@@ -655,8 +652,8 @@ static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *re
 /* ---- the query ------------------------------------------------------- */
 
 int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
-                          const struct limits *limits, json_t *request, char **text,
-                          size_t *len, char tag[65], struct err *err)
+                          const struct limits *limits, json_t *request, char **text, size_t *len,
+                          char tag[65], struct err *err)
 {
     struct request_key *keys = NULL;
     size_t key_count = 0;
@@ -772,8 +769,8 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
         for (size_t c = 0; outputs != NULL && c < rig->cycle_count; c++)
             json_array_append_new(outputs, json_string(rig->cycle_outputs[c]));
         err_set(err, ERR_UNPROCESSABLE, "formula-cycle",
-                "%zu formula(s) of the rig are on a cycle, first driving %.200s",
-                rig->cycle_count, rig->cycle_outputs[0]);
+                "%zu formula(s) of the rig are on a cycle, first driving %.200s", rig->cycle_count,
+                rig->cycle_outputs[0]);
         err_set_field(err, rig->cycle_outputs[0]);
         err_add_extra(err, "outputs", outputs);
         goto out;

@@ -64,8 +64,8 @@
  * channel keys) is checked first, so a bad request loads nothing.
  */
 int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
-                          const struct limits *limits, json_t *request, char **text,
-                          size_t *len, char tag[65], struct err *err);
+                          const struct limits *limits, json_t *request, char **text, size_t *len,
+                          char tag[65], struct err *err);
 
 /* The same as a JSON value (*answer new), with no rig cache: for callers
  * that want the tree (tests, tools). Errors as above. */

@@ -31,7 +31,7 @@
 struct name_map {
     char **keys;
     long *values;
-    size_t size;  /* a power of two, or 0 */
+    size_t size; /* a power of two, or 0 */
     size_t count;
 };
 
@@ -197,8 +197,8 @@ struct compile {
     const struct limits *limits;
     const struct deadline *deadline; /* may be NULL */
     struct hierarchy h;
-    struct name_map shared;         /* text → index into rig->file_texts */
-    char *scratch;                  /* build_heads' escaping space */
+    struct name_map shared; /* text → index into rig->file_texts */
+    char *scratch;          /* build_heads' escaping space */
     size_t scratch_size;
     const char *last_shared_from, *last_shared; /* the last shared_text, again */
     struct rig *rig;
@@ -207,21 +207,21 @@ struct compile {
     struct name_map node_by_figure; /* (key, id, figure) → the first such node of that list */
     struct link *node_links;
     size_t node_link_count, node_link_capacity;
-    struct name_map modifier_copies; /* (key, id, figure) → modifier index */
-    struct name_map modifier_heads;  /* (key, id) → first modifier of that definition */
+    struct name_map modifier_copies;     /* (key, id, figure) → modifier index */
+    struct name_map modifier_heads;      /* (key, id) → first modifier of that definition */
     struct cache_modifier **definitions; /* per modifier copy, borrowed from `batches` */
     struct cache_modifier **batches;
     size_t *batch_counts;
     size_t batch_count, batch_capacity;
     size_t modifier_capacity, definition_capacity;
-    struct text_set file_keys;      /* in the order first needed */
+    struct text_set file_keys; /* in the order first needed */
     struct text_set depends;
     struct text_set unresolved;
-    struct text_set asked;          /* files asked of the loader */
-    struct text_set asset_keys;     /* files the rig's nodes are defined in or derived from */
-    long *figures;                  /* distinct figure nodes */
+    struct text_set asked;      /* files asked of the loader */
+    struct text_set asset_keys; /* files the rig's nodes are defined in or derived from */
+    long *figures;              /* distinct figure nodes */
     size_t figure_count;
-    bool *figure_listed;            /* per rig node: in `figures` */
+    bool *figure_listed; /* per rig node: in `figures` */
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
 };
 
@@ -251,8 +251,8 @@ static int node_pair_add(struct compile *c, const char *key, const char *id, lon
                 copy_text(key, id, c->rig->nodes[c->node_links[head].index].figure),
                 c->node_links[head].index, err) != 0)
         return -1;
-    if (map_put(&c->node_by_figure, copy_text(key, id, c->rig->nodes[index].figure), index,
-                err) != 0)
+    if (map_put(&c->node_by_figure, copy_text(key, id, c->rig->nodes[index].figure), index, err) !=
+        0)
         return -1;
     c->node_links[c->node_links[head].last].next = link;
     c->node_links[head].last = link;
@@ -440,8 +440,8 @@ static int freeze_nodes(struct compile *c, struct err *err)
         if (from->node.inherits_scale >= 0)
             to->inherits_scale = from->node.inherits_scale != 0;
         else if (from->parent >= 0)
-            to->inherits_scale = dson_default_inherits_scale(
-                                     from->node.type, h->nodes[from->parent].node.type) != 0;
+            to->inherits_scale =
+                dson_default_inherits_scale(from->node.type, h->nodes[from->parent].node.type) != 0;
         else
             to->inherits_scale = true;
         to->definition_uri = dup_or_null(from->definition_uri, &failed);
@@ -556,12 +556,12 @@ static bool put_json_text(char *out, size_t *used, const char *text)
         p++;
         const char *named = c == '"'    ? "\\\""
                             : c == '\\' ? "\\\\"
-                            : c == '\b'  ? "\\b"
-                            : c == '\f'  ? "\\f"
-                            : c == '\n'  ? "\\n"
-                            : c == '\r'  ? "\\r"
-                            : c == '\t'  ? "\\t"
-                                         : NULL;
+                            : c == '\b' ? "\\b"
+                            : c == '\f' ? "\\f"
+                            : c == '\n' ? "\\n"
+                            : c == '\r' ? "\\r"
+                            : c == '\t' ? "\\t"
+                                        : NULL;
         if (named != NULL) {
             *at++ = named[0];
             *at++ = named[1];
@@ -586,8 +586,8 @@ static int build_heads(struct compile *c, struct err *err)
         struct rig_node *n = &rig->nodes[i];
         if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             return -1;
-        static const char *const names[5] = {"\"uri\":", ",\"id\":", ",\"name\":",
-                                             ",\"type\":", ",\"parent\":"};
+        static const char *const names[5] = {
+            "\"uri\":", ",\"id\":", ",\"name\":", ",\"type\":", ",\"parent\":"};
         const char *parts[5] = {n->uri, n->id, n->name, n->type,
                                 n->parent >= 0 ? rig->nodes[n->parent].uri : NULL};
         size_t size = 64;
@@ -656,8 +656,7 @@ static int mark_evaluated(struct rig *rig, struct err *err)
 
 static int note_file(struct compile *c, const char *key, struct err *err)
 {
-    return set_add(&c->file_keys, key, err) != 0 || set_add(&c->depends, key, err) != 0 ? -1
-                                                                                         : 0;
+    return set_add(&c->file_keys, key, err) != 0 || set_add(&c->depends, key, err) != 0 ? -1 : 0;
 }
 
 static int note_nodes_files(struct compile *c, struct err *err)
@@ -717,8 +716,8 @@ static int index_node_pairs(struct compile *c, struct err *err)
         if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             return -1;
         bool definition = n->definition_key != NULL && !n->stand_in;
-        if (definition && !same_pair(n->definition_key, n->definition_id, n->source_key,
-                                     n->source_id) &&
+        if (definition &&
+            !same_pair(n->definition_key, n->definition_id, n->source_key, n->source_id) &&
             node_pair_add(c, n->definition_key, n->definition_id, (long)i, err) != 0)
             return -1;
         if (!n->is_instance && !same_pair(n->key, n->id, n->source_key, n->source_id) &&
@@ -836,8 +835,8 @@ static int attach_modifiers(struct compile *c, struct err *err)
             continue;
         if (grow((void **)&c->batches, &c->batch_capacity, c->batch_count, sizeof *c->batches,
                  err) != 0 ||
-            (c->batch_counts = realloc(c->batch_counts,
-                                       c->batch_capacity * sizeof *c->batch_counts)) == NULL) {
+            (c->batch_counts =
+                 realloc(c->batch_counts, c->batch_capacity * sizeof *c->batch_counts)) == NULL) {
             cache_modifier_array_free(found, found_count);
             if (c->batch_counts == NULL)
                 err_nomem(err);
@@ -878,8 +877,7 @@ out:
 }
 
 /* The modifier copy for (key, id) in `figure`, else any copy; -1 when none. */
-static long modifier_lookup(const struct compile *c, const char *key, const char *id,
-                            long figure)
+static long modifier_lookup(const struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
@@ -954,9 +952,8 @@ static int base_arrays(struct rig *rig, struct err *err)
      * same array rather than two more copies to allocate and fault in. */
     for (int clamp = 0; clamp < 2; clamp++) {
         size_t s = 0;
-        while (s < rig->slot_count &&
-               rig_slot_hold(&rig->slots[s], rig->base_values[s], clamp != 0) ==
-                   rig->base_values[s])
+        while (s < rig->slot_count && rig_slot_hold(&rig->slots[s], rig->base_values[s],
+                                                    clamp != 0) == rig->base_values[s])
             s++;
         if (s == rig->slot_count) {
             rig->held_values[clamp] = rig->base_values;
@@ -1183,12 +1180,12 @@ static int add_formula(struct compile *c, const struct formula *formula, long ou
             grow((void **)&rig->ops, &c->op_capacity, c->op_capacity, sizeof *rig->ops, err) != 0)
             return -1;
         if (rig->input_count + formula->input_count > c->input_capacity &&
-            grow((void **)&rig->inputs, &c->input_capacity, c->input_capacity,
-                 sizeof *rig->inputs, err) != 0)
+            grow((void **)&rig->inputs, &c->input_capacity, c->input_capacity, sizeof *rig->inputs,
+                 err) != 0)
             return -1;
         if (rig->knot_count + knots * 5 > c->knot_capacity &&
-            grow((void **)&rig->knots, &c->knot_capacity, c->knot_capacity,
-                 sizeof *rig->knots, err) != 0)
+            grow((void **)&rig->knots, &c->knot_capacity, c->knot_capacity, sizeof *rig->knots,
+                 err) != 0)
             return -1;
     }
     struct rig_formula *f = &rig->formulas[rig->formula_count++];
@@ -1283,7 +1280,8 @@ static int collect_formulas(struct compile *c, struct err *err)
         for (size_t i = 0; i < count; i++) {
             const struct cache_formula *stored = &found[i];
             const struct formula *formula = &stored->formula;
-            if (i % DEADLINE_STRIDE == DEADLINE_STRIDE - 1 && deadline_check(c->deadline, err) != 0) {
+            if (i % DEADLINE_STRIDE == DEADLINE_STRIDE - 1 &&
+                deadline_check(c->deadline, err) != 0) {
                 cache_formula_array_free(found, count);
                 goto out;
             }
@@ -1333,8 +1331,7 @@ static int collect_formulas(struct compile *c, struct err *err)
                     continue;
                 /* Only the figure whose own copy the output is. */
                 bool own = output >= (long)(rig->node_count * DSON_SLOT_COUNT)
-                               ? rig->modifiers[output - (long)(rig->node_count *
-                                                                DSON_SLOT_COUNT)]
+                               ? rig->modifiers[output - (long)(rig->node_count * DSON_SLOT_COUNT)]
                                          .figure == figure
                                : rig->nodes[output / DSON_SLOT_COUNT].figure == figure;
                 if (!own)
@@ -1740,16 +1737,15 @@ static void count_bytes(struct rig *rig)
         rig->bytes += text_bytes(rig->file_texts[i]) + sizeof(char *);
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
-        rig->bytes += text_bytes(n->id) +
-                      text_bytes(n->name) + text_bytes(n->type) + text_bytes(n->uri) +
-                      text_bytes(n->definition_uri) + text_bytes(n->definition_key) +
-                      text_bytes(n->definition_id) + text_bytes(n->source_key) +
-                      text_bytes(n->source_id) + text_bytes(n->head);
+        rig->bytes += text_bytes(n->id) + text_bytes(n->name) + text_bytes(n->type) +
+                      text_bytes(n->uri) + text_bytes(n->definition_uri) +
+                      text_bytes(n->definition_key) + text_bytes(n->definition_id) +
+                      text_bytes(n->source_key) + text_bytes(n->source_id) + text_bytes(n->head);
     }
     for (size_t i = 0; i < rig->modifier_count; i++) {
         const struct rig_modifier *m = &rig->modifiers[i];
-        rig->bytes += text_bytes(m->uri) + text_bytes(m->key) + text_bytes(m->id) +
-                      text_bytes(m->name);
+        rig->bytes +=
+            text_bytes(m->uri) + text_bytes(m->key) + text_bytes(m->id) + text_bytes(m->name);
     }
     for (size_t i = 0; i < rig->depend_count; i++)
         rig->bytes += text_bytes(rig->depends[i]) + sizeof(char *);
@@ -1794,17 +1790,17 @@ static int compile_once(struct cache *cache, const struct limits *limits,
     if (cache_read_begin(cache, err) != 0)
         goto out;
     /* The deadline is checked between the steps and inside the long ones. */
-    if (hierarchy_build(cache, limits, deadline, spec->figure, spec->nodes, spec->node_count,
-                        &c.h, err) != 0 ||
+    if (hierarchy_build(cache, limits, deadline, spec->figure, spec->nodes, spec->node_count, &c.h,
+                        err) != 0 ||
         freeze_nodes(&c, err) != 0 || mark_evaluated(c.rig, err) != 0 ||
         build_heads(&c, err) != 0 || note_nodes_files(&c, err) != 0 ||
         index_node_pairs(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
         base_arrays(c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
-        collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
-        deadline_check(deadline, err) != 0 || read_files(&c, err) != 0 ||
-        build_indexes(c.rig, err) != 0)
+        collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 ||
+        order_formulas(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
+        read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
         goto out;
     c.rig->unresolved = set_release(&c.unresolved, &c.rig->unresolved_count);
     c.rig->depends = set_release(&c.depends, &c.rig->depend_count);
@@ -1820,9 +1816,8 @@ out:
     return rc;
 }
 
-int rig_compile(struct cache *cache, const struct limits *limits,
-                const struct deadline *deadline, const struct rig_spec *spec, struct rig **out,
-                struct err *err)
+int rig_compile(struct cache *cache, const struct limits *limits, const struct deadline *deadline,
+                const struct rig_spec *spec, struct rig **out, struct err *err)
 {
     *out = NULL;
     for (int attempt = 0;; attempt++) {

@@ -35,24 +35,24 @@ struct rig_spec {
 };
 
 struct rig_node {
-    const char *path;     /* content path of the node's file (scene instances: the scene's), */
-    const char *key;      /* and uri_path_key(path): one copy per file, in rig->file_texts */
-    char *id;             /* node id (instances: the instance id) */
+    const char *path; /* content path of the node's file (scene instances: the scene's), */
+    const char *key;  /* and uri_path_key(path): one copy per file, in rig->file_texts */
+    char *id;         /* node id (instances: the instance id) */
     char *name;
     char *type;
-    char *uri;            /* uri_for_node(path, id) */
-    long parent;          /* index (< own), or -1 */
-    long first_child;     /* index, or -1; then next_sibling: children in load order */
+    char *uri;        /* uri_for_node(path, id) */
+    long parent;      /* index (< own), or -1 */
+    long first_child; /* index, or -1; then next_sibling: children in load order */
     long next_sibling;
-    long pre, last;       /* pre-order number, and the last one of its subtree: node x is
-                             under-or-at n exactly when n.pre <= x.pre <= n.last */
-    long depth;           /* 0 for a root */
-    long follow;          /* conform_target: index of the node whose transform it takes, or -1 */
-    long figure;          /* index of the figure it belongs to (nearest figure-typed ancestor
-                             or itself, else its root): the scope of its modifiers */
-    bool in_place;        /* parent_in_place */
-    bool output;          /* answered */
-    bool evaluated;       /* needed by an answered node (itself, an ancestor, a followed bone) */
+    long pre, last; /* pre-order number, and the last one of its subtree: node x is
+                       under-or-at n exactly when n.pre <= x.pre <= n.last */
+    long depth;     /* 0 for a root */
+    long follow;    /* conform_target: index of the node whose transform it takes, or -1 */
+    long figure;    /* index of the figure it belongs to (nearest figure-typed ancestor
+                       or itself, else its root): the scope of its modifiers */
+    bool in_place;  /* parent_in_place */
+    bool output;    /* answered */
+    bool evaluated; /* needed by an answered node (itself, an ancestor, a followed bone) */
     bool is_instance;
     bool stand_in;
     enum xform_order order;
@@ -60,39 +60,39 @@ struct rig_node {
     char *definition_uri; /* instances: the definition, encoded; NULL for definitions */
     char *definition_key; /* instances: the definition's file key and id; NULL otherwise */
     char *definition_id;
-    char *source_key;     /* `source` by id: the node it is derived from; NULL otherwise */
+    char *source_key; /* `source` by id: the node it is derived from; NULL otherwise */
     char *source_id;
-    char *head;           /* "uri":..,"id":..,"name":..,"type":..,"parent":.. as JSON text,
-                             escaped once here rather than in every answer; NULL when a
-                             text is not UTF-8 (the answer escapes it itself) */
+    char *head; /* "uri":..,"id":..,"name":..,"type":..,"parent":.. as JSON text,
+                   escaped once here rather than in every answer; NULL when a
+                   text is not UTF-8 (the answer escapes it itself) */
     size_t head_len;
 };
 
 struct rig_modifier {
-    char *uri;     /* its definition: uri_for_node(path, id) */
-    char *key;     /* its file's key */
+    char *uri; /* its definition: uri_for_node(path, id) */
+    char *key; /* its file's key */
     char *id;
     char *name;
-    long figure;   /* the rig node (a figure) this copy belongs to */
+    long figure; /* the rig node (a figure) this copy belongs to */
     size_t slot;
 };
 
 /* A channel slot: what the files say of it. */
 struct rig_slot {
-    double base;         /* the value before the pose and the request */
+    double base; /* the value before the pose and the request */
     double min, max;
     bool has_min, has_max;
     bool clamped;
-    bool boolean;        /* a bool channel: 0 or 1 */
-    bool integer;        /* an int channel: whole numbers */
-    long alias;          /* an alias reads and sets this slot instead; -1 when none */
+    bool boolean; /* a bool channel: 0 or 1 */
+    bool integer; /* an int channel: whole numbers */
+    long alias;   /* an alias reads and sets this slot instead; -1 when none */
 };
 
 /* A formula as a program over slots: its operations are
  * rig->ops[first_op ..] and the slots its inputs read rig->inputs[first_input ..]
  * (pools, so that 20,000 formulas are a few allocations, not 60,000). */
 struct rig_formula {
-    size_t output;             /* slot */
+    size_t output; /* slot */
     enum formula_stage stage;
     size_t first_op, op_count;
     size_t first_input, input_count;
@@ -124,50 +124,49 @@ struct rig_text_index {
 };
 
 struct rig {
-    struct rig_node *nodes;        /* parent-first */
+    struct rig_node *nodes; /* parent-first */
     size_t node_count;
-    char **file_texts;             /* the paths and keys nodes point to, one per file (owned) */
+    char **file_texts; /* the paths and keys nodes point to, one per file (owned) */
     size_t file_text_count;
     struct rig_modifier *modifiers;
     size_t modifier_count;
-    struct rig_slot *slots;        /* node i's slot s is i * DSON_SLOT_COUNT + s; then modifiers */
+    struct rig_slot *slots; /* node i's slot s is i * DSON_SLOT_COUNT + s; then modifiers */
     size_t slot_count;
-    double *base_values;           /* slots[s].base, as one array to copy */
-    double *held_values[2];        /* the same held to limits: [0] clamp off, [1] clamp on;
-                                      base_values itself when holding changes nothing */
-    struct rig_formula *formulas;  /* grouped by output slot, in step order */
+    double *base_values;          /* slots[s].base, as one array to copy */
+    double *held_values[2];       /* the same held to limits: [0] clamp off, [1] clamp on;
+                                     base_values itself when holding changes nothing */
+    struct rig_formula *formulas; /* grouped by output slot, in step order */
     size_t formula_count;
-    struct formula_op *ops;        /* every formula's operations; spline knots in `knots` */
+    struct formula_op *ops; /* every formula's operations; spline knots in `knots` */
     size_t op_count;
-    size_t *inputs;                /* every formula's input slots */
+    size_t *inputs; /* every formula's input slots */
     size_t input_count;
     double *knots;
     size_t knot_count;
     struct rig_step *transform_steps; /* what the evaluated nodes' transforms depend on */
     size_t transform_step_count;
-    struct rig_step *all_steps;       /* every formula (for include=values) */
+    struct rig_step *all_steps; /* every formula (for include=values) */
     size_t all_step_count;
-    long *evaluated;                  /* indexes of the evaluated nodes, ascending */
+    long *evaluated; /* indexes of the evaluated nodes, ascending */
     size_t evaluated_count;
     bool any_in_place;
-    long *roots;                      /* the @selection roots, first = the figure */
+    long *roots; /* the @selection roots, first = the figure */
     size_t root_count;
-    const char *context_path;         /* the first root's file path (borrowed from nodes) */
-    struct rig_file *files;           /* every file the rig was built from, first needed first */
+    const char *context_path; /* the first root's file path (borrowed from nodes) */
+    struct rig_file *files;   /* every file the rig was built from, first needed first */
     size_t file_count;
-    char **unresolved;                /* stand-ins' definitions and formula inputs not in the
-                                         cache, as URIs */
+    char **unresolved; /* stand-ins' definitions and formula inputs not in the
+                          cache, as URIs */
     size_t unresolved_count;
-    char **cycle_outputs;             /* outputs of formulas on a cycle (they contribute nothing) */
+    char **cycle_outputs; /* outputs of formulas on a cycle (they contribute nothing) */
     size_t cycle_count;
-    char **depends;                   /* sorted path keys whose writes make the rig stale */
+    char **depends; /* sorted path keys whose writes make the rig stale */
     size_t depend_count;
     /* channel-key indexes over nodes */
-    struct rig_text_index by_id, by_definition, by_name, by_source, by_definition_ref,
-        by_file_id;
+    struct rig_text_index by_id, by_definition, by_name, by_source, by_definition_ref, by_file_id;
     /* and over modifiers: (key, id), id, name */
     struct rig_text_index modifier_by_file_id, modifier_by_id, modifier_by_name;
-    size_t bytes;                     /* memory held, roughly */
+    size_t bytes; /* memory held, roughly */
 };
 
 /*
@@ -183,9 +182,8 @@ struct rig {
  * "too-many-nodes", "parent-cycle"), ERR_UNAVAILABLE "query-timeout",
  * and the cache's.
  */
-int rig_compile(struct cache *cache, const struct limits *limits,
-                const struct deadline *deadline, const struct rig_spec *spec, struct rig **out,
-                struct err *err);
+int rig_compile(struct cache *cache, const struct limits *limits, const struct deadline *deadline,
+                const struct rig_spec *spec, struct rig **out, struct err *err);
 
 /* `v` held to the slot's limits when it is clamped and `clamp` is on,
  * then made 0/1 for a bool channel, whole for an int one. */

@@ -19,8 +19,8 @@ struct rig_cache_entry {
     size_t bytes;
     char **depends; /* sorted */
     size_t depend_count;
-    unsigned refs;  /* holders, plus one while in the table */
-    bool ready;     /* built; false while a build runs */
+    unsigned refs; /* holders, plus one while in the table */
+    bool ready;    /* built; false while a build runs */
     bool in_table;
     bool stale;     /* cleared while building: used once, not kept */
     char **written; /* while building: files written meanwhile */
@@ -164,8 +164,8 @@ static int compare_keys(const void *a, const void *b)
 
 static bool depends_on(const struct rig_cache_entry *e, const char *key)
 {
-    return e->depend_count > 0 && bsearch(&key, e->depends, e->depend_count,
-                                          sizeof *e->depends, compare_keys) != NULL;
+    return e->depend_count > 0 &&
+           bsearch(&key, e->depends, e->depend_count, sizeof *e->depends, compare_keys) != NULL;
 }
 
 void rig_cache_free(struct rig_cache *rc)

@@ -29,9 +29,8 @@ struct rig_cache_entry;
  * *bytes its size, *depends a new sorted array of new path keys (*count of
  * them; the entry takes them over). Returns 0 or -1 with err set.
  */
-typedef int (*rig_cache_build_fn)(void *context, struct cache *cache, void **value,
-                                  size_t *bytes, char ***depends, size_t *depend_count,
-                                  struct err *err);
+typedef int (*rig_cache_build_fn)(void *context, struct cache *cache, void **value, size_t *bytes,
+                                  char ***depends, size_t *depend_count, struct err *err);
 typedef void (*rig_cache_free_fn)(void *value);
 
 /* A new, empty cache holding at most `max_bytes` (0: nothing is kept, every
