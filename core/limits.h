@@ -27,7 +27,7 @@
  * 358 million of them, tens of gigabytes of tree).
  *
  * Measured (values / bytes of text, gunzipped):
- *   ../shared/realdata, 28 DSON files: 2,725 to 96,263 values, 9.2 to 24.8
+ *   tests/data/realdata, 28 DSON files: 2,725 to 96,263 values, 9.2 to 24.8
  *     bytes a value; the most is the Genesis 9 UV set (0.9 MB), the densest
  *     text the UV sets (9.2 to 9.8 bytes a value)
  *   tests/bench/gen_rig_figure.py's morph file: 365,408 values in 5.2 MB

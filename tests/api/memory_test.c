@@ -20,7 +20,7 @@
  *                                 a daemon under RLIMIT_AS: 500 out-of-memory,
  *                                 then /healthz and an ingest still work
  *   real_files_all_ingest_under_the_default_limits
- *                                 every DSON file of ../shared/realdata
+ *                                 every DSON file of tests/data/realdata
  *
  * Memory is read from /proc/PID/status (VmHWM: the daemon's peak RSS).
  */

@@ -43,7 +43,7 @@ void harness_fail(const char *file, int line, const char *fmt, ...)
 const char *harness_realdata_dir(void)
 {
     const char *dir = getenv("DSOND_REALDATA");
-    return dir != NULL && dir[0] != '\0' ? dir : "../shared/realdata";
+    return dir != NULL && dir[0] != '\0' ? dir : "tests/data/realdata";
 }
 
 char *harness_read_file(const char *path, size_t *size_out)

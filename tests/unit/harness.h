@@ -18,7 +18,8 @@ typedef void (*test_fn)(void);
 void harness_register(const char *name, test_fn fn);
 /* Records one failed check; the test goes on so that one run shows them all. */
 void harness_fail(const char *file, int line, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-/* Directory of ../shared/realdata, from DSOND_REALDATA or the default path. */
+/* Directory of the real DSON files (tests/data/realdata, copied with their
+ * licences), from DSOND_REALDATA or that default; tests run from the root. */
 const char *harness_realdata_dir(void);
 /* Reads a whole file into a new NUL-terminated buffer (caller frees); NULL on failure. */
 char *harness_read_file(const char *path, size_t *size_out);

@@ -1,7 +1,7 @@
 /*
  * test_decode: encoding detection, bounded inflation and JSON parsing of
  * uploads, including hostile ones (truncated and corrupt streams, a gzip
- * bomb, deep nesting) and two real DSON files from ../shared/realdata.
+ * bomb, deep nesting) and two real DSON files from tests/data/realdata.
  *
  * Compressed test data is made here with zlib, so that what is tested is
  * visible next to the test and no binary fixtures need to be kept.

@@ -2,7 +2,7 @@
  * test_scene: scene instances (scene.nodes) through the core API: the three
  * override shapes, instance ids apart from definition ids, a definition in
  * another file, stand-ins that become real when the definition arrives,
- * and the real scenes of ../shared/realdata.
+ * and the real scenes of tests/data/realdata.
  */
 #define _GNU_SOURCE
 #include <jansson.h>
