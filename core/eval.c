@@ -26,11 +26,6 @@ void eval_property_path(int slot, char *buffer, size_t size)
         snprintf(buffer, size, "%s/%s", dson_property_name(property), dson_slot_axis_name(slot));
 }
 
-static double hold(const struct rig_slot *slot, double v, bool clamp)
-{
-    return rig_slot_hold(slot, v, clamp);
-}
-
 static int warn(json_t *warnings, const char *code, const char *output, struct err *err)
 {
     size_t i;
@@ -87,7 +82,7 @@ static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t
         }
         if (prehold != NULL)
             prehold[step->slot] = v;
-        values[step->slot] = hold(&rig->slots[step->slot], v, clamp);
+        values[step->slot] = rig_slot_hold(&rig->slots[step->slot], v, clamp);
     }
     return 0;
 }
@@ -168,7 +163,7 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     for (size_t i = 0; i < input_count; i++) {
         long slot = inputs[i].slot;
         own[slot] = inputs[i].value;
-        out->values[slot] = hold(&rig->slots[slot], own[slot], clamp);
+        out->values[slot] = rig_slot_hold(&rig->slots[slot], own[slot], clamp);
     }
     if (input_count > 0) {
         prehold = malloc((slots + 1) * sizeof *prehold);
