@@ -176,31 +176,33 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         PUT_LITERAL(t, ",\"parent\":");
         put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
     }
-    PUT_LITERAL(t, ",\"matrix\":");
-    size_t matrix_at = t->len;
-    put_numbers(t, r->matrix, 16);
-    PUT_LITERAL(t, ",\"position\":");
     /* The position is the matrix's translation column (its 13th to 15th
-     * numbers): the same text, copied rather than formatted again. */
-    if (!t->failed && r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
+     * numbers): the matrix is written in three runs so that the middle
+     * one's text can be copied rather than formatted again. */
+    if (!reserve(t, 32 * (DECIMAL_MAX + 1) + 64))
+        return;
+    char *out = t->data + t->len;
+    memcpy(out, ",\"matrix\":[", sizeof ",\"matrix\":[" - 1);
+    out += sizeof ",\"matrix\":[" - 1;
+    out += decimal_format_list(r->matrix, 12, out);
+    *out++ = ',';
+    char *translation = out;
+    out += decimal_format_list(r->matrix + 12, 3, out);
+    size_t translation_len = (size_t)(out - translation);
+    *out++ = ',';
+    out += decimal_format_list(r->matrix + 15, 1, out);
+    memcpy(out, "],\"position\":[", sizeof "],\"position\":[" - 1);
+    out += sizeof "],\"position\":[" - 1;
+    if (r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
         r->position[2] == r->matrix[14]) {
-        size_t start = matrix_at, commas = 0;
-        while (commas < 12)
-            commas += t->data[++start] == ',';
-        size_t end = start;
-        while (commas < 15)
-            commas += t->data[++end] == ',';
-        size_t length = end - start + 1; /* ",x,y,z," becomes "[x,y,z]" */
-        if (reserve(t, length)) {
-            memcpy(t->data + t->len, t->data + start, length);
-            t->data[t->len] = '[';
-            t->len += length;
-            t->data[t->len - 1] = ']';
-            t->data[t->len] = '\0';
-        }
+        memcpy(out, translation, translation_len);
+        out += translation_len;
     } else {
-        put_numbers(t, r->position, 3);
+        out += decimal_format_list(r->position, 3, out);
     }
+    *out++ = ']';
+    *out = '\0';
+    t->len = (size_t)(out - t->data);
     PUT_LITERAL(t, ",\"rotation\":");
     put_numbers(t, r->quaternion, 4);
     PUT_LITERAL(t, ",\"scale\":");
@@ -239,6 +241,12 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
                  bool values, char **out, size_t *len, struct err *err)
 {
     struct text t = {0};
+    /* Room for the usual answer at once: growing by doubling would copy
+     * the whole text several times over. */
+    size_t heads = 0;
+    for (size_t k = 0; k < rig->evaluated_count; k++)
+        heads += rig->nodes[rig->evaluated[k]].head_len;
+    reserve(&t, heads + rig->evaluated_count * (values ? 1400 : 640) + 4096);
     PUT_LITERAL(&t, "{\"nodes\":[");
     bool first = true;
     for (size_t k = 0; k < rig->evaluated_count; k++) {

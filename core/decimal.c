@@ -229,84 +229,147 @@ static size_t layout(double v, uint64_t digits, int k, char *out)
     return (size_t)(p - out);
 }
 
-/* What kind of text a value becomes; digits and k for DIGITS. */
-enum shape { SHAPE_ZERO, SHAPE_WHOLE, SHAPE_DIGITS, SHAPE_FALLBACK };
+/*
+ * The fast path, for 1e-4 <= |v| < 1e17 (the fixed notation of "%.17g",
+ * which nearly every number of an answer falls in): the digits by
+ * digits_by_fma's exact product, rounded without a branch, written eight at
+ * a time by integer lanes, and laid out with fixed-size copies, so that the
+ * processor has almost nothing to mispredict.
+ */
 
-static enum shape shape_of(double v, uint64_t *digits, int *k)
+/* 8 decimal digits of v < 10^8 as 8 byte values 0-9, the first digit in the
+ * lowest byte (its first byte in memory): v splits into 4-digit halves in
+ * two 32-bit lanes, each into 2-digit quarters in 16-bit lanes, each into
+ * digits in bytes. The multiply-shift pairs divide exactly in their ranges
+ * (x / 100 for x < 43,699, x / 10 for x < 179). */
+static inline uint64_t eight_digits(uint32_t v)
 {
-    if (v == 0.0)
-        return SHAPE_ZERO;
+    uint64_t halves = (uint64_t)(v / 10000) | ((uint64_t)(v % 10000) << 32);
+    uint64_t hundreds = ((halves * 10486) >> 20) & 0x0000007F0000007Full;
+    uint64_t quarters = hundreds | ((halves - hundreds * 100) << 16);
+    uint64_t tens = ((quarters * 103) >> 10) & 0x000F000F000F000Full;
+    return tens | ((quarters - tens * 10) << 8);
+}
+
+/* The number of trailing zero digits in an eight_digits word (8 for 0). */
+static inline int trailing_zero_digits(uint64_t digits)
+{
+    return digits == 0 ? 8 : __builtin_clzll(digits) / 8;
+}
+
+/* Fixed-notation text of v with 1e-4 <= |v| < 1e17 into out (which has
+ * DECIMAL_MAX bytes, some written past the returned length); false, with
+ * nothing promised about out, when the digits could not be had this way. */
+static inline bool fixed_notation(double v, char *out, size_t *length)
+{
     double magnitude = fabs(v);
-    if (magnitude < 1e15 && magnitude == (double)(int64_t)magnitude)
-        return SHAPE_WHOLE;
-    return digits_of(v, digits, k) ? SHAPE_DIGITS : SHAPE_FALLBACK;
-}
-
-static size_t write_whole(double v, char *out)
-{
-    char reversed[20];
-    int n = 0;
-    uint64_t whole = (uint64_t)fabs(v);
-    do {
-        reversed[n++] = (char)('0' + whole % 10);
-        whole /= 10;
-    } while (whole != 0);
-    char *p = out;
-    if (v < 0)
-        *p++ = '-';
-    while (n > 0)
-        *p++ = reversed[--n];
-    memcpy(p, ".0", 3);
-    return (size_t)(p + 2 - out);
-}
-
-static size_t write_shape(double v, enum shape shape, uint64_t digits, int k, char *out)
-{
-    switch (shape) {
-    case SHAPE_ZERO:
-        memcpy(out, "0.0", 4);
-        return 3;
-    case SHAPE_WHOLE:
-        return write_whole(v, out);
-    case SHAPE_DIGITS:
-        return layout(v, digits, k, out);
-    case SHAPE_FALLBACK:
+    if (!(magnitude >= 1e-4 && magnitude < 1e17))
+        return false;
+    uint64_t bits;
+    memcpy(&bits, &magnitude, sizeof bits);
+    int binary = (int)(bits >> 52) - 1023; /* 2^binary <= magnitude < 2^(binary + 1) */
+    int x = (binary * 78913) >> 18;        /* floor(log10(2^binary)), from below */
+    if (x + 1 <= 16 && magnitude >= nearest_tens[x + 8])
+        x++;
+    double p = 0.0, r = 0.0;
+    for (int attempt = 0;; attempt++) {
+        if (attempt == 3 || x < -4 || x > 16)
+            return false;
+        p = magnitude * exact_tens[16 - x];
+        r = fma(magnitude, exact_tens[16 - x], -p);
+        if (p < 1e16 || (p == 1e16 && r < 0)) {
+            x--;
+            continue;
+        }
+        if (p > 1e17 || (p == 1e17 && r >= 0)) {
+            x++;
+            continue;
+        }
         break;
     }
+    /* p is a whole number >= 10^16 > 2^53, so even, and |r| <= 8: rounding
+     * p + r half to even is p plus r rounded half to even, which adding and
+     * taking away 1.5 * 2^52 does in the default rounding mode. */
+    const double shifter = 6755399441055744.0;
+    uint64_t q = (uint64_t)p + (uint64_t)(int64_t)((r + shifter) - shifter);
+    if (q >= ten_17) { /* 99999999999999999.5 and up: 10^17 */
+        if (x == 16)
+            return false;
+        q = ten_16;
+        x++;
+    }
+    /* The digits, padded with '0' so that fixed-size copies may overrun. */
+    char text[40];
+    uint64_t high = eight_digits((uint32_t)(q / 100000000ull % 100000000ull));
+    uint64_t low = eight_digits((uint32_t)(q % 100000000ull));
+    int zeros = low == 0 ? 8 + trailing_zero_digits(high) : trailing_zero_digits(low);
+    int count = 17 - zeros; /* significant digits; q >= 10^16, so at least 1 */
+    const uint64_t ascii = 0x3030303030303030ull;
+    text[0] = (char)('0' + q / ten_16);
+    high += ascii;
+    low += ascii;
+    memcpy(text + 1, &high, 8);
+    memcpy(text + 9, &low, 8);
+    memcpy(text + 17, "000000000000000000000000", 23);
+    char *o = out;
+    *o = '-';
+    o += v < 0;
+    if (x >= 0) {
+        /* d...d.d...d, or d...d.0 for a whole number */
+        memcpy(o, text, 17);
+        o[x + 1] = '.';
+        memcpy(o + x + 2, text + x + 1, 16);
+        int digits = count > x + 2 ? count : x + 2;
+        o += digits + 1;
+    } else {
+        /* 0.000d...d */
+        memcpy(o, "0.000000", 8);
+        memcpy(o + 1 - x, text, 24);
+        o += 1 - x + count;
+    }
+    *o = '\0';
+    *length = (size_t)(o - out);
+    return true;
+}
+
+/* The general path: zero, then digits_of's exact range, then snprintf. */
+static size_t format_general(double v, char *out)
+{
+    if (v == 0.0) {
+        memcpy(out, "0.0", 4);
+        return 3;
+    }
+    uint64_t digits = 0;
+    int k = 0;
+    if (digits_of(v, &digits, &k))
+        return layout(v, digits, k, out);
     return fallback(v, out);
+}
+
+static inline size_t format_one(double v, char *out)
+{
+    size_t length;
+    if (v == 0.0) {
+        memcpy(out, "0.0", 4);
+        return 3;
+    }
+    if (fixed_notation(v, out, &length))
+        return length;
+    return format_general(v, out);
 }
 
 size_t decimal_format(double v, char out[DECIMAL_MAX])
 {
-    uint64_t digits = 0;
-    int k = 0;
-    v += 0.0; /* no -0 */
-    enum shape shape = shape_of(v, &digits, &k);
-    return write_shape(v, shape, digits, k, out);
+    return format_one(v + 0.0, out); /* + 0.0: no -0 */
 }
 
 size_t decimal_format_list(const double *values, size_t count, char *out)
 {
-    /* Digits of every value first, then the text: the conversions of
-     * different values do not depend on one another, so the processor
-     * overlaps them, where one value at a time waits on each. */
-    enum { BATCH = 16 };
     char *p = out;
-    for (size_t start = 0; start < count; start += BATCH) {
-        size_t n = count - start < BATCH ? count - start : BATCH;
-        uint64_t digits[BATCH] = {0};
-        int k[BATCH] = {0};
-        enum shape shapes[BATCH];
-        double v[BATCH];
-        for (size_t i = 0; i < n; i++) {
-            v[i] = values[start + i] + 0.0;
-            shapes[i] = shape_of(v[i], &digits[i], &k[i]);
-        }
-        for (size_t i = 0; i < n; i++) {
-            if (start + i > 0)
-                *p++ = ',';
-            p += write_shape(v[i], shapes[i], digits[i], k[i], p);
-        }
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0)
+            *p++ = ',';
+        p += format_one(values[i] + 0.0, p);
     }
     *p = '\0';
     return (size_t)(p - out);
