@@ -64,11 +64,10 @@ static void identity(double out[9])
     memcpy(out, id, sizeof id);
 }
 
-/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z). */
-static void axis_rotation(int axis, double degrees, double out[9])
+/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z), given the
+ * sine and cosine of its angle. */
+static void axis_rotation(int axis, double s, double c, double out[9])
 {
-    double s, c;
-    xform_sincos_degrees(degrees, &s, &c);
     identity(out);
     int a = (axis + 1) % 3, b = (axis + 2) % 3;
     out[a * 3 + a] = c;
@@ -124,15 +123,29 @@ void xform_euler(enum xform_order order, const double degrees[3], double out[9])
 {
     const char *letters = xform_order_name(order);
     double acc[9], step[9], next[9];
-    identity(acc);
+    bool rotated = false;
     for (int i = 0; i < 3; i++) {
         int axis = letters[i] - 'X';
-        axis_rotation(axis, degrees[axis], step);
+        double s, c;
+        xform_sincos_degrees(degrees[axis], &s, &c);
+        /* Most channels of a pose are 0: multiplying by the identity gives
+         * back the same numbers (but for the sign of a zero), so skip it. */
+        if (s == 0.0 && c == 1.0)
+            continue;
+        axis_rotation(axis, s, c, step);
+        if (!rotated) {
+            memcpy(acc, step, sizeof acc);
+            rotated = true;
+            continue;
+        }
         /* Each later letter multiplies from the left: it is applied after. */
         xform_mat3_mul(step, acc, next);
         memcpy(acc, next, sizeof acc);
     }
-    memcpy(out, acc, sizeof acc);
+    if (rotated)
+        memcpy(out, acc, sizeof acc);
+    else
+        identity(out);
 }
 
 void xform_quaternion_from_matrix(const double m[9], double q[4])
@@ -193,6 +206,12 @@ static void conjugate(const double o[9], const double m[9], double out[9])
 {
     if (m[1] == 0 && m[2] == 0 && m[3] == 0 && m[5] == 0 && m[6] == 0 && m[7] == 0 &&
         m[0] == m[4] && m[4] == m[8]) {
+        memcpy(out, m, 9 * sizeof *m);
+        return;
+    }
+    /* An unrotated joint (no orientation) gives M back exactly. */
+    if (o[0] == 1 && o[4] == 1 && o[8] == 1 && o[1] == 0 && o[2] == 0 && o[3] == 0 &&
+        o[5] == 0 && o[6] == 0 && o[7] == 0) {
         memcpy(out, m, 9 * sizeof *m);
         return;
     }
