@@ -18,6 +18,7 @@ struct text {
     char *data;
     size_t len, capacity;
     bool failed;
+    struct decimal_memo *memo; /* NULL: format every number afresh */
 };
 
 static bool reserve(struct text *t, size_t more)
@@ -106,7 +107,7 @@ static void put_numbers(struct text *t, const double *values, size_t count)
         return;
     char *out = t->data + t->len;
     *out++ = '[';
-    out += decimal_format_list(values, count, out);
+    out += decimal_format_list(values, count, out, t->memo);
     *out++ = ']';
     *out = '\0';
     t->len = (size_t)(out - t->data);
@@ -184,13 +185,13 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     char *out = t->data + t->len;
     memcpy(out, ",\"matrix\":[", sizeof ",\"matrix\":[" - 1);
     out += sizeof ",\"matrix\":[" - 1;
-    out += decimal_format_list(r->matrix, 12, out);
+    out += decimal_format_list(r->matrix, 12, out, t->memo);
     *out++ = ',';
     char *translation = out;
-    out += decimal_format_list(r->matrix + 12, 3, out);
+    out += decimal_format_list(r->matrix + 12, 3, out, t->memo);
     size_t translation_len = (size_t)(out - translation);
     *out++ = ',';
-    out += decimal_format_list(r->matrix + 15, 1, out);
+    out += decimal_format_list(r->matrix + 15, 1, out, t->memo);
     memcpy(out, "],\"position\":[", sizeof "],\"position\":[" - 1);
     out += sizeof "],\"position\":[" - 1;
     if (r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
@@ -198,7 +199,7 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         memcpy(out, translation, translation_len);
         out += translation_len;
     } else {
-        out += decimal_format_list(r->position, 3, out);
+        out += decimal_format_list(r->position, 3, out, t->memo);
     }
     *out++ = ']';
     *out = '\0';
@@ -241,6 +242,9 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
                  bool values, char **out, size_t *len, struct err *err)
 {
     struct text t = {0};
+    /* Without it (out of memory) every number is formatted afresh: the
+     * same text, only slower. */
+    t.memo = calloc(1, sizeof *t.memo);
     /* Room for the usual answer at once: growing by doubling would copy
      * the whole text several times over. */
     size_t heads = 0;
@@ -339,6 +343,7 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         PUT_LITERAL(&t, "]");
     }
     PUT_LITERAL(&t, "}\n");
+    free(t.memo);
     if (t.failed) {
         free(t.data);
         return err_nomem(err);

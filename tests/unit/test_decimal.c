@@ -105,9 +105,45 @@ TEST(lists_write_what_single_values_do)
         at += decimal_format(values[i], expected + at);
     }
     expected[at] = '\0';
-    size_t n = decimal_format_list(values, count, list);
+    size_t n = decimal_format_list(values, count, list, NULL);
     CHECK_INT(n, at);
     CHECK_STR(list, expected);
+}
+
+TEST(memo_gives_the_same_text)
+{
+    /* Many more distinct values than the memo has entries, each repeated,
+     * so that hits, misses and evicted slots all occur. */
+    enum { COUNT = 4000 };
+    static double values[COUNT];
+    uint64_t state = 0x2545f4914f6cdd1dull;
+    for (size_t i = 0; i < COUNT; i++) {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        if (i % 3 == 0 || i < 600) {
+            double unit = (double)(state >> 11) / 9007199254740992.0;
+            values[i] = (unit - 0.5) * pow(10.0, (int)(state % 30) - 15);
+        } else {
+            values[i] = values[state % i]; /* an earlier value again */
+        }
+    }
+    values[7] = -0.0;
+    values[8] = 1e-300;
+    values[9] = -1.2345678901234567e-100; /* longer than a memo entry holds */
+    values[10] = values[9];
+    static char plain[COUNT * (DECIMAL_MAX + 1)], remembered[COUNT * (DECIMAL_MAX + 1)];
+    struct decimal_memo *memo = calloc(1, sizeof *memo);
+    CHECK(memo != NULL);
+    size_t n = decimal_format_list(values, COUNT, plain, NULL);
+    size_t m = decimal_format_list(values, COUNT, remembered, memo);
+    CHECK_INT(m, n);
+    CHECK(strcmp(plain, remembered) == 0);
+    /* The memo carries over from one list to the next. */
+    m = decimal_format_list(values, COUNT, remembered, memo);
+    CHECK_INT(m, n);
+    CHECK(strcmp(plain, remembered) == 0);
+    free(memo);
 }
 
 int main(int argc, char **argv)
