@@ -429,25 +429,47 @@ static bool request_id_is_sane(const char *id)
     return true;
 }
 
-static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
+/* Request ids: 64 random bits drawn once per process, then a counter.
+ * Uniqueness, not secrecy, is what a request id needs, and reading
+ * /dev/urandom for each request cost three system calls a request. */
+static pthread_once_t request_id_once = PTHREAD_ONCE_INIT;
+static uint64_t request_id_prefix;
+static _Atomic uint64_t request_id_counter;
+
+static void draw_request_id_prefix(void)
 {
-    unsigned char bytes[16];
+    unsigned char bytes[8];
     int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
     ssize_t got = fd >= 0 ? read(fd, bytes, sizeof bytes) : -1;
     if (fd >= 0)
         close(fd);
-    if (got != (ssize_t)sizeof bytes) {
-        /* Uniqueness, not secrecy, is what a request id needs. */
+    uint64_t prefix = 0;
+    if (got == (ssize_t)sizeof bytes) {
+        memcpy(&prefix, bytes, sizeof prefix);
+    } else {
         struct timespec now;
         clock_gettime(CLOCK_REALTIME, &now);
-        unsigned long long seed = (unsigned long long)now.tv_nsec ^ ((unsigned long long)now.tv_sec << 20) ^ (unsigned long long)getpid();
-        for (size_t i = 0; i < sizeof bytes; i++) {
-            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
-            bytes[i] = (unsigned char)(seed >> 56);
-        }
+        prefix = ((uint64_t)now.tv_nsec ^ ((uint64_t)now.tv_sec << 20) ^ (uint64_t)getpid()) *
+                 6364136223846793005ull;
     }
-    for (size_t i = 0; i < sizeof bytes; i++)
-        snprintf(out + i * 2, 3, "%02x", bytes[i]);
+    request_id_prefix = prefix;
+}
+
+static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
+{
+    static const char hex[] = "0123456789abcdef";
+    pthread_once(&request_id_once, draw_request_id_prefix);
+    /* The counter is mixed so that consecutive ids do not look alike
+     * (a bijection of 64 bits: ids stay unique). */
+    uint64_t n = atomic_fetch_add_explicit(&request_id_counter, 1, memory_order_relaxed);
+    n ^= n >> 31;
+    n *= 0x7fb5d329728ea185ull;
+    n ^= n >> 27;
+    uint64_t halves[2] = {request_id_prefix, n};
+    for (int h = 0; h < 2; h++)
+        for (int i = 0; i < 16; i++)
+            out[h * 16 + i] = hex[(halves[h] >> (60 - 4 * i)) & 15];
+    out[32] = '\0';
 }
 
 /*
