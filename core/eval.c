@@ -6,6 +6,7 @@
 #include "eval.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -148,6 +149,8 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     struct xform_input *scene_in = NULL;
     struct xform_output *scene_out = NULL;
     double *scene_values = NULL;
+    uint64_t *seen = NULL;
+    bool *last_key = NULL;
     int rc = -1;
     memset(out, 0, sizeof *out);
     out->values = malloc((slots + 1) * sizeof *out->values);
@@ -176,12 +179,26 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     if (run_steps(rig, steps, step_count, own, out->values, prehold, clamp, out->warnings, err) !=
         0)
         goto out;
-    /* Only what the caller supplied is reported as held, once per slot. */
+    /* Only what the caller supplied is reported as held, once per slot (at
+     * its last key). The last keys are found walking backwards over a set
+     * of the slots seen: a 500-key pose compared pairwise cost more than
+     * the rest of the query. */
+    if (input_count > 0) {
+        size_t words = slots / 64 + 1;
+        seen = calloc(words, sizeof *seen);
+        last_key = malloc(input_count * sizeof *last_key);
+        if (seen == NULL || last_key == NULL)
+            goto nomem;
+        for (size_t i = input_count; i-- > 0;) {
+            size_t slot = (size_t)inputs[i].slot;
+            uint64_t bit = 1ull << (slot % 64);
+            last_key[i] = (seen[slot / 64] & bit) == 0;
+            seen[slot / 64] |= bit;
+        }
+    }
     for (size_t i = 0; i < input_count; i++) {
         long slot = inputs[i].slot;
-        bool last = true;
-        for (size_t j = i + 1; j < input_count && last; j++)
-            last = inputs[j].slot != slot;
+        bool last = last_key[i];
         if (last && prehold[slot] != out->values[slot] && rig->slots[slot].clamped && clamp &&
             clamped_entry(rig, slot, inputs[i].key, prehold[slot], out->values[slot], out->clamped,
                           err) != 0)
@@ -270,5 +287,7 @@ out:
     free(scene_in);
     free(scene_out);
     free(scene_values);
+    free(seen);
+    free(last_key);
     return rc;
 }

@@ -252,6 +252,42 @@ TEST(pose_values_apply_and_request_channels_win)
     fixture_close(&f);
 }
 
+/* A channel set by the pose and again by the request is listed as held once,
+ * under the request's key, whose value counted. */
+TEST(a_channel_held_once_when_pose_and_request_set_it)
+{
+    struct fixture f;
+    struct err err;
+    fixture_open(&f);
+    err_init(&err);
+    fixture_ingest_text(&f, "/data/t/H.dsf",
+                "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                "{\"id\":\"H\",\"type\":\"figure\"},"
+                "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"z\","
+                "\"value\":0,\"min\":-30,\"max\":30,\"clamped\":true}]},"
+                "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"x\","
+                "\"value\":0,\"min\":-10,\"max\":10,\"clamped\":true}]}]}");
+    fixture_ingest_text(&f, "/data/t/Hold.duf",
+                "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
+                "{\"animations\":["
+                "{\"url\":\"name://@selection/A:?rotation/z/value\",\"keys\":[[0,90]]},"
+                "{\"url\":\"name://@selection/B:?rotation/x/value\",\"keys\":[[0,50]]}]}}");
+    json_t *answer = query(&f, "{\"figure\":\"/data/t/H.dsf#H\",\"pose\":\"/data/t/Hold.duf\","
+                               "\"channels\":{\"A?rotation/z\":45}}", &err);
+    CHECK(answer != NULL);
+    json_t *held = json_object_get(answer, "clamped");
+    CHECK_INT(json_array_size(held), 2);
+    /* In the order of the keys that counted: the pose's B, then the request's A. */
+    CHECK_STR(json_string_value(json_object_get(json_array_get(held, 0), "key")),
+              "name://@selection/B:?rotation/x/value");
+    CHECK_NEAR(json_number_value(json_object_get(json_array_get(held, 0), "value")), 10, 0);
+    CHECK_STR(json_string_value(json_object_get(json_array_get(held, 1), "key")), "A?rotation/z");
+    CHECK_NEAR(json_number_value(json_object_get(json_array_get(held, 1), "value")), 30, 0);
+    json_decref(answer);
+    err_free(&err);
+    fixture_close(&f);
+}
+
 TEST(bad_animations_refuse_the_preset)
 {
     struct fixture f;
