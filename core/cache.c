@@ -223,7 +223,10 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_FORMULAS_BY_OUTPUT] = "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, "
                               "NULL, NULL, fo.program FROM formulas fo "
                               "JOIN files f ON f.file_id = fo.file_id WHERE fo.output_key = ?1 "
-                              "ORDER BY f.path_key, fo.ordinal",
+                              /* The index's own order (its key ends in the primary key), so
+                               * that SQLite sorts nothing: cache_formulas_by_output_key puts
+                               * the files in path order itself. */
+                              "ORDER BY fo.file_id, fo.ordinal",
     [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
                                             "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
 };
@@ -1786,6 +1789,63 @@ int cache_modifiers_by_parent_key(struct cache *cache, const char *parent_key,
                         (void **)out, count, "finding the modifiers of a file", err);
 }
 
+/* One file's run of formulas in a cache_formulas_by_output_key answer. */
+struct formula_run {
+    char *path_key;
+    size_t start, count;
+};
+
+static int compare_runs(const void *a, const void *b)
+{
+    return strcmp(((const struct formula_run *)a)->path_key,
+                  ((const struct formula_run *)b)->path_key);
+}
+
+/* Puts the runs of rows (each file's, already in ordinal order) in path-key
+ * order: the order does not depend on when each file was ingested, and a
+ * sort of a few runs is far cheaper than SQLite sorting every row with its
+ * program. */
+static int order_runs_by_path(struct cache_formula *formulas, size_t count, struct err *err)
+{
+    size_t run_count = 0;
+    for (size_t i = 0; i < count; i++)
+        run_count += i == 0 || formulas[i].file_id != formulas[i - 1].file_id;
+    if (run_count < 2)
+        return 0;
+    int rc = -1;
+    struct formula_run *runs = calloc(run_count, sizeof *runs);
+    struct cache_formula *ordered = malloc(count * sizeof *ordered);
+    if (runs == NULL || ordered == NULL)
+        goto nomem;
+    size_t r = 0;
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0 && formulas[i].file_id == formulas[i - 1].file_id) {
+            runs[r - 1].count++;
+            continue;
+        }
+        runs[r] = (struct formula_run){uri_path_key(formulas[i].path), i, 1};
+        if (runs[r++].path_key == NULL)
+            goto nomem;
+    }
+    qsort(runs, run_count, sizeof *runs, compare_runs);
+    size_t at = 0;
+    for (r = 0; r < run_count; r++) {
+        memcpy(ordered + at, formulas + runs[r].start, runs[r].count * sizeof *ordered);
+        at += runs[r].count;
+    }
+    memcpy(formulas, ordered, count * sizeof *ordered);
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    for (r = 0; runs != NULL && r < run_count; r++)
+        free(runs[r].path_key);
+    free(runs);
+    free(ordered);
+    return rc;
+}
+
 int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
                                  struct cache_formula **out, size_t *count, struct err *err)
 {
@@ -1793,8 +1853,16 @@ int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
     if (st == NULL)
         return -1;
     sqlite3_bind_text(st, 1, output_key, -1, SQLITE_STATIC);
-    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item,
-                        (void **)out, count, "finding the formulas that drive a file", err);
+    if (collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item, (void **)out,
+                     count, "finding the formulas that drive a file", err) != 0)
+        return -1;
+    if (order_runs_by_path(*out, *count, err) != 0) {
+        cache_formula_array_free(*out, *count);
+        *out = NULL;
+        *count = 0;
+        return -1;
+    }
+    return 0;
 }
 
 int cache_get_modifier(struct cache *cache, long long file_id, const char *id,

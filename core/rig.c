@@ -35,12 +35,23 @@ struct name_map {
     size_t count;
 };
 
+/* Eight bytes a step: keys are a file path and an id, 60 to 100 bytes, and
+ * a byte-at-a-time hash of them was a tenth of a big rig's compile. */
 static uint64_t hash_text(const char *text)
 {
-    uint64_t h = 1469598103934665603ull;
-    for (const unsigned char *p = (const unsigned char *)text; *p; p++)
-        h = (h ^ *p) * 1099511628211ull;
-    return h;
+    size_t len = strlen(text);
+    uint64_t h = 1469598103934665603ull ^ (len * 0x9E3779B97F4A7C15ull);
+    const char *p = text;
+    for (; len >= 8; len -= 8, p += 8) {
+        uint64_t word;
+        memcpy(&word, p, sizeof word);
+        h = (h ^ word) * 0xff51afd7ed558ccdull;
+        h ^= h >> 32;
+    }
+    uint64_t tail = 0;
+    memcpy(&tail, p, len);
+    h = (h ^ tail) * 0xc4ceb9fe1a85ec53ull;
+    return h ^ (h >> 29);
 }
 
 static long map_get(const struct name_map *map, const char *key)
@@ -108,16 +119,56 @@ static void map_free(struct name_map *map)
     memset(map, 0, sizeof *map);
 }
 
+/* "key\x1fid" or, with figure >= 0, "key\x1fid\x1ffigure": the texts the
+ * compile's maps are keyed by. Built by hand, not by printf, which was a
+ * tenth of a big rig's compile time. Writes into out (text_size bytes) when
+ * it is not NULL; returns the size the text needs, NUL included. */
+static size_t build_text(char *out, const char *key, const char *id, long figure)
+{
+    size_t key_len = strlen(key), id_len = strlen(id);
+    char reversed[24];
+    size_t digit_count = 0;
+    if (figure >= 0) {
+        unsigned long v = (unsigned long)figure;
+        do {
+            reversed[digit_count++] = (char)('0' + v % 10);
+            v /= 10;
+        } while (v != 0);
+    }
+    size_t need = key_len + 1 + id_len + (figure >= 0 ? 1 + digit_count : 0) + 1;
+    if (out == NULL)
+        return need;
+    char *p = out;
+    memcpy(p, key, key_len);
+    p += key_len;
+    *p++ = '\x1f';
+    memcpy(p, id, id_len);
+    p += id_len;
+    if (figure >= 0) {
+        *p++ = '\x1f';
+        while (digit_count > 0)
+            *p++ = reversed[--digit_count];
+    }
+    *p = '\0';
+    return need;
+}
+
+static char *new_text(const char *key, const char *id, long figure)
+{
+    char *text = malloc(build_text(NULL, key, id, figure));
+    if (text != NULL)
+        build_text(text, key, id, figure);
+    return text;
+}
+
 static char *pair_text(const char *key, const char *id)
 {
-    char *text = NULL;
-    return asprintf(&text, "%s\x1f%s", key, id) < 0 ? NULL : text;
+    return new_text(key, id, -1);
 }
 
 static char *copy_text(const char *key, const char *id, long figure)
 {
-    char *text = NULL;
-    return asprintf(&text, "%s\x1f%s\x1f%ld", key, id, figure) < 0 ? NULL : text;
+    return new_text(key, id, figure);
 }
 
 static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
@@ -271,13 +322,13 @@ static bool same_pair(const char *key, const char *id, const char *other_key, co
 static const char *lookup_text(char *buffer, size_t size, char **spill, const char *key,
                                const char *id, long figure)
 {
-    int n = figure >= 0 ? snprintf(buffer, size, "%s\x1f%s\x1f%ld", key, id, figure)
-                        : snprintf(buffer, size, "%s\x1f%s", key, id);
     *spill = NULL;
-    if (n >= 0 && (size_t)n < size)
-        return buffer;
-    *spill = figure >= 0 ? copy_text(key, id, figure) : pair_text(key, id);
-    return *spill;
+    if (build_text(NULL, key, id, figure) > size) {
+        *spill = new_text(key, id, figure);
+        return *spill;
+    }
+    build_text(buffer, key, id, figure);
+    return buffer;
 }
 
 /* The rig node for (key, id): the one of figure `figure` when there is
