@@ -21,6 +21,10 @@
 #   (v)    figure B's rig build: the first query after a PUT of its
 #          biggest morph file (median of 5, curl time_total)       < 150 ms
 #
+# and, after (iii), the CPU time dsond and wrk each spent per request of
+# /healthz and of (i)-(iii): where two cores are shared, the client's share
+# of a 110 KB answer bounds the ratio whatever the daemon does.
+#
 # Each line ends in PASS or MISS against its target. A query that does not
 # answer 200, or answers with unmatched keys, is a MISS that says so and is
 # not timed. Timings never fail the script (benchmarks print, tests assert);
@@ -151,22 +155,45 @@ EOF
 
 # wrk_run CONNECTIONS URL [--latency]: sets rate (req/s), p99 (ms), and
 # wrk_note (non-2xx answers, socket errors).
+# Also sets daemon_us and wrk_us: the CPU time (user + system) dsond and
+# wrk each spent per request, read from /proc and from bash's `times`, so
+# that a ratio can be told apart into the daemon's work and the client's.
+ticks=$(getconf CLK_TCK 2>/dev/null || echo 100)
+daemon_ticks() { awk '{ print $14 + $15 }' "/proc/$server_pid/stat" 2>/dev/null || echo 0; }
+# `times` must run in this shell (a subshell's children are not wrk), so
+# its report goes through a file.
+children_seconds() {
+    times >"$work/times"
+    awk 'NR == 2 { gsub(/[ms]/, " "); print $1 * 60 + $2 + $3 * 60 + $4 }' "$work/times"
+}
 wrk_run() {
-    local c=$1 url=$2 out
+    local c=$1 url=$2 out before_daemon before_children
     shift 2
+    before_daemon=$(daemon_ticks)
+    children_seconds >"$work/children_before"
+    before_children=$(cat "$work/children_before")
     out=$(wrk -t2 -c"$c" -d"${seconds}s" --timeout 10s "$@" "$base$url" 2>&1)
+    local spent_daemon=$(($(daemon_ticks) - before_daemon)) spent_children
+    children_seconds >"$work/children_after"
+    spent_children=$(awk -v a="$(cat "$work/children_after")" -v b="$before_children" 'BEGIN { print a - b }')
     alive
     rate=$(awk '/^Requests\/sec:/ { print $2 }' <<<"$out")
     p99=$(awk '$1 == "99%" { v = $2; u = v; sub(/[0-9.]+/, "", u); sub(/[a-z]+$/, "", v);
                              f = u == "us" ? 0.001 : u == "s" ? 1000 : u == "m" ? 60000 : 1; printf "%.2f", v * f }' <<<"$out")
     wrk_note=$(awk '/Non-2xx|Socket errors/ { sub(/^ +/, ""); printf "%s%s", sep, $0; sep = "; " }' <<<"$out")
     [ -n "$rate" ] || die "wrk gave no rate for $url: $out"
+    local requests
+    requests=$(awk '/requests in/ { print $1 }' <<<"$out")
+    daemon_us=$(awk -v t="$spent_daemon" -v k="$ticks" -v n="$requests" 'BEGIN { printf "%.0f", (n > 0 ? t / k * 1e6 / n : 0) }')
+    wrk_us=$(awk -v s="$spent_children" -v n="$requests" 'BEGIN { printf "%.0f", (n > 0 ? s * 1e6 / n : 0) }')
 }
 
 verdict() { if [ "$1" = 1 ]; then echo PASS; else echo MISS; fi; }
 
 wrk_run 64 /healthz
 healthz=$rate
+declare -A cpu
+cpu[healthz]="$daemon_us $wrk_us"
 printf '%-48s %9.0f req/s%s\n' "GET /healthz -c64" "$healthz" "${wrk_note:+  ($wrk_note)}"
 
 declare -A rates skip
@@ -195,10 +222,20 @@ for q in i ii iii; do
     wrk_run 64 "${!var}"
     rates[$q]=$rate
     notes[$q]=$wrk_note
+    cpu[$q]="$daemon_us $wrk_us"
 done
 ratio_line i "demo node l_hand, 2 keys" 75
 ratio_line ii "170-bone figure, 10 keys" 30
 ratio_line iii "170-bone figure, 500-key pose" 25
+# Where the CPU went: on a machine where wrk and dsond share the cores, a
+# ratio is about (dsond + wrk per /healthz) / (dsond + wrk per query).
+line="CPU per request, dsond + wrk (us):"
+for q in healthz i ii iii; do
+    [ -n "${cpu[$q]:-}" ] || continue
+    read -r d w <<<"${cpu[$q]}"
+    line="$line  $q $d + $w"
+done
+echo "$line"
 
 for q in i ii iii; do
     if [ -n "${skip[$q]}" ]; then
