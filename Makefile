@@ -87,6 +87,23 @@ test: deps
 
 test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
 
+# What only `make container-test` needs (a container engine without a
+# daemon, its runtime, and debootstrap for the Debian base image), installed
+# the way `make deps` installs DEB_PACKAGES; tests/container_check.sh runs
+# `make container-deps` itself when one is missing.
+CONTAINER_PACKAGES := podman runc debootstrap
+.PHONY: container-deps container-test
+
+container-deps:
+	@$(MAKE) --no-print-directory deps DEB_PACKAGES='$(CONTAINER_PACKAGES)'
+
+# deploy/Dockerfile built from the working tree and run as README "Docker"
+# and deploy/compose.yaml say (tests/container_check.sh; a few minutes, the
+# Debian base cached in podman's store and build/container/). Skips, never
+# passes, where the machine cannot run containers.
+container-test: deps
+	@tests/run.sh tests/container_check.sh
+
 # What only `make bench` needs (the HTTP load generator), installed the way
 # `make deps` installs DEB_PACKAGES; not a build or test dependency.
 BENCH_PACKAGES := wrk

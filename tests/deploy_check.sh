@@ -5,7 +5,7 @@
 #
 # Prints "ok  deploy/NAME", "FAIL deploy/NAME" (with the reason indented
 # below) or "skip deploy/NAME (why)" per check and ends with
-# "RESULT deploy PASSED FAILED"; exits non-zero when any check failed.
+# "RESULT deploy PASSED FAILED SKIPPED"; exits non-zero when any check failed.
 #
 #   install          `make install DESTDIR=tmp PREFIX=/usr/local` (unprivileged
 #                    paths only) installs the binary, the unit, the help text,
@@ -49,6 +49,7 @@ cd "$(dirname "$0")/.." || exit 1
 
 passed=0
 failed=0
+skipped=0
 # ok NAME [DETAIL]: DETAIL goes on a "#" line of its own.
 ok() {
     echo "ok  deploy/$1"
@@ -61,7 +62,10 @@ fail() {
     printf '%s\n' "$@" | sed 's/^/     /'
     failed=$((failed + 1))
 }
-skip() { echo "skip deploy/$1 ($2)"; }
+skip() {
+    echo "skip deploy/$1 ($2)"
+    skipped=$((skipped + 1))
+}
 # check NAME COMMAND...: ok when COMMAND succeeds, else FAIL with its output.
 check() {
     local name=$1 out
@@ -708,7 +712,7 @@ dockerfile_check() {
 }
 check dockerfile dockerfile_check
 
-echo "RESULT deploy $passed $failed"
+echo "RESULT deploy $passed $failed $skipped"
 [ "$failed" -eq 0 ]
 exit $?
 
