@@ -24,7 +24,7 @@ WORKDIR /src
 COPY . .
 # .git is not in the build context (Dockerfile.dockerignore): the commit comes in as an argument.
 ARG DSOND_COMMIT=unknown
-RUN make COMMIT="$DSOND_COMMIT" \
+RUN make -j"$(nproc)" COMMIT="$DSOND_COMMIT" \
  && make install PREFIX=/usr/local DESTDIR=/out COMMIT="$DSOND_COMMIT" \
  && /out/usr/local/bin/dsond --version
 
@@ -40,12 +40,14 @@ RUN apt-get update \
  && install -d -m 0755 /content
 COPY --from=build /out/usr/local/bin/dsond /usr/local/bin/dsond
 COPY --from=build /out/usr/local/share/doc/dsond/ /usr/local/share/doc/dsond/
+# The drain (delay + seconds) ends before a plain `docker stop` or `podman
+# stop` kills the process (10 s), leaving time to close the cache.
 ENV DSOND_LISTEN=0.0.0.0:8080 \
     DSOND_DB=/var/lib/dsond/dsond.sqlite \
     DSOND_CONTENT_ROOTS=/content \
     DSOND_TOKEN_FILE=/run/secrets/dsond_token \
     DSOND_DRAIN_DELAY=0 \
-    DSOND_DRAIN_SECONDS=10
+    DSOND_DRAIN_SECONDS=8
 VOLUME ["/var/lib/dsond"]
 EXPOSE 8080
 WORKDIR /var/lib/dsond

@@ -167,6 +167,11 @@ trap cleanup EXIT
 exec 9>"${TMPDIR:-/tmp}/dsond-container-check.lock"
 flock 9
 
+if ! out=$("${PODMAN[@]}" info 2>&1 >/dev/null); then
+    skip_rest "this machine cannot run containers: podman info: $(tail -n 1 <<<"$out")"
+    finish
+fi
+
 # ---------------------------------------------------------------- base
 mapfile -t FROMS < <(sed -n 's/^FROM[[:space:]]\{1,\}\([^[:space:]]*\).*/\1/p' deploy/Dockerfile | grep -v '^build$' | sort -u)
 BASE_REF=${FROMS[0]:-}
@@ -466,6 +471,7 @@ else
     PID=$(container_pid "$DIRECT")
     unprivileged_check() {
         local proc
+        [ "${PID:-0}" != 0 ] || { echo "$DIRECT is not running"; return 1; }
         proc=$(cat "/proc/$PID/status") || return 1
         grep -q '^Name:[[:space:]]*dsond$' <<<"$proc" || { echo "the container's process is not dsond"; return 1; }
         grep -Eq "^Uid:[[:space:]]+$IMAGE_UID[[:space:]]+$IMAGE_UID[[:space:]]+$IMAGE_UID[[:space:]]+$IMAGE_UID$" <<<"$proc" ||
@@ -670,6 +676,7 @@ fi
 hardening_check() {
     local pid proc bad=0 options
     pid=$(container_pid "$NAME")
+    [ "${pid:-0}" != 0 ] || { echo "$NAME is not running"; return 1; }
     proc=$(cat "/proc/$pid/status") || return 1
     local user=${USER_OF[$SERVER]:-$DOCKERFILE_USER} uid gid
     uid=${user%%:*}
