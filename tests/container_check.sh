@@ -22,8 +22,8 @@
 #                    imported from build/container/debian-N-CODENAME.tar,
 #                    else built and cached there. Never pulled from a registry.
 #   build            `podman build --format docker` of deploy/Dockerfile with
-#                    the working tree as context (deploy/Dockerfile.dockerignore
-#                    as the ignore file), --pull=never
+#                    the working tree as context, --pull=never; the context
+#                    left out .git, build/ and var/ (Dockerfile.dockerignore)
 #   image-config     the image runs as the Dockerfile's numeric USER (not 0),
 #                    keeps its HEALTHCHECK, entrypoint, cache volume and
 #                    port, has no compiler, make or -dev package, and its
@@ -319,12 +319,17 @@ build_check() {
     local commit
     commit=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
     local -a build=("${PODMAN[@]}" build --format docker --isolation chroot --network host --pull=never
-        --ignorefile deploy/Dockerfile.dockerignore -f deploy/Dockerfile
-        --label org.dsond.check=1 --build-arg "DSOND_COMMIT=$commit")
+        -f deploy/Dockerfile --label org.dsond.check=1 --build-arg "DSOND_COMMIT=$commit")
     # The build stage gets a tag of its own so that the cleanup keeps its
     # layers (the toolchain) as the next run's cache.
     { "${build[@]}" --target build -t "$BUILD_STAGE" . && "${build[@]}" -t "$IMAGE" .; } >"$BUILD_LOG" 2>&1 ||
         { tail -n 30 "$BUILD_LOG"; return 1; }
+    # The context is the sources only: podman, like BuildKit, reads
+    # deploy/Dockerfile.dockerignore (build/ holds this check's cache).
+    local leaked
+    leaked=$("${PODMAN[@]}" run --rm --network none "${ULIMITS[@]}" --entrypoint '["/bin/sh","-c"]' "$BUILD_STAGE" \
+        'for p in /src/.git /src/build/container /src/var; do [ -e $p ] && echo $p; done; true' 2>&1)
+    [ -z "$leaked" ] || { echo "the build context held what deploy/Dockerfile.dockerignore leaves out: $leaked"; return 1; }
 }
 started=$(now)
 if out=$(build_check 2>&1); then
@@ -448,14 +453,14 @@ run_direct() {
     local name=$1
     shift
     "${PODMAN[@]}" run -d --name "$name" "${ULIMITS[@]}" "${NET[@]}" \
-        --mount "type=bind,source=$TOKEN_FILE,target=/run/secrets/dsond_token,ro=true" \
-        --mount "type=volume,source=$VOLUME,target=/var/lib/dsond" "$@" "$IMAGE" >"$WORK/$name.id" 2>"$WORK/$name.err" ||
+        -v "$TOKEN_FILE:/run/secrets/dsond_token:ro" -v "$VOLUME:/var/lib/dsond" "$@" "$IMAGE" \
+        >"$WORK/$name.id" 2>"$WORK/$name.err" ||
         { cat "$WORK/$name.err"; return 1; }
     wait_ready "$name" "$BASE_URL"
 }
 DIRECT=dsond-check-$SUFFIX-direct
 CONTAINERS+=("$DIRECT" "$DIRECT-2")
-if ! out=$(run_direct "$DIRECT" --mount "type=bind,source=$CONTENT,target=/content,ro=true" 2>&1); then
+if ! out=$(run_direct "$DIRECT" -v "$CONTENT:/content:ro" 2>&1); then
     fail probes "$out"
     for name in unprivileged token scan healthcheck drain persist; do skip "$name" "the container did not start"; done
 else
