@@ -71,7 +71,8 @@
 # cgroupfs (no systemd as PID 1 here), `--isolation chroot` for the build,
 # and ulimits equal to this shell's (podman's defaults exceed what the
 # sandbox allows). CONTAINER_CHECK_KEEP=1 keeps the containers, volumes and
-# work directory (and says where).
+# work directory (and says where); CONTAINER_CHECK_NETWORK=host runs the
+# servers on the host's network, as where port publishing does not work.
 set -u
 cd "$(dirname "$0")/.." || exit 1
 
@@ -305,8 +306,8 @@ fi
 # Published ports need the bridge network; without it the server
 # containers share the host's network and listen on a loopback port.
 free_port() { "$PY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-NETWORK=bridge
-if ! "${PODMAN[@]}" run --rm -p "127.0.0.1:$(free_port):9" "${ULIMITS[@]}" "$BASE_IMAGE" true >/dev/null 2>&1; then
+NETWORK=${CONTAINER_CHECK_NETWORK:-bridge}
+if [ "$NETWORK" = bridge ] && ! "${PODMAN[@]}" run --rm -p "127.0.0.1:$(free_port):9" "${ULIMITS[@]}" "$BASE_IMAGE" true >/dev/null 2>&1; then
     NETWORK=host
 fi
 note "engine: $(podman --version), runc $(runc --version | sed -n 's/^runc version //p'), $NETWORK network, rlimits ${limits:-as podman sets them}"
@@ -617,12 +618,12 @@ done <"$WORK/compose.plan"
 
 # compose_run SERVICE: podman run with the plan's arguments.
 compose_run() {
-    local name=$PROJECT-$1-1 detach=-d
+    local name=$PROJECT-$1-1
     local -a args cmd
     mapfile -t args <<<"${ARGS[$1]%$'\n'}"
     [ -n "${CMDS[$1]:-}" ] && mapfile -t cmd <<<"${CMDS[$1]%$'\n'}" || cmd=()
     [ -z "${ARGS[$1]:-}" ] && args=()
-    "${PODMAN[@]}" run $detach --name "$name" "${ULIMITS[@]}" "${args[@]}" "$IMAGE" "${cmd[@]}" >"$WORK/$name.id" 2>"$WORK/$name.err" ||
+    "${PODMAN[@]}" run -d --name "$name" "${ULIMITS[@]}" "${args[@]}" "$IMAGE" "${cmd[@]}" >"$WORK/$name.id" 2>"$WORK/$name.err" ||
         { cat "$WORK/$name.err"; return 1; }
 }
 SERVER=""
