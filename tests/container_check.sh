@@ -69,8 +69,8 @@
 #
 # Machine-specific flags, which change nothing the checks look at: runc and
 # cgroupfs (no systemd as PID 1 here), `--isolation chroot` for the build,
-# and ulimits equal to this shell's (podman's defaults exceed what the
-# sandbox allows). CONTAINER_CHECK_KEEP=1 keeps the containers, volumes and
+# and the first rlimits a container starts with: podman's own, this shell's,
+# or nofile=1024:4096 nproc=4096:4096 (the sandbox caps what runc may set). CONTAINER_CHECK_KEEP=1 keeps the containers, volumes and
 # work directory (and says where); CONTAINER_CHECK_NETWORK=host runs the
 # servers on the host's network, as where port publishing does not work.
 set -u
@@ -371,7 +371,7 @@ image_check() {
     return $bad
 }
 if out=$(image_check 2>&1); then
-    ok image-config "size $(mb "$IMAGE_SIZE") (the base $(mb "$BASE_SIZE"), dsond and its runtime libraries $(mb $((IMAGE_SIZE - BASE_SIZE)))); user $DOCKERFILE_USER; drain $DRAIN s"
+    ok image-config "size $(mb "$IMAGE_SIZE") (the base $(mb "$BASE_SIZE"); dsond, its documentation and runtime libraries $(mb $((IMAGE_SIZE - BASE_SIZE)))); user $DOCKERFILE_USER; drain $DRAIN s"
 else
     fail image-config "$out"
 fi
