@@ -331,3 +331,39 @@ out:
     cache_file_free(&deleted);
     return rc;
 }
+
+int ingest_stored_sha256(struct cache *cache, const char *path, bool *exists, char sha256[65],
+                         struct err *err)
+{
+    char *normalized = NULL, *key = NULL;
+    struct cache_file stored = {0};
+    int rc = -1;
+    *exists = false;
+    sha256[0] = '\0';
+    if (uri_normalize_path(path, NULL, &normalized, err) != 0)
+        goto out;
+    key = uri_path_key(normalized);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    struct err lookup;
+    err_init(&lookup);
+    if (cache_get_file(cache, key, &stored, &lookup) == 0) {
+        *exists = true;
+        memcpy(sha256, stored.sha256, 65);
+        rc = 0;
+    } else if (lookup.kind == ERR_NOT_FOUND) {
+        rc = 0;
+    } else if (err != NULL) {
+        err_free(err);
+        *err = lookup;
+        err_init(&lookup);
+    }
+    err_free(&lookup);
+out:
+    free(normalized);
+    free(key);
+    cache_file_free(&stored);
+    return rc;
+}

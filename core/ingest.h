@@ -9,6 +9,7 @@
 #define DSOND_INGEST_H
 
 #include <jansson.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "cache.h"
@@ -66,6 +67,16 @@ void ingest_prepared_free(struct ingest_prepared *prepared);
  * ERR_NOT_FOUND "file-not-found".
  */
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err);
+
+/*
+ * What is stored at content path `path` (decoded): *exists, and in `sha256`
+ * the hex SHA-256 of its bytes ("" when none), the tag a conditional write
+ * compares. Use the connection that will write, with nothing writing in
+ * between, for the answer to still hold at the write. Errors:
+ * uri_normalize_path's; the cache's.
+ */
+int ingest_stored_sha256(struct cache *cache, const char *path, bool *exists, char sha256[65],
+                         struct err *err);
 
 /* One unresolved reference as {from, field, target, target_uri} (new; NULL
  * when out of memory). */

@@ -44,16 +44,24 @@ static const char *title_for(unsigned status)
         return "Not Found";
     case 405:
         return "Method Not Allowed";
+    case 406:
+        return "Not Acceptable";
     case 408:
         return "Request Timeout";
     case 409:
         return "Conflict";
     case 411:
         return "Length Required";
+    case 412:
+        return "Precondition Failed";
     case 413:
         return "Content Too Large";
     case 414:
         return "URI Too Long";
+    case 415:
+        return "Unsupported Media Type";
+    case 421:
+        return "Misdirected Request";
     case 422:
         return "Unprocessable Content";
     case 431:
@@ -86,6 +94,23 @@ json_t *api_problem_body(const struct err *err, unsigned status, const char *req
     if (request_id != NULL)
         json_object_set_new(body, "request_id", json_string(request_id));
     return body;
+}
+
+char *api_json_text(const json_t *body, size_t *len)
+{
+    char *text = json_dumps(body, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (text == NULL)
+        return NULL;
+    *len = strlen(text);
+    /* One answer per line reads better in a terminal; json_dumps gives no
+     * spare byte, so grow by one. */
+    char *with_newline = realloc(text, *len + 2);
+    if (with_newline != NULL) {
+        text = with_newline;
+        text[(*len)++] = '\n';
+        text[*len] = '\0';
+    }
+    return text;
 }
 
 void api_reply_json(struct api_reply *reply, unsigned status, json_t *body)
@@ -123,4 +148,12 @@ void api_reply_error(struct api_reply *reply, const struct err *err)
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);
     reply->is_problem = true;
+}
+
+void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err)
+{
+    api_reply_error(reply, err);
+    reply->status = status;
+    json_decref(reply->body);
+    reply->body = api_problem_body(err, status, NULL);
 }

@@ -36,8 +36,10 @@ struct api_reply {
     json_t *body;       /* owned; NULL for an empty body */
     char *text;         /* owned: a JSON body already written (wins over body), or NULL */
     size_t text_len;
-    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256) */
+    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256);
+                         * for a write, the stored file's sha256 */
     bool is_problem;    /* body is application/problem+json */
+    char *location;     /* owned: the Location of a 201 (an absolute path), or NULL */
 };
 
 /* One query-string argument (decoded), or NULL. The first one when repeated. */
@@ -51,6 +53,13 @@ int api_query_foreach(const struct api_request *request,
 
 /* The server's compiled rigs, shared by every thread. */
 struct rig_cache *api_rig_cache(const struct api_request *request);
+
+/*
+ * Every value of request header `name` (case-insensitive), joined with
+ * ", " as one list: new (free), or NULL when the request has none (or
+ * memory ran out).
+ */
+char *api_header(const struct api_request *request, const char *name);
 
 /* The calling thread's read connection to the cache (opened on first use). */
 struct cache *api_reader(const struct api_request *request, struct err *err);
@@ -70,6 +79,16 @@ void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t
 
 /* Sets a problem+json reply from `err` (borrowed). */
 void api_reply_error(struct api_reply *reply, const struct err *err);
+
+/* The same with a status of HTTP's own that no error kind maps to (412). */
+void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err);
+
+/*
+ * `body` as answers carry it: compact JSON, doubles with 17 significant
+ * digits, a newline at the end. New (free) with *len bytes; NULL when
+ * memory runs out.
+ */
+char *api_json_text(const json_t *body, size_t *len);
 
 /* Builds a problem+json body (new) for `err` with `status` and `request_id`. */
 json_t *api_problem_body(const struct err *err, unsigned status, const char *request_id);

@@ -5,11 +5,14 @@
  */
 #include "api_files.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "catalog.h"
 #include "ingest.h"
+#include "negotiate.h"
+#include "sha256.h"
 
 /* A file path with one of these after it lists that part of the file. */
 static const struct {
@@ -20,6 +23,129 @@ static const struct {
     {"/nodes", catalog_file_nodes},
     {"/modifiers", catalog_file_modifiers},
 };
+
+/*
+ * Whether `list` (If-Match: strongly, If-None-Match: weakly) names the file
+ * at `path`: by its sha256, the tag PUT and POST answer with, or by the
+ * ETag that GET /v1/files/{path} answers with in any coding, so that a
+ * client can send back either. The second costs a catalog read, done only
+ * when the first does not match.
+ */
+static bool file_tag_listed(struct cache *cache, const char *path, const char *sha256,
+                            const char *list, bool weak)
+{
+    if (negotiate_etag_listed(list, sha256, weak))
+        return true;
+    json_t *metadata = NULL;
+    bool listed = false;
+    size_t len = 0;
+    char *text = NULL;
+    if (catalog_file(cache, path, &metadata, NULL) == 0)
+        text = api_json_text(metadata, &len);
+    if (text != NULL) {
+        static const char *const suffixes[] = {"", "-gzip", "-deflate"};
+        char hex[65], tag[80];
+        sha256_hex(text, len, hex);
+        for (size_t i = 0; i < 3 && !listed; i++) {
+            snprintf(tag, sizeof tag, "%s%s", hex, suffixes[i]);
+            listed = negotiate_etag_listed(list, tag, weak);
+        }
+    }
+    free(text);
+    json_decref(metadata);
+    return listed;
+}
+
+/*
+ * The preconditions of a write to `path` (RFC 9110 13.1.1 and 13.1.2), on
+ * the writer with it held, so that nothing is written between the check and
+ * the write: If-Match holds when the file exists and is named ("*": exists),
+ * If-None-Match when it is not ("*": does not exist). Returns 0 when they
+ * hold or none was sent; -1 with `err` set (ERR_CONFLICT
+ * "precondition-failed", answered 412, with the stored sha256 or null as
+ * `sha256`; or the cache's error) when not.
+ */
+static int check_preconditions(const struct api_request *request, struct cache *writer,
+                               const char *path, struct err *err)
+{
+    char *if_match = api_header(request, "If-Match");
+    char *if_none_match = api_header(request, "If-None-Match");
+    bool exists = false;
+    char sha256[65];
+    const char *failed_header = "If-Match";
+    int rc = -1;
+    if (if_match == NULL && if_none_match == NULL) {
+        rc = 0;
+        goto out;
+    }
+    if (ingest_stored_sha256(writer, path, &exists, sha256, err) != 0)
+        goto out;
+    if (if_match != NULL && !(exists && (negotiate_etag_is_any(if_match) ||
+                                         file_tag_listed(writer, path, sha256, if_match, false)))) {
+        if (exists)
+            err_set(err, ERR_CONFLICT, "precondition-failed",
+                    "If-Match %.200s: the file at %.300s is another version now (sha256 %s)",
+                    if_match, path, sha256);
+        else
+            err_set(err, ERR_CONFLICT, "precondition-failed",
+                    "If-Match %.200s: there is no file at %.300s", if_match, path);
+        goto failed;
+    }
+    if (if_none_match != NULL &&
+        exists && (negotiate_etag_is_any(if_none_match) ||
+                   file_tag_listed(writer, path, sha256, if_none_match, true))) {
+        err_set(err, ERR_CONFLICT, "precondition-failed",
+                "If-None-Match %.200s: the file at %.300s %s (sha256 %s)", if_none_match, path,
+                negotiate_etag_is_any(if_none_match) ? "exists" : "is that version", sha256);
+        failed_header = "If-None-Match";
+        goto failed;
+    }
+    rc = 0;
+    goto out;
+failed:
+    err_set_field(err, failed_header);
+    err_add_extra(err, "sha256", exists ? json_string(sha256) : json_null());
+out:
+    free(if_match);
+    free(if_none_match);
+    return rc;
+}
+
+/* Whether the request makes its write conditional. */
+static bool is_conditional(const struct api_request *request)
+{
+    char *if_match = api_header(request, "If-Match");
+    char *if_none_match = api_header(request, "If-None-Match");
+    bool conditional = if_match != NULL || if_none_match != NULL;
+    free(if_match);
+    free(if_none_match);
+    return conditional;
+}
+
+/* A content path as the path of a URL: every byte but RFC 3986's
+ * unreserved ones, sub-delims, ':', '@' and '/' percent-encoded. New. */
+static char *path_url(const char *prefix, const char *path)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    size_t prefix_len = strlen(prefix), len = strlen(path);
+    char *url = malloc(prefix_len + 3 * len + 1);
+    if (url == NULL)
+        return NULL;
+    memcpy(url, prefix, prefix_len);
+    char *out = url + prefix_len;
+    for (const unsigned char *p = (const unsigned char *)path; *p != '\0'; p++) {
+        if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+            strchr("-._~!$&'()*+,;=:@/", *p) != NULL) {
+            *out++ = (char)*p;
+        } else {
+            *out++ = '%';
+            *out++ = hex[*p >> 4];
+            *out++ = hex[*p & 15];
+        }
+    }
+    *out = '\0';
+    return url;
+}
 
 /*
  * Uploads are decoded and parsed without the writer (the expensive part,
@@ -34,7 +160,9 @@ static void ingest(const struct api_request *request, struct api_reply *reply, c
     enum cache_store_status status = CACHE_UNCHANGED;
     int rc = -1;
     err_init(&err);
-    if (path != NULL) {
+    /* A conditional write is decided against what the writer sees, so the
+     * shortcut for identical bytes, which reads without it, is not taken. */
+    if (path != NULL && !is_conditional(request)) {
         struct cache *reader = api_reader(request, &err);
         int unchanged = reader != NULL ? ingest_check_unchanged(reader, request->limits, path, NULL,
                                                                 request->body, request->body_len,
@@ -49,13 +177,23 @@ static void ingest(const struct api_request *request, struct api_reply *reply, c
         0)
         goto out;
     struct cache *writer = api_writer_lock(request, &err);
-    rc = writer != NULL ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
+    bool held = writer != NULL && (path == NULL || check_preconditions(request, writer, path, &err) == 0);
+    rc = held ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
     api_writer_unlock(request);
 out:
-    if (rc == 0)
+    if (rc == 0) {
+        const char *sha256 = json_string_value(json_object_get(answer, "sha256"));
+        const char *stored = json_string_value(json_object_get(answer, "path"));
+        if (sha256 != NULL && strlen(sha256) < sizeof reply->tag)
+            snprintf(reply->tag, sizeof reply->tag, "%s", sha256);
+        if (status == CACHE_CREATED && stored != NULL)
+            reply->location = path_url("/v1/files", stored);
         api_reply_json(reply, status == CACHE_CREATED ? 201 : 200, answer);
-    else
+    } else if (strcmp(err.code, "precondition-failed") == 0) {
+        api_reply_status_error(reply, 412, &err);
+    } else {
         api_reply_error(reply, &err);
+    }
     ingest_prepared_free(prepared);
     err_free(&err);
 }
@@ -76,10 +214,14 @@ void api_files_delete(const struct api_request *request, struct api_reply *reply
     json_t *answer = NULL;
     err_init(&err);
     struct cache *writer = api_writer_lock(request, &err);
-    int rc = writer != NULL ? ingest_delete(writer, request->subpath, &answer, &err) : -1;
+    int rc = writer != NULL && check_preconditions(request, writer, request->subpath, &err) == 0
+                 ? ingest_delete(writer, request->subpath, &answer, &err)
+                 : -1;
     api_writer_unlock(request);
     if (rc == 0)
         api_reply_json(reply, 200, answer);
+    else if (strcmp(err.code, "precondition-failed") == 0)
+        api_reply_status_error(reply, 412, &err);
     else
         api_reply_error(reply, &err);
     err_free(&err);

@@ -29,17 +29,24 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
 {
     struct err err;
     json_t *query = NULL;
+    char *text = NULL;
+    size_t text_len = 0;
+    enum decode_encoding encoding;
     err_init(&err);
     if (request->body_len == 0) {
         err_set(&err, ERR_INVALID, "invalid-request",
                 "POST a JSON object {\"figure\", \"nodes\", \"channels\", ...}");
         api_reply_error(reply, &err);
-    } else if (decode_json((const char *)request->body, request->body_len, request->limits,
-                           &query, &err) == 0) {
+    } else if (decode_body(request->body, request->body_len, request->limits->inflated_bytes,
+                           &text, &text_len, &encoding, &err) == 0 &&
+               decode_json(text, text_len, request->limits, &query, &err) == 0) {
+        /* Gzip, zlib or plain, told by the bytes and inflated within
+         * --max-inflated-bytes, as uploads are. */
         answer(request, reply, query, &err);
     } else {
         api_reply_error(reply, &err);
     }
+    free(text);
     json_decref(query);
     err_free(&err);
 }

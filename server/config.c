@@ -6,8 +6,10 @@
  */
 #include "config.h"
 
+#include <arpa/inet.h>
 #include <errno.h>
 #include <jansson.h>
+#include <netinet/in.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,7 +28,9 @@ enum option_kind {
     OPT_DURATION, /* 0-3600: a wait that may be skipped */
     OPT_DECIMAL_SECONDS, /* 0.001-86400, with a fraction: a budget finer than a second */
     OPT_PATH,     /* a file name, read later */
-    OPT_BOOL      /* a flag alone means true */
+    OPT_BOOL,     /* a flag alone means true */
+    OPT_ORIGINS,  /* repeatable (environment: comma-separated) web origins */
+    OPT_HOSTS     /* repeatable (environment: comma-separated) Host names */
 };
 
 struct option_spec {
@@ -104,6 +108,16 @@ static const struct option_spec options[] = {
      true},
     {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES", OPT_BOOL, "false",
      "allow a non-loopback --listen without --token-file (true/false)", true},
+    {"--cors-origin", "DSOND_CORS_ORIGINS", OPT_ORIGINS, "(none)",
+     "web origin (scheme://host[:port], or *) whose pages may call the API: CORS headers, "
+     "preflights, and writes carrying that Origin; repeatable (environment: comma-separated)",
+     true},
+    {"--allowed-host", "DSOND_ALLOWED_HOSTS", OPT_HOSTS, "(none)",
+     "Host name accepted besides the listen address (and localhost and loopback addresses on a "
+     "loopback --listen), others 421; .example.com for a domain and its subdomains, * for any; "
+     "given, the check also applies on a non-loopback --listen; repeatable (environment: "
+     "comma-separated)",
+     true},
 };
 
 #define OPTION_COUNT (sizeof options / sizeof options[0])
@@ -233,11 +247,164 @@ static int parse_bool(const char *text, bool *out)
     return -1;
 }
 
+static int add_item(char ***items, size_t *count, const char *item)
+{
+    char **bigger = realloc(*items, (*count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return -1;
+    *items = bigger;
+    bigger[*count] = strdup(item);
+    if (bigger[*count] == NULL)
+        return -1;
+    (*count)++;
+    return 0;
+}
+
+static void free_items(char ***items, size_t *count)
+{
+    for (size_t i = 0; i < *count; i++)
+        free((*items)[i]);
+    free(*items);
+    *items = NULL;
+    *count = 0;
+}
+
+static bool is_name_char(char c)
+{
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '.' ||
+           c == '_' || c == '~';
+}
+
+/* `len` bytes of `text` as a host (lower case already): a name of
+ * [a-z0-9-._~] (what a URL parser leaves of one), a dotted IPv4 address,
+ * or an IPv6 address in brackets. */
+static bool is_host(const char *text, size_t len)
+{
+    char address[64];
+    if (len == 0)
+        return false;
+    if (text[0] == '[') {
+        if (len < 3 || text[len - 1] != ']' || len - 2 >= sizeof address)
+            return false;
+        memcpy(address, text + 1, len - 2);
+        address[len - 2] = '\0';
+        struct in6_addr ignored;
+        return inet_pton(AF_INET6, address, &ignored) == 1;
+    }
+    for (size_t i = 0; i < len; i++)
+        if (!is_name_char(text[i]))
+            return false;
+    return true;
+}
+
+/*
+ * A web origin as browsers send it in Origin: scheme "://" host [":" port],
+ * with no path and no trailing slash; or "*". Lower-cased in place, since
+ * schemes and hosts are compared without case. "null" (what sandboxed
+ * frames and file: pages send) is refused: any site can make a page whose
+ * origin is null.
+ */
+static const char *check_origin(char *text)
+{
+    for (char *p = text; *p != '\0'; p++)
+        *p = (char)(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
+    if (strcmp(text, "*") == 0)
+        return NULL;
+    if (strcmp(text, "null") == 0)
+        return "\"null\" is the origin of sandboxed and file: pages, which any site can make; "
+               "list real origins (or *)";
+    const char *p = text;
+    if (!(*p >= 'a' && *p <= 'z'))
+        return "expected scheme://host[:port] (https://app.example.com, http://localhost:3000)";
+    while ((*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '+' || *p == '-' ||
+           *p == '.')
+        p++;
+    if (strncmp(p, "://", 3) != 0)
+        return "expected scheme://host[:port] (https://app.example.com, http://localhost:3000)";
+    const char *host = p + 3;
+    const char *end = host[0] == '[' ? strchr(host, ']') : host + strcspn(host, ":/");
+    if (end == NULL)
+        return "an IPv6 address in an origin is written in brackets: http://[::1]:8080";
+    if (host[0] == '[')
+        end++;
+    if (!is_host(host, (size_t)(end - host)))
+        return "the host is not a host name or IP address";
+    if (*end == ':') {
+        unsigned long long port;
+        if (parse_unsigned(end + 1, 65535, false, &port) != 0)
+            return "the port is not a number from 0 to 65535";
+    } else if (*end != '\0') {
+        return "an origin has no path, not even a trailing /: https://app.example.com";
+    }
+    return NULL;
+}
+
+/* A Host name to accept: a name, ".domain" (it and its subdomains), an IP
+ * address, or "*"; no port, since ports are not compared. Lower-cased in
+ * place. */
+static const char *check_allowed_host(char *text)
+{
+    for (char *p = text; *p != '\0'; p++)
+        *p = (char)(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
+    if (strcmp(text, "*") == 0)
+        return NULL;
+    const char *name = text[0] == '.' ? text + 1 : text;
+    size_t len = strlen(name);
+    if (len > 0 && name[0] != '[' && strchr(name, ':') != NULL)
+        return "a host name without a port (ports are not compared): dsond.example.com; an IPv6 "
+               "address goes in brackets";
+    if (!is_host(name, len) || (name != text && name[0] == '['))
+        return "expected a host name (dsond.internal), .domain for it and its subdomains, an IP "
+               "address, or *";
+    return NULL;
+}
+
+/* One origin or host (a flag) or a comma-separated list of them (the
+ * environment), each checked and added. */
+static int apply_list(struct config *config, const struct option_spec *spec, const char *value,
+                      bool from_env)
+{
+    bool origins = spec->kind == OPT_ORIGINS;
+    char *copy = strdup(value), *save = NULL;
+    int rc = copy != NULL ? 0 : CONFIG_EXIT_CONFIG;
+    size_t added = 0;
+    for (char *part = copy != NULL ? strtok_r(copy, from_env ? "," : "", &save) : NULL;
+         part != NULL && rc == 0; part = strtok_r(NULL, ",", &save)) {
+        while (*part == ' ' || *part == '\t')
+            part++;
+        size_t len = strlen(part);
+        while (len > 0 && (part[len - 1] == ' ' || part[len - 1] == '\t'))
+            part[--len] = '\0';
+        if (len == 0 && from_env)
+            continue;
+        const char *why = len == 0    ? "must not be empty"
+                          : origins ? check_origin(part)
+                                    : check_allowed_host(part);
+        if (why != NULL) {
+            rc = bad_value(spec, value, from_env, why);
+            break;
+        }
+        rc = add_item(origins ? &config->cors_origins : &config->allowed_hosts,
+                      origins ? &config->cors_origin_count : &config->allowed_host_count,
+                      part) == 0
+                 ? 0
+                 : CONFIG_EXIT_CONFIG;
+        added++;
+    }
+    if (rc == 0 && added == 0)
+        rc = bad_value(spec, value, from_env, "must not be empty");
+    free(copy);
+    return rc;
+}
+
 static int apply(struct config *config, const struct option_spec *spec, const char *value,
                  bool from_env)
 {
     unsigned long long number;
     switch (spec->kind) {
+    case OPT_ORIGINS:
+    case OPT_HOSTS:
+        return apply_list(config, spec, value, from_env);
     case OPT_PATH:
         if (value[0] == '\0')
             return bad_value(spec, value, from_env, "must not be empty");
@@ -481,7 +648,7 @@ int config_load(struct config *config, int argc, char **argv)
     }
 
     /* Environment first, so that flags given afterwards replace it. */
-    bool roots_from_flags = false;
+    bool roots_from_flags = false, origins_from_flags = false, hosts_from_flags = false;
     bool token_from_env = getenv("DSOND_TOKEN_FILE") != NULL;
     for (size_t i = 0; i < OPTION_COUNT; i++) {
         const char *value = getenv(options[i].env);
@@ -547,6 +714,14 @@ int config_load(struct config *config, int argc, char **argv)
             config->content_root_count = 0;
             roots_from_flags = true;
         }
+        if (spec->kind == OPT_ORIGINS && !origins_from_flags) {
+            free_items(&config->cors_origins, &config->cors_origin_count);
+            origins_from_flags = true;
+        }
+        if (spec->kind == OPT_HOSTS && !hosts_from_flags) {
+            free_items(&config->allowed_hosts, &config->allowed_host_count);
+            hosts_from_flags = true;
+        }
         int rc = apply(config, spec, value, false);
         if (rc != 0)
             return rc;
@@ -585,6 +760,8 @@ void config_free(struct config *config)
     for (size_t i = 0; i < config->content_root_count; i++)
         free(config->content_roots[i]);
     free(config->content_roots);
+    free_items(&config->cors_origins, &config->cors_origin_count);
+    free_items(&config->allowed_hosts, &config->allowed_host_count);
     free(config->ingest_as);
     for (size_t i = 0; i < config->file_count; i++)
         free(config->files[i]);
@@ -663,6 +840,13 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "writes_need_token", json_boolean(config->token != NULL));
         json_object_set_new(object, "allow_anonymous_writes",
                             json_boolean(config->allow_anonymous_writes));
+        json_t *origins = json_array(), *hosts = json_array();
+        for (size_t i = 0; i < config->cors_origin_count; i++)
+            json_array_append_new(origins, json_string(config->cors_origins[i]));
+        for (size_t i = 0; i < config->allowed_host_count; i++)
+            json_array_append_new(hosts, json_string(config->allowed_hosts[i]));
+        json_object_set_new(object, "cors_origins", origins);
+        json_object_set_new(object, "allowed_hosts", hosts);
     }
     char *text = object != NULL ? json_dumps(object, JSON_COMPACT) : NULL;
     json_decref(object);

@@ -49,6 +49,13 @@ struct config {
     char *token_file;       /* as given, or NULL */
     char *token;            /* the file's first line; NULL when no token_file */
     bool allow_anonymous_writes; /* serve on a non-loopback address without a token */
+    /* browsers: origins whose pages may call the API (lower case
+     * "scheme://host[:port]", or "*"), and Host names accepted besides the
+     * listen address (lower case; ".domain" for it and its subdomains, "*") */
+    char **cors_origins;
+    size_t cors_origin_count;
+    char **allowed_hosts;
+    size_t allowed_host_count;
     /* ingest only */
     char *ingest_as;        /* content path for the single FILE, or NULL */
     char **files;

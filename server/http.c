@@ -42,6 +42,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "access.h"
 #include "api.h"
 #include "api_files.h"
 #include "api_health.h"
@@ -50,9 +51,11 @@
 #include "api_scan.h"
 #include "api_transforms.h"
 #include "cache.h"
+#include "compress.h"
 #include "conns.h"
 #include "log.h"
 #include "metrics.h"
+#include "negotiate.h"
 #include "roots.h"
 #include "scan.h"
 #include "rig_cache.h"
@@ -76,6 +79,10 @@
  * GET /healthz 200) rather than left in the listen queue: an eighth more,
  * at least 16. */
 #define HTTP_OVERFLOW_SLOTS(max) ((max) / 8 > 16 ? (max) / 8 : 16u)
+/* Answers shorter than this go uncompressed whatever the client accepts:
+ * a gzip header and trailer are 18 bytes, and below a kilobyte a
+ * compressed answer still takes one packet. */
+#define HTTP_COMPRESS_MIN_BYTES 1024
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -123,6 +130,7 @@ struct http_server {
     struct MHD_Daemon *daemon;
     const struct config *config;
     struct conns *conns;       /* every connection's deadline (conns.c) */
+    struct access *access;     /* Host, Origin and CORS (access.c) */
     struct cache *writer;
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
@@ -190,6 +198,11 @@ struct http_request {
     bool too_large;
     bool answered;
     bool authorized;        /* got past the token check (always, for reads) */
+    char *accept_encoding;  /* every Accept-Encoding line joined, or NULL */
+    const char *origin;     /* the Origin to answer with CORS headers, or NULL (MHD's copy) */
+    bool options;           /* an OPTIONS request, answered with `allowed` after its body */
+    char allowed[64];
+    enum access_origin from;
     unsigned status;
     size_t bytes_out;
 };
@@ -450,60 +463,6 @@ static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
         snprintf(out + i * 2, 3, "%02x", bytes[i]);
 }
 
-/*
- * Whether an If-None-Match value (a list of entity tags, or "*") matches
- * the tag whose opaque part is `hex`. Comparison is weak, as RFC 9110 wants
- * for If-None-Match: W/"x" matches "x". Unquoted tags, which some clients
- * send, are compared as they are.
- */
-static bool etag_list_matches(const char *list, const char *hex)
-{
-    size_t hex_len = strlen(hex);
-    const char *p = list;
-    for (;;) {
-        while (*p == ' ' || *p == '\t' || *p == ',')
-            p++;
-        if (*p == '\0')
-            return false;
-        if (*p == '*')
-            return true;
-        if (p[0] == 'W' && p[1] == '/')
-            p += 2;
-        const char *start, *end;
-        if (*p == '"') {
-            start = ++p;
-            end = strchr(start, '"');
-            if (end == NULL)
-                return false;
-            p = end + 1;
-        } else {
-            start = p;
-            while (*p != '\0' && *p != ',' && *p != ' ' && *p != '\t')
-                p++;
-            end = p;
-        }
-        if ((size_t)(end - start) == hex_len && memcmp(start, hex, hex_len) == 0)
-            return true;
-    }
-}
-
-struct etag_check {
-    const char *hex;
-    bool matched;
-};
-
-static enum MHD_Result check_if_none_match(void *cls, enum MHD_ValueKind kind, const char *key,
-                                           const char *value)
-{
-    struct etag_check *check = cls;
-    (void)kind;
-    /* Every If-None-Match header counts, as if they were one list. */
-    if (key != NULL && value != NULL && strcasecmp(key, MHD_HTTP_HEADER_IF_NONE_MATCH) == 0 &&
-        etag_list_matches(value, check->hex))
-        check->matched = true;
-    return MHD_YES;
-}
-
 /* Logs an upload's outcome: what was stored, or why it was refused. */
 static void log_ingest(const struct http_request *req, const struct api_reply *reply)
 {
@@ -532,6 +491,64 @@ struct extra_header {
     const char *value;
 };
 
+/* Every value of request header `name`, joined with ", " as RFC 9110
+ * allows for lists (new), or NULL when there is none or no memory. */
+static char *header_joined(struct MHD_Connection *connection, const char *name);
+
+/*
+ * What every answer carries: its request id, no-cache, Vary (the coding of
+ * any answer depends on Accept-Encoding, and with --cors-origin its headers
+ * on Origin), CORS headers for a listed origin, and Connection: close while
+ * draining or after a refused framing.
+ */
+static void add_common_headers(struct MHD_Response *response, struct http_server *server,
+                               const struct http_request *req)
+{
+    MHD_add_response_header(response, "X-Request-ID", req->request_id);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    bool cors = access_has_cors(server->access);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_VARY,
+                            cors ? "Accept-Encoding, Origin" : "Accept-Encoding");
+    if (req->origin != NULL) {
+        MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN,
+                                req->origin);
+        MHD_add_response_header(response, "Access-Control-Expose-Headers",
+                                ACCESS_EXPOSE_HEADERS);
+    }
+    /* While draining, keep-alive clients are told to go elsewhere; after
+     * a refused framing nothing more can be read from the connection. */
+    if (atomic_load(&server->draining) || req->must_close)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+}
+
+/*
+ * `*text` (owned, `*len` bytes) in the content coding the request accepts:
+ * replaced by its compressed bytes, and the coding returned, when the
+ * client takes gzip or deflate and the text is long enough; else left as
+ * it is (also when memory runs out) and identity returned.
+ */
+static enum negotiate_coding choose_coding(const struct http_request *req, size_t len)
+{
+    enum negotiate_coding coding =
+        negotiate_coding(req->accept_encoding, len >= HTTP_COMPRESS_MIN_BYTES);
+    /* NONE was refused 406 before the request ran; an answer that is
+     * sent anyway (a refusal) goes as it is. */
+    return coding == NEGOTIATE_NONE || len == 0 ? NEGOTIATE_IDENTITY : coding;
+}
+
+static enum negotiate_coding encode_text(enum negotiate_coding coding, char **text, size_t *len)
+{
+    char *compressed = NULL;
+    size_t compressed_len = 0;
+    if (coding == NEGOTIATE_IDENTITY ||
+        compress_body(coding == NEGOTIATE_GZIP, *text, *len, &compressed, &compressed_len) != 0)
+        return NEGOTIATE_IDENTITY;
+    free(*text);
+    *text = compressed;
+    *len = compressed_len;
+    return coding;
+}
+
 static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http_server *server,
                                   struct http_request *req, struct api_reply *reply,
                                   struct extra_header extra)
@@ -539,7 +556,8 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     char *text = NULL;
     size_t len = 0;
     unsigned status = reply->status;
-    char etag[68] = "";
+    char etag[80] = "";
+    char hex[65] = "";
     if (reply->is_problem && reply->body != NULL)
         json_object_set_new(reply->body, "request_id", json_string(req->request_id));
     if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
@@ -555,39 +573,45 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         len = reply->text_len;
         reply->text = NULL;
     } else if (reply->body != NULL) {
-        text = json_dumps(reply->body, JSON_COMPACT | JSON_REAL_PRECISION(17));
-        if (text != NULL) {
-            len = strlen(text);
-            /* One answer per line reads better in a terminal; json_dumps
-             * gives no spare byte, so grow by one. */
-            char *with_newline = realloc(text, len + 2);
-            if (with_newline != NULL) {
-                text = with_newline;
-                text[len++] = '\n';
-                text[len] = '\0';
-            }
-        }
+        text = api_json_text(reply->body, &len);
     }
+    enum negotiate_coding coding = text != NULL ? choose_coding(req, len) : NEGOTIATE_IDENTITY;
+    const char *suffix = coding == NEGOTIATE_GZIP ? "-gzip" : coding == NEGOTIATE_DEFLATE ? "-deflate" : "";
     if (text != NULL && status == 200 && !reply->is_problem && req->route != NULL &&
         (req->route->flags & ROUTE_ETAG)) {
         /* The tag is the hash of the very bytes sent (equal answers, equal
          * tags), unless core gave one: a transform answer's is the hash of
-         * its inputs, which names the same bytes without hashing 100 KB. */
-        struct etag_check check = {NULL, false};
-        char hex[65];
+         * its inputs, which names the same bytes without hashing 100 KB.
+         * Each coding is a representation of its own, with a tag of its
+         * own (RFC 9110 8.8.3): the coding's name after the hash. */
         if (reply->tag[0] != '\0')
             memcpy(hex, reply->tag, sizeof hex);
         else
             sha256_hex(text, len, hex);
-        snprintf(etag, sizeof etag, "\"%s\"", hex);
-        check.hex = hex;
-        MHD_get_connection_values(connection, MHD_HEADER_KIND, check_if_none_match, &check);
-        if (check.matched) {
+        snprintf(etag, sizeof etag, "\"%s%s\"", hex, suffix);
+        char tag[80];
+        snprintf(tag, sizeof tag, "%s%s", hex, suffix);
+        char *if_none_match = header_joined(connection, MHD_HTTP_HEADER_IF_NONE_MATCH);
+        bool matched = if_none_match != NULL && (negotiate_etag_is_any(if_none_match) ||
+                                                 negotiate_etag_listed(if_none_match, tag, true));
+        free(if_none_match);
+        if (matched) {
             free(text);
             text = NULL;
             len = 0;
             status = 304;
         }
+    } else if (req->route != NULL && (req->route->flags & ROUTE_WRITE) && status >= 200 &&
+               status < 300 && reply->tag[0] != '\0') {
+        /* A write's tag is the stored file's, what If-Match compares. */
+        snprintf(etag, sizeof etag, "\"%s\"", reply->tag);
+    }
+    if (text != NULL && coding != NEGOTIATE_IDENTITY &&
+        encode_text(coding, &text, &len) == NEGOTIATE_IDENTITY) {
+        /* No memory to compress: the identity representation, and its tag. */
+        coding = NEGOTIATE_IDENTITY;
+        if (hex[0] != '\0')
+            snprintf(etag, sizeof etag, "\"%s\"", hex);
     }
     struct MHD_Response *response =
         text != NULL ? MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE)
@@ -600,16 +624,16 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
                                 reply->is_problem ? "application/problem+json"
                                                   : "application/json");
-    MHD_add_response_header(response, "X-Request-ID", req->request_id);
-    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    if (text != NULL && coding != NEGOTIATE_IDENTITY)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
+                                negotiate_coding_name(coding));
     if (etag[0] != '\0')
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
+    if (reply->location != NULL && status == 201)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_LOCATION, reply->location);
     if (extra.name != NULL)
         MHD_add_response_header(response, extra.name, extra.value);
-    /* While draining, keep-alive clients are told to go elsewhere; after
-     * a refused framing nothing more can be read from the connection. */
-    if (atomic_load(&server->draining) || req->must_close)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    add_common_headers(response, server, req);
     enum MHD_Result result = MHD_queue_response(connection, status, response);
     MHD_destroy_response(response);
     req->answered = true;
@@ -617,6 +641,8 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     req->bytes_out = len;
     json_decref(reply->body);
     reply->body = NULL;
+    free(reply->location);
+    reply->location = NULL;
     return result;
 }
 
@@ -680,7 +706,120 @@ static const struct route *find_route(const char *path, const char *method, char
         if (method_matches && found == NULL)
             found = r;
     }
+    /* Every path answers OPTIONS itself (send_options). */
+    if (*path_route != NULL)
+        strncat(allowed, ", OPTIONS", allowed_size - strlen(allowed) - 1);
     return found;
+}
+
+/* What OPTIONS * (the server as a whole) allows: every method of the table. */
+static void all_methods(char *allowed, size_t allowed_size)
+{
+    static const char *const order[] = {"GET", "HEAD", "POST", "PUT", "DELETE", NULL};
+    allowed[0] = '\0';
+    for (int m = 0; order[m] != NULL; m++) {
+        bool used = strcmp(order[m], "HEAD") == 0;
+        for (size_t i = 0; i < ROUTE_COUNT && !used; i++)
+            used = strcmp(routes[i].method, order[m]) == 0;
+        if (!used)
+            continue;
+        if (allowed[0] != '\0')
+            strncat(allowed, ", ", allowed_size - strlen(allowed) - 1);
+        strncat(allowed, order[m], allowed_size - strlen(allowed) - 1);
+    }
+    strncat(allowed, ", OPTIONS", allowed_size - strlen(allowed) - 1);
+}
+
+struct joined {
+    const char *name;
+    char *text;
+    bool failed;
+};
+
+static enum MHD_Result join_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                   const char *value)
+{
+    struct joined *j = cls;
+    (void)kind;
+    if (key == NULL || value == NULL || strcasecmp(key, j->name) != 0 || j->failed)
+        return MHD_YES;
+    size_t had = j->text != NULL ? strlen(j->text) : 0, add = strlen(value);
+    char *bigger = realloc(j->text, had + add + 3);
+    if (bigger == NULL) {
+        j->failed = true;
+        return MHD_NO;
+    }
+    if (had > 0) {
+        memcpy(bigger + had, ", ", 2);
+        had += 2;
+    }
+    memcpy(bigger + had, value, add + 1);
+    j->text = bigger;
+    return MHD_YES;
+}
+
+static char *header_joined(struct MHD_Connection *connection, const char *name)
+{
+    struct joined j = {name, NULL, false};
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, join_header, &j);
+    if (j.failed) {
+        free(j.text);
+        return NULL;
+    }
+    return j.text;
+}
+
+char *api_header(const struct api_request *request, const char *name)
+{
+    return header_joined(request->connection, name);
+}
+
+static enum MHD_Result count_host(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value)
+{
+    unsigned *count = cls;
+    (void)kind;
+    (void)value;
+    if (key != NULL && strcasecmp(key, MHD_HTTP_HEADER_HOST) == 0)
+        (*count)++;
+    return MHD_YES;
+}
+
+/*
+ * OPTIONS on a path dsond has (or on "*"): 204 with Allow. A browser's
+ * preflight (Origin and Access-Control-Request-Method) from a
+ * --cors-origin also gets what it may send: methods, headers, how long to
+ * remember; from any other origin it is refused, 403 origin-not-allowed,
+ * which the browser then reports to the page.
+ */
+static enum MHD_Result send_options(struct MHD_Connection *connection, struct http_server *server,
+                                    struct http_request *req, const char *allowed,
+                                    enum access_origin from)
+{
+    bool preflight = from != ACCESS_NO_ORIGIN &&
+                     MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                 "Access-Control-Request-Method") != NULL;
+    if (preflight && from == ACCESS_ORIGIN_FOREIGN)
+        return send_error(connection, server, req, 403, "origin-not-allowed",
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
+                          "pages of this origin may not call dsond; an operator allows one with "
+                          "--cors-origin ORIGIN");
+    struct MHD_Response *response =
+        MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    if (response == NULL)
+        return MHD_NO;
+    MHD_add_response_header(response, MHD_HTTP_HEADER_ALLOW, allowed);
+    if (preflight && req->origin != NULL) {
+        MHD_add_response_header(response, "Access-Control-Allow-Methods", allowed);
+        MHD_add_response_header(response, "Access-Control-Allow-Headers", ACCESS_ALLOW_HEADERS);
+        MHD_add_response_header(response, "Access-Control-Max-Age", ACCESS_MAX_AGE);
+    }
+    add_common_headers(response, server, req);
+    enum MHD_Result result = MHD_queue_response(connection, 204, response);
+    MHD_destroy_response(response);
+    req->answered = true;
+    req->status = 204;
+    return result;
 }
 
 /*
@@ -811,6 +950,8 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     if (text == NULL)
         return send_error(connection, server, req, 500, "out-of-memory", no_header,
                           "cannot render the metrics");
+    /* Prometheus asks for gzip; a scrape of every route is some 40 KB. */
+    enum negotiate_coding coding = encode_text(choose_coding(req, len), &text, &len);
     struct MHD_Response *response =
         MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE);
     if (response == NULL) {
@@ -818,10 +959,10 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
         return MHD_NO;
     }
     MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
-    MHD_add_response_header(response, "X-Request-ID", req->request_id);
-    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-    if (atomic_load(&server->draining) || req->must_close)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    if (coding != NEGOTIATE_IDENTITY)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
+                                negotiate_coding_name(coding));
+    add_common_headers(response, server, req);
     enum MHD_Result result = MHD_queue_response(connection, 200, response);
     MHD_destroy_response(response);
     req->answered = true;
@@ -1188,6 +1329,44 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                               "a moment",
                               server->config->max_connections);
     }
+    /* Before anything is looked up: a name that is not dsond's may be a
+     * web page's own, pointed at this address (access.h). */
+    const char *host = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                   MHD_HTTP_HEADER_HOST);
+    unsigned hosts = 0;
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, count_host, &hosts);
+    enum access_host host_verdict =
+        hosts > 1 ? ACCESS_HOST_INVALID : access_check_host(server->access, host);
+    if (hosts > 1)
+        return send_error(connection, server, req, 400, "invalid-host", no_header,
+                          "the request has %u Host headers; it may have one", hosts);
+    if (host_verdict == ACCESS_HOST_INVALID)
+        return send_error(connection, server, req, 400, "invalid-host", no_header,
+                          "Host \"%.200s\" is not a host name or IP address with an optional "
+                          "port",
+                          host);
+    if (host_verdict == ACCESS_HOST_UNKNOWN)
+        return send_error(connection, server, req, 421, "misdirected-host", no_header,
+                          "dsond does not answer to the name \"%.200s\" (Host); it answers to "
+                          "its --listen address, localhost and loopback addresses, and the names "
+                          "given with --allowed-host",
+                          host);
+    const char *origin = MHD_lookup_connection_value(connection, MHD_HEADER_KIND, "Origin");
+    enum access_origin from = access_check_origin(server->access, origin, host);
+    if (from == ACCESS_ORIGIN_LISTED)
+        req->origin = origin;
+    /* OPTIONS is answered once its (empty) body is read, unlike the
+     * refusals here: an answer queued before then closes the connection,
+     * and browsers send a preflight before many requests. */
+    bool any = strcmp(req->path, "*") == 0;
+    if (strcmp(method, "OPTIONS") == 0 && (any || path_route != NULL)) {
+        if (any)
+            all_methods(allowed, sizeof allowed);
+        snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
+        req->options = true;
+        req->from = from;
+        return MHD_YES;
+    }
     if (path_route == NULL)
         return send_error(connection, server, req, 404, "route-not-found", no_header,
                           "no route %.200s; see GET / for the routes", req->path);
@@ -1197,6 +1376,29 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "%s is not allowed on %.200s; allowed: %s", method, req->path,
                           allowed);
     req->route_name = req->route->name;
+    /* What the client can take: JSON (text for /metrics), and a coding. */
+    const char *produces = (req->route->flags & ROUTE_METRICS) ? "text/plain" : "application/json";
+    char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);
+    bool acceptable = negotiate_accepts_type(accept, produces);
+    free(accept);
+    if (!acceptable)
+        return send_error(connection, server, req, 406, "not-acceptable", no_header,
+                          "%s %s answers %s, which the Accept header excludes", method,
+                          req->route->name, produces);
+    req->accept_encoding = header_joined(connection, MHD_HTTP_HEADER_ACCEPT_ENCODING);
+    if (req->accept_encoding != NULL &&
+        negotiate_coding(req->accept_encoding, true) == NEGOTIATE_NONE)
+        return send_error(connection, server, req, 406, "not-acceptable", no_header,
+                          "Accept-Encoding \"%.200s\" refuses identity and allows neither gzip "
+                          "nor deflate, the codings dsond has",
+                          req->accept_encoding);
+    /* A browser's write from a page of another origin, which the page could
+     * send without asking (a form, a fetch without preflight). */
+    if ((req->route->flags & ROUTE_WRITE) && from == ACCESS_ORIGIN_FOREIGN)
+        return send_error(connection, server, req, 403, "origin-not-allowed", no_header,
+                          "%s %s changes the cache, and pages of origin \"%.200s\" may not; "
+                          "an operator allows one with --cors-origin ORIGIN",
+                          method, req->route->name, origin);
     /* Before the body is read: a write without the token goes no further. */
     unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
     if (denied == 401)
@@ -1210,6 +1412,27 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 403, "forbidden", no_header,
                           "the bearer token is not the one this server was given");
     req->authorized = true;
+    /* A write's body is one of the upload kinds: never what a web form or a
+     * request without preflight sends (urlencoded, multipart, text/plain).
+     * Without Content-Type (curl -T) the bytes say what it is. */
+    const char *type = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                   MHD_HTTP_HEADER_CONTENT_TYPE);
+    if ((req->route->flags & ROUTE_WRITE) && type != NULL && !negotiate_upload_type(type))
+        return send_error(connection, server, req, 415, "unsupported-media-type", no_header,
+                          "%s %s takes a body of type %s (or none named), not \"%.100s\"", method,
+                          req->route->name, NEGOTIATE_UPLOAD_TYPES, type);
+    char *coding = header_joined(connection, MHD_HTTP_HEADER_CONTENT_ENCODING);
+    bool readable = coding == NULL || negotiate_request_coding(coding);
+    if (!readable) {
+        enum MHD_Result refused = send_error(
+            connection, server, req, 415, "unsupported-content-encoding", no_header,
+            "Content-Encoding \"%.100s\": dsond reads bodies as they are, gzip or deflate "
+            "(zlib), in one coding",
+            coding);
+        free(coding);
+        return refused;
+    }
+    free(coding);
     /* An upload without either header has no body by definition (RFC 9112
      * 6.3): most likely a client that forgot it, or one that means to send
      * it until it closes, which HTTP/1.1 requests cannot do. */
@@ -1295,6 +1518,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         return send_error(connection, server, req, 413, "body-too-large", no_header,
                           "the body is past the limit of %zu bytes (max_body_bytes)",
                           server->config->limits.body_bytes);
+    if (req->options)
+        return send_options(connection, server, req, req->allowed, req->from);
     if (req->route->flags & ROUTE_METRICS)
         return send_metrics(connection, server, req);
     struct api_reply reply = {0};
@@ -1347,6 +1572,7 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     }
     if (req->in_flight)
         atomic_fetch_sub(&server->in_flight, 1);
+    free(req->accept_encoding);
     free(req->body);
     free(req->path);
     free(req);
@@ -1564,6 +1790,8 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                 config->listen_host);
         goto fail;
     }
+    if (access_new(config, is_loopback(&address), &server->access, err) != 0)
+        goto fail;
     if (config->token != NULL) {
         struct sha256 ctx;
         sha256_init(&ctx);
@@ -1733,6 +1961,7 @@ void http_stop(struct http_server *server)
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
     roots_free(server->roots);
+    access_free(server->access);
     json_decref(server->scan_report);
     metrics_free(server->metrics);
     pthread_mutex_destroy(&server->stats_lock);

@@ -321,9 +321,12 @@ static int healthcheck(const struct config *config)
         fprintf(stderr, "dsond healthcheck: cannot connect to %s:%s\n", host, port);
         goto out;
     }
-    char request[256], answer[64] = "";
+    char request[400], answer[64] = "";
+    /* Host as a URL writes it (an IPv6 address in brackets), with the port. */
+    bool ipv6 = strchr(host, ':') != NULL;
     int len = snprintf(request, sizeof request,
-                       "GET /healthz HTTP/1.1\r\nHost: %s\r\nConnection: close\r\n\r\n", host);
+                       "GET /healthz HTTP/1.1\r\nHost: %s%s%s:%s\r\nConnection: close\r\n\r\n",
+                       ipv6 ? "[" : "", host, ipv6 ? "]" : "", port);
     if (write(fd, request, (size_t)len) != len)
         goto out;
     ssize_t got = read(fd, answer, sizeof answer - 1);
