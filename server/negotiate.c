@@ -156,13 +156,14 @@ enum negotiate_coding negotiate_coding(const char *accept_encoding, bool worth_i
             *slot = e.q;
     }
     /* What is not named takes "*"'s q, or is refused; identity is acceptable
-     * unless refused by name or by "*". */
+     * unless refused by name or by "*", and unnamed it comes last: a client
+     * that names a coding wants it. */
     if (gzip < 0)
         gzip = star > 0 ? star : 0;
     if (deflate < 0)
         deflate = star > 0 ? star : 0;
     if (identity < 0)
-        identity = star >= 0 ? star : 1000;
+        identity = star >= 0 ? star : 1;
     enum negotiate_coding coding = gzip >= deflate ? NEGOTIATE_GZIP : NEGOTIATE_DEFLATE;
     int coding_q = gzip >= deflate ? gzip : deflate;
     if (coding_q > 0 && (worth_it || identity == 0) && coding_q >= identity)

@@ -33,7 +33,8 @@ enum negotiate_coding {
  * Accept-Encoding field (NULL: identity; empty: identity only, as RFC 9110
  * says). `worth_it`: the answer is large enough to compress. Among the
  * acceptable codings, the highest q wins; gzip over deflate, and a coding
- * over identity, at equal q; when the answer is not worth compressing,
+ * over identity, at equal q (identity not named counts least: "gzip;q=0.5"
+ * still asks for gzip); when the answer is not worth compressing,
  * identity unless it is refused ("identity;q=0", or "*;q=0" without an
  * identity element). NEGOTIATE_NONE when identity is refused and neither
  * gzip (or x-gzip) nor deflate is acceptable.

@@ -340,6 +340,17 @@ static size_t on_header(char *data, size_t size, size_t count, void *context)
 {
     struct api_response *r = context;
     size_t n = size * count;
+    if (n >= 5 && strncmp(data, "HTTP/", 5) == 0) {
+        free(r->headers);
+        r->headers = NULL;
+    }
+    size_t had = r->headers != NULL ? strlen(r->headers) : 0;
+    char *bigger = realloc(r->headers, had + n + 1);
+    if (bigger != NULL) {
+        memcpy(bigger + had, data, n);
+        bigger[had + n] = '\0';
+        r->headers = bigger;
+    }
     const char *colon = memchr(data, ':', n);
     if (colon == NULL) {
         /* A new status line (after 100 Continue, say) starts a new header set. */
@@ -454,8 +465,26 @@ void api_response_free(struct api_response *response)
     if (response == NULL)
         return;
     free(response->body);
+    free(response->headers);
     json_decref(response->json);
     memset(response, 0, sizeof *response);
+}
+
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size)
+{
+    size_t len = strlen(name);
+    for (const char *line = response->headers; line != NULL && *line != '\0';) {
+        const char *end = strchr(line, '\n');
+        if (strncasecmp(line, name, len) == 0 && line[len] == ':') {
+            const char *value = line + len + 1;
+            size_t n = (size_t)((end != NULL ? end : value + strlen(value)) - value);
+            copy_header_value(out, size, value, n);
+            return true;
+        }
+        line = end != NULL ? end + 1 : NULL;
+    }
+    return false;
 }
 
 int api_get(const struct api_server *server, const char *path, struct api_response *out)

@@ -65,6 +65,7 @@ struct api_response {
     size_t body_len;
     json_t *json;           /* body parsed with json_loadb, or NULL */
     char error[256];        /* curl's error text when status is 0 */
+    char *headers;          /* the final answer's header lines as received, or NULL */
 };
 
 /*
@@ -77,6 +78,11 @@ int api_request(const struct api_server *server, const char *method, const char 
                 struct api_response *out);
 
 void api_response_free(struct api_response *response);
+
+/* The value of the answer's header `name` (case-insensitive; the first of
+ * several) into `out`; false when it has none. */
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size);
 
 /* Shorthands. */
 int api_get(const struct api_server *server, const char *path, struct api_response *out);

@@ -1044,15 +1044,15 @@ TEST(unknown_routes_and_wrong_methods)
     static const struct {
         const char *method, *path, *allow;
     } wrong[] = {
-        {"DELETE", "/v1/files", "GET, HEAD, POST"},
-        {"PUT", "/v1/files", "GET, HEAD, POST"},
-        {"PATCH", "/v1/transforms", "GET, HEAD, POST"},
-        {"DELETE", "/v1/transforms", "GET, HEAD, POST"},
-        {"POST", "/v1/nodes", "GET, HEAD"},
-        {"POST", "/v1/unresolved", "GET, HEAD"},
-        {"PUT", "/healthz", "GET, HEAD"},
-        {"POST", "/v1/files/data/x.dsf", "GET, HEAD, PUT, DELETE"},
-        {"PATCH", "/v1/files/data/x.dsf", "GET, HEAD, PUT, DELETE"},
+        {"DELETE", "/v1/files", "GET, HEAD, POST, OPTIONS"},
+        {"PUT", "/v1/files", "GET, HEAD, POST, OPTIONS"},
+        {"PATCH", "/v1/transforms", "GET, HEAD, POST, OPTIONS"},
+        {"DELETE", "/v1/transforms", "GET, HEAD, POST, OPTIONS"},
+        {"POST", "/v1/nodes", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/unresolved", "GET, HEAD, OPTIONS"},
+        {"PUT", "/healthz", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/files/data/x.dsf", "GET, HEAD, PUT, DELETE, OPTIONS"},
+        {"PATCH", "/v1/files/data/x.dsf", "GET, HEAD, PUT, DELETE, OPTIONS"},
     };
     for (size_t i = 0; i < sizeof wrong / sizeof wrong[0]; i++) {
         api_request(&s, wrong[i].method, wrong[i].path, NULL, 0, NULL, &r);

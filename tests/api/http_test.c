@@ -231,7 +231,7 @@ static void check_problem_at(const struct raw_reply *r, int status, const char *
 /* GET /healthz answers 200 with its one known body. */
 static void check_healthz_at(int port, const char *after, const char *file, int line)
 {
-    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
     raw_exchange(port, request, sizeof request - 1, 5.0, &r);
     if (r.status != 200 || r.body == NULL || strcmp(r.body, HEALTHZ_ANSWER) != 0)
@@ -258,7 +258,7 @@ static char *padded_request(const char *path, size_t target_pad, size_t pad, siz
     p += sprintf(p, "GET %s", path);
     memset(p, 'a', target_pad);
     p += target_pad;
-    p += sprintf(p, " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n");
+    p += sprintf(p, " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n");
     for (size_t i = 0; i < count; i++) {
         p += sprintf(p, "X-Pad-%zu: ", i);
         memset(p, 'b', pad / count);
@@ -284,38 +284,38 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
         const char *code;
     } cases[] = {
         {"two different Content-Length values",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\n"
          "hello!",
          400, "invalid-content-length"},
         {"Content-Length with chunked",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\n"
          "Transfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n",
          400, "invalid-content-length"},
         {"Transfer-Encoding: gzip",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: gzip\r\n\r\nabc", 400,
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip\r\n\r\nabc", 400,
          "invalid-transfer-encoding"},
         {"chunked not last",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked, gzip\r\n\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked, gzip\r\n\r\n"
          "3\r\nabc\r\n0\r\n\r\n",
          400, "invalid-transfer-encoding"},
         {"chunked twice",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n"
          "Transfer-Encoding: chunked\r\n\r\n3\r\nabc\r\n0\r\n\r\n",
          400, "invalid-transfer-encoding"},
         {"a coding before chunked",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: gzip, chunked\r\n\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip, chunked\r\n\r\n"
          "3\r\nabc\r\n0\r\n\r\n",
          501, "unsupported-transfer-encoding"},
-        {"HTTP/1.2", "GET /healthz HTTP/1.2\r\nHost: t\r\n\r\n", 505,
+        {"HTTP/1.2", "GET /healthz HTTP/1.2\r\nHost: localhost\r\n\r\n", 505,
          "http-version-not-supported"},
-        {"HTTP/1.9", "GET /v1/files HTTP/1.9\r\nHost: t\r\n\r\n", 505,
+        {"HTTP/1.9", "GET /v1/files HTTP/1.9\r\nHost: localhost\r\n\r\n", 505,
          "http-version-not-supported"},
-        {"PUT without a length", "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\n\r\n", 411,
+        {"PUT without a length", "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\n\r\n", 411,
          "length-required"},
-        {"POST /v1/files without a length", "POST /v1/files HTTP/1.1\r\nHost: t\r\n\r\n", 411,
+        {"POST /v1/files without a length", "POST /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n", 411,
          "length-required"},
         {"Content-Length past --max-body-bytes",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 5000\r\n\r\nabc", 413,
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5000\r\n\r\nabc", 413,
          "body-too-large"},
         {"a chunked body past --max-body-bytes", NULL, 413, "body-too-large"},
     };
@@ -327,7 +327,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
              * then read whole, so the connection could go on but for the
              * Connection: close asked). */
             char *p = chunked;
-            p += sprintf(p, "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+            p += sprintf(p, "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                             "Transfer-Encoding: chunked\r\n\r\n");
             for (int c = 0; c < 3; c++) {
                 p += sprintf(p, "258\r\n");
@@ -381,7 +381,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
     /* The same Content-Length twice is no ambiguity (RFC 9110 8.6). */
     char twice[1024];
     snprintf(twice, sizeof twice,
-             "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+             "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
              "Content-Length: %zu\r\nContent-Length: %zu\r\n\r\n%s",
              strlen(FIGURE), strlen(FIGURE), FIGURE);
     raw_exchange(s.port, twice, strlen(twice), 5.0, &r);
@@ -410,20 +410,20 @@ TEST(what_libmicrohttpd_refuses_itself_still_closes)
     } cases[] = {
         {"a request line without a space (closed unanswered)", "GETnospace\r\n\r\n", 0},
         {"an HTTP/0.9 request line", "GET /healthz\r\n\r\n", 400},
-        {"HTTP/0.9 named", "GET /healthz HTTP/0.9\r\nHost: t\r\n\r\n", 505},
-        {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: t\r\n\r\n", 505},
+        {"HTTP/0.9 named", "GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n", 505},
+        {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n", 505},
         {"Content-Length: abc",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: abc\r\n\r\n", 400},
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: abc\r\n\r\n", 400},
         {"Content-Length past 2^64",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 99999999999999999999\r\n\r\n",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 99999999999999999999\r\n\r\n",
          413},
-        {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: t\r\nnonsense\r\n\r\n",
+        {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n",
          400},
         {"a chunk size that is not hex",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
          400},
         {"a chunk size past 2^64",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nTransfer-Encoding: chunked\r\n\r\n"
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\n"
          "10000000000000000\r\nab\r\n",
          413},
     };
@@ -469,7 +469,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
         return;
     /* A chunk that claims 2^64-1 bytes never ends: before, the connection
      * was held until the idle timeout and closed with no answer. */
-    static const char endless[] = "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\n"
+    static const char endless[] = "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\n"
                                   "Transfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nabc";
     struct raw_reply r;
     raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
@@ -482,7 +482,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
      * (--header-timeout) and the bytes' share (100 / 2048 s) are spent. */
     char stalled[512];
     int n = snprintf(stalled, sizeof stalled,
-                     "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nContent-Length: 100000\r\n\r\n");
+                     "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
     memset(stalled + n, ' ', 100);
     raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
     CHECK_PROBLEM(&r, 408, "body-timeout", "a stalled body");
@@ -500,7 +500,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     int fd = raw_connect(s.port, NULL);
     char head[256];
     n = snprintf(head, sizeof head,
-                 "PUT " FIGURE_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+                 "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                  "Content-Length: %zu\r\n\r\n",
                  body_len);
     bool sent = fd >= 0 && raw_send(fd, head, (size_t)n);
@@ -527,7 +527,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
         return;
     /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
      * that, the header deadline does, counted from the accept. */
-    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: ";
+    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
     int fd = raw_connect(s.port, NULL);
     double opened = api_now_seconds();
     bool alive = fd >= 0;
@@ -548,7 +548,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
 
     /* A keep-alive connection idle after its answer: the next request's
      * deadline runs from that answer. */
-    static const char get[] = "GET /healthz HTTP/1.1\r\nHost: t\r\n\r\n";
+    static const char get[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
     fd = raw_connect(s.port, NULL);
     raw_send(fd, get, sizeof get - 1);
     raw_read(fd, 5.0, &r);
@@ -577,7 +577,7 @@ struct dribbler {
 static void *dribble_main(void *argument)
 {
     struct dribbler *d = argument;
-    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: ";
+    static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
     while (!atomic_load(d->stop)) {
         int fd = raw_connect(d->port, NULL);
         if (fd < 0) {
@@ -638,7 +638,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
     double until = api_now_seconds() + 5.0;
     while (api_now_seconds() < until) {
         static const char health[] =
-            "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+            "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
         struct raw_reply r;
         double asked = api_now_seconds();
         raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
@@ -650,7 +650,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
         probes++;
         raw_reply_free(&r);
         /* Any other route, beyond --max-connections, is told to come back. */
-        static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: t\r\n\r\n";
+        static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n";
         raw_exchange(s.port, files, sizeof files - 1, 3.0, &r);
         if (r.status == 503) {
             CHECK_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
@@ -700,7 +700,7 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     for (int i = 0; i < 4; i++)
         held[i] = raw_connect(s.port, NULL);
     api_sleep_ms(200); /* all four accepted */
-    static const char health[] = "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n";
+    static const char health[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
     raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
     CHECK_MSG(r.status == 0 && r.closed && r.seconds < 1.0,

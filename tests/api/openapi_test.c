@@ -791,6 +791,9 @@ static int put_file(const struct api_server *server, const char *file, const cha
     struct request put = {.method = "PUT", .body = data, .body_len = len};
     snprintf(put.target, sizeof put.target, "%s", url);
     struct answer a;
+    /* Named, since libcurl would label the body a form, which writes refuse. */
+    strings_add(&put.headers, "Content-Type: application/octet-stream",
+                strlen("Content-Type: application/octet-stream"));
     send_request(server, &put, "Authorization: Bearer " TOKEN, &a);
     CHECK_MSG(a.status == 201, "PUT %s: %ld %s", file, a.status, a.body);
     int rc = a.status == 201 ? 0 : -1;

@@ -234,8 +234,15 @@ static int ops_request(int port, const char *method, const char *path, const voi
     curl_easy_setopt(curl, CURLOPT_HEADERDATA, &header_block);
     curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, out->error);
     list = curl_slist_append(list, "Expect:");
-    for (int i = 0; headers != NULL && headers[i] != NULL; i++)
+    bool has_type = false;
+    for (int i = 0; headers != NULL && headers[i] != NULL; i++) {
+        has_type |= strncasecmp(headers[i], "Content-Type:", 13) == 0;
         list = curl_slist_append(list, headers[i]);
+    }
+    /* libcurl labels a body it is given application/x-www-form-urlencoded,
+     * a type no write takes (415); name what the bodies are. */
+    if (body != NULL && !has_type)
+        list = curl_slist_append(list, "Content-Type: application/octet-stream");
     curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
     if (slow != NULL) {
         curl_easy_setopt(curl, CURLOPT_UPLOAD, 1L);
