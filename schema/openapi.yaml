@@ -5,7 +5,7 @@
     "title": "dsond",
     "version": "0.1.0",
     "summary": "World transforms of DAZ DSON figures over HTTP",
-    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`) and its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
+    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`) and its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema.\n\nBrowsers and clients, on every route. Answers of 1 KiB or more are compressed when Accept-Encoding allows gzip or deflate (q-values honoured; a coding the client names wins over identity it does not name), with `Content-Encoding`; every answer carries `Vary: Accept-Encoding`. Each coding is a representation with its own ETag: the identity tag's hash followed by `-gzip` or `-deflate`, and If-None-Match is compared with the tag of the coding being sent. An `Accept` that excludes what the route answers (application/json; text/plain for /metrics) is 406 `not-acceptable`, as is an Accept-Encoding that refuses identity and allows neither gzip nor deflate. `Host` must name dsond: on a loopback --listen, localhost, a loopback address, the --listen host or an --allowed-host, else 421 `misdirected-host` (no web page can reach a loopback cache through a name of its own, DNS rebinding); on other addresses Host is checked only when --allowed-host is given, IP addresses then passing too; a Host that is not a host, or two of them, is 400 `invalid-host`. OPTIONS answers every route with 204 and `Allow`; a CORS preflight (Origin and Access-Control-Request-Method) from a --cors-origin also gets the methods and headers it may use, one from another origin 403 `origin-not-allowed`. Answers to a --cors-origin carry `Access-Control-Allow-Origin` and `Access-Control-Expose-Headers`, and with --cors-origin every answer has `Vary: Accept-Encoding, Origin`. A write carrying an Origin that is neither a --cors-origin nor dsond's own (where Host is checked) is 403 `origin-not-allowed`; one whose Content-Type is not application/json, application/gzip, application/x-gzip, application/zlib or application/octet-stream (none at all is fine: curl -T) is 415 `unsupported-media-type`, so that no form can write; a body whose Content-Encoding is not identity, gzip, x-gzip or deflate (one coding) is 415 `unsupported-content-encoding`. The bytes decide how a body decodes (gzip, zlib or plain), for POST /v1/transforms as for uploads, within --max-inflated-bytes. Writes answer the stored file's tag in `ETag` (its sha256, quoted) and 201 a `Location`; PUT and DELETE of files take `If-Match` and `If-None-Match` (412 `precondition-failed`)."
   },
   "servers": [
     {
@@ -37,6 +37,10 @@
     {
       "name": "transforms",
       "description": "world transforms"
+    },
+    {
+      "name": "browsers",
+      "description": "OPTIONS, CORS preflights"
     }
   ],
   "paths": {
@@ -49,6 +53,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -57,6 +64,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -76,6 +89,61 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsIndex",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -102,6 +170,9 @@
                 "value": "probe-0001"
               }
             }
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -110,6 +181,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -139,6 +216,61 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsHealthz",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -152,6 +284,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -160,6 +295,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -188,6 +329,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "503": {
             "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`.",
@@ -219,6 +366,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsReadyz",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/metrics": {
@@ -230,6 +426,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -238,6 +437,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -253,6 +458,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The metrics could not be rendered. Codes: `out-of-memory`.",
@@ -282,6 +493,55 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsMetrics",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -320,6 +580,24 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "name": "Host",
+            "in": "header",
+            "required": false,
+            "description": "set by every client from the URL; a name that is not dsond's is 421",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-host": {
+                "summary": "A page's own name, pointed at the loopback address (DNS rebinding)",
+                "value": "rebind.evil.example"
+              }
+            }
           }
         ],
         "responses": {
@@ -328,6 +606,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -407,6 +691,51 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "description": "`Host` is not a name dsond answers to. Codes: `misdirected-host`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 421
+                        },
+                        "code": {
+                          "enum": ["misdirected-host"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "foreign-host": {
+                    "summary": "A page's own name, pointed at the loopback address (DNS rebinding)",
+                    "value": {
+                      "type": "/problems/misdirected-host",
+                      "title": "Misdirected Request",
+                      "status": 421,
+                      "code": "misdirected-host",
+                      "detail": "dsond does not answer to the name \"rebind.evil.example\" (Host); it answers to its --listen address, localhost and loopback addresses, and the names given with --allowed-host",
+                      "request_id": "3f5e7a9b1c3d4e6f8a0b2c4d6e8f0a1b"
+                    }
+                  }
+                }
+              }
+            }
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -475,6 +804,15 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -483,6 +821,15 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
               }
             },
             "content": {
@@ -514,6 +861,18 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              },
+              "Location": {
+                "$ref": "#/components/headers/Location"
               }
             },
             "content": {
@@ -628,7 +987,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -647,7 +1006,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -655,6 +1014,9 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
           },
           "413": {
             "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-json-values` (with `offset`, the first value past the limit, and `limit_values`), `parse-too-large` (with `limit_bytes`), `too-many-nodes`, `too-many-formulas`.",
@@ -713,6 +1075,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
@@ -943,6 +1311,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Files",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/files/{path}": {
@@ -977,6 +1394,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -988,6 +1408,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -1103,6 +1529,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -1131,6 +1560,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -1247,11 +1679,70 @@
               "bad-formula": {
                 "summary": "A formula whose mult finds one number on the stack",
                 "value": "data/dsond/Demo/Broken Morph.dsf"
+              },
+              "stale-tag": {
+                "summary": "The demo figure, written over only if it is still an older version",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "exists": {
+                "summary": "The demo figure, created only if it is not there",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "create-only": {
+                "summary": "A new file, created only if it is not there",
+                "value": "data/dsond/Demo/Only Once.dsf"
+              },
+              "matching-tag": {
+                "summary": "The demo figure, written over if it is the version named",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "If-Match",
+            "in": "header",
+            "required": false,
+            "description": "write only if the stored file is this version: its sha256 quoted (what writes answer in ETag, `sha256` in its metadata), or an ETag of GET /v1/files/{path} in any coding; `*`: only if a file is there. Compared strongly (a W/ tag never matches). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "stale-tag": {
+                "value": "\"4f1d0000000000000000000000000000000000000000000000000000000000aa\""
+              },
+              "matching-tag": {
+                "value": "\"ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720\""
+              }
+            }
+          },
+          {
+            "name": "If-None-Match",
+            "in": "header",
+            "required": false,
+            "description": "`*`: write only if no file is there (create-only); a list of tags: only if the stored file is none of them (weakly compared). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "exists": {
+                "value": "*"
+              },
+              "create-only": {
+                "value": "*"
               }
             }
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -1260,6 +1751,15 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
               }
             },
             "content": {
@@ -1281,6 +1781,20 @@
                       "formulas": 0,
                       "unresolved": []
                     }
+                  },
+                  "matching-tag": {
+                    "summary": "The demo figure, written over if it is the version named (it is: unchanged)",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "unchanged",
+                      "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
+                      "unresolved": []
+                    }
                   }
                 }
               }
@@ -1291,6 +1805,18 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              },
+              "Location": {
+                "$ref": "#/components/headers/Location"
               }
             },
             "content": {
@@ -1359,6 +1885,20 @@
                       "nodes": 0,
                       "modifiers": 1,
                       "formulas": 1,
+                      "unresolved": []
+                    }
+                  },
+                  "create-only": {
+                    "summary": "A new file, created only if it is not there",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Only%20Once.dsf",
+                      "path": "/data/dsond/Demo/Only Once.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "created",
+                      "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": []
                     }
                   }
@@ -1456,7 +1996,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1475,11 +2015,71 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
                   ]
+                }
+              }
+            }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "412": {
+            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. Codes: `precondition-failed`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 412
+                        },
+                        "code": {
+                          "enum": ["precondition-failed"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "stale-tag": {
+                    "summary": "The demo figure, written over only if it is still an older version",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-Match \"4f1d0000000000000000000000000000000000000000000000000000000000aa\": the file at /data/dsond/Demo/DemoFigure.dsf is another version now (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "0c2b9a4d6e8f4a1b3c5d7e9f1a3b5c7d"
+                    }
+                  },
+                  "exists": {
+                    "summary": "The demo figure, created only if it is not there",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-None-Match *: the file at /data/dsond/Demo/DemoFigure.dsf exists (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-None-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "1d3c5e7f9a1b4c2d6e8f0a2b4c6d8e0f"
+                    }
+                  }
                 }
               }
             }
@@ -1541,6 +2141,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
@@ -1689,6 +2295,22 @@
                 "truncated-json": {
                   "summary": "JSON that stops in the middle",
                   "value": "{\"file_version\": \"0.6.0.0\", \"asset_info\": "
+                },
+                "stale-tag": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "exists": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "create-only": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "matching-tag": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
                 }
               }
             },
@@ -1915,11 +2537,44 @@
               "missing-file": {
                 "summary": "A file that is not in the cache",
                 "value": "data/dsond/Demo/Nothing Here.dsf"
+              },
+              "stale-delete": {
+                "summary": "The demo figure, deleted only if it is an older version",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
               }
             }
           },
           {
+            "name": "If-Match",
+            "in": "header",
+            "required": false,
+            "description": "write only if the stored file is this version: its sha256 quoted (what writes answer in ETag, `sha256` in its metadata), or an ETag of GET /v1/files/{path} in any coding; `*`: only if a file is there. Compared strongly (a W/ tag never matches). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "stale-delete": {
+                "value": "\"4f1d0000000000000000000000000000000000000000000000000000000000aa\""
+              }
+            }
+          },
+          {
+            "name": "If-None-Match",
+            "in": "header",
+            "required": false,
+            "description": "`*`: write only if no file is there (create-only); a list of tags: only if the stored file is none of them (weakly compared). Else 412",
+            "schema": {
+              "type": "string"
+            }
+          },
+          {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
           }
         ],
         "responses": {
@@ -1928,6 +2583,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2011,7 +2672,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2030,7 +2691,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -2081,6 +2742,53 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "412": {
+            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. Codes: `precondition-failed`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 412
+                        },
+                        "code": {
+                          "enum": ["precondition-failed"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "stale-delete": {
+                    "summary": "The demo figure, deleted only if it is an older version",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-Match \"4f1d0000000000000000000000000000000000000000000000000000000000aa\": the file at /data/dsond/Demo/DemoFigure.dsf is another version now (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "2e4d6f8a0b2c4d6e8f0a2b4c6d8e0f1a"
+                    }
+                  }
+                }
+              }
+            }
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2109,6 +2817,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2174,6 +2888,70 @@
             "bearerToken": []
           }
         ]
+      },
+      "options": {
+        "operationId": "optionsV1FilesPath",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/files/{path}/nodes": {
@@ -2257,6 +3035,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -2268,6 +3049,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2436,6 +3223,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2464,6 +3254,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2522,6 +3315,70 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1FilesPathNodes",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -2607,6 +3464,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -2618,6 +3478,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2782,6 +3648,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2810,6 +3679,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2870,6 +3742,70 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1FilesPathModifiers",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/nodes": {
@@ -2907,6 +3843,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -2918,6 +3857,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -3245,6 +4190,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -3273,6 +4221,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -3333,6 +4284,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Nodes",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/modifiers": {
@@ -3374,6 +4374,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -3385,6 +4388,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -3595,6 +4604,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -3623,6 +4635,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -3683,6 +4698,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Modifiers",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/unresolved": {
@@ -3719,6 +4783,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -3727,6 +4794,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -3789,6 +4862,12 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -3848,6 +4927,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Unresolved",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/scan": {
@@ -3859,6 +4987,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -3867,6 +4998,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -3885,6 +5022,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       },
@@ -3896,6 +5039,15 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -3904,6 +5056,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -3955,7 +5113,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3974,7 +5132,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -3982,6 +5140,9 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
           },
           "409": {
             "description": "A scan runs already, or there is no content root. Codes: `scan-running`, `no-content-roots`.",
@@ -4011,6 +5172,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         },
         "security": [
@@ -4018,6 +5185,55 @@
             "bearerToken": []
           }
         ]
+      },
+      "options": {
+        "operationId": "optionsV1Scan",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/transforms": {
@@ -4212,6 +5428,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -4223,6 +5442,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -4571,6 +5796,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "409": {
             "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
             "headers": {
@@ -4657,6 +5885,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
@@ -4773,6 +6004,12 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -4784,6 +6021,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -5187,6 +6430,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "409": {
             "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
             "headers": {
@@ -5273,6 +6519,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
@@ -5496,6 +6748,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Transforms",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     }
   },
@@ -5503,7 +6804,7 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported"],
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported", "misdirected-host", "invalid-host", "origin-not-allowed", "not-acceptable", "unsupported-media-type", "unsupported-content-encoding", "precondition-failed"],
         "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)"
       },
       "Problem": {
@@ -5572,6 +6873,17 @@
           },
           "request_id": {
             "type": "string"
+          },
+          "sha256": {
+            "anyOf": [
+              {
+                "type": "string"
+              },
+              {
+                "type": "null"
+              }
+            ],
+            "description": "precondition-failed: the sha256 of the file stored now, null when there is none"
           }
         }
       },
@@ -6688,6 +8000,51 @@
         "schema": {
           "type": "string"
         }
+      },
+      "AcceptEncoding": {
+        "name": "Accept-Encoding",
+        "in": "header",
+        "required": false,
+        "description": "gzip, x-gzip, deflate, identity, * with q-values: answers of 1 KiB or more come compressed when a coding is acceptable; refusing identity and both codings is 406 `not-acceptable`",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Origin": {
+        "name": "Origin",
+        "in": "header",
+        "required": false,
+        "description": "sent by browsers; a --cors-origin gets CORS headers, any other origin may read (without them) but not write",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "ContentEncoding": {
+        "name": "Content-Encoding",
+        "in": "header",
+        "required": false,
+        "description": "identity, gzip, x-gzip or deflate, one coding; others are 415 `unsupported-content-encoding`. The body's bytes decide how it decodes",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "AccessControlRequestMethod": {
+        "name": "Access-Control-Request-Method",
+        "in": "header",
+        "required": false,
+        "description": "with Origin, makes the request a CORS preflight",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "AccessControlRequestHeaders": {
+        "name": "Access-Control-Request-Headers",
+        "in": "header",
+        "required": false,
+        "description": "the headers the preflighted request will have",
+        "schema": {
+          "type": "string"
+        }
       }
     },
     "headers": {
@@ -6699,13 +8056,70 @@
         }
       },
       "ETag": {
-        "description": "a strong validator, quoted; send it back in If-None-Match. File metadata, node and modifier answers: the SHA-256 of the body. Transform answers: the SHA-256 of what the answer is computed from (this build of dsond, the request as written, and the sha256 and generation of every input file, the pose preset's included), so equal tags mean equal answers without the answer being hashed; it changes when any input file gets new bytes, and differs between builds",
+        "description": "a strong validator, quoted; send it back in If-None-Match. File metadata, node and modifier answers: the SHA-256 of the body. Transform answers: the SHA-256 of what the answer is computed from (this build of dsond, the request as written, and the sha256 and generation of every input file, the pose preset's included), so equal tags mean equal answers without the answer being hashed; it changes when any input file gets new bytes, and differs between builds. A compressed answer's tag is that hash followed by `-gzip` or `-deflate`. The answer of a write (PUT, POST /v1/files): the stored file's sha256, what If-Match compares",
         "schema": {
           "type": "string"
         }
       },
       "WWW-Authenticate": {
         "description": "`Bearer realm=\"dsond\"`",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Vary": {
+        "description": "`Accept-Encoding` (the coding of any answer depends on it), and `Origin` as well when the server has --cors-origin",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Content-Encoding": {
+        "description": "`gzip` or `deflate` (zlib) when the answer is compressed; absent for identity",
+        "schema": {
+          "type": "string",
+          "enum": ["gzip", "deflate"]
+        }
+      },
+      "Location": {
+        "description": "where the created file is: `/v1/files` followed by its content path, percent-encoded",
+        "required": true,
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Allow": {
+        "description": "the methods of the route, HEAD and OPTIONS included",
+        "required": true,
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Origin": {
+        "description": "the request's Origin, when it is a --cors-origin",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Expose-Headers": {
+        "description": "ETag, Location, X-Request-ID, Allow, Retry-After, WWW-Authenticate (to a --cors-origin)",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Methods": {
+        "description": "a preflight's answer: what Allow says",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Headers": {
+        "description": "a preflight's answer: Authorization, Content-Type, Content-Encoding, If-Match, If-None-Match, X-Request-ID",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Max-Age": {
+        "description": "a preflight's answer: 600 (seconds)",
         "schema": {
           "type": "string"
         }
@@ -6716,6 +8130,166 @@
         "type": "http",
         "scheme": "bearer",
         "description": "The first line of the file given to --token-file (DSOND_TOKEN_FILE). Without one, a loopback server takes writes from anyone."
+      }
+    },
+    "responses": {
+      "NotAcceptable": {
+        "description": "`Accept` excludes what the route answers (application/json; text/plain for /metrics), or `Accept-Encoding` refuses identity and allows neither gzip nor deflate. Codes: `not-acceptable`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 406
+                    },
+                    "code": {
+                      "enum": ["not-acceptable"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "MisdirectedHost": {
+        "description": "`Host` is not a name dsond answers to: on a loopback --listen, localhost, a loopback address, the --listen host and the --allowed-host names; elsewhere the --allowed-host names and IP addresses, when --allowed-host is given. Codes: `misdirected-host`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 421
+                    },
+                    "code": {
+                      "enum": ["misdirected-host"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "UnsupportedMediaType": {
+        "description": "A write's Content-Type is not one of the upload kinds (application/json, application/gzip, application/x-gzip, application/zlib, application/octet-stream; none is fine), or the body's Content-Encoding is not identity, gzip, x-gzip or deflate. Codes: `unsupported-media-type`, `unsupported-content-encoding`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 415
+                    },
+                    "code": {
+                      "enum": ["unsupported-media-type", "unsupported-content-encoding"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "Options": {
+        "description": "The route's methods. To a preflight from a --cors-origin, also what it may send (Access-Control-Allow-Methods, -Headers, -Max-Age) and Access-Control-Allow-Origin.",
+        "headers": {
+          "Allow": {
+            "$ref": "#/components/headers/Allow"
+          },
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          },
+          "Access-Control-Allow-Origin": {
+            "$ref": "#/components/headers/Access-Control-Allow-Origin"
+          },
+          "Access-Control-Allow-Methods": {
+            "$ref": "#/components/headers/Access-Control-Allow-Methods"
+          },
+          "Access-Control-Allow-Headers": {
+            "$ref": "#/components/headers/Access-Control-Allow-Headers"
+          },
+          "Access-Control-Max-Age": {
+            "$ref": "#/components/headers/Access-Control-Max-Age"
+          },
+          "Vary": {
+            "$ref": "#/components/headers/Vary"
+          }
+        }
+      },
+      "PreflightRefused": {
+        "description": "A CORS preflight from an origin that is not a --cors-origin. Codes: `origin-not-allowed`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          },
+          "Allow": {
+            "$ref": "#/components/headers/Allow"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 403
+                    },
+                    "code": {
+                      "enum": ["origin-not-allowed"]
+                    }
+                  }
+                }
+              ]
+            },
+            "examples": {
+              "foreign-origin": {
+                "summary": "A page of another origin asks before a request",
+                "value": {
+                  "type": "/problems/origin-not-allowed",
+                  "title": "Forbidden",
+                  "status": 403,
+                  "code": "origin-not-allowed",
+                  "detail": "pages of this origin may not call dsond; an operator allows one with --cors-origin ORIGIN",
+                  "request_id": "5b0f8a3c2d7e4f1a9b6c0d2e4f6a8b0c"
+                }
+              }
+            }
+          }
+        }
       }
     }
   }

@@ -1666,7 +1666,9 @@ static const char *const option_envs[] = {
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
     "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES",
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
-    "DSOND_QUERY_TIMEOUT", NULL};
+    "DSOND_QUERY_TIMEOUT",
+    "DSOND_CORS_ORIGINS", "DSOND_ALLOWED_HOSTS",
+    NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1768,6 +1770,8 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--header-timeout", "DSOND_HEADER_TIMEOUT"},
         {"--min-body-rate", "DSOND_MIN_BODY_RATE"},
         {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
+        {"--cors-origin", "DSOND_CORS_ORIGINS"},
+        {"--allowed-host", "DSOND_ALLOWED_HOSTS"},
     };
     const struct {
         int option; /* index into names */
@@ -1791,6 +1795,11 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {23, "0"},            {23, "-1"},             {23, "0.0001"},      {23, "86400.5"},
         {23, "1e3"},          {23, "0x10"},           {23, "inf"},         {23, "nan"},
         {23, "."},            {23, ""},               {23, "10s"},         {23, "1,5"},
+        {24, ""},             {24, "app.example"},    {24, "http://app.example/"},
+        {24, "null"},         {24, "http://a b"},     {24, "http://app.example:99999"},
+        {24, "http://[::1"},  {24, "ftp//x"},         {24, "https://app.example/path"},
+        {25, ""},             {25, "dsond.example:8080"}, {25, "a/b"},
+        {25, ".[::1]"},       {25, "[::1"},           {25, "two words"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1872,7 +1881,7 @@ TEST(help_lists_every_option_with_its_variable)
         "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", NULL};
+        "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
