@@ -28,6 +28,13 @@
  *                                   documented 401 without it and 403 with a wrong one
  *   etags_answer_304                operations documenting 304 answer it to
  *                                   If-None-Match with their own ETag
+ *   options_allow_the_documented_methods  OPTIONS on every documented path answers
+ *                                   204 with an Allow that has its documented methods
+ *                                   (exactly them, HEAD and OPTIONS added, for a path
+ *                                   without templates)
+ *   compressed_answers_are_documented_answers  every 200 example of a GET, asked
+ *                                   for gzip: Vary, gzip past 1 KiB, and the inflated
+ *                                   body fits the schema
  *
  * The servers run with an (empty) content root and a token file, as deployed.
  */
@@ -683,6 +690,9 @@ static bool header_value(const struct answer *a, const char *name, char *out, si
     return false;
 }
 
+/* When set, send_request asks for gzip and libcurl inflates what comes. */
+static bool accept_gzip;
+
 static int send_request(const struct api_server *server, const struct request *r,
                         const char *extra_header, struct answer *out)
 {
@@ -709,6 +719,8 @@ static int send_request(const struct api_server *server, const struct request *r
     curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, collect_body);
     curl_easy_setopt(curl, CURLOPT_WRITEDATA, &body);
     curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, out->error);
+    if (accept_gzip)
+        curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "gzip");
     if (strcmp(r->method, "HEAD") == 0)
         curl_easy_setopt(curl, CURLOPT_NOBODY, 1L);
     else
@@ -1554,6 +1566,152 @@ TEST(etags_answer_304)
         struct etag_context ec = {&server, 0};
         for_each_operation(doc, etag_operation, &ec);
         printf("# %zu ETag round trips\n", ec.checked);
+        stop_server(&server);
+    }
+    setup_remove(&s);
+    json_decref(doc);
+}
+
+/* Whether the comma-separated `list` has `item` (case-insensitive). */
+static bool list_has(const char *list, const char *item)
+{
+    size_t len = strlen(item);
+    for (const char *p = list; *p != '\0';) {
+        while (*p == ' ' || *p == ',')
+            p++;
+        size_t n = strcspn(p, ",");
+        while (n > 0 && p[n - 1] == ' ')
+            n--;
+        if (n == len && strncasecmp(p, item, len) == 0)
+            return true;
+        p += strcspn(p, ",");
+    }
+    return false;
+}
+
+TEST(options_allow_the_documented_methods)
+{
+    json_t *doc = load_document();
+    struct setup s;
+    struct api_server server;
+    if (doc == NULL || setup_make(&s) != 0)
+        return;
+    size_t checked = 0;
+    if (start_server(&s, &server) == 0) {
+        const char *path;
+        json_t *item;
+        json_object_foreach(json_object_get(doc, "paths"), path, item) {
+            item = deref(doc, item);
+            json_t *any = NULL;
+            char documented[16][8];
+            size_t count = 0;
+            for (int m = 0; methods[m] != NULL; m++) {
+                json_t *operation = json_object_get(item, methods[m]);
+                if (operation == NULL)
+                    continue;
+                any = any != NULL ? any : operation;
+                if (strcmp(methods[m], "options") != 0 && count < 16)
+                    snprintf(documented[count++], sizeof documented[0], "%s", methods[m]);
+            }
+            struct request r;
+            if (any == NULL || build_request(doc, path, "options", any, "\x01", &r) != 0)
+                continue;
+            struct answer a;
+            send_request(&server, &r, NULL, &a);
+            char allow[256] = "";
+            CHECK_MSG(a.status == 204 && header_value(&a, "Allow", allow, sizeof allow),
+                      "OPTIONS %s: %ld without Allow", r.target, a.status);
+            size_t expected = 1; /* OPTIONS */
+            for (size_t i = 0; i < count; i++) {
+                char upper[8];
+                for (size_t k = 0; k < sizeof upper; k++)
+                    upper[k] = (char)toupper((unsigned char)documented[i][k]);
+                CHECK_MSG(list_has(allow, upper), "OPTIONS %s: Allow \"%s\" lacks documented %s",
+                          r.target, allow, upper);
+                expected += 1 + (strcmp(upper, "GET") == 0);
+            }
+            CHECK_MSG(list_has(allow, "OPTIONS"), "OPTIONS %s: Allow \"%s\"", r.target, allow);
+            size_t listed = 1;
+            for (const char *c = allow; *c != '\0'; c++)
+                listed += *c == ',';
+            /* A templated path shares its route with others (/v1/files/{path}/nodes
+             * is a /v1/files/{path}); an exact one is its route. */
+            if (strchr(path, '{') == NULL)
+                CHECK_MSG(listed == expected, "OPTIONS %s: Allow \"%s\", documented %zu methods",
+                          r.target, allow, count);
+            checked++;
+            answer_free(&a);
+            request_free(&r);
+        }
+        printf("# %zu documented paths answered OPTIONS\n", checked);
+        CHECK(checked > 0);
+        stop_server(&server);
+    }
+    setup_remove(&s);
+    json_decref(doc);
+}
+
+struct gzip_context {
+    struct api_server *server;
+    size_t checked, compressed;
+};
+
+static void gzip_operation(json_t *doc, const char *path, const char *method, json_t *operation,
+                           void *context)
+{
+    struct gzip_context *gc = context;
+    if (strcmp(method, "get") != 0)
+        return;
+    struct example_case cases[MAX_CASES];
+    size_t count = cases_of(doc, operation, cases, MAX_CASES);
+    for (size_t i = 0; i < count; i++) {
+        if (cases[i].status != 200 || strstr(cases[i].media_type, "json") == NULL)
+            continue;
+        struct request r;
+        if (build_request(doc, path, method, operation, cases[i].name, &r) != 0)
+            continue;
+        struct answer plain, a;
+        accept_gzip = false;
+        send_request(gc->server, &r, NULL, &plain);
+        accept_gzip = true;
+        send_request(gc->server, &r, NULL, &a);
+        accept_gzip = false;
+        char value[256] = "";
+        CHECK_MSG(a.status == 200, "%s %s (gzip): %ld", r.method, r.target, a.status);
+        CHECK_MSG(header_value(&a, "Vary", value, sizeof value) && list_has(value, "Accept-Encoding"),
+                  "%s %s: Vary \"%s\"", r.method, r.target, value);
+        bool gzipped = header_value(&a, "Content-Encoding", value, sizeof value);
+        CHECK_MSG(gzipped == (plain.body_len >= 1024) && (!gzipped || strcmp(value, "gzip") == 0),
+                  "%s %s: %zu bytes, Content-Encoding %s", r.method, r.target, plain.body_len,
+                  gzipped ? value : "(none)");
+        json_t *schema = json_object_get(
+            json_object_get(json_object_get(cases[i].response, "content"), cases[i].media_type),
+            "schema");
+        char why[600];
+        CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
+                                                                  sizeof why) == 0),
+                  "%s %s (gzip): the answer does not fit the schema: %.300s", r.method, r.target,
+                  a.json != NULL ? why : a.body);
+        gc->checked++;
+        gc->compressed += gzipped;
+        answer_free(&plain);
+        answer_free(&a);
+        request_free(&r);
+    }
+}
+
+TEST(compressed_answers_are_documented_answers)
+{
+    json_t *doc = load_document();
+    struct setup s;
+    struct api_server server;
+    if (doc == NULL || setup_make(&s) != 0)
+        return;
+    if (start_server(&s, &server) == 0) {
+        struct gzip_context gc = {&server, 0, 0};
+        for_each_operation(doc, gzip_operation, &gc);
+        printf("# %zu answers asked for gzip, %zu of them compressed\n", gc.checked, gc.compressed);
+        CHECK(gc.checked > 0 && gc.compressed > 0);
         stop_server(&server);
     }
     setup_remove(&s);
