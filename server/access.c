@@ -178,11 +178,14 @@ enum access_origin access_check_origin(const struct access *access, const char *
 {
     if (origin == NULL)
         return ACCESS_NO_ORIGIN;
-    if (access->any_origin)
-        return ACCESS_ORIGIN_LISTED;
     size_t len = strlen(origin);
     while (len > 0 && (origin[len - 1] == ' ' || origin[len - 1] == '\t'))
         len--;
+    /* Sandboxed frames and file: pages, which any site can make, even under "*". */
+    if (len == 4 && strncasecmp(origin, "null", 4) == 0)
+        return ACCESS_ORIGIN_FOREIGN;
+    if (access->any_origin)
+        return ACCESS_ORIGIN_LISTED;
     for (size_t i = 0; i < access->config->cors_origin_count; i++) {
         const char *listed = access->config->cors_origins[i];
         if (strlen(listed) == len && strncasecmp(origin, listed, len) == 0)

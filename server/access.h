@@ -62,7 +62,8 @@ bool access_has_cors(const struct access *access);
 
 enum access_origin {
     ACCESS_NO_ORIGIN,       /* no Origin field: not a browser's cross-origin request */
-    ACCESS_ORIGIN_LISTED,   /* a --cors-origin (or "*" is one): CORS headers, writes allowed */
+    ACCESS_ORIGIN_LISTED,   /* a --cors-origin (or "*" is one; never "null"): CORS headers,
+                             * writes allowed */
     ACCESS_ORIGIN_SAME,     /* dsond's own origin, where Host is checked: writes allowed */
     ACCESS_ORIGIN_FOREIGN   /* any other: no CORS headers, writes refused */
 };

@@ -29,3 +29,6 @@ data:
   # requests get DSOND_DRAIN_SECONDS. terminationGracePeriodSeconds covers both.
   DSOND_DRAIN_DELAY: "0"
   DSOND_DRAIN_SECONDS: "20"
+  # Browsers: no --cors-origin, and Host unchecked on 0.0.0.0 (Service and
+  # ingress names are not dsond's to know; writes need the token anyway).
+  # DSOND_ALLOWED_HOSTS: "dsond,.svc.cluster.local" checks Host (pod IPs pass).

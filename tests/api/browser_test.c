@@ -379,6 +379,11 @@ TEST(without_cors_a_page_cannot_write)
     header_of(&r, "Access-Control-Allow-Origin", value, sizeof value);
     CHECK_STR(value, EVIL);
     api_response_free(&r);
+    /* Not even "*" lets in the origin any site can give a frame of its own. */
+    ask(&s, "DELETE", DEMO_URL, NULL, 0, "Origin: null", NULL, NULL, &r);
+    CHECK_STATUS(r, 403);
+    CHECK(!has_header(&r, "Access-Control-Allow-Origin"));
+    api_response_free(&r);
     free(figure);
     api_server_cleanup(&s);
 }
