@@ -6,7 +6,10 @@
  * What every request goes through lives here too, driven by the route
  * table's flags: the bearer token of writes, ETags and If-None-Match of the
  * answers that have them, the request counters of /metrics, the in-flight
- * count that a graceful stop waits for, and one log line per request.
+ * count that a graceful stop waits for, and one log line per request; and
+ * what browsers and clients negotiate: Host and Origin (access.c), OPTIONS
+ * and CORS headers, Accept, the coding of answers (negotiate.c, compress.c)
+ * and the type and coding of write bodies.
  *
  * So do the HTTP-level refusals. libmicrohttpd 0.9.75 answers malformed
  * requests itself, with HTML bodies and no hook to replace them, so what
@@ -1357,11 +1360,10 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                                                    MHD_HTTP_HEADER_HOST);
     unsigned hosts = 0;
     MHD_get_connection_values(connection, MHD_HEADER_KIND, count_host, &hosts);
-    enum access_host host_verdict =
-        hosts > 1 ? ACCESS_HOST_INVALID : access_check_host(server->access, host);
     if (hosts > 1)
         return send_error(connection, server, req, 400, "invalid-host", no_header,
                           "the request has %u Host headers; it may have one", hosts);
+    enum access_host host_verdict = access_check_host(server->access, host);
     if (host_verdict == ACCESS_HOST_INVALID)
         return send_error(connection, server, req, 400, "invalid-host", no_header,
                           "Host \"%.200s\" is not a host name or IP address with an optional "
@@ -1387,6 +1389,12 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
         req->options = true;
         req->from = from;
+        /* A body, which OPTIONS may have and nothing reads, still keeps to
+         * the body deadline. */
+        req->body_expected = chunked || (framing.lengths > 0 && strtoull(framing.length, NULL, 10) > 0);
+        if (req->body_expected && req->conn != NULL)
+            conn_expect_body(server->conns, req->conn, req->route_name, req->method,
+                             req->request_id);
         return MHD_YES;
     }
     if (path_route == NULL)
@@ -1506,7 +1514,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         /* Too slow a body is cut by the sweeper (408), which answered it. */
         if (req->conn != NULL && !conn_body(server->conns, req->conn, chunk))
             return MHD_NO;
-        if (req->answered || req->too_large)
+        if (req->answered || req->too_large || req->options)
             return MHD_YES;
         if (req->body_len + chunk > server->config->limits.body_bytes) {
             req->too_large = true;
