@@ -2028,7 +2028,7 @@
             "$ref": "#/components/responses/NotAcceptable"
           },
           "412": {
-            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. Codes: `precondition-failed`.",
+            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. A condition that fails already when the request's headers arrive is answered before its body is read (with `Expect: 100-continue`, none of it is sent). Codes: `precondition-failed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"

@@ -1,7 +1,8 @@
 /*
  * api_files: file resources. Writes go through the single writer
  * connection; reads (and the parse of an upload) use the calling thread's
- * own connection or none.
+ * own connection or none. A conditional write (If-Match, If-None-Match) is
+ * decided on the writer while it is held, in one step with the write.
  */
 #include "api_files.h"
 
@@ -206,6 +207,23 @@ void api_files_post(const struct api_request *request, struct api_reply *reply)
 void api_files_put(const struct api_request *request, struct api_reply *reply)
 {
     ingest(request, reply, request->subpath);
+}
+
+int api_files_put_precheck(const struct api_request *request, struct api_reply *reply)
+{
+    struct err err;
+    int rc = 0;
+    if (!is_conditional(request))
+        return 0;
+    err_init(&err);
+    struct cache *reader = api_reader(request, &err);
+    if (reader != NULL && check_preconditions(request, reader, request->subpath, &err) != 0 &&
+        strcmp(err.code, "precondition-failed") == 0) {
+        api_reply_status_error(reply, 412, &err);
+        rc = -1;
+    }
+    err_free(&err);
+    return rc;
 }
 
 void api_files_delete(const struct api_request *request, struct api_reply *reply)

@@ -12,6 +12,13 @@ void api_files_list(const struct api_request *request, struct api_reply *reply);
 void api_files_post(const struct api_request *request, struct api_reply *reply);
 /* PUT /v1/files/{content path} */
 void api_files_put(const struct api_request *request, struct api_reply *reply);
+/*
+ * A PUT's If-Match and If-None-Match before its body arrives, on the
+ * thread's read connection: -1 with a 412 in *reply when they fail
+ * already; 0 when they hold, are not given, or cannot be told (the write
+ * decides then, under the writer).
+ */
+int api_files_put_precheck(const struct api_request *request, struct api_reply *reply);
 /* GET /v1/files/{content path} and GET /v1/files/{content path}/nodes */
 void api_files_get(const struct api_request *request, struct api_reply *reply);
 /* DELETE /v1/files/{content path} */

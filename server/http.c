@@ -737,6 +737,14 @@ static const struct route *find_route(const char *path, const char *method, char
     return found;
 }
 
+/* The media type a route answers with, which Accept must allow (406). */
+static const char *route_media_type(const struct route *route)
+{
+    if (route->flags & ROUTE_METRICS)
+        return "text/plain";
+    return "application/json";
+}
+
 /* What OPTIONS * (the server as a whole) allows: every method of the table. */
 static void all_methods(char *allowed, size_t allowed_size)
 {
@@ -996,13 +1004,15 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     return result;
 }
 
-static void dispatch(struct http_server *server, struct MHD_Connection *connection,
-                     struct http_request *req, struct api_reply *reply)
+/* What a handler sees of `req` (its body as far as it has come). */
+static struct api_request handler_request(struct http_server *server,
+                                          struct MHD_Connection *connection,
+                                          const struct http_request *req)
 {
     const char *subpath = "";
     if (req->route->match == ROUTE_PREFIX)
         subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
-    struct api_request request = {
+    return (struct api_request){
         .method = req->method,
         .path = req->path,
         .subpath = subpath,
@@ -1012,6 +1022,12 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         .server = server,
         .connection = connection,
     };
+}
+
+static void dispatch(struct http_server *server, struct MHD_Connection *connection,
+                     struct http_request *req, struct api_reply *reply)
+{
+    struct api_request request = handler_request(server, connection, req);
     req->route->handler(&request, reply);
     if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
         atomic_fetch_add(&server->write_epoch, 1);
@@ -1406,8 +1422,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "%s is not allowed on %.200s; allowed: %s", method, req->path,
                           allowed);
     req->route_name = req->route->name;
-    /* What the client can take: JSON (text for /metrics), and a coding. */
-    const char *produces = (req->route->flags & ROUTE_METRICS) ? "text/plain" : "application/json";
+    /* What the client can take: the route's media type, and a coding. */
+    const char *produces = route_media_type(req->route);
     char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);
     bool acceptable = negotiate_accepts_type(accept, produces);
     free(accept);
@@ -1481,6 +1497,15 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                               "Content-Length %llu is past the limit of %zu bytes "
                               "(max_body_bytes)",
                               declared, server->config->limits.body_bytes);
+    }
+    /* A conditional upload whose condition fails already is refused before
+     * its body comes (with Expect: 100-continue, none is sent); the write
+     * decides again, under the writer, once the body is in. */
+    if (req->route->handler == api_files_put) {
+        struct api_request request = handler_request(server, connection, req);
+        struct api_reply reply = {0};
+        if (api_files_put_precheck(&request, &reply) != 0)
+            return send_reply(connection, server, req, &reply, no_header);
     }
     req->body_expected = chunked || declared > 0;
     if (req->body_expected && req->conn != NULL)

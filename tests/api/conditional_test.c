@@ -286,6 +286,55 @@ TEST(if_none_match_makes_create_only_writes)
     api_server_cleanup(&s);
 }
 
+TEST(a_doomed_conditional_upload_is_refused_before_its_body)
+{
+    struct api_server s;
+    if (!start(&s, NULL))
+        return;
+    char *v1 = hat("one");
+    struct api_response r;
+    put(&s, HAT_URL, v1, NULL, &r);
+    CHECK_STATUS(r, 201);
+    api_response_free(&r);
+    /* 4 MB that would replace it, if it were not there. */
+    size_t big_len = 4 << 20;
+    char *big = malloc(big_len + 1);
+    memset(big, ' ', big_len);
+    memcpy(big, v1, strlen(v1));
+    big[big_len] = '\0';
+    const char *headers[] = {"If-None-Match: *", "Expect: 100-continue", NULL};
+    api_request(&s, "PUT", HAT_URL, big, big_len, headers, &r);
+    CHECK_STATUS(r, 412);
+    CHECK_CODE(r, "precondition-failed");
+    api_response_free(&r);
+    const char *stale[] = {"If-Match: \"0000\"", "Expect: 100-continue", NULL};
+    api_request(&s, "PUT", HAT_URL, big, big_len, stale, &r);
+    CHECK_STATUS(r, 412);
+    api_response_free(&r);
+    /* Neither body was read: the log's request lines say 0 bytes in. */
+    CHECK_INT(api_server_stop(&s), 0);
+    char *log = harness_read_file(s.out_log, NULL);
+    int refused = 0;
+    char *save = NULL;
+    for (char *line = log != NULL ? strtok_r(log, "\n", &save) : NULL; line != NULL;
+         line = strtok_r(NULL, "\n", &save)) {
+        json_t *event = json_loads(line, 0, NULL);
+        const char *msg = api_json_str(event, "msg");
+        if (msg != NULL && strcmp(msg, "request") == 0 &&
+            json_integer_value(json_object_get(event, "status")) == 412) {
+            refused++;
+            CHECK_MSG(json_integer_value(json_object_get(event, "bytes_in")) == 0,
+                      "a refused conditional PUT read its body: %s", line);
+        }
+        json_decref(event);
+    }
+    CHECK_INT(refused, 2);
+    free(log);
+    free(big);
+    free(v1);
+    api_server_cleanup(&s);
+}
+
 struct racer {
     const struct api_server *server;
     char *body;
