@@ -15,10 +15,10 @@
 
 struct access {
     const struct config *config;
-    bool loopback;    /* the listen address is */
-    bool check_host;  /* Host is checked */
-    bool any_host;    /* "*" is an --allowed-host */
-    bool any_origin;  /* "*" is a --cors-origin */
+    bool loopback;   /* the listen address is */
+    bool check_host; /* Host is checked */
+    bool any_host;   /* "*" is an --allowed-host */
+    bool any_origin; /* "*" is a --cors-origin */
 };
 
 int access_new(const struct config *config, bool loopback, struct access **out, struct err *err)
@@ -54,8 +54,8 @@ bool access_has_cors(const struct access *access)
 
 static bool is_name_char(char c)
 {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-           c == '-' || c == '.' || c == '_' || c == '~';
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+           c == '.' || c == '_' || c == '~';
 }
 
 enum literal { NOT_LITERAL, LITERAL_LOOPBACK, LITERAL_OTHER };
@@ -72,7 +72,8 @@ static enum literal literal_kind(const char *name)
         inner[len - 2] = '\0';
         if (inet_pton(AF_INET6, inner, &v6) != 1)
             return NOT_LITERAL;
-        bool loop = IN6_IS_ADDR_LOOPBACK(&v6) || (IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127);
+        bool loop =
+            IN6_IS_ADDR_LOOPBACK(&v6) || (IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127);
         return loop ? LITERAL_LOOPBACK : LITERAL_OTHER;
     }
     if (inet_pton(AF_INET, name, &v4) != 1)

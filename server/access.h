@@ -26,7 +26,7 @@
 #include "err.h"
 
 /* Request headers a preflight may ask for, and response headers a page may read. */
-#define ACCESS_ALLOW_HEADERS \
+#define ACCESS_ALLOW_HEADERS                                                                       \
     "Authorization, Content-Type, Content-Encoding, If-Match, If-None-Match, X-Request-ID"
 #define ACCESS_EXPOSE_HEADERS "ETag, Location, X-Request-ID, Allow, Retry-After, WWW-Authenticate"
 /* Seconds a browser may keep a preflight's answer (Chromium keeps at most 7200). */
@@ -46,8 +46,8 @@ void access_free(struct access *access);
 
 enum access_host {
     ACCESS_HOST_OK,
-    ACCESS_HOST_INVALID,  /* not a Host value: 400 */
-    ACCESS_HOST_UNKNOWN   /* a name dsond does not answer to: 421 */
+    ACCESS_HOST_INVALID, /* not a Host value: 400 */
+    ACCESS_HOST_UNKNOWN  /* a name dsond does not answer to: 421 */
 };
 
 /* The verdict on a request's Host field (NULL when it has none, as
@@ -61,11 +61,11 @@ bool access_checks_host(const struct access *access);
 bool access_has_cors(const struct access *access);
 
 enum access_origin {
-    ACCESS_NO_ORIGIN,       /* no Origin field: not a browser's cross-origin request */
-    ACCESS_ORIGIN_LISTED,   /* a --cors-origin (or "*" is one; never "null"): CORS headers,
-                             * writes allowed */
-    ACCESS_ORIGIN_SAME,     /* dsond's own origin, where Host is checked: writes allowed */
-    ACCESS_ORIGIN_FOREIGN   /* any other: no CORS headers, writes refused */
+    ACCESS_NO_ORIGIN,     /* no Origin field: not a browser's cross-origin request */
+    ACCESS_ORIGIN_LISTED, /* a --cors-origin (or "*" is one; never "null"): CORS headers,
+                           * writes allowed */
+    ACCESS_ORIGIN_SAME,   /* dsond's own origin, where Host is checked: writes allowed */
+    ACCESS_ORIGIN_FOREIGN /* any other: no CORS headers, writes refused */
 };
 
 /* The verdict on a request's Origin (NULL when absent), given its Host

@@ -92,9 +92,9 @@ static int check_preconditions(const struct api_request *request, struct cache *
                     "If-Match %.200s: there is no file at %.300s", if_match, path);
         goto failed;
     }
-    if (if_none_match != NULL &&
-        exists && (negotiate_etag_is_any(if_none_match) ||
-                   file_tag_listed(writer, path, sha256, if_none_match, true))) {
+    if (if_none_match != NULL && exists &&
+        (negotiate_etag_is_any(if_none_match) ||
+         file_tag_listed(writer, path, sha256, if_none_match, true))) {
         err_set(err, ERR_CONFLICT, "precondition-failed",
                 "If-None-Match %.200s: the file at %.300s %s (sha256 %s)", if_none_match, path,
                 negotiate_etag_is_any(if_none_match) ? "exists" : "is that version", sha256);
@@ -178,7 +178,8 @@ static void ingest(const struct api_request *request, struct api_reply *reply, c
         0)
         goto out;
     struct cache *writer = api_writer_lock(request, &err);
-    bool held = writer != NULL && (path == NULL || check_preconditions(request, writer, path, &err) == 0);
+    bool held =
+        writer != NULL && (path == NULL || check_preconditions(request, writer, path, &err) == 0);
     rc = held ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
     api_writer_unlock(request);
 out:

@@ -37,8 +37,8 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
         err_set(&err, ERR_INVALID, "invalid-request",
                 "POST a JSON object {\"figure\", \"nodes\", \"channels\", ...}");
         api_reply_error(reply, &err);
-    } else if (decode_body(request->body, request->body_len, request->limits->inflated_bytes,
-                           &text, &text_len, &encoding, &err) == 0 &&
+    } else if (decode_body(request->body, request->body_len, request->limits->inflated_bytes, &text,
+                           &text_len, &encoding, &err) == 0 &&
                decode_json(text, text_len, request->limits, &query, &err) == 0) {
         /* Gzip, zlib or plain, told by the bytes and inflated within
          * --max-inflated-bytes, as uploads are. */

@@ -535,10 +535,8 @@ static void add_common_headers(struct MHD_Response *response, struct http_server
     MHD_add_response_header(response, MHD_HTTP_HEADER_VARY,
                             cors ? "Accept-Encoding, Origin" : "Accept-Encoding");
     if (req->origin != NULL) {
-        MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN,
-                                req->origin);
-        MHD_add_response_header(response, "Access-Control-Expose-Headers",
-                                ACCESS_EXPOSE_HEADERS);
+        MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, req->origin);
+        MHD_add_response_header(response, "Access-Control-Expose-Headers", ACCESS_EXPOSE_HEADERS);
     }
     /* While draining, keep-alive clients are told to go elsewhere; after
      * a refused framing nothing more can be read from the connection. */
@@ -601,7 +599,9 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         text = api_json_text(reply->body, &len);
     }
     enum negotiate_coding coding = text != NULL ? choose_coding(req, len) : NEGOTIATE_IDENTITY;
-    const char *suffix = coding == NEGOTIATE_GZIP ? "-gzip" : coding == NEGOTIATE_DEFLATE ? "-deflate" : "";
+    const char *suffix = coding == NEGOTIATE_GZIP      ? "-gzip"
+                         : coding == NEGOTIATE_DEFLATE ? "-deflate"
+                                                       : "";
     if (text != NULL && status == 200 && !reply->is_problem && req->route != NULL &&
         (req->route->flags & ROUTE_ETAG)) {
         /* The tag is the hash of the very bytes sent (equal answers, equal
@@ -1372,8 +1372,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     }
     /* Before anything is looked up: a name that is not dsond's may be a
      * web page's own, pointed at this address (access.h). */
-    const char *host = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                   MHD_HTTP_HEADER_HOST);
+    const char *host =
+        MHD_lookup_connection_value(connection, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
     unsigned hosts = 0;
     MHD_get_connection_values(connection, MHD_HEADER_KIND, count_host, &hosts);
     if (hosts > 1)
@@ -1407,7 +1407,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         req->from = from;
         /* A body, which OPTIONS may have and nothing reads, still keeps to
          * the body deadline. */
-        req->body_expected = chunked || (framing.lengths > 0 && strtoull(framing.length, NULL, 10) > 0);
+        req->body_expected =
+            chunked || (framing.lengths > 0 && strtoull(framing.length, NULL, 10) > 0);
         if (req->body_expected && req->conn != NULL)
             conn_expect_body(server->conns, req->conn, req->route_name, req->method,
                              req->request_id);
@@ -1461,8 +1462,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     /* A write's body is one of the upload kinds: never what a web form or a
      * request without preflight sends (urlencoded, multipart, text/plain).
      * Without Content-Type (curl -T) the bytes say what it is. */
-    const char *type = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                   MHD_HTTP_HEADER_CONTENT_TYPE);
+    const char *type =
+        MHD_lookup_connection_value(connection, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     if ((req->route->flags & ROUTE_WRITE) && type != NULL && !negotiate_upload_type(type))
         return send_error(connection, server, req, 415, "unsupported-media-type", no_header,
                           "%s %s takes a body of type %s (or none named), not \"%.100s\"", method,

@@ -12,7 +12,7 @@
 struct element {
     const char *value; /* the element up to its first ';', trimmed */
     size_t value_len;
-    int q;             /* its q parameter in thousandths (1000 when absent), -1 when malformed */
+    int q; /* its q parameter in thousandths (1000 when absent), -1 when malformed */
 };
 
 static bool is_space(char c)
@@ -148,10 +148,10 @@ enum negotiate_coding negotiate_coding(const char *accept_encoding, bool worth_i
         if (e.q < 0)
             continue;
         int *slot = element_is(&e, "gzip") || element_is(&e, "x-gzip") ? &gzip
-                    : element_is(&e, "deflate")                          ? &deflate
-                    : element_is(&e, "identity")                         ? &identity
-                    : element_is(&e, "*")                                ? &star
-                                                                         : NULL;
+                    : element_is(&e, "deflate")                        ? &deflate
+                    : element_is(&e, "identity")                       ? &identity
+                    : element_is(&e, "*")                              ? &star
+                                                                       : NULL;
         if (slot != NULL && e.q > *slot)
             *slot = e.q;
     }

@@ -45,8 +45,8 @@ enum negotiate_coding negotiate_coding(const char *accept_encoding, bool worth_i
 const char *negotiate_coding_name(enum negotiate_coding coding);
 
 /* The media types a write's body may be labelled with, for messages. */
-#define NEGOTIATE_UPLOAD_TYPES \
-    "application/json, application/gzip, application/x-gzip, application/zlib or " \
+#define NEGOTIATE_UPLOAD_TYPES                                                                     \
+    "application/json, application/gzip, application/x-gzip, application/zlib or "                 \
     "application/octet-stream"
 
 /*

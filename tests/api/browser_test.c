@@ -23,19 +23,19 @@
 #include "api_client.h"
 
 #define ROUTE_SOURCE "server/http.c"
-#define DEMO_FILE "deploy/demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
-#define APP "http://app.example"
-#define OTHER_APP "https://other.example:8443"
-#define EVIL "http://evil.example"
+#define DEMO_FILE    "deploy/demo/DemoFigure.dsf"
+#define DEMO_URL     "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define APP          "http://app.example"
+#define OTHER_APP    "https://other.example:8443"
+#define EVIL         "http://evil.example"
 
-#define CHECK_STATUS(r, expected)                                                         \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r,            \
-              (int)(expected), api_describe(&(r)))
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
+              api_describe(&(r)))
 
-#define CHECK_CODE(r, expected)                                                           \
-    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&              \
-                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,               \
+#define CHECK_CODE(r, expected)                                                                    \
+    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
+                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
 
 static bool start(struct api_server *server, const char *const *args)
@@ -56,8 +56,8 @@ static char *demo(size_t *len)
 
 /* A request with up to four extra header lines (NULL ends them). */
 static void ask(const struct api_server *server, const char *method, const char *path,
-                 const void *body, size_t len, const char *h1, const char *h2, const char *h3,
-                 struct api_response *out)
+                const void *body, size_t len, const char *h1, const char *h2, const char *h3,
+                struct api_response *out)
 {
     const char *headers[4] = {h1, h1 != NULL ? h2 : NULL, h1 != NULL && h2 != NULL ? h3 : NULL,
                               NULL};
@@ -161,10 +161,14 @@ TEST(options_answers_every_route_with_its_methods)
         char allow[200];
         header_of(&r, "Allow", allow, sizeof allow);
         CHECK_MSG(r.status == 204 && r.body_len == 0, "OPTIONS %s: %s", path, api_describe(&r));
-        CHECK_MSG(strcmp(allow, expected) == 0, "OPTIONS %s: Allow \"%s\", the route table says "
-                  "\"%s\"", path, allow, expected);
-        CHECK_MSG(!has_header(&r, "Access-Control-Allow-Origin"), "OPTIONS %s without Origin has "
-                  "CORS headers", path);
+        CHECK_MSG(strcmp(allow, expected) == 0,
+                  "OPTIONS %s: Allow \"%s\", the route table says "
+                  "\"%s\"",
+                  path, allow, expected);
+        CHECK_MSG(!has_header(&r, "Access-Control-Allow-Origin"),
+                  "OPTIONS %s without Origin has "
+                  "CORS headers",
+                  path);
         api_response_free(&r);
         /* And a method the path does not take names the same list. */
         api_request(&s, "PATCH", path, NULL, 0, NULL, &r);
@@ -207,7 +211,8 @@ TEST(options_star_lists_every_method)
     }
     close(fd);
     CHECK_MSG(strncmp(answer, "HTTP/1.1 204", 12) == 0 &&
-                  strcasestr(answer, "\r\nAllow: GET, HEAD, POST, PUT, DELETE, OPTIONS\r\n") != NULL,
+                  strcasestr(answer, "\r\nAllow: GET, HEAD, POST, PUT, DELETE, OPTIONS\r\n") !=
+                      NULL,
               "OPTIONS *: %s", answer);
     api_server_cleanup(&s);
 }
@@ -224,7 +229,7 @@ TEST(a_cors_origin_gets_preflights_and_headers)
     char value[300];
     /* The preflight of a conditional PUT with a token, from the app. */
     ask(&s, "OPTIONS", DEMO_URL, NULL, 0, "Origin: " APP, "Access-Control-Request-Method: PUT",
-         "Access-Control-Request-Headers: authorization, content-type, if-match", &r);
+        "Access-Control-Request-Headers: authorization, content-type, if-match", &r);
     CHECK_STATUS(r, 204);
     header_of(&r, "Access-Control-Allow-Origin", value, sizeof value);
     CHECK_STR(value, APP);
@@ -232,9 +237,9 @@ TEST(a_cors_origin_gets_preflights_and_headers)
     CHECK_MSG(strstr(value, "PUT") != NULL && strstr(value, "DELETE") != NULL, "Allow-Methods %s",
               value);
     header_of(&r, "Access-Control-Allow-Headers", value, sizeof value);
-    static const char *const asked[] = {"Authorization", "Content-Type", "If-Match",
-                                        "If-None-Match", "Content-Encoding", "X-Request-ID",
-                                        NULL};
+    static const char *const asked[] = {
+        "Authorization",    "Content-Type", "If-Match", "If-None-Match",
+        "Content-Encoding", "X-Request-ID", NULL};
     for (int i = 0; asked[i] != NULL; i++)
         CHECK_MSG(strcasestr(value, asked[i]) != NULL, "Allow-Headers %s lacks %s", value,
                   asked[i]);
@@ -246,18 +251,20 @@ TEST(a_cors_origin_gets_preflights_and_headers)
     api_response_free(&r);
     /* Origins compare without case, and exactly otherwise. */
     ask(&s, "OPTIONS", "/v1/transforms", NULL, 0, "Origin: HTTPS://OTHER.example:8443",
-         "Access-Control-Request-Method: POST", NULL, &r);
+        "Access-Control-Request-Method: POST", NULL, &r);
     CHECK_STATUS(r, 204);
     header_of(&r, "Access-Control-Allow-Origin", value, sizeof value);
     CHECK_STR(value, "HTTPS://OTHER.example:8443");
     api_response_free(&r);
-    static const char *const strangers[] = {"Origin: " EVIL, "Origin: http://app.example:8080",
+    static const char *const strangers[] = {"Origin: " EVIL,
+                                            "Origin: http://app.example:8080",
                                             "Origin: https://app.example",
                                             "Origin: http://app.example.evil.example",
-                                            "Origin: null", NULL};
+                                            "Origin: null",
+                                            NULL};
     for (int i = 0; strangers[i] != NULL; i++) {
         ask(&s, "OPTIONS", DEMO_URL, NULL, 0, strangers[i], "Access-Control-Request-Method: PUT",
-             NULL, &r);
+            NULL, &r);
         CHECK_MSG(r.status == 403, "preflight with %s: %s", strangers[i], api_describe(&r));
         CHECK_CODE(r, "origin-not-allowed");
         CHECK(!has_header(&r, "Access-Control-Allow-Origin"));
@@ -294,7 +301,7 @@ TEST(a_cors_origin_gets_preflights_and_headers)
     CHECK_MSG(strstr(value, "Origin") != NULL, "Vary %s", value);
     api_response_free(&r);
     ask(&s, "PUT", "/v1/files/data/dsond/Demo/Evil.dsf", figure, len, "Origin: " EVIL, NULL, NULL,
-         &r);
+        &r);
     CHECK_STATUS(r, 403);
     CHECK_CODE(r, "origin-not-allowed");
     api_response_free(&r);
@@ -335,8 +342,8 @@ TEST(without_cors_a_page_cannot_write)
                                           "Origin: http://localhost:1", NULL};
     for (size_t i = 0; i < sizeof writes / sizeof writes[0]; i++) {
         for (int o = 0; origins[o] != NULL; o++) {
-            ask(&s, writes[i].method, writes[i].path, figure, len, origins[o], writes[i].type,
-                 NULL, &r);
+            ask(&s, writes[i].method, writes[i].path, figure, len, origins[o], writes[i].type, NULL,
+                &r);
             CHECK_MSG(r.status == 403, "%s %s with %s: %s", writes[i].method, writes[i].path,
                       origins[o], api_describe(&r));
             CHECK_CODE(r, "origin-not-allowed");
@@ -359,7 +366,7 @@ TEST(without_cors_a_page_cannot_write)
     /* A query is no write, whatever Origin it has. */
     static const char query[] = "{\"nodes\": [\"/data/dsond/Demo/DemoFigure.dsf#head\"]}";
     ask(&s, "POST", "/v1/transforms", query, strlen(query), "Origin: " EVIL,
-         "Content-Type: text/plain", NULL, &r);
+        "Content-Type: text/plain", NULL, &r);
     CHECK_STATUS(r, 200);
     api_response_free(&r);
     ask(&s, "DELETE", DEMO_URL, NULL, 0, "Origin: " EVIL, NULL, NULL, &r);
@@ -401,8 +408,8 @@ static int raw_status(const struct api_server *server, const char *host_lines)
     int status = 0;
     if (connect(fd, (struct sockaddr *)&address, sizeof address) == 0) {
         char request[512], answer[64] = "";
-        int n = snprintf(request, sizeof request, "GET /healthz HTTP/1.1\r\n%sConnection: close\r\n\r\n",
-                         host_lines);
+        int n = snprintf(request, sizeof request,
+                         "GET /healthz HTTP/1.1\r\n%sConnection: close\r\n\r\n", host_lines);
         if (write(fd, request, (size_t)n) == n && read(fd, answer, sizeof answer - 1) > 12)
             status = atoi(answer + 9);
     }
@@ -461,8 +468,10 @@ TEST(a_loopback_cache_answers_only_its_own_names)
     size_t len = 0;
     char *figure = demo(&len);
     struct api_response r;
-    ask(&s, "PUT", DEMO_URL, figure, len, "Host: rebind.evil.example", "Origin: "
-         "http://rebind.evil.example", NULL, &r);
+    ask(&s, "PUT", DEMO_URL, figure, len, "Host: rebind.evil.example",
+        "Origin: "
+        "http://rebind.evil.example",
+        NULL, &r);
     CHECK_STATUS(r, 421);
     api_response_free(&r);
     ask(&s, "OPTIONS", DEMO_URL, NULL, 0, "Host: rebind.evil.example", NULL, NULL, &r);
@@ -490,9 +499,14 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
         const char *host;
         long status;
     } named[] = {
-        {"dsond.internal", 200},   {"DSOND.Internal:80", 200}, {"x.dsond.internal", 421},
-        {"svc.cluster.local", 200}, {"dsond.ns.svc.cluster.local", 200},
-        {"evilsvc.cluster.local", 421}, {"localhost", 200},   {"evil.example", 421},
+        {"dsond.internal", 200},
+        {"DSOND.Internal:80", 200},
+        {"x.dsond.internal", 421},
+        {"svc.cluster.local", 200},
+        {"dsond.ns.svc.cluster.local", 200},
+        {"evilsvc.cluster.local", 421},
+        {"localhost", 200},
+        {"evil.example", 421},
     };
     for (size_t i = 0; i < sizeof named / sizeof named[0]; i++) {
         char line[200];
@@ -521,7 +535,7 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
     size_t len = 0;
     char *figure = demo(&len);
     ask(&s, "PUT", DEMO_URL, figure, len, "Host: rebind.evil.example",
-         "Origin: http://rebind.evil.example", NULL, &r);
+        "Origin: http://rebind.evil.example", NULL, &r);
     CHECK_STATUS(r, 403);
     CHECK_CODE(r, "origin-not-allowed");
     api_response_free(&r);
@@ -542,8 +556,9 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
         const char *host;
         long status;
     } listed[] = {
-        {"dsond.example", 200}, {"api.corp.example:443", 200}, {"10.244.1.7:8080", 200},
-        {"[fd00::7]:8080", 200}, {"localhost", 200},           {"other.example", 421},
+        {"dsond.example", 200},   {"api.corp.example:443", 200},
+        {"10.244.1.7:8080", 200}, {"[fd00::7]:8080", 200},
+        {"localhost", 200},       {"other.example", 421},
     };
     for (size_t i = 0; i < sizeof listed / sizeof listed[0]; i++) {
         char line[200];

@@ -19,16 +19,16 @@
 #include "sha256.h"
 
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
-#define HAT_URL "/v1/files/data/dsond/Demo/Hat.dsf"
+#define DEMO_URL  "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define HAT_URL   "/v1/files/data/dsond/Demo/Hat.dsf"
 
-#define CHECK_STATUS(r, expected)                                                         \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r,            \
-              (int)(expected), api_describe(&(r)))
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
+              api_describe(&(r)))
 
-#define CHECK_CODE(r, expected)                                                           \
-    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&              \
-                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,               \
+#define CHECK_CODE(r, expected)                                                                    \
+    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
+                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
 
 static bool start(struct api_server *server, const char *const *args)

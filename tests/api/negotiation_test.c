@@ -19,22 +19,22 @@
 #include "api_client.h"
 
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define DEMO_URL  "/v1/files/data/dsond/Demo/DemoFigure.dsf"
 #define NODES_URL DEMO_URL "/nodes"
-#define FIGURE_QUERY                                                                      \
-    "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"         \
+#define FIGURE_QUERY                                                                               \
+    "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"                   \
     "&l_upperarm%3Frotation%2Fz=45"
-#define TRANSFORM_BODY                                                                    \
-    "{\"figure\": \"/data/dsond/Demo/DemoFigure.dsf#DemoFigure\", \"channels\": "        \
+#define TRANSFORM_BODY                                                                             \
+    "{\"figure\": \"/data/dsond/Demo/DemoFigure.dsf#DemoFigure\", \"channels\": "                  \
     "{\"l_upperarm?rotation/z\": 45}}"
 
-#define CHECK_STATUS(r, expected)                                                         \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r,            \
-              (int)(expected), api_describe(&(r)))
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
+              api_describe(&(r)))
 
-#define CHECK_CODE(r, expected)                                                           \
-    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&              \
-                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,               \
+#define CHECK_CODE(r, expected)                                                                    \
+    CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
+                  strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
 
 static bool start(struct api_server *server, const char *const *args)
@@ -151,20 +151,18 @@ TEST(answers_past_a_kilobyte_are_compressed_to_the_same_bytes)
             header_of(&gz, "Content-Encoding", coding, sizeof coding);
             CHECK_MSG(strcmp(coding, "gzip") == 0 && looks_gzip(&gz),
                       "%s (%zu bytes): Content-Encoding %s", paths[i], plain.body_len, coding);
-            CHECK_MSG(gz.body_len < plain.body_len / 2, "%s: %zu bytes gzipped from %zu",
-                      paths[i], gz.body_len, plain.body_len);
+            CHECK_MSG(gz.body_len < plain.body_len / 2, "%s: %zu bytes gzipped from %zu", paths[i],
+                      gz.body_len, plain.body_len);
             header_of(&zl, "Content-Encoding", coding, sizeof coding);
             CHECK_MSG(strcmp(coding, "deflate") == 0 && looks_zlib(&zl),
                       "%s deflate: Content-Encoding %s", paths[i], coding);
             size_t len = 0;
             char *text = inflated(&gz, &len);
-            CHECK_MSG(text != NULL && len == plain.body_len &&
-                          memcmp(text, plain.body, len) == 0,
+            CHECK_MSG(text != NULL && len == plain.body_len && memcmp(text, plain.body, len) == 0,
                       "%s: the gzip answer does not inflate to the plain one", paths[i]);
             free(text);
             text = inflated(&zl, &len);
-            CHECK_MSG(text != NULL && len == plain.body_len &&
-                          memcmp(text, plain.body, len) == 0,
+            CHECK_MSG(text != NULL && len == plain.body_len && memcmp(text, plain.body, len) == 0,
                       "%s: the deflate answer does not inflate to the plain one", paths[i]);
             free(text);
             /* Each coding its own tag: the plain tag's hash, then the coding. */
@@ -176,8 +174,10 @@ TEST(answers_past_a_kilobyte_are_compressed_to_the_same_bytes)
                      etag_plain);
             CHECK_STR(etag_zl, expected);
         } else {
-            CHECK_MSG(gz.body_len == plain.body_len && !looks_gzip(&gz), "%s: a %zu-byte answer "
-                      "was compressed", paths[i], plain.body_len);
+            CHECK_MSG(gz.body_len == plain.body_len && !looks_gzip(&gz),
+                      "%s: a %zu-byte answer "
+                      "was compressed",
+                      paths[i], plain.body_len);
             CHECK_STR(etag_gz, etag_plain);
         }
         /* Compression is deterministic: the same answer, the same bytes. */
@@ -238,8 +238,7 @@ TEST(q_values_choose_the_coding)
         struct api_response r;
         char coding[100];
         get_coded(&s, "GET", NODES_URL, cases[i].accept, NULL, &r);
-        CHECK_MSG(r.status == 200, "Accept-Encoding \"%s\": %s", cases[i].accept,
-                  api_describe(&r));
+        CHECK_MSG(r.status == 200, "Accept-Encoding \"%s\": %s", cases[i].accept, api_describe(&r));
         bool has = api_response_header(&r, "Content-Encoding", coding, sizeof coding);
         if (cases[i].coding == NULL)
             CHECK_MSG(!has && r.json != NULL, "Accept-Encoding \"%s\": Content-Encoding %s",
@@ -247,8 +246,8 @@ TEST(q_values_choose_the_coding)
         else
             CHECK_MSG(has && strcmp(coding, cases[i].coding) == 0 &&
                           (strcmp(coding, "gzip") == 0 ? looks_gzip(&r) : looks_zlib(&r)),
-                      "Accept-Encoding \"%s\": Content-Encoding %s, expected %s",
-                      cases[i].accept, has ? coding : "(none)", cases[i].coding);
+                      "Accept-Encoding \"%s\": Content-Encoding %s, expected %s", cases[i].accept,
+                      has ? coding : "(none)", cases[i].coding);
         api_response_free(&r);
     }
     /* identity refused: even a small answer is compressed, or 406 when
@@ -318,8 +317,10 @@ TEST(not_modified_holds_per_coding)
         get_coded(&s, "HEAD", paths[i], "gzip", NULL, &r);
         CHECK_STATUS(r, 200);
         header_of(&r, "Content-Length", value, sizeof value);
-        CHECK_MSG(strtoul(value, NULL, 10) == gz.body_len, "HEAD %s gzip: Content-Length %s, GET "
-                  "sent %zu", paths[i], value, gz.body_len);
+        CHECK_MSG(strtoul(value, NULL, 10) == gz.body_len,
+                  "HEAD %s gzip: Content-Length %s, GET "
+                  "sent %zu",
+                  paths[i], value, gz.body_len);
         header_of(&r, "ETag", value, sizeof value);
         CHECK_STR(value, tag_gz);
         header_of(&r, "Content-Encoding", value, sizeof value);
@@ -429,14 +430,13 @@ TEST(writes_need_an_upload_content_type)
     char *figure = harness_read_file(DEMO_FILE, &len);
     size_t gz_len = 0;
     unsigned char *gz = api_deflate(figure, len, 31, &gz_len);
-    static const char *const refused[] = {
-        "Content-Type: text/plain",
-        "Content-Type: text/plain;charset=UTF-8",
-        "Content-Type: application/x-www-form-urlencoded",
-        "Content-Type: multipart/form-data; boundary=x",
-        "Content-Type: text/html",
-        "Content-Type: application/jsonx",
-        NULL};
+    static const char *const refused[] = {"Content-Type: text/plain",
+                                          "Content-Type: text/plain;charset=UTF-8",
+                                          "Content-Type: application/x-www-form-urlencoded",
+                                          "Content-Type: multipart/form-data; boundary=x",
+                                          "Content-Type: text/html",
+                                          "Content-Type: application/jsonx",
+                                          NULL};
     for (int i = 0; refused[i] != NULL; i++) {
         const char *headers[] = {refused[i], NULL};
         struct api_response r;
@@ -516,9 +516,12 @@ TEST(compressed_request_bodies)
     static const struct {
         const char *encoding; /* NULL: no header */
         bool gzip;
-    } variants[] = {{"Content-Encoding: gzip", true},   {"Content-Encoding: x-gzip", true},
-                    {"Content-Encoding: deflate", false}, {NULL, true},
-                    {NULL, false},                      {"Content-Encoding: identity, gzip", true}};
+    } variants[] = {{"Content-Encoding: gzip", true},
+                    {"Content-Encoding: x-gzip", true},
+                    {"Content-Encoding: deflate", false},
+                    {NULL, true},
+                    {NULL, false},
+                    {"Content-Encoding: identity, gzip", true}};
     for (size_t i = 0; i < sizeof variants / sizeof variants[0]; i++) {
         const char *headers[] = {variants[i].encoding, NULL};
         struct api_response r;
@@ -553,8 +556,7 @@ TEST(compressed_request_bodies)
     size_t len = 0, figure_gz_len = 0;
     char *figure = harness_read_file(DEMO_FILE, &len);
     unsigned char *figure_gz = api_deflate(figure, len, 31, &figure_gz_len);
-    const char *gzip_header[] = {"Content-Encoding: gzip", "Content-Type: application/json",
-                                 NULL};
+    const char *gzip_header[] = {"Content-Encoding: gzip", "Content-Type: application/json", NULL};
     struct api_response r;
     api_request(&s, "PUT", "/v1/files/data/dsond/Demo/Zipped.dsf", figure_gz, figure_gz_len,
                 gzip_header, &r);
