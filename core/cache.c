@@ -63,6 +63,19 @@ enum statement_id {
     ST_FORMULAS_DELETE,
     ST_FORMULAS_BY_OUTPUT,
     ST_FORMULAS_OF_OWNER,
+    ST_INSTANCE_GET,
+    ST_INSTANCE_LIST,
+    ST_INSTANCE_CHILDREN,
+    ST_SEARCH_NODES_NAME,
+    ST_SEARCH_NODES_LABEL,
+    ST_SEARCH_NODES_TYPE,
+    ST_SEARCH_NODES_FILE,
+    ST_SEARCH_INSTANCES_NAME,
+    ST_SEARCH_INSTANCES_LABEL,
+    ST_SEARCH_INSTANCES_TYPE,
+    ST_SEARCH_INSTANCES_FILE,
+    ST_FILE_LIST_TYPE,
+    ST_FILE_LIST_SINCE,
     ST_COUNT
 };
 
@@ -70,6 +83,53 @@ enum statement_id {
     "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
     "asset_type, node_count, generation, ingested_at, modifier_count, formula_count, "  \
     "stale"
+
+/* What read_instance_item reads, in order. */
+#define INSTANCE_COLUMNS                                                                 \
+    "instance_id, name, label, url, url_path, url_key, url_id, parent, parent_id, "      \
+    "parent_in_place, conform_target, rotation_order, inherits_scale, preview, channels, " \
+    "type"
+
+/* What read_hit_item reads, in order: a definition or an instance found by
+ * a search or listed with its file; the last column is what the search's
+ * order is by (its keyset cursor continues after it). */
+#define NODE_HIT_COLUMNS                                                                 \
+    "0, n.file_id, f.path, n.node_id, n.ordinal, n.name, n.label, n.type, n.parent, "    \
+    "NULL, NULL, NULL, NULL, NULL"
+#define INSTANCE_HIT_COLUMNS                                                             \
+    "1, i.file_id, f.path, i.instance_id, i.ordinal, i.name, i.label, i.type, i.parent, " \
+    "i.url, i.url_path, i.url_key, i.url_id, i.parent_id"
+#define INSTANCE_HIT_SELECT                                                              \
+    "SELECT " INSTANCE_HIT_COLUMNS ", NULL FROM instances i "                            \
+    "JOIN files f ON f.file_id = i.file_id "
+
+/*
+ * Searches. ?1..?2 is the range of the column the search walks (SORT, whose
+ * index leads with it); ?3..?10 are the ranges of name, label, type and
+ * file path key (NULL: no such filter), checked on each row the walk
+ * meets; ?11..?13 the keyset (SORT, file_id, ordinal) of the previous
+ * page's last row; ?14 the page size. An exact match is the range [v, v],
+ * a prefix [p, p + 0xff]: no UTF-8 text has that byte, so the range holds
+ * exactly the texts that start with p, and it is one index range.
+ */
+#define SEARCH_FILTERS(T)                                                                \
+    "(?3 IS NULL OR " T ".name BETWEEN ?3 AND ?4) "                                      \
+    "AND (?5 IS NULL OR " T ".label COLLATE NOCASE BETWEEN ?5 AND ?6) "                  \
+    "AND (?7 IS NULL OR " T ".type BETWEEN ?7 AND ?8) "                                  \
+    "AND (?9 IS NULL OR f.path_key BETWEEN ?9 AND ?10) "
+#define SEARCH_BY_COLUMN(COLUMNS, TABLE, T, SORT)                                        \
+    "SELECT " COLUMNS ", " SORT " FROM " TABLE " JOIN files f ON f.file_id = " T         \
+    ".file_id WHERE " SORT " BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T) "AND (" SORT ", " \
+    T ".file_id, " T ".ordinal) > (?11, ?12, ?13) ORDER BY " SORT ", " T ".file_id, " T  \
+    ".ordinal LIMIT ?14"
+#define SEARCH_NODES(SORT) SEARCH_BY_COLUMN(NODE_HIT_COLUMNS, "nodes n", "n", SORT)
+#define SEARCH_INSTANCES(SORT) SEARCH_BY_COLUMN(INSTANCE_HIT_COLUMNS, "instances i", "i", SORT)
+/* By file: files in path order, each one's entries in file order. */
+#define SEARCH_BY_FILE(COLUMNS, TABLE, T)                                                \
+    "SELECT " COLUMNS ", f.path_key FROM files f JOIN " TABLE " ON " T                   \
+    ".file_id = f.file_id WHERE f.path_key BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T)     \
+    "AND (f.path_key, " T ".ordinal) > (?11, ?13) ORDER BY f.path_key, " T ".ordinal "   \
+    "LIMIT ?14"
 
 /* What read_modifier_row reads, in order. */
 #define MODIFIER_SELECT                                                                  \
@@ -188,13 +248,12 @@ static const char *const statement_sql[ST_COUNT] = {
                               "ORDER BY ordinal",
     [ST_INSTANCE_INSERT] = "INSERT INTO instances (file_id, instance_id, ordinal, name, label, url, "
                            "url_path, url_key, url_id, parent, parent_id, parent_in_place, "
-                           "conform_target, rotation_order, inherits_scale, preview, channels) "
+                           "conform_target, rotation_order, inherits_scale, preview, channels, "
+                           "type) "
                            "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
-                           "?15, ?16, ?17)",
+                           "?15, ?16, ?17, ?18)",
     [ST_INSTANCES_DELETE] = "DELETE FROM instances WHERE file_id = ?1",
-    [ST_INSTANCES_OF_FILE] = "SELECT instance_id, name, label, url, url_path, url_key, url_id, "
-                             "parent, parent_id, parent_in_place, conform_target, rotation_order, "
-                             "inherits_scale, preview, channels FROM instances WHERE file_id = ?1 "
+    [ST_INSTANCES_OF_FILE] = "SELECT " INSTANCE_COLUMNS " FROM instances WHERE file_id = ?1 "
                              "ORDER BY ordinal",
     [ST_INSTANCE_EXISTS] = "SELECT 1 FROM instances WHERE file_id = ?1 AND instance_id = ?2",
     [ST_MODIFIER_INSERT] = "INSERT INTO modifier_instances (file_id, instance_id, ordinal, url, "
@@ -226,6 +285,28 @@ static const char *const statement_sql[ST_COUNT] = {
                               "ORDER BY f.path_key, fo.ordinal",
     [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
                                             "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
+    [ST_INSTANCE_GET] = "SELECT " INSTANCE_COLUMNS " FROM instances "
+                        "WHERE file_id = ?1 AND instance_id = ?2",
+    [ST_INSTANCE_LIST] = INSTANCE_HIT_SELECT "WHERE i.file_id = ?1 AND i.ordinal > ?2 "
+                                             "ORDER BY i.ordinal LIMIT ?3",
+    [ST_INSTANCE_CHILDREN] = INSTANCE_HIT_SELECT "WHERE i.file_id = ?1 AND i.parent_id = ?2 "
+                                                 "ORDER BY i.ordinal",
+    [ST_SEARCH_NODES_NAME] = SEARCH_NODES("n.name"),
+    [ST_SEARCH_NODES_LABEL] = SEARCH_NODES("n.label COLLATE NOCASE"),
+    [ST_SEARCH_NODES_TYPE] = SEARCH_NODES("n.type"),
+    [ST_SEARCH_NODES_FILE] = SEARCH_BY_FILE(NODE_HIT_COLUMNS, "nodes n", "n"),
+    [ST_SEARCH_INSTANCES_NAME] = SEARCH_INSTANCES("i.name"),
+    [ST_SEARCH_INSTANCES_LABEL] = SEARCH_INSTANCES("i.label COLLATE NOCASE"),
+    [ST_SEARCH_INSTANCES_TYPE] = SEARCH_INSTANCES("i.type"),
+    [ST_SEARCH_INSTANCES_FILE] = SEARCH_BY_FILE(INSTANCE_HIT_COLUMNS, "instances i", "i"),
+    /* By type, the type's index gives the path order; since alone, the
+     * time index finds the few files written lately and they are sorted
+     * (walking every path to find them would read the whole table). */
+    [ST_FILE_LIST_TYPE] = "SELECT " FILE_COLUMNS " FROM files WHERE asset_type = ?2 "
+                          "AND path_key > ?1 AND (?3 IS NULL OR ingested_at >= ?3) "
+                          "ORDER BY path_key LIMIT ?4",
+    [ST_FILE_LIST_SINCE] = "SELECT " FILE_COLUMNS " FROM files WHERE ingested_at >= ?3 "
+                           "AND +path_key > ?1 ORDER BY path_key LIMIT ?4",
 };
 
 struct cache {
@@ -753,6 +834,7 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
             sqlite3_bind_int(st, 15, instance->inherits_scale);
         bind_text_or_null(st, 16, instance->preview);
         bind_text_or_null(st, 17, instance->channels);
+        bind_text_or_null(st, 18, instance->type);
         if (step_done(cache, st, err, "storing an instance") != 0)
             return -1;
     }
@@ -1476,6 +1558,7 @@ static int read_instance_item(sqlite3_stmt *st, void *item, struct err *err)
         sqlite3_column_type(st, 12) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 12) != 0;
     instance->preview = column_strdup(st, 13);
     instance->channels = column_strdup(st, 14);
+    instance->type = column_strdup(st, 15);
     return instance->id != NULL && instance->url != NULL ? 0 : err_nomem(err);
 }
 
@@ -1907,4 +1990,157 @@ int cache_data_version(struct cache *cache, long long *version, struct err *err)
     }
     sqlite3_finalize(st);
     return sqlite_error(cache, rc, err, "reading the data version");
+}
+
+/* ---- Finding nodes ------------------------------------------------------- */
+
+static void free_hit_item(void *item)
+{
+    struct cache_hit *hit = item;
+    free(hit->path);
+    free(hit->id);
+    free(hit->name);
+    free(hit->label);
+    free(hit->type);
+    free(hit->parent);
+    free(hit->url);
+    dson_ref_free(&hit->url_ref);
+    free(hit->parent_id);
+    free(hit->sort);
+    memset(hit, 0, sizeof *hit);
+}
+
+void cache_hit_array_free(struct cache_hit *hits, size_t count)
+{
+    free_items(hits, count, sizeof *hits, free_hit_item);
+}
+
+/* A column that may be NULL: false only when it is not NULL and memory ran out. */
+static bool optional_column(sqlite3_stmt *st, int column, char **out)
+{
+    *out = column_strdup(st, column);
+    return *out != NULL || sqlite3_column_type(st, column) == SQLITE_NULL;
+}
+
+static int read_hit_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_hit *hit = item;
+    hit->instance = sqlite3_column_int(st, 0) != 0;
+    hit->file_id = sqlite3_column_int64(st, 1);
+    hit->path = column_strdup(st, 2);
+    hit->id = column_strdup(st, 3);
+    hit->ordinal = (long)sqlite3_column_int64(st, 4);
+    bool ok = hit->path != NULL && hit->id != NULL && optional_column(st, 5, &hit->name) &&
+              optional_column(st, 6, &hit->label) && optional_column(st, 7, &hit->type) &&
+              optional_column(st, 8, &hit->parent) && optional_column(st, 9, &hit->url) &&
+              optional_column(st, 10, &hit->url_ref.path) &&
+              optional_column(st, 11, &hit->url_ref.key) &&
+              optional_column(st, 12, &hit->url_ref.id) &&
+              optional_column(st, 13, &hit->parent_id) && optional_column(st, 14, &hit->sort);
+    return ok ? 0 : err_nomem(err);
+}
+
+static void bind_range(sqlite3_stmt *st, int index, const struct cache_range *range)
+{
+    if (range->low == NULL)
+        return; /* unbound parameters are NULL */
+    sqlite3_bind_text(st, index, range->low, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, index + 1, range->high, -1, SQLITE_STATIC);
+}
+
+int cache_search_nodes(struct cache *cache, const struct cache_search *search,
+                       struct cache_hit **out, size_t *count, struct err *err)
+{
+    static const enum statement_id by_statement[2][4] = {
+        {ST_SEARCH_NODES_NAME, ST_SEARCH_NODES_LABEL, ST_SEARCH_NODES_TYPE, ST_SEARCH_NODES_FILE},
+        {ST_SEARCH_INSTANCES_NAME, ST_SEARCH_INSTANCES_LABEL, ST_SEARCH_INSTANCES_TYPE,
+         ST_SEARCH_INSTANCES_FILE},
+    };
+    const struct cache_range *walked[4] = {&search->name, &search->label, &search->type,
+                                           &search->file};
+    const struct cache_range *range = walked[search->by];
+    if (range->low == NULL)
+        return err_set(err, ERR_INTERNAL, "internal", "a search without the range it walks");
+    sqlite3_stmt *st = statement(cache, by_statement[search->instances][search->by], err);
+    if (st == NULL)
+        return -1;
+    bind_range(st, 1, range);
+    bind_range(st, 3, &search->name);
+    bind_range(st, 5, &search->label);
+    bind_range(st, 7, &search->type);
+    bind_range(st, 9, &search->file);
+    /* From the start: every text is >= "" and every id and ordinal >= 0. */
+    sqlite3_bind_text(st, 11, search->after_sort != NULL ? search->after_sort : "", -1,
+                      SQLITE_STATIC);
+    sqlite3_bind_int64(st, 12, search->after_sort != NULL ? search->after_file : -1);
+    sqlite3_bind_int64(st, 13, search->after_sort != NULL ? search->after_ordinal : -1);
+    sqlite3_bind_int64(st, 14, (sqlite3_int64)search->limit);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "searching nodes", err);
+}
+
+int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_hit **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, after_ordinal);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "listing instances", err);
+}
+
+int cache_instance_children(struct cache *cache, long long file_id, const char *instance_id,
+                            struct cache_hit **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_CHILDREN, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "listing an instance's children", err);
+}
+
+int cache_get_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct dson_instance *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_GET, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        return err_set(err, ERR_NOT_FOUND, "node-not-found", "no instance %.200s", instance_id);
+    }
+    if (rc != SQLITE_ROW)
+        return sqlite_error(cache, rc, err, "reading an instance");
+    int result = read_instance_item(st, out, err);
+    if (result != 0)
+        dson_instance_free(out);
+    sqlite3_reset(st);
+    return result;
+}
+
+int cache_list_files_filtered(struct cache *cache, const char *after_key, const char *asset_type,
+                              const char *since, size_t limit, struct cache_file **out,
+                              size_t *count, struct err *err)
+{
+    if (asset_type == NULL && since == NULL)
+        return cache_list_files(cache, after_key, limit, out, count, err);
+    sqlite3_stmt *st = statement(cache, asset_type != NULL ? ST_FILE_LIST_TYPE : ST_FILE_LIST_SINCE,
+                                 err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);
+    bind_text_or_null(st, 2, asset_type);
+    bind_text_or_null(st, 3, since);
+    sqlite3_bind_int64(st, 4, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_file_item, free_file_item, (void **)out,
+                        count, "listing files", err);
 }

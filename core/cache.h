@@ -252,6 +252,84 @@ void cache_ref_array_free(struct cache_ref *refs, size_t count);
 int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
                      struct cache_ref **out, size_t *count, struct err *err);
 
+/* ---- Finding nodes (schema 6) -------------------------------------------- */
+
+/*
+ * A definition (node_library entry) or a scene instance, as a search finds
+ * it or a file lists it: enough to show it and to address it, not its
+ * channels. Instance fields are NULL for a definition.
+ */
+struct cache_hit {
+    bool instance;
+    long long file_id;
+    char *path;       /* content path of its file */
+    char *id;         /* node id, or instance id */
+    long ordinal;     /* position in node_library or scene.nodes */
+    char *name;       /* NULL for an instance that names none */
+    char *label;      /* NULL when absent */
+    char *type;       /* NULL for an instance whose preview has none */
+    char *parent;     /* as written, NULL for a root */
+    char *url;        /* instance: its definition as written */
+    struct dson_ref url_ref; /* instance: the definition's key; all NULL when unusable */
+    char *parent_id;  /* instance: its parent's decoded instance id, NULL for a root */
+    char *sort;       /* search: the value its order is by (the cursor's), else NULL */
+};
+void cache_hit_array_free(struct cache_hit *hits, size_t count);
+
+/* One filter of a search: texts from `low` to `high` inclusive (NULL low:
+ * no filter). Exact is [v, v]; a prefix p is [p, p "\xff"]. */
+struct cache_range {
+    const char *low;
+    const char *high;
+};
+
+/* The index a search walks: the others are checked on the rows it meets. */
+enum cache_search_by { CACHE_BY_NAME, CACHE_BY_LABEL, CACHE_BY_TYPE, CACHE_BY_FILE };
+
+struct cache_search {
+    bool instances;       /* scene instances, else definitions */
+    enum cache_search_by by; /* its range must be given */
+    struct cache_range name;  /* exact, case-sensitive */
+    struct cache_range label; /* ASCII case-insensitive: give it lower-cased */
+    struct cache_range type;
+    struct cache_range file;  /* path keys (uri_path_key) */
+    /* Continue after this row of an earlier page (after_sort NULL: from the start). */
+    const char *after_sort;
+    long long after_file;
+    long after_ordinal;
+    size_t limit;
+};
+
+/*
+ * Up to search->limit matches in the walked index's order: by the `by`
+ * column, then file_id, then ordinal (by file: path key, then ordinal).
+ * *out is new (release with cache_hit_array_free).
+ */
+int cache_search_nodes(struct cache *cache, const struct cache_search *search,
+                       struct cache_hit **out, size_t *count, struct err *err);
+
+/* Up to `limit` scene instances of a file with ordinal > `after_ordinal`, in file order. */
+int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_hit **out, size_t *count, struct err *err);
+
+/* The instances of file `file_id` whose parent is instance `instance_id`, in file order. */
+int cache_instance_children(struct cache *cache, long long file_id, const char *instance_id,
+                            struct cache_hit **out, size_t *count, struct err *err);
+
+/* Instance `instance_id` of file `file_id` into *out (release with
+ * dson_instance_free). ERR_NOT_FOUND "node-not-found". */
+int cache_get_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct dson_instance *out, struct err *err);
+
+/*
+ * Like cache_list_files, filtered: `asset_type` (NULL: any) is
+ * asset_info.type exactly, `since` (NULL: any) the earliest ingested_at,
+ * in its stored form (RFC 3339 UTC with milliseconds, "…T…:…:…..mmmZ").
+ */
+int cache_list_files_filtered(struct cache *cache, const char *after_key, const char *asset_type,
+                              const char *since, size_t limit, struct cache_file **out,
+                              size_t *count, struct err *err);
+
 /* ---- Modifiers and formulas (schema 5) ---------------------------------- */
 
 /* A modifier_library entry as stored (its morph deltas and skin weights are

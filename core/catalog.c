@@ -3,14 +3,17 @@
  */
 #include "catalog.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "ingest.h"
 #include "locate.h"
 #include "uri.h"
+#include "utf8.h"
 
 /* Whether `text` is decimal digits only: strtoll alone would also take a
  * sign and leading space ("+5", " 5"), which no cursor of ours has. */
@@ -92,19 +95,121 @@ static json_t *file_json(const struct cache_file *file, json_error_t *jerr)
     return out;
 }
 
+/* Two decimal digits at `p`, or -1. */
+static int two_digits(const char *p)
+{
+    return isdigit((unsigned char)p[0]) && isdigit((unsigned char)p[1])
+               ? (p[0] - '0') * 10 + (p[1] - '0')
+               : -1;
+}
+
+/*
+ * An RFC 3339 date-time as ingested_at is stored (UTC, milliseconds, "Z"),
+ * so that the text comparison is the time comparison. Fractions finer than
+ * a millisecond are dropped, which keeps the bound inclusive of the
+ * millisecond the stored time names.
+ */
+static int parse_since(const char *text, char out[32], struct err *err)
+{
+    const char *p = text;
+    int year = -1, month = -1, day = -1, hour = -1, minute = -1, second = -1, offset = 0,
+        millis = 0;
+    if (strlen(text) < 19)
+        p = "x"; /* too short to read the fields below: refused */
+    else if (isdigit((unsigned char)p[0]) && isdigit((unsigned char)p[1]) &&
+        isdigit((unsigned char)p[2]) && isdigit((unsigned char)p[3]) && p[4] == '-' &&
+        p[7] == '-' && (p[10] == 'T' || p[10] == 't') && p[13] == ':' && p[16] == ':')
+        year = (p[0] - '0') * 1000 + (p[1] - '0') * 100 + (p[2] - '0') * 10 + (p[3] - '0');
+    if (year >= 0) {
+        month = two_digits(p + 5);
+        day = two_digits(p + 8);
+        hour = two_digits(p + 11);
+        minute = two_digits(p + 14);
+        second = two_digits(p + 17);
+        p += 19;
+    }
+    bool ok = year >= 0 && month >= 1 && month <= 12 && day >= 1 && day <= 31 && hour >= 0 &&
+              hour <= 23 && minute >= 0 && minute <= 59 && second >= 0 && second <= 60;
+    if (ok && *p == '.') {
+        int digits = 0;
+        for (p++; isdigit((unsigned char)*p); p++, digits++)
+            if (digits < 3)
+                millis = millis * 10 + (*p - '0');
+        for (int d = digits; d < 3; d++)
+            millis *= 10;
+        ok = digits > 0;
+    }
+    if (ok && (*p == 'Z' || *p == 'z')) {
+        p++;
+    } else if (ok && (*p == '+' || *p == '-' || *p == ' ')) {
+        int oh = two_digits(p + 1), om = p[1] != '\0' && p[2] != '\0' && p[3] == ':'
+                                              ? two_digits(p + 4)
+                                              : -1;
+        ok = oh >= 0 && oh <= 23 && om >= 0 && om <= 59;
+        if (ok)
+            offset = (*p == '-' ? -1 : 1) * (oh * 60 + om);
+        p += ok ? 6 : 0;
+    } else {
+        ok = false;
+    }
+    struct tm when = {0};
+    when.tm_year = year - 1900;
+    when.tm_mon = month - 1;
+    when.tm_mday = day;
+    when.tm_hour = hour;
+    when.tm_min = minute;
+    when.tm_sec = second;
+    time_t seconds = ok && *p == '\0' ? timegm(&when) : (time_t)-1;
+    /* timegm carries 31 April into May: a day the month does not have. */
+    struct tm back;
+    ok = ok && *p == '\0' && seconds != (time_t)-1 && gmtime_r(&seconds, &back) != NULL &&
+         back.tm_mday == day;
+    if (ok) {
+        seconds -= (time_t)offset * 60;
+        ok = gmtime_r(&seconds, &back) != NULL && back.tm_year + 1900 <= 9999 &&
+             back.tm_year + 1900 >= 0;
+    }
+    if (!ok) {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "since \"%.60s\" is not an RFC 3339 date-time such as 2024-05-01T12:00:00Z",
+                text);
+        err_set_field(err, "since");
+        return -1;
+    }
+    snprintf(out, 32, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", back.tm_year + 1900,
+             back.tm_mon + 1, back.tm_mday, back.tm_hour, back.tm_min, back.tm_sec, millis);
+    return 0;
+}
+
 int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
                   json_t **answer, struct err *err)
+{
+    return catalog_files_filtered(cache, cursor, limit_text, NULL, NULL, answer, err);
+}
+
+int catalog_files_filtered(struct cache *cache, const char *cursor, const char *limit_text,
+                           const char *type, const char *since, json_t **answer,
+                           struct err *err)
 {
     struct cache_file *files = NULL;
     size_t count = 0, limit;
     json_t *list = NULL;
-    char *next = NULL;
+    char *next = NULL, since_text[32];
     json_error_t jerr = {0};
     int rc = -1;
     if (parse_limit(limit_text, &limit, err) != 0)
         return -1;
+    if (type != NULL && type[0] == '\0')
+        type = NULL;
+    if (type != NULL && utf8_check(type, strlen(type), "type", "type", err) != 0)
+        return -1;
+    if (since != NULL && since[0] == '\0')
+        since = NULL;
+    if (since != NULL && parse_since(since, since_text, err) != 0)
+        return -1;
     /* One extra row tells whether another page exists. */
-    if (cache_list_files(cache, cursor, limit + 1, &files, &count, err) != 0)
+    if (cache_list_files_filtered(cache, cursor, type, since != NULL ? since_text : NULL,
+                                  limit + 1, &files, &count, err) != 0)
         return -1;
     list = json_array();
     if (list == NULL)
@@ -167,11 +272,96 @@ out:
 static json_t *node_summary_json(const char *path, const struct dson_node *node)
 {
     char *uri = uri_for_node(path, node->id);
-    json_t *out = json_pack("{s:s?, s:s, s:s, s:s, s:s?, s:s?}", "uri", uri, "id", node->id,
-                            "name", node->name, "type", node->type, "label", node->label,
-                            "parent", node->parent);
+    json_t *out = json_pack("{s:s?, s:s, s:s, s:s, s:s, s:s?, s:s?}", "uri", uri, "kind",
+                            "definition", "id", node->id, "name", node->name, "type", node->type,
+                            "label", node->label, "parent", node->parent);
     free(uri);
     return out;
+}
+
+/* The URI of an instance's definition (new): resolved when its URL could
+ * be read, else as written. NULL when memory ran out. */
+static char *definition_uri(const char *url, const struct dson_ref *ref)
+{
+    return ref->key != NULL ? uri_for_node(ref->path, ref->id) : strdup(url);
+}
+
+/* 1 when the definition `ref` names is in the cache, 0 when not (a stand-in), -1 on error. */
+static int definition_present(struct cache *cache, const struct dson_ref *ref, struct err *err)
+{
+    if (ref->key == NULL)
+        return 0;
+    long long file_id = 0;
+    char *path = NULL, *id = NULL;
+    int found = cache_resolve_ref(cache, ref, &file_id, &path, &id, err);
+    free(path);
+    free(id);
+    return found;
+}
+
+/* A definition or an instance as lists show it; with `file`, its file's path too. */
+static int hit_json(struct cache *cache, const struct cache_hit *hit, bool file, json_t **out,
+                    struct err *err)
+{
+    char *uri = uri_for_node(hit->path, hit->id);
+    char *definition = hit->instance ? definition_uri(hit->url, &hit->url_ref) : NULL;
+    int present = hit->instance ? definition_present(cache, &hit->url_ref, err) : 1;
+    int rc = -1;
+    *out = NULL;
+    if (present < 0)
+        goto out;
+    if (uri == NULL || (hit->instance && definition == NULL))
+        goto nomem;
+    *out = json_pack("{s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s?}", "uri", uri, "kind",
+                     hit->instance ? "instance" : "definition", "id", hit->id, "name", hit->name,
+                     "label", hit->label, "type", hit->type, "parent", hit->parent);
+    if (*out == NULL)
+        goto nomem;
+    if (file && json_object_set_new(*out, "file", json_string(hit->path)) != 0)
+        goto nomem;
+    if (hit->instance && (json_object_set_new(*out, "definition", json_string(definition)) != 0 ||
+                          json_object_set_new(*out, "stand_in", json_boolean(!present)) != 0))
+        goto nomem;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    if (rc != 0) {
+        json_decref(*out);
+        *out = NULL;
+    }
+    free(uri);
+    free(definition);
+    return rc;
+}
+
+static int append_hits(struct cache *cache, json_t *list, const struct cache_hit *hits,
+                       size_t count, bool file, struct err *err)
+{
+    for (size_t i = 0; i < count; i++) {
+        json_t *entry = NULL;
+        if (hit_json(cache, &hits[i], file, &entry, err) != 0)
+            return -1;
+        if (json_array_append_new(list, entry) != 0)
+            return err_nomem(err);
+    }
+    return 0;
+}
+
+/* A file listing's cursor: the ordinal of the next definition ("12"), or
+ * of the next instance ("i12"). */
+static int parse_file_cursor(const char *text, bool *instances, long long *ordinal,
+                             struct err *err)
+{
+    *instances = text != NULL && text[0] == 'i';
+    if (*instances && text[1] == '\0') {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "cursor \"%.40s\" is not one this server handed out", text);
+        err_set_field(err, "cursor");
+        return -1;
+    }
+    return parse_offset_cursor(*instances ? text + 1 : text, ordinal, err);
 }
 
 int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor,
@@ -179,30 +369,50 @@ int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor
 {
     struct cache_file file = {0};
     struct dson_node *nodes = NULL;
-    size_t count = 0, limit;
+    struct cache_hit *instances = NULL;
+    size_t count = 0, instance_count = 0, limit;
     long long after = 0;
-    json_t *list = NULL;
+    bool in_instances = false;
+    json_t *list = NULL, *next = NULL;
     char *uri = NULL;
     int rc = -1;
-    if (parse_limit(limit_text, &limit, err) != 0 || parse_offset_cursor(cursor, &after, err) != 0)
+    if (parse_limit(limit_text, &limit, err) != 0 ||
+        parse_file_cursor(cursor, &in_instances, &after, err) != 0)
         return -1;
     if (find_file(cache, path, &file, err) != 0)
         return -1;
-    /* The cursor is the ordinal of the next node; ordinals start at 0. */
-    if (cache_list_nodes(cache, file.file_id, (long)after - 1, limit + 1, &nodes, &count, err) !=
-        0)
-        goto out;
     list = json_array();
     uri = uri_for_node(file.path, NULL);
     if (list == NULL || uri == NULL)
         goto nomem;
-    for (size_t i = 0; i < count && i < limit; i++)
-        if (json_array_append_new(list, node_summary_json(file.path, &nodes[i])) != 0)
+    /* Cursors are the ordinal of the next entry; ordinals start at 0. */
+    size_t room = limit;
+    if (!in_instances) {
+        if (cache_list_nodes(cache, file.file_id, (long)after - 1, limit + 1, &nodes, &count,
+                             err) != 0)
+            goto out;
+        for (size_t i = 0; i < count && i < limit; i++)
+            if (json_array_append_new(list, node_summary_json(file.path, &nodes[i])) != 0)
+                goto nomem;
+        if (count > limit && (next = json_sprintf("%ld", nodes[limit].ordinal)) == NULL)
             goto nomem;
-    json_t *next = count > limit ? json_sprintf("%ld", nodes[limit].ordinal) : json_null();
+        room = count > limit ? 0 : limit - count;
+        after = 0;
+    }
+    if (next == NULL) {
+        /* One more than fits tells whether a page of instances follows. */
+        if (cache_list_instances(cache, file.file_id, (long)after - 1, room + 1, &instances,
+                                 &instance_count, err) != 0)
+            goto out;
+        size_t shown = instance_count < room ? instance_count : room;
+        if (append_hits(cache, list, instances, shown, false, err) != 0)
+            goto out;
+        next = instance_count > room ? json_sprintf("i%ld", instances[room].ordinal)
+                                     : json_null();
+    }
     *answer = json_pack("{s:s, s:s, s:o, s:o}", "uri", uri, "path", file.path, "nodes", list,
                         "next", next);
-    list = NULL;
+    list = next = NULL;
     if (*answer == NULL)
         goto nomem;
     rc = 0;
@@ -211,8 +421,10 @@ nomem:
     err_nomem(err);
 out:
     json_decref(list);
+    json_decref(next);
     free(uri);
     cache_node_array_free(nodes, count);
+    cache_hit_array_free(instances, instance_count);
     cache_file_free(&file);
     return rc;
 }
@@ -297,8 +509,110 @@ static int source_json(struct cache *cache, const struct dson_node *node, json_t
     return *out != NULL ? 0 : -1;
 }
 
+/* A JSON value from stored JSON text (new), or JSON null when there is none. */
+static json_t *stored_json(const char *text)
+{
+    json_t *value = text != NULL ? json_loads(text, 0, NULL) : NULL;
+    return value != NULL ? value : json_null();
+}
+
+/* Scene instance `instance_id` of `file` in full. */
+static int instance_json(struct cache *cache, const struct cache_file *file,
+                         const char *instance_id, json_t **answer, struct err *err)
+{
+    struct dson_instance instance = {0};
+    struct cache_hit *children = NULL;
+    size_t child_count = 0;
+    char *self = NULL, *definition = NULL, *parent = NULL;
+    json_t *out = NULL, *child_list = NULL;
+    int rc = -1;
+    if (cache_get_instance(cache, file->file_id, instance_id, &instance, err) != 0 ||
+        cache_instance_children(cache, file->file_id, instance_id, &children, &child_count,
+                                err) != 0)
+        goto out;
+    int present = definition_present(cache, &instance.url_ref, err);
+    if (present < 0)
+        goto out;
+    self = uri_for_node(file->path, instance.id);
+    definition = definition_uri(instance.url, &instance.url_ref);
+    parent = instance.parent_id != NULL ? uri_for_node(file->path, instance.parent_id) : NULL;
+    child_list = json_array();
+    if (self == NULL || definition == NULL || (instance.parent_id != NULL && parent == NULL) ||
+        child_list == NULL)
+        goto nomem;
+    for (size_t i = 0; i < child_count; i++) {
+        char *child = uri_for_node(file->path, children[i].id);
+        if (child == NULL || json_array_append_new(child_list, json_string(child)) != 0) {
+            free(child);
+            goto nomem;
+        }
+        free(child);
+    }
+    out = json_pack("{s:s, s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s, s:s, s:b, s:s?, s:s?, s:b, "
+                    "s:s?, s:s?, s:o, s:o, s:o, s:O}",
+                    "uri", self, "kind", "instance", "file", file->path, "id", instance.id,
+                    "name", instance.name, "label", instance.label, "type", instance.type,
+                    "definition", definition, "definition_as_written", instance.url, "stand_in",
+                    !present, "parent", parent, "parent_as_written", instance.parent,
+                    "parent_in_place", instance.parent_in_place, "conform_target",
+                    instance.conform_target, "rotation_order", instance.rotation_order,
+                    "inherits_scale",
+                    instance.inherits_scale >= 0 ? json_boolean(instance.inherits_scale)
+                                                 : json_null(),
+                    "preview", stored_json(instance.preview), "overrides",
+                    instance.channels != NULL ? stored_json(instance.channels) : json_object(),
+                    "children", child_list);
+    if (out == NULL)
+        goto nomem;
+    *answer = out;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    json_decref(child_list);
+    dson_instance_free(&instance);
+    cache_hit_array_free(children, child_count);
+    free(self);
+    free(definition);
+    free(parent);
+    return rc;
+}
+
+/*
+ * 1 and *answer when `uri` names a scene instance, 0 when it names
+ * something else (a definition, or nothing: locate_node says which), -1 on
+ * error. The file is looked up as locate_node would, loading it from a
+ * content root when it is not in the cache.
+ */
+static int instance_answer(struct cache *cache, const char *uri, json_t **answer, struct err *err)
+{
+    struct uri parsed;
+    struct cache_file file = {0};
+    struct err probe;
+    int rc = 0;
+    err_init(&probe);
+    if (uri_parse_strict(uri, &parsed, NULL) != 0)
+        return 0;
+    if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
+        parsed.file_path[0] == '\0' || parsed.node_path != NULL || parsed.property != NULL ||
+        locate_file(cache, parsed.file_path, true, "uri", &file, &probe) != 0)
+        goto out;
+    rc = cache_has_instance(cache, file.file_id, parsed.asset_id, err);
+    if (rc == 1 && instance_json(cache, &file, parsed.asset_id, answer, err) != 0)
+        rc = -1;
+out:
+    err_free(&probe);
+    uri_free(&parsed);
+    cache_file_free(&file);
+    return rc;
+}
+
 int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct err *err)
 {
+    int instance = instance_answer(cache, uri, answer, err);
+    if (instance != 0)
+        return instance > 0 ? 0 : -1;
     struct located_node where = {0};
     struct dson_node node = {0}, parent = {0};
     struct cache_node_key *children = NULL, *derived = NULL;
@@ -368,6 +682,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     source = NULL;
     if (out != NULL) {
         json_object_set_new(out, "derived", derived_list);
+        json_object_set_new(out, "kind", json_string("definition"));
         derived_list = NULL;
     }
     if (out == NULL) {
@@ -639,6 +954,338 @@ out:
     free(id);
     free(self);
     free(parent);
+    return rc;
+}
+
+/* ---- search ------------------------------------------------------------- */
+
+/* One filter as given: exact, or a prefix (the value ended in '*'). */
+struct term {
+    bool given;
+    bool prefix;
+    char *low;  /* the text (lower-cased for labels) */
+    char *high; /* low itself, or low "\xff" for a prefix */
+};
+
+static void term_free(struct term *term)
+{
+    free(term->low);
+    free(term->high);
+    memset(term, 0, sizeof *term);
+}
+
+static int term_empty(const char *field, struct err *err)
+{
+    err_set(err, ERR_INVALID, "invalid-parameter",
+            "%s is empty: give a text, or a prefix followed by '*' (\"lShldr*\")", field);
+    err_set_field(err, field);
+    return -1;
+}
+
+/* `text` as the range of an exact match or, with `prefix`, of a prefix. */
+static int term_set(struct term *term, const char *text, size_t len, bool prefix, struct err *err)
+{
+    term->given = true;
+    term->prefix = prefix;
+    term->low = strndup(text, len);
+    term->high = malloc(len + 2);
+    if (term->low == NULL || term->high == NULL)
+        return err_nomem(err);
+    memcpy(term->high, text, len);
+    /* No UTF-8 text holds 0xff: [p, p 0xff] is exactly what starts with p. */
+    if (prefix)
+        term->high[len++] = '\xff';
+    term->high[len] = '\0';
+    return 0;
+}
+
+static int parse_term(const char *value, const char *field, bool lower_case, struct term *out,
+                      struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (value == NULL)
+        return 0;
+    size_t len = strlen(value);
+    if (utf8_check(value, len, field, field, err) != 0)
+        return -1;
+    bool prefix = len > 0 && value[len - 1] == '*';
+    if (prefix)
+        len--;
+    if (len == 0)
+        return term_empty(field, err);
+    if (term_set(out, value, len, prefix, err) != 0)
+        return -1;
+    for (size_t i = 0; lower_case && i < len; i++)
+        out->low[i] = out->high[i] = (char)tolower((unsigned char)out->low[i]);
+    return 0;
+}
+
+/* `file` as a range of path keys: a content path written as URIs write it
+ * ("/data/Daz%203D/Genesis%209/Base/Genesis9.dsf"), or a prefix of one
+ * ending in '*' ("/data/Daz%203D/" then '*'), matched case-insensitively. */
+static int parse_file_term(const char *value, struct term *out, struct err *err)
+{
+    struct uri parsed = {0};
+    char *text = NULL, *normalized = NULL, *key = NULL;
+    int rc = -1;
+    memset(out, 0, sizeof *out);
+    if (value == NULL)
+        return 0;
+    size_t len = strlen(value);
+    bool prefix = len > 0 && value[len - 1] == '*';
+    if (prefix)
+        len--;
+    if (len == 0)
+        return term_empty("file", err);
+    text = strndup(value, len);
+    if (text == NULL)
+        return err_nomem(err);
+    if (uri_parse_strict(text, &parsed, err) != 0) {
+        err_set_field(err, "file");
+        goto out;
+    }
+    if (parsed.file_path == NULL || parsed.file_path[0] == '\0' || parsed.asset_id != NULL ||
+        parsed.property != NULL || parsed.node_path != NULL) {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "file \"%.200s\" is not a content path (/data/.../Figure.dsf, or a prefix of "
+                "one ending in '*')",
+                value);
+        err_set_field(err, "file");
+        goto out;
+    }
+    if (uri_normalize_path(parsed.file_path, NULL, &normalized, err) != 0) {
+        err_set_field(err, "file");
+        goto out;
+    }
+    key = uri_path_key(normalized);
+    if (key == NULL) {
+        err_nomem(err);
+        goto out;
+    }
+    /* A prefix "/data/Demo/" is the folder's files, not "/data/Demo2.dsf":
+     * keep the '/' that normalising drops. */
+    size_t key_len = strlen(key);
+    char last = parsed.file_path[strlen(parsed.file_path) - 1];
+    bool folder = prefix && (last == '/' || last == '\\') && key[key_len - 1] != '/';
+    char *with_slash = NULL;
+    if (folder) {
+        with_slash = malloc(key_len + 2);
+        if (with_slash == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+        memcpy(with_slash, key, key_len);
+        with_slash[key_len++] = '/';
+        with_slash[key_len] = '\0';
+    }
+    rc = term_set(out, folder ? with_slash : key, key_len, prefix, err);
+    free(with_slash);
+out:
+    uri_free(&parsed);
+    free(text);
+    free(normalized);
+    free(key);
+    return rc;
+}
+
+static const char search_by_letters[] = "nltf"; /* by cache_search_by */
+
+/* Where a search's page starts: the phase (0 definitions, 1 instances),
+ * and the keyset of the last row shown when it is within that phase. */
+struct search_cursor {
+    int phase;
+    char *after_sort; /* NULL: the phase from its start */
+    long long after_file;
+    long after_ordinal;
+};
+
+static int bad_cursor(const char *text, const char *why, struct err *err)
+{
+    err_set(err, ERR_INVALID, "invalid-parameter", "cursor \"%.60s\" %s", text, why);
+    err_set_field(err, "cursor");
+    return -1;
+}
+
+static int hex_value(char c)
+{
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+}
+
+/* "dn" / "in" (a phase from its start) or "dn.HEX.FILE.ORDINAL": phase,
+ * the walked index's letter, then the last row's sort text in hex, its
+ * file id and its ordinal. */
+static int parse_search_cursor(const char *text, enum cache_search_by by,
+                               struct search_cursor *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (text == NULL || text[0] == '\0')
+        return 0;
+    if ((text[0] != 'd' && text[0] != 'i') || text[1] == '\0' ||
+        strchr(search_by_letters, text[1]) == NULL)
+        return bad_cursor(text, "is not one this server handed out", err);
+    if (text[1] != search_by_letters[by])
+        return bad_cursor(text, "belongs to a search with other filters", err);
+    out->phase = text[0] == 'i';
+    if (text[2] == '\0')
+        return 0;
+    const char *hex = text + 3, *dot = text[2] == '.' ? strchr(hex, '.') : NULL;
+    size_t hex_len = dot != NULL ? (size_t)(dot - hex) : 0;
+    char *file_end = NULL, *ordinal_end = NULL;
+    if (dot == NULL || hex_len % 2 != 0 || !isdigit((unsigned char)dot[1]))
+        return bad_cursor(text, "is not one this server handed out", err);
+    errno = 0;
+    long long file = strtoll(dot + 1, &file_end, 10);
+    long ordinal = file_end[0] == '.' && isdigit((unsigned char)file_end[1])
+                       ? strtol(file_end + 1, &ordinal_end, 10)
+                       : -1;
+    if (errno != 0 || ordinal < 0 || ordinal_end == NULL || *ordinal_end != '\0')
+        return bad_cursor(text, "is not one this server handed out", err);
+    out->after_sort = malloc(hex_len / 2 + 1);
+    if (out->after_sort == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < hex_len; i += 2) {
+        int high = hex_value(hex[i]), low = hex_value(hex[i + 1]);
+        if (high < 0 || low < 0 || (high == 0 && low == 0)) {
+            free(out->after_sort);
+            out->after_sort = NULL;
+            return bad_cursor(text, "is not one this server handed out", err);
+        }
+        out->after_sort[i / 2] = (char)(high * 16 + low);
+    }
+    out->after_sort[hex_len / 2] = '\0';
+    out->after_file = file;
+    out->after_ordinal = ordinal;
+    return 0;
+}
+
+/* The cursor after `hit` (NULL: phase `phase` from its start), as JSON. */
+static json_t *search_cursor_json(int phase, enum cache_search_by by, const struct cache_hit *hit)
+{
+    static const char hex[] = "0123456789abcdef";
+    char head[3] = {phase ? 'i' : 'd', search_by_letters[by], '\0'};
+    if (hit == NULL)
+        return json_string(head);
+    const char *sort = hit->sort != NULL ? hit->sort : "";
+    size_t len = strlen(sort);
+    char *text = malloc(len * 2 + 64);
+    if (text == NULL)
+        return NULL;
+    char *at = text + snprintf(text, 4, "%s.", head);
+    for (size_t i = 0; i < len; i++) {
+        *at++ = hex[(unsigned char)sort[i] >> 4];
+        *at++ = hex[(unsigned char)sort[i] & 15];
+    }
+    snprintf(at, 48, ".%lld.%ld", hit->file_id, hit->ordinal);
+    json_t *out = json_string(text);
+    free(text);
+    return out;
+}
+
+int catalog_search(struct cache *cache, const struct catalog_search_params *params,
+                   json_t **answer, struct err *err)
+{
+    struct term name = {0}, label = {0}, type = {0}, file = {0};
+    struct search_cursor cursor = {0};
+    struct cache_hit *hits = NULL;
+    size_t hit_count = 0, limit;
+    json_t *list = NULL, *next = NULL;
+    int rc = -1;
+    if (parse_limit(params->limit, &limit, err) != 0)
+        return -1;
+    int first_phase = 0, last_phase = 1;
+    if (params->kind != NULL && strcmp(params->kind, "definition") == 0) {
+        last_phase = 0;
+    } else if (params->kind != NULL && strcmp(params->kind, "instance") == 0) {
+        first_phase = 1;
+    } else if (params->kind != NULL) {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "kind \"%.40s\" is neither \"definition\" nor \"instance\"", params->kind);
+        err_set_field(err, "kind");
+        return -1;
+    }
+    if (parse_term(params->name, "name", false, &name, err) != 0 ||
+        parse_term(params->label, "label", true, &label, err) != 0 ||
+        parse_term(params->type, "type", false, &type, err) != 0 ||
+        parse_file_term(params->file, &file, err) != 0)
+        goto out;
+    enum cache_search_by by;
+    if (name.given && !name.prefix)
+        by = CACHE_BY_NAME;
+    else if (label.given && !label.prefix)
+        by = CACHE_BY_LABEL;
+    else if (file.given && !file.prefix)
+        by = CACHE_BY_FILE;
+    else if (name.given)
+        by = CACHE_BY_NAME;
+    else if (label.given)
+        by = CACHE_BY_LABEL;
+    else if (file.given)
+        by = CACHE_BY_FILE;
+    else if (type.given)
+        by = CACHE_BY_TYPE;
+    else {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "give ?uri=FILE%%23ID for one node, or search with name, label, type or file");
+        err_set_field(err, "uri");
+        goto out;
+    }
+    if (parse_search_cursor(params->cursor, by, &cursor, err) != 0)
+        goto out;
+    if (cursor.phase < first_phase || cursor.phase > last_phase) {
+        bad_cursor(params->cursor, "belongs to a search of another kind", err);
+        goto out;
+    }
+    list = json_array();
+    if (list == NULL)
+        goto nomem;
+    size_t room = limit;
+    for (int phase = cursor.phase > first_phase ? cursor.phase : first_phase;
+         phase <= last_phase && next == NULL; phase++) {
+        bool continuing = phase == cursor.phase && cursor.after_sort != NULL;
+        struct cache_search search = {
+            .instances = phase == 1,
+            .by = by,
+            .name = {name.low, name.high},
+            .label = {label.low, label.high},
+            .type = {type.low, type.high},
+            .file = {file.low, file.high},
+            .after_sort = continuing ? cursor.after_sort : NULL,
+            .after_file = cursor.after_file,
+            .after_ordinal = cursor.after_ordinal,
+            .limit = room + 1, /* one more than fits says whether more follow */
+        };
+        if (cache_search_nodes(cache, &search, &hits, &hit_count, err) != 0)
+            goto out;
+        size_t shown = hit_count < room ? hit_count : room;
+        if (append_hits(cache, list, hits, shown, true, err) != 0)
+            goto out;
+        if (hit_count > room) {
+            next = search_cursor_json(phase, by, room > 0 ? &hits[room - 1] : NULL);
+            if (next == NULL)
+                goto nomem;
+        }
+        room -= shown;
+        cache_hit_array_free(hits, hit_count);
+        hits = NULL;
+        hit_count = 0;
+    }
+    *answer = json_pack("{s:o, s:o}", "nodes", list, "next", next != NULL ? next : json_null());
+    list = next = NULL;
+    if (*answer == NULL)
+        goto nomem;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    json_decref(list);
+    json_decref(next);
+    cache_hit_array_free(hits, hit_count);
+    free(cursor.after_sort);
+    term_free(&name);
+    term_free(&label);
+    term_free(&type);
+    term_free(&file);
     return rc;
 }
 

@@ -27,17 +27,41 @@
 int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
                   json_t **answer, struct err *err);
 
+/*
+ * catalog_files filtered: `type` (NULL or "": any) is asset_info.type
+ * exactly ("figure", "scene", "preset_pose", "modifier"...), `since` (NULL
+ * or "": any) an RFC 3339 date-time (2024-05-01T12:00:00Z, an offset or
+ * fractional seconds allowed; a space before the offset is read as '+',
+ * since query strings turn '+' into a space) of the earliest write to list:
+ * files created or replaced at or after it. Paged as catalog_files.
+ * Errors: ERR_INVALID "invalid-parameter" (field "type", "since", "limit"
+ * or "cursor"), "invalid-utf8" (field "type"), the cache's.
+ */
+int catalog_files_filtered(struct cache *cache, const char *cursor, const char *limit_text,
+                           const char *type, const char *since, json_t **answer,
+                           struct err *err);
+
 /* Metadata of the file at decoded content path `path`, with its unresolved references. */
 int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err);
 
-/* {"uri", "path", "nodes": [{uri, id, name, type, label, parent}], "next"} in file order. */
+/*
+ * {"uri", "path", "nodes": [...], "next"}: the file's definitions
+ * (node_library, {uri, kind "definition", id, name, type, label, parent})
+ * in file order, then its scene instances (scene.nodes, {uri, kind
+ * "instance", id, name, label, type, parent, definition, stand_in}) in file
+ * order. A definition page's cursor is its ordinal ("12"), an instance
+ * page's "i" and the ordinal ("i12").
+ */
 int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor,
                        const char *limit_text, json_t **answer, struct err *err);
 
 /*
  * One node in full: every field read from the file, the effective
  * inherits_scale, channels with values and limits, parent and children as
- * URIs. `uri` as the client wrote it (percent-encoded).
+ * URIs. `uri` as the client wrote it (percent-encoded). A URI that names a
+ * scene instance (SCENE#instance_id; instance ids are looked up first, as
+ * transform queries do) answers the instance: its definition (URI, whether
+ * it is in the cache), parent, children, preview and channel overrides.
  */
 int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct err *err);
 
@@ -59,6 +83,31 @@ int catalog_file_modifiers(struct cache *cache, const char *path, const char *cu
  * "uri"), ERR_NOT_FOUND "file-not-found" / "modifier-not-found".
  */
 int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, struct err *err);
+
+/* The parameters of a search, as the client gave them (each NULL when absent). */
+struct catalog_search_params {
+    const char *name;   /* exact, or a prefix ending in '*' ("lShldr*"); case-sensitive */
+    const char *label;  /* the same, ASCII case-insensitive */
+    const char *type;   /* the same, case-sensitive ("figure", "bone", "fig*") */
+    const char *file;   /* a content path as URIs write it, or a prefix ending in '*' */
+    const char *kind;   /* "definition" or "instance"; NULL for both */
+    const char *cursor;
+    const char *limit;
+};
+
+/*
+ * {"nodes": [...], "next"}: every definition, then every scene instance, in
+ * the cache that matches all the filters given (at least one of name,
+ * label, type, file), each as catalog_file_nodes lists it plus "file". The
+ * search walks one index (an exact name, else an exact label, an exact
+ * file, a name prefix, a label prefix, a file prefix, the type), in its
+ * order, and checks the other filters on the rows it meets.
+ * Errors: ERR_INVALID "invalid-parameter" (field: the parameter; a cursor
+ * of another search), "invalid-utf8", "invalid-uri" / "path-escape" /
+ * ERR_TOO_LONG "path-too-long" (field "file"), the cache's.
+ */
+int catalog_search(struct cache *cache, const struct catalog_search_params *params,
+                   json_t **answer, struct err *err);
 
 /* {"unresolved": [{from, field, target, target_uri}], "next"} over the whole cache. */
 int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,

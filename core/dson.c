@@ -127,6 +127,7 @@ void dson_instance_free(struct dson_instance *instance)
     free(instance->conform_target);
     free(instance->rotation_order);
     free(instance->preview);
+    free(instance->type);
     free(instance->channels);
     memset(instance, 0, sizeof *instance);
 }
@@ -703,6 +704,9 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
             return wrong_type(err, field, "an object");
         instance->preview = json_dumps(preview, JSON_COMPACT);
         if (instance->preview == NULL)
+            return err_nomem(err);
+        const char *type = json_string_value(json_object_get(preview, "type"));
+        if (type != NULL && (instance->type = strdup(type)) == NULL)
             return err_nomem(err);
     }
     json_t *channels = json_object();

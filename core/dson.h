@@ -118,6 +118,7 @@ struct dson_instance {
     char *rotation_order;   /* override, NULL when none (validated) */
     int inherits_scale;     /* override: -1 none, 0, 1 */
     char *preview;          /* the preview object as JSON, NULL when none */
+    char *type;             /* preview.type when a string (what the scene says it is), or NULL */
     char *channels;         /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
 };
 

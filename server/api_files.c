@@ -91,8 +91,10 @@ void api_files_list(const struct api_request *request, struct api_reply *reply)
     json_t *answer = NULL;
     err_init(&err);
     struct cache *reader = api_reader(request, &err);
-    if (reader != NULL && catalog_files(reader, api_query_arg(request, "cursor"),
-                                        api_query_arg(request, "limit"), &answer, &err) == 0)
+    if (reader != NULL &&
+        catalog_files_filtered(reader, api_query_arg(request, "cursor"),
+                               api_query_arg(request, "limit"), api_query_arg(request, "type"),
+                               api_query_arg(request, "since"), &answer, &err) == 0)
         api_reply_json(reply, 200, answer);
     else
         api_reply_error(reply, &err);
