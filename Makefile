@@ -44,7 +44,7 @@ BENCH_SRC  := $(wildcard tests/bench/bench_*.c)
 SCHEMA_SQL := $(sort $(wildcard schema/*.sql))
 
 CORE_OBJ   := $(CORE_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/schema_sql.o
-SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/obj/%.o)
+SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/ui_page.o
 HARNESS_OBJ:= $(BUILD)/obj/tests/unit/harness.o
 FIXTURE_OBJ:= $(BUILD)/obj/tests/unit/fixture.o
 UNIT_BIN   := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
@@ -183,5 +183,21 @@ $(BUILD)/gen/schema_sql.c: $(SCHEMA_SQL) Makefile
 	   echo '};'; \
 	   echo 'const int schema_migration_count = (int)(sizeof schema_migrations / sizeof schema_migrations[0]);'; \
 	 } > $@
+
+# The pose page is embedded byte for byte (od, not a C string: its script
+# would meet C's trigraphs and escapes), so a deployed dsond needs no files.
+$(BUILD)/gen/ui_page.c: server/ui.html Makefile
+	@mkdir -p $(@D)
+	@{ echo '/* generated from server/ui.html by the Makefile; do not edit */'; \
+	   echo '#include "ui_page.h"'; \
+	   echo 'const unsigned char ui_page[] = {'; \
+	   od -An -v -tx1 server/ui.html | sed -e 's/ *\([0-9a-f][0-9a-f]\)/0x\1,/g'; \
+	   echo '};'; \
+	   echo 'const size_t ui_page_len = sizeof ui_page;'; \
+	 } > $@
+
+$(BUILD)/obj/gen/ui_page.o: $(BUILD)/gen/ui_page.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) -iquote server -c -o $@ $<
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

@@ -153,7 +153,7 @@ static void put_values(struct text *t, const double *v)
 }
 
 static void put_node(struct text *t, const struct rig *rig, const struct eval_result *result,
-                     long index, bool values)
+                     long index, struct answer_include include)
 {
     const struct rig_node *n = &rig->nodes[index];
     const struct xform_output *r = &result->transforms[result->position[index]];
@@ -216,7 +216,15 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         else
             PUT_LITERAL(t, "false");
     }
-    if (values) {
+    if (include.local) {
+        long parent = n->parent >= 0 ? result->position[n->parent] : -1;
+        double local[16];
+        xform_local_matrix(parent >= 0 ? &result->transforms[parent] : NULL, r, local);
+        PUT_LITERAL(t, ",");
+        put_key(t, "local_matrix");
+        put_numbers(t, local, 16);
+    }
+    if (include.values) {
         PUT_LITERAL(t, ",");
         put_key(t, "values");
         put_values(t, &result->values[rig_node_slot(index, 0)]);
@@ -236,8 +244,9 @@ static void put_strings(struct text *t, char *const *items, size_t count)
 }
 
 int answer_write(const struct rig *rig, const struct eval_result *result, json_t *unmatched,
-                 bool values, char **out, size_t *len, struct err *err)
+                 struct answer_include include, char **out, size_t *len, struct err *err)
 {
+    bool values = include.values;
     struct text t = {0};
     PUT_LITERAL(&t, "{\"nodes\":[");
     bool first = true;
@@ -248,7 +257,7 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         if (!first)
             PUT_LITERAL(&t, ",");
         first = false;
-        put_node(&t, rig, result, index, values);
+        put_node(&t, rig, result, index, include);
     }
     PUT_LITERAL(&t, "],");
     put_key(&t, "clamped");

@@ -20,14 +20,19 @@
 #include "eval.h"
 #include "rig.h"
 
+/* What an answer includes beyond the transforms ("include" of the request). */
+struct answer_include {
+    bool values; /* each node's final channel values; the dials that are not 0 */
+    bool local;  /* each node's matrix relative to its parent (xform_local_matrix) */
+};
+
 /*
  * Writes the answer for `rig` evaluated as `result`, with `unmatched`
  * (borrowed) channel keys and extra `warnings` (borrowed; the rig's cycles
- * are added), ending in a newline. With `values`, each node carries its
- * final channel values and the answer the modifiers whose value is not 0.
+ * are added), ending in a newline, with what `include` asks for.
  * *text is new (free). Errors: ERR_INTERNAL.
  */
 int answer_write(const struct rig *rig, const struct eval_result *result, json_t *unmatched,
-                 bool values, char **text, size_t *len, struct err *err);
+                 struct answer_include include, char **text, size_t *len, struct err *err);
 
 #endif

@@ -20,6 +20,7 @@
 #include "locate.h"
 #include "rig.h"
 #include "sha256.h"
+#include "svg.h"
 #include "uri.h"
 
 static const char *const request_members[] = {"figure", "pose", "nodes",   "channels", "clamp",
@@ -100,13 +101,16 @@ static int check_request(json_t *request, struct err *err)
         return invalid_request(err, "strict", "strict must be true or false");
     if (include != NULL) {
         if (!json_is_array(include))
-            return invalid_request(err, "include", "include must be an array, [\"values\"]");
+            return invalid_request(err, "include",
+                                   "include must be an array of \"values\", \"local\"");
         size_t i;
         json_t *entry;
         json_array_foreach(include, i, entry)
         {
-            if (!json_is_string(entry) || strcmp(json_string_value(entry), "values") != 0)
-                return invalid_request(err, "include", "include knows only \"values\"");
+            const char *what = json_string_value(entry);
+            if (what == NULL || (strcmp(what, "values") != 0 && strcmp(what, "local") != 0))
+                return invalid_request(err, "include",
+                                       "include knows only \"values\" and \"local\"");
         }
     }
     json_t *pose = json_object_get(request, "pose");
@@ -613,9 +617,12 @@ out:
     return rc;
 }
 
+/* What a query's answer is written as. */
+enum answer_form { FORM_JSON, FORM_SVG };
+
 /* The answer's validator: a hash of what the answer is a function of. */
-static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request, char tag[65],
-                      struct err *err)
+static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request,
+                      enum answer_form form, char tag[65], struct err *err)
 {
     struct sha256 hash;
     char *request_text = json_dumps(request, JSON_COMPACT | JSON_REAL_PRECISION(17));
@@ -624,6 +631,9 @@ static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *re
     sha256_init(&hash);
     static const char build[] = "dsond " DSOND_VERSION " " DSOND_COMMIT "\n";
     sha256_update(&hash, build, sizeof build - 1);
+    /* The picture of a pose is another answer than its JSON. */
+    if (form == FORM_SVG)
+        sha256_update(&hash, "svg\n", 4);
     sha256_update(&hash, request_text, strlen(request_text) + 1);
     free(request_text);
     for (size_t i = 0; i < rig->file_count; i++) {
@@ -651,9 +661,9 @@ static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *re
 
 /* ---- the query ------------------------------------------------------- */
 
-int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
-                          const struct limits *limits, json_t *request, char **text, size_t *len,
-                          char tag[65], struct err *err)
+static int run_query(struct rig_cache *rig_cache, struct cache *cache, const struct limits *limits,
+                     json_t *request, enum answer_form form, char **text, size_t *len,
+                     char tag[65], struct err *err)
 {
     struct request_key *keys = NULL;
     size_t key_count = 0;
@@ -680,7 +690,14 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
     json_t *pose_uri = json_object_get(request, "pose");
     bool clamp = !json_is_false(json_object_get(request, "clamp"));
     bool strict = json_is_true(json_object_get(request, "strict"));
-    bool values = json_array_size(json_object_get(request, "include")) > 0;
+    struct answer_include include = {false, false};
+    size_t included;
+    json_t *what;
+    json_array_foreach(json_object_get(request, "include"), included, what)
+    {
+        include.values = include.values || strcmp(json_string_value(what), "values") == 0;
+        include.local = include.local || strcmp(json_string_value(what), "local") == 0;
+    }
     if (channels != NULL && json_object_size(channels) > limits->channels_per_request) {
         err_set(err, ERR_TOO_LARGE, "too-many-channels",
                 "the request has %zu channel keys; the limit is %zu (channels_per_request)",
@@ -778,10 +795,22 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
     /* A rig built by another request that this one waited for may have
      * used up its time. */
     if (deadline_check(&deadline, err) != 0 ||
-        eval_run(rig, inputs, input_count, clamp, values, &result, err) != 0 ||
-        answer_write(rig, &result, unmatched, values, text, len, err) != 0)
+        eval_run(rig, inputs, input_count, clamp, include.values, &result, err) != 0)
         goto out;
-    if (tag != NULL && answer_tag(rig, pose, request, tag, err) != 0) {
+    if (form == FORM_SVG) {
+        /* The picture's frame also fits the figure at its own values. */
+        struct eval_result rest = {0};
+        int drawn = eval_run(rig, NULL, 0, clamp, false, &rest, err) == 0 &&
+                            svg_write_pose(rig, &result, &rest, text, len, err) == 0
+                        ? 0
+                        : -1;
+        eval_result_free(&rest);
+        if (drawn != 0)
+            goto out;
+    } else if (answer_write(rig, &result, unmatched, include, text, len, err) != 0) {
+        goto out;
+    }
+    if (tag != NULL && answer_tag(rig, pose, request, form, tag, err) != 0) {
         free(*text);
         *text = NULL;
         goto out;
@@ -802,6 +831,20 @@ out:
     rig_free(own_rig);
     pose_free(own_pose);
     return rc;
+}
+
+int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
+                          const struct limits *limits, json_t *request, char **text, size_t *len,
+                          char tag[65], struct err *err)
+{
+    return run_query(rig_cache, cache, limits, request, FORM_JSON, text, len, tag, err);
+}
+
+int query_transforms_svg(struct rig_cache *rig_cache, struct cache *cache,
+                         const struct limits *limits, json_t *request, char **text, size_t *len,
+                         char tag[65], struct err *err)
+{
+    return run_query(rig_cache, cache, limits, request, FORM_SVG, text, len, tag, err);
 }
 
 int query_transforms(struct cache *cache, const struct limits *limits, json_t *request,

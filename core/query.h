@@ -67,6 +67,16 @@ int query_transforms_text(struct rig_cache *rig_cache, struct cache *cache,
                           const struct limits *limits, json_t *request, char **text, size_t *len,
                           char tag[65], struct err *err);
 
+/*
+ * The same query answered as a picture of the pose (svg.h: front and side
+ * views of the answered nodes), SVG text in *text (new). `tag` is the
+ * answer's validator as above, and differs from the JSON answer's. Errors
+ * as above.
+ */
+int query_transforms_svg(struct rig_cache *rig_cache, struct cache *cache,
+                         const struct limits *limits, json_t *request, char **text, size_t *len,
+                         char tag[65], struct err *err);
+
 /* The same as a JSON value (*answer new), with no rig cache: for callers
  * that want the tree (tests, tools). Errors as above. */
 int query_transforms(struct cache *cache, const struct limits *limits, json_t *request,

@@ -217,6 +217,34 @@ static void finish_matrix(struct xform_output *result)
     xform_quaternion_from_matrix(result->rotation, result->quaternion);
 }
 
+void xform_local_matrix(const struct xform_output *parent, const struct xform_output *self,
+                        double out[16])
+{
+    if (parent == NULL) {
+        memcpy(out, self->matrix, 16 * sizeof *out);
+        return;
+    }
+    double world[9], rotation_t[9], unrotated[9], scale_inverse[9], linear[9];
+    double offset[3], turned[3], moved[3];
+    xform_mat3_mul(self->rotation, self->scale, world);
+    xform_mat3_transpose(parent->rotation, rotation_t);
+    xform_mat3_mul(rotation_t, world, unrotated);
+    xform_mat3_inverse(parent->scale, scale_inverse);
+    xform_mat3_mul(scale_inverse, unrotated, linear);
+    for (int k = 0; k < 3; k++)
+        offset[k] = self->position[k] - parent->position[k];
+    xform_mat3_apply(rotation_t, offset, turned);
+    xform_mat3_apply(scale_inverse, turned, moved);
+    for (int c = 0; c < 3; c++) {
+        for (int r = 0; r < 3; r++)
+            out[c * 4 + r] = linear[r * 3 + c] + 0.0;
+        out[c * 4 + 3] = 0.0;
+    }
+    for (int k = 0; k < 3; k++)
+        out[12 + k] = moved[k] + 0.0;
+    out[15] = 1.0;
+}
+
 /*
  * parent_in_place: world = P_now * P_then^-1 * self_then. The rotation is
  * composed from rotations alone (P_now.rot P_then.rot^T self.rot), so it

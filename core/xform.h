@@ -81,6 +81,20 @@ struct xform_output {
 };
 
 /*
+ * The local matrix of `self` relative to its parent (`parent` NULL for a
+ * root): L, column-major 4x4 like xform_output.matrix, such that
+ * parent->matrix * L = self->matrix, the matrix a scene graph that
+ * multiplies parent by child (glTF, three.js) needs. Worked out from the
+ * parts rather than by inverting the parent's 4x4, so that rotations stay
+ * exact: L = [S_p^-1 R_p^T R S | S_p^-1 R_p^T (p - p_p)] with R, S, p of
+ * `self` and R_p, S_p, p_p of the parent. A parent scale whose determinant
+ * is below 1e-12 counts as identity, as everywhere in the contract; then
+ * (only then) parent * L is not self's matrix.
+ */
+void xform_local_matrix(const struct xform_output *parent, const struct xform_output *self,
+                        double out[16]);
+
+/*
  * Evaluates world transforms of `count` nodes. Parents (and followed nodes)
  * must come before the nodes that use them (in[i].parent < i, in[i].follow
  * < i when follows); returns -1 and evaluates nothing when one does not, 0

@@ -112,6 +112,14 @@ void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t
     reply->tag[0] = '\0';
     reply->status = status;
     reply->is_problem = false;
+    reply->content_type = NULL;
+}
+
+void api_reply_document(struct api_reply *reply, unsigned status, char *text, size_t len,
+                        const char *content_type)
+{
+    api_reply_text(reply, status, text, len);
+    reply->content_type = content_type;
 }
 
 void api_reply_error(struct api_reply *reply, const struct err *err)
@@ -119,6 +127,7 @@ void api_reply_error(struct api_reply *reply, const struct err *err)
     json_decref(reply->body);
     free(reply->text);
     reply->text = NULL;
+    reply->content_type = NULL;
     reply->status = api_status_for(err->kind);
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);

@@ -31,17 +31,29 @@ struct api_request {
     void *connection;           /* opaque: use api_query_arg / api_query_foreach */
 };
 
+/* A response header a handler adds (both strings static). */
+struct api_header {
+    const char *name;
+    const char *value;
+};
+#define API_REPLY_HEADERS 3
+
 struct api_reply {
     unsigned status;
     json_t *body;       /* owned; NULL for an empty body */
-    char *text;         /* owned: a JSON body already written (wins over body), or NULL */
+    char *text;         /* owned: a body already written (wins over body), or NULL */
     size_t text_len;
+    const char *content_type; /* of `text` when it is not JSON (static), or NULL */
+    struct api_header headers[API_REPLY_HEADERS]; /* extra headers; unused ones NULL */
     char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256) */
     bool is_problem;    /* body is application/problem+json */
 };
 
 /* One query-string argument (decoded), or NULL. The first one when repeated. */
 const char *api_query_arg(const struct api_request *request, const char *name);
+
+/* A request header's value, or NULL. */
+const char *api_header(const struct api_request *request, const char *name);
 
 /* Calls fn for every query argument in order (value NULL for "?flag").
  * Stops early when fn returns non-zero and returns that value. */
@@ -67,6 +79,11 @@ void api_reply_json(struct api_reply *reply, unsigned status, json_t *body);
 
 /* Sets a JSON reply from text core wrote; steals `text` (ends in a newline). */
 void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t len);
+
+/* Sets a reply of another media type (an SVG picture, an HTML page) from
+ * `text`, stolen; `content_type` is static. */
+void api_reply_document(struct api_reply *reply, unsigned status, char *text, size_t len,
+                        const char *content_type);
 
 /* Sets a problem+json reply from `err` (borrowed). */
 void api_reply_error(struct api_reply *reply, const struct err *err);

@@ -10,19 +10,26 @@
 #include "query.h"
 #include "utf8.h"
 
+/* Answers `query` as JSON, or with `svg` as a picture of the pose. */
 static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
-                   struct err *err)
+                   bool svg, struct err *err)
 {
     char *text = NULL, tag[65];
     size_t len = 0;
     struct cache *reader = api_reader(request, err);
-    if (reader != NULL && query_transforms_text(api_rig_cache(request), reader, request->limits,
-                                                query, &text, &len, tag, err) == 0) {
-        api_reply_text(reply, 200, text, len);
-        memcpy(reply->tag, tag, sizeof reply->tag);
-    } else {
+    int rc = -1;
+    if (reader != NULL)
+        rc = (svg ? query_transforms_svg : query_transforms_text)(
+            api_rig_cache(request), reader, request->limits, query, &text, &len, tag, err);
+    if (rc != 0) {
         api_reply_error(reply, err);
+        return;
     }
+    if (svg)
+        api_reply_document(reply, 200, text, len, "image/svg+xml");
+    else
+        api_reply_text(reply, 200, text, len);
+    memcpy(reply->tag, tag, sizeof reply->tag);
 }
 
 void api_transforms_post(const struct api_request *request, struct api_reply *reply)
@@ -36,7 +43,7 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
         api_reply_error(reply, &err);
     } else if (decode_json((const char *)request->body, request->body_len, request->limits,
                            &query, &err) == 0) {
-        answer(request, reply, query, &err);
+        answer(request, reply, query, false, &err);
     } else {
         api_reply_error(reply, &err);
     }
@@ -141,7 +148,8 @@ static int add_argument(void *context, const char *key, const char *value)
     return 0;
 }
 
-void api_transforms_get(const struct api_request *request, struct api_reply *reply)
+/* GET /v1/transforms and GET /v1/transforms.svg: the request from the query string. */
+static void answer_get(const struct api_request *request, struct api_reply *reply, bool svg)
 {
     struct err err;
     err_init(&err);
@@ -158,10 +166,20 @@ void api_transforms_get(const struct api_request *request, struct api_reply *rep
     if (json_array_size(builder.nodes) > 0)
         json_object_set(builder.query, "nodes", builder.nodes);
     json_object_set(builder.query, "channels", builder.channels);
-    answer(request, reply, builder.query, &err);
+    answer(request, reply, builder.query, svg, &err);
 out:
     json_decref(builder.query);
     json_decref(builder.nodes);
     json_decref(builder.channels);
     err_free(&err);
+}
+
+void api_transforms_get(const struct api_request *request, struct api_reply *reply)
+{
+    answer_get(request, reply, false);
+}
+
+void api_transforms_svg(const struct api_request *request, struct api_reply *reply)
+{
+    answer_get(request, reply, true);
 }

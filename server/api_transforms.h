@@ -14,4 +14,8 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
  * parameter is a channel key, `node` may repeat. */
 void api_transforms_get(const struct api_request *request, struct api_reply *reply);
 
+/* GET /v1/transforms.svg?...: the same parameters, answered as a picture
+ * of the pose (image/svg+xml, core/svg.h). */
+void api_transforms_svg(const struct api_request *request, struct api_reply *reply);
+
 #endif

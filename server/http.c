@@ -49,6 +49,7 @@
 #include "api_nodes.h"
 #include "api_scan.h"
 #include "api_transforms.h"
+#include "api_ui.h"
 #include "cache.h"
 #include "conns.h"
 #include "log.h"
@@ -98,7 +99,7 @@ struct route {
 };
 
 static const struct route routes[] = {
-    {"/", ROUTE_EXACT, "GET", api_health_index, "/", 0},
+    {"/", ROUTE_EXACT, "GET", api_ui_index, "/", 0},
     {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz", 0},
     {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz", 0},
     {"/metrics", ROUTE_EXACT, "GET", NULL, "/metrics", ROUTE_METRICS},
@@ -115,6 +116,8 @@ static const struct route routes[] = {
     {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan", ROUTE_WRITE},
     {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms", ROUTE_ETAG},
     {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms", ROUTE_ETAG},
+    {"/v1/transforms.svg", ROUTE_EXACT, "GET", api_transforms_svg, "/v1/transforms.svg",
+     ROUTE_ETAG},
 };
 
 #define ROUTE_COUNT (sizeof routes / sizeof routes[0])
@@ -204,6 +207,11 @@ static double seconds_since(const struct timespec *start)
 const char *api_query_arg(const struct api_request *request, const char *name)
 {
     return MHD_lookup_connection_value(request->connection, MHD_GET_ARGUMENT_KIND, name);
+}
+
+const char *api_header(const struct api_request *request, const char *name)
+{
+    return MHD_lookup_connection_value(request->connection, MHD_HEADER_KIND, name);
 }
 
 struct foreach_context {
@@ -598,8 +606,11 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     }
     if (text != NULL)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
-                                reply->is_problem ? "application/problem+json"
-                                                  : "application/json");
+                                reply->is_problem             ? "application/problem+json"
+                                : reply->content_type != NULL ? reply->content_type
+                                                              : "application/json");
+    for (int i = 0; i < API_REPLY_HEADERS && reply->headers[i].name != NULL; i++)
+        MHD_add_response_header(response, reply->headers[i].name, reply->headers[i].value);
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
     if (etag[0] != '\0')
