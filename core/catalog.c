@@ -1231,7 +1231,10 @@ int catalog_search(struct cache *cache, const struct catalog_search_params *para
     }
     if (parse_search_cursor(params->cursor, by, &cursor, err) != 0)
         goto out;
-    if (cursor.phase < first_phase || cursor.phase > last_phase) {
+    bool has_cursor = params->cursor != NULL && params->cursor[0] != '\0';
+    if (!has_cursor) {
+        cursor.phase = first_phase;
+    } else if (cursor.phase < first_phase || cursor.phase > last_phase) {
         bad_cursor(params->cursor, "belongs to a search of another kind", err);
         goto out;
     }
@@ -1239,8 +1242,7 @@ int catalog_search(struct cache *cache, const struct catalog_search_params *para
     if (list == NULL)
         goto nomem;
     size_t room = limit;
-    for (int phase = cursor.phase > first_phase ? cursor.phase : first_phase;
-         phase <= last_phase && next == NULL; phase++) {
+    for (int phase = cursor.phase; phase <= last_phase && next == NULL; phase++) {
         bool continuing = phase == cursor.phase && cursor.after_sort != NULL;
         struct cache_search search = {
             .instances = phase == 1,

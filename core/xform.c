@@ -224,17 +224,23 @@ void xform_local_matrix(const struct xform_output *parent, const struct xform_ou
         memcpy(out, self->matrix, 16 * sizeof *out);
         return;
     }
-    double world[9], rotation_t[9], unrotated[9], scale_inverse[9], linear[9];
+    double rotation_t[9], unrotated[9], scale_inverse[9], linear[9];
     double offset[3], turned[3], moved[3];
-    xform_mat3_mul(self->rotation, self->scale, world);
-    xform_mat3_transpose(parent->rotation, rotation_t);
-    xform_mat3_mul(rotation_t, world, unrotated);
     xform_mat3_inverse(parent->scale, scale_inverse);
+    if (self->composed) {
+        xform_mat3_mul(self->local_rotation, self->scale, unrotated);
+        memcpy(moved, self->offset, sizeof moved);
+    } else {
+        double world[9];
+        xform_mat3_mul(self->rotation, self->scale, world);
+        xform_mat3_transpose(parent->rotation, rotation_t);
+        xform_mat3_mul(rotation_t, world, unrotated);
+        for (int k = 0; k < 3; k++)
+            offset[k] = self->position[k] - parent->position[k];
+        xform_mat3_apply(rotation_t, offset, turned);
+        xform_mat3_apply(scale_inverse, turned, moved);
+    }
     xform_mat3_mul(scale_inverse, unrotated, linear);
-    for (int k = 0; k < 3; k++)
-        offset[k] = self->position[k] - parent->position[k];
-    xform_mat3_apply(rotation_t, offset, turned);
-    xform_mat3_apply(scale_inverse, turned, moved);
     for (int c = 0; c < 3; c++) {
         for (int r = 0; r < 3; r++)
             out[c * 4 + r] = linear[r * 3 + c] + 0.0;
@@ -306,8 +312,10 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
             memcpy(own_local_scale, result->local_scale, sizeof own_local_scale);
             *result = out[node->follow];
             memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
+            result->composed = false;
             continue;
         }
+        result->composed = false;
         if (node->in_place) {
             rebase(&out[node->parent], node->parent_then, node->self_then, result);
             continue;
@@ -347,6 +355,10 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
             for (int k = 0; k < 3; k++)
                 result->position[k] = node->center[k] + (parent->position[k] - pin->center[k]) +
                                       bent[k] + moved[k];
+            result->composed = true;
+            memcpy(result->local_rotation, rl, sizeof rl);
+            for (int k = 0; k < 3; k++)
+                result->offset[k] = offset[k] + node->translation[k];
         }
 
         finish_matrix(result);

@@ -78,6 +78,12 @@ struct xform_output {
                                inherit scale cancel it) */
     double matrix[16];      /* [G_rot G_scale | G_pos], column-major 4x4 */
     double quaternion[4];   /* of G_rot: x, y, z, w */
+    /* For a node whose world is composed from its parent's (not a root, a
+     * follower or parent_in_place): its own rotation Rl = O R O^T and its
+     * offset c - P.c + t, what xform_local_matrix reads. */
+    bool composed;
+    double local_rotation[9];
+    double offset[3];
 };
 
 /*
@@ -87,9 +93,12 @@ struct xform_output {
  * multiplies parent by child (glTF, three.js) needs. Worked out from the
  * parts rather than by inverting the parent's 4x4, so that rotations stay
  * exact: L = [S_p^-1 R_p^T R S | S_p^-1 R_p^T (p - p_p)] with R, S, p of
- * `self` and R_p, S_p, p_p of the parent. A parent scale whose determinant
- * is below 1e-12 counts as identity, as everywhere in the contract; then
- * (only then) parent * L is not self's matrix.
+ * `self` and R_p, S_p, p_p of the parent, which for a composed node
+ * (R = R_p Rl, p = p_p + R_p S_p offset) is [S_p^-1 Rl S | offset]: that
+ * is what is computed then, so that a bone at rest has exactly its
+ * center_point offset. A parent scale whose determinant is below 1e-12
+ * counts as identity, as everywhere in the contract; then (only then)
+ * parent * L is not self's matrix.
  */
 void xform_local_matrix(const struct xform_output *parent, const struct xform_output *self,
                         double out[16]);

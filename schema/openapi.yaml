@@ -5,7 +5,7 @@
     "title": "dsond",
     "version": "0.1.0",
     "summary": "World transforms of DAZ DSON figures over HTTP",
-    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`) and its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
+    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer with a body is JSON (`application/json`), except /metrics (Prometheus text), GET /v1/transforms.svg (`image/svg+xml`) and GET / to a browser (the pose page, `text/html`); a 304 has no body; every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`), its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`) and the demo scene (`deploy/demo/DemoScene.duf`, content path `/Scenes/dsond/DemoScene.duf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
   },
   "servers": [
     {
@@ -43,20 +43,43 @@
     "/": {
       "get": {
         "operationId": "getIndex",
-        "summary": "The service, its version and its routes",
-        "description": "",
+        "summary": "The pose page for browsers; the service, its version and its routes for everything else",
+        "description": "Content negotiation on `Accept`: a request whose Accept names `text/html` (with a q above 0), as browsers send it, gets the pose page (HTML and JavaScript embedded in the binary, nothing loaded from elsewhere; its Content-Security-Policy allows its one script by hash and connections to dsond only): pick a figure or a scene instance, move the rotation sliders of a bone (click a joint to select it) and the figure's dials, and the page redraws GET /v1/transforms.svg. Any other Accept (curl's `*/*`, none, `application/json`) gets the JSON index. Both answers carry `Vary: Accept`.",
         "tags": ["operations"],
         "parameters": [
+          {
+            "name": "Accept",
+            "in": "header",
+            "required": false,
+            "description": "`text/html` (what browsers send) for the page; anything else for the JSON index",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "page": {
+                "summary": "What a browser asks for",
+                "value": "text/html,application/xhtml+xml,application/xml;q=0.9,*/*;q=0.8"
+              }
+            }
+          },
           {
             "$ref": "#/components/parameters/RequestId"
           }
         ],
         "responses": {
           "200": {
-            "description": "the index",
+            "description": "the page (text/html) or the index (application/json)",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "description": "`Accept`: the answer depends on it",
+                "required": true,
+                "schema": {
+                  "type": "string",
+                  "const": "Accept"
+                }
               }
             },
             "content": {
@@ -70,8 +93,20 @@
                     "value": {
                       "service": "dsond",
                       "version": "0.1.0",
-                      "routes": ["GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms"]
+                      "routes": ["GET / (the pose page to browsers)", "GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files?type=&since=", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=", "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms", "GET /v1/transforms.svg"]
                     }
+                  }
+                }
+              },
+              "text/html": {
+                "schema": {
+                  "type": "string",
+                  "description": "the pose page, server/ui.html as built into this dsond"
+                },
+                "examples": {
+                  "page": {
+                    "summary": "What a browser asks for",
+                    "value": "<!doctype html>"
                   }
                 }
               }
@@ -290,7 +325,7 @@
       "get": {
         "operationId": "listFiles",
         "summary": "List the files in the cache",
-        "description": "By content path, in pages.",
+        "description": "By content path, in pages; `type` and `since` filter (through indexes: by type, the type's files in path order; since alone, the files written since then, sorted).",
         "tags": ["files"],
         "parameters": [
           {
@@ -317,6 +352,41 @@
           },
           {
             "$ref": "#/components/parameters/Cursor"
+          },
+          {
+            "name": "type",
+            "in": "query",
+            "required": false,
+            "description": "only files whose `asset_info.type` is this, exactly (`figure`, `modifier`, `scene`, `preset_pose`, `wearable`, `character`...)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "figures": {
+                "summary": "The figures",
+                "value": "figure"
+              }
+            }
+          },
+          {
+            "name": "since",
+            "in": "query",
+            "required": false,
+            "description": "only files created or replaced at or after this RFC 3339 date-time (`2024-05-01T12:00:00Z`, an offset or fractional seconds allowed; write `+` as `%2B`: a `+` in a query string is a space, which is read as `+` here); compared to `ingested_at` to the millisecond",
+            "schema": {
+              "type": "string",
+              "format": "date-time"
+            },
+            "examples": {
+              "since": {
+                "summary": "Files written since the start of 2024 (in UTC+1)",
+                "value": "2024-01-01T00:00:00+01:00"
+              },
+              "bad-since": {
+                "summary": "A date that is not RFC 3339",
+                "value": "yesterday"
+              }
+            }
           },
           {
             "$ref": "#/components/parameters/RequestId"
@@ -359,13 +429,61 @@
                       ],
                       "next": null
                     }
+                  },
+                  "figures": {
+                    "summary": "The figures",
+                    "value": {
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "inflated_bytes": 54519,
+                          "encoding": "plain",
+                          "file_version": "0.6.0.0",
+                          "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                          "asset_type": "figure",
+                          "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "generation": 1,
+                          "ingested_at": "2026-12-14T04:44:07.399Z"
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "since": {
+                    "summary": "Files written since the start of 2024 (in UTC+1)",
+                    "value": {
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "inflated_bytes": 54519,
+                          "encoding": "plain",
+                          "file_version": "0.6.0.0",
+                          "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                          "asset_type": "figure",
+                          "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "generation": 1,
+                          "ingested_at": "2026-12-14T04:44:07.399Z"
+                        }
+                      ],
+                      "next": null
+                    }
                   }
                 }
               }
             }
           },
           "400": {
-            "description": "A bad `limit` or `cursor`, or a URL with a NUL byte. Codes: `invalid-parameter`, `invalid-path`.",
+            "description": "A bad `limit`, `cursor` or `since`, a `type` that is not UTF-8, or a URL with a NUL byte. Codes: `invalid-parameter`, `invalid-utf8`, `invalid-path`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -384,13 +502,25 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-path"]
+                          "enum": ["invalid-parameter", "invalid-utf8", "invalid-path"]
                         }
                       }
                     }
                   ]
                 },
                 "examples": {
+                  "bad-since": {
+                    "summary": "A date that is not RFC 3339",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "since \"yesterday\" is not an RFC 3339 date-time such as 2024-05-01T12:00:00Z",
+                      "field": "since",
+                      "request_id": "5b1f0c3e2d6a4b7f8e9d0c1b2a394857"
+                    }
+                  },
                   "bad-limit": {
                     "summary": "A limit out of range",
                     "value": {
@@ -2179,8 +2309,8 @@
     "/v1/files/{path}/nodes": {
       "get": {
         "operationId": "listFileNodes",
-        "summary": "A file's nodes, in file order",
-        "description": "Served by the GET /v1/files/{path} route: a path ending in `/nodes` lists the nodes of the file before it (should no such file exist, the whole path is taken as a file's path).",
+        "summary": "A file's nodes, in file order: its definitions, then its scene instances",
+        "description": "Served by the GET /v1/files/{path} route: a path ending in `/nodes` lists the nodes of the file before it (should no such file exist, the whole path is taken as a file's path). First the file's definitions (`node_library`, `kind` `definition`), then its scene instances (`scene.nodes`, `kind` `instance`), each part in file order: an instance has its id (what transform queries and channel keys name: `FILE.duf#DemoFigure-1`), name, label, type (its preview's), parent as written, the `definition` it instantiates and whether that is missing from the cache (`stand_in`). Cursors: a definition's ordinal (`12`), or `i` and an instance's (`i12`).",
         "tags": ["files"],
         "parameters": [
           {
@@ -2208,6 +2338,14 @@
               "bad-limit": {
                 "summary": "A limit out of range",
                 "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "scene-instances": {
+                "summary": "The demo scene's first two instances",
+                "value": "Scenes/dsond/DemoScene.duf"
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": "Scenes/dsond/DemoScene.duf"
               }
             }
           },
@@ -2234,6 +2372,14 @@
               "bad-limit": {
                 "summary": "A limit out of range",
                 "value": 5000
+              },
+              "scene-instances": {
+                "summary": "The demo scene's first two instances",
+                "value": 2
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": 1
               }
             }
           },
@@ -2249,6 +2395,10 @@
               "next-page": {
                 "summary": "The page after the third node",
                 "value": "3"
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": "i2"
               }
             }
           },
@@ -2276,6 +2426,59 @@
                   "$ref": "#/components/schemas/NodeList"
                 },
                 "examples": {
+                  "scene-instances": {
+                    "summary": "The demo scene's first two instances",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf",
+                      "path": "/Scenes/dsond/DemoScene.duf",
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#hip-1",
+                          "kind": "instance",
+                          "id": "hip-1",
+                          "name": "hip",
+                          "label": "Hip",
+                          "type": "bone",
+                          "parent": "#DemoFigure-1",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": "i2"
+                    }
+                  },
+                  "scene-next-page": {
+                    "summary": "The scene's instances after the second",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf",
+                      "path": "/Scenes/dsond/DemoScene.duf",
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#pelvis-1",
+                          "kind": "instance",
+                          "id": "pelvis-1",
+                          "name": "pelvis",
+                          "label": "Pelvis",
+                          "type": "bone",
+                          "parent": "#hip-1",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#pelvis",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": "i3"
+                    }
+                  },
                   "first-nodes": {
                     "summary": "The demo figure's first three nodes",
                     "value": {
@@ -2284,6 +2487,7 @@
                       "nodes": [
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "kind": "definition",
                           "id": "DemoFigure",
                           "name": "DemoFigure",
                           "type": "figure",
@@ -2292,6 +2496,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "kind": "definition",
                           "id": "hip",
                           "name": "hip",
                           "type": "bone",
@@ -2300,6 +2505,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#pelvis",
+                          "kind": "definition",
                           "id": "pelvis",
                           "name": "pelvis",
                           "type": "bone",
@@ -2318,6 +2524,7 @@
                       "nodes": [
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#spine1",
+                          "kind": "definition",
                           "id": "spine1",
                           "name": "spine1",
                           "type": "bone",
@@ -2326,6 +2533,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#spine2",
+                          "kind": "definition",
                           "id": "spine2",
                           "name": "spine2",
                           "type": "bone",
@@ -2875,15 +3083,15 @@
     "/v1/nodes": {
       "get": {
         "operationId": "getNode",
-        "summary": "One node in full",
-        "description": "Every field read from the file, the effective inherits_scale, channels with values and limits, parent, children and derived nodes as URIs.",
+        "summary": "One node in full, or a search of the whole cache",
+        "description": "With `uri`: one node. A definition (`kind` `definition`) answers every field read from the file, the effective inherits_scale, channels with values and limits, parent, children and derived nodes as URIs. A URI that names a scene instance (`SCENE.duf#instance_id`; looked up before the scene's own definitions, as transform queries do) answers the instance (`kind` `instance`): its definition and whether that is in the cache (`stand_in`), its parent and children (instances of the scene), parent_in_place, conform_target, its overrides and preview.\n\nWithout `uri`: a search of every file's definitions and then every scene's instances, matching all of `name`, `label`, `type` and `file` that are given (at least one). Each is exact, or a prefix when it ends in `*` (`name=lShldr*`; the `*` is the only special character, and only at the end). Names and types match exactly, labels ASCII case-insensitively, files as content paths do. The search walks one index (an exact name, else an exact label, an exact file, a name prefix, a label prefix, a file prefix, else the type) in its order and checks the other filters on the rows it meets; pages are `limit` long and `next` continues them (a cursor belongs to the search that made it).",
         "tags": ["nodes"],
         "parameters": [
           {
             "name": "uri",
             "in": "query",
-            "required": true,
-            "description": "the node's URI, `FILE#ID` (percent-encode `#` as `%23` in the query)",
+            "required": false,
+            "description": "the node's URI, `FILE#ID` (percent-encode `#` as `%23` in the query); a scene instance's is `SCENE#instance_id`. Without it, the other parameters search.",
             "schema": {
               "type": "string"
             },
@@ -2899,8 +3107,121 @@
               "missing-node": {
                 "summary": "A node the file does not have",
                 "value": "/data/dsond/Demo/DemoFigure.dsf#tail"
+              },
+              "instance": {
+                "summary": "The demo scene's instance of the left forearm",
+                "value": "/Scenes/dsond/DemoScene.duf#l_forearm-1"
+              },
+              "uri-and-search": {
+                "summary": "uri and a search parameter together",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#l_forearm"
               }
             }
+          },
+          {
+            "name": "name",
+            "in": "query",
+            "required": false,
+            "description": "search: the name, exactly, or a prefix ending in `*`; case-sensitive (a node's name falls back to its id)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-name-prefix": {
+                "summary": "Nodes whose name starts with l_, two a page",
+                "value": "l_*"
+              },
+              "uri-and-search": {
+                "summary": "uri and a search parameter together",
+                "value": "l_forearm"
+              },
+              "empty-prefix": {
+                "summary": "A prefix with nothing before the *",
+                "value": "*"
+              }
+            }
+          },
+          {
+            "name": "label",
+            "in": "query",
+            "required": false,
+            "description": "search: the label, exactly or as a prefix ending in `*`, ASCII case-insensitively",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-label": {
+                "summary": "Definitions and instances labelled \"Left Fore...\", in any case",
+                "value": "left fore*"
+              }
+            }
+          },
+          {
+            "name": "type",
+            "in": "query",
+            "required": false,
+            "description": "search: the type (`figure`, `bone`, `node`, `prop`, `camera`, `light`...; an instance's is its preview's), exactly or as a prefix ending in `*`",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-figures": {
+                "summary": "Every figure, definitions and scene instances",
+                "value": "figure"
+              }
+            }
+          },
+          {
+            "name": "file",
+            "in": "query",
+            "required": false,
+            "description": "search: the content path of a file, written as in URIs (`/data/Daz%203D/Genesis%209/Base/Genesis9.dsf`), or a prefix of one ending in `*` (a folder: `/data/Daz%203D/*`); case-insensitive",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-file": {
+                "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                "value": "/Scenes/dsond/*"
+              }
+            }
+          },
+          {
+            "name": "kind",
+            "in": "query",
+            "required": false,
+            "description": "search: only definitions (`node_library` entries) or only scene instances",
+            "schema": {
+              "type": "string",
+              "enum": ["definition", "instance"]
+            },
+            "examples": {
+              "search-file": {
+                "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                "value": "instance"
+              }
+            }
+          },
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "search: page size, in decimal digits (no sign, no space)",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "search-name-prefix": {
+                "summary": "Nodes whose name starts with l_, two a page",
+                "value": 2
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/Cursor"
           },
           {
             "$ref": "#/components/parameters/IfNoneMatch"
@@ -2923,9 +3244,162 @@
             "content": {
               "application/json": {
                 "schema": {
-                  "$ref": "#/components/schemas/Node"
+                  "oneOf": [
+                    {
+                      "$ref": "#/components/schemas/Node"
+                    },
+                    {
+                      "$ref": "#/components/schemas/NodeInstance"
+                    },
+                    {
+                      "$ref": "#/components/schemas/NodeSearchResult"
+                    }
+                  ]
                 },
                 "examples": {
+                  "instance": {
+                    "summary": "The demo scene's instance of the left forearm",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf#l_forearm-1",
+                      "kind": "instance",
+                      "file": "/Scenes/dsond/DemoScene.duf",
+                      "id": "l_forearm-1",
+                      "name": "l_forearm",
+                      "label": "Left Forearm",
+                      "type": "bone",
+                      "definition": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                      "definition_as_written": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                      "stand_in": false,
+                      "parent": "/Scenes/dsond/DemoScene.duf#l_upperarm-1",
+                      "parent_as_written": "#l_upperarm-1",
+                      "parent_in_place": false,
+                      "conform_target": null,
+                      "rotation_order": null,
+                      "inherits_scale": null,
+                      "preview": {
+                        "type": "bone",
+                        "center_point": [43, 141, -4],
+                        "end_point": [68, 140, -3],
+                        "rotation_order": "XYZ"
+                      },
+                      "overrides": {
+                        "rotation": {
+                          "y": {
+                            "current_value": -45
+                          }
+                        }
+                      },
+                      "children": ["/Scenes/dsond/DemoScene.duf#l_hand-1"]
+                    }
+                  },
+                  "search-name-prefix": {
+                    "summary": "Nodes whose name starts with l_, two a page",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_foot",
+                          "kind": "definition",
+                          "id": "l_foot",
+                          "name": "l_foot",
+                          "label": "Left Foot",
+                          "type": "bone",
+                          "parent": "#l_shin",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "kind": "definition",
+                          "id": "l_forearm",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        }
+                      ],
+                      "next": "dn.6c5f666f726561726d.1.10"
+                    }
+                  },
+                  "search-label": {
+                    "summary": "Definitions and instances labelled \"Left Fore...\", in any case",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "kind": "definition",
+                          "id": "l_forearm",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#l_forearm-1",
+                          "kind": "instance",
+                          "id": "l_forearm-1",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm-1",
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "search-figures": {
+                    "summary": "Every figure, definitions and scene instances",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "kind": "definition",
+                          "id": "DemoFigure",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "search-file": {
+                    "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
                   "forearm": {
                     "summary": "The demo figure's left forearm",
                     "value": {
@@ -3148,7 +3622,7 @@
             }
           },
           "400": {
-            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
+            "description": "No `uri` and no search, `uri` and a search together, a `uri` that does not parse, a search term that is empty or not UTF-8, a `file` that is not a content path, a bad `limit` or `cursor`. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3181,9 +3655,33 @@
                       "title": "Bad Request",
                       "status": 400,
                       "code": "invalid-parameter",
-                      "detail": "give the node as ?uri=FILE%23ID",
+                      "detail": "give ?uri=FILE%23ID for one node, or search with name, label, type or file",
                       "field": "uri",
                       "request_id": "34f009e04921c0921c7637eae5b73d57"
+                    }
+                  },
+                  "uri-and-search": {
+                    "summary": "uri and a search parameter together",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "uri names one node; name, label, type, file and kind search for many: give one or the other",
+                      "field": "uri",
+                      "request_id": "8d2c4a1f6e3b4d5a9c7e0f1a2b3c4d5e"
+                    }
+                  },
+                  "empty-prefix": {
+                    "summary": "A prefix with nothing before the *",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "name is empty: give a text, or a prefix followed by '*' (\"lShldr*\")",
+                      "field": "name",
+                      "request_id": "1f2e3d4c5b6a49788796a5b4c3d2e1f0"
                     }
                   },
                   "file-uri": {
@@ -4024,7 +4522,7 @@
       "get": {
         "operationId": "getTransforms",
         "summary": "World transforms, with the request in the query",
-        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`, `include` (`include=values`); every other parameter is a channel key with its value, a dial's too (`LongArms?value=1`). The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON, with `%23` for a `#` inside it (`/data/dsond/Demo/Morphs/DemoMorphs.dsf%23LongArms?value=0.5`).",
+        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`, `include` (`include=values`, `include=local`, repeatable); every other parameter is a channel key with its value, a dial's too (`LongArms?value=1`). The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON, with `%23` for a `#` inside it (`/data/dsond/Demo/Morphs/DemoMorphs.dsf%23LongArms?value=0.5`).",
         "tags": ["transforms"],
         "parameters": [
           {
@@ -4080,6 +4578,10 @@
               },
               "dial-by-uri": {
                 "summary": "A dial by its URI (in the URL the key's # is %23)",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
                 "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
               }
             }
@@ -4141,16 +4643,20 @@
               "type": "array",
               "items": {
                 "type": "string",
-                "enum": ["values"]
+                "enum": ["values", "local"]
               }
             },
             "style": "form",
             "explode": true,
-            "description": "`include=values`: see TransformRequest.include",
+            "description": "`include=values`, `include=local` (both: repeat it): see TransformRequest.include",
             "examples": {
               "dial-values": {
                 "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
                 "value": ["values"]
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                "value": ["local"]
               }
             }
           },
@@ -4204,6 +4710,12 @@
                 "value": {
                   "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value": 0.5
                 }
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                "value": {
+                  "l_forearm?rotation/y": -90
+                }
               }
             }
           },
@@ -4231,6 +4743,41 @@
                   "$ref": "#/components/schemas/TransformResult"
                 },
                 "examples": {
+                  "local": {
+                    "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [0.0027390523158633876, 0.05226423163382727, 0.9986295347545738, 0.0, -0.29243910380865223, 0.9550187047920428, -0.04917971188326902, 0.0, -0.9562802247019455, -0.29190362037675155, 0.01789995125529776, 0.0, 42.01758254150818, 141.3616807994045, 21.018074325107293, 1.0],
+                          "position": [42.01758254150818, 141.3616807994045, 21.018074325107293],
+                          "rotation": [0.08634291555843311, -0.6954098973305027, 0.12261952755107114, 0.7027904574557063],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                          "local_matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 0.9396926207859084, 0.3420201433256687, 0.0, 0.0, -0.3420201433256687, 0.9396926207859084, 0.0, 25.0, -1.0, 1.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": []
+                    }
+                  },
                   "posed-figure": {
                     "summary": "The whole demo figure with the left upper arm raised",
                     "value": {
@@ -5129,13 +5676,13 @@
                     }
                   },
                   "unknown-include": {
-                    "summary": "include knows only \"values\"",
+                    "summary": "include knows only \"values\" and \"local\"",
                     "value": {
                       "type": "/problems/invalid-request",
                       "title": "Bad Request",
                       "status": 400,
                       "code": "invalid-request",
-                      "detail": "include knows only \"values\"",
+                      "detail": "include knows only \"values\" and \"local\"",
                       "field": "include",
                       "request_id": "44706a0f9e8c197a53a680300d64d745"
                     }
@@ -5486,11 +6033,457 @@
                   }
                 },
                 "unknown-include": {
-                  "summary": "include knows only \"values\"",
+                  "summary": "include knows only \"values\" and \"local\"",
                   "value": {
                     "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
                     "include": ["everything"]
                   }
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/transforms.svg": {
+      "get": {
+        "operationId": "getTransformsSvg",
+        "summary": "A picture of the pose: the posed skeleton as SVG",
+        "description": "The same parameters as GET /v1/transforms, the same refusals, answered as an SVG picture of the answered nodes (image/svg+xml, 800 x 640): on the left the front view (seen from +z, the way a DAZ figure faces: world x to the right, y up), on the right the side view (seen from -x, the figure's right: world z to the right, y up), in one scale (pixels per cm, the largest that fits both views; `data-scale` on the root) that also fits the figure at its own values, so that pictures of one figure in poses within its own extent share one frame. Each answered node is a `circle.joint` at its world position with `data-uri` (its URI), `data-name` and a `<title>` (name, id, type and position in cm), which browsers show on hover; each is joined to its nearest answered ancestor by a `line.bone` (or `line.link` when that ancestor is not a bone, such as a figure's origin), and a bone with no answered children gets a `line.tip` to its end_point. Text from the files is escaped as XML. The ETag is the transform answer's (its inputs), made different from the JSON answer's.",
+        "tags": ["transforms"],
+        "parameters": [
+          {
+            "name": "figure",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            },
+            "description": "see TransformRequest.figure (a figure, or a scene instance of one)",
+            "examples": {
+              "svg-figure": {
+                "summary": "The demo figure with the left forearm bent -60 degrees",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              },
+              "svg-dial": {
+                "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              },
+              "svg-missing-node": {
+                "summary": "A figure the file does not have",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#tail"
+              },
+              "svg-unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              }
+            }
+          },
+          {
+            "name": "node",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "see TransformRequest.nodes (repeat the parameter)",
+            "examples": {
+              "svg-nodes": {
+                "summary": "Two hands only (no bones between them)",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand", "/data/dsond/Demo/DemoFigure.dsf#r_hand"]
+              }
+            }
+          },
+          {
+            "name": "clamp",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": true
+            }
+          },
+          {
+            "name": "strict",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": false
+            }
+          },
+          {
+            "name": "pose",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            }
+          },
+          {
+            "name": "time",
+            "in": "query",
+            "schema": {
+              "type": "number",
+              "default": 0
+            },
+            "description": "see TransformRequest.time; written as JSON writes numbers (`0x10`, `inf`, `+1` are 400 invalid-parameter)"
+          },
+          {
+            "name": "include",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string",
+                "enum": ["values", "local"]
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "`include=values`, `include=local` (both: repeat it): see TransformRequest.include"
+          },
+          {
+            "name": "channels",
+            "in": "query",
+            "schema": {
+              "type": "object",
+              "additionalProperties": {
+                "type": "number"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "channel keys and values, each its own parameter (`l_upperarm?rotation/z=45`); values are written as JSON writes numbers (`0x10`, `inf`, `+1` are 400 invalid-channel-value)",
+            "examples": {
+              "svg-figure": {
+                "summary": "The demo figure with the left forearm bent -60 degrees",
+                "value": {
+                  "l_forearm?rotation/y": -60
+                }
+              },
+              "svg-dial": {
+                "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                "value": {
+                  "body_ctrl_ArmsUp?value": 1
+                }
+              },
+              "svg-unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": {
+                  "head?rotation/w": 10
+                }
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the picture",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "image/svg+xml": {
+                "schema": {
+                  "type": "string",
+                  "description": "an SVG document (core/svg.h)"
+                },
+                "examples": {
+                  "svg-figure": {
+                    "summary": "The demo figure with the left forearm bent -60 degrees",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  },
+                  "svg-nodes": {
+                    "summary": "Two hands only (no bones between them)",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  },
+                  "svg-dial": {
+                    "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`, `invalid-utf8`, `invalid-parameter`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape", "invalid-utf8", "invalid-parameter"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "svg-unknown-property": {
+                    "summary": "A property that is not a channel",
+                    "value": {
+                      "type": "/problems/unknown-property",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "unknown-property",
+                      "detail": "channel key \"head?rotation/w\": property \"rotation/w\" is not one of translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, scale/general or general_scale",
+                      "field": "head?rotation/w",
+                      "request_id": "0b1c2d3e4f5a46b7c8d9e0f1a2b3c4d5"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "A figure, node or pose that is not in the cache. Codes: `file-not-found`, `node-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "node-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "svg-missing-node": {
+                    "summary": "A figure the file does not have",
+                    "value": {
+                      "type": "/problems/node-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "node-not-found",
+                      "detail": "figure: file /data/dsond/Demo/DemoFigure.dsf has no node \"tail\"",
+                      "field": "figure",
+                      "request_id": "6a1d2c3b4e5f40718293a4b5c6d7e8f9"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "409": {
+            "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 409
+                        },
+                        "code": {
+                          "enum": ["unresolved-parent", "reference-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `too-many-channels`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "too-many-channels", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "414": {
+            "description": "The file path of a figure, node, pose or channel key is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["unmatched-channel-keys", "formula-cycle", "non-finite-result", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy", "query-timeout"]
+                        }
+                      }
+                    }
+                  ]
                 }
               }
             }
@@ -5813,19 +6806,31 @@
       },
       "NodeEntry": {
         "type": "object",
-        "required": ["uri", "id", "name", "type"],
+        "required": ["uri", "kind", "id", "name", "type"],
         "properties": {
           "uri": {
             "type": "string"
           },
+          "kind": {
+            "type": "string",
+            "enum": ["definition", "instance"],
+            "description": "a `node_library` entry, or a scene instance (`scene.nodes`)"
+          },
+          "file": {
+            "type": "string",
+            "description": "search answers: the content path of the file that holds it"
+          },
           "id": {
-            "type": "string"
+            "type": "string",
+            "description": "node id, or instance id"
           },
           "name": {
-            "type": "string"
+            "type": ["string", "null"],
+            "description": "null for an instance that names none"
           },
           "type": {
-            "type": "string"
+            "type": ["string", "null"],
+            "description": "an instance's is its preview's (null when the scene gives none)"
           },
           "label": {
             "type": ["string", "null"]
@@ -5833,6 +6838,14 @@
           "parent": {
             "type": ["string", "null"],
             "description": "as written"
+          },
+          "definition": {
+            "type": "string",
+            "description": "instances: the URI of the definition they instantiate"
+          },
+          "stand_in": {
+            "type": "boolean",
+            "description": "instances: the definition is not in the cache (transform answers use the preview)"
           }
         }
       },
@@ -5915,6 +6928,9 @@
         "properties": {
           "uri": {
             "type": "string"
+          },
+          "kind": {
+            "const": "definition"
           },
           "file": {
             "type": "string"
@@ -6017,6 +7033,102 @@
           "other_fields": {
             "type": "object",
             "description": "the node's other members, verbatim"
+          }
+        }
+      },
+      "NodeInstance": {
+        "type": "object",
+        "description": "A scene instance (`scene.nodes` of a .duf), as GET /v1/nodes?uri=SCENE%23INSTANCE answers it",
+        "required": ["uri", "kind", "file", "id", "definition", "definition_as_written", "stand_in", "parent", "parent_in_place", "overrides", "children"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "kind": {
+            "const": "instance"
+          },
+          "file": {
+            "type": "string",
+            "description": "the scene's content path"
+          },
+          "id": {
+            "type": "string",
+            "description": "the instance id (its own namespace: not the definition's id, not a name)"
+          },
+          "name": {
+            "type": ["string", "null"]
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "type": {
+            "type": ["string", "null"],
+            "description": "the preview's type"
+          },
+          "definition": {
+            "type": "string",
+            "description": "the URI of the node it instantiates"
+          },
+          "definition_as_written": {
+            "type": "string"
+          },
+          "stand_in": {
+            "type": "boolean",
+            "description": "the definition is not in the cache: transform answers use the preview"
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "the parent instance's URI"
+          },
+          "parent_as_written": {
+            "type": ["string", "null"]
+          },
+          "parent_in_place": {
+            "type": "boolean"
+          },
+          "conform_target": {
+            "type": ["string", "null"],
+            "description": "as written: the instance it follows"
+          },
+          "rotation_order": {
+            "type": ["string", "null"],
+            "description": "the instance's override, null when none"
+          },
+          "inherits_scale": {
+            "type": ["boolean", "null"],
+            "description": "the instance's override, null when none"
+          },
+          "preview": {
+            "type": ["object", "null"],
+            "description": "the stand-in data, verbatim"
+          },
+          "overrides": {
+            "type": "object",
+            "description": "the channel overrides, normalised: {\"rotation\": {\"y\": {\"current_value\": -45}}}"
+          },
+          "children": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "the instances whose parent this is"
+          }
+        }
+      },
+      "NodeSearchResult": {
+        "type": "object",
+        "description": "A page of a search (GET /v1/nodes without uri)",
+        "required": ["nodes", "next"],
+        "properties": {
+          "nodes": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/NodeEntry"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
           }
         }
       },
@@ -6173,9 +7285,9 @@
             "type": "array",
             "items": {
               "type": "string",
-              "enum": ["values"]
+              "enum": ["values", "local"]
             },
-            "description": "`[\"values\"]`: every answered node also carries `values` (its final channel values) and the answer `modifiers` (the dials whose final value is not 0); every formula of the rig runs then, not only those the transforms need"
+            "description": "`\"values\"`: every answered node also carries `values` (its final channel values) and the answer `modifiers` (the dials whose final value is not 0); every formula of the rig runs then, not only those the transforms need. `\"local\"`: every answered node also carries `local_matrix`, its matrix relative to its parent"
           }
         }
       },
@@ -6241,6 +7353,15 @@
           "stand_in": {
             "type": "boolean",
             "description": "scene instances: answered from the preview, the definition is not in the cache"
+          },
+          "local_matrix": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 16,
+            "maxItems": 16,
+            "description": "with `include: [\"local\"]` only: the matrix L relative to the parent (the answer's `parent`), 4x4 column-major like `matrix`, such that parent.matrix x L = matrix (glTF's and three.js's local matrix); for a root it is `matrix`. For a bone composed from its parent it is [S_p^-1 Rl S | center_point - parent's center_point + translation] exactly, Rl = O R O^T its own rotation"
           },
           "values": {
             "$ref": "#/components/schemas/ChannelValues",

@@ -20,7 +20,7 @@
  *   examples_succeed                each response example is a request (the
  *                                   parameters and body examples of its name, path
  *                                   templates filled in) sent to a dsond holding
- *                                   the demo figure and its morphs: the status,
+ *                                   the demo figure, its morphs and scene: the status,
  *                                   content type, problem code and documented
  *                                   headers are as documented and the body
  *                                   validates against the response schema
@@ -58,7 +58,9 @@
 #define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
 #define MORPHS_FILE "deploy/demo/DemoMorphs.dsf"
 #define MORPHS_URL "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
-#define SERVER_FILES 2 /* what start_server puts */
+#define SCENE_FILE "deploy/demo/DemoScene.duf"
+#define SCENE_URL "/v1/files/Scenes/dsond/DemoScene.duf"
+#define SERVER_FILES 3 /* what start_server puts */
 #define TOKEN "openapi-test-token-8c1f"
 
 static const char *const methods[] = {"get", "put", "post", "delete", "patch", "head", "options",
@@ -799,14 +801,15 @@ static int put_file(const struct api_server *server, const char *file, const cha
     return rc;
 }
 
-/* A dsond with the demo figure and its morphs, as the document's examples expect. */
+/* A dsond with the demo figure, its morphs and its scene, as the document's examples expect. */
 static int start_server(const struct setup *s, struct api_server *server)
 {
     const char *args[] = {"--content-root", s->root, "--token-file", s->token_file, NULL};
     if (api_server_start(server, args) != 0)
         return -1;
     if (put_file(server, DEMO_FILE, DEMO_URL) != 0 ||
-        put_file(server, MORPHS_FILE, MORPHS_URL) != 0)
+        put_file(server, MORPHS_FILE, MORPHS_URL) != 0 ||
+        put_file(server, SCENE_FILE, SCENE_URL) != 0)
         return -1;
     return 0;
 }
