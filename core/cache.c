@@ -305,8 +305,8 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_FILE_LIST_TYPE] = "SELECT " FILE_COLUMNS " FROM files WHERE asset_type = ?2 "
                           "AND path_key > ?1 AND (?3 IS NULL OR ingested_at >= ?3) "
                           "ORDER BY path_key LIMIT ?4",
-    [ST_FILE_LIST_SINCE] = "SELECT " FILE_COLUMNS " FROM files WHERE ingested_at >= ?3 "
-                           "AND +path_key > ?1 ORDER BY path_key LIMIT ?4",
+    [ST_FILE_LIST_SINCE] = "SELECT " FILE_COLUMNS " FROM files INDEXED BY files_by_ingested "
+                           "WHERE ingested_at >= ?3 AND path_key > ?1 ORDER BY path_key LIMIT ?4",
 };
 
 struct cache {
@@ -2048,8 +2048,9 @@ static void bind_range(sqlite3_stmt *st, int index, const struct cache_range *ra
     sqlite3_bind_text(st, index + 1, range->high, -1, SQLITE_STATIC);
 }
 
-int cache_search_nodes(struct cache *cache, const struct cache_search *search,
-                       struct cache_hit **out, size_t *count, struct err *err)
+/* The statement of `search`, or -1 when it lacks the range it walks. */
+static int search_statement(const struct cache_search *search, enum statement_id *id,
+                            struct err *err)
 {
     static const enum statement_id by_statement[2][4] = {
         {ST_SEARCH_NODES_NAME, ST_SEARCH_NODES_LABEL, ST_SEARCH_NODES_TYPE, ST_SEARCH_NODES_FILE},
@@ -2058,13 +2059,17 @@ int cache_search_nodes(struct cache *cache, const struct cache_search *search,
     };
     const struct cache_range *walked[4] = {&search->name, &search->label, &search->type,
                                            &search->file};
-    const struct cache_range *range = walked[search->by];
-    if (range->low == NULL)
+    if (walked[search->by]->low == NULL)
         return err_set(err, ERR_INTERNAL, "internal", "a search without the range it walks");
-    sqlite3_stmt *st = statement(cache, by_statement[search->instances][search->by], err);
-    if (st == NULL)
-        return -1;
-    bind_range(st, 1, range);
+    *id = by_statement[search->instances][search->by];
+    return 0;
+}
+
+static void bind_search(sqlite3_stmt *st, const struct cache_search *search)
+{
+    const struct cache_range *walked[4] = {&search->name, &search->label, &search->type,
+                                           &search->file};
+    bind_range(st, 1, walked[search->by]);
     bind_range(st, 3, &search->name);
     bind_range(st, 5, &search->label);
     bind_range(st, 7, &search->type);
@@ -2075,8 +2080,108 @@ int cache_search_nodes(struct cache *cache, const struct cache_search *search,
     sqlite3_bind_int64(st, 12, search->after_sort != NULL ? search->after_file : -1);
     sqlite3_bind_int64(st, 13, search->after_sort != NULL ? search->after_ordinal : -1);
     sqlite3_bind_int64(st, 14, (sqlite3_int64)search->limit);
+}
+
+int cache_search_nodes(struct cache *cache, const struct cache_search *search,
+                       struct cache_hit **out, size_t *count, struct err *err)
+{
+    enum statement_id id = ST_COUNT;
+    if (search_statement(search, &id, err) != 0)
+        return -1;
+    sqlite3_stmt *st = statement(cache, id, err);
+    if (st == NULL)
+        return -1;
+    bind_search(st, search);
     return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
                         count, "searching nodes", err);
+}
+
+/* EXPLAIN QUERY PLAN of statement `id`, its parameters bound by `bind`. */
+static int explain(struct cache *cache, enum statement_id id,
+                   void (*bind)(sqlite3_stmt *, const void *), const void *context, char **plan,
+                   struct err *err)
+{
+    static const char prefix[] = "EXPLAIN QUERY PLAN ";
+    size_t len = strlen(statement_sql[id]);
+    char *sql = malloc(sizeof prefix + len);
+    sqlite3_stmt *st = NULL;
+    char *text = NULL;
+    size_t used = 0;
+    int rc = -1, step;
+    if (sql == NULL)
+        return err_nomem(err);
+    memcpy(sql, prefix, sizeof prefix - 1);
+    memcpy(sql + sizeof prefix - 1, statement_sql[id], len + 1);
+    step = sqlite3_prepare_v2(cache->db, sql, -1, &st, NULL);
+    if (step != SQLITE_OK) {
+        sqlite_error(cache, step, err, "explaining a statement");
+        goto out;
+    }
+    bind(st, context);
+    while ((step = sqlite3_step(st)) == SQLITE_ROW) {
+        const char *detail = (const char *)sqlite3_column_text(st, 3);
+        size_t add = detail != NULL ? strlen(detail) : 0;
+        char *bigger = realloc(text, used + add + 2);
+        if (bigger == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+        text = bigger;
+        memcpy(text + used, detail != NULL ? detail : "", add);
+        used += add;
+        text[used++] = '\n';
+        text[used] = '\0';
+    }
+    if (step != SQLITE_DONE) {
+        sqlite_error(cache, step, err, "explaining a statement");
+        goto out;
+    }
+    *plan = text != NULL ? text : strdup("");
+    text = NULL;
+    rc = *plan != NULL ? 0 : err_nomem(err);
+out:
+    sqlite3_finalize(st);
+    free(sql);
+    free(text);
+    return rc;
+}
+
+static void bind_search_context(sqlite3_stmt *st, const void *context)
+{
+    bind_search(st, context);
+}
+
+int cache_search_plan(struct cache *cache, const struct cache_search *search, char **plan,
+                      struct err *err)
+{
+    enum statement_id id = ST_COUNT;
+    if (search_statement(search, &id, err) != 0)
+        return -1;
+    return explain(cache, id, bind_search_context, search, plan, err);
+}
+
+struct file_filters {
+    const char *asset_type;
+    const char *since;
+};
+
+static void bind_file_filters(sqlite3_stmt *st, const void *context)
+{
+    const struct file_filters *filters = context;
+    sqlite3_bind_text(st, 1, "", -1, SQLITE_STATIC);
+    bind_text_or_null(st, 2, filters->asset_type);
+    bind_text_or_null(st, 3, filters->since);
+    sqlite3_bind_int64(st, 4, 100);
+}
+
+int cache_files_plan(struct cache *cache, const char *asset_type, const char *since, char **plan,
+                     struct err *err)
+{
+    struct file_filters filters = {asset_type, since};
+    enum statement_id id = asset_type != NULL ? ST_FILE_LIST_TYPE
+                           : since != NULL    ? ST_FILE_LIST_SINCE
+                                              : ST_FILE_LIST;
+    return explain(cache, id, bind_file_filters, &filters, plan, err);
 }
 
 int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,

@@ -308,6 +308,18 @@ struct cache_search {
 int cache_search_nodes(struct cache *cache, const struct cache_search *search,
                        struct cache_hit **out, size_t *count, struct err *err);
 
+/*
+ * The plan SQLite chooses for `search`: EXPLAIN QUERY PLAN's steps, one a
+ * line ("SEARCH n USING INDEX nodes_search_name (name>? AND name<?)"), so
+ * that a test or an operator can see which index serves it. *plan is new.
+ */
+int cache_search_plan(struct cache *cache, const struct cache_search *search, char **plan,
+                      struct err *err);
+
+/* The same for cache_list_files_filtered with these filters (each may be NULL). */
+int cache_files_plan(struct cache *cache, const char *asset_type, const char *since, char **plan,
+                     struct err *err);
+
 /* Up to `limit` scene instances of a file with ordinal > `after_ordinal`, in file order. */
 int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
                          struct cache_hit **out, size_t *count, struct err *err);

@@ -152,6 +152,12 @@ static int parse_since(const char *text, char out[32], struct err *err)
     } else {
         ok = false;
     }
+    /* A leap second is the last instant of its minute here: timegm would
+     * carry it into the next day's first second. */
+    if (ok && second == 60) {
+        second = 59;
+        millis = 999;
+    }
     struct tm when = {0};
     when.tm_year = year - 1900;
     when.tm_mon = month - 1;
