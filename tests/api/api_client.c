@@ -346,9 +346,19 @@ static size_t on_header(char *data, size_t size, size_t count, void *context)
         if (n >= 5 && strncmp(data, "HTTP/", 5) == 0) {
             r->content_type[0] = r->request_id[0] = r->allow[0] = '\0';
             r->has_request_id = r->has_allow = false;
+            free(r->headers);
+            r->headers = NULL;
+            r->headers_len = 0;
         }
         return n;
     }
+    char *grown = realloc(r->headers, r->headers_len + n + 1);
+    if (grown == NULL)
+        return 0;
+    memcpy(grown + r->headers_len, data, n);
+    r->headers_len += n;
+    grown[r->headers_len] = '\0';
+    r->headers = grown;
     size_t name_len = (size_t)(colon - data);
     const char *value = colon + 1;
     size_t value_len = n - name_len - 1;
@@ -449,10 +459,27 @@ int api_request(const struct api_server *server, const char *method, const char 
     return rc == CURLE_OK ? 0 : -1;
 }
 
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size)
+{
+    size_t len = strlen(name);
+    for (const char *line = response->headers; line != NULL && *line != '\0';) {
+        const char *end = strchr(line, '\n');
+        size_t line_len = end != NULL ? (size_t)(end - line) : strlen(line);
+        if (line_len > len && strncasecmp(line, name, len) == 0 && line[len] == ':') {
+            copy_header_value(out, size, line + len + 1, line_len - len - 1);
+            return true;
+        }
+        line = end != NULL ? end + 1 : NULL;
+    }
+    return false;
+}
+
 void api_response_free(struct api_response *response)
 {
     if (response == NULL)
         return;
+    free(response->headers);
     free(response->body);
     json_decref(response->json);
     memset(response, 0, sizeof *response);

@@ -65,6 +65,8 @@ struct api_response {
     size_t body_len;
     json_t *json;           /* body parsed with json_loadb, or NULL */
     char error[256];        /* curl's error text when status is 0 */
+    char *headers;          /* the final response's header lines as received, or NULL */
+    size_t headers_len;
 };
 
 /*
@@ -77,6 +79,11 @@ int api_request(const struct api_server *server, const char *method, const char 
                 struct api_response *out);
 
 void api_response_free(struct api_response *response);
+
+/* The value of response header `name` (case-insensitive, the first one)
+ * into `out`, trimmed; false when the response has none. */
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size);
 
 /* Shorthands. */
 int api_get(const struct api_server *server, const char *path, struct api_response *out);
