@@ -10,9 +10,12 @@ BUILD     := build
 VERSION   := 0.1.0
 COMMIT    := $(shell git rev-parse --short HEAD 2>/dev/null || echo unknown)
 
-# Debian 12 packages the build and the tests need (curl only for tests).
+# Debian 12 packages the build and the tests need (curl only for tests;
+# nodejs runs the JavaScript example, chromium-headless-shell the page's
+# browser test).
 DEB_PACKAGES := build-essential pkg-config libmicrohttpd-dev libjansson-dev \
-                libsqlite3-dev zlib1g-dev libcurl4-openssl-dev curl procps python3-yaml systemd
+                libsqlite3-dev zlib1g-dev libcurl4-openssl-dev curl procps python3-yaml systemd \
+                nodejs chromium-headless-shell
 PKGS_CORE    := jansson sqlite3 zlib
 PKGS_SERVER  := libmicrohttpd
 
@@ -83,7 +86,8 @@ run: deps
 
 test: deps
 	@$(MAKE) --no-print-directory test-build
-	@DSOND_BIN=$(BUILD)/dsond tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN) tests/readme_examples.sh tests/deploy_check.sh
+	@DSOND_BIN=$(BUILD)/dsond tests/run.sh $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN) tests/readme_examples.sh tests/deploy_check.sh \
+	  tests/examples_check.sh tests/browser_check.py
 
 test-build: $(BUILD)/dsond $(UNIT_BIN) $(FUZZ_BIN) $(API_BIN)
 
@@ -120,8 +124,9 @@ $(BUILD)/fuzzer/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/libdsoncore.a
 	$(CC) $(LDFLAGS_ALL) -fsanitize=fuzzer -o $@ $^ $(PKG_LIBS)
 
 # The binary, the systemd unit (paths rewritten to PREFIX), the --help text,
-# the environment file example and the OpenAPI document; works unprivileged
-# into a DESTDIR. deploy/Dockerfile runs exactly this.
+# the environment file example, the OpenAPI document and the demo files its
+# examples upload (its externalValue paths rewritten to point at them);
+# works unprivileged into a DESTDIR. deploy/Dockerfile runs exactly this.
 install: $(BUILD)/dsond
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/systemd/system $(DESTDIR)$(PREFIX)/share/doc/dsond
 	install -m 0755 $(BUILD)/dsond $(DESTDIR)$(PREFIX)/bin/dsond
@@ -130,7 +135,11 @@ install: $(BUILD)/dsond
 	$(BUILD)/dsond --help > $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.txt
 	chmod 0644 $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.txt
 	install -m 0644 deploy/systemd/dsond.env $(DESTDIR)$(PREFIX)/share/doc/dsond/dsond.env.example
-	install -m 0644 schema/openapi.yaml $(DESTDIR)$(PREFIX)/share/doc/dsond/openapi.yaml
+	sed 's|"externalValue": "\.\./deploy/demo/|"externalValue": "demo/|' schema/openapi.yaml > $(DESTDIR)$(PREFIX)/share/doc/dsond/openapi.yaml
+	chmod 0644 $(DESTDIR)$(PREFIX)/share/doc/dsond/openapi.yaml
+	install -d $(DESTDIR)$(PREFIX)/share/doc/dsond/demo
+	install -m 0644 deploy/demo/DemoFigure.dsf deploy/demo/DemoMorphs.dsf deploy/demo/DemoScene.duf \
+	  deploy/demo/DemoWave.duf $(DESTDIR)$(PREFIX)/share/doc/dsond/demo/
 
 clean:
 	rm -rf $(BUILD)

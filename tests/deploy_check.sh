@@ -9,7 +9,8 @@
 #
 #   install          `make install DESTDIR=tmp PREFIX=/usr/local` (unprivileged
 #                    paths only) installs the binary, the unit, the help text,
-#                    the environment example and the OpenAPI document
+#                    the environment example, the OpenAPI document and the
+#                    demo files its externalValue examples name (each installed)
 #   unit-verify      `systemd-analyze verify` accepts the installed unit (its
 #                    ExecStart pointed at the installed binary), with no warning
 #   unit-hardening   the unit sets every sandboxing option deploy/ promises
@@ -98,17 +99,27 @@ install_check() {
     local f missing=0
     for f in usr/local/bin/dsond usr/local/lib/systemd/system/dsond.service \
         usr/local/share/doc/dsond/dsond.txt usr/local/share/doc/dsond/dsond.env.example \
-        usr/local/share/doc/dsond/openapi.yaml; do
+        usr/local/share/doc/dsond/openapi.yaml usr/local/share/doc/dsond/demo/DemoFigure.dsf \
+        usr/local/share/doc/dsond/demo/DemoMorphs.dsf usr/local/share/doc/dsond/demo/DemoScene.duf \
+        usr/local/share/doc/dsond/demo/DemoWave.duf; do
         [ -s "$DEST/$f" ] || { echo "missing $f"; missing=1; }
     done
     [ -x "$DEST/usr/local/bin/dsond" ] || { echo "dsond is not executable"; missing=1; }
     grep -q -- '--listen' "$DEST/usr/local/share/doc/dsond/dsond.txt" ||
         { echo "dsond.txt is not the --help text"; missing=1; }
-    cmp -s "$DEST/usr/local/share/doc/dsond/openapi.yaml" schema/openapi.yaml ||
-        { echo "openapi.yaml differs"; missing=1; }
+    # The installed document is the source with its examples' files where they are installed.
+    sed 's|"externalValue": "\.\./deploy/demo/|"externalValue": "demo/|' schema/openapi.yaml |
+        cmp -s "$DEST/usr/local/share/doc/dsond/openapi.yaml" - ||
+        { echo "openapi.yaml differs from schema/openapi.yaml beyond its externalValue paths"; missing=1; }
+    local external
+    for external in $(grep -o '"externalValue": "[^"]*"' "$DEST/usr/local/share/doc/dsond/openapi.yaml" |
+                      cut -d'"' -f4); do
+        [ -s "$DEST/usr/local/share/doc/dsond/$external" ] ||
+            { echo "externalValue $external is not installed"; missing=1; }
+    done
     local extra
     extra=$(cd "$DEST" && find . -type f | grep -v -e /bin/dsond -e /dsond.service \
-        -e /dsond.txt -e /dsond.env.example -e /openapi.yaml)
+        -e /dsond.txt -e /dsond.env.example -e /openapi.yaml -e /doc/dsond/demo/Demo)
     [ -z "$extra" ] || { echo "unexpected files: $extra"; missing=1; }
     # A PREFIX other than /usr/local moves the unit's paths with it.
     make --no-print-directory install DESTDIR="$WORK/dest2" PREFIX=/opt/dsond \
