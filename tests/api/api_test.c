@@ -1956,7 +1956,14 @@ static char *put_real(const struct api_server *s, const struct real_file *real)
     char *figure = NULL;
     size_t i;
     json_t *entry;
-    CHECK_INT(json_array_size(json_object_get(list, "nodes")), nodes);
+    /* The listing has the file's definitions, then its scene instances. */
+    long definitions = 0;
+    json_array_foreach(json_object_get(list, "nodes"), i, entry)
+    {
+        const char *kind = api_json_str(entry, "kind");
+        definitions += kind != NULL && strcmp(kind, "definition") == 0;
+    }
+    CHECK_INT(definitions, nodes);
     json_array_foreach(json_object_get(list, "nodes"), i, entry)
     {
         const char *type = api_json_str(entry, "type");
