@@ -6,12 +6,14 @@
  * paging every result through small pages, across definitions and
  * instances, against what a brute-force filter of the library says; scene
  * files listing their instances; instances answered by catalog_node; files
- * filtered by type and since.
+ * filtered by type and since; a cache of schema 5 migrated, its instances
+ * typed from their previews.
  */
 #include "cache.h"
 #include "catalog.h"
 #include "fixture.h"
 #include "harness.h"
+#include "schema_sql.h"
 
 #include <sqlite3.h>
 #include <stdbool.h>
@@ -586,6 +588,57 @@ TEST(files_filter_by_type_and_since)
     err_clear(&err);
     CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, "\xff", NULL, &answer, &err), -1);
     CHECK_STR(err.code, "invalid-utf8");
+    err_free(&err);
+    fixture_close(&f);
+}
+
+TEST(a_schema_5_cache_is_migrated_and_searchable)
+{
+    /* A cache as a dsond of schema 5 left it: migrations 1 to 5, a scene row. */
+    char dir[] = "/tmp/dsond-migrate-XXXXXX", db[64];
+    CHECK(mkdtemp(dir) != NULL);
+    snprintf(db, sizeof db, "%s/db.sqlite", dir);
+    sqlite3 *raw = NULL;
+    CHECK_INT(sqlite3_open(db, &raw), SQLITE_OK);
+    CHECK(schema_migration_count >= 6);
+    for (int i = 0; i < 5; i++)
+        CHECK_MSG(sqlite3_exec(raw, schema_migrations[i].sql, NULL, NULL, NULL) == SQLITE_OK,
+                  "%s: %s", schema_migrations[i].name, sqlite3_errmsg(raw));
+    static const char rows[] =
+        "PRAGMA user_version = 5;"
+        "INSERT INTO files (file_id, path, path_key, sha256, bytes, inflated_bytes, encoding,"
+        " node_count, generation, ingested_at, asset_type) VALUES (1, '/Scenes/Old.duf',"
+        " '/scenes/old.duf', 'x', 1, 1, 'plain', 0, 1, '2020-01-01T00:00:00.000Z', 'scene');"
+        "INSERT INTO instances (file_id, instance_id, ordinal, name, url, parent_in_place, preview)"
+        " VALUES (1, 'Fig-1', 0, 'Fig', '/data/F.dsf#Fig', 0, '{\"type\":\"figure\"}'),"
+        " (1, 'Odd-1', 1, 'Odd', '/data/F.dsf#Odd', 0, '{\"type\":7}'),"
+        " (1, 'None-1', 2, 'None', '/data/F.dsf#None', 0, NULL);";
+    CHECK_MSG(sqlite3_exec(raw, rows, NULL, NULL, NULL) == SQLITE_OK, "%s", sqlite3_errmsg(raw));
+    sqlite3_close(raw);
+    struct fixture f = {0};
+    struct err err;
+    err_init(&err);
+    snprintf(f.dir, sizeof f.dir, "%s", dir);
+    f.limits = LIMITS_DEFAULT;
+    CHECK_INT(cache_open(db, &f.cache, &err), 0);
+    CHECK_INT(cache_schema_version(f.cache), schema_migration_count);
+    int pages;
+    json_t *figures = search_all(&f, (struct catalog_search_params){.type = "figure"}, 10, &pages);
+    CHECK_INT(json_array_size(figures), 1);
+    CHECK_STR(json_string_value(json_object_get(json_array_get(figures, 0), "uri")),
+              "/Scenes/Old.duf#Fig-1");
+    json_decref(figures);
+    /* A preview type that is not text, or no preview: no type, found by name. */
+    json_t *named = search_all(&f, (struct catalog_search_params){.name = "Odd"}, 10, &pages);
+    CHECK_INT(json_array_size(named), 1);
+    CHECK(json_is_null(json_object_get(json_array_get(named, 0), "type")));
+    json_decref(named);
+    json_t *files = NULL;
+    CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, "scene", "2019-12-31T23:59:59Z", &files,
+                                     &err),
+              0);
+    CHECK_INT(json_array_size(json_object_get(files, "files")), 1);
+    json_decref(files);
     err_free(&err);
     fixture_close(&f);
 }
