@@ -53,6 +53,7 @@
 #include "api_nodes.h"
 #include "api_scan.h"
 #include "api_transforms.h"
+#include "api_ui.h"
 #include "cache.h"
 #include "compress.h"
 #include "conns.h"
@@ -108,7 +109,7 @@ struct route {
 };
 
 static const struct route routes[] = {
-    {"/", ROUTE_EXACT, "GET", api_health_index, "/", 0},
+    {"/", ROUTE_EXACT, "GET", api_ui_index, "/", 0},
     {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz", 0},
     {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz", 0},
     {"/metrics", ROUTE_EXACT, "GET", NULL, "/metrics", ROUTE_METRICS},
@@ -125,6 +126,8 @@ static const struct route routes[] = {
     {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan", ROUTE_WRITE},
     {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms", ROUTE_ETAG},
     {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms", ROUTE_ETAG},
+    {"/v1/transforms.svg", ROUTE_EXACT, "GET", api_transforms_svg, "/v1/transforms.svg",
+     ROUTE_ETAG},
 };
 
 #define ROUTE_COUNT (sizeof routes / sizeof routes[0])
@@ -532,8 +535,12 @@ static void add_common_headers(struct MHD_Response *response, struct http_server
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
     bool cors = access_has_cors(server->access);
+    /* GET / answers the page or the JSON index by Accept. */
+    bool by_accept = req->route != NULL && req->route->handler == api_ui_index;
     MHD_add_response_header(response, MHD_HTTP_HEADER_VARY,
-                            cors ? "Accept-Encoding, Origin" : "Accept-Encoding");
+                            by_accept ? (cors ? "Accept, Accept-Encoding, Origin"
+                                              : "Accept, Accept-Encoding")
+                                      : (cors ? "Accept-Encoding, Origin" : "Accept-Encoding"));
     if (req->origin != NULL) {
         MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, req->origin);
         MHD_add_response_header(response, "Access-Control-Expose-Headers", ACCESS_EXPOSE_HEADERS);
@@ -647,11 +654,14 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     }
     if (text != NULL)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
-                                reply->is_problem ? "application/problem+json"
-                                                  : "application/json");
+                                reply->is_problem             ? "application/problem+json"
+                                : reply->content_type != NULL ? reply->content_type
+                                                              : "application/json");
     if (text != NULL && coding != NEGOTIATE_IDENTITY)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
                                 negotiate_coding_name(coding));
+    for (int i = 0; i < API_REPLY_HEADERS && reply->headers[i].name != NULL; i++)
+        MHD_add_response_header(response, reply->headers[i].name, reply->headers[i].value);
     if (etag[0] != '\0')
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
     if (reply->location != NULL && status == 201)
@@ -742,7 +752,19 @@ static const char *route_media_type(const struct route *route)
 {
     if (route->flags & ROUTE_METRICS)
         return "text/plain";
+    if (route->handler == api_transforms_svg)
+        return "image/svg+xml";
     return "application/json";
+}
+
+/* Whether `accept` takes what the route answers. GET / answers the pose
+ * page to a browser (Accept naming text/html) and the JSON index to
+ * everyone else, so either will do there. */
+static bool route_acceptable(const struct route *route, const char *accept)
+{
+    if (negotiate_accepts_type(accept, route_media_type(route)))
+        return true;
+    return route->handler == api_ui_index && negotiate_accepts_type(accept, "text/html");
 }
 
 /* What OPTIONS * (the server as a whole) allows: every method of the table. */
@@ -1426,7 +1448,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     /* What the client can take: the route's media type, and a coding. */
     const char *produces = route_media_type(req->route);
     char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);
-    bool acceptable = negotiate_accepts_type(accept, produces);
+    bool acceptable = route_acceptable(req->route, accept);
     free(accept);
     if (!acceptable)
         return send_error(connection, server, req, 406, "not-acceptable", no_header,

@@ -66,6 +66,7 @@ struct api_response {
     json_t *json;           /* body parsed with json_loadb, or NULL */
     char error[256];        /* curl's error text when status is 0 */
     char *headers;          /* the final answer's header lines as received, or NULL */
+    size_t headers_len;
 };
 
 /*
@@ -80,7 +81,7 @@ int api_request(const struct api_server *server, const char *method, const char 
 void api_response_free(struct api_response *response);
 
 /* The value of the answer's header `name` (case-insensitive; the first of
- * several) into `out`; false when it has none. */
+ * several) into `out`, trimmed; false when it has none. */
 bool api_response_header(const struct api_response *response, const char *name, char *out,
                          size_t size);
 
