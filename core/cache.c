@@ -10,13 +10,21 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 
+#include "reserve.h"
 #include "schema_sql.h"
+#include "stop.h"
 #include "uri.h"
 
 /* "DSND" in the database header, so that tools can tell what the file is. */
 #define CACHE_APPLICATION_ID 0x44534e44
 #define CACHE_BUSY_TIMEOUT_MS 5000
+/* SQLite virtual-machine steps between two looks at the stop flag: a
+ * relaxed atomic load every thousand steps costs nothing measurable. */
+#define CACHE_STOP_STRIDE 1000
+/* WAL pages after which a commit checkpoints: SQLite's own default. */
+#define CACHE_WAL_CHECKPOINT_PAGES 1000
 
 enum statement_id {
     ST_FILE_BY_KEY,
@@ -237,10 +245,41 @@ struct cache {
     cache_write_listener_fn listener;
     void *listener_context;
     bool reading; /* inside cache_read_begin */
+    bool writing; /* inside a write transaction of cache_store or cache_delete_file */
+    struct reserve *reserve; /* told when the disk is full; NULL for none */
 };
+
+/* Whether `rc` (from `cache`) means that the disk is full: SQLITE_FULL, or
+ * an I/O error whose system error is one of running out of room (a quota,
+ * or the process's file-size limit, which writes meet as EFBIG). */
+static bool out_of_space(struct cache *cache, int rc)
+{
+    if ((rc & 0xff) == SQLITE_FULL)
+        return true;
+    if ((rc & 0xff) != SQLITE_IOERR || cache == NULL || cache->db == NULL)
+        return false;
+    int code = sqlite3_system_errno(cache->db);
+    return code == ENOSPC || code == EDQUOT || code == EFBIG;
+}
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
 {
+    /* Interrupted by the progress handler, or told by the busy handler to
+     * stop waiting: the process is stopping, and this is why. */
+    if (stop_requested() && ((rc & 0xff) == SQLITE_INTERRUPT || (rc & 0xff) == SQLITE_BUSY))
+        return stop_check(err);
+    if (out_of_space(cache, rc)) {
+        char why[200];
+        snprintf(why, sizeof why, "SQLite: %s while %s",
+                 cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
+                                                    : sqlite3_errstr(rc),
+                 doing);
+        reserve_note_full(cache != NULL ? cache->reserve : NULL, why);
+        return err_set(err, ERR_NO_SPACE, "insufficient-storage",
+                       "the disk under the cache is full (%s); nothing of this request was "
+                       "stored: DELETE files or free space on the disk, then retry",
+                       why);
+    }
     if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)
         return err_set(err, ERR_UNAVAILABLE, "cache-busy",
                        "the cache stayed locked while %s; retry", doing);
@@ -354,6 +393,78 @@ out:
     return rc;
 }
 
+/*
+ * After a write found the disk full: the reserve is given back so that the
+ * checkpoint can move what the WAL holds into the database, which lets the
+ * next write start the WAL over (in the room the failed one took, too), and
+ * the reserve is taken again if the disk has room for it. Without this,
+ * committed pages the database could not take in would stay in the WAL,
+ * every later write would have to grow it, and nothing, deletes included,
+ * could be written again.
+ */
+static void make_room(struct cache *cache)
+{
+    if (!reserve_release(cache->reserve))
+        return;
+    /* Best effort: a reader may hold the WAL; the next checkpoint goes on.
+     * RESTART, not TRUNCATE: the WAL file stays the size it is, so that the
+     * next write reuses it from its start instead of growing it again. */
+    sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
+    reserve_refill(cache->reserve);
+}
+
+/* SQLite's automatic checkpoint (sqlite3_wal_autocheckpoint's, at as many
+ * pages), except that a checkpoint that finds the disk full is not ignored:
+ * it makes room as a failed write does. */
+static int on_wal_commit(void *context, sqlite3 *db, const char *name, int pages)
+{
+    struct cache *cache = context;
+    if (pages < CACHE_WAL_CHECKPOINT_PAGES)
+        return SQLITE_OK;
+    int rc = sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, NULL, NULL);
+    if (out_of_space(cache, rc)) {
+        reserve_note_full(cache->reserve, "the database could not take in its write-ahead log");
+        make_room(cache);
+    }
+    /* The commit has happened whatever the checkpoint did. */
+    return SQLITE_OK;
+}
+
+/* Gives up a statement once the process is stopping, but only inside a
+ * transaction of dsond's own (a write not yet committed, a read snapshot):
+ * what runs outside one, such as the reads that answer a committed ingest,
+ * must finish. */
+static int on_progress(void *context)
+{
+    const struct cache *cache = context;
+    return (cache->writing || cache->reading) && stop_requested();
+}
+
+/* sqlite3_busy_timeout's waits (its delays, up to CACHE_BUSY_TIMEOUT_MS in
+ * all), except that a stop ends the wait: a write queued behind another
+ * writer is then answered at once. */
+static int on_busy(void *context, int attempt)
+{
+    static const int delays_ms[] = {1, 2, 5, 10, 15, 20, 25, 25, 25, 50, 50, 100};
+    const int count = (int)(sizeof delays_ms / sizeof delays_ms[0]);
+    (void)context;
+    if (stop_requested())
+        return 0;
+    int waited = 0;
+    for (int i = 0; i < attempt && i < count; i++)
+        waited += delays_ms[i];
+    if (attempt >= count)
+        waited += (attempt - count) * delays_ms[count - 1];
+    int delay = delays_ms[attempt < count ? attempt : count - 1];
+    if (waited >= CACHE_BUSY_TIMEOUT_MS)
+        return 0;
+    if (waited + delay > CACHE_BUSY_TIMEOUT_MS)
+        delay = CACHE_BUSY_TIMEOUT_MS - waited;
+    struct timespec pause = {0, (long)delay * 1000000L};
+    nanosleep(&pause, NULL);
+    return 1;
+}
+
 int cache_open(const char *path, struct cache **out, struct err *err)
 {
     struct cache *cache = calloc(1, sizeof *cache);
@@ -369,7 +480,9 @@ int cache_open(const char *path, struct cache **out, struct err *err)
                 cache->db != NULL ? sqlite3_errmsg(cache->db) : sqlite3_errstr(rc));
         goto fail;
     }
-    sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
+    sqlite3_busy_handler(cache->db, on_busy, cache);
+    sqlite3_progress_handler(cache->db, CACHE_STOP_STRIDE, on_progress, cache);
+    sqlite3_wal_hook(cache->db, on_wal_commit, cache);
     /* Debian's SQLite defaults to synchronous=FULL and secure_delete=ON; a
      * cache that can be rebuilt wants neither. WAL lets readers run while
      * the single writer commits. */
@@ -976,6 +1089,33 @@ static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload
     sqlite3_bind_int64(st, 13, (sqlite3_int64)doc->formula_count);
 }
 
+/*
+ * Before a write commits: whether the disk can take what it adds to the
+ * database. Its pages are in the WAL (or about to be); the checkpoint then
+ * copies them into the database file, which grows by what the free pages
+ * do not hold. A commit whose growth does not fit would leave pages in the
+ * WAL that the database can never take in, and every later write, deletes
+ * included, would have to grow the WAL: such a write is refused instead,
+ * before it commits. Only with a reserve (a server's writer).
+ */
+static int check_room(struct cache *cache, struct err *err)
+{
+    if (cache->reserve == NULL)
+        return 0;
+    sqlite3_stmt *st = NULL;
+    long long size = -1;
+    if (sqlite3_prepare_v2(cache->db,
+                           "SELECT c.page_count * s.page_size "
+                           "FROM pragma_page_count AS c, pragma_page_size AS s",
+                           -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+        size = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    if (size < 0)
+        return 0; /* the commit itself will say what is wrong */
+    return reserve_check_growth(cache->reserve, size, err);
+}
+
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err)
 {
@@ -992,9 +1132,11 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     if (cache->listener != NULL &&
         touched_keys(upload->doc, key, &touched, &touched_count, err) != 0)
         goto out;
-    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
+    if (stop_check(err) != 0 ||
+        exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
         goto out;
     in_transaction = true;
+    cache->writing = true;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1048,30 +1190,39 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (step_done(cache, st, err, "recording an upload") != 0)
             goto out;
     }
-    if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
+    /* The last moment a stop can still undo the ingest: after the commit
+     * it is stored, and answered so. */
+    if (stop_check(err) != 0 || check_room(cache, err) != 0 ||
+        exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
         goto out;
     in_transaction = false;
+    cache->writing = false;
     if (cache->listener != NULL && *status != CACHE_UNCHANGED)
         cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
 out:
     if (in_transaction)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache->writing = false;
+    if (rc != 0 && err != NULL && err->kind == ERR_NO_SPACE)
+        make_room(cache);
     cache_file_free(&existing);
     free(touched);
     free(key);
     return rc;
 }
 
-int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
-                      struct err *err)
+/* One delete transaction; see cache_delete_file. */
+static int delete_once(struct cache *cache, const char *key, struct cache_file *out,
+                       struct err *err)
 {
     struct cache_file existing = {0};
     int rc = -1, found;
     bool in_transaction = false;
-    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a delete") != 0)
+    if (stop_check(err) != 0 || exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a delete") != 0)
         goto out;
     in_transaction = true;
+    cache->writing = true;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1081,9 +1232,10 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
     }
     if (run_for_file(cache, ST_FILE_DELETE, existing.file_id, "deleting a file", err) != 0)
         goto out;
-    if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
+    if (stop_check(err) != 0 || exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
     in_transaction = false;
+    cache->writing = false;
     if (cache->listener != NULL)
         cache->listener(cache->listener_context, key, NULL, 0);
     if (out != NULL) {
@@ -1094,8 +1246,57 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
 out:
     if (in_transaction)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache->writing = false;
     cache_file_free(&existing);
     return rc;
+}
+
+/*
+ * On a full disk a delete needs the reserve: its pages go to the WAL
+ * first. The reserve is given back when the storage is known to be full,
+ * or when the delete fails for want of space (then it is tried once more).
+ * Once it has run in the room the reserve made, the WAL is checkpointed
+ * into the database (the delete's pages free for the next write), and the
+ * reserve is taken back if the disk has it.
+ */
+int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
+                      struct err *err)
+{
+    bool released = reserve_is_full(cache->reserve) && reserve_release(cache->reserve);
+    int rc = delete_once(cache, key, out, err);
+    if (rc != 0 && err != NULL && err->kind == ERR_NO_SPACE && !released &&
+        reserve_release(cache->reserve)) {
+        released = true;
+        err_clear(err);
+        rc = delete_once(cache, key, out, err);
+    }
+    if (released) {
+        /* As make_room, the reserve already given back. */
+        sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
+        reserve_refill(cache->reserve);
+    }
+    return rc;
+}
+
+void cache_set_reserve(struct cache *cache, struct reserve *reserve)
+{
+    cache->reserve = reserve;
+}
+
+int cache_free_bytes(struct cache *cache, long long *bytes, struct err *err)
+{
+    sqlite3_stmt *st = NULL;
+    int rc = sqlite3_prepare_v2(cache->db,
+                                "SELECT f.freelist_count * s.page_size "
+                                "FROM pragma_freelist_count AS f, pragma_page_size AS s",
+                                -1, &st, NULL);
+    if (rc == SQLITE_OK && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+        *bytes = sqlite3_column_int64(st, 0);
+        sqlite3_finalize(st);
+        return 0;
+    }
+    sqlite3_finalize(st);
+    return sqlite_error(cache, rc, err, "counting free pages");
 }
 
 int cache_count_unresolved(struct cache *cache, long long *count, struct err *err)

@@ -13,7 +13,11 @@
  *
  * Errors: ERR_NOT_FOUND "file-not-found"/"node-not-found" where stated,
  * ERR_UNAVAILABLE "cache-busy" when the database stays locked past the busy
- * timeout, ERR_INTERNAL "cache-error" for anything else SQLite reports.
+ * timeout, ERR_NO_SPACE "insufficient-storage" when a write finds the disk
+ * full (nothing of it is stored), ERR_UNAVAILABLE "draining" once the
+ * process is stopping (stop.h: a write not yet committed, or a read
+ * snapshot, gives up and rolls back), ERR_INTERNAL "cache-error" for
+ * anything else SQLite reports.
  */
 #ifndef DSOND_CACHE_H
 #define DSOND_CACHE_H
@@ -157,9 +161,23 @@ void cache_animation_array_free(struct dson_animation *animations, size_t count)
 int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err);
 
 /* Deletes the file at `key` and everything of it; *out (may be NULL) gets its
- * metadata as it was. ERR_NOT_FOUND "file-not-found". */
+ * metadata as it was. ERR_NOT_FOUND "file-not-found". On a full disk it
+ * runs in the connection's reserve (cache_set_reserve), which it gives back
+ * for the purpose. */
 int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
                       struct err *err);
+
+/*
+ * Gives the connection the storage reserve of its database (borrowed; NULL
+ * for none): every write that finds the disk full tells it, and a delete
+ * may spend it (see reserve.h).
+ */
+struct reserve;
+void cache_set_reserve(struct cache *cache, struct reserve *reserve);
+
+/* Bytes of the database's free pages (SQLite fills them before it grows the
+ * file) into *bytes. Errors: ERR_INTERNAL "cache-error". */
+int cache_free_bytes(struct cache *cache, long long *bytes, struct err *err);
 
 /* Up to `limit` files with path_key > `after_key` ("" from the start), by key. */
 int cache_list_files(struct cache *cache, const char *after_key, size_t limit,

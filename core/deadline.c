@@ -5,6 +5,8 @@
 
 #include <math.h>
 
+#include "stop.h"
+
 void deadline_start(struct deadline *d, double seconds)
 {
     d->set = false;
@@ -36,6 +38,9 @@ bool deadline_passed(const struct deadline *d)
 
 int deadline_check(const struct deadline *d, struct err *err)
 {
+    /* A stopping process gives up every query, whatever its budget. */
+    if (stop_check(err) != 0)
+        return -1;
     if (!deadline_passed(d))
         return 0;
     return err_set(err, ERR_UNAVAILABLE, "query-timeout",

@@ -31,7 +31,9 @@ bool deadline_passed(const struct deadline *d);
 /*
  * 0 while time remains (and for NULL or none); once passed, -1 with
  * ERR_UNAVAILABLE "query-timeout" (the request took longer than its
- * --query-timeout; a retry may find the rig compiled, or may not).
+ * --query-timeout; a retry may find the rig compiled, or may not). Once the
+ * process is stopping (stop.h), -1 with ERR_UNAVAILABLE "draining", for
+ * NULL or none too.
  */
 int deadline_check(const struct deadline *d, struct err *err);
 

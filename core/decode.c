@@ -20,6 +20,8 @@
 #include <string.h>
 #include <zlib.h>
 
+#include "stop.h"
+
 /* zlib counts in uInt; larger bodies are fed to it in pieces of this size. */
 #define ZCHUNK ((size_t)1 << 30)
 /* First guess at the inflated size when the body gives no better hint. */
@@ -588,6 +590,7 @@ struct parse_budget {
     size_t used;  /* charged so far; frees are not given back */
     bool refused; /* a request would have passed the limit */
     bool failed;  /* malloc itself returned NULL */
+    bool stopped; /* refused because the process is stopping (stop.h) */
 };
 
 static _Thread_local struct parse_budget *current_budget;
@@ -606,6 +609,11 @@ void *decode_jansson_malloc(size_t size)
 {
     struct parse_budget *budget = current_budget;
     if (budget != NULL) {
+        /* jansson has no other way to be told to give up a long parse. */
+        if (stop_requested()) {
+            budget->stopped = true;
+            return NULL;
+        }
         size_t cost = block_cost(size);
         if (cost > budget->limit - budget->used) {
             budget->refused = true;
@@ -648,6 +656,10 @@ static json_t *parse_counted(const char *text, size_t len, size_t limit,
 static bool memory_failure(const struct parse_budget *budget, const json_error_t *jerr,
                            struct err *err)
 {
+    if (budget->stopped) {
+        stop_check(err);
+        return true;
+    }
     if (budget->refused) {
         err_set(err, ERR_TOO_LARGE, "parse-too-large",
                 "parsing the JSON text takes more than the limit of %zu bytes of memory "

@@ -72,6 +72,8 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  *   ERR_INVALID "invalid-json"          parse error; offset, and extra members
  *                                       "line" and "column" (1-based)
  *   ERR_INTERNAL "out-of-memory"        malloc failed, during the parse or not
+ *   ERR_UNAVAILABLE "draining"          the process is stopping (stop.h): the
+ *                                       parse gave up
  * Offsets are byte offsets in `text`, also after a dropped comma; for
  * "invalid-json" it is jansson's position, just past the offending token.
  * Duplicate keys are "invalid-json" too. json_depth counts arrays and objects

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "anim.h"
+#include "stop.h"
 #include "uri.h"
 
 static const char *const property_names[DSON_PROPERTY_COUNT] = {
@@ -1185,6 +1186,10 @@ static int read_node_library(json_t *root, const struct limits *limits, struct d
         return err_nomem(err);
     for (size_t i = 0; i < count; i++) {
         out->node_count = i + 1;
+        /* A stopping process gives up (stop.h); every thousand nodes is
+         * often enough for a 100,000-node library. */
+        if ((i % 1024) == 0 && stop_check(err) != 0)
+            return -1;
         if (read_node(json_array_get(library, i), i, &out->nodes[i], err) != 0)
             return -1;
     }

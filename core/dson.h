@@ -201,6 +201,7 @@ struct dson_file {
 /*
  * Reads `root` (borrowed) into `out` (zeroed first; release with
  * dson_file_free even on failure). Errors, all with field = JSON pointer:
+ *   ERR_UNAVAILABLE "draining"              the process is stopping (stop.h); no field
  *   ERR_UNPROCESSABLE "not-dson"            not an object, no file_version/asset_info,
  *                                           or neither a *_library nor a scene
  *   ERR_UNPROCESSABLE "invalid-field-type"  a field of the wrong JSON type

@@ -24,6 +24,7 @@ enum err_kind {
     ERR_NOT_FOUND,     /* the file, node or route does not exist */
     ERR_CONFLICT,      /* the answer depends on something not in the cache, or a cycle */
     ERR_UNAVAILABLE,   /* the cache is busy or shutting down; retrying may work */
+    ERR_NO_SPACE,      /* the disk under the cache is full: nothing was written */
     ERR_INTERNAL       /* out of memory, I/O failure, a bug */
 };
 

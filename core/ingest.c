@@ -10,6 +10,7 @@
 #include "decode.h"
 #include "dson.h"
 #include "sha256.h"
+#include "stop.h"
 #include "uri.h"
 
 static const char *status_name(enum cache_store_status status)
@@ -240,7 +241,7 @@ int ingest_prepare(const struct limits *limits, const char *path, const unsigned
     root = NULL;
     if (prepared->path == NULL && content_path(&prepared->doc, &prepared->path, err) != 0)
         goto out;
-    if (dson_resolve_refs(&prepared->doc, prepared->path, err) != 0)
+    if (dson_resolve_refs(&prepared->doc, prepared->path, err) != 0 || stop_check(err) != 0)
         goto out;
     *out = prepared;
     prepared = NULL;

@@ -29,7 +29,9 @@
  * asset_info.id past LIMIT_CONTENT_PATH_BYTES, which is the request's own
  * path) and cache_store; ERR_TOO_LARGE "body-too-large" past
  * limits->body_bytes; ERR_INVALID "missing-asset-id" when `path` is NULL
- * and the document has no asset_info.id.
+ * and the document has no asset_info.id; ERR_UNAVAILABLE "draining" once the
+ * process is stopping (stop.h), before the store commits; ERR_NO_SPACE
+ * "insufficient-storage" when the disk is full (nothing is stored).
  */
 int ingest_upload(struct cache *cache, const struct limits *limits, const char *path,
                   const unsigned char *body, size_t len, json_t **answer,
@@ -63,7 +65,8 @@ void ingest_prepared_free(struct ingest_prepared *prepared);
 /*
  * Deletes the file at content path `path` (decoded). *answer is new:
  * {"uri", "path", "status": "deleted", "nodes"}. Errors: uri_normalize_path's;
- * ERR_NOT_FOUND "file-not-found".
+ * ERR_NOT_FOUND "file-not-found"; cache_delete_file's (ERR_NO_SPACE
+ * "insufficient-storage" when even the reserve cannot make room).
  */
 int ingest_delete(struct cache *cache, const char *path, json_t **answer, struct err *err);
 

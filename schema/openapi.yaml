@@ -147,7 +147,7 @@
       "get": {
         "operationId": "getReadiness",
         "summary": "Readiness",
-        "description": "200 when the cache answers and its schema is current; 503 `draining` from the stop signal on (see --drain-delay), so load balancers move away before the server stops.",
+        "description": "200 when the cache answers and its schema is current; 503 `draining` from the stop signal on (see --drain-delay), so load balancers move away before the server stops; 503 `insufficient-storage` from a write that found the disk full until space is back (the storage reserve whole and a 1 MiB write fitting).",
         "tags": ["operations"],
         "parameters": [
           {
@@ -190,7 +190,7 @@
             }
           },
           "503": {
-            "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`.",
+            "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500; so does a full disk, until space is back). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`, `insufficient-storage`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -209,7 +209,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["not-ready", "draining", "cache-open", "cache-error", "cache-busy"]
+                          "enum": ["not-ready", "draining", "cache-open", "cache-error", "cache-busy", "insufficient-storage"]
                         }
                       }
                     }
@@ -437,7 +437,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -456,7 +456,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -787,7 +787,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -806,7 +806,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -1162,7 +1191,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1181,7 +1210,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -1638,7 +1667,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1657,7 +1686,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -2140,7 +2198,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2159,7 +2217,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -2495,7 +2582,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2514,7 +2601,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -2841,7 +2928,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2860,7 +2947,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -3304,7 +3391,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3323,7 +3410,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -3654,7 +3741,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3673,7 +3760,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -3819,7 +3906,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3838,7 +3925,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -4732,7 +4819,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Or dsond is stopping and gave up on the query; retry against another instance. Codes: `cache-busy`, `query-timeout`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4751,7 +4838,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy", "query-timeout"]
+                          "enum": ["cache-busy", "query-timeout", "draining"]
                         }
                       }
                     }
@@ -5348,7 +5435,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Or dsond is stopping and gave up on the query; retry against another instance. Codes: `cache-busy`, `query-timeout`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -5367,7 +5454,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy", "query-timeout"]
+                          "enum": ["cache-busy", "query-timeout", "draining"]
                         }
                       }
                     }
@@ -5503,8 +5590,8 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported"],
-        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)"
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported", "insufficient-storage"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)\n- `draining` (503): also any request a stop gave up on when its drain time ran out (an ingest being parsed or stored, a delete, a transform query: a write not yet committed is rolled back, nothing of it is stored), and any request that arrives after that but GET /healthz; retry against another instance\n- `insufficient-storage` (507): the disk under the cache is full (ENOSPC, a quota or a file-size limit); nothing of the write was stored: delete files or free space on the disk, then retry. GET /readyz answers it with 503 until space is back"
       },
       "Problem": {
         "type": "object",

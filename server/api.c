@@ -25,6 +25,8 @@ unsigned api_status_for(enum err_kind kind)
         return 409;
     case ERR_UNAVAILABLE:
         return 503;
+    case ERR_NO_SPACE:
+        return 507;
     case ERR_INTERNAL:
         return 500;
     }
@@ -64,6 +66,8 @@ static const char *title_for(unsigned status)
         return "Service Unavailable";
     case 505:
         return "HTTP Version Not Supported";
+    case 507:
+        return "Insufficient Storage";
     default:
         return "Internal Server Error";
     }

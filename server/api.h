@@ -55,6 +55,9 @@ struct rig_cache *api_rig_cache(const struct api_request *request);
 /* The calling thread's read connection to the cache (opened on first use). */
 struct cache *api_reader(const struct api_request *request, struct err *err);
 
+/* The storage reserve of the server's cache (reserve.h), shared. */
+struct reserve *api_reserve(const struct api_request *request);
+
 /* The single writer connection, locked; pair with api_writer_unlock. */
 struct cache *api_writer_lock(const struct api_request *request, struct err *err);
 void api_writer_unlock(const struct api_request *request);

@@ -5,6 +5,8 @@
 #include "api_health.h"
 
 #include "http.h"
+#include "log.h"
+#include "reserve.h"
 #include "schema_sql.h"
 
 void api_health_index(const struct api_request *request, struct api_reply *reply)
@@ -42,6 +44,7 @@ void api_health_ready(const struct api_request *request, struct api_reply *reply
     }
     struct cache *reader = api_reader(request, &err);
     int version = reader != NULL ? cache_schema_version(reader) : -1;
+    bool recovered = false;
     if (version < schema_migration_count) {
         if (err.kind == ERR_NONE && version < 0)
             err_set(&err, ERR_UNAVAILABLE, "not-ready",
@@ -53,7 +56,16 @@ void api_health_ready(const struct api_request *request, struct api_reply *reply
         else
             err.kind = ERR_UNAVAILABLE;
         api_reply_error(reply, &err);
+    } else if (reserve_check(api_reserve(request), reader, &recovered, &err) != 0) {
+        /* Not ready while the disk is full: a load balancer moves writes
+         * (and readers who want them) to a server that can take them. */
+        err.kind = ERR_UNAVAILABLE;
+        api_reply_error(reply, &err);
     } else {
+        if (recovered)
+            log_event("info", "storage space is back",
+                      json_pack("{s:I}", "storage_reserve",
+                                (json_int_t)reserve_bytes(api_reserve(request))));
         api_reply_json(reply, 200, json_pack("{s:s, s:i}", "status", "ready", "schema", version));
     }
     err_free(&err);

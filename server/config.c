@@ -98,6 +98,11 @@ static const struct option_spec options[] = {
      "on SIGTERM/SIGINT, seconds /readyz answers 503 before new connections are refused "
      "(0-3600)",
      true},
+    {"--storage-reserve", "DSOND_STORAGE_RESERVE", OPT_SIZE, "16M",
+     "disk space kept in <db>-reserve for deletes on a full disk; /readyz answers 503 "
+     "insufficient-storage after a write found the disk full until this much more fits "
+     "(K/M/G suffixes)",
+     true},
     {"--token-file", "DSOND_TOKEN_FILE", OPT_PATH, "(none)",
      "file holding the bearer token that writes need (PUT/POST/DELETE of files, POST "
      "/v1/scan); trailing newline stripped",
@@ -342,6 +347,8 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->header_timeout = (unsigned)number;
     } else if (strcmp(spec->flag, "--min-body-rate") == 0) {
         config->min_body_rate = (size_t)number;
+    } else if (strcmp(spec->flag, "--storage-reserve") == 0) {
+        config->storage_reserve = (size_t)number;
     }
     return 0;
 }
@@ -365,6 +372,7 @@ static void set_defaults(struct config *config)
     config->listen_port = 8080;
     config->db_path = strdup("./var/dsond.sqlite");
     config->drain_seconds = 10;
+    config->storage_reserve = CONFIG_DEFAULT_STORAGE_RESERVE;
 }
 
 /*
@@ -619,8 +627,10 @@ void config_print_help(FILE *out)
     }
     fprintf(out,
             "\nSIGTERM/SIGINT: /readyz answers 503 draining (for --drain-delay), then new\n"
-            "connections are refused, in-flight requests get --drain-seconds to finish, the\n"
-            "cache is closed and dsond exits 0; a second signal ends the wait.\n"
+            "connections are refused, in-flight requests get --drain-seconds to finish;\n"
+            "what still runs half a second before that gives up (a write rolls back) and\n"
+            "is answered 503 draining, the cache is closed and dsond exits 0; a second\n"
+            "signal ends the wait.\n"
             "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
 }
 
@@ -657,6 +667,8 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "query_timeout", json_real(config->limits.query_seconds));
         json_object_set_new(object, "drain_seconds", json_integer(config->drain_seconds));
         json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
+        json_object_set_new(object, "storage_reserve",
+                            json_integer((json_int_t)config->storage_reserve));
         json_object_set_new(object, "token_file", config->token_file != NULL
                                                       ? json_string(config->token_file)
                                                       : json_null());

@@ -16,6 +16,9 @@
 
 #define CONFIG_EXIT_USAGE 64  /* EX_USAGE: unknown flag, missing argument */
 #define CONFIG_EXIT_CONFIG 78 /* EX_CONFIG: a value that does not parse or is out of range */
+/* --storage-reserve: room for the WAL of deletes well past the largest real
+ * file's, next to caches that are gigabytes. */
+#define CONFIG_DEFAULT_STORAGE_RESERVE ((size_t)16 << 20)
 
 enum config_command {
     CONFIG_SERVE = 0,
@@ -45,6 +48,8 @@ struct config {
      * connections are refused and in-flight requests get drain_seconds */
     unsigned drain_seconds;
     unsigned drain_delay_seconds;
+    /* disk space kept back in <db>-reserve for deletes on a full disk */
+    size_t storage_reserve;
     /* writes need "Authorization: Bearer <token>" when token is set */
     char *token_file;       /* as given, or NULL */
     char *token;            /* the file's first line; NULL when no token_file */

@@ -25,6 +25,8 @@ struct conn {
     int fd;
     bool overflow;
     bool hard_shut;       /* both directions shut after the linger */
+    bool begun;           /* a request has begun on it (conn_begin) */
+    double opened;        /* monotonic seconds */
     enum conn_phase phase;
     double phase_start;   /* monotonic seconds */
     double deadline;      /* of CONN_WAITING and CONN_BODY; the linger's end when CONN_CUT */
@@ -175,7 +177,8 @@ struct conn *conns_open(struct conns *conns, int fd)
     pthread_mutex_lock(&conns->lock);
     conns->count++;
     conn->overflow = conns->count > (long)conns->options.max_connections;
-    start_waiting(conns, conn, now_seconds());
+    conn->opened = now_seconds();
+    start_waiting(conns, conn, conn->opened);
     conn->next = conns->head;
     if (conns->head != NULL)
         conns->head->prev = conn;
@@ -200,6 +203,18 @@ void conns_close(struct conns *conns, struct conn *conn)
     free(conn);
 }
 
+long conns_fresh(struct conns *conns, double seconds)
+{
+    long fresh = 0;
+    pthread_mutex_lock(&conns->lock);
+    double since = now_seconds() - seconds;
+    for (struct conn *conn = conns->head; conn != NULL; conn = conn->next)
+        if (!conn->begun && conn->phase == CONN_WAITING && conn->opened >= since)
+            fresh++;
+    pthread_mutex_unlock(&conns->lock);
+    return fresh;
+}
+
 bool conn_is_overflow(const struct conn *conn)
 {
     return conn->overflow;
@@ -209,6 +224,7 @@ bool conn_begin(struct conns *conns, struct conn *conn)
 {
     pthread_mutex_lock(&conns->lock);
     bool cut = conn->phase == CONN_CUT;
+    conn->begun = true;
     if (!cut) {
         conn->phase = CONN_BUSY;
         conn->phase_start = now_seconds();

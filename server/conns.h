@@ -82,6 +82,11 @@ struct conn *conns_open(struct conns *conns, int fd);
 /* The connection is going away (its descriptor is about to be closed). */
 void conns_close(struct conns *conns, struct conn *conn);
 
+/* Connections opened less than `seconds` ago whose first request has not
+ * begun: a client's request is on its way on each (a graceful stop waits
+ * for them to arrive). */
+long conns_fresh(struct conns *conns, double seconds);
+
 /* Whether `conn` was opened beyond max_connections (fixed at open). */
 bool conn_is_overflow(const struct conn *conn);
 

@@ -25,6 +25,7 @@
 #include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <linux/filter.h>
 #include <microhttpd.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -53,10 +54,12 @@
 #include "conns.h"
 #include "log.h"
 #include "metrics.h"
+#include "reserve.h"
 #include "roots.h"
 #include "scan.h"
 #include "rig_cache.h"
 #include "sha256.h"
+#include "stop.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. MHD reads
  * the head into half of it at first and grows into the rest, so heads up
@@ -76,6 +79,13 @@
  * GET /healthz 200) rather than left in the listen queue: an eighth more,
  * at least 16. */
 #define HTTP_OVERFLOW_SLOTS(max) ((max) / 8 > 16 ? (max) / 8 : 16u)
+/* At a graceful stop, a connection accepted less than this long ago that
+ * has not sent its request yet is waited for: its client is sending it. */
+#define HTTP_FRESH_SECONDS 1.0
+/* Milliseconds between refusing new handshakes and closing the listener:
+ * the handshakes under way complete and are accepted, rather than reset
+ * with their requests unanswered when the listener closes. */
+#define HTTP_QUIESCE_SETTLE_MS 100
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -124,6 +134,7 @@ struct http_server {
     const struct config *config;
     struct conns *conns;       /* every connection's deadline (conns.c) */
     struct cache *writer;
+    struct reserve *reserve;   /* the disk space kept for deletes on a full disk */
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
     _Atomic double outside_check;  /* when notice_outside_writes last looked */
@@ -145,6 +156,7 @@ struct http_server {
     double start_time;                 /* Unix seconds */
     _Atomic long in_flight;            /* requests between first callback and completion */
     _Atomic bool draining;             /* a stop signal arrived */
+    _Atomic bool cut;                  /* the drain time ran out: what is left gives up */
     _Atomic unsigned long write_epoch; /* bumped by every write, so /metrics can reuse counts */
     int quiesced_fd;                   /* the listening socket after MHD_quiesce_daemon, or -1 */
     bool has_token;
@@ -261,6 +273,7 @@ static struct cache *thread_reader(struct http_server *server, struct err *err)
     if (cache_open(server->config->db_path, &cache, err) != 0)
         return NULL;
     cache_set_loader(cache, load_through_writer, server);
+    cache_set_reserve(cache, server->reserve);
     pthread_setspecific(server->reader_key, cache);
     return cache;
 }
@@ -301,6 +314,11 @@ struct rig_cache *api_rig_cache(const struct api_request *request)
 struct cache *api_reader(const struct api_request *request, struct err *err)
 {
     return thread_reader(request->server, err);
+}
+
+struct reserve *api_reserve(const struct api_request *request)
+{
+    return request->server->reserve;
 }
 
 static struct cache *scan_acquire(void *context)
@@ -1003,10 +1021,14 @@ static enum MHD_Result send_url_problem(struct MHD_Connection *connection,
  */
 static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *connection)
 {
-    (void)cls;
+    struct http_server *server = cls;
     struct http_request *req = calloc(1, sizeof *req);
     if (req == NULL)
         return NULL;
+    /* Counted from its request line to on_completed: a graceful stop waits
+     * for what it has begun to read, not only for what it has routed. */
+    req->in_flight = true;
+    atomic_fetch_add(&server->in_flight, 1);
     clock_gettime(CLOCK_MONOTONIC, &req->started);
     req->route_name = METRICS_UNMATCHED;
     req->conn = connection_conn(connection);
@@ -1086,9 +1108,6 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->head_done = true;
     if (req->conn != NULL && !conn_begin(server->conns, req->conn))
         return MHD_NO; /* cut while its headers came in: the sweeper answered it */
-    /* Counted from here to on_completed, which a graceful stop waits for. */
-    req->in_flight = true;
-    atomic_fetch_add(&server->in_flight, 1);
     snprintf(req->method, sizeof req->method, "%s", method);
     req->path = strdup(url);
     const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
@@ -1176,6 +1195,16 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
     if (path_route != NULL)
         req->route_name = path_route->name;
+    /* Once the drain time has run out, what arrives is not started: it is
+     * answered 503 draining (liveness still answers) and its connection
+     * closed, so that its client knows to retry elsewhere. */
+    if (atomic_load(&server->cut) &&
+        (req->route == NULL || req->route->handler != api_health_live)) {
+        req->must_close = true;
+        return send_error(connection, server, req, 503, "draining", no_header,
+                          "dsond is shutting down and takes no new requests; retry against "
+                          "another instance or once it is back");
+    }
     /* Beyond --max-connections: told to come back, at once, rather than
      * left unaccepted; liveness still answers, since a probe that fails
      * under load would have the process restarted. */
@@ -1297,6 +1326,13 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
                           server->config->limits.body_bytes);
     if (req->route->flags & ROUTE_METRICS)
         return send_metrics(connection, server, req);
+    /* A body that came in whole after the drain time ran out. */
+    if (atomic_load(&server->cut) && req->route->handler != api_health_live) {
+        req->must_close = true;
+        return send_error(connection, server, req, 503, "draining", no_header,
+                          "dsond is shutting down and did not start this request; retry it "
+                          "against another instance or once it is back");
+    }
     struct api_reply reply = {0};
     dispatch(server, connection, req, &reply);
     if (reply.status == 0) {
@@ -1587,9 +1623,28 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         goto fail;
     }
     server->reader_key_made = true;
-    if (cache_open(config->db_path, &server->writer, err) != 0)
+    /* The cache first, which makes its folder; on a disk full to the last
+     * byte, opening it (its WAL index) needs the reserve's room. */
+    int opened = cache_open(config->db_path, &server->writer, err);
+    if (opened != 0 && err->kind != ERR_NO_SPACE)
         goto fail;
+    err_clear(err);
+    if (reserve_open(config->db_path, config->storage_reserve, &server->reserve, err) != 0)
+        goto fail;
+    if (opened != 0) {
+        reserve_release(server->reserve);
+        if (cache_open(config->db_path, &server->writer, err) != 0)
+            goto fail;
+    }
     cache_set_loader(server->writer, scan_load, &server->writer_loader);
+    cache_set_reserve(server->writer, server->reserve);
+    reserve_probe(server->reserve, server->writer);
+    if (reserve_is_full(server->reserve))
+        log_event("warn", "storage full",
+                  json_pack("{s:s, s:I, s:s}", "db", config->db_path, "storage_reserve",
+                            (json_int_t)config->storage_reserve, "detail",
+                            "the disk under the cache is full at start-up: /readyz answers 503 "
+                            "insufficient-storage until it has room"));
     /* Every write goes through this one connection, so its listener sees
      * every change a compiled rig could depend on. */
     if (rig_cache_new(config->limits.rig_cache_bytes, &server->rigs, err) != 0)
@@ -1688,6 +1743,39 @@ long http_in_flight(struct http_server *server)
     return atomic_load(&server->in_flight);
 }
 
+long http_pending(struct http_server *server)
+{
+    return atomic_load(&server->in_flight) + conns_fresh(server->conns, HTTP_FRESH_SECONDS);
+}
+
+void http_cut(struct http_server *server)
+{
+    stop_request();
+    atomic_store(&server->cut, true);
+    atomic_store(&server->draining, true);
+}
+
+/*
+ * A classic BPF filter on the listening socket that drops every segment
+ * without ACK, that is the SYNs of new connections: no handshake starts
+ * any more, while those under way complete (their ACKs pass) and are
+ * accepted. A TCP socket's filter sees the segment from its TCP header on;
+ * byte 13 holds the flags, ACK being 0x10.
+ */
+static void refuse_new_handshakes(int fd)
+{
+    struct sock_filter code[] = {
+        BPF_STMT(BPF_LD | BPF_B | BPF_ABS, 13),
+        BPF_JUMP(BPF_JMP | BPF_JSET | BPF_K, 0x10, 0, 1),
+        BPF_STMT(BPF_RET | BPF_K, 0xffffffffu),
+        BPF_STMT(BPF_RET | BPF_K, 0),
+    };
+    struct sock_fprog program = {(unsigned short)(sizeof code / sizeof code[0]), code};
+    if (setsockopt(fd, SOL_SOCKET, SO_ATTACH_FILTER, &program, sizeof program) != 0)
+        log_event("warn", "cannot filter new connections",
+                  json_pack("{s:s}", "detail", strerror(errno)));
+}
+
 int http_quiesce(struct http_server *server, struct err *err)
 {
     atomic_store(&server->draining, true);
@@ -1697,11 +1785,41 @@ int http_quiesce(struct http_server *server, struct err *err)
     pthread_mutex_unlock(&server->scan_lock);
     if (server->quiesced_fd >= 0)
         return 0;
+    /* Closing a listener resets the connections in its accept queue, whose
+     * clients have sent their requests: first no new handshakes, then a
+     * moment for libmicrohttpd to accept those under way. */
+    const union MHD_DaemonInfo *listening =
+        MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_LISTEN_FD);
+    if (listening != NULL && listening->listen_fd != MHD_INVALID_SOCKET) {
+        refuse_new_handshakes(listening->listen_fd);
+        struct timespec settle = {0, HTTP_QUIESCE_SETTLE_MS * 1000000L};
+        nanosleep(&settle, NULL);
+    }
     MHD_socket fd = MHD_quiesce_daemon(server->daemon);
     if (fd == MHD_INVALID_SOCKET)
         return err_set(err, ERR_INTERNAL, "quiesce-failed",
                        "cannot stop accepting connections");
     server->quiesced_fd = fd;
+    /* What the settle left in the accept queue is handed to libmicrohttpd
+     * by hand: no new handshake can join the queue now, so it empties. */
+    int flags = fcntl(fd, F_GETFL);
+    if (flags >= 0 && fcntl(fd, F_SETFL, flags | O_NONBLOCK) == 0) {
+        for (;;) {
+            struct sockaddr_storage peer;
+            socklen_t peer_len = sizeof peer;
+            int client = accept(fd, (struct sockaddr *)&peer, &peer_len);
+            if (client < 0 && errno == EINTR)
+                continue;
+            if (client < 0)
+                break;
+            fcntl(client, F_SETFD, FD_CLOEXEC);
+            /* On failure libmicrohttpd has closed the socket itself. */
+            if (MHD_add_connection(server->daemon, client, (struct sockaddr *)&peer,
+                                   peer_len) != MHD_YES)
+                log_event("warn", "a connection queued at the stop was dropped",
+                          json_pack("{s:s}", "detail", strerror(errno)));
+        }
+    }
     /* MHD's threads may still hold the descriptor until MHD_stop_daemon, so
      * it is not closed yet; shutting it down makes the kernel refuse new
      * connections now instead of queueing them until the exit. */
@@ -1732,6 +1850,7 @@ void http_stop(struct http_server *server)
         rig_cache_free(server->rigs);
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
+    reserve_free(server->reserve);
     roots_free(server->roots);
     json_decref(server->scan_report);
     metrics_free(server->metrics);

@@ -2,8 +2,9 @@
  * http: the libmicrohttpd daemon, request lifecycle and route table.
  *
  * A graceful stop is three calls: http_drain_begin (readiness turns 503),
- * http_quiesce (no new connections), then, once http_in_flight is 0 or the
- * caller stops waiting, http_stop.
+ * http_quiesce (no new connections), then, once http_pending is 0 or the
+ * caller stops waiting, http_stop; a caller that stops waiting first calls
+ * http_cut, and waits a moment more for the answers it brings.
  */
 #ifndef DSOND_HTTP_H
 #define DSOND_HTTP_H
@@ -50,8 +51,21 @@ bool http_draining(struct http_server *server);
  */
 int http_quiesce(struct http_server *server, struct err *err);
 
-/* Requests that have arrived (headers read) and not yet ended. */
+/* Requests that have begun to arrive (request line read) and not yet ended. */
 long http_in_flight(struct http_server *server);
+
+/* What a graceful stop waits for: the requests in flight, and the
+ * connections accepted in the last second whose request has not begun to
+ * arrive yet (their clients are sending it). */
+long http_pending(struct http_server *server);
+
+/*
+ * The drain time is running out: from now on work in progress gives up
+ * (stop.h: a write not yet committed rolls back, a query stops) and is
+ * answered 503 draining, and so is every request that arrives, but
+ * GET /healthz. Implies http_drain_begin. Cannot fail; never undone.
+ */
+void http_cut(struct http_server *server);
 
 /*
  * Starts a scan of the content roots in the background; *status (new) is

@@ -32,23 +32,30 @@ static double monotonic_now(void)
     return (double)now.tv_sec + (double)now.tv_nsec / 1e9;
 }
 
+/* The part of --drain-seconds kept for the answers of what is cut off at
+ * its end: half a second, or half the drain when it is shorter. */
+#define DRAIN_CUT_MARGIN_SECONDS 0.5
+/* The least time those answers get, when the drain left none (a drain of 0,
+ * or a second signal): a few milliseconds is what they take. */
+#define DRAIN_CUT_FLUSH_SECONDS 0.25
+
 /*
- * Waits until `deadline` (monotonic seconds) or until `until_idle` and no
- * request is in flight, whichever is first, looking every 50 ms. Returns
- * the number of a stop signal that arrived meanwhile (the operator asking
- * twice: stop waiting), or 0.
+ * Waits until `deadline` (monotonic seconds) or until `until_idle` and
+ * nothing is pending (http_pending), whichever is first, looking every
+ * 10 ms. Returns the number of a stop signal that arrived meanwhile (the
+ * operator asking twice: stop waiting), or 0.
  */
 static int wait_for(const sigset_t *signals, struct http_server *server, double deadline,
                     bool until_idle)
 {
     for (;;) {
-        if (until_idle && http_in_flight(server) == 0)
+        if (until_idle && http_pending(server) == 0)
             return 0;
         double left = deadline - monotonic_now();
         if (left <= 0)
             return 0;
-        if (left > 0.05)
-            left = 0.05;
+        if (left > 0.01)
+            left = 0.01;
         struct timespec step = {0, (long)(left * 1e9)};
         int number = sigtimedwait(signals, NULL, &step);
         if (number > 0)
@@ -77,9 +84,12 @@ static const char *config_option_for(const char *code)
 /*
  * Runs the daemon until SIGTERM or SIGINT, then stops gracefully: readiness
  * turns 503 for --drain-delay, new connections are refused, in-flight
- * requests get --drain-seconds to finish, and the cache is closed. Returns
- * the exit status: 0 after a stop, CONFIG_EXIT_CONFIG when the
- * configuration cannot be served, 1 for other start-up failures.
+ * requests get --drain-seconds to finish, and the cache is closed. What
+ * still runs when the drain is about to end is cut (http_cut): it gives up,
+ * rolls back and is answered 503 draining in the drain's last moments,
+ * rather than left to commit after its client was cut off. Returns the exit
+ * status: 0 after a stop, CONFIG_EXIT_CONFIG when the configuration cannot
+ * be served, 1 for other start-up failures.
  */
 static int serve(const struct config *config)
 {
@@ -96,6 +106,10 @@ static int serve(const struct config *config)
     sigaddset(&signals, SIGTERM);
     sigaddset(&signals, SIGINT);
     pthread_sigmask(SIG_BLOCK, &signals, NULL);
+    /* A file-size limit (RLIMIT_FSIZE, systemd's LimitFSIZE=) is a full disk
+     * to dsond: the write fails with EFBIG and is answered 507, rather than
+     * the signal killing the process. */
+    signal(SIGXFSZ, SIG_IGN);
 
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
@@ -135,11 +149,30 @@ static int serve(const struct config *config)
     }
     log_event("info", "draining",
               json_pack("{s:I}", "in_flight", (json_int_t)http_in_flight(server)));
+    double drain_end = monotonic_now() + config->drain_seconds;
+    double margin = config->drain_seconds / 2.0 < DRAIN_CUT_MARGIN_SECONDS
+                        ? config->drain_seconds / 2.0
+                        : DRAIN_CUT_MARGIN_SECONDS;
     if (again == 0)
-        again = wait_for(&signals, server, monotonic_now() + config->drain_seconds, true);
+        again = wait_for(&signals, server, drain_end - margin, true);
+    long cut = http_pending(server);
+    if (cut > 0) {
+        log_event("warn", "drain time running out",
+                  json_pack("{s:I, s:s}", "in_flight", (json_int_t)http_in_flight(server),
+                            "detail",
+                            "what still runs gives up and is answered 503 draining; writes "
+                            "not yet committed roll back"));
+        http_cut(server);
+        double flush_end = monotonic_now() + DRAIN_CUT_FLUSH_SECONDS;
+        if (again == 0 && drain_end > flush_end)
+            flush_end = drain_end;
+        int third = wait_for(&signals, server, flush_end, true);
+        if (again == 0)
+            again = third;
+    }
     long left = http_in_flight(server);
-    json_t *drained = json_pack("{s:I, s:f}", "in_flight", (json_int_t)left, "seconds",
-                                monotonic_now() - started);
+    json_t *drained = json_pack("{s:I, s:f, s:I}", "in_flight", (json_int_t)left, "seconds",
+                                monotonic_now() - started, "cut", (json_int_t)cut);
     if (again != 0)
         json_object_set_new(drained, "second_signal", json_integer(again));
     /* Requests still in flight are cut off by http_stop, except those in a
@@ -225,6 +258,7 @@ static int ingest_files(const struct config *config)
     int failures = 0;
     char *as_path = NULL;
     err_init(&err);
+    signal(SIGXFSZ, SIG_IGN); /* a file-size limit is a full disk, as in serve */
     if (roots_open(config->content_roots, config->content_root_count, &roots, &err) != 0) {
         fprintf(stderr, "dsond ingest: %s\n", err.detail);
         err_free(&err);

@@ -336,7 +336,7 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
     render_requests(metrics, &t);
     render_durations(metrics, &t);
     text_gauge(&t, "dsond_http_requests_in_flight",
-               "requests whose headers arrived and that have not ended yet", s->in_flight);
+               "requests whose request line arrived and that have not ended yet", s->in_flight);
     text_gauge(&t, "dsond_http_open_connections", "open client connections",
                s->open_connections);
     text_counter(&t, "dsond_http_request_body_bytes_total", "request body bytes received",

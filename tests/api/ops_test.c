@@ -1659,7 +1659,8 @@ static const char *const option_envs[] = {
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
     "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES",
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
-    "DSOND_QUERY_TIMEOUT", NULL};
+    "DSOND_QUERY_TIMEOUT",
+    "DSOND_STORAGE_RESERVE", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1761,6 +1762,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--header-timeout", "DSOND_HEADER_TIMEOUT"},
         {"--min-body-rate", "DSOND_MIN_BODY_RATE"},
         {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
+        {"--storage-reserve", "DSOND_STORAGE_RESERVE"},
     };
     const struct {
         int option; /* index into names */
@@ -1784,6 +1786,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {23, "0"},            {23, "-1"},             {23, "0.0001"},      {23, "86400.5"},
         {23, "1e3"},          {23, "0x10"},           {23, "inf"},         {23, "nan"},
         {23, "."},            {23, ""},               {23, "10s"},         {23, "1,5"},
+        {24, "0"},            {24, "lots"},           {24, "-1"},          {24, "1T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1865,7 +1868,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", NULL};
+        "--min-body-rate", "--query-timeout",
+        "--storage-reserve", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1897,6 +1901,7 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "min_body_rate")), 8192);
     CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
+    CHECK_INT(json_integer_value(json_object_get(config, "storage_reserve")), 16 << 20);
     json_decref(lines);
     unsetenv("DSOND_MAX_JSON_VALUES");
     unsetenv("DSOND_MAX_PARSE_BYTES");
