@@ -16,6 +16,8 @@
 
 /* The write that must fit again before the storage is no longer full. */
 #define RESERVE_READY_BYTES ((long long)1 << 20)
+/* The room of a filesystem that does not tell: more than any write. */
+#define RESERVE_UNKNOWN_ROOM ((long long)1 << 60)
 
 struct reserve;
 static bool write_fits(const struct reserve *reserve, long long free_pages, char *detail,
@@ -212,9 +214,12 @@ struct room {
 static void measure(const struct reserve *reserve, struct room *room)
 {
     struct statvfs fs;
-    room->disk = statvfs(reserve->folder, &fs) == 0
-                     ? (long long)fs.f_bavail * (long long)fs.f_frsize
-                     : 0;
+    /* A filesystem that does not say its size (statvfs fails, or reports no
+     * blocks at all) is not taken to be full: only a failed write says so. */
+    if (statvfs(reserve->folder, &fs) == 0 && fs.f_blocks > 0)
+        room->disk = (long long)fs.f_bavail * (long long)fs.f_frsize;
+    else
+        room->disk = RESERVE_UNKNOWN_ROOM;
     room->wal_size = file_size(reserve->wal_path);
     room->db_size = file_size(reserve->db_path);
     room->wal = room->db = room->disk;

@@ -99,9 +99,9 @@ static const struct option_spec options[] = {
      "(0-3600)",
      true},
     {"--storage-reserve", "DSOND_STORAGE_RESERVE", OPT_SIZE, "16M",
-     "disk space kept in <db>-reserve for deletes on a full disk; /readyz answers 503 "
-     "insufficient-storage after a write found the disk full until this much more fits "
-     "(K/M/G suffixes)",
+     "disk space kept allocated in <db>-reserve for deletes on a full disk; after a write "
+     "finds the disk full, /readyz answers 503 insufficient-storage until the reserve is "
+     "whole again and a 1 MiB write fits (K/M/G suffixes)",
      true},
     {"--token-file", "DSOND_TOKEN_FILE", OPT_PATH, "(none)",
      "file holding the bearer token that writes need (PUT/POST/DELETE of files, POST "
