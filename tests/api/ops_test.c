@@ -1668,7 +1668,7 @@ static const char *const option_envs[] = {
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
     "DSOND_QUERY_TIMEOUT",
     "DSOND_CORS_ORIGINS", "DSOND_ALLOWED_HOSTS",
-    NULL};
+    "DSOND_STORAGE_RESERVE", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1772,6 +1772,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
         {"--cors-origin", "DSOND_CORS_ORIGINS"},
         {"--allowed-host", "DSOND_ALLOWED_HOSTS"},
+        {"--storage-reserve", "DSOND_STORAGE_RESERVE"},
     };
     const struct {
         int option; /* index into names */
@@ -1800,6 +1801,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {24, "http://[::1"},  {24, "ftp//x"},         {24, "https://app.example/path"},
         {25, ""},             {25, "dsond.example:8080"}, {25, "a/b"},
         {25, ".[::1]"},       {25, "[::1"},           {25, "two words"},
+        {26, "0"},            {26, "lots"},           {26, "-1"},          {26, "1T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1881,7 +1883,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host", NULL};
+        "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host",
+        "--storage-reserve", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1913,6 +1916,7 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "min_body_rate")), 8192);
     CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
+    CHECK_INT(json_integer_value(json_object_get(config, "storage_reserve")), 16 << 20);
     json_decref(lines);
     unsetenv("DSOND_MAX_JSON_VALUES");
     unsetenv("DSOND_MAX_PARSE_BYTES");
