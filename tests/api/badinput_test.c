@@ -39,38 +39,39 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
-#define TOKEN "badinput-token-7f3a9c"
-#define AUTH "Authorization: Bearer " TOKEN "\r\n"
+#define TOKEN          "badinput-token-7f3a9c"
+#define AUTH           "Authorization: Bearer " TOKEN "\r\n"
 #define HEALTHZ_ANSWER "{\"status\":\"ok\"}\n"
 
-#define KEYS_PATH "/data/dsond/Test/Keys.dsf"
-#define KEYS_URL "/v1/files" KEYS_PATH
-#define FIG_ARG "figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig"
-#define TX "/v1/transforms?" FIG_ARG
+#define KEYS_PATH   "/data/dsond/Test/Keys.dsf"
+#define KEYS_URL    "/v1/files" KEYS_PATH
+#define FIG_ARG     "figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig"
+#define TX          "/v1/transforms?" FIG_ARG
 #define KNOWN_QUERY TX "&hip%3Frotation%2Fz=90&l%20Shldr%3Frotation%2Fx=30"
-#define KEYS_FIG "\"figure\":\"" KEYS_PATH "#Fig\""
+#define KEYS_FIG    "\"figure\":\"" KEYS_PATH "#Fig\""
 
 /* The file every bad upload is aimed at; it is never stored. */
-#define BAD_PATH "/data/dsond/Bad/Bad.dsf"
-#define BAD_URL "/v1/files" BAD_PATH
-#define DOC_OPEN "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"" BAD_PATH "\"},"
+#define BAD_PATH   "/data/dsond/Bad/Bad.dsf"
+#define BAD_URL    "/v1/files" BAD_PATH
+#define DOC_OPEN   "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"" BAD_PATH "\"},"
 #define DOC(nodes) DOC_OPEN "\"node_library\":" nodes "}"
-#define DOCM(nodes, modifiers) DOC_OPEN "\"node_library\":" nodes ",\"modifier_library\":" modifiers "}"
+#define DOCM(nodes, modifiers)                                                                     \
+    DOC_OPEN "\"node_library\":" nodes ",\"modifier_library\":" modifiers "}"
 #define GOOD_DOC DOC("[{\"id\":\"a\",\"type\":\"bone\"}]")
 /* A document whose one modifier has one formula of these operations. */
-#define FORMULA(ops)                                                                       \
-    DOCM("[{\"id\":\"a\"}]", "[{\"id\":\"m\",\"channel\":{\"id\":\"value\",\"type\":\"float\"}," \
-                             "\"formulas\":[{\"output\":\"#a?rotation/x\",\"operations\":[" ops \
-                             "]}]}]")
-#define PUSH_M "{\"op\":\"push\",\"url\":\"#m?value\"}"
+#define FORMULA(ops)                                                                               \
+    DOCM("[{\"id\":\"a\"}]",                                                                       \
+         "[{\"id\":\"m\",\"channel\":{\"id\":\"value\",\"type\":\"float\"},"                       \
+         "\"formulas\":[{\"output\":\"#a?rotation/x\",\"operations\":[" ops "]}]}]")
+#define PUSH_M  "{\"op\":\"push\",\"url\":\"#m?value\"}"
 #define PUSH(v) "{\"op\":\"push\",\"val\":" v "}"
 
 #define SCENE_URL "/v1/files/Scenes/dsond/Bad.duf"
-#define SCENE(nodes)                                                                       \
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/Scenes/dsond/Bad.duf\"},"       \
+#define SCENE(nodes)                                                                               \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/Scenes/dsond/Bad.duf\"},"             \
     "\"scene\":{\"nodes\":[" nodes "]}}"
-#define SCENE_ANIM(animations)                                                             \
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/Scenes/dsond/Bad.duf\"},"       \
+#define SCENE_ANIM(animations)                                                                     \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/Scenes/dsond/Bad.duf\"},"             \
     "\"scene\":{\"nodes\":[" INST("Fig", "") "],\"animations\":[" animations "]}}"
 #define INST(id, more) "{\"id\":\"" id "\",\"url\":\"" KEYS_PATH "#Fig\"" more "}"
 
@@ -97,12 +98,12 @@ struct line {
 };
 
 static const char anon[] = "";
-#define ANON anon
-#define T(s) s, sizeof(s) - 1
-#define NOBODY NULL, 0, NULL
-#define BODY(s) s, sizeof(s) - 1, NULL
-#define GEN(f) NULL, 0, f
-#define RAW(s) NULL, s, sizeof(s) - 1, NULL, NULL, 0, NULL
+#define ANON      anon
+#define T(s)      s, sizeof(s) - 1
+#define NOBODY    NULL, 0, NULL
+#define BODY(s)   s, sizeof(s) - 1, NULL
+#define GEN(f)    NULL, 0, f
+#define RAW(s)    NULL, s, sizeof(s) - 1, NULL, NULL, 0, NULL
 #define RAWGEN(f) NULL, NULL, 0, NULL, NULL, 0, f
 #define KNOWN_MHD true
 
@@ -621,13 +622,13 @@ static char *formulas_doc(int count, int ops, size_t *len)
         json_array_append_new(operations, json_pack("{s:s, s:i}", "op", "push", "val", 1));
         for (int o = 1; o < ops; o++)
             json_array_append_new(operations, json_pack("{s:s}", "op", "neg"));
-        json_array_append_new(formulas, json_pack("{s:s, s:o}", "output", "#a?rotation/x",
-                                                  "operations", operations));
+        json_array_append_new(
+            formulas, json_pack("{s:s, s:o}", "output", "#a?rotation/x", "operations", operations));
     }
     json_t *doc = json_pack("{s:s, s:{s:s}, s:[{s:s}], s:[{s:s, s:{s:s, s:s}, s:o}]}",
-                            "file_version", "0.6.0.0", "asset_info", "id", BAD_PATH,
-                            "node_library", "id", "a", "modifier_library", "id", "m", "channel",
-                            "id", "value", "type", "float", "formulas", formulas);
+                            "file_version", "0.6.0.0", "asset_info", "id", BAD_PATH, "node_library",
+                            "id", "a", "modifier_library", "id", "m", "channel", "id", "value",
+                            "type", "float", "formulas", formulas);
     char *text = json_dumps(doc, JSON_COMPACT);
     json_decref(doc);
     if (text != NULL)
@@ -735,8 +736,7 @@ static char *request_text(const char *method, const char *target, const char *ex
     return text;
 }
 
-static char *long_path_request(const char *method, size_t path_len, const char *body,
-                               size_t *len)
+static char *long_path_request(const char *method, size_t path_len, const char *body, size_t *len)
 {
     char *path = long_path(path_len), *target = NULL;
     if (path == NULL || asprintf(&target, "/v1/files%s", path) < 0) {
@@ -847,14 +847,14 @@ static char *gen_chunked_too_large(size_t *len)
 /* ---- sending and reading ---- */
 
 struct reply {
-    int status;             /* of the status line; 0 when none arrived */
+    int status; /* of the status line; 0 when none arrived */
     char content_type[128];
-    char *text;             /* every byte received, NUL-terminated */
+    char *text; /* every byte received, NUL-terminated */
     size_t len;
-    const char *body;       /* into text, after the head */
+    const char *body; /* into text, after the head */
     size_t body_len;
-    json_t *json;           /* the body parsed, or NULL */
-    bool closed;            /* the server closed the connection */
+    json_t *json; /* the body parsed, or NULL */
+    bool closed;  /* the server closed the connection */
 };
 
 static void reply_free(struct reply *r)
@@ -1005,11 +1005,11 @@ static char *build_request(const struct line *l, size_t *len)
     }
     const char *headers = l->headers != NULL ? l->headers : "";
     bool token = l->headers != ANON && strstr(headers, "Authorization:") == NULL;
-    bool framed = strstr(headers, "Content-Length:") != NULL ||
-                  strstr(headers, "Transfer-Encoding:") != NULL;
+    bool framed =
+        strstr(headers, "Content-Length:") != NULL || strstr(headers, "Transfer-Encoding:") != NULL;
     char length[64] = "";
-    if (!framed && (body != NULL || strcmp(l->method, "PUT") == 0 ||
-                    strcmp(l->method, "POST") == 0))
+    if (!framed &&
+        (body != NULL || strcmp(l->method, "PUT") == 0 || strcmp(l->method, "POST") == 0))
         snprintf(length, sizeof length, "Content-Length: %zu\r\n", body_len);
     size_t cap = strlen(l->method) + l->target_len + strlen(headers) + body_len + 256;
     char *text = malloc(cap), *p = text;
@@ -1031,8 +1031,8 @@ static char *build_request(const struct line *l, size_t *len)
 /* ---- what must hold after every line ---- */
 
 struct baseline {
-    char *known;  /* the known query's answer */
-    char *files;  /* GET /v1/files */
+    char *known; /* the known query's answer */
+    char *files; /* GET /v1/files */
 };
 
 static char *get_body(int port, const char *target, int *status)
@@ -1057,8 +1057,8 @@ static void check_unharmed(int port, const struct baseline *base, const char *af
     free(body);
     body = get_body(port, KNOWN_QUERY, &status);
     CHECK_MSG(status == 200 && body != NULL && strcmp(body, base->known) == 0,
-              "after \"%s\": the known query answers %d and %zu bytes, not its %zu bytes",
-              after, status, body ? strlen(body) : 0, strlen(base->known));
+              "after \"%s\": the known query answers %d and %zu bytes, not its %zu bytes", after,
+              status, body ? strlen(body) : 0, strlen(base->known));
     free(body);
     body = get_body(port, "/v1/files", &status);
     CHECK_MSG(status == 200 && body != NULL && strcmp(body, base->files) == 0,
@@ -1128,17 +1128,18 @@ static bool run_line(int port, const struct line *l, const struct baseline *base
     const char *code = api_json_str(r.json, "code");
     bool is_problem = strncmp(r.content_type, "application/problem+json", 24) == 0;
     if (r.status != l->status) {
-        harness_fail(__FILE__, __LINE__, "%s: expected %d %s, got %s", l->what, l->status,
-                     l->code, describe(&r));
+        harness_fail(__FILE__, __LINE__, "%s: expected %d %s, got %s", l->what, l->status, l->code,
+                     describe(&r));
     } else if (l->known_mhd) {
         /* libmicrohttpd's own answer: the status is right, the body HTML. */
         if (is_problem && code != NULL && strcmp(code, l->code) == 0)
             harness_fail(__FILE__, __LINE__,
-                         "%s: now answered as problem+json %s; drop its KNOWN_MHD mark",
-                         l->what, code);
+                         "%s: now answered as problem+json %s; drop its KNOWN_MHD mark", l->what,
+                         code);
         else if (!r.closed)
-            harness_fail(__FILE__, __LINE__, "%s: libmicrohttpd's refusal left the "
-                                             "connection open: %s",
+            harness_fail(__FILE__, __LINE__,
+                         "%s: libmicrohttpd's refusal left the "
+                         "connection open: %s",
                          l->what, describe(&r));
         known = true;
     } else {
@@ -1149,8 +1150,7 @@ static bool run_line(int port, const struct line *l, const struct baseline *base
         json_t *status = json_object_get(r.json, "status");
         CHECK_MSG(json_is_integer(status) && json_integer_value(status) == l->status,
                   "%s: the problem's status is not %d: %s", l->what, l->status, describe(&r));
-        CHECK_MSG(api_json_str(r.json, "detail") != NULL, "%s: the problem has no detail",
-                  l->what);
+        CHECK_MSG(api_json_str(r.json, "detail") != NULL, "%s: the problem has no detail", l->what);
     }
     reply_free(&r);
     check_unharmed(port, base, l->what);
