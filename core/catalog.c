@@ -11,6 +11,7 @@
 #include "ingest.h"
 #include "locate.h"
 #include "uri.h"
+#include "utf8.h"
 
 /* Whether `text` is decimal digits only: strtoll alone would also take a
  * sign and leading space ("+5", " 5"), which no cursor of ours has. */
@@ -102,6 +103,9 @@ int catalog_files(struct cache *cache, const char *cursor, const char *limit_tex
     json_error_t jerr = {0};
     int rc = -1;
     if (parse_limit(limit_text, &limit, err) != 0)
+        return -1;
+    /* Every "next" is a stored path, and those are UTF-8. */
+    if (cursor != NULL && utf8_check(cursor, strlen(cursor), "the cursor", "cursor", err) != 0)
         return -1;
     /* One extra row tells whether another page exists. */
     if (cache_list_files(cache, cursor, limit + 1, &files, &count, err) != 0)

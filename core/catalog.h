@@ -22,8 +22,10 @@
 #define CATALOG_PAGE_MAX 1000
 
 /* {"files": [...], "next": cursor|null}; each file as in catalog_file without "unresolved".
- * ERR_INTERNAL "cache-corrupt" when a file's path is not UTF-8 (only a cache
- * written by a dsond that did not check can hold one). */
+ * ERR_INVALID "invalid-utf8" (field "cursor") for a cursor that is not UTF-8,
+ * which no page ever hands out. ERR_INTERNAL "cache-corrupt" when a file's
+ * path is not UTF-8 (only a cache written by a dsond that did not check can
+ * hold one). */
 int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
                   json_t **answer, struct err *err);
 

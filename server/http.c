@@ -929,8 +929,25 @@ static void url_field(const char *text, size_t len, bool decode, bool stop_at_eq
 }
 
 /*
+ * Where the path of an absolute-form target ("http://host:port/path",
+ * RFC 9112 3.2.2, which a server must accept) starts, "" when it has none;
+ * NULL when `uri` is not in that form.
+ */
+static const char *absolute_form_path(const char *uri)
+{
+    size_t scheme = strncasecmp(uri, "http://", 7) == 0    ? 7
+                    : strncasecmp(uri, "https://", 8) == 0 ? 8
+                                                           : 0;
+    if (scheme == 0)
+        return NULL;
+    return uri + scheme + strcspn(uri + scheme, "/");
+}
+
+/*
  * The URL as received, before MHD splits and decodes it in place: the only
- * moment a %00 can be told from the rest. The path must be well-formed
+ * moment a %00 can be told from the rest. A target is a path from '/' (or
+ * an absolute http URL, or "*"), without spaces or control bytes, which
+ * libmicrohttpd would otherwise route as part of the path ("/heal thz"). The path must be well-formed
  * percent-encoding (a '%' and two hex digits; %25 for a '%' itself), and no
  * part of the URL may encode a NUL. A '%' without two hex digits in a query
  * argument is left to whoever reads the argument: a channel key or a URI
@@ -944,6 +961,24 @@ static void scan_url(struct http_request *req, const char *uri)
     req->raw_uri_end = (uintptr_t)(uri + len);
     /* Should a raw NUL have cut the URL short, the field shows where. */
     url_field(uri, len, false, false, req->url.field, sizeof req->url.field);
+    for (size_t i = 0; i < len; i++) {
+        unsigned char c = (unsigned char)uri[i];
+        if (c > 0x20 && c != 0x7f)
+            continue;
+        snprintf(req->url.detail, sizeof req->url.detail,
+                 "the URL has %s (byte 0x%02X) at offset %zu; a request target holds none "
+                 "(percent-encode it: %%%02X)",
+                 c == ' ' ? "a space" : "a control byte", c, i, c);
+        req->url.found = true;
+        return;
+    }
+    if (uri[0] != '/' && strcmp(uri, "*") != 0 && absolute_form_path(uri) == NULL) {
+        snprintf(req->url.detail, sizeof req->url.detail,
+                 "the request target must be a path that starts with '/' (or an absolute "
+                 "http URL)");
+        req->url.found = true;
+        return;
+    }
     const char *query = strchr(uri, '?');
     size_t path_len = query != NULL ? (size_t)(query - uri) : len;
     for (size_t i = 0; i < path_len; i++) {
@@ -1024,6 +1059,114 @@ static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *
     return req;
 }
 
+/* What begin_request finds wrong with the header fields, if anything. */
+struct header_check {
+    const char *head;        /* MHD's copy of the head: the request line's start */
+    const char *head_end;    /* and its end; NULL when unknown */
+    const char *last_end;    /* where the previous field's value ended in it */
+    char last_name[64];      /* that field's name */
+    unsigned hosts;          /* Host fields */
+    unsigned authorizations; /* Authorization fields */
+    bool bad;
+    char field[160];         /* the header's name, as url_field writes it */
+    char detail[240];
+};
+
+/*
+ * MHD parses the head in place, ending each name and value with a NUL
+ * where its ':' and line end were, so a value that ends before the bytes
+ * up to the next name (or the head's end) are only such NULs, line ends or
+ * blanks held a NUL of the client's. Pointers outside the head (a copy of
+ * MHD's own) are not judged. Returns whether the gap is clean.
+ */
+static bool gap_is_clean(const struct header_check *h, const char *next)
+{
+    if (h->head_end == NULL || h->last_end == NULL || next == NULL || h->last_end < h->head ||
+        next > h->head_end || next < h->last_end)
+        return true;
+    for (const char *p = h->last_end; p < next; p++)
+        if (*p != '\0' && *p != '\r' && *p != '\n' && *p != ' ' && *p != '\t')
+            return false;
+    return true;
+}
+
+static void header_nul_found(struct header_check *h)
+{
+    snprintf(h->field, sizeof h->field, "%s", h->last_name);
+    snprintf(h->detail, sizeof h->detail,
+             "the value of header %.60s has a NUL byte; a header value holds none", h->last_name);
+    h->bad = true;
+}
+
+/* RFC 9110 5.6.2: the bytes a header name (a token) is made of. */
+static bool is_token_byte(unsigned char c)
+{
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+           (c != '\0' && strchr("!#$%&'*+-.^_`|~", c) != NULL);
+}
+
+/*
+ * MHD takes a header line up to its colon as the name, so "Host : t" is a
+ * field "Host " and "Content-Length : 5" no length at all (RFC 9112 5.1:
+ * answer 400), and keeps a value up to a NUL, so "Bearer TOKEN<NUL>junk"
+ * would be the token (RFC 9110 5.5: a NUL, CR or LF in a value is an
+ * error). The sizes MHD counted show what its C strings hide.
+ */
+static enum MHD_Result check_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                    size_t key_size, const char *value, size_t value_size)
+{
+    struct header_check *h = cls;
+    (void)kind;
+    if (key == NULL)
+        return MHD_YES;
+    if (h->head_end != NULL && (key < h->head || key >= h->head_end)) {
+        /* Only a line folded onto the one before (obs-fold) has MHD build a
+         * name of its own, and one that joins both lines' words: RFC 9112
+         * 5.2 lets a server refuse the fold instead. */
+        h->field[0] = '\0';
+        snprintf(h->detail, sizeof h->detail,
+                 "a header line starts with a space or a tab (a value folded onto the next "
+                 "line, obs-fold), which dsond does not take: send each header on one line");
+        h->bad = true;
+        return MHD_NO;
+    }
+    if (!gap_is_clean(h, key)) {
+        header_nul_found(h);
+        return MHD_NO;
+    }
+    size_t at = 0;
+    while (at < key_size && is_token_byte((unsigned char)key[at]))
+        at++;
+    if (key_size == 0 || at < key_size || strlen(key) != key_size) {
+        url_field(key, key_size, false, false, h->field, sizeof h->field);
+        snprintf(h->detail, sizeof h->detail,
+                 "header name \"%.100s\" is not a token: byte %zu is neither a letter, a digit "
+                 "nor one of !#$%%&'*+-.^_`|~ (a space before the colon?)",
+                 h->field, at);
+        h->bad = true;
+        return MHD_NO;
+    }
+    size_t bad = 0;
+    while (value != NULL && bad < value_size && value[bad] != '\0' && value[bad] != '\r' &&
+           value[bad] != '\n')
+        bad++;
+    if (value != NULL && (bad < value_size || strlen(value) != value_size)) {
+        url_field(key, key_size, false, false, h->field, sizeof h->field);
+        snprintf(h->detail, sizeof h->detail,
+                 "the value of header %.100s has a NUL, CR or LF byte at offset %zu", h->field,
+                 bad);
+        h->bad = true;
+        return MHD_NO;
+    }
+    h->last_end = value != NULL ? value + value_size : key + key_size;
+    url_field(key, key_size, false, false, h->last_name, sizeof h->last_name);
+    if (strcasecmp(key, MHD_HTTP_HEADER_HOST) == 0)
+        h->hosts++;
+    else if (strcasecmp(key, MHD_HTTP_HEADER_AUTHORIZATION) == 0)
+        h->authorizations++;
+    return MHD_YES;
+}
+
 /* What a request says about its body's length, from every header. */
 struct framing {
     unsigned lengths;          /* Content-Length headers */
@@ -1090,7 +1233,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->in_flight = true;
     atomic_fetch_add(&server->in_flight, 1);
     snprintf(req->method, sizeof req->method, "%s", method);
-    req->path = strdup(url);
+    const char *absolute = absolute_form_path(url);
+    req->path = strdup(absolute == NULL ? url : absolute[0] != '\0' ? absolute : "/");
     const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
                                                        "X-Request-ID");
     if (incoming != NULL && request_id_is_sane(incoming))
@@ -1107,6 +1251,46 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         req->must_close = true;
         return send_error(connection, server, req, 505, "http-version-not-supported", no_header,
                           "%.20s is not supported; dsond speaks HTTP/1.1 and HTTP/1.0", version);
+    }
+    /* Header fields next: a name that is not a token may be a Content-Length
+     * that MHD did not take as one, so the body's framing comes after. */
+    struct header_check headers = {.head = method};
+    const union MHD_ConnectionInfo *head_size =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    if (head_size != NULL && head_size->header_size <= HTTP_CONNECTION_MEMORY)
+        headers.head_end = method + head_size->header_size;
+    MHD_get_connection_values_n(connection, MHD_HEADER_KIND, check_header, &headers);
+    if (!headers.bad && !gap_is_clean(&headers, headers.head_end))
+        header_nul_found(&headers);
+    bool http11 = strcmp(version, MHD_HTTP_VERSION_1_1) == 0;
+    if (!headers.bad && (headers.hosts > 1 || (http11 && headers.hosts == 0))) {
+        /* RFC 9112 3.2: a server must answer 400 to either. */
+        snprintf(headers.field, sizeof headers.field, "Host");
+        snprintf(headers.detail, sizeof headers.detail,
+                 headers.hosts == 0 ? "an HTTP/1.1 request needs a Host header"
+                                    : "%u Host headers; a request has one at most",
+                 headers.hosts);
+        headers.bad = true;
+    }
+    if (!headers.bad && headers.authorizations > 1) {
+        /* Which one would be the credentials is anyone's guess. */
+        snprintf(headers.field, sizeof headers.field, "Authorization");
+        snprintf(headers.detail, sizeof headers.detail,
+                 "%u Authorization headers; a request has one at most",
+                 headers.authorizations);
+        headers.bad = true;
+    }
+    if (headers.bad) {
+        req->must_close = true;
+        struct err err;
+        err_init(&err);
+        err_set(&err, ERR_INVALID, "invalid-header", "%s", headers.detail);
+        if (headers.field[0] != '\0')
+            err_set_field(&err, headers.field);
+        struct api_reply reply = {0};
+        api_reply_error(&reply, &err);
+        err_free(&err);
+        return send_reply(connection, server, req, &reply, no_header);
     }
     struct framing framing = {0};
     MHD_get_connection_values(connection, MHD_HEADER_KIND, collect_framing, &framing);

@@ -289,6 +289,10 @@ static const struct line lines[] = {
     {"a space inside a header name", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a header name with a slash", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX/Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a header line without a colon", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nnonsense\r\nConnection: close\r\n\r\n"), 400, "invalid-header", KNOWN_MHD},
+    {"a folded header (obs-fold)", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note: a\r\n  folded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a header folded with a tab", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note: a\r\n\tfolded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in the last header", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\nX-Last: v\0j\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in Transfer-Encoding", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\0, gzip\r\n\r\n3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-header"},
     {"two Authorization headers", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Authorization: Bearer other\r\n\r\n"), 400, "invalid-header"},
 
     /* ---- JSON bodies ---- */
@@ -1199,6 +1203,39 @@ TEST(every_bad_input_is_refused_and_changes_nothing)
     CHECK_MSG(LINE_COUNT >= 150, "only %zu lines", LINE_COUNT);
     free(base.known);
     free(base.files);
+    CHECK_INT(api_server_stop(&s), 0);
+    api_server_cleanup(&s);
+    remove_token(token_file);
+}
+
+/* What the suite's target checks must not refuse: the three forms of a
+ * request target, trailing blanks of a value, a Host without a value. */
+TEST(targets_in_every_form_and_plain_heads_are_served)
+{
+    struct api_server s;
+    char token_file[400];
+    if (!start(&s, token_file, sizeof token_file))
+        return;
+    static const struct {
+        const char *request;
+        int status;
+    } cases[] = {
+        {"GET http://t:8080/healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
+        {"GET HTTP://t/v1/files?limit=1 HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
+        {"GET https://t HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
+        {"OPTIONS * HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 404},
+        {"GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note:   spaced   \r\nConnection: close\r\n\r\n",
+         200},
+        {"GET /healthz HTTP/1.1\r\nHost:\r\nCookie: a=b; c=d\r\nConnection: close\r\n\r\n", 200},
+        {"GET /healthz HTTP/1.1\nHost: t\nConnection: close\n\n", 200},
+        {"GET /healthz HTTP/1.0\r\n\r\n", 200},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct reply r;
+        exchange(s.port, cases[i].request, strlen(cases[i].request), &r);
+        CHECK_MSG(r.status == cases[i].status, "%s: %s", cases[i].request, describe(&r));
+        reply_free(&r);
+    }
     CHECK_INT(api_server_stop(&s), 0);
     api_server_cleanup(&s);
     remove_token(token_file);
