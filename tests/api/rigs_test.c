@@ -4,7 +4,8 @@
  * cycles reported (and refused when strict), scene instances and a pose
  * preset, writes of morph files seen by the very next query (the server's
  * rig cache is dropped by its writer's listener), and queries running
- * while the figure is re-ingested, each answer one whole version.
+ * while the figure is re-ingested for 10 s, each answer one whole version
+ * (its positions, its node count and every files[] sha256).
  *
  * The files are tests/fixtures/rigs/ (content paths in FIGURE, MORPHS...):
  *   Figure.dsf    Fig > A (0,100,0) > B (0,150,0) > C (0,200,0)
@@ -753,11 +754,15 @@ static char *figure_version(int v)
 }
 
 #define READERS 4
-#define PUTS 24
+/* How long the writer alternates the versions (issue 10: 10 s). */
+#define RACE_SECONDS 10.0
 
 struct race {
     const struct api_server *server;
     char sha[2][65];
+    /* The whole answer's shape: its nodes, and files[] but for the figure. */
+    size_t nodes;
+    json_t *other_files; /* uri -> sha256 */
     atomic_int done;
     atomic_int answers;
 };
@@ -794,14 +799,35 @@ static int version_of(const struct race *race, const json_t *answer, char *why, 
                          ids[n], axis, pos(answer, ids[n], axis), want[n][axis]);
                 return -1;
             }
+    if (json_array_size(json_object_get(answer, "nodes")) != race->nodes) {
+        snprintf(why, size, "version %d by A, but %zu nodes (expected %zu)", v,
+                 json_array_size(json_object_get(answer, "nodes")), race->nodes);
+        return -1;
+    }
     const char *sha = NULL;
-    size_t i;
+    size_t i, others = 0;
     json_t *file;
     json_array_foreach(json_object_get(answer, "files"), i, file)
     {
         const char *uri = api_json_str(file, "uri");
-        if (uri != NULL && strcmp(uri, FIGURE_PATH) == 0)
-            sha = api_json_str(file, "sha256");
+        const char *file_sha = api_json_str(file, "sha256");
+        if (uri != NULL && strcmp(uri, FIGURE_PATH) == 0) {
+            sha = file_sha;
+            continue;
+        }
+        const char *want_sha = json_string_value(json_object_get(race->other_files, uri ? uri : ""));
+        if (want_sha == NULL || file_sha == NULL || strcmp(want_sha, file_sha) != 0) {
+            snprintf(why, size, "files[%zu] %s has sha256 %s (expected %s)", i,
+                     uri ? uri : "(none)", file_sha ? file_sha : "(none)",
+                     want_sha ? want_sha : "no such file");
+            return -1;
+        }
+        others++;
+    }
+    if (others != json_object_size(race->other_files)) {
+        snprintf(why, size, "files[] lists %zu files besides the figure (expected %zu)", others,
+                 json_object_size(race->other_files));
+        return -1;
     }
     if (sha == NULL || strcmp(sha, race->sha[v]) != 0) {
         snprintf(why, size, "positions of version %d, figure sha256 %s (expected %s)", v,
@@ -854,8 +880,22 @@ TEST(queries_during_reingests_see_one_whole_version)
         api_response_free(&r);
     }
     CHECK(strcmp(race.sha[0], race.sha[1]) != 0);
-    /* curl's global setup happens here, before any thread. */
+    /* curl's global setup happens here, before any thread. The first answer
+     * gives the shape every later one must have. */
     json_t *answer = post_ok(&s, race_request);
+    race.nodes = json_array_size(json_object_get(answer, "nodes"));
+    race.other_files = json_object();
+    size_t f;
+    json_t *file;
+    json_array_foreach(json_object_get(answer, "files"), f, file)
+    {
+        const char *uri = api_json_str(file, "uri"), *sha = api_json_str(file, "sha256");
+        if (uri != NULL && sha != NULL && strcmp(uri, FIGURE_PATH) != 0)
+            json_object_set_new(race.other_files, uri, json_string(sha));
+    }
+    CHECK_MSG(race.nodes >= 4 && json_object_size(race.other_files) >= 1,
+              "before the race: %zu nodes, %zu other files", race.nodes,
+              json_object_size(race.other_files));
     char why[400] = "";
     CHECK_MSG(version_of(&race, answer, why, sizeof why) == 0, "before the race: %s", why);
     json_decref(answer);
@@ -869,8 +909,9 @@ TEST(queries_during_reingests_see_one_whole_version)
     }
     /* The writer: alternate versions, letting some queries run between two
      * writes; after each write the very next query sees the new version. */
-    int stale = 0;
-    for (int k = 0; k < PUTS; k++) {
+    int stale = 0, puts = 0;
+    double race_end = api_now_seconds() + RACE_SECONDS;
+    for (int k = 0; api_now_seconds() < race_end; k++, puts++) {
         int v = (k + 1) % 2;
         api_put(&s, "/v1/files" FIGURE_PATH, versions[v], strlen(versions[v]), &r);
         CHECK_STATUS(r, 200);
@@ -898,9 +939,13 @@ TEST(queries_during_reingests_see_one_whole_version)
         seen[0] += readers[i].seen[0];
         seen[1] += readers[i].seen[1];
     }
-    CHECK_MSG(total >= PUTS * READERS, "only %d answers during %d writes", total, PUTS);
+    printf("# %d writes and %d answers in %.0f s (%d of version 0, %d of version 1)\n", puts,
+           total, RACE_SECONDS, seen[0], seen[1]);
+    CHECK_MSG(puts >= 2 && total >= puts * READERS, "only %d answers during %d writes", total,
+              puts);
     CHECK_MSG(seen[0] > 0 && seen[1] > 0, "versions seen: %d and %d", seen[0], seen[1]);
     CHECK_INT(stale, 0);
+    json_decref(race.other_files);
     free(versions[0]);
     free(versions[1]);
     api_server_stop(&s);
