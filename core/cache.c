@@ -244,6 +244,11 @@ static int sqlite_error(struct cache *cache, int rc, struct err *err, const char
     if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)
         return err_set(err, ERR_UNAVAILABLE, "cache-busy",
                        "the cache stayed locked while %s; retry", doing);
+    /* Memory, not the cache, failed: said so, as every other allocation is. */
+    if ((rc & 0xff) == SQLITE_NOMEM ||
+        (cache != NULL && cache->db != NULL && sqlite3_errcode(cache->db) == SQLITE_NOMEM))
+        return err_set(err, ERR_INTERNAL, "out-of-memory", "out of memory while %s (SQLite)",
+                       doing);
     return err_set(err, ERR_INTERNAL, "cache-error", "SQLite error while %s: %s", doing,
                    cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
                                                       : sqlite3_errstr(rc));
@@ -1048,6 +1053,9 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (step_done(cache, st, err, "recording an upload") != 0)
             goto out;
     }
+    if (upload->before_commit != NULL &&
+        upload->before_commit(upload->before_commit_context, cache, *file_id, *status, err) != 0)
+        goto out;
     if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
         goto out;
     in_transaction = false;

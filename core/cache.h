@@ -13,7 +13,8 @@
  *
  * Errors: ERR_NOT_FOUND "file-not-found"/"node-not-found" where stated,
  * ERR_UNAVAILABLE "cache-busy" when the database stays locked past the busy
- * timeout, ERR_INTERNAL "cache-error" for anything else SQLite reports.
+ * timeout, ERR_INTERNAL "out-of-memory" when SQLite runs out of memory,
+ * ERR_INTERNAL "cache-error" for anything else SQLite reports.
  */
 #ifndef DSOND_CACHE_H
 #define DSOND_CACHE_H
@@ -84,12 +85,20 @@ struct cache_upload {
     const char *encoding;
     const struct dson_file *doc;
     const struct cache_origin *origin; /* NULL for an upload over HTTP */
+    /* Called inside the transaction once everything is written, before the
+     * commit (may be NULL), with the new file's id and status: what must not
+     * fail once the file is committed (the ingest's answer) is built here,
+     * and its failure (-1 with err) rolls the store back. */
+    int (*before_commit)(void *context, struct cache *cache, long long file_id,
+                         enum cache_store_status status, struct err *err);
+    void *before_commit_context;
 };
 
 /*
  * Stores `upload` in one transaction: a new file is created; a file at the
  * same path (case-insensitive) with other bytes is replaced whole; the same
- * bytes again change nothing. *status and *file_id say which.
+ * bytes again change nothing. *status and *file_id say which. Errors:
+ * those above and upload->before_commit's; nothing is stored after any.
  */
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err);

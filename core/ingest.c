@@ -252,12 +252,42 @@ out:
     return rc;
 }
 
+/* The answer of an ingest, built inside its transaction. */
+struct answer_build {
+    const struct ingest_prepared *prepared;
+    json_t *answer;
+};
+
+/*
+ * cache_store's before_commit: the answer, unresolved references included,
+ * is built before the commit, so that an ingest that answers an error
+ * (memory, SQLite) has stored nothing, and one that is stored has its
+ * answer. The path was checked to be UTF-8 before the store, and references
+ * are answered as written (JSON strings) and encoded (ASCII): only memory
+ * or the cache can fail it.
+ */
+static int build_answer(void *context, struct cache *cache, long long file_id,
+                        enum cache_store_status status, struct err *err)
+{
+    struct answer_build *build = context;
+    const struct ingest_prepared *prepared = build->prepared;
+    json_t *unresolved = NULL;
+    if (ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
+        return -1;
+    struct answer_counts counts = {(long long)prepared->doc.node_count,
+                                   (long long)prepared->doc.modifier_def_count,
+                                   (long long)prepared->doc.formula_count};
+    build->answer = answer_json(prepared->path, prepared->sha, prepared->bytes, status, &counts,
+                                unresolved);
+    return build->answer != NULL ? 0 : err_nomem(err);
+}
+
 int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
                   const struct cache_origin *origin, json_t **answer,
                   enum cache_store_status *status, struct err *err)
 {
-    json_t *unresolved = NULL;
     long long file_id = 0;
+    struct answer_build build = {prepared, NULL};
     struct cache_upload upload = {
         .path = prepared->path,
         .sha256 = prepared->sha,
@@ -266,20 +296,27 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
         .encoding = decode_encoding_name(prepared->encoding),
         .doc = &prepared->doc,
         .origin = origin,
+        .before_commit = build_answer,
+        .before_commit_context = &build,
     };
-    if (cache_store(cache, &upload, status, &file_id, err) != 0 ||
-        load_missing_targets(cache, file_id, err) != 0 ||
-        ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
+    if (cache_store(cache, &upload, status, &file_id, err) != 0) {
+        json_decref(build.answer);
         return -1;
-    struct answer_counts counts = {(long long)prepared->doc.node_count,
-                                   (long long)prepared->doc.modifier_def_count,
-                                   (long long)prepared->doc.formula_count};
-    /* The path was checked to be UTF-8 before the store, and references are
-     * answered as written (JSON strings) and encoded (ASCII): only memory
-     * can fail this answer now, not the text that was just committed. */
-    *answer = answer_json(prepared->path, prepared->sha, prepared->bytes, *status, &counts,
-                          unresolved);
-    return *answer != NULL ? 0 : err_nomem(err);
+    }
+    /* Committed: from here nothing may fail the ingest. Files its references
+     * need come from the roots each in a transaction of its own; when some
+     * came, the answer lists what stays unresolved after them, or (should
+     * that listing fail) what was unresolved at the commit, which was true. */
+    struct err after;
+    err_init(&after);
+    long long loads = cache_load_count(cache);
+    json_t *unresolved = NULL;
+    if (load_missing_targets(cache, file_id, &after) == 0 && cache_load_count(cache) != loads &&
+        ingest_unresolved_json(cache, file_id, &unresolved, NULL, &after) == 0)
+        json_object_set_new(build.answer, "unresolved", unresolved);
+    err_free(&after);
+    *answer = build.answer;
+    return 0;
 }
 
 /* The three steps in one, on one connection. */

@@ -223,6 +223,9 @@ struct compile {
     size_t figure_count;
     bool *figure_listed; /* per rig node: in `figures` */
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
+    /* A lookup could not make its (key, id) text: the compile fails at its
+     * end rather than take the lookup for "not found" and answer wrongly. */
+    bool out_of_memory;
 };
 
 /* ---- nodes: (key, id) lists ------------------------------------------ */
@@ -283,12 +286,14 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
 /* The rig node for (key, id): the one of figure `figure` when there is
  * one, else the first; -1 when none. Two lookups, not a walk of the list:
  * a scene of a thousand copies of one figure has lists that long. */
-static long node_lookup(const struct compile *c, const char *key, const char *id, long figure)
+static long node_lookup(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
-    if (text == NULL)
+    if (text == NULL) {
+        c->out_of_memory = true;
         return -1;
+    }
     long head = map_get(&c->node_heads, text);
     free(spill);
     if (head < 0)
@@ -296,6 +301,7 @@ static long node_lookup(const struct compile *c, const char *key, const char *id
     if (figure >= 0 && c->node_links[head].last != head) {
         text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
         long found = text != NULL ? map_get(&c->node_by_figure, text) : -1;
+        c->out_of_memory |= text == NULL;
         free(spill);
         if (found >= 0)
             return found;
@@ -853,7 +859,11 @@ static int attach_modifiers(struct compile *c, struct err *err)
             if (node >= 0) {
                 /* Every figure holding a copy of that node gets a copy. */
                 char *text = pair_text(keys->items[k], definition->parent_id);
-                long head = text != NULL ? map_get(&c->node_heads, text) : -1;
+                if (text == NULL) {
+                    err_nomem(err);
+                    goto out;
+                }
+                long head = map_get(&c->node_heads, text);
                 free(text);
                 for (long at = head; at >= 0 && target_count < rig->node_count;
                      at = c->node_links[at].next)
@@ -877,16 +887,18 @@ out:
 }
 
 /* The modifier copy for (key, id) in `figure`, else any copy; -1 when none. */
-static long modifier_lookup(const struct compile *c, const char *key, const char *id, long figure)
+static long modifier_lookup(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
     long found = text != NULL ? map_get(&c->modifier_copies, text) : -1;
+    c->out_of_memory |= text == NULL;
     free(spill);
     if (found >= 0)
         return found;
     text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
     found = text != NULL ? map_get(&c->modifier_heads, text) : -1;
+    c->out_of_memory |= text == NULL;
     free(spill);
     return found;
 }
@@ -1010,7 +1022,7 @@ static int want_file(struct compile *c, const char *path, const char *key, struc
 
 /* The slot a formula URL names within `figure` (any figure when none
  * there), following aliases; -1 when it names nothing of the rig. */
-static long resolve_url(const struct compile *c, const struct formula_url *url, long figure)
+static long resolve_url(struct compile *c, const struct formula_url *url, long figure)
 {
     const struct rig *rig = c->rig;
     long slot = -1;
@@ -1116,6 +1128,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
                  * every copy for each scene dial. */
                 char *copy_key = copy_text(key, url.asset_id, figure);
                 long m = copy_key != NULL ? map_get(&c->modifier_copies, copy_key) : -1;
+                c->out_of_memory |= copy_key == NULL;
                 free(copy_key);
                 if (m >= 0) {
                     rig->slots[rig->modifiers[m].slot].base = instance->value;
@@ -1312,6 +1325,7 @@ static int collect_formulas(struct compile *c, struct err *err)
                     const char *text = lookup_text(buffer, sizeof buffer, &spill, owner_key,
                                                    stored->owner_id, c->figures[f]);
                     long copy = text != NULL ? map_get(&c->modifier_copies, text) : -1;
+                    c->out_of_memory |= text == NULL;
                     free(spill);
                     if (copy < 0)
                         continue;
@@ -1802,6 +1816,10 @@ static int compile_once(struct cache *cache, const struct limits *limits,
         order_formulas(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
         read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
         goto out;
+    if (c.out_of_memory) {
+        err_nomem(err);
+        goto out;
+    }
     c.rig->unresolved = set_release(&c.unresolved, &c.rig->unresolved_count);
     c.rig->depends = set_release(&c.depends, &c.rig->depend_count);
     qsort(c.rig->depends, c.rig->depend_count, sizeof *c.rig->depends, compare_strings);
