@@ -153,6 +153,16 @@ $(BUILD)/tests/test_%: $(BUILD)/obj/tests/unit/test_%.o $(HARNESS_OBJ) $(FIXTURE
 $(BUILD)/tests/test_alloc: LDFLAGS_ALL += -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc \
   -Wl,--wrap=strdup,--wrap=strndup,--wrap=asprintf,--wrap=vasprintf
 
+# fuzz_http runs the server itself in-process: every server/ module but main.
+SERVER_LIB_OBJ := $(filter-out $(BUILD)/obj/server/main.o,$(SERVER_OBJ))
+$(BUILD)/tests/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(BUILD)/obj/tests/fuzz/replay.o $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(SERVER_LIBS)
+
+$(BUILD)/fuzzer/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
+	@mkdir -p $(@D)
+	$(CC) $(LDFLAGS_ALL) -fsanitize=fuzzer -o $@ $^ $(PKG_LIBS) $(SERVER_LIBS)
+
 $(BUILD)/tests/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/replay.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)

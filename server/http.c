@@ -1620,7 +1620,10 @@ static void on_cut(void *context, const struct conn_cut *cut)
                           cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
 }
 
-static void on_mhd_log(void *cls, const char *format, va_list ap)
+/* MHD's messages are printf formats of its own; the attribute tells clang's
+ * -Wformat-nonliteral so (make fuzz builds server/ with clang). */
+__attribute__((format(printf, 2, 0))) static void on_mhd_log(void *cls, const char *format,
+                                                             va_list ap)
 {
     char message[512];
     (void)cls;

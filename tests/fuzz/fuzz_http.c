@@ -1,0 +1,335 @@
+/*
+ * fuzz_http: arbitrary bytes as what a client sends, to dsond's HTTP server
+ * running in this process: libmicrohttpd's request parser, then dsond's
+ * checks of the request line and head (server/http.c), its router, the
+ * token check and the handlers, down to core/ and a cache.
+ *
+ * The server starts on the first input (http_start, as `dsond serve` does,
+ * on 127.0.0.1 and a port of its choosing, with a bearer token, a fresh
+ * cache holding one figure, and small bounds so that inputs reach them)
+ * and stops at exit. Each input goes to it on a connection of its own,
+ * written whole and then shut for writing, so that a request cut short is
+ * answered or closed at once rather than at a deadline. What must hold:
+ *
+ *   - every answer on the connection has a status line and a head;
+ *   - every 4xx or 5xx answer is problem+json whose status is the answer's,
+ *     with a code, unless it is one of libmicrohttpd's own HTML refusals
+ *     (README, "HTTP-level refusals and slow clients": 400, 413, 414, 431,
+ *     505), which no hook of libmicrohttpd 0.9.75 replaces;
+ *   - every JSON answer parses;
+ *   - the connection is answered or closed within 10 s, and afterwards
+ *     GET /healthz answers 200.
+ *
+ * A violation aborts, which libFuzzer reports with the input. Inputs may
+ * write to the cache (seeds of the corpus carry the token), so a crash
+ * found after many inputs may need their sequence to reproduce.
+ */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <jansson.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../../server/config.h"
+#include "../../server/http.h"
+
+#define FUZZ_TOKEN "fuzz-token-5d1e"
+#define FUZZ_FIGURE                                                                                \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/fuzz/Fig.dsf\"},"                \
+    "\"node_library\":[{\"id\":\"Fig\",\"type\":\"figure\"},{\"id\":\"hip\",\"type\":\"bone\","    \
+    "\"parent\":\"#Fig\",\"center_point\":[{\"id\":\"y\",\"value\":100}]}]}"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+static struct {
+    bool started;
+    char dir[64];
+    char db[128];
+    char token_file[128];
+    struct config config;
+    struct http_server *server;
+    unsigned port;
+} fuzz;
+
+static void stop_server(void)
+{
+    http_stop(fuzz.server);
+    config_free(&fuzz.config);
+    unlink(fuzz.token_file);
+    char path[200];
+    const char *suffixes[] = {"", "-wal", "-shm"};
+    for (size_t i = 0; i < sizeof suffixes / sizeof suffixes[0]; i++) {
+        snprintf(path, sizeof path, "%s%s", fuzz.db, suffixes[i]);
+        unlink(path);
+    }
+    rmdir(fuzz.dir);
+}
+
+/* Everything the client was sent, NUL-terminated; NULL when not connected. */
+struct exchange {
+    char *text;
+    size_t len;
+    bool closed;
+};
+
+static int connect_local(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)fuzz.port)};
+    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+    if (fd >= 0 && connect(fd, (struct sockaddr *)&to, sizeof to) == 0)
+        return fd;
+    if (fd >= 0)
+        close(fd);
+    return -1;
+}
+
+/* Sends `len` bytes, shuts the connection for writing and reads all that
+ * comes back until the server closes (at most `seconds`). */
+static void exchange(const void *request, size_t len, double seconds, struct exchange *out)
+{
+    memset(out, 0, sizeof *out);
+    int fd = connect_local();
+    if (fd < 0)
+        abort(); /* the server stopped listening */
+    const char *p = request;
+    for (size_t sent = 0; sent < len;) {
+        ssize_t n = send(fd, p + sent, len - sent, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            break; /* refused early and closed: what it answered is read below */
+        sent += (size_t)n;
+    }
+    shutdown(fd, SHUT_WR);
+    size_t cap = 1 << 16;
+    out->text = malloc(cap);
+    if (out->text == NULL)
+        abort();
+    struct timespec start;
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    for (;;) {
+        struct timespec now;
+        clock_gettime(CLOCK_MONOTONIC, &now);
+        double left = seconds - ((double)(now.tv_sec - start.tv_sec) +
+                                 (double)(now.tv_nsec - start.tv_nsec) / 1e9);
+        if (left <= 0)
+            break;
+        struct pollfd poller = {.fd = fd, .events = POLLIN};
+        int ready = poll(&poller, 1, (int)(left * 1000) + 1);
+        if (ready < 0 && errno == EINTR)
+            continue;
+        if (ready <= 0)
+            break;
+        if (out->len + 4096 + 1 > cap) {
+            char *bigger = realloc(out->text, cap * 2);
+            if (bigger == NULL)
+                abort();
+            out->text = bigger;
+            cap *= 2;
+        }
+        ssize_t n = recv(fd, out->text + out->len, cap - out->len - 1, 0);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0) {
+            out->closed = true;
+            break;
+        }
+        out->len += (size_t)n;
+    }
+    out->text[out->len] = '\0';
+    close(fd);
+}
+
+/* A header's value in `head` (`head_len` bytes), copied into `out`. */
+static void header(const char *head, size_t head_len, const char *name, char *out, size_t size)
+{
+    size_t name_len = strlen(name);
+    out[0] = '\0';
+    for (const char *line = head; line < head + head_len;) {
+        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
+        if (end == NULL)
+            end = head + head_len;
+        if ((size_t)(end - line) > name_len + 1 && strncasecmp(line, name, name_len) == 0 &&
+            line[name_len] == ':') {
+            const char *v = line + name_len + 1;
+            while (v < end && *v == ' ')
+                v++;
+            size_t n = (size_t)(end - v);
+            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
+                n--;
+            if (n >= size)
+                n = size - 1;
+            memcpy(out, v, n);
+            out[n] = '\0';
+            return;
+        }
+        line = end + 1;
+    }
+}
+
+/* Whether the body of one answer is the problem or JSON it must be. */
+static bool body_ok(int status, const char *type, const char *body, size_t body_len)
+{
+    if (status >= 400) {
+        /* libmicrohttpd's own refusals, which no hook replaces. */
+        if (body_len >= 6 && strncmp(body, "<html>", 6) == 0)
+            return status == 400 || status == 413 || status == 414 || status == 431 ||
+                   status == 505;
+        json_t *problem = json_loadb(body, body_len, 0, NULL);
+        bool ok = strncmp(type, "application/problem+json", 24) == 0 &&
+                  json_is_string(json_object_get(problem, "code")) &&
+                  json_integer_value(json_object_get(problem, "status")) == status;
+        json_decref(problem);
+        return ok;
+    }
+    if (strncmp(type, "application/json", 16) != 0 || body_len == 0)
+        return true;
+    json_t *value = json_loadb(body, body_len, JSON_DECODE_ANY, NULL);
+    json_decref(value);
+    return value != NULL;
+}
+
+/*
+ * Checks every answer in the `len` bytes of `text` (pipelined requests get
+ * one each); aborts on a violation.
+ */
+static void check_answers(const char *text, size_t len)
+{
+    size_t at = 0;
+    while (at < len) {
+        const char *answer = text + at;
+        if (len - at < 12 || strncmp(answer, "HTTP/1.1 ", 9) != 0)
+            abort(); /* bytes that are no answer */
+        int status = atoi(answer + 9);
+        if (status < 100 || status > 599)
+            abort();
+        const char *end = strstr(answer, "\r\n\r\n");
+        if (end == NULL)
+            abort(); /* a head that never ends */
+        size_t head_len = (size_t)(end - answer);
+        char type[128], length[32];
+        header(answer, head_len, "Content-Type", type, sizeof type);
+        header(answer, head_len, "Content-Length", length, sizeof length);
+        const char *body = end + 4;
+        size_t available = len - (size_t)(body - text);
+        size_t body_len = length[0] != '\0' ? (size_t)strtoull(length, NULL, 10) : available;
+        /* A head followed at once by another answer, or by nothing, had
+         * no body: an answer to HEAD, or libmicrohttpd 0.9.75's head sent
+         * twice for a Content-Length that is not a number. No body of
+         * dsond's (JSON) nor of libmicrohttpd's (HTML) starts so. */
+        bool head_only = body_len > 0 && (available == 0 || strncmp(body, "HTTP/1.1 ", 9) == 0);
+        if (head_only) {
+            at = (size_t)(body - text);
+            continue;
+        }
+        if (body_len > available || !body_ok(status, type, body, body_len))
+            abort(); /* cut inside an answer, or a body that is not what it must be */
+        at = (size_t)(body - text) + body_len;
+    }
+}
+
+static void check_alive(void)
+{
+    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: f\r\n\r\n";
+    struct exchange e;
+    exchange(request, sizeof request - 1, 10.0, &e);
+    if (strncmp(e.text, "HTTP/1.1 200", 12) != 0)
+        abort();
+    free(e.text);
+}
+
+static void start_once(void)
+{
+    if (fuzz.started)
+        return;
+    fuzz.started = true;
+    snprintf(fuzz.dir, sizeof fuzz.dir, "%s/dsond-fuzz-http-XXXXXX",
+             access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp");
+    if (mkdtemp(fuzz.dir) == NULL)
+        abort();
+    snprintf(fuzz.db, sizeof fuzz.db, "%s/db.sqlite", fuzz.dir);
+    snprintf(fuzz.token_file, sizeof fuzz.token_file, "%s/token", fuzz.dir);
+    FILE *token = fopen(fuzz.token_file, "w");
+    if (token == NULL || fputs(FUZZ_TOKEN "\n", token) < 0 || fclose(token) != 0)
+        abort();
+    char *argv[] = {"dsond",
+                    "serve",
+                    "--listen",
+                    "127.0.0.1:0",
+                    "--db",
+                    fuzz.db,
+                    "--threads",
+                    "2",
+                    "--token-file",
+                    fuzz.token_file,
+                    "--max-body-bytes",
+                    "64K",
+                    "--max-inflated-bytes",
+                    "1M",
+                    "--max-json-values",
+                    "20000",
+                    "--max-nodes-per-file",
+                    "200",
+                    "--max-channels-per-request",
+                    "50",
+                    "--header-timeout",
+                    "5",
+                    "--query-timeout",
+                    "2",
+                    NULL};
+    int argc = (int)(sizeof argv / sizeof argv[0]) - 1;
+    if (config_load(&fuzz.config, argc, argv) != 0)
+        abort();
+    /* The server's log lines (fd 1) go nowhere; stdout (a replay's RESULT
+     * line) keeps the terminal. */
+    int keep = dup(STDOUT_FILENO), null = open("/dev/null", O_WRONLY | O_CLOEXEC);
+    FILE *out = keep >= 0 ? fdopen(keep, "w") : NULL;
+    if (out == NULL || null < 0 || dup2(null, STDOUT_FILENO) < 0)
+        abort();
+    close(null);
+    stdout = out;
+    struct err err;
+    err_init(&err);
+    if (http_start(&fuzz.config, &fuzz.server, &fuzz.port, &err) != 0) {
+        fprintf(stderr, "fuzz_http: http_start: %s %s\n", err.code, err.detail);
+        abort();
+    }
+    err_free(&err);
+    atexit(stop_server);
+    char request[1024];
+    int len = snprintf(request, sizeof request,
+                       "PUT /v1/files/data/fuzz/Fig.dsf HTTP/1.1\r\nHost: f\r\nAuthorization: "
+                       "Bearer " FUZZ_TOKEN "\r\nContent-Length: %zu\r\n\r\n%s",
+                       strlen(FUZZ_FIGURE), FUZZ_FIGURE);
+    struct exchange e;
+    exchange(request, (size_t)len, 10.0, &e);
+    if (strncmp(e.text, "HTTP/1.1 201", 12) != 0)
+        abort();
+    free(e.text);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    start_once();
+    struct exchange e;
+    exchange(data, size, 10.0, &e);
+    /* Answered and closed, or closed unanswered: never left hanging. */
+    if (!e.closed)
+        abort();
+    check_answers(e.text, e.len);
+    free(e.text);
+    check_alive();
+    return 0;
+}
