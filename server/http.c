@@ -1252,46 +1252,6 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 505, "http-version-not-supported", no_header,
                           "%.20s is not supported; dsond speaks HTTP/1.1 and HTTP/1.0", version);
     }
-    /* Header fields next: a name that is not a token may be a Content-Length
-     * that MHD did not take as one, so the body's framing comes after. */
-    struct header_check headers = {.head = method};
-    const union MHD_ConnectionInfo *head_size =
-        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
-    if (head_size != NULL && head_size->header_size <= HTTP_CONNECTION_MEMORY)
-        headers.head_end = method + head_size->header_size;
-    MHD_get_connection_values_n(connection, MHD_HEADER_KIND, check_header, &headers);
-    if (!headers.bad && !gap_is_clean(&headers, headers.head_end))
-        header_nul_found(&headers);
-    bool http11 = strcmp(version, MHD_HTTP_VERSION_1_1) == 0;
-    if (!headers.bad && (headers.hosts > 1 || (http11 && headers.hosts == 0))) {
-        /* RFC 9112 3.2: a server must answer 400 to either. */
-        snprintf(headers.field, sizeof headers.field, "Host");
-        snprintf(headers.detail, sizeof headers.detail,
-                 headers.hosts == 0 ? "an HTTP/1.1 request needs a Host header"
-                                    : "%u Host headers; a request has one at most",
-                 headers.hosts);
-        headers.bad = true;
-    }
-    if (!headers.bad && headers.authorizations > 1) {
-        /* Which one would be the credentials is anyone's guess. */
-        snprintf(headers.field, sizeof headers.field, "Authorization");
-        snprintf(headers.detail, sizeof headers.detail,
-                 "%u Authorization headers; a request has one at most",
-                 headers.authorizations);
-        headers.bad = true;
-    }
-    if (headers.bad) {
-        req->must_close = true;
-        struct err err;
-        err_init(&err);
-        err_set(&err, ERR_INVALID, "invalid-header", "%s", headers.detail);
-        if (headers.field[0] != '\0')
-            err_set_field(&err, headers.field);
-        struct api_reply reply = {0};
-        api_reply_error(&reply, &err);
-        err_free(&err);
-        return send_reply(connection, server, req, &reply, no_header);
-    }
     struct framing framing = {0};
     MHD_get_connection_values(connection, MHD_HEADER_KIND, collect_framing, &framing);
     /* Exactly what MHD decodes as chunked: one header, that one word. */
@@ -1338,6 +1298,49 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 431, "headers-too-large", no_header,
                           "the request line and headers have %zu bytes, past the limit of %d",
                           head->header_size, HTTP_HEAD_MAX);
+    }
+    /* The header fields, once the head is known to be within its bound (and
+     * so within the half of the connection memory that MHD parses it in
+     * place in, which the checks below rely on). A name that is not a token
+     * may be a Content-Length that MHD did not take for one: the body is not
+     * read before this answer. */
+    struct header_check headers = {.head = method};
+    const union MHD_ConnectionInfo *head_size =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    if (head_size != NULL && head_size->header_size <= HTTP_CONNECTION_MEMORY)
+        headers.head_end = method + head_size->header_size;
+    MHD_get_connection_values_n(connection, MHD_HEADER_KIND, check_header, &headers);
+    if (!headers.bad && !gap_is_clean(&headers, headers.head_end))
+        header_nul_found(&headers);
+    bool http11 = strcmp(version, MHD_HTTP_VERSION_1_1) == 0;
+    if (!headers.bad && (headers.hosts > 1 || (http11 && headers.hosts == 0))) {
+        /* RFC 9112 3.2: a server must answer 400 to either. */
+        snprintf(headers.field, sizeof headers.field, "Host");
+        snprintf(headers.detail, sizeof headers.detail,
+                 headers.hosts == 0 ? "an HTTP/1.1 request needs a Host header"
+                                    : "%u Host headers; a request has one at most",
+                 headers.hosts);
+        headers.bad = true;
+    }
+    if (!headers.bad && headers.authorizations > 1) {
+        /* Which one would be the credentials is anyone's guess. */
+        snprintf(headers.field, sizeof headers.field, "Authorization");
+        snprintf(headers.detail, sizeof headers.detail,
+                 "%u Authorization headers; a request has one at most",
+                 headers.authorizations);
+        headers.bad = true;
+    }
+    if (headers.bad) {
+        req->must_close = true;
+        struct err err;
+        err_init(&err);
+        err_set(&err, ERR_INVALID, "invalid-header", "%s", headers.detail);
+        if (headers.field[0] != '\0')
+            err_set_field(&err, headers.field);
+        struct api_reply reply = {0};
+        api_reply_error(&reply, &err);
+        err_free(&err);
+        return send_reply(connection, server, req, &reply, no_header);
     }
     /* A NUL in the URL (raw, or %00 that MHD decodes in place) would cut
      * the path or an argument short, "/healthz\0/x" being served as
