@@ -6,7 +6,10 @@
  * What every request goes through lives here too, driven by the route
  * table's flags: the bearer token of writes, ETags and If-None-Match of the
  * answers that have them, the request counters of /metrics, the in-flight
- * count that a graceful stop waits for, and one log line per request.
+ * count that a graceful stop waits for, and one log line per request; and
+ * what browsers and clients negotiate: Host and Origin (access.c), OPTIONS
+ * and CORS headers, Accept, the coding of answers (negotiate.c, compress.c)
+ * and the type and coding of write bodies.
  *
  * So do the HTTP-level refusals. libmicrohttpd 0.9.75 answers malformed
  * requests itself, with HTML bodies and no hook to replace them, so what
@@ -42,6 +45,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "access.h"
 #include "api.h"
 #include "api_files.h"
 #include "api_health.h"
@@ -50,9 +54,11 @@
 #include "api_scan.h"
 #include "api_transforms.h"
 #include "cache.h"
+#include "compress.h"
 #include "conns.h"
 #include "log.h"
 #include "metrics.h"
+#include "negotiate.h"
 #include "roots.h"
 #include "scan.h"
 #include "rig_cache.h"
@@ -76,6 +82,10 @@
  * GET /healthz 200) rather than left in the listen queue: an eighth more,
  * at least 16. */
 #define HTTP_OVERFLOW_SLOTS(max) ((max) / 8 > 16 ? (max) / 8 : 16u)
+/* Answers shorter than this go uncompressed whatever the client accepts:
+ * a gzip header and trailer are 18 bytes, and below a kilobyte a
+ * compressed answer still takes one packet. */
+#define HTTP_COMPRESS_MIN_BYTES 1024
 
 typedef void (*route_handler)(const struct api_request *, struct api_reply *);
 
@@ -123,6 +133,7 @@ struct http_server {
     struct MHD_Daemon *daemon;
     const struct config *config;
     struct conns *conns;       /* every connection's deadline (conns.c) */
+    struct access *access;     /* Host, Origin and CORS (access.c) */
     struct cache *writer;
     pthread_mutex_t writer_lock;
     struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
@@ -190,6 +201,11 @@ struct http_request {
     bool too_large;
     bool answered;
     bool authorized;        /* got past the token check (always, for reads) */
+    char *accept_encoding;  /* every Accept-Encoding line joined, or NULL */
+    const char *origin;     /* the Origin to answer with CORS headers, or NULL (MHD's copy) */
+    bool options;           /* an OPTIONS request, answered with `allowed` after its body */
+    char allowed[64];
+    enum access_origin from;
     unsigned status;
     size_t bytes_out;
 };
@@ -429,79 +445,47 @@ static bool request_id_is_sane(const char *id)
     return true;
 }
 
-static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
+/* Request ids: 64 random bits drawn once per process, then a counter.
+ * Uniqueness, not secrecy, is what a request id needs, and reading
+ * /dev/urandom for each request cost three system calls a request. */
+static pthread_once_t request_id_once = PTHREAD_ONCE_INIT;
+static uint64_t request_id_prefix;
+static _Atomic uint64_t request_id_counter;
+
+static void draw_request_id_prefix(void)
 {
-    unsigned char bytes[16];
+    unsigned char bytes[8];
     int fd = open("/dev/urandom", O_RDONLY | O_CLOEXEC);
     ssize_t got = fd >= 0 ? read(fd, bytes, sizeof bytes) : -1;
     if (fd >= 0)
         close(fd);
-    if (got != (ssize_t)sizeof bytes) {
-        /* Uniqueness, not secrecy, is what a request id needs. */
+    uint64_t prefix = 0;
+    if (got == (ssize_t)sizeof bytes) {
+        memcpy(&prefix, bytes, sizeof prefix);
+    } else {
         struct timespec now;
         clock_gettime(CLOCK_REALTIME, &now);
-        unsigned long long seed = (unsigned long long)now.tv_nsec ^ ((unsigned long long)now.tv_sec << 20) ^ (unsigned long long)getpid();
-        for (size_t i = 0; i < sizeof bytes; i++) {
-            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
-            bytes[i] = (unsigned char)(seed >> 56);
-        }
+        prefix = ((uint64_t)now.tv_nsec ^ ((uint64_t)now.tv_sec << 20) ^ (uint64_t)getpid()) *
+                 6364136223846793005ull;
     }
-    for (size_t i = 0; i < sizeof bytes; i++)
-        snprintf(out + i * 2, 3, "%02x", bytes[i]);
+    request_id_prefix = prefix;
 }
 
-/*
- * Whether an If-None-Match value (a list of entity tags, or "*") matches
- * the tag whose opaque part is `hex`. Comparison is weak, as RFC 9110 wants
- * for If-None-Match: W/"x" matches "x". Unquoted tags, which some clients
- * send, are compared as they are.
- */
-static bool etag_list_matches(const char *list, const char *hex)
+static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
 {
-    size_t hex_len = strlen(hex);
-    const char *p = list;
-    for (;;) {
-        while (*p == ' ' || *p == '\t' || *p == ',')
-            p++;
-        if (*p == '\0')
-            return false;
-        if (*p == '*')
-            return true;
-        if (p[0] == 'W' && p[1] == '/')
-            p += 2;
-        const char *start, *end;
-        if (*p == '"') {
-            start = ++p;
-            end = strchr(start, '"');
-            if (end == NULL)
-                return false;
-            p = end + 1;
-        } else {
-            start = p;
-            while (*p != '\0' && *p != ',' && *p != ' ' && *p != '\t')
-                p++;
-            end = p;
-        }
-        if ((size_t)(end - start) == hex_len && memcmp(start, hex, hex_len) == 0)
-            return true;
-    }
-}
-
-struct etag_check {
-    const char *hex;
-    bool matched;
-};
-
-static enum MHD_Result check_if_none_match(void *cls, enum MHD_ValueKind kind, const char *key,
-                                           const char *value)
-{
-    struct etag_check *check = cls;
-    (void)kind;
-    /* Every If-None-Match header counts, as if they were one list. */
-    if (key != NULL && value != NULL && strcasecmp(key, MHD_HTTP_HEADER_IF_NONE_MATCH) == 0 &&
-        etag_list_matches(value, check->hex))
-        check->matched = true;
-    return MHD_YES;
+    static const char hex[] = "0123456789abcdef";
+    pthread_once(&request_id_once, draw_request_id_prefix);
+    /* The counter is mixed so that consecutive ids do not look alike
+     * (a bijection of 64 bits: ids stay unique). */
+    uint64_t n = atomic_fetch_add_explicit(&request_id_counter, 1, memory_order_relaxed);
+    n ^= n >> 31;
+    n *= 0x7fb5d329728ea185ull;
+    n ^= n >> 27;
+    uint64_t halves[2] = {request_id_prefix, n};
+    for (int h = 0; h < 2; h++)
+        for (int i = 0; i < 16; i++)
+            out[h * 16 + i] = hex[(halves[h] >> (60 - 4 * i)) & 15];
+    out[32] = '\0';
 }
 
 /* Logs an upload's outcome: what was stored, or why it was refused. */
@@ -532,6 +516,62 @@ struct extra_header {
     const char *value;
 };
 
+/* Every value of request header `name`, joined with ", " as RFC 9110
+ * allows for lists (new), or NULL when there is none or no memory. */
+static char *header_joined(struct MHD_Connection *connection, const char *name);
+
+/*
+ * What every answer carries: its request id, no-cache, Vary (the coding of
+ * any answer depends on Accept-Encoding, and with --cors-origin its headers
+ * on Origin), CORS headers for a listed origin, and Connection: close while
+ * draining or after a refused framing.
+ */
+static void add_common_headers(struct MHD_Response *response, struct http_server *server,
+                               const struct http_request *req)
+{
+    MHD_add_response_header(response, "X-Request-ID", req->request_id);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    bool cors = access_has_cors(server->access);
+    MHD_add_response_header(response, MHD_HTTP_HEADER_VARY,
+                            cors ? "Accept-Encoding, Origin" : "Accept-Encoding");
+    if (req->origin != NULL) {
+        MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, req->origin);
+        MHD_add_response_header(response, "Access-Control-Expose-Headers", ACCESS_EXPOSE_HEADERS);
+    }
+    /* While draining, keep-alive clients are told to go elsewhere; after
+     * a refused framing nothing more can be read from the connection. */
+    if (atomic_load(&server->draining) || req->must_close)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+}
+
+/*
+ * `*text` (owned, `*len` bytes) in the content coding the request accepts:
+ * replaced by its compressed bytes, and the coding returned, when the
+ * client takes gzip or deflate and the text is long enough; else left as
+ * it is (also when memory runs out) and identity returned.
+ */
+static enum negotiate_coding choose_coding(const struct http_request *req, size_t len)
+{
+    enum negotiate_coding coding =
+        negotiate_coding(req->accept_encoding, len >= HTTP_COMPRESS_MIN_BYTES);
+    /* NONE was refused 406 before the request ran; an answer that is
+     * sent anyway (a refusal) goes as it is. */
+    return coding == NEGOTIATE_NONE || len == 0 ? NEGOTIATE_IDENTITY : coding;
+}
+
+static enum negotiate_coding encode_text(enum negotiate_coding coding, char **text, size_t *len)
+{
+    char *compressed = NULL;
+    size_t compressed_len = 0;
+    if (coding == NEGOTIATE_IDENTITY ||
+        compress_body(coding == NEGOTIATE_GZIP, *text, *len, &compressed, &compressed_len) != 0)
+        return NEGOTIATE_IDENTITY;
+    free(*text);
+    *text = compressed;
+    *len = compressed_len;
+    return coding;
+}
+
 static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http_server *server,
                                   struct http_request *req, struct api_reply *reply,
                                   struct extra_header extra)
@@ -539,7 +579,8 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     char *text = NULL;
     size_t len = 0;
     unsigned status = reply->status;
-    char etag[68] = "";
+    char etag[80] = "";
+    char hex[65] = "";
     if (reply->is_problem && reply->body != NULL)
         json_object_set_new(reply->body, "request_id", json_string(req->request_id));
     if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
@@ -555,39 +596,47 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         len = reply->text_len;
         reply->text = NULL;
     } else if (reply->body != NULL) {
-        text = json_dumps(reply->body, JSON_COMPACT | JSON_REAL_PRECISION(17));
-        if (text != NULL) {
-            len = strlen(text);
-            /* One answer per line reads better in a terminal; json_dumps
-             * gives no spare byte, so grow by one. */
-            char *with_newline = realloc(text, len + 2);
-            if (with_newline != NULL) {
-                text = with_newline;
-                text[len++] = '\n';
-                text[len] = '\0';
-            }
-        }
+        text = api_json_text(reply->body, &len);
     }
+    enum negotiate_coding coding = text != NULL ? choose_coding(req, len) : NEGOTIATE_IDENTITY;
+    const char *suffix = coding == NEGOTIATE_GZIP      ? "-gzip"
+                         : coding == NEGOTIATE_DEFLATE ? "-deflate"
+                                                       : "";
     if (text != NULL && status == 200 && !reply->is_problem && req->route != NULL &&
         (req->route->flags & ROUTE_ETAG)) {
         /* The tag is the hash of the very bytes sent (equal answers, equal
          * tags), unless core gave one: a transform answer's is the hash of
-         * its inputs, which names the same bytes without hashing 100 KB. */
-        struct etag_check check = {NULL, false};
-        char hex[65];
+         * its inputs, which names the same bytes without hashing 100 KB.
+         * Each coding is a representation of its own, with a tag of its
+         * own (RFC 9110 8.8.3): the coding's name after the hash. */
         if (reply->tag[0] != '\0')
             memcpy(hex, reply->tag, sizeof hex);
         else
             sha256_hex(text, len, hex);
-        snprintf(etag, sizeof etag, "\"%s\"", hex);
-        check.hex = hex;
-        MHD_get_connection_values(connection, MHD_HEADER_KIND, check_if_none_match, &check);
-        if (check.matched) {
+        snprintf(etag, sizeof etag, "\"%s%s\"", hex, suffix);
+        char tag[80];
+        snprintf(tag, sizeof tag, "%s%s", hex, suffix);
+        char *if_none_match = header_joined(connection, MHD_HTTP_HEADER_IF_NONE_MATCH);
+        bool matched = if_none_match != NULL && (negotiate_etag_is_any(if_none_match) ||
+                                                 negotiate_etag_listed(if_none_match, tag, true));
+        free(if_none_match);
+        if (matched) {
             free(text);
             text = NULL;
             len = 0;
             status = 304;
         }
+    } else if (req->route != NULL && (req->route->flags & ROUTE_WRITE) && status >= 200 &&
+               status < 300 && reply->tag[0] != '\0') {
+        /* A write's tag is the stored file's, what If-Match compares. */
+        snprintf(etag, sizeof etag, "\"%s\"", reply->tag);
+    }
+    if (text != NULL && coding != NEGOTIATE_IDENTITY &&
+        encode_text(coding, &text, &len) == NEGOTIATE_IDENTITY) {
+        /* No memory to compress: the identity representation, and its tag. */
+        coding = NEGOTIATE_IDENTITY;
+        if (hex[0] != '\0')
+            snprintf(etag, sizeof etag, "\"%s\"", hex);
     }
     struct MHD_Response *response =
         text != NULL ? MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE)
@@ -600,16 +649,16 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
                                 reply->is_problem ? "application/problem+json"
                                                   : "application/json");
-    MHD_add_response_header(response, "X-Request-ID", req->request_id);
-    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
+    if (text != NULL && coding != NEGOTIATE_IDENTITY)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
+                                negotiate_coding_name(coding));
     if (etag[0] != '\0')
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
+    if (reply->location != NULL && status == 201)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_LOCATION, reply->location);
     if (extra.name != NULL)
         MHD_add_response_header(response, extra.name, extra.value);
-    /* While draining, keep-alive clients are told to go elsewhere; after
-     * a refused framing nothing more can be read from the connection. */
-    if (atomic_load(&server->draining) || req->must_close)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    add_common_headers(response, server, req);
     enum MHD_Result result = MHD_queue_response(connection, status, response);
     MHD_destroy_response(response);
     req->answered = true;
@@ -617,6 +666,8 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     req->bytes_out = len;
     json_decref(reply->body);
     reply->body = NULL;
+    free(reply->location);
+    reply->location = NULL;
     return result;
 }
 
@@ -680,7 +731,128 @@ static const struct route *find_route(const char *path, const char *method, char
         if (method_matches && found == NULL)
             found = r;
     }
+    /* Every path answers OPTIONS itself (send_options). */
+    if (*path_route != NULL)
+        strncat(allowed, ", OPTIONS", allowed_size - strlen(allowed) - 1);
     return found;
+}
+
+/* The media type a route answers with, which Accept must allow (406). */
+static const char *route_media_type(const struct route *route)
+{
+    if (route->flags & ROUTE_METRICS)
+        return "text/plain";
+    return "application/json";
+}
+
+/* What OPTIONS * (the server as a whole) allows: every method of the table. */
+static void all_methods(char *allowed, size_t allowed_size)
+{
+    static const char *const order[] = {"GET", "HEAD", "POST", "PUT", "DELETE", NULL};
+    allowed[0] = '\0';
+    for (int m = 0; order[m] != NULL; m++) {
+        bool used = strcmp(order[m], "HEAD") == 0;
+        for (size_t i = 0; i < ROUTE_COUNT && !used; i++)
+            used = strcmp(routes[i].method, order[m]) == 0;
+        if (!used)
+            continue;
+        if (allowed[0] != '\0')
+            strncat(allowed, ", ", allowed_size - strlen(allowed) - 1);
+        strncat(allowed, order[m], allowed_size - strlen(allowed) - 1);
+    }
+    strncat(allowed, ", OPTIONS", allowed_size - strlen(allowed) - 1);
+}
+
+struct joined {
+    const char *name;
+    char *text;
+    bool failed;
+};
+
+static enum MHD_Result join_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                   const char *value)
+{
+    struct joined *j = cls;
+    (void)kind;
+    if (key == NULL || value == NULL || strcasecmp(key, j->name) != 0 || j->failed)
+        return MHD_YES;
+    size_t had = j->text != NULL ? strlen(j->text) : 0, add = strlen(value);
+    char *bigger = realloc(j->text, had + add + 3);
+    if (bigger == NULL) {
+        j->failed = true;
+        return MHD_NO;
+    }
+    if (had > 0) {
+        memcpy(bigger + had, ", ", 2);
+        had += 2;
+    }
+    memcpy(bigger + had, value, add + 1);
+    j->text = bigger;
+    return MHD_YES;
+}
+
+static char *header_joined(struct MHD_Connection *connection, const char *name)
+{
+    struct joined j = {name, NULL, false};
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, join_header, &j);
+    if (j.failed) {
+        free(j.text);
+        return NULL;
+    }
+    return j.text;
+}
+
+char *api_header(const struct api_request *request, const char *name)
+{
+    return header_joined(request->connection, name);
+}
+
+static enum MHD_Result count_host(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value)
+{
+    unsigned *count = cls;
+    (void)kind;
+    (void)value;
+    if (key != NULL && strcasecmp(key, MHD_HTTP_HEADER_HOST) == 0)
+        (*count)++;
+    return MHD_YES;
+}
+
+/*
+ * OPTIONS on a path dsond has (or on "*"): 204 with Allow. A browser's
+ * preflight (Origin and Access-Control-Request-Method) from a
+ * --cors-origin also gets what it may send: methods, headers, how long to
+ * remember; from any other origin it is refused, 403 origin-not-allowed,
+ * which the browser then reports to the page.
+ */
+static enum MHD_Result send_options(struct MHD_Connection *connection, struct http_server *server,
+                                    struct http_request *req, const char *allowed,
+                                    enum access_origin from)
+{
+    bool preflight = from != ACCESS_NO_ORIGIN &&
+                     MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
+                                                 "Access-Control-Request-Method") != NULL;
+    if (preflight && from == ACCESS_ORIGIN_FOREIGN)
+        return send_error(connection, server, req, 403, "origin-not-allowed",
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
+                          "pages of this origin may not call dsond; an operator allows one with "
+                          "--cors-origin ORIGIN");
+    struct MHD_Response *response =
+        MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    if (response == NULL)
+        return MHD_NO;
+    MHD_add_response_header(response, MHD_HTTP_HEADER_ALLOW, allowed);
+    if (preflight && req->origin != NULL) {
+        MHD_add_response_header(response, "Access-Control-Allow-Methods", allowed);
+        MHD_add_response_header(response, "Access-Control-Allow-Headers", ACCESS_ALLOW_HEADERS);
+        MHD_add_response_header(response, "Access-Control-Max-Age", ACCESS_MAX_AGE);
+    }
+    add_common_headers(response, server, req);
+    enum MHD_Result result = MHD_queue_response(connection, 204, response);
+    MHD_destroy_response(response);
+    req->answered = true;
+    req->status = 204;
+    return result;
 }
 
 /*
@@ -811,6 +983,8 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     if (text == NULL)
         return send_error(connection, server, req, 500, "out-of-memory", no_header,
                           "cannot render the metrics");
+    /* Prometheus asks for gzip; a scrape of every route is some 40 KB. */
+    enum negotiate_coding coding = encode_text(choose_coding(req, len), &text, &len);
     struct MHD_Response *response =
         MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE);
     if (response == NULL) {
@@ -818,10 +992,10 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
         return MHD_NO;
     }
     MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
-    MHD_add_response_header(response, "X-Request-ID", req->request_id);
-    MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
-    if (atomic_load(&server->draining) || req->must_close)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_CONNECTION, "close");
+    if (coding != NEGOTIATE_IDENTITY)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
+                                negotiate_coding_name(coding));
+    add_common_headers(response, server, req);
     enum MHD_Result result = MHD_queue_response(connection, 200, response);
     MHD_destroy_response(response);
     req->answered = true;
@@ -830,13 +1004,15 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     return result;
 }
 
-static void dispatch(struct http_server *server, struct MHD_Connection *connection,
-                     struct http_request *req, struct api_reply *reply)
+/* What a handler sees of `req` (its body as far as it has come). */
+static struct api_request handler_request(struct http_server *server,
+                                          struct MHD_Connection *connection,
+                                          const struct http_request *req)
 {
     const char *subpath = "";
     if (req->route->match == ROUTE_PREFIX)
         subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
-    struct api_request request = {
+    return (struct api_request){
         .method = req->method,
         .path = req->path,
         .subpath = subpath,
@@ -846,6 +1022,12 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         .server = server,
         .connection = connection,
     };
+}
+
+static void dispatch(struct http_server *server, struct MHD_Connection *connection,
+                     struct http_request *req, struct api_reply *reply)
+{
+    struct api_request request = handler_request(server, connection, req);
     req->route->handler(&request, reply);
     if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
         atomic_fetch_add(&server->write_epoch, 1);
@@ -1312,14 +1494,14 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     MHD_get_connection_values_n(connection, MHD_HEADER_KIND, check_header, &headers);
     if (!headers.bad && !gap_is_clean(&headers, headers.head_end))
         header_nul_found(&headers);
-    bool http11 = strcmp(version, MHD_HTTP_VERSION_1_1) == 0;
-    if (!headers.bad && (headers.hosts > 1 || (http11 && headers.hosts == 0))) {
-        /* RFC 9112 3.2: a server must answer 400 to either. */
+    const char *header_code = "invalid-header";
+    if (!headers.bad && headers.hosts == 0 && strcmp(version, MHD_HTTP_VERSION_1_1) == 0) {
+        /* RFC 9112 3.2: a server must answer 400 (two are the Host check's,
+         * below). */
+        header_code = "invalid-host";
         snprintf(headers.field, sizeof headers.field, "Host");
         snprintf(headers.detail, sizeof headers.detail,
-                 headers.hosts == 0 ? "an HTTP/1.1 request needs a Host header"
-                                    : "%u Host headers; a request has one at most",
-                 headers.hosts);
+                 "an HTTP/1.1 request needs a Host header");
         headers.bad = true;
     }
     if (!headers.bad && headers.authorizations > 1) {
@@ -1334,7 +1516,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         req->must_close = true;
         struct err err;
         err_init(&err);
-        err_set(&err, ERR_INVALID, "invalid-header", "%s", headers.detail);
+        err_set(&err, ERR_INVALID, header_code, "%s", headers.detail);
         if (headers.field[0] != '\0')
             err_set_field(&err, headers.field);
         struct api_reply reply = {0};
@@ -1375,6 +1557,50 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                               "a moment",
                               server->config->max_connections);
     }
+    /* Before anything is looked up: a name that is not dsond's may be a
+     * web page's own, pointed at this address (access.h). */
+    const char *host =
+        MHD_lookup_connection_value(connection, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
+    unsigned hosts = 0;
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, count_host, &hosts);
+    if (hosts > 1)
+        return send_error(connection, server, req, 400, "invalid-host", no_header,
+                          "the request has %u Host headers; it may have one", hosts);
+    enum access_host host_verdict = access_check_host(server->access, host);
+    if (host_verdict == ACCESS_HOST_INVALID)
+        return send_error(connection, server, req, 400, "invalid-host", no_header,
+                          "Host \"%.200s\" is not a host name or IP address with an optional "
+                          "port",
+                          host);
+    if (host_verdict == ACCESS_HOST_UNKNOWN)
+        return send_error(connection, server, req, 421, "misdirected-host", no_header,
+                          "dsond does not answer to the name \"%.200s\" (Host); it answers to "
+                          "its --listen address, localhost and loopback addresses, and the names "
+                          "given with --allowed-host",
+                          host);
+    const char *origin = MHD_lookup_connection_value(connection, MHD_HEADER_KIND, "Origin");
+    enum access_origin from = access_check_origin(server->access, origin, host);
+    if (from == ACCESS_ORIGIN_LISTED)
+        req->origin = origin;
+    /* OPTIONS is answered once its (empty) body is read, unlike the
+     * refusals here: an answer queued before then closes the connection,
+     * and browsers send a preflight before many requests. */
+    bool any = strcmp(req->path, "*") == 0;
+    if (strcmp(method, "OPTIONS") == 0 && (any || path_route != NULL)) {
+        if (any)
+            all_methods(allowed, sizeof allowed);
+        snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
+        req->options = true;
+        req->from = from;
+        /* A body, which OPTIONS may have and nothing reads, still keeps to
+         * the body deadline. */
+        req->body_expected =
+            chunked || (framing.lengths > 0 && strtoull(framing.length, NULL, 10) > 0);
+        if (req->body_expected && req->conn != NULL)
+            conn_expect_body(server->conns, req->conn, req->route_name, req->method,
+                             req->request_id);
+        return MHD_YES;
+    }
     if (path_route == NULL)
         return send_error(connection, server, req, 404, "route-not-found", no_header,
                           "no route %.200s; see GET / for the routes", req->path);
@@ -1384,6 +1610,29 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "%s is not allowed on %.200s; allowed: %s", method, req->path,
                           allowed);
     req->route_name = req->route->name;
+    /* What the client can take: the route's media type, and a coding. */
+    const char *produces = route_media_type(req->route);
+    char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);
+    bool acceptable = negotiate_accepts_type(accept, produces);
+    free(accept);
+    if (!acceptable)
+        return send_error(connection, server, req, 406, "not-acceptable", no_header,
+                          "%s %s answers %s, which the Accept header excludes", method,
+                          req->route->name, produces);
+    req->accept_encoding = header_joined(connection, MHD_HTTP_HEADER_ACCEPT_ENCODING);
+    if (req->accept_encoding != NULL &&
+        negotiate_coding(req->accept_encoding, true) == NEGOTIATE_NONE)
+        return send_error(connection, server, req, 406, "not-acceptable", no_header,
+                          "Accept-Encoding \"%.200s\" refuses identity and allows neither gzip "
+                          "nor deflate, the codings dsond has",
+                          req->accept_encoding);
+    /* A browser's write from a page of another origin, which the page could
+     * send without asking (a form, a fetch without preflight). */
+    if ((req->route->flags & ROUTE_WRITE) && from == ACCESS_ORIGIN_FOREIGN)
+        return send_error(connection, server, req, 403, "origin-not-allowed", no_header,
+                          "%s %s changes the cache, and pages of origin \"%.200s\" may not; "
+                          "an operator allows one with --cors-origin ORIGIN",
+                          method, req->route->name, origin);
     /* Before the body is read: a write without the token goes no further. */
     unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
     if (denied == 401)
@@ -1397,6 +1646,27 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 403, "forbidden", no_header,
                           "the bearer token is not the one this server was given");
     req->authorized = true;
+    /* A write's body is one of the upload kinds: never what a web form or a
+     * request without preflight sends (urlencoded, multipart, text/plain).
+     * Without Content-Type (curl -T) the bytes say what it is. */
+    const char *type =
+        MHD_lookup_connection_value(connection, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
+    if ((req->route->flags & ROUTE_WRITE) && type != NULL && !negotiate_upload_type(type))
+        return send_error(connection, server, req, 415, "unsupported-media-type", no_header,
+                          "%s %s takes a body of type %s (or none named), not \"%.100s\"", method,
+                          req->route->name, NEGOTIATE_UPLOAD_TYPES, type);
+    char *coding = header_joined(connection, MHD_HTTP_HEADER_CONTENT_ENCODING);
+    bool readable = coding == NULL || negotiate_request_coding(coding);
+    if (!readable) {
+        enum MHD_Result refused = send_error(
+            connection, server, req, 415, "unsupported-content-encoding", no_header,
+            "Content-Encoding \"%.100s\": dsond reads bodies as they are, gzip or deflate "
+            "(zlib), in one coding",
+            coding);
+        free(coding);
+        return refused;
+    }
+    free(coding);
     /* An upload without either header has no body by definition (RFC 9112
      * 6.3): most likely a client that forgot it, or one that means to send
      * it until it closes, which HTTP/1.1 requests cannot do. */
@@ -1415,6 +1685,15 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                               "Content-Length %llu is past the limit of %zu bytes "
                               "(max_body_bytes)",
                               declared, server->config->limits.body_bytes);
+    }
+    /* A conditional upload whose condition fails already is refused before
+     * its body comes (with Expect: 100-continue, none is sent); the write
+     * decides again, under the writer, once the body is in. */
+    if (req->route->handler == api_files_put) {
+        struct api_request request = handler_request(server, connection, req);
+        struct api_reply reply = {0};
+        if (api_files_put_precheck(&request, &reply) != 0)
+            return send_reply(connection, server, req, &reply, no_header);
     }
     req->body_expected = chunked || declared > 0;
     if (req->body_expected && req->conn != NULL)
@@ -1448,7 +1727,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         /* Too slow a body is cut by the sweeper (408), which answered it. */
         if (req->conn != NULL && !conn_body(server->conns, req->conn, chunk))
             return MHD_NO;
-        if (req->answered || req->too_large)
+        if (req->answered || req->too_large || req->options)
             return MHD_YES;
         if (req->body_len + chunk > server->config->limits.body_bytes) {
             req->too_large = true;
@@ -1482,6 +1761,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
         return send_error(connection, server, req, 413, "body-too-large", no_header,
                           "the body is past the limit of %zu bytes (max_body_bytes)",
                           server->config->limits.body_bytes);
+    if (req->options)
+        return send_options(connection, server, req, req->allowed, req->from);
     if (req->route->flags & ROUTE_METRICS)
         return send_metrics(connection, server, req);
     struct api_reply reply = {0};
@@ -1534,6 +1815,7 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     }
     if (req->in_flight)
         atomic_fetch_sub(&server->in_flight, 1);
+    free(req->accept_encoding);
     free(req->body);
     free(req->path);
     free(req);
@@ -1754,6 +2036,8 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                 config->listen_host);
         goto fail;
     }
+    if (access_new(config, is_loopback(&address), &server->access, err) != 0)
+        goto fail;
     if (config->token != NULL) {
         struct sha256 ctx;
         sha256_init(&ctx);
@@ -1923,6 +2207,7 @@ void http_stop(struct http_server *server)
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
     roots_free(server->roots);
+    access_free(server->access);
     json_decref(server->scan_report);
     metrics_free(server->metrics);
     pthread_mutex_destroy(&server->stats_lock);

@@ -123,7 +123,7 @@ static char *gen_too_many_channels(size_t *len);
 static char *gen_long_asset_id(size_t *len);
 static char *gen_long_parent(size_t *len);
 static char *gen_long_figure(size_t *len);
-static char *gen_transforms_gzip(size_t *len);
+static char *gen_transforms_truncated_gzip(size_t *len);
 static char *gen_put_long_path(size_t *len);
 static char *gen_get_long_path(size_t *len);
 static char *gen_delete_long_path(size_t *len);
@@ -156,23 +156,23 @@ static const struct line lines[] = {
     {"a PUT path with %2F..", "PUT", T("/v1/files/data/x%2F..%2F..%2F..%2Fy.dsf"), NULL, BODY(GOOD_DOC), 400, "path-escape"},
     {"a DELETE path with ..", "DELETE", T("/v1/files/data/../x.dsf"), NULL, NOBODY, 400, "path-escape"},
     {"backslashes with ..", "GET", T("/v1/files/data\\..\\..\\x.dsf"), NULL, NOBODY, 400, "path-escape"},
-    {"a space in the target", RAW("GET /heal thz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a CR in the target", RAW("GET /heal\rthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a control byte in the target", RAW("GET /v1/files/data/\x01.dsf HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a DEL byte in the query", RAW("GET /healthz?a=\x7f HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a space in the target", RAW("GET /heal thz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a CR in the target", RAW("GET /heal\rthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a control byte in the target", RAW("GET /v1/files/data/\x01.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a DEL byte in the query", RAW("GET /healthz?a=\x7f HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
 
     /* ---- NUL bytes ---- */
-    {"a raw NUL in the path", RAW("GET /healthz\0/x HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a raw NUL before a file path", RAW("GET /v1/files\0/data/dsond/Test/Keys.dsf HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a raw NUL in a query value", RAW("GET /healthz?a=\0b HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a raw NUL in the path", RAW("GET /healthz\0/x HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a raw NUL before a file path", RAW("GET /v1/files\0/data/dsond/Test/Keys.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a raw NUL in a query value", RAW("GET /healthz?a=\0b HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
     {"%00 in the path", "GET", T("/healthz%00/x"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a query value", "GET", T("/healthz?x=%00"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a query name", "GET", T("/healthz?a%00b=1"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a PUT path", "PUT", T(BAD_URL "%00.txt"), NULL, BODY(GOOD_DOC), 400, "invalid-path"},
     {"%00 after a channel value", "GET", T(TX "&hip%3Frotation%2Fz=90%00"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a node URI", "GET", T("/v1/nodes?uri=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23hip%00"), NULL, NOBODY, 400, "invalid-path"},
-    {"a NUL in a header value", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note: a\0b\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a NUL after the bearer token", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" "Authorization: Bearer " TOKEN "\0junk\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in a header value", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\0b\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL after the bearer token", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" "Authorization: Bearer " TOKEN "\0junk\r\n\r\n"), 400, "invalid-header"},
     {"a NUL in a plain body", "PUT", T(BAD_URL), NULL, BODY("{\"file_version\":\0\"0.6.0.0\"}"), 400, "unsupported-encoding"},
     {"\\u0000 in a node id", "PUT", T(BAD_URL), NULL, BODY(DOC("[{\"id\":\"a\\u0000b\"}]")), 400, "invalid-json"},
     {"\\u0000 in a transform figure", "POST", T("/v1/transforms"), NULL, BODY("{\"figure\":\"" KEYS_PATH "#Fig\\u0000\"}"), 400, "invalid-json"},
@@ -204,7 +204,7 @@ static const struct line lines[] = {
     {"a sequence cut short", "PUT", T("/v1/files/d/%e2%82.dsf"), NULL, BODY(GOOD_DOC), 400, "invalid-utf8"},
     {"a stray continuation byte", "PUT", T("/v1/files/d/%80.dsf"), NULL, BODY(GOOD_DOC), 400, "invalid-utf8"},
     {"DELETE of a path with %ff", "DELETE", T("/v1/files/d/%ff.dsf"), NULL, NOBODY, 400, "invalid-utf8"},
-    {"a raw 0xff byte in a path", RAW("GET /v1/files/d/\xff.dsf HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n"), 400, "invalid-utf8"},
+    {"a raw 0xff byte in a path", RAW("GET /v1/files/d/\xff.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-utf8"},
     {"the nodes of a path with %ff", "GET", T("/v1/files/d/%ff.dsf/nodes"), NULL, NOBODY, 400, "invalid-utf8"},
     {"a query name with %ff", "GET", T(TX "&%ff=5"), NULL, NOBODY, 400, "invalid-utf8"},
     {"a channel value with %ff", "GET", T(TX "&hip%3Frotation%2Fx=%ff"), NULL, NOBODY, 400, "invalid-utf8"},
@@ -226,8 +226,8 @@ static const struct line lines[] = {
     {"a node cursor 0x1", "GET", T(KEYS_URL "/nodes?cursor=0x1"), NULL, NOBODY, 400, "invalid-parameter"},
     {"a hex number in a document", "PUT", T(BAD_URL), NULL, BODY(DOC("[{\"id\":\"a\",\"translation\":[{\"id\":\"x\",\"value\":0x10}]}]")), 400, "invalid-json"},
     {"a hex number in a POST query", "POST", T("/v1/transforms"), NULL, BODY("{" KEYS_FIG ",\"channels\":{\"hip?rotation/x\":0x10}}"), 400, "invalid-json"},
-    {"Content-Length: 0x10", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length", KNOWN_MHD},
-    {"a chunk size 0x5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
+    {"Content-Length: 0x10", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length", KNOWN_MHD},
+    {"a chunk size 0x5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
     {"a channel value +1", "GET", T(TX "&hip%3Frotation%2Fx=%2B1"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value .5", "GET", T(TX "&hip%3Frotation%2Fx=.5"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value inf", "GET", T(TX "&hip%3Frotation%2Fx=inf"), NULL, NOBODY, 400, "invalid-channel-value"},
@@ -247,20 +247,20 @@ static const struct line lines[] = {
     {"a POST figure of 5,000 bytes", "POST", T("/v1/transforms"), NULL, GEN(gen_long_figure), 414, "path-too-long"},
 
     /* ---- Content-Length ---- */
-    {"two different Content-Length values", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 6\r\n\r\nhello!"), 400, "invalid-content-length"},
-    {"Content-Length 5 and 05", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 05\r\n\r\nhello"), 400, "invalid-content-length"},
-    {"Content-Length with chunked", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-content-length"},
-    {"Content-Length past --max-body-bytes", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 5000000\r\n\r\n{}"), 413, "body-too-large"},
+    {"two different Content-Length values", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 6\r\n\r\nhello!"), 400, "invalid-content-length"},
+    {"Content-Length 5 and 05", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 05\r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length with chunked", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length past --max-body-bytes", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5000000\r\n\r\n{}"), 413, "body-too-large"},
     {"a chunked body past --max-body-bytes", RAWGEN(gen_chunked_too_large), 413, "body-too-large"},
-    {"Content-Length: abc", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: abc\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: -1", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: -1\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: +5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: 5, 6", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length", KNOWN_MHD},
-    {"an empty Content-Length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: \r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large", KNOWN_MHD},
-    {"a space before Content-Length's colon", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Content-Length : 5\r\n\r\nhello"), 400, "invalid-header"},
-    {"PUT without a length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
-    {"POST /v1/files without a length", RAW("POST /v1/files HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
+    {"Content-Length: abc", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: abc\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
+    {"Content-Length: -1", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: -1\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
+    {"Content-Length: +5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
+    {"Content-Length: 5, 6", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length", KNOWN_MHD},
+    {"an empty Content-Length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: \r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
+    {"Content-Length past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large", KNOWN_MHD},
+    {"a space before Content-Length's colon", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length : 5\r\n\r\nhello"), 400, "invalid-header"},
+    {"PUT without a length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
+    {"POST /v1/files without a length", RAW("POST /v1/files HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
 
     /* ---- transfer codings ---- */
     {"Transfer-Encoding: gzip", "PUT", T(BAD_URL), "Transfer-Encoding: gzip\r\n", BODY("abc"), 400, "invalid-transfer-encoding"},
@@ -272,28 +272,28 @@ static const struct line lines[] = {
     {"chunked, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: chunked, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"chunked in two headers", "PUT", T(BAD_URL), "Transfer-Encoding: chunked\r\nTransfer-Encoding: chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"gzip, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: gzip, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 501, "unsupported-transfer-encoding"},
-    {"a chunk size that is not hex", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
-    {"a negative chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
-    {"a chunk size past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large", KNOWN_MHD},
+    {"a chunk size that is not hex", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
+    {"a negative chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
+    {"a chunk size past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large", KNOWN_MHD},
 
     /* ---- HTTP versions and heads ---- */
-    {"HTTP/1.2", RAW("GET /healthz HTTP/1.2\r\nHost: t\r\n\r\n"), 505, "http-version-not-supported"},
-    {"HTTP/1.9", RAW("GET /v1/files HTTP/1.9\r\nHost: t\r\n\r\n"), 505, "http-version-not-supported"},
-    {"HTTP/2.0", RAW("GET /healthz HTTP/2.0\r\nHost: t\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
-    {"HTTP/0.9 named", RAW("GET /healthz HTTP/0.9\r\nHost: t\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
+    {"HTTP/1.2", RAW("GET /healthz HTTP/1.2\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
+    {"HTTP/1.9", RAW("GET /v1/files HTTP/1.9\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
+    {"HTTP/2.0", RAW("GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
+    {"HTTP/0.9 named", RAW("GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
     {"the HTTP/2 preface", RAW("PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
-    {"HTTP/1.1 without Host", RAW("GET /healthz HTTP/1.1\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"HTTP/1.1 with two Host headers", RAW("GET /healthz HTTP/1.1\r\nHost: a\r\nHost: b\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"HTTP/1.0 with two Host headers", RAW("GET /healthz HTTP/1.0\r\nHost: a\r\nHost: b\r\n\r\n"), 400, "invalid-header"},
+    {"HTTP/1.1 without Host", RAW("GET /healthz HTTP/1.1\r\nConnection: close\r\n\r\n"), 400, "invalid-host"},
+    {"HTTP/1.1 with two Host headers", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-host"},
+    {"HTTP/1.0 with two Host headers", RAW("GET /healthz HTTP/1.0\r\nHost: localhost\r\nHost: 127.0.0.1\r\n\r\n"), 400, "invalid-host"},
     {"a space before Host's colon", RAW("GET /healthz HTTP/1.1\r\nHost : t\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a space inside a header name", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a header name with a slash", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX/Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a header line without a colon", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nnonsense\r\nConnection: close\r\n\r\n"), 400, "invalid-header", KNOWN_MHD},
-    {"a folded header (obs-fold)", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note: a\r\n  folded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a header folded with a tab", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note: a\r\n\tfolded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a NUL in the last header", RAW("GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\nX-Last: v\0j\r\n\r\n"), 400, "invalid-header"},
-    {"a NUL in Transfer-Encoding", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\0, gzip\r\n\r\n3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-header"},
-    {"two Authorization headers", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH "Authorization: Bearer other\r\n\r\n"), 400, "invalid-header"},
+    {"a space inside a header name", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a header name with a slash", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX/Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a header line without a colon", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\nConnection: close\r\n\r\n"), 400, "invalid-header", KNOWN_MHD},
+    {"a folded header (obs-fold)", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n  folded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a header folded with a tab", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n\tfolded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in the last header", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nX-Last: v\0j\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in Transfer-Encoding", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\0, gzip\r\n\r\n3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-header"},
+    {"two Authorization headers", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Authorization: Bearer other\r\n\r\n"), 400, "invalid-header"},
 
     /* ---- JSON bodies ---- */
     {"an empty body", "PUT", T(BAD_URL), NULL, BODY(""), 400, "empty-body"},
@@ -317,7 +317,7 @@ static const struct line lines[] = {
     {"a gzip bomb", "PUT", T(BAD_URL), NULL, GEN(gen_gzip_bomb), 413, "inflated-too-large"},
     {"a gzip bomb of empty arrays (finding 4)", "PUT", T(BAD_URL), NULL, GEN(gen_gzip_bomb_of_values), 413, "too-many-json-values"},
     {"a parse past --max-parse-bytes", "PUT", T(BAD_URL), NULL, GEN(gen_parse_too_large), 413, "parse-too-large"},
-    {"a gzip transform query (queries are JSON text)", "POST", T("/v1/transforms"), NULL, GEN(gen_transforms_gzip), 400, "invalid-json"},
+    {"a gzip transform query cut short", "POST", T("/v1/transforms"), NULL, GEN(gen_transforms_truncated_gzip), 400, "truncated-body"},
     {"a UTF-16LE body", "PUT", T(BAD_URL), NULL, BODY("\xff\xfe{\0}\0"), 400, "unsupported-encoding"},
     {"a UTF-32LE body", "PUT", T(BAD_URL), NULL, BODY("\xff\xfe\0\0{\0\0\0}\0\0\0"), 400, "unsupported-encoding"},
     {"a UTF-16BE body", "PUT", T(BAD_URL), NULL, BODY("\xfe\xff\0{\0}"), 400, "unsupported-encoding"},
@@ -440,6 +440,19 @@ static const struct line lines[] = {
     {"a pose that is a number", "POST", T("/v1/transforms"), NULL, BODY("{" KEYS_FIG ",\"pose\":5}"), 400, "invalid-request"},
     {"a file not in the cache", "GET", T("/v1/files/data/dsond/Test/Nope.dsf"), NULL, NOBODY, 404, "file-not-found"},
     {"a file's unknown list", "GET", T(KEYS_URL "/bogus"), NULL, NOBODY, 404, "file-not-found"},
+
+    /* ---- negotiation, Host and Origin, conditional writes ---- */
+    {"an Accept that excludes JSON", "GET", T("/v1/files"), "Accept: image/png\r\n", NOBODY, 406, "not-acceptable"},
+    {"Accept with JSON at q=0", "GET", T("/v1/files"), "Accept: application/json;q=0\r\n", NOBODY, 406, "not-acceptable"},
+    {"an Accept-Encoding that refuses every coding", "GET", T("/v1/files"), "Accept-Encoding: identity;q=0, *;q=0\r\n", NOBODY, 406, "not-acceptable"},
+    {"an upload labelled text/html", "PUT", T(BAD_URL), "Content-Type: text/html\r\n", BODY(GOOD_DOC), 415, "unsupported-media-type"},
+    {"an upload in Content-Encoding br", "PUT", T(BAD_URL), "Content-Encoding: br\r\n", BODY(GOOD_DOC), 415, "unsupported-content-encoding"},
+    {"a Host dsond does not answer to", RAW("GET /v1/files HTTP/1.1\r\nHost: rebind.example\r\nConnection: close\r\n\r\n"), 421, "misdirected-host"},
+    {"a Host that is not a host", RAW("GET /v1/files HTTP/1.1\r\nHost: a b\r\nConnection: close\r\n\r\n"), 400, "invalid-host"},
+    {"a write from another site's page", "PUT", T(BAD_URL), "Origin: http://evil.example\r\n", BODY(GOOD_DOC), 403, "origin-not-allowed"},
+    {"a write from Origin null", "DELETE", T(KEYS_URL), "Origin: null\r\n", NOBODY, 403, "origin-not-allowed"},
+    {"If-Match for a file that is not there", "PUT", T(BAD_URL), "If-Match: \"nope\"\r\n", BODY(GOOD_DOC), 412, "precondition-failed"},
+    {"If-Match with a stale tag", "DELETE", T(KEYS_URL), "If-Match: \"0000\"\r\n", NOBODY, 412, "precondition-failed"},
 
     /* ---- the bearer token ---- */
     {"PUT without a token", "PUT", T(BAD_URL), ANON, BODY(GOOD_DOC), 401, "unauthorized"},
@@ -717,12 +730,15 @@ static char *gen_long_figure(size_t *len)
     return text;
 }
 
-static char *gen_transforms_gzip(size_t *len)
+static char *gen_transforms_truncated_gzip(size_t *len)
 {
     static const char request[] = "{" KEYS_FIG "}";
     size_t text_len;
     char *text = text_copy(request, sizeof request - 1, &text_len);
-    return gzipped(text, text_len, 31, len);
+    char *packed = gzipped(text, text_len, 31, len);
+    if (packed != NULL)
+        *len -= 6;
+    return packed;
 }
 
 /* A whole request: `method` of `target`, `extra` header bytes, a body. */
@@ -731,7 +747,7 @@ static char *request_text(const char *method, const char *target, const char *ex
 {
     char *text = NULL;
     int n = asprintf(&text,
-                     "%s %s HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH
+                     "%s %s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
                      "%sContent-Length: %zu\r\n\r\n%s",
                      method, target, extra, strlen(body), body);
     if (n < 0)
@@ -835,7 +851,7 @@ static char *gen_chunked_too_large(size_t *len)
     char *text = malloc(cap), *p = text;
     if (text == NULL)
         return NULL;
-    p += sprintf(p, "PUT " BAD_URL " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" AUTH
+    p += sprintf(p, "PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
                     "Transfer-Encoding: chunked\r\n\r\n");
     for (size_t c = 0; c < chunks; c++) {
         p += sprintf(p, "%zx\r\n", chunk);
@@ -1021,7 +1037,7 @@ static char *build_request(const struct line *l, size_t *len)
         p += sprintf(p, "%s ", l->method);
         memcpy(p, l->target, l->target_len);
         p += l->target_len;
-        p += sprintf(p, " HTTP/1.1\r\nHost: t\r\nConnection: close\r\n%s%s%s\r\n",
+        p += sprintf(p, " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n%s%s%s\r\n",
                      token ? AUTH : "", headers, length);
         if (body_len > 0)
             memcpy(p, body, body_len);
@@ -1043,7 +1059,7 @@ static char *get_body(int port, const char *target, int *status)
 {
     char request[512];
     int len = snprintf(request, sizeof request,
-                       "GET %s HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", target);
+                       "GET %s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", target);
     struct reply r;
     exchange(port, request, (size_t)len, &r);
     *status = r.status;
@@ -1176,7 +1192,7 @@ TEST(every_bad_input_is_refused_and_changes_nothing)
     CHECK_MSG(data != NULL, "cannot read %s", path);
     char *put = NULL;
     int put_len = data != NULL ? asprintf(&put,
-                                          "PUT " KEYS_URL " HTTP/1.1\r\nHost: t\r\nConnection: "
+                                          "PUT " KEYS_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: "
                                           "close\r\n" AUTH "Content-Length: %zu\r\n\r\n%s",
                                           len, data)
                                : -1;
@@ -1209,7 +1225,7 @@ TEST(every_bad_input_is_refused_and_changes_nothing)
 }
 
 /* What the suite's target checks must not refuse: the three forms of a
- * request target, trailing blanks of a value, a Host without a value. */
+ * request target, trailing blanks of a value, an empty value. */
 TEST(targets_in_every_form_and_plain_heads_are_served)
 {
     struct api_server s;
@@ -1220,14 +1236,16 @@ TEST(targets_in_every_form_and_plain_heads_are_served)
         const char *request;
         int status;
     } cases[] = {
-        {"GET http://t:8080/healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
-        {"GET HTTP://t/v1/files?limit=1 HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
-        {"GET https://t HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 200},
-        {"OPTIONS * HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n", 404},
-        {"GET /healthz HTTP/1.1\r\nHost: t\r\nX-Note:   spaced   \r\nConnection: close\r\n\r\n",
+        {"GET http://t:8080/healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
+        {"GET HTTP://t/v1/files?limit=1 HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
+        {"GET https://t HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
+        {"OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 204},
+        {"GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note:   spaced   \r\nConnection: close\r\n\r\n",
          200},
-        {"GET /healthz HTTP/1.1\r\nHost:\r\nCookie: a=b; c=d\r\nConnection: close\r\n\r\n", 200},
-        {"GET /healthz HTTP/1.1\nHost: t\nConnection: close\n\n", 200},
+        {"GET /healthz HTTP/1.1\r\nHost: localhost\r\nCookie: a=b; c=d\r\nX-Empty:\r\n"
+         "Connection: close\r\n\r\n",
+         200},
+        {"GET /healthz HTTP/1.1\nHost: localhost\nConnection: close\n\n", 200},
         {"GET /healthz HTTP/1.0\r\n\r\n", 200},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

@@ -265,7 +265,7 @@ static char *put_request(const char *path, const char *body, size_t len, size_t 
 {
     char *text = NULL;
     int n = asprintf(&text,
-                     "PUT /v1/files%s HTTP/1.1\r\nHost: t\r\nConnection: close\r\n"
+                     "PUT /v1/files%s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                      "Content-Length: %zu\r\n\r\n",
                      path, len);
     if (n < 0)
@@ -281,7 +281,7 @@ static char *put_request(const char *path, const char *body, size_t len, size_t 
 }
 
 static const char scan_request[] =
-    "POST /v1/scan HTTP/1.1\r\nHost: t\r\nConnection: close\r\nContent-Length: 0\r\n\r\n";
+    "POST /v1/scan HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nContent-Length: 0\r\n\r\n";
 
 /* Whether the scan has ended (any state but walking and ingesting). */
 static bool scan_over(const struct api_server *s)

@@ -179,14 +179,17 @@ static void header(const char *head, size_t head_len, const char *name, char *ou
     }
 }
 
-/* Whether the body of one answer is the problem or JSON it must be. */
-static bool body_ok(int status, const char *type, const char *body, size_t body_len)
+/* Whether the body of one answer is the problem or JSON it must be. A body
+ * compressed for an Accept-Encoding (`coded`) is judged by its type alone. */
+static bool body_ok(int status, const char *type, bool coded, const char *body, size_t body_len)
 {
     if (status >= 400) {
         /* libmicrohttpd's own refusals, which no hook replaces. */
         if (body_len >= 6 && strncmp(body, "<html>", 6) == 0)
             return status == 400 || status == 413 || status == 414 || status == 431 ||
                    status == 505;
+        if (coded)
+            return strncmp(type, "application/problem+json", 24) == 0;
         json_t *problem = json_loadb(body, body_len, 0, NULL);
         bool ok = strncmp(type, "application/problem+json", 24) == 0 &&
                   json_is_string(json_object_get(problem, "code")) &&
@@ -194,7 +197,7 @@ static bool body_ok(int status, const char *type, const char *body, size_t body_
         json_decref(problem);
         return ok;
     }
-    if (strncmp(type, "application/json", 16) != 0 || body_len == 0)
+    if (coded || strncmp(type, "application/json", 16) != 0 || body_len == 0)
         return true;
     json_t *value = json_loadb(body, body_len, JSON_DECODE_ANY, NULL);
     json_decref(value);
@@ -219,9 +222,11 @@ static void check_answers(const char *text, size_t len)
         if (end == NULL)
             abort(); /* a head that never ends */
         size_t head_len = (size_t)(end - answer);
-        char type[128], length[32];
+        char type[128], length[32], coding[32];
         header(answer, head_len, "Content-Type", type, sizeof type);
         header(answer, head_len, "Content-Length", length, sizeof length);
+        header(answer, head_len, "Content-Encoding", coding, sizeof coding);
+        bool coded = coding[0] != '\0' && strcasecmp(coding, "identity") != 0;
         const char *body = end + 4;
         size_t available = len - (size_t)(body - text);
         size_t body_len = length[0] != '\0' ? (size_t)strtoull(length, NULL, 10) : available;
@@ -234,7 +239,7 @@ static void check_answers(const char *text, size_t len)
             at = (size_t)(body - text);
             continue;
         }
-        if (body_len > available || !body_ok(status, type, body, body_len))
+        if (body_len > available || !body_ok(status, type, coded, body, body_len))
             abort(); /* cut inside an answer, or a body that is not what it must be */
         at = (size_t)(body - text) + body_len;
     }
@@ -242,7 +247,7 @@ static void check_answers(const char *text, size_t len)
 
 static void check_alive(void)
 {
-    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: f\r\n\r\n";
+    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
     struct exchange e;
     exchange(request, sizeof request - 1, 10.0, &e);
     if (strncmp(e.text, "HTTP/1.1 200", 12) != 0)
@@ -309,10 +314,11 @@ static void start_once(void)
     err_free(&err);
     atexit(stop_server);
     char request[1024];
-    int len = snprintf(request, sizeof request,
-                       "PUT /v1/files/data/fuzz/Fig.dsf HTTP/1.1\r\nHost: f\r\nAuthorization: "
-                       "Bearer " FUZZ_TOKEN "\r\nContent-Length: %zu\r\n\r\n%s",
-                       strlen(FUZZ_FIGURE), FUZZ_FIGURE);
+    int len =
+        snprintf(request, sizeof request,
+                 "PUT /v1/files/data/fuzz/Fig.dsf HTTP/1.1\r\nHost: localhost\r\nAuthorization: "
+                 "Bearer " FUZZ_TOKEN "\r\nContent-Length: %zu\r\n\r\n%s",
+                 strlen(FUZZ_FIGURE), FUZZ_FIGURE);
     struct exchange e;
     exchange(request, (size_t)len, 10.0, &e);
     if (strncmp(e.text, "HTTP/1.1 201", 12) != 0)
