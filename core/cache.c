@@ -367,6 +367,11 @@ static int sqlite_error(struct cache *cache, int rc, struct err *err, const char
     if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)
         return err_set(err, ERR_UNAVAILABLE, "cache-busy",
                        "the cache stayed locked while %s; retry", doing);
+    /* Memory, not the cache, failed: said so, as every other allocation is. */
+    if ((rc & 0xff) == SQLITE_NOMEM ||
+        (cache != NULL && cache->db != NULL && sqlite3_errcode(cache->db) == SQLITE_NOMEM))
+        return err_set(err, ERR_INTERNAL, "out-of-memory", "out of memory while %s (SQLite)",
+                       doing);
     return err_set(err, ERR_INTERNAL, "cache-error", "SQLite error while %s: %s", doing,
                    cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
                                                       : sqlite3_errstr(rc));
@@ -1275,6 +1280,9 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (step_done(cache, st, err, "recording an upload") != 0)
             goto out;
     }
+    if (upload->before_commit != NULL &&
+        upload->before_commit(upload->before_commit_context, cache, *file_id, *status, err) != 0)
+        goto out;
     /* The last moment a stop can still undo the ingest: after the commit
      * it is stored, and answered so. */
     if (stop_check(err) != 0 || check_room(cache, err) != 0 ||
