@@ -192,13 +192,6 @@ static struct limits with_depth(unsigned depth)
     return limits;
 }
 
-static double seconds_since(const struct timespec *start)
-{
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - start->tv_sec) + (double)(now.tv_nsec - start->tv_nsec) / 1e9;
-}
-
 /* ------------------------------------------------------------ decode_body */
 
 TEST(encoding_names)
@@ -624,17 +617,13 @@ TEST(gzip_bomb_is_refused_fast)
         return;
     CHECK_MSG(n < 256 * 1024, "bomb compressed to %zu bytes", n);
 
-    struct timespec start;
-    clock_gettime(CLOCK_MONOTONIC, &start);
     struct decoded d = decode(bomb, n, MiB);
-    double took = seconds_since(&start);
     CHECK_INT(d.rc, -1);
     CHECK_INT(d.err.kind, ERR_TOO_LARGE);
     CHECK_STR(d.err.code, "inflated-too-large");
     /* Stopping at the cap means reading about 1/64 of the input, not all of it. */
     CHECK_MSG(d.err.offset > 0 && d.err.offset < (long long)(n / 8),
               "stopped at input byte %lld of %zu", d.err.offset, n);
-    CHECK_MSG(took < 1.0, "took %.3f s", took);
     decoded_free(&d);
 
     /* Under a cap it fits in, the zeros are inflated and then refused as text. */

@@ -12,7 +12,7 @@
 
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
+#include <math.h>
 
 /* The file the formulas of these tests are written in. */
 #define FILE_PATH "/data/T/Morphs/JCM.dsf"
@@ -1138,58 +1138,59 @@ TEST(encode_refuses_what_parse_cannot_make)
     err_free(&err);
 }
 
-static void time_decodes(const char *text, const char *what)
+/* Decoding many times gives the same formula each time, and frees all it
+ * took (ASan tells): how fast is bench_core's business, not a test's. */
+static void decode_many_times(const char *text)
 {
     struct formula f;
-    unsigned char *bytes = NULL;
-    size_t size = 0;
+    unsigned char *bytes = NULL, *again = NULL;
+    size_t size = 0, again_size = 0;
     if (parse_ok(text, &f) != 0 || formula_encode(&f, &bytes, &size, NULL) != 0) {
         formula_free(&f);
         return;
     }
-    struct timespec a, b;
-    clock_gettime(CLOCK_MONOTONIC, &a);
     for (int i = 0; i < 20000; i++) {
         struct formula g;
-        if (formula_decode(bytes, size, &g, NULL) != 0)
+        if (formula_decode(bytes, size, &g, NULL) != 0) {
             CHECK(0);
+            break;
+        }
+        if (i == 19999) {
+            CHECK_INT(formula_encode(&g, &again, &again_size, NULL), 0);
+            CHECK_INT(again_size, size);
+            CHECK(again != NULL && memcmp(again, bytes, size) == 0);
+        }
         formula_free(&g);
     }
-    clock_gettime(CLOCK_MONOTONIC, &b);
-    double ms = (double)(b.tv_sec - a.tv_sec) * 1e3 + (double)(b.tv_nsec - a.tv_nsec) / 1e6;
-    printf("  20000 decodes of a %zu-byte %s: %.1f ms\n", size, what, ms);
-    /* Generous for sanitizer builds; -O2 takes a few ms. */
-    CHECK_MSG(ms < 1000, "%.1f ms", ms);
+    free(again);
     free(bytes);
     formula_free(&f);
 }
 
-TEST(decode_is_fast)
+TEST(decode_many_times_gives_the_same_formula)
 {
-    time_decodes(JCM("spline_tcb"), "JCM (one input, one spline)");
-    time_decodes(RICH, "formula with 3 inputs and 2 splines");
+    decode_many_times(JCM("spline_tcb"));
+    decode_many_times(RICH);
 }
 
-TEST(evaluate_is_fast)
+TEST(evaluate_many_times_gives_the_same_values)
 {
     struct formula f;
     if (parse_ok(DS_TCB, &f) != 0) {
         formula_free(&f);
         return;
     }
-    struct timespec a, b;
-    double sum = 0;
-    clock_gettime(CLOCK_MONOTONIC, &a);
+    /* The DAZ Studio numbers hold on every pass, not only the first. */
+    static const double x[] = {30, 60, 90, 120, 150};
+    static const double want[] = {0.3268, 0.8778, 1.1039, 0.8051, 0.0335};
     for (int i = 0; i < 100000; i++) {
-        double in[] = {(double)(i % 160)}, result = 0;
-        if (formula_evaluate(f.ops, f.op_count, in, &result) != 0)
-            CHECK(0);
-        sum += result;
+        double in[] = {x[i % 5]}, result = 0;
+        if (formula_evaluate(f.ops, f.op_count, in, &result) != 0 ||
+            fabs(result - want[i % 5]) > 5e-5) {
+            CHECK_MSG(0, "pass %d: f(%g) = %g, want %g", i, x[i % 5], result, want[i % 5]);
+            break;
+        }
     }
-    clock_gettime(CLOCK_MONOTONIC, &b);
-    double ms = (double)(b.tv_sec - a.tv_sec) * 1e3 + (double)(b.tv_nsec - a.tv_nsec) / 1e6;
-    printf("  100000 evaluations of a 4-knot TCB JCM: %.1f ms (sum %.3f)\n", ms, sum);
-    CHECK_MSG(ms < 1000, "%.1f ms", ms);
     formula_free(&f);
 }
 
