@@ -583,14 +583,32 @@ static int drop_stray_commas(const char *text, size_t len, char **out, size_t *o
  * of the parse running on this thread is found through a thread-local
  * pointer; other threads, and this one outside decode_json, allocate freely.
  */
-struct parse_budget {
-    size_t limit;
-    size_t used;  /* charged so far; frees are not given back */
-    bool refused; /* a request would have passed the limit */
-    bool failed;  /* malloc itself returned NULL */
-};
+static _Thread_local struct decode_budget *current_budget;
 
-static _Thread_local struct parse_budget *current_budget;
+struct decode_budget *decode_budget_enter(struct decode_budget *budget)
+{
+    struct decode_budget *before = current_budget;
+    current_budget = budget;
+    return before;
+}
+
+int decode_budget_error(const struct decode_budget *budget, struct err *err)
+{
+    if (budget->refused) {
+        err_set(err, ERR_TOO_LARGE, "parse-too-large",
+                "parsing the JSON text takes more than the limit of %zu bytes of memory "
+                "(--max-parse-bytes)",
+                budget->limit);
+        err_add_extra(err, "limit_bytes", json_integer((json_int_t)budget->limit));
+        return -1;
+    }
+    if (budget->failed) {
+        err_set(err, ERR_INTERNAL, "out-of-memory",
+                "out of memory while parsing the JSON text (after %zu bytes)", budget->used);
+        return -1;
+    }
+    return 0;
+}
 
 /* The heap a request takes in glibc: an 8-byte header, rounded up to 16
  * bytes, 32 at least; close enough to what RSS sees for any malloc. */
@@ -604,7 +622,7 @@ static size_t block_cost(size_t size)
 
 void *decode_jansson_malloc(size_t size)
 {
-    struct parse_budget *budget = current_budget;
+    struct decode_budget *budget = current_budget;
     if (budget != NULL) {
         size_t cost = block_cost(size);
         if (cost > budget->limit - budget->used) {
@@ -630,9 +648,9 @@ __attribute__((constructor)) static void install_jansson_malloc(void)
 /* json_loadb, its allocations charged to `budget` (reset first). jansson
  * frees what it built when it fails, so a failed parse leaves nothing. */
 static json_t *parse_counted(const char *text, size_t len, size_t limit,
-                             struct parse_budget *budget, json_error_t *jerr)
+                             struct decode_budget *budget, json_error_t *jerr)
 {
-    *budget = (struct parse_budget){.limit = limit};
+    *budget = (struct decode_budget){.limit = limit};
     current_budget = budget;
     json_t *value = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, jerr);
     current_budget = NULL;
@@ -645,7 +663,7 @@ static json_t *parse_counted(const char *text, size_t len, size_t limit,
  * NULL from others with no error set at all (an "invalid-json" at byte 0
  * with an empty message), so the budget's own record comes first.
  */
-static bool memory_failure(const struct parse_budget *budget, const json_error_t *jerr,
+static bool memory_failure(const struct decode_budget *budget, const json_error_t *jerr,
                            struct err *err)
 {
     if (budget->refused) {
@@ -675,7 +693,7 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
     size_t *removed = NULL; /* offsets in `text`, ascending */
     unsigned n_removed = 0;
     json_t *value = NULL;
-    struct parse_budget budget;
+    struct decode_budget budget;
     json_error_t jerr;
     size_t comma;
     int rc = -1;

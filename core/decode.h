@@ -19,6 +19,7 @@
 #define DSOND_DECODE_H
 
 #include <jansson.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "err.h"
@@ -94,6 +95,30 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
  * malloc fails.
  */
 void *decode_jansson_malloc(size_t size);
+
+/*
+ * What jansson may allocate on this thread while a budget is entered: each
+ * request is charged as decode_json charges it (frees are not given back),
+ * and one that would pass `limit` is refused (jansson then returns NULL).
+ * decode_json uses one per parse; jstream one per kept value.
+ */
+struct decode_budget {
+    size_t limit;
+    size_t used;  /* charged so far */
+    bool refused; /* a request would have passed the limit */
+    bool failed;  /* malloc itself returned NULL */
+};
+
+/* Charges this thread's jansson allocations to `budget` (borrowed; NULL:
+ * to none) from now on; returns the budget that was entered before. */
+struct decode_budget *decode_budget_enter(struct decode_budget *budget);
+
+/*
+ * Sets err for a budget that refused or failed a request and returns -1:
+ * ERR_TOO_LARGE "parse-too-large" (extra "limit_bytes") or ERR_INTERNAL
+ * "out-of-memory"; returns 0 (err untouched) when neither happened.
+ */
+int decode_budget_error(const struct decode_budget *budget, struct err *err);
 
 /*
  * Reads `text` (NUL-terminated), which must be exactly one number as JSON

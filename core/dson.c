@@ -1716,3 +1716,282 @@ out:
     index_free(&index);
     return rc;
 }
+
+/* ------------------------------------------------------------ streaming */
+
+struct dson_stream {
+    const struct limits *limits;
+    json_t *root; /* the top-level members kept whole, and placeholders */
+    struct dson_file file;
+    /* node_library and modifier_library, when they arrived entry by entry */
+    bool nodes_streamed, modifiers_streamed;
+    size_t nodes_seen, modifiers_seen; /* entries in the file */
+    size_t nodes_cap, modifiers_cap;
+    json_t *node_stubs, *modifier_stubs; /* per entry: null, or {"formulas": ...} */
+    struct err node_err, modifier_err;   /* the first entry refused, as read_* would */
+    bool node_failed, modifier_failed;
+};
+
+struct dson_stream *dson_stream_new(const struct limits *limits)
+{
+    struct dson_stream *s = calloc(1, sizeof *s);
+    if (s == NULL)
+        return NULL;
+    s->limits = limits;
+    s->root = json_object();
+    s->node_stubs = json_array();
+    s->modifier_stubs = json_array();
+    err_init(&s->node_err);
+    err_init(&s->modifier_err);
+    if (s->root == NULL || s->node_stubs == NULL || s->modifier_stubs == NULL) {
+        dson_stream_free(s);
+        return NULL;
+    }
+    return s;
+}
+
+void dson_stream_free(struct dson_stream *s)
+{
+    if (s == NULL)
+        return;
+    json_decref(s->root);
+    json_decref(s->node_stubs);
+    json_decref(s->modifier_stubs);
+    dson_file_free(&s->file);
+    err_free(&s->node_err);
+    err_free(&s->modifier_err);
+    free(s);
+}
+
+int dson_stream_member(struct dson_stream *s, const char *key, json_t *value, struct err *err)
+{
+    if (value == NULL)
+        return err_nomem(err);
+    if (strcmp(key, "node_library") == 0)
+        s->nodes_streamed = false;
+    else if (strcmp(key, "modifier_library") == 0)
+        s->modifiers_streamed = false;
+    if (json_object_set_new(s->root, key, value) != 0)
+        return err_nomem(err);
+    return 0;
+}
+
+int dson_stream_library(struct dson_stream *s, const char *key, struct err *err)
+{
+    if (strcmp(key, "node_library") == 0)
+        s->nodes_streamed = true;
+    else if (strcmp(key, "modifier_library") == 0)
+        s->modifiers_streamed = true;
+    /* The member is there (has_content looks at its name), its entries are not. */
+    if (json_object_set_new(s->root, key, json_null()) != 0)
+        return err_nomem(err);
+    return 0;
+}
+
+/* Keeps `saved` as the first error of a library; `err` is left clear. */
+static void keep_error(struct err *saved, struct err *err)
+{
+    err_free(saved);
+    *saved = *err;
+    err->extra = NULL;
+    err_clear(err);
+}
+
+/* The formulas member of a library entry, for read_formulas to find. */
+static int add_stub(json_t *stubs, json_t *entry)
+{
+    json_t *formulas = json_is_object(entry) ? json_object_get(entry, "formulas") : NULL;
+    json_t *stub = formulas == NULL ? json_null() : json_pack("{s:O}", "formulas", formulas);
+    if (stub == NULL)
+        return -1;
+    return json_array_append_new(stubs, stub);
+}
+
+int dson_stream_node(struct dson_stream *s, json_t *entry, struct err *err)
+{
+    size_t index = s->nodes_seen++;
+    int rc = 0;
+    /* Past the limit, or past an error, entries are only counted: the
+     * answer is already known and holding them would cost memory. */
+    if (s->node_failed || s->nodes_seen > s->limits->nodes_per_file)
+        goto out;
+    if (s->file.node_count == s->nodes_cap) {
+        size_t cap = s->nodes_cap == 0 ? 64 : s->nodes_cap * 2;
+        struct dson_node *bigger = realloc(s->file.nodes, cap * sizeof *bigger);
+        if (bigger == NULL) {
+            rc = err_nomem(err);
+            goto out;
+        }
+        s->file.nodes = bigger;
+        s->nodes_cap = cap;
+    }
+    struct dson_node *node = &s->file.nodes[s->file.node_count++];
+    memset(node, 0, sizeof *node);
+    if (read_node(entry, index, node, err) != 0) {
+        if (err != NULL && err->kind == ERR_INTERNAL) {
+            rc = -1;
+            goto out;
+        }
+        s->node_failed = true;
+        keep_error(&s->node_err, err);
+        goto out;
+    }
+    if (add_stub(s->node_stubs, entry) != 0)
+        rc = err_nomem(err);
+out:
+    json_decref(entry);
+    return rc;
+}
+
+int dson_stream_modifier_def(struct dson_stream *s, json_t *entry, long long delta_count,
+                             long long skin_count, struct err *err)
+{
+    size_t index = s->modifiers_seen++;
+    int rc = 0;
+    if (s->modifier_failed || s->modifiers_seen > s->limits->nodes_per_file)
+        goto out;
+    if (s->file.modifier_def_count == s->modifiers_cap) {
+        size_t cap = s->modifiers_cap == 0 ? 64 : s->modifiers_cap * 2;
+        struct dson_modifier_def *bigger = realloc(s->file.modifier_defs, cap * sizeof *bigger);
+        if (bigger == NULL) {
+            rc = err_nomem(err);
+            goto out;
+        }
+        s->file.modifier_defs = bigger;
+        s->modifiers_cap = cap;
+    }
+    struct dson_modifier_def *m = &s->file.modifier_defs[s->file.modifier_def_count++];
+    memset(m, 0, sizeof *m);
+    if (read_modifier_def(entry, index, m, err) != 0) {
+        if (err != NULL && err->kind == ERR_INTERNAL) {
+            rc = -1;
+            goto out;
+        }
+        s->modifier_failed = true;
+        keep_error(&s->modifier_err, err);
+        goto out;
+    }
+    /* The entry came without its morph and skin, which were counted. */
+    m->delta_count = delta_count;
+    m->skin_count = skin_count;
+    if (add_stub(s->modifier_stubs, entry) != 0)
+        rc = err_nomem(err);
+out:
+    json_decref(entry);
+    return rc;
+}
+
+static int too_many(struct err *err, const char *library, size_t count, const char *what,
+                    size_t limit)
+{
+    char field[32];
+    snprintf(field, sizeof field, "/%s", library);
+    err_set(err, ERR_TOO_LARGE, "too-many-nodes", "/%s has %zu %s; the limit is %zu (nodes_per_file)",
+            library, count, what, limit);
+    err_set_field(err, field);
+    return -1;
+}
+
+static int restore_error(struct err *saved, struct err *err)
+{
+    if (err != NULL) {
+        err_free(err);
+        *err = *saved;
+        saved->extra = NULL;
+    }
+    return -1;
+}
+
+static int check_duplicate_modifier_ids(const struct dson_file *out, struct err *err)
+{
+    size_t first = 0, second = 0;
+    int found = first_duplicate(modifier_def_id_of, out, out->modifier_def_count, &first, &second);
+    if (found < 0)
+        return err_nomem(err);
+    if (found == 0)
+        return 0;
+    char field[64];
+    snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
+    err_set(err, ERR_UNPROCESSABLE, "duplicate-modifier-id",
+            "modifier id \"%.200s\" at /modifier_library/%zu is already used at "
+            "/modifier_library/%zu",
+            out->modifier_defs[second].id, second, first);
+    err_set_field(err, field);
+    return -1;
+}
+
+/* dson_parse's checks, in dson_parse's order, over what was streamed. */
+int dson_stream_finish(struct dson_stream *s, struct dson_file *out, struct err *err)
+{
+    struct dson_file *f = &s->file;
+    json_t *root = s->root;
+    json_t *version = json_object_get(root, "file_version");
+    if (version == NULL)
+        return not_dson(err, "there is no \"file_version\"");
+    if (!json_is_string(version))
+        return wrong_type(err, "/file_version", "a string");
+    json_t *asset_info = json_object_get(root, "asset_info");
+    if (asset_info == NULL)
+        return not_dson(err, "there is no \"asset_info\"");
+    if (!json_is_object(asset_info))
+        return wrong_type(err, "/asset_info", "an object");
+    bool has_content = json_object_get(root, "scene") != NULL;
+    const char *key;
+    json_t *member;
+    json_object_foreach(root, key, member)
+    {
+        size_t len = strlen(key);
+        if (len > 8 && strcmp(key + len - 8, "_library") == 0)
+            has_content = true;
+    }
+    if (!has_content)
+        return not_dson(err, "it has neither a *_library nor a scene");
+    f->file_version = strdup(json_string_value(version));
+    if (f->file_version == NULL)
+        return err_nomem(err);
+    if (optional_string(asset_info, "id", "/asset_info", &f->asset_id, err) ||
+        optional_string(asset_info, "type", "/asset_info", &f->asset_type, err))
+        return -1;
+    if (read_animations(root, s->limits, f, err) != 0 ||
+        read_instances(root, s->limits, f, err) != 0 || read_modifiers(root, s->limits, f, err) != 0)
+        return -1;
+
+    if (!s->nodes_streamed) {
+        if (read_node_library(root, s->limits, f, err) != 0)
+            return -1;
+    } else if (s->nodes_seen > s->limits->nodes_per_file) {
+        return too_many(err, "node_library", s->nodes_seen, "nodes", s->limits->nodes_per_file);
+    } else if (s->node_failed) {
+        return restore_error(&s->node_err, err);
+    } else if (check_duplicate_ids(f, err) != 0) {
+        return -1;
+    }
+    if (!s->modifiers_streamed) {
+        if (read_modifier_library(root, s->limits, f, err) != 0)
+            return -1;
+    } else if (s->modifiers_seen > s->limits->nodes_per_file) {
+        return too_many(err, "modifier_library", s->modifiers_seen, "modifiers",
+                        s->limits->nodes_per_file);
+    } else if (s->modifier_failed) {
+        return restore_error(&s->modifier_err, err);
+    } else if (check_duplicate_modifier_ids(f, err) != 0) {
+        return -1;
+    }
+    /* read_formulas finds each entry's formulas in the stubs. */
+    json_t *formula_root = json_pack("{s:O?, s:O?}", "node_library",
+                                     s->nodes_streamed ? s->node_stubs
+                                                       : json_object_get(root, "node_library"),
+                                     "modifier_library",
+                                     s->modifiers_streamed
+                                         ? s->modifier_stubs
+                                         : json_object_get(root, "modifier_library"));
+    if (formula_root == NULL)
+        return err_nomem(err);
+    int rc = read_formulas(formula_root, s->limits, f, err);
+    json_decref(formula_root);
+    if (rc != 0)
+        return -1;
+    *out = *f;
+    memset(f, 0, sizeof *f);
+    return 0;
+}

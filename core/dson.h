@@ -284,4 +284,47 @@ long dson_find_modifier_def(const struct dson_file *file, const char *id);
 /* Releases everything of `file` and zeroes it. Accepts NULL. */
 void dson_file_free(struct dson_file *file);
 
+/*
+ * dson_parse for a document that arrives in pieces (see jstream.h), so that
+ * node_library and modifier_library entries are read, and their JSON freed,
+ * one at a time; only the structs dson_parse fills are held. The caller
+ * hands over what dson_parse would read from a top-level object:
+ *   dson_stream_member       a top-level member kept whole (file_version,
+ *                            asset_info, scene pruned to nodes, modifiers
+ *                            and animations, a *_library that is not an
+ *                            array), or a placeholder (json_null()) for a
+ *                            member that was skipped; `value` is stolen
+ *   dson_stream_library      node_library or modifier_library is an array
+ *                            whose entries follow one by one
+ *   dson_stream_node         one node_library entry (stolen)
+ *   dson_stream_modifier_def one modifier_library entry (stolen) without
+ *                            its morph and skin members, and what
+ *                            dson_parse would count of them: morph.deltas
+ *                            .count (when a non-negative integer), else the
+ *                            length of morph.deltas.values; the length of
+ *                            skin.joints (0 when a shape does not match)
+ *   dson_stream_finish       the top level has ended: dson_parse's checks
+ *                            in dson_parse's order, so that a document is
+ *                            refused for the same reason (and field) either
+ *                            way; on success *out gets the file (release
+ *                            with dson_file_free)
+ * Entry errors are kept until finish, as dson_parse reports a missing
+ * file_version before a bad node; past nodes_per_file or a refused entry,
+ * entries are only counted. The calls before finish return -1 only when
+ * out of memory (ERR_INTERNAL). Errors of finish: dson_parse's.
+ * A top level that is not an object is dson_parse's to refuse.
+ */
+struct dson_stream;
+/* NULL when out of memory; `limits` is borrowed. */
+struct dson_stream *dson_stream_new(const struct limits *limits);
+int dson_stream_member(struct dson_stream *stream, const char *key, json_t *value,
+                       struct err *err);
+int dson_stream_library(struct dson_stream *stream, const char *key, struct err *err);
+int dson_stream_node(struct dson_stream *stream, json_t *entry, struct err *err);
+int dson_stream_modifier_def(struct dson_stream *stream, json_t *entry, long long delta_count,
+                             long long skin_count, struct err *err);
+int dson_stream_finish(struct dson_stream *stream, struct dson_file *out, struct err *err);
+/* Accepts NULL. */
+void dson_stream_free(struct dson_stream *stream);
+
 #endif

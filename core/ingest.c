@@ -4,11 +4,16 @@
  */
 #include "ingest.h"
 
+#define ZLIB_CONST
+#include <stdbool.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #include "decode.h"
 #include "dson.h"
+#include "jstream.h"
 #include "sha256.h"
 #include "uri.h"
 
@@ -168,11 +173,11 @@ static int check_body_size(const struct limits *limits, size_t len, struct err *
     return -1;
 }
 
-int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
-                           const struct cache_origin *origin, const unsigned char *body,
-                           size_t len, json_t **answer, struct err *err)
+/* ingest_check_unchanged for a body whose hash is known. */
+static int unchanged_sha(struct cache *cache, const struct limits *limits, const char *path,
+                         const struct cache_origin *origin, const char *sha, size_t len,
+                         json_t **answer, struct err *err)
 {
-    char sha[65];
     char *stored_path = NULL, *key = NULL;
     struct cache_file existing = {0};
     json_t *unresolved = NULL;
@@ -186,7 +191,6 @@ int ingest_check_unchanged(struct cache *cache, const struct limits *limits, con
         err_nomem(err);
         goto out;
     }
-    sha256_hex(body, len, sha);
     if (cache_get_file(cache, key, &existing, NULL) != 0 || strcmp(existing.sha256, sha) != 0 ||
         existing.stale) {
         rc = 0;
@@ -209,8 +213,652 @@ out:
     return rc;
 }
 
+int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
+                           const struct cache_origin *origin, const unsigned char *body,
+                           size_t len, json_t **answer, struct err *err)
+{
+    char sha[65];
+    if (check_body_size(limits, len, err) != 0)
+        return -1;
+    sha256_hex(body, len, sha);
+    return unchanged_sha(cache, limits, path, origin, sha, len, answer, err);
+}
+
+/* ------------------------------------------------------------ the stream */
+
+/* Inflated text is handed to the tokenizer in pieces of this size: small
+ * enough to stay in the CPU cache between inflate and the scan. */
+#define TEXT_PIECE ((size_t)128 << 10)
+/* Descended containers: top, library/scene, modifier entry, morph/skin, deltas. */
+#define GLUE_DEPTH 8
+
+/* What a descended container at some depth is, for the glue's decisions. */
+enum glue_place {
+    G_TOP,       /* the top-level object */
+    G_NODES,     /* node_library */
+    G_MODIFIERS, /* modifier_library */
+    G_SCENE,     /* scene */
+    G_MODIFIER,  /* one modifier_library entry */
+    G_MORPH,     /* its morph */
+    G_SKIN,      /* its skin */
+    G_DELTAS     /* its morph.deltas */
+};
+
+struct ingest_stream {
+    const struct limits *limits;
+    char *path; /* normalised, NULL until asset_info gives it */
+    struct sha256 sha;
+    bool hash; /* false when the caller knows the hash already */
+    char sha_hex[65];
+    size_t bytes;
+
+    /* Sniffing */
+    bool sniffed;
+    unsigned char head[2];
+    size_t head_len;
+    enum decode_encoding encoding;
+
+    /* Inflating */
+    z_stream zs;
+    bool zs_ready;
+    bool member_ended; /* a gzip member or the zlib stream has ended */
+    unsigned members;
+    unsigned char *piece; /* TEXT_PIECE bytes of inflated text */
+
+    /* The text */
+    size_t text_bytes;       /* inflated or plain text so far, BOM included */
+    unsigned char start[4];  /* its first bytes, until the BOM checks are done */
+    size_t start_len;
+    bool started;            /* the BOM checks are done */
+    size_t bom;              /* 3 when the text began with a UTF-8 BOM */
+    bool nonblank;           /* a byte other than JSON whitespace was seen */
+    long long nul_at;        /* first NUL byte (text offset), or -1 */
+
+    struct jstream *json;
+    bool json_failed;
+    struct err json_err; /* a refusal of the JSON, reported after body errors */
+
+    struct dson_stream *dson;
+    json_t *top; /* a top level that is not an object */
+    enum glue_place places[GLUE_DEPTH];
+    json_t *scene;    /* scene, pruned to what dson reads */
+    json_t *modifier; /* the modifier entry being read, without morph and skin */
+    long long delta_count, delta_values, skin_count;
+    bool delta_count_set;
+    bool counting; /* the member being skipped is an array to count */
+};
+
+static bool is_space_byte(unsigned char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+static bool ends_with_library(const char *key, size_t len)
+{
+    return len > 8 && memcmp(key + len - 8, "_library", 8) == 0;
+}
+
+static int glue_start(void *ctx, const struct jstream_place *place, enum jstream_kind kind,
+                      struct err *err)
+{
+    struct ingest_stream *s = ctx;
+    bool object = kind == JSTREAM_OBJECT, array = kind == JSTREAM_ARRAY;
+    unsigned depth = place->depth;
+    const char *key = place->key;
+    if (depth == 0) {
+        if (!object)
+            return JSTREAM_BUILD;
+        s->places[0] = G_TOP;
+        return JSTREAM_DESCEND;
+    }
+    if (depth >= GLUE_DEPTH)
+        return JSTREAM_SKIP;
+    enum glue_place parent = s->places[depth - 1];
+    enum glue_place next;
+    switch (parent) {
+    case G_TOP:
+        if (strcmp(key, "node_library") == 0 && array) {
+            if (dson_stream_library(s->dson, key, err) != 0)
+                return -1;
+            next = G_NODES;
+        } else if (strcmp(key, "modifier_library") == 0 && array) {
+            if (dson_stream_library(s->dson, key, err) != 0)
+                return -1;
+            next = G_MODIFIERS;
+        } else if (strcmp(key, "scene") == 0 && object) {
+            s->scene = json_object();
+            if (s->scene == NULL)
+                return err_nomem(err);
+            next = G_SCENE;
+        } else if (strcmp(key, "file_version") == 0 || strcmp(key, "asset_info") == 0 ||
+                   strcmp(key, "scene") == 0 || strcmp(key, "node_library") == 0 ||
+                   strcmp(key, "modifier_library") == 0) {
+            return JSTREAM_BUILD;
+        } else {
+            return JSTREAM_SKIP;
+        }
+        break;
+    case G_NODES:
+        return JSTREAM_BUILD;
+    case G_MODIFIERS:
+        if (!object)
+            return JSTREAM_BUILD;
+        s->modifier = json_object();
+        if (s->modifier == NULL)
+            return err_nomem(err);
+        s->delta_count = s->delta_values = s->skin_count = 0;
+        s->delta_count_set = false;
+        next = G_MODIFIER;
+        break;
+    case G_SCENE:
+        return strcmp(key, "nodes") == 0 || strcmp(key, "modifiers") == 0 ||
+                       strcmp(key, "animations") == 0
+                   ? JSTREAM_BUILD
+                   : JSTREAM_SKIP;
+    case G_MODIFIER:
+        if (strcmp(key, "morph") == 0)
+            next = G_MORPH;
+        else if (strcmp(key, "skin") == 0)
+            next = G_SKIN;
+        else
+            return JSTREAM_BUILD;
+        if (!object)
+            return JSTREAM_SKIP;
+        break;
+    case G_MORPH:
+        if (strcmp(key, "deltas") != 0 || !object)
+            return JSTREAM_SKIP;
+        next = G_DELTAS;
+        break;
+    case G_DELTAS:
+        /* Only the count is read; the values are counted while skipped
+         * (jstream counts the children of a skipped object too). */
+        if (strcmp(key, "values") == 0)
+            s->counting = array;
+        return strcmp(key, "count") == 0 && kind == JSTREAM_NUMBER ? JSTREAM_BUILD
+                                                                   : JSTREAM_SKIP;
+    case G_SKIN:
+        if (strcmp(key, "joints") == 0)
+            s->counting = array;
+        return JSTREAM_SKIP;
+    default:
+        return JSTREAM_SKIP;
+    }
+    s->places[depth] = next;
+    return JSTREAM_DESCEND;
+}
+
+static int glue_done(void *ctx, const struct jstream_place *place, json_t *value, size_t children,
+                     struct err *err)
+{
+    struct ingest_stream *s = ctx;
+    unsigned depth = place->depth;
+    const char *key = place->key;
+    if (depth == 0) {
+        s->top = value; /* NULL for the descended object */
+        return 0;
+    }
+    if (depth >= GLUE_DEPTH) {
+        json_decref(value);
+        return 0;
+    }
+    switch (s->places[depth - 1]) {
+    case G_TOP:
+        if (value != NULL)
+            return dson_stream_member(s->dson, key, value, err);
+        if (strcmp(key, "scene") == 0 && s->scene != NULL) {
+            json_t *scene = s->scene;
+            s->scene = NULL;
+            return dson_stream_member(s->dson, key, scene, err);
+        }
+        /* A skipped member still tells dson that the file has a library. */
+        if (ends_with_library(key, place->key_len) && strcmp(key, "node_library") != 0 &&
+            strcmp(key, "modifier_library") != 0)
+            return dson_stream_member(s->dson, key, json_null(), err);
+        return 0;
+    case G_NODES:
+        return dson_stream_node(s->dson, value, err);
+    case G_MODIFIERS: {
+        if (value != NULL)
+            return dson_stream_modifier_def(s->dson, value, 0, 0, err);
+        json_t *entry = s->modifier;
+        s->modifier = NULL;
+        long long deltas = s->delta_count_set ? s->delta_count : s->delta_values;
+        return dson_stream_modifier_def(s->dson, entry, deltas, s->skin_count, err);
+    }
+    case G_SCENE:
+        if (value != NULL && json_object_set_new(s->scene, key, value) != 0)
+            return err_nomem(err);
+        return 0;
+    case G_MODIFIER:
+        if (value != NULL && json_object_set_new(s->modifier, key, value) != 0)
+            return err_nomem(err);
+        return 0;
+    case G_DELTAS:
+        if (strcmp(key, "count") == 0 && json_is_integer(value) && json_integer_value(value) >= 0) {
+            s->delta_count = (long long)json_integer_value(value);
+            s->delta_count_set = true;
+        } else if (strcmp(key, "values") == 0 && s->counting) {
+            s->delta_values = (long long)children;
+        }
+        json_decref(value);
+        return 0;
+    case G_SKIN:
+        if (strcmp(key, "joints") == 0 && s->counting)
+            s->skin_count = (long long)children;
+        json_decref(value);
+        return 0;
+    default:
+        json_decref(value);
+        return 0;
+    }
+}
+
+static const struct jstream_hooks glue_hooks = {glue_start, glue_done};
+
+void ingest_stream_free(struct ingest_stream *s)
+{
+    if (s == NULL)
+        return;
+    if (s->zs_ready)
+        inflateEnd(&s->zs);
+    free(s->piece);
+    free(s->path);
+    jstream_free(s->json);
+    err_free(&s->json_err);
+    dson_stream_free(s->dson);
+    json_decref(s->top);
+    json_decref(s->scene);
+    json_decref(s->modifier);
+    free(s);
+}
+
+int ingest_stream_new(const struct limits *limits, const char *path, struct ingest_stream **out,
+                      struct err *err)
+{
+    struct ingest_stream *s = calloc(1, sizeof *s);
+    if (s == NULL)
+        return err_nomem(err);
+    s->limits = limits;
+    s->hash = true;
+    s->nul_at = -1;
+    sha256_init(&s->sha);
+    err_init(&s->json_err);
+    /* A given path is checked before the bytes: a bad path is the first
+     * thing a client should hear about. */
+    if (path != NULL && uri_normalize_path(path, NULL, &s->path, err) != 0) {
+        ingest_stream_free(s);
+        return -1;
+    }
+    s->json = jstream_new(limits, &glue_hooks, s);
+    s->dson = dson_stream_new(limits);
+    if (s->json == NULL || s->dson == NULL) {
+        ingest_stream_free(s);
+        return err_nomem(err);
+    }
+    *out = s;
+    return 0;
+}
+
+/* The UTF-16/32 byte order marks decode_body refuses (UTF-32 first: its
+ * little-endian mark begins with UTF-16's). */
+static const char *foreign_bom(const unsigned char *p, size_t len)
+{
+    if (len >= 4 && p[0] == 0x00 && p[1] == 0x00 && p[2] == 0xFE && p[3] == 0xFF)
+        return "UTF-32BE";
+    if (len >= 4 && p[0] == 0xFF && p[1] == 0xFE && p[2] == 0x00 && p[3] == 0x00)
+        return "UTF-32LE";
+    if (len >= 2 && p[0] == 0xFF && p[1] == 0xFE)
+        return "UTF-16LE";
+    if (len >= 2 && p[0] == 0xFE && p[1] == 0xFF)
+        return "UTF-16BE";
+    return NULL;
+}
+
+static const char *text_name(const struct ingest_stream *s)
+{
+    return s->encoding == DECODE_PLAIN ? "body" : "inflated text";
+}
+
+/* Text bytes (from after the BOM) to the tokenizer, watching for NUL;
+ * `at` is the text offset (BOM included) of p[0]. */
+static void feed_json(struct ingest_stream *s, const unsigned char *p, size_t len, size_t at)
+{
+    if (!s->nonblank)
+        for (size_t i = 0; i < len && !s->nonblank; i++)
+            s->nonblank = !is_space_byte(p[i]);
+    if (s->nul_at >= 0)
+        return;
+    const unsigned char *nul = memchr(p, 0, len);
+    size_t usable = nul != NULL ? (size_t)(nul - p) : len;
+    if (nul != NULL)
+        s->nul_at = (long long)(at + usable);
+    /* After the JSON was refused only the body checks go on: they come first. */
+    if (!s->json_failed && usable > 0 &&
+        jstream_feed(s->json, (const char *)p, usable, &s->json_err) != 0)
+        s->json_failed = true;
+}
+
+/* The BOM checks on the first bytes of text, then those bytes to the tokenizer. */
+static int text_start(struct ingest_stream *s, struct err *err)
+{
+    const char *bom = foreign_bom(s->start, s->start_len);
+    s->started = true;
+    if (bom != NULL) {
+        err_set(err, ERR_INVALID, "unsupported-encoding",
+                "the %s starts at byte 0 with a %s byte order mark; only UTF-8 is accepted",
+                text_name(s), bom);
+        err_set_offset(err, s->encoding == DECODE_PLAIN ? 0 : -1);
+        return -1;
+    }
+    s->bom = s->start_len >= 3 && s->start[0] == 0xEF && s->start[1] == 0xBB &&
+                     s->start[2] == 0xBF
+                 ? 3
+                 : 0;
+    feed_json(s, s->start + s->bom, s->start_len - s->bom, s->bom);
+    return 0;
+}
+
+/* The next bytes of text (plain body or inflated). */
+static int take_text(struct ingest_stream *s, const unsigned char *p, size_t len, struct err *err)
+{
+    size_t at = s->text_bytes;
+    s->text_bytes += len;
+    if (!s->started) {
+        size_t take = len < 4 - s->start_len ? len : 4 - s->start_len;
+        memcpy(s->start + s->start_len, p, take);
+        s->start_len += take;
+        p += take;
+        len -= take;
+        at += take;
+        if (s->start_len < 4)
+            return 0;
+        if (text_start(s, err) != 0)
+            return -1;
+    }
+    if (len > 0)
+        feed_json(s, p, len, at);
+    return 0;
+}
+
+static int inflate_some(struct ingest_stream *s, const unsigned char *data, size_t len,
+                        size_t body_at, struct err *err)
+{
+    const char *name = decode_encoding_name(s->encoding);
+    s->zs.next_in = data;
+    s->zs.avail_in = (uInt)len;
+    while (s->zs.avail_in > 0) {
+        size_t at = body_at + (len - s->zs.avail_in);
+        if (s->member_ended) {
+            if (s->encoding == DECODE_GZIP && *s->zs.next_in == 0x1f) {
+                if (inflateReset(&s->zs) != Z_OK) {
+                    err_set(err, ERR_INTERNAL, "inflate-failed", "inflateReset failed at input "
+                            "byte %zu", at);
+                    err_set_offset(err, (long long)at);
+                    return -1;
+                }
+                s->member_ended = false;
+                continue;
+            }
+            if (s->encoding == DECODE_GZIP)
+                err_set(err, ERR_INVALID, "corrupt-body",
+                        "bytes that are not a gzip member follow member %u, at input byte %zu",
+                        s->members, at);
+            else
+                err_set(err, ERR_INVALID, "corrupt-body",
+                        "trailing data follows the end of the zlib stream at input byte %zu", at);
+            err_set_offset(err, (long long)at);
+            return -1;
+        }
+        s->zs.next_out = s->piece;
+        s->zs.avail_out = (uInt)TEXT_PIECE;
+        int zr = inflate(&s->zs, Z_NO_FLUSH);
+        size_t produced = TEXT_PIECE - s->zs.avail_out;
+        at = body_at + (len - s->zs.avail_in);
+        if (produced > 0) {
+            if (produced > s->limits->inflated_bytes - s->text_bytes) {
+                err_set(err, ERR_TOO_LARGE, "inflated-too-large",
+                        "the %s body inflates to more than the limit of %zu bytes (passed "
+                        "while reading input byte %zu)",
+                        name, s->limits->inflated_bytes, at);
+                err_set_offset(err, (long long)at);
+                return -1;
+            }
+            if (take_text(s, s->piece, produced, err) != 0)
+                return -1;
+        }
+        switch (zr) {
+        case Z_OK:
+            continue;
+        case Z_STREAM_END:
+            s->members++;
+            s->member_ended = true;
+            continue;
+        case Z_BUF_ERROR:
+            /* All input given and output room left: it wants more input. */
+            if (s->zs.avail_in == 0)
+                return 0;
+            err_set(err, ERR_INTERNAL, "inflate-failed", "inflate made no progress at input "
+                    "byte %zu", at);
+            err_set_offset(err, (long long)at);
+            return -1;
+        case Z_NEED_DICT:
+            err_set(err, ERR_INVALID, "corrupt-body",
+                    "the zlib stream asks for a preset dictionary at input byte %zu", at);
+            err_set_offset(err, (long long)at);
+            return -1;
+        case Z_DATA_ERROR:
+            err_set(err, ERR_INVALID, "corrupt-body",
+                    "the %s stream is corrupt (detected at input byte %zu): %s", name, at,
+                    s->zs.msg != NULL ? s->zs.msg : "invalid data");
+            err_set_offset(err, (long long)at);
+            return -1;
+        case Z_MEM_ERROR:
+            return err_nomem(err);
+        default:
+            err_set(err, ERR_INTERNAL, "inflate-failed", "inflate returned %d at input byte %zu",
+                    zr, at);
+            err_set_offset(err, (long long)at);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Body bytes once the encoding is known. */
+static int take_body(struct ingest_stream *s, const unsigned char *data, size_t len,
+                     size_t body_at, struct err *err)
+{
+    if (s->encoding == DECODE_PLAIN)
+        return take_text(s, data, len, err);
+    /* zlib counts in uInt; bodies are fed to it in pieces below that. */
+    while (len > 0) {
+        size_t piece = len < ((size_t)1 << 30) ? len : (size_t)1 << 30;
+        if (inflate_some(s, data, piece, body_at, err) != 0)
+            return -1;
+        data += piece;
+        len -= piece;
+        body_at += piece;
+    }
+    return 0;
+}
+
+static int sniff(struct ingest_stream *s, struct err *err)
+{
+    const unsigned char *b = s->head;
+    s->sniffed = true;
+    if (s->head_len >= 2 && b[0] == 0x1f && b[1] == 0x8b)
+        s->encoding = DECODE_GZIP;
+    else if (s->head_len >= 2 && b[0] == 0x78 && ((unsigned)b[0] * 256u + b[1]) % 31u == 0)
+        s->encoding = DECODE_ZLIB;
+    else
+        s->encoding = DECODE_PLAIN;
+    if (s->encoding == DECODE_PLAIN)
+        return 0;
+    s->piece = malloc(TEXT_PIECE);
+    if (s->piece == NULL)
+        return err_nomem(err);
+    if (inflateInit2(&s->zs, s->encoding == DECODE_GZIP ? 15 + 16 : 15) != Z_OK)
+        return err_nomem(err);
+    s->zs_ready = true;
+    return 0;
+}
+
+int ingest_stream_feed(struct ingest_stream *s, const unsigned char *data, size_t len,
+                       struct err *err)
+{
+    if (len > s->limits->body_bytes - s->bytes)
+        return check_body_size(s->limits, s->bytes + len, err);
+    if (s->hash)
+        sha256_update(&s->sha, data, len);
+    size_t body_at = s->bytes;
+    s->bytes += len;
+    if (!s->sniffed) {
+        while (len > 0 && s->head_len < 2) {
+            s->head[s->head_len++] = *data++;
+            len--;
+        }
+        if (s->head_len < 2)
+            return 0;
+        if (sniff(s, err) != 0 || take_body(s, s->head, 2, 0, err) != 0)
+            return -1;
+        body_at = 2;
+    }
+    return len > 0 ? take_body(s, data, len, body_at, err) : 0;
+}
+
+/* What decode_body and decode_json would have said, in their order. */
+static int finish_text(struct ingest_stream *s, struct err *err)
+{
+    if (s->bytes == 0) {
+        err_set(err, ERR_INVALID, "empty-body", "the body is empty (0 bytes)");
+        err_set_offset(err, -1);
+        return -1;
+    }
+    if (!s->sniffed) {
+        if (s->head_len == 1 && s->head[0] == 0x1f) {
+            /* Half a gzip magic: a cut-off gzip upload, not JSON that starts with 0x1f. */
+            err_set(err, ERR_INVALID, "truncated-body",
+                    "the body ends at input byte 1, inside the gzip magic");
+            err_set_offset(err, 1);
+            return -1;
+        }
+        if (sniff(s, err) != 0 || take_body(s, s->head, s->head_len, 0, err) != 0)
+            return -1;
+    }
+    if (s->encoding != DECODE_PLAIN && !s->member_ended) {
+        err_set(err, ERR_INVALID, "truncated-body",
+                "the %s stream ends early: input byte %zu is the end of the body but the "
+                "stream is not finished",
+                decode_encoding_name(s->encoding), s->bytes);
+        err_set_offset(err, (long long)s->bytes);
+        return -1;
+    }
+    /* Fewer than 4 bytes of text: the checks on what there is. */
+    if (!s->started && text_start(s, err) != 0)
+        return -1;
+    if (s->nul_at >= 0) {
+        size_t at = (size_t)s->nul_at;
+        err_set(err, ERR_INVALID, "unsupported-encoding",
+                "the %s has a NUL byte at byte %zu; UTF-16/UTF-32 without a byte order mark, "
+                "or binary data, is not accepted",
+                text_name(s), at);
+        err_set_offset(err, s->encoding == DECODE_PLAIN ? (long long)at : -1);
+        return -1;
+    }
+    if (!s->nonblank) {
+        err_set(err, ERR_INVALID, "empty-body",
+                "the %s holds no JSON text: its %zu bytes are only a byte order mark and "
+                "whitespace",
+                text_name(s), s->text_bytes);
+        err_set_offset(err, -1);
+        return -1;
+    }
+    if (!s->json_failed && jstream_finish(s->json, &s->json_err) != 0)
+        s->json_failed = true;
+    if (s->json_failed) {
+        if (err != NULL) {
+            err_free(err);
+            *err = s->json_err;
+            s->json_err.extra = NULL;
+        }
+        return -1;
+    }
+    return 0;
+}
+
+void ingest_stream_set_sha(struct ingest_stream *s, const char sha[65])
+{
+    s->hash = false;
+    memcpy(s->sha_hex, sha, 65);
+}
+
+int ingest_stream_finish(struct ingest_stream *s, struct ingest_prepared **out, struct err *err)
+{
+    struct ingest_prepared *prepared = NULL;
+    int rc = -1;
+    if (finish_text(s, err) != 0)
+        return -1;
+    prepared = calloc(1, sizeof *prepared);
+    if (prepared == NULL)
+        return err_nomem(err);
+    if (s->hash) {
+        unsigned char digest[32];
+        sha256_final(&s->sha, digest);
+        for (int i = 0; i < 32; i++)
+            snprintf(prepared->sha + 2 * i, 3, "%02x", digest[i]);
+    } else {
+        memcpy(prepared->sha, s->sha_hex, 65);
+    }
+    prepared->bytes = s->bytes;
+    prepared->inflated_bytes = s->text_bytes - s->bom;
+    prepared->encoding = s->encoding;
+    if (s->top != NULL) {
+        /* Not an object: dson_parse says what it is not. */
+        if (dson_parse(s->top, s->limits, &prepared->doc, err) != 0)
+            goto out;
+    } else if (dson_stream_finish(s->dson, &prepared->doc, err) != 0) {
+        goto out;
+    }
+    prepared->path = s->path;
+    s->path = NULL;
+    if (prepared->path == NULL && content_path(&prepared->doc, &prepared->path, err) != 0)
+        goto out;
+    if (dson_resolve_refs(&prepared->doc, prepared->path, err) != 0)
+        goto out;
+    *out = prepared;
+    prepared = NULL;
+    rc = 0;
+out:
+    ingest_prepared_free(prepared);
+    return rc;
+}
+
+/* One body in memory through the stream; `sha` when already known. */
+static int prepare_body(const struct limits *limits, const char *path, const unsigned char *body,
+                        size_t len, const char *sha, struct ingest_prepared **out,
+                        struct err *err)
+{
+    struct ingest_stream *s = NULL;
+    if (check_body_size(limits, len, err) != 0)
+        return -1;
+    if (ingest_stream_new(limits, path, &s, err) != 0)
+        return -1;
+    if (sha != NULL)
+        ingest_stream_set_sha(s, sha);
+    int rc = ingest_stream_feed(s, body, len, err) == 0 ? ingest_stream_finish(s, out, err) : -1;
+    ingest_stream_free(s);
+    return rc;
+}
+
 int ingest_prepare(const struct limits *limits, const char *path, const unsigned char *body,
                    size_t len, struct ingest_prepared **out, struct err *err)
+{
+    return prepare_body(limits, path, body, len, NULL, out, err);
+}
+
+int ingest_prepare_dom(const struct limits *limits, const char *path, const unsigned char *body,
+                       size_t len, struct ingest_prepared **out, struct err *err)
 {
     struct ingest_prepared *prepared = NULL;
     char *text = NULL;
@@ -223,8 +871,6 @@ int ingest_prepare(const struct limits *limits, const char *path, const unsigned
         return err_nomem(err);
     sha256_hex(body, len, prepared->sha);
     prepared->bytes = len;
-    /* A given path is checked before the bytes: a bad path is the first
-     * thing a client should hear about. */
     if (path != NULL && uri_normalize_path(path, NULL, &prepared->path, err) != 0)
         goto out;
     if (decode_body(body, len, limits->inflated_bytes, &text, &prepared->inflated_bytes,
@@ -288,14 +934,19 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
                   enum cache_store_status *status, struct err *err)
 {
     struct ingest_prepared *prepared = NULL;
+    char sha[65];
+    if (check_body_size(limits, len, err) != 0)
+        return -1;
+    /* Hashed once: for the check, and handed to the stream. */
+    sha256_hex(body, len, sha);
     if (path != NULL) {
-        int unchanged = ingest_check_unchanged(cache, limits, path, NULL, body, len, answer, err);
+        int unchanged = unchanged_sha(cache, limits, path, NULL, sha, len, answer, err);
         if (unchanged != 0) {
             *status = CACHE_UNCHANGED;
             return unchanged < 0 ? -1 : 0;
         }
     }
-    if (ingest_prepare(limits, path, body, len, &prepared, err) != 0)
+    if (prepare_body(limits, path, body, len, sha, &prepared, err) != 0)
         return -1;
     int rc = ingest_commit(cache, prepared, NULL, answer, status, err);
     ingest_prepared_free(prepared);

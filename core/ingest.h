@@ -61,6 +61,45 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
 void ingest_prepared_free(struct ingest_prepared *prepared);
 
 /*
+ * ingest_prepare for a body that arrives in pieces, in memory bounded by
+ * the largest object the cache keeps rather than by the body: the body is
+ * hashed and inflated as it comes, its JSON checked by jstream, and only
+ * node and modifier definitions, the scene's lists and asset_info become
+ * jansson values, one library entry at a time (see dson_stream_*).
+ *   ingest_stream_new     `path` as for ingest_prepare (checked first);
+ *                         *out is new (ingest_stream_free)
+ *   ingest_stream_feed    the next bytes; -1 stops the stream (free it)
+ *   ingest_stream_finish  the body has ended: *out as ingest_prepare's
+ * Errors as for ingest_prepare, and in its order: a body error (size,
+ * encoding, truncation) before a JSON one, a JSON one before a DSON one,
+ * whichever byte each is at. Feed errors are body-too-large (past
+ * limits->body_bytes), the compressed stream's, unsupported-encoding for a
+ * UTF-16/32 byte order mark, and out-of-memory; JSON and DSON errors are
+ * reported by finish, as they are in that order.
+ */
+struct ingest_stream;
+int ingest_stream_new(const struct limits *limits, const char *path, struct ingest_stream **out,
+                      struct err *err);
+int ingest_stream_feed(struct ingest_stream *stream, const unsigned char *data, size_t len,
+                       struct err *err);
+int ingest_stream_finish(struct ingest_stream *stream, struct ingest_prepared **out,
+                         struct err *err);
+/* The body's SHA-256 (lowercase hex) when the caller has it already: the
+ * stream then does not hash again. */
+void ingest_stream_set_sha(struct ingest_stream *stream, const char sha[65]);
+/* Accepts NULL. */
+void ingest_stream_free(struct ingest_stream *stream);
+
+/*
+ * ingest_prepare as it was before the stream: the whole text inflated, one
+ * jansson tree of the whole document (decode_body, decode_json, dson_parse).
+ * Kept for the tests that compare the two paths and for the benchmark;
+ * same contract as ingest_prepare.
+ */
+int ingest_prepare_dom(const struct limits *limits, const char *path, const unsigned char *body,
+                       size_t len, struct ingest_prepared **out, struct err *err);
+
+/*
  * Deletes the file at content path `path` (decoded). *answer is new:
  * {"uri", "path", "status": "deleted", "nodes"}. Errors: uri_normalize_path's;
  * ERR_NOT_FOUND "file-not-found".
