@@ -279,7 +279,12 @@ struct ingest_stream {
     struct err json_err; /* a refusal of the JSON, reported after body errors */
 
     struct dson_stream *dson;
-    json_t *top; /* a top level that is not an object */
+    /* A top level that is not an object is not DSON, but decode_json has the
+     * final word on it (parse-too-large before not-dson): its text is kept,
+     * as decode_body kept every text. */
+    bool top_known, top_object;
+    char *top_text;
+    size_t top_len, top_cap;
     enum glue_place places[GLUE_DEPTH];
     json_t *scene;    /* scene, pruned to what dson reads */
     json_t *modifier; /* the modifier entry being read, without morph and skin */
@@ -306,8 +311,9 @@ static int glue_start(void *ctx, const struct jstream_place *place, enum jstream
     unsigned depth = place->depth;
     const char *key = place->key;
     if (depth == 0) {
+        /* Not an object: checked here, and its text kept for decode_json. */
         if (!object)
-            return JSTREAM_BUILD;
+            return JSTREAM_SKIP;
         s->places[0] = G_TOP;
         return JSTREAM_DESCEND;
     }
@@ -394,10 +400,8 @@ static int glue_done(void *ctx, const struct jstream_place *place, json_t *value
     struct ingest_stream *s = ctx;
     unsigned depth = place->depth;
     const char *key = place->key;
-    if (depth == 0) {
-        s->top = value; /* NULL for the descended object */
+    if (depth == 0)
         return 0;
-    }
     if (depth >= GLUE_DEPTH) {
         json_decref(value);
         return 0;
@@ -467,7 +471,7 @@ void ingest_stream_free(struct ingest_stream *s)
     jstream_free(s->json);
     err_free(&s->json_err);
     dson_stream_free(s->dson);
-    json_decref(s->top);
+    free(s->top_text);
     json_decref(s->scene);
     json_decref(s->modifier);
     free(s);
@@ -522,13 +526,42 @@ static const char *text_name(const struct ingest_stream *s)
 
 /* Text bytes (from after the BOM) to the tokenizer, watching for NUL;
  * `at` is the text offset (BOM included) of p[0]. */
-static void feed_json(struct ingest_stream *s, const unsigned char *p, size_t len, size_t at)
+static int keep_top_text(struct ingest_stream *s, const unsigned char *p, size_t len)
+{
+    if (len > s->top_cap - s->top_len) {
+        size_t cap = s->top_cap == 0 ? 4096 : s->top_cap;
+        while (cap - s->top_len < len)
+            cap *= 2;
+        char *bigger = realloc(s->top_text, cap);
+        if (bigger == NULL)
+            return -1;
+        s->top_text = bigger;
+        s->top_cap = cap;
+    }
+    memcpy(s->top_text + s->top_len, p, len);
+    s->top_len += len;
+    return 0;
+}
+
+static int feed_json(struct ingest_stream *s, const unsigned char *p, size_t len, size_t at,
+                     struct err *err)
 {
     if (!s->nonblank)
         for (size_t i = 0; i < len && !s->nonblank; i++)
-            s->nonblank = !is_space_byte(p[i]);
+            if (!is_space_byte(p[i])) {
+                s->nonblank = true;
+                s->top_known = true;
+                s->top_object = p[i] == '{';
+            }
     if (s->nul_at >= 0)
-        return;
+        return 0;
+    if ((!s->top_known || !s->top_object) && !s->json_failed && keep_top_text(s, p, len) != 0)
+        return err_nomem(err);
+    if (s->top_known && s->top_object && s->top_text != NULL) {
+        free(s->top_text);
+        s->top_text = NULL;
+        s->top_len = s->top_cap = 0;
+    }
     const unsigned char *nul = memchr(p, 0, len);
     size_t usable = nul != NULL ? (size_t)(nul - p) : len;
     if (nul != NULL)
@@ -537,6 +570,7 @@ static void feed_json(struct ingest_stream *s, const unsigned char *p, size_t le
     if (!s->json_failed && usable > 0 &&
         jstream_feed(s->json, (const char *)p, usable, &s->json_err) != 0)
         s->json_failed = true;
+    return 0;
 }
 
 /* The BOM checks on the first bytes of text, then those bytes to the tokenizer. */
@@ -555,8 +589,7 @@ static int text_start(struct ingest_stream *s, struct err *err)
                      s->start[2] == 0xBF
                  ? 3
                  : 0;
-    feed_json(s, s->start + s->bom, s->start_len - s->bom, s->bom);
-    return 0;
+    return feed_json(s, s->start + s->bom, s->start_len - s->bom, s->bom, err);
 }
 
 /* The next bytes of text (plain body or inflated). */
@@ -576,9 +609,7 @@ static int take_text(struct ingest_stream *s, const unsigned char *p, size_t len
         if (text_start(s, err) != 0)
             return -1;
     }
-    if (len > 0)
-        feed_json(s, p, len, at);
-    return 0;
+    return len > 0 ? feed_json(s, p, len, at, err) : 0;
 }
 
 static int inflate_some(struct ingest_stream *s, const unsigned char *data, size_t len,
@@ -813,9 +844,18 @@ int ingest_stream_finish(struct ingest_stream *s, struct ingest_prepared **out, 
     prepared->bytes = s->bytes;
     prepared->inflated_bytes = s->text_bytes - s->bom;
     prepared->encoding = s->encoding;
-    if (s->top != NULL) {
-        /* Not an object: dson_parse says what it is not. */
-        if (dson_parse(s->top, s->limits, &prepared->doc, err) != 0)
+    if (!s->top_object) {
+        /* Not an object: decode_json and dson_parse say what it is not. */
+        json_t *top = NULL;
+        int parsed = decode_json(s->top_text != NULL ? s->top_text : "", s->top_len, s->limits,
+                                 &top, err);
+        free(s->top_text);
+        s->top_text = NULL;
+        if (parsed != 0)
+            goto out;
+        parsed = dson_parse(top, s->limits, &prepared->doc, err);
+        json_decref(top);
+        if (parsed != 0)
             goto out;
     } else if (dson_stream_finish(s->dson, &prepared->doc, err) != 0) {
         goto out;
