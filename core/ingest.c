@@ -5,10 +5,12 @@
 #include "ingest.h"
 
 #define ZLIB_CONST
+#include <errno.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include "decode.h"
@@ -173,13 +175,14 @@ static int check_body_size(const struct limits *limits, size_t len, struct err *
     return -1;
 }
 
-/* ingest_check_unchanged for a body whose hash is known. */
-static int unchanged_sha(struct cache *cache, const struct limits *limits, const char *path,
+int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits, const char *path,
                          const struct cache_origin *origin, const char *sha, size_t len,
                          json_t **answer, struct err *err)
 {
     char *stored_path = NULL, *key = NULL;
     struct cache_file existing = {0};
+    if (sha == NULL)
+        return 0;
     json_t *unresolved = NULL;
     int rc = -1;
     if (check_body_size(limits, len, err) != 0)
@@ -221,7 +224,7 @@ int ingest_check_unchanged(struct cache *cache, const struct limits *limits, con
     if (check_body_size(limits, len, err) != 0)
         return -1;
     sha256_hex(body, len, sha);
-    return unchanged_sha(cache, limits, path, origin, sha, len, answer, err);
+    return ingest_check_unchanged_hash(cache, limits, path, origin, sha, len, answer, err);
 }
 
 /* ------------------------------------------------------------ the stream */
@@ -229,6 +232,8 @@ int ingest_check_unchanged(struct cache *cache, const struct limits *limits, con
 /* Inflated text is handed to the tokenizer in pieces of this size: small
  * enough to stay in the CPU cache between inflate and the scan. */
 #define TEXT_PIECE ((size_t)128 << 10)
+/* Files are read in pieces of this size. */
+#define FILE_PIECE ((size_t)256 << 10)
 /* Descended containers: top, library/scene, modifier entry, morph/skin, deltas. */
 #define GLUE_DEPTH 8
 
@@ -273,6 +278,10 @@ struct ingest_stream {
     size_t bom;              /* 3 when the text began with a UTF-8 BOM */
     bool nonblank;           /* a byte other than JSON whitespace was seen */
     long long nul_at;        /* first NUL byte (text offset), or -1 */
+
+    bool failed;        /* a body error: the rest is only hashed */
+    bool too_large;     /* past body_bytes: nothing more is taken */
+    struct err failure; /* that error, for finish */
 
     struct jstream *json;
     bool json_failed;
@@ -470,6 +479,7 @@ void ingest_stream_free(struct ingest_stream *s)
     free(s->path);
     jstream_free(s->json);
     err_free(&s->json_err);
+    err_free(&s->failure);
     dson_stream_free(s->dson);
     free(s->top_text);
     json_decref(s->scene);
@@ -488,6 +498,7 @@ int ingest_stream_new(const struct limits *limits, const char *path, struct inge
     s->nul_at = -1;
     sha256_init(&s->sha);
     err_init(&s->json_err);
+    err_init(&s->failure);
     /* A given path is checked before the bytes: a bad path is the first
      * thing a client should hear about. */
     if (path != NULL && uri_normalize_path(path, NULL, &s->path, err) != 0) {
@@ -735,15 +746,11 @@ static int sniff(struct ingest_stream *s, struct err *err)
     return 0;
 }
 
-int ingest_stream_feed(struct ingest_stream *s, const unsigned char *data, size_t len,
-                       struct err *err)
+/* The body's bytes after the hash: sniffed, inflated, tokenized. */
+static int process(struct ingest_stream *s, const unsigned char *data, size_t len,
+                   struct err *err)
 {
-    if (len > s->limits->body_bytes - s->bytes)
-        return check_body_size(s->limits, s->bytes + len, err);
-    if (s->hash)
-        sha256_update(&s->sha, data, len);
-    size_t body_at = s->bytes;
-    s->bytes += len;
+    size_t body_at = s->bytes - len;
     if (!s->sniffed) {
         while (len > 0 && s->head_len < 2) {
             s->head[s->head_len++] = *data++;
@@ -758,9 +765,62 @@ int ingest_stream_feed(struct ingest_stream *s, const unsigned char *data, size_
     return len > 0 ? take_body(s, data, len, body_at, err) : 0;
 }
 
+int ingest_stream_feed(struct ingest_stream *s, const unsigned char *data, size_t len,
+                       struct err *err)
+{
+    if (len > s->limits->body_bytes - s->bytes) {
+        s->too_large = true;
+        return check_body_size(s->limits, s->bytes + len, err);
+    }
+    if (s->hash)
+        sha256_update(&s->sha, data, len);
+    s->bytes += len;
+    /* After a refusal the rest is only hashed: whether the body is one the
+     * cache has already is still worth knowing (see ingest_stream_sha). */
+    if (s->failed)
+        return 0;
+    struct err local;
+    err_init(&local);
+    if (process(s, data, len, &local) != 0) {
+        s->failed = true;
+        err_free(&s->failure);
+        s->failure = local;
+        return 0;
+    }
+    err_free(&local);
+    return 0;
+}
+
+size_t ingest_stream_bytes(const struct ingest_stream *s)
+{
+    return s->bytes;
+}
+
+const char *ingest_stream_sha(struct ingest_stream *s)
+{
+    if (s->too_large)
+        return NULL;
+    if (s->hash) {
+        unsigned char digest[32];
+        sha256_final(&s->sha, digest);
+        for (int i = 0; i < 32; i++)
+            snprintf(s->sha_hex + 2 * i, 3, "%02x", digest[i]);
+        s->hash = false;
+    }
+    return s->sha_hex;
+}
+
 /* What decode_body and decode_json would have said, in their order. */
 static int finish_text(struct ingest_stream *s, struct err *err)
 {
+    if (s->failed) {
+        if (err != NULL) {
+            err_free(err);
+            *err = s->failure;
+            s->failure.extra = NULL;
+        }
+        return -1;
+    }
     if (s->bytes == 0) {
         err_set(err, ERR_INVALID, "empty-body", "the body is empty (0 bytes)");
         err_set_offset(err, -1);
@@ -833,14 +893,7 @@ int ingest_stream_finish(struct ingest_stream *s, struct ingest_prepared **out, 
     prepared = calloc(1, sizeof *prepared);
     if (prepared == NULL)
         return err_nomem(err);
-    if (s->hash) {
-        unsigned char digest[32];
-        sha256_final(&s->sha, digest);
-        for (int i = 0; i < 32; i++)
-            snprintf(prepared->sha + 2 * i, 3, "%02x", digest[i]);
-    } else {
-        memcpy(prepared->sha, s->sha_hex, 65);
-    }
+    memcpy(prepared->sha, ingest_stream_sha(s), 65);
     prepared->bytes = s->bytes;
     prepared->inflated_bytes = s->text_bytes - s->bom;
     prepared->encoding = s->encoding;
@@ -980,7 +1033,7 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
     /* Hashed once: for the check, and handed to the stream. */
     sha256_hex(body, len, sha);
     if (path != NULL) {
-        int unchanged = unchanged_sha(cache, limits, path, NULL, sha, len, answer, err);
+        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL, sha, len, answer, err);
         if (unchanged != 0) {
             *status = CACHE_UNCHANGED;
             return unchanged < 0 ? -1 : 0;
@@ -1020,5 +1073,55 @@ out:
     free(key);
     free(uri);
     cache_file_free(&deleted);
+    return rc;
+}
+
+int ingest_fd(struct cache *cache, const struct limits *limits, const char *path, int fd,
+              json_t **answer, enum cache_store_status *status, struct err *err)
+{
+    struct ingest_stream *s = NULL;
+    struct ingest_prepared *prepared = NULL;
+    unsigned char *buffer = malloc(FILE_PIECE);
+    int rc = -1;
+    if (buffer == NULL)
+        return err_nomem(err);
+    if (ingest_stream_new(limits, path, &s, err) != 0)
+        goto out;
+    for (;;) {
+        ssize_t got = read(fd, buffer, FILE_PIECE);
+        if (got < 0 && errno == EINTR)
+            continue;
+        if (got < 0) {
+            err_set(err, ERR_INTERNAL, "unreadable-file", "cannot read the file: %s",
+                    strerror(errno));
+            goto out;
+        }
+        if (got == 0)
+            break;
+        if (ingest_stream_feed(s, buffer, (size_t)got, err) != 0)
+            goto out;
+    }
+    rc = ingest_stream_finish(s, &prepared, err);
+    /* Bytes the cache has at this path are answered as before: unchanged,
+     * whether or not they would parse under today's limits. */
+    if (path != NULL) {
+        struct err check;
+        err_init(&check);
+        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL, ingest_stream_sha(s),
+                                      s->bytes, answer, &check);
+        err_free(&check);
+        if (unchanged == 1) {
+            *status = CACHE_UNCHANGED;
+            err_clear(err);
+            rc = 0;
+            goto out;
+        }
+    }
+    if (rc == 0)
+        rc = ingest_commit(cache, prepared, NULL, answer, status, err);
+out:
+    ingest_prepared_free(prepared);
+    ingest_stream_free(s);
+    free(buffer);
     return rc;
 }

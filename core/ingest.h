@@ -49,6 +49,10 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
  * Errors as for ingest_upload.
  */
 struct ingest_prepared;
+/* ingest_check_unchanged for a body whose SHA-256 (hex) and length are known. */
+int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits,
+                                const char *path, const struct cache_origin *origin,
+                                const char *sha, size_t len, json_t **answer, struct err *err);
 int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
                            const struct cache_origin *origin, const unsigned char *body,
                            size_t len, json_t **answer, struct err *err);
@@ -75,7 +79,9 @@ void ingest_prepared_free(struct ingest_prepared *prepared);
  * whichever byte each is at. Feed errors are body-too-large (past
  * limits->body_bytes), the compressed stream's, unsupported-encoding for a
  * UTF-16/32 byte order mark, and out-of-memory; JSON and DSON errors are
- * reported by finish, as they are in that order.
+ * reported by finish, as they are in that order. Only body-too-large
+ * fails a feed (-1): the caller stops sending; any other refusal is kept
+ * and answered by finish, the rest of the body being hashed only.
  */
 struct ingest_stream;
 int ingest_stream_new(const struct limits *limits, const char *path, struct ingest_stream **out,
@@ -84,11 +90,28 @@ int ingest_stream_feed(struct ingest_stream *stream, const unsigned char *data, 
                        struct err *err);
 int ingest_stream_finish(struct ingest_stream *stream, struct ingest_prepared **out,
                          struct err *err);
+/* The SHA-256 (lowercase hex, owned by the stream) of the bytes fed so far,
+ * which ends the hashing: call it once the body has ended. A feed that was
+ * refused for its content still hashes what follows, so that a body the
+ * cache has already is recognised; NULL after body-too-large. */
+const char *ingest_stream_sha(struct ingest_stream *stream);
+/* Body bytes fed so far. */
+size_t ingest_stream_bytes(const struct ingest_stream *stream);
 /* The body's SHA-256 (lowercase hex) when the caller has it already: the
  * stream then does not hash again. */
 void ingest_stream_set_sha(struct ingest_stream *stream, const char sha[65]);
 /* Accepts NULL. */
 void ingest_stream_free(struct ingest_stream *stream);
+
+/*
+ * ingest_upload for the bytes readable from `fd` (a file; read to its end
+ * in pieces, never held whole): hashed once while it streams; when `path`
+ * is given and the cache has these bytes there, the answer is "unchanged"
+ * (as ingest_upload's, even when the bytes would be refused today).
+ * Errors: ingest_upload's; ERR_INTERNAL "unreadable-file" when read fails.
+ */
+int ingest_fd(struct cache *cache, const struct limits *limits, const char *path, int fd,
+              json_t **answer, enum cache_store_status *status, struct err *err);
 
 /*
  * ingest_prepare as it was before the stream: the whole text inflated, one

@@ -5,11 +5,13 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "ingest.h"
 #include "uri.h"
@@ -251,6 +253,28 @@ static void maybe_report(const struct scan_hooks *hooks, const struct scan_progr
         hooks->report(hooks->context, progress);
         *last = now;
     }
+}
+
+int scan_open_file(const char *host_path, size_t limit, struct stat *info, struct err *err)
+{
+    int fd = open(host_path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) {
+        err_set(err, ERR_NOT_FOUND, "unreadable-file", "cannot open %s: %s", host_path,
+                strerror(errno));
+        return -1;
+    }
+    if (fstat(fd, info) != 0 || !S_ISREG(info->st_mode)) {
+        err_set(err, ERR_INVALID, "unreadable-file", "%s is not a regular file", host_path);
+        close(fd);
+        return -1;
+    }
+    if ((unsigned long long)info->st_size > limit) {
+        err_set(err, ERR_TOO_LARGE, "body-too-large", "%s has %lld bytes; the limit is %zu",
+                host_path, (long long)info->st_size, limit);
+        close(fd);
+        return -1;
+    }
+    return fd;
 }
 
 unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,

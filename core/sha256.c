@@ -7,6 +7,8 @@
  */
 #include "sha256.h"
 
+#include <stdbool.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* FIPS 180-4 4.2.2: first 32 bits of the fractional parts of the cube roots
@@ -81,6 +83,83 @@ static void compress_block(uint32_t state[8], const unsigned char block[64])
     state[7] += h;
 }
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <cpuid.h>
+#include <immintrin.h>
+
+/*
+ * The same compression on the SHA extensions of x86 (Intel since Goldmont,
+ * AMD since Zen): about eight times faster, which is what hashing a plain
+ * 70 MB body once costs next to parsing it. Used only when cpuid says the
+ * CPU has them; the portable code above stays the reference (test_sha256
+ * checks both against FIPS 180-4's vectors).
+ */
+__attribute__((target("sha,sse4.1"))) static void compress_blocks_sha_ni(uint32_t state[8],
+                                                                          const unsigned char *p,
+                                                                          size_t blocks)
+{
+    const __m128i swap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+    __m128i tmp = _mm_loadu_si128((const __m128i *)&state[0]);
+    __m128i state1 = _mm_loadu_si128((const __m128i *)&state[4]);
+    tmp = _mm_shuffle_epi32(tmp, 0xB1);          /* CDAB */
+    state1 = _mm_shuffle_epi32(state1, 0x1B);    /* EFGH */
+    __m128i state0 = _mm_alignr_epi8(tmp, state1, 8); /* ABEF */
+    state1 = _mm_blend_epi16(state1, tmp, 0xF0); /* CDGH */
+    for (; blocks > 0; blocks--, p += 64) {
+        __m128i abef = state0, cdgh = state1, w[4];
+        for (int i = 0; i < 16; i++) {
+            __m128i words;
+            if (i < 4) {
+                words = _mm_shuffle_epi8(_mm_loadu_si128((const __m128i *)(p + 16 * i)), swap);
+            } else {
+                /* W[t] from W[t-16..t-1], four at a time (FIPS 180-4 6.2.2 step 1). */
+                words = _mm_sha256msg1_epu32(w[i % 4], w[(i + 1) % 4]);
+                words = _mm_add_epi32(words, _mm_alignr_epi8(w[(i + 3) % 4], w[(i + 2) % 4], 4));
+                words = _mm_sha256msg2_epu32(words, w[(i + 3) % 4]);
+            }
+            w[i % 4] = words;
+            __m128i msg = _mm_add_epi32(words, _mm_loadu_si128((const __m128i *)&K[4 * i]));
+            state1 = _mm_sha256rnds2_epu32(state1, state0, msg);
+            msg = _mm_shuffle_epi32(msg, 0x0E);
+            state0 = _mm_sha256rnds2_epu32(state0, state1, msg);
+        }
+        state0 = _mm_add_epi32(state0, abef);
+        state1 = _mm_add_epi32(state1, cdgh);
+    }
+    tmp = _mm_shuffle_epi32(state0, 0x1B);       /* FEBA */
+    state1 = _mm_shuffle_epi32(state1, 0xB1);    /* DCHG */
+    state0 = _mm_blend_epi16(tmp, state1, 0xF0); /* DCBA */
+    state1 = _mm_alignr_epi8(state1, tmp, 8);    /* HGFE */
+    _mm_storeu_si128((__m128i *)&state[0], state0);
+    _mm_storeu_si128((__m128i *)&state[4], state1);
+}
+
+static bool has_sha_ni(void)
+{
+    static int known = -1; /* a benign race: every thread computes the same */
+    if (known < 0) {
+        unsigned a, b, c, d;
+        bool sha = __get_cpuid_count(7, 0, &a, &b, &c, &d) && (b & (1u << 29)) != 0;
+        bool sse41 = __get_cpuid(1, &a, &b, &c, &d) && (c & (1u << 19)) != 0;
+        known = sha && sse41 && getenv("DSOND_SHA256_PORTABLE") == NULL;
+    }
+    return known == 1;
+}
+#endif
+
+/* Whole blocks, on the SHA extensions when the CPU has them. */
+static void compress_blocks(uint32_t state[8], const unsigned char *p, size_t blocks)
+{
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    if (has_sha_ni()) {
+        compress_blocks_sha_ni(state, p, blocks);
+        return;
+    }
+#endif
+    for (; blocks > 0; blocks--, p += 64)
+        compress_block(state, p);
+}
+
 void sha256_init(struct sha256 *ctx)
 {
     /* FIPS 180-4 5.3.3: fractional parts of the square roots of the first 8 primes. */
@@ -109,14 +188,14 @@ void sha256_update(struct sha256 *ctx, const void *data, size_t len)
         len -= take;
         if (ctx->block_used < 64)
             return;
-        compress_block(ctx->state, ctx->block);
+        compress_blocks(ctx->state, ctx->block, 1);
         ctx->block_used = 0;
     }
     /* Whole blocks straight from the caller's buffer: no copy for large uploads. */
-    while (len >= 64) {
-        compress_block(ctx->state, p);
-        p += 64;
-        len -= 64;
+    if (len >= 64) {
+        compress_blocks(ctx->state, p, len / 64);
+        p += len / 64 * 64;
+        len %= 64;
     }
     if (len > 0) {
         memcpy(ctx->block, p, len);
@@ -131,13 +210,13 @@ void sha256_final(struct sha256 *ctx, unsigned char digest[32])
     ctx->block[ctx->block_used++] = 0x80;
     if (ctx->block_used > 56) {
         memset(ctx->block + ctx->block_used, 0, 64 - ctx->block_used);
-        compress_block(ctx->state, ctx->block);
+        compress_blocks(ctx->state, ctx->block, 1);
         ctx->block_used = 0;
     }
     memset(ctx->block + ctx->block_used, 0, 56 - ctx->block_used);
     store_be32(ctx->block + 56, (uint32_t)(bits >> 32));
     store_be32(ctx->block + 60, (uint32_t)bits);
-    compress_block(ctx->state, ctx->block);
+    compress_blocks(ctx->state, ctx->block, 1);
 
     for (int i = 0; i < 8; i++)
         store_be32(digest + 4 * i, ctx->state[i]);

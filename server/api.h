@@ -40,6 +40,24 @@ struct api_reply {
     bool is_problem;    /* body is application/problem+json */
 };
 
+/*
+ * A handler that takes its body as it arrives rather than whole (uploads:
+ * memory bounded by what the cache keeps, not by the body). For a request
+ * the server calls open once the head is in (request->body is NULL), feed
+ * for each piece of the body as libmicrohttpd hands it over, then close
+ * once the body is complete, which sets the reply. Whenever the request
+ * ends otherwise (the client left, the body was cut or too large, open or
+ * feed refused it), discard is called instead of close; it accepts NULL.
+ * open and feed return 0, or -1 with the reply set: the rest of the body is
+ * then read and dropped, and that reply sent.
+ */
+struct api_stream {
+    int (*open)(const struct api_request *request, void **state, struct api_reply *reply);
+    int (*feed)(void *state, const unsigned char *data, size_t len, struct api_reply *reply);
+    void (*close)(void *state, const struct api_request *request, struct api_reply *reply);
+    void (*discard)(void *state);
+};
+
 /* One query-string argument (decoded), or NULL. The first one when repeated. */
 const char *api_query_arg(const struct api_request *request, const char *name);
 

@@ -5,6 +5,7 @@
  */
 #include "api_files.h"
 
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,31 +23,87 @@ static const struct {
 };
 
 /*
- * Uploads are decoded and parsed without the writer (the expensive part,
- * which concurrent uploads then do side by side); only the store holds it.
- * Identical bytes are answered from the thread's read connection.
+ * Uploads are decoded and parsed as they arrive, without the writer (the
+ * expensive part, which concurrent uploads then do side by side); only the
+ * store holds it. Identical bytes are answered from the thread's read
+ * connection once the body is in and its hash known.
  */
-static void ingest(const struct api_request *request, struct api_reply *reply, const char *path)
+struct upload {
+    struct ingest_stream *stream;
+    char *path; /* decoded, as in the URL; NULL for POST */
+};
+
+static void upload_discard(void *state)
 {
+    struct upload *u = state;
+    if (u == NULL)
+        return;
+    ingest_stream_free(u->stream);
+    free(u->path);
+    free(u);
+}
+
+static int upload_open(const struct api_request *request, void **state, struct api_reply *reply)
+{
+    struct err err;
+    err_init(&err);
+    struct upload *u = calloc(1, sizeof *u);
+    bool put = strcmp(request->method, "PUT") == 0;
+    if (u == NULL || (put && (u->path = strdup(request->subpath)) == NULL)) {
+        err_nomem(&err);
+        goto fail;
+    }
+    if (ingest_stream_new(request->limits, u->path, &u->stream, &err) != 0)
+        goto fail;
+    *state = u;
+    err_free(&err);
+    return 0;
+fail:
+    api_reply_error(reply, &err);
+    err_free(&err);
+    upload_discard(u);
+    return -1;
+}
+
+static int upload_feed(void *state, const unsigned char *data, size_t len, struct api_reply *reply)
+{
+    struct upload *u = state;
+    struct err err;
+    err_init(&err);
+    int rc = ingest_stream_feed(u->stream, data, len, &err);
+    if (rc != 0)
+        api_reply_error(reply, &err);
+    err_free(&err);
+    return rc;
+}
+
+static void upload_close(void *state, const struct api_request *request, struct api_reply *reply)
+{
+    struct upload *u = state;
     struct err err;
     json_t *answer = NULL;
     struct ingest_prepared *prepared = NULL;
     enum cache_store_status status = CACHE_UNCHANGED;
-    int rc = -1;
     err_init(&err);
-    if (path != NULL) {
-        struct cache *reader = api_reader(request, &err);
-        int unchanged = reader != NULL ? ingest_check_unchanged(reader, request->limits, path, NULL,
-                                                                request->body, request->body_len,
-                                                                &answer, &err)
+    int rc = ingest_stream_finish(u->stream, &prepared, &err);
+    if (u->path != NULL) {
+        /* Bytes the cache has at this path: unchanged, as before, whether or
+         * not they would be accepted under today's limits. */
+        struct err check;
+        err_init(&check);
+        struct cache *reader = api_reader(request, &check);
+        int unchanged = reader != NULL ? ingest_check_unchanged_hash(
+                                             reader, request->limits, u->path, NULL,
+                                             ingest_stream_sha(u->stream),
+                                             ingest_stream_bytes(u->stream), &answer, &check)
                                        : -1;
-        if (unchanged != 0) {
-            rc = unchanged < 0 ? -1 : 0;
+        err_free(&check);
+        if (unchanged == 1) {
+            rc = 0;
             goto out;
         }
     }
-    if (ingest_prepare(request->limits, path, request->body, request->body_len, &prepared, &err) !=
-        0)
+    if (rc != 0)
         goto out;
     struct cache *writer = api_writer_lock(request, &err);
     rc = writer != NULL ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
@@ -58,17 +115,11 @@ out:
         api_reply_error(reply, &err);
     ingest_prepared_free(prepared);
     err_free(&err);
+    upload_discard(u);
 }
 
-void api_files_post(const struct api_request *request, struct api_reply *reply)
-{
-    ingest(request, reply, NULL);
-}
-
-void api_files_put(const struct api_request *request, struct api_reply *reply)
-{
-    ingest(request, reply, request->subpath);
-}
+const struct api_stream api_files_upload = {upload_open, upload_feed, upload_close,
+                                            upload_discard};
 
 void api_files_delete(const struct api_request *request, struct api_reply *reply)
 {

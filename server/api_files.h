@@ -8,10 +8,9 @@
 
 /* GET /v1/files?limit=&cursor= */
 void api_files_list(const struct api_request *request, struct api_reply *reply);
-/* POST /v1/files: content path from the body's asset_info.id */
-void api_files_post(const struct api_request *request, struct api_reply *reply);
-/* PUT /v1/files/{content path} */
-void api_files_put(const struct api_request *request, struct api_reply *reply);
+/* POST /v1/files (content path from the body's asset_info.id) and PUT
+ * /v1/files/{content path}: the body streamed into core's ingest. */
+extern const struct api_stream api_files_upload;
 /* GET /v1/files/{content path} and GET /v1/files/{content path}/nodes */
 void api_files_get(const struct api_request *request, struct api_reply *reply);
 /* DELETE /v1/files/{content path} */

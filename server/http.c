@@ -95,6 +95,7 @@ struct route {
     route_handler handler;   /* NULL for ROUTE_METRICS */
     const char *name;        /* route template for logs and metrics */
     unsigned flags;
+    const struct api_stream *stream; /* takes the body as it arrives (handler NULL) */
 };
 
 static const struct route routes[] = {
@@ -103,10 +104,11 @@ static const struct route routes[] = {
     {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz", 0},
     {"/metrics", ROUTE_EXACT, "GET", NULL, "/metrics", ROUTE_METRICS},
     {"/v1/files", ROUTE_EXACT, "GET", api_files_list, "/v1/files", 0},
-    {"/v1/files", ROUTE_EXACT, "POST", api_files_post, "/v1/files", ROUTE_WRITE | ROUTE_INGEST},
+    {"/v1/files", ROUTE_EXACT, "POST", NULL, "/v1/files", ROUTE_WRITE | ROUTE_INGEST,
+     &api_files_upload},
     {"/v1/files/", ROUTE_PREFIX, "GET", api_files_get, "/v1/files/{path}", ROUTE_ETAG},
-    {"/v1/files/", ROUTE_PREFIX, "PUT", api_files_put, "/v1/files/{path}",
-     ROUTE_WRITE | ROUTE_INGEST},
+    {"/v1/files/", ROUTE_PREFIX, "PUT", NULL, "/v1/files/{path}", ROUTE_WRITE | ROUTE_INGEST,
+     &api_files_upload},
     {"/v1/files/", ROUTE_PREFIX, "DELETE", api_files_delete, "/v1/files/{path}", ROUTE_WRITE},
     {"/v1/unresolved", ROUTE_EXACT, "GET", api_files_unresolved, "/v1/unresolved", 0},
     {"/v1/nodes", ROUTE_EXACT, "GET", api_nodes_get, "/v1/nodes", ROUTE_ETAG},
@@ -187,6 +189,11 @@ struct http_request {
     unsigned char *body;
     size_t body_len, body_capacity;
     size_t bytes_received;  /* body bytes that arrived, kept or not */
+    /* A streamed body (route->stream): the handler's state, and its reply
+     * once open or feed refused the body. */
+    void *stream_state;
+    bool stream_opened, stream_refused;
+    struct api_reply stream_reply;
     bool too_large;
     bool answered;
     bool authorized;        /* got past the token check (always, for reads) */
@@ -830,13 +837,14 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
     return result;
 }
 
-static void dispatch(struct http_server *server, struct MHD_Connection *connection,
-                     struct http_request *req, struct api_reply *reply)
+static struct api_request api_request_of(struct http_server *server,
+                                         struct MHD_Connection *connection,
+                                         const struct http_request *req)
 {
     const char *subpath = "";
     if (req->route->match == ROUTE_PREFIX)
         subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
-    struct api_request request = {
+    return (struct api_request){
         .method = req->method,
         .path = req->path,
         .subpath = subpath,
@@ -846,7 +854,51 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         .server = server,
         .connection = connection,
     };
-    req->route->handler(&request, reply);
+}
+
+/* The first piece of a streamed body (or its end, for an empty one). */
+static void stream_open(struct http_server *server, struct MHD_Connection *connection,
+                        struct http_request *req)
+{
+    struct api_request request = api_request_of(server, connection, req);
+    req->stream_opened = true;
+    if (req->route->stream->open(&request, &req->stream_state, &req->stream_reply) != 0) {
+        req->stream_refused = true;
+        req->stream_state = NULL;
+    }
+}
+
+static void stream_feed(struct http_request *req, const char *data, size_t len)
+{
+    if (req->stream_refused)
+        return;
+    if (req->route->stream->feed(req->stream_state, (const unsigned char *)data, len,
+                                 &req->stream_reply) != 0) {
+        req->route->stream->discard(req->stream_state);
+        req->stream_state = NULL;
+        req->stream_refused = true;
+    }
+}
+
+static void dispatch(struct http_server *server, struct MHD_Connection *connection,
+                     struct http_request *req, struct api_reply *reply)
+{
+    struct api_request request = api_request_of(server, connection, req);
+    if (req->route->stream != NULL) {
+        if (!req->stream_opened)
+            stream_open(server, connection, req);
+        if (req->stream_refused) {
+            *reply = req->stream_reply;
+            memset(&req->stream_reply, 0, sizeof req->stream_reply);
+        } else {
+            /* close frees the state; nothing is left to discard. */
+            void *state = req->stream_state;
+            req->stream_state = NULL;
+            req->route->stream->close(state, &request, reply);
+        }
+    } else {
+        req->route->handler(&request, reply);
+    }
     if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
         atomic_fetch_add(&server->write_epoch, 1);
 }
@@ -1263,11 +1315,18 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
             return MHD_NO;
         if (req->answered || req->too_large)
             return MHD_YES;
-        if (req->body_len + chunk > server->config->limits.body_bytes) {
+        if (req->bytes_received > server->config->limits.body_bytes) {
             req->too_large = true;
             free(req->body);
             req->body = NULL;
             req->body_len = req->body_capacity = 0;
+            return MHD_YES;
+        }
+        if (req->route->stream != NULL) {
+            /* Handed on as it came: never held whole. */
+            if (!req->stream_opened)
+                stream_open(server, connection, req);
+            stream_feed(req, upload_data, chunk);
             return MHD_YES;
         }
         if (req->body_len + chunk > req->body_capacity) {
@@ -1347,6 +1406,11 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
     }
     if (req->in_flight)
         atomic_fetch_sub(&server->in_flight, 1);
+    /* A body cut off, too large or never answered: nothing of it is kept. */
+    if (req->route != NULL && req->route->stream != NULL)
+        req->route->stream->discard(req->stream_state);
+    json_decref(req->stream_reply.body);
+    free(req->stream_reply.text);
     free(req->body);
     free(req->path);
     free(req);

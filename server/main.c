@@ -254,16 +254,17 @@ static int ingest_files(const struct config *config)
         return 1;
     }
     for (size_t i = 0; i < config->file_count; i++) {
-        size_t size = 0;
         json_t *answer = NULL;
         enum cache_store_status status;
         err_clear(&err);
         struct stat info;
-        unsigned char *data =
-            scan_read_file(config->files[i], config->limits.body_bytes, &size, &info, &err);
-        if (data != NULL &&
-            ingest_upload(cache, &config->limits, as_path, data, size, &answer, &status, &err) ==
-                0) {
+        /* Streamed from the file: memory is bounded by what the cache keeps. */
+        int fd = scan_open_file(config->files[i], config->limits.body_bytes, &info, &err);
+        int rc = fd >= 0 ? ingest_fd(cache, &config->limits, as_path, fd, &answer, &status, &err)
+                         : -1;
+        if (fd >= 0)
+            close(fd);
+        if (rc == 0) {
             json_object_set_new(answer, "file", shown_file(config->files[i]));
             char *text = json_dumps(answer, JSON_COMPACT);
             if (text != NULL)
@@ -279,7 +280,6 @@ static int ingest_files(const struct config *config)
             json_decref(problem);
             failures++;
         }
-        free(data);
     }
     free(as_path);
     err_free(&err);
