@@ -237,6 +237,17 @@ struct cache {
     cache_write_listener_fn listener;
     void *listener_context;
     bool reading; /* inside cache_read_begin */
+    /* Inside cache_batch_begin: stores are savepoints, and what the
+     * listener is to hear waits for the batch's commit. */
+    bool batch;
+    struct batch_notice *notices;
+    size_t notice_count, notice_capacity;
+};
+
+struct batch_notice {
+    char *key;
+    char **touched;
+    size_t touched_count;
 };
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
@@ -392,6 +403,9 @@ void cache_close(struct cache *cache)
 {
     if (cache == NULL)
         return;
+    /* A batch left open is committed, as each of its stores would have been. */
+    cache_batch_end(cache, NULL);
+    free(cache->notices);
     for (int i = 0; i < ST_COUNT; i++)
         sqlite3_finalize(cache->statements[i]);
     if (cache->db != NULL)
@@ -976,6 +990,66 @@ static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload
     sqlite3_bind_int64(st, 13, (sqlite3_int64)doc->formula_count);
 }
 
+/* Copies what a store in a batch has to tell the listener at the commit. */
+static int keep_notice(struct cache *cache, const char *key, const char **touched, size_t count,
+                       struct err *err)
+{
+    if (cache->notice_count == cache->notice_capacity) {
+        size_t capacity = cache->notice_capacity == 0 ? 64 : cache->notice_capacity * 2;
+        struct batch_notice *bigger = realloc(cache->notices, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        cache->notices = bigger;
+        cache->notice_capacity = capacity;
+    }
+    struct batch_notice n = {strdup(key), count > 0 ? calloc(count, sizeof(char *)) : NULL,
+                             count};
+    bool ok = n.key != NULL && (count == 0 || n.touched != NULL);
+    for (size_t i = 0; ok && i < count; i++)
+        ok = (n.touched[i] = strdup(touched[i])) != NULL;
+    cache->notices[cache->notice_count++] = n;
+    return ok ? 0 : err_nomem(err);
+}
+
+static void drop_notices(struct cache *cache, bool tell)
+{
+    for (size_t i = 0; i < cache->notice_count; i++) {
+        struct batch_notice *n = &cache->notices[i];
+        if (tell && cache->listener != NULL && n->key != NULL)
+            cache->listener(cache->listener_context, n->key, (const char *const *)n->touched,
+                            n->touched_count);
+        for (size_t t = 0; t < n->touched_count; t++)
+            free(n->touched[t]);
+        free(n->touched);
+        free(n->key);
+    }
+    cache->notice_count = 0;
+}
+
+int cache_batch_begin(struct cache *cache, struct err *err)
+{
+    if (cache->batch)
+        return err_set(err, ERR_INTERNAL, "cache-error", "a batch is already open");
+    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a batch of ingests") != 0)
+        return -1;
+    cache->batch = true;
+    return 0;
+}
+
+int cache_batch_end(struct cache *cache, struct err *err)
+{
+    if (!cache->batch)
+        return 0;
+    cache->batch = false;
+    if (exec_sql(cache, "COMMIT", err, "committing a batch of ingests") != 0) {
+        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+        drop_notices(cache, false);
+        return -1;
+    }
+    drop_notices(cache, true);
+    return 0;
+}
+
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err)
 {
@@ -992,7 +1066,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     if (cache->listener != NULL &&
         touched_keys(upload->doc, key, &touched, &touched_count, err) != 0)
         goto out;
-    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
+    if (exec_sql(cache, cache->batch ? "SAVEPOINT ingest" : "BEGIN IMMEDIATE", err,
+                 "starting an ingest") != 0)
         goto out;
     in_transaction = true;
     found = find_file(cache, key, &existing, err);
@@ -1048,15 +1123,23 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (step_done(cache, st, err, "recording an upload") != 0)
             goto out;
     }
-    if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
+    if (cache->batch) {
+        if (cache->listener != NULL && *status != CACHE_UNCHANGED &&
+            keep_notice(cache, key, touched, touched_count, err) != 0)
+            goto out;
+        if (exec_sql(cache, "RELEASE ingest", err, "committing an ingest") != 0)
+            goto out;
+    } else if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0) {
         goto out;
+    }
     in_transaction = false;
-    if (cache->listener != NULL && *status != CACHE_UNCHANGED)
+    if (!cache->batch && cache->listener != NULL && *status != CACHE_UNCHANGED)
         cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
 out:
     if (in_transaction)
-        sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+        sqlite3_exec(cache->db, cache->batch ? "ROLLBACK TO ingest; RELEASE ingest" : "ROLLBACK",
+                     NULL, NULL, NULL);
     cache_file_free(&existing);
     free(touched);
     free(key);

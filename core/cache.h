@@ -371,6 +371,20 @@ void cache_read_end(struct cache *cache);
  * made before the commit, so running out of memory fails the write rather
  * than the notice.
  */
+/*
+ * A batch: the stores between cache_batch_begin and cache_batch_end share
+ * one SQLite transaction, each still all or nothing (a savepoint: a store
+ * that fails leaves the others), so that a scan of many small files pays
+ * one commit for many of them. The listener hears of the batch's stores
+ * after its commit. Nothing else (delete, read transactions) may run on the
+ * connection inside a batch. Errors: cache-error (begin inside a batch; the
+ * commit failing, which loses the batch's stores: the listener is then
+ * told nothing).
+ */
+int cache_batch_begin(struct cache *cache, struct err *err);
+/* Commits an open batch; 0 when none is open. */
+int cache_batch_end(struct cache *cache, struct err *err);
+
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);
 /* Installs (or with NULL removes) the connection's listener. */

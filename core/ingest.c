@@ -1076,17 +1076,13 @@ out:
     return rc;
 }
 
-int ingest_fd(struct cache *cache, const struct limits *limits, const char *path, int fd,
-              json_t **answer, enum cache_store_status *status, struct err *err)
+/* Feeds the stream what `fd` reads, to its end. */
+static int feed_fd(struct ingest_stream *s, int fd, struct err *err)
 {
-    struct ingest_stream *s = NULL;
-    struct ingest_prepared *prepared = NULL;
     unsigned char *buffer = malloc(FILE_PIECE);
     int rc = -1;
     if (buffer == NULL)
         return err_nomem(err);
-    if (ingest_stream_new(limits, path, &s, err) != 0)
-        goto out;
     for (;;) {
         ssize_t got = read(fd, buffer, FILE_PIECE);
         if (got < 0 && errno == EINTR)
@@ -1094,21 +1090,49 @@ int ingest_fd(struct cache *cache, const struct limits *limits, const char *path
         if (got < 0) {
             err_set(err, ERR_INTERNAL, "unreadable-file", "cannot read the file: %s",
                     strerror(errno));
-            goto out;
-        }
-        if (got == 0)
             break;
+        }
+        if (got == 0) {
+            rc = 0;
+            break;
+        }
         if (ingest_stream_feed(s, buffer, (size_t)got, err) != 0)
-            goto out;
+            break;
     }
+    free(buffer);
+    return rc;
+}
+
+int ingest_prepare_fd(const struct limits *limits, const char *path, int fd,
+                      struct ingest_prepared **out, struct err *err)
+{
+    struct ingest_stream *s = NULL;
+    if (ingest_stream_new(limits, path, &s, err) != 0)
+        return -1;
+    int rc = feed_fd(s, fd, err) == 0 ? ingest_stream_finish(s, out, err) : -1;
+    ingest_stream_free(s);
+    return rc;
+}
+
+int ingest_fd(struct cache *cache, const struct limits *limits, const char *path, int fd,
+              json_t **answer, enum cache_store_status *status, struct err *err)
+{
+    struct ingest_stream *s = NULL;
+    struct ingest_prepared *prepared = NULL;
+    int rc = -1;
+    if (ingest_stream_new(limits, path, &s, err) != 0)
+        return -1;
+    if (feed_fd(s, fd, err) != 0)
+        goto out;
     rc = ingest_stream_finish(s, &prepared, err);
     /* Bytes the cache has at this path are answered as before: unchanged,
      * whether or not they would parse under today's limits. */
     if (path != NULL) {
         struct err check;
         err_init(&check);
-        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL, ingest_stream_sha(s),
-                                      s->bytes, answer, &check);
+        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL,
+                                                    ingest_stream_sha(s), s->bytes, answer,
+                                                    &check);
         err_free(&check);
         if (unchanged == 1) {
             *status = CACHE_UNCHANGED;
@@ -1122,6 +1146,5 @@ int ingest_fd(struct cache *cache, const struct limits *limits, const char *path
 out:
     ingest_prepared_free(prepared);
     ingest_stream_free(s);
-    free(buffer);
     return rc;
 }

@@ -112,6 +112,10 @@ void ingest_stream_free(struct ingest_stream *stream);
  */
 int ingest_fd(struct cache *cache, const struct limits *limits, const char *path, int fd,
               json_t **answer, enum cache_store_status *status, struct err *err);
+/* ingest_prepare for what `fd` reads (streamed the same way); no cache
+ * involved, so it may run on any thread. Errors as for ingest_fd. */
+int ingest_prepare_fd(const struct limits *limits, const char *path, int fd,
+                      struct ingest_prepared **out, struct err *err);
 
 /*
  * ingest_prepare as it was before the stream: the whole text inflated, one

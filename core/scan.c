@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "ingest.h"
+#include "pipeline.h"
 #include "uri.h"
 #include "utf8.h"
 
@@ -313,23 +314,231 @@ out:
     return data;
 }
 
-/* Reads and prepares (decodes, parses) one file, noting where it lives. */
+/* Reads and prepares (decodes, parses) one file, noting where it lives;
+ * streamed from the file, so that memory is bounded by what the cache
+ * keeps of it. Thread-safe. */
 static int prepare_host_file(const struct limits *limits, const char *content_path,
                              const char *host_path, struct cache_origin *origin,
                              struct ingest_prepared **prepared, unsigned long long *bytes,
                              struct err *err)
 {
     struct stat info;
-    size_t size = 0;
-    unsigned char *data = scan_read_file(host_path, limits->body_bytes, &size, &info, err);
-    if (data == NULL)
+    int fd = scan_open_file(host_path, limits->body_bytes, &info, err);
+    if (fd < 0)
         return -1;
     origin->host_path = host_path;
     origin->host_size = (long long)info.st_size;
     origin->host_mtime_ns = (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec;
-    *bytes += size;
-    int rc = ingest_prepare(limits, content_path, data, size, prepared, err);
-    free(data);
+    *bytes += (unsigned long long)info.st_size;
+    int rc = ingest_prepare_fd(limits, content_path, fd, prepared, err);
+    close(fd);
+    return rc;
+}
+
+/* ---- Ingesting what the walk found: parsed in parallel, stored in order */
+
+/* Files a batch holds at most, and how long it may hold the writer. */
+#define SCAN_BATCH_FILES 512
+#define SCAN_BATCH_SECONDS 0.05
+/* Prepared files waiting for the writer, per worker. */
+#define SCAN_WINDOW_PER_WORKER 8
+
+struct prepared_file {
+    int rc;
+    struct err err;
+    struct ingest_prepared *prepared;
+    struct cache_origin origin;
+    unsigned long long bytes;
+};
+
+struct ingest_run {
+    struct walk_entry **todo; /* the entries to read, in walk order */
+    size_t todo_count;
+    const struct limits *limits;
+    const struct scan_hooks *hooks;
+    struct scan_progress *progress;
+    double *last_report;
+    bool *cancelled;
+    struct cache *writer; /* acquired while a batch is open */
+    size_t batch_files;
+    double batch_started;
+    bool failed;
+    struct err *err;
+};
+
+static void prepare_file(void *ctx, size_t index, void **result)
+{
+    struct ingest_run *run = ctx;
+    struct walk_entry *e = run->todo[index];
+    struct prepared_file *f = calloc(1, sizeof *f);
+    if (f == NULL)
+        return;
+    err_init(&f->err);
+    f->rc = prepare_host_file(run->limits, e->content_path, e->host_path, &f->origin,
+                              &f->prepared, &f->bytes, &f->err);
+    *result = f;
+}
+
+static void drop_file(void *ctx, void *result)
+{
+    (void)ctx;
+    struct prepared_file *f = result;
+    if (f == NULL)
+        return;
+    ingest_prepared_free(f->prepared);
+    err_free(&f->err);
+    free(f);
+}
+
+static int end_batch(struct ingest_run *run)
+{
+    if (run->writer == NULL)
+        return 0;
+    int rc = cache_batch_end(run->writer, run->err);
+    if (run->hooks->release != NULL)
+        run->hooks->release(run->hooks->context);
+    run->writer = NULL;
+    return rc;
+}
+
+static bool take_file(void *ctx, size_t index, void *result, bool more_ready)
+{
+    struct ingest_run *run = ctx;
+    struct walk_entry *e = run->todo[index];
+    struct prepared_file *f = result;
+    struct scan_progress *progress = run->progress;
+    progress->read++;
+    if (f == NULL) {
+        record_failure(progress, e->content_path, e->host_path, "out-of-memory",
+                       "out of memory while reading the file");
+    } else if (f->rc != 0) {
+        progress->bytes += f->bytes;
+        record_failure(progress, e->content_path, e->host_path, f->err.code, f->err.detail);
+    } else {
+        progress->bytes += f->bytes;
+        if (run->writer == NULL) {
+            run->writer = run->hooks->acquire(run->hooks->context);
+            if (cache_batch_begin(run->writer, run->err) != 0) {
+                if (run->hooks->release != NULL)
+                    run->hooks->release(run->hooks->context);
+                run->writer = NULL;
+                run->failed = true;
+                drop_file(ctx, f);
+                return false;
+            }
+            run->batch_files = 0;
+            run->batch_started = monotonic_seconds();
+        }
+        enum cache_store_status status = CACHE_UNCHANGED;
+        json_t *answer = NULL;
+        struct err file_err;
+        err_init(&file_err);
+        int committed = ingest_commit(run->writer, f->prepared, &f->origin, &answer, &status,
+                                      &file_err);
+        json_decref(answer);
+        run->batch_files++;
+        if (committed == 0 && status == CACHE_UNCHANGED)
+            progress->unchanged++;
+        else if (committed == 0)
+            progress->ingested++;
+        else
+            record_failure(progress, e->content_path, e->host_path, file_err.code,
+                           file_err.detail);
+        err_free(&file_err);
+    }
+    drop_file(ctx, f);
+    progress->seen++;
+    /* The writer is held while stored files queue up, never while waiting. */
+    if (run->writer != NULL &&
+        (!more_ready || run->batch_files >= SCAN_BATCH_FILES ||
+         monotonic_seconds() - run->batch_started >= SCAN_BATCH_SECONDS)) {
+        if (end_batch(run) != 0) {
+            run->failed = true;
+            return false;
+        }
+    }
+    maybe_report(run->hooks, progress, run->last_report, false);
+    if (run->hooks->cancelled != NULL && run->hooks->cancelled(run->hooks->context)) {
+        *run->cancelled = true;
+        return false;
+    }
+    return true;
+}
+
+/*
+ * Every entry of the walk: those whose size and mtime the cache knows are
+ * unchanged, checked here; the others read and parsed by the workers and
+ * stored, in walk order, in batches (one transaction for the files that are
+ * ready, each file a savepoint of its own).
+ */
+static int ingest_walk(struct walk *walk, const struct limits *limits,
+                       const struct scan_hooks *hooks, struct scan_progress *progress,
+                       double *last_report, bool *cancelled, struct err *err)
+{
+    struct ingest_run run = {.limits = limits,
+                             .hooks = hooks,
+                             .progress = progress,
+                             .last_report = last_report,
+                             .cancelled = cancelled,
+                             .err = err};
+    int rc = -1;
+    run.todo = malloc((walk->count > 0 ? walk->count : 1) * sizeof *run.todo);
+    if (run.todo == NULL)
+        return err_nomem(err);
+    struct cache *cache = NULL;
+    for (size_t i = 0; i < walk->count; i++) {
+        struct walk_entry *e = &walk->entries[i];
+        if (e->duplicate)
+            continue;
+        /* The writer is taken for a run of lookups, not for each. */
+        if (cache == NULL)
+            cache = hooks->acquire(hooks->context);
+        struct cache_root_file known = {0};
+        struct err file_err;
+        err_init(&file_err);
+        int found = cache_get_root_file(cache, e->key, &known, &file_err);
+        bool same = found == 1 && known.host_path != NULL &&
+                    strcmp(known.host_path, e->host_path) == 0 && known.host_size == e->size &&
+                    known.host_mtime_ns == e->mtime_ns;
+        free(known.host_path);
+        if (found >= 0 && !same) {
+            run.todo[run.todo_count++] = e;
+        } else if (same) {
+            progress->unchanged++;
+            progress->seen++;
+        } else {
+            record_failure(progress, e->content_path, e->host_path, file_err.code,
+                           file_err.detail);
+            progress->seen++;
+        }
+        err_free(&file_err);
+        if (i % 256 == 255 || i + 1 == walk->count) {
+            if (hooks->release != NULL)
+                hooks->release(hooks->context);
+            cache = NULL;
+            maybe_report(hooks, progress, last_report, false);
+        }
+    }
+    if (cache != NULL && hooks->release != NULL)
+        hooks->release(hooks->context);
+    if (hooks->cancelled != NULL && hooks->cancelled(hooks->context)) {
+        *cancelled = true;
+        rc = 0;
+        goto out;
+    }
+    static const struct pipeline_fns fns = {prepare_file, take_file, drop_file};
+    unsigned workers = pipeline_workers(run.todo_count);
+    if (pipeline_run(run.todo_count, workers > 1 ? workers : 0,
+                     (size_t)(workers > 0 ? workers : 1) * SCAN_WINDOW_PER_WORKER, &fns, &run,
+                     err) != 0)
+        goto out;
+    if (end_batch(&run) != 0 || run.failed)
+        goto out;
+    rc = 0;
+out:
+    if (run.writer != NULL)
+        end_batch(&run);
+    free(run.todo);
     return rc;
 }
 
@@ -396,61 +605,8 @@ int scan_run(const struct roots *roots, const struct limits *limits,
     progress->state = SCAN_INGESTING;
     maybe_report(hooks, progress, &last_report, true);
 
-    for (size_t i = 0; i < walk.count; i++) {
-        struct walk_entry *e = &walk.entries[i];
-        if (e->duplicate)
-            continue;
-        if (hooks->cancelled != NULL && hooks->cancelled(hooks->context)) {
-            cancelled = true;
-            break;
-        }
-        struct cache_root_file known = {0};
-        struct err file_err;
-        err_init(&file_err);
-        struct cache *cache = hooks->acquire(hooks->context);
-        int found = cache_get_root_file(cache, e->key, &known, &file_err);
-        if (hooks->release != NULL)
-            hooks->release(hooks->context);
-        bool same = found == 1 && known.host_path != NULL &&
-                    strcmp(known.host_path, e->host_path) == 0 && known.host_size == e->size &&
-                    known.host_mtime_ns == e->mtime_ns;
-        free(known.host_path);
-        if (found >= 0 && !same) {
-            /* Read and parse without the writer; hold it only to store. */
-            enum cache_store_status status = CACHE_UNCHANGED;
-            struct ingest_prepared *prepared = NULL;
-            struct cache_origin origin;
-            progress->read++;
-            if (prepare_host_file(limits, e->content_path, e->host_path, &origin, &prepared,
-                                  &progress->bytes, &file_err) == 0) {
-                json_t *answer = NULL;
-                cache = hooks->acquire(hooks->context);
-                int committed = ingest_commit(cache, prepared, &origin, &answer, &status, &file_err);
-                if (hooks->release != NULL)
-                    hooks->release(hooks->context);
-                json_decref(answer);
-                if (committed == 0 && status == CACHE_UNCHANGED)
-                    progress->unchanged++;
-                else if (committed == 0)
-                    progress->ingested++;
-                else
-                    record_failure(progress, e->content_path, e->host_path, file_err.code,
-                                   file_err.detail);
-            } else {
-                record_failure(progress, e->content_path, e->host_path, file_err.code,
-                               file_err.detail);
-            }
-            ingest_prepared_free(prepared);
-        } else if (same) {
-            progress->unchanged++;
-        } else {
-            record_failure(progress, e->content_path, e->host_path, file_err.code,
-                           file_err.detail);
-        }
-        err_free(&file_err);
-        progress->seen++;
-        maybe_report(hooks, progress, &last_report, false);
-    }
+    if (ingest_walk(&walk, limits, hooks, progress, &last_report, &cancelled, err) != 0)
+        goto out;
 
     /* Files that came from a root and are on no root any more; a scan cut
      * short has not seen every file, so it drops nothing. */

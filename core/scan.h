@@ -91,11 +91,12 @@ json_t *scan_progress_json(const struct scan_progress *progress);
  * ERR_NOT_FOUND / ERR_INVALID / ERR_INTERNAL "unreadable-file" (cannot open,
  * not a regular file, cannot read), ERR_TOO_LARGE "body-too-large".
  */
+unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
+                              struct stat *info, struct err *err);
+
 /* scan_read_file's checks, then the file open for reading (an fd the caller
  * closes), so that it can be streamed rather than read whole; -1 on error. */
 int scan_open_file(const char *host_path, size_t limit, struct stat *info, struct err *err);
-unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
-                              struct stat *info, struct err *err);
 
 /* What an on-demand loader needs; `depth` is its nesting guard. */
 struct scan_loader {

@@ -20,6 +20,7 @@
 #include "http.h"
 #include "ingest.h"
 #include "log.h"
+#include "pipeline.h"
 #include "roots.h"
 #include "scan.h"
 #include "uri.h"
@@ -216,6 +217,92 @@ static json_t *shown_file(const char *name)
     return out;
 }
 
+
+/* Prints one file's answer (stdout) or problem (stderr); 1 when it failed. */
+static int print_outcome(const char *file, int rc, json_t *answer, const struct err *err)
+{
+    if (rc == 0) {
+        json_object_set_new(answer, "file", shown_file(file));
+        char *text = json_dumps(answer, JSON_COMPACT);
+        if (text != NULL)
+            printf("%s\n", text);
+        free(text);
+        json_decref(answer);
+        return 0;
+    }
+    json_t *problem = api_problem_body(err, api_status_for(err->kind), NULL);
+    json_object_set_new(problem, "file", shown_file(file));
+    char *text = json_dumps(problem, JSON_COMPACT);
+    fprintf(stderr, "%s\n", text != NULL ? text : err->detail);
+    free(text);
+    json_decref(problem);
+    return 1;
+}
+
+struct cli_run {
+    const struct config *config;
+    struct cache *cache;
+    int failures;
+};
+
+struct cli_file {
+    int rc;
+    struct err err;
+    struct ingest_prepared *prepared;
+};
+
+/* On a worker: the file read and parsed, streamed. */
+static void cli_prepare(void *ctx, size_t index, void **result)
+{
+    struct cli_run *run = ctx;
+    struct cli_file *f = calloc(1, sizeof *f);
+    if (f == NULL)
+        return;
+    err_init(&f->err);
+    struct stat info;
+    int fd = scan_open_file(run->config->files[index], run->config->limits.body_bytes, &info,
+                            &f->err);
+    f->rc = fd >= 0 ? ingest_prepare_fd(&run->config->limits, NULL, fd, &f->prepared, &f->err)
+                    : -1;
+    if (fd >= 0)
+        close(fd);
+    *result = f;
+}
+
+static void cli_drop(void *ctx, void *result)
+{
+    (void)ctx;
+    struct cli_file *f = result;
+    if (f == NULL)
+        return;
+    ingest_prepared_free(f->prepared);
+    err_free(&f->err);
+    free(f);
+}
+
+/* On the main thread, in order: stored and answered. */
+static bool cli_take(void *ctx, size_t index, void *result, bool more_ready)
+{
+    (void)more_ready;
+    struct cli_run *run = ctx;
+    struct cli_file *f = result;
+    json_t *answer = NULL;
+    enum cache_store_status status;
+    struct err err;
+    err_init(&err);
+    int rc = -1;
+    if (f == NULL)
+        err_nomem(&err);
+    else if (f->rc != 0)
+        rc = -1, err = f->err, f->err.extra = NULL;
+    else
+        rc = ingest_commit(run->cache, f->prepared, NULL, &answer, &status, &err);
+    run->failures += print_outcome(run->config->files[index], rc, answer, &err);
+    err_free(&err);
+    cli_drop(ctx, f);
+    return true;
+}
+
 static int ingest_files(const struct config *config)
 {
     struct cache *cache = NULL;
@@ -253,33 +340,28 @@ static int ingest_files(const struct config *config)
         err_free(&err);
         return 1;
     }
-    for (size_t i = 0; i < config->file_count; i++) {
+    if (config->file_count == 1) {
+        /* One file (perhaps --as): streamed and stored on this thread. */
         json_t *answer = NULL;
         enum cache_store_status status;
-        err_clear(&err);
         struct stat info;
-        /* Streamed from the file: memory is bounded by what the cache keeps. */
-        int fd = scan_open_file(config->files[i], config->limits.body_bytes, &info, &err);
+        int fd = scan_open_file(config->files[0], config->limits.body_bytes, &info, &err);
         int rc = fd >= 0 ? ingest_fd(cache, &config->limits, as_path, fd, &answer, &status, &err)
                          : -1;
         if (fd >= 0)
             close(fd);
-        if (rc == 0) {
-            json_object_set_new(answer, "file", shown_file(config->files[i]));
-            char *text = json_dumps(answer, JSON_COMPACT);
-            if (text != NULL)
-                printf("%s\n", text);
-            free(text);
-            json_decref(answer);
-        } else {
-            json_t *problem = api_problem_body(&err, api_status_for(err.kind), NULL);
-            json_object_set_new(problem, "file", shown_file(config->files[i]));
-            char *text = json_dumps(problem, JSON_COMPACT);
-            fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
-            free(text);
-            json_decref(problem);
+        failures += print_outcome(config->files[0], rc, answer, &err);
+    } else {
+        /* Many: parsed on every core, stored one by one in the order given. */
+        struct cli_run run = {config, cache, 0};
+        static const struct pipeline_fns fns = {cli_prepare, cli_take, cli_drop};
+        unsigned workers = pipeline_workers(config->file_count);
+        if (pipeline_run(config->file_count, workers > 1 ? workers : 0,
+                         (size_t)(workers > 0 ? workers : 1) * 4, &fns, &run, &err) != 0) {
+            fprintf(stderr, "dsond ingest: %s\n", err.detail);
             failures++;
         }
+        failures += run.failures;
     }
     free(as_path);
     err_free(&err);
