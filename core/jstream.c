@@ -1061,15 +1061,132 @@ static int structural(struct jstream *s, unsigned char c, size_t at, struct err 
     }
 }
 
+/* A plain number: -?(0|[1-9][0-9]*)(.[0-9]+)?, under 19 integer digits, so
+ * that it can neither be malformed nor overflow; anything else (an
+ * exponent, a long integer) goes to number_token. */
+static bool plain_number(const char *t, size_t n)
+{
+    size_t i = t[0] == '-';
+    size_t start = i;
+    if (i >= n || !is_digit((unsigned char)t[i]))
+        return false;
+    if (t[i] == '0') {
+        i++;
+    } else {
+        while (i < n && is_digit((unsigned char)t[i]))
+            i++;
+        if (i - start >= 19)
+            return false;
+    }
+    if (i == n)
+        return true;
+    if (t[i] != '.' || ++i >= n || !is_digit((unsigned char)t[i]))
+        return false;
+    while (i < n && is_digit((unsigned char)t[i]))
+        i++;
+    return i == n;
+}
+
+/*
+ * The bulk of a skipped subtree (geometry: arrays of arrays of numbers)
+ * without the general machinery: while the innermost container is skipped
+ * and so is its parent, brackets, commas, blanks and numbers are taken here.
+ * Returns where it stopped: at anything else (a string, a key, a token cut
+ * by the end of the piece, an error to report, a limit), which the general
+ * path then takes, byte for byte as it would have.
+ */
+static size_t skip_run(struct jstream *s, const char *p, size_t i, size_t n, int *rc,
+                       struct err *err)
+{
+    while (i < n) {
+        struct level *l = &s->levels[s->depth - 1];
+        if (l->mode != JSTREAM_SKIP)
+            return i;
+        unsigned char c = (unsigned char)p[i];
+        if (is_space(c)) {
+            if (c == '\n') {
+                s->line++;
+                s->line_start = s->offset + i + 1;
+            }
+            i++;
+            continue;
+        }
+        switch (s->expect) {
+        case X_COMMA_OR_CLOSE:
+            if (c == ',') {
+                s->expect = l->is_object ? X_KEY_AFTER_COMMA : X_VALUE_AFTER_COMMA;
+                i++;
+                continue;
+            }
+            break;
+        case X_VALUE_OR_CLOSE:
+        case X_VALUE_AFTER_COMMA:
+        case X_VALUE:
+            if (c == '[' && s->depth < s->depth_limit && s->values < s->limits->json_values) {
+                if (s->depth == s->levels_cap)
+                    return i;
+                s->values++;
+                s->levels[s->depth++] = (struct level){.mode = JSTREAM_SKIP,
+                                                       .key_base = s->arena.len,
+                                                       .entry_base = s->entry_count};
+                s->expect = X_VALUE_OR_CLOSE;
+                i++;
+                continue;
+            }
+            if ((is_digit(c) || c == '-') && s->values < s->limits->json_values) {
+                size_t j = i + 1;
+                while (j < n && is_number_byte((unsigned char)p[j]))
+                    j++;
+                if (j == n)
+                    return i; /* it may go on in the next piece */
+                if (!plain_number(p + i, j - i) &&
+                    number_token(s, p + i, j - i, s->offset + i, false, NULL, err) != 0) {
+                    *rc = -1;
+                    return n;
+                }
+                s->values++;
+                l->children++;
+                s->expect = X_COMMA_OR_CLOSE;
+                i = j;
+                continue;
+            }
+            break;
+        default:
+            break;
+        }
+        /* A close whose parent is skipped too: pop it here. */
+        bool closes = (c == ']' && !l->is_object &&
+                       (s->expect == X_COMMA_OR_CLOSE || s->expect == X_VALUE_OR_CLOSE)) ||
+                      (c == '}' && l->is_object &&
+                       (s->expect == X_COMMA_OR_CLOSE || s->expect == X_KEY_OR_CLOSE));
+        if (!closes || s->depth < 2 || s->levels[s->depth - 2].mode != JSTREAM_SKIP)
+            return i;
+        free(l->index);
+        s->arena.len = l->key_base;
+        s->entry_count = l->entry_base;
+        s->depth--;
+        s->levels[s->depth - 1].children++;
+        s->expect = X_COMMA_OR_CLOSE;
+        i++;
+    }
+    return i;
+}
+
 int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
 {
     int rc = 0;
     size_t i = 0;
     if (s->failed)
-        return err_set(err, ERR_INTERNAL, "jstream-failed", "the JSON stream already failed");
+        return err_set(err, ERR_INTERNAL, "internal", "the JSON stream already failed");
     if (s->building)
         decode_budget_enter(&s->budget);
     while (i < n && rc == 0) {
+        if (s->token == T_NONE && s->depth > 0 && s->levels[s->depth - 1].mode == JSTREAM_SKIP) {
+            size_t before = i;
+            i = skip_run(s, p, i, n, &rc, err);
+            if (i != before || rc != 0)
+                continue;
+        }
         if (s->token == T_STRING) {
             i = scan_string(s, p, i, n, &rc, err);
             continue;
@@ -1108,7 +1225,7 @@ int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
 int jstream_finish(struct jstream *s, struct err *err)
 {
     if (s->failed)
-        return err_set(err, ERR_INTERNAL, "jstream-failed", "the JSON stream already failed");
+        return err_set(err, ERR_INTERNAL, "internal", "the JSON stream already failed");
     if (s->token == T_NUMBER || s->token == T_LITERAL) {
         /* The text ended in the token: it ends there. */
         int rc;

@@ -5,7 +5,8 @@
  *
  * Files (tests/bench/gen_big_figure.py, in a temporary folder):
  *   big.dsf(.gz)     170 bones, 300,000 vertices, polygons, UVs, a skin
- *   big10.dsf.gz     the same with ten times the vertices
+ *   big10.dsf.gz     the same with ten times the vertices (ingested with
+ *                    --max-json-values 200000000: it holds 79 million)
  *   bones20k.dsf     20,000 bones written as DAZ Studio writes them
  * Figures (best of BENCH_ROUNDS, default 3, each reference run next to what
  * it is compared with; elapsed time, and CPU time in brackets, as the
@@ -105,16 +106,26 @@ static int sh(const char *command)
     return rc;
 }
 
-/* A dsond ingest into a fresh cache. */
-static struct measure ingest(const char *file)
+/* A dsond ingest into a fresh cache, with `extra` options (may be NULL). */
+static struct measure ingest_with(const char *file, const char *extra, const char *value)
 {
     char db[700], cmd[800];
     path_of(db, sizeof db, "cache.sqlite");
     snprintf(cmd, sizeof cmd, "rm -f '%s' '%s-wal' '%s-shm'", db, db, db);
     sh(cmd);
     const char *bin = getenv("DSOND_BIN") != NULL ? getenv("DSOND_BIN") : "build/dsond";
-    char *argv[] = {(char *)bin, "ingest", "--db", db, (char *)file, NULL};
+    char *argv[] = {(char *)bin, "ingest", "--db", db, (char *)file, NULL, NULL, NULL};
+    if (extra != NULL) {
+        argv[4] = (char *)extra;
+        argv[5] = (char *)value;
+        argv[6] = (char *)file;
+    }
     return run(argv, NULL);
+}
+
+static struct measure ingest(const char *file)
+{
+    return ingest_with(file, NULL, NULL);
 }
 
 static const char *verdict(int pass)
@@ -331,7 +342,9 @@ int main(void)
            verdict(gz.rss_kb <= 64 * 1024 && plain.rss_kb <= 64 * 1024 && gz.status == 0 &&
                    plain.status == 0));
 
-    struct measure ten = ingest(big10);
+    /* 79 million values: past the default --max-json-values (16 million),
+     * which counts skipped values too, as it did. */
+    struct measure ten = ingest_with(big10, "--max-json-values", "200000000");
     char *gzip10_argv[] = {"gzip", "-dc", big10, NULL};
     struct measure gunzip10 = run(gzip10_argv, NULL);
     printf("ingest big10.dsf.gz %.2f s (gzip -dc %.2f s: %.2fx), peak RSS %.1f MiB (target <= "

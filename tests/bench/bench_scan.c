@@ -1,8 +1,10 @@
 /*
  * bench_scan: a content root of 10,000 generated files, scanned, rescanned
  * with nothing changed, and rescanned after touching 10 files. Prints the
- * figures (the rescan target is under 2 s on the 2-core reference machine);
- * asserts nothing.
+ * figures against issue 9's targets (first scan >= 4,000 files/s on the
+ * 2-core reference machine, the unchanged rescan <= 0.2 s), with the CPU
+ * time beside the elapsed one since the machine may be shared; asserts
+ * nothing.
  */
 #define _GNU_SOURCE
 #include <fcntl.h>
@@ -62,22 +64,34 @@ static void generate(const char *root)
     }
 }
 
-static void run(const char *what, const struct roots *roots, struct cache *cache)
+static double cpu_seconds(void)
+{
+    struct rusage usage;
+    getrusage(RUSAGE_SELF, &usage);
+    return (double)usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6 +
+           (double)usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6;
+}
+
+/* Returns the elapsed seconds. */
+static double run(const char *what, const struct roots *roots, struct cache *cache)
 {
     struct limits limits = LIMITS_DEFAULT;
     struct scan_hooks hooks = {the_cache, NULL, NULL, NULL, cache};
     struct scan_progress progress;
     struct err err;
     err_init(&err);
-    double start = now_seconds();
+    double start = now_seconds(), cpu = cpu_seconds();
     int rc = scan_run(roots, &limits, &hooks, &progress, &err);
     double seconds = now_seconds() - start;
-    printf("%-34s %7.3f s  files %zu, read %zu, ingested %zu, unchanged %zu, failed %zu "
-           "(%.0f files/s)%s\n",
-           what, seconds, progress.total, progress.read, progress.ingested, progress.unchanged,
-           progress.failed, (double)progress.total / seconds, rc == 0 ? "" : "  SCAN FAILED");
+    cpu = cpu_seconds() - cpu;
+    printf("%-34s %7.3f s [cpu %.3f s, both cores]  files %zu, read %zu, ingested %zu, "
+           "unchanged %zu, failed %zu (%.0f files/s)%s\n",
+           what, seconds, cpu, progress.total, progress.read, progress.ingested,
+           progress.unchanged, progress.failed, (double)progress.total / seconds,
+           rc == 0 ? "" : "  SCAN FAILED");
     scan_progress_free(&progress);
     err_free(&err);
+    return rc == 0 ? seconds : -1;
 }
 
 int main(void)
@@ -101,8 +115,12 @@ int main(void)
         printf("setup failed: %s\n", err.detail);
         return 1;
     }
-    run("first scan", roots, cache);
-    run("rescan, nothing changed", roots, cache);
+    double first = run("first scan", roots, cache);
+    double rescan = run("rescan, nothing changed", roots, cache);
+    printf("first scan: %.0f files/s (target >= 4000) %s\n", BENCH_FILES / first,
+           first > 0 && BENCH_FILES / first >= 4000 ? "PASS" : "MISS");
+    printf("unchanged rescan: %.3f s (target <= 0.2 s) %s\n", rescan,
+           rescan >= 0 && rescan <= 0.2 ? "PASS" : "MISS");
     struct timespec times[2] = {{0, UTIME_OMIT}, {1700000000, 0}};
     for (int i = 0; i < 10; i++) {
         char path[700];
