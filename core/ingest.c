@@ -577,9 +577,9 @@ static int feed_json(struct ingest_stream *s, const unsigned char *p, size_t len
     size_t usable = nul != NULL ? (size_t)(nul - p) : len;
     if (nul != NULL)
         s->nul_at = (long long)(at + usable);
-    /* After the JSON was refused only the body checks go on: they come first. */
-    if (!s->json_failed && usable > 0 &&
-        jstream_feed(s->json, (const char *)p, usable, &s->json_err) != 0)
+    /* After the JSON was refused jstream only looks for a limit, which
+     * decode_json would have answered first; the body checks go on too. */
+    if (usable > 0 && jstream_feed(s->json, (const char *)p, usable, &s->json_err) != 0)
         s->json_failed = true;
     return 0;
 }
@@ -865,7 +865,7 @@ static int finish_text(struct ingest_stream *s, struct err *err)
         err_set_offset(err, -1);
         return -1;
     }
-    if (!s->json_failed && jstream_finish(s->json, &s->json_err) != 0)
+    if (jstream_finish(s->json, &s->json_err) != 0)
         s->json_failed = true;
     if (s->json_failed) {
         if (err != NULL) {

@@ -50,6 +50,14 @@ enum token { T_NONE, T_STRING, T_NUMBER, T_LITERAL };
 
 enum string_state { S_NORMAL, S_ESCAPE, S_HEX, S_LOW_BACKSLASH, S_LOW_U, S_UTF8 };
 
+/* Where decode_json's flat scan would be at the byte where the text was
+ * found not to be JSON: in plain text, inside a string, inside a number or
+ * literal, or just past an object key. */
+enum resume_mode { R_NORMAL, R_STRING, R_TOKEN, R_AFTER_KEY };
+
+/* Words of the bit set of open levels that are objects, for the tail scan. */
+#define TAIL_WORDS ((JSTREAM_MAX_DEPTH + 64u) / 64u)
+
 /* One key of an open skipped or descended object. */
 struct key_entry {
     size_t offset; /* in the key arena */
@@ -115,6 +123,21 @@ struct jstream {
 
     struct decode_budget budget; /* of the value being built */
     bool building;
+
+    /*
+     * decode_json measures depth and values over the whole text before it
+     * parses, so a text that is not JSON but passes a limit later on is
+     * refused for the limit. After "invalid-json" the stream goes on with
+     * that flat scan (the tail), keeping the refusal for finish.
+     */
+    size_t resume; /* where in the piece the tail scan starts */
+    enum resume_mode resume_mode;
+    bool tail;
+    struct err refusal; /* the first refusal, or the tail's limit */
+    bool refused, final;
+    unsigned t_depth;
+    uint64_t t_object[TAIL_WORDS];
+    bool t_key_next, t_string, t_escaped, t_token;
 };
 
 /* ------------------------------------------------------------ errors */
@@ -217,6 +240,7 @@ struct jstream *jstream_new(const struct limits *limits, const struct jstream_ho
         limits->json_depth < JSTREAM_MAX_DEPTH ? limits->json_depth : JSTREAM_MAX_DEPTH;
     s->expect = X_VALUE;
     s->line = 1;
+    err_init(&s->refusal);
     return s;
 }
 
@@ -239,6 +263,7 @@ void jstream_free(struct jstream *s)
     free(s->str.data);
     free(s->arena.data);
     free(s->entries);
+    err_free(&s->refusal);
     free(s);
 }
 
@@ -691,6 +716,8 @@ static size_t scan_scalar(struct jstream *s, const char *p, size_t i, size_t n, 
                        s->limits->parse_bytes);
         return j;
     }
+    s->resume = j;
+    s->resume_mode = R_TOKEN;
     if (s->carry.len == 0) {
         *rc = scalar_token(s, p + i, j - i, err);
     } else {
@@ -828,6 +855,12 @@ static unsigned utf8_lead(unsigned char c, unsigned char *lo, unsigned char *hi)
     return 0;
 }
 
+static void resume_in_string(struct jstream *s, size_t at)
+{
+    s->resume = at;
+    s->resume_mode = R_STRING;
+}
+
 /* Continues the string in progress from p[i]; returns the index past what
  * it used (past the closing quote when the string ended). */
 static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, int *rc,
@@ -850,6 +883,10 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
             at = s->offset + i;
             switch (string_class[c]) {
             case 1:
+                /* A duplicate key is refused at its end: the scan for the
+                 * limits goes on after it. */
+                s->resume = i + 1;
+                s->resume_mode = R_AFTER_KEY;
                 *rc = string_done(s, err);
                 return i + 1;
             case 2:
@@ -857,11 +894,13 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
                 break;
             case 3:
                 invalid(s, err, at, "control character 0x%x in a string", c);
+                resume_in_string(s, i + 1);
                 goto error;
             default:
                 s->utf8_need = utf8_lead(c, &s->utf8_lo, &s->utf8_hi);
                 if (s->utf8_need == 0) {
                     invalid(s, err, at, "unable to decode byte 0x%x", c);
+                    resume_in_string(s, i + 1);
                     goto error;
                 }
                 if (collect(s, p + i, 1, err) != 0)
@@ -875,6 +914,7 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
         case S_UTF8:
             if (c < s->utf8_lo || c > s->utf8_hi) {
                 invalid(s, err, at, "unable to decode byte 0x%x", c);
+                resume_in_string(s, i);
                 goto error;
             }
             if (collect(s, p + i, 1, err) != 0)
@@ -916,6 +956,7 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
                 continue;
             default:
                 invalid(s, err, at, "invalid escape '\\%c'", c >= 0x20 && c < 0x7F ? c : '?');
+                resume_in_string(s, i + 1);
                 goto error;
             }
             if (collect(s, &decoded, 1, err) != 0)
@@ -929,18 +970,22 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
             if (h < 0) {
                 invalid(s, err, at, "invalid escape: '%c' is not a hex digit",
                         c >= 0x20 && c < 0x7F ? c : '?');
+                resume_in_string(s, i);
                 goto error;
             }
             s->hex_value = s->hex_value * 16 + (uint32_t)h;
             i++;
-            if (++s->hex_count == 4 && escape_done(s, at, err) != 0)
+            if (++s->hex_count == 4 && escape_done(s, at, err) != 0) {
+                resume_in_string(s, i);
                 goto error;
+            }
             break;
         }
         case S_LOW_BACKSLASH:
         case S_LOW_U:
             if (c != (s->str_state == S_LOW_BACKSLASH ? '\\' : 'u')) {
                 invalid(s, err, at, "invalid Unicode '\\u%04X'", s->high);
+                resume_in_string(s, i);
                 goto error;
             }
             i++;
@@ -973,6 +1018,141 @@ static int string_begin(struct jstream *s, bool key, struct err *err)
         return -1;
     s->str_collect = key || s->value_mode == JSTREAM_BUILD;
     return 0;
+}
+
+/* ------------------------------------------------------------ the tail */
+
+/* The bytes that continue a number or literal in decode_json's flat scan. */
+static bool is_token_byte(unsigned char c)
+{
+    return is_digit(c) || is_letter(c) || c == '.' || c == '+' || c == '-';
+}
+
+/* Enters the tail: decode_json's flat scan, from the state the stream was
+ * in where the text stopped being JSON. */
+static void tail_begin(struct jstream *s)
+{
+    s->tail = true;
+    s->t_depth = s->depth;
+    memset(s->t_object, 0, sizeof s->t_object);
+    for (unsigned d = 0; d < s->depth; d++)
+        if (s->levels[d].is_object)
+            s->t_object[d / 64] |= (uint64_t)1 << (d % 64);
+    s->t_key_next = s->resume_mode == R_NORMAL &&
+                    (s->expect == X_KEY_OR_CLOSE || s->expect == X_KEY_AFTER_COMMA);
+    s->t_string = s->resume_mode == R_STRING;
+    s->t_escaped = false;
+    s->t_token = s->resume_mode == R_TOKEN;
+}
+
+/* The flat scan over p[i..n): 0, or -1 with a limit found (err set). */
+static int tail_scan(struct jstream *s, const char *p, size_t i, size_t n, struct err *err)
+{
+    for (; i < n; i++) {
+        unsigned char c = (unsigned char)p[i];
+        if (s->t_string) {
+            if (s->t_escaped)
+                s->t_escaped = false;
+            else if (c == '\\')
+                s->t_escaped = true;
+            else if (c == '"')
+                s->t_string = false;
+            continue;
+        }
+        if (s->t_token) {
+            if (is_token_byte(c))
+                continue;
+            s->t_token = false;
+        }
+        size_t at = s->offset + i;
+        bool value = true;
+        switch (c) {
+        case '"':
+            value = !s->t_key_next;
+            s->t_string = true;
+            s->t_key_next = false;
+            break;
+        case '[':
+        case '{':
+            if (s->t_depth == s->depth_limit)
+                return fail(s, err, ERR_INVALID, "json-too-deep", at,
+                            "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
+                            s->depth_limit, at, c);
+            if (c == '{')
+                s->t_object[s->t_depth / 64] |= (uint64_t)1 << (s->t_depth % 64);
+            else
+                s->t_object[s->t_depth / 64] &= ~((uint64_t)1 << (s->t_depth % 64));
+            s->t_depth++;
+            s->t_key_next = c == '{';
+            break;
+        case ']':
+        case '}':
+            if (s->t_depth > 0)
+                s->t_depth--;
+            s->t_key_next = false;
+            value = false;
+            break;
+        case ',':
+            s->t_key_next =
+                s->t_depth > 0 && ((s->t_object[(s->t_depth - 1) / 64] >> ((s->t_depth - 1) % 64)) & 1);
+            value = false;
+            break;
+        case '-':
+        case '0':
+        case '1':
+        case '2':
+        case '3':
+        case '4':
+        case '5':
+        case '6':
+        case '7':
+        case '8':
+        case '9':
+        case 't':
+        case 'f':
+        case 'n':
+            s->t_token = true;
+            s->t_key_next = false;
+            break;
+        default:
+            value = false;
+            break;
+        }
+        if (value && ++s->values > s->limits->json_values) {
+            fail(s, err, ERR_TOO_LARGE, "too-many-json-values", at,
+                 "the JSON text holds more than the limit of %zu values (--max-json-values): "
+                 "value %zu starts at byte %zu",
+                 s->limits->json_values, s->values, at);
+            err_add_extra(err, "limit_values", json_integer((json_int_t)s->limits->json_values));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Keeps a refusal (moved out of `from`) as the stream's answer. */
+static void keep_refusal(struct jstream *s, struct err *from, bool final)
+{
+    err_free(&s->refusal);
+    s->refusal = *from;
+    from->extra = NULL;
+    s->refused = true;
+    s->final = final;
+}
+
+/* Hands the kept refusal to the caller's err (a copy; extras too). */
+static int report_refusal(struct jstream *s, struct err *err)
+{
+    if (err != NULL) {
+        err_set(err, s->refusal.kind, s->refusal.code, "%s", s->refusal.detail);
+        err_set_offset(err, s->refusal.offset);
+        err_set_field(err, s->refusal.field);
+        const char *key;
+        json_t *value;
+        json_object_foreach(s->refusal.extra, key, value)
+            err_add_extra(err, key, json_incref(value));
+    }
+    return -1;
 }
 
 /* ------------------------------------------------------------ the grammar */
@@ -1141,6 +1321,8 @@ static size_t skip_run(struct jstream *s, const char *p, size_t i, size_t n, int
                     return i; /* it may go on in the next piece */
                 if (!plain_number(p + i, j - i) &&
                     number_token(s, p + i, j - i, s->offset + i, false, NULL, err) != 0) {
+                    s->resume = j;
+                    s->resume_mode = R_TOKEN;
                     *rc = -1;
                     return n;
                 }
@@ -1176,23 +1358,34 @@ int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
 {
     int rc = 0;
     size_t i = 0;
-    if (s->failed)
-        return err_set(err, ERR_INTERNAL, "internal", "the JSON stream already failed");
+    struct err local;
+    if (s->refused) {
+        /* Refused already: only the tail's flat scan, which may find a limit. */
+        if (s->tail && !s->final) {
+            err_init(&local);
+            if (tail_scan(s, p, 0, n, &local) != 0)
+                keep_refusal(s, &local, true);
+            err_free(&local);
+        }
+        s->offset += n;
+        return report_refusal(s, err);
+    }
+    err_init(&local);
     if (s->building)
         decode_budget_enter(&s->budget);
     while (i < n && rc == 0) {
         if (s->token == T_NONE && s->depth > 0 && s->levels[s->depth - 1].mode == JSTREAM_SKIP) {
             size_t before = i;
-            i = skip_run(s, p, i, n, &rc, err);
+            i = skip_run(s, p, i, n, &rc, &local);
             if (i != before || rc != 0)
                 continue;
         }
         if (s->token == T_STRING) {
-            i = scan_string(s, p, i, n, &rc, err);
+            i = scan_string(s, p, i, n, &rc, &local);
             continue;
         }
         if (s->token != T_NONE) {
-            i = scan_scalar(s, p, i, n, &rc, err);
+            i = scan_scalar(s, p, i, n, &rc, &local);
             continue;
         }
         unsigned char c = (unsigned char)p[i];
@@ -1208,7 +1401,9 @@ int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
             } while (is_space(c));
             continue;
         }
-        rc = structural(s, c, s->offset + i, err);
+        s->resume = i;
+        s->resume_mode = R_NORMAL;
+        rc = structural(s, c, s->offset + i, &local);
         i++;
         /* A number or literal starts with the byte just read. */
         if (rc == 0 && (s->token == T_NUMBER || s->token == T_LITERAL))
@@ -1216,16 +1411,24 @@ int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
     }
     if (s->building)
         decode_budget_enter(NULL);
+    if (rc != 0) {
+        bool syntax = strcmp(local.code, "invalid-json") == 0;
+        keep_refusal(s, &local, !syntax);
+        if (syntax) {
+            tail_begin(s);
+            if (tail_scan(s, p, s->resume, n, &local) != 0)
+                keep_refusal(s, &local, true);
+        }
+    }
+    err_free(&local);
     s->offset += n;
-    if (rc != 0)
-        s->failed = true;
-    return rc;
+    return rc != 0 ? report_refusal(s, err) : 0;
 }
 
 int jstream_finish(struct jstream *s, struct err *err)
 {
-    if (s->failed)
-        return err_set(err, ERR_INTERNAL, "internal", "the JSON stream already failed");
+    if (s->refused)
+        return report_refusal(s, err);
     if (s->token == T_NUMBER || s->token == T_LITERAL) {
         /* The text ended in the token: it ends there. */
         int rc;

@@ -8,6 +8,7 @@
 
 #include <pthread.h>
 #include <stdlib.h>
+#include <time.h>
 #include <unistd.h>
 
 struct slot {
@@ -107,6 +108,22 @@ int pipeline_run(size_t count, unsigned workers, size_t window, const struct pip
     pthread_mutex_lock(&r.lock);
     for (size_t i = 0; i < count && !r.stop; i++) {
         struct slot *slot = &r.slots[i % window];
+        if (!slot->ready && fns->idle != NULL) {
+            struct timespec until;
+            clock_gettime(CLOCK_REALTIME, &until);
+            until.tv_nsec += PIPELINE_IDLE_MS * 1000000L;
+            if (until.tv_nsec >= 1000000000L) {
+                until.tv_sec++;
+                until.tv_nsec -= 1000000000L;
+            }
+            while (!slot->ready && pthread_cond_timedwait(&r.changed, &r.lock, &until) == 0)
+                ;
+            if (!slot->ready) {
+                pthread_mutex_unlock(&r.lock);
+                fns->idle(ctx);
+                pthread_mutex_lock(&r.lock);
+            }
+        }
         while (!slot->ready)
             pthread_cond_wait(&r.changed, &r.lock);
         void *result = slot->result;

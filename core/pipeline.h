@@ -28,7 +28,12 @@ struct pipeline_fns {
     bool (*take)(void *ctx, size_t index, void *result, bool more_ready);
     /* Frees a result that was prepared but never taken (after a stop). */
     void (*drop)(void *ctx, void *result);
+    /* Optional, on the caller's thread: the next result has not come for
+     * PIPELINE_IDLE_MS (a writer should not hold its lock while it waits). */
+    void (*idle)(void *ctx);
 };
+
+#define PIPELINE_IDLE_MS 5
 
 /* Worker threads for `count` items: the online CPUs, at most `count`,
  * capped at 64; 0 means none (prepare on the caller's thread). */

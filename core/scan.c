@@ -401,8 +401,17 @@ static int end_batch(struct ingest_run *run)
     return rc;
 }
 
+/* The writer is not held while a file is being parsed. */
+static void idle_file(void *ctx)
+{
+    struct ingest_run *run = ctx;
+    if (end_batch(run) != 0)
+        run->failed = true;
+}
+
 static bool take_file(void *ctx, size_t index, void *result, bool more_ready)
 {
+    (void)more_ready;
     struct ingest_run *run = ctx;
     struct walk_entry *e = run->todo[index];
     struct prepared_file *f = result;
@@ -448,9 +457,10 @@ static bool take_file(void *ctx, size_t index, void *result, bool more_ready)
     }
     drop_file(ctx, f);
     progress->seen++;
-    /* The writer is held while stored files queue up, never while waiting. */
+    /* A batch ends at its size or its time, or when the next file is long
+     * in coming (idle_file), or when there is no next file. */
     if (run->writer != NULL &&
-        (!more_ready || run->batch_files >= SCAN_BATCH_FILES ||
+        (index + 1 == run->todo_count || run->batch_files >= SCAN_BATCH_FILES ||
          monotonic_seconds() - run->batch_started >= SCAN_BATCH_SECONDS)) {
         if (end_batch(run) != 0) {
             run->failed = true;
@@ -526,7 +536,7 @@ static int ingest_walk(struct walk *walk, const struct limits *limits,
         rc = 0;
         goto out;
     }
-    static const struct pipeline_fns fns = {prepare_file, take_file, drop_file};
+    static const struct pipeline_fns fns = {prepare_file, take_file, drop_file, idle_file};
     unsigned workers = pipeline_workers(run.todo_count);
     if (pipeline_run(run.todo_count, workers > 1 ? workers : 0,
                      (size_t)(workers > 0 ? workers : 1) * SCAN_WINDOW_PER_WORKER, &fns, &run,

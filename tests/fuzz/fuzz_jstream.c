@@ -6,11 +6,14 @@
  * text. jstream reads it three ways: building everything, skipping
  * everything, and descending into every container. All three must accept
  * what decode_json accepts and refuse what it refuses, and what is built
- * must equal decode_json's value. Two differences are allowed, both
- * documented in jstream.h and the README: which error a text with several
- * is refused for (decode_json checks the limits over the whole text first),
- * and decode_json's acceptance of "[,]" once another stray comma made it
- * drop all of them. Text with a NUL byte is only run, not compared
+ * must equal decode_json's value; a text past the depth or value limit is
+ * refused for that limit at the same byte, whatever else is wrong with it
+ * (decode_json checks the limits over the whole text first; jstream goes
+ * on with the same flat scan after a syntax error). Two differences are
+ * allowed, both documented in the README: which of two syntax errors, or
+ * of a syntax error and --max-parse-bytes, a text is refused for, and
+ * decode_json's acceptance of "[,]" once another stray comma made it drop
+ * all of them. Text with a NUL byte is only run, not compared
  * (decode_body refuses it before any parse). Failures abort, which libFuzzer and replay.c report.
  */
 #include <stdint.h>
@@ -74,13 +77,14 @@ static int run(const char *text, size_t len, size_t piece, const struct limits *
     int rc = -1;
     if (s == NULL)
         abort();
+    /* Fed to the end even once refused, as ingest does: the refusal that
+     * finish reports is then the one decode_json gives first. */
     for (size_t at = 0; at < len; at += piece) {
         size_t n = len - at < piece ? len - at : piece;
-        if (jstream_feed(s, text + at, n, err) != 0)
-            goto out;
+        jstream_feed(s, text + at, n, err);
     }
+    err_clear(err);
     rc = jstream_finish(s, err);
-out:
     jstream_free(s);
     return rc;
 }
@@ -143,6 +147,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             !json_equal(o.value, old_value))
             abort(); /* built something else */
         if (new_rc == 0 && o.calls == 0)
+            abort();
+        /* The limits over the whole text come before a syntax error, in both. */
+        bool old_shape = old_rc != 0 && (strcmp(old_err.code, "too-many-json-values") == 0 ||
+                                         strcmp(old_err.code, "json-too-deep") == 0);
+        bool new_shape = new_rc != 0 && (strcmp(new_err.code, "too-many-json-values") == 0 ||
+                                         strcmp(new_err.code, "json-too-deep") == 0);
+        if (old_shape != new_shape && strcmp(new_err.code, "parse-too-large") != 0 &&
+            strcmp(old_err.code, "parse-too-large") != 0)
+            abort();
+        if (old_shape && new_shape &&
+            (strcmp(old_err.code, new_err.code) != 0 || old_err.offset != new_err.offset))
             abort();
         json_decref(o.value);
     }

@@ -439,6 +439,41 @@ TEST(the_value_and_depth_limits_count_skipped_values)
     free(text);
 }
 
+TEST(a_limit_after_a_syntax_error_is_the_answer_as_before)
+{
+    /* decode_json measures the whole text before it parses: a text that is
+     * malformed early and too deep (or too big) later is refused for the
+     * limit. The stream goes on with the same flat scan after the error. */
+    static const char *const geometries[] = {
+        "{\"bad\": @, \"v\": [[[[[[[[1]]]]]]]]}",
+        "{\"bad\": \"\\x\", \"v\": [[[[[[[[1]]]]]]]]}",
+        "{\"bad\": 01, \"v\": [[[[[[[[1]]]]]]]]}",
+        "{\"bad\": 1, \"bad\": [[[[[[[[1]]]]]]]]}",
+        "{\"bad\": \"\xff\\\"]]]]\", \"v\": [[[[[[[[1]]]]]]]]}",
+    };
+    for (size_t i = 0; i < sizeof geometries / sizeof geometries[0]; i++) {
+        char *text = figure_with_geometry(geometries[i]);
+        for (int limit = 0; limit < 2; limit++) {
+            struct limits limits = LIMITS_DEFAULT;
+            if (limit == 0)
+                limits.json_depth = 6;
+            else
+                limits.json_values = 14;
+            struct outcome a, b;
+            run_dom(&limits, NULL, (const unsigned char *)text, strlen(text), &a);
+            run_stream(&limits, NULL, (const unsigned char *)text, strlen(text), 3, &b);
+            CHECK_MSG(a.rc != 0 && b.rc != 0 && strcmp(a.err.code, b.err.code) == 0 &&
+                          a.err.offset == b.err.offset,
+                      "case %zu/%d: the old path %s at %lld, the stream %s at %lld", i, limit,
+                      a.err.code, a.err.offset, b.err.code, b.err.offset);
+            CHECK_STR(b.err.code, limit == 0 ? "json-too-deep" : "too-many-json-values");
+            outcome_free(&a);
+            outcome_free(&b);
+        }
+        free(text);
+    }
+}
+
 TEST(parse_bytes_bounds_each_kept_object_not_the_skipped_geometry)
 {
     /* 20,000 vertices (about 600 kB of jansson tree in the old path) under a
