@@ -1368,7 +1368,7 @@ int jstream_feed(struct jstream *s, const char *p, size_t n, struct err *err)
             err_free(&local);
         }
         s->offset += n;
-        return report_refusal(s, err);
+        return -1; /* err was set at the refusal; finish says the last word */
     }
     err_init(&local);
     if (s->building)

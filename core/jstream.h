@@ -84,11 +84,18 @@ struct jstream *jstream_new(const struct limits *limits, const struct jstream_ho
  *   whatever a hook sets
  * Values are counted as decode_json counts them (keys are not values), so
  * both refuse the same text at the same byte.
+ * After a refusal, feed returns -1 and leaves err alone; the caller may
+ * stop, or go on feeding the rest of the text: after "invalid-json" jstream
+ * then goes on with decode_json's flat scan (decode_json measures depth and
+ * values over the whole text before it parses), so that jstream_finish
+ * reports what decode_json would: a depth or value limit passed later in
+ * the text, or else the "invalid-json".
  */
 int jstream_feed(struct jstream *stream, const char *data, size_t len, struct err *err);
 
 /* The text has ended: 0 when it held exactly one complete JSON value, else
- * -1 ("invalid-json" at the end, or a pending token's error). */
+ * -1 with the refusal (see above; "invalid-json" at the end, or a pending
+ * token's error, when the text was fine up to its end). */
 int jstream_finish(struct jstream *stream, struct err *err);
 
 /* Bytes fed so far. */
