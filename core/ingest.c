@@ -165,6 +165,16 @@ void ingest_prepared_free(struct ingest_prepared *prepared)
     free(prepared);
 }
 
+const struct dson_file *ingest_prepared_doc(const struct ingest_prepared *prepared)
+{
+    return &prepared->doc;
+}
+
+const char *ingest_prepared_path(const struct ingest_prepared *prepared)
+{
+    return prepared->path;
+}
+
 static int check_body_size(const struct limits *limits, size_t len, struct err *err)
 {
     if (len <= limits->body_bytes)

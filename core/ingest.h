@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #include "cache.h"
+#include "dson.h"
 #include "err.h"
 #include "limits.h"
 
@@ -63,6 +64,10 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
                   enum cache_store_status *status, struct err *err);
 /* Accepts NULL. */
 void ingest_prepared_free(struct ingest_prepared *prepared);
+/* What was read of the document (borrowed from `prepared`), and its
+ * normalised content path; for tests that compare ways of reading. */
+const struct dson_file *ingest_prepared_doc(const struct ingest_prepared *prepared);
+const char *ingest_prepared_path(const struct ingest_prepared *prepared);
 
 /*
  * ingest_prepare for a body that arrives in pieces, in memory bounded by
