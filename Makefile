@@ -17,7 +17,7 @@ PKGS_CORE    := jansson sqlite3 zlib
 PKGS_SERVER  := libmicrohttpd
 
 PKG_CFLAGS  = $(shell pkg-config --cflags $(PKGS_CORE) $(PKGS_SERVER) 2>/dev/null)
-PKG_LIBS    = $(shell pkg-config --libs $(PKGS_CORE) 2>/dev/null) -lm
+PKG_LIBS    = $(shell pkg-config --libs $(PKGS_CORE) 2>/dev/null) -lm -lpthread
 SERVER_LIBS = $(shell pkg-config --libs $(PKGS_SERVER) 2>/dev/null) -lpthread
 CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
 

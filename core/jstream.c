@@ -91,7 +91,6 @@ struct jstream {
     struct level *levels;
     unsigned depth, levels_cap;
     enum expect expect;
-    bool failed;
 
     size_t offset;     /* bytes before the current piece */
     size_t line;       /* 1-based */
@@ -150,7 +149,7 @@ static int fail(struct jstream *s, struct err *err, enum err_kind kind, const ch
 {
     char detail[sizeof err->detail];
     va_list ap;
-    s->failed = true;
+    (void)s;
     va_start(ap, fmt);
     vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
@@ -182,14 +181,13 @@ static int invalid(struct jstream *s, struct err *err, size_t at, const char *fm
 
 static int nomem(struct jstream *s, struct err *err)
 {
-    s->failed = true;
+    (void)s;
     return err_nomem(err);
 }
 
 /* A jansson call inside a built value returned NULL or failed. */
 static int build_failed(struct jstream *s, struct err *err)
 {
-    s->failed = true;
     if (decode_budget_error(&s->budget, err) != 0)
         return -1;
     return err_nomem(err);
@@ -380,7 +378,6 @@ static int key_done(struct jstream *s, struct err *err)
             return invalid(s, err, s->token_start, "duplicate object key \"%.100s\"", key);
     }
     if (s->arena.len > s->limits->parse_bytes) {
-        s->failed = true;
         err_set(err, ERR_TOO_LARGE, "parse-too-large",
                 "the keys of one JSON object take more than the limit of %zu bytes of memory "
                 "(--max-parse-bytes)",
@@ -436,7 +433,6 @@ static int value_begin(struct jstream *s, enum jstream_kind kind, size_t at, uns
     place_of(s, &place);
     int action = s->hooks->start(s->ctx, &place, kind, err);
     if (action < 0) {
-        s->failed = true;
         return -1;
     }
     if (action == JSTREAM_DESCEND && kind != JSTREAM_OBJECT && kind != JSTREAM_ARRAY)
@@ -477,7 +473,6 @@ static int value_end(struct jstream *s, unsigned char mode, bool unit_root, json
         struct jstream_place place;
         place_of(s, &place);
         if (s->hooks->done(s->ctx, &place, value, children, err) != 0) {
-            s->failed = true;
             return -1;
         }
     }

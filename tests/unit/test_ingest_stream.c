@@ -675,6 +675,71 @@ TEST(too_many_nodes_is_answered_before_a_bad_entry_past_the_limit)
     outcome_free(&b);
 }
 
+static int notices;
+static void count_notice(void *context, const char *key, const char *const *touched,
+                         size_t count)
+{
+    (void)context, (void)key, (void)touched, (void)count;
+    notices++;
+}
+
+TEST(a_batch_keeps_each_file_all_or_nothing)
+{
+    /* Scans store the files that are ready in one transaction; a file
+     * refused inside it changes nothing, the others are stored, and the
+     * listener hears of them once the batch commits. */
+    struct fixture f;
+    fixture_open(&f);
+    cache_set_write_listener(f.cache, count_notice, NULL);
+    /* A store the database itself refuses halfway (after the file row,
+     * at its node): what a full disk would do. */
+    char db[128];
+    snprintf(db, sizeof db, "%s/db.sqlite", f.dir);
+    sqlite3 *conn = NULL;
+    CHECK(sqlite3_open(db, &conn) == SQLITE_OK &&
+          sqlite3_exec(conn,
+                       "CREATE TRIGGER refuse_b BEFORE INSERT ON nodes WHEN NEW.node_id = 'b' "
+                       "BEGIN SELECT RAISE(ABORT, 'refused'); END;",
+                       NULL, NULL, NULL) == SQLITE_OK);
+    sqlite3_close(conn);
+    static const char *const bodies[] = {
+        "{\"file_version\": \"1\", \"asset_info\": {}, \"node_library\": [{\"id\": \"a\"}]}",
+        "{\"file_version\": \"1\", \"asset_info\": {}, \"node_library\": [{\"id\": \"b\"}]}",
+        "{\"file_version\": \"1\", \"asset_info\": {}, \"node_library\": [{\"id\": \"c\"}]}",
+    };
+    static const char *const paths[] = {"/data/b/A.dsf", "/data/b/B.dsf", "/data/b/C.dsf"};
+    CHECK_INT(cache_batch_begin(f.cache, NULL), 0);
+    CHECK(cache_batch_begin(f.cache, NULL) != 0);
+    for (int i = 0; i < 3; i++) {
+        struct outcome o;
+        run_stream(&f.limits, paths[i], (const unsigned char *)bodies[i], strlen(bodies[i]), 0,
+                   &o);
+        json_t *answer = NULL;
+        enum cache_store_status status;
+        struct err err;
+        err_init(&err);
+        CHECK(o.rc == 0);
+        int stored = o.rc == 0 ? ingest_commit(f.cache, o.prepared, NULL, &answer, &status, &err)
+                               : -1;
+        CHECK_MSG(i == 1 ? stored != 0 : stored == 0, "file %d: %d %s", i, stored, err.detail);
+        json_decref(answer);
+        err_free(&err);
+        outcome_free(&o);
+    }
+    CHECK_INT(notices, 0);
+    CHECK_INT(cache_batch_end(f.cache, NULL), 0);
+    CHECK_INT(notices, 2);
+    struct cache_file file = {0};
+    CHECK(cache_get_file(f.cache, "/data/b/a.dsf", &file, NULL) == 0);
+    cache_file_free(&file);
+    CHECK(cache_get_file(f.cache, "/data/b/b.dsf", &file, NULL) != 0);
+    cache_file_free(&file);
+    CHECK(cache_get_file(f.cache, "/data/b/c.dsf", &file, NULL) == 0);
+    cache_file_free(&file);
+    CHECK_INT(cache_batch_end(f.cache, NULL), 0);
+    fixture_close(&f);
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "ingest_stream");
