@@ -637,11 +637,14 @@ static int inflate_some(struct ingest_stream *s, const unsigned char *data, size
                         size_t body_at, struct err *err)
 {
     const char *name = decode_encoding_name(s->encoding);
+    bool output_full = false; /* inflate may hold output for the input it took */
     s->zs.next_in = data;
     s->zs.avail_in = (uInt)len;
-    while (s->zs.avail_in > 0) {
+    while (s->zs.avail_in > 0 || output_full) {
         size_t at = body_at + (len - s->zs.avail_in);
         if (s->member_ended) {
+            if (s->zs.avail_in == 0)
+                return 0;
             if (s->encoding == DECODE_GZIP && *s->zs.next_in == 0x1f) {
                 if (inflateReset(&s->zs) != Z_OK) {
                     err_set(err, ERR_INTERNAL, "inflate-failed", "inflateReset failed at input "
@@ -666,6 +669,7 @@ static int inflate_some(struct ingest_stream *s, const unsigned char *data, size
         s->zs.avail_out = (uInt)TEXT_PIECE;
         int zr = inflate(&s->zs, Z_NO_FLUSH);
         size_t produced = TEXT_PIECE - s->zs.avail_out;
+        output_full = s->zs.avail_out == 0;
         at = body_at + (len - s->zs.avail_in);
         if (produced > 0) {
             if (produced > s->limits->inflated_bytes - s->text_bytes) {
@@ -1017,8 +1021,12 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
         .origin = origin,
     };
     if (cache_store(cache, &upload, status, &file_id, err) != 0 ||
-        load_missing_targets(cache, file_id, err) != 0 ||
-        ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
+        load_missing_targets(cache, file_id, err) != 0)
+        return -1;
+    /* A scan stores thousands of files and answers none of them. */
+    if (answer == NULL)
+        return 0;
+    if (ingest_unresolved_json(cache, file_id, &unresolved, NULL, err) != 0)
         return -1;
     struct answer_counts counts = {(long long)prepared->doc.node_count,
                                    (long long)prepared->doc.modifier_def_count,

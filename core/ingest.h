@@ -46,7 +46,8 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
  *                           is given (it is then recorded)
  *   ingest_prepare          decodes, parses, validates and resolves; no
  *                           cache involved; *out is new (ingest_prepared_free)
- *   ingest_commit           stores, loads missing targets, answers
+ *   ingest_commit           stores, loads missing targets, answers (`answer`
+ *                           NULL: no answer is made, as a scan needs none)
  * Errors as for ingest_upload.
  */
 struct ingest_prepared;

@@ -439,12 +439,10 @@ static bool take_file(void *ctx, size_t index, void *result, bool more_ready)
             run->batch_started = monotonic_seconds();
         }
         enum cache_store_status status = CACHE_UNCHANGED;
-        json_t *answer = NULL;
         struct err file_err;
         err_init(&file_err);
-        int committed = ingest_commit(run->writer, f->prepared, &f->origin, &answer, &status,
+        int committed = ingest_commit(run->writer, f->prepared, &f->origin, NULL, &status,
                                       &file_err);
-        json_decref(answer);
         run->batch_files++;
         if (committed == 0 && status == CACHE_UNCHANGED)
             progress->unchanged++;
