@@ -278,42 +278,6 @@ int scan_open_file(const char *host_path, size_t limit, struct stat *info, struc
     return fd;
 }
 
-unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
-                              struct stat *info, struct err *err)
-{
-    FILE *file = fopen(host_path, "rb");
-    unsigned char *data = NULL;
-    if (file == NULL) {
-        err_set(err, ERR_NOT_FOUND, "unreadable-file", "cannot open %s: %s", host_path,
-                strerror(errno));
-        return NULL;
-    }
-    if (fstat(fileno(file), info) != 0 || !S_ISREG(info->st_mode)) {
-        err_set(err, ERR_INVALID, "unreadable-file", "%s is not a regular file", host_path);
-        goto out;
-    }
-    if ((unsigned long long)info->st_size > limit) {
-        err_set(err, ERR_TOO_LARGE, "body-too-large", "%s has %lld bytes; the limit is %zu",
-                host_path, (long long)info->st_size, limit);
-        goto out;
-    }
-    data = malloc((size_t)info->st_size + 1);
-    if (data == NULL) {
-        err_nomem(err);
-        goto out;
-    }
-    if (fread(data, 1, (size_t)info->st_size, file) != (size_t)info->st_size) {
-        err_set(err, ERR_INTERNAL, "unreadable-file", "cannot read %s", host_path);
-        free(data);
-        data = NULL;
-        goto out;
-    }
-    *size = (size_t)info->st_size;
-out:
-    fclose(file);
-    return data;
-}
-
 /* Reads and prepares (decodes, parses) one file, noting where it lives;
  * streamed from the file, so that memory is bounded by what the cache
  * keeps of it. Thread-safe. */

@@ -86,16 +86,12 @@ void scan_progress_free(struct scan_progress *progress);
 json_t *scan_progress_json(const struct scan_progress *progress);
 
 /*
- * Reads the whole regular file `host_path`, at most `limit` bytes, into a new
- * buffer (*size bytes, caller frees); *info gets its stat. Errors:
- * ERR_NOT_FOUND / ERR_INVALID / ERR_INTERNAL "unreadable-file" (cannot open,
- * not a regular file, cannot read), ERR_TOO_LARGE "body-too-large".
+ * Opens the regular file `host_path` for reading (an fd the caller closes)
+ * after checking it, so that it can be streamed rather than read whole;
+ * *info gets its stat. Returns -1 on error: ERR_NOT_FOUND / ERR_INVALID
+ * "unreadable-file" (cannot open, not a regular file), ERR_TOO_LARGE
+ * "body-too-large" (past `limit` bytes).
  */
-unsigned char *scan_read_file(const char *host_path, size_t limit, size_t *size,
-                              struct stat *info, struct err *err);
-
-/* scan_read_file's checks, then the file open for reading (an fd the caller
- * closes), so that it can be streamed rather than read whole; -1 on error. */
 int scan_open_file(const char *host_path, size_t limit, struct stat *info, struct err *err);
 
 /* What an on-demand loader needs; `depth` is its nesting guard. */
