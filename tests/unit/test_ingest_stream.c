@@ -118,7 +118,8 @@ static char *dump_cache(const char *db)
             lines = realloc(lines, (count + 1) * sizeof *lines);
             lines[count++] = line;
         }
-        qsort(lines, count, sizeof *lines, compare_strings);
+        if (count > 0)
+            qsort(lines, count, sizeof *lines, compare_strings);
         for (size_t i = 0; i < count; i++) {
             fprintf(mem, "%s\n", lines[i]);
             free(lines[i]);
