@@ -607,8 +607,10 @@ static char *gen_corrupt_gzip(size_t *len)
 static char *gen_parse_too_large(size_t *len)
 {
     size_t text_len;
-    char *text = repeat(DOC_OPEN "\"node_library\":[\"\"",
-                        ",\"0123456789012345678901234567890123456789\"", 150000, "]}", &text_len);
+    /* One node that is big once parsed: the limit bounds each kept object. */
+    char *text = repeat(DOC_OPEN "\"node_library\":[{\"id\":\"n\",\"label\":\"n\",\"x\":[\"\"",
+                        ",\"0123456789012345678901234567890123456789\"", 150000, "]}]}",
+                        &text_len);
     return gzipped(text, text_len, 31, len);
 }
 
