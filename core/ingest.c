@@ -550,6 +550,10 @@ static const char *text_name(const struct ingest_stream *s)
  * `at` is the text offset (BOM included) of p[0]. */
 static int keep_top_text(struct ingest_stream *s, const unsigned char *p, size_t len)
 {
+    /* Nothing to keep (a body that is a BOM alone): no buffer yet, and
+     * memcpy to NULL is undefined even for no bytes. */
+    if (len == 0)
+        return 0;
     if (len > s->top_cap - s->top_len) {
         size_t cap = s->top_cap == 0 ? 4096 : s->top_cap;
         while (cap - s->top_len < len)

@@ -656,6 +656,9 @@ TEST(dson_errors_keep_the_old_order_whatever_the_member_order)
     both("\xef\xbb\xbf{\"file_version\": \"1\", \"asset_info\": {}, \"scene\": @}",
          "invalid-json", 49);
     both("   \n  ", "empty-body", -1);
+    /* A BOM and nothing after it (the sanitized build once found memcpy to
+     * a buffer not yet made here). */
+    both("\xef\xbb\xbf", "empty-body", -1);
     both("{\"a\": \"\xff\xfe\"}", "invalid-json", 7);
     both("\xff\xfe{}", "unsupported-encoding", 0);
 }
