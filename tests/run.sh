@@ -13,7 +13,9 @@ for program in "$@"; do
     name=$(basename "$program")
     echo "== $name"
     log=$(mktemp)
+    started=$SECONDS
     "$program" 2>&1 | tee "$log"
+    echo "-- $name: $((SECONDS - started)) s"
     result=$(grep -E '^RESULT ' "$log" | tail -n 1)
     if [ -z "$result" ]; then
         echo "!! $name ended without a RESULT line"
