@@ -11,6 +11,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "limits.h"
 #include "schema_sql.h"
 #include "uri.h"
 
@@ -63,6 +64,11 @@ enum statement_id {
     ST_FORMULAS_DELETE,
     ST_FORMULAS_BY_OUTPUT,
     ST_FORMULAS_OF_OWNER,
+    ST_CHANGE_INSERT,
+    ST_CHANGES_PRUNE,
+    ST_CHANGES_AFTER,
+    ST_CHANGES_BOUNDS,
+    ST_ROOT_FILES,
     ST_COUNT
 };
 
@@ -226,6 +232,18 @@ static const char *const statement_sql[ST_COUNT] = {
                               "ORDER BY f.path_key, fo.ordinal",
     [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
                                             "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
+    [ST_CHANGE_INSERT] = "INSERT INTO changes (kind, path, sha256, generation, at) "
+                         "VALUES (?1, ?2, ?3, ?4, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))",
+    [ST_CHANGES_PRUNE] = "DELETE FROM changes WHERE seq <= ?1",
+    [ST_CHANGES_AFTER] = "SELECT seq, kind, path, sha256, generation, at FROM changes "
+                         "WHERE seq > ?1 ORDER BY seq LIMIT ?2",
+    /* The sequence counter, not max(seq): after every row is pruned (or
+     * with none yet) the next number is still known. */
+    [ST_CHANGES_BOUNDS] = "SELECT (SELECT min(seq) FROM changes), "
+                          "coalesce((SELECT seq FROM sqlite_sequence WHERE name = 'changes'), 0), "
+                          "(SELECT value FROM cache_meta WHERE key = 'cache_id')",
+    [ST_ROOT_FILES] = "SELECT path_key, host_path FROM files WHERE origin = 'root' "
+                      "ORDER BY path_key",
 };
 
 struct cache {
@@ -237,6 +255,8 @@ struct cache {
     cache_write_listener_fn listener;
     void *listener_context;
     bool reading; /* inside cache_read_begin */
+    bool read_only; /* opened by cache_open_read_only */
+    size_t change_log_max; /* change-feed rows kept (cache_set_change_log) */
 };
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
@@ -381,11 +401,89 @@ int cache_open(const char *path, struct cache **out, struct err *err)
         goto fail;
     if (migrate(cache, err) != 0)
         goto fail;
+    cache->change_log_max = LIMIT_DEFAULT_CHANGE_LOG;
     *out = cache;
     return 0;
 fail:
     cache_close(cache);
     return -1;
+}
+
+/* PRAGMA `name` of the open connection as an integer, or -1. */
+static long long pragma_integer(struct cache *cache, const char *name)
+{
+    char sql[64];
+    sqlite3_stmt *st = NULL;
+    long long value = -1;
+    snprintf(sql, sizeof sql, "PRAGMA %s", name);
+    if (sqlite3_prepare_v2(cache->db, sql, -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+        value = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    return value;
+}
+
+int cache_open_read_only(const char *path, struct cache **out, struct err *err)
+{
+    struct cache *cache = calloc(1, sizeof *cache);
+    if (cache == NULL)
+        return err_nomem(err);
+    cache->read_only = true;
+    int rc = sqlite3_open_v2(path, &cache->db, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX, NULL);
+    if (rc != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "cache-open", "cannot open the cache %s read-only: %s", path,
+                cache->db != NULL ? sqlite3_errmsg(cache->db) : sqlite3_errstr(rc));
+        goto fail;
+    }
+    sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
+    /* query_only: even a statement that would write (a bug) is refused. */
+    if (exec_sql(cache, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
+                        "PRAGMA cache_size = -32768;",
+                 err, "configuring the connection") != 0)
+        goto fail;
+    /* The first read is what finds a file that is not SQLite, or a WAL
+     * cache whose -shm cannot be made (the folder is read-only). */
+    long long application_id = pragma_integer(cache, "application_id");
+    long long version = pragma_integer(cache, "user_version");
+    if (application_id < 0 || version < 0) {
+        err_set(err, ERR_INTERNAL, "cache-open", "cannot read the cache %s: %s", path,
+                sqlite3_errmsg(cache->db));
+        goto fail;
+    }
+    if (application_id != CACHE_APPLICATION_ID) {
+        err_set(err, ERR_INTERNAL, "cache-open",
+                "%s is not a dsond cache (its SQLite application_id is %lld)", path,
+                application_id);
+        goto fail;
+    }
+    if (version > schema_migration_count) {
+        err_set(err, ERR_INTERNAL, "cache-too-new",
+                "the cache has schema version %lld; this dsond knows up to %d", version,
+                schema_migration_count);
+        goto fail;
+    }
+    if (version < schema_migration_count) {
+        err_set(err, ERR_INTERNAL, "cache-too-old",
+                "the cache has schema version %lld and this dsond needs %d, which a read-only "
+                "dsond cannot migrate to: open it once with dsond serve or dsond ingest",
+                version, schema_migration_count);
+        goto fail;
+    }
+    *out = cache;
+    return 0;
+fail:
+    cache_close(cache);
+    return -1;
+}
+
+bool cache_is_read_only(const struct cache *cache)
+{
+    return cache->read_only;
+}
+
+void cache_set_change_log(struct cache *cache, size_t entries)
+{
+    cache->change_log_max = entries > 0 ? entries : 1;
 }
 
 void cache_close(struct cache *cache)
@@ -958,6 +1056,30 @@ int cache_has_instance(struct cache *cache, long long file_id, const char *insta
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "finding an instance");
 }
 
+/* Appends one change to the feed and prunes what is past the log's size:
+ * inside the caller's transaction, so that the feed and the files agree. */
+static int record_change(struct cache *cache, const char *kind, const char *path,
+                         const char *sha256, long long generation, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_CHANGE_INSERT, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, kind, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, path, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, sha256, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 4, generation);
+    if (step_done(cache, st, err, "recording a change") != 0)
+        return -1;
+    long long seq = sqlite3_last_insert_rowid(cache->db);
+    if (seq <= (long long)cache->change_log_max)
+        return 0;
+    st = statement(cache, ST_CHANGES_PRUNE, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, seq - (long long)cache->change_log_max);
+    return step_done(cache, st, err, "pruning the change feed");
+}
+
 static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload, const char *key)
 {
     const struct dson_file *doc = upload->doc;
@@ -1025,6 +1147,10 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         *file_id = sqlite3_last_insert_rowid(cache->db);
     }
     if (*status != CACHE_UNCHANGED) {
+        long long generation = *status == CACHE_CREATED ? 1 : existing.generation + 1;
+        if (record_change(cache, *status == CACHE_CREATED ? "ingest" : "replace", upload->path,
+                          upload->sha256, generation, err) != 0)
+            goto out;
         for (size_t i = 0; i < upload->doc->node_count; i++)
             if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
                 goto out;
@@ -1079,7 +1205,9 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
         err_set(err, ERR_NOT_FOUND, "file-not-found", "no file %s in the cache", key);
         goto out;
     }
-    if (run_for_file(cache, ST_FILE_DELETE, existing.file_id, "deleting a file", err) != 0)
+    if (run_for_file(cache, ST_FILE_DELETE, existing.file_id, "deleting a file", err) != 0 ||
+        record_change(cache, "delete", existing.path, existing.sha256, existing.generation,
+                      err) != 0)
         goto out;
     if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
@@ -1907,4 +2035,198 @@ int cache_data_version(struct cache *cache, long long *version, struct err *err)
     }
     sqlite3_finalize(st);
     return sqlite_error(cache, rc, err, "reading the data version");
+}
+
+/* ---- The change feed, root files, snapshots ------------------------------- */
+
+void cache_change_array_free(struct cache_change *changes, size_t count)
+{
+    if (changes == NULL)
+        return;
+    for (size_t i = 0; i < count; i++) {
+        free(changes[i].kind);
+        free(changes[i].path);
+        free(changes[i].at);
+    }
+    free(changes);
+}
+
+static int read_change_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_change *change = item;
+    change->seq = sqlite3_column_int64(st, 0);
+    change->kind = column_strdup(st, 1);
+    change->path = column_strdup(st, 2);
+    snprintf(change->sha256, sizeof change->sha256, "%s",
+             (const char *)sqlite3_column_text(st, 3));
+    change->generation = sqlite3_column_int64(st, 4);
+    change->at = column_strdup(st, 5);
+    return change->kind != NULL && change->path != NULL && change->at != NULL ? 0
+                                                                              : err_nomem(err);
+}
+
+static void free_change_item(void *item)
+{
+    struct cache_change *change = item;
+    free(change->kind);
+    free(change->path);
+    free(change->at);
+}
+
+int cache_list_changes(struct cache *cache, long long after_seq, size_t limit,
+                       struct cache_change **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_CHANGES_AFTER, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, after_seq);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_change_item, free_change_item,
+                        (void **)out, count, "reading the change feed", err);
+}
+
+int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_CHANGES_BOUNDS, err);
+    if (st == NULL)
+        return -1;
+    int rc = sqlite3_step(st);
+    if (rc != SQLITE_ROW) {
+        sqlite3_reset(st);
+        return sqlite_error(cache, rc, err, "reading the change feed's bounds");
+    }
+    out->latest = sqlite3_column_int64(st, 1);
+    /* No row left: the next change will be the oldest. */
+    out->oldest = sqlite3_column_type(st, 0) == SQLITE_NULL ? out->latest + 1
+                                                            : sqlite3_column_int64(st, 0);
+    const unsigned char *id = sqlite3_column_text(st, 2);
+    snprintf(out->cache_id, sizeof out->cache_id, "%s", id != NULL ? (const char *)id : "");
+    sqlite3_reset(st);
+    return 0;
+}
+
+void cache_root_file_array_free(struct cache_root_entry *files, size_t count)
+{
+    if (files == NULL)
+        return;
+    for (size_t i = 0; i < count; i++) {
+        free(files[i].key);
+        free(files[i].host_path);
+    }
+    free(files);
+}
+
+static int read_root_entry_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_root_entry *entry = item;
+    entry->key = column_strdup(st, 0);
+    entry->host_path = column_strdup(st, 1);
+    return entry->key != NULL ? 0 : err_nomem(err);
+}
+
+static void free_root_entry_item(void *item)
+{
+    struct cache_root_entry *entry = item;
+    free(entry->key);
+    free(entry->host_path);
+}
+
+int cache_list_root_files(struct cache *cache, struct cache_root_entry **out, size_t *count,
+                          struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_ROOT_FILES, err);
+    if (st == NULL)
+        return -1;
+    return collect_rows(cache, st, sizeof **out, read_root_entry_item, free_root_entry_item,
+                        (void **)out, count, "listing root files", err);
+}
+
+/* Pages copied per backup step: between steps the copy can be cancelled. */
+#define CACHE_SNAPSHOT_STEP_PAGES 1024
+
+int cache_snapshot(struct cache *cache, const char *dest_path, bool (*cancelled)(void *),
+                   void *context, struct cache_snapshot_info *info, struct err *err)
+{
+    sqlite3 *dest = NULL;
+    sqlite3_backup *backup = NULL;
+    int rc = -1, step;
+    bool reading = false;
+    if (cache->reading)
+        return err_set(err, ERR_INTERNAL, "cache-error", "a read transaction is already open");
+    /* The copy is taken inside one read transaction of the source: every
+     * step reads the same version of the cache, whatever is committed
+     * meanwhile, so the copy is the cache at one moment (WAL: the writer is
+     * not held up). */
+    if (cache_read_begin(cache, err) != 0)
+        return -1;
+    reading = true;
+    step = sqlite3_open_v2(dest_path, &dest, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL);
+    if (step != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot create the snapshot file %s: %s",
+                dest_path, dest != NULL ? sqlite3_errmsg(dest) : sqlite3_errstr(step));
+        goto out;
+    }
+    backup = sqlite3_backup_init(dest, "main", cache->db, "main");
+    if (backup == NULL) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot start the snapshot: %s",
+                sqlite3_errmsg(dest));
+        goto out;
+    }
+    do {
+        if (cancelled != NULL && cancelled(context)) {
+            err_set(err, ERR_UNAVAILABLE, "draining", "the snapshot was cancelled: dsond stops");
+            goto out;
+        }
+        step = sqlite3_backup_step(backup, CACHE_SNAPSHOT_STEP_PAGES);
+    } while (step == SQLITE_OK || step == SQLITE_BUSY || step == SQLITE_LOCKED);
+    if (step != SQLITE_DONE) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "the snapshot copy failed: %s",
+                sqlite3_errstr(step));
+        goto out;
+    }
+    step = sqlite3_backup_finish(backup);
+    backup = NULL;
+    if (step != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "the snapshot copy failed: %s",
+                sqlite3_errmsg(dest));
+        goto out;
+    }
+    cache_read_end(cache);
+    reading = false;
+    /* A rollback journal rather than WAL: one file, which a reader opens
+     * read-only without a -shm beside it. */
+    char *fault = NULL;
+    if (sqlite3_exec(dest, "PRAGMA journal_mode = DELETE", NULL, NULL, &fault) != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "the snapshot copy failed: %s",
+                fault != NULL ? fault : "journal mode");
+        sqlite3_free(fault);
+        goto out;
+    }
+    sqlite3_stmt *st = NULL;
+    if (sqlite3_prepare_v2(dest,
+                           "SELECT coalesce((SELECT seq FROM sqlite_sequence WHERE name = "
+                           "'changes'), 0), (SELECT value FROM cache_meta WHERE key = 'cache_id'), "
+                           "(SELECT page_count * page_size FROM pragma_page_count(), "
+                           "pragma_page_size())",
+                           -1, &st, NULL) != SQLITE_OK ||
+        sqlite3_step(st) != SQLITE_ROW) {
+        err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot read the snapshot: %s",
+                sqlite3_errmsg(dest));
+        sqlite3_finalize(st);
+        goto out;
+    }
+    info->latest = sqlite3_column_int64(st, 0);
+    const unsigned char *id = sqlite3_column_text(st, 1);
+    snprintf(info->cache_id, sizeof info->cache_id, "%s", id != NULL ? (const char *)id : "");
+    info->bytes = sqlite3_column_int64(st, 2);
+    sqlite3_finalize(st);
+    rc = 0;
+out:
+    if (backup != NULL)
+        sqlite3_backup_finish(backup);
+    if (dest != NULL)
+        sqlite3_close(dest);
+    if (reading)
+        cache_read_end(cache);
+    return rc;
 }

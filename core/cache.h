@@ -36,6 +36,25 @@ struct cache;
  */
 int cache_open(const char *path, struct cache **out, struct err *err);
 
+/*
+ * Opens the cache at `path` read-only: nothing is created, migrated or
+ * written through this connection (PRAGMA query_only), and the file may be
+ * one that another process writes (then in WAL mode, whose -shm that
+ * process made) or a snapshot. *out is new: cache_close it. Errors:
+ * ERR_INTERNAL "cache-open" (missing, unreadable, not a dsond cache),
+ * "cache-too-new" (a newer schema), "cache-too-old" (an older schema, which
+ * only a writing dsond can migrate).
+ */
+int cache_open_read_only(const char *path, struct cache **out, struct err *err);
+
+/* Whether the connection was opened by cache_open_read_only. */
+bool cache_is_read_only(const struct cache *cache);
+
+/* How many change-feed entries writes through this connection keep (the
+ * oldest are pruned as new ones come); LIMIT_DEFAULT_CHANGE_LOG unless
+ * set. 0 is taken as 1. */
+void cache_set_change_log(struct cache *cache, size_t entries);
+
 /* Finalises statements and closes the connection. Accepts NULL. */
 void cache_close(struct cache *cache);
 
@@ -115,6 +134,17 @@ int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_
 /* Path keys of every file that came from a content root (new array of new
  * strings; free each and the array). */
 int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struct err *err);
+
+/* A file that came from a content root: its path key and host path. */
+struct cache_root_entry {
+    char *key;
+    char *host_path; /* NULL when the row has none */
+};
+/* Every file that came from a content root, by path key. *out is new
+ * (cache_root_file_array_free). */
+int cache_list_root_files(struct cache *cache, struct cache_root_entry **out, size_t *count,
+                          struct err *err);
+void cache_root_file_array_free(struct cache_root_entry *files, size_t count);
 
 /*
  * What a cache connection does on a miss: a loader reads the file at a
@@ -371,6 +401,54 @@ void cache_read_end(struct cache *cache);
  * made before the commit, so running out of memory fails the write rather
  * than the notice.
  */
+/* ---- The change feed (schema 6) -------------------------------------------- */
+
+/*
+ * Every store that changes a file and every delete adds one change to the
+ * feed, in its own transaction: kind "ingest" (a new file), "replace" (new
+ * bytes, or the same bytes stored again over a stale row) or "delete".
+ * Sequence numbers only grow, and are never reused.
+ */
+struct cache_change {
+    long long seq;
+    char *kind;         /* ingest | replace | delete */
+    char *path;         /* content path */
+    char sha256[65];    /* of the version stored, or deleted */
+    long long generation;
+    char *at;           /* RFC 3339, UTC */
+};
+void cache_change_array_free(struct cache_change *changes, size_t count);
+
+/* Up to `limit` changes with seq > `after_seq`, oldest first. *out is new. */
+int cache_list_changes(struct cache *cache, long long after_seq, size_t limit,
+                       struct cache_change **out, size_t *count, struct err *err);
+
+struct cache_change_bounds {
+    long long oldest;   /* the oldest change kept (latest + 1 when none is) */
+    long long latest;   /* the newest change ever made (0: none yet) */
+    char cache_id[64];  /* the cache's random identity (cache_meta) */
+};
+int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, struct err *err);
+
+/* What cache_snapshot copied. */
+struct cache_snapshot_info {
+    long long latest;   /* the newest change in the copy */
+    char cache_id[64];
+    long long bytes;    /* the copy's size */
+};
+
+/*
+ * Copies the whole cache, as it is at the call (one read transaction of
+ * `cache`, so commits meanwhile are not in it and do not wait for it), into
+ * a new SQLite file at `dest_path` (an empty or missing file), in rollback
+ * journal mode so that it opens read-only as a single file. `cancelled`
+ * (may be NULL) is asked between steps of CACHE_SNAPSHOT_STEP_PAGES pages.
+ * On error the caller removes `dest_path`. Errors: ERR_INTERNAL
+ * "snapshot-failed", ERR_UNAVAILABLE "draining" (cancelled), "cache-busy".
+ */
+int cache_snapshot(struct cache *cache, const char *dest_path, bool (*cancelled)(void *),
+                   void *context, struct cache_snapshot_info *info, struct err *err);
+
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);
 /* Installs (or with NULL removes) the connection's listener. */

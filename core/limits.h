@@ -75,6 +75,24 @@
 /* Seconds a transform query may spend walking, compiling and evaluating
  * (decimal: 0.001 is a millisecond). Past it: 503 query-timeout. */
 #define LIMIT_DEFAULT_QUERY_SECONDS 10.0
+/* Entries of the change feed (GET /v1/changes) the cache keeps; older ones
+ * are pruned in the transaction that adds a new one. A follower further
+ * behind than this is told 410 changes-pruned and starts from a snapshot.
+ * About 150 bytes of cache a change. */
+#define LIMIT_DEFAULT_CHANGE_LOG ((size_t)100000)
+/* Entries (files, folders, anything) of one bundle upload (POST
+ * /v1/bundles, a zip or tar). Past it: 413 too-many-entries, read from the
+ * archive's index before anything is inflated. A large DAZ package has a
+ * few thousand. */
+#define LIMIT_DEFAULT_BUNDLE_ENTRIES ((size_t)100000)
+/* Bytes one DSON entry of a bundle may have once extracted (what an upload
+ * of it alone would be bounded by: --max-body-bytes' default). Past it the
+ * entry fails with entry-too-large and the others go on. */
+#define LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES ((size_t)256 << 20)
+/* Bytes all the DSON entries of one bundle may have together once
+ * extracted (their sizes in the archive's index, which extraction holds
+ * them to). Past it: 413 bundle-too-large before anything is stored. */
+#define LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES ((size_t)4 << 30)
 
 struct limits {
     size_t body_bytes;
@@ -89,6 +107,10 @@ struct limits {
     size_t rig_cache_bytes;
     unsigned request_seconds;
     double query_seconds;
+    size_t change_log;
+    size_t bundle_entries;
+    size_t bundle_entry_bytes;
+    size_t bundle_inflated_bytes;
 };
 
 #define LIMITS_DEFAULT                                                                  \
@@ -105,6 +127,10 @@ struct limits {
         .rig_cache_bytes = LIMIT_DEFAULT_RIG_CACHE_BYTES,                               \
         .request_seconds = LIMIT_DEFAULT_REQUEST_SECONDS,                               \
         .query_seconds = LIMIT_DEFAULT_QUERY_SECONDS,                                   \
+        .change_log = LIMIT_DEFAULT_CHANGE_LOG,                                         \
+        .bundle_entries = LIMIT_DEFAULT_BUNDLE_ENTRIES,                                 \
+        .bundle_entry_bytes = LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES,                         \
+        .bundle_inflated_bytes = LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES,                   \
     })
 
 #endif
