@@ -325,11 +325,26 @@ static bool key_walked(const struct walk *walk, const char *key)
     return false;
 }
 
-int scan_run(const struct roots *roots, const struct limits *limits,
+/* Whether `host_path` lies under one of `roots` (their real paths, which
+ * is how the walk and on-demand loads spell host paths). */
+static bool under_a_root(const struct roots *roots, const char *host_path)
+{
+    if (host_path == NULL)
+        return false;
+    for (size_t r = 0; r < roots_count(roots); r++) {
+        const char *dir = roots_dir(roots, r);
+        size_t len = strlen(dir);
+        if (strncmp(host_path, dir, len) == 0 && (host_path[len] == '/' || dir[len - 1] == '/'))
+            return true;
+    }
+    return false;
+}
+
+int scan_run(const struct roots *roots, const struct limits *limits, bool prune,
              const struct scan_hooks *hooks, struct scan_progress *progress, struct err *err)
 {
     struct walk walk = {0};
-    char **stored = NULL;
+    struct cache_root_entry *stored = NULL;
     size_t stored_count = 0;
     double last_report = 0;
     bool cancelled = false;
@@ -435,16 +450,18 @@ int scan_run(const struct roots *roots, const struct limits *limits,
         goto out;
     }
     struct cache *cache = hooks->acquire(hooks->context);
-    int listed = cache_list_root_keys(cache, &stored, &stored_count, err);
+    int listed = cache_list_root_files(cache, &stored, &stored_count, err);
     for (size_t i = 0; listed == 0 && i < stored_count; i++) {
-        if (key_walked(&walk, stored[i]))
+        if (key_walked(&walk, stored[i].key) ||
+            !(prune || under_a_root(roots, stored[i].host_path)))
             continue;
         struct err drop_err;
         err_init(&drop_err);
-        if (cache_delete_file(cache, stored[i], NULL, &drop_err) == 0)
+        if (cache_delete_file(cache, stored[i].key, NULL, &drop_err) == 0)
             progress->dropped++;
         else
-            record_failure(progress, stored[i], NULL, drop_err.code, drop_err.detail);
+            record_failure(progress, stored[i].key, stored[i].host_path, drop_err.code,
+                           drop_err.detail);
         err_free(&drop_err);
     }
     if (hooks->release != NULL)
@@ -458,9 +475,7 @@ out:
     if (rc != 0 && err != NULL)
         snprintf(progress->error, sizeof progress->error, "%s", err->detail);
     maybe_report(hooks, progress, &last_report, true);
-    for (size_t i = 0; i < stored_count; i++)
-        free(stored[i]);
-    free(stored);
+    cache_root_file_array_free(stored, stored_count);
     walk_free(&walk);
     return rc;
 }

@@ -4,8 +4,9 @@
  * A scan walks every root, ingests each .dsf/.duf it finds (the first root
  * that has a content path wins; later copies are reported as duplicates),
  * skips files whose size and mtime are what the cache last saw, and drops
- * from the cache the root files that are gone from disk. Uploaded files are
- * never dropped. Each file is its own transaction, so a scan can run while
+ * from the cache the files of the roots scanned that are gone from them
+ * (files of other roots stay, unless pruned). Uploaded files are never
+ * dropped. Each file is its own transaction, so a scan can run while
  * the cache serves, and a failure of one file is reported, not fatal. A
  * file whose content path (its name, or a folder's) is not UTF-8 is not
  * read: it is reported with code "invalid-utf8".
@@ -72,11 +73,14 @@ struct scan_hooks {
 
 /*
  * Runs a whole scan. `progress` is reset first and owned by the caller
- * (scan_progress_free). Returns 0 when the scan completed (with or without
- * per-file failures), -1 when it could not run at all (a root unreadable,
- * the cache failing).
+ * (scan_progress_free). A file that came from a root of `roots` and is no
+ * longer there is dropped; files of other roots (a cache built from root A,
+ * then scanned with root B) are kept, unless `prune`, which drops every
+ * root file that no root of `roots` has. Returns 0 when the scan completed
+ * (with or without per-file failures), -1 when it could not run at all (a
+ * root unreadable, the cache failing).
  */
-int scan_run(const struct roots *roots, const struct limits *limits,
+int scan_run(const struct roots *roots, const struct limits *limits, bool prune,
              const struct scan_hooks *hooks, struct scan_progress *progress, struct err *err);
 
 /* Releases what `progress` owns. Accepts NULL. */

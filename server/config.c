@@ -26,7 +26,8 @@ enum option_kind {
     OPT_DURATION, /* 0-3600: a wait that may be skipped */
     OPT_DECIMAL_SECONDS, /* 0.001-86400, with a fraction: a budget finer than a second */
     OPT_PATH,     /* a file name, read later */
-    OPT_BOOL      /* a flag alone means true */
+    OPT_BOOL,     /* a flag alone means true */
+    OPT_URL       /* http://HOST[:PORT] */
 };
 
 struct option_spec {
@@ -104,6 +105,35 @@ static const struct option_spec options[] = {
      true},
     {"--allow-anonymous-writes", "DSOND_ALLOW_ANONYMOUS_WRITES", OPT_BOOL, "false",
      "allow a non-loopback --listen without --token-file (true/false)", true},
+    {"--max-change-log", "DSOND_MAX_CHANGE_LOG", OPT_SIZE, "100000",
+     "change-feed entries the cache keeps (GET /v1/changes); the oldest are pruned", false},
+    {"--max-changes-wait", "DSOND_MAX_CHANGES_WAIT", OPT_DURATION, "30",
+     "seconds a GET /v1/changes?wait= long poll waits at most; a longer wait is cut to it "
+     "(0-3600)",
+     true},
+    {"--max-change-waiters", "DSOND_MAX_CHANGE_WAITERS", OPT_UINT, "256",
+     "long polls of GET /v1/changes waiting at once; more: 503 too-many-waiters (1-65536)",
+     true},
+    {"--max-bundle-entries", "DSOND_MAX_BUNDLE_ENTRIES", OPT_SIZE, "100000",
+     "entries of one bundle upload (POST /v1/bundles, a zip or tar)", true},
+    {"--max-bundle-entry-bytes", "DSOND_MAX_BUNDLE_ENTRY_BYTES", OPT_SIZE, "256M",
+     "bytes one DSON file of a bundle may have once extracted (K/M/G suffixes)", true},
+    {"--max-bundle-inflated-bytes", "DSOND_MAX_BUNDLE_INFLATED_BYTES", OPT_SIZE, "4G",
+     "bytes the DSON files of one bundle may have together once extracted", true},
+    {"--read-only", "DSOND_READ_ONLY", OPT_BOOL, "false",
+     "serve a cache that is never written: writes 405 read-only, no scans, no on-demand "
+     "loads (true/false)",
+     true},
+    {"--follow", "DSOND_FOLLOW", OPT_URL, "(none)",
+     "http://HOST:PORT of a writing dsond whose snapshot this one serves, fetching a new one "
+     "when its change feed moves (implies --read-only)",
+     true},
+    {"--max-snapshots", "DSOND_MAX_SNAPSHOTS", OPT_UINT, "2",
+     "GET /v1/snapshot copies made at once, each a temporary file the size of the cache in "
+     "its folder; more: 503 snapshot-busy (1-64)",
+     true},
+    {"--max-snapshot-bytes", "DSOND_MAX_SNAPSHOT_BYTES", OPT_SIZE, "64G",
+     "bytes a snapshot fetched by --follow or dsond snapshot may have (K/M/G suffixes)", false},
 };
 
 #define OPTION_COUNT (sizeof options / sizeof options[0])
@@ -216,6 +246,56 @@ static int add_root(struct config *config, const char *root)
     return 0;
 }
 
+int config_parse_http_url(const char *text, char *host, size_t host_size, unsigned *port)
+{
+    if (strncmp(text, "http://", 7) != 0)
+        return -1;
+    const char *at = text + 7, *end;
+    size_t len;
+    if (*at == '[') {
+        end = strchr(at, ']');
+        if (end == NULL)
+            return -1;
+        at++;
+        len = (size_t)(end - at);
+        end++;
+    } else {
+        end = at + strcspn(at, ":/");
+        len = (size_t)(end - at);
+    }
+    if (len == 0 || len >= 256)
+        return -1;
+    for (size_t i = 0; i < len; i++) {
+        unsigned char c = (unsigned char)at[i];
+        if (!(c == '.' || c == '-' || c == ':' || c == '_' || (c >= '0' && c <= '9') ||
+              (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z')))
+            return -1;
+    }
+    unsigned long long number = 80;
+    if (*end == ':') {
+        char digits[8];
+        size_t digits_len = strcspn(end + 1, "/");
+        if (digits_len == 0 || digits_len >= sizeof digits)
+            return -1;
+        memcpy(digits, end + 1, digits_len);
+        digits[digits_len] = '\0';
+        if (parse_unsigned(digits, 65535, false, &number) != 0 || number == 0)
+            return -1;
+        end += 1 + digits_len;
+    }
+    if (!(*end == '\0' || (end[0] == '/' && end[1] == '\0')))
+        return -1;
+    if (host != NULL) {
+        if (len >= host_size)
+            return -1;
+        memcpy(host, at, len);
+        host[len] = '\0';
+    }
+    if (port != NULL)
+        *port = (unsigned)number;
+    return 0;
+}
+
 static int parse_bool(const char *text, bool *out)
 {
     static const char *const yes[] = {"1", "true", "yes", "on"};
@@ -245,9 +325,19 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->token_file = strdup(value);
         return config->token_file != NULL ? 0 : CONFIG_EXIT_CONFIG;
     case OPT_BOOL:
-        if (parse_bool(value, &config->allow_anonymous_writes) != 0)
+        if (parse_bool(value, strcmp(spec->flag, "--read-only") == 0
+                                  ? &config->read_only
+                                  : &config->allow_anonymous_writes) != 0)
             return bad_value(spec, value, from_env, "expected true or false (1/0, yes/no, on/off)");
         return 0;
+    case OPT_URL:
+        if (config_parse_http_url(value, NULL, 0, NULL) != 0)
+            return bad_value(spec, value, from_env,
+                             "expected http://HOST:PORT (HOST a name, an IPv4 address or an "
+                             "IPv6 one in brackets; no path, no https)");
+        free(config->follow_url);
+        config->follow_url = strdup(value);
+        return config->follow_url != NULL ? 0 : CONFIG_EXIT_CONFIG;
     case OPT_DECIMAL_SECONDS:
         if (parse_decimal_seconds(value, &config->limits.query_seconds) != 0)
             return bad_value(spec, value, from_env,
@@ -258,6 +348,8 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
             return bad_value(spec, value, from_env, "expected whole seconds from 0 to 3600");
         if (strcmp(spec->flag, "--drain-seconds") == 0)
             config->drain_seconds = (unsigned)number;
+        else if (strcmp(spec->flag, "--max-changes-wait") == 0)
+            config->max_changes_wait = (unsigned)number;
         else
             config->drain_delay_seconds = (unsigned)number;
         return 0;
@@ -342,6 +434,24 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->header_timeout = (unsigned)number;
     } else if (strcmp(spec->flag, "--min-body-rate") == 0) {
         config->min_body_rate = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-change-log") == 0) {
+        config->limits.change_log = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-change-waiters") == 0) {
+        if (number < 1 || number > 65536)
+            return bad_value(spec, value, from_env, "expected 1 to 65536");
+        config->max_change_waiters = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-bundle-entries") == 0) {
+        config->limits.bundle_entries = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-bundle-entry-bytes") == 0) {
+        config->limits.bundle_entry_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-bundle-inflated-bytes") == 0) {
+        config->limits.bundle_inflated_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-snapshots") == 0) {
+        if (number < 1 || number > 64)
+            return bad_value(spec, value, from_env, "expected 1 to 64");
+        config->max_snapshots = (unsigned)number;
+    } else if (strcmp(spec->flag, "--max-snapshot-bytes") == 0) {
+        config->max_snapshot_bytes = (size_t)number;
     }
     return 0;
 }
@@ -365,6 +475,10 @@ static void set_defaults(struct config *config)
     config->listen_port = 8080;
     config->db_path = strdup("./var/dsond.sqlite");
     config->drain_seconds = 10;
+    config->max_changes_wait = 30;
+    config->max_change_waiters = 256;
+    config->max_snapshots = 2;
+    config->max_snapshot_bytes = (size_t)64 << 30;
 }
 
 /*
@@ -448,6 +562,9 @@ int config_load(struct config *config, int argc, char **argv)
     } else if (strcmp(argv[1], "ingest") == 0) {
         config->command = CONFIG_INGEST;
         first = 2;
+    } else if (strcmp(argv[1], "snapshot") == 0) {
+        config->command = CONFIG_SNAPSHOT;
+        first = 2;
     } else if (strcmp(argv[1], "healthcheck") == 0) {
         /* Only the listen address matters; nothing else (the token file
          * above all) is read, so the probe works in any sandbox. */
@@ -496,6 +613,25 @@ int config_load(struct config *config, int argc, char **argv)
         if (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0) {
             config->command = CONFIG_HELP;
             return 0;
+        }
+        if (config->command == CONFIG_INGEST && strcmp(arg, "--prune") == 0) {
+            config->prune = true;
+            continue;
+        }
+        if (config->command == CONFIG_SNAPSHOT &&
+            (strcmp(arg, "--from") == 0 || strncmp(arg, "--from=", 7) == 0)) {
+            const char *value = arg[6] == '=' ? arg + 7 : i + 1 < argc ? argv[++i] : NULL;
+            if (value == NULL) {
+                fprintf(stderr, "dsond: --from needs http://HOST:PORT\n");
+                return CONFIG_EXIT_USAGE;
+            }
+            if (config_parse_http_url(value, NULL, 0, NULL) != 0) {
+                fprintf(stderr, "dsond snapshot: --from \"%s\" is not http://HOST:PORT\n", value);
+                return CONFIG_EXIT_CONFIG;
+            }
+            free(config->follow_url);
+            config->follow_url = strdup(value);
+            continue;
         }
         if (config->command == CONFIG_INGEST && strcmp(arg, "--as") == 0) {
             if (i + 1 >= argc) {
@@ -556,6 +692,30 @@ int config_load(struct config *config, int argc, char **argv)
         if (rc != 0)
             return rc;
     }
+    if (config->command == CONFIG_SERVE && config->follow_url != NULL)
+        config->read_only = true;
+    if (config->command == CONFIG_SNAPSHOT && config->follow_url == NULL) {
+        const char *from = getenv("DSOND_FOLLOW");
+        if (from == NULL || from[0] == '\0') {
+            fprintf(stderr, "dsond snapshot: give --from http://HOST:PORT (or DSOND_FOLLOW)\n");
+            return CONFIG_EXIT_USAGE;
+        }
+        if (config_parse_http_url(from, NULL, 0, NULL) != 0) {
+            fprintf(stderr, "dsond snapshot: environment DSOND_FOLLOW=\"%s\" is not "
+                            "http://HOST:PORT\n",
+                    from);
+            return CONFIG_EXIT_CONFIG;
+        }
+        config->follow_url = strdup(from);
+    }
+    if (config->command == CONFIG_SNAPSHOT && config->file_count > 0) {
+        fprintf(stderr, "dsond snapshot: unexpected argument \"%s\"\n", config->files[0]);
+        return CONFIG_EXIT_USAGE;
+    }
+    if (config->command == CONFIG_INGEST && config->prune && config->content_root_count == 0) {
+        fprintf(stderr, "dsond ingest: --prune needs --root DIR\n");
+        return CONFIG_EXIT_USAGE;
+    }
     if (config->command == CONFIG_INGEST) {
         if (config->file_count == 0 && config->content_root_count == 0) {
             fprintf(stderr, "dsond ingest: give at least one FILE, or --root DIR\n");
@@ -586,6 +746,7 @@ void config_free(struct config *config)
         free(config->content_roots[i]);
     free(config->content_roots);
     free(config->ingest_as);
+    free(config->follow_url);
     for (size_t i = 0; i < config->file_count; i++)
         free(config->files[i]);
     free(config->files);
@@ -605,6 +766,11 @@ void config_print_help(FILE *out)
             "  dsond ingest [OPTION]... --root DIR...\n"
             "                                     scan content roots into the cache (incremental;\n"
             "                                     a progress bar on a terminal)\n"
+            "  dsond ingest [OPTION]... --root DIR... --prune\n"
+            "                                     the same, and drop the files of roots not named\n"
+            "  dsond snapshot --from http://HOST:PORT [--db PATH]\n"
+            "                                     fetch a serving dsond's GET /v1/snapshot into the\n"
+            "                                     cache file (atomically), to serve it --read-only\n"
             "  dsond healthcheck [--listen HOST:PORT]\n"
             "                                     GET /healthz on the listen address; exit 0 when\n"
             "                                     it answers 200 (for container health checks)\n"
@@ -663,6 +829,24 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "writes_need_token", json_boolean(config->token != NULL));
         json_object_set_new(object, "allow_anonymous_writes",
                             json_boolean(config->allow_anonymous_writes));
+        json_object_set_new(object, "read_only", json_boolean(config->read_only));
+        json_object_set_new(object, "follow", config->follow_url != NULL
+                                                  ? json_string(config->follow_url)
+                                                  : json_null());
+        json_object_set_new(object, "max_change_log",
+                            json_integer((json_int_t)config->limits.change_log));
+        json_object_set_new(object, "max_changes_wait", json_integer(config->max_changes_wait));
+        json_object_set_new(object, "max_change_waiters",
+                            json_integer(config->max_change_waiters));
+        json_object_set_new(object, "max_bundle_entries",
+                            json_integer((json_int_t)config->limits.bundle_entries));
+        json_object_set_new(object, "max_bundle_entry_bytes",
+                            json_integer((json_int_t)config->limits.bundle_entry_bytes));
+        json_object_set_new(object, "max_bundle_inflated_bytes",
+                            json_integer((json_int_t)config->limits.bundle_inflated_bytes));
+        json_object_set_new(object, "max_snapshots", json_integer(config->max_snapshots));
+        json_object_set_new(object, "max_snapshot_bytes",
+                            json_integer((json_int_t)config->max_snapshot_bytes));
     }
     char *text = object != NULL ? json_dumps(object, JSON_COMPACT) : NULL;
     json_decref(object);

@@ -20,6 +20,7 @@
 enum config_command {
     CONFIG_SERVE = 0,
     CONFIG_INGEST,
+    CONFIG_SNAPSHOT,
     CONFIG_HEALTHCHECK,
     CONFIG_HELP,
     CONFIG_VERSION
@@ -49,8 +50,19 @@ struct config {
     char *token_file;       /* as given, or NULL */
     char *token;            /* the file's first line; NULL when no token_file */
     bool allow_anonymous_writes; /* serve on a non-loopback address without a token */
+    /* replicas: serve without ever writing the cache; follow_url (serve)
+     * is the writer whose snapshots are fetched (implies read_only), and the
+     * writer `dsond snapshot --from` fetches from */
+    bool read_only;
+    char *follow_url;
+    size_t max_snapshot_bytes;   /* a fetched snapshot, at most */
+    unsigned max_snapshots;      /* GET /v1/snapshot copies at once */
+    /* the change feed's long polls: the longest wait, and how many at once */
+    unsigned max_changes_wait;
+    unsigned max_change_waiters;
     /* ingest only */
     char *ingest_as;        /* content path for the single FILE, or NULL */
+    bool prune;             /* --root scans drop the files of roots not named */
     char **files;
     size_t file_count;
 };
@@ -65,6 +77,11 @@ int config_load(struct config *config, int argc, char **argv);
 
 /* Releases what config_load allocated. Accepts NULL. */
 void config_free(struct config *config);
+
+/* Whether `text` is http://HOST[:PORT][/] (HOST a name, IPv4, or [IPv6]);
+ * 0 with *host (host_size bytes, may be NULL) and *port (80 by default, may
+ * be NULL) filled, or -1. */
+int config_parse_http_url(const char *text, char *host, size_t host_size, unsigned *port);
 
 /* The help text: commands, then every option with its variable and default. */
 void config_print_help(FILE *out);

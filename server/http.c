@@ -349,7 +349,7 @@ static void *scan_main(void *argument)
     struct err err;
     err_init(&err);
     log_event("info", "scan started", NULL);
-    scan_run(server->roots, &server->config->limits, &hooks, &progress, &err);
+    scan_run(server->roots, &server->config->limits, false, &hooks, &progress, &err);
     json_t *summary = scan_progress_json(&progress);
     json_object_del(summary, "failures");
     json_object_del(summary, "duplicate_paths");

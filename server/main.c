@@ -189,7 +189,7 @@ static int scan_roots(const struct config *config, struct cache *cache, struct r
     bool terminal = isatty(STDERR_FILENO);
     struct scan_hooks hooks = {single_cache, NULL, terminal ? draw_progress : NULL, NULL, cache};
     err_init(&err);
-    int rc = scan_run(roots, &config->limits, &hooks, &progress, &err);
+    int rc = scan_run(roots, &config->limits, config->prune, &hooks, &progress, &err);
     if (terminal)
         fputc('\n', stderr);
     json_t *report = scan_progress_json(&progress);
@@ -239,6 +239,7 @@ static int ingest_files(const struct config *config)
     loader.roots = roots;
     loader.limits = &config->limits;
     cache_set_loader(cache, scan_load, &loader);
+    cache_set_change_log(cache, config->limits.change_log);
     if (config->file_count == 0) {
         int status = scan_roots(config, cache, roots);
         cache_close(cache);
@@ -364,6 +365,9 @@ int main(int argc, char **argv)
         break;
     case CONFIG_INGEST:
         rc = ingest_files(&config);
+        break;
+    case CONFIG_SNAPSHOT:
+        rc = 1; /* fetch_snapshot_command, below */
         break;
     }
     config_free(&config);

@@ -70,7 +70,7 @@ static void run(const char *what, const struct roots *roots, struct cache *cache
     struct err err;
     err_init(&err);
     double start = now_seconds();
-    int rc = scan_run(roots, &limits, &hooks, &progress, &err);
+    int rc = scan_run(roots, &limits, false, &hooks, &progress, &err);
     double seconds = now_seconds() - start;
     printf("%-34s %7.3f s  files %zu, read %zu, ingested %zu, unchanged %zu, failed %zu "
            "(%.0f files/s)%s\n",
