@@ -677,3 +677,93 @@ out:
     cache_ref_array_free(refs, count);
     return rc;
 }
+
+/* A sequence number of the change feed: decimal digits, 0 when absent. */
+static int parse_since(const char *text, long long *out, struct err *err)
+{
+    if (text == NULL || text[0] == '\0') {
+        *out = 0;
+        return 0;
+    }
+    char *end = NULL;
+    errno = 0;
+    long long value = all_digits(text) ? strtoll(text, &end, 10) : -1;
+    if (errno != 0 || value < 0) {
+        err_set(err, ERR_INVALID, "invalid-parameter",
+                "since \"%.40s\" must be a sequence number (decimal digits) of the change feed",
+                text);
+        err_set_field(err, "since");
+        return -1;
+    }
+    *out = value;
+    return 0;
+}
+
+static json_t *change_json(const struct cache_change *change)
+{
+    char *uri = uri_for_node(change->path, NULL);
+    json_t *out = json_pack("{s:I, s:s, s:s, s:s?, s:s, s:I, s:s}", "seq",
+                            (json_int_t)change->seq, "kind", change->kind, "path", change->path,
+                            "uri", uri, "sha256", change->sha256, "generation",
+                            (json_int_t)change->generation, "at", change->at);
+    free(uri);
+    return out;
+}
+
+int catalog_changes(struct cache *cache, const char *since_text, const char *limit_text,
+                    json_t **answer, bool *caught_up, struct err *err)
+{
+    struct cache_change *changes = NULL;
+    struct cache_change_bounds bounds;
+    size_t count = 0, limit;
+    long long since;
+    json_t *list = NULL;
+    int rc = -1;
+    if (parse_since(since_text, &since, err) != 0 || parse_limit(limit_text, &limit, err) != 0)
+        return -1;
+    /* The bounds and the page from one version of the cache. */
+    if (cache_read_begin(cache, err) != 0)
+        return -1;
+    if (cache_change_bounds(cache, &bounds, err) != 0)
+        goto out;
+    if (since < bounds.oldest - 1) {
+        err_set(err, ERR_GONE, "changes-pruned",
+                "the changes after %lld are no longer kept: the oldest kept is %lld (the "
+                "cache keeps the last --max-change-log); start again from a snapshot or the "
+                "file list, then from \"latest\"",
+                since, bounds.oldest);
+        err_set_field(err, "since");
+        err_add_extra(err, "oldest", json_integer(bounds.oldest));
+        err_add_extra(err, "latest", json_integer(bounds.latest));
+        err_add_extra(err, "cache_id", json_string(bounds.cache_id));
+        goto out;
+    }
+    if (cache_list_changes(cache, since, limit, &changes, &count, err) != 0)
+        goto out;
+    list = json_array();
+    if (list == NULL)
+        goto nomem;
+    for (size_t i = 0; i < count; i++)
+        if (json_array_append_new(list, change_json(&changes[i])) != 0)
+            goto nomem;
+    long long next = count > 0 ? changes[count - 1].seq : since;
+    *answer = json_pack("{s:s, s:o, s:I, s:I, s:I}", "cache_id", bounds.cache_id, "changes",
+                        list, "next", (json_int_t)next, "latest", (json_int_t)bounds.latest,
+                        "oldest", (json_int_t)bounds.oldest);
+    list = NULL;
+    if (*answer == NULL)
+        goto nomem;
+    /* Nothing newer, and `since` is where the feed is: what a long poll
+     * waits on. A `since` past the latest (a rebuilt cache) is answered at
+     * once, so that the client sees cache_id. */
+    *caught_up = count == 0 && since == bounds.latest;
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    cache_read_end(cache);
+    json_decref(list);
+    cache_change_array_free(changes, count);
+    return rc;
+}

@@ -14,6 +14,7 @@
 #define DSOND_CATALOG_H
 
 #include <jansson.h>
+#include <stdbool.h>
 
 #include "cache.h"
 #include "err.h"
@@ -63,6 +64,21 @@ int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, stru
 /* {"unresolved": [{from, field, target, target_uri}], "next"} over the whole cache. */
 int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,
                        json_t **answer, struct err *err);
+
+/*
+ * The change feed after sequence number `since_text` (decimal digits; NULL
+ * or "" = 0, the beginning): {"cache_id", "changes": [{seq, kind, path,
+ * uri, sha256, generation, at}], "next" (the last seq listed, or since:
+ * the next call's since), "latest" (the newest seq), "oldest" (the oldest
+ * kept)}, at most `limit_text` changes (as other pages), read in one read
+ * transaction. *caught_up says that nothing is newer than `since` and
+ * `since` is the latest: what a long poll waits on. Errors: ERR_INVALID
+ * "invalid-parameter" (field "since" or "limit"); ERR_GONE
+ * "changes-pruned" (field "since", extras oldest, latest, cache_id) when
+ * changes after `since` were pruned; the cache's.
+ */
+int catalog_changes(struct cache *cache, const char *since_text, const char *limit_text,
+                    json_t **answer, bool *caught_up, struct err *err);
 
 
 #endif

@@ -23,6 +23,7 @@ enum err_kind {
     ERR_TOO_LONG,      /* a content path a request names is past its length limit */
     ERR_NOT_FOUND,     /* the file, node or route does not exist */
     ERR_CONFLICT,      /* the answer depends on something not in the cache, or a cycle */
+    ERR_GONE,          /* what was asked for existed and is no longer kept */
     ERR_UNAVAILABLE,   /* the cache is busy or shutting down; retrying may work */
     ERR_INTERNAL       /* out of memory, I/O failure, a bug */
 };

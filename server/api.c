@@ -23,6 +23,8 @@ unsigned api_status_for(enum err_kind kind)
         return 404;
     case ERR_CONFLICT:
         return 409;
+    case ERR_GONE:
+        return 410;
     case ERR_UNAVAILABLE:
         return 503;
     case ERR_INTERNAL:
@@ -48,6 +50,8 @@ static const char *title_for(unsigned status)
         return "Request Timeout";
     case 409:
         return "Conflict";
+    case 410:
+        return "Gone";
     case 411:
         return "Length Required";
     case 413:
