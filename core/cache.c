@@ -2230,3 +2230,12 @@ out:
         cache_read_end(cache);
     return rc;
 }
+
+int cache_file_bytes(struct cache *cache, long long *bytes, struct err *err)
+{
+    long long pages = pragma_integer(cache, "page_count"), size = pragma_integer(cache, "page_size");
+    if (pages < 0 || size < 0)
+        return sqlite_error(cache, sqlite3_errcode(cache->db), err, "reading the cache's size");
+    *bytes = pages * size;
+    return 0;
+}

@@ -449,6 +449,10 @@ struct cache_snapshot_info {
 int cache_snapshot(struct cache *cache, const char *dest_path, bool (*cancelled)(void *),
                    void *context, struct cache_snapshot_info *info, struct err *err);
 
+/* The size the cache's own header gives it (page count times page size):
+ * a copy shorter than this was cut short. Errors: ERR_INTERNAL "cache-error". */
+int cache_file_bytes(struct cache *cache, long long *bytes, struct err *err);
+
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);
 /* Installs (or with NULL removes) the connection's listener. */

@@ -3,8 +3,10 @@
  */
 #include "api.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 unsigned api_status_for(enum err_kind kind)
 {
@@ -123,8 +125,44 @@ void api_reply_error(struct api_reply *reply, const struct err *err)
     json_decref(reply->body);
     free(reply->text);
     reply->text = NULL;
+    if (reply->is_file) {
+        close(reply->fd);
+        reply->is_file = false;
+    }
     reply->status = api_status_for(err->kind);
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);
     reply->is_problem = true;
+}
+
+void api_reply_park(struct api_reply *reply, double seconds)
+{
+    reply->park = true;
+    reply->park_seconds = seconds > 0 ? seconds : 0;
+}
+
+void api_reply_file(struct api_reply *reply, unsigned status, int fd, unsigned long long size,
+                    const char *content_type)
+{
+    json_decref(reply->body);
+    reply->body = NULL;
+    free(reply->text);
+    reply->text = NULL;
+    if (reply->is_file && reply->fd != fd)
+        close(reply->fd);
+    reply->is_file = true;
+    reply->fd = fd;
+    reply->fd_size = size;
+    reply->content_type = content_type;
+    reply->status = status;
+    reply->is_problem = false;
+}
+
+void api_reply_header(struct api_reply *reply, const char *name, const char *value)
+{
+    if (reply->header_count >= API_REPLY_HEADERS)
+        return;
+    struct api_header *h = &reply->headers[reply->header_count++];
+    snprintf(h->name, sizeof h->name, "%s", name);
+    snprintf(h->value, sizeof h->value, "%s", value);
 }

@@ -128,6 +128,10 @@ static const struct option_spec options[] = {
      "http://HOST:PORT of a writing dsond whose snapshot this one serves, fetching a new one "
      "when its change feed moves (implies --read-only)",
      true},
+    {"--follow-interval", "DSOND_FOLLOW_INTERVAL", OPT_DURATION, "5",
+     "with --follow, seconds at least between two snapshots fetched, however often the "
+     "writer changes (0-3600)",
+     true},
     {"--max-snapshots", "DSOND_MAX_SNAPSHOTS", OPT_UINT, "2",
      "GET /v1/snapshot copies made at once, each a temporary file the size of the cache in "
      "its folder; more: 503 snapshot-busy (1-64)",
@@ -350,6 +354,8 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
             config->drain_seconds = (unsigned)number;
         else if (strcmp(spec->flag, "--max-changes-wait") == 0)
             config->max_changes_wait = (unsigned)number;
+        else if (strcmp(spec->flag, "--follow-interval") == 0)
+            config->follow_interval = (unsigned)number;
         else
             config->drain_delay_seconds = (unsigned)number;
         return 0;
@@ -478,6 +484,7 @@ static void set_defaults(struct config *config)
     config->max_changes_wait = 30;
     config->max_change_waiters = 256;
     config->max_snapshots = 2;
+    config->follow_interval = 5;
     config->max_snapshot_bytes = (size_t)64 << 30;
 }
 
@@ -845,6 +852,7 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "max_bundle_inflated_bytes",
                             json_integer((json_int_t)config->limits.bundle_inflated_bytes));
         json_object_set_new(object, "max_snapshots", json_integer(config->max_snapshots));
+        json_object_set_new(object, "follow_interval", json_integer(config->follow_interval));
         json_object_set_new(object, "max_snapshot_bytes",
                             json_integer((json_int_t)config->max_snapshot_bytes));
     }

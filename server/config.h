@@ -57,6 +57,7 @@ struct config {
     char *follow_url;
     size_t max_snapshot_bytes;   /* a fetched snapshot, at most */
     unsigned max_snapshots;      /* GET /v1/snapshot copies at once */
+    unsigned follow_interval;    /* seconds at least between two snapshots fetched */
     /* the change feed's long polls: the longest wait, and how many at once */
     unsigned max_changes_wait;
     unsigned max_change_waiters;

@@ -43,14 +43,18 @@
 #include <unistd.h>
 
 #include "api.h"
+#include "api_bundles.h"
+#include "api_changes.h"
 #include "api_files.h"
 #include "api_health.h"
 #include "api_modifiers.h"
 #include "api_nodes.h"
 #include "api_scan.h"
+#include "api_snapshot.h"
 #include "api_transforms.h"
 #include "cache.h"
 #include "conns.h"
+#include "follow.h"
 #include "log.h"
 #include "metrics.h"
 #include "roots.h"
@@ -86,6 +90,7 @@ enum route_flags {
     ROUTE_ETAG = 1 << 1,    /* 200 answers carry an ETag; If-None-Match can make them 304 */
     ROUTE_INGEST = 1 << 2,  /* an upload: counted and logged as an ingest */
     ROUTE_METRICS = 1 << 3, /* answered by http.c itself in the Prometheus text format */
+    ROUTE_BUNDLE = 1 << 4,  /* an upload of many files: needs a length, logged per file */
 };
 
 struct route {
@@ -115,6 +120,10 @@ static const struct route routes[] = {
     {"/v1/scan", ROUTE_EXACT, "POST", api_scan_start, "/v1/scan", ROUTE_WRITE},
     {"/v1/transforms", ROUTE_EXACT, "GET", api_transforms_get, "/v1/transforms", ROUTE_ETAG},
     {"/v1/transforms", ROUTE_EXACT, "POST", api_transforms_post, "/v1/transforms", ROUTE_ETAG},
+    {"/v1/changes", ROUTE_EXACT, "GET", api_changes_get, "/v1/changes", 0},
+    {"/v1/snapshot", ROUTE_EXACT, "GET", api_snapshot_get, "/v1/snapshot", 0},
+    {"/v1/bundles", ROUTE_EXACT, "POST", api_bundles_post, "/v1/bundles",
+     ROUTE_WRITE | ROUTE_BUNDLE},
 };
 
 #define ROUTE_COUNT (sizeof routes / sizeof routes[0])
@@ -154,6 +163,34 @@ struct http_server {
     bool stats_valid;
     unsigned long stats_epoch;
     long long stats_files, stats_nodes, stats_unresolved;
+    /*
+     * Parked requests (long polls of the change feed, snapshots being
+     * copied): their connections are suspended, so that they hold no worker
+     * thread, in a list the waker thread resumes them from, at their
+     * deadline or at a change. change_mark counts changes; a request that
+     * saw another mark than the current one is not parked but asked again.
+     */
+    pthread_mutex_t park_lock;
+    pthread_cond_t park_cond;
+    struct http_request *parked;
+    size_t parked_count;
+    bool park_closed;                  /* http_stop began: nothing more parks */
+    pthread_t waker;
+    bool waker_started;
+    _Atomic unsigned long change_mark;
+    struct cache *watcher;             /* the waker's connection: writes by other processes */
+    unsigned long watcher_generation;
+    long long watcher_version;
+    bool watcher_known;
+    _Atomic unsigned change_waiters;
+    _Atomic unsigned snapshots;
+    _Atomic bool shutting_down;
+    /* Replicas. db_generation counts the cache files swapped in (--follow);
+     * connections opened on an older one are reopened at their next use.
+     * active[g & 1] counts the requests running on generation g. */
+    _Atomic unsigned long db_generation;
+    _Atomic long active[2];
+    struct follow *follow;
 };
 
 /* What on_request_line found wrong with a request's URL, answered before routing. */
@@ -192,6 +229,17 @@ struct http_request {
     bool authorized;        /* got past the token check (always, for reads) */
     unsigned status;
     size_t bytes_out;
+    /* Parking (see struct http_server). */
+    struct MHD_Connection *connection;
+    struct http_request *park_next;
+    bool parked;            /* in the list, its connection suspended */
+    bool park_due;          /* resumed because its deadline passed */
+    double park_deadline;   /* monotonic seconds */
+    unsigned parks;         /* how many times it was parked */
+    unsigned long mark_seen;/* change_mark when its handler last looked */
+    void *state;            /* the handler's (api_request.state) */
+    void (*state_free)(void *);
+    int generation_slot;    /* active[] it counts in, or -1 */
 };
 
 static double seconds_since(const struct timespec *start)
@@ -230,9 +278,18 @@ int api_query_foreach(const struct api_request *request,
     return fc.result;
 }
 
-static void close_reader(void *cache)
+/* A thread's read connection, and the cache file generation it is on. */
+struct reader_slot {
+    struct cache *cache;
+    unsigned long generation;
+};
+
+static void close_reader(void *slot)
 {
-    cache_close(cache);
+    if (slot == NULL)
+        return;
+    cache_close(((struct reader_slot *)slot)->cache);
+    free(slot);
 }
 
 /* A reader connection's miss: load the file through the writer. */
@@ -251,18 +308,220 @@ static int load_through_writer(void *context, struct cache *reader, const char *
     return rc;
 }
 
+/* A new connection to the served cache: read-only (and without on-demand
+ * loads, which write) on a read-only server. */
+static struct cache *open_reader(struct http_server *server, struct err *err)
+{
+    struct cache *cache = NULL;
+    if (server->config->read_only) {
+        if (cache_open_read_only(server->config->db_path, &cache, err) != 0)
+            return NULL;
+        return cache;
+    }
+    if (cache_open(server->config->db_path, &cache, err) != 0)
+        return NULL;
+    cache_set_loader(cache, load_through_writer, server);
+    return cache;
+}
+
 /* The calling thread's read connection, opened on first use (owned by
  * the thread: closed by the key's destructor when the thread ends). */
 static struct cache *thread_reader(struct http_server *server, struct err *err)
 {
-    struct cache *cache = pthread_getspecific(server->reader_key);
-    if (cache != NULL)
-        return cache;
-    if (cache_open(server->config->db_path, &cache, err) != 0)
-        return NULL;
-    cache_set_loader(cache, load_through_writer, server);
-    pthread_setspecific(server->reader_key, cache);
-    return cache;
+    struct reader_slot *slot = pthread_getspecific(server->reader_key);
+    if (slot != NULL && slot->cache != NULL)
+        return slot->cache;
+    if (slot == NULL) {
+        slot = calloc(1, sizeof *slot);
+        if (slot == NULL || pthread_setspecific(server->reader_key, slot) != 0) {
+            free(slot);
+            err_nomem(err);
+            return NULL;
+        }
+    }
+    /* The generation before the open: a swap meanwhile reopens it again. */
+    slot->generation = atomic_load(&server->db_generation);
+    slot->cache = open_reader(server, err);
+    return slot->cache;
+}
+
+/* At a request's start: a reader opened on a cache file that a follower
+ * has swapped out since is closed, to be opened on the new one. */
+static void refresh_reader(struct http_server *server)
+{
+    struct reader_slot *slot = pthread_getspecific(server->reader_key);
+    if (slot != NULL && slot->cache != NULL &&
+        slot->generation != atomic_load(&server->db_generation)) {
+        cache_close(slot->cache);
+        slot->cache = NULL;
+    }
+}
+
+/* ---- parked requests ---------------------------------------------------- */
+
+static double monotonic_seconds(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + (double)now.tv_nsec / 1e9;
+}
+
+/* Takes `req` out of the list and resumes its connection; park_lock held. */
+static void unpark_locked(struct http_server *server, struct http_request *req, bool due)
+{
+    for (struct http_request **at = &server->parked; *at != NULL; at = &(*at)->park_next) {
+        if (*at != req)
+            continue;
+        *at = req->park_next;
+        break;
+    }
+    req->park_next = NULL;
+    req->parked = false;
+    req->park_due = due;
+    server->parked_count--;
+    MHD_resume_connection(req->connection);
+}
+
+static void unpark_all_locked(struct http_server *server)
+{
+    while (server->parked != NULL)
+        unpark_locked(server, server->parked, false);
+}
+
+/* A change that long polls wait for: a write committed, the cache file was
+ * swapped, another process wrote, or the server stops. */
+static void notify_change(struct http_server *server)
+{
+    atomic_fetch_add(&server->change_mark, 1);
+    pthread_mutex_lock(&server->park_lock);
+    unpark_all_locked(server);
+    pthread_mutex_unlock(&server->park_lock);
+}
+
+/*
+ * Parks `req` for `seconds`: 1 when its connection is suspended, 0 when a
+ * change came since its handler looked (ask it again), -1 when the server
+ * stops (answer now). A suspended connection holds no thread; MHD calls
+ * the handler again once it is resumed.
+ */
+static int park(struct http_server *server, struct MHD_Connection *connection,
+                struct http_request *req, double seconds)
+{
+    int rc = 1;
+    pthread_mutex_lock(&server->park_lock);
+    if (server->park_closed) {
+        rc = -1;
+    } else if (atomic_load(&server->change_mark) != req->mark_seen) {
+        rc = 0;
+    } else {
+        MHD_suspend_connection(connection);
+        /* A parked request builds nothing: a swap need not wait for it, and
+         * it counts again, on the file served then, once it is resumed. */
+        if (req->generation_slot >= 0)
+            atomic_fetch_sub(&server->active[req->generation_slot], 1);
+        req->generation_slot = -1;
+        req->connection = connection;
+        req->parked = true;
+        req->park_due = false;
+        req->park_deadline = monotonic_seconds() + seconds;
+        req->park_next = server->parked;
+        server->parked = req;
+        server->parked_count++;
+        req->parks++;
+        pthread_cond_signal(&server->park_cond);
+    }
+    pthread_mutex_unlock(&server->park_lock);
+    return rc;
+}
+
+/*
+ * Whether another process wrote the cache since the last look (the watcher
+ * connection's data_version moves with every commit of every other
+ * connection, this server's own writer's included, which only wakes long
+ * polls once more). Called by the waker without park_lock.
+ */
+static bool outside_change(struct http_server *server)
+{
+    unsigned long generation = atomic_load(&server->db_generation);
+    if (server->watcher != NULL && server->watcher_generation != generation) {
+        cache_close(server->watcher);
+        server->watcher = NULL;
+        server->watcher_known = false;
+    }
+    if (server->watcher == NULL) {
+        struct err err;
+        err_init(&err);
+        server->watcher_generation = generation;
+        if (cache_open_read_only(server->config->db_path, &server->watcher, &err) != 0)
+            server->watcher = NULL;
+        err_free(&err);
+        if (server->watcher == NULL)
+            return false;
+    }
+    long long version = 0;
+    if (cache_data_version(server->watcher, &version, NULL) != 0)
+        return false;
+    bool changed = server->watcher_known && version != server->watcher_version;
+    server->watcher_version = version;
+    server->watcher_known = true;
+    return changed;
+}
+
+/* Seconds between looks for writes by other processes while requests are parked. */
+#define HTTP_WATCH_SECONDS 1.0
+
+/* The waker: resumes parked requests at their deadlines, and all of them
+ * when another process has written the cache. */
+static void *waker_main(void *argument)
+{
+    struct http_server *server = argument;
+    double last_watch = 0;
+    pthread_mutex_lock(&server->park_lock);
+    while (!server->park_closed) {
+        double now = monotonic_seconds(), next = now + HTTP_WATCH_SECONDS;
+        for (struct http_request *req = server->parked, *after; req != NULL; req = after) {
+            after = req->park_next;
+            if (req->park_deadline <= now)
+                unpark_locked(server, req, true);
+            else if (req->park_deadline < next)
+                next = req->park_deadline;
+        }
+        if (server->parked_count > 0 && now - last_watch >= HTTP_WATCH_SECONDS) {
+            last_watch = now;
+            pthread_mutex_unlock(&server->park_lock);
+            bool changed = outside_change(server);
+            if (changed)
+                atomic_fetch_add(&server->change_mark, 1);
+            pthread_mutex_lock(&server->park_lock);
+            if (changed)
+                unpark_all_locked(server);
+            continue;
+        }
+        struct timespec until;
+        clock_gettime(CLOCK_MONOTONIC, &until);
+        double wait = next - now;
+        if (wait < 0.001)
+            wait = 0.001;
+        until.tv_sec += (time_t)wait;
+        until.tv_nsec += (long)((wait - (double)(time_t)wait) * 1e9);
+        if (until.tv_nsec >= 1000000000L) {
+            until.tv_sec++;
+            until.tv_nsec -= 1000000000L;
+        }
+        pthread_cond_timedwait(&server->park_cond, &server->park_lock, &until);
+    }
+    pthread_mutex_unlock(&server->park_lock);
+    return NULL;
+}
+
+/* The writer's listener: compiled rigs that depend on the file go, and
+ * long polls wake. */
+static void writer_written(void *context, const char *path_key, const char *const *touched_keys,
+                           size_t touched_count)
+{
+    struct http_server *server = context;
+    rig_cache_file_written(server->rigs, path_key, touched_keys, touched_count);
+    notify_change(server);
 }
 
 /*
@@ -526,6 +785,44 @@ static void log_ingest(const struct http_request *req, const struct api_reply *r
     }
 }
 
+/* Logs a bundle's files one line each, as single uploads are, and counts them. */
+static void log_bundle(struct http_server *server, const struct http_request *req,
+                       const struct api_reply *reply)
+{
+    if (reply->status < 200 || reply->status >= 300) {
+        log_event(reply->status >= 500 ? "error" : "warn", "bundle failed",
+                  json_pack("{s:s, s:i, s:O?, s:O?}", "request_id", req->request_id, "status",
+                            (int)reply->status, "code", json_object_get(reply->body, "code"),
+                            "detail", json_object_get(reply->body, "detail")));
+        return;
+    }
+    size_t i;
+    json_t *item;
+    json_array_foreach(json_object_get(reply->body, "files"), i, item) {
+        const char *status = json_string_value(json_object_get(item, "status"));
+        if (status == NULL || strcmp(status, "skipped") == 0)
+            continue;
+        bool stored = strcmp(status, "failed") != 0;
+        log_event(stored ? "info" : "warn", stored ? "file ingested" : "ingest failed",
+                  json_pack("{s:s, s:O?, s:O?, s:s, s:O?, s:O?}", "request_id", req->request_id,
+                            "name", json_object_get(item, "name"), "path",
+                            json_object_get(item, "path"), "status", status, "sha256",
+                            json_object_get(item, "sha256"), "code",
+                            json_object_get(item, "code")));
+        json_t *bytes = json_object_get(item, "bytes");
+        metrics_count_ingest(server->metrics, stored,
+                             json_is_integer(bytes) ? (size_t)json_integer_value(bytes) : 0);
+    }
+    log_event("info", "bundle ingested",
+              json_pack("{s:s, s:O?, s:O?, s:O?, s:O?, s:O?, s:O?}", "request_id",
+                        req->request_id, "format", json_object_get(reply->body, "format"),
+                        "created", json_object_get(reply->body, "created"), "replaced",
+                        json_object_get(reply->body, "replaced"), "unchanged",
+                        json_object_get(reply->body, "unchanged"), "failed",
+                        json_object_get(reply->body, "failed"), "skipped",
+                        json_object_get(reply->body, "skipped")));
+}
+
 /* An extra response header, or {NULL, NULL}. */
 struct extra_header {
     const char *name;
@@ -544,6 +841,8 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         json_object_set_new(reply->body, "request_id", json_string(req->request_id));
     if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
         log_ingest(req, reply);
+    else if (req->route != NULL && (req->route->flags & ROUTE_BUNDLE) && req->authorized)
+        log_bundle(server, req, reply);
     else if (req->route != NULL && (req->route->flags & ROUTE_WRITE) &&
              strcmp(req->route->method, "DELETE") == 0 && reply->status == 200)
         log_event("info", "file deleted",
@@ -589,17 +888,31 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
             status = 304;
         }
     }
-    struct MHD_Response *response =
-        text != NULL ? MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE)
-                     : MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    struct MHD_Response *response;
+    if (reply->is_file) {
+        /* MHD sends it with sendfile and closes the descriptor when done. */
+        response = MHD_create_response_from_fd64(reply->fd_size, reply->fd);
+        if (response == NULL)
+            close(reply->fd);
+        reply->is_file = false;
+        len = (size_t)reply->fd_size;
+    } else {
+        response = text != NULL
+                       ? MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE)
+                       : MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    }
     if (response == NULL) {
         free(text);
         return MHD_NO;
     }
-    if (text != NULL)
+    if (reply->content_type != NULL)
+        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, reply->content_type);
+    else if (text != NULL)
         MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE,
                                 reply->is_problem ? "application/problem+json"
                                                   : "application/json");
+    for (size_t i = 0; i < reply->header_count; i++)
+        MHD_add_response_header(response, reply->headers[i].name, reply->headers[i].value);
     MHD_add_response_header(response, "X-Request-ID", req->request_id);
     MHD_add_response_header(response, MHD_HTTP_HEADER_CACHE_CONTROL, "no-cache");
     if (etag[0] != '\0')
@@ -681,6 +994,26 @@ static const struct route *find_route(const char *path, const char *method, char
             found = r;
     }
     return found;
+}
+
+/* The methods `path` takes that do not write, as an Allow value. */
+static void read_methods(const char *path, char *allowed, size_t allowed_size)
+{
+    allowed[0] = '\0';
+    for (size_t i = 0; i < ROUTE_COUNT; i++) {
+        const struct route *r = &routes[i];
+        bool matches = r->match == ROUTE_EXACT
+                           ? strcmp(path, r->pattern) == 0
+                           : strncmp(path, r->pattern, strlen(r->pattern)) == 0 &&
+                                 path[strlen(r->pattern)] != '\0';
+        if (!matches || (r->flags & ROUTE_WRITE) || strstr(allowed, r->method) != NULL)
+            continue;
+        if (allowed[0] != '\0')
+            strncat(allowed, ", ", allowed_size - strlen(allowed) - 1);
+        strncat(allowed, r->method, allowed_size - strlen(allowed) - 1);
+        if (strcmp(r->method, "GET") == 0)
+            strncat(allowed, ", HEAD", allowed_size - strlen(allowed) - 1);
+    }
 }
 
 /*
@@ -831,11 +1164,18 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
 }
 
 static void dispatch(struct http_server *server, struct MHD_Connection *connection,
-                     struct http_request *req, struct api_reply *reply)
+                     struct http_request *req, struct api_reply *reply, bool resumed)
 {
     const char *subpath = "";
     if (req->route->match == ROUTE_PREFIX)
         subpath = req->path + strlen(req->route->pattern) - 1; /* keep the leading '/' */
+    if (req->generation_slot < 0) {
+        /* The request's cache file is the one served when it starts. */
+        refresh_reader(server);
+        req->generation_slot = (int)(atomic_load(&server->db_generation) & 1);
+        atomic_fetch_add(&server->active[req->generation_slot], 1);
+    }
+    req->mark_seen = atomic_load(&server->change_mark);
     struct api_request request = {
         .method = req->method,
         .path = req->path,
@@ -843,8 +1183,14 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         .body = req->body,
         .body_len = req->body_len,
         .limits = &server->config->limits,
+        .config = server->config,
         .server = server,
         .connection = connection,
+        .state = &req->state,
+        .state_free = &req->state_free,
+        .resumed = resumed,
+        .timed_out = req->park_due,
+        .draining = atomic_load(&server->draining) || atomic_load(&server->shutting_down),
     };
     req->route->handler(&request, reply);
     if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
@@ -1008,6 +1354,7 @@ static void *on_request_line(void *cls, const char *uri, struct MHD_Connection *
     if (req == NULL)
         return NULL;
     clock_gettime(CLOCK_MONOTONIC, &req->started);
+    req->generation_slot = -1;
     req->route_name = METRICS_UNMATCHED;
     req->conn = connection_conn(connection);
     if (uri != NULL) {
@@ -1197,6 +1544,18 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "%s is not allowed on %.200s; allowed: %s", method, req->path,
                           allowed);
     req->route_name = req->route->name;
+    /* A read-only server has no write to offer, with or without a token;
+     * Allow lists what the path still takes. */
+    if (server->config->read_only && (req->route->flags & ROUTE_WRITE)) {
+        char readable[64];
+        read_methods(req->path, readable, sizeof readable);
+        return send_error(connection, server, req, 405, "read-only",
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, readable},
+                          "%s %s writes the cache, and this dsond serves it read-only "
+                          "(--read-only or --follow): write to the writer%s%s",
+                          method, req->route->name, readable[0] != '\0' ? "; allowed: " : "",
+                          readable);
+    }
     /* Before the body is read: a write without the token goes no further. */
     unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
     if (denied == 401)
@@ -1213,7 +1572,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     /* An upload without either header has no body by definition (RFC 9112
      * 6.3): most likely a client that forgot it, or one that means to send
      * it until it closes, which HTTP/1.1 requests cannot do. */
-    if ((req->route->flags & ROUTE_INGEST) && framing.lengths == 0 && !chunked) {
+    if ((req->route->flags & (ROUTE_INGEST | ROUTE_BUNDLE)) && framing.lengths == 0 && !chunked) {
         req->must_close = true;
         return send_error(connection, server, req, 411, "length-required", no_header,
                           "%s %s uploads a file: send it with Content-Length or "
@@ -1234,6 +1593,48 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         conn_expect_body(server->conns, req->conn, req->route_name, req->method,
                          req->request_id);
     return MHD_YES;
+}
+
+/*
+ * Runs the handler, and parks the request when it asks to: the connection
+ * is suspended and MHD calls on_request again once it is resumed, which
+ * comes back here. A park refused because a change came meanwhile asks the
+ * handler again at once; one refused because the server stops is answered
+ * 503 draining, unless the handler answers when told it is draining.
+ */
+static enum MHD_Result answer(struct http_server *server, struct MHD_Connection *connection,
+                              struct http_request *req)
+{
+    bool resumed = req->parks > 0;
+    for (;;) {
+        struct api_reply reply = {0};
+        dispatch(server, connection, req, &reply, resumed);
+        if (reply.park) {
+            int parked = park(server, connection, req, reply.park_seconds);
+            if (parked > 0)
+                return MHD_YES;
+            resumed = true;
+            if (parked == 0)
+                continue;
+            /* Parking is closed once shutting_down is set: the handler sees
+             * `draining` now. */
+            struct api_reply last = {0};
+            dispatch(server, connection, req, &last, true);
+            if (!last.park)
+                return send_reply(connection, server, req, &last, no_header);
+            req->must_close = true;
+            return send_error(connection, server, req, 503, "draining", no_header,
+                              "dsond is stopping; retry on another instance or later");
+        }
+        if (reply.status == 0) {
+            struct err err;
+            err_init(&err);
+            err_set(&err, ERR_INTERNAL, "internal", "the handler gave no answer");
+            api_reply_error(&reply, &err);
+            err_free(&err);
+        }
+        return send_reply(connection, server, req, &reply, no_header);
+    }
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
@@ -1289,6 +1690,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
 
     if (req->answered)
         return MHD_YES;
+    if (req->parks > 0) /* resumed: its body and framing were checked before it parked */
+        return answer(server, connection, req);
     if (req->body_expected && req->conn != NULL && !conn_body_done(server->conns, req->conn))
         return MHD_NO;
     if (req->too_large)
@@ -1297,15 +1700,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
                           server->config->limits.body_bytes);
     if (req->route->flags & ROUTE_METRICS)
         return send_metrics(connection, server, req);
-    struct api_reply reply = {0};
-    dispatch(server, connection, req, &reply);
-    if (reply.status == 0) {
-        struct err err;
-        err_init(&err);
-        err_set(&err, ERR_INTERNAL, "internal", "the handler gave no answer");
-        api_reply_error(&reply, &err);
-    }
-    return send_reply(connection, server, req, &reply, no_header);
+    return answer(server, connection, req);
 }
 
 static void on_completed(void *cls, struct MHD_Connection *connection, void **con_cls,
@@ -1345,6 +1740,22 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
             metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
                                  req->bytes_received);
     }
+    if (req->parked) {
+        /* Only a daemon that stops with suspended connections ends one. */
+        pthread_mutex_lock(&server->park_lock);
+        for (struct http_request **at = &server->parked; *at != NULL; at = &(*at)->park_next) {
+            if (*at == req) {
+                *at = req->park_next;
+                server->parked_count--;
+                break;
+            }
+        }
+        pthread_mutex_unlock(&server->park_lock);
+    }
+    if (req->state_free != NULL)
+        req->state_free(req->state);
+    if (req->generation_slot >= 0)
+        atomic_fetch_sub(&server->active[req->generation_slot], 1);
     if (req->in_flight)
         atomic_fetch_sub(&server->in_flight, 1);
     free(req->body);
@@ -1534,6 +1945,16 @@ static void ensure_descriptors(unsigned connections, unsigned threads)
                             "ulimit -n)"));
 }
 
+static int follow_position(void *context, long long *latest, char cache_id[64], struct err *err)
+{
+    return http_cache_position(context, latest, cache_id, err);
+}
+
+static int follow_swap(void *context, const char *new_path, struct err *err)
+{
+    return http_swap_cache(context, new_path, err);
+}
+
 int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
                struct err *err)
 {
@@ -1553,6 +1974,12 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     pthread_mutex_init(&server->writer_lock, NULL);
     pthread_mutex_init(&server->scan_lock, NULL);
     pthread_mutex_init(&server->stats_lock, NULL);
+    pthread_mutex_init(&server->park_lock, NULL);
+    pthread_condattr_t park_attr;
+    pthread_condattr_init(&park_attr);
+    pthread_condattr_setclock(&park_attr, CLOCK_MONOTONIC);
+    pthread_cond_init(&server->park_cond, &park_attr);
+    pthread_condattr_destroy(&park_attr);
     /* Configuration problems first, before anything is created on disk. */
     if (resolve_listen(config, &address, &ipv6, err) != 0)
         goto fail;
@@ -1587,14 +2014,25 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         goto fail;
     }
     server->reader_key_made = true;
-    if (cache_open(config->db_path, &server->writer, err) != 0)
+    /* Read-only, the "writer" is one more read connection: what
+     * notice_outside_writes asks for writes by another process. */
+    if (config->read_only ? cache_open_read_only(config->db_path, &server->writer, err) != 0
+                          : cache_open(config->db_path, &server->writer, err) != 0)
         goto fail;
-    cache_set_loader(server->writer, scan_load, &server->writer_loader);
+    if (!config->read_only) {
+        cache_set_loader(server->writer, scan_load, &server->writer_loader);
+        cache_set_change_log(server->writer, config->limits.change_log);
+    }
     /* Every write goes through this one connection, so its listener sees
-     * every change a compiled rig could depend on. */
+     * every change a compiled rig could depend on, and wakes long polls. */
     if (rig_cache_new(config->limits.rig_cache_bytes, &server->rigs, err) != 0)
         goto fail;
-    cache_set_write_listener(server->writer, rig_cache_file_written, server->rigs);
+    cache_set_write_listener(server->writer, writer_written, server);
+    if (pthread_create(&server->waker, NULL, waker_main, server) != 0) {
+        err_set(err, ERR_INTERNAL, "internal", "cannot start the waker thread");
+        goto fail;
+    }
+    server->waker_started = true;
 
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned threads = config->threads != 0 ? config->threads : (unsigned)(cpus > 0 ? cpus : 1);
@@ -1619,8 +2057,10 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
      * removing it too, and aborts the process when it loses that race
      * ("Failed to remove listen FD from epoll set"). With poll, quiesce only
      * tells the workers, through the ITC, to stop watching the socket. */
+    /* MHD_ALLOW_SUSPEND_RESUME: long polls and snapshot copies park their
+     * connection instead of a worker thread (see park()). */
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_POLL | MHD_USE_ERROR_LOG |
-                     MHD_USE_ITC;
+                     MHD_USE_ITC | MHD_ALLOW_SUSPEND_RESUME;
     if (ipv6)
         flags |= MHD_USE_IPv6;
     struct MHD_OptionItem options[14];
@@ -1666,6 +2106,12 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     const union MHD_DaemonInfo *info = MHD_get_daemon_info(server->daemon,
                                                            MHD_DAEMON_INFO_BIND_PORT);
     *bound_port = info != NULL ? info->port : config->listen_port;
+    if (config->follow_url != NULL) {
+        struct follow_hooks hooks = {follow_position, follow_swap, server};
+        if (follow_start(config->follow_url, config->db_path, config->max_snapshot_bytes,
+                         config->follow_interval, &hooks, &server->follow, err) != 0)
+            goto fail;
+    }
     *out = server;
     return 0;
 fail:
@@ -1676,6 +2122,8 @@ fail:
 void http_drain_begin(struct http_server *server)
 {
     atomic_store(&server->draining, true);
+    /* Long polls answer now, with what they have. */
+    notify_change(server);
 }
 
 bool http_draining(struct http_server *server)
@@ -1690,7 +2138,7 @@ long http_in_flight(struct http_server *server)
 
 int http_quiesce(struct http_server *server, struct err *err)
 {
-    atomic_store(&server->draining, true);
+    http_drain_begin(server);
     /* A running scan stops between two files; http_stop joins it. */
     pthread_mutex_lock(&server->scan_lock);
     server->stopping = true;
@@ -1713,12 +2161,26 @@ void http_stop(struct http_server *server)
 {
     if (server == NULL)
         return;
+    atomic_store(&server->shutting_down, true);
+    /* The follower first: it may be swapping the cache file. */
+    follow_stop(server->follow);
+    server->follow = NULL;
     pthread_mutex_lock(&server->scan_lock);
     server->stopping = true;
     bool join = server->scan_joinable;
     pthread_mutex_unlock(&server->scan_lock);
     if (join)
         pthread_join(server->scan_thread, NULL);
+    /* MHD must not be stopped with suspended connections: every parked
+     * request is resumed (and answers, being told the server stops), and
+     * nothing parks any more. */
+    pthread_mutex_lock(&server->park_lock);
+    server->park_closed = true;
+    unpark_all_locked(server);
+    pthread_cond_broadcast(&server->park_cond);
+    pthread_mutex_unlock(&server->park_lock);
+    if (server->waker_started)
+        pthread_join(server->waker, NULL);
     /* Waits for handlers that are running: an ingest in its transaction
      * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
@@ -1732,9 +2194,12 @@ void http_stop(struct http_server *server)
         rig_cache_free(server->rigs);
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
+    cache_close(server->watcher);
     roots_free(server->roots);
     json_decref(server->scan_report);
     metrics_free(server->metrics);
+    pthread_cond_destroy(&server->park_cond);
+    pthread_mutex_destroy(&server->park_lock);
     pthread_mutex_destroy(&server->stats_lock);
     pthread_mutex_destroy(&server->scan_lock);
     if (server->reader_key_made)
@@ -1742,4 +2207,92 @@ void http_stop(struct http_server *server)
     pthread_mutex_destroy(&server->writer_lock);
     memset(server->token_digest, 0, sizeof server->token_digest);
     free(server);
+}
+
+bool http_read_only(struct http_server *server)
+{
+    return server->config->read_only;
+}
+
+bool http_stopping(struct http_server *server)
+{
+    return atomic_load(&server->shutting_down);
+}
+
+/* Takes one of `max` slots counted by `counter`. */
+static bool take_slot(_Atomic unsigned *counter, unsigned max)
+{
+    unsigned now = atomic_load(counter);
+    while (now < max)
+        if (atomic_compare_exchange_weak(counter, &now, now + 1))
+            return true;
+    return false;
+}
+
+bool http_change_waiter_take(struct http_server *server)
+{
+    return take_slot(&server->change_waiters, server->config->max_change_waiters);
+}
+
+void http_change_waiter_give(struct http_server *server)
+{
+    atomic_fetch_sub(&server->change_waiters, 1);
+}
+
+bool http_snapshot_take(struct http_server *server)
+{
+    return take_slot(&server->snapshots, server->config->max_snapshots);
+}
+
+void http_snapshot_give(struct http_server *server)
+{
+    atomic_fetch_sub(&server->snapshots, 1);
+}
+
+int http_cache_position(struct http_server *server, long long *latest, char cache_id[64],
+                        struct err *err)
+{
+    refresh_reader(server);
+    struct cache *reader = thread_reader(server, err);
+    struct cache_change_bounds bounds;
+    if (reader == NULL || cache_change_bounds(reader, &bounds, err) != 0)
+        return -1;
+    *latest = bounds.latest;
+    memcpy(cache_id, bounds.cache_id, sizeof bounds.cache_id);
+    return 0;
+}
+
+int http_swap_cache(struct http_server *server, const char *new_path, struct err *err)
+{
+    struct cache *replacement = NULL;
+    /* Opened before the rename: what cannot be served is not put in place. */
+    if (cache_open_read_only(new_path, &replacement, err) != 0)
+        return -1;
+    pthread_mutex_lock(&server->writer_lock);
+    if (rename(new_path, server->config->db_path) != 0) {
+        pthread_mutex_unlock(&server->writer_lock);
+        cache_close(replacement);
+        return err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot rename %s over %s: %s",
+                       new_path, server->config->db_path, strerror(errno));
+    }
+    /* The connection follows the file through the rename (it is the same
+     * inode), so it serves as the writer's from here. */
+    cache_close(server->writer);
+    server->writer = replacement;
+    server->data_version_known = false;
+    unsigned long old = atomic_fetch_add(&server->db_generation, 1);
+    pthread_mutex_unlock(&server->writer_lock);
+    rig_cache_clear(server->rigs);
+    atomic_fetch_add(&server->write_epoch, 1);
+    notify_change(server);
+    /* A request that started on the old file may still build a rig from
+     * it and keep it; once they are done, rigs are dropped again. */
+    double give_up = monotonic_seconds() + server->config->limits.query_seconds + 1.0;
+    while (atomic_load(&server->active[old & 1]) > 0 && monotonic_seconds() < give_up &&
+           !atomic_load(&server->shutting_down)) {
+        struct timespec pause = {0, 10 * 1000 * 1000};
+        nanosleep(&pause, NULL);
+    }
+    rig_cache_clear(server->rigs);
+    return 0;
 }

@@ -63,4 +63,36 @@ int http_scan_start(struct http_server *server, json_t **status, struct err *err
 /* The latest scan report (new): state "idle" before the first scan. */
 json_t *http_scan_status(struct http_server *server);
 
+/* Whether the server was started --read-only (or --follow). */
+bool http_read_only(struct http_server *server);
+
+/* Whether http_stop began: long work (a snapshot copy) gives up. */
+bool http_stopping(struct http_server *server);
+
+/*
+ * Slots of bounded waiting work: long polls of the change feed (at most
+ * --max-change-waiters) and snapshot copies (--max-snapshots). take
+ * returns false when all are in use; give returns one that was taken.
+ */
+bool http_change_waiter_take(struct http_server *server);
+void http_change_waiter_give(struct http_server *server);
+bool http_snapshot_take(struct http_server *server);
+void http_snapshot_give(struct http_server *server);
+
+/*
+ * A follower's swap: `new_path` (a complete cache file, checked) is renamed
+ * over the served cache file; connections are reopened on it (each
+ * thread's at its next request), compiled rigs are dropped, and long polls
+ * are woken. Requests already running finish on the file they opened,
+ * which stays readable until they let go of it. Errors: ERR_INTERNAL
+ * "snapshot-failed" (the rename or the reopen failed; the old file is
+ * still served).
+ */
+int http_swap_cache(struct http_server *server, const char *new_path, struct err *err);
+
+/* The change feed's position of the served cache: its latest sequence and
+ * cache id. Errors: the cache's. */
+int http_cache_position(struct http_server *server, long long *latest, char cache_id[64],
+                        struct err *err);
+
 #endif

@@ -2,6 +2,7 @@
  * main: dsond's entry point: `serve` runs the daemon until SIGTERM/SIGINT;
  * `ingest` loads files into the cache offline (batch jobs, image builds).
  */
+#include <errno.h>
 #include <jansson.h>
 #include <netdb.h>
 #include <sys/socket.h>
@@ -17,6 +18,7 @@
 #include "api.h"
 #include "cache.h"
 #include "config.h"
+#include "follow.h"
 #include "http.h"
 #include "ingest.h"
 #include "log.h"
@@ -67,6 +69,7 @@ static const char *config_option_for(const char *code)
         {"insecure-listen", "--listen"},
         {"cache-open", "--db"},
         {"cache-too-new", "--db"},
+        {"cache-too-old", "--db"},
     };
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++)
         if (strcmp(code, table[i].code) == 0)
@@ -289,6 +292,68 @@ static int ingest_files(const struct config *config)
     return failures == 0 ? 0 : 1;
 }
 
+/* mkdir -p of the folder that will hold `path`. */
+static int make_folders_for(const char *path)
+{
+    char *copy = strdup(path);
+    if (copy == NULL)
+        return -1;
+    for (char *p = copy + 1; *p != '\0'; p++) {
+        if (*p != '/')
+            continue;
+        *p = '\0';
+        if (mkdir(copy, 0755) != 0 && errno != EEXIST) {
+            free(copy);
+            return -1;
+        }
+        *p = '/';
+    }
+    free(copy);
+    return 0;
+}
+
+/*
+ * `dsond snapshot --from URL`: the writer's GET /v1/snapshot, checked, then
+ * renamed over --db (atomically: a cache file there is replaced whole or not
+ * at all). One JSON line on stdout; exit 0, or 1 after a problem on stderr.
+ */
+static int fetch_snapshot(const struct config *config)
+{
+    struct err err;
+    struct cache_snapshot_info info;
+    char temp[4200];
+    err_init(&err);
+    if (make_folders_for(config->db_path) != 0) {
+        fprintf(stderr, "dsond snapshot: cannot create the folder of %s: %s\n", config->db_path,
+                strerror(errno));
+        return 1;
+    }
+    if (follow_download(config->follow_url, config->db_path, config->max_snapshot_bytes, NULL,
+                        NULL, temp, sizeof temp, &info, &err) != 0 ||
+        (rename(temp, config->db_path) != 0 &&
+         err_set(&err, ERR_INTERNAL, "snapshot-failed", "cannot rename %s over %s: %s", temp,
+                 config->db_path, strerror(errno)) != 0)) {
+        json_t *problem = api_problem_body(&err, api_status_for(err.kind), NULL);
+        char *text = problem != NULL ? json_dumps(problem, JSON_COMPACT) : NULL;
+        fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
+        free(text);
+        json_decref(problem);
+        unlink(temp);
+        err_free(&err);
+        return 1;
+    }
+    json_t *line = json_pack("{s:s, s:s, s:I, s:s, s:I}", "from", config->follow_url, "db",
+                             config->db_path, "latest", (json_int_t)info.latest, "cache_id",
+                             info.cache_id, "bytes", (json_int_t)info.bytes);
+    char *text = line != NULL ? json_dumps(line, JSON_COMPACT) : NULL;
+    if (text != NULL)
+        printf("%s\n", text);
+    free(text);
+    json_decref(line);
+    err_free(&err);
+    return 0;
+}
+
 /*
  * One GET /healthz over a raw socket: the container image has no curl, and
  * the probe must not need the token or the database. A wildcard listen
@@ -367,7 +432,7 @@ int main(int argc, char **argv)
         rc = ingest_files(&config);
         break;
     case CONFIG_SNAPSHOT:
-        rc = 1; /* fetch_snapshot_command, below */
+        rc = fetch_snapshot(&config);
         break;
     }
     config_free(&config);
