@@ -282,6 +282,36 @@ out:
     return item;
 }
 
+static int recount_unresolved(json_t *files, const struct bundle_hooks *hooks, struct err *err)
+{
+    size_t i;
+    json_t *item;
+    json_array_foreach(files, i, item) {
+        json_t *count = json_object_get(item, "unresolved");
+        const char *path = json_string_value(json_object_get(item, "path"));
+        if (!json_is_integer(count) || json_integer_value(count) == 0 || path == NULL)
+            continue;
+        char *key = uri_path_key(path);
+        if (key == NULL)
+            return err_nomem(err);
+        struct cache_file file = {0};
+        json_t *list = NULL;
+        struct cache *cache = hooks->acquire(hooks->context);
+        int rc = cache_get_file(cache, key, &file, NULL) == 0
+                     ? ingest_unresolved_json(cache, file.file_id, &list, NULL, NULL)
+                     : -1;
+        if (hooks->release != NULL)
+            hooks->release(hooks->context);
+        if (rc == 0)
+            json_object_set_new(item, "unresolved",
+                                json_integer((json_int_t)json_array_size(list)));
+        json_decref(list);
+        cache_file_free(&file);
+        free(key);
+    }
+    return 0;
+}
+
 int bundle_ingest(const struct limits *limits, const unsigned char *body, size_t len,
                   const struct bundle_hooks *hooks, json_t **answer, struct err *err)
 {
@@ -333,6 +363,10 @@ int bundle_ingest(const struct limits *limits, const unsigned char *body, size_t
             if (strcmp(status, count_names[k]) == 0)
                 counts[k]++;
     }
+    /* A file stored before the one it refers to was unresolved when it was
+     * stored: the counts are taken again once the whole bundle is in. */
+    if (recount_unresolved(files, hooks, err) != 0)
+        goto out;
     *answer = json_pack("{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:o}", "format",
                         archive_format_name(archive->format), "entries",
                         (json_int_t)archive->count, "created", (json_int_t)counts[0], "replaced",

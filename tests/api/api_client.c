@@ -346,12 +346,21 @@ static size_t on_header(char *data, size_t size, size_t count, void *context)
         if (n >= 5 && strncmp(data, "HTTP/", 5) == 0) {
             r->content_type[0] = r->request_id[0] = r->allow[0] = '\0';
             r->has_request_id = r->has_allow = false;
+            free(r->head);
+            r->head = NULL;
         }
         return n;
     }
     size_t name_len = (size_t)(colon - data);
     const char *value = colon + 1;
     size_t value_len = n - name_len - 1;
+    size_t had = r->head != NULL ? strlen(r->head) : 0;
+    char *grown = realloc(r->head, had + n + 1);
+    if (grown != NULL) {
+        memcpy(grown + had, data, n);
+        grown[had + n] = '\0';
+        r->head = grown;
+    }
     if (name_len == 12 && strncasecmp(data, "Content-Type", 12) == 0) {
         copy_header_value(r->content_type, sizeof r->content_type, value, value_len);
     } else if (name_len == 12 && strncasecmp(data, "X-Request-ID", 12) == 0) {
@@ -454,8 +463,26 @@ void api_response_free(struct api_response *response)
     if (response == NULL)
         return;
     free(response->body);
+    free(response->head);
     json_decref(response->json);
     memset(response, 0, sizeof *response);
+}
+
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size)
+{
+    size_t name_len = strlen(name);
+    for (const char *line = response->head; line != NULL && *line != '\0';) {
+        const char *end = strchr(line, '\n');
+        if (strncasecmp(line, name, name_len) == 0 && line[name_len] == ':') {
+            const char *value = line + name_len + 1;
+            size_t len = end != NULL ? (size_t)(end - value) : strlen(value);
+            copy_header_value(out, size, value, len);
+            return true;
+        }
+        line = end != NULL ? end + 1 : NULL;
+    }
+    return false;
 }
 
 int api_get(const struct api_server *server, const char *path, struct api_response *out)

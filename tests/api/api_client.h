@@ -65,7 +65,12 @@ struct api_response {
     size_t body_len;
     json_t *json;           /* body parsed with json_loadb, or NULL */
     char error[256];        /* curl's error text when status is 0 */
+    char *head;             /* every header line of the (last) answer, or NULL */
 };
+
+/* The value of response header `name` (the first), copied into `out`; false when absent. */
+bool api_response_header(const struct api_response *response, const char *name, char *out,
+                         size_t size);
 
 /*
  * One request. `path` is sent as is (already percent-encoded, with any
