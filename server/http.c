@@ -1545,7 +1545,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           allowed);
     req->route_name = req->route->name;
     /* A read-only server has no write to offer, with or without a token;
-     * Allow lists what the path still takes. */
+     * Allow lists what the path still takes (libmicrohttpd drops a header
+     * whose value is empty, so a path that takes nothing else has none). */
     if (server->config->read_only && (req->route->flags & ROUTE_WRITE)) {
         char readable[64];
         read_methods(req->path, readable, sizeof readable);
