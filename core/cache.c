@@ -437,10 +437,13 @@ int cache_open_read_only(const char *path, struct cache **out, struct err *err)
     }
     sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
     /* query_only: even a statement that would write (a bug) is refused. */
-    if (exec_sql(cache, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
-                        "PRAGMA cache_size = -32768;",
-                 err, "configuring the connection") != 0)
+    if (sqlite3_exec(cache->db, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
+                                "PRAGMA cache_size = -32768;",
+                     NULL, NULL, NULL) != SQLITE_OK) {
+        err_set(err, ERR_INTERNAL, "cache-open", "cannot read the cache %s: %s", path,
+                sqlite3_errmsg(cache->db));
         goto fail;
+    }
     /* The first read is what finds a file that is not SQLite, or a WAL
      * cache whose -shm cannot be made (the folder is read-only). */
     long long application_id = pragma_integer(cache, "application_id");

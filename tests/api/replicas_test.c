@@ -16,10 +16,15 @@
  *                                      snapshot and follows its change feed
  */
 #define _GNU_SOURCE
+#include <curl/curl.h>
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
+#include <pthread.h>
 #include <signal.h>
+#include <sqlite3.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,6 +35,7 @@
 
 #include "../unit/harness.h"
 #include "api_client.h"
+#include "sha256.h"
 
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
 #define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
@@ -239,7 +245,556 @@ TEST(ingest_root_a_then_b_keeps_a_unless_prune)
     remove_dir(dir);
 }
 
+/* ---- serving a cache read-only ---- */
+
+/*
+ * Starts dsond on the existing cache `db` (in `dir`, which the caller owns:
+ * clean up with server_end, which leaves the folder) with `args`.
+ */
+static int start_on(struct api_server *s, const char *dir, const char *db,
+                    const char *const *args)
+{
+    memset(s, 0, sizeof *s);
+    snprintf(s->dir, sizeof s->dir, "%s", dir);
+    snprintf(s->db, sizeof s->db, "%s", db);
+    for (int i = 0; args != NULL && args[i] != NULL && i < API_MAX_ARGS; i++)
+        s->args[s->arg_count++] = strdup(args[i]);
+    return api_server_restart(s);
+}
+
+static void server_end(struct api_server *s)
+{
+    CHECK_INT(api_server_stop(s), 0);
+    for (int i = 0; i < s->arg_count; i++)
+        free(s->args[i]);
+    s->arg_count = 0;
+}
+
+#define PUT_FILE(s, url, file, status) put_file_at(s, url, file, status, __LINE__)
+static void put_file_at(const struct api_server *s, const char *url, const char *file,
+                        long status, int line)
+{
+    size_t len = 0;
+    char *data = harness_read_file(file, &len);
+    struct api_response r;
+    api_put(s, url, data != NULL ? data : "", len, &r);
+    if (r.status != status)
+        harness_fail(__FILE__, line, "PUT %s: %s, expected %ld", url, api_describe(&r), status);
+    api_response_free(&r);
+    free(data);
+}
+
+#define MORPHS_URL "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
+#define HAND_QUERY                                                                          \
+    "{\"nodes\": [\"/data/dsond/Demo/DemoFigure.dsf#l_hand\"], \"channels\": {\"LongArms?value\": 1}}"
+
+/* The transform answer to HAND_QUERY (new text), and its x coordinate. */
+static char *hand_answer(const struct api_server *s, double *x)
+{
+    struct api_response r;
+    api_post_text(s, "/v1/transforms", HAND_QUERY, &r);
+    CHECK_MSG(r.status == 200, "%s", api_describe(&r));
+    *x = api_json_at(api_json_path(json_array_get(json_object_get(r.json, "nodes"), 0), "position"),
+                     0);
+    char *text = strdup(r.body);
+    api_response_free(&r);
+    return text;
+}
+
+/* The SHA-256 of a whole file, as hex (static buffer), and its mtime. */
+static const char *file_digest(const char *path, long long *mtime_ns)
+{
+    static char hex[65];
+    size_t len = 0;
+    char *data = harness_read_file(path, &len);
+    struct stat info;
+    *mtime_ns = stat(path, &info) == 0
+                    ? (long long)info.st_mtim.tv_sec * 1000000000LL + info.st_mtim.tv_nsec
+                    : -1;
+    sha256_hex(data != NULL ? data : "", len, hex);
+    free(data);
+    return hex;
+}
+
+TEST(read_only_serves_a_cache_it_never_writes)
+{
+    char dir[256], db[320], root[320], token[320];
+    if (!make_temp_dir(dir, sizeof dir))
+        return;
+    snprintf(db, sizeof db, "%s/cache.sqlite", dir);
+    snprintf(root, sizeof root, "%s/root", dir);
+    snprintf(token, sizeof token, "%s/token", dir);
+    write_at(dir, "token", "ro-token\n");
+    write_dson(root, "/data/Root/Only.dsf", "Only");
+    struct api_server s;
+    if (start_on(&s, dir, db, NULL) != 0)
+        return;
+    PUT_FILE(&s, DEMO_URL, DEMO_FILE, 201);
+    PUT_FILE(&s, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
+    double writer_x = 0;
+    char *writer_answer = hand_answer(&s, &writer_x);
+    server_end(&s);
+
+    long long mtime_before = 0, mtime_after = 0;
+    char before[65];
+    snprintf(before, sizeof before, "%s", file_digest(db, &mtime_before));
+    const char *const args[] = {"--read-only", "--token-file", token, "--content-root", root, NULL};
+    if (start_on(&s, dir, db, args) != 0)
+        return;
+    struct api_response r;
+    api_get(&s, "/readyz", &r);
+    CHECK_INT(r.status, 200);
+    api_response_free(&r);
+    char *paths = file_paths(&s);
+    CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n/data/dsond/Demo/Morphs/DemoMorphs.dsf\n");
+    free(paths);
+    /* Queries compile rigs and answer as the writer did. */
+    double x = 0;
+    char *answer = hand_answer(&s, &x);
+    CHECK_NEAR(x, 78.0, 1e-9);
+    CHECK_STR(answer, writer_answer);
+    free(answer);
+    api_get(&s, "/v1/changes?since=0", &r);
+    CHECK_INT(json_array_size(json_object_get(r.json, "changes")), 2);
+    api_response_free(&r);
+    /* Every write is 405 read-only, token or not, and Allow says what is left. */
+    static const struct {
+        const char *method, *path, *allow;
+    } writes[] = {
+        {"PUT", DEMO_URL, "GET, HEAD"},
+        {"DELETE", DEMO_URL, "GET, HEAD"},
+        {"POST", "/v1/files", "GET, HEAD"},
+        {"POST", "/v1/scan", "GET, HEAD"},
+        {"POST", "/v1/bundles", NULL},
+    };
+    const char *const with_token[] = {"Authorization: Bearer ro-token", NULL};
+    for (size_t i = 0; i < sizeof writes / sizeof writes[0]; i++) {
+        for (int t = 0; t < 2; t++) {
+            api_request(&s, writes[i].method, writes[i].path, "{}", 2, t ? with_token : NULL, &r);
+            CHECK_MSG(r.status == 405, "%s %s: %s", writes[i].method, writes[i].path,
+                      api_describe(&r));
+            CHECK_STR(api_json_str(r.json, "code"), "read-only");
+            if (writes[i].allow != NULL)
+                CHECK_STR(r.allow, writes[i].allow);
+            api_response_free(&r);
+        }
+    }
+    /* No on-demand load from the content root either: that would write. */
+    api_get(&s, "/v1/nodes?uri=/data/Root/Only.dsf%23Only", &r);
+    CHECK_INT(r.status, 404);
+    api_response_free(&r);
+    api_get(&s, "/v1/scan", &r);
+    CHECK_INT(r.status, 200);
+    CHECK_STR(api_json_str(r.json, "state"), "idle");
+    api_response_free(&r);
+    server_end(&s);
+    CHECK_STR(file_digest(db, &mtime_after), before);
+    CHECK_MSG(mtime_after == mtime_before, "the cache file was written");
+
+    /* What cannot be served read-only stops dsond at start, naming --db. */
+    char bad[340], out[340], err_path[340];
+    snprintf(bad, sizeof bad, "%s/not-a-cache.sqlite", dir);
+    snprintf(out, sizeof out, "%s/out.txt", dir);
+    snprintf(err_path, sizeof err_path, "%s/err.txt", dir);
+    write_at(dir, "not-a-cache.sqlite", "this is text, not SQLite");
+    char missing[340];
+    snprintf(missing, sizeof missing, "%s/missing.sqlite", dir);
+    const char *const cases[] = {bad, missing};
+    for (int i = 0; i < 2; i++) {
+        const char *const serve[] = {"serve", "--read-only", "--listen", "127.0.0.1:0", "--db",
+                                     cases[i], NULL};
+        CHECK_INT(run_dsond(serve, out, err_path), 78);
+        char *text = harness_read_file(err_path, NULL);
+        CHECK_MSG(text != NULL && strstr(text, "--db") != NULL, "stderr: %s", text);
+        free(text);
+    }
+    struct stat info;
+    CHECK_MSG(stat(missing, &info) != 0, "--read-only created the missing cache");
+    free(writer_answer);
+    remove_dir(dir);
+}
+
+/* ---- snapshots ---- */
+
+struct uploader {
+    const struct api_server *server;
+    pthread_t thread;
+    _Atomic bool stop;
+    int count;
+};
+
+static void *upload_main(void *argument)
+{
+    struct uploader *u = argument;
+    while (!atomic_load(&u->stop) && u->count < 400) {
+        char path[64], url[80], id[32], text[400];
+        snprintf(path, sizeof path, "/data/Load/F%03d.dsf", u->count);
+        snprintf(url, sizeof url, "/v1/files%s", path);
+        snprintf(id, sizeof id, "F%03d", u->count);
+        snprintf(text, sizeof text,
+                 "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"%s\"},"
+                 "\"node_library\":[{\"id\":\"%s\",\"type\":\"figure\"}]}",
+                 path, id);
+        struct api_response r;
+        api_put(u->server, url, text, strlen(text), &r);
+        api_response_free(&r);
+        /* Every third one goes again, so that deletes are in the feed too. */
+        if (u->count % 3 == 2) {
+            api_delete(u->server, url, &r);
+            api_response_free(&r);
+        }
+        u->count++;
+    }
+    return NULL;
+}
+
+/* Checks that the snapshot at `path` is one moment of the cache: SQLite's
+ * integrity check, a single file, and its files exactly what replaying its
+ * change feed gives. Returns its latest sequence number. */
+static long long check_snapshot_file(const char *path, long long header_seq)
+{
+    sqlite3 *db = NULL;
+    long long latest = -1;
+    CHECK(sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL) == SQLITE_OK);
+    sqlite3_stmt *st = NULL;
+    sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &st, NULL);
+    CHECK(sqlite3_step(st) == SQLITE_ROW &&
+          strcmp((const char *)sqlite3_column_text(st, 0), "ok") == 0);
+    sqlite3_finalize(st);
+    sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &st, NULL);
+    CHECK(sqlite3_step(st) == SQLITE_ROW &&
+          strcmp((const char *)sqlite3_column_text(st, 0), "delete") == 0);
+    sqlite3_finalize(st);
+    sqlite3_prepare_v2(db, "SELECT coalesce(max(seq), 0) FROM changes", -1, &st, NULL);
+    if (sqlite3_step(st) == SQLITE_ROW)
+        latest = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    CHECK_INT(latest, header_seq);
+    /* The last change of each path says whether it is there: exactly the files. */
+    sqlite3_prepare_v2(db,
+                       "SELECT (SELECT count(*) FROM files), (SELECT count(*) FROM (SELECT path, "
+                       "kind FROM changes c WHERE seq = (SELECT max(seq) FROM changes d WHERE "
+                       "d.path = c.path)) WHERE kind <> 'delete'), (SELECT count(*) FROM files f "
+                       "WHERE NOT EXISTS (SELECT 1 FROM changes c WHERE c.path = f.path AND "
+                       "c.sha256 = f.sha256 AND c.seq = (SELECT max(seq) FROM changes d WHERE "
+                       "d.path = f.path)))",
+                       -1, &st, NULL);
+    CHECK(sqlite3_step(st) == SQLITE_ROW);
+    CHECK_INT(sqlite3_column_int64(st, 0), sqlite3_column_int64(st, 1));
+    CHECK_INT(sqlite3_column_int64(st, 2), 0);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    return latest;
+}
+
+/* GET /v1/snapshot into `path`; its X-Change-Seq and X-Cache-Id. */
+static long save_snapshot(const struct api_server *s, const char *path, long long *seq,
+                          char *cache_id, size_t id_size)
+{
+    struct api_response r;
+    api_get(s, "/v1/snapshot", &r);
+    long status = r.status;
+    char value[80] = "";
+    *seq = -1;
+    if (r.status == 200) {
+        CHECK_STR(r.content_type, "application/vnd.sqlite3");
+        CHECK(api_response_header(&r, "X-Change-Seq", value, sizeof value));
+        *seq = atoll(value);
+        CHECK(api_response_header(&r, "X-Cache-Id", cache_id, id_size));
+        FILE *f = fopen(path, "wb");
+        fwrite(r.body, 1, r.body_len, f);
+        fclose(f);
+    }
+    api_response_free(&r);
+    return status;
+}
+
+TEST(a_snapshot_is_the_cache_at_one_moment_while_uploads_go_on)
+{
+    struct api_server s;
+    if (api_server_start(&s, NULL) != 0)
+        return;
+    PUT_FILE(&s, DEMO_URL, DEMO_FILE, 201);
+    PUT_FILE(&s, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
+    char id[80] = "";
+    struct api_response r;
+    api_get(&s, "/v1/changes", &r);
+    snprintf(id, sizeof id, "%s", api_json_str(r.json, "cache_id"));
+    api_response_free(&r);
+    struct uploader u = {.server = &s};
+    atomic_init(&u.stop, false);
+    pthread_create(&u.thread, NULL, upload_main, &u);
+    char path[400];
+    long long seqs[6];
+    for (int i = 0; i < 6; i++) {
+        char got_id[80] = "";
+        snprintf(path, sizeof path, "%s/snapshot-%d.sqlite", s.dir, i);
+        CHECK_INT(save_snapshot(&s, path, &seqs[i], got_id, sizeof got_id), 200);
+        CHECK_STR(got_id, id);
+        check_snapshot_file(path, seqs[i]);
+        CHECK_MSG(i == 0 || seqs[i] >= seqs[i - 1], "snapshots went back: %lld then %lld",
+                  seqs[i - 1], seqs[i]);
+        api_sleep_ms(30);
+    }
+    atomic_store(&u.stop, true);
+    pthread_join(u.thread, NULL);
+    CHECK_MSG(seqs[5] > seqs[0], "no upload landed between the snapshots (%lld)", seqs[0]);
+
+    /* HEAD: the size, no body; and no copy is left behind. */
+    api_request(&s, "HEAD", "/v1/snapshot", NULL, 0, NULL, &r);
+    CHECK_INT(r.status, 200);
+    CHECK_INT(r.body_len, 0);
+    api_response_free(&r);
+    DIR *folder = opendir(s.dir);
+    struct dirent *entry;
+    while (folder != NULL && (entry = readdir(folder)) != NULL)
+        CHECK_MSG(strncmp(entry->d_name, ".dsond-snapshot", 15) != 0, "left behind: %s",
+                  entry->d_name);
+    if (folder != NULL)
+        closedir(folder);
+
+    /* The last copy serves read-only as the writer would have at that moment. */
+    long long seq = 0;
+    char got_id[80];
+    snprintf(path, sizeof path, "%s/final.sqlite", s.dir);
+    CHECK_INT(save_snapshot(&s, path, &seq, got_id, sizeof got_id), 200);
+    double writer_x = 0, x = 0;
+    char *writer_answer = hand_answer(&s, &writer_x);
+    char *writer_files = file_paths(&s);
+    const char *const args[] = {"--read-only", NULL};
+    struct api_server replica;
+    if (start_on(&replica, s.dir, path, args) == 0) {
+        char *answer = hand_answer(&replica, &x);
+        CHECK_STR(answer, writer_answer);
+        free(answer);
+        char *files = file_paths(&replica);
+        CHECK_STR(files, writer_files);
+        free(files);
+        server_end(&replica);
+    }
+    free(writer_files);
+    free(writer_answer);
+    api_server_cleanup(&s);
+}
+
+struct snapshot_call {
+    const struct api_server *s;
+    pthread_t thread;
+    struct api_response r;
+};
+
+static void *snapshot_main(void *argument)
+{
+    struct snapshot_call *call = argument;
+    api_get(call->s, "/v1/snapshot", &call->r);
+    return NULL;
+}
+
+TEST(snapshots_past_max_snapshots_are_503_snapshot_busy)
+{
+    static const char *const args[] = {"--max-snapshots", "1", NULL};
+    struct api_server s;
+    if (api_server_start(&s, args) != 0)
+        return;
+    PUT_FILE(&s, DEMO_URL, DEMO_FILE, 201);
+    /* Many at once: each is a whole copy, or 503 snapshot-busy with Retry-After. */
+    enum { CALLS = 8 };
+    struct snapshot_call calls[CALLS];
+    for (int i = 0; i < CALLS; i++) {
+        calls[i].s = &s;
+        pthread_create(&calls[i].thread, NULL, snapshot_main, &calls[i]);
+    }
+    for (int i = 0; i < CALLS; i++) {
+        pthread_join(calls[i].thread, NULL);
+        struct api_response *r = &calls[i].r;
+        char retry[16] = "";
+        if (r->status == 503) {
+            CHECK_STR(api_json_str(r->json, "code"), "snapshot-busy");
+            CHECK(api_response_header(r, "Retry-After", retry, sizeof retry));
+        } else {
+            CHECK_MSG(r->status == 200 && r->body_len > 4096 &&
+                          memcmp(r->body, "SQLite format 3", 16) == 0,
+                      "%s", api_describe(r));
+        }
+        api_response_free(r);
+    }
+    struct api_response r;
+    api_get(&s, "/v1/snapshot", &r); /* the slots are given back */
+    CHECK_INT(r.status, 200);
+    api_response_free(&r);
+    api_server_cleanup(&s);
+}
+
+/* ---- following a writer ---- */
+
+/* The replica's own feed, long-polled past `since`: it moves when a
+ * snapshot is swapped in. Returns the new latest. */
+static long long await_past(const struct api_server *replica, long long since)
+{
+    for (int i = 0; i < 6; i++) {
+        char path[96];
+        snprintf(path, sizeof path, "/v1/changes?since=%lld&wait=10", since);
+        struct api_response r;
+        api_get(replica, path, &r);
+        long long latest = (long long)json_integer_value(json_object_get(r.json, "latest"));
+        api_response_free(&r);
+        if (latest != since)
+            return latest;
+    }
+    harness_fail(__FILE__, __LINE__, "the replica did not move past %lld in a minute", since);
+    return since;
+}
+
+static long long latest_of(const struct api_server *s, char *cache_id, size_t size)
+{
+    struct api_response r;
+    api_get(s, "/v1/changes", &r);
+    long long latest = (long long)json_integer_value(json_object_get(r.json, "latest"));
+    if (cache_id != NULL)
+        snprintf(cache_id, size, "%s", api_json_str(r.json, "cache_id") ? api_json_str(r.json, "cache_id") : "");
+    api_response_free(&r);
+    return latest;
+}
+
+TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
+{
+    char dir[256], db[320], out[320], err_path[320], url[64];
+    if (!make_temp_dir(dir, sizeof dir))
+        return;
+    snprintf(db, sizeof db, "%s/replica/dsond.sqlite", dir);
+    snprintf(out, sizeof out, "%s/out.txt", dir);
+    snprintf(err_path, sizeof err_path, "%s/err.txt", dir);
+    struct api_server writer;
+    if (api_server_start(&writer, NULL) != 0)
+        return;
+    PUT_FILE(&writer, DEMO_URL, DEMO_FILE, 201);
+    snprintf(url, sizeof url, "http://127.0.0.1:%d", writer.port);
+
+    /* The init container's step. */
+    const char *const fetch[] = {"snapshot", "--from", url, "--db", db, NULL};
+    CHECK_INT(run_dsond(fetch, out, err_path), 0);
+    json_t *line = last_json_line(out);
+    CHECK_INT(api_json_num(line, "latest"), 1);
+    json_decref(line);
+
+    const char *const args[] = {"--follow", url, "--follow-interval", "0", NULL};
+    struct api_server replica;
+    if (start_on(&replica, dir, db, args) != 0) {
+        api_server_cleanup(&writer);
+        return;
+    }
+    char *paths = file_paths(&replica);
+    CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
+    free(paths);
+    struct api_response r;
+    api_put(&replica, MORPHS_URL, "{}", 2, &r);
+    CHECK_INT(r.status, 405);
+    CHECK_STR(api_json_str(r.json, "code"), "read-only");
+    api_response_free(&r);
+
+    /* A write to the writer reaches the replica, whole. */
+    PUT_FILE(&writer, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
+    CHECK_INT(await_past(&replica, 1), 2);
+    double x = 0, writer_x = 0;
+    char *answer = hand_answer(&replica, &x), *writer_answer = hand_answer(&writer, &writer_x);
+    CHECK_NEAR(x, 78.0, 1e-9);
+    CHECK_STR(answer, writer_answer);
+    free(answer);
+    free(writer_answer);
+    api_delete(&writer, MORPHS_URL, &r);
+    api_response_free(&r);
+    CHECK_INT(await_past(&replica, 2), 3);
+    answer = hand_answer(&replica, &x);
+    CHECK_NEAR(x, 68.0, 1e-9); /* LongArms is gone with its file */
+    free(answer);
+
+    /* The writer goes away: the replica serves on. */
+    int port = writer.port;
+    CHECK_INT(api_server_stop(&writer), 0);
+    api_sleep_ms(500);
+    paths = file_paths(&replica);
+    CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
+    free(paths);
+    /* A new writer at the same address, with a cache of its own (another
+     * cache_id, its sequence numbers from 1 again): the replica starts over. */
+    char listen[64];
+    snprintf(listen, sizeof listen, "127.0.0.1:%d", port);
+    char writer_dir[300], writer_db[340];
+    snprintf(writer_dir, sizeof writer_dir, "%s/writer2", dir);
+    mkdir(writer_dir, 0755);
+    snprintf(writer_db, sizeof writer_db, "%s/dsond.sqlite", writer_dir);
+    struct api_server second;
+    const char *const second_args[] = {"--listen", listen, NULL};
+    if (start_on(&second, writer_dir, writer_db, second_args) == 0) {
+        write_at(dir, "Other.dsf",
+                 "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/Other.dsf\"},"
+                 "\"node_library\":[{\"id\":\"Other\",\"type\":\"figure\"}]}");
+        char other[400];
+        snprintf(other, sizeof other, "%s/Other.dsf", dir);
+        PUT_FILE(&second, "/v1/files/data/Other.dsf", other, 201);
+        char second_id[80], replica_id[80];
+        latest_of(&second, second_id, sizeof second_id);
+        for (int i = 0; i < 600; i++) {
+            latest_of(&replica, replica_id, sizeof replica_id);
+            if (strcmp(replica_id, second_id) == 0)
+                break;
+            api_sleep_ms(100);
+        }
+        CHECK_STR(replica_id, second_id);
+        paths = file_paths(&replica);
+        CHECK_STR(paths, "/data/Other.dsf\n");
+        free(paths);
+        server_end(&second);
+    }
+    server_end(&replica);
+    char *log = harness_read_file(replica.out_log, NULL);
+    CHECK(log != NULL && strstr(log, "\"msg\":\"snapshot applied\"") != NULL);
+    CHECK(log != NULL && strstr(log, "\"msg\":\"following failed\"") != NULL);
+    free(log);
+    /* Nothing of the downloads is left beside the cache. */
+    char replica_dir[300];
+    snprintf(replica_dir, sizeof replica_dir, "%s/replica", dir);
+    DIR *folder = opendir(replica_dir);
+    struct dirent *entry;
+    while (folder != NULL && (entry = readdir(folder)) != NULL)
+        CHECK_MSG(strncmp(entry->d_name, ".dsond-", 7) != 0, "left behind: %s", entry->d_name);
+    if (folder != NULL)
+        closedir(folder);
+    api_server_cleanup(&writer);
+    remove_dir(dir);
+}
+
+TEST(dsond_snapshot_replaces_nothing_when_it_fails)
+{
+    char dir[256], db[320], out[320], err_path[320];
+    if (!make_temp_dir(dir, sizeof dir))
+        return;
+    snprintf(db, sizeof db, "%s/dsond.sqlite", dir);
+    snprintf(out, sizeof out, "%s/out.txt", dir);
+    snprintf(err_path, sizeof err_path, "%s/err.txt", dir);
+    write_at(dir, "dsond.sqlite", "the old cache");
+    /* Nothing listens there (port 1 needs root to bind, and nothing does). */
+    const char *const nowhere[] = {"snapshot", "--from", "http://127.0.0.1:1", "--db", db, NULL};
+    CHECK_INT(run_dsond(nowhere, out, err_path), 1);
+    char *text = harness_read_file(err_path, NULL);
+    CHECK_MSG(text != NULL && strstr(text, "fetch-failed") != NULL, "stderr: %s", text);
+    free(text);
+    text = harness_read_file(db, NULL);
+    CHECK_STR(text, "the old cache");
+    free(text);
+    static const char *const bad[][6] = {
+        {"snapshot", "--from", "https://example.com", NULL},
+        {"snapshot", "--from", "http://host/path", NULL},
+        {"snapshot", NULL},
+    };
+    const int expected[] = {78, 78, 64};
+    for (size_t i = 0; i < 3; i++)
+        CHECK_INT(run_dsond(bad[i], out, err_path), expected[i]);
+    remove_dir(dir);
+}
+
 int main(int argc, char **argv)
 {
+    curl_global_init(CURL_GLOBAL_DEFAULT);
     return harness_main(argc, argv, "replicas");
 }
