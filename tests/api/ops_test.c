@@ -1659,7 +1659,11 @@ static const char *const option_envs[] = {
     "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
     "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES",
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
-    "DSOND_QUERY_TIMEOUT", NULL};
+    "DSOND_QUERY_TIMEOUT",
+    "DSOND_MAX_CHANGE_LOG", "DSOND_MAX_CHANGES_WAIT", "DSOND_MAX_CHANGE_WAITERS",
+    "DSOND_MAX_BUNDLE_ENTRIES", "DSOND_MAX_BUNDLE_ENTRY_BYTES", "DSOND_MAX_BUNDLE_INFLATED_BYTES",
+    "DSOND_READ_ONLY", "DSOND_FOLLOW", "DSOND_FOLLOW_INTERVAL", "DSOND_MAX_SNAPSHOTS",
+    "DSOND_MAX_SNAPSHOT_BYTES", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1761,6 +1765,17 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--header-timeout", "DSOND_HEADER_TIMEOUT"},
         {"--min-body-rate", "DSOND_MIN_BODY_RATE"},
         {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
+        {"--max-change-log", "DSOND_MAX_CHANGE_LOG"},
+        {"--max-changes-wait", "DSOND_MAX_CHANGES_WAIT"},
+        {"--max-change-waiters", "DSOND_MAX_CHANGE_WAITERS"},
+        {"--max-bundle-entries", "DSOND_MAX_BUNDLE_ENTRIES"},
+        {"--max-bundle-entry-bytes", "DSOND_MAX_BUNDLE_ENTRY_BYTES"},
+        {"--max-bundle-inflated-bytes", "DSOND_MAX_BUNDLE_INFLATED_BYTES"},
+        {"--read-only", "DSOND_READ_ONLY"},
+        {"--follow", "DSOND_FOLLOW"},
+        {"--follow-interval", "DSOND_FOLLOW_INTERVAL"},
+        {"--max-snapshots", "DSOND_MAX_SNAPSHOTS"},
+        {"--max-snapshot-bytes", "DSOND_MAX_SNAPSHOT_BYTES"},
     };
     const struct {
         int option; /* index into names */
@@ -1784,6 +1799,17 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {23, "0"},            {23, "-1"},             {23, "0.0001"},      {23, "86400.5"},
         {23, "1e3"},          {23, "0x10"},           {23, "inf"},         {23, "nan"},
         {23, "."},            {23, ""},               {23, "10s"},         {23, "1,5"},
+        {24, "0"},            {24, "lots"},           {24, "-1"},
+        {25, "3601"},         {25, "-1"},             {25, "soon"},
+        {26, "0"},            {26, "65537"},          {26, "many"},
+        {27, "0"},            {27, "1T"},             {28, "0"},           {28, "big"},
+        {29, "0"},            {29, "-4G"},
+        {30, "maybe"},        {30, "2"},
+        {31, "https://writer:8080"}, {31, "writer:8080"}, {31, "http://"},
+        {31, "http://writer:0"},     {31, "http://writer:65536"}, {31, "http://writer/v1"},
+        {31, "http://wri ter"},      {31, ""},
+        {32, "3601"},         {32, "-1"},             {33, "0"},           {33, "65"},
+        {33, "x"},            {34, "0"},              {34, "1T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1865,7 +1891,10 @@ TEST(help_lists_every_option_with_its_variable)
         "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", NULL};
+        "--min-body-rate", "--query-timeout", "--max-change-log", "--max-changes-wait",
+        "--max-change-waiters", "--max-bundle-entries", "--max-bundle-entry-bytes",
+        "--max-bundle-inflated-bytes", "--read-only", "--follow", "--follow-interval",
+        "--max-snapshots", "--max-snapshot-bytes", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1897,6 +1926,18 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "min_body_rate")), 8192);
     CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
+    /* The change feed's, bundles' and replicas' defaults (README, Configuration). */
+    CHECK_INT(json_integer_value(json_object_get(config, "max_change_log")), 100000);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_changes_wait")), 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_change_waiters")), 256);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_entries")), 100000);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_entry_bytes")), 256LL << 20);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_inflated_bytes")), 4LL << 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_snapshots")), 2);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_snapshot_bytes")), 64LL << 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "follow_interval")), 5);
+    CHECK(json_is_false(json_object_get(config, "read_only")));
+    CHECK(json_is_null(json_object_get(config, "follow")));
     json_decref(lines);
     unsetenv("DSOND_MAX_JSON_VALUES");
     unsetenv("DSOND_MAX_PARSE_BYTES");
