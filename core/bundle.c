@@ -150,7 +150,7 @@ static int plan_entries(const struct archive *archive, const struct limits *limi
             continue;
         }
         if (!roots_is_dson_name(entry->name)) {
-            err_set(&plan->err, ERR_INVALID, "not-dson",
+            err_set(&plan->err, ERR_INVALID, "not-dson-extension",
                     "not a .dsf or .duf file: a bundle stores only DSON files");
             continue;
         }

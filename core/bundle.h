@@ -42,7 +42,7 @@ struct bundle_hooks {
  * created | replaced | unchanged (ingested), failed (with code and detail:
  * invalid-utf8, invalid-path, path-escape, path-too-long, entry-too-large,
  * unsupported-compression, encrypted-entry, corrupt-entry, draining, or any
- * code an upload of the file alone would get) or skipped (code not-dson
+ * code an upload of the file alone would get) or skipped (code not-dson-extension
  * for a file that is not .dsf/.duf, unsupported-entry for a link or a
  * device, duplicate-path for a second entry of a content path already in
  * the bundle: the first one wins). `name` is the entry's name as stored,

@@ -37,6 +37,10 @@
     {
       "name": "transforms",
       "description": "world transforms"
+    },
+    {
+      "name": "replicas",
+      "description": "the change feed and snapshots, for read replicas and backends"
     }
   ],
   "paths": {
@@ -648,6 +652,43 @@
                         },
                         "code": {
                           "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "405": {
+            "description": "The server was started --read-only (or --follow): it never writes its cache; write to the writer. `Allow` lists the methods the path still takes (none for POST /v1/bundles, which then has no Allow header). Codes: `read-only`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Allow": {
+                "description": "the methods the path takes that do not write",
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 405
+                        },
+                        "code": {
+                          "enum": [
+                            "read-only"
+                          ]
                         }
                       }
                     }
@@ -1484,6 +1525,43 @@
               }
             }
           },
+          "405": {
+            "description": "The server was started --read-only (or --follow): it never writes its cache; write to the writer. `Allow` lists the methods the path still takes (none for POST /v1/bundles, which then has no Allow header). Codes: `read-only`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Allow": {
+                "description": "the methods the path takes that do not write",
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 405
+                        },
+                        "code": {
+                          "enum": [
+                            "read-only"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
           "413": {
             "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-json-values` (with `offset`, the first value past the limit, and `limit_values`), `parse-too-large` (with `limit_bytes`), `too-many-nodes`, `too-many-formulas`.",
             "headers": {
@@ -2031,6 +2109,43 @@
                         },
                         "code": {
                           "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "405": {
+            "description": "The server was started --read-only (or --follow): it never writes its cache; write to the writer. `Allow` lists the methods the path still takes (none for POST /v1/bundles, which then has no Allow header). Codes: `read-only`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Allow": {
+                "description": "the methods the path takes that do not write",
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 405
+                        },
+                        "code": {
+                          "enum": [
+                            "read-only"
+                          ]
                         }
                       }
                     }
@@ -2870,6 +2985,433 @@
             }
           }
         }
+      }
+    },
+    "/v1/bundles": {
+      "post": {
+        "operationId": "postBundle",
+        "summary": "Upload a content tree as one zip or tar (a DAZ package)",
+        "description": "The body is a zip (PK), a tar, or a gzip-compressed tar, told apart by its bytes, not by Content-Type. Its index is read and checked whole first (the entry count against --max-bundle-entries, the declared sizes of its DSON files against --max-bundle-inflated-bytes): a bundle refused then changes nothing. Then every .dsf and .duf is extracted (stored or deflated, checked against its size and CRC-32) and ingested as an upload of it alone would be, each in its own transaction, with the writer held only while it is stored. An entry's content path is its name without a first folder named `Content` (DAZ packages: `Content/data/...`); names that are absolute, have a drive letter or a `..` segment, or are not UTF-8 fail, as do entries past --max-bundle-entry-bytes and files that are not good DSON, each alone, with its code. Other files (textures, Manifest.dsx) are skipped, as are links and second entries of one content path (the first wins). The answer lists every entry but folders, in archive order.",
+        "tags": [
+          "files"
+        ],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "requestBody": {
+          "required": true,
+          "description": "A zip, tar or .tar.gz; the bytes decide which.",
+          "content": {
+            "application/zip": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/zip",
+                "description": "the archive's bytes"
+              },
+              "examples": {
+                "demo-package": {
+                  "summary": "The demo files as a DAZ package (deploy/demo/DemoPackage.zip); the figure and its morphs are in the cache already",
+                  "externalValue": "../deploy/demo/DemoPackage.zip"
+                },
+                "not-an-archive": {
+                  "summary": "A body that is no archive",
+                  "value": "not a zip"
+                }
+              }
+            },
+            "application/x-tar": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/x-tar"
+              }
+            },
+            "application/gzip": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/gzip"
+              }
+            },
+            "application/octet-stream": {
+              "schema": {
+                "type": "string",
+                "contentMediaType": "application/octet-stream"
+              }
+            }
+          }
+        },
+        "responses": {
+          "200": {
+            "description": "the archive was read; every file's result (some may have failed)",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/BundleResult"
+                },
+                "examples": {
+                  "demo-package": {
+                    "summary": "Two new files, two already there, the manifest skipped",
+                    "value": {
+                      "format": "zip",
+                      "entries": 5,
+                      "created": 2,
+                      "replaced": 0,
+                      "unchanged": 2,
+                      "failed": 0,
+                      "skipped": 1,
+                      "files": [
+                        {
+                          "name": "Manifest.dsx",
+                          "status": "skipped",
+                          "code": "not-dson-extension",
+                          "detail": "not a .dsf or .duf file: a bundle stores only DSON files"
+                        },
+                        {
+                          "name": "Content/data/dsond/Demo/DemoFigure.dsf",
+                          "status": "unchanged",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "unresolved": 0
+                        },
+                        {
+                          "name": "Content/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "status": "unchanged",
+                          "path": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "bytes": 8119,
+                          "nodes": 0,
+                          "modifiers": 3,
+                          "formulas": 18,
+                          "unresolved": 0
+                        },
+                        {
+                          "name": "Content/Scenes/dsond/DemoScene.duf",
+                          "status": "created",
+                          "path": "/Scenes/dsond/DemoScene.duf",
+                          "uri": "/Scenes/dsond/DemoScene.duf",
+                          "sha256": "3250e6635ff53ef35899a5cf8f6b62a020ab793a240383109f97cc832b521264",
+                          "bytes": 8228,
+                          "nodes": 0,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "unresolved": 0
+                        },
+                        {
+                          "name": "Content/Presets/dsond/DemoWave.duf",
+                          "status": "created",
+                          "path": "/Presets/dsond/DemoWave.duf",
+                          "uri": "/Presets/dsond/DemoWave.duf",
+                          "sha256": "8ad5de37e2204d88097bdcbee011e31e82dc25007189976a2dc65d3eb700f636",
+                          "bytes": 1125,
+                          "nodes": 0,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "unresolved": 0
+                        }
+                      ]
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "Not an archive, a damaged one, or no body; nothing changed. Codes: `not-an-archive`, `corrupt-archive` (with `offset`), `empty-body`, `invalid-content-length`, `invalid-path`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": [
+                            "not-an-archive",
+                            "corrupt-archive",
+                            "empty-body",
+                            "invalid-content-length",
+                            "invalid-path"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "not-an-archive": {
+                    "summary": "A body that is no archive",
+                    "value": {
+                      "type": "/problems/not-an-archive",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "not-an-archive",
+                      "detail": "the body is neither a zip, a tar nor a gzip-compressed tar (recognised by their first bytes)",
+                      "request_id": "676d87d9fe1ba2dc1e0ce68e935b2496"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "401": {
+            "description": "The server has a token (--token-file) and the request has no `Authorization: Bearer` header. Codes: `unauthorized`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "WWW-Authenticate": {
+                "$ref": "#/components/headers/WWW-Authenticate"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 401
+                        },
+                        "code": {
+                          "enum": [
+                            "unauthorized"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "403": {
+            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 403
+                        },
+                        "code": {
+                          "enum": [
+                            "forbidden"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "405": {
+            "description": "The server was started --read-only (or --follow): it never writes its cache; write to the writer. `Allow` lists the methods the path still takes (none for POST /v1/bundles, which then has no Allow header). Codes: `read-only`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Allow": {
+                "description": "the methods the path takes that do not write",
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 405
+                        },
+                        "code": {
+                          "enum": [
+                            "read-only"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "411": {
+            "description": "Neither Content-Length nor chunked. Codes: `length-required`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 411
+                        },
+                        "code": {
+                          "enum": [
+                            "length-required"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a bound, before anything is stored: the body (--max-body-bytes), the entries (--max-bundle-entries, `limit_entries`), the DSON files' declared bytes together (--max-bundle-inflated-bytes, `limit_bytes`), a .tar.gz's inflated tar (--max-inflated-bytes). Codes: `body-too-large`, `too-many-entries`, `bundle-too-large`, `inflated-too-large`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": [
+                            "body-too-large",
+                            "too-many-entries",
+                            "bundle-too-large",
+                            "inflated-too-large"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed. Codes: `cache-error`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": [
+                            "cache-error",
+                            "out-of-memory",
+                            "internal"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy. Codes: `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": [
+                            "cache-busy"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        },
+        "security": [
+          {
+            "bearerToken": []
+          }
+        ]
       }
     },
     "/v1/nodes": {
@@ -3850,6 +4392,367 @@
         }
       }
     },
+    "/v1/changes": {
+      "get": {
+        "operationId": "getChanges",
+        "summary": "The change feed: files ingested, replaced and deleted, by sequence number",
+        "description": "Every committed change of a file (an upload, a bundle's file, a scan's ingest or drop, a delete) is one change, recorded in the same transaction as the change itself, with a sequence number that only grows and is never reused. Page with `since` (the previous answer's `next`) and `limit`. With `wait`, a request that finds nothing newer than `since` while `since` is the latest waits (its connection parked: no worker thread is held) until a change commits, or `wait` seconds (at most --max-changes-wait; a longer wait is cut to it), then answers what there is. A `since` past `latest` (a cache that was rebuilt: compare `cache_id`) is answered at once. The feed keeps the last --max-change-log changes; an older `since` is 410 `changes-pruned`. Not a write: no token is needed, and a read-only server answers it from its own copy.",
+        "tags": [
+          "replicas"
+        ],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/Since"
+          },
+          {
+            "$ref": "#/components/parameters/Limit"
+          },
+          {
+            "$ref": "#/components/parameters/Wait"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the changes after `since`, oldest first",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/json": {
+                "schema": {
+                  "$ref": "#/components/schemas/ChangeFeed"
+                },
+                "examples": {
+                  "from-the-start": {
+                    "summary": "Every change, from the beginning",
+                    "value": {
+                      "cache_id": "99c27bd3df4ea01bfde260ef165b2c17",
+                      "changes": [
+                        {
+                          "seq": 1,
+                          "kind": "ingest",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1,
+                          "at": "2026-12-15T03:56:57.177Z"
+                        },
+                        {
+                          "seq": 2,
+                          "kind": "ingest",
+                          "path": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1,
+                          "at": "2026-12-15T03:56:57.372Z"
+                        }
+                      ],
+                      "next": 2,
+                      "latest": 2,
+                      "oldest": 1
+                    }
+                  },
+                  "long-poll": {
+                    "summary": "Wait a second for a change after the latest; none comes",
+                    "value": {
+                      "cache_id": "99c27bd3df4ea01bfde260ef165b2c17",
+                      "changes": [],
+                      "next": 2,
+                      "latest": 2,
+                      "oldest": 1
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "400": {
+            "description": "A `since`, `limit` or `wait` that is not decimal digits, or out of range. Codes: `invalid-parameter`, `invalid-path`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": [
+                            "invalid-parameter",
+                            "invalid-path"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "bad-since": {
+                    "summary": "A negative since",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "since \"-1\" must be a sequence number (decimal digits) of the change feed",
+                      "field": "since",
+                      "request_id": "5625cd49e7c9cf892caffc4d0601a456"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "410": {
+            "description": "The changes after `since` were pruned (the feed keeps --max-change-log): the problem's `oldest`, `latest` and `cache_id` say what is kept; start again from GET /v1/snapshot or the file list. Codes: `changes-pruned`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 410
+                        },
+                        "code": {
+                          "enum": [
+                            "changes-pruned"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed. Codes: `cache-error`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": [
+                            "cache-error",
+                            "out-of-memory",
+                            "internal"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "More long polls wait than --max-change-waiters (retry, or ask without `wait`), the cache is busy, or the server stops. Codes: `too-many-waiters`, `cache-busy`, `draining`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Retry-After": {
+                "description": "seconds to wait before retrying: 1",
+                "required": true,
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": [
+                            "too-many-waiters",
+                            "cache-busy",
+                            "draining"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
+    "/v1/snapshot": {
+      "get": {
+        "operationId": "getSnapshot",
+        "summary": "A consistent copy of the whole cache, as an SQLite file",
+        "description": "For read replicas to start from (`dsond snapshot --from URL` fetches it into a cache file; `dsond serve --follow URL` fetches a new one when the change feed moves). The copy is made by SQLite's backup API inside one read transaction, so it is the cache at one moment (the change `X-Change-Seq` and everything before it, nothing after), and writers are not held up meanwhile; it is written to a temporary file beside the cache (in rollback-journal mode, so that it opens read-only as one file), which is unlinked before it is streamed: nothing is left behind. While the copy is made the request is parked and holds no worker thread. At most --max-snapshots are made at once. HEAD makes the copy too, and answers its size.",
+        "tags": [
+          "replicas"
+        ],
+        "parameters": [
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the cache file",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "X-Change-Seq": {
+                "description": "the newest change in the copy: follow the feed from it",
+                "required": true,
+                "schema": {
+                  "type": "string"
+                }
+              },
+              "X-Cache-Id": {
+                "description": "the cache's identity (the change feed's cache_id)",
+                "required": true,
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/vnd.sqlite3": {
+                "schema": {
+                  "type": "string",
+                  "contentMediaType": "application/vnd.sqlite3",
+                  "description": "an SQLite 3 database file (its first 16 bytes are `SQLite format 3` and a NUL)"
+                },
+                "examples": {
+                  "snapshot": {
+                    "summary": "The demo cache",
+                    "value": "SQLite format 3"
+                  }
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The copy failed (the cache's folder is not writable, the disk is full). Codes: `snapshot-failed`, `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": [
+                            "snapshot-failed",
+                            "cache-error",
+                            "cache-open",
+                            "out-of-memory",
+                            "internal"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "--max-snapshots copies are being made (retry after `Retry-After`), or the server stops. Codes: `snapshot-busy`, `draining`, `cache-busy`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Retry-After": {
+                "description": "seconds to wait before retrying: 1",
+                "required": true,
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": [
+                            "snapshot-busy",
+                            "draining",
+                            "cache-busy"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          }
+        }
+      }
+    },
     "/v1/scan": {
       "get": {
         "operationId": "getScan",
@@ -3975,6 +4878,43 @@
                         },
                         "code": {
                           "enum": ["forbidden"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "405": {
+            "description": "The server was started --read-only (or --follow): it never writes its cache; write to the writer. `Allow` lists the methods the path still takes (none for POST /v1/bundles, which then has no Allow header). Codes: `read-only`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Allow": {
+                "description": "the methods the path takes that do not write",
+                "schema": {
+                  "type": "string"
+                }
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 405
+                        },
+                        "code": {
+                          "enum": [
+                            "read-only"
+                          ]
                         }
                       }
                     }
@@ -5503,8 +6443,8 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported"],
-        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)"
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported", "read-only", "changes-pruned", "too-many-waiters", "snapshot-busy", "snapshot-failed", "not-an-archive", "corrupt-archive", "too-many-entries", "bundle-too-large", "entry-too-large", "unsupported-compression", "encrypted-entry", "corrupt-entry", "unsupported-entry", "not-dson-extension", "duplicate-path"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)\n- `read-only` (405): a write to a server started --read-only or --follow; write to the writer\n- `changes-pruned` (410): GET /v1/changes with a `since` older than the feed keeps (--max-change-log); `oldest`, `latest` and `cache_id` say what is kept\n- `too-many-waiters` (503): a long poll of GET /v1/changes beyond --max-change-waiters; retry after `Retry-After`, or ask without `wait`\n- `snapshot-busy` (503): GET /v1/snapshot while --max-snapshots copies are being made; retry after `Retry-After`\n- `snapshot-failed` (500): the snapshot could not be copied (the cache's folder not writable, the disk full)\n- `not-an-archive` (400): POST /v1/bundles of a body that is neither a zip, a tar nor a gzip-compressed tar\n- `corrupt-archive` (400): a bundle whose index or headers do not hold (entries that overlap, offsets outside the body, bad tar checksums); `offset` says where\n- `too-many-entries` (413): a bundle with more entries than --max-bundle-entries (`limit_entries`)\n- `bundle-too-large` (413): a bundle whose DSON files declare more bytes together than --max-bundle-inflated-bytes (`limit_bytes`)\n- `entry-too-large` (a bundle file's code): the file extracts past --max-bundle-entry-bytes\n- `unsupported-compression` (a bundle file's code): a zip method other than stored and deflated\n- `encrypted-entry` (a bundle file's code): an encrypted zip entry\n- `corrupt-entry` (a bundle file's code): the file does not extract to its declared size, or fails its CRC-32\n- `unsupported-entry` (a bundle file's code, skipped): a link, a device or a fifo\n- `not-dson-extension` (a bundle file's code, skipped): not a .dsf or .duf\n- `duplicate-path` (a bundle file's code, skipped): a second entry of a content path the bundle has already (case-insensitively); the first one is stored"
       },
       "Problem": {
         "type": "object",
@@ -6636,6 +7576,201 @@
             "description": "the dial's final value"
           }
         }
+      },
+      "Change": {
+        "type": "object",
+        "required": [
+          "seq",
+          "kind",
+          "path",
+          "uri",
+          "sha256",
+          "generation",
+          "at"
+        ],
+        "properties": {
+          "seq": {
+            "type": "integer",
+            "minimum": 1,
+            "description": "the change's sequence number: only grows, never reused"
+          },
+          "kind": {
+            "enum": [
+              "ingest",
+              "replace",
+              "delete"
+            ],
+            "description": "ingest: a new file; replace: new bytes at a path already there; delete: the file went (a DELETE, or a scan that no longer finds it)"
+          },
+          "path": {
+            "type": "string",
+            "description": "the file's content path"
+          },
+          "uri": {
+            "type": "string",
+            "description": "the same, percent-encoded as DSON writes it"
+          },
+          "sha256": {
+            "type": "string",
+            "pattern": "^[0-9a-f]{64}$",
+            "description": "of the version stored (of the version deleted, for a delete)"
+          },
+          "generation": {
+            "type": "integer",
+            "minimum": 1,
+            "description": "the file's generation after the change (the deleted version's, for a delete)"
+          },
+          "at": {
+            "type": "string",
+            "description": "when it committed, RFC 3339 UTC"
+          }
+        }
+      },
+      "ChangeFeed": {
+        "type": "object",
+        "required": [
+          "cache_id",
+          "changes",
+          "next",
+          "latest",
+          "oldest"
+        ],
+        "properties": {
+          "cache_id": {
+            "type": "string",
+            "description": "the cache's random identity, kept by its snapshots; another id behind the same address is another cache (rebuilt), whose numbers start again"
+          },
+          "changes": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/Change"
+            }
+          },
+          "next": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "the `since` of the next request: the last seq listed, or `since` when none is"
+          },
+          "latest": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "the newest change made (0: none yet)"
+          },
+          "oldest": {
+            "type": "integer",
+            "minimum": 1,
+            "description": "the oldest change kept; `since` below oldest - 1 is 410 changes-pruned"
+          }
+        }
+      },
+      "BundleFile": {
+        "type": "object",
+        "required": [
+          "name",
+          "status"
+        ],
+        "properties": {
+          "name": {
+            "type": "string",
+            "description": "the entry's name as stored (bytes that are not UTF-8 shown as U+FFFD)"
+          },
+          "status": {
+            "enum": [
+              "created",
+              "replaced",
+              "unchanged",
+              "failed",
+              "skipped"
+            ]
+          },
+          "path": {
+            "type": "string",
+            "description": "its content path, when it has one"
+          },
+          "uri": {
+            "type": "string"
+          },
+          "sha256": {
+            "type": "string"
+          },
+          "bytes": {
+            "type": "integer"
+          },
+          "nodes": {
+            "type": "integer"
+          },
+          "modifiers": {
+            "type": "integer"
+          },
+          "formulas": {
+            "type": "integer"
+          },
+          "unresolved": {
+            "type": "integer",
+            "description": "its references not in the cache once the whole bundle is stored"
+          },
+          "code": {
+            "$ref": "#/components/schemas/ProblemCode",
+            "description": "why it failed or was skipped: skipped not-dson-extension, unsupported-entry (a link or device), duplicate-path; failed invalid-utf8, invalid-path, path-escape, path-too-long (its name), entry-too-large, unsupported-compression, encrypted-entry, corrupt-entry, draining, or what an upload of the file would answer (invalid-json, not-dson, ...)"
+          },
+          "detail": {
+            "type": "string"
+          },
+          "field": {
+            "type": "string",
+            "description": "`name` for a name refused, else the JSON pointer in the file"
+          },
+          "offset": {
+            "type": "integer"
+          }
+        }
+      },
+      "BundleResult": {
+        "type": "object",
+        "required": [
+          "format",
+          "entries",
+          "created",
+          "replaced",
+          "unchanged",
+          "failed",
+          "skipped",
+          "files"
+        ],
+        "properties": {
+          "format": {
+            "enum": [
+              "zip",
+              "tar",
+              "tar.gz"
+            ]
+          },
+          "entries": {
+            "type": "integer",
+            "description": "every entry of the archive, folders included"
+          },
+          "created": {
+            "type": "integer"
+          },
+          "replaced": {
+            "type": "integer"
+          },
+          "unchanged": {
+            "type": "integer"
+          },
+          "failed": {
+            "type": "integer"
+          },
+          "skipped": {
+            "type": "integer"
+          },
+          "files": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/BundleFile"
+            }
+          }
+        }
       }
     },
     "parameters": {
@@ -6687,6 +7822,44 @@
         "description": "an ETag of an earlier answer: 304 without a body when the answer is the same",
         "schema": {
           "type": "string"
+        }
+      },
+      "Since": {
+        "name": "since",
+        "in": "query",
+        "required": false,
+        "description": "a sequence number: the changes after it (the previous answer's `next`; 0, the default, from the beginning), in decimal digits",
+        "schema": {
+          "type": "integer",
+          "minimum": 0,
+          "default": 0
+        },
+        "examples": {
+          "from-the-start": {
+            "value": 0
+          },
+          "long-poll": {
+            "value": 2
+          },
+          "bad-since": {
+            "value": "-1"
+          }
+        }
+      },
+      "Wait": {
+        "name": "wait",
+        "in": "query",
+        "required": false,
+        "description": "whole seconds to wait for a change when there is none after `since` (a long poll); cut to --max-changes-wait (30 by default); 0, the default, answers at once",
+        "schema": {
+          "type": "integer",
+          "minimum": 0,
+          "default": 0
+        },
+        "examples": {
+          "long-poll": {
+            "value": 1
+          }
         }
       }
     },

@@ -107,7 +107,7 @@ TEST(the_demo_package_stores_its_files_which_then_answer_queries)
     CHECK_INT(counter(r.json, "created"), 4);
     CHECK_INT(counter(r.json, "skipped"), 1);
     CHECK_INT(counter(r.json, "failed"), 0);
-    CHECK_ITEM(r.json, "Manifest.dsx", "skipped", "not-dson");
+    CHECK_ITEM(r.json, "Manifest.dsx", "skipped", "not-dson-extension");
     CHECK_ITEM(r.json, "Content/data/dsond/Demo/DemoFigure.dsf", "created", NULL);
     const json_t *figure = item_named(r.json, "Content/data/dsond/Demo/DemoFigure.dsf");
     CHECK_STR(api_json_str(figure, "path"), "/data/dsond/Demo/DemoFigure.dsf");
@@ -168,7 +168,7 @@ TEST(archives_by_real_tools_store_the_same_files)
         CHECK_STR(api_json_str(r.json, "format"), formats[i]);
         CHECK_MSG(counter(r.json, "created") == 3, "%s: %lld created", files[i],
                   counter(r.json, "created"));
-        CHECK_ITEM(r.json, "Content/Runtime/Textures/skin.jpg", "skipped", "not-dson");
+        CHECK_ITEM(r.json, "Content/Runtime/Textures/skin.jpg", "skipped", "not-dson-extension");
         if (strcmp(files[i], "links.zip") == 0)
             CHECK_ITEM(r.json, "Content/data/Bundle Co/Link.dsf", "skipped", "unsupported-entry");
         api_response_free(&r);

@@ -566,7 +566,7 @@ TEST(a_bundle_stores_each_file_alone_and_reports_each)
     CHECK_STR(code_of(answer, "Content/../evil.dsf"), "path-escape");
     CHECK_STR(code_of(answer, "Content/data/B/crc.dsf"), "corrupt-entry");
     CHECK_STR(status_of(answer, "Content/Runtime/skin.jpg"), "skipped");
-    CHECK_STR(code_of(answer, "Content/Runtime/skin.jpg"), "not-dson");
+    CHECK_STR(code_of(answer, "Content/Runtime/skin.jpg"), "not-dson-extension");
     CHECK_INT(json_integer_value(json_object_get(answer, "created")), 2);
     CHECK_INT(json_integer_value(json_object_get(answer, "failed")), 3);
     CHECK_INT(json_integer_value(json_object_get(answer, "skipped")), 2);
