@@ -1984,7 +1984,9 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     /* Configuration problems first, before anything is created on disk. */
     if (resolve_listen(config, &address, &ipv6, err) != 0)
         goto fail;
-    if (config->token == NULL && !config->allow_anonymous_writes && !is_loopback(&address)) {
+    /* Read-only, there is no write to guard. */
+    if (config->token == NULL && !config->allow_anonymous_writes && !config->read_only &&
+        !is_loopback(&address)) {
         err_set(err, ERR_INVALID, "insecure-listen",
                 "--listen %s is not a loopback address and no --token-file is set, so anyone "
                 "who can reach it could change the cache; give --token-file (or "
@@ -2006,8 +2008,16 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         err_nomem(err);
         goto fail;
     }
-    if (roots_open(config->content_roots, config->content_root_count, &server->roots, err) != 0)
+    /* Read-only, nothing is loaded from the roots (a load is a write): a
+     * replica need not mount them. */
+    if (roots_open(config->content_roots, config->read_only ? 0 : config->content_root_count,
+                   &server->roots, err) != 0)
         goto fail;
+    if (config->read_only && config->content_root_count > 0)
+        log_event("info", "content roots unused",
+                  json_pack("{s:s}", "detail",
+                            "a read-only dsond never loads from its content roots (that would "
+                            "write the cache); they are not opened"));
     server->writer_loader.roots = server->roots;
     server->writer_loader.limits = &config->limits;
     if (pthread_key_create(&server->reader_key, close_reader) != 0) {
