@@ -694,13 +694,16 @@ int config_load(struct config *config, int argc, char **argv)
         if (rc != 0)
             return rc;
     }
-    if (config->command == CONFIG_SERVE && config->token_file != NULL) {
+    if (config->command == CONFIG_SERVE && config->follow_url != NULL)
+        config->read_only = true;
+    /* A read-only server takes no write, so it has no use for a token: a
+     * replica started from an image that names a token file need not have
+     * one mounted. */
+    if (config->command == CONFIG_SERVE && config->token_file != NULL && !config->read_only) {
         int rc = read_token(config, token_from_env);
         if (rc != 0)
             return rc;
     }
-    if (config->command == CONFIG_SERVE && config->follow_url != NULL)
-        config->read_only = true;
     if (config->command == CONFIG_SNAPSHOT && config->follow_url == NULL) {
         const char *from = getenv("DSOND_FOLLOW");
         if (from == NULL || from[0] == '\0') {

@@ -35,8 +35,13 @@
 #                    out of the list stops dsond and names the call, so a
 #                    clean run means something
 #   k8s-manifests    deploy/k8s parses (python3-yaml) and has the probes,
-#                    security contexts, resources, emptyDir cache, read-only
-#                    content, init-container warm-up, preStop, PDB and HPA
+#                    security contexts, resources, emptyDir caches, preStop,
+#                    PDB and HPA; one writer (a single recreated pod whose
+#                    init container builds the cache with ingest --root from
+#                    the read-only content, with the token) and read
+#                    replicas (whose init container runs dsond snapshot from
+#                    the writer Service they follow, DSOND_FOLLOW), the
+#                    Services splitting reads and writes between them
 #   compose          deploy/compose.yaml parses and has the read-only content
 #                    bind, the named cache volume, the token secret, the warm-up
 #   openapi-yaml     schema/openapi.yaml is YAML whose data equals its JSON
@@ -540,87 +545,135 @@ def mounts(c):
 
 what = sys.argv[1]
 if what == "k8s":
-    docs = {}
-    import glob
+    import glob, os
+    docs = []
     for path in sorted(glob.glob("deploy/k8s/*.yaml")):
-        for d in load(path):
-            docs[d.get("kind")] = d
+        docs.extend(load(path))
+    def named(kind, name=None):
+        found = [d for d in docs if d.get("kind") == kind and
+                 (name is None or get(d, "metadata", "name") == name)]
+        return found[0] if found else {}
     for kind in ("Deployment", "Service", "ConfigMap", "PodDisruptionBudget",
                  "HorizontalPodAutoscaler", "Kustomization"):
-        need(kind in docs, "no " + kind)
-    dep = docs.get("Deployment") or {}
-    spec = get(dep, "spec", "template", "spec") or {}
-    labels = get(dep, "spec", "template", "metadata", "labels") or {}
-    need(get(dep, "spec", "selector", "matchLabels") and
-         all(labels.get(k) == v for k, v in get(dep, "spec", "selector", "matchLabels").items()),
-         "the selector matches the pod labels")
-    need(isinstance(spec.get("terminationGracePeriodSeconds"), int), "terminationGracePeriodSeconds")
-    need(get(spec, "securityContext", "runAsNonRoot") is True, "pod runAsNonRoot")
-    need(get(spec, "securityContext", "seccompProfile", "type") == "RuntimeDefault", "pod seccompProfile")
-    volumes = {v["name"]: v for v in spec.get("volumes") or []}
-    containers = spec.get("containers") or []
-    main = next((c for c in containers if c.get("name") == "dsond"), None)
-    need(main is not None, "a container named dsond")
-    main = main or {}
-    hardened(main, "dsond")
-    for probe, path in (("readinessProbe", "/readyz"), ("livenessProbe", "/healthz"),
-                        ("startupProbe", "/healthz")):
-        need(get(main, probe, "httpGet", "path") == path, "%s on %s" % (probe, path))
-    pre = get(main, "lifecycle", "preStop")
-    need(pre is not None and ("sleep" in pre or "sleep" in " ".join(get(pre, "exec", "command") or [])),
-         "a preStop sleep")
-    need(any(get(e, "configMapRef", "name") == get(docs.get("ConfigMap"), "metadata", "name")
-             for e in main.get("envFrom") or []), "env from the ConfigMap")
-    m = mounts(main)
-    cache = m.get("/var/lib/dsond")
-    need(cache is not None and "emptyDir" in volumes.get(cache["name"], {}), "the cache on an emptyDir")
-    content = m.get("/content")
-    need(content is not None and content.get("readOnly") is True, "content mounted read-only")
-    if content:
-        v = volumes.get(content["name"], {})
-        need(get(v, "persistentVolumeClaim", "readOnly") is not False, "content volume read-only")
-    need(any(m2.get("mountPath") == "/tmp" for m2 in main.get("volumeMounts") or []),
-         "a writable /tmp (the root file system is read-only)")
-    cm = get(docs.get("ConfigMap"), "data") or {}
+        need(any(d.get("kind") == kind for d in docs), "no " + kind)
+    cmap = named("ConfigMap")
+    cm = get(cmap, "data") or {}
     need(cm.get("DSOND_DB", "").startswith("/var/lib/dsond/"), "DSOND_DB in the cache volume")
-    need(cm.get("DSOND_CONTENT_ROOTS") == "/content", "DSOND_CONTENT_ROOTS=/content")
     need(cm.get("DSOND_LISTEN", "").startswith("0.0.0.0:"), "DSOND_LISTEN on all addresses")
-    need("DSOND_TOKEN_FILE" in cm or cm.get("DSOND_ALLOW_ANONYMOUS_WRITES") == "true",
-         "a token file (non-loopback listening needs one)")
-    if "DSOND_TOKEN_FILE" in cm:
-        token_dir = cm["DSOND_TOKEN_FILE"].rsplit("/", 1)[0]
-        need(token_dir in m and "secret" in volumes.get(m[token_dir]["name"], {}),
-             "the token file comes from a secret mounted at " + token_dir)
-    port = next((p for p in main.get("ports") or [] if p.get("name") == "http"), {})
-    need(str(port.get("containerPort")) == cm.get("DSOND_LISTEN", ":").split(":")[-1],
-         "containerPort matches DSOND_LISTEN")
-    # Every replica warms its own cache from the content volume.
-    inits = spec.get("initContainers") or []
-    warm = [c for c in inits if "ingest" in " ".join((c.get("command") or []) + (c.get("args") or []))]
-    need(len(warm) == 1, "an init container running dsond ingest")
-    for c in warm:
+    # One writer (builds the cache, takes the writes) and the read replicas
+    # (start from its snapshot, follow its change feed).
+    writer, replicas = named("Deployment", "dsond-writer"), named("Deployment", "dsond")
+    need(writer, "a Deployment dsond-writer (the writer)")
+    need(replicas, "a Deployment dsond (the read replicas)")
+
+    def pod_checks(dep, what):
+        spec = get(dep, "spec", "template", "spec") or {}
+        labels = get(dep, "spec", "template", "metadata", "labels") or {}
+        selector = get(dep, "spec", "selector", "matchLabels") or {}
+        need(selector and all(labels.get(k) == v for k, v in selector.items()),
+             what + ": the selector matches the pod labels")
+        need(isinstance(spec.get("terminationGracePeriodSeconds"), int), what + ": terminationGracePeriodSeconds")
+        need(get(spec, "securityContext", "runAsNonRoot") is True, what + ": pod runAsNonRoot")
+        need(get(spec, "securityContext", "seccompProfile", "type") == "RuntimeDefault", what + ": pod seccompProfile")
+        volumes = {v["name"]: v for v in spec.get("volumes") or []}
+        main = next((c for c in spec.get("containers") or [] if c.get("name") == "dsond"), None)
+        need(main is not None, what + ": a container named dsond")
+        main = main or {}
+        hardened(main, what + " dsond")
+        for probe, path in (("readinessProbe", "/readyz"), ("livenessProbe", "/healthz"),
+                            ("startupProbe", "/healthz")):
+            need(get(main, probe, "httpGet", "path") == path, "%s: %s on %s" % (what, probe, path))
+        pre = get(main, "lifecycle", "preStop")
+        need(pre is not None and ("sleep" in pre or "sleep" in " ".join(get(pre, "exec", "command") or [])),
+             what + ": a preStop sleep")
+        need(any(get(e, "configMapRef", "name") == get(cmap, "metadata", "name")
+                 for e in main.get("envFrom") or []), what + ": env from the ConfigMap")
+        m = mounts(main)
+        cache = m.get("/var/lib/dsond")
+        need(cache is not None and "emptyDir" in volumes.get(cache["name"], {}), what + ": the cache on an emptyDir")
+        need("/tmp" in m, what + ": a writable /tmp (the root file system is read-only)")
+        port = next((p for p in main.get("ports") or [] if p.get("name") == "http"), {})
+        need(str(port.get("containerPort")) == cm.get("DSOND_LISTEN", ":").split(":")[-1],
+             what + ": containerPort matches DSOND_LISTEN")
+        env = {e.get("name"): e.get("value") for e in main.get("env") or []}
+        inits = spec.get("initContainers") or []
+        for c in inits:
+            hardened(c, what + " " + c.get("name", "init"))
+            need(mounts(c).get("/var/lib/dsond", {}).get("name") == (cache or {}).get("name"),
+                 what + ": the init container shares the cache volume")
+        return spec, volumes, main, m, env, inits, port, labels
+
+    w_spec, w_volumes, w_main, w_mounts, w_env, w_inits, w_port, w_labels = pod_checks(writer, "writer")
+    r_spec, r_volumes, r_main, r_mounts, r_env, r_inits, r_port, r_labels = pod_checks(replicas, "replicas")
+    need(get(writer, "spec", "replicas") == 1, "writer: exactly one replica")
+    need(get(writer, "spec", "strategy", "type") == "Recreate", "writer: recreated, never two at once")
+    need("replicas" not in (replicas.get("spec") or {}), "replicas: no replicas count (the HPA owns it)")
+    # The writer builds its cache offline from the content, then serves writes.
+    build = [c for c in w_inits if "ingest" in " ".join((c.get("command") or []) + (c.get("args") or []))]
+    need(len(build) == 1, "writer: an init container running dsond ingest")
+    for c in build:
         text = " ".join((c.get("command") or []) + (c.get("args") or []))
-        need("--root /content" in text and "/var/lib/dsond/" in text, "ingest --root /content into the cache")
-        hardened(c, c.get("name", "init"))
-        mi = mounts(c)
-        need(mi.get("/var/lib/dsond", {}).get("name") == (cache or {}).get("name"), "init shares the cache volume")
-        need(mi.get("/content", {}).get("readOnly") is True, "init mounts content read-only")
-    svc = docs.get("Service") or {}
-    need(get(svc, "spec", "selector") == get(dep, "spec", "selector", "matchLabels"), "the Service selects the pods")
-    need(any(p.get("targetPort") in ("http", port.get("containerPort")) for p in get(svc, "spec", "ports") or []),
-         "the Service targets the http port")
-    pdb = docs.get("PodDisruptionBudget") or {}
+        need("--root /content" in text and "/var/lib/dsond/" in text, "writer: ingest --root /content into the cache")
+        need(mounts(c).get("/content", {}).get("readOnly") is True, "writer: init mounts content read-only")
+    content = w_mounts.get("/content")
+    need(content is not None and content.get("readOnly") is True, "writer: content mounted read-only")
+    if content:
+        need(get(w_volumes.get(content["name"], {}), "persistentVolumeClaim", "readOnly") is not False,
+             "writer: content volume read-only")
+    need(w_env.get("DSOND_CONTENT_ROOTS") == "/content", "writer: DSOND_CONTENT_ROOTS=/content")
+    need("DSOND_FOLLOW" not in w_env and "--follow" not in " ".join(w_main.get("args") or []) and
+         "--read-only" not in " ".join(w_main.get("args") or []), "writer: neither --follow nor --read-only")
+    token = w_env.get("DSOND_TOKEN_FILE") or cm.get("DSOND_TOKEN_FILE")
+    need(token is not None or cm.get("DSOND_ALLOW_ANONYMOUS_WRITES") == "true",
+         "writer: a token file (non-loopback listening needs one)")
+    if token:
+        token_dir = token.rsplit("/", 1)[0]
+        need(token_dir in w_mounts and "secret" in w_volumes.get(w_mounts[token_dir]["name"], {}),
+             "writer: the token file comes from a secret mounted at " + token_dir)
+    # The replicas start from the writer's snapshot and follow it.
+    w_service = named("Service", "dsond-writer")
+    need(w_service, "a Service dsond-writer")
+    w_service_port = next((p.get("port") for p in get(w_service, "spec", "ports") or []), None)
+    follow = r_env.get("DSOND_FOLLOW")
+    need(follow is not None, "replicas: DSOND_FOLLOW names the writer")
+    if follow:
+        import re
+        match = re.match(r"^http://([^:/]+)(?::(\d+))?/?$", follow)
+        need(match is not None and match.group(1) == get(w_service, "metadata", "name") and
+             int(match.group(2) or 80) == w_service_port,
+             "replicas: DSOND_FOLLOW (%s) is the writer Service's name and port" % follow)
+    fetch = [c for c in r_inits if "snapshot" in " ".join((c.get("command") or []) + (c.get("args") or []))]
+    need(len(fetch) == 1, "replicas: an init container running dsond snapshot")
+    for c in fetch:
+        text = " ".join((c.get("command") or []) + (c.get("args") or []))
+        c_env = {e.get("name"): e.get("value") for e in c.get("env") or []}
+        need("/var/lib/dsond/" in text or cm.get("DSOND_DB", "").startswith("/var/lib/dsond/"),
+             "replicas: the snapshot goes into the cache volume")
+        need(c_env.get("DSOND_FOLLOW") == follow or ("--from " + str(follow)) in text,
+             "replicas: the snapshot comes from the writer they follow")
+    need("/content" not in r_mounts, "replicas: no content volume (read-only: nothing is loaded)")
+    # Services: reads to the replicas, writes to the writer.
+    svc = named("Service", "dsond")
+    need(get(svc, "spec", "selector") == get(replicas, "spec", "selector", "matchLabels"),
+         "the Service dsond selects the replicas")
+    need(get(w_service, "spec", "selector") == get(writer, "spec", "selector", "matchLabels"),
+         "the Service dsond-writer selects the writer")
+    for service, labels, port in ((svc, r_labels, r_port), (w_service, w_labels, w_port)):
+        need(any(p.get("targetPort") in ("http", port.get("containerPort")) for p in get(service, "spec", "ports") or []),
+             get(service, "metadata", "name", ) + ": targets the http port")
+    need(not all(w_labels.get(k) == v for k, v in (get(svc, "spec", "selector") or {}).items()),
+         "the Service dsond does not send reads to the writer")
+    pdb = named("PodDisruptionBudget")
     need(pdb.get("apiVersion") == "policy/v1", "PDB policy/v1")
-    need(get(pdb, "spec", "selector", "matchLabels") == get(dep, "spec", "selector", "matchLabels"), "the PDB selects the pods")
+    need(get(pdb, "spec", "selector", "matchLabels") == get(replicas, "spec", "selector", "matchLabels"),
+         "the PDB selects the replicas")
     need(get(pdb, "spec", "minAvailable") is not None or get(pdb, "spec", "maxUnavailable") is not None, "PDB bound")
-    hpa = docs.get("HorizontalPodAutoscaler") or {}
+    hpa = named("HorizontalPodAutoscaler")
     need(hpa.get("apiVersion") == "autoscaling/v2", "HPA autoscaling/v2")
-    need(get(hpa, "spec", "scaleTargetRef", "name") == get(dep, "metadata", "name"), "the HPA scales the Deployment")
+    need(get(hpa, "spec", "scaleTargetRef", "name") == get(replicas, "metadata", "name"), "the HPA scales the replicas")
     need(any(get(x, "resource", "name") == "cpu" for x in get(hpa, "spec", "metrics") or []), "the HPA scales on CPU")
     need((get(hpa, "spec", "minReplicas") or 1) >= 2, "at least 2 replicas (the PDB keeps 1)")
-    need("replicas" not in (dep.get("spec") or {}), "no replicas in the Deployment (the HPA owns it)")
-    kust = docs.get("Kustomization") or {}
-    import os
+    kust = named("Kustomization")
     need(sorted(kust.get("resources") or []) ==
          sorted(os.path.basename(p) for p in glob.glob("deploy/k8s/*.yaml") if not p.endswith("kustomization.yaml")),
          "kustomization lists every manifest")

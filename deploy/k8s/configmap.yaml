@@ -1,5 +1,6 @@
-# Settings of every dsond replica (envFrom in deployment.yaml). Every
-# variable is listed by `dsond --help`.
+# Settings of every dsond pod, the writer's (writer.yaml) and the read
+# replicas' (deployment.yaml), which take it with envFrom; what only one of
+# them uses is in its own `env`. Every variable is listed by `dsond --help`.
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -9,8 +10,6 @@ metadata:
 data:
   DSOND_LISTEN: "0.0.0.0:8080"
   DSOND_DB: /var/lib/dsond/dsond.sqlite
-  DSOND_CONTENT_ROOTS: /content
-  DSOND_TOKEN_FILE: /run/secrets/dsond/token
   # Threads are one per CPU the node has unless set: match the CPU limit.
   DSOND_THREADS: "4"
   DSOND_MAX_CONNECTIONS: "1024"
@@ -29,3 +28,11 @@ data:
   # requests get DSOND_DRAIN_SECONDS. terminationGracePeriodSeconds covers both.
   DSOND_DRAIN_DELAY: "0"
   DSOND_DRAIN_SECONDS: "20"
+  # Replicas long-poll the writer's change feed; a snapshot is fetched at
+  # most every DSOND_FOLLOW_INTERVAL seconds however often the writer changes.
+  DSOND_MAX_CHANGES_WAIT: "30"
+  DSOND_MAX_CHANGE_WAITERS: "256"
+  DSOND_FOLLOW_INTERVAL: "5"
+  # Each snapshot being made is a temporary copy of the cache beside it.
+  DSOND_MAX_SNAPSHOTS: "2"
+  DSOND_MAX_SNAPSHOT_BYTES: 16G

@@ -1,24 +1,31 @@
-# dsond replicas. Each pod warms its own SQLite cache (an emptyDir) from the
-# shared read-only content volume in an init container, then serves; no
-# state is shared between pods, so any number of them can run. Uploads and
-# scans through the API change only the pod that receives them: keep the
-# content volume the source of truth (see the README, Deployment).
+# The read replicas. Each starts from the writer's snapshot (the init
+# container's `dsond snapshot`, retried by the kubelet until the writer
+# answers) and then follows the writer's change feed (DSOND_FOLLOW): when
+# the writer has changed, the replica fetches a new snapshot and swaps it
+# in, whole. It serves its copy read-only (--read-only is implied): writes
+# are 405 read-only, there is nothing to scan and no content volume to
+# mount, and no token is needed, since nothing can be written. Replicas
+# share nothing with each other, so any number of them can run behind the
+# `dsond` Service; the autoscaler owns the count. See the README, "Read
+# replicas".
 #
-# Needs: the image (deploy/Dockerfile), a ReadOnlyMany claim `dsond-content`
-# holding a DAZ content directory, and the token secret:
-#   kubectl create secret generic dsond-token --from-file=token=./dsond_token
+# Needs: the image (deploy/Dockerfile) and the writer (writer.yaml, with
+# the dsond-content claim and the dsond-token secret:
+#   kubectl create secret generic dsond-token --from-file=token=./dsond_token).
 apiVersion: apps/v1
 kind: Deployment
 metadata:
   name: dsond
   labels:
     app.kubernetes.io/name: dsond
+    app.kubernetes.io/component: replica
 spec:
   # No `replicas`: the HorizontalPodAutoscaler (hpa.yaml) owns the count.
   revisionHistoryLimit: 5
   selector:
     matchLabels:
       app.kubernetes.io/name: dsond
+      app.kubernetes.io/component: replica
   strategy:
     type: RollingUpdate
     rollingUpdate:
@@ -28,6 +35,7 @@ spec:
     metadata:
       labels:
         app.kubernetes.io/name: dsond
+        app.kubernetes.io/component: replica
       annotations:
         prometheus.io/scrape: "true"
         prometheus.io/port: "8080"
@@ -52,26 +60,28 @@ spec:
           labelSelector:
             matchLabels:
               app.kubernetes.io/name: dsond
+              app.kubernetes.io/component: replica
       initContainers:
-        # Exit status 1 means some files failed to ingest (listed in the
-        # report on stdout): the pod still starts; anything else stops it.
-        - name: warm-cache
+        # The writer's GET /v1/snapshot into the cache file, checked and
+        # renamed into place; a failure (the writer not up yet) exits 1 and
+        # the kubelet runs it again.
+        - name: fetch-snapshot
           image: dsond:0.1.0
           imagePullPolicy: IfNotPresent
-          command:
-            - /bin/sh
-            - -c
-            - /usr/local/bin/dsond ingest --root /content --db /var/lib/dsond/dsond.sqlite || [ $? -eq 1 ]
+          command: ["/usr/local/bin/dsond", "snapshot", "--db", "/var/lib/dsond/dsond.sqlite"]
           envFrom:
             - configMapRef:
                 name: dsond
+          env:
+            - name: DSOND_FOLLOW
+              value: http://dsond-writer
           resources:
             requests:
-              cpu: 250m
-              memory: 256Mi
+              cpu: 100m
+              memory: 64Mi
             limits:
-              cpu: "2"
-              memory: 1Gi
+              cpu: "1"
+              memory: 256Mi
           securityContext:
             runAsNonRoot: true
             runAsUser: 10001
@@ -86,9 +96,6 @@ spec:
           volumeMounts:
             - name: cache
               mountPath: /var/lib/dsond
-            - name: content
-              mountPath: /content
-              readOnly: true
             - name: tmp
               mountPath: /tmp
       containers:
@@ -103,6 +110,10 @@ spec:
           envFrom:
             - configMapRef:
                 name: dsond
+          env:
+            # Follow the writer (implies --read-only).
+            - name: DSOND_FOLLOW
+              value: http://dsond-writer
           startupProbe:
             httpGet:
               path: /healthz
@@ -149,27 +160,15 @@ spec:
           volumeMounts:
             - name: cache
               mountPath: /var/lib/dsond
-            - name: content
-              mountPath: /content
-              readOnly: true
             - name: tmp
               mountPath: /tmp
-            - name: token
-              mountPath: /run/secrets/dsond
-              readOnly: true
       volumes:
+        # The cache and, while a new snapshot downloads, the next one:
+        # two caches' worth.
         - name: cache
           emptyDir:
-            sizeLimit: 4Gi
+            sizeLimit: 8Gi
         - name: tmp
           emptyDir:
             medium: Memory
             sizeLimit: 64Mi
-        - name: content
-          persistentVolumeClaim:
-            claimName: dsond-content
-            readOnly: true
-        - name: token
-          secret:
-            secretName: dsond-token
-            defaultMode: 0440

@@ -1,12 +1,14 @@
-# Transform queries are CPU-bound; replicas are independent, so CPU is the
-# scaling signal. A new pod serves once its init container has warmed its
-# cache from the content volume, so scale-up lags by that time.
+# Transform queries are CPU-bound; read replicas are independent, so CPU is
+# the scaling signal. A new replica serves once its init container has
+# fetched the writer's snapshot, so scale-up lags by that download (about
+# the cache's size at the cluster's network speed), not by an ingest.
 apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler
 metadata:
   name: dsond
   labels:
     app.kubernetes.io/name: dsond
+    app.kubernetes.io/component: replica
 spec:
   scaleTargetRef:
     apiVersion: apps/v1

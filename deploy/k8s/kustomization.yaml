@@ -5,7 +5,9 @@ kind: Kustomization
 resources:
   - configmap.yaml
   - deployment.yaml
+  - writer.yaml
   - service.yaml
+  - service-writer.yaml
   - pdb.yaml
   - hpa.yaml
 images:

@@ -391,12 +391,13 @@ TEST(read_only_serves_a_cache_it_never_writes)
     CHECK_STR(file_digest(db, &mtime_after), before);
     CHECK_MSG(mtime_after == mtime_before, "the cache file was written");
 
-    /* No write to guard: any address without a token, and content roots
-     * that are not there (a replica does not mount them) are not opened. */
+    /* No write to guard: any address without a token, a token file that is
+     * not there and content roots that are not (a replica mounts neither)
+     * are not read. */
     char nowhere[340];
     snprintf(nowhere, sizeof nowhere, "%s/no-such-root", dir);
     const char *const open_args[] = {"--read-only", "--listen", "0.0.0.0:0", "--content-root",
-                                     nowhere, NULL};
+                                     nowhere, "--token-file", nowhere, NULL};
     if (start_on(&s, dir, db, open_args) == 0) {
         paths = file_paths(&s);
         CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n/data/dsond/Demo/Morphs/DemoMorphs.dsf\n");
