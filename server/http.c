@@ -476,6 +476,9 @@ static void *waker_main(void *argument)
 {
     struct http_server *server = argument;
     double last_watch = 0;
+    /* The baseline, so that a write between a first poll's read and the
+     * first look counts. */
+    outside_change(server);
     pthread_mutex_lock(&server->park_lock);
     while (!server->park_closed) {
         double now = monotonic_seconds(), next = now + HTTP_WATCH_SECONDS;
@@ -2286,8 +2289,13 @@ int http_swap_cache(struct http_server *server, const char *new_path, struct err
         return err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot rename %s over %s: %s",
                        new_path, server->config->db_path, strerror(errno));
     }
-    /* The connection follows the file through the rename (it is the same
-     * inode), so it serves as the writer's from here. */
+    /* Reopened under the served name (SQLite keeps the name a connection
+     * was opened with); the checked connection stands in if that fails. */
+    struct cache *reopened = NULL;
+    if (cache_open_read_only(server->config->db_path, &reopened, NULL) == 0) {
+        cache_close(replacement);
+        replacement = reopened;
+    }
     cache_close(server->writer);
     server->writer = replacement;
     server->data_version_known = false;
