@@ -18,6 +18,15 @@
  * overflow beyond --max-connections, are conns.c's; what they need from
  * libmicrohttpd (a start and an end per connection, the request line) is
  * wired here.
+ *
+ * And so does waiting. libmicrohttpd serves every connection of a worker
+ * thread from that thread, so a handler that waited (a long poll of the
+ * change feed, a snapshot being copied) would stall all of them: such a
+ * request is parked instead (api_reply_park), its connection suspended
+ * (MHD_ALLOW_SUSPEND_RESUME), and one waker thread resumes it at its
+ * deadline or at a change, when its handler runs again. A read-only server
+ * following a writer swaps its cache file under running requests: each
+ * request stays on the file it started on (refresh_reader, active[]).
  */
 #include "http.h"
 
