@@ -264,13 +264,11 @@ static json_t *ingest_entry(const struct archive *archive, size_t index, const s
 out:
     if (rc == 0) {
         item = ingested_item(name, answer);
-        *status_out = json_string_value(json_object_get(answer, "status"));
-        if (*status_out == NULL)
-            *status_out = "unchanged";
-        /* The string lives in `answer`, which the item shares. */
-        *status_out = strcmp(*status_out, "created") == 0    ? "created"
-                      : strcmp(*status_out, "replaced") == 0 ? "replaced"
-                                                             : "unchanged";
+        /* A name of our own: the answer's string goes with the answer. */
+        const char *said = json_string_value(json_object_get(answer, "status"));
+        *status_out = said != NULL && strcmp(said, "created") == 0    ? "created"
+                      : said != NULL && strcmp(said, "replaced") == 0 ? "replaced"
+                                                                      : "unchanged";
     } else {
         item = problem_item(name, plan->path, "failed", &e);
         *status_out = "failed";
