@@ -10,14 +10,22 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 
 #include "limits.h"
+#include "reserve.h"
 #include "schema_sql.h"
+#include "stop.h"
 #include "uri.h"
 
 /* "DSND" in the database header, so that tools can tell what the file is. */
 #define CACHE_APPLICATION_ID 0x44534e44
 #define CACHE_BUSY_TIMEOUT_MS 5000
+/* SQLite virtual-machine steps between two looks at the stop flag: a
+ * relaxed atomic load every thousand steps costs nothing measurable. */
+#define CACHE_STOP_STRIDE 1000
+/* WAL pages after which a commit checkpoints: SQLite's own default. */
+#define CACHE_WAL_CHECKPOINT_PAGES 1000
 
 enum statement_id {
     ST_FILE_BY_KEY,
@@ -69,6 +77,19 @@ enum statement_id {
     ST_CHANGES_AFTER,
     ST_CHANGES_BOUNDS,
     ST_ROOT_FILES,
+    ST_INSTANCE_GET,
+    ST_INSTANCE_LIST,
+    ST_INSTANCE_CHILDREN,
+    ST_SEARCH_NODES_NAME,
+    ST_SEARCH_NODES_LABEL,
+    ST_SEARCH_NODES_TYPE,
+    ST_SEARCH_NODES_FILE,
+    ST_SEARCH_INSTANCES_NAME,
+    ST_SEARCH_INSTANCES_LABEL,
+    ST_SEARCH_INSTANCES_TYPE,
+    ST_SEARCH_INSTANCES_FILE,
+    ST_FILE_LIST_TYPE,
+    ST_FILE_LIST_SINCE,
     ST_COUNT
 };
 
@@ -76,6 +97,53 @@ enum statement_id {
     "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
     "asset_type, node_count, generation, ingested_at, modifier_count, formula_count, "  \
     "stale"
+
+/* What read_instance_item reads, in order. */
+#define INSTANCE_COLUMNS                                                                 \
+    "instance_id, name, label, url, url_path, url_key, url_id, parent, parent_id, "      \
+    "parent_in_place, conform_target, rotation_order, inherits_scale, preview, channels, " \
+    "type"
+
+/* What read_hit_item reads, in order: a definition or an instance found by
+ * a search or listed with its file; the last column is what the search's
+ * order is by (its keyset cursor continues after it). */
+#define NODE_HIT_COLUMNS                                                                 \
+    "0, n.file_id, f.path, n.node_id, n.ordinal, n.name, n.label, n.type, n.parent, "    \
+    "NULL, NULL, NULL, NULL, NULL"
+#define INSTANCE_HIT_COLUMNS                                                             \
+    "1, i.file_id, f.path, i.instance_id, i.ordinal, i.name, i.label, i.type, i.parent, " \
+    "i.url, i.url_path, i.url_key, i.url_id, i.parent_id"
+#define INSTANCE_HIT_SELECT                                                              \
+    "SELECT " INSTANCE_HIT_COLUMNS ", NULL FROM instances i "                            \
+    "JOIN files f ON f.file_id = i.file_id "
+
+/*
+ * Searches. ?1..?2 is the range of the column the search walks (SORT, whose
+ * index leads with it); ?3..?10 are the ranges of name, label, type and
+ * file path key (NULL: no such filter), checked on each row the walk
+ * meets; ?11..?13 the keyset (SORT, file_id, ordinal) of the previous
+ * page's last row; ?14 the page size. An exact match is the range [v, v],
+ * a prefix [p, p + 0xff]: no UTF-8 text has that byte, so the range holds
+ * exactly the texts that start with p, and it is one index range.
+ */
+#define SEARCH_FILTERS(T)                                                                \
+    "(?3 IS NULL OR " T ".name BETWEEN ?3 AND ?4) "                                      \
+    "AND (?5 IS NULL OR " T ".label COLLATE NOCASE BETWEEN ?5 AND ?6) "                  \
+    "AND (?7 IS NULL OR " T ".type BETWEEN ?7 AND ?8) "                                  \
+    "AND (?9 IS NULL OR f.path_key BETWEEN ?9 AND ?10) "
+#define SEARCH_BY_COLUMN(COLUMNS, TABLE, T, SORT)                                        \
+    "SELECT " COLUMNS ", " SORT " FROM " TABLE " JOIN files f ON f.file_id = " T         \
+    ".file_id WHERE " SORT " BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T) "AND (" SORT ", " \
+    T ".file_id, " T ".ordinal) > (?11, ?12, ?13) ORDER BY " SORT ", " T ".file_id, " T  \
+    ".ordinal LIMIT ?14"
+#define SEARCH_NODES(SORT) SEARCH_BY_COLUMN(NODE_HIT_COLUMNS, "nodes n", "n", SORT)
+#define SEARCH_INSTANCES(SORT) SEARCH_BY_COLUMN(INSTANCE_HIT_COLUMNS, "instances i", "i", SORT)
+/* By file: files in path order, each one's entries in file order. */
+#define SEARCH_BY_FILE(COLUMNS, TABLE, T)                                                \
+    "SELECT " COLUMNS ", f.path_key FROM files f JOIN " TABLE " ON " T                   \
+    ".file_id = f.file_id WHERE f.path_key BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T)     \
+    "AND (f.path_key, " T ".ordinal) > (?11, ?13) ORDER BY f.path_key, " T ".ordinal "   \
+    "LIMIT ?14"
 
 /* What read_modifier_row reads, in order. */
 #define MODIFIER_SELECT                                                                  \
@@ -194,13 +262,12 @@ static const char *const statement_sql[ST_COUNT] = {
                               "ORDER BY ordinal",
     [ST_INSTANCE_INSERT] = "INSERT INTO instances (file_id, instance_id, ordinal, name, label, url, "
                            "url_path, url_key, url_id, parent, parent_id, parent_in_place, "
-                           "conform_target, rotation_order, inherits_scale, preview, channels) "
+                           "conform_target, rotation_order, inherits_scale, preview, channels, "
+                           "type) "
                            "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
-                           "?15, ?16, ?17)",
+                           "?15, ?16, ?17, ?18)",
     [ST_INSTANCES_DELETE] = "DELETE FROM instances WHERE file_id = ?1",
-    [ST_INSTANCES_OF_FILE] = "SELECT instance_id, name, label, url, url_path, url_key, url_id, "
-                             "parent, parent_id, parent_in_place, conform_target, rotation_order, "
-                             "inherits_scale, preview, channels FROM instances WHERE file_id = ?1 "
+    [ST_INSTANCES_OF_FILE] = "SELECT " INSTANCE_COLUMNS " FROM instances WHERE file_id = ?1 "
                              "ORDER BY ordinal",
     [ST_INSTANCE_EXISTS] = "SELECT 1 FROM instances WHERE file_id = ?1 AND instance_id = ?2",
     [ST_MODIFIER_INSERT] = "INSERT INTO modifier_instances (file_id, instance_id, ordinal, url, "
@@ -229,7 +296,10 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_FORMULAS_BY_OUTPUT] = "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, "
                               "NULL, NULL, fo.program FROM formulas fo "
                               "JOIN files f ON f.file_id = fo.file_id WHERE fo.output_key = ?1 "
-                              "ORDER BY f.path_key, fo.ordinal",
+                              /* The index's own order (its key ends in the primary key), so
+                               * that SQLite sorts nothing: cache_formulas_by_output_key puts
+                               * the files in path order itself. */
+                              "ORDER BY fo.file_id, fo.ordinal",
     [ST_FORMULAS_OF_OWNER] = FORMULA_SELECT "WHERE fo.file_id = ?1 AND fo.owner_kind = ?2 "
                                             "AND fo.owner_id = ?3 ORDER BY fo.ordinal",
     [ST_CHANGE_INSERT] = "INSERT INTO changes (kind, path, sha256, generation, at) "
@@ -244,6 +314,28 @@ static const char *const statement_sql[ST_COUNT] = {
                           "(SELECT value FROM cache_meta WHERE key = 'cache_id')",
     [ST_ROOT_FILES] = "SELECT path_key, host_path FROM files WHERE origin = 'root' "
                       "ORDER BY path_key",
+    [ST_INSTANCE_GET] = "SELECT " INSTANCE_COLUMNS " FROM instances "
+                        "WHERE file_id = ?1 AND instance_id = ?2",
+    [ST_INSTANCE_LIST] = INSTANCE_HIT_SELECT "WHERE i.file_id = ?1 AND i.ordinal > ?2 "
+                                             "ORDER BY i.ordinal LIMIT ?3",
+    [ST_INSTANCE_CHILDREN] = INSTANCE_HIT_SELECT "WHERE i.file_id = ?1 AND i.parent_id = ?2 "
+                                                 "ORDER BY i.ordinal",
+    [ST_SEARCH_NODES_NAME] = SEARCH_NODES("n.name"),
+    [ST_SEARCH_NODES_LABEL] = SEARCH_NODES("n.label COLLATE NOCASE"),
+    [ST_SEARCH_NODES_TYPE] = SEARCH_NODES("n.type"),
+    [ST_SEARCH_NODES_FILE] = SEARCH_BY_FILE(NODE_HIT_COLUMNS, "nodes n", "n"),
+    [ST_SEARCH_INSTANCES_NAME] = SEARCH_INSTANCES("i.name"),
+    [ST_SEARCH_INSTANCES_LABEL] = SEARCH_INSTANCES("i.label COLLATE NOCASE"),
+    [ST_SEARCH_INSTANCES_TYPE] = SEARCH_INSTANCES("i.type"),
+    [ST_SEARCH_INSTANCES_FILE] = SEARCH_BY_FILE(INSTANCE_HIT_COLUMNS, "instances i", "i"),
+    /* By type, the type's index gives the path order; since alone, the
+     * time index finds the few files written lately and they are sorted
+     * (walking every path to find them would read the whole table). */
+    [ST_FILE_LIST_TYPE] = "SELECT " FILE_COLUMNS " FROM files WHERE asset_type = ?2 "
+                          "AND path_key > ?1 AND (?3 IS NULL OR ingested_at >= ?3) "
+                          "ORDER BY path_key LIMIT ?4",
+    [ST_FILE_LIST_SINCE] = "SELECT " FILE_COLUMNS " FROM files INDEXED BY files_by_ingested "
+                           "WHERE ingested_at >= ?3 AND path_key > ?1 ORDER BY path_key LIMIT ?4",
 };
 
 struct cache {
@@ -257,10 +349,41 @@ struct cache {
     bool reading; /* inside cache_read_begin */
     bool read_only; /* opened by cache_open_read_only */
     size_t change_log_max; /* change-feed rows kept (cache_set_change_log) */
+    bool writing; /* inside a write transaction of cache_store or cache_delete_file */
+    struct reserve *reserve; /* told when the disk is full; NULL for none */
 };
+
+/* Whether `rc` (from `cache`) means that the disk is full: SQLITE_FULL, or
+ * an I/O error whose system error is one of running out of room (a quota,
+ * or the process's file-size limit, which writes meet as EFBIG). */
+static bool out_of_space(struct cache *cache, int rc)
+{
+    if ((rc & 0xff) == SQLITE_FULL)
+        return true;
+    if ((rc & 0xff) != SQLITE_IOERR || cache == NULL || cache->db == NULL)
+        return false;
+    int code = sqlite3_system_errno(cache->db);
+    return code == ENOSPC || code == EDQUOT || code == EFBIG;
+}
 
 static int sqlite_error(struct cache *cache, int rc, struct err *err, const char *doing)
 {
+    /* Interrupted by the progress handler, or told by the busy handler to
+     * stop waiting: the process is stopping, and this is why. */
+    if (stop_requested() && ((rc & 0xff) == SQLITE_INTERRUPT || (rc & 0xff) == SQLITE_BUSY))
+        return stop_check(err);
+    if (out_of_space(cache, rc)) {
+        char why[200];
+        snprintf(why, sizeof why, "SQLite: %s while %s",
+                 cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
+                                                    : sqlite3_errstr(rc),
+                 doing);
+        reserve_note_full(cache != NULL ? cache->reserve : NULL, why);
+        return err_set(err, ERR_NO_SPACE, "insufficient-storage",
+                       "the disk under the cache is full (%s); nothing of this request was "
+                       "stored: DELETE files or free space on the disk, then retry",
+                       why);
+    }
     if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED)
         return err_set(err, ERR_UNAVAILABLE, "cache-busy",
                        "the cache stayed locked while %s; retry", doing);
@@ -374,6 +497,78 @@ out:
     return rc;
 }
 
+/*
+ * After a write found the disk full: the reserve is given back so that the
+ * checkpoint can move what the WAL holds into the database, which lets the
+ * next write start the WAL over (in the room the failed one took, too), and
+ * the reserve is taken again if the disk has room for it. Without this,
+ * committed pages the database could not take in would stay in the WAL,
+ * every later write would have to grow it, and nothing, deletes included,
+ * could be written again.
+ */
+static void make_room(struct cache *cache)
+{
+    if (!reserve_release(cache->reserve))
+        return;
+    /* Best effort: a reader may hold the WAL; the next checkpoint goes on.
+     * RESTART, not TRUNCATE: the WAL file stays the size it is, so that the
+     * next write reuses it from its start instead of growing it again. */
+    sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
+    reserve_refill(cache->reserve);
+}
+
+/* SQLite's automatic checkpoint (sqlite3_wal_autocheckpoint's, at as many
+ * pages), except that a checkpoint that finds the disk full is not ignored:
+ * it makes room as a failed write does. */
+static int on_wal_commit(void *context, sqlite3 *db, const char *name, int pages)
+{
+    struct cache *cache = context;
+    if (pages < CACHE_WAL_CHECKPOINT_PAGES)
+        return SQLITE_OK;
+    int rc = sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, NULL, NULL);
+    if (out_of_space(cache, rc)) {
+        reserve_note_full(cache->reserve, "the database could not take in its write-ahead log");
+        make_room(cache);
+    }
+    /* The commit has happened whatever the checkpoint did. */
+    return SQLITE_OK;
+}
+
+/* Gives up a statement once the process is stopping, but only inside a
+ * transaction of dsond's own (a write not yet committed, a read snapshot):
+ * what runs outside one, such as the reads that answer a committed ingest,
+ * must finish. */
+static int on_progress(void *context)
+{
+    const struct cache *cache = context;
+    return (cache->writing || cache->reading) && stop_requested();
+}
+
+/* sqlite3_busy_timeout's waits (its delays, up to CACHE_BUSY_TIMEOUT_MS in
+ * all), except that a stop ends the wait: a write queued behind another
+ * writer is then answered at once. */
+static int on_busy(void *context, int attempt)
+{
+    static const int delays_ms[] = {1, 2, 5, 10, 15, 20, 25, 25, 25, 50, 50, 100};
+    const int count = (int)(sizeof delays_ms / sizeof delays_ms[0]);
+    (void)context;
+    if (stop_requested())
+        return 0;
+    int waited = 0;
+    for (int i = 0; i < attempt && i < count; i++)
+        waited += delays_ms[i];
+    if (attempt >= count)
+        waited += (attempt - count) * delays_ms[count - 1];
+    int delay = delays_ms[attempt < count ? attempt : count - 1];
+    if (waited >= CACHE_BUSY_TIMEOUT_MS)
+        return 0;
+    if (waited + delay > CACHE_BUSY_TIMEOUT_MS)
+        delay = CACHE_BUSY_TIMEOUT_MS - waited;
+    struct timespec pause = {0, (long)delay * 1000000L};
+    nanosleep(&pause, NULL);
+    return 1;
+}
+
 int cache_open(const char *path, struct cache **out, struct err *err)
 {
     struct cache *cache = calloc(1, sizeof *cache);
@@ -389,7 +584,9 @@ int cache_open(const char *path, struct cache **out, struct err *err)
                 cache->db != NULL ? sqlite3_errmsg(cache->db) : sqlite3_errstr(rc));
         goto fail;
     }
-    sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
+    sqlite3_busy_handler(cache->db, on_busy, cache);
+    sqlite3_progress_handler(cache->db, CACHE_STOP_STRIDE, on_progress, cache);
+    sqlite3_wal_hook(cache->db, on_wal_commit, cache);
     /* Debian's SQLite defaults to synchronous=FULL and secure_delete=ON; a
      * cache that can be rebuilt wants neither. WAL lets readers run while
      * the single writer commits. */
@@ -854,6 +1051,7 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
             sqlite3_bind_int(st, 15, instance->inherits_scale);
         bind_text_or_null(st, 16, instance->preview);
         bind_text_or_null(st, 17, instance->channels);
+        bind_text_or_null(st, 18, instance->type);
         if (step_done(cache, st, err, "storing an instance") != 0)
             return -1;
     }
@@ -1101,6 +1299,33 @@ static void bind_file_fields(sqlite3_stmt *st, const struct cache_upload *upload
     sqlite3_bind_int64(st, 13, (sqlite3_int64)doc->formula_count);
 }
 
+/*
+ * Before a write commits: whether the disk can take what it adds to the
+ * database. Its pages are in the WAL (or about to be); the checkpoint then
+ * copies them into the database file, which grows by what the free pages
+ * do not hold. A commit whose growth does not fit would leave pages in the
+ * WAL that the database can never take in, and every later write, deletes
+ * included, would have to grow the WAL: such a write is refused instead,
+ * before it commits. Only with a reserve (a server's writer).
+ */
+static int check_room(struct cache *cache, struct err *err)
+{
+    if (cache->reserve == NULL)
+        return 0;
+    sqlite3_stmt *st = NULL;
+    long long size = -1;
+    if (sqlite3_prepare_v2(cache->db,
+                           "SELECT c.page_count * s.page_size "
+                           "FROM pragma_page_count AS c, pragma_page_size AS s",
+                           -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+        size = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    if (size < 0)
+        return 0; /* the commit itself will say what is wrong */
+    return reserve_check_growth(cache->reserve, size, err);
+}
+
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err)
 {
@@ -1117,9 +1342,11 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     if (cache->listener != NULL &&
         touched_keys(upload->doc, key, &touched, &touched_count, err) != 0)
         goto out;
-    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
+    if (stop_check(err) != 0 ||
+        exec_sql(cache, "BEGIN IMMEDIATE", err, "starting an ingest") != 0)
         goto out;
     in_transaction = true;
+    cache->writing = true;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1177,30 +1404,39 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (step_done(cache, st, err, "recording an upload") != 0)
             goto out;
     }
-    if (exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
+    /* The last moment a stop can still undo the ingest: after the commit
+     * it is stored, and answered so. */
+    if (stop_check(err) != 0 || check_room(cache, err) != 0 ||
+        exec_sql(cache, "COMMIT", err, "committing an ingest") != 0)
         goto out;
     in_transaction = false;
+    cache->writing = false;
     if (cache->listener != NULL && *status != CACHE_UNCHANGED)
         cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
 out:
     if (in_transaction)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache->writing = false;
+    if (rc != 0 && err != NULL && err->kind == ERR_NO_SPACE)
+        make_room(cache);
     cache_file_free(&existing);
     free(touched);
     free(key);
     return rc;
 }
 
-int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
-                      struct err *err)
+/* One delete transaction; see cache_delete_file. */
+static int delete_once(struct cache *cache, const char *key, struct cache_file *out,
+                       struct err *err)
 {
     struct cache_file existing = {0};
     int rc = -1, found;
     bool in_transaction = false;
-    if (exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a delete") != 0)
+    if (stop_check(err) != 0 || exec_sql(cache, "BEGIN IMMEDIATE", err, "starting a delete") != 0)
         goto out;
     in_transaction = true;
+    cache->writing = true;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1212,9 +1448,10 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
         record_change(cache, "delete", existing.path, existing.sha256, existing.generation,
                       err) != 0)
         goto out;
-    if (exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
+    if (stop_check(err) != 0 || exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
     in_transaction = false;
+    cache->writing = false;
     if (cache->listener != NULL)
         cache->listener(cache->listener_context, key, NULL, 0);
     if (out != NULL) {
@@ -1225,8 +1462,57 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
 out:
     if (in_transaction)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
+    cache->writing = false;
     cache_file_free(&existing);
     return rc;
+}
+
+/*
+ * On a full disk a delete needs the reserve: its pages go to the WAL
+ * first. The reserve is given back when the storage is known to be full,
+ * or when the delete fails for want of space (then it is tried once more).
+ * Once it has run in the room the reserve made, the WAL is checkpointed
+ * into the database (the delete's pages free for the next write), and the
+ * reserve is taken back if the disk has it.
+ */
+int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
+                      struct err *err)
+{
+    bool released = reserve_is_full(cache->reserve) && reserve_release(cache->reserve);
+    int rc = delete_once(cache, key, out, err);
+    if (rc != 0 && err != NULL && err->kind == ERR_NO_SPACE && !released &&
+        reserve_release(cache->reserve)) {
+        released = true;
+        err_clear(err);
+        rc = delete_once(cache, key, out, err);
+    }
+    if (released) {
+        /* As make_room, the reserve already given back. */
+        sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
+        reserve_refill(cache->reserve);
+    }
+    return rc;
+}
+
+void cache_set_reserve(struct cache *cache, struct reserve *reserve)
+{
+    cache->reserve = reserve;
+}
+
+int cache_free_bytes(struct cache *cache, long long *bytes, struct err *err)
+{
+    sqlite3_stmt *st = NULL;
+    int rc = sqlite3_prepare_v2(cache->db,
+                                "SELECT f.freelist_count * s.page_size "
+                                "FROM pragma_freelist_count AS f, pragma_page_size AS s",
+                                -1, &st, NULL);
+    if (rc == SQLITE_OK && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+        *bytes = sqlite3_column_int64(st, 0);
+        sqlite3_finalize(st);
+        return 0;
+    }
+    sqlite3_finalize(st);
+    return sqlite_error(cache, rc, err, "counting free pages");
 }
 
 int cache_count_unresolved(struct cache *cache, long long *count, struct err *err)
@@ -1607,6 +1893,7 @@ static int read_instance_item(sqlite3_stmt *st, void *item, struct err *err)
         sqlite3_column_type(st, 12) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 12) != 0;
     instance->preview = column_strdup(st, 13);
     instance->channels = column_strdup(st, 14);
+    instance->type = column_strdup(st, 15);
     return instance->id != NULL && instance->url != NULL ? 0 : err_nomem(err);
 }
 
@@ -1917,6 +2204,63 @@ int cache_modifiers_by_parent_key(struct cache *cache, const char *parent_key,
                         (void **)out, count, "finding the modifiers of a file", err);
 }
 
+/* One file's run of formulas in a cache_formulas_by_output_key answer. */
+struct formula_run {
+    char *path_key;
+    size_t start, count;
+};
+
+static int compare_runs(const void *a, const void *b)
+{
+    return strcmp(((const struct formula_run *)a)->path_key,
+                  ((const struct formula_run *)b)->path_key);
+}
+
+/* Puts the runs of rows (each file's, already in ordinal order) in path-key
+ * order: the order does not depend on when each file was ingested, and a
+ * sort of a few runs is far cheaper than SQLite sorting every row with its
+ * program. */
+static int order_runs_by_path(struct cache_formula *formulas, size_t count, struct err *err)
+{
+    size_t run_count = 0;
+    for (size_t i = 0; i < count; i++)
+        run_count += i == 0 || formulas[i].file_id != formulas[i - 1].file_id;
+    if (run_count < 2)
+        return 0;
+    int rc = -1;
+    struct formula_run *runs = calloc(run_count, sizeof *runs);
+    struct cache_formula *ordered = malloc(count * sizeof *ordered);
+    if (runs == NULL || ordered == NULL)
+        goto nomem;
+    size_t r = 0;
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0 && formulas[i].file_id == formulas[i - 1].file_id) {
+            runs[r - 1].count++;
+            continue;
+        }
+        runs[r] = (struct formula_run){uri_path_key(formulas[i].path), i, 1};
+        if (runs[r++].path_key == NULL)
+            goto nomem;
+    }
+    qsort(runs, run_count, sizeof *runs, compare_runs);
+    size_t at = 0;
+    for (r = 0; r < run_count; r++) {
+        memcpy(ordered + at, formulas + runs[r].start, runs[r].count * sizeof *ordered);
+        at += runs[r].count;
+    }
+    memcpy(formulas, ordered, count * sizeof *ordered);
+    rc = 0;
+    goto out;
+nomem:
+    err_nomem(err);
+out:
+    for (r = 0; runs != NULL && r < run_count; r++)
+        free(runs[r].path_key);
+    free(runs);
+    free(ordered);
+    return rc;
+}
+
 int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
                                  struct cache_formula **out, size_t *count, struct err *err)
 {
@@ -1924,8 +2268,16 @@ int cache_formulas_by_output_key(struct cache *cache, const char *output_key,
     if (st == NULL)
         return -1;
     sqlite3_bind_text(st, 1, output_key, -1, SQLITE_STATIC);
-    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item,
-                        (void **)out, count, "finding the formulas that drive a file", err);
+    if (collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item, (void **)out,
+                     count, "finding the formulas that drive a file", err) != 0)
+        return -1;
+    if (order_runs_by_path(*out, *count, err) != 0) {
+        cache_formula_array_free(*out, *count);
+        *out = NULL;
+        *count = 0;
+        return -1;
+    }
+    return 0;
 }
 
 int cache_get_modifier(struct cache *cache, long long file_id, const char *id,
@@ -2241,4 +2593,262 @@ int cache_file_bytes(struct cache *cache, long long *bytes, struct err *err)
         return sqlite_error(cache, sqlite3_errcode(cache->db), err, "reading the cache's size");
     *bytes = pages * size;
     return 0;
+}
+
+/* ---- Finding nodes ------------------------------------------------------- */
+
+static void free_hit_item(void *item)
+{
+    struct cache_hit *hit = item;
+    free(hit->path);
+    free(hit->id);
+    free(hit->name);
+    free(hit->label);
+    free(hit->type);
+    free(hit->parent);
+    free(hit->url);
+    dson_ref_free(&hit->url_ref);
+    free(hit->parent_id);
+    free(hit->sort);
+    memset(hit, 0, sizeof *hit);
+}
+
+void cache_hit_array_free(struct cache_hit *hits, size_t count)
+{
+    free_items(hits, count, sizeof *hits, free_hit_item);
+}
+
+/* A column that may be NULL: false only when it is not NULL and memory ran out. */
+static bool optional_column(sqlite3_stmt *st, int column, char **out)
+{
+    *out = column_strdup(st, column);
+    return *out != NULL || sqlite3_column_type(st, column) == SQLITE_NULL;
+}
+
+static int read_hit_item(sqlite3_stmt *st, void *item, struct err *err)
+{
+    struct cache_hit *hit = item;
+    hit->instance = sqlite3_column_int(st, 0) != 0;
+    hit->file_id = sqlite3_column_int64(st, 1);
+    hit->path = column_strdup(st, 2);
+    hit->id = column_strdup(st, 3);
+    hit->ordinal = (long)sqlite3_column_int64(st, 4);
+    bool ok = hit->path != NULL && hit->id != NULL && optional_column(st, 5, &hit->name) &&
+              optional_column(st, 6, &hit->label) && optional_column(st, 7, &hit->type) &&
+              optional_column(st, 8, &hit->parent) && optional_column(st, 9, &hit->url) &&
+              optional_column(st, 10, &hit->url_ref.path) &&
+              optional_column(st, 11, &hit->url_ref.key) &&
+              optional_column(st, 12, &hit->url_ref.id) &&
+              optional_column(st, 13, &hit->parent_id) && optional_column(st, 14, &hit->sort);
+    return ok ? 0 : err_nomem(err);
+}
+
+static void bind_range(sqlite3_stmt *st, int index, const struct cache_range *range)
+{
+    if (range->low == NULL)
+        return; /* unbound parameters are NULL */
+    sqlite3_bind_text(st, index, range->low, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, index + 1, range->high, -1, SQLITE_STATIC);
+}
+
+/* The statement of `search`, or -1 when it lacks the range it walks. */
+static int search_statement(const struct cache_search *search, enum statement_id *id,
+                            struct err *err)
+{
+    static const enum statement_id by_statement[2][4] = {
+        {ST_SEARCH_NODES_NAME, ST_SEARCH_NODES_LABEL, ST_SEARCH_NODES_TYPE, ST_SEARCH_NODES_FILE},
+        {ST_SEARCH_INSTANCES_NAME, ST_SEARCH_INSTANCES_LABEL, ST_SEARCH_INSTANCES_TYPE,
+         ST_SEARCH_INSTANCES_FILE},
+    };
+    const struct cache_range *walked[4] = {&search->name, &search->label, &search->type,
+                                           &search->file};
+    if (walked[search->by]->low == NULL)
+        return err_set(err, ERR_INTERNAL, "internal", "a search without the range it walks");
+    *id = by_statement[search->instances][search->by];
+    return 0;
+}
+
+static void bind_search(sqlite3_stmt *st, const struct cache_search *search)
+{
+    const struct cache_range *walked[4] = {&search->name, &search->label, &search->type,
+                                           &search->file};
+    bind_range(st, 1, walked[search->by]);
+    bind_range(st, 3, &search->name);
+    bind_range(st, 5, &search->label);
+    bind_range(st, 7, &search->type);
+    bind_range(st, 9, &search->file);
+    /* From the start: every text is >= "" and every id and ordinal >= 0. */
+    sqlite3_bind_text(st, 11, search->after_sort != NULL ? search->after_sort : "", -1,
+                      SQLITE_STATIC);
+    sqlite3_bind_int64(st, 12, search->after_sort != NULL ? search->after_file : -1);
+    sqlite3_bind_int64(st, 13, search->after_sort != NULL ? search->after_ordinal : -1);
+    sqlite3_bind_int64(st, 14, (sqlite3_int64)search->limit);
+}
+
+int cache_search_nodes(struct cache *cache, const struct cache_search *search,
+                       struct cache_hit **out, size_t *count, struct err *err)
+{
+    enum statement_id id = ST_COUNT;
+    if (search_statement(search, &id, err) != 0)
+        return -1;
+    sqlite3_stmt *st = statement(cache, id, err);
+    if (st == NULL)
+        return -1;
+    bind_search(st, search);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "searching nodes", err);
+}
+
+/* EXPLAIN QUERY PLAN of statement `id`, its parameters bound by `bind`. */
+static int explain(struct cache *cache, enum statement_id id,
+                   void (*bind)(sqlite3_stmt *, const void *), const void *context, char **plan,
+                   struct err *err)
+{
+    static const char prefix[] = "EXPLAIN QUERY PLAN ";
+    size_t len = strlen(statement_sql[id]);
+    char *sql = malloc(sizeof prefix + len);
+    sqlite3_stmt *st = NULL;
+    char *text = NULL;
+    size_t used = 0;
+    int rc = -1, step;
+    if (sql == NULL)
+        return err_nomem(err);
+    memcpy(sql, prefix, sizeof prefix - 1);
+    memcpy(sql + sizeof prefix - 1, statement_sql[id], len + 1);
+    step = sqlite3_prepare_v2(cache->db, sql, -1, &st, NULL);
+    if (step != SQLITE_OK) {
+        sqlite_error(cache, step, err, "explaining a statement");
+        goto out;
+    }
+    bind(st, context);
+    while ((step = sqlite3_step(st)) == SQLITE_ROW) {
+        const char *detail = (const char *)sqlite3_column_text(st, 3);
+        size_t add = detail != NULL ? strlen(detail) : 0;
+        char *bigger = realloc(text, used + add + 2);
+        if (bigger == NULL) {
+            err_nomem(err);
+            goto out;
+        }
+        text = bigger;
+        memcpy(text + used, detail != NULL ? detail : "", add);
+        used += add;
+        text[used++] = '\n';
+        text[used] = '\0';
+    }
+    if (step != SQLITE_DONE) {
+        sqlite_error(cache, step, err, "explaining a statement");
+        goto out;
+    }
+    *plan = text != NULL ? text : strdup("");
+    text = NULL;
+    rc = *plan != NULL ? 0 : err_nomem(err);
+out:
+    sqlite3_finalize(st);
+    free(sql);
+    free(text);
+    return rc;
+}
+
+static void bind_search_context(sqlite3_stmt *st, const void *context)
+{
+    bind_search(st, context);
+}
+
+int cache_search_plan(struct cache *cache, const struct cache_search *search, char **plan,
+                      struct err *err)
+{
+    enum statement_id id = ST_COUNT;
+    if (search_statement(search, &id, err) != 0)
+        return -1;
+    return explain(cache, id, bind_search_context, search, plan, err);
+}
+
+struct file_filters {
+    const char *asset_type;
+    const char *since;
+};
+
+static void bind_file_filters(sqlite3_stmt *st, const void *context)
+{
+    const struct file_filters *filters = context;
+    sqlite3_bind_text(st, 1, "", -1, SQLITE_STATIC);
+    bind_text_or_null(st, 2, filters->asset_type);
+    bind_text_or_null(st, 3, filters->since);
+    sqlite3_bind_int64(st, 4, 100);
+}
+
+int cache_files_plan(struct cache *cache, const char *asset_type, const char *since, char **plan,
+                     struct err *err)
+{
+    struct file_filters filters = {asset_type, since};
+    enum statement_id id = asset_type != NULL ? ST_FILE_LIST_TYPE
+                           : since != NULL    ? ST_FILE_LIST_SINCE
+                                              : ST_FILE_LIST;
+    return explain(cache, id, bind_file_filters, &filters, plan, err);
+}
+
+int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_hit **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_LIST, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(st, 2, after_ordinal);
+    sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "listing instances", err);
+}
+
+int cache_instance_children(struct cache *cache, long long file_id, const char *instance_id,
+                            struct cache_hit **out, size_t *count, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_CHILDREN, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
+                        count, "listing an instance's children", err);
+}
+
+int cache_get_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct dson_instance *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    sqlite3_stmt *st = statement(cache, ST_INSTANCE_GET, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE) {
+        sqlite3_reset(st);
+        return err_set(err, ERR_NOT_FOUND, "node-not-found", "no instance %.200s", instance_id);
+    }
+    if (rc != SQLITE_ROW)
+        return sqlite_error(cache, rc, err, "reading an instance");
+    int result = read_instance_item(st, out, err);
+    if (result != 0)
+        dson_instance_free(out);
+    sqlite3_reset(st);
+    return result;
+}
+
+int cache_list_files_filtered(struct cache *cache, const char *after_key, const char *asset_type,
+                              const char *since, size_t limit, struct cache_file **out,
+                              size_t *count, struct err *err)
+{
+    if (asset_type == NULL && since == NULL)
+        return cache_list_files(cache, after_key, limit, out, count, err);
+    sqlite3_stmt *st = statement(cache, asset_type != NULL ? ST_FILE_LIST_TYPE : ST_FILE_LIST_SINCE,
+                                 err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);
+    bind_text_or_null(st, 2, asset_type);
+    bind_text_or_null(st, 3, since);
+    sqlite3_bind_int64(st, 4, (sqlite3_int64)limit);
+    return collect_rows(cache, st, sizeof **out, read_file_item, free_file_item, (void **)out,
+                        count, "listing files", err);
 }

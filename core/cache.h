@@ -13,7 +13,11 @@
  *
  * Errors: ERR_NOT_FOUND "file-not-found"/"node-not-found" where stated,
  * ERR_UNAVAILABLE "cache-busy" when the database stays locked past the busy
- * timeout, ERR_INTERNAL "cache-error" for anything else SQLite reports.
+ * timeout, ERR_NO_SPACE "insufficient-storage" when a write finds the disk
+ * full (nothing of it is stored), ERR_UNAVAILABLE "draining" once the
+ * process is stopping (stop.h: a write not yet committed, or a read
+ * snapshot, gives up and rolls back), ERR_INTERNAL "cache-error" for
+ * anything else SQLite reports.
  */
 #ifndef DSOND_CACHE_H
 #define DSOND_CACHE_H
@@ -187,9 +191,23 @@ void cache_animation_array_free(struct dson_animation *animations, size_t count)
 int cache_get_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err);
 
 /* Deletes the file at `key` and everything of it; *out (may be NULL) gets its
- * metadata as it was. ERR_NOT_FOUND "file-not-found". */
+ * metadata as it was. ERR_NOT_FOUND "file-not-found". On a full disk it
+ * runs in the connection's reserve (cache_set_reserve), which it gives back
+ * for the purpose. */
 int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
                       struct err *err);
+
+/*
+ * Gives the connection the storage reserve of its database (borrowed; NULL
+ * for none): every write that finds the disk full tells it, and a delete
+ * may spend it (see reserve.h).
+ */
+struct reserve;
+void cache_set_reserve(struct cache *cache, struct reserve *reserve);
+
+/* Bytes of the database's free pages (SQLite fills them before it grows the
+ * file) into *bytes. Errors: ERR_INTERNAL "cache-error". */
+int cache_free_bytes(struct cache *cache, long long *bytes, struct err *err);
 
 /* Up to `limit` files with path_key > `after_key` ("" from the start), by key. */
 int cache_list_files(struct cache *cache, const char *after_key, size_t limit,
@@ -281,6 +299,96 @@ void cache_ref_array_free(struct cache_ref *refs, size_t count);
  */
 int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
                      struct cache_ref **out, size_t *count, struct err *err);
+
+/* ---- Finding nodes (schema 6) -------------------------------------------- */
+
+/*
+ * A definition (node_library entry) or a scene instance, as a search finds
+ * it or a file lists it: enough to show it and to address it, not its
+ * channels. Instance fields are NULL for a definition.
+ */
+struct cache_hit {
+    bool instance;
+    long long file_id;
+    char *path;       /* content path of its file */
+    char *id;         /* node id, or instance id */
+    long ordinal;     /* position in node_library or scene.nodes */
+    char *name;       /* NULL for an instance that names none */
+    char *label;      /* NULL when absent */
+    char *type;       /* NULL for an instance whose preview has none */
+    char *parent;     /* as written, NULL for a root */
+    char *url;        /* instance: its definition as written */
+    struct dson_ref url_ref; /* instance: the definition's key; all NULL when unusable */
+    char *parent_id;  /* instance: its parent's decoded instance id, NULL for a root */
+    char *sort;       /* search: the value its order is by (the cursor's), else NULL */
+};
+void cache_hit_array_free(struct cache_hit *hits, size_t count);
+
+/* One filter of a search: texts from `low` to `high` inclusive (NULL low:
+ * no filter). Exact is [v, v]; a prefix p is [p, p "\xff"]. */
+struct cache_range {
+    const char *low;
+    const char *high;
+};
+
+/* The index a search walks: the others are checked on the rows it meets. */
+enum cache_search_by { CACHE_BY_NAME, CACHE_BY_LABEL, CACHE_BY_TYPE, CACHE_BY_FILE };
+
+struct cache_search {
+    bool instances;       /* scene instances, else definitions */
+    enum cache_search_by by; /* its range must be given */
+    struct cache_range name;  /* exact, case-sensitive */
+    struct cache_range label; /* ASCII case-insensitive: give it lower-cased */
+    struct cache_range type;
+    struct cache_range file;  /* path keys (uri_path_key) */
+    /* Continue after this row of an earlier page (after_sort NULL: from the start). */
+    const char *after_sort;
+    long long after_file;
+    long after_ordinal;
+    size_t limit;
+};
+
+/*
+ * Up to search->limit matches in the walked index's order: by the `by`
+ * column, then file_id, then ordinal (by file: path key, then ordinal).
+ * *out is new (release with cache_hit_array_free).
+ */
+int cache_search_nodes(struct cache *cache, const struct cache_search *search,
+                       struct cache_hit **out, size_t *count, struct err *err);
+
+/*
+ * The plan SQLite chooses for `search`: EXPLAIN QUERY PLAN's steps, one a
+ * line ("SEARCH n USING INDEX nodes_search_name (name>? AND name<?)"), so
+ * that a test or an operator can see which index serves it. *plan is new.
+ */
+int cache_search_plan(struct cache *cache, const struct cache_search *search, char **plan,
+                      struct err *err);
+
+/* The same for cache_list_files_filtered with these filters (each may be NULL). */
+int cache_files_plan(struct cache *cache, const char *asset_type, const char *since, char **plan,
+                     struct err *err);
+
+/* Up to `limit` scene instances of a file with ordinal > `after_ordinal`, in file order. */
+int cache_list_instances(struct cache *cache, long long file_id, long after_ordinal, size_t limit,
+                         struct cache_hit **out, size_t *count, struct err *err);
+
+/* The instances of file `file_id` whose parent is instance `instance_id`, in file order. */
+int cache_instance_children(struct cache *cache, long long file_id, const char *instance_id,
+                            struct cache_hit **out, size_t *count, struct err *err);
+
+/* Instance `instance_id` of file `file_id` into *out (release with
+ * dson_instance_free). ERR_NOT_FOUND "node-not-found". */
+int cache_get_instance(struct cache *cache, long long file_id, const char *instance_id,
+                       struct dson_instance *out, struct err *err);
+
+/*
+ * Like cache_list_files, filtered: `asset_type` (NULL: any) is
+ * asset_info.type exactly, `since` (NULL: any) the earliest ingested_at,
+ * in its stored form (RFC 3339 UTC with milliseconds, "…T…:…:…..mmmZ").
+ */
+int cache_list_files_filtered(struct cache *cache, const char *after_key, const char *asset_type,
+                              const char *since, size_t limit, struct cache_file **out,
+                              size_t *count, struct err *err);
 
 /* ---- Modifiers and formulas (schema 5) ---------------------------------- */
 
@@ -401,7 +509,7 @@ void cache_read_end(struct cache *cache);
  * made before the commit, so running out of memory fails the write rather
  * than the notice.
  */
-/* ---- The change feed (schema 6) -------------------------------------------- */
+/* ---- The change feed (schema 7) -------------------------------------------- */
 
 /*
  * Every store that changes a file and every delete adds one change to the

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "anim.h"
+#include "stop.h"
 #include "uri.h"
 
 static const char *const property_names[DSON_PROPERTY_COUNT] = {
@@ -127,6 +128,7 @@ void dson_instance_free(struct dson_instance *instance)
     free(instance->conform_target);
     free(instance->rotation_order);
     free(instance->preview);
+    free(instance->type);
     free(instance->channels);
     memset(instance, 0, sizeof *instance);
 }
@@ -704,6 +706,9 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
         instance->preview = json_dumps(preview, JSON_COMPACT);
         if (instance->preview == NULL)
             return err_nomem(err);
+        const char *type = json_string_value(json_object_get(preview, "type"));
+        if (type != NULL && (instance->type = strdup(type)) == NULL)
+            return err_nomem(err);
     }
     json_t *channels = json_object();
     if (channels == NULL)
@@ -1185,6 +1190,10 @@ static int read_node_library(json_t *root, const struct limits *limits, struct d
         return err_nomem(err);
     for (size_t i = 0; i < count; i++) {
         out->node_count = i + 1;
+        /* A stopping process gives up (stop.h); every thousand nodes is
+         * often enough for a 100,000-node library. */
+        if ((i % 1024) == 0 && stop_check(err) != 0)
+            return -1;
         if (read_node(json_array_get(library, i), i, &out->nodes[i], err) != 0)
             return -1;
     }

@@ -118,6 +118,7 @@ struct dson_instance {
     char *rotation_order;   /* override, NULL when none (validated) */
     int inherits_scale;     /* override: -1 none, 0, 1 */
     char *preview;          /* the preview object as JSON, NULL when none */
+    char *type;             /* preview.type when a string (what the scene says it is), or NULL */
     char *channels;         /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
 };
 
@@ -201,6 +202,7 @@ struct dson_file {
 /*
  * Reads `root` (borrowed) into `out` (zeroed first; release with
  * dson_file_free even on failure). Errors, all with field = JSON pointer:
+ *   ERR_UNAVAILABLE "draining"              the process is stopping (stop.h); no field
  *   ERR_UNPROCESSABLE "not-dson"            not an object, no file_version/asset_info,
  *                                           or neither a *_library nor a scene
  *   ERR_UNPROCESSABLE "invalid-field-type"  a field of the wrong JSON type

@@ -64,11 +64,10 @@ static void identity(double out[9])
     memcpy(out, id, sizeof id);
 }
 
-/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z). */
-static void axis_rotation(int axis, double degrees, double out[9])
+/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z), given the
+ * sine and cosine of its angle. */
+static void axis_rotation(int axis, double s, double c, double out[9])
 {
-    double s, c;
-    xform_sincos_degrees(degrees, &s, &c);
     identity(out);
     int a = (axis + 1) % 3, b = (axis + 2) % 3;
     out[a * 3 + a] = c;
@@ -124,15 +123,29 @@ void xform_euler(enum xform_order order, const double degrees[3], double out[9])
 {
     const char *letters = xform_order_name(order);
     double acc[9], step[9], next[9];
-    identity(acc);
+    bool rotated = false;
     for (int i = 0; i < 3; i++) {
         int axis = letters[i] - 'X';
-        axis_rotation(axis, degrees[axis], step);
+        double s, c;
+        xform_sincos_degrees(degrees[axis], &s, &c);
+        /* Most channels of a pose are 0: multiplying by the identity gives
+         * back the same numbers (but for the sign of a zero), so skip it. */
+        if (s == 0.0 && c == 1.0)
+            continue;
+        axis_rotation(axis, s, c, step);
+        if (!rotated) {
+            memcpy(acc, step, sizeof acc);
+            rotated = true;
+            continue;
+        }
         /* Each later letter multiplies from the left: it is applied after. */
         xform_mat3_mul(step, acc, next);
         memcpy(acc, next, sizeof acc);
     }
-    memcpy(out, acc, sizeof acc);
+    if (rotated)
+        memcpy(out, acc, sizeof acc);
+    else
+        identity(out);
 }
 
 void xform_quaternion_from_matrix(const double m[9], double q[4])
@@ -196,6 +209,12 @@ static void conjugate(const double o[9], const double m[9], double out[9])
         memcpy(out, m, 9 * sizeof *m);
         return;
     }
+    /* An unrotated joint (no orientation) gives M back exactly. */
+    if (o[0] == 1 && o[4] == 1 && o[8] == 1 && o[1] == 0 && o[2] == 0 && o[3] == 0 &&
+        o[5] == 0 && o[6] == 0 && o[7] == 0) {
+        memcpy(out, m, 9 * sizeof *m);
+        return;
+    }
     double ot[9], tmp[9];
     xform_mat3_transpose(o, ot);
     xform_mat3_mul(o, m, tmp);
@@ -215,6 +234,40 @@ static void finish_matrix(struct xform_output *result)
         result->matrix[12 + k] = result->position[k] + 0.0;
     result->matrix[15] = 1.0;
     xform_quaternion_from_matrix(result->rotation, result->quaternion);
+}
+
+void xform_local_matrix(const struct xform_output *parent, const struct xform_output *self,
+                        double out[16])
+{
+    if (parent == NULL) {
+        memcpy(out, self->matrix, 16 * sizeof *out);
+        return;
+    }
+    double rotation_t[9], unrotated[9], scale_inverse[9], linear[9];
+    double offset[3], turned[3], moved[3];
+    xform_mat3_inverse(parent->scale, scale_inverse);
+    if (self->composed) {
+        xform_mat3_mul(self->local_rotation, self->scale, unrotated);
+        memcpy(moved, self->offset, sizeof moved);
+    } else {
+        double world[9];
+        xform_mat3_mul(self->rotation, self->scale, world);
+        xform_mat3_transpose(parent->rotation, rotation_t);
+        xform_mat3_mul(rotation_t, world, unrotated);
+        for (int k = 0; k < 3; k++)
+            offset[k] = self->position[k] - parent->position[k];
+        xform_mat3_apply(rotation_t, offset, turned);
+        xform_mat3_apply(scale_inverse, turned, moved);
+    }
+    xform_mat3_mul(scale_inverse, unrotated, linear);
+    for (int c = 0; c < 3; c++) {
+        for (int r = 0; r < 3; r++)
+            out[c * 4 + r] = linear[r * 3 + c] + 0.0;
+        out[c * 4 + 3] = 0.0;
+    }
+    for (int k = 0; k < 3; k++)
+        out[12 + k] = moved[k] + 0.0;
+    out[15] = 1.0;
 }
 
 /*
@@ -278,8 +331,10 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
             memcpy(own_local_scale, result->local_scale, sizeof own_local_scale);
             *result = out[node->follow];
             memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
+            result->composed = false;
             continue;
         }
+        result->composed = false;
         if (node->in_place) {
             rebase(&out[node->parent], node->parent_then, node->self_then, result);
             continue;
@@ -319,6 +374,10 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
             for (int k = 0; k < 3; k++)
                 result->position[k] = node->center[k] + (parent->position[k] - pin->center[k]) +
                                       bent[k] + moved[k];
+            result->composed = true;
+            memcpy(result->local_rotation, rl, sizeof rl);
+            for (int k = 0; k < 3; k++)
+                result->offset[k] = offset[k] + node->translation[k];
         }
 
         finish_matrix(result);

@@ -5,7 +5,7 @@
     "title": "dsond",
     "version": "0.1.0",
     "summary": "World transforms of DAZ DSON figures over HTTP",
-    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer is JSON (`application/json`; /metrics is Prometheus text), every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`) and its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema."
+    "description": "dsond ingests DSON files (.dsf, .duf) into an SQLite cache and answers world-transform queries.\n\nEvery answer with a body is JSON (`application/json`), except /metrics (Prometheus text), GET /v1/transforms.svg (`image/svg+xml`) and GET / to a browser (the pose page, `text/html`); a 304 has no body; every error `application/problem+json` (schema Problem) with a stable `code`, and every response carries `X-Request-ID`. A URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (a `%` itself is `%25`), answers 400 `invalid-path` before any route is looked at. A path no route has answers 404 `route-not-found`; a method the path does not take answers 405 `method-not-allowed` with an `Allow` header. Every GET route answers HEAD as well. Writes (PUT, POST and DELETE of files, POST /v1/scan) need `Authorization: Bearer TOKEN` when the server was given --token-file.\n\nOn any route, before it is routed, the HTTP layer refuses (and closes the connection): HTTP versions other than 1.0 and 1.1 (505 `http-version-not-supported`), two different Content-Length values or Content-Length with Transfer-Encoding (400 `invalid-content-length`), a Transfer-Encoding other than chunked alone (400 `invalid-transfer-encoding`, 501 `unsupported-transfer-encoding`), a request target past 16 KiB (414 `uri-too-long`) and a request line and headers past 32 KiB (431 `headers-too-large`); an upload without Content-Length or chunked is 411 `length-required`. A request whose line and headers take longer than --header-timeout, or whose body averages less than --min-body-rate after that, is answered 408 (`header-timeout`, `body-timeout`) and its connection closed. Connections beyond --max-connections are answered 503 `too-many-connections` with `Retry-After: 1`, except GET /healthz. What libmicrohttpd 0.9.75 refuses before dsond sees the request (request lines it cannot parse, HTTP/0.x and 2+, a Content-Length that is not a number, heads past its connection memory, bad chunk sizes) keeps its own HTML body: see the README, \"HTTP-level refusals and slow clients\".\n\nExamples: each named example of a response is a request that gets that response from a fresh server that has the demo figure (`deploy/demo/DemoFigure.dsf`, content path `/data/dsond/Demo/DemoFigure.dsf`), its morphs (`deploy/demo/DemoMorphs.dsf`, content path `/data/dsond/Demo/Morphs/DemoMorphs.dsf`) and the demo scene (`deploy/demo/DemoScene.duf`, content path `/Scenes/dsond/DemoScene.duf`), an empty content root and a token file; its parameters and body are the examples of the same name, path templates filled in with them and percent-encoded, and operations with `security` send the token. Example answers are shortened where lists are long. tests/api/openapi_test.c sends them all and checks status, media type, problem code, headers and schema.\n\nBrowsers and clients, on every route. Answers of 1 KiB or more are compressed when Accept-Encoding allows gzip or deflate (q-values honoured; a coding the client names wins over identity it does not name), with `Content-Encoding`; every answer carries `Vary: Accept-Encoding` (GET /: `Accept, Accept-Encoding`). Each coding is a representation with its own ETag: the identity tag's hash followed by `-gzip` or `-deflate`, and If-None-Match is compared with the tag of the coding being sent. An `Accept` that excludes what the route answers (application/json; text/plain for /metrics, image/svg+xml for /v1/transforms.svg; GET / takes text/html too) is 406 `not-acceptable`, as is an Accept-Encoding that refuses identity and allows neither gzip nor deflate. `Host` must name dsond: on a loopback --listen, localhost, a loopback address, the --listen host or an --allowed-host, else 421 `misdirected-host` (no web page can reach a loopback cache through a name of its own, DNS rebinding); on other addresses Host is checked only when --allowed-host is given, IP addresses then passing too; a Host that is not a host, or two of them, is 400 `invalid-host`. OPTIONS answers every route with 204 and `Allow`; a CORS preflight (Origin and Access-Control-Request-Method) from a --cors-origin also gets the methods and headers it may use, one from another origin 403 `origin-not-allowed`. Answers to a --cors-origin carry `Access-Control-Allow-Origin` and `Access-Control-Expose-Headers`, and with --cors-origin every answer has `Vary: Accept-Encoding, Origin`. A write carrying an Origin that is neither a --cors-origin nor dsond's own (where Host is checked) is 403 `origin-not-allowed`; one whose Content-Type is not application/json, application/gzip, application/x-gzip, application/zlib or application/octet-stream (none at all is fine: curl -T) is 415 `unsupported-media-type`, so that no form can write; a body whose Content-Encoding is not identity, gzip, x-gzip or deflate (one coding) is 415 `unsupported-content-encoding`. The bytes decide how a body decodes (gzip, zlib or plain), for POST /v1/transforms as for uploads, within --max-inflated-bytes. Writes answer the stored file's tag in `ETag` (its sha256, quoted) and 201 a `Location`; PUT and DELETE of files take `If-Match` and `If-None-Match` (412 `precondition-failed`)."
   },
   "servers": [
     {
@@ -39,6 +39,10 @@
       "description": "world transforms"
     },
     {
+      "name": "browsers",
+      "description": "OPTIONS, CORS preflights"
+    },
+    {
       "name": "replicas",
       "description": "the change feed and snapshots, for read replicas and backends"
     }
@@ -47,20 +51,41 @@
     "/": {
       "get": {
         "operationId": "getIndex",
-        "summary": "The service, its version and its routes",
-        "description": "",
+        "summary": "The pose page for browsers; the service, its version and its routes for everything else",
+        "description": "Content negotiation on `Accept`: a request whose Accept names `text/html` (with a q above 0), as browsers send it, gets the pose page (HTML and JavaScript embedded in the binary, nothing loaded from elsewhere; its Content-Security-Policy allows its one script by hash and connections to dsond only): pick a figure or a scene instance, move the rotation sliders of a bone (click a joint to select it) and the figure's dials, and the page redraws GET /v1/transforms.svg. Any other Accept (curl's `*/*`, none, `application/json`) gets the JSON index. Both answers carry `Vary: Accept`.",
         "tags": ["operations"],
         "parameters": [
           {
+            "name": "Accept",
+            "in": "header",
+            "required": false,
+            "description": "`text/html` (what browsers send) for the page; anything else for the JSON index",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "page": {
+                "summary": "What a browser asks for",
+                "value": "text/html,application/xhtml+xml,application/xml;q=0.9,*/*;q=0.8"
+              }
+            }
+          },
+          {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
           "200": {
-            "description": "the index",
+            "description": "the page (text/html) or the index (application/json)",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
               }
             },
             "content": {
@@ -74,12 +99,79 @@
                     "value": {
                       "service": "dsond",
                       "version": "0.1.0",
-                      "routes": ["GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms"]
+                      "routes": ["GET / (the pose page to browsers)", "GET /healthz", "GET /readyz", "GET /metrics", "GET /v1/files?type=&since=", "POST /v1/files", "PUT /v1/files/{path}", "GET /v1/files/{path}", "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}", "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=", "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan", "GET|POST /v1/transforms", "GET /v1/transforms.svg"]
                     }
+                  }
+                }
+              },
+              "text/html": {
+                "schema": {
+                  "type": "string",
+                  "description": "the pose page, server/ui.html as built into this dsond"
+                },
+                "examples": {
+                  "page": {
+                    "summary": "What a browser asks for",
+                    "value": "<!doctype html>"
                   }
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsIndex",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -106,6 +198,9 @@
                 "value": "probe-0001"
               }
             }
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -114,6 +209,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -143,6 +244,61 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsHealthz",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -151,11 +307,14 @@
       "get": {
         "operationId": "getReadiness",
         "summary": "Readiness",
-        "description": "200 when the cache answers and its schema is current; 503 `draining` from the stop signal on (see --drain-delay), so load balancers move away before the server stops.",
+        "description": "200 when the cache answers and its schema is current; 503 `draining` from the stop signal on (see --drain-delay), so load balancers move away before the server stops; 503 `insufficient-storage` from a write that found the disk full until space is back (the storage reserve whole and a 1 MiB write fitting).",
         "tags": ["operations"],
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -164,6 +323,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -193,8 +358,14 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
           "503": {
-            "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`.",
+            "description": "Not ready: take the server out of rotation (a cache failure answers 503 here, not 500; so does a full disk, until space is back). Codes: `not-ready`, `draining`, `cache-open`, `cache-error`, `cache-busy`, `insufficient-storage`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -213,7 +384,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["not-ready", "draining", "cache-open", "cache-error", "cache-busy"]
+                          "enum": ["not-ready", "draining", "cache-open", "cache-error", "cache-busy", "insufficient-storage"]
                         }
                       }
                     }
@@ -221,6 +392,55 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsReadyz",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -234,6 +454,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -242,6 +465,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -257,6 +486,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The metrics could not be rendered. Codes: `out-of-memory`.",
@@ -288,13 +523,62 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsMetrics",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/files": {
       "get": {
         "operationId": "listFiles",
         "summary": "List the files in the cache",
-        "description": "By content path, in pages.",
+        "description": "By content path, in pages; `type` and `since` filter (through indexes: by type, the type's files in path order; since alone, the files written since then, sorted).",
         "tags": ["files"],
         "parameters": [
           {
@@ -323,7 +607,60 @@
             "$ref": "#/components/parameters/Cursor"
           },
           {
+            "name": "type",
+            "in": "query",
+            "required": false,
+            "description": "only files whose `asset_info.type` is this, exactly (`figure`, `modifier`, `scene`, `preset_pose`, `wearable`, `character`...)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "figures": {
+                "summary": "The figures",
+                "value": "figure"
+              }
+            }
+          },
+          {
+            "name": "since",
+            "in": "query",
+            "required": false,
+            "description": "only files created or replaced at or after this RFC 3339 date-time (`2024-05-01T12:00:00Z`, an offset or fractional seconds allowed; write `+` as `%2B`: a `+` in a query string is a space, which is read as `+` here); compared to `ingested_at` to the millisecond",
+            "schema": {
+              "type": "string",
+              "format": "date-time"
+            },
+            "examples": {
+              "since": {
+                "summary": "Files written since the start of 2024 (in UTC+1)",
+                "value": "2024-01-01T00:00:00+01:00"
+              },
+              "bad-since": {
+                "summary": "A date that is not RFC 3339",
+                "value": "yesterday"
+              }
+            }
+          },
+          {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "name": "Host",
+            "in": "header",
+            "required": false,
+            "description": "set by every client from the URL; a name that is not dsond's is 421",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-host": {
+                "summary": "A page's own name, pointed at the loopback address (DNS rebinding)",
+                "value": "rebind.evil.example"
+              }
+            }
           }
         ],
         "responses": {
@@ -332,6 +669,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -363,13 +706,61 @@
                       ],
                       "next": null
                     }
+                  },
+                  "figures": {
+                    "summary": "The figures",
+                    "value": {
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "inflated_bytes": 54519,
+                          "encoding": "plain",
+                          "file_version": "0.6.0.0",
+                          "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                          "asset_type": "figure",
+                          "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "generation": 1,
+                          "ingested_at": "2026-12-14T04:44:07.399Z"
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "since": {
+                    "summary": "Files written since the start of 2024 (in UTC+1)",
+                    "value": {
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "path": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "bytes": 54519,
+                          "inflated_bytes": 54519,
+                          "encoding": "plain",
+                          "file_version": "0.6.0.0",
+                          "asset_id": "/data/dsond/Demo/DemoFigure.dsf",
+                          "asset_type": "figure",
+                          "nodes": 22,
+                          "modifiers": 0,
+                          "formulas": 0,
+                          "generation": 1,
+                          "ingested_at": "2026-12-14T04:44:07.399Z"
+                        }
+                      ],
+                      "next": null
+                    }
                   }
                 }
               }
             }
           },
           "400": {
-            "description": "A bad `limit` or `cursor`, or a URL with a NUL byte. Codes: `invalid-parameter`, `invalid-path`.",
+            "description": "A bad `limit`, `cursor` or `since`, a `type` that is not UTF-8, or a URL with a NUL byte. Codes: `invalid-parameter`, `invalid-utf8`, `invalid-path`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -388,13 +779,25 @@
                           "const": 400
                         },
                         "code": {
-                          "enum": ["invalid-parameter", "invalid-path"]
+                          "enum": ["invalid-parameter", "invalid-utf8", "invalid-path"]
                         }
                       }
                     }
                   ]
                 },
                 "examples": {
+                  "bad-since": {
+                    "summary": "A date that is not RFC 3339",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "since \"yesterday\" is not an RFC 3339 date-time such as 2024-05-01T12:00:00Z",
+                      "field": "since",
+                      "request_id": "5b1f0c3e2d6a4b7f8e9d0c1b2a394857"
+                    }
+                  },
                   "bad-limit": {
                     "summary": "A limit out of range",
                     "value": {
@@ -405,6 +808,51 @@
                       "detail": "limit \"0\" must be an integer from 1 to 1000",
                       "field": "limit",
                       "request_id": "0e9cd86c0d1848696c557aee1c54b3a7"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "description": "`Host` is not a name dsond answers to. Codes: `misdirected-host`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 421
+                        },
+                        "code": {
+                          "enum": ["misdirected-host"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "foreign-host": {
+                    "summary": "A page's own name, pointed at the loopback address (DNS rebinding)",
+                    "value": {
+                      "type": "/problems/misdirected-host",
+                      "title": "Misdirected Request",
+                      "status": 421,
+                      "code": "misdirected-host",
+                      "detail": "dsond does not answer to the name \"rebind.evil.example\" (Host); it answers to its --listen address, localhost and loopback addresses, and the names given with --allowed-host",
+                      "request_id": "3f5e7a9b1c3d4e6f8a0b2c4d6e8f0a1b"
                     }
                   }
                 }
@@ -441,7 +889,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -460,7 +908,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -479,6 +927,15 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -487,6 +944,15 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
               }
             },
             "content": {
@@ -518,6 +984,18 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              },
+              "Location": {
+                "$ref": "#/components/headers/Location"
               }
             },
             "content": {
@@ -632,7 +1110,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -651,7 +1129,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -696,6 +1174,9 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
           },
           "413": {
             "description": "Past a limit. Codes: `body-too-large`, `inflated-too-large`, `too-many-json-values` (with `offset`, the first value past the limit, and `limit_values`), `parse-too-large` (with `limit_bytes`), `too-many-nodes`, `too-many-formulas`.",
@@ -754,6 +1235,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
@@ -828,7 +1315,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -847,7 +1334,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -984,6 +1500,55 @@
             }
           }
         }
+      },
+      "options": {
+        "operationId": "optionsV1Files",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/files/{path}": {
@@ -1018,6 +1583,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -1029,6 +1597,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -1144,6 +1718,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -1172,6 +1749,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -1203,7 +1783,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1222,7 +1802,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -1288,11 +1868,70 @@
               "bad-formula": {
                 "summary": "A formula whose mult finds one number on the stack",
                 "value": "data/dsond/Demo/Broken Morph.dsf"
+              },
+              "stale-tag": {
+                "summary": "The demo figure, written over only if it is still an older version",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "exists": {
+                "summary": "The demo figure, created only if it is not there",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "create-only": {
+                "summary": "A new file, created only if it is not there",
+                "value": "data/dsond/Demo/Only Once.dsf"
+              },
+              "matching-tag": {
+                "summary": "The demo figure, written over if it is the version named",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "If-Match",
+            "in": "header",
+            "required": false,
+            "description": "write only if the stored file is this version: its sha256 quoted (what writes answer in ETag, `sha256` in its metadata), or an ETag of GET /v1/files/{path} in any coding; `*`: only if a file is there. Compared strongly (a W/ tag never matches). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "stale-tag": {
+                "value": "\"4f1d0000000000000000000000000000000000000000000000000000000000aa\""
+              },
+              "matching-tag": {
+                "value": "\"ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720\""
+              }
+            }
+          },
+          {
+            "name": "If-None-Match",
+            "in": "header",
+            "required": false,
+            "description": "`*`: write only if no file is there (create-only); a list of tags: only if the stored file is none of them (weakly compared). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "exists": {
+                "value": "*"
+              },
+              "create-only": {
+                "value": "*"
               }
             }
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -1301,6 +1940,15 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
               }
             },
             "content": {
@@ -1322,6 +1970,20 @@
                       "formulas": 0,
                       "unresolved": []
                     }
+                  },
+                  "matching-tag": {
+                    "summary": "The demo figure, written over if it is the version named (it is: unchanged)",
+                    "value": {
+                      "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                      "path": "/data/dsond/Demo/DemoFigure.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "unchanged",
+                      "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
+                      "unresolved": []
+                    }
                   }
                 }
               }
@@ -1332,6 +1994,18 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              },
+              "Location": {
+                "$ref": "#/components/headers/Location"
               }
             },
             "content": {
@@ -1400,6 +2074,20 @@
                       "nodes": 0,
                       "modifiers": 1,
                       "formulas": 1,
+                      "unresolved": []
+                    }
+                  },
+                  "create-only": {
+                    "summary": "A new file, created only if it is not there",
+                    "value": {
+                      "uri": "/data/dsond/Demo/Only%20Once.dsf",
+                      "path": "/data/dsond/Demo/Only Once.dsf",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "bytes": 54519,
+                      "status": "created",
+                      "nodes": 22,
+                      "modifiers": 0,
+                      "formulas": 0,
                       "unresolved": []
                     }
                   }
@@ -1497,7 +2185,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1516,7 +2204,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -1558,6 +2246,66 @@
                       }
                     }
                   ]
+                }
+              }
+            }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "412": {
+            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. A condition that fails already when the request's headers arrive is answered before its body is read (with `Expect: 100-continue`, none of it is sent). Codes: `precondition-failed`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 412
+                        },
+                        "code": {
+                          "enum": ["precondition-failed"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "stale-tag": {
+                    "summary": "The demo figure, written over only if it is still an older version",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-Match \"4f1d0000000000000000000000000000000000000000000000000000000000aa\": the file at /data/dsond/Demo/DemoFigure.dsf is another version now (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "0c2b9a4d6e8f4a1b3c5d7e9f1a3b5c7d"
+                    }
+                  },
+                  "exists": {
+                    "summary": "The demo figure, created only if it is not there",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-None-Match *: the file at /data/dsond/Demo/DemoFigure.dsf exists (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-None-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "1d3c5e7f9a1b4c2d6e8f0a2b4c6d8e0f"
+                    }
+                  }
                 }
               }
             }
@@ -1619,6 +2367,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "422": {
             "description": "Not a valid DSON document. Codes: `not-dson`, `node-missing-id`, `duplicate-node-id`, `parent-cycle`, `unknown-parent`, `invalid-reference`, `invalid-field-type`, `invalid-channel`, `unknown-rotation-order`, `invalid-instance`, `invalid-animation`, `conform-cycle`, `modifier-missing-id`, `duplicate-modifier-id`, `invalid-formula`, `invalid-formula-url`, `unknown-formula-operation`, `invalid-formula-push`, `formula-stack-underflow`, `formula-stack-result`, `invalid-formula-spline`, `formula-too-long`, `path-too-long`.",
@@ -1716,7 +2470,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -1735,7 +2489,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -1767,6 +2550,22 @@
                 "truncated-json": {
                   "summary": "JSON that stops in the middle",
                   "value": "{\"file_version\": \"0.6.0.0\", \"asset_info\": "
+                },
+                "stale-tag": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "exists": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "create-only": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
+                },
+                "matching-tag": {
+                  "summary": "The demo figure",
+                  "externalValue": "../deploy/demo/DemoFigure.dsf"
                 }
               }
             },
@@ -1993,11 +2792,44 @@
               "missing-file": {
                 "summary": "A file that is not in the cache",
                 "value": "data/dsond/Demo/Nothing Here.dsf"
+              },
+              "stale-delete": {
+                "summary": "The demo figure, deleted only if it is an older version",
+                "value": "data/dsond/Demo/DemoFigure.dsf"
               }
             }
           },
           {
+            "name": "If-Match",
+            "in": "header",
+            "required": false,
+            "description": "write only if the stored file is this version: its sha256 quoted (what writes answer in ETag, `sha256` in its metadata), or an ETag of GET /v1/files/{path} in any coding; `*`: only if a file is there. Compared strongly (a W/ tag never matches). Else 412",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "stale-delete": {
+                "value": "\"4f1d0000000000000000000000000000000000000000000000000000000000aa\""
+              }
+            }
+          },
+          {
+            "name": "If-None-Match",
+            "in": "header",
+            "required": false,
+            "description": "`*`: write only if no file is there (create-only); a list of tags: only if the stored file is none of them (weakly compared). Else 412",
+            "schema": {
+              "type": "string"
+            }
+          },
+          {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
           }
         ],
         "responses": {
@@ -2006,6 +2838,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2089,7 +2927,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2108,7 +2946,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -2196,6 +3034,53 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "412": {
+            "description": "If-Match or If-None-Match does not hold for the file stored now (`field` names the header, `sha256` is the stored file's or null); nothing changed. Codes: `precondition-failed`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 412
+                        },
+                        "code": {
+                          "enum": ["precondition-failed"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "stale-delete": {
+                    "summary": "The demo figure, deleted only if it is an older version",
+                    "value": {
+                      "type": "/problems/precondition-failed",
+                      "title": "Precondition Failed",
+                      "status": 412,
+                      "code": "precondition-failed",
+                      "detail": "If-Match \"4f1d0000000000000000000000000000000000000000000000000000000000aa\": the file at /data/dsond/Demo/DemoFigure.dsf is another version now (sha256 ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720)",
+                      "field": "If-Match",
+                      "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                      "request_id": "2e4d6f8a0b2c4d6e8f0a2b4c6d8e0f1a"
+                    }
+                  }
+                }
+              }
+            }
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2224,6 +3109,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2255,7 +3146,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2274,7 +3165,36 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": ["insufficient-storage"]
                         }
                       }
                     }
@@ -2289,13 +3209,77 @@
             "bearerToken": []
           }
         ]
+      },
+      "options": {
+        "operationId": "optionsV1FilesPath",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/files/{path}/nodes": {
       "get": {
         "operationId": "listFileNodes",
-        "summary": "A file's nodes, in file order",
-        "description": "Served by the GET /v1/files/{path} route: a path ending in `/nodes` lists the nodes of the file before it (should no such file exist, the whole path is taken as a file's path).",
+        "summary": "A file's nodes, in file order: its definitions, then its scene instances",
+        "description": "Served by the GET /v1/files/{path} route: a path ending in `/nodes` lists the nodes of the file before it (should no such file exist, the whole path is taken as a file's path). First the file's definitions (`node_library`, `kind` `definition`), then its scene instances (`scene.nodes`, `kind` `instance`), each part in file order: an instance has its id (what transform queries and channel keys name: `FILE.duf#DemoFigure-1`), name, label, type (its preview's), parent as written, the `definition` it instantiates and whether that is missing from the cache (`stand_in`). Cursors: a definition's ordinal (`12`), or `i` and an instance's (`i12`).",
         "tags": ["files"],
         "parameters": [
           {
@@ -2323,6 +3307,14 @@
               "bad-limit": {
                 "summary": "A limit out of range",
                 "value": "data/dsond/Demo/DemoFigure.dsf"
+              },
+              "scene-instances": {
+                "summary": "The demo scene's first two instances",
+                "value": "Scenes/dsond/DemoScene.duf"
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": "Scenes/dsond/DemoScene.duf"
               }
             }
           },
@@ -2349,6 +3341,14 @@
               "bad-limit": {
                 "summary": "A limit out of range",
                 "value": 5000
+              },
+              "scene-instances": {
+                "summary": "The demo scene's first two instances",
+                "value": 2
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": 1
               }
             }
           },
@@ -2364,6 +3364,10 @@
               "next-page": {
                 "summary": "The page after the third node",
                 "value": "3"
+              },
+              "scene-next-page": {
+                "summary": "The scene's instances after the second",
+                "value": "i2"
               }
             }
           },
@@ -2372,6 +3376,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -2383,6 +3390,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2391,6 +3404,59 @@
                   "$ref": "#/components/schemas/NodeList"
                 },
                 "examples": {
+                  "scene-instances": {
+                    "summary": "The demo scene's first two instances",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf",
+                      "path": "/Scenes/dsond/DemoScene.duf",
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#hip-1",
+                          "kind": "instance",
+                          "id": "hip-1",
+                          "name": "hip",
+                          "label": "Hip",
+                          "type": "bone",
+                          "parent": "#DemoFigure-1",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": "i2"
+                    }
+                  },
+                  "scene-next-page": {
+                    "summary": "The scene's instances after the second",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf",
+                      "path": "/Scenes/dsond/DemoScene.duf",
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#pelvis-1",
+                          "kind": "instance",
+                          "id": "pelvis-1",
+                          "name": "pelvis",
+                          "label": "Pelvis",
+                          "type": "bone",
+                          "parent": "#hip-1",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#pelvis",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": "i3"
+                    }
+                  },
                   "first-nodes": {
                     "summary": "The demo figure's first three nodes",
                     "value": {
@@ -2399,6 +3465,7 @@
                       "nodes": [
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "kind": "definition",
                           "id": "DemoFigure",
                           "name": "DemoFigure",
                           "type": "figure",
@@ -2407,6 +3474,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#hip",
+                          "kind": "definition",
                           "id": "hip",
                           "name": "hip",
                           "type": "bone",
@@ -2415,6 +3483,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#pelvis",
+                          "kind": "definition",
                           "id": "pelvis",
                           "name": "pelvis",
                           "type": "bone",
@@ -2433,6 +3502,7 @@
                       "nodes": [
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#spine1",
+                          "kind": "definition",
                           "id": "spine1",
                           "name": "spine1",
                           "type": "bone",
@@ -2441,6 +3511,7 @@
                         },
                         {
                           "uri": "/data/dsond/Demo/DemoFigure.dsf#spine2",
+                          "kind": "definition",
                           "id": "spine2",
                           "name": "spine2",
                           "type": "bone",
@@ -2551,6 +3622,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2579,6 +3653,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2610,7 +3687,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2629,7 +3706,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -2637,6 +3714,70 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1FilesPathNodes",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -2722,6 +3863,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -2733,6 +3877,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -2897,6 +4047,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The content path is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -2925,6 +4078,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -2956,7 +4112,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -2975,7 +4131,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -2983,6 +4139,70 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1FilesPathModifiers",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "path",
+            "in": "path",
+            "required": true,
+            "description": "as for the route's other methods",
+            "schema": {
+              "type": "string"
+            },
+            "x-dsond-spans-segments": true,
+            "examples": {
+              "foreign-origin": {
+                "value": "data/dsond/Demo/DemoFigure.dsf"
+              }
+            }
+          },
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -3405,6 +4625,46 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
+          "507": {
+            "description": "The disk under the cache is full: nothing of the write was stored. Delete files (DELETE works on a full disk) or free space on the disk, then retry; GET /readyz answers 503 `insufficient-storage` until space is back. Codes: `insufficient-storage`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 507
+                        },
+                        "code": {
+                          "enum": [
+                            "insufficient-storage"
+                          ]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
           }
         },
         "security": [
@@ -3412,20 +4672,71 @@
             "bearerToken": []
           }
         ]
+      },
+      "options": {
+        "operationId": "optionsV1Bundles",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": [
+          "browsers"
+        ],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/nodes": {
       "get": {
         "operationId": "getNode",
-        "summary": "One node in full",
-        "description": "Every field read from the file, the effective inherits_scale, channels with values and limits, parent, children and derived nodes as URIs.",
+        "summary": "One node in full, or a search of the whole cache",
+        "description": "With `uri`: one node. A definition (`kind` `definition`) answers every field read from the file, the effective inherits_scale, channels with values and limits, parent, children and derived nodes as URIs. A URI that names a scene instance (`SCENE.duf#instance_id`; looked up before the scene's own definitions, as transform queries do) answers the instance (`kind` `instance`): its definition and whether that is in the cache (`stand_in`), its parent and children (instances of the scene), parent_in_place, conform_target, its overrides and preview.\n\nWithout `uri`: a search of every file's definitions and then every scene's instances, matching all of `name`, `label`, `type` and `file` that are given (at least one). Each is exact, or a prefix when it ends in `*` (`name=lShldr*`; the `*` is the only special character, and only at the end). Names and types match exactly, labels ASCII case-insensitively, files as content paths do. The search walks one index (an exact name, else an exact label, an exact file, a name prefix, a label prefix, a file prefix, else the type) in its order and checks the other filters on the rows it meets; pages are `limit` long and `next` continues them (a cursor belongs to the search that made it).",
         "tags": ["nodes"],
         "parameters": [
           {
             "name": "uri",
             "in": "query",
-            "required": true,
-            "description": "the node's URI, `FILE#ID` (percent-encode `#` as `%23` in the query)",
+            "required": false,
+            "description": "the node's URI, `FILE#ID` (percent-encode `#` as `%23` in the query); a scene instance's is `SCENE#instance_id`. Without it, the other parameters search.",
             "schema": {
               "type": "string"
             },
@@ -3441,14 +4752,130 @@
               "missing-node": {
                 "summary": "A node the file does not have",
                 "value": "/data/dsond/Demo/DemoFigure.dsf#tail"
+              },
+              "instance": {
+                "summary": "The demo scene's instance of the left forearm",
+                "value": "/Scenes/dsond/DemoScene.duf#l_forearm-1"
+              },
+              "uri-and-search": {
+                "summary": "uri and a search parameter together",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#l_forearm"
               }
             }
+          },
+          {
+            "name": "name",
+            "in": "query",
+            "required": false,
+            "description": "search: the name, exactly, or a prefix ending in `*`; case-sensitive (a node's name falls back to its id)",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-name-prefix": {
+                "summary": "Nodes whose name starts with l_, two a page",
+                "value": "l_*"
+              },
+              "uri-and-search": {
+                "summary": "uri and a search parameter together",
+                "value": "l_forearm"
+              },
+              "empty-prefix": {
+                "summary": "A prefix with nothing before the *",
+                "value": "*"
+              }
+            }
+          },
+          {
+            "name": "label",
+            "in": "query",
+            "required": false,
+            "description": "search: the label, exactly or as a prefix ending in `*`, ASCII case-insensitively",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-label": {
+                "summary": "Definitions and instances labelled \"Left Fore...\", in any case",
+                "value": "left fore*"
+              }
+            }
+          },
+          {
+            "name": "type",
+            "in": "query",
+            "required": false,
+            "description": "search: the type (`figure`, `bone`, `node`, `prop`, `camera`, `light`...; an instance's is its preview's), exactly or as a prefix ending in `*`",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-figures": {
+                "summary": "Every figure, definitions and scene instances",
+                "value": "figure"
+              }
+            }
+          },
+          {
+            "name": "file",
+            "in": "query",
+            "required": false,
+            "description": "search: the content path of a file, written as in URIs (`/data/Daz%203D/Genesis%209/Base/Genesis9.dsf`), or a prefix of one ending in `*` (a folder: `/data/Daz%203D/*`); case-insensitive",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "search-file": {
+                "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                "value": "/Scenes/dsond/*"
+              }
+            }
+          },
+          {
+            "name": "kind",
+            "in": "query",
+            "required": false,
+            "description": "search: only definitions (`node_library` entries) or only scene instances",
+            "schema": {
+              "type": "string",
+              "enum": ["definition", "instance"]
+            },
+            "examples": {
+              "search-file": {
+                "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                "value": "instance"
+              }
+            }
+          },
+          {
+            "name": "limit",
+            "in": "query",
+            "required": false,
+            "description": "search: page size, in decimal digits (no sign, no space)",
+            "schema": {
+              "type": "integer",
+              "minimum": 1,
+              "maximum": 1000,
+              "default": 100
+            },
+            "examples": {
+              "search-name-prefix": {
+                "summary": "Nodes whose name starts with l_, two a page",
+                "value": 2
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/Cursor"
           },
           {
             "$ref": "#/components/parameters/IfNoneMatch"
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -3460,14 +4887,173 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
               "application/json": {
                 "schema": {
-                  "$ref": "#/components/schemas/Node"
+                  "oneOf": [
+                    {
+                      "$ref": "#/components/schemas/Node"
+                    },
+                    {
+                      "$ref": "#/components/schemas/NodeInstance"
+                    },
+                    {
+                      "$ref": "#/components/schemas/NodeSearchResult"
+                    }
+                  ]
                 },
                 "examples": {
+                  "instance": {
+                    "summary": "The demo scene's instance of the left forearm",
+                    "value": {
+                      "uri": "/Scenes/dsond/DemoScene.duf#l_forearm-1",
+                      "kind": "instance",
+                      "file": "/Scenes/dsond/DemoScene.duf",
+                      "id": "l_forearm-1",
+                      "name": "l_forearm",
+                      "label": "Left Forearm",
+                      "type": "bone",
+                      "definition": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                      "definition_as_written": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                      "stand_in": false,
+                      "parent": "/Scenes/dsond/DemoScene.duf#l_upperarm-1",
+                      "parent_as_written": "#l_upperarm-1",
+                      "parent_in_place": false,
+                      "conform_target": null,
+                      "rotation_order": null,
+                      "inherits_scale": null,
+                      "preview": {
+                        "type": "bone",
+                        "center_point": [43, 141, -4],
+                        "end_point": [68, 140, -3],
+                        "rotation_order": "XYZ"
+                      },
+                      "overrides": {
+                        "rotation": {
+                          "y": {
+                            "current_value": -45
+                          }
+                        }
+                      },
+                      "children": ["/Scenes/dsond/DemoScene.duf#l_hand-1"]
+                    }
+                  },
+                  "search-name-prefix": {
+                    "summary": "Nodes whose name starts with l_, two a page",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_foot",
+                          "kind": "definition",
+                          "id": "l_foot",
+                          "name": "l_foot",
+                          "label": "Left Foot",
+                          "type": "bone",
+                          "parent": "#l_shin",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "kind": "definition",
+                          "id": "l_forearm",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        }
+                      ],
+                      "next": "dn.6c5f666f726561726d.1.10"
+                    }
+                  },
+                  "search-label": {
+                    "summary": "Definitions and instances labelled \"Left Fore...\", in any case",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "kind": "definition",
+                          "id": "l_forearm",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm",
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#l_forearm-1",
+                          "kind": "instance",
+                          "id": "l_forearm-1",
+                          "name": "l_forearm",
+                          "label": "Left Forearm",
+                          "type": "bone",
+                          "parent": "#l_upperarm-1",
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "search-figures": {
+                    "summary": "Every figure, definitions and scene instances",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "kind": "definition",
+                          "id": "DemoFigure",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/data/dsond/Demo/DemoFigure.dsf"
+                        },
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
+                  "search-file": {
+                    "summary": "The instances of the scenes under /Scenes/dsond/ (the answer shortened)",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/Scenes/dsond/DemoScene.duf#DemoFigure-1",
+                          "kind": "instance",
+                          "id": "DemoFigure-1",
+                          "name": "DemoFigure",
+                          "label": "dsond Demo Figure",
+                          "type": "figure",
+                          "parent": null,
+                          "file": "/Scenes/dsond/DemoScene.duf",
+                          "definition": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
+                          "stand_in": false
+                        }
+                      ],
+                      "next": null
+                    }
+                  },
                   "forearm": {
                     "summary": "The demo figure's left forearm",
                     "value": {
@@ -3690,7 +5276,7 @@
             }
           },
           "400": {
-            "description": "No `uri`, or one that does not parse. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
+            "description": "No `uri` and no search, `uri` and a search together, a `uri` that does not parse, a search term that is empty or not UTF-8, a `file` that is not a content path, a bad `limit` or `cursor`. Codes: `invalid-parameter`, `invalid-uri`, `invalid-path`, `path-escape`, `invalid-utf8`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3723,9 +5309,33 @@
                       "title": "Bad Request",
                       "status": 400,
                       "code": "invalid-parameter",
-                      "detail": "give the node as ?uri=FILE%23ID",
+                      "detail": "give ?uri=FILE%23ID for one node, or search with name, label, type or file",
                       "field": "uri",
                       "request_id": "34f009e04921c0921c7637eae5b73d57"
+                    }
+                  },
+                  "uri-and-search": {
+                    "summary": "uri and a search parameter together",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "uri names one node; name, label, type, file and kind search for many: give one or the other",
+                      "field": "uri",
+                      "request_id": "8d2c4a1f6e3b4d5a9c7e0f1a2b3c4d5e"
+                    }
+                  },
+                  "empty-prefix": {
+                    "summary": "A prefix with nothing before the *",
+                    "value": {
+                      "type": "/problems/invalid-parameter",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "invalid-parameter",
+                      "detail": "name is empty: give a text, or a prefix followed by '*' (\"lShldr*\")",
+                      "field": "name",
+                      "request_id": "1f2e3d4c5b6a49788796a5b4c3d2e1f0"
                     }
                   },
                   "file-uri": {
@@ -3787,6 +5397,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -3815,6 +5428,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -3846,7 +5462,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -3865,7 +5481,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -3873,6 +5489,55 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Nodes",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -3916,6 +5581,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -3927,6 +5595,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -4137,6 +5811,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "414": {
             "description": "The file path of `uri` is longer than 4,096 bytes. Codes: `path-too-long`.",
             "headers": {
@@ -4165,6 +5842,9 @@
                 }
               }
             }
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
@@ -4196,7 +5876,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4215,7 +5895,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -4223,6 +5903,55 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Modifiers",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -4261,6 +5990,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -4269,6 +6001,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -4331,6 +6069,12 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
           "500": {
             "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
             "headers": {
@@ -4361,7 +6105,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy; retry. Codes: `cache-busy`.",
+            "description": "The cache is busy; retry. Or dsond is stopping and gave up on the request (nothing of it was stored); retry against another instance. Codes: `cache-busy`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4380,7 +6124,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy"]
+                          "enum": ["cache-busy", "draining"]
                         }
                       }
                     }
@@ -4388,6 +6132,55 @@
                 }
               }
             }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Unresolved",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -4620,6 +6413,63 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Changes",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": [
+          "browsers"
+        ],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -4749,6 +6599,63 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Snapshot",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": [
+          "browsers"
+        ],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -4762,6 +6669,9 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -4770,6 +6680,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -4788,6 +6704,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       },
@@ -4799,6 +6721,15 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -4807,6 +6738,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -4858,7 +6795,7 @@
             }
           },
           "403": {
-            "description": "The bearer token is not the server's. Codes: `forbidden`.",
+            "description": "The bearer token is not the server's, or the request carries an Origin that is neither a --cors-origin nor dsond's own. Codes: `forbidden`, `origin-not-allowed`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -4877,7 +6814,7 @@
                           "const": 403
                         },
                         "code": {
-                          "enum": ["forbidden"]
+                          "enum": ["forbidden", "origin-not-allowed"]
                         }
                       }
                     }
@@ -4923,6 +6860,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "409": {
             "description": "A scan runs already, or there is no content root. Codes: `scan-running`, `no-content-roots`.",
             "headers": {
@@ -4951,6 +6891,12 @@
                 }
               }
             }
+          },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         },
         "security": [
@@ -4958,13 +6904,62 @@
             "bearerToken": []
           }
         ]
+      },
+      "options": {
+        "operationId": "optionsV1Scan",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
       }
     },
     "/v1/transforms": {
       "get": {
         "operationId": "getTransforms",
         "summary": "World transforms, with the request in the query",
-        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`, `include` (`include=values`); every other parameter is a channel key with its value, a dial's too (`LongArms?value=1`). The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON, with `%23` for a `#` inside it (`/data/dsond/Demo/Morphs/DemoMorphs.dsf%23LongArms?value=0.5`).",
+        "description": "The POST request as query parameters, for curl: `figure`, `node` (repeatable), `clamp`, `strict`, `pose`, `time`, `include` (`include=values`, `include=local`, repeatable); every other parameter is a channel key with its value, a dial's too (`LongArms?value=1`). The key is parsed after HTTP decodes the parameter once, so it is written exactly as in JSON, with `%23` for a `#` inside it (`/data/dsond/Demo/Morphs/DemoMorphs.dsf%23LongArms?value=0.5`).",
         "tags": ["transforms"],
         "parameters": [
           {
@@ -5020,6 +7015,10 @@
               },
               "dial-by-uri": {
                 "summary": "A dial by its URI (in the URL the key's # is %23)",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
                 "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand"]
               }
             }
@@ -5081,16 +7080,20 @@
               "type": "array",
               "items": {
                 "type": "string",
-                "enum": ["values"]
+                "enum": ["values", "local"]
               }
             },
             "style": "form",
             "explode": true,
-            "description": "`include=values`: see TransformRequest.include",
+            "description": "`include=values`, `include=local` (both: repeat it): see TransformRequest.include",
             "examples": {
               "dial-values": {
                 "summary": "The left hand with the LongArms dial at 1 and the forearm bent -45 degrees, with include=values: the corrective follows the bend and turns the hand",
                 "value": ["values"]
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                "value": ["local"]
               }
             }
           },
@@ -5144,6 +7147,12 @@
                 "value": {
                   "/data/dsond/Demo/Morphs/DemoMorphs.dsf#LongArms?value": 0.5
                 }
+              },
+              "local": {
+                "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                "value": {
+                  "l_forearm?rotation/y": -90
+                }
               }
             }
           },
@@ -5152,6 +7161,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -5163,6 +7175,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -5171,6 +7189,41 @@
                   "$ref": "#/components/schemas/TransformResult"
                 },
                 "examples": {
+                  "local": {
+                    "summary": "The left hand's world and local matrices, the forearm bent -90 degrees (the corrective turns the hand 20 degrees about x)",
+                    "value": {
+                      "nodes": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf#l_hand",
+                          "id": "l_hand",
+                          "name": "l_hand",
+                          "type": "bone",
+                          "parent": "/data/dsond/Demo/DemoFigure.dsf#l_forearm",
+                          "matrix": [0.0027390523158633876, 0.05226423163382727, 0.9986295347545738, 0.0, -0.29243910380865223, 0.9550187047920428, -0.04917971188326902, 0.0, -0.9562802247019455, -0.29190362037675155, 0.01789995125529776, 0.0, 42.01758254150818, 141.3616807994045, 21.018074325107293, 1.0],
+                          "position": [42.01758254150818, 141.3616807994045, 21.018074325107293],
+                          "rotation": [0.08634291555843311, -0.6954098973305027, 0.12261952755107114, 0.7027904574557063],
+                          "scale": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                          "local_matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 0.9396926207859084, 0.3420201433256687, 0.0, 0.0, -0.3420201433256687, 0.9396926207859084, 0.0, 25.0, -1.0, 1.0, 1.0]
+                        }
+                      ],
+                      "clamped": [],
+                      "unmatched": [],
+                      "files": [
+                        {
+                          "uri": "/data/dsond/Demo/DemoFigure.dsf",
+                          "sha256": "ba37d7889c95fe8b58d7fb148266ead918a67db436c2ea916c0991830d036720",
+                          "generation": 1
+                        },
+                        {
+                          "uri": "/data/dsond/Demo/Morphs/DemoMorphs.dsf",
+                          "sha256": "462fb313c536b5fb09e324ab1431a54a53ad00821bd8513374fd7a36f173f767",
+                          "generation": 1
+                        }
+                      ],
+                      "unresolved": [],
+                      "warnings": []
+                    }
+                  },
                   "posed-figure": {
                     "summary": "The whole demo figure with the left upper arm raised",
                     "value": {
@@ -5511,6 +7564,9 @@
               }
             }
           },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
           "409": {
             "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
             "headers": {
@@ -5598,6 +7654,9 @@
               }
             }
           },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
@@ -5672,7 +7731,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Or dsond is stopping and gave up on the query; retry against another instance. Codes: `cache-busy`, `query-timeout`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -5691,7 +7750,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy", "query-timeout"]
+                          "enum": ["cache-busy", "query-timeout", "draining"]
                         }
                       }
                     }
@@ -5713,6 +7772,12 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/ContentEncoding"
           }
         ],
         "responses": {
@@ -5724,6 +7789,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -6069,13 +8140,13 @@
                     }
                   },
                   "unknown-include": {
-                    "summary": "include knows only \"values\"",
+                    "summary": "include knows only \"values\" and \"local\"",
                     "value": {
                       "type": "/problems/invalid-request",
                       "title": "Bad Request",
                       "status": 400,
                       "code": "invalid-request",
-                      "detail": "include knows only \"values\"",
+                      "detail": "include knows only \"values\" and \"local\"",
                       "field": "include",
                       "request_id": "44706a0f9e8c197a53a680300d64d745"
                     }
@@ -6126,6 +8197,9 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
           },
           "409": {
             "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
@@ -6214,6 +8288,12 @@
               }
             }
           },
+          "415": {
+            "$ref": "#/components/responses/UnsupportedMediaType"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          },
           "422": {
             "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
             "headers": {
@@ -6288,7 +8368,7 @@
             }
           },
           "503": {
-            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Or dsond is stopping and gave up on the query; retry against another instance. Codes: `cache-busy`, `query-timeout`, `draining`.",
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
@@ -6307,7 +8387,7 @@
                           "const": 503
                         },
                         "code": {
-                          "enum": ["cache-busy", "query-timeout"]
+                          "enum": ["cache-busy", "query-timeout", "draining"]
                         }
                       }
                     }
@@ -6426,11 +8506,506 @@
                   }
                 },
                 "unknown-include": {
-                  "summary": "include knows only \"values\"",
+                  "summary": "include knows only \"values\" and \"local\"",
                   "value": {
                     "figure": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure",
                     "include": ["everything"]
                   }
+                }
+              }
+            }
+          }
+        }
+      },
+      "options": {
+        "operationId": "optionsV1Transforms",
+        "summary": "The route's methods (Allow); a browser's CORS preflight",
+        "tags": ["browsers"],
+        "parameters": [
+          {
+            "name": "Origin",
+            "in": "header",
+            "required": false,
+            "description": "a browser's; a preflight from an origin that is not a --cors-origin is refused",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "http://evil.example"
+              }
+            }
+          },
+          {
+            "name": "Access-Control-Request-Method",
+            "in": "header",
+            "required": false,
+            "description": "with Origin, makes the request a CORS preflight",
+            "schema": {
+              "type": "string"
+            },
+            "examples": {
+              "foreign-origin": {
+                "value": "GET"
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/AccessControlRequestHeaders"
+          }
+        ],
+        "responses": {
+          "204": {
+            "$ref": "#/components/responses/Options"
+          },
+          "403": {
+            "$ref": "#/components/responses/PreflightRefused"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
+          }
+        }
+      }
+    },
+    "/v1/transforms.svg": {
+      "get": {
+        "operationId": "getTransformsSvg",
+        "summary": "A picture of the pose: the posed skeleton as SVG",
+        "description": "The same parameters as GET /v1/transforms, the same refusals, answered as an SVG picture of the answered nodes (image/svg+xml, 800 x 640): on the left the front view (seen from +z, the way a DAZ figure faces: world x to the right, y up), on the right the side view (seen from -x, the figure's right: world z to the right, y up), in one scale (pixels per cm, the largest that fits both views; `data-scale` on the root) that also fits the figure at its own values, so that pictures of one figure in poses within its own extent share one frame. Each answered node is a `circle.joint` at its world position with `data-uri` (its URI), `data-name` and a `<title>` (name, id, type and position in cm), which browsers show on hover; each is joined to its nearest answered ancestor by a `line.bone` (or `line.link` when that ancestor is not a bone, such as a figure's origin), and a bone with no answered children gets a `line.tip` to its end_point. Text from the files is escaped as XML. The ETag is the transform answer's (its inputs), made different from the JSON answer's.",
+        "tags": ["transforms"],
+        "parameters": [
+          {
+            "name": "figure",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            },
+            "description": "see TransformRequest.figure (a figure, or a scene instance of one)",
+            "examples": {
+              "svg-figure": {
+                "summary": "The demo figure with the left forearm bent -60 degrees",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              },
+              "svg-dial": {
+                "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              },
+              "svg-missing-node": {
+                "summary": "A figure the file does not have",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#tail"
+              },
+              "svg-unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+              }
+            }
+          },
+          {
+            "name": "node",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "see TransformRequest.nodes (repeat the parameter)",
+            "examples": {
+              "svg-nodes": {
+                "summary": "Two hands only (no bones between them)",
+                "value": ["/data/dsond/Demo/DemoFigure.dsf#l_hand", "/data/dsond/Demo/DemoFigure.dsf#r_hand"]
+              }
+            }
+          },
+          {
+            "name": "clamp",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": true
+            }
+          },
+          {
+            "name": "strict",
+            "in": "query",
+            "schema": {
+              "type": "boolean",
+              "default": false
+            }
+          },
+          {
+            "name": "pose",
+            "in": "query",
+            "schema": {
+              "type": "string"
+            }
+          },
+          {
+            "name": "time",
+            "in": "query",
+            "schema": {
+              "type": "number",
+              "default": 0
+            },
+            "description": "see TransformRequest.time; written as JSON writes numbers (`0x10`, `inf`, `+1` are 400 invalid-parameter)"
+          },
+          {
+            "name": "include",
+            "in": "query",
+            "schema": {
+              "type": "array",
+              "items": {
+                "type": "string",
+                "enum": ["values", "local"]
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "`include=values`, `include=local` (both: repeat it): see TransformRequest.include"
+          },
+          {
+            "name": "channels",
+            "in": "query",
+            "schema": {
+              "type": "object",
+              "additionalProperties": {
+                "type": "number"
+              }
+            },
+            "style": "form",
+            "explode": true,
+            "description": "channel keys and values, each its own parameter (`l_upperarm?rotation/z=45`); values are written as JSON writes numbers (`0x10`, `inf`, `+1` are 400 invalid-channel-value)",
+            "examples": {
+              "svg-figure": {
+                "summary": "The demo figure with the left forearm bent -60 degrees",
+                "value": {
+                  "l_forearm?rotation/y": -60
+                }
+              },
+              "svg-dial": {
+                "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                "value": {
+                  "body_ctrl_ArmsUp?value": 1
+                }
+              },
+              "svg-unknown-property": {
+                "summary": "A property that is not a channel",
+                "value": {
+                  "head?rotation/w": 10
+                }
+              }
+            }
+          },
+          {
+            "$ref": "#/components/parameters/IfNoneMatch"
+          },
+          {
+            "$ref": "#/components/parameters/RequestId"
+          }
+        ],
+        "responses": {
+          "200": {
+            "description": "the picture",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            },
+            "content": {
+              "image/svg+xml": {
+                "schema": {
+                  "type": "string",
+                  "description": "an SVG document (core/svg.h)"
+                },
+                "examples": {
+                  "svg-figure": {
+                    "summary": "The demo figure with the left forearm bent -60 degrees",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  },
+                  "svg-nodes": {
+                    "summary": "Two hands only (no bones between them)",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  },
+                  "svg-dial": {
+                    "summary": "The demo figure with the pose control body_ctrl_ArmsUp at 1",
+                    "value": "<svg xmlns=\"http://www.w3.org/2000/svg\""
+                  }
+                }
+              }
+            }
+          },
+          "304": {
+            "description": "the answer has the ETag given in If-None-Match; no body",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              },
+              "ETag": {
+                "$ref": "#/components/headers/ETag"
+              }
+            }
+          },
+          "400": {
+            "description": "A malformed request. Codes: `invalid-json`, `json-too-deep`, `invalid-request`, `invalid-uri`, `invalid-channel-key`, `unknown-property`, `invalid-channel-value`, `conflicting-channel-keys`, `invalid-path`, `path-escape`, `invalid-utf8`, `invalid-parameter`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 400
+                        },
+                        "code": {
+                          "enum": ["invalid-json", "json-too-deep", "invalid-request", "invalid-uri", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-path", "path-escape", "invalid-utf8", "invalid-parameter"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "svg-unknown-property": {
+                    "summary": "A property that is not a channel",
+                    "value": {
+                      "type": "/problems/unknown-property",
+                      "title": "Bad Request",
+                      "status": 400,
+                      "code": "unknown-property",
+                      "detail": "channel key \"head?rotation/w\": property \"rotation/w\" is not one of translation|rotation|scale|center_point|end_point|orientation + /x|/y|/z, scale/general or general_scale",
+                      "field": "head?rotation/w",
+                      "request_id": "0b1c2d3e4f5a46b7c8d9e0f1a2b3c4d5"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "404": {
+            "description": "A figure, node or pose that is not in the cache. Codes: `file-not-found`, `node-not-found`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 404
+                        },
+                        "code": {
+                          "enum": ["file-not-found", "node-not-found"]
+                        }
+                      }
+                    }
+                  ]
+                },
+                "examples": {
+                  "svg-missing-node": {
+                    "summary": "A figure the file does not have",
+                    "value": {
+                      "type": "/problems/node-not-found",
+                      "title": "Not Found",
+                      "status": 404,
+                      "code": "node-not-found",
+                      "detail": "figure: file /data/dsond/Demo/DemoFigure.dsf has no node \"tail\"",
+                      "field": "figure",
+                      "request_id": "6a1d2c3b4e5f40718293a4b5c6d7e8f9"
+                    }
+                  }
+                }
+              }
+            }
+          },
+          "409": {
+            "description": "The answer depends on a node that is not in the cache, or on parents that loop. Codes: `unresolved-parent`, `reference-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 409
+                        },
+                        "code": {
+                          "enum": ["unresolved-parent", "reference-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "413": {
+            "description": "Past a limit. Codes: `body-too-large`, `too-many-channels`, `too-many-nodes`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 413
+                        },
+                        "code": {
+                          "enum": ["body-too-large", "too-many-channels", "too-many-nodes"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "414": {
+            "description": "The file path of a figure, node, pose or channel key is longer than 4,096 bytes. Codes: `path-too-long`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 414
+                        },
+                        "code": {
+                          "enum": ["path-too-long"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "422": {
+            "description": "Keys that address nothing or formulas on a cycle (both with strict), or a transform that overflows. Codes: `unmatched-channel-keys` (with `unmatched`), `formula-cycle` (with `outputs`: the channels the formulas on the cycle drive), `non-finite-result`, `conform-cycle`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 422
+                        },
+                        "code": {
+                          "enum": ["unmatched-channel-keys", "formula-cycle", "non-finite-result", "conform-cycle"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "500": {
+            "description": "The server failed; nothing changed. Codes: `cache-error`, `cache-open`, `out-of-memory`, `internal`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 500
+                        },
+                        "code": {
+                          "enum": ["cache-error", "cache-open", "out-of-memory", "internal"]
+                        }
+                      }
+                    }
+                  ]
+                }
+              }
+            }
+          },
+          "503": {
+            "description": "The cache is busy, or the query took longer than --query-timeout; retry. Codes: `cache-busy`, `query-timeout`.",
+            "headers": {
+              "X-Request-ID": {
+                "$ref": "#/components/headers/X-Request-ID"
+              }
+            },
+            "content": {
+              "application/problem+json": {
+                "schema": {
+                  "allOf": [
+                    {
+                      "$ref": "#/components/schemas/Problem"
+                    },
+                    {
+                      "properties": {
+                        "status": {
+                          "const": 503
+                        },
+                        "code": {
+                          "enum": ["cache-busy", "query-timeout"]
+                        }
+                      }
+                    }
+                  ]
                 }
               }
             }
@@ -6443,8 +9018,8 @@
     "schemas": {
       "ProblemCode": {
         "type": "string",
-        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported", "read-only", "changes-pruned", "too-many-waiters", "snapshot-busy", "snapshot-failed", "not-an-archive", "corrupt-archive", "too-many-entries", "bundle-too-large", "entry-too-large", "unsupported-compression", "encrypted-entry", "corrupt-entry", "unsupported-entry", "not-dson-extension", "duplicate-path"],
-        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)\n- `read-only` (405): a write to a server started --read-only or --follow; write to the writer\n- `changes-pruned` (410): GET /v1/changes with a `since` older than the feed keeps (--max-change-log); `oldest`, `latest` and `cache_id` say what is kept\n- `too-many-waiters` (503): a long poll of GET /v1/changes beyond --max-change-waiters; retry after `Retry-After`, or ask without `wait`\n- `snapshot-busy` (503): GET /v1/snapshot while --max-snapshots copies are being made; retry after `Retry-After`\n- `snapshot-failed` (500): the snapshot could not be copied (the cache's folder not writable, the disk full)\n- `not-an-archive` (400): POST /v1/bundles of a body that is neither a zip, a tar nor a gzip-compressed tar\n- `corrupt-archive` (400): a bundle whose index or headers do not hold (entries that overlap, offsets outside the body, bad tar checksums); `offset` says where\n- `too-many-entries` (413): a bundle with more entries than --max-bundle-entries (`limit_entries`)\n- `bundle-too-large` (413): a bundle whose DSON files declare more bytes together than --max-bundle-inflated-bytes (`limit_bytes`)\n- `entry-too-large` (a bundle file's code): the file extracts past --max-bundle-entry-bytes\n- `unsupported-compression` (a bundle file's code): a zip method other than stored and deflated\n- `encrypted-entry` (a bundle file's code): an encrypted zip entry\n- `corrupt-entry` (a bundle file's code): the file does not extract to its declared size, or fails its CRC-32\n- `unsupported-entry` (a bundle file's code, skipped): a link, a device or a fifo\n- `not-dson-extension` (a bundle file's code, skipped): not a .dsf or .duf\n- `duplicate-path` (a bundle file's code, skipped): a second entry of a content path the bundle has already (case-insensitively); the first one is stored"
+        "enum": ["invalid-json", "json-too-deep", "truncated-body", "corrupt-body", "inflate-failed", "unsupported-encoding", "empty-body", "missing-asset-id", "invalid-path", "path-escape", "invalid-uri", "invalid-utf8", "invalid-request", "invalid-parameter", "invalid-channel-key", "unknown-property", "invalid-channel-value", "conflicting-channel-keys", "invalid-content-length", "invalid-transfer-encoding", "invalid-content-root", "unreadable-file", "unauthorized", "forbidden", "route-not-found", "file-not-found", "node-not-found", "modifier-not-found", "method-not-allowed", "header-timeout", "body-timeout", "length-required", "scan-running", "no-content-roots", "unresolved-parent", "reference-cycle", "body-too-large", "inflated-too-large", "too-many-json-values", "parse-too-large", "too-many-nodes", "too-many-formulas", "too-many-channels", "path-too-long", "uri-too-long", "headers-too-large", "not-dson", "node-missing-id", "duplicate-node-id", "modifier-missing-id", "duplicate-modifier-id", "parent-cycle", "unknown-parent", "invalid-reference", "invalid-field-type", "invalid-channel", "unknown-rotation-order", "invalid-instance", "invalid-animation", "invalid-formula", "invalid-formula-url", "unknown-formula-operation", "invalid-formula-push", "formula-stack-underflow", "formula-stack-result", "invalid-formula-spline", "formula-too-long", "conform-cycle", "unmatched-channel-keys", "formula-cycle", "non-finite-result", "cache-error", "cache-corrupt", "cache-open", "out-of-memory", "internal", "unsupported-transfer-encoding", "cache-busy", "query-timeout", "not-ready", "draining", "too-many-connections", "http-version-not-supported", "misdirected-host", "invalid-host", "origin-not-allowed", "not-acceptable", "unsupported-media-type", "unsupported-content-encoding", "precondition-failed", "insufficient-storage", "read-only", "changes-pruned", "too-many-waiters", "snapshot-busy", "snapshot-failed", "not-an-archive", "corrupt-archive", "too-many-entries", "bundle-too-large", "entry-too-large", "unsupported-compression", "encrypted-entry", "corrupt-entry", "unsupported-entry", "not-dson-extension", "duplicate-path"],
+        "description": "Stable problem codes, with the status each comes with:\n\n- `invalid-json` (400): the body is not JSON; `offset`, `line` and `column` say where\n- `json-too-deep` (400): arrays and objects nest deeper than --max-json-depth\n- `truncated-body` (400): a gzip or zlib body ends early\n- `corrupt-body` (400): a gzip or zlib body fails its check\n- `inflate-failed` (400): the inflater gave up on a gzip or zlib body\n- `unsupported-encoding` (400): the body is neither gzip, zlib nor UTF-8 JSON\n- `empty-body` (400): an upload without a body\n- `missing-asset-id` (400): POST /v1/files of a document without asset_info.id\n- `invalid-path` (400): a content path with a NUL or another control character\n- `invalid-path` (400): a content path with a NUL or another control character; a URL with a NUL byte anywhere (raw, or `%00`), or with a `%` not followed by two hex digits in its path (`field` is then the URL path as sent, or the name of the query argument that holds a `%00`)\n- `path-escape` (400): a content path that leaves its root: `..`, an absolute host path, a link outside\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member)\n- `invalid-utf8` (400): text that is not UTF-8 once percent-decoded, refused before anything is stored: a content path (`field` is `path`), an `asset_info.id`, a reference, instance parent or formula url in a document (`field` is its JSON pointer), a URI, channel key or query parameter of a request\n- `invalid-uri` (400): a URI that does not parse or names no node (`field` says which member); in a request (figure, nodes, pose, uri) a `%` not followed by two hex digits does not parse (write `%25`; documents keep such text as written)\n- `invalid-request` (400): a transform request that is not an object, has an unknown or mistyped member, or asks for nothing\n- `invalid-parameter` (400): a query parameter out of range or malformed (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse (`field` is the key)\n- `invalid-parameter` (400): a query parameter out of range or malformed, such as a `time` that is not a number as JSON writes one (`field` names it)\n- `invalid-channel-key` (400): a channel key that does not parse, a `%` not followed by two hex digits included (`field` is the key)\n- `unknown-property` (400): a channel key whose property is not a transform channel\n- `invalid-channel-value` (400): a channel value that is not a finite number\n- `invalid-channel-value` (400): a channel value that is not a finite number (in a GET, not a number as JSON writes one: `0x10`, `inf`, `+1` are refused)\n- `conflicting-channel-keys` (400): two keys that address one channel\n- `invalid-content-length` (400): two different Content-Length values, or Content-Length with Transfer-Encoding: the body's length is ambiguous (the connection is closed)\n- `invalid-transfer-encoding` (400): a Transfer-Encoding whose final coding is not chunked, or chunked twice: the body's length cannot be known (the connection is closed)\n- `invalid-content-root` (400): a content root that is not a readable directory (start-up, dsond ingest)\n- `unauthorized` (401): a write without `Authorization: Bearer` while the server has a token\n- `forbidden` (403): a write with a bearer token that is not the server's\n- `route-not-found` (404): no route has this path; GET / lists them\n- `file-not-found` (404): no file at this content path in the cache (nor under a content root)\n- `node-not-found` (404): the file has no node with this id (or name)\n- `modifier-not-found` (404): the file has no modifier_library entry with this id\n- `method-not-allowed` (405): the path takes other methods, listed in the `Allow` header\n- `header-timeout` (408): the request line and headers did not arrive within --header-timeout of the connection's accept or its previous answer (1 s for a connection beyond --max-connections); the connection is closed\n- `body-timeout` (408): the body averaged less than --min-body-rate bytes/s after its first --header-timeout seconds; the connection is closed\n- `length-required` (411): an upload (PUT or POST of a file) with neither Content-Length nor Transfer-Encoding: chunked\n- `scan-running` (409): POST /v1/scan while a scan runs\n- `no-content-roots` (409): POST /v1/scan without --content-root\n- `unresolved-parent` (409): a parent on the way is not in the cache; `missing` lists the URIs\n- `reference-cycle` (409): parents that loop across files; `cycle` lists them\n- `body-too-large` (413): the body is past --max-body-bytes\n- `inflated-too-large` (413): the inflated body is past --max-inflated-bytes\n- `too-many-json-values` (413): the JSON text holds more values (objects, arrays, strings, numbers, true, false, null; keys do not count) than --max-json-values; `offset` is the byte of the JSON text (after inflation) where the first value past the limit starts, `limit_values` the limit; found before anything is parsed\n- `parse-too-large` (413): parsing the JSON would take more memory than --max-parse-bytes (`limit_bytes`)\n- `too-many-nodes` (413): a file or a query past --max-nodes-per-file / --max-nodes-per-query\n- `too-many-formulas` (413): a file with more formulas (of nodes and modifiers together) than --max-formulas-per-file\n- `too-many-channels` (413): a request with more channel keys than --max-channels-per-request\n- `path-too-long` (414): a content path longer than 4,096 bytes (decoded and normalised) in the URL, an upload's asset_info.id or a URI of the request; 422 when it is a reference inside an uploaded document (parent, source, an instance's url, a modifier's parent)\n- `uri-too-long` (414): a request target (path and query as sent) past 16 KiB\n- `headers-too-large` (431): a request line and headers past 32 KiB together\n- `not-dson` (422): JSON that is not a DSON document (no file_version, no asset_info)\n- `node-missing-id` (422): a node_library entry without an id\n- `duplicate-node-id` (422): two nodes of one file with the same id\n- `modifier-missing-id` (422): a modifier_library entry without an id\n- `duplicate-modifier-id` (422): two modifiers of one file with the same id\n- `parent-cycle` (422): parents that loop within one file\n- `parent-cycle` (422): parents that loop within one file: node_library parents, or scene instance parents (`field` is the parent of one on the loop)\n- `unknown-parent` (422): a parent `#id` that the file does not have\n- `invalid-reference` (422): a parent or source that is not a DSON URI\n- `invalid-field-type` (422): a field of the wrong JSON type (`field` is its JSON pointer)\n- `invalid-channel` (422): a transform channel whose id is not x/y/z, or given twice\n- `unknown-rotation-order` (422): a rotation_order that is not a permutation of XYZ\n- `invalid-instance` (422): a scene.nodes entry without id or url, or with malformed overrides\n- `invalid-animation` (422): a scene.animations entry without a url or with bad keys\n- `invalid-formula` (422): a formula that is not an object, without a string output, without operations, or with an unknown stage\n- `invalid-formula-url` (422): a formula output or push url, or an alias target_channel, that does not parse\n- `unknown-formula-operation` (422): a formula operation other than push, add, sub, mult, div, inv, neg and spline_*\n- `invalid-formula-push` (422): a push with neither url nor val, or a val that is neither a number nor a knot\n- `formula-stack-underflow` (422): an operation that pops more numbers than the stack holds (`field` points at it)\n- `formula-stack-result` (422): operations that do not leave exactly one number\n- `invalid-formula-spline` (422): a spline whose count is not a whole number or does not match its knots, or a knot outside a spline\n- `formula-too-long` (422): a formula with more than 1024 operations\n- `conform-cycle` (422): conform_target followers that follow each other\n- `conform-cycle` (422): conform_target followers that follow each other: at ingest, a scene instance that follows itself or one of its own descendants, or followers that follow each other round (`field` is the conform_target); in a query, followers whose nodes follow each other by name\n- `unmatched-channel-keys` (422): with strict: channel keys that address no node; `unmatched` lists them\n- `formula-cycle` (422): with strict: formulas of the rig on a dependency cycle; `outputs` lists what they drive\n- `non-finite-result` (422): values so large that a transform overflows\n- `cache-error` (500): SQLite failed\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file. Or (GET /v1/files) a content path that is not UTF-8, stored by a dsond that did not check: remove the cache file or rescan\n- `cache-corrupt` (500): a stored formula that does not decode; re-ingest the file\n- `cache-open` (500): the cache file cannot be opened\n- `out-of-memory` (500): memory ran out\n- `out-of-memory` (500): memory ran out (also while parsing an upload; nothing changed, and the daemon goes on)\n- `internal` (500): a bug: the handler gave no answer\n- `unsupported-transfer-encoding` (501): a transfer coding before chunked (gzip, chunked): dsond decodes none; send a gzip body as it is\n- `cache-busy` (503): the cache is locked by another writer; retry\n- `query-timeout` (503): a transform query took longer than --query-timeout (walking the hierarchy, compiling the rig, evaluating); nothing is kept, a retry starts again\n- `not-ready` (503): GET /readyz: the cache did not answer or its schema is behind\n- `draining` (503): GET /readyz after a stop signal: move traffic elsewhere\n- `too-many-connections` (503): the connection is beyond --max-connections; retry after `Retry-After` (GET /healthz is answered all the same)\n- `http-version-not-supported` (505): HTTP/1.2 to 1.9 (libmicrohttpd itself answers 0.x and 2+)\n- `draining` (503): also any request a stop gave up on when its drain time ran out (an ingest being parsed or stored, a delete, a transform query: a write not yet committed is rolled back, nothing of it is stored), and any request that arrives after that but GET /healthz; retry against another instance\n- `insufficient-storage` (507): the disk under the cache is full (ENOSPC, a quota or a file-size limit); nothing of the write was stored: delete files or free space on the disk, then retry. GET /readyz answers it with 503 until space is back\n- `read-only` (405): a write to a server started --read-only or --follow; write to the writer\n- `changes-pruned` (410): GET /v1/changes with a `since` older than the feed keeps (--max-change-log); `oldest`, `latest` and `cache_id` say what is kept\n- `too-many-waiters` (503): a long poll of GET /v1/changes beyond --max-change-waiters; retry after `Retry-After`, or ask without `wait`\n- `snapshot-busy` (503): GET /v1/snapshot while --max-snapshots copies are being made; retry after `Retry-After`\n- `snapshot-failed` (500): the snapshot could not be copied (the cache's folder not writable, the disk full)\n- `not-an-archive` (400): POST /v1/bundles of a body that is neither a zip, a tar nor a gzip-compressed tar\n- `corrupt-archive` (400): a bundle whose index or headers do not hold (entries that overlap, offsets outside the body, bad tar checksums); `offset` says where\n- `too-many-entries` (413): a bundle with more entries than --max-bundle-entries (`limit_entries`)\n- `bundle-too-large` (413): a bundle whose DSON files declare more bytes together than --max-bundle-inflated-bytes (`limit_bytes`)\n- `entry-too-large` (a bundle file's code): the file extracts past --max-bundle-entry-bytes\n- `unsupported-compression` (a bundle file's code): a zip method other than stored and deflated\n- `encrypted-entry` (a bundle file's code): an encrypted zip entry\n- `corrupt-entry` (a bundle file's code): the file does not extract to its declared size, or fails its CRC-32\n- `unsupported-entry` (a bundle file's code, skipped): a link, a device or a fifo\n- `not-dson-extension` (a bundle file's code, skipped): not a .dsf or .duf\n- `duplicate-path` (a bundle file's code, skipped): a second entry of a content path the bundle has already (case-insensitively); the first one is stored"
       },
       "Problem": {
         "type": "object",
@@ -6512,6 +9087,17 @@
           },
           "request_id": {
             "type": "string"
+          },
+          "sha256": {
+            "anyOf": [
+              {
+                "type": "string"
+              },
+              {
+                "type": "null"
+              }
+            ],
+            "description": "precondition-failed: the sha256 of the file stored now, null when there is none"
           }
         }
       },
@@ -6753,19 +9339,31 @@
       },
       "NodeEntry": {
         "type": "object",
-        "required": ["uri", "id", "name", "type"],
+        "required": ["uri", "kind", "id", "name", "type"],
         "properties": {
           "uri": {
             "type": "string"
           },
+          "kind": {
+            "type": "string",
+            "enum": ["definition", "instance"],
+            "description": "a `node_library` entry, or a scene instance (`scene.nodes`)"
+          },
+          "file": {
+            "type": "string",
+            "description": "search answers: the content path of the file that holds it"
+          },
           "id": {
-            "type": "string"
+            "type": "string",
+            "description": "node id, or instance id"
           },
           "name": {
-            "type": "string"
+            "type": ["string", "null"],
+            "description": "null for an instance that names none"
           },
           "type": {
-            "type": "string"
+            "type": ["string", "null"],
+            "description": "an instance's is its preview's (null when the scene gives none)"
           },
           "label": {
             "type": ["string", "null"]
@@ -6773,6 +9371,14 @@
           "parent": {
             "type": ["string", "null"],
             "description": "as written"
+          },
+          "definition": {
+            "type": "string",
+            "description": "instances: the URI of the definition they instantiate"
+          },
+          "stand_in": {
+            "type": "boolean",
+            "description": "instances: the definition is not in the cache (transform answers use the preview)"
           }
         }
       },
@@ -6855,6 +9461,9 @@
         "properties": {
           "uri": {
             "type": "string"
+          },
+          "kind": {
+            "const": "definition"
           },
           "file": {
             "type": "string"
@@ -6957,6 +9566,102 @@
           "other_fields": {
             "type": "object",
             "description": "the node's other members, verbatim"
+          }
+        }
+      },
+      "NodeInstance": {
+        "type": "object",
+        "description": "A scene instance (`scene.nodes` of a .duf), as GET /v1/nodes?uri=SCENE%23INSTANCE answers it",
+        "required": ["uri", "kind", "file", "id", "definition", "definition_as_written", "stand_in", "parent", "parent_in_place", "overrides", "children"],
+        "properties": {
+          "uri": {
+            "type": "string"
+          },
+          "kind": {
+            "const": "instance"
+          },
+          "file": {
+            "type": "string",
+            "description": "the scene's content path"
+          },
+          "id": {
+            "type": "string",
+            "description": "the instance id (its own namespace: not the definition's id, not a name)"
+          },
+          "name": {
+            "type": ["string", "null"]
+          },
+          "label": {
+            "type": ["string", "null"]
+          },
+          "type": {
+            "type": ["string", "null"],
+            "description": "the preview's type"
+          },
+          "definition": {
+            "type": "string",
+            "description": "the URI of the node it instantiates"
+          },
+          "definition_as_written": {
+            "type": "string"
+          },
+          "stand_in": {
+            "type": "boolean",
+            "description": "the definition is not in the cache: transform answers use the preview"
+          },
+          "parent": {
+            "type": ["string", "null"],
+            "description": "the parent instance's URI"
+          },
+          "parent_as_written": {
+            "type": ["string", "null"]
+          },
+          "parent_in_place": {
+            "type": "boolean"
+          },
+          "conform_target": {
+            "type": ["string", "null"],
+            "description": "as written: the instance it follows"
+          },
+          "rotation_order": {
+            "type": ["string", "null"],
+            "description": "the instance's override, null when none"
+          },
+          "inherits_scale": {
+            "type": ["boolean", "null"],
+            "description": "the instance's override, null when none"
+          },
+          "preview": {
+            "type": ["object", "null"],
+            "description": "the stand-in data, verbatim"
+          },
+          "overrides": {
+            "type": "object",
+            "description": "the channel overrides, normalised: {\"rotation\": {\"y\": {\"current_value\": -45}}}"
+          },
+          "children": {
+            "type": "array",
+            "items": {
+              "type": "string"
+            },
+            "description": "the instances whose parent this is"
+          }
+        }
+      },
+      "NodeSearchResult": {
+        "type": "object",
+        "description": "A page of a search (GET /v1/nodes without uri)",
+        "required": ["nodes", "next"],
+        "properties": {
+          "nodes": {
+            "type": "array",
+            "items": {
+              "$ref": "#/components/schemas/NodeEntry"
+            }
+          },
+          "next": {
+            "type": ["string", "null"],
+            "description": "the cursor of the next page; null on the last page"
           }
         }
       },
@@ -7113,9 +9818,9 @@
             "type": "array",
             "items": {
               "type": "string",
-              "enum": ["values"]
+              "enum": ["values", "local"]
             },
-            "description": "`[\"values\"]`: every answered node also carries `values` (its final channel values) and the answer `modifiers` (the dials whose final value is not 0); every formula of the rig runs then, not only those the transforms need"
+            "description": "`\"values\"`: every answered node also carries `values` (its final channel values) and the answer `modifiers` (the dials whose final value is not 0); every formula of the rig runs then, not only those the transforms need. `\"local\"`: every answered node also carries `local_matrix`, its matrix relative to its parent"
           }
         }
       },
@@ -7181,6 +9886,15 @@
           "stand_in": {
             "type": "boolean",
             "description": "scene instances: answered from the preview, the definition is not in the cache"
+          },
+          "local_matrix": {
+            "type": "array",
+            "items": {
+              "type": "number"
+            },
+            "minItems": 16,
+            "maxItems": 16,
+            "description": "with `include: [\"local\"]` only: the matrix L relative to the parent (the answer's `parent`), 4x4 column-major like `matrix`, such that parent.matrix x L = matrix (glTF's and three.js's local matrix); for a root it is `matrix`. For a bone composed from its parent it is [S_p^-1 Rl S | center_point - parent's center_point + translation] exactly, Rl = O R O^T its own rotation"
           },
           "values": {
             "$ref": "#/components/schemas/ChannelValues",
@@ -7824,6 +10538,51 @@
           "type": "string"
         }
       },
+      "AcceptEncoding": {
+        "name": "Accept-Encoding",
+        "in": "header",
+        "required": false,
+        "description": "gzip, x-gzip, deflate, identity, * with q-values: answers of 1 KiB or more come compressed when a coding is acceptable; refusing identity and both codings is 406 `not-acceptable`",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Origin": {
+        "name": "Origin",
+        "in": "header",
+        "required": false,
+        "description": "sent by browsers; a --cors-origin gets CORS headers, any other origin may read (without them) but not write",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "ContentEncoding": {
+        "name": "Content-Encoding",
+        "in": "header",
+        "required": false,
+        "description": "identity, gzip, x-gzip or deflate, one coding; others are 415 `unsupported-content-encoding`. The body's bytes decide how it decodes",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "AccessControlRequestMethod": {
+        "name": "Access-Control-Request-Method",
+        "in": "header",
+        "required": false,
+        "description": "with Origin, makes the request a CORS preflight",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "AccessControlRequestHeaders": {
+        "name": "Access-Control-Request-Headers",
+        "in": "header",
+        "required": false,
+        "description": "the headers the preflighted request will have",
+        "schema": {
+          "type": "string"
+        }
+      },
       "Since": {
         "name": "since",
         "in": "query",
@@ -7872,13 +10631,70 @@
         }
       },
       "ETag": {
-        "description": "a strong validator, quoted; send it back in If-None-Match. File metadata, node and modifier answers: the SHA-256 of the body. Transform answers: the SHA-256 of what the answer is computed from (this build of dsond, the request as written, and the sha256 and generation of every input file, the pose preset's included), so equal tags mean equal answers without the answer being hashed; it changes when any input file gets new bytes, and differs between builds",
+        "description": "a strong validator, quoted; send it back in If-None-Match. File metadata, node and modifier answers: the SHA-256 of the body. Transform answers: the SHA-256 of what the answer is computed from (this build of dsond, the request as written, and the sha256 and generation of every input file, the pose preset's included), so equal tags mean equal answers without the answer being hashed; it changes when any input file gets new bytes, and differs between builds. A compressed answer's tag is that hash followed by `-gzip` or `-deflate`. The answer of a write (PUT, POST /v1/files): the stored file's sha256, what If-Match compares",
         "schema": {
           "type": "string"
         }
       },
       "WWW-Authenticate": {
         "description": "`Bearer realm=\"dsond\"`",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Vary": {
+        "description": "`Accept-Encoding` (the coding of any answer depends on it), preceded by `Accept` on GET / (a browser gets the page, others the JSON index), and followed by `Origin` when the server has --cors-origin",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Content-Encoding": {
+        "description": "`gzip` or `deflate` (zlib) when the answer is compressed; absent for identity",
+        "schema": {
+          "type": "string",
+          "enum": ["gzip", "deflate"]
+        }
+      },
+      "Location": {
+        "description": "where the created file is: `/v1/files` followed by its content path, percent-encoded",
+        "required": true,
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Allow": {
+        "description": "the methods of the route, HEAD and OPTIONS included",
+        "required": true,
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Origin": {
+        "description": "the request's Origin, when it is a --cors-origin",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Expose-Headers": {
+        "description": "ETag, Location, X-Request-ID, Allow, Retry-After, WWW-Authenticate (to a --cors-origin)",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Methods": {
+        "description": "a preflight's answer: what Allow says",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Allow-Headers": {
+        "description": "a preflight's answer: Authorization, Content-Type, Content-Encoding, If-Match, If-None-Match, X-Request-ID",
+        "schema": {
+          "type": "string"
+        }
+      },
+      "Access-Control-Max-Age": {
+        "description": "a preflight's answer: 600 (seconds)",
         "schema": {
           "type": "string"
         }
@@ -7889,6 +10705,166 @@
         "type": "http",
         "scheme": "bearer",
         "description": "The first line of the file given to --token-file (DSOND_TOKEN_FILE). Without one, a loopback server takes writes from anyone."
+      }
+    },
+    "responses": {
+      "NotAcceptable": {
+        "description": "`Accept` excludes what the route answers (application/json; text/plain for /metrics), or `Accept-Encoding` refuses identity and allows neither gzip nor deflate. Codes: `not-acceptable`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 406
+                    },
+                    "code": {
+                      "enum": ["not-acceptable"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "MisdirectedHost": {
+        "description": "`Host` is not a name dsond answers to: on a loopback --listen, localhost, a loopback address, the --listen host and the --allowed-host names; elsewhere the --allowed-host names and IP addresses, when --allowed-host is given. Codes: `misdirected-host`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 421
+                    },
+                    "code": {
+                      "enum": ["misdirected-host"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "UnsupportedMediaType": {
+        "description": "A write's Content-Type is not one of the upload kinds (application/json, application/gzip, application/x-gzip, application/zlib, application/octet-stream; none is fine), or the body's Content-Encoding is not identity, gzip, x-gzip or deflate. Codes: `unsupported-media-type`, `unsupported-content-encoding`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 415
+                    },
+                    "code": {
+                      "enum": ["unsupported-media-type", "unsupported-content-encoding"]
+                    }
+                  }
+                }
+              ]
+            }
+          }
+        }
+      },
+      "Options": {
+        "description": "The route's methods. To a preflight from a --cors-origin, also what it may send (Access-Control-Allow-Methods, -Headers, -Max-Age) and Access-Control-Allow-Origin.",
+        "headers": {
+          "Allow": {
+            "$ref": "#/components/headers/Allow"
+          },
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          },
+          "Access-Control-Allow-Origin": {
+            "$ref": "#/components/headers/Access-Control-Allow-Origin"
+          },
+          "Access-Control-Allow-Methods": {
+            "$ref": "#/components/headers/Access-Control-Allow-Methods"
+          },
+          "Access-Control-Allow-Headers": {
+            "$ref": "#/components/headers/Access-Control-Allow-Headers"
+          },
+          "Access-Control-Max-Age": {
+            "$ref": "#/components/headers/Access-Control-Max-Age"
+          },
+          "Vary": {
+            "$ref": "#/components/headers/Vary"
+          }
+        }
+      },
+      "PreflightRefused": {
+        "description": "A CORS preflight from an origin that is not a --cors-origin. Codes: `origin-not-allowed`.",
+        "headers": {
+          "X-Request-ID": {
+            "$ref": "#/components/headers/X-Request-ID"
+          },
+          "Allow": {
+            "$ref": "#/components/headers/Allow"
+          }
+        },
+        "content": {
+          "application/problem+json": {
+            "schema": {
+              "allOf": [
+                {
+                  "$ref": "#/components/schemas/Problem"
+                },
+                {
+                  "properties": {
+                    "status": {
+                      "const": 403
+                    },
+                    "code": {
+                      "enum": ["origin-not-allowed"]
+                    }
+                  }
+                }
+              ]
+            },
+            "examples": {
+              "foreign-origin": {
+                "summary": "A page of another origin asks before a request",
+                "value": {
+                  "type": "/problems/origin-not-allowed",
+                  "title": "Forbidden",
+                  "status": 403,
+                  "code": "origin-not-allowed",
+                  "detail": "pages of this origin may not call dsond; an operator allows one with --cors-origin ORIGIN",
+                  "request_id": "5b0f8a3c2d7e4f1a9b6c0d2e4f6a8b0c"
+                }
+              }
+            }
+          }
+        }
       }
     }
   }

@@ -29,6 +29,8 @@ unsigned api_status_for(enum err_kind kind)
         return 410;
     case ERR_UNAVAILABLE:
         return 503;
+    case ERR_NO_SPACE:
+        return 507;
     case ERR_INTERNAL:
         return 500;
     }
@@ -48,6 +50,8 @@ static const char *title_for(unsigned status)
         return "Not Found";
     case 405:
         return "Method Not Allowed";
+    case 406:
+        return "Not Acceptable";
     case 408:
         return "Request Timeout";
     case 409:
@@ -56,10 +60,16 @@ static const char *title_for(unsigned status)
         return "Gone";
     case 411:
         return "Length Required";
+    case 412:
+        return "Precondition Failed";
     case 413:
         return "Content Too Large";
     case 414:
         return "URI Too Long";
+    case 415:
+        return "Unsupported Media Type";
+    case 421:
+        return "Misdirected Request";
     case 422:
         return "Unprocessable Content";
     case 431:
@@ -70,6 +80,8 @@ static const char *title_for(unsigned status)
         return "Service Unavailable";
     case 505:
         return "HTTP Version Not Supported";
+    case 507:
+        return "Insufficient Storage";
     default:
         return "Internal Server Error";
     }
@@ -92,6 +104,23 @@ json_t *api_problem_body(const struct err *err, unsigned status, const char *req
     if (request_id != NULL)
         json_object_set_new(body, "request_id", json_string(request_id));
     return body;
+}
+
+char *api_json_text(const json_t *body, size_t *len)
+{
+    char *text = json_dumps(body, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (text == NULL)
+        return NULL;
+    *len = strlen(text);
+    /* One answer per line reads better in a terminal; json_dumps gives no
+     * spare byte, so grow by one. */
+    char *with_newline = realloc(text, *len + 2);
+    if (with_newline != NULL) {
+        text = with_newline;
+        text[(*len)++] = '\n';
+        text[*len] = '\0';
+    }
+    return text;
 }
 
 void api_reply_json(struct api_reply *reply, unsigned status, json_t *body)
@@ -118,6 +147,14 @@ void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t
     reply->tag[0] = '\0';
     reply->status = status;
     reply->is_problem = false;
+    reply->content_type = NULL;
+}
+
+void api_reply_document(struct api_reply *reply, unsigned status, char *text, size_t len,
+                        const char *content_type)
+{
+    api_reply_text(reply, status, text, len);
+    reply->content_type = content_type;
 }
 
 void api_reply_error(struct api_reply *reply, const struct err *err)
@@ -129,6 +166,7 @@ void api_reply_error(struct api_reply *reply, const struct err *err)
         close(reply->fd);
         reply->is_file = false;
     }
+    reply->content_type = NULL;
     reply->status = api_status_for(err->kind);
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);
@@ -160,9 +198,20 @@ void api_reply_file(struct api_reply *reply, unsigned status, int fd, unsigned l
 
 void api_reply_header(struct api_reply *reply, const char *name, const char *value)
 {
-    if (reply->header_count >= API_REPLY_HEADERS)
+    for (size_t i = 0; i < API_REPLY_HEADERS; i++) {
+        if (reply->headers[i].name != NULL)
+            continue;
+        snprintf(reply->header_values[i], sizeof reply->header_values[i], "%s", value);
+        reply->headers[i].name = name;
+        reply->headers[i].value = reply->header_values[i];
         return;
-    struct api_header *h = &reply->headers[reply->header_count++];
-    snprintf(h->name, sizeof h->name, "%s", name);
-    snprintf(h->value, sizeof h->value, "%s", value);
+    }
+}
+
+void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err)
+{
+    api_reply_error(reply, err);
+    reply->status = status;
+    json_decref(reply->body);
+    reply->body = api_problem_body(err, status, NULL);
 }

@@ -41,30 +41,35 @@ struct api_request {
     bool draining;              /* the server is stopping: answer now */
 };
 
-/* An extra response header (name and value copied). */
+/* A response header a handler adds (both strings static). */
 struct api_header {
-    char name[40];
-    char value[120];
+    const char *name;
+    const char *value;
 };
 #define API_REPLY_HEADERS 4
+#define API_HEADER_VALUE_MAX 120
 
 struct api_reply {
     unsigned status;
     json_t *body;       /* owned; NULL for an empty body */
-    char *text;         /* owned: a JSON body already written (wins over body), or NULL */
+    char *text;         /* owned: a body already written (wins over body), or NULL */
     size_t text_len;
-    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256) */
+    const char *content_type; /* of `text` when it is not JSON (static), or NULL */
+    struct api_header headers[API_REPLY_HEADERS]; /* extra headers; unused ones NULL */
+    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256);
+                         * for a write, the stored file's sha256 */
     bool is_problem;    /* body is application/problem+json */
+    char *location;     /* owned: the Location of a 201 (an absolute path), or NULL */
     /* Answer later: park the request (see api_reply_park). */
     bool park;
     double park_seconds;
-    /* A file answer (api_reply_file): fd is owned and sent as the body. */
+    /* A file answer (api_reply_file): fd is owned and sent as the body,
+     * with content_type. */
     bool is_file;
     int fd;
     unsigned long long fd_size;
-    const char *content_type; /* static; for a file answer */
-    struct api_header headers[API_REPLY_HEADERS];
-    size_t header_count;
+    /* Values api_reply_header copied, which headers[] point into. */
+    char header_values[API_REPLY_HEADERS][API_HEADER_VALUE_MAX];
 };
 
 /* One query-string argument (decoded), or NULL. The first one when repeated. */
@@ -79,8 +84,18 @@ int api_query_foreach(const struct api_request *request,
 /* The server's compiled rigs, shared by every thread. */
 struct rig_cache *api_rig_cache(const struct api_request *request);
 
+/*
+ * Every value of request header `name` (case-insensitive), joined with
+ * ", " as one list: new (free), or NULL when the request has none (or
+ * memory ran out).
+ */
+char *api_header(const struct api_request *request, const char *name);
+
 /* The calling thread's read connection to the cache (opened on first use). */
 struct cache *api_reader(const struct api_request *request, struct err *err);
+
+/* The storage reserve of the server's cache (reserve.h), shared. */
+struct reserve *api_reserve(const struct api_request *request);
 
 /* The single writer connection, locked; pair with api_writer_unlock. */
 struct cache *api_writer_lock(const struct api_request *request, struct err *err);
@@ -94,6 +109,11 @@ void api_reply_json(struct api_reply *reply, unsigned status, json_t *body);
 
 /* Sets a JSON reply from text core wrote; steals `text` (ends in a newline). */
 void api_reply_text(struct api_reply *reply, unsigned status, char *text, size_t len);
+
+/* Sets a reply of another media type (an SVG picture, an HTML page) from
+ * `text`, stolen; `content_type` is static. */
+void api_reply_document(struct api_reply *reply, unsigned status, char *text, size_t len,
+                        const char *content_type);
 
 /* Sets a problem+json reply from `err` (borrowed). */
 void api_reply_error(struct api_reply *reply, const struct err *err);
@@ -113,9 +133,19 @@ void api_reply_park(struct api_reply *reply, double seconds);
 void api_reply_file(struct api_reply *reply, unsigned status, int fd, unsigned long long size,
                     const char *content_type);
 
-/* Adds a response header (dropped beyond API_REPLY_HEADERS; the caller
- * knows how many it adds). */
+/* Adds a response header: `name` static, `value` copied (cut to
+ * API_HEADER_VALUE_MAX - 1 bytes); dropped beyond API_REPLY_HEADERS, whose
+ * caller knows how many it adds. */
 void api_reply_header(struct api_reply *reply, const char *name, const char *value);
+/* The same with a status of HTTP's own that no error kind maps to (412). */
+void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err);
+
+/*
+ * `body` as answers carry it: compact JSON, doubles with 17 significant
+ * digits, a newline at the end. New (free) with *len bytes; NULL when
+ * memory runs out.
+ */
+char *api_json_text(const json_t *body, size_t *len);
 
 /* Builds a problem+json body (new) for `err` with `status` and `request_id`. */
 json_t *api_problem_body(const struct err *err, unsigned status, const char *request_id);

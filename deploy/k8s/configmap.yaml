@@ -36,3 +36,6 @@ data:
   # Each snapshot being made is a temporary copy of the cache beside it.
   DSOND_MAX_SNAPSHOTS: "2"
   DSOND_MAX_SNAPSHOT_BYTES: 16G
+  # Browsers: no --cors-origin, and Host unchecked on 0.0.0.0 (Service and
+  # ingress names are not dsond's to know; writes need the token anyway).
+  # DSOND_ALLOWED_HOSTS: "dsond,.svc.cluster.local" checks Host (pod IPs pass).

@@ -26,6 +26,9 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
+/* What a bundle upload is labelled as. */
+static const char *const zip_type[] = {"Content-Type: application/zip", NULL};
+
 #define PACKAGE "deploy/demo/DemoPackage.zip"
 #define FIXTURES "tests/fixtures/bundles/"
 
@@ -251,12 +254,12 @@ TEST(refused_bundles_change_nothing)
     /* A damaged zip: its last bytes cut. */
     size_t len = 0;
     char *zip = read_or_fail(PACKAGE, &len);
-    api_post(&s, "/v1/bundles", zip, len - 30, &r);
+    api_request(&s, "POST", "/v1/bundles", zip, len - 30, zip_type, &r);
     CHECK_INT(r.status, 400);
     CHECK_STR(api_json_str(r.json, "code"), "corrupt-archive");
     CHECK(json_is_integer(json_object_get(r.json, "offset")));
     api_response_free(&r);
-    api_post(&s, "/v1/bundles", "", 0, &r);
+    api_request(&s, "POST", "/v1/bundles", "", 0, zip_type, &r);
     CHECK_INT(r.status, 400);
     CHECK_STR(api_json_str(r.json, "code"), "empty-body");
     api_response_free(&r);
@@ -274,7 +277,7 @@ TEST(refused_bundles_change_nothing)
         free(zip);
         return;
     }
-    api_post(&s, "/v1/bundles", zip, len, &r);
+    api_request(&s, "POST", "/v1/bundles", zip, len, zip_type, &r);
     CHECK_INT(r.status, 413);
     CHECK_STR(api_json_str(r.json, "code"), "bundle-too-large");
     CHECK_INT(api_json_num(r.json, "limit_bytes"), 60000);
@@ -288,7 +291,7 @@ TEST(refused_bundles_change_nothing)
         free(zip);
         return;
     }
-    api_post(&s, "/v1/bundles", zip, len, &r);
+    api_request(&s, "POST", "/v1/bundles", zip, len, zip_type, &r);
     CHECK_INT(r.status, 200);
     CHECK_ITEM(r.json, "Content/data/dsond/Demo/DemoFigure.dsf", "failed", "entry-too-large");
     CHECK_ITEM(r.json, "Content/data/dsond/Demo/Morphs/DemoMorphs.dsf", "created", NULL);
@@ -316,13 +319,15 @@ TEST(bundles_need_the_token_a_length_and_a_writing_server)
     CHECK_INT(r.status, 401);
     CHECK_STR(api_json_str(r.json, "code"), "unauthorized");
     api_response_free(&r);
-    const char *const wrong[] = {"Authorization: Bearer nope", NULL};
+    const char *const wrong[] = {"Authorization: Bearer nope", "Content-Type: application/zip",
+                                 NULL};
     post_bundle(&s, PACKAGE, wrong, &r);
     CHECK_INT(r.status, 403);
     api_response_free(&r);
     /* Chunked, with the token. */
     const char *const chunked[] = {"Authorization: Bearer bundle-token",
-                                   "Transfer-Encoding: chunked", NULL};
+                                   "Transfer-Encoding: chunked", "Content-Type: application/zip",
+                                   NULL};
     post_bundle(&s, PACKAGE, chunked, &r);
     CHECK_MSG(r.status == 200 && counter(r.json, "created") == 4, "%s", api_describe(&r));
     api_response_free(&r);
@@ -342,7 +347,8 @@ TEST(bundles_need_the_token_a_length_and_a_writing_server)
     for (int i = 0; read_only[i] != NULL; i++)
         reader.args[reader.arg_count++] = strdup(read_only[i]);
     if (api_server_restart(&reader) == 0) {
-        const char *const good[] = {"Authorization: Bearer bundle-token", NULL};
+        const char *const good[] = {"Authorization: Bearer bundle-token",
+                                    "Content-Type: application/zip", NULL};
         post_bundle(&reader, PACKAGE, good, &r);
         CHECK_INT(r.status, 405);
         CHECK_STR(api_json_str(r.json, "code"), "read-only");

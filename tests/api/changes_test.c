@@ -40,6 +40,9 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
+/* What a bundle upload is labelled as. */
+static const char *const zip_type[] = {"Content-Type: application/zip", NULL};
+
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
 #define DEMO_PATH "/data/dsond/Demo/DemoFigure.dsf"
 #define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
@@ -253,7 +256,7 @@ TEST(bundles_and_scans_record_their_changes)
     size_t len = 0;
     char *zip = harness_read_file("deploy/demo/DemoPackage.zip", &len);
     struct api_response r;
-    api_post(&s, "/v1/bundles", zip, len, &r);
+    api_request(&s, "POST", "/v1/bundles", zip, len, zip_type, &r);
     CHECK_MSG(r.status == 200, "%s", api_describe(&r));
     api_response_free(&r);
     free(zip);
@@ -538,7 +541,7 @@ TEST(past_max_change_log_an_old_since_is_410_changes_pruned)
     api_server_cleanup(&s);
 }
 
-/* A cache written by a dsond before the feed (schema 5): its files are the
+/* A cache written by a dsond before the feed (schema 6): its files are the
  * feed's first changes, so a follower starting from 0 misses none. */
 TEST(a_cache_from_before_the_feed_starts_it_with_its_files)
 {
@@ -558,7 +561,7 @@ TEST(a_cache_from_before_the_feed_starts_it_with_its_files)
     CHECK(sqlite3_exec(db,
                        "DROP TABLE changes; DROP TABLE cache_meta; "
                        "DELETE FROM sqlite_sequence WHERE name = 'changes'; "
-                       "PRAGMA user_version = 5;",
+                       "PRAGMA user_version = 6;",
                        NULL, NULL, NULL) == SQLITE_OK);
     sqlite3_close(db);
     if (api_server_restart(&s) == 0) {

@@ -234,8 +234,15 @@ static int ops_request(int port, const char *method, const char *path, const voi
     curl_easy_setopt(curl, CURLOPT_HEADERDATA, &header_block);
     curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, out->error);
     list = curl_slist_append(list, "Expect:");
-    for (int i = 0; headers != NULL && headers[i] != NULL; i++)
+    bool has_type = false;
+    for (int i = 0; headers != NULL && headers[i] != NULL; i++) {
+        has_type |= strncasecmp(headers[i], "Content-Type:", 13) == 0;
         list = curl_slist_append(list, headers[i]);
+    }
+    /* libcurl labels a body it is given application/x-www-form-urlencoded,
+     * a type no write takes (415); name what the bodies are. */
+    if (body != NULL && !has_type)
+        list = curl_slist_append(list, "Content-Type: application/octet-stream");
     curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
     if (slow != NULL) {
         curl_easy_setopt(curl, CURLOPT_UPLOAD, 1L);
@@ -1660,6 +1667,8 @@ static const char *const option_envs[] = {
     "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES",
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
     "DSOND_QUERY_TIMEOUT",
+    "DSOND_CORS_ORIGINS", "DSOND_ALLOWED_HOSTS",
+    "DSOND_STORAGE_RESERVE",
     "DSOND_MAX_CHANGE_LOG", "DSOND_MAX_CHANGES_WAIT", "DSOND_MAX_CHANGE_WAITERS",
     "DSOND_MAX_BUNDLE_ENTRIES", "DSOND_MAX_BUNDLE_ENTRY_BYTES", "DSOND_MAX_BUNDLE_INFLATED_BYTES",
     "DSOND_READ_ONLY", "DSOND_FOLLOW", "DSOND_FOLLOW_INTERVAL", "DSOND_MAX_SNAPSHOTS",
@@ -1765,6 +1774,9 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--header-timeout", "DSOND_HEADER_TIMEOUT"},
         {"--min-body-rate", "DSOND_MIN_BODY_RATE"},
         {"--query-timeout", "DSOND_QUERY_TIMEOUT"},
+        {"--cors-origin", "DSOND_CORS_ORIGINS"},
+        {"--allowed-host", "DSOND_ALLOWED_HOSTS"},
+        {"--storage-reserve", "DSOND_STORAGE_RESERVE"},
         {"--max-change-log", "DSOND_MAX_CHANGE_LOG"},
         {"--max-changes-wait", "DSOND_MAX_CHANGES_WAIT"},
         {"--max-change-waiters", "DSOND_MAX_CHANGE_WAITERS"},
@@ -1799,17 +1811,23 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {23, "0"},            {23, "-1"},             {23, "0.0001"},      {23, "86400.5"},
         {23, "1e3"},          {23, "0x10"},           {23, "inf"},         {23, "nan"},
         {23, "."},            {23, ""},               {23, "10s"},         {23, "1,5"},
-        {24, "0"},            {24, "lots"},           {24, "-1"},
-        {25, "3601"},         {25, "-1"},             {25, "soon"},
-        {26, "0"},            {26, "65537"},          {26, "many"},
-        {27, "0"},            {27, "1T"},             {28, "0"},           {28, "big"},
-        {29, "0"},            {29, "-4G"},
-        {30, "maybe"},        {30, "2"},
-        {31, "https://writer:8080"}, {31, "writer:8080"}, {31, "http://"},
-        {31, "http://writer:0"},     {31, "http://writer:65536"}, {31, "http://writer/v1"},
-        {31, "http://wri ter"},      {31, ""},
-        {32, "3601"},         {32, "-1"},             {33, "0"},           {33, "65"},
-        {33, "x"},            {34, "0"},              {34, "1T"},
+        {24, ""},             {24, "app.example"},    {24, "http://app.example/"},
+        {24, "null"},         {24, "http://a b"},     {24, "http://app.example:99999"},
+        {24, "http://[::1"},  {24, "ftp//x"},         {24, "https://app.example/path"},
+        {25, ""},             {25, "dsond.example:8080"}, {25, "a/b"},
+        {25, ".[::1]"},       {25, "[::1"},           {25, "two words"},
+        {26, "0"},            {26, "lots"},           {26, "-1"},          {26, "1T"},
+        {27, "0"},            {27, "lots"},           {27, "-1"},
+        {28, "3601"},         {28, "-1"},             {28, "soon"},
+        {29, "0"},            {29, "65537"},          {29, "many"},
+        {30, "0"},            {30, "1T"},             {31, "0"},           {31, "big"},
+        {32, "0"},            {32, "-4G"},
+        {33, "maybe"},        {33, "2"},
+        {34, "https://writer:8080"}, {34, "writer:8080"}, {34, "http://"},
+        {34, "http://writer:0"},     {34, "http://writer:65536"}, {34, "http://writer/v1"},
+        {34, "http://wri ter"},      {34, ""},
+        {35, "3601"},         {35, "-1"},             {36, "0"},           {36, "65"},
+        {36, "x"},            {37, "0"},              {37, "1T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1891,7 +1909,8 @@ TEST(help_lists_every_option_with_its_variable)
         "--rig-cache-bytes", "--request-timeout",
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", "--max-change-log", "--max-changes-wait",
+        "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host",
+        "--storage-reserve", "--max-change-log", "--max-changes-wait",
         "--max-change-waiters", "--max-bundle-entries", "--max-bundle-entry-bytes",
         "--max-bundle-inflated-bytes", "--read-only", "--follow", "--follow-interval",
         "--max-snapshots", "--max-snapshot-bytes", NULL};
@@ -1926,6 +1945,7 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "min_body_rate")), 8192);
     CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
+    CHECK_INT(json_integer_value(json_object_get(config, "storage_reserve")), 16 << 20);
     /* The change feed's, bundles' and replicas' defaults (README, Configuration). */
     CHECK_INT(json_integer_value(json_object_get(config, "max_change_log")), 100000);
     CHECK_INT(json_integer_value(json_object_get(config, "max_changes_wait")), 30);

@@ -725,7 +725,16 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
     /* The writer goes away: the replica serves on. */
     int port = writer.port;
     CHECK_INT(api_server_stop(&writer), 0);
-    api_sleep_ms(500);
+    /* It notices (its next poll finds no writer) and says so once. */
+    bool noticed = false;
+    for (int i = 0; i < 300 && !noticed; i++) {
+        char *text = harness_read_file(replica.out_log, NULL);
+        noticed = text != NULL && strstr(text, "\"msg\":\"following failed\"") != NULL;
+        free(text);
+        if (!noticed)
+            api_sleep_ms(50);
+    }
+    CHECK_MSG(noticed, "the replica did not log that following failed");
     paths = file_paths(&replica);
     CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
     free(paths);

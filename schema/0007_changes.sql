@@ -1,4 +1,4 @@
--- dsond cache, version 6: the change feed (GET /v1/changes) and the
+-- dsond cache, version 7: the change feed (GET /v1/changes) and the
 -- cache's identity, so that read replicas can follow a writer.
 
 -- One row per committed change of a file: 'ingest' (a new file), 'replace'
