@@ -156,7 +156,7 @@ install: $(BUILD)/dsond
 	chmod 0644 $(DESTDIR)$(PREFIX)/share/doc/dsond/openapi.yaml
 	install -d $(DESTDIR)$(PREFIX)/share/doc/dsond/demo
 	install -m 0644 deploy/demo/DemoFigure.dsf deploy/demo/DemoMorphs.dsf deploy/demo/DemoScene.duf \
-	  deploy/demo/DemoWave.duf $(DESTDIR)$(PREFIX)/share/doc/dsond/demo/
+	  deploy/demo/DemoWave.duf deploy/demo/DemoPackage.zip $(DESTDIR)$(PREFIX)/share/doc/dsond/demo/
 
 clean:
 	rm -rf $(BUILD)

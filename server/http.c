@@ -213,8 +213,7 @@ struct http_server {
     pthread_t waker;
     bool waker_started;
     _Atomic unsigned long change_mark;
-    struct cache *watcher;             /* the waker's connection: writes by other processes */
-    unsigned long watcher_generation;
+    unsigned long watcher_generation;  /* the waker's look at writes by other processes */
     long long watcher_version;
     bool watcher_known;
     _Atomic unsigned change_waiters;
@@ -476,31 +475,28 @@ static int park(struct http_server *server, struct MHD_Connection *connection,
 }
 
 /*
- * Whether another process wrote the cache since the last look (the watcher
- * connection's data_version moves with every commit of every other
- * connection, this server's own writer's included, which only wakes long
- * polls once more). Called by the waker without park_lock.
+ * Whether another process wrote the cache since the last look: the writer
+ * connection's data_version moves with every commit of another connection
+ * (nothing of this server writes through another one), as
+ * notice_outside_writes reads it for the rigs. Asked without waiting for
+ * the writer: when a write holds it, the next look asks again. Called by
+ * the waker without park_lock. No connection of its own: one held open
+ * beside the writer would keep SQLite's write-ahead log from being reset,
+ * which a full disk cannot afford.
  */
 static bool outside_change(struct http_server *server)
 {
     unsigned long generation = atomic_load(&server->db_generation);
-    if (server->watcher != NULL && server->watcher_generation != generation) {
-        cache_close(server->watcher);
-        server->watcher = NULL;
+    if (server->watcher_generation != generation) {
+        server->watcher_generation = generation; /* a new writer connection: a new count */
         server->watcher_known = false;
     }
-    if (server->watcher == NULL) {
-        struct err err;
-        err_init(&err);
-        server->watcher_generation = generation;
-        if (cache_open_read_only(server->config->db_path, &server->watcher, &err) != 0)
-            server->watcher = NULL;
-        err_free(&err);
-        if (server->watcher == NULL)
-            return false;
-    }
+    if (pthread_mutex_trylock(&server->writer_lock) != 0)
+        return false;
     long long version = 0;
-    if (cache_data_version(server->watcher, &version, NULL) != 0)
+    int rc = cache_data_version(server->writer, &version, NULL);
+    pthread_mutex_unlock(&server->writer_lock);
+    if (rc != 0)
         return false;
     bool changed = server->watcher_known && version != server->watcher_version;
     server->watcher_version = version;
@@ -2382,15 +2378,6 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         goto fail;
     }
     server->reader_key_made = true;
-    /* Read-only, the "writer" is one more read connection: what
-     * notice_outside_writes asks for writes by another process. */
-    if (config->read_only ? cache_open_read_only(config->db_path, &server->writer, err) != 0
-                          : cache_open(config->db_path, &server->writer, err) != 0)
-        goto fail;
-    if (!config->read_only) {
-        cache_set_loader(server->writer, scan_load, &server->writer_loader);
-        cache_set_change_log(server->writer, config->limits.change_log);
-    }
     /* Read-only, the "writer" is one more read connection (what
      * notice_outside_writes asks for writes by another process), and there
      * is no reserve: it would be a file written beside the cache. */
@@ -2657,7 +2644,6 @@ void http_stop(struct http_server *server)
         log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
     }
     reserve_free(server->reserve);
-    cache_close(server->watcher);
     roots_free(server->roots);
     access_free(server->access);
     json_decref(server->scan_report);

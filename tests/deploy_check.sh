@@ -110,7 +110,7 @@ install_check() {
         usr/local/share/doc/dsond/dsond.txt usr/local/share/doc/dsond/dsond.env.example \
         usr/local/share/doc/dsond/openapi.yaml usr/local/share/doc/dsond/demo/DemoFigure.dsf \
         usr/local/share/doc/dsond/demo/DemoMorphs.dsf usr/local/share/doc/dsond/demo/DemoScene.duf \
-        usr/local/share/doc/dsond/demo/DemoWave.duf; do
+        usr/local/share/doc/dsond/demo/DemoWave.duf usr/local/share/doc/dsond/demo/DemoPackage.zip; do
         [ -s "$DEST/$f" ] || { echo "missing $f"; missing=1; }
     done
     [ -x "$DEST/usr/local/bin/dsond" ] || { echo "dsond is not executable"; missing=1; }
