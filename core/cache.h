@@ -16,8 +16,9 @@
  * timeout, ERR_NO_SPACE "insufficient-storage" when a write finds the disk
  * full (nothing of it is stored), ERR_UNAVAILABLE "draining" once the
  * process is stopping (stop.h: a write not yet committed, or a read
- * snapshot, gives up and rolls back), ERR_INTERNAL "cache-error" for
- * anything else SQLite reports.
+ * snapshot, gives up and rolls back), ERR_INTERNAL "out-of-memory" when
+ * SQLite runs out of memory, ERR_INTERNAL "cache-error" for anything else
+ * SQLite reports.
  */
 #ifndef DSOND_CACHE_H
 #define DSOND_CACHE_H
@@ -107,12 +108,20 @@ struct cache_upload {
     const char *encoding;
     const struct dson_file *doc;
     const struct cache_origin *origin; /* NULL for an upload over HTTP */
+    /* Called inside the transaction once everything is written, before the
+     * commit (may be NULL), with the new file's id and status: what must not
+     * fail once the file is committed (the ingest's answer) is built here,
+     * and its failure (-1 with err) rolls the store back. */
+    int (*before_commit)(void *context, struct cache *cache, long long file_id,
+                         enum cache_store_status status, struct err *err);
+    void *before_commit_context;
 };
 
 /*
  * Stores `upload` in one transaction: a new file is created; a file at the
  * same path (case-insensitive) with other bytes is replaced whole; the same
- * bytes again change nothing. *status and *file_id say which.
+ * bytes again change nothing. *status and *file_id say which. Errors:
+ * those above and upload->before_commit's; nothing is stored after any.
  */
 int cache_store(struct cache *cache, const struct cache_upload *upload,
                 enum cache_store_status *status, long long *file_id, struct err *err);
@@ -560,6 +569,19 @@ int cache_snapshot(struct cache *cache, const char *dest_path, bool (*cancelled)
 /* The size the cache's own header gives it (page count times page size):
  * a copy shorter than this was cut short. Errors: ERR_INTERNAL "cache-error". */
 int cache_file_bytes(struct cache *cache, long long *bytes, struct err *err);
+/*
+ * A batch: the stores between cache_batch_begin and cache_batch_end share
+ * one SQLite transaction, each still all or nothing (a savepoint: a store
+ * that fails leaves the others), so that a scan of many small files pays
+ * one commit for many of them. The listener hears of the batch's stores
+ * after its commit. Nothing else (delete, read transactions) may run on the
+ * connection inside a batch. Errors: cache-error (begin inside a batch; the
+ * commit failing, which loses the batch's stores: the listener is then
+ * told nothing).
+ */
+int cache_batch_begin(struct cache *cache, struct err *err);
+/* Commits an open batch; 0 when none is open. */
+int cache_batch_end(struct cache *cache, struct err *err);
 
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);

@@ -205,6 +205,9 @@ int catalog_files_filtered(struct cache *cache, const char *cursor, const char *
     int rc = -1;
     if (parse_limit(limit_text, &limit, err) != 0)
         return -1;
+    /* Every "next" is a stored path, and those are UTF-8. */
+    if (cursor != NULL && utf8_check(cursor, strlen(cursor), "the cursor", "cursor", err) != 0)
+        return -1;
     if (type != NULL && type[0] == '\0')
         type = NULL;
     if (type != NULL && utf8_check(type, strlen(type), "type", "type", err) != 0)
