@@ -109,7 +109,11 @@ static char *dump_cache(const char *db)
             FILE *lm = open_memstream(&line, &line_len);
             for (int c = 0; c < columns; c++) {
                 const char *name = sqlite3_column_name(rows, c);
-                if (strcmp(name, "ingested_at") == 0 || strstr(name, "mtime") != NULL)
+                /* When it was stored, and the cache's random identity, are
+                 * not what the paths stored. */
+                if (strcmp(name, "ingested_at") == 0 || strstr(name, "mtime") != NULL ||
+                    (strcmp(table, "changes") == 0 && strcmp(name, "at") == 0) ||
+                    (strcmp(table, "cache_meta") == 0 && strcmp(name, "value") == 0))
                     continue;
                 const unsigned char *v = sqlite3_column_text(rows, c);
                 fprintf(lm, "%s=%s|", name, v != NULL ? (const char *)v : "NULL");
