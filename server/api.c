@@ -3,8 +3,10 @@
  */
 #include "api.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 unsigned api_status_for(enum err_kind kind)
 {
@@ -23,6 +25,8 @@ unsigned api_status_for(enum err_kind kind)
         return 404;
     case ERR_CONFLICT:
         return 409;
+    case ERR_GONE:
+        return 410;
     case ERR_UNAVAILABLE:
         return 503;
     case ERR_NO_SPACE:
@@ -52,6 +56,8 @@ static const char *title_for(unsigned status)
         return "Request Timeout";
     case 409:
         return "Conflict";
+    case 410:
+        return "Gone";
     case 411:
         return "Length Required";
     case 412:
@@ -156,11 +162,50 @@ void api_reply_error(struct api_reply *reply, const struct err *err)
     json_decref(reply->body);
     free(reply->text);
     reply->text = NULL;
+    if (reply->is_file) {
+        close(reply->fd);
+        reply->is_file = false;
+    }
     reply->content_type = NULL;
     reply->status = api_status_for(err->kind);
     /* The request id is added by the HTTP layer, which knows it. */
     reply->body = api_problem_body(err, reply->status, NULL);
     reply->is_problem = true;
+}
+
+void api_reply_park(struct api_reply *reply, double seconds)
+{
+    reply->park = true;
+    reply->park_seconds = seconds > 0 ? seconds : 0;
+}
+
+void api_reply_file(struct api_reply *reply, unsigned status, int fd, unsigned long long size,
+                    const char *content_type)
+{
+    json_decref(reply->body);
+    reply->body = NULL;
+    free(reply->text);
+    reply->text = NULL;
+    if (reply->is_file && reply->fd != fd)
+        close(reply->fd);
+    reply->is_file = true;
+    reply->fd = fd;
+    reply->fd_size = size;
+    reply->content_type = content_type;
+    reply->status = status;
+    reply->is_problem = false;
+}
+
+void api_reply_header(struct api_reply *reply, const char *name, const char *value)
+{
+    for (size_t i = 0; i < API_REPLY_HEADERS; i++) {
+        if (reply->headers[i].name != NULL)
+            continue;
+        snprintf(reply->header_values[i], sizeof reply->header_values[i], "%s", value);
+        reply->headers[i].name = name;
+        reply->headers[i].value = reply->header_values[i];
+        return;
+    }
 }
 
 void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err)

@@ -14,6 +14,7 @@
 #include <stddef.h>
 
 #include "cache.h"
+#include "config.h"
 #include "err.h"
 #include "limits.h"
 #include "rig_cache.h"
@@ -27,8 +28,17 @@ struct api_request {
     const unsigned char *body;  /* NULL when empty */
     size_t body_len;
     const struct limits *limits;
+    const struct config *config;
     struct http_server *server;
     void *connection;           /* opaque: use api_query_arg / api_query_foreach */
+    /* A handler that parks (api_reply_park) is called again for the same
+     * request; what it keeps meanwhile is *state, freed by *state_free (may
+     * be NULL) when the request ends, however it ends. */
+    void **state;
+    void (**state_free)(void *state);
+    bool resumed;               /* called again after a park */
+    bool timed_out;             /* ... and the park's seconds have passed */
+    bool draining;              /* the server is stopping: answer now */
 };
 
 /* A response header a handler adds (both strings static). */
@@ -36,7 +46,8 @@ struct api_header {
     const char *name;
     const char *value;
 };
-#define API_REPLY_HEADERS 3
+#define API_REPLY_HEADERS 4
+#define API_HEADER_VALUE_MAX 120
 
 struct api_reply {
     unsigned status;
@@ -49,6 +60,16 @@ struct api_reply {
                          * for a write, the stored file's sha256 */
     bool is_problem;    /* body is application/problem+json */
     char *location;     /* owned: the Location of a 201 (an absolute path), or NULL */
+    /* Answer later: park the request (see api_reply_park). */
+    bool park;
+    double park_seconds;
+    /* A file answer (api_reply_file): fd is owned and sent as the body,
+     * with content_type. */
+    bool is_file;
+    int fd;
+    unsigned long long fd_size;
+    /* Values api_reply_header copied, which headers[] point into. */
+    char header_values[API_REPLY_HEADERS][API_HEADER_VALUE_MAX];
 };
 
 /*
@@ -115,6 +136,25 @@ void api_reply_document(struct api_reply *reply, unsigned status, char *text, si
 /* Sets a problem+json reply from `err` (borrowed). */
 void api_reply_error(struct api_reply *reply, const struct err *err);
 
+/*
+ * No answer yet: the request is parked, its connection suspended (holding
+ * no worker thread), and the handler is called again, with `resumed`, when
+ * a write to the cache commits, after `seconds` (then `timed_out`), or when
+ * the server begins to stop (`draining`: a handler must answer then; a
+ * park is answered 503 draining). A wake-up may come early (any write
+ * counts): the handler looks again and may park again.
+ */
+void api_reply_park(struct api_reply *reply, double seconds);
+
+/* Sets a file answer: `fd` (stolen; read from its start, `size` bytes) with
+ * `content_type` (static). */
+void api_reply_file(struct api_reply *reply, unsigned status, int fd, unsigned long long size,
+                    const char *content_type);
+
+/* Adds a response header: `name` static, `value` copied (cut to
+ * API_HEADER_VALUE_MAX - 1 bytes); dropped beyond API_REPLY_HEADERS, whose
+ * caller knows how many it adds. */
+void api_reply_header(struct api_reply *reply, const char *name, const char *value);
 /* The same with a status of HTTP's own that no error kind maps to (412). */
 void api_reply_status_error(struct api_reply *reply, unsigned status, const struct err *err);
 

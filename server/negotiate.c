@@ -187,6 +187,29 @@ const char *negotiate_coding_name(enum negotiate_coding coding)
     return NULL;
 }
 
+/* Whether `content_type` (parameters aside) is one of the `count` kinds. */
+static bool type_is_one_of(const char *content_type, const char *const *kinds, size_t count)
+{
+    const char *p = content_type;
+    while (is_space(*p))
+        p++;
+    size_t len = strcspn(p, ";");
+    while (len > 0 && is_space(p[len - 1]))
+        len--;
+    for (size_t i = 0; i < count; i++)
+        if (strlen(kinds[i]) == len && strncasecmp(p, kinds[i], len) == 0)
+            return true;
+    return false;
+}
+
+bool negotiate_bundle_type(const char *content_type)
+{
+    static const char *const kinds[] = {"application/zip", "application/x-zip-compressed",
+                                        "application/x-tar", "application/gzip",
+                                        "application/x-gzip", "application/octet-stream"};
+    return type_is_one_of(content_type, kinds, sizeof kinds / sizeof kinds[0]);
+}
+
 bool negotiate_upload_type(const char *content_type)
 {
     static const char *const kinds[] = {"application/json", "application/gzip",

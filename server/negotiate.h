@@ -57,6 +57,15 @@ const char *negotiate_coding_name(enum negotiate_coding coding);
  */
 bool negotiate_upload_type(const char *content_type);
 
+/* The media types a bundle's body (POST /v1/bundles) may be labelled with. */
+#define NEGOTIATE_BUNDLE_TYPES                                                                     \
+    "application/zip, application/x-zip-compressed, application/x-tar, application/gzip, "       \
+    "application/x-gzip or application/octet-stream"
+
+/* Whether a Content-Type field names an archive kind above (as
+ * negotiate_upload_type reads it). */
+bool negotiate_bundle_type(const char *content_type);
+
 /*
  * Whether a request's Content-Encoding field is one dsond decodes:
  * "identity", "gzip", "x-gzip" or "deflate", at most one coding besides

@@ -1668,7 +1668,11 @@ static const char *const option_envs[] = {
     "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
     "DSOND_QUERY_TIMEOUT",
     "DSOND_CORS_ORIGINS", "DSOND_ALLOWED_HOSTS",
-    "DSOND_STORAGE_RESERVE", NULL};
+    "DSOND_STORAGE_RESERVE",
+    "DSOND_MAX_CHANGE_LOG", "DSOND_MAX_CHANGES_WAIT", "DSOND_MAX_CHANGE_WAITERS",
+    "DSOND_MAX_BUNDLE_ENTRIES", "DSOND_MAX_BUNDLE_ENTRY_BYTES", "DSOND_MAX_BUNDLE_INFLATED_BYTES",
+    "DSOND_READ_ONLY", "DSOND_FOLLOW", "DSOND_FOLLOW_INTERVAL", "DSOND_MAX_SNAPSHOTS",
+    "DSOND_MAX_SNAPSHOT_BYTES", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1773,6 +1777,17 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--cors-origin", "DSOND_CORS_ORIGINS"},
         {"--allowed-host", "DSOND_ALLOWED_HOSTS"},
         {"--storage-reserve", "DSOND_STORAGE_RESERVE"},
+        {"--max-change-log", "DSOND_MAX_CHANGE_LOG"},
+        {"--max-changes-wait", "DSOND_MAX_CHANGES_WAIT"},
+        {"--max-change-waiters", "DSOND_MAX_CHANGE_WAITERS"},
+        {"--max-bundle-entries", "DSOND_MAX_BUNDLE_ENTRIES"},
+        {"--max-bundle-entry-bytes", "DSOND_MAX_BUNDLE_ENTRY_BYTES"},
+        {"--max-bundle-inflated-bytes", "DSOND_MAX_BUNDLE_INFLATED_BYTES"},
+        {"--read-only", "DSOND_READ_ONLY"},
+        {"--follow", "DSOND_FOLLOW"},
+        {"--follow-interval", "DSOND_FOLLOW_INTERVAL"},
+        {"--max-snapshots", "DSOND_MAX_SNAPSHOTS"},
+        {"--max-snapshot-bytes", "DSOND_MAX_SNAPSHOT_BYTES"},
     };
     const struct {
         int option; /* index into names */
@@ -1802,6 +1817,17 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {25, ""},             {25, "dsond.example:8080"}, {25, "a/b"},
         {25, ".[::1]"},       {25, "[::1"},           {25, "two words"},
         {26, "0"},            {26, "lots"},           {26, "-1"},          {26, "1T"},
+        {27, "0"},            {27, "lots"},           {27, "-1"},
+        {28, "3601"},         {28, "-1"},             {28, "soon"},
+        {29, "0"},            {29, "65537"},          {29, "many"},
+        {30, "0"},            {30, "1T"},             {31, "0"},           {31, "big"},
+        {32, "0"},            {32, "-4G"},
+        {33, "maybe"},        {33, "2"},
+        {34, "https://writer:8080"}, {34, "writer:8080"}, {34, "http://"},
+        {34, "http://writer:0"},     {34, "http://writer:65536"}, {34, "http://writer/v1"},
+        {34, "http://wri ter"},      {34, ""},
+        {35, "3601"},         {35, "-1"},             {36, "0"},           {36, "65"},
+        {36, "x"},            {37, "0"},              {37, "1T"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1884,7 +1910,10 @@ TEST(help_lists_every_option_with_its_variable)
         "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
         "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
         "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host",
-        "--storage-reserve", NULL};
+        "--storage-reserve", "--max-change-log", "--max-changes-wait",
+        "--max-change-waiters", "--max-bundle-entries", "--max-bundle-entry-bytes",
+        "--max-bundle-inflated-bytes", "--read-only", "--follow", "--follow-interval",
+        "--max-snapshots", "--max-snapshot-bytes", NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1917,6 +1946,18 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "max_connections_per_ip")), 0);
     CHECK_NEAR(json_number_value(json_object_get(config, "query_timeout")), 10.0, 0);
     CHECK_INT(json_integer_value(json_object_get(config, "storage_reserve")), 16 << 20);
+    /* The change feed's, bundles' and replicas' defaults (README, Configuration). */
+    CHECK_INT(json_integer_value(json_object_get(config, "max_change_log")), 100000);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_changes_wait")), 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_change_waiters")), 256);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_entries")), 100000);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_entry_bytes")), 256LL << 20);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_bundle_inflated_bytes")), 4LL << 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_snapshots")), 2);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_snapshot_bytes")), 64LL << 30);
+    CHECK_INT(json_integer_value(json_object_get(config, "follow_interval")), 5);
+    CHECK(json_is_false(json_object_get(config, "read_only")));
+    CHECK(json_is_null(json_object_get(config, "follow")));
     json_decref(lines);
     unsetenv("DSOND_MAX_JSON_VALUES");
     unsetenv("DSOND_MAX_PARSE_BYTES");

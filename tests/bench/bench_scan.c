@@ -81,7 +81,7 @@ static double run(const char *what, const struct roots *roots, struct cache *cac
     struct err err;
     err_init(&err);
     double start = now_seconds(), cpu = cpu_seconds();
-    int rc = scan_run(roots, &limits, &hooks, &progress, &err);
+    int rc = scan_run(roots, &limits, false, &hooks, &progress, &err);
     double seconds = now_seconds() - start;
     cpu = cpu_seconds() - cpu;
     printf("%-34s %7.3f s [cpu %.3f s, both cores]  files %zu, read %zu, ingested %zu, "
