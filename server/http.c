@@ -773,6 +773,7 @@ static void make_request_id(char out[HTTP_REQUEST_ID_MAX + 1])
     /* The counter is mixed so that consecutive ids do not look alike
      * (a bijection of 64 bits: ids stay unique). */
     uint64_t n = atomic_fetch_add_explicit(&request_id_counter, 1, memory_order_relaxed);
+    n += 0x9e3779b97f4a7c15ull; /* so that the first id is not all zeros */
     n ^= n >> 31;
     n *= 0x7fb5d329728ea185ull;
     n ^= n >> 27;
