@@ -85,6 +85,20 @@ void api_response_free(struct api_response *response);
 bool api_response_header(const struct api_response *response, const char *name, char *out,
                          size_t size);
 
+/* ---- raw HTTP, for what libcurl will not send ---- */
+
+/* A TCP connection to 127.0.0.1:port, from `source` (an address of the
+ * loopback network) when not NULL. Returns the socket or -1. */
+int api_connect(int port, const char *source);
+
+/* Sends all of `data`; false when the server closed (or reset) first. */
+bool api_send_all(int fd, const void *data, size_t len);
+
+/* The value of header `name` (case-insensitive, the first) in the head
+ * `head` (head_len bytes, lines ending in CRLF or LF), trimmed, into `out`
+ * (`size` bytes, cut to fit); "" when the head has none. */
+void api_head_value(const char *head, size_t head_len, const char *name, char *out, size_t size);
+
 /* Shorthands. */
 int api_get(const struct api_server *server, const char *path, struct api_response *out);
 int api_put(const struct api_server *server, const char *path, const void *body, size_t len,

@@ -894,33 +894,6 @@ static const char *describe(const struct reply *r)
     return text;
 }
 
-static void header_value(const char *head, size_t head_len, const char *name, char *out,
-                         size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = head; line < head + head_len;) {
-        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
-        if (end == NULL)
-            end = head + head_len;
-        if ((size_t)(end - line) > name_len && strncasecmp(line, name, name_len) == 0 &&
-            line[name_len] == ':') {
-            const char *v = line + name_len + 1;
-            while (v < end && *v == ' ')
-                v++;
-            size_t n = (size_t)(end - v);
-            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
-                n--;
-            if (n >= size)
-                n = size - 1;
-            memcpy(out, v, n);
-            out[n] = '\0';
-            return;
-        }
-        line = end + 1;
-    }
-}
-
 /*
  * Sends `len` bytes on a new connection and reads the first answer: until
  * its head and Content-Length bytes of body are in, the server closes, or
@@ -935,22 +908,11 @@ static void exchange(int port, const char *request, size_t len, struct reply *ou
     if (out->text == NULL)
         return;
     out->text[0] = '\0';
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (fd < 0 || connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-        if (fd >= 0)
-            close(fd);
+    int fd = api_connect(port, NULL);
+    if (fd < 0)
         return;
-    }
-    for (size_t sent = 0; sent < len;) {
-        ssize_t n = send(fd, request + sent, len - sent, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            break;
-        sent += (size_t)n;
-    }
+    /* A refusal may stop reading: what was answered is read all the same. */
+    (void)api_send_all(fd, request, len);
     double deadline = api_now_seconds() + 10;
     size_t want = SIZE_MAX; /* bytes in all, once the head is in */
     while (out->len < want) {
@@ -982,7 +944,7 @@ static void exchange(int port, const char *request, size_t len, struct reply *ou
         const char *end = strstr(out->text, "\r\n\r\n");
         if (end != NULL && want == SIZE_MAX) {
             char length[32];
-            header_value(out->text, (size_t)(end - out->text), "Content-Length", length,
+            api_head_value(out->text, (size_t)(end - out->text), "Content-Length", length,
                          sizeof length);
             if (length[0] != '\0')
                 want = (size_t)(end + 4 - out->text) + (size_t)strtoull(length, NULL, 10);
@@ -1000,7 +962,7 @@ static void exchange(int port, const char *request, size_t len, struct reply *ou
         out->status = atoi(out->text + 9);
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
-        header_value(out->text, (size_t)(end - out->text), "Content-Type", out->content_type,
+        api_head_value(out->text, (size_t)(end - out->text), "Content-Type", out->content_type,
                      sizeof out->content_type);
         out->body = end + 4;
         out->body_len = out->len - (size_t)(out->body - out->text);

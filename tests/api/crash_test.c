@@ -199,23 +199,10 @@ out:
  * socket, or -1. */
 static int send_request(int port, const char *request, size_t len)
 {
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (fd < 0 || connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-        if (fd >= 0)
-            close(fd);
-        return -1;
-    }
-    for (size_t sent = 0; sent < len;) {
-        ssize_t n = send(fd, request + sent, len - sent, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0) {
-            close(fd);
-            return -1;
-        }
-        sent += (size_t)n;
+    int fd = api_connect(port, NULL);
+    if (fd >= 0 && !api_send_all(fd, request, len)) {
+        close(fd);
+        fd = -1;
     }
     return fd;
 }

@@ -70,73 +70,6 @@ static const char *raw_describe(const struct raw_reply *r)
     return text;
 }
 
-/* A TCP connection to 127.0.0.1:port, from `source` (an address of the
- * loopback network) when not NULL. Returns the socket or -1. */
-static int raw_connect(int port, const char *source)
-{
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd < 0)
-        return -1;
-    if (source != NULL) {
-        struct sockaddr_in from = {.sin_family = AF_INET};
-        inet_pton(AF_INET, source, &from.sin_addr);
-        if (bind(fd, (struct sockaddr *)&from, sizeof from) != 0) {
-            close(fd);
-            return -1;
-        }
-    }
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-        close(fd);
-        return -1;
-    }
-    return fd;
-}
-
-/* Sends all of `data`; false when the server closed first. */
-static bool raw_send(int fd, const void *data, size_t len)
-{
-    const char *p = data;
-    while (len > 0) {
-        ssize_t n = send(fd, p, len, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            return false;
-        p += n;
-        len -= (size_t)n;
-    }
-    return true;
-}
-
-static void header_value(const char *head, size_t head_len, const char *name, char *out,
-                         size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = head; line < head + head_len;) {
-        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
-        if (end == NULL)
-            end = head + head_len;
-        if ((size_t)(end - line) > name_len && strncasecmp(line, name, name_len) == 0 &&
-            line[name_len] == ':') {
-            const char *v = line + name_len + 1;
-            while (v < end && (*v == ' ' || *v == '\t'))
-                v++;
-            size_t n = (size_t)(end - v);
-            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
-                n--;
-            if (n >= size)
-                n = size - 1;
-            memcpy(out, v, n);
-            out[n] = '\0';
-            return;
-        }
-        line = end + 1;
-    }
-}
-
 /* Reads until the server closes or `timeout` seconds pass, then parses the
  * first answer. */
 static void raw_read(int fd, double timeout, struct raw_reply *out)
@@ -176,13 +109,13 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
         size_t head_len = (size_t)(end - out->text);
-        header_value(out->text, head_len, "Content-Type", out->content_type,
+        api_head_value(out->text, head_len, "Content-Type", out->content_type,
                      sizeof out->content_type);
-        header_value(out->text, head_len, "Retry-After", out->retry_after,
+        api_head_value(out->text, head_len, "Retry-After", out->retry_after,
                      sizeof out->retry_after);
-        header_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
+        api_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
         char length[32];
-        header_value(out->text, head_len, "Content-Length", length, sizeof length);
+        api_head_value(out->text, head_len, "Content-Length", length, sizeof length);
         out->body = end + 4;
         size_t body_len = strlen(out->body);
         if (length[0] != '\0' && (size_t)atol(length) < body_len)
@@ -195,13 +128,13 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
 static void raw_exchange(int port, const void *request, size_t len, double timeout,
                          struct raw_reply *out)
 {
-    int fd = raw_connect(port, NULL);
+    int fd = api_connect(port, NULL);
     if (fd < 0) {
         memset(out, 0, sizeof *out);
         out->text = strdup("(cannot connect)");
         return;
     }
-    raw_send(fd, request, len);
+    api_send_all(fd, request, len);
     raw_read(fd, timeout, out);
     close(fd);
 }
@@ -497,17 +430,17 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     char *body = malloc(body_len);
     memset(body, ' ', body_len);
     memcpy(body, FIGURE, strlen(FIGURE));
-    int fd = raw_connect(s.port, NULL);
+    int fd = api_connect(s.port, NULL);
     char head[256];
     n = snprintf(head, sizeof head,
                  "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                  "Content-Length: %zu\r\n\r\n",
                  body_len);
-    bool sent = fd >= 0 && raw_send(fd, head, (size_t)n);
+    bool sent = fd >= 0 && api_send_all(fd, head, (size_t)n);
     for (size_t off = 0; sent && off < body_len; off += 1024) {
         if (off > 0)
             api_sleep_ms(250);
-        sent = raw_send(fd, body + off, 1024);
+        sent = api_send_all(fd, body + off, 1024);
     }
     raw_read(fd, 5.0, &r);
     CHECK_MSG(sent && r.status == 201, "a steady 4 KiB/s body: %s", raw_describe(&r));
@@ -528,14 +461,14 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
      * that, the header deadline does, counted from the accept. */
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
-    int fd = raw_connect(s.port, NULL);
+    int fd = api_connect(s.port, NULL);
     double opened = api_now_seconds();
     bool alive = fd >= 0;
     for (size_t i = 0; alive && api_now_seconds() - opened < 6.0; i++) {
         struct pollfd p = {.fd = fd, .events = POLLIN};
         if (poll(&p, 1, 250) > 0)
             break;
-        alive = raw_send(fd, i < sizeof line - 1 ? line + i : "a", 1);
+        alive = api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
     }
     struct raw_reply r;
     raw_read(fd, 3.0, &r);
@@ -549,8 +482,8 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     /* A keep-alive connection idle after its answer: the next request's
      * deadline runs from that answer. */
     static const char get[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
-    fd = raw_connect(s.port, NULL);
-    raw_send(fd, get, sizeof get - 1);
+    fd = api_connect(s.port, NULL);
+    api_send_all(fd, get, sizeof get - 1);
     raw_read(fd, 5.0, &r);
     CHECK_MSG(r.status == 200 && r.closed && r.seconds >= 1.9 && r.seconds <= 3.3,
               "an idle keep-alive connection: %s", raw_describe(&r));
@@ -579,7 +512,7 @@ static void *dribble_main(void *argument)
     struct dribbler *d = argument;
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
     while (!atomic_load(d->stop)) {
-        int fd = raw_connect(d->port, NULL);
+        int fd = api_connect(d->port, NULL);
         if (fd < 0) {
             api_sleep_ms(20);
             continue;
@@ -587,7 +520,7 @@ static void *dribble_main(void *argument)
         double opened = api_now_seconds();
         bool readable = false;
         for (size_t i = 0; !atomic_load(d->stop); i++) {
-            if (!raw_send(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
+            if (!api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
                 readable = true;
                 break;
             }
@@ -698,7 +631,7 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
         return;
     int held[4];
     for (int i = 0; i < 4; i++)
-        held[i] = raw_connect(s.port, NULL);
+        held[i] = api_connect(s.port, NULL);
     api_sleep_ms(200); /* all four accepted */
     static const char health[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
@@ -708,10 +641,10 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     raw_reply_free(&r);
 
     /* Another address of this machine is another client. */
-    int other = raw_connect(s.port, "127.0.0.2");
+    int other = api_connect(s.port, "127.0.0.2");
     CHECK_MSG(other >= 0, "cannot connect from 127.0.0.2");
     if (other >= 0) {
-        raw_send(other, health, sizeof health - 1);
+        api_send_all(other, health, sizeof health - 1);
         raw_read(other, 3.0, &r);
         CHECK_MSG(r.status == 200, "from 127.0.0.2: %s", raw_describe(&r));
         raw_reply_free(&r);

@@ -22,32 +22,6 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
-static int connect_to(const struct api_server *s)
-{
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((unsigned short)s->port)};
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (fd < 0 || connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
-        if (fd >= 0)
-            close(fd);
-        return -1;
-    }
-    return fd;
-}
-
-static int send_all(int fd, const void *data, size_t len)
-{
-    const char *p = data;
-    while (len > 0) {
-        ssize_t n = send(fd, p, len, MSG_NOSIGNAL);
-        if (n <= 0)
-            return -1;
-        p += n;
-        len -= (size_t)n;
-    }
-    return 0;
-}
-
 /* The answer's status line (e.g. 201), or 0 when the connection closed first. */
 static int read_status(int fd)
 {
@@ -158,7 +132,7 @@ TEST(a_body_cut_off_mid_upload_changes_nothing)
         size_t body_len = kind == 0 ? len : gz_len;
         for (int part = 1; part <= 3; part++) {
             size_t cut = part == 3 ? body_len - 1 : body_len * (size_t)part / 4;
-            int fd = connect_to(&s);
+            int fd = api_connect(s.port, NULL);
             CHECK(fd >= 0);
             if (fd < 0)
                 continue;
@@ -167,8 +141,8 @@ TEST(a_body_cut_off_mid_upload_changes_nothing)
                                     "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
                                     "Content-Length: %zu\r\n\r\n",
                                     body_len);
-            CHECK(send_all(fd, head, (size_t)head_len) == 0);
-            CHECK(send_all(fd, body, cut) == 0);
+            CHECK(api_send_all(fd, head, (size_t)head_len));
+            CHECK(api_send_all(fd, body, cut));
             usleep(100000);
             close(fd);
         }
@@ -203,17 +177,17 @@ TEST(a_body_in_pieces_with_pauses_is_stored_as_sent_whole)
         return;
     size_t len = 0;
     char *text = big_figure(3000, &len);
-    int fd = connect_to(&s);
+    int fd = api_connect(s.port, NULL);
     CHECK(fd >= 0);
     char head[512];
     int head_len = snprintf(head, sizeof head,
                             "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
                             "Content-Length: %zu\r\nConnection: close\r\n\r\n",
                             len);
-    CHECK(send_all(fd, head, (size_t)head_len) == 0);
+    CHECK(api_send_all(fd, head, (size_t)head_len));
     /* Pieces of 997 bytes: tokens are cut everywhere. */
     for (size_t at = 0; at < len; at += 997) {
-        CHECK(send_all(fd, text + at, len - at < 997 ? len - at : 997) == 0);
+        CHECK(api_send_all(fd, text + at, len - at < 997 ? len - at : 997));
         if (at % (997 * 20) == 0)
             usleep(2000);
     }
