@@ -242,27 +242,33 @@ int api_server_stop(struct api_server *server)
         return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     }
     kill(server->pid, SIGTERM);
-    double deadline = api_now_seconds() + STOP_TIMEOUT_SECONDS;
-    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
-        api_sleep_ms(5);
-    if (done == 0) {
+    result = api_wait_exit(server->pid, STOP_TIMEOUT_SECONDS);
+    if (result < 0) {
         harness_fail(__FILE__, __LINE__, "dsond (pid %d) did not stop within %.0f s of SIGTERM",
                      (int)server->pid, STOP_TIMEOUT_SECONDS);
-        kill(server->pid, SIGKILL);
-        waitpid(server->pid, &status, 0);
+        result = 128 + SIGKILL;
     }
     server->pid = 0;
-    if (WIFEXITED(status))
-        result = WEXITSTATUS(status);
-    else if (WIFSIGNALED(status))
-        result = 128 + WTERMSIG(status);
-    else
-        result = 255;
     if (result != 0)
         harness_fail(__FILE__, __LINE__, "dsond exited with status %d after SIGTERM; stderr:\n%s",
                      result, file_tail(server->err_log, 3000));
     api_server_check_stderr(server);
     return result;
+}
+
+int api_wait_exit(pid_t pid, double seconds)
+{
+    int status = 0;
+    double deadline = api_now_seconds() + seconds;
+    pid_t done;
+    while ((done = waitpid(pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
+        api_sleep_ms(5);
+    if (done == 0) {
+        kill(pid, SIGKILL);
+        waitpid(pid, &status, 0);
+        return -1;
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 static void remove_tree(const char *path)

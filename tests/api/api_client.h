@@ -48,6 +48,11 @@ int api_server_restart(struct api_server *server);
  */
 int api_server_stop(struct api_server *server);
 
+/* Waits at most `seconds` for process `pid` to exit, then kills it
+ * (SIGKILL) and reaps it. Returns its exit status (128 + signal when
+ * signalled), or -1 when it had to be killed. */
+int api_wait_exit(pid_t pid, double seconds);
+
 /* Stops the server when it still runs and removes its directory. */
 void api_server_cleanup(struct api_server *server);
 

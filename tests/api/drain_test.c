@@ -61,22 +61,13 @@ static bool start(struct api_server *server, const char *const *args)
  * failure when it did not exit in time. */
 static int wait_exit(struct api_server *server, double seconds)
 {
-    int status = 0;
-    double deadline = api_now_seconds() + seconds;
-    pid_t done;
-    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
-        api_sleep_ms(5);
-    if (done == 0) {
+    int result = api_wait_exit(server->pid, seconds);
+    if (result < 0)
         harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal",
                      seconds);
-        kill(server->pid, SIGKILL);
-        waitpid(server->pid, &status, 0);
-    }
     server->pid = 0;
     api_server_check_stderr(server);
-    if (done == 0)
-        return -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return result;
 }
 
 /* ---- one request on a libcurl handle the caller may reuse ---- */

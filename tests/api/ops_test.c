@@ -103,25 +103,16 @@ static void remove_dir(const char *dir)
  */
 static int stop_with(struct api_server *server, int signal_number, double seconds)
 {
-    int status = 0;
     if (server->pid == 0)
         return -1;
     kill(server->pid, signal_number);
-    double deadline = api_now_seconds() + seconds;
-    pid_t done;
-    while ((done = waitpid(server->pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
-        api_sleep_ms(5);
-    if (done == 0) {
+    int result = api_wait_exit(server->pid, seconds);
+    if (result < 0)
         harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal",
                      seconds);
-        kill(server->pid, SIGKILL);
-        waitpid(server->pid, &status, 0);
-    }
     server->pid = 0;
     api_server_check_stderr(server);
-    if (done == 0)
-        return -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return result;
 }
 
 /* ---- requests with every header ---- */

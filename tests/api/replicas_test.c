@@ -101,7 +101,7 @@ static void write_dson(const char *root, const char *content_path, const char *n
 static int run_dsond(const char *const *args, const char *out_path, const char *err_path)
 {
     const char *argv[40];
-    int argc = 0, status = 0;
+    int argc = 0;
     argv[argc++] = api_dsond_bin();
     for (int i = 0; args[i] != NULL && argc < 39; i++)
         argv[argc++] = args[i];
@@ -124,16 +124,7 @@ static int run_dsond(const char *const *args, const char *out_path, const char *
     }
     if (pid < 0)
         return -1;
-    double deadline = api_now_seconds() + 60.0;
-    pid_t done;
-    while ((done = waitpid(pid, &status, WNOHANG)) == 0 && api_now_seconds() < deadline)
-        api_sleep_ms(5);
-    if (done == 0) {
-        kill(pid, SIGKILL);
-        waitpid(pid, &status, 0);
-        return -1;
-    }
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return api_wait_exit(pid, 60.0);
 }
 
 /* The last JSON line of `path` (new), or NULL. */
