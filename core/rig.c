@@ -121,8 +121,8 @@ static void map_free(struct name_map *map)
 
 /* "key\x1fid" or, with figure >= 0, "key\x1fid\x1ffigure": the texts the
  * compile's maps are keyed by. Built by hand, not by printf, which was a
- * tenth of a big rig's compile time. Writes into out (text_size bytes) when
- * it is not NULL; returns the size the text needs, NUL included. */
+ * tenth of a big rig's compile time. Writes into out (which has room for
+ * it) when out is not NULL; returns the size the text needs, NUL included. */
 static size_t build_text(char *out, const char *key, const char *id, long figure)
 {
     size_t key_len = strlen(key), id_len = strlen(id);
@@ -153,22 +153,13 @@ static size_t build_text(char *out, const char *key, const char *id, long figure
     return need;
 }
 
+/* build_text's text, new (free it); NULL when out of memory. */
 static char *new_text(const char *key, const char *id, long figure)
 {
     char *text = malloc(build_text(NULL, key, id, figure));
     if (text != NULL)
         build_text(text, key, id, figure);
     return text;
-}
-
-static char *pair_text(const char *key, const char *id)
-{
-    return new_text(key, id, -1);
-}
-
-static char *copy_text(const char *key, const char *id, long figure)
-{
-    return new_text(key, id, figure);
 }
 
 static int grow(void **array, size_t *capacity, size_t count, size_t size, struct err *err)
@@ -284,7 +275,7 @@ struct compile {
 static int node_pair_add(struct compile *c, const char *key, const char *id, long index,
                          struct err *err)
 {
-    char *text = pair_text(key, id);
+    char *text = new_text(key, id, -1);
     if (text == NULL)
         return err_nomem(err);
     if (grow((void **)&c->node_links, &c->node_link_capacity, c->node_link_count,
@@ -302,10 +293,10 @@ static int node_pair_add(struct compile *c, const char *key, const char *id, lon
      * on, lookups by figure need the map (the first of each figure). */
     if (head == c->node_links[head].last &&
         map_put(&c->node_by_figure,
-                copy_text(key, id, c->rig->nodes[c->node_links[head].index].figure),
+                new_text(key, id, c->rig->nodes[c->node_links[head].index].figure),
                 c->node_links[head].index, err) != 0)
         return -1;
-    if (map_put(&c->node_by_figure, copy_text(key, id, c->rig->nodes[index].figure), index, err) !=
+    if (map_put(&c->node_by_figure, new_text(key, id, c->rig->nodes[index].figure), index, err) !=
         0)
         return -1;
     c->node_links[c->node_links[head].last].next = link;
@@ -820,7 +811,7 @@ static int add_modifier_copy(struct compile *c, struct cache_modifier *definitio
     char *key = uri_path_key(definition->path);
     if (key == NULL)
         return err_nomem(err);
-    char *copy = copy_text(key, definition->id, figure);
+    char *copy = new_text(key, definition->id, figure);
     if (copy == NULL || map_get(&c->modifier_copies, copy) >= 0) {
         free(copy);
         free(key);
@@ -849,7 +840,7 @@ static int add_modifier_copy(struct compile *c, struct cache_modifier *definitio
         return err_nomem(err);
     }
     if (map_put(&c->modifier_copies, copy, index, err) != 0 ||
-        map_put(&c->modifier_heads, pair_text(key, definition->id), index, err) != 0)
+        map_put(&c->modifier_heads, new_text(key, definition->id, -1), index, err) != 0)
         return -1;
     return note_file(c, key, err);
 }
@@ -909,7 +900,7 @@ static int attach_modifiers(struct compile *c, struct err *err)
                             : -1;
             if (node >= 0) {
                 /* Every figure holding a copy of that node gets a copy. */
-                char *text = pair_text(keys->items[k], definition->parent_id);
+                char *text = new_text(keys->items[k], definition->parent_id, -1);
                 if (text == NULL) {
                     err_nomem(err);
                     goto out;
@@ -1177,7 +1168,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
             if (key != NULL && figure >= 0) {
                 /* That figure's copy, by its key rather than by a scan of
                  * every copy for each scene dial. */
-                char *copy_key = copy_text(key, url.asset_id, figure);
+                char *copy_key = new_text(key, url.asset_id, figure);
                 long m = copy_key != NULL ? map_get(&c->modifier_copies, copy_key) : -1;
                 c->out_of_memory |= copy_key == NULL;
                 free(copy_key);
