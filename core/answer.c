@@ -14,6 +14,9 @@
 #include "decimal.h"
 #include "dson.h"
 
+/* Nodes evaluated, at least, for an answer to use a decimal_memo. */
+#define ANSWER_MEMO_MIN_NODES 16
+
 struct text {
     char *data;
     size_t len, capacity;
@@ -251,9 +254,12 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
 {
     bool values = include.values;
     struct text t = {0};
-    /* Without it (out of memory) every number is formatted afresh: the
-     * same text, only slower. */
-    t.memo = calloc(1, sizeof *t.memo);
+    /* Repeats are worth remembering only across many nodes: a query of a
+     * node or two would spend more clearing the 8 KiB memo than it saves.
+     * Without it (a small answer, or out of memory) every number is
+     * formatted afresh: the same text. */
+    if (rig->evaluated_count >= ANSWER_MEMO_MIN_NODES)
+        t.memo = calloc(1, sizeof *t.memo);
     /* Room for the usual answer at once: growing by doubling would copy
      * the whole text several times over. */
     size_t heads = 0;
