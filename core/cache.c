@@ -1396,9 +1396,15 @@ int cache_batch_end(struct cache *cache, struct err *err)
     if (!cache->batch)
         return 0;
     cache->batch = false;
-    if (exec_sql(cache, "COMMIT", err, "committing a batch of ingests") != 0) {
+    /* The batch's commit is its stores' commit: the same last checks as
+     * cache_store's own (a stop, the room the growth needs), and the same
+     * recovery when the disk is full. */
+    if (stop_check(err) != 0 || check_room(cache, err) != 0 ||
+        exec_sql(cache, "COMMIT", err, "committing a batch of ingests") != 0) {
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
         drop_notices(cache, false);
+        if (err != NULL && err->kind == ERR_NO_SPACE)
+            make_room(cache);
         return -1;
     }
     drop_notices(cache, true);
@@ -1488,8 +1494,9 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         upload->before_commit(upload->before_commit_context, cache, *file_id, *status, err) != 0)
         goto out;
     /* The last moment a stop can still undo the ingest: after the commit
-     * it is stored, and answered so. (In a batch the commit is the batch's,
-     * in cache_batch_end.) */
+     * it is stored, and answered so. In a batch each store is checked here
+     * (so that one file too many is refused alone) and the batch's commit
+     * again in cache_batch_end. */
     if (stop_check(err) != 0 || check_room(cache, err) != 0)
         goto out;
     if (cache->batch) {
