@@ -16,6 +16,9 @@ COMMIT    := $(shell git rev-parse --short HEAD 2>/dev/null || echo unknown)
 DEB_PACKAGES := build-essential pkg-config libmicrohttpd-dev libjansson-dev \
                 libsqlite3-dev zlib1g-dev libcurl4-openssl-dev curl procps python3-yaml systemd \
                 nodejs chromium-headless-shell
+# clang-format and clang-tidy keep the house style and find bugs
+# (`make format-check`, `make lint`; README "Development"); CI runs lint.
+DEB_PACKAGES += clang-format clang-tidy
 PKGS_CORE    := jansson sqlite3 zlib
 PKGS_SERVER  := libmicrohttpd
 
@@ -57,6 +60,7 @@ API_SRC    := $(wildcard tests/api/*_test.c)
 API_BIN    := $(API_SRC:tests/api/%.c=$(BUILD)/tests/%)
 
 .PHONY: all deps run test test-build fuzz fuzz-run bench install clean format
+.PHONY: format-check compdb lint
 # Keep object files that pattern chains would delete as intermediates.
 .SECONDARY:
 
@@ -161,8 +165,43 @@ install: $(BUILD)/dsond
 clean:
 	rm -rf $(BUILD)
 
-format:
-	clang-format -i core/*.[ch] server/*.[ch] tests/*/*.[ch]
+# The style is .clang-format's; format rewrites the files in place,
+# format-check only lists those that differ from it (and then fails).
+FORMAT_SRC := $(wildcard core/*.[ch] server/*.[ch] tests/*/*.[ch])
+format: deps
+	@clang-format -i $(FORMAT_SRC)
+
+format-check: deps
+	@status=0; for f in $(FORMAT_SRC); do \
+	  clang-format "$$f" | cmp -s - "$$f" || { echo "not formatted: $$f"; status=1; }; \
+	done; exit $$status
+
+# build/compile_commands.json for clang-tidy and editors, written from this
+# Makefile's own flags (no build wrapper such as bear): one entry per source
+# with the command `make` runs for it, less the dependency-file flags.
+comma := ,
+COMPDB_SRC   := $(CORE_SRC) $(SERVER_SRC) $(wildcard tests/*/*.c)
+COMPDB_FLAGS  = $(subst ",\",$(subst \,\\,$(filter-out -MMD -MP,$(CFLAGS_ALL))))
+COMPDB_ENTRY  = {"directory": "$(CURDIR)", "file": "$(1)", \
+  "command": "$(CC) $(COMPDB_FLAGS) -c -o $(BUILD)/obj/$(1:.c=.o) $(1)"}
+define newline
+
+
+endef
+COMPDB_JSON   = [$(foreach f,$(COMPDB_SRC),$(if $(filter-out $(firstword $(COMPDB_SRC)),$(f)),$(comma))$(newline)$(call COMPDB_ENTRY,$(f)))$(newline)]
+compdb:
+	$(shell mkdir -p $(BUILD))
+	$(file >$(BUILD)/compile_commands.json,$(COMPDB_JSON))
+	@echo "wrote $(BUILD)/compile_commands.json ($(words $(COMPDB_SRC)) files)"
+
+# clang-tidy over core/ and server/ with .clang-tidy's checks, every finding
+# an error; LINT_JOBS files at a time.
+LINT_SRC  := $(CORE_SRC) $(SERVER_SRC)
+LINT_JOBS ?= 2
+lint: deps compdb
+	@printf '%s\n' $(LINT_SRC) | xargs -n 1 -P $(LINT_JOBS) clang-tidy -p $(BUILD) --quiet \
+	  || { echo "make lint: clang-tidy found problems (above)"; exit 1; }
+	@echo "make lint: clean ($(words $(LINT_SRC)) files)"
 
 $(BUILD)/dsond: $(SERVER_OBJ) $(BUILD)/libdsoncore.a
 	$(CC) $(LDFLAGS_ALL) -o $@ $(SERVER_OBJ) $(BUILD)/libdsoncore.a $(PKG_LIBS) $(SERVER_LIBS)
