@@ -73,17 +73,18 @@ int reserve_open(const char *db_path, size_t bytes, struct reserve **out, struct
     reserve->path = malloc(len + sizeof "-reserve");
     reserve->wal_path = malloc(len + sizeof "-wal");
     reserve->db_path = strdup(db_path);
-    reserve->folder = strdup(db_path);
+    reserve->folder = malloc(len + 2); /* "." fits when db_path has no '/', even "" */
     if (reserve->path == NULL || reserve->wal_path == NULL || reserve->db_path == NULL ||
         reserve->folder == NULL) {
         reserve_free(reserve);
         return err_nomem(err);
     }
-    snprintf(reserve->path, len + sizeof "-reserve", "%s-reserve", db_path);
-    snprintf(reserve->wal_path, len + sizeof "-wal", "%s-wal", db_path);
+    (void)snprintf(reserve->path, len + sizeof "-reserve", "%s-reserve", db_path);
+    (void)snprintf(reserve->wal_path, len + sizeof "-wal", "%s-wal", db_path);
+    memcpy(reserve->folder, db_path, len + 1);
     char *slash = strrchr(reserve->folder, '/');
     if (slash == NULL)
-        strcpy(reserve->folder, ".");
+        memcpy(reserve->folder, ".", 2);
     else if (slash == reserve->folder)
         slash[1] = '\0';
     else
@@ -104,7 +105,7 @@ int reserve_open(const char *db_path, size_t bytes, struct reserve **out, struct
     }
     if (rc != 0) {
         reserve->full = true;
-        snprintf(reserve->why, sizeof reserve->why,
+        (void)snprintf(reserve->why, sizeof reserve->why,
                  "the disk had no room for the %zu-byte storage reserve at start-up", bytes);
     }
     *out = reserve;
@@ -125,7 +126,7 @@ void reserve_probe(struct reserve *reserve, struct cache *cache)
     if (!reserve->full && (!reserve->whole || !write_fits(reserve, free_pages, found,
                                                           sizeof found))) {
         reserve->full = true;
-        snprintf(reserve->why, sizeof reserve->why, "found so before anything was written");
+        (void)snprintf(reserve->why, sizeof reserve->why, "found so before anything was written");
     }
     pthread_mutex_unlock(&reserve->lock);
 }
@@ -155,7 +156,7 @@ void reserve_note_full(struct reserve *reserve, const char *why)
         return;
     pthread_mutex_lock(&reserve->lock);
     reserve->full = true;
-    snprintf(reserve->why, sizeof reserve->why, "%s", why != NULL ? why : "");
+    (void)snprintf(reserve->why, sizeof reserve->why, "%s", why != NULL ? why : "");
     pthread_mutex_unlock(&reserve->lock);
 }
 
@@ -246,7 +247,7 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
     bool fits = growth <= room.db && frames <= room.wal && growth + frames <= room.disk;
     if (!fits) {
         reserve->full = true;
-        snprintf(reserve->why, sizeof reserve->why,
+        (void)snprintf(reserve->why, sizeof reserve->why,
                  "a write would have grown the database by %lld bytes", growth);
     }
     pthread_mutex_unlock(&reserve->lock);
@@ -273,7 +274,7 @@ static bool write_fits(const struct reserve *reserve, long long free_pages, char
     measure(reserve, &room);
     long long need_wal = at_least_zero(RESERVE_READY_BYTES - room.wal_size);
     long long need_db = at_least_zero(RESERVE_READY_BYTES - free_pages);
-    snprintf(detail, size,
+    (void)snprintf(detail, size,
              "%lld bytes free on the disk%s, a %lld-byte write-ahead log to reuse, %lld bytes "
              "of free database pages",
              room.disk, room.wal < room.disk || room.db < room.disk
