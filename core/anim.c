@@ -32,7 +32,7 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
     for (size_t i = 0; i < n; i++) {
         json_t *key = json_array_get(array, i);
         char where[320];
-        snprintf(where, sizeof where, "%s/%zu", pointer, i);
+        (void)snprintf(where, sizeof where, "%s/%zu", pointer, i);
         if (!json_is_array(key) || json_array_size(key) < 2 || json_array_size(key) > 3 ||
             !json_is_number(json_array_get(key, 0)) || !json_is_number(json_array_get(key, 1))) {
             free(out);
@@ -76,7 +76,7 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
         else {
             free(out);
             char why[160];
-            snprintf(why, sizeof why, "unknown interpolation \"%.40s\"", name);
+            (void)snprintf(why, sizeof why, "unknown interpolation \"%.40s\"", name);
             return invalid(err, where, why);
         }
     }

@@ -62,7 +62,7 @@ int bundle_content_path(const char *name, size_t len, char **out, struct err *er
     while (rest[0] == '.' && rest[1] == '/')
         rest += 2;
     /* DAZ packages: Content/data/..., Content/People/... */
-    if (strncasecmp(rest, "Content/", 8) == 0 && rest[8] != '\0')
+    if (strlen(rest) > 8 && strncasecmp(rest, "Content/", 8) == 0)
         rest += 8;
     if (uri_normalize_path(rest, NULL, &normalized, err) != 0)
         goto out;

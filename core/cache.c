@@ -385,10 +385,10 @@ static int sqlite_error(struct cache *cache, int rc, struct err *err, const char
         return stop_check(err);
     if (out_of_space(cache, rc)) {
         char why[200];
-        snprintf(why, sizeof why, "SQLite: %s while %s",
-                 cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
-                                                    : sqlite3_errstr(rc),
-                 doing);
+        (void)snprintf(why, sizeof why, "SQLite: %s while %s",
+                       cache != NULL && cache->db != NULL ? sqlite3_errmsg(cache->db)
+                                                          : sqlite3_errstr(rc),
+                       doing);
         reserve_note_full(cache != NULL ? cache->reserve : NULL, why);
         return err_set(err, ERR_NO_SPACE, "insufficient-storage",
                        "the disk under the cache is full (%s); nothing of this request was "
@@ -490,18 +490,18 @@ static int migrate(struct cache *cache, struct err *err)
         char pragma[64];
         if (exec_sql(cache, schema_migrations[i].sql, err, "applying a schema migration") != 0) {
             char detail[sizeof err->detail];
-            snprintf(detail, sizeof detail, "%s", err->detail);
+            (void)snprintf(detail, sizeof detail, "%s", err->detail);
             err_set(err, ERR_INTERNAL, "cache-error", "schema/%s: %s", schema_migrations[i].name,
                     detail);
             goto out;
         }
-        snprintf(pragma, sizeof pragma, "PRAGMA user_version = %d", i + 1);
+        (void)snprintf(pragma, sizeof pragma, "PRAGMA user_version = %d", i + 1);
         if (exec_sql(cache, pragma, err, "recording the schema version") != 0)
             goto out;
     }
     if (version == 0) {
         char pragma[64];
-        snprintf(pragma, sizeof pragma, "PRAGMA application_id = %d", CACHE_APPLICATION_ID);
+        (void)snprintf(pragma, sizeof pragma, "PRAGMA application_id = %d", CACHE_APPLICATION_ID);
         if (exec_sql(cache, pragma, err, "setting the application id") != 0)
             goto out;
     }
@@ -628,7 +628,7 @@ static long long pragma_integer(struct cache *cache, const char *name)
     char sql[64];
     sqlite3_stmt *st = NULL;
     long long value = -1;
-    snprintf(sql, sizeof sql, "PRAGMA %s", name);
+    (void)snprintf(sql, sizeof sql, "PRAGMA %s", name);
     if (sqlite3_prepare_v2(cache->db, sql, -1, &st, NULL) == SQLITE_OK &&
         sqlite3_step(st) == SQLITE_ROW)
         value = sqlite3_column_int64(st, 0);
@@ -745,7 +745,7 @@ static int read_file_row(sqlite3_stmt *st, struct cache_file *out, struct err *e
     memset(out, 0, sizeof *out);
     out->file_id = sqlite3_column_int64(st, 0);
     out->path = column_strdup(st, 1);
-    snprintf(out->sha256, sizeof out->sha256, "%s", (const char *)sqlite3_column_text(st, 2));
+    (void)snprintf(out->sha256, sizeof out->sha256, "%s", (const char *)sqlite3_column_text(st, 2));
     out->bytes = sqlite3_column_int64(st, 3);
     out->inflated_bytes = sqlite3_column_int64(st, 4);
     out->encoding = column_strdup(st, 5);
@@ -2512,8 +2512,8 @@ static int read_change_item(sqlite3_stmt *st, void *item, struct err *err)
     change->seq = sqlite3_column_int64(st, 0);
     change->kind = column_strdup(st, 1);
     change->path = column_strdup(st, 2);
-    snprintf(change->sha256, sizeof change->sha256, "%s",
-             (const char *)sqlite3_column_text(st, 3));
+    (void)snprintf(change->sha256, sizeof change->sha256, "%s",
+                   (const char *)sqlite3_column_text(st, 3));
     change->generation = sqlite3_column_int64(st, 4);
     change->at = column_strdup(st, 5);
     return change->kind != NULL && change->path != NULL && change->at != NULL ? 0
@@ -2555,7 +2555,7 @@ int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, st
     out->oldest = sqlite3_column_type(st, 0) == SQLITE_NULL ? out->latest + 1
                                                             : sqlite3_column_int64(st, 0);
     const unsigned char *id = sqlite3_column_text(st, 2);
-    snprintf(out->cache_id, sizeof out->cache_id, "%s", id != NULL ? (const char *)id : "");
+    (void)snprintf(out->cache_id, sizeof out->cache_id, "%s", id != NULL ? (const char *)id : "");
     sqlite3_reset(st);
     return 0;
 }
@@ -2672,7 +2672,7 @@ int cache_snapshot(struct cache *cache, const char *dest_path, bool (*cancelled)
     }
     info->latest = sqlite3_column_int64(st, 0);
     const unsigned char *id = sqlite3_column_text(st, 1);
-    snprintf(info->cache_id, sizeof info->cache_id, "%s", id != NULL ? (const char *)id : "");
+    (void)snprintf(info->cache_id, sizeof info->cache_id, "%s", id != NULL ? (const char *)id : "");
     info->bytes = sqlite3_column_int64(st, 2);
     sqlite3_finalize(st);
     rc = 0;

@@ -182,8 +182,8 @@ static int parse_since(const char *text, char out[32], struct err *err)
         err_set_field(err, "since");
         return -1;
     }
-    snprintf(out, 32, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", back.tm_year + 1900,
-             back.tm_mon + 1, back.tm_mday, back.tm_hour, back.tm_min, back.tm_sec, millis);
+    (void)snprintf(out, 32, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", back.tm_year + 1900,
+                   back.tm_mon + 1, back.tm_mday, back.tm_hour, back.tm_min, back.tm_sec, millis);
     return 0;
 }
 
@@ -742,7 +742,7 @@ static char *parent_uri(const struct cache_modifier *m, bool *failed)
     if (uri != NULL && m->parent_by_name) {
         char *named = malloc(strlen(uri) + sizeof "name:");
         if (named != NULL)
-            sprintf(named, "name:%s", uri);
+            (void)sprintf(named, "name:%s", uri);
         free(uri);
         uri = named;
     }
@@ -1184,7 +1184,7 @@ static json_t *search_cursor_json(int phase, enum cache_search_by by, const stru
         *at++ = hex[(unsigned char)sort[i] >> 4];
         *at++ = hex[(unsigned char)sort[i] & 15];
     }
-    snprintf(at, 48, ".%lld.%ld", hit->file_id, hit->ordinal);
+    (void)snprintf(at, 48, ".%lld.%ld", hit->file_id, hit->ordinal);
     json_t *out = json_string(text);
     free(text);
     return out;

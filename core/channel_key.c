@@ -70,7 +70,7 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
             err_set_field(err, text);
         } else if (err != NULL && err->kind == ERR_INVALID) {
             char why[sizeof err->detail];
-            snprintf(why, sizeof why, "%s", err->detail);
+            (void)snprintf(why, sizeof why, "%s", err->detail);
             long long offset = err->offset;
             invalid(text, err, why);
             err_set_offset(err, offset);

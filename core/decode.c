@@ -51,7 +51,7 @@ static int fail_at(struct err *err, enum err_kind kind, const char *code, long l
     if (err == NULL)
         return -1;
     va_start(ap, fmt);
-    vsnprintf(detail, sizeof detail, fmt, ap);
+    (void)vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
     err_set(err, kind, code, "%s", detail);
     err_set_offset(err, offset);

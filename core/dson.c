@@ -234,7 +234,7 @@ static int optional_string(json_t *object, const char *key, const char *pointer_
     if (value == NULL || json_is_null(value))
         return 0;
     if (!json_is_string(value)) {
-        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        (void)snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
         return wrong_type(err, pointer, "a string");
     }
     *out = strdup(json_string_value(value));
@@ -249,7 +249,7 @@ static int optional_number(json_t *object, const char *key, const char *pointer_
     if (value == NULL || json_is_null(value))
         return 0;
     if (!json_is_number(value)) {
-        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        (void)snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
         return wrong_type(err, pointer, "a number");
     }
     *present = true;
@@ -265,7 +265,7 @@ static int optional_bool(json_t *object, const char *key, const char *pointer_pr
     if (value == NULL || json_is_null(value))
         return 0;
     if (!json_is_boolean(value)) {
-        snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
+        (void)snprintf(pointer, sizeof pointer, "%s/%s", pointer_prefix, key);
         return wrong_type(err, pointer, "true or false");
     }
     *out = json_is_true(value);
@@ -294,11 +294,11 @@ static int read_general_scale(json_t *value, const char *node_pointer, struct ds
                               struct err *err)
 {
     char pointer[280];
-    snprintf(pointer, sizeof pointer, "%s/general_scale", node_pointer);
+    (void)snprintf(pointer, sizeof pointer, "%s/general_scale", node_pointer);
     /* Real files write one channel object; tolerate a one-element array. */
     if (json_is_array(value) && json_array_size(value) == 1) {
         value = json_array_get(value, 0);
-        snprintf(pointer, sizeof pointer, "%s/general_scale/0", node_pointer);
+        (void)snprintf(pointer, sizeof pointer, "%s/general_scale/0", node_pointer);
     }
     if (!json_is_object(value))
         return wrong_type(err, pointer, "a channel object");
@@ -309,7 +309,7 @@ static int read_vector_property(json_t *value, enum dson_property property,
                                 const char *node_pointer, struct dson_node *node, struct err *err)
 {
     char pointer[300];
-    snprintf(pointer, sizeof pointer, "%s/%s", node_pointer, dson_property_name(property));
+    (void)snprintf(pointer, sizeof pointer, "%s/%s", node_pointer, dson_property_name(property));
     if (!json_is_array(value))
         return wrong_type(err, pointer, "an array of channels");
     size_t index;
@@ -317,12 +317,12 @@ static int read_vector_property(json_t *value, enum dson_property property,
     json_array_foreach(value, index, entry)
     {
         char entry_pointer[320];
-        snprintf(entry_pointer, sizeof entry_pointer, "%s/%zu", pointer, index);
+        (void)snprintf(entry_pointer, sizeof entry_pointer, "%s/%zu", pointer, index);
         if (!json_is_object(entry))
             return wrong_type(err, entry_pointer, "a channel object");
         json_t *id = json_object_get(entry, "id");
         char id_pointer[330];
-        snprintf(id_pointer, sizeof id_pointer, "%s/id", entry_pointer);
+        (void)snprintf(id_pointer, sizeof id_pointer, "%s/id", entry_pointer);
         if (!json_is_string(id))
             return wrong_type(err, id_pointer, "a string");
         const char *axis_name = json_string_value(id);
@@ -369,7 +369,7 @@ static bool is_member_read(const char *key)
 static int read_node(json_t *object, size_t index, struct dson_node *node, struct err *err)
 {
     char pointer[64];
-    snprintf(pointer, sizeof pointer, "/node_library/%zu", index);
+    (void)snprintf(pointer, sizeof pointer, "/node_library/%zu", index);
     node->ordinal = (long)index;
     node->inherits_scale = -1;
     node->order = XFORM_XYZ;
@@ -417,7 +417,7 @@ static int read_node(json_t *object, size_t index, struct dson_node *node, struc
                 "%s/rotation_order is \"%.16s\"; expected one of XYZ XZY YXZ YZX ZXY ZYX", pointer,
                 order);
         char field[96];
-        snprintf(field, sizeof field, "%s/rotation_order", pointer);
+        (void)snprintf(field, sizeof field, "%s/rotation_order", pointer);
         err_set_field(err, field);
         free(order);
         return -1;
@@ -427,7 +427,7 @@ static int read_node(json_t *object, size_t index, struct dson_node *node, struc
     json_t *inherits = json_object_get(object, "inherits_scale");
     if (inherits != NULL && !json_is_null(inherits)) {
         char field[96];
-        snprintf(field, sizeof field, "%s/inherits_scale", pointer);
+        (void)snprintf(field, sizeof field, "%s/inherits_scale", pointer);
         if (!json_is_boolean(inherits))
             return wrong_type(err, field, "true or false");
         node->inherits_scale = json_is_true(inherits) ? 1 : 0;
@@ -531,7 +531,7 @@ static int check_duplicate_ids(const struct dson_file *file, struct err *err)
     if (found == 0)
         return 0;
     char field[64];
-    snprintf(field, sizeof field, "/node_library/%zu/id", second);
+    (void)snprintf(field, sizeof field, "/node_library/%zu/id", second);
     err_set(err, ERR_UNPROCESSABLE, "duplicate-node-id",
             "node id \"%.200s\" at /node_library/%zu is already used at /node_library/%zu",
             file->nodes[second].id, second, first);
@@ -557,7 +557,7 @@ static json_t *override_fields(json_t *channel, const char *pointer, struct err 
         bool is_flag = f >= 4;
         if (is_flag ? !json_is_boolean(value) : !json_is_number(value)) {
             char field[400];
-            snprintf(field, sizeof field, "%s/%s", pointer, channel_fields[f]);
+            (void)snprintf(field, sizeof field, "%s/%s", pointer, channel_fields[f]);
             json_decref(out);
             wrong_type(err, field, is_flag ? "true or false" : "a number");
             return NULL;
@@ -612,7 +612,7 @@ static int normalise_override(json_t *value, enum dson_property property, const 
         json_array_foreach(numbers, index, entry)
         {
             char where[400];
-            snprintf(where, sizeof where, "%s/%zu", pointer, index);
+            (void)snprintf(where, sizeof where, "%s/%zu", pointer, index);
             if (json_is_number(entry)) {
                 if (index > 2) {
                     wrong_type(err, where, "one of three numbers (x, y, z)");
@@ -648,7 +648,7 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
                          struct err *err)
 {
     char pointer[64];
-    snprintf(pointer, sizeof pointer, "/scene/nodes/%zu", index);
+    (void)snprintf(pointer, sizeof pointer, "/scene/nodes/%zu", index);
     instance->inherits_scale = -1;
     if (!json_is_object(entry))
         return wrong_type(err, pointer, "a node instance object");
@@ -682,7 +682,7 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
     enum xform_order order;
     if (instance->rotation_order != NULL && xform_order_parse(instance->rotation_order, &order) != 0) {
         char field[96];
-        snprintf(field, sizeof field, "%s/rotation_order", pointer);
+        (void)snprintf(field, sizeof field, "%s/rotation_order", pointer);
         err_set(err, ERR_UNPROCESSABLE, "unknown-rotation-order",
                 "%s is \"%.16s\"; expected one of XYZ XZY YXZ YZX ZXY ZYX", field,
                 instance->rotation_order);
@@ -692,7 +692,7 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
     json_t *inherits = json_object_get(entry, "inherits_scale");
     if (inherits != NULL && !json_is_null(inherits)) {
         char field[96];
-        snprintf(field, sizeof field, "%s/inherits_scale", pointer);
+        (void)snprintf(field, sizeof field, "%s/inherits_scale", pointer);
         if (!json_is_boolean(inherits))
             return wrong_type(err, field, "true or false");
         instance->inherits_scale = json_is_true(inherits) ? 1 : 0;
@@ -700,7 +700,7 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
     json_t *preview = json_object_get(entry, "preview");
     if (preview != NULL && !json_is_null(preview)) {
         char field[96];
-        snprintf(field, sizeof field, "%s/preview", pointer);
+        (void)snprintf(field, sizeof field, "%s/preview", pointer);
         if (!json_is_object(preview))
             return wrong_type(err, field, "an object");
         instance->preview = json_dumps(preview, JSON_COMPACT);
@@ -718,7 +718,7 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
         if (value == NULL || json_is_null(value))
             continue;
         char field[96];
-        snprintf(field, sizeof field, "%s/%s", pointer, property_names[p]);
+        (void)snprintf(field, sizeof field, "%s/%s", pointer, property_names[p]);
         if (normalise_override(value, (enum dson_property)p, field, channels, err) != 0) {
             json_decref(channels);
             return -1;
@@ -774,7 +774,7 @@ static int read_instances(json_t *root, const struct limits *limits, struct dson
     for (size_t i = 1; i < count && rc == 0; i++) {
         if (strcmp(entries[i].id, entries[i - 1].id) == 0) {
             char field[64];
-            snprintf(field, sizeof field, "/scene/nodes/%zu/id", entries[i].index);
+            (void)snprintf(field, sizeof field, "/scene/nodes/%zu/id", entries[i].index);
             err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
                     "instance id \"%.200s\" at /scene/nodes/%zu is already used at "
                     "/scene/nodes/%zu",
@@ -814,7 +814,7 @@ static int read_modifiers(json_t *root, const struct limits *limits, struct dson
         json_t *entry = json_array_get(modifiers, i);
         struct dson_modifier *m = &out->modifiers[i];
         char pointer[64];
-        snprintf(pointer, sizeof pointer, "/scene/modifiers/%zu", i);
+        (void)snprintf(pointer, sizeof pointer, "/scene/modifiers/%zu", i);
         out->modifier_count = i + 1;
         if (!json_is_object(entry))
             return wrong_type(err, pointer, "a modifier instance object");
@@ -848,7 +848,7 @@ static int read_modifiers(json_t *root, const struct limits *limits, struct dson
         for (size_t j = 0; j < i && i < 4096; j++)
             if (strcmp(out->modifiers[i].id, out->modifiers[j].id) == 0) {
                 char field[64];
-                snprintf(field, sizeof field, "/scene/modifiers/%zu/id", i);
+                (void)snprintf(field, sizeof field, "/scene/modifiers/%zu/id", i);
                 err_set(err, ERR_UNPROCESSABLE, "invalid-instance",
                         "modifier instance id \"%.200s\" is used twice", out->modifiers[i].id);
                 err_set_field(err, field);
@@ -888,21 +888,21 @@ static int read_animations(json_t *root, const struct limits *limits, struct dso
     for (size_t i = 0; i < count; i++) {
         json_t *entry = json_array_get(animations, i);
         char pointer[64];
-        snprintf(pointer, sizeof pointer, "/scene/animations/%zu", i);
+        (void)snprintf(pointer, sizeof pointer, "/scene/animations/%zu", i);
         out->animation_count = i + 1;
         if (!json_is_object(entry))
             return wrong_type(err, pointer, "an animation object");
         json_t *url = json_object_get(entry, "url");
         if (!json_is_string(url)) {
             char field[96];
-            snprintf(field, sizeof field, "%s/url", pointer);
+            (void)snprintf(field, sizeof field, "%s/url", pointer);
             err_set(err, ERR_UNPROCESSABLE, "invalid-animation", "%s has no \"url\" string",
                     pointer);
             err_set_field(err, field);
             return -1;
         }
         char keys_pointer[96];
-        snprintf(keys_pointer, sizeof keys_pointer, "%s/keys", pointer);
+        (void)snprintf(keys_pointer, sizeof keys_pointer, "%s/keys", pointer);
         struct anim_key *keys = NULL;
         size_t key_count = 0;
         if (anim_parse_keys(json_object_get(entry, "keys"), keys_pointer, &keys, &key_count,
@@ -941,7 +941,7 @@ static int modifier_channel_number(json_t *channel, const char *key, const char 
     if (!known)
         return 0; /* a channel type dsond does not evaluate: kept by type only */
     char field[320];
-    snprintf(field, sizeof field, "%s/%s", pointer, key);
+    (void)snprintf(field, sizeof field, "%s/%s", pointer, key);
     return wrong_type(err, field, is_bool ? "a number or true or false" : "a number");
 }
 
@@ -949,7 +949,7 @@ static int read_modifier_channel(json_t *channel, const char *modifier_pointer,
                                  struct dson_modifier_def *m, struct err *err)
 {
     char pointer[96];
-    snprintf(pointer, sizeof pointer, "%s/channel", modifier_pointer);
+    (void)snprintf(pointer, sizeof pointer, "%s/channel", modifier_pointer);
     if (!json_is_object(channel))
         return wrong_type(err, pointer, "a channel object");
     if (optional_string(channel, "id", pointer, &m->channel_id, err) ||
@@ -991,7 +991,7 @@ static int read_modifier_def(json_t *object, size_t index, struct dson_modifier_
                              struct err *err)
 {
     char pointer[64];
-    snprintf(pointer, sizeof pointer, "/modifier_library/%zu", index);
+    (void)snprintf(pointer, sizeof pointer, "/modifier_library/%zu", index);
     m->ordinal = (long)index;
     m->target.slot = FORMULA_PROPERTY_OTHER;
     if (!json_is_object(object))
@@ -1065,7 +1065,7 @@ static int read_modifier_library(json_t *root, const struct limits *limits,
         return err_nomem(err);
     if (found == 1) {
         char field[64];
-        snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
+        (void)snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
         err_set(err, ERR_UNPROCESSABLE, "duplicate-modifier-id",
                 "modifier id \"%.200s\" at /modifier_library/%zu is already used at "
                 "/modifier_library/%zu",
@@ -1087,7 +1087,7 @@ static int formulas_of(json_t *library, const char *library_name, size_t index, 
         return 0;
     if (!json_is_array(formulas)) {
         char field[96];
-        snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, index);
+        (void)snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, index);
         return wrong_type(err, field, "an array of formulas");
     }
     *out = formulas;
@@ -1106,7 +1106,7 @@ static int count_formulas(json_t *root, const char *library_name, size_t entries
         size_t size = json_array_size(formulas);
         if (size > limits->formulas_per_file - *total) {
             char field[96];
-            snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, i);
+            (void)snprintf(field, sizeof field, "/%s/%zu/formulas", library_name, i);
             err_set(err, ERR_TOO_LARGE, "too-many-formulas",
                     "%s takes the file past %zu formulas (formulas_per_file)", field,
                     limits->formulas_per_file);
@@ -1351,7 +1351,7 @@ static int resolve_modifier_defs(struct dson_file *file, const char *file_path,
             if (m->parent_ref.path == NULL || m->parent_ref.key == NULL)
                 return err_nomem(err);
         } else {
-            snprintf(field, sizeof field, "/modifier_library/%zu/parent", i);
+            (void)snprintf(field, sizeof field, "/modifier_library/%zu/parent", i);
             int resolved = resolve_ref(m->parent, file_path, file_dir, &m->parent_ref, err);
             if (resolved < 0) {
                 err_set_field(err, field);
@@ -1366,7 +1366,7 @@ static int resolve_modifier_defs(struct dson_file *file, const char *file_path,
             }
         }
         if (m->target_channel != NULL) {
-            snprintf(field, sizeof field, "/modifier_library/%zu/channel/target_channel", i);
+            (void)snprintf(field, sizeof field, "/modifier_library/%zu/channel/target_channel", i);
             formula_url_free(&m->target);
             if (formula_url_parse(m->target_channel, file_path, &m->target, err) != 0) {
                 formula_url_free(&m->target);
@@ -1387,9 +1387,9 @@ static int parse_formulas(struct dson_file *file, const char *file_path, struct 
         if (f->object == NULL)
             continue; /* parsed by an earlier call */
         char pointer[96];
-        snprintf(pointer, sizeof pointer, "/%s/%zu/formulas/%zu",
-                 f->owner_kind == DSON_OWNER_NODE ? "node_library" : "modifier_library",
-                 f->owner_index, f->index);
+        (void)snprintf(pointer, sizeof pointer, "/%s/%zu/formulas/%zu",
+                       f->owner_kind == DSON_OWNER_NODE ? "node_library" : "modifier_library",
+                       f->owner_index, f->index);
         if (formula_parse(f->object, file_path, pointer, &f->formula, err) != 0)
             return -1;
         f->output = strdup(json_string_value(json_object_get(f->object, "output")));
@@ -1432,7 +1432,7 @@ static void describe_loop(const struct dson_file *file, const long *next, long a
         used += (size_t)n;
         walk = next[walk];
     } while (walk != at);
-    snprintf(out + used, size - used, " -> %s", file->instances[at].id);
+    (void)snprintf(out + used, size - used, " -> %s", file->instances[at].id);
 }
 
 /*
@@ -1508,8 +1508,8 @@ static int check_scene_cycles(const struct dson_file *file, struct err *err)
     long at = find_loop(parent, count, state);
     if (at >= 0) {
         describe_loop(file, parent, at, loop, sizeof loop);
-        snprintf(field, sizeof field, "/scene/nodes/%ld/%s", at,
-                 file->instances[at].parent_in_place ? "parent_in_place" : "parent");
+        (void)snprintf(field, sizeof field, "/scene/nodes/%ld/%s", at,
+                       file->instances[at].parent_in_place ? "parent_in_place" : "parent");
         err_set(err, ERR_UNPROCESSABLE, "parent-cycle", "scene instance parent cycle: %s", loop);
         err_set_field(err, field);
         goto out;
@@ -1551,7 +1551,7 @@ static int check_scene_cycles(const struct dson_file *file, struct err *err)
         long t = target[i];
         if (t < 0 || !(enter[i] <= enter[t] && enter[t] < leave[i]))
             continue;
-        snprintf(field, sizeof field, "/scene/nodes/%zu/conform_target", i);
+        (void)snprintf(field, sizeof field, "/scene/nodes/%zu/conform_target", i);
         if ((size_t)t == i)
             err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
                     "scene instance %.200s has itself as its conform_target",
@@ -1566,7 +1566,7 @@ static int check_scene_cycles(const struct dson_file *file, struct err *err)
     at = find_loop(target, count, state);
     if (at >= 0) {
         describe_loop(file, target, at, loop, sizeof loop);
-        snprintf(field, sizeof field, "/scene/nodes/%ld/conform_target", at);
+        (void)snprintf(field, sizeof field, "/scene/nodes/%ld/conform_target", at);
         err_set(err, ERR_UNPROCESSABLE, "conform-cycle",
                 "scene instances follow each other round: %s", loop);
         err_set_field(err, field);
@@ -1611,7 +1611,7 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
         char field[80];
         same_file_parent[i] = -1;
         if (node->parent != NULL) {
-            snprintf(field, sizeof field, "/node_library/%zu/parent", i);
+            (void)snprintf(field, sizeof field, "/node_library/%zu/parent", i);
             int resolved = resolve_ref(node->parent, file_path, file_dir, &node->parent_ref, err);
             if (resolved < 0) {
                 err_set_field(err, field);
@@ -1638,7 +1638,7 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
             }
         }
         if (node->source != NULL) {
-            snprintf(field, sizeof field, "/node_library/%zu/source", i);
+            (void)snprintf(field, sizeof field, "/node_library/%zu/source", i);
             if (resolve_ref(node->source, file_path, file_dir, &node->source_ref, err) < 0) {
                 err_set_field(err, field);
                 goto out;
@@ -1648,7 +1648,7 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
     for (size_t i = 0; i < file->instance_count; i++) {
         struct dson_instance *instance = &file->instances[i];
         char field[80];
-        snprintf(field, sizeof field, "/scene/nodes/%zu/url", i);
+        (void)snprintf(field, sizeof field, "/scene/nodes/%zu/url", i);
         if (resolve_ref(instance->url, file_path, file_dir, &instance->url_ref, err) < 0) {
             err_set_field(err, field);
             goto out;
@@ -1669,8 +1669,8 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
              * like every other decoded id, and memory running out is not a
              * root either. */
             if (parse_err.kind == ERR_INTERNAL || strcmp(parse_err.code, "invalid-utf8") == 0) {
-                snprintf(field, sizeof field, "/scene/nodes/%zu/%s", i,
-                         instance->parent_in_place ? "parent_in_place" : "parent");
+                (void)snprintf(field, sizeof field, "/scene/nodes/%zu/%s", i,
+                               instance->parent_in_place ? "parent_in_place" : "parent");
                 err_set(err, parse_err.kind, parse_err.code, "%s: %s", field, parse_err.detail);
                 err_set_field(err, field);
                 err_free(&parse_err);
@@ -1701,7 +1701,7 @@ int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err 
                 walk = same_file_parent[walk];
             } while (walk != at);
             char field[80];
-            snprintf(field, sizeof field, "/node_library/%ld/parent", at);
+            (void)snprintf(field, sizeof field, "/node_library/%ld/parent", at);
             err_set(err, ERR_UNPROCESSABLE, "parent-cycle", "parent cycle: %s -> %s", cycle,
                     file->nodes[at].id);
             err_set_field(err, field);
@@ -1800,6 +1800,8 @@ int dson_stream_library(struct dson_stream *s, const char *key, struct err *err)
 /* Keeps `saved` as the first error of a library; `err` is left clear. */
 static void keep_error(struct err *saved, struct err *err)
 {
+    if (err == NULL) /* the caller takes no error: there is none to keep */
+        return;
     err_free(saved);
     *saved = *err;
     err->extra = NULL;
@@ -1894,7 +1896,7 @@ static int too_many(struct err *err, const char *library, size_t count, const ch
                     size_t limit)
 {
     char field[32];
-    snprintf(field, sizeof field, "/%s", library);
+    (void)snprintf(field, sizeof field, "/%s", library);
     err_set(err, ERR_TOO_LARGE, "too-many-nodes", "/%s has %zu %s; the limit is %zu (nodes_per_file)",
             library, count, what, limit);
     err_set_field(err, field);
@@ -1920,7 +1922,7 @@ static int check_duplicate_modifier_ids(const struct dson_file *out, struct err 
     if (found == 0)
         return 0;
     char field[64];
-    snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
+    (void)snprintf(field, sizeof field, "/modifier_library/%zu/id", second);
     err_set(err, ERR_UNPROCESSABLE, "duplicate-modifier-id",
             "modifier id \"%.200s\" at /modifier_library/%zu is already used at "
             "/modifier_library/%zu",

@@ -1,6 +1,7 @@
 /*
  * err: recording errors with a stable code, a detail, and the offending place.
  */
+#define ERR_DEFINING /* the functions themselves, not err.h's analyzer macros */
 #include "err.h"
 
 #include <stdbool.h>
@@ -24,7 +25,7 @@ static void make_utf8(char *text, size_t size, bool cut_short)
     if (utf8_valid(text, strlen(text), NULL))
         return;
     char copy[sizeof ((struct err *)0)->detail];
-    snprintf(copy, sizeof copy, "%s", text);
+    (void)snprintf(copy, sizeof copy, "%s", text);
     utf8_scrub(copy, text, size);
 }
 
@@ -62,7 +63,7 @@ int err_set(struct err *e, enum err_kind kind, const char *code, const char *fmt
     e->extra = keep_extra;
     e->kind = kind;
     e->offset = -1;
-    snprintf(e->code, sizeof e->code, "%s", code);
+    (void)snprintf(e->code, sizeof e->code, "%s", code);
     va_list ap;
     va_start(ap, fmt);
     int written = vsnprintf(e->detail, sizeof e->detail, fmt, ap);
@@ -76,7 +77,7 @@ void err_set_field(struct err *e, const char *field)
     if (e == NULL || field == NULL)
         return;
     bool cut_short = strlen(field) >= sizeof e->field;
-    snprintf(e->field, sizeof e->field, "%s", field);
+    (void)snprintf(e->field, sizeof e->field, "%s", field);
     make_utf8(e->field, sizeof e->field, cut_short);
 }
 

@@ -67,4 +67,15 @@ void err_add_extra(struct err *e, const char *key, json_t *value);
 /* Shorthand for an out-of-memory error; returns -1. */
 int err_nomem(struct err *e);
 
+/*
+ * clang-tidy's analyzer (`make lint`) reads one file at a time and cannot
+ * see that these two always return -1, so it follows `return err_set(...)`
+ * as if it could succeed, leaving outputs unset. Tell it; a build is
+ * unchanged.
+ */
+#if defined(__clang_analyzer__) && !defined(ERR_DEFINING)
+#define err_set(...) (err_set(__VA_ARGS__), -1)
+#define err_nomem(e) (err_nomem(e), -1)
+#endif
+
 #endif

@@ -17,14 +17,15 @@
 void eval_property_path(int slot, char *buffer, size_t size)
 {
     if (slot < 0) {
-        snprintf(buffer, size, "value");
+        (void)snprintf(buffer, size, "value");
         return;
     }
     enum dson_property property = dson_slot_property(slot);
     if (property == DSON_GENERAL_SCALE)
-        snprintf(buffer, size, "general_scale");
+        (void)snprintf(buffer, size, "general_scale");
     else
-        snprintf(buffer, size, "%s/%s", dson_property_name(property), dson_slot_axis_name(slot));
+        (void)snprintf(buffer, size, "%s/%s", dson_property_name(property),
+                       dson_slot_axis_name(slot));
 }
 
 static int warn(json_t *warnings, const char *code, const char *output, struct err *err)

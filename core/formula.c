@@ -183,10 +183,10 @@ char *formula_url_text(const struct formula_url *url)
     } else if (url->slot >= 0 && url->slot < DSON_SLOT_COUNT) {
         enum dson_property p = dson_slot_property(url->slot);
         if (p == DSON_GENERAL_SCALE)
-            snprintf(slot_text, sizeof slot_text, "scale/general");
+            (void)snprintf(slot_text, sizeof slot_text, "scale/general");
         else
-            snprintf(slot_text, sizeof slot_text, "%s/%s", dson_property_name(p),
-                     dson_slot_axis_name(url->slot));
+            (void)snprintf(slot_text, sizeof slot_text, "%s/%s", dson_property_name(p),
+                           dson_slot_axis_name(url->slot));
     } else {
         property = uri_encode(url->property != NULL ? url->property : "");
         if (property == NULL)
@@ -204,8 +204,8 @@ char *formula_url_text(const struct formula_url *url)
     result = malloc(len);
     if (result == NULL)
         goto out;
-    snprintf(result, len, "%s%s%s#%s?%s", node != NULL ? node : "", node != NULL ? ":" : "",
-             path, asset, property_text);
+    (void)snprintf(result, len, "%s%s%s#%s?%s", node != NULL ? node : "", node != NULL ? ":" : "",
+                   path, asset, property_text);
 out:
     free(node);
     free(path);
@@ -421,12 +421,12 @@ static int fail(struct err *err, const char *pointer, const char *suffix, long o
     char field[sizeof err->field];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(detail, sizeof detail, fmt, ap);
+    (void)vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
     if (op_index >= 0)
-        snprintf(field, sizeof field, "%s%s/%ld", pointer, suffix, op_index);
+        (void)snprintf(field, sizeof field, "%s%s/%ld", pointer, suffix, op_index);
     else
-        snprintf(field, sizeof field, "%s%s", pointer, suffix);
+        (void)snprintf(field, sizeof field, "%s%s", pointer, suffix);
     err_set(err, ERR_UNPROCESSABLE, code, "%s: %s", field, detail);
     err_set_field(err, field);
     return -1;
@@ -439,9 +439,9 @@ static int url_failed(struct err *err, const char *pointer, const char *suffix, 
         return -1;
     char field[sizeof err->field];
     if (op_index >= 0)
-        snprintf(field, sizeof field, "%s%s/%ld", pointer, suffix, op_index);
+        (void)snprintf(field, sizeof field, "%s%s/%ld", pointer, suffix, op_index);
     else
-        snprintf(field, sizeof field, "%s%s", pointer, suffix);
+        (void)snprintf(field, sizeof field, "%s%s", pointer, suffix);
     err_set_field(err, field);
     return -1;
 }
@@ -849,7 +849,7 @@ static void put_url(struct writer *w, const struct formula_url *url)
         return;
     }
     put_byte(w, (url->node != NULL ? 1u : 0u) | (url->property != NULL ? 2u : 0u));
-    put_varint(w, (uint64_t)(url->slot + 2));
+    put_varint(w, (uint64_t)url->slot + 2);
     if (url->node != NULL)
         put_string(w, url->node);
     put_string(w, url->path);

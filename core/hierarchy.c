@@ -6,6 +6,7 @@
 #define _GNU_SOURCE
 #include "hierarchy.h"
 
+#include <assert.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -73,6 +74,7 @@ static long index_find(const struct hierarchy *q, const struct hierarchy_index *
             continue;
         const char *fa, *fb;
         index_pair(&q->nodes[slot->node], kind, &fa, &fb);
+        assert(fa != NULL && fb != NULL); /* index_add keeps only nodes with both texts */
         if (strcmp(fb, b) == 0 && strcmp(fa, a) == 0)
             return slot->node;
     }
@@ -94,8 +96,7 @@ static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum in
         struct hierarchy_slot *slots = malloc(size * sizeof *slots);
         if (slots == NULL)
             return err_nomem(err);
-        for (size_t i = 0; i < size; i++)
-            slots[i].node = -1;
+        memset(slots, 0xff, size * sizeof *slots); /* every bit set: node -1, empty */
         for (size_t i = 0; i < index->size; i++) {
             if (index->slots[i].node < 0)
                 continue;
@@ -116,6 +117,7 @@ static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum in
             continue;
         const char *fa, *fb;
         index_pair(&q->nodes[index->slots[at].node], kind, &fa, &fb);
+        assert(fa != NULL && fb != NULL);
         if (strcmp(fb, b) == 0 && strcmp(fa, a) == 0)
             return 0;
     }
@@ -1036,7 +1038,7 @@ static int locate_instance(struct hierarchy *q, const char *uri, long *index, st
     if (key == NULL)
         goto out;
     rc = cache_has_instance(q->cache, file.file_id, parsed.asset_id, err);
-    if (rc != 1)
+    if (rc <= 0)
         goto out;
     if (add_scene(q, file.file_id, file.path, err) != 0) {
         rc = -1;
@@ -1370,7 +1372,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
     for (size_t i = 0; i < node_count; i++) {
         long index;
         char field[32];
-        snprintf(field, sizeof field, "nodes/%zu", i);
+        (void)snprintf(field, sizeof field, "nodes/%zu", i);
         if (deadline_check(q->deadline, err) != 0 ||
             locate_and_add(q, nodes[i], field, &index, err) != 0 ||
             link_ancestors(q, index, err) != 0)
@@ -1394,7 +1396,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         return -1;
     if (json_array_size(q->missing) > 0) {
         char first[300];
-        snprintf(first, sizeof first, "%s", json_string_value(json_array_get(q->missing, 0)));
+        (void)snprintf(first, sizeof first, "%s", json_string_value(json_array_get(q->missing, 0)));
         err_set(err, ERR_CONFLICT, "unresolved-parent",
                 "the answer depends on %zu node(s) not in the cache, first %s",
                 json_array_size(q->missing), first);

@@ -591,7 +591,7 @@ static int feed_json(struct ingest_stream *s, const unsigned char *p, size_t len
     const unsigned char *nul = memchr(p, 0, len);
     size_t usable = nul != NULL ? (size_t)(nul - p) : len;
     if (nul != NULL)
-        s->nul_at = (long long)(at + usable);
+        s->nul_at = (long long)at + (long long)usable;
     /* After the JSON was refused jstream only looks for a limit, which
      * decode_json would have answered first; the body checks go on too. */
     if (usable > 0 && jstream_feed(s->json, (const char *)p, usable, &s->json_err) != 0)
@@ -823,7 +823,7 @@ const char *ingest_stream_sha(struct ingest_stream *s)
         unsigned char digest[32];
         sha256_final(&s->sha, digest);
         for (int i = 0; i < 32; i++)
-            snprintf(s->sha_hex + 2 * i, 3, "%02x", digest[i]);
+            (void)snprintf(s->sha_hex + 2 * i, 3, "%02x", digest[i]);
         s->hash = false;
     }
     return s->sha_hex;

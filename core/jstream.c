@@ -11,6 +11,7 @@
  */
 #include "jstream.h"
 
+#include <assert.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -151,7 +152,7 @@ static int fail(struct jstream *s, struct err *err, enum err_kind kind, const ch
     va_list ap;
     (void)s;
     va_start(ap, fmt);
-    vsnprintf(detail, sizeof detail, fmt, ap);
+    (void)vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
     err_set(err, kind, code, "%s", detail);
     err_set_offset(err, (long long)at);
@@ -169,7 +170,7 @@ static int invalid(struct jstream *s, struct err *err, size_t at, const char *fm
     char what[256];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
+    (void)vsnprintf(what, sizeof what, fmt, ap);
     va_end(ap);
     long long column = at >= s->line_start ? (long long)(at - s->line_start) + 1 : 1;
     fail(s, err, ERR_INVALID, "invalid-json", at,
@@ -400,6 +401,7 @@ static void place_of(const struct jstream *s, struct jstream_place *place)
     place->index = 0;
     if (s->depth == 0)
         return;
+    assert(s->levels != NULL && s->depth <= s->levels_cap);
     const struct level *l = &s->levels[s->depth - 1];
     if (l->is_object)
         place->key = current_key(s, l, &place->key_len);
@@ -457,6 +459,7 @@ static int value_end(struct jstream *s, unsigned char mode, bool unit_root, json
 {
     struct level *parent = s->depth == 0 ? NULL : &s->levels[s->depth - 1];
     if (mode == JSTREAM_BUILD && !unit_root) {
+        assert(parent != NULL); /* a built value that is not a unit's root is in a container */
         size_t key_len;
         int rc = parent->is_object
                      ? json_object_setn_new_nocheck(parent->value,

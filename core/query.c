@@ -82,7 +82,7 @@ static int check_request(json_t *request, struct err *err)
         json_array_foreach(nodes, i, entry)
         {
             char field[32];
-            snprintf(field, sizeof field, "nodes/%zu", i);
+            (void)snprintf(field, sizeof field, "nodes/%zu", i);
             if (!json_is_string(entry))
                 return invalid_request(err, "nodes", "every entry of nodes must be a URI string");
             if (check_uri(entry, field, err) != 0)
@@ -177,7 +177,7 @@ static int check_uris(json_t *request, struct err *err)
     json_array_foreach(json_object_get(request, "nodes"), i, entry)
     {
         char field[32];
-        snprintf(field, sizeof field, "nodes/%zu", i);
+        (void)snprintf(field, sizeof field, "nodes/%zu", i);
         if (check_node_uri(json_string_value(entry), field, figure != NULL || i > 0, err) != 0)
             return -1;
     }

@@ -13,6 +13,7 @@
 #define _GNU_SOURCE
 #include "rig.h"
 
+#include <assert.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -1463,6 +1464,8 @@ static int order_formulas(struct compile *c, struct err *err)
     size_t n = 0;
     for (size_t i = 0; i < fc; i++) {
         if (i == 0 || rig->formulas[i].output != rig->formulas[i - 1].output) {
+            /* The analyzer cannot follow the counting sort above, which wrote every entry. */
+            // NOLINTNEXTLINE(clang-analyzer-core.uninitialized.ArraySubscript)
             computed[rig->formulas[i].output] = (long)n;
             slots[n] = (long)rig->formulas[i].output;
             first[n++] = (long)i;
@@ -1702,6 +1705,8 @@ static bool text_of(const struct rig *rig, size_t i, enum text_field field, cons
 {
     *second = NULL;
     *text = NULL;
+    assert(field < TEXT_MODIFIER_FILE_ID ? i < rig->node_count && rig->nodes != NULL
+                                         : i < rig->modifier_count && rig->modifiers != NULL);
     const struct rig_node *n = field < TEXT_MODIFIER_FILE_ID ? &rig->nodes[i] : NULL;
     const struct rig_modifier *m = n == NULL ? &rig->modifiers[i] : NULL;
     switch (field) {
@@ -1913,17 +1918,17 @@ void rig_slot_label(const struct rig *rig, size_t slot, char *buffer, size_t siz
 {
     size_t node_slots = rig->node_count * DSON_SLOT_COUNT;
     if (slot >= node_slots) {
-        snprintf(buffer, size, "%s?value", rig->modifiers[slot - node_slots].uri);
+        (void)snprintf(buffer, size, "%s?value", rig->modifiers[slot - node_slots].uri);
         return;
     }
     int s = (int)(slot % DSON_SLOT_COUNT);
     enum dson_property property = dson_slot_property(s);
     const char *uri = rig->nodes[slot / DSON_SLOT_COUNT].uri;
     if (property == DSON_GENERAL_SCALE)
-        snprintf(buffer, size, "%s?general_scale", uri);
+        (void)snprintf(buffer, size, "%s?general_scale", uri);
     else
-        snprintf(buffer, size, "%s?%s/%s", uri, dson_property_name(property),
-                 dson_slot_axis_name(s));
+        (void)snprintf(buffer, size, "%s?%s/%s", uri, dson_property_name(property),
+                       dson_slot_axis_name(s));
 }
 
 static void free_texts(char **texts, size_t count)

@@ -171,7 +171,8 @@ static int walk_folder(struct walk *walk, const char *root_dir, size_t root, con
     DIR *dir = opendir(host_dir);
     if (dir == NULL) {
         char detail[400];
-        snprintf(detail, sizeof detail, "cannot read folder %s: %s", host_dir, strerror(errno));
+        (void)snprintf(detail, sizeof detail, "cannot read folder %s: %s", host_dir,
+                       strerror(errno));
         record_failure(progress, content_dir, host_dir, "unreadable-folder", detail);
         return 0;
     }
@@ -191,9 +192,9 @@ static int walk_folder(struct walk *walk, const char *root_dir, size_t root, con
             rc = err_nomem(err);
             break;
         }
-        snprintf(host_path, host_len, "%s/%s", host_dir, name);
-        snprintf(content_path, content_len, "%s/%s", strcmp(content_dir, "/") == 0 ? "" : content_dir,
-                 name);
+        (void)snprintf(host_path, host_len, "%s/%s", host_dir, name);
+        (void)snprintf(content_path, content_len, "%s/%s",
+                       strcmp(content_dir, "/") == 0 ? "" : content_dir, name);
         if (lstat(host_path, &info) == 0) {
             if (S_ISDIR(info.st_mode)) {
                 rc = walk_folder(walk, root_dir, root, host_path, content_path, depth + 1,
@@ -625,7 +626,7 @@ out:
     progress->finished = monotonic_seconds();
     progress->state = rc != 0 ? SCAN_FAILED : cancelled ? SCAN_CANCELLED : SCAN_DONE;
     if (rc != 0 && err != NULL)
-        snprintf(progress->error, sizeof progress->error, "%s", err->detail);
+        (void)snprintf(progress->error, sizeof progress->error, "%s", err->detail);
     maybe_report(hooks, progress, &last_report, true);
     cache_root_file_array_free(stored, stored_count);
     walk_free(&walk);

@@ -62,7 +62,7 @@ static void putf(struct svg_text *t, const char *format, ...)
         return;
     }
     va_start(ap, format);
-    vsnprintf(t->data + t->len, (size_t)n + 1, format, ap);
+    (void)vsnprintf(t->data + t->len, (size_t)n + 1, format, ap);
     va_end(ap);
     t->len += (size_t)n;
 }

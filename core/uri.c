@@ -44,7 +44,7 @@ static int decode(const char *text, size_t len, size_t offset, bool strict, char
                     free(result);
                     err_set(err, ERR_INVALID, "invalid-uri", "%%00 (NUL) in a URI at offset %zu",
                             offset + i);
-                    err_set_offset(err, (long long)(offset + i));
+                    err_set_offset(err, (long long)offset + (long long)i);
                     return -1;
                 }
                 result[used++] = (char)byte;
@@ -57,7 +57,7 @@ static int decode(const char *text, size_t len, size_t offset, bool strict, char
                         "'%%' not followed by two hex digits at offset %zu (a '%%' itself is "
                         "written %%25)",
                         offset + i);
-                err_set_offset(err, (long long)(offset + i));
+                err_set_offset(err, (long long)offset + (long long)i);
                 return -1;
             }
         }
@@ -240,12 +240,13 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
         err_nomem(err);
         goto out;
     }
-    joined[0] = '\0';
+    size_t at = 0;
     if (base_len > 0) {
-        strcpy(joined, base_dir);
-        strcat(joined, "/");
+        memcpy(joined, base_dir, base_len);
+        joined[base_len] = '/';
+        at = base_len + 1;
     }
-    strcat(joined, path);
+    memcpy(joined + at, path, strlen(path) + 1);
 
     result = malloc(strlen(joined) + 2);
     if (result == NULL) {
@@ -333,14 +334,15 @@ char *uri_for_node(const char *path, const char *id)
     char *result = NULL;
     if (encoded_path == NULL || (id != NULL && encoded_id == NULL))
         goto out;
-    size_t len = strlen(encoded_path) + (encoded_id ? strlen(encoded_id) + 1 : 0) + 1;
-    result = malloc(len);
+    size_t path_len = strlen(encoded_path);
+    size_t id_len = encoded_id != NULL ? strlen(encoded_id) : 0;
+    result = malloc(path_len + (encoded_id != NULL ? 1 + id_len : 0) + 1);
     if (result == NULL)
         goto out;
-    strcpy(result, encoded_path);
+    memcpy(result, encoded_path, path_len + 1);
     if (encoded_id != NULL) {
-        strcat(result, "#");
-        strcat(result, encoded_id);
+        result[path_len] = '#';
+        memcpy(result + path_len + 1, encoded_id, id_len + 1);
     }
 out:
     free(encoded_path);

@@ -201,7 +201,7 @@ void api_reply_header(struct api_reply *reply, const char *name, const char *val
     for (size_t i = 0; i < API_REPLY_HEADERS; i++) {
         if (reply->headers[i].name != NULL)
             continue;
-        snprintf(reply->header_values[i], sizeof reply->header_values[i], "%s", value);
+        (void)snprintf(reply->header_values[i], sizeof reply->header_values[i], "%s", value);
         reply->headers[i].name = name;
         reply->headers[i].value = reply->header_values[i];
         return;

@@ -49,7 +49,7 @@ static bool file_tag_listed(struct cache *cache, const char *path, const char *s
         char hex[65], tag[80];
         sha256_hex(text, len, hex);
         for (size_t i = 0; i < 3 && !listed; i++) {
-            snprintf(tag, sizeof tag, "%s%s", hex, suffixes[i]);
+            (void)snprintf(tag, sizeof tag, "%s%s", hex, suffixes[i]);
             listed = negotiate_etag_listed(list, tag, weak);
         }
     }
@@ -244,7 +244,7 @@ out:
         const char *sha256 = json_string_value(json_object_get(answer, "sha256"));
         const char *stored = json_string_value(json_object_get(answer, "path"));
         if (sha256 != NULL && strlen(sha256) < sizeof reply->tag)
-            snprintf(reply->tag, sizeof reply->tag, "%s", sha256);
+            (void)snprintf(reply->tag, sizeof reply->tag, "%s", sha256);
         if (status == CACHE_CREATED && stored != NULL)
             reply->location = path_url("/v1/files", stored);
         api_reply_json(reply, status == CACHE_CREATED ? 201 : 200, answer);

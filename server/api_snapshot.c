@@ -73,8 +73,11 @@ static int job_start(const struct api_request *request, struct snapshot_job *job
     const char *db = request->config->db_path;
     const char *slash = strrchr(db, '/');
     int dir_len = slash != NULL ? (int)(slash - db) : 1;
-    snprintf(job->path, sizeof job->path, "%.*s/.dsond-snapshot-XXXXXX", dir_len,
-             slash != NULL ? db : ".");
+    int n = snprintf(job->path, sizeof job->path, "%.*s/.dsond-snapshot-XXXXXX", dir_len,
+                     slash != NULL ? db : ".");
+    if (n < 0 || (size_t)n >= sizeof job->path)
+        return err_set(err, ERR_INTERNAL, "snapshot-failed",
+                       "the cache's folder name is too long for a temporary file beside it");
     int fd = mkstemp(job->path);
     if (fd < 0)
         return err_set(err, ERR_INTERNAL, "snapshot-failed",
@@ -143,7 +146,7 @@ void api_snapshot_get(const struct api_request *request, struct api_reply *reply
     unlink(job->path);
     job->path_made = false;
     char seq[32];
-    snprintf(seq, sizeof seq, "%lld", job->info.latest);
+    (void)snprintf(seq, sizeof seq, "%lld", job->info.latest);
     api_reply_file(reply, 200, fd, (unsigned long long)info.st_size, "application/vnd.sqlite3");
     api_reply_header(reply, "X-Change-Seq", seq);
     api_reply_header(reply, "X-Cache-Id", job->info.cache_id);

@@ -109,7 +109,7 @@ static int add_argument(void *context, const char *key, const char *value)
         return 1;
     if (value != NULL && !utf8_valid(value, strlen(value), NULL)) {
         char what[320];
-        snprintf(what, sizeof what, "the value of query parameter %.200s", key);
+        (void)snprintf(what, sizeof what, "the value of query parameter %.200s", key);
         return utf8_check(value, strlen(value), what, key, b->err) != 0;
     }
     for (int i = 0; single[i] != NULL; i++) {

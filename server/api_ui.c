@@ -58,11 +58,11 @@ static void make_policy(void)
         sha256_final(&h, digest);
         base64(digest, sizeof digest, hash);
     }
-    snprintf(policy, sizeof policy,
-             "default-src 'none'; script-src 'sha256-%s'; style-src 'unsafe-inline'; "
-             "connect-src 'self'; img-src 'self' data:; base-uri 'none'; form-action 'none'; "
-             "frame-ancestors 'none'",
-             hash);
+    (void)snprintf(policy, sizeof policy,
+                   "default-src 'none'; script-src 'sha256-%s'; style-src 'unsafe-inline'; "
+                   "connect-src 'self'; img-src 'self' data:; base-uri 'none'; form-action 'none'; "
+                   "frame-ancestors 'none'",
+                   hash);
 }
 
 /* Whether an Accept header asks for HTML: a media range text/html whose q is not 0. */

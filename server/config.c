@@ -164,8 +164,8 @@ static const struct option_spec options[] = {
 static int bad_value(const struct option_spec *spec, const char *value, bool from_env,
                      const char *why)
 {
-    fprintf(stderr, "dsond: %s %s=\"%s\": %s\n", from_env ? "environment" : "flag",
-            from_env ? spec->env : spec->flag, value, why);
+    (void)fprintf(stderr, "dsond: %s %s=\"%s\": %s\n", from_env ? "environment" : "flag",
+                  from_env ? spec->env : spec->flag, value, why);
     return CONFIG_EXIT_CONFIG;
 }
 
@@ -675,8 +675,8 @@ static int read_token(struct config *config, bool from_env)
     int rc = CONFIG_EXIT_CONFIG;
     FILE *file = fopen(config->token_file, "rb");
     if (file == NULL) {
-        fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
-                config->token_file, strerror(errno));
+        (void)fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
+                      config->token_file, strerror(errno));
         return CONFIG_EXIT_CONFIG;
     }
     data = malloc(CONFIG_TOKEN_MAX + 2);
@@ -684,30 +684,30 @@ static int read_token(struct config *config, bool from_env)
         goto out;
     size_t len = fread(data, 1, CONFIG_TOKEN_MAX + 1, file);
     if (ferror(file)) {
-        fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
-                config->token_file, strerror(errno));
+        (void)fprintf(stderr, "dsond: %s=\"%s\": cannot read the token file: %s\n", name,
+                      config->token_file, strerror(errno));
         goto out;
     }
     if (len > CONFIG_TOKEN_MAX) {
-        fprintf(stderr, "dsond: %s=\"%s\": the token file has more than %d bytes\n", name,
-                config->token_file, CONFIG_TOKEN_MAX);
+        (void)fprintf(stderr, "dsond: %s=\"%s\": the token file has more than %d bytes\n", name,
+                      config->token_file, CONFIG_TOKEN_MAX);
         goto out;
     }
     while (len > 0 && (data[len - 1] == '\n' || data[len - 1] == '\r'))
         len--;
     data[len] = '\0';
     if (len == 0) {
-        fprintf(stderr, "dsond: %s=\"%s\": the token file is empty\n", name,
-                config->token_file);
+        (void)fprintf(stderr, "dsond: %s=\"%s\": the token file is empty\n", name,
+                      config->token_file);
         goto out;
     }
     for (size_t i = 0; i < len; i++) {
         unsigned char c = (unsigned char)data[i];
         if (c < 0x21 || c > 0x7e) {
-            fprintf(stderr,
-                    "dsond: %s=\"%s\": the token must be one line of visible ASCII "
-                    "characters (byte %zu is 0x%02x)\n",
-                    name, config->token_file, i, c);
+            (void)fprintf(stderr,
+                          "dsond: %s=\"%s\": the token must be one line of visible ASCII "
+                          "characters (byte %zu is 0x%02x)\n",
+                          name, config->token_file, i, c);
             goto out;
         }
     }
@@ -716,7 +716,7 @@ static int read_token(struct config *config, bool from_env)
     rc = 0;
 out:
     free(data);
-    fclose(file);
+    (void)fclose(file);
     return rc;
 }
 
@@ -758,12 +758,12 @@ int config_load(struct config *config, int argc, char **argv)
             else if (strncmp(argv[i], "--listen=", 9) == 0)
                 listen = argv[i] + 9;
             else {
-                fprintf(stderr, "dsond healthcheck: unexpected argument \"%s\"\n", argv[i]);
+                (void)fprintf(stderr, "dsond healthcheck: unexpected argument \"%s\"\n", argv[i]);
                 return CONFIG_EXIT_USAGE;
             }
         }
         if (listen != NULL && parse_listen(config, listen) != 0) {
-            fprintf(stderr, "dsond healthcheck: --listen \"%s\" is not HOST:PORT\n", listen);
+            (void)fprintf(stderr, "dsond healthcheck: --listen \"%s\" is not HOST:PORT\n", listen);
             return CONFIG_EXIT_CONFIG;
         }
         return 0;
@@ -775,7 +775,7 @@ int config_load(struct config *config, int argc, char **argv)
         config->command = CONFIG_VERSION;
         return 0;
     } else {
-        fprintf(stderr, "dsond: unknown command \"%s\" (try dsond --help)\n", argv[1]);
+        (void)fprintf(stderr, "dsond: unknown command \"%s\" (try dsond --help)\n", argv[1]);
         return CONFIG_EXIT_USAGE;
     }
 
@@ -804,11 +804,12 @@ int config_load(struct config *config, int argc, char **argv)
             (strcmp(arg, "--from") == 0 || strncmp(arg, "--from=", 7) == 0)) {
             const char *value = arg[6] == '=' ? arg + 7 : i + 1 < argc ? argv[++i] : NULL;
             if (value == NULL) {
-                fprintf(stderr, "dsond: --from needs http://HOST:PORT\n");
+                (void)fprintf(stderr, "dsond: --from needs http://HOST:PORT\n");
                 return CONFIG_EXIT_USAGE;
             }
             if (config_parse_http_url(value, NULL, 0, NULL) != 0) {
-                fprintf(stderr, "dsond snapshot: --from \"%s\" is not http://HOST:PORT\n", value);
+                (void)fprintf(stderr, "dsond snapshot: --from \"%s\" is not http://HOST:PORT\n",
+                              value);
                 return CONFIG_EXIT_CONFIG;
             }
             free(config->follow_url);
@@ -817,7 +818,7 @@ int config_load(struct config *config, int argc, char **argv)
         }
         if (config->command == CONFIG_INGEST && strcmp(arg, "--as") == 0) {
             if (i + 1 >= argc) {
-                fprintf(stderr, "dsond: --as needs a content path\n");
+                (void)fprintf(stderr, "dsond: --as needs a content path\n");
                 return CONFIG_EXIT_USAGE;
             }
             free(config->ingest_as);
@@ -830,7 +831,7 @@ int config_load(struct config *config, int argc, char **argv)
                     return CONFIG_EXIT_CONFIG;
                 continue;
             }
-            fprintf(stderr, "dsond: unexpected argument \"%s\" (try dsond --help)\n", arg);
+            (void)fprintf(stderr, "dsond: unexpected argument \"%s\" (try dsond --help)\n", arg);
             return CONFIG_EXIT_USAGE;
         }
         const char *equals = strchr(arg, '=');
@@ -842,8 +843,8 @@ int config_load(struct config *config, int argc, char **argv)
             strncmp(arg, "--root", 6) == 0)
             spec = find_option("--content-root", strlen("--content-root"));
         if (spec == NULL || (spec->serve_only && config->command != CONFIG_SERVE)) {
-            fprintf(stderr, "dsond: unknown option \"%.*s\" for %s (try dsond --help)\n",
-                    (int)name_len, arg, argv[1]);
+            (void)fprintf(stderr, "dsond: unknown option \"%.*s\" for %s (try dsond --help)\n",
+                          (int)name_len, arg, argv[1]);
             return CONFIG_EXIT_USAGE;
         }
         const char *value = equals != NULL ? equals + 1 : NULL;
@@ -851,7 +852,7 @@ int config_load(struct config *config, int argc, char **argv)
             value = "true"; /* a switch: given means on */
         if (value == NULL) {
             if (i + 1 >= argc) {
-                fprintf(stderr, "dsond: %s needs a value\n", spec->flag);
+                (void)fprintf(stderr, "dsond: %s needs a value\n", spec->flag);
                 return CONFIG_EXIT_USAGE;
             }
             value = argv[++i];
@@ -890,32 +891,35 @@ int config_load(struct config *config, int argc, char **argv)
     if (config->command == CONFIG_SNAPSHOT && config->follow_url == NULL) {
         const char *from = getenv("DSOND_FOLLOW");
         if (from == NULL || from[0] == '\0') {
-            fprintf(stderr, "dsond snapshot: give --from http://HOST:PORT (or DSOND_FOLLOW)\n");
+            (void)fprintf(stderr,
+                          "dsond snapshot: give --from http://HOST:PORT (or DSOND_FOLLOW)\n");
             return CONFIG_EXIT_USAGE;
         }
         if (config_parse_http_url(from, NULL, 0, NULL) != 0) {
-            fprintf(stderr, "dsond snapshot: environment DSOND_FOLLOW=\"%s\" is not "
-                            "http://HOST:PORT\n",
-                    from);
+            (void)fprintf(stderr,
+                          "dsond snapshot: environment DSOND_FOLLOW=\"%s\" is not "
+                          "http://HOST:PORT\n",
+                          from);
             return CONFIG_EXIT_CONFIG;
         }
         config->follow_url = strdup(from);
     }
     if (config->command == CONFIG_SNAPSHOT && config->file_count > 0) {
-        fprintf(stderr, "dsond snapshot: unexpected argument \"%s\"\n", config->files[0]);
+        (void)fprintf(stderr, "dsond snapshot: unexpected argument \"%s\"\n", config->files[0]);
         return CONFIG_EXIT_USAGE;
     }
     if (config->command == CONFIG_INGEST && config->prune && config->content_root_count == 0) {
-        fprintf(stderr, "dsond ingest: --prune needs --root DIR\n");
+        (void)fprintf(stderr, "dsond ingest: --prune needs --root DIR\n");
         return CONFIG_EXIT_USAGE;
     }
     if (config->command == CONFIG_INGEST) {
         if (config->file_count == 0 && config->content_root_count == 0) {
-            fprintf(stderr, "dsond ingest: give at least one FILE, or --root DIR\n");
+            (void)fprintf(stderr, "dsond ingest: give at least one FILE, or --root DIR\n");
             return CONFIG_EXIT_USAGE;
         }
         if (config->ingest_as != NULL && config->file_count != 1) {
-            fprintf(stderr, "dsond ingest: --as names the content path of exactly one FILE\n");
+            (void)fprintf(stderr,
+                          "dsond ingest: --as names the content path of exactly one FILE\n");
             return CONFIG_EXIT_USAGE;
         }
     }
@@ -950,7 +954,8 @@ void config_free(struct config *config)
 
 void config_print_help(FILE *out)
 {
-    fprintf(out,
+    /* Unchecked here: main() fails --help when stdout had an error. */
+    (void)fprintf(out,
             "dsond %s - world transforms of DAZ DSON figures over HTTP\n"
             "\n"
             "usage:\n"
@@ -974,11 +979,11 @@ void config_print_help(FILE *out)
             "options (flag, environment variable, default); a flag wins over the environment:\n",
             DSOND_VERSION);
     for (size_t i = 0; i < OPTION_COUNT; i++) {
-        fprintf(out, "  %-28s %-32s %s\n      %s%s\n", options[i].flag, options[i].env,
-                options[i].default_text, options[i].help,
-                options[i].serve_only ? " (serve only)" : "");
+        (void)fprintf(out, "  %-28s %-32s %s\n      %s%s\n", options[i].flag, options[i].env,
+                      options[i].default_text, options[i].help,
+                      options[i].serve_only ? " (serve only)" : "");
     }
-    fprintf(out,
+    (void)fprintf(out,
             "\nSIGTERM/SIGINT: /readyz answers 503 draining (for --drain-delay), then new\n"
             "connections are refused, in-flight requests get --drain-seconds to finish;\n"
             "what still runs half a second before that gives up (a write rolls back) and\n"

@@ -242,8 +242,8 @@ void conn_expect_body(struct conns *conns, struct conn *conn, const char *route,
         conn->phase_start = now_seconds();
         conn->body_bytes = 0;
         conn->route = route;
-        snprintf(conn->method, sizeof conn->method, "%s", method);
-        snprintf(conn->request_id, sizeof conn->request_id, "%s", request_id);
+        (void)snprintf(conn->method, sizeof conn->method, "%s", method);
+        (void)snprintf(conn->request_id, sizeof conn->request_id, "%s", request_id);
         body_deadline(conns, conn);
     }
     pthread_mutex_unlock(&conns->lock);

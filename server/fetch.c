@@ -5,6 +5,7 @@
  */
 #include "fetch.h"
 
+#include <assert.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <netdb.h>
@@ -76,6 +77,7 @@ static int sink_put(struct sink *sink, const char *data, size_t len, struct err 
         sink->data = bigger;
         sink->capacity = capacity;
     }
+    assert(sink->data != NULL); /* grown above to hold len more bytes and a NUL */
     memcpy(sink->data + sink->len, data, len);
     sink->len += len;
     sink->data[sink->len] = '\0';
@@ -87,7 +89,7 @@ static int connect_to(const char *host, unsigned port, double deadline, struct e
 {
     char service[8];
     struct addrinfo hints = {0}, *result = NULL;
-    snprintf(service, sizeof service, "%u", port);
+    (void)snprintf(service, sizeof service, "%u", port);
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;
     hints.ai_flags = AI_NUMERICSERV;
@@ -137,7 +139,7 @@ static bool header_value(const char *head, const char *name, char *out, size_t s
         size_t len = strcspn(at, "\r\n");
         while (len > 0 && (at[len - 1] == ' ' || at[len - 1] == '\t'))
             len--;
-        snprintf(out, size, "%.*s", (int)len, at);
+        (void)snprintf(out, size, "%.*s", (int)len, at);
         return true;
     }
     return false;

@@ -73,8 +73,11 @@ int follow_download(const char *url, const char *db_path, unsigned long long max
     struct cache *copy = NULL;
     int rc = -1;
     const char *slash = strrchr(db_path, '/');
-    snprintf(temp_path, temp_size, "%.*s/.dsond-fetch-XXXXXX",
-             slash != NULL ? (int)(slash - db_path) : 1, slash != NULL ? db_path : ".");
+    int n = snprintf(temp_path, temp_size, "%.*s/.dsond-fetch-XXXXXX",
+                     slash != NULL ? (int)(slash - db_path) : 1, slash != NULL ? db_path : ".");
+    if (n < 0 || (size_t)n >= temp_size)
+        return err_set(err, ERR_INTERNAL, "snapshot-failed",
+                       "the cache's folder name is too long for a file beside it");
     int fd = mkstemp(temp_path);
     if (fd < 0)
         return err_set(err, ERR_INTERNAL, "snapshot-failed",
@@ -156,8 +159,8 @@ static void *follow_main(void *argument)
         bool moved = false;
         int rc = follow->hooks.position(follow->hooks.context, &latest, cache_id, &err);
         if (rc == 0) {
-            snprintf(target, sizeof target, "/v1/changes?since=%lld&limit=1&wait=%d", latest,
-                     FOLLOW_WAIT_SECONDS);
+            (void)snprintf(target, sizeof target, "/v1/changes?since=%lld&limit=1&wait=%d", latest,
+                           FOLLOW_WAIT_SECONDS);
             rc = fetch_get(follow->url, target, -1, FOLLOW_FEED_MAX_BYTES,
                            FOLLOW_WAIT_SECONDS + FOLLOW_IDLE_SECONDS, follow_cancelled, follow,
                            &answer, &err);

@@ -953,9 +953,9 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
             memcpy(hex, reply->tag, sizeof hex);
         else
             sha256_hex(text, len, hex);
-        snprintf(etag, sizeof etag, "\"%s%s\"", hex, suffix);
+        (void)snprintf(etag, sizeof etag, "\"%s%s\"", hex, suffix);
         char tag[80];
-        snprintf(tag, sizeof tag, "%s%s", hex, suffix);
+        (void)snprintf(tag, sizeof tag, "%s%s", hex, suffix);
         char *if_none_match = header_joined(connection, MHD_HTTP_HEADER_IF_NONE_MATCH);
         bool matched = if_none_match != NULL && (negotiate_etag_is_any(if_none_match) ||
                                                  negotiate_etag_listed(if_none_match, tag, true));
@@ -969,14 +969,14 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
     } else if (req->route != NULL && (req->route->flags & ROUTE_WRITE) && status >= 200 &&
                status < 300 && reply->tag[0] != '\0') {
         /* A write's tag is the stored file's, what If-Match compares. */
-        snprintf(etag, sizeof etag, "\"%s\"", reply->tag);
+        (void)snprintf(etag, sizeof etag, "\"%s\"", reply->tag);
     }
     if (text != NULL && coding != NEGOTIATE_IDENTITY &&
         encode_text(coding, &text, &len) == NEGOTIATE_IDENTITY) {
         /* No memory to compress: the identity representation, and its tag. */
         coding = NEGOTIATE_IDENTITY;
         if (hex[0] != '\0')
-            snprintf(etag, sizeof etag, "\"%s\"", hex);
+            (void)snprintf(etag, sizeof etag, "\"%s\"", hex);
     }
     struct MHD_Response *response;
     if (reply->is_file) {
@@ -1039,7 +1039,7 @@ static enum MHD_Result send_error(struct MHD_Connection *connection, struct http
     char detail[sizeof err.detail];
     va_list ap;
     va_start(ap, detail_format);
-    vsnprintf(detail, sizeof detail, detail_format, ap);
+    (void)vsnprintf(detail, sizeof detail, detail_format, ap);
     va_end(ap);
     err_init(&err);
     err_set(&err, ERR_INVALID, code, "%s", detail);
@@ -1587,17 +1587,17 @@ static void scan_url(struct http_request *req, const char *uri)
         unsigned char c = (unsigned char)uri[i];
         if (c > 0x20 && c != 0x7f)
             continue;
-        snprintf(req->url.detail, sizeof req->url.detail,
-                 "the URL has %s (byte 0x%02X) at offset %zu; a request target holds none "
-                 "(percent-encode it: %%%02X)",
-                 c == ' ' ? "a space" : "a control byte", c, i, c);
+        (void)snprintf(req->url.detail, sizeof req->url.detail,
+                       "the URL has %s (byte 0x%02X) at offset %zu; a request target holds none "
+                       "(percent-encode it: %%%02X)",
+                       c == ' ' ? "a space" : "a control byte", c, i, c);
         req->url.found = true;
         return;
     }
     if (uri[0] != '/' && strcmp(uri, "*") != 0 && absolute_form_path(uri) == NULL) {
-        snprintf(req->url.detail, sizeof req->url.detail,
-                 "the request target must be a path that starts with '/' (or an absolute "
-                 "http URL)");
+        (void)snprintf(req->url.detail, sizeof req->url.detail,
+                       "the request target must be a path that starts with '/' (or an absolute "
+                       "http URL)");
         req->url.found = true;
         return;
     }
@@ -1607,13 +1607,13 @@ static void scan_url(struct http_request *req, const char *uri)
         if (uri[i] != '%')
             continue;
         if (is_percent_00(uri, i, path_len)) {
-            snprintf(req->url.detail, sizeof req->url.detail,
-                     "the URL path has %%00 (a NUL byte) at offset %zu", i);
+            (void)snprintf(req->url.detail, sizeof req->url.detail,
+                           "the URL path has %%00 (a NUL byte) at offset %zu", i);
         } else if (i + 2 >= path_len || !is_hex(uri[i + 1]) || !is_hex(uri[i + 2])) {
-            snprintf(req->url.detail, sizeof req->url.detail,
-                     "the URL path has a '%%' not followed by two hex digits at offset %zu "
-                     "(a '%%' itself is written %%25)",
-                     i);
+            (void)snprintf(req->url.detail, sizeof req->url.detail,
+                           "the URL path has a '%%' not followed by two hex digits at offset %zu "
+                           "(a '%%' itself is written %%25)",
+                           i);
         } else {
             continue;
         }
@@ -1629,8 +1629,8 @@ static void scan_url(struct http_request *req, const char *uri)
             if (!is_percent_00(arg, i, arg_len))
                 continue;
             url_field(arg, arg_len, true, true, req->url.field, sizeof req->url.field);
-            snprintf(req->url.detail, sizeof req->url.detail,
-                     "query argument \"%.120s\" has %%00 (a NUL byte)", req->url.field);
+            (void)snprintf(req->url.detail, sizeof req->url.detail,
+                           "query argument \"%.120s\" has %%00 (a NUL byte)", req->url.field);
             req->url.found = true;
             return;
         }
@@ -1719,9 +1719,10 @@ static bool gap_is_clean(const struct header_check *h, const char *next)
 
 static void header_nul_found(struct header_check *h)
 {
-    snprintf(h->field, sizeof h->field, "%s", h->last_name);
-    snprintf(h->detail, sizeof h->detail,
-             "the value of header %.60s has a NUL byte; a header value holds none", h->last_name);
+    (void)snprintf(h->field, sizeof h->field, "%s", h->last_name);
+    (void)snprintf(h->detail, sizeof h->detail,
+                   "the value of header %.60s has a NUL byte; a header value holds none",
+                   h->last_name);
     h->bad = true;
 }
 
@@ -1751,9 +1752,9 @@ static enum MHD_Result check_header(void *cls, enum MHD_ValueKind kind, const ch
          * name of its own, and one that joins both lines' words: RFC 9112
          * 5.2 lets a server refuse the fold instead. */
         h->field[0] = '\0';
-        snprintf(h->detail, sizeof h->detail,
-                 "a header line starts with a space or a tab (a value folded onto the next "
-                 "line, obs-fold), which dsond does not take: send each header on one line");
+        (void)snprintf(h->detail, sizeof h->detail,
+                       "a header line starts with a space or a tab (a value folded onto the next "
+                       "line, obs-fold), which dsond does not take: send each header on one line");
         h->bad = true;
         return MHD_NO;
     }
@@ -1766,10 +1767,11 @@ static enum MHD_Result check_header(void *cls, enum MHD_ValueKind kind, const ch
         at++;
     if (key_size == 0 || at < key_size || strlen(key) != key_size) {
         url_field(key, key_size, false, false, h->field, sizeof h->field);
-        snprintf(h->detail, sizeof h->detail,
-                 "header name \"%.100s\" is not a token: byte %zu is neither a letter, a digit "
-                 "nor one of !#$%%&'*+-.^_`|~ (a space before the colon?)",
-                 h->field, at);
+        (void)snprintf(
+            h->detail, sizeof h->detail,
+            "header name \"%.100s\" is not a token: byte %zu is neither a letter, a digit "
+            "nor one of !#$%%&'*+-.^_`|~ (a space before the colon?)",
+            h->field, at);
         h->bad = true;
         return MHD_NO;
     }
@@ -1779,9 +1781,9 @@ static enum MHD_Result check_header(void *cls, enum MHD_ValueKind kind, const ch
         bad++;
     if (value != NULL && (bad < value_size || strlen(value) != value_size)) {
         url_field(key, key_size, false, false, h->field, sizeof h->field);
-        snprintf(h->detail, sizeof h->detail,
-                 "the value of header %.100s has a NUL, CR or LF byte at offset %zu", h->field,
-                 bad);
+        (void)snprintf(h->detail, sizeof h->detail,
+                       "the value of header %.100s has a NUL, CR or LF byte at offset %zu",
+                       h->field, bad);
         h->bad = true;
         return MHD_NO;
     }
@@ -1856,13 +1858,13 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->head_done = true;
     if (req->conn != NULL && !conn_begin(server->conns, req->conn))
         return MHD_NO; /* cut while its headers came in: the sweeper answered it */
-    snprintf(req->method, sizeof req->method, "%s", method);
+    (void)snprintf(req->method, sizeof req->method, "%s", method);
     const char *absolute = absolute_form_path(url);
     req->path = strdup(absolute == NULL ? url : absolute[0] != '\0' ? absolute : "/");
     const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
                                                        "X-Request-ID");
     if (incoming != NULL && request_id_is_sane(incoming))
-        snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
+        (void)snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
     else
         make_request_id(req->request_id);
     if (req->path == NULL)
@@ -1941,17 +1943,17 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         /* RFC 9112 3.2: a server must answer 400 (two are the Host check's,
          * below). */
         header_code = "invalid-host";
-        snprintf(headers.field, sizeof headers.field, "Host");
-        snprintf(headers.detail, sizeof headers.detail,
-                 "an HTTP/1.1 request needs a Host header");
+        (void)snprintf(headers.field, sizeof headers.field, "Host");
+        (void)snprintf(headers.detail, sizeof headers.detail,
+                       "an HTTP/1.1 request needs a Host header");
         headers.bad = true;
     }
     if (!headers.bad && headers.authorizations > 1) {
         /* Which one would be the credentials is anyone's guess. */
-        snprintf(headers.field, sizeof headers.field, "Authorization");
-        snprintf(headers.detail, sizeof headers.detail,
-                 "%u Authorization headers; a request has one at most",
-                 headers.authorizations);
+        (void)snprintf(headers.field, sizeof headers.field, "Authorization");
+        (void)snprintf(headers.detail, sizeof headers.detail,
+                       "%u Authorization headers; a request has one at most",
+                       headers.authorizations);
         headers.bad = true;
     }
     if (headers.bad) {
@@ -1973,10 +1975,10 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     if (version != NULL && version[0] != '\0' && req->raw_uri_end != 0 &&
         (uintptr_t)version > req->raw_uri_end + 1 &&
         (uintptr_t)version - req->raw_uri_end <= HTTP_CONNECTION_MEMORY) {
-        snprintf(req->url.detail, sizeof req->url.detail,
-                 "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
-                 "string can hold one",
-                 req->url.field);
+        (void)snprintf(req->url.detail, sizeof req->url.detail,
+                       "the URL has a NUL byte after \"%.120s\"; neither its path nor its query "
+                       "string can hold one",
+                       req->url.field);
         req->url.found = true;
     }
     if (req->url.found)
@@ -2041,7 +2043,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     if (strcmp(method, "OPTIONS") == 0 && (any || path_route != NULL)) {
         if (any)
             all_methods(allowed, sizeof allowed);
-        snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
+        (void)snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
         req->options = true;
         req->from = from;
         /* A body, which OPTIONS may have and nothing reads, still keeps to
@@ -2370,11 +2372,12 @@ static void http_date(char *out, size_t size)
     static const char *const months[] = {"Jan", "Feb", "Mar", "Apr", "May", "Jun",
                                          "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"};
     if (gmtime_r(&now, &tm) == NULL) {
-        snprintf(out, size, "Thu, 01 Jan 1970 00:00:00 GMT");
+        (void)snprintf(out, size, "Thu, 01 Jan 1970 00:00:00 GMT");
         return;
     }
-    snprintf(out, size, "%s, %02d %s %04d %02d:%02d:%02d GMT", days[tm.tm_wday % 7], tm.tm_mday,
-             months[tm.tm_mon % 12], tm.tm_year + 1900, tm.tm_hour, tm.tm_min, tm.tm_sec);
+    (void)snprintf(out, size, "%s, %02d %s %04d %02d:%02d:%02d GMT", days[tm.tm_wday % 7],
+                   tm.tm_mday, months[tm.tm_mon % 12], tm.tm_year + 1900, tm.tm_hour, tm.tm_min,
+                   tm.tm_sec);
 }
 
 /*
@@ -2390,7 +2393,7 @@ static void on_cut(void *context, const struct conn_cut *cut)
     struct err err;
     bool header = strcmp(cut->code, "header-timeout") == 0;
     if (cut->request_id[0] != '\0')
-        snprintf(request_id, sizeof request_id, "%s", cut->request_id);
+        (void)snprintf(request_id, sizeof request_id, "%s", cut->request_id);
     else
         make_request_id(request_id);
     err_init(&err);
@@ -2451,7 +2454,7 @@ __attribute__((format(printf, 2, 0))) static void on_mhd_log(void *cls, const ch
 {
     char message[512];
     (void)cls;
-    vsnprintf(message, sizeof message, format, ap);
+    (void)vsnprintf(message, sizeof message, format, ap);
     size_t len = strlen(message);
     while (len > 0 && (message[len - 1] == '\n' || message[len - 1] == '\r'))
         message[--len] = '\0';
@@ -2487,7 +2490,7 @@ static int resolve_listen(const struct config *config, struct sockaddr_storage *
 {
     struct addrinfo hints = {0}, *result = NULL;
     char port[8];
-    snprintf(port, sizeof port, "%u", config->listen_port);
+    (void)snprintf(port, sizeof port, "%u", config->listen_port);
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;
     hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;

@@ -16,7 +16,7 @@ static void timestamp(char out[32])
     gettimeofday(&now, NULL);
     gmtime_r(&now.tv_sec, &utc);
     size_t len = strftime(out, 32, "%Y-%m-%dT%H:%M:%S", &utc);
-    snprintf(out + len, 32 - len, ".%03ldZ", (long)(now.tv_usec / 1000));
+    (void)snprintf(out + len, 32 - len, ".%03ldZ", (long)(now.tv_usec / 1000));
 }
 
 void log_event(const char *level, const char *msg, json_t *fields)

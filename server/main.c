@@ -113,7 +113,7 @@ static int serve(const struct config *config)
     /* A file-size limit (RLIMIT_FSIZE, systemd's LimitFSIZE=) is a full disk
      * to dsond: the write fails with EFBIG and is answered 507, rather than
      * the signal killing the process. */
-    signal(SIGXFSZ, SIG_IGN);
+    (void)signal(SIGXFSZ, SIG_IGN);
 
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
@@ -125,9 +125,9 @@ static int serve(const struct config *config)
         log_event("error", "start-up failed",
                   json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
         if (option != NULL && strstr(err.detail, option) == NULL)
-            fprintf(stderr, "dsond: %s: %s\n", option, err.detail);
+            (void)fprintf(stderr, "dsond: %s: %s\n", option, err.detail);
         else
-            fprintf(stderr, "dsond: %s\n", err.detail);
+            (void)fprintf(stderr, "dsond: %s\n", err.detail);
         int status = option != NULL ? CONFIG_EXIT_CONFIG : 1;
         err_free(&err);
         return status;
@@ -206,16 +206,16 @@ static void draw_progress(void *context, const struct scan_progress *progress)
         bar[i] = i < filled ? '#' : '.';
     bar[width] = '\0';
     if (progress->state == SCAN_WALKING)
-        fprintf(stderr, "\rwalking the content roots...");
+        (void)fprintf(stderr, "\rwalking the content roots...");
     else
     {
         char remaining[32] = "--";
         if (json_is_real(eta))
-            snprintf(remaining, sizeof remaining, "%.0fs", json_real_value(eta));
-        fprintf(stderr, "\r[%s] %zu/%zu files, %zu failed, %.1f MB/s, ETA %s      ", bar,
-                progress->seen, progress->total, progress->failed, rate, remaining);
+            (void)snprintf(remaining, sizeof remaining, "%.0fs", json_real_value(eta));
+        (void)fprintf(stderr, "\r[%s] %zu/%zu files, %zu failed, %.1f MB/s, ETA %s      ", bar,
+                      progress->seen, progress->total, progress->failed, rate, remaining);
     }
-    fflush(stderr);
+    (void)fflush(stderr);
     json_decref(report);
 }
 
@@ -228,7 +228,7 @@ static int scan_roots(const struct config *config, struct cache *cache, struct r
     err_init(&err);
     int rc = scan_run(roots, &config->limits, config->prune, &hooks, &progress, &err);
     if (terminal)
-        fputc('\n', stderr);
+        (void)fputc('\n', stderr);
     json_t *report = scan_progress_json(&progress);
     char *text = report != NULL ? json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(6)) : NULL;
     if (text != NULL)
@@ -237,7 +237,7 @@ static int scan_roots(const struct config *config, struct cache *cache, struct r
     json_decref(report);
     int status = rc == 0 && progress.failed == 0 ? 0 : 1;
     if (rc != 0)
-        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+        (void)fprintf(stderr, "dsond ingest: %s\n", err.detail);
     scan_progress_free(&progress);
     err_free(&err);
     return status;
@@ -269,7 +269,7 @@ static int print_outcome(const char *file, int rc, json_t *answer, const struct 
     json_t *problem = api_problem_body(err, api_status_for(err->kind), NULL);
     json_object_set_new(problem, "file", shown_file(file));
     char *text = json_dumps(problem, JSON_COMPACT);
-    fprintf(stderr, "%s\n", text != NULL ? text : err->detail);
+    (void)fprintf(stderr, "%s\n", text != NULL ? text : err->detail);
     free(text);
     json_decref(problem);
     return 1;
@@ -348,14 +348,14 @@ static int ingest_files(const struct config *config)
     int failures = 0;
     char *as_path = NULL;
     err_init(&err);
-    signal(SIGXFSZ, SIG_IGN); /* a file-size limit is a full disk, as in serve */
+    (void)signal(SIGXFSZ, SIG_IGN); /* a file-size limit is a full disk, as in serve */
     if (roots_open(config->content_roots, config->content_root_count, &roots, &err) != 0) {
-        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+        (void)fprintf(stderr, "dsond ingest: %s\n", err.detail);
         err_free(&err);
         return CONFIG_EXIT_CONFIG;
     }
     if (cache_open(config->db_path, &cache, &err) != 0) {
-        fprintf(stderr, "dsond ingest: %s\n", err.detail);
+        (void)fprintf(stderr, "dsond ingest: %s\n", err.detail);
         err_free(&err);
         roots_free(roots);
         return 1;
@@ -372,7 +372,7 @@ static int ingest_files(const struct config *config)
     }
     if (config->ingest_as != NULL &&
         uri_decode(config->ingest_as, strlen(config->ingest_as), &as_path, &err) != 0) {
-        fprintf(stderr, "dsond ingest: --as: %s\n", err.detail);
+        (void)fprintf(stderr, "dsond ingest: --as: %s\n", err.detail);
         cache_close(cache);
         roots_free(roots);
         err_free(&err);
@@ -396,7 +396,7 @@ static int ingest_files(const struct config *config)
         unsigned workers = pipeline_workers(config->file_count);
         if (pipeline_run(config->file_count, workers > 1 ? workers : 0,
                          (size_t)(workers > 0 ? workers : 1) * 4, &fns, &run, &err) != 0) {
-            fprintf(stderr, "dsond ingest: %s\n", err.detail);
+            (void)fprintf(stderr, "dsond ingest: %s\n", err.detail);
             failures++;
         }
         failures += run.failures;
@@ -440,8 +440,8 @@ static int fetch_snapshot(const struct config *config)
     char temp[4200];
     err_init(&err);
     if (make_folders_for(config->db_path) != 0) {
-        fprintf(stderr, "dsond snapshot: cannot create the folder of %s: %s\n", config->db_path,
-                strerror(errno));
+        (void)fprintf(stderr, "dsond snapshot: cannot create the folder of %s: %s\n",
+                      config->db_path, strerror(errno));
         return 1;
     }
     if (follow_download(config->follow_url, config->db_path, config->max_snapshot_bytes, NULL,
@@ -451,7 +451,7 @@ static int fetch_snapshot(const struct config *config)
                  config->db_path, strerror(errno)) != 0)) {
         json_t *problem = api_problem_body(&err, api_status_for(err.kind), NULL);
         char *text = problem != NULL ? json_dumps(problem, JSON_COMPACT) : NULL;
-        fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
+        (void)fprintf(stderr, "%s\n", text != NULL ? text : err.detail);
         free(text);
         json_decref(problem);
         unlink(temp);
@@ -483,13 +483,13 @@ static int healthcheck(const struct config *config)
     else if (strcmp(host, "::") == 0)
         host = "::1";
     char port[8];
-    snprintf(port, sizeof port, "%u", config->listen_port);
+    (void)snprintf(port, sizeof port, "%u", config->listen_port);
     struct addrinfo hints = {0}, *result = NULL;
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;
     hints.ai_flags = AI_NUMERICSERV;
     if (getaddrinfo(host, port, &hints, &result) != 0 || result == NULL) {
-        fprintf(stderr, "dsond healthcheck: cannot resolve %s\n", host);
+        (void)fprintf(stderr, "dsond healthcheck: cannot resolve %s\n", host);
         return 1;
     }
     int fd = socket(result->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -500,7 +500,7 @@ static int healthcheck(const struct config *config)
     setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
     setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
     if (connect(fd, result->ai_addr, result->ai_addrlen) != 0) {
-        fprintf(stderr, "dsond healthcheck: cannot connect to %s:%s\n", host, port);
+        (void)fprintf(stderr, "dsond healthcheck: cannot connect to %s:%s\n", host, port);
         goto out;
     }
     char request[400], answer[64] = "";
@@ -517,7 +517,7 @@ static int healthcheck(const struct config *config)
     if (strncmp(answer, "HTTP/1.1 200", 12) == 0 || strncmp(answer, "HTTP/1.0 200", 12) == 0)
         status = 0;
     else
-        fprintf(stderr, "dsond healthcheck: /healthz did not answer 200\n");
+        (void)fprintf(stderr, "dsond healthcheck: /healthz did not answer 200\n");
 out:
     if (fd >= 0)
         close(fd);
@@ -553,6 +553,13 @@ int main(int argc, char **argv)
     case CONFIG_SNAPSHOT:
         rc = fetch_snapshot(&config);
         break;
+    }
+    /* --help and --version succeed only when their text was written (not to a full disk). */
+    if ((config.command == CONFIG_HELP || config.command == CONFIG_VERSION) &&
+        (fflush(stdout) != 0 || ferror(stdout))) {
+        (void)fprintf(stderr, "dsond: cannot write to the standard output: %s\n", strerror(errno));
+        if (rc == 0)
+            rc = 1;
     }
     config_free(&config);
     return rc;

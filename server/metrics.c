@@ -58,7 +58,10 @@ int metrics_create(const char *const *routes, size_t count, struct metrics **out
         goto fail;
     for (size_t i = 0; i < count; i++) {
         bool seen = false;
+        /* The analyzer forgets, past pthread_mutex_init(&metrics->...), that
+         * calloc zeroed route_count, and so that routes[j] was set. */
         for (size_t j = 0; j < metrics->route_count && !seen; j++)
+            // NOLINTNEXTLINE(clang-analyzer-core.NonNullParamChecker)
             seen = strcmp(metrics->routes[j], routes[i]) == 0;
         if (!seen)
             metrics->routes[metrics->route_count++] = routes[i];
