@@ -33,6 +33,7 @@ CURL_LIBS   = $(shell pkg-config --libs libcurl 2>/dev/null)
 WARNINGS := -Wall -Wextra -Werror -Wformat=2 -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -Wpointer-arith -Wvla -Wno-missing-field-initializers \
             -Wno-format-truncation -Wno-unknown-warning-option
+# No -DNDEBUG in any build: core/'s asserts state invariants and stay on.
 OPT      := -O2
 ifneq ($(SANITIZE),)
 OPT      := -O1 -fsanitize=$(SANITIZE) -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -195,11 +196,14 @@ compdb:
 	@echo "wrote $(BUILD)/compile_commands.json ($(words $(COMPDB_SRC)) files)"
 
 # clang-tidy over core/ and server/ with .clang-tidy's checks, every finding
-# an error; LINT_JOBS files at a time.
+# an error; LINT_JOBS files at a time, each file's findings printed together
+# (without clang-tidy's count of the warnings it did not show).
 LINT_SRC  := $(CORE_SRC) $(SERVER_SRC)
 LINT_JOBS ?= 2
 lint: deps compdb
-	@printf '%s\n' $(LINT_SRC) | xargs -n 1 -P $(LINT_JOBS) clang-tidy -p $(BUILD) --quiet \
+	@printf '%s\n' $(LINT_SRC) | xargs -n 1 -P $(LINT_JOBS) sh -c \
+	  'out=$$(clang-tidy -p $(BUILD) --quiet "$$0" 2>&1); rc=$$?; \
+	   printf "%s\n" "$$out" | grep -v -e "^[0-9]* warnings\{0,1\} generated\.$$" -e "^$$"; exit $$rc' \
 	  || { echo "make lint: clang-tidy found problems (above)"; exit 1; }
 	@echo "make lint: clean ($(words $(LINT_SRC)) files)"
 

@@ -5,6 +5,21 @@
  * the caller's `struct err` (when not NULL) with a kind, a stable machine code
  * and a human detail naming the offending field, key or byte offset. The kind
  * says what went wrong in domain terms; only server/ maps kinds to HTTP.
+ *
+ * One other form, "found": a lookup for which absence is an ordinary answer
+ * and not an error returns 1 when found (its outputs set), 0 when not (err
+ * untouched) and -1 on failure, so that a caller tells "not there" from
+ * "could not look" without reading err. Only these use it, each saying so
+ * in its header: cache_resolve, cache_resolve_ref and cache_has_instance (a
+ * reference or an instance may name what is not ingested yet),
+ * cache_get_root_file (a file may have been uploaded, not scanned),
+ * cache_load_missing with the cache_loader_fn it calls (scan_load; the
+ * roots may not have the file) and roots_locate. Callers test `< 0`, then
+ * `== 1`.
+ *
+ * What cannot fail returns its answer instead: a bool, a count, or an index
+ * with -1 for "none" (never an error). Outputs go through pointer
+ * parameters, never a failure flag: that is the return value's job.
  * Detail and field are always UTF-8, whatever was quoted into them (bytes
  * that are not become U+FFFD; a character cut by the buffer's end is
  * dropped), so that a problem body can always be built.

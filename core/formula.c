@@ -11,6 +11,7 @@
  */
 #include "formula.h"
 
+#include <assert.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -286,6 +287,7 @@ int formula_evaluate(const struct formula_op *ops, size_t op_count, const double
     for (size_t i = 0; i < op_count; i++) {
         const struct formula_op *op = &ops[i];
         double v;
+        assert(top <= i); /* one push per operation at most: the stack cannot overflow */
         switch (op->code) {
         case FORMULA_OP_PUSH_NUMBER:
             stack[top++] = op->number;

@@ -4,6 +4,7 @@
  */
 #include "keys.h"
 
+#include <assert.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -94,33 +95,28 @@ static long match_selection(const struct rig *rig, const struct channel_key *key
     return -1;
 }
 
-/* The context file of "#id" keys, normalised and keyed; NULL when none. */
-static char *key_file(const struct rig *rig, const struct channel_key *key, int *failed,
-                      struct err *err)
+/* *out (new): the context file of "#id" keys, normalised and keyed; NULL
+ * when the key names none and the rig has none. 0, or -1 on error. */
+static int key_file(const struct rig *rig, const struct channel_key *key, char **out,
+                    struct err *err)
 {
     char *path = NULL;
-    *failed = 0;
+    *out = NULL;
     if (key->file_path[0] == '\0') {
         if (rig->context_path == NULL)
-            return NULL;
+            return 0;
         path = strdup(rig->context_path);
     } else if (uri_normalize_path(key->file_path, NULL, &path, err) != 0) {
-        *failed = 1;
-        return NULL;
+        return -1;
     }
-    char *path_key = path != NULL ? uri_path_key(path) : NULL;
+    *out = path != NULL ? uri_path_key(path) : NULL;
     free(path);
-    if (path_key == NULL) {
-        *failed = 1;
-        err_nomem(err);
-    }
-    return path_key;
+    return *out != NULL ? 0 : err_nomem(err);
 }
 
-static long match_node(const struct rig *rig, const struct channel_key *key, struct err *err,
-                       int *failed)
+/* The node `key` names, or -1 when none. */
+static long match_node(const struct rig *rig, const struct channel_key *key, const char *path_key)
 {
-    *failed = 0;
     switch (key->form) {
     case CHANNEL_KEY_NODE: {
         long found = index_first(&rig->by_id, key->node, NULL);
@@ -131,7 +127,6 @@ static long match_node(const struct rig *rig, const struct channel_key *key, str
         return found;
     }
     case CHANNEL_KEY_URI: {
-        char *path_key = key_file(rig, key, failed, err);
         if (path_key == NULL)
             return -1;
         /* Keys written against a base figure address the derived node. */
@@ -140,7 +135,6 @@ static long match_node(const struct rig *rig, const struct channel_key *key, str
             found = index_first(&rig->by_file_id, path_key, key->node_id);
         if (found < 0) /* an instance of that definition */
             found = index_first(&rig->by_definition_ref, path_key, key->node_id);
-        free(path_key);
         return found;
     }
     case CHANNEL_KEY_SELECTION:
@@ -161,10 +155,10 @@ static long modifier_of(const struct rig *rig, const struct rig_text_index *inde
     return count > 0 ? index->entries[first].index : -1;
 }
 
-static long match_modifier(const struct rig *rig, const struct channel_key *key, struct err *err,
-                           int *failed)
+/* The modifier `key` names, or -1 when none. */
+static long match_modifier(const struct rig *rig, const struct channel_key *key,
+                           const char *path_key)
 {
-    *failed = 0;
     long figure = rig->root_count > 0 ? rig->nodes[rig->roots[0]].figure : -1;
     switch (key->form) {
     case CHANNEL_KEY_NODE: {
@@ -172,14 +166,10 @@ static long match_modifier(const struct rig *rig, const struct channel_key *key,
         return found >= 0 ? found
                           : modifier_of(rig, &rig->modifier_by_name, key->node, NULL, figure);
     }
-    case CHANNEL_KEY_URI: {
-        char *path_key = key_file(rig, key, failed, err);
+    case CHANNEL_KEY_URI:
         if (path_key == NULL)
             return -1;
-        long found = modifier_of(rig, &rig->modifier_by_file_id, path_key, key->node_id, figure);
-        free(path_key);
-        return found;
-    }
+        return modifier_of(rig, &rig->modifier_by_file_id, path_key, key->node_id, figure);
     case CHANNEL_KEY_SELECTION: {
         if (key->modifier == NULL)
             return -1;
@@ -198,19 +188,21 @@ static long match_modifier(const struct rig *rig, const struct channel_key *key,
 
 int keys_match(const struct rig *rig, const struct channel_key *key, long *slot, struct err *err)
 {
-    int failed = 0;
+    char *path_key = NULL;
     *slot = -1;
+    if (key->form == CHANNEL_KEY_URI && key_file(rig, key, &path_key, err) != 0)
+        return -1;
     if (key->slot == CHANNEL_KEY_VALUE) {
-        long m = match_modifier(rig, key, err, &failed);
+        long m = match_modifier(rig, key, path_key);
         if (m >= 0)
             *slot = (long)rig->modifiers[m].slot;
     } else {
-        long node = match_node(rig, key, err, &failed);
+        long node = match_node(rig, key, path_key);
         if (node >= 0)
             *slot = (long)rig_node_slot(node, key->slot);
     }
-    if (failed)
-        return -1;
+    free(path_key);
+    assert(*slot < 0 || (size_t)*slot < rig->slot_count);
     /* A key that sets an alias sets its target. */
     for (int hops = 0; *slot >= 0 && rig->slots[*slot].alias >= 0 && hops < 64; hops++)
         *slot = rig->slots[*slot].alias;

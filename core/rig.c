@@ -479,6 +479,7 @@ static int freeze_nodes(struct compile *c, struct err *err)
         to->uri = uri_for_node(from->path, from->node.id);
         failed = failed || to->uri == NULL;
         to->parent = from->parent >= 0 ? c->position[from->parent] : -1;
+        assert(to->parent < (long)p); /* pre-order: a parent is copied before its children */
         to->follow = from->follow >= 0 ? c->position[from->follow] : -1;
         to->first_child = to->next_sibling = -1;
         to->in_place = from->in_place && from->parent >= 0;
