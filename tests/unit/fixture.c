@@ -14,20 +14,33 @@
 #include "ingest.h"
 #include "query.h"
 
-void fixture_open(struct fixture *f)
+int fixture_open(struct fixture *f)
 {
-    struct err err;
-    char db[128];
-    err_init(&err);
+    return fixture_open_at(f, "db.sqlite");
+}
+
+int fixture_open_at(struct fixture *f, const char *name)
+{
     memset(f, 0, sizeof *f);
     f->limits = LIMITS_DEFAULT;
     snprintf(f->dir, sizeof f->dir, "/tmp/dsond-test-XXXXXX");
-    if (mkdtemp(f->dir) == NULL)
+    if (mkdtemp(f->dir) == NULL) {
         harness_fail(__FILE__, __LINE__, "mkdtemp");
-    snprintf(db, sizeof db, "%s/db.sqlite", f->dir);
-    if (cache_open(db, &f->cache, &err) != 0)
-        harness_fail(__FILE__, __LINE__, "cache_open: %s", err.detail);
+        return -1;
+    }
+    snprintf(f->db, sizeof f->db, "%s/%s", f->dir, name);
+    return fixture_reopen(f);
+}
+
+int fixture_reopen(struct fixture *f)
+{
+    struct err err;
+    err_init(&err);
+    int rc = cache_open(f->db, &f->cache, &err);
+    if (rc != 0)
+        harness_fail(__FILE__, __LINE__, "cache_open(%s): %s %s", f->db, err.code, err.detail);
     err_free(&err);
+    return rc;
 }
 
 void fixture_close(struct fixture *f)
@@ -62,6 +75,14 @@ int fixture_ingest(struct fixture *f, const char *path, const char *data, size_t
 int fixture_ingest_text(struct fixture *f, const char *path, const char *text)
 {
     return fixture_ingest(f, path, text, strlen(text), NULL);
+}
+
+int fixture_ingest_quoted(struct fixture *f, const char *path, const char *text)
+{
+    char *doc = fixture_quotes(text);
+    int rc = fixture_ingest_text(f, path, doc);
+    free(doc);
+    return rc;
 }
 
 int fixture_ingest_file(struct fixture *f, const char *path, const char *file)
@@ -100,14 +121,30 @@ json_t *fixture_query(struct fixture *f, json_t *request)
 
 const json_t *fixture_entry(const json_t *answer, const char *id)
 {
+    long at = fixture_index(answer, id);
+    return at >= 0 ? json_array_get(json_object_get(answer, "nodes"), (size_t)at) : NULL;
+}
+
+long fixture_index(const json_t *answer, const char *id)
+{
     size_t i;
     json_t *entry;
     json_array_foreach(json_object_get(answer, "nodes"), i, entry)
     {
         if (strcmp(json_string_value(json_object_get(entry, "id")), id) == 0)
-            return entry;
+            return (long)i;
     }
-    return NULL;
+    return -1;
+}
+
+size_t fixture_node_count(const json_t *answer)
+{
+    return json_array_size(json_object_get(answer, "nodes"));
+}
+
+const char *fixture_text(const json_t *object, const char *key)
+{
+    return json_string_value(json_object_get(object, key));
 }
 
 double fixture_coordinate(const json_t *answer, const char *id, int axis)
@@ -116,4 +153,120 @@ double fixture_coordinate(const json_t *answer, const char *id, int axis)
     return entry != NULL
                ? json_number_value(json_array_get(json_object_get(entry, "position"), (size_t)axis))
                : NAN;
+}
+
+char *fixture_quotes(const char *text)
+{
+    char *copy = strdup(text);
+    for (char *p = copy; p != NULL && *p; p++)
+        if (*p == '\'')
+            *p = '"';
+    return copy;
+}
+
+json_t *fixture_json(const char *text)
+{
+    char *copy = fixture_quotes(text);
+    json_error_t jerr;
+    json_t *v = json_loads(copy, JSON_DECODE_ANY, &jerr);
+    if (v == NULL)
+        harness_fail(__FILE__, __LINE__, "test JSON does not parse: %s (%s)", jerr.text, copy);
+    free(copy);
+    return v;
+}
+
+int fixture_ingest_try(struct cache *c, const char *path, const char *text,
+                       enum cache_store_status *status, json_t **answer, struct err *err)
+{
+    struct limits limits = LIMITS_DEFAULT;
+    char *body = fixture_quotes(text);
+    json_t *local = NULL;
+    enum cache_store_status st = CACHE_UNCHANGED;
+    int rc = ingest_upload(c, &limits, path, (const unsigned char *)body, strlen(body),
+                           answer != NULL ? answer : &local, status != NULL ? status : &st, err);
+    json_decref(local);
+    free(body);
+    return rc;
+}
+
+int fixture_ingest_ok_at(const char *file, int line, struct cache *c, const char *path,
+                         const char *text, enum cache_store_status *status)
+{
+    struct err err;
+    err_init(&err);
+    int rc = fixture_ingest_try(c, path, text, status, NULL, &err);
+    if (rc != 0)
+        harness_fail(file, line, "ingest %s failed: %s %s (field %s)", path ? path : "(null)",
+                     err.code, err.detail, err.field);
+    err_free(&err);
+    return rc;
+}
+
+int fixture_query_try(struct cache *c, const struct limits *limits, const char *request_text,
+                      json_t **answer, struct err *err)
+{
+    struct limits defaults = LIMITS_DEFAULT;
+    json_t *request = fixture_json(request_text);
+    *answer = NULL;
+    if (request == NULL)
+        return -2;
+    int rc = query_transforms(c, limits != NULL ? limits : &defaults, request, answer, err);
+    json_decref(request);
+    return rc;
+}
+
+json_t *fixture_query_ok_at(const char *file, int line, struct cache *c, const char *request_text)
+{
+    json_t *answer = NULL;
+    struct err err;
+    err_init(&err);
+    int rc = fixture_query_try(c, NULL, request_text, &answer, &err);
+    if (rc != 0)
+        harness_fail(file, line, "query failed: %s %s (field %s) for %s", err.code, err.detail,
+                     err.field, request_text);
+    err_free(&err);
+    return rc == 0 ? answer : NULL;
+}
+
+void fixture_query_error_at(const char *file, int line, struct cache *c,
+                            const struct limits *limits, const char *request_text,
+                            enum err_kind kind, const char *code, struct err *out)
+{
+    json_t *answer = NULL;
+    struct err err;
+    err_init(&err);
+    int rc = fixture_query_try(c, limits, request_text, &answer, &err);
+    if (rc != -1)
+        harness_fail(file, line, "query returned %d, expected -1 with %s", rc, code);
+    if (err.kind != kind)
+        harness_fail(file, line, "kind %d, expected %d (%s: %s)", (int)err.kind, (int)kind,
+                     err.code, err.detail);
+    if (strcmp(err.code, code) != 0)
+        harness_fail(file, line, "code \"%s\", expected \"%s\" (%s)", err.code, code, err.detail);
+    json_decref(answer);
+    if (out != NULL)
+        *out = err; /* the caller frees */
+    else
+        err_free(&err);
+}
+
+void fixture_check_array_at(const char *file, int line, const json_t *answer, const char *id,
+                            const char *member, const double *want, size_t n, double eps)
+{
+    const json_t *node = fixture_entry(answer, id);
+    if (node == NULL) {
+        harness_fail(file, line, "node %s is not in the answer", id);
+        return;
+    }
+    const json_t *array = json_object_get(node, member);
+    if (!json_is_array(array) || json_array_size(array) != n) {
+        harness_fail(file, line, "%s.%s is not an array of %zu", id, member, n);
+        return;
+    }
+    for (size_t i = 0; i < n; i++) {
+        double got = json_number_value(json_array_get(array, i));
+        if (!(fabs(got - want[i]) <= eps))
+            harness_fail(file, line, "%s.%s[%zu] == %.17g, expected %.17g", id, member, i, got,
+                         want[i]);
+    }
 }

@@ -354,7 +354,7 @@ static void run_sql(const struct fixture *f, const char *sql, char *first_value,
     char path[128];
     sqlite3 *db = NULL;
     sqlite3_stmt *st = NULL;
-    snprintf(path, sizeof path, "%s/db.sqlite", f->dir);
+    snprintf(path, sizeof path, "%s", f->db);
     CHECK_INT(sqlite3_open(path, &db), SQLITE_OK);
     sqlite3_busy_timeout(db, 5000);
     CHECK_MSG(sqlite3_prepare_v2(db, sql, -1, &st, NULL) == SQLITE_OK, "%s: %s", sql,
@@ -543,7 +543,7 @@ TEST(read_transaction_sees_one_snapshot)
     long long files = 0, nodes = 0;
     err_init(&err);
     fixture_open(&f);
-    snprintf(db, sizeof db, "%s/db.sqlite", f.dir);
+    snprintf(db, sizeof db, "%s", f.db);
     /* Readers do not hold the writer up only in WAL mode. */
     run_sql(&f, "PRAGMA journal_mode", mode, sizeof mode);
     CHECK_STR(mode, "wal");

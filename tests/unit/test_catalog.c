@@ -380,7 +380,7 @@ TEST(the_plan_check_sees_a_missing_index)
     ingest_library(&f);
     char db[128];
     sqlite3 *raw = NULL;
-    snprintf(db, sizeof db, "%s/db.sqlite", f.dir);
+    snprintf(db, sizeof db, "%s", f.db);
     CHECK_INT(sqlite3_open(db, &raw), SQLITE_OK);
     CHECK_INT(sqlite3_exec(raw, "DROP INDEX nodes_search_name", NULL, NULL, NULL), SQLITE_OK);
     sqlite3_close(raw);

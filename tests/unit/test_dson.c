@@ -7,6 +7,7 @@
  * double quotes before jansson parses them (no id here contains a quote).
  */
 #include "dson.h"
+#include "fixture.h"
 #include "harness.h"
 
 #include <stdlib.h>
@@ -16,24 +17,10 @@
 #define HEAD "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Fig.dsf','type':'figure'},"
 #define DOC(nodes) HEAD "'node_library':[" nodes "]}"
 
-static json_t *load_doc(const char *text)
-{
-    char *copy = strdup(text);
-    for (char *p = copy; *p; p++)
-        if (*p == '\'')
-            *p = '"';
-    json_error_t jerr;
-    json_t *root = json_loads(copy, JSON_DECODE_ANY, &jerr);
-    if (root == NULL)
-        harness_fail(__FILE__, __LINE__, "test JSON does not parse: %s (%s)", jerr.text, copy);
-    free(copy);
-    return root;
-}
-
 static int parse_with(const char *text, const struct limits *limits, struct dson_file *out,
                       struct err *err)
 {
-    json_t *root = load_doc(text);
+    json_t *root = fixture_json(text);
     if (root == NULL) {
         memset(out, 0, sizeof *out);
         return -2;
@@ -377,7 +364,7 @@ TEST(channel_limits_flags_and_raw_json)
     CHECK(c->raw != NULL);
     if (c->raw != NULL) {
         json_t *raw = json_loads(c->raw, 0, NULL);
-        json_t *want = load_doc(channel);
+        json_t *want = fixture_json(channel);
         CHECK_MSG(raw != NULL && want != NULL && json_equal(raw, want),
                   "raw channel JSON is not the channel verbatim: %s", c->raw);
         json_decref(raw);
@@ -408,7 +395,7 @@ TEST(extra_members_kept)
     CHECK(extra != NULL);
     if (extra != NULL) {
         json_t *e = json_loads(extra, 0, NULL);
-        json_t *want = load_doc(
+        json_t *want = fixture_json(
             "{'presentation':{'type':'Actor'},"
             "'formulas':[{'output':'#A?rotation/x','operations':[{'op':'push','val':1}]}],"
             "'extra':[{'type':'studio_node_channels','channels':[]}],'unknown_member':42}");

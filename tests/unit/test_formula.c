@@ -7,6 +7,7 @@
  * Spline values are computed by hand in the comments next to them.
  */
 #include "dson.h"
+#include "fixture.h"
 #include "formula.h"
 #include "harness.h"
 
@@ -20,23 +21,9 @@
 #define G8F_PATH "/data/DAZ 3D/Genesis 8/Female/Genesis8Female.dsf"
 #define G8F_KEY "/data/daz 3d/genesis 8/female/genesis8female.dsf"
 
-static json_t *load(const char *text)
-{
-    char *copy = strdup(text);
-    for (char *p = copy; *p; p++)
-        if (*p == '\'')
-            *p = '"';
-    json_error_t jerr;
-    json_t *root = json_loads(copy, JSON_DECODE_ANY, &jerr);
-    if (root == NULL)
-        harness_fail(__FILE__, __LINE__, "test JSON does not parse: %s (%s)", jerr.text, copy);
-    free(copy);
-    return root;
-}
-
 static int parse_formula(const char *text, struct formula *out, struct err *err)
 {
-    json_t *root = load(text);
+    json_t *root = fixture_json(text);
     if (root == NULL) {
         memset(out, 0, sizeof *out);
         return -2;

@@ -255,11 +255,11 @@ TEST(every_file_is_kept_the_same_by_the_stream_and_the_old_path)
     CHECK(stored >= real);
 
     char db[128];
-    snprintf(db, sizeof db, "%s/db.sqlite", f[0].dir);
+    snprintf(db, sizeof db, "%s", f[0].db);
     char *reference = dump_cache(db);
     CHECK(reference != NULL && strlen(reference) > 100000);
     for (int w = 1; w < WAYS; w++) {
-        snprintf(db, sizeof db, "%s/db.sqlite", f[w].dir);
+        snprintf(db, sizeof db, "%s", f[w].db);
         char *dump = dump_cache(db);
         bool same = dump != NULL && reference != NULL && strcmp(dump, reference) == 0;
         if (!same && dump != NULL && reference != NULL) {
@@ -618,9 +618,9 @@ TEST(morph_deltas_and_skin_joints_are_counted_while_skipped)
         CHECK(ingest_commit(b.cache, now.prepared, NULL, &answer, &status, NULL) == 0);
         json_decref(answer);
         char db[128];
-        snprintf(db, sizeof db, "%s/db.sqlite", a.dir);
+        snprintf(db, sizeof db, "%s", a.db);
         char *x = dump_cache(db);
-        snprintf(db, sizeof db, "%s/db.sqlite", b.dir);
+        snprintf(db, sizeof db, "%s", b.db);
         char *y = dump_cache(db);
         CHECK(x != NULL && y != NULL && strcmp(x, y) == 0);
         /* The counts themselves: 5 (count), 3 (values), 2 joints, then 0s. */
@@ -702,7 +702,7 @@ TEST(a_batch_keeps_each_file_all_or_nothing)
     /* A store the database itself refuses halfway (after the file row,
      * at its node): what a full disk would do. */
     char db[128];
-    snprintf(db, sizeof db, "%s/db.sqlite", f.dir);
+    snprintf(db, sizeof db, "%s", f.db);
     sqlite3 *conn = NULL;
     CHECK(sqlite3_open(db, &conn) == SQLITE_OK &&
           sqlite3_exec(conn,

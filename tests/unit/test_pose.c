@@ -146,25 +146,6 @@ static json_t *query(struct fixture *f, const char *request_text, struct err *er
     return answer;
 }
 
-static const json_t *node_of(const json_t *answer, const char *id)
-{
-    size_t i;
-    json_t *entry;
-    json_array_foreach(json_object_get(answer, "nodes"), i, entry)
-    {
-        if (strcmp(json_string_value(json_object_get(entry, "id")), id) == 0)
-            return entry;
-    }
-    return NULL;
-}
-
-static double position(const json_t *answer, const char *id, int axis)
-{
-    const json_t *entry = node_of(answer, id);
-    return entry != NULL ? json_number_value(json_array_get(json_object_get(entry, "position"), axis))
-                         : NAN;
-}
-
 static bool listed(const json_t *list, const char *text)
 {
     size_t i;
@@ -206,9 +187,9 @@ TEST(pose_values_apply_and_request_channels_win)
     json_t *answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET
                                "\",\"time\":0.5}", &err);
     CHECK(answer != NULL);
-    CHECK_NEAR(position(answer, "A", 0), 2.5, 1e-12);
-    CHECK_NEAR(position(answer, "B", 0), 2.5, 1e-12);
-    CHECK_NEAR(position(answer, "B", 1), 150, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "A", 0), 2.5, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 0), 2.5, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 1), 150, 1e-12);
     json_t *unmatched = json_object_get(answer, "unmatched");
     CHECK(listed(unmatched, "name://@selection/Missing:?rotation/x/value"));
     CHECK(listed(unmatched, "name://@selection#body_ctrl_Fist:?value/value"));
@@ -218,22 +199,22 @@ TEST(pose_values_apply_and_request_channels_win)
     /* t = 1: A at x 5, rotated 90 about z, so B (50 above A) swings to -x. */
     answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET "\",\"time\":1}",
                    &err);
-    CHECK_NEAR(position(answer, "A", 0), 5, 1e-12);
-    CHECK_NEAR(position(answer, "B", 0), -45, 1e-12);
-    CHECK_NEAR(position(answer, "B", 1), 100, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "A", 0), 5, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 0), -45, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 1), 100, 1e-12);
     json_decref(answer);
 
     /* The request's own channel wins over the pose (no conflict). */
     answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET
                        "\",\"time\":1,\"channels\":{\"A?rotation/z\":0}}", &err);
     CHECK(answer != NULL);
-    CHECK_NEAR(position(answer, "B", 0), 5, 1e-12);
-    CHECK_NEAR(position(answer, "B", 1), 150, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 0), 5, 1e-12);
+    CHECK_NEAR(fixture_coordinate(answer, "B", 1), 150, 1e-12);
     json_decref(answer);
 
     /* time defaults to 0. */
     answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET "\"}", &err);
-    CHECK_NEAR(position(answer, "A", 0), 0, 0);
+    CHECK_NEAR(fixture_coordinate(answer, "A", 0), 0, 0);
     json_decref(answer);
 
     /* A pose that is not in the cache, and bad members. */
@@ -338,14 +319,14 @@ TEST(roblox_hand_grip_moves_a_genesis9_hand_as_its_keys_say)
                               GRIP_PATH "\"}", &err);
     CHECK(rest != NULL && posed != NULL);
     /* l_index2 sits 2.5 along +x from l_index1 at rest, 140 - 1 high. */
-    CHECK_MSG(fabs(position(rest, "l_index2", 1) - (140 - 1.0)) > 0.5,
+    CHECK_MSG(fabs(fixture_coordinate(rest, "l_index2", 1) - (140 - 1.0)) > 0.5,
               "the fixture's finger is not curled to begin with");
-    CHECK_NEAR(position(posed, "l_index2", 0), 68 + 8 + 2.5, 1e-9);
-    CHECK_NEAR(position(posed, "l_index2", 1), 140 - 1.0, 1e-9);
-    CHECK_NEAR(position(posed, "l_index3", 1), 140 - 1.5, 1e-9);
-    CHECK_NEAR(position(posed, "r_pinky3", 0), -(68 + 7 + 5.0), 1e-9);
+    CHECK_NEAR(fixture_coordinate(posed, "l_index2", 0), 68 + 8 + 2.5, 1e-9);
+    CHECK_NEAR(fixture_coordinate(posed, "l_index2", 1), 140 - 1.0, 1e-9);
+    CHECK_NEAR(fixture_coordinate(posed, "l_index3", 1), 140 - 1.5, 1e-9);
+    CHECK_NEAR(fixture_coordinate(posed, "r_pinky3", 0), -(68 + 7 + 5.0), 1e-9);
     /* The anchor's translation 1.5 is keyed to 0. */
-    CHECK_NEAR(position(rest, "l_hand_anchor", 0) - position(posed, "l_hand_anchor", 0), 1.5,
+    CHECK_NEAR(fixture_coordinate(rest, "l_hand_anchor", 0) - fixture_coordinate(posed, "l_hand_anchor", 0), 1.5,
                1e-9);
     /* Every bone entry matched; only the 32 controller dials (not transform
      * channels) are left. */

@@ -74,27 +74,10 @@ static const char fig_text[] =
 #define BONE(id, property) id ":" FIG "#" id "?" property
 #define DIAL_URL(id) "Fig:#" id "?value"
 
-static char *dq(const char *text)
-{
-    char *copy = strdup(text);
-    for (char *p = copy; p != NULL && *p; p++)
-        if (*p == '\'')
-            *p = '"';
-    return copy;
-}
-
-static int ingest(struct fixture *f, const char *path, const char *text)
-{
-    char *doc = dq(text);
-    int rc = fixture_ingest_text(f, path, doc);
-    free(doc);
-    return rc;
-}
-
 /* An ingest that must fail: its error in *err (the caller frees). */
 static int ingest_refused(struct fixture *f, const char *path, const char *text, struct err *err)
 {
-    char *doc = dq(text);
+    char *doc = fixture_quotes(text);
     json_t *answer = NULL;
     enum cache_store_status status;
     int rc = ingest_upload(f->cache, &f->limits, path, (const unsigned char *)doc, strlen(doc),
@@ -108,7 +91,7 @@ static int ingest_refused(struct fixture *f, const char *path, const char *text,
 
 static json_t *request(const char *text)
 {
-    char *copy = dq(text);
+    char *copy = fixture_quotes(text);
     json_error_t error;
     json_t *value = json_loads(copy, 0, &error);
     if (value == NULL)
@@ -226,10 +209,10 @@ static size_t count_of(const json_t *answer, const char *member)
 static void open_with(struct fixture *f, const char *modifiers)
 {
     fixture_open(f);
-    ingest(f, FIG, fig_text);
+    fixture_ingest_quoted(f, FIG, fig_text);
     char *text = NULL;
     if (asprintf(&text, MORPH_HEAD "%s" MORPH_TAIL, modifiers) >= 0) {
-        ingest(f, MORPH, text);
+        fixture_ingest_quoted(f, MORPH, text);
         free(text);
     }
 }
@@ -709,7 +692,7 @@ TEST(a_twist_bone_follows_its_bend_bone)
      * about x (the bones lie along x). Hand's world rotation is then
      * Rx(bend) Rx(bend/2) Rx(own): with bend 40 and Hand's own 0, 60 about
      * x, the quaternion (sin 30, 0, 0, cos 30); Hand stays on the x axis. */
-    ingest(&f, "/data/rig/Arm.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Arm','type':'figure'},"
            "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
@@ -829,15 +812,15 @@ TEST(a_morph_in_another_file_before_or_after_the_figure_then_deleted)
     struct fixture f;
     /* The morph first: its parent is not there yet. */
     fixture_open(&f);
-    ingest(&f, MORPH, dials);
-    ingest(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, MORPH, dials);
+    fixture_ingest_quoted(&f, FIG, fig_text);
     check_dial_turns_a(&f);
     fixture_close(&f);
 
     /* The figure first. */
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, MORPH, dials);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, MORPH, dials);
     check_dial_turns_a(&f);
 
     /* Deleted: the dial is unmatched and A is at rest. */
@@ -862,9 +845,9 @@ TEST(a_modifier_on_a_geometry_attaches_to_the_files_root_figure)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, FIG, fig_text);
     /* Parent FIG#FigGeometry is no node of FIG: the dial acts on Fig. */
-    ingest(&f, MORPH,
+    fixture_ingest_quoted(&f, MORPH,
            MORPH_HEAD "{'id':'Geo','parent':'" FIG "#FigGeometry','channel':{'id':'value',"
            "'type':'float','value':0},'formulas':["
            FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Geo")) "," VAL(90) "," OP("mult"))
@@ -878,7 +861,7 @@ TEST(a_modifier_on_a_geometry_attaches_to_the_files_root_figure)
     json_decref(answer);
 
     /* In the figure's own file, "#ArmGeometry": the same. */
-    ingest(&f, "/data/rig/Arm.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Arm','type':'figure'},"
            "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
@@ -1112,9 +1095,9 @@ TEST(two_instances_of_one_figure_have_dials_of_their_own)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
-    ingest(&f, SCENE, two_instances);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
+    fixture_ingest_quoted(&f, SCENE, two_instances);
     /* Fig-1's dial is 1 (A 30, B 20); Fig-2's 0.5 (A 15, B 10) and it is
      * 100 along x. */
     json_t *answer = ask(&f, "{'nodes':['" SCENE "#B-1','" SCENE "#C-1','" SCENE "#B-2','" SCENE
@@ -1157,11 +1140,11 @@ TEST(a_pose_preset_sets_dials_by_name)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
     /* The preset writes the modifier's name (body_ctrl_Bend), not its id
      * (CTRLBend); linear from 0 at 0 s to 1 at 1 s. */
-    ingest(&f, PRESET,
+    fixture_ingest_quoted(&f, PRESET,
            "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
            "{'url':'name://@selection#body_ctrl_Bend:?value/value','keys':[[0,0,['LINEAR']],[1,1]]},"
            "{'url':'name://@selection/K:?rotation/z/value','keys':[[0,-5]]},"
@@ -1189,8 +1172,8 @@ TEST(the_three_dial_key_forms)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
     /* Every key below sets CTRLBend to 0.5: A 15, B 10. */
     const char *keys[] = {
         "CTRLBend?value",                                 /* id */
@@ -1306,15 +1289,15 @@ TEST(a_gate_in_another_file_drives_a_corrective_of_a_morph_file)
      * modifier of another file. pJCM = A rot z * -0.025 (rot z -20: 0.5) and
      * turns C by 10 per unit about x. */
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, "/data/rig/Morphs/JCM.dsf",
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, "/data/rig/Morphs/JCM.dsf",
            MORPH_HEAD "{'id':'pJCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
            "'min':-0.5,'max':1,'clamped':true},'formulas':["
            FORMULA(DIAL_URL("pJCM"), PUSH(BONE("A", "rotation/z")) "," VAL(-0.025) ","
                    OP("mult")) ","
            FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("pJCM")) "," VAL(10) "," OP("mult"))
            "]}" MORPH_TAIL);
-    ingest(&f, "/data/rig/Base/Joint Correctives.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Base/Joint Correctives.dsf",
            MORPH_HEAD "{'id':'JCMs On'," ON_FIG ",'channel':{'id':'value','type':'bool',"
            "'value':true},'formulas':["
            MULT("Fig:/data/rig/Morphs/JCM.dsf#pJCM?value", PUSH("Fig:#JCMs%20On?value")) "]}"
@@ -1364,7 +1347,7 @@ TEST(a_dial_turns_a_bones_orientation)
      * rotation is O R O^T with O = Rz(90 M): M = 0 turns about world +X, M = 1
      * about world +Y. Tip is 100 along +z of N: M = 0, Rx(30)(0,0,100) =
      * (0, -50, 86.60); M = 1, Rz(90) Rx(30) (0,0,100) = (50, 0, 86.60). */
-    ingest(&f, "/data/rig/Orient.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Orient.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'O','type':'figure'},"
            "{'id':'N','type':'bone','parent':'#O','center_point':[{'id':'y','value':100}],"
@@ -1469,9 +1452,9 @@ TEST(a_morph_for_the_base_figure_acts_on_a_derived_figure)
      * was written for FIG. Keys and formulas written against the base
      * address the derived nodes (README: source is provenance). */
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, MORPH, dials);
-    ingest(&f, "/data/rig/Character.dsf",
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, MORPH, dials);
+    fixture_ingest_quoted(&f, "/data/rig/Character.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Char','type':'figure','source':'" FIGURE "'},"
            "{'id':'A','type':'bone','parent':'#Char','source':'" FIG "#A',"
@@ -1504,7 +1487,7 @@ TEST(a_twist_formula_acts_in_each_scene_instance)
     fixture_open(&f);
     /* The figure's node formula (Twist = Bend / 2 about x) in two
      * instances, bent differently by the scene. */
-    ingest(&f, "/data/rig/Arm.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Arm','type':'figure'},"
            "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
@@ -1513,7 +1496,7 @@ TEST(a_twist_formula_acts_in_each_scene_instance)
            " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
            "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
            "  {'op':'mult'}]}]}]}");
-    ingest(&f, "/Scenes/rig/Arms.duf",
+    fixture_ingest_quoted(&f, "/Scenes/rig/Arms.duf",
            "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
            "{'id':'Arm-1','url':'/data/rig/Arm.dsf#Arm'},"
            "{'id':'Bend-1','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-1',"
@@ -1590,14 +1573,14 @@ TEST(a_same_file_dial_key)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, MORPH, dials);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, MORPH, dials);
     /* "#ID?value" is the figure's own file: FIG has no D, so unmatched. */
     json_t *answer = ask(&f, "{'figure':'" FIGURE "','channels':{'#D?value':1}}");
     CHECK(listed(json_object_get(answer, "unmatched"), "#D?value"));
     json_decref(answer);
     /* A modifier of the figure's own file is found by it. */
-    ingest(&f, "/data/rig/Arm.dsf",
+    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Arm','type':'figure'},"
            "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
@@ -1635,9 +1618,9 @@ TEST(a_scene_dial_of_a_missing_morph_is_unresolved)
 {
     struct fixture f;
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, FIG, fig_text);
     /* The scene sets a dial of a morph file that is not in the cache. */
-    ingest(&f, SCENE,
+    fixture_ingest_quoted(&f, SCENE,
            "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
            "{'id':'Fig-1','url':'" FIGURE "'}],"
            "'modifiers':[{'id':'CTRLBend-1','url':'" BEND_MORPH_URI "#CTRLBend',"
@@ -1648,7 +1631,7 @@ TEST(a_scene_dial_of_a_missing_morph_is_unresolved)
     check_bent(answer, "B", "C", 0, 0, 0);
     json_decref(answer);
     /* It arrives: the scene's value applies. */
-    ingest(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
+    fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
     answer = ask(&f, "{'figure':'" SCENE "#Fig-1'}");
     CHECK_INT(count_of(answer, "unresolved"), 0);
     check_bent(answer, "B", "C", 0, 30, 20);
@@ -1664,8 +1647,8 @@ TEST(a_bad_formula_changes_nothing_in_the_cache)
     struct err err;
     err_init(&err);
     fixture_open(&f);
-    ingest(&f, FIG, fig_text);
-    ingest(&f, MORPH, dials);
+    fixture_ingest_quoted(&f, FIG, fig_text);
+    fixture_ingest_quoted(&f, MORPH, dials);
     struct cache_file before = {0};
     CHECK_INT(cache_get_file(f.cache, MORPH_KEY, &before, &err), 0);
     json_t *answer_before = ask_values(&f, "'D?value':1");

@@ -87,29 +87,12 @@ static const char fig_b2[] =
 #define QUERY_B "{'figure':'" FIG_B "#FigB'}"
 #define QUERY_S "{'figure':'" SCENE_A "#FigA-1'}"
 
-static char *dq(const char *text)
-{
-    char *copy = strdup(text);
-    for (char *p = copy; p != NULL && *p; p++)
-        if (*p == '\'')
-            *p = '"';
-    return copy;
-}
-
-static int ingest(struct fixture *f, const char *path, const char *text)
-{
-    char *doc = dq(text);
-    int rc = fixture_ingest_text(f, path, doc);
-    free(doc);
-    return rc;
-}
-
 /* A query through `rigs` (may be NULL) on connection `cache`: the answer
  * (new) or NULL after recording the failure; *tag when tag is not NULL. */
 static json_t *run_on(struct rig_cache *rigs, struct cache *cache, const struct limits *limits,
                       const char *request_text, char *tag, char **text_out)
 {
-    char *copy = dq(request_text);
+    char *copy = fixture_quotes(request_text);
     json_t *request = json_loads(copy, 0, NULL);
     char *text = NULL, own_tag[65];
     size_t len = 0;
@@ -182,10 +165,10 @@ static void open_all(struct fixture *f, struct rig_cache **rigs, size_t max_byte
     if (rig_cache_new(max_bytes, rigs, &err) != 0)
         harness_fail(__FILE__, __LINE__, "rig_cache_new: %s", err.detail);
     err_free(&err);
-    ingest(f, FIG_A, fig_a);
-    ingest(f, FIG_B, fig_b);
-    ingest(f, MORPH_A, MORPH_A_TEXT(30));
-    ingest(f, SCENE_A, SCENE_A_TEXT(1));
+    fixture_ingest_quoted(f, FIG_A, fig_a);
+    fixture_ingest_quoted(f, FIG_B, fig_b);
+    fixture_ingest_quoted(f, MORPH_A, MORPH_A_TEXT(30));
+    fixture_ingest_quoted(f, SCENE_A, SCENE_A_TEXT(1));
     cache_set_write_listener(f->cache, rig_cache_file_written, *rigs);
 }
 
@@ -232,12 +215,12 @@ TEST(a_morph_write_invalidates_its_figures_and_scenes_rigs_only)
     open_all(&f, &rigs, BIG);
     ask_all(rigs, &f, 30, 50, 0);
     /* MorphA version 2: A's and the scene's rigs go, B's stays. */
-    ingest(&f, MORPH_A, MORPH_A_TEXT(60));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(60));
     CHECK_STATS(rigs, 3, 0, 2, 1);
     ask_all(rigs, &f, 60, 50, 0);
     CHECK_STATS(rigs, 5, 1, 2, 3);
     /* The same bytes again: nothing goes. */
-    ingest(&f, MORPH_A, MORPH_A_TEXT(60));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(60));
     CHECK_STATS(rigs, 5, 1, 2, 3);
     ask_all(rigs, &f, 60, 50, 0);
     CHECK_STATS(rigs, 5, 4, 2, 3);
@@ -261,15 +244,15 @@ TEST(a_figure_write_invalidates_the_rigs_built_from_it)
     open_all(&f, &rigs, BIG);
     ask_all(rigs, &f, 30, 50, 0);
     /* FigB version 2: only B's rig. */
-    ingest(&f, FIG_B, fig_b2);
+    fixture_ingest_quoted(&f, FIG_B, fig_b2);
     CHECK_STATS(rigs, 3, 0, 1, 2);
     ask_all(rigs, &f, 30, 50, 5);
     CHECK_STATS(rigs, 4, 2, 1, 3);
     /* Identical bytes: nothing. */
-    ingest(&f, FIG_B, fig_b2);
+    fixture_ingest_quoted(&f, FIG_B, fig_b2);
     CHECK_STATS(rigs, 4, 2, 1, 3);
     /* FigA version 2: A's and the scene's (its instances' definitions). */
-    ingest(&f, FIG_A, fig_a2);
+    fixture_ingest_quoted(&f, FIG_A, fig_a2);
     CHECK_STATS(rigs, 4, 2, 3, 1);
     ask_all(rigs, &f, 30, 60, 5);
     CHECK_STATS(rigs, 6, 3, 3, 3);
@@ -283,7 +266,7 @@ TEST(a_scene_write_invalidates_the_scenes_rig_only)
     open_all(&f, &rigs, BIG);
     ask_all(rigs, &f, 30, 50, 0);
     /* The scene's DA at 0.5: only its rig goes. */
-    ingest(&f, SCENE_A, SCENE_A_TEXT(0.5));
+    fixture_ingest_quoted(&f, SCENE_A, SCENE_A_TEXT(0.5));
     CHECK_STATS(rigs, 3, 0, 1, 2);
     json_t *s = run(rigs, &f, QUERY_S), *a = run(rigs, &f, QUERY_A), *b = run(rigs, &f, QUERY_B);
     check_tip(s, "tipA-1", 15, 50);
@@ -304,8 +287,8 @@ TEST(a_new_morph_for_a_figure_invalidates_its_rig)
     err_init(&err);
     fixture_open(&f);
     rig_cache_new(BIG, &rigs, &err);
-    ingest(&f, FIG_A, fig_a);
-    ingest(&f, FIG_B, fig_b);
+    fixture_ingest_quoted(&f, FIG_A, fig_a);
+    fixture_ingest_quoted(&f, FIG_B, fig_b);
     cache_set_write_listener(f.cache, rig_cache_file_written, rigs);
     json_t *a = run(rigs, &f, QUERY_A), *b = run(rigs, &f, QUERY_B);
     /* No morph yet: DA is unmatched. */
@@ -315,7 +298,7 @@ TEST(a_new_morph_for_a_figure_invalidates_its_rig)
     json_decref(b);
     CHECK_STATS(rigs, 2, 0, 0, 2);
     /* The morph names FigA (its modifier's parent, its formula's output). */
-    ingest(&f, MORPH_A, MORPH_A_TEXT(30));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(30));
     CHECK_STATS(rigs, 2, 0, 1, 1);
     a = run(rigs, &f, QUERY_A);
     CHECK_INT(json_array_size(json_object_get(a, "unmatched")), 0);
@@ -333,9 +316,9 @@ TEST(a_file_a_formula_reads_arriving_rebuilds_the_rig)
     err_init(&err);
     fixture_open(&f);
     rig_cache_new(BIG, &rigs, &err);
-    ingest(&f, FIG_A, fig_a);
+    fixture_ingest_quoted(&f, FIG_A, fig_a);
     /* hipA rotation/z += 90 * Other#X, Other.dsf not in the cache yet. */
-    ingest(&f, MORPH_A,
+    fixture_ingest_quoted(&f, MORPH_A,
            "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
            "{'id':'DA','parent':'" FIG_A "#FigA','formulas':["
            " {'output':'hipA:" FIG_A "#hipA?rotation/z','operations':["
@@ -347,7 +330,7 @@ TEST(a_file_a_formula_reads_arriving_rebuilds_the_rig)
     check_tip(a, "tipA", 0, 50);
     json_decref(a);
     /* Other.dsf arrives with X at 1/3, parented to FigA: 30 degrees. */
-    ingest(&f, "/data/rc/Other.dsf",
+    fixture_ingest_quoted(&f, "/data/rc/Other.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
            "{'id':'X','parent':'" FIG_A "#FigA','channel':{'id':'value','type':'float',"
            "'value':0.3333333333333333}}]}");
@@ -368,15 +351,15 @@ TEST(a_morph_a_scene_sets_arriving_rebuilds_the_scenes_rig)
     err_init(&err);
     fixture_open(&f);
     rig_cache_new(BIG, &rigs, &err);
-    ingest(&f, FIG_A, fig_a);
-    ingest(&f, SCENE_A, SCENE_A_TEXT(1));
+    fixture_ingest_quoted(&f, FIG_A, fig_a);
+    fixture_ingest_quoted(&f, SCENE_A, SCENE_A_TEXT(1));
     cache_set_write_listener(f.cache, rig_cache_file_written, rigs);
     /* The scene sets DA of MorphA, which is not there: unresolved. */
     json_t *s = run(rigs, &f, QUERY_S);
     CHECK_INT(json_array_size(json_object_get(s, "unresolved")), 1);
     check_tip(s, "tipA-1", 0, 50);
     json_decref(s);
-    ingest(&f, MORPH_A, MORPH_A_TEXT(30));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(30));
     CHECK_STATS(rigs, 1, 0, 1, 0);
     s = run(rigs, &f, QUERY_S);
     CHECK_INT(json_array_size(json_object_get(s, "unresolved")), 0);
@@ -394,9 +377,9 @@ TEST(a_new_morph_for_a_base_figure_invalidates_a_derived_figures_rig)
     err_init(&err);
     fixture_open(&f);
     rig_cache_new(BIG, &rigs, &err);
-    ingest(&f, FIG_A, fig_a);
+    fixture_ingest_quoted(&f, FIG_A, fig_a);
     /* Char is derived from FigA (source); morphs for FigA act on it. */
-    ingest(&f, "/data/rc/Char.dsf",
+    fixture_ingest_quoted(&f, "/data/rc/Char.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
            "{'id':'Char','type':'figure','source':'" FIG_A "#FigA'},"
            "{'id':'hipA','type':'bone','parent':'#Char','source':'" FIG_A "#hipA',"
@@ -409,7 +392,7 @@ TEST(a_new_morph_for_a_base_figure_invalidates_a_derived_figures_rig)
     json_t *a = run(rigs, &f, query);
     CHECK_INT(json_array_size(json_object_get(a, "unmatched")), 1);
     json_decref(a);
-    ingest(&f, MORPH_A, MORPH_A_TEXT(30));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(30));
     a = run(NULL, &f, query);
     CHECK_INT(json_array_size(json_object_get(a, "unmatched")), 0);
     json_decref(a);
@@ -430,7 +413,7 @@ TEST(pose_presets_are_kept_and_invalidated_too)
     struct fixture f;
     struct rig_cache *rigs;
     open_all(&f, &rigs, BIG);
-    ingest(&f, PRESET,
+    fixture_ingest_quoted(&f, PRESET,
            "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
            "{'url':'name://@selection#DA:?value/value','keys':[[0,0.5]]}]}}");
     const char *query = "{'figure':'" FIG_A "#FigA','pose':'" PRESET "'}";
@@ -452,7 +435,7 @@ TEST(pose_presets_are_kept_and_invalidated_too)
     CHECK_INT(stats_of(rigs).builds, first.builds);
     /* A new version of the preset: what was built from it goes, the rig
      * stays (the plain query still builds nothing), and the new values apply. */
-    ingest(&f, PRESET,
+    fixture_ingest_quoted(&f, PRESET,
            "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
            "{'url':'name://@selection#DA:?value/value','keys':[[0,1]]}]}}");
     CHECK(stats_of(rigs).invalidations >= 1);
@@ -490,7 +473,7 @@ TEST(answers_and_tags_are_those_of_a_query_without_the_cache)
     /* The tag follows the morph's version. */
     char before[65], after[65];
     json_decref(run_on(rigs, f.cache, &f.limits, QUERY_A, before, NULL));
-    ingest(&f, MORPH_A, MORPH_A_TEXT(60));
+    fixture_ingest_quoted(&f, MORPH_A, MORPH_A_TEXT(60));
     json_decref(run_on(rigs, f.cache, &f.limits, QUERY_A, after, NULL));
     CHECK(strcmp(before, after) != 0);
     close_all(&f, rigs);
@@ -522,7 +505,7 @@ static void *work(void *context)
         err_free(&err);
         return NULL;
     }
-    char *copy = dq(QUERY_A);
+    char *copy = fixture_quotes(QUERY_A);
     json_t *request = json_loads(copy, 0, NULL);
     size_t len = 0;
     pthread_barrier_wait(w->barrier);
@@ -549,7 +532,7 @@ TEST(a_rig_is_built_once_when_many_threads_ask_at_once)
         workers[i].rigs = rigs;
         workers[i].limits = &f.limits;
         workers[i].barrier = &barrier;
-        snprintf(workers[i].db, sizeof workers[i].db, "%s/db.sqlite", f.dir);
+        snprintf(workers[i].db, sizeof workers[i].db, "%s", f.db);
         pthread_create(&threads[i], NULL, work, &workers[i]);
     }
     for (int i = 0; i < THREADS; i++)
@@ -682,7 +665,7 @@ TEST(a_failed_build_is_not_kept)
               -1);
     CHECK_STR(err.code, "file-not-found");
     err_free(&err);
-    ingest(&f, "/data/rc/Later.dsf",
+    fixture_ingest_quoted(&f, "/data/rc/Later.dsf",
            "{'file_version':'0.6.0.0','asset_info':{},'node_library':[{'id':'Later'}]}");
     err_init(&err);
     CHECK_INT(query_transforms_text(rigs, f.cache, &f.limits, request, &text, &len, tag, &err),
