@@ -87,30 +87,30 @@ json_t *fixture_query_ok_at(const char *file, int line, struct cache *c, const c
 void fixture_query_error_at(const char *file, int line, struct cache *c,
                             const struct limits *limits, const char *request_text,
                             enum err_kind kind, const char *code, struct err *out);
-#define QUERY_ERROR(c, limits, request, kind, code)                                 \
+#define QUERY_ERROR(c, limits, request, kind, code)                                                \
     fixture_query_error_at(__FILE__, __LINE__, (c), (limits), (request), (kind), (code), NULL)
 
 /* Records a failure unless node `id`'s array `member` has the `n` values of
  * `want`, each within `eps`. */
 void fixture_check_array_at(const char *file, int line, const json_t *answer, const char *id,
                             const char *member, const double *want, size_t n, double eps);
-#define CHECK_POS(answer, id, x, y, z, eps)                                          \
-    do {                                                                             \
-        const double want_[3] = {(x), (y), (z)};                                     \
-        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "position", want_, 3, (eps)); \
+#define CHECK_POS(answer, id, x, y, z, eps)                                                        \
+    do {                                                                                           \
+        const double want_[3] = {(x), (y), (z)};                                                   \
+        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "position", want_, 3, (eps));   \
     } while (0)
-#define CHECK_QUAT(answer, id, x, y, z, w, eps)                                      \
-    do {                                                                             \
-        const double want_[4] = {(x), (y), (z), (w)};                                \
-        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "rotation", want_, 4, (eps)); \
+#define CHECK_QUAT(answer, id, x, y, z, w, eps)                                                    \
+    do {                                                                                           \
+        const double want_[4] = {(x), (y), (z), (w)};                                              \
+        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "rotation", want_, 4, (eps));   \
     } while (0)
 /* scale as a diagonal */
-#define CHECK_SCALE_DIAG(answer, id, x, y, z, eps)                                   \
-    do {                                                                             \
-        const double want_[9] = {(x), 0, 0, 0, (y), 0, 0, 0, (z)};                   \
-        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "scale", want_, 9, (eps)); \
+#define CHECK_SCALE_DIAG(answer, id, x, y, z, eps)                                                 \
+    do {                                                                                           \
+        const double want_[9] = {(x), 0, 0, 0, (y), 0, 0, 0, (z)};                                 \
+        fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "scale", want_, 9, (eps));      \
     } while (0)
-#define CHECK_MATRIX(answer, id, want16, eps)                                        \
+#define CHECK_MATRIX(answer, id, want16, eps)                                                      \
     fixture_check_array_at(__FILE__, __LINE__, (answer), (id), "matrix", (want16), 16, (eps))
 
 #endif

@@ -25,7 +25,6 @@
 #include <string.h>
 #include <unistd.h>
 
-
 /* ---- the worked example ------------------------------------------------- */
 
 TEST(worked_example)
@@ -132,7 +131,8 @@ TEST(inherits_scale_present_vs_absent)
                                " 'center_point':[{'id':'y','value':200}]}]}";
     INGEST_OK(t.cache, "/data/test/Absent.dsf", absent);
     INGEST_OK(t.cache, "/data/test/Present.dsf", present);
-    json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Absent.dsf#F','channels':{'A?rotation/z':90}}");
+    json_t *a =
+        QUERY_OK(t.cache, "{'figure':'/data/test/Absent.dsf#F','channels':{'A?rotation/z':90}}");
     if (a != NULL) {
         CHECK_SCALE_DIAG(a, "B", 1, 1, 1, 0);
         CHECK_POS(a, "B", -100, 100, 0, 0);
@@ -159,14 +159,15 @@ TEST(explicit_false_cancels_parent_scale)
     struct fixture t;
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
-    const char *doc = HEAD "'node_library':["
-                           "{'id':'F','type':'figure','general_scale':{'id':'general_scale','value':3}},"
-                           "{'id':'A','type':'bone','parent':'#F','inherits_scale':false,"
-                           " 'center_point':[{'id':'y','value':100}],"
-                           " 'general_scale':{'id':'general_scale','value':2}},"
-                           "{'id':'D','type':'bone','parent':'#F',"
-                           " 'center_point':[{'id':'y','value':100}],"
-                           " 'general_scale':{'id':'general_scale','value':2}}]}";
+    const char *doc =
+        HEAD "'node_library':["
+             "{'id':'F','type':'figure','general_scale':{'id':'general_scale','value':3}},"
+             "{'id':'A','type':'bone','parent':'#F','inherits_scale':false,"
+             " 'center_point':[{'id':'y','value':100}],"
+             " 'general_scale':{'id':'general_scale','value':2}},"
+             "{'id':'D','type':'bone','parent':'#F',"
+             " 'center_point':[{'id':'y','value':100}],"
+             " 'general_scale':{'id':'general_scale','value':2}}]}";
     INGEST_OK(t.cache, FIG_PATH, doc);
     json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Fig.dsf#F'}");
     if (a != NULL) {
@@ -198,7 +199,8 @@ TEST(non_bone_default_inherits)
                            "{'id':'B','type':'bone','parent':'#A',"
                            " 'center_point':[{'id':'y','value':110}]}]}";
     INGEST_OK(t.cache, FIG_PATH, doc);
-    json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/z':90}}");
+    json_t *a =
+        QUERY_OK(t.cache, "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/z':90}}");
     if (a != NULL) {
         /* N, type "node" under bone A: inherits */
         CHECK_SCALE_DIAG(a, "N", 2, 2, 2, 0);
@@ -225,8 +227,8 @@ TEST(orientation_frame)
                            " 'orientation':[{'id':'z','value':90}]},"
                            "{'id':'K','parent':'#O','center_point':[{'id':'x','value':10}]}]}";
     INGEST_OK(t.cache, "/data/test/Orient.dsf", doc);
-    json_t *a = QUERY_OK(t.cache,
-                         "{'figure':'/data/test/Orient.dsf#R','channels':{'O?rotation/x':30}}");
+    json_t *a =
+        QUERY_OK(t.cache, "{'figure':'/data/test/Orient.dsf#R','channels':{'O?rotation/x':30}}");
     if (a != NULL) {
         /* O = R_z(90), rotation x = 30 about the local X axis = world +Y: R_y(30) */
         double c = cos(30 * DEG), s = sin(30 * DEG);
@@ -247,12 +249,13 @@ TEST(non_uniform_scale_on_oriented_parent)
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
     /* P: orientation z 90 turns its local X (scaled by 2) onto world Y. */
-    const char *doc = HEAD "'node_library':["
-                           "{'id':'R','type':'figure'},"
-                           "{'id':'P','type':'bone','parent':'#R',"
-                           " 'orientation':[{'id':'z','value':90}],'scale':[{'id':'x','value':2}]},"
-                           "{'id':'C1','type':'bone','parent':'#P','center_point':[{'id':'y','value':10}]},"
-                           "{'id':'C2','parent':'#P','center_point':[{'id':'x','value':10}]}]}";
+    const char *doc =
+        HEAD "'node_library':["
+             "{'id':'R','type':'figure'},"
+             "{'id':'P','type':'bone','parent':'#R',"
+             " 'orientation':[{'id':'z','value':90}],'scale':[{'id':'x','value':2}]},"
+             "{'id':'C1','type':'bone','parent':'#P','center_point':[{'id':'y','value':10}]},"
+             "{'id':'C2','parent':'#P','center_point':[{'id':'x','value':10}]}]}";
     INGEST_OK(t.cache, "/data/test/Aniso.dsf", doc);
     json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Aniso.dsf#R'}");
     if (a != NULL) {
@@ -308,7 +311,8 @@ TEST(matrix_layout_with_sheared_scale)
     }
     json_decref(a);
     /* the quaternion keeps w >= 0: z = 270 is z = -90 */
-    json_t *a1 = QUERY_OK(t.cache, "{'figure':'/data/test/Shear.dsf#R','channels':{'C?rotation/z':270}}");
+    json_t *a1 =
+        QUERY_OK(t.cache, "{'figure':'/data/test/Shear.dsf#R','channels':{'C?rotation/z':270}}");
     if (a1 != NULL)
         CHECK_QUAT(a1, "C", 0, 0, -R2, R2, 1e-12);
     json_decref(a1);
@@ -317,20 +321,20 @@ TEST(matrix_layout_with_sheared_scale)
 
 /* ---- clamping ----------------------------------------------------------- */
 
-#define CLAMP_DOC                                                                     \
-    HEAD "'node_library':["                                                           \
-         "{'id':'R','type':'figure'},"                                                \
-         "{'id':'Jx','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"    \
-         "  'min':-45,'max':45,'clamped':true}]},"                                    \
-         "{'id':'Jm','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"    \
-         "  'min':-45,'max':45,'clamped':true}]},"                                    \
-         "{'id':'Jy','type':'bone','parent':'#R','rotation':[{'id':'y','value':80,"   \
-         "  'min':-10,'max':10,'clamped':true}]},"                                    \
-         "{'id':'Jz','type':'bone','parent':'#R','rotation':[{'id':'z','value':0,"    \
-         "  'min':-5,'max':5,'clamped':false}]},"                                     \
-         "{'id':'Jn','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"    \
-         "  'min':-10,'clamped':true}]},"                                             \
-         "{'id':'Jw','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"    \
+#define CLAMP_DOC                                                                                  \
+    HEAD "'node_library':["                                                                        \
+         "{'id':'R','type':'figure'},"                                                             \
+         "{'id':'Jx','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"                 \
+         "  'min':-45,'max':45,'clamped':true}]},"                                                 \
+         "{'id':'Jm','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"                 \
+         "  'min':-45,'max':45,'clamped':true}]},"                                                 \
+         "{'id':'Jy','type':'bone','parent':'#R','rotation':[{'id':'y','value':80,"                \
+         "  'min':-10,'max':10,'clamped':true}]},"                                                 \
+         "{'id':'Jz','type':'bone','parent':'#R','rotation':[{'id':'z','value':0,"                 \
+         "  'min':-5,'max':5,'clamped':false}]},"                                                  \
+         "{'id':'Jn','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"                 \
+         "  'min':-10,'clamped':true}]},"                                                          \
+         "{'id':'Jw','type':'bone','parent':'#R','rotation':[{'id':'x','value':0,"                 \
          "  'min':-45,'max':45,'clamped':true}]}]}"
 
 /* Does the "clamped" list mention `key`? Entries may be strings or objects with "key". */
@@ -340,8 +344,8 @@ static bool clamped_lists(json_t *answer, const char *key)
     json_t *entry;
     json_array_foreach(json_object_get(answer, "clamped"), i, entry)
     {
-        const char *k = json_is_string(entry) ? json_string_value(entry)
-                                              : fixture_text(entry, "key");
+        const char *k =
+            json_is_string(entry) ? json_string_value(entry) : fixture_text(entry, "key");
         if (k != NULL && strcmp(k, key) == 0)
             return true;
     }

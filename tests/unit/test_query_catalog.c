@@ -28,10 +28,11 @@ TEST(ingest_path_from_asset_id_and_errors)
     json_t *answer = NULL;
     struct err err;
     err_init(&err);
-    CHECK_INT(fixture_ingest_try(t.cache, NULL,
-                         "{'file_version':'0.6.0.0','asset_info':{'id':'/data/My%20Dir/Asset%23.dsf'},"
-                         "'node_library':[{'id':'a b'}]}",
-                         NULL, &answer, &err),
+    CHECK_INT(fixture_ingest_try(
+                  t.cache, NULL,
+                  "{'file_version':'0.6.0.0','asset_info':{'id':'/data/My%20Dir/Asset%23.dsf'},"
+                  "'node_library':[{'id':'a b'}]}",
+                  NULL, &answer, &err),
               0);
     if (answer != NULL) {
         CHECK_STR(fixture_text(answer, "path"), "/data/My Dir/Asset#.dsf");
@@ -41,11 +42,13 @@ TEST(ingest_path_from_asset_id_and_errors)
     answer = NULL;
     json_t *a = QUERY_OK(t.cache, "{'figure':'/data/My%20Dir/Asset%23.dsf#a%20b'}");
     if (a != NULL)
-        CHECK_STR(fixture_text(fixture_entry(a, "a b"), "uri"), "/data/My%20Dir/Asset%23.dsf#a%20b");
+        CHECK_STR(fixture_text(fixture_entry(a, "a b"), "uri"),
+                  "/data/My%20Dir/Asset%23.dsf#a%20b");
     json_decref(a);
     err_clear(&err);
-    CHECK_INT(fixture_ingest_try(t.cache, NULL, "{'file_version':'0.6.0.0','asset_info':{},'node_library':[]}",
-                         NULL, &answer, &err),
+    CHECK_INT(fixture_ingest_try(t.cache, NULL,
+                                 "{'file_version':'0.6.0.0','asset_info':{},'node_library':[]}",
+                                 NULL, &answer, &err),
               -1);
     CHECK_INT(err.kind, ERR_INVALID);
     CHECK_STR(err.code, "missing-asset-id");
@@ -59,9 +62,9 @@ TEST(ingest_path_from_asset_id_and_errors)
     err_clear(&err);
     /* a host path in asset_info.id, as real files carry */
     CHECK_INT(fixture_ingest_try(t.cache, NULL,
-                         "{'file_version':'0.6.0.0','asset_info':{'id':'/C%3A/dev/x.duf'},"
-                         "'node_library':[]}",
-                         NULL, &answer, &err),
+                                 "{'file_version':'0.6.0.0','asset_info':{'id':'/C%3A/dev/x.duf'},"
+                                 "'node_library':[]}",
+                                 NULL, &answer, &err),
               -1);
     CHECK_INT(err.kind, ERR_INVALID);
     CHECK_STR(err.code, "path-escape");
@@ -117,8 +120,9 @@ TEST(cache_node_round_trip)
     struct fixture t;
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
-    const char *channel = "{'id':'x','type':'float','name':'XRotate','value':1.5,'current_value':-2,"
-                          "'min':-180,'max':180,'clamped':true,'locked':true,'step_size':0.5}";
+    const char *channel =
+        "{'id':'x','type':'float','name':'XRotate','value':1.5,'current_value':-2,"
+        "'min':-180,'max':180,'clamped':true,'locked':true,'step_size':0.5}";
     char doc[1024];
     snprintf(doc, sizeof doc,
              HEAD "'node_library':[{'id':'F','type':'figure'},"

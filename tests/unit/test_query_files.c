@@ -112,34 +112,39 @@ TEST(missing_parent)
     struct fixture t;
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
-    INGEST_OK(t.cache, "/data/test/Orphan.dsf",
-              HEAD "'node_library':[{'id':'O','type':'bone','parent':'/data/test/Missing%20One.dsf#hip'},"
-                   "{'id':'O2','type':'bone','parent':'#O'}]}");
+    INGEST_OK(
+        t.cache, "/data/test/Orphan.dsf",
+        HEAD "'node_library':[{'id':'O','type':'bone','parent':'/data/test/Missing%20One.dsf#hip'},"
+             "{'id':'O2','type':'bone','parent':'#O'}]}");
     struct err err;
-    fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL, "{'figure':'/data/test/Orphan.dsf#O'}",
-                   ERR_CONFLICT, "unresolved-parent", &err);
+    fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL,
+                           "{'figure':'/data/test/Orphan.dsf#O'}", ERR_CONFLICT,
+                           "unresolved-parent", &err);
     json_t *missing = err.extra != NULL ? json_object_get(err.extra, "missing") : NULL;
     CHECK(json_is_array(missing));
     CHECK_INT(json_array_size(missing), 1);
     CHECK_STR(json_string_value(json_array_get(missing, 0)), "/data/test/Missing%20One.dsf#hip");
     err_free(&err);
-    fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL, "{'nodes':['/data/test/Orphan.dsf#O2']}",
-                   ERR_CONFLICT, "unresolved-parent", &err);
+    fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL,
+                           "{'nodes':['/data/test/Orphan.dsf#O2']}", ERR_CONFLICT,
+                           "unresolved-parent", &err);
     missing = err.extra != NULL ? json_object_get(err.extra, "missing") : NULL;
     CHECK_INT(json_array_size(missing), 1);
     err_free(&err);
     /* a parent file that exists but lacks the node is missing too */
     INGEST_OK(t.cache, "/data/test/Half.dsf",
-              HEAD "'node_library':[{'id':'H','type':'bone','parent':'/data/test/Orphan.dsf#Nope'}]}");
+              HEAD
+              "'node_library':[{'id':'H','type':'bone','parent':'/data/test/Orphan.dsf#Nope'}]}");
     fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL, "{'figure':'/data/test/Half.dsf#H'}",
-                   ERR_CONFLICT, "unresolved-parent", &err);
+                           ERR_CONFLICT, "unresolved-parent", &err);
     missing = err.extra != NULL ? json_object_get(err.extra, "missing") : NULL;
     CHECK_STR(json_string_value(json_array_get(missing, 0)), "/data/test/Orphan.dsf#Nope");
     err_free(&err);
     /* the parent arrives: the same query answers */
     INGEST_OK(t.cache, "/data/test/Missing One.dsf",
-              HEAD "'node_library':[{'id':'hip','type':'bone','center_point':[{'id':'y','value':90}],"
-                   "'translation':[{'id':'x','value':3}]}]}");
+              HEAD
+              "'node_library':[{'id':'hip','type':'bone','center_point':[{'id':'y','value':90}],"
+              "'translation':[{'id':'x','value':3}]}]}");
     json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Orphan.dsf#O'}");
     if (a != NULL) {
         CHECK_INT(fixture_node_count(a), 2);
@@ -191,7 +196,7 @@ static void check_cycle_at(const char *file, int line, struct cache *c, const ch
     err_free(&err);
 }
 
-#define check_cycle(c, request, members, outsider)                                  \
+#define check_cycle(c, request, members, outsider)                                                 \
     check_cycle_at(__FILE__, __LINE__, (c), (request), (members), (outsider))
 
 TEST(cross_file_cycle)
@@ -199,9 +204,12 @@ TEST(cross_file_cycle)
     struct fixture t;
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
-    INGEST_OK(t.cache, "/data/cyc/P.dsf", HEAD "'node_library':[{'id':'p','parent':'/data/cyc/Q.dsf#q'}]}");
-    INGEST_OK(t.cache, "/data/cyc/Q.dsf", HEAD "'node_library':[{'id':'q','parent':'/data/cyc/P.dsf#p'}]}");
-    INGEST_OK(t.cache, "/data/cyc/R.dsf", HEAD "'node_library':[{'id':'r','parent':'/data/cyc/P.dsf#p'}]}");
+    INGEST_OK(t.cache, "/data/cyc/P.dsf",
+              HEAD "'node_library':[{'id':'p','parent':'/data/cyc/Q.dsf#q'}]}");
+    INGEST_OK(t.cache, "/data/cyc/Q.dsf",
+              HEAD "'node_library':[{'id':'q','parent':'/data/cyc/P.dsf#p'}]}");
+    INGEST_OK(t.cache, "/data/cyc/R.dsf",
+              HEAD "'node_library':[{'id':'r','parent':'/data/cyc/P.dsf#p'}]}");
     const char *pq[] = {"/data/cyc/P.dsf#p", "/data/cyc/Q.dsf#q", NULL};
     check_cycle(t.cache, "{'figure':'/data/cyc/P.dsf#p'}", pq, NULL);
     check_cycle(t.cache, "{'nodes':['/data/cyc/Q.dsf#q']}", pq, NULL);
@@ -209,9 +217,12 @@ TEST(cross_file_cycle)
     check_cycle(t.cache, "{'figure':'/data/cyc/R.dsf#r'}", pq, "/data/cyc/R.dsf#r");
     check_cycle(t.cache, "{'nodes':['/data/cyc/R.dsf#r']}", pq, "/data/cyc/R.dsf#r");
     /* three files */
-    INGEST_OK(t.cache, "/data/cyc3/A.dsf", HEAD "'node_library':[{'id':'a','parent':'/data/cyc3/B.dsf#b'}]}");
-    INGEST_OK(t.cache, "/data/cyc3/B.dsf", HEAD "'node_library':[{'id':'b','parent':'/data/cyc3/C.dsf#c'}]}");
-    INGEST_OK(t.cache, "/data/cyc3/C.dsf", HEAD "'node_library':[{'id':'c','parent':'/data/cyc3/A.dsf#a'}]}");
+    INGEST_OK(t.cache, "/data/cyc3/A.dsf",
+              HEAD "'node_library':[{'id':'a','parent':'/data/cyc3/B.dsf#b'}]}");
+    INGEST_OK(t.cache, "/data/cyc3/B.dsf",
+              HEAD "'node_library':[{'id':'b','parent':'/data/cyc3/C.dsf#c'}]}");
+    INGEST_OK(t.cache, "/data/cyc3/C.dsf",
+              HEAD "'node_library':[{'id':'c','parent':'/data/cyc3/A.dsf#a'}]}");
     const char *abc[] = {"/data/cyc3/A.dsf#a", "/data/cyc3/B.dsf#b", "/data/cyc3/C.dsf#c", NULL};
     check_cycle(t.cache, "{'figure':'/data/cyc3/B.dsf#b'}", abc, NULL);
     check_cycle(t.cache, "{'nodes':['/data/cyc3/C.dsf#c']}", abc, NULL);
@@ -229,9 +240,10 @@ TEST(replacing_a_file_changes_answers)
     json_t *before = QUERY_OK(t.cache, "{'figure':'/data/test/Fig.dsf#F'}");
     if (before != NULL)
         CHECK_POS(before, "A", 0, 100, 0, 0);
-    const char *moved = HEAD "'node_library':["
-                             "{'id':'F','type':'figure'},"
-                             "{'id':'A','type':'bone','parent':'#F','center_point':[{'id':'y','value':110}]}]}";
+    const char *moved =
+        HEAD "'node_library':["
+             "{'id':'F','type':'figure'},"
+             "{'id':'A','type':'bone','parent':'#F','center_point':[{'id':'y','value':110}]}]}";
     enum cache_store_status status = CACHE_CREATED;
     /* the same file under another case of its path */
     fixture_ingest_ok_at(__FILE__, __LINE__, t.cache, "/DATA/test/fig.DSF", moved, &status);
@@ -407,9 +419,9 @@ TEST(limits)
     struct err err;
     err_init(&err);
     CHECK_INT(fixture_query_try(t.cache, &limits,
-                        "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/x':1,"
-                        "'A?rotation/y':1}}",
-                        &a, &err),
+                                "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/x':1,"
+                                "'A?rotation/y':1}}",
+                                &a, &err),
               0);
     json_decref(a);
     limits = LIMITS_DEFAULT;
@@ -420,7 +432,8 @@ TEST(limits)
     QUERY_ERROR(t.cache, &limits, "{'nodes':['/data/test/Fig.dsf#B']}", ERR_TOO_LARGE,
                 "too-many-nodes");
     limits.nodes_per_query = 3;
-    CHECK_INT(fixture_query_try(t.cache, &limits, "{'figure':'/data/test/Fig.dsf#F'}", &a, &err), 0);
+    CHECK_INT(fixture_query_try(t.cache, &limits, "{'figure':'/data/test/Fig.dsf#F'}", &a, &err),
+              0);
     json_decref(a);
     /* an upload over body_bytes */
     limits = LIMITS_DEFAULT;

@@ -21,23 +21,23 @@
 /* ---- channel keys ------------------------------------------------------- */
 
 #define KEYS_PATH "/data/test/Keys.dsf"
-#define KEYS_DOC                                                                      \
-    HEAD "'node_library':["                                                           \
-         "{'id':'F','name':'FigName','type':'figure'},"                               \
-         "{'id':'k1','name':'n1','type':'bone','parent':'#F'},"                       \
-         "{'id':'k2','name':'nameTwo','type':'bone','parent':'#F'},"                  \
-         "{'id':'k3','type':'bone','parent':'#F'},"                                   \
-         "{'id':'k4','type':'bone','parent':'#F'},"                                   \
-         "{'id':'k5','type':'bone','parent':'#F'},"                                   \
-         "{'id':'k6','type':'bone','parent':'#F'},"                                   \
-         "{'id':'k7','name':'seven','type':'bone','parent':'#F'},"                    \
-         "{'id':'k8','name':'eight','type':'bone','parent':'#F'},"                    \
-         "{'id':'k9 sp','type':'bone','parent':'#F'},"                                \
-         "{'id':'k10','name':'ten','type':'bone','parent':'#k1'},"                    \
-         "{'id':'k11','name':'eleven','type':'bone','parent':'#k10'},"                \
-         "{'id':'k12','type':'bone','parent':'#F'},"                                  \
-         "{'id':'k13','type':'bone','parent':'#F'},"                                  \
-         "{'id':'k15','name':'k1','type':'bone','parent':'#F'},"                      \
+#define KEYS_DOC                                                                                   \
+    HEAD "'node_library':["                                                                        \
+         "{'id':'F','name':'FigName','type':'figure'},"                                            \
+         "{'id':'k1','name':'n1','type':'bone','parent':'#F'},"                                    \
+         "{'id':'k2','name':'nameTwo','type':'bone','parent':'#F'},"                               \
+         "{'id':'k3','type':'bone','parent':'#F'},"                                                \
+         "{'id':'k4','type':'bone','parent':'#F'},"                                                \
+         "{'id':'k5','type':'bone','parent':'#F'},"                                                \
+         "{'id':'k6','type':'bone','parent':'#F'},"                                                \
+         "{'id':'k7','name':'seven','type':'bone','parent':'#F'},"                                 \
+         "{'id':'k8','name':'eight','type':'bone','parent':'#F'},"                                 \
+         "{'id':'k9 sp','type':'bone','parent':'#F'},"                                             \
+         "{'id':'k10','name':'ten','type':'bone','parent':'#k1'},"                                 \
+         "{'id':'k11','name':'eleven','type':'bone','parent':'#k10'},"                             \
+         "{'id':'k12','type':'bone','parent':'#F'},"                                               \
+         "{'id':'k13','type':'bone','parent':'#F'},"                                               \
+         "{'id':'k15','name':'k1','type':'bone','parent':'#F'},"                                   \
          "{'id':'k16','name':'k2','type':'bone','parent':'#F'}]}"
 
 TEST(every_channel_key_form)
@@ -46,22 +46,21 @@ TEST(every_channel_key_form)
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
     INGEST_OK(t.cache, KEYS_PATH, KEYS_DOC);
-    json_t *a = QUERY_OK(t.cache,
-                         "{'figure':'/data/test/Keys.dsf#F','strict':true,'channels':{"
-                         "'k1?translation/x':1,"
-                         "'nameTwo?translation/x':2,"
-                         "'/data/test/Keys.dsf#k3?translation/x':3,"
-                         "'/DATA/TEST/keys.DSF#k4?translation/x':4,"
-                         "'#k5?translation/x':5,"
-                         "'k6:#k6?translation/x':6,"
-                         "'name://@selection/seven:?translation/x/value':7,"
-                         "'id://@selection/k8:?translation/x':8,"
-                         "'k9%20sp?translation/x':9,"
-                         "'name://@selection/n1/ten:?translation/x':10,"
-                         "'name://@selection/eleven:?translation/x/value':11,"
-                         "'/data/test/Keys.dsf#k12?scale/general':2,"
-                         "'k13?general_scale/value':3,"
-                         "'name://@selection:?translation/z/value':100}}");
+    json_t *a = QUERY_OK(t.cache, "{'figure':'/data/test/Keys.dsf#F','strict':true,'channels':{"
+                                  "'k1?translation/x':1,"
+                                  "'nameTwo?translation/x':2,"
+                                  "'/data/test/Keys.dsf#k3?translation/x':3,"
+                                  "'/DATA/TEST/keys.DSF#k4?translation/x':4,"
+                                  "'#k5?translation/x':5,"
+                                  "'k6:#k6?translation/x':6,"
+                                  "'name://@selection/seven:?translation/x/value':7,"
+                                  "'id://@selection/k8:?translation/x':8,"
+                                  "'k9%20sp?translation/x':9,"
+                                  "'name://@selection/n1/ten:?translation/x':10,"
+                                  "'name://@selection/eleven:?translation/x/value':11,"
+                                  "'/data/test/Keys.dsf#k12?scale/general':2,"
+                                  "'k13?general_scale/value':3,"
+                                  "'name://@selection:?translation/z/value':100}}");
     if (a != NULL) {
         CHECK_INT(json_array_size(json_object_get(a, "unmatched")), 0);
         CHECK_POS(a, "F", 0, 0, 100, 0);
@@ -72,8 +71,8 @@ TEST(every_channel_key_form)
             fixture_check_array_at(__FILE__, __LINE__, a, id, "position", want, 3, 0);
         }
         CHECK_POS(a, "k9 sp", 9, 0, 100, 0);
-        CHECK_POS(a, "k10", 11, 0, 100, 0);  /* under k1 */
-        CHECK_POS(a, "k11", 22, 0, 100, 0);  /* under k10: a descendant, not a child */
+        CHECK_POS(a, "k10", 11, 0, 100, 0); /* under k1 */
+        CHECK_POS(a, "k11", 22, 0, 100, 0); /* under k10: a descendant, not a child */
         CHECK_SCALE_DIAG(a, "k12", 2, 2, 2, 0);
         CHECK_SCALE_DIAG(a, "k13", 3, 3, 3, 0);
         /* "k1?" and "nameTwo?" picked ids before names: k15 (named k1) and k16 untouched */
@@ -131,7 +130,7 @@ TEST(unmatched_keys_and_strict)
              "{'figure':'/data/test/Keys.dsf#F','strict':true,'channels':{%s}}", keys);
     struct err err;
     fixture_query_error_at(__FILE__, __LINE__, t.cache, NULL, request, ERR_UNPROCESSABLE,
-                   "unmatched-channel-keys", &err);
+                           "unmatched-channel-keys", &err);
     json_t *listed = err.extra != NULL ? json_object_get(err.extra, "unmatched") : NULL;
     CHECK(json_is_array(listed));
     CHECK_INT(json_array_size(listed), 5);
@@ -148,9 +147,10 @@ TEST(conflicting_keys)
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
     INGEST_OK(t.cache, FIG_PATH, FIG_DOC);
-    QUERY_ERROR(t.cache, NULL,
-                "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/z':90,'#A?rotation/z':45}}",
-                ERR_INVALID, "conflicting-channel-keys");
+    QUERY_ERROR(
+        t.cache, NULL,
+        "{'figure':'/data/test/Fig.dsf#F','channels':{'A?rotation/z':90,'#A?rotation/z':45}}",
+        ERR_INVALID, "conflicting-channel-keys");
     QUERY_ERROR(t.cache, NULL,
                 "{'figure':'/data/test/Fig.dsf#F','channels':{'A?scale/general':2,"
                 "'A?general_scale/value':3}}",
@@ -175,7 +175,8 @@ TEST(nodes_only_requests)
     if (fixture_open_at(&t, "sub/cache.db") != 0)
         return;
     INGEST_OK(t.cache, FIG_PATH, FIG_DOC);
-    json_t *a = QUERY_OK(t.cache, "{'nodes':['/data/test/Fig.dsf#B'],'channels':{'A?rotation/z':90}}");
+    json_t *a =
+        QUERY_OK(t.cache, "{'nodes':['/data/test/Fig.dsf#B'],'channels':{'A?rotation/z':90}}");
     if (a != NULL) {
         CHECK_INT(fixture_node_count(a), 1);
         CHECK_POS(a, "B", -100, 100, 0, 0);

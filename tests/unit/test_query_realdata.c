@@ -36,8 +36,8 @@ static long long ingest_real(struct cache *c, const char *relative, const char *
     enum cache_store_status status;
     struct err err;
     err_init(&err);
-    int rc = ingest_upload(c, &limits, path, (const unsigned char *)bytes, size, &answer, &status,
-                           &err);
+    int rc =
+        ingest_upload(c, &limits, path, (const unsigned char *)bytes, size, &answer, &status, &err);
     CHECK_MSG(rc == 0, "ingest %s: %s %s (field %s)", relative, err.code, err.detail, err.field);
     long long file_id = -1;
     if (rc == 0) {
@@ -161,9 +161,11 @@ static void realdata_at_rest(const char *relative)
             const json_t *fig = fixture_entry(answer, figure);
             for (int axis = 0; axis < 3; axis++) {
                 const char *axis_name = axis == 0 ? "x" : axis == 1 ? "y" : "z";
-                CHECK_NEAR(json_number_value(json_object_get(json_object_get(cp, axis_name), "base")),
-                           json_number_value(json_array_get(json_object_get(fig, "position"), (size_t)axis)),
-                           1e-9);
+                CHECK_NEAR(
+                    json_number_value(json_object_get(json_object_get(cp, axis_name), "base")),
+                    json_number_value(
+                        json_array_get(json_object_get(fig, "position"), (size_t)axis)),
+                    1e-9);
             }
         }
         json_decref(node);
@@ -175,13 +177,25 @@ static void realdata_at_rest(const char *relative)
     fixture_close(&t);
 }
 
-#define GODOT "danielbui78__DazToGodot/Test/"
+#define GODOT  "danielbui78__DazToGodot/Test/"
 #define ROBLOX "daz3d__DazToRoblox/"
 
-TEST(realdata_g8f_arms_at_rest) { realdata_at_rest(GODOT "G8F geograft arms - no cap.duf"); }
-TEST(realdata_g8m_arms_at_rest) { realdata_at_rest(GODOT "G8M geograft arms - no cap.duf"); }
-TEST(realdata_g9_arms_no_cap_at_rest) { realdata_at_rest(GODOT "G9 geograft arms - no cap.duf"); }
-TEST(realdata_g9_arms_at_rest) { realdata_at_rest(GODOT "G9 geograft arms.duf"); }
+TEST(realdata_g8f_arms_at_rest)
+{
+    realdata_at_rest(GODOT "G8F geograft arms - no cap.duf");
+}
+TEST(realdata_g8m_arms_at_rest)
+{
+    realdata_at_rest(GODOT "G8M geograft arms - no cap.duf");
+}
+TEST(realdata_g9_arms_no_cap_at_rest)
+{
+    realdata_at_rest(GODOT "G9 geograft arms - no cap.duf");
+}
+TEST(realdata_g9_arms_at_rest)
+{
+    realdata_at_rest(GODOT "G9 geograft arms.duf");
+}
 TEST(realdata_mouth_geograft_at_rest)
 {
     realdata_at_rest(ROBLOX "PluginData/game_engine_mouth_geograft.duf");
@@ -194,7 +208,10 @@ TEST(realdata_groin_geograft_at_rest)
 {
     realdata_at_rest(ROBLOX "PluginData/game_engine_groin_geograft.duf");
 }
-TEST(realdata_eyebrows_at_rest) { realdata_at_rest(ROBLOX "PluginData/game_engine_eyebrows.duf"); }
+TEST(realdata_eyebrows_at_rest)
+{
+    realdata_at_rest(ROBLOX "PluginData/game_engine_eyebrows.duf");
+}
 TEST(realdata_internal_mouth_geograft_at_rest)
 {
     realdata_at_rest(ROBLOX "InternalAssets/game_engine_mouth_geograft.duf");
@@ -212,7 +229,8 @@ TEST(realdata_gzip_and_plain_mouth_agree)
         return;
     }
     const char *path = "/realdata/game_engine_mouth_geograft.duf";
-    long long id_gz = ingest_real(gz.cache, ROBLOX "PluginData/game_engine_mouth_geograft.duf", path);
+    long long id_gz =
+        ingest_real(gz.cache, ROBLOX "PluginData/game_engine_mouth_geograft.duf", path);
     long long id_plain =
         ingest_real(plain.cache, ROBLOX "InternalAssets/game_engine_mouth_geograft.duf", path);
     struct err err;
@@ -244,8 +262,9 @@ TEST(realdata_gzip_and_plain_mouth_agree)
         json_decref(a1);
         json_decref(a2);
         /* posed, through several key forms */
-        json_t *channels = fixture_json("{'name://@selection/head:?rotation/y/value':20,'#neck1?rotation/x':-15,"
-                             "'spine2?rotation/z':7.5,'name://@selection:?translation/y':3}");
+        json_t *channels =
+            fixture_json("{'name://@selection/head:?rotation/y/value':20,'#neck1?rotation/x':-15,"
+                         "'spine2?rotation/z':7.5,'name://@selection:?translation/y':3}");
         json_t *rest = figure_query(gz.cache, path, fig1, NULL);
         a1 = figure_query(gz.cache, path, fig1, channels);
         a2 = figure_query(plain.cache, path, fig2, channels);
@@ -265,7 +284,8 @@ TEST(realdata_gzip_and_plain_mouth_agree)
                 const json_t *r = fixture_entry(rest, id);
                 double d_rest = 0, d_posed = 0, shift = 0;
                 for (size_t k = 0; k < 3; k++) {
-                    double p = json_number_value(json_array_get(json_object_get(entry, "position"), k));
+                    double p =
+                        json_number_value(json_array_get(json_object_get(entry, "position"), k));
                     double q = json_number_value(json_array_get(json_object_get(r, "position"), k));
                     shift += (p - q) * (p - q);
                 }
@@ -291,19 +311,22 @@ TEST(realdata_gzip_and_plain_mouth_agree)
                     continue;
                 }
                 for (size_t k = 0; k < 3; k++) {
-                    double a_ = json_number_value(json_array_get(json_object_get(entry, "position"), k)) -
-                                json_number_value(json_array_get(json_object_get(pe, "position"), k));
-                    double b_ = json_number_value(json_array_get(json_object_get(r, "position"), k)) -
-                                json_number_value(json_array_get(json_object_get(pr, "position"), k));
+                    double a_ =
+                        json_number_value(json_array_get(json_object_get(entry, "position"), k)) -
+                        json_number_value(json_array_get(json_object_get(pe, "position"), k));
+                    double b_ =
+                        json_number_value(json_array_get(json_object_get(r, "position"), k)) -
+                        json_number_value(json_array_get(json_object_get(pr, "position"), k));
                     d_posed += a_ * a_;
                     d_rest += b_ * b_;
                 }
                 CHECK_MSG(fabs(sqrt(d_posed) - sqrt(d_rest)) <= 1e-9,
-                          "%s: distance to its parent %.12g posed, %.12g at rest", id, sqrt(d_posed),
-                          sqrt(d_rest));
+                          "%s: distance to its parent %.12g posed, %.12g at rest", id,
+                          sqrt(d_posed), sqrt(d_rest));
             }
-            CHECK_MSG(moved == fixture_node_count(a1), "%zu of %zu joints moved (the root translation moves all)",
-                      moved, fixture_node_count(a1));
+            CHECK_MSG(moved == fixture_node_count(a1),
+                      "%zu of %zu joints moved (the root translation moves all)", moved,
+                      fixture_node_count(a1));
         }
         json_decref(rest);
         json_decref(a1);
