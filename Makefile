@@ -240,6 +240,9 @@ $(BUILD)/tests/%_test: $(BUILD)/obj/tests/api/%_test.o $(BUILD)/obj/tests/api/ap
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
 
+# The api_*_test programs (the API's topics) share tests/api/api_checks.c.
+$(filter $(BUILD)/tests/api_%_test,$(API_BIN)): $(BUILD)/obj/tests/api/api_checks.o
+
 $(BUILD)/bench/bench_%: $(BUILD)/obj/tests/bench/bench_%.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)

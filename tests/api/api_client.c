@@ -679,3 +679,92 @@ void api_head_value(const char *head, size_t head_len, const char *name, char *o
         line = end + 1;
     }
 }
+
+/* ---- shared by the test programs ---- */
+
+bool api_start(struct api_server *server, const char *const *args)
+{
+    if (api_server_start(server, args) == 0)
+        return true;
+    api_server_cleanup(server);
+    return false;
+}
+
+static const char *fixture_dir(void)
+{
+    const char *dir = getenv("DSOND_FIXTURES");
+    return dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures";
+}
+
+char *api_fixture(const char *name, size_t *len)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", fixture_dir(), name);
+    char *data = harness_read_file(path, len);
+    if (data == NULL)
+        harness_fail(__FILE__, __LINE__, "cannot read fixture %s", path);
+    return data;
+}
+
+json_t *api_fixture_json(const char *name)
+{
+    char path[512];
+    json_error_t error;
+    snprintf(path, sizeof path, "%s/%s", fixture_dir(), name);
+    json_t *doc = json_load_file(path, 0, &error);
+    if (doc == NULL)
+        harness_fail(__FILE__, __LINE__, "cannot parse fixture %s: %s", path, error.text);
+    return doc;
+}
+
+char *api_dump(const json_t *value)
+{
+    return json_dumps(value, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
+}
+
+static bool starts_with(const char *text, const char *prefix)
+{
+    return text != NULL && strncmp(text, prefix, strlen(prefix)) == 0;
+}
+
+/* A problem answer: status, problem+json, stable code, detail, request id. */
+void api_check_problem_at(const struct api_response *r, long status, const char *code,
+                          const char *file, int line)
+{
+    if (r->status != status)
+        harness_fail(file, line, "expected a %ld %s problem, got %s", status, code,
+                     api_describe(r));
+    if (!starts_with(r->content_type, "application/problem+json"))
+        harness_fail(file, line, "problem Content-Type is \"%s\" (%s)", r->content_type, code);
+    if (!json_is_object(r->json)) {
+        harness_fail(file, line, "problem body is not a JSON object: %s", api_describe(r));
+        return;
+    }
+    json_t *st = json_object_get(r->json, "status");
+    if (!json_is_integer(st) || json_integer_value(st) != status)
+        harness_fail(file, line, "problem \"status\" member is not %ld: %s", status, r->body);
+    const char *got_code = api_json_str(r->json, "code");
+    if (got_code == NULL || strcmp(got_code, code) != 0)
+        harness_fail(file, line, "problem code \"%s\", expected \"%s\": %s",
+                     got_code ? got_code : "(none)", code, r->body);
+    const char *detail = api_json_str(r->json, "detail");
+    if (detail == NULL || detail[0] == '\0')
+        harness_fail(file, line, "problem without a detail: %s", r->body);
+    const char *type = api_json_str(r->json, "type");
+    if (type == NULL || strstr(type, code) == NULL)
+        harness_fail(file, line, "problem type \"%s\" does not name %s", type ? type : "", code);
+    const char *rid = api_json_str(r->json, "request_id");
+    if (rid == NULL || strcmp(rid, r->request_id) != 0)
+        harness_fail(file, line, "problem request_id \"%s\" != X-Request-ID \"%s\"",
+                     rid ? rid : "(none)", r->request_id);
+}
+
+void api_check_ok_at(const struct api_response *r, long status, const char *file, int line)
+{
+    if (r->status != status)
+        harness_fail(file, line, "expected %ld, got %s", status, api_describe(r));
+    else if (!starts_with(r->content_type, "application/json"))
+        harness_fail(file, line, "Content-Type \"%s\", expected application/json", r->content_type);
+    if (!json_is_object(r->json))
+        harness_fail(file, line, "answer is not a JSON object: %s", api_describe(r));
+}

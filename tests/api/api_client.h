@@ -141,4 +141,26 @@ json_t *api_json_path(const json_t *root, const char *path);
 /* A readable summary of a response for failure messages (static buffer). */
 const char *api_describe(const struct api_response *response);
 
+/* ---- shared by the test programs ---- */
+
+/* Starts `server` (api_server_start); on failure cleans it up. Whether it runs. */
+bool api_start(struct api_server *server, const char *const *args);
+
+/* The bytes of tests/fixtures/`name` (or $DSOND_FIXTURES/`name`), NUL-terminated
+ * (new), or NULL after recording a failure; *len gets their count. */
+char *api_fixture(const char *name, size_t *len);
+/* That fixture parsed (new), or NULL after recording a failure. */
+json_t *api_fixture_json(const char *name);
+
+/* `value` as compact JSON with sorted keys and 17 digits (new): comparable text. */
+char *api_dump(const json_t *value);
+
+/* Records a failure at file:line unless `r` is a problem answer: `status`,
+ * problem+json, the stable `code`, a detail, a type naming the code and the
+ * request id of X-Request-ID. */
+void api_check_problem_at(const struct api_response *r, long status, const char *code,
+                          const char *file, int line);
+/* Records a failure unless `r` is a `status` answer of a JSON object. */
+void api_check_ok_at(const struct api_response *r, long status, const char *file, int line);
+
 #endif
