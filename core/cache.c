@@ -863,16 +863,28 @@ static int unpack_channels(const void *blob, int size, struct dson_node *node)
     return 0;
 }
 
+/* Insert statement `insert` of a file's row with its first three parameters
+ * bound, as every per-file table starts: file id, the row's id, its ordinal
+ * in the file. NULL on error. */
+static sqlite3_stmt *file_row(struct cache *cache, enum statement_id insert, long long file_id,
+                              const char *id, long long ordinal, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, insert, err);
+    if (st == NULL)
+        return NULL;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, id, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 3, ordinal);
+    return st;
+}
+
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
                        struct err *err)
 {
     unsigned char pack[PACK_BYTES];
-    sqlite3_stmt *st = statement(cache, ST_NODE_INSERT, err);
+    sqlite3_stmt *st = file_row(cache, ST_NODE_INSERT, file_id, node->id, node->ordinal, err);
     if (st == NULL)
         return -1;
-    sqlite3_bind_int64(st, 1, file_id);
-    sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
-    sqlite3_bind_int64(st, 3, node->ordinal);
     sqlite3_bind_text(st, 4, node->name, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 5, node->type, -1, SQLITE_STATIC);
     bind_text_or_null(st, 6, node->label);
@@ -1049,12 +1061,9 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->instance_count; i++) {
         const struct dson_instance *instance = &doc->instances[i];
-        st = statement(cache, ST_INSTANCE_INSERT, err);
+        st = file_row(cache, ST_INSTANCE_INSERT, file_id, instance->id, (long long)i, err);
         if (st == NULL)
             return -1;
-        sqlite3_bind_int64(st, 1, file_id);
-        sqlite3_bind_text(st, 2, instance->id, -1, SQLITE_STATIC);
-        sqlite3_bind_int64(st, 3, (sqlite3_int64)i);
         bind_text_or_null(st, 4, instance->name);
         bind_text_or_null(st, 5, instance->label);
         sqlite3_bind_text(st, 6, instance->url, -1, SQLITE_STATIC);
@@ -1085,12 +1094,9 @@ static int store_modifiers(struct cache *cache, long long file_id, const struct 
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->modifier_count; i++) {
         const struct dson_modifier *m = &doc->modifiers[i];
-        st = statement(cache, ST_MODIFIER_INSERT, err);
+        st = file_row(cache, ST_MODIFIER_INSERT, file_id, m->id, (long long)i, err);
         if (st == NULL)
             return -1;
-        sqlite3_bind_int64(st, 1, file_id);
-        sqlite3_bind_text(st, 2, m->id, -1, SQLITE_STATIC);
-        sqlite3_bind_int64(st, 3, (sqlite3_int64)i);
         bind_text_or_null(st, 4, m->url);
         bind_text_or_null(st, 5, m->parent);
         if (m->has_value)
@@ -1109,12 +1115,9 @@ static int store_modifier_defs(struct cache *cache, long long file_id,
         return -1;
     for (size_t i = 0; i < doc->modifier_def_count; i++) {
         const struct dson_modifier_def *m = &doc->modifier_defs[i];
-        sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEF_INSERT, err);
+        sqlite3_stmt *st = file_row(cache, ST_MODIFIER_DEF_INSERT, file_id, m->id, m->ordinal, err);
         if (st == NULL)
             return -1;
-        sqlite3_bind_int64(st, 1, file_id);
-        sqlite3_bind_text(st, 2, m->id, -1, SQLITE_STATIC);
-        sqlite3_bind_int64(st, 3, m->ordinal);
         sqlite3_bind_text(st, 4, m->name, -1, SQLITE_STATIC);
         bind_text_or_null(st, 5, m->label);
         bind_text_or_null(st, 6, m->parent);

@@ -535,21 +535,20 @@ static int drop_stray_commas(const char *text, size_t len, char **out, size_t *o
 {
     char *copy = malloc(len + 1);
     size_t *offsets = NULL, capacity = 0, used = 0, count = 0;
-    bool in_string = false, escaped = false;
     if (copy == NULL)
         return err_nomem(err);
     for (size_t i = 0; i < len; i++) {
         char c = text[i];
-        if (in_string) {
-            if (escaped)
-                escaped = false;
-            else if (c == '\\')
-                escaped = true;
-            else if (c == '"')
-                in_string = false;
-        } else if (c == '"') {
-            in_string = true;
-        } else if (c == ',') {
+        if (c == '"') {
+            /* A string, up to its closing quote, is copied as it stands. */
+            size_t end = string_end(text, len, i + 1);
+            size_t n = (end < len ? end + 1 : len) - i;
+            memcpy(copy + used, text + i, n);
+            used += n;
+            i += n - 1;
+            continue;
+        }
+        if (c == ',') {
             size_t next = i + 1;
             while (next < len && is_json_space((unsigned char)text[next]))
                 next++;

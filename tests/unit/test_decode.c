@@ -969,6 +969,9 @@ TEST(trailing_commas_are_tolerated)
     check_same_as("[\"a,]\",]", "[\"a,]\"]");
     check_same_as("{\"s\":\"},\",}", "{\"s\":\"},\"}");
     check_same_as("[{},\r\n ]", "[{}]");
+    /* An escaped quote does not end a string; an escaped backslash does not escape it. */
+    check_same_as("[\"a\\\",]\",]", "[\"a\\\",]\"]");
+    check_same_as("[\"a\\\\\",]", "[\"a\\\\\"]");
 }
 
 TEST(many_trailing_commas_cost_two_parses_at_most)
