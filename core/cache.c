@@ -480,6 +480,9 @@ static int migrate(struct cache *cache, struct err *err)
         goto out;
     }
     version = sqlite3_column_int(st, 0);
+    /* A statement still running would lock the schema against a DROP. */
+    sqlite3_finalize(st);
+    st = NULL;
     if (version > schema_migration_count) {
         err_set(err, ERR_INTERNAL, "cache-too-new",
                 "the cache has schema version %d; this dsond knows up to %d", version,
@@ -1021,11 +1024,31 @@ static int run_for_file(struct cache *cache, enum statement_id id, long long fil
     return step_done(cache, st, err, doing);
 }
 
+/* Drops the rows of a file's old version (its file row stays, to be
+ * updated): done only when there is one, since a DELETE costs a search of
+ * each table even when it finds nothing. */
+static int drop_old_version(struct cache *cache, long long file_id, struct err *err)
+{
+    static const struct {
+        enum statement_id id;
+        const char *doing;
+    } drops[] = {
+        {ST_NODES_DELETE, "dropping the old version"},
+        {ST_ANIMATIONS_DELETE, "dropping old animations"},
+        {ST_INSTANCES_DELETE, "dropping old instances"},
+        {ST_MODIFIERS_DELETE, "dropping old modifier instances"},
+        {ST_MODIFIER_DEFS_DELETE, "dropping old modifiers"},
+        {ST_FORMULAS_DELETE, "dropping old formulas"},
+    };
+    for (size_t i = 0; i < sizeof drops / sizeof drops[0]; i++)
+        if (run_for_file(cache, drops[i].id, file_id, drops[i].doing, err) != 0)
+            return -1;
+    return 0;
+}
+
 static int store_animations(struct cache *cache, long long file_id, const struct dson_file *doc,
                             struct err *err)
 {
-    if (run_for_file(cache, ST_ANIMATIONS_DELETE, file_id, "dropping old animations", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->animation_count; i++) {
         st = statement(cache, ST_ANIMATION_INSERT, err);
@@ -1044,8 +1067,6 @@ static int store_animations(struct cache *cache, long long file_id, const struct
 static int store_instances(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    if (run_for_file(cache, ST_INSTANCES_DELETE, file_id, "dropping old instances", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->instance_count; i++) {
         const struct dson_instance *instance = &doc->instances[i];
@@ -1080,8 +1101,6 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
 static int store_modifiers(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    if (run_for_file(cache, ST_MODIFIERS_DELETE, file_id, "dropping old modifier instances", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->modifier_count; i++) {
         const struct dson_modifier *m = &doc->modifiers[i];
@@ -1105,8 +1124,6 @@ static int store_modifiers(struct cache *cache, long long file_id, const struct 
 static int store_modifier_defs(struct cache *cache, long long file_id,
                                const struct dson_file *doc, struct err *err)
 {
-    if (run_for_file(cache, ST_MODIFIER_DEFS_DELETE, file_id, "dropping old modifiers", err) != 0)
-        return -1;
     for (size_t i = 0; i < doc->modifier_def_count; i++) {
         const struct dson_modifier_def *m = &doc->modifier_defs[i];
         sqlite3_stmt *st = statement(cache, ST_MODIFIER_DEF_INSERT, err);
@@ -1157,8 +1174,6 @@ static int store_modifier_defs(struct cache *cache, long long file_id,
 static int store_formulas(struct cache *cache, long long file_id, const struct dson_file *doc,
                           struct err *err)
 {
-    if (run_for_file(cache, ST_FORMULAS_DELETE, file_id, "dropping old formulas", err) != 0)
-        return -1;
     for (size_t i = 0; i < doc->formula_count; i++) {
         const struct dson_formula *f = &doc->formulas[i];
         unsigned char *program = NULL;
@@ -1440,8 +1455,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         *status = CACHE_UNCHANGED;
         *file_id = existing.file_id;
     } else if (found == 1) {
-        if (run_for_file(cache, ST_NODES_DELETE, existing.file_id, "dropping the old version",
-                         err) != 0)
+        if (drop_old_version(cache, existing.file_id, err) != 0)
             goto out;
         sqlite3_stmt *st = statement(cache, ST_FILE_UPDATE, err);
         if (st == NULL)

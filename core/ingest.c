@@ -148,6 +148,27 @@ static int load_missing_targets(struct cache *cache, long long file_id, struct e
     return 0;
 }
 
+/* Whether a reference that load_missing_targets follows (a node's parent or
+ * source, a scene instance's definition) names another file: most files
+ * name only themselves, and the search for missing targets is then spared.
+ * True when unsure (out of memory). */
+static bool names_other_files(const struct dson_file *doc, const char *path)
+{
+    char *own = uri_path_key(path);
+    bool other = own == NULL;
+    for (size_t i = 0; !other && i < doc->node_count; i++) {
+        const char *parent = doc->nodes[i].parent_ref.key, *source = doc->nodes[i].source_ref.key;
+        other = (parent != NULL && strcmp(parent, own) != 0) ||
+                (source != NULL && strcmp(source, own) != 0);
+    }
+    for (size_t i = 0; !other && i < doc->instance_count; i++) {
+        const char *url = doc->instances[i].url_ref.key;
+        other = url != NULL && strcmp(url, own) != 0;
+    }
+    free(own);
+    return other;
+}
+
 struct ingest_prepared {
     char sha[65];
     size_t bytes;
@@ -1070,7 +1091,8 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
     err_init(&after);
     long long loads = cache_load_count(cache);
     json_t *unresolved = NULL;
-    if (load_missing_targets(cache, file_id, &after) == 0 && answer != NULL &&
+    if (names_other_files(&prepared->doc, prepared->path) &&
+        load_missing_targets(cache, file_id, &after) == 0 && answer != NULL &&
         cache_load_count(cache) != loads &&
         ingest_unresolved_json(cache, file_id, &unresolved, NULL, &after) == 0)
         json_object_set_new(build.answer, "unresolved", unresolved);
