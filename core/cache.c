@@ -588,6 +588,13 @@ static int on_busy(void *context, int attempt)
     return 1;
 }
 
+/* SQLite's page cache of each connection, in KiB (negative, as the PRAGMA
+ * takes it): what a write transaction of any size holds before it spills
+ * dirty pages to the WAL, so part of every ingest's peak memory. Compiled
+ * rigs keep queries off SQLite; a large ingest measured the same CPU time
+ * with 8 MiB as with 32 MiB (bones20k.dsf, commit 2.53 s against 2.55 s). */
+#define CACHE_PAGE_CACHE "-8192"
+
 int cache_open(const char *path, struct cache **out, struct err *err)
 {
     struct cache *cache = calloc(1, sizeof *cache);
@@ -608,11 +615,12 @@ int cache_open(const char *path, struct cache **out, struct err *err)
     sqlite3_wal_hook(cache->db, on_wal_commit, cache);
     /* Debian's SQLite defaults to synchronous=FULL and secure_delete=ON; a
      * cache that can be rebuilt wants neither. WAL lets readers run while
-     * the single writer commits. */
+     * the single writer commits. The page cache (CACHE_PAGE_CACHE) is per
+     * connection. */
     if (exec_sql(cache,
                  "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; "
                  "PRAGMA secure_delete = OFF; PRAGMA foreign_keys = ON; "
-                 "PRAGMA temp_store = MEMORY; PRAGMA cache_size = -32768;",
+                 "PRAGMA temp_store = MEMORY; PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
                  err, "configuring the connection") != 0)
         goto fail;
     if (migrate(cache, err) != 0)
@@ -654,7 +662,7 @@ int cache_open_read_only(const char *path, struct cache **out, struct err *err)
     sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
     /* query_only: even a statement that would write (a bug) is refused. */
     if (sqlite3_exec(cache->db, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
-                                "PRAGMA cache_size = -32768;",
+                                "PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
                      NULL, NULL, NULL) != SQLITE_OK) {
         err_set(err, ERR_INTERNAL, "cache-open", "cannot read the cache %s: %s", path,
                 sqlite3_errmsg(cache->db));
@@ -867,7 +875,7 @@ static int unpack_channels(const void *blob, int size, struct dson_node *node)
 }
 
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
-                       struct err *err)
+                       const struct dson_node_texts *texts, struct err *err)
 {
     unsigned char pack[PACK_BYTES];
     sqlite3_stmt *st = statement(cache, ST_NODE_INSERT, err);
@@ -884,7 +892,7 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     sqlite3_bind_text(st, 9, xform_order_name(node->order), -1, SQLITE_STATIC);
     if (node->inherits_scale >= 0)
         sqlite3_bind_int(st, 10, node->inherits_scale);
-    bind_text_or_null(st, 11, node->extra);
+    bind_text_or_null(st, 11, texts->extra);
     pack_channels(node, pack);
     sqlite3_bind_blob(st, 12, pack, (int)sizeof pack, SQLITE_STATIC);
     if (step_done(cache, st, err, "storing a node") != 0)
@@ -911,7 +919,8 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
             sqlite3_bind_double(st, 8, channel->max);
         sqlite3_bind_int(st, 9, channel->clamped);
         sqlite3_bind_int(st, 10, channel->locked);
-        sqlite3_bind_text(st, 11, channel->raw != NULL ? channel->raw : "{}", -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 11, texts->raw[slot] != NULL ? texts->raw[slot] : "{}", -1,
+                          SQLITE_STATIC);
         if (step_done(cache, st, err, "storing a channel") != 0)
             return -1;
     }
@@ -1481,9 +1490,15 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (record_change(cache, *status == CACHE_CREATED ? "ingest" : "replace", upload->path,
                           upload->sha256, generation, err) != 0)
             goto out;
-        for (size_t i = 0; i < upload->doc->node_count; i++)
-            if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
+        for (size_t i = 0; i < upload->doc->node_count; i++) {
+            struct dson_node_texts texts;
+            if (dson_node_texts(upload->doc, &upload->doc->nodes[i], &texts, err) != 0)
                 goto out;
+            int stored = insert_node(cache, *file_id, &upload->doc->nodes[i], &texts, err);
+            dson_node_texts_free(&texts);
+            if (stored != 0)
+                goto out;
+        }
         if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
             store_instances(cache, *file_id, upload->doc, err) != 0 ||
             store_modifiers(cache, *file_id, upload->doc, err) != 0 ||

@@ -3,11 +3,13 @@
  */
 #include "dson.h"
 
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "anim.h"
+#include "spill.h"
 #include "stop.h"
 #include "uri.h"
 
@@ -199,7 +201,125 @@ void dson_file_free(struct dson_file *file)
     free(file->file_version);
     free(file->asset_id);
     free(file->asset_type);
+    spill_free(file->spill);
     memset(file, 0, sizeof *file);
+}
+
+/* ---- Node texts that wait in the spill ---------------------------------- */
+
+/* A spilled node's record: for each channel slot, then for extra, a
+ * uint32_t size (0 for NULL, else the length with its NUL) and the bytes. */
+enum { TEXT_COUNT = DSON_SLOT_COUNT + 1 };
+
+static const char *text_of(const struct dson_node *node, int i)
+{
+    return i < DSON_SLOT_COUNT ? node->channels[i].raw : node->extra;
+}
+
+static size_t texts_size(const struct dson_node *node)
+{
+    size_t size = 0;
+    for (int i = 0; i < TEXT_COUNT; i++) {
+        const char *text = text_of(node, i);
+        size += sizeof(uint32_t) + (text != NULL ? strlen(text) + 1 : 0);
+    }
+    return size;
+}
+
+int dson_node_texts(const struct dson_file *file, const struct dson_node *node,
+                    struct dson_node_texts *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (node->spilled_len == 0) {
+        for (int i = 0; i < DSON_SLOT_COUNT; i++)
+            out->raw[i] = node->channels[i].raw;
+        out->extra = node->extra;
+        return 0;
+    }
+    out->buffer = malloc(node->spilled_len);
+    if (out->buffer == NULL)
+        return err_nomem(err);
+    if (spill_read(file->spill, node->spilled_at, out->buffer, node->spilled_len, err) != 0)
+        goto fail;
+    size_t at = 0;
+    for (int i = 0; i < TEXT_COUNT; i++) {
+        uint32_t size;
+        if (at + sizeof size > node->spilled_len)
+            goto corrupt;
+        memcpy(&size, out->buffer + at, sizeof size);
+        at += sizeof size;
+        if (size > node->spilled_len - at || (size > 0 && out->buffer[at + size - 1] != '\0'))
+            goto corrupt;
+        const char *text = size > 0 ? out->buffer + at : NULL;
+        if (i < DSON_SLOT_COUNT)
+            out->raw[i] = text;
+        else
+            out->extra = text;
+        at += size;
+    }
+    return 0;
+corrupt:
+    err_set(err, ERR_INTERNAL, "spill-failed", "a record of the ingest's temporary file is damaged");
+fail:
+    dson_node_texts_free(out);
+    return -1;
+}
+
+void dson_node_texts_free(struct dson_node_texts *texts)
+{
+    free(texts->buffer);
+    memset(texts, 0, sizeof *texts);
+}
+
+/*
+ * Moves the node's texts to the file's spill. Returns 0 whether or not it
+ * could (a spill that fails leaves them in memory, as before there was
+ * one), -1 only when out of memory.
+ */
+static int spill_node(struct dson_file *file, struct dson_node *node, char **record,
+                      size_t *record_cap, struct err *err)
+{
+    if (file->spill == NULL && (file->spill = spill_new()) == NULL)
+        return err_nomem(err);
+    size_t size = texts_size(node);
+    if (size > *record_cap) {
+        char *bigger = realloc(*record, size);
+        if (bigger == NULL)
+            return err_nomem(err);
+        *record = bigger;
+        *record_cap = size;
+    }
+    size_t at = 0;
+    for (int i = 0; i < TEXT_COUNT; i++) {
+        const char *text = text_of(node, i);
+        size_t len = text != NULL ? strlen(text) + 1 : 0;
+        uint32_t stored = (uint32_t)len;
+        memcpy(*record + at, &stored, sizeof stored);
+        at += sizeof stored;
+        if (len > 0)
+            memcpy(*record + at, text, len);
+        at += len;
+    }
+    struct err spill_err;
+    err_init(&spill_err);
+    long long where = 0;
+    int rc = spill_append(file->spill, *record, size, &where, &spill_err);
+    bool nomem = rc != 0 && spill_err.kind == ERR_INTERNAL &&
+                 strcmp(spill_err.code, "out-of-memory") == 0;
+    err_free(&spill_err);
+    if (nomem)
+        return err_nomem(err);
+    if (rc != 0)
+        return 0;
+    for (int i = 0; i < DSON_SLOT_COUNT; i++) {
+        free(node->channels[i].raw);
+        node->channels[i].raw = NULL;
+    }
+    free(node->extra);
+    node->extra = NULL;
+    node->spilled_at = where;
+    node->spilled_len = size;
+    return 0;
 }
 
 long dson_find_node(const struct dson_file *file, const char *id)
@@ -1739,6 +1859,9 @@ struct dson_stream {
     json_t *node_stubs, *modifier_stubs; /* per entry: null, or {"formulas": ...} */
     struct err node_err, modifier_err;   /* the first entry refused, as read_* would */
     bool node_failed, modifier_failed;
+    size_t held_bytes;        /* nodes' texts kept in memory (limits->hold_bytes) */
+    char *record;             /* a node's texts on their way to the spill */
+    size_t record_cap;
 };
 
 struct dson_stream *dson_stream_new(const struct limits *limits)
@@ -1769,6 +1892,7 @@ void dson_stream_free(struct dson_stream *s)
     dson_file_free(&s->file);
     err_free(&s->node_err);
     err_free(&s->modifier_err);
+    free(s->record);
     free(s);
 }
 
@@ -1845,8 +1969,18 @@ int dson_stream_node(struct dson_stream *s, json_t *entry, struct err *err)
         keep_error(&s->node_err, err);
         goto out;
     }
-    if (add_stub(s->node_stubs, entry) != 0)
+    if (add_stub(s->node_stubs, entry) != 0) {
         rc = err_nomem(err);
+        goto out;
+    }
+    /* Within the budget the texts stay; past it they wait in the spill, so
+     * that a library of any size holds the budget and the nodes' fixed
+     * parts, not its whole text. */
+    size_t size = texts_size(node);
+    if (s->held_bytes + size <= s->limits->hold_bytes)
+        s->held_bytes += size;
+    else
+        rc = spill_node(&s->file, node, &s->record, &s->record_cap, err);
 out:
     json_decref(entry);
     return rc;

@@ -96,6 +96,10 @@ struct dson_node {
     long ordinal;            /* index in node_library */
     struct dson_ref parent_ref; /* filled by dson_resolve_refs; all NULL for roots */
     struct dson_ref source_ref; /* filled by dson_resolve_refs when source names a node */
+    /* > 0 when the channels' raw and extra were moved to the file's spill
+     * (read them with dson_node_texts): record offset and length */
+    long long spilled_at;
+    size_t spilled_len;
 };
 
 /* One entry of scene.animations: a channel URI and its keys. */
@@ -181,6 +185,8 @@ struct dson_formula {
     struct formula formula;  /* parsed (after parsing) */
 };
 
+struct spill;
+
 struct dson_file {
     struct dson_modifier_def *modifier_defs;
     size_t modifier_def_count;
@@ -197,7 +203,27 @@ struct dson_file {
     char *asset_type;   /* asset_info.type, or NULL */
     struct dson_node *nodes;
     size_t node_count;
+    struct spill *spill; /* nodes' texts past limits->hold_bytes, or NULL */
 };
+
+/* A node's texts, wherever they are: its channels' raw JSON (NULL where
+ * absent) and its extra members. */
+struct dson_node_texts {
+    const char *raw[DSON_SLOT_COUNT];
+    const char *extra;
+    char *buffer; /* owned: the record read back from the spill, or NULL */
+};
+
+/*
+ * The texts of `node` (of `file`; both borrowed): pointers into the node
+ * when it holds them, else into out->buffer, read back from the spill.
+ * Release with dson_node_texts_free. Returns 0, or -1 with ERR_INTERNAL
+ * ("out-of-memory", "spill-failed").
+ */
+int dson_node_texts(const struct dson_file *file, const struct dson_node *node,
+                    struct dson_node_texts *out, struct err *err);
+/* Accepts a zeroed or already freed one. */
+void dson_node_texts_free(struct dson_node_texts *texts);
 
 /*
  * Reads `root` (borrowed) into `out` (zeroed first; release with

@@ -93,6 +93,10 @@
  * extracted (their sizes in the archive's index, which extraction holds
  * them to). Past it: 413 bundle-too-large before anything is stored. */
 #define LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES ((size_t)4 << 30)
+/* Not a refusal: what an ingest holds in memory of its nodes' texts (the
+ * channels as written, the other members) between parse and store; past
+ * it they wait in a temporary file (spill.h). */
+#define LIMIT_DEFAULT_HOLD_BYTES ((size_t)8 << 20)
 
 struct limits {
     size_t body_bytes;
@@ -111,6 +115,7 @@ struct limits {
     size_t bundle_entries;
     size_t bundle_entry_bytes;
     size_t bundle_inflated_bytes;
+    size_t hold_bytes;
 };
 
 #define LIMITS_DEFAULT                                                                  \
@@ -131,6 +136,7 @@ struct limits {
         .bundle_entries = LIMIT_DEFAULT_BUNDLE_ENTRIES,                                 \
         .bundle_entry_bytes = LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES,                         \
         .bundle_inflated_bytes = LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES,                   \
+        .hold_bytes = LIMIT_DEFAULT_HOLD_BYTES,                                         \
     })
 
 #endif

@@ -5,7 +5,8 @@
  *
  * Every real file the tests have, every fixture and the demo files are
  * ingested both ways, the stream also fed in pieces of 1, 7 and 4,093
- * bytes, and everything the cache keeps is compared table by table. Then
+ * bytes (the last with every node's texts spilled to a temporary file),
+ * and everything the cache keeps is compared table by table. Then
  * what the stream skips is shown to be checked all the same: malformed
  * JSON, stray commas, duplicate keys, bad UTF-8 and the limits inside
  * geometry, and a gzip body cut off in the middle of it.
@@ -205,6 +206,9 @@ TEST(every_file_is_kept_the_same_by_the_stream_and_the_old_path)
     struct fixture f[WAYS];
     for (int w = 0; w < WAYS; w++)
         fixture_open(&f[w]);
+    /* The last way holds no node text in memory: every node's texts go
+     * through the spill and back (spill.h). */
+    f[WAYS - 1].limits.hold_bytes = 0;
     size_t stored = 0, refused = 0;
     for (size_t i = 0; i < count; i++) {
         size_t len = 0;
@@ -689,6 +693,98 @@ static void count_notice(void *context, const char *key, const char *const *touc
 {
     (void)context, (void)key, (void)touched, (void)count;
     notices++;
+}
+
+/* A figure of `bones` bones, each with three rotation channels. */
+static char *bones_figure(int bones)
+{
+    size_t cap = 256 + (size_t)bones * 400, used = 0;
+    char *text = malloc(cap);
+    if (text == NULL)
+        return NULL;
+    used += (size_t)snprintf(text + used, cap - used,
+                             "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": "
+                             "\"/data/Spill/Figure.dsf\"}, \"node_library\": [{\"id\": "
+                             "\"Figure\", \"type\": \"figure\"}");
+    for (int b = 0; b < bones; b++)
+        used += (size_t)snprintf(
+            text + used, cap - used,
+            ", {\"id\": \"bone%d\", \"type\": \"bone\", \"parent\": \"#%s\", "
+            "\"label\": \"Bone %d\", \"presentation\": {\"type\": \"b%d\"}, "
+            "\"rotation\": [{\"id\": \"x\", \"value\": %d.25}, {\"id\": \"y\"}, "
+            "{\"id\": \"z\", \"value\": -1e-3, \"label\": \"Z \\u00e9\"}]}",
+            b, b == 0 ? "Figure" : "bone0", b, b, b);
+    snprintf(text + used, cap - used, "]}");
+    return text;
+}
+
+/* Ingests `text`; *spilled = how many of its nodes had their texts spilled. */
+static void ingest_with(struct fixture *f, const char *text, size_t *spilled)
+{
+    struct outcome o;
+    *spilled = 0;
+    run_stream(&f->limits, NULL, (const unsigned char *)text, strlen(text), 0, &o);
+    CHECK_MSG(o.rc == 0, "prepare: %s", o.err.detail);
+    if (o.rc == 0) {
+        const struct dson_file *doc = ingest_prepared_doc(o.prepared);
+        for (size_t i = 0; i < doc->node_count; i++)
+            *spilled += doc->nodes[i].spilled_len > 0;
+        json_t *answer = NULL;
+        enum cache_store_status status;
+        struct err err;
+        err_init(&err);
+        CHECK_MSG(ingest_commit(f->cache, o.prepared, NULL, &answer, &status, &err) == 0,
+                  "commit: %s", err.detail);
+        json_decref(answer);
+        err_free(&err);
+    }
+    outcome_free(&o);
+}
+
+/* Past hold_bytes the nodes' texts wait in a temporary file; where none can
+ * be made they stay in memory: the cache is the same either way. */
+TEST(node_texts_past_the_hold_budget_are_spilled_and_stored_the_same)
+{
+    char *text = bones_figure(2000);
+    CHECK(text != NULL && strlen(text) > 300000);
+    struct fixture held, spilled, unspillable;
+    fixture_open(&held);
+    fixture_open(&spilled);
+    fixture_open(&unspillable);
+    spilled.limits.hold_bytes = 4096;
+    unspillable.limits.hold_bytes = 0;
+    size_t count[3];
+    ingest_with(&held, text, &count[0]);
+    ingest_with(&spilled, text, &count[1]);
+    const char *tmpdir = getenv("TMPDIR");
+    char *saved = tmpdir != NULL ? strdup(tmpdir) : NULL;
+    setenv("TMPDIR", "/nonexistent/dsond-spill-test", 1);
+    ingest_with(&unspillable, text, &count[2]);
+    CHECK_INT(count[0], 0);
+    CHECK(count[1] > 1900 && count[1] < 2001);
+    CHECK_INT(count[2], 0);
+    if (saved != NULL)
+        setenv("TMPDIR", saved, 1);
+    else
+        unsetenv("TMPDIR");
+    free(saved);
+    char db[128];
+    snprintf(db, sizeof db, "%s/db.sqlite", held.dir);
+    char *reference = dump_cache(db);
+    snprintf(db, sizeof db, "%s/db.sqlite", spilled.dir);
+    char *dump = dump_cache(db);
+    snprintf(db, sizeof db, "%s/db.sqlite", unspillable.dir);
+    char *dump2 = dump_cache(db);
+    CHECK(reference != NULL && strstr(reference, "Z \xc3\xa9") != NULL);
+    CHECK(reference != NULL && dump != NULL && strcmp(reference, dump) == 0);
+    CHECK(reference != NULL && dump2 != NULL && strcmp(reference, dump2) == 0);
+    free(reference);
+    free(dump);
+    free(dump2);
+    fixture_close(&held);
+    fixture_close(&spilled);
+    fixture_close(&unspillable);
+    free(text);
 }
 
 TEST(a_batch_keeps_each_file_all_or_nothing)
