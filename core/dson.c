@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "anim.h"
+#include "json_text.h"
 #include "spill.h"
 #include "stop.h"
 #include "uri.h"
@@ -392,6 +393,14 @@ static int optional_bool(json_t *object, const char *key, const char *pointer_pr
     return 0;
 }
 
+/* The text the cache keeps of a value as written (NULL when out of memory):
+ * json_text's, or json_dumps's for what json_text does not write. */
+static char *kept_text(const json_t *value)
+{
+    char *text = json_text_compact(value);
+    return text != NULL ? text : json_dumps(value, JSON_COMPACT);
+}
+
 static int read_channel(json_t *object, const char *pointer, struct dson_channel *channel,
                         struct err *err)
 {
@@ -403,7 +412,7 @@ static int read_channel(json_t *object, const char *pointer, struct dson_channel
         optional_bool(object, "clamped", pointer, &channel->clamped, err) ||
         optional_bool(object, "locked", pointer, &channel->locked, err))
         return -1;
-    channel->raw = json_dumps(object, JSON_COMPACT);
+    channel->raw = kept_text(object);
     if (channel->raw == NULL)
         return err_nomem(err);
     channel->present = true;
@@ -575,7 +584,7 @@ static int read_node(json_t *object, size_t index, struct dson_node *node, struc
             json_object_set(rest, key, member);
     }
     if (json_object_size(rest) > 0) {
-        node->extra = json_dumps(rest, JSON_COMPACT);
+        node->extra = kept_text(rest);
         if (node->extra == NULL) {
             json_decref(rest);
             return err_nomem(err);
