@@ -35,7 +35,6 @@ enum statement_id {
     ST_FILE_LIST,
     ST_NODES_DELETE,
     ST_NODE_INSERT,
-    ST_CHANNEL_INSERT,
     ST_REF_INSERT,
     ST_NODE_GET,
     ST_NODE_BY_NAME,
@@ -200,16 +199,14 @@ static const char *const statement_sql[ST_COUNT] = {
                      "ORDER BY path_key LIMIT ?2",
     [ST_NODES_DELETE] = "DELETE FROM nodes WHERE file_id = ?1",
     [ST_NODE_INSERT] = "INSERT INTO nodes (file_id, node_id, ordinal, name, type, label, source, "
-                       "parent, rotation_order, inherits_scale, extra, channel_pack) "
-                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-    [ST_CHANNEL_INSERT] = "INSERT INTO channels (file_id, node_id, property, axis, value, "
-                          "current_value, min, max, clamped, locked, raw) "
-                          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                       "parent, rotation_order, inherits_scale, extra, channel_pack, "
+                       "channel_texts) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
     [ST_REF_INSERT] = "INSERT INTO refs (file_id, node_id, field, target, target_path, "
                       "target_key, target_id, target_scheme) "
                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     [ST_NODE_GET] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
-                    "inherits_scale, extra, channel_pack FROM nodes "
+                    "inherits_scale, extra, channel_pack, channel_texts FROM nodes "
                     "WHERE file_id = ?1 AND node_id = ?2",
     [ST_NODE_BY_NAME] = "SELECT node_id FROM nodes WHERE file_id = ?1 AND name = ?2 "
                         "ORDER BY ordinal LIMIT 1",
@@ -874,12 +871,49 @@ static int unpack_channels(const void *blob, int size, struct dson_node *node)
     return 0;
 }
 
+/*
+ * The node's channels as written, for its channel_texts column (schema
+ * 9): "SLOT:JSON\n" per channel it has, in slot order; NULL when it has
+ * none. *out is new; -1 when out of memory.
+ */
+static int channel_texts(const struct dson_node *node, const struct dson_node_texts *texts,
+                         char **out, struct err *err)
+{
+    size_t size = 1;
+    *out = NULL;
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++)
+        if (node->channels[slot].present)
+            size += 4 + strlen(texts->raw[slot] != NULL ? texts->raw[slot] : "{}");
+    if (size == 1)
+        return 0;
+    char *text = malloc(size), *at = text;
+    if (text == NULL)
+        return err_nomem(err);
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        if (!node->channels[slot].present)
+            continue;
+        const char *raw = texts->raw[slot] != NULL ? texts->raw[slot] : "{}";
+        size_t len = strlen(raw);
+        if (slot >= 10)
+            *at++ = (char)('0' + slot / 10);
+        *at++ = (char)('0' + slot % 10);
+        *at++ = ':';
+        memcpy(at, raw, len);
+        at += len;
+        *at++ = '\n';
+    }
+    *at = '\0';
+    *out = text;
+    return 0;
+}
+
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
                        const struct dson_node_texts *texts, struct err *err)
 {
     unsigned char pack[PACK_BYTES];
+    char *channels = NULL;
     sqlite3_stmt *st = statement(cache, ST_NODE_INSERT, err);
-    if (st == NULL)
+    if (st == NULL || channel_texts(node, texts, &channels, err) != 0)
         return -1;
     sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
@@ -895,35 +929,11 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     bind_text_or_null(st, 11, texts->extra);
     pack_channels(node, pack);
     sqlite3_bind_blob(st, 12, pack, (int)sizeof pack, SQLITE_STATIC);
-    if (step_done(cache, st, err, "storing a node") != 0)
+    bind_text_or_null(st, 13, channels);
+    int stored = step_done(cache, st, err, "storing a node");
+    free(channels);
+    if (stored != 0)
         return -1;
-
-    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
-        const struct dson_channel *channel = &node->channels[slot];
-        if (!channel->present)
-            continue;
-        st = statement(cache, ST_CHANNEL_INSERT, err);
-        if (st == NULL)
-            return -1;
-        sqlite3_bind_int64(st, 1, file_id);
-        sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 3, dson_property_name(dson_slot_property(slot)), -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 4, dson_slot_axis_name(slot), -1, SQLITE_STATIC);
-        if (channel->has_value)
-            sqlite3_bind_double(st, 5, channel->value);
-        if (channel->has_current_value)
-            sqlite3_bind_double(st, 6, channel->current_value);
-        if (channel->has_min)
-            sqlite3_bind_double(st, 7, channel->min);
-        if (channel->has_max)
-            sqlite3_bind_double(st, 8, channel->max);
-        sqlite3_bind_int(st, 9, channel->clamped);
-        sqlite3_bind_int(st, 10, channel->locked);
-        sqlite3_bind_text(st, 11, texts->raw[slot] != NULL ? texts->raw[slot] : "{}", -1,
-                          SQLITE_STATIC);
-        if (step_done(cache, st, err, "storing a channel") != 0)
-            return -1;
-    }
 
     const struct dson_ref *refs[2] = {&node->parent_ref, &node->source_ref};
     const char *fields[2] = {"parent", "source"};
@@ -946,6 +956,46 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
             return -1;
     }
     return 0;
+}
+
+struct node_order {
+    const char *id;
+    const struct dson_node *node;
+};
+
+static int compare_node_order(const void *a, const void *b)
+{
+    return strcmp(((const struct node_order *)a)->id, ((const struct node_order *)b)->id);
+}
+
+/*
+ * A file's nodes, stored in the order of their ids: the nodes, channels and
+ * refs tables are keyed by (file_id, node_id, ...), so rows that arrive in
+ * key order go to the same leaf pages one after the other, where rows in
+ * file order ("bone1", "bone2", ... "bone10") land all over a B-tree that
+ * is larger than the page cache.
+ */
+static int insert_nodes(struct cache *cache, long long file_id, const struct dson_file *doc,
+                        struct err *err)
+{
+    if (doc->node_count == 0)
+        return 0;
+    struct node_order *order = malloc(doc->node_count * sizeof *order);
+    if (order == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < doc->node_count; i++)
+        order[i] = (struct node_order){doc->nodes[i].id, &doc->nodes[i]};
+    qsort(order, doc->node_count, sizeof *order, compare_node_order);
+    int rc = 0;
+    for (size_t i = 0; i < doc->node_count && rc == 0; i++) {
+        struct dson_node_texts texts;
+        rc = dson_node_texts(doc, order[i].node, &texts, err);
+        if (rc == 0)
+            rc = insert_node(cache, file_id, order[i].node, &texts, err);
+        dson_node_texts_free(&texts);
+    }
+    free(order);
+    return rc;
 }
 
 /* Grows *array (of `size`-byte items) to hold one more; 0 or -1. */
@@ -1490,15 +1540,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (record_change(cache, *status == CACHE_CREATED ? "ingest" : "replace", upload->path,
                           upload->sha256, generation, err) != 0)
             goto out;
-        for (size_t i = 0; i < upload->doc->node_count; i++) {
-            struct dson_node_texts texts;
-            if (dson_node_texts(upload->doc, &upload->doc->nodes[i], &texts, err) != 0)
-                goto out;
-            int stored = insert_node(cache, *file_id, &upload->doc->nodes[i], &texts, err);
-            dson_node_texts_free(&texts);
-            if (stored != 0)
-                goto out;
-        }
+        if (insert_nodes(cache, *file_id, upload->doc, err) != 0)
+            goto out;
         if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
             store_instances(cache, *file_id, upload->doc, err) != 0 ||
             store_modifiers(cache, *file_id, upload->doc, err) != 0 ||
@@ -1731,6 +1774,30 @@ static int load_channels(struct cache *cache, long long file_id, struct dson_nod
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading channels");
 }
 
+/* Fills each channel's raw from a channel_texts column (see channel_texts);
+ * the values came from the pack. -1 when out of memory. */
+static int read_channel_texts(const char *text, struct dson_node *node, struct err *err)
+{
+    while (text != NULL && *text != '\0') {
+        const char *end = strchr(text, '\n');
+        if (end == NULL)
+            end = text + strlen(text);
+        int slot = 0;
+        const char *at = text;
+        while (at < end && *at >= '0' && *at <= '9')
+            slot = slot * 10 + (*at++ - '0');
+        if (at < end && *at == ':' && slot < DSON_SLOT_COUNT) {
+            struct dson_channel *channel = &node->channels[slot];
+            free(channel->raw);
+            channel->raw = strndup(at + 1, (size_t)(end - at - 1));
+            if (channel->raw == NULL)
+                return err_nomem(err);
+        }
+        text = *end != '\0' ? end + 1 : end;
+    }
+    return 0;
+}
+
 static int load_refs(struct cache *cache, long long file_id, struct dson_node *node,
                      struct err *err)
 {
@@ -1795,11 +1862,21 @@ static int load_node(struct cache *cache, long long file_id, const char *node_id
         return sqlite_error(cache, rc, err, "reading a node");
     }
     rc = read_node_row(st, out, err);
-    bool packed = rc == 0 && !verbatim &&
+    bool packed = rc == 0 &&
                   unpack_channels(sqlite3_column_blob(st, 10), sqlite3_column_bytes(st, 10), out) == 0;
+    /* The texts as written: in the row since schema 9, else in the
+     * channels table (which also has the values of rows from before 4). */
+    if (rc == 0 && packed && verbatim) {
+        if (sqlite3_column_type(st, 11) == SQLITE_NULL)
+            packed = false;
+        else
+            rc = read_channel_texts((const char *)sqlite3_column_text(st, 11), out, err);
+    }
     sqlite3_reset(st);
-    if (rc != 0)
+    if (rc != 0) {
+        dson_node_free(out);
         return -1;
+    }
     if ((!packed && load_channels(cache, file_id, out, err) != 0) ||
         load_refs(cache, file_id, out, err) != 0) {
         dson_node_free(out);

@@ -541,8 +541,9 @@ TEST(past_max_change_log_an_old_since_is_410_changes_pruned)
     api_server_cleanup(&s);
 }
 
-/* A cache written by a dsond before the feed (schema 6): its files are the
- * feed's first changes, so a follower starting from 0 misses none. */
+/* A cache written by a dsond before the feed (schema 6; what versions 7 to
+ * 9 added is taken away again): its files are the feed's first changes, so
+ * a follower starting from 0 misses none. */
 TEST(a_cache_from_before_the_feed_starts_it_with_its_files)
 {
     struct api_server s;
@@ -561,6 +562,7 @@ TEST(a_cache_from_before_the_feed_starts_it_with_its_files)
     CHECK(sqlite3_exec(db,
                        "DROP TABLE changes; DROP TABLE cache_meta; "
                        "DELETE FROM sqlite_sequence WHERE name = 'changes'; "
+                       "ALTER TABLE nodes DROP COLUMN channel_texts; "
                        "PRAGMA user_version = 6;",
                        NULL, NULL, NULL) == SQLITE_OK);
     sqlite3_close(db);

@@ -165,7 +165,12 @@ static int check_cache(const char *db_path, const struct expected *e, int round)
         long long node_count = sqlite3_column_int64(stmt, 3);
         long long nodes = count_rows(db, "SELECT count(*) FROM nodes WHERE file_id = ?", file_id);
         long long channels =
-            count_rows(db, "SELECT count(*) FROM channels WHERE file_id = ?", file_id);
+            count_rows(db, "SELECT count(*) FROM channels WHERE file_id = ?", file_id) +
+            count_rows(db,
+                       "SELECT coalesce(sum(length(channel_texts) - "
+                       "length(replace(channel_texts, char(10), ''))), 0) FROM nodes "
+                       "WHERE file_id = ?",
+                       file_id);
         const json_t *match = NULL;
         size_t i;
         json_t *v;

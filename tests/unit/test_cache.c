@@ -406,6 +406,66 @@ out:
     fixture_close(&f);
 }
 
+/* Nodes stored before schema 9 keep their channels as written in the
+ * channels table, one row each (and before schema 4 their values too):
+ * a node read back answers the same from there as from its own row. */
+TEST(channels_stored_by_an_older_dsond_are_read_from_the_channels_table)
+{
+    static const char doc[] =
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Old.dsf\"},"
+        "\"node_library\":[{\"id\":\"Old\",\"type\":\"figure\"},"
+        "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Old\",\"rotation\":["
+        "{\"id\":\"x\",\"value\":5.5,\"label\":\"Bend\"},{\"id\":\"z\",\"min\":-9}],"
+        "\"general_scale\":{\"id\":\"general_scale\",\"value\":1.25}}]}";
+    struct fixture f;
+    struct err err;
+    json_t *now = NULL, *old = NULL, *older = NULL;
+    err_init(&err);
+    fixture_open(&f);
+    if (ingest_as(&f, f.cache, "/data/T/Old.dsf", doc, NULL) != 0)
+        goto out;
+    CHECK_INT(catalog_node(f.cache, "/data/T/Old.dsf#hip", &now, &err), 0);
+    char count[32] = "";
+    run_sql(&f, "SELECT count(*) FROM channels", count, sizeof count);
+    CHECK_STR(count, "0");
+    /* What schema 8 wrote: the texts as rows, none in the node row. */
+    run_sql(&f,
+            "INSERT INTO channels (file_id, node_id, property, axis, value, current_value, min, "
+            "max, clamped, locked, raw) SELECT file_id, 'hip', 'rotation', 'x', 5.5, NULL, NULL, "
+            "NULL, 0, 0, '{\"id\":\"x\",\"value\":5.5,\"label\":\"Bend\"}' FROM files",
+            NULL, 0);
+    run_sql(&f,
+            "INSERT INTO channels (file_id, node_id, property, axis, value, current_value, min, "
+            "max, clamped, locked, raw) SELECT file_id, 'hip', 'rotation', 'z', NULL, NULL, -9, "
+            "NULL, 0, 0, '{\"id\":\"z\",\"min\":-9}' FROM files",
+            NULL, 0);
+    run_sql(&f,
+            "INSERT INTO channels (file_id, node_id, property, axis, value, current_value, min, "
+            "max, clamped, locked, raw) SELECT file_id, 'hip', 'general_scale', 'general', 1.25, "
+            "NULL, NULL, NULL, 0, 0, '{\"id\":\"general_scale\",\"value\":1.25}' FROM files",
+            NULL, 0);
+    run_sql(&f, "UPDATE nodes SET channel_texts = NULL", NULL, 0);
+    CHECK_INT(catalog_node(f.cache, "/data/T/Old.dsf#hip", &old, &err), 0);
+    /* And what schema 3 wrote: no pack either. */
+    run_sql(&f, "UPDATE nodes SET channel_pack = NULL", NULL, 0);
+    CHECK_INT(catalog_node(f.cache, "/data/T/Old.dsf#hip", &older, &err), 0);
+    json_t *channels = json_object_get(now, "channels");
+    CHECK(json_is_object(channels) && json_object_size(channels) > 0);
+    CHECK(json_real_value(json_object_get(
+              json_object_get(json_object_get(channels, "rotation"), "x"), "value")) == 5.5);
+    CHECK_STR(json_string_value(json_object_get(
+                  json_object_get(json_object_get(channels, "rotation"), "x"), "label")),
+              "Bend");
+    CHECK(now != NULL && old != NULL && json_equal(now, old));
+    CHECK(now != NULL && older != NULL && json_equal(now, older));
+out:
+    json_decref(now);
+    json_decref(old);
+    json_decref(older);
+    err_free(&err);
+    fixture_close(&f);
+}
+
 TEST(a_path_that_is_not_utf8_from_an_older_dsond_is_not_out_of_memory)
 {
     /* Before ingest checked, PUT /v1/files/d/%ff.dsf stored "/d/\xff.dsf"; a

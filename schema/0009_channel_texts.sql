@@ -1,0 +1,11 @@
+-- dsond cache, version 9: a node's channels as written, in its own row.
+-- Until now every channel was a row of its own in the channels table (19
+-- for a bone): a figure of 20,000 bones wrote 380,000 of them, two thirds
+-- of its ingest's store. Nodes written from this version on keep those
+-- texts in channel_texts, one line per channel the node has, in slot order
+-- (center_point x y z, end_point, orientation, rotation, translation,
+-- scale, general_scale): the slot's index, ':' and the channel object as
+-- compact JSON (which holds no newline). Their values are in channel_pack,
+-- as since version 4, and the channels table gets no rows for them; rows
+-- of older versions stay where they are and are read from there.
+ALTER TABLE nodes ADD COLUMN channel_texts TEXT;
