@@ -3,11 +3,13 @@
  * server. Writes answer Location (201) and the stored file's tag (ETag: its
  * sha256); If-Match and If-None-Match make PUT and DELETE conditional (412
  * precondition-failed, nothing changed), decided against what the writer
- * sees, so that of concurrent conditional writes exactly one wins.
+ * sees, so that of concurrent conditional writes exactly one wins, also
+ * against a write by another process on the same cache file.
  */
 #define _GNU_SOURCE
 #include <jansson.h>
 #include <pthread.h>
+#include <sqlite3.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -416,6 +418,89 @@ TEST(of_racing_conditional_writes_exactly_one_wins)
         free(racers[i].body);
     }
     CHECK_MSG(found, "the stored version is not the one answered 200");
+    api_server_cleanup(&s);
+}
+
+/* A conditional write racing a write from outside the server. */
+struct outside_race {
+    const struct api_server *server;
+    const char *method;
+    const char *body; /* PUT's, or NULL for DELETE */
+    char condition[100];
+    struct api_response r;
+};
+
+static void *outside_race_main(void *argument)
+{
+    struct outside_race *race = argument;
+    const char *headers[] = {race->condition, NULL};
+    api_request(race->server, race->method, HAT_URL, race->body,
+                race->body != NULL ? strlen(race->body) : 0, headers, &race->r);
+    return NULL;
+}
+
+/*
+ * Another process on the same cache file (a `dsond ingest`, here a plain
+ * SQLite connection) holds the write lock with a new version of the file
+ * not yet committed, while a conditional write naming the old version
+ * arrives: the server's check then still sees the old version, and its
+ * write waits for the lock. The other process commits; the server's write
+ * must now be refused, since the version it was conditional on is gone. A
+ * check made before the write's own transaction let it through (and
+ * replaced, or deleted, the other process's version).
+ */
+TEST(a_write_by_another_process_between_check_and_write_is_seen)
+{
+    struct api_server s;
+    if (!start(&s, NULL))
+        return;
+    char *v1 = hat("one"), *v2 = hat("two"), tag1[70], sha[65];
+    quoted_sha(v1, tag1);
+    static const char outside_sha[] =
+        "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
+    static const char *const methods[] = {"PUT", "DELETE"};
+    for (int m = 0; m < 2; m++) {
+        struct api_response r;
+        put(&s, HAT_URL, v1, NULL, &r);
+        CHECK_MSG(r.status == 201 || r.status == 200, "PUT v1: %s", api_describe(&r));
+        api_response_free(&r);
+        sqlite3 *db = NULL;
+        CHECK(sqlite3_open_v2(s.db, &db, SQLITE_OPEN_READWRITE, NULL) == SQLITE_OK);
+        sqlite3_busy_timeout(db, 5000);
+        char sql[300];
+        snprintf(sql, sizeof sql,
+                 "BEGIN IMMEDIATE; UPDATE files SET sha256 = '%s' WHERE path = "
+                 "'/data/dsond/Demo/Hat.dsf'",
+                 outside_sha);
+        CHECK_MSG(sqlite3_exec(db, sql, NULL, NULL, NULL) == SQLITE_OK && sqlite3_changes(db) == 1,
+                  "the outside write: %s", sqlite3_errmsg(db));
+        struct outside_race race = {.server = &s, .method = methods[m],
+                                    .body = m == 0 ? v2 : NULL};
+        snprintf(race.condition, sizeof race.condition, "If-Match: %s", tag1);
+        pthread_t thread;
+        pthread_create(&thread, NULL, outside_race_main, &race);
+        /* Time for the server to check and queue behind the lock (it waits up
+         * to 5 s for it); a server that is slower only makes the old bug
+         * harder to see, never this test fail. */
+        api_sleep_ms(800);
+        CHECK(sqlite3_exec(db, "COMMIT", NULL, NULL, NULL) == SQLITE_OK);
+        sqlite3_close(db);
+        pthread_join(thread, NULL);
+        CHECK_MSG(race.r.status == 412, "%s If-Match of the version another process replaced: %s",
+                  methods[m], api_describe(&race.r));
+        CHECK_CODE(race.r, "precondition-failed");
+        CHECK_STR(api_json_str(race.r.json, "sha256"), outside_sha);
+        api_response_free(&race.r);
+        stored_sha(&s, HAT_URL, sha);
+        CHECK_MSG(strcmp(sha, outside_sha) == 0, "%s overwrote the other process's version (%s)",
+                  methods[m], sha);
+        /* Put v1 back for the next round (the stored hash is not v1's bytes). */
+        delete_with(&s, HAT_URL, NULL, &r);
+        CHECK_STATUS(r, 200);
+        api_response_free(&r);
+    }
+    free(v1);
+    free(v2);
     api_server_cleanup(&s);
 }
 
