@@ -346,6 +346,8 @@ struct cache {
     long long loads; /* files the loader brought in on this connection */
     cache_write_listener_fn listener;
     void *listener_context;
+    cache_write_check_fn write_check; /* see cache_set_write_check */
+    void *write_check_context;
     bool reading; /* inside cache_read_begin */
     bool read_only; /* opened by cache_open_read_only */
     size_t change_log_max; /* change-feed rows kept (cache_set_change_log) */
@@ -1381,6 +1383,20 @@ static void drop_notices(struct cache *cache, bool tell)
     cache->notice_count = 0;
 }
 
+void cache_set_write_check(struct cache *cache, cache_write_check_fn check, void *context)
+{
+    cache->write_check = check;
+    cache->write_check_context = context;
+}
+
+/* The connection's write check, inside the write's transaction. */
+static int run_write_check(struct cache *cache, struct err *err)
+{
+    if (cache->write_check == NULL)
+        return 0;
+    return cache->write_check(cache->write_check_context, cache, err) == 0 ? 0 : -1;
+}
+
 int cache_batch_begin(struct cache *cache, struct err *err)
 {
     if (cache->batch)
@@ -1433,6 +1449,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         goto out;
     in_transaction = true;
     cache->writing = true;
+    if (run_write_check(cache, err) != 0)
+        goto out;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1510,6 +1528,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     }
     in_transaction = false;
     cache->writing = false;
+    cache->write_check = NULL;
     if (!cache->batch && cache->listener != NULL && *status != CACHE_UNCHANGED)
         cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
@@ -1537,6 +1556,8 @@ static int delete_once(struct cache *cache, const char *key, struct cache_file *
         goto out;
     in_transaction = true;
     cache->writing = true;
+    if (run_write_check(cache, err) != 0)
+        goto out;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1552,6 +1573,7 @@ static int delete_once(struct cache *cache, const char *key, struct cache_file *
         goto out;
     in_transaction = false;
     cache->writing = false;
+    cache->write_check = NULL;
     if (cache->listener != NULL)
         cache->listener(cache->listener_context, key, NULL, 0);
     if (out != NULL) {

@@ -589,4 +589,20 @@ typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
 void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener,
                               void *context);
 
+/*
+ * A check that the next write of this connection (a store, a delete) makes
+ * inside its own transaction: once it holds the database's write lock and
+ * before it changes anything, so that what the check reads still holds at
+ * the commit, whoever else writes the file (another process included). A
+ * conditional write is so decided and made in one step. The check returns
+ * 0 to let the write go on, or -1 with `err` set, which fails the write
+ * (nothing changed) with that error. It stays set until a write of the
+ * connection commits, so that a write the cache retries (a delete on a
+ * full disk) is checked again and what that write brings along (files
+ * loaded on demand for it) is not; clear it with NULL once the write is
+ * done. `context` is borrowed.
+ */
+typedef int (*cache_write_check_fn)(void *context, struct cache *cache, struct err *err);
+void cache_set_write_check(struct cache *cache, cache_write_check_fn check, void *context);
+
 #endif

@@ -2,7 +2,8 @@
  * api_files: file resources. Writes go through the single writer
  * connection; reads (and the parse of an upload) use the calling thread's
  * own connection or none. A conditional write (If-Match, If-None-Match) is
- * decided on the writer while it is held, in one step with the write.
+ * decided inside the write's own transaction (cache_set_write_check), in
+ * one step with the write, whoever else writes the cache file.
  */
 #include "api_files.h"
 
@@ -59,9 +60,11 @@ static bool file_tag_listed(struct cache *cache, const char *path, const char *s
 }
 
 /*
- * The preconditions of a write to `path` (RFC 9110 13.1.1 and 13.1.2), on
- * the writer with it held, so that nothing is written between the check and
- * the write: If-Match holds when the file exists and is named ("*": exists),
+ * The preconditions of a write to `path` (RFC 9110 13.1.1 and 13.1.2): on
+ * the writer inside the write's transaction (precondition_holds), so that
+ * nothing, in this process or another, is written between the check and
+ * the write; or on a reader, to refuse a doomed upload before its body
+ * (api_files_put_precheck), the write deciding again. If-Match holds when the file exists and is named ("*": exists),
  * If-None-Match when it is not ("*": does not exist). Returns 0 when they
  * hold or none was sent; -1 with `err` set (ERR_CONFLICT
  * "precondition-failed", answered 412, with the stored sha256 or null as
@@ -111,6 +114,19 @@ out:
     free(if_match);
     free(if_none_match);
     return rc;
+}
+
+/* What a conditional write is conditional on: its request's headers, for
+ * the file at `path`. */
+struct precondition {
+    const struct api_request *request;
+    const char *path;
+};
+
+static int precondition_holds(void *context, struct cache *writer, struct err *err)
+{
+    const struct precondition *p = context;
+    return check_preconditions(p->request, writer, p->path, err);
 }
 
 /* Whether the request makes its write conditional. */
@@ -235,9 +251,12 @@ static void upload_close(void *state, const struct api_request *request, struct 
     if (rc != 0)
         goto out;
     struct cache *writer = api_writer_lock(request, &err);
-    bool held =
-        writer != NULL && (u->path == NULL || check_preconditions(request, writer, u->path, &err) == 0);
-    rc = held ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
+    struct precondition condition = {request, u->path};
+    if (writer != NULL && u->path != NULL && is_conditional(request))
+        cache_set_write_check(writer, precondition_holds, &condition);
+    rc = writer != NULL ? ingest_commit(writer, prepared, NULL, &answer, &status, &err) : -1;
+    if (writer != NULL)
+        cache_set_write_check(writer, NULL, NULL);
     api_writer_unlock(request);
 out:
     if (rc == 0) {
@@ -284,9 +303,12 @@ void api_files_delete(const struct api_request *request, struct api_reply *reply
     json_t *answer = NULL;
     err_init(&err);
     struct cache *writer = api_writer_lock(request, &err);
-    int rc = writer != NULL && check_preconditions(request, writer, request->subpath, &err) == 0
-                 ? ingest_delete(writer, request->subpath, &answer, &err)
-                 : -1;
+    struct precondition condition = {request, request->subpath};
+    if (writer != NULL && is_conditional(request))
+        cache_set_write_check(writer, precondition_holds, &condition);
+    int rc = writer != NULL ? ingest_delete(writer, request->subpath, &answer, &err) : -1;
+    if (writer != NULL)
+        cache_set_write_check(writer, NULL, NULL);
     api_writer_unlock(request);
     if (rc == 0)
         api_reply_json(reply, 200, answer);
