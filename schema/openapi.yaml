@@ -6739,6 +6739,9 @@
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
               },
+              "Location": {
+                "$ref": "#/components/headers/ScanLocation"
+              },
               "Vary": {
                 "$ref": "#/components/headers/Vary"
               },
@@ -10660,6 +10663,14 @@
         "required": true,
         "schema": {
           "type": "string"
+        }
+      },
+      "ScanLocation": {
+        "description": "the scan's status, which GET answers while it runs and after: always `/v1/scan`",
+        "required": true,
+        "schema": {
+          "type": "string",
+          "const": "/v1/scan"
         }
       },
       "Allow": {

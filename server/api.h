@@ -59,7 +59,8 @@ struct api_reply {
     char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256);
                          * for a write, the stored file's sha256 */
     bool is_problem;    /* body is application/problem+json */
-    char *location;     /* owned: the Location of a 201 (an absolute path), or NULL */
+    char *location;     /* owned: the Location of a 201 (the resource made) or a 202 (its
+                         * job's status), an absolute path; or NULL */
     /* Answer later: park the request (see api_reply_park). */
     bool park;
     double park_seconds;

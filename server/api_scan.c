@@ -3,6 +3,9 @@
  */
 #include "api_scan.h"
 
+#include <stdlib.h>
+#include <string.h>
+
 #include "http.h"
 
 void api_scan_start(const struct api_request *request, struct api_reply *reply)
@@ -10,9 +13,11 @@ void api_scan_start(const struct api_request *request, struct api_reply *reply)
     struct err err;
     json_t *status = NULL;
     err_init(&err);
-    if (http_scan_start(request->server, &status, &err) == 0)
+    if (http_scan_start(request->server, &status, &err) == 0) {
+        /* Accepted: the job's status is GET /v1/scan (RFC 9110 15.3.3). */
+        reply->location = strdup("/v1/scan");
         api_reply_json(reply, 202, status);
-    else
+    } else
         api_reply_error(reply, &err);
     err_free(&err);
 }

@@ -1009,7 +1009,7 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         MHD_add_response_header(response, reply->headers[i].name, reply->headers[i].value);
     if (etag[0] != '\0')
         MHD_add_response_header(response, MHD_HTTP_HEADER_ETAG, etag);
-    if (reply->location != NULL && status == 201)
+    if (reply->location != NULL && (status == 201 || status == 202))
         MHD_add_response_header(response, MHD_HTTP_HEADER_LOCATION, reply->location);
     if (extra.name != NULL)
         MHD_add_response_header(response, extra.name, extra.value);

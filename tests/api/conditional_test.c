@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <unistd.h>
 
 #include "../unit/harness.h"
 #include "api_client.h"
@@ -502,6 +503,61 @@ TEST(a_write_by_another_process_between_check_and_write_is_seen)
     free(v1);
     free(v2);
     api_server_cleanup(&s);
+}
+
+/*
+ * 202 Accepted: POST /v1/scan starts a job whose status is GET /v1/scan,
+ * and its Location says so (RFC 9110 15.3.3: a 202 points to a status
+ * monitor); the answer there is the scan's state.
+ */
+TEST(an_accepted_scan_points_at_its_status)
+{
+    char root[300], file[400];
+    const char *tmp = getenv("TMPDIR");
+    snprintf(root, sizeof root, "%s/dsond-accepted-XXXXXX", tmp != NULL && tmp[0] ? tmp : "/tmp");
+    CHECK(mkdtemp(root) != NULL);
+    snprintf(file, sizeof file, "%s/Hat.dsf", root);
+    char *v1 = hat("one");
+    FILE *f = fopen(file, "w");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        fputs(v1, f);
+        fclose(f);
+    }
+    const char *const args[] = {"--content-root", root, NULL};
+    struct api_server s;
+    if (start(&s, args)) {
+        struct api_response r;
+        char value[300];
+        api_post(&s, "/v1/scan", "", 0, &r);
+        CHECK_STATUS(r, 202);
+        header_of(&r, "Location", value, sizeof value);
+        CHECK_STR(value, "/v1/scan");
+        api_response_free(&r);
+        api_get(&s, value, &r);
+        CHECK_STATUS(r, 200);
+        CHECK_MSG(api_json_str(r.json, "state") != NULL, "%s", api_describe(&r));
+        api_response_free(&r);
+        /* A scan refused (one runs, or has no roots) points nowhere. */
+        api_post(&s, "/v1/scan", "", 0, &r);
+        if (r.status != 202)
+            CHECK(!api_response_header(&r, "Location", value, sizeof value));
+        api_response_free(&r);
+        api_server_cleanup(&s);
+    }
+    struct api_server bare;
+    if (start(&bare, NULL)) {
+        struct api_response r;
+        char value[300];
+        api_post(&bare, "/v1/scan", "", 0, &r);
+        CHECK_STATUS(r, 409);
+        CHECK(!api_response_header(&r, "Location", value, sizeof value));
+        api_response_free(&r);
+        api_server_cleanup(&bare);
+    }
+    unlink(file);
+    rmdir(root);
+    free(v1);
 }
 
 int main(int argc, char **argv)
