@@ -1092,7 +1092,8 @@ static const struct route *find_route(const char *path, const char *method, char
     return found;
 }
 
-/* The methods `path` takes that do not write, as an Allow value. */
+/* The methods `path` takes that do not write (a path dsond has), OPTIONS
+ * included, as an Allow value: what a read-only server offers. */
 static void read_methods(const char *path, char *allowed, size_t allowed_size)
 {
     allowed[0] = '\0';
@@ -1110,6 +1111,9 @@ static void read_methods(const char *path, char *allowed, size_t allowed_size)
         if (strcmp(r->method, "GET") == 0)
             strncat(allowed, ", HEAD", allowed_size - strlen(allowed) - 1);
     }
+    /* Every path answers OPTIONS itself (send_options). */
+    strncat(allowed, allowed[0] != '\0' ? ", OPTIONS" : "OPTIONS",
+            allowed_size - strlen(allowed) - 1);
 }
 
 /* The media type a route answers with, which Accept must allow (406). */
@@ -1134,15 +1138,17 @@ static bool route_acceptable(const struct route *route, const char *accept)
     return route->handler == api_ui_index && negotiate_accepts_type(accept, "text/html");
 }
 
-/* What OPTIONS * (the server as a whole) allows: every method of the table. */
-static void all_methods(char *allowed, size_t allowed_size)
+/* What OPTIONS * (the server as a whole) allows: every method of the table
+ * (on a read-only server, of the routes that do not write). */
+static void all_methods(char *allowed, size_t allowed_size, bool read_only)
 {
     static const char *const order[] = {"GET", "HEAD", "POST", "PUT", "DELETE", NULL};
     allowed[0] = '\0';
     for (int m = 0; order[m] != NULL; m++) {
         bool used = strcmp(order[m], "HEAD") == 0;
         for (size_t i = 0; i < ROUTE_COUNT && !used; i++)
-            used = strcmp(routes[i].method, order[m]) == 0;
+            used = strcmp(routes[i].method, order[m]) == 0 &&
+                   !(read_only && (routes[i].flags & ROUTE_WRITE));
         if (!used)
             continue;
         if (allowed[0] != '\0')
@@ -1987,6 +1993,9 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     req->route = find_route(req->path, method, allowed, sizeof allowed, &path_route);
     if (path_route != NULL)
         req->route_name = path_route->name;
+    /* A read-only server offers what it takes: OPTIONS and every 405 say so. */
+    if (server->config->read_only && path_route != NULL)
+        read_methods(req->path, allowed, sizeof allowed);
     /* Once the drain time has run out, what arrives is not started: it is
      * answered 503 draining (liveness still answers) and its connection
      * closed, so that its client knows to retry elsewhere. */
@@ -2040,7 +2049,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     bool any = strcmp(req->path, "*") == 0;
     if (strcmp(method, "OPTIONS") == 0 && (any || path_route != NULL)) {
         if (any)
-            all_methods(allowed, sizeof allowed);
+            all_methods(allowed, sizeof allowed, server->config->read_only);
         snprintf(req->allowed, sizeof req->allowed, "%s", allowed);
         req->options = true;
         req->from = from;
@@ -2063,18 +2072,13 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           allowed);
     req->route_name = req->route->name;
     /* A read-only server has no write to offer, with or without a token;
-     * Allow lists what the path still takes (libmicrohttpd drops a header
-     * whose value is empty, so a path that takes nothing else has none). */
-    if (server->config->read_only && (req->route->flags & ROUTE_WRITE)) {
-        char readable[64];
-        read_methods(req->path, readable, sizeof readable);
+     * Allow lists what the path still takes (OPTIONS at least). */
+    if (server->config->read_only && (req->route->flags & ROUTE_WRITE))
         return send_error(connection, server, req, 405, "read-only",
-                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, readable},
+                          (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
                           "%s %s writes the cache, and this dsond serves it read-only "
-                          "(--read-only or --follow): write to the writer%s%s",
-                          method, req->route->name, readable[0] != '\0' ? "; allowed: " : "",
-                          readable);
-    }
+                          "(--read-only or --follow): write to the writer; allowed: %s",
+                          method, req->route->name, allowed);
     /* What the client can take: the route's media type, and a coding. */
     const char *produces = route_media_type(req->route);
     char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);

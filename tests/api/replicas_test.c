@@ -352,11 +352,11 @@ TEST(read_only_serves_a_cache_it_never_writes)
     static const struct {
         const char *method, *path, *allow;
     } writes[] = {
-        {"PUT", DEMO_URL, "GET, HEAD"},
-        {"DELETE", DEMO_URL, "GET, HEAD"},
-        {"POST", "/v1/files", "GET, HEAD"},
-        {"POST", "/v1/scan", "GET, HEAD"},
-        {"POST", "/v1/bundles", NULL},
+        {"PUT", DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"DELETE", DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/files", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/scan", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/bundles", "OPTIONS"},
     };
     const char *const with_token[] = {"Authorization: Bearer ro-token", NULL};
     for (size_t i = 0; i < sizeof writes / sizeof writes[0]; i++) {
@@ -369,6 +369,46 @@ TEST(read_only_serves_a_cache_it_never_writes)
                 CHECK_STR(r.allow, writes[i].allow);
             api_response_free(&r);
         }
+    }
+    /* OPTIONS offers what a read-only server takes, as the 405s do; another
+     * method is 405 method-not-allowed with the same Allow. */
+    static const struct {
+        const char *path, *allow;
+    } options[] = {
+        {DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"/v1/files", "GET, HEAD, OPTIONS"},
+        {"/v1/bundles", "OPTIONS"},
+        {"/v1/scan", "GET, HEAD, OPTIONS"},
+        {"/v1/transforms", "GET, HEAD, POST, OPTIONS"},
+        {"/v1/changes", "GET, HEAD, OPTIONS"},
+    };
+    for (size_t i = 0; i < sizeof options / sizeof options[0]; i++) {
+        api_request(&s, "OPTIONS", options[i].path, NULL, 0, NULL, &r);
+        CHECK_MSG(r.status == 204, "OPTIONS %s: %s", options[i].path, api_describe(&r));
+        CHECK_STR(r.allow, options[i].allow);
+        api_response_free(&r);
+        api_request(&s, "PATCH", options[i].path, "{}", 2, NULL, &r);
+        CHECK_MSG(r.status == 405, "PATCH %s: %s", options[i].path, api_describe(&r));
+        CHECK_STR(api_json_str(r.json, "code"), "method-not-allowed");
+        CHECK_STR(r.allow, options[i].allow);
+        api_response_free(&r);
+    }
+    {
+        char star_answer[2048] = "";
+        int fd = api_connect(s.port, NULL);
+        static const char star[] = "OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+        CHECK(fd >= 0 && api_send_all(fd, star, sizeof star - 1));
+        size_t got = 0;
+        ssize_t n;
+        while (fd >= 0 && got + 1 < sizeof star_answer &&
+               (n = read(fd, star_answer + got, sizeof star_answer - 1 - got)) > 0)
+            got += (size_t)n;
+        star_answer[got] = 0;
+        if (fd >= 0)
+            close(fd);
+        char allow[128];
+        api_head_value(star_answer, got, "Allow", allow, sizeof allow);
+        CHECK_MSG(strcmp(allow, "GET, HEAD, POST, OPTIONS") == 0, "OPTIONS *: %s", star_answer);
     }
     /* No on-demand load from the content root either: that would write. */
     api_get(&s, "/v1/nodes?uri=/data/Root/Only.dsf%23Only", &r);
