@@ -32,6 +32,8 @@ struct follow {
     pthread_mutex_t lock;
     pthread_cond_t wake;
     _Atomic bool stopping;
+    _Atomic unsigned long long applied, failures;
+    _Atomic bool failing;
 };
 
 static double now_seconds(void)
@@ -185,6 +187,7 @@ static void *follow_main(void *argument)
             }
             if (rc == 0) {
                 last_snapshot = now_seconds();
+                atomic_fetch_add(&follow->applied, 1);
                 log_event("info", "snapshot applied",
                           json_pack("{s:s, s:I, s:s, s:I, s:I, s:f}", "from", follow->url,
                                     "latest", (json_int_t)info.latest, "cache_id",
@@ -200,12 +203,15 @@ static void *follow_main(void *argument)
                           json_pack("{s:s, s:s, s:s}", "from", follow->url, "code", err.code,
                                     "detail", err.detail));
             failing = true;
+            atomic_fetch_add(&follow->failures, 1);
+            atomic_store(&follow->failing, true);
             pause_for(follow, backoff);
             backoff = backoff * 2 > FOLLOW_BACKOFF_MAX ? FOLLOW_BACKOFF_MAX : backoff * 2;
         } else if (rc == 0) {
             if (failing)
                 log_event("info", "following again", json_pack("{s:s}", "from", follow->url));
             failing = false;
+            atomic_store(&follow->failing, false);
             backoff = 1.0;
         }
         err_free(&err);
@@ -233,6 +239,9 @@ int follow_start(const char *url, const char *db_path, unsigned long long max_by
     follow->interval = interval;
     follow->hooks = *hooks;
     atomic_init(&follow->stopping, false);
+    atomic_init(&follow->applied, 0);
+    atomic_init(&follow->failures, 0);
+    atomic_init(&follow->failing, false);
     pthread_mutex_init(&follow->lock, NULL);
     pthread_condattr_t attr;
     pthread_condattr_init(&attr);
@@ -251,6 +260,13 @@ int follow_start(const char *url, const char *db_path, unsigned long long max_by
                                              "follow_interval", (int)interval));
     *out = follow;
     return 0;
+}
+
+void follow_stats(const struct follow *follow, struct follow_stats *out)
+{
+    out->applied = atomic_load(&follow->applied);
+    out->failures = atomic_load(&follow->failures);
+    out->failing = atomic_load(&follow->failing);
 }
 
 void follow_stop(struct follow *follow)

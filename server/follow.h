@@ -43,6 +43,15 @@ int follow_start(const char *url, const char *db_path, unsigned long long max_by
                  unsigned interval, const struct follow_hooks *hooks, struct follow **out,
                  struct err *err);
 
+/* What a follower has done so far, for /metrics. */
+struct follow_stats {
+    unsigned long long applied;  /* snapshots downloaded and swapped in */
+    unsigned long long failures; /* rounds (a poll, a download, a swap) that failed */
+    bool failing;                /* the last round failed: the writer is not followed now */
+};
+/* Thread-safe; cannot fail. */
+void follow_stats(const struct follow *follow, struct follow_stats *out);
+
 /* Stops the thread (a download in progress is cut within a quarter of a
  * second) and frees `follow`. Accepts NULL. */
 void follow_stop(struct follow *follow);

@@ -1348,6 +1348,9 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
         .cache_files = -1,
         .cache_nodes = -1,
         .cache_unresolved = -1,
+        .change_latest = -1,
+        .change_waiters = atomic_load(&server->change_waiters),
+        .snapshots_running = atomic_load(&server->snapshots),
     };
     const union MHD_DaemonInfo *info =
         MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_CURRENT_CONNECTIONS);
@@ -1371,6 +1374,21 @@ static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct ht
         snapshot.rig_builds = rigs.builds;
         snapshot.rig_invalidations = rigs.invalidations;
         snapshot.rig_evictions = rigs.evictions;
+    }
+    struct err position_err;
+    long long latest = 0;
+    char cache_id[64];
+    err_init(&position_err);
+    if (http_cache_position(server, &latest, cache_id, &position_err) == 0)
+        snapshot.change_latest = latest;
+    err_free(&position_err);
+    if (server->follow != NULL) {
+        struct follow_stats following;
+        follow_stats(server->follow, &following);
+        snapshot.has_follow = true;
+        snapshot.follow_applied = following.applied;
+        snapshot.follow_failures = following.failures;
+        snapshot.follow_failing = following.failing;
     }
 
     size_t len = 0;

@@ -395,6 +395,30 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
                      s->rig_evictions);
     }
 
+    text_gauge(&t, "dsond_changes_latest_seq",
+               "the newest change-feed sequence number of the cache served (GET /v1/changes "
+               "latest); a replica's trails its writer's until it has caught up",
+               s->change_latest);
+    text_gauge(&t, "dsond_changes_waiters",
+               "long polls of GET /v1/changes parked now, waiting for a change (at most "
+               "--max-change-waiters)",
+               s->change_waiters);
+    text_gauge(&t, "dsond_snapshots_in_progress",
+               "GET /v1/snapshot copies being made or sent now (at most --max-snapshots)",
+               s->snapshots_running);
+    if (s->has_follow) {
+        text_counter(&t, "dsond_follow_snapshots_applied_total",
+                     "snapshots of the writer (--follow) downloaded and swapped in",
+                     s->follow_applied);
+        text_counter(&t, "dsond_follow_failures_total",
+                     "rounds of following the writer (a poll of its change feed, a snapshot "
+                     "download, a swap) that failed and were retried",
+                     s->follow_failures);
+        text_gauge(&t, "dsond_follow_failing",
+                   "1 while the writer cannot be followed (the replica serves what it has)",
+                   s->follow_failing ? 1 : 0);
+    }
+
     if (t.failed) {
         free(t.data);
         return NULL;

@@ -73,6 +73,15 @@ struct metrics_snapshot {
     unsigned long long rig_invalidations; /* dropped because a file they read changed, or
                                              all of them after another process wrote */
     unsigned long long rig_evictions;     /* dropped for memory (least recently used) */
+    /* The change feed and snapshots. */
+    long long change_latest;     /* the served cache's newest change; -1 when unknown */
+    long long change_waiters;    /* long polls of GET /v1/changes parked now */
+    long long snapshots_running; /* GET /v1/snapshot copies being made or sent now */
+    /* A follower (--follow); false: its series are left out. */
+    bool has_follow;
+    unsigned long long follow_applied;  /* snapshots of the writer swapped in */
+    unsigned long long follow_failures; /* rounds that failed */
+    bool follow_failing;                /* the last round failed */
 };
 
 /*

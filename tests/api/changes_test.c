@@ -24,6 +24,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
+#include <math.h>
 #include <pthread.h>
 #include <regex.h>
 #include <signal.h>
@@ -357,6 +358,68 @@ TEST(a_long_poll_answers_with_the_change_that_wakes_it)
     CHECK_INT(json_array_size(json_object_get(p.answer, "changes")), 0);
     CHECK_INT(json_integer_value(json_object_get(p.answer, "next")), 1);
     json_decref(p.answer);
+    free(figure);
+    api_server_cleanup(&s);
+}
+
+/* The value of the unlabelled series `name` in a /metrics scrape; NAN when it has none. */
+static double metric(const struct api_server *s, const char *name)
+{
+    struct api_response r;
+    api_get(s, "/metrics", &r);
+    double value = NAN;
+    size_t len = strlen(name);
+    for (const char *line = r.body; line != NULL && *line != '\0';) {
+        if (strncmp(line, name, len) == 0 && line[len] == ' ')
+            value = strtod(line + len + 1, NULL);
+        line = strchr(line, '\n');
+        line = line != NULL ? line + 1 : NULL;
+    }
+    api_response_free(&r);
+    return value;
+}
+
+/* /metrics tells an operator how many long polls wait and where the feed is. */
+TEST(waiters_and_the_feed_position_are_in_metrics)
+{
+    struct api_server s;
+    if (api_server_start(&s, NULL) != 0)
+        return;
+    CHECK(metric(&s, "dsond_changes_latest_seq") == 0);
+    CHECK(metric(&s, "dsond_changes_waiters") == 0);
+    CHECK(metric(&s, "dsond_snapshots_in_progress") == 0);
+    size_t len = 0;
+    char *figure = demo(&len);
+    struct api_response r;
+    api_put(&s, DEMO_URL, figure, len, &r);
+    CHECK_INT(r.status, 201);
+    api_response_free(&r);
+    CHECK(metric(&s, "dsond_changes_latest_seq") == 1);
+    enum { POLLS = 3 };
+    struct poll_call polls[POLLS];
+    for (int i = 0; i < POLLS; i++)
+        poll_start(&polls[i], &s, "since=1&wait=30");
+    /* Parked within moments; counted while they wait (bounded: they never
+     * answer before a change, so a gauge that stays 0 fails here). */
+    double waiters = 0;
+    for (int i = 0; i < 200 && waiters != POLLS; i++) {
+        waiters = metric(&s, "dsond_changes_waiters");
+        if (waiters != POLLS)
+            api_sleep_ms(25);
+    }
+    CHECK_MSG(waiters == POLLS, "dsond_changes_waiters %g with %d polls parked", waiters, POLLS);
+    for (int i = 0; i < POLLS; i++)
+        CHECK(!atomic_load(&polls[i].done));
+    char *other = small_file("/data/Other.dsf", "Other");
+    PUT_TEXT(&s, "/v1/files/data/Other.dsf", other, 201, NULL);
+    free(other);
+    for (int i = 0; i < POLLS; i++) {
+        poll_join(&polls[i]);
+        CHECK_INT(polls[i].status, 200);
+        json_decref(polls[i].answer);
+    }
+    CHECK(metric(&s, "dsond_changes_waiters") == 0);
+    CHECK(metric(&s, "dsond_changes_latest_seq") == 2);
     free(figure);
     api_server_cleanup(&s);
 }

@@ -1253,7 +1253,8 @@ TEST(metrics_are_well_formed_and_move)
         "dsond_scan_files_failed", "dsond_cache_files", "dsond_cache_nodes",
         "dsond_cache_unresolved_references", "dsond_rig_cache_entries", "dsond_rig_cache_bytes",
         "dsond_rig_cache_hits_total", "dsond_rig_cache_builds_total",
-        "dsond_rig_cache_invalidations_total", "dsond_rig_cache_evictions_total"};
+        "dsond_rig_cache_invalidations_total", "dsond_rig_cache_evictions_total",
+        "dsond_changes_latest_seq", "dsond_changes_waiters", "dsond_snapshots_in_progress"};
     for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
         CHECK_MSG(prom_find_family(after, families[i]) >= 0, "no family %s", families[i]);
     /* A delete changes the cache gauges at once. */

@@ -21,6 +21,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
+#include <math.h>
 #include <pthread.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -622,6 +623,23 @@ TEST(a_snapshot_is_the_cache_at_one_moment_while_uploads_go_on)
     api_server_cleanup(&s);
 }
 
+/* The value of the unlabelled series `name` in a /metrics scrape; NAN when it has none. */
+static double metric(const struct api_server *s, const char *name)
+{
+    struct api_response r;
+    api_get(s, "/metrics", &r);
+    double value = NAN;
+    size_t len = strlen(name);
+    for (const char *line = r.body; line != NULL && *line != '\0';) {
+        if (strncmp(line, name, len) == 0 && line[len] == ' ')
+            value = strtod(line + len + 1, NULL);
+        line = strchr(line, '\n');
+        line = line != NULL ? line + 1 : NULL;
+    }
+    api_response_free(&r);
+    return value;
+}
+
 struct snapshot_call {
     const struct api_server *s;
     pthread_t thread;
@@ -667,6 +685,15 @@ TEST(snapshots_past_max_snapshots_are_503_snapshot_busy)
     api_get(&s, "/v1/snapshot", &r); /* the slots are given back */
     CHECK_INT(r.status, 200);
     api_response_free(&r);
+    /* ... as /metrics says, once each request has ended (a moment after its
+     * last byte left). */
+    double running = -1;
+    for (int i = 0; i < 100 && running != 0; i++) {
+        running = metric(&s, "dsond_snapshots_in_progress");
+        if (running != 0)
+            api_sleep_ms(20);
+    }
+    CHECK_MSG(running == 0, "dsond_snapshots_in_progress %g with no snapshot asked for", running);
     api_server_cleanup(&s);
 }
 
@@ -738,8 +765,17 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
     api_response_free(&r);
 
     /* A write to the writer reaches the replica, whole. */
+    double applied = metric(&replica, "dsond_follow_snapshots_applied_total");
+    CHECK_MSG(applied == 0, "applied %g before the writer changed", applied);
     PUT_FILE(&writer, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
     CHECK_INT(await_past(&replica, 1), 2);
+    /* /metrics says so: a snapshot applied, following, at the writer's position. */
+    CHECK(metric(&replica, "dsond_follow_snapshots_applied_total") == 1);
+    CHECK(metric(&replica, "dsond_follow_failing") == 0);
+    CHECK(metric(&replica, "dsond_changes_latest_seq") == 2);
+    CHECK(metric(&writer, "dsond_changes_latest_seq") == 2);
+    CHECK(metric(&writer, "dsond_snapshots_in_progress") == 0);
+    CHECK(isnan(metric(&writer, "dsond_follow_failing"))); /* a writer follows nobody */
     double x = 0, writer_x = 0;
     char *answer = hand_answer(&replica, &x), *writer_answer = hand_answer(&writer, &writer_x);
     CHECK_NEAR(x, 78.0, 1e-9);
@@ -766,6 +802,8 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
             api_sleep_ms(50);
     }
     CHECK_MSG(noticed, "the replica did not log that following failed");
+    CHECK(metric(&replica, "dsond_follow_failing") == 1);
+    CHECK(metric(&replica, "dsond_follow_failures_total") >= 1);
     paths = file_paths(&replica);
     CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
     free(paths);
