@@ -728,6 +728,27 @@ static long long latest_of(const struct api_server *s, char *cache_id, size_t si
     return latest;
 }
 
+/* GET `path` from the writer and the replica: the same status, bytes and ETag. */
+static void check_same_answer(const struct api_server *writer, const struct api_server *replica,
+                              const char *path)
+{
+    struct api_response w, r;
+    api_get(writer, path, &w);
+    api_get(replica, path, &r);
+    CHECK_MSG(w.status == 200, "writer GET %s: %s", path, api_describe(&w));
+    CHECK_MSG(r.status == w.status && r.body_len == w.body_len &&
+                  memcmp(r.body, w.body, w.body_len) == 0,
+              "GET %s: the replica answered other bytes than the writer:\n%.300s\n%.300s", path,
+              w.body, r.body);
+    char writer_tag[128] = "", replica_tag[128] = "";
+    api_response_header(&w, "ETag", writer_tag, sizeof writer_tag);
+    api_response_header(&r, "ETag", replica_tag, sizeof replica_tag);
+    CHECK_MSG(strcmp(writer_tag, replica_tag) == 0, "GET %s: ETag %s on the writer, %s on the replica",
+              path, writer_tag, replica_tag);
+    api_response_free(&w);
+    api_response_free(&r);
+}
+
 TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
 {
     char dir[256], db[320], out[320], err_path[320], url[64];
@@ -782,6 +803,26 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
     CHECK_STR(answer, writer_answer);
     free(answer);
     free(writer_answer);
+    /* Every answer the same bytes and tags, local matrices, dials and the
+     * picture included: a replica serves the writer's rows with the same
+     * code, and its rigs are compiled from them afresh. */
+    static const char *const same[] = {
+        "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&include=local&include=values&l_upperarm%3Frotation%2Fz=33.3"
+        "&l_forearm%3Frotation%2Fy=-71.7&head%3Frotation%2Fx=12.5&LongArms%3Fvalue=0.37",
+        "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&include=local&r_thigh%3Frotation%2Fx=-45.1&r_shin%3Frotation%2Fx=60.2",
+        "/v1/transforms.svg?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&l_upperarm%3Frotation%2Fz=33.3&LongArms%3Fvalue=0.37",
+        "/v1/files/data/dsond/Demo/DemoFigure.dsf",
+        "/v1/files/data/dsond/Demo/DemoFigure.dsf/nodes?limit=50",
+        "/v1/nodes?uri=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23l_hand",
+        "/v1/nodes?name=l_*",
+        "/v1/files",
+        "/v1/changes?since=0",
+    };
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++)
+        check_same_answer(&writer, &replica, same[i]);
     api_delete(&writer, MORPHS_URL, &r);
     api_response_free(&r);
     CHECK_INT(await_past(&replica, 2), 3);
