@@ -2,7 +2,9 @@
 # Runs every `curl` line of the README's sh code blocks, in order, against a
 # real dsond on a free port with the demo figure ingested, so that the README
 # cannot drift from the server. A line may end in "# -> NNN" to expect that
-# status; otherwise any 2xx passes. Ends with "RESULT readme P F".
+# status; otherwise any 2xx passes. Then checks that the README's shell
+# blocks never change the reader's umask outside a subshell and that its
+# links stay in the repository. Ends with "RESULT readme P F".
 set -u
 cd "$(dirname "$0")/.."
 bin=${DSOND_BIN:-build/dsond}
@@ -60,6 +62,29 @@ while IFS= read -r line; do
         head -c 600 "$work/body"; echo; cat "$work/stderr"
     fi
 done < <(awk '/^```sh/{inblock=1; next} /^```/{inblock=0} inblock && /^curl /' README.md)
+
+# What the README must not do to its reader (issue 11's README findings):
+# change the caller's shell with a bare umask, or point at files that are
+# not in the repository.
+check() {
+    if [ -z "$2" ]; then
+        passed=$((passed + 1)); echo "ok   readme/$1"
+    else
+        failed=$((failed + 1)); echo "FAIL readme/$1"; echo "$2"
+    fi
+}
+check umask-only-in-a-subshell "$(awk '/^```sh/{inblock=1; next} /^```/{inblock=0}
+    inblock && /umask/ && !/^\(umask [0-7]+;[^()]*\)/' README.md)"
+links=""
+while IFS= read -r target; do
+    target=${target%%#*}
+    case "$target" in
+        ''|http://*|https://*|mailto:*) continue ;;
+        /*|../*|*/../*) links="$links$target (outside the repository)"$'\n' ;;
+        *) [ -e "$target" ] || links="$links$target (no such file)"$'\n' ;;
+    esac
+done < <(grep -o '\]([^)]*)' README.md | sed 's/^](//; s/)$//')
+check links-stay-in-the-repository "$links$(grep -n '\.\./shared' README.md)"
 
 if grep -q -E 'AddressSanitizer|runtime error' "$work/log"; then
     echo "FAIL readme/server-sanitizer-report"; grep -E -A20 'AddressSanitizer|runtime error' "$work/log" | head -40
