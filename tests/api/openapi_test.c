@@ -1160,6 +1160,11 @@ TEST(problem_codes_are_documented)
                       "problem code \"%s\" (%s) is not in ProblemCode", sources[s].list->items[j],
                       sources[s].where);
     }
+    /* Every documented code has its row in the README's Errors table, where
+     * a reader looks a code up (issue 11 found six missing). */
+    for (size_t j = 0; j < known.count; j++)
+        CHECK_MSG(strings_has(&from_readme, known.items[j]),
+                  "ProblemCode \"%s\" is not in README.md's Errors table", known.items[j]);
     /* And no documented code that the sources no longer have. */
     for (size_t j = 0; j < known.count; j++) {
         char needle[80];
