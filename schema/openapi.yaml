@@ -4218,6 +4218,12 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
           }
         ],
         "requestBody": {
@@ -4267,6 +4273,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -6205,6 +6217,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -6213,6 +6228,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -8706,6 +8727,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -8717,6 +8741,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -9012,6 +9042,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }

@@ -1664,25 +1664,50 @@ struct gzip_context {
     size_t checked, compressed;
 };
 
+/* Whether the operation (or its path) documents the request header `name`. */
+static bool documents_header(json_t *doc, const char *path, json_t *operation, const char *name)
+{
+    json_t *lists[2] = {json_object_get(operation, "parameters"),
+                        json_object_get(deref(doc, json_object_get(json_object_get(doc, "paths"),
+                                                                   path)),
+                                        "parameters")};
+    for (int l = 0; l < 2; l++) {
+        size_t i;
+        json_t *parameter;
+        json_array_foreach(lists[l], i, parameter) {
+            parameter = deref(doc, parameter);
+            const char *in = json_string_value(json_object_get(parameter, "in"));
+            const char *named = json_string_value(json_object_get(parameter, "name"));
+            if (in != NULL && named != NULL && strcmp(in, "header") == 0 &&
+                strcasecmp(named, name) == 0)
+                return true;
+        }
+    }
+    return false;
+}
+
 static void gzip_operation(json_t *doc, const char *path, const char *method, json_t *operation,
                            void *context)
 {
     struct gzip_context *gc = context;
-    if (strcmp(method, "get") != 0)
+    /* GETs, and the POSTs that answer 200 (queries, bundles, unchanged uploads). */
+    if (strcmp(method, "get") != 0 && strcmp(method, "post") != 0)
         return;
     struct example_case cases[MAX_CASES];
     size_t count = cases_of(doc, operation, cases, MAX_CASES);
     for (size_t i = 0; i < count; i++) {
-        if (cases[i].status != 200 || strstr(cases[i].media_type, "json") == NULL)
+        bool svg = strcmp(cases[i].media_type, "image/svg+xml") == 0;
+        if (cases[i].status != 200 || (strstr(cases[i].media_type, "json") == NULL && !svg))
             continue;
         struct request r;
         if (build_request(doc, path, method, operation, cases[i].name, &r) != 0)
             continue;
         struct answer plain, a;
+        const char *token = needs_token(doc, operation) ? "Authorization: Bearer " TOKEN : NULL;
         accept_gzip = false;
-        send_request(gc->server, &r, NULL, &plain);
+        send_request(gc->server, &r, token, &plain);
         accept_gzip = true;
-        send_request(gc->server, &r, NULL, &a);
+        send_request(gc->server, &r, token, &a);
         accept_gzip = false;
         char value[256] = "";
         CHECK_MSG(a.status == 200, "%s %s (gzip): %ld", r.method, r.target, a.status);
@@ -1692,14 +1717,28 @@ static void gzip_operation(json_t *doc, const char *path, const char *method, js
         CHECK_MSG(gzipped == (plain.body_len >= 1024) && (!gzipped || strcmp(value, "gzip") == 0),
                   "%s %s: %zu bytes, Content-Encoding %s", r.method, r.target, plain.body_len,
                   gzipped ? value : "(none)");
+        /* What it does, the document says: the request header, the answer's. */
+        if (gzipped) {
+            CHECK_MSG(documents_header(doc, path, operation, "Accept-Encoding"),
+                      "%s %s answers gzip, but its Accept-Encoding parameter is not documented",
+                      method, path);
+            CHECK_MSG(json_object_get(json_object_get(cases[i].response, "headers"),
+                                      "Content-Encoding") != NULL,
+                      "%s %s answers gzip, but its %ld response has no Content-Encoding header",
+                      method, path, cases[i].status);
+        }
         json_t *schema = json_object_get(
             json_object_get(json_object_get(cases[i].response, "content"), cases[i].media_type),
             "schema");
         char why[600];
-        CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
-                                                                  sizeof why) == 0),
-                  "%s %s (gzip): the answer does not fit the schema: %.300s", r.method, r.target,
-                  a.json != NULL ? why : a.body);
+        if (!svg)
+            CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
+                                                                      sizeof why) == 0),
+                      "%s %s (gzip): the answer does not fit the schema: %.300s", r.method,
+                      r.target, a.json != NULL ? why : a.body);
+        else
+            CHECK_MSG(a.body_len == plain.body_len && memcmp(a.body, plain.body, a.body_len) == 0,
+                      "%s %s (gzip): the picture inflates to other bytes", r.method, r.target);
         gc->checked++;
         gc->compressed += gzipped;
         answer_free(&plain);
