@@ -1186,6 +1186,76 @@ TEST(problem_codes_are_documented)
     json_decref(doc);
 }
 
+struct query_arguments {
+    json_t *doc;
+    size_t checked;
+};
+
+/* Whether an operation of a path starting with `prefix` documents the query
+ * parameter `name`. */
+static bool documents_query(json_t *doc, const char *prefix, const char *name)
+{
+    const char *path;
+    json_t *item;
+    json_object_foreach(json_object_get(doc, "paths"), path, item) {
+        if (strncmp(path, prefix, strlen(prefix)) != 0)
+            continue;
+        item = deref(doc, item);
+        for (int m = 0; methods[m] != NULL; m++) {
+            size_t i;
+            json_t *parameter;
+            json_array_foreach(json_object_get(json_object_get(item, methods[m]), "parameters"), i,
+                               parameter) {
+                parameter = deref(doc, parameter);
+                const char *in = json_string_value(json_object_get(parameter, "in"));
+                const char *named = json_string_value(json_object_get(parameter, "name"));
+                if (in != NULL && named != NULL && strcmp(in, "query") == 0 &&
+                    strcmp(named, name) == 0)
+                    return true;
+            }
+        }
+    }
+    return false;
+}
+
+/* Each api_query_arg(request, "NAME") of server/api_X.c: NAME is documented
+ * on a path under /v1/X. */
+static void query_arguments_of(const char *file, void *context)
+{
+    struct query_arguments *q = context;
+    char *text = read_text(file);
+    if (text == NULL)
+        return;
+    const char *base = strrchr(file, '/');
+    char prefix[64];
+    snprintf(prefix, sizeof prefix, "/v1/%.*s", (int)(strlen(base + 5) - 2), base + 5);
+    static const char call[] = "api_query_arg(request, \"";
+    for (const char *p = strstr(text, call); p != NULL; p = strstr(p + 1, call)) {
+        const char *name = p + sizeof call - 1, *end = strchr(name, '"');
+        if (end == NULL)
+            break;
+        char argument[64];
+        snprintf(argument, sizeof argument, "%.*s", (int)(end - name), name);
+        CHECK_MSG(documents_query(q->doc, prefix, argument),
+                  "%s reads the query argument \"%s\", which no operation under %s documents",
+                  file, argument, prefix);
+        q->checked++;
+    }
+    free(text);
+}
+
+TEST(query_arguments_are_documented)
+{
+    json_t *doc = load_document();
+    if (doc == NULL)
+        return;
+    struct query_arguments q = {doc, 0};
+    for_each_source("server", ".c", "api_", query_arguments_of, &q);
+    printf("# %zu query arguments read by server/api_*.c, each documented\n", q.checked);
+    CHECK(q.checked >= 10);
+    json_decref(doc);
+}
+
 struct consistency {
     size_t operations_without_examples;
     size_t checked;
