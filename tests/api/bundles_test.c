@@ -4,7 +4,8 @@
  *   the demo package (deploy/demo/DemoPackage.zip, a DAZ-style zip) stores its
  *   four files, which then answer queries as uploads of them would; the same
  *   bundle again is unchanged file by file; archives by Info-ZIP and GNU tar
- *   (zip64, data descriptors, gnu, pax, gzipped ustar) store the same files
+ *   (zip64, data descriptors, gnu, pax, gzipped ustar; a Content/ tree or a
+ *   bare data/ tree) store the same files
  *   a hostile zip: the good file is stored, every unsafe name (.., absolute,
  *   a drive letter, not UTF-8) and the broken file fail alone with their
  *   codes, and nothing of them is in the cache
@@ -155,9 +156,9 @@ TEST(the_demo_package_stores_its_files_which_then_answer_queries)
 
 TEST(archives_by_real_tools_store_the_same_files)
 {
-    static const char *const files[] = {"tree.zip", "stream.zip", "zip64.zip", "links.zip",
-                                        "gnu.tar", "pax.tar", "ustar.tar.gz"};
-    static const char *const formats[] = {"zip", "zip", "zip", "zip", "tar", "tar", "tar.gz"};
+    static const char *const files[] = {"tree.zip", "stream.zip", "zip64.zip",    "links.zip",
+                                        "gnu.tar",  "pax.tar",    "ustar.tar.gz", "data.tar"};
+    static const char *const formats[] = {"zip", "zip", "zip", "zip", "tar", "tar", "tar.gz", "tar"};
     char *first = NULL;
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         struct api_server s;
@@ -171,7 +172,12 @@ TEST(archives_by_real_tools_store_the_same_files)
         CHECK_STR(api_json_str(r.json, "format"), formats[i]);
         CHECK_MSG(counter(r.json, "created") == 3, "%s: %lld created", files[i],
                   counter(r.json, "created"));
-        CHECK_ITEM(r.json, "Content/Runtime/Textures/skin.jpg", "skipped", "not-dson-extension");
+        /* data.tar is the bare data/ tree, without Content/ or the textures. */
+        if (strcmp(files[i], "data.tar") != 0)
+            CHECK_ITEM(r.json, "Content/Runtime/Textures/skin.jpg", "skipped",
+                       "not-dson-extension");
+        else
+            CHECK_ITEM(r.json, "data/Bundle Co/Fig.dsf", "created", NULL);
         if (strcmp(files[i], "links.zip") == 0)
             CHECK_ITEM(r.json, "Content/data/Bundle Co/Link.dsf", "skipped", "unsupported-entry");
         api_response_free(&r);
