@@ -336,7 +336,9 @@ TEST(without_cors_a_page_cannot_write)
         {"POST", "/v1/files", "Content-Type: application/x-www-form-urlencoded"},
         {"POST", "/v1/files", "Content-Type: application/json"},
         {"PUT", DEMO_URL, "Content-Type: application/octet-stream"},
+        {"DELETE", DEMO_URL, "Content-Type: application/octet-stream"},
         {"POST", "/v1/scan", "Content-Type: text/plain"},
+        {"POST", "/v1/bundles", "Content-Type: application/zip"},
     };
     static const char *const origins[] = {"Origin: " EVIL, "Origin: null",
                                           "Origin: http://localhost:1", NULL};
