@@ -358,8 +358,9 @@ TEST(bundles_need_the_token_a_length_and_a_writing_server)
         post_bundle(&reader, PACKAGE, good, &r);
         CHECK_INT(r.status, 405);
         CHECK_STR(api_json_str(r.json, "code"), "read-only");
-        /* The path takes nothing else; libmicrohttpd sends no empty Allow. */
-        CHECK(!r.has_allow);
+        /* The path takes nothing else but OPTIONS. */
+        CHECK(r.has_allow);
+        CHECK_STR(r.allow, "OPTIONS");
         api_response_free(&r);
         CHECK_INT(api_server_stop(&reader), 0);
     }
