@@ -400,8 +400,8 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
                "latest); a replica's trails its writer's until it has caught up",
                s->change_latest);
     text_gauge(&t, "dsond_changes_waiters",
-               "long polls of GET /v1/changes parked now, waiting for a change (at most "
-               "--max-change-waiters)",
+               "long polls of GET /v1/changes under way: parked until a change or their "
+               "wait ends, or being answered (at most --max-change-waiters)",
                s->change_waiters);
     text_gauge(&t, "dsond_snapshots_in_progress",
                "GET /v1/snapshot copies being made or sent now (at most --max-snapshots)",

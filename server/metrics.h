@@ -75,7 +75,7 @@ struct metrics_snapshot {
     unsigned long long rig_evictions;     /* dropped for memory (least recently used) */
     /* The change feed and snapshots. */
     long long change_latest;     /* the served cache's newest change; -1 when unknown */
-    long long change_waiters;    /* long polls of GET /v1/changes parked now */
+    long long change_waiters;    /* long polls of GET /v1/changes under way */
     long long snapshots_running; /* GET /v1/snapshot copies being made or sent now */
     /* A follower (--follow); false: its series are left out. */
     bool has_follow;

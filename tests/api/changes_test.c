@@ -418,7 +418,14 @@ TEST(waiters_and_the_feed_position_are_in_metrics)
         CHECK_INT(polls[i].status, 200);
         json_decref(polls[i].answer);
     }
-    CHECK(metric(&s, "dsond_changes_waiters") == 0);
+    /* A slot is given back when its request ends, a moment after its
+     * answer left: bounded, a gauge that stays up fails here. */
+    for (int i = 0; i < 100 && waiters != 0; i++) {
+        waiters = metric(&s, "dsond_changes_waiters");
+        if (waiters != 0)
+            api_sleep_ms(20);
+    }
+    CHECK_MSG(waiters == 0, "dsond_changes_waiters %g once every poll was answered", waiters);
     CHECK(metric(&s, "dsond_changes_latest_seq") == 2);
     free(figure);
     api_server_cleanup(&s);
