@@ -640,6 +640,18 @@ static double metric(const struct api_server *s, const char *name)
     return value;
 }
 
+/* The series `name` once it is `expected`, or its value after 5 s: what a
+ * request or a thread updates a moment after its answer is seen. */
+static double await_metric(const struct api_server *s, const char *name, double expected)
+{
+    double value = metric(s, name);
+    for (int i = 0; i < 250 && value != expected; i++) {
+        api_sleep_ms(20);
+        value = metric(s, name);
+    }
+    return value;
+}
+
 struct snapshot_call {
     const struct api_server *s;
     pthread_t thread;
@@ -687,12 +699,7 @@ TEST(snapshots_past_max_snapshots_are_503_snapshot_busy)
     api_response_free(&r);
     /* ... as /metrics says, once each request has ended (a moment after its
      * last byte left). */
-    double running = -1;
-    for (int i = 0; i < 100 && running != 0; i++) {
-        running = metric(&s, "dsond_snapshots_in_progress");
-        if (running != 0)
-            api_sleep_ms(20);
-    }
+    double running = await_metric(&s, "dsond_snapshots_in_progress", 0);
     CHECK_MSG(running == 0, "dsond_snapshots_in_progress %g with no snapshot asked for", running);
     api_server_cleanup(&s);
 }
@@ -791,11 +798,11 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
     PUT_FILE(&writer, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
     CHECK_INT(await_past(&replica, 1), 2);
     /* /metrics says so: a snapshot applied, following, at the writer's position. */
-    CHECK(metric(&replica, "dsond_follow_snapshots_applied_total") == 1);
+    CHECK(await_metric(&replica, "dsond_follow_snapshots_applied_total", 1) == 1);
     CHECK(metric(&replica, "dsond_follow_failing") == 0);
     CHECK(metric(&replica, "dsond_changes_latest_seq") == 2);
     CHECK(metric(&writer, "dsond_changes_latest_seq") == 2);
-    CHECK(metric(&writer, "dsond_snapshots_in_progress") == 0);
+    CHECK(await_metric(&writer, "dsond_snapshots_in_progress", 0) == 0);
     CHECK(isnan(metric(&writer, "dsond_follow_failing"))); /* a writer follows nobody */
     double x = 0, writer_x = 0;
     char *answer = hand_answer(&replica, &x), *writer_answer = hand_answer(&writer, &writer_x);
@@ -843,7 +850,7 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
             api_sleep_ms(50);
     }
     CHECK_MSG(noticed, "the replica did not log that following failed");
-    CHECK(metric(&replica, "dsond_follow_failing") == 1);
+    CHECK(await_metric(&replica, "dsond_follow_failing", 1) == 1);
     CHECK(metric(&replica, "dsond_follow_failures_total") >= 1);
     paths = file_paths(&replica);
     CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
