@@ -2,8 +2,9 @@
  * test_cache: what core/cache.h stores and reads of modifiers and formulas
  * (schema 5), through the core API on a temporary cache: reads by file, by
  * parent key, by output key and by owner; replacement and deletion; files
- * stored by an older dsond read again; the write listener's keys; and read
- * snapshots while another connection commits.
+ * stored by an older dsond read again; the write listener's keys; the write
+ * check (run inside each write until one commits); and read snapshots while
+ * another connection commits.
  */
 #include "cache.h"
 #include "catalog.h"
@@ -12,6 +13,7 @@
 #include "ingest.h"
 
 #include <sqlite3.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -533,6 +535,75 @@ out:
 }
 
 /* ---- read snapshots ------------------------------------------------------- */
+
+/* A write check that counts its calls and refuses while `refuse` is set. */
+struct counted_check {
+    int calls;
+    bool refuse;
+};
+
+static int counted_check(void *context, struct cache *cache, struct err *err)
+{
+    struct counted_check *c = context;
+    (void)cache;
+    c->calls++;
+    if (!c->refuse)
+        return 0;
+    return err_set(err, ERR_CONFLICT, "precondition-failed", "the test's check refuses");
+}
+
+TEST(a_write_check_runs_inside_each_write_until_one_commits)
+{
+    struct fixture f;
+    fixture_open(&f);
+    struct counted_check check = {0, true};
+    struct err err;
+    json_t *answer = NULL;
+    enum cache_store_status status;
+    err_init(&err);
+    /* Refused: the store fails with the check's error, nothing is stored, the
+     * check stays set (a retried write is checked again). */
+    cache_set_write_check(f.cache, counted_check, &check);
+    for (int i = 0; i < 2; i++) {
+        CHECK_INT(ingest_upload(f.cache, &f.limits, FIG_PATH, (const unsigned char *)figure,
+                                strlen(figure), &answer, &status, &err),
+                  -1);
+        CHECK_STR(err.code, "precondition-failed");
+        err_clear(&err);
+    }
+    CHECK_INT(check.calls, 2);
+    struct cache_file none = {0};
+    CHECK_INT(cache_get_file(f.cache, FIG_KEY, &none, &err), -1);
+    CHECK(err.kind == ERR_NOT_FOUND);
+    err_clear(&err);
+    /* Let through: one call, then cleared by the commit. */
+    check.refuse = false;
+    CHECK_INT(ingest_upload(f.cache, &f.limits, FIG_PATH, (const unsigned char *)figure,
+                            strlen(figure), &answer, &status, &err),
+              0);
+    json_decref(answer);
+    answer = NULL;
+    CHECK_INT(check.calls, 3);
+    check.refuse = true;
+    ingest_as(&f, f.cache, MORPH_PATH, morph, NULL);
+    CHECK_INT(check.calls, 3);
+    /* A delete is checked the same way, and refused keeps the file. */
+    cache_set_write_check(f.cache, counted_check, &check);
+    CHECK_INT(ingest_delete(f.cache, FIG_PATH, &answer, &err), -1);
+    CHECK_STR(err.code, "precondition-failed");
+    err_clear(&err);
+    CHECK_INT(check.calls, 4);
+    struct cache_file kept = get_file(f.cache, FIG_KEY);
+    CHECK(kept.file_id > 0);
+    cache_file_free(&kept);
+    /* Cleared by hand, the next write is not checked. */
+    cache_set_write_check(f.cache, NULL, NULL);
+    CHECK_INT(ingest_delete(f.cache, FIG_PATH, &answer, &err), 0);
+    json_decref(answer);
+    CHECK_INT(check.calls, 4);
+    err_free(&err);
+    fixture_close(&f);
+}
 
 TEST(read_transaction_sees_one_snapshot)
 {
