@@ -1160,6 +1160,11 @@ TEST(problem_codes_are_documented)
                       "problem code \"%s\" (%s) is not in ProblemCode", sources[s].list->items[j],
                       sources[s].where);
     }
+    /* Every documented code has its row in the README's Errors table, where
+     * a reader looks a code up (issue 11 found six missing). */
+    for (size_t j = 0; j < known.count; j++)
+        CHECK_MSG(strings_has(&from_readme, known.items[j]),
+                  "ProblemCode \"%s\" is not in README.md's Errors table", known.items[j]);
     /* And no documented code that the sources no longer have. */
     for (size_t j = 0; j < known.count; j++) {
         char needle[80];
@@ -1178,6 +1183,76 @@ TEST(problem_codes_are_documented)
     strings_free(&from_readme);
     strings_free(&from_headers);
     strings_free(&from_server);
+    json_decref(doc);
+}
+
+struct query_arguments {
+    json_t *doc;
+    size_t checked;
+};
+
+/* Whether an operation of a path starting with `prefix` documents the query
+ * parameter `name`. */
+static bool documents_query(json_t *doc, const char *prefix, const char *name)
+{
+    const char *path;
+    json_t *item;
+    json_object_foreach(json_object_get(doc, "paths"), path, item) {
+        if (strncmp(path, prefix, strlen(prefix)) != 0)
+            continue;
+        item = deref(doc, item);
+        for (int m = 0; methods[m] != NULL; m++) {
+            size_t i;
+            json_t *parameter;
+            json_array_foreach(json_object_get(json_object_get(item, methods[m]), "parameters"), i,
+                               parameter) {
+                parameter = deref(doc, parameter);
+                const char *in = json_string_value(json_object_get(parameter, "in"));
+                const char *named = json_string_value(json_object_get(parameter, "name"));
+                if (in != NULL && named != NULL && strcmp(in, "query") == 0 &&
+                    strcmp(named, name) == 0)
+                    return true;
+            }
+        }
+    }
+    return false;
+}
+
+/* Each api_query_arg(request, "NAME") of server/api_X.c: NAME is documented
+ * on a path under /v1/X. */
+static void query_arguments_of(const char *file, void *context)
+{
+    struct query_arguments *q = context;
+    char *text = read_text(file);
+    if (text == NULL)
+        return;
+    const char *base = strrchr(file, '/');
+    char prefix[64];
+    snprintf(prefix, sizeof prefix, "/v1/%.*s", (int)(strlen(base + 5) - 2), base + 5);
+    static const char call[] = "api_query_arg(request, \"";
+    for (const char *p = strstr(text, call); p != NULL; p = strstr(p + 1, call)) {
+        const char *name = p + sizeof call - 1, *end = strchr(name, '"');
+        if (end == NULL)
+            break;
+        char argument[64];
+        snprintf(argument, sizeof argument, "%.*s", (int)(end - name), name);
+        CHECK_MSG(documents_query(q->doc, prefix, argument),
+                  "%s reads the query argument \"%s\", which no operation under %s documents",
+                  file, argument, prefix);
+        q->checked++;
+    }
+    free(text);
+}
+
+TEST(query_arguments_are_documented)
+{
+    json_t *doc = load_document();
+    if (doc == NULL)
+        return;
+    struct query_arguments q = {doc, 0};
+    for_each_source("server", ".c", "api_", query_arguments_of, &q);
+    printf("# %zu query arguments read by server/api_*.c, each documented\n", q.checked);
+    CHECK(q.checked >= 10);
     json_decref(doc);
 }
 
@@ -1659,25 +1734,50 @@ struct gzip_context {
     size_t checked, compressed;
 };
 
+/* Whether the operation (or its path) documents the request header `name`. */
+static bool documents_header(json_t *doc, const char *path, json_t *operation, const char *name)
+{
+    json_t *lists[2] = {json_object_get(operation, "parameters"),
+                        json_object_get(deref(doc, json_object_get(json_object_get(doc, "paths"),
+                                                                   path)),
+                                        "parameters")};
+    for (int l = 0; l < 2; l++) {
+        size_t i;
+        json_t *parameter;
+        json_array_foreach(lists[l], i, parameter) {
+            parameter = deref(doc, parameter);
+            const char *in = json_string_value(json_object_get(parameter, "in"));
+            const char *named = json_string_value(json_object_get(parameter, "name"));
+            if (in != NULL && named != NULL && strcmp(in, "header") == 0 &&
+                strcasecmp(named, name) == 0)
+                return true;
+        }
+    }
+    return false;
+}
+
 static void gzip_operation(json_t *doc, const char *path, const char *method, json_t *operation,
                            void *context)
 {
     struct gzip_context *gc = context;
-    if (strcmp(method, "get") != 0)
+    /* GETs, and the POSTs that answer 200 (queries, bundles, unchanged uploads). */
+    if (strcmp(method, "get") != 0 && strcmp(method, "post") != 0)
         return;
     struct example_case cases[MAX_CASES];
     size_t count = cases_of(doc, operation, cases, MAX_CASES);
     for (size_t i = 0; i < count; i++) {
-        if (cases[i].status != 200 || strstr(cases[i].media_type, "json") == NULL)
+        bool svg = strcmp(cases[i].media_type, "image/svg+xml") == 0;
+        if (cases[i].status != 200 || (strstr(cases[i].media_type, "json") == NULL && !svg))
             continue;
         struct request r;
         if (build_request(doc, path, method, operation, cases[i].name, &r) != 0)
             continue;
         struct answer plain, a;
+        const char *token = needs_token(doc, operation) ? "Authorization: Bearer " TOKEN : NULL;
         accept_gzip = false;
-        send_request(gc->server, &r, NULL, &plain);
+        send_request(gc->server, &r, token, &plain);
         accept_gzip = true;
-        send_request(gc->server, &r, NULL, &a);
+        send_request(gc->server, &r, token, &a);
         accept_gzip = false;
         char value[256] = "";
         CHECK_MSG(a.status == 200, "%s %s (gzip): %ld", r.method, r.target, a.status);
@@ -1687,14 +1787,28 @@ static void gzip_operation(json_t *doc, const char *path, const char *method, js
         CHECK_MSG(gzipped == (plain.body_len >= 1024) && (!gzipped || strcmp(value, "gzip") == 0),
                   "%s %s: %zu bytes, Content-Encoding %s", r.method, r.target, plain.body_len,
                   gzipped ? value : "(none)");
+        /* What it does, the document says: the request header, the answer's. */
+        if (gzipped) {
+            CHECK_MSG(documents_header(doc, path, operation, "Accept-Encoding"),
+                      "%s %s answers gzip, but its Accept-Encoding parameter is not documented",
+                      method, path);
+            CHECK_MSG(json_object_get(json_object_get(cases[i].response, "headers"),
+                                      "Content-Encoding") != NULL,
+                      "%s %s answers gzip, but its %ld response has no Content-Encoding header",
+                      method, path, cases[i].status);
+        }
         json_t *schema = json_object_get(
             json_object_get(json_object_get(cases[i].response, "content"), cases[i].media_type),
             "schema");
         char why[600];
-        CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
-                                                                  sizeof why) == 0),
-                  "%s %s (gzip): the answer does not fit the schema: %.300s", r.method, r.target,
-                  a.json != NULL ? why : a.body);
+        if (!svg)
+            CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
+                                                                      sizeof why) == 0),
+                      "%s %s (gzip): the answer does not fit the schema: %.300s", r.method,
+                      r.target, a.json != NULL ? why : a.body);
+        else
+            CHECK_MSG(a.body_len == plain.body_len && memcmp(a.body, plain.body, a.body_len) == 0,
+                      "%s %s (gzip): the picture inflates to other bytes", r.method, r.target);
         gc->checked++;
         gc->compressed += gzipped;
         answer_free(&plain);

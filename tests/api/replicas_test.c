@@ -21,6 +21,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <jansson.h>
+#include <math.h>
 #include <pthread.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -352,11 +353,11 @@ TEST(read_only_serves_a_cache_it_never_writes)
     static const struct {
         const char *method, *path, *allow;
     } writes[] = {
-        {"PUT", DEMO_URL, "GET, HEAD"},
-        {"DELETE", DEMO_URL, "GET, HEAD"},
-        {"POST", "/v1/files", "GET, HEAD"},
-        {"POST", "/v1/scan", "GET, HEAD"},
-        {"POST", "/v1/bundles", NULL},
+        {"PUT", DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"DELETE", DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/files", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/scan", "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/bundles", "OPTIONS"},
     };
     const char *const with_token[] = {"Authorization: Bearer ro-token", NULL};
     for (size_t i = 0; i < sizeof writes / sizeof writes[0]; i++) {
@@ -369,6 +370,46 @@ TEST(read_only_serves_a_cache_it_never_writes)
                 CHECK_STR(r.allow, writes[i].allow);
             api_response_free(&r);
         }
+    }
+    /* OPTIONS offers what a read-only server takes, as the 405s do; another
+     * method is 405 method-not-allowed with the same Allow. */
+    static const struct {
+        const char *path, *allow;
+    } options[] = {
+        {DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"/v1/files", "GET, HEAD, OPTIONS"},
+        {"/v1/bundles", "OPTIONS"},
+        {"/v1/scan", "GET, HEAD, OPTIONS"},
+        {"/v1/transforms", "GET, HEAD, POST, OPTIONS"},
+        {"/v1/changes", "GET, HEAD, OPTIONS"},
+    };
+    for (size_t i = 0; i < sizeof options / sizeof options[0]; i++) {
+        api_request(&s, "OPTIONS", options[i].path, NULL, 0, NULL, &r);
+        CHECK_MSG(r.status == 204, "OPTIONS %s: %s", options[i].path, api_describe(&r));
+        CHECK_STR(r.allow, options[i].allow);
+        api_response_free(&r);
+        api_request(&s, "PATCH", options[i].path, "{}", 2, NULL, &r);
+        CHECK_MSG(r.status == 405, "PATCH %s: %s", options[i].path, api_describe(&r));
+        CHECK_STR(api_json_str(r.json, "code"), "method-not-allowed");
+        CHECK_STR(r.allow, options[i].allow);
+        api_response_free(&r);
+    }
+    {
+        char star_answer[2048] = "";
+        int fd = api_connect(s.port, NULL);
+        static const char star[] = "OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+        CHECK(fd >= 0 && api_send_all(fd, star, sizeof star - 1));
+        size_t got = 0;
+        ssize_t n;
+        while (fd >= 0 && got + 1 < sizeof star_answer &&
+               (n = read(fd, star_answer + got, sizeof star_answer - 1 - got)) > 0)
+            got += (size_t)n;
+        star_answer[got] = 0;
+        if (fd >= 0)
+            close(fd);
+        char allow[128];
+        api_head_value(star_answer, got, "Allow", allow, sizeof allow);
+        CHECK_MSG(strcmp(allow, "GET, HEAD, POST, OPTIONS") == 0, "OPTIONS *: %s", star_answer);
     }
     /* No on-demand load from the content root either: that would write. */
     api_get(&s, "/v1/nodes?uri=/data/Root/Only.dsf%23Only", &r);
@@ -582,6 +623,35 @@ TEST(a_snapshot_is_the_cache_at_one_moment_while_uploads_go_on)
     api_server_cleanup(&s);
 }
 
+/* The value of the unlabelled series `name` in a /metrics scrape; NAN when it has none. */
+static double metric(const struct api_server *s, const char *name)
+{
+    struct api_response r;
+    api_get(s, "/metrics", &r);
+    double value = NAN;
+    size_t len = strlen(name);
+    for (const char *line = r.body; line != NULL && *line != '\0';) {
+        if (strncmp(line, name, len) == 0 && line[len] == ' ')
+            value = strtod(line + len + 1, NULL);
+        line = strchr(line, '\n');
+        line = line != NULL ? line + 1 : NULL;
+    }
+    api_response_free(&r);
+    return value;
+}
+
+/* The series `name` once it is `expected`, or its value after 5 s: what a
+ * request or a thread updates a moment after its answer is seen. */
+static double await_metric(const struct api_server *s, const char *name, double expected)
+{
+    double value = metric(s, name);
+    for (int i = 0; i < 250 && value != expected; i++) {
+        api_sleep_ms(20);
+        value = metric(s, name);
+    }
+    return value;
+}
+
 struct snapshot_call {
     const struct api_server *s;
     pthread_t thread;
@@ -627,6 +697,10 @@ TEST(snapshots_past_max_snapshots_are_503_snapshot_busy)
     api_get(&s, "/v1/snapshot", &r); /* the slots are given back */
     CHECK_INT(r.status, 200);
     api_response_free(&r);
+    /* ... as /metrics says, once each request has ended (a moment after its
+     * last byte left). */
+    double running = await_metric(&s, "dsond_snapshots_in_progress", 0);
+    CHECK_MSG(running == 0, "dsond_snapshots_in_progress %g with no snapshot asked for", running);
     api_server_cleanup(&s);
 }
 
@@ -659,6 +733,27 @@ static long long latest_of(const struct api_server *s, char *cache_id, size_t si
         snprintf(cache_id, size, "%s", api_json_str(r.json, "cache_id") ? api_json_str(r.json, "cache_id") : "");
     api_response_free(&r);
     return latest;
+}
+
+/* GET `path` from the writer and the replica: the same status, bytes and ETag. */
+static void check_same_answer(const struct api_server *writer, const struct api_server *replica,
+                              const char *path)
+{
+    struct api_response w, r;
+    api_get(writer, path, &w);
+    api_get(replica, path, &r);
+    CHECK_MSG(w.status == 200, "writer GET %s: %s", path, api_describe(&w));
+    CHECK_MSG(r.status == w.status && r.body_len == w.body_len &&
+                  memcmp(r.body, w.body, w.body_len) == 0,
+              "GET %s: the replica answered other bytes than the writer:\n%.300s\n%.300s", path,
+              w.body, r.body);
+    char writer_tag[128] = "", replica_tag[128] = "";
+    api_response_header(&w, "ETag", writer_tag, sizeof writer_tag);
+    api_response_header(&r, "ETag", replica_tag, sizeof replica_tag);
+    CHECK_MSG(strcmp(writer_tag, replica_tag) == 0, "GET %s: ETag %s on the writer, %s on the replica",
+              path, writer_tag, replica_tag);
+    api_response_free(&w);
+    api_response_free(&r);
 }
 
 TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
@@ -698,14 +793,43 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
     api_response_free(&r);
 
     /* A write to the writer reaches the replica, whole. */
+    double applied = metric(&replica, "dsond_follow_snapshots_applied_total");
+    CHECK_MSG(applied == 0, "applied %g before the writer changed", applied);
     PUT_FILE(&writer, MORPHS_URL, "deploy/demo/DemoMorphs.dsf", 201);
     CHECK_INT(await_past(&replica, 1), 2);
+    /* /metrics says so: a snapshot applied, following, at the writer's position. */
+    CHECK(await_metric(&replica, "dsond_follow_snapshots_applied_total", 1) == 1);
+    CHECK(metric(&replica, "dsond_follow_failing") == 0);
+    CHECK(metric(&replica, "dsond_changes_latest_seq") == 2);
+    CHECK(metric(&writer, "dsond_changes_latest_seq") == 2);
+    CHECK(await_metric(&writer, "dsond_snapshots_in_progress", 0) == 0);
+    CHECK(isnan(metric(&writer, "dsond_follow_failing"))); /* a writer follows nobody */
     double x = 0, writer_x = 0;
     char *answer = hand_answer(&replica, &x), *writer_answer = hand_answer(&writer, &writer_x);
     CHECK_NEAR(x, 78.0, 1e-9);
     CHECK_STR(answer, writer_answer);
     free(answer);
     free(writer_answer);
+    /* Every answer the same bytes and tags, local matrices, dials and the
+     * picture included: a replica serves the writer's rows with the same
+     * code, and its rigs are compiled from them afresh. */
+    static const char *const same[] = {
+        "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&include=local&include=values&l_upperarm%3Frotation%2Fz=33.3"
+        "&l_forearm%3Frotation%2Fy=-71.7&head%3Frotation%2Fx=12.5&LongArms%3Fvalue=0.37",
+        "/v1/transforms?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&include=local&r_thigh%3Frotation%2Fx=-45.1&r_shin%3Frotation%2Fx=60.2",
+        "/v1/transforms.svg?figure=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23DemoFigure"
+        "&l_upperarm%3Frotation%2Fz=33.3&LongArms%3Fvalue=0.37",
+        "/v1/files/data/dsond/Demo/DemoFigure.dsf",
+        "/v1/files/data/dsond/Demo/DemoFigure.dsf/nodes?limit=50",
+        "/v1/nodes?uri=%2Fdata%2Fdsond%2FDemo%2FDemoFigure.dsf%23l_hand",
+        "/v1/nodes?name=l_*",
+        "/v1/files",
+        "/v1/changes?since=0",
+    };
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++)
+        check_same_answer(&writer, &replica, same[i]);
     api_delete(&writer, MORPHS_URL, &r);
     api_response_free(&r);
     CHECK_INT(await_past(&replica, 2), 3);
@@ -726,6 +850,8 @@ TEST(a_replica_starts_from_a_snapshot_and_follows_the_writer)
             api_sleep_ms(50);
     }
     CHECK_MSG(noticed, "the replica did not log that following failed");
+    CHECK(await_metric(&replica, "dsond_follow_failing", 1) == 1);
+    CHECK(metric(&replica, "dsond_follow_failures_total") >= 1);
     paths = file_paths(&replica);
     CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n");
     free(paths);
