@@ -35,7 +35,6 @@ enum statement_id {
     ST_FILE_LIST,
     ST_NODES_DELETE,
     ST_NODE_INSERT,
-    ST_CHANNEL_INSERT,
     ST_REF_INSERT,
     ST_NODE_GET,
     ST_NODE_BY_NAME,
@@ -200,16 +199,14 @@ static const char *const statement_sql[ST_COUNT] = {
                      "ORDER BY path_key LIMIT ?2",
     [ST_NODES_DELETE] = "DELETE FROM nodes WHERE file_id = ?1",
     [ST_NODE_INSERT] = "INSERT INTO nodes (file_id, node_id, ordinal, name, type, label, source, "
-                       "parent, rotation_order, inherits_scale, extra, channel_pack) "
-                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-    [ST_CHANNEL_INSERT] = "INSERT INTO channels (file_id, node_id, property, axis, value, "
-                          "current_value, min, max, clamped, locked, raw) "
-                          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                       "parent, rotation_order, inherits_scale, extra, channel_pack, "
+                       "channel_texts) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
     [ST_REF_INSERT] = "INSERT INTO refs (file_id, node_id, field, target, target_path, "
                       "target_key, target_id, target_scheme) "
                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     [ST_NODE_GET] = "SELECT node_id, ordinal, name, type, label, source, parent, rotation_order, "
-                    "inherits_scale, extra, channel_pack FROM nodes "
+                    "inherits_scale, extra, channel_pack, channel_texts FROM nodes "
                     "WHERE file_id = ?1 AND node_id = ?2",
     [ST_NODE_BY_NAME] = "SELECT node_id FROM nodes WHERE file_id = ?1 AND name = ?2 "
                         "ORDER BY ordinal LIMIT 1",
@@ -346,6 +343,8 @@ struct cache {
     long long loads; /* files the loader brought in on this connection */
     cache_write_listener_fn listener;
     void *listener_context;
+    cache_write_check_fn write_check; /* see cache_set_write_check */
+    void *write_check_context;
     bool reading; /* inside cache_read_begin */
     bool read_only; /* opened by cache_open_read_only */
     size_t change_log_max; /* change-feed rows kept (cache_set_change_log) */
@@ -480,6 +479,9 @@ static int migrate(struct cache *cache, struct err *err)
         goto out;
     }
     version = sqlite3_column_int(st, 0);
+    /* A statement still running would lock the schema against a DROP. */
+    sqlite3_finalize(st);
+    st = NULL;
     if (version > schema_migration_count) {
         err_set(err, ERR_INTERNAL, "cache-too-new",
                 "the cache has schema version %d; this dsond knows up to %d", version,
@@ -585,6 +587,13 @@ static int on_busy(void *context, int attempt)
     return 1;
 }
 
+/* SQLite's page cache of each connection, in KiB (negative, as the PRAGMA
+ * takes it): what a write transaction of any size holds before it spills
+ * dirty pages to the WAL, so part of every ingest's peak memory. Compiled
+ * rigs keep queries off SQLite; a large ingest measured the same CPU time
+ * with 8 MiB as with 32 MiB (bones20k.dsf, commit 2.53 s against 2.55 s). */
+#define CACHE_PAGE_CACHE "-8192"
+
 int cache_open(const char *path, struct cache **out, struct err *err)
 {
     struct cache *cache = calloc(1, sizeof *cache);
@@ -605,11 +614,12 @@ int cache_open(const char *path, struct cache **out, struct err *err)
     sqlite3_wal_hook(cache->db, on_wal_commit, cache);
     /* Debian's SQLite defaults to synchronous=FULL and secure_delete=ON; a
      * cache that can be rebuilt wants neither. WAL lets readers run while
-     * the single writer commits. */
+     * the single writer commits. The page cache (CACHE_PAGE_CACHE) is per
+     * connection. */
     if (exec_sql(cache,
                  "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; "
                  "PRAGMA secure_delete = OFF; PRAGMA foreign_keys = ON; "
-                 "PRAGMA temp_store = MEMORY; PRAGMA cache_size = -32768;",
+                 "PRAGMA temp_store = MEMORY; PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
                  err, "configuring the connection") != 0)
         goto fail;
     if (migrate(cache, err) != 0)
@@ -651,7 +661,7 @@ int cache_open_read_only(const char *path, struct cache **out, struct err *err)
     sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
     /* query_only: even a statement that would write (a bug) is refused. */
     if (sqlite3_exec(cache->db, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
-                                "PRAGMA cache_size = -32768;",
+                                "PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
                      NULL, NULL, NULL) != SQLITE_OK) {
         err_set(err, ERR_INTERNAL, "cache-open", "cannot read the cache %s: %s", path,
                 sqlite3_errmsg(cache->db));
@@ -878,12 +888,49 @@ static sqlite3_stmt *file_row(struct cache *cache, enum statement_id insert, lon
     return st;
 }
 
+/*
+ * The node's channels as written, for its channel_texts column (schema
+ * 9): "SLOT:JSON\n" per channel it has, in slot order; NULL when it has
+ * none. *out is new; -1 when out of memory.
+ */
+static int channel_texts(const struct dson_node *node, const struct dson_node_texts *texts,
+                         char **out, struct err *err)
+{
+    size_t size = 1;
+    *out = NULL;
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++)
+        if (node->channels[slot].present)
+            size += 4 + strlen(texts->raw[slot] != NULL ? texts->raw[slot] : "{}");
+    if (size == 1)
+        return 0;
+    char *text = malloc(size), *at = text;
+    if (text == NULL)
+        return err_nomem(err);
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        if (!node->channels[slot].present)
+            continue;
+        const char *raw = texts->raw[slot] != NULL ? texts->raw[slot] : "{}";
+        size_t len = strlen(raw);
+        if (slot >= 10)
+            *at++ = (char)('0' + slot / 10);
+        *at++ = (char)('0' + slot % 10);
+        *at++ = ':';
+        memcpy(at, raw, len);
+        at += len;
+        *at++ = '\n';
+    }
+    *at = '\0';
+    *out = text;
+    return 0;
+}
+
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
-                       struct err *err)
+                       const struct dson_node_texts *texts, struct err *err)
 {
     unsigned char pack[PACK_BYTES];
+    char *channels = NULL;
     sqlite3_stmt *st = file_row(cache, ST_NODE_INSERT, file_id, node->id, node->ordinal, err);
-    if (st == NULL)
+    if (st == NULL || channel_texts(node, texts, &channels, err) != 0)
         return -1;
     sqlite3_bind_text(st, 4, node->name, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 5, node->type, -1, SQLITE_STATIC);
@@ -893,37 +940,14 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     sqlite3_bind_text(st, 9, xform_order_name(node->order), -1, SQLITE_STATIC);
     if (node->inherits_scale >= 0)
         sqlite3_bind_int(st, 10, node->inherits_scale);
-    bind_text_or_null(st, 11, node->extra);
+    bind_text_or_null(st, 11, texts->extra);
     pack_channels(node, pack);
     sqlite3_bind_blob(st, 12, pack, (int)sizeof pack, SQLITE_STATIC);
-    if (step_done(cache, st, err, "storing a node") != 0)
+    bind_text_or_null(st, 13, channels);
+    int stored = step_done(cache, st, err, "storing a node");
+    free(channels);
+    if (stored != 0)
         return -1;
-
-    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
-        const struct dson_channel *channel = &node->channels[slot];
-        if (!channel->present)
-            continue;
-        st = statement(cache, ST_CHANNEL_INSERT, err);
-        if (st == NULL)
-            return -1;
-        sqlite3_bind_int64(st, 1, file_id);
-        sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 3, dson_property_name(dson_slot_property(slot)), -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 4, dson_slot_axis_name(slot), -1, SQLITE_STATIC);
-        if (channel->has_value)
-            sqlite3_bind_double(st, 5, channel->value);
-        if (channel->has_current_value)
-            sqlite3_bind_double(st, 6, channel->current_value);
-        if (channel->has_min)
-            sqlite3_bind_double(st, 7, channel->min);
-        if (channel->has_max)
-            sqlite3_bind_double(st, 8, channel->max);
-        sqlite3_bind_int(st, 9, channel->clamped);
-        sqlite3_bind_int(st, 10, channel->locked);
-        sqlite3_bind_text(st, 11, channel->raw != NULL ? channel->raw : "{}", -1, SQLITE_STATIC);
-        if (step_done(cache, st, err, "storing a channel") != 0)
-            return -1;
-    }
 
     const struct dson_ref *refs[2] = {&node->parent_ref, &node->source_ref};
     const char *fields[2] = {"parent", "source"};
@@ -946,6 +970,46 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
             return -1;
     }
     return 0;
+}
+
+struct node_order {
+    const char *id;
+    const struct dson_node *node;
+};
+
+static int compare_node_order(const void *a, const void *b)
+{
+    return strcmp(((const struct node_order *)a)->id, ((const struct node_order *)b)->id);
+}
+
+/*
+ * A file's nodes, stored in the order of their ids: the nodes, channels and
+ * refs tables are keyed by (file_id, node_id, ...), so rows that arrive in
+ * key order go to the same leaf pages one after the other, where rows in
+ * file order ("bone1", "bone2", ... "bone10") land all over a B-tree that
+ * is larger than the page cache.
+ */
+static int insert_nodes(struct cache *cache, long long file_id, const struct dson_file *doc,
+                        struct err *err)
+{
+    if (doc->node_count == 0)
+        return 0;
+    struct node_order *order = malloc(doc->node_count * sizeof *order);
+    if (order == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < doc->node_count; i++)
+        order[i] = (struct node_order){doc->nodes[i].id, &doc->nodes[i]};
+    qsort(order, doc->node_count, sizeof *order, compare_node_order);
+    int rc = 0;
+    for (size_t i = 0; i < doc->node_count && rc == 0; i++) {
+        struct dson_node_texts texts;
+        rc = dson_node_texts(doc, order[i].node, &texts, err);
+        if (rc == 0)
+            rc = insert_node(cache, file_id, order[i].node, &texts, err);
+        dson_node_texts_free(&texts);
+    }
+    free(order);
+    return rc;
 }
 
 /* Grows *array (of `size`-byte items) to hold one more; 0 or -1. */
@@ -1033,11 +1097,31 @@ static int run_for_file(struct cache *cache, enum statement_id id, long long fil
     return step_done(cache, st, err, doing);
 }
 
+/* Drops the rows of a file's old version (its file row stays, to be
+ * updated): done only when there is one, since a DELETE costs a search of
+ * each table even when it finds nothing. */
+static int drop_old_version(struct cache *cache, long long file_id, struct err *err)
+{
+    static const struct {
+        enum statement_id id;
+        const char *doing;
+    } drops[] = {
+        {ST_NODES_DELETE, "dropping the old version"},
+        {ST_ANIMATIONS_DELETE, "dropping old animations"},
+        {ST_INSTANCES_DELETE, "dropping old instances"},
+        {ST_MODIFIERS_DELETE, "dropping old modifier instances"},
+        {ST_MODIFIER_DEFS_DELETE, "dropping old modifiers"},
+        {ST_FORMULAS_DELETE, "dropping old formulas"},
+    };
+    for (size_t i = 0; i < sizeof drops / sizeof drops[0]; i++)
+        if (run_for_file(cache, drops[i].id, file_id, drops[i].doing, err) != 0)
+            return -1;
+    return 0;
+}
+
 static int store_animations(struct cache *cache, long long file_id, const struct dson_file *doc,
                             struct err *err)
 {
-    if (run_for_file(cache, ST_ANIMATIONS_DELETE, file_id, "dropping old animations", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->animation_count; i++) {
         st = statement(cache, ST_ANIMATION_INSERT, err);
@@ -1056,8 +1140,6 @@ static int store_animations(struct cache *cache, long long file_id, const struct
 static int store_instances(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    if (run_for_file(cache, ST_INSTANCES_DELETE, file_id, "dropping old instances", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->instance_count; i++) {
         const struct dson_instance *instance = &doc->instances[i];
@@ -1089,8 +1171,6 @@ static int store_instances(struct cache *cache, long long file_id, const struct 
 static int store_modifiers(struct cache *cache, long long file_id, const struct dson_file *doc,
                            struct err *err)
 {
-    if (run_for_file(cache, ST_MODIFIERS_DELETE, file_id, "dropping old modifier instances", err) != 0)
-        return -1;
     sqlite3_stmt *st;
     for (size_t i = 0; i < doc->modifier_count; i++) {
         const struct dson_modifier *m = &doc->modifiers[i];
@@ -1111,8 +1191,6 @@ static int store_modifiers(struct cache *cache, long long file_id, const struct 
 static int store_modifier_defs(struct cache *cache, long long file_id,
                                const struct dson_file *doc, struct err *err)
 {
-    if (run_for_file(cache, ST_MODIFIER_DEFS_DELETE, file_id, "dropping old modifiers", err) != 0)
-        return -1;
     for (size_t i = 0; i < doc->modifier_def_count; i++) {
         const struct dson_modifier_def *m = &doc->modifier_defs[i];
         sqlite3_stmt *st = file_row(cache, ST_MODIFIER_DEF_INSERT, file_id, m->id, m->ordinal, err);
@@ -1160,8 +1238,6 @@ static int store_modifier_defs(struct cache *cache, long long file_id,
 static int store_formulas(struct cache *cache, long long file_id, const struct dson_file *doc,
                           struct err *err)
 {
-    if (run_for_file(cache, ST_FORMULAS_DELETE, file_id, "dropping old formulas", err) != 0)
-        return -1;
     for (size_t i = 0; i < doc->formula_count; i++) {
         const struct dson_formula *f = &doc->formulas[i];
         unsigned char *program = NULL;
@@ -1384,6 +1460,20 @@ static void drop_notices(struct cache *cache, bool tell)
     cache->notice_count = 0;
 }
 
+void cache_set_write_check(struct cache *cache, cache_write_check_fn check, void *context)
+{
+    cache->write_check = check;
+    cache->write_check_context = context;
+}
+
+/* The connection's write check, inside the write's transaction. */
+static int run_write_check(struct cache *cache, struct err *err)
+{
+    if (cache->write_check == NULL)
+        return 0;
+    return cache->write_check(cache->write_check_context, cache, err) == 0 ? 0 : -1;
+}
+
 int cache_batch_begin(struct cache *cache, struct err *err)
 {
     if (cache->batch)
@@ -1436,6 +1526,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         goto out;
     in_transaction = true;
     cache->writing = true;
+    if (run_write_check(cache, err) != 0)
+        goto out;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1443,8 +1535,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         *status = CACHE_UNCHANGED;
         *file_id = existing.file_id;
     } else if (found == 1) {
-        if (run_for_file(cache, ST_NODES_DELETE, existing.file_id, "dropping the old version",
-                         err) != 0)
+        if (drop_old_version(cache, existing.file_id, err) != 0)
             goto out;
         sqlite3_stmt *st = statement(cache, ST_FILE_UPDATE, err);
         if (st == NULL)
@@ -1470,9 +1561,8 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
         if (record_change(cache, *status == CACHE_CREATED ? "ingest" : "replace", upload->path,
                           upload->sha256, generation, err) != 0)
             goto out;
-        for (size_t i = 0; i < upload->doc->node_count; i++)
-            if (insert_node(cache, *file_id, &upload->doc->nodes[i], err) != 0)
-                goto out;
+        if (insert_nodes(cache, *file_id, upload->doc, err) != 0)
+            goto out;
         if (store_animations(cache, *file_id, upload->doc, err) != 0 ||
             store_instances(cache, *file_id, upload->doc, err) != 0 ||
             store_modifiers(cache, *file_id, upload->doc, err) != 0 ||
@@ -1513,6 +1603,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
     }
     in_transaction = false;
     cache->writing = false;
+    cache->write_check = NULL;
     if (!cache->batch && cache->listener != NULL && *status != CACHE_UNCHANGED)
         cache->listener(cache->listener_context, key, touched, touched_count);
     rc = 0;
@@ -1540,6 +1631,8 @@ static int delete_once(struct cache *cache, const char *key, struct cache_file *
         goto out;
     in_transaction = true;
     cache->writing = true;
+    if (run_write_check(cache, err) != 0)
+        goto out;
     found = find_file(cache, key, &existing, err);
     if (found < 0)
         goto out;
@@ -1555,6 +1648,7 @@ static int delete_once(struct cache *cache, const char *key, struct cache_file *
         goto out;
     in_transaction = false;
     cache->writing = false;
+    cache->write_check = NULL;
     if (cache->listener != NULL)
         cache->listener(cache->listener_context, key, NULL, 0);
     if (out != NULL) {
@@ -1705,6 +1799,30 @@ static int load_channels(struct cache *cache, long long file_id, struct dson_nod
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading channels");
 }
 
+/* Fills each channel's raw from a channel_texts column (see channel_texts);
+ * the values came from the pack. -1 when out of memory. */
+static int read_channel_texts(const char *text, struct dson_node *node, struct err *err)
+{
+    while (text != NULL && *text != '\0') {
+        const char *end = strchr(text, '\n');
+        if (end == NULL)
+            end = text + strlen(text);
+        int slot = 0;
+        const char *at = text;
+        while (at < end && *at >= '0' && *at <= '9')
+            slot = slot * 10 + (*at++ - '0');
+        if (at < end && *at == ':' && slot < DSON_SLOT_COUNT) {
+            struct dson_channel *channel = &node->channels[slot];
+            free(channel->raw);
+            channel->raw = strndup(at + 1, (size_t)(end - at - 1));
+            if (channel->raw == NULL)
+                return err_nomem(err);
+        }
+        text = *end != '\0' ? end + 1 : end;
+    }
+    return 0;
+}
+
 static int load_refs(struct cache *cache, long long file_id, struct dson_node *node,
                      struct err *err)
 {
@@ -1769,11 +1887,21 @@ static int load_node(struct cache *cache, long long file_id, const char *node_id
         return sqlite_error(cache, rc, err, "reading a node");
     }
     rc = read_node_row(st, out, err);
-    bool packed = rc == 0 && !verbatim &&
+    bool packed = rc == 0 &&
                   unpack_channels(sqlite3_column_blob(st, 10), sqlite3_column_bytes(st, 10), out) == 0;
+    /* The texts as written: in the row since schema 9, else in the
+     * channels table (which also has the values of rows from before 4). */
+    if (rc == 0 && packed && verbatim) {
+        if (sqlite3_column_type(st, 11) == SQLITE_NULL)
+            packed = false;
+        else
+            rc = read_channel_texts((const char *)sqlite3_column_text(st, 11), out, err);
+    }
     sqlite3_reset(st);
-    if (rc != 0)
+    if (rc != 0) {
+        dson_node_free(out);
         return -1;
+    }
     if ((!packed && load_channels(cache, file_id, out, err) != 0) ||
         load_refs(cache, file_id, out, err) != 0) {
         dson_node_free(out);

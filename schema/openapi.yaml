@@ -4218,6 +4218,12 @@
         "parameters": [
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
+          },
+          {
+            "$ref": "#/components/parameters/Origin"
           }
         ],
         "requestBody": {
@@ -4267,6 +4273,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -6205,6 +6217,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -6213,6 +6228,12 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -6738,6 +6759,9 @@
             "headers": {
               "X-Request-ID": {
                 "$ref": "#/components/headers/X-Request-ID"
+              },
+              "Location": {
+                "$ref": "#/components/headers/ScanLocation"
               },
               "Vary": {
                 "$ref": "#/components/headers/Vary"
@@ -8703,6 +8727,9 @@
           },
           {
             "$ref": "#/components/parameters/RequestId"
+          },
+          {
+            "$ref": "#/components/parameters/AcceptEncoding"
           }
         ],
         "responses": {
@@ -8714,6 +8741,12 @@
               },
               "ETag": {
                 "$ref": "#/components/headers/ETag"
+              },
+              "Vary": {
+                "$ref": "#/components/headers/Vary"
+              },
+              "Content-Encoding": {
+                "$ref": "#/components/headers/Content-Encoding"
               }
             },
             "content": {
@@ -9009,6 +9042,12 @@
                 }
               }
             }
+          },
+          "406": {
+            "$ref": "#/components/responses/NotAcceptable"
+          },
+          "421": {
+            "$ref": "#/components/responses/MisdirectedHost"
           }
         }
       }
@@ -10660,6 +10699,14 @@
         "required": true,
         "schema": {
           "type": "string"
+        }
+      },
+      "ScanLocation": {
+        "description": "the scan's status, which GET answers while it runs and after: always `/v1/scan`",
+        "required": true,
+        "schema": {
+          "type": "string",
+          "const": "/v1/scan"
         }
       },
       "Allow": {
