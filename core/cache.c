@@ -43,6 +43,8 @@ enum statement_id {
     ST_CHANNELS_OF_NODE,
     ST_REFS_OF_NODE,
     ST_CHILDREN,
+    ST_FILE_NODE_VALUES,
+    ST_REFERRERS_OF_FILE,
     ST_RESOLVE,
     ST_RESOLVE_NAME,
     ST_UNRESOLVED_FILE,
@@ -238,6 +240,22 @@ static const char *const statement_sql[ST_COUNT] = {
                     "WHERE ?3 <> ?2 AND r.target_key = ?1 AND r.target_id = ?3 AND r.field = ?4 "
                     "AND r.target_scheme = 'name') "
                     "ORDER BY path_key, ordinal",
+    /* A file's every node with its two references: one statement where a
+     * walk of the file ran three per node. */
+    [ST_FILE_NODE_VALUES] =
+        "SELECT n.node_id, n.ordinal, n.name, n.type, n.rotation_order, n.inherits_scale, "
+        "n.channel_pack, p.target_path, p.target_key, p.target_id, p.target_scheme, "
+        "s.target_path, s.target_key, s.target_id, s.target_scheme FROM nodes n "
+        "LEFT JOIN refs p ON p.file_id = n.file_id AND p.node_id = n.node_id AND p.field = 'parent' "
+        "LEFT JOIN refs s ON s.file_id = n.file_id AND s.node_id = n.node_id AND s.field = 'source' "
+        "WHERE n.file_id = ?1",
+    /* ST_CHILDREN's rows for every node of a file at once, in target order
+     * (the index's; each target's rows are put in file order by the caller). */
+    [ST_REFERRERS_OF_FILE] =
+        "SELECT r.target_id, r.target_scheme, r.file_id, f.path, f.path_key, r.node_id, "
+        "n.ordinal FROM refs r JOIN files f ON f.file_id = r.file_id "
+        "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
+        "WHERE r.target_key = ?1 AND r.field = ?2 ORDER BY r.target_id",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
                    "WHERE f.path_key = ?1 AND n.node_id = ?2",
     [ST_RESOLVE_NAME] = "SELECT f.file_id, f.path, n.node_id FROM files f "
@@ -2143,6 +2161,95 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err)
 {
     return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
+}
+
+/* Columns `at`.. of ST_FILE_NODE_VALUES as a borrowed reference (all NULL
+ * for a LEFT JOIN that found none). */
+static void borrow_ref(sqlite3_stmt *st, int at, struct dson_ref *ref)
+{
+    ref->path = (char *)sqlite3_column_text(st, at);
+    ref->key = (char *)sqlite3_column_text(st, at + 1);
+    ref->id = (char *)sqlite3_column_text(st, at + 2);
+    const unsigned char *scheme = sqlite3_column_text(st, at + 3);
+    ref->by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0;
+    if (ref->path == NULL || ref->key == NULL || ref->id == NULL)
+        ref->path = ref->key = ref->id = NULL;
+}
+
+int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn each,
+                           void *context, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_FILE_NODE_VALUES, err);
+    int rc;
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        struct dson_node node;
+        memset(&node, 0, sizeof node);
+        node.id = (char *)sqlite3_column_text(st, 0);
+        node.ordinal = (long)sqlite3_column_int64(st, 1);
+        node.name = (char *)sqlite3_column_text(st, 2);
+        node.type = (char *)sqlite3_column_text(st, 3);
+        if (xform_order_parse((const char *)sqlite3_column_text(st, 4), &node.order) != 0)
+            node.order = XFORM_XYZ;
+        node.inherits_scale =
+            sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : (sqlite3_column_int(st, 5) != 0);
+        if (node.id == NULL || node.name == NULL || node.type == NULL) {
+            sqlite3_reset(st);
+            return err_nomem(err);
+        }
+        /* Rows written before the pack read their channels one by one. */
+        bool packed = unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6),
+                                      &node) == 0;
+        borrow_ref(st, 7, &node.parent_ref);
+        borrow_ref(st, 11, &node.source_ref);
+        int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
+        if (!packed)
+            for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+                free(node.channels[slot].raw);
+                node.channels[slot].raw = NULL;
+            }
+        if (failed || each(context, &node, err) != 0) {
+            sqlite3_reset(st);
+            return -1;
+        }
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading a file's nodes");
+}
+
+int cache_each_referrer(struct cache *cache, const char *target_key, const char *field,
+                        cache_referrer_fn each, void *context, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_REFERRERS_OF_FILE, err);
+    int rc;
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, field, -1, SQLITE_STATIC);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        const unsigned char *scheme = sqlite3_column_text(st, 1);
+        struct cache_referrer r = {
+            .target_id = (const char *)sqlite3_column_text(st, 0),
+            .by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0,
+            .file_id = sqlite3_column_int64(st, 2),
+            .path = (const char *)sqlite3_column_text(st, 3),
+            .path_key = (const char *)sqlite3_column_text(st, 4),
+            .node_id = (const char *)sqlite3_column_text(st, 5),
+            .ordinal = (long)sqlite3_column_int64(st, 6),
+        };
+        if (r.target_id == NULL || r.path == NULL || r.path_key == NULL || r.node_id == NULL) {
+            sqlite3_reset(st);
+            return err_nomem(err);
+        }
+        if (each(context, &r, err) != 0) {
+            sqlite3_reset(st);
+            return -1;
+        }
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "finding referring nodes");
 }
 
 /* ---- Modifiers and formulas ---------------------------------------------- */

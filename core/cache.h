@@ -276,6 +276,40 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err);
 
 /*
+ * Every node of file `file_id` as cache_load_node_values reads one (label,
+ * source, parent, extra and the channels' raw JSON left NULL), handed to
+ * `each` one at a time in node id order: what a walk that needs many nodes
+ * of a file reads with one statement instead of three per node. The node
+ * and its texts are borrowed for the call only. Returns 0, or -1 when
+ * `each` returned non-zero (it set err) or on the cache's errors.
+ */
+typedef int (*cache_node_fn)(void *context, const struct dson_node *node, struct err *err);
+int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn each,
+                           void *context, struct err *err);
+
+/* A reference into a file, with the node that makes it (cache_each_referrer). */
+struct cache_referrer {
+    const char *target_id; /* the node named: an id, or a name when by_name */
+    bool by_name;          /* the name scheme (names first, then ids) */
+    long long file_id;     /* the referring node's file, */
+    const char *path;      /* that file's path and key, */
+    const char *path_key;
+    const char *node_id; /* and the node's id and position in it */
+    long ordinal;
+};
+typedef int (*cache_referrer_fn)(void *context, const struct cache_referrer *referrer,
+                                 struct err *err);
+
+/*
+ * Every reference of `field` ("parent" | "source") into the file at
+ * `target_key`, in target_id order (byte order): the rows cache_children
+ * gives for each node of that file, all at once. Borrowed for the call of
+ * `each` only. Returns 0, or -1 as cache_each_node_values.
+ */
+int cache_each_referrer(struct cache *cache, const char *target_key, const char *field,
+                        cache_referrer_fn each, void *context, struct err *err);
+
+/*
  * Resolves a stored reference, by id or (by_name) by name then id. Returns 1
  * with *file_id, *path and *node_id (new) when the target is in the cache,
  * 0 when not, -1 on error.

@@ -82,6 +82,45 @@ static long index_find(const struct hierarchy *q, const struct hierarchy_index *
  * one loaded is the one found (what a scan in load order found), and a
  * thousand namesakes do not make one long probe chain. One probe finds
  * either the pair or the empty slot it goes into. */
+/* Makes room in `index` for `more` entries (at most half full). */
+static int index_reserve(struct hierarchy_index *index, size_t more, struct err *err)
+{
+    if ((index->count + more) * 2 <= index->size)
+        return 0;
+    size_t size = index->size == 0 ? 64 : index->size * 2;
+    while ((index->count + more) * 2 > size)
+        size *= 2;
+    struct hierarchy_slot *slots = malloc(size * sizeof *slots);
+    if (slots == NULL)
+        return err_nomem(err);
+    for (size_t i = 0; i < size; i++)
+        slots[i].node = -1;
+    for (size_t i = 0; i < index->size; i++) {
+        if (index->slots[i].node < 0)
+            continue;
+        size_t at = index->slots[i].hash & (size - 1);
+        while (slots[at].node >= 0)
+            at = (at + 1) & (size - 1);
+        slots[at] = index->slots[i];
+    }
+    free(index->slots);
+    index->slots = slots;
+    index->size = size;
+    return 0;
+}
+
+/* Puts (hash, at) in `index`, which has room, without looking for a twin:
+ * for texts that are unique (a file's node ids, a group's first). */
+static void index_put(struct hierarchy_index *index, uint64_t hash, long at)
+{
+    size_t mask = index->size - 1;
+    size_t slot = hash & mask;
+    while (index->slots[slot].node >= 0)
+        slot = (slot + 1) & mask;
+    index->slots[slot] = (struct hierarchy_slot){hash, at};
+    index->count++;
+}
+
 static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum index_kind kind,
                      long node, struct err *err)
 {
@@ -89,25 +128,8 @@ static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum in
     index_pair(&q->nodes[node], kind, &a, &b);
     if (a == NULL)
         return 0;
-    if ((index->count + 1) * 2 > index->size) {
-        size_t size = index->size == 0 ? 64 : index->size * 2;
-        struct hierarchy_slot *slots = malloc(size * sizeof *slots);
-        if (slots == NULL)
-            return err_nomem(err);
-        for (size_t i = 0; i < size; i++)
-            slots[i].node = -1;
-        for (size_t i = 0; i < index->size; i++) {
-            if (index->slots[i].node < 0)
-                continue;
-            size_t at = index->slots[i].hash & (size - 1);
-            while (slots[at].node >= 0)
-                at = (at + 1) & (size - 1);
-            slots[at] = index->slots[i];
-        }
-        free(index->slots);
-        index->slots = slots;
-        index->size = size;
-    }
+    if (index_reserve(index, 1, err) != 0)
+        return -1;
     size_t mask = index->size - 1;
     uint64_t hash = hash_key(a, b);
     size_t at = hash & mask;
@@ -122,6 +144,64 @@ static int index_add(struct hierarchy *q, struct hierarchy_index *index, enum in
     index->slots[at] = (struct hierarchy_slot){hash, node};
     index->count++;
     return 0;
+}
+
+/* Remembers that the file at `key` (the file entry's own text) is `file_id`. */
+static int file_key_put(struct hierarchy *q, const char *key, long long file_id)
+{
+    if ((q->file_count + 1) * 2 > q->file_key_size) {
+        size_t size = q->file_key_size == 0 ? 16 : q->file_key_size * 2;
+        while ((q->file_count + 1) * 2 > size)
+            size *= 2;
+        struct hierarchy_key_slot *slots = calloc(size, sizeof *slots);
+        if (slots == NULL)
+            return -1;
+        for (size_t i = 0; i < q->file_key_size; i++) {
+            if (q->file_keys[i].key == NULL)
+                continue;
+            size_t at = q->file_keys[i].hash & (size - 1);
+            while (slots[at].key != NULL)
+                at = (at + 1) & (size - 1);
+            slots[at] = q->file_keys[i];
+        }
+        free(q->file_keys);
+        q->file_keys = slots;
+        q->file_key_size = size;
+    }
+    uint64_t hash = hash_key("", key);
+    size_t mask = q->file_key_size - 1, at = hash & mask;
+    while (q->file_keys[at].key != NULL) {
+        if (q->file_keys[at].hash == hash && strcmp(q->file_keys[at].key, key) == 0)
+            return 0; /* two ids for one key: the first stays (one snapshot has one) */
+        at = (at + 1) & mask;
+    }
+    q->file_keys[at] = (struct hierarchy_key_slot){hash, key, file_id};
+    return 0;
+}
+
+/* The file entry of `file_id`, or NULL when none was made. */
+static struct hierarchy_file *file_by_id(struct hierarchy *q, long long file_id)
+{
+    if (q->file_size == 0)
+        return NULL;
+    size_t mask = q->file_size - 1;
+    size_t at = (size_t)((uint64_t)file_id * 0x9e3779b97f4a7c15ull) & mask;
+    while (q->files[at].path != NULL && q->files[at].file_id != file_id)
+        at = (at + 1) & mask;
+    return q->files[at].path != NULL ? &q->files[at] : NULL;
+}
+
+/* The file entry at `key`, or NULL when the walk has met no file there. */
+static struct hierarchy_file *file_by_key(struct hierarchy *q, const char *key)
+{
+    if (q->file_key_size == 0)
+        return NULL;
+    uint64_t hash = hash_key("", key);
+    size_t mask = q->file_key_size - 1;
+    for (size_t at = hash & mask; q->file_keys[at].key != NULL; at = (at + 1) & mask)
+        if (q->file_keys[at].hash == hash && strcmp(q->file_keys[at].key, key) == 0)
+            return file_by_id(q, q->file_keys[at].file_id);
+    return NULL;
 }
 
 /* The shared path and key of file `file_id` (`path` as the cache gives it),
@@ -164,12 +244,400 @@ static const struct hierarchy_file *file_entry(struct hierarchy *q, long long fi
     }
     f->file_id = file_id;
     q->file_count++;
+    if (file_key_put(q, f->key, file_id) != 0)
+        return NULL;
     return f;
 }
 
 long hierarchy_find(const struct hierarchy *q, const char *key, const char *id)
 {
     return index_find(q, &q->by_id, INDEX_ID, key, id);
+}
+
+/* ---- blocks: the texts and channels of the nodes -------------------- */
+
+#define BLOCK_BYTES ((size_t)64 << 10)
+
+/* `size` bytes that live as long as `q`, aligned for anything unless
+ * `text`; NULL when out of memory. */
+static void *block_alloc(struct hierarchy *q, size_t size, bool text)
+{
+    const size_t align = sizeof(max_align_t);
+    struct hierarchy_block *b = q->blocks;
+    if (b != NULL && !text)
+        b->used = (b->used + align - 1) / align * align;
+    if (b != NULL && b->used > b->size)
+        b->used = b->size;
+    if (b == NULL || b->size - b->used < size) {
+        size_t bytes = size > BLOCK_BYTES / 4 ? size : BLOCK_BYTES;
+        b = malloc(sizeof *b + bytes);
+        if (b == NULL)
+            return NULL;
+        b->used = 0;
+        b->size = bytes;
+        if (bytes == BLOCK_BYTES || q->blocks == NULL) {
+            b->next = q->blocks;
+            q->blocks = b;
+        } else { /* a big one goes behind, so the current block keeps filling */
+            b->next = q->blocks->next;
+            q->blocks->next = b;
+        }
+    }
+    void *at = (char *)b->data + b->used;
+    b->used += size;
+    return at;
+}
+
+static char *block_text(struct hierarchy *q, const char *text, bool *failed)
+{
+    if (text == NULL)
+        return NULL;
+    size_t len = strlen(text) + 1;
+    char *copy = block_alloc(q, len, true);
+    if (copy == NULL) {
+        *failed = true;
+        return NULL;
+    }
+    return memcpy(copy, text, len);
+}
+
+/* `text`, or `same` when that is the same text (a file's nodes name one
+ * parent file: one copy of its path and key). */
+static char *block_text_shared(struct hierarchy *q, const char *text, char *same, bool *failed)
+{
+    if (text != NULL && same != NULL && strcmp(text, same) == 0)
+        return same;
+    return block_text(q, text, failed);
+}
+
+static bool channel_is_default(const struct dson_channel *c)
+{
+    return !c->present && !c->has_value && !c->has_current_value && !c->has_min && !c->has_max &&
+           !c->clamped && !c->locked && c->value == 0 && c->current_value == 0 && c->min == 0 &&
+           c->max == 0;
+}
+
+/* What the rig takes of `node`, copied into q's blocks as *def; `previous`
+ * (may be NULL) lends its reference texts when they are the same. */
+static int def_from_node(struct hierarchy *q, const struct dson_node *node,
+                         const struct hierarchy_def *previous, struct hierarchy_def *def,
+                         struct err *err)
+{
+    bool failed = false;
+    memset(def, 0, sizeof *def);
+    def->id = block_text(q, node->id, &failed);
+    def->name = node->name != NULL && node->id != NULL && strcmp(node->name, node->id) == 0
+                    ? def->id
+                    : block_text(q, node->name, &failed);
+    def->type = previous != NULL && node->type != NULL && strcmp(node->type, previous->type) == 0
+                    ? previous->type
+                    : block_text(q, node->type, &failed);
+    def->order = node->order;
+    def->inherits_scale = node->inherits_scale;
+    const struct dson_ref *refs[2] = {&node->parent_ref, &node->source_ref};
+    struct dson_ref *copies[2] = {&def->parent_ref, &def->source_ref};
+    for (int r = 0; r < 2; r++) {
+        if (refs[r]->key == NULL)
+            continue;
+        const struct dson_ref *same = previous == NULL ? NULL
+                                      : r == 0         ? &previous->parent_ref
+                                                       : &previous->source_ref;
+        copies[r]->path = block_text_shared(q, refs[r]->path, same != NULL ? same->path : NULL,
+                                            &failed);
+        copies[r]->key = block_text_shared(q, refs[r]->key, same != NULL ? same->key : NULL,
+                                           &failed);
+        copies[r]->id = block_text(q, refs[r]->id, &failed);
+        copies[r]->by_name = refs[r]->by_name;
+    }
+    size_t count = 0;
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++)
+        count += !channel_is_default(&node->channels[slot]);
+    if (count > 0) {
+        struct hierarchy_channel *channels = block_alloc(q, count * sizeof *channels, false);
+        if (channels == NULL)
+            return err_nomem(err);
+        count = 0;
+        for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+            if (channel_is_default(&node->channels[slot]))
+                continue;
+            channels[count].slot = slot;
+            channels[count].channel = node->channels[slot];
+            channels[count++].channel.raw = NULL;
+        }
+        def->channels = channels;
+        def->channel_count = count;
+    }
+    return failed ? err_nomem(err) : 0;
+}
+
+/* A dson_node of its own (release with dson_node_free) made of `def`: for
+ * the scene code, which edits a definition into an instance. */
+static int node_from_def(const struct hierarchy_def *def, struct dson_node *node, struct err *err)
+{
+    memset(node, 0, sizeof *node);
+    node->id = strdup(def->id);
+    node->name = strdup(def->name);
+    node->type = strdup(def->type);
+    node->order = def->order;
+    node->inherits_scale = def->inherits_scale;
+    bool failed = node->id == NULL || node->name == NULL || node->type == NULL;
+    const struct dson_ref *refs[2] = {&def->parent_ref, &def->source_ref};
+    struct dson_ref *copies[2] = {&node->parent_ref, &node->source_ref};
+    for (int r = 0; r < 2; r++) {
+        if (refs[r]->key == NULL)
+            continue;
+        copies[r]->path = strdup(refs[r]->path);
+        copies[r]->key = strdup(refs[r]->key);
+        copies[r]->id = strdup(refs[r]->id);
+        copies[r]->by_name = refs[r]->by_name;
+        failed = failed || copies[r]->path == NULL || copies[r]->key == NULL ||
+                 copies[r]->id == NULL;
+    }
+    for (size_t c = 0; c < def->channel_count; c++)
+        node->channels[def->channels[c].slot] = def->channels[c].channel;
+    if (failed) {
+        dson_node_free(node);
+        return err_nomem(err);
+    }
+    return 0;
+}
+
+/* ---- files: all of a file's nodes, read at once ---------------------- */
+
+struct rows_read {
+    struct hierarchy *q;
+    struct hierarchy_def *rows;
+    size_t count, capacity;
+};
+
+static int read_row(void *context, const struct dson_node *node, struct err *err)
+{
+    struct rows_read *r = context;
+    if ((r->count & (DEADLINE_STRIDE - 1)) == 0 && deadline_check(r->q->deadline, err) != 0)
+        return -1;
+    if (r->count == r->capacity) {
+        size_t capacity = r->capacity == 0 ? 64 : r->capacity * 2;
+        struct hierarchy_def *bigger = realloc(r->rows, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        r->rows = bigger;
+        r->capacity = capacity;
+    }
+    const struct hierarchy_def *previous = r->count > 0 ? &r->rows[r->count - 1] : NULL;
+    if (def_from_node(r->q, node, previous, &r->rows[r->count], err) != 0)
+        return -1;
+    r->count++;
+    return 0;
+}
+
+/* The row of node `id` in `f` (rows loaded), or NULL. */
+static const struct hierarchy_def *row_find(const struct hierarchy_file *f, const char *id)
+{
+    if (f->by_id.size == 0)
+        return NULL;
+    uint64_t hash = hash_key("", id);
+    size_t mask = f->by_id.size - 1;
+    for (size_t at = hash & mask; f->by_id.slots[at].node >= 0; at = (at + 1) & mask)
+        if (f->by_id.slots[at].hash == hash && strcmp(f->rows[f->by_id.slots[at].node].id, id) == 0)
+            return &f->rows[f->by_id.slots[at].node];
+    return NULL;
+}
+
+/* The definition of node `node_id` of file `file_id` (at `path`), reading
+ * the whole file the first time one of its nodes is needed.
+ * Errors: "node-not-found" when the file has no such node, and the cache's. */
+static int load_def(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                    const struct hierarchy_def **out, struct err *err)
+{
+    if (file_entry(q, file_id, path) == NULL)
+        return err_nomem(err);
+    struct hierarchy_file *f = file_by_id(q, file_id);
+    if (!f->rows_loaded) {
+        struct rows_read r = {q, NULL, 0, 0};
+        struct hierarchy_index by_id = {0};
+        if (cache_each_node_values(q->cache, file_id, read_row, &r, err) != 0 ||
+            index_reserve(&by_id, r.count, err) != 0) {
+            free(r.rows);
+            free(by_id.slots);
+            return -1;
+        }
+        for (size_t i = 0; i < r.count; i++)
+            index_put(&by_id, hash_key("", r.rows[i].id), (long)i);
+        f = file_by_id(q, file_id); /* nothing above adds files; looked up again all the same */
+        f->rows = r.rows;
+        f->row_count = r.count;
+        f->by_id = by_id;
+        f->rows_loaded = true;
+    }
+    *out = row_find(f, node_id);
+    if (*out == NULL)
+        return err_set(err, ERR_NOT_FOUND, "node-not-found", "no node \"%s\" in that file",
+                       node_id);
+    return 0;
+}
+
+/* ---- children: every parent reference into a file, read at once ----- */
+
+struct referrers_read {
+    struct hierarchy *q;
+    struct hierarchy_referrers *table;
+    size_t capacity;
+    long long last_file_id; /* path_key of the last referring file, shared */
+    const char *last_path_key;
+};
+
+static int read_referrer(void *context, const struct cache_referrer *r, struct err *err)
+{
+    struct referrers_read *read = context;
+    struct hierarchy *q = read->q;
+    struct hierarchy_referrers *t = read->table;
+    if ((t->count & (DEADLINE_STRIDE - 1)) == 0 && deadline_check(q->deadline, err) != 0)
+        return -1;
+    if (t->count == read->capacity) {
+        size_t capacity = read->capacity == 0 ? 16 : read->capacity * 2;
+        struct hierarchy_referrer *bigger = realloc(t->items, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        t->items = bigger;
+        read->capacity = capacity;
+    }
+    const struct hierarchy_file *file = file_entry(q, r->file_id, r->path);
+    bool failed = file == NULL;
+    struct hierarchy_referrer *item = &t->items[t->count];
+    const struct hierarchy_referrer *previous = t->count > 0 ? &t->items[t->count - 1] : NULL;
+    item->target_id = previous != NULL && strcmp(previous->target_id, r->target_id) == 0
+                          ? previous->target_id
+                          : block_text(q, r->target_id, &failed);
+    item->by_name = r->by_name;
+    item->file_id = r->file_id;
+    item->path = file != NULL ? file->path : NULL;
+    item->file_key = file != NULL ? file->key : NULL;
+    if (read->last_path_key == NULL || read->last_file_id != r->file_id) {
+        read->last_path_key = block_text(q, r->path_key, &failed);
+        read->last_file_id = r->file_id;
+    }
+    item->path_key = read->last_path_key;
+    item->node_id = block_text(q, r->node_id, &failed);
+    item->ordinal = r->ordinal;
+    item->group_end = -1;
+    if (failed)
+        return err_nomem(err);
+    t->count++;
+    return 0;
+}
+
+/* The order of cache_children: by file key, then position in the file. */
+static int compare_referrers(const void *a, const void *b)
+{
+    const struct hierarchy_referrer *x = a, *y = b;
+    int c = strcmp(x->path_key, y->path_key);
+    return c != 0 ? c : (x->ordinal > y->ordinal) - (x->ordinal < y->ordinal);
+}
+
+/* The parent references into the file at `key`, read on first use. */
+static int referrers_of(struct hierarchy *q, const char *key,
+                        const struct hierarchy_referrers **out, struct err *err)
+{
+    uint64_t hash = hash_key("", key);
+    struct hierarchy_index *index = &q->referrers_by_key;
+    if (index->size > 0) {
+        size_t mask = index->size - 1;
+        for (size_t at = hash & mask; index->slots[at].node >= 0; at = (at + 1) & mask)
+            if (index->slots[at].hash == hash &&
+                strcmp(q->referrers[index->slots[at].node].key, key) == 0) {
+                *out = &q->referrers[index->slots[at].node];
+                return 0;
+            }
+    }
+    struct hierarchy_referrers *bigger =
+        realloc(q->referrers, (q->referrer_count + 1) * sizeof *bigger);
+    if (bigger == NULL)
+        return err_nomem(err);
+    q->referrers = bigger;
+    struct hierarchy_referrers *t = &q->referrers[q->referrer_count];
+    memset(t, 0, sizeof *t);
+    t->key = strdup(key);
+    if (t->key == NULL || index_reserve(index, 1, err) != 0) {
+        free(t->key);
+        return t->key == NULL ? err_nomem(err) : -1;
+    }
+    q->referrer_count++; /* from here hierarchy_free releases it */
+    struct referrers_read read = {q, t, 0, 0, NULL};
+    if (cache_each_referrer(q->cache, key, "parent", read_referrer, &read, err) != 0)
+        return -1;
+    /* Rows come by target; each target's group is put in cache_children's order. */
+    size_t groups = 0;
+    for (size_t i = 0; i < t->count;) {
+        size_t end = i + 1;
+        while (end < t->count && strcmp(t->items[end].target_id, t->items[i].target_id) == 0)
+            end++;
+        qsort(&t->items[i], end - i, sizeof *t->items, compare_referrers);
+        t->items[i].group_end = (long)end;
+        groups++;
+        i = end;
+    }
+    if (index_reserve(&t->groups, groups, err) != 0)
+        return -1;
+    for (size_t i = 0; i < t->count; i = (size_t)t->items[i].group_end)
+        index_put(&t->groups, hash_key("", t->items[i].target_id), (long)i);
+    index_put(index, hash, (long)(q->referrer_count - 1));
+    *out = t;
+    return 0;
+}
+
+/* The referrers of `t` that name `target_id`: [*first, *end). */
+static void referrer_group(const struct hierarchy_referrers *t, const char *target_id,
+                           size_t *first, size_t *end)
+{
+    *first = *end = 0;
+    if (t->groups.size == 0)
+        return;
+    uint64_t hash = hash_key("", target_id);
+    size_t mask = t->groups.size - 1;
+    for (size_t at = hash & mask; t->groups.slots[at].node >= 0; at = (at + 1) & mask) {
+        long i = t->groups.slots[at].node;
+        if (t->groups.slots[at].hash == hash && strcmp(t->items[i].target_id, target_id) == 0) {
+            *first = (size_t)i;
+            *end = (size_t)t->items[i].group_end;
+            return;
+        }
+    }
+}
+
+/* Appends to q->children the nodes whose parent is the node (key, id) whose
+ * name is `name` (NULL: the id), as cache_children orders them: references
+ * by id (any scheme), merged with name-scheme references by its name. */
+static int add_children(struct hierarchy *q, const char *key, const char *id, const char *name,
+                        size_t *count, struct err *err)
+{
+    const struct hierarchy_referrers *t = NULL;
+    if (referrers_of(q, key, &t, err) != 0)
+        return -1;
+    size_t a, a_end, b = 0, b_end = 0;
+    referrer_group(t, id, &a, &a_end);
+    if (name != NULL && strcmp(name, id) != 0)
+        referrer_group(t, name, &b, &b_end);
+    size_t need = *count + (a_end - a) + (b_end - b);
+    if (need > q->children_capacity) {
+        size_t capacity = q->children_capacity == 0 ? 16 : q->children_capacity;
+        while (capacity < need)
+            capacity *= 2;
+        const struct hierarchy_referrer **bigger =
+            realloc(q->children, capacity * sizeof *bigger);
+        if (bigger == NULL)
+            return err_nomem(err);
+        q->children = bigger;
+        q->children_capacity = capacity;
+    }
+    while (b < b_end && !t->items[b].by_name)
+        b++;
+    while (a < a_end || b < b_end) {
+        bool take_a = b >= b_end || (a < a_end && compare_referrers(&t->items[a], &t->items[b]) < 0);
+        q->children[(*count)++] = take_a ? &t->items[a++] : &t->items[b++];
+        while (b < b_end && !t->items[b].by_name)
+            b++;
+    }
+    return 0;
 }
 
 /* ---- trees: union-find, so that a link's cycle check is not a walk ---- */
@@ -227,7 +695,6 @@ void hierarchy_free(struct hierarchy *q)
         free(q->nodes[i].definition_uri);
         free(q->nodes[i].definition_key);
         free(q->nodes[i].definition_id);
-        dson_node_free(&q->nodes[i].node);
     }
     for (size_t i = 0; i < q->scene_count; i++)
         free(q->scenes[i].path);
@@ -238,8 +705,24 @@ void hierarchy_free(struct hierarchy *q)
     for (size_t i = 0; i < q->file_size; i++) {
         free(q->files[i].path);
         free(q->files[i].key);
+        free(q->files[i].rows);
+        free(q->files[i].by_id.slots);
     }
     free(q->files);
+    free(q->file_keys);
+    for (size_t i = 0; i < q->referrer_count; i++) {
+        free(q->referrers[i].key);
+        free(q->referrers[i].items);
+        free(q->referrers[i].groups.slots);
+    }
+    free(q->referrers);
+    free(q->referrers_by_key.slots);
+    free(q->children);
+    while (q->blocks != NULL) {
+        struct hierarchy_block *next = q->blocks->next;
+        free(q->blocks);
+        q->blocks = next;
+    }
     free(q->by_id.slots);
     free(q->by_name.slots);
     free(q->by_source.slots);
@@ -251,12 +734,11 @@ void hierarchy_free(struct hierarchy *q)
     memset(q, 0, sizeof *q);
 }
 
-/* Appends a node; steals `node` (freed on failure too). */
-static int append_node(struct hierarchy *q, long long file_id, const char *path,
-                       struct dson_node *node, long *index_out, struct err *err)
+/* Appends a node made of `def` (its texts and channels borrowed). */
+static int append_def(struct hierarchy *q, long long file_id, const char *path,
+                      const struct hierarchy_def *def, long *index_out, struct err *err)
 {
     if (q->count >= q->limits->nodes_per_query) {
-        dson_node_free(node);
         err_set(err, ERR_TOO_LARGE, "too-many-nodes",
                 "the request needs more than %zu nodes (nodes_per_query)",
                 q->limits->nodes_per_query);
@@ -265,26 +747,21 @@ static int append_node(struct hierarchy *q, long long file_id, const char *path,
     if (q->count == q->capacity) {
         size_t capacity = q->capacity == 0 ? 64 : q->capacity * 2;
         struct hierarchy_node *bigger = realloc(q->nodes, capacity * sizeof *bigger);
-        if (bigger == NULL) {
-            dson_node_free(node);
+        if (bigger == NULL)
             return err_nomem(err);
-        }
         q->nodes = bigger;
         q->capacity = capacity;
     }
+    const struct hierarchy_file *file = file_entry(q, file_id, path);
+    if (file == NULL)
+        return err_nomem(err);
     struct hierarchy_node *n = &q->nodes[q->count];
     memset(n, 0, sizeof *n);
     n->parent = n->first_child = n->next_sibling = n->last_child = n->follow = -1;
     n->file_id = file_id;
-    const struct hierarchy_file *file = file_entry(q, file_id, path);
-    if (file == NULL) {
-        dson_node_free(node);
-        return err_nomem(err);
-    }
     n->path = file->path;
     n->key = file->key;
-    n->node = *node;
-    memset(node, 0, sizeof *node);
+    n->node = *def;
     long index = (long)q->count;
     n->set = n->set_root = index;
     n->set_size = 1;
@@ -299,20 +776,38 @@ static int append_node(struct hierarchy *q, long long file_id, const char *path,
     return 0;
 }
 
+/* Appends a node made of `node` (a scene's instance), which it frees. */
+static int append_node(struct hierarchy *q, long long file_id, const char *path,
+                       struct dson_node *node, long *index_out, struct err *err)
+{
+    struct hierarchy_def def;
+    int rc = def_from_node(q, node, NULL, &def, err);
+    dson_node_free(node);
+    if (rc != 0)
+        return -1;
+    return append_def(q, file_id, path, &def, index_out, err);
+}
+
 /* Loads node (file_id, path, node_id) from the cache and appends it.
  * Errors: "node-not-found" when the file has no such node, and the cache's. */
 static int add_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
                     long *index_out, struct err *err)
 {
-    struct dson_node node;
-    if (cache_load_node_values(q->cache, file_id, node_id, &node, err) != 0)
+    const struct hierarchy_def *def;
+    if (load_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
-    if (append_node(q, file_id, path, &node, index_out, err) != 0)
+    return append_def(q, file_id, path, def, index_out, err);
+}
+
+/* The definition of node (file_id, node_id) as a dson_node of its own. */
+static int load_node(struct hierarchy *q, long long file_id, const char *path,
+                     const char *node_id, struct dson_node *node, struct err *err)
+{
+    const struct hierarchy_def *def;
+    memset(node, 0, sizeof *node);
+    if (load_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
-    q->last_file_id = file_id;
-    q->last_file_key = q->nodes[*index_out].key;
-    q->last_file_path = q->nodes[*index_out].path;
-    return 0;
+    return node_from_def(def, node, err);
 }
 
 static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
@@ -422,7 +917,7 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
             return -1;
     }
     if (found == 1) {
-        int rc = cache_load_node_values(q->cache, def_file, def_id, node, err);
+        int rc = load_node(q, def_file, def_path, def_id, node, err);
         *definition_uri = uri_for_node(def_path, def_id);
         free(def_path);
         free(def_id);
@@ -492,71 +987,58 @@ static int instantiate_descendants(struct hierarchy *q, long long file_id, const
             queue[tail++] = (long)i;
     while (head < tail) {
         long at = queue[head++];
-        struct cache_node_key *children = NULL;
         size_t child_count = 0;
         if (deadline_check(q->deadline, err) != 0)
             goto out;
-        char *def_key = strdup(q->nodes[at].definition_key);
-        char *def_id = strdup(q->nodes[at].definition_id);
-        if (def_key == NULL || def_id == NULL ||
-            cache_children(q->cache, def_key, def_id, NULL, &children, &child_count, err) != 0) {
-            if (def_key == NULL || def_id == NULL)
-                err_nomem(err);
-            free(def_key);
-            free(def_id);
+        /* The texts stay where they are when the node array moves. */
+        const char *def_key = q->nodes[at].definition_key;
+        const char *def_id = q->nodes[at].definition_id;
+        if (add_children(q, def_key, def_id, NULL, &child_count, err) != 0)
             goto out;
-        }
         for (size_t c = 0; c < child_count; c++) {
-            char *child_key = uri_path_key(children[c].path), *pair = NULL;
-            bool same_file = child_key != NULL && strcmp(child_key, def_key) == 0;
-            if (same_file && asprintf(&pair, "%s\x1f%s", child_key, children[c].node_id) < 0)
+            const struct hierarchy_referrer *child = q->children[c];
+            char *pair = NULL;
+            bool same_file = strcmp(child->file_key, def_key) == 0;
+            if (same_file && asprintf(&pair, "%s\x1f%s", child->file_key, child->node_id) < 0)
                 pair = NULL;
             bool skip = !same_file || pair == NULL || json_object_get(named, pair) != NULL ||
-                        hierarchy_find(q, scene_key, children[c].node_id) >= 0;
+                        hierarchy_find(q, scene_key, child->node_id) >= 0;
             if (!skip) {
                 struct dson_node node;
                 long index;
                 json_object_set_new(named, pair, json_true());
-                int loaded = cache_load_node_values(q->cache, children[c].file_id,
-                                                    children[c].node_id, &node, err);
+                int loaded = load_node(q, child->file_id, child->path, child->node_id, &node, err);
                 /* Its parent is the instance it hangs under, not a reference. */
                 if (loaded == 0)
                     dson_ref_free(&node.parent_ref);
                 if (loaded != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
-                    free(child_key);
                     free(pair);
-                    cache_node_key_array_free(children, child_count);
-                    free(def_key);
-                    free(def_id);
                     goto out;
                 }
                 struct hierarchy_node *n = &q->nodes[index];
                 n->is_instance = true;
-                n->definition_uri = uri_for_node(children[c].path, children[c].node_id);
-                n->definition_key = strdup(child_key);
-                n->definition_id = strdup(children[c].node_id);
+                n->definition_uri = uri_for_node(child->path, child->node_id);
+                n->definition_key = strdup(child->file_key);
+                n->definition_id = strdup(child->node_id);
+                if (n->definition_uri == NULL || n->definition_key == NULL ||
+                    n->definition_id == NULL) {
+                    free(pair);
+                    goto nomem;
+                }
                 link_child(q, at, index);
                 if (tail == capacity) {
                     capacity *= 2;
                     long *bigger = realloc(queue, capacity * sizeof *bigger);
                     if (bigger == NULL) {
-                        free(child_key);
                         free(pair);
-                        cache_node_key_array_free(children, child_count);
-                        free(def_key);
-                        free(def_id);
                         goto nomem;
                     }
                     queue = bigger;
                 }
                 queue[tail++] = index;
             }
-            free(child_key);
             free(pair);
         }
-        cache_node_key_array_free(children, child_count);
-        free(def_key);
-        free(def_id);
     }
     rc = 0;
     goto out;
@@ -708,45 +1190,22 @@ static int cycle_error(struct hierarchy *q, long from, long to, struct err *err)
  * source's own children in its own file are the base figure's skeleton,
  * which the derived figure has its own copy of, so they are not taken.
  */
-static int children_of(struct hierarchy *q, long at, struct cache_node_key **out, size_t *count,
-                       struct err *err)
+static int children_of(struct hierarchy *q, long at, size_t *count, struct err *err)
 {
     const struct hierarchy_node *n = &q->nodes[at];
-    struct cache_node_key *own = NULL, *inherited = NULL;
-    size_t own_count = 0, inherited_count = 0;
-    if (cache_children(q->cache, n->key, n->node.id, n->node.name, &own, &own_count, err) != 0)
+    *count = 0;
+    if (add_children(q, n->key, n->node.id, n->node.name, count, err) != 0)
         return -1;
     const struct dson_ref *source = &n->node.source_ref;
-    if (source->key == NULL || source->by_name) {
-        *out = own;
-        *count = own_count;
+    if (source->key == NULL || source->by_name)
         return 0;
-    }
-    if (cache_children(q->cache, source->key, source->id, NULL, &inherited, &inherited_count,
-                       err) != 0) {
-        cache_node_key_array_free(own, own_count);
+    size_t own = *count;
+    if (add_children(q, source->key, source->id, NULL, count, err) != 0)
         return -1;
-    }
-    struct cache_node_key *all = realloc(own, (own_count + inherited_count + 1) * sizeof *all);
-    if (all == NULL) {
-        cache_node_key_array_free(own, own_count);
-        cache_node_key_array_free(inherited, inherited_count);
-        return err_nomem(err);
-    }
-    size_t total = own_count;
-    for (size_t i = 0; i < inherited_count; i++) {
-        char *child_key = uri_path_key(inherited[i].path);
-        bool base_file = child_key != NULL && strcmp(child_key, source->key) == 0;
-        free(child_key);
-        if (base_file) {
-            free(inherited[i].path);
-            free(inherited[i].node_id);
-            continue;
-        }
-        all[total++] = inherited[i];
-    }
-    free(inherited);
-    *out = all;
+    size_t total = own;
+    for (size_t i = own; i < *count; i++)
+        if (strcmp(q->children[i]->file_key, source->key) != 0)
+            q->children[total++] = q->children[i];
     *count = total;
     return 0;
 }
@@ -808,40 +1267,26 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
     queue[tail++] = root;
     while (head < tail) {
         long at = queue[head++];
-        struct cache_node_key *children = NULL;
         size_t child_count = 0;
-        if (deadline_check(q->deadline, err) != 0 ||
-            children_of(q, at, &children, &child_count, err) != 0)
+        if (deadline_check(q->deadline, err) != 0 || children_of(q, at, &child_count, err) != 0)
             goto out;
         for (size_t i = 0; i < child_count; i++) {
-            const struct hierarchy_file *file =
-                file_entry(q, children[i].file_id, children[i].path);
-            if (file == NULL) {
-                cache_node_key_array_free(children, child_count);
-                err_nomem(err);
-                goto out;
-            }
-            long child = hierarchy_find(q, file->key, children[i].node_id);
+            const struct hierarchy_referrer *r = q->children[i];
+            long child = hierarchy_find(q, r->file_key, r->node_id);
             if (child < 0) {
-                if (add_node(q, children[i].file_id, children[i].path, children[i].node_id, &child,
-                             err) != 0) {
-                    cache_node_key_array_free(children, child_count);
+                if (add_node(q, r->file_id, r->path, r->node_id, &child, err) != 0)
                     goto out;
-                }
                 link_child(q, at, child);
             } else if (q->nodes[child].parent < 0) {
                 /* A root is above `at` exactly when it is the root of at's tree. */
                 if (tree_root(q, at) == child) {
-                    cache_node_key_array_free(children, child_count);
                     rc = cycle_error(q, child, at, err);
                     goto out;
                 }
                 link_child(q, at, child);
             } else if (q->nodes[child].parent != at) {
-                if (note_claim(q, child, at, err) != 0) {
-                    cache_node_key_array_free(children, child_count);
+                if (note_claim(q, child, at, err) != 0)
                     goto out;
-                }
                 continue;
             }
             if (q->nodes[child].visit == q->epoch)
@@ -851,7 +1296,6 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
                 capacity *= 2;
                 long *bigger = realloc(queue, capacity * sizeof *bigger);
                 if (bigger == NULL) {
-                    cache_node_key_array_free(children, child_count);
                     err_nomem(err);
                     goto out;
                 }
@@ -859,7 +1303,6 @@ static int load_subtree(struct hierarchy *q, long root, struct err *err)
             }
             queue[tail++] = child;
         }
-        cache_node_key_array_free(children, child_count);
     }
     rc = 0;
 out:
@@ -925,31 +1368,36 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             at = parent;
             continue;
         }
-        /* A parent in the file the last node came from (a chain's next link)
-         * is loaded straight away: the file is known to be there, so the
-         * lookup that finds it is one query per node saved. */
-        if (!ref->by_name && q->last_file_key != NULL && strcmp(ref->key, q->last_file_key) == 0) {
+        /* A parent by id in a file the walk has met (a chain's next link)
+         * is in that file's rows or nowhere: the file is in the cache, so
+         * the lookup below would find the same, one query per node later. */
+        struct hierarchy_file *known = ref->by_name ? NULL : file_by_key(q, ref->key);
+        if (known != NULL) {
+            const struct hierarchy_def *def;
+            long long known_id = known->file_id;
+            const char *known_path = known->path;
             struct err attempt;
             err_init(&attempt);
-            int loaded =
-                add_node(q, q->last_file_id, q->last_file_path, ref->id, &parent, &attempt);
-            bool absent = loaded != 0 && attempt.kind == ERR_NOT_FOUND;
-            if (loaded != 0 && !absent && err != NULL) {
-                err_free(err);
-                *err = attempt;
+            int loaded = load_def(q, known_id, known_path, ref->id, &def, &attempt);
+            if (loaded != 0 && attempt.kind != ERR_NOT_FOUND) {
+                if (err != NULL) {
+                    err_free(err);
+                    *err = attempt;
+                } else {
+                    err_free(&attempt);
+                }
                 return -1;
             }
             err_free(&attempt);
-            if (loaded != 0 && !absent)
+            if (loaded != 0)
+                return note_missing(q, ref, err);
+            if (append_def(q, known_id, known_path, def, &parent, err) != 0)
                 return -1;
-            if (loaded == 0) {
-                if (tree_root(q, parent) == at)
-                    return cycle_error(q, at, parent, err);
-                link_child(q, parent, at);
-                at = parent;
-                continue;
-            }
-            ref = &q->nodes[at].node.parent_ref; /* not in that file: the slow way */
+            if (tree_root(q, parent) == at)
+                return cycle_error(q, at, parent, err);
+            link_child(q, parent, at);
+            at = parent;
+            continue;
         }
         long long file_id = 0;
         char *path = NULL, *node_id = NULL;

@@ -14,6 +14,12 @@
  * checked for a cycle without walking to the root; the checks that need
  * the whole tree (a child claimed by two parents, conform_target followers)
  * run once at the end over a pre-order numbering of the forest.
+ *
+ * The cache is read a file at a time, not a node at a time: the first node
+ * needed from a file reads all of that file's nodes (one statement), and
+ * the first children asked of a file read every parent reference into it
+ * (one more), joined here through hashes. A node keeps only what the rig
+ * takes of it, its channels sparse (the default ones are left out).
  */
 #ifndef DSOND_HIERARCHY_H
 #define DSOND_HIERARCHY_H
@@ -28,11 +34,31 @@
 #include "err.h"
 #include "limits.h"
 
+/* A channel that is not all defaults (a channel left out is all zeros:
+ * absent, its value the property's default). */
+struct hierarchy_channel {
+    int slot;
+    struct dson_channel channel; /* raw is NULL */
+};
+
+/* What the rig takes of a node's definition. Texts, references and
+ * channels live in the hierarchy's blocks (borrowed, never freed alone). */
+struct hierarchy_def {
+    const char *id;
+    const char *name; /* falls back to id */
+    const char *type;
+    enum xform_order order;
+    int inherits_scale;                     /* -1 when absent */
+    struct dson_ref parent_ref, source_ref; /* all NULL when none */
+    const struct hierarchy_channel *channels; /* by slot */
+    size_t channel_count;
+};
+
 struct hierarchy_node {
     long long file_id;
     const char *path; /* the file's content path and key, shared by its nodes (owned by */
     const char *key;  /* the hierarchy's `files`) */
-    struct dson_node node;
+    struct hierarchy_def node;
     long parent;      /* index, or -1 */
     long first_child; /* index, or -1; children in load order */
     long next_sibling;
@@ -74,11 +100,51 @@ struct hierarchy_index {
     size_t count;
 };
 
-/* A file's path and key, once per file rather than once per node. */
+/* A file's path and key, once per file rather than once per node, and
+ * once its nodes are read (rows_loaded) every node of it, found by id. */
 struct hierarchy_file {
     long long file_id;
     char *path; /* NULL = empty slot */
     char *key;
+    bool rows_loaded;
+    struct hierarchy_def *rows; /* in node id order */
+    size_t row_count;
+    struct hierarchy_index by_id; /* rows by id (hierarchy_slot.node = row) */
+};
+
+/* Files by key (the key is the file's own text). */
+struct hierarchy_key_slot {
+    unsigned long long hash;
+    const char *key; /* NULL = empty */
+    long long file_id;
+};
+
+/* A node whose parent reference names a node of some file: a row of
+ * cache_children, read for the whole file at once. */
+struct hierarchy_referrer {
+    const char *target_id;
+    bool by_name;
+    long long file_id;
+    const char *path, *file_key; /* the referring node's file (the hierarchy's texts) */
+    const char *path_key;        /* as the cache orders it */
+    const char *node_id;
+    long ordinal;
+    long group_end; /* at the first of a target's referrers: past its last */
+};
+
+/* Every parent reference into the file `key`, grouped by target. */
+struct hierarchy_referrers {
+    char *key;
+    struct hierarchy_referrer *items;
+    size_t count;
+    struct hierarchy_index groups; /* target_id → first of its group */
+};
+
+/* Where texts and small arrays live: blocks, never moved, freed at once. */
+struct hierarchy_block {
+    struct hierarchy_block *next;
+    size_t used, size;
+    max_align_t data[];
 };
 
 /* Checks left for the end of the walk (see hierarchy.c). */
@@ -97,8 +163,14 @@ struct hierarchy {
     size_t count, capacity;
     struct hierarchy_file *files; /* open addressing on file_id */
     size_t file_size, file_count;
-    long long last_file_id;                     /* the file the last node loaded came from */
-    const char *last_file_key, *last_file_path; /* borrowed from `files`; NULL before */
+    struct hierarchy_key_slot *file_keys; /* the same by key; file_key_size slots */
+    size_t file_key_size;
+    struct hierarchy_referrers *referrers; /* per file key, in the order first asked */
+    size_t referrer_count;
+    struct hierarchy_index referrers_by_key; /* hierarchy_slot.node = index into referrers */
+    const struct hierarchy_referrer **children; /* children_of's answer (reused) */
+    size_t children_capacity;
+    struct hierarchy_block *blocks;
     struct hierarchy_index by_id;               /* (key, node.id) */
     struct hierarchy_index by_name;             /* (key, node.name), once by_name_built */
     bool by_name_built;

@@ -968,13 +968,20 @@ static int build_slots(struct compile *c, struct err *err)
     rig->slots = calloc(rig->slot_count + 1, sizeof *rig->slots);
     if (rig->slots == NULL)
         return err_nomem(err);
+    /* The hierarchy keeps only the channels that are not all defaults. */
+    struct rig_slot defaults[DSON_SLOT_COUNT];
+    const struct dson_channel none = {0};
+    for (int s = 0; s < DSON_SLOT_COUNT; s++)
+        defaults[s] = (struct rig_slot){.base = dson_channel_base(&none, dson_slot_property(s)),
+                                        .alias = -1};
     for (size_t h = 0; h < c->h.count; h++) {
-        const struct dson_node *node = &c->h.nodes[h].node;
+        const struct hierarchy_def *node = &c->h.nodes[h].node;
         long at = c->position[h];
-        for (int s = 0; s < DSON_SLOT_COUNT; s++) {
-            const struct dson_channel *channel = &node->channels[s];
+        memcpy(&rig->slots[rig_node_slot(at, 0)], defaults, sizeof defaults);
+        for (size_t k = 0; k < node->channel_count; k++) {
+            int s = node->channels[k].slot;
+            const struct dson_channel *channel = &node->channels[k].channel;
             struct rig_slot *slot = &rig->slots[rig_node_slot(at, s)];
-            slot->alias = -1;
             slot->base = dson_channel_base(channel, dson_slot_property(s));
             slot->clamped = channel->clamped;
             slot->has_min = channel->has_min;
