@@ -44,6 +44,7 @@ enum statement_id {
     ST_REFS_OF_NODE,
     ST_CHILDREN,
     ST_FILE_NODE_VALUES,
+    ST_FILE_REFS,
     ST_REFERRERS_OF_FILE,
     ST_RESOLVE,
     ST_RESOLVE_NAME,
@@ -240,21 +241,19 @@ static const char *const statement_sql[ST_COUNT] = {
                     "WHERE ?3 <> ?2 AND r.target_key = ?1 AND r.target_id = ?3 AND r.field = ?4 "
                     "AND r.target_scheme = 'name') "
                     "ORDER BY path_key, ordinal",
-    /* A file's every node with its two references: one statement where a
-     * walk of the file ran three per node. */
-    [ST_FILE_NODE_VALUES] =
-        "SELECT n.node_id, n.ordinal, n.name, n.type, n.rotation_order, n.inherits_scale, "
-        "n.channel_pack, p.target_path, p.target_key, p.target_id, p.target_scheme, "
-        "s.target_path, s.target_key, s.target_id, s.target_scheme FROM nodes n "
-        "LEFT JOIN refs p ON p.file_id = n.file_id AND p.node_id = n.node_id AND p.field = 'parent' "
-        "LEFT JOIN refs s ON s.file_id = n.file_id AND s.node_id = n.node_id AND s.field = 'source' "
-        "WHERE n.file_id = ?1",
+    /* A file's every node, and its every reference, both in node id order
+     * (their keys' order), joined in C: two statements where a walk of the
+     * file ran three per node, and no lookup per row. */
+    [ST_FILE_NODE_VALUES] = "SELECT node_id, ordinal, name, type, rotation_order, inherits_scale, "
+                            "channel_pack FROM nodes WHERE file_id = ?1 ORDER BY node_id",
+    [ST_FILE_REFS] = "SELECT node_id, field, target_path, target_key, target_id, target_scheme "
+                     "FROM refs WHERE file_id = ?1 ORDER BY node_id, field",
     /* ST_CHILDREN's rows for every node of a file at once, in target order
-     * (the index's; each target's rows are put in file order by the caller). */
+     * (the index's), without the referring nodes' positions: the caller
+     * orders each target's rows, finding positions only where it must. */
     [ST_REFERRERS_OF_FILE] =
-        "SELECT r.target_id, r.target_scheme, r.file_id, f.path, f.path_key, r.node_id, "
-        "n.ordinal FROM refs r JOIN files f ON f.file_id = r.file_id "
-        "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "
+        "SELECT r.target_id, r.target_scheme, r.file_id, f.path, f.path_key, r.node_id "
+        "FROM refs r JOIN files f ON f.file_id = r.file_id "
         "WHERE r.target_key = ?1 AND r.field = ?2 ORDER BY r.target_id",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
                    "WHERE f.path_key = ?1 AND n.node_id = ?2",
@@ -2163,27 +2162,60 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
     return referrers(cache, target_key, target_id, target_name, "source", out, count, err);
 }
 
-/* Columns `at`.. of ST_FILE_NODE_VALUES as a borrowed reference (all NULL
- * for a LEFT JOIN that found none). */
-static void borrow_ref(sqlite3_stmt *st, int at, struct dson_ref *ref)
+/* Room for the texts of one reference, reused from row to row. */
+struct ref_copy {
+    char *text;
+    size_t size;
+};
+
+/* The reference of the current ST_FILE_REFS row into `node`, its texts in
+ * `copies` (the row moves on before the node is handed over): "parent"
+ * into parent_ref, the other field into source_ref (as load_refs). */
+static int take_ref(sqlite3_stmt *refs, struct dson_node *node, struct ref_copy copies[2])
 {
-    ref->path = (char *)sqlite3_column_text(st, at);
-    ref->key = (char *)sqlite3_column_text(st, at + 1);
-    ref->id = (char *)sqlite3_column_text(st, at + 2);
-    const unsigned char *scheme = sqlite3_column_text(st, at + 3);
+    const char *field = (const char *)sqlite3_column_text(refs, 1);
+    bool parent = field != NULL && strcmp(field, "parent") == 0;
+    struct dson_ref *ref = parent ? &node->parent_ref : &node->source_ref;
+    struct ref_copy *copy = &copies[parent ? 0 : 1];
+    const char *texts[3];
+    size_t lens[3], need = 0;
+    for (int i = 0; i < 3; i++) {
+        texts[i] = (const char *)sqlite3_column_text(refs, 2 + i);
+        if (texts[i] == NULL)
+            return -1;
+        lens[i] = strlen(texts[i]) + 1;
+        need += lens[i];
+    }
+    if (need > copy->size) {
+        char *bigger = realloc(copy->text, need);
+        if (bigger == NULL)
+            return -1;
+        copy->text = bigger;
+        copy->size = need;
+    }
+    char *at = copy->text;
+    char **fields[3] = {&ref->path, &ref->key, &ref->id};
+    for (int i = 0; i < 3; i++) {
+        *fields[i] = memcpy(at, texts[i], lens[i]);
+        at += lens[i];
+    }
+    const unsigned char *scheme = sqlite3_column_text(refs, 5);
     ref->by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0;
-    if (ref->path == NULL || ref->key == NULL || ref->id == NULL)
-        ref->path = ref->key = ref->id = NULL;
+    return 0;
 }
 
 int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn each,
                            void *context, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_FILE_NODE_VALUES, err);
-    int rc;
-    if (st == NULL)
+    sqlite3_stmt *refs = st != NULL ? statement(cache, ST_FILE_REFS, err) : NULL;
+    struct ref_copy copies[2] = {{NULL, 0}, {NULL, 0}};
+    int rc, ref_rc;
+    if (refs == NULL)
         return -1;
     sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_int64(refs, 1, file_id);
+    ref_rc = sqlite3_step(refs);
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         struct dson_node node;
         memset(&node, 0, sizeof node);
@@ -2196,14 +2228,30 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
         node.inherits_scale =
             sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : (sqlite3_column_int(st, 5) != 0);
         if (node.id == NULL || node.name == NULL || node.type == NULL) {
-            sqlite3_reset(st);
-            return err_nomem(err);
+            rc = SQLITE_NOMEM;
+            break;
+        }
+        /* Both statements go in node id order (byte order, as strcmp):
+         * the references of this node are the next rows of `refs`. */
+        int order = -1;
+        while (ref_rc == SQLITE_ROW) {
+            const char *ref_node = (const char *)sqlite3_column_text(refs, 0);
+            order = ref_node != NULL ? strcmp(ref_node, node.id) : -1;
+            if (order > 0)
+                break;
+            if (order == 0 && take_ref(refs, &node, copies) != 0) {
+                ref_rc = SQLITE_NOMEM;
+                break;
+            }
+            ref_rc = sqlite3_step(refs);
+        }
+        if (ref_rc != SQLITE_ROW && ref_rc != SQLITE_DONE) {
+            rc = ref_rc;
+            break;
         }
         /* Rows written before the pack read their channels one by one. */
         bool packed = unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6),
                                       &node) == 0;
-        borrow_ref(st, 7, &node.parent_ref);
-        borrow_ref(st, 11, &node.source_ref);
         int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
         if (!packed)
             for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
@@ -2211,11 +2259,18 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
                 node.channels[slot].raw = NULL;
             }
         if (failed || each(context, &node, err) != 0) {
-            sqlite3_reset(st);
-            return -1;
+            rc = -1;
+            break;
         }
     }
     sqlite3_reset(st);
+    sqlite3_reset(refs);
+    free(copies[0].text);
+    free(copies[1].text);
+    if (rc == -1)
+        return -1;
+    if (rc == SQLITE_NOMEM)
+        return err_nomem(err);
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading a file's nodes");
 }
 
@@ -2237,7 +2292,6 @@ int cache_each_referrer(struct cache *cache, const char *target_key, const char 
             .path = (const char *)sqlite3_column_text(st, 3),
             .path_key = (const char *)sqlite3_column_text(st, 4),
             .node_id = (const char *)sqlite3_column_text(st, 5),
-            .ordinal = (long)sqlite3_column_int64(st, 6),
         };
         if (r.target_id == NULL || r.path == NULL || r.path_key == NULL || r.node_id == NULL) {
             sqlite3_reset(st);

@@ -294,8 +294,7 @@ struct cache_referrer {
     long long file_id;     /* the referring node's file, */
     const char *path;      /* that file's path and key, */
     const char *path_key;
-    const char *node_id; /* and the node's id and position in it */
-    long ordinal;
+    const char *node_id; /* and the node's id */
 };
 typedef int (*cache_referrer_fn)(void *context, const struct cache_referrer *referrer,
                                  struct err *err);
@@ -303,8 +302,10 @@ typedef int (*cache_referrer_fn)(void *context, const struct cache_referrer *ref
 /*
  * Every reference of `field` ("parent" | "source") into the file at
  * `target_key`, in target_id order (byte order): the rows cache_children
- * gives for each node of that file, all at once. Borrowed for the call of
- * `each` only. Returns 0, or -1 as cache_each_node_values.
+ * gives for each node of that file, all at once, but not in its order
+ * within a target (by file key, then the referring node's position, which
+ * is not read here). Borrowed for the call of `each` only. Returns 0, or
+ * -1 as cache_each_node_values.
  */
 int cache_each_referrer(struct cache *cache, const char *target_key, const char *field,
                         cache_referrer_fn each, void *context, struct err *err);

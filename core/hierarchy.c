@@ -334,6 +334,7 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
                     : block_text(q, node->type, &failed);
     def->order = node->order;
     def->inherits_scale = node->inherits_scale;
+    def->ordinal = node->ordinal;
     const struct dson_ref *refs[2] = {&node->parent_ref, &node->source_ref};
     struct dson_ref *copies[2] = {&def->parent_ref, &def->source_ref};
     for (int r = 0; r < 2; r++) {
@@ -518,8 +519,9 @@ static int read_referrer(void *context, const struct cache_referrer *r, struct e
     }
     item->path_key = read->last_path_key;
     item->node_id = block_text(q, r->node_id, &failed);
-    item->ordinal = r->ordinal;
+    item->ordinal = -1;
     item->group_end = -1;
+    item->group_sorted = false;
     if (failed)
         return err_nomem(err);
     t->count++;
@@ -535,8 +537,8 @@ static int compare_referrers(const void *a, const void *b)
 }
 
 /* The parent references into the file at `key`, read on first use. */
-static int referrers_of(struct hierarchy *q, const char *key,
-                        const struct hierarchy_referrers **out, struct err *err)
+static int referrers_of(struct hierarchy *q, const char *key, struct hierarchy_referrers **out,
+                        struct err *err)
 {
     uint64_t hash = hash_key("", key);
     struct hierarchy_index *index = &q->referrers_by_key;
@@ -565,14 +567,15 @@ static int referrers_of(struct hierarchy *q, const char *key,
     struct referrers_read read = {q, t, 0, 0, NULL};
     if (cache_each_referrer(q->cache, key, "parent", read_referrer, &read, err) != 0)
         return -1;
-    /* Rows come by target; each target's group is put in cache_children's order. */
+    /* Rows come by target; a target's group is put in cache_children's
+     * order when first asked for (a group of one is in it already). */
     size_t groups = 0;
     for (size_t i = 0; i < t->count;) {
         size_t end = i + 1;
         while (end < t->count && strcmp(t->items[end].target_id, t->items[i].target_id) == 0)
             end++;
-        qsort(&t->items[i], end - i, sizeof *t->items, compare_referrers);
         t->items[i].group_end = (long)end;
+        t->items[i].group_sorted = end == i + 1;
         groups++;
         i = end;
     }
@@ -585,23 +588,49 @@ static int referrers_of(struct hierarchy *q, const char *key,
     return 0;
 }
 
-/* The referrers of `t` that name `target_id`: [*first, *end). */
-static void referrer_group(const struct hierarchy_referrers *t, const char *target_id,
-                           size_t *first, size_t *end)
+/* Reads the positions of referrers [first, end) not read yet. */
+static int group_ordinals(struct hierarchy *q, struct hierarchy_referrers *t, size_t first,
+                          size_t end, struct err *err)
+{
+    for (size_t k = first; k < end; k++) {
+        struct hierarchy_referrer *r = &t->items[k];
+        const struct hierarchy_def *def;
+        if (r->ordinal >= 0)
+            continue;
+        if (load_def(q, r->file_id, r->path, r->node_id, &def, err) != 0)
+            return -1;
+        r->ordinal = def->ordinal;
+    }
+    return 0;
+}
+
+/* The referrers of `t` that name `target_id`: [*first, *end), in
+ * cache_children's order (found the first time: the referring nodes'
+ * positions come with their files' rows, which the walk reads next). */
+static int referrer_group(struct hierarchy *q, struct hierarchy_referrers *t,
+                          const char *target_id, size_t *first, size_t *end, struct err *err)
 {
     *first = *end = 0;
     if (t->groups.size == 0)
-        return;
+        return 0;
     uint64_t hash = hash_key("", target_id);
     size_t mask = t->groups.size - 1;
     for (size_t at = hash & mask; t->groups.slots[at].node >= 0; at = (at + 1) & mask) {
         long i = t->groups.slots[at].node;
-        if (t->groups.slots[at].hash == hash && strcmp(t->items[i].target_id, target_id) == 0) {
-            *first = (size_t)i;
-            *end = (size_t)t->items[i].group_end;
-            return;
-        }
+        if (t->groups.slots[at].hash != hash || strcmp(t->items[i].target_id, target_id) != 0)
+            continue;
+        *first = (size_t)i;
+        *end = (size_t)t->items[i].group_end;
+        if (t->items[i].group_sorted)
+            return 0;
+        if (group_ordinals(q, t, *first, *end, err) != 0)
+            return -1;
+        qsort(&t->items[*first], *end - *first, sizeof *t->items, compare_referrers);
+        t->items[*first].group_end = (long)*end;
+        t->items[*first].group_sorted = true;
+        return 0;
     }
+    return 0;
 }
 
 /* Appends to q->children the nodes whose parent is the node (key, id) whose
@@ -610,13 +639,16 @@ static void referrer_group(const struct hierarchy_referrers *t, const char *targ
 static int add_children(struct hierarchy *q, const char *key, const char *id, const char *name,
                         size_t *count, struct err *err)
 {
-    const struct hierarchy_referrers *t = NULL;
-    if (referrers_of(q, key, &t, err) != 0)
-        return -1;
+    struct hierarchy_referrers *t = NULL;
     size_t a, a_end, b = 0, b_end = 0;
-    referrer_group(t, id, &a, &a_end);
-    if (name != NULL && strcmp(name, id) != 0)
-        referrer_group(t, name, &b, &b_end);
+    if (referrers_of(q, key, &t, err) != 0 || referrer_group(q, t, id, &a, &a_end, err) != 0 ||
+        (name != NULL && strcmp(name, id) != 0 &&
+         referrer_group(q, t, name, &b, &b_end, err) != 0))
+        return -1;
+    /* The two groups are merged by position too. */
+    if (a < a_end && b < b_end &&
+        (group_ordinals(q, t, a, a_end, err) != 0 || group_ordinals(q, t, b, b_end, err) != 0))
+        return -1;
     size_t need = *count + (a_end - a) + (b_end - b);
     if (need > q->children_capacity) {
         size_t capacity = q->children_capacity == 0 ? 16 : q->children_capacity;

@@ -49,6 +49,7 @@ struct hierarchy_def {
     const char *type;
     enum xform_order order;
     int inherits_scale;                     /* -1 when absent */
+    long ordinal;                           /* position in its file */
     struct dson_ref parent_ref, source_ref; /* all NULL when none */
     const struct hierarchy_channel *channels; /* by slot */
     size_t channel_count;
@@ -128,8 +129,9 @@ struct hierarchy_referrer {
     const char *path, *file_key; /* the referring node's file (the hierarchy's texts) */
     const char *path_key;        /* as the cache orders it */
     const char *node_id;
-    long ordinal;
+    long ordinal;   /* the referring node's position in its file, once group_sorted */
     long group_end; /* at the first of a target's referrers: past its last */
+    bool group_sorted; /* at the first: the group is in cache_children's order */
 };
 
 /* Every parent reference into the file `key`, grouped by target. */

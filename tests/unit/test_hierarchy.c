@@ -1,8 +1,9 @@
 /*
  * test_hierarchy: hierarchy walks through the core API on shapes that made
  * them quadratic or recursive: a 100,000-node chain (its leaf, its root's
- * whole subtree, keys on it), a child claimed by two parents that loop, and
- * requests refused before anything is read.
+ * whole subtree, keys on it), a child claimed by two parents that loop,
+ * requests refused before anything is read, and the orders and parents
+ * that reading a file whole must keep.
  */
 #define _GNU_SOURCE
 #include <jansson.h>
@@ -246,6 +247,102 @@ TEST(a_child_claimed_by_a_parent_below_it_is_a_reference_cycle)
     CHECK_INT(json_array_size(cycle), 3);
     CHECK_STR(json_string_value(json_array_get(cycle, 0)), "/data/t/Base.dsf#s");
     CHECK_STR(json_string_value(json_array_get(cycle, 2)), "/data/t/Wear.dsf#c");
+    json_decref(answer);
+    json_decref(request);
+    err_free(&err);
+    fixture_close(&f);
+}
+
+/* The answer's nodes as "uri<parent" (or "uri<" for a root), in order,
+ * one line each: what a walk loaded, in the order it loaded it. */
+static void answer_shape(const json_t *answer, char *out, size_t size)
+{
+    size_t i, used = 0;
+    const json_t *entry;
+    out[0] = '\0';
+    json_array_foreach(json_object_get(answer, "nodes"), i, entry)
+    {
+        const char *parent = json_string_value(json_object_get(entry, "parent"));
+        used += (size_t)snprintf(out + used, size - used, "%s<%s\n",
+                                 json_string_value(json_object_get(entry, "uri")),
+                                 parent != NULL ? parent : "");
+        if (used >= size)
+            break;
+    }
+}
+
+/* A file is read whole (its nodes in one statement, the parent references
+ * into it in another) and joined in memory; the walk must answer what it
+ * answered reading node by node: children from other files in the order
+ * of file key then position (not id), a name-scheme parent among
+ * namesakes taking the first by position, a child that two namesakes
+ * claim hanging under the first, a derived figure taking the base's
+ * children from other files but not the base's own skeleton, and a
+ * parent id that a file already read does not have reported missing. */
+TEST(files_read_whole_answer_what_node_by_node_reads_answered)
+{
+    struct fixture f;
+    char shape[2048];
+    fixture_open(&f);
+    fixture_ingest_text(&f, "/data/t/Base.dsf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                        "{\"id\":\"fig\",\"type\":\"figure\"},"
+                        "{\"id\":\"zz\",\"type\":\"bone\",\"parent\":\"#fig\"},"
+                        "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#fig\"},"
+                        "{\"id\":\"b\",\"name\":\"twin\",\"type\":\"bone\",\"parent\":\"#hip\"},"
+                        "{\"id\":\"a\",\"name\":\"twin\",\"type\":\"bone\",\"parent\":\"#hip\"}]}");
+    fixture_ingest_text(&f, "/data/t/Wear.dsf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                        "{\"id\":\"w\",\"type\":\"figure\",\"parent\":\"/data/t/Base.dsf#hip\"},"
+                        "{\"id\":\"w2\",\"type\":\"bone\",\"parent\":\"name:/data/t/Base.dsf#twin\"},"
+                        "{\"id\":\"w3\",\"type\":\"bone\",\"parent\":\"#w\"}]}");
+    fixture_ingest_text(&f, "/data/t/Acc.dsf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                        "{\"id\":\"c\",\"type\":\"node\",\"parent\":\"/data/t/Base.dsf#hip\"}]}");
+    fixture_ingest_text(&f, "/data/t/Char.dsf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                        "{\"id\":\"d\",\"type\":\"figure\",\"source\":\"/data/t/Base.dsf#fig\"},"
+                        "{\"id\":\"dh\",\"type\":\"bone\",\"parent\":\"#d\","
+                        "\"source\":\"/data/t/Base.dsf#hip\"}]}");
+    fixture_ingest_text(&f, "/data/t/Broken.dsf",
+                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                        "{\"id\":\"x\",\"type\":\"bone\",\"parent\":\"/data/t/Base.dsf#gone\"}]}");
+
+    json_t *answer = fixture_query(&f, json_pack("{s:s}", "figure", "/data/t/Base.dsf#fig"));
+    answer_shape(answer, shape, sizeof shape);
+    CHECK_STR(shape, "/data/t/Base.dsf#fig<\n"
+                     "/data/t/Base.dsf#zz</data/t/Base.dsf#fig\n"
+                     "/data/t/Base.dsf#hip</data/t/Base.dsf#fig\n"
+                     "/data/t/Acc.dsf#c</data/t/Base.dsf#hip\n"
+                     "/data/t/Base.dsf#b</data/t/Base.dsf#hip\n"
+                     "/data/t/Base.dsf#a</data/t/Base.dsf#hip\n"
+                     "/data/t/Wear.dsf#w</data/t/Base.dsf#hip\n"
+                     "/data/t/Wear.dsf#w2</data/t/Base.dsf#b\n"
+                     "/data/t/Wear.dsf#w3</data/t/Wear.dsf#w\n");
+    json_decref(answer);
+
+    answer = fixture_query(&f, json_pack("{s:s}", "figure", "/data/t/Char.dsf#d"));
+    answer_shape(answer, shape, sizeof shape);
+    CHECK_STR(shape, "/data/t/Char.dsf#d<\n"
+                     "/data/t/Char.dsf#dh</data/t/Char.dsf#d\n"
+                     "/data/t/Acc.dsf#c</data/t/Char.dsf#dh\n"
+                     "/data/t/Wear.dsf#w</data/t/Char.dsf#dh\n"
+                     "/data/t/Wear.dsf#w3</data/t/Wear.dsf#w\n");
+    json_decref(answer);
+
+    answer = fixture_query(&f, json_pack("{s:[s]}", "nodes", "/data/t/Wear.dsf#w2"));
+    answer_shape(answer, shape, sizeof shape);
+    CHECK_STR(shape, "/data/t/Wear.dsf#w2</data/t/Base.dsf#b\n");
+    json_decref(answer);
+
+    struct err err;
+    err_init(&err);
+    answer = NULL;
+    json_t *request = json_pack("{s:[s,s]}", "nodes", "/data/t/Base.dsf#a", "/data/t/Broken.dsf#x");
+    CHECK(query_transforms(f.cache, &f.limits, request, &answer, &err) != 0);
+    CHECK_STR(err.code, "unresolved-parent");
+    CHECK_STR(json_string_value(json_array_get(json_object_get(err.extra, "missing"), 0)),
+              "/data/t/Base.dsf#gone");
     json_decref(answer);
     json_decref(request);
     err_free(&err);
