@@ -716,6 +716,19 @@ out:
     return rc;
 }
 
+/* Written once at startup (formula_set_max_operations), read by every thread after. */
+static size_t max_operations = FORMULA_MAX_OPERATIONS;
+
+void formula_set_max_operations(size_t count)
+{
+    max_operations = count > 0 && count <= FORMULA_MAX_OPERATIONS ? count : FORMULA_MAX_OPERATIONS;
+}
+
+size_t formula_max_operations(void)
+{
+    return max_operations;
+}
+
 int formula_parse(json_t *object, const char *file_path, const char *pointer,
                   struct formula *out, struct err *err)
 {
@@ -745,10 +758,10 @@ int formula_parse(json_t *object, const char *file_path, const char *pointer,
     if (!json_is_array(operations) || json_array_size(operations) == 0)
         return fail(err, pointer, "/operations", -1, "invalid-formula",
                     "operations must be a non-empty array");
-    if (json_array_size(operations) > FORMULA_MAX_OPERATIONS)
+    if (json_array_size(operations) > max_operations)
         return fail(err, pointer, "/operations", -1, "formula-too-long",
-                    "%zu operations, more than the %d allowed", json_array_size(operations),
-                    FORMULA_MAX_OPERATIONS);
+                    "%zu operations, more than the %zu allowed (max_formula_operations)",
+                    json_array_size(operations), max_operations);
     return parse_operations(operations, file_path, pointer, out, err);
 }
 

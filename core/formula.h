@@ -22,7 +22,9 @@
 
 #include "err.h"
 
-/* Operations in one formula. Past it: 422 formula-too-long. */
+/* Operations in one formula at most, whatever --max-formula-operations
+ * says: the evaluator's stack is sized for it, and formulas stored under
+ * a higher setting still decode. Past the setting: 422 formula-too-long. */
 #define FORMULA_MAX_OPERATIONS 1024
 
 /* formula_url.slot for what is not a node transform channel. */
@@ -95,6 +97,14 @@ struct formula {
     size_t stack_depth;         /* the most numbers on the stack at once */
 };
 
+/* Sets the operations bound formula_parse applies (1 to FORMULA_MAX_OPERATIONS,
+ * which it is until set). Process-wide: set once at startup, before any
+ * thread parses. */
+void formula_set_max_operations(size_t count);
+
+/* The bound formula_parse applies now. */
+size_t formula_max_operations(void);
+
 /*
  * Parses and checks one formula object `object` (borrowed) of the file at
  * `file_path` (normalised). `pointer` is the formula's JSON pointer, used as
@@ -111,7 +121,7 @@ struct formula {
  *   "formula-stack-result"       a stack that does not end with exactly one number
  *   "invalid-formula-spline"     N not a literal whole number, N not matching the knots
  *                                before it, a knot anywhere but under a spline
- *   "formula-too-long"           more than FORMULA_MAX_OPERATIONS operations
+ *   "formula-too-long"           more than formula_max_operations() operations
  * and ERR_INVALID "invalid-utf8" for a url that decodes to text that is not
  * UTF-8 (field as for "invalid-formula-url").
  */

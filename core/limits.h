@@ -1,9 +1,9 @@
 /*
  * limits: every bound on input that dsond enforces, in one place.
  *
- * Each limit but the content path length is configurable (flag and
- * environment variable, see server/config.c), and each has its own error code
- * when exceeded, so that a caller can tell which one it hit.
+ * Each limit is configurable (flag and environment variable, see
+ * server/config.c), and each has its own error code when exceeded, so that
+ * a caller can tell which one it hit.
  */
 #ifndef DSOND_LIMITS_H
 #define DSOND_LIMITS_H
@@ -65,10 +65,17 @@
  * least recently used rig goes first. */
 #define LIMIT_DEFAULT_RIG_CACHE_BYTES ((size_t)256 << 20)
 /* Bytes of a content path, decoded and normalised (as stored). Past it: 414
- * path-too-long (422 for a reference inside a document). Fixed, not a flag:
- * it is Linux's PATH_MAX, so no file under a content root has a longer
- * relative path, and a longer one names nothing dsond could ever load. */
+ * path-too-long (422 for a reference inside a document). The default is
+ * also the most (--max-path-bytes only lowers it): it is Linux's PATH_MAX,
+ * so no file under a content root has a longer relative path, and a longer
+ * one names nothing dsond could ever load. Applied process-wide through
+ * uri_set_max_path_bytes (core/uri.h). */
 #define LIMIT_CONTENT_PATH_BYTES ((size_t)4096)
+/* Operations of one formula. Past it: 422 formula-too-long. The default is
+ * also the most (--max-formula-operations only lowers it): the evaluator's
+ * stack is sized for it (FORMULA_MAX_OPERATIONS). Applied process-wide
+ * through formula_set_max_operations (core/formula.h). */
+#define LIMIT_DEFAULT_FORMULA_OPERATIONS ((size_t)1024)
 /* Seconds a connection may stay idle (nothing received or sent); slow
  * headers and bodies have their own deadlines (server/conns.c). */
 #define LIMIT_DEFAULT_REQUEST_SECONDS 60u
@@ -111,6 +118,8 @@ struct limits {
     size_t bundle_entries;
     size_t bundle_entry_bytes;
     size_t bundle_inflated_bytes;
+    size_t path_bytes;
+    size_t formula_operations;
 };
 
 #define LIMITS_DEFAULT                                                                  \
@@ -131,6 +140,8 @@ struct limits {
         .bundle_entries = LIMIT_DEFAULT_BUNDLE_ENTRIES,                                 \
         .bundle_entry_bytes = LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES,                         \
         .bundle_inflated_bytes = LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES,                   \
+        .path_bytes = LIMIT_CONTENT_PATH_BYTES,                                         \
+        .formula_operations = LIMIT_DEFAULT_FORMULA_OPERATIONS,                         \
     })
 
 #endif

@@ -208,6 +208,20 @@ int uri_parse_strict(const char *text, struct uri *out, struct err *err)
     return parse(text, true, out, err);
 }
 
+/* Written once at startup (uri_set_max_path_bytes), read by every thread after. */
+static size_t max_path_bytes = LIMIT_CONTENT_PATH_BYTES;
+
+void uri_set_max_path_bytes(size_t bytes)
+{
+    max_path_bytes = bytes > 0 && bytes <= LIMIT_CONTENT_PATH_BYTES ? bytes
+                                                                    : LIMIT_CONTENT_PATH_BYTES;
+}
+
+size_t uri_max_path_bytes(void)
+{
+    return max_path_bytes;
+}
+
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err)
 {
     char *joined = NULL, *result = NULL;
@@ -278,11 +292,10 @@ int uri_normalize_path(const char *path, const char *base_dir, char **out, struc
             goto out;
         }
         if (!(seg_len == 1 && segment[0] == '.')) {
-            if (used + 1 + seg_len > LIMIT_CONTENT_PATH_BYTES) {
+            if (used + 1 + seg_len > max_path_bytes) {
                 err_set(err, ERR_TOO_LONG, "path-too-long",
-                        "the content path '%.80s...' is longer than %zu bytes; no file under a "
-                        "content root can have such a path",
-                        path, LIMIT_CONTENT_PATH_BYTES);
+                        "the content path '%.80s...' is longer than %zu bytes (max_path_bytes)",
+                        path, max_path_bytes);
                 err_set_field(err, path);
                 goto out;
             }

@@ -84,10 +84,18 @@ char *uri_encode(const char *text);
  * "/C:/..."), ERR_INVALID "invalid-path" for an empty path or a NUL or
  * control character; ERR_INVALID "invalid-utf8" with field "path" for a path
  * that is not UTF-8 (callers with a JSON pointer put theirs in its place);
- * ERR_TOO_LONG "path-too-long" for a result past LIMIT_CONTENT_PATH_BYTES;
+ * ERR_TOO_LONG "path-too-long" for a result past uri_max_path_bytes();
  * ERR_INTERNAL. On success *out is new (caller frees).
  */
 int uri_normalize_path(const char *path, const char *base_dir, char **out, struct err *err);
+
+/* Sets the content path bound uri_normalize_path applies (bytes, at most
+ * LIMIT_CONTENT_PATH_BYTES, which it is until set). Process-wide: set once
+ * at startup, before any thread reads it. */
+void uri_set_max_path_bytes(size_t bytes);
+
+/* The bound uri_normalize_path applies now. */
+size_t uri_max_path_bytes(void);
 
 /* The lookup key of a normalised path (ASCII lower case); new, NULL on OOM. */
 char *uri_path_key(const char *path);

@@ -80,6 +80,21 @@ static const struct option_spec options[] = {
      "nodes evaluated for one transform request", false},
     {"--max-formulas-per-file", "DSOND_MAX_FORMULAS_PER_FILE", OPT_SIZE, "1000000",
      "formulas of nodes and modifiers in one file", false},
+    {"--max-formula-operations", "DSOND_MAX_FORMULA_OPERATIONS", OPT_SIZE, "1024",
+     "operations of one formula; more: 422 formula-too-long (1-1024: the evaluator is sized "
+     "for the most)",
+     false},
+    {"--max-path-bytes", "DSOND_MAX_PATH_BYTES", OPT_SIZE, "4096",
+     "bytes of a content path, decoded and normalised; longer: 414 path-too-long (16-4096: "
+     "no file under a content root has a longer one)",
+     false},
+    {"--max-target-bytes", "DSOND_MAX_TARGET_BYTES", OPT_SIZE, "16K",
+     "bytes of a request target (path and query, as sent); more: 414 uri-too-long "
+     "(256-96K, at most --max-head-bytes)",
+     true},
+    {"--max-head-bytes", "DSOND_MAX_HEAD_BYTES", OPT_SIZE, "32K",
+     "bytes of a request line and its headers together; more: 431 headers-too-large (1K-96K)",
+     true},
     {"--rig-cache-bytes", "DSOND_RIG_CACHE_BYTES", OPT_SIZE, "256M",
      "memory for compiled rigs (figures ready to evaluate); least recently used go first",
      true},
@@ -604,6 +619,22 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
         config->limits.nodes_per_query = (size_t)number;
     } else if (strcmp(spec->flag, "--max-formulas-per-file") == 0) {
         config->limits.formulas_per_file = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-formula-operations") == 0) {
+        if (number > LIMIT_DEFAULT_FORMULA_OPERATIONS)
+            return bad_value(spec, value, from_env, "expected 1 to 1024");
+        config->limits.formula_operations = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-path-bytes") == 0) {
+        if (number < 16 || number > LIMIT_CONTENT_PATH_BYTES)
+            return bad_value(spec, value, from_env, "expected 16 to 4096");
+        config->limits.path_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-target-bytes") == 0) {
+        if (number < 256 || number > CONFIG_HEAD_BYTES_MAX)
+            return bad_value(spec, value, from_env, "expected 256 to 96K");
+        config->max_target_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--max-head-bytes") == 0) {
+        if (number < 1024 || number > CONFIG_HEAD_BYTES_MAX)
+            return bad_value(spec, value, from_env, "expected 1K to 96K");
+        config->max_head_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--rig-cache-bytes") == 0) {
         config->limits.rig_cache_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--request-timeout") == 0) {
@@ -651,6 +682,8 @@ static void set_defaults(struct config *config)
     config->max_connections = 1024;
     config->header_timeout = 10;
     config->min_body_rate = 8 * 1024;
+    config->max_target_bytes = 16 * 1024;
+    config->max_head_bytes = 32 * 1024;
     strcpy(config->listen_host, "127.0.0.1");
     config->listen_port = 8080;
     config->db_path = strdup("./var/dsond.sqlite");
@@ -877,6 +910,13 @@ int config_load(struct config *config, int argc, char **argv)
         if (rc != 0)
             return rc;
     }
+    if (config->max_target_bytes > config->max_head_bytes) {
+        fprintf(stderr,
+                "dsond: --max-target-bytes (DSOND_MAX_TARGET_BYTES) %zu is more than "
+                "--max-head-bytes (DSOND_MAX_HEAD_BYTES) %zu: a target is part of the head\n",
+                config->max_target_bytes, config->max_head_bytes);
+        return CONFIG_EXIT_CONFIG;
+    }
     if (config->command == CONFIG_SERVE && config->follow_url != NULL)
         config->read_only = true;
     /* A read-only server takes no write, so it has no use for a token: a
@@ -1008,6 +1048,14 @@ char *config_describe(const struct config *config)
                             json_integer((json_int_t)config->limits.formulas_per_file));
         json_object_set_new(object, "max_json_values",
                             json_integer((json_int_t)config->limits.json_values));
+        json_object_set_new(object, "max_formula_operations",
+                            json_integer((json_int_t)config->limits.formula_operations));
+        json_object_set_new(object, "max_path_bytes",
+                            json_integer((json_int_t)config->limits.path_bytes));
+        json_object_set_new(object, "max_target_bytes",
+                            json_integer((json_int_t)config->max_target_bytes));
+        json_object_set_new(object, "max_head_bytes",
+                            json_integer((json_int_t)config->max_head_bytes));
         json_object_set_new(object, "max_parse_bytes",
                             json_integer((json_int_t)config->limits.parse_bytes));
         json_object_set_new(object, "rig_cache_bytes",

@@ -29,6 +29,11 @@ enum config_command {
     CONFIG_VERSION
 };
 
+/* What --max-head-bytes (and so --max-target-bytes) may be at most: the
+ * head must fit the connection memory libmicrohttpd parses it in (its first
+ * half, growing into the rest; see server/http.c). */
+#define CONFIG_HEAD_BYTES_MAX ((size_t)96 * 1024)
+
 struct config {
     enum config_command command;
     char listen_host[256];
@@ -44,6 +49,10 @@ struct config {
      * bytes/s after a first header_timeout seconds */
     unsigned header_timeout;
     size_t min_body_rate;
+    /* the request head: its target (path and query) and its whole line and
+     * headers, at most (414 uri-too-long, 431 headers-too-large) */
+    size_t max_target_bytes;
+    size_t max_head_bytes;
     struct limits limits;
     /* shutdown: readiness turns 503 for drain_delay_seconds, then new
      * connections are refused and in-flight requests get drain_seconds */

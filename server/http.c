@@ -86,11 +86,6 @@
  * to about 100 KiB fit; beyond, MHD answers 414 or 431 itself, in HTML. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
 #define HTTP_REQUEST_ID_MAX 64
-/* The request target as sent (path and query), at most: 414 uri-too-long.
- * A 4,096-byte content path percent-encoded whole is 12 KiB. */
-#define HTTP_TARGET_MAX (16 * 1024)
-/* The request line and headers together, at most: 431 headers-too-large. */
-#define HTTP_HEAD_MAX (32 * 1024)
 /* Seconds an overflow connection (beyond --max-connections) gets for its
  * request line and headers: a real client sends them at once, and each
  * overflow slot a slow client holds is one a health probe cannot have. */
@@ -1908,20 +1903,24 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 400, "invalid-content-length", no_header,
                           "two different Content-Length values: the body's length is ambiguous");
     }
-    if (req->target_len > HTTP_TARGET_MAX) {
+    /* The request target as sent (path and query), and the request line
+     * and headers together: --max-target-bytes, --max-head-bytes. */
+    if (req->target_len > server->config->max_target_bytes) {
         req->must_close = true;
         return send_error(connection, server, req, 414, "uri-too-long", no_header,
-                          "the request target has %zu bytes, past the limit of %d (many channel "
-                          "keys fit in the body of POST /v1/transforms)",
-                          req->target_len, HTTP_TARGET_MAX);
+                          "the request target has %zu bytes, past the limit of %zu "
+                          "(max_target_bytes; many channel keys fit in the body of POST "
+                          "/v1/transforms)",
+                          req->target_len, server->config->max_target_bytes);
     }
     const union MHD_ConnectionInfo *head =
         MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
-    if (head != NULL && head->header_size > HTTP_HEAD_MAX) {
+    if (head != NULL && head->header_size > server->config->max_head_bytes) {
         req->must_close = true;
         return send_error(connection, server, req, 431, "headers-too-large", no_header,
-                          "the request line and headers have %zu bytes, past the limit of %d",
-                          head->header_size, HTTP_HEAD_MAX);
+                          "the request line and headers have %zu bytes, past the limit of %zu "
+                          "(max_head_bytes)",
+                          head->header_size, server->config->max_head_bytes);
     }
     /* The header fields, once the head is known to be within its bound (and
      * so within the half of the connection memory that MHD parses it in

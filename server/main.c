@@ -19,6 +19,7 @@
 #include "cache.h"
 #include "config.h"
 #include "follow.h"
+#include "formula.h"
 #include "http.h"
 #include "ingest.h"
 #include "log.h"
@@ -534,6 +535,9 @@ int main(int argc, char **argv)
         return rc;
     }
     json_object_seed(0);
+    /* Bounds that core/ applies process-wide, set before any thread starts. */
+    uri_set_max_path_bytes(config.limits.path_bytes);
+    formula_set_max_operations(config.limits.formula_operations);
     switch (config.command) {
     case CONFIG_HELP:
         config_print_help(stdout);

@@ -1663,7 +1663,9 @@ static const char *const option_envs[] = {
     "DSOND_MAX_CHANGE_LOG", "DSOND_MAX_CHANGES_WAIT", "DSOND_MAX_CHANGE_WAITERS",
     "DSOND_MAX_BUNDLE_ENTRIES", "DSOND_MAX_BUNDLE_ENTRY_BYTES", "DSOND_MAX_BUNDLE_INFLATED_BYTES",
     "DSOND_READ_ONLY", "DSOND_FOLLOW", "DSOND_FOLLOW_INTERVAL", "DSOND_MAX_SNAPSHOTS",
-    "DSOND_MAX_SNAPSHOT_BYTES", NULL};
+    "DSOND_MAX_SNAPSHOT_BYTES",
+    "DSOND_MAX_FORMULA_OPERATIONS", "DSOND_MAX_PATH_BYTES", "DSOND_MAX_TARGET_BYTES",
+    "DSOND_MAX_HEAD_BYTES", NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1779,6 +1781,10 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--follow-interval", "DSOND_FOLLOW_INTERVAL"},
         {"--max-snapshots", "DSOND_MAX_SNAPSHOTS"},
         {"--max-snapshot-bytes", "DSOND_MAX_SNAPSHOT_BYTES"},
+        {"--max-formula-operations", "DSOND_MAX_FORMULA_OPERATIONS"},
+        {"--max-path-bytes", "DSOND_MAX_PATH_BYTES"},
+        {"--max-target-bytes", "DSOND_MAX_TARGET_BYTES"},
+        {"--max-head-bytes", "DSOND_MAX_HEAD_BYTES"},
     };
     const struct {
         int option; /* index into names */
@@ -1819,6 +1825,10 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {34, "http://wri ter"},      {34, ""},
         {35, "3601"},         {35, "-1"},             {36, "0"},           {36, "65"},
         {36, "x"},            {37, "0"},              {37, "1T"},
+        {38, "0"},            {38, "1025"},           {38, "many"},
+        {39, "15"},           {39, "4097"},           {39, "-1"},
+        {40, "255"},          {40, "97K"},            {40, "33K"},
+        {41, "1023"},         {41, "97K"},            {41, "8K"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1904,7 +1914,9 @@ TEST(help_lists_every_option_with_its_variable)
         "--storage-reserve", "--max-change-log", "--max-changes-wait",
         "--max-change-waiters", "--max-bundle-entries", "--max-bundle-entry-bytes",
         "--max-bundle-inflated-bytes", "--read-only", "--follow", "--follow-interval",
-        "--max-snapshots", "--max-snapshot-bytes", NULL};
+        "--max-snapshots", "--max-snapshot-bytes",
+        "--max-formula-operations", "--max-path-bytes", "--max-target-bytes", "--max-head-bytes",
+        NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -1947,6 +1959,11 @@ TEST(flag_beats_environment_beats_default)
     CHECK_INT(json_integer_value(json_object_get(config, "max_snapshots")), 2);
     CHECK_INT(json_integer_value(json_object_get(config, "max_snapshot_bytes")), 64LL << 30);
     CHECK_INT(json_integer_value(json_object_get(config, "follow_interval")), 5);
+    /* The head's, paths' and formulas' bounds' defaults (README, Limits). */
+    CHECK_INT(json_integer_value(json_object_get(config, "max_target_bytes")), 16384);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_head_bytes")), 32768);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_path_bytes")), 4096);
+    CHECK_INT(json_integer_value(json_object_get(config, "max_formula_operations")), 1024);
     CHECK(json_is_false(json_object_get(config, "read_only")));
     CHECK(json_is_null(json_object_get(config, "follow")));
     json_decref(lines);
