@@ -271,6 +271,20 @@ bool conn_body_done(struct conns *conns, struct conn *conn)
     return !cut;
 }
 
+bool conn_refuse(struct conns *conns, struct conn *conn)
+{
+    pthread_mutex_lock(&conns->lock);
+    bool cut = conn->phase == CONN_CUT;
+    if (!cut) {
+        double now = now_seconds();
+        conn->phase = CONN_CUT;
+        conn->phase_start = now;
+        conn->deadline = now + CONNS_LINGER_SECONDS;
+    }
+    pthread_mutex_unlock(&conns->lock);
+    return !cut;
+}
+
 bool conn_end(struct conns *conns, struct conn *conn)
 {
     pthread_mutex_lock(&conns->lock);

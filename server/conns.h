@@ -106,6 +106,11 @@ bool conn_body(struct conns *conns, struct conn *conn, size_t bytes);
 /* The whole body is in and dsond answers: true, or false when cut. */
 bool conn_body_done(struct conns *conns, struct conn *conn);
 
+/* dsond answers the connection itself, outside libmicrohttpd (a head
+ * refused before libmicrohttpd parses it): true, and the sweeper treats it
+ * as cut from now on; false when the sweeper cut it already (it answered). */
+bool conn_refuse(struct conns *conns, struct conn *conn);
+
 /* The request is over (answered, refused or aborted): the connection waits
  * for its next request from now. Returns true when the sweeper had cut it
  * (it answered and accounted for the request itself). */

@@ -73,6 +73,7 @@
 #include "follow.h"
 #include "log.h"
 #include "metrics.h"
+#include "precheck.h"
 #include "negotiate.h"
 #include "reserve.h"
 #include "roots.h"
@@ -1488,11 +1489,16 @@ static void on_connection(void *cls, struct MHD_Connection *connection, void **s
         if (info == NULL)
             return;
         *socket_context = conns_open(server->conns, info->connect_fd);
-        /* A connection without deadlines is what a slow client wants; out of
+        /* A connection without deadlines is what a slow client wants, and
+         * one whose heads are not checked gets libmicrohttpd's HTML; out of
          * memory, this one is not served: MHD reads the end and closes it. */
-        if (*socket_context == NULL)
+        if (*socket_context == NULL || precheck_open(info->connect_fd, *socket_context) != 0)
             shutdown(info->connect_fd, SHUT_RDWR);
     } else if (*socket_context != NULL) {
+        const union MHD_ConnectionInfo *info =
+            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (info != NULL)
+            precheck_close(info->connect_fd);
         conns_close(server->conns, *socket_context);
         *socket_context = NULL;
     }
@@ -2302,6 +2308,11 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
         return;
     /* A request the sweeper cut was logged and counted as it was cut. */
     bool cut = req->conn != NULL && conn_end(server->conns, req->conn);
+    /* A head refused behind this request is answered after it. */
+    const union MHD_ConnectionInfo *socket_info =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+    if (socket_info != NULL)
+        precheck_answered(socket_info->connect_fd);
     if (!cut) {
         if (!req->head_done) {
             /* Refused by MHD after the request line, or abandoned. */
@@ -2441,6 +2452,60 @@ static void on_cut(void *context, const struct conn_cut *cut)
                         (json_int_t)bytes_out, "completed", false));
     metrics_count_request(server->metrics, cut->route != NULL ? cut->route : METRICS_UNMATCHED,
                           cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
+}
+
+/*
+ * precheck's refusal, inside libmicrohttpd's read of the connection: the
+ * head libmicrohttpd would have refused in HTML is answered here as
+ * problem+json, written to the socket directly, then logged and counted as
+ * on_cut does (libmicrohttpd sees the end of input and closes). The
+ * sweeper is told first, so that only one of them answers.
+ */
+static void on_precheck_refuse(void *context, const struct precheck_refusal *refusal)
+{
+    struct http_server *server = context;
+    if (refusal->owner != NULL && !conn_refuse(server->conns, refusal->owner))
+        return; /* the sweeper answered it already */
+    char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct err err;
+    make_request_id(request_id);
+    err_init(&err);
+    err_set(&err, ERR_INVALID, refusal->code, "%s", refusal->detail);
+    json_t *body = api_problem_body(&err, (unsigned)refusal->status, request_id);
+    err_free(&err);
+    char *text = body != NULL ? json_dumps(body, JSON_COMPACT) : NULL;
+    json_decref(body);
+    size_t text_len = text != NULL ? strlen(text) : 0;
+    size_t body_len = text != NULL ? text_len + 1 : 0; /* with a newline, as send_reply's */
+    const char *reason = MHD_get_reason_phrase_for((unsigned)refusal->status);
+    char date[40], head[512];
+    http_date(date, sizeof date);
+    int head_len = snprintf(head, sizeof head,
+                            "HTTP/1.1 %d %s\r\n"
+                            "Date: %s\r\n"
+                            "Connection: close\r\n"
+                            "Content-Type: application/problem+json\r\n"
+                            "Content-Length: %zu\r\n"
+                            "Cache-Control: no-cache\r\n"
+                            "X-Request-ID: %s\r\n\r\n",
+                            refusal->status, reason != NULL ? reason : "", date, body_len,
+                            request_id);
+    struct iovec parts[3] = {{head, (size_t)head_len}, {text, text_len}, {(void *)"\n", 1}};
+    struct msghdr message = {.msg_iov = parts, .msg_iovlen = text != NULL ? 3 : 1};
+    /* Non-blocking, and nothing else is being written to it: the few
+     * hundred bytes go at once or not at all. */
+    ssize_t sent = sendmsg(refusal->fd, &message, MSG_DONTWAIT | MSG_NOSIGNAL);
+    free(text);
+    shutdown(refusal->fd, SHUT_WR);
+    size_t bytes_out = sent > 0 ? (size_t)sent : 0;
+    log_event("info", "request",
+              json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
+                        request_id, "method", "", "route", METRICS_UNMATCHED, "path", "",
+                        "status", refusal->status, "code", refusal->code, "duration_ms", 0.0,
+                        "bytes_in", (json_int_t)0, "bytes_out", (json_int_t)bytes_out,
+                        "completed", false));
+    metrics_count_request(server->metrics, METRICS_UNMATCHED, "", (unsigned)refusal->status, 0.0,
+                          0, bytes_out);
 }
 
 /* MHD's messages are printf formats of its own; the attribute tells clang's
@@ -2684,6 +2749,14 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     };
     if (conns_start(&guard, &server->conns, err) != 0)
         goto fail;
+    struct precheck_options heads = {
+        .max_head_bytes = config->max_head_bytes,
+        .max_target_bytes = config->max_target_bytes,
+        .refuse = on_precheck_refuse,
+        .context = server,
+    };
+    if (precheck_start(&heads, err) != 0)
+        goto fail;
     /* MHD_USE_ITC is what MHD_quiesce_daemon needs. poll, not epoll: with
      * an epoll thread pool, libmicrohttpd 0.9.75's quiesce removes the
      * listening socket from each worker's epoll set while the worker may be
@@ -2881,6 +2954,7 @@ void http_stop(struct http_server *server)
      * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
+    precheck_stop();
     /* After the daemon: every connection has been closed and told. */
     conns_stop(server->conns);
     if (server->quiesced_fd >= 0)

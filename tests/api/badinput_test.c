@@ -14,12 +14,14 @@
  * reached by a small input; every write of the table carries the token
  * unless its headers are ANON or name their own Authorization.
  *
- * Lines marked KNOWN_MHD are refused by libmicrohttpd 0.9.75 itself, before
- * dsond sees the request, with an HTML body that no hook of that version
- * replaces (README, "HTTP-level refusals and slow clients"). Their
- * expected status and code are still what a correct daemon answers; the
- * line checks the status and that the connection is closed, and fails
- * when the answer becomes problem+json, so that the mark is removed.
+ * A line marked KNOWN_MHD would be one that libmicrohttpd 0.9.75 answers
+ * itself, before dsond sees the request, in HTML. None is: what that
+ * version refuses (a version that is not HTTP/1.x, a Content-Length that is
+ * not a number, a header line without a colon, a head past its memory, a
+ * bad chunk size) server/precheck.c refuses first, as problem+json (README,
+ * "HTTP-level refusals and slow clients"). A marked line checks the status
+ * and that the connection is closed, and fails when the answer is
+ * problem+json, so that the mark is removed.
  */
 #define _GNU_SOURCE /* asprintf */
 #include <arpa/inet.h>
@@ -128,6 +130,7 @@ static char *gen_put_long_path(size_t *len);
 static char *gen_get_long_path(size_t *len);
 static char *gen_delete_long_path(size_t *len);
 static char *gen_long_target(size_t *len);
+static char *gen_long_chunk_line(size_t *len);
 static char *gen_long_query(size_t *len);
 static char *gen_big_header(size_t *len);
 static char *gen_many_headers(size_t *len);
@@ -226,8 +229,8 @@ static const struct line lines[] = {
     {"a node cursor 0x1", "GET", T(KEYS_URL "/nodes?cursor=0x1"), NULL, NOBODY, 400, "invalid-parameter"},
     {"a hex number in a document", "PUT", T(BAD_URL), NULL, BODY(DOC("[{\"id\":\"a\",\"translation\":[{\"id\":\"x\",\"value\":0x10}]}]")), 400, "invalid-json"},
     {"a hex number in a POST query", "POST", T("/v1/transforms"), NULL, BODY("{" KEYS_FIG ",\"channels\":{\"hip?rotation/x\":0x10}}"), 400, "invalid-json"},
-    {"Content-Length: 0x10", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length", KNOWN_MHD},
-    {"a chunk size 0x5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
+    {"Content-Length: 0x10", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length"},
+    {"a chunk size 0x5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"a channel value +1", "GET", T(TX "&hip%3Frotation%2Fx=%2B1"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value .5", "GET", T(TX "&hip%3Frotation%2Fx=.5"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value inf", "GET", T(TX "&hip%3Frotation%2Fx=inf"), NULL, NOBODY, 400, "invalid-channel-value"},
@@ -240,8 +243,8 @@ static const struct line lines[] = {
     {"a 20 KiB query string", RAWGEN(gen_long_query), 414, "uri-too-long"},
     {"a 40 KiB header", RAWGEN(gen_big_header), 431, "headers-too-large"},
     {"400 headers of 100 bytes", RAWGEN(gen_many_headers), 431, "headers-too-large"},
-    {"a 200 KiB header", RAWGEN(gen_huge_header), 431, "headers-too-large", KNOWN_MHD},
-    {"a 200 KiB target", RAWGEN(gen_huge_target), 414, "uri-too-long", KNOWN_MHD},
+    {"a 200 KiB header", RAWGEN(gen_huge_header), 431, "headers-too-large"},
+    {"a 200 KiB target", RAWGEN(gen_huge_target), 414, "uri-too-long"},
     {"an asset id of 5,000 bytes", "POST", T("/v1/files"), NULL, GEN(gen_long_asset_id), 414, "path-too-long"},
     {"a parent reference of 5,000 bytes", "PUT", T(BAD_URL), NULL, GEN(gen_long_parent), 422, "path-too-long"},
     {"a POST figure of 5,000 bytes", "POST", T("/v1/transforms"), NULL, GEN(gen_long_figure), 414, "path-too-long"},
@@ -252,12 +255,12 @@ static const struct line lines[] = {
     {"Content-Length with chunked", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-content-length"},
     {"Content-Length past --max-body-bytes", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5000000\r\n\r\n{}"), 413, "body-too-large"},
     {"a chunked body past --max-body-bytes", RAWGEN(gen_chunked_too_large), 413, "body-too-large"},
-    {"Content-Length: abc", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: abc\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: -1", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: -1\r\n\r\n"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: +5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length: 5, 6", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length", KNOWN_MHD},
-    {"an empty Content-Length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: \r\n\r\nhello"), 400, "invalid-content-length", KNOWN_MHD},
-    {"Content-Length past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large", KNOWN_MHD},
+    {"Content-Length: abc", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: abc\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length: -1", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: -1\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length: +5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length: 5, 6", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length"},
+    {"an empty Content-Length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: \r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large"},
     {"a space before Content-Length's colon", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length : 5\r\n\r\nhello"), 400, "invalid-header"},
     {"PUT without a length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
     {"POST /v1/files without a length", RAW("POST /v1/files HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
@@ -272,23 +275,27 @@ static const struct line lines[] = {
     {"chunked, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: chunked, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"chunked in two headers", "PUT", T(BAD_URL), "Transfer-Encoding: chunked\r\nTransfer-Encoding: chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"gzip, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: gzip, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 501, "unsupported-transfer-encoding"},
-    {"a chunk size that is not hex", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
-    {"a negative chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding", KNOWN_MHD},
-    {"a chunk size past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large", KNOWN_MHD},
+    {"a chunk size that is not hex", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a negative chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a chunk size past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large"},
 
     /* ---- HTTP versions and heads ---- */
     {"HTTP/1.2", RAW("GET /healthz HTTP/1.2\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
     {"HTTP/1.9", RAW("GET /v1/files HTTP/1.9\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
-    {"HTTP/2.0", RAW("GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
-    {"HTTP/0.9 named", RAW("GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
-    {"the HTTP/2 preface", RAW("PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"), 505, "http-version-not-supported", KNOWN_MHD},
+    {"HTTP/2.0", RAW("GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
+    {"HTTP/0.9 named", RAW("GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
+    {"the HTTP/2 preface", RAW("PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n"), 505, "http-version-not-supported"},
+    {"a request line without a version (HTTP/0.9)", RAW("GET /healthz\r\n\r\n"), 505, "http-version-not-supported"},
+    {"a request line without a space", RAW("GETnospace\r\n\r\n"), 400, "invalid-path"},
+    {"a version in lower case", RAW("GET /healthz http/1.1\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
+    {"a chunk-size line past 4 KiB", RAWGEN(gen_long_chunk_line), 400, "invalid-transfer-encoding"},
     {"HTTP/1.1 without Host", RAW("GET /healthz HTTP/1.1\r\nConnection: close\r\n\r\n"), 400, "invalid-host"},
     {"HTTP/1.1 with two Host headers", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-host"},
     {"HTTP/1.0 with two Host headers", RAW("GET /healthz HTTP/1.0\r\nHost: localhost\r\nHost: 127.0.0.1\r\n\r\n"), 400, "invalid-host"},
     {"a space before Host's colon", RAW("GET /healthz HTTP/1.1\r\nHost : t\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a space inside a header name", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a header name with a slash", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX/Note: a\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
-    {"a header line without a colon", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\nConnection: close\r\n\r\n"), 400, "invalid-header", KNOWN_MHD},
+    {"a header line without a colon", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a folded header (obs-fold)", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n  folded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a header folded with a tab", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n\tfolded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a NUL in the last header", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nX-Last: v\0j\r\n\r\n"), 400, "invalid-header"},
@@ -794,6 +801,23 @@ static char *padded_target(const char *prefix, size_t pad, size_t *len)
     char *text = target != NULL ? request_text("GET", target, "", "", len) : NULL;
     free(target);
     return text;
+}
+
+/* A chunked upload whose chunk-size line goes on past 4 KiB (zeros, which
+ * are hex: only the line's length is wrong). */
+static char *gen_long_chunk_line(size_t *len)
+{
+    static const char head[] = "PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
+                               "Transfer-Encoding: chunked\r\n\r\n";
+    size_t zeros = 5000;
+    char *r = malloc(sizeof head + zeros + 16);
+    if (r == NULL)
+        return NULL;
+    memcpy(r, head, sizeof head - 1);
+    memset(r + sizeof head - 1, '0', zeros);
+    memcpy(r + sizeof head - 1 + zeros, "5\r\nhello\r\n", 11);
+    *len = sizeof head - 1 + zeros + 11;
+    return r;
 }
 
 static char *gen_long_target(size_t *len)

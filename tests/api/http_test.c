@@ -325,14 +325,14 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
 }
 
 /*
- * What libmicrohttpd 0.9.75 refuses before calling dsond at all: request
+ * What libmicrohttpd 0.9.75 refuses before calling dsond at all (request
  * lines it cannot parse or whose version it does not take, a first
  * Content-Length that is not a number, header lines without a colon, heads
- * past its connection memory, bad chunk sizes. It answers in HTML, which
- * no hook replaces; pinned here by status and close so that a change of
- * the library shows.
+ * past its connection memory, bad chunk sizes) it answered in HTML or
+ * closed unanswered; server/precheck.c checks each head before
+ * libmicrohttpd reads it, so these are problem+json now, and closed.
  */
-TEST(what_libmicrohttpd_refuses_itself_still_closes)
+TEST(what_libmicrohttpd_refused_itself_is_problem_json)
 {
     struct api_server s;
     if (!start(&s, NULL))
@@ -340,31 +340,34 @@ TEST(what_libmicrohttpd_refuses_itself_still_closes)
     static const struct {
         const char *what, *request;
         int status;
+        const char *code;
     } cases[] = {
-        {"a request line without a space (closed unanswered)", "GETnospace\r\n\r\n", 0},
-        {"an HTTP/0.9 request line", "GET /healthz\r\n\r\n", 400},
-        {"HTTP/0.9 named", "GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n", 505},
-        {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n", 505},
+        {"a request line without a space", "GETnospace\r\n\r\n", 400, "invalid-path"},
+        {"an HTTP/0.9 request line", "GET /healthz\r\n\r\n", 505, "http-version-not-supported"},
+        {"HTTP/0.9 named", "GET /healthz HTTP/0.9\r\nHost: localhost\r\n\r\n", 505,
+         "http-version-not-supported"},
+        {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n", 505,
+         "http-version-not-supported"},
         {"Content-Length: abc",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: abc\r\n\r\n", 400},
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: abc\r\n\r\n", 400,
+         "invalid-content-length"},
         {"Content-Length past 2^64",
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 99999999999999999999\r\n\r\n",
-         413},
+         413, "body-too-large"},
         {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n",
-         400},
+         400, "invalid-header"},
         {"a chunk size that is not hex",
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
-         400},
+         400, "invalid-transfer-encoding"},
         {"a chunk size past 2^64",
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\n"
          "10000000000000000\r\nab\r\n",
-         413},
+         413, "body-too-large"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct raw_reply r;
         raw_exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
-        CHECK_MSG(r.status == cases[i].status && r.closed, "%s: expected %d and a close, got %s",
-                  cases[i].what, cases[i].status, raw_describe(&r));
+        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
     }
@@ -372,9 +375,10 @@ TEST(what_libmicrohttpd_refuses_itself_still_closes)
         const char *what, *path;
         size_t target_pad, pad;
         int status;
+        const char *code;
     } heads[] = {
-        {"a 200 KiB header", "/healthz", 0, 200 * 1024, 431},
-        {"a 200 KiB path", "/v1/files/", 200 * 1024, 0, 414},
+        {"a 200 KiB header", "/healthz", 0, 200 * 1024, 431, "headers-too-large"},
+        {"a 200 KiB path", "/v1/files/", 200 * 1024, 0, 414, "uri-too-long"},
     };
     for (size_t i = 0; i < sizeof heads / sizeof heads[0]; i++) {
         size_t len;
@@ -382,8 +386,7 @@ TEST(what_libmicrohttpd_refuses_itself_still_closes)
                                        heads[i].pad > 0 ? 1 : 0, &len);
         struct raw_reply r;
         raw_exchange(s.port, request, len, 5.0, &r);
-        CHECK_MSG(r.status == heads[i].status && r.closed, "%s: expected %d and a close, got %s",
-                  heads[i].what, heads[i].status, raw_describe(&r));
+        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
