@@ -459,6 +459,14 @@ static size_t table_size;
 static struct precheck_options current;
 static atomic_bool running;
 
+static void socket_stream_free(struct socket_stream *s)
+{
+    if (s == NULL)
+        return;
+    precheck_stream_free(s->stream);
+    free(s);
+}
+
 int precheck_start(const struct precheck_options *options, struct err *err)
 {
     if (table == NULL) {
@@ -483,15 +491,12 @@ int precheck_start(const struct precheck_options *options, struct err *err)
 void precheck_stop(void)
 {
     atomic_store(&running, false);
+    /* libmicrohttpd has stopped: what it did not say it closed goes now,
+     * so that no later socket of that number is read as a connection. */
+    for (size_t fd = 0; table != NULL && fd < table_size; fd++)
+        socket_stream_free(atomic_exchange(&table[fd], NULL));
 }
 
-static void socket_stream_free(struct socket_stream *s)
-{
-    if (s == NULL)
-        return;
-    precheck_stream_free(s->stream);
-    free(s);
-}
 
 int precheck_open(int fd, void *owner)
 {
@@ -561,7 +566,8 @@ ssize_t recv(int fd, void *buffer, size_t len, int flags)
     struct socket_stream *s =
         fd >= 0 && (size_t)fd < table_size ? atomic_load_explicit(&table[fd], memory_order_acquire)
                                            : NULL;
-    if (s == NULL || (flags & MSG_PEEK) != 0 || precheck_stream_opaque(s->stream))
+    if (s == NULL || (flags & MSG_PEEK) != 0 || precheck_stream_opaque(s->stream) ||
+        !atomic_load_explicit(&running, memory_order_relaxed))
         return recvfrom(fd, buffer, len, flags, NULL, NULL);
     if (s->stream->state == ST_REFUSED)
         return refused_read(fd, buffer, len, flags);
