@@ -333,8 +333,8 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
             const struct rig_modifier *modifier = &rig->modifiers[m];
             size_t slot = modifier->slot;
             /* An alias shows what it reads: its target's value. */
-            for (int hops = 0; rig->slots[slot].alias >= 0 && hops < 64; hops++)
-                slot = (size_t)rig->slots[slot].alias;
+            for (int hops = 0; rig_slot_alias(&rig->slots[slot]) >= 0 && hops < 64; hops++)
+                slot = (size_t)rig_slot_alias(&rig->slots[slot]);
             double v = result->values[slot];
             if (v == 0.0)
                 continue;

@@ -143,7 +143,10 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
              bool all_formulas, struct eval_result *out, struct err *err)
 {
     size_t slots = rig->slot_count, count = rig->evaluated_count;
-    double *own = malloc((slots + 1) * sizeof *own);
+    /* The own values are the rig's base values unless the caller supplied
+     * some: a copy only then (a 100,000-bone chain's is 15 MB to fault in). */
+    double *own_copy = input_count > 0 ? malloc((slots + 1) * sizeof *own_copy) : NULL;
+    const double *own = input_count > 0 ? own_copy : rig->base_values;
     double *prehold = NULL;
     struct xform_input *xin = calloc(count + 1, sizeof *xin);
     struct xform_input *scene_in = NULL;
@@ -161,11 +164,12 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     if (own == NULL || xin == NULL || out->values == NULL || out->transforms == NULL ||
         out->position == NULL || out->clamped == NULL || out->warnings == NULL)
         goto nomem;
-    memcpy(own, rig->base_values, slots * sizeof *own);
+    if (own_copy != NULL)
+        memcpy(own_copy, rig->base_values, slots * sizeof *own_copy);
     memcpy(out->values, rig->held_values[clamp], slots * sizeof *out->values);
     for (size_t i = 0; i < input_count; i++) {
         long slot = inputs[i].slot;
-        own[slot] = inputs[i].value;
+        own_copy[slot] = inputs[i].value;
         out->values[slot] = rig_slot_hold(&rig->slots[slot], own[slot], clamp);
     }
     if (input_count > 0) {
@@ -226,11 +230,9 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
         scene_out = calloc(count + 1, sizeof *scene_out);
         if (scene_values == NULL || scene_in == NULL || scene_out == NULL)
             goto nomem;
-        double *base = own; /* reused: the request's values are no longer needed */
-        memcpy(base, rig->base_values, slots * sizeof *base);
         memcpy(scene_values, rig->held_values[clamp], slots * sizeof *scene_values);
-        if (run_steps(rig, rig->transform_steps, rig->transform_step_count, base, scene_values,
-                      NULL, clamp, NULL, err) != 0)
+        if (run_steps(rig, rig->transform_steps, rig->transform_step_count, rig->base_values,
+                      scene_values, NULL, clamp, NULL, err) != 0)
             goto out;
         for (size_t k = 0; k < count; k++) {
             long node = rig->evaluated[k];
@@ -281,7 +283,7 @@ conform_cycle:
 nomem:
     err_nomem(err);
 out:
-    free(own);
+    free(own_copy);
     free(prehold);
     free(xin);
     free(scene_in);

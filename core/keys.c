@@ -212,7 +212,7 @@ int keys_match(const struct rig *rig, const struct channel_key *key, long *slot,
     if (failed)
         return -1;
     /* A key that sets an alias sets its target. */
-    for (int hops = 0; *slot >= 0 && rig->slots[*slot].alias >= 0 && hops < 64; hops++)
-        *slot = rig->slots[*slot].alias;
+    for (int hops = 0; *slot >= 0 && rig_slot_alias(&rig->slots[*slot]) >= 0 && hops < 64; hops++)
+        *slot = rig_slot_alias(&rig->slots[*slot]);
     return 0;
 }

@@ -268,6 +268,7 @@ struct compile {
     /* A lookup could not make its (key, id) text: the compile fails at its
      * end rather than take the lookup for "not found" and answer wrongly. */
     bool out_of_memory;
+    bool holds; /* some slot is clamped, bool or int (base_arrays) */
 };
 
 /* ---- nodes: (key, id) lists ------------------------------------------ */
@@ -947,11 +948,10 @@ static long modifier_lookup(struct compile *c, const char *key, const char *id, 
 
 /* ---- step 4: slots --------------------------------------------------- */
 
-static void modifier_slot(const struct cache_modifier *d, struct rig_slot *slot)
+static void modifier_slot(const struct cache_modifier *d, struct rig_slot *slot, double *base)
 {
     memset(slot, 0, sizeof *slot);
-    slot->alias = -1;
-    slot->base = d->has_current_value ? d->current_value : d->has_value ? d->value : 0.0;
+    *base = d->has_current_value ? d->current_value : d->has_value ? d->value : 0.0;
     slot->clamped = d->clamped;
     /* The spec's defaults for a float channel's limits. */
     slot->has_min = slot->has_max = true;
@@ -966,52 +966,60 @@ static int build_slots(struct compile *c, struct err *err)
     struct rig *rig = c->rig;
     rig->slot_count = rig->node_count * DSON_SLOT_COUNT + rig->modifier_count;
     rig->slots = calloc(rig->slot_count + 1, sizeof *rig->slots);
-    if (rig->slots == NULL)
+    rig->base_values = malloc((rig->slot_count + 1) * sizeof *rig->base_values);
+    if (rig->slots == NULL || rig->base_values == NULL)
         return err_nomem(err);
-    /* The hierarchy keeps only the channels that are not all defaults. */
-    struct rig_slot defaults[DSON_SLOT_COUNT];
+    rig->bytes += (rig->slot_count + 1) * sizeof(double);
+    /* The hierarchy keeps only the channels that are not all defaults, and
+     * a slot is written only when it has limits (see struct rig_slot). */
+    double defaults[DSON_SLOT_COUNT];
     const struct dson_channel none = {0};
     for (int s = 0; s < DSON_SLOT_COUNT; s++)
-        defaults[s] = (struct rig_slot){.base = dson_channel_base(&none, dson_slot_property(s)),
-                                        .alias = -1};
+        defaults[s] = dson_channel_base(&none, dson_slot_property(s));
     for (size_t h = 0; h < c->h.count; h++) {
         const struct hierarchy_def *node = &c->h.nodes[h].node;
         long at = c->position[h];
-        memcpy(&rig->slots[rig_node_slot(at, 0)], defaults, sizeof defaults);
+        memcpy(&rig->base_values[rig_node_slot(at, 0)], defaults, sizeof defaults);
         for (size_t k = 0; k < node->channel_count; k++) {
             int s = node->channels[k].slot;
             const struct dson_channel *channel = &node->channels[k].channel;
+            rig->base_values[rig_node_slot(at, s)] =
+                dson_channel_base(channel, dson_slot_property(s));
+            if (!channel->clamped && !channel->has_min && !channel->has_max &&
+                channel->min == 0 && channel->max == 0)
+                continue;
             struct rig_slot *slot = &rig->slots[rig_node_slot(at, s)];
-            slot->base = dson_channel_base(channel, dson_slot_property(s));
             slot->clamped = channel->clamped;
             slot->has_min = channel->has_min;
             slot->has_max = channel->has_max;
             slot->min = channel->min;
             slot->max = channel->max;
+            c->holds = c->holds || slot->clamped;
         }
     }
     for (size_t m = 0; m < rig->modifier_count; m++) {
         rig->modifiers[m].slot = rig->node_count * DSON_SLOT_COUNT + m;
-        modifier_slot(c->definitions[m], &rig->slots[rig->modifiers[m].slot]);
+        struct rig_slot *slot = &rig->slots[rig->modifiers[m].slot];
+        modifier_slot(c->definitions[m], slot, &rig->base_values[rig->modifiers[m].slot]);
+        c->holds = c->holds || slot->clamped || slot->boolean || slot->integer;
     }
     return 0;
 }
 
-/* The slots' values before any request, as arrays a query copies whole
- * (after the scene's dials and the aliases are in). */
-static int base_arrays(struct rig *rig, struct err *err)
+/* The slots' values before any request held to their limits, as arrays a
+ * query copies whole (after the scene's dials and the aliases are in). */
+static int base_arrays(const struct compile *c, struct rig *rig, struct err *err)
 {
     size_t n = rig->slot_count + 1;
-    rig->base_values = malloc(n * sizeof *rig->base_values);
-    if (rig->base_values == NULL)
-        return err_nomem(err);
-    for (size_t s = 0; s < rig->slot_count; s++)
-        rig->base_values[s] = rig->slots[s].base;
-    rig->bytes += n * sizeof(double);
     /* Held values that are the base values (nothing clamped past its
      * limits, no bool or int dial off its grid: the usual case) are the
-     * same array rather than two more copies to allocate and fault in. */
+     * same array rather than two more copies to allocate and fault in; a
+     * rig with no slot that holds anything is not even looked through. */
     for (int clamp = 0; clamp < 2; clamp++) {
+        if (!c->holds) {
+            rig->held_values[clamp] = rig->base_values;
+            continue;
+        }
         size_t s = 0;
         while (s < rig->slot_count && rig_slot_hold(&rig->slots[s], rig->base_values[s],
                                                     clamp != 0) == rig->base_values[s])
@@ -1084,8 +1092,8 @@ static long resolve_url(struct compile *c, const struct formula_url *url, long f
         if (node >= 0)
             slot = (long)rig_node_slot(node, url->slot);
     }
-    for (int hops = 0; slot >= 0 && rig->slots[slot].alias >= 0 && hops < 64; hops++)
-        slot = rig->slots[slot].alias;
+    for (int hops = 0; slot >= 0 && rig_slot_alias(&rig->slots[slot]) >= 0 && hops < 64; hops++)
+        slot = rig_slot_alias(&rig->slots[slot]);
     return slot;
 }
 
@@ -1115,17 +1123,17 @@ static int resolve_aliases(struct compile *c, struct err *err)
                 return -1;
             continue;
         }
-        rig->slots[rig->modifiers[m].slot].alias = target;
+        rig->slots[rig->modifiers[m].slot].alias_plus_one = target + 1;
     }
     /* An alias loop reads nothing: break it where it closes. */
     for (size_t m = 0; m < rig->modifier_count; m++) {
-        long start = (long)rig->modifiers[m].slot, at = rig->slots[start].alias;
+        long start = (long)rig->modifiers[m].slot, at = rig_slot_alias(&rig->slots[start]);
         for (int hops = 0; at >= 0 && hops < 64; hops++) {
             if (at == start) {
-                rig->slots[start].alias = -1;
+                rig->slots[start].alias_plus_one = 0;
                 break;
             }
-            at = rig->slots[at].alias;
+            at = rig_slot_alias(&rig->slots[at]);
         }
     }
     return 0;
@@ -1180,7 +1188,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
                 c->out_of_memory |= copy_key == NULL;
                 free(copy_key);
                 if (m >= 0) {
-                    rig->slots[rig->modifiers[m].slot].base = instance->value;
+                    rig->base_values[rig->modifiers[m].slot] = instance->value;
                     applied = true;
                 }
             }
@@ -1190,7 +1198,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
                     continue;
                 if (strcmp(rig->nodes[copy->figure].key, scene_key) != 0)
                     continue; /* no figure named: the copies of this scene's figures */
-                rig->slots[copy->slot].base = instance->value;
+                rig->base_values[copy->slot] = instance->value;
                 applied = true;
             }
             if (!applied && key != NULL) {
@@ -1860,7 +1868,7 @@ static int compile_once(struct cache *cache, const struct limits *limits,
         index_node_pairs(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
         attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
         resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
-        base_arrays(c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
+        base_arrays(&c, c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
         collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 ||
         order_formulas(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
         read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)

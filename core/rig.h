@@ -77,16 +77,25 @@ struct rig_modifier {
     size_t slot;
 };
 
-/* A channel slot: what the files say of it. */
+/* A channel slot: what the files say of its limits. Its value before the
+ * pose and the request is rig->base_values[slot]. All zeros is a slot
+ * without limits, flags or alias, which is what most node channels are:
+ * the slots are calloc'd and such ones never written, so that the pages
+ * of a rig of plain bones are never touched. */
 struct rig_slot {
-    double base; /* the value before the pose and the request */
     double min, max;
     bool has_min, has_max;
     bool clamped;
-    bool boolean; /* a bool channel: 0 or 1 */
-    bool integer; /* an int channel: whole numbers */
-    long alias;   /* an alias reads and sets this slot instead; -1 when none */
+    bool boolean;        /* a bool channel: 0 or 1 */
+    bool integer;        /* an int channel: whole numbers */
+    long alias_plus_one; /* an alias reads and sets slot alias_plus_one - 1 instead; 0: none */
 };
+
+/* The slot `slot` reads and sets instead, or -1. */
+static inline long rig_slot_alias(const struct rig_slot *slot)
+{
+    return slot->alias_plus_one - 1;
+}
 
 /* A formula as a program over slots: its operations are
  * rig->ops[first_op ..] and the slots its inputs read rig->inputs[first_input ..]
