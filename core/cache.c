@@ -46,6 +46,7 @@ enum statement_id {
     ST_FILE_NODE_VALUES,
     ST_FILE_REFS,
     ST_REFERRERS_OF_FILE,
+    ST_REF_SCHEME,
     ST_RESOLVE,
     ST_RESOLVE_NAME,
     ST_UNRESOLVED_FILE,
@@ -248,13 +249,16 @@ static const char *const statement_sql[ST_COUNT] = {
                             "channel_pack FROM nodes WHERE file_id = ?1 ORDER BY node_id",
     [ST_FILE_REFS] = "SELECT node_id, field, target_path, target_key, target_id, target_scheme "
                      "FROM refs WHERE file_id = ?1 ORDER BY node_id, field",
-    /* ST_CHILDREN's rows for every node of a file at once, in target order
-     * (the index's), without the referring nodes' positions: the caller
-     * orders each target's rows, finding positions only where it must. */
+    /* ST_CHILDREN's rows for every node of a file at once, in target order,
+     * from the index alone (refs_by_target holds the referring node's key
+     * too): without the referring nodes' positions or the references'
+     * schemes, which the caller asks for where it needs them. */
     [ST_REFERRERS_OF_FILE] =
-        "SELECT r.target_id, r.target_scheme, r.file_id, f.path, f.path_key, r.node_id "
+        "SELECT r.target_id, r.file_id, f.path, f.path_key, r.node_id "
         "FROM refs r JOIN files f ON f.file_id = r.file_id "
         "WHERE r.target_key = ?1 AND r.field = ?2 ORDER BY r.target_id",
+    [ST_REF_SCHEME] = "SELECT target_scheme FROM refs WHERE file_id = ?1 AND node_id = ?2 "
+                      "AND field = ?3",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
                    "WHERE f.path_key = ?1 AND n.node_id = ?2",
     [ST_RESOLVE_NAME] = "SELECT f.file_id, f.path, n.node_id FROM files f "
@@ -818,13 +822,19 @@ static int step_done(struct cache *cache, sqlite3_stmt *st, struct err *err, con
 }
 
 /*
- * The channel pack: a version byte, then per slot one flags byte and four
- * doubles (value, current_value, min, max) in the machine's own byte order;
- * the cache is a local file of this machine, rebuilt from the content.
+ * The channel pack, in the machine's own byte order (the cache is a local
+ * file of this machine, rebuilt from the content). Version 2: a version
+ * byte, then for each channel that is not all zeros its slot, its flags,
+ * a mask of which of its four doubles (value, current_value, min, max) are
+ * not zero, and those doubles: a node has a few channels, and the pack of
+ * all 19 was most of its row, which a walk of a file reads whole.
+ * Version 1 (rows written before): per slot a flags byte and the four
+ * doubles.
  */
-#define PACK_VERSION 1
-#define PACK_SLOT_BYTES (1 + 4 * sizeof(double))
-#define PACK_BYTES (1 + DSON_SLOT_COUNT * PACK_SLOT_BYTES)
+#define PACK_VERSION_FULL 1
+#define PACK_VERSION 2
+#define PACK_FULL_BYTES (1 + DSON_SLOT_COUNT * (1 + 4 * sizeof(double)))
+#define PACK_BYTES (1 + DSON_SLOT_COUNT * (3 + 4 * sizeof(double)))
 
 enum pack_flag {
     PACK_PRESENT = 1,
@@ -836,48 +846,102 @@ enum pack_flag {
     PACK_LOCKED = 64
 };
 
-static void pack_channels(const struct dson_node *node, unsigned char pack[PACK_BYTES])
+static bool is_zero_bits(double v)
+{
+    static const double zero = 0.0;
+    return memcmp(&v, &zero, sizeof v) == 0;
+}
+
+/* The pack of `node` into `pack`; returns its size. */
+static size_t pack_channels(const struct dson_node *node, unsigned char pack[PACK_BYTES])
 {
     unsigned char *at = pack;
     *at++ = PACK_VERSION;
     for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
         const struct dson_channel *c = &node->channels[slot];
-        *at++ = (unsigned char)((c->present ? PACK_PRESENT : 0) | (c->has_value ? PACK_VALUE : 0) |
-                                (c->has_current_value ? PACK_CURRENT : 0) |
-                                (c->has_min ? PACK_MIN : 0) | (c->has_max ? PACK_MAX : 0) |
-                                (c->clamped ? PACK_CLAMPED : 0) | (c->locked ? PACK_LOCKED : 0));
+        unsigned char flags =
+            (unsigned char)((c->present ? PACK_PRESENT : 0) | (c->has_value ? PACK_VALUE : 0) |
+                            (c->has_current_value ? PACK_CURRENT : 0) |
+                            (c->has_min ? PACK_MIN : 0) | (c->has_max ? PACK_MAX : 0) |
+                            (c->clamped ? PACK_CLAMPED : 0) | (c->locked ? PACK_LOCKED : 0));
         double values[4] = {c->value, c->current_value, c->min, c->max};
-        memcpy(at, values, sizeof values);
-        at += sizeof values;
+        unsigned char mask = 0;
+        for (int v = 0; v < 4; v++)
+            mask |= (unsigned char)(is_zero_bits(values[v]) ? 0 : 1 << v);
+        if (flags == 0 && mask == 0)
+            continue;
+        *at++ = (unsigned char)slot;
+        *at++ = flags;
+        *at++ = mask;
+        for (int v = 0; v < 4; v++)
+            if (mask & (1 << v)) {
+                memcpy(at, &values[v], sizeof values[v]);
+                at += sizeof values[v];
+            }
     }
+    return (size_t)(at - pack);
 }
 
-/* 0 when `blob` is a pack of this version (channels filled, raw left NULL). */
+static void set_channel(struct dson_channel *c, unsigned char flags, const double values[4])
+{
+    c->present = flags & PACK_PRESENT;
+    c->has_value = flags & PACK_VALUE;
+    c->has_current_value = flags & PACK_CURRENT;
+    c->has_min = flags & PACK_MIN;
+    c->has_max = flags & PACK_MAX;
+    c->clamped = flags & PACK_CLAMPED;
+    c->locked = flags & PACK_LOCKED;
+    c->value = values[0];
+    c->current_value = values[1];
+    c->min = values[2];
+    c->max = values[3];
+}
+
+/* 0 when `blob` is a pack of either version (channels filled, raw left
+ * NULL; the node's channels are zeros before); -1 for anything else, and
+ * the channels are then read from their table. */
 static int unpack_channels(const void *blob, int size, struct dson_node *node)
 {
-    const unsigned char *at = blob;
-    if (blob == NULL || size != (int)PACK_BYTES || at[0] != PACK_VERSION)
+    const unsigned char *at = blob, *end = at + (size > 0 ? size : 0);
+    if (blob == NULL || size < 1)
+        return -1;
+    if (at[0] == PACK_VERSION_FULL) {
+        if (size != (int)PACK_FULL_BYTES)
+            return -1;
+        at++;
+        for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+            unsigned char flags = *at++;
+            double values[4];
+            memcpy(values, at, sizeof values);
+            at += sizeof values;
+            set_channel(&node->channels[slot], flags, values);
+        }
+        return 0;
+    }
+    if (at[0] != PACK_VERSION)
         return -1;
     at++;
-    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
-        struct dson_channel *c = &node->channels[slot];
-        unsigned char flags = *at++;
-        double values[4];
-        memcpy(values, at, sizeof values);
-        at += sizeof values;
-        c->present = flags & PACK_PRESENT;
-        c->has_value = flags & PACK_VALUE;
-        c->has_current_value = flags & PACK_CURRENT;
-        c->has_min = flags & PACK_MIN;
-        c->has_max = flags & PACK_MAX;
-        c->clamped = flags & PACK_CLAMPED;
-        c->locked = flags & PACK_LOCKED;
-        c->value = values[0];
-        c->current_value = values[1];
-        c->min = values[2];
-        c->max = values[3];
+    while (at < end) {
+        if (end - at < 3 || at[0] >= DSON_SLOT_COUNT)
+            goto bad;
+        int slot = at[0];
+        unsigned char flags = at[1], mask = at[2];
+        double values[4] = {0, 0, 0, 0};
+        at += 3;
+        for (int v = 0; v < 4; v++) {
+            if (!(mask & (1 << v)))
+                continue;
+            if (end - at < (long)sizeof values[v])
+                goto bad;
+            memcpy(&values[v], at, sizeof values[v]);
+            at += sizeof values[v];
+        }
+        set_channel(&node->channels[slot], flags, values);
     }
     return 0;
+bad:
+    memset(node->channels, 0, sizeof node->channels);
+    return -1;
 }
 
 static int insert_node(struct cache *cache, long long file_id, const struct dson_node *node,
@@ -899,8 +963,8 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     if (node->inherits_scale >= 0)
         sqlite3_bind_int(st, 10, node->inherits_scale);
     bind_text_or_null(st, 11, node->extra);
-    pack_channels(node, pack);
-    sqlite3_bind_blob(st, 12, pack, (int)sizeof pack, SQLITE_STATIC);
+    size_t pack_len = pack_channels(node, pack);
+    sqlite3_bind_blob(st, 12, pack, (int)pack_len, SQLITE_STATIC);
     if (step_done(cache, st, err, "storing a node") != 0)
         return -1;
 
@@ -2284,14 +2348,12 @@ int cache_each_referrer(struct cache *cache, const char *target_key, const char 
     sqlite3_bind_text(st, 1, target_key, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 2, field, -1, SQLITE_STATIC);
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        const unsigned char *scheme = sqlite3_column_text(st, 1);
         struct cache_referrer r = {
             .target_id = (const char *)sqlite3_column_text(st, 0),
-            .by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0,
-            .file_id = sqlite3_column_int64(st, 2),
-            .path = (const char *)sqlite3_column_text(st, 3),
-            .path_key = (const char *)sqlite3_column_text(st, 4),
-            .node_id = (const char *)sqlite3_column_text(st, 5),
+            .file_id = sqlite3_column_int64(st, 1),
+            .path = (const char *)sqlite3_column_text(st, 2),
+            .path_key = (const char *)sqlite3_column_text(st, 3),
+            .node_id = (const char *)sqlite3_column_text(st, 4),
         };
         if (r.target_id == NULL || r.path == NULL || r.path_key == NULL || r.node_id == NULL) {
             sqlite3_reset(st);
@@ -2304,6 +2366,26 @@ int cache_each_referrer(struct cache *cache, const char *target_key, const char 
     }
     sqlite3_reset(st);
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "finding referring nodes");
+}
+
+int cache_ref_by_name(struct cache *cache, long long file_id, const char *node_id,
+                      const char *field, bool *by_name, struct err *err)
+{
+    sqlite3_stmt *st = statement(cache, ST_REF_SCHEME, err);
+    if (st == NULL)
+        return -1;
+    sqlite3_bind_int64(st, 1, file_id);
+    sqlite3_bind_text(st, 2, node_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, field, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        const unsigned char *scheme = sqlite3_column_text(st, 0);
+        *by_name = scheme != NULL && strcmp((const char *)scheme, "name") == 0;
+        sqlite3_reset(st);
+        return 1;
+    }
+    sqlite3_reset(st);
+    return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading a reference");
 }
 
 /* ---- Modifiers and formulas ---------------------------------------------- */

@@ -289,8 +289,7 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
 
 /* A reference into a file, with the node that makes it (cache_each_referrer). */
 struct cache_referrer {
-    const char *target_id; /* the node named: an id, or a name when by_name */
-    bool by_name;          /* the name scheme (names first, then ids) */
+    const char *target_id; /* the node named: an id, or a name (cache_ref_by_name) */
     long long file_id;     /* the referring node's file, */
     const char *path;      /* that file's path and key, */
     const char *path_key;
@@ -304,11 +303,17 @@ typedef int (*cache_referrer_fn)(void *context, const struct cache_referrer *ref
  * `target_key`, in target_id order (byte order): the rows cache_children
  * gives for each node of that file, all at once, but not in its order
  * within a target (by file key, then the referring node's position, which
- * is not read here). Borrowed for the call of `each` only. Returns 0, or
- * -1 as cache_each_node_values.
+ * is not read here), nor whether each is by name: an index holds the rest.
+ * Borrowed for the call of `each` only. Returns 0, or -1 as
+ * cache_each_node_values.
  */
 int cache_each_referrer(struct cache *cache, const char *target_key, const char *field,
                         cache_referrer_fn each, void *context, struct err *err);
+
+/* Whether node (file_id, node_id)'s reference `field` is by name (the name
+ * scheme): 1 and *by_name, 0 when it has none, -1 on the cache's errors. */
+int cache_ref_by_name(struct cache *cache, long long file_id, const char *node_id,
+                      const char *field, bool *by_name, struct err *err);
 
 /*
  * Resolves a stored reference, by id or (by_name) by name then id. Returns 1

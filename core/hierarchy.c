@@ -509,7 +509,7 @@ static int read_referrer(void *context, const struct cache_referrer *r, struct e
     item->target_id = previous != NULL && strcmp(previous->target_id, r->target_id) == 0
                           ? previous->target_id
                           : block_text(q, r->target_id, &failed);
-    item->by_name = r->by_name;
+    item->by_name = -1;
     item->file_id = r->file_id;
     item->path = file != NULL ? file->path : NULL;
     item->file_key = file != NULL ? file->key : NULL;
@@ -588,6 +588,22 @@ static int referrers_of(struct hierarchy *q, const char *key, struct hierarchy_r
     return 0;
 }
 
+/* Reads which of referrers [first, end) are by name, where not read yet. */
+static int group_schemes(struct hierarchy *q, struct hierarchy_referrers *t, size_t first,
+                         size_t end, struct err *err)
+{
+    for (size_t k = first; k < end; k++) {
+        struct hierarchy_referrer *r = &t->items[k];
+        bool by_name = false;
+        if (r->by_name >= 0)
+            continue;
+        if (cache_ref_by_name(q->cache, r->file_id, r->node_id, "parent", &by_name, err) < 0)
+            return -1;
+        r->by_name = by_name ? 1 : 0;
+    }
+    return 0;
+}
+
 /* Reads the positions of referrers [first, end) not read yet. */
 static int group_ordinals(struct hierarchy *q, struct hierarchy_referrers *t, size_t first,
                           size_t end, struct err *err)
@@ -645,7 +661,10 @@ static int add_children(struct hierarchy *q, const char *key, const char *id, co
         (name != NULL && strcmp(name, id) != 0 &&
          referrer_group(q, t, name, &b, &b_end, err) != 0))
         return -1;
-    /* The two groups are merged by position too. */
+    /* Of the name's group only name-scheme references count; the two
+     * groups are merged by position. */
+    if (b < b_end && group_schemes(q, t, b, b_end, err) != 0)
+        return -1;
     if (a < a_end && b < b_end &&
         (group_ordinals(q, t, a, a_end, err) != 0 || group_ordinals(q, t, b, b_end, err) != 0))
         return -1;
@@ -661,12 +680,12 @@ static int add_children(struct hierarchy *q, const char *key, const char *id, co
         q->children = bigger;
         q->children_capacity = capacity;
     }
-    while (b < b_end && !t->items[b].by_name)
+    while (b < b_end && t->items[b].by_name != 1)
         b++;
     while (a < a_end || b < b_end) {
         bool take_a = b >= b_end || (a < a_end && compare_referrers(&t->items[a], &t->items[b]) < 0);
         q->children[(*count)++] = take_a ? &t->items[a++] : &t->items[b++];
-        while (b < b_end && !t->items[b].by_name)
+        while (b < b_end && t->items[b].by_name != 1)
             b++;
     }
     return 0;

@@ -3,7 +3,8 @@
  * (schema 5), through the core API on a temporary cache: reads by file, by
  * parent key, by output key and by owner; replacement and deletion; files
  * stored by an older dsond read again; the write listener's keys; and read
- * snapshots while another connection commits.
+ * snapshots while another connection commits; channel packs of either
+ * version.
  */
 #include "cache.h"
 #include "catalog.h"
@@ -11,6 +12,7 @@
 #include "harness.h"
 #include "ingest.h"
 
+#include <math.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -368,6 +370,117 @@ static void run_sql(const struct fixture *f, const char *sql, char *first_value,
                      : "");
     sqlite3_finalize(st);
     sqlite3_close(db);
+}
+
+/* Sets node `node_id`'s channel pack to `len` bytes (NULL: none), as an
+ * older dsond, or another pack version, left it. */
+static void set_pack(const struct fixture *f, const char *node_id, const void *pack, size_t len)
+{
+    char path[128];
+    sqlite3 *db = NULL;
+    sqlite3_stmt *st = NULL;
+    snprintf(path, sizeof path, "%s/db.sqlite", f->dir);
+    CHECK_INT(sqlite3_open(path, &db), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    CHECK_INT(sqlite3_prepare_v2(db, "UPDATE nodes SET channel_pack = ?1 WHERE node_id = ?2", -1,
+                                 &st, NULL),
+              SQLITE_OK);
+    if (pack != NULL)
+        sqlite3_bind_blob(st, 1, pack, (int)len, SQLITE_TRANSIENT);
+    sqlite3_bind_text(st, 2, node_id, -1, SQLITE_STATIC);
+    CHECK_INT(sqlite3_step(st), SQLITE_DONE);
+    CHECK_INT(sqlite3_changes(db), 1);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
+/* `bits`: the doubles bit for bit (a pack keeps -0); else as numbers (the
+ * channels table is SQLite's REAL, which stores -0 as 0). */
+static bool same_value(double x, double y, bool bits)
+{
+    return bits ? memcmp(&x, &y, sizeof x) == 0 : x == y;
+}
+
+static bool same_channels(const struct dson_node *a, const struct dson_node *b, bool bits)
+{
+    for (int s = 0; s < DSON_SLOT_COUNT; s++) {
+        const struct dson_channel *x = &a->channels[s], *y = &b->channels[s];
+        if (x->present != y->present || x->has_value != y->has_value ||
+            x->has_current_value != y->has_current_value || x->has_min != y->has_min ||
+            x->has_max != y->has_max || x->clamped != y->clamped || x->locked != y->locked ||
+            !same_value(x->value, y->value, bits) ||
+            !same_value(x->current_value, y->current_value, bits) ||
+            !same_value(x->min, y->min, bits) || !same_value(x->max, y->max, bits))
+            return false;
+    }
+    return true;
+}
+
+/* A node's channels read the same from the pack this dsond writes (only
+ * the channels that are not all zeros), from the full pack of every slot
+ * that older versions wrote, and from the channels table when the pack is
+ * missing or not one of those. */
+TEST(channel_packs_of_either_version_read_the_same)
+{
+    struct fixture f;
+    struct err err;
+    struct dson_node written, read;
+    struct cache_file file = {0};
+    err_init(&err);
+    fixture_open(&f);
+    memset(&written, 0, sizeof written);
+    memset(&read, 0, sizeof read);
+    static const char doc[] =
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Packs.dsf\"},"
+        "\"node_library\":[{\"id\":\"b\",\"type\":\"bone\","
+        "\"translation\":[{\"id\":\"x\",\"value\":-0.0},{\"id\":\"y\",\"value\":2.5,"
+        "\"current_value\":3,\"min\":-10,\"max\":10,\"clamped\":true}],"
+        "\"rotation\":[{\"id\":\"z\",\"value\":0,\"locked\":true}],"
+        "\"scale\":[{\"id\":\"x\",\"value\":1.25}]}]}";
+    if (fixture_ingest_text(&f, "/data/T/Packs.dsf", doc) != 0 ||
+        cache_get_file(f.cache, "/data/t/packs.dsf", &file, &err) != 0 ||
+        cache_load_node_values(f.cache, file.file_id, "b", &written, &err) != 0) {
+        CHECK_MSG(false, "setup: %s %s", err.code, err.detail);
+        goto out;
+    }
+    CHECK(written.channels[dson_slot(DSON_TRANSLATION, 1)].clamped);
+    CHECK(written.channels[dson_slot(DSON_ROTATION, 2)].locked);
+    CHECK(signbit(written.channels[dson_slot(DSON_TRANSLATION, 0)].value));
+    /* The full pack: a version byte 1, then per slot flags and four doubles. */
+    unsigned char full[1 + DSON_SLOT_COUNT * (1 + 4 * sizeof(double))], *at = full;
+    *at++ = 1;
+    for (int s = 0; s < DSON_SLOT_COUNT; s++) {
+        const struct dson_channel *c = &written.channels[s];
+        *at++ = (unsigned char)((c->present ? 1 : 0) | (c->has_value ? 2 : 0) |
+                                (c->has_current_value ? 4 : 0) | (c->has_min ? 8 : 0) |
+                                (c->has_max ? 16 : 0) | (c->clamped ? 32 : 0) |
+                                (c->locked ? 64 : 0));
+        double values[4] = {c->value, c->current_value, c->min, c->max};
+        memcpy(at, values, sizeof values);
+        at += sizeof values;
+    }
+    static const unsigned char unknown[] = {9, 1, 2, 3};
+    const struct {
+        const char *what;
+        const void *pack;
+        size_t len;
+    } packs[] = {{"the full pack", full, sizeof full},
+                 {"no pack", NULL, 0},
+                 {"a pack of an unknown version", unknown, sizeof unknown}};
+    for (size_t i = 0; i < sizeof packs / sizeof packs[0]; i++) {
+        set_pack(&f, "b", packs[i].pack, packs[i].len);
+        dson_node_free(&read);
+        CHECK_MSG(cache_load_node_values(f.cache, file.file_id, "b", &read, &err) == 0, "%s: %s",
+                  packs[i].what, err.detail);
+        CHECK_MSG(same_channels(&written, &read, packs[i].pack == full), "%s: other channels",
+                  packs[i].what);
+    }
+out:
+    dson_node_free(&written);
+    dson_node_free(&read);
+    cache_file_free(&file);
+    err_free(&err);
+    fixture_close(&f);
 }
 
 TEST(files_stored_by_an_older_dsond_are_stored_again)
