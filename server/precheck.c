@@ -155,6 +155,11 @@ static enum precheck_verdict request_line(struct precheck_stream *s, const char 
     }
     const char *version = last + 1;
     size_t version_len = (size_t)(end - version);
+    if (version_len == 0) {
+        snprintf(s->detail, sizeof s->detail,
+                 "the request line ends in a space: its target would hold a space");
+        return refuse(s, r, 400, "invalid-path");
+    }
     if (version_len != 8 || strncmp(version, "HTTP/1.", 7) != 0 || version[7] < '0' ||
         version[7] > '9') {
         snprintf(s->detail, sizeof s->detail,
@@ -172,7 +177,9 @@ static enum precheck_verdict request_line(struct precheck_stream *s, const char 
 static enum precheck_verdict content_length(struct precheck_stream *s, const char *value,
                                             const char *end, struct precheck_refusal *r)
 {
-    trim(&value, &end);
+    /* Blanks before the digits only: libmicrohttpd refuses any after. */
+    while (value < end && is_blank(*value))
+        value++;
     uint64_t n = 0;
     bool overflow = false;
     const char *p = value;
@@ -265,10 +272,9 @@ static enum precheck_verdict chunk_size_line(struct precheck_stream *s, const ch
         overflow = overflow || n > (UINT64_MAX >> 4);
         n = (n << 4) | (uint64_t)hex_value(*p);
     }
-    const char *after = p;
-    while (p < end && is_blank(*p))
-        p++;
-    if (after == line || (p < end && *p != ';')) {
+    /* Digits, then the line's end or an extension: libmicrohttpd takes no
+     * blank before the ';' nor after the digits. */
+    if (p == line || (p < end && *p != ';')) {
         snprintf(s->detail, sizeof s->detail,
                  "a chunk size \"%.40s\" that is not hexadecimal digits", line);
         for (char *c = s->detail; *c != '\0'; c++)
@@ -290,6 +296,18 @@ static enum precheck_verdict chunk_size_line(struct precheck_stream *s, const ch
 static enum precheck_verdict line_done(struct precheck_stream *s, const char *line, size_t len,
                                        struct precheck_refusal *r)
 {
+    /* A CR inside a line ends nothing: libmicrohttpd refuses it. */
+    if (len > 0 && memchr(line, '\r', len) != NULL) {
+        bool request_line = s->state == ST_HEAD && s->head_lines == 0;
+        snprintf(s->detail, sizeof s->detail, "a CR inside a %s, not before its LF",
+                 request_line              ? "request line"
+                 : s->state == ST_CHUNK_SIZE ? "chunk-size line"
+                                             : "header line");
+        return refuse(s, r, 400,
+                      request_line              ? "invalid-path"
+                      : s->state == ST_CHUNK_SIZE ? "invalid-transfer-encoding"
+                                                  : "invalid-header");
+    }
     switch (s->state) {
     case ST_HEAD:
         if (len == 0 && s->head_lines == 0) {
@@ -309,6 +327,17 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
             s->state = ST_HEAD;
             s->head_bytes = 0;
             s->finished++;
+            return PRECHECK_PASS;
+        }
+        /* Trailer fields are header fields: libmicrohttpd takes them so. */
+        if (is_blank(line[0]) || memchr(line, '\0', len) != NULL) {
+            s->state = ST_OPAQUE;
+            return PRECHECK_PASS;
+        }
+        if (memchr(line, ':', len) == NULL) {
+            snprintf(s->detail, sizeof s->detail,
+                     "a trailer line of the chunked body has no colon: a trailer is NAME: VALUE");
+            return refuse(s, r, 400, "invalid-header");
         }
         return PRECHECK_PASS;
     default:
@@ -395,8 +424,12 @@ enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char
                 s->seen_cr = true;
             else if (c == '\n')
                 s->state = ST_CHUNK_SIZE;
-            else
-                s->state = ST_OPAQUE; /* libmicrohttpd's to judge */
+            else {
+                snprintf(s->detail, sizeof s->detail,
+                         "a chunk's data is not followed by its line end (its size is wrong)");
+                *keep = request_start;
+                return refuse(s, refusal, 400, "invalid-transfer-encoding");
+            }
             continue;
         }
         default:
