@@ -483,8 +483,8 @@ struct referrers_read {
     struct hierarchy *q;
     struct hierarchy_referrers *table;
     size_t capacity;
-    long long last_file_id; /* path_key of the last referring file, shared */
-    const char *last_path_key;
+    long long last_file_id; /* the last referring file and its key's copy, shared by */
+    const char *last_path_key; /* the rows of that file that follow */
 };
 
 static int read_referrer(void *context, const struct cache_referrer *r, struct err *err)

@@ -124,7 +124,7 @@ struct hierarchy_key_slot {
  * cache_children, read for the whole file at once. */
 struct hierarchy_referrer {
     const char *target_id;
-    signed char by_name; /* the name scheme: 1, 0, or -1 until asked (referrer_schemes) */
+    signed char by_name; /* the name scheme: 1, 0, or -1 until asked (group_schemes) */
     long long file_id;
     const char *path, *file_key; /* the referring node's file (the hierarchy's texts) */
     const char *path_key;        /* as the cache orders it */

@@ -277,7 +277,8 @@ static void answer_shape(const json_t *answer, char *out, size_t size)
  * of file key then position (not id), a name-scheme parent among
  * namesakes taking the first by position, a child that two namesakes
  * claim hanging under the first, a derived figure taking the base's
- * children from other files but not the base's own skeleton, and a
+ * children from other files but not the base's own skeleton, a reference
+ * by id to an id that is only a name (w4) the child of nothing, and a
  * parent id that a file already read does not have reported missing. */
 TEST(files_read_whole_answer_what_node_by_node_reads_answered)
 {
@@ -295,7 +296,8 @@ TEST(files_read_whole_answer_what_node_by_node_reads_answered)
                         "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
                         "{\"id\":\"w\",\"type\":\"figure\",\"parent\":\"/data/t/Base.dsf#hip\"},"
                         "{\"id\":\"w2\",\"type\":\"bone\",\"parent\":\"name:/data/t/Base.dsf#twin\"},"
-                        "{\"id\":\"w3\",\"type\":\"bone\",\"parent\":\"#w\"}]}");
+                        "{\"id\":\"w3\",\"type\":\"bone\",\"parent\":\"#w\"},"
+                        "{\"id\":\"w4\",\"type\":\"bone\",\"parent\":\"/data/t/Base.dsf#twin\"}]}");
     fixture_ingest_text(&f, "/data/t/Acc.dsf",
                         "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
                         "{\"id\":\"c\",\"type\":\"node\",\"parent\":\"/data/t/Base.dsf#hip\"}]}");
