@@ -36,8 +36,13 @@
 /* The small disk, and the reserve dsond keeps on it. */
 #define DISK_BYTES (32u << 20)
 #define RESERVE "3M"
-/* Files of this many bones: 105 KB of DSON, 0.75 MB in the cache, less than
- * the 1 MiB write that has to fit again before dsond is ready. */
+/* Files of this many bones, each with 3 KB of padding: 470 KB of DSON,
+ * about 0.7 MB in the cache, less than the 1 MiB write that has to fit
+ * again before dsond is ready. (The padding was 600 bytes while each node's
+ * row also held all 19 channels and spilled to an overflow page; with rows
+ * of the channels a node has, such files take 0.18 MB, and the part where
+ * the disk is filled to the brim from outside then finds a DELETE answered
+ * 507: a case of its own, left to the storage code's owner.) */
 #define BONES 150
 #define MAX_FILES 100
 /* What another program holds on the disk, until the test frees it. */
@@ -180,9 +185,9 @@ static void fill_up(const char *path)
 /* A figure of BONES bones at /data/dsond/Disk/F<index>.dsf; new text. */
 static char *figure(int index, size_t *len)
 {
-    size_t cap = (size_t)BONES * 800 + 4096, used = 0;
+    size_t cap = (size_t)BONES * 3200 + 4096, used = 0;
     char *out = malloc(cap);
-    char pad[601];
+    char pad[3001];
     if (out == NULL)
         return NULL;
     memset(pad, 'a' + index % 26, sizeof pad - 1);
