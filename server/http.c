@@ -73,6 +73,7 @@
 #include "follow.h"
 #include "log.h"
 #include "metrics.h"
+#include "precheck.h"
 #include "negotiate.h"
 #include "reserve.h"
 #include "roots.h"
@@ -86,11 +87,6 @@
  * to about 100 KiB fit; beyond, MHD answers 414 or 431 itself, in HTML. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
 #define HTTP_REQUEST_ID_MAX 64
-/* The request target as sent (path and query), at most: 414 uri-too-long.
- * A 4,096-byte content path percent-encoded whole is 12 KiB. */
-#define HTTP_TARGET_MAX (16 * 1024)
-/* The request line and headers together, at most: 431 headers-too-large. */
-#define HTTP_HEAD_MAX (32 * 1024)
 /* Seconds an overflow connection (beyond --max-connections) gets for its
  * request line and headers: a real client sends them at once, and each
  * overflow slot a slow client holds is one a health probe cannot have. */
@@ -1517,11 +1513,16 @@ static void on_connection(void *cls, struct MHD_Connection *connection, void **s
         if (info == NULL)
             return;
         *socket_context = conns_open(server->conns, info->connect_fd);
-        /* A connection without deadlines is what a slow client wants; out of
+        /* A connection without deadlines is what a slow client wants, and
+         * one whose heads are not checked gets libmicrohttpd's HTML; out of
          * memory, this one is not served: MHD reads the end and closes it. */
-        if (*socket_context == NULL)
+        if (*socket_context == NULL || precheck_open(info->connect_fd, *socket_context) != 0)
             shutdown(info->connect_fd, SHUT_RDWR);
     } else if (*socket_context != NULL) {
+        const union MHD_ConnectionInfo *info =
+            MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (info != NULL)
+            precheck_close(info->connect_fd);
         conns_close(server->conns, *socket_context);
         *socket_context = NULL;
     }
@@ -1934,20 +1935,24 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         return send_error(connection, server, req, 400, "invalid-content-length", no_header,
                           "two different Content-Length values: the body's length is ambiguous");
     }
-    if (req->target_len > HTTP_TARGET_MAX) {
+    /* The request target as sent (path and query), and the request line
+     * and headers together: --max-target-bytes, --max-head-bytes. */
+    if (req->target_len > server->config->max_target_bytes) {
         req->must_close = true;
         return send_error(connection, server, req, 414, "uri-too-long", no_header,
-                          "the request target has %zu bytes, past the limit of %d (many channel "
-                          "keys fit in the body of POST /v1/transforms)",
-                          req->target_len, HTTP_TARGET_MAX);
+                          "the request target has %zu bytes, past the limit of %zu "
+                          "(max_target_bytes; many channel keys fit in the body of POST "
+                          "/v1/transforms)",
+                          req->target_len, server->config->max_target_bytes);
     }
     const union MHD_ConnectionInfo *head =
         MHD_get_connection_info(connection, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
-    if (head != NULL && head->header_size > HTTP_HEAD_MAX) {
+    if (head != NULL && head->header_size > server->config->max_head_bytes) {
         req->must_close = true;
         return send_error(connection, server, req, 431, "headers-too-large", no_header,
-                          "the request line and headers have %zu bytes, past the limit of %d",
-                          head->header_size, HTTP_HEAD_MAX);
+                          "the request line and headers have %zu bytes, past the limit of %zu "
+                          "(max_head_bytes)",
+                          head->header_size, server->config->max_head_bytes);
     }
     /* The header fields, once the head is known to be within its bound (and
      * so within the half of the connection memory that MHD parses it in
@@ -2327,6 +2332,11 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
         return;
     /* A request the sweeper cut was logged and counted as it was cut. */
     bool cut = req->conn != NULL && conn_end(server->conns, req->conn);
+    /* A head refused behind this request is answered after it. */
+    const union MHD_ConnectionInfo *socket_info =
+        MHD_get_connection_info(connection, MHD_CONNECTION_INFO_CONNECTION_FD);
+    if (socket_info != NULL)
+        precheck_answered(socket_info->connect_fd);
     if (!cut) {
         if (!req->head_done) {
             /* Refused by MHD after the request line, or abandoned. */
@@ -2467,6 +2477,60 @@ static void on_cut(void *context, const struct conn_cut *cut)
                         (json_int_t)bytes_out, "completed", false));
     metrics_count_request(server->metrics, cut->route != NULL ? cut->route : METRICS_UNMATCHED,
                           cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
+}
+
+/*
+ * precheck's refusal, inside libmicrohttpd's read of the connection: the
+ * head libmicrohttpd would have refused in HTML is answered here as
+ * problem+json, written to the socket directly, then logged and counted as
+ * on_cut does (libmicrohttpd sees the end of input and closes). The
+ * sweeper is told first, so that only one of them answers.
+ */
+static void on_precheck_refuse(void *context, const struct precheck_refusal *refusal)
+{
+    struct http_server *server = context;
+    if (refusal->owner != NULL && !conn_refuse(server->conns, refusal->owner))
+        return; /* the sweeper answered it already */
+    char request_id[HTTP_REQUEST_ID_MAX + 1];
+    struct err err;
+    make_request_id(request_id);
+    err_init(&err);
+    err_set(&err, ERR_INVALID, refusal->code, "%s", refusal->detail);
+    json_t *body = api_problem_body(&err, (unsigned)refusal->status, request_id);
+    err_free(&err);
+    char *text = body != NULL ? json_dumps(body, JSON_COMPACT) : NULL;
+    json_decref(body);
+    size_t text_len = text != NULL ? strlen(text) : 0;
+    size_t body_len = text != NULL ? text_len + 1 : 0; /* with a newline, as send_reply's */
+    const char *reason = MHD_get_reason_phrase_for((unsigned)refusal->status);
+    char date[40], head[512];
+    http_date(date, sizeof date);
+    int head_len = snprintf(head, sizeof head,
+                            "HTTP/1.1 %d %s\r\n"
+                            "Date: %s\r\n"
+                            "Connection: close\r\n"
+                            "Content-Type: application/problem+json\r\n"
+                            "Content-Length: %zu\r\n"
+                            "Cache-Control: no-cache\r\n"
+                            "X-Request-ID: %s\r\n\r\n",
+                            refusal->status, reason != NULL ? reason : "", date, body_len,
+                            request_id);
+    struct iovec parts[3] = {{head, (size_t)head_len}, {text, text_len}, {(void *)"\n", 1}};
+    struct msghdr message = {.msg_iov = parts, .msg_iovlen = text != NULL ? 3 : 1};
+    /* Non-blocking, and nothing else is being written to it: the few
+     * hundred bytes go at once or not at all. */
+    ssize_t sent = sendmsg(refusal->fd, &message, MSG_DONTWAIT | MSG_NOSIGNAL);
+    free(text);
+    shutdown(refusal->fd, SHUT_WR);
+    size_t bytes_out = sent > 0 ? (size_t)sent : 0;
+    log_event("info", "request",
+              json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
+                        request_id, "method", "", "route", METRICS_UNMATCHED, "path", "",
+                        "status", refusal->status, "code", refusal->code, "duration_ms", 0.0,
+                        "bytes_in", (json_int_t)0, "bytes_out", (json_int_t)bytes_out,
+                        "completed", false));
+    metrics_count_request(server->metrics, METRICS_UNMATCHED, "", (unsigned)refusal->status, 0.0,
+                          0, bytes_out);
 }
 
 /* MHD's messages are printf formats of its own; the attribute tells clang's
@@ -2710,6 +2774,14 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     };
     if (conns_start(&guard, &server->conns, err) != 0)
         goto fail;
+    struct precheck_options heads = {
+        .max_head_bytes = config->max_head_bytes,
+        .max_target_bytes = config->max_target_bytes,
+        .refuse = on_precheck_refuse,
+        .context = server,
+    };
+    if (precheck_start(&heads, err) != 0)
+        goto fail;
     /* MHD_USE_ITC is what MHD_quiesce_daemon needs. poll, not epoll: with
      * an epoll thread pool, libmicrohttpd 0.9.75's quiesce removes the
      * listening socket from each worker's epoll set while the worker may be
@@ -2907,6 +2979,7 @@ void http_stop(struct http_server *server)
      * commits or rolls back whole before the cache is closed below. */
     if (server->daemon != NULL)
         MHD_stop_daemon(server->daemon);
+    precheck_stop();
     /* After the daemon: every connection has been closed and told. */
     conns_stop(server->conns);
     if (server->quiesced_fd >= 0)
