@@ -395,6 +395,52 @@ static void set_pack(const struct fixture *f, const char *node_id, const void *p
     sqlite3_close(db);
 }
 
+/* Makes `node_id`'s row one that a dsond before schema 9 wrote: its
+ * channels as rows of the channels table (values and texts), none in the
+ * row, as cache.c stored them then. */
+static void set_channel_rows(const struct fixture *f, const char *node_id,
+                             const struct dson_node *node)
+{
+    char path[128];
+    sqlite3 *db = NULL;
+    sqlite3_stmt *st = NULL;
+    snprintf(path, sizeof path, "%s/db.sqlite", f->dir);
+    CHECK_INT(sqlite3_open(path, &db), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    CHECK_INT(sqlite3_prepare_v2(db,
+                                 "INSERT INTO channels (file_id, node_id, property, axis, value, "
+                                 "current_value, min, max, clamped, locked, raw) SELECT file_id, "
+                                 "?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, '{}' FROM nodes "
+                                 "WHERE node_id = ?1",
+                                 -1, &st, NULL),
+              SQLITE_OK);
+    for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
+        const struct dson_channel *c = &node->channels[slot];
+        if (!c->present)
+            continue;
+        sqlite3_reset(st);
+        sqlite3_clear_bindings(st);
+        sqlite3_bind_text(st, 1, node_id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 2, dson_property_name(dson_slot_property(slot)), -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 3, dson_slot_axis_name(slot), -1, SQLITE_STATIC);
+        if (c->has_value)
+            sqlite3_bind_double(st, 4, c->value);
+        if (c->has_current_value)
+            sqlite3_bind_double(st, 5, c->current_value);
+        if (c->has_min)
+            sqlite3_bind_double(st, 6, c->min);
+        if (c->has_max)
+            sqlite3_bind_double(st, 7, c->max);
+        sqlite3_bind_int(st, 8, c->clamped);
+        sqlite3_bind_int(st, 9, c->locked);
+        CHECK_INT(sqlite3_step(st), SQLITE_DONE);
+    }
+    sqlite3_finalize(st);
+    CHECK_INT(sqlite3_exec(db, "UPDATE nodes SET channel_texts = NULL", NULL, NULL, NULL),
+              SQLITE_OK);
+    sqlite3_close(db);
+}
+
 /* `bits`: the doubles bit for bit (a pack keeps -0); else as numbers (the
  * channels table is SQLite's REAL, which stores -0 as 0). */
 static bool same_value(double x, double y, bool bits)
@@ -460,6 +506,9 @@ TEST(channel_packs_of_either_version_read_the_same)
         memcpy(at, values, sizeof values);
         at += sizeof values;
     }
+    /* The row as schema 8 left it, so that the channels table is there to
+     * fall back on (this dsond writes no channel rows). */
+    set_channel_rows(&f, "b", &written);
     static const unsigned char unknown[] = {9, 1, 2, 3};
     const struct {
         const char *what;
