@@ -4,7 +4,9 @@
  */
 #include "cache.h"
 
+#include <assert.h>
 #include <errno.h>
+#include <math.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -856,10 +858,10 @@ enum pack_flag {
     PACK_LOCKED = 64
 };
 
+/* +0.0 exactly (-0.0 is kept: a pack keeps the sign). */
 static bool is_zero_bits(double v)
 {
-    static const double zero = 0.0;
-    return memcmp(&v, &zero, sizeof v) == 0;
+    return v == 0.0 && !signbit(v);
 }
 
 /* The pack of `node` into `pack`; returns its size. */
@@ -2388,6 +2390,7 @@ static int take_ref(sqlite3_stmt *refs, struct dson_node *node, struct ref_copy 
         copy->text = bigger;
         copy->size = need;
     }
+    assert(copy->text != NULL); /* need > 0, so the copy was made above */
     char *at = copy->text;
     char **fields[3] = {&ref->path, &ref->key, &ref->id};
     for (int i = 0; i < 3; i++) {
@@ -2449,6 +2452,7 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
                                       &node) == 0;
         int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
         if (!packed)
+            /* NOLINTNEXTLINE(clang-analyzer-unix.Malloc): each raw is freed here */
             for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
                 free(node.channels[slot].raw);
                 node.channels[slot].raw = NULL;

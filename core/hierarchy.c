@@ -101,6 +101,8 @@ static int index_reserve(struct hierarchy_index *index, size_t more, struct err 
         if (index->slots[i].node < 0)
             continue;
         size_t at = index->slots[i].hash & (size - 1);
+        /* Every slot was set above (empty: node -1). */
+        // NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult)
         while (slots[at].node >= 0)
             at = (at + 1) & (size - 1);
         slots[at] = index->slots[i];
@@ -115,6 +117,7 @@ static int index_reserve(struct hierarchy_index *index, size_t more, struct err 
  * for texts that are unique (a file's node ids, a group's first). */
 static void index_put(struct hierarchy_index *index, uint64_t hash, long at)
 {
+    assert(index->slots != NULL && index->size > 0);
     size_t mask = index->size - 1;
     size_t slot = hash & mask;
     while (index->slots[slot].node >= 0)
@@ -507,6 +510,7 @@ static int read_referrer(void *context, const struct cache_referrer *r, struct e
     }
     const struct hierarchy_file *file = file_entry(q, r->file_id, r->path);
     bool failed = file == NULL;
+    assert(t->items != NULL && t->count < read->capacity);
     struct hierarchy_referrer *item = &t->items[t->count];
     const struct hierarchy_referrer *previous = t->count > 0 ? &t->items[t->count - 1] : NULL;
     item->target_id = previous != NULL && strcmp(previous->target_id, r->target_id) == 0

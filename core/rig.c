@@ -1306,6 +1306,7 @@ static int compile_formula(struct compile *c, const struct formula *formula, lon
     if (output < 0)
         return 0;
     bool complete = true;
+    assert(formula->input_count == 0 || inputs != NULL); /* sized by the caller */
     for (size_t i = 0; i < formula->input_count; i++) {
         const struct formula_url *input = &formula->inputs[i];
         inputs[i] = resolve_url(c, input, figure);
