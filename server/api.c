@@ -1,12 +1,152 @@
 /*
- * api: replies, problem bodies, and the status of each error kind.
+ * api: what handlers see of a request (its query and headers, read from
+ * libmicrohttpd's connection; the server's services), replies, problem
+ * bodies, and the status of each error kind.
  */
 #include "api.h"
 
+#include <microhttpd.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+#include "workers.h"
+
+const char *api_query_arg(const struct api_request *request, const char *name)
+{
+    return MHD_lookup_connection_value(request->connection, MHD_GET_ARGUMENT_KIND, name);
+}
+
+struct foreach_context {
+    int (*fn)(void *, const char *, const char *);
+    void *context;
+    int result;
+};
+
+static enum MHD_Result foreach_argument(void *cls, enum MHD_ValueKind kind, const char *key,
+                                        const char *value)
+{
+    struct foreach_context *fc = cls;
+    (void)kind;
+    fc->result = fc->fn(fc->context, key, value);
+    return fc->result == 0 ? MHD_YES : MHD_NO;
+}
+
+int api_query_foreach(const struct api_request *request,
+                      int (*fn)(void *context, const char *key, const char *value),
+                      void *context)
+{
+    struct foreach_context fc = {fn, context, 0};
+    MHD_get_connection_values(request->connection, MHD_GET_ARGUMENT_KIND, foreach_argument, &fc);
+    return fc.result;
+}
+
+/* Every value of one header joined (RFC 9110 5.3: repeated lines are one list). */
+struct joined {
+    const char *name;
+    char *text;
+    bool failed;
+};
+
+static enum MHD_Result join_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                   const char *value)
+{
+    struct joined *j = cls;
+    (void)kind;
+    if (key == NULL || value == NULL || strcasecmp(key, j->name) != 0 || j->failed)
+        return MHD_YES;
+    size_t had = j->text != NULL ? strlen(j->text) : 0, add = strlen(value);
+    char *bigger = realloc(j->text, had + add + 3);
+    if (bigger == NULL) {
+        j->failed = true;
+        return MHD_NO;
+    }
+    if (had > 0) {
+        memcpy(bigger + had, ", ", 2);
+        had += 2;
+    }
+    memcpy(bigger + had, value, add + 1);
+    j->text = bigger;
+    return MHD_YES;
+}
+
+char *api_connection_header(void *connection, const char *name)
+{
+    struct joined j = {name, NULL, false};
+    MHD_get_connection_values(connection, MHD_HEADER_KIND, join_header, &j);
+    if (j.failed) {
+        free(j.text);
+        return NULL;
+    }
+    return j.text;
+}
+
+char *api_header(const struct api_request *request, const char *name)
+{
+    return api_connection_header(request->connection, name);
+}
+
+struct rig_cache *api_rig_cache(const struct api_request *request)
+{
+    return workers_rigs(request->services->workers);
+}
+
+struct cache *api_reader(const struct api_request *request, struct err *err)
+{
+    return workers_reader(request->services->workers, err);
+}
+
+struct reserve *api_reserve(const struct api_request *request)
+{
+    return workers_reserve(request->services->workers);
+}
+
+struct cache *api_writer_lock(const struct api_request *request, struct err *err)
+{
+    (void)err;
+    return workers_writer_lock(request->services->workers);
+}
+
+void api_writer_unlock(const struct api_request *request)
+{
+    workers_writer_unlock(request->services->workers);
+}
+
+struct scan_job *api_scan_job(const struct api_request *request)
+{
+    return request->services->scan;
+}
+
+struct metrics *api_metrics(const struct api_request *request)
+{
+    return request->services->metrics;
+}
+
+void api_gauges(const struct api_request *request, struct metrics_snapshot *snapshot)
+{
+    request->services->gauges(request->services->context, snapshot);
+}
+
+bool api_draining(const struct api_services *services)
+{
+    return services->draining(services->context);
+}
+
+bool api_stopping(const struct api_services *services)
+{
+    return services->stopping(services->context);
+}
+
+bool api_slot_take(const struct api_services *services, enum api_slot slot)
+{
+    return services->slot_take(services->context, slot);
+}
+
+void api_slot_give(const struct api_services *services, enum api_slot slot)
+{
+    services->slot_give(services->context, slot);
+}
 
 unsigned api_status_for(enum err_kind kind)
 {

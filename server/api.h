@@ -19,7 +19,36 @@
 #include "limits.h"
 #include "rig_cache.h"
 
-struct http_server;
+struct metrics;
+struct metrics_snapshot;
+struct scan_job;
+struct workers;
+
+/* Bounded kinds of waiting work a handler holds a slot of while it runs. */
+enum api_slot {
+    API_SLOT_CHANGE_WAITER, /* a long poll of the change feed (--max-change-waiters) */
+    API_SLOT_SNAPSHOT,      /* a snapshot copy (--max-snapshots) */
+};
+
+/*
+ * What handlers may use of the server that runs them: filled by http.c,
+ * which owns every pointer and keeps it valid until the server is freed
+ * (after its last request). The hooks are http.c's, called with `context`;
+ * handlers call them through the api_* functions below.
+ */
+struct api_services {
+    struct workers *workers;   /* the cache connections (workers.h) */
+    struct scan_job *scan;     /* the background scan (scan_job.h) */
+    struct metrics *metrics;   /* the request counters (metrics.h) */
+    void *context;
+    bool (*draining)(void *context);  /* a stop signal arrived */
+    bool (*stopping)(void *context);  /* the server is being freed */
+    bool (*slot_take)(void *context, enum api_slot slot);
+    void (*slot_give)(void *context, enum api_slot slot);
+    /* Fills what the HTTP layer counts (requests, connections, start
+     * time, waiting work, the follower) into `snapshot`. */
+    void (*gauges)(void *context, struct metrics_snapshot *snapshot);
+};
 
 struct api_request {
     const char *method;
@@ -29,7 +58,7 @@ struct api_request {
     size_t body_len;
     const struct limits *limits;
     const struct config *config;
-    struct http_server *server;
+    const struct api_services *services; /* borrowed, outlives the request */
     void *connection;           /* opaque: use api_query_arg / api_query_foreach */
     /* A handler that parks (api_reply_park) is called again for the same
      * request; what it keeps meanwhile is *state, freed by *state_free (may
@@ -110,6 +139,10 @@ struct rig_cache *api_rig_cache(const struct api_request *request);
  */
 char *api_header(const struct api_request *request, const char *name);
 
+/* The same for a libmicrohttpd connection (struct MHD_Connection *,
+ * borrowed), for the HTTP layer before a request reaches a handler. */
+char *api_connection_header(void *connection, const char *name);
+
 /* The calling thread's read connection to the cache (opened on first use). */
 struct cache *api_reader(const struct api_request *request, struct err *err);
 
@@ -119,6 +152,27 @@ struct reserve *api_reserve(const struct api_request *request);
 /* The single writer connection, locked; pair with api_writer_unlock. */
 struct cache *api_writer_lock(const struct api_request *request, struct err *err);
 void api_writer_unlock(const struct api_request *request);
+
+/* The background scan (borrowed). */
+struct scan_job *api_scan_job(const struct api_request *request);
+
+/* The request counters of /metrics (borrowed). */
+struct metrics *api_metrics(const struct api_request *request);
+
+/* Fills what the HTTP layer counts into `snapshot` (metrics.h). Cannot fail. */
+void api_gauges(const struct api_request *request, struct metrics_snapshot *snapshot);
+
+/* Whether the server began to stop (readiness turns 503 then). */
+bool api_draining(const struct api_services *services);
+
+/* Whether the server is being freed: long work (a snapshot copy, a bundle)
+ * gives up. */
+bool api_stopping(const struct api_services *services);
+
+/* Takes one slot of `slot`'s kind: false when all are in use. A slot taken
+ * is given back with api_slot_give, once. */
+bool api_slot_take(const struct api_services *services, enum api_slot slot);
+void api_slot_give(const struct api_services *services, enum api_slot slot);
 
 /* HTTP status for an error kind. */
 unsigned api_status_for(enum err_kind kind);

@@ -6,7 +6,6 @@
 #include "api_bundles.h"
 
 #include "bundle.h"
-#include "http.h"
 
 static struct cache *bundle_acquire(void *context)
 {
@@ -22,7 +21,7 @@ static void bundle_release(void *context)
 static bool bundle_cancelled(void *context)
 {
     const struct api_request *request = context;
-    return http_stopping(request->server);
+    return api_stopping(request->services);
 }
 
 void api_bundles_post(const struct api_request *request, struct api_reply *reply)

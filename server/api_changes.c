@@ -11,11 +11,10 @@
 #include <time.h>
 
 #include "catalog.h"
-#include "http.h"
 
 /* What a parked long poll keeps between its calls. */
 struct changes_wait {
-    struct http_server *server;
+    const struct api_services *services;
     double deadline; /* monotonic seconds */
     bool has_slot;   /* holds one of --max-change-waiters */
 };
@@ -33,7 +32,7 @@ static void wait_free(void *state)
     if (wait == NULL)
         return;
     if (wait->has_slot)
-        http_change_waiter_give(wait->server);
+        api_slot_give(wait->services, API_SLOT_CHANGE_WAITER);
     free(wait);
 }
 
@@ -89,11 +88,11 @@ void api_changes_get(const struct api_request *request, struct api_reply *reply)
             err_nomem(&err);
             goto fail;
         }
-        wait->server = request->server;
+        wait->services = request->services;
         wait->deadline = now + wait_seconds;
         *request->state = wait;
         *request->state_free = wait_free;
-        if (!http_change_waiter_take(request->server)) {
+        if (!api_slot_take(request->services, API_SLOT_CHANGE_WAITER)) {
             err_set(&err, ERR_UNAVAILABLE, "too-many-waiters",
                     "%u long polls wait already (--max-change-waiters); retry, or poll "
                     "without wait",

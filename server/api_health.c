@@ -4,7 +4,6 @@
  */
 #include "api_health.h"
 
-#include "http.h"
 #include "log.h"
 #include "reserve.h"
 #include "schema_sql.h"
@@ -37,7 +36,7 @@ void api_health_ready(const struct api_request *request, struct api_reply *reply
     struct err err;
     err_init(&err);
     /* Draining first: a load balancer must move off before the cache goes. */
-    if (http_draining(request->server)) {
+    if (api_draining(request->services)) {
         err_set(&err, ERR_UNAVAILABLE, "draining",
                 "dsond is shutting down: it finishes the requests in flight and takes no new "
                 "connections");

@@ -1,19 +1,19 @@
 /*
- * api_scan: the scan endpoints; the scan itself runs in http.c's scan thread.
+ * api_scan: the scan endpoints; the scan itself runs in scan_job.c's thread.
  */
 #include "api_scan.h"
 
 #include <stdlib.h>
 #include <string.h>
 
-#include "http.h"
+#include "scan_job.h"
 
 void api_scan_start(const struct api_request *request, struct api_reply *reply)
 {
     struct err err;
     json_t *status = NULL;
     err_init(&err);
-    if (http_scan_start(request->server, &status, &err) == 0) {
+    if (scan_job_start(api_scan_job(request), &status, &err) == 0) {
         /* Accepted: the job's status is GET /v1/scan (RFC 9110 15.3.3). */
         reply->location = strdup("/v1/scan");
         api_reply_json(reply, 202, status);
@@ -24,5 +24,5 @@ void api_scan_start(const struct api_request *request, struct api_reply *reply)
 
 void api_scan_status(const struct api_request *request, struct api_reply *reply)
 {
-    api_reply_json(reply, 200, http_scan_status(request->server));
+    api_reply_json(reply, 200, scan_job_status(api_scan_job(request)));
 }

@@ -14,13 +14,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "http.h"
 
 /* Seconds between two looks of a parked request at its copy. */
 #define SNAPSHOT_LOOK_SECONDS 0.05
 
 struct snapshot_job {
-    struct http_server *server;
+    const struct api_services *services;
     const char *db_path;
     pthread_t thread;
     bool started;
@@ -36,7 +35,7 @@ struct snapshot_job {
 static bool job_cancelled(void *context)
 {
     struct snapshot_job *job = context;
-    return http_stopping(job->server);
+    return api_stopping(job->services);
 }
 
 static void *job_main(void *argument)
@@ -61,7 +60,7 @@ static void job_free(void *state)
     if (job->path_made)
         unlink(job->path);
     if (job->has_slot)
-        http_snapshot_give(job->server);
+        api_slot_give(job->services, API_SLOT_SNAPSHOT);
     err_free(&job->err);
     free(job);
 }
@@ -99,7 +98,7 @@ void api_snapshot_get(const struct api_request *request, struct api_reply *reply
     struct snapshot_job *job = *request->state;
     err_init(&err);
     if (job == NULL) {
-        if (!http_snapshot_take(request->server)) {
+        if (!api_slot_take(request->services, API_SLOT_SNAPSHOT)) {
             err_set(&err, ERR_UNAVAILABLE, "snapshot-busy",
                     "%u snapshots are being made already (--max-snapshots); retry",
                     request->config->max_snapshots);
@@ -110,11 +109,11 @@ void api_snapshot_get(const struct api_request *request, struct api_reply *reply
         }
         job = calloc(1, sizeof *job);
         if (job == NULL) {
-            http_snapshot_give(request->server);
+            api_slot_give(request->services, API_SLOT_SNAPSHOT);
             err_nomem(&err);
             goto fail;
         }
-        job->server = request->server;
+        job->services = request->services;
         job->has_slot = true;
         *request->state = job;
         *request->state_free = job_free;

@@ -29,7 +29,11 @@
  * (MHD_ALLOW_SUSPEND_RESUME), and one waker thread resumes it at its
  * deadline or at a change, when its handler runs again. A read-only server
  * following a writer swaps its cache file under running requests: each
- * request stays on the file it started on (refresh_reader, active[]).
+ * request stays on the file it started on (workers_refresh_reader, active[]).
+ *
+ * What is not HTTP lives beside it: the cache connections (workers.c), the
+ * background scan (scan_job.c), and each route's answer (api_*.c, /metrics
+ * too), which reach the server only through struct api_services (api.h).
  */
 #include "http.h"
 
@@ -61,13 +65,13 @@
 #include "api_changes.h"
 #include "api_files.h"
 #include "api_health.h"
+#include "api_metrics.h"
 #include "api_modifiers.h"
 #include "api_nodes.h"
 #include "api_scan.h"
 #include "api_snapshot.h"
 #include "api_transforms.h"
 #include "api_ui.h"
-#include "cache.h"
 #include "compress.h"
 #include "conns.h"
 #include "follow.h"
@@ -75,12 +79,11 @@
 #include "metrics.h"
 #include "precheck.h"
 #include "negotiate.h"
-#include "reserve.h"
 #include "roots.h"
-#include "scan.h"
-#include "rig_cache.h"
+#include "scan_job.h"
 #include "sha256.h"
 #include "stop.h"
+#include "workers.h"
 
 /* MHD's per-connection pool: headers plus one upload chunk. MHD reads
  * the head into half of it at first and grows into the rest, so heads up
@@ -115,7 +118,7 @@ enum route_flags {
     ROUTE_WRITE = 1 << 0,   /* changes the cache: needs the bearer token when one is set */
     ROUTE_ETAG = 1 << 1,    /* 200 answers carry an ETag; If-None-Match can make them 304 */
     ROUTE_INGEST = 1 << 2,  /* an upload: counted and logged as an ingest */
-    ROUTE_METRICS = 1 << 3, /* answered by http.c itself in the Prometheus text format */
+    ROUTE_METRICS = 1 << 3, /* the Prometheus text format; answered even once cut */
     ROUTE_BUNDLE = 1 << 4,  /* an upload of many files: needs a length, logged per file */
 };
 
@@ -123,7 +126,7 @@ struct route {
     const char *pattern;     /* exact path, or a prefix ending in '/' */
     enum route_match match;
     const char *method;
-    route_handler handler;   /* NULL for ROUTE_METRICS */
+    route_handler handler;   /* NULL for a streamed body */
     const char *name;        /* route template for logs and metrics */
     unsigned flags;
     const struct api_stream *stream; /* takes the body as it arrives (handler NULL) */
@@ -133,7 +136,7 @@ static const struct route routes[] = {
     {"/", ROUTE_EXACT, "GET", api_ui_index, "/", 0},
     {"/healthz", ROUTE_EXACT, "GET", api_health_live, "/healthz", 0},
     {"/readyz", ROUTE_EXACT, "GET", api_health_ready, "/readyz", 0},
-    {"/metrics", ROUTE_EXACT, "GET", NULL, "/metrics", ROUTE_METRICS},
+    {"/metrics", ROUTE_EXACT, "GET", api_metrics_get, "/metrics", ROUTE_METRICS},
     {"/v1/files", ROUTE_EXACT, "GET", api_files_list, "/v1/files", 0},
     {"/v1/files", ROUTE_EXACT, "POST", NULL, "/v1/files", ROUTE_WRITE | ROUTE_INGEST,
      &api_files_upload},
@@ -163,39 +166,19 @@ struct http_server {
     const struct config *config;
     struct conns *conns;       /* every connection's deadline (conns.c) */
     struct access *access;     /* Host, Origin and CORS (access.c) */
-    struct cache *writer;
-    struct reserve *reserve;   /* the disk space kept for deletes on a full disk */
-    pthread_mutex_t writer_lock;
-    struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
-    _Atomic double outside_check;  /* when notice_outside_writes last looked */
-    long long data_version;        /* the writer's, under writer_lock */
-    bool data_version_known;
-    pthread_key_t reader_key;
-    bool reader_key_made;
+    struct workers *workers;   /* the writer and the readers (workers.c) */
     struct roots *roots;
-    struct scan_loader writer_loader; /* used only with writer_lock held */
-    /* The background scan: its thread, and its latest report. */
-    pthread_mutex_t scan_lock;
-    pthread_t scan_thread;
-    bool scan_running;
-    bool scan_joinable;
-    bool stopping;
-    json_t *scan_report;
+    struct scan_job *scan;     /* the background scan (scan_job.c) */
+    struct api_services services; /* what handlers get of the above */
     /* Operations. */
     struct metrics *metrics;
     double start_time;                 /* Unix seconds */
     _Atomic long in_flight;            /* requests between first callback and completion */
     _Atomic bool draining;             /* a stop signal arrived */
     _Atomic bool cut;                  /* the drain time ran out: what is left gives up */
-    _Atomic unsigned long write_epoch; /* bumped by every write, so /metrics can reuse counts */
     int quiesced_fd;                   /* the listening socket after MHD_quiesce_daemon, or -1 */
     bool has_token;
     unsigned char token_digest[32];    /* SHA-256 of the token */
-    /* Cache gauges of the last scrape, valid while write_epoch stays the same. */
-    pthread_mutex_t stats_lock;
-    bool stats_valid;
-    unsigned long stats_epoch;
-    long long stats_files, stats_nodes, stats_unresolved;
     /*
      * Parked requests (long polls of the change feed, snapshots being
      * copied): their connections are suspended, so that they hold no worker
@@ -217,10 +200,8 @@ struct http_server {
     _Atomic unsigned change_waiters;
     _Atomic unsigned snapshots;
     _Atomic bool shutting_down;
-    /* Replicas. db_generation counts the cache files swapped in (--follow);
-     * connections opened on an older one are reopened at their next use.
-     * active[g & 1] counts the requests running on generation g. */
-    _Atomic unsigned long db_generation;
+    /* Replicas: active[g & 1] counts the requests running on the cache
+     * file generation g (workers_generation). */
     _Atomic long active[2];
     struct follow *follow;
 };
@@ -289,115 +270,6 @@ static double seconds_since(const struct timespec *start)
     struct timespec now;
     clock_gettime(CLOCK_MONOTONIC, &now);
     return (double)(now.tv_sec - start->tv_sec) + (double)(now.tv_nsec - start->tv_nsec) / 1e9;
-}
-
-const char *api_query_arg(const struct api_request *request, const char *name)
-{
-    return MHD_lookup_connection_value(request->connection, MHD_GET_ARGUMENT_KIND, name);
-}
-
-struct foreach_context {
-    int (*fn)(void *, const char *, const char *);
-    void *context;
-    int result;
-};
-
-static enum MHD_Result foreach_argument(void *cls, enum MHD_ValueKind kind, const char *key,
-                                        const char *value)
-{
-    struct foreach_context *fc = cls;
-    (void)kind;
-    fc->result = fc->fn(fc->context, key, value);
-    return fc->result == 0 ? MHD_YES : MHD_NO;
-}
-
-int api_query_foreach(const struct api_request *request,
-                      int (*fn)(void *context, const char *key, const char *value),
-                      void *context)
-{
-    struct foreach_context fc = {fn, context, 0};
-    MHD_get_connection_values(request->connection, MHD_GET_ARGUMENT_KIND, foreach_argument, &fc);
-    return fc.result;
-}
-
-/* A thread's read connection, and the cache file generation it is on. */
-struct reader_slot {
-    struct cache *cache;
-    unsigned long generation;
-};
-
-static void close_reader(void *slot)
-{
-    if (slot == NULL)
-        return;
-    cache_close(((struct reader_slot *)slot)->cache);
-    free(slot);
-}
-
-/* A reader connection's miss: load the file through the writer. */
-static int load_through_writer(void *context, struct cache *reader, const char *content_path,
-                               struct err *err)
-{
-    struct http_server *server = context;
-    (void)reader;
-    pthread_mutex_lock(&server->writer_lock);
-    int rc = scan_load(&server->writer_loader, server->writer, content_path, err);
-    pthread_mutex_unlock(&server->writer_lock);
-    if (rc == 1) {
-        atomic_fetch_add(&server->write_epoch, 1);
-        log_event("info", "loaded on demand", json_pack("{s:s}", "path", content_path));
-    }
-    return rc;
-}
-
-/* A new connection to the served cache: read-only (and without on-demand
- * loads, which write) on a read-only server. */
-static struct cache *open_reader(struct http_server *server, struct err *err)
-{
-    struct cache *cache = NULL;
-    if (server->config->read_only) {
-        if (cache_open_read_only(server->config->db_path, &cache, err) != 0)
-            return NULL;
-        return cache;
-    }
-    if (cache_open(server->config->db_path, &cache, err) != 0)
-        return NULL;
-    cache_set_loader(cache, load_through_writer, server);
-    cache_set_reserve(cache, server->reserve);
-    return cache;
-}
-
-/* The calling thread's read connection, opened on first use (owned by
- * the thread: closed by the key's destructor when the thread ends). */
-static struct cache *thread_reader(struct http_server *server, struct err *err)
-{
-    struct reader_slot *slot = pthread_getspecific(server->reader_key);
-    if (slot != NULL && slot->cache != NULL)
-        return slot->cache;
-    if (slot == NULL) {
-        slot = calloc(1, sizeof *slot);
-        if (slot == NULL || pthread_setspecific(server->reader_key, slot) != 0) {
-            free(slot);
-            err_nomem(err);
-            return NULL;
-        }
-    }
-    /* The generation before the open: a swap meanwhile reopens it again. */
-    slot->generation = atomic_load(&server->db_generation);
-    slot->cache = open_reader(server, err);
-    return slot->cache;
-}
-
-/* At a request's start: a reader opened on a cache file that a follower
- * has swapped out since is closed, to be opened on the new one. */
-static void refresh_reader(struct http_server *server)
-{
-    struct reader_slot *slot = pthread_getspecific(server->reader_key);
-    if (slot != NULL && slot->cache != NULL &&
-        slot->generation != atomic_load(&server->db_generation)) {
-        cache_close(slot->cache);
-        slot->cache = NULL;
-    }
 }
 
 /* ---- parked requests ---------------------------------------------------- */
@@ -481,7 +353,7 @@ static int park(struct http_server *server, struct MHD_Connection *connection,
  * Whether another process wrote the cache since the last look: the writer
  * connection's data_version moves with every commit of another connection
  * (nothing of this server writes through another one), as
- * notice_outside_writes reads it for the rigs. Asked without waiting for
+ * workers.c reads it for the rigs. Asked without waiting for
  * the writer: when a write holds it, the next look asks again. Called by
  * the waker without park_lock. No connection of its own: one held open
  * beside the writer would keep SQLite's write-ahead log from being reset,
@@ -489,17 +361,13 @@ static int park(struct http_server *server, struct MHD_Connection *connection,
  */
 static bool outside_change(struct http_server *server)
 {
-    unsigned long generation = atomic_load(&server->db_generation);
+    unsigned long generation = workers_generation(server->workers);
     if (server->watcher_generation != generation) {
         server->watcher_generation = generation; /* a new writer connection: a new count */
         server->watcher_known = false;
     }
-    if (pthread_mutex_trylock(&server->writer_lock) != 0)
-        return false;
     long long version = 0;
-    int rc = cache_data_version(server->writer, &version, NULL);
-    pthread_mutex_unlock(&server->writer_lock);
-    if (rc != 0)
+    if (workers_writer_version(server->workers, &version) != 0)
         return false;
     bool changed = server->watcher_known && version != server->watcher_version;
     server->watcher_version = version;
@@ -555,171 +423,6 @@ static void *waker_main(void *argument)
     }
     pthread_mutex_unlock(&server->park_lock);
     return NULL;
-}
-
-/* The writer's listener: compiled rigs that depend on the file go, and
- * long polls wake. */
-static void writer_written(void *context, const char *path_key, const char *const *touched_keys,
-                           size_t touched_count)
-{
-    struct http_server *server = context;
-    rig_cache_file_written(server->rigs, path_key, touched_keys, touched_count);
-    notify_change(server);
-}
-
-/*
- * Writes through this server reach the rig cache through the writer's
- * listener; a write by another process (`dsond ingest` into the served
- * cache) does not. Such a write changes the writer connection's
- * data_version, since nothing else writes through it: looked at once a
- * second at most, so that a hit stays free of SQL.
- */
-static void notice_outside_writes(struct http_server *server)
-{
-    struct timespec clock;
-    clock_gettime(CLOCK_MONOTONIC, &clock);
-    double now = (double)clock.tv_sec + (double)clock.tv_nsec / 1e9;
-    double last = atomic_load(&server->outside_check);
-    if (now - last < 1.0 || !atomic_compare_exchange_strong(&server->outside_check, &last, now))
-        return;
-    if (pthread_mutex_trylock(&server->writer_lock) != 0)
-        return; /* a write is under way; the next second looks again */
-    long long version = 0;
-    if (cache_data_version(server->writer, &version, NULL) == 0) {
-        if (server->data_version_known && version != server->data_version)
-            rig_cache_clear(server->rigs);
-        server->data_version = version;
-        server->data_version_known = true;
-    }
-    pthread_mutex_unlock(&server->writer_lock);
-}
-
-struct rig_cache *api_rig_cache(const struct api_request *request)
-{
-    notice_outside_writes(request->server);
-    return request->server->rigs;
-}
-
-struct cache *api_reader(const struct api_request *request, struct err *err)
-{
-    return thread_reader(request->server, err);
-}
-
-struct reserve *api_reserve(const struct api_request *request)
-{
-    return request->server->reserve;
-}
-
-static struct cache *scan_acquire(void *context)
-{
-    struct http_server *server = context;
-    pthread_mutex_lock(&server->writer_lock);
-    return server->writer;
-}
-
-static void scan_release(void *context)
-{
-    struct http_server *server = context;
-    pthread_mutex_unlock(&server->writer_lock);
-}
-
-static bool scan_cancelled(void *context)
-{
-    struct http_server *server = context;
-    pthread_mutex_lock(&server->scan_lock);
-    bool stopping = server->stopping;
-    pthread_mutex_unlock(&server->scan_lock);
-    return stopping;
-}
-
-static void scan_report(void *context, const struct scan_progress *progress)
-{
-    struct http_server *server = context;
-    /* A deep copy: the scan thread goes on appending to its own arrays. */
-    json_t *report = scan_progress_json(progress);
-    json_t *copy = report != NULL ? json_deep_copy(report) : NULL;
-    json_decref(report);
-    if (copy == NULL)
-        return;
-    atomic_fetch_add(&server->write_epoch, 1);
-    pthread_mutex_lock(&server->scan_lock);
-    json_decref(server->scan_report);
-    server->scan_report = copy;
-    pthread_mutex_unlock(&server->scan_lock);
-}
-
-static void *scan_main(void *argument)
-{
-    struct http_server *server = argument;
-    struct scan_progress progress;
-    struct scan_hooks hooks = {scan_acquire, scan_release, scan_report, scan_cancelled, server};
-    struct err err;
-    err_init(&err);
-    log_event("info", "scan started", NULL);
-    scan_run(server->roots, &server->config->limits, false, &hooks, &progress, &err);
-    json_t *summary = scan_progress_json(&progress);
-    json_object_del(summary, "failures");
-    json_object_del(summary, "duplicate_paths");
-    log_event(progress.state == SCAN_DONE ? "info" : "warn", "scan finished", summary);
-    scan_progress_free(&progress);
-    err_free(&err);
-    pthread_mutex_lock(&server->scan_lock);
-    server->scan_running = false;
-    pthread_mutex_unlock(&server->scan_lock);
-    return NULL;
-}
-
-int http_scan_start(struct http_server *server, json_t **status, struct err *err)
-{
-    int rc = -1;
-    if (roots_count(server->roots) == 0)
-        return err_set(err, ERR_CONFLICT, "no-content-roots",
-                       "no content root is configured (--content-root or DSOND_CONTENT_ROOTS)");
-    pthread_mutex_lock(&server->scan_lock);
-    if (server->scan_running) {
-        err_set(err, ERR_CONFLICT, "scan-running", "a scan is already running; see GET /v1/scan");
-        goto out;
-    }
-    if (server->scan_joinable) {
-        pthread_join(server->scan_thread, NULL);
-        server->scan_joinable = false;
-    }
-    json_decref(server->scan_report);
-    server->scan_report = json_pack("{s:s}", "state", "walking");
-    if (pthread_create(&server->scan_thread, NULL, scan_main, server) != 0) {
-        err_set(err, ERR_INTERNAL, "internal", "cannot start the scan thread");
-        goto out;
-    }
-    server->scan_running = true;
-    server->scan_joinable = true;
-    *status = json_deep_copy(server->scan_report);
-    rc = 0;
-out:
-    pthread_mutex_unlock(&server->scan_lock);
-    return rc;
-}
-
-json_t *http_scan_status(struct http_server *server)
-{
-    pthread_mutex_lock(&server->scan_lock);
-    json_t *copy = server->scan_report != NULL ? json_deep_copy(server->scan_report)
-                                               : json_pack("{s:s}", "state", "idle");
-    if (copy != NULL)
-        json_object_set_new(copy, "running", json_boolean(server->scan_running));
-    pthread_mutex_unlock(&server->scan_lock);
-    return copy;
-}
-
-struct cache *api_writer_lock(const struct api_request *request, struct err *err)
-{
-    (void)err;
-    pthread_mutex_lock(&request->server->writer_lock);
-    return request->server->writer;
-}
-
-void api_writer_unlock(const struct api_request *request)
-{
-    pthread_mutex_unlock(&request->server->writer_lock);
 }
 
 static bool request_id_is_sane(const char *id)
@@ -848,7 +551,6 @@ struct extra_header {
 
 /* Every value of request header `name`, joined with ", " as RFC 9110
  * allows for lists (new), or NULL when there is none or no memory. */
-static char *header_joined(struct MHD_Connection *connection, const char *name);
 
 /*
  * What every answer carries: its request id, no-cache, Vary (the coding of
@@ -952,7 +654,7 @@ static enum MHD_Result send_reply(struct MHD_Connection *connection, struct http
         (void)snprintf(etag, sizeof etag, "\"%s%s\"", hex, suffix);
         char tag[80];
         (void)snprintf(tag, sizeof tag, "%s%s", hex, suffix);
-        char *if_none_match = header_joined(connection, MHD_HTTP_HEADER_IF_NONE_MATCH);
+        char *if_none_match = api_connection_header(connection, MHD_HTTP_HEADER_IF_NONE_MATCH);
         bool matched = if_none_match != NULL && (negotiate_etag_is_any(if_none_match) ||
                                                  negotiate_etag_listed(if_none_match, tag, true));
         free(if_none_match);
@@ -1154,50 +856,6 @@ static void all_methods(char *allowed, size_t allowed_size, bool read_only)
     strncat(allowed, ", OPTIONS", allowed_size - strlen(allowed) - 1);
 }
 
-struct joined {
-    const char *name;
-    char *text;
-    bool failed;
-};
-
-static enum MHD_Result join_header(void *cls, enum MHD_ValueKind kind, const char *key,
-                                   const char *value)
-{
-    struct joined *j = cls;
-    (void)kind;
-    if (key == NULL || value == NULL || strcasecmp(key, j->name) != 0 || j->failed)
-        return MHD_YES;
-    size_t had = j->text != NULL ? strlen(j->text) : 0, add = strlen(value);
-    char *bigger = realloc(j->text, had + add + 3);
-    if (bigger == NULL) {
-        j->failed = true;
-        return MHD_NO;
-    }
-    if (had > 0) {
-        memcpy(bigger + had, ", ", 2);
-        had += 2;
-    }
-    memcpy(bigger + had, value, add + 1);
-    j->text = bigger;
-    return MHD_YES;
-}
-
-static char *header_joined(struct MHD_Connection *connection, const char *name)
-{
-    struct joined j = {name, NULL, false};
-    MHD_get_connection_values(connection, MHD_HEADER_KIND, join_header, &j);
-    if (j.failed) {
-        free(j.text);
-        return NULL;
-    }
-    return j.text;
-}
-
-char *api_header(const struct api_request *request, const char *name)
-{
-    return header_joined(request->connection, name);
-}
-
 static enum MHD_Result count_host(void *cls, enum MHD_ValueKind kind, const char *key,
                                   const char *value)
 {
@@ -1284,135 +942,6 @@ static unsigned authorize(const struct http_server *server, struct MHD_Connectio
     return difference == 0 ? 0 : 403;
 }
 
-/* Files, nodes and unresolved references, recounted only after a write. */
-static void cache_stats(struct http_server *server, struct metrics_snapshot *snapshot)
-{
-    struct err err;
-    unsigned long epoch = atomic_load(&server->write_epoch);
-    pthread_mutex_lock(&server->stats_lock);
-    bool fresh = server->stats_valid && server->stats_epoch == epoch;
-    if (fresh) {
-        snapshot->cache_files = server->stats_files;
-        snapshot->cache_nodes = server->stats_nodes;
-        snapshot->cache_unresolved = server->stats_unresolved;
-    }
-    pthread_mutex_unlock(&server->stats_lock);
-    if (fresh)
-        return;
-    err_init(&err);
-    struct cache *reader = thread_reader(server, &err);
-    long long files = -1, nodes = -1, unresolved = 0;
-    /* The unresolved count joins every reference against the nodes; counts
-     * are kept between writes so that idle scrapes cost nothing. */
-    if (reader == NULL || cache_totals(reader, &files, &nodes, &err) != 0 ||
-        cache_count_unresolved(reader, &unresolved, &err) != 0) {
-        log_event("warn", "metrics: the cache did not answer",
-                  json_pack("{s:s, s:s}", "code", err.code, "detail", err.detail));
-        err_free(&err);
-        return;
-    }
-    err_free(&err);
-    snapshot->cache_files = files;
-    snapshot->cache_nodes = nodes;
-    snapshot->cache_unresolved = unresolved;
-    pthread_mutex_lock(&server->stats_lock);
-    server->stats_valid = true;
-    server->stats_epoch = epoch;
-    server->stats_files = files;
-    server->stats_nodes = nodes;
-    server->stats_unresolved = unresolved;
-    pthread_mutex_unlock(&server->stats_lock);
-}
-
-static long long json_count(const json_t *object, const char *key)
-{
-    json_t *value = json_object_get(object, key);
-    return json_is_integer(value) ? (long long)json_integer_value(value) : -1;
-}
-
-/* GET /metrics: the snapshot of what other modules own, then the text. */
-static enum MHD_Result send_metrics(struct MHD_Connection *connection, struct http_server *server,
-                                    struct http_request *req)
-{
-    struct metrics_snapshot snapshot = {
-        .version = DSOND_VERSION,
-        .commit = DSOND_COMMIT,
-        .start_time = server->start_time,
-        .in_flight = atomic_load(&server->in_flight),
-        .open_connections = -1,
-        .draining = atomic_load(&server->draining),
-        .cache_files = -1,
-        .cache_nodes = -1,
-        .cache_unresolved = -1,
-        .change_latest = -1,
-        .change_waiters = atomic_load(&server->change_waiters),
-        .snapshots_running = atomic_load(&server->snapshots),
-    };
-    const union MHD_DaemonInfo *info =
-        MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_CURRENT_CONNECTIONS);
-    if (info != NULL)
-        snapshot.open_connections = (long long)info->num_connections;
-    json_t *scan = http_scan_status(server);
-    snapshot.scan_running = json_is_true(json_object_get(scan, "running")) ? 1 : 0;
-    snapshot.scan_found = json_count(scan, "files_total");
-    snapshot.scan_seen = json_count(scan, "files_seen");
-    snapshot.scan_ingested = json_count(scan, "files_ingested");
-    snapshot.scan_failed = json_count(scan, "files_failed");
-    json_decref(scan);
-    cache_stats(server, &snapshot);
-    if (server->rigs != NULL) {
-        struct rig_cache_stats rigs;
-        rig_cache_stats(server->rigs, &rigs);
-        snapshot.has_rig_cache = true;
-        snapshot.rig_entries = rigs.entries;
-        snapshot.rig_bytes = rigs.bytes;
-        snapshot.rig_hits = rigs.hits;
-        snapshot.rig_builds = rigs.builds;
-        snapshot.rig_invalidations = rigs.invalidations;
-        snapshot.rig_evictions = rigs.evictions;
-    }
-    struct err position_err;
-    long long latest = 0;
-    char cache_id[64];
-    err_init(&position_err);
-    if (http_cache_position(server, &latest, cache_id, &position_err) == 0)
-        snapshot.change_latest = latest;
-    err_free(&position_err);
-    if (server->follow != NULL) {
-        struct follow_stats following;
-        follow_stats(server->follow, &following);
-        snapshot.has_follow = true;
-        snapshot.follow_applied = following.applied;
-        snapshot.follow_failures = following.failures;
-        snapshot.follow_failing = following.failing;
-    }
-
-    size_t len = 0;
-    char *text = metrics_render(server->metrics, &snapshot, &len);
-    if (text == NULL)
-        return send_error(connection, server, req, 500, "out-of-memory", no_header,
-                          "cannot render the metrics");
-    /* Prometheus asks for gzip; a scrape of every route is some 40 KB. */
-    enum negotiate_coding coding = encode_text(choose_coding(req, len), &text, &len);
-    struct MHD_Response *response =
-        MHD_create_response_from_buffer(len, text, MHD_RESPMEM_MUST_FREE);
-    if (response == NULL) {
-        free(text);
-        return MHD_NO;
-    }
-    MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_TYPE, METRICS_CONTENT_TYPE);
-    if (coding != NEGOTIATE_IDENTITY)
-        MHD_add_response_header(response, MHD_HTTP_HEADER_CONTENT_ENCODING,
-                                negotiate_coding_name(coding));
-    add_common_headers(response, server, req);
-    enum MHD_Result result = MHD_queue_response(connection, 200, response);
-    MHD_destroy_response(response);
-    req->answered = true;
-    req->status = 200;
-    req->bytes_out = len;
-    return result;
-}
-
 /* What a handler sees of `req` (its body as far as it has come). */
 static struct api_request handler_request(struct http_server *server,
                                           struct MHD_Connection *connection,
@@ -1429,7 +958,7 @@ static struct api_request handler_request(struct http_server *server,
         .body_len = req->body_len,
         .limits = &server->config->limits,
         .config = server->config,
-        .server = server,
+        .services = &server->services,
         .connection = connection,
     };
 }
@@ -1463,8 +992,8 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
 {
     if (req->generation_slot < 0) {
         /* The request's cache file is the one served when it starts. */
-        refresh_reader(server);
-        req->generation_slot = (int)(atomic_load(&server->db_generation) & 1);
+        workers_refresh_reader(server->workers);
+        req->generation_slot = (int)(workers_generation(server->workers) & 1);
         atomic_fetch_add(&server->active[req->generation_slot], 1);
     }
     req->mark_seen = atomic_load(&server->change_mark);
@@ -1490,7 +1019,7 @@ static void dispatch(struct http_server *server, struct MHD_Connection *connecti
         req->route->handler(&request, reply);
     }
     if ((req->route->flags & ROUTE_WRITE) && reply->status >= 200 && reply->status < 300)
-        atomic_fetch_add(&server->write_epoch, 1);
+        workers_note_write(server->workers);
 }
 
 /* The deadlines of the connection `connection` (NULL when untracked). */
@@ -2106,14 +1635,14 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           method, req->route->name, allowed);
     /* What the client can take: the route's media type, and a coding. */
     const char *produces = route_media_type(req->route);
-    char *accept = header_joined(connection, MHD_HTTP_HEADER_ACCEPT);
+    char *accept = api_connection_header(connection, MHD_HTTP_HEADER_ACCEPT);
     bool acceptable = route_acceptable(req->route, accept);
     free(accept);
     if (!acceptable)
         return send_error(connection, server, req, 406, "not-acceptable", no_header,
                           "%s %s answers %s, which the Accept header excludes", method,
                           req->route->name, produces);
-    req->accept_encoding = header_joined(connection, MHD_HTTP_HEADER_ACCEPT_ENCODING);
+    req->accept_encoding = api_connection_header(connection, MHD_HTTP_HEADER_ACCEPT_ENCODING);
     if (req->accept_encoding != NULL &&
         negotiate_coding(req->accept_encoding, true) == NEGOTIATE_NONE)
         return send_error(connection, server, req, 406, "not-acceptable", no_header,
@@ -2152,7 +1681,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
                           "%s %s takes a body of type %s (or none named), not \"%.100s\"", method,
                           req->route->name, bundle ? NEGOTIATE_BUNDLE_TYPES : NEGOTIATE_UPLOAD_TYPES,
                           type);
-    char *coding = header_joined(connection, MHD_HTTP_HEADER_CONTENT_ENCODING);
+    char *coding = api_connection_header(connection, MHD_HTTP_HEADER_CONTENT_ENCODING);
     bool readable = coding == NULL || negotiate_request_coding(coding);
     if (!readable) {
         enum MHD_Result refused = send_error(
@@ -2311,10 +1840,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, 
                           server->config->limits.body_bytes);
     if (req->options)
         return send_options(connection, server, req, req->allowed, req->from);
-    if (req->route->flags & ROUTE_METRICS)
-        return send_metrics(connection, server, req);
-    /* A body that came in whole after the drain time ran out. */
-    if (atomic_load(&server->cut) && req->route->handler != api_health_live) {
+    /* A body that came in whole after the drain time ran out (a scrape is
+     * still answered). */
+    if (atomic_load(&server->cut) && req->route->handler != api_health_live &&
+        !(req->route->flags & ROUTE_METRICS)) {
         req->must_close = true;
         return send_error(connection, server, req, 503, "draining", no_header,
                           "dsond is shutting down and did not start this request; retry it "
@@ -2634,14 +2163,108 @@ static void ensure_descriptors(unsigned connections, unsigned threads)
                             "ulimit -n)"));
 }
 
-static int follow_position(void *context, long long *latest, char cache_id[64], struct err *err)
+/* ---- what handlers get of the server (struct api_services) ------------- */
+
+static void notify_change_hook(void *context)
 {
-    return http_cache_position(context, latest, cache_id, err);
+    notify_change(context);
 }
 
+static bool services_draining(void *context)
+{
+    struct http_server *server = context;
+    return atomic_load(&server->draining);
+}
+
+static bool services_stopping(void *context)
+{
+    struct http_server *server = context;
+    return atomic_load(&server->shutting_down);
+}
+
+/* Takes one of `max` slots counted by `counter`. */
+static bool take_slot(_Atomic unsigned *counter, unsigned max)
+{
+    unsigned now = atomic_load(counter);
+    while (now < max)
+        if (atomic_compare_exchange_weak(counter, &now, now + 1))
+            return true;
+    return false;
+}
+
+static bool services_slot_take(void *context, enum api_slot slot)
+{
+    struct http_server *server = context;
+    if (slot == API_SLOT_CHANGE_WAITER)
+        return take_slot(&server->change_waiters, server->config->max_change_waiters);
+    return take_slot(&server->snapshots, server->config->max_snapshots);
+}
+
+static void services_slot_give(void *context, enum api_slot slot)
+{
+    struct http_server *server = context;
+    atomic_fetch_sub(slot == API_SLOT_CHANGE_WAITER ? &server->change_waiters
+                                                    : &server->snapshots,
+                     1);
+}
+
+/* What /metrics reads of this layer: requests, connections, waiting work,
+ * the follower. */
+static void services_gauges(void *context, struct metrics_snapshot *snapshot)
+{
+    struct http_server *server = context;
+    snapshot->start_time = server->start_time;
+    snapshot->in_flight = atomic_load(&server->in_flight);
+    snapshot->draining = atomic_load(&server->draining);
+    snapshot->change_waiters = atomic_load(&server->change_waiters);
+    snapshot->snapshots_running = atomic_load(&server->snapshots);
+    const union MHD_DaemonInfo *info =
+        MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_CURRENT_CONNECTIONS);
+    if (info != NULL)
+        snapshot->open_connections = (long long)info->num_connections;
+    if (server->follow != NULL) {
+        struct follow_stats following;
+        follow_stats(server->follow, &following);
+        snapshot->has_follow = true;
+        snapshot->follow_applied = following.applied;
+        snapshot->follow_failures = following.failures;
+        snapshot->follow_failing = following.failing;
+    }
+}
+
+/* The change feed's position of the served cache, for the follower. */
+static int follow_position(void *context, long long *latest, char cache_id[64], struct err *err)
+{
+    struct http_server *server = context;
+    return workers_cache_position(server->workers, latest, cache_id, err);
+}
+
+/*
+ * A follower's swap: `new_path` (a complete cache file, checked) is renamed
+ * over the served cache file; connections are reopened on it (each
+ * thread's at its next request), compiled rigs are dropped, and long polls
+ * are woken. Requests already running finish on the file they opened,
+ * which stays readable until they let go of it. Errors: ERR_INTERNAL
+ * "snapshot-failed" (the rename or the reopen failed; the old file is
+ * still served).
+ */
 static int follow_swap(void *context, const char *new_path, struct err *err)
 {
-    return http_swap_cache(context, new_path, err);
+    struct http_server *server = context;
+    unsigned long old = 0;
+    if (workers_swap(server->workers, new_path, &old, err) != 0)
+        return -1;
+    notify_change(server);
+    /* A request that started on the old file may still build a rig from
+     * it and keep it; once they are done, rigs are dropped again. */
+    double give_up = monotonic_seconds() + server->config->limits.query_seconds + 1.0;
+    while (atomic_load(&server->active[old & 1]) > 0 && monotonic_seconds() < give_up &&
+           !atomic_load(&server->shutting_down)) {
+        struct timespec pause = {0, 10 * 1000 * 1000};
+        nanosleep(&pause, NULL);
+    }
+    workers_drop_rigs(server->workers);
+    return 0;
 }
 
 int http_start(const struct config *config, struct http_server **out, unsigned *bound_port,
@@ -2659,10 +2282,6 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     server->start_time = (double)now.tv_sec + (double)now.tv_nsec / 1e9;
     atomic_init(&server->in_flight, 0);
     atomic_init(&server->draining, false);
-    atomic_init(&server->write_epoch, 0);
-    pthread_mutex_init(&server->writer_lock, NULL);
-    pthread_mutex_init(&server->scan_lock, NULL);
-    pthread_mutex_init(&server->stats_lock, NULL);
     pthread_mutex_init(&server->park_lock, NULL);
     pthread_condattr_t park_attr;
     pthread_condattr_init(&park_attr);
@@ -2708,49 +2327,23 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
                   json_pack("{s:s}", "detail",
                             "a read-only dsond never loads from its content roots (that would "
                             "write the cache); they are not opened"));
-    server->writer_loader.roots = server->roots;
-    server->writer_loader.limits = &config->limits;
-    if (pthread_key_create(&server->reader_key, close_reader) != 0) {
-        err_set(err, ERR_INTERNAL, "internal", "cannot create a thread key");
+    /* Every write goes through the workers' one writer, so its listener
+     * sees every change a compiled rig could depend on, and wakes long polls. */
+    if (workers_open(config, server->roots, notify_change_hook, server, &server->workers, err) != 0)
         goto fail;
-    }
-    server->reader_key_made = true;
-    /* Read-only, the "writer" is one more read connection (what
-     * notice_outside_writes asks for writes by another process), and there
-     * is no reserve: it would be a file written beside the cache. */
-    if (config->read_only) {
-        if (cache_open_read_only(config->db_path, &server->writer, err) != 0)
-            goto fail;
-    } else {
-        /* The cache first, which makes its folder; on a disk full to the
-         * last byte, opening it (its WAL index) needs the reserve's room. */
-        int opened = cache_open(config->db_path, &server->writer, err);
-        if (opened != 0 && err->kind != ERR_NO_SPACE)
-            goto fail;
-        err_clear(err);
-        if (reserve_open(config->db_path, config->storage_reserve, &server->reserve, err) != 0)
-            goto fail;
-        if (opened != 0) {
-            reserve_release(server->reserve);
-            if (cache_open(config->db_path, &server->writer, err) != 0)
-                goto fail;
-        }
-        cache_set_loader(server->writer, scan_load, &server->writer_loader);
-        cache_set_change_log(server->writer, config->limits.change_log);
-        cache_set_reserve(server->writer, server->reserve);
-        reserve_probe(server->reserve, server->writer);
-    }
-    if (reserve_is_full(server->reserve))
-        log_event("warn", "storage full",
-                  json_pack("{s:s, s:I, s:s}", "db", config->db_path, "storage_reserve",
-                            (json_int_t)config->storage_reserve, "detail",
-                            "the disk under the cache is full at start-up: /readyz answers 503 "
-                            "insufficient-storage until it has room"));
-    /* Every write goes through this one connection, so its listener sees
-     * every change a compiled rig could depend on, and wakes long polls. */
-    if (rig_cache_new(config->limits.rig_cache_bytes, &server->rigs, err) != 0)
+    if (scan_job_new(server->roots, &config->limits, server->workers, &server->scan, err) != 0)
         goto fail;
-    cache_set_write_listener(server->writer, writer_written, server);
+    server->services = (struct api_services){
+        .workers = server->workers,
+        .scan = server->scan,
+        .metrics = server->metrics,
+        .context = server,
+        .draining = services_draining,
+        .stopping = services_stopping,
+        .slot_take = services_slot_take,
+        .slot_give = services_slot_give,
+        .gauges = services_gauges,
+    };
     if (pthread_create(&server->waker, NULL, waker_main, server) != 0) {
         err_set(err, ERR_INTERNAL, "internal", "cannot start the waker thread");
         goto fail;
@@ -2857,11 +2450,6 @@ void http_drain_begin(struct http_server *server)
     notify_change(server);
 }
 
-bool http_draining(struct http_server *server)
-{
-    return atomic_load(&server->draining);
-}
-
 long http_in_flight(struct http_server *server)
 {
     return atomic_load(&server->in_flight);
@@ -2904,9 +2492,7 @@ int http_quiesce(struct http_server *server, struct err *err)
 {
     http_drain_begin(server);
     /* A running scan stops between two files; http_stop joins it. */
-    pthread_mutex_lock(&server->scan_lock);
-    server->stopping = true;
-    pthread_mutex_unlock(&server->scan_lock);
+    scan_job_cancel(server->scan);
     if (server->quiesced_fd >= 0)
         return 0;
     /* Closing a listener resets the connections in its accept queue, whose
@@ -2959,12 +2545,8 @@ void http_stop(struct http_server *server)
     /* The follower first: it may be swapping the cache file. */
     follow_stop(server->follow);
     server->follow = NULL;
-    pthread_mutex_lock(&server->scan_lock);
-    server->stopping = true;
-    bool join = server->scan_joinable;
-    pthread_mutex_unlock(&server->scan_lock);
-    if (join)
-        pthread_join(server->scan_thread, NULL);
+    if (server->scan != NULL)
+        scan_job_stop(server->scan);
     /* MHD must not be stopped with suspended connections: every parked
      * request is resumed (and answers, being told the server stops), and
      * nothing parks any more. */
@@ -2984,116 +2566,13 @@ void http_stop(struct http_server *server)
     conns_stop(server->conns);
     if (server->quiesced_fd >= 0)
         close(server->quiesced_fd);
-    if (server->writer != NULL) {
-        cache_close(server->writer);
-        rig_cache_free(server->rigs);
-        log_event("info", "cache closed", json_pack("{s:s}", "db", server->config->db_path));
-    }
-    reserve_free(server->reserve);
+    scan_job_free(server->scan);
+    workers_free(server->workers);
     roots_free(server->roots);
     access_free(server->access);
-    json_decref(server->scan_report);
     metrics_free(server->metrics);
     pthread_cond_destroy(&server->park_cond);
     pthread_mutex_destroy(&server->park_lock);
-    pthread_mutex_destroy(&server->stats_lock);
-    pthread_mutex_destroy(&server->scan_lock);
-    if (server->reader_key_made)
-        pthread_key_delete(server->reader_key);
-    pthread_mutex_destroy(&server->writer_lock);
     memset(server->token_digest, 0, sizeof server->token_digest);
     free(server);
-}
-
-bool http_read_only(struct http_server *server)
-{
-    return server->config->read_only;
-}
-
-bool http_stopping(struct http_server *server)
-{
-    return atomic_load(&server->shutting_down);
-}
-
-/* Takes one of `max` slots counted by `counter`. */
-static bool take_slot(_Atomic unsigned *counter, unsigned max)
-{
-    unsigned now = atomic_load(counter);
-    while (now < max)
-        if (atomic_compare_exchange_weak(counter, &now, now + 1))
-            return true;
-    return false;
-}
-
-bool http_change_waiter_take(struct http_server *server)
-{
-    return take_slot(&server->change_waiters, server->config->max_change_waiters);
-}
-
-void http_change_waiter_give(struct http_server *server)
-{
-    atomic_fetch_sub(&server->change_waiters, 1);
-}
-
-bool http_snapshot_take(struct http_server *server)
-{
-    return take_slot(&server->snapshots, server->config->max_snapshots);
-}
-
-void http_snapshot_give(struct http_server *server)
-{
-    atomic_fetch_sub(&server->snapshots, 1);
-}
-
-int http_cache_position(struct http_server *server, long long *latest, char cache_id[64],
-                        struct err *err)
-{
-    refresh_reader(server);
-    struct cache *reader = thread_reader(server, err);
-    struct cache_change_bounds bounds;
-    if (reader == NULL || cache_change_bounds(reader, &bounds, err) != 0)
-        return -1;
-    *latest = bounds.latest;
-    memcpy(cache_id, bounds.cache_id, sizeof bounds.cache_id);
-    return 0;
-}
-
-int http_swap_cache(struct http_server *server, const char *new_path, struct err *err)
-{
-    struct cache *replacement = NULL;
-    /* Opened before the rename: what cannot be served is not put in place. */
-    if (cache_open_read_only(new_path, &replacement, err) != 0)
-        return -1;
-    pthread_mutex_lock(&server->writer_lock);
-    if (rename(new_path, server->config->db_path) != 0) {
-        pthread_mutex_unlock(&server->writer_lock);
-        cache_close(replacement);
-        return err_set(err, ERR_INTERNAL, "snapshot-failed", "cannot rename %s over %s: %s",
-                       new_path, server->config->db_path, strerror(errno));
-    }
-    /* Reopened under the served name (SQLite keeps the name a connection
-     * was opened with); the checked connection stands in if that fails. */
-    struct cache *reopened = NULL;
-    if (cache_open_read_only(server->config->db_path, &reopened, NULL) == 0) {
-        cache_close(replacement);
-        replacement = reopened;
-    }
-    cache_close(server->writer);
-    server->writer = replacement;
-    server->data_version_known = false;
-    unsigned long old = atomic_fetch_add(&server->db_generation, 1);
-    pthread_mutex_unlock(&server->writer_lock);
-    rig_cache_clear(server->rigs);
-    atomic_fetch_add(&server->write_epoch, 1);
-    notify_change(server);
-    /* A request that started on the old file may still build a rig from
-     * it and keep it; once they are done, rigs are dropped again. */
-    double give_up = monotonic_seconds() + server->config->limits.query_seconds + 1.0;
-    while (atomic_load(&server->active[old & 1]) > 0 && monotonic_seconds() < give_up &&
-           !atomic_load(&server->shutting_down)) {
-        struct timespec pause = {0, 10 * 1000 * 1000};
-        nanosleep(&pause, NULL);
-    }
-    rig_cache_clear(server->rigs);
-    return 0;
 }

@@ -9,7 +9,6 @@
 #ifndef DSOND_HTTP_H
 #define DSOND_HTTP_H
 
-#include <jansson.h>
 #include <stdbool.h>
 
 #include "config.h"
@@ -41,9 +40,6 @@ void http_stop(struct http_server *server);
  * Connection: close. Connections are still accepted. Cannot fail. */
 void http_drain_begin(struct http_server *server);
 
-/* Whether http_drain_begin was called. */
-bool http_draining(struct http_server *server);
-
 /*
  * Stops accepting connections (open ones go on being served) and tells a
  * running scan to stop after its current file; implies http_drain_begin.
@@ -66,47 +62,5 @@ long http_pending(struct http_server *server);
  * GET /healthz. Implies http_drain_begin. Cannot fail; never undone.
  */
 void http_cut(struct http_server *server);
-
-/*
- * Starts a scan of the content roots in the background; *status (new) is
- * its first report. Errors: ERR_CONFLICT "scan-running" while one runs,
- * ERR_CONFLICT "no-content-roots" when none is configured.
- */
-int http_scan_start(struct http_server *server, json_t **status, struct err *err);
-
-/* The latest scan report (new): state "idle" before the first scan. */
-json_t *http_scan_status(struct http_server *server);
-
-/* Whether the server was started --read-only (or --follow). */
-bool http_read_only(struct http_server *server);
-
-/* Whether http_stop began: long work (a snapshot copy) gives up. */
-bool http_stopping(struct http_server *server);
-
-/*
- * Slots of bounded waiting work: long polls of the change feed (at most
- * --max-change-waiters) and snapshot copies (--max-snapshots). take
- * returns false when all are in use; give returns one that was taken.
- */
-bool http_change_waiter_take(struct http_server *server);
-void http_change_waiter_give(struct http_server *server);
-bool http_snapshot_take(struct http_server *server);
-void http_snapshot_give(struct http_server *server);
-
-/*
- * A follower's swap: `new_path` (a complete cache file, checked) is renamed
- * over the served cache file; connections are reopened on it (each
- * thread's at its next request), compiled rigs are dropped, and long polls
- * are woken. Requests already running finish on the file they opened,
- * which stays readable until they let go of it. Errors: ERR_INTERNAL
- * "snapshot-failed" (the rename or the reopen failed; the old file is
- * still served).
- */
-int http_swap_cache(struct http_server *server, const char *new_path, struct err *err);
-
-/* The change feed's position of the served cache: its latest sequence and
- * cache id. Errors: the cache's. */
-int http_cache_position(struct http_server *server, long long *latest, char cache_id[64],
-                        struct err *err);
 
 #endif
