@@ -135,19 +135,19 @@ static enum precheck_verdict request_line(struct precheck_stream *s, const char 
         return PRECHECK_PASS;
     }
     if (first == NULL) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "the request line has no space: a request line is METHOD TARGET HTTP/1.1");
         return refuse(s, r, 400, "invalid-path");
     }
     if (last == first) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "the request line has no HTTP version (HTTP/0.9); dsond speaks HTTP/1.1 and "
                  "HTTP/1.0");
         return refuse(s, r, 505, "http-version-not-supported");
     }
     size_t target_len = (size_t)(last - first - 1);
     if (target_len > s->options.max_target_bytes) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "the request target has %zu bytes, past the limit of %zu (max_target_bytes; many "
                  "channel keys fit in the body of POST /v1/transforms)",
                  target_len, s->options.max_target_bytes);
@@ -156,13 +156,13 @@ static enum precheck_verdict request_line(struct precheck_stream *s, const char 
     const char *version = last + 1;
     size_t version_len = (size_t)(end - version);
     if (version_len == 0) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "the request line ends in a space: its target would hold a space");
         return refuse(s, r, 400, "invalid-path");
     }
     if (version_len != 8 || strncmp(version, "HTTP/1.", 7) != 0 || version[7] < '0' ||
         version[7] > '9') {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "the request line names %.20s%s; dsond speaks HTTP/1.1 and HTTP/1.0",
                  version_len > 0 ? version : "no version", version_len > 20 ? "..." : "");
         for (char *p = s->detail; *p != '\0'; p++)
@@ -189,7 +189,7 @@ static enum precheck_verdict content_length(struct precheck_stream *s, const cha
         n = n * 10 + digit;
     }
     if (p == value || p != end) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "Content-Length \"%.40s\" is not a number of bytes (decimal digits alone)",
                  value);
         for (char *c = s->detail; *c != '\0'; c++)
@@ -198,7 +198,7 @@ static enum precheck_verdict content_length(struct precheck_stream *s, const cha
         return refuse(s, r, 400, "invalid-content-length");
     }
     if (overflow) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "Content-Length %.40s is past 2^64 bytes, past any body limit", value);
         return refuse(s, r, 413, "body-too-large");
     }
@@ -219,7 +219,7 @@ static enum precheck_verdict header_line(struct precheck_stream *s, const char *
     }
     const char *colon = memchr(line, ':', len);
     if (colon == NULL) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "header line %u has no colon: a header is NAME: VALUE", s->head_lines);
         return refuse(s, r, 400, "invalid-header");
     }
@@ -275,7 +275,7 @@ static enum precheck_verdict chunk_size_line(struct precheck_stream *s, const ch
     /* Digits, then the line's end or an extension: libmicrohttpd takes no
      * blank before the ';' nor after the digits. */
     if (p == line || (p < end && *p != ';')) {
-        snprintf(s->detail, sizeof s->detail,
+        (void)snprintf(s->detail, sizeof s->detail,
                  "a chunk size \"%.40s\" that is not hexadecimal digits", line);
         for (char *c = s->detail; *c != '\0'; c++)
             if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
@@ -283,7 +283,7 @@ static enum precheck_verdict chunk_size_line(struct precheck_stream *s, const ch
         return refuse(s, r, 400, "invalid-transfer-encoding");
     }
     if (overflow) {
-        snprintf(s->detail, sizeof s->detail, "a chunk of 2^64 bytes or more, past any body limit");
+        (void)snprintf(s->detail, sizeof s->detail, "a chunk of 2^64 bytes or more, past any body limit");
         return refuse(s, r, 413, "body-too-large");
     }
     s->state = n == 0 ? ST_TRAILER : ST_CHUNK_DATA;
@@ -299,7 +299,7 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
     /* A CR inside a line ends nothing: libmicrohttpd refuses it. */
     if (len > 0 && memchr(line, '\r', len) != NULL) {
         bool request_line = s->state == ST_HEAD && s->head_lines == 0;
-        snprintf(s->detail, sizeof s->detail, "a CR inside a %s, not before its LF",
+        (void)snprintf(s->detail, sizeof s->detail, "a CR inside a %s, not before its LF",
                  request_line              ? "request line"
                  : s->state == ST_CHUNK_SIZE ? "chunk-size line"
                                              : "header line");
@@ -335,7 +335,7 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
             return PRECHECK_PASS;
         }
         if (memchr(line, ':', len) == NULL) {
-            snprintf(s->detail, sizeof s->detail,
+            (void)snprintf(s->detail, sizeof s->detail,
                      "a trailer line of the chunked body has no colon: a trailer is NAME: VALUE");
             return refuse(s, r, 400, "invalid-header");
         }
@@ -349,7 +349,7 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
 static enum precheck_verdict line_too_long(struct precheck_stream *s, struct precheck_refusal *r)
 {
     if (s->state == ST_CHUNK_SIZE) {
-        snprintf(s->detail, sizeof s->detail, "a chunk-size line past %u bytes",
+        (void)snprintf(s->detail, sizeof s->detail, "a chunk-size line past %u bytes",
                  PRECHECK_CHUNK_LINE_MAX);
         return refuse(s, r, 400, "invalid-transfer-encoding");
     }
@@ -358,14 +358,14 @@ static enum precheck_verdict line_too_long(struct precheck_stream *s, struct pre
         const char *space = s->line_len > 0 ? memchr(s->line, ' ', s->line_len) : NULL;
         size_t target = space != NULL ? s->line_len - (size_t)(space + 1 - s->line) : 0;
         if (target > s->options.max_target_bytes) {
-            snprintf(s->detail, sizeof s->detail,
+            (void)snprintf(s->detail, sizeof s->detail,
                      "the request target has more than %zu bytes (max_target_bytes; many "
                      "channel keys fit in the body of POST /v1/transforms)",
                      s->options.max_target_bytes);
             return refuse(s, r, 414, "uri-too-long");
         }
     }
-    snprintf(s->detail, sizeof s->detail,
+    (void)snprintf(s->detail, sizeof s->detail,
              "the request line and headers have more than %zu bytes (max_head_bytes)",
              s->options.max_head_bytes);
     return refuse(s, r, 431, "headers-too-large");
@@ -425,7 +425,7 @@ enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char
             else if (c == '\n')
                 s->state = ST_CHUNK_SIZE;
             else {
-                snprintf(s->detail, sizeof s->detail,
+                (void)snprintf(s->detail, sizeof s->detail,
                          "a chunk's data is not followed by its line end (its size is wrong)");
                 *keep = request_start;
                 return refuse(s, refusal, 400, "invalid-transfer-encoding");
@@ -450,7 +450,7 @@ enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char
             return line_too_long(s, refusal);
         }
         if (!line_append(s, bytes + at, lf != NULL ? piece - 1 : piece)) {
-            snprintf(s->detail, sizeof s->detail, "out of memory reading the request head");
+            (void)snprintf(s->detail, sizeof s->detail, "out of memory reading the request head");
             *keep = request_start;
             return refuse(s, refusal, 431, "headers-too-large");
         }
