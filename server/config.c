@@ -912,7 +912,7 @@ int config_load(struct config *config, int argc, char **argv)
             return rc;
     }
     if (config->max_target_bytes > config->max_head_bytes) {
-        fprintf(stderr,
+        (void)fprintf(stderr,
                 "dsond: --max-target-bytes (DSOND_MAX_TARGET_BYTES) %zu is more than "
                 "--max-head-bytes (DSOND_MAX_HEAD_BYTES) %zu: a target is part of the head\n",
                 config->max_target_bytes, config->max_head_bytes);
