@@ -157,7 +157,6 @@ double anim_evaluate(const struct anim_key *keys, size_t count, double time)
     else
         m1 = tcb_tangent(keys, count, i + 1, 0);
     double s2 = s * s, s3 = s2 * s;
-    double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2,
-           h11 = s3 - s2;
+    double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2, h11 = s3 - s2;
     return h00 * a->value + h10 * m0 + h01 * b->value + h11 * m1;
 }

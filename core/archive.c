@@ -10,18 +10,18 @@
 #include <zlib.h>
 
 /* Zip record signatures and fixed sizes. */
-#define ZIP_LOCAL_SIG 0x04034b50u
-#define ZIP_CENTRAL_SIG 0x02014b50u
-#define ZIP_END_SIG 0x06054b50u
-#define ZIP64_END_SIG 0x06064b50u
-#define ZIP64_LOCATOR_SIG 0x07064b50u
-#define ZIP_LOCAL_SIZE 30u
-#define ZIP_CENTRAL_SIZE 46u
-#define ZIP_END_SIZE 22u
-#define ZIP64_END_SIZE 56u
+#define ZIP_LOCAL_SIG      0x04034b50u
+#define ZIP_CENTRAL_SIG    0x02014b50u
+#define ZIP_END_SIG        0x06054b50u
+#define ZIP64_END_SIG      0x06064b50u
+#define ZIP64_LOCATOR_SIG  0x07064b50u
+#define ZIP_LOCAL_SIZE     30u
+#define ZIP_CENTRAL_SIZE   46u
+#define ZIP_END_SIZE       22u
+#define ZIP64_END_SIZE     56u
 #define ZIP64_LOCATOR_SIZE 20u
-#define ZIP_MAX_COMMENT 0xffffu
-#define TAR_BLOCK 512u
+#define ZIP_MAX_COMMENT    0xffffu
+#define TAR_BLOCK          512u
 /* A pax header or GNU long name is a path, not data: bounded by what a
  * path can be. */
 #define TAR_MAX_META 65536u
@@ -45,8 +45,7 @@ static uint16_t le16(const unsigned char *p)
 
 static uint32_t le32(const unsigned char *p)
 {
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
-           ((uint32_t)p[3] << 24);
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
 static uint64_t le64(const unsigned char *p)
@@ -88,8 +87,8 @@ void archive_free(struct archive *archive)
 }
 
 /* Appends an entry (its name copied from `name`, `name_len` bytes). */
-static struct archive_entry *add_entry(struct archive *archive, size_t *capacity,
-                                       const void *name, size_t name_len, struct err *err)
+static struct archive_entry *add_entry(struct archive *archive, size_t *capacity, const void *name,
+                                       size_t name_len, struct err *err)
 {
     if (archive->count == *capacity) {
         size_t bigger = *capacity == 0 ? 64 : *capacity * 2;
@@ -154,8 +153,9 @@ static int read_zip_directory(const unsigned char *data, size_t len, size_t end,
         return corrupt(err, end, "zip64 sizes without a zip64 end locator");
     uint64_t at = le64(data + end - ZIP64_LOCATOR_SIZE + 8);
     if (!inside(at, ZIP64_END_SIZE, len) || le32(data + at) != ZIP64_END_SIG)
-        return corrupt(err, end - ZIP64_LOCATOR_SIZE, "the zip64 end record is not where its "
-                                                      "locator says");
+        return corrupt(err, end - ZIP64_LOCATOR_SIZE,
+                       "the zip64 end record is not where its "
+                       "locator says");
     const unsigned char *e64 = data + at;
     if (le32(e64 + 16) != 0 || le32(e64 + 20) != 0 || le64(e64 + 24) != le64(e64 + 32))
         return corrupt(err, at, "an archive split across disks (not supported)");
@@ -283,10 +283,11 @@ static int open_zip(struct archive *archive, size_t max_entries, struct err *err
          * data starts; the data must end before the central directory. */
         uint64_t local = entry->header_offset;
         if (!inside(local, ZIP_LOCAL_SIZE, len) || le32(data + local) != ZIP_LOCAL_SIG)
-            return corrupt(err, local, "an entry's local header is not where the central "
-                                       "directory says");
-        uint64_t data_start = local + ZIP_LOCAL_SIZE + le16(data + local + 26) +
-                              le16(data + local + 28);
+            return corrupt(err, local,
+                           "an entry's local header is not where the central "
+                           "directory says");
+        uint64_t data_start =
+            local + ZIP_LOCAL_SIZE + le16(data + local + 26) + le16(data + local + 28);
         if (!inside(data_start, entry->stored_size, len) ||
             data_start + entry->stored_size > dir.offset)
             return corrupt(err, local, "an entry's data runs past the archive's entries");
@@ -700,8 +701,8 @@ int archive_extract(const struct archive *archive, size_t index, unsigned char *
         uLong crc = crc32(0L, Z_NULL, 0);
         size_t done = 0;
         while (done < (size_t)entry->size) {
-            size_t chunk = (size_t)entry->size - done > (1u << 30) ? (1u << 30)
-                                                                   : (size_t)entry->size - done;
+            size_t chunk =
+                (size_t)entry->size - done > (1u << 30) ? (1u << 30) : (size_t)entry->size - done;
             crc = crc32(crc, buffer + done, (uInt)chunk);
             done += chunk;
         }

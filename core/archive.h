@@ -32,16 +32,16 @@ enum archive_entry_type {
 };
 
 struct archive_entry {
-    char *name;            /* as stored, NUL-terminated (name_len bytes before it) */
-    size_t name_len;       /* a name with a NUL inside has name_len > strlen(name) */
+    char *name;      /* as stored, NUL-terminated (name_len bytes before it) */
+    size_t name_len; /* a name with a NUL inside has name_len > strlen(name) */
     enum archive_entry_type type;
-    uint64_t size;         /* extracted bytes, as the index says */
-    uint64_t stored_size;  /* bytes in the archive */
-    uint64_t data_offset;  /* where they start in the archive (inflated, for a .tar.gz) */
-    unsigned method;       /* zip: 0 stored, 8 deflated, others unsupported; tar: 0 */
-    uint32_t crc32;        /* zip only */
-    bool encrypted;        /* zip: general purpose flag bit 0 */
-    uint64_t header_offset;/* the entry's header, for problem offsets */
+    uint64_t size;          /* extracted bytes, as the index says */
+    uint64_t stored_size;   /* bytes in the archive */
+    uint64_t data_offset;   /* where they start in the archive (inflated, for a .tar.gz) */
+    unsigned method;        /* zip: 0 stored, 8 deflated, others unsupported; tar: 0 */
+    uint32_t crc32;         /* zip only */
+    bool encrypted;         /* zip: general purpose flag bit 0 */
+    uint64_t header_offset; /* the entry's header, for problem offsets */
 };
 
 struct archive {
@@ -50,7 +50,7 @@ struct archive {
     size_t count;
     const unsigned char *data; /* the archive (borrowed body, or `inflated`) */
     size_t data_len;
-    unsigned char *inflated;   /* owned: a .tar.gz's tar */
+    unsigned char *inflated; /* owned: a .tar.gz's tar */
 };
 
 /* "zip", "tar" or "tar.gz". */

@@ -25,9 +25,9 @@ enum entry_outcome {
 /* What the first pass decided about one entry. */
 struct plan {
     enum entry_outcome outcome;
-    char *path;       /* content path, for OUTCOME_INGEST (and known failures) */
+    char *path; /* content path, for OUTCOME_INGEST (and known failures) */
     char *key;
-    struct err err;   /* why, for OUTCOME_FAILED and OUTCOME_SKIPPED */
+    struct err err; /* why, for OUTCOME_FAILED and OUTCOME_SKIPPED */
 };
 
 int bundle_content_path(const char *name, size_t len, char **out, struct err *err)
@@ -213,8 +213,8 @@ static json_t *problem_item(const char *name, const char *path, const char *stat
 /* One entry's result item, from an ingest answer (borrowed). */
 static json_t *ingested_item(const char *name, const json_t *answer)
 {
-    static const char *const copied[] = {"status", "path", "uri", "sha256", "bytes",
-                                         "nodes",  "modifiers", "formulas"};
+    static const char *const copied[] = {"status", "path",  "uri",       "sha256",
+                                         "bytes",  "nodes", "modifiers", "formulas"};
     json_t *item = json_pack("{s:s}", "name", name);
     if (item == NULL)
         return NULL;
@@ -284,7 +284,8 @@ static int recount_unresolved(json_t *files, const struct bundle_hooks *hooks, s
 {
     size_t i;
     json_t *item;
-    json_array_foreach(files, i, item) {
+    json_array_foreach(files, i, item)
+    {
         json_t *count = json_object_get(item, "unresolved");
         const char *path = json_string_value(json_object_get(item, "path"));
         if (!json_is_integer(count) || json_integer_value(count) == 0 || path == NULL)
@@ -366,10 +367,10 @@ int bundle_ingest(const struct limits *limits, const unsigned char *body, size_t
     if (recount_unresolved(files, hooks, err) != 0)
         goto out;
     *answer = json_pack("{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:o}", "format",
-                        archive_format_name(archive->format), "entries",
-                        (json_int_t)archive->count, "created", (json_int_t)counts[0], "replaced",
-                        (json_int_t)counts[1], "unchanged", (json_int_t)counts[2], "failed",
-                        (json_int_t)counts[3], "skipped", (json_int_t)counts[4], "files", files);
+                        archive_format_name(archive->format), "entries", (json_int_t)archive->count,
+                        "created", (json_int_t)counts[0], "replaced", (json_int_t)counts[1],
+                        "unchanged", (json_int_t)counts[2], "failed", (json_int_t)counts[3],
+                        "skipped", (json_int_t)counts[4], "files", files);
     files = NULL;
     if (*answer == NULL)
         goto nomem;

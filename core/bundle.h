@@ -26,7 +26,7 @@
 struct bundle_hooks {
     struct cache *(*acquire)(void *context); /* the writer connection, locked */
     void (*release)(void *context);
-    bool (*cancelled)(void *context);        /* asked between files: stop (draining) */
+    bool (*cancelled)(void *context); /* asked between files: stop (draining) */
     void *context;
 };
 

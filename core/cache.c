@@ -19,7 +19,7 @@
 #include "uri.h"
 
 /* "DSND" in the database header, so that tools can tell what the file is. */
-#define CACHE_APPLICATION_ID 0x44534e44
+#define CACHE_APPLICATION_ID  0x44534e44
 #define CACHE_BUSY_TIMEOUT_MS 5000
 /* SQLite virtual-machine steps between two looks at the stop flag: a
  * relaxed atomic load every thousand steps costs nothing measurable. */
@@ -96,28 +96,28 @@ enum statement_id {
     ST_COUNT
 };
 
-#define FILE_COLUMNS                                                                     \
-    "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "   \
-    "asset_type, node_count, generation, ingested_at, modifier_count, formula_count, "  \
+#define FILE_COLUMNS                                                                               \
+    "file_id, path, sha256, bytes, inflated_bytes, encoding, file_version, asset_id, "             \
+    "asset_type, node_count, generation, ingested_at, modifier_count, formula_count, "             \
     "stale"
 
 /* What read_instance_item reads, in order. */
-#define INSTANCE_COLUMNS                                                                 \
-    "instance_id, name, label, url, url_path, url_key, url_id, parent, parent_id, "      \
-    "parent_in_place, conform_target, rotation_order, inherits_scale, preview, channels, " \
+#define INSTANCE_COLUMNS                                                                           \
+    "instance_id, name, label, url, url_path, url_key, url_id, parent, parent_id, "                \
+    "parent_in_place, conform_target, rotation_order, inherits_scale, preview, channels, "         \
     "type"
 
 /* What read_hit_item reads, in order: a definition or an instance found by
  * a search or listed with its file; the last column is what the search's
  * order is by (its keyset cursor continues after it). */
-#define NODE_HIT_COLUMNS                                                                 \
-    "0, n.file_id, f.path, n.node_id, n.ordinal, n.name, n.label, n.type, n.parent, "    \
+#define NODE_HIT_COLUMNS                                                                           \
+    "0, n.file_id, f.path, n.node_id, n.ordinal, n.name, n.label, n.type, n.parent, "              \
     "NULL, NULL, NULL, NULL, NULL"
-#define INSTANCE_HIT_COLUMNS                                                             \
-    "1, i.file_id, f.path, i.instance_id, i.ordinal, i.name, i.label, i.type, i.parent, " \
+#define INSTANCE_HIT_COLUMNS                                                                       \
+    "1, i.file_id, f.path, i.instance_id, i.ordinal, i.name, i.label, i.type, i.parent, "          \
     "i.url, i.url_path, i.url_key, i.url_id, i.parent_id"
-#define INSTANCE_HIT_SELECT                                                              \
-    "SELECT " INSTANCE_HIT_COLUMNS ", NULL FROM instances i "                            \
+#define INSTANCE_HIT_SELECT                                                                        \
+    "SELECT " INSTANCE_HIT_COLUMNS ", NULL FROM instances i "                                      \
     "JOIN files f ON f.file_id = i.file_id "
 
 /*
@@ -129,61 +129,62 @@ enum statement_id {
  * a prefix [p, p + 0xff]: no UTF-8 text has that byte, so the range holds
  * exactly the texts that start with p, and it is one index range.
  */
-#define SEARCH_FILTERS(T)                                                                \
-    "(?3 IS NULL OR " T ".name BETWEEN ?3 AND ?4) "                                      \
-    "AND (?5 IS NULL OR " T ".label COLLATE NOCASE BETWEEN ?5 AND ?6) "                  \
-    "AND (?7 IS NULL OR " T ".type BETWEEN ?7 AND ?8) "                                  \
+#define SEARCH_FILTERS(T)                                                                          \
+    "(?3 IS NULL OR " T ".name BETWEEN ?3 AND ?4) "                                                \
+    "AND (?5 IS NULL OR " T ".label COLLATE NOCASE BETWEEN ?5 AND ?6) "                            \
+    "AND (?7 IS NULL OR " T ".type BETWEEN ?7 AND ?8) "                                            \
     "AND (?9 IS NULL OR f.path_key BETWEEN ?9 AND ?10) "
-#define SEARCH_BY_COLUMN(COLUMNS, TABLE, T, SORT)                                        \
-    "SELECT " COLUMNS ", " SORT " FROM " TABLE " JOIN files f ON f.file_id = " T         \
-    ".file_id WHERE " SORT " BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T) "AND (" SORT ", " \
-    T ".file_id, " T ".ordinal) > (?11, ?12, ?13) ORDER BY " SORT ", " T ".file_id, " T  \
-    ".ordinal LIMIT ?14"
-#define SEARCH_NODES(SORT) SEARCH_BY_COLUMN(NODE_HIT_COLUMNS, "nodes n", "n", SORT)
+#define SEARCH_BY_COLUMN(COLUMNS, TABLE, T, SORT)                                                  \
+    "SELECT " COLUMNS ", " SORT " FROM " TABLE " JOIN files f ON f.file_id = " T                   \
+    ".file_id WHERE " SORT                                                                         \
+    " BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T) "AND (" SORT ", " T ".file_id, " T                 \
+                                                ".ordinal) > (?11, ?12, ?13) ORDER BY " SORT       \
+                                                ", " T ".file_id, " T ".ordinal LIMIT ?14"
+#define SEARCH_NODES(SORT)     SEARCH_BY_COLUMN(NODE_HIT_COLUMNS, "nodes n", "n", SORT)
 #define SEARCH_INSTANCES(SORT) SEARCH_BY_COLUMN(INSTANCE_HIT_COLUMNS, "instances i", "i", SORT)
 /* By file: files in path order, each one's entries in file order. */
-#define SEARCH_BY_FILE(COLUMNS, TABLE, T)                                                \
-    "SELECT " COLUMNS ", f.path_key FROM files f JOIN " TABLE " ON " T                   \
-    ".file_id = f.file_id WHERE f.path_key BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(T)     \
-    "AND (f.path_key, " T ".ordinal) > (?11, ?13) ORDER BY f.path_key, " T ".ordinal "   \
-    "LIMIT ?14"
+#define SEARCH_BY_FILE(COLUMNS, TABLE, T)                                                          \
+    "SELECT " COLUMNS ", f.path_key FROM files f JOIN " TABLE " ON " T                             \
+    ".file_id = f.file_id WHERE f.path_key BETWEEN ?1 AND ?2 AND " SEARCH_FILTERS(                 \
+        T) "AND (f.path_key, " T ".ordinal) > (?11, ?13) ORDER BY f.path_key, " T ".ordinal "      \
+           "LIMIT ?14"
 
 /* What read_modifier_row reads, in order. */
-#define MODIFIER_SELECT                                                                  \
-    "SELECT m.file_id, f.path, m.modifier_id, m.name, m.label, m.parent, m.parent_path, " \
-    "m.parent_key, m.parent_id, m.parent_scheme, m.channel_id, m.type, m.value, "        \
-    "m.current_value, m.min, m.max, m.clamped, m.locked, m.target_channel, "             \
-    "m.target_node, m.target_path, m.target_key, m.target_asset, m.target_slot, "        \
-    "m.target_property, m.region, m.group_path, m.delta_count, m.skin_count, "           \
+#define MODIFIER_SELECT                                                                            \
+    "SELECT m.file_id, f.path, m.modifier_id, m.name, m.label, m.parent, m.parent_path, "          \
+    "m.parent_key, m.parent_id, m.parent_scheme, m.channel_id, m.type, m.value, "                  \
+    "m.current_value, m.min, m.max, m.clamped, m.locked, m.target_channel, "                       \
+    "m.target_node, m.target_path, m.target_key, m.target_asset, m.target_slot, "                  \
+    "m.target_property, m.region, m.group_path, m.delta_count, m.skin_count, "                     \
     "m.formula_count, m.ordinal FROM modifiers m JOIN files f ON f.file_id = m.file_id "
 
 /* What read_formula_row reads, in order. */
-#define FORMULA_SELECT                                                                   \
-    "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, fo.output, "     \
+#define FORMULA_SELECT                                                                             \
+    "SELECT fo.file_id, f.path, fo.owner_kind, fo.owner_id, fo.ordinal, fo.output, "               \
     "fo.operations, fo.program FROM formulas fo JOIN files f ON f.file_id = fo.file_id "
 
 /* References (parent, source) and instance definitions (url) whose target is
  * not in the cache, with sort columns so that the union pages stably. */
-#define UNRESOLVED_ROWS                                                                  \
-    "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id, "          \
-    "       f.path_key AS sort_key, n.ordinal AS sort_ordinal, r.file_id AS file_id "    \
-    "FROM refs r JOIN files f ON f.file_id = r.file_id "                                 \
-    "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                   \
-    "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "   \
-    "                  WHERE t.path_key = r.target_key AND tn.node_id = r.target_id) "   \
-    "  AND NOT (r.target_scheme = 'name' AND EXISTS (SELECT 1 FROM files t "             \
-    "           JOIN nodes tn ON tn.file_id = t.file_id "                                 \
-    "           WHERE t.path_key = r.target_key AND tn.name = r.target_id)) "            \
-    "UNION ALL "                                                                          \
-    "SELECT f.path, i.instance_id, 'url', i.url, i.url_path, i.url_id, "                 \
-    "       f.path_key, 1000000000 + i.ordinal, i.file_id "                              \
-    "FROM instances i JOIN files f ON f.file_id = i.file_id "                            \
-    "WHERE i.url_key IS NOT NULL AND NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn "   \
-    "      ON tn.file_id = t.file_id WHERE t.path_key = i.url_key AND tn.node_id = i.url_id)" \
+#define UNRESOLVED_ROWS                                                                            \
+    "SELECT f.path, r.node_id, r.field, r.target, r.target_path, r.target_id, "                    \
+    "       f.path_key AS sort_key, n.ordinal AS sort_ordinal, r.file_id AS file_id "              \
+    "FROM refs r JOIN files f ON f.file_id = r.file_id "                                           \
+    "JOIN nodes n ON n.file_id = r.file_id AND n.node_id = r.node_id "                             \
+    "WHERE NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn ON tn.file_id = t.file_id "             \
+    "                  WHERE t.path_key = r.target_key AND tn.node_id = r.target_id) "             \
+    "  AND NOT (r.target_scheme = 'name' AND EXISTS (SELECT 1 FROM files t "                       \
+    "           JOIN nodes tn ON tn.file_id = t.file_id "                                          \
+    "           WHERE t.path_key = r.target_key AND tn.name = r.target_id)) "                      \
+    "UNION ALL "                                                                                   \
+    "SELECT f.path, i.instance_id, 'url', i.url, i.url_path, i.url_id, "                           \
+    "       f.path_key, 1000000000 + i.ordinal, i.file_id "                                        \
+    "FROM instances i JOIN files f ON f.file_id = i.file_id "                                      \
+    "WHERE i.url_key IS NOT NULL AND NOT EXISTS (SELECT 1 FROM files t JOIN nodes tn "             \
+    "      ON tn.file_id = t.file_id WHERE t.path_key = i.url_key AND tn.node_id = i.url_id)"      \
     ""
 
-#define UNRESOLVED_SELECT(FILTER)                                                        \
-    "SELECT * FROM (" UNRESOLVED_ROWS ") " FILTER                                         \
+#define UNRESOLVED_SELECT(FILTER)                                                                  \
+    "SELECT * FROM (" UNRESOLVED_ROWS ") " FILTER                                                  \
     " ORDER BY sort_key, sort_ordinal, 3 LIMIT ?3 OFFSET ?2"
 
 static const char *const statement_sql[ST_COUNT] = {
@@ -250,10 +251,9 @@ static const char *const statement_sql[ST_COUNT] = {
      * from the index alone (refs_by_target holds the referring node's key
      * too): without the referring nodes' positions or the references'
      * schemes, which the caller asks for where it needs them. */
-    [ST_REFERRERS_OF_FILE] =
-        "SELECT r.target_id, r.file_id, f.path, f.path_key, r.node_id "
-        "FROM refs r JOIN files f ON f.file_id = r.file_id "
-        "WHERE r.target_key = ?1 AND r.field = ?2 ORDER BY r.target_id",
+    [ST_REFERRERS_OF_FILE] = "SELECT r.target_id, r.file_id, f.path, f.path_key, r.node_id "
+                             "FROM refs r JOIN files f ON f.file_id = r.file_id "
+                             "WHERE r.target_key = ?1 AND r.field = ?2 ORDER BY r.target_id",
     [ST_REF_SCHEME] = "SELECT target_scheme FROM refs WHERE file_id = ?1 AND node_id = ?2 "
                       "AND field = ?3",
     [ST_RESOLVE] = "SELECT f.file_id, f.path FROM files f JOIN nodes n ON n.file_id = f.file_id "
@@ -278,12 +278,13 @@ static const char *const statement_sql[ST_COUNT] = {
     [ST_ANIMATIONS_DELETE] = "DELETE FROM animations WHERE file_id = ?1",
     [ST_ANIMATIONS_OF_FILE] = "SELECT url, keys FROM animations WHERE file_id = ?1 "
                               "ORDER BY ordinal",
-    [ST_INSTANCE_INSERT] = "INSERT INTO instances (file_id, instance_id, ordinal, name, label, url, "
-                           "url_path, url_key, url_id, parent, parent_id, parent_in_place, "
-                           "conform_target, rotation_order, inherits_scale, preview, channels, "
-                           "type) "
-                           "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
-                           "?15, ?16, ?17, ?18)",
+    [ST_INSTANCE_INSERT] =
+        "INSERT INTO instances (file_id, instance_id, ordinal, name, label, url, "
+        "url_path, url_key, url_id, parent, parent_id, parent_in_place, "
+        "conform_target, rotation_order, inherits_scale, preview, channels, "
+        "type) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, "
+        "?15, ?16, ?17, ?18)",
     [ST_INSTANCES_DELETE] = "DELETE FROM instances WHERE file_id = ?1",
     [ST_INSTANCES_OF_FILE] = "SELECT " INSTANCE_COLUMNS " FROM instances WHERE file_id = ?1 "
                              "ORDER BY ordinal",
@@ -366,10 +367,10 @@ struct cache {
     void *listener_context;
     cache_write_check_fn write_check; /* see cache_set_write_check */
     void *write_check_context;
-    bool reading; /* inside cache_read_begin */
-    bool read_only; /* opened by cache_open_read_only */
-    size_t change_log_max; /* change-feed rows kept (cache_set_change_log) */
-    bool writing; /* inside a write transaction of cache_store or cache_delete_file */
+    bool reading;            /* inside cache_read_begin */
+    bool read_only;          /* opened by cache_open_read_only */
+    size_t change_log_max;   /* change-feed rows kept (cache_set_change_log) */
+    bool writing;            /* inside a write transaction of cache_store or cache_delete_file */
     struct reserve *reserve; /* told when the disk is full; NULL for none */
     /* Inside cache_batch_begin: stores are savepoints, and what the
      * listener is to hear waits for the batch's commit. */
@@ -681,8 +682,9 @@ int cache_open_read_only(const char *path, struct cache **out, struct err *err)
     }
     sqlite3_busy_timeout(cache->db, CACHE_BUSY_TIMEOUT_MS);
     /* query_only: even a statement that would write (a bug) is refused. */
-    if (sqlite3_exec(cache->db, "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
-                                "PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
+    if (sqlite3_exec(cache->db,
+                     "PRAGMA query_only = ON; PRAGMA temp_store = MEMORY; "
+                     "PRAGMA cache_size = " CACHE_PAGE_CACHE ";",
                      NULL, NULL, NULL) != SQLITE_OK) {
         err_set(err, ERR_INTERNAL, "cache-open", "cannot read the cache %s: %s", path,
                 sqlite3_errmsg(cache->db));
@@ -797,8 +799,7 @@ static int read_file_row(sqlite3_stmt *st, struct cache_file *out, struct err *e
 }
 
 /* 1 found (into *out), 0 absent, -1 error. */
-static int find_file(struct cache *cache, const char *key, struct cache_file *out,
-                     struct err *err)
+static int find_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_FILE_BY_KEY, err);
     if (st == NULL)
@@ -842,9 +843,9 @@ static int step_done(struct cache *cache, sqlite3_stmt *st, struct err *err, con
  * doubles.
  */
 #define PACK_VERSION_FULL 1
-#define PACK_VERSION 2
-#define PACK_FULL_BYTES (1 + DSON_SLOT_COUNT * (1 + 4 * sizeof(double)))
-#define PACK_BYTES (1 + DSON_SLOT_COUNT * (3 + 4 * sizeof(double)))
+#define PACK_VERSION      2
+#define PACK_FULL_BYTES   (1 + DSON_SLOT_COUNT * (1 + 4 * sizeof(double)))
+#define PACK_BYTES        (1 + DSON_SLOT_COUNT * (3 + 4 * sizeof(double)))
 
 enum pack_flag {
     PACK_PRESENT = 1,
@@ -1269,8 +1270,8 @@ static int store_modifiers(struct cache *cache, long long file_id, const struct 
     return 0;
 }
 
-static int store_modifier_defs(struct cache *cache, long long file_id,
-                               const struct dson_file *doc, struct err *err)
+static int store_modifier_defs(struct cache *cache, long long file_id, const struct dson_file *doc,
+                               struct err *err)
 {
     for (size_t i = 0; i < doc->modifier_def_count; i++) {
         const struct dson_modifier_def *m = &doc->modifier_defs[i];
@@ -1414,8 +1415,7 @@ static int touched_keys(const struct dson_file *doc, const char *own_key, const 
     return 0;
 }
 
-void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener,
-                              void *context)
+void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener, void *context)
 {
     cache->listener = listener;
     cache->listener_context = context;
@@ -1517,8 +1517,7 @@ static int keep_notice(struct cache *cache, const char *key, const char **touche
         cache->notices = bigger;
         cache->notice_capacity = capacity;
     }
-    struct batch_notice n = {strdup(key), count > 0 ? calloc(count, sizeof(char *)) : NULL,
-                             count};
+    struct batch_notice n = {strdup(key), count > 0 ? calloc(count, sizeof(char *)) : NULL, count};
     bool ok = n.key != NULL && (count == 0 || n.touched != NULL);
     for (size_t i = 0; ok && i < count; i++)
         ok = (n.touched[i] = strdup(touched[i])) != NULL;
@@ -1722,8 +1721,8 @@ static int delete_once(struct cache *cache, const char *key, struct cache_file *
         goto out;
     }
     if (run_for_file(cache, ST_FILE_DELETE, existing.file_id, "deleting a file", err) != 0 ||
-        record_change(cache, "delete", existing.path, existing.sha256, existing.generation,
-                      err) != 0)
+        record_change(cache, "delete", existing.path, existing.sha256, existing.generation, err) !=
+            0)
         goto out;
     if (stop_check(err) != 0 || exec_sql(cache, "COMMIT", err, "committing a delete") != 0)
         goto out;
@@ -1753,8 +1752,7 @@ out:
  * into the database (the delete's pages free for the next write), and the
  * reserve is taken back if the disk has it.
  */
-int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out,
-                      struct err *err)
+int cache_delete_file(struct cache *cache, const char *key, struct cache_file *out, struct err *err)
 {
     bool released = reserve_is_full(cache->reserve) && reserve_release(cache->reserve);
     int rc = delete_once(cache, key, out, err);
@@ -1915,8 +1913,7 @@ static int load_refs(struct cache *cache, long long file_id, struct dson_node *n
     sqlite3_bind_text(st, 2, node->id, -1, SQLITE_STATIC);
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         const char *field = (const char *)sqlite3_column_text(st, 0);
-        struct dson_ref *ref = strcmp(field, "parent") == 0 ? &node->parent_ref
-                                                            : &node->source_ref;
+        struct dson_ref *ref = strcmp(field, "parent") == 0 ? &node->parent_ref : &node->source_ref;
         dson_ref_free(ref);
         ref->path = column_strdup(st, 1);
         ref->key = column_strdup(st, 2);
@@ -1968,8 +1965,8 @@ static int load_node(struct cache *cache, long long file_id, const char *node_id
         return sqlite_error(cache, rc, err, "reading a node");
     }
     rc = read_node_row(st, out, err);
-    bool packed = rc == 0 &&
-                  unpack_channels(sqlite3_column_blob(st, 10), sqlite3_column_bytes(st, 10), out) == 0;
+    bool packed = rc == 0 && unpack_channels(sqlite3_column_blob(st, 10),
+                                             sqlite3_column_bytes(st, 10), out) == 0;
     /* The texts as written: in the row since schema 9, else in the
      * channels table (which also has the values of rows from before 4). */
     if (rc == 0 && packed && verbatim) {
@@ -2262,8 +2259,8 @@ int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struc
     sqlite3_stmt *st = statement(cache, ST_ROOT_KEYS, err);
     if (st == NULL)
         return -1;
-    return collect_rows(cache, st, sizeof **keys, read_string_item, free_string_item,
-                        (void **)keys, count, "listing root files", err);
+    return collect_rows(cache, st, sizeof **keys, read_string_item, free_string_item, (void **)keys,
+                        count, "listing root files", err);
 }
 
 int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
@@ -2277,8 +2274,8 @@ int cache_load_instances(struct cache *cache, long long file_id, struct dson_ins
                         (void **)out, count, "reading instances", err);
 }
 
-int cache_load_animations(struct cache *cache, long long file_id,
-                          struct dson_animation **out, size_t *count, struct err *err)
+int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                          size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
     if (st == NULL)
@@ -2324,23 +2321,22 @@ static int referrers(struct cache *cache, const char *target_key, const char *ta
     sqlite3_bind_text(st, 2, target_id, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 3, target_name != NULL ? target_name : target_id, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 4, field, -1, SQLITE_STATIC);
-    return collect_rows(cache, st, sizeof **out, read_key_item, free_key_item, (void **)out,
-                        count, "finding referring nodes", err);
+    return collect_rows(cache, st, sizeof **out, read_key_item, free_key_item, (void **)out, count,
+                        "finding referring nodes", err);
 }
 
 int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size_t limit,
                      struct cache_ref **out, size_t *count, struct err *err)
 {
-    sqlite3_stmt *st =
-        statement(cache, file_id >= 0 ? ST_UNRESOLVED_FILE : ST_UNRESOLVED_ALL, err);
+    sqlite3_stmt *st = statement(cache, file_id >= 0 ? ST_UNRESOLVED_FILE : ST_UNRESOLVED_ALL, err);
     if (st == NULL)
         return -1;
     if (file_id >= 0)
         sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_int64(st, 2, (sqlite3_int64)offset);
     sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
-    return collect_rows(cache, st, sizeof **out, read_ref_item, free_ref_item, (void **)out,
-                        count, "listing unresolved references", err);
+    return collect_rows(cache, st, sizeof **out, read_ref_item, free_ref_item, (void **)out, count,
+                        "listing unresolved references", err);
 }
 
 int cache_children(struct cache *cache, const char *target_key, const char *target_id,
@@ -2445,8 +2441,8 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
             break;
         }
         /* Rows written before the pack read their channels one by one. */
-        bool packed = unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6),
-                                      &node) == 0;
+        bool packed =
+            unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6), &node) == 0;
         int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
         if (!packed)
             for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
@@ -2601,9 +2597,9 @@ static int read_modifier_row(sqlite3_stmt *st, void *item, struct err *err)
     m->formula_count = sqlite3_column_int64(st, 29);
     m->ordinal = (long)sqlite3_column_int64(st, 30);
     /* Every NOT NULL column must have come back; a NULL there is memory. */
-    bool complete = m->path && m->id && m->name && m->parent_path && m->parent_key && m->type &&
-                    (m->target_channel == NULL || (m->target.path && m->target.key &&
-                                                   m->target.asset));
+    bool complete =
+        m->path && m->id && m->name && m->parent_path && m->parent_key && m->type &&
+        (m->target_channel == NULL || (m->target.path && m->target.key && m->target.asset));
     return complete ? 0 : err_nomem(err);
 }
 
@@ -2803,8 +2799,8 @@ int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *
     sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_text(st, 2, owner_kind, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 3, owner_id, -1, SQLITE_STATIC);
-    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item,
-                        (void **)out, count, "reading formulas", err);
+    return collect_rows(cache, st, sizeof **out, read_formula_row, free_formula_item, (void **)out,
+                        count, "reading formulas", err);
 }
 
 int cache_load_modifier_instances(struct cache *cache, long long file_id,
@@ -2827,8 +2823,8 @@ int cache_read_begin(struct cache *cache, struct err *err)
      * once: the snapshot is then the cache as it was at this call. */
     if (cache->reading)
         return err_set(err, ERR_INTERNAL, "cache-error", "a read transaction is already open");
-    if (exec_sql(cache, "BEGIN DEFERRED; SELECT 1 FROM files LIMIT 1", err,
-                 "starting a read") != 0) {
+    if (exec_sql(cache, "BEGIN DEFERRED; SELECT 1 FROM files LIMIT 1", err, "starting a read") !=
+        0) {
         if (!sqlite3_get_autocommit(cache->db))
             sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
         return -1;
@@ -2890,8 +2886,7 @@ static int read_change_item(sqlite3_stmt *st, void *item, struct err *err)
                    (const char *)sqlite3_column_text(st, 3));
     change->generation = sqlite3_column_int64(st, 4);
     change->at = column_strdup(st, 5);
-    return change->kind != NULL && change->path != NULL && change->at != NULL ? 0
-                                                                              : err_nomem(err);
+    return change->kind != NULL && change->path != NULL && change->at != NULL ? 0 : err_nomem(err);
 }
 
 static void free_change_item(void *item)
@@ -2910,8 +2905,8 @@ int cache_list_changes(struct cache *cache, long long after_seq, size_t limit,
         return -1;
     sqlite3_bind_int64(st, 1, after_seq);
     sqlite3_bind_int64(st, 2, (sqlite3_int64)limit);
-    return collect_rows(cache, st, sizeof **out, read_change_item, free_change_item,
-                        (void **)out, count, "reading the change feed", err);
+    return collect_rows(cache, st, sizeof **out, read_change_item, free_change_item, (void **)out,
+                        count, "reading the change feed", err);
 }
 
 int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, struct err *err)
@@ -2926,8 +2921,8 @@ int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, st
     }
     out->latest = sqlite3_column_int64(st, 1);
     /* No row left: the next change will be the oldest. */
-    out->oldest = sqlite3_column_type(st, 0) == SQLITE_NULL ? out->latest + 1
-                                                            : sqlite3_column_int64(st, 0);
+    out->oldest =
+        sqlite3_column_type(st, 0) == SQLITE_NULL ? out->latest + 1 : sqlite3_column_int64(st, 0);
     const unsigned char *id = sqlite3_column_text(st, 2);
     (void)snprintf(out->cache_id, sizeof out->cache_id, "%s", id != NULL ? (const char *)id : "");
     sqlite3_reset(st);
@@ -3062,7 +3057,8 @@ out:
 
 int cache_file_bytes(struct cache *cache, long long *bytes, struct err *err)
 {
-    long long pages = pragma_integer(cache, "page_count"), size = pragma_integer(cache, "page_size");
+    long long pages = pragma_integer(cache, "page_count"),
+              size = pragma_integer(cache, "page_size");
     if (pages < 0 || size < 0)
         return sqlite_error(cache, sqlite3_errcode(cache->db), err, "reading the cache's size");
     *bytes = pages * size;
@@ -3169,8 +3165,8 @@ int cache_search_nodes(struct cache *cache, const struct cache_search *search,
     if (st == NULL)
         return -1;
     bind_search(st, search);
-    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
-                        count, "searching nodes", err);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out, count,
+                        "searching nodes", err);
 }
 
 /* EXPLAIN QUERY PLAN of statement `id`, its parameters bound by `bind`. */
@@ -3270,8 +3266,8 @@ int cache_list_instances(struct cache *cache, long long file_id, long after_ordi
     sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_int64(st, 2, after_ordinal);
     sqlite3_bind_int64(st, 3, (sqlite3_int64)limit);
-    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
-                        count, "listing instances", err);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out, count,
+                        "listing instances", err);
 }
 
 int cache_instance_children(struct cache *cache, long long file_id, const char *instance_id,
@@ -3282,8 +3278,8 @@ int cache_instance_children(struct cache *cache, long long file_id, const char *
         return -1;
     sqlite3_bind_int64(st, 1, file_id);
     sqlite3_bind_text(st, 2, instance_id, -1, SQLITE_STATIC);
-    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out,
-                        count, "listing an instance's children", err);
+    return collect_rows(cache, st, sizeof **out, read_hit_item, free_hit_item, (void **)out, count,
+                        "listing an instance's children", err);
 }
 
 int cache_get_instance(struct cache *cache, long long file_id, const char *instance_id,
@@ -3315,8 +3311,8 @@ int cache_list_files_filtered(struct cache *cache, const char *after_key, const 
 {
     if (asset_type == NULL && since == NULL)
         return cache_list_files(cache, after_key, limit, out, count, err);
-    sqlite3_stmt *st = statement(cache, asset_type != NULL ? ST_FILE_LIST_TYPE : ST_FILE_LIST_SINCE,
-                                 err);
+    sqlite3_stmt *st =
+        statement(cache, asset_type != NULL ? ST_FILE_LIST_TYPE : ST_FILE_LIST_SINCE, err);
     if (st == NULL)
         return -1;
     sqlite3_bind_text(st, 1, after_key != NULL ? after_key : "", -1, SQLITE_STATIC);

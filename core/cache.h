@@ -68,14 +68,14 @@ int cache_schema_version(struct cache *cache);
 
 struct cache_file {
     long long file_id;
-    char *path;          /* decoded, normalised content path */
+    char *path; /* decoded, normalised content path */
     char sha256[65];
     long long bytes;
     long long inflated_bytes;
     char *encoding;
-    char *file_version;  /* may be NULL */
-    char *asset_id;      /* may be NULL */
-    char *asset_type;    /* may be NULL */
+    char *file_version; /* may be NULL */
+    char *asset_id;     /* may be NULL */
+    char *asset_type;   /* may be NULL */
     long long node_count;
     long long modifier_count; /* modifier_library entries */
     long long formula_count;  /* formulas of nodes and modifiers */
@@ -101,8 +101,8 @@ struct cache_origin {
 
 /* What one ingest stores; all borrowed. doc's refs must be resolved. */
 struct cache_upload {
-    const char *path;      /* normalised content path */
-    const char *sha256;    /* hex digest of the bytes as uploaded */
+    const char *path;   /* normalised content path */
+    const char *sha256; /* hex digest of the bytes as uploaded */
     size_t bytes;
     size_t inflated_bytes;
     const char *encoding;
@@ -192,8 +192,8 @@ int cache_has_instance(struct cache *cache, long long file_id, const char *insta
 
 /* The animations (scene.animations) of file `file_id`, in file order. *out
  * is new: cache_animation_array_free. */
-int cache_load_animations(struct cache *cache, long long file_id,
-                          struct dson_animation **out, size_t *count, struct err *err);
+int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                          size_t *count, struct err *err);
 void cache_animation_array_free(struct dson_animation *animations, size_t count);
 
 /* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
@@ -334,9 +334,9 @@ int cache_resolve(struct cache *cache, const char *key, const char *id, long lon
 struct cache_ref {
     char *from_path;
     char *from_id;
-    char *field;        /* "parent" | "source" | "url" (a scene instance's definition) */
-    char *target;       /* as written */
-    char *target_path;  /* decoded, normalised */
+    char *field;       /* "parent" | "source" | "url" (a scene instance's definition) */
+    char *target;      /* as written */
+    char *target_path; /* decoded, normalised */
     char *target_id;
 };
 void cache_ref_array_free(struct cache_ref *refs, size_t count);
@@ -359,17 +359,17 @@ int cache_unresolved(struct cache *cache, long long file_id, size_t offset, size
 struct cache_hit {
     bool instance;
     long long file_id;
-    char *path;       /* content path of its file */
-    char *id;         /* node id, or instance id */
-    long ordinal;     /* position in node_library or scene.nodes */
-    char *name;       /* NULL for an instance that names none */
-    char *label;      /* NULL when absent */
-    char *type;       /* NULL for an instance whose preview has none */
-    char *parent;     /* as written, NULL for a root */
-    char *url;        /* instance: its definition as written */
+    char *path;              /* content path of its file */
+    char *id;                /* node id, or instance id */
+    long ordinal;            /* position in node_library or scene.nodes */
+    char *name;              /* NULL for an instance that names none */
+    char *label;             /* NULL when absent */
+    char *type;              /* NULL for an instance whose preview has none */
+    char *parent;            /* as written, NULL for a root */
+    char *url;               /* instance: its definition as written */
     struct dson_ref url_ref; /* instance: the definition's key; all NULL when unusable */
-    char *parent_id;  /* instance: its parent's decoded instance id, NULL for a root */
-    char *sort;       /* search: the value its order is by (the cursor's), else NULL */
+    char *parent_id;         /* instance: its parent's decoded instance id, NULL for a root */
+    char *sort;              /* search: the value its order is by (the cursor's), else NULL */
 };
 void cache_hit_array_free(struct cache_hit *hits, size_t count);
 
@@ -384,12 +384,12 @@ struct cache_range {
 enum cache_search_by { CACHE_BY_NAME, CACHE_BY_LABEL, CACHE_BY_TYPE, CACHE_BY_FILE };
 
 struct cache_search {
-    bool instances;       /* scene instances, else definitions */
-    enum cache_search_by by; /* its range must be given */
+    bool instances;           /* scene instances, else definitions */
+    enum cache_search_by by;  /* its range must be given */
     struct cache_range name;  /* exact, case-sensitive */
     struct cache_range label; /* ASCII case-insensitive: give it lower-cased */
     struct cache_range type;
-    struct cache_range file;  /* path keys (uri_path_key) */
+    struct cache_range file; /* path keys (uri_path_key) */
     /* Continue after this row of an earlier page (after_sort NULL: from the start). */
     const char *after_sort;
     long long after_file;
@@ -445,7 +445,7 @@ int cache_list_files_filtered(struct cache *cache, const char *after_key, const 
  * counted, not kept). */
 struct cache_modifier {
     long long file_id;
-    char *path;          /* content path of its file */
+    char *path; /* content path of its file */
     char *id;
     char *name;          /* falls back to id */
     char *label;         /* NULL when absent */
@@ -465,15 +465,15 @@ struct cache_modifier {
     double min, max;
     bool clamped;
     bool locked;
-    char *target_channel;       /* an alias's target as written, NULL otherwise */
-    struct formula_url target;  /* parsed; all NULL (slot FORMULA_PROPERTY_OTHER) when
-                                   not an alias */
-    char *region;        /* NULL when absent */
-    char *group;         /* NULL when absent */
-    long long delta_count;  /* morph.deltas.count (or the array's length); 0 when none */
-    long long skin_count;   /* skin joints; 0 when none */
+    char *target_channel;      /* an alias's target as written, NULL otherwise */
+    struct formula_url target; /* parsed; all NULL (slot FORMULA_PROPERTY_OTHER) when
+                                  not an alias */
+    char *region;              /* NULL when absent */
+    char *group;               /* NULL when absent */
+    long long delta_count;     /* morph.deltas.count (or the array's length); 0 when none */
+    long long skin_count;      /* skin joints; 0 when none */
     long long formula_count;
-    long ordinal;        /* index in modifier_library */
+    long ordinal; /* index in modifier_library */
 };
 void cache_modifier_free(struct cache_modifier *modifier);
 void cache_modifier_array_free(struct cache_modifier *modifiers, size_t count);
@@ -481,12 +481,12 @@ void cache_modifier_array_free(struct cache_modifier *modifiers, size_t count);
 /* A formula as stored, decoded. */
 struct cache_formula {
     long long file_id;
-    char *path;          /* content path of the file that holds the formula */
-    char *owner_kind;    /* "node" | "modifier" */
-    char *owner_id;      /* the node or modifier the formula is written in */
-    long ordinal;        /* index among the file's formulas, in file order */
-    char *output_text;   /* output as written */
-    char *operations;    /* the operations array as written (compact JSON) */
+    char *path;             /* content path of the file that holds the formula */
+    char *owner_kind;       /* "node" | "modifier" */
+    char *owner_id;         /* the node or modifier the formula is written in */
+    long ordinal;           /* index among the file's formulas, in file order */
+    char *output_text;      /* output as written */
+    char *operations;       /* the operations array as written (compact JSON) */
     struct formula formula; /* parsed: output, stage, operations, inputs */
 };
 void cache_formula_free(struct cache_formula *formula);
@@ -568,11 +568,11 @@ void cache_read_end(struct cache *cache);
  */
 struct cache_change {
     long long seq;
-    char *kind;         /* ingest | replace | delete */
-    char *path;         /* content path */
-    char sha256[65];    /* of the version stored, or deleted */
+    char *kind;      /* ingest | replace | delete */
+    char *path;      /* content path */
+    char sha256[65]; /* of the version stored, or deleted */
     long long generation;
-    char *at;           /* RFC 3339, UTC */
+    char *at; /* RFC 3339, UTC */
 };
 void cache_change_array_free(struct cache_change *changes, size_t count);
 
@@ -581,17 +581,17 @@ int cache_list_changes(struct cache *cache, long long after_seq, size_t limit,
                        struct cache_change **out, size_t *count, struct err *err);
 
 struct cache_change_bounds {
-    long long oldest;   /* the oldest change kept (latest + 1 when none is) */
-    long long latest;   /* the newest change ever made (0: none yet) */
-    char cache_id[64];  /* the cache's random identity (cache_meta) */
+    long long oldest;  /* the oldest change kept (latest + 1 when none is) */
+    long long latest;  /* the newest change ever made (0: none yet) */
+    char cache_id[64]; /* the cache's random identity (cache_meta) */
 };
 int cache_change_bounds(struct cache *cache, struct cache_change_bounds *out, struct err *err);
 
 /* What cache_snapshot copied. */
 struct cache_snapshot_info {
-    long long latest;   /* the newest change in the copy */
+    long long latest; /* the newest change in the copy */
     char cache_id[64];
-    long long bytes;    /* the copy's size */
+    long long bytes; /* the copy's size */
 };
 
 /*
@@ -626,8 +626,7 @@ int cache_batch_end(struct cache *cache, struct err *err);
 typedef void (*cache_write_listener_fn)(void *context, const char *path_key,
                                         const char *const *touched_keys, size_t touched_count);
 /* Installs (or with NULL removes) the connection's listener. */
-void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener,
-                              void *context);
+void cache_set_write_listener(struct cache *cache, cache_write_listener_fn listener, void *context);
 
 /*
  * A check that the next write of this connection (a store, a delete) makes

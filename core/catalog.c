@@ -83,14 +83,14 @@ static int build_failed(struct err *err, const json_error_t *jerr)
 static json_t *file_json(const struct cache_file *file, json_error_t *jerr)
 {
     char *uri = uri_for_node(file->path, NULL);
-    json_t *out = json_pack_ex(jerr, 0,
-        "{s:s?, s:s, s:s, s:I, s:I, s:s, s:s?, s:s?, s:s?, s:I, s:I, s:I, s:I, s:s}", "uri", uri,
-        "path", file->path, "sha256", file->sha256, "bytes", (json_int_t)file->bytes,
+    json_t *out = json_pack_ex(
+        jerr, 0, "{s:s?, s:s, s:s, s:I, s:I, s:s, s:s?, s:s?, s:s?, s:I, s:I, s:I, s:I, s:s}",
+        "uri", uri, "path", file->path, "sha256", file->sha256, "bytes", (json_int_t)file->bytes,
         "inflated_bytes", (json_int_t)file->inflated_bytes, "encoding", file->encoding,
         "file_version", file->file_version, "asset_id", file->asset_id, "asset_type",
         file->asset_type, "nodes", (json_int_t)file->node_count, "modifiers",
-        (json_int_t)file->modifier_count, "formulas", (json_int_t)file->formula_count,
-        "generation", (json_int_t)file->generation, "ingested_at", file->ingested_at);
+        (json_int_t)file->modifier_count, "formulas", (json_int_t)file->formula_count, "generation",
+        (json_int_t)file->generation, "ingested_at", file->ingested_at);
     free(uri);
     return out;
 }
@@ -117,8 +117,8 @@ static int parse_since(const char *text, char out[32], struct err *err)
     if (strlen(text) < 19)
         p = "x"; /* too short to read the fields below: refused */
     else if (isdigit((unsigned char)p[0]) && isdigit((unsigned char)p[1]) &&
-        isdigit((unsigned char)p[2]) && isdigit((unsigned char)p[3]) && p[4] == '-' &&
-        p[7] == '-' && (p[10] == 'T' || p[10] == 't') && p[13] == ':' && p[16] == ':')
+             isdigit((unsigned char)p[2]) && isdigit((unsigned char)p[3]) && p[4] == '-' &&
+             p[7] == '-' && (p[10] == 'T' || p[10] == 't') && p[13] == ':' && p[16] == ':')
         year = (p[0] - '0') * 1000 + (p[1] - '0') * 100 + (p[2] - '0') * 10 + (p[3] - '0');
     if (year >= 0) {
         month = two_digits(p + 5);
@@ -142,9 +142,8 @@ static int parse_since(const char *text, char out[32], struct err *err)
     if (ok && (*p == 'Z' || *p == 'z')) {
         p++;
     } else if (ok && (*p == '+' || *p == '-' || *p == ' ')) {
-        int oh = two_digits(p + 1), om = p[1] != '\0' && p[2] != '\0' && p[3] == ':'
-                                              ? two_digits(p + 4)
-                                              : -1;
+        int oh = two_digits(p + 1),
+            om = p[1] != '\0' && p[2] != '\0' && p[3] == ':' ? two_digits(p + 4) : -1;
         ok = oh >= 0 && oh <= 23 && om >= 0 && om <= 59;
         if (ok)
             offset = (*p == '-' ? -1 : 1) * (oh * 60 + om);
@@ -177,8 +176,7 @@ static int parse_since(const char *text, char out[32], struct err *err)
     }
     if (!ok) {
         err_set(err, ERR_INVALID, "invalid-parameter",
-                "since \"%.60s\" is not an RFC 3339 date-time such as 2024-05-01T12:00:00Z",
-                text);
+                "since \"%.60s\" is not an RFC 3339 date-time such as 2024-05-01T12:00:00Z", text);
         err_set_field(err, "since");
         return -1;
     }
@@ -187,15 +185,14 @@ static int parse_since(const char *text, char out[32], struct err *err)
     return 0;
 }
 
-int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
-                  json_t **answer, struct err *err)
+int catalog_files(struct cache *cache, const char *cursor, const char *limit_text, json_t **answer,
+                  struct err *err)
 {
     return catalog_files_filtered(cache, cursor, limit_text, NULL, NULL, answer, err);
 }
 
 int catalog_files_filtered(struct cache *cache, const char *cursor, const char *limit_text,
-                           const char *type, const char *since, json_t **answer,
-                           struct err *err)
+                           const char *type, const char *since, json_t **answer, struct err *err)
 {
     struct cache_file *files = NULL;
     size_t count = 0, limit;
@@ -217,8 +214,8 @@ int catalog_files_filtered(struct cache *cache, const char *cursor, const char *
     if (since != NULL && parse_since(since, since_text, err) != 0)
         return -1;
     /* One extra row tells whether another page exists. */
-    if (cache_list_files_filtered(cache, cursor, type, since != NULL ? since_text : NULL,
-                                  limit + 1, &files, &count, err) != 0)
+    if (cache_list_files_filtered(cache, cursor, type, since != NULL ? since_text : NULL, limit + 1,
+                                  &files, &count, err) != 0)
         return -1;
     list = json_array();
     if (list == NULL)
@@ -360,8 +357,7 @@ static int append_hits(struct cache *cache, json_t *list, const struct cache_hit
 
 /* A file listing's cursor: the ordinal of the next definition ("12"), or
  * of the next instance ("i12"). */
-static int parse_file_cursor(const char *text, bool *instances, long long *ordinal,
-                             struct err *err)
+static int parse_file_cursor(const char *text, bool *instances, long long *ordinal, struct err *err)
 {
     *instances = text != NULL && text[0] == 'i';
     if (*instances && text[1] == '\0') {
@@ -416,8 +412,7 @@ int catalog_file_nodes(struct cache *cache, const char *path, const char *cursor
         size_t shown = instance_count < room ? instance_count : room;
         if (append_hits(cache, list, instances, shown, false, err) != 0)
             goto out;
-        next = instance_count > room ? json_sprintf("i%ld", instances[room].ordinal)
-                                     : json_null();
+        next = instance_count > room ? json_sprintf("i%ld", instances[room].ordinal) : json_null();
     }
     *answer = json_pack("{s:s, s:s, s:o, s:o}", "uri", uri, "path", file.path, "nodes", list,
                         "next", next);
@@ -536,8 +531,8 @@ static int instance_json(struct cache *cache, const struct cache_file *file,
     json_t *out = NULL, *child_list = NULL;
     int rc = -1;
     if (cache_get_instance(cache, file->file_id, instance_id, &instance, err) != 0 ||
-        cache_instance_children(cache, file->file_id, instance_id, &children, &child_count,
-                                err) != 0)
+        cache_instance_children(cache, file->file_id, instance_id, &children, &child_count, err) !=
+            0)
         goto out;
     int present = definition_present(cache, &instance.url_ref, err);
     if (present < 0)
@@ -559,13 +554,12 @@ static int instance_json(struct cache *cache, const struct cache_file *file,
     }
     out = json_pack("{s:s, s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s, s:s, s:b, s:s?, s:s?, s:b, "
                     "s:s?, s:s?, s:o, s:o, s:o, s:O}",
-                    "uri", self, "kind", "instance", "file", file->path, "id", instance.id,
-                    "name", instance.name, "label", instance.label, "type", instance.type,
-                    "definition", definition, "definition_as_written", instance.url, "stand_in",
-                    !present, "parent", parent, "parent_as_written", instance.parent,
-                    "parent_in_place", instance.parent_in_place, "conform_target",
-                    instance.conform_target, "rotation_order", instance.rotation_order,
-                    "inherits_scale",
+                    "uri", self, "kind", "instance", "file", file->path, "id", instance.id, "name",
+                    instance.name, "label", instance.label, "type", instance.type, "definition",
+                    definition, "definition_as_written", instance.url, "stand_in", !present,
+                    "parent", parent, "parent_as_written", instance.parent, "parent_in_place",
+                    instance.parent_in_place, "conform_target", instance.conform_target,
+                    "rotation_order", instance.rotation_order, "inherits_scale",
                     instance.inherits_scale >= 0 ? json_boolean(instance.inherits_scale)
                                                  : json_null(),
                     "preview", stored_json(instance.preview), "overrides",
@@ -638,8 +632,8 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     if (node.parent_ref.key != NULL) {
         long long parent_file = 0;
         char *parent_id = NULL;
-        int found = cache_resolve_ref(cache, &node.parent_ref, &parent_file, &parent_path,
-                                      &parent_id, err);
+        int found =
+            cache_resolve_ref(cache, &node.parent_ref, &parent_file, &parent_path, &parent_id, err);
         if (found < 0)
             goto out;
         parent_uri = found ? uri_for_node(parent_path, parent_id)
@@ -757,8 +751,8 @@ static json_t *modifier_summary_json(const struct cache_modifier *m)
     char *parent = parent_uri(m, &failed);
     json_t *out = NULL;
     if (uri != NULL && !failed)
-        out = json_pack("{s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s, s:s?, s:s?, s:I}", "uri", uri,
-                        "id", m->id, "name", m->name, "label", m->label, "parent", m->parent,
+        out = json_pack("{s:s, s:s, s:s, s:s?, s:s?, s:s?, s:s, s:s?, s:s?, s:I}", "uri", uri, "id",
+                        m->id, "name", m->name, "label", m->label, "parent", m->parent,
                         "parent_uri", parent, "type", m->type, "region", m->region, "group",
                         m->group, "formula_count", (json_int_t)m->formula_count);
     free(uri);
@@ -814,13 +808,13 @@ static json_t *modifier_channel_json(const struct cache_modifier *m)
     char *target = m->target_channel != NULL ? formula_url_text(&m->target) : NULL;
     json_t *out = NULL;
     if (m->target_channel == NULL || target != NULL)
-        out = json_pack("{s:s?, s:s, s:o, s:o, s:o, s:o, s:b, s:b, s:s?, s:s?}", "id",
-                        m->channel_id, "type", m->type, "value",
-                        optional_real(m->has_value, m->value), "current_value",
-                        optional_real(m->has_current_value, m->current_value), "min",
-                        optional_real(m->has_min, m->min), "max",
-                        optional_real(m->has_max, m->max), "clamped", m->clamped, "locked",
-                        m->locked, "target_channel", m->target_channel, "target_uri", target);
+        out =
+            json_pack("{s:s?, s:s, s:o, s:o, s:o, s:o, s:b, s:b, s:s?, s:s?}", "id", m->channel_id,
+                      "type", m->type, "value", optional_real(m->has_value, m->value),
+                      "current_value", optional_real(m->has_current_value, m->current_value), "min",
+                      optional_real(m->has_min, m->min), "max", optional_real(m->has_max, m->max),
+                      "clamped", m->clamped, "locked", m->locked, "target_channel",
+                      m->target_channel, "target_uri", target);
     free(target);
     return out;
 }
@@ -1123,8 +1117,8 @@ static int hex_value(char c)
 /* "dn" / "in" (a phase from its start) or "dn.HEX.FILE.ORDINAL": phase,
  * the walked index's letter, then the last row's sort text in hex, its
  * file id and its ordinal. */
-static int parse_search_cursor(const char *text, enum cache_search_by by,
-                               struct search_cursor *out, struct err *err)
+static int parse_search_cursor(const char *text, enum cache_search_by by, struct search_cursor *out,
+                               struct err *err)
 {
     memset(out, 0, sizeof *out);
     if (text == NULL || text[0] == '\0')
@@ -1190,8 +1184,8 @@ static json_t *search_cursor_json(int phase, enum cache_search_by by, const stru
     return out;
 }
 
-int catalog_search(struct cache *cache, const struct catalog_search_params *params,
-                   json_t **answer, struct err *err)
+int catalog_search(struct cache *cache, const struct catalog_search_params *params, json_t **answer,
+                   struct err *err)
 {
     struct term name = {0}, label = {0}, type = {0}, file = {0};
     struct search_cursor cursor = {0};
@@ -1308,8 +1302,7 @@ int catalog_unresolved(struct cache *cache, const char *cursor, const char *limi
     long long offset = 0;
     json_t *list = NULL;
     int rc = -1;
-    if (parse_limit(limit_text, &limit, err) != 0 ||
-        parse_offset_cursor(cursor, &offset, err) != 0)
+    if (parse_limit(limit_text, &limit, err) != 0 || parse_offset_cursor(cursor, &offset, err) != 0)
         return -1;
     if (cache_unresolved(cache, -1, (size_t)offset, limit + 1, &refs, &count, err) != 0)
         return -1;
@@ -1360,10 +1353,10 @@ static int parse_change_since(const char *text, long long *out, struct err *err)
 static json_t *change_json(const struct cache_change *change)
 {
     char *uri = uri_for_node(change->path, NULL);
-    json_t *out = json_pack("{s:I, s:s, s:s, s:s?, s:s, s:I, s:s}", "seq",
-                            (json_int_t)change->seq, "kind", change->kind, "path", change->path,
-                            "uri", uri, "sha256", change->sha256, "generation",
-                            (json_int_t)change->generation, "at", change->at);
+    json_t *out =
+        json_pack("{s:I, s:s, s:s, s:s?, s:s, s:I, s:s}", "seq", (json_int_t)change->seq, "kind",
+                  change->kind, "path", change->path, "uri", uri, "sha256", change->sha256,
+                  "generation", (json_int_t)change->generation, "at", change->at);
     free(uri);
     return out;
 }
@@ -1406,9 +1399,9 @@ int catalog_changes(struct cache *cache, const char *since_text, const char *lim
         if (json_array_append_new(list, change_json(&changes[i])) != 0)
             goto nomem;
     long long next = count > 0 ? changes[count - 1].seq : since;
-    *answer = json_pack("{s:s, s:o, s:I, s:I, s:I}", "cache_id", bounds.cache_id, "changes",
-                        list, "next", (json_int_t)next, "latest", (json_int_t)bounds.latest,
-                        "oldest", (json_int_t)bounds.oldest);
+    *answer = json_pack("{s:s, s:o, s:I, s:I, s:I}", "cache_id", bounds.cache_id, "changes", list,
+                        "next", (json_int_t)next, "latest", (json_int_t)bounds.latest, "oldest",
+                        (json_int_t)bounds.oldest);
     list = NULL;
     if (*answer == NULL)
         goto nomem;

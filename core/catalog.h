@@ -20,15 +20,15 @@
 #include "err.h"
 
 #define CATALOG_PAGE_DEFAULT 100
-#define CATALOG_PAGE_MAX 1000
+#define CATALOG_PAGE_MAX     1000
 
 /* {"files": [...], "next": cursor|null}; each file as in catalog_file without "unresolved".
  * ERR_INVALID "invalid-utf8" (field "cursor") for a cursor that is not UTF-8,
  * which no page ever hands out. ERR_INTERNAL "cache-corrupt" when a file's
  * path is not UTF-8 (only a cache written by a dsond that did not check can
  * hold one). */
-int catalog_files(struct cache *cache, const char *cursor, const char *limit_text,
-                  json_t **answer, struct err *err);
+int catalog_files(struct cache *cache, const char *cursor, const char *limit_text, json_t **answer,
+                  struct err *err);
 
 /*
  * catalog_files filtered: `type` (NULL or "": any) is asset_info.type
@@ -41,8 +41,7 @@ int catalog_files(struct cache *cache, const char *cursor, const char *limit_tex
  * or "cursor"), "invalid-utf8" (field "type"), the cache's.
  */
 int catalog_files_filtered(struct cache *cache, const char *cursor, const char *limit_text,
-                           const char *type, const char *since, json_t **answer,
-                           struct err *err);
+                           const char *type, const char *since, json_t **answer, struct err *err);
 
 /* Metadata of the file at decoded content path `path`, with its unresolved references. */
 int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err);
@@ -89,11 +88,11 @@ int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, stru
 
 /* The parameters of a search, as the client gave them (each NULL when absent). */
 struct catalog_search_params {
-    const char *name;   /* exact, or a prefix ending in '*' ("lShldr*"); case-sensitive */
-    const char *label;  /* the same, ASCII case-insensitive */
-    const char *type;   /* the same, case-sensitive ("figure", "bone", "fig*") */
-    const char *file;   /* a content path as URIs write it, or a prefix ending in '*' */
-    const char *kind;   /* "definition" or "instance"; NULL for both */
+    const char *name;  /* exact, or a prefix ending in '*' ("lShldr*"); case-sensitive */
+    const char *label; /* the same, ASCII case-insensitive */
+    const char *type;  /* the same, case-sensitive ("figure", "bone", "fig*") */
+    const char *file;  /* a content path as URIs write it, or a prefix ending in '*' */
+    const char *kind;  /* "definition" or "instance"; NULL for both */
     const char *cursor;
     const char *limit;
 };
@@ -109,8 +108,8 @@ struct catalog_search_params {
  * of another search), "invalid-utf8", "invalid-uri" / "path-escape" /
  * ERR_TOO_LONG "path-too-long" (field "file"), the cache's.
  */
-int catalog_search(struct cache *cache, const struct catalog_search_params *params,
-                   json_t **answer, struct err *err);
+int catalog_search(struct cache *cache, const struct catalog_search_params *params, json_t **answer,
+                   struct err *err);
 
 /* {"unresolved": [{from, field, target, target_uri}], "next"} over the whole cache. */
 int catalog_unresolved(struct cache *cache, const char *cursor, const char *limit_text,
@@ -130,6 +129,5 @@ int catalog_unresolved(struct cache *cache, const char *cursor, const char *limi
  */
 int catalog_changes(struct cache *cache, const char *since_text, const char *limit_text,
                     json_t **answer, bool *caught_up, struct err *err);
-
 
 #endif

@@ -81,8 +81,8 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
         invalid(text, err, "the property after '?' is empty");
         goto out;
     }
-    bool is_value = strcmp(parsed.property, "value") == 0 ||
-                    strcmp(parsed.property, "value/value") == 0;
+    bool is_value =
+        strcmp(parsed.property, "value") == 0 || strcmp(parsed.property, "value/value") == 0;
     if (is_value) {
         out->slot = CHANNEL_KEY_VALUE;
     } else if (channel_key_property(parsed.property, &out->slot) != 0) {
@@ -99,7 +99,8 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
     if (node_path != NULL && strncmp(node_path, "@selection", 10) == 0 &&
         (node_path[10] == '\0' || node_path[10] == '/')) {
         bool modifier_ok = is_value && parsed.node_selector != NULL &&
-                           parsed.node_selector[0] != '\0' && strchr(parsed.node_selector, '/') == NULL;
+                           parsed.node_selector[0] != '\0' &&
+                           strchr(parsed.node_selector, '/') == NULL;
         if ((parsed.node_selector != NULL && !modifier_ok) ||
             (parsed.file_path != NULL && parsed.file_path[0] != '\0') || parsed.asset_id != NULL) {
             invalid(text, err, "an @selection key addresses a node's own channels only");

@@ -33,7 +33,8 @@ bool deadline_passed(const struct deadline *d)
         return false;
     struct timespec now;
     clock_gettime(CLOCK_MONOTONIC, &now);
-    return now.tv_sec > d->at.tv_sec || (now.tv_sec == d->at.tv_sec && now.tv_nsec >= d->at.tv_nsec);
+    return now.tv_sec > d->at.tv_sec ||
+           (now.tv_sec == d->at.tv_sec && now.tv_nsec >= d->at.tv_nsec);
 }
 
 int deadline_check(const struct deadline *d, struct err *err)

@@ -386,8 +386,7 @@ static inline size_t format_remembered(double v, char *out, struct decimal_memo 
     return length;
 }
 
-size_t decimal_format_list(const double *values, size_t count, char *out,
-                           struct decimal_memo *memo)
+size_t decimal_format_list(const double *values, size_t count, char *out, struct decimal_memo *memo)
 {
     char *p = out;
     for (size_t i = 0; i < count; i++) {

@@ -144,8 +144,7 @@ static size_t initial_capacity(size_t len, size_t max_inflated)
  * still finishes its trailer into it without writing.
  */
 static int inflate_body(const unsigned char *body, size_t len, enum decode_encoding encoding,
-                        size_t max_inflated, unsigned char **out, size_t *out_len,
-                        struct err *err)
+                        size_t max_inflated, unsigned char **out, size_t *out_len, struct err *err)
 {
     const char *name = decode_encoding_name(encoding);
     z_stream zs;
@@ -299,8 +298,7 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
                 size_t *text_len, enum decode_encoding *encoding, struct err *err)
 {
     if (len == 0)
-        return fail_at(err, ERR_INVALID, "empty-body", -1,
-                       "the body is empty (0 bytes)");
+        return fail_at(err, ERR_INVALID, "empty-body", -1, "the body is empty (0 bytes)");
 
     enum decode_encoding found = DECODE_PLAIN;
     if (len >= 2 && body[0] == 0x1f && body[1] == 0x8b)
@@ -466,8 +464,7 @@ static int check_shape(const char *text, size_t len, unsigned depth_limit, size_
  * exporters leave behind. Only syntax errors qualify: an unterminated string
  * or bad UTF-8 can also leave a ']' just before the position, inside a string.
  */
-static bool find_stray_comma(const char *text, size_t len, const json_error_t *jerr,
-                             size_t *comma)
+static bool find_stray_comma(const char *text, size_t len, const json_error_t *jerr, size_t *comma)
 {
     if (json_error_code(jerr) != json_error_invalid_syntax)
         return false;
@@ -552,8 +549,7 @@ static int drop_stray_commas(const char *text, size_t len, char **out, size_t *o
             size_t next = i + 1;
             while (next < len && is_json_space((unsigned char)text[next]))
                 next++;
-            if (next < len && (text[next] == ']' || text[next] == '}') &&
-                count < MAX_COMMA_FIXES) {
+            if (next < len && (text[next] == ']' || text[next] == '}') && count < MAX_COMMA_FIXES) {
                 if (count == capacity) {
                     capacity = capacity == 0 ? 16 : capacity * 2;
                     size_t *bigger = realloc(offsets, capacity * sizeof *bigger);
@@ -726,8 +722,8 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
         if (json_error_code(&jerr) == json_error_stack_overflow) {
             /* Unreachable while check_shape holds; kept so that a jansson built
              * with a lower ceiling still answers with the right code. */
-            size_t at = original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed,
-                                        n_removed);
+            size_t at =
+                original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed, n_removed);
             fail_at(err, ERR_INVALID, "json-too-deep", (long long)at,
                     "JSON nesting passes jansson's depth limit near byte %zu", at);
         } else {

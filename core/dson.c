@@ -260,7 +260,8 @@ int dson_node_texts(const struct dson_file *file, const struct dson_node *node,
     }
     return 0;
 corrupt:
-    err_set(err, ERR_INTERNAL, "spill-failed", "a record of the ingest's temporary file is damaged");
+    err_set(err, ERR_INTERNAL, "spill-failed",
+            "a record of the ingest's temporary file is damaged");
 fail:
     dson_node_texts_free(out);
     return -1;
@@ -305,8 +306,8 @@ static int spill_node(struct dson_file *file, struct dson_node *node, char **rec
     err_init(&spill_err);
     long long where = 0;
     int rc = spill_append(file->spill, *record, size, &where, &spill_err);
-    bool nomem = rc != 0 && spill_err.kind == ERR_INTERNAL &&
-                 strcmp(spill_err.code, "out-of-memory") == 0;
+    bool nomem =
+        rc != 0 && spill_err.kind == ERR_INTERNAL && strcmp(spill_err.code, "out-of-memory") == 0;
     err_free(&spill_err);
     if (nomem)
         return err_nomem(err);
@@ -347,8 +348,8 @@ static int wrong_type(struct err *err, const char *pointer, const char *expected
 }
 
 /* Copies an optional string member; absent and JSON null leave *out NULL. */
-static int optional_string(json_t *object, const char *key, const char *pointer_prefix,
-                           char **out, struct err *err)
+static int optional_string(json_t *object, const char *key, const char *pointer_prefix, char **out,
+                           struct err *err)
 {
     json_t *value = json_object_get(object, key);
     char pointer[256];
@@ -482,9 +483,10 @@ static int read_vector_property(json_t *value, enum dson_property property,
 }
 
 static const char *const node_members_read[] = {
-    "id", "name", "type", "label", "source", "parent", "rotation_order", "inherits_scale",
-    "center_point", "end_point", "orientation", "rotation", "translation", "scale",
-    "general_scale", NULL,
+    "id",           "name",      "type",           "label",
+    "source",       "parent",    "rotation_order", "inherits_scale",
+    "center_point", "end_point", "orientation",    "rotation",
+    "translation",  "scale",     "general_scale",  NULL,
 };
 
 static bool is_member_read(const char *key)
@@ -668,8 +670,8 @@ static int check_duplicate_ids(const struct dson_file *file, struct err *err)
     return -1;
 }
 
-static const char *const channel_fields[] = {"value", "current_value", "min", "max", "clamped",
-                                             "locked", NULL};
+static const char *const channel_fields[] = {"value",   "current_value", "min", "max",
+                                             "clamped", "locked",        NULL};
 
 /* One axis of an override: only the fields DSON defines, type-checked. */
 static json_t *override_fields(json_t *channel, const char *pointer, struct err *err)
@@ -809,7 +811,8 @@ static int read_instance(json_t *entry, size_t index, struct dson_instance *inst
     if (parent != NULL)
         free(in_place);
     enum xform_order order;
-    if (instance->rotation_order != NULL && xform_order_parse(instance->rotation_order, &order) != 0) {
+    if (instance->rotation_order != NULL &&
+        xform_order_parse(instance->rotation_order, &order) != 0) {
         char field[96];
         (void)snprintf(field, sizeof field, "%s/rotation_order", pointer);
         err_set(err, ERR_UNPROCESSABLE, "unknown-rotation-order",
@@ -1034,8 +1037,8 @@ static int read_animations(json_t *root, const struct limits *limits, struct dso
         (void)snprintf(keys_pointer, sizeof keys_pointer, "%s/keys", pointer);
         struct anim_key *keys = NULL;
         size_t key_count = 0;
-        if (anim_parse_keys(json_object_get(entry, "keys"), keys_pointer, &keys, &key_count,
-                            err) != 0)
+        if (anim_parse_keys(json_object_get(entry, "keys"), keys_pointer, &keys, &key_count, err) !=
+            0)
             return -1;
         free(keys);
         out->animations[i].url = strdup(json_string_value(url));
@@ -1048,8 +1051,7 @@ static int read_animations(json_t *root, const struct limits *limits, struct dso
 
 /* A channel value: a number, or for bool channels true/false as 1/0. */
 static int modifier_channel_number(json_t *channel, const char *key, const char *pointer,
-                                   const char *type, bool *present, double *out,
-                                   struct err *err)
+                                   const char *type, bool *present, double *out, struct err *err)
 {
     json_t *value = json_object_get(channel, key);
     if (value == NULL || json_is_null(value))
@@ -1088,8 +1090,8 @@ static int read_modifier_channel(json_t *channel, const char *modifier_pointer,
         return err_nomem(err);
     if (modifier_channel_number(channel, "value", pointer, m->type, &m->has_value, &m->value,
                                 err) ||
-        modifier_channel_number(channel, "current_value", pointer, m->type,
-                                &m->has_current_value, &m->current_value, err) ||
+        modifier_channel_number(channel, "current_value", pointer, m->type, &m->has_current_value,
+                                &m->current_value, err) ||
         optional_number(channel, "min", pointer, &m->has_min, &m->min, err) ||
         optional_number(channel, "max", pointer, &m->has_max, &m->max, err) ||
         optional_bool(channel, "clamped", pointer, &m->clamped, err) ||
@@ -1127,8 +1129,7 @@ static int read_modifier_def(json_t *object, size_t index, struct dson_modifier_
         return wrong_type(err, pointer, "a modifier object");
     json_t *id = json_object_get(object, "id");
     if (!json_is_string(id) || json_string_length(id) == 0) {
-        err_set(err, ERR_UNPROCESSABLE, "modifier-missing-id", "%s has no \"id\" string",
-                pointer);
+        err_set(err, ERR_UNPROCESSABLE, "modifier-missing-id", "%s has no \"id\" string", pointer);
         err_set_field(err, pointer);
         return -1;
     }
@@ -1162,8 +1163,8 @@ static int read_modifier_def(json_t *object, size_t index, struct dson_modifier_
 }
 
 /* modifier_library: every entry validated, ids unique. */
-static int read_modifier_library(json_t *root, const struct limits *limits,
-                                 struct dson_file *out, struct err *err)
+static int read_modifier_library(json_t *root, const struct limits *limits, struct dson_file *out,
+                                 struct err *err)
 {
     json_t *library = json_object_get(root, "modifier_library");
     if (library == NULL || json_is_null(library))
@@ -1281,8 +1282,7 @@ static int read_formulas(json_t *root, const struct limits *limits, struct dson_
 {
     size_t total = 0;
     if (count_formulas(root, "node_library", out->node_count, limits, &total, err) != 0 ||
-        count_formulas(root, "modifier_library", out->modifier_def_count, limits, &total,
-                       err) != 0)
+        count_formulas(root, "modifier_library", out->modifier_def_count, limits, &total, err) != 0)
         return -1;
     if (total == 0)
         return 0;
@@ -1290,8 +1290,8 @@ static int read_formulas(json_t *root, const struct limits *limits, struct dson_
     if (out->formulas == NULL)
         return err_nomem(err);
     if (keep_formulas(root, "node_library", DSON_OWNER_NODE, out->node_count, out, err) != 0 ||
-        keep_formulas(root, "modifier_library", DSON_OWNER_MODIFIER, out->modifier_def_count,
-                      out, err) != 0)
+        keep_formulas(root, "modifier_library", DSON_OWNER_MODIFIER, out->modifier_def_count, out,
+                      err) != 0)
         return -1;
     return 0;
 }
@@ -1457,8 +1457,7 @@ static void index_free(struct node_index *index)
 /* The first entry (lowest file position) with key `text` in a sorted list. */
 static long index_find(const struct id_entry *entries, size_t count, const char *text)
 {
-    const struct id_entry *hit = bsearch(text, entries, count, sizeof *entries,
-                                         compare_entry_keys);
+    const struct id_entry *hit = bsearch(text, entries, count, sizeof *entries, compare_entry_keys);
     if (hit == NULL)
         return -1;
     while (hit > entries && strcmp(hit[-1].id, text) == 0)
@@ -1868,8 +1867,8 @@ struct dson_stream {
     json_t *node_stubs, *modifier_stubs; /* per entry: null, or {"formulas": ...} */
     struct err node_err, modifier_err;   /* the first entry refused, as read_* would */
     bool node_failed, modifier_failed;
-    size_t held_bytes;        /* nodes' texts kept in memory (limits->hold_bytes) */
-    char *record;             /* a node's texts on their way to the spill */
+    size_t held_bytes; /* nodes' texts kept in memory (limits->hold_bytes) */
+    char *record;      /* a node's texts on their way to the spill */
     size_t record_cap;
 };
 
@@ -2040,8 +2039,8 @@ static int too_many(struct err *err, const char *library, size_t count, const ch
 {
     char field[32];
     (void)snprintf(field, sizeof field, "/%s", library);
-    err_set(err, ERR_TOO_LARGE, "too-many-nodes", "/%s has %zu %s; the limit is %zu (nodes_per_file)",
-            library, count, what, limit);
+    err_set(err, ERR_TOO_LARGE, "too-many-nodes",
+            "/%s has %zu %s; the limit is %zu (nodes_per_file)", library, count, what, limit);
     err_set_field(err, field);
     return -1;
 }
@@ -2107,7 +2106,8 @@ int dson_stream_finish(struct dson_stream *s, struct dson_file *out, struct err 
         optional_string(asset_info, "type", "/asset_info", &f->asset_type, err))
         return -1;
     if (read_animations(root, s->limits, f, err) != 0 ||
-        read_instances(root, s->limits, f, err) != 0 || read_modifiers(root, s->limits, f, err) != 0)
+        read_instances(root, s->limits, f, err) != 0 ||
+        read_modifiers(root, s->limits, f, err) != 0)
         return -1;
 
     if (!s->nodes_streamed) {
@@ -2132,13 +2132,11 @@ int dson_stream_finish(struct dson_stream *s, struct dson_file *out, struct err 
         return -1;
     }
     /* read_formulas finds each entry's formulas in the stubs. */
-    json_t *formula_root = json_pack("{s:O?, s:O?}", "node_library",
-                                     s->nodes_streamed ? s->node_stubs
-                                                       : json_object_get(root, "node_library"),
-                                     "modifier_library",
-                                     s->modifiers_streamed
-                                         ? s->modifier_stubs
-                                         : json_object_get(root, "modifier_library"));
+    json_t *formula_root = json_pack(
+        "{s:O?, s:O?}", "node_library",
+        s->nodes_streamed ? s->node_stubs : json_object_get(root, "node_library"),
+        "modifier_library",
+        s->modifiers_streamed ? s->modifier_stubs : json_object_get(root, "modifier_library"));
     if (formula_root == NULL)
         return err_nomem(err);
     int rc = read_formulas(formula_root, s->limits, f, err);

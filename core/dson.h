@@ -58,8 +58,8 @@ struct dson_channel {
     double value;
     double current_value;
     double min, max;
-    char *raw;              /* the channel object as compact JSON, or NULL */
-    bool present;           /* the file has this channel */
+    char *raw;    /* the channel object as compact JSON, or NULL */
+    bool present; /* the file has this channel */
     bool has_value;
     bool has_current_value;
     bool has_min, has_max;
@@ -84,16 +84,16 @@ struct dson_ref {
 
 struct dson_node {
     char *id;
-    char *name;              /* falls back to id */
-    char *type;              /* defaults to "node" */
-    char *label;             /* NULL when absent */
-    char *source;            /* URI as written, NULL when absent */
-    char *parent;            /* URI as written, NULL when absent */
-    enum xform_order order;  /* rotation_order, default XYZ */
-    int inherits_scale;      /* -1 when absent, else 0 or 1 */
+    char *name;             /* falls back to id */
+    char *type;             /* defaults to "node" */
+    char *label;            /* NULL when absent */
+    char *source;           /* URI as written, NULL when absent */
+    char *parent;           /* URI as written, NULL when absent */
+    enum xform_order order; /* rotation_order, default XYZ */
+    int inherits_scale;     /* -1 when absent, else 0 or 1 */
     struct dson_channel channels[DSON_SLOT_COUNT];
-    char *extra;             /* the node's other members as a JSON object text, or NULL */
-    long ordinal;            /* index in node_library */
+    char *extra;                /* the node's other members as a JSON object text, or NULL */
+    long ordinal;               /* index in node_library */
     struct dson_ref parent_ref; /* filled by dson_resolve_refs; all NULL for roots */
     struct dson_ref source_ref; /* filled by dson_resolve_refs when source names a node */
     /* > 0 when the channels' raw and extra were moved to the file's spill
@@ -104,67 +104,67 @@ struct dson_node {
 
 /* One entry of scene.animations: a channel URI and its keys. */
 struct dson_animation {
-    char *url;   /* as written, e.g. name://@selection/l_hand:?rotation/x/value */
-    char *keys;  /* the keys array as compact JSON (validated by anim_parse_keys) */
+    char *url;  /* as written, e.g. name://@selection/l_hand:?rotation/x/value */
+    char *keys; /* the keys array as compact JSON (validated by anim_parse_keys) */
 };
 
 /* One entry of scene.nodes: an instance of a node definition. */
 struct dson_instance {
-    char *id;               /* instance id (its own namespace) */
-    char *name;             /* NULL when not overridden */
+    char *id;   /* instance id (its own namespace) */
+    char *name; /* NULL when not overridden */
     char *label;
-    char *url;              /* the definition, as written */
-    struct dson_ref url_ref;/* resolved key of the definition; all NULL when unusable */
-    char *parent;           /* as written (parent or parent_in_place), NULL for a root */
-    char *parent_id;        /* decoded instance id of the parent in this scene */
+    char *url;               /* the definition, as written */
+    struct dson_ref url_ref; /* resolved key of the definition; all NULL when unusable */
+    char *parent;            /* as written (parent or parent_in_place), NULL for a root */
+    char *parent_id;         /* decoded instance id of the parent in this scene */
     bool parent_in_place;
-    char *conform_target;   /* as written, NULL when none */
-    char *rotation_order;   /* override, NULL when none (validated) */
-    int inherits_scale;     /* override: -1 none, 0, 1 */
-    char *preview;          /* the preview object as JSON, NULL when none */
-    char *type;             /* preview.type when a string (what the scene says it is), or NULL */
-    char *channels;         /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
+    char *conform_target; /* as written, NULL when none */
+    char *rotation_order; /* override, NULL when none (validated) */
+    int inherits_scale;   /* override: -1 none, 0, 1 */
+    char *preview;        /* the preview object as JSON, NULL when none */
+    char *type;           /* preview.type when a string (what the scene says it is), or NULL */
+    char *channels;       /* normalised overrides {"rotation":{"x":{...}}}, NULL when none */
 };
 
 /* One entry of scene.modifiers, kept for formulas. */
 struct dson_modifier {
     char *id;
-    char *url;     /* NULL when absent */
-    char *parent;  /* NULL when absent */
+    char *url;    /* NULL when absent */
+    char *parent; /* NULL when absent */
     bool has_value;
-    double value;  /* channel current_value, else value */
-    char *raw;     /* the entry verbatim */
+    double value; /* channel current_value, else value */
+    char *raw;    /* the entry verbatim */
 };
 
 /* A modifier_library entry: a morph, a skin binding or a pure dial. */
 struct dson_modifier_def {
     char *id;
-    char *name;              /* falls back to id */
-    char *label;             /* NULL when absent */
-    char *parent;            /* URI as written, NULL when absent */
+    char *name;   /* falls back to id */
+    char *label;  /* NULL when absent */
+    char *parent; /* URI as written, NULL when absent */
     /* Filled by dson_resolve_refs: the file the parent names (this file for
      * "#id" and when there is no parent) and the id, NULL without a parent.
      * The id may name a geometry or another non-node asset. */
     struct dson_ref parent_ref;
-    char *channel_id;        /* channel.id, NULL when there is no channel */
-    char *type;              /* channel.type: float (default), int, bool, alias, or as written */
+    char *channel_id; /* channel.id, NULL when there is no channel */
+    char *type;       /* channel.type: float (default), int, bool, alias, or as written */
     bool has_value;
-    double value;            /* for bool channels, true and false read as 1 and 0 */
+    double value; /* for bool channels, true and false read as 1 and 0 */
     bool has_current_value;
     double current_value;
     bool has_min, has_max;
     double min, max;
     bool clamped;
     bool locked;
-    char *target_channel;    /* an alias's channel.target_channel as written, else NULL */
+    char *target_channel;      /* an alias's channel.target_channel as written, else NULL */
     struct formula_url target; /* target_channel parsed by dson_resolve_refs; all NULL
                                   (slot FORMULA_PROPERTY_OTHER) otherwise */
-    char *region;            /* NULL when absent */
-    char *group;             /* NULL when absent */
-    long long delta_count;   /* morph.deltas.count, else the length of morph.deltas.values */
-    long long skin_count;    /* the length of skin.joints */
-    size_t formula_count;    /* entries of its formulas array */
-    long ordinal;            /* index in modifier_library */
+    char *region;              /* NULL when absent */
+    char *group;               /* NULL when absent */
+    long long delta_count;     /* morph.deltas.count, else the length of morph.deltas.values */
+    long long skin_count;      /* the length of skin.joints */
+    size_t formula_count;      /* entries of its formulas array */
+    long ordinal;              /* index in modifier_library */
 };
 
 enum dson_owner_kind { DSON_OWNER_NODE = 0, DSON_OWNER_MODIFIER };
@@ -176,13 +176,13 @@ enum dson_owner_kind { DSON_OWNER_NODE = 0, DSON_OWNER_MODIFIER };
  */
 struct dson_formula {
     enum dson_owner_kind owner_kind;
-    char *owner_id;          /* the node's or the modifier's id */
-    size_t owner_index;      /* index in nodes or modifier_defs */
-    size_t index;            /* index in the owner's formulas array */
-    json_t *object;          /* owned reference until parsed, then NULL */
-    char *output;            /* output as written (after parsing) */
-    char *operations;        /* the operations array as compact JSON (after parsing) */
-    struct formula formula;  /* parsed (after parsing) */
+    char *owner_id;         /* the node's or the modifier's id */
+    size_t owner_index;     /* index in nodes or modifier_defs */
+    size_t index;           /* index in the owner's formulas array */
+    json_t *object;         /* owned reference until parsed, then NULL */
+    char *output;           /* output as written (after parsing) */
+    char *operations;       /* the operations array as compact JSON (after parsing) */
+    struct formula formula; /* parsed (after parsing) */
 };
 
 struct spill;
@@ -199,8 +199,8 @@ struct dson_file {
     struct dson_animation *animations;
     size_t animation_count;
     char *file_version;
-    char *asset_id;     /* asset_info.id as written (percent-encoded), or NULL */
-    char *asset_type;   /* asset_info.type, or NULL */
+    char *asset_id;   /* asset_info.id as written (percent-encoded), or NULL */
+    char *asset_type; /* asset_info.type, or NULL */
     struct dson_node *nodes;
     size_t node_count;
     struct spill *spill; /* nodes' texts past limits->hold_bytes, or NULL */
@@ -345,8 +345,7 @@ void dson_file_free(struct dson_file *file);
 struct dson_stream;
 /* NULL when out of memory; `limits` is borrowed. */
 struct dson_stream *dson_stream_new(const struct limits *limits);
-int dson_stream_member(struct dson_stream *stream, const char *key, json_t *value,
-                       struct err *err);
+int dson_stream_member(struct dson_stream *stream, const char *key, json_t *value, struct err *err);
 int dson_stream_library(struct dson_stream *stream, const char *key, struct err *err);
 int dson_stream_node(struct dson_stream *stream, json_t *entry, struct err *err);
 int dson_stream_modifier_def(struct dson_stream *stream, json_t *entry, long long delta_count,

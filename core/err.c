@@ -24,7 +24,7 @@ static void make_utf8(char *text, size_t size, bool cut_short)
         text[utf8_cut(text, len)] = '\0';
     if (utf8_valid(text, strlen(text), NULL))
         return;
-    char copy[sizeof ((struct err *)0)->detail];
+    char copy[sizeof((struct err *)0)->detail];
     (void)snprintf(copy, sizeof copy, "%s", text);
     utf8_scrub(copy, text, size);
 }

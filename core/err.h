@@ -46,11 +46,11 @@ enum err_kind {
 
 struct err {
     enum err_kind kind;
-    char code[48];      /* stable, kebab-case: "invalid-json", "duplicate-node-id" */
-    char detail[480];   /* one sentence for a person */
-    char field[320];    /* offending field, key or JSON pointer; "" when none */
-    long long offset;   /* byte offset in the input; -1 when none */
-    json_t *extra;      /* owned: extension members for the problem body, or NULL */
+    char code[48];    /* stable, kebab-case: "invalid-json", "duplicate-node-id" */
+    char detail[480]; /* one sentence for a person */
+    char field[320];  /* offending field, key or JSON pointer; "" when none */
+    long long offset; /* byte offset in the input; -1 when none */
+    json_t *extra;    /* owned: extension members for the problem body, or NULL */
 };
 
 /* Sets uninitialised `e` to "no error". Accepts NULL. */

@@ -39,8 +39,7 @@ void formula_url_free(struct formula_url *url)
 
 static int bad_url(const char *text, struct err *err, const char *why)
 {
-    err_set(err, ERR_UNPROCESSABLE, "invalid-formula-url", "formula url \"%.200s\": %s", text,
-            why);
+    err_set(err, ERR_UNPROCESSABLE, "invalid-formula-url", "formula url \"%.200s\": %s", text, why);
     err_set_field(err, text);
     return -1;
 }
@@ -217,8 +216,8 @@ out:
 
 /* ---- Splines and evaluation --------------------------------------------- */
 
-#define KNOT_X(k, i) ((k)[(i) * 5])
-#define KNOT_Y(k, i) ((k)[(i) * 5 + 1])
+#define KNOT_X(k, i) ((k)[(i)*5])
+#define KNOT_Y(k, i) ((k)[(i)*5 + 1])
 
 /* The tangent of segment i's end at knot `at`, in units of segment i's
  * parameter (hence the width factor); `outgoing` picks the formula. */
@@ -407,9 +406,9 @@ enum entry_kind { ENTRY_NUMBER = 0, ENTRY_LITERAL, ENTRY_KNOT };
 
 struct entry {
     enum entry_kind kind;
-    int knot_len;  /* KNOT: 2 or 5 as written */
-    size_t op;     /* index of the operation that pushed it */
-    double v[5];   /* LITERAL: v[0]; KNOT: x, y, t, c, b */
+    int knot_len; /* KNOT: 2 or 5 as written */
+    size_t op;    /* index of the operation that pushed it */
+    double v[5];  /* LITERAL: v[0]; KNOT: x, y, t, c, b */
 };
 
 static int fail(struct err *err, const char *pointer, const char *suffix, long op_index,
@@ -546,15 +545,15 @@ static int fold_spline(enum formula_opcode code, size_t index, struct entry *sta
     size_t below = *top - 1;
     if (n > (double)below)
         return fail(err, pointer, "/operations", at, "invalid-formula-spline",
-                    "%s: %.0f knots are announced but the stack holds %zu entries below", name,
-                    n, below);
+                    "%s: %.0f knots are announced but the stack holds %zu entries below", name, n,
+                    below);
     size_t count = (size_t)n;
     size_t first = below - count;
     for (size_t i = first; i < below; i++) {
         if (stack[i].kind != ENTRY_KNOT)
             return fail(err, pointer, "/operations", at, "invalid-formula-spline",
-                        "%s: %zu knots are announced but operation %zu pushed no knot", name,
-                        count, stack[i].op);
+                        "%s: %zu knots are announced but operation %zu pushed no knot", name, count,
+                        stack[i].op);
         if (stack[i].knot_len == 5 && code != FORMULA_OP_SPLINE_TCB)
             return fail(err, pointer, "/operations", at, "invalid-formula-spline",
                         "%s takes [x, y] knots; operation %zu pushed [x, y, t, c, b]", name,
@@ -663,8 +662,7 @@ static int parse_operations(json_t *operations, const char *file_path, const cha
         size_t pops = (code == FORMULA_OP_INV || code == FORMULA_OP_NEG) ? 1 : 2;
         if (top < pops) {
             fail(err, pointer, "/operations", at, "formula-stack-underflow",
-                 "%s pops %zu numbers but the stack holds %zu", json_string_value(name), pops,
-                 top);
+                 "%s pops %zu numbers but the stack holds %zu", json_string_value(name), pops, top);
             goto out;
         }
         for (size_t k = top - pops; k < top; k++) {
@@ -696,8 +694,7 @@ static int parse_operations(json_t *operations, const char *file_path, const cha
     }
     /* The folding dropped pushes, so the depth is that of the program. */
     if (program_depth(out->ops, out->op_count, out->input_count, &out->stack_depth) != 0) {
-        err_set(err, ERR_INTERNAL, "internal", "%s: the checked formula does not run",
-                pointer);
+        err_set(err, ERR_INTERNAL, "internal", "%s: the checked formula does not run", pointer);
         goto out;
     }
     /* Formulas live in caches by the ten thousand: give back the slack. */
@@ -731,8 +728,8 @@ size_t formula_max_operations(void)
     return max_operations;
 }
 
-int formula_parse(json_t *object, const char *file_path, const char *pointer,
-                  struct formula *out, struct err *err)
+int formula_parse(json_t *object, const char *file_path, const char *pointer, struct formula *out,
+                  struct err *err)
 {
     memset(out, 0, sizeof *out);
     if (pointer == NULL)
@@ -854,9 +851,8 @@ static void put_string(struct writer *w, const char *text)
 
 static void put_url(struct writer *w, const struct formula_url *url)
 {
-    if (url->path == NULL || url->asset == NULL || url->path[0] == '\0' ||
-        url->asset[0] == '\0' || url->slot < FORMULA_PROPERTY_OTHER ||
-        url->slot >= DSON_SLOT_COUNT ||
+    if (url->path == NULL || url->asset == NULL || url->path[0] == '\0' || url->asset[0] == '\0' ||
+        url->slot < FORMULA_PROPERTY_OTHER || url->slot >= DSON_SLOT_COUNT ||
         (url->property != NULL) != (url->slot == FORMULA_PROPERTY_OTHER) ||
         (url->property != NULL && url->property[0] == '\0') ||
         (url->node != NULL && url->node[0] == '\0')) {
@@ -1052,8 +1048,7 @@ static int get_op(struct reader *r, struct formula_op *op, bool *nomem)
         unsigned tcb = get_byte(r);
         uint64_t count = get_varint(r);
         size_t stored = tcb ? 5 : 2;
-        if (r->bad || tcb > 1 || count == 0 ||
-            count > (uint64_t)(r->end - r->p) / (stored * 8))
+        if (r->bad || tcb > 1 || count == 0 || count > (uint64_t)(r->end - r->p) / (stored * 8))
             return -1;
         op->knots = calloc((size_t)count * 5, sizeof *op->knots);
         if (op->knots == NULL) {

@@ -35,11 +35,11 @@ enum {
 
 /* A property URL, split and normalised. */
 struct formula_url {
-    char *node;  /* decoded NODE (a definition id), NULL when absent */
-    char *path;  /* normalised decoded file path; the formula's own file when FILE is empty */
-    char *key;   /* uri_path_key(path) */
-    char *asset; /* decoded ASSET id */
-    int slot;    /* dson_slot of a node channel, or FORMULA_PROPERTY_* */
+    char *node;     /* decoded NODE (a definition id), NULL when absent */
+    char *path;     /* normalised decoded file path; the formula's own file when FILE is empty */
+    char *key;      /* uri_path_key(path) */
+    char *asset;    /* decoded ASSET id */
+    int slot;       /* dson_slot of a node channel, or FORMULA_PROPERTY_* */
     char *property; /* decoded PROPERTY as written when slot is FORMULA_PROPERTY_OTHER
                        (formula_url_text needs it back); NULL otherwise, as the slot
                        says all there is */
@@ -94,7 +94,7 @@ struct formula {
     size_t op_count;
     struct formula_url *inputs; /* one per push of a url, in operation order */
     size_t input_count;
-    size_t stack_depth;         /* the most numbers on the stack at once */
+    size_t stack_depth; /* the most numbers on the stack at once */
 };
 
 /* Sets the operations bound formula_parse applies (1 to FORMULA_MAX_OPERATIONS,
@@ -125,8 +125,8 @@ size_t formula_max_operations(void);
  * and ERR_INVALID "invalid-utf8" for a url that decodes to text that is not
  * UTF-8 (field as for "invalid-formula-url").
  */
-int formula_parse(json_t *object, const char *file_path, const char *pointer,
-                  struct formula *out, struct err *err);
+int formula_parse(json_t *object, const char *file_path, const char *pointer, struct formula *out,
+                  struct err *err);
 
 /* Releases everything of `formula` and zeroes it. Accepts NULL. */
 void formula_free(struct formula *formula);

@@ -346,10 +346,10 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
         const struct dson_ref *same = previous == NULL ? NULL
                                       : r == 0         ? &previous->parent_ref
                                                        : &previous->source_ref;
-        copies[r]->path = block_text_shared(q, refs[r]->path, same != NULL ? same->path : NULL,
-                                            &failed);
-        copies[r]->key = block_text_shared(q, refs[r]->key, same != NULL ? same->key : NULL,
-                                           &failed);
+        copies[r]->path =
+            block_text_shared(q, refs[r]->path, same != NULL ? same->path : NULL, &failed);
+        copies[r]->key =
+            block_text_shared(q, refs[r]->key, same != NULL ? same->key : NULL, &failed);
         copies[r]->id = block_text(q, refs[r]->id, &failed);
         copies[r]->by_name = refs[r]->by_name;
     }
@@ -394,8 +394,8 @@ static int node_from_def(const struct hierarchy_def *def, struct dson_node *node
         copies[r]->key = strdup(refs[r]->key);
         copies[r]->id = strdup(refs[r]->id);
         copies[r]->by_name = refs[r]->by_name;
-        failed = failed || copies[r]->path == NULL || copies[r]->key == NULL ||
-                 copies[r]->id == NULL;
+        failed =
+            failed || copies[r]->path == NULL || copies[r]->key == NULL || copies[r]->id == NULL;
     }
     for (size_t c = 0; c < def->channel_count; c++)
         node->channels[def->channels[c].slot] = def->channels[c].channel;
@@ -486,7 +486,7 @@ struct referrers_read {
     struct hierarchy *q;
     struct hierarchy_referrers *table;
     size_t capacity;
-    long long last_file_id; /* the last referring file and its key's copy, shared by */
+    long long last_file_id;    /* the last referring file and its key's copy, shared by */
     const char *last_path_key; /* the rows of that file that follow */
 };
 
@@ -626,8 +626,8 @@ static int group_ordinals(struct hierarchy *q, struct hierarchy_referrers *t, si
 /* The referrers of `t` that name `target_id`: [*first, *end), in
  * cache_children's order (found the first time: the referring nodes'
  * positions come with their files' rows, which the walk reads next). */
-static int referrer_group(struct hierarchy *q, struct hierarchy_referrers *t,
-                          const char *target_id, size_t *first, size_t *end, struct err *err)
+static int referrer_group(struct hierarchy *q, struct hierarchy_referrers *t, const char *target_id,
+                          size_t *first, size_t *end, struct err *err)
 {
     *first = *end = 0;
     if (t->groups.size == 0)
@@ -661,8 +661,7 @@ static int add_children(struct hierarchy *q, const char *key, const char *id, co
     struct hierarchy_referrers *t = NULL;
     size_t a, a_end, b = 0, b_end = 0;
     if (referrers_of(q, key, &t, err) != 0 || referrer_group(q, t, id, &a, &a_end, err) != 0 ||
-        (name != NULL && strcmp(name, id) != 0 &&
-         referrer_group(q, t, name, &b, &b_end, err) != 0))
+        (name != NULL && strcmp(name, id) != 0 && referrer_group(q, t, name, &b, &b_end, err) != 0))
         return -1;
     /* Of the name's group only name-scheme references count; the two
      * groups are merged by position. */
@@ -676,8 +675,7 @@ static int add_children(struct hierarchy *q, const char *key, const char *id, co
         size_t capacity = q->children_capacity == 0 ? 16 : q->children_capacity;
         while (capacity < need)
             capacity *= 2;
-        const struct hierarchy_referrer **bigger =
-            realloc(q->children, capacity * sizeof *bigger);
+        const struct hierarchy_referrer **bigger = realloc(q->children, capacity * sizeof *bigger);
         if (bigger == NULL)
             return err_nomem(err);
         q->children = bigger;
@@ -686,7 +684,8 @@ static int add_children(struct hierarchy *q, const char *key, const char *id, co
     while (b < b_end && t->items[b].by_name != 1)
         b++;
     while (a < a_end || b < b_end) {
-        bool take_a = b >= b_end || (a < a_end && compare_referrers(&t->items[a], &t->items[b]) < 0);
+        bool take_a =
+            b >= b_end || (a < a_end && compare_referrers(&t->items[a], &t->items[b]) < 0);
         q->children[(*count)++] = take_a ? &t->items[a++] : &t->items[b++];
         while (b < b_end && t->items[b].by_name != 1)
             b++;
@@ -854,8 +853,8 @@ static int add_node(struct hierarchy *q, long long file_id, const char *path, co
 }
 
 /* The definition of node (file_id, node_id) as a dson_node of its own. */
-static int load_node(struct hierarchy *q, long long file_id, const char *path,
-                     const char *node_id, struct dson_node *node, struct err *err)
+static int load_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                     struct dson_node *node, struct err *err)
 {
     const struct hierarchy_def *def;
     memset(node, 0, sizeof *node);

@@ -48,9 +48,9 @@ struct hierarchy_def {
     const char *name; /* falls back to id */
     const char *type;
     enum xform_order order;
-    int inherits_scale;                     /* -1 when absent */
-    long ordinal;                           /* position in its file */
-    struct dson_ref parent_ref, source_ref; /* all NULL when none */
+    int inherits_scale;                       /* -1 when absent */
+    long ordinal;                             /* position in its file */
+    struct dson_ref parent_ref, source_ref;   /* all NULL when none */
     const struct hierarchy_channel *channels; /* by slot */
     size_t channel_count;
 };
@@ -129,8 +129,8 @@ struct hierarchy_referrer {
     const char *path, *file_key; /* the referring node's file (the hierarchy's texts) */
     const char *path_key;        /* as the cache orders it */
     const char *node_id;
-    long ordinal;   /* the referring node's position in its file, once group_sorted */
-    long group_end; /* at the first of a target's referrers: past its last */
+    long ordinal;      /* the referring node's position in its file, once group_sorted */
+    long group_end;    /* at the first of a target's referrers: past its last */
     bool group_sorted; /* at the first: the group is in cache_children's order */
 };
 
@@ -169,12 +169,12 @@ struct hierarchy {
     size_t file_key_size;
     struct hierarchy_referrers *referrers; /* per file key, in the order first asked */
     size_t referrer_count;
-    struct hierarchy_index referrers_by_key; /* hierarchy_slot.node = index into referrers */
+    struct hierarchy_index referrers_by_key;    /* hierarchy_slot.node = index into referrers */
     const struct hierarchy_referrer **children; /* children_of's answer (reused) */
     size_t children_capacity;
     struct hierarchy_block *blocks;
-    struct hierarchy_index by_id;               /* (key, node.id) */
-    struct hierarchy_index by_name;             /* (key, node.name), once by_name_built */
+    struct hierarchy_index by_id;   /* (key, node.id) */
+    struct hierarchy_index by_name; /* (key, node.name), once by_name_built */
     bool by_name_built;
     struct hierarchy_index by_source; /* (source key, source id), sources by id only */
     json_t *missing;                  /* URIs of parents not in the cache */

@@ -36,8 +36,8 @@ json_t *ingest_ref_json(const struct cache_ref *ref)
 {
     char *from = uri_for_node(ref->from_path, ref->from_id);
     char *target = uri_for_node(ref->target_path, ref->target_id);
-    json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", ref->field,
-                              "target", ref->target, "target_uri", target);
+    json_t *entry = json_pack("{s:s?, s:s, s:s, s:s?}", "from", from, "field", ref->field, "target",
+                              ref->target, "target_uri", target);
     free(from);
     free(target);
     return entry;
@@ -109,11 +109,11 @@ static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
                            json_t *unresolved)
 {
     char *uri = uri_for_node(path, NULL);
-    json_t *answer = json_pack("{s:s?, s:s, s:s, s:I, s:s, s:I, s:I, s:I, s:o}", "uri", uri,
-                               "path", path, "sha256", sha256, "bytes", (json_int_t)bytes,
-                               "status", status_name(status), "nodes", (json_int_t)counts->nodes,
-                               "modifiers", (json_int_t)counts->modifiers, "formulas",
-                               (json_int_t)counts->formulas, "unresolved", unresolved);
+    json_t *answer =
+        json_pack("{s:s?, s:s, s:s, s:I, s:s, s:I, s:I, s:I, s:o}", "uri", uri, "path", path,
+                  "sha256", sha256, "bytes", (json_int_t)bytes, "status", status_name(status),
+                  "nodes", (json_int_t)counts->nodes, "modifiers", (json_int_t)counts->modifiers,
+                  "formulas", (json_int_t)counts->formulas, "unresolved", unresolved);
     free(uri);
     return answer;
 }
@@ -208,8 +208,8 @@ static int check_body_size(const struct limits *limits, size_t len, struct err *
 }
 
 int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits, const char *path,
-                         const struct cache_origin *origin, const char *sha, size_t len,
-                         json_t **answer, struct err *err)
+                                const struct cache_origin *origin, const char *sha, size_t len,
+                                json_t **answer, struct err *err)
 {
     char *stored_path = NULL, *key = NULL;
     struct cache_file existing = {0};
@@ -249,8 +249,8 @@ out:
 }
 
 int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
-                           const struct cache_origin *origin, const unsigned char *body,
-                           size_t len, json_t **answer, struct err *err)
+                           const struct cache_origin *origin, const unsigned char *body, size_t len,
+                           json_t **answer, struct err *err)
 {
     char sha[65];
     if (check_body_size(limits, len, err) != 0)
@@ -303,13 +303,13 @@ struct ingest_stream {
     unsigned char *piece; /* TEXT_PIECE bytes of inflated text */
 
     /* The text */
-    size_t text_bytes;       /* inflated or plain text so far, BOM included */
-    unsigned char start[4];  /* its first bytes, until the BOM checks are done */
+    size_t text_bytes;      /* inflated or plain text so far, BOM included */
+    unsigned char start[4]; /* its first bytes, until the BOM checks are done */
     size_t start_len;
-    bool started;            /* the BOM checks are done */
-    size_t bom;              /* 3 when the text began with a UTF-8 BOM */
-    bool nonblank;           /* a byte other than JSON whitespace was seen */
-    long long nul_at;        /* first NUL byte (text offset), or -1 */
+    bool started;     /* the BOM checks are done */
+    size_t bom;       /* 3 when the text began with a UTF-8 BOM */
+    bool nonblank;    /* a byte other than JSON whitespace was seen */
+    long long nul_at; /* first NUL byte (text offset), or -1 */
 
     bool failed;        /* a body error: the rest is only hashed */
     bool too_large;     /* past body_bytes: nothing more is taken */
@@ -422,8 +422,7 @@ static int glue_start(void *ctx, const struct jstream_place *place, enum jstream
          * (jstream counts the children of a skipped object too). */
         if (strcmp(key, "values") == 0)
             s->counting = array;
-        return strcmp(key, "count") == 0 && kind == JSTREAM_NUMBER ? JSTREAM_BUILD
-                                                                   : JSTREAM_SKIP;
+        return strcmp(key, "count") == 0 && kind == JSTREAM_NUMBER ? JSTREAM_BUILD : JSTREAM_SKIP;
     case G_SKIN:
         if (strcmp(key, "joints") == 0)
             s->counting = array;
@@ -632,8 +631,7 @@ static int text_start(struct ingest_stream *s, struct err *err)
         err_set_offset(err, s->encoding == DECODE_PLAIN ? 0 : -1);
         return -1;
     }
-    s->bom = s->start_len >= 3 && s->start[0] == 0xEF && s->start[1] == 0xBB &&
-                     s->start[2] == 0xBF
+    s->bom = s->start_len >= 3 && s->start[0] == 0xEF && s->start[1] == 0xBB && s->start[2] == 0xBF
                  ? 3
                  : 0;
     return feed_json(s, s->start + s->bom, s->start_len - s->bom, s->bom, err);
@@ -673,8 +671,10 @@ static int inflate_some(struct ingest_stream *s, const unsigned char *data, size
                 return 0;
             if (s->encoding == DECODE_GZIP && *s->zs.next_in == 0x1f) {
                 if (inflateReset(&s->zs) != Z_OK) {
-                    err_set(err, ERR_INTERNAL, "inflate-failed", "inflateReset failed at input "
-                            "byte %zu", at);
+                    err_set(err, ERR_INTERNAL, "inflate-failed",
+                            "inflateReset failed at input "
+                            "byte %zu",
+                            at);
                     err_set_offset(err, (long long)at);
                     return -1;
                 }
@@ -720,8 +720,10 @@ static int inflate_some(struct ingest_stream *s, const unsigned char *data, size
             /* All input given and output room left: it wants more input. */
             if (s->zs.avail_in == 0)
                 return 0;
-            err_set(err, ERR_INTERNAL, "inflate-failed", "inflate made no progress at input "
-                    "byte %zu", at);
+            err_set(err, ERR_INTERNAL, "inflate-failed",
+                    "inflate made no progress at input "
+                    "byte %zu",
+                    at);
             err_set_offset(err, (long long)at);
             return -1;
         case Z_NEED_DICT:
@@ -748,8 +750,8 @@ static int inflate_some(struct ingest_stream *s, const unsigned char *data, size
 }
 
 /* Body bytes once the encoding is known. */
-static int take_body(struct ingest_stream *s, const unsigned char *data, size_t len,
-                     size_t body_at, struct err *err)
+static int take_body(struct ingest_stream *s, const unsigned char *data, size_t len, size_t body_at,
+                     struct err *err)
 {
     if (s->encoding == DECODE_PLAIN)
         return take_text(s, data, len, err);
@@ -787,8 +789,7 @@ static int sniff(struct ingest_stream *s, struct err *err)
 }
 
 /* The body's bytes after the hash: sniffed, inflated, tokenized. */
-static int process(struct ingest_stream *s, const unsigned char *data, size_t len,
-                   struct err *err)
+static int process(struct ingest_stream *s, const unsigned char *data, size_t len, struct err *err)
 {
     size_t body_at = s->bytes - len;
     if (!s->sniffed) {
@@ -940,8 +941,8 @@ int ingest_stream_finish(struct ingest_stream *s, struct ingest_prepared **out, 
     if (!s->top_object) {
         /* Not an object: decode_json and dson_parse say what it is not. */
         json_t *top = NULL;
-        int parsed = decode_json(s->top_text != NULL ? s->top_text : "", s->top_len, s->limits,
-                                 &top, err);
+        int parsed =
+            decode_json(s->top_text != NULL ? s->top_text : "", s->top_len, s->limits, &top, err);
         free(s->top_text);
         s->top_text = NULL;
         if (parsed != 0)
@@ -969,8 +970,7 @@ out:
 
 /* One body in memory through the stream; `sha` when already known. */
 static int prepare_body(const struct limits *limits, const char *path, const unsigned char *body,
-                        size_t len, const char *sha, struct ingest_prepared **out,
-                        struct err *err)
+                        size_t len, const char *sha, struct ingest_prepared **out, struct err *err)
 {
     struct ingest_stream *s = NULL;
     if (check_body_size(limits, len, err) != 0)
@@ -1056,8 +1056,8 @@ static int build_answer(void *context, struct cache *cache, long long file_id,
     struct answer_counts counts = {(long long)prepared->doc.node_count,
                                    (long long)prepared->doc.modifier_def_count,
                                    (long long)prepared->doc.formula_count};
-    build->answer = answer_json(prepared->path, prepared->sha, prepared->bytes, status, &counts,
-                                unresolved);
+    build->answer =
+        answer_json(prepared->path, prepared->sha, prepared->bytes, status, &counts, unresolved);
     return build->answer != NULL ? 0 : err_nomem(err);
 }
 
@@ -1114,7 +1114,8 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
     /* Hashed once: for the check, and handed to the stream. */
     sha256_hex(body, len, sha);
     if (path != NULL) {
-        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL, sha, len, answer, err);
+        int unchanged =
+            ingest_check_unchanged_hash(cache, limits, path, NULL, sha, len, answer, err);
         if (unchanged != 0) {
             *status = CACHE_UNCHANGED;
             return unchanged < 0 ? -1 : 0;
@@ -1247,9 +1248,8 @@ int ingest_fd(struct cache *cache, const struct limits *limits, const char *path
     if (path != NULL) {
         struct err check;
         err_init(&check);
-        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL,
-                                                    ingest_stream_sha(s), s->bytes, answer,
-                                                    &check);
+        int unchanged = ingest_check_unchanged_hash(cache, limits, path, NULL, ingest_stream_sha(s),
+                                                    s->bytes, answer, &check);
         err_free(&check);
         if (unchanged == 1) {
             *status = CACHE_UNCHANGED;

@@ -55,12 +55,12 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
  */
 struct ingest_prepared;
 /* ingest_check_unchanged for a body whose SHA-256 (hex) and length are known. */
-int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits,
-                                const char *path, const struct cache_origin *origin,
-                                const char *sha, size_t len, json_t **answer, struct err *err);
+int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits, const char *path,
+                                const struct cache_origin *origin, const char *sha, size_t len,
+                                json_t **answer, struct err *err);
 int ingest_check_unchanged(struct cache *cache, const struct limits *limits, const char *path,
-                           const struct cache_origin *origin, const unsigned char *body,
-                           size_t len, json_t **answer, struct err *err);
+                           const struct cache_origin *origin, const unsigned char *body, size_t len,
+                           json_t **answer, struct err *err);
 int ingest_prepare(const struct limits *limits, const char *path, const unsigned char *body,
                    size_t len, struct ingest_prepared **out, struct err *err);
 int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,

@@ -72,8 +72,8 @@ static void put_integer(struct text *t, long long value)
 }
 
 /* Scale of the short decimals: six places, what DAZ Studio writes. */
-#define SHORT_PLACES 6
-#define SHORT_SCALE 1e6
+#define SHORT_PLACES    6
+#define SHORT_SCALE     1e6
 #define SHORT_SCALE_INT 1000000LL
 
 /*
@@ -153,13 +153,27 @@ static void put_string(struct text *t, const char *s, size_t len)
         char escape[6] = {'\\', 0, 0, 0, 0, 0};
         size_t escape_len = 2;
         switch (c) {
-        case '"': escape[1] = '"'; break;
-        case '\\': escape[1] = '\\'; break;
-        case '\b': escape[1] = 'b'; break;
-        case '\f': escape[1] = 'f'; break;
-        case '\n': escape[1] = 'n'; break;
-        case '\r': escape[1] = 'r'; break;
-        case '\t': escape[1] = 't'; break;
+        case '"':
+            escape[1] = '"';
+            break;
+        case '\\':
+            escape[1] = '\\';
+            break;
+        case '\b':
+            escape[1] = 'b';
+            break;
+        case '\f':
+            escape[1] = 'f';
+            break;
+        case '\n':
+            escape[1] = 'n';
+            break;
+        case '\r':
+            escape[1] = 'r';
+            break;
+        case '\t':
+            escape[1] = 't';
+            break;
         default:
             escape[1] = 'u';
             escape[2] = '0';
@@ -184,7 +198,8 @@ static bool put_value(struct text *t, const json_t *value, int depth)
         json_t *member;
         bool first = true;
         put_char(t, '{');
-        json_object_foreach((json_t *)value, key, member) {
+        json_object_foreach((json_t *)value, key, member)
+        {
             if (!first)
                 put_char(t, ',');
             first = false;

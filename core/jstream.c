@@ -69,13 +69,13 @@ struct key_entry {
 struct level {
     unsigned char mode; /* enum jstream_action of this container */
     bool is_object;
-    bool unit_root;     /* built, and its parent is not: done() gets it */
-    json_t *value;      /* the container being built (mode BUILD) */
+    bool unit_root; /* built, and its parent is not: done() gets it */
+    json_t *value;  /* the container being built (mode BUILD) */
     size_t children;
-    size_t key_base;    /* arena bytes below this level's keys */
-    size_t entry_base;  /* entries below this level's keys */
-    uint32_t *index;    /* open-addressed positions in entries, + 1; or NULL */
-    size_t index_size;  /* slots; a power of two */
+    size_t key_base;   /* arena bytes below this level's keys */
+    size_t entry_base; /* entries below this level's keys */
+    uint32_t *index;   /* open-addressed positions in entries, + 1; or NULL */
+    size_t index_size; /* slots; a power of two */
 };
 
 struct buffer {
@@ -142,11 +142,11 @@ struct jstream {
 
 /* ------------------------------------------------------------ errors */
 
-static int fail(struct jstream *s, struct err *err, enum err_kind kind, const char *code,
-                size_t at, const char *fmt, ...) __attribute__((format(printf, 6, 7)));
+static int fail(struct jstream *s, struct err *err, enum err_kind kind, const char *code, size_t at,
+                const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
-static int fail(struct jstream *s, struct err *err, enum err_kind kind, const char *code,
-                size_t at, const char *fmt, ...)
+static int fail(struct jstream *s, struct err *err, enum err_kind kind, const char *code, size_t at,
+                const char *fmt, ...)
 {
     char detail[sizeof err->detail];
     va_list ap;
@@ -462,8 +462,7 @@ static int value_end(struct jstream *s, unsigned char mode, bool unit_root, json
         assert(parent != NULL); /* a built value that is not a unit's root is in a container */
         size_t key_len;
         int rc = parent->is_object
-                     ? json_object_setn_new_nocheck(parent->value,
-                                                    current_key(s, parent, &key_len),
+                     ? json_object_setn_new_nocheck(parent->value, current_key(s, parent, &key_len),
                                                     s->arena.len - parent->key_base - 1, value)
                      : json_array_append_new(parent->value, value);
         if (rc != 0)
@@ -492,12 +491,11 @@ static int open_container(struct jstream *s, bool is_object, size_t at, struct e
 {
     if (s->depth == s->depth_limit)
         return fail(s, err, ERR_INVALID, "json-too-deep", at,
-                    "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
-                    s->depth_limit, at, is_object ? '{' : '[');
+                    "JSON nesting passes the depth limit of %u at byte %zu ('%c')", s->depth_limit,
+                    at, is_object ? '{' : '[');
     unsigned char mode;
     bool unit_root;
-    if (value_begin(s, is_object ? JSTREAM_OBJECT : JSTREAM_ARRAY, at, &mode, &unit_root, err) !=
-        0)
+    if (value_begin(s, is_object ? JSTREAM_OBJECT : JSTREAM_ARRAY, at, &mode, &unit_root, err) != 0)
         return -1;
     if (s->depth == s->levels_cap) {
         unsigned cap = s->levels_cap == 0 ? 16 : s->levels_cap * 2;
@@ -530,8 +528,8 @@ static int close_container(struct jstream *s, struct err *err)
     s->arena.len = l.key_base;
     s->entry_count = l.entry_base;
     s->depth--;
-    return value_end(s, l.mode, l.unit_root, l.mode == JSTREAM_BUILD ? l.value : NULL,
-                     l.children, err);
+    return value_end(s, l.mode, l.unit_root, l.mode == JSTREAM_BUILD ? l.value : NULL, l.children,
+                     err);
 }
 
 /* ------------------------------------------------------------ numbers and literals */
@@ -709,9 +707,9 @@ static size_t scan_scalar(struct jstream *s, const char *p, size_t i, size_t n, 
         if (buffer_add(&s->carry, p + i, j - i) != 0)
             *rc = nomem(s, err);
         if (s->carry.len > s->limits->parse_bytes)
-            *rc = fail(s, err, ERR_TOO_LARGE, "parse-too-large", s->token_start,
-                       "a number of more than %zu bytes (--max-parse-bytes)",
-                       s->limits->parse_bytes);
+            *rc =
+                fail(s, err, ERR_TOO_LARGE, "parse-too-large", s->token_start,
+                     "a number of more than %zu bytes (--max-parse-bytes)", s->limits->parse_bytes);
         return j;
     }
     s->resume = j;
@@ -760,8 +758,7 @@ static int collect(struct jstream *s, const char *data, size_t len, struct err *
         return nomem(s, err);
     if (s->str.len > s->limits->parse_bytes)
         return fail(s, err, ERR_TOO_LARGE, "parse-too-large", s->token_start,
-                    "a string of more than %zu bytes (--max-parse-bytes)",
-                    s->limits->parse_bytes);
+                    "a string of more than %zu bytes (--max-parse-bytes)", s->limits->parse_bytes);
     return 0;
 }
 
@@ -1010,9 +1007,8 @@ static int string_begin(struct jstream *s, bool key, struct err *err)
     s->str_key = key;
     s->high = 0;
     s->str.len = 0;
-    if (!key &&
-        value_begin(s, JSTREAM_STRING, s->token_start, &s->value_mode, &s->value_unit_root, err) !=
-            0)
+    if (!key && value_begin(s, JSTREAM_STRING, s->token_start, &s->value_mode, &s->value_unit_root,
+                            err) != 0)
         return -1;
     s->str_collect = key || s->value_mode == JSTREAM_BUILD;
     return 0;
@@ -1091,8 +1087,8 @@ static int tail_scan(struct jstream *s, const char *p, size_t i, size_t n, struc
             value = false;
             break;
         case ',':
-            s->t_key_next =
-                s->t_depth > 0 && ((s->t_object[(s->t_depth - 1) / 64] >> ((s->t_depth - 1) % 64)) & 1);
+            s->t_key_next = s->t_depth > 0 &&
+                            ((s->t_object[(s->t_depth - 1) / 64] >> ((s->t_depth - 1) % 64)) & 1);
             value = false;
             break;
         case '-':
@@ -1304,9 +1300,8 @@ static size_t skip_run(struct jstream *s, const char *p, size_t i, size_t n, int
                 if (s->depth == s->levels_cap)
                     return i;
                 s->values++;
-                s->levels[s->depth++] = (struct level){.mode = JSTREAM_SKIP,
-                                                       .key_base = s->arena.len,
-                                                       .entry_base = s->entry_count};
+                s->levels[s->depth++] = (struct level){
+                    .mode = JSTREAM_SKIP, .key_base = s->arena.len, .entry_base = s->entry_count};
                 s->expect = X_VALUE_OR_CLOSE;
                 i++;
                 continue;
@@ -1442,8 +1437,7 @@ int jstream_finish(struct jstream *s, struct err *err)
     if (s->token == T_STRING)
         return invalid(s, err, s->offset, "premature end of text in a string");
     if (s->expect != X_END)
-        return invalid(s, err, s->offset, s->depth > 0 || s->values > 0
-                                              ? "premature end of text"
-                                              : "no JSON value");
+        return invalid(s, err, s->offset,
+                       s->depth > 0 || s->values > 0 ? "premature end of text" : "no JSON value");
     return 0;
 }

@@ -127,27 +127,27 @@ struct limits {
     size_t formula_operations;
 };
 
-#define LIMITS_DEFAULT                                                                  \
-    ((struct limits){                                                                   \
-        .body_bytes = LIMIT_DEFAULT_BODY_BYTES,                                         \
-        .inflated_bytes = LIMIT_DEFAULT_INFLATED_BYTES,                                 \
-        .json_depth = LIMIT_DEFAULT_JSON_DEPTH,                                         \
-        .json_values = LIMIT_DEFAULT_JSON_VALUES,                                       \
-        .parse_bytes = LIMIT_DEFAULT_PARSE_BYTES,                                       \
-        .nodes_per_file = LIMIT_DEFAULT_NODES_PER_FILE,                                 \
-        .channels_per_request = LIMIT_DEFAULT_CHANNELS_PER_REQUEST,                     \
-        .nodes_per_query = LIMIT_DEFAULT_NODES_PER_QUERY,                               \
-        .formulas_per_file = LIMIT_DEFAULT_FORMULAS_PER_FILE,                           \
-        .rig_cache_bytes = LIMIT_DEFAULT_RIG_CACHE_BYTES,                               \
-        .request_seconds = LIMIT_DEFAULT_REQUEST_SECONDS,                               \
-        .query_seconds = LIMIT_DEFAULT_QUERY_SECONDS,                                   \
-        .change_log = LIMIT_DEFAULT_CHANGE_LOG,                                         \
-        .bundle_entries = LIMIT_DEFAULT_BUNDLE_ENTRIES,                                 \
-        .bundle_entry_bytes = LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES,                         \
-        .bundle_inflated_bytes = LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES,                   \
-        .hold_bytes = LIMIT_DEFAULT_HOLD_BYTES,                                         \
-        .path_bytes = LIMIT_CONTENT_PATH_BYTES,                                         \
-        .formula_operations = LIMIT_DEFAULT_FORMULA_OPERATIONS,                         \
+#define LIMITS_DEFAULT                                                                             \
+    ((struct limits){                                                                              \
+        .body_bytes = LIMIT_DEFAULT_BODY_BYTES,                                                    \
+        .inflated_bytes = LIMIT_DEFAULT_INFLATED_BYTES,                                            \
+        .json_depth = LIMIT_DEFAULT_JSON_DEPTH,                                                    \
+        .json_values = LIMIT_DEFAULT_JSON_VALUES,                                                  \
+        .parse_bytes = LIMIT_DEFAULT_PARSE_BYTES,                                                  \
+        .nodes_per_file = LIMIT_DEFAULT_NODES_PER_FILE,                                            \
+        .channels_per_request = LIMIT_DEFAULT_CHANNELS_PER_REQUEST,                                \
+        .nodes_per_query = LIMIT_DEFAULT_NODES_PER_QUERY,                                          \
+        .formulas_per_file = LIMIT_DEFAULT_FORMULAS_PER_FILE,                                      \
+        .rig_cache_bytes = LIMIT_DEFAULT_RIG_CACHE_BYTES,                                          \
+        .request_seconds = LIMIT_DEFAULT_REQUEST_SECONDS,                                          \
+        .query_seconds = LIMIT_DEFAULT_QUERY_SECONDS,                                              \
+        .change_log = LIMIT_DEFAULT_CHANGE_LOG,                                                    \
+        .bundle_entries = LIMIT_DEFAULT_BUNDLE_ENTRIES,                                            \
+        .bundle_entry_bytes = LIMIT_DEFAULT_BUNDLE_ENTRY_BYTES,                                    \
+        .bundle_inflated_bytes = LIMIT_DEFAULT_BUNDLE_INFLATED_BYTES,                              \
+        .hold_bytes = LIMIT_DEFAULT_HOLD_BYTES,                                                    \
+        .path_bytes = LIMIT_CONTENT_PATH_BYTES,                                                    \
+        .formula_operations = LIMIT_DEFAULT_FORMULA_OPERATIONS,                                    \
     })
 
 #endif

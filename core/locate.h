@@ -11,8 +11,8 @@
 
 struct located_node {
     long long file_id;
-    char *path;     /* decoded content path of the file (as stored) */
-    char *node_id;  /* decoded id */
+    char *path;    /* decoded content path of the file (as stored) */
+    char *node_id; /* decoded id */
 };
 
 /*

@@ -662,8 +662,8 @@ static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *re
 /* ---- the query ------------------------------------------------------- */
 
 static int run_query(struct rig_cache *rig_cache, struct cache *cache, const struct limits *limits,
-                     json_t *request, enum answer_form form, char **text, size_t *len,
-                     char tag[65], struct err *err)
+                     json_t *request, enum answer_form form, char **text, size_t *len, char tag[65],
+                     struct err *err)
 {
     struct request_key *keys = NULL;
     size_t key_count = 0;

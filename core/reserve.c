@@ -26,10 +26,10 @@ static bool write_fits(const struct reserve *reserve, long long free_pages, char
 struct reserve {
     pthread_mutex_t lock;
     int fd;
-    char *path;    /* <db>-reserve */
-    char *db_path; /* its database */
+    char *path;     /* <db>-reserve */
+    char *db_path;  /* its database */
     char *wal_path; /* and its write-ahead log, <db>-wal */
-    char *folder;  /* where both are: the filesystem that fills */
+    char *folder;   /* where both are: the filesystem that fills */
     size_t bytes;
     bool whole;    /* the file holds `bytes` of allocated space */
     bool full;     /* a write failed for want of space, and space is not back */
@@ -106,7 +106,7 @@ int reserve_open(const char *db_path, size_t bytes, struct reserve **out, struct
     if (rc != 0) {
         reserve->full = true;
         (void)snprintf(reserve->why, sizeof reserve->why,
-                 "the disk had no room for the %zu-byte storage reserve at start-up", bytes);
+                       "the disk had no room for the %zu-byte storage reserve at start-up", bytes);
     }
     *out = reserve;
     return 0;
@@ -123,8 +123,8 @@ void reserve_probe(struct reserve *reserve, struct cache *cache)
         fill(reserve);
     if (cache != NULL && cache_free_bytes(cache, &free_pages, NULL) != 0)
         free_pages = 0;
-    if (!reserve->full && (!reserve->whole || !write_fits(reserve, free_pages, found,
-                                                          sizeof found))) {
+    if (!reserve->full &&
+        (!reserve->whole || !write_fits(reserve, free_pages, found, sizeof found))) {
         reserve->full = true;
         (void)snprintf(reserve->why, sizeof reserve->why, "found so before anything was written");
     }
@@ -248,7 +248,7 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
     if (!fits) {
         reserve->full = true;
         (void)snprintf(reserve->why, sizeof reserve->why,
-                 "a write would have grown the database by %lld bytes", growth);
+                       "a write would have grown the database by %lld bytes", growth);
     }
     pthread_mutex_unlock(&reserve->lock);
     if (fits)
@@ -274,18 +274,17 @@ static bool write_fits(const struct reserve *reserve, long long free_pages, char
     measure(reserve, &room);
     long long need_wal = at_least_zero(RESERVE_READY_BYTES - room.wal_size);
     long long need_db = at_least_zero(RESERVE_READY_BYTES - free_pages);
-    (void)snprintf(detail, size,
-             "%lld bytes free on the disk%s, a %lld-byte write-ahead log to reuse, %lld bytes "
-             "of free database pages",
-             room.disk, room.wal < room.disk || room.db < room.disk
-                            ? " (less under the file-size limit)"
-                            : "",
-             room.wal_size, free_pages);
+    (void)snprintf(
+        detail, size,
+        "%lld bytes free on the disk%s, a %lld-byte write-ahead log to reuse, %lld bytes "
+        "of free database pages",
+        room.disk,
+        room.wal < room.disk || room.db < room.disk ? " (less under the file-size limit)" : "",
+        room.wal_size, free_pages);
     return need_wal <= room.wal && need_db <= room.db && need_wal + need_db <= room.disk;
 }
 
-int reserve_check(struct reserve *reserve, struct cache *cache, bool *recovered,
-                  struct err *err)
+int reserve_check(struct reserve *reserve, struct cache *cache, bool *recovered, struct err *err)
 {
     if (recovered != NULL)
         *recovered = false;

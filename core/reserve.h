@@ -86,7 +86,6 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
  * cleared and *recovered (may be NULL) set true; else -1 with ERR_NO_SPACE
  * "insufficient-storage" saying what room there is. 0 for a NULL reserve.
  */
-int reserve_check(struct reserve *reserve, struct cache *cache, bool *recovered,
-                  struct err *err);
+int reserve_check(struct reserve *reserve, struct cache *cache, bool *recovered, struct err *err);
 
 #endif

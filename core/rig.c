@@ -987,8 +987,8 @@ static int build_slots(struct compile *c, struct err *err)
             const struct dson_channel *channel = &node->channels[k].channel;
             rig->base_values[rig_node_slot(at, s)] =
                 dson_channel_base(channel, dson_slot_property(s));
-            if (!channel->clamped && !channel->has_min && !channel->has_max &&
-                channel->min == 0 && channel->max == 0)
+            if (!channel->clamped && !channel->has_min && !channel->has_max && channel->min == 0 &&
+                channel->max == 0)
                 continue;
             struct rig_slot *slot = &rig->slots[rig_node_slot(at, s)];
             slot->clamped = channel->clamped;

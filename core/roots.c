@@ -66,8 +66,8 @@ const char *roots_dir(const struct roots *roots, size_t index)
 bool roots_is_dson_name(const char *name)
 {
     size_t len = strlen(name);
-    return len > 4 && (strcasecmp(name + len - 4, ".dsf") == 0 ||
-                       strcasecmp(name + len - 4, ".duf") == 0);
+    return len > 4 &&
+           (strcasecmp(name + len - 4, ".dsf") == 0 || strcasecmp(name + len - 4, ".duf") == 0);
 }
 
 /* The entry of `dir` named `name`, matched exactly first, then ignoring
@@ -112,8 +112,8 @@ static bool inside(const char *root, const char *path)
 }
 
 /* 1 found, 0 absent, -1 escape. */
-static int locate_in(const char *root, const char *content_path, char **host_path,
-                     char **real_path, struct err *err)
+static int locate_in(const char *root, const char *content_path, char **host_path, char **real_path,
+                     struct err *err)
 {
     char *copy = strdup(content_path), *save = NULL;
     char *current = strdup(root);
@@ -122,8 +122,7 @@ static int locate_in(const char *root, const char *content_path, char **host_pat
         rc = err_nomem(err);
         goto out;
     }
-    for (char *part = strtok_r(copy, "/", &save); part != NULL;
-         part = strtok_r(NULL, "/", &save)) {
+    for (char *part = strtok_r(copy, "/", &save); part != NULL; part = strtok_r(NULL, "/", &save)) {
         char *next = find_entry(current, part);
         free(current);
         current = next;

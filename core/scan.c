@@ -84,14 +84,14 @@ json_t *scan_progress_json(const struct scan_progress *p)
     if (p->state == SCAN_INGESTING && files_per_second > 0 && p->total >= p->seen)
         eta = json_real((double)(p->total - p->seen) / files_per_second);
     json_t *out = json_pack(
-        "{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:f, s:f, s:f, s:o, s:O, s:O}",
-        "state", state_name(p->state), "files_total", (json_int_t)p->total, "files_seen",
-        (json_int_t)p->seen, "files_read", (json_int_t)p->read, "files_ingested", (json_int_t)p->ingested, "files_unchanged",
-        (json_int_t)p->unchanged, "files_failed", (json_int_t)p->failed, "files_dropped",
-        (json_int_t)p->dropped, "duplicates", (json_int_t)p->duplicates, "bytes",
-        (json_int_t)p->bytes, "elapsed_seconds", elapsed, "files_per_second", files_per_second,
-        "bytes_per_second", bytes_per_second, "eta_seconds", eta, "failures",
-        p->failures != NULL ? p->failures : json_array(), "duplicate_paths",
+        "{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:f, s:f, s:f, s:o, s:O, s:O}", "state",
+        state_name(p->state), "files_total", (json_int_t)p->total, "files_seen",
+        (json_int_t)p->seen, "files_read", (json_int_t)p->read, "files_ingested",
+        (json_int_t)p->ingested, "files_unchanged", (json_int_t)p->unchanged, "files_failed",
+        (json_int_t)p->failed, "files_dropped", (json_int_t)p->dropped, "duplicates",
+        (json_int_t)p->duplicates, "bytes", (json_int_t)p->bytes, "elapsed_seconds", elapsed,
+        "files_per_second", files_per_second, "bytes_per_second", bytes_per_second, "eta_seconds",
+        eta, "failures", p->failures != NULL ? p->failures : json_array(), "duplicate_paths",
         p->duplicate_paths != NULL ? p->duplicate_paths : json_array());
     if (out != NULL && p->error[0] != '\0')
         json_object_set_new(out, "error", json_string(p->error));
@@ -121,8 +121,8 @@ static char *shown_name(const char *name)
     return utf8_valid(name, strlen(name), NULL) ? strdup(name) : utf8_scrub_dup(name);
 }
 
-static void record_failure(struct scan_progress *progress, const char *path,
-                           const char *host_path, const char *code, const char *detail)
+static void record_failure(struct scan_progress *progress, const char *path, const char *host_path,
+                           const char *code, const char *detail)
 {
     progress->failed++;
     if (json_array_size(progress->failures) >= SCAN_FAILURES_LISTED)
@@ -197,9 +197,10 @@ static int walk_folder(struct walk *walk, const char *root_dir, size_t root, con
                        strcmp(content_dir, "/") == 0 ? "" : content_dir, name);
         if (lstat(host_path, &info) == 0) {
             if (S_ISDIR(info.st_mode)) {
-                rc = walk_folder(walk, root_dir, root, host_path, content_path, depth + 1,
-                                 progress, err);
-            } else if (roots_is_dson_name(name) && (S_ISREG(info.st_mode) || S_ISLNK(info.st_mode))) {
+                rc = walk_folder(walk, root_dir, root, host_path, content_path, depth + 1, progress,
+                                 err);
+            } else if (roots_is_dson_name(name) &&
+                       (S_ISREG(info.st_mode) || S_ISLNK(info.st_mode))) {
                 bool ok = S_ISREG(info.st_mode);
                 /* The content path is the file's name under its root, and what
                  * is not UTF-8 could be stored but never listed: skipped, with
@@ -303,7 +304,7 @@ static int prepare_host_file(const struct limits *limits, const char *content_pa
 /* ---- Ingesting what the walk found: parsed in parallel, stored in order */
 
 /* Files a batch holds at most, and how long it may hold the writer. */
-#define SCAN_BATCH_FILES 512
+#define SCAN_BATCH_FILES   512
 #define SCAN_BATCH_SECONDS 0.05
 /* Prepared files waiting for the writer, per worker. */
 #define SCAN_WINDOW_PER_WORKER 8
@@ -339,8 +340,8 @@ static void prepare_file(void *ctx, size_t index, void **result)
     if (f == NULL)
         return;
     err_init(&f->err);
-    f->rc = prepare_host_file(run->limits, e->content_path, e->host_path, &f->origin,
-                              &f->prepared, &f->bytes, &f->err);
+    f->rc = prepare_host_file(run->limits, e->content_path, e->host_path, &f->origin, &f->prepared,
+                              &f->bytes, &f->err);
     *result = f;
 }
 
@@ -406,16 +407,15 @@ static bool take_file(void *ctx, size_t index, void *result, bool more_ready)
         enum cache_store_status status = CACHE_UNCHANGED;
         struct err file_err;
         err_init(&file_err);
-        int committed = ingest_commit(run->writer, f->prepared, &f->origin, NULL, &status,
-                                      &file_err);
+        int committed =
+            ingest_commit(run->writer, f->prepared, &f->origin, NULL, &status, &file_err);
         run->batch_files++;
         if (committed == 0 && status == CACHE_UNCHANGED)
             progress->unchanged++;
         else if (committed == 0)
             progress->ingested++;
         else
-            record_failure(progress, e->content_path, e->host_path, file_err.code,
-                           file_err.detail);
+            record_failure(progress, e->content_path, e->host_path, file_err.code, file_err.detail);
         err_free(&file_err);
     }
     drop_file(ctx, f);
@@ -480,8 +480,7 @@ static int ingest_walk(struct walk *walk, const struct limits *limits,
             progress->unchanged++;
             progress->seen++;
         } else {
-            record_failure(progress, e->content_path, e->host_path, file_err.code,
-                           file_err.detail);
+            record_failure(progress, e->content_path, e->host_path, file_err.code, file_err.detail);
             progress->seen++;
         }
         err_free(&file_err);
@@ -583,8 +582,8 @@ int scan_run(const struct roots *roots, const struct limits *limits, bool prune,
             char *ignored = shown_name(walk.entries[i].host_path);
             json_array_append_new(progress->duplicate_paths,
                                   json_pack("{s:s, s:s?, s:s?}", "path",
-                                            walk.entries[i].content_path, "used", used,
-                                            "ignored", ignored));
+                                            walk.entries[i].content_path, "used", used, "ignored",
+                                            ignored));
             free(used);
             free(ignored);
         }
@@ -648,8 +647,8 @@ int scan_load(void *context, struct cache *cache, const char *content_path, stru
     unsigned long long bytes = 0;
     json_t *answer = NULL;
     loader->depth++;
-    int rc = prepare_host_file(loader->limits, real_path, host_path, &origin, &prepared, &bytes,
-                               err);
+    int rc =
+        prepare_host_file(loader->limits, real_path, host_path, &origin, &prepared, &bytes, err);
     if (rc == 0)
         rc = ingest_commit(cache, prepared, &origin, &answer, &status, err);
     loader->depth--;

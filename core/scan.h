@@ -43,21 +43,21 @@ enum scan_state {
 
 struct scan_progress {
     enum scan_state state;
-    size_t total;       /* DSON files found by the walk */
-    size_t seen;        /* files handled so far */
-    size_t read;        /* files read from disk (new, or size/mtime changed) */
-    size_t ingested;    /* read and stored (created or replaced) */
-    size_t unchanged;   /* size and mtime unchanged, or same bytes */
+    size_t total;     /* DSON files found by the walk */
+    size_t seen;      /* files handled so far */
+    size_t read;      /* files read from disk (new, or size/mtime changed) */
+    size_t ingested;  /* read and stored (created or replaced) */
+    size_t unchanged; /* size and mtime unchanged, or same bytes */
     size_t failed;
-    size_t dropped;     /* root files gone from disk, removed from the cache */
-    size_t duplicates;  /* content paths found in more than one root */
+    size_t dropped;           /* root files gone from disk, removed from the cache */
+    size_t duplicates;        /* content paths found in more than one root */
     unsigned long long bytes; /* bytes read */
-    double started;     /* CLOCK_MONOTONIC seconds */
+    double started;           /* CLOCK_MONOTONIC seconds */
     double finished;
-    json_t *failures;   /* owned: [{path, host_path, code, detail}]; a name that is not
-                           UTF-8 is shown with U+FFFD for its bad bytes */
+    json_t *failures;        /* owned: [{path, host_path, code, detail}]; a name that is not
+                                UTF-8 is shown with U+FFFD for its bad bytes */
     json_t *duplicate_paths; /* owned: [{path, used, ignored}] */
-    char error[480];    /* why the scan as a whole failed (state SCAN_FAILED) */
+    char error[480];         /* why the scan as a whole failed (state SCAN_FAILED) */
 };
 
 /* How a scan reaches the writer, and reports. All optional but acquire. */

@@ -94,17 +94,16 @@ static void compress_block(uint32_t state[8], const unsigned char block[64])
  * CPU has them; the portable code above stays the reference (test_sha256
  * checks both against FIPS 180-4's vectors).
  */
-__attribute__((target("sha,sse4.1"))) static void compress_blocks_sha_ni(uint32_t state[8],
-                                                                          const unsigned char *p,
-                                                                          size_t blocks)
+__attribute__((target("sha,sse4.1"))) static void
+compress_blocks_sha_ni(uint32_t state[8], const unsigned char *p, size_t blocks)
 {
     const __m128i swap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
     __m128i tmp = _mm_loadu_si128((const __m128i *)&state[0]);
     __m128i state1 = _mm_loadu_si128((const __m128i *)&state[4]);
-    tmp = _mm_shuffle_epi32(tmp, 0xB1);          /* CDAB */
-    state1 = _mm_shuffle_epi32(state1, 0x1B);    /* EFGH */
+    tmp = _mm_shuffle_epi32(tmp, 0xB1);               /* CDAB */
+    state1 = _mm_shuffle_epi32(state1, 0x1B);         /* EFGH */
     __m128i state0 = _mm_alignr_epi8(tmp, state1, 8); /* ABEF */
-    state1 = _mm_blend_epi16(state1, tmp, 0xF0); /* CDGH */
+    state1 = _mm_blend_epi16(state1, tmp, 0xF0);      /* CDGH */
     for (; blocks > 0; blocks--, p += 64) {
         __m128i abef = state0, cdgh = state1, w[4];
         for (int i = 0; i < 16; i++) {

@@ -11,8 +11,8 @@
 
 struct sha256 {
     uint32_t state[8];
-    uint64_t length;          /* bytes hashed so far */
-    unsigned char block[64];  /* pending partial block */
+    uint64_t length;         /* bytes hashed so far */
+    unsigned char block[64]; /* pending partial block */
     size_t block_used;
 };
 

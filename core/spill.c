@@ -18,10 +18,10 @@
 #define SPILL_BUFFER_BYTES (256 * 1024)
 
 struct spill {
-    int fd;             /* -1 until the first append */
-    bool broken;        /* making or writing the file failed: no more appends */
-    long long written;  /* bytes in the file */
-    size_t pending;     /* bytes in buffer, which follow `written` */
+    int fd;            /* -1 until the first append */
+    bool broken;       /* making or writing the file failed: no more appends */
+    long long written; /* bytes in the file */
+    size_t pending;    /* bytes in buffer, which follow `written` */
     unsigned char *buffer;
 };
 
@@ -77,8 +77,7 @@ static int flush(struct spill *spill, struct err *err)
     return 0;
 }
 
-int spill_append(struct spill *spill, const void *data, size_t len, long long *at,
-                 struct err *err)
+int spill_append(struct spill *spill, const void *data, size_t len, long long *at, struct err *err)
 {
     if (spill->broken)
         return err_set(err, ERR_INTERNAL, "spill-failed",

@@ -29,8 +29,7 @@ struct spill *spill_new(void);
  * folder): the caller keeps the record in memory instead, and later
  * appends fail the same way.
  */
-int spill_append(struct spill *spill, const void *data, size_t len, long long *at,
-                 struct err *err);
+int spill_append(struct spill *spill, const void *data, size_t len, long long *at, struct err *err);
 
 /*
  * Reads back the record of `len` bytes that starts at `at` into `out`

@@ -220,8 +220,7 @@ int svg_write_pose(const struct rig *rig, const struct eval_result *result,
                                                "side (from -x): z right, y up"};
     for (int view = 0; view < 2; view++) {
         putf(&t, "<g class=\"view\" data-view=\"%s\">\n", view_names[view]);
-        putf(&t,
-             "<rect class=\"view\" x=\"%d\" y=\"0.5\" width=\"%d\" height=\"%d\"/>\n",
+        putf(&t, "<rect class=\"view\" x=\"%d\" y=\"0.5\" width=\"%d\" height=\"%d\"/>\n",
              view * SVG_VIEW_WIDTH + 1, SVG_VIEW_WIDTH - 2, SVG_HEIGHT - 1);
         putf(&t, "<text x=\"%d\" y=\"%d\">%s</text>\n", view * SVG_VIEW_WIDTH + SVG_MARGIN,
              SVG_HEIGHT - SVG_MARGIN / 2, view_labels[view]);

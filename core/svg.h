@@ -29,8 +29,8 @@
 
 /* The document's size in pixels, and each view's margin. */
 #define SVG_VIEW_WIDTH 400
-#define SVG_HEIGHT 640
-#define SVG_MARGIN 24
+#define SVG_HEIGHT     640
+#define SVG_MARGIN     24
 
 /*
  * Writes the picture of `rig` evaluated as `result`, framed to fit `rest`

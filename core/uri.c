@@ -213,8 +213,8 @@ static size_t max_path_bytes = LIMIT_CONTENT_PATH_BYTES;
 
 void uri_set_max_path_bytes(size_t bytes)
 {
-    max_path_bytes = bytes > 0 && bytes <= LIMIT_CONTENT_PATH_BYTES ? bytes
-                                                                    : LIMIT_CONTENT_PATH_BYTES;
+    max_path_bytes =
+        bytes > 0 && bytes <= LIMIT_CONTENT_PATH_BYTES ? bytes : LIMIT_CONTENT_PATH_BYTES;
 }
 
 size_t uri_max_path_bytes(void)

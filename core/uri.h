@@ -25,12 +25,12 @@ enum uri_scheme { URI_SCHEME_ID = 0, URI_SCHEME_NAME };
 
 struct uri {
     enum uri_scheme scheme;
-    bool explicit_scheme;  /* "id:" or "name:" was written */
-    char *node_path;       /* decoded text before ':' ("@selection/lShldrBend"), or NULL */
-    char *node_selector;   /* decoded text after '#' inside the node path, or NULL */
-    char *file_path;       /* decoded file part; "" for same-document (#id), NULL when absent */
-    char *asset_id;        /* decoded text after '#', or NULL when there is no '#' */
-    char *property;        /* decoded text after '?', or NULL */
+    bool explicit_scheme; /* "id:" or "name:" was written */
+    char *node_path;      /* decoded text before ':' ("@selection/lShldrBend"), or NULL */
+    char *node_selector;  /* decoded text after '#' inside the node path, or NULL */
+    char *file_path;      /* decoded file part; "" for same-document (#id), NULL when absent */
+    char *asset_id;       /* decoded text after '#', or NULL when there is no '#' */
+    char *property;       /* decoded text after '?', or NULL */
 };
 
 /*

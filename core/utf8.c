@@ -65,8 +65,7 @@ bool utf8_valid(const char *text, size_t len, size_t *bad_offset)
     return true;
 }
 
-int utf8_check(const char *text, size_t len, const char *what, const char *field,
-               struct err *err)
+int utf8_check(const char *text, size_t len, const char *what, const char *field, struct err *err)
 {
     size_t bad = 0;
     if (utf8_valid(text, len, &bad))

@@ -32,8 +32,7 @@ bool utf8_valid(const char *text, size_t len, size_t *bad_offset);
  * with the bad byte and its offset (never the text itself), and field =
  * `field` (none when NULL: the caller names it, as err_set starts afresh).
  */
-int utf8_check(const char *text, size_t len, const char *what, const char *field,
-               struct err *err);
+int utf8_check(const char *text, size_t len, const char *what, const char *field, struct err *err);
 
 /*
  * Copies the NUL-terminated `text` into `out` (`out_size` > 0 bytes, always

@@ -210,8 +210,8 @@ static void conjugate(const double o[9], const double m[9], double out[9])
         return;
     }
     /* An unrotated joint (no orientation) gives M back exactly. */
-    if (o[0] == 1 && o[4] == 1 && o[8] == 1 && o[1] == 0 && o[2] == 0 && o[3] == 0 &&
-        o[5] == 0 && o[6] == 0 && o[7] == 0) {
+    if (o[0] == 1 && o[4] == 1 && o[8] == 1 && o[1] == 0 && o[2] == 0 && o[3] == 0 && o[5] == 0 &&
+        o[6] == 0 && o[7] == 0) {
         memcpy(out, m, 9 * sizeof *m);
         return;
     }
@@ -372,8 +372,8 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
             xform_mat3_apply(a_minus_identity, offset, bent);
             xform_mat3_apply(a, node->translation, moved);
             for (int k = 0; k < 3; k++)
-                result->position[k] = node->center[k] + (parent->position[k] - pin->center[k]) +
-                                      bent[k] + moved[k];
+                result->position[k] =
+                    node->center[k] + (parent->position[k] - pin->center[k]) + bent[k] + moved[k];
             result->composed = true;
             memcpy(result->local_rotation, rl, sizeof rl);
             for (int k = 0; k < 3; k++)

@@ -48,15 +48,15 @@ void xform_quaternion_from_matrix(const double rotation[9], double quaternion[4]
 
 /* What one node contributes: its evaluated channel values and its parent. */
 struct xform_input {
-    double center[3];      /* center_point */
+    double center[3]; /* center_point */
     double translation[3];
     double rotation[3];    /* degrees, x y z */
     double orientation[3]; /* degrees, always read in XYZ order */
     double scale[3];
     double general_scale;
     enum xform_order order;
-    long parent;           /* index of the parent in the same array, or -1 for a root */
-    bool inherits_scale;   /* effective value (the default rule already applied) */
+    long parent;         /* index of the parent in the same array, or -1 for a root */
+    bool inherits_scale; /* effective value (the default rule already applied) */
     /* A follower bone (conform_target) takes the world transform of the node
      * at index `follow` (< its own) instead of computing one. */
     bool follows;
@@ -71,13 +71,13 @@ struct xform_input {
 
 /* World transform of one node. */
 struct xform_output {
-    double rotation[9];     /* G_rot, row-major */
-    double scale[9];        /* G_scale, row-major */
-    double position[3];     /* G_pos */
-    double local_scale[9];  /* Sl = O diag(s g) O^T, row-major (children that do not
-                               inherit scale cancel it) */
-    double matrix[16];      /* [G_rot G_scale | G_pos], column-major 4x4 */
-    double quaternion[4];   /* of G_rot: x, y, z, w */
+    double rotation[9];    /* G_rot, row-major */
+    double scale[9];       /* G_scale, row-major */
+    double position[3];    /* G_pos */
+    double local_scale[9]; /* Sl = O diag(s g) O^T, row-major (children that do not
+                              inherit scale cancel it) */
+    double matrix[16];     /* [G_rot G_scale | G_pos], column-major 4x4 */
+    double quaternion[4];  /* of G_rot: x, y, z, w */
     /* For a node whose world is composed from its parent's (not a root, a
      * follower or parent_in_place): its own rotation Rl = O R O^T and its
      * offset c - P.c + t, what xform_local_matrix reads. */

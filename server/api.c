@@ -34,8 +34,7 @@ static enum MHD_Result foreach_argument(void *cls, enum MHD_ValueKind kind, cons
 }
 
 int api_query_foreach(const struct api_request *request,
-                      int (*fn)(void *context, const char *key, const char *value),
-                      void *context)
+                      int (*fn)(void *context, const char *key, const char *value), void *context)
 {
     struct foreach_context fc = {fn, context, 0};
     MHD_get_connection_values(request->connection, MHD_GET_ARGUMENT_KIND, foreach_argument, &fc);
@@ -230,9 +229,9 @@ static const char *title_for(unsigned status)
 json_t *api_problem_body(const struct err *err, unsigned status, const char *request_id)
 {
     const char *code = err->code[0] != '\0' ? err->code : "internal";
-    json_t *body = json_pack("{s:s+, s:s, s:i, s:s, s:s}", "type", "/problems/", code, "title",
-                             title_for(status), "status", (int)status, "code", code, "detail",
-                             err->detail);
+    json_t *body =
+        json_pack("{s:s+, s:s, s:i, s:s, s:s}", "type", "/problems/", code, "title",
+                  title_for(status), "status", (int)status, "code", code, "detail", err->detail);
     if (body == NULL)
         return NULL;
     if (err->field[0] != '\0')

@@ -37,12 +37,12 @@ enum api_slot {
  * handlers call them through the api_* functions below.
  */
 struct api_services {
-    struct workers *workers;   /* the cache connections (workers.h) */
-    struct scan_job *scan;     /* the background scan (scan_job.h) */
-    struct metrics *metrics;   /* the request counters (metrics.h) */
+    struct workers *workers; /* the cache connections (workers.h) */
+    struct scan_job *scan;   /* the background scan (scan_job.h) */
+    struct metrics *metrics; /* the request counters (metrics.h) */
     void *context;
-    bool (*draining)(void *context);  /* a stop signal arrived */
-    bool (*stopping)(void *context);  /* the server is being freed */
+    bool (*draining)(void *context); /* a stop signal arrived */
+    bool (*stopping)(void *context); /* the server is being freed */
     bool (*slot_take)(void *context, enum api_slot slot);
     void (*slot_give)(void *context, enum api_slot slot);
     /* Fills what the HTTP layer counts (requests, connections, start
@@ -52,22 +52,22 @@ struct api_services {
 
 struct api_request {
     const char *method;
-    const char *path;           /* decoded URL path */
-    const char *subpath;        /* decoded rest after a prefix route ("/v1/files/"), or "" */
-    const unsigned char *body;  /* NULL when empty */
+    const char *path;          /* decoded URL path */
+    const char *subpath;       /* decoded rest after a prefix route ("/v1/files/"), or "" */
+    const unsigned char *body; /* NULL when empty */
     size_t body_len;
     const struct limits *limits;
     const struct config *config;
     const struct api_services *services; /* borrowed, outlives the request */
-    void *connection;           /* opaque: use api_query_arg / api_query_foreach */
+    void *connection;                    /* opaque: use api_query_arg / api_query_foreach */
     /* A handler that parks (api_reply_park) is called again for the same
      * request; what it keeps meanwhile is *state, freed by *state_free (may
      * be NULL) when the request ends, however it ends. */
     void **state;
     void (**state_free)(void *state);
-    bool resumed;               /* called again after a park */
-    bool timed_out;             /* ... and the park's seconds have passed */
-    bool draining;              /* the server is stopping: answer now */
+    bool resumed;   /* called again after a park */
+    bool timed_out; /* ... and the park's seconds have passed */
+    bool draining;  /* the server is stopping: answer now */
 };
 
 /* A response header a handler adds (both strings static). */
@@ -75,21 +75,21 @@ struct api_header {
     const char *name;
     const char *value;
 };
-#define API_REPLY_HEADERS 4
+#define API_REPLY_HEADERS    4
 #define API_HEADER_VALUE_MAX 120
 
 struct api_reply {
     unsigned status;
-    json_t *body;       /* owned; NULL for an empty body */
-    char *text;         /* owned: a body already written (wins over body), or NULL */
+    json_t *body; /* owned; NULL for an empty body */
+    char *text;   /* owned: a body already written (wins over body), or NULL */
     size_t text_len;
     const char *content_type; /* of `text` when it is not JSON (static), or NULL */
     struct api_header headers[API_REPLY_HEADERS]; /* extra headers; unused ones NULL */
-    char tag[65];       /* the ETag's hex when core computed one, else "" (the body's SHA-256);
-                         * for a write, the stored file's sha256 */
-    bool is_problem;    /* body is application/problem+json */
-    char *location;     /* owned: the Location of a 201 (the resource made) or a 202 (its
-                         * job's status), an absolute path; or NULL */
+    char tag[65];    /* the ETag's hex when core computed one, else "" (the body's SHA-256);
+                      * for a write, the stored file's sha256 */
+    bool is_problem; /* body is application/problem+json */
+    char *location;  /* owned: the Location of a 201 (the resource made) or a 202 (its
+                      * job's status), an absolute path; or NULL */
     /* Answer later: park the request (see api_reply_park). */
     bool park;
     double park_seconds;
@@ -126,8 +126,7 @@ const char *api_query_arg(const struct api_request *request, const char *name);
 /* Calls fn for every query argument in order (value NULL for "?flag").
  * Stops early when fn returns non-zero and returns that value. */
 int api_query_foreach(const struct api_request *request,
-                      int (*fn)(void *context, const char *key, const char *value),
-                      void *context);
+                      int (*fn)(void *context, const char *key, const char *value), void *context);
 
 /* The server's compiled rigs, shared by every thread. */
 struct rig_cache *api_rig_cache(const struct api_request *request);

@@ -36,10 +36,9 @@ void api_bundles_post(const struct api_request *request, struct api_reply *reply
         err_free(&err);
         return;
     }
-    struct bundle_hooks hooks = {bundle_acquire, bundle_release, bundle_cancelled,
-                                 (void *)request};
-    if (bundle_ingest(request->limits, request->body, request->body_len, &hooks, &answer,
-                      &err) == 0)
+    struct bundle_hooks hooks = {bundle_acquire, bundle_release, bundle_cancelled, (void *)request};
+    if (bundle_ingest(request->limits, request->body, request->body_len, &hooks, &answer, &err) ==
+        0)
         api_reply_json(reply, 200, answer);
     else
         api_reply_error(reply, &err);

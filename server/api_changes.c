@@ -69,13 +69,13 @@ void api_changes_get(const struct api_request *request, struct api_reply *reply)
                                    request->config->max_changes_wait, &wait_seconds, &err) != 0)
         goto fail;
     struct cache *reader = api_reader(request, &err);
-    if (reader == NULL || catalog_changes(reader, api_query_arg(request, "since"),
-                                          api_query_arg(request, "limit"), &answer, &caught_up,
-                                          &err) != 0)
+    if (reader == NULL ||
+        catalog_changes(reader, api_query_arg(request, "since"), api_query_arg(request, "limit"),
+                        &answer, &caught_up, &err) != 0)
         goto fail;
     double now = now_seconds();
-    bool waiting = caught_up && !request->draining &&
-                   (wait != NULL ? now < wait->deadline : wait_seconds > 0);
+    bool waiting =
+        caught_up && !request->draining && (wait != NULL ? now < wait->deadline : wait_seconds > 0);
     if (!waiting) {
         api_reply_json(reply, 200, answer);
         err_free(&err);

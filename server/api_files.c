@@ -20,8 +20,7 @@
 /* A file path with one of these after it lists that part of the file. */
 static const struct {
     const char *suffix;
-    int (*list)(struct cache *, const char *, const char *, const char *, json_t **,
-                struct err *);
+    int (*list)(struct cache *, const char *, const char *, const char *, json_t **, struct err *);
 } file_lists[] = {
     {"/nodes", catalog_file_nodes},
     {"/modifiers", catalog_file_modifiers},
@@ -64,11 +63,10 @@ static bool file_tag_listed(struct cache *cache, const char *path, const char *s
  * the writer inside the write's transaction (precondition_holds), so that
  * nothing, in this process or another, is written between the check and
  * the write; or on a reader, to refuse a doomed upload before its body
- * (api_files_put_precheck), the write deciding again. If-Match holds when the file exists and is named ("*": exists),
- * If-None-Match when it is not ("*": does not exist). Returns 0 when they
- * hold or none was sent; -1 with `err` set (ERR_CONFLICT
- * "precondition-failed", answered 412, with the stored sha256 or null as
- * `sha256`; or the cache's error) when not.
+ * (api_files_put_precheck), the write deciding again. If-Match holds when the file exists and is
+ * named ("*": exists), If-None-Match when it is not ("*": does not exist). Returns 0 when they hold
+ * or none was sent; -1 with `err` set (ERR_CONFLICT "precondition-failed", answered 412, with the
+ * stored sha256 or null as `sha256`; or the cache's error) when not.
  */
 static int check_preconditions(const struct api_request *request, struct cache *writer,
                                const char *path, struct err *err)
@@ -237,11 +235,12 @@ static void upload_close(void *state, const struct api_request *request, struct 
         struct err check;
         err_init(&check);
         struct cache *reader = api_reader(request, &check);
-        int unchanged = reader != NULL ? ingest_check_unchanged_hash(
-                                             reader, request->limits, u->path, NULL,
-                                             ingest_stream_sha(u->stream),
-                                             ingest_stream_bytes(u->stream), &answer, &check)
-                                       : -1;
+        int unchanged =
+            reader != NULL
+                ? ingest_check_unchanged_hash(reader, request->limits, u->path, NULL,
+                                              ingest_stream_sha(u->stream),
+                                              ingest_stream_bytes(u->stream), &answer, &check)
+                : -1;
         err_free(&check);
         if (unchanged == 1) {
             rc = 0;
@@ -277,8 +276,7 @@ out:
     upload_discard(u);
 }
 
-const struct api_stream api_files_upload = {upload_open, upload_feed, upload_close,
-                                            upload_discard};
+const struct api_stream api_files_upload = {upload_open, upload_feed, upload_close, upload_discard};
 
 int api_files_put_precheck(const struct api_request *request, struct api_reply *reply)
 {

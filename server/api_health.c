@@ -11,18 +11,18 @@
 void api_health_index(const struct api_request *request, struct api_reply *reply)
 {
     (void)request;
-    api_reply_json(
-        reply, 200,
-        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s]}", "service", "dsond",
-                  "version", DSOND_VERSION, "routes", "GET / (the pose page to browsers)",
-                  "GET /healthz", "GET /readyz", "GET /metrics",
-                  "GET /v1/files?type=&since=", "POST /v1/files", "PUT /v1/files/{path}",
-                  "GET /v1/files/{path}", "GET /v1/files/{path}/nodes",
-                  "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}",
-                  "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=",
-                  "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan",
-                  "GET|POST /v1/transforms", "GET /v1/transforms.svg", "GET /v1/changes",
-                  "GET /v1/snapshot", "POST /v1/bundles"));
+    api_reply_json(reply, 200,
+                   json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s]}", "service",
+                             "dsond", "version", DSOND_VERSION, "routes",
+                             "GET / (the pose page to browsers)", "GET /healthz", "GET /readyz",
+                             "GET /metrics", "GET /v1/files?type=&since=", "POST /v1/files",
+                             "PUT /v1/files/{path}", "GET /v1/files/{path}",
+                             "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers",
+                             "DELETE /v1/files/{path}",
+                             "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=",
+                             "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan",
+                             "GET|POST /v1/transforms", "GET /v1/transforms.svg", "GET /v1/changes",
+                             "GET /v1/snapshot", "POST /v1/bundles"));
 }
 
 void api_health_live(const struct api_request *request, struct api_reply *reply)

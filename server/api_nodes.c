@@ -14,9 +14,9 @@ void api_nodes_get(const struct api_request *request, struct api_reply *reply)
     err_init(&err);
     const char *uri = api_query_arg(request, "uri");
     struct catalog_search_params search = {
-        api_query_arg(request, "name"),   api_query_arg(request, "label"),
-        api_query_arg(request, "type"),   api_query_arg(request, "file"),
-        api_query_arg(request, "kind"),   api_query_arg(request, "cursor"),
+        api_query_arg(request, "name"),  api_query_arg(request, "label"),
+        api_query_arg(request, "type"),  api_query_arg(request, "file"),
+        api_query_arg(request, "kind"),  api_query_arg(request, "cursor"),
         api_query_arg(request, "limit"),
     };
     bool searching = search.name != NULL || search.label != NULL || search.type != NULL ||

@@ -14,7 +14,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-
 /* Seconds between two looks of a parked request at its copy. */
 #define SNAPSHOT_LOOK_SECONDS 0.05
 
@@ -66,8 +65,7 @@ static void job_free(void *state)
 }
 
 /* Starts the copy into a new temporary file in the cache's folder. */
-static int job_start(const struct api_request *request, struct snapshot_job *job,
-                     struct err *err)
+static int job_start(const struct api_request *request, struct snapshot_job *job, struct err *err)
 {
     const char *db = request->config->db_path;
     const char *slash = strrchr(db, '/');

@@ -9,8 +9,8 @@
 #include "api_ui.h"
 
 #include <ctype.h>
-#include <stdio.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -46,9 +46,8 @@ static void make_policy(void)
 {
     const char *page = (const char *)ui_page;
     const char *open = memmem(page, ui_page_len, "<script>", 8);
-    const char *close = open != NULL ? memmem(open, ui_page_len - (size_t)(open - page),
-                                              "</script>", 9)
-                                     : NULL;
+    const char *close =
+        open != NULL ? memmem(open, ui_page_len - (size_t)(open - page), "</script>", 9) : NULL;
     char hash[64] = "none";
     if (open != NULL && close != NULL) {
         struct sha256 h;

@@ -24,14 +24,14 @@ enum option_kind {
     OPT_ROOTS,
     OPT_UINT,
     OPT_SIZE,
-    OPT_SECONDS,  /* 1-86400 */
-    OPT_DURATION, /* 0-3600: a wait that may be skipped */
+    OPT_SECONDS,         /* 1-86400 */
+    OPT_DURATION,        /* 0-3600: a wait that may be skipped */
     OPT_DECIMAL_SECONDS, /* 0.001-86400, with a fraction: a budget finer than a second */
-    OPT_PATH,     /* a file name, read later */
-    OPT_BOOL,     /* a flag alone means true */
-    OPT_ORIGINS,  /* repeatable (environment: comma-separated) web origins */
-    OPT_HOSTS,    /* repeatable (environment: comma-separated) Host names */
-    OPT_URL       /* http://HOST[:PORT] */
+    OPT_PATH,            /* a file name, read later */
+    OPT_BOOL,            /* a flag alone means true */
+    OPT_ORIGINS,         /* repeatable (environment: comma-separated) web origins */
+    OPT_HOSTS,           /* repeatable (environment: comma-separated) Host names */
+    OPT_URL              /* http://HOST[:PORT] */
 };
 
 struct option_spec {
@@ -70,8 +70,7 @@ static const struct option_spec options[] = {
      "keys do not count)",
      false},
     {"--max-parse-bytes", "DSOND_MAX_PARSE_BYTES", OPT_SIZE, "1G",
-     "memory the JSON parser may allocate for one document (its tree takes 7-13x the text)",
-     false},
+     "memory the JSON parser may allocate for one document (its tree takes 7-13x the text)", false},
     {"--max-nodes-per-file", "DSOND_MAX_NODES_PER_FILE", OPT_SIZE, "100000",
      "node_library entries in one file", false},
     {"--max-channels-per-request", "DSOND_MAX_CHANNELS_PER_REQUEST", OPT_SIZE, "10000",
@@ -96,8 +95,7 @@ static const struct option_spec options[] = {
      "bytes of a request line and its headers together; more: 431 headers-too-large (1K-96K)",
      true},
     {"--rig-cache-bytes", "DSOND_RIG_CACHE_BYTES", OPT_SIZE, "256M",
-     "memory for compiled rigs (figures ready to evaluate); least recently used go first",
-     true},
+     "memory for compiled rigs (figures ready to evaluate); least recently used go first", true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle: nothing received or sent (1-86400)", true},
     {"--header-timeout", "DSOND_HEADER_TIMEOUT", OPT_SECONDS, "10",
@@ -146,8 +144,7 @@ static const struct option_spec options[] = {
      "(0-3600)",
      true},
     {"--max-change-waiters", "DSOND_MAX_CHANGE_WAITERS", OPT_UINT, "256",
-     "long polls of GET /v1/changes waiting at once; more: 503 too-many-waiters (1-65536)",
-     true},
+     "long polls of GET /v1/changes waiting at once; more: 503 too-many-waiters (1-65536)", true},
     {"--max-bundle-entries", "DSOND_MAX_BUNDLE_ENTRIES", OPT_SIZE, "100000",
      "entries of one bundle upload (POST /v1/bundles, a zip or tar)", true},
     {"--max-bundle-entry-bytes", "DSOND_MAX_BUNDLE_ENTRY_BYTES", OPT_SIZE, "256M",
@@ -197,10 +194,20 @@ static int parse_unsigned(const char *text, unsigned long long max, bool allow_s
     unsigned long long multiplier = 1;
     if (allow_suffix && *end != '\0') {
         switch (*end) {
-        case 'k': case 'K': multiplier = 1ull << 10; break;
-        case 'm': case 'M': multiplier = 1ull << 20; break;
-        case 'g': case 'G': multiplier = 1ull << 30; break;
-        default: return -1;
+        case 'k':
+        case 'K':
+            multiplier = 1ull << 10;
+            break;
+        case 'm':
+        case 'M':
+            multiplier = 1ull << 20;
+            break;
+        case 'g':
+        case 'G':
+            multiplier = 1ull << 30;
+            break;
+        default:
+            return -1;
         }
         end++;
         if (*end == 'i' || *end == 'I')
@@ -272,8 +279,8 @@ static int parse_listen(struct config *config, const char *text)
 
 static int add_root(struct config *config, const char *root)
 {
-    char **bigger = realloc(config->content_roots,
-                            (config->content_root_count + 1) * sizeof *bigger);
+    char **bigger =
+        realloc(config->content_roots, (config->content_root_count + 1) * sizeof *bigger);
     if (bigger == NULL)
         return -1;
     config->content_roots = bigger;
@@ -375,8 +382,8 @@ static void free_items(char ***items, size_t *count)
 
 static bool is_name_char(char c)
 {
-    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '.' ||
-           c == '_' || c == '~';
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '.' || c == '_' ||
+           c == '~';
 }
 
 /* `len` bytes of `text` as a host (lower case already): a name of
@@ -481,7 +488,7 @@ static int apply_list(struct config *config, const struct option_spec *spec, con
             part[--len] = '\0';
         if (len == 0 && from_env)
             continue;
-        const char *why = len == 0    ? "must not be empty"
+        const char *why = len == 0  ? "must not be empty"
                           : origins ? check_origin(part)
                                     : check_allowed_host(part);
         if (why != NULL) {
@@ -489,8 +496,7 @@ static int apply_list(struct config *config, const struct option_spec *spec, con
             break;
         }
         rc = add_item(origins ? &config->cors_origins : &config->allowed_hosts,
-                      origins ? &config->cors_origin_count : &config->allowed_host_count,
-                      part) == 0
+                      origins ? &config->cors_origin_count : &config->allowed_host_count, part) == 0
                  ? 0
                  : CONFIG_EXIT_CONFIG;
         added++;
@@ -571,8 +577,7 @@ static int apply(struct config *config, const struct option_spec *spec, const ch
     }
     case OPT_UINT:
     case OPT_SECONDS:
-        if (parse_unsigned(value, spec->kind == OPT_SECONDS ? 86400 : 1000000, false, &number) !=
-            0)
+        if (parse_unsigned(value, spec->kind == OPT_SECONDS ? 86400 : 1000000, false, &number) != 0)
             return bad_value(spec, value, from_env,
                              spec->kind == OPT_SECONDS ? "expected seconds from 1 to 86400"
                                                        : "expected a whole number");
@@ -913,9 +918,9 @@ int config_load(struct config *config, int argc, char **argv)
     }
     if (config->max_target_bytes > config->max_head_bytes) {
         (void)fprintf(stderr,
-                "dsond: --max-target-bytes (DSOND_MAX_TARGET_BYTES) %zu is more than "
-                "--max-head-bytes (DSOND_MAX_HEAD_BYTES) %zu: a target is part of the head\n",
-                config->max_target_bytes, config->max_head_bytes);
+                      "dsond: --max-target-bytes (DSOND_MAX_TARGET_BYTES) %zu is more than "
+                      "--max-head-bytes (DSOND_MAX_HEAD_BYTES) %zu: a target is part of the head\n",
+                      config->max_target_bytes, config->max_head_bytes);
         return CONFIG_EXIT_CONFIG;
     }
     if (config->command == CONFIG_SERVE && config->follow_url != NULL)
@@ -995,41 +1000,42 @@ void config_free(struct config *config)
 void config_print_help(FILE *out)
 {
     /* Unchecked here: main() fails --help when stdout had an error. */
-    (void)fprintf(out,
-            "dsond %s - world transforms of DAZ DSON figures over HTTP\n"
-            "\n"
-            "usage:\n"
-            "  dsond serve [OPTION]...            serve the REST API\n"
-            "  dsond ingest [OPTION]... [--as CONTENT_PATH] FILE...\n"
-            "                                     ingest files into the cache offline; the\n"
-            "                                     content path is --as or the file's asset_info.id\n"
-            "  dsond ingest [OPTION]... --root DIR...\n"
-            "                                     scan content roots into the cache (incremental;\n"
-            "                                     a progress bar on a terminal)\n"
-            "  dsond ingest [OPTION]... --root DIR... --prune\n"
-            "                                     the same, and drop the files of roots not named\n"
-            "  dsond snapshot --from http://HOST:PORT [--db PATH]\n"
-            "                                     fetch a serving dsond's GET /v1/snapshot into the\n"
-            "                                     cache file (atomically), to serve it --read-only\n"
-            "  dsond healthcheck [--listen HOST:PORT]\n"
-            "                                     GET /healthz on the listen address; exit 0 when\n"
-            "                                     it answers 200 (for container health checks)\n"
-            "  dsond --help | --version\n"
-            "\n"
-            "options (flag, environment variable, default); a flag wins over the environment:\n",
-            DSOND_VERSION);
+    (void)fprintf(
+        out,
+        "dsond %s - world transforms of DAZ DSON figures over HTTP\n"
+        "\n"
+        "usage:\n"
+        "  dsond serve [OPTION]...            serve the REST API\n"
+        "  dsond ingest [OPTION]... [--as CONTENT_PATH] FILE...\n"
+        "                                     ingest files into the cache offline; the\n"
+        "                                     content path is --as or the file's asset_info.id\n"
+        "  dsond ingest [OPTION]... --root DIR...\n"
+        "                                     scan content roots into the cache (incremental;\n"
+        "                                     a progress bar on a terminal)\n"
+        "  dsond ingest [OPTION]... --root DIR... --prune\n"
+        "                                     the same, and drop the files of roots not named\n"
+        "  dsond snapshot --from http://HOST:PORT [--db PATH]\n"
+        "                                     fetch a serving dsond's GET /v1/snapshot into the\n"
+        "                                     cache file (atomically), to serve it --read-only\n"
+        "  dsond healthcheck [--listen HOST:PORT]\n"
+        "                                     GET /healthz on the listen address; exit 0 when\n"
+        "                                     it answers 200 (for container health checks)\n"
+        "  dsond --help | --version\n"
+        "\n"
+        "options (flag, environment variable, default); a flag wins over the environment:\n",
+        DSOND_VERSION);
     for (size_t i = 0; i < OPTION_COUNT; i++) {
         (void)fprintf(out, "  %-28s %-32s %s\n      %s%s\n", options[i].flag, options[i].env,
                       options[i].default_text, options[i].help,
                       options[i].serve_only ? " (serve only)" : "");
     }
     (void)fprintf(out,
-            "\nSIGTERM/SIGINT: /readyz answers 503 draining (for --drain-delay), then new\n"
-            "connections are refused, in-flight requests get --drain-seconds to finish;\n"
-            "what still runs half a second before that gives up (a write rolls back) and\n"
-            "is answered 503 draining, the cache is closed and dsond exits 0; a second\n"
-            "signal ends the wait.\n"
-            "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
+                  "\nSIGTERM/SIGINT: /readyz answers 503 draining (for --drain-delay), then new\n"
+                  "connections are refused, in-flight requests get --drain-seconds to finish;\n"
+                  "what still runs half a second before that gives up (a write rolls back) and\n"
+                  "is answered 503 draining, the cache is closed and dsond exits 0; a second\n"
+                  "signal ends the wait.\n"
+                  "\nexit status: 0 ok, 1 failure, 64 usage error, 78 bad configuration value\n");
 }
 
 char *config_describe(const struct config *config)
@@ -1075,9 +1081,9 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "drain_delay", json_integer(config->drain_delay_seconds));
         json_object_set_new(object, "storage_reserve",
                             json_integer((json_int_t)config->storage_reserve));
-        json_object_set_new(object, "token_file", config->token_file != NULL
-                                                      ? json_string(config->token_file)
-                                                      : json_null());
+        json_object_set_new(object, "token_file",
+                            config->token_file != NULL ? json_string(config->token_file)
+                                                       : json_null());
         json_object_set_new(object, "writes_need_token", json_boolean(config->token != NULL));
         json_object_set_new(object, "allow_anonymous_writes",
                             json_boolean(config->allow_anonymous_writes));
@@ -1089,14 +1095,13 @@ char *config_describe(const struct config *config)
         json_object_set_new(object, "cors_origins", origins);
         json_object_set_new(object, "allowed_hosts", hosts);
         json_object_set_new(object, "read_only", json_boolean(config->read_only));
-        json_object_set_new(object, "follow", config->follow_url != NULL
-                                                  ? json_string(config->follow_url)
-                                                  : json_null());
+        json_object_set_new(object, "follow",
+                            config->follow_url != NULL ? json_string(config->follow_url)
+                                                       : json_null());
         json_object_set_new(object, "max_change_log",
                             json_integer((json_int_t)config->limits.change_log));
         json_object_set_new(object, "max_changes_wait", json_integer(config->max_changes_wait));
-        json_object_set_new(object, "max_change_waiters",
-                            json_integer(config->max_change_waiters));
+        json_object_set_new(object, "max_change_waiters", json_integer(config->max_change_waiters));
         json_object_set_new(object, "max_bundle_entries",
                             json_integer((json_int_t)config->limits.bundle_entries));
         json_object_set_new(object, "max_bundle_entry_bytes",

@@ -14,7 +14,7 @@
 
 #include "limits.h"
 
-#define CONFIG_EXIT_USAGE 64  /* EX_USAGE: unknown flag, missing argument */
+#define CONFIG_EXIT_USAGE  64 /* EX_USAGE: unknown flag, missing argument */
 #define CONFIG_EXIT_CONFIG 78 /* EX_CONFIG: a value that does not parse or is out of range */
 /* --storage-reserve: room for the WAL of deletes well past the largest real
  * file's, next to caches that are gigabytes. */
@@ -39,9 +39,9 @@ struct config {
     char listen_host[256];
     unsigned listen_port;
     char *db_path;
-    char **content_roots;   /* ordered; first hit wins */
+    char **content_roots; /* ordered; first hit wins */
     size_t content_root_count;
-    unsigned threads;       /* 0 = one per CPU */
+    unsigned threads;                /* 0 = one per CPU */
     unsigned max_connections;        /* served at once; an overflow beyond is answered 503 */
     unsigned max_connections_per_ip; /* 0 = no cap */
     /* slow clients: a request's line and headers must arrive within
@@ -61,17 +61,17 @@ struct config {
     /* disk space kept back in <db>-reserve for deletes on a full disk */
     size_t storage_reserve;
     /* writes need "Authorization: Bearer <token>" when token is set */
-    char *token_file;       /* as given, or NULL */
-    char *token;            /* the file's first line; NULL when no token_file */
+    char *token_file;            /* as given, or NULL */
+    char *token;                 /* the file's first line; NULL when no token_file */
     bool allow_anonymous_writes; /* serve on a non-loopback address without a token */
     /* replicas: serve without ever writing the cache; follow_url (serve)
      * is the writer whose snapshots are fetched (implies read_only), and the
      * writer `dsond snapshot --from` fetches from */
     bool read_only;
     char *follow_url;
-    size_t max_snapshot_bytes;   /* a fetched snapshot, at most */
-    unsigned max_snapshots;      /* GET /v1/snapshot copies at once */
-    unsigned follow_interval;    /* seconds at least between two snapshots fetched */
+    size_t max_snapshot_bytes; /* a fetched snapshot, at most */
+    unsigned max_snapshots;    /* GET /v1/snapshot copies at once */
+    unsigned follow_interval;  /* seconds at least between two snapshots fetched */
     /* the change feed's long polls: the longest wait, and how many at once */
     unsigned max_changes_wait;
     unsigned max_change_waiters;
@@ -83,8 +83,8 @@ struct config {
     char **allowed_hosts;
     size_t allowed_host_count;
     /* ingest only */
-    char *ingest_as;        /* content path for the single FILE, or NULL */
-    bool prune;             /* --root scans drop the files of roots not named */
+    char *ingest_as; /* content path for the single FILE, or NULL */
+    bool prune;      /* --root scans drop the files of roots not named */
     char **files;
     size_t file_count;
 };

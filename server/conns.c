@@ -24,14 +24,14 @@ struct conn {
     struct conn *prev, *next;
     int fd;
     bool overflow;
-    bool hard_shut;       /* both directions shut after the linger */
-    bool begun;           /* a request has begun on it (conn_begin) */
-    double opened;        /* monotonic seconds */
+    bool hard_shut; /* both directions shut after the linger */
+    bool begun;     /* a request has begun on it (conn_begin) */
+    double opened;  /* monotonic seconds */
     enum conn_phase phase;
-    double phase_start;   /* monotonic seconds */
-    double deadline;      /* of CONN_WAITING and CONN_BODY; the linger's end when CONN_CUT */
+    double phase_start; /* monotonic seconds */
+    double deadline;    /* of CONN_WAITING and CONN_BODY; the linger's end when CONN_CUT */
     size_t body_bytes;
-    const char *route;    /* static route templates */
+    const char *route; /* static route templates */
     char method[16];
     char request_id[65];
 };
@@ -57,8 +57,8 @@ static void start_waiting(const struct conns *conns, struct conn *conn, double n
 {
     conn->phase = CONN_WAITING;
     conn->phase_start = now;
-    conn->deadline = now + (conn->overflow ? conns->options.overflow_seconds
-                                           : conns->options.header_seconds);
+    conn->deadline =
+        now + (conn->overflow ? conns->options.overflow_seconds : conns->options.header_seconds);
     conn->body_bytes = 0;
     conn->route = NULL;
     conn->method[0] = '\0';
@@ -233,8 +233,8 @@ bool conn_begin(struct conns *conns, struct conn *conn)
     return !cut;
 }
 
-void conn_expect_body(struct conns *conns, struct conn *conn, const char *route,
-                      const char *method, const char *request_id)
+void conn_expect_body(struct conns *conns, struct conn *conn, const char *route, const char *method,
+                      const char *request_id)
 {
     pthread_mutex_lock(&conns->lock);
     if (conn->phase == CONN_BUSY) {

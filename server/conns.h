@@ -97,8 +97,8 @@ bool conn_begin(struct conns *conns, struct conn *conn);
 /* After conn_begin, when the request has a body to read: its deadline
  * starts now. `route`, `method` and `request_id` are copied (for the cut
  * callback). */
-void conn_expect_body(struct conns *conns, struct conn *conn, const char *route,
-                      const char *method, const char *request_id);
+void conn_expect_body(struct conns *conns, struct conn *conn, const char *route, const char *method,
+                      const char *request_id);
 
 /* `bytes` more of the body arrived: true, or false when cut. */
 bool conn_body(struct conns *conns, struct conn *conn, size_t bytes);

@@ -22,7 +22,7 @@
 
 /* A status line and headers, at most. */
 #define FETCH_HEAD_MAX (64 * 1024)
-#define FETCH_POLL_MS 250
+#define FETCH_POLL_MS  250
 
 static double now_seconds(void)
 {
@@ -180,7 +180,8 @@ static int chunks_feed(struct chunks *c, const char *data, size_t len, struct si
             errno = 0;
             c->left = strtoull(c->line, &end, 16);
             if (errno != 0 || end == c->line)
-                return err_set(err, ERR_UNAVAILABLE, "fetch-failed", "a chunk size that is not hex");
+                return err_set(err, ERR_UNAVAILABLE, "fetch-failed",
+                               "a chunk size that is not hex");
             c->state = c->left == 0 ? CHUNK_TRAILER : CHUNK_DATA;
         } else if (c->state == CHUNK_DATA_END) {
             c->state = CHUNK_SIZE;
@@ -242,8 +243,8 @@ int fetch_get(const char *base_url, const char *target, int out_fd, unsigned lon
         }
         if (ready <= 0) {
             if (now_seconds() > deadline) {
-                err_set(err, ERR_UNAVAILABLE, "fetch-failed",
-                        "%s sent nothing for %.0f s", base_url, idle_seconds);
+                err_set(err, ERR_UNAVAILABLE, "fetch-failed", "%s sent nothing for %.0f s",
+                        base_url, idle_seconds);
                 goto out;
             }
             continue;

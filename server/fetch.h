@@ -16,10 +16,10 @@
 
 struct fetch_answer {
     unsigned status;
-    char *body;                /* into memory: NUL-terminated (owned), else NULL */
+    char *body; /* into memory: NUL-terminated (owned), else NULL */
     size_t body_len;
-    unsigned long long bytes;  /* body bytes received */
-    char change_seq[24];       /* the X-Change-Seq header, or "" */
+    unsigned long long bytes; /* body bytes received */
+    char change_seq[24];      /* the X-Change-Seq header, or "" */
 };
 
 /*

@@ -20,7 +20,7 @@
 
 /* A change-feed answer is small (one change asked for); more is not one. */
 #define FOLLOW_FEED_MAX_BYTES (1024 * 1024)
-#define FOLLOW_BACKOFF_MAX 30.0
+#define FOLLOW_BACKOFF_MAX    30.0
 
 struct follow {
     char *url;
@@ -89,8 +89,8 @@ int follow_download(const char *url, const char *db_path, unsigned long long max
                   &answer, err) != 0)
         goto out;
     if (answer.status != 200) {
-        err_set(err, ERR_UNAVAILABLE, "snapshot-failed",
-                "%s/v1/snapshot answered %u; see its log", url, answer.status);
+        err_set(err, ERR_UNAVAILABLE, "snapshot-failed", "%s/v1/snapshot answered %u; see its log",
+                url, answer.status);
         goto out;
     }
     if (fsync(fd) != 0) {
@@ -126,8 +126,8 @@ out:
 }
 
 /* Whether the writer's feed says the served cache is behind (or not its). */
-static bool writer_moved(const struct fetch_answer *answer, long long latest,
-                         const char *cache_id, struct err *err)
+static bool writer_moved(const struct fetch_answer *answer, long long latest, const char *cache_id,
+                         struct err *err)
 {
     if (answer->status == 410)
         return true; /* changes-pruned: too far behind for the feed */
@@ -181,8 +181,8 @@ static void *follow_main(void *argument)
             char temp[4200];
             struct cache_snapshot_info info;
             double started = now_seconds();
-            rc = follow_download(follow->url, follow->db_path, follow->max_bytes,
-                                 follow_cancelled, follow, temp, sizeof temp, &info, &err);
+            rc = follow_download(follow->url, follow->db_path, follow->max_bytes, follow_cancelled,
+                                 follow, temp, sizeof temp, &info, &err);
             if (rc == 0) {
                 rc = follow->hooks.swap(follow->hooks.context, temp, &err);
                 if (rc != 0)
@@ -192,10 +192,9 @@ static void *follow_main(void *argument)
                 last_snapshot = now_seconds();
                 atomic_fetch_add(&follow->applied, 1);
                 log_event("info", "snapshot applied",
-                          json_pack("{s:s, s:I, s:s, s:I, s:I, s:f}", "from", follow->url,
-                                    "latest", (json_int_t)info.latest, "cache_id",
-                                    info.cache_id, "was", (json_int_t)latest, "bytes",
-                                    (json_int_t)info.bytes, "seconds",
+                          json_pack("{s:s, s:I, s:s, s:I, s:I, s:f}", "from", follow->url, "latest",
+                                    (json_int_t)info.latest, "cache_id", info.cache_id, "was",
+                                    (json_int_t)latest, "bytes", (json_int_t)info.bytes, "seconds",
                                     last_snapshot - started));
             }
         }
@@ -258,9 +257,9 @@ int follow_start(const char *url, const char *db_path, unsigned long long max_by
         free(follow);
         return err_set(err, ERR_INTERNAL, "internal", "cannot start the follower thread");
     }
-    log_event("info", "following", json_pack("{s:s, s:I, s:i}", "from", follow->url,
-                                             "max_snapshot_bytes", (json_int_t)max_bytes,
-                                             "follow_interval", (int)interval));
+    log_event("info", "following",
+              json_pack("{s:s, s:I, s:i}", "from", follow->url, "max_snapshot_bytes",
+                        (json_int_t)max_bytes, "follow_interval", (int)interval));
     *out = follow;
     return 0;
 }

@@ -77,8 +77,8 @@
 #include "follow.h"
 #include "log.h"
 #include "metrics.h"
-#include "precheck.h"
 #include "negotiate.h"
+#include "precheck.h"
 #include "roots.h"
 #include "scan_job.h"
 #include "sha256.h"
@@ -89,7 +89,7 @@
  * the head into half of it at first and grows into the rest, so heads up
  * to about 100 KiB fit; beyond, MHD answers 414 or 431 itself, in HTML. */
 #define HTTP_CONNECTION_MEMORY (128 * 1024)
-#define HTTP_REQUEST_ID_MAX 64
+#define HTTP_REQUEST_ID_MAX    64
 /* Seconds an overflow connection (beyond --max-connections) gets for its
  * request line and headers: a real client sends them at once, and each
  * overflow slot a slow client holds is one a health probe cannot have. */
@@ -123,11 +123,11 @@ enum route_flags {
 };
 
 struct route {
-    const char *pattern;     /* exact path, or a prefix ending in '/' */
+    const char *pattern; /* exact path, or a prefix ending in '/' */
     enum route_match match;
     const char *method;
-    route_handler handler;   /* NULL for a streamed body */
-    const char *name;        /* route template for logs and metrics */
+    route_handler handler; /* NULL for a streamed body */
+    const char *name;      /* route template for logs and metrics */
     unsigned flags;
     const struct api_stream *stream; /* takes the body as it arrives (handler NULL) */
 };
@@ -164,21 +164,21 @@ static const struct route routes[] = {
 struct http_server {
     struct MHD_Daemon *daemon;
     const struct config *config;
-    struct conns *conns;       /* every connection's deadline (conns.c) */
-    struct access *access;     /* Host, Origin and CORS (access.c) */
-    struct workers *workers;   /* the writer and the readers (workers.c) */
+    struct conns *conns;     /* every connection's deadline (conns.c) */
+    struct access *access;   /* Host, Origin and CORS (access.c) */
+    struct workers *workers; /* the writer and the readers (workers.c) */
     struct roots *roots;
-    struct scan_job *scan;     /* the background scan (scan_job.c) */
+    struct scan_job *scan;        /* the background scan (scan_job.c) */
     struct api_services services; /* what handlers get of the above */
     /* Operations. */
     struct metrics *metrics;
-    double start_time;                 /* Unix seconds */
-    _Atomic long in_flight;            /* requests between first callback and completion */
-    _Atomic bool draining;             /* a stop signal arrived */
-    _Atomic bool cut;                  /* the drain time ran out: what is left gives up */
-    int quiesced_fd;                   /* the listening socket after MHD_quiesce_daemon, or -1 */
+    double start_time;      /* Unix seconds */
+    _Atomic long in_flight; /* requests between first callback and completion */
+    _Atomic bool draining;  /* a stop signal arrived */
+    _Atomic bool cut;       /* the drain time ran out: what is left gives up */
+    int quiesced_fd;        /* the listening socket after MHD_quiesce_daemon, or -1 */
     bool has_token;
-    unsigned char token_digest[32];    /* SHA-256 of the token */
+    unsigned char token_digest[32]; /* SHA-256 of the token */
     /*
      * Parked requests (long polls of the change feed, snapshots being
      * copied): their connections are suspended, so that they hold no worker
@@ -190,11 +190,11 @@ struct http_server {
     pthread_cond_t park_cond;
     struct http_request *parked;
     size_t parked_count;
-    bool park_closed;                  /* http_stop began: nothing more parks */
+    bool park_closed; /* http_stop began: nothing more parks */
     pthread_t waker;
     bool waker_started;
     _Atomic unsigned long change_mark;
-    unsigned long watcher_generation;  /* the waker's look at writes by other processes */
+    unsigned long watcher_generation; /* the waker's look at writes by other processes */
     long long watcher_version;
     bool watcher_known;
     _Atomic unsigned change_waiters;
@@ -236,7 +236,7 @@ struct http_request {
     struct timespec started;
     unsigned char *body;
     size_t body_len, body_capacity;
-    size_t bytes_received;  /* body bytes that arrived, kept or not */
+    size_t bytes_received; /* body bytes that arrived, kept or not */
     /* A streamed body (route->stream): the handler's state, and its reply
      * once open or feed refused the body. */
     void *stream_state;
@@ -244,10 +244,10 @@ struct http_request {
     struct api_reply stream_reply;
     bool too_large;
     bool answered;
-    bool authorized;        /* got past the token check (always, for reads) */
-    char *accept_encoding;  /* every Accept-Encoding line joined, or NULL */
-    const char *origin;     /* the Origin to answer with CORS headers, or NULL (MHD's copy) */
-    bool options;           /* an OPTIONS request, answered with `allowed` after its body */
+    bool authorized;       /* got past the token check (always, for reads) */
+    char *accept_encoding; /* every Accept-Encoding line joined, or NULL */
+    const char *origin;    /* the Origin to answer with CORS headers, or NULL (MHD's copy) */
+    bool options;          /* an OPTIONS request, answered with `allowed` after its body */
     char allowed[64];
     enum access_origin from;
     unsigned status;
@@ -255,14 +255,14 @@ struct http_request {
     /* Parking (see struct http_server). */
     struct MHD_Connection *connection;
     struct http_request *park_next;
-    bool parked;            /* in the list, its connection suspended */
-    bool park_due;          /* resumed because its deadline passed */
-    double park_deadline;   /* monotonic seconds */
-    unsigned parks;         /* how many times it was parked */
-    unsigned long mark_seen;/* change_mark when its handler last looked */
-    void *state;            /* the handler's (api_request.state) */
+    bool parked;             /* in the list, its connection suspended */
+    bool park_due;           /* resumed because its deadline passed */
+    double park_deadline;    /* monotonic seconds */
+    unsigned parks;          /* how many times it was parked */
+    unsigned long mark_seen; /* change_mark when its handler last looked */
+    void *state;             /* the handler's (api_request.state) */
     void (*state_free)(void *);
-    int generation_slot;    /* active[] it counts in, or -1 */
+    int generation_slot; /* active[] it counts in, or -1 */
 };
 
 static double seconds_since(const struct timespec *start)
@@ -493,13 +493,13 @@ static void log_ingest(const struct http_request *req, const struct api_reply *r
                             req->request_id, "path", json_object_get(body, "path"), "status",
                             json_object_get(body, "status"), "sha256",
                             json_object_get(body, "sha256"), "bytes",
-                            json_object_get(body, "bytes"), "nodes",
-                            json_object_get(body, "nodes"), "unresolved",
+                            json_object_get(body, "bytes"), "nodes", json_object_get(body, "nodes"),
+                            "unresolved",
                             (json_int_t)json_array_size(json_object_get(body, "unresolved"))));
     } else {
         log_event(reply->status >= 500 ? "error" : "warn", "ingest failed",
-                  json_pack("{s:s, s:s, s:i, s:O?, s:O?}", "request_id", req->request_id,
-                            "path", req->path, "status", (int)reply->status, "code",
+                  json_pack("{s:s, s:s, s:i, s:O?, s:O?}", "request_id", req->request_id, "path",
+                            req->path, "status", (int)reply->status, "code",
                             json_object_get(reply->body, "code"), "detail",
                             json_object_get(reply->body, "detail")));
     }
@@ -518,7 +518,8 @@ static void log_bundle(struct http_server *server, const struct http_request *re
     }
     size_t i;
     json_t *item;
-    json_array_foreach(json_object_get(reply->body, "files"), i, item) {
+    json_array_foreach(json_object_get(reply->body, "files"), i, item)
+    {
         const char *status = json_string_value(json_object_get(item, "status"));
         if (status == NULL || strcmp(status, "skipped") == 0)
             continue;
@@ -534,9 +535,9 @@ static void log_bundle(struct http_server *server, const struct http_request *re
                              json_is_integer(bytes) ? (size_t)json_integer_value(bytes) : 0);
     }
     log_event("info", "bundle ingested",
-              json_pack("{s:s, s:O?, s:O?, s:O?, s:O?, s:O?, s:O?}", "request_id",
-                        req->request_id, "format", json_object_get(reply->body, "format"),
-                        "created", json_object_get(reply->body, "created"), "replaced",
+              json_pack("{s:s, s:O?, s:O?, s:O?, s:O?, s:O?, s:O?}", "request_id", req->request_id,
+                        "format", json_object_get(reply->body, "format"), "created",
+                        json_object_get(reply->body, "created"), "replaced",
                         json_object_get(reply->body, "replaced"), "unchanged",
                         json_object_get(reply->body, "unchanged"), "failed",
                         json_object_get(reply->body, "failed"), "skipped",
@@ -566,10 +567,10 @@ static void add_common_headers(struct MHD_Response *response, struct http_server
     bool cors = access_has_cors(server->access);
     /* GET / answers the page or the JSON index by Accept. */
     bool by_accept = req->route != NULL && req->route->handler == api_ui_index;
-    MHD_add_response_header(response, MHD_HTTP_HEADER_VARY,
-                            by_accept ? (cors ? "Accept, Accept-Encoding, Origin"
-                                              : "Accept, Accept-Encoding")
-                                      : (cors ? "Accept-Encoding, Origin" : "Accept-Encoding"));
+    MHD_add_response_header(
+        response, MHD_HTTP_HEADER_VARY,
+        by_accept ? (cors ? "Accept, Accept-Encoding, Origin" : "Accept, Accept-Encoding")
+                  : (cors ? "Accept-Encoding, Origin" : "Accept-Encoding"));
     if (req->origin != NULL) {
         MHD_add_response_header(response, MHD_HTTP_HEADER_ACCESS_CONTROL_ALLOW_ORIGIN, req->origin);
         MHD_add_response_header(response, "Access-Control-Expose-Headers", ACCESS_EXPOSE_HEADERS);
@@ -915,8 +916,8 @@ static unsigned authorize(const struct http_server *server, struct MHD_Connectio
 {
     if (!server->has_token)
         return 0;
-    const char *header = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                     MHD_HTTP_HEADER_AUTHORIZATION);
+    const char *header =
+        MHD_lookup_connection_value(connection, MHD_HEADER_KIND, MHD_HTTP_HEADER_AUTHORIZATION);
     if (header == NULL)
         return 401;
     while (*header == ' ' || *header == '\t')
@@ -1123,13 +1124,12 @@ static const char *absolute_form_path(const char *uri)
  * The URL as received, before MHD splits and decodes it in place: the only
  * moment a %00 can be told from the rest. A target is a path from '/' (or
  * an absolute http URL, or "*"), without spaces or control bytes, which
- * libmicrohttpd would otherwise route as part of the path ("/heal thz"). The path must be well-formed
- * percent-encoding (a '%' and two hex digits; %25 for a '%' itself), and no
- * part of the URL may encode a NUL. A '%' without two hex digits in a query
- * argument is left to whoever reads the argument: a channel key or a URI
- * refuses it with its own code and field, and a route that ignores the
- * argument ignores it. The request object starts here (on_request finds it
- * in *con_cls), so that what was found reaches the answer.
+ * libmicrohttpd would otherwise route as part of the path ("/heal thz"). The path must be
+ * well-formed percent-encoding (a '%' and two hex digits; %25 for a '%' itself), and no part of the
+ * URL may encode a NUL. A '%' without two hex digits in a query argument is left to whoever reads
+ * the argument: a channel key or a URI refuses it with its own code and field, and a route that
+ * ignores the argument ignores it. The request object starts here (on_request finds it in
+ * *con_cls), so that what was found reaches the answer.
  */
 static void scan_url(struct http_request *req, const char *uri)
 {
@@ -1249,7 +1249,7 @@ struct header_check {
     unsigned hosts;          /* Host fields */
     unsigned authorizations; /* Authorization fields */
     bool bad;
-    char field[160];         /* the header's name, as url_field writes it */
+    char field[160]; /* the header's name, as url_field writes it */
     char detail[240];
 };
 
@@ -1352,15 +1352,15 @@ static enum MHD_Result check_header(void *cls, enum MHD_ValueKind kind, const ch
 
 /* What a request says about its body's length, from every header. */
 struct framing {
-    unsigned lengths;          /* Content-Length headers */
-    const char *length;        /* the first one's value */
+    unsigned lengths;   /* Content-Length headers */
+    const char *length; /* the first one's value */
     bool lengths_differ;
-    unsigned encodings;        /* Transfer-Encoding headers */
-    const char *encoding;      /* the first one's value */
-    unsigned codings;          /* transfer codings in all of them */
-    unsigned chunked;          /* how many of those are chunked */
-    bool last_chunked;         /* the final coding is chunked */
-    bool empty_coding;         /* an empty list element */
+    unsigned encodings;   /* Transfer-Encoding headers */
+    const char *encoding; /* the first one's value */
+    unsigned codings;     /* transfer codings in all of them */
+    unsigned chunked;     /* how many of those are chunked */
+    bool last_chunked;    /* the final coding is chunked */
+    bool empty_coding;    /* an empty list element */
 };
 
 static enum MHD_Result collect_framing(void *cls, enum MHD_ValueKind kind, const char *key,
@@ -1406,8 +1406,8 @@ static enum MHD_Result collect_framing(void *cls, enum MHD_ValueKind kind, const
  * here, since a response queued now tells MHD to skip the body.
  */
 static enum MHD_Result begin_request(struct http_server *server, struct MHD_Connection *connection,
-                                     struct http_request *req, const char *url,
-                                     const char *method, const char *version)
+                                     struct http_request *req, const char *url, const char *method,
+                                     const char *version)
 {
     req->head_done = true;
     if (req->conn != NULL && !conn_begin(server->conns, req->conn))
@@ -1415,8 +1415,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     (void)snprintf(req->method, sizeof req->method, "%s", method);
     const char *absolute = absolute_form_path(url);
     req->path = strdup(absolute == NULL ? url : absolute[0] != '\0' ? absolute : "/");
-    const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND,
-                                                       "X-Request-ID");
+    const char *incoming = MHD_lookup_connection_value(connection, MHD_HEADER_KIND, "X-Request-ID");
     if (incoming != NULL && request_id_is_sane(incoming))
         (void)snprintf(req->request_id, sizeof req->request_id, "%s", incoming);
     else
@@ -1622,8 +1621,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     if (req->route == NULL)
         return send_error(connection, server, req, 405, "method-not-allowed",
                           (struct extra_header){MHD_HTTP_HEADER_ALLOW, allowed},
-                          "%s is not allowed on %.200s; allowed: %s", method, req->path,
-                          allowed);
+                          "%s is not allowed on %.200s; allowed: %s", method, req->path, allowed);
     req->route_name = req->route->name;
     /* A read-only server has no write to offer, with or without a token;
      * Allow lists what the path still takes (OPTIONS at least). */
@@ -1659,12 +1657,12 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     /* Before the body is read: a write without the token goes no further. */
     unsigned denied = (req->route->flags & ROUTE_WRITE) ? authorize(server, connection) : 0;
     if (denied == 401)
-        return send_error(connection, server, req, 401, "unauthorized",
-                          (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE,
-                                                "Bearer realm=\"dsond\""},
-                          "%s %s changes the cache and needs an Authorization: Bearer "
-                          "header with the token",
-                          method, req->route->name);
+        return send_error(
+            connection, server, req, 401, "unauthorized",
+            (struct extra_header){MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"dsond\""},
+            "%s %s changes the cache and needs an Authorization: Bearer "
+            "header with the token",
+            method, req->route->name);
     if (denied == 403)
         return send_error(connection, server, req, 403, "forbidden", no_header,
                           "the bearer token is not the one this server was given");
@@ -1679,8 +1677,8 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
         !(bundle ? negotiate_bundle_type(type) : negotiate_upload_type(type)))
         return send_error(connection, server, req, 415, "unsupported-media-type", no_header,
                           "%s %s takes a body of type %s (or none named), not \"%.100s\"", method,
-                          req->route->name, bundle ? NEGOTIATE_BUNDLE_TYPES : NEGOTIATE_UPLOAD_TYPES,
-                          type);
+                          req->route->name,
+                          bundle ? NEGOTIATE_BUNDLE_TYPES : NEGOTIATE_UPLOAD_TYPES, type);
     char *coding = api_connection_header(connection, MHD_HTTP_HEADER_CONTENT_ENCODING);
     bool readable = coding == NULL || negotiate_request_coding(coding);
     if (!readable) {
@@ -1723,8 +1721,7 @@ static enum MHD_Result begin_request(struct http_server *server, struct MHD_Conn
     }
     req->body_expected = chunked || declared > 0;
     if (req->body_expected && req->conn != NULL)
-        conn_expect_body(server->conns, req->conn, req->route_name, req->method,
-                         req->request_id);
+        conn_expect_body(server->conns, req->conn, req->route_name, req->method, req->request_id);
     return MHD_YES;
 }
 
@@ -1771,9 +1768,8 @@ static enum MHD_Result answer(struct http_server *server, struct MHD_Connection 
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *connection, const char *url,
-                                  const char *method, const char *version,
-                                  const char *upload_data, size_t *upload_data_size,
-                                  void **con_cls)
+                                  const char *method, const char *version, const char *upload_data,
+                                  size_t *upload_data_size, void **con_cls)
 {
     struct http_server *server = cls;
     struct http_request *req = *con_cls;
@@ -1878,18 +1874,17 @@ static void on_completed(void *cls, struct MHD_Connection *connection, void **co
         json_t *fields = json_pack(
             "{s:s, s:s, s:s, s:s, s:i, s:f, s:I, s:I, s:b}", "request_id", req->request_id,
             "method", req->method, "route", req->route_name, "path",
-            req->path != NULL ? req->path : req->target, "status", (int)req->status,
-            "duration_ms", seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received,
-            "bytes_out", (json_int_t)req->bytes_out, "completed",
-            code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
+            req->path != NULL ? req->path : req->target, "status", (int)req->status, "duration_ms",
+            seconds * 1000.0, "bytes_in", (json_int_t)req->bytes_received, "bytes_out",
+            (json_int_t)req->bytes_out, "completed", code == MHD_REQUEST_TERMINATED_COMPLETED_OK);
         /* A client that leaves before its headers are in is no failure of
          * dsond's; one that gets an answer here got libmicrohttpd's. */
         if (!req->head_done && req->status != 0 && fields != NULL)
             json_object_set_new(fields, "answered_by", json_string("libmicrohttpd"));
         bool failed = req->status >= 500 || (req->status == 0 && req->head_done);
         log_event(failed ? "error" : "info", "request", fields);
-        metrics_count_request(server->metrics, req->route_name, req->method, req->status,
-                              seconds, req->bytes_received, req->bytes_out);
+        metrics_count_request(server->metrics, req->route_name, req->method, req->status, seconds,
+                              req->bytes_received, req->bytes_out);
         if (req->route != NULL && (req->route->flags & ROUTE_INGEST) && req->authorized)
             metrics_count_ingest(server->metrics, req->status >= 200 && req->status < 300,
                                  req->bytes_received);
@@ -2000,10 +1995,10 @@ static void on_cut(void *context, const struct conn_cut *cut)
     log_event("info", "request",
               json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
                         request_id, "method", cut->method, "route",
-                        cut->route != NULL ? cut->route : METRICS_UNMATCHED, "path", "",
-                        "status", 408, "code", cut->code, "duration_ms", cut->seconds * 1000.0,
-                        "bytes_in", (json_int_t)cut->bytes_in, "bytes_out",
-                        (json_int_t)bytes_out, "completed", false));
+                        cut->route != NULL ? cut->route : METRICS_UNMATCHED, "path", "", "status",
+                        408, "code", cut->code, "duration_ms", cut->seconds * 1000.0, "bytes_in",
+                        (json_int_t)cut->bytes_in, "bytes_out", (json_int_t)bytes_out, "completed",
+                        false));
     metrics_count_request(server->metrics, cut->route != NULL ? cut->route : METRICS_UNMATCHED,
                           cut->method, 408, cut->seconds, cut->bytes_in, bytes_out);
 }
@@ -2034,16 +2029,16 @@ static void on_precheck_refuse(void *context, const struct precheck_refusal *ref
     const char *reason = MHD_get_reason_phrase_for((unsigned)refusal->status);
     char date[40], head[512];
     http_date(date, sizeof date);
-    int head_len = snprintf(head, sizeof head,
-                            "HTTP/1.1 %d %s\r\n"
-                            "Date: %s\r\n"
-                            "Connection: close\r\n"
-                            "Content-Type: application/problem+json\r\n"
-                            "Content-Length: %zu\r\n"
-                            "Cache-Control: no-cache\r\n"
-                            "X-Request-ID: %s\r\n\r\n",
-                            refusal->status, reason != NULL ? reason : "", date, body_len,
-                            request_id);
+    int head_len =
+        snprintf(head, sizeof head,
+                 "HTTP/1.1 %d %s\r\n"
+                 "Date: %s\r\n"
+                 "Connection: close\r\n"
+                 "Content-Type: application/problem+json\r\n"
+                 "Content-Length: %zu\r\n"
+                 "Cache-Control: no-cache\r\n"
+                 "X-Request-ID: %s\r\n\r\n",
+                 refusal->status, reason != NULL ? reason : "", date, body_len, request_id);
     struct iovec parts[3] = {{head, (size_t)head_len}, {text, text_len}, {(void *)"\n", 1}};
     struct msghdr message = {.msg_iov = parts, .msg_iovlen = text != NULL ? 3 : 1};
     /* Non-blocking, and nothing else is being written to it: the few
@@ -2054,12 +2049,11 @@ static void on_precheck_refuse(void *context, const struct precheck_refusal *ref
     size_t bytes_out = sent > 0 ? (size_t)sent : 0;
     log_event("info", "request",
               json_pack("{s:s, s:s, s:s, s:s, s:i, s:s, s:f, s:I, s:I, s:b}", "request_id",
-                        request_id, "method", "", "route", METRICS_UNMATCHED, "path", "",
-                        "status", refusal->status, "code", refusal->code, "duration_ms", 0.0,
-                        "bytes_in", (json_int_t)0, "bytes_out", (json_int_t)bytes_out,
-                        "completed", false));
-    metrics_count_request(server->metrics, METRICS_UNMATCHED, "", (unsigned)refusal->status, 0.0,
-                          0, bytes_out);
+                        request_id, "method", "", "route", METRICS_UNMATCHED, "path", "", "status",
+                        refusal->status, "code", refusal->code, "duration_ms", 0.0, "bytes_in",
+                        (json_int_t)0, "bytes_out", (json_int_t)bytes_out, "completed", false));
+    metrics_count_request(server->metrics, METRICS_UNMATCHED, "", (unsigned)refusal->status, 0.0, 0,
+                          bytes_out);
 }
 
 /* MHD's messages are printf formats of its own; the attribute tells clang's
@@ -2100,8 +2094,8 @@ static size_t unescape(void *cls, struct MHD_Connection *connection, char *text)
     return (size_t)(out - text);
 }
 
-static int resolve_listen(const struct config *config, struct sockaddr_storage *address,
-                          bool *ipv6, struct err *err)
+static int resolve_listen(const struct config *config, struct sockaddr_storage *address, bool *ipv6,
+                          struct err *err)
 {
     struct addrinfo hints = {0}, *result = NULL;
     char port[8];
@@ -2150,8 +2144,8 @@ static void ensure_descriptors(unsigned connections, unsigned threads)
     if (limit.rlim_cur >= want)
         return;
     rlim_t was = limit.rlim_cur;
-    limit.rlim_cur = limit.rlim_max == RLIM_INFINITY || limit.rlim_max >= want ? want
-                                                                               : limit.rlim_max;
+    limit.rlim_cur =
+        limit.rlim_max == RLIM_INFINITY || limit.rlim_max >= want ? want : limit.rlim_max;
     if (limit.rlim_cur > was && setrlimit(RLIMIT_NOFILE, &limit) != 0)
         limit.rlim_cur = was;
     if (limit.rlim_cur < want)
@@ -2203,8 +2197,7 @@ static bool services_slot_take(void *context, enum api_slot slot)
 static void services_slot_give(void *context, enum api_slot slot)
 {
     struct http_server *server = context;
-    atomic_fetch_sub(slot == API_SLOT_CHANGE_WAITER ? &server->change_waiters
-                                                    : &server->snapshots,
+    atomic_fetch_sub(slot == API_SLOT_CHANGE_WAITER ? &server->change_waiters : &server->snapshots,
                      1);
 }
 
@@ -2401,18 +2394,17 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
             (struct MHD_OptionItem){MHD_OPTION_THREAD_POOL_SIZE, (intptr_t)threads, NULL};
     /* MHD's own limit sits above --max-connections: at it MHD stops
      * accepting, and what it does not accept waits unanswered. */
-    options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT,
-                                               (intptr_t)connection_limit, NULL};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_CONNECTION_LIMIT, (intptr_t)connection_limit, NULL};
     /* Past it MHD closes the connection at once, unanswered: a client that
      * opens that many is not owed one, and the slot stays free. */
     if (config->max_connections_per_ip > 0)
         options[count++] = (struct MHD_OptionItem){MHD_OPTION_PER_IP_CONNECTION_LIMIT,
-                                                   (intptr_t)config->max_connections_per_ip,
-                                                   NULL};
-    options[count++] = (struct MHD_OptionItem){MHD_OPTION_NOTIFY_CONNECTION,
-                                               (intptr_t)on_connection, server};
-    options[count++] = (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK,
-                                               (intptr_t)on_request_line, server};
+                                                   (intptr_t)config->max_connections_per_ip, NULL};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_NOTIFY_CONNECTION, (intptr_t)on_connection, server};
+    options[count++] =
+        (struct MHD_OptionItem){MHD_OPTION_URI_LOG_CALLBACK, (intptr_t)on_request_line, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_TIMEOUT,
                                                (intptr_t)config->limits.request_seconds, NULL};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
@@ -2420,15 +2412,15 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     options[count++] =
         (struct MHD_OptionItem){MHD_OPTION_NOTIFY_COMPLETED, (intptr_t)on_completed, server};
     options[count++] = (struct MHD_OptionItem){MHD_OPTION_END, 0, NULL};
-    server->daemon = MHD_start_daemon(flags, 0, NULL, NULL, on_request, server,
-                                      MHD_OPTION_ARRAY, options, MHD_OPTION_END);
+    server->daemon = MHD_start_daemon(flags, 0, NULL, NULL, on_request, server, MHD_OPTION_ARRAY,
+                                      options, MHD_OPTION_END);
     if (server->daemon == NULL) {
         err_set(err, ERR_INTERNAL, "listen-failed", "cannot listen on %s:%u (%s)",
                 config->listen_host, config->listen_port, strerror(errno));
         goto fail;
     }
-    const union MHD_DaemonInfo *info = MHD_get_daemon_info(server->daemon,
-                                                           MHD_DAEMON_INFO_BIND_PORT);
+    const union MHD_DaemonInfo *info =
+        MHD_get_daemon_info(server->daemon, MHD_DAEMON_INFO_BIND_PORT);
     *bound_port = info != NULL ? info->port : config->listen_port;
     if (config->follow_url != NULL) {
         struct follow_hooks hooks = {follow_position, follow_swap, server};
@@ -2507,8 +2499,7 @@ int http_quiesce(struct http_server *server, struct err *err)
     }
     MHD_socket fd = MHD_quiesce_daemon(server->daemon);
     if (fd == MHD_INVALID_SOCKET)
-        return err_set(err, ERR_INTERNAL, "quiesce-failed",
-                       "cannot stop accepting connections");
+        return err_set(err, ERR_INTERNAL, "quiesce-failed", "cannot stop accepting connections");
     server->quiesced_fd = fd;
     /* What the settle left in the accept queue is handed to libmicrohttpd
      * by hand: no new handshake can join the queue now, so it empties. */
@@ -2524,8 +2515,8 @@ int http_quiesce(struct http_server *server, struct err *err)
                 break;
             fcntl(client, F_SETFD, FD_CLOEXEC);
             /* On failure libmicrohttpd has closed the socket itself. */
-            if (MHD_add_connection(server->daemon, client, (struct sockaddr *)&peer,
-                                   peer_len) != MHD_YES)
+            if (MHD_add_connection(server->daemon, client, (struct sockaddr *)&peer, peer_len) !=
+                MHD_YES)
                 log_event("warn", "a connection queued at the stop was dropped",
                           json_pack("{s:s}", "detail", strerror(errno)));
         }

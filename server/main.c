@@ -5,13 +5,13 @@
 #include <errno.h>
 #include <jansson.h>
 #include <netdb.h>
-#include <sys/socket.h>
-#include <sys/time.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/time.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -119,8 +119,9 @@ static int serve(const struct config *config)
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
     free(described);
-    log_event("info", "configuration", json_pack("{s:s, s:s, s:o?}", "version", DSOND_VERSION,
-                                                 "commit", DSOND_COMMIT, "config", effective));
+    log_event("info", "configuration",
+              json_pack("{s:s, s:s, s:o?}", "version", DSOND_VERSION, "commit", DSOND_COMMIT,
+                        "config", effective));
     if (http_start(config, &server, &port, &err) != 0) {
         const char *option = config_option_for(err.code);
         log_event("error", "start-up failed",
@@ -163,8 +164,7 @@ static int serve(const struct config *config)
     long cut = http_pending(server);
     if (cut > 0) {
         log_event("warn", "drain time running out",
-                  json_pack("{s:I, s:s}", "in_flight", (json_int_t)http_in_flight(server),
-                            "detail",
+                  json_pack("{s:I, s:s}", "in_flight", (json_int_t)http_in_flight(server), "detail",
                             "what still runs gives up and is answered 503 draining; writes "
                             "not yet committed roll back"));
         http_cut(server);
@@ -208,8 +208,7 @@ static void draw_progress(void *context, const struct scan_progress *progress)
     bar[width] = '\0';
     if (progress->state == SCAN_WALKING)
         (void)fprintf(stderr, "\rwalking the content roots...");
-    else
-    {
+    else {
         char remaining[32] = "--";
         if (json_is_real(eta))
             (void)snprintf(remaining, sizeof remaining, "%.0fs", json_real_value(eta));
@@ -254,7 +253,6 @@ static json_t *shown_file(const char *name)
     return out;
 }
 
-
 /* Prints one file's answer (stdout) or problem (stderr); 1 when it failed. */
 static int print_outcome(const char *file, int rc, json_t *answer, const struct err *err)
 {
@@ -297,10 +295,9 @@ static void cli_prepare(void *ctx, size_t index, void **result)
         return;
     err_init(&f->err);
     struct stat info;
-    int fd = scan_open_file(run->config->files[index], run->config->limits.body_bytes, &info,
-                            &f->err);
-    f->rc = fd >= 0 ? ingest_prepare_fd(&run->config->limits, NULL, fd, &f->prepared, &f->err)
-                    : -1;
+    int fd =
+        scan_open_file(run->config->files[index], run->config->limits.body_bytes, &info, &f->err);
+    f->rc = fd >= 0 ? ingest_prepare_fd(&run->config->limits, NULL, fd, &f->prepared, &f->err) : -1;
     if (fd >= 0)
         close(fd);
     *result = f;
@@ -385,8 +382,8 @@ static int ingest_files(const struct config *config)
         enum cache_store_status status;
         struct stat info;
         int fd = scan_open_file(config->files[0], config->limits.body_bytes, &info, &err);
-        int rc = fd >= 0 ? ingest_fd(cache, &config->limits, as_path, fd, &answer, &status, &err)
-                         : -1;
+        int rc =
+            fd >= 0 ? ingest_fd(cache, &config->limits, as_path, fd, &answer, &status, &err) : -1;
         if (fd >= 0)
             close(fd);
         failures += print_outcome(config->files[0], rc, answer, &err);
@@ -445,8 +442,8 @@ static int fetch_snapshot(const struct config *config)
                       config->db_path, strerror(errno));
         return 1;
     }
-    if (follow_download(config->follow_url, config->db_path, config->max_snapshot_bytes, NULL,
-                        NULL, temp, sizeof temp, &info, &err) != 0 ||
+    if (follow_download(config->follow_url, config->db_path, config->max_snapshot_bytes, NULL, NULL,
+                        temp, sizeof temp, &info, &err) != 0 ||
         (rename(temp, config->db_path) != 0 &&
          err_set(&err, ERR_INTERNAL, "snapshot-failed", "cannot rename %s over %s: %s", temp,
                  config->db_path, strerror(errno)) != 0)) {

@@ -17,8 +17,8 @@ static const double bucket_bounds[] = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025
 #define BUCKET_COUNT (sizeof bucket_bounds / sizeof bucket_bounds[0])
 
 /* The method label; the last one stands for every other method. */
-static const char *const method_names[] = {"GET",     "HEAD",  "POST", "PUT",
-                                           "DELETE",  "OPTIONS", "PATCH", "other"};
+static const char *const method_names[] = {"GET",    "HEAD",    "POST",  "PUT",
+                                           "DELETE", "OPTIONS", "PATCH", "other"};
 #define METHOD_COUNT (sizeof method_names / sizeof method_names[0])
 
 struct histogram {
@@ -340,8 +340,7 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
     render_durations(metrics, &t);
     text_gauge(&t, "dsond_http_requests_in_flight",
                "requests whose request line arrived and that have not ended yet", s->in_flight);
-    text_gauge(&t, "dsond_http_open_connections", "open client connections",
-               s->open_connections);
+    text_gauge(&t, "dsond_http_open_connections", "open client connections", s->open_connections);
     text_counter(&t, "dsond_http_request_body_bytes_total", "request body bytes received",
                  atomic_load_explicit(&metrics->bytes_in, memory_order_relaxed));
     text_counter(&t, "dsond_http_response_body_bytes_total", "response body bytes sent",
@@ -386,8 +385,7 @@ char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *s, 
                      "rig, and with a pose also the preset and its binding)",
                      s->rig_hits);
         text_counter(&t, "dsond_rig_cache_builds_total",
-                     "rig cache entries built from the SQLite cache, kept or not",
-                     s->rig_builds);
+                     "rig cache entries built from the SQLite cache, kept or not", s->rig_builds);
         text_counter(&t, "dsond_rig_cache_invalidations_total",
                      "rig cache entries dropped because a file they depend on was written (all "
                      "of them when another process wrote the SQLite cache)",

@@ -56,16 +56,16 @@ struct metrics_snapshot {
     long long in_flight;        /* requests between their first byte and their end */
     long long open_connections; /* -1 when unknown */
     bool draining;
-    long long scan_running;     /* 0 or 1 */
-    long long scan_found;       /* of the current or last scan, -1 when none ran */
+    long long scan_running; /* 0 or 1 */
+    long long scan_found;   /* of the current or last scan, -1 when none ran */
     long long scan_seen;
     long long scan_ingested;
     long long scan_failed;
-    long long cache_files;      /* -1 when the cache did not answer */
+    long long cache_files; /* -1 when the cache did not answer */
     long long cache_nodes;
     long long cache_unresolved;
     /* The rig cache (rig_cache_stats): compiled rigs, pose presets, bindings. */
-    bool has_rig_cache;         /* false: the rig cache series are left out */
+    bool has_rig_cache;                   /* false: the rig cache series are left out */
     unsigned long long rig_entries;       /* held now, builds in progress included */
     unsigned long long rig_bytes;         /* memory they hold, roughly */
     unsigned long long rig_hits;          /* lookups that found a built entry */
@@ -90,7 +90,6 @@ struct metrics_snapshot {
  * values, cumulative histogram buckets ending in le="+Inf", a final
  * newline. Returns NULL when out of memory.
  */
-char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *snapshot,
-                     size_t *len);
+char *metrics_render(struct metrics *metrics, const struct metrics_snapshot *snapshot, size_t *len);
 
 #endif

@@ -204,8 +204,8 @@ static bool type_is_one_of(const char *content_type, const char *const *kinds, s
 
 bool negotiate_bundle_type(const char *content_type)
 {
-    static const char *const kinds[] = {"application/zip", "application/x-zip-compressed",
-                                        "application/x-tar", "application/gzip",
+    static const char *const kinds[] = {"application/zip",    "application/x-zip-compressed",
+                                        "application/x-tar",  "application/gzip",
                                         "application/x-gzip", "application/octet-stream"};
     return type_is_one_of(content_type, kinds, sizeof kinds / sizeof kinds[0]);
 }

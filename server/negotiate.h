@@ -59,7 +59,7 @@ bool negotiate_upload_type(const char *content_type);
 
 /* The media types a bundle's body (POST /v1/bundles) may be labelled with. */
 #define NEGOTIATE_BUNDLE_TYPES                                                                     \
-    "application/zip, application/x-zip-compressed, application/x-tar, application/gzip, "       \
+    "application/zip, application/x-zip-compressed, application/x-tar, application/gzip, "         \
     "application/x-gzip or application/octet-stream"
 
 /* Whether a Content-Type field names an archive kind above (as

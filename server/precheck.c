@@ -37,18 +37,18 @@ struct precheck_stream {
     enum state state;
     char *line; /* the line being read, without its LF */
     size_t line_len, line_capacity;
-    bool seen_cr;         /* ST_CHUNK_END: its CR */
-    size_t head_bytes;    /* of the head being read, its lines so far included */
-    unsigned head_lines;  /* lines of it read (0: the request line is to come) */
-    unsigned lengths;     /* Content-Length fields */
-    uint64_t length;      /* the first one's value */
+    bool seen_cr;        /* ST_CHUNK_END: its CR */
+    size_t head_bytes;   /* of the head being read, its lines so far included */
+    unsigned head_lines; /* lines of it read (0: the request line is to come) */
+    unsigned lengths;    /* Content-Length fields */
+    uint64_t length;     /* the first one's value */
     bool lengths_differ;
-    unsigned encodings;   /* Transfer-Encoding fields */
-    bool chunked;         /* the only one says exactly chunked */
-    bool unframable;      /* the head holds what dsond refuses and closes on */
+    unsigned encodings; /* Transfer-Encoding fields */
+    bool chunked;       /* the only one says exactly chunked */
+    bool unframable;    /* the head holds what dsond refuses and closes on */
     uint64_t remaining;
-    size_t finished;  /* requests whose last byte the last feed held */
-    int status;       /* ST_REFUSED: the answer */
+    size_t finished; /* requests whose last byte the last feed held */
+    int status;      /* ST_REFUSED: the answer */
     const char *code;
     char detail[200];
 };
@@ -136,35 +136,36 @@ static enum precheck_verdict request_line(struct precheck_stream *s, const char 
     }
     if (first == NULL) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "the request line has no space: a request line is METHOD TARGET HTTP/1.1");
+                       "the request line has no space: a request line is METHOD TARGET HTTP/1.1");
         return refuse(s, r, 400, "invalid-path");
     }
     if (last == first) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "the request line has no HTTP version (HTTP/0.9); dsond speaks HTTP/1.1 and "
-                 "HTTP/1.0");
+                       "the request line has no HTTP version (HTTP/0.9); dsond speaks HTTP/1.1 and "
+                       "HTTP/1.0");
         return refuse(s, r, 505, "http-version-not-supported");
     }
     size_t target_len = (size_t)(last - first - 1);
     if (target_len > s->options.max_target_bytes) {
-        (void)snprintf(s->detail, sizeof s->detail,
-                 "the request target has %zu bytes, past the limit of %zu (max_target_bytes; many "
-                 "channel keys fit in the body of POST /v1/transforms)",
-                 target_len, s->options.max_target_bytes);
+        (void)snprintf(
+            s->detail, sizeof s->detail,
+            "the request target has %zu bytes, past the limit of %zu (max_target_bytes; many "
+            "channel keys fit in the body of POST /v1/transforms)",
+            target_len, s->options.max_target_bytes);
         return refuse(s, r, 414, "uri-too-long");
     }
     const char *version = last + 1;
     size_t version_len = (size_t)(end - version);
     if (version_len == 0) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "the request line ends in a space: its target would hold a space");
+                       "the request line ends in a space: its target would hold a space");
         return refuse(s, r, 400, "invalid-path");
     }
     if (version_len != 8 || strncmp(version, "HTTP/1.", 7) != 0 || version[7] < '0' ||
         version[7] > '9') {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "the request line names %.20s%s; dsond speaks HTTP/1.1 and HTTP/1.0",
-                 version_len > 0 ? version : "no version", version_len > 20 ? "..." : "");
+                       "the request line names %.20s%s; dsond speaks HTTP/1.1 and HTTP/1.0",
+                       version_len > 0 ? version : "no version", version_len > 20 ? "..." : "");
         for (char *p = s->detail; *p != '\0'; p++)
             if ((unsigned char)*p < 0x20 || (unsigned char)*p >= 0x7f)
                 *p = '?';
@@ -190,8 +191,8 @@ static enum precheck_verdict content_length(struct precheck_stream *s, const cha
     }
     if (p == value || p != end) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "Content-Length \"%.40s\" is not a number of bytes (decimal digits alone)",
-                 value);
+                       "Content-Length \"%.40s\" is not a number of bytes (decimal digits alone)",
+                       value);
         for (char *c = s->detail; *c != '\0'; c++)
             if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
                 *c = '?';
@@ -199,7 +200,7 @@ static enum precheck_verdict content_length(struct precheck_stream *s, const cha
     }
     if (overflow) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "Content-Length %.40s is past 2^64 bytes, past any body limit", value);
+                       "Content-Length %.40s is past 2^64 bytes, past any body limit", value);
         return refuse(s, r, 413, "body-too-large");
     }
     if (s->lengths > 0 && n != s->length)
@@ -220,7 +221,7 @@ static enum precheck_verdict header_line(struct precheck_stream *s, const char *
     const char *colon = memchr(line, ':', len);
     if (colon == NULL) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "header line %u has no colon: a header is NAME: VALUE", s->head_lines);
+                       "header line %u has no colon: a header is NAME: VALUE", s->head_lines);
         return refuse(s, r, 400, "invalid-header");
     }
     for (const char *p = line; p < colon; p++)
@@ -276,14 +277,15 @@ static enum precheck_verdict chunk_size_line(struct precheck_stream *s, const ch
      * blank before the ';' nor after the digits. */
     if (p == line || (p < end && *p != ';')) {
         (void)snprintf(s->detail, sizeof s->detail,
-                 "a chunk size \"%.40s\" that is not hexadecimal digits", line);
+                       "a chunk size \"%.40s\" that is not hexadecimal digits", line);
         for (char *c = s->detail; *c != '\0'; c++)
             if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
                 *c = '?';
         return refuse(s, r, 400, "invalid-transfer-encoding");
     }
     if (overflow) {
-        (void)snprintf(s->detail, sizeof s->detail, "a chunk of 2^64 bytes or more, past any body limit");
+        (void)snprintf(s->detail, sizeof s->detail,
+                       "a chunk of 2^64 bytes or more, past any body limit");
         return refuse(s, r, 413, "body-too-large");
     }
     s->state = n == 0 ? ST_TRAILER : ST_CHUNK_DATA;
@@ -300,11 +302,11 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
     if (len > 0 && memchr(line, '\r', len) != NULL) {
         bool request_line = s->state == ST_HEAD && s->head_lines == 0;
         (void)snprintf(s->detail, sizeof s->detail, "a CR inside a %s, not before its LF",
-                 request_line              ? "request line"
-                 : s->state == ST_CHUNK_SIZE ? "chunk-size line"
-                                             : "header line");
+                       request_line                ? "request line"
+                       : s->state == ST_CHUNK_SIZE ? "chunk-size line"
+                                                   : "header line");
         return refuse(s, r, 400,
-                      request_line              ? "invalid-path"
+                      request_line                ? "invalid-path"
                       : s->state == ST_CHUNK_SIZE ? "invalid-transfer-encoding"
                                                   : "invalid-header");
     }
@@ -335,8 +337,9 @@ static enum precheck_verdict line_done(struct precheck_stream *s, const char *li
             return PRECHECK_PASS;
         }
         if (memchr(line, ':', len) == NULL) {
-            (void)snprintf(s->detail, sizeof s->detail,
-                     "a trailer line of the chunked body has no colon: a trailer is NAME: VALUE");
+            (void)snprintf(
+                s->detail, sizeof s->detail,
+                "a trailer line of the chunked body has no colon: a trailer is NAME: VALUE");
             return refuse(s, r, 400, "invalid-header");
         }
         return PRECHECK_PASS;
@@ -350,7 +353,7 @@ static enum precheck_verdict line_too_long(struct precheck_stream *s, struct pre
 {
     if (s->state == ST_CHUNK_SIZE) {
         (void)snprintf(s->detail, sizeof s->detail, "a chunk-size line past %u bytes",
-                 PRECHECK_CHUNK_LINE_MAX);
+                       PRECHECK_CHUNK_LINE_MAX);
         return refuse(s, r, 400, "invalid-transfer-encoding");
     }
     if (s->state == ST_HEAD && s->head_lines == 0) {
@@ -359,15 +362,15 @@ static enum precheck_verdict line_too_long(struct precheck_stream *s, struct pre
         size_t target = space != NULL ? s->line_len - (size_t)(space + 1 - s->line) : 0;
         if (target > s->options.max_target_bytes) {
             (void)snprintf(s->detail, sizeof s->detail,
-                     "the request target has more than %zu bytes (max_target_bytes; many "
-                     "channel keys fit in the body of POST /v1/transforms)",
-                     s->options.max_target_bytes);
+                           "the request target has more than %zu bytes (max_target_bytes; many "
+                           "channel keys fit in the body of POST /v1/transforms)",
+                           s->options.max_target_bytes);
             return refuse(s, r, 414, "uri-too-long");
         }
     }
     (void)snprintf(s->detail, sizeof s->detail,
-             "the request line and headers have more than %zu bytes (max_head_bytes)",
-             s->options.max_head_bytes);
+                   "the request line and headers have more than %zu bytes (max_head_bytes)",
+                   s->options.max_head_bytes);
     return refuse(s, r, 431, "headers-too-large");
 }
 
@@ -391,9 +394,8 @@ static bool line_append(struct precheck_stream *s, const char *bytes, size_t n)
     return true;
 }
 
-enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char *bytes,
-                                           size_t len, size_t *keep,
-                                           struct precheck_refusal *refusal)
+enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char *bytes, size_t len,
+                                           size_t *keep, struct precheck_refusal *refusal)
 {
     size_t at = 0;
     /* Where the request being read began in these bytes; 0 when before them. */
@@ -425,8 +427,9 @@ enum precheck_verdict precheck_stream_feed(struct precheck_stream *s, const char
             else if (c == '\n')
                 s->state = ST_CHUNK_SIZE;
             else {
-                (void)snprintf(s->detail, sizeof s->detail,
-                         "a chunk's data is not followed by its line end (its size is wrong)");
+                (void)snprintf(
+                    s->detail, sizeof s->detail,
+                    "a chunk's data is not followed by its line end (its size is wrong)");
                 *keep = request_start;
                 return refuse(s, refusal, 400, "invalid-transfer-encoding");
             }
@@ -530,7 +533,6 @@ void precheck_stop(void)
         socket_stream_free(atomic_exchange(&table[fd], NULL));
 }
 
-
 int precheck_open(int fd, void *owner)
 {
     if (!atomic_load(&running) || fd < 0 || (size_t)fd >= table_size)
@@ -555,9 +557,9 @@ static void refuse_socket(int fd, struct socket_stream *s)
 
 void precheck_answered(int fd)
 {
-    struct socket_stream *s =
-        fd >= 0 && (size_t)fd < table_size ? atomic_load_explicit(&table[fd], memory_order_acquire)
-                                           : NULL;
+    struct socket_stream *s = fd >= 0 && (size_t)fd < table_size
+                                  ? atomic_load_explicit(&table[fd], memory_order_acquire)
+                                  : NULL;
     if (s == NULL || s->pending == 0)
         return;
     if (--s->pending == 0)
@@ -570,7 +572,6 @@ void precheck_close(int fd)
         return;
     socket_stream_free(atomic_exchange(&table[fd], NULL));
 }
-
 
 /*
  * What a refused connection reads: nothing, while the client has a moment
@@ -596,9 +597,9 @@ static ssize_t refused_read(int fd, void *buffer, size_t len, int flags)
  */
 ssize_t recv(int fd, void *buffer, size_t len, int flags)
 {
-    struct socket_stream *s =
-        fd >= 0 && (size_t)fd < table_size ? atomic_load_explicit(&table[fd], memory_order_acquire)
-                                           : NULL;
+    struct socket_stream *s = fd >= 0 && (size_t)fd < table_size
+                                  ? atomic_load_explicit(&table[fd], memory_order_acquire)
+                                  : NULL;
     if (s == NULL || (flags & MSG_PEEK) != 0 || precheck_stream_opaque(s->stream) ||
         !atomic_load_explicit(&running, memory_order_relaxed))
         return recvfrom(fd, buffer, len, flags, NULL, NULL);

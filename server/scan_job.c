@@ -82,8 +82,8 @@ static void *scan_main(void *argument)
     return NULL;
 }
 
-int scan_job_new(const struct roots *roots, const struct limits *limits,
-                 struct workers *workers, struct scan_job **out, struct err *err)
+int scan_job_new(const struct roots *roots, const struct limits *limits, struct workers *workers,
+                 struct scan_job **out, struct err *err)
 {
     struct scan_job *job = calloc(1, sizeof *job);
     if (job == NULL)

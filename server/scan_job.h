@@ -18,8 +18,8 @@ struct scan_job;
 
 /* A job that scans `roots` within `limits` through `workers`' writer (all
  * borrowed, outliving *out: new, scan_job_free). Errors: out of memory. */
-int scan_job_new(const struct roots *roots, const struct limits *limits,
-                 struct workers *workers, struct scan_job **out, struct err *err);
+int scan_job_new(const struct roots *roots, const struct limits *limits, struct workers *workers,
+                 struct scan_job **out, struct err *err);
 
 /*
  * Cancels a running scan (it stops after its current file), joins its

@@ -21,14 +21,14 @@
 struct workers {
     const struct config *config;
     struct cache *writer;
-    struct reserve *reserve;   /* the disk space kept for deletes on a full disk */
+    struct reserve *reserve; /* the disk space kept for deletes on a full disk */
     pthread_mutex_t writer_lock;
     struct scan_loader writer_loader; /* used only with writer_lock held */
-    struct rig_cache *rigs;    /* compiled rigs, dropped by the writer's listener */
+    struct rig_cache *rigs;           /* compiled rigs, dropped by the writer's listener */
     void (*changed)(void *context);
     void *changed_context;
-    _Atomic double outside_check;  /* when workers_rigs last looked for outside writes */
-    long long data_version;        /* the writer's, under writer_lock */
+    _Atomic double outside_check; /* when workers_rigs last looked for outside writes */
+    long long data_version;       /* the writer's, under writer_lock */
     bool data_version_known;
     pthread_key_t reader_key;
     bool reader_key_made;

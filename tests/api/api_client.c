@@ -3,11 +3,13 @@
  */
 #include "api_client.h"
 
+#include <arpa/inet.h>
 #include <curl/curl.h>
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -15,19 +17,17 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 #include <zlib.h>
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include "../unit/harness.h"
 
-#define START_TIMEOUT_SECONDS 10.0
-#define STOP_TIMEOUT_SECONDS 15.0
+#define START_TIMEOUT_SECONDS   10.0
+#define STOP_TIMEOUT_SECONDS    15.0
 #define REQUEST_TIMEOUT_SECONDS 30L
 
 double api_now_seconds(void)
@@ -185,15 +185,15 @@ static int launch(struct api_server *server)
         if (done == pid) {
             server->pid = 0;
             harness_fail(__FILE__, __LINE__,
-                         "%s exited (status 0x%x) before listening; stdout:\n%s\nstderr:\n%s",
-                         bin, (unsigned)status, file_tail(server->out_log, 1500),
+                         "%s exited (status 0x%x) before listening; stdout:\n%s\nstderr:\n%s", bin,
+                         (unsigned)status, file_tail(server->out_log, 1500),
                          file_tail(server->err_log, 1500));
             return -1;
         }
         api_sleep_ms(5);
     }
-    harness_fail(__FILE__, __LINE__, "%s did not log \"listening\" within %.0f s; stderr:\n%s",
-                 bin, START_TIMEOUT_SECONDS, file_tail(server->err_log, 1500));
+    harness_fail(__FILE__, __LINE__, "%s did not log \"listening\" within %.0f s; stderr:\n%s", bin,
+                 START_TIMEOUT_SECONDS, file_tail(server->err_log, 1500));
     api_server_stop(server);
     return -1;
 }
@@ -336,8 +336,8 @@ static void copy_header_value(char *out, size_t size, const char *value, size_t 
         value++;
         len--;
     }
-    while (len > 0 && (value[len - 1] == '\r' || value[len - 1] == '\n' ||
-                       value[len - 1] == ' ' || value[len - 1] == '\t'))
+    while (len > 0 && (value[len - 1] == '\r' || value[len - 1] == '\n' || value[len - 1] == ' ' ||
+                       value[len - 1] == '\t'))
         len--;
     if (len >= size)
         len = size - 1;
@@ -552,8 +552,8 @@ unsigned char *api_deflate(const void *data, size_t len, int window_bits, size_t
 {
     z_stream zs;
     memset(&zs, 0, sizeof zs);
-    if (deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, window_bits, 8,
-                     Z_DEFAULT_STRATEGY) != Z_OK)
+    if (deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, window_bits, 8, Z_DEFAULT_STRATEGY) !=
+        Z_OK)
         return NULL;
     size_t cap = deflateBound(&zs, (uLong)len) + 64;
     unsigned char *out = malloc(cap);

@@ -19,13 +19,13 @@
 #define API_MAX_ARGS 16
 
 struct api_server {
-    pid_t pid;          /* 0 when not running */
+    pid_t pid; /* 0 when not running */
     int port;
-    int starts;         /* how many times it was started (log file suffix) */
-    char dir[256];      /* temporary directory (mkdtemp) */
-    char db[320];       /* dir/db.sqlite */
-    char out_log[320];  /* stdout of the current run */
-    char err_log[320];  /* stderr of the current run */
+    int starts;               /* how many times it was started (log file suffix) */
+    char dir[256];            /* temporary directory (mkdtemp) */
+    char db[320];             /* dir/db.sqlite */
+    char out_log[320];        /* stdout of the current run */
+    char err_log[320];        /* stderr of the current run */
     char *args[API_MAX_ARGS]; /* extra serve arguments (owned copies) */
     int arg_count;
 };
@@ -60,17 +60,17 @@ void api_server_cleanup(struct api_server *server);
 void api_server_check_stderr(const struct api_server *server);
 
 struct api_response {
-    long status;            /* HTTP status; 0 when the request failed */
+    long status; /* HTTP status; 0 when the request failed */
     char content_type[128];
     char request_id[128];
     char allow[128];
     bool has_request_id;
     bool has_allow;
-    char *body;             /* NUL-terminated, may be empty */
+    char *body; /* NUL-terminated, may be empty */
     size_t body_len;
-    json_t *json;           /* body parsed with json_loadb, or NULL */
-    char error[256];        /* curl's error text when status is 0 */
-    char *headers;          /* the final answer's header lines as received, or NULL */
+    json_t *json;    /* body parsed with json_loadb, or NULL */
+    char error[256]; /* curl's error text when status is 0 */
+    char *headers;   /* the final answer's header lines as received, or NULL */
     size_t headers_len;
 };
 
@@ -132,9 +132,9 @@ char *api_escape(const char *text);
 unsigned char *api_deflate(const void *data, size_t len, int window_bits, size_t *out_len);
 
 /* JSON helpers that never crash on a missing member. */
-const char *api_json_str(const json_t *object, const char *key);  /* NULL unless a string */
-double api_json_num(const json_t *object, const char *key);       /* NAN unless a number */
-double api_json_at(const json_t *array, size_t index);            /* NAN unless a number */
+const char *api_json_str(const json_t *object, const char *key); /* NULL unless a string */
+double api_json_num(const json_t *object, const char *key);      /* NAN unless a number */
+double api_json_at(const json_t *array, size_t index);           /* NAN unless a number */
 /* Follows a '.'-separated path of object keys ("channels.center_point.x.base"). */
 json_t *api_json_path(const json_t *root, const char *path);
 

@@ -626,8 +626,7 @@ static char *gen_parse_too_large(size_t *len)
     size_t text_len;
     /* One node that is big once parsed: the limit bounds each kept object. */
     char *text = repeat(DOC_OPEN "\"node_library\":[{\"id\":\"n\",\"label\":\"n\",\"x\":[\"\"",
-                        ",\"0123456789012345678901234567890123456789\"", 150000, "]}]}",
-                        &text_len);
+                        ",\"0123456789012345678901234567890123456789\"", 150000, "]}]}", &text_len);
     return gzipped(text, text_len, 31, len);
 }
 
@@ -817,8 +816,9 @@ static char *padded_target(const char *prefix, size_t pad, size_t *len)
  * are hex: only the line's length is wrong). */
 static char *gen_long_chunk_line(size_t *len)
 {
-    static const char head[] = "PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
-                               "Transfer-Encoding: chunked\r\n\r\n";
+    static const char head[] =
+        "PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
+        "Transfer-Encoding: chunked\r\n\r\n";
     size_t zeros = 5000;
     char *r = malloc(sizeof head + zeros + 16);
     if (r == NULL)
@@ -979,7 +979,7 @@ static void exchange(int port, const char *request, size_t len, struct reply *ou
         if (end != NULL && want == SIZE_MAX) {
             char length[32];
             api_head_value(out->text, (size_t)(end - out->text), "Content-Length", length,
-                         sizeof length);
+                           sizeof length);
             if (length[0] != '\0')
                 want = (size_t)(end + 4 - out->text) + (size_t)strtoull(length, NULL, 10);
         }
@@ -997,7 +997,7 @@ static void exchange(int port, const char *request, size_t len, struct reply *ou
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
         api_head_value(out->text, (size_t)(end - out->text), "Content-Type", out->content_type,
-                     sizeof out->content_type);
+                       sizeof out->content_type);
         out->body = end + 4;
         out->body_len = out->len - (size_t)(out->body - out->text);
         out->json = json_loadb(out->body, out->body_len, 0, NULL);
@@ -1189,11 +1189,12 @@ TEST(every_bad_input_is_refused_and_changes_nothing)
     char *data = harness_read_file(path, &len);
     CHECK_MSG(data != NULL, "cannot read %s", path);
     char *put = NULL;
-    int put_len = data != NULL ? asprintf(&put,
-                                          "PUT " KEYS_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: "
-                                          "close\r\n" AUTH "Content-Length: %zu\r\n\r\n%s",
-                                          len, data)
-                               : -1;
+    int put_len = data != NULL
+                      ? asprintf(&put,
+                                 "PUT " KEYS_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: "
+                                 "close\r\n" AUTH "Content-Length: %zu\r\n\r\n%s",
+                                 len, data)
+                      : -1;
     struct reply r = {0};
     if (put_len > 0)
         exchange(s.port, put, (size_t)put_len, &r);
@@ -1235,10 +1236,12 @@ TEST(targets_in_every_form_and_plain_heads_are_served)
         int status;
     } cases[] = {
         {"GET http://t:8080/healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
-        {"GET HTTP://t/v1/files?limit=1 HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
+        {"GET HTTP://t/v1/files?limit=1 HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n",
+         200},
         {"GET https://t HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 200},
         {"OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", 204},
-        {"GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note:   spaced   \r\nConnection: close\r\n\r\n",
+        {"GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note:   spaced   \r\nConnection: "
+         "close\r\n\r\n",
          200},
         {"GET /healthz HTTP/1.1\r\nHost: localhost\r\nCookie: a=b; c=d\r\nX-Empty:\r\n"
          "Connection: close\r\n\r\n",

@@ -13,22 +13,28 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "api_client.h"
 #include "../unit/harness.h"
+#include "api_client.h"
 
-#define TARGET_MAX 1024
-#define HEAD_MAX   2048
+#define TARGET_MAX     1024
+#define HEAD_MAX       2048
 #define PATH_MAX_BYTES 64
-#define FORMULA_OPS 4
+#define FORMULA_OPS    4
 
 static struct api_server server;
 
 /* A server with every bound of this suite set lower (one per test). */
 static bool start_once(void)
 {
-    static const char *const args[] = {"--max-target-bytes", "1K", "--max-head-bytes", "2K",
-                                       "--max-path-bytes", "64", "--max-formula-operations",
-                                       "4", NULL};
+    static const char *const args[] = {"--max-target-bytes",
+                                       "1K",
+                                       "--max-head-bytes",
+                                       "2K",
+                                       "--max-path-bytes",
+                                       "64",
+                                       "--max-formula-operations",
+                                       "4",
+                                       NULL};
     return api_server_start(&server, args) == 0;
 }
 
@@ -41,8 +47,8 @@ static void stop(void)
 static void check_problem(const struct api_response *r, long status, const char *code)
 {
     CHECK_MSG(r->status == status, "expected %ld, got %s", status, api_describe(r));
-    CHECK_MSG(strncmp(r->content_type, "application/problem+json", 24) == 0,
-              "not problem+json: %s", api_describe(r));
+    CHECK_MSG(strncmp(r->content_type, "application/problem+json", 24) == 0, "not problem+json: %s",
+              api_describe(r));
     CHECK_STR(api_json_str(r->json, "code"), code);
 }
 

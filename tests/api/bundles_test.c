@@ -30,7 +30,7 @@
 /* What a bundle upload is labelled as. */
 static const char *const zip_type[] = {"Content-Type: application/zip", NULL};
 
-#define PACKAGE "deploy/demo/DemoPackage.zip"
+#define PACKAGE  "deploy/demo/DemoPackage.zip"
 #define FIXTURES "tests/fixtures/bundles/"
 
 static char *read_or_fail(const char *path, size_t *len)
@@ -57,7 +57,8 @@ static const json_t *item_named(const json_t *answer, const char *name)
 {
     size_t i;
     json_t *item;
-    json_array_foreach(json_object_get(answer, "files"), i, item) {
+    json_array_foreach(json_object_get(answer, "files"), i, item)
+    {
         const char *n = api_json_str(item, "name");
         if (n != NULL && strcmp(n, name) == 0)
             return item;
@@ -66,8 +67,8 @@ static const json_t *item_named(const json_t *answer, const char *name)
 }
 
 #define CHECK_ITEM(answer, name, status, code) check_item(answer, name, status, code, __LINE__)
-static void check_item(const json_t *answer, const char *name, const char *status,
-                       const char *code, int line)
+static void check_item(const json_t *answer, const char *name, const char *status, const char *code,
+                       int line)
 {
     const json_t *item = item_named(answer, name);
     const char *got = item != NULL ? api_json_str(item, "status") : NULL;
@@ -128,8 +129,8 @@ TEST(the_demo_package_stores_its_files_which_then_answer_queries)
                   "\"channels\": {\"LongArms?value\": 1}}",
                   &r);
     CHECK_MSG(r.status == 200, "%s", api_describe(&r));
-    json_t *position = api_json_path(json_array_get(json_object_get(r.json, "nodes"), 0),
-                                     "position");
+    json_t *position =
+        api_json_path(json_array_get(json_object_get(r.json, "nodes"), 0), "position");
     CHECK_NEAR(api_json_at(position, 0), 78.0, 1e-9); /* the morph file was stored too */
     api_response_free(&r);
     api_get(&s, "/v1/transforms?figure=/Scenes/dsond/DemoScene.duf%23DemoFigure-1", &r);
@@ -158,7 +159,8 @@ TEST(archives_by_real_tools_store_the_same_files)
 {
     static const char *const files[] = {"tree.zip", "stream.zip", "zip64.zip",    "links.zip",
                                         "gnu.tar",  "pax.tar",    "ustar.tar.gz", "data.tar"};
-    static const char *const formats[] = {"zip", "zip", "zip", "zip", "tar", "tar", "tar.gz", "tar"};
+    static const char *const formats[] = {"zip", "zip", "zip",    "zip",
+                                          "tar", "tar", "tar.gz", "tar"};
     char *first = NULL;
     for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
         struct api_server s;
@@ -189,7 +191,8 @@ TEST(archives_by_real_tools_store_the_same_files)
         } digest = {""};
         size_t k;
         json_t *file;
-        json_array_foreach(list, k, file) {
+        json_array_foreach(list, k, file)
+        {
             size_t used = strlen(digest.text);
             snprintf(digest.text + used, sizeof digest.text - used, "%s %s\n",
                      api_json_str(file, "path"), api_json_str(file, "sha256"));
@@ -224,8 +227,8 @@ TEST(unsafe_names_and_broken_files_fail_alone)
                "failed", "invalid-utf8");
     CHECK_ITEM(r.json, "Content/data/Hostile/Broken.dsf", "failed", "invalid-json");
     CHECK_STR(api_json_str(item_named(r.json, "../escape.dsf"), "field"), "name");
-    CHECK(json_is_integer(json_object_get(item_named(r.json, "Content/data/Hostile/Broken.dsf"),
-                                          "offset")));
+    CHECK(json_is_integer(
+        json_object_get(item_named(r.json, "Content/data/Hostile/Broken.dsf"), "offset")));
     CHECK_INT(counter(r.json, "created"), 1);
     CHECK_INT(counter(r.json, "failed"), 5);
     api_response_free(&r);

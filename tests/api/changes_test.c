@@ -46,7 +46,7 @@ static const char *const zip_type[] = {"Content-Type: application/zip", NULL};
 
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
 #define DEMO_PATH "/data/dsond/Demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define DEMO_URL  "/v1/files/data/dsond/Demo/DemoFigure.dsf"
 
 static char *demo(size_t *len)
 {
@@ -70,16 +70,16 @@ static char *small_file(const char *path, const char *id)
 
 /* PUT `text` at `url`; the answer's sha256 into `sha` (65 bytes) when not NULL. */
 #define PUT_TEXT(s, url, text, status, sha) put_text_at(s, url, text, status, sha, __LINE__)
-static void put_text_at(const struct api_server *s, const char *url, const char *text,
-                        long status, char *sha, int line)
+static void put_text_at(const struct api_server *s, const char *url, const char *text, long status,
+                        char *sha, int line)
 {
     struct api_response r;
     api_put(s, url, text, strlen(text), &r);
     if (r.status != status)
         harness_fail(__FILE__, line, "PUT %s: %s, expected %ld", url, api_describe(&r), status);
     if (sha != NULL)
-        snprintf(sha, 65, "%s", api_json_str(r.json, "sha256") ? api_json_str(r.json, "sha256")
-                                                               : "");
+        snprintf(sha, 65, "%s",
+                 api_json_str(r.json, "sha256") ? api_json_str(r.json, "sha256") : "");
     api_response_free(&r);
 }
 
@@ -122,7 +122,7 @@ static bool is_rfc3339(const char *text)
     return ok;
 }
 
-#define CHECK_CHANGE(feed, i, seq, kind, path, sha, generation)                             \
+#define CHECK_CHANGE(feed, i, seq, kind, path, sha, generation)                                    \
     check_change(feed, i, seq, kind, path, sha, generation, __LINE__)
 static void check_change(const json_t *feed, size_t i, long long seq, const char *kind,
                          const char *path, const char *sha, long long generation, int line)
@@ -135,7 +135,8 @@ static void check_change(const json_t *feed, size_t i, long long seq, const char
     if (json_integer_value(json_object_get(c, "seq")) != seq ||
         strcmp(api_json_str(c, "kind") ? api_json_str(c, "kind") : "", kind) != 0 ||
         strcmp(api_json_str(c, "path") ? api_json_str(c, "path") : "", path) != 0 ||
-        (sha != NULL && strcmp(api_json_str(c, "sha256") ? api_json_str(c, "sha256") : "", sha) != 0) ||
+        (sha != NULL &&
+         strcmp(api_json_str(c, "sha256") ? api_json_str(c, "sha256") : "", sha) != 0) ||
         json_integer_value(json_object_get(c, "generation")) != generation ||
         !is_rfc3339(api_json_str(c, "at"))) {
         char *text = json_dumps(c, JSON_COMPACT);
@@ -167,7 +168,7 @@ TEST(ingest_replace_and_delete_in_order_and_nothing_else)
     PUT_TEXT(&s, "/v1/files/data/F/One.dsf", one, 201, sha1);
     PUT_TEXT(&s, "/v1/files/data/F/One.dsf", one, 200, NULL); /* unchanged: nothing */
     PUT_TEXT(&s, "/v1/files/data/F/One.dsf", "{\"file_version\": 1", 400, NULL); /* refused */
-    PUT_TEXT(&s, "/v1/files/data/F/One.dsf", two, 200, sha2);                   /* replaced */
+    PUT_TEXT(&s, "/v1/files/data/F/One.dsf", two, 200, sha2);                    /* replaced */
     struct api_response r;
     api_delete(&s, "/v1/files/data/F/One.dsf", &r);
     CHECK_INT(r.status, 200);
@@ -211,9 +212,9 @@ TEST(ingest_replace_and_delete_in_order_and_nothing_else)
 
     /* Parameters as the other pages take them. */
     static const char *const bad[][2] = {
-        {"since=-1", "since"}, {"since=%2B5", "since"}, {"since=abc", "since"},
-        {"since=1.5", "since"}, {"limit=0", "limit"},   {"limit=1001", "limit"},
-        {"wait=-1", "wait"},    {"wait=1.5", "wait"},   {"wait=soon", "wait"},
+        {"since=-1", "since"},  {"since=%2B5", "since"}, {"since=abc", "since"},
+        {"since=1.5", "since"}, {"limit=0", "limit"},    {"limit=1001", "limit"},
+        {"wait=-1", "wait"},    {"wait=1.5", "wait"},    {"wait=soon", "wait"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         feed = changes(&s, bad[i][0], &status);
@@ -490,8 +491,8 @@ TEST(parked_long_polls_hold_no_worker_thread)
     for (int i = 0; i < POLLS; i++)
         poll_start(&polls[i], &s, "since=1&wait=30");
     api_sleep_ms(200);
-    api_post_text(&s, "/v1/transforms",
-                  "{\"nodes\": [\"" DEMO_PATH "#l_hand\"], \"channels\": {}}", &r);
+    api_post_text(&s, "/v1/transforms", "{\"nodes\": [\"" DEMO_PATH "#l_hand\"], \"channels\": {}}",
+                  &r);
     CHECK_MSG(r.status == 200, "%s", api_describe(&r));
     api_response_free(&r);
     api_delete(&s, DEMO_URL, &r);
@@ -552,7 +553,8 @@ TEST(a_write_by_another_process_wakes_long_polls)
     api_sleep_ms(300);
     /* dsond ingest into the served cache, as a batch job would. */
     char command[1200];
-    snprintf(command, sizeof command, "'%s' ingest --db '%s' --as /data/dsond/Demo/DemoFigure.dsf "
+    snprintf(command, sizeof command,
+             "'%s' ingest --db '%s' --as /data/dsond/Demo/DemoFigure.dsf "
              "'%s' > /dev/null",
              api_dsond_bin(), s.db, DEMO_FILE);
     CHECK_INT(system(command), 0);

@@ -475,8 +475,7 @@ TEST(a_write_by_another_process_between_check_and_write_is_seen)
                  outside_sha);
         CHECK_MSG(sqlite3_exec(db, sql, NULL, NULL, NULL) == SQLITE_OK && sqlite3_changes(db) == 1,
                   "the outside write: %s", sqlite3_errmsg(db));
-        struct outside_race race = {.server = &s, .method = methods[m],
-                                    .body = m == 0 ? v2 : NULL};
+        struct outside_race race = {.server = &s, .method = methods[m], .body = m == 0 ? v2 : NULL};
         snprintf(race.condition, sizeof race.condition, "If-Match: %s", tag1);
         pthread_t thread;
         pthread_create(&thread, NULL, outside_race_main, &race);

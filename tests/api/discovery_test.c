@@ -20,8 +20,8 @@
 #include "api_client.h"
 #include "sha256.h"
 
-#define FIGURE "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
-#define SCENE "/Scenes/dsond/DemoScene.duf"
+#define FIGURE   "/data/dsond/Demo/DemoFigure.dsf#DemoFigure"
+#define SCENE    "/Scenes/dsond/DemoScene.duf"
 #define INSTANCE SCENE "#DemoFigure-1"
 
 static const struct {
@@ -33,21 +33,21 @@ static const struct {
     {"/v1/files/Presets/dsond/DemoWave.duf", "deploy/demo/DemoWave.duf"},
 };
 
-#define CHECK_STATUS(r, expected)                                                          \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),     \
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
               api_describe(&(r)))
 
-#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                   \
-    do {                                                                                   \
-        CHECK_STATUS(r, expected_status);                                                  \
-        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,          \
-                  "Content-Type %s", (r).content_type);                                    \
-        const char *code_ = api_json_str((r).json, "code");                                \
-        const char *field_ = api_json_str((r).json, "field");                              \
-        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0 && field_ != NULL &&  \
-                      strcmp(field_, (expected_field)) == 0,                               \
-                  "code %s field %s, expected %s %s: %s", code_ ? code_ : "(none)",        \
-                  field_ ? field_ : "(none)", (expected_code), (expected_field), (r).body); \
+#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                           \
+    do {                                                                                           \
+        CHECK_STATUS(r, expected_status);                                                          \
+        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,                  \
+                  "Content-Type %s", (r).content_type);                                            \
+        const char *code_ = api_json_str((r).json, "code");                                        \
+        const char *field_ = api_json_str((r).json, "field");                                      \
+        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0 && field_ != NULL &&        \
+                      strcmp(field_, (expected_field)) == 0,                                       \
+                  "code %s field %s, expected %s %s: %s", code_ ? code_ : "(none)",                \
+                  field_ ? field_ : "(none)", (expected_code), (expected_field), (r).body);        \
     } while (0)
 
 static bool start(struct api_server *s)
@@ -76,8 +76,8 @@ static void get_query(const struct api_server *s, const char *path, const char *
     size_t at = (size_t)snprintf(target, sizeof target, "%s", path);
     for (size_t i = 0; pairs != NULL && pairs[i] != NULL; i += 2) {
         char *name = api_escape(pairs[i]), *value = api_escape(pairs[i + 1]);
-        at += (size_t)snprintf(target + at, sizeof target - at, "%s%s=%s", i == 0 ? "?" : "&",
-                               name, value);
+        at += (size_t)snprintf(target + at, sizeof target - at, "%s%s=%s", i == 0 ? "?" : "&", name,
+                               value);
         free(name);
         free(value);
     }
@@ -159,8 +159,8 @@ TEST(scene_files_list_their_instances)
     CHECK_STATUS(r, 200);
     api_response_free(&r);
     api_get(&s, "/v1/files" SCENE "/nodes?limit=1", &r);
-    CHECK(json_is_true(json_object_get(json_array_get(json_object_get(r.json, "nodes"), 0),
-                                       "stand_in")));
+    CHECK(json_is_true(
+        json_object_get(json_array_get(json_object_get(r.json, "nodes"), 0), "stand_in")));
     api_response_free(&r);
     api_get(&s, "/v1/files" SCENE "/nodes?cursor=i", &r);
     CHECK_PROBLEM(r, 400, "invalid-parameter", "cursor");
@@ -426,9 +426,8 @@ TEST(local_matrices_compose_into_world_matrices)
     json_t *hand = NULL;
     size_t i;
     json_t *node;
-    json_array_foreach(json_object_get(r.json, "nodes"), i, node) if (strcmp(str(node, "id"),
-                                                                              "l_hand") == 0) hand =
-        node;
+    json_array_foreach(json_object_get(r.json, "nodes"), i,
+                       node) if (strcmp(str(node, "id"), "l_hand") == 0) hand = node;
     double local[16];
     CHECK(numbers(json_object_get(hand, "local_matrix"), local, 16));
     static const double hand_at_rest[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 25, -1, 1, 1};
@@ -460,8 +459,9 @@ TEST(local_matrices_compose_into_world_matrices)
                   &r);
     CHECK_STATUS(r, 200);
     double turned[16];
-    CHECK(numbers(api_json_path(json_array_get(json_object_get(r.json, "nodes"), 0), "local_matrix"),
-                  turned, 16));
+    CHECK(
+        numbers(api_json_path(json_array_get(json_object_get(r.json, "nodes"), 0), "local_matrix"),
+                turned, 16));
     /* The corrective turns the hand 20 degrees about x relative to the forearm. */
     CHECK_NEAR(turned[5], cos(20 * M_PI / 180), 1e-12);
     CHECK_NEAR(turned[6], sin(20 * M_PI / 180), 1e-12);
@@ -578,8 +578,7 @@ static void check_picture(const char *svg, json_t *answer)
     CHECK_MSG(kx > 0 && fabs(kx - kz) < 1e-4 * kx && fabs(kx + ky) < 1e-4 * kx,
               "scales: x %.9g, z %.9g, y %.9g (y must be -x: up is up)", kx, kz, ky);
     for (int a = 0; a < 3; a++)
-        CHECK_MSG(worst[a] < 0.002, "a joint is %.4f px from where its position maps to",
-                  worst[a]);
+        CHECK_MSG(worst[a] < 0.002, "a joint is %.4f px from where its position maps to", worst[a]);
 }
 
 TEST(svg_draws_the_pose_the_transforms_give)
@@ -587,8 +586,14 @@ TEST(svg_draws_the_pose_the_transforms_give)
     struct api_server s;
     if (!start(&s))
         return;
-    const char *const posed[] = {"figure",           FIGURE, "l_upperarm?rotation/z", "60",
-                                 "l_forearm?rotation/y", "-80", "head?rotation/y",     "30",
+    const char *const posed[] = {"figure",
+                                 FIGURE,
+                                 "l_upperarm?rotation/z",
+                                 "60",
+                                 "l_forearm?rotation/y",
+                                 "-80",
+                                 "head?rotation/y",
+                                 "30",
                                  NULL};
     struct api_response svg, json;
     get_query(&s, "/v1/transforms.svg", posed, NULL, &svg);
@@ -736,11 +741,12 @@ TEST(the_page_is_served_to_browsers)
         snprintf(expected, sizeof expected, "script-src 'sha256-%s';", hash);
         CHECK_MSG(strstr(value, expected) != NULL, "CSP %s lacks %s", value, expected);
     }
-    CHECK(strstr(value, "default-src 'none'") != NULL && strstr(value, "connect-src 'self'") != NULL);
+    CHECK(strstr(value, "default-src 'none'") != NULL &&
+          strstr(value, "connect-src 'self'") != NULL);
     /* What the page calls exists. */
     static const char *const calls[] = {"\"/v1/nodes?", "\"/v1/transforms?",
-                                        "\"/v1/transforms.svg?", "\"/v1/modifiers?uri=",
-                                        "/modifiers?limit="};
+                                        "\"/v1/transforms.svg?",
+                                        "\"/v1/modifiers?uri=", "/modifiers?limit="};
     for (size_t i = 0; i < sizeof calls / sizeof calls[0]; i++)
         CHECK_MSG(strstr(r.body, calls[i]) != NULL, "the page does not call %s", calls[i]);
     api_response_free(&r);

@@ -32,7 +32,7 @@
 #include "sha256.h"
 
 #define FIGURE_PATH "/data/dsond/Test/F.dsf"
-#define FIGURE_URL "/v1/files" FIGURE_PATH
+#define FIGURE_URL  "/v1/files" FIGURE_PATH
 
 /* ---- small helpers ---- */
 
@@ -63,8 +63,7 @@ static int wait_exit(struct api_server *server, double seconds)
 {
     int result = api_wait_exit(server->pid, seconds);
     if (result < 0)
-        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal",
-                     seconds);
+        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
     server->pid = 0;
     api_server_check_stderr(server);
     return result;
@@ -74,8 +73,8 @@ static int wait_exit(struct api_server *server, double seconds)
 
 struct answer {
     CURLcode rc;
-    long status;            /* 0 when no answer */
-    long connects;          /* new connections the request made (0: a reused one) */
+    long status;   /* 0 when no answer */
+    long connects; /* new connections the request made (0: a reused one) */
     char content_type[96];
     char *body;
     size_t body_len;
@@ -116,8 +115,8 @@ static size_t on_header(char *data, size_t size, size_t count, void *context)
 
 /* `method` `path` on `curl` (a handle kept between calls reuses its
  * connection); `body` may be NULL. */
-static void request_on(CURL *curl, int port, const char *method, const char *path,
-                       const void *body, size_t body_len, struct answer *out)
+static void request_on(CURL *curl, int port, const char *method, const char *path, const void *body,
+                       size_t body_len, struct answer *out)
 {
     char url[512];
     memset(out, 0, sizeof *out);
@@ -350,8 +349,8 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
     CHECK_MSG(stored || is_draining(&u.answer), "the ingest in flight at SIGTERM: %s",
               describe(&u.answer));
     printf("    the ingest was %s\n", stored                   ? "stored (201)"
-                                     : is_draining(&u.answer) ? "given up (503 draining)"
-                                                              : "not answered");
+                                      : is_draining(&u.answer) ? "given up (503 draining)"
+                                                               : "not answered");
     if (api_server_restart(&s) == 0)
         CHECK_INT(file_state(&s, u.url, u.data, u.len, BONES + 1), stored ? 1 : 0);
     answer_free(&u.answer);
@@ -369,9 +368,9 @@ struct client {
     int index;
     _Atomic bool *signalled;
     const double *signal_time;
-    double stop_by;       /* monotonic: give up then */
+    double stop_by; /* monotonic: give up then */
     long answered, draining, refused_after, failed;
-    long after_signal;    /* requests sent after the signal */
+    long after_signal; /* requests sent after the signal */
     char first_failure[600];
 };
 
@@ -392,8 +391,7 @@ static void *client_main(void *argument)
         bool after = atomic_load(c->signalled);
         double sent_at = api_now_seconds();
         struct answer a;
-        request_on(curl, c->port, "GET", load_paths[(size_t)(i + c->index) % paths], NULL, 0,
-                   &a);
+        request_on(curl, c->port, "GET", load_paths[(size_t)(i + c->index) % paths], NULL, 0, &a);
         if (after)
             c->after_signal++;
         if (a.status == 200) {
@@ -409,11 +407,11 @@ static void *client_main(void *argument)
             char when[64] = "before the signal";
             /* signal_time is written before `signalled` is set. */
             if (after)
-                snprintf(when, sizeof when, "%.3f s after the signal",
-                         sent_at - *c->signal_time);
+                snprintf(when, sizeof when, "%.3f s after the signal", sent_at - *c->signal_time);
             if (c->failed++ == 0)
-                snprintf(c->first_failure, sizeof c->first_failure, "%s on a %s connection, sent %s",
-                         describe(&a), a.connects == 0 ? "reused" : "new", when);
+                snprintf(c->first_failure, sizeof c->first_failure,
+                         "%s on a %s connection, sent %s", describe(&a),
+                         a.connects == 0 ? "reused" : "new", when);
         }
         answer_free(&a);
     }
@@ -447,8 +445,11 @@ static void keep_alive_round(const char *const *args, int round)
     struct client *clients = calloc(CLIENTS, sizeof *clients);
     double stop_by = api_now_seconds() + 40.0;
     for (int i = 0; i < CLIENTS; i++) {
-        clients[i] = (struct client){.port = s.port, .index = i, .signalled = &signalled,
-                                     .signal_time = &signal_time, .stop_by = stop_by};
+        clients[i] = (struct client){.port = s.port,
+                                     .index = i,
+                                     .signalled = &signalled,
+                                     .signal_time = &signal_time,
+                                     .stop_by = stop_by};
         pthread_create(&clients[i].thread, NULL, client_main, &clients[i]);
     }
     api_sleep_ms(1500);
@@ -465,7 +466,8 @@ static void keep_alive_round(const char *const *args, int round)
         failed += clients[i].failed;
         after += clients[i].after_signal;
         if (clients[i].failed > 0)
-            harness_fail(__FILE__, __LINE__, "round %d, client %d: %ld requests unanswered; "
+            harness_fail(__FILE__, __LINE__,
+                         "round %d, client %d: %ld requests unanswered; "
                          "the first: %s",
                          round, i, clients[i].failed, clients[i].first_failure);
     }

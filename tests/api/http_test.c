@@ -35,24 +35,24 @@
 
 #define FIGURE_URL "/v1/files/data/dsond/Http/F.dsf"
 /* A DSON document small enough to write into a request by hand. */
-#define FIGURE                                                                              \
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/dsond/Http/F.dsf\"},"       \
+#define FIGURE                                                                                     \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/dsond/Http/F.dsf\"},"            \
     "\"node_library\":[{\"id\":\"root\",\"type\":\"bone\"}]}"
 #define HEALTHZ_ANSWER "{\"status\":\"ok\"}\n"
 
 /* ---- raw requests ---- */
 
 struct raw_reply {
-    int status;              /* of the first status line; 0 when none arrived */
-    char content_type[128];  /* of the first answer's head */
+    int status;             /* of the first status line; 0 when none arrived */
+    char content_type[128]; /* of the first answer's head */
     char retry_after[32];
     char connection[32];
-    char *text;              /* every byte received, NUL-terminated */
+    char *text; /* every byte received, NUL-terminated */
     size_t len;
-    const char *body;        /* into text: after the first head */
-    json_t *json;            /* body parsed, or NULL */
-    bool closed;             /* the server closed the connection (end or reset) */
-    double seconds;          /* from the last byte sent to the close (or the timeout) */
+    const char *body; /* into text: after the first head */
+    json_t *json;     /* body parsed, or NULL */
+    bool closed;      /* the server closed the connection (end or reset) */
+    double seconds;   /* from the last byte sent to the close (or the timeout) */
 };
 
 static void raw_reply_free(struct raw_reply *r)
@@ -110,9 +110,9 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
     if (end != NULL) {
         size_t head_len = (size_t)(end - out->text);
         api_head_value(out->text, head_len, "Content-Type", out->content_type,
-                     sizeof out->content_type);
+                       sizeof out->content_type);
         api_head_value(out->text, head_len, "Retry-After", out->retry_after,
-                     sizeof out->retry_after);
+                       sizeof out->retry_after);
         api_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
         char length[32];
         api_head_value(out->text, head_len, "Content-Length", length, sizeof length);
@@ -144,8 +144,7 @@ static void check_problem_at(const struct raw_reply *r, int status, const char *
                              const char *what, const char *file, int line)
 {
     if (r->status != status)
-        harness_fail(file, line, "%s: expected %d %s, got %s", what, status, code,
-                     raw_describe(r));
+        harness_fail(file, line, "%s: expected %d %s, got %s", what, status, code, raw_describe(r));
     if (strncmp(r->content_type, "application/problem+json", 24) != 0)
         harness_fail(file, line, "%s: Content-Type \"%s\", not application/problem+json", what,
                      r->content_type);
@@ -158,13 +157,14 @@ static void check_problem_at(const struct raw_reply *r, int status, const char *
     if (!r->closed)
         harness_fail(file, line, "%s: the connection was left open", what);
 }
-#define CHECK_PROBLEM(r, status, code, what)                                                 \
+#define CHECK_PROBLEM(r, status, code, what)                                                       \
     check_problem_at(r, status, code, what, __FILE__, __LINE__)
 
 /* GET /healthz answers 200 with its one known body. */
 static void check_healthz_at(int port, const char *after, const char *file, int line)
 {
-    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+    static const char request[] =
+        "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
     raw_exchange(port, request, sizeof request - 1, 5.0, &r);
     if (r.status != 200 || r.body == NULL || strcmp(r.body, HEALTHZ_ANSWER) != 0)
@@ -217,7 +217,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
         const char *code;
     } cases[] = {
         {"two different Content-Length values",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\n"
+         "PUT " FIGURE_URL
+         " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\n"
          "hello!",
          400, "invalid-content-length"},
         {"Content-Length with chunked",
@@ -225,10 +226,11 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
          "Transfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n",
          400, "invalid-content-length"},
         {"Transfer-Encoding: gzip",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip\r\n\r\nabc", 400,
-         "invalid-transfer-encoding"},
+         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip\r\n\r\nabc",
+         400, "invalid-transfer-encoding"},
         {"chunked not last",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked, gzip\r\n\r\n"
+         "PUT " FIGURE_URL
+         " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked, gzip\r\n\r\n"
          "3\r\nabc\r\n0\r\n\r\n",
          400, "invalid-transfer-encoding"},
         {"chunked twice",
@@ -236,7 +238,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
          "Transfer-Encoding: chunked\r\n\r\n3\r\nabc\r\n0\r\n\r\n",
          400, "invalid-transfer-encoding"},
         {"a coding before chunked",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip, chunked\r\n\r\n"
+         "PUT " FIGURE_URL
+         " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: gzip, chunked\r\n\r\n"
          "3\r\nabc\r\n0\r\n\r\n",
          501, "unsupported-transfer-encoding"},
         {"HTTP/1.2", "GET /healthz HTTP/1.2\r\nHost: localhost\r\n\r\n", 505,
@@ -245,8 +248,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
          "http-version-not-supported"},
         {"PUT without a length", "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\n\r\n", 411,
          "length-required"},
-        {"POST /v1/files without a length", "POST /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n", 411,
-         "length-required"},
+        {"POST /v1/files without a length", "POST /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n",
+         411, "length-required"},
         {"Content-Length past --max-body-bytes",
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 5000\r\n\r\nabc", 413,
          "body-too-large"},
@@ -260,8 +263,9 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
              * then read whole, so the connection could go on but for the
              * Connection: close asked). */
             char *p = chunked;
-            p += sprintf(p, "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
-                            "Transfer-Encoding: chunked\r\n\r\n");
+            p +=
+                sprintf(p, "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
+                           "Transfer-Encoding: chunked\r\n\r\n");
             for (int c = 0; c < 3; c++) {
                 p += sprintf(p, "258\r\n");
                 memset(p, ' ', 600);
@@ -293,8 +297,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
     };
     for (size_t i = 0; i < sizeof heads / sizeof heads[0]; i++) {
         size_t len;
-        char *request = padded_request(heads[i].path, heads[i].target_pad, heads[i].pad,
-                                       heads[i].count, &len);
+        char *request =
+            padded_request(heads[i].path, heads[i].target_pad, heads[i].pad, heads[i].count, &len);
         struct raw_reply r;
         raw_exchange(s.port, request, len, 5.0, &r);
         CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
@@ -352,12 +356,14 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: abc\r\n\r\n", 400,
          "invalid-content-length"},
         {"Content-Length past 2^64",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 99999999999999999999\r\n\r\n",
+         "PUT " FIGURE_URL
+         " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 99999999999999999999\r\n\r\n",
          413, "body-too-large"},
-        {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n",
-         400, "invalid-header"},
+        {"a header line without a colon",
+         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n", 400, "invalid-header"},
         {"a chunk size that is not hex",
-         "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
+         "PUT " FIGURE_URL
+         " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
          400, "invalid-transfer-encoding"},
         {"a chunk size past 2^64",
          "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nTransfer-Encoding: chunked\r\n\r\n"
@@ -410,20 +416,19 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     struct raw_reply r;
     raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
     CHECK_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
-    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5",
-              r.seconds);
+    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
 
     /* 100 bytes of a declared 100,000, then nothing: cut once the grace
      * (--header-timeout) and the bytes' share (100 / 2048 s) are spent. */
     char stalled[512];
     int n = snprintf(stalled, sizeof stalled,
-                     "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
+                     "PUT " FIGURE_URL
+                     " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
     memset(stalled + n, ' ', 100);
     raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
     CHECK_PROBLEM(&r, 408, "body-timeout", "a stalled body");
-    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5",
-              r.seconds);
+    CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
     CHECK_HEALTHZ(s.port, "the cut bodies");
 
@@ -504,10 +509,10 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
 struct dribbler {
     int port;
     _Atomic bool *stop;
-    int cut;               /* connections the server closed */
-    int answered;          /* of those, with a 408 header-timeout problem */
-    double longest;        /* the longest a connection lived */
-    char unexpected[300];  /* the first other answer */
+    int cut;              /* connections the server closed */
+    int answered;         /* of those, with a 408 header-timeout problem */
+    double longest;       /* the longest a connection lived */
+    char unexpected[300]; /* the first other answer */
 };
 
 static void *dribble_main(void *argument)
@@ -636,7 +641,8 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     for (int i = 0; i < 4; i++)
         held[i] = api_connect(s.port, NULL);
     api_sleep_ms(200); /* all four accepted */
-    static const char health[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+    static const char health[] =
+        "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
     raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
     CHECK_MSG(r.status == 0 && r.closed && r.seconds < 1.0,

@@ -24,18 +24,18 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
-#define LIBRARY "tests/fixtures/library"
-#define BASE_PATH "/data/Test Co/Figures/Base Figure.dsf"
-#define BASE_URL "/v1/files/data/Test%20Co/Figures/Base%20Figure.dsf"
-#define BASE_URI "/data/Test%20Co/Figures/Base%20Figure.dsf"
+#define LIBRARY     "tests/fixtures/library"
+#define BASE_PATH   "/data/Test Co/Figures/Base Figure.dsf"
+#define BASE_URL    "/v1/files/data/Test%20Co/Figures/Base%20Figure.dsf"
+#define BASE_URI    "/data/Test%20Co/Figures/Base%20Figure.dsf"
 #define JACKET_PATH "/data/Test Co/Wearables/Jacket #1.dsf"
-#define JACKET_URL "/v1/files/data/Test%20Co/Wearables/Jacket%20%231.dsf"
-#define JACKET_URI "/data/Test%20Co/Wearables/Jacket%20%231.dsf"
-#define BELT_PATH "/data/Test Co/Wearables/Accessories/Belt.dsf"
-#define BELT_URL "/v1/files/data/Test%20Co/Wearables/Accessories/Belt.dsf"
-#define HERO_PATH "/data/Test Co/Characters/Hero.dsf"
-#define HERO_URL "/v1/files/data/Test%20Co/Characters/Hero.dsf"
-#define HERO_URI "/data/Test%20Co/Characters/Hero.dsf"
+#define JACKET_URL  "/v1/files/data/Test%20Co/Wearables/Jacket%20%231.dsf"
+#define JACKET_URI  "/data/Test%20Co/Wearables/Jacket%20%231.dsf"
+#define BELT_PATH   "/data/Test Co/Wearables/Accessories/Belt.dsf"
+#define BELT_URL    "/v1/files/data/Test%20Co/Wearables/Accessories/Belt.dsf"
+#define HERO_PATH   "/data/Test Co/Characters/Hero.dsf"
+#define HERO_URL    "/v1/files/data/Test%20Co/Characters/Hero.dsf"
+#define HERO_URI    "/data/Test%20Co/Characters/Hero.dsf"
 
 static const char *library_dir(void)
 {
@@ -101,8 +101,7 @@ static void check_at(const json_t *answer, const char *id, double x, double y, d
         return;
     }
     json_t *position = json_object_get(entry, "position");
-    double got[3] = {api_json_at(position, 0), api_json_at(position, 1),
-                     api_json_at(position, 2)};
+    double got[3] = {api_json_at(position, 0), api_json_at(position, 1), api_json_at(position, 2)};
     if (fabs(got[0] - x) > 1e-9 || fabs(got[1] - y) > 1e-9 || fabs(got[2] - z) > 1e-9)
         harness_fail(__FILE__, line, "%s at (%g, %g, %g), expected (%g, %g, %g)", id, got[0],
                      got[1], got[2], x, y, z);
@@ -330,10 +329,10 @@ TEST(character_derived_through_source_takes_keys_written_against_the_base)
     /* The key names the base's l_arm; the figure is Hero, so it is Hero's
      * l_arm (22,152,0) that turns: Hero's hand, 33 along +x, goes to
      * (22,185,0). Hero keeps its own values (hip at 110, not 100). */
-    json_t *answer = transforms(
-        &s, "{\"figure\": \"" HERO_URI "#Hero\", \"channels\": {\"" BASE_URI
-            "#l_arm?rotation/z\": 90}}",
-        &status);
+    json_t *answer = transforms(&s,
+                                "{\"figure\": \"" HERO_URI "#Hero\", \"channels\": {\"" BASE_URI
+                                "#l_arm?rotation/z\": 90}}",
+                                &status);
     CHECK_INT(status, 200);
     CHECK_AT(answer, "hip", 0, 110, 0);
     CHECK_AT(answer, "l_hand", 22, 185, 0);
@@ -405,8 +404,7 @@ TEST(scan_ingests_the_library_and_rescans_incrementally)
     CHECK_STR(api_json_str(report, "state"), "done");
     CHECK_INT(api_json_num(report, "files_total"), 6);
     CHECK_INT(api_json_num(report, "files_failed"), 0);
-    CHECK_INT(api_json_num(report, "files_ingested") + api_json_num(report, "files_unchanged"),
-              6);
+    CHECK_INT(api_json_num(report, "files_ingested") + api_json_num(report, "files_unchanged"), 6);
     json_decref(report);
 
     report = scan(&s);
@@ -621,8 +619,9 @@ TEST(rescan_after_touching_ten_files_reads_exactly_those)
     snprintf(path, sizeof path, "%s/data/gen/000/File00001.dsf", dir);
     FILE *f = fopen(path, "w");
     if (f != NULL) {
-        fputs("{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":\"new\"}]}",
-              f);
+        fputs(
+            "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":\"new\"}]}",
+            f);
         fclose(f);
     }
     snprintf(path, sizeof path, "%s/data/gen/000/File00002.dsf", dir);
@@ -723,8 +722,8 @@ TEST(scan_skips_file_names_that_are_not_utf8_with_their_reason)
     CHECK(mkdir(path, 0755) == 0);
     snprintf(path, sizeof path, "%s/data/Dir\xFE", dir);
     CHECK(mkdir(path, 0755) == 0);
-#define FIGURE_DOC(id) \
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":\"" id \
+#define FIGURE_DOC(id)                                                                             \
+    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":[{\"id\":\"" id              \
     "\",\"type\":\"figure\"}]}"
     write_root_file(dir, "data/Good.dsf", FIGURE_DOC("good"));
     write_root_file(dir, "data/caf\xC3\xA9.dsf", FIGURE_DOC("cafe"));
@@ -754,8 +753,10 @@ TEST(scan_skips_file_names_that_are_not_utf8_with_their_reason)
             const char *failed = api_json_str(failure, "path");
             const char *detail = api_json_str(failure, "detail");
             CHECK_STR(api_json_str(failure, "code"), "invalid-utf8");
-            CHECK_MSG(detail != NULL && strstr(detail, "UTF-8") != NULL, "failure without a "
-                      "reason: %s", detail != NULL ? detail : "(none)");
+            CHECK_MSG(detail != NULL && strstr(detail, "UTF-8") != NULL,
+                      "failure without a "
+                      "reason: %s",
+                      detail != NULL ? detail : "(none)");
             CHECK(api_json_str(failure, "host_path") != NULL);
             if (failed == NULL)
                 continue;

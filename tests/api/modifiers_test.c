@@ -15,11 +15,11 @@
 #include "api_client.h"
 
 #define FIGURE_PATH "/data/dsond/Test/Rig Figure.dsf"
-#define FIGURE_URI "/data/dsond/Test/Rig%20Figure.dsf"
-#define FIGURE_URL "/v1/files" FIGURE_URI
-#define MORPH_PATH "/data/dsond/Test/Morphs/Rig Morphs.dsf"
-#define MORPH_URI "/data/dsond/Test/Morphs/Rig%20Morphs.dsf"
-#define MORPH_URL "/v1/files" MORPH_URI
+#define FIGURE_URI  "/data/dsond/Test/Rig%20Figure.dsf"
+#define FIGURE_URL  "/v1/files" FIGURE_URI
+#define MORPH_PATH  "/data/dsond/Test/Morphs/Rig Morphs.dsf"
+#define MORPH_URI   "/data/dsond/Test/Morphs/Rig%20Morphs.dsf"
+#define MORPH_URL   "/v1/files" MORPH_URI
 
 static bool start(struct api_server *server, const char *const *args)
 {
@@ -88,23 +88,23 @@ static void put_json(const struct api_server *s, const char *url, const json_t *
     free(text);
 }
 
-#define CHECK_STATUS(r, expected)                                                          \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),     \
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
               api_describe(&(r)))
 
-#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                   \
-    do {                                                                                   \
-        CHECK_STATUS(r, expected_status);                                                  \
-        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,          \
-                  "Content-Type %s", (r).content_type);                                    \
-        const char *code_ = api_json_str((r).json, "code");                                \
-        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0,                    \
-                  "code \"%s\", expected \"%s\": %s", code_ ? code_ : "(none)",            \
-                  (expected_code), (r).body);                                              \
-        const char *field_ = api_json_str((r).json, "field");                              \
-        CHECK_MSG(field_ != NULL && strcmp(field_, (expected_field)) == 0,                 \
-                  "field \"%s\", expected \"%s\": %s", field_ ? field_ : "(none)",         \
-                  (expected_field), (r).body);                                             \
+#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                           \
+    do {                                                                                           \
+        CHECK_STATUS(r, expected_status);                                                          \
+        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,                  \
+                  "Content-Type %s", (r).content_type);                                            \
+        const char *code_ = api_json_str((r).json, "code");                                        \
+        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0,                            \
+                  "code \"%s\", expected \"%s\": %s", code_ ? code_ : "(none)", (expected_code),   \
+                  (r).body);                                                                       \
+        const char *field_ = api_json_str((r).json, "field");                                      \
+        CHECK_MSG(field_ != NULL && strcmp(field_, (expected_field)) == 0,                         \
+                  "field \"%s\", expected \"%s\": %s", field_ ? field_ : "(none)",                 \
+                  (expected_field), (r).body);                                                     \
     } while (0)
 
 /* Starts a server holding the figure and the morph file. */
@@ -374,11 +374,11 @@ static char *snapshot(const struct api_server *s)
     struct api_response meta, list;
     api_get(s, MORPH_URL, &meta);
     api_get(s, MORPH_URL "/modifiers", &list);
-    json_t *both = json_pack("{s:O?, s:O?, s:O?, s:O?}", "sha256",
-                             json_object_get(meta.json, "sha256"), "generation",
-                             json_object_get(meta.json, "generation"), "formulas",
-                             json_object_get(meta.json, "formulas"), "modifiers",
-                             json_object_get(list.json, "modifiers"));
+    json_t *both =
+        json_pack("{s:O?, s:O?, s:O?, s:O?}", "sha256", json_object_get(meta.json, "sha256"),
+                  "generation", json_object_get(meta.json, "generation"), "formulas",
+                  json_object_get(meta.json, "formulas"), "modifiers",
+                  json_object_get(list.json, "modifiers"));
     char *text = json_dumps(both, JSON_COMPACT | JSON_SORT_KEYS);
     json_decref(both);
     api_response_free(&meta);

@@ -59,19 +59,19 @@
 #include "api_client.h"
 
 /* $DSOND_OPENAPI, or schema/openapi.yaml; externalValue paths are relative to its folder. */
-#define DOCUMENT document_path()
+#define DOCUMENT     document_path()
 #define ROUTE_SOURCE "server/http.c"
-#define DEMO_FILE "deploy/demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
-#define MORPHS_FILE "deploy/demo/DemoMorphs.dsf"
-#define MORPHS_URL "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
-#define SCENE_FILE "deploy/demo/DemoScene.duf"
-#define SCENE_URL "/v1/files/Scenes/dsond/DemoScene.duf"
+#define DEMO_FILE    "deploy/demo/DemoFigure.dsf"
+#define DEMO_URL     "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define MORPHS_FILE  "deploy/demo/DemoMorphs.dsf"
+#define MORPHS_URL   "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
+#define SCENE_FILE   "deploy/demo/DemoScene.duf"
+#define SCENE_URL    "/v1/files/Scenes/dsond/DemoScene.duf"
 #define SERVER_FILES 3 /* what start_server puts */
-#define TOKEN "openapi-test-token-8c1f"
+#define TOKEN        "openapi-test-token-8c1f"
 
-static const char *const methods[] = {"get", "put", "post", "delete", "patch", "head", "options",
-                                      "trace", NULL};
+static const char *const methods[] = {"get",  "put",     "post",  "delete", "patch",
+                                      "head", "options", "trace", NULL};
 
 /* ------------------------------------------------------------------ small helpers */
 
@@ -273,7 +273,8 @@ static int validate(json_t *doc, json_t *schema, json_t *value, const char *wher
         json_t *required = json_object_get(schema, "required");
         size_t i;
         json_t *name;
-        json_array_foreach(required, i, name) {
+        json_array_foreach(required, i, name)
+        {
             if (json_object_get(value, json_string_value(name)) == NULL)
                 return mismatch(why, size, where, "member \"%s\" is missing",
                                 json_string_value(name));
@@ -282,7 +283,8 @@ static int validate(json_t *doc, json_t *schema, json_t *value, const char *wher
         json_t *additional = json_object_get(schema, "additionalProperties");
         const char *key;
         json_t *member;
-        json_object_foreach(value, key, member) {
+        json_object_foreach(value, key, member)
+        {
             char at[512];
             snprintf(at, sizeof at, "%s/%s", where, key);
             json_t *sub = json_object_get(properties, key);
@@ -293,7 +295,8 @@ static int validate(json_t *doc, json_t *schema, json_t *value, const char *wher
         }
     }
     if (json_is_array(value)) {
-        json_t *min = json_object_get(schema, "minItems"), *max = json_object_get(schema, "maxItems");
+        json_t *min = json_object_get(schema, "minItems"),
+               *max = json_object_get(schema, "maxItems");
         if (min != NULL && json_array_size(value) < (size_t)json_integer_value(min))
             return mismatch(why, size, where, "fewer than %lld items",
                             (long long)json_integer_value(min));
@@ -303,7 +306,8 @@ static int validate(json_t *doc, json_t *schema, json_t *value, const char *wher
         json_t *items = json_object_get(schema, "items");
         size_t i;
         json_t *item;
-        json_array_foreach(value, i, item) {
+        json_array_foreach(value, i, item)
+        {
             char at[512];
             snprintf(at, sizeof at, "%s/%zu", where, i);
             if (items != NULL && validate(doc, items, item, at, why, size) != 0)
@@ -313,7 +317,8 @@ static int validate(json_t *doc, json_t *schema, json_t *value, const char *wher
     json_t *all = json_object_get(schema, "allOf");
     size_t i;
     json_t *sub;
-    json_array_foreach(all, i, sub) {
+    json_array_foreach(all, i, sub)
+    {
         if (validate(doc, sub, value, where, why, size) != 0)
             return -1;
     }
@@ -494,7 +499,8 @@ static int build_request(json_t *doc, const char *path, const char *method, json
         json_t *value = NULL;
         size_t i;
         json_t *parameter;
-        json_array_foreach(parameters, i, parameter) {
+        json_array_foreach(parameters, i, parameter)
+        {
             parameter = deref(doc, parameter);
             const char *in = json_string_value(json_object_get(parameter, "in"));
             const char *pname = json_string_value(json_object_get(parameter, "name"));
@@ -504,7 +510,8 @@ static int build_request(json_t *doc, const char *path, const char *method, json
             if (value == NULL) { /* any example will do to reach the route */
                 const char *key;
                 json_t *example;
-                json_object_foreach(json_object_get(parameter, "examples"), key, example) {
+                json_object_foreach(json_object_get(parameter, "examples"), key, example)
+                {
                     value = json_object_get(example, "value");
                     break;
                 }
@@ -526,7 +533,8 @@ static int build_request(json_t *doc, const char *path, const char *method, json
 
     size_t i;
     json_t *parameter;
-    json_array_foreach(parameters, i, parameter) {
+    json_array_foreach(parameters, i, parameter)
+    {
         parameter = deref(doc, parameter);
         const char *in = json_string_value(json_object_get(parameter, "in"));
         const char *pname = json_string_value(json_object_get(parameter, "name"));
@@ -549,14 +557,16 @@ static int build_request(json_t *doc, const char *path, const char *method, json
         } else if (strcmp(in, "query") == 0 && json_is_object(value)) {
             const char *key;
             json_t *member;
-            json_object_foreach(value, key, member) {
+            json_object_foreach(value, key, member)
+            {
                 scalar_text(member, text, sizeof text);
                 append_query(out->target, sizeof out->target, key, text);
             }
         } else if (strcmp(in, "query") == 0 && json_is_array(value)) {
             size_t j;
             json_t *item;
-            json_array_foreach(value, j, item) {
+            json_array_foreach(value, j, item)
+            {
                 scalar_text(item, text, sizeof text);
                 append_query(out->target, sizeof out->target, pname, text);
             }
@@ -569,7 +579,8 @@ static int build_request(json_t *doc, const char *path, const char *method, json
     json_t *body = deref(doc, json_object_get(operation, "requestBody"));
     const char *type;
     json_t *media;
-    json_object_foreach(json_object_get(body, "content"), type, media) {
+    json_object_foreach(json_object_get(body, "content"), type, media)
+    {
         json_t *example = json_object_get(json_object_get(media, "examples"), name);
         if (example == NULL)
             continue;
@@ -609,14 +620,17 @@ static bool needs_token(json_t *doc, json_t *operation)
         security = json_object_get(doc, "security");
     size_t i;
     json_t *requirement;
-    json_array_foreach(security, i, requirement) {
+    json_array_foreach(security, i, requirement)
+    {
         if (json_object_size(requirement) == 0)
             return false; /* {} : anonymous allowed */
     }
     const char *scheme;
     json_t *ignored;
-    json_array_foreach(security, i, requirement) {
-        json_object_foreach(requirement, scheme, ignored) {
+    json_array_foreach(security, i, requirement)
+    {
+        json_object_foreach(requirement, scheme, ignored)
+        {
             json_t *definition = json_object_get(
                 json_object_get(json_object_get(doc, "components"), "securitySchemes"), scheme);
             const char *kind = json_string_value(json_object_get(definition, "scheme"));
@@ -837,15 +851,16 @@ static void stop_server(struct api_server *server)
 
 /* ------------------------------------------------------------------ walking the document */
 
-typedef void (*operation_fn)(json_t *doc, const char *path, const char *method,
-                             json_t *operation, void *context);
+typedef void (*operation_fn)(json_t *doc, const char *path, const char *method, json_t *operation,
+                             void *context);
 
 static size_t for_each_operation(json_t *doc, operation_fn fn, void *context)
 {
     size_t count = 0;
     const char *path;
     json_t *item;
-    json_object_foreach(json_object_get(doc, "paths"), path, item) {
+    json_object_foreach(json_object_get(doc, "paths"), path, item)
+    {
         item = deref(doc, item);
         for (int m = 0; methods[m] != NULL; m++) {
             json_t *operation = json_object_get(item, methods[m]);
@@ -872,14 +887,17 @@ static size_t cases_of(json_t *doc, json_t *operation, struct example_case *out,
     size_t count = 0;
     const char *status;
     json_t *response;
-    json_object_foreach(json_object_get(operation, "responses"), status, response) {
+    json_object_foreach(json_object_get(operation, "responses"), status, response)
+    {
         response = deref(doc, response);
         const char *type;
         json_t *media;
-        json_object_foreach(json_object_get(response, "content"), type, media) {
+        json_object_foreach(json_object_get(response, "content"), type, media)
+        {
             const char *name;
             json_t *example;
-            json_object_foreach(json_object_get(media, "examples"), name, example) {
+            json_object_foreach(json_object_get(media, "examples"), name, example)
+            {
                 if (count < max)
                     out[count++] = (struct example_case){name, strtol(status, NULL, 10), type,
                                                          response, example};
@@ -1048,7 +1066,8 @@ static void kind_codes(const char *file, struct strings *out)
                 break;
             bool code = close > q + 1;
             for (const char *c = q + 1; c < close; c++)
-                code = code && (islower((unsigned char)*c) || isdigit((unsigned char)*c) || *c == '-');
+                code =
+                    code && (islower((unsigned char)*c) || isdigit((unsigned char)*c) || *c == '-');
             if (code)
                 strings_add(out, q + 1, (size_t)(close - q - 1));
             q = close + 1;
@@ -1139,8 +1158,8 @@ TEST(problem_codes_are_documented)
     struct strings known = {0};
     size_t i;
     json_t *code;
-    json_array_foreach(documented, i, code) strings_add(&known, json_string_value(code),
-                                                        strlen(json_string_value(code)));
+    json_array_foreach(documented, i, code)
+        strings_add(&known, json_string_value(code), strlen(json_string_value(code)));
 
     struct strings from_readme = {0}, from_headers = {0}, from_server = {0};
     readme_codes(&from_readme);
@@ -1197,7 +1216,8 @@ static bool documents_query(json_t *doc, const char *prefix, const char *name)
 {
     const char *path;
     json_t *item;
-    json_object_foreach(json_object_get(doc, "paths"), path, item) {
+    json_object_foreach(json_object_get(doc, "paths"), path, item)
+    {
         if (strncmp(path, prefix, strlen(prefix)) != 0)
             continue;
         item = deref(doc, item);
@@ -1205,7 +1225,8 @@ static bool documents_query(json_t *doc, const char *prefix, const char *name)
             size_t i;
             json_t *parameter;
             json_array_foreach(json_object_get(json_object_get(item, methods[m]), "parameters"), i,
-                               parameter) {
+                               parameter)
+            {
                 parameter = deref(doc, parameter);
                 const char *in = json_string_value(json_object_get(parameter, "in"));
                 const char *named = json_string_value(json_object_get(parameter, "name"));
@@ -1237,8 +1258,8 @@ static void query_arguments_of(const char *file, void *context)
         char argument[64];
         snprintf(argument, sizeof argument, "%.*s", (int)(end - name), name);
         CHECK_MSG(documents_query(q->doc, prefix, argument),
-                  "%s reads the query argument \"%s\", which no operation under %s documents",
-                  file, argument, prefix);
+                  "%s reads the query argument \"%s\", which no operation under %s documents", file,
+                  argument, prefix);
         q->checked++;
     }
     free(text);
@@ -1268,7 +1289,8 @@ static void check_request_example_names(json_t *doc, const char *path, const cha
     (void)doc;
     const char *name;
     json_t *example;
-    json_object_foreach(examples, name, example) {
+    json_object_foreach(examples, name, example)
+    {
         CHECK_MSG(strings_has(case_names, name),
                   "%s %s: %s example \"%s\" has no response example of that name", method, path,
                   what, name);
@@ -1292,8 +1314,8 @@ static void consistency_operation(json_t *doc, const char *path, const char *met
     struct example_case cases[MAX_CASES];
     size_t count = cases_of(doc, operation, cases, MAX_CASES);
     CHECK_MSG(count > 0, "%s %s has no response example", method, path);
-    CHECK_MSG(json_is_string(json_object_get(operation, "operationId")),
-              "%s %s has no operationId", method, path);
+    CHECK_MSG(json_is_string(json_object_get(operation, "operationId")), "%s %s has no operationId",
+              method, path);
     struct strings names = {0};
     for (size_t i = 0; i < count; i++) {
         CHECK_MSG(!strings_has(&names, cases[i].name),
@@ -1315,13 +1337,15 @@ static void consistency_operation(json_t *doc, const char *path, const char *met
     json_t *parameters = json_object_get(operation, "parameters");
     size_t i;
     json_t *parameter;
-    json_array_foreach(parameters, i, parameter) {
+    json_array_foreach(parameters, i, parameter)
+    {
         parameter = deref(doc, parameter);
         json_t *examples = json_object_get(parameter, "examples");
         check_request_example_names(doc, path, method, examples, "parameter", &names);
         const char *name;
         json_t *example;
-        json_object_foreach(examples, name, example) {
+        json_object_foreach(examples, name, example)
+        {
             char why[600];
             if (!accepted(cases, count, name))
                 continue; /* a refused request may break the schema on purpose */
@@ -1335,21 +1359,23 @@ static void consistency_operation(json_t *doc, const char *path, const char *met
     json_t *body = deref(doc, json_object_get(operation, "requestBody"));
     const char *type;
     json_t *media;
-    json_object_foreach(json_object_get(body, "content"), type, media) {
+    json_object_foreach(json_object_get(body, "content"), type, media)
+    {
         json_t *examples = json_object_get(media, "examples");
         check_request_example_names(doc, path, method, examples, "request body", &names);
         if (strncmp(type, "application/json", 16) != 0)
             continue;
         const char *name;
         json_t *example;
-        json_object_foreach(examples, name, example) {
+        json_object_foreach(examples, name, example)
+        {
             json_t *schema = json_object_get(media, "schema");
             char why[600];
             if (accepted(cases, count, name))
                 CHECK_MSG(validate(doc, schema, json_object_get(example, "value"), "", why,
                                    sizeof why) == 0,
-                          "%s %s: request example \"%s\" does not fit the body schema: %s",
-                          method, path, name, why);
+                          "%s %s: request example \"%s\" does not fit the body schema: %s", method,
+                          path, name, why);
             c->checked++;
         }
     }
@@ -1379,8 +1405,8 @@ static void check_answer(json_t *doc, const char *path, const char *method,
                          const struct answer *a, struct run_context *rc)
 {
     char label[600];
-    snprintf(label, sizeof label, "%s %s example \"%s\" (%s %s)", method, path, c->name,
-             r->method, r->target);
+    snprintf(label, sizeof label, "%s %s example \"%s\" (%s %s)", method, path, c->name, r->method,
+             r->target);
     bool ok = true;
     if (a->status != c->status) {
         harness_fail(__FILE__, __LINE__, "%s: status %ld, documented %ld; body %.600s", label,
@@ -1406,7 +1432,8 @@ static void check_answer(json_t *doc, const char *path, const char *method,
     /* Documented response headers that are required, and X-Request-ID always. */
     const char *name;
     json_t *header;
-    json_object_foreach(json_object_get(c->response, "headers"), name, header) {
+    json_object_foreach(json_object_get(c->response, "headers"), name, header)
+    {
         header = deref(doc, header);
         bool required = json_is_true(json_object_get(header, "required")) ||
                         strcasecmp(name, "ETag") == 0 || strcasecmp(name, "WWW-Authenticate") == 0;
@@ -1471,8 +1498,8 @@ static void run_operation(json_t *doc, const char *path, const char *method, jso
             server = &fresh;
         }
         struct answer a;
-        send_request(server, &r, needs_token(doc, operation) ? "Authorization: Bearer " TOKEN : NULL,
-                     &a);
+        send_request(server, &r,
+                     needs_token(doc, operation) ? "Authorization: Bearer " TOKEN : NULL, &a);
         rc->sent++;
         check_answer(doc, path, method, &cases[i], &r, &a, rc);
         answer_free(&a);
@@ -1547,13 +1574,14 @@ static void auth_operation(json_t *doc, const char *path, const char *method, js
         if (start_server(ac->setup, &server) == 0) {
             struct answer a;
             send_request(&server, &r, attempts[k].header, &a);
-            CHECK_MSG(a.status == attempts[k].status, "%s %s (example %s) with %s: %ld, documented %ld",
-                      method, path, c->name, attempts[k].header ? "a wrong token" : "no token",
-                      a.status, attempts[k].status);
-            json_t *schema = json_object_get(
-                json_object_get(json_object_get(attempts[k].response, "content"),
-                                "application/problem+json"),
-                "schema");
+            CHECK_MSG(a.status == attempts[k].status,
+                      "%s %s (example %s) with %s: %ld, documented %ld", method, path, c->name,
+                      attempts[k].header ? "a wrong token" : "no token", a.status,
+                      attempts[k].status);
+            json_t *schema =
+                json_object_get(json_object_get(json_object_get(attempts[k].response, "content"),
+                                                "application/problem+json"),
+                                "schema");
             char why[600];
             CHECK_MSG(a.json != NULL && validate(doc, schema, a.json, "", why, sizeof why) == 0,
                       "%s %s %ld: the problem does not fit the schema: %s", method, path,
@@ -1569,8 +1597,9 @@ static void auth_operation(json_t *doc, const char *path, const char *method, js
             snprintf(list.target, sizeof list.target, "/v1/files?limit=1000");
             send_request(&server, &list, NULL, &a);
             json_t *files = json_object_get(a.json, "files");
-            CHECK_MSG(json_array_size(files) == SERVER_FILES, "%s %s refused with %ld changed the cache: %s",
-                      method, path, attempts[k].status, a.body);
+            CHECK_MSG(json_array_size(files) == SERVER_FILES,
+                      "%s %s refused with %ld changed the cache: %s", method, path,
+                      attempts[k].status, a.body);
             answer_free(&a);
             request_free(&list);
             ac->checked++;
@@ -1678,7 +1707,8 @@ TEST(options_allow_the_documented_methods)
     if (start_server(&s, &server) == 0) {
         const char *path;
         json_t *item;
-        json_object_foreach(json_object_get(doc, "paths"), path, item) {
+        json_object_foreach(json_object_get(doc, "paths"), path, item)
+        {
             item = deref(doc, item);
             json_t *any = NULL;
             char documented[16][8];
@@ -1737,14 +1767,15 @@ struct gzip_context {
 /* Whether the operation (or its path) documents the request header `name`. */
 static bool documents_header(json_t *doc, const char *path, json_t *operation, const char *name)
 {
-    json_t *lists[2] = {json_object_get(operation, "parameters"),
-                        json_object_get(deref(doc, json_object_get(json_object_get(doc, "paths"),
-                                                                   path)),
-                                        "parameters")};
+    json_t *lists[2] = {
+        json_object_get(operation, "parameters"),
+        json_object_get(deref(doc, json_object_get(json_object_get(doc, "paths"), path)),
+                        "parameters")};
     for (int l = 0; l < 2; l++) {
         size_t i;
         json_t *parameter;
-        json_array_foreach(lists[l], i, parameter) {
+        json_array_foreach(lists[l], i, parameter)
+        {
             parameter = deref(doc, parameter);
             const char *in = json_string_value(json_object_get(parameter, "in"));
             const char *named = json_string_value(json_object_get(parameter, "name"));
@@ -1781,7 +1812,8 @@ static void gzip_operation(json_t *doc, const char *path, const char *method, js
         accept_gzip = false;
         char value[256] = "";
         CHECK_MSG(a.status == 200, "%s %s (gzip): %ld", r.method, r.target, a.status);
-        CHECK_MSG(header_value(&a, "Vary", value, sizeof value) && list_has(value, "Accept-Encoding"),
+        CHECK_MSG(header_value(&a, "Vary", value, sizeof value) &&
+                      list_has(value, "Accept-Encoding"),
                   "%s %s: Vary \"%s\"", r.method, r.target, value);
         bool gzipped = header_value(&a, "Content-Encoding", value, sizeof value);
         CHECK_MSG(gzipped == (plain.body_len >= 1024) && (!gzipped || strcmp(value, "gzip") == 0),
@@ -1802,8 +1834,8 @@ static void gzip_operation(json_t *doc, const char *path, const char *method, js
             "schema");
         char why[600];
         if (!svg)
-            CHECK_MSG(a.json != NULL && (schema == NULL || validate(doc, schema, a.json, "", why,
-                                                                      sizeof why) == 0),
+            CHECK_MSG(a.json != NULL && (schema == NULL ||
+                                         validate(doc, schema, a.json, "", why, sizeof why) == 0),
                       "%s %s (gzip): the answer does not fit the schema: %.300s", r.method,
                       r.target, a.json != NULL ? why : a.body);
         else

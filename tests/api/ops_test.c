@@ -34,9 +34,9 @@
 #include "sha256.h"
 
 #define FIGURE_PATH "/data/dsond/Test/F.dsf"
-#define FIGURE_URL "/v1/files" FIGURE_PATH
-#define BIG_PATH "/data/dsond/Ops/Big.dsf"
-#define BIG_URL "/v1/files" BIG_PATH
+#define FIGURE_URL  "/v1/files" FIGURE_PATH
+#define BIG_PATH    "/data/dsond/Ops/Big.dsf"
+#define BIG_URL     "/v1/files" BIG_PATH
 /* The generated figure: a root and this many bones, ~1.4 KB each. */
 #define BIG_BONES 2500
 
@@ -108,8 +108,7 @@ static int stop_with(struct api_server *server, int signal_number, double second
     kill(server->pid, signal_number);
     int result = api_wait_exit(server->pid, seconds);
     if (result < 0)
-        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal",
-                     seconds);
+        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
     server->pid = 0;
     api_server_check_stderr(server);
     return result;
@@ -118,11 +117,11 @@ static int stop_with(struct api_server *server, int signal_number, double second
 /* ---- requests with every header ---- */
 
 struct ops_response {
-    long status;       /* 0 when no answer arrived */
-    char *headers;     /* the last header block, raw */
+    long status;   /* 0 when no answer arrived */
+    char *headers; /* the last header block, raw */
     char *body;
     size_t body_len;
-    json_t *json;      /* body parsed, or NULL */
+    json_t *json; /* body parsed, or NULL */
     char error[CURL_ERROR_SIZE];
 };
 
@@ -341,8 +340,8 @@ static void check_problem_at(const struct ops_response *r, long status, const ch
 }
 #define CHECK_PROBLEM(r, status, code) check_problem_at(&(r), status, code, __FILE__, __LINE__)
 
-#define CHECK_STATUS(r, expected)                                                          \
-    CHECK_MSG((r).status == (expected), "%s: expected %d, got %s", #r, (int)(expected),   \
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected %d, got %s", #r, (int)(expected),            \
               describe(&(r)))
 
 /* ---- the log ---- */
@@ -401,9 +400,9 @@ static void check_log_is_json(const struct api_server *s)
 /* ---- a strict reader of the Prometheus text format (0.0.4) ---- */
 
 #define PROM_MAX_FAMILIES 64
-#define PROM_MAX_SAMPLES 2048
-#define PROM_NAME_MAX 128
-#define PROM_LABELS_MAX 512
+#define PROM_MAX_SAMPLES  2048
+#define PROM_NAME_MAX     128
+#define PROM_LABELS_MAX   512
 
 struct prom_family {
     char name[PROM_NAME_MAX];
@@ -662,8 +661,7 @@ static void prom_sample_line(struct prom *p, int line, const char *text)
             prom_problem(p, line, "histogram sample named as the family itself");
     }
     for (int i = 0; i < p->sample_count; i++)
-        if (strcmp(p->samples[i].name, s.name) == 0 &&
-            strcmp(p->samples[i].labels, s.labels) == 0)
+        if (strcmp(p->samples[i].name, s.name) == 0 && strcmp(p->samples[i].labels, s.labels) == 0)
             prom_problem(p, line, "sample %s{%s} given twice", s.name, s.labels);
     if (p->sample_count < PROM_MAX_SAMPLES)
         p->samples[p->sample_count++] = s;
@@ -768,8 +766,8 @@ static void prom_check_histograms(struct prom *p)
                     if (!(le > last_le))
                         prom_problem(p, 0, "%s{%s}: le %s not ascending", base, s->rest, s->le);
                     if (s->value < last_count)
-                        prom_problem(p, 0, "%s{%s}: bucket le=%s is not cumulative", base,
-                                     s->rest, s->le);
+                        prom_problem(p, 0, "%s{%s}: bucket le=%s is not cumulative", base, s->rest,
+                                     s->le);
                     last_le = le;
                     last_count = s->value;
                     if (isinf(le) && strcmp(s->le, "+Inf") == 0)
@@ -998,8 +996,8 @@ TEST(health_and_readiness)
     bool listed = false;
     json_t *route;
     size_t i;
-    json_array_foreach(json_object_get(r.json, "routes"), i, route)
-        listed = listed || strcmp(json_string_value(route), "GET /metrics") == 0;
+    json_array_foreach(json_object_get(r.json, "routes"), i, route) listed =
+        listed || strcmp(json_string_value(route), "GET /metrics") == 0;
     CHECK_MSG(listed, "GET / does not list GET /metrics: %s", r.body);
     ops_response_free(&r);
     api_server_cleanup(&s);
@@ -1176,12 +1174,10 @@ TEST(metrics_are_well_formed_and_move)
                 NULL, &r);
     CHECK_STATUS(r, 201);
     ops_response_free(&r);
-    ops_request(s.port, "PUT", "/v1/files/data/dsond/Test/Bad.dsf", "{not json", 9, NULL, NULL,
-                &r);
+    ops_request(s.port, "PUT", "/v1/files/data/dsond/Test/Bad.dsf", "{not json", 9, NULL, NULL, &r);
     CHECK_STATUS(r, 400);
     ops_response_free(&r);
-    const char *no_id =
-        "{\"file_version\": \"0.6.0.0\", \"asset_info\": {}, \"node_library\": []}";
+    const char *no_id = "{\"file_version\": \"0.6.0.0\", \"asset_info\": {}, \"node_library\": []}";
     ops_request(s.port, "POST", "/v1/files", no_id, strlen(no_id), NULL, NULL, &r);
     CHECK_STATUS(r, 400); /* missing-asset-id */
     ops_response_free(&r);
@@ -1243,18 +1239,35 @@ TEST(metrics_are_well_formed_and_move)
     }
     CHECK_MSG(build_info, "no dsond_build_info{version=\"%s\",commit=\"...\"} 1", DSOND_VERSION);
     /* every family this dsond documents */
-    static const char *const families[] = {
-        "dsond_build_info", "dsond_start_time_seconds", "dsond_draining", REQUESTS,
-        "dsond_http_request_duration_seconds", "dsond_http_requests_in_flight",
-        "dsond_http_open_connections", "dsond_http_request_body_bytes_total",
-        "dsond_http_response_body_bytes_total", "dsond_ingest_files_total",
-        "dsond_ingest_bytes_total", "dsond_ingest_failures_total", "dsond_scan_running",
-        "dsond_scan_files_found", "dsond_scan_files_seen", "dsond_scan_files_ingested",
-        "dsond_scan_files_failed", "dsond_cache_files", "dsond_cache_nodes",
-        "dsond_cache_unresolved_references", "dsond_rig_cache_entries", "dsond_rig_cache_bytes",
-        "dsond_rig_cache_hits_total", "dsond_rig_cache_builds_total",
-        "dsond_rig_cache_invalidations_total", "dsond_rig_cache_evictions_total",
-        "dsond_changes_latest_seq", "dsond_changes_waiters", "dsond_snapshots_in_progress"};
+    static const char *const families[] = {"dsond_build_info",
+                                           "dsond_start_time_seconds",
+                                           "dsond_draining",
+                                           REQUESTS,
+                                           "dsond_http_request_duration_seconds",
+                                           "dsond_http_requests_in_flight",
+                                           "dsond_http_open_connections",
+                                           "dsond_http_request_body_bytes_total",
+                                           "dsond_http_response_body_bytes_total",
+                                           "dsond_ingest_files_total",
+                                           "dsond_ingest_bytes_total",
+                                           "dsond_ingest_failures_total",
+                                           "dsond_scan_running",
+                                           "dsond_scan_files_found",
+                                           "dsond_scan_files_seen",
+                                           "dsond_scan_files_ingested",
+                                           "dsond_scan_files_failed",
+                                           "dsond_cache_files",
+                                           "dsond_cache_nodes",
+                                           "dsond_cache_unresolved_references",
+                                           "dsond_rig_cache_entries",
+                                           "dsond_rig_cache_bytes",
+                                           "dsond_rig_cache_hits_total",
+                                           "dsond_rig_cache_builds_total",
+                                           "dsond_rig_cache_invalidations_total",
+                                           "dsond_rig_cache_evictions_total",
+                                           "dsond_changes_latest_seq",
+                                           "dsond_changes_waiters",
+                                           "dsond_snapshots_in_progress"};
     for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
         CHECK_MSG(prom_find_family(after, families[i]) >= 0, "no family %s", families[i]);
     /* A delete changes the cache gauges at once. */
@@ -1293,7 +1306,7 @@ static void transform_at(const struct api_server *s, const char *path, const cha
 #define TRANSFORM(s, path, body) transform_at((s), (path), (body), __FILE__, __LINE__)
 
 #define RIG_QUERY_FIGURE "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FF.dsf%23F"
-#define RIG_QUERY_NODES "{\"nodes\": [\"" FIGURE_PATH "#B\"], \"channels\": {\"A?rotation/z\": 9}}"
+#define RIG_QUERY_NODES  "{\"nodes\": [\"" FIGURE_PATH "#B\"], \"channels\": {\"A?rotation/z\": 9}}"
 
 /* The rig cache's series, read from one scrape. */
 struct rig_counts {
@@ -1397,7 +1410,7 @@ TEST(rig_cache_is_in_metrics)
         CHECK_INT(c.evictions, 1);
         CHECK_INT(c.entries, 1);
         CHECK(c.bytes > 0 && c.bytes <= both_bytes - 1);
-        TRANSFORM(&s, NULL, RIG_QUERY_NODES); /* the one kept */
+        TRANSFORM(&s, NULL, RIG_QUERY_NODES);  /* the one kept */
         TRANSFORM(&s, RIG_QUERY_FIGURE, NULL); /* built again */
         c = RIG_COUNTS(&s);
         CHECK_INT(c.hits, 1);
@@ -1623,7 +1636,7 @@ TEST(writes_need_the_token_reads_do_not)
     ops_response_free(&r);
 
     /* Reads stay open, POST /v1/transforms included. */
-    static const char *const reads[] = {"/healthz", "/readyz", "/metrics", "/v1/files",
+    static const char *const reads[] = {"/healthz", "/readyz",        "/metrics", "/v1/files",
                                         FIGURE_URL, "/v1/unresolved", "/v1/scan", NULL};
     for (int i = 0; reads[i] != NULL; i++) {
         get(&s, reads[i], NULL, &r);
@@ -1651,22 +1664,49 @@ TEST(writes_need_the_token_reads_do_not)
 
 /* ---- running dsond for its exit status ---- */
 
-static const char *const option_envs[] = {
-    "DSOND_LISTEN", "DSOND_DB", "DSOND_CONTENT_ROOTS", "DSOND_THREADS", "DSOND_MAX_CONNECTIONS",
-    "DSOND_MAX_BODY_BYTES", "DSOND_MAX_INFLATED_BYTES", "DSOND_MAX_JSON_DEPTH",
-    "DSOND_MAX_NODES_PER_FILE", "DSOND_MAX_CHANNELS_PER_REQUEST", "DSOND_MAX_NODES_PER_QUERY",
-    "DSOND_MAX_FORMULAS_PER_FILE", "DSOND_RIG_CACHE_BYTES", "DSOND_REQUEST_TIMEOUT", "DSOND_DRAIN_SECONDS", "DSOND_DRAIN_DELAY", "DSOND_TOKEN_FILE",
-    "DSOND_ALLOW_ANONYMOUS_WRITES", "DSOND_MAX_JSON_VALUES", "DSOND_MAX_PARSE_BYTES",
-    "DSOND_MAX_CONNECTIONS_PER_IP", "DSOND_HEADER_TIMEOUT", "DSOND_MIN_BODY_RATE",
-    "DSOND_QUERY_TIMEOUT",
-    "DSOND_CORS_ORIGINS", "DSOND_ALLOWED_HOSTS",
-    "DSOND_STORAGE_RESERVE",
-    "DSOND_MAX_CHANGE_LOG", "DSOND_MAX_CHANGES_WAIT", "DSOND_MAX_CHANGE_WAITERS",
-    "DSOND_MAX_BUNDLE_ENTRIES", "DSOND_MAX_BUNDLE_ENTRY_BYTES", "DSOND_MAX_BUNDLE_INFLATED_BYTES",
-    "DSOND_READ_ONLY", "DSOND_FOLLOW", "DSOND_FOLLOW_INTERVAL", "DSOND_MAX_SNAPSHOTS",
-    "DSOND_MAX_SNAPSHOT_BYTES",
-    "DSOND_MAX_FORMULA_OPERATIONS", "DSOND_MAX_PATH_BYTES", "DSOND_MAX_TARGET_BYTES",
-    "DSOND_MAX_HEAD_BYTES", NULL};
+static const char *const option_envs[] = {"DSOND_LISTEN",
+                                          "DSOND_DB",
+                                          "DSOND_CONTENT_ROOTS",
+                                          "DSOND_THREADS",
+                                          "DSOND_MAX_CONNECTIONS",
+                                          "DSOND_MAX_BODY_BYTES",
+                                          "DSOND_MAX_INFLATED_BYTES",
+                                          "DSOND_MAX_JSON_DEPTH",
+                                          "DSOND_MAX_NODES_PER_FILE",
+                                          "DSOND_MAX_CHANNELS_PER_REQUEST",
+                                          "DSOND_MAX_NODES_PER_QUERY",
+                                          "DSOND_MAX_FORMULAS_PER_FILE",
+                                          "DSOND_RIG_CACHE_BYTES",
+                                          "DSOND_REQUEST_TIMEOUT",
+                                          "DSOND_DRAIN_SECONDS",
+                                          "DSOND_DRAIN_DELAY",
+                                          "DSOND_TOKEN_FILE",
+                                          "DSOND_ALLOW_ANONYMOUS_WRITES",
+                                          "DSOND_MAX_JSON_VALUES",
+                                          "DSOND_MAX_PARSE_BYTES",
+                                          "DSOND_MAX_CONNECTIONS_PER_IP",
+                                          "DSOND_HEADER_TIMEOUT",
+                                          "DSOND_MIN_BODY_RATE",
+                                          "DSOND_QUERY_TIMEOUT",
+                                          "DSOND_CORS_ORIGINS",
+                                          "DSOND_ALLOWED_HOSTS",
+                                          "DSOND_STORAGE_RESERVE",
+                                          "DSOND_MAX_CHANGE_LOG",
+                                          "DSOND_MAX_CHANGES_WAIT",
+                                          "DSOND_MAX_CHANGE_WAITERS",
+                                          "DSOND_MAX_BUNDLE_ENTRIES",
+                                          "DSOND_MAX_BUNDLE_ENTRY_BYTES",
+                                          "DSOND_MAX_BUNDLE_INFLATED_BYTES",
+                                          "DSOND_READ_ONLY",
+                                          "DSOND_FOLLOW",
+                                          "DSOND_FOLLOW_INTERVAL",
+                                          "DSOND_MAX_SNAPSHOTS",
+                                          "DSOND_MAX_SNAPSHOT_BYTES",
+                                          "DSOND_MAX_FORMULA_OPERATIONS",
+                                          "DSOND_MAX_PATH_BYTES",
+                                          "DSOND_MAX_TARGET_BYTES",
+                                          "DSOND_MAX_HEAD_BYTES",
+                                          NULL};
 
 /*
  * Runs dsond with `args` (after argv[0]; NULL-terminated) and, when
@@ -1791,45 +1831,137 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         int option; /* index into names */
         const char *value;
     } bad[] = {
-        {0, "nocolon"},       {0, "127.0.0.1:65536"}, {0, ":8080"},        {0, "[::1]8080"},
-        {1, ""},              {1, no_db},             {2, ""},             {2, no_root},
-        {3, "many"},          {3, "257"},             {3, "-1"},           {4, "0"},
-        {4, "65537"},         {5, "0"},               {5, "12X"},          {6, "-5"},
-        {6, "1T"},            {7, "1"},               {7, "2049"},         {8, "0"},
-        {8, "ten"},           {9, "0"},               {10, "1.5"},         {11, "0"},
-        {12, "lots"},         {13, "0"},
-        {13, "86401"},        {14, "3601"},           {14, "-1"},          {14, "soon"},
-        {15, "x"},            {15, "10s"},            {16, ""},            {16, missing_file},
-        {16, empty_file},     {16, spaced_file},      {17, "maybe"},       {17, "2"},
-        {18, "0"},            {18, "many"},           {18, "-3"},          {18, "1.5M"},
-        {19, "0"},            {19, "1T"},             {19, "lots"},        {19, "-1G"},
-        {20, "many"},         {20, "-1"},             {20, "65537"},       {21, "0"},
-        {21, "86401"},        {21, "soon"},           {22, "0"},           {22, "fast"},
-        {22, "-1"},           {22, "8T"},
-        {23, "0"},            {23, "-1"},             {23, "0.0001"},      {23, "86400.5"},
-        {23, "1e3"},          {23, "0x10"},           {23, "inf"},         {23, "nan"},
-        {23, "."},            {23, ""},               {23, "10s"},         {23, "1,5"},
-        {24, ""},             {24, "app.example"},    {24, "http://app.example/"},
-        {24, "null"},         {24, "http://a b"},     {24, "http://app.example:99999"},
-        {24, "http://[::1"},  {24, "ftp//x"},         {24, "https://app.example/path"},
-        {25, ""},             {25, "dsond.example:8080"}, {25, "a/b"},
-        {25, ".[::1]"},       {25, "[::1"},           {25, "two words"},
-        {26, "0"},            {26, "lots"},           {26, "-1"},          {26, "1T"},
-        {27, "0"},            {27, "lots"},           {27, "-1"},
-        {28, "3601"},         {28, "-1"},             {28, "soon"},
-        {29, "0"},            {29, "65537"},          {29, "many"},
-        {30, "0"},            {30, "1T"},             {31, "0"},           {31, "big"},
-        {32, "0"},            {32, "-4G"},
-        {33, "maybe"},        {33, "2"},
-        {34, "https://writer:8080"}, {34, "writer:8080"}, {34, "http://"},
-        {34, "http://writer:0"},     {34, "http://writer:65536"}, {34, "http://writer/v1"},
-        {34, "http://wri ter"},      {34, ""},
-        {35, "3601"},         {35, "-1"},             {36, "0"},           {36, "65"},
-        {36, "x"},            {37, "0"},              {37, "1T"},
-        {38, "0"},            {38, "1025"},           {38, "many"},
-        {39, "15"},           {39, "4097"},           {39, "-1"},
-        {40, "255"},          {40, "97K"},            {40, "33K"},
-        {41, "1023"},         {41, "97K"},            {41, "8K"},
+        {0, "nocolon"},
+        {0, "127.0.0.1:65536"},
+        {0, ":8080"},
+        {0, "[::1]8080"},
+        {1, ""},
+        {1, no_db},
+        {2, ""},
+        {2, no_root},
+        {3, "many"},
+        {3, "257"},
+        {3, "-1"},
+        {4, "0"},
+        {4, "65537"},
+        {5, "0"},
+        {5, "12X"},
+        {6, "-5"},
+        {6, "1T"},
+        {7, "1"},
+        {7, "2049"},
+        {8, "0"},
+        {8, "ten"},
+        {9, "0"},
+        {10, "1.5"},
+        {11, "0"},
+        {12, "lots"},
+        {13, "0"},
+        {13, "86401"},
+        {14, "3601"},
+        {14, "-1"},
+        {14, "soon"},
+        {15, "x"},
+        {15, "10s"},
+        {16, ""},
+        {16, missing_file},
+        {16, empty_file},
+        {16, spaced_file},
+        {17, "maybe"},
+        {17, "2"},
+        {18, "0"},
+        {18, "many"},
+        {18, "-3"},
+        {18, "1.5M"},
+        {19, "0"},
+        {19, "1T"},
+        {19, "lots"},
+        {19, "-1G"},
+        {20, "many"},
+        {20, "-1"},
+        {20, "65537"},
+        {21, "0"},
+        {21, "86401"},
+        {21, "soon"},
+        {22, "0"},
+        {22, "fast"},
+        {22, "-1"},
+        {22, "8T"},
+        {23, "0"},
+        {23, "-1"},
+        {23, "0.0001"},
+        {23, "86400.5"},
+        {23, "1e3"},
+        {23, "0x10"},
+        {23, "inf"},
+        {23, "nan"},
+        {23, "."},
+        {23, ""},
+        {23, "10s"},
+        {23, "1,5"},
+        {24, ""},
+        {24, "app.example"},
+        {24, "http://app.example/"},
+        {24, "null"},
+        {24, "http://a b"},
+        {24, "http://app.example:99999"},
+        {24, "http://[::1"},
+        {24, "ftp//x"},
+        {24, "https://app.example/path"},
+        {25, ""},
+        {25, "dsond.example:8080"},
+        {25, "a/b"},
+        {25, ".[::1]"},
+        {25, "[::1"},
+        {25, "two words"},
+        {26, "0"},
+        {26, "lots"},
+        {26, "-1"},
+        {26, "1T"},
+        {27, "0"},
+        {27, "lots"},
+        {27, "-1"},
+        {28, "3601"},
+        {28, "-1"},
+        {28, "soon"},
+        {29, "0"},
+        {29, "65537"},
+        {29, "many"},
+        {30, "0"},
+        {30, "1T"},
+        {31, "0"},
+        {31, "big"},
+        {32, "0"},
+        {32, "-4G"},
+        {33, "maybe"},
+        {33, "2"},
+        {34, "https://writer:8080"},
+        {34, "writer:8080"},
+        {34, "http://"},
+        {34, "http://writer:0"},
+        {34, "http://writer:65536"},
+        {34, "http://writer/v1"},
+        {34, "http://wri ter"},
+        {34, ""},
+        {35, "3601"},
+        {35, "-1"},
+        {36, "0"},
+        {36, "65"},
+        {36, "x"},
+        {37, "0"},
+        {37, "1T"},
+        {38, "0"},
+        {38, "1025"},
+        {38, "many"},
+        {39, "15"},
+        {39, "4097"},
+        {39, "-1"},
+        {40, "255"},
+        {40, "97K"},
+        {40, "33K"},
+        {41, "1023"},
+        {41, "97K"},
+        {41, "8K"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -1904,20 +2036,49 @@ TEST(help_lists_every_option_with_its_variable)
     snprintf(command, sizeof command, "'%s' --help > '%s'", api_dsond_bin(), out_path);
     CHECK_INT(system(command), 0);
     char *help = harness_read_file(out_path, NULL);
-    static const char *const flags[] = {
-        "--listen", "--db", "--content-root", "--threads", "--max-connections",
-        "--max-body-bytes", "--max-inflated-bytes", "--max-json-depth", "--max-nodes-per-file",
-        "--max-channels-per-request", "--max-nodes-per-query", "--max-formulas-per-file",
-        "--rig-cache-bytes", "--request-timeout",
-        "--drain-seconds", "--drain-delay", "--token-file", "--allow-anonymous-writes",
-        "--max-json-values", "--max-parse-bytes", "--max-connections-per-ip", "--header-timeout",
-        "--min-body-rate", "--query-timeout", "--cors-origin", "--allowed-host",
-        "--storage-reserve", "--max-change-log", "--max-changes-wait",
-        "--max-change-waiters", "--max-bundle-entries", "--max-bundle-entry-bytes",
-        "--max-bundle-inflated-bytes", "--read-only", "--follow", "--follow-interval",
-        "--max-snapshots", "--max-snapshot-bytes",
-        "--max-formula-operations", "--max-path-bytes", "--max-target-bytes", "--max-head-bytes",
-        NULL};
+    static const char *const flags[] = {"--listen",
+                                        "--db",
+                                        "--content-root",
+                                        "--threads",
+                                        "--max-connections",
+                                        "--max-body-bytes",
+                                        "--max-inflated-bytes",
+                                        "--max-json-depth",
+                                        "--max-nodes-per-file",
+                                        "--max-channels-per-request",
+                                        "--max-nodes-per-query",
+                                        "--max-formulas-per-file",
+                                        "--rig-cache-bytes",
+                                        "--request-timeout",
+                                        "--drain-seconds",
+                                        "--drain-delay",
+                                        "--token-file",
+                                        "--allow-anonymous-writes",
+                                        "--max-json-values",
+                                        "--max-parse-bytes",
+                                        "--max-connections-per-ip",
+                                        "--header-timeout",
+                                        "--min-body-rate",
+                                        "--query-timeout",
+                                        "--cors-origin",
+                                        "--allowed-host",
+                                        "--storage-reserve",
+                                        "--max-change-log",
+                                        "--max-changes-wait",
+                                        "--max-change-waiters",
+                                        "--max-bundle-entries",
+                                        "--max-bundle-entry-bytes",
+                                        "--max-bundle-inflated-bytes",
+                                        "--read-only",
+                                        "--follow",
+                                        "--follow-interval",
+                                        "--max-snapshots",
+                                        "--max-snapshot-bytes",
+                                        "--max-formula-operations",
+                                        "--max-path-bytes",
+                                        "--max-target-bytes",
+                                        "--max-head-bytes",
+                                        NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
         CHECK_MSG(help != NULL && strstr(help, option_envs[i]) != NULL, "--help lacks %s",
@@ -2004,8 +2165,7 @@ TEST(non_loopback_without_a_token_is_refused)
     for (int i = 0; hosts[i] != NULL; i++) {
         const char *args[] = {"serve", "--listen", hosts[i], "--db", db, NULL};
         int rc = run_dsond(dir, args, NULL, NULL, err, sizeof err);
-        CHECK_MSG(rc == 78, "--listen %s without a token: exit %d; stderr: %s", hosts[i], rc,
-                  err);
+        CHECK_MSG(rc == 78, "--listen %s without a token: exit %d; stderr: %s", hosts[i], rc, err);
         CHECK_MSG(strstr(err, "--listen") != NULL && strstr(err, "--token-file") != NULL &&
                       strstr(err, "--allow-anonymous-writes") != NULL,
                   "the refusal does not say what to do: %s", err);
@@ -2050,11 +2210,11 @@ static void etag_of_at(const struct api_server *s, const char *method, const cha
     if (of_inputs && (strlen(etag) != 66 || strspn(etag + 1, "0123456789abcdef") != 64))
         harness_fail(file, line, "%s %s: ETag %s is not a quoted SHA-256", method, path, etag);
     else if (!of_inputs && strcmp(etag, expected) != 0)
-        harness_fail(file, line, "%s %s: ETag %s is not the body's SHA-256 %s", method, path,
-                     etag, expected);
+        harness_fail(file, line, "%s %s: ETag %s is not the body's SHA-256 %s", method, path, etag,
+                     expected);
     ops_response_free(&r);
 }
-#define ETAG_OF(s, method, path, body, etag)                                               \
+#define ETAG_OF(s, method, path, body, etag)                                                       \
     etag_of_at((s), (method), (path), (body), (etag), sizeof(etag), __FILE__, __LINE__)
 
 /* A conditional request: the status, and with 304 no body but the ETag. */
@@ -2079,7 +2239,7 @@ static long conditional_at(const struct api_server *s, const char *method, const
     ops_response_free(&r);
     return status;
 }
-#define CONDITIONAL(s, method, path, body, inm, etag)                                      \
+#define CONDITIONAL(s, method, path, body, inm, etag)                                              \
     conditional_at((s), (method), (path), (body), (inm), (etag), __FILE__, __LINE__)
 
 TEST(etags_and_if_none_match)
@@ -2103,8 +2263,7 @@ TEST(etags_and_if_none_match)
     snprintf(transform_url, sizeof transform_url, "/v1/transforms?figure=%s&A%%3Frotation%%2Fz=45",
              figure_uri);
     free(figure_uri);
-    const char *query =
-        "{\"figure\": \"" FIGURE_PATH "#F\", \"channels\": {\"A?rotation/z\": 45}}";
+    const char *query = "{\"figure\": \"" FIGURE_PATH "#F\", \"channels\": {\"A?rotation/z\": 45}}";
     ETAG_OF(&s, "GET", FIGURE_URL, NULL, file_etag);
     ETAG_OF(&s, "GET", node_url, NULL, node_etag);
     ETAG_OF(&s, "GET", transform_url, NULL, get_etag);
@@ -2293,8 +2452,8 @@ struct deep_reader {
     const struct api_server *server;
     const char *request;
     int queries;
-    int timeouts;       /* 503 query-timeout */
-    char other[200];    /* the first other answer */
+    int timeouts;    /* 503 query-timeout */
+    char other[200]; /* the first other answer */
 };
 
 static void *deep_reader_main(void *argument)
@@ -2379,14 +2538,13 @@ TEST(a_query_past_query_timeout_is_503_and_healthz_answers_meanwhile)
         if (r.status == 200)
             healthy++;
         else
-            harness_fail(__FILE__, __LINE__, "/healthz during deep queries: %s",
-                         api_describe(&r));
+            harness_fail(__FILE__, __LINE__, "/healthz during deep queries: %s", api_describe(&r));
         api_response_free(&r);
     }
     for (int i = 0; i < READERS; i++) {
         pthread_join(threads[i], NULL);
-        CHECK_MSG(readers[i].timeouts == readers[i].queries, "reader %d: %d of %d timed out; %s",
-                  i, readers[i].timeouts, readers[i].queries, readers[i].other);
+        CHECK_MSG(readers[i].timeouts == readers[i].queries, "reader %d: %d of %d timed out; %s", i,
+                  readers[i].timeouts, readers[i].queries, readers[i].other);
     }
     CHECK_INT(healthy, 20);
     /* Small work still fits: a request refused before any walk is not late. */

@@ -104,8 +104,8 @@ static void check_problem(const struct answer *a, int status, const char *code, 
 
 static void check_healthz(const struct answer *a, const char *what)
 {
-    CHECK_MSG(a->status == 200 && strcmp(a->body, HEALTHZ_BODY) == 0, "%s: %d %s", what,
-              a->status, a->body);
+    CHECK_MSG(a->status == 200 && strcmp(a->body, HEALTHZ_BODY) == 0, "%s: %d %s", what, a->status,
+              a->body);
 }
 
 /* After the refusal, nothing more: the server closes. */
@@ -131,13 +131,15 @@ TEST(a_bad_head_after_keep_alive_requests_is_problem_json)
     } cases[] = {
         {"HTTP/2.0", "GET /healthz HTTP/2.0\r\nHost: localhost\r\n\r\n", 505,
          "http-version-not-supported"},
-        {"Content-Length: abc", "PUT /v1/files" DOC_PATH " HTTP/1.1\r\nHost: localhost\r\n"
-                                "Content-Length: abc\r\n\r\n",
+        {"Content-Length: abc",
+         "PUT /v1/files" DOC_PATH " HTTP/1.1\r\nHost: localhost\r\n"
+         "Content-Length: abc\r\n\r\n",
          400, "invalid-content-length"},
-        {"a header line without a colon", "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n",
-         400, "invalid-header"},
-        {"a chunk size that is not hex", "PUT /v1/files" DOC_PATH " HTTP/1.1\r\nHost: localhost\r\n"
-                                         "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
+        {"a header line without a colon",
+         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nnonsense\r\n\r\n", 400, "invalid-header"},
+        {"a chunk size that is not hex",
+         "PUT /v1/files" DOC_PATH " HTTP/1.1\r\nHost: localhost\r\n"
+         "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n",
          400, "invalid-transfer-encoding"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
@@ -219,7 +221,8 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
     CHECK_MSG(read_answer(fd, &a), "a chunked upload: no answer");
     CHECK_MSG(a.status == 201, "a chunked upload with head-like chunks: %d %s", a.status, a.body);
     /* And then a bad head on the same connection is still found. */
-    static const char bad[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n";
+    static const char bad[] =
+        "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n";
     api_send_all(fd, bad, sizeof bad - 1);
     CHECK_MSG(read_answer(fd, &a), "a bad head after a chunked upload: no answer");
     check_problem(&a, 400, "invalid-content-length", "a bad head after a chunked upload");

@@ -39,7 +39,7 @@
 #include "sha256.h"
 
 #define DEMO_FILE "deploy/demo/DemoFigure.dsf"
-#define DEMO_URL "/v1/files/data/dsond/Demo/DemoFigure.dsf"
+#define DEMO_URL  "/v1/files/data/dsond/Demo/DemoFigure.dsf"
 
 static bool make_temp_dir(char *dir, size_t size)
 {
@@ -110,10 +110,10 @@ static int run_dsond(const char *const *args, const char *out_path, const char *
     fflush(NULL);
     pid_t pid = fork();
     if (pid == 0) {
-        int out = open(out_path != NULL ? out_path : "/dev/null", O_WRONLY | O_CREAT | O_TRUNC,
-                       0600);
-        int err = open(err_path != NULL ? err_path : "/dev/null", O_WRONLY | O_CREAT | O_TRUNC,
-                       0600);
+        int out =
+            open(out_path != NULL ? out_path : "/dev/null", O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        int err =
+            open(err_path != NULL ? err_path : "/dev/null", O_WRONLY | O_CREAT | O_TRUNC, 0600);
         int null = open("/dev/null", O_RDONLY);
         if (out < 0 || err < 0 || null < 0)
             _exit(126);
@@ -155,7 +155,8 @@ static char *file_paths(const struct api_server *server)
     size_t len = 0, i;
     char *out = calloc(1, 1);
     json_t *file;
-    json_array_foreach(json_object_get(r.json, "files"), i, file) {
+    json_array_foreach(json_object_get(r.json, "files"), i, file)
+    {
         const char *path = api_json_str(file, "path");
         size_t add = path != NULL ? strlen(path) + 1 : 0;
         out = realloc(out, len + add + 1);
@@ -243,8 +244,7 @@ TEST(ingest_root_a_then_b_keeps_a_unless_prune)
  * Starts dsond on the existing cache `db` (in `dir`, which the caller owns:
  * clean up with server_end, which leaves the folder) with `args`.
  */
-static int start_on(struct api_server *s, const char *dir, const char *db,
-                    const char *const *args)
+static int start_on(struct api_server *s, const char *dir, const char *db, const char *const *args)
 {
     memset(s, 0, sizeof *s);
     snprintf(s->dir, sizeof s->dir, "%s", dir);
@@ -263,8 +263,8 @@ static void server_end(struct api_server *s)
 }
 
 #define PUT_FILE(s, url, file, status) put_file_at(s, url, file, status, __LINE__)
-static void put_file_at(const struct api_server *s, const char *url, const char *file,
-                        long status, int line)
+static void put_file_at(const struct api_server *s, const char *url, const char *file, long status,
+                        int line)
 {
     size_t len = 0;
     char *data = harness_read_file(file, &len);
@@ -277,8 +277,9 @@ static void put_file_at(const struct api_server *s, const char *url, const char 
 }
 
 #define MORPHS_URL "/v1/files/data/dsond/Demo/Morphs/DemoMorphs.dsf"
-#define HAND_QUERY                                                                          \
-    "{\"nodes\": [\"/data/dsond/Demo/DemoFigure.dsf#l_hand\"], \"channels\": {\"LongArms?value\": 1}}"
+#define HAND_QUERY                                                                                 \
+    "{\"nodes\": [\"/data/dsond/Demo/DemoFigure.dsf#l_hand\"], \"channels\": "                     \
+    "{\"LongArms?value\": 1}}"
 
 /* The transform answer to HAND_QUERY (new text), and its x coordinate. */
 static char *hand_answer(const struct api_server *s, double *x)
@@ -353,10 +354,8 @@ TEST(read_only_serves_a_cache_it_never_writes)
     static const struct {
         const char *method, *path, *allow;
     } writes[] = {
-        {"PUT", DEMO_URL, "GET, HEAD, OPTIONS"},
-        {"DELETE", DEMO_URL, "GET, HEAD, OPTIONS"},
-        {"POST", "/v1/files", "GET, HEAD, OPTIONS"},
-        {"POST", "/v1/scan", "GET, HEAD, OPTIONS"},
+        {"PUT", DEMO_URL, "GET, HEAD, OPTIONS"},     {"DELETE", DEMO_URL, "GET, HEAD, OPTIONS"},
+        {"POST", "/v1/files", "GET, HEAD, OPTIONS"}, {"POST", "/v1/scan", "GET, HEAD, OPTIONS"},
         {"POST", "/v1/bundles", "OPTIONS"},
     };
     const char *const with_token[] = {"Authorization: Bearer ro-token", NULL};
@@ -397,7 +396,8 @@ TEST(read_only_serves_a_cache_it_never_writes)
     {
         char star_answer[2048] = "";
         int fd = api_connect(s.port, NULL);
-        static const char star[] = "OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
+        static const char star[] =
+            "OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
         CHECK(fd >= 0 && api_send_all(fd, star, sizeof star - 1));
         size_t got = 0;
         ssize_t n;
@@ -428,11 +428,12 @@ TEST(read_only_serves_a_cache_it_never_writes)
      * are not read. */
     char nowhere[340];
     snprintf(nowhere, sizeof nowhere, "%s/no-such-root", dir);
-    const char *const open_args[] = {"--read-only", "--listen", "0.0.0.0:0", "--content-root",
-                                     nowhere, "--token-file", nowhere, NULL};
+    const char *const open_args[] = {"--read-only", "--listen",     "0.0.0.0:0", "--content-root",
+                                     nowhere,       "--token-file", nowhere,     NULL};
     if (start_on(&s, dir, db, open_args) == 0) {
         paths = file_paths(&s);
-        CHECK_STR(paths, "/data/dsond/Demo/DemoFigure.dsf\n/data/dsond/Demo/Morphs/DemoMorphs.dsf\n");
+        CHECK_STR(paths,
+                  "/data/dsond/Demo/DemoFigure.dsf\n/data/dsond/Demo/Morphs/DemoMorphs.dsf\n");
         free(paths);
         server_end(&s);
     }
@@ -447,8 +448,8 @@ TEST(read_only_serves_a_cache_it_never_writes)
     snprintf(missing, sizeof missing, "%s/missing.sqlite", dir);
     const char *const cases[] = {bad, missing};
     for (int i = 0; i < 2; i++) {
-        const char *const serve[] = {"serve", "--read-only", "--listen", "127.0.0.1:0", "--db",
-                                     cases[i], NULL};
+        const char *const serve[] = {"serve", "--read-only", "--listen", "127.0.0.1:0",
+                                     "--db",  cases[i],      NULL};
         CHECK_INT(run_dsond(serve, out, err_path), 78);
         char *text = harness_read_file(err_path, NULL);
         CHECK_MSG(text != NULL && strstr(text, "--db") != NULL, "stderr: %s", text);
@@ -730,7 +731,8 @@ static long long latest_of(const struct api_server *s, char *cache_id, size_t si
     api_get(s, "/v1/changes", &r);
     long long latest = (long long)json_integer_value(json_object_get(r.json, "latest"));
     if (cache_id != NULL)
-        snprintf(cache_id, size, "%s", api_json_str(r.json, "cache_id") ? api_json_str(r.json, "cache_id") : "");
+        snprintf(cache_id, size, "%s",
+                 api_json_str(r.json, "cache_id") ? api_json_str(r.json, "cache_id") : "");
     api_response_free(&r);
     return latest;
 }
@@ -750,8 +752,8 @@ static void check_same_answer(const struct api_server *writer, const struct api_
     char writer_tag[128] = "", replica_tag[128] = "";
     api_response_header(&w, "ETag", writer_tag, sizeof writer_tag);
     api_response_header(&r, "ETag", replica_tag, sizeof replica_tag);
-    CHECK_MSG(strcmp(writer_tag, replica_tag) == 0, "GET %s: ETag %s on the writer, %s on the replica",
-              path, writer_tag, replica_tag);
+    CHECK_MSG(strcmp(writer_tag, replica_tag) == 0,
+              "GET %s: ETag %s on the writer, %s on the replica", path, writer_tag, replica_tag);
     api_response_free(&w);
     api_response_free(&r);
 }

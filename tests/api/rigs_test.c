@@ -36,20 +36,20 @@
 #include "../unit/harness.h"
 #include "api_client.h"
 
-#define PI 3.14159265358979323846
+#define PI  3.14159265358979323846
 #define DEG (PI / 180.0)
 
 #define FIGURE_PATH "/data/dsond/Rigs/Figure.dsf"
-#define FIGURE FIGURE_PATH "#Fig"
-#define MORPHS "/data/dsond/Rigs/Morphs/Rig%20Morphs.dsf"
-#define CYCLE "/data/dsond/Rigs/Morphs/Cycle.dsf"
-#define SCENE "/Scenes/dsond/Rigs/Two.duf"
-#define PRESET "/Presets/dsond/Rigs/Half%20Bend.duf"
+#define FIGURE      FIGURE_PATH "#Fig"
+#define MORPHS      "/data/dsond/Rigs/Morphs/Rig%20Morphs.dsf"
+#define CYCLE       "/data/dsond/Rigs/Morphs/Cycle.dsf"
+#define SCENE       "/Scenes/dsond/Rigs/Two.duf"
+#define PRESET      "/Presets/dsond/Rigs/Half%20Bend.duf"
 
 #define FIXTURES "tests/fixtures/rigs/"
 
-#define CHECK_STATUS(r, expected)                                                          \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),     \
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
               api_describe(&(r)))
 
 static bool start(struct api_server *server)
@@ -62,8 +62,7 @@ static bool start(struct api_server *server)
 
 /* PUTs fixture `file` at `path` (percent-encoded); the answer's sha256 into
  * `sha` when given. */
-static bool put_fixture(const struct api_server *s, const char *path, const char *file,
-                        char *sha)
+static bool put_fixture(const struct api_server *s, const char *path, const char *file, char *sha)
 {
     char name[256], url[512];
     size_t len = 0;
@@ -80,8 +79,8 @@ static bool put_fixture(const struct api_server *s, const char *path, const char
     bool ok = r.status == 200 || r.status == 201;
     CHECK_MSG(ok, "PUT %s: %s", path, api_describe(&r));
     if (sha != NULL)
-        snprintf(sha, 65, "%s", api_json_str(r.json, "sha256") ? api_json_str(r.json, "sha256")
-                                                                : "");
+        snprintf(sha, 65, "%s",
+                 api_json_str(r.json, "sha256") ? api_json_str(r.json, "sha256") : "");
     api_response_free(&r);
     return ok;
 }
@@ -154,9 +153,9 @@ static double pos(const json_t *answer, const char *id, int axis)
 static double value_of(const json_t *answer, const char *id, const char *property, int axis)
 {
     json_t *v = json_object_get(json_object_get(node(answer, id), "values"), property);
-    return json_is_array(v) ? api_json_at(v, (size_t)axis) : json_is_number(v)
-                                                                  ? json_number_value(v)
-                                                                  : NAN;
+    return json_is_array(v)    ? api_json_at(v, (size_t)axis)
+           : json_is_number(v) ? json_number_value(v)
+                               : NAN;
 }
 
 /* The value of dial `uri` of figure `figure` (any when NULL) as listed in
@@ -205,8 +204,8 @@ TEST(a_dial_by_get_with_include_values)
     CHECK_NEAR(value_of(answer, "B", "rotation", 2), 10, 1e-12);
     CHECK_NEAR(value_of(answer, "C", "rotation", 0), -5, 1e-12);
     /* Every node has all its values. */
-    const char *properties[] = {"center_point", "end_point", "orientation", "rotation",
-                                "translation", "scale"};
+    const char *properties[] = {"center_point", "end_point",   "orientation",
+                                "rotation",     "translation", "scale"};
     for (size_t i = 0; i < 6; i++)
         CHECK_MSG(json_array_size(json_object_get(json_object_get(node(answer, "C"), "values"),
                                                   properties[i])) == 3,
@@ -290,15 +289,17 @@ TEST(dials_by_post_in_every_key_form)
     json_decref(answer);
     /* Two forms of one dial: 400. */
     long status = 0;
-    answer = post_transforms(&s, "{\"figure\": \"" FIGURE "\", \"channels\": "
-                                 "{\"CTRLBend?value\": 1, \"body_ctrl_Bend?value\": 1}}",
+    answer = post_transforms(&s,
+                             "{\"figure\": \"" FIGURE "\", \"channels\": "
+                             "{\"CTRLBend?value\": 1, \"body_ctrl_Bend?value\": 1}}",
                              &status);
     CHECK_INT(status, 400);
     CHECK_STR(api_json_str(answer, "code"), "conflicting-channel-keys");
     json_decref(answer);
     /* A dial the figure does not have, strict: 422. */
-    answer = post_transforms(&s, "{\"figure\": \"" FIGURE "\", \"strict\": true, \"channels\": "
-                                 "{\"Nothing?value\": 1}}",
+    answer = post_transforms(&s,
+                             "{\"figure\": \"" FIGURE "\", \"strict\": true, \"channels\": "
+                             "{\"Nothing?value\": 1}}",
                              &status);
     CHECK_INT(status, 422);
     CHECK_STR(api_json_str(answer, "code"), "unmatched-channel-keys");
@@ -531,9 +532,8 @@ TEST(an_ingest_by_another_process_is_seen_within_seconds)
     CHECK_INT(json_array_size(json_object_get(answer, "unmatched")), 1);
     json_decref(answer);
     char command[1400];
-    snprintf(command, sizeof command,
-             "'%s' ingest --db '%s' --as '%s' '%s' >/dev/null", api_dsond_bin(), s.db, MORPHS,
-             FIXTURES "RigMorphs.dsf");
+    snprintf(command, sizeof command, "'%s' ingest --db '%s' --as '%s' '%s' >/dev/null",
+             api_dsond_bin(), s.db, MORPHS, FIXTURES "RigMorphs.dsf");
     CHECK_INT(system(command), 0);
     /* A deadline, not a timing: the check runs at most once a second. */
     bool seen = false;
@@ -569,17 +569,16 @@ static double metric(const struct api_server *s, const char *name)
     return value;
 }
 
-#define CHECK_RIGS(s, want_builds, want_hits, want_invalidations, want_entries)             \
-    do {                                                                                    \
-        double b_ = metric((s), "dsond_rig_cache_builds_total"),                            \
-               h_ = metric((s), "dsond_rig_cache_hits_total"),                              \
-               i_ = metric((s), "dsond_rig_cache_invalidations_total"),                     \
-               e_ = metric((s), "dsond_rig_cache_entries");                                 \
-        CHECK_MSG(b_ == (want_builds) && h_ == (want_hits) && i_ == (want_invalidations) && \
-                      e_ == (want_entries),                                                 \
-                  "builds %g hits %g invalidations %g entries %g, expected %d %d %d %d", b_,  \
-                  h_, i_, e_, (want_builds), (want_hits), (want_invalidations),             \
-                  (want_entries));                                                          \
+#define CHECK_RIGS(s, want_builds, want_hits, want_invalidations, want_entries)                    \
+    do {                                                                                           \
+        double b_ = metric((s), "dsond_rig_cache_builds_total"),                                   \
+               h_ = metric((s), "dsond_rig_cache_hits_total"),                                     \
+               i_ = metric((s), "dsond_rig_cache_invalidations_total"),                            \
+               e_ = metric((s), "dsond_rig_cache_entries");                                        \
+        CHECK_MSG(b_ == (want_builds) && h_ == (want_hits) && i_ == (want_invalidations) &&        \
+                      e_ == (want_entries),                                                        \
+                  "builds %g hits %g invalidations %g entries %g, expected %d %d %d %d", b_, h_,   \
+                  i_, e_, (want_builds), (want_hits), (want_invalidations), (want_entries));       \
     } while (0)
 
 #define OTHER_PATH "/data/dsond/Rigs/Other.dsf"
@@ -621,8 +620,7 @@ static void ask_three(const struct api_server *s, double a, double scene_a, int 
     json_decref(answer);
 }
 
-static bool put_text(const struct api_server *s, const char *path, const char *text,
-                     long expected)
+static bool put_text(const struct api_server *s, const char *path, const char *text, long expected)
 {
     char url[512];
     snprintf(url, sizeof url, "/v1/files%s", path);
@@ -788,9 +786,8 @@ static int version_of(const struct race *race, const json_t *answer, char *why, 
     }
     double dx = 10.0 * v, dy = 20.0 * v;
     double bx = dx - 50 * sin(15 * DEG), by = 100 + dy + 50 * cos(15 * DEG);
-    double want[3][2] = {{dx, 100 + dy},
-                         {bx, by},
-                         {bx - 50 * sin(25 * DEG), by + 50 * cos(25 * DEG)}};
+    double want[3][2] = {
+        {dx, 100 + dy}, {bx, by}, {bx - 50 * sin(25 * DEG), by + 50 * cos(25 * DEG)}};
     const char *ids[] = {"A", "B", "C"};
     for (int n = 0; n < 3; n++)
         for (int axis = 0; axis < 2; axis++)
@@ -815,7 +812,8 @@ static int version_of(const struct race *race, const json_t *answer, char *why, 
             sha = file_sha;
             continue;
         }
-        const char *want_sha = json_string_value(json_object_get(race->other_files, uri ? uri : ""));
+        const char *want_sha =
+            json_string_value(json_object_get(race->other_files, uri ? uri : ""));
         if (want_sha == NULL || file_sha == NULL || strcmp(want_sha, file_sha) != 0) {
             snprintf(why, size, "files[%zu] %s has sha256 %s (expected %s)", i,
                      uri ? uri : "(none)", file_sha ? file_sha : "(none)",
@@ -921,8 +919,8 @@ TEST(queries_during_reingests_see_one_whole_version)
         why[0] = '\0';
         int got = q.status == 200 ? version_of(&race, q.json, why, sizeof why) : -1;
         if (got != v && stale++ == 0)
-            harness_fail(__FILE__, __LINE__, "write %d: the next query answered version %d (%s)",
-                         k, got, why);
+            harness_fail(__FILE__, __LINE__, "write %d: the next query answered version %d (%s)", k,
+                         got, why);
         api_response_free(&q);
         int mark = atomic_load(&race.answers);
         double deadline = api_now_seconds() + 5;
@@ -939,8 +937,8 @@ TEST(queries_during_reingests_see_one_whole_version)
         seen[0] += readers[i].seen[0];
         seen[1] += readers[i].seen[1];
     }
-    printf("# %d writes and %d answers in %.0f s (%d of version 0, %d of version 1)\n", puts,
-           total, RACE_SECONDS, seen[0], seen[1]);
+    printf("# %d writes and %d answers in %.0f s (%d of version 0, %d of version 1)\n", puts, total,
+           RACE_SECONDS, seen[0], seen[1]);
     CHECK_MSG(puts >= 2 && total >= puts * READERS, "only %d answers during %d writes", total,
               puts);
     CHECK_MSG(seen[0] > 0 && seen[1] > 0, "versions seen: %d and %d", seen[0], seen[1]);

@@ -35,7 +35,7 @@
 
 /* The small disk, and the reserve dsond keeps on it. */
 #define DISK_BYTES (32u << 20)
-#define RESERVE "3M"
+#define RESERVE    "3M"
 /* Files of this many bones, each with 3 KB of padding: 470 KB of DSON,
  * about 0.7 MB in the cache, less than the 1 MiB write that has to fit
  * again before dsond is ready. (The padding was 600 bytes while each node's
@@ -43,7 +43,7 @@
  * of the channels a node has, such files take 0.18 MB, and the part where
  * the disk is filled to the brim from outside then finds a DELETE answered
  * 507: a case of its own, left to the storage code's owner.) */
-#define BONES 150
+#define BONES     150
 #define MAX_FILES 100
 /* What another program holds on the disk, until the test frees it. */
 #define FILLER_BYTES (4u << 20)
@@ -134,8 +134,8 @@ static enum disk_kind small_disk(char *dir, size_t size)
 static void remove_disk(const char *dir, enum disk_kind kind)
 {
     char path[400];
-    static const char *const names[] = {"db.sqlite", "db.sqlite-wal", "db.sqlite-shm",
-                                        "db.sqlite-reserve", "filler", "brim", NULL};
+    static const char *const names[] = {
+        "db.sqlite", "db.sqlite-wal", "db.sqlite-shm", "db.sqlite-reserve", "filler", "brim", NULL};
     for (int i = 0; names[i] != NULL; i++) {
         snprintf(path, sizeof path, "%s/%s", dir, names[i]);
         unlink(path);
@@ -416,8 +416,7 @@ TEST(a_full_disk_is_507_not_ready_and_deletes_free_it)
         api_response_free(&r);
     }
     printf("    ready again after %d deletes\n", deleted);
-    CHECK_MSG(readyz(&s, &r) == 200, "not ready after deleting every file: %s",
-              api_describe(&r));
+    CHECK_MSG(readyz(&s, &r) == 200, "not ready after deleting every file: %s", api_describe(&r));
     api_response_free(&r);
     CHECK_INT(ingest_again(&s, &lib, refused), 201);
     check_library(&s, &lib);
@@ -453,8 +452,7 @@ TEST(a_full_disk_is_507_not_ready_and_deletes_free_it)
         snprintf(filler, sizeof filler, "%s/filler", disk);
         CHECK_INT(unlink(filler), 0);
         CHECK_INT(unlink(brim), 0);
-        CHECK_MSG(readyz(&s, &r) == 200, "not ready once the disk was freed: %s",
-                  api_describe(&r));
+        CHECK_MSG(readyz(&s, &r) == 200, "not ready once the disk was freed: %s", api_describe(&r));
         api_response_free(&r);
         CHECK_INT(ingest_again(&s, &lib, refused), 201);
         check_library(&s, &lib);

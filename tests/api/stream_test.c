@@ -137,10 +137,11 @@ TEST(a_body_cut_off_mid_upload_changes_nothing)
             if (fd < 0)
                 continue;
             char head[512];
-            int head_len = snprintf(head, sizeof head,
-                                    "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
-                                    "Content-Length: %zu\r\n\r\n",
-                                    body_len);
+            int head_len =
+                snprintf(head, sizeof head,
+                         "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
+                         "Content-Length: %zu\r\n\r\n",
+                         body_len);
             CHECK(api_send_all(fd, head, (size_t)head_len));
             CHECK(api_send_all(fd, body, cut));
             usleep(100000);
@@ -260,8 +261,8 @@ TEST(the_daemon_never_holds_an_upload_whole)
     /* AddressSanitizer keeps freed blocks in quarantine (256 MB): under it
      * only the old tree's size is ruled out. */
     long bound = has_asan(s.pid) ? (long)(len / 1024) * 4 : (long)(len / 1024) / 2;
-    CHECK_MSG(hwm > 0 && hwm < bound, "VmHWM %ld kB for a %zu-byte body (bound %ld kB)", hwm,
-              len, bound);
+    CHECK_MSG(hwm > 0 && hwm < bound, "VmHWM %ld kB for a %zu-byte body (bound %ld kB)", hwm, len,
+              bound);
     free(text);
     api_server_cleanup(&s);
 }

@@ -29,10 +29,10 @@
 #include "api_client.h"
 
 #define KEYS_PATH "/data/dsond/Test/Keys.dsf"
-#define KEYS_URL "/v1/files" KEYS_PATH
-#define KEYS_FIG KEYS_PATH "#Fig"
+#define KEYS_URL  "/v1/files" KEYS_PATH
+#define KEYS_FIG  KEYS_PATH "#Fig"
 /* The known query: the keys fixture with its hip turned. */
-#define KNOWN_QUERY                                                                        \
+#define KNOWN_QUERY                                                                                \
     "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%3Frotation%2Fz=90"
 
 static const char *fixture_dir(void)
@@ -107,8 +107,7 @@ static void check_problem_at(const struct api_response *r, long status, const ch
                      got != NULL ? got : "(none)", code, r->body);
     json_t *st = json_object_get(r->json, "status");
     if (!json_is_integer(st) || json_integer_value(st) != status)
-        harness_fail(file, line, "%s: the problem's status is not %ld: %s", what, status,
-                     r->body);
+        harness_fail(file, line, "%s: the problem's status is not %ld: %s", what, status, r->body);
     if (field != NULL) {
         const char *got_field = api_json_str(r->json, "field");
         if (got_field == NULL || strcmp(got_field, field) != 0)
@@ -116,7 +115,7 @@ static void check_problem_at(const struct api_response *r, long status, const ch
                          got_field != NULL ? got_field : "(none)", field, r->body);
     }
 }
-#define CHECK_PROBLEM(r, status, code, field, what)                                        \
+#define CHECK_PROBLEM(r, status, code, field, what)                                                \
     check_problem_at(&(r), (status), (code), (field), (what), __FILE__, __LINE__)
 
 /* "/v1/transforms?figure=KEYS_FIG&KEY=VALUE", both escaped (new). */
@@ -137,8 +136,8 @@ static char *keys_query(const char *key, const char *value)
 
 /* What strtod reads and JSON does not write. */
 static const char *const not_json_numbers[] = {
-    "0x10", "0X1p3", "inf", "-inf", "infinity", "nan", "+1", " 1", "1 ", "\t1", "1.",
-    ".5", "01", "-01", "1e", "1e+", "--1", "-", "1e5x", "", "1,5", "0x", "1_000",
+    "0x10", "0X1p3", "inf", "-inf", "infinity", "nan", "+1",   " 1", "1 ",  "\t1", "1.",    ".5",
+    "01",   "-01",   "1e",  "1e+",  "--1",      "-",   "1e5x", "",   "1,5", "0x",  "1_000",
 };
 
 TEST(get_numbers_are_json_numbers)
@@ -175,8 +174,8 @@ TEST(get_numbers_are_json_numbers)
     CHECK_UNHARMED(&s, known, "time without a value");
 
     /* JSON numbers of every shape answer as the same number in a POST does. */
-    static const char *const numbers[] = {"0", "-0", "7", "-12.5", "1.5e1", "2E-1", "1e+2",
-                                          "1e-400", "90.000000000000000000001"};
+    static const char *const numbers[] = {
+        "0", "-0", "7", "-12.5", "1.5e1", "2E-1", "1e+2", "1e-400", "90.000000000000000000001"};
     for (size_t i = 0; i < sizeof numbers / sizeof numbers[0]; i++) {
         char *path = keys_query("hip?rotation/z", numbers[i]);
         api_get(&s, path, &r);
@@ -213,7 +212,15 @@ TEST(limits_and_cursors_are_decimal_digits)
         return;
     /* strtoll reads a sign and leading space as well; no page size or
      * cursor of ours has them. */
-    static const char *const bad[] = {"%2B5", "%205", "5%20", "-1", "0x5", "5.0", "1e2", "%09" "5"};
+    static const char *const bad[] = {"%2B5",
+                                      "%205",
+                                      "5%20",
+                                      "-1",
+                                      "0x5",
+                                      "5.0",
+                                      "1e2",
+                                      "%09"
+                                      "5"};
     static const char *const lists[] = {"/v1/files", "/v1/unresolved", KEYS_URL "/nodes",
                                         KEYS_URL "/modifiers"};
     for (size_t l = 0; l < sizeof lists / sizeof lists[0]; l++) {
@@ -300,8 +307,8 @@ out:
 }
 
 /* A raw METHOD of `target` (`len` bytes, NULs allowed) with `body`. */
-static void raw_call(const struct api_server *s, const char *method, const char *target,
-                     size_t len, const char *body, size_t body_len, struct api_response *out)
+static void raw_call(const struct api_server *s, const char *method, const char *target, size_t len,
+                     const char *body, size_t body_len, struct api_response *out)
 {
     char head[160];
     int head_len = snprintf(head, sizeof head,
@@ -342,7 +349,9 @@ TEST(nul_in_the_url_is_400_invalid_path)
         {"/healthz\0/x", 11},
         {"/healthz?a=\0b", 13},
         {"/v1/files\0/data/dsond/Test/Keys.dsf", 35},
-        {KNOWN_QUERY "\0" "0", sizeof KNOWN_QUERY + 1},
+        {KNOWN_QUERY "\0"
+                     "0",
+         sizeof KNOWN_QUERY + 1},
     };
     for (size_t i = 0; i < sizeof raw / sizeof raw[0]; i++) {
         struct api_response r;
@@ -375,8 +384,8 @@ TEST(nul_in_the_url_is_400_invalid_path)
     for (size_t i = 0; i < sizeof encoded / sizeof encoded[0]; i++) {
         struct api_response r;
         bool put = strcmp(encoded[i].method, "PUT") == 0;
-        api_request(&s, encoded[i].method, encoded[i].url, put ? data : NULL, put ? len : 0,
-                    NULL, &r);
+        api_request(&s, encoded[i].method, encoded[i].url, put ? data : NULL, put ? len : 0, NULL,
+                    &r);
         char what[300], path[300];
         snprintf(what, sizeof what, "%s %s", encoded[i].method, encoded[i].url);
         /* A NUL in the path is named by the path as sent, one in a query
@@ -407,10 +416,14 @@ TEST(bad_percent_encoding_in_the_url_path_is_400_invalid_path)
     if (!start(&s, &known))
         return;
     static const char *const urls[] = {
-        "/v1/files/data/dsond/Test/Keys%zz.dsf", "/v1/files/data/dsond/Test/Keys.dsf%4",
-        "/v1/files/data/dsond/Test/Keys.dsf%",   "/v1/files/data/100%.dsf",
-        "/v1/files/data/%g0.dsf",                "/healthz%2",
-        "/v1/transforms%zz",                     "/%",
+        "/v1/files/data/dsond/Test/Keys%zz.dsf",
+        "/v1/files/data/dsond/Test/Keys.dsf%4",
+        "/v1/files/data/dsond/Test/Keys.dsf%",
+        "/v1/files/data/100%.dsf",
+        "/v1/files/data/%g0.dsf",
+        "/healthz%2",
+        "/v1/transforms%zz",
+        "/%",
     };
     static const char *const methods[] = {"GET", "PUT", "DELETE"};
     size_t len = 0;
@@ -452,9 +465,14 @@ TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
     if (!start(&s, &known))
         return;
     static const char *const keys[] = {
-        "hip%zz?rotation/x", "hip%4?rotation/x", "hip%?rotation/x", "#hip%g1?rotation/x",
-        KEYS_PATH "%zz#hip?rotation/x", "name://@selection/hip%2:?rotation/x",
-        "hip?rotation/x%", "Long%zzArms?value",
+        "hip%zz?rotation/x",
+        "hip%4?rotation/x",
+        "hip%?rotation/x",
+        "#hip%g1?rotation/x",
+        KEYS_PATH "%zz#hip?rotation/x",
+        "name://@selection/hip%2:?rotation/x",
+        "hip?rotation/x%",
+        "Long%zzArms?value",
     };
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
         char what[300];
@@ -478,7 +496,8 @@ TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
     }
     /* And written into the URL as it is: HTTP's decoding keeps "%zz". */
     struct api_response r;
-    api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%zz%3Frotation%2Fx=5",
+    api_get(&s,
+            "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%zz%3Frotation%2Fx=5",
             &r);
     CHECK_PROBLEM(r, 400, "invalid-channel-key", "hip%zz?rotation/x", "a raw %zz in the URL");
     api_response_free(&r);
@@ -562,9 +581,10 @@ TEST(documents_keep_a_lone_percent_and_requests_reach_it_as_25)
     json_t *tip = NULL;
     size_t i;
     json_t *entry;
-    json_array_foreach(json_object_get(r.json, "nodes"), i, entry)
-        if (strcmp(api_json_str(entry, "id") != NULL ? api_json_str(entry, "id") : "", "tip") == 0)
-            tip = entry;
+    json_array_foreach(
+        json_object_get(r.json, "nodes"), i,
+        entry) if (strcmp(api_json_str(entry, "id") != NULL ? api_json_str(entry, "id") : "",
+                          "tip") == 0) tip = entry;
     json_t *position = json_object_get(tip, "position");
     CHECK_MSG(r.status == 200 && json_array_size(unmatched) == 0 && tip != NULL &&
                   fabs(api_json_at(position, 0)) < 1e-9 &&
@@ -711,10 +731,12 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
 /* ==== scene cycles ==== */
 
 #define SCENE_URL "/v1/files/Scenes/dsond/Loop.duf"
-#define SCENE_OPEN "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"/Scenes/dsond/Loop.duf\"}, \"scene\": {\"nodes\": ["
+#define SCENE_OPEN                                                                                 \
+    "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"/Scenes/dsond/Loop.duf\"}, "       \
+    "\"scene\": {\"nodes\": ["
 #define SCENE_CLOSE "]}}"
 /* An instance of the keys figure, with more members. */
-#define INSTANCE(id, more) \
+#define INSTANCE(id, more)                                                                         \
     "{\"id\": \"" id "\", \"url\": \"/data/dsond/Test/Keys.dsf#Fig\"" more "}"
 
 TEST(scene_parent_and_conform_loops_are_422_at_ingest)
@@ -731,23 +753,24 @@ TEST(scene_parent_and_conform_loops_are_422_at_ingest)
              SCENE_CLOSE,
          "conform-cycle", "/scene/nodes/1/conform_target"},
         {"conformed to its own child",
-         SCENE_OPEN INSTANCE("Shirt", ", \"conform_target\": \"#Sleeve\"") ", "
-             INSTANCE("Sleeve", ", \"parent\": \"#Shirt\"") SCENE_CLOSE,
+         SCENE_OPEN INSTANCE("Shirt", ", \"conform_target\": \"#Sleeve\"") ", " INSTANCE(
+             "Sleeve", ", \"parent\": \"#Shirt\"") SCENE_CLOSE,
          "conform-cycle", "/scene/nodes/0/conform_target"},
         {"conformed to each other",
-         SCENE_OPEN INSTANCE("Fig", "") ", "
-             INSTANCE("A", ", \"parent\": \"#Fig\", \"conform_target\": \"#B\"") ", "
-             INSTANCE("B", ", \"parent\": \"#Fig\", \"conform_target\": \"#A\"") SCENE_CLOSE,
+         SCENE_OPEN INSTANCE("Fig", "") ", " INSTANCE(
+             "A", ", \"parent\": \"#Fig\", \"conform_target\": "
+                  "\"#B\"") ", " INSTANCE("B", ", \"parent\": \"#Fig\", \"conform_target\": \"#A\"")
+             SCENE_CLOSE,
          "conform-cycle", "/scene/nodes/1/conform_target"},
         {"its own parent", SCENE_OPEN INSTANCE("A", ", \"parent\": \"#A\"") SCENE_CLOSE,
          "parent-cycle", "/scene/nodes/0/parent"},
         {"parents round three instances",
-         SCENE_OPEN INSTANCE("A", ", \"parent\": \"#C\"") ", " INSTANCE("B", ", \"parent\": \"#A\"")
-             ", " INSTANCE("C", ", \"parent\": \"#B\"") SCENE_CLOSE,
+         SCENE_OPEN INSTANCE("A", ", \"parent\": \"#C\"") ", " INSTANCE(
+             "B", ", \"parent\": \"#A\"") ", " INSTANCE("C", ", \"parent\": \"#B\"") SCENE_CLOSE,
          "parent-cycle", "/scene/nodes/0/parent"},
         {"parent_in_place round two",
-         SCENE_OPEN INSTANCE("A", ", \"parent_in_place\": \"#B\"") ", "
-             INSTANCE("B", ", \"parent\": \"#A\"") SCENE_CLOSE,
+         SCENE_OPEN INSTANCE("A", ", \"parent_in_place\": \"#B\"") ", " INSTANCE(
+             "B", ", \"parent\": \"#A\"") SCENE_CLOSE,
          "parent-cycle", "/scene/nodes/0/parent_in_place"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
@@ -761,15 +784,14 @@ TEST(scene_parent_and_conform_loops_are_422_at_ingest)
         CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
         api_response_free(&r);
         api_get(&s, SCENE_URL, &r);
-        CHECK_MSG(r.status == 404, "%s: the scene was stored: %s", cases[i].what,
-                  api_describe(&r));
+        CHECK_MSG(r.status == 404, "%s: the scene was stored: %s", cases[i].what, api_describe(&r));
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, cases[i].what);
     }
     /* A follower as DAZ Studio writes it (parented to the figure and
      * conformed to it) is no loop, and answers. */
-    const char *good = SCENE_OPEN INSTANCE("Fig", "") ", "
-        INSTANCE("Shirt", ", \"parent\": \"#Fig\", \"conform_target\": \"#Fig\"") SCENE_CLOSE;
+    const char *good = SCENE_OPEN INSTANCE("Fig", "") ", " INSTANCE(
+        "Shirt", ", \"parent\": \"#Fig\", \"conform_target\": \"#Fig\"") SCENE_CLOSE;
     struct api_response r;
     api_put(&s, SCENE_URL, good, strlen(good), &r);
     CHECK_MSG(r.status == 201, "a conformed follower: %s", api_describe(&r));

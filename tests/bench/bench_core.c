@@ -48,24 +48,27 @@ static char *generate_figure(const char *path, size_t bones, size_t *len)
         else
             snprintf(parent, sizeof parent, "#bone%zu", (i - 1) / 3);
         json_t *channels[6];
-        const char *names[6] = {"center_point", "end_point", "orientation", "rotation",
-                                "translation", "scale"};
+        const char *names[6] = {"center_point", "end_point",   "orientation",
+                                "rotation",     "translation", "scale"};
         for (int p = 0; p < 6; p++) {
             channels[p] = json_array();
             for (int a = 0; a < 3; a++) {
                 char axis[2] = {(char)('x' + a), 0};
-                double value = p == 0 ? (double)(i % 97) + a : p == 5 ? 1.0 : p == 2 ? 5.0 * a : 0.0;
+                double value = p == 0   ? (double)(i % 97) + a
+                               : p == 5 ? 1.0
+                               : p == 2 ? 5.0 * a
+                                        : 0.0;
                 json_array_append_new(channels[p],
                                       json_pack("{s:s, s:s, s:f, s:f, s:b, s:f}", "id", axis,
                                                 "label", names[p], "min", -180.0, "max", 180.0,
                                                 "clamped", p == 3, "value", value));
             }
         }
-        json_t *node = json_pack("{s:s, s:s, s:s, s:s, s:s, s:o, s:o, s:o, s:o, s:o, s:o}", "id",
-                                 id, "name", id, "type", "bone", "parent", parent,
-                                 "rotation_order", "YZX", "center_point", channels[0],
-                                 "end_point", channels[1], "orientation", channels[2], "rotation",
-                                 channels[3], "translation", channels[4], "scale", channels[5]);
+        json_t *node =
+            json_pack("{s:s, s:s, s:s, s:s, s:s, s:o, s:o, s:o, s:o, s:o, s:o}", "id", id, "name",
+                      id, "type", "bone", "parent", parent, "rotation_order", "YZX", "center_point",
+                      channels[0], "end_point", channels[1], "orientation", channels[2], "rotation",
+                      channels[3], "translation", channels[4], "scale", channels[5]);
         json_object_set_new(node, "general_scale",
                             json_pack("{s:s, s:f}", "id", "general_scale", "value", 1.0));
         json_array_append_new(nodes, node);

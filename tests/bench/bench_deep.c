@@ -108,8 +108,7 @@ struct timing {
 
 /* One query: wall and CPU seconds (-1 when it failed). */
 static struct timing timed_query(struct rig_cache *rigs, struct cache *cache,
-                                 const struct limits *limits, json_t *request,
-                                 size_t *answer_bytes)
+                                 const struct limits *limits, json_t *request, size_t *answer_bytes)
 {
     struct err err;
     char *text = NULL;
@@ -173,8 +172,8 @@ static void bench_chain(struct cache *cache, size_t count)
            (double)bytes / 1e6, ingest_s);
     fflush(stdout);
 
-    json_t *leaf_request = json_pack("{s:[s], s:{s:f}}", "nodes", leaf, "channels",
-                                     "n1?rotation/z", 10.0);
+    json_t *leaf_request =
+        json_pack("{s:[s], s:{s:f}}", "nodes", leaf, "channels", "n1?rotation/z", 10.0);
     struct timing uncached = timed_query(NULL, cache, &limits, leaf_request, NULL);
     printf("  leaf query, no rig cache (walk + compile + evaluate): %.3f s (CPU %.3f s, "
            "%ld page faults)\n",

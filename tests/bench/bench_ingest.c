@@ -238,8 +238,7 @@ static void daemon_rss(const char *gz)
         int fd = open("/dev/null", O_WRONLY);
         dup2(fd, 1);
         dup2(fd, 2);
-        execl(bin, bin, "serve", "--db", db, "--listen", listen_at, "--threads", "2",
-              (char *)NULL);
+        execl(bin, bin, "serve", "--db", db, "--listen", listen_at, "--threads", "2", (char *)NULL);
         _exit(127);
     }
     CURL *curl = curl_easy_init();

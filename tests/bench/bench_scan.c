@@ -53,11 +53,12 @@ static void generate(const char *root)
         for (int b = 0; b < 8; b++) {
             char parent[32];
             snprintf(parent, sizeof parent, b == 0 ? "#Item%d" : "#b0", i);
-            fprintf(f,
-                    ",{\"id\":\"b%d\",\"type\":\"bone\",\"parent\":\"%s\",\"center_point\":["
-                    "{\"id\":\"x\",\"value\":%d},{\"id\":\"y\",\"value\":%d}],\"rotation\":[{\"id\":"
-                    "\"x\",\"value\":0,\"min\":-90,\"max\":90,\"clamped\":true}]}",
-                    b, parent, b, i % 180);
+            fprintf(
+                f,
+                ",{\"id\":\"b%d\",\"type\":\"bone\",\"parent\":\"%s\",\"center_point\":["
+                "{\"id\":\"x\",\"value\":%d},{\"id\":\"y\",\"value\":%d}],\"rotation\":[{\"id\":"
+                "\"x\",\"value\":0,\"min\":-90,\"max\":90,\"clamped\":true}]}",
+                b, parent, b, i % 180);
         }
         fprintf(f, "]}");
         fclose(f);
@@ -86,9 +87,8 @@ static double run(const char *what, const struct roots *roots, struct cache *cac
     cpu = cpu_seconds() - cpu;
     printf("%-34s %7.3f s [cpu %.3f s, both cores]  files %zu, read %zu, ingested %zu, "
            "unchanged %zu, failed %zu (%.0f files/s)%s\n",
-           what, seconds, cpu, progress.total, progress.read, progress.ingested,
-           progress.unchanged, progress.failed, (double)progress.total / seconds,
-           rc == 0 ? "" : "  SCAN FAILED");
+           what, seconds, cpu, progress.total, progress.read, progress.ingested, progress.unchanged,
+           progress.failed, (double)progress.total / seconds, rc == 0 ? "" : "  SCAN FAILED");
     scan_progress_free(&progress);
     err_free(&err);
     return rc == 0 ? seconds : -1;

@@ -16,8 +16,8 @@
 #include "bundle.h"
 
 /* Small caps keep each run fast; the bounds' logic is the same at any size. */
-#define FUZZ_MAX_ENTRIES 64
-#define FUZZ_MAX_INFLATED ((size_t)1 << 20)
+#define FUZZ_MAX_ENTRIES     64
+#define FUZZ_MAX_INFLATED    ((size_t)1 << 20)
 #define FUZZ_MAX_ENTRY_BYTES ((uint64_t)1 << 20)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

@@ -13,9 +13,9 @@
 
 /* Small caps keep each run fast and reachable by a fuzzer's inputs; the
  * limits' logic is the same at any size. */
-#define FUZZ_MAX_INFLATED ((size_t)1 << 20)
-#define FUZZ_MAX_DEPTH 64u
-#define FUZZ_MAX_VALUES ((size_t)20000)
+#define FUZZ_MAX_INFLATED    ((size_t)1 << 20)
+#define FUZZ_MAX_DEPTH       64u
+#define FUZZ_MAX_VALUES      ((size_t)20000)
 #define FUZZ_MAX_PARSE_BYTES ((size_t)1 << 20)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

@@ -143,8 +143,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             abort(); /* every refusal names a byte */
         if (new_rc != 0 && (size_t)new_err.offset > len)
             abort();
-        if (new_rc == 0 && old_rc == 0 && modes[m] == &build &&
-            !json_equal(o.value, old_value))
+        if (new_rc == 0 && old_rc == 0 && modes[m] == &build && !json_equal(o.value, old_value))
             abort(); /* built something else */
         if (new_rc == 0 && o.calls == 0)
             abort();

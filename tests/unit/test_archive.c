@@ -24,9 +24,9 @@
 
 #define FIXTURES "tests/fixtures/bundles/"
 #define FIG_NAME "Content/data/Bundle Co/Fig.dsf"
-#define LONG_NAME                                                                          \
-    "Content/data/Bundle Co/Deep/"                                                         \
-    "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa" \
+#define LONG_NAME                                                                                  \
+    "Content/data/Bundle Co/Deep/"                                                                 \
+    "aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa"       \
     "aaaa.dsf"
 
 /* ------------------------------------------------------------ building archives */
@@ -59,12 +59,12 @@ static void put32(struct buffer *b, uint32_t v)
 /* One entry of a zip the tests write; the fields that lie are set by hand. */
 struct zip_entry {
     const char *name;
-    size_t name_len;     /* 0: strlen(name) */
+    size_t name_len; /* 0: strlen(name) */
     const char *data;
-    unsigned method;     /* 0 or 8, or anything to test refusal */
+    unsigned method; /* 0 or 8, or anything to test refusal */
     bool encrypted;
-    long long size_delta;/* added to the declared uncompressed size */
-    uint32_t crc_xor;    /* xored into the CRC */
+    long long size_delta;      /* added to the declared uncompressed size */
+    uint32_t crc_xor;          /* xored into the CRC */
     long long offset_override; /* >= 0: the central directory's local header offset */
 };
 
@@ -196,14 +196,14 @@ static struct archive *open_buffer(const struct buffer *b, size_t max_entries, s
     return archive;
 }
 
-#define CHECK_REFUSED(b, max, expected)                                                    \
-    do {                                                                                   \
-        struct err e_;                                                                     \
-        struct archive *a_ = open_buffer(b, max, &e_);                                     \
-        CHECK_MSG(a_ == NULL, "archive accepted, expected %s", expected);                  \
-        CHECK_STR(e_.code, expected);                                                      \
-        archive_free(a_);                                                                  \
-        err_free(&e_);                                                                     \
+#define CHECK_REFUSED(b, max, expected)                                                            \
+    do {                                                                                           \
+        struct err e_;                                                                             \
+        struct archive *a_ = open_buffer(b, max, &e_);                                             \
+        CHECK_MSG(a_ == NULL, "archive accepted, expected %s", expected);                          \
+        CHECK_STR(e_.code, expected);                                                              \
+        archive_free(a_);                                                                          \
+        err_free(&e_);                                                                             \
     } while (0)
 
 /* The entry named `name`, or -1. */
@@ -226,8 +226,7 @@ static char *extract_text(const struct archive *archive, long index, struct err 
 
 /* ------------------------------------------------------------ real tools' archives */
 
-static void check_fixture(const char *file, enum archive_format format, size_t files,
-                          bool has_link)
+static void check_fixture(const char *file, enum archive_format format, size_t files, bool has_link)
 {
     char path[256];
     size_t len = 0;
@@ -279,8 +278,8 @@ TEST(zips_written_by_info_zip_read_whole)
 
 TEST(tars_written_by_gnu_tar_read_whole)
 {
-    check_fixture("gnu.tar", ARCHIVE_TAR, 4, false);       /* ././@LongLink */
-    check_fixture("pax.tar", ARCHIVE_TAR, 4, false);       /* pax path= */
+    check_fixture("gnu.tar", ARCHIVE_TAR, 4, false);           /* ././@LongLink */
+    check_fixture("pax.tar", ARCHIVE_TAR, 4, false);           /* pax path= */
     check_fixture("ustar.tar.gz", ARCHIVE_TAR_GZIP, 4, false); /* prefix + name, gzipped */
 }
 
@@ -373,7 +372,7 @@ TEST(damaged_tars_are_corrupt_archives)
     struct buffer tar = {0};
     put_tar(&tar, "a.dsf", '0', "{}", -1);
     end_tar(&tar);
-    tar.data[20] ^= 1; /* the checksum no longer holds */
+    tar.data[20] ^= 1;                         /* the checksum no longer holds */
     CHECK_REFUSED(&tar, 10, "not-an-archive"); /* the first header: not a tar at all */
     free(tar.data);
     tar = (struct buffer){0};
@@ -414,15 +413,20 @@ TEST(entries_that_lie_fail_to_extract)
         {.name = "good-stored.dsf", .data = text, .offset_override = -1},
         {.name = "good-deflated.dsf", .data = text, .method = 8, .offset_override = -1},
         {.name = "bad-crc.dsf", .data = text, .method = 8, .crc_xor = 1, .offset_override = -1},
-        {.name = "short.dsf", .data = text, .method = 8, .size_delta = -5,
-         .offset_override = -1},
+        {.name = "short.dsf", .data = text, .method = 8, .size_delta = -5, .offset_override = -1},
         {.name = "long.dsf", .data = text, .method = 8, .size_delta = 5, .offset_override = -1},
         {.name = "stored-size.dsf", .data = text, .size_delta = 3, .offset_override = -1},
         {.name = "bzip2.dsf", .data = text, .method = 12, .offset_override = -1},
         {.name = "secret.dsf", .data = text, .encrypted = true, .offset_override = -1},
     };
-    const char *codes[] = {NULL, NULL, "corrupt-entry", "corrupt-entry", "corrupt-entry",
-                           "corrupt-entry", "unsupported-compression", "encrypted-entry"};
+    const char *codes[] = {NULL,
+                           NULL,
+                           "corrupt-entry",
+                           "corrupt-entry",
+                           "corrupt-entry",
+                           "corrupt-entry",
+                           "unsupported-compression",
+                           "encrypted-entry"};
     size_t count = sizeof entries / sizeof entries[0];
     struct buffer zip = make_zip(entries, count);
     struct err err;
@@ -434,8 +438,8 @@ TEST(entries_that_lie_fail_to_extract)
         err_clear(&err);
         int rc = archive_extract(archive, i, &data, &len, &err);
         if (codes[i] == NULL) {
-            CHECK_MSG(rc == 0 && len == strlen(text) && memcmp(data, text, len) == 0,
-                      "%s: %s", entries[i].name, err.detail);
+            CHECK_MSG(rc == 0 && len == strlen(text) && memcmp(data, text, len) == 0, "%s: %s",
+                      entries[i].name, err.detail);
         } else {
             CHECK_MSG(rc != 0, "%s extracted", entries[i].name);
             CHECK_STR(err.code, codes[i]);
@@ -506,7 +510,8 @@ static const json_t *file_named(const json_t *answer, const char *name)
 {
     size_t i;
     json_t *item;
-    json_array_foreach(json_object_get(answer, "files"), i, item) {
+    json_array_foreach(json_object_get(answer, "files"), i, item)
+    {
         const char *n = json_string_value(json_object_get(item, "name"));
         if (n != NULL && strcmp(n, name) == 0)
             return item;
@@ -571,8 +576,8 @@ TEST(a_bundle_stores_each_file_alone_and_reports_each)
     CHECK_INT(json_integer_value(json_object_get(answer, "failed")), 3);
     CHECK_INT(json_integer_value(json_object_get(answer, "skipped")), 2);
     /* The kid's parent is in the same bundle, stored before it: resolved. */
-    CHECK_INT(json_integer_value(json_object_get(file_named(answer, "Content/data/B/Kid.duf"),
-                                                 "unresolved")),
+    CHECK_INT(json_integer_value(
+                  json_object_get(file_named(answer, "Content/data/B/Kid.duf"), "unresolved")),
               0);
     struct cache_file file = {0};
     CHECK(cache_get_file(f.cache, "/data/b/fig.dsf", &file, NULL) == 0);
@@ -599,7 +604,8 @@ TEST(bundle_limits_refuse_the_whole_bundle_or_one_entry)
     struct zip_entry entries[] = {
         {.name = "data/A.dsf", .data = fig, .offset_override = -1},
         {.name = "data/B.dsf", .data = fig, .offset_override = -1},
-        {.name = "data/notes.txt", .data = "a long text that is not DSON and costs nothing",
+        {.name = "data/notes.txt",
+         .data = "a long text that is not DSON and costs nothing",
          .offset_override = -1},
     };
     struct buffer zip = make_zip(entries, 3);

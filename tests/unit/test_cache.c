@@ -19,11 +19,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FIG_PATH "/data/T/Fig.dsf"
-#define FIG_KEY "/data/t/fig.dsf"
+#define FIG_PATH   "/data/T/Fig.dsf"
+#define FIG_KEY    "/data/t/fig.dsf"
 #define MORPH_PATH "/data/T/Morphs/B Morph.dsf"
-#define MORPH_KEY "/data/t/morphs/b morph.dsf"
-#define OTHER_KEY "/data/t/other.dsf"
+#define MORPH_KEY  "/data/t/morphs/b morph.dsf"
+#define OTHER_KEY  "/data/t/other.dsf"
 
 static const char figure[] =
     "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"/data/T/Fig.dsf\"},"
@@ -498,10 +498,10 @@ TEST(channel_packs_of_either_version_read_the_same)
     *at++ = 1;
     for (int s = 0; s < DSON_SLOT_COUNT; s++) {
         const struct dson_channel *c = &written.channels[s];
-        *at++ = (unsigned char)((c->present ? 1 : 0) | (c->has_value ? 2 : 0) |
-                                (c->has_current_value ? 4 : 0) | (c->has_min ? 8 : 0) |
-                                (c->has_max ? 16 : 0) | (c->clamped ? 32 : 0) |
-                                (c->locked ? 64 : 0));
+        *at++ =
+            (unsigned char)((c->present ? 1 : 0) | (c->has_value ? 2 : 0) |
+                            (c->has_current_value ? 4 : 0) | (c->has_min ? 8 : 0) |
+                            (c->has_max ? 16 : 0) | (c->clamped ? 32 : 0) | (c->locked ? 64 : 0));
         double values[4] = {c->value, c->current_value, c->min, c->max};
         memcpy(at, values, sizeof values);
         at += sizeof values;
@@ -723,13 +723,12 @@ TEST(write_listener_tells_the_keys_of_each_write)
 
     /* Node parents and sources in other files; not the scene's instance
      * definitions (a scene joins no figure's rig). */
-    const char *scene =
-        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},"
-        "\"node_library\":[{\"id\":\"hat\",\"parent\":\"/data/T/Fig.dsf#hip\","
-        " \"source\":\"/data/T/Base%20Hat.dsf#hat\"}],"
-        "\"scene\":{\"nodes\":[{\"id\":\"Fig-1\",\"url\":\"/data/T/Fig.dsf#Fig\"},"
-        " {\"id\":\"Prop-1\",\"url\":\"/data/T/Props/Prop.dsf#prop\"},"
-        " {\"id\":\"Hat-1\",\"url\":\"#hat\"}]}}";
+    const char *scene = "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},"
+                        "\"node_library\":[{\"id\":\"hat\",\"parent\":\"/data/T/Fig.dsf#hip\","
+                        " \"source\":\"/data/T/Base%20Hat.dsf#hat\"}],"
+                        "\"scene\":{\"nodes\":[{\"id\":\"Fig-1\",\"url\":\"/data/T/Fig.dsf#Fig\"},"
+                        " {\"id\":\"Prop-1\",\"url\":\"/data/T/Props/Prop.dsf#prop\"},"
+                        " {\"id\":\"Hat-1\",\"url\":\"#hat\"}]}}";
     if (ingest_as(&f, f.cache, "/Scenes/S.duf", scene, NULL) != 0)
         goto out;
     CHECK_INT(notices.count, 4);

@@ -23,15 +23,20 @@
 #include <strings.h>
 
 #define FIGURES 12
-#define BONES 9
+#define BONES   9
 
-static const char *const bone_ids[BONES] = {"hip",      "abdomen",  "lShldr", "lShldrBend",
-                                            "lShldrTwist", "lForearm", "rShldr", "rShldrBend",
-                                            "head"};
-static const char *const bone_labels[BONES] = {"Hip",          "Abdomen",       "Left Shoulder",
-                                               "Left Shoulder Bend", "Left Shoulder Twist",
-                                               "left forearm", "Right Shoulder",
-                                               "Right Shoulder Bend", "Head"};
+static const char *const bone_ids[BONES] = {"hip",        "abdomen",     "lShldr",
+                                            "lShldrBend", "lShldrTwist", "lForearm",
+                                            "rShldr",     "rShldrBend",  "head"};
+static const char *const bone_labels[BONES] = {"Hip",
+                                               "Abdomen",
+                                               "Left Shoulder",
+                                               "Left Shoulder Bend",
+                                               "Left Shoulder Twist",
+                                               "left forearm",
+                                               "Right Shoulder",
+                                               "Right Shoulder Bend",
+                                               "Head"};
 
 /* Figure i: /data/Gen/Fig NN.dsf (NN = i), its figure node FigNN and the bones. */
 static void ingest_library(struct fixture *f)
@@ -57,19 +62,20 @@ static void ingest_library(struct fixture *f)
         fixture_ingest_text(f, path, fixed);
     }
     /* A scene of two figures: one present, one whose definition is missing. */
-    fixture_ingest_text(f, "/Scenes/Gen/Two.duf",
-                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"type\":\"scene\"},"
-                        "\"node_library\":[{\"id\":\"Lamp\",\"type\":\"light\",\"label\":\"Lamp\"}],"
-                        "\"scene\":{\"nodes\":["
-                        "{\"id\":\"Fig00-1\",\"url\":\"/data/Gen/Even/Fig%2000.dsf#Fig00\","
-                        " \"name\":\"Fig00\",\"label\":\"Generated 00\",\"preview\":{\"type\":\"figure\"}},"
-                        "{\"id\":\"lShldr-1\",\"url\":\"/data/Gen/Even/Fig%2000.dsf#lShldr\","
-                        " \"name\":\"lShldr\",\"label\":\"Left Shoulder\",\"parent\":\"#Fig00-1\","
-                        " \"preview\":{\"type\":\"bone\"},"
-                        " \"rotation\":[{\"id\":\"z\",\"current_value\":30}]},"
-                        "{\"id\":\"Ghost-1\",\"url\":\"/data/Missing/Ghost.dsf#Ghost\","
-                        " \"name\":\"Ghost\",\"label\":\"Left Ghost\",\"preview\":{\"type\":\"figure\"}}"
-                        "]}}");
+    fixture_ingest_text(
+        f, "/Scenes/Gen/Two.duf",
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"type\":\"scene\"},"
+        "\"node_library\":[{\"id\":\"Lamp\",\"type\":\"light\",\"label\":\"Lamp\"}],"
+        "\"scene\":{\"nodes\":["
+        "{\"id\":\"Fig00-1\",\"url\":\"/data/Gen/Even/Fig%2000.dsf#Fig00\","
+        " \"name\":\"Fig00\",\"label\":\"Generated 00\",\"preview\":{\"type\":\"figure\"}},"
+        "{\"id\":\"lShldr-1\",\"url\":\"/data/Gen/Even/Fig%2000.dsf#lShldr\","
+        " \"name\":\"lShldr\",\"label\":\"Left Shoulder\",\"parent\":\"#Fig00-1\","
+        " \"preview\":{\"type\":\"bone\"},"
+        " \"rotation\":[{\"id\":\"z\",\"current_value\":30}]},"
+        "{\"id\":\"Ghost-1\",\"url\":\"/data/Missing/Ghost.dsf#Ghost\","
+        " \"name\":\"Ghost\",\"label\":\"Left Ghost\",\"preview\":{\"type\":\"figure\"}}"
+        "]}}");
 }
 
 /* Every entry of every page of a search, with pages of `limit`. */
@@ -127,14 +133,14 @@ static void check_search(struct fixture *f, struct catalog_search_params params,
     for (size_t l = 0; l < sizeof limits / sizeof limits[0]; l++) {
         int pages = 0;
         json_t *all = search_all(f, params, limits[l], &pages);
-        CHECK_MSG(json_array_size(all) == count, "name=%s label=%s type=%s file=%s kind=%s "
+        CHECK_MSG(json_array_size(all) == count,
+                  "name=%s label=%s type=%s file=%s kind=%s "
                   "limit %d: %zu hits, expected %zu",
                   params.name ? params.name : "", params.label ? params.label : "",
                   params.type ? params.type : "", params.file ? params.file : "",
                   params.kind ? params.kind : "", limits[l], json_array_size(all), count);
         for (size_t i = 0; i < count; i++)
-            CHECK_MSG(has_uri(all, expected[i]), "limit %d: %s is missing", limits[l],
-                      expected[i]);
+            CHECK_MSG(has_uri(all, expected[i]), "limit %d: %s is missing", limits[l], expected[i]);
         /* no duplicates: each hit once */
         for (size_t i = 0; i < json_array_size(all); i++)
             for (size_t j = i + 1; j < json_array_size(all); j++)
@@ -211,10 +217,10 @@ TEST(search_matches_exact_and_prefix_filters)
     check_search(&f, (struct catalog_search_params){.type = "figure"}, expected, n);
     check_search(&f, (struct catalog_search_params){.type = "figure", .kind = "instance"},
                  expected + FIGURES, 2);
-    check_search(&f, (struct catalog_search_params){.type = "fig*", .kind = "definition"},
-                 expected, FIGURES);
-    all = search_all(&f, (struct catalog_search_params){.type = "figure", .kind = "instance"},
-                     10, &pages);
+    check_search(&f, (struct catalog_search_params){.type = "fig*", .kind = "definition"}, expected,
+                 FIGURES);
+    all = search_all(&f, (struct catalog_search_params){.type = "figure", .kind = "instance"}, 10,
+                     &pages);
     json_t *ghost = json_array_get(all, 1);
     CHECK_STR(json_string_value(json_object_get(ghost, "definition")),
               "/data/Missing/Ghost.dsf#Ghost");
@@ -237,10 +243,9 @@ TEST(search_matches_exact_and_prefix_filters)
                  odd_heads, odd);
     check_search(&f, (struct catalog_search_params){.name = "head", .file = "/data/Gen/O*"},
                  odd_heads, odd);
-    check_search(&f,
-                 (struct catalog_search_params){.name = "head",
-                                                .file = "/DATA/Gen/Odd/Fig%2001.dsf"},
-                 odd_heads, 1);
+    check_search(
+        &f, (struct catalog_search_params){.name = "head", .file = "/DATA/Gen/Odd/Fig%2001.dsf"},
+        odd_heads, 1);
     all = search_all(&f, (struct catalog_search_params){.file = "/data/Gen/Odd/Fig 01.dsf"}, 3,
                      &pages);
     CHECK_INT(json_array_size(all), BONES + 1);
@@ -251,7 +256,8 @@ TEST(search_matches_exact_and_prefix_filters)
                  3);
     /* All filters at once: the one left shoulder of figure 3. */
     check_search(&f,
-                 (struct catalog_search_params){.name = "lShldr*", .label = "left shoulder",
+                 (struct catalog_search_params){.name = "lShldr*",
+                                                .label = "left shoulder",
                                                 .type = "bone",
                                                 .file = "/data/Gen/Odd/Fig%2003.dsf"},
                  (const char *[]){"/data/Gen/Odd/Fig%2003.dsf#lShldr"}, 1);
@@ -343,8 +349,8 @@ TEST(every_search_is_served_by_an_index)
             continue;
         printf("# %s by %d:\n%s", expected[i].instances ? "instances" : "definitions",
                (int)expected[i].by, plan);
-        CHECK_MSG(strstr(plan, expected[i].index) != NULL, "%s is not used:\n%s",
-                  expected[i].index, plan);
+        CHECK_MSG(strstr(plan, expected[i].index) != NULL, "%s is not used:\n%s", expected[i].index,
+                  plan);
         /* Walked, not scanned; and in the index's order, not sorted afterwards. */
         CHECK_MSG(strstr(plan, "SCAN") == NULL, "a scan:\n%s", plan);
         CHECK_MSG(strstr(plan, "TEMP B-TREE") == NULL, "a sort:\n%s", plan);
@@ -404,9 +410,9 @@ TEST(scene_files_list_definitions_then_instances)
     struct fixture f;
     fixture_open(&f);
     ingest_library(&f);
-    static const char *const order[] = {
-        "/Scenes/Gen/Two.duf#Lamp", "/Scenes/Gen/Two.duf#Fig00-1", "/Scenes/Gen/Two.duf#lShldr-1",
-        "/Scenes/Gen/Two.duf#Ghost-1"};
+    static const char *const order[] = {"/Scenes/Gen/Two.duf#Lamp", "/Scenes/Gen/Two.duf#Fig00-1",
+                                        "/Scenes/Gen/Two.duf#lShldr-1",
+                                        "/Scenes/Gen/Two.duf#Ghost-1"};
     for (int limit = 1; limit <= 5; limit++) {
         char limit_text[8], *cursor = NULL;
         snprintf(limit_text, sizeof limit_text, "%d", limit);
@@ -451,8 +457,8 @@ TEST(scene_files_list_definitions_then_instances)
               "/data/Gen/Even/Fig%2000.dsf#lShldr");
     CHECK_STR(json_string_value(json_object_get(shoulder, "type")), "bone");
     CHECK(json_is_false(json_object_get(shoulder, "stand_in")));
-    CHECK(json_is_true(json_object_get(json_array_get(json_object_get(answer, "nodes"), 3),
-                                       "stand_in")));
+    CHECK(json_is_true(
+        json_object_get(json_array_get(json_object_get(answer, "nodes"), 3), "stand_in")));
     json_decref(answer);
     const char *bad[] = {"i", "ix", "x1", "-1", "i-1"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -537,10 +543,13 @@ TEST(files_filter_by_type_and_since)
     }
     CHECK_INT(total, FIGURES);
     /* since: every written form of one instant in the past lists everything... */
-    static const char *const past[] = {
-        "2000-01-01T00:00:00Z", "2000-01-01t00:00:00z", "2000-01-01T01:00:00+01:00",
-        "2000-01-01T01:00:00 01:00", "1999-12-31T23:00:00.123456-01:00", "2000-02-29T00:00:00Z",
-        "1999-12-31T23:59:60Z"};
+    static const char *const past[] = {"2000-01-01T00:00:00Z",
+                                       "2000-01-01t00:00:00z",
+                                       "2000-01-01T01:00:00+01:00",
+                                       "2000-01-01T01:00:00 01:00",
+                                       "1999-12-31T23:00:00.123456-01:00",
+                                       "2000-02-29T00:00:00Z",
+                                       "1999-12-31T23:59:60Z"};
     for (size_t i = 0; i < sizeof past / sizeof past[0]; i++) {
         CHECK_MSG(catalog_files_filtered(f.cache, NULL, "1000", NULL, past[i], &answer, &err) == 0,
                   "%s: %s", past[i], err.detail);
@@ -549,13 +558,13 @@ TEST(files_filter_by_type_and_since)
         json_decref(answer);
     }
     /* ...one in the future nothing, with a type or not. */
-    CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, NULL, "2999-01-01T00:00:00Z", &answer,
-                                     &err),
-              0);
+    CHECK_INT(
+        catalog_files_filtered(f.cache, NULL, NULL, NULL, "2999-01-01T00:00:00Z", &answer, &err),
+        0);
     CHECK_INT(json_array_size(json_object_get(answer, "files")), 0);
     json_decref(answer);
-    CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, "figure", "2999-01-01T00:00:00Z",
-                                     &answer, &err),
+    CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, "figure", "2999-01-01T00:00:00Z", &answer,
+                                     &err),
               0);
     CHECK_INT(json_array_size(json_object_get(answer, "files")), 0);
     json_decref(answer);
@@ -634,9 +643,9 @@ TEST(a_schema_5_cache_is_migrated_and_searchable)
     CHECK(json_is_null(json_object_get(json_array_get(named, 0), "type")));
     json_decref(named);
     json_t *files = NULL;
-    CHECK_INT(catalog_files_filtered(f.cache, NULL, NULL, "scene", "2019-12-31T23:59:59Z", &files,
-                                     &err),
-              0);
+    CHECK_INT(
+        catalog_files_filtered(f.cache, NULL, NULL, "scene", "2019-12-31T23:59:59Z", &files, &err),
+        0);
     CHECK_INT(json_array_size(json_object_get(files, "files")), 1);
     json_decref(files);
     err_free(&err);

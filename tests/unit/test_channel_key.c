@@ -176,7 +176,7 @@ TEST(selection_nested_path)
 
 TEST(every_axis_property)
 {
-    static const char *const names[] = {"center_point", "end_point", "orientation",
+    static const char *const names[] = {"center_point", "end_point",   "orientation",
                                         "rotation",     "translation", "scale"};
     static const enum dson_property props[] = {DSON_CENTER_POINT, DSON_END_POINT,
                                                DSON_ORIENTATION,  DSON_ROTATION,
@@ -235,10 +235,22 @@ TEST(general_scale_spellings)
 
 TEST(property_function_refuses_others)
 {
-    const char *bad[] = {"",          "rotation",       "rotation/w",         "rotation/x/y",
-                         "color/x",   "value",          "value/value",        "rotation/",
-                         "/x",        "rotation/xx",    "general_scale/x",    "scale/general/x",
-                         "Rotation/x", "rotation/X",    "rotation/x/value/value", "scale/value",
+    const char *bad[] = {"",
+                         "rotation",
+                         "rotation/w",
+                         "rotation/x/y",
+                         "color/x",
+                         "value",
+                         "value/value",
+                         "rotation/",
+                         "/x",
+                         "rotation/xx",
+                         "general_scale/x",
+                         "scale/general/x",
+                         "Rotation/x",
+                         "rotation/X",
+                         "rotation/x/value/value",
+                         "scale/value",
                          "/value"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         int slot = -7;

@@ -20,7 +20,7 @@
 #include <time.h>
 #include <zlib.h>
 
-#define MiB ((size_t)1 << 20)
+#define MiB       ((size_t)1 << 20)
 #define GZIP_BITS (15 + 16)
 #define ZLIB_BITS 15
 
@@ -402,8 +402,8 @@ TEST(gzip_zlib_and_plain_twins_are_identical)
     for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
         CHECK_MSG(all[i]->rc == 0, "twin %zu: %s", i, all[i]->err.detail);
         CHECK_INT(all[i]->len, len);
-        CHECK_MSG(all[i]->text != NULL && memcmp(all[i]->text, doc, len) == 0,
-                  "twin %zu differs", i);
+        CHECK_MSG(all[i]->text != NULL && memcmp(all[i]->text, doc, len) == 0, "twin %zu differs",
+                  i);
     }
     CHECK_INT(gzip.encoding, DECODE_GZIP);
     CHECK_INT(zlib.encoding, DECODE_ZLIB);
@@ -583,8 +583,8 @@ TEST(inflated_limit_exact)
         CHECK(d.err.offset > 0 && d.err.offset <= (long long)sizes[k]);
         char want[48];
         snprintf(want, sizeof want, "%zu bytes", len - 1);
-        CHECK_MSG(strstr(d.err.detail, want) != NULL, "detail \"%s\" lacks \"%s\"",
-                  d.err.detail, want);
+        CHECK_MSG(strstr(d.err.detail, want) != NULL, "detail \"%s\" lacks \"%s\"", d.err.detail,
+                  want);
         decoded_free(&d);
 
         d = decode(bodies[k], sizes[k], 0);
@@ -639,10 +639,10 @@ TEST(utf16_and_utf32_are_refused)
         const char *bytes;
         size_t len;
     } cases[] = {
-        {"\xFF\xFE[\0]\0", 6},                 /* UTF-16LE */
-        {"\xFE\xFF\0[\0]", 6},                 /* UTF-16BE */
-        {"\xFF\xFE\0\0[\0\0\0]\0\0\0", 12},    /* UTF-32LE */
-        {"\0\0\xFE\xFF\0\0\0[\0\0\0]", 12},    /* UTF-32BE */
+        {"\xFF\xFE[\0]\0", 6},              /* UTF-16LE */
+        {"\xFE\xFF\0[\0]", 6},              /* UTF-16BE */
+        {"\xFF\xFE\0\0[\0\0\0]\0\0\0", 12}, /* UTF-32LE */
+        {"\0\0\xFE\xFF\0\0\0[\0\0\0]", 12}, /* UTF-32BE */
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct decoded d = decode(cases[i].bytes, cases[i].len, MiB);
@@ -681,7 +681,10 @@ TEST(empty_bodies)
         const char *bytes;
         size_t len;
     } cases[] = {
-        {"", 0}, {"\xEF\xBB\xBF", 3}, {" \t\r\n", 4}, {"\xEF\xBB\xBF \n", 5},
+        {"", 0},
+        {"\xEF\xBB\xBF", 3},
+        {" \t\r\n", 4},
+        {"\xEF\xBB\xBF \n", 5},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct decoded d = decode(cases[i].bytes, cases[i].len, MiB);
@@ -929,9 +932,9 @@ TEST(invalid_json_has_offset_line_column)
     CHECK_MSG(strstr(p.err.detail, "byte 7") != NULL, "detail \"%s\"", p.err.detail);
     parsed_free(&p);
 
-    static const char *bad[] = {"",      "   ",     "[1 2]",      "{\"a\" 1}", "[1] 2",
-                                "[tru]", "\"abc",   "[\"\xff\"]", "{1:2}",     "[1,,]",
-                                "[,]",   "{,}",     "{\"a\":,}",  "]",         "[1,]]",
+    static const char *bad[] = {"",         "   ",           "[1 2]",      "{\"a\" 1}", "[1] 2",
+                                "[tru]",    "\"abc",         "[\"\xff\"]", "{1:2}",     "[1,,]",
+                                "[,]",      "{,}",           "{\"a\":,}",  "]",         "[1,]]",
                                 "{\"a\",}", "[\"\\u0000\"]", "[1,\"a,]"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         p = parse(bad[i], 8);
@@ -1015,7 +1018,8 @@ TEST(offsets_after_a_dropped_comma_are_the_callers)
         const char *reference;
     } cases[] = {
         {"[[1,], x]", "[[1 ], x]"},
-        {"{\"a\":[1,],\n\"b\":{\"c\":2,}, \"d\": tru}", "{\"a\":[1 ],\n\"b\":{\"c\":2 }, \"d\": tru}"},
+        {"{\"a\":[1,],\n\"b\":{\"c\":2,}, \"d\": tru}",
+         "{\"a\":[1 ],\n\"b\":{\"c\":2 }, \"d\": tru}"},
         {"[1,\n],[", "[1 \n],["},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

@@ -14,7 +14,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#define HEAD "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Fig.dsf','type':'figure'},"
+#define HEAD       "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Fig.dsf','type':'figure'},"
 #define DOC(nodes) HEAD "'node_library':[" nodes "]}"
 
 static int parse_with(const char *text, const struct limits *limits, struct dson_file *out,
@@ -47,8 +47,8 @@ static int parse_ok(const char *text, struct dson_file *out)
     return rc;
 }
 
-static void check_parse_error_at(const char *file, int line, const char *text,
-                                 enum err_kind kind, const char *code, const char *field)
+static void check_parse_error_at(const char *file, int line, const char *text, enum err_kind kind,
+                                 const char *code, const char *field)
 {
     struct dson_file doc;
     struct err err;
@@ -67,12 +67,11 @@ static void check_parse_error_at(const char *file, int line, const char *text,
     err_free(&err);
 }
 
-#define CHECK_PARSE_ERROR(text, kind, code, field)                                  \
+#define CHECK_PARSE_ERROR(text, kind, code, field)                                                 \
     check_parse_error_at(__FILE__, __LINE__, (text), (kind), (code), (field))
 
 /* Parses and resolves against `path`; returns dson_resolve_refs' result. */
-static int resolve_text(const char *text, const char *path, struct dson_file *doc,
-                        struct err *err)
+static int resolve_text(const char *text, const char *path, struct dson_file *doc, struct err *err)
 {
     int rc = parse_text(text, doc, err);
     CHECK_MSG(rc == 0, "dson_parse failed: %s %s", err->code, err->detail);
@@ -81,9 +80,8 @@ static int resolve_text(const char *text, const char *path, struct dson_file *do
     return dson_resolve_refs(doc, path, err);
 }
 
-static void check_resolve_error_at(const char *file, int line, const char *text,
-                                   const char *path, enum err_kind kind, const char *code,
-                                   const char *field)
+static void check_resolve_error_at(const char *file, int line, const char *text, const char *path,
+                                   enum err_kind kind, const char *code, const char *field)
 {
     struct dson_file doc;
     struct err err;
@@ -102,7 +100,7 @@ static void check_resolve_error_at(const char *file, int line, const char *text,
     err_free(&err);
 }
 
-#define CHECK_RESOLVE_ERROR(text, path, kind, code, field)                          \
+#define CHECK_RESOLVE_ERROR(text, path, kind, code, field)                                         \
     check_resolve_error_at(__FILE__, __LINE__, (text), (path), (kind), (code), (field))
 
 /* ---- slots and property names ------------------------------------------ */
@@ -131,7 +129,7 @@ TEST(slots_and_names)
     for (int s = 0; s < DSON_SLOT_COUNT; s++)
         CHECK_MSG(seen[s] == 1, "slot %d used %d times", s, seen[s]);
 
-    const char *names[] = {"center_point", "end_point", "orientation", "rotation",
+    const char *names[] = {"center_point", "end_point", "orientation",  "rotation",
                            "translation",  "scale",     "general_scale"};
     for (int p = 0; p < DSON_PROPERTY_COUNT; p++) {
         CHECK_STR(dson_property_name((enum dson_property)p), names[p]);
@@ -413,8 +411,8 @@ TEST(not_dson)
     CHECK_PARSE_ERROR("[1,2]", ERR_UNPROCESSABLE, "not-dson", NULL);
     CHECK_PARSE_ERROR("'just a string'", ERR_UNPROCESSABLE, "not-dson", NULL);
     CHECK_PARSE_ERROR("{'asset_info':{},'node_library':[]}", ERR_UNPROCESSABLE, "not-dson", NULL);
-    CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','node_library':[]}", ERR_UNPROCESSABLE,
-                      "not-dson", NULL);
+    CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','node_library':[]}", ERR_UNPROCESSABLE, "not-dson",
+                      NULL);
     CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','asset_info':{}}", ERR_UNPROCESSABLE, "not-dson",
                       NULL);
     CHECK_PARSE_ERROR("{'file_version':'0.6.0.0','asset_info':{},'library':[],'nodes':[]}",
@@ -520,8 +518,8 @@ TEST(invalid_channels)
                       "invalid-channel", "/node_library/0/rotation/0/id");
     CHECK_PARSE_ERROR(DOC("{'id':'A','translation':[{'id':'y'},{'id':'X'}]}"), ERR_UNPROCESSABLE,
                       "invalid-channel", "/node_library/0/translation/1/id");
-    CHECK_PARSE_ERROR(DOC("{'id':'A','center_point':[{'id':'general_scale'}]}"),
-                      ERR_UNPROCESSABLE, "invalid-channel", "/node_library/0/center_point/0/id");
+    CHECK_PARSE_ERROR(DOC("{'id':'A','center_point':[{'id':'general_scale'}]}"), ERR_UNPROCESSABLE,
+                      "invalid-channel", "/node_library/0/center_point/0/id");
     /* repeated: the field names the second entry */
     struct dson_file doc;
     struct err err;
@@ -739,12 +737,13 @@ TEST(resolve_name_scheme_parents)
     struct dson_file doc;
     struct err err;
     err_init(&err);
-    int rc = resolve_text(DOC("{'id':'F','name':'Figure'},{'id':'A','name':'boneA','parent':'name:#Figure'},"
-                              "{'id':'B','parent':'name:/data/t/FIG.dsf#boneA'},"
-                              "{'id':'C','parent':'name:/data/T/Fig.dsf#B'},"
-                              "{'id':'D','parent':'name:/data/Other.dsf#Some%20Name'},"
-                              "{'id':'E','parent':'#A'}"),
-                          FIG_PATH, &doc, &err);
+    int rc = resolve_text(
+        DOC("{'id':'F','name':'Figure'},{'id':'A','name':'boneA','parent':'name:#Figure'},"
+            "{'id':'B','parent':'name:/data/t/FIG.dsf#boneA'},"
+            "{'id':'C','parent':'name:/data/T/Fig.dsf#B'},"
+            "{'id':'D','parent':'name:/data/Other.dsf#Some%20Name'},"
+            "{'id':'E','parent':'#A'}"),
+        FIG_PATH, &doc, &err);
     CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
     if (rc == 0) {
         CHECK(doc.nodes[1].parent_ref.by_name);
@@ -792,10 +791,10 @@ TEST(resolve_refuses_references_that_decode_to_bytes_that_are_not_utf8)
                         "invalid-utf8", "/node_library/1/parent");
     CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'/data/x%ff.dsf#a'}"), FIG_PATH, ERR_INVALID,
                         "invalid-utf8", "/node_library/0/parent");
-    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'name:/data/x.dsf#%c0%af'}"), FIG_PATH,
-                        ERR_INVALID, "invalid-utf8", "/node_library/0/parent");
-    CHECK_RESOLVE_ERROR(DOC("{'id':'A','source':'/data/x%ed%a0%80.dsf#a'}"), FIG_PATH,
-                        ERR_INVALID, "invalid-utf8", "/node_library/0/source");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','parent':'name:/data/x.dsf#%c0%af'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-utf8", "/node_library/0/parent");
+    CHECK_RESOLVE_ERROR(DOC("{'id':'A','source':'/data/x%ed%a0%80.dsf#a'}"), FIG_PATH, ERR_INVALID,
+                        "invalid-utf8", "/node_library/0/source");
     /* Even a source that names no node is parsed, and refused. */
     CHECK_RESOLVE_ERROR(DOC("{'id':'A','source':'/data/x%ff.dsf'}"), FIG_PATH, ERR_INVALID,
                         "invalid-utf8", "/node_library/0/source");
@@ -819,9 +818,9 @@ TEST(resolve_refuses_references_that_decode_to_bytes_that_are_not_utf8)
     struct dson_file doc;
     struct err err;
     err_init(&err);
-    CHECK_INT(resolve_text(DOC("{'id':'a%ffb'},{'id':'c','parent':'#a%25ffb'}"), FIG_PATH, &doc,
-                           &err),
-              0);
+    CHECK_INT(
+        resolve_text(DOC("{'id':'a%ffb'},{'id':'c','parent':'#a%25ffb'}"), FIG_PATH, &doc, &err),
+        0);
     CHECK_STR(doc.nodes[0].id, "a%ffb");
     CHECK_STR(doc.nodes[1].parent_ref.id, "a%ffb");
     dson_file_free(&doc);
@@ -839,7 +838,8 @@ TEST(resolve_references_past_4096_bytes_are_422)
     static const struct {
         const char *before, *after, *field;
     } cases[] = {
-        {HEAD "'node_library':[{'id':'A'},{'id':'B','parent':'", "#a'}]}", "/node_library/1/parent"},
+        {HEAD "'node_library':[{'id':'A'},{'id':'B','parent':'", "#a'}]}",
+         "/node_library/1/parent"},
         {HEAD "'node_library':[{'id':'A','source':'", "#a'}]}", "/node_library/0/source"},
         {HEAD "'scene':{'nodes':[{'id':'i','url':'", "#a'}]}}", "/scene/nodes/0/url"},
         {HEAD "'modifier_library':[{'id':'m','parent':'", "#a'}]}", "/modifier_library/0/parent"},
@@ -943,8 +943,9 @@ TEST(resolve_nodes_per_file_is_not_quadratic)
 /* ---- scene instances: parent and conform_target loops ------------------ */
 
 #define SCENE_PATH "/Scenes/T/Scene.duf"
-#define SCENE(instances) "{'file_version':'0.6.0.0','asset_info':{'id':'/Scenes/T/Scene.duf'}," \
-                         "'scene':{'nodes':[" instances "]}}"
+#define SCENE(instances)                                                                           \
+    "{'file_version':'0.6.0.0','asset_info':{'id':'/Scenes/T/Scene.duf'},"                         \
+    "'scene':{'nodes':[" instances "]}}"
 #define INST(id, extra) "{'id':'" id "','url':'/data/T/Fig.dsf#F'" extra "}"
 
 static void check_scene_ok_at(const char *file, int line, const char *text)
@@ -964,19 +965,19 @@ TEST(scene_parent_loops_are_parent_cycle)
 {
     CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent':'#A'")), SCENE_PATH, ERR_UNPROCESSABLE,
                         "parent-cycle", "/scene/nodes/0/parent");
-    CHECK_RESOLVE_ERROR(SCENE(INST("Root", "") "," INST("A", ",'parent':'#B'") ","
-                              INST("B", ",'parent':'#C'") "," INST("C", ",'parent':'#A'") ","
-                              INST("Hanger", ",'parent':'#A'")),
-                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", "/scene/nodes/1/parent");
+    CHECK_RESOLVE_ERROR(
+        SCENE(INST("Root", "") "," INST("A", ",'parent':'#B'") "," INST(
+            "B", ",'parent':'#C'") "," INST("C", ",'parent':'#A'") "," INST("Hanger",
+                                                                            ",'parent':'#A'")),
+        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", "/scene/nodes/1/parent");
     /* parent_in_place loops as well, and is named as written. */
-    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent_in_place':'#B'") ","
-                              INST("B", ",'parent_in_place':'#A'")),
-                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle",
-                        "/scene/nodes/0/parent_in_place");
+    CHECK_RESOLVE_ERROR(
+        SCENE(INST("A", ",'parent_in_place':'#B'") "," INST("B", ",'parent_in_place':'#A'")),
+        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", "/scene/nodes/0/parent_in_place");
     /* The file part of the reference does not matter: "#id" is an instance. */
-    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'parent':'/Scenes/T/Scene.duf#B'") ","
-                              INST("B", ",'parent':'#A'")),
-                        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", NULL);
+    CHECK_RESOLVE_ERROR(
+        SCENE(INST("A", ",'parent':'/Scenes/T/Scene.duf#B'") "," INST("B", ",'parent':'#A'")),
+        SCENE_PATH, ERR_UNPROCESSABLE, "parent-cycle", NULL);
 
     struct dson_file doc;
     struct err err;
@@ -996,34 +997,33 @@ TEST(scene_conform_loops_are_conform_cycle)
                         SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
                         "/scene/nodes/1/conform_target");
     /* One of its own descendants, near or far. */
-    CHECK_RESOLVE_ERROR(SCENE(INST("Shirt", ",'conform_target':'#Sleeve'") ","
-                              INST("Sleeve", ",'parent':'#Shirt'")),
+    CHECK_RESOLVE_ERROR(SCENE(INST("Shirt", ",'conform_target':'#Sleeve'") "," INST(
+                            "Sleeve", ",'parent':'#Shirt'")),
                         SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
                         "/scene/nodes/0/conform_target");
-    CHECK_RESOLVE_ERROR(SCENE(INST("Cuff", ",'parent':'#Sleeve'") ","
-                              INST("Shirt", ",'conform_target':'#Cuff'") ","
-                              INST("Sleeve", ",'parent_in_place':'#Shirt'")),
-                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
-                        "/scene/nodes/1/conform_target");
+    CHECK_RESOLVE_ERROR(
+        SCENE(INST("Cuff", ",'parent':'#Sleeve'") "," INST(
+            "Shirt", ",'conform_target':'#Cuff'") "," INST("Sleeve",
+                                                           ",'parent_in_place':'#Shirt'")),
+        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle", "/scene/nodes/1/conform_target");
     /* Followers that follow each other round. */
-    CHECK_RESOLVE_ERROR(SCENE(INST("Fig", "") "," INST("A", ",'parent':'#Fig','conform_target':'#B'") ","
-                              INST("B", ",'parent':'#Fig','conform_target':'#A'")),
-                        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
-                        "/scene/nodes/1/conform_target");
-    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'conform_target':'#B'") ","
-                              INST("B", ",'conform_target':'#C'") ","
-                              INST("C", ",'conform_target':'#B'")),
+    CHECK_RESOLVE_ERROR(
+        SCENE(INST("Fig", "") "," INST("A", ",'parent':'#Fig','conform_target':'#B'") "," INST(
+            "B", ",'parent':'#Fig','conform_target':'#A'")),
+        SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle", "/scene/nodes/1/conform_target");
+    CHECK_RESOLVE_ERROR(SCENE(INST("A", ",'conform_target':'#B'") "," INST(
+                            "B", ",'conform_target':'#C'") "," INST("C", ",'conform_target':'#B'")),
                         SCENE_PATH, ERR_UNPROCESSABLE, "conform-cycle",
                         "/scene/nodes/1/conform_target");
 
     struct dson_file doc;
     struct err err;
     err_init(&err);
-    CHECK_INT(resolve_text(SCENE(INST("A", ",'conform_target':'#B'") ","
-                                 INST("B", ",'conform_target':'#C'") ","
-                                 INST("C", ",'conform_target':'#A'")),
-                           SCENE_PATH, &doc, &err),
-              -1);
+    CHECK_INT(
+        resolve_text(SCENE(INST("A", ",'conform_target':'#B'") "," INST(
+                         "B", ",'conform_target':'#C'") "," INST("C", ",'conform_target':'#A'")),
+                     SCENE_PATH, &doc, &err),
+        -1);
     CHECK_MSG(strstr(err.detail, "A -> B -> C -> A") != NULL, "detail: %s", err.detail);
     dson_file_free(&doc);
     err_free(&err);
@@ -1035,6 +1035,9 @@ TEST(scene_followers_as_daz_studio_writes_them_are_accepted)
      * one figure; a chain of followers; a target that is not an instance of
      * this scene (a query leaves such a follower alone); a parent outside
      * the scene (the instance is a root here). */
+    /* clang-format 14 breaks these macro-built literals differently at each
+     * pass (it never settles), so this part is kept as written. */
+    // clang-format off
     CHECK_SCENE_OK(SCENE(INST("Fig", "") ","
                          INST("Shirt", ",'parent':'#Fig','conform_target':'#Fig'") ","
                          INST("Pants", ",'parent':'#Fig','conform_target':'#Fig'") ","
@@ -1045,6 +1048,7 @@ TEST(scene_followers_as_daz_studio_writes_them_are_accepted)
     /* A follower's sibling subtree may hold its target. */
     CHECK_SCENE_OK(SCENE(INST("Root", "") "," INST("A", ",'parent':'#Root','conform_target':'#C'") ","
                          INST("B", ",'parent':'#Root'") "," INST("C", ",'parent':'#B'")));
+    // clang-format on
 }
 
 TEST(scene_cycle_checks_are_linear)
@@ -1086,8 +1090,8 @@ TEST(scene_cycle_checks_are_linear)
 
 /* ---- modifier_library ------------------------------------------------------ */
 
-#define MORPH_PATH "/data/T/Morphs/Morph.dsf"
-#define MHEAD "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Morphs/Morph.dsf'},"
+#define MORPH_PATH      "/data/T/Morphs/Morph.dsf"
+#define MHEAD           "{'file_version':'0.6.0.0','asset_info':{'id':'/data/T/Morphs/Morph.dsf'},"
 #define MDOC(modifiers) MHEAD "'modifier_library':[" modifiers "]}"
 
 /* Parses and resolves against MORPH_PATH, which must succeed. */
@@ -1266,8 +1270,8 @@ TEST(modifier_parents_resolve)
     dson_file_free(&doc);
     CHECK_RESOLVE_ERROR(MDOC("{'id':'M','parent':'/data/T/Fig.dsf'}"), MORPH_PATH,
                         ERR_UNPROCESSABLE, "invalid-reference", "/modifier_library/0/parent");
-    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','parent':'/data/../Fig.dsf#Fig'}"), MORPH_PATH,
-                        ERR_INVALID, "path-escape", "/modifier_library/0/parent");
+    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','parent':'/data/../Fig.dsf#Fig'}"), MORPH_PATH, ERR_INVALID,
+                        "path-escape", "/modifier_library/0/parent");
 }
 
 TEST(modifier_library_errors)
@@ -1374,10 +1378,10 @@ TEST(formulas_of_nodes_then_modifiers)
 }
 
 /* A modifier file whose one formula has `operations`, refused at resolve. */
-#define BAD_FORMULA(operations)                                                     \
-    MDOC("{'id':'Dial'},{'id':'M','formulas':[{'output':'Fig:#Dial?value',"       \
-         "'operations':[" PUSH_DIAL "]},{'output':'Fig:#Dial?value','operations':[" \
-         operations "]}]}")
+#define BAD_FORMULA(operations)                                                                    \
+    MDOC("{'id':'Dial'},{'id':'M','formulas':[{'output':'Fig:#Dial?value',"                        \
+         "'operations':[" PUSH_DIAL "]},{'output':'Fig:#Dial?value','operations':[" operations     \
+         "]}]}")
 #define POINTER "/modifier_library/1/formulas/1"
 
 TEST(bad_formulas_are_refused_with_their_pointer)
@@ -1396,10 +1400,10 @@ TEST(bad_formulas_are_refused_with_their_pointer)
                         POINTER "/operations/3");
     CHECK_RESOLVE_ERROR(BAD_FORMULA("{'op':'push','url':'Fig:Dial?value'}"), MORPH_PATH,
                         ERR_UNPROCESSABLE, "invalid-formula-url", POINTER "/operations/0");
-    CHECK_RESOLVE_ERROR(MDOC("{'id':'M','formulas':[{'output':'no asset','operations':["
-                             PUSH_DIAL "]}]}"),
-                        MORPH_PATH, ERR_UNPROCESSABLE, "invalid-formula-url",
-                        "/modifier_library/0/formulas/0/output");
+    CHECK_RESOLVE_ERROR(
+        MDOC("{'id':'M','formulas':[{'output':'no asset','operations':[" PUSH_DIAL "]}]}"),
+        MORPH_PATH, ERR_UNPROCESSABLE, "invalid-formula-url",
+        "/modifier_library/0/formulas/0/output");
     CHECK_RESOLVE_ERROR(MDOC("{'id':'M','formulas':[7]}"), MORPH_PATH, ERR_UNPROCESSABLE,
                         "invalid-formula", "/modifier_library/0/formulas/0");
     CHECK_RESOLVE_ERROR(HEAD "'node_library':[{'id':'a'},{'id':'b','formulas':[{'output':"

@@ -11,15 +11,15 @@
 #include "formula.h"
 #include "harness.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <math.h>
 
 /* The file the formulas of these tests are written in. */
 #define FILE_PATH "/data/T/Morphs/JCM.dsf"
-#define G8F "/data/DAZ%203D/Genesis%208/Female/Genesis8Female.dsf"
-#define G8F_PATH "/data/DAZ 3D/Genesis 8/Female/Genesis8Female.dsf"
-#define G8F_KEY "/data/daz 3d/genesis 8/female/genesis8female.dsf"
+#define G8F       "/data/DAZ%203D/Genesis%208/Female/Genesis8Female.dsf"
+#define G8F_PATH  "/data/DAZ 3D/Genesis 8/Female/Genesis8Female.dsf"
+#define G8F_KEY   "/data/daz 3d/genesis 8/female/genesis8female.dsf"
 
 static int parse_formula(const char *text, struct formula *out, struct err *err)
 {
@@ -126,8 +126,7 @@ TEST(mult)
 
 TEST(div_pops_b_then_a)
 {
-    CHECK_NEAR(run(F("{'op':'push','val':3},{'op':'push','val':4},{'op':'div'}"), NULL), 0.75,
-               0);
+    CHECK_NEAR(run(F("{'op':'push','val':3},{'op':'push','val':4},{'op':'div'}"), NULL), 0.75, 0);
 }
 
 TEST(inv)
@@ -222,8 +221,7 @@ static int eval_status(const char *text, const double *inputs)
 
 TEST(division_by_zero_fails)
 {
-    CHECK_INT(eval_status(F("{'op':'push','val':1},{'op':'push','val':0},{'op':'div'}"), NULL),
-              -1);
+    CHECK_INT(eval_status(F("{'op':'push','val':1},{'op':'push','val':0},{'op':'div'}"), NULL), -1);
     double in[] = {0};
     CHECK_INT(eval_status(F("{'op':'push','val':1}," PUSH_X ",{'op':'div'}"), in), -1);
 }
@@ -236,9 +234,8 @@ TEST(inv_of_zero_fails_even_when_inverted_back)
 
 TEST(overflow_fails)
 {
-    CHECK_INT(eval_status(F("{'op':'push','val':1e308},{'op':'push','val':10},{'op':'mult'}"),
-                          NULL),
-              -1);
+    CHECK_INT(
+        eval_status(F("{'op':'push','val':1e308},{'op':'push','val':10},{'op':'mult'}"), NULL), -1);
 }
 
 TEST(non_finite_input_fails)
@@ -267,10 +264,10 @@ TEST(evaluate_refuses_bad_programs)
 /* ---- splines ------------------------------------------------------------- */
 
 /* A JCM: rotation/x of abdomen2 from 0 to 40 degrees drives 0 to 1. */
-#define JCM(kind)                                                                              \
-    "{'output':'Genesis8Female:#pJCMAbdomen2Fwd_40?value','operations':["                     \
-    "{'op':'push','url':'abdomen2:" G8F "#abdomen2?rotation/x'},"                              \
-    "{'op':'push','val':[0,0]},{'op':'push','val':[40,1]},{'op':'push','val':2},"              \
+#define JCM(kind)                                                                                  \
+    "{'output':'Genesis8Female:#pJCMAbdomen2Fwd_40?value','operations':["                          \
+    "{'op':'push','url':'abdomen2:" G8F "#abdomen2?rotation/x'},"                                  \
+    "{'op':'push','val':[0,0]},{'op':'push','val':[40,1]},{'op':'push','val':2},"                  \
     "{'op':'" kind "'}]}"
 
 static double jcm(const char *text, double x)
@@ -388,9 +385,9 @@ TEST(spline_duplicate_x_keeps_written_order)
 }
 
 /* DAZ Studio's numbers for knots (0,0) (70,1) (110,1) (155.5,0). */
-#define DS_TCB                                                                                 \
-    F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':[70,1]},"                          \
-             "{'op':'push','val':[110,1,0,0,0]},{'op':'push','val':[155.5,0]},"                \
+#define DS_TCB                                                                                     \
+    F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':[70,1]},"                              \
+             "{'op':'push','val':[110,1,0,0,0]},{'op':'push','val':[155.5,0]},"                    \
              "{'op':'push','val':4},{'op':'spline_tcb'}")
 
 TEST(spline_tcb_reproduces_daz_studio)
@@ -410,8 +407,8 @@ TEST(spline_tcb_reproduces_daz_studio)
     CHECK_NEAR(jcm(DS_TCB, 200), 0, 0);
 }
 
-#define TWO_TCB                                                                                \
-    F(PUSH_X ",{'op':'push','val':[90,0]},{'op':'push','val':[155,1]},"                        \
+#define TWO_TCB                                                                                    \
+    F(PUSH_X ",{'op':'push','val':[90,0]},{'op':'push','val':[155,1]},"                            \
              "{'op':'push','val':2},{'op':'spline_tcb'}")
 
 TEST(spline_tcb_two_knots)
@@ -438,9 +435,9 @@ TEST(spline_tcb_two_knots)
  * (with t = c = b = 0 at B both tangents would be 4/20*10 = 2:
  *  2.5625 and 0.25)
  */
-#define KB_TCB                                                                                 \
-    F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':[10,1,0.5,0.25,-0.5]},"            \
-             "{'op':'push','val':[20,4]},{'op':'push','val':[30,4]},"                          \
+#define KB_TCB                                                                                     \
+    F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':[10,1,0.5,0.25,-0.5]},"                \
+             "{'op':'push','val':[20,4]},{'op':'push','val':[30,4]},"                              \
              "{'op':'push','val':4},{'op':'spline_tcb'}")
 
 TEST(spline_tcb_with_tension_continuity_bias)
@@ -503,12 +500,13 @@ TEST(url_figure_node_same_file_modifier)
 
 TEST(url_encoded_asset_in_other_file)
 {
-    check_url("Genesis8Female:/data/DAZ%203D/Genesis%208/Female/Morphs/DAZ%203D/Base%20Correctives/"
-              "BaseJointCorrectives.dsf#JCMs%20On?value",
-              "Genesis8Female",
-              "/data/DAZ 3D/Genesis 8/Female/Morphs/DAZ 3D/Base Correctives/BaseJointCorrectives.dsf",
-              "/data/daz 3d/genesis 8/female/morphs/daz 3d/base correctives/basejointcorrectives.dsf",
-              "JCMs On", FORMULA_PROPERTY_VALUE);
+    check_url(
+        "Genesis8Female:/data/DAZ%203D/Genesis%208/Female/Morphs/DAZ%203D/Base%20Correctives/"
+        "BaseJointCorrectives.dsf#JCMs%20On?value",
+        "Genesis8Female",
+        "/data/DAZ 3D/Genesis 8/Female/Morphs/DAZ 3D/Base Correctives/BaseJointCorrectives.dsf",
+        "/data/daz 3d/genesis 8/female/morphs/daz 3d/base correctives/basejointcorrectives.dsf",
+        "JCMs On", FORMULA_PROPERTY_VALUE);
 }
 
 TEST(url_general_scale)
@@ -521,13 +519,13 @@ TEST(url_general_scale)
 
 TEST(url_without_node_same_file)
 {
-    check_url("#lThighTwist?rotation/y", NULL, FILE_PATH, "/data/t/morphs/jcm.dsf",
-              "lThighTwist", slot(DSON_ROTATION, 1));
+    check_url("#lThighTwist?rotation/y", NULL, FILE_PATH, "/data/t/morphs/jcm.dsf", "lThighTwist",
+              slot(DSON_ROTATION, 1));
 }
 
 TEST(url_every_node_channel)
 {
-    static const char *const names[] = {"center_point", "end_point", "orientation",
+    static const char *const names[] = {"center_point", "end_point",   "orientation",
                                         "rotation",     "translation", "scale"};
     static const enum dson_property props[] = {DSON_CENTER_POINT, DSON_END_POINT,
                                                DSON_ORIENTATION,  DSON_ROTATION,
@@ -536,8 +534,7 @@ TEST(url_every_node_channel)
         for (int axis = 0; axis < 3; axis++) {
             char text[80];
             snprintf(text, sizeof text, "#n?%s/%c", names[p], "xyz"[axis]);
-            check_url(text, NULL, FILE_PATH, "/data/t/morphs/jcm.dsf", "n",
-                      slot(props[p], axis));
+            check_url(text, NULL, FILE_PATH, "/data/t/morphs/jcm.dsf", "n", slot(props[p], axis));
         }
     }
 }
@@ -579,14 +576,14 @@ TEST(url_relative_paths)
 
 TEST(url_encoded_specials_stay_in_their_part)
 {
-    check_url("my%3Anode:/data/a%23b.dsf#id%3F1?value", "my:node", "/data/a#b.dsf",
-              "/data/a#b.dsf", "id?1", FORMULA_PROPERTY_VALUE);
+    check_url("my%3Anode:/data/a%23b.dsf#id%3F1?value", "my:node", "/data/a#b.dsf", "/data/a#b.dsf",
+              "id?1", FORMULA_PROPERTY_VALUE);
 }
 
 TEST(url_explicit_id_scheme)
 {
-    check_url("id://Genesis8Female:#x?value", "Genesis8Female", FILE_PATH,
-              "/data/t/morphs/jcm.dsf", "x", FORMULA_PROPERTY_VALUE);
+    check_url("id://Genesis8Female:#x?value", "Genesis8Female", FILE_PATH, "/data/t/morphs/jcm.dsf",
+              "x", FORMULA_PROPERTY_VALUE);
 }
 
 static void check_bad_url(const char *text)
@@ -607,21 +604,21 @@ static void check_bad_url(const char *text)
 TEST(url_errors)
 {
     check_bad_url("");
-    check_bad_url("Genesis8Female:" G8F "?value");     /* no '#' */
-    check_bad_url("/data/x.dsf?rotation/x");           /* no '#' */
-    check_bad_url("Genesis8Female:#?value");           /* empty asset */
-    check_bad_url("#abc");                             /* no property */
-    check_bad_url("#abc?");                            /* empty property */
-    check_bad_url("#a%00b?value");                     /* %00 */
-    check_bad_url("#a\tb?value");                      /* control character */
-    check_bad_url("#a%01b?value");                     /* encoded control character */
-    check_bad_url("n%0A:#a?value");                    /* in the node */
-    check_bad_url("/data/x%01.dsf#a?value");           /* in the path */
-    check_bad_url("/data/../x.dsf#a?value");           /* path-escape */
-    check_bad_url("../x.dsf#a?value");                 /* relative escape */
-    check_bad_url("/C%3A/x.dsf#a?value");              /* host path */
-    check_bad_url("name://@selection/lShldr:?value");  /* name scheme, no '#' */
-    check_bad_url("name:/data/x.dsf#a?value");         /* name scheme */
+    check_bad_url("Genesis8Female:" G8F "?value");    /* no '#' */
+    check_bad_url("/data/x.dsf?rotation/x");          /* no '#' */
+    check_bad_url("Genesis8Female:#?value");          /* empty asset */
+    check_bad_url("#abc");                            /* no property */
+    check_bad_url("#abc?");                           /* empty property */
+    check_bad_url("#a%00b?value");                    /* %00 */
+    check_bad_url("#a\tb?value");                     /* control character */
+    check_bad_url("#a%01b?value");                    /* encoded control character */
+    check_bad_url("n%0A:#a?value");                   /* in the node */
+    check_bad_url("/data/x%01.dsf#a?value");          /* in the path */
+    check_bad_url("/data/../x.dsf#a?value");          /* path-escape */
+    check_bad_url("../x.dsf#a?value");                /* relative escape */
+    check_bad_url("/C%3A/x.dsf#a?value");             /* host path */
+    check_bad_url("name://@selection/lShldr:?value"); /* name scheme, no '#' */
+    check_bad_url("name:/data/x.dsf#a?value");        /* name scheme */
 }
 
 TEST(url_text)
@@ -787,14 +784,16 @@ TEST(error_stack_result)
 TEST(error_invalid_spline)
 {
     /* N not a literal whole number >= 1 */
-    check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':1.5},{'op':'spline_linear'}"),
-                "invalid-formula-spline", PTR "/operations/3");
+    check_error(
+        F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':1.5},{'op':'spline_linear'}"),
+        "invalid-formula-spline", PTR "/operations/3");
     check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':0},{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/3");
-    check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':-1},{'op':'spline_linear'}"),
-                "invalid-formula-spline", PTR "/operations/3");
+    check_error(
+        F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':-1},{'op':'spline_linear'}"),
+        "invalid-formula-spline", PTR "/operations/3");
     check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':1},{'op':'push','val':0},"
-                  "{'op':'add'},{'op':'spline_linear'}"),
+                         "{'op':'add'},{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/5");
     check_error(F(PUSH_X ",{'op':'push','val':[0,0]}," PUSH_X ",{'op':'spline_constant'}"),
                 "invalid-formula-spline", PTR "/operations/3");
@@ -806,16 +805,17 @@ TEST(error_invalid_spline)
     check_error(F("{'op':'push','val':[0,0]},{'op':'push','val':2},{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/2");
     check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':[1,1]},"
-                  "{'op':'push','val':1},{'op':'spline_linear'}"),
+                         "{'op':'push','val':1},{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/4");
     check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':3},"
-                  "{'op':'push','val':[1,1]},{'op':'push','val':3},{'op':'spline_linear'}"),
+                         "{'op':'push','val':[1,1]},{'op':'push','val':3},{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/5");
-    check_error(F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':1e300},{'op':'spline_tcb'}"),
-                "invalid-formula-spline", PTR "/operations/3");
+    check_error(
+        F(PUSH_X ",{'op':'push','val':[0,0]},{'op':'push','val':1e300},{'op':'spline_tcb'}"),
+        "invalid-formula-spline", PTR "/operations/3");
     /* [x, y, t, c, b] only under spline_tcb */
     check_error(F(PUSH_X ",{'op':'push','val':[0,0,0,0,0]},{'op':'push','val':1},"
-                  "{'op':'spline_linear'}"),
+                         "{'op':'spline_linear'}"),
                 "invalid-formula-spline", PTR "/operations/3");
     /* a knot anywhere but under a spline */
     check_error(F("{'op':'push','val':[0,0]}"), "invalid-formula-spline", PTR "/operations/0");
@@ -935,17 +935,17 @@ static void check_same(const struct formula *a, const struct formula *b)
 }
 
 /* Everything at once: node, other property, stage, numbers, both knot forms. */
-#define RICH                                                                                   \
-    "{'output':'lShldr:/data/dsond/Demo/DemoFigure.dsf#l_upperarm?rotation/z','stage':'mult',"  \
-    "'operations':["                                                                           \
-    "{'op':'push','val':-0.125},"                                                              \
-    "{'op':'push','url':'abdomen2:" G8F "#abdomen2?rotation/x'},"                              \
-    "{'op':'push','val':[0,0]},{'op':'push','val':[10,1,0.5,0.25,-0.5]},"                      \
-    "{'op':'push','val':[20,4]},{'op':'push','val':3},{'op':'spline_tcb'},"                     \
-    "{'op':'mult'},"                                                                           \
-    "{'op':'push','url':'#lHand?extra/studio_node_channels/channels/Visible'},"                 \
-    "{'op':'push','val':[0,1]},{'op':'push','val':[1,2]},{'op':'push','val':2},"                \
-    "{'op':'spline_constant'},{'op':'add'},"                                                   \
+#define RICH                                                                                       \
+    "{'output':'lShldr:/data/dsond/Demo/DemoFigure.dsf#l_upperarm?rotation/z','stage':'mult',"     \
+    "'operations':["                                                                               \
+    "{'op':'push','val':-0.125},"                                                                  \
+    "{'op':'push','url':'abdomen2:" G8F "#abdomen2?rotation/x'},"                                  \
+    "{'op':'push','val':[0,0]},{'op':'push','val':[10,1,0.5,0.25,-0.5]},"                          \
+    "{'op':'push','val':[20,4]},{'op':'push','val':3},{'op':'spline_tcb'},"                        \
+    "{'op':'mult'},"                                                                               \
+    "{'op':'push','url':'#lHand?extra/studio_node_channels/channels/Visible'},"                    \
+    "{'op':'push','val':[0,1]},{'op':'push','val':[1,2]},{'op':'push','val':2},"                   \
+    "{'op':'spline_constant'},{'op':'add'},"                                                       \
     "{'op':'push','url':'Morphs2/x.dsf#JCMs%20On?value'},{'op':'inv'},{'op':'sub'}]}"
 
 TEST(encode_decode_round_trip)
@@ -998,8 +998,8 @@ static void check_corrupt(const unsigned char *bytes, size_t size, const char *w
     err_init(&err);
     int rc = formula_decode(bytes, size, &g, &err);
     CHECK_MSG(rc == -1, "%s: decoded", what);
-    CHECK_MSG(err.kind == ERR_INTERNAL && strcmp(err.code, "cache-corrupt") == 0, "%s: %d %s",
-              what, (int)err.kind, err.code);
+    CHECK_MSG(err.kind == ERR_INTERNAL && strcmp(err.code, "cache-corrupt") == 0, "%s: %d %s", what,
+              (int)err.kind, err.code);
     formula_free(&g);
     err_free(&err);
 }
@@ -1072,8 +1072,8 @@ TEST(decode_refuses_bad_input_index)
     static const unsigned char bytes[] = {0xF1, 0, 1, 0, 1, 2, '/', 'f', 1, 'a', 0, 1, 1, 0};
     check_corrupt(bytes, sizeof bytes, "input index");
     /* the same with PUSH_NUMBER 0.0 is fine */
-    static const unsigned char good[] = {0xF1, 0, 1, 0, 1, 2, '/', 'f', 1, 'a', 0, 1, 0,
-                                         0,    0, 0, 0, 0, 0, 0,   0};
+    static const unsigned char good[] = {0xF1, 0, 1, 0, 1, 2, '/', 'f', 1, 'a', 0,
+                                         1,    0, 0, 0, 0, 0, 0,   0,   0, 0};
     struct formula g;
     struct err err;
     err_init(&err);

@@ -18,7 +18,7 @@
 #include "ingest.h"
 #include "query.h"
 
-#define CHAIN "/data/deep/Chain.dsf"
+#define CHAIN        "/data/deep/Chain.dsf"
 #define CHAIN_LENGTH 100000
 
 /* Node i's own offset: the translation that the chain adds up. */
@@ -171,11 +171,11 @@ TEST(a_100000_node_chain_answers_its_leaf_and_its_root_subtree)
     /* Keys on the chain: by id at the top, by a breadth-first @selection
      * search halfway down (the search must not walk the chain for each
      * candidate), and the leaf moves by both. */
-    text = query_text(&f,
-                      json_pack("{s:[s], s:{s:f, s:f}}", "nodes", leaf, "channels",
-                                "n0?translation/x", 101.0,
-                                "name://@selection/n50000:?translation/z/value", 5.0),
-                      &len);
+    text =
+        query_text(&f,
+                   json_pack("{s:[s], s:{s:f, s:f}}", "nodes", leaf, "channels", "n0?translation/x",
+                             101.0, "name://@selection/n50000:?translation/z/value", 5.0),
+                   &len);
     count = text != NULL ? read_positions(text, index, position, 2) : 0;
     CHECK_INT(count, 1);
     if (count == 1) {
@@ -292,12 +292,13 @@ TEST(files_read_whole_answer_what_node_by_node_reads_answered)
                         "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#fig\"},"
                         "{\"id\":\"b\",\"name\":\"twin\",\"type\":\"bone\",\"parent\":\"#hip\"},"
                         "{\"id\":\"a\",\"name\":\"twin\",\"type\":\"bone\",\"parent\":\"#hip\"}]}");
-    fixture_ingest_text(&f, "/data/t/Wear.dsf",
-                        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
-                        "{\"id\":\"w\",\"type\":\"figure\",\"parent\":\"/data/t/Base.dsf#hip\"},"
-                        "{\"id\":\"w2\",\"type\":\"bone\",\"parent\":\"name:/data/t/Base.dsf#twin\"},"
-                        "{\"id\":\"w3\",\"type\":\"bone\",\"parent\":\"#w\"},"
-                        "{\"id\":\"w4\",\"type\":\"bone\",\"parent\":\"/data/t/Base.dsf#twin\"}]}");
+    fixture_ingest_text(
+        &f, "/data/t/Wear.dsf",
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+        "{\"id\":\"w\",\"type\":\"figure\",\"parent\":\"/data/t/Base.dsf#hip\"},"
+        "{\"id\":\"w2\",\"type\":\"bone\",\"parent\":\"name:/data/t/Base.dsf#twin\"},"
+        "{\"id\":\"w3\",\"type\":\"bone\",\"parent\":\"#w\"},"
+        "{\"id\":\"w4\",\"type\":\"bone\",\"parent\":\"/data/t/Base.dsf#twin\"}]}");
     fixture_ingest_text(&f, "/data/t/Acc.dsf",
                         "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
                         "{\"id\":\"c\",\"type\":\"node\",\"parent\":\"/data/t/Base.dsf#hip\"}]}");
@@ -363,8 +364,8 @@ TEST(bad_requests_are_refused_before_any_loading)
     } cases[] = {
         {"{\"figure\":\"/data/none/Missing.dsf#x\",\"channels\":{\"x?rotation/q\":1}}",
          "unknown-property", "x?rotation/q"},
-        {"{\"figure\":\"/data/none/Missing.dsf#x\",\"channels\":{\"?\":1}}",
-         "invalid-channel-key", "?"},
+        {"{\"figure\":\"/data/none/Missing.dsf#x\",\"channels\":{\"?\":1}}", "invalid-channel-key",
+         "?"},
         {"{\"nodes\":[\"/data/none/Missing.dsf#x\",\"/data/none/Other.dsf\"]}", "invalid-uri",
          "nodes/1"},
         {"{\"nodes\":[\"#x\"]}", "invalid-uri", "nodes/0"},

@@ -228,8 +228,8 @@ TEST(every_file_is_kept_the_same_by_the_stream_and_the_old_path)
             if (o[0].rc != 0 && o[w].rc != 0) {
                 CHECK_MSG(strcmp(o[w].err.code, o[0].err.code) == 0 &&
                               strcmp(o[w].err.field, o[0].err.field) == 0,
-                          "%s: refused as %s at %s, the old path %s at %s", files[i],
-                          o[w].err.code, o[w].err.field, o[0].err.code, o[0].err.field);
+                          "%s: refused as %s at %s, the old path %s at %s", files[i], o[w].err.code,
+                          o[w].err.field, o[0].err.code, o[0].err.field);
             }
         }
         if (o[0].rc == 0) {
@@ -365,8 +365,8 @@ TEST(malformed_json_inside_geometry_is_refused_with_its_offset)
         "{\"vertices\": {\"count\": 1, \"values\": [[99999999999999999999, 0, 0]]}}",
     };
     /* Where each goes wrong: the token the stream stops at. */
-    static const char *const where[] = {"@", "01", "1.e3", "[4", "tru", "\\x", "\\ud800\"",
-                                        "1e999", "99999"};
+    static const char *const where[] = {"@",   "01",        "1.e3",  "[4",   "tru",
+                                        "\\x", "\\ud800\"", "1e999", "99999"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         char *text = figure_with_geometry(bad[i]);
         long long at = at_of(text, where[i]);
@@ -561,8 +561,8 @@ TEST(gzip_cut_off_in_the_middle_of_geometry_changes_nothing)
     struct outcome o;
     for (size_t cut = gz_len / 4; cut < gz_len; cut += gz_len / 4) {
         run_stream(&f.limits, "/data/t/G.dsf", gz, cut, 1000, &o);
-        CHECK_MSG(o.rc != 0 && strcmp(o.err.code, "truncated-body") == 0,
-                  "cut at %zu of %zu: %s", cut, gz_len, o.rc == 0 ? "accepted" : o.err.code);
+        CHECK_MSG(o.rc != 0 && strcmp(o.err.code, "truncated-body") == 0, "cut at %zu of %zu: %s",
+                  cut, gz_len, o.rc == 0 ? "accepted" : o.err.code);
         CHECK_INT(o.err.offset, cut);
         outcome_free(&o);
         /* Through ingest_upload: refused, and the cache holds nothing. */
@@ -570,8 +570,8 @@ TEST(gzip_cut_off_in_the_middle_of_geometry_changes_nothing)
         enum cache_store_status status;
         struct err err;
         err_init(&err);
-        CHECK(ingest_upload(f.cache, &f.limits, "/data/t/G.dsf", gz, cut, &answer, &status,
-                            &err) != 0);
+        CHECK(ingest_upload(f.cache, &f.limits, "/data/t/G.dsf", gz, cut, &answer, &status, &err) !=
+              0);
         CHECK_STR(err.code, "truncated-body");
         err_free(&err);
         struct cache_file file = {0};
@@ -600,8 +600,10 @@ TEST(morph_deltas_and_skin_joints_are_counted_while_skipped)
         "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"/data/t/M.dsf\"},\n"
         " \"modifier_library\": [\n"
         "  {\"id\": \"a\", \"channel\": {\"id\": \"value\", \"value\": 0.5},\n"
-        "   \"morph\": {\"vertex_count\": 9, \"deltas\": {\"count\": 5, \"values\": [[0,1,2,3]]}}},\n"
-        "  {\"id\": \"b\", \"morph\": {\"deltas\": {\"values\": [[0,1,2,3],[1,1,2,3],[2,1,2,3],]}}},\n"
+        "   \"morph\": {\"vertex_count\": 9, \"deltas\": {\"count\": 5, \"values\": "
+        "[[0,1,2,3]]}}},\n"
+        "  {\"id\": \"b\", \"morph\": {\"deltas\": {\"values\": "
+        "[[0,1,2,3],[1,1,2,3],[2,1,2,3],]}}},\n"
         "  {\"id\": \"c\", \"skin\": {\"joints\": [{\"id\": \"j1\"}, {\"id\": \"j2\"}]}},\n"
         "  {\"id\": \"d\", \"morph\": {\"deltas\": {\"count\": 2.5, \"values\": {\"a\": 1}}},\n"
         "   \"skin\": {\"joints\": {\"x\": []}}, \"formulas\": []},\n"
@@ -655,14 +657,14 @@ TEST(dson_errors_keep_the_old_order_whatever_the_member_order)
          "duplicate-node-id", -1);
     both("{\"file_version\": \"0.6\", \"asset_info\": {}, \"node_library\": 7}",
          "invalid-field-type", -1);
-    both("{\"file_version\": 1, \"asset_info\": {}, \"uv_set_library\": []}",
-         "invalid-field-type", -1);
+    both("{\"file_version\": 1, \"asset_info\": {}, \"uv_set_library\": []}", "invalid-field-type",
+         -1);
     both("{\"file_version\": \"1\", \"asset_info\": {}, \"uv_set_library\": []}", NULL, -1);
     both("{\"file_version\": \"1\", \"asset_info\": {}, \"extra\": []}", "not-dson", -1);
     both("[1, 2]", "not-dson", -1);
     both("\xef\xbb\xbf{\"file_version\": \"1\", \"asset_info\": {}, \"scene\": null}", NULL, -1);
-    both("\xef\xbb\xbf{\"file_version\": \"1\", \"asset_info\": {}, \"scene\": @}",
-         "invalid-json", 49);
+    both("\xef\xbb\xbf{\"file_version\": \"1\", \"asset_info\": {}, \"scene\": @}", "invalid-json",
+         49);
     both("   \n  ", "empty-body", -1);
     /* A BOM and nothing after it (the sanitized build once found memcpy to
      * a buffer not yet made here). */
@@ -688,8 +690,7 @@ TEST(too_many_nodes_is_answered_before_a_bad_entry_past_the_limit)
 }
 
 static int notices;
-static void count_notice(void *context, const char *key, const char *const *touched,
-                         size_t count)
+static void count_notice(void *context, const char *key, const char *const *touched, size_t count)
 {
     (void)context, (void)key, (void)touched, (void)count;
     notices++;
@@ -707,13 +708,13 @@ static char *bones_figure(int bones)
                              "\"/data/Spill/Figure.dsf\"}, \"node_library\": [{\"id\": "
                              "\"Figure\", \"type\": \"figure\"}");
     for (int b = 0; b < bones; b++)
-        used += (size_t)snprintf(
-            text + used, cap - used,
-            ", {\"id\": \"bone%d\", \"type\": \"bone\", \"parent\": \"#%s\", "
-            "\"label\": \"Bone %d\", \"presentation\": {\"type\": \"b%d\"}, "
-            "\"rotation\": [{\"id\": \"x\", \"value\": %d.25}, {\"id\": \"y\"}, "
-            "{\"id\": \"z\", \"value\": -1e-3, \"label\": \"Z \\u00e9\"}]}",
-            b, b == 0 ? "Figure" : "bone0", b, b, b);
+        used +=
+            (size_t)snprintf(text + used, cap - used,
+                             ", {\"id\": \"bone%d\", \"type\": \"bone\", \"parent\": \"#%s\", "
+                             "\"label\": \"Bone %d\", \"presentation\": {\"type\": \"b%d\"}, "
+                             "\"rotation\": [{\"id\": \"x\", \"value\": %d.25}, {\"id\": \"y\"}, "
+                             "{\"id\": \"z\", \"value\": -1e-3, \"label\": \"Z \\u00e9\"}]}",
+                             b, b == 0 ? "Figure" : "bone0", b, b, b);
     snprintf(text + used, cap - used, "]}");
     return text;
 }
@@ -816,15 +817,14 @@ TEST(a_batch_keeps_each_file_all_or_nothing)
     CHECK(cache_batch_begin(f.cache, NULL) != 0);
     for (int i = 0; i < 3; i++) {
         struct outcome o;
-        run_stream(&f.limits, paths[i], (const unsigned char *)bodies[i], strlen(bodies[i]), 0,
-                   &o);
+        run_stream(&f.limits, paths[i], (const unsigned char *)bodies[i], strlen(bodies[i]), 0, &o);
         json_t *answer = NULL;
         enum cache_store_status status;
         struct err err;
         err_init(&err);
         CHECK(o.rc == 0);
-        int stored = o.rc == 0 ? ingest_commit(f.cache, o.prepared, NULL, &answer, &status, &err)
-                               : -1;
+        int stored =
+            o.rc == 0 ? ingest_commit(f.cache, o.prepared, NULL, &answer, &status, &err) : -1;
         CHECK_MSG(i == 1 ? stored != 0 : stored == 0, "file %d: %d %s", i, stored, err.detail);
         json_decref(answer);
         err_free(&err);

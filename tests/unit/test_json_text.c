@@ -28,7 +28,8 @@ static bool same_value(const json_t *a, const json_t *b)
         const char *key;
         json_t *member;
         void *other = json_object_iter((json_t *)b);
-        json_object_foreach((json_t *)a, key, member) {
+        json_object_foreach((json_t *)a, key, member)
+        {
             if (other == NULL || strcmp(key, json_object_iter_key(other)) != 0 ||
                 !same_value(member, json_object_iter_value(other)))
                 return false;
@@ -88,9 +89,19 @@ TEST(short_decimals_are_written_short)
 
 TEST(other_reals_read_back_to_the_same_bits)
 {
-    double values[] = {0.1 + 0.2, 1e-7, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
-                       -1e300, 9007199254740993.0, 1e22, 3.14159265358979,
-                       0.0000005, 1234567890123.4567, 1e15, 8999999999.9999995};
+    double values[] = {0.1 + 0.2,
+                       1e-7,
+                       5e-324,
+                       2.2250738585072014e-308,
+                       1.7976931348623157e308,
+                       -1e300,
+                       9007199254740993.0,
+                       1e22,
+                       3.14159265358979,
+                       0.0000005,
+                       1234567890123.4567,
+                       1e15,
+                       8999999999.9999995};
     for (size_t i = 0; i < sizeof values / sizeof values[0]; i++)
         free(round_trip(json_real(values[i])));
     /* A sweep of doubles from their bits, and of decimals near the short
@@ -112,10 +123,10 @@ TEST(other_reals_read_back_to_the_same_bits)
 
 TEST(types_strings_and_member_order_are_kept)
 {
-    json_t *value = json_pack("{s:i, s:f, s:s, s:b, s:b, s:n, s:[i, f, s], s:{s:s}}", "id", 7,
-                              "value", 1.0, "label", "Z \xc3\xa9 \"q\" \\ /", "visible", 1,
-                              "clamped", 0, "none", "list", -9223372036854775807LL - 1, -2.5,
-                              "\t\n\r\b\f\x01\x1f", "b", "a", "");
+    json_t *value =
+        json_pack("{s:i, s:f, s:s, s:b, s:b, s:n, s:[i, f, s], s:{s:s}}", "id", 7, "value", 1.0,
+                  "label", "Z \xc3\xa9 \"q\" \\ /", "visible", 1, "clamped", 0, "none", "list",
+                  -9223372036854775807LL - 1, -2.5, "\t\n\r\b\f\x01\x1f", "b", "a", "");
     CHECK(value != NULL);
     char *text = round_trip(value);
     CHECK(text != NULL && strncmp(text, "{\"id\":7,\"value\":1.0,\"label\":", 28) == 0);

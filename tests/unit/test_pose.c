@@ -62,8 +62,8 @@ TEST(default_is_catmull_rom)
     CHECK_NEAR(at("[[0, 0], [1, 10], [2, 0]]", 1.5), 5.625, 1e-12);
     CHECK_NEAR(at("[[0, 0], [1, 10], [2, 0]]", 1.0), 10, 0);
     /* TCB 0 0 0 written out is the same curve. */
-    CHECK_NEAR(at("[[0, 0, [\"TCB\", 0, 0, 0]], [1, 10, [\"TCB\", 0, 0, 0]], [2, 0]]", 0.5),
-               5.625, 1e-12);
+    CHECK_NEAR(at("[[0, 0, [\"TCB\", 0, 0, 0]], [1, 10, [\"TCB\", 0, 0, 0]], [2, 0]]", 0.5), 5.625,
+               1e-12);
 }
 
 TEST(tcb_tension_one_flattens_the_tangents)
@@ -113,8 +113,14 @@ TEST(outside_the_keys_the_end_values_hold)
 
 TEST(bad_keys_are_refused)
 {
-    const char *bad[] = {"[]", "{}", "[[0]]", "[[0, \"x\"]]", "[[0, 1, [\"WOBBLE\"]]]",
-                         "[[0, 1, [3]]]", "[[0, 1, [\"TCB\", \"a\"]]]", "[1, 2]"};
+    const char *bad[] = {"[]",
+                         "{}",
+                         "[[0]]",
+                         "[[0, \"x\"]]",
+                         "[[0, 1, [\"WOBBLE\"]]]",
+                         "[[0, 1, [3]]]",
+                         "[[0, 1, [\"TCB\", \"a\"]]]",
+                         "[1, 2]"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         json_t *keys = json_loads(bad[i], JSON_DECODE_ANY, NULL);
         struct anim_key *parsed = NULL;
@@ -166,26 +172,28 @@ TEST(pose_values_apply_and_request_channels_win)
     struct err err;
     fixture_open(&f);
     err_init(&err);
-    fixture_ingest_text(&f, "/data/t/F.dsf",
-                "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
-                "{\"id\":\"F\",\"type\":\"figure\"},"
-                "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#F\",\"center_point\":[{\"id\":\"y\","
-                "\"value\":100}]},"
-                "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#A\",\"center_point\":[{\"id\":\"y\","
-                "\"value\":150}]}]}");
+    fixture_ingest_text(
+        &f, "/data/t/F.dsf",
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+        "{\"id\":\"F\",\"type\":\"figure\"},"
+        "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#F\",\"center_point\":[{\"id\":\"y\","
+        "\"value\":100}]},"
+        "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#A\",\"center_point\":[{\"id\":\"y\","
+        "\"value\":150}]}]}");
     /* translation/x of A: linear 0 -> 10 over 2 s; rotation/z of A: 90 from t=1. */
-    fixture_ingest_text(&f, PRESET,
-                "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
-                "{\"animations\":["
-                "{\"url\":\"name://@selection/A:?translation/x/value\",\"keys\":[[0,0,[\"LINEAR\"]],"
-                "[2,10]]},"
-                "{\"url\":\"name://@selection/A:?rotation/z/value\",\"keys\":[[0,0,[\"CONST\"]],[1,90]]},"
-                "{\"url\":\"name://@selection/Missing:?rotation/x/value\",\"keys\":[[0,5]]},"
-                "{\"url\":\"name://@selection#body_ctrl_Fist:?value/value\",\"keys\":[[0,1]]}]}}");
+    fixture_ingest_text(
+        &f, PRESET,
+        "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
+        "{\"animations\":["
+        "{\"url\":\"name://@selection/A:?translation/x/value\",\"keys\":[[0,0,[\"LINEAR\"]],"
+        "[2,10]]},"
+        "{\"url\":\"name://@selection/A:?rotation/z/value\",\"keys\":[[0,0,[\"CONST\"]],[1,90]]},"
+        "{\"url\":\"name://@selection/Missing:?rotation/x/value\",\"keys\":[[0,5]]},"
+        "{\"url\":\"name://@selection#body_ctrl_Fist:?value/value\",\"keys\":[[0,1]]}]}}");
 
     /* t = 0.5: A moved 2.5 along x, not yet rotated; B follows 50 above. */
-    json_t *answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET
-                               "\",\"time\":0.5}", &err);
+    json_t *answer =
+        query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET "\",\"time\":0.5}", &err);
     CHECK(answer != NULL);
     CHECK_NEAR(fixture_coordinate(answer, "A", 0), 2.5, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "B", 0), 2.5, 1e-12);
@@ -197,16 +205,17 @@ TEST(pose_values_apply_and_request_channels_win)
     json_decref(answer);
 
     /* t = 1: A at x 5, rotated 90 about z, so B (50 above A) swings to -x. */
-    answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET "\",\"time\":1}",
-                   &err);
+    answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET "\",\"time\":1}", &err);
     CHECK_NEAR(fixture_coordinate(answer, "A", 0), 5, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "B", 0), -45, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "B", 1), 100, 1e-12);
     json_decref(answer);
 
     /* The request's own channel wins over the pose (no conflict). */
-    answer = query(&f, "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET
-                       "\",\"time\":1,\"channels\":{\"A?rotation/z\":0}}", &err);
+    answer = query(&f,
+                   "{\"figure\":\"/data/t/F.dsf#F\",\"pose\":\"" PRESET
+                   "\",\"time\":1,\"channels\":{\"A?rotation/z\":0}}",
+                   &err);
     CHECK(answer != NULL);
     CHECK_NEAR(fixture_coordinate(answer, "B", 0), 5, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "B", 1), 150, 1e-12);
@@ -241,20 +250,24 @@ TEST(a_channel_held_once_when_pose_and_request_set_it)
     struct err err;
     fixture_open(&f);
     err_init(&err);
-    fixture_ingest_text(&f, "/data/t/H.dsf",
-                "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
-                "{\"id\":\"H\",\"type\":\"figure\"},"
-                "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"z\","
-                "\"value\":0,\"min\":-30,\"max\":30,\"clamped\":true}]},"
-                "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"x\","
-                "\"value\":0,\"min\":-10,\"max\":10,\"clamped\":true}]}]}");
-    fixture_ingest_text(&f, "/data/t/Hold.duf",
-                "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
-                "{\"animations\":["
-                "{\"url\":\"name://@selection/A:?rotation/z/value\",\"keys\":[[0,90]]},"
-                "{\"url\":\"name://@selection/B:?rotation/x/value\",\"keys\":[[0,50]]}]}}");
-    json_t *answer = query(&f, "{\"figure\":\"/data/t/H.dsf#H\",\"pose\":\"/data/t/Hold.duf\","
-                               "\"channels\":{\"A?rotation/z\":45}}", &err);
+    fixture_ingest_text(
+        &f, "/data/t/H.dsf",
+        "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+        "{\"id\":\"H\",\"type\":\"figure\"},"
+        "{\"id\":\"A\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"z\","
+        "\"value\":0,\"min\":-30,\"max\":30,\"clamped\":true}]},"
+        "{\"id\":\"B\",\"type\":\"bone\",\"parent\":\"#H\",\"rotation\":[{\"id\":\"x\","
+        "\"value\":0,\"min\":-10,\"max\":10,\"clamped\":true}]}]}");
+    fixture_ingest_text(
+        &f, "/data/t/Hold.duf",
+        "{\"file_version\":\"0.6.1.0\",\"asset_info\":{\"type\":\"preset_pose\"},\"scene\":"
+        "{\"animations\":["
+        "{\"url\":\"name://@selection/A:?rotation/z/value\",\"keys\":[[0,90]]},"
+        "{\"url\":\"name://@selection/B:?rotation/x/value\",\"keys\":[[0,50]]}]}}");
+    json_t *answer = query(&f,
+                           "{\"figure\":\"/data/t/H.dsf#H\",\"pose\":\"/data/t/Hold.duf\","
+                           "\"channels\":{\"A?rotation/z\":45}}",
+                           &err);
     CHECK(answer != NULL);
     json_t *held = json_object_get(answer, "clamped");
     CHECK_INT(json_array_size(held), 2);
@@ -305,8 +318,8 @@ TEST(roblox_hand_grip_moves_a_genesis9_hand_as_its_keys_say)
     fixture_open(&f);
     err_init(&err);
     realdata(grip, sizeof grip, HAND_GRIP);
-    if (fixture_ingest_file(&f, "/data/dsond/Test/HandRig.dsf", "tests/fixtures/unit_g9_hand_skeleton.dsf") !=
-            0 ||
+    if (fixture_ingest_file(&f, "/data/dsond/Test/HandRig.dsf",
+                            "tests/fixtures/unit_g9_hand_skeleton.dsf") != 0 ||
         fixture_ingest_file(&f, GRIP_PATH, grip) != 0) {
         fixture_close(&f);
         return;
@@ -315,8 +328,9 @@ TEST(roblox_hand_grip_moves_a_genesis9_hand_as_its_keys_say)
      * rotation z = -30 on the left); the preset keys every finger bone's
      * rotation to 0 and the anchor's translation to 0: the hand opens. */
     json_t *rest = query(&f, "{\"figure\":\"/data/dsond/Test/HandRig.dsf#HandRig\"}", &err);
-    json_t *posed = query(&f, "{\"figure\":\"/data/dsond/Test/HandRig.dsf#HandRig\",\"pose\":\""
-                              GRIP_PATH "\"}", &err);
+    json_t *posed = query(
+        &f, "{\"figure\":\"/data/dsond/Test/HandRig.dsf#HandRig\",\"pose\":\"" GRIP_PATH "\"}",
+        &err);
     CHECK(rest != NULL && posed != NULL);
     /* l_index2 sits 2.5 along +x from l_index1 at rest, 140 - 1 high. */
     CHECK_MSG(fabs(fixture_coordinate(rest, "l_index2", 1) - (140 - 1.0)) > 0.5,
@@ -326,8 +340,9 @@ TEST(roblox_hand_grip_moves_a_genesis9_hand_as_its_keys_say)
     CHECK_NEAR(fixture_coordinate(posed, "l_index3", 1), 140 - 1.5, 1e-9);
     CHECK_NEAR(fixture_coordinate(posed, "r_pinky3", 0), -(68 + 7 + 5.0), 1e-9);
     /* The anchor's translation 1.5 is keyed to 0. */
-    CHECK_NEAR(fixture_coordinate(rest, "l_hand_anchor", 0) - fixture_coordinate(posed, "l_hand_anchor", 0), 1.5,
-               1e-9);
+    CHECK_NEAR(fixture_coordinate(rest, "l_hand_anchor", 0) -
+                   fixture_coordinate(posed, "l_hand_anchor", 0),
+               1.5, 1e-9);
     /* Every bone entry matched; only the 32 controller dials (not transform
      * channels) are left. */
     json_t *unmatched = json_object_get(posed, "unmatched");

@@ -34,12 +34,12 @@
 #include "ingest.h"
 #include "query.h"
 
-#define PI 3.14159265358979323846
+#define PI  3.14159265358979323846
 #define DEG (PI / 180.0)
 
-#define FIG "/data/rig/Fig.dsf"
-#define FIGURE FIG "#Fig"
-#define MORPH "/data/rig/Morphs/Dials.dsf"
+#define FIG       "/data/rig/Fig.dsf"
+#define FIGURE    FIG "#Fig"
+#define MORPH     "/data/rig/Morphs/Dials.dsf"
 #define MORPH_KEY "/data/rig/morphs/dials.dsf"
 
 /* ---- documents --------------------------------------------------------- */
@@ -59,20 +59,20 @@ static const char fig_text[] =
 
 #define MORPH_HEAD "{'file_version':'0.6.0.0','asset_info':{'type':'modifier'},'modifier_library':["
 #define MORPH_TAIL "]}"
-#define ON_FIG "'parent':'" FIGURE "'"
+#define ON_FIG     "'parent':'" FIGURE "'"
 /* A float dial on the figure, not clamped (its range is wide anyway). */
-#define DIAL(id, formulas)                                                               \
-    "{'id':'" id "'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"         \
+#define DIAL(id, formulas)                                                                         \
+    "{'id':'" id "'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"                  \
     "'min':-1000,'max':1000},'formulas':[" formulas "]}"
 #define FORMULA(output, ops) "{'output':'" output "','operations':[" ops "]}"
-#define MULT(output, ops) "{'output':'" output "','stage':'mult','operations':[" ops "]}"
-#define PUSH(url) "{'op':'push','url':'" url "'}"
-#define VAL(v) "{'op':'push','val':" #v "}"
-#define KNOT(x, y) "{'op':'push','val':[" #x "," #y "]}"
-#define OP(name) "{'op':'" name "'}"
+#define MULT(output, ops)    "{'output':'" output "','stage':'mult','operations':[" ops "]}"
+#define PUSH(url)            "{'op':'push','url':'" url "'}"
+#define VAL(v)               "{'op':'push','val':" #v "}"
+#define KNOT(x, y)           "{'op':'push','val':[" #x "," #y "]}"
+#define OP(name)             "{'op':'" name "'}"
 /* Formula URLs: a bone channel of the figure, a dial of the same file. */
 #define BONE(id, property) id ":" FIG "#" id "?" property
-#define DIAL_URL(id) "Fig:#" id "?value"
+#define DIAL_URL(id)       "Fig:#" id "?value"
 
 /* An ingest that must fail: its error in *err (the caller frees). */
 static int ingest_refused(struct fixture *f, const char *path, const char *text, struct err *err)
@@ -120,8 +120,8 @@ static void ask_refused(struct fixture *f, const char *text, struct err *err)
 static json_t *ask_values(struct fixture *f, const char *channels)
 {
     char *text = NULL;
-    if (asprintf(&text, "{'figure':'" FIGURE "','channels':{%s},'include':['values']}",
-                 channels) < 0)
+    if (asprintf(&text, "{'figure':'" FIGURE "','channels':{%s},'include':['values']}", channels) <
+        0)
         return NULL;
     json_t *answer = ask(f, text);
     free(text);
@@ -195,8 +195,7 @@ static bool names_output(const char *text, const char *target)
     if (text == NULL)
         return false;
     size_t n = strlen(text), m = strlen(target);
-    return n >= m && strcmp(text + n - m, target) == 0 &&
-           (n == m || text[n - m - 1] == ':');
+    return n >= m && strcmp(text + n - m, target) == 0 && (n == m || text[n - m - 1] == ':');
 }
 
 static size_t count_of(const json_t *answer, const char *member)
@@ -230,8 +229,7 @@ static double through_a(const char *operations, double d)
     struct fixture f;
     char modifier[2048], channels[64];
     snprintf(modifier, sizeof modifier,
-             DIAL("D", "{'output':'" BONE("A", "rotation/z") "','operations':[%s]}"),
-             operations);
+             DIAL("D", "{'output':'" BONE("A", "rotation/z") "','operations':[%s]}"), operations);
     open_with(&f, modifier);
     snprintf(channels, sizeof channels, "'D?value':%.17g", d);
     json_t *answer = ask_values(&f, channels);
@@ -290,8 +288,7 @@ TEST(operation_neg)
 {
     /* -D with D = 2, and -(D * 45) = -90: B at (50, 100, 0). */
     CHECK_NEAR(through_a(PUSH(DIAL_URL("D")) "," OP("neg"), 2), -2, 0);
-    CHECK_NEAR(through_a(PUSH(DIAL_URL("D")) "," VAL(45) "," OP("mult") "," OP("neg"), 2), -90,
-               0);
+    CHECK_NEAR(through_a(PUSH(DIAL_URL("D")) "," VAL(45) "," OP("mult") "," OP("neg"), 2), -90, 0);
 }
 
 TEST(push_val_zero_and_a_formula_of_literals)
@@ -309,13 +306,40 @@ TEST(push_val_zero_and_a_formula_of_literals)
  * F + 1; G multiplies A's rotation/z, whose own value is 0. So
  * K = (10 + 5 D + 2 F) * E * (F + 1).
  */
-static const char stages[] =
-    DIAL("D", FORMULA(BONE("K", "rotation/z"), PUSH(DIAL_URL("D")) "," VAL(5) "," OP("mult")))
-    ",{'id':'E'," ON_FIG ",'channel':{'id':'value','type':'float','value':1,'min':-10,'max':10},"
-    " 'formulas':[" MULT(BONE("K", "rotation/z"), PUSH(DIAL_URL("E"))) "]}"
-    "," DIAL("F", FORMULA(BONE("K", "rotation/z"), PUSH(DIAL_URL("F")) "," VAL(2) "," OP("mult"))
-                  "," MULT(BONE("K", "rotation/z"), PUSH(DIAL_URL("F")) "," VAL(1) "," OP("add")))
-    "," DIAL("G", MULT(BONE("A", "rotation/z"), PUSH(DIAL_URL("G"))));
+static const char stages[] = DIAL(
+    "D",
+    FORMULA(
+        BONE("K", "rotation/z"),
+        PUSH(DIAL_URL("D")) "," VAL(5) "," OP(
+            "mult"))) ",{'id':'E'," ON_FIG
+                      ",'channel':{'id':'value','type':'float','value':1,'min':-10,'max':10},"
+                      " 'formulas':[" MULT(
+                          BONE("K", "rotation/z"),
+                          PUSH(DIAL_URL(
+                              "E"))) "]}"
+                                     "," DIAL(
+                                         "F",
+                                         FORMULA(
+                                             BONE("K", "rotation/z"),
+                                             PUSH(DIAL_URL("F")) "," VAL(2) "," OP(
+                                                 "mult")) "," MULT(BONE("K", "rotation/z"),
+                                                                   PUSH(DIAL_URL("F")) "," VAL(1) "," OP(
+                                                                       "add"))) "," DIAL("G",
+                                                                                         MULT(
+                                                                                             BONE(
+                                                                                                 "A",
+                                                                                                 "r"
+                                                                                                 "o"
+                                                                                                 "t"
+                                                                                                 "a"
+                                                                                                 "t"
+                                                                                                 "i"
+                                                                                                 "o"
+                                                                                                 "n"
+                                                                                                 "/"
+                                                                                                 "z"),
+                                                                                             PUSH(DIAL_URL(
+                                                                                                 "G"))));
 
 /* L, 50 above K, with K turned by its own 10 about x and then by k about
  * z (rotation order XYZ: R = Rz Ry Rx): K + Rz(k) (0, 50 cos 10, 50 sin 10). */
@@ -416,11 +440,14 @@ TEST(own_value_plus_a_formula)
 
 /* K's rotation/x (own 10, clamped to [-30, 30]) driven by D * 50; dial CD
  * (clamped to its default [0, 1]) drives A's rotation/z by 10 per unit. */
-static const char clamps[] =
-    DIAL("D", FORMULA(BONE("K", "rotation/x"), PUSH(DIAL_URL("D")) "," VAL(50) "," OP("mult")))
-    ",{'id':'CD'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,'clamped':true},"
-    " 'formulas':[" FORMULA(BONE("A", "rotation/z"),
-                            PUSH(DIAL_URL("CD")) "," VAL(10) "," OP("mult")) "]}";
+static const char clamps[] = DIAL(
+    "D", FORMULA(BONE("K", "rotation/x"),
+                 PUSH(DIAL_URL("D")) "," VAL(50) "," OP(
+                     "mult"))) ",{'id':'CD'," ON_FIG
+                               ",'channel':{'id':'value','type':'float','value':0,'clamped':true},"
+                               " 'formulas':[" FORMULA(
+                                   BONE("A", "rotation/z"),
+                                   PUSH(DIAL_URL("CD")) "," VAL(10) "," OP("mult")) "]}";
 
 TEST(the_final_value_is_clamped)
 {
@@ -506,10 +533,10 @@ static double spline_at(const char *spline, double x)
     char modifiers[4096], channels[64];
     snprintf(modifiers, sizeof modifiers,
              "{'id':'S'," ON_FIG ",'channel':{'id':'value','type':'float','value':0},"
-             " 'formulas':[{'output':'" DIAL_URL("S") "','operations':["
-             PUSH(BONE("A", "rotation/z")) ",%s]},"
-             FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("S")) "," VAL(10) "," OP("mult"))
-             "]}",
+             " 'formulas':[{'output':'" DIAL_URL("S") "','operations':[" PUSH(
+                 BONE("A", "rotation/z")) ",%s]}," FORMULA(BONE("C", "rotation/x"),
+                                                           PUSH(DIAL_URL("S")) "," VAL(10) "," OP(
+                                                               "mult")) "]}",
              spline);
     open_with(&f, modifiers);
     snprintf(channels, sizeof channels, "'A?rotation/z':%.17g", x);
@@ -526,8 +553,8 @@ TEST(spline_linear)
 {
     /* Knots (0,0) (90,1) (180,0.5): straight lines between, the end values
      * outside. 45 -> 0.5; 135 -> 1 - 0.5/2 = 0.75. */
-    const char *spline = KNOT(0, 0) "," KNOT(90, 1) "," KNOT(180, 0.5) "," VAL(3) ","
-        OP("spline_linear");
+    const char *spline =
+        KNOT(0, 0) "," KNOT(90, 1) "," KNOT(180, 0.5) "," VAL(3) "," OP("spline_linear");
     CHECK_NEAR(spline_at(spline, -10), 0, 0);
     CHECK_NEAR(spline_at(spline, 45), 0.5, 1e-12);
     CHECK_NEAR(spline_at(spline, 90), 1, 1e-12);
@@ -538,8 +565,8 @@ TEST(spline_linear)
 TEST(spline_constant)
 {
     /* Knots (0,0) (30,1) (60,2): the y of the last knot at or below x. */
-    const char *spline = KNOT(0, 0) "," KNOT(30, 1) "," KNOT(60, 2) "," VAL(3) ","
-        OP("spline_constant");
+    const char *spline =
+        KNOT(0, 0) "," KNOT(30, 1) "," KNOT(60, 2) "," VAL(3) "," OP("spline_constant");
     CHECK_NEAR(spline_at(spline, -5), 0, 0);
     CHECK_NEAR(spline_at(spline, 29), 0, 0);
     CHECK_NEAR(spline_at(spline, 30), 1, 0);
@@ -558,9 +585,10 @@ TEST(spline_tcb_matches_daz_studio)
      * h01 = -2t^3 + 3t^2 = 135/343, h11 = t^3 - t^2 = -36/343, so
      * S = 135/343 - (36/343)(70/110) = 135/343 - 252/3773 = 0.32680.
      */
-    const char *spline = "{'op':'push','val':[0,0,0,0,0]},{'op':'push','val':[70,1,0,0,0]},"
-                         "{'op':'push','val':[110,1,0,0,0]},{'op':'push','val':[155.5,0,0,0,0]},"
-        VAL(4) "," OP("spline_tcb");
+    const char *spline =
+        "{'op':'push','val':[0,0,0,0,0]},{'op':'push','val':[70,1,0,0,0]},"
+        "{'op':'push','val':[110,1,0,0,0]},{'op':'push','val':[155.5,0,0,0,0]}," VAL(4) "," OP(
+            "spline_tcb");
     CHECK_NEAR(spline_at(spline, 30), 135.0 / 343 - 252.0 / 3773, 1e-12);
     /* The Daz Studio numbers, to their 4 decimals. */
     CHECK_NEAR(spline_at(spline, 30), 0.3268, 5e-5);
@@ -595,12 +623,16 @@ TEST(a_shape_dial_moves_centers_and_the_joints_below)
     /* formulas.md 7.9, and C below B moved by the same dial: M moves B's
      * center 10 and C's 20 up per unit, and B's end point (which moves
      * nothing). */
-    open_with(&f, DIAL("M", FORMULA(BONE("B", "center_point/y"),
-                                    PUSH(DIAL_URL("M")) "," VAL(10) "," OP("mult"))
-                            "," FORMULA(BONE("C", "center_point/y"),
-                                        PUSH(DIAL_URL("M")) "," VAL(20) "," OP("mult"))
-                            "," FORMULA(BONE("B", "end_point/x"),
-                                        PUSH(DIAL_URL("M")) "," VAL(7) "," OP("mult"))));
+    open_with(
+        &f,
+        DIAL("M",
+             FORMULA(BONE("B", "center_point/y"),
+                     PUSH(DIAL_URL("M")) "," VAL(10) "," OP(
+                         "mult")) "," FORMULA(BONE("C", "center_point/y"),
+                                              PUSH(DIAL_URL("M")) "," VAL(20) "," OP(
+                                                  "mult")) "," FORMULA(BONE("B", "end_point/x"),
+                                                                       PUSH(DIAL_URL("M")) "," VAL(
+                                                                           7) "," OP("mult"))));
     /* A turned 90 about z maps +y to -x. M = 0: B at (0,100,0) + (-50,0,0);
      * C 50 further. */
     json_t *answer = ask_values(&f, "'A?rotation/z':90,'M?value':0");
@@ -637,13 +669,17 @@ TEST(a_shape_dial_moves_centers_and_the_joints_below)
 }
 
 /* A pose control: 30 on A, 20 on B about z, -10 on C about x per unit. */
-#define BEND_CONTROL                                                                    \
-    "{'id':'CTRLBend','name':'body_ctrl_Bend'," ON_FIG ","                              \
-    " 'channel':{'id':'value','type':'float','value':0,'min':-1,'max':1,'clamped':true},"\
-    " 'formulas':["                                                                     \
-    FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("CTRLBend")) "," VAL(30) "," OP("mult")) "," \
-    FORMULA(BONE("B", "rotation/z"), PUSH(DIAL_URL("CTRLBend")) "," VAL(20) "," OP("mult")) "," \
-    FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("CTRLBend")) "," VAL(-10) "," OP("mult")) "]}"
+#define BEND_CONTROL                                                                               \
+    "{'id':'CTRLBend','name':'body_ctrl_Bend'," ON_FIG ","                                         \
+    " 'channel':{'id':'value','type':'float','value':0,'min':-1,'max':1,'clamped':true},"          \
+    " 'formulas':[" FORMULA(                                                                       \
+        BONE("A", "rotation/z"),                                                                   \
+        PUSH(DIAL_URL("CTRLBend")) "," VAL(30) "," OP(                                             \
+            "mult")) "," FORMULA(BONE("B", "rotation/z"),                                          \
+                                 PUSH(DIAL_URL("CTRLBend")) "," VAL(20) "," OP(                    \
+                                     "mult")) "," FORMULA(BONE("C", "rotation/x"),                 \
+                                                          PUSH(DIAL_URL("CTRLBend")) "," VAL(      \
+                                                              -10) "," OP("mult")) "]}"
 
 /* B and C of a figure whose A is turned by a and B by b about z, with the
  * figure at (x0, 0, 0). */
@@ -692,17 +728,18 @@ TEST(a_twist_bone_follows_its_bend_bone)
      * about x (the bones lie along x). Hand's world rotation is then
      * Rx(bend) Rx(bend/2) Rx(own): with bend 40 and Hand's own 0, 60 about
      * x, the quaternion (sin 30, 0, 0, cos 30); Hand stays on the x axis. */
-    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Arm','type':'figure'},"
-           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
-           "{'id':'Twist','type':'bone','parent':'#Bend',"
-           " 'center_point':[{'id':'x','value':30},{'id':'y','value':100}],"
-           " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
-           "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
-           "  {'op':'mult'}]}]},"
-           "{'id':'Hand','type':'bone','parent':'#Twist',"
-           " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}]}");
+    fixture_ingest_quoted(
+        &f, "/data/rig/Arm.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'Arm','type':'figure'},"
+        "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+        "{'id':'Twist','type':'bone','parent':'#Bend',"
+        " 'center_point':[{'id':'x','value':30},{'id':'y','value':100}],"
+        " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
+        "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
+        "  {'op':'mult'}]}]},"
+        "{'id':'Hand','type':'bone','parent':'#Twist',"
+        " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}]}");
     json_t *answer = ask(&f, "{'figure':'/data/rig/Arm.dsf#Arm','channels':"
                              "{'Bend?rotation/x':40},'include':['values']}");
     CHECK_NEAR(value_of(answer, "Twist", "rotation", 0), 20, 1e-12);
@@ -725,12 +762,14 @@ TEST(a_bone_drives_a_corrective_that_drives_another_bone)
 {
     struct fixture f;
     /* A?rotation/z -> P (spline_linear (0,0) (90,1)) -> C?rotation/x = 20 P. */
-    open_with(&f, "{'id':'P'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
-                  "'min':0,'max':1,'clamped':true},'formulas':["
-                  "{'output':'" DIAL_URL("P") "','operations':[" PUSH(BONE("A", "rotation/z"))
-                  "," KNOT(0, 0) "," KNOT(90, 1) "," VAL(2) "," OP("spline_linear") "]},"
-                  FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("P")) "," VAL(20) "," OP("mult"))
-                  "]}");
+    open_with(
+        &f,
+        "{'id':'P'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+        "'min':0,'max':1,'clamped':true},'formulas':["
+        "{'output':'" DIAL_URL("P") "','operations':[" PUSH(BONE("A", "rotation/z")) "," KNOT(0, 0) "," KNOT(
+            90, 1) "," VAL(2) "," OP("spline_linear") "]}," FORMULA(BONE("C", "rotation/x"),
+                                                                    PUSH(DIAL_URL("P")) "," VAL(
+                                                                        20) "," OP("mult")) "]}");
     /* 45 -> P 0.5 -> C 10 about x. */
     json_t *answer = ask_values(&f, "'A?rotation/z':45");
     CHECK_NEAR(dial(answer, MORPH "#P"), 0.5, 1e-12);
@@ -759,10 +798,15 @@ TEST(a_bool_gates_the_mult_stage)
 {
     struct fixture f;
     /* A?rotation/z = (30 D) * Gate, Gate a bool that is on. */
-    open_with(&f, DIAL("D", FORMULA(BONE("A", "rotation/z"),
-                                    PUSH(DIAL_URL("D")) "," VAL(30) "," OP("mult"))
-                            "," MULT(BONE("A", "rotation/z"), PUSH(DIAL_URL("Gate"))))
-                  ",{'id':'Gate'," ON_FIG ",'channel':{'id':'value','type':'bool','value':true}}");
+    open_with(
+        &f,
+        DIAL("D",
+             FORMULA(BONE("A", "rotation/z"),
+                     PUSH(DIAL_URL("D")) "," VAL(30) "," OP(
+                         "mult")) "," MULT(BONE("A", "rotation/z"),
+                                           PUSH(DIAL_URL("Gate")))) ",{'id':'Gate'," ON_FIG
+                                                                    ",'channel':{'id':'value','"
+                                                                    "type':'bool','value':true}}");
     json_t *answer = ask_values(&f, "'D?value':1");
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
     CHECK_NEAR(dial(answer, MORPH "#Gate"), 1, 0);
@@ -848,10 +892,11 @@ TEST(a_modifier_on_a_geometry_attaches_to_the_files_root_figure)
     fixture_ingest_quoted(&f, FIG, fig_text);
     /* Parent FIG#FigGeometry is no node of FIG: the dial acts on Fig. */
     fixture_ingest_quoted(&f, MORPH,
-           MORPH_HEAD "{'id':'Geo','parent':'" FIG "#FigGeometry','channel':{'id':'value',"
-           "'type':'float','value':0},'formulas':["
-           FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Geo")) "," VAL(90) "," OP("mult"))
-           "]}" MORPH_TAIL);
+                          MORPH_HEAD
+                          "{'id':'Geo','parent':'" FIG "#FigGeometry','channel':{'id':'value',"
+                          "'type':'float','value':0},'formulas':[" FORMULA(
+                              BONE("A", "rotation/z"),
+                              PUSH(DIAL_URL("Geo")) "," VAL(90) "," OP("mult")) "]}" MORPH_TAIL);
     json_t *answer = ask_values(&f, "'Geo?value':1");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 90, 0);
@@ -861,16 +906,17 @@ TEST(a_modifier_on_a_geometry_attaches_to_the_files_root_figure)
     json_decref(answer);
 
     /* In the figure's own file, "#ArmGeometry": the same. */
-    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Arm','type':'figure'},"
-           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
-           "{'id':'Hand','type':'bone','parent':'#Bend',"
-           " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}],"
-           "'modifier_library':[{'id':'Own','parent':'#ArmGeometry',"
-           " 'channel':{'id':'value','type':'float','value':0},'formulas':["
-           "  {'output':'Bend:#Bend?rotation/z','operations':[{'op':'push','url':'Arm:#Own?value'},"
-           "   {'op':'push','val':90},{'op':'mult'}]}]}]}");
+    fixture_ingest_quoted(
+        &f, "/data/rig/Arm.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'Arm','type':'figure'},"
+        "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+        "{'id':'Hand','type':'bone','parent':'#Bend',"
+        " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}],"
+        "'modifier_library':[{'id':'Own','parent':'#ArmGeometry',"
+        " 'channel':{'id':'value','type':'float','value':0},'formulas':["
+        "  {'output':'Bend:#Bend?rotation/z','operations':[{'op':'push','url':'Arm:#Own?value'},"
+        "   {'op':'push','val':90},{'op':'mult'}]}]}]}");
     answer = ask(&f, "{'figure':'/data/rig/Arm.dsf#Arm','channels':{'Own?value':1}}");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     /* Bend turned 90 about z: Hand from (60,0,0) off to (0,60,0) off. */
@@ -887,14 +933,21 @@ TEST(a_modifier_on_a_geometry_attaches_to_the_files_root_figure)
  * unit and adds 10 per unit to B?rotation/x; ReadX reads the alias XRot2
  * and puts it on C?rotation/y.
  */
-static const char aliases[] =
-    DIAL("D", FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("D")) "," VAL(30) "," OP("mult"))
-              "," FORMULA(BONE("B", "rotation/x"), PUSH(DIAL_URL("D")) "," VAL(10) "," OP("mult")))
-    ",{'id':'XRot2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
-    " 'target_channel':'" BONE("B", "rotation/x") "'}}"
-    ",{'id':'AliasD'," ON_FIG ",'channel':{'id':'value','type':'alias',"
-    " 'target_channel':'" DIAL_URL("D") "'}}"
-    "," DIAL("ReadX", FORMULA(BONE("C", "rotation/y"), PUSH(DIAL_URL("XRot2"))));
+static const char aliases[] = DIAL(
+    "D",
+    FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("D")) "," VAL(30) "," OP("mult")) "," FORMULA(
+        BONE("B", "rotation/x"),
+        PUSH(DIAL_URL("D")) "," VAL(10) "," OP(
+            "mult"))) ",{'id':'XRot2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+                      " 'target_channel':'" BONE(
+                          "B", "rotation/x") "'}}"
+                                             ",{'id':'AliasD'," ON_FIG
+                                             ",'channel':{'id':'value','type':'alias',"
+                                             " 'target_channel':'" DIAL_URL(
+                                                 "D") "'}}"
+                                                      "," DIAL("ReadX",
+                                                               FORMULA(BONE("C", "rotation/y"),
+                                                                       PUSH(DIAL_URL("XRot2"))));
 
 TEST(setting_an_alias_sets_its_target)
 {
@@ -959,15 +1012,28 @@ TEST(a_cycle_is_reported_and_contributes_nothing)
 {
     struct fixture f;
     /* P and Q drive each other; R reads P. P's own value is 0.3. */
-    open_with(&f, "{'id':'P'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.3},"
-                  " 'formulas':[" FORMULA(DIAL_URL("P"), PUSH(DIAL_URL("Q")) "," VAL(1) "," OP("add"))
-                  "]},"
-                  "{'id':'Q'," ON_FIG ",'channel':{'id':'value','type':'float','value':0},"
-                  " 'formulas':[" FORMULA(DIAL_URL("Q"), PUSH(DIAL_URL("P")) "," VAL(2) "," OP("mult"))
-                  "]},"
-                  DIAL("R", FORMULA(DIAL_URL("R"), PUSH(DIAL_URL("P")) "," VAL(2) "," OP("mult"))
-                            "," FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("P")) "," VAL(100)
-                                        "," OP("mult"))));
+    open_with(
+        &f,
+        "{'id':'P'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.3},"
+        " 'formulas':[" FORMULA(
+            DIAL_URL("P"),
+            PUSH(DIAL_URL("Q")) "," VAL(1) "," OP(
+                "add")) "]},"
+                        "{'id':'Q'," ON_FIG ",'channel':{'id':'value','type':'float','value':0},"
+                        " 'formulas':[" FORMULA(
+                            DIAL_URL("Q"),
+                            PUSH(DIAL_URL("P")) "," VAL(2) "," OP(
+                                "mult")) "]}," DIAL("R",
+                                                    FORMULA(
+                                                        DIAL_URL("R"),
+                                                        PUSH(DIAL_URL("P")) "," VAL(2) "," OP(
+                                                            "mult")) "," FORMULA(BONE("A",
+                                                                                      "rotation/z"),
+                                                                                 PUSH(DIAL_URL("P")) "," VAL(
+                                                                                     100) "," OP("m"
+                                                                                                 "u"
+                                                                                                 "l"
+                                                                                                 "t"))));
     json_t *answer = ask_values(&f, "");
     /* Both cycle formulas contribute nothing: P = 0.3, Q = 0; R = 2 P = 0.6;
      * A = 100 P = 30. */
@@ -1009,13 +1075,13 @@ TEST(a_self_referencing_formula_is_a_cycle)
     struct fixture f;
     /* S = S + 1: a cycle of one. */
     open_with(&f, "{'id':'S'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.25},"
-                  " 'formulas':[" FORMULA(DIAL_URL("S"), PUSH(DIAL_URL("S")) "," VAL(1) "," OP("add"))
-                  "]}");
+                  " 'formulas':[" FORMULA(DIAL_URL("S"),
+                                          PUSH(DIAL_URL("S")) "," VAL(1) "," OP("add")) "]}");
     json_t *answer = ask_values(&f, "");
     CHECK_NEAR(dial(answer, MORPH "#S"), 0.25, 0);
     CHECK_INT(count_of(answer, "warnings"), 1);
-    CHECK_STR(json_string_value(json_object_get(json_array_get(json_object_get(answer, "warnings"),
-                                                               0), "code")),
+    CHECK_STR(json_string_value(
+                  json_object_get(json_array_get(json_object_get(answer, "warnings"), 0), "code")),
               "formula-cycle");
     json_decref(answer);
     fixture_close(&f);
@@ -1026,11 +1092,13 @@ TEST(a_missing_input_contributes_nothing_and_is_unresolved)
     struct fixture f;
     /* Two sums on A?rotation/z: 30 D, and (Absent X) + 5, whose input is in
      * a file not in the cache. */
-    open_with(&f, DIAL("D", FORMULA(BONE("A", "rotation/z"),
-                                    PUSH(DIAL_URL("D")) "," VAL(30) "," OP("mult"))
-                            "," FORMULA(BONE("A", "rotation/z"),
-                                        PUSH("Fig:/data/rig/Absent.dsf#X?value") "," VAL(5) ","
-                                        OP("add"))));
+    open_with(
+        &f,
+        DIAL("D", FORMULA(BONE("A", "rotation/z"),
+                          PUSH(DIAL_URL("D")) "," VAL(30) "," OP(
+                              "mult")) "," FORMULA(BONE("A", "rotation/z"),
+                                                   PUSH("Fig:/data/rig/Absent.dsf#X?value") "," VAL(
+                                                       5) "," OP("add"))));
     json_t *answer = ask_values(&f, "'D?value':1");
     /* 30, not 35: the whole formula goes, it does not read a 0. */
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
@@ -1045,16 +1113,15 @@ TEST(division_by_zero_warns_and_contributes_nothing)
     struct fixture f;
     /* A?rotation/z = 10 + 1 / D (and 10 from a second formula). */
     open_with(&f, DIAL("D", FORMULA(BONE("A", "rotation/z"),
-                                    VAL(1) "," PUSH(DIAL_URL("D")) "," OP("div"))
-                            "," FORMULA(BONE("A", "rotation/z"), VAL(10))));
+                                    VAL(1) "," PUSH(DIAL_URL("D")) "," OP(
+                                        "div")) "," FORMULA(BONE("A", "rotation/z"), VAL(10))));
     json_t *answer = ask_values(&f, "'D?value':0");
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 10, 0);
     json_t *warnings = json_object_get(answer, "warnings");
     CHECK_INT(json_array_size(warnings), 1);
     json_t *w = json_array_get(warnings, 0);
     CHECK_STR(json_string_value(json_object_get(w, "code")), "formula-not-finite");
-    CHECK_MSG(names_output(json_string_value(json_object_get(w, "output")),
-                           FIG "#A?rotation/z"),
+    CHECK_MSG(names_output(json_string_value(json_object_get(w, "output")), FIG "#A?rotation/z"),
               "output %s", json_string_value(json_object_get(w, "output")));
     json_decref(answer);
     /* With D = 4: 10 + 0.25, no warning. */
@@ -1071,9 +1138,9 @@ TEST(division_by_zero_warns_and_contributes_nothing)
 
 /* ---- scenes and presets ------------------------------------------------- */
 
-#define BEND_MORPH "/data/rig/Morphs/Pose Controls.dsf"
+#define BEND_MORPH     "/data/rig/Morphs/Pose Controls.dsf"
 #define BEND_MORPH_URI "/data/rig/Morphs/Pose%20Controls.dsf"
-#define SCENE "/Scenes/rig/Two.duf"
+#define SCENE          "/Scenes/rig/Two.duf"
 
 static const char two_instances[] =
     "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
@@ -1121,8 +1188,8 @@ TEST(two_instances_of_one_figure_have_dials_of_their_own)
     check_bent(answer, "B-1", "C-1", 0, 30, 20);
     json_decref(answer);
     /* A request's dial key sets the copy of the request's figure only. */
-    answer = ask(&f, "{'figure':'" SCENE "#Fig-2','nodes':['" SCENE "#C-1','" SCENE "#C-2','"
-                     SCENE "#B-1','" SCENE "#B-2'],'channels':{'CTRLBend?value':0}}");
+    answer = ask(&f, "{'figure':'" SCENE "#Fig-2','nodes':['" SCENE "#C-1','" SCENE "#C-2','" SCENE
+                     "#B-1','" SCENE "#B-2'],'channels':{'CTRLBend?value':0}}");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     check_bent(answer, "B-1", "C-1", 0, 30, 20);
     check_bent(answer, "B-2", "C-2", 100, 0, 0);
@@ -1144,11 +1211,12 @@ TEST(a_pose_preset_sets_dials_by_name)
     fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
     /* The preset writes the modifier's name (body_ctrl_Bend), not its id
      * (CTRLBend); linear from 0 at 0 s to 1 at 1 s. */
-    fixture_ingest_quoted(&f, PRESET,
-           "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
-           "{'url':'name://@selection#body_ctrl_Bend:?value/value','keys':[[0,0,['LINEAR']],[1,1]]},"
-           "{'url':'name://@selection/K:?rotation/z/value','keys':[[0,-5]]},"
-           "{'url':'name://@selection#body_ctrl_Nothing:?value/value','keys':[[0,1]]}]}}");
+    fixture_ingest_quoted(
+        &f, PRESET,
+        "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
+        "{'url':'name://@selection#body_ctrl_Bend:?value/value','keys':[[0,0,['LINEAR']],[1,1]]},"
+        "{'url':'name://@selection/K:?rotation/z/value','keys':[[0,-5]]},"
+        "{'url':'name://@selection#body_ctrl_Nothing:?value/value','keys':[[0,1]]}]}}");
     /* At 0.5 s the control is 0.5: A 15, B 10. */
     json_t *answer = ask(&f, "{'figure':'" FIGURE "','pose':'" PRESET "','time':0.5,"
                              "'include':['values']}");
@@ -1176,17 +1244,17 @@ TEST(the_three_dial_key_forms)
     fixture_ingest_quoted(&f, BEND_MORPH, MORPH_HEAD BEND_CONTROL MORPH_TAIL);
     /* Every key below sets CTRLBend to 0.5: A 15, B 10. */
     const char *keys[] = {
-        "CTRLBend?value",                                 /* id */
-        "body_ctrl_Bend?value",                           /* name */
-        BEND_MORPH_URI "#CTRLBend?value",                 /* FILE#MODIFIER */
+        "CTRLBend?value",                 /* id */
+        "body_ctrl_Bend?value",           /* name */
+        BEND_MORPH_URI "#CTRLBend?value", /* FILE#MODIFIER */
         BEND_MORPH_URI "#CTRLBend?value/value",
-        "name://@selection#body_ctrl_Bend:?value/value",  /* the preset form, by name */
-        "name://@selection#CTRLBend:?value/value",        /* ... else by id */
+        "name://@selection#body_ctrl_Bend:?value/value", /* the preset form, by name */
+        "name://@selection#CTRLBend:?value/value",       /* ... else by id */
     };
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
-        json_t *answer = fixture_query(&f, json_pack("{s:s, s:{s:f}, s:[s]}", "figure", FIGURE,
-                                                     "channels", keys[i], 0.5, "include",
-                                                     "values"));
+        json_t *answer =
+            fixture_query(&f, json_pack("{s:s, s:{s:f}, s:[s]}", "figure", FIGURE, "channels",
+                                        keys[i], 0.5, "include", "values"));
         CHECK_MSG(count_of(answer, "unmatched") == 0, "key %s unmatched", keys[i]);
         CHECK_MSG(fabs(dial(answer, BEND_MORPH_URI "#CTRLBend") - 0.5) < 1e-15,
                   "key %s did not set the dial", keys[i]);
@@ -1197,9 +1265,8 @@ TEST(the_three_dial_key_forms)
     const char *misses[] = {"ctrlbend?value", BEND_MORPH_URI "#body_ctrl_Bend?value",
                             "/data/rig/Morphs/Other.dsf#CTRLBend?value", "Nothing?value"};
     for (size_t i = 0; i < sizeof misses / sizeof misses[0]; i++) {
-        json_t *answer =
-            fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", FIGURE, "channels", misses[i],
-                                        0.5));
+        json_t *answer = fixture_query(
+            &f, json_pack("{s:s, s:{s:f}}", "figure", FIGURE, "channels", misses[i], 0.5));
         CHECK_MSG(listed(json_object_get(answer, "unmatched"), misses[i]), "key %s matched",
                   misses[i]);
         check_bent(answer, "B", "C", 0, 0, 0);
@@ -1208,8 +1275,9 @@ TEST(the_three_dial_key_forms)
     /* Two forms of one dial in one request. */
     struct err err;
     err_init(&err);
-    ask_refused(&f, "{'figure':'" FIGURE "','channels':{'CTRLBend?value':1,"
-                    "'body_ctrl_Bend?value':1}}",
+    ask_refused(&f,
+                "{'figure':'" FIGURE "','channels':{'CTRLBend?value':1,"
+                "'body_ctrl_Bend?value':1}}",
                 &err);
     CHECK_STR(err.code, "conflicting-channel-keys");
     err_free(&err);
@@ -1226,12 +1294,15 @@ TEST(an_erc_chain_of_dials_reads_final_values)
     open_with(&f, "{'id':'DA'," ON_FIG ",'channel':{'id':'value','type':'float','value':10,"
                   "'min':0,'max':100}},"
                   "{'id':'DB'," ON_FIG ",'channel':{'id':'value','type':'float','value':5,"
-                  "'min':0,'max':100},'formulas':["
-                  FORMULA(DIAL_URL("DB"), PUSH(DIAL_URL("DA")) "," VAL(1) "," OP("mult")) "]},"
-                  "{'id':'DC'," ON_FIG ",'channel':{'id':'value','type':'float','value':2,"
-                  "'min':0,'max':100},'formulas':["
-                  FORMULA(DIAL_URL("DC"), PUSH(DIAL_URL("DB")) "," VAL(2) "," OP("mult") ","
-                          VAL(1) "," OP("add")) "]}");
+                  "'min':0,'max':100},'formulas':[" FORMULA(
+                      DIAL_URL("DB"),
+                      PUSH(DIAL_URL("DA")) "," VAL(1) "," OP(
+                          "mult")) "]},"
+                                   "{'id':'DC'," ON_FIG
+                                   ",'channel':{'id':'value','type':'float','value':2,"
+                                   "'min':0,'max':100},'formulas':[" FORMULA(
+                                       DIAL_URL("DC"), PUSH(DIAL_URL("DB")) "," VAL(2) "," OP(
+                                                           "mult") "," VAL(1) "," OP("add")) "]}");
     json_t *answer = ask_values(&f, "");
     CHECK_NEAR(dial(answer, MORPH "#DA"), 10, 0);
     CHECK_NEAR(dial(answer, MORPH "#DB"), 15, 0);
@@ -1250,20 +1321,26 @@ TEST(two_clamped_controls_multiply_into_a_corrective)
     struct fixture f;
     /* formulas.md 7.2: Y = clamp01(B rot y * -0.009090909), Z = clamp01(B rot
      * z * -0.025), JCM = Y (sum) * Z (mult); JCM turns C by 100 * JCM about x. */
-    open_with(&f, "{'id':'Y'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
-                  "'clamped':true},'formulas':["
-                  FORMULA(DIAL_URL("Y"), PUSH(BONE("B", "rotation/y")) "," VAL(-0.009090909) ","
-                          OP("mult")) "]},"
-                  "{'id':'Z'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
-                  "'clamped':true},'formulas':["
-                  FORMULA(DIAL_URL("Z"), PUSH(BONE("B", "rotation/z")) "," VAL(-0.025) ","
-                          OP("mult")) "]},"
-                  "{'id':'JCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
-                  "'clamped':true},'formulas':["
-                  FORMULA(DIAL_URL("JCM"), PUSH(DIAL_URL("Y"))) ","
-                  MULT(DIAL_URL("JCM"), PUSH(DIAL_URL("Z"))) ","
-                  FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("JCM")) "," VAL(100) ","
-                          OP("mult")) "]}");
+    open_with(
+        &f,
+        "{'id':'Y'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+        "'clamped':true},'formulas':[" FORMULA(
+            DIAL_URL("Y"),
+            PUSH(BONE("B", "rotation/y")) "," VAL(-0.009090909) "," OP(
+                "mult")) "]},"
+                         "{'id':'Z'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+                         "'clamped':true},'formulas':[" FORMULA(
+                             DIAL_URL("Z"),
+                             PUSH(BONE("B", "rotation/z")) "," VAL(-0.025) "," OP(
+                                 "mult")) "]},"
+                                          "{'id':'JCM'," ON_FIG
+                                          ",'channel':{'id':'value','type':'float','value':0,"
+                                          "'clamped':true},'formulas':[" FORMULA(DIAL_URL("JCM"), PUSH(DIAL_URL("Y"))) "," MULT(
+                                              DIAL_URL("JCM"),
+                                              PUSH(DIAL_URL(
+                                                  "Z"))) "," FORMULA(BONE("C", "rotation/x"),
+                                                                     PUSH(DIAL_URL("JCM")) "," VAL(
+                                                                         100) "," OP("mult")) "]}");
     /* rot y -55: Y = 0.499999995; rot z -20: Z = 0.5; JCM = 0.2499999975. */
     json_t *answer = ask_values(&f, "'B?rotation/y':-55,'B?rotation/z':-20");
     CHECK_NEAR(dial(answer, MORPH "#JCM"), 0.25, 1e-8);
@@ -1290,18 +1367,20 @@ TEST(a_gate_in_another_file_drives_a_corrective_of_a_morph_file)
      * turns C by 10 per unit about x. */
     fixture_open(&f);
     fixture_ingest_quoted(&f, FIG, fig_text);
-    fixture_ingest_quoted(&f, "/data/rig/Morphs/JCM.dsf",
-           MORPH_HEAD "{'id':'pJCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
-           "'min':-0.5,'max':1,'clamped':true},'formulas':["
-           FORMULA(DIAL_URL("pJCM"), PUSH(BONE("A", "rotation/z")) "," VAL(-0.025) ","
-                   OP("mult")) ","
-           FORMULA(BONE("C", "rotation/x"), PUSH(DIAL_URL("pJCM")) "," VAL(10) "," OP("mult"))
-           "]}" MORPH_TAIL);
-    fixture_ingest_quoted(&f, "/data/rig/Base/Joint Correctives.dsf",
-           MORPH_HEAD "{'id':'JCMs On'," ON_FIG ",'channel':{'id':'value','type':'bool',"
-           "'value':true},'formulas':["
-           MULT("Fig:/data/rig/Morphs/JCM.dsf#pJCM?value", PUSH("Fig:#JCMs%20On?value")) "]}"
-           MORPH_TAIL);
+    fixture_ingest_quoted(
+        &f, "/data/rig/Morphs/JCM.dsf",
+        MORPH_HEAD
+        "{'id':'pJCM'," ON_FIG ",'channel':{'id':'value','type':'float','value':0,"
+        "'min':-0.5,'max':1,'clamped':true},'formulas':[" FORMULA(
+            DIAL_URL("pJCM"), PUSH(BONE("A", "rotation/z")) "," VAL(-0.025) "," OP(
+                                  "mult")) "," FORMULA(BONE("C", "rotation/x"),
+                                                       PUSH(DIAL_URL("pJCM")) "," VAL(10) "," OP(
+                                                           "mult")) "]}" MORPH_TAIL);
+    fixture_ingest_quoted(
+        &f, "/data/rig/Base/Joint Correctives.dsf",
+        MORPH_HEAD "{'id':'JCMs On'," ON_FIG ",'channel':{'id':'value','type':'bool',"
+                   "'value':true},'formulas':[" MULT("Fig:/data/rig/Morphs/JCM.dsf#pJCM?value",
+                                                     PUSH("Fig:#JCMs%20On?value")) "]}" MORPH_TAIL);
     json_t *answer = ask_values(&f, "'A?rotation/z':-20");
     CHECK_NEAR(dial(answer, "/data/rig/Morphs/JCM.dsf#pJCM"), 0.5, 1e-12);
     CHECK_NEAR(value_of(answer, "C", "rotation", 0), 5, 1e-12);
@@ -1347,16 +1426,17 @@ TEST(a_dial_turns_a_bones_orientation)
      * rotation is O R O^T with O = Rz(90 M): M = 0 turns about world +X, M = 1
      * about world +Y. Tip is 100 along +z of N: M = 0, Rx(30)(0,0,100) =
      * (0, -50, 86.60); M = 1, Rz(90) Rx(30) (0,0,100) = (50, 0, 86.60). */
-    fixture_ingest_quoted(&f, "/data/rig/Orient.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'O','type':'figure'},"
-           "{'id':'N','type':'bone','parent':'#O','center_point':[{'id':'y','value':100}],"
-           " 'rotation':[{'id':'x','value':30}]},"
-           "{'id':'Tip','type':'bone','parent':'#N',"
-           " 'center_point':[{'id':'y','value':100},{'id':'z','value':100}]}],"
-           "'modifier_library':[{'id':'M','parent':'#O','channel':{'id':'value','type':'float',"
-           " 'value':0},'formulas':[{'output':'N:#N?orientation/z','operations':["
-           "  {'op':'push','url':'O:#M?value'},{'op':'push','val':90},{'op':'mult'}]}]}]}");
+    fixture_ingest_quoted(
+        &f, "/data/rig/Orient.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'O','type':'figure'},"
+        "{'id':'N','type':'bone','parent':'#O','center_point':[{'id':'y','value':100}],"
+        " 'rotation':[{'id':'x','value':30}]},"
+        "{'id':'Tip','type':'bone','parent':'#N',"
+        " 'center_point':[{'id':'y','value':100},{'id':'z','value':100}]}],"
+        "'modifier_library':[{'id':'M','parent':'#O','channel':{'id':'value','type':'float',"
+        " 'value':0},'formulas':[{'output':'N:#N?orientation/z','operations':["
+        "  {'op':'push','url':'O:#M?value'},{'op':'push','val':90},{'op':'mult'}]}]}]}");
     json_t *answer = ask(&f, "{'figure':'/data/rig/Orient.dsf#O','channels':{'M?value':0}}");
     CHECK_NEAR(pos(answer, "Tip", 0), 0, 1e-9);
     CHECK_NEAR(pos(answer, "Tip", 1), 50, 1e-9);
@@ -1374,10 +1454,10 @@ TEST(an_int_dial_is_a_whole_number)
 {
     struct fixture f;
     /* Steps (int) turns A by 10 per step; 2.6 is 3 steps, -1.4 is -1. */
-    open_with(&f, "{'id':'Steps'," ON_FIG ",'channel':{'id':'value','type':'int','value':0,"
-                  "'min':-10,'max':10},'formulas':["
-                  FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Steps")) "," VAL(10) ","
-                          OP("mult")) "]}");
+    open_with(
+        &f, "{'id':'Steps'," ON_FIG ",'channel':{'id':'value','type':'int','value':0,"
+            "'min':-10,'max':10},'formulas':[" FORMULA(
+                BONE("A", "rotation/z"), PUSH(DIAL_URL("Steps")) "," VAL(10) "," OP("mult")) "]}");
     json_t *answer = ask_values(&f, "'Steps?value':2.6");
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
     CHECK_NEAR(dial(answer, MORPH "#Steps"), 3, 0);
@@ -1395,16 +1475,16 @@ TEST(a_modifier_parented_to_a_bone_belongs_to_its_figure)
     struct fixture f;
     /* CTRLMD's parent is bone B (as DAZ's CTRLMD_N_* are); formulas name it
      * B:#CTRLMD?value. It turns C by 40 per unit about z. */
-    open_with(&f, "{'id':'CTRLMD','parent':'" FIG "#B','channel':{'id':'value','type':'float',"
-                  "'value':0},'formulas':["
-                  FORMULA(BONE("C", "rotation/z"), PUSH("B:#CTRLMD?value") "," VAL(40) ","
-                          OP("mult")) "]}");
+    open_with(
+        &f, "{'id':'CTRLMD','parent':'" FIG "#B','channel':{'id':'value','type':'float',"
+            "'value':0},'formulas':[" FORMULA(
+                BONE("C", "rotation/z"), PUSH("B:#CTRLMD?value") "," VAL(40) "," OP("mult")) "]}");
     json_t *answer = ask_values(&f, "'CTRLMD?value':0.5");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     CHECK_NEAR(value_of(answer, "C", "rotation", 2), 20, 1e-12);
-    CHECK_STR(json_string_value(json_object_get(dial_entry(answer, MORPH "#CTRLMD", NULL),
-                                                "figure")),
-              FIGURE);
+    CHECK_STR(
+        json_string_value(json_object_get(dial_entry(answer, MORPH "#CTRLMD", NULL), "figure")),
+        FIGURE);
     json_decref(answer);
     /* A query of B's subtree alone still has it. */
     answer = ask(&f, "{'figure':'" FIG "#B','channels':{'CTRLMD?value':0.5},"
@@ -1420,9 +1500,9 @@ TEST(formula_urls_match_paths_in_any_case_and_decode_ids)
     struct fixture f;
     /* The output's path in other case, the dial's id with a space. */
     open_with(&f, "{'id':'Dial One'," ON_FIG ",'channel':{'id':'value','type':'float',"
-                  "'value':0},'formulas':["
-                  FORMULA("A:/DATA/Rig/fig.DSF#A?rotation/z", PUSH("Fig:#Dial%20One?value") ","
-                          VAL(30) "," OP("mult")) "]}");
+                  "'value':0},'formulas':[" FORMULA(
+                      "A:/DATA/Rig/fig.DSF#A?rotation/z",
+                      PUSH("Fig:#Dial%20One?value") "," VAL(30) "," OP("mult")) "]}");
     json_t *answer = ask_values(&f, "'Dial%20One?value':1");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 30, 0);
@@ -1435,10 +1515,10 @@ TEST(an_alias_as_a_formula_output_drives_its_target)
 {
     struct fixture f;
     /* D * 5 is written to XRot2, an alias of B?rotation/x. */
-    open_with(&f, "{'id':'XRot2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
-                  " 'target_channel':'" BONE("B", "rotation/x") "'}},"
-                  DIAL("D", FORMULA(DIAL_URL("XRot2"), PUSH(DIAL_URL("D")) "," VAL(5) ","
-                                    OP("mult"))));
+    open_with(&f,
+              "{'id':'XRot2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+              " 'target_channel':'" BONE("B", "rotation/x") "'}}," DIAL(
+                  "D", FORMULA(DIAL_URL("XRot2"), PUSH(DIAL_URL("D")) "," VAL(5) "," OP("mult"))));
     json_t *answer = ask_values(&f, "'D?value':3");
     CHECK_NEAR(value_of(answer, "B", "rotation", 0), 15, 0);
     json_decref(answer);
@@ -1455,12 +1535,12 @@ TEST(a_morph_for_the_base_figure_acts_on_a_derived_figure)
     fixture_ingest_quoted(&f, FIG, fig_text);
     fixture_ingest_quoted(&f, MORPH, dials);
     fixture_ingest_quoted(&f, "/data/rig/Character.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Char','type':'figure','source':'" FIGURE "'},"
-           "{'id':'A','type':'bone','parent':'#Char','source':'" FIG "#A',"
-           " 'center_point':[{'id':'y','value':100}]},"
-           "{'id':'B','type':'bone','parent':'#A','source':'" FIG "#B',"
-           " 'center_point':[{'id':'y','value':150}]}]}");
+                          "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+                          "{'id':'Char','type':'figure','source':'" FIGURE "'},"
+                          "{'id':'A','type':'bone','parent':'#Char','source':'" FIG "#A',"
+                          " 'center_point':[{'id':'y','value':100}]},"
+                          "{'id':'B','type':'bone','parent':'#A','source':'" FIG "#B',"
+                          " 'center_point':[{'id':'y','value':150}]}]}");
     /* A key written against the base turns the derived A: B at (-25, ...). */
     json_t *answer = ask(&f, "{'figure':'/data/rig/Character.dsf#Char','channels':"
                              "{'" FIG "#A?rotation/z':30}}");
@@ -1475,7 +1555,8 @@ TEST(a_morph_for_the_base_figure_acts_on_a_derived_figure)
     CHECK_NEAR(dial(answer, MORPH "#D"), 1, 0);
     CHECK_MSG(fabs(value_of(answer, "A", "rotation", 2) - 30) < 1e-12,
               "the morph's formula (output " FIG "#A?rotation/z) did not act on the derived A: "
-              "rotation/z %g", value_of(answer, "A", "rotation", 2));
+              "rotation/z %g",
+              value_of(answer, "A", "rotation", 2));
     CHECK_NEAR(pos(answer, "B", 0), -25, 1e-9);
     json_decref(answer);
     fixture_close(&f);
@@ -1487,25 +1568,27 @@ TEST(a_twist_formula_acts_in_each_scene_instance)
     fixture_open(&f);
     /* The figure's node formula (Twist = Bend / 2 about x) in two
      * instances, bent differently by the scene. */
-    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Arm','type':'figure'},"
-           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
-           "{'id':'Twist','type':'bone','parent':'#Bend',"
-           " 'center_point':[{'id':'x','value':30},{'id':'y','value':100}],"
-           " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
-           "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
-           "  {'op':'mult'}]}]}]}");
-    fixture_ingest_quoted(&f, "/Scenes/rig/Arms.duf",
-           "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
-           "{'id':'Arm-1','url':'/data/rig/Arm.dsf#Arm'},"
-           "{'id':'Bend-1','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-1',"
-           " 'rotation':[{'id':'x','current_value':40}]},"
-           "{'id':'Twist-1','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-1'},"
-           "{'id':'Arm-2','url':'/data/rig/Arm.dsf#Arm'},"
-           "{'id':'Bend-2','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-2',"
-           " 'rotation':[{'id':'x','current_value':-20}]},"
-           "{'id':'Twist-2','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-2'}]}}");
+    fixture_ingest_quoted(
+        &f, "/data/rig/Arm.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'Arm','type':'figure'},"
+        "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+        "{'id':'Twist','type':'bone','parent':'#Bend',"
+        " 'center_point':[{'id':'x','value':30},{'id':'y','value':100}],"
+        " 'formulas':[{'output':'Twist:#Twist?rotation/x','operations':["
+        "  {'op':'push','url':'Bend:#Bend?rotation/x'},{'op':'push','val':0.5},"
+        "  {'op':'mult'}]}]}]}");
+    fixture_ingest_quoted(
+        &f, "/Scenes/rig/Arms.duf",
+        "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
+        "{'id':'Arm-1','url':'/data/rig/Arm.dsf#Arm'},"
+        "{'id':'Bend-1','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-1',"
+        " 'rotation':[{'id':'x','current_value':40}]},"
+        "{'id':'Twist-1','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-1'},"
+        "{'id':'Arm-2','url':'/data/rig/Arm.dsf#Arm'},"
+        "{'id':'Bend-2','url':'/data/rig/Arm.dsf#Bend','parent':'#Arm-2',"
+        " 'rotation':[{'id':'x','current_value':-20}]},"
+        "{'id':'Twist-2','url':'/data/rig/Arm.dsf#Twist','parent':'#Bend-2'}]}}");
     json_t *answer = ask(&f, "{'nodes':['/Scenes/rig/Arms.duf#Twist-1',"
                              "'/Scenes/rig/Arms.duf#Twist-2'],'include':['values']}");
     CHECK_NEAR(value_of(answer, "Twist-1", "rotation", 0), 20, 1e-12);
@@ -1524,11 +1607,12 @@ TEST(an_alias_loop_reads_nothing_and_answers)
     struct fixture f;
     /* L1 stands for L2 and L2 for L1; D reads L1 onto A (30 per unit). */
     open_with(&f, "{'id':'L1'," ON_FIG ",'channel':{'id':'value','type':'alias',"
-                  " 'target_channel':'" DIAL_URL("L2") "'}},"
-                  "{'id':'L2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
-                  " 'target_channel':'" DIAL_URL("L1") "'}},"
-                  DIAL("D", FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("L1")) "," VAL(30) ","
-                                    OP("mult"))));
+                  " 'target_channel':'" DIAL_URL(
+                      "L2") "'}},"
+                            "{'id':'L2'," ON_FIG ",'channel':{'id':'value','type':'alias',"
+                            " 'target_channel':'" DIAL_URL("L1") "'}}," DIAL(
+                                "D", FORMULA(BONE("A", "rotation/z"),
+                                             PUSH(DIAL_URL("L1")) "," VAL(30) "," OP("mult"))));
     json_t *answer = ask_values(&f, "'L1?value':1");
     CHECK(answer != NULL);
     CHECK_INT(count_of(answer, "nodes"), 6);
@@ -1541,12 +1625,15 @@ TEST(a_dials_own_value_is_its_current_value)
     struct fixture f;
     /* value 0.2, current_value 0.7: 0.7 * 30 = 21 degrees on A; "multiply"
      * is the spec's spelling of the mult stage (times 2 here). */
-    open_with(&f, "{'id':'Cur'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.2,"
-                  "'current_value':0.7},'formulas':["
-                  FORMULA(BONE("A", "rotation/z"), PUSH(DIAL_URL("Cur")) "," VAL(30) ","
-                          OP("mult")) ","
-                  "{'output':'" BONE("A", "rotation/z") "','stage':'multiply','operations':["
-                  VAL(2) "]}]}");
+    open_with(
+        &f, "{'id':'Cur'," ON_FIG ",'channel':{'id':'value','type':'float','value':0.2,"
+            "'current_value':0.7},'formulas':[" FORMULA(
+                BONE("A", "rotation/z"),
+                PUSH(DIAL_URL("Cur")) "," VAL(30) "," OP(
+                    "mult")) ","
+                             "{'output':'" BONE(
+                                 "A",
+                                 "rotation/z") "','stage':'multiply','operations':[" VAL(2) "]}]}");
     json_t *answer = ask_values(&f, "");
     CHECK_NEAR(dial(answer, MORPH "#Cur"), 0.7, 0);
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 42, 1e-12);
@@ -1580,16 +1667,17 @@ TEST(a_same_file_dial_key)
     CHECK(listed(json_object_get(answer, "unmatched"), "#D?value"));
     json_decref(answer);
     /* A modifier of the figure's own file is found by it. */
-    fixture_ingest_quoted(&f, "/data/rig/Arm.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Arm','type':'figure'},"
-           "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
-           "{'id':'Hand','type':'bone','parent':'#Bend',"
-           " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}],"
-           "'modifier_library':[{'id':'Own','parent':'#Arm',"
-           " 'channel':{'id':'value','type':'float','value':0},'formulas':["
-           "  {'output':'Bend:#Bend?rotation/z','operations':[{'op':'push','url':'Arm:#Own?value'},"
-           "   {'op':'push','val':90},{'op':'mult'}]}]}]}");
+    fixture_ingest_quoted(
+        &f, "/data/rig/Arm.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'Arm','type':'figure'},"
+        "{'id':'Bend','type':'bone','parent':'#Arm','center_point':[{'id':'y','value':100}]},"
+        "{'id':'Hand','type':'bone','parent':'#Bend',"
+        " 'center_point':[{'id':'x','value':60},{'id':'y','value':100}]}],"
+        "'modifier_library':[{'id':'Own','parent':'#Arm',"
+        " 'channel':{'id':'value','type':'float','value':0},'formulas':["
+        "  {'output':'Bend:#Bend?rotation/z','operations':[{'op':'push','url':'Arm:#Own?value'},"
+        "   {'op':'push','val':90},{'op':'mult'}]}]}]}");
     answer = ask(&f, "{'figure':'/data/rig/Arm.dsf#Arm','channels':{'#Own?value':1}}");
     CHECK_INT(count_of(answer, "unmatched"), 0);
     CHECK_NEAR(pos(answer, "Hand", 1), 160, 1e-12);
@@ -1603,8 +1691,8 @@ TEST(sums_that_overflow_together_warn_and_contribute_nothing)
     /* Each formula is finite: 1e308 D (sum) and 10 (mult); their
      * combination is not, so A keeps its own value (0). */
     open_with(&f, DIAL("D", FORMULA(BONE("A", "rotation/z"),
-                                    PUSH(DIAL_URL("D")) "," VAL(1e308) "," OP("mult"))
-                            "," MULT(BONE("A", "rotation/z"), VAL(10))));
+                                    PUSH(DIAL_URL("D")) "," VAL(1e308) "," OP(
+                                        "mult")) "," MULT(BONE("A", "rotation/z"), VAL(10))));
     json_t *answer = ask_values(&f, "'D?value':1");
     CHECK_NEAR(value_of(answer, "A", "rotation", 2), 0, 0);
     json_t *w = json_array_get(json_object_get(answer, "warnings"), 0);
@@ -1620,11 +1708,12 @@ TEST(a_scene_dial_of_a_missing_morph_is_unresolved)
     fixture_open(&f);
     fixture_ingest_quoted(&f, FIG, fig_text);
     /* The scene sets a dial of a morph file that is not in the cache. */
-    fixture_ingest_quoted(&f, SCENE,
-           "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
-           "{'id':'Fig-1','url':'" FIGURE "'}],"
-           "'modifiers':[{'id':'CTRLBend-1','url':'" BEND_MORPH_URI "#CTRLBend',"
-           " 'parent':'#Fig-1','channel':{'id':'value','current_value':1}}]}}");
+    fixture_ingest_quoted(
+        &f, SCENE,
+        "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["
+        "{'id':'Fig-1','url':'" FIGURE "'}],"
+        "'modifiers':[{'id':'CTRLBend-1','url':'" BEND_MORPH_URI "#CTRLBend',"
+        " 'parent':'#Fig-1','channel':{'id':'value','current_value':1}}]}}");
     json_t *answer = ask(&f, "{'figure':'" SCENE "#Fig-1'}");
     CHECK_MSG(listed(json_object_get(answer, "unresolved"), BEND_MORPH_URI "#CTRLBend"),
               "unresolved: %s", json_dumps(json_object_get(answer, "unresolved"), 0));
@@ -1675,8 +1764,9 @@ TEST(a_bad_formula_changes_nothing_in_the_cache)
         {KNOT(0, 0), NULL, "invalid-formula-spline", "/operations/0"},
         {PUSH("Fig:D?value"), NULL, "invalid-formula-url", "/operations/0"},
         {long_ops, NULL, "formula-too-long", "/operations"},
-        {NULL, "{'output':'" BONE("A", "rotation/z") "','stage':'product','operations':["
-               VAL(1) "]}", "invalid-formula", "/stage"},
+        {NULL,
+         "{'output':'" BONE("A", "rotation/z") "','stage':'product','operations':[" VAL(1) "]}",
+         "invalid-formula", "/stage"},
         {NULL, "{'operations':[" VAL(1) "]}", "invalid-formula", "/output"},
         {NULL, "{'output':'" BONE("A", "rotation/z") "','operations':[]}", "invalid-formula",
          "/operations"},
@@ -1691,10 +1781,10 @@ TEST(a_bad_formula_changes_nothing_in_the_cache)
                           cases[i].operations) < 0)
             formula = NULL;
         /* The bad formula second, after a good one. */
-        if (formula == NULL ||
-            asprintf(&text, MORPH_HEAD "{'id':'D'," ON_FIG ",'formulas':["
-                            FORMULA(BONE("A", "rotation/z"), VAL(3)) ",%s]}" MORPH_TAIL,
-                     formula) < 0) {
+        if (formula == NULL || asprintf(&text,
+                                        MORPH_HEAD "{'id':'D'," ON_FIG ",'formulas':[" FORMULA(
+                                            BONE("A", "rotation/z"), VAL(3)) ",%s]}" MORPH_TAIL,
+                                        formula) < 0) {
             free(formula);
             harness_fail(__FILE__, __LINE__, "out of memory");
             continue;

@@ -30,14 +30,14 @@
 #include "query.h"
 #include "rig_cache.h"
 
-#define PI 3.14159265358979323846
+#define PI  3.14159265358979323846
 #define DEG (PI / 180.0)
 
-#define FIG_A "/data/rc/FigA.dsf"
-#define FIG_B "/data/rc/FigB.dsf"
+#define FIG_A   "/data/rc/FigA.dsf"
+#define FIG_B   "/data/rc/FigB.dsf"
 #define MORPH_A "/data/rc/MorphA.dsf"
 #define SCENE_A "/Scenes/rc/SceneA.duf"
-#define PRESET "/Presets/rc/Pose.duf"
+#define PRESET  "/Presets/rc/Pose.duf"
 
 #define BIG (64u << 20)
 
@@ -68,19 +68,19 @@ static const char fig_b2[] =
     "{'id':'tipB','type':'bone','parent':'#hipB',"
     " 'center_point':[{'id':'x','value':5},{'id':'y','value':140}]}]}";
 
-#define MORPH_A_TEXT(factor)                                                              \
-    "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["                     \
-    "{'id':'DA','parent':'" FIG_A "#FigA','channel':{'id':'value','type':'float','value':0},"\
-    " 'formulas':[{'output':'hipA:" FIG_A "#hipA?rotation/z','operations':["               \
-    "  {'op':'push','url':'FigA:#DA?value'},{'op':'push','val':" #factor "},"             \
+#define MORPH_A_TEXT(factor)                                                                       \
+    "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["                               \
+    "{'id':'DA','parent':'" FIG_A "#FigA','channel':{'id':'value','type':'float','value':0},"      \
+    " 'formulas':[{'output':'hipA:" FIG_A "#hipA?rotation/z','operations':["                       \
+    "  {'op':'push','url':'FigA:#DA?value'},{'op':'push','val':" #factor "},"                      \
     "  {'op':'mult'}]}]}]}"
 
-#define SCENE_A_TEXT(value)                                                               \
-    "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["          \
-    "{'id':'FigA-1','url':'" FIG_A "#FigA'},"                                             \
-    "{'id':'hipA-1','url':'" FIG_A "#hipA','parent':'#FigA-1'},"                          \
-    "{'id':'tipA-1','url':'" FIG_A "#tipA','parent':'#hipA-1'}],"                         \
-    "'modifiers':[{'id':'DA-1','url':'" MORPH_A "#DA','parent':'#FigA-1',"                \
+#define SCENE_A_TEXT(value)                                                                        \
+    "{'file_version':'0.6.0.0','asset_info':{'type':'scene'},'scene':{'nodes':["                   \
+    "{'id':'FigA-1','url':'" FIG_A "#FigA'},"                                                      \
+    "{'id':'hipA-1','url':'" FIG_A "#hipA','parent':'#FigA-1'},"                                   \
+    "{'id':'tipA-1','url':'" FIG_A "#tipA','parent':'#hipA-1'}],"                                  \
+    "'modifiers':[{'id':'DA-1','url':'" MORPH_A "#DA','parent':'#FigA-1',"                         \
     " 'channel':{'id':'value','current_value':" #value "}}]}}"
 
 #define QUERY_A "{'figure':'" FIG_A "#FigA','channels':{'DA?value':1}}"
@@ -131,15 +131,14 @@ static struct rig_cache_stats stats_of(struct rig_cache *rigs)
     return s;
 }
 
-#define CHECK_STATS(rigs, want_builds, want_hits, want_invalidations, want_entries)        \
-    do {                                                                                   \
-        struct rig_cache_stats s_ = stats_of(rigs);                                        \
-        CHECK_MSG(s_.builds == (want_builds) && s_.hits == (want_hits) &&                  \
-                      s_.invalidations == (want_invalidations) &&                          \
-                      s_.entries == (want_entries),                                        \
-                  "builds %llu hits %llu invalidations %llu entries %zu, expected %d %d %d %d", \
-                  s_.builds, s_.hits, s_.invalidations, s_.entries, (want_builds),         \
-                  (want_hits), (want_invalidations), (want_entries));                      \
+#define CHECK_STATS(rigs, want_builds, want_hits, want_invalidations, want_entries)                \
+    do {                                                                                           \
+        struct rig_cache_stats s_ = stats_of(rigs);                                                \
+        CHECK_MSG(s_.builds == (want_builds) && s_.hits == (want_hits) &&                          \
+                      s_.invalidations == (want_invalidations) && s_.entries == (want_entries),    \
+                  "builds %llu hits %llu invalidations %llu entries %zu, expected %d %d %d %d",    \
+                  s_.builds, s_.hits, s_.invalidations, s_.entries, (want_builds), (want_hits),    \
+                  (want_invalidations), (want_entries));                                           \
     } while (0)
 
 static double pos(const json_t *answer, const char *id, int axis)
@@ -318,12 +317,13 @@ TEST(a_file_a_formula_reads_arriving_rebuilds_the_rig)
     rig_cache_new(BIG, &rigs, &err);
     fixture_ingest_quoted(&f, FIG_A, fig_a);
     /* hipA rotation/z += 90 * Other#X, Other.dsf not in the cache yet. */
-    fixture_ingest_quoted(&f, MORPH_A,
-           "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
-           "{'id':'DA','parent':'" FIG_A "#FigA','formulas':["
-           " {'output':'hipA:" FIG_A "#hipA?rotation/z','operations':["
-           "  {'op':'push','url':'FigA:/data/rc/Other.dsf#X?value'},{'op':'push','val':90},"
-           "  {'op':'mult'}]}]}]}");
+    fixture_ingest_quoted(
+        &f, MORPH_A,
+        "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
+        "{'id':'DA','parent':'" FIG_A "#FigA','formulas':["
+        " {'output':'hipA:" FIG_A "#hipA?rotation/z','operations':["
+        "  {'op':'push','url':'FigA:/data/rc/Other.dsf#X?value'},{'op':'push','val':90},"
+        "  {'op':'mult'}]}]}]}");
     cache_set_write_listener(f.cache, rig_cache_file_written, rigs);
     json_t *a = run(rigs, &f, "{'figure':'" FIG_A "#FigA'}");
     CHECK_INT(json_array_size(json_object_get(a, "unresolved")), 1);
@@ -331,9 +331,10 @@ TEST(a_file_a_formula_reads_arriving_rebuilds_the_rig)
     json_decref(a);
     /* Other.dsf arrives with X at 1/3, parented to FigA: 30 degrees. */
     fixture_ingest_quoted(&f, "/data/rc/Other.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
-           "{'id':'X','parent':'" FIG_A "#FigA','channel':{'id':'value','type':'float',"
-           "'value':0.3333333333333333}}]}");
+                          "{'file_version':'0.6.0.0','asset_info':{},'modifier_library':["
+                          "{'id':'X','parent':'" FIG_A
+                          "#FigA','channel':{'id':'value','type':'float',"
+                          "'value':0.3333333333333333}}]}");
     CHECK_STATS(rigs, 1, 0, 1, 0);
     a = run(rigs, &f, "{'figure':'" FIG_A "#FigA'}");
     CHECK_INT(json_array_size(json_object_get(a, "unresolved")), 0);
@@ -380,12 +381,12 @@ TEST(a_new_morph_for_a_base_figure_invalidates_a_derived_figures_rig)
     fixture_ingest_quoted(&f, FIG_A, fig_a);
     /* Char is derived from FigA (source); morphs for FigA act on it. */
     fixture_ingest_quoted(&f, "/data/rc/Char.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
-           "{'id':'Char','type':'figure','source':'" FIG_A "#FigA'},"
-           "{'id':'hipA','type':'bone','parent':'#Char','source':'" FIG_A "#hipA',"
-           " 'center_point':[{'id':'y','value':100}]},"
-           "{'id':'tipA','type':'bone','parent':'#hipA','source':'" FIG_A "#tipA',"
-           " 'center_point':[{'id':'y','value':150}]}]}");
+                          "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+                          "{'id':'Char','type':'figure','source':'" FIG_A "#FigA'},"
+                          "{'id':'hipA','type':'bone','parent':'#Char','source':'" FIG_A "#hipA',"
+                          " 'center_point':[{'id':'y','value':100}]},"
+                          "{'id':'tipA','type':'bone','parent':'#hipA','source':'" FIG_A "#tipA',"
+                          " 'center_point':[{'id':'y','value':150}]}]}");
     cache_set_write_listener(f.cache, rig_cache_file_written, rigs);
     const char *query = "{'figure':'/data/rc/Char.dsf#Char','channels':{'DA?value':1}}";
     /* Without the rig cache, once the morph is there, DA matches. */
@@ -413,9 +414,10 @@ TEST(pose_presets_are_kept_and_invalidated_too)
     struct fixture f;
     struct rig_cache *rigs;
     open_all(&f, &rigs, BIG);
-    fixture_ingest_quoted(&f, PRESET,
-           "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
-           "{'url':'name://@selection#DA:?value/value','keys':[[0,0.5]]}]}}");
+    fixture_ingest_quoted(
+        &f, PRESET,
+        "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
+        "{'url':'name://@selection#DA:?value/value','keys':[[0,0.5]]}]}}");
     const char *query = "{'figure':'" FIG_A "#FigA','pose':'" PRESET "'}";
     const char *plain = "{'figure':'" FIG_A "#FigA'}";
     json_t *a = run(rigs, &f, query);
@@ -435,9 +437,10 @@ TEST(pose_presets_are_kept_and_invalidated_too)
     CHECK_INT(stats_of(rigs).builds, first.builds);
     /* A new version of the preset: what was built from it goes, the rig
      * stays (the plain query still builds nothing), and the new values apply. */
-    fixture_ingest_quoted(&f, PRESET,
-           "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
-           "{'url':'name://@selection#DA:?value/value','keys':[[0,1]]}]}}");
+    fixture_ingest_quoted(
+        &f, PRESET,
+        "{'file_version':'0.6.1.0','asset_info':{'type':'preset_pose'},'scene':{'animations':["
+        "{'url':'name://@selection#DA:?value/value','keys':[[0,1]]}]}}");
     CHECK(stats_of(rigs).invalidations >= 1);
     a = run(rigs, &f, plain);
     json_decref(a);
@@ -509,8 +512,7 @@ static void *work(void *context)
     json_t *request = json_loads(copy, 0, NULL);
     size_t len = 0;
     pthread_barrier_wait(w->barrier);
-    w->rc = query_transforms_text(w->rigs, cache, w->limits, request, &w->text, &len, w->tag,
-                                  &err);
+    w->rc = query_transforms_text(w->rigs, cache, w->limits, request, &w->text, &len, w->tag, &err);
     json_decref(request);
     free(copy);
     cache_close(cache);
@@ -558,8 +560,8 @@ TEST(a_rig_is_built_once_when_many_threads_ask_at_once)
 
 struct build_plan {
     struct rig_cache *rigs;
-    const char *written;  /* a file written while building, or NULL */
-    int fail;             /* build fails */
+    const char *written; /* a file written while building, or NULL */
+    int fail;            /* build fails */
     int calls;
 };
 
@@ -661,15 +663,14 @@ TEST(a_failed_build_is_not_kept)
     char *text = NULL, tag[65];
     size_t len = 0;
     err_init(&err);
-    CHECK_INT(query_transforms_text(rigs, f.cache, &f.limits, request, &text, &len, tag, &err),
-              -1);
+    CHECK_INT(query_transforms_text(rigs, f.cache, &f.limits, request, &text, &len, tag, &err), -1);
     CHECK_STR(err.code, "file-not-found");
     err_free(&err);
-    fixture_ingest_quoted(&f, "/data/rc/Later.dsf",
-           "{'file_version':'0.6.0.0','asset_info':{},'node_library':[{'id':'Later'}]}");
+    fixture_ingest_quoted(
+        &f, "/data/rc/Later.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':[{'id':'Later'}]}");
     err_init(&err);
-    CHECK_INT(query_transforms_text(rigs, f.cache, &f.limits, request, &text, &len, tag, &err),
-              0);
+    CHECK_INT(query_transforms_text(rigs, f.cache, &f.limits, request, &text, &len, tag, &err), 0);
     free(text);
     json_decref(request);
     err_free(&err);

@@ -18,7 +18,7 @@
 #include "ingest.h"
 #include "query.h"
 
-#define DEFS "/data/t/Defs.dsf"
+#define DEFS  "/data/t/Defs.dsf"
 #define SCENE "/data/t/Scene.duf"
 
 static const char *definitions =
@@ -38,7 +38,8 @@ static const char *scene =
     "{\"id\":\"Fig-1\",\"url\":\"" DEFS "#Fig\",\"translation\":[10,0,0]},"
     "{\"id\":\"lThighBend\",\"url\":\"" DEFS "#lThigh\",\"parent\":\"#Fig-1\","
     "\"rotation\":[{\"id\":\"z\",\"current_value\":90}]},"
-    "{\"id\":\"lShinBend\",\"name\":\"lShin\",\"url\":\"" DEFS "#lShin\",\"parent\":\"#lThighBend\","
+    "{\"id\":\"lShinBend\",\"name\":\"lShin\",\"url\":\"" DEFS
+    "#lShin\",\"parent\":\"#lThighBend\","
     "\"scale\":{\"value\":[2,2,2]},"
     "\"preview\":{\"type\":\"bone\",\"center_point\":[0,50,0],\"rotation_order\":\"XYZ\"}}"
     "]}}";
@@ -70,11 +71,11 @@ TEST(instances_overlay_their_definitions)
 
     /* Keys by instance id, by definition id, and by name. */
     const char *keys[] = {"lThighBend?rotation/z", "lThigh?rotation/z",
-                          "name://@selection/lThigh:?rotation/z/value",
-                          DEFS "#lThigh?rotation/z", SCENE "#lThighBend?rotation/z"};
+                          "name://@selection/lThigh:?rotation/z/value", DEFS "#lThigh?rotation/z",
+                          SCENE "#lThighBend?rotation/z"};
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
-        answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", SCENE "#Fig-1", "channels",
-                                     keys[i], 0.0));
+        answer = fixture_query(
+            &f, json_pack("{s:s, s:{s:f}}", "figure", SCENE "#Fig-1", "channels", keys[i], 0.0));
         CHECK_MSG(fabs(fixture_coordinate(answer, "lShinBend", 0) - 10) < 1e-9,
                   "key %s did not reach lThighBend", keys[i]);
         CHECK_INT(json_array_size(json_object_get(answer, "unmatched")), 0);
@@ -125,13 +126,17 @@ TEST(bad_instances_refuse_the_scene)
     const char *bad[] = {
         "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"url\":\"#a\"}]}}",
         "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\"}]}}",
-        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\"},"
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#"
+        "x\"},"
         "{\"id\":\"a\",\"url\":\"#y\"}]}}",
-        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#"
+        "x\","
         "\"rotation\":[{\"id\":\"w\",\"value\":1}]}]}}",
-        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#"
+        "x\","
         "\"translation\":{\"value\":3}}]}}",
-        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#x\","
+        "{\"file_version\":\"0\",\"asset_info\":{},\"scene\":{\"nodes\":[{\"id\":\"a\",\"url\":\"#"
+        "x\","
         "\"rotation_order\":\"ABC\"}]}}",
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -238,10 +243,10 @@ TEST(geograft_scenes_match_their_definitions)
                     if (definition == NULL ||
                         strcmp(json_string_value(json_object_get(d, "uri")), definition) != 0)
                         continue;
-                    CHECK_MSG(json_equal(json_object_get(d, "matrix"),
-                                         json_object_get(entry, "matrix")),
-                              "%s: instance %s differs from %s", files[k],
-                              json_string_value(json_object_get(entry, "id")), definition);
+                    CHECK_MSG(
+                        json_equal(json_object_get(d, "matrix"), json_object_get(entry, "matrix")),
+                        "%s: instance %s differs from %s", files[k],
+                        json_string_value(json_object_get(entry, "id")), definition);
                     matched++;
                 }
             }
@@ -278,15 +283,17 @@ TEST(mouth_project_lowerjaw_override_moves_exactly_the_jaw_chain)
 {
     struct fixture f;
     fixture_open(&f);
-    if (fixture_ingest_realdata(&f, "/Scenes/mouth_project_2.duf",
-                        "daz3d__DazToRoblox/InternalAssets/game_engine_mouth_project_2.duf") != 0) {
+    if (fixture_ingest_realdata(
+            &f, "/Scenes/mouth_project_2.duf",
+            "daz3d__DazToRoblox/InternalAssets/game_engine_mouth_project_2.duf") != 0) {
         fixture_close(&f);
         return;
     }
-    json_t *saved = fixture_query(&f, json_pack("{s:s}", "figure", "/Scenes/mouth_project_2.duf#Genesis9Mouth"));
+    json_t *saved = fixture_query(
+        &f, json_pack("{s:s}", "figure", "/Scenes/mouth_project_2.duf#Genesis9Mouth"));
     json_t *neutral = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure",
-                                          "/Scenes/mouth_project_2.duf#Genesis9Mouth", "channels",
-                                          "lowerjaw-1?rotation/x", 0.0));
+                                                  "/Scenes/mouth_project_2.duf#Genesis9Mouth",
+                                                  "channels", "lowerjaw-1?rotation/x", 0.0));
     CHECK(saved != NULL && neutral != NULL);
     /* Every node answers from a stand-in: Genesis9Mouth.dsf is not shipped. */
     CHECK(json_array_size(json_object_get(saved, "unresolved")) >= 1);
@@ -299,11 +306,14 @@ TEST(mouth_project_lowerjaw_override_moves_exactly_the_jaw_chain)
     json_array_foreach(json_object_get(saved, "nodes"), i, entry)
     {
         const char *uri = json_string_value(json_object_get(entry, "uri"));
-        const json_t *other = fixture_entry(neutral, json_string_value(json_object_get(entry, "id")));
-        bool changed = !json_equal(json_object_get(entry, "matrix"), json_object_get(other, "matrix"));
+        const json_t *other =
+            fixture_entry(neutral, json_string_value(json_object_get(entry, "id")));
+        bool changed =
+            !json_equal(json_object_get(entry, "matrix"), json_object_get(other, "matrix"));
         bool in_chain = json_object_get(chain, uri) != NULL;
         CHECK_MSG(changed == in_chain, "%s %s", uri,
-                  changed ? "moved but is not in the jaw chain" : "is in the jaw chain but did not move");
+                  changed ? "moved but is not in the jaw chain"
+                          : "is in the jaw chain but did not move");
         moved += changed;
     }
     CHECK_INT(moved, json_object_size(chain));
@@ -317,9 +327,11 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
 {
     struct fixture f;
     fixture_open(&f);
-    if (fixture_ingest_realdata(&f, "/Scenes/QA.duf", "daz3d__DazToBlender/Test/QA-Test-Scene-01.duf") != 0 ||
+    if (fixture_ingest_realdata(&f, "/Scenes/QA.duf",
+                                "daz3d__DazToBlender/Test/QA-Test-Scene-01.duf") != 0 ||
         fixture_ingest_realdata(&f, "/People/Roblox 01.duf",
-                        "daz3d__DazToRoblox/DazLibraryFiles/People/Genesis 9/Characters/Genesis 9 for Roblox 01.duf") != 0) {
+                                "daz3d__DazToRoblox/DazLibraryFiles/People/Genesis "
+                                "9/Characters/Genesis 9 for Roblox 01.duf") != 0) {
         fixture_close(&f);
         return;
     }
@@ -362,26 +374,28 @@ TEST(qa_scene_and_roblox_characters_answer_from_stand_ins)
     fixture_close(&f);
 }
 
-
-#define BODY "/data/t/Body.dsf"
-#define SHIRT "/data/t/Shirt.dsf"
-#define PROP "/data/t/Prop.dsf"
+#define BODY    "/data/t/Body.dsf"
+#define SHIRT   "/data/t/Shirt.dsf"
+#define PROP    "/data/t/Prop.dsf"
 #define DRESSED "/data/t/Dressed.duf"
 
-static const char *body_defs =
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
-    "{\"id\":\"Fig\",\"type\":\"figure\"},"
-    "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Fig\",\"center_point\":[{\"id\":\"y\",\"value\":100}]},"
-    "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_point\":[{\"id\":\"x\",\"value\":20},"
-    "{\"id\":\"y\",\"value\":140}]}]}";
-static const char *shirt_defs =
-    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
-    "{\"id\":\"Shirt\",\"type\":\"figure\"},"
-    "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Shirt\",\"center_point\":[{\"id\":\"y\",\"value\":100}]},"
-    "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_point\":[{\"id\":\"x\",\"value\":20},"
-    "{\"id\":\"y\",\"value\":140}]},"
-    "{\"id\":\"sleeve\",\"type\":\"bone\",\"parent\":\"#arm\",\"center_point\":[{\"id\":\"x\",\"value\":30},"
-    "{\"id\":\"y\",\"value\":140}]}]}";
+static const char *body_defs = "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                               "{\"id\":\"Fig\",\"type\":\"figure\"},"
+                               "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Fig\",\"center_"
+                               "point\":[{\"id\":\"y\",\"value\":100}]},"
+                               "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_"
+                               "point\":[{\"id\":\"x\",\"value\":20},"
+                               "{\"id\":\"y\",\"value\":140}]}]}";
+static const char *shirt_defs = "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
+                                "{\"id\":\"Shirt\",\"type\":\"figure\"},"
+                                "{\"id\":\"hip\",\"type\":\"bone\",\"parent\":\"#Shirt\",\"center_"
+                                "point\":[{\"id\":\"y\",\"value\":100}]},"
+                                "{\"id\":\"arm\",\"type\":\"bone\",\"parent\":\"#hip\",\"center_"
+                                "point\":[{\"id\":\"x\",\"value\":20},"
+                                "{\"id\":\"y\",\"value\":140}]},"
+                                "{\"id\":\"sleeve\",\"type\":\"bone\",\"parent\":\"#arm\",\"center_"
+                                "point\":[{\"id\":\"x\",\"value\":30},"
+                                "{\"id\":\"y\",\"value\":140}]}]}";
 static const char *prop_defs =
     "{\"file_version\":\"0.6.0.0\",\"asset_info\":{},\"node_library\":["
     "{\"id\":\"Cup\",\"type\":\"node\",\"center_point\":[{\"id\":\"x\",\"value\":50}]}]}";
@@ -394,7 +408,8 @@ static const char *dressed =
     "{\"id\":\"hip-1\",\"url\":\"" BODY "#hip\",\"parent\":\"#Fig-1\"},"
     "{\"id\":\"arm-1\",\"url\":\"" BODY "#arm\",\"parent\":\"#hip-1\","
     "\"rotation\":[{\"id\":\"z\",\"current_value\":90}]},"
-    "{\"id\":\"Shirt-1\",\"url\":\"" SHIRT "#Shirt\",\"parent\":\"#Fig-1\",\"conform_target\":\"#Fig-1\"},"
+    "{\"id\":\"Shirt-1\",\"url\":\"" SHIRT
+    "#Shirt\",\"parent\":\"#Fig-1\",\"conform_target\":\"#Fig-1\"},"
     "{\"id\":\"shirt_hip\",\"url\":\"" SHIRT "#hip\",\"parent\":\"#Shirt-1\"},"
     "{\"id\":\"shirt_arm\",\"url\":\"" SHIRT "#arm\",\"parent\":\"#shirt_hip\"},"
     "{\"id\":\"shirt_sleeve\",\"url\":\"" SHIRT "#sleeve\",\"parent\":\"#shirt_arm\"},"
@@ -425,7 +440,7 @@ TEST(followers_take_the_transforms_of_same_named_target_bones)
     /* A pose of the body's arm carries the shirt's arm and sleeve along. */
     json_decref(answer);
     answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
-                                 "arm-1?rotation/z", 0.0));
+                                         "arm-1?rotation/z", 0.0));
     CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 0), 30, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "shirt_sleeve", 1), 140, 1e-12);
     json_decref(answer);
@@ -454,7 +469,7 @@ TEST(parent_in_place_keeps_the_world_transform_of_the_scene)
      * -90 about the arm: (30, -130, 0) -> (-130, -30, 0), so (-110, 110, 0);
      * cup-2 goes back to (50, 10, 0). */
     answer = fixture_query(&f, json_pack("{s:s, s:{s:f}}", "figure", DRESSED "#Fig-1", "channels",
-                                 "arm-1?rotation/z", 0.0));
+                                         "arm-1?rotation/z", 0.0));
     CHECK_NEAR(fixture_coordinate(answer, "cup-1", 0), -110, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "cup-1", 1), 110, 1e-12);
     CHECK_NEAR(fixture_coordinate(answer, "cup-2", 0), 50, 1e-12);

@@ -11,14 +11,14 @@
 #include <string.h>
 
 /* CHECK_STR that also accepts an expected NULL. */
-#define CHECK_STR_OR_NULL(a, b)                                                     \
-    do {                                                                            \
-        const char *csn_a_ = (a), *csn_b_ = (b);                                    \
-        if (csn_b_ == NULL) {                                                       \
-            CHECK_MSG(csn_a_ == NULL, "%s == \"%s\", expected NULL", #a, csn_a_);   \
-        } else {                                                                    \
-            CHECK_STR(csn_a_, csn_b_);                                              \
-        }                                                                           \
+#define CHECK_STR_OR_NULL(a, b)                                                                    \
+    do {                                                                                           \
+        const char *csn_a_ = (a), *csn_b_ = (b);                                                   \
+        if (csn_b_ == NULL) {                                                                      \
+            CHECK_MSG(csn_a_ == NULL, "%s == \"%s\", expected NULL", #a, csn_a_);                  \
+        } else {                                                                                   \
+            CHECK_STR(csn_a_, csn_b_);                                                             \
+        }                                                                                          \
     } while (0)
 
 struct expected_uri {
@@ -40,10 +40,10 @@ static void check_parse(const struct expected_uri *want)
     int rc = uri_parse(want->text, &u, &err);
     CHECK_MSG(rc == 0, "uri_parse(\"%s\") failed: %s %s", want->text, err.code, err.detail);
     if (rc == 0) {
-        CHECK_MSG(u.scheme == want->scheme, "%s: scheme %d, expected %d", want->text,
-                  (int)u.scheme, (int)want->scheme);
-        CHECK_MSG(u.explicit_scheme == want->explicit_scheme, "%s: explicit_scheme %d",
-                  want->text, (int)u.explicit_scheme);
+        CHECK_MSG(u.scheme == want->scheme, "%s: scheme %d, expected %d", want->text, (int)u.scheme,
+                  (int)want->scheme);
+        CHECK_MSG(u.explicit_scheme == want->explicit_scheme, "%s: explicit_scheme %d", want->text,
+                  (int)u.explicit_scheme);
         CHECK_STR_OR_NULL(u.node_path, want->node_path);
         CHECK_STR_OR_NULL(u.node_selector, want->node_selector);
         CHECK_STR_OR_NULL(u.file_path, want->file_path);
@@ -58,9 +58,9 @@ static void check_parse(const struct expected_uri *want)
 
 TEST(parse_definition_uri)
 {
-    struct expected_uri w = {"/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#hip", URI_SCHEME_ID,
-                             false, NULL, NULL, "/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf",
-                             "hip", NULL};
+    struct expected_uri w = {
+        "/data/DAZ%203D/Genesis%209/Base/Genesis9.dsf#hip", URI_SCHEME_ID, false, NULL, NULL,
+        "/data/DAZ 3D/Genesis 9/Base/Genesis9.dsf",         "hip",         NULL};
     check_parse(&w);
 }
 
@@ -72,97 +72,144 @@ TEST(parse_same_document_id)
 
 TEST(parse_formula_target_same_file)
 {
-    struct expected_uri w = {"lShin:#lShin?translation/x", URI_SCHEME_ID, false, "lShin", NULL,
-                             "", "lShin", "translation/x"};
+    struct expected_uri w = {"lShin:#lShin?translation/x",
+                             URI_SCHEME_ID,
+                             false,
+                             "lShin",
+                             NULL,
+                             "",
+                             "lShin",
+                             "translation/x"};
     check_parse(&w);
 }
 
 TEST(parse_erc_target_with_node_path_and_file)
 {
-    struct expected_uri w = {"head:/data/Daz%203D/Genesis%209/Base/Genesis9.dsf#head?center_point/y",
-                             URI_SCHEME_ID, false, "head", NULL,
-                             "/data/Daz 3D/Genesis 9/Base/Genesis9.dsf", "head",
-                             "center_point/y"};
+    struct expected_uri w = {
+        "head:/data/Daz%203D/Genesis%209/Base/Genesis9.dsf#head?center_point/y",
+        URI_SCHEME_ID,
+        false,
+        "head",
+        NULL,
+        "/data/Daz 3D/Genesis 9/Base/Genesis9.dsf",
+        "head",
+        "center_point/y"};
     check_parse(&w);
 }
 
 TEST(parse_name_selection_descendant)
 {
-    struct expected_uri w = {"name://@selection/lShldrBend:?rotation/x/value", URI_SCHEME_NAME,
-                             true, "@selection/lShldrBend", NULL, NULL, NULL, "rotation/x/value"};
+    struct expected_uri w = {"name://@selection/lShldrBend:?rotation/x/value",
+                             URI_SCHEME_NAME,
+                             true,
+                             "@selection/lShldrBend",
+                             NULL,
+                             NULL,
+                             NULL,
+                             "rotation/x/value"};
     check_parse(&w);
 }
 
 TEST(parse_name_selection_itself)
 {
-    struct expected_uri w = {"name://@selection:?translation/x/value", URI_SCHEME_NAME, true,
-                             "@selection", NULL, NULL, NULL, "translation/x/value"};
+    struct expected_uri w = {"name://@selection:?translation/x/value",
+                             URI_SCHEME_NAME,
+                             true,
+                             "@selection",
+                             NULL,
+                             NULL,
+                             NULL,
+                             "translation/x/value"};
     check_parse(&w);
 }
 
 TEST(parse_name_selection_with_selector)
 {
-    struct expected_uri w = {"name://@selection#body_ctrl_HipBend:?value/value", URI_SCHEME_NAME,
-                             true, "@selection", "body_ctrl_HipBend", NULL, NULL, "value/value"};
+    struct expected_uri w = {"name://@selection#body_ctrl_HipBend:?value/value",
+                             URI_SCHEME_NAME,
+                             true,
+                             "@selection",
+                             "body_ctrl_HipBend",
+                             NULL,
+                             NULL,
+                             "value/value"};
     check_parse(&w);
 }
 
 TEST(parse_name_selection_parent_form_without_property)
 {
-    struct expected_uri w = {"name://@selection/head:", URI_SCHEME_NAME, true,
-                             "@selection/head", NULL, NULL, NULL, NULL};
+    struct expected_uri w = {"name://@selection/head:",
+                             URI_SCHEME_NAME,
+                             true,
+                             "@selection/head",
+                             NULL,
+                             NULL,
+                             NULL,
+                             NULL};
     check_parse(&w);
 }
 
 TEST(parse_encoded_hash_stays_in_file_name)
 {
     /* dson-spec §2.3: decoding before splitting would give asset GirlMorph.dsf. */
-    struct expected_uri w = {"/foo/bar/my%20file%23GirlMorph.dsf", URI_SCHEME_ID, false, NULL,
-                             NULL, "/foo/bar/my file#GirlMorph.dsf", NULL, NULL};
+    struct expected_uri w = {"/foo/bar/my%20file%23GirlMorph.dsf", URI_SCHEME_ID, false, NULL, NULL,
+                             "/foo/bar/my file#GirlMorph.dsf",     NULL,          NULL};
     check_parse(&w);
 }
 
 TEST(parse_encoded_fragment)
 {
-    struct expected_uri w = {"#G8F%20arm%20geografts%201_140", URI_SCHEME_ID, false, NULL, NULL,
-                             "", "G8F arm geografts 1_140", NULL};
+    struct expected_uri w = {"#G8F%20arm%20geografts%201_140", URI_SCHEME_ID, false, NULL, NULL, "",
+                             "G8F arm geografts 1_140",        NULL};
     check_parse(&w);
 }
 
 TEST(parse_encoded_structural_characters_stay_in_their_part)
 {
     /* %3F ('?') and %3A (':') must not split the URI either. */
-    struct expected_uri w = {"/a%3Fb%3Ac.dsf#x%3Fy%3Az?rotation/x", URI_SCHEME_ID, false, NULL,
-                             NULL, "/a?b:c.dsf", "x?y:z", "rotation/x"};
+    struct expected_uri w = {"/a%3Fb%3Ac.dsf#x%3Fy%3Az?rotation/x",
+                             URI_SCHEME_ID,
+                             false,
+                             NULL,
+                             NULL,
+                             "/a?b:c.dsf",
+                             "x?y:z",
+                             "rotation/x"};
     check_parse(&w);
 }
 
 TEST(parse_explicit_id_scheme)
 {
-    struct expected_uri w = {"id:/data/x.dsf#a", URI_SCHEME_ID, true, NULL, NULL, "/data/x.dsf",
-                             "a", NULL};
+    struct expected_uri w = {"id:/data/x.dsf#a", URI_SCHEME_ID, true, NULL, NULL,
+                             "/data/x.dsf",      "a",           NULL};
     check_parse(&w);
 }
 
 TEST(parse_name_scheme_file_form)
 {
-    struct expected_uri w = {"name:/data/x.dsf#My%20Name", URI_SCHEME_NAME, true, NULL, NULL,
-                             "/data/x.dsf", "My Name", NULL};
+    struct expected_uri w = {"name:/data/x.dsf#My%20Name",
+                             URI_SCHEME_NAME,
+                             true,
+                             NULL,
+                             NULL,
+                             "/data/x.dsf",
+                             "My Name",
+                             NULL};
     check_parse(&w);
 }
 
 TEST(parse_file_only)
 {
-    struct expected_uri w = {"/data/x.dsf", URI_SCHEME_ID, false, NULL, NULL, "/data/x.dsf", NULL,
-                             NULL};
+    struct expected_uri w = {"/data/x.dsf", URI_SCHEME_ID, false, NULL,
+                             NULL,          "/data/x.dsf", NULL,  NULL};
     check_parse(&w);
 }
 
 TEST(parse_node_and_property_without_file)
 {
     /* "NODE?PROP": no ':' and no '#', the node text sits in the file part. */
-    struct expected_uri w = {"my%20node?rotation/x", URI_SCHEME_ID, false, NULL, NULL, "my node",
-                             NULL, "rotation/x"};
+    struct expected_uri w = {
+        "my%20node?rotation/x", URI_SCHEME_ID, false, NULL, NULL, "my node", NULL, "rotation/x"};
     check_parse(&w);
 }
 
@@ -187,9 +234,14 @@ TEST(parse_refuses_parts_that_are_not_utf8)
 {
     /* Each part is decoded, then checked: "%ff" is ASCII as written. The
      * text as written is checked too ("\xC3%A9" decodes to UTF-8). */
-    const char *bad[] = {"#bone%ff",      "/data/x%ff.dsf#a", "#a?rotation%c0%af",
-                         "n%ed%a0%80:#a?x", "name://@selection/a%e2%82:?x", "#\xff",
-                         "\xC3%A9#a",      "#a%f4%90%80%80"};
+    const char *bad[] = {"#bone%ff",
+                         "/data/x%ff.dsf#a",
+                         "#a?rotation%c0%af",
+                         "n%ed%a0%80:#a?x",
+                         "name://@selection/a%e2%82:?x",
+                         "#\xff",
+                         "\xC3%A9#a",
+                         "#a%f4%90%80%80"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         struct uri u;
         struct err err;
@@ -206,8 +258,13 @@ TEST(parse_refuses_parts_that_are_not_utf8)
     }
     /* UTF-8, written or encoded, is any other text. */
     struct expected_uri ok = {"/data/caf%C3%A9.dsf#\xC3\xA9t\xC3\xA9%F0%9F%98%80",
-                              URI_SCHEME_ID, false, NULL, NULL, "/data/caf\xC3\xA9.dsf",
-                              "\xC3\xA9t\xC3\xA9\xF0\x9F\x98\x80", NULL};
+                              URI_SCHEME_ID,
+                              false,
+                              NULL,
+                              NULL,
+                              "/data/caf\xC3\xA9.dsf",
+                              "\xC3\xA9t\xC3\xA9\xF0\x9F\x98\x80",
+                              NULL};
     check_parse(&ok);
 }
 
@@ -232,7 +289,7 @@ TEST(parse_keeps_lone_percent)
 {
     struct expected_uri a = {"#100%", URI_SCHEME_ID, false, NULL, NULL, "", "100%", NULL};
     struct expected_uri b = {"/data/50%zz.dsf#a%2", URI_SCHEME_ID, false, NULL, NULL,
-                             "/data/50%zz.dsf", "a%2", NULL};
+                             "/data/50%zz.dsf",     "a%2",         NULL};
     struct expected_uri c = {"#%%20x", URI_SCHEME_ID, false, NULL, NULL, "", "% x", NULL};
     check_parse(&a);
     check_parse(&b);
@@ -317,8 +374,8 @@ TEST(uri_free_accepts_null_and_zeroes)
     err_init(&err);
     CHECK_INT(uri_parse("a:/b.dsf#c?d", &u, &err), 0);
     uri_free(&u);
-    CHECK(u.node_path == NULL && u.file_path == NULL && u.asset_id == NULL &&
-          u.property == NULL && u.node_selector == NULL);
+    CHECK(u.node_path == NULL && u.file_path == NULL && u.asset_id == NULL && u.property == NULL &&
+          u.node_selector == NULL);
     err_free(&err);
 }
 
@@ -352,7 +409,7 @@ TEST(decode_keeps_malformed_percent)
     check_decode("%2", 2, "%2");
     check_decode("%g0", 3, "%g0");
     check_decode("%%41", 4, "%A");
-    check_decode("a%20b", 4, "a "); /* len ends right after the escape */
+    check_decode("a%20b", 4, "a ");  /* len ends right after the escape */
     check_decode("a%20b", 3, "a%2"); /* the escape is cut by len */
 }
 
@@ -370,8 +427,8 @@ TEST(decode_rejects_percent_00)
 
 TEST(decode_refuses_what_decodes_to_bytes_that_are_not_utf8)
 {
-    const char *bad[] = {"%ff", "a%c3", "%c3%28", "%c0%af", "%ed%bf%bf", "%f4%90%80%80",
-                         "%e2%82", "\xff"};
+    const char *bad[] = {"%ff",       "a%c3",         "%c3%28", "%c0%af",
+                         "%ed%bf%bf", "%f4%90%80%80", "%e2%82", "\xff"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         char *out = NULL;
         struct err err;
@@ -456,8 +513,8 @@ static void check_norm(const char *path, const char *base, const char *want)
     struct err err;
     err_init(&err);
     int rc = uri_normalize_path(path, base, &out, &err);
-    CHECK_MSG(rc == 0, "normalize(\"%s\", %s) failed: %s %s", path, base ? base : "NULL",
-              err.code, err.detail);
+    CHECK_MSG(rc == 0, "normalize(\"%s\", %s) failed: %s %s", path, base ? base : "NULL", err.code,
+              err.detail);
     if (rc == 0)
         CHECK_STR(out, want);
     free(out);

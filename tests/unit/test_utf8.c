@@ -11,8 +11,8 @@
 
 struct sample {
     const char *text;
-    size_t len;     /* 0 = strlen(text) */
-    long bad;       /* offset of the first bad byte, -1 when valid */
+    size_t len; /* 0 = strlen(text) */
+    long bad;   /* offset of the first bad byte, -1 when valid */
     const char *why;
 };
 
@@ -26,8 +26,8 @@ static void check_samples(const struct sample *samples, size_t count)
         CHECK_MSG(valid == (s->bad < 0), "%s: utf8_valid says %s", s->why,
                   valid ? "valid" : "invalid");
         if (!valid && s->bad >= 0)
-            CHECK_MSG((long)bad == s->bad, "%s: first bad byte at %zu, expected %ld", s->why,
-                      bad, s->bad);
+            CHECK_MSG((long)bad == s->bad, "%s: first bad byte at %zu, expected %ld", s->why, bad,
+                      s->bad);
         /* A NULL offset pointer is allowed. */
         CHECK(utf8_valid(s->text, len, NULL) == valid);
     }
@@ -151,8 +151,11 @@ TEST(scrub_replaces_bad_bytes_and_keeps_good_ones)
     utf8_scrub("/d/\xFF.dsf", out, sizeof out);
     CHECK_STR(out, "/d/\xEF\xBF\xBD.dsf");
     /* Each byte of a bad sequence is replaced on its own. */
-    utf8_scrub("a\xC0\xAF" "b", out, sizeof out);
-    CHECK_STR(out, "a\xEF\xBF\xBD\xEF\xBF\xBD" "b");
+    utf8_scrub("a\xC0\xAF"
+               "b",
+               out, sizeof out);
+    CHECK_STR(out, "a\xEF\xBF\xBD\xEF\xBF\xBD"
+                   "b");
     utf8_scrub("\xE2\x82", out, sizeof out);
     CHECK_STR(out, "\xEF\xBF\xBD\xEF\xBF\xBD");
     /* What does not fit is cut at a character boundary. */

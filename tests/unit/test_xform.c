@@ -33,8 +33,8 @@ static void check_vec_at(const char *file, int line, const char *what, const dou
 {
     for (int i = 0; i < n; i++) {
         if (!(fabs(got[i] - want[i]) <= eps))
-            harness_fail(file, line, "%s[%d] == %.17g, expected %.17g (eps %g)", what, i,
-                         got[i], want[i], eps);
+            harness_fail(file, line, "%s[%d] == %.17g, expected %.17g (eps %g)", what, i, got[i],
+                         want[i], eps);
     }
 }
 
@@ -187,9 +187,9 @@ TEST(euler_single_axis_right_handed)
 TEST(euler_xyz_30_45_60)
 {
     double m[9];
-    double want[9] = {SQ2 / 4,  SQ2 / 8 - 0.75,      SQ6 / 8 + SQ3 / 4,
-                      SQ6 / 4,  SQ6 / 8 + SQ3 / 4,   3 * SQ2 / 8 - 0.25,
-                      -SQ2 / 2, SQ2 / 4,             SQ6 / 4};
+    double want[9] = {SQ2 / 4,  SQ2 / 8 - 0.75,    SQ6 / 8 + SQ3 / 4,
+                      SQ6 / 4,  SQ6 / 8 + SQ3 / 4, 3 * SQ2 / 8 - 0.25,
+                      -SQ2 / 2, SQ2 / 4,           SQ6 / 4};
     euler_xyz(XFORM_XYZ, 30, 45, 60, m);
     CHECK_MAT3(m, want, EPS);
 }
@@ -203,9 +203,8 @@ TEST(euler_xyz_30_45_60)
 TEST(euler_xzy_30_45_60)
 {
     double m[9];
-    double want[9] = {SQ2 / 4,  -SQ2 / 8,    3 * SQ6 / 8,
-                      SQ3 / 2,  SQ3 / 4,     -0.25,
-                      -SQ2 / 4, 5 * SQ2 / 8, SQ6 / 8};
+    double want[9] = {SQ2 / 4, -SQ2 / 8, 3 * SQ6 / 8, SQ3 / 2, SQ3 / 4,
+                      -0.25,   -SQ2 / 4, 5 * SQ2 / 8, SQ6 / 8};
     euler_xyz(XFORM_XZY, 30, 45, 60, m);
     CHECK_MAT3(m, want, EPS);
 }
@@ -235,9 +234,8 @@ TEST(euler_yxz_30_45_60)
 TEST(euler_yzx_30_45_60)
 {
     double m[9];
-    double want[9] = {SQ2 / 4,     -SQ3 / 2, SQ2 / 4,
-                      5 * SQ2 / 8, SQ3 / 4,  SQ2 / 8,
-                      -SQ6 / 8,    0.25,     3 * SQ6 / 8};
+    double want[9] = {SQ2 / 4, -SQ3 / 2, SQ2 / 4, 5 * SQ2 / 8, SQ3 / 4,
+                      SQ2 / 8, -SQ6 / 8, 0.25,    3 * SQ6 / 8};
     euler_xyz(XFORM_YZX, 30, 45, 60, m);
     CHECK_MAT3(m, want, EPS);
 }
@@ -251,8 +249,7 @@ TEST(euler_yzx_30_45_60)
 TEST(euler_zxy_30_45_60)
 {
     double m[9];
-    double want[9] = {SQ2 / 4 + SQ6 / 8,  -SQ6 / 4 + SQ2 / 8, SQ6 / 4,
-                      0.75,               SQ3 / 4,            -0.5,
+    double want[9] = {SQ2 / 4 + SQ6 / 8,  -SQ6 / 4 + SQ2 / 8, SQ6 / 4, 0.75, SQ3 / 4, -0.5,
                       -SQ2 / 4 + SQ6 / 8, SQ6 / 4 + SQ2 / 8,  SQ6 / 4};
     euler_xyz(XFORM_ZXY, 30, 45, 60, m);
     CHECK_MAT3(m, want, EPS);
@@ -357,8 +354,8 @@ TEST(order_parse_and_name)
 
 TEST(order_parse_rejects_unknown)
 {
-    static const char *bad[] = {"xyz", "XY", "XYZW", "XXY", "", "Xyz", "XYZ ", " XYZ",
-                                "ABC", "XYY", "ZZZ", "X", "YZXX"};
+    static const char *bad[] = {"xyz",  "XY",  "XYZW", "XXY", "",  "Xyz", "XYZ ",
+                                " XYZ", "ABC", "XYY",  "ZZZ", "X", "YZXX"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         enum xform_order o = XFORM_YZX;
         CHECK_MSG(xform_order_parse(bad[i], &o) == -1, "xform_order_parse(\"%s\") accepted",
@@ -373,10 +370,9 @@ TEST(sincos_exact_at_multiples_of_90)
     static const struct {
         double deg, s, c;
     } cases[] = {
-        {0, 0, 1},     {90, 1, 0},    {180, 0, -1},  {270, -1, 0},  {-90, -1, 0},
-        {360, 0, 1},   {450, 1, 0},   {-720, 0, 1},  {-180, 0, -1}, {-270, 1, 0},
-        {540, 0, -1},  {630, -1, 0},  {720, 0, 1},   {-360, 0, 1},  {900, 0, -1},
-        {3600, 0, 1},  {-450, -1, 0}, {36090, 1, 0},
+        {0, 0, 1},   {90, 1, 0},   {180, 0, -1},  {270, -1, 0}, {-90, -1, 0},  {360, 0, 1},
+        {450, 1, 0}, {-720, 0, 1}, {-180, 0, -1}, {-270, 1, 0}, {540, 0, -1},  {630, -1, 0},
+        {720, 0, 1}, {-360, 0, 1}, {900, 0, -1},  {3600, 0, 1}, {-450, -1, 0}, {36090, 1, 0},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         double s = 99, c = 99;
@@ -392,10 +388,14 @@ TEST(sincos_close_elsewhere)
     static const struct {
         double deg, s, c;
     } cases[] = {
-        {30, 0.5, 0.86602540378443864676},   {45, 0.70710678118654752440, 0.70710678118654752440},
-        {60, 0.86602540378443864676, 0.5},   {120, 0.86602540378443864676, -0.5},
-        {-30, -0.5, 0.86602540378443864676}, {135, 0.70710678118654752440, -0.70710678118654752440},
-        {210, -0.5, -0.86602540378443864676}, {390, 0.5, 0.86602540378443864676},
+        {30, 0.5, 0.86602540378443864676},
+        {45, 0.70710678118654752440, 0.70710678118654752440},
+        {60, 0.86602540378443864676, 0.5},
+        {120, 0.86602540378443864676, -0.5},
+        {-30, -0.5, 0.86602540378443864676},
+        {135, 0.70710678118654752440, -0.70710678118654752440},
+        {210, -0.5, -0.86602540378443864676},
+        {390, 0.5, 0.86602540378443864676},
         {-315, 0.70710678118654752440, 0.70710678118654752440},
         {1, 0.017452406437283512819, 0.99984769515639123916},
         {89.999, 0.99999999984769129, 1.7453292519057202e-05},
@@ -782,16 +782,16 @@ TEST(worked_example)
     CHECK_MAT3(out[1].scale, ((double[9]){2, 0, 0, 0, 2, 0, 0, 0, 2}), EPS);
     CHECK_MAT3(out[1].local_scale, ((double[9]){2, 0, 0, 0, 2, 0, 0, 0, 2}), EPS);
     CHECK_VEC3(out[1].position, ((double[3]){0, 100, 0}), EPS);
-    CHECK_MAT4(out[1].matrix,
-               ((double[16]){0, 2, 0, 0, -2, 0, 0, 0, 0, 0, 2, 0, 0, 100, 0, 1}), EPS);
+    CHECK_MAT4(out[1].matrix, ((double[16]){0, 2, 0, 0, -2, 0, 0, 0, 0, 0, 2, 0, 0, 100, 0, 1}),
+               EPS);
     CHECK_VEC4(out[1].quaternion, ((double[4]){0, 0, SQ2 / 2, SQ2 / 2}), EPS);
 
     CHECK_MAT3(out[2].rotation, rz90, EPS);
     CHECK_MAT3(out[2].scale, IDENTITY, EPS);
     CHECK_MAT3(out[2].local_scale, IDENTITY, EPS);
     CHECK_VEC3(out[2].position, ((double[3]){-100, 100, 0}), EPS);
-    CHECK_MAT4(out[2].matrix,
-               ((double[16]){0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, -100, 100, 0, 1}), EPS);
+    CHECK_MAT4(out[2].matrix, ((double[16]){0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, -100, 100, 0, 1}),
+               EPS);
     CHECK_VEC4(out[2].quaternion, ((double[4]){0, 0, SQ2 / 2, SQ2 / 2}), EPS);
 
     /* if B inherited scale: G_scale 2I, same position */
@@ -847,8 +847,8 @@ TEST(rest_pose_chain_assorted)
 {
     struct xform_input in[6];
     struct xform_output out[6];
-    static const double centers[6][3] = {{1.5, -2, 3},      {0, 100.25, 0},  {12, 130, -4},
-                                         {-30.5, 150, 8},   {-31, 151, 7.5}, {3, 3, 3}};
+    static const double centers[6][3] = {{1.5, -2, 3},    {0, 100.25, 0},  {12, 130, -4},
+                                         {-30.5, 150, 8}, {-31, 151, 7.5}, {3, 3, 3}};
     static const double orient[6][3] = {{10, 20, 30},  {-45, 0, 60}, {0, 33, 0},
                                         {120, -15, 5}, {1, 2, 3},    {89, 91, -179}};
     static const long parents[6] = {-1, 0, 1, 1, 3, 4};
@@ -902,8 +902,7 @@ TEST(translation_in_parent_frame)
     /* quaternion of [0 0 1; 1 0 0; 0 1 0] (120 degrees about (1,1,1)) is (1/2,1/2,1/2,1/2) */
     CHECK_VEC4(out[1].quaternion, ((double[4]){0.5, 0.5, 0.5, 0.5}), EPS);
     /* matrix of C: 2 G_rot, column-major, position last */
-    CHECK_MAT4(out[1].matrix,
-               ((double[16]){0, 2, 0, 0, 0, 0, 2, 0, 2, 0, 0, 0, -5, 2, 5, 1}), EPS);
+    CHECK_MAT4(out[1].matrix, ((double[16]){0, 2, 0, 0, 0, 0, 2, 0, 2, 0, 0, 0, -5, 2, 5, 1}), EPS);
 }
 
 /*
@@ -1022,8 +1021,8 @@ TEST(quaternion_half_turns)
     static const struct {
         double m[9], q[4];
     } cases[] = {
-        {{-1, 0, 0, 0, 1, 0, 0, 0, -1}, {0, 1, 0, 0}},  /* R_y(180) */
-        {{-1, 0, 0, 0, -1, 0, 0, 0, 1}, {0, 0, 1, 0}},  /* R_z(180) */
+        {{-1, 0, 0, 0, 1, 0, 0, 0, -1}, {0, 1, 0, 0}}, /* R_y(180) */
+        {{-1, 0, 0, 0, -1, 0, 0, 0, 1}, {0, 0, 1, 0}}, /* R_z(180) */
         /* 180 about (1,1,0)/sqrt2: 2 k k^T - I = [0 1 0; 1 0 0; 0 0 -1] */
         {{0, 1, 0, 1, 0, 0, 0, 0, -1}, {0.70710678118654752440, 0.70710678118654752440, 0, 0}},
         /* 180 about (0,1,-1)/sqrt2: [-1 0 0; 0 0 -1; 0 -1 0] */
@@ -1037,8 +1036,8 @@ TEST(quaternion_half_turns)
             dplus = fmax(dplus, fabs(q[k] - cases[i].q[k]));
             dminus = fmax(dminus, fabs(q[k] + cases[i].q[k]));
         }
-        CHECK_MSG(fmin(dplus, dminus) <= EPS, "case %zu: q = (%.17g, %.17g, %.17g, %.17g)", i,
-                  q[0], q[1], q[2], q[3]);
+        CHECK_MSG(fmin(dplus, dminus) <= EPS, "case %zu: q = (%.17g, %.17g, %.17g, %.17g)", i, q[0],
+                  q[1], q[2], q[3]);
         CHECK(q[3] >= 0);
     }
 }
@@ -1050,9 +1049,8 @@ TEST(quaternion_half_turns)
 TEST(quaternion_round_trip)
 {
     static const double angles[][3] = {
-        {10, 20, 30},   {-170, 80, 5},  {179, 179, 179}, {33, -66, 99},
-        {0, 180, 0.5},  {270, 45, -30}, {1e-4, 0, 0},    {90, 180, 270},
-        {-45, -45, -45}, {160, 10, 170},
+        {10, 20, 30},   {-170, 80, 5}, {179, 179, 179}, {33, -66, 99},   {0, 180, 0.5},
+        {270, 45, -30}, {1e-4, 0, 0},  {90, 180, 270},  {-45, -45, -45}, {160, 10, 170},
     };
     for (size_t i = 0; i < sizeof angles / sizeof angles[0]; i++) {
         for (int o = 0; o < 6; o++) {
@@ -1062,9 +1060,10 @@ TEST(quaternion_round_trip)
             double x = q[0], y = q[1], z = q[2], w = q[3];
             CHECK_NEAR(x * x + y * y + z * z + w * w, 1.0, EPS);
             CHECK(w >= 0);
-            double back[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-                              2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-                              2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)};
+            double back[9] = {
+                1 - 2 * (y * y + z * z), 2 * (x * y - z * w),     2 * (x * z + y * w),
+                2 * (x * y + z * w),     1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+                2 * (x * z - y * w),     2 * (y * z + x * w),     1 - 2 * (x * x + y * y)};
             CHECK_MAT3(back, m, EPS);
         }
     }
@@ -1083,12 +1082,14 @@ TEST(evaluate_rejects_bad_parent_index)
     struct xform_output before[3];
     memcpy(before, out, sizeof out);
     CHECK_INT(xform_evaluate(in, out, 3), -1);
-    CHECK_MSG(memcmp(before, out, sizeof out) == 0, "outputs were written although -1 was returned");
+    CHECK_MSG(memcmp(before, out, sizeof out) == 0,
+              "outputs were written although -1 was returned");
 
     in[2].parent = 0;
     in[1].parent = 2; /* parent after own index */
     CHECK_INT(xform_evaluate(in, out, 3), -1);
-    CHECK_MSG(memcmp(before, out, sizeof out) == 0, "outputs were written although -1 was returned");
+    CHECK_MSG(memcmp(before, out, sizeof out) == 0,
+              "outputs were written although -1 was returned");
 
     in[1].parent = 0;
     in[0].parent = 0; /* a first node whose parent is itself */
@@ -1102,4 +1103,7 @@ TEST(evaluate_rejects_bad_parent_index)
     CHECK_INT(xform_evaluate(in, out, 0), 0);
 }
 
-int main(int argc, char **argv) { return harness_main(argc, argv, "xform"); }
+int main(int argc, char **argv)
+{
+    return harness_main(argc, argv, "xform");
+}
