@@ -17,7 +17,7 @@ DEB_PACKAGES := build-essential pkg-config libmicrohttpd-dev libjansson-dev \
                 libsqlite3-dev zlib1g-dev libcurl4-openssl-dev curl procps python3-yaml systemd \
                 nodejs chromium-headless-shell
 # clang-format and clang-tidy keep the house style and find bugs
-# (`make format-check`, `make lint`; README "Development"); CI runs lint.
+# (`make format-check`, `make lint`; README "Development"); CI runs both.
 DEB_PACKAGES += clang-format clang-tidy
 PKGS_CORE    := jansson sqlite3 zlib
 PKGS_SERVER  := libmicrohttpd
