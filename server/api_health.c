@@ -4,7 +4,6 @@
  */
 #include "api_health.h"
 
-#include "http.h"
 #include "log.h"
 #include "reserve.h"
 #include "schema_sql.h"
@@ -12,18 +11,18 @@
 void api_health_index(const struct api_request *request, struct api_reply *reply)
 {
     (void)request;
-    api_reply_json(
-        reply, 200,
-        json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s]}", "service", "dsond",
-                  "version", DSOND_VERSION, "routes", "GET / (the pose page to browsers)",
-                  "GET /healthz", "GET /readyz", "GET /metrics",
-                  "GET /v1/files?type=&since=", "POST /v1/files", "PUT /v1/files/{path}",
-                  "GET /v1/files/{path}", "GET /v1/files/{path}/nodes",
-                  "GET /v1/files/{path}/modifiers", "DELETE /v1/files/{path}",
-                  "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=",
-                  "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan",
-                  "GET|POST /v1/transforms", "GET /v1/transforms.svg", "GET /v1/changes",
-                  "GET /v1/snapshot", "POST /v1/bundles"));
+    api_reply_json(reply, 200,
+                   json_pack("{s:s, s:s, s:[s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s,s]}", "service",
+                             "dsond", "version", DSOND_VERSION, "routes",
+                             "GET / (the pose page to browsers)", "GET /healthz", "GET /readyz",
+                             "GET /metrics", "GET /v1/files?type=&since=", "POST /v1/files",
+                             "PUT /v1/files/{path}", "GET /v1/files/{path}",
+                             "GET /v1/files/{path}/nodes", "GET /v1/files/{path}/modifiers",
+                             "DELETE /v1/files/{path}",
+                             "GET /v1/nodes?uri=", "GET /v1/nodes?name=&label=&type=&file=&kind=",
+                             "GET /v1/modifiers?uri=", "GET /v1/unresolved", "GET|POST /v1/scan",
+                             "GET|POST /v1/transforms", "GET /v1/transforms.svg", "GET /v1/changes",
+                             "GET /v1/snapshot", "POST /v1/bundles"));
 }
 
 void api_health_live(const struct api_request *request, struct api_reply *reply)
@@ -37,7 +36,7 @@ void api_health_ready(const struct api_request *request, struct api_reply *reply
     struct err err;
     err_init(&err);
     /* Draining first: a load balancer must move off before the cache goes. */
-    if (http_draining(request->server)) {
+    if (api_draining(request->services)) {
         err_set(&err, ERR_UNAVAILABLE, "draining",
                 "dsond is shutting down: it finishes the requests in flight and takes no new "
                 "connections");
