@@ -1335,11 +1335,10 @@ static int not_dson(struct err *err, const char *why)
     return -1;
 }
 
-int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out, struct err *err)
+/* What makes a document DSON, read by both readers: file_version, an
+ * asset_info object (its id and type), and a *_library or a scene. */
+static int read_header(json_t *root, struct dson_file *out, struct err *err)
 {
-    memset(out, 0, sizeof *out);
-    if (!json_is_object(root))
-        return not_dson(err, "the top level is not a JSON object");
     json_t *version = json_object_get(root, "file_version");
     if (version == NULL)
         return not_dson(err, "there is no \"file_version\"");
@@ -1350,7 +1349,6 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
         return not_dson(err, "there is no \"asset_info\"");
     if (!json_is_object(asset_info))
         return wrong_type(err, "/asset_info", "an object");
-
     bool has_content = json_object_get(root, "scene") != NULL;
     const char *key;
     json_t *member;
@@ -1362,12 +1360,21 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
     }
     if (!has_content)
         return not_dson(err, "it has neither a *_library nor a scene");
-
     out->file_version = strdup(json_string_value(version));
     if (out->file_version == NULL)
         return err_nomem(err);
     if (optional_string(asset_info, "id", "/asset_info", &out->asset_id, err) ||
         optional_string(asset_info, "type", "/asset_info", &out->asset_type, err))
+        return -1;
+    return 0;
+}
+
+int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out, struct err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (!json_is_object(root))
+        return not_dson(err, "the top level is not a JSON object");
+    if (read_header(root, out, err) != 0)
         return -1;
 
     if (read_animations(root, limits, out, err) != 0 ||
@@ -2078,32 +2085,7 @@ int dson_stream_finish(struct dson_stream *s, struct dson_file *out, struct err 
 {
     struct dson_file *f = &s->file;
     json_t *root = s->root;
-    json_t *version = json_object_get(root, "file_version");
-    if (version == NULL)
-        return not_dson(err, "there is no \"file_version\"");
-    if (!json_is_string(version))
-        return wrong_type(err, "/file_version", "a string");
-    json_t *asset_info = json_object_get(root, "asset_info");
-    if (asset_info == NULL)
-        return not_dson(err, "there is no \"asset_info\"");
-    if (!json_is_object(asset_info))
-        return wrong_type(err, "/asset_info", "an object");
-    bool has_content = json_object_get(root, "scene") != NULL;
-    const char *key;
-    json_t *member;
-    json_object_foreach(root, key, member)
-    {
-        size_t len = strlen(key);
-        if (len > 8 && strcmp(key + len - 8, "_library") == 0)
-            has_content = true;
-    }
-    if (!has_content)
-        return not_dson(err, "it has neither a *_library nor a scene");
-    f->file_version = strdup(json_string_value(version));
-    if (f->file_version == NULL)
-        return err_nomem(err);
-    if (optional_string(asset_info, "id", "/asset_info", &f->asset_id, err) ||
-        optional_string(asset_info, "type", "/asset_info", &f->asset_type, err))
+    if (read_header(root, f, err) != 0)
         return -1;
     if (read_animations(root, s->limits, f, err) != 0 ||
         read_instances(root, s->limits, f, err) != 0 ||
