@@ -124,11 +124,6 @@ int spill_read(struct spill *spill, long long at, void *out, size_t len, struct 
     return 0;
 }
 
-long long spill_bytes(const struct spill *spill)
-{
-    return spill->written + (long long)spill->pending;
-}
-
 void spill_free(struct spill *spill)
 {
     if (spill == NULL)

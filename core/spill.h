@@ -38,9 +38,6 @@ int spill_append(struct spill *spill, const void *data, size_t len, long long *a
  */
 int spill_read(struct spill *spill, long long at, void *out, size_t len, struct err *err);
 
-/* Bytes appended so far. */
-long long spill_bytes(const struct spill *spill);
-
 /* Accepts NULL; closes (and so removes) the temporary file. */
 void spill_free(struct spill *spill);
 
