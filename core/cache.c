@@ -1056,43 +1056,20 @@ static int insert_node(struct cache *cache, long long file_id, const struct dson
     return 0;
 }
 
-struct node_order {
-    const char *id;
-    const struct dson_node *node;
-};
-
-static int compare_node_order(const void *a, const void *b)
-{
-    return strcmp(((const struct node_order *)a)->id, ((const struct node_order *)b)->id);
-}
-
-/*
- * A file's nodes, stored in the order of their ids: the nodes, channels and
- * refs tables are keyed by (file_id, node_id, ...), so rows that arrive in
- * key order go to the same leaf pages one after the other, where rows in
- * file order ("bone1", "bone2", ... "bone10") land all over a B-tree that
- * is larger than the page cache.
- */
+/* A file's nodes in file order, each with its texts (from the spill when
+ * they wait there). Storing them in id order instead was measured: the
+ * same commit time (bones20k.dsf 1.56 s against 1.59 s), so not done. */
 static int insert_nodes(struct cache *cache, long long file_id, const struct dson_file *doc,
                         struct err *err)
 {
-    if (doc->node_count == 0)
-        return 0;
-    struct node_order *order = malloc(doc->node_count * sizeof *order);
-    if (order == NULL)
-        return err_nomem(err);
-    for (size_t i = 0; i < doc->node_count; i++)
-        order[i] = (struct node_order){doc->nodes[i].id, &doc->nodes[i]};
-    qsort(order, doc->node_count, sizeof *order, compare_node_order);
     int rc = 0;
     for (size_t i = 0; i < doc->node_count && rc == 0; i++) {
         struct dson_node_texts texts;
-        rc = dson_node_texts(doc, order[i].node, &texts, err);
+        rc = dson_node_texts(doc, &doc->nodes[i], &texts, err);
         if (rc == 0)
-            rc = insert_node(cache, file_id, order[i].node, &texts, err);
+            rc = insert_node(cache, file_id, &doc->nodes[i], &texts, err);
         dson_node_texts_free(&texts);
     }
-    free(order);
     return rc;
 }
 
