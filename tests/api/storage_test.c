@@ -36,15 +36,14 @@
 /* The small disk, and the reserve dsond keeps on it. */
 #define DISK_BYTES (32u << 20)
 #define RESERVE    "3M"
-/* Files of this many bones, each with 3 KB of padding: 470 KB of DSON,
- * about 0.7 MB in the cache, less than the 1 MiB write that has to fit
- * again before dsond is ready. (The padding was 600 bytes while each node's
- * row also held all 19 channels and spilled to an overflow page; with rows
- * of the channels a node has, such files take 0.18 MB, and the part where
- * the disk is filled to the brim from outside then finds a DELETE answered
- * 507: a case of its own, left to the storage code's owner.) */
+/* Files of this many bones, each with PAD_LARGE bytes of padding: 470 KB
+ * of DSON, about 0.7 MB in the cache, less than the 1 MiB write that has to
+ * fit again before dsond is ready; and with PAD_SMALL, 0.18 MB in the cache,
+ * so that many more go in and the last free pages are small ones. */
 #define BONES     150
-#define MAX_FILES 100
+#define PAD_LARGE 3000
+#define PAD_SMALL 600
+#define MAX_FILES 400
 /* What another program holds on the disk, until the test frees it. */
 #define FILLER_BYTES (4u << 20)
 
@@ -182,16 +181,19 @@ static void fill_up(const char *path)
 
 /* ---- documents and checks ---- */
 
+/* The padding of each bone of the files the running test makes. */
+static size_t pad_bytes = PAD_LARGE;
+
 /* A figure of BONES bones at /data/dsond/Disk/F<index>.dsf; new text. */
 static char *figure(int index, size_t *len)
 {
-    size_t cap = (size_t)BONES * 3200 + 4096, used = 0;
+    size_t cap = (size_t)BONES * (pad_bytes + 200) + 4096, used = 0;
     char *out = malloc(cap);
-    char pad[3001];
+    char pad[PAD_LARGE + 1];
     if (out == NULL)
         return NULL;
-    memset(pad, 'a' + index % 26, sizeof pad - 1);
-    pad[sizeof pad - 1] = '\0';
+    memset(pad, 'a' + index % 26, pad_bytes);
+    pad[pad_bytes] = '\0';
     used += (size_t)snprintf(out + used, cap - used,
                              "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": "
                              "\"/data/dsond/Disk/F%d.dsf\", \"type\": \"figure\"}, "
@@ -363,7 +365,7 @@ static void check_not_ready(const struct api_server *s, int line)
  * fix: the ingest that met the full disk answered 500 cache-error, /readyz
  * stayed 200, and DELETE failed with 500 as well.
  */
-TEST(a_full_disk_is_507_not_ready_and_deletes_free_it)
+static void full_disk(void)
 {
     char disk[256], db[320], db_arg[340];
     struct library lib;
@@ -472,6 +474,21 @@ out:
         free(lib.data[i]);
     api_server_cleanup(&s);
     remove_disk(disk, kind);
+}
+
+TEST(a_full_disk_is_507_not_ready_and_deletes_free_it)
+{
+    pad_bytes = PAD_LARGE;
+    full_disk();
+}
+
+/* The same with files a quarter the size: the disk fills to the brim with
+ * smaller writes, and the delete still has to find its room. Failed before
+ * the fix: the DELETE after the brim fill answered 507. */
+TEST(a_full_disk_of_small_files_deletes_too)
+{
+    pad_bytes = PAD_SMALL;
+    full_disk();
 }
 
 int main(int argc, char **argv)
