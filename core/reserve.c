@@ -241,18 +241,37 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
         return 0;
     struct room room;
     pthread_mutex_lock(&reserve->lock);
+    /* A reserve given back (for a checkpoint, a delete, or opening the
+     * cache on a full disk) that cannot be taken again means its room is
+     * the disk's last: a write refused here leaves it to the next delete.
+     * Let through, a write that reuses free pages still grows the
+     * write-ahead log, and small ones did until a delete found nothing. */
+    if (!reserve->whole)
+        fill(reserve);
+    bool whole = reserve->whole;
     measure(reserve, &room);
     long long growth = at_least_zero(db_bytes - room.db_size);
     long long frames = at_least_zero(growth - room.wal_size);
-    bool fits = growth <= room.db && frames <= room.wal && growth + frames <= room.disk;
+    bool fits = whole && growth <= room.db && frames <= room.wal && growth + frames <= room.disk;
     if (!fits) {
         reserve->full = true;
-        (void)snprintf(reserve->why, sizeof reserve->why,
-                       "a write would have grown the database by %lld bytes", growth);
+        if (whole)
+            (void)snprintf(reserve->why, sizeof reserve->why,
+                           "a write would have grown the database by %lld bytes", growth);
+        else
+            (void)snprintf(reserve->why, sizeof reserve->why,
+                           "the storage reserve, given back, cannot be taken again");
     }
     pthread_mutex_unlock(&reserve->lock);
     if (fits)
         return 0;
+    if (!whole)
+        return err_set(err, ERR_NO_SPACE, "insufficient-storage",
+                       "the disk under the cache is full: the %zu-byte storage reserve was given "
+                       "back and the disk has no room to take it again, so it is kept for "
+                       "deletes; nothing of this write was stored: DELETE files or free space "
+                       "on the disk, then retry",
+                       reserve->bytes);
     return err_set(err, ERR_NO_SPACE, "insufficient-storage",
                    "the disk under the cache is full: this write adds %lld bytes to the "
                    "database and the disk has %lld free beside the storage reserve; nothing "
