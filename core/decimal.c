@@ -27,6 +27,28 @@ __attribute__((constructor)) static void fill_powers(void)
         powers_of_ten[i] = powers_of_ten[i - 1] * 10;
 }
 
+/* 10^0 .. 10^19: every one that fits 64 bits. */
+static const uint64_t powers_of_ten_64[20] = {1ull,
+                                              10ull,
+                                              100ull,
+                                              1000ull,
+                                              10000ull,
+                                              100000ull,
+                                              1000000ull,
+                                              10000000ull,
+                                              100000000ull,
+                                              1000000000ull,
+                                              10000000000ull,
+                                              100000000000ull,
+                                              1000000000000ull,
+                                              10000000000000ull,
+                                              100000000000000ull,
+                                              1000000000000000ull,
+                                              10000000000000000ull,
+                                              100000000000000000ull,
+                                              1000000000000000000ull,
+                                              10000000000000000000ull};
+
 /* 10^0 .. 10^22: every one a double exactly. */
 static const double exact_tens[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
@@ -231,9 +253,9 @@ static size_t layout(double v, uint64_t digits, int k, char *out)
 
 /*
  * The fast path, for 1e-4 <= |v| < 1e17 (the fixed notation of "%.17g",
- * which nearly every number of an answer falls in): the digits by
- * digits_by_fma's exact product, rounded without a branch, written eight at
- * a time by integer lanes, and laid out with fixed-size copies, so that the
+ * which nearly every number of an answer falls in): the digits from the
+ * exact integer product of the mantissa and a power of ten, written eight
+ * at a time by integer lanes, and laid out with fixed-size copies, so that the
  * processor has almost nothing to mispredict.
  */
 
@@ -271,27 +293,43 @@ static inline bool fixed_notation(double v, char *out, size_t *length)
     int x = (binary * 78913) >> 18;        /* floor(log10(2^binary)), from below */
     if (x + 1 <= 16 && magnitude >= nearest_tens[x + 8])
         x++;
-    double p = 0.0, r = 0.0;
+    /* magnitude = mantissa * 2^e exactly, so magnitude * 10^n is the
+     * integer product mantissa * 10^n (one 64x64-bit multiplication; 10^20
+     * is 10^19 * 10) shifted by e: the 17 digits and their rounding come
+     * out exact, from integers alone. */
+    uint64_t mantissa = (bits & ((1ull << 52) - 1)) | (1ull << 52);
+    int e = (int)(bits >> 52) - 1075;
+    uint64_t q = 0;
+    u128 remainder = 0, half = 0;
     for (int attempt = 0;; attempt++) {
         if (attempt == 3 || x < -4 || x > 16)
             return false;
-        p = magnitude * exact_tens[16 - x];
-        r = fma(magnitude, exact_tens[16 - x], -p);
-        if (p < 1e16 || (p == 1e16 && r < 0)) {
+        int n = 16 - x;
+        u128 product = n <= 19 ? (u128)mantissa * powers_of_ten_64[n]
+                               : (u128)mantissa * powers_of_ten_64[19] * 10u;
+        u128 whole;
+        if (e >= 0) {
+            whole = product << e;
+            remainder = 0;
+            half = 1;
+        } else {
+            whole = product >> -e;
+            remainder = product & ((((u128)1) << -e) - 1);
+            half = ((u128)1) << (-e - 1);
+        }
+        /* The digit count is decided on the exact product, before rounding. */
+        if (whole < ten_16) {
             x--;
             continue;
         }
-        if (p > 1e17 || (p == 1e17 && r >= 0)) {
+        if (whole >= ten_17) {
             x++;
             continue;
         }
+        q = (uint64_t)whole;
         break;
     }
-    /* p is a whole number >= 10^16 > 2^53, so even, and |r| <= 8: rounding
-     * p + r half to even is p plus r rounded half to even, which adding and
-     * taking away 1.5 * 2^52 does in the default rounding mode. */
-    const double shifter = 6755399441055744.0;
-    uint64_t q = (uint64_t)p + (uint64_t)(int64_t)((r + shifter) - shifter);
+    q += remainder > half || (remainder == half && (q & 1));
     if (q >= ten_17) { /* 99999999999999999.5 and up: 10^17 */
         if (x == 16)
             return false;

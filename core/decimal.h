@@ -7,7 +7,7 @@
  * -0 is written 0. printf's general conversion costs a quarter of a
  * microsecond a number, and a whole figure's answer has thousands: the
  * fixed-notation range (1e-4 <= |v| < 1e17), nearly every number of an
- * answer, takes a branch-light path (exact FMA digits, eight written at a
+ * answer, takes a branch-light path (exact integer digits, eight written at a
  * time); the rest of 1e-6 <= |v| < 1e38 is converted with 128-bit integer
  * arithmetic, exactly; the rest falls back to snprintf.
  */
