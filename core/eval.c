@@ -1,7 +1,8 @@
 /*
  * eval: the per-query arithmetic over an immutable rig: own values, the
- * formula steps in order, holding to limits, then xform_evaluate over the
- * nodes the answer needs.
+ * formula steps in order, holding to limits, then the worlds of the nodes
+ * the answer needs and the outputs of those it answers
+ * (xform_evaluate_worlds).
  */
 #include "eval.h"
 
@@ -50,23 +51,82 @@ static int warn_slot(const struct rig *rig, json_t *warnings, size_t slot, struc
     return warn(warnings, "formula-not-finite", label, err);
 }
 
-/* Runs `steps` over `values` (final values so far) with own values `own`;
- * `prehold` (may be NULL) gets each computed slot's value before holding. */
-static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t step_count,
-                     const double *own, double *values, double *prehold, bool clamp,
-                     json_t *warnings, struct err *err)
+/*
+ * What the caller supplied, by slot: an open-addressing table of the
+ * slots the inputs set, each with its last input (later ones win) and its
+ * value before holding (for `clamped`). A query sets a few slots of a rig
+ * of any size; a copy of every slot's own value for them, and another of
+ * the values before holding, were 30 MB to touch on a 100,000-bone chain.
+ */
+struct supplied_slot {
+    long slot; /* -1: an empty entry */
+    size_t last;
+    double prehold;
+};
+struct supplied {
+    struct supplied_slot *entries;
+    size_t mask;
+};
+
+static struct supplied_slot *supplied_find(const struct supplied *supplied, long slot)
 {
-    double inputs[FORMULA_MAX_OPERATIONS];
+    if (supplied == NULL || supplied->entries == NULL)
+        return NULL;
+    for (size_t at = ((size_t)slot * 0x9E3779B97F4A7C15ull) >> 20 & supplied->mask;;
+         at = (at + 1) & supplied->mask) {
+        struct supplied_slot *entry = &supplied->entries[at];
+        if (entry->slot == slot)
+            return entry;
+        if (entry->slot < 0)
+            return NULL;
+    }
+}
+
+/* Fills `supplied` from the inputs; -1 when out of memory. */
+static int supplied_build(struct supplied *supplied, const struct eval_input *inputs,
+                          size_t input_count)
+{
+    size_t size = 16;
+    while (size < input_count * 2)
+        size *= 2;
+    supplied->entries = malloc(size * sizeof *supplied->entries);
+    if (supplied->entries == NULL)
+        return -1;
+    supplied->mask = size - 1;
+    for (size_t at = 0; at < size; at++)
+        supplied->entries[at].slot = -1;
+    for (size_t i = 0; i < input_count; i++) {
+        long slot = inputs[i].slot;
+        size_t at = ((size_t)slot * 0x9E3779B97F4A7C15ull) >> 20 & supplied->mask;
+        while (supplied->entries[at].slot >= 0 && supplied->entries[at].slot != slot)
+            at = (at + 1) & supplied->mask;
+        supplied->entries[at].slot = slot;
+        supplied->entries[at].last = i;
+        supplied->entries[at].prehold = inputs[i].value;
+    }
+    return 0;
+}
+
+/* Runs `steps` over `values` (final values so far); a slot's own value is
+ * its base value unless `supplied` (may be NULL) has it, whose entry then
+ * gets the slot's value before holding. */
+static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t step_count,
+                     const struct supplied *supplied, const struct eval_input *inputs,
+                     double *values, bool clamp, json_t *warnings, struct err *err)
+{
+    double operands[FORMULA_MAX_OPERATIONS];
     for (size_t k = 0; k < step_count; k++) {
         const struct rig_step *step = &steps[k];
-        double sum = own[step->slot], product = 1.0;
+        struct supplied_slot *given = supplied_find(supplied, (long)step->slot);
+        double own = given != NULL ? inputs[given->last].value : rig->base_values[step->slot];
+        double sum = own, product = 1.0;
         for (size_t i = step->first; i < step->first + step->count; i++) {
             const struct rig_formula *f = &rig->formulas[i];
             const size_t *slots = rig->inputs + f->first_input;
             for (size_t j = 0; j < f->input_count; j++)
-                inputs[j] = values[slots[j]];
+                operands[j] = values[slots[j]];
             double result;
-            if (formula_evaluate(rig->ops + f->first_op, f->op_count, inputs, &result) != 0) {
+            if (formula_evaluate(rig->ops + f->first_op, f->op_count, operands, &result) != 0) {
                 if (warnings != NULL && warn_slot(rig, warnings, step->slot, err) != 0)
                     return -1;
                 continue;
@@ -80,10 +140,10 @@ static int run_steps(const struct rig *rig, const struct rig_step *steps, size_t
         if (!isfinite(v)) {
             if (warnings != NULL && warn_slot(rig, warnings, step->slot, err) != 0)
                 return -1;
-            v = own[step->slot];
+            v = own;
         }
-        if (prehold != NULL)
-            prehold[step->slot] = v;
+        if (given != NULL)
+            given->prehold = v;
         values[step->slot] = rig_slot_hold(&rig->slots[step->slot], v, clamp);
     }
     return 0;
@@ -140,72 +200,66 @@ void eval_result_free(struct eval_result *result)
     memset(result, 0, sizeof *result);
 }
 
+/* Whether a node's world is one an answer can print: finite rotation,
+ * scale and position, and so the matrix and quaternion made of them. */
+static bool world_is_finite(const struct xform_world *w)
+{
+    double product[9];
+    xform_mat3_mul(w->rotation, w->scale, product);
+    bool finite = true;
+    for (int i = 0; i < 9; i++)
+        finite =
+            finite && isfinite(w->rotation[i]) && isfinite(w->scale[i]) && isfinite(product[i]);
+    for (int i = 0; i < 3; i++)
+        finite = finite && isfinite(w->position[i]);
+    return finite;
+}
+
 int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count, bool clamp,
              bool all_formulas, struct eval_result *out, struct err *err)
 {
     size_t slots = rig->slot_count, count = rig->evaluated_count;
-    /* The own values are the rig's base values unless the caller supplied
-     * some: a copy only then (a 100,000-bone chain's is 15 MB to fault in). */
-    double *own_copy = input_count > 0 ? malloc((slots + 1) * sizeof *own_copy) : NULL;
-    const double *own = input_count > 0 ? own_copy : rig->base_values;
-    double *prehold = NULL;
+    struct supplied supplied = {NULL, 0};
     struct xform_input *xin = calloc(count + 1, sizeof *xin);
+    struct xform_world *worlds = malloc((count + 1) * sizeof *worlds);
+    bool *answered = calloc(count + 1, sizeof *answered);
     struct xform_input *scene_in = NULL;
-    struct xform_output *scene_out = NULL;
+    struct xform_world *scene_worlds = NULL;
     double *scene_values = NULL;
-    uint64_t *seen = NULL;
-    bool *last_key = NULL;
     int rc = -1;
     memset(out, 0, sizeof *out);
     out->values = malloc((slots + 1) * sizeof *out->values);
-    out->transforms = calloc(count + 1, sizeof *out->transforms);
+    /* Written only for the answered nodes and their parents (what answers
+     * and pictures read): the rest of a chain's 500 bytes a node stays
+     * untouched memory. */
+    out->transforms = malloc((count + 1) * sizeof *out->transforms);
     out->position = malloc((rig->node_count + 1) * sizeof *out->position);
     out->clamped = json_array();
     out->warnings = json_array();
-    if (own == NULL || xin == NULL || out->values == NULL || out->transforms == NULL ||
-        out->position == NULL || out->clamped == NULL || out->warnings == NULL)
+    if (xin == NULL || worlds == NULL || answered == NULL || out->values == NULL ||
+        out->transforms == NULL || out->position == NULL || out->clamped == NULL ||
+        out->warnings == NULL)
         goto nomem;
-    if (own_copy != NULL)
-        memcpy(own_copy, rig->base_values, slots * sizeof *own_copy);
+    if (input_count > 0 && supplied_build(&supplied, inputs, input_count) != 0)
+        goto nomem;
     memcpy(out->values, rig->held_values[clamp], slots * sizeof *out->values);
     for (size_t i = 0; i < input_count; i++) {
         long slot = inputs[i].slot;
-        own_copy[slot] = inputs[i].value;
-        out->values[slot] = rig_slot_hold(&rig->slots[slot], own[slot], clamp);
-    }
-    if (input_count > 0) {
-        prehold = malloc((slots + 1) * sizeof *prehold);
-        if (prehold == NULL)
-            goto nomem;
-        memcpy(prehold, own, slots * sizeof *prehold);
+        out->values[slot] = rig_slot_hold(&rig->slots[slot], inputs[i].value, clamp);
     }
     const struct rig_step *steps = all_formulas ? rig->all_steps : rig->transform_steps;
     size_t step_count = all_formulas ? rig->all_step_count : rig->transform_step_count;
-    if (run_steps(rig, steps, step_count, own, out->values, prehold, clamp, out->warnings, err) !=
-        0)
+    if (run_steps(rig, steps, step_count, &supplied, inputs, out->values, clamp, out->warnings,
+                  err) != 0)
         goto out;
     /* Only what the caller supplied is reported as held, once per slot (at
-     * its last key). The last keys are found walking backwards over a set
-     * of the slots seen: a 500-key pose compared pairwise cost more than
-     * the rest of the query. */
-    if (input_count > 0) {
-        size_t words = slots / 64 + 1;
-        seen = calloc(words, sizeof *seen);
-        last_key = malloc(input_count * sizeof *last_key);
-        if (seen == NULL || last_key == NULL)
-            goto nomem;
-        for (size_t i = input_count; i-- > 0;) {
-            size_t slot = (size_t)inputs[i].slot;
-            uint64_t bit = 1ull << (slot % 64);
-            last_key[i] = (seen[slot / 64] & bit) == 0;
-            seen[slot / 64] |= bit;
-        }
-    }
+     * its last key). */
     for (size_t i = 0; i < input_count; i++) {
         long slot = inputs[i].slot;
-        bool last = last_key[i];
-        if (last && prehold[slot] != out->values[slot] && rig->slots[slot].clamped && clamp &&
-            clamped_entry(rig, slot, inputs[i].key, prehold[slot], out->values[slot], out->clamped,
+        const struct supplied_slot *given = supplied_find(&supplied, slot);
+        if (given->last == i && given->prehold != out->values[slot] && rig->slots[slot].clamped &&
+            clamp &&
+            clamped_entry(rig, slot, inputs[i].key, given->prehold, out->values[slot], out->clamped,
                           err) != 0)
             goto out;
     }
@@ -222,18 +276,23 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
             xin[k].follows = true;
             xin[k].follow = out->position[n->follow];
         }
+        if (n->output) {
+            answered[k] = true;
+            if (xin[k].parent >= 0)
+                answered[xin[k].parent] = true;
+        }
     }
     if (rig->any_in_place) {
         /* parent_in_place: where each such node and its parent were at the
          * scene's own values, the node then being on its own. */
         scene_values = malloc((slots + 1) * sizeof *scene_values);
         scene_in = calloc(count + 1, sizeof *scene_in);
-        scene_out = calloc(count + 1, sizeof *scene_out);
-        if (scene_values == NULL || scene_in == NULL || scene_out == NULL)
+        scene_worlds = malloc((count + 1) * sizeof *scene_worlds);
+        if (scene_values == NULL || scene_in == NULL || scene_worlds == NULL)
             goto nomem;
         memcpy(scene_values, rig->held_values[clamp], slots * sizeof *scene_values);
-        if (run_steps(rig, rig->transform_steps, rig->transform_step_count, rig->base_values,
-                      scene_values, NULL, clamp, NULL, err) != 0)
+        if (run_steps(rig, rig->transform_steps, rig->transform_step_count, NULL, NULL,
+                      scene_values, clamp, NULL, err) != 0)
             goto out;
         for (size_t k = 0; k < count; k++) {
             long node = rig->evaluated[k];
@@ -243,30 +302,25 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
             scene_in[k].follows = xin[k].follows;
             scene_in[k].follow = xin[k].follow;
         }
-        if (xform_evaluate(scene_in, scene_out, count) != 0)
+        if (xform_evaluate_worlds(scene_in, scene_worlds, NULL, NULL, count) != 0)
             goto conform_cycle;
         for (size_t k = 0; k < count; k++) {
             const struct rig_node *n = &rig->nodes[rig->evaluated[k]];
             if (!n->in_place)
                 continue;
             xin[k].in_place = true;
-            xin[k].parent_then = &scene_out[out->position[n->parent]];
-            xin[k].self_then = &scene_out[k];
+            xin[k].parent_then = &scene_worlds[out->position[n->parent]];
+            xin[k].self_then = &scene_worlds[k];
         }
     }
-    if (xform_evaluate(xin, out->transforms, count) != 0)
+    if (xform_evaluate_worlds(xin, worlds, answered, out->transforms, count) != 0)
         goto conform_cycle;
     /* Finite inputs can still overflow (1e308 * 2); an answer with inf or
      * NaN in it would be invalid JSON, so say which node broke instead. */
     for (size_t k = 0; k < count; k++) {
-        const struct xform_output *r = &out->transforms[k];
-        bool finite = true;
-        for (int i = 0; i < 16; i++)
-            finite = finite && isfinite(r->matrix[i]);
-        for (int i = 0; i < 9; i++)
-            finite = finite && isfinite(r->scale[i]);
-        for (int i = 0; i < 4; i++)
-            finite = finite && isfinite(r->quaternion[i]);
+        bool finite = world_is_finite(&worlds[k]);
+        for (int i = 0; i < 4 && answered[k]; i++)
+            finite = finite && isfinite(out->transforms[k].quaternion[i]);
         if (!finite) {
             const char *uri = rig->nodes[rig->evaluated[k]].uri;
             err_set(err, ERR_UNPROCESSABLE, "non-finite-result",
@@ -284,13 +338,12 @@ conform_cycle:
 nomem:
     err_nomem(err);
 out:
-    free(own_copy);
-    free(prehold);
+    free(supplied.entries);
     free(xin);
+    free(worlds);
+    free(answered);
     free(scene_in);
-    free(scene_out);
+    free(scene_worlds);
     free(scene_values);
-    free(seen);
-    free(last_key);
     return rc;
 }

@@ -29,7 +29,9 @@ struct eval_input {
 
 struct eval_result {
     double *values;                  /* final value of every slot */
-    struct xform_output *transforms; /* one per rig->evaluated entry, in that order */
+    struct xform_output *transforms; /* one per rig->evaluated entry, in that order; written
+                                        for the answered nodes (rig_node.output) and their
+                                        parents only */
     long *position;                  /* node index → index into transforms, or -1 */
     json_t *clamped;                 /* [{key, uri, property, requested, value, min, max}] */
     json_t *warnings;                /* [{code: "formula-not-finite", output}] */

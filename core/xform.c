@@ -276,8 +276,8 @@ void xform_local_matrix(const struct xform_output *parent, const struct xform_ou
  * stays a rotation; the scale takes whatever else the product holds, so
  * that rotation * scale is the product exactly.
  */
-static void rebase(const struct xform_output *parent_now, const struct xform_output *parent_then,
-                   const struct xform_output *self_then, struct xform_output *result)
+static void rebase(const struct xform_world *parent_now, const struct xform_world *parent_then,
+                   const struct xform_world *self_then, struct xform_world *result)
 {
     double then_transposed[9], tmp[9], a_now[9], a_then[9], a_then_inverse[9], world[9];
     double relative[9], offset[3], moved[3];
@@ -300,87 +300,136 @@ static void rebase(const struct xform_output *parent_now, const struct xform_out
     for (int k = 0; k < 3; k++)
         result->position[k] = parent_now->position[k] + moved[k];
     memcpy(result->local_scale, self_then->local_scale, sizeof result->local_scale);
-    finish_matrix(result);
 }
 
-int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count)
+/* Node `i` of `in`: `parent` and `followed` are the worlds of its parent
+ * and of the bone it follows (NULL when it has none); `output` (may be
+ * NULL) gets what an answer prints of it too. */
+static void node_step(const struct xform_input *in, size_t i, const struct xform_world *parent,
+                      const struct xform_world *followed, struct xform_world *result,
+                      struct xform_output *output)
+{
+    const struct xform_input *node = &in[i];
+    double o[9], r[9], rl[9], s[9], offset[3] = {0, 0, 0};
+    xform_euler(XFORM_XYZ, node->orientation, o);
+    xform_euler(node->order, node->rotation, r);
+    conjugate(o, r, rl);
+    memset(s, 0, sizeof s);
+    s[0] = node->scale[0] * node->general_scale;
+    s[4] = node->scale[1] * node->general_scale;
+    s[8] = node->scale[2] * node->general_scale;
+    conjugate(o, s, result->local_scale);
+    /* Composed from its parent's world: not a root, a follower or
+     * parent_in_place. Its own rotation and offset are what
+     * xform_local_matrix reads. */
+    bool composed = false;
+
+    if (node->follows) {
+        /* Keep our own local scale: our children cancel it, not the
+         * followed bone's. */
+        double own_local_scale[9];
+        memcpy(own_local_scale, result->local_scale, sizeof own_local_scale);
+        *result = *followed;
+        memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
+    } else if (node->in_place) {
+        rebase(parent, node->parent_then, node->self_then, result);
+    } else if (node->parent < 0) {
+        memcpy(result->rotation, rl, sizeof rl);
+        memcpy(result->scale, result->local_scale, sizeof result->scale);
+        for (int k = 0; k < 3; k++)
+            result->position[k] = node->center[k] + node->translation[k];
+    } else {
+        const struct xform_input *pin = &in[node->parent];
+        xform_mat3_mul(parent->rotation, rl, result->rotation);
+        if (node->inherits_scale) {
+            xform_mat3_mul(parent->scale, result->local_scale, result->scale);
+        } else {
+            double inverse[9], tmp[9];
+            xform_mat3_inverse(parent->local_scale, inverse);
+            xform_mat3_mul(parent->scale, inverse, tmp);
+            xform_mat3_mul(tmp, result->local_scale, result->scale);
+        }
+        /* G_pos = P.G_pos + A (c - P.c + t) with A = P.G_rot P.G_scale,
+         * regrouped as c + (P.G_pos - P.c) + (A - I)(c - P.c) + A t: the
+         * same value, but every term but c is exactly 0 at rest, so a
+         * resting joint sits exactly on its center_point. */
+        double a[9], bent[3], moved[3];
+        xform_mat3_mul(parent->rotation, parent->scale, a);
+        for (int k = 0; k < 3; k++)
+            offset[k] = node->center[k] - pin->center[k];
+        double a_minus_identity[9];
+        memcpy(a_minus_identity, a, sizeof a);
+        a_minus_identity[0] -= 1.0;
+        a_minus_identity[4] -= 1.0;
+        a_minus_identity[8] -= 1.0;
+        xform_mat3_apply(a_minus_identity, offset, bent);
+        xform_mat3_apply(a, node->translation, moved);
+        for (int k = 0; k < 3; k++)
+            result->position[k] =
+                node->center[k] + (parent->position[k] - pin->center[k]) + bent[k] + moved[k];
+        composed = true;
+    }
+    if (output == NULL)
+        return;
+    memcpy(output->rotation, result->rotation, sizeof output->rotation);
+    memcpy(output->scale, result->scale, sizeof output->scale);
+    memcpy(output->position, result->position, sizeof output->position);
+    memcpy(output->local_scale, result->local_scale, sizeof output->local_scale);
+    finish_matrix(output);
+    output->composed = composed;
+    if (composed) {
+        memcpy(output->local_rotation, rl, sizeof rl);
+        for (int k = 0; k < 3; k++)
+            output->offset[k] = offset[k] + node->translation[k];
+    } else {
+        memset(output->local_rotation, 0, sizeof output->local_rotation);
+        memset(output->offset, 0, sizeof output->offset);
+    }
+}
+
+static bool inputs_in_order(const struct xform_input *in, size_t count)
 {
     for (size_t i = 0; i < count; i++)
         if (in[i].parent >= (long)i || in[i].parent < -1 ||
             (in[i].follows && (in[i].follow >= (long)i || in[i].follow < 0)) ||
             (in[i].in_place && (in[i].parent < 0 || !in[i].parent_then || !in[i].self_then)))
-            return -1;
+            return false;
+    return true;
+}
 
+int xform_evaluate_worlds(const struct xform_input *in, struct xform_world *worlds,
+                          const bool *answered, struct xform_output *outputs, size_t count)
+{
+    if (!inputs_in_order(in, count))
+        return -1;
+    for (size_t i = 0; i < count; i++)
+        node_step(in, i, in[i].parent >= 0 ? &worlds[in[i].parent] : NULL,
+                  in[i].follows ? &worlds[in[i].follow] : NULL, &worlds[i],
+                  answered != NULL && answered[i] ? &outputs[i] : NULL);
+    return 0;
+}
+
+/* The world part of an output, as node_step reads a parent's. */
+static void world_in(const struct xform_output *output, struct xform_world *world)
+{
+    memcpy(world->rotation, output->rotation, sizeof world->rotation);
+    memcpy(world->scale, output->scale, sizeof world->scale);
+    memcpy(world->position, output->position, sizeof world->position);
+    memcpy(world->local_scale, output->local_scale, sizeof world->local_scale);
+}
+
+int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count)
+{
+    if (!inputs_in_order(in, count))
+        return -1;
     for (size_t i = 0; i < count; i++) {
-        const struct xform_input *node = &in[i];
-        struct xform_output *result = &out[i];
-        double o[9], r[9], rl[9], s[9];
-        xform_euler(XFORM_XYZ, node->orientation, o);
-        xform_euler(node->order, node->rotation, r);
-        conjugate(o, r, rl);
-        memset(s, 0, sizeof s);
-        s[0] = node->scale[0] * node->general_scale;
-        s[4] = node->scale[1] * node->general_scale;
-        s[8] = node->scale[2] * node->general_scale;
-        conjugate(o, s, result->local_scale);
-
-        if (node->follows) {
-            /* Keep our own local scale: our children cancel it, not the
-             * followed bone's. */
-            double own_local_scale[9];
-            memcpy(own_local_scale, result->local_scale, sizeof own_local_scale);
-            *result = out[node->follow];
-            memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
-            result->composed = false;
-            continue;
-        }
-        result->composed = false;
-        if (node->in_place) {
-            rebase(&out[node->parent], node->parent_then, node->self_then, result);
-            continue;
-        }
-        if (node->parent < 0) {
-            memcpy(result->rotation, rl, sizeof rl);
-            memcpy(result->scale, result->local_scale, sizeof result->scale);
-            for (int k = 0; k < 3; k++)
-                result->position[k] = node->center[k] + node->translation[k];
-        } else {
-            const struct xform_input *pin = &in[node->parent];
-            const struct xform_output *parent = &out[node->parent];
-            xform_mat3_mul(parent->rotation, rl, result->rotation);
-            if (node->inherits_scale) {
-                xform_mat3_mul(parent->scale, result->local_scale, result->scale);
-            } else {
-                double inverse[9], tmp[9];
-                xform_mat3_inverse(parent->local_scale, inverse);
-                xform_mat3_mul(parent->scale, inverse, tmp);
-                xform_mat3_mul(tmp, result->local_scale, result->scale);
-            }
-            /* G_pos = P.G_pos + A (c - P.c + t) with A = P.G_rot P.G_scale,
-             * regrouped as c + (P.G_pos - P.c) + (A - I)(c - P.c) + A t: the
-             * same value, but every term but c is exactly 0 at rest, so a
-             * resting joint sits exactly on its center_point. */
-            double a[9], offset[3], bent[3], moved[3];
-            xform_mat3_mul(parent->rotation, parent->scale, a);
-            for (int k = 0; k < 3; k++)
-                offset[k] = node->center[k] - pin->center[k];
-            double a_minus_identity[9];
-            memcpy(a_minus_identity, a, sizeof a);
-            a_minus_identity[0] -= 1.0;
-            a_minus_identity[4] -= 1.0;
-            a_minus_identity[8] -= 1.0;
-            xform_mat3_apply(a_minus_identity, offset, bent);
-            xform_mat3_apply(a, node->translation, moved);
-            for (int k = 0; k < 3; k++)
-                result->position[k] =
-                    node->center[k] + (parent->position[k] - pin->center[k]) + bent[k] + moved[k];
-            result->composed = true;
-            memcpy(result->local_rotation, rl, sizeof rl);
-            for (int k = 0; k < 3; k++)
-                result->offset[k] = offset[k] + node->translation[k];
-        }
-
-        finish_matrix(result);
+        struct xform_world parent, followed, world;
+        if (in[i].parent >= 0)
+            world_in(&out[in[i].parent], &parent);
+        if (in[i].follows)
+            world_in(&out[in[i].follow], &followed);
+        node_step(in, i, in[i].parent >= 0 ? &parent : NULL, in[i].follows ? &followed : NULL,
+                  &world, &out[i]);
     }
     return 0;
 }

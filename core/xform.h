@@ -46,6 +46,8 @@ int xform_mat3_inverse(const double a[9], double out[9]);
  */
 void xform_quaternion_from_matrix(const double rotation[9], double quaternion[4]);
 
+struct xform_world;
+
 /* What one node contributes: its evaluated channel values and its parent. */
 struct xform_input {
     double center[3]; /* center_point */
@@ -65,11 +67,23 @@ struct xform_input {
      * `self_then` while its parent's was `parent_then`, and follows the
      * parent from there. Only read when in_place is true. */
     bool in_place;
-    const struct xform_output *parent_then;
-    const struct xform_output *self_then;
+    const struct xform_world *parent_then;
+    const struct xform_world *self_then;
 };
 
-/* World transform of one node. */
+/* The world transform of one node as far as its children read it: what
+ * an ancestor that is not answered needs, a quarter of an xform_output's
+ * memory touched per node of a deep chain. */
+struct xform_world {
+    double rotation[9];    /* G_rot, row-major */
+    double scale[9];       /* G_scale, row-major */
+    double position[3];    /* G_pos */
+    double local_scale[9]; /* Sl = O diag(s g) O^T, row-major (children that do not
+                              inherit scale cancel it) */
+};
+
+/* World transform of one node, as answers give it: its xform_world and
+ * what is written out. */
 struct xform_output {
     double rotation[9];    /* G_rot, row-major */
     double scale[9];       /* G_scale, row-major */
@@ -110,5 +124,12 @@ void xform_local_matrix(const struct xform_output *parent, const struct xform_ou
  * otherwise.
  */
 int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count);
+
+/* The same over every node a rig needs, with the full output only where
+ * `answered[i]` (may be NULL: none): the others get their world alone, a
+ * quarter of the memory. Same rules and returns; worlds and outputs are
+ * bit for bit xform_evaluate's. */
+int xform_evaluate_worlds(const struct xform_input *in, struct xform_world *worlds,
+                          const bool *answered, struct xform_output *outputs, size_t count);
 
 #endif
