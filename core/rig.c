@@ -355,14 +355,66 @@ static long node_lookup(struct compile *c, const char *key, const char *id, long
 
 /* ---- step 1: nodes, parent-first ------------------------------------- */
 
-static char *dup_or_null(const char *text, bool *failed)
+/*
+ * The nodes' texts (ids, names, URIs, heads...) live in blocks the rig
+ * owns: a chain of 100,000 bones was half a million allocations of a few
+ * bytes, each with its own header, freed one by one again.
+ */
+#define RIG_TEXT_BLOCK ((size_t)64 << 10)
+
+struct rig_texts {
+    struct rig_texts *next;
+    size_t used, size;
+    char data[];
+};
+
+/* `len` bytes of the rig's text blocks; NULL when out of memory. */
+static char *text_space(struct rig *rig, size_t len)
+{
+    struct rig_texts *b = rig->texts;
+    if (b == NULL || b->size - b->used < len) {
+        size_t size = len > RIG_TEXT_BLOCK / 4 ? len : RIG_TEXT_BLOCK;
+        struct rig_texts *fresh = malloc(sizeof *fresh + size);
+        if (fresh == NULL)
+            return NULL;
+        fresh->used = 0;
+        fresh->size = size;
+        if (b == NULL || size == RIG_TEXT_BLOCK) {
+            fresh->next = b;
+            rig->texts = fresh;
+        } else { /* a big one goes behind, so the current block keeps filling */
+            fresh->next = b->next;
+            b->next = fresh;
+        }
+        b = fresh;
+    }
+    char *at = b->data + b->used;
+    b->used += len;
+    return at;
+}
+
+/* A copy of `text` (NULL stays NULL) in the rig's text blocks. */
+static char *dup_or_null(struct rig *rig, const char *text, bool *failed)
 {
     if (text == NULL)
         return NULL;
-    char *copy = strdup(text);
-    if (copy == NULL)
+    size_t len = strlen(text) + 1;
+    char *copy = text_space(rig, len);
+    if (copy == NULL) {
         *failed = true;
-    return copy;
+        return NULL;
+    }
+    return memcpy(copy, text, len);
+}
+
+/* The same, when `text` is `same` (a name that is its id, a type that is
+ * the one before): `same`'s copy, already made. */
+static char *dup_shared(struct rig *rig, const char *text, const char *same, char *same_copy,
+                        bool *failed)
+{
+    if (text != NULL && same != NULL && same_copy != NULL && strcmp(text, same) == 0)
+        return same_copy;
+    return dup_or_null(rig, text, failed);
 }
 
 /* Pre-order numbers and depths of the rig's trees, by one iterative walk
@@ -466,6 +518,8 @@ static int freeze_nodes(struct compile *c, struct err *err)
     }
     rig->node_count = n;
     bool failed = false;
+    const char *previous_type = NULL;
+    char *previous_type_copy = NULL;
     for (size_t p = 0; p < n; p++) {
         if (p % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             goto out;
@@ -474,11 +528,15 @@ static int freeze_nodes(struct compile *c, struct err *err)
         to->path = shared_text(c, from->path);
         to->key = shared_text(c, from->key);
         failed = failed || to->path == NULL || to->key == NULL;
-        to->id = dup_or_null(from->node.id, &failed);
-        to->name = dup_or_null(from->node.name, &failed);
-        to->type = dup_or_null(from->node.type, &failed);
-        to->uri = uri_for_node(from->path, from->node.id);
-        failed = failed || to->uri == NULL;
+        to->id = dup_or_null(rig, from->node.id, &failed);
+        to->name = dup_shared(rig, from->node.name, from->node.id, to->id, &failed);
+        to->type = dup_shared(rig, from->node.type, previous_type, previous_type_copy, &failed);
+        previous_type = from->node.type;
+        previous_type_copy = to->type;
+        char *uri = uri_for_node(from->path, from->node.id);
+        to->uri = dup_or_null(rig, uri, &failed);
+        failed = failed || uri == NULL;
+        free(uri);
         to->parent = from->parent >= 0 ? c->position[from->parent] : -1;
         assert(to->parent < (long)p); /* pre-order: a parent is copied before its children */
         to->follow = from->follow >= 0 ? c->position[from->follow] : -1;
@@ -495,13 +553,13 @@ static int freeze_nodes(struct compile *c, struct err *err)
                 dson_default_inherits_scale(from->node.type, h->nodes[from->parent].node.type) != 0;
         else
             to->inherits_scale = true;
-        to->definition_uri = dup_or_null(from->definition_uri, &failed);
-        to->definition_key = dup_or_null(from->definition_key, &failed);
-        to->definition_id = dup_or_null(from->definition_id, &failed);
+        to->definition_uri = dup_or_null(rig, from->definition_uri, &failed);
+        to->definition_key = dup_or_null(rig, from->definition_key, &failed);
+        to->definition_id = dup_or_null(rig, from->definition_id, &failed);
         const struct dson_ref *source = &from->node.source_ref;
         if (source->key != NULL && !source->by_name) {
-            to->source_key = dup_or_null(source->key, &failed);
-            to->source_id = dup_or_null(source->id, &failed);
+            to->source_key = dup_or_null(rig, source->key, &failed);
+            to->source_id = dup_or_null(rig, source->id, &failed);
         }
         bool figure_typed = to->type != NULL && strcmp(to->type, "figure") == 0;
         to->figure = figure_typed || to->parent < 0 ? (long)p : rig->nodes[to->parent].figure;
@@ -637,6 +695,9 @@ static int build_heads(struct compile *c, struct err *err)
         struct rig_node *n = &rig->nodes[i];
         if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             return -1;
+        /* Only answered nodes are written: a leaf's ancestors need none. */
+        if (!n->output)
+            continue;
         static const char *const names[5] = {
             "\"uri\":", ",\"id\":", ",\"name\":", ",\"type\":", ",\"parent\":"};
         const char *parts[5] = {n->uri, n->id, n->name, n->type,
@@ -661,7 +722,7 @@ static int build_heads(struct compile *c, struct err *err)
             used += name_len;
             escaped = put_json_text(c->scratch, &used, parts[k]);
         }
-        n->head = escaped ? malloc(used + 1) : NULL;
+        n->head = escaped ? text_space(rig, used + 1) : NULL;
         if (n->head != NULL) {
             memcpy(n->head, c->scratch, used);
             n->head[used] = '\0';
@@ -1959,18 +2020,10 @@ void rig_free(struct rig *rig)
 {
     if (rig == NULL)
         return;
-    for (size_t i = 0; i < rig->node_count; i++) {
-        struct rig_node *n = &rig->nodes[i];
-        free(n->id);
-        free(n->name);
-        free(n->type);
-        free(n->uri);
-        free(n->definition_uri);
-        free(n->definition_key);
-        free(n->definition_id);
-        free(n->source_key);
-        free(n->source_id);
-        free(n->head);
+    while (rig->texts != NULL) {
+        struct rig_texts *next = rig->texts->next;
+        free(rig->texts);
+        rig->texts = next;
     }
     free(rig->nodes);
     free_texts(rig->file_texts, rig->file_text_count);

@@ -34,6 +34,7 @@ struct rig_spec {
     size_t node_count;
 };
 
+/* A node of a rig. Its texts (id to head) live in rig->texts. */
 struct rig_node {
     const char *path; /* content path of the node's file (scene instances: the scene's), */
     const char *key;  /* and uri_path_key(path): one copy per file, in rig->file_texts */
@@ -132,10 +133,13 @@ struct rig_text_index {
     size_t count;
 };
 
+struct rig_texts;
+
 struct rig {
     struct rig_node *nodes; /* parent-first */
     size_t node_count;
-    char **file_texts; /* the paths and keys nodes point to, one per file (owned) */
+    struct rig_texts *texts; /* blocks holding the nodes' texts */
+    char **file_texts;       /* the paths and keys nodes point to, one per file (owned) */
     size_t file_text_count;
     struct rig_modifier *modifiers;
     size_t modifier_count;
