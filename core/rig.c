@@ -489,6 +489,9 @@ static int freeze_nodes(struct compile *c, struct err *err)
     long *stack = malloc((n + 1) * sizeof *stack);
     c->position = malloc((n + 1) * sizeof *c->position);
     rig->nodes = calloc(n + 1, sizeof *rig->nodes);
+    const char *encoded_for = NULL; /* the path encoded_path is of */
+    char *encoded_path = NULL;
+    size_t encoded_len = 0;
     int rc = -1;
     if (order == NULL || stack == NULL || c->position == NULL || rig->nodes == NULL) {
         err_nomem(err);
@@ -533,10 +536,28 @@ static int freeze_nodes(struct compile *c, struct err *err)
         to->type = dup_shared(rig, from->node.type, previous_type, previous_type_copy, &failed);
         previous_type = from->node.type;
         previous_type_copy = to->type;
-        char *uri = uri_for_node(from->path, from->node.id);
-        to->uri = dup_or_null(rig, uri, &failed);
-        failed = failed || uri == NULL;
-        free(uri);
+        /* The file's part of the URI is one text for all its nodes:
+         * encoded once a file rather than once a node. */
+        if (from->path != encoded_for) {
+            free(encoded_path);
+            encoded_path = uri_encode(from->path);
+            encoded_for = from->path;
+            encoded_len = encoded_path != NULL ? strlen(encoded_path) : 0;
+        }
+        char *encoded_id = from->node.id != NULL ? uri_encode(from->node.id) : NULL;
+        size_t id_len = encoded_id != NULL ? strlen(encoded_id) : 0;
+        to->uri = encoded_path != NULL && (encoded_id != NULL || from->node.id == NULL)
+                      ? text_space(rig, encoded_len + (encoded_id != NULL ? id_len + 1 : 0) + 1)
+                      : NULL;
+        if (to->uri != NULL) {
+            memcpy(to->uri, encoded_path, encoded_len + 1);
+            if (encoded_id != NULL) {
+                to->uri[encoded_len] = '#';
+                memcpy(to->uri + encoded_len + 1, encoded_id, id_len + 1);
+            }
+        }
+        free(encoded_id);
+        failed = failed || to->uri == NULL;
         to->parent = from->parent >= 0 ? c->position[from->parent] : -1;
         assert(to->parent < (long)p); /* pre-order: a parent is copied before its children */
         to->follow = from->follow >= 0 ? c->position[from->follow] : -1;
@@ -598,6 +619,7 @@ static int freeze_nodes(struct compile *c, struct err *err)
 out:
     free(order);
     free(stack);
+    free(encoded_path);
     return rc;
 }
 
