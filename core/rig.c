@@ -264,7 +264,8 @@ struct compile {
     struct text_set asset_keys; /* files the rig's nodes are defined in or derived from */
     long *figures;              /* distinct figure nodes */
     size_t figure_count;
-    bool *figure_listed; /* per rig node: in `figures` */
+    bool *figure_listed;  /* per rig node: in `figures` */
+    bool node_pairs_made; /* node_heads and node_by_figure filled (node_pairs) */
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
     /* A lookup could not make its (key, id) text: the compile fails at its
      * end rather than take the lookup for "not found" and answer wrongly. */
@@ -330,9 +331,18 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
 /* The rig node for (key, id): the one of figure `figure` when there is
  * one, else the first; -1 when none. Two lookups, not a walk of the list:
  * a scene of a thousand copies of one figure has lists that long. */
+static int node_pairs(struct compile *c, struct err *err);
+
 static long node_lookup(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
+    struct err made;
+    err_init(&made);
+    if (node_pairs(c, &made) != 0) {
+        err_free(&made);
+        c->out_of_memory = true;
+        return -1;
+    }
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
     if (text == NULL) {
         c->out_of_memory = true;
@@ -832,6 +842,7 @@ static int add_figure(struct compile *c, long figure, struct err *err)
  * for Genesis 9 acts on a character derived from it), then definitions.
  * A node is in a list once: only its own pairs can repeat it, so they are
  * compared with each other rather than the list searched. */
+/* The figures of the rig, each listed once (in `figures`). */
 static int index_node_pairs(struct compile *c, struct err *err)
 {
     struct rig *rig = c->rig;
@@ -839,16 +850,31 @@ static int index_node_pairs(struct compile *c, struct err *err)
     if (c->figure_listed == NULL)
         return err_nomem(err);
     for (size_t i = 0; i < rig->node_count; i++) {
-        const struct rig_node *n = &rig->nodes[i];
         if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             return -1;
+        if (add_figure(c, rig->nodes[i].figure, err) != 0)
+            return -1;
+    }
+    return 0;
+}
+
+/* The (key, id) lists node_lookup reads, made at its first lookup: only
+ * modifiers and formulas look nodes up, and a rig of plain bones (a chain
+ * of 100,000) then hashes none of its keys. Returns 0, or -1 (out of
+ * memory) with `err` set. */
+static int node_pairs(struct compile *c, struct err *err)
+{
+    if (c->node_pairs_made)
+        return 0;
+    c->node_pairs_made = true;
+    struct rig *rig = c->rig;
+    for (size_t i = 0; i < rig->node_count; i++) {
+        const struct rig_node *n = &rig->nodes[i];
         if (n->source_key != NULL && node_pair_add(c, n->source_key, n->source_id, (long)i, err))
             return -1;
     }
     for (size_t i = 0; i < rig->node_count; i++) {
         const struct rig_node *n = &rig->nodes[i];
-        if (i % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
-            return -1;
         bool definition = n->definition_key != NULL && !n->stand_in;
         if (definition &&
             !same_pair(n->definition_key, n->definition_id, n->source_key, n->source_id) &&
@@ -857,8 +883,6 @@ static int index_node_pairs(struct compile *c, struct err *err)
         if (!n->is_instance && !same_pair(n->key, n->id, n->source_key, n->source_id) &&
             !(definition && same_pair(n->key, n->id, n->definition_key, n->definition_id)) &&
             node_pair_add(c, n->key, n->id, (long)i, err) != 0)
-            return -1;
-        if (add_figure(c, n->figure, err) != 0)
             return -1;
     }
     return 0;
@@ -1845,6 +1869,90 @@ static bool text_of(const struct rig *rig, size_t i, enum text_field field, cons
     return *text != NULL;
 }
 
+/* The first eight bytes of `text` (may be NULL: "") as a big-endian
+ * number, zeros after its end: numbers in the order strcmp puts the texts,
+ * as far as eight bytes go. */
+static uint64_t text_prefix(const char *text)
+{
+    uint64_t prefix = 0;
+    int i = 0;
+    for (; text != NULL && i < 8 && text[i] != '\0'; i++)
+        prefix = prefix << 8 | (unsigned char)text[i];
+    return i == 0 ? 0 : prefix << (8 * (8 - i));
+}
+
+/* An entry with the prefixes of its two texts, for the sort alone. */
+struct sort_item {
+    uint64_t prefix[2]; /* of text, of second */
+    struct rig_text_entry entry;
+};
+
+static int compare_sort_items(const void *a, const void *b)
+{
+    const struct sort_item *x = a, *y = b;
+    return compare_text_entries(&x->entry, &y->entry);
+}
+
+/*
+ * Sorts `items` as compare_text_entries orders their entries: a radix sort
+ * on the prefixes (second's, then text's: stable passes of a byte, those
+ * where every item has the same byte skipped), then each run of equal
+ * prefixes by the full comparison. The indexes of a 100,000-bone chain were
+ * a sixth of its rig's compile by qsort and strcmp.
+ */
+static void sort_items(struct sort_item *items, struct sort_item *scratch, size_t count)
+{
+    struct sort_item *from = items, *to = scratch;
+    for (int word = 1; word >= 0; word--) {
+        for (int shift = 0; shift < 64; shift += 8) {
+            size_t counts[256] = {0};
+            for (size_t i = 0; i < count; i++)
+                counts[from[i].prefix[word] >> shift & 0xff]++;
+            if (counts[from[0].prefix[word] >> shift & 0xff] == count)
+                continue; /* every item has this byte */
+            size_t at = 0;
+            for (int digit = 0; digit < 256; digit++) {
+                size_t n = counts[digit];
+                counts[digit] = at;
+                at += n;
+            }
+            for (size_t i = 0; i < count; i++)
+                to[counts[from[i].prefix[word] >> shift & 0xff]++] = from[i];
+            struct sort_item *swap = from;
+            from = to;
+            to = swap;
+        }
+    }
+    if (from != items)
+        memcpy(items, from, count * sizeof *items);
+    /* Runs of one text prefix: where the texts are one text, the seconds'
+     * prefixes order them already and only runs equal in both are sorted
+     * again; where the texts differ past their first eight bytes, the
+     * seconds' order is not theirs, and the whole run is sorted. */
+    for (size_t i = 0; i < count;) {
+        size_t end = i + 1;
+        bool one_text = true;
+        while (end < count && items[end].prefix[0] == items[i].prefix[0]) {
+            one_text = one_text && (items[end].entry.text == items[i].entry.text ||
+                                    strcmp(items[end].entry.text, items[i].entry.text) == 0);
+            end++;
+        }
+        if (!one_text) {
+            qsort(items + i, end - i, sizeof *items, compare_sort_items);
+        } else {
+            for (size_t k = i; k < end;) {
+                size_t same = k + 1;
+                while (same < end && items[same].prefix[1] == items[k].prefix[1])
+                    same++;
+                if (same - k > 1)
+                    qsort(items + k, same - k, sizeof *items, compare_sort_items);
+                k = same;
+            }
+        }
+        i = end;
+    }
+}
+
 static int build_index(struct rig *rig, enum text_field field, struct rig_text_index *out,
                        struct err *err)
 {
@@ -1858,7 +1966,19 @@ static int build_index(struct rig *rig, enum text_field field, struct rig_text_i
         if (text_of(rig, i, field, &text, &second))
             out->entries[out->count++] = (struct rig_text_entry){text, second, (long)i};
     }
-    qsort(out->entries, out->count, sizeof *out->entries, compare_text_entries);
+    if (out->count > 1) {
+        struct sort_item *items = malloc(2 * out->count * sizeof *items);
+        if (items == NULL)
+            return err_nomem(err);
+        for (size_t i = 0; i < out->count; i++) {
+            const struct rig_text_entry *e = &out->entries[i];
+            items[i] = (struct sort_item){{text_prefix(e->text), text_prefix(e->second)}, *e};
+        }
+        sort_items(items, items + out->count, out->count);
+        for (size_t i = 0; i < out->count; i++)
+            out->entries[i] = items[i].entry;
+        free(items);
+    }
     rig->bytes += out->count * sizeof *out->entries;
     return 0;
 }

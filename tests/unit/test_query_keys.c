@@ -95,6 +95,100 @@ TEST(every_channel_key_form)
     fixture_close(&t);
 }
 
+/* Two files of many bones whose ids, names and file paths share their
+ * first eight bytes and more: every key by id, by name and by file and id
+ * finds its own bone (the rig's key indexes sort by prefix first, then by
+ * the whole text, and a wrong order would lose keys to the binary search). */
+#define PREFIX_BONES 150
+
+/* Bone `number` of file `letter`: most share a long prefix; every third is
+ * short, and in file A sorts after file B's (z... against a...), so that
+ * (file, id) pairs do not sort as their ids do. */
+static void prefix_id(char *out, size_t size, char letter, int number)
+{
+    if (number % 3 == 0)
+        (void)snprintf(out, size, "%c%03d", letter == 'A' ? 'z' : 'a', number);
+    else
+        (void)snprintf(out, size, "SharedPrefixBone%c%03d", letter, number);
+}
+
+static char *prefix_file(const char *path, char bone_letter, const char *parent)
+{
+    size_t cap = 256 + PREFIX_BONES * 160, used = 0;
+    char *text = malloc(cap);
+    if (text == NULL)
+        return NULL;
+    used += (size_t)snprintf(text + used, cap - used,
+                             "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"%s\"},"
+                             "\"node_library\":[",
+                             path);
+    if (parent == NULL)
+        used += (size_t)snprintf(text + used, cap - used, "{\"id\":\"F\",\"type\":\"figure\"},");
+    for (int i = 0; i < PREFIX_BONES; i++) {
+        char id[40];
+        prefix_id(id, sizeof id, bone_letter, (i * 37) % PREFIX_BONES);
+        used += (size_t)snprintf(text + used, cap - used,
+                                 "%s{\"id\":\"%s\",\"name\":\"SharedPrefixName%c%03d\","
+                                 "\"type\":\"bone\",\"parent\":\"%s#F\"}",
+                                 i > 0 ? "," : "", id, bone_letter, (i * 53) % PREFIX_BONES,
+                                 parent != NULL ? parent : "");
+    }
+    (void)snprintf(text + used, cap - used, "]}");
+    return text;
+}
+
+TEST(keys_find_every_bone_where_texts_share_long_prefixes)
+{
+    struct fixture t;
+    if (fixture_open(&t) != 0)
+        return;
+    char *a = prefix_file("/data/test/SharedPrefixFileA.dsf", 'A', NULL);
+    char *b =
+        prefix_file("/data/test/SharedPrefixFileB.dsf", 'B', "/data/test/SharedPrefixFileA.dsf");
+    CHECK(a != NULL && b != NULL);
+    if (a == NULL || b == NULL)
+        goto out;
+    CHECK_INT(fixture_ingest_text(&t, "/data/test/SharedPrefixFileA.dsf", a), 0);
+    CHECK_INT(fixture_ingest_text(&t, "/data/test/SharedPrefixFileB.dsf", b), 0);
+    json_t *channels = json_object();
+    for (int i = 0; i < PREFIX_BONES; i++) {
+        char key[160], id[40];
+        prefix_id(id, sizeof id, 'A', i);
+        (void)snprintf(key, sizeof key, "%s?translation/x", id);
+        json_object_set_new(channels, key, json_real(i));
+        (void)snprintf(key, sizeof key,
+                       "name://@selection/SharedPrefixNameA%03d:?translation/y/value", i);
+        json_object_set_new(channels, key, json_real(i));
+        prefix_id(id, sizeof id, 'B', i);
+        (void)snprintf(key, sizeof key, "/data/test/SharedPrefixFileB.dsf#%s?translation/x", id);
+        json_object_set_new(channels, key, json_real(1000 + i));
+        prefix_id(id, sizeof id, 'A', i);
+        (void)snprintf(key, sizeof key, "/data/test/SharedPrefixFileA.dsf#%s?translation/z", id);
+        json_object_set_new(channels, key, json_real(2000 + i));
+    }
+    json_t *answer = fixture_query(&t, json_pack("{s:s, s:b, s:o}", "figure",
+                                                 "/data/test/SharedPrefixFileA.dsf#F", "strict", 1,
+                                                 "channels", channels));
+    CHECK(answer != NULL);
+    for (int i = 0; answer != NULL && i < PREFIX_BONES; i++) {
+        char id[40];
+        int number = (i * 37) % PREFIX_BONES;
+        prefix_id(id, sizeof id, 'A', number);
+        CHECK_MSG(fixture_coordinate(answer, id, 0) == (double)number, "%s x", id);
+        /* The bone at position i is named by (i * 53) % PREFIX_BONES. */
+        CHECK_MSG(fixture_coordinate(answer, id, 1) == (double)((i * 53) % PREFIX_BONES), "%s y",
+                  id);
+        CHECK_MSG(fixture_coordinate(answer, id, 2) == 2000.0 + number, "%s z", id);
+        prefix_id(id, sizeof id, 'B', number);
+        CHECK_MSG(fixture_coordinate(answer, id, 0) == 1000.0 + number, "%s x", id);
+    }
+    json_decref(answer);
+out:
+    free(a);
+    free(b);
+    fixture_close(&t);
+}
+
 TEST(unmatched_keys_and_strict)
 {
     struct fixture t;
