@@ -356,20 +356,20 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
         copies[r]->id = block_text(q, refs[r]->id, &failed);
         copies[r]->by_name = refs[r]->by_name;
     }
+    /* The channels the file says anything of, found in one pass. */
+    int kept[DSON_SLOT_COUNT];
     size_t count = 0;
     for (int slot = 0; slot < DSON_SLOT_COUNT; slot++)
-        count += !channel_is_default(&node->channels[slot]);
+        if (!channel_is_default(&node->channels[slot]))
+            kept[count++] = slot;
     if (count > 0) {
         struct hierarchy_channel *channels = block_alloc(q, count * sizeof *channels, false);
         if (channels == NULL)
             return err_nomem(err);
-        count = 0;
-        for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
-            if (channel_is_default(&node->channels[slot]))
-                continue;
-            channels[count].slot = slot;
-            channels[count].channel = node->channels[slot];
-            channels[count++].channel.raw = NULL;
+        for (size_t k = 0; k < count; k++) {
+            channels[k].slot = kept[k];
+            channels[k].channel = node->channels[kept[k]];
+            channels[k].channel.raw = NULL;
         }
         def->channels = channels;
         def->channel_count = count;
