@@ -200,8 +200,21 @@ void eval_result_free(struct eval_result *result)
     memset(result, 0, sizeof *result);
 }
 
-/* Whether a node's world is one an answer can print: finite rotation,
- * scale and position, and so the matrix and quaternion made of them. */
+/* Whether an output can be printed: its matrix, scale and quaternion. */
+static bool output_is_finite(const struct xform_output *r)
+{
+    bool finite = true;
+    for (int i = 0; i < 16; i++)
+        finite = finite && isfinite(r->matrix[i]);
+    for (int i = 0; i < 9; i++)
+        finite = finite && isfinite(r->scale[i]);
+    for (int i = 0; i < 4; i++)
+        finite = finite && isfinite(r->quaternion[i]);
+    return finite;
+}
+
+/* The same of a world that is not answered: finite rotation, scale and
+ * position, and so the matrix and quaternion made of them. */
 static bool world_is_finite(const struct xform_world *w)
 {
     double product[9];
@@ -220,7 +233,7 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
 {
     size_t slots = rig->slot_count, count = rig->evaluated_count;
     struct supplied supplied = {NULL, 0};
-    struct xform_input *xin = calloc(count + 1, sizeof *xin);
+    struct xform_input *xin = malloc((count + 1) * sizeof *xin);
     struct xform_world *worlds = malloc((count + 1) * sizeof *worlds);
     bool *answered = calloc(count + 1, sizeof *answered);
     struct xform_input *scene_in = NULL;
@@ -272,10 +285,10 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
         const struct rig_node *n = &rig->nodes[node];
         node_input(rig, node, out->values, &xin[k]);
         xin[k].parent = n->parent >= 0 ? out->position[n->parent] : -1;
-        if (n->follow >= 0) {
-            xin[k].follows = true;
-            xin[k].follow = out->position[n->follow];
-        }
+        xin[k].follows = n->follow >= 0;
+        xin[k].follow = n->follow >= 0 ? out->position[n->follow] : -1;
+        xin[k].in_place = false;
+        xin[k].parent_then = xin[k].self_then = NULL;
         if (n->output) {
             answered[k] = true;
             if (xin[k].parent >= 0)
@@ -318,9 +331,8 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     /* Finite inputs can still overflow (1e308 * 2); an answer with inf or
      * NaN in it would be invalid JSON, so say which node broke instead. */
     for (size_t k = 0; k < count; k++) {
-        bool finite = world_is_finite(&worlds[k]);
-        for (int i = 0; i < 4 && answered[k]; i++)
-            finite = finite && isfinite(out->transforms[k].quaternion[i]);
+        bool finite = answered[k] ? output_is_finite(&out->transforms[k])
+                                  : world_is_finite(&worlds[k]);
         if (!finite) {
             const char *uri = rig->nodes[rig->evaluated[k]].uri;
             err_set(err, ERR_UNPROCESSABLE, "non-finite-result",
