@@ -408,10 +408,19 @@ static inline size_t format_remembered(double v, char *out, struct decimal_memo 
         memcpy(out, "0.0", 4);
         return 3;
     }
+    if (v == 1.0) { /* scale matrices are mostly ones */
+        memcpy(out, "1.0", 4);
+        return 3;
+    }
+    if (memo->bypass)
+        return format_one(v, out);
     uint64_t bits;
     memcpy(&bits, &v, sizeof bits);
     size_t slot = (size_t)((bits * 0x9E3779B97F4A7C15ull) >> 56);
+    if (++memo->lookups == DECIMAL_MEMO_TRIAL)
+        memo->bypass = memo->hits < DECIMAL_MEMO_TRIAL / 8;
     if (memo->entries[slot].bits == bits) {
+        memo->hits++;
         memcpy(out, memo->entries[slot].text, DECIMAL_MEMO_TEXT);
         return memo->entries[slot].len;
     }

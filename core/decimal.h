@@ -14,6 +14,7 @@
 #ifndef DSOND_DECIMAL_H
 #define DSOND_DECIMAL_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 /* Room decimal_format needs, NUL included. */
@@ -27,15 +28,21 @@ size_t decimal_format(double v, char out[DECIMAL_MAX]);
  * number formats it once: in a skeleton's answer every unrotated child
  * repeats its parent's rotation, quaternion and scale. Direct-mapped by the
  * value's bits; start it zeroed (`= {0}` or calloc), one per text being
- * written (not shared between threads). 8 KiB.
+ * written (not shared between threads). 8 KiB. A text whose numbers do not
+ * repeat (a posed figure: every bone turned) pays for looking and storing
+ * and gets nothing back, so past DECIMAL_MEMO_TRIAL lookups with fewer
+ * than one hit in eight the memo stands aside for the rest of the text.
  */
-#define DECIMAL_MEMO_TEXT 23
+#define DECIMAL_MEMO_TEXT  23
+#define DECIMAL_MEMO_TRIAL 512
 struct decimal_memo {
     struct {
         unsigned long long bits; /* of the value; 0 (the value +0) is empty */
         char text[DECIMAL_MEMO_TEXT];
         unsigned char len;
     } entries[256];
+    unsigned lookups, hits;
+    bool bypass; /* decided after the trial: format every number afresh */
 };
 
 /* Writes `count` finite values separated by ',' into `out` (room for

@@ -159,6 +159,32 @@ TEST(memo_gives_the_same_text)
     free(memo);
 }
 
+/* Numbers that do not repeat put the memo aside after its trial; numbers
+ * that do keep it; the text is the same either way. */
+TEST(memo_stands_aside_when_nothing_repeats)
+{
+    enum { COUNT = 3 * DECIMAL_MEMO_TRIAL };
+    static double distinct[COUNT], repeated[COUNT];
+    for (size_t i = 0; i < COUNT; i++) {
+        distinct[i] = 0.001 * (double)i + 0.5;
+        repeated[i] = 0.25 + (double)(i % 16);
+    }
+    static char plain[COUNT * (DECIMAL_MAX + 1)], remembered[COUNT * (DECIMAL_MAX + 1)];
+    const double *lists[2] = {distinct, repeated};
+    for (int which = 0; which < 2; which++) {
+        struct decimal_memo *memo = calloc(1, sizeof *memo);
+        CHECK(memo != NULL);
+        if (memo == NULL)
+            return;
+        size_t n = decimal_format_list(lists[which], COUNT, plain, NULL);
+        size_t m = decimal_format_list(lists[which], COUNT, remembered, memo);
+        CHECK_INT(m, n);
+        CHECK(strcmp(plain, remembered) == 0);
+        CHECK_INT(memo->bypass, which == 0);
+        free(memo);
+    }
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "decimal");
