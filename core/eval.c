@@ -331,8 +331,8 @@ int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t inpu
     /* Finite inputs can still overflow (1e308 * 2); an answer with inf or
      * NaN in it would be invalid JSON, so say which node broke instead. */
     for (size_t k = 0; k < count; k++) {
-        bool finite = answered[k] ? output_is_finite(&out->transforms[k])
-                                  : world_is_finite(&worlds[k]);
+        bool finite =
+            answered[k] ? output_is_finite(&out->transforms[k]) : world_is_finite(&worlds[k]);
         if (!finite) {
             const char *uri = rig->nodes[rig->evaluated[k]].uri;
             err_set(err, ERR_UNPROCESSABLE, "non-finite-result",
