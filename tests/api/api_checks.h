@@ -27,10 +27,6 @@
 
 static const double SQRT_HALF = 0.70710678118654752440;
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
-              api_describe(&(r)))
-#define CHECK_PROBLEM(r, status, code) api_check_problem_at(&(r), status, code, __FILE__, __LINE__)
 #define CHECK_FIELD(r, expected)                                                                   \
     do {                                                                                           \
         const char *field_ = api_json_str((r).json, "field");                                      \
@@ -38,7 +34,6 @@ static const double SQRT_HALF = 0.70710678118654752440;
                   "problem field \"%s\", expected \"%s\": %s", field_ ? field_ : "(none)",         \
                   (expected), (r).body);                                                           \
     } while (0)
-#define CHECK_OK(r, status) api_check_ok_at(&(r), status, __FILE__, __LINE__)
 
 /* `array` holds the `n` numbers of `expected`, each within `eps`. */
 void checks_vec_at(const json_t *array, const double *expected, size_t n, double eps,

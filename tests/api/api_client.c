@@ -11,6 +11,7 @@
 #include <math.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -394,9 +395,29 @@ static int curl_ready(void)
     return 0;
 }
 
-int api_request(const struct api_server *server, const char *method, const char *path,
-                const void *body, size_t body_len, const char *const *headers,
-                struct api_response *out)
+/* A slow body: at most `chunk` bytes a read, `delay_ms` before each after the first. */
+static size_t on_read(char *buffer, size_t size, size_t count, void *context)
+{
+    struct api_slow_body *b = context;
+    size_t sent = atomic_load(&b->sent);
+    if (sent >= b->len)
+        return 0;
+    if (sent > 0 && b->delay_ms > 0)
+        api_sleep_ms(b->delay_ms);
+    size_t n = size * count;
+    if (n > b->chunk)
+        n = b->chunk;
+    if (n > b->len - sent)
+        n = b->len - sent;
+    memcpy(buffer, b->data + sent, n);
+    atomic_store(&b->sent, sent + n);
+    return n;
+}
+
+/* One request; the body is `body` (may be NULL) or, when `slow` is not NULL, read from it. */
+static int perform(const struct api_server *server, const char *method, const char *path,
+                   const void *body, size_t body_len, struct api_slow_body *slow,
+                   const char *const *headers, struct api_response *out)
 {
     struct buffer received = {0};
     struct curl_slist *list = NULL;
@@ -434,11 +455,21 @@ int api_request(const struct api_server *server, const char *method, const char 
     }
     if (!has_expect)
         list = curl_slist_append(list, "Expect:");
-    if (body != NULL && !has_type)
+    /* libcurl labels a body application/x-www-form-urlencoded, a type no
+     * write takes (415): name one that every write does. */
+    if ((body != NULL || slow != NULL) && !has_type)
         list = curl_slist_append(list, "Content-Type: application/json");
     curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
 
-    if (strcmp(method, "GET") == 0 && body == NULL) {
+    if (slow != NULL) {
+        curl_easy_setopt(curl, CURLOPT_UPLOAD, 1L);
+        if (strcmp(method, "PUT") != 0)
+            curl_easy_setopt(curl, CURLOPT_CUSTOMREQUEST, method);
+        curl_easy_setopt(curl, CURLOPT_READFUNCTION, on_read);
+        curl_easy_setopt(curl, CURLOPT_READDATA, slow);
+        curl_easy_setopt(curl, CURLOPT_INFILESIZE_LARGE, (curl_off_t)slow->len);
+        curl_easy_setopt(curl, CURLOPT_UPLOAD_BUFFERSIZE, (long)slow->chunk);
+    } else if (strcmp(method, "GET") == 0 && body == NULL) {
         curl_easy_setopt(curl, CURLOPT_HTTPGET, 1L);
     } else if (strcmp(method, "HEAD") == 0) {
         curl_easy_setopt(curl, CURLOPT_NOBODY, 1L);
@@ -466,6 +497,20 @@ int api_request(const struct api_server *server, const char *method, const char 
     if (out->body_len > 0)
         out->json = json_loadb(out->body, out->body_len, 0, NULL);
     return rc == CURLE_OK ? 0 : -1;
+}
+
+int api_request(const struct api_server *server, const char *method, const char *path,
+                const void *body, size_t body_len, const char *const *headers,
+                struct api_response *out)
+{
+    return perform(server, method, path, body, body_len, NULL, headers, out);
+}
+
+int api_request_slow(const struct api_server *server, const char *method, const char *path,
+                     struct api_slow_body *body, const char *const *headers,
+                     struct api_response *out)
+{
+    return perform(server, method, path, NULL, 0, body, headers, out);
 }
 
 bool api_response_header(const struct api_response *response, const char *name, char *out,
@@ -727,36 +772,59 @@ static bool starts_with(const char *text, const char *prefix)
     return text != NULL && strncmp(text, prefix, strlen(prefix)) == 0;
 }
 
-/* A problem answer: status, problem+json, stable code, detail, request id. */
-void api_check_problem_at(const struct api_response *r, long status, const char *code,
-                          const char *file, int line)
+void api_check_problem_answer_at(const struct api_problem_answer *got, long status,
+                                 const char *code, const char *field, const char *what,
+                                 const char *file, int line)
 {
-    if (r->status != status)
-        harness_fail(file, line, "expected a %ld %s problem, got %s", status, code,
-                     api_describe(r));
-    if (!starts_with(r->content_type, "application/problem+json"))
-        harness_fail(file, line, "problem Content-Type is \"%s\" (%s)", r->content_type, code);
-    if (!json_is_object(r->json)) {
-        harness_fail(file, line, "problem body is not a JSON object: %s", api_describe(r));
+    const char *label = what != NULL ? what : code;
+    const char *body = got->body != NULL ? got->body : "";
+    if (got->status != status)
+        harness_fail(file, line, "%s: expected a %ld %s problem, got status %ld: %.900s", label,
+                     status, code, got->status, body);
+    if (!starts_with(got->content_type, "application/problem+json"))
+        harness_fail(file, line, "%s: problem Content-Type is \"%s\"", label,
+                     got->content_type != NULL ? got->content_type : "");
+    if (!json_is_object(got->json)) {
+        harness_fail(file, line, "%s: problem body is not a JSON object: %.900s", label, body);
         return;
     }
-    json_t *st = json_object_get(r->json, "status");
+    json_t *st = json_object_get(got->json, "status");
     if (!json_is_integer(st) || json_integer_value(st) != status)
-        harness_fail(file, line, "problem \"status\" member is not %ld: %s", status, r->body);
-    const char *got_code = api_json_str(r->json, "code");
+        harness_fail(file, line, "%s: problem \"status\" member is not %ld: %s", label, status,
+                     body);
+    const char *got_code = api_json_str(got->json, "code");
     if (got_code == NULL || strcmp(got_code, code) != 0)
-        harness_fail(file, line, "problem code \"%s\", expected \"%s\": %s",
-                     got_code ? got_code : "(none)", code, r->body);
-    const char *detail = api_json_str(r->json, "detail");
+        harness_fail(file, line, "%s: problem code \"%s\", expected \"%s\": %s", label,
+                     got_code ? got_code : "(none)", code, body);
+    const char *detail = api_json_str(got->json, "detail");
     if (detail == NULL || detail[0] == '\0')
-        harness_fail(file, line, "problem without a detail: %s", r->body);
-    const char *type = api_json_str(r->json, "type");
+        harness_fail(file, line, "%s: problem without a detail: %s", label, body);
+    const char *type = api_json_str(got->json, "type");
     if (type == NULL || strstr(type, code) == NULL)
-        harness_fail(file, line, "problem type \"%s\" does not name %s", type ? type : "", code);
-    const char *rid = api_json_str(r->json, "request_id");
-    if (rid == NULL || strcmp(rid, r->request_id) != 0)
-        harness_fail(file, line, "problem request_id \"%s\" != X-Request-ID \"%s\"",
-                     rid ? rid : "(none)", r->request_id);
+        harness_fail(file, line, "%s: problem type \"%s\" does not name %s", label,
+                     type ? type : "", code);
+    if (field != NULL) {
+        const char *got_field = api_json_str(got->json, "field");
+        if (got_field == NULL || strcmp(got_field, field) != 0)
+            harness_fail(file, line, "%s: problem field \"%s\", expected \"%s\": %s", label,
+                         got_field != NULL ? got_field : "(none)", field, body);
+    }
+    if (got->request_id != NULL) {
+        const char *rid = api_json_str(got->json, "request_id");
+        if (rid == NULL || strcmp(rid, got->request_id) != 0)
+            harness_fail(file, line, "%s: problem request_id \"%s\" != X-Request-ID \"%s\"", label,
+                         rid ? rid : "(none)", got->request_id);
+    }
+}
+
+void api_check_problem_at(const struct api_response *r, long status, const char *code,
+                          const char *field, const char *what, const char *file, int line)
+{
+    if (r->status == 0)
+        harness_fail(file, line, "%s: expected a %ld %s problem, got %s",
+                     what != NULL ? what : code, status, code, api_describe(r));
+    struct api_problem_answer got = {r->status, r->content_type, r->json, r->body, r->request_id};
+    api_check_problem_answer_at(&got, status, code, field, what, file, line);
 }
 
 void api_check_ok_at(const struct api_response *r, long status, const char *file, int line)

@@ -12,9 +12,12 @@
 #define DSOND_API_CLIENT_H
 
 #include <jansson.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <sys/types.h>
+
+#include "../unit/harness.h"
 
 #define API_MAX_ARGS 16
 
@@ -82,6 +85,23 @@ struct api_response {
 int api_request(const struct api_server *server, const char *method, const char *path,
                 const void *body, size_t body_len, const char *const *headers,
                 struct api_response *out);
+
+/* A body sent slowly: `chunk` bytes a read, `delay_ms` before each read
+ * after the first; `sent` counts the bytes handed to libcurl (another
+ * thread may watch it). */
+struct api_slow_body {
+    const char *data;
+    size_t len;
+    size_t chunk;
+    long delay_ms;
+    _Atomic size_t sent;
+};
+
+/* api_request with the body read from `body` (borrowed; its `sent` is
+ * updated), sent with Content-Length. Returns 0 when an HTTP answer arrived. */
+int api_request_slow(const struct api_server *server, const char *method, const char *path,
+                     struct api_slow_body *body, const char *const *headers,
+                     struct api_response *out);
 
 void api_response_free(struct api_response *response);
 
@@ -155,12 +175,36 @@ json_t *api_fixture_json(const char *name);
 /* `value` as compact JSON with sorted keys and 17 digits (new): comparable text. */
 char *api_dump(const json_t *value);
 
-/* Records a failure at file:line unless `r` is a problem answer: `status`,
- * problem+json, the stable `code`, a detail, a type naming the code and the
- * request id of X-Request-ID. */
+/* A problem answer as a client read it: libcurl (api_request) or a raw socket. */
+struct api_problem_answer {
+    long status;              /* 0 when no answer arrived */
+    const char *content_type; /* may be NULL */
+    const json_t *json;       /* the body parsed, or NULL */
+    const char *body;         /* the body's text for messages, or NULL */
+    const char *request_id;   /* the X-Request-ID header; NULL: not compared */
+};
+
+/* Records failures at file:line (prefixed `what`, or the code when NULL)
+ * unless `got` is a problem: `status`, problem+json, a "status" member of
+ * `status`, the stable `code`, a detail, a type naming the code, the
+ * offending `field` when `field` is not NULL, and, unless got->request_id is
+ * NULL, a request_id equal to it. */
+void api_check_problem_answer_at(const struct api_problem_answer *got, long status,
+                                 const char *code, const char *field, const char *what,
+                                 const char *file, int line);
+/* The same for an api_request answer, whose request id is always compared. */
 void api_check_problem_at(const struct api_response *r, long status, const char *code,
-                          const char *file, int line);
+                          const char *field, const char *what, const char *file, int line);
 /* Records a failure unless `r` is a `status` answer of a JSON object. */
 void api_check_ok_at(const struct api_response *r, long status, const char *file, int line);
+
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
+              api_describe(&(r)))
+#define CHECK_PROBLEM(r, status, code)                                                             \
+    api_check_problem_at(&(r), (status), (code), NULL, NULL, __FILE__, __LINE__)
+#define CHECK_PROBLEM_FIELD(r, status, code, field)                                                \
+    api_check_problem_at(&(r), (status), (code), (field), NULL, __FILE__, __LINE__)
+#define CHECK_OK(r, status) api_check_ok_at(&(r), status, __FILE__, __LINE__)
 
 #endif

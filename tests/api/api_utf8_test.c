@@ -41,7 +41,7 @@ static void check_invalid_utf8_at(const struct api_response *r, const char *fiel
 {
     if (r->status != 400)
         harness_fail(file, line, "%s: %s, expected 400 invalid-utf8", what, api_describe(r));
-    api_check_problem_at(r, 400, "invalid-utf8", file, line);
+    api_check_problem_at(r, 400, "invalid-utf8", NULL, NULL, file, line);
     const char *got = api_json_str(r->json, "field");
     if (field != NULL && (got == NULL || strcmp(got, field) != 0))
         harness_fail(file, line, "%s: problem field \"%s\", expected \"%s\"", what,

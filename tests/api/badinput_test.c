@@ -1110,11 +1110,7 @@ static bool start(struct api_server *s, char *token_file, size_t size)
                                 "--max-formulas-per-file=100",
                                 "--max-channels-per-request=50",
                                 NULL};
-    if (api_server_start(s, args) != 0) {
-        api_server_cleanup(s);
-        return false;
-    }
-    return true;
+    return api_start(s, args);
 }
 
 static void remove_token(const char *token_file)

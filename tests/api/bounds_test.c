@@ -35,21 +35,13 @@ static bool start_once(void)
                                        "--max-formula-operations",
                                        "4",
                                        NULL};
-    return api_server_start(&server, args) == 0;
+    return api_start(&server, args);
 }
 
 static void stop(void)
 {
     CHECK_INT(api_server_stop(&server), 0);
     api_server_cleanup(&server);
-}
-
-static void check_problem(const struct api_response *r, long status, const char *code)
-{
-    CHECK_MSG(r->status == status, "expected %ld, got %s", status, api_describe(r));
-    CHECK_MSG(strncmp(r->content_type, "application/problem+json", 24) == 0, "not problem+json: %s",
-              api_describe(r));
-    CHECK_STR(api_json_str(r->json, "code"), code);
 }
 
 /* GET /healthz with a query string that makes the target `len` bytes. */
@@ -73,7 +65,7 @@ TEST(a_lower_max_target_bytes_refuses_past_it)
     CHECK_MSG(r.status == 200, "a target of exactly the bound: %s", api_describe(&r));
     api_response_free(&r);
     get_target(TARGET_MAX + 1, &r);
-    check_problem(&r, 414, "uri-too-long");
+    CHECK_PROBLEM(r, 414, "uri-too-long");
     api_response_free(&r);
     stop();
 }
@@ -148,13 +140,13 @@ TEST(a_lower_max_path_bytes_refuses_past_it)
              "\"node_library\":[{\"id\":\"a\",\"type\":\"bone\"}]}",
              path);
     api_put(&server, url, body, strlen(body), &r);
-    check_problem(&r, 414, "path-too-long");
+    CHECK_PROBLEM(r, 414, "path-too-long");
     api_response_free(&r);
     /* A query naming such a path is refused the same way. */
     char query[256];
     snprintf(query, sizeof query, "{\"figure\":\"%s#a\"}", path);
     api_post_text(&server, "/v1/transforms", query, &r);
-    check_problem(&r, 414, "path-too-long");
+    CHECK_PROBLEM(r, 414, "path-too-long");
     api_response_free(&r);
     stop();
 }
@@ -190,7 +182,7 @@ TEST(a_lower_max_formula_operations_refuses_past_it)
     api_response_free(&r);
     formula_doc("/data/f/Five.dsf", FORMULA_OPS + 1, body, sizeof body);
     api_put(&server, "/v1/files/data/f/Five.dsf", body, strlen(body), &r);
-    check_problem(&r, 422, "formula-too-long");
+    CHECK_PROBLEM(r, 422, "formula-too-long");
     api_response_free(&r);
     api_get(&server, "/v1/files/data/f/Five.dsf", &r);
     CHECK_INT(r.status, 404); /* nothing of it was stored */

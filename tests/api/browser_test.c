@@ -29,22 +29,10 @@
 #define OTHER_APP    "https://other.example:8443"
 #define EVIL         "http://evil.example"
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
-              api_describe(&(r)))
-
 #define CHECK_CODE(r, expected)                                                                    \
     CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
                   strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
 
 static char *demo(size_t *len)
 {
@@ -132,7 +120,7 @@ static size_t parse_routes(struct route *out, size_t max)
 TEST(options_answers_every_route_with_its_methods)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     struct route routes[128];
     size_t count = parse_routes(routes, 128);
@@ -191,7 +179,7 @@ TEST(options_answers_every_route_with_its_methods)
 TEST(options_star_lists_every_method)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     int fd = socket(AF_INET, SOCK_STREAM, 0);
     struct sockaddr_in address = {.sin_family = AF_INET, .sin_port = htons((uint16_t)s.port)};
@@ -223,7 +211,7 @@ TEST(a_cors_origin_gets_preflights_and_headers)
 {
     struct api_server s;
     static const char *const args[] = {"--cors-origin", APP, "--cors-origin", OTHER_APP, NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct api_response r;
     char value[300];
@@ -320,7 +308,7 @@ TEST(a_cors_origin_gets_preflights_and_headers)
 TEST(without_cors_a_page_cannot_write)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     size_t len = 0;
     char *figure = demo(&len);
@@ -380,7 +368,7 @@ TEST(without_cors_a_page_cannot_write)
 
     /* --cors-origin '*' lets every origin in, writes too (the token still applies). */
     static const char *const any[] = {"--cors-origin", "*", NULL};
-    if (!start(&s, any))
+    if (!api_start(&s, any))
         return;
     figure = demo(&len);
     ask(&s, "PUT", DEMO_URL, figure, len, "Origin: " EVIL, NULL, NULL, &r);
@@ -422,7 +410,7 @@ static int raw_status(const struct api_server *server, const char *host_lines)
 TEST(a_loopback_cache_answers_only_its_own_names)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char own[64], own_v6[64], own_upper[64];
     snprintf(own, sizeof own, "127.0.0.1:%d", s.port);
@@ -495,7 +483,7 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
     struct api_server s;
     static const char *const args[] = {"--allowed-host", "dsond.internal", "--allowed-host",
                                        ".svc.cluster.local", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     static const struct {
         const char *host;
@@ -523,7 +511,7 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
     /* Beyond loopback (a container's 0.0.0.0) no name is checked unless
      * --allowed-host is given: Service and ingress names are not dsond's to know. */
     static const char *const wide[] = {"--listen", "0.0.0.0:0", "--allow-anonymous-writes", NULL};
-    if (!start(&s, wide))
+    if (!api_start(&s, wide))
         return;
     struct api_response r;
     ask(&s, "GET", "/healthz", NULL, 0, "Host: dsond.default.svc.cluster.local", NULL, NULL, &r);
@@ -547,7 +535,7 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
      * IP addresses pass (a pod's probes use its IP), names must be listed. */
     setenv("DSOND_ALLOWED_HOSTS", "dsond.example, .corp.example", 1);
     setenv("DSOND_CORS_ORIGINS", "https://app.corp.example , " APP, 1);
-    bool started = start(&s, wide);
+    bool started = api_start(&s, wide);
     unsetenv("DSOND_ALLOWED_HOSTS");
     unsetenv("DSOND_CORS_ORIGINS");
     if (!started) {
@@ -582,7 +570,7 @@ TEST(allowed_hosts_add_names_and_check_beyond_loopback)
 
     /* "*" accepts any name, on loopback too. */
     static const char *const any[] = {"--allowed-host", "*", NULL};
-    if (start(&s, any)) {
+    if (api_start(&s, any)) {
         ask(&s, "GET", "/healthz", NULL, 0, "Host: whatever.example", NULL, NULL, &r);
         CHECK_STATUS(r, 200);
         api_response_free(&r);

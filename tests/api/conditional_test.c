@@ -25,22 +25,10 @@
 #define DEMO_URL  "/v1/files/data/dsond/Demo/DemoFigure.dsf"
 #define HAT_URL   "/v1/files/data/dsond/Demo/Hat.dsf"
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
-              api_describe(&(r)))
-
 #define CHECK_CODE(r, expected)                                                                    \
     CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
                   strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
 
 /* A one-node prop; `label` makes versions with other bytes. */
 static char *hat(const char *label)
@@ -96,7 +84,7 @@ static void stored_sha(const struct api_server *server, const char *url, char ou
 TEST(writes_answer_location_and_the_stored_tag)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char *v1 = hat("one"), tag[70], value[300];
     quoted_sha(v1, tag);
@@ -158,7 +146,7 @@ TEST(writes_answer_location_and_the_stored_tag)
 TEST(if_match_guards_put_and_delete)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char *v1 = hat("one"), *v2 = hat("two"), *v3 = hat("three");
     char tag1[70], tag2[70], line[300], sha[65];
@@ -245,7 +233,7 @@ TEST(if_match_guards_put_and_delete)
 TEST(if_none_match_makes_create_only_writes)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char *v1 = hat("one"), *v2 = hat("two"), tag1[70], line[300];
     quoted_sha(v1, tag1);
@@ -292,7 +280,7 @@ TEST(if_none_match_makes_create_only_writes)
 TEST(a_doomed_conditional_upload_is_refused_before_its_body)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char *v1 = hat("one");
     struct api_response r;
@@ -378,7 +366,7 @@ static int run_race(const struct api_server *server, struct racer *racers, int c
 TEST(of_racing_conditional_writes_exactly_one_wins)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     enum { RACERS = 8 };
     struct racer racers[RACERS];
@@ -453,7 +441,7 @@ static void *outside_race_main(void *argument)
 TEST(a_write_by_another_process_between_check_and_write_is_seen)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     char *v1 = hat("one"), *v2 = hat("two"), tag1[70], sha[65];
     quoted_sha(v1, tag1);
@@ -525,7 +513,7 @@ TEST(an_accepted_scan_points_at_its_status)
     }
     const char *const args[] = {"--content-root", root, NULL};
     struct api_server s;
-    if (start(&s, args)) {
+    if (api_start(&s, args)) {
         struct api_response r;
         char value[300];
         api_post(&s, "/v1/scan", "", 0, &r);
@@ -545,7 +533,7 @@ TEST(an_accepted_scan_points_at_its_status)
         api_server_cleanup(&s);
     }
     struct api_server bare;
-    if (start(&bare, NULL)) {
+    if (api_start(&bare, NULL)) {
         struct api_response r;
         char value[300];
         api_post(&bare, "/v1/scan", "", 0, &r);

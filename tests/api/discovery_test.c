@@ -33,29 +33,10 @@ static const struct {
     {"/v1/files/Presets/dsond/DemoWave.duf", "deploy/demo/DemoWave.duf"},
 };
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
-              api_describe(&(r)))
-
-#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                           \
-    do {                                                                                           \
-        CHECK_STATUS(r, expected_status);                                                          \
-        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,                  \
-                  "Content-Type %s", (r).content_type);                                            \
-        const char *code_ = api_json_str((r).json, "code");                                        \
-        const char *field_ = api_json_str((r).json, "field");                                      \
-        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0 && field_ != NULL &&        \
-                      strcmp(field_, (expected_field)) == 0,                                       \
-                  "code %s field %s, expected %s %s: %s", code_ ? code_ : "(none)",                \
-                  field_ ? field_ : "(none)", (expected_code), (expected_field), (r).body);        \
-    } while (0)
-
-static bool start(struct api_server *s)
+static bool start_with_demo(struct api_server *s)
 {
-    if (api_server_start(s, NULL) != 0) {
-        api_server_cleanup(s);
+    if (!api_start(s, NULL))
         return false;
-    }
     for (size_t i = 0; i < sizeof demo / sizeof demo[0]; i++) {
         size_t len = 0;
         char *data = harness_read_file(demo[i].file, &len);
@@ -93,7 +74,7 @@ static const char *str(const json_t *object, const char *key)
 TEST(scene_files_list_their_instances)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     struct api_response r;
     /* Every instance of the scene, across pages of 5, in file order. */
@@ -163,7 +144,7 @@ TEST(scene_files_list_their_instances)
         json_object_get(json_array_get(json_object_get(r.json, "nodes"), 0), "stand_in")));
     api_response_free(&r);
     api_get(&s, "/v1/files" SCENE "/nodes?cursor=i", &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "cursor");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-parameter", "cursor");
     api_response_free(&r);
     api_server_cleanup(&s);
 }
@@ -214,7 +195,7 @@ static bool listed(json_t *uris, const char *uri)
 TEST(nodes_are_found_by_name_label_type_and_file)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     /* name prefix: the demo figure's 7 left bones and the scene's 7 instances of them. */
     json_t *left = search(&s, (const char *[]){"name", "l_*", NULL}, 4);
@@ -281,7 +262,7 @@ TEST(nodes_are_found_by_name_label_type_and_file)
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         get_query(&s, "/v1/nodes", bad[i].pairs, NULL, &r);
-        CHECK_PROBLEM(r, 400, bad[i].code, bad[i].field);
+        CHECK_PROBLEM_FIELD(r, 400, bad[i].code, bad[i].field);
         api_response_free(&r);
     }
     api_server_cleanup(&s);
@@ -290,7 +271,7 @@ TEST(nodes_are_found_by_name_label_type_and_file)
 TEST(files_are_filtered_by_type_and_since)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     struct api_response r;
     get_query(&s, "/v1/files", (const char *[]){"type", "figure", NULL}, NULL, &r);
@@ -342,7 +323,7 @@ TEST(files_are_filtered_by_type_and_since)
     }
     CHECK_INT(total, 4);
     get_query(&s, "/v1/files", (const char *[]){"since", "2024-02-30T00:00:00Z", NULL}, NULL, &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "since");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-parameter", "since");
     api_response_free(&r);
     api_server_cleanup(&s);
 }
@@ -415,7 +396,7 @@ static void check_locals(json_t *answer, double tolerance)
 TEST(local_matrices_compose_into_world_matrices)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     struct api_response r;
     /* At rest a bone's local matrix is its offset from its parent, exactly. */
@@ -473,7 +454,7 @@ TEST(local_matrices_compose_into_world_matrices)
     api_response_free(&r);
     get_query(&s, "/v1/transforms", (const char *[]){"figure", FIGURE, "include", "locals", NULL},
               NULL, &r);
-    CHECK_PROBLEM(r, 400, "invalid-request", "include");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-request", "include");
     api_response_free(&r);
     api_server_cleanup(&s);
 }
@@ -584,7 +565,7 @@ static void check_picture(const char *svg, json_t *answer)
 TEST(svg_draws_the_pose_the_transforms_give)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     const char *const posed[] = {"figure",
                                  FIGURE,
@@ -645,11 +626,11 @@ TEST(svg_draws_the_pose_the_transforms_give)
     /* Refusals are the transform query's, as problem+json. */
     get_query(&s, "/v1/transforms.svg",
               (const char *[]){"figure", "/data/dsond/Demo/DemoFigure.dsf#tail", NULL}, NULL, &svg);
-    CHECK_PROBLEM(svg, 404, "node-not-found", "figure");
+    CHECK_PROBLEM_FIELD(svg, 404, "node-not-found", "figure");
     api_response_free(&svg);
     get_query(&s, "/v1/transforms.svg",
               (const char *[]){"figure", FIGURE, "head?rotation/w", "1", NULL}, NULL, &svg);
-    CHECK_PROBLEM(svg, 400, "unknown-property", "head?rotation/w");
+    CHECK_PROBLEM_FIELD(svg, 400, "unknown-property", "head?rotation/w");
     api_response_free(&svg);
     api_request(&s, "POST", "/v1/transforms.svg", "{}", 2, NULL, &svg);
     CHECK_STATUS(svg, 405);
@@ -711,7 +692,7 @@ static void base64(const unsigned char *data, size_t len, char *out)
 TEST(the_page_is_served_to_browsers)
 {
     struct api_server s;
-    if (!start(&s))
+    if (!start_with_demo(&s))
         return;
     struct api_response r;
     char value[600];

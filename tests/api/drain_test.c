@@ -36,26 +36,6 @@
 
 /* ---- small helpers ---- */
 
-static char *fixture(const char *name, size_t *len)
-{
-    const char *dir = getenv("DSOND_FIXTURES");
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures",
-             name);
-    char *data = harness_read_file(path, len);
-    if (data == NULL)
-        harness_fail(__FILE__, __LINE__, "cannot read fixture %s", path);
-    return data;
-}
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
 /* Waits at most `seconds` for the server to exit after a signal sent
  * earlier; leaves it stopped. Returns the exit status, or -1 after a
  * failure when it did not exit in time. */
@@ -288,7 +268,7 @@ TEST(a_write_still_waiting_when_the_drain_ends_is_answered_503_draining)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "1", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     sqlite3 *db = NULL;
     CHECK_INT(sqlite3_open(s.db, &db), SQLITE_OK);
@@ -296,7 +276,7 @@ TEST(a_write_still_waiting_when_the_drain_ends_is_answered_503_draining)
 
     struct upload u = {.port = s.port};
     snprintf(u.url, sizeof u.url, "%s", FIGURE_URL);
-    u.data = fixture("api_figure.dsf", &u.len);
+    u.data = api_fixture("api_figure.dsf", &u.len);
     pthread_create(&u.thread, NULL, upload_main, &u);
     /* The request is read and its handler waits for the lock. */
     api_sleep_ms(500);
@@ -328,7 +308,7 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
     enum { BONES = 12000 };
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "1", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct upload u = {.port = s.port};
     snprintf(u.url, sizeof u.url, "/v1/files/data/dsond/Drain/Big.dsf");
@@ -430,10 +410,10 @@ static void *client_main(void *argument)
 static void keep_alive_round(const char *const *args, int round)
 {
     struct api_server s;
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
+    char *figure = api_fixture("api_figure.dsf", &len);
     struct api_response r;
     api_put(&s, FIGURE_URL, figure, len, &r);
     CHECK_MSG(r.status == 201, "PUT the figure: %s", api_describe(&r));

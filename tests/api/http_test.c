@@ -143,21 +143,12 @@ static void raw_exchange(int port, const void *request, size_t len, double timeo
 static void check_problem_at(const struct raw_reply *r, int status, const char *code,
                              const char *what, const char *file, int line)
 {
-    if (r->status != status)
-        harness_fail(file, line, "%s: expected %d %s, got %s", what, status, code, raw_describe(r));
-    if (strncmp(r->content_type, "application/problem+json", 24) != 0)
-        harness_fail(file, line, "%s: Content-Type \"%s\", not application/problem+json", what,
-                     r->content_type);
-    const char *got = json_string_value(json_object_get(r->json, "code"));
-    if (got == NULL || strcmp(got, code) != 0)
-        harness_fail(file, line, "%s: code \"%s\", expected \"%s\"", what,
-                     got != NULL ? got : "(none)", code);
-    if (json_integer_value(json_object_get(r->json, "status")) != status)
-        harness_fail(file, line, "%s: the body's status is not %d", what, status);
+    struct api_problem_answer got = {r->status, r->content_type, r->json, r->body, NULL};
+    api_check_problem_answer_at(&got, status, code, NULL, what, file, line);
     if (!r->closed)
         harness_fail(file, line, "%s: the connection was left open", what);
 }
-#define CHECK_PROBLEM(r, status, code, what)                                                       \
+#define CHECK_RAW_PROBLEM(r, status, code, what)                                                   \
     check_problem_at(r, status, code, what, __FILE__, __LINE__)
 
 /* GET /healthz answers 200 with its one known body. */
@@ -172,14 +163,6 @@ static void check_healthz_at(int port, const char *after, const char *file, int 
     raw_reply_free(&r);
 }
 #define CHECK_HEALTHZ(port, after) check_healthz_at(port, after, __FILE__, __LINE__)
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
 
 /* A request with a head of `pad` more bytes (in one header, or in `count`
  * headers of equal size) or a target of `target_pad` more bytes. New. */
@@ -209,7 +192,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
 {
     struct api_server s;
     static const char *const args[] = {"--max-body-bytes", "1K", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     static const struct {
         const char *what, *request;
@@ -277,7 +260,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
         }
         struct raw_reply r;
         raw_exchange(s.port, request, strlen(request), 5.0, &r);
-        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
+        CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
     }
@@ -301,7 +284,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
             padded_request(heads[i].path, heads[i].target_pad, heads[i].pad, heads[i].count, &len);
         struct raw_reply r;
         raw_exchange(s.port, request, len, 5.0, &r);
-        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
+        CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
@@ -339,7 +322,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
 TEST(what_libmicrohttpd_refused_itself_is_problem_json)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     static const struct {
         const char *what, *request;
@@ -373,7 +356,7 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct raw_reply r;
         raw_exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
-        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
+        CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
     }
@@ -392,7 +375,7 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
                                        heads[i].pad > 0 ? 1 : 0, &len);
         struct raw_reply r;
         raw_exchange(s.port, request, len, 5.0, &r);
-        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
+        CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
@@ -407,7 +390,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
 {
     struct api_server s;
     static const char *const args[] = {"--header-timeout", "1", "--min-body-rate", "2K", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     /* A chunk that claims 2^64-1 bytes never ends: before, the connection
      * was held until the idle timeout and closed with no answer. */
@@ -415,7 +398,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
                                   "Transfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nabc";
     struct raw_reply r;
     raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
-    CHECK_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
+    CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
 
@@ -427,7 +410,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
                      " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
     memset(stalled + n, ' ', 100);
     raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
-    CHECK_PROBLEM(&r, 408, "body-timeout", "a stalled body");
+    CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a stalled body");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
     CHECK_HEALTHZ(s.port, "the cut bodies");
@@ -464,7 +447,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
 {
     struct api_server s;
     static const char *const args[] = {"--header-timeout", "2", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
      * that, the header deadline does, counted from the accept. */
@@ -481,7 +464,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     struct raw_reply r;
     raw_read(fd, 3.0, &r);
     double lived = api_now_seconds() - opened;
-    CHECK_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
+    CHECK_RAW_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
     CHECK_MSG(lived >= 1.9 && lived <= 3.3, "the dribbler lived %.2f s, expected 2-3.3", lived);
     raw_reply_free(&r);
     if (fd >= 0)
@@ -563,7 +546,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
     /* 16 connections served, 16 more accepted as overflow; 24 slow
      * clients take all 16 and half the overflow, forever reconnecting. */
     static const char *const args[] = {"--max-connections", "16", "--header-timeout", "2", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     enum { DRIBBLERS = 24 };
     _Atomic bool stop = false;
@@ -594,7 +577,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
         static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n";
         raw_exchange(s.port, files, sizeof files - 1, 3.0, &r);
         if (r.status == 503) {
-            CHECK_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
+            CHECK_RAW_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
             CHECK_STR(r.retry_after, "1");
             refused++;
         } else {
@@ -635,7 +618,7 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     struct api_server s;
     static const char *const args[] = {"--max-connections-per-ip", "4", "--header-timeout", "30",
                                        NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     int held[4];
     for (int i = 0; i < 4; i++)

@@ -46,14 +46,6 @@
 /* LIMIT_DEFAULT_JSON_VALUES, as the daemon's defaults have it. */
 #define DEFAULT_VALUES 16000000L
 
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
 /* A "Name: 123 kB" line of /proc/PID/status, in kB; -1 when absent. */
 static long status_kb(pid_t pid, const char *name)
 {
@@ -130,18 +122,6 @@ static long long problem_int(const struct api_response *r, const char *key)
     return json_is_integer(v) ? (long long)json_integer_value(v) : -1;
 }
 
-static void check_problem_at(const struct api_response *r, long status, const char *code,
-                             const char *file, int line)
-{
-    const char *got = api_json_str(r->json, "code");
-    if (r->status != status || got == NULL || strcmp(got, code) != 0)
-        harness_fail(file, line, "expected a %ld %s problem, got %s", status, code,
-                     api_describe(r));
-    if (strncmp(r->content_type, "application/problem+json", 24) != 0)
-        harness_fail(file, line, "Content-Type \"%s\"", r->content_type);
-}
-#define CHECK_PROBLEM(r, status, code) check_problem_at(&(r), status, code, __FILE__, __LINE__)
-
 /* The daemon answers and holds nothing it should not. */
 static void check_alive_and_empty(const struct api_server *s)
 {
@@ -185,7 +165,7 @@ TEST(a_million_empty_arrays_are_413_at_the_values_limit)
      * value 1,000,001 is the millionth inner array, at byte 1 + 3 * 999,999. */
     static const char *const args[] = {"--max-json-values", "1000000", NULL};
     struct api_server s;
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     size_t gz_len = 0;
     unsigned char *gz = repeat_gz("[]", 1000000, &gz_len);
@@ -219,7 +199,7 @@ TEST(a_million_empty_arrays_are_413_at_the_values_limit)
     /* With room for exactly those values it parses, and is refused for what
      * it is: not a DSON document. */
     static const char *const exact[] = {"--max-json-values", "1000002", NULL};
-    if (start(&s, exact)) {
+    if (api_start(&s, exact)) {
         api_put(&s, "/v1/files/data/hostile/arrays.dsf", gz, gz_len, &r);
         CHECK_PROBLEM(r, 422, "not-dson");
         api_response_free(&r);
@@ -236,7 +216,7 @@ TEST(twenty_million_arrays_are_refused_under_the_default_limit)
      * 16,000,001 (inner array 16,000,000, at byte 1 + 3 * 15,999,999) and
      * jansson never runs. */
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     size_t gz_len = 0;
     unsigned char *gz = repeat_gz("[]", 20000000, &gz_len);
@@ -260,7 +240,7 @@ TEST(parse_memory_past_the_limit_is_413)
      * tree: past 64 MiB of parse memory, 413 naming that limit. */
     static const char *const args[] = {"--max-parse-bytes", "64M", NULL};
     struct api_server s;
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     size_t gz_len = 0;
     unsigned char *gz = repeat_gz("{}", 1000000, &gz_len);
@@ -289,7 +269,7 @@ TEST(out_of_memory_is_reported_as_such_and_the_daemon_stays_up)
      * default 1 GiB of --max-parse-bytes is reached. Before, the failed
      * allocation came back as 400 invalid-json at byte 0. */
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     if (has_asan(s.pid)) {
         printf("# skipped under AddressSanitizer (no RLIMIT_AS)\n");
@@ -374,7 +354,7 @@ TEST(real_files_all_ingest_under_the_default_limits)
     CHECK_MSG(files->count >= 28, "%zu DSON files under %s (set DSOND_REALDATA?)", files->count,
               harness_realdata_dir());
     struct api_server s;
-    if (!start(&s, NULL)) {
+    if (!api_start(&s, NULL)) {
         free(files);
         return;
     }

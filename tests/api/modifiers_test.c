@@ -21,14 +21,6 @@
 #define MORPH_URI   "/data/dsond/Test/Morphs/Rig%20Morphs.dsf"
 #define MORPH_URL   "/v1/files" MORPH_URI
 
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
 static json_t *parse(const char *text)
 {
     json_error_t error;
@@ -88,30 +80,11 @@ static void put_json(const struct api_server *s, const char *url, const json_t *
     free(text);
 }
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
-              api_describe(&(r)))
-
-#define CHECK_PROBLEM(r, expected_status, expected_code, expected_field)                           \
-    do {                                                                                           \
-        CHECK_STATUS(r, expected_status);                                                          \
-        CHECK_MSG(strncmp((r).content_type, "application/problem+json", 24) == 0,                  \
-                  "Content-Type %s", (r).content_type);                                            \
-        const char *code_ = api_json_str((r).json, "code");                                        \
-        CHECK_MSG(code_ != NULL && strcmp(code_, (expected_code)) == 0,                            \
-                  "code \"%s\", expected \"%s\": %s", code_ ? code_ : "(none)", (expected_code),   \
-                  (r).body);                                                                       \
-        const char *field_ = api_json_str((r).json, "field");                                      \
-        CHECK_MSG(field_ != NULL && strcmp(field_, (expected_field)) == 0,                         \
-                  "field \"%s\", expected \"%s\": %s", field_ ? field_ : "(none)",                 \
-                  (expected_field), (r).body);                                                     \
-    } while (0)
-
 /* Starts a server holding the figure and the morph file. */
 static bool start_with_rig(struct api_server *s, const char *const *args)
 {
     struct api_response r;
-    if (!start(s, args))
+    if (!api_start(s, args))
         return false;
     api_put(s, FIGURE_URL, figure_text, strlen(figure_text), &r);
     CHECK_STATUS(r, 201);
@@ -209,10 +182,10 @@ TEST(a_morph_files_modifiers_page_in_file_order)
     api_response_free(&r);
 
     api_get(&s, MORPH_URL "/modifiers?limit=0", &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "limit");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-parameter", "limit");
     api_response_free(&r);
     api_get(&s, MORPH_URL "/modifiers?cursor=two", &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "cursor");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-parameter", "cursor");
     api_response_free(&r);
     api_get(&s, "/v1/files/data/dsond/Test/Nothing.dsf/modifiers", &r);
     CHECK_STATUS(r, 404);
@@ -336,7 +309,7 @@ TEST(one_modifier_in_full)
     }
     struct api_response r;
     api_get(&s, "/v1/modifiers", &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "uri");
+    CHECK_PROBLEM_FIELD(r, 400, "invalid-parameter", "uri");
     api_response_free(&r);
     api_server_stop(&s);
     api_server_cleanup(&s);
@@ -346,7 +319,7 @@ TEST(a_morph_may_arrive_before_its_figure_and_go_with_its_file)
 {
     struct api_server s;
     long status = 0;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     struct api_response r;
     api_put(&s, MORPH_URL, morph_text, strlen(morph_text), &r);
@@ -443,7 +416,7 @@ TEST(bad_formulas_are_refused_and_change_nothing)
         struct api_response r;
         put_json(&s, MORPH_URL, bad, &r);
         CHECK_MSG(r.status == 422, "%s: %s", cases[i].what, api_describe(&r));
-        CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field);
+        CHECK_PROBLEM_FIELD(r, 422, cases[i].code, cases[i].field);
         api_response_free(&r);
         json_decref(bad);
         char *after = snapshot(&s);
@@ -468,7 +441,7 @@ TEST(bad_formulas_are_refused_and_change_nothing)
     for (size_t i = 0; i < 4; i++) {
         struct api_response r;
         put_json(&s, MORPH_URL, variants[i], &r);
-        CHECK_PROBLEM(r, 422, codes[i][0], codes[i][1]);
+        CHECK_PROBLEM_FIELD(r, 422, codes[i][0], codes[i][1]);
         api_response_free(&r);
         json_decref(variants[i]);
         char *after = snapshot(&s);
@@ -485,14 +458,14 @@ TEST(formulas_per_file_is_a_limit)
 {
     const char *args[] = {"--max-formulas-per-file", "3", NULL};
     struct api_server s;
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct api_response r;
     api_put(&s, FIGURE_URL, figure_text, strlen(figure_text), &r);
     CHECK_STATUS(r, 201);
     api_response_free(&r);
     api_put(&s, MORPH_URL, morph_text, strlen(morph_text), &r);
-    CHECK_PROBLEM(r, 413, "too-many-formulas", "/modifier_library/1/formulas");
+    CHECK_PROBLEM_FIELD(r, 413, "too-many-formulas", "/modifier_library/1/formulas");
     api_response_free(&r);
     api_get(&s, MORPH_URL, &r);
     CHECK_STATUS(r, 404);

@@ -28,27 +28,15 @@
     "{\"figure\": \"/data/dsond/Demo/DemoFigure.dsf#DemoFigure\", \"channels\": "                  \
     "{\"l_upperarm?rotation/z\": 45}}"
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
-              api_describe(&(r)))
-
 #define CHECK_CODE(r, expected)                                                                    \
     CHECK_MSG((r).json != NULL && api_json_str((r).json, "code") != NULL &&                        \
                   strcmp(api_json_str((r).json, "code"), (expected)) == 0,                         \
               "%s: expected code %s, got %s", #r, (expected), api_describe(&(r)))
 
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
 /* Starts a server and PUTs the demo figure into it. */
 static bool start_with_demo(struct api_server *server, const char *const *args)
 {
-    if (!start(server, args))
+    if (!api_start(server, args))
         return false;
     size_t len = 0;
     char *figure = harness_read_file(DEMO_FILE, &len);
@@ -424,7 +412,7 @@ TEST(accept_that_excludes_json_is_406)
 TEST(writes_need_an_upload_content_type)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     size_t len = 0;
     char *figure = harness_read_file(DEMO_FILE, &len);

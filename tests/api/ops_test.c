@@ -7,9 +7,7 @@
  * configuration errors (78 naming the option, 64 for usage).
  *
  * Like api_test, every test starts its own server on its own temporary
- * database. Requests that need headers api_client does not capture (ETag,
- * WWW-Authenticate, Connection) or a slow body go through this file's own
- * libcurl helper.
+ * database; requests go through api_client (a slow body too).
  */
 #include <curl/curl.h>
 #include <errno.h>
@@ -41,26 +39,6 @@
 #define BIG_BONES 2500
 
 /* ---- small helpers ---- */
-
-static char *fixture(const char *name, size_t *len)
-{
-    const char *dir = getenv("DSOND_FIXTURES");
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures",
-             name);
-    char *data = harness_read_file(path, len);
-    if (data == NULL)
-        harness_fail(__FILE__, __LINE__, "cannot read fixture %s", path);
-    return data;
-}
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
 
 /* A temporary directory of the test's own (token files, config runs). */
 static bool make_temp_dir(char *dir, size_t size)
@@ -113,236 +91,6 @@ static int stop_with(struct api_server *server, int signal_number, double second
     api_server_check_stderr(server);
     return result;
 }
-
-/* ---- requests with every header ---- */
-
-struct ops_response {
-    long status;   /* 0 when no answer arrived */
-    char *headers; /* the last header block, raw */
-    char *body;
-    size_t body_len;
-    json_t *json; /* body parsed, or NULL */
-    char error[CURL_ERROR_SIZE];
-};
-
-struct growing {
-    char *data;
-    size_t len, cap;
-};
-
-static void grow_append(struct growing *g, const char *data, size_t n)
-{
-    if (g->len + n + 1 > g->cap) {
-        size_t cap = g->cap == 0 ? 4096 : g->cap;
-        while (cap < g->len + n + 1)
-            cap *= 2;
-        char *bigger = realloc(g->data, cap);
-        if (bigger == NULL)
-            return;
-        g->data = bigger;
-        g->cap = cap;
-    }
-    memcpy(g->data + g->len, data, n);
-    g->len += n;
-    g->data[g->len] = '\0';
-}
-
-static size_t on_body(char *data, size_t size, size_t count, void *context)
-{
-    grow_append(context, data, size * count);
-    return size * count;
-}
-
-static size_t on_header(char *data, size_t size, size_t count, void *context)
-{
-    struct growing *g = context;
-    size_t n = size * count;
-    /* A new status line (after a 100 Continue) starts a new block. */
-    if (n >= 5 && strncmp(data, "HTTP/", 5) == 0)
-        g->len = 0;
-    grow_append(g, data, n);
-    return n;
-}
-
-/* A slow body: `chunk` bytes per callback, `delay_ms` between them. */
-struct slow_body {
-    const char *data;
-    size_t len;
-    size_t chunk;
-    long delay_ms;
-    _Atomic size_t sent;
-};
-
-static size_t on_read(char *buffer, size_t size, size_t count, void *context)
-{
-    struct slow_body *b = context;
-    size_t sent = atomic_load(&b->sent);
-    if (sent >= b->len)
-        return 0;
-    if (sent > 0 && b->delay_ms > 0)
-        api_sleep_ms(b->delay_ms);
-    size_t n = size * count;
-    if (n > b->chunk)
-        n = b->chunk;
-    if (n > b->len - sent)
-        n = b->len - sent;
-    memcpy(buffer, b->data + sent, n);
-    atomic_store(&b->sent, sent + n);
-    return n;
-}
-
-/*
- * One request to the server on `port`. `body` may be NULL; with `slow`
- * the body comes from it instead (PUT only). `headers` is NULL-terminated
- * (may be NULL). Returns 0 when an answer arrived.
- */
-static int ops_request(int port, const char *method, const char *path, const void *body,
-                       size_t body_len, struct slow_body *slow, const char *const *headers,
-                       struct ops_response *out)
-{
-    struct growing received = {0}, header_block = {0};
-    struct curl_slist *list = NULL;
-    char url[4096];
-    memset(out, 0, sizeof *out);
-    CURL *curl = curl_easy_init();
-    if (curl == NULL) {
-        snprintf(out->error, sizeof out->error, "curl_easy_init failed");
-        out->body = strdup("");
-        out->headers = strdup("");
-        return -1;
-    }
-    snprintf(url, sizeof url, "http://127.0.0.1:%d%s", port, path);
-    curl_easy_setopt(curl, CURLOPT_URL, url);
-    curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
-    curl_easy_setopt(curl, CURLOPT_PATH_AS_IS, 1L);
-    curl_easy_setopt(curl, CURLOPT_TIMEOUT, 30L);
-    curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT, 5L);
-    curl_easy_setopt(curl, CURLOPT_PROXY, "");
-    curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, on_body);
-    curl_easy_setopt(curl, CURLOPT_WRITEDATA, &received);
-    curl_easy_setopt(curl, CURLOPT_HEADERFUNCTION, on_header);
-    curl_easy_setopt(curl, CURLOPT_HEADERDATA, &header_block);
-    curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, out->error);
-    list = curl_slist_append(list, "Expect:");
-    bool has_type = false;
-    for (int i = 0; headers != NULL && headers[i] != NULL; i++) {
-        has_type |= strncasecmp(headers[i], "Content-Type:", 13) == 0;
-        list = curl_slist_append(list, headers[i]);
-    }
-    /* libcurl labels a body it is given application/x-www-form-urlencoded,
-     * a type no write takes (415); name what the bodies are. */
-    if (body != NULL && !has_type)
-        list = curl_slist_append(list, "Content-Type: application/octet-stream");
-    curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
-    if (slow != NULL) {
-        curl_easy_setopt(curl, CURLOPT_UPLOAD, 1L);
-        curl_easy_setopt(curl, CURLOPT_READFUNCTION, on_read);
-        curl_easy_setopt(curl, CURLOPT_READDATA, slow);
-        curl_easy_setopt(curl, CURLOPT_INFILESIZE_LARGE, (curl_off_t)slow->len);
-        curl_easy_setopt(curl, CURLOPT_UPLOAD_BUFFERSIZE, (long)slow->chunk);
-    } else if (strcmp(method, "GET") == 0 && body == NULL) {
-        curl_easy_setopt(curl, CURLOPT_HTTPGET, 1L);
-    } else if (strcmp(method, "HEAD") == 0) {
-        curl_easy_setopt(curl, CURLOPT_NOBODY, 1L);
-    } else {
-        curl_easy_setopt(curl, CURLOPT_CUSTOMREQUEST, method);
-        if (body != NULL) {
-            curl_easy_setopt(curl, CURLOPT_POSTFIELDS, body);
-            curl_easy_setopt(curl, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)body_len);
-        }
-    }
-    CURLcode rc = curl_easy_perform(curl);
-    if (rc == CURLE_OK)
-        curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &out->status);
-    else if (out->error[0] == '\0')
-        snprintf(out->error, sizeof out->error, "%s", curl_easy_strerror(rc));
-    curl_slist_free_all(list);
-    curl_easy_cleanup(curl);
-    out->body = received.data != NULL ? received.data : strdup("");
-    out->body_len = received.len;
-    out->headers = header_block.data != NULL ? header_block.data : strdup("");
-    if (out->body_len > 0)
-        out->json = json_loadb(out->body, out->body_len, 0, NULL);
-    return rc == CURLE_OK ? 0 : -1;
-}
-
-static void ops_response_free(struct ops_response *r)
-{
-    free(r->body);
-    free(r->headers);
-    json_decref(r->json);
-    memset(r, 0, sizeof *r);
-}
-
-/* The value of header `name` (first one, trimmed) into `out`; false when absent. */
-static bool ops_header(const struct ops_response *r, const char *name, char *out, size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = r->headers; line != NULL && *line != '\0';) {
-        const char *end = strchr(line, '\n');
-        size_t len = end != NULL ? (size_t)(end - line) : strlen(line);
-        if (len > name_len && strncasecmp(line, name, name_len) == 0 && line[name_len] == ':') {
-            const char *value = line + name_len + 1;
-            size_t value_len = len - name_len - 1;
-            while (value_len > 0 && (*value == ' ' || *value == '\t')) {
-                value++;
-                value_len--;
-            }
-            while (value_len > 0 && (value[value_len - 1] == '\r' || value[value_len - 1] == ' '))
-                value_len--;
-            if (value_len >= size)
-                value_len = size - 1;
-            memcpy(out, value, value_len);
-            out[value_len] = '\0';
-            return true;
-        }
-        line = end != NULL ? end + 1 : NULL;
-    }
-    return false;
-}
-
-static const char *describe(const struct ops_response *r)
-{
-    static char text[1200];
-    if (r->status == 0)
-        snprintf(text, sizeof text, "no answer (%s)", r->error);
-    else
-        snprintf(text, sizeof text, "status %ld: %.1000s", r->status, r->body);
-    return text;
-}
-
-static int get(const struct api_server *s, const char *path, const char *const *headers,
-               struct ops_response *out)
-{
-    return ops_request(s->port, "GET", path, NULL, 0, NULL, headers, out);
-}
-
-/* A problem answer with `code`, whose request_id is the X-Request-ID. */
-static void check_problem_at(const struct ops_response *r, long status, const char *code,
-                             const char *file, int line)
-{
-    char type[128], rid[128];
-    if (r->status != status)
-        harness_fail(file, line, "expected a %ld %s problem, got %s", status, code, describe(r));
-    ops_header(r, "Content-Type", type, sizeof type);
-    if (strncmp(type, "application/problem+json", 24) != 0)
-        harness_fail(file, line, "problem Content-Type \"%s\"", type);
-    const char *got = api_json_str(r->json, "code");
-    if (got == NULL || strcmp(got, code) != 0)
-        harness_fail(file, line, "problem code \"%s\", expected \"%s\": %s", got ? got : "(none)",
-                     code, r->body);
-    ops_header(r, "X-Request-ID", rid, sizeof rid);
-    const char *body_rid = api_json_str(r->json, "request_id");
-    if (body_rid == NULL || strcmp(body_rid, rid) != 0)
-        harness_fail(file, line, "problem request_id \"%s\" != X-Request-ID \"%s\"",
-                     body_rid ? body_rid : "(none)", rid);
-}
-#define CHECK_PROBLEM(r, status, code) check_problem_at(&(r), status, code, __FILE__, __LINE__)
-
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "%s: expected %d, got %s", #r, (int)(expected),            \
-              describe(&(r)))
 
 /* ---- the log ---- */
 
@@ -846,13 +594,13 @@ static double prom_get0(const struct prom *p, const char *name, const char *labe
 /* Scrapes /metrics into *p (new; free), checking the answer and the format. */
 static struct prom *scrape_at(const struct api_server *s, const char *file, int line)
 {
-    struct ops_response r;
+    struct api_response r;
     char type[128];
     struct prom *p = calloc(1, sizeof *p);
-    get(s, "/metrics", NULL, &r);
+    api_get(s, "/metrics", &r);
     if (r.status != 200)
-        harness_fail(file, line, "GET /metrics: %s", describe(&r));
-    ops_header(&r, "Content-Type", type, sizeof type);
+        harness_fail(file, line, "GET /metrics: %s", api_describe(&r));
+    api_response_header(&r, "Content-Type", type, sizeof type);
     if (strcmp(type, "text/plain; version=0.0.4; charset=utf-8") != 0)
         harness_fail(file, line, "GET /metrics Content-Type \"%s\"", type);
     if (p != NULL) {
@@ -861,7 +609,7 @@ static struct prom *scrape_at(const struct api_server *s, const char *file, int 
             harness_fail(file, line, "/metrics breaks the text format:\n%s\n--- text:\n%.3000s",
                          p->report, r.body);
     }
-    ops_response_free(&r);
+    api_response_free(&r);
     return p;
 }
 #define SCRAPE(s) scrape_at((s), __FILE__, __LINE__)
@@ -951,16 +699,16 @@ static int big_file_state(const struct api_server *s, const char *data, size_t l
 
 struct upload_thread {
     pthread_t thread;
-    int port;
-    struct slow_body body;
-    struct ops_response response;
+    const struct api_server *server;
+    struct api_slow_body body;
+    struct api_response response;
     _Atomic bool done;
 };
 
 static void *upload_main(void *argument)
 {
     struct upload_thread *u = argument;
-    ops_request(u->port, "PUT", BIG_URL, NULL, 0, &u->body, NULL, &u->response);
+    api_request_slow(u->server, "PUT", BIG_URL, &u->body, NULL, &u->response);
     atomic_store(&u->done, true);
     return NULL;
 }
@@ -980,26 +728,26 @@ static bool wait_sent(struct upload_thread *u, size_t bytes, double seconds)
 TEST(health_and_readiness)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
-    struct ops_response r;
-    get(&s, "/healthz", NULL, &r);
+    struct api_response r;
+    api_get(&s, "/healthz", &r);
     CHECK_STATUS(r, 200);
     CHECK_STR(api_json_str(r.json, "status"), "ok");
-    ops_response_free(&r);
-    get(&s, "/readyz", NULL, &r);
+    api_response_free(&r);
+    api_get(&s, "/readyz", &r);
     CHECK_STATUS(r, 200);
     CHECK_STR(api_json_str(r.json, "status"), "ready");
     CHECK(api_json_num(r.json, "schema") >= 1);
-    ops_response_free(&r);
-    get(&s, "/", NULL, &r);
+    api_response_free(&r);
+    api_get(&s, "/", &r);
     bool listed = false;
     json_t *route;
     size_t i;
     json_array_foreach(json_object_get(r.json, "routes"), i, route) listed =
         listed || strcmp(json_string_value(route), "GET /metrics") == 0;
     CHECK_MSG(listed, "GET / does not list GET /metrics: %s", r.body);
-    ops_response_free(&r);
+    api_response_free(&r);
     api_server_cleanup(&s);
 }
 
@@ -1007,7 +755,7 @@ TEST(healthcheck_command_probes_healthz)
 {
     struct api_server s;
     char command[700];
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     /* What the container HEALTHCHECK runs: 0 while the server answers. */
     snprintf(command, sizeof command, "'%s' healthcheck --listen 127.0.0.1:%d 2>/dev/null",
@@ -1030,35 +778,35 @@ TEST(readiness_is_503_draining_after_sigterm)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-delay", "2", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
-    struct ops_response r;
-    get(&s, "/readyz", NULL, &r);
+    struct api_response r;
+    api_get(&s, "/readyz", &r);
     CHECK_STATUS(r, 200);
-    ops_response_free(&r);
+    api_response_free(&r);
     double signalled = api_now_seconds();
     kill(s.pid, SIGTERM);
     /* The delay keeps the listener open: the 503 can be seen. */
     bool seen = false;
     while (!seen && api_now_seconds() < signalled + 1.5) {
-        get(&s, "/readyz", NULL, &r);
+        api_get(&s, "/readyz", &r);
         if (r.status == 503) {
             seen = true;
             CHECK_PROBLEM(r, 503, "draining");
             char connection[64];
-            CHECK(ops_header(&r, "Connection", connection, sizeof connection));
+            CHECK(api_response_header(&r, "Connection", connection, sizeof connection));
             CHECK_STR(connection, "close");
         } else {
             CHECK_STATUS(r, 200);
         }
-        ops_response_free(&r);
+        api_response_free(&r);
         if (!seen)
             api_sleep_ms(10);
     }
     CHECK_MSG(seen, "/readyz never answered 503 after SIGTERM");
-    get(&s, "/healthz", NULL, &r);
+    api_get(&s, "/healthz", &r);
     CHECK_STATUS(r, 200); /* alive all the same */
-    ops_response_free(&r);
+    api_response_free(&r);
     struct prom *p = SCRAPE(&s);
     if (p != NULL)
         CHECK_INT(prom_get(p, "dsond_draining", ""), 1);
@@ -1087,7 +835,7 @@ TEST(a_second_signal_ends_the_drain_wait)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-delay", "30", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     double t0 = api_now_seconds();
     kill(s.pid, SIGTERM);
@@ -1147,40 +895,39 @@ TEST(the_checker_rejects_broken_expositions)
 TEST(metrics_are_well_formed_and_move)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
-    struct ops_response r;
+    struct api_response r;
     struct prom *before = SCRAPE(&s);
     CHECK(before != NULL && before->family_count >= 15);
     size_t figure_len = 0, missing_len = 0;
-    char *figure = fixture("api_figure.dsf", &figure_len);
-    char *missing = fixture("api_child.dsf", &missing_len);
+    char *figure = api_fixture("api_figure.dsf", &figure_len);
+    char *missing = api_fixture("api_child.dsf", &missing_len);
     for (int i = 0; i < 3; i++) {
-        get(&s, "/healthz", NULL, &r);
-        ops_response_free(&r);
+        api_get(&s, "/healthz", &r);
+        api_response_free(&r);
     }
-    get(&s, "/no/such/route", NULL, &r);
+    api_get(&s, "/no/such/route", &r);
     CHECK_STATUS(r, 404);
-    ops_response_free(&r);
-    ops_request(s.port, "PUT", "/healthz", NULL, 0, NULL, NULL, &r);
+    api_response_free(&r);
+    api_request(&s, "PUT", "/healthz", NULL, 0, NULL, &r);
     CHECK_STATUS(r, 405);
-    ops_response_free(&r);
-    ops_request(s.port, "BREW", "/healthz", NULL, 0, NULL, NULL, &r);
-    ops_response_free(&r);
-    ops_request(s.port, "PUT", FIGURE_URL, figure, figure_len, NULL, NULL, &r);
+    api_response_free(&r);
+    api_request(&s, "BREW", "/healthz", NULL, 0, NULL, &r);
+    api_response_free(&r);
+    api_request(&s, "PUT", FIGURE_URL, figure, figure_len, NULL, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
-    ops_request(s.port, "PUT", "/v1/files/data/dsond/Test/Child.dsf", missing, missing_len, NULL,
-                NULL, &r);
+    api_response_free(&r);
+    api_request(&s, "PUT", "/v1/files/data/dsond/Test/Child.dsf", missing, missing_len, NULL, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
-    ops_request(s.port, "PUT", "/v1/files/data/dsond/Test/Bad.dsf", "{not json", 9, NULL, NULL, &r);
+    api_response_free(&r);
+    api_request(&s, "PUT", "/v1/files/data/dsond/Test/Bad.dsf", "{not json", 9, NULL, &r);
     CHECK_STATUS(r, 400);
-    ops_response_free(&r);
+    api_response_free(&r);
     const char *no_id = "{\"file_version\": \"0.6.0.0\", \"asset_info\": {}, \"node_library\": []}";
-    ops_request(s.port, "POST", "/v1/files", no_id, strlen(no_id), NULL, NULL, &r);
+    api_request(&s, "POST", "/v1/files", no_id, strlen(no_id), NULL, &r);
     CHECK_STATUS(r, 400); /* missing-asset-id */
-    ops_response_free(&r);
+    api_response_free(&r);
     struct api_response unresolved;
     api_get(&s, "/v1/unresolved", &unresolved);
     size_t unresolved_count = json_array_size(json_object_get(unresolved.json, "unresolved"));
@@ -1271,9 +1018,9 @@ TEST(metrics_are_well_formed_and_move)
     for (size_t i = 0; i < sizeof families / sizeof families[0]; i++)
         CHECK_MSG(prom_find_family(after, families[i]) >= 0, "no family %s", families[i]);
     /* A delete changes the cache gauges at once. */
-    ops_request(s.port, "DELETE", "/v1/files/data/dsond/Test/Child.dsf", NULL, 0, NULL, NULL, &r);
+    api_request(&s, "DELETE", "/v1/files/data/dsond/Test/Child.dsf", NULL, 0, NULL, &r);
     CHECK_STATUS(r, 200);
-    ops_response_free(&r);
+    api_response_free(&r);
     free(after);
     after = SCRAPE(&s);
     if (after != NULL) {
@@ -1294,14 +1041,14 @@ out:
 static void transform_at(const struct api_server *s, const char *path, const char *body,
                          const char *file, int line)
 {
-    struct ops_response r;
+    struct api_response r;
     if (body != NULL)
-        ops_request(s->port, "POST", "/v1/transforms", body, strlen(body), NULL, NULL, &r);
+        api_request(s, "POST", "/v1/transforms", body, strlen(body), NULL, &r);
     else
-        get(s, path, NULL, &r);
+        api_get(s, path, &r);
     if (r.status != 200)
-        harness_fail(file, line, "transform query: %s", describe(&r));
-    ops_response_free(&r);
+        harness_fail(file, line, "transform query: %s", api_describe(&r));
+    api_response_free(&r);
 }
 #define TRANSFORM(s, path, body) transform_at((s), (path), (body), __FILE__, __LINE__)
 
@@ -1333,14 +1080,14 @@ static struct rig_counts rig_counts_at(const struct api_server *s, const char *f
 TEST(rig_cache_is_in_metrics)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
-    struct ops_response r;
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+    char *figure = api_fixture("api_figure.dsf", &len);
+    struct api_response r;
+    api_request(&s, "PUT", FIGURE_URL, figure, len, NULL, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
+    api_response_free(&r);
 
     struct rig_counts c = RIG_COUNTS(&s);
     CHECK_INT(c.entries, 0);
@@ -1380,9 +1127,9 @@ TEST(rig_cache_is_in_metrics)
     char *changed = malloc(len + 2);
     memcpy(changed, figure, len);
     changed[len] = '\n';
-    ops_request(s.port, "PUT", FIGURE_URL, changed, len + 1, NULL, NULL, &r);
+    api_request(&s, "PUT", FIGURE_URL, changed, len + 1, NULL, &r);
     CHECK_STATUS(r, 200);
-    ops_response_free(&r);
+    api_response_free(&r);
     c = RIG_COUNTS(&s);
     CHECK_INT(c.entries, 0);
     CHECK_INT(c.bytes, 0);
@@ -1399,10 +1146,10 @@ TEST(rig_cache_is_in_metrics)
     char limit[32];
     snprintf(limit, sizeof limit, "%.0f", both_bytes - 1);
     const char *small[] = {"--rig-cache-bytes", limit, NULL};
-    if (start(&s, small)) {
-        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+    if (api_start(&s, small)) {
+        api_request(&s, "PUT", FIGURE_URL, figure, len, NULL, &r);
         CHECK_STATUS(r, 201);
-        ops_response_free(&r);
+        api_response_free(&r);
         TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
         TRANSFORM(&s, NULL, RIG_QUERY_NODES);
         c = RIG_COUNTS(&s);
@@ -1422,10 +1169,10 @@ TEST(rig_cache_is_in_metrics)
 
     /* A budget below any rig keeps nothing: each query builds a rig and uses it once. */
     const char *none[] = {"--rig-cache-bytes", "1", NULL};
-    if (start(&s, none)) {
-        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+    if (api_start(&s, none)) {
+        api_request(&s, "PUT", FIGURE_URL, figure, len, NULL, &r);
         CHECK_STATUS(r, 201);
-        ops_response_free(&r);
+        api_response_free(&r);
         TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
         TRANSFORM(&s, RIG_QUERY_FIGURE, NULL);
         c = RIG_COUNTS(&s);
@@ -1448,18 +1195,18 @@ TEST(scan_progress_is_in_metrics)
     snprintf(root, sizeof root, "%s/library",
              dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures");
     const char *const args[] = {"--content-root", root, NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
-    struct ops_response r;
-    ops_request(s.port, "POST", "/v1/scan", "", 0, NULL, NULL, &r);
+    struct api_response r;
+    api_request(&s, "POST", "/v1/scan", "", 0, NULL, &r);
     CHECK_STATUS(r, 202);
-    ops_response_free(&r);
+    api_response_free(&r);
     json_t *status = NULL;
     for (double deadline = api_now_seconds() + 10; api_now_seconds() < deadline; api_sleep_ms(20)) {
-        get(&s, "/v1/scan", NULL, &r);
+        api_get(&s, "/v1/scan", &r);
         json_decref(status);
         status = json_incref(r.json);
-        ops_response_free(&r);
+        api_response_free(&r);
         if (!json_is_true(json_object_get(status, "running")))
             break;
     }
@@ -1488,23 +1235,23 @@ TEST(scan_progress_is_in_metrics)
 TEST(request_ids_and_log_lines)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
-    struct ops_response r;
+    struct api_response r;
     char rid[128];
     static const char *const mine[] = {"X-Request-ID: ops-42.a_B", NULL};
-    get(&s, "/v1/files/data/none.dsf", mine, &r);
+    api_request(&s, "GET", "/v1/files/data/none.dsf", NULL, 0, mine, &r);
     CHECK_PROBLEM(r, 404, "file-not-found");
-    CHECK(ops_header(&r, "X-Request-ID", rid, sizeof rid));
+    CHECK(api_response_header(&r, "X-Request-ID", rid, sizeof rid));
     CHECK_STR(rid, "ops-42.a_B");
     size_t problem_len = r.body_len;
-    ops_response_free(&r);
+    api_response_free(&r);
     static const char *const insane[] = {"X-Request-ID: no spaces please", NULL};
-    get(&s, "/healthz", insane, &r);
-    CHECK(ops_header(&r, "X-Request-ID", rid, sizeof rid));
+    api_request(&s, "GET", "/healthz", NULL, 0, insane, &r);
+    CHECK(api_response_header(&r, "X-Request-ID", rid, sizeof rid));
     CHECK_MSG(strlen(rid) == 32 && strspn(rid, "0123456789abcdef") == 32,
               "insane id replaced by \"%s\"", rid);
-    ops_response_free(&r);
+    api_response_free(&r);
 
     /* The request's log line has everything an operator greps for. */
     json_t *lines = log_lines(&s, "request", "ops-42.a_B");
@@ -1525,11 +1272,11 @@ TEST(request_ids_and_log_lines)
 
     /* An ingest logs what it stored, under the request's id. */
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
+    char *figure = api_fixture("api_figure.dsf", &len);
     static const char *const ingest_id[] = {"X-Request-ID: ops-ingest", NULL};
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, ingest_id, &r);
+    api_request(&s, "PUT", FIGURE_URL, figure, len, ingest_id, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
+    api_response_free(&r);
     lines = log_lines(&s, "file ingested", "ops-ingest");
     CHECK_INT(json_array_size(lines), 1);
     CHECK_STR(api_json_str(json_array_get(lines, 0), "path"), FIGURE_PATH);
@@ -1540,9 +1287,9 @@ TEST(request_ids_and_log_lines)
     CHECK_INT(api_json_num(json_array_get(lines, 0), "bytes_in"), len);
     json_decref(lines);
     static const char *const bad_id[] = {"X-Request-ID: ops-bad", NULL};
-    ops_request(s.port, "PUT", FIGURE_URL, "[1,", 3, NULL, bad_id, &r);
+    api_request(&s, "PUT", FIGURE_URL, "[1,", 3, bad_id, &r);
     CHECK_PROBLEM(r, 400, "invalid-json");
-    ops_response_free(&r);
+    api_response_free(&r);
     lines = log_lines(&s, "ingest failed", "ops-bad");
     CHECK_INT(json_array_size(lines), 1);
     CHECK_STR(api_json_str(json_array_get(lines, 0), "code"), "invalid-json");
@@ -1579,14 +1326,14 @@ TEST(writes_need_the_token_reads_do_not)
     write_file(token_file, "s3cret-Token_value\n");
     struct api_server s;
     const char *const args[] = {"--token-file", token_file, NULL};
-    if (!start(&s, args)) {
+    if (!api_start(&s, args)) {
         remove_dir(dir);
         return;
     }
-    struct ops_response r;
+    struct api_response r;
     char value[256];
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
+    char *figure = api_fixture("api_figure.dsf", &len);
     static const char *const none[] = {NULL};
     static const char *const wrong[] = {"Authorization: Bearer s3cret-Token_valuX", NULL};
     static const char *const shorter[] = {"Authorization: Bearer s3cret", NULL};
@@ -1595,61 +1342,61 @@ TEST(writes_need_the_token_reads_do_not)
     static const char *const right[] = {"Authorization: Bearer s3cret-Token_value", NULL};
     static const char *const lower[] = {"Authorization: bearer   s3cret-Token_value", NULL};
 
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, none, &r);
+    api_request(&s, "PUT", FIGURE_URL, figure, len, none, &r);
     CHECK_PROBLEM(r, 401, "unauthorized");
-    CHECK_MSG(ops_header(&r, "WWW-Authenticate", value, sizeof value) &&
+    CHECK_MSG(api_response_header(&r, "WWW-Authenticate", value, sizeof value) &&
                   strncmp(value, "Bearer", 6) == 0,
               "WWW-Authenticate \"%s\"", value);
-    ops_response_free(&r);
+    api_response_free(&r);
     const char *const *unauthorized[] = {basic, empty};
     for (size_t i = 0; i < 2; i++) {
-        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, unauthorized[i], &r);
+        api_request(&s, "PUT", FIGURE_URL, figure, len, unauthorized[i], &r);
         CHECK_PROBLEM(r, 401, "unauthorized");
-        CHECK(ops_header(&r, "WWW-Authenticate", value, sizeof value));
-        ops_response_free(&r);
+        CHECK(api_response_header(&r, "WWW-Authenticate", value, sizeof value));
+        api_response_free(&r);
     }
     const char *const *forbidden[] = {wrong, shorter};
     for (size_t i = 0; i < 2; i++) {
-        ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, forbidden[i], &r);
+        api_request(&s, "PUT", FIGURE_URL, figure, len, forbidden[i], &r);
         CHECK_PROBLEM(r, 403, "forbidden");
-        ops_response_free(&r);
+        api_response_free(&r);
     }
     /* Nothing was written by the refused requests. */
-    get(&s, FIGURE_URL, NULL, &r);
+    api_get(&s, FIGURE_URL, &r);
     CHECK_STATUS(r, 404);
-    ops_response_free(&r);
-    ops_request(s.port, "POST", "/v1/files", figure, len, NULL, none, &r);
+    api_response_free(&r);
+    api_request(&s, "POST", "/v1/files", figure, len, none, &r);
     CHECK_PROBLEM(r, 401, "unauthorized");
-    ops_response_free(&r);
-    ops_request(s.port, "POST", "/v1/scan", "", 0, NULL, wrong, &r);
+    api_response_free(&r);
+    api_request(&s, "POST", "/v1/scan", "", 0, wrong, &r);
     CHECK_PROBLEM(r, 403, "forbidden");
-    ops_response_free(&r);
+    api_response_free(&r);
 
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, right, &r);
+    api_request(&s, "PUT", FIGURE_URL, figure, len, right, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, lower, &r);
+    api_response_free(&r);
+    api_request(&s, "PUT", FIGURE_URL, figure, len, lower, &r);
     CHECK_STATUS(r, 200); /* the scheme is case-insensitive; same bytes: unchanged */
-    ops_response_free(&r);
-    ops_request(s.port, "DELETE", FIGURE_URL, NULL, 0, NULL, none, &r);
+    api_response_free(&r);
+    api_request(&s, "DELETE", FIGURE_URL, NULL, 0, none, &r);
     CHECK_PROBLEM(r, 401, "unauthorized");
-    ops_response_free(&r);
+    api_response_free(&r);
 
     /* Reads stay open, POST /v1/transforms included. */
     static const char *const reads[] = {"/healthz", "/readyz",        "/metrics", "/v1/files",
                                         FIGURE_URL, "/v1/unresolved", "/v1/scan", NULL};
     for (int i = 0; reads[i] != NULL; i++) {
-        get(&s, reads[i], NULL, &r);
-        CHECK_MSG(r.status == 200, "GET %s without a token: %s", reads[i], describe(&r));
-        ops_response_free(&r);
+        api_get(&s, reads[i], &r);
+        CHECK_MSG(r.status == 200, "GET %s without a token: %s", reads[i], api_describe(&r));
+        api_response_free(&r);
     }
     const char *query = "{\"figure\": \"" FIGURE_PATH "#F\"}";
-    ops_request(s.port, "POST", "/v1/transforms", query, strlen(query), NULL, none, &r);
+    api_request(&s, "POST", "/v1/transforms", query, strlen(query), none, &r);
     CHECK_STATUS(r, 200);
-    ops_response_free(&r);
-    ops_request(s.port, "DELETE", FIGURE_URL, NULL, 0, NULL, right, &r);
+    api_response_free(&r);
+    api_request(&s, "DELETE", FIGURE_URL, NULL, 0, right, &r);
     CHECK_STATUS(r, 200);
-    ops_response_free(&r);
+    api_response_free(&r);
 
     /* The token is never logged. */
     CHECK_INT(api_server_stop(&s), 0);
@@ -2096,7 +1843,7 @@ TEST(flag_beats_environment_beats_default)
     setenv("DSOND_MAX_JSON_VALUES", "5000", 1);
     setenv("DSOND_MAX_PARSE_BYTES", "1M", 1);
     static const char *const args[] = {"--drain-seconds", "7", "--max-parse-bytes", "2G", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     json_t *lines = log_lines(&s, "configuration", NULL);
     json_t *config = json_object_get(json_array_get(lines, 0), "config");
@@ -2178,12 +1925,12 @@ TEST(non_loopback_without_a_token_is_refused)
     const char *const *variants[] = {with_token, anonymous};
     for (int i = 0; i < 2; i++) {
         struct api_server s;
-        if (!start(&s, variants[i]))
+        if (!api_start(&s, variants[i]))
             continue;
-        struct ops_response r;
-        get(&s, "/healthz", NULL, &r);
+        struct api_response r;
+        api_get(&s, "/healthz", &r);
         CHECK_STATUS(r, 200);
-        ops_response_free(&r);
+        api_response_free(&r);
         api_server_cleanup(&s);
     }
     remove_dir(dir);
@@ -2197,12 +1944,12 @@ TEST(non_loopback_without_a_token_is_refused)
 static void etag_of_at(const struct api_server *s, const char *method, const char *path,
                        const char *body, char *etag, size_t size, const char *file, int line)
 {
-    struct ops_response r;
+    struct api_response r;
     char hex[65], expected[70];
-    ops_request(s->port, method, path, body, body != NULL ? strlen(body) : 0, NULL, NULL, &r);
+    api_request(s, method, path, body, body != NULL ? strlen(body) : 0, NULL, &r);
     if (r.status != 200)
-        harness_fail(file, line, "%s %s: %s", method, path, describe(&r));
-    if (!ops_header(&r, "ETag", etag, size))
+        harness_fail(file, line, "%s %s: %s", method, path, api_describe(&r));
+    if (!api_response_header(&r, "ETag", etag, size))
         harness_fail(file, line, "%s %s: no ETag", method, path);
     sha256_hex(r.body, r.body_len, hex);
     snprintf(expected, sizeof expected, "\"%s\"", hex);
@@ -2212,7 +1959,7 @@ static void etag_of_at(const struct api_server *s, const char *method, const cha
     else if (!of_inputs && strcmp(etag, expected) != 0)
         harness_fail(file, line, "%s %s: ETag %s is not the body's SHA-256 %s", method, path, etag,
                      expected);
-    ops_response_free(&r);
+    api_response_free(&r);
 }
 #define ETAG_OF(s, method, path, body, etag)                                                       \
     etag_of_at((s), (method), (path), (body), (etag), sizeof(etag), __FILE__, __LINE__)
@@ -2222,21 +1969,21 @@ static long conditional_at(const struct api_server *s, const char *method, const
                            const char *body, const char *if_none_match, const char *etag,
                            const char *file, int line)
 {
-    struct ops_response r;
+    struct api_response r;
     char header[400], got[128];
     snprintf(header, sizeof header, "If-None-Match: %s", if_none_match);
     const char *const headers[] = {header, NULL};
-    ops_request(s->port, method, path, body, body != NULL ? strlen(body) : 0, NULL, headers, &r);
+    api_request(s, method, path, body, body != NULL ? strlen(body) : 0, headers, &r);
     long status = r.status;
     if (status == 304) {
         if (r.body_len != 0)
             harness_fail(file, line, "304 with a body: %s", r.body);
-        if (!ops_header(&r, "ETag", got, sizeof got) || strcmp(got, etag) != 0)
+        if (!api_response_header(&r, "ETag", got, sizeof got) || strcmp(got, etag) != 0)
             harness_fail(file, line, "304 ETag \"%s\", expected %s", got, etag);
-        if (!ops_header(&r, "X-Request-ID", got, sizeof got))
+        if (!api_response_header(&r, "X-Request-ID", got, sizeof got))
             harness_fail(file, line, "304 without X-Request-ID");
     }
-    ops_response_free(&r);
+    api_response_free(&r);
     return status;
 }
 #define CONDITIONAL(s, method, path, body, inm, etag)                                              \
@@ -2245,14 +1992,14 @@ static long conditional_at(const struct api_server *s, const char *method, const
 TEST(etags_and_if_none_match)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
-    struct ops_response r;
-    ops_request(s.port, "PUT", FIGURE_URL, figure, len, NULL, NULL, &r);
+    char *figure = api_fixture("api_figure.dsf", &len);
+    struct api_response r;
+    api_request(&s, "PUT", FIGURE_URL, figure, len, NULL, &r);
     CHECK_STATUS(r, 201);
-    ops_response_free(&r);
+    api_response_free(&r);
 
     char file_etag[128], node_etag[128], get_etag[128], post_etag[128], list_etag[128];
     char *uri = api_escape(FIGURE_PATH "#A");
@@ -2286,16 +2033,16 @@ TEST(etags_and_if_none_match)
     CHECK_INT(CONDITIONAL(&s, "HEAD", FIGURE_URL, NULL, file_etag, file_etag), 304);
     /* Errors and unlisted routes carry none, and "*" does not turn a 404 into 304. */
     CHECK_INT(CONDITIONAL(&s, "GET", "/v1/files/data/none.dsf", NULL, "*", ""), 404);
-    get(&s, "/v1/files/data/none.dsf", NULL, &r);
+    api_get(&s, "/v1/files/data/none.dsf", &r);
     char tag[128];
-    CHECK(!ops_header(&r, "ETag", tag, sizeof tag));
-    ops_response_free(&r);
-    get(&s, "/v1/files", NULL, &r);
-    CHECK(!ops_header(&r, "ETag", tag, sizeof tag));
-    ops_response_free(&r);
+    CHECK(!api_response_header(&r, "ETag", tag, sizeof tag));
+    api_response_free(&r);
+    api_get(&s, "/v1/files", &r);
+    CHECK(!api_response_header(&r, "ETag", tag, sizeof tag));
+    api_response_free(&r);
 
     /* The transform answer lists its input files; new bytes, new tags. */
-    ops_request(s.port, "POST", "/v1/transforms", query, strlen(query), NULL, NULL, &r);
+    api_request(&s, "POST", "/v1/transforms", query, strlen(query), NULL, &r);
     json_t *files = json_object_get(r.json, "files");
     CHECK_MSG(json_array_size(files) == 1, "transform \"files\": %s", r.body);
     json_t *input = json_array_get(files, 0);
@@ -2303,14 +2050,14 @@ TEST(etags_and_if_none_match)
     sha256_hex(figure, len, sha);
     CHECK_STR(api_json_str(input, "sha256"), sha);
     CHECK_INT(api_json_num(input, "generation"), 1);
-    ops_response_free(&r);
+    api_response_free(&r);
     char *changed = malloc(len + 2);
     memcpy(changed, figure, len);
     changed[len] = '\n'; /* same document, other bytes */
-    ops_request(s.port, "PUT", FIGURE_URL, changed, len + 1, NULL, NULL, &r);
+    api_request(&s, "PUT", FIGURE_URL, changed, len + 1, NULL, &r);
     CHECK_STATUS(r, 200);
     CHECK_STR(api_json_str(r.json, "status"), "replaced");
-    ops_response_free(&r);
+    api_response_free(&r);
     char new_post[128], new_get[128], new_file[128];
     ETAG_OF(&s, "POST", "/v1/transforms", query, new_post);
     ETAG_OF(&s, "GET", transform_url, NULL, new_get);
@@ -2331,11 +2078,11 @@ TEST(sigterm_during_a_slow_upload_lets_it_finish)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "30", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct upload_thread u;
     memset(&u, 0, sizeof u);
-    u.port = s.port;
+    u.server = &s;
     u.body.data = big_figure(1, &u.body.len);
     u.body.chunk = 256 * 1024;
     u.body.delay_ms = 40;
@@ -2344,14 +2091,14 @@ TEST(sigterm_during_a_slow_upload_lets_it_finish)
     kill(s.pid, SIGTERM);
     pthread_join(u.thread, NULL);
     CHECK_MSG(u.response.status == 201, "the upload in flight at SIGTERM: %s",
-              describe(&u.response));
+              api_describe(&u.response));
     CHECK_INT(stop_with(&s, 0, 30.0), 0);
     json_t *lines = log_lines(&s, "drained", NULL);
     CHECK_INT(json_array_size(lines), 1);
     json_decref(lines);
     if (api_server_restart(&s) == 0)
         CHECK_INT(big_file_state(&s, u.body.data, u.body.len), 1);
-    ops_response_free(&u.response);
+    api_response_free(&u.response);
     free((void *)u.body.data);
     api_server_cleanup(&s);
 }
@@ -2360,11 +2107,11 @@ TEST(sigterm_with_a_short_drain_leaves_no_half_file)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "1", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct upload_thread u;
     memset(&u, 0, sizeof u);
-    u.port = s.port;
+    u.server = &s;
     u.body.data = big_figure(2, &u.body.len);
     u.body.chunk = 128 * 1024;
     u.body.delay_ms = 150; /* ~4 s for the body: longer than the drain */
@@ -2374,14 +2121,14 @@ TEST(sigterm_with_a_short_drain_leaves_no_half_file)
     CHECK_INT(stop_with(&s, 0, 10.0), 0);
     pthread_join(u.thread, NULL);
     CHECK_MSG(u.response.status == 0, "an upload cut off by the stop got %s",
-              describe(&u.response));
+              api_describe(&u.response));
     json_t *lines = log_lines(&s, "drain cut short", NULL);
     CHECK_INT(json_array_size(lines), 1);
     CHECK_INT(api_json_num(json_array_get(lines, 0), "in_flight"), 1);
     json_decref(lines);
     if (api_server_restart(&s) == 0)
         CHECK_INT(big_file_state(&s, u.body.data, u.body.len), 0);
-    ops_response_free(&u.response);
+    api_response_free(&u.response);
     free((void *)u.body.data);
     api_server_cleanup(&s);
 }
@@ -2391,11 +2138,11 @@ TEST(sigterm_while_the_ingest_runs_is_all_or_nothing)
     struct api_server s;
     /* No drain at all: the stop cuts in while the handler works. */
     static const char *const args[] = {"--drain-seconds", "0", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct upload_thread u;
     memset(&u, 0, sizeof u);
-    u.port = s.port;
+    u.server = &s;
     u.body.data = big_figure(3, &u.body.len);
     u.body.chunk = 1024 * 1024;
     u.body.delay_ms = 0;
@@ -2411,7 +2158,7 @@ TEST(sigterm_while_the_ingest_runs_is_all_or_nothing)
         if (u.response.status == 201)
             CHECK_INT(state, 1); /* acknowledged means stored */
     }
-    ops_response_free(&u.response);
+    api_response_free(&u.response);
     free((void *)u.body.data);
     api_server_cleanup(&s);
 }
@@ -2489,7 +2236,7 @@ TEST(a_query_past_query_timeout_is_503_and_healthz_answers_meanwhile)
     snprintf(request, sizeof request, "{\"nodes\":[\"%s#n%d\"]}", CHAIN_PATH, CHAIN_NODES - 1);
 
     /* The default deadline: the chain answers, its leaf at the sum. */
-    if (chain == NULL || !start(&s, NULL)) {
+    if (chain == NULL || !api_start(&s, NULL)) {
         free(chain);
         return;
     }
@@ -2506,7 +2253,7 @@ TEST(a_query_past_query_timeout_is_503_and_healthz_answers_meanwhile)
 
     /* A millisecond: walking 20,000 nodes out of SQLite takes longer. */
     static const char *const args[] = {"--query-timeout", "0.001", NULL};
-    if (!start(&s, args)) {
+    if (!api_start(&s, args)) {
         free(chain);
         return;
     }
@@ -2517,12 +2264,12 @@ TEST(a_query_past_query_timeout_is_503_and_healthz_answers_meanwhile)
     snprintf(path, sizeof path, "/v1/transforms?node=%%2Fdata%%2Fdsond%%2FOps%%2FChain.dsf%%23n%d",
              CHAIN_NODES - 1);
     for (int attempt = 0; attempt < 2; attempt++) {
-        struct ops_response o;
-        get(&s, path, NULL, &o);
+        struct api_response o;
+        api_get(&s, path, &o);
         CHECK_PROBLEM(o, 503, "query-timeout");
         const char *detail = api_json_str(o.json, "detail");
         CHECK(detail != NULL && strstr(detail, "query_timeout") != NULL);
-        ops_response_free(&o);
+        api_response_free(&o);
     }
 
     enum { READERS = 3 };

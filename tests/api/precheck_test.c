@@ -93,14 +93,16 @@ static bool read_answer(int fd, struct answer *a)
     return true;
 }
 
-static void check_problem(const struct answer *a, int status, const char *code, const char *what)
+static void check_problem_at(const struct answer *a, int status, const char *code, const char *what,
+                             const char *file, int line)
 {
-    CHECK_MSG(a->status == status, "%s: status %d, expected %d (%s)", what, a->status, status,
-              a->body);
-    CHECK_MSG(strncmp(a->content_type, "application/problem+json", 24) == 0,
-              "%s: Content-Type \"%s\"", what, a->content_type);
-    CHECK_MSG(strcmp(a->code, code) == 0, "%s: code \"%s\", expected \"%s\"", what, a->code, code);
+    json_t *json = json_loads(a->body, 0, NULL);
+    struct api_problem_answer got = {a->status, a->content_type, json, a->body, NULL};
+    api_check_problem_answer_at(&got, status, code, NULL, what, file, line);
+    json_decref(json);
 }
+#define CHECK_RAW_PROBLEM(a, status, code, what)                                                   \
+    check_problem_at((a), (status), (code), (what), __FILE__, __LINE__)
 
 static void check_healthz(const struct answer *a, const char *what)
 {
@@ -153,7 +155,7 @@ TEST(a_bad_head_after_keep_alive_requests_is_problem_json)
         }
         api_send_all(fd, cases[i].bad, strlen(cases[i].bad));
         CHECK_MSG(read_answer(fd, &a), "%s: no answer", cases[i].what);
-        check_problem(&a, cases[i].status, cases[i].code, cases[i].what);
+        CHECK_RAW_PROBLEM(&a, cases[i].status, cases[i].code, cases[i].what);
         check_closed(fd, cases[i].what);
         close(fd);
     }
@@ -176,7 +178,7 @@ TEST(pipelined_requests_before_a_bad_head_are_answered_first)
         check_healthz(&a, "a pipelined request before the bad one");
     }
     CHECK_MSG(read_answer(fd, &a), "the bad request: no answer");
-    check_problem(&a, 505, "http-version-not-supported", "HTTP/0.9 behind two requests");
+    CHECK_RAW_PROBLEM(&a, 505, "http-version-not-supported", "HTTP/0.9 behind two requests");
     check_closed(fd, "HTTP/0.9 behind two requests");
     close(fd);
     CHECK_INT(api_server_stop(&s), 0);
@@ -201,7 +203,7 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
                      sizeof fake - 1, fake);
     api_send_all(fd, request, (size_t)n);
     CHECK_MSG(read_answer(fd, &a), "a body like a head: no answer");
-    check_problem(&a, 400, "invalid-json", "a body like a head");
+    CHECK_RAW_PROBLEM(&a, 400, "invalid-json", "a body like a head");
     api_send_all(fd, HEALTHZ, strlen(HEALTHZ));
     CHECK_MSG(read_answer(fd, &a), "after a body like a head: no answer");
     check_healthz(&a, "after a body like a head");
@@ -225,7 +227,7 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n";
     api_send_all(fd, bad, sizeof bad - 1);
     CHECK_MSG(read_answer(fd, &a), "a bad head after a chunked upload: no answer");
-    check_problem(&a, 400, "invalid-content-length", "a bad head after a chunked upload");
+    CHECK_RAW_PROBLEM(&a, 400, "invalid-content-length", "a bad head after a chunked upload");
     check_closed(fd, "a bad head after a chunked upload");
     close(fd);
     CHECK_INT(api_server_stop(&s), 0);

@@ -48,18 +48,6 @@
 
 #define FIXTURES "tests/fixtures/rigs/"
 
-#define CHECK_STATUS(r, expected)                                                                  \
-    CHECK_MSG((r).status == (expected), "expected status %d, got %s", (int)(expected),             \
-              api_describe(&(r)))
-
-static bool start(struct api_server *server)
-{
-    if (api_server_start(server, NULL) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
 /* PUTs fixture `file` at `path` (percent-encoded); the answer's sha256 into
  * `sha` when given. */
 static bool put_fixture(const struct api_server *s, const char *path, const char *file, char *sha)
@@ -87,7 +75,7 @@ static bool put_fixture(const struct api_server *s, const char *path, const char
 
 static bool start_with_rig(struct api_server *s)
 {
-    return start(s) && put_fixture(s, FIGURE_PATH, "Figure.dsf", NULL) &&
+    return api_start(s, NULL) && put_fixture(s, FIGURE_PATH, "Figure.dsf", NULL) &&
            put_fixture(s, MORPHS, "RigMorphs.dsf", NULL);
 }
 
@@ -394,10 +382,7 @@ TEST(a_cycle_is_a_warning_and_strict_refuses_it)
     char url[600];
     snprintf(url, sizeof url, "/v1/transforms?%s", query);
     api_get(&s, url, &r);
-    CHECK_STATUS(r, 422);
-    CHECK_STR(api_json_str(r.json, "code"), "formula-cycle");
-    CHECK_MSG(strncmp(r.content_type, "application/problem+json", 24) == 0, "Content-Type %s",
-              r.content_type);
+    CHECK_PROBLEM(r, 422, "formula-cycle");
     api_response_free(&r);
     /* The cycle's file gone: no warnings, A at rest. */
     api_delete(&s, "/v1/files" CYCLE, &r);
@@ -525,7 +510,7 @@ TEST(morph_writes_are_seen_by_the_next_query)
 TEST(an_ingest_by_another_process_is_seen_within_seconds)
 {
     struct api_server s;
-    if (!start(&s) || !put_fixture(&s, FIGURE_PATH, "Figure.dsf", NULL))
+    if (!api_start(&s, NULL) || !put_fixture(&s, FIGURE_PATH, "Figure.dsf", NULL))
         return;
     const char *request = "{\"figure\": \"" FIGURE "\", \"channels\": {\"CTRLBend?value\": 0.5}}";
     json_t *answer = post_ok(&s, request);

@@ -220,17 +220,7 @@ static void url_of(int index, char *out, size_t size)
 }
 
 /* A 507 insufficient-storage problem, as problem+json. */
-static void check_insufficient_at(const struct api_response *r, long status, const char *file,
-                                  int line)
-{
-    const char *code = api_json_str(r->json, "code");
-    if (r->status != status || code == NULL || strcmp(code, "insufficient-storage") != 0 ||
-        strncmp(r->content_type, "application/problem+json", 24) != 0 ||
-        api_json_num(r->json, "status") != (double)status)
-        harness_fail(file, line, "expected a %ld insufficient-storage problem, got %s", status,
-                     api_describe(r));
-}
-#define CHECK_INSUFFICIENT(r, status) check_insufficient_at(&(r), (status), __FILE__, __LINE__)
+#define CHECK_INSUFFICIENT(r, status) CHECK_PROBLEM(r, status, "insufficient-storage")
 
 /* 1 when the file at `url` is stored whole (its bytes' hash, its nodes),
  * 0 when absent; a failure is recorded otherwise. */
@@ -353,7 +343,7 @@ static void check_not_ready(const struct api_server *s, int line)
 {
     struct api_response r;
     readyz(s, &r);
-    check_insufficient_at(&r, 503, __FILE__, line);
+    api_check_problem_at(&r, 503, "insufficient-storage", NULL, NULL, __FILE__, line);
     api_response_free(&r);
 }
 

@@ -35,32 +35,14 @@
 #define KNOWN_QUERY                                                                                \
     "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%3Frotation%2Fz=90"
 
-static const char *fixture_dir(void)
-{
-    const char *dir = getenv("DSOND_FIXTURES");
-    return dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures";
-}
-
-static char *fixture(const char *name, size_t *len)
-{
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", fixture_dir(), name);
-    char *data = harness_read_file(path, len);
-    if (data == NULL)
-        harness_fail(__FILE__, __LINE__, "cannot read fixture %s", path);
-    return data;
-}
-
 /* A server with the keys fixture, and the known query's answer (new). */
 static bool start(struct api_server *s, char **known)
 {
     *known = NULL;
-    if (api_server_start(s, NULL) != 0) {
-        api_server_cleanup(s);
+    if (!api_start(s, NULL))
         return false;
-    }
     size_t len = 0;
-    char *data = fixture("api_keys.dsf", &len);
+    char *data = api_fixture("api_keys.dsf", &len);
     struct api_response r;
     api_put(s, KEYS_URL, data, len, &r);
     CHECK_MSG(r.status == 201, "PUT %s: %s", KEYS_URL, api_describe(&r));
@@ -90,33 +72,9 @@ static void check_unharmed_at(const struct api_server *s, const char *known, con
 }
 #define CHECK_UNHARMED(s, known, what) check_unharmed_at((s), (known), (what), __FILE__, __LINE__)
 
-/* A problem: status, problem+json, code, and `field` when not NULL. */
-static void check_problem_at(const struct api_response *r, long status, const char *code,
-                             const char *field, const char *what, const char *file, int line)
-{
-    if (r->status != status) {
-        harness_fail(file, line, "%s: expected %ld %s, got %s", what, status, code,
-                     api_describe(r));
-        return;
-    }
-    if (strncmp(r->content_type, "application/problem+json", 24) != 0)
-        harness_fail(file, line, "%s: Content-Type \"%s\"", what, r->content_type);
-    const char *got = api_json_str(r->json, "code");
-    if (got == NULL || strcmp(got, code) != 0)
-        harness_fail(file, line, "%s: code \"%s\", expected \"%s\": %s", what,
-                     got != NULL ? got : "(none)", code, r->body);
-    json_t *st = json_object_get(r->json, "status");
-    if (!json_is_integer(st) || json_integer_value(st) != status)
-        harness_fail(file, line, "%s: the problem's status is not %ld: %s", what, status, r->body);
-    if (field != NULL) {
-        const char *got_field = api_json_str(r->json, "field");
-        if (got_field == NULL || strcmp(got_field, field) != 0)
-            harness_fail(file, line, "%s: field \"%s\", expected \"%s\": %s", what,
-                         got_field != NULL ? got_field : "(none)", field, r->body);
-    }
-}
-#define CHECK_PROBLEM(r, status, code, field, what)                                                \
-    check_problem_at(&(r), (status), (code), (field), (what), __FILE__, __LINE__)
+/* A problem with `code` and, when not NULL, `field`; `what` names the case. */
+#define CHECK_REFUSAL(r, status, code, field, what)                                                \
+    api_check_problem_at(&(r), (status), (code), (field), (what), __FILE__, __LINE__)
 
 /* "/v1/transforms?figure=KEYS_FIG&KEY=VALUE", both escaped (new). */
 static char *keys_query(const char *key, const char *value)
@@ -153,7 +111,7 @@ TEST(get_numbers_are_json_numbers)
         char *path = keys_query("hip?rotation/x", value);
         api_get(&s, path, &r);
         snprintf(what, sizeof what, "channel value \"%s\"", value);
-        CHECK_PROBLEM(r, 400, "invalid-channel-value", "hip?rotation/x", what);
+        CHECK_REFUSAL(r, 400, "invalid-channel-value", "hip?rotation/x", what);
         api_response_free(&r);
         free(path);
         CHECK_UNHARMED(&s, known, what);
@@ -161,7 +119,7 @@ TEST(get_numbers_are_json_numbers)
         path = keys_query("time", value);
         api_get(&s, path, &r);
         snprintf(what, sizeof what, "time \"%s\"", value);
-        CHECK_PROBLEM(r, 400, "invalid-parameter", "time", what);
+        CHECK_REFUSAL(r, 400, "invalid-parameter", "time", what);
         api_response_free(&r);
         free(path);
         CHECK_UNHARMED(&s, known, what);
@@ -169,7 +127,7 @@ TEST(get_numbers_are_json_numbers)
     /* A key or time given without '=' has no number either. */
     struct api_response r;
     api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&time", &r);
-    CHECK_PROBLEM(r, 400, "invalid-parameter", "time", "time without a value");
+    CHECK_REFUSAL(r, 400, "invalid-parameter", "time", "time without a value");
     api_response_free(&r);
     CHECK_UNHARMED(&s, known, "time without a value");
 
@@ -196,7 +154,7 @@ TEST(get_numbers_are_json_numbers)
     /* A good time gets past the parameter to the request's own rule. */
     char *path = keys_query("time", "1.5");
     api_get(&s, path, &r);
-    CHECK_PROBLEM(r, 400, "invalid-request", "time", "time 1.5 without a pose");
+    CHECK_REFUSAL(r, 400, "invalid-request", "time", "time 1.5 without a pose");
     api_response_free(&r);
     free(path);
     CHECK_UNHARMED(&s, known, "the number checks");
@@ -230,7 +188,7 @@ TEST(limits_and_cursors_are_decimal_digits)
             snprintf(url, sizeof url, "%s?limit=%s", lists[l], bad[i]);
             api_get(&s, url, &r);
             snprintf(what, sizeof what, "GET %s", url);
-            CHECK_PROBLEM(r, 400, "invalid-parameter", "limit", what);
+            CHECK_REFUSAL(r, 400, "invalid-parameter", "limit", what);
             api_response_free(&r);
             CHECK_UNHARMED(&s, known, what);
             if (l == 0)
@@ -238,7 +196,7 @@ TEST(limits_and_cursors_are_decimal_digits)
             snprintf(url, sizeof url, "%s?cursor=%s", lists[l], bad[i]);
             api_get(&s, url, &r);
             snprintf(what, sizeof what, "GET %s", url);
-            CHECK_PROBLEM(r, 400, "invalid-parameter", "cursor", what);
+            CHECK_REFUSAL(r, 400, "invalid-parameter", "cursor", what);
             api_response_free(&r);
             CHECK_UNHARMED(&s, known, what);
         }
@@ -298,6 +256,11 @@ static void raw_request(const struct api_server *s, const char *request, size_t 
     if (type != NULL)
         sscanf(type + 15, " %127[^\r\n]", out->content_type);
     const char *start = strstr(answer, "\r\n\r\n");
+    if (start != NULL) {
+        api_head_value(answer, (size_t)(start - answer), "X-Request-ID", out->request_id,
+                       sizeof out->request_id);
+        out->has_request_id = out->request_id[0] != '\0';
+    }
     out->body = strdup(start != NULL ? start + 4 : "");
     out->body_len = out->body != NULL ? strlen(out->body) : 0;
     out->json = out->body != NULL ? json_loads(out->body, 0, NULL) : NULL;
@@ -359,7 +322,7 @@ TEST(nul_in_the_url_is_400_invalid_path)
         char what[300];
         snprintf(what, sizeof what, "a raw NUL after \"%s\"", raw[i].target);
         /* The field is the URL as far as the NUL. */
-        CHECK_PROBLEM(r, 400, "invalid-path", raw[i].target, what);
+        CHECK_REFUSAL(r, 400, "invalid-path", raw[i].target, what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
     }
@@ -380,7 +343,7 @@ TEST(nul_in_the_url_is_400_invalid_path)
         {"PUT", "/v1/files/data/dsond/Test/Keys.dsf%00.txt", ""},
     };
     size_t len = 0;
-    char *data = fixture("api_keys.dsf", &len);
+    char *data = api_fixture("api_keys.dsf", &len);
     for (size_t i = 0; i < sizeof encoded / sizeof encoded[0]; i++) {
         struct api_response r;
         bool put = strcmp(encoded[i].method, "PUT") == 0;
@@ -391,7 +354,7 @@ TEST(nul_in_the_url_is_400_invalid_path)
         /* A NUL in the path is named by the path as sent, one in a query
          * argument by the argument's name. */
         snprintf(path, sizeof path, "%.*s", (int)strcspn(encoded[i].url, "?"), encoded[i].url);
-        CHECK_PROBLEM(r, 400, "invalid-path", encoded[i].field[0] != '\0' ? encoded[i].field : path,
+        CHECK_REFUSAL(r, 400, "invalid-path", encoded[i].field[0] != '\0' ? encoded[i].field : path,
                       what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
@@ -427,7 +390,7 @@ TEST(bad_percent_encoding_in_the_url_path_is_400_invalid_path)
     };
     static const char *const methods[] = {"GET", "PUT", "DELETE"};
     size_t len = 0;
-    char *data = fixture("api_keys.dsf", &len);
+    char *data = api_fixture("api_keys.dsf", &len);
     for (size_t i = 0; i < sizeof urls / sizeof urls[0]; i++) {
         for (size_t m = 0; m < sizeof methods / sizeof methods[0]; m++) {
             struct api_response r;
@@ -435,7 +398,7 @@ TEST(bad_percent_encoding_in_the_url_path_is_400_invalid_path)
             api_request(&s, methods[m], urls[i], put ? data : NULL, put ? len : 0, NULL, &r);
             char what[300];
             snprintf(what, sizeof what, "%s %s", methods[m], urls[i]);
-            CHECK_PROBLEM(r, 400, "invalid-path", urls[i], what);
+            CHECK_REFUSAL(r, 400, "invalid-path", urls[i], what);
             api_response_free(&r);
             CHECK_UNHARMED(&s, known, what);
         }
@@ -481,7 +444,7 @@ TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
         api_post_json(&s, "/v1/transforms", request, &r);
         json_decref(request);
         snprintf(what, sizeof what, "POST key \"%s\"", keys[i]);
-        CHECK_PROBLEM(r, 400, "invalid-channel-key", keys[i], what);
+        CHECK_REFUSAL(r, 400, "invalid-channel-key", keys[i], what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
 
@@ -489,7 +452,7 @@ TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
         char *path = keys_query(keys[i], "5");
         api_get(&s, path, &r);
         snprintf(what, sizeof what, "GET key \"%s\"", keys[i]);
-        CHECK_PROBLEM(r, 400, "invalid-channel-key", keys[i], what);
+        CHECK_REFUSAL(r, 400, "invalid-channel-key", keys[i], what);
         api_response_free(&r);
         free(path);
         CHECK_UNHARMED(&s, known, what);
@@ -499,7 +462,7 @@ TEST(bad_percent_encoding_in_channel_keys_is_400_invalid_channel_key)
     api_get(&s,
             "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%23Fig&hip%zz%3Frotation%2Fx=5",
             &r);
-    CHECK_PROBLEM(r, 400, "invalid-channel-key", "hip%zz?rotation/x", "a raw %zz in the URL");
+    CHECK_REFUSAL(r, 400, "invalid-channel-key", "hip%zz?rotation/x", "a raw %zz in the URL");
     api_response_free(&r);
     CHECK_UNHARMED(&s, known, "a raw %zz in the URL");
     free(known);
@@ -523,7 +486,7 @@ TEST(bad_percent_encoding_in_request_uris_is_400_invalid_uri)
     for (size_t i = 0; i < sizeof posts / sizeof posts[0]; i++) {
         struct api_response r;
         api_post_text(&s, "/v1/transforms", posts[i].body, &r);
-        CHECK_PROBLEM(r, 400, "invalid-uri", posts[i].field, posts[i].body);
+        CHECK_REFUSAL(r, 400, "invalid-uri", posts[i].field, posts[i].body);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, posts[i].body);
     }
@@ -540,14 +503,14 @@ TEST(bad_percent_encoding_in_request_uris_is_400_invalid_uri)
     for (size_t i = 0; i < sizeof gets / sizeof gets[0]; i++) {
         struct api_response r;
         api_get(&s, gets[i].url, &r);
-        CHECK_PROBLEM(r, 400, "invalid-uri", gets[i].field, gets[i].url);
+        CHECK_REFUSAL(r, 400, "invalid-uri", gets[i].field, gets[i].url);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, gets[i].url);
     }
     /* "%2525zz" in the URL is "%25zz" in the URI: a file named "Keys.dsf%zz". */
     struct api_response r;
     api_get(&s, "/v1/transforms?figure=%2Fdata%2Fdsond%2FTest%2FKeys.dsf%2525zz%23Fig", &r);
-    CHECK_PROBLEM(r, 404, "file-not-found", "figure", "a file named with %zz");
+    CHECK_REFUSAL(r, 404, "file-not-found", "figure", "a file named with %zz");
     api_response_free(&r);
     free(known);
     api_server_cleanup(&s);
@@ -634,7 +597,7 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
     if (!start(&s, &known))
         return;
     size_t len = 0;
-    char *data = fixture("api_keys.dsf", &len);
+    char *data = api_fixture("api_keys.dsf", &len);
     struct api_response r;
     /* At the limit a path is stored, one byte past it is refused, and so is
      * the 120 KB path of the hardening run. */
@@ -664,20 +627,20 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
         const char *in_url = strlen(file_url) > 16384 ? "uri-too-long" : "path-too-long";
         snprintf(what, sizeof what, "PUT a %zu-byte path", lengths[l]);
         raw_call(&s, "PUT", file_url, strlen(file_url), data, len, &r);
-        CHECK_PROBLEM(r, 414, in_url, NULL, what);
+        CHECK_REFUSAL(r, 414, in_url, NULL, what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
         const char *const gets[] = {file_url, nodes_url, figure, node};
         for (size_t i = 0; i < sizeof gets / sizeof gets[0]; i++) {
             snprintf(what, sizeof what, "GET %.60s... (%zu-byte path)", gets[i], lengths[l]);
             raw_call(&s, "GET", gets[i], strlen(gets[i]), NULL, 0, &r);
-            CHECK_PROBLEM(r, 414, in_url, NULL, what);
+            CHECK_REFUSAL(r, 414, in_url, NULL, what);
             api_response_free(&r);
             CHECK_UNHARMED(&s, known, what);
         }
         snprintf(what, sizeof what, "DELETE a %zu-byte path", lengths[l]);
         raw_call(&s, "DELETE", file_url, strlen(file_url), NULL, 0, &r);
-        CHECK_PROBLEM(r, 414, in_url, NULL, what);
+        CHECK_REFUSAL(r, 414, in_url, NULL, what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
 
@@ -686,7 +649,7 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
         json_object_set_new(json_object_get(doc, "asset_info"), "id", json_string(path));
         snprintf(what, sizeof what, "POST an asset_info.id of %zu bytes", lengths[l]);
         api_post_json(&s, "/v1/files", doc, &r);
-        CHECK_PROBLEM(r, 414, "path-too-long", "/asset_info/id", what);
+        CHECK_REFUSAL(r, 414, "path-too-long", "/asset_info/id", what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
 
@@ -698,14 +661,14 @@ TEST(content_paths_past_4096_bytes_are_414_and_in_documents_422)
                             json_string(parent));
         snprintf(what, sizeof what, "a parent with a %zu-byte path", lengths[l]);
         api_post_json(&s, "/v1/files", doc, &r);
-        CHECK_PROBLEM(r, 422, "path-too-long", "/node_library/1/parent", what);
+        CHECK_REFUSAL(r, 422, "path-too-long", "/node_library/1/parent", what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
         /* In a POSTed query, the figure is the request's: 414. */
         json_t *query = json_pack("{s:s}", "figure", parent);
         snprintf(what, sizeof what, "POST a figure with a %zu-byte path", lengths[l]);
         api_post_json(&s, "/v1/transforms", query, &r);
-        CHECK_PROBLEM(r, 414, "path-too-long", "figure", what);
+        CHECK_REFUSAL(r, 414, "path-too-long", "figure", what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, what);
         json_decref(query);
@@ -776,12 +739,12 @@ TEST(scene_parent_and_conform_loops_are_422_at_ingest)
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct api_response r;
         api_put(&s, SCENE_URL, cases[i].doc, strlen(cases[i].doc), &r);
-        CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
+        CHECK_REFUSAL(r, 422, cases[i].code, cases[i].field, cases[i].what);
         api_response_free(&r);
         CHECK_UNHARMED(&s, known, cases[i].what);
         /* By POST (the path from asset_info.id) the same. */
         api_post_text(&s, "/v1/files", cases[i].doc, &r);
-        CHECK_PROBLEM(r, 422, cases[i].code, cases[i].field, cases[i].what);
+        CHECK_REFUSAL(r, 422, cases[i].code, cases[i].field, cases[i].what);
         api_response_free(&r);
         api_get(&s, SCENE_URL, &r);
         CHECK_MSG(r.status == 404, "%s: the scene was stored: %s", cases[i].what, api_describe(&r));
