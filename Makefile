@@ -242,6 +242,8 @@ $(BUILD)/tests/%_test: $(BUILD)/obj/tests/api/%_test.o $(BUILD)/obj/tests/api/ap
 
 # The api_*_test programs (the API's topics) share tests/api/api_checks.c.
 $(filter $(BUILD)/tests/api_%_test,$(API_BIN)): $(BUILD)/obj/tests/api/api_checks.o
+# The ops_*_test programs (what operators rely on) read /metrics with tests/api/prom_text.c.
+$(filter $(BUILD)/tests/ops_%_test,$(API_BIN)): $(BUILD)/obj/tests/api/prom_text.o
 
 $(BUILD)/bench/bench_%: $(BUILD)/obj/tests/bench/bench_%.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)

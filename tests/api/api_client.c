@@ -296,12 +296,99 @@ static void remove_tree(const char *path)
 void api_server_cleanup(struct api_server *server)
 {
     api_server_stop(server);
-    if (server->dir[0] != '\0' && getenv("DSOND_API_KEEP") == NULL)
-        remove_tree(server->dir);
+    api_remove_dir(server->dir);
     for (int i = 0; i < server->arg_count; i++)
         free(server->args[i]);
     server->arg_count = 0;
     server->dir[0] = '\0';
+}
+
+void api_remove_dir(const char *dir)
+{
+    if (dir[0] != '\0' && getenv("DSOND_API_KEEP") == NULL)
+        remove_tree(dir);
+}
+
+bool api_temp_dir(const char *name, char *dir, size_t size)
+{
+    const char *tmp = getenv("TMPDIR");
+    snprintf(dir, size, "%s/dsond-%s-XXXXXX", tmp != NULL && tmp[0] != '\0' ? tmp : "/tmp", name);
+    if (mkdtemp(dir) == NULL) {
+        harness_fail(__FILE__, __LINE__, "mkdtemp %s: %s", dir, strerror(errno));
+        dir[0] = '\0';
+        return false;
+    }
+    return true;
+}
+
+void api_write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    if (f == NULL) {
+        harness_fail(__FILE__, __LINE__, "cannot write %s: %s", path, strerror(errno));
+        return;
+    }
+    fputs(text, f);
+    fclose(f);
+}
+
+int api_server_stop_with(struct api_server *server, int signal_number, double seconds)
+{
+    if (server->pid == 0)
+        return -1;
+    kill(server->pid, signal_number);
+    int result = api_wait_exit(server->pid, seconds);
+    if (result < 0)
+        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
+    server->pid = 0;
+    api_server_check_stderr(server);
+    return result;
+}
+
+/* ---- the log ---- */
+
+json_t *api_log_lines(const struct api_server *server, const char *msg, const char *request_id)
+{
+    json_t *found = json_array();
+    double deadline = api_now_seconds() + 2.0;
+    do {
+        json_array_clear(found);
+        char *data = harness_read_file(server->out_log, NULL);
+        char *save = NULL;
+        for (char *line = data != NULL ? strtok_r(data, "\n", &save) : NULL; line != NULL;
+             line = strtok_r(NULL, "\n", &save)) {
+            json_t *event = json_loads(line, 0, NULL);
+            const char *m = api_json_str(event, "msg");
+            const char *id = api_json_str(event, "request_id");
+            if (m != NULL && strcmp(m, msg) == 0 &&
+                (request_id == NULL || (id != NULL && strcmp(id, request_id) == 0)))
+                json_array_append(found, event);
+            json_decref(event);
+        }
+        free(data);
+        if (json_array_size(found) > 0)
+            break;
+        api_sleep_ms(20);
+    } while (api_now_seconds() < deadline);
+    return found;
+}
+
+void api_check_log_is_json(const struct api_server *server)
+{
+    char *data = harness_read_file(server->out_log, NULL);
+    char *save = NULL;
+    int lines = 0;
+    for (char *line = data != NULL ? strtok_r(data, "\n", &save) : NULL; line != NULL;
+         line = strtok_r(NULL, "\n", &save)) {
+        json_t *event = json_loads(line, 0, NULL);
+        CHECK_MSG(json_is_object(event) && api_json_str(event, "ts") != NULL &&
+                      api_json_str(event, "level") != NULL && api_json_str(event, "msg") != NULL,
+                  "log line is not {ts, level, msg, ...}: %.300s", line);
+        json_decref(event);
+        lines++;
+    }
+    CHECK(lines > 0);
+    free(data);
 }
 
 /* ---- requests ---- */

@@ -62,6 +62,34 @@ void api_server_cleanup(struct api_server *server);
 /* Fails the test when the current stderr log holds a sanitizer report. */
 void api_server_check_stderr(const struct api_server *server);
 
+/*
+ * Sends `signal_number` (0: none, for a signal sent earlier) and waits at
+ * most `seconds` for the exit, as api_server_stop does, but leaves the
+ * server stopped so that the test decides what to check. Returns the exit
+ * status (128 + signal when killed), or -1 after a failure when it did not
+ * exit in time (it is then killed).
+ */
+int api_server_stop_with(struct api_server *server, int signal_number, double seconds);
+
+/* A new directory $TMPDIR/dsond-`name`-XXXXXX of the test's own (token
+ * files, config runs) into `dir`; false after recording a failure. */
+bool api_temp_dir(const char *name, char *dir, size_t size);
+/* Writes `text` to `path`, created or emptied; records a failure when it cannot. */
+void api_write_file(const char *path, const char *text);
+/* Removes `dir` and all in it, unless DSOND_API_KEEP is set. */
+void api_remove_dir(const char *dir);
+
+/*
+ * The log lines (JSON objects) of the current run that have msg == `msg`
+ * and, when `request_id` is not NULL, that request id; new array. The log
+ * is read a few times for up to 2 s when nothing matches yet, because the
+ * server writes a request's line after the answer has left.
+ */
+json_t *api_log_lines(const struct api_server *server, const char *msg, const char *request_id);
+/* Records a failure unless every line of the stdout log is a JSON object
+ * with ts, level and msg, and there is one at least. */
+void api_check_log_is_json(const struct api_server *server);
+
 struct api_response {
     long status; /* HTTP status; 0 when the request failed */
     char content_type[128];

@@ -36,19 +36,6 @@
 
 /* ---- small helpers ---- */
 
-/* Waits at most `seconds` for the server to exit after a signal sent
- * earlier; leaves it stopped. Returns the exit status, or -1 after a
- * failure when it did not exit in time. */
-static int wait_exit(struct api_server *server, double seconds)
-{
-    int result = api_wait_exit(server->pid, seconds);
-    if (result < 0)
-        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
-    server->pid = 0;
-    api_server_check_stderr(server);
-    return result;
-}
-
 /* ---- one request on a libcurl handle the caller may reuse ---- */
 
 struct answer {
@@ -283,7 +270,7 @@ TEST(a_write_still_waiting_when_the_drain_ends_is_answered_503_draining)
     CHECK_MSG(!atomic_load(&u.done), "the upload was answered while the lock was held: %s",
               describe(&u.answer));
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 10.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 10.0), 0);
     pthread_join(u.thread, NULL);
     CHECK_MSG(is_draining(&u.answer), "the write waiting at the drain's end: %s",
               describe(&u.answer));
@@ -323,7 +310,7 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
               "bytes sent; %s)",
               atomic_load(&u.sent), u.len, atomic_load(&u.done) ? describe(&u.answer) : "");
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 20.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 20.0), 0);
     pthread_join(u.thread, NULL);
     bool stored = u.answer.status == 201;
     CHECK_MSG(stored || is_draining(&u.answer), "the ingest in flight at SIGTERM: %s",
@@ -436,7 +423,7 @@ static void keep_alive_round(const char *const *args, int round)
     signal_time = api_now_seconds();
     atomic_store(&signalled, true);
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 20.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 20.0), 0);
     long answered = 0, draining = 0, refused = 0, failed = 0, after = 0;
     for (int i = 0; i < CLIENTS; i++) {
         pthread_join(clients[i].thread, NULL);
