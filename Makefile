@@ -54,6 +54,8 @@ CORE_OBJ   := $(CORE_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/schema_sql.o
 SERVER_OBJ := $(SERVER_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/gen/ui_page.o
 HARNESS_OBJ:= $(BUILD)/obj/tests/unit/harness.o
 FIXTURE_OBJ:= $(BUILD)/obj/tests/unit/fixture.o
+# Raw HTTP over a socket (tests/api/raw_http.c): the API tests' and fuzz_http's.
+RAW_HTTP_OBJ:= $(BUILD)/obj/tests/api/raw_http.o
 UNIT_BIN   := $(UNIT_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 FUZZ_BIN   := $(FUZZ_SRC:tests/fuzz/%.c=$(BUILD)/tests/%)
 BENCH_BIN  := $(BENCH_SRC:tests/bench/%.c=$(BUILD)/bench/%)
@@ -224,11 +226,11 @@ $(BUILD)/tests/test_alloc: LDFLAGS_ALL += -Wl,--wrap=malloc,--wrap=calloc,--wrap
 
 # fuzz_http runs the server itself in-process: every server/ module but main.
 SERVER_LIB_OBJ := $(filter-out $(BUILD)/obj/server/main.o,$(SERVER_OBJ))
-$(BUILD)/tests/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(BUILD)/obj/tests/fuzz/replay.o $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
+$(BUILD)/tests/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(BUILD)/obj/tests/fuzz/replay.o $(RAW_HTTP_OBJ) $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(SERVER_LIBS)
 
-$(BUILD)/fuzzer/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
+$(BUILD)/fuzzer/fuzz_http: $(BUILD)/obj/tests/fuzz/fuzz_http.o $(RAW_HTTP_OBJ) $(SERVER_LIB_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -fsanitize=fuzzer -o $@ $^ $(PKG_LIBS) $(SERVER_LIBS)
 
@@ -236,7 +238,7 @@ $(BUILD)/tests/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(BUILD)/obj/tests/fuzz/
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS)
 
-$(BUILD)/tests/%_test: $(BUILD)/obj/tests/api/%_test.o $(BUILD)/obj/tests/api/api_client.o $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
+$(BUILD)/tests/%_test: $(BUILD)/obj/tests/api/%_test.o $(BUILD)/obj/tests/api/api_client.o $(RAW_HTTP_OBJ) $(HARNESS_OBJ) $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
 
@@ -248,6 +250,9 @@ $(filter $(BUILD)/tests/ops_%_test,$(API_BIN)): $(BUILD)/obj/tests/api/prom_text
 $(BUILD)/bench/bench_%: $(BUILD)/obj/tests/bench/bench_%.o $(BUILD)/libdsoncore.a
 	@mkdir -p $(@D)
 	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(PKG_LIBS) $(CURL_LIBS)
+
+# bench_ingest runs its dsond serve through tests/api/api_client.c.
+$(BUILD)/bench/bench_ingest: $(BUILD)/obj/tests/api/api_client.o $(RAW_HTTP_OBJ) $(HARNESS_OBJ)
 
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(@D)

@@ -3,13 +3,11 @@
  */
 #include "api_client.h"
 
-#include <arpa/inet.h>
 #include <curl/curl.h>
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <netinet/in.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdint.h>
@@ -18,7 +16,6 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/prctl.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -343,6 +340,36 @@ int api_server_stop_with(struct api_server *server, int signal_number, double se
     server->pid = 0;
     api_server_check_stderr(server);
     return result;
+}
+
+long api_proc_status_kb(pid_t pid, const char *name)
+{
+    char path[64], line[256];
+    long value = -1;
+    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
+    FILE *file = fopen(path, "r");
+    if (file == NULL)
+        return -1;
+    size_t len = strlen(name);
+    while (fgets(line, sizeof line, file) != NULL)
+        if (strncmp(line, name, len) == 0 && line[len] == ':')
+            value = strtol(line + len + 1, NULL, 10);
+    fclose(file);
+    return value;
+}
+
+bool api_runs_under_asan(pid_t pid)
+{
+    char path[64], line[1024];
+    bool found = false;
+    snprintf(path, sizeof path, "/proc/%d/maps", (int)pid);
+    /* Read by lines: /proc files have no size for harness_read_file. */
+    FILE *file = fopen(path, "r");
+    while (file != NULL && !found && fgets(line, sizeof line, file) != NULL)
+        found = strstr(line, "libasan") != NULL;
+    if (file != NULL)
+        fclose(file);
+    return found;
 }
 
 /* ---- the log ---- */
@@ -747,69 +774,6 @@ const char *api_describe(const struct api_response *response)
                  response->content_type[0] ? response->content_type : "(no type)",
                  response->body != NULL ? response->body : "");
     return text;
-}
-
-int api_connect(int port, const char *source)
-{
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd < 0)
-        return -1;
-    if (source != NULL) {
-        struct sockaddr_in from = {.sin_family = AF_INET};
-        inet_pton(AF_INET, source, &from.sin_addr);
-        if (bind(fd, (struct sockaddr *)&from, sizeof from) != 0) {
-            close(fd);
-            return -1;
-        }
-    }
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-        close(fd);
-        return -1;
-    }
-    return fd;
-}
-
-bool api_send_all(int fd, const void *data, size_t len)
-{
-    const char *p = data;
-    while (len > 0) {
-        ssize_t n = send(fd, p, len, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            return false;
-        p += n;
-        len -= (size_t)n;
-    }
-    return true;
-}
-
-void api_head_value(const char *head, size_t head_len, const char *name, char *out, size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = head; line < head + head_len;) {
-        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
-        if (end == NULL)
-            end = head + head_len;
-        if ((size_t)(end - line) > name_len && strncasecmp(line, name, name_len) == 0 &&
-            line[name_len] == ':') {
-            const char *v = line + name_len + 1;
-            while (v < end && (*v == ' ' || *v == '\t'))
-                v++;
-            size_t n = (size_t)(end - v);
-            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
-                n--;
-            if (n >= size)
-                n = size - 1;
-            memcpy(out, v, n);
-            out[n] = '\0';
-            return;
-        }
-        line = end + 1;
-    }
 }
 
 /* ---- shared by the test programs ---- */

@@ -18,6 +18,7 @@
 #include <sys/types.h>
 
 #include "../unit/harness.h"
+#include "raw_http.h"
 
 #define API_MAX_ARGS 16
 
@@ -79,6 +80,13 @@ void api_write_file(const char *path, const char *text);
 /* Removes `dir` and all in it, unless DSOND_API_KEEP is set. */
 void api_remove_dir(const char *dir);
 
+/* The "Name: 123 kB" line `name` (VmHWM, VmRSS, VmSize) of /proc/`pid`/status,
+ * in kB; -1 when absent. */
+long api_proc_status_kb(pid_t pid, const char *name);
+/* Whether process `pid` runs under AddressSanitizer (libasan is mapped),
+ * which reserves terabytes of address space and keeps freed blocks. */
+bool api_runs_under_asan(pid_t pid);
+
 /*
  * The log lines (JSON objects) of the current run that have msg == `msg`
  * and, when `request_id` is not NULL, that request id; new array. The log
@@ -137,20 +145,6 @@ void api_response_free(struct api_response *response);
  * several) into `out`, trimmed; false when it has none. */
 bool api_response_header(const struct api_response *response, const char *name, char *out,
                          size_t size);
-
-/* ---- raw HTTP, for what libcurl will not send ---- */
-
-/* A TCP connection to 127.0.0.1:port, from `source` (an address of the
- * loopback network) when not NULL. Returns the socket or -1. */
-int api_connect(int port, const char *source);
-
-/* Sends all of `data`; false when the server closed (or reset) first. */
-bool api_send_all(int fd, const void *data, size_t len);
-
-/* The value of header `name` (case-insensitive, the first) in the head
- * `head` (head_len bytes, lines ending in CRLF or LF), trimmed, into `out`
- * (`size` bytes, cut to fit); "" when the head has none. */
-void api_head_value(const char *head, size_t head_len, const char *name, char *out, size_t size);
 
 /* Shorthands. */
 int api_get(const struct api_server *server, const char *path, struct api_response *out);

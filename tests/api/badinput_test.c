@@ -763,15 +763,8 @@ static char *gen_transforms_truncated_gzip(size_t *len)
 static char *request_text(const char *method, const char *target, const char *extra,
                           const char *body, size_t *len)
 {
-    char *text = NULL;
-    int n = asprintf(&text,
-                     "%s %s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH
-                     "%sContent-Length: %zu\r\n\r\n%s",
-                     method, target, extra, strlen(body), body);
-    if (n < 0)
-        return NULL;
-    *len = (size_t)n;
-    return text;
+    const char *const blocks[] = {"Connection: close\r\n" AUTH, extra, NULL};
+    return raw_request(method, target, strlen(target), blocks, body, strlen(body), true, len);
 }
 
 static char *long_path_request(const char *method, size_t path_len, const char *body, size_t *len)
@@ -931,72 +924,23 @@ static const char *describe(const struct reply *r)
 /*
  * Sends `len` bytes on a new connection and reads the first answer: until
  * its head and Content-Length bytes of body are in, the server closes, or
- * 10 s pass. A server that stops reading (an early refusal) may cut the
- * sending short; what it answered is read all the same.
+ * 10 s pass; then whether the server closes after it.
  */
 static void exchange(int port, const char *request, size_t len, struct reply *out)
 {
+    struct raw_exchange e;
     memset(out, 0, sizeof *out);
-    size_t cap = 1 << 16;
-    out->text = malloc(cap);
-    if (out->text == NULL)
+    raw_exchange(port, request, len, 10, RAW_ONE_ANSWER, &e);
+    if (e.text == NULL)
         return;
-    out->text[0] = '\0';
-    int fd = api_connect(port, NULL);
-    if (fd < 0)
-        return;
-    /* A refusal may stop reading: what was answered is read all the same. */
-    (void)api_send_all(fd, request, len);
-    double deadline = api_now_seconds() + 10;
-    size_t want = SIZE_MAX; /* bytes in all, once the head is in */
-    while (out->len < want) {
-        double left = deadline - api_now_seconds();
-        struct pollfd p = {.fd = fd, .events = POLLIN};
-        if (left <= 0)
-            break;
-        int ready = poll(&p, 1, (int)(left * 1000) + 1);
-        if (ready < 0 && errno == EINTR)
-            continue;
-        if (ready <= 0)
-            break;
-        if (out->len + 4096 + 1 > cap) {
-            char *bigger = realloc(out->text, cap * 2);
-            if (bigger == NULL)
-                break;
-            out->text = bigger;
-            cap *= 2;
-        }
-        ssize_t n = recv(fd, out->text + out->len, cap - out->len - 1, 0);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0) {
-            out->closed = true;
-            break;
-        }
-        out->len += (size_t)n;
-        out->text[out->len] = '\0';
-        const char *end = strstr(out->text, "\r\n\r\n");
-        if (end != NULL && want == SIZE_MAX) {
-            char length[32];
-            api_head_value(out->text, (size_t)(end - out->text), "Content-Length", length,
-                           sizeof length);
-            if (length[0] != '\0')
-                want = (size_t)(end + 4 - out->text) + (size_t)strtoull(length, NULL, 10);
-        }
-    }
-    /* Whether the server closes after the answer (a refusal of framing). */
-    if (!out->closed) {
-        struct pollfd p = {.fd = fd, .events = POLLIN};
-        char byte;
-        if (poll(&p, 1, 200) == 1 && recv(fd, &byte, 1, MSG_PEEK) <= 0)
-            out->closed = true;
-    }
-    close(fd);
+    out->text = e.text;
+    out->len = e.len;
+    out->closed = e.closed;
     if (strncmp(out->text, "HTTP/1.", 7) == 0 && out->len >= 12)
         out->status = atoi(out->text + 9);
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
-        api_head_value(out->text, (size_t)(end - out->text), "Content-Type", out->content_type,
+        raw_head_value(out->text, (size_t)(end - out->text), "Content-Type", out->content_type,
                        sizeof out->content_type);
         out->body = end + 4;
         out->body_len = out->len - (size_t)(out->body - out->text);
@@ -1025,23 +969,11 @@ static char *build_request(const struct line *l, size_t *len)
     bool token = l->headers != ANON && strstr(headers, "Authorization:") == NULL;
     bool framed =
         strstr(headers, "Content-Length:") != NULL || strstr(headers, "Transfer-Encoding:") != NULL;
-    char length[64] = "";
-    if (!framed &&
-        (body != NULL || strcmp(l->method, "PUT") == 0 || strcmp(l->method, "POST") == 0))
-        snprintf(length, sizeof length, "Content-Length: %zu\r\n", body_len);
-    size_t cap = strlen(l->method) + l->target_len + strlen(headers) + body_len + 256;
-    char *text = malloc(cap), *p = text;
-    if (text != NULL) {
-        p += sprintf(p, "%s ", l->method);
-        memcpy(p, l->target, l->target_len);
-        p += l->target_len;
-        p += sprintf(p, " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n%s%s%s\r\n",
-                     token ? AUTH : "", headers, length);
-        if (body_len > 0)
-            memcpy(p, body, body_len);
-        p += body_len;
-        *len = (size_t)(p - text);
-    }
+    const char *const blocks[] = {"Connection: close\r\n", token ? AUTH : "", headers, NULL};
+    bool length = !framed &&
+                  (body != NULL || strcmp(l->method, "PUT") == 0 || strcmp(l->method, "POST") == 0);
+    char *text =
+        raw_request(l->method, l->target, l->target_len, blocks, body, body_len, length, len);
     free(made);
     return text;
 }
@@ -1055,11 +987,13 @@ struct baseline {
 
 static char *get_body(int port, const char *target, int *status)
 {
-    char request[512];
-    int len = snprintf(request, sizeof request,
-                       "GET %s HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n", target);
-    struct reply r;
-    exchange(port, request, (size_t)len, &r);
+    static const char *const close_it[] = {"Connection: close\r\n", NULL};
+    size_t len = 0;
+    char *request = raw_request("GET", target, strlen(target), close_it, NULL, 0, false, &len);
+    struct reply r = {0};
+    if (request != NULL)
+        exchange(port, request, len, &r);
+    free(request);
     *status = r.status;
     char *body = r.body != NULL ? text_copy(r.body, r.body_len, &(size_t){0}) : NULL;
     reply_free(&r);
@@ -1184,16 +1118,14 @@ TEST(every_bad_input_is_refused_and_changes_nothing)
     snprintf(path, sizeof path, "%s/api_keys.dsf", dir != NULL && dir[0] ? dir : "tests/fixtures");
     char *data = harness_read_file(path, &len);
     CHECK_MSG(data != NULL, "cannot read %s", path);
-    char *put = NULL;
-    int put_len = data != NULL
-                      ? asprintf(&put,
-                                 "PUT " KEYS_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: "
-                                 "close\r\n" AUTH "Content-Length: %zu\r\n\r\n%s",
-                                 len, data)
-                      : -1;
+    static const char *const put_headers[] = {"Connection: close\r\n" AUTH, NULL};
+    size_t put_len = 0;
+    char *put = data != NULL ? raw_request("PUT", KEYS_URL, strlen(KEYS_URL), put_headers, data,
+                                           len, true, &put_len)
+                             : NULL;
     struct reply r = {0};
-    if (put_len > 0)
-        exchange(s.port, put, (size_t)put_len, &r);
+    if (put != NULL)
+        exchange(s.port, put, put_len, &r);
     CHECK_MSG(r.status == 201, "PUT " KEYS_URL ": %s", describe(&r));
     reply_free(&r);
     free(put);

@@ -74,7 +74,7 @@ TEST(a_lower_max_target_bytes_refuses_past_it)
  * a raw connection; the status of the answer, or 0. */
 static int raw_head(size_t len, char *answer, size_t size)
 {
-    int fd = api_connect(server.port, NULL);
+    int fd = raw_connect(server.port, NULL);
     if (fd < 0)
         return 0;
     const char *start = "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nX-Pad: ";
@@ -83,7 +83,7 @@ static int raw_head(size_t len, char *answer, size_t size)
     strcpy(head, start);
     memset(head + strlen(start), 'p', len - fixed);
     memcpy(head + len - 4, "\r\n\r\n", 5);
-    api_send_all(fd, head, len);
+    raw_send_all(fd, head, len);
     free(head);
     size_t used = 0;
     ssize_t n;

@@ -204,8 +204,8 @@ out:
  * socket, or -1. */
 static int send_request(int port, const char *request, size_t len)
 {
-    int fd = api_connect(port, NULL);
-    if (fd >= 0 && !api_send_all(fd, request, len)) {
+    int fd = raw_connect(port, NULL);
+    if (fd >= 0 && !raw_send_all(fd, request, len)) {
         close(fd);
         fd = -1;
     }

@@ -109,13 +109,13 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
         size_t head_len = (size_t)(end - out->text);
-        api_head_value(out->text, head_len, "Content-Type", out->content_type,
+        raw_head_value(out->text, head_len, "Content-Type", out->content_type,
                        sizeof out->content_type);
-        api_head_value(out->text, head_len, "Retry-After", out->retry_after,
+        raw_head_value(out->text, head_len, "Retry-After", out->retry_after,
                        sizeof out->retry_after);
-        api_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
+        raw_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
         char length[32];
-        api_head_value(out->text, head_len, "Content-Length", length, sizeof length);
+        raw_head_value(out->text, head_len, "Content-Length", length, sizeof length);
         out->body = end + 4;
         size_t body_len = strlen(out->body);
         if (length[0] != '\0' && (size_t)atol(length) < body_len)
@@ -125,16 +125,16 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
 }
 
 /* One request on a new connection; the answer as raw_read gives it. */
-static void raw_exchange(int port, const void *request, size_t len, double timeout,
-                         struct raw_reply *out)
+static void exchange(int port, const void *request, size_t len, double timeout,
+                     struct raw_reply *out)
 {
-    int fd = api_connect(port, NULL);
+    int fd = raw_connect(port, NULL);
     if (fd < 0) {
         memset(out, 0, sizeof *out);
         out->text = strdup("(cannot connect)");
         return;
     }
-    api_send_all(fd, request, len);
+    raw_send_all(fd, request, len);
     raw_read(fd, timeout, out);
     close(fd);
 }
@@ -157,7 +157,7 @@ static void check_healthz_at(int port, const char *after, const char *file, int 
     static const char request[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
-    raw_exchange(port, request, sizeof request - 1, 5.0, &r);
+    exchange(port, request, sizeof request - 1, 5.0, &r);
     if (r.status != 200 || r.body == NULL || strcmp(r.body, HEALTHZ_ANSWER) != 0)
         harness_fail(file, line, "after %s: /healthz gave %s", after, raw_describe(&r));
     raw_reply_free(&r);
@@ -259,7 +259,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
             request = chunked;
         }
         struct raw_reply r;
-        raw_exchange(s.port, request, strlen(request), 5.0, &r);
+        exchange(s.port, request, strlen(request), 5.0, &r);
         CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
@@ -283,7 +283,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
         char *request =
             padded_request(heads[i].path, heads[i].target_pad, heads[i].pad, heads[i].count, &len);
         struct raw_reply r;
-        raw_exchange(s.port, request, len, 5.0, &r);
+        exchange(s.port, request, len, 5.0, &r);
         CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
@@ -293,7 +293,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
     size_t len;
     char *request = padded_request("/healthz?x=", 15 * 1024, 15 * 1024, 3, &len);
     struct raw_reply r;
-    raw_exchange(s.port, request, len, 5.0, &r);
+    exchange(s.port, request, len, 5.0, &r);
     CHECK_MSG(r.status == 200, "a 15 KiB target with 15 KiB of headers: %s", raw_describe(&r));
     raw_reply_free(&r);
     free(request);
@@ -304,7 +304,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
              "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
              "Content-Length: %zu\r\nContent-Length: %zu\r\n\r\n%s",
              strlen(FIGURE), strlen(FIGURE), FIGURE);
-    raw_exchange(s.port, twice, strlen(twice), 5.0, &r);
+    exchange(s.port, twice, strlen(twice), 5.0, &r);
     CHECK_MSG(r.status == 201, "the same Content-Length twice: %s", raw_describe(&r));
     raw_reply_free(&r);
     CHECK_INT(api_server_stop(&s), 0);
@@ -355,7 +355,7 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct raw_reply r;
-        raw_exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
+        exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
         CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
@@ -374,7 +374,7 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
         char *request = padded_request(heads[i].path, heads[i].target_pad, heads[i].pad,
                                        heads[i].pad > 0 ? 1 : 0, &len);
         struct raw_reply r;
-        raw_exchange(s.port, request, len, 5.0, &r);
+        exchange(s.port, request, len, 5.0, &r);
         CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
@@ -397,7 +397,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     static const char endless[] = "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\n"
                                   "Transfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nabc";
     struct raw_reply r;
-    raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
+    exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
     CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
@@ -409,7 +409,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
                      "PUT " FIGURE_URL
                      " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
     memset(stalled + n, ' ', 100);
-    raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
+    exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
     CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a stalled body");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
@@ -421,17 +421,17 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     char *body = malloc(body_len);
     memset(body, ' ', body_len);
     memcpy(body, FIGURE, strlen(FIGURE));
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     char head[256];
     n = snprintf(head, sizeof head,
                  "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                  "Content-Length: %zu\r\n\r\n",
                  body_len);
-    bool sent = fd >= 0 && api_send_all(fd, head, (size_t)n);
+    bool sent = fd >= 0 && raw_send_all(fd, head, (size_t)n);
     for (size_t off = 0; sent && off < body_len; off += 1024) {
         if (off > 0)
             api_sleep_ms(250);
-        sent = api_send_all(fd, body + off, 1024);
+        sent = raw_send_all(fd, body + off, 1024);
     }
     raw_read(fd, 5.0, &r);
     CHECK_MSG(sent && r.status == 201, "a steady 4 KiB/s body: %s", raw_describe(&r));
@@ -452,14 +452,14 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
      * that, the header deadline does, counted from the accept. */
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     double opened = api_now_seconds();
     bool alive = fd >= 0;
     for (size_t i = 0; alive && api_now_seconds() - opened < 6.0; i++) {
         struct pollfd p = {.fd = fd, .events = POLLIN};
         if (poll(&p, 1, 250) > 0)
             break;
-        alive = api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
+        alive = raw_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
     }
     struct raw_reply r;
     raw_read(fd, 3.0, &r);
@@ -473,8 +473,8 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     /* A keep-alive connection idle after its answer: the next request's
      * deadline runs from that answer. */
     static const char get[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
-    fd = api_connect(s.port, NULL);
-    api_send_all(fd, get, sizeof get - 1);
+    fd = raw_connect(s.port, NULL);
+    raw_send_all(fd, get, sizeof get - 1);
     raw_read(fd, 5.0, &r);
     CHECK_MSG(r.status == 200 && r.closed && r.seconds >= 1.9 && r.seconds <= 3.3,
               "an idle keep-alive connection: %s", raw_describe(&r));
@@ -503,7 +503,7 @@ static void *dribble_main(void *argument)
     struct dribbler *d = argument;
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
     while (!atomic_load(d->stop)) {
-        int fd = api_connect(d->port, NULL);
+        int fd = raw_connect(d->port, NULL);
         if (fd < 0) {
             api_sleep_ms(20);
             continue;
@@ -511,7 +511,7 @@ static void *dribble_main(void *argument)
         double opened = api_now_seconds();
         bool readable = false;
         for (size_t i = 0; !atomic_load(d->stop); i++) {
-            if (!api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
+            if (!raw_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
                 readable = true;
                 break;
             }
@@ -565,7 +565,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
             "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
         struct raw_reply r;
         double asked = api_now_seconds();
-        raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+        exchange(s.port, health, sizeof health - 1, 3.0, &r);
         double took = api_now_seconds() - asked;
         CHECK_MSG(r.status == 200 && r.body != NULL && strcmp(r.body, HEALTHZ_ANSWER) == 0,
                   "/healthz while the slow clients hold on: %s", raw_describe(&r));
@@ -575,7 +575,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
         raw_reply_free(&r);
         /* Any other route, beyond --max-connections, is told to come back. */
         static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n";
-        raw_exchange(s.port, files, sizeof files - 1, 3.0, &r);
+        exchange(s.port, files, sizeof files - 1, 3.0, &r);
         if (r.status == 503) {
             CHECK_RAW_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
             CHECK_STR(r.retry_after, "1");
@@ -622,21 +622,21 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
         return;
     int held[4];
     for (int i = 0; i < 4; i++)
-        held[i] = api_connect(s.port, NULL);
+        held[i] = raw_connect(s.port, NULL);
     api_sleep_ms(200); /* all four accepted */
     static const char health[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
-    raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+    exchange(s.port, health, sizeof health - 1, 3.0, &r);
     CHECK_MSG(r.status == 0 && r.closed && r.seconds < 1.0,
               "a fifth connection from 127.0.0.1 was not closed at once: %s", raw_describe(&r));
     raw_reply_free(&r);
 
     /* Another address of this machine is another client. */
-    int other = api_connect(s.port, "127.0.0.2");
+    int other = raw_connect(s.port, "127.0.0.2");
     CHECK_MSG(other >= 0, "cannot connect from 127.0.0.2");
     if (other >= 0) {
-        api_send_all(other, health, sizeof health - 1);
+        raw_send_all(other, health, sizeof health - 1);
         raw_read(other, 3.0, &r);
         CHECK_MSG(r.status == 200, "from 127.0.0.2: %s", raw_describe(&r));
         raw_reply_free(&r);

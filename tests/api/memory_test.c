@@ -46,39 +46,6 @@
 /* LIMIT_DEFAULT_JSON_VALUES, as the daemon's defaults have it. */
 #define DEFAULT_VALUES 16000000L
 
-/* A "Name: 123 kB" line of /proc/PID/status, in kB; -1 when absent. */
-static long status_kb(pid_t pid, const char *name)
-{
-    char path[64], line[256];
-    long value = -1;
-    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
-    FILE *file = fopen(path, "r");
-    if (file == NULL)
-        return -1;
-    size_t len = strlen(name);
-    while (fgets(line, sizeof line, file) != NULL)
-        if (strncmp(line, name, len) == 0 && line[len] == ':')
-            value = strtol(line + len + 1, NULL, 10);
-    fclose(file);
-    return value;
-}
-
-/* Whether the daemon runs under AddressSanitizer, which reserves terabytes
- * of address space and so cannot run under RLIMIT_AS. */
-static bool has_asan(pid_t pid)
-{
-    char path[64], line[1024];
-    bool found = false;
-    snprintf(path, sizeof path, "/proc/%d/maps", (int)pid);
-    /* Read by lines: /proc files have no size for harness_read_file. */
-    FILE *file = fopen(path, "r");
-    while (file != NULL && !found && fgets(line, sizeof line, file) != NULL)
-        found = strstr(line, "libasan") != NULL;
-    if (file != NULL)
-        fclose(file);
-    return found;
-}
-
 /* `head`, then `item` with a comma `count` times, then `last` and `tail`:
  * "[" + "[],"*n + "[]]" and its kin. New NUL-terminated text. */
 static char *repeat(const char *head, const char *item, size_t count, const char *last,
@@ -137,8 +104,8 @@ static void check_alive_and_empty(const struct api_server *s)
 
 static void check_hwm(const struct api_server *s, const char *what)
 {
-    long hwm = status_kb(s->pid, "VmHWM");
-    long bound = has_asan(s->pid) ? HWM_BOUND_ASAN_KB : HWM_BOUND_KB;
+    long hwm = api_proc_status_kb(s->pid, "VmHWM");
+    long bound = api_runs_under_asan(s->pid) ? HWM_BOUND_ASAN_KB : HWM_BOUND_KB;
     printf("# %s: dsond VmHWM %ld kB\n", what, hwm);
     CHECK_MSG(hwm > 0 && hwm < bound, "%s: dsond VmHWM %ld kB, the bound is %ld kB", what, hwm,
               bound);
@@ -271,12 +238,12 @@ TEST(out_of_memory_is_reported_as_such_and_the_daemon_stays_up)
     struct api_server s;
     if (!api_start(&s, NULL))
         return;
-    if (has_asan(s.pid)) {
+    if (api_runs_under_asan(s.pid)) {
         printf("# skipped under AddressSanitizer (no RLIMIT_AS)\n");
         api_server_cleanup(&s);
         return;
     }
-    long size_kb = status_kb(s.pid, "VmSize");
+    long size_kb = api_proc_status_kb(s.pid, "VmSize");
     struct rlimit cap = {(rlim_t)(size_kb + 384L * 1024) * 1024,
                          (rlim_t)(size_kb + 384L * 1024) * 1024};
     CHECK_MSG(size_kb > 0 && prlimit(s.pid, RLIMIT_AS, &cap, NULL) == 0,

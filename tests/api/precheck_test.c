@@ -72,8 +72,8 @@ static bool read_answer(int fd, struct answer *a)
     if (sscanf(head, "HTTP/1.%*d %d", &a->status) != 1)
         return false;
     char length[32];
-    api_head_value(head, used, "Content-Type", a->content_type, sizeof a->content_type);
-    api_head_value(head, used, "Content-Length", length, sizeof length);
+    raw_head_value(head, used, "Content-Type", a->content_type, sizeof a->content_type);
+    raw_head_value(head, used, "Content-Length", length, sizeof length);
     size_t body = (size_t)strtoul(length, NULL, 10), got = 0;
     if (body >= sizeof a->body)
         return false;
@@ -146,14 +146,14 @@ TEST(a_bad_head_after_keep_alive_requests_is_problem_json)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         /* Two requests answered on the connection, then the bad one. */
-        int fd = api_connect(s.port, NULL);
+        int fd = raw_connect(s.port, NULL);
         CHECK(fd >= 0);
         for (int k = 0; k < 2 && fd >= 0; k++) {
-            api_send_all(fd, HEALTHZ, strlen(HEALTHZ));
+            raw_send_all(fd, HEALTHZ, strlen(HEALTHZ));
             CHECK_MSG(read_answer(fd, &a), "%s: no answer %d", cases[i].what, k);
             check_healthz(&a, cases[i].what);
         }
-        api_send_all(fd, cases[i].bad, strlen(cases[i].bad));
+        raw_send_all(fd, cases[i].bad, strlen(cases[i].bad));
         CHECK_MSG(read_answer(fd, &a), "%s: no answer", cases[i].what);
         CHECK_RAW_PROBLEM(&a, cases[i].status, cases[i].code, cases[i].what);
         check_closed(fd, cases[i].what);
@@ -170,9 +170,9 @@ TEST(pipelined_requests_before_a_bad_head_are_answered_first)
     if (api_server_start(&s, NULL) != 0)
         return;
     static const char pipeline[] = HEALTHZ HEALTHZ "GET /healthz HTTP/0.9\r\n\r\n" HEALTHZ;
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     CHECK(fd >= 0);
-    api_send_all(fd, pipeline, sizeof pipeline - 1);
+    raw_send_all(fd, pipeline, sizeof pipeline - 1);
     for (int k = 0; k < 2; k++) {
         CHECK_MSG(read_answer(fd, &a), "pipelined request %d: no answer", k);
         check_healthz(&a, "a pipelined request before the bad one");
@@ -191,7 +191,7 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
     struct answer a;
     if (api_server_start(&s, NULL) != 0)
         return;
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     CHECK(fd >= 0);
     /* A Content-Length body that reads as a bad head: dsond's answer to the
      * body (not JSON), and the connection goes on. */
@@ -201,10 +201,10 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
                      "POST /v1/transforms HTTP/1.1\r\nHost: localhost\r\nContent-Type: "
                      "application/json\r\nContent-Length: %zu\r\n\r\n%s",
                      sizeof fake - 1, fake);
-    api_send_all(fd, request, (size_t)n);
+    raw_send_all(fd, request, (size_t)n);
     CHECK_MSG(read_answer(fd, &a), "a body like a head: no answer");
     CHECK_RAW_PROBLEM(&a, 400, "invalid-json", "a body like a head");
-    api_send_all(fd, HEALTHZ, strlen(HEALTHZ));
+    raw_send_all(fd, HEALTHZ, strlen(HEALTHZ));
     CHECK_MSG(read_answer(fd, &a), "after a body like a head: no answer");
     check_healthz(&a, "after a body like a head");
     /* A chunked upload whose chunks hold head-like lines, with a chunk
@@ -219,13 +219,13 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
                  "Transfer-Encoding: chunked\r\n\r\n"
                  "%zx;note=1\r\n%s\r\n%zX\r\n%s\r\n0\r\nX-Trailer: t\r\n\r\n",
                  sizeof part1 - 1, part1, sizeof part2 - 1, part2);
-    api_send_all(fd, chunked, (size_t)n);
+    raw_send_all(fd, chunked, (size_t)n);
     CHECK_MSG(read_answer(fd, &a), "a chunked upload: no answer");
     CHECK_MSG(a.status == 201, "a chunked upload with head-like chunks: %d %s", a.status, a.body);
     /* And then a bad head on the same connection is still found. */
     static const char bad[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n";
-    api_send_all(fd, bad, sizeof bad - 1);
+    raw_send_all(fd, bad, sizeof bad - 1);
     CHECK_MSG(read_answer(fd, &a), "a bad head after a chunked upload: no answer");
     CHECK_RAW_PROBLEM(&a, 400, "invalid-content-length", "a bad head after a chunked upload");
     check_closed(fd, "a bad head after a chunked upload");

@@ -395,10 +395,10 @@ TEST(read_only_serves_a_cache_it_never_writes)
     }
     {
         char star_answer[2048] = "";
-        int fd = api_connect(s.port, NULL);
+        int fd = raw_connect(s.port, NULL);
         static const char star[] =
             "OPTIONS * HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
-        CHECK(fd >= 0 && api_send_all(fd, star, sizeof star - 1));
+        CHECK(fd >= 0 && raw_send_all(fd, star, sizeof star - 1));
         size_t got = 0;
         ssize_t n;
         while (fd >= 0 && got + 1 < sizeof star_answer &&
@@ -408,7 +408,7 @@ TEST(read_only_serves_a_cache_it_never_writes)
         if (fd >= 0)
             close(fd);
         char allow[128];
-        api_head_value(star_answer, got, "Allow", allow, sizeof allow);
+        raw_head_value(star_answer, got, "Allow", allow, sizeof allow);
         CHECK_MSG(strcmp(allow, "GET, HEAD, POST, OPTIONS") == 0, "OPTIONS *: %s", star_answer);
     }
     /* No on-demand load from the content root either: that would write. */

@@ -63,23 +63,6 @@ static char *big_figure(int vertices, size_t *len)
     return text;
 }
 
-static unsigned char *gzip_bytes(const char *text, size_t len, size_t *out_len)
-{
-    z_stream zs;
-    memset(&zs, 0, sizeof zs);
-    deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY);
-    size_t cap = deflateBound(&zs, len);
-    unsigned char *out = malloc(cap);
-    zs.next_in = (unsigned char *)text;
-    zs.avail_in = (uInt)len;
-    zs.next_out = out;
-    zs.avail_out = (uInt)cap;
-    deflate(&zs, Z_FINISH);
-    *out_len = cap - zs.avail_out;
-    deflateEnd(&zs);
-    return out;
-}
-
 static size_t file_count(const struct api_server *s)
 {
     struct api_response r;
@@ -87,34 +70,6 @@ static size_t file_count(const struct api_server *s)
     size_t count = r.status == 200 ? json_array_size(json_object_get(r.json, "files")) : 999;
     api_response_free(&r);
     return count;
-}
-
-static bool has_asan(pid_t pid)
-{
-    char path[64], line[1024];
-    bool found = false;
-    snprintf(path, sizeof path, "/proc/%d/maps", (int)pid);
-    FILE *file = fopen(path, "r");
-    while (file != NULL && !found && fgets(line, sizeof line, file) != NULL)
-        found = strstr(line, "libasan") != NULL;
-    if (file != NULL)
-        fclose(file);
-    return found;
-}
-
-static long status_kb(pid_t pid, const char *field)
-{
-    char path[64], line[256];
-    long kb = -1;
-    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
-    FILE *f = fopen(path, "r");
-    size_t n = strlen(field);
-    while (f != NULL && fgets(line, sizeof line, f) != NULL)
-        if (strncmp(line, field, n) == 0 && line[n] == ':')
-            kb = strtol(line + n + 1, NULL, 10);
-    if (f != NULL)
-        fclose(f);
-    return kb;
 }
 
 TEST(a_body_cut_off_mid_upload_changes_nothing)
@@ -125,14 +80,14 @@ TEST(a_body_cut_off_mid_upload_changes_nothing)
     size_t len = 0;
     char *text = big_figure(100000, &len);
     size_t gz_len = 0;
-    unsigned char *gz = gzip_bytes(text, len, &gz_len);
+    unsigned char *gz = api_deflate(text, len, 31, &gz_len);
     /* Plain and gzip, cut at a quarter, half and nearly all of the body. */
     for (int kind = 0; kind < 2; kind++) {
         const unsigned char *body = kind == 0 ? (const unsigned char *)text : gz;
         size_t body_len = kind == 0 ? len : gz_len;
         for (int part = 1; part <= 3; part++) {
             size_t cut = part == 3 ? body_len - 1 : body_len * (size_t)part / 4;
-            int fd = api_connect(s.port, NULL);
+            int fd = raw_connect(s.port, NULL);
             CHECK(fd >= 0);
             if (fd < 0)
                 continue;
@@ -142,8 +97,8 @@ TEST(a_body_cut_off_mid_upload_changes_nothing)
                          "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
                          "Content-Length: %zu\r\n\r\n",
                          body_len);
-            CHECK(api_send_all(fd, head, (size_t)head_len));
-            CHECK(api_send_all(fd, body, cut));
+            CHECK(raw_send_all(fd, head, (size_t)head_len));
+            CHECK(raw_send_all(fd, body, cut));
             usleep(100000);
             close(fd);
         }
@@ -178,17 +133,17 @@ TEST(a_body_in_pieces_with_pauses_is_stored_as_sent_whole)
         return;
     size_t len = 0;
     char *text = big_figure(3000, &len);
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     CHECK(fd >= 0);
     char head[512];
     int head_len = snprintf(head, sizeof head,
                             "PUT /v1/files/data/stream/Big.dsf HTTP/1.1\r\nHost: localhost\r\n"
                             "Content-Length: %zu\r\nConnection: close\r\n\r\n",
                             len);
-    CHECK(api_send_all(fd, head, (size_t)head_len));
+    CHECK(raw_send_all(fd, head, (size_t)head_len));
     /* Pieces of 997 bytes: tokens are cut everywhere. */
     for (size_t at = 0; at < len; at += 997) {
-        CHECK(api_send_all(fd, text + at, len - at < 997 ? len - at : 997));
+        CHECK(raw_send_all(fd, text + at, len - at < 997 ? len - at : 997));
         if (at % (997 * 20) == 0)
             usleep(2000);
     }
@@ -228,7 +183,7 @@ TEST(limits_still_answer_413_for_a_streamed_body)
     size_t big_len = 0;
     char *big = big_figure(100000, &big_len);
     size_t gz_len = 0;
-    unsigned char *gz = gzip_bytes(big, big_len, &gz_len);
+    unsigned char *gz = api_deflate(big, big_len, 31, &gz_len);
     CHECK(gz_len < (1 << 20) && big_len > (2 << 20));
     api_request(&s, "PUT", "/v1/files/data/stream/Big.dsf", gz, gz_len, NULL, &r);
     CHECK_MSG(r.status == 413 && strcmp(api_json_str(r.json, "code"), "inflated-too-large") == 0,
@@ -256,11 +211,11 @@ TEST(the_daemon_never_holds_an_upload_whole)
     api_request(&s, "PUT", "/v1/files/data/stream/Big.dsf", text, len, NULL, &r);
     CHECK_MSG(r.status == 201, "%ld %.300s", r.status, r.body);
     api_response_free(&r);
-    long hwm = status_kb(s.pid, "VmHWM");
+    long hwm = api_proc_status_kb(s.pid, "VmHWM");
     printf("# dsond VmHWM %ld kB after a %zu-byte upload\n", hwm, len);
     /* AddressSanitizer keeps freed blocks in quarantine (256 MB): under it
      * only the old tree's size is ruled out. */
-    long bound = has_asan(s.pid) ? (long)(len / 1024) * 4 : (long)(len / 1024) / 2;
+    long bound = api_runs_under_asan(s.pid) ? (long)(len / 1024) * 4 : (long)(len / 1024) / 2;
     CHECK_MSG(hwm > 0 && hwm < bound, "VmHWM %ld kB for a %zu-byte body (bound %ld kB)", hwm, len,
               bound);
     free(text);

@@ -218,38 +218,13 @@ TEST(limits_and_cursors_are_decimal_digits)
  * "Connection: close" request into *out (status 0 when none came; release
  * with api_response_free).
  */
-static void raw_request(const struct api_server *s, const char *request, size_t len,
-                        struct api_response *out)
+static void send_raw(const struct api_server *s, const char *request, size_t len,
+                     struct api_response *out)
 {
+    struct raw_exchange e;
     memset(out, 0, sizeof *out);
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    if (fd < 0)
-        return;
-    struct sockaddr_in address = {0};
-    address.sin_family = AF_INET;
-    address.sin_port = htons((unsigned short)s->port);
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    struct timeval timeout = {10, 0};
-    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-    size_t cap = 1 << 16, used = 0;
-    char *answer = malloc(cap);
-    if (answer == NULL || connect(fd, (struct sockaddr *)&address, sizeof address) != 0)
-        goto out;
-    for (size_t sent = 0; sent < len;) {
-        ssize_t n = write(fd, request + sent, len - sent);
-        if (n <= 0)
-            goto out;
-        sent += (size_t)n;
-    }
-    for (;;) {
-        ssize_t got = read(fd, answer + used, cap - used - 1);
-        if (got <= 0)
-            break;
-        used += (size_t)got;
-        if (used + 1 == cap)
-            break;
-    }
-    answer[used] = '\0';
+    raw_exchange(s->port, request, len, 10, 0, &e);
+    const char *answer = e.text != NULL ? e.text : "";
     if (sscanf(answer, "HTTP/1.%*d %ld", &out->status) != 1)
         out->status = 0;
     const char *type = strcasestr(answer, "\r\nContent-Type:");
@@ -257,16 +232,14 @@ static void raw_request(const struct api_server *s, const char *request, size_t 
         sscanf(type + 15, " %127[^\r\n]", out->content_type);
     const char *start = strstr(answer, "\r\n\r\n");
     if (start != NULL) {
-        api_head_value(answer, (size_t)(start - answer), "X-Request-ID", out->request_id,
+        raw_head_value(answer, (size_t)(start - answer), "X-Request-ID", out->request_id,
                        sizeof out->request_id);
         out->has_request_id = out->request_id[0] != '\0';
     }
     out->body = strdup(start != NULL ? start + 4 : "");
     out->body_len = out->body != NULL ? strlen(out->body) : 0;
     out->json = out->body != NULL ? json_loads(out->body, 0, NULL) : NULL;
-out:
-    free(answer);
-    close(fd);
+    free(e.text);
 }
 
 /* A raw METHOD of `target` (`len` bytes, NULs allowed) with `body`. */
@@ -294,7 +267,7 @@ static void raw_call(const struct api_server *s, const char *method, const char 
     at += (size_t)head_len;
     if (body_len > 0)
         memcpy(request + at, body, body_len);
-    raw_request(s, request, total, out);
+    send_raw(s, request, total, out);
     free(request);
 }
 

@@ -37,6 +37,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../api/api_client.h"
 #include "ingest.h"
 
 struct measure {
@@ -196,64 +197,27 @@ static long http(CURL *curl, const char *url, const char *upload)
     return code;
 }
 
-static long status_kb(pid_t pid, const char *field)
-{
-    char path[64], line[256];
-    long kb = -1;
-    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
-    FILE *f = fopen(path, "r");
-    size_t n = strlen(field);
-    while (f != NULL && fgets(line, sizeof line, f) != NULL)
-        if (strncmp(line, field, n) == 0 && line[n] == ':')
-            kb = strtol(line + n + 1, NULL, 10);
-    if (f != NULL)
-        fclose(f);
-    return kb;
-}
-
-static int free_port(void)
-{
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in a = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
-    socklen_t len = sizeof a;
-    int port = -1;
-    if (fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
-        getsockname(fd, (struct sockaddr *)&a, &len) == 0)
-        port = ntohs(a.sin_port);
-    if (fd >= 0)
-        close(fd);
-    return port;
-}
-
 static void daemon_rss(const char *gz)
 {
-    char db[700], listen_at[64], base[96], url[512];
-    path_of(db, sizeof db, "serve.sqlite");
-    int port = free_port();
-    snprintf(listen_at, sizeof listen_at, "127.0.0.1:%d", port);
-    snprintf(base, sizeof base, "http://%s", listen_at);
-    const char *bin = getenv("DSOND_BIN") != NULL ? getenv("DSOND_BIN") : "build/dsond";
-    pid_t pid = fork();
-    if (pid == 0) {
-        int fd = open("/dev/null", O_WRONLY);
-        dup2(fd, 1);
-        dup2(fd, 2);
-        execl(bin, bin, "serve", "--db", db, "--listen", listen_at, "--threads", "2", (char *)NULL);
-        _exit(127);
+    char base[96], url[512];
+    /* api_client's dsond: serve --threads 2 on a fresh database of its own. */
+    struct api_server server;
+    if (api_server_start(&server, NULL) != 0) {
+        api_server_cleanup(&server);
+        printf("dsond serve: did not start: target <= 64 MiB %s\n", verdict(0));
+        return;
     }
+    pid_t pid = server.pid;
+    snprintf(base, sizeof base, "http://127.0.0.1:%d", server.port);
     CURL *curl = curl_easy_init();
     snprintf(url, sizeof url, "%s/healthz", base);
-    long code = 0;
-    for (int i = 0; i < 100 && code != 200; i++) {
-        usleep(50000);
-        code = http(curl, url, NULL);
-    }
-    long before = status_kb(pid, "VmRSS");
+    long code = http(curl, url, NULL);
+    long before = api_proc_status_kb(pid, "VmRSS");
     snprintf(url, sizeof url, "%s/v1/files/data/dsond/Bench/BigFigure/BigFigure.dsf", base);
     double start = now_seconds();
     long put = code == 200 ? http(curl, url, gz) : -1;
     double put_seconds = now_seconds() - start;
-    long after_put = status_kb(pid, "VmRSS");
+    long after_put = api_proc_status_kb(pid, "VmRSS");
     static const char *const queries[] = {
         "/v1/transforms?figure=/data/dsond/Bench/BigFigure/BigFigure.dsf%23BigFigure",
         "/v1/transforms?node=/data/dsond/Bench/BigFigure/BigFigure.dsf%23bone169",
@@ -266,7 +230,7 @@ static void daemon_rss(const char *gz)
         answered += http(curl, url, NULL) == 200;
         asked++;
     }
-    long rss = status_kb(pid, "VmRSS"), hwm = status_kb(pid, "VmHWM");
+    long rss = api_proc_status_kb(pid, "VmRSS"), hwm = api_proc_status_kb(pid, "VmHWM");
     printf("dsond serve: PUT of big.dsf.gz answered %ld in %.2f s; %zu of %zu queries in 10 s "
            "answered 200\n",
            put, put_seconds, answered, asked);
@@ -275,8 +239,7 @@ static void daemon_rss(const char *gz)
            before / 1024.0, after_put / 1024.0, rss / 1024.0, hwm / 1024.0,
            verdict(rss > 0 && rss <= 64 * 1024 && put >= 200 && put < 300));
     curl_easy_cleanup(curl);
-    kill(pid, SIGTERM);
-    waitpid(pid, NULL, 0);
+    api_server_cleanup(&server);
 }
 
 /* ---------------------------------------------------------------- main */

@@ -43,6 +43,7 @@
 
 #include "../../server/config.h"
 #include "../../server/http.h"
+#include "../api/raw_http.h"
 
 #define FUZZ_TOKEN "fuzz-token-5d1e"
 #define FUZZ_FIGURE                                                                                \
@@ -76,107 +77,12 @@ static void stop_server(void)
     rmdir(fuzz.dir);
 }
 
-/* Everything the client was sent, NUL-terminated; NULL when not connected. */
-struct exchange {
-    char *text;
-    size_t len;
-    bool closed;
-};
-
-static int connect_local(void)
-{
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)fuzz.port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (fd >= 0 && connect(fd, (struct sockaddr *)&to, sizeof to) == 0)
-        return fd;
-    if (fd >= 0)
-        close(fd);
-    return -1;
-}
-
 /* Sends `len` bytes, shuts the connection for writing and reads all that
  * comes back until the server closes (at most `seconds`). */
-static void exchange(const void *request, size_t len, double seconds, struct exchange *out)
+static void exchange(const void *request, size_t len, double seconds, struct raw_exchange *out)
 {
-    memset(out, 0, sizeof *out);
-    int fd = connect_local();
-    if (fd < 0)
-        abort(); /* the server stopped listening */
-    const char *p = request;
-    for (size_t sent = 0; sent < len;) {
-        ssize_t n = send(fd, p + sent, len - sent, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            break; /* refused early and closed: what it answered is read below */
-        sent += (size_t)n;
-    }
-    shutdown(fd, SHUT_WR);
-    size_t cap = 1 << 16;
-    out->text = malloc(cap);
-    if (out->text == NULL)
-        abort();
-    struct timespec start;
-    clock_gettime(CLOCK_MONOTONIC, &start);
-    for (;;) {
-        struct timespec now;
-        clock_gettime(CLOCK_MONOTONIC, &now);
-        double left = seconds - ((double)(now.tv_sec - start.tv_sec) +
-                                 (double)(now.tv_nsec - start.tv_nsec) / 1e9);
-        if (left <= 0)
-            break;
-        struct pollfd poller = {.fd = fd, .events = POLLIN};
-        int ready = poll(&poller, 1, (int)(left * 1000) + 1);
-        if (ready < 0 && errno == EINTR)
-            continue;
-        if (ready <= 0)
-            break;
-        if (out->len + 4096 + 1 > cap) {
-            char *bigger = realloc(out->text, cap * 2);
-            if (bigger == NULL)
-                abort();
-            out->text = bigger;
-            cap *= 2;
-        }
-        ssize_t n = recv(fd, out->text + out->len, cap - out->len - 1, 0);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0) {
-            out->closed = true;
-            break;
-        }
-        out->len += (size_t)n;
-    }
-    out->text[out->len] = '\0';
-    close(fd);
-}
-
-/* A header's value in `head` (`head_len` bytes), copied into `out`. */
-static void header(const char *head, size_t head_len, const char *name, char *out, size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = head; line < head + head_len;) {
-        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
-        if (end == NULL)
-            end = head + head_len;
-        if ((size_t)(end - line) > name_len + 1 && strncasecmp(line, name, name_len) == 0 &&
-            line[name_len] == ':') {
-            const char *v = line + name_len + 1;
-            while (v < end && *v == ' ')
-                v++;
-            size_t n = (size_t)(end - v);
-            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
-                n--;
-            if (n >= size)
-                n = size - 1;
-            memcpy(out, v, n);
-            out[n] = '\0';
-            return;
-        }
-        line = end + 1;
-    }
+    if (raw_exchange((int)fuzz.port, request, len, seconds, RAW_SHUT_WRITE, out) != 0)
+        abort(); /* the server stopped listening, or no memory */
 }
 
 /* Whether the body of one answer is the problem or JSON it must be. A body
@@ -223,9 +129,9 @@ static void check_answers(const char *text, size_t len)
             abort(); /* a head that never ends */
         size_t head_len = (size_t)(end - answer);
         char type[128], length[32], coding[32];
-        header(answer, head_len, "Content-Type", type, sizeof type);
-        header(answer, head_len, "Content-Length", length, sizeof length);
-        header(answer, head_len, "Content-Encoding", coding, sizeof coding);
+        raw_head_value(answer, head_len, "Content-Type", type, sizeof type);
+        raw_head_value(answer, head_len, "Content-Length", length, sizeof length);
+        raw_head_value(answer, head_len, "Content-Encoding", coding, sizeof coding);
         bool coded = coding[0] != '\0' && strcasecmp(coding, "identity") != 0;
         const char *body = end + 4;
         size_t available = len - (size_t)(body - text);
@@ -247,9 +153,13 @@ static void check_answers(const char *text, size_t len)
 
 static void check_alive(void)
 {
-    static const char request[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
-    struct exchange e;
-    exchange(request, sizeof request - 1, 10.0, &e);
+    size_t len = 0;
+    char *request = raw_request("GET", "/healthz", 8, NULL, NULL, 0, false, &len);
+    if (request == NULL)
+        abort();
+    struct raw_exchange e;
+    exchange(request, len, 10.0, &e);
+    free(request);
     if (strncmp(e.text, "HTTP/1.1 200", 12) != 0)
         abort();
     free(e.text);
@@ -313,14 +223,16 @@ static void start_once(void)
     }
     err_free(&err);
     atexit(stop_server);
-    char request[1024];
-    int len =
-        snprintf(request, sizeof request,
-                 "PUT /v1/files/data/fuzz/Fig.dsf HTTP/1.1\r\nHost: localhost\r\nAuthorization: "
-                 "Bearer " FUZZ_TOKEN "\r\nContent-Length: %zu\r\n\r\n%s",
-                 strlen(FUZZ_FIGURE), FUZZ_FIGURE);
-    struct exchange e;
-    exchange(request, (size_t)len, 10.0, &e);
+    static const char target[] = "/v1/files/data/fuzz/Fig.dsf";
+    static const char *const auth[] = {"Authorization: Bearer " FUZZ_TOKEN "\r\n", NULL};
+    size_t len = 0;
+    char *request = raw_request("PUT", target, sizeof target - 1, auth, FUZZ_FIGURE,
+                                sizeof FUZZ_FIGURE - 1, true, &len);
+    if (request == NULL)
+        abort();
+    struct raw_exchange e;
+    exchange(request, len, 10.0, &e);
+    free(request);
     if (strncmp(e.text, "HTTP/1.1 201", 12) != 0)
         abort();
     free(e.text);
@@ -329,7 +241,7 @@ static void start_once(void)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     start_once();
-    struct exchange e;
+    struct raw_exchange e;
     exchange(data, size, 10.0, &e);
     /* Answered and closed, or closed unanswered: never left hanging. */
     if (!e.closed)
