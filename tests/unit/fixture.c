@@ -5,6 +5,7 @@
 #include "fixture.h"
 
 #include <math.h>
+#include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +14,22 @@
 #include "harness.h"
 #include "ingest.h"
 #include "query.h"
+#include "schema_sql.h"
+
+/* A new folder under `parent` into f->dir, f->db at `name` in it. */
+static int make_folder(struct fixture *f, const char *parent, const char *name)
+{
+    memset(f, 0, sizeof *f);
+    f->limits = LIMITS_DEFAULT;
+    snprintf(f->dir, sizeof f->dir, "%s/dsond-test-XXXXXX", parent);
+    if (mkdtemp(f->dir) == NULL) {
+        harness_fail(__FILE__, __LINE__, "mkdtemp %s", f->dir);
+        f->dir[0] = '\0';
+        return -1;
+    }
+    snprintf(f->db, sizeof f->db, "%s/%s", f->dir, name);
+    return 0;
+}
 
 int fixture_open(struct fixture *f)
 {
@@ -21,15 +38,44 @@ int fixture_open(struct fixture *f)
 
 int fixture_open_at(struct fixture *f, const char *name)
 {
-    memset(f, 0, sizeof *f);
-    f->limits = LIMITS_DEFAULT;
-    snprintf(f->dir, sizeof f->dir, "/tmp/dsond-test-XXXXXX");
-    if (mkdtemp(f->dir) == NULL) {
-        harness_fail(__FILE__, __LINE__, "mkdtemp");
+    if (make_folder(f, "/tmp", name) != 0)
+        return -1;
+    return fixture_reopen(f);
+}
+
+int fixture_open_in_memory(struct fixture *f, const char *name)
+{
+    if (make_folder(f, access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp", name) != 0)
+        return -1;
+    return fixture_reopen(f);
+}
+
+int fixture_create_at_schema(struct fixture *f, int version)
+{
+    if (make_folder(f, "/tmp", "db.sqlite") != 0)
+        return -1;
+    if (version < 1 || version >= schema_migration_count) {
+        harness_fail(__FILE__, __LINE__, "no schema %d before the current %d", version,
+                     schema_migration_count);
         return -1;
     }
-    snprintf(f->db, sizeof f->db, "%s/%s", f->dir, name);
-    return fixture_reopen(f);
+    sqlite3 *db = NULL;
+    int rc = sqlite3_open(f->db, &db) == SQLITE_OK ? 0 : -1;
+    /* As cache_open applies them: each migration's SQL, then its number. */
+    for (int i = 0; rc == 0 && i < version; i++)
+        if (sqlite3_exec(db, schema_migrations[i].sql, NULL, NULL, NULL) != SQLITE_OK) {
+            harness_fail(__FILE__, __LINE__, "%s: %s", schema_migrations[i].name,
+                         sqlite3_errmsg(db));
+            rc = -1;
+        }
+    char pragma[48];
+    snprintf(pragma, sizeof pragma, "PRAGMA user_version = %d", version);
+    if (rc == 0 && sqlite3_exec(db, pragma, NULL, NULL, NULL) != SQLITE_OK) {
+        harness_fail(__FILE__, __LINE__, "%s: %s", pragma, sqlite3_errmsg(db));
+        rc = -1;
+    }
+    sqlite3_close(db);
+    return rc;
 }
 
 int fixture_reopen(struct fixture *f)

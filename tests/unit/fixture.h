@@ -27,6 +27,18 @@ int fixture_open(struct fixture *f);
 /* The same with the cache file at `name` in that folder, which may name a
  * folder not made yet (cache_open makes it). */
 int fixture_open_at(struct fixture *f, const char *name);
+/* The same in a folder under /dev/shm when it can be written (else /tmp),
+ * for a test that writes and syncs thousands of caches. */
+int fixture_open_in_memory(struct fixture *f, const char *name);
+/*
+ * A new folder with f->db as a dsond of schema `version` (1 up to the
+ * current one less one) left it: the embedded migrations 1 to `version`
+ * applied and user_version set, no rows; f->cache is NULL. The test adds
+ * the rows of that time (sqlite3 on f->db), then fixture_reopen migrates it.
+ * Old rows on the current schema (test_cache) and a cache a dsond process
+ * wrote (changes_test, black-box) are faked where they are, not here.
+ */
+int fixture_create_at_schema(struct fixture *f, int version);
 /* Opens f->db again, after the test closed f->cache itself. */
 int fixture_reopen(struct fixture *f);
 /* Closes the cache and removes the folder. */

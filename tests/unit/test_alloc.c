@@ -42,6 +42,7 @@
 
 #include "cache.h"
 #include "decode.h"
+#include "fixture.h"
 #include "harness.h"
 #include "ingest.h"
 #include "limits.h"
@@ -216,8 +217,9 @@ struct inputs {
     size_t figure_len;
     char *morphs;
     size_t morphs_len;
-    char template_db[128]; /* a cache with the schema applied, copied for each run */
-    char dir[64];
+    /* folder.db: a cache with the schema applied, copied for each run into
+     * folder.dir; folder.cache stays NULL. */
+    struct fixture folder;
 };
 
 struct run {
@@ -248,10 +250,10 @@ static int run_open(const struct inputs *in, struct run *r, long long n)
     err_init(&err);
     memset(r, 0, sizeof *r);
     r->limits = LIMITS_DEFAULT;
-    snprintf(r->db, sizeof r->db, "%s/run-%lld.sqlite", in->dir, n);
+    snprintf(r->db, sizeof r->db, "%s/run-%lld.sqlite", in->folder.dir, n);
     int rc = -1;
-    if (copy_file(in->template_db, r->db) != 0)
-        harness_fail(__FILE__, __LINE__, "cannot copy %s", in->template_db);
+    if (copy_file(in->folder.db, r->db) != 0)
+        harness_fail(__FILE__, __LINE__, "cannot copy %s", in->folder.db);
     else if (cache_open(r->db, &r->cache, &err) != 0)
         harness_fail(__FILE__, __LINE__, "cache_open: %s %s", err.code, err.detail);
     else if (rig_cache_new(r->limits.rig_cache_bytes, &r->rigs, &err) != 0)
@@ -479,20 +481,10 @@ static int load_inputs(struct inputs *in)
     in->figure = packed;
     in->figure_len = packed_len;
     /* Thousands of caches, each written and synced: in memory when /dev/shm
-     * is there, where a sync costs nothing. */
-    snprintf(in->dir, sizeof in->dir, "%s/dsond-alloc-XXXXXX",
-             access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp");
-    if (mkdtemp(in->dir) == NULL)
-        return -1;
-    snprintf(in->template_db, sizeof in->template_db, "%s/template.sqlite", in->dir);
-    struct cache *cache = NULL;
-    struct err err;
-    err_init(&err);
-    int rc = cache_open(in->template_db, &cache, &err);
-    if (rc != 0)
-        harness_fail(__FILE__, __LINE__, "cache_open: %s", err.detail);
-    cache_close(cache);
-    err_free(&err);
+     * is there, where a sync costs nothing. The template has the schema. */
+    int rc = fixture_open_in_memory(&in->folder, "template.sqlite");
+    cache_close(in->folder.cache);
+    in->folder.cache = NULL;
     return rc;
 }
 
@@ -500,8 +492,7 @@ static void free_inputs(struct inputs *in)
 {
     free(in->figure);
     free(in->morphs);
-    unlink(in->template_db);
-    rmdir(in->dir);
+    fixture_close(&in->folder);
 }
 
 TEST(every_allocation_of_an_ingest_and_a_query_may_fail)

@@ -604,17 +604,15 @@ TEST(files_filter_by_type_and_since)
 TEST(a_schema_5_cache_is_migrated_and_searchable)
 {
     /* A cache as a dsond of schema 5 left it: migrations 1 to 5, a scene row. */
-    char dir[] = "/tmp/dsond-migrate-XXXXXX", db[64];
-    CHECK(mkdtemp(dir) != NULL);
-    snprintf(db, sizeof db, "%s/db.sqlite", dir);
-    sqlite3 *raw = NULL;
-    CHECK_INT(sqlite3_open(db, &raw), SQLITE_OK);
+    struct fixture f;
     CHECK(schema_migration_count >= 6);
-    for (int i = 0; i < 5; i++)
-        CHECK_MSG(sqlite3_exec(raw, schema_migrations[i].sql, NULL, NULL, NULL) == SQLITE_OK,
-                  "%s: %s", schema_migrations[i].name, sqlite3_errmsg(raw));
+    if (fixture_create_at_schema(&f, 5) != 0) {
+        fixture_close(&f);
+        return;
+    }
+    sqlite3 *raw = NULL;
+    CHECK_INT(sqlite3_open(f.db, &raw), SQLITE_OK);
     static const char rows[] =
-        "PRAGMA user_version = 5;"
         "INSERT INTO files (file_id, path, path_key, sha256, bytes, inflated_bytes, encoding,"
         " node_count, generation, ingested_at, asset_type) VALUES (1, '/Scenes/Old.duf',"
         " '/scenes/old.duf', 'x', 1, 1, 'plain', 0, 1, '2020-01-01T00:00:00.000Z', 'scene');"
@@ -624,12 +622,9 @@ TEST(a_schema_5_cache_is_migrated_and_searchable)
         " (1, 'None-1', 2, 'None', '/data/F.dsf#None', 0, NULL);";
     CHECK_MSG(sqlite3_exec(raw, rows, NULL, NULL, NULL) == SQLITE_OK, "%s", sqlite3_errmsg(raw));
     sqlite3_close(raw);
-    struct fixture f = {0};
     struct err err;
     err_init(&err);
-    snprintf(f.dir, sizeof f.dir, "%s", dir);
-    f.limits = LIMITS_DEFAULT;
-    CHECK_INT(cache_open(db, &f.cache, &err), 0);
+    CHECK_INT(fixture_reopen(&f), 0);
     CHECK_INT(cache_schema_version(f.cache), schema_migration_count);
     int pages;
     json_t *figures = search_all(&f, (struct catalog_search_params){.type = "figure"}, 10, &pages);
