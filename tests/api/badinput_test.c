@@ -107,6 +107,12 @@ static const char anon[] = "";
 #define GEN(f)    NULL, 0, f
 #define RAW(s)    NULL, s, sizeof(s) - 1, NULL, NULL, 0, NULL
 #define RAWGEN(f) NULL, NULL, 0, NULL, NULL, 0, f
+/* The whole request: a GET of `target` (bytes as they are), or a PUT of
+ * BAD_URL with the token and then `rest`, its remaining heads and body. */
+#define RAW_GET(target)                                                                            \
+    RAW("GET " target " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n")
+#define RAW_PUT(rest)                                                                              \
+    RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH rest)
 #define KNOWN_MHD true
 
 /* Bodies and requests too big to write out. */
@@ -159,15 +165,15 @@ static const struct line lines[] = {
     {"a PUT path with %2F..", "PUT", T("/v1/files/data/x%2F..%2F..%2F..%2Fy.dsf"), NULL, BODY(GOOD_DOC), 400, "path-escape"},
     {"a DELETE path with ..", "DELETE", T("/v1/files/data/../x.dsf"), NULL, NOBODY, 400, "path-escape"},
     {"backslashes with ..", "GET", T("/v1/files/data\\..\\..\\x.dsf"), NULL, NOBODY, 400, "path-escape"},
-    {"a space in the target", RAW("GET /heal thz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a CR in the target", RAW("GET /heal\rthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a control byte in the target", RAW("GET /v1/files/data/\x01.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a DEL byte in the query", RAW("GET /healthz?a=\x7f HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a space in the target", RAW_GET("/heal thz"), 400, "invalid-path"},
+    {"a CR in the target", RAW_GET("/heal\rthz"), 400, "invalid-path"},
+    {"a control byte in the target", RAW_GET("/v1/files/data/\x01.dsf"), 400, "invalid-path"},
+    {"a DEL byte in the query", RAW_GET("/healthz?a=\x7f"), 400, "invalid-path"},
 
     /* ---- NUL bytes ---- */
-    {"a raw NUL in the path", RAW("GET /healthz\0/x HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a raw NUL before a file path", RAW("GET /v1/files\0/data/dsond/Test/Keys.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
-    {"a raw NUL in a query value", RAW("GET /healthz?a=\0b HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
+    {"a raw NUL in the path", RAW_GET("/healthz\0/x"), 400, "invalid-path"},
+    {"a raw NUL before a file path", RAW_GET("/v1/files\0/data/dsond/Test/Keys.dsf"), 400, "invalid-path"},
+    {"a raw NUL in a query value", RAW_GET("/healthz?a=\0b"), 400, "invalid-path"},
     {"%00 in the path", "GET", T("/healthz%00/x"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a query value", "GET", T("/healthz?x=%00"), NULL, NOBODY, 400, "invalid-path"},
     {"%00 in a query name", "GET", T("/healthz?a%00b=1"), NULL, NOBODY, 400, "invalid-path"},
@@ -207,7 +213,7 @@ static const struct line lines[] = {
     {"a sequence cut short", "PUT", T("/v1/files/d/%e2%82.dsf"), NULL, BODY(GOOD_DOC), 400, "invalid-utf8"},
     {"a stray continuation byte", "PUT", T("/v1/files/d/%80.dsf"), NULL, BODY(GOOD_DOC), 400, "invalid-utf8"},
     {"DELETE of a path with %ff", "DELETE", T("/v1/files/d/%ff.dsf"), NULL, NOBODY, 400, "invalid-utf8"},
-    {"a raw 0xff byte in a path", RAW("GET /v1/files/d/\xff.dsf HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-utf8"},
+    {"a raw 0xff byte in a path", RAW_GET("/v1/files/d/\xff.dsf"), 400, "invalid-utf8"},
     {"the nodes of a path with %ff", "GET", T("/v1/files/d/%ff.dsf/nodes"), NULL, NOBODY, 400, "invalid-utf8"},
     {"a query name with %ff", "GET", T(TX "&%ff=5"), NULL, NOBODY, 400, "invalid-utf8"},
     {"a channel value with %ff", "GET", T(TX "&hip%3Frotation%2Fx=%ff"), NULL, NOBODY, 400, "invalid-utf8"},
@@ -229,8 +235,8 @@ static const struct line lines[] = {
     {"a node cursor 0x1", "GET", T(KEYS_URL "/nodes?cursor=0x1"), NULL, NOBODY, 400, "invalid-parameter"},
     {"a hex number in a document", "PUT", T(BAD_URL), NULL, BODY(DOC("[{\"id\":\"a\",\"translation\":[{\"id\":\"x\",\"value\":0x10}]}]")), 400, "invalid-json"},
     {"a hex number in a POST query", "POST", T("/v1/transforms"), NULL, BODY("{" KEYS_FIG ",\"channels\":{\"hip?rotation/x\":0x10}}"), 400, "invalid-json"},
-    {"Content-Length: 0x10", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length"},
-    {"a chunk size 0x5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"Content-Length: 0x10", RAW_PUT("Content-Length: 0x10\r\n\r\n0123456789abcdef"), 400, "invalid-content-length"},
+    {"a chunk size 0x5", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n0x5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"a channel value +1", "GET", T(TX "&hip%3Frotation%2Fx=%2B1"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value .5", "GET", T(TX "&hip%3Frotation%2Fx=.5"), NULL, NOBODY, 400, "invalid-channel-value"},
     {"a channel value inf", "GET", T(TX "&hip%3Frotation%2Fx=inf"), NULL, NOBODY, 400, "invalid-channel-value"},
@@ -250,19 +256,19 @@ static const struct line lines[] = {
     {"a POST figure of 5,000 bytes", "POST", T("/v1/transforms"), NULL, GEN(gen_long_figure), 414, "path-too-long"},
 
     /* ---- Content-Length ---- */
-    {"two different Content-Length values", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 6\r\n\r\nhello!"), 400, "invalid-content-length"},
-    {"Content-Length 5 and 05", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nContent-Length: 05\r\n\r\nhello"), 400, "invalid-content-length"},
-    {"Content-Length with chunked", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-content-length"},
-    {"Content-Length past --max-body-bytes", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5000000\r\n\r\n{}"), 413, "body-too-large"},
+    {"two different Content-Length values", RAW_PUT("Content-Length: 5\r\nContent-Length: 6\r\n\r\nhello!"), 400, "invalid-content-length"},
+    {"Content-Length 5 and 05", RAW_PUT("Content-Length: 5\r\nContent-Length: 05\r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length with chunked", RAW_PUT("Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length past --max-body-bytes", RAW_PUT("Content-Length: 5000000\r\n\r\n{}"), 413, "body-too-large"},
     {"a chunked body past --max-body-bytes", RAWGEN(gen_chunked_too_large), 413, "body-too-large"},
-    {"Content-Length: abc", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: abc\r\n\r\n"), 400, "invalid-content-length"},
-    {"Content-Length: -1", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: -1\r\n\r\n"), 400, "invalid-content-length"},
-    {"Content-Length: +5", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length"},
-    {"Content-Length: 5, 6", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length"},
-    {"an empty Content-Length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: \r\n\r\nhello"), 400, "invalid-content-length"},
-    {"Content-Length past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large"},
-    {"a space before Content-Length's colon", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length : 5\r\n\r\nhello"), 400, "invalid-header"},
-    {"PUT without a length", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
+    {"Content-Length: abc", RAW_PUT("Content-Length: abc\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length: -1", RAW_PUT("Content-Length: -1\r\n\r\n"), 400, "invalid-content-length"},
+    {"Content-Length: +5", RAW_PUT("Content-Length: +5\r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length: 5, 6", RAW_PUT("Content-Length: 5, 6\r\n\r\nhello!"), 400, "invalid-content-length"},
+    {"an empty Content-Length", RAW_PUT("Content-Length: \r\n\r\nhello"), 400, "invalid-content-length"},
+    {"Content-Length past 2^64", RAW_PUT("Content-Length: 99999999999999999999\r\n\r\n"), 413, "body-too-large"},
+    {"a space before Content-Length's colon", RAW_PUT("Content-Length : 5\r\n\r\nhello"), 400, "invalid-header"},
+    {"PUT without a length", RAW_PUT("\r\n"), 411, "length-required"},
     {"POST /v1/files without a length", RAW("POST /v1/files HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "\r\n"), 411, "length-required"},
 
     /* ---- transfer codings ---- */
@@ -275,9 +281,9 @@ static const struct line lines[] = {
     {"chunked, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: chunked, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"chunked in two headers", "PUT", T(BAD_URL), "Transfer-Encoding: chunked\r\nTransfer-Encoding: chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
     {"gzip, chunked", "PUT", T(BAD_URL), "Transfer-Encoding: gzip, chunked\r\n", BODY("3\r\nabc\r\n0\r\n\r\n"), 501, "unsupported-transfer-encoding"},
-    {"a chunk size that is not hex", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"a negative chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"a chunk size past 2^64", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large"},
+    {"a chunk size that is not hex", RAW_PUT("Transfer-Encoding: chunked\r\n\r\nzz\r\nab\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a negative chunk size", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n-5\r\nhello\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a chunk size past 2^64", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n10000000000000000\r\nab\r\n"), 413, "body-too-large"},
 
     /* ---- HTTP versions and heads ---- */
     {"HTTP/1.2", RAW("GET /healthz HTTP/1.2\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
@@ -289,13 +295,13 @@ static const struct line lines[] = {
     {"a request line without a space", RAW("GETnospace\r\n\r\n"), 400, "invalid-path"},
     {"a version in lower case", RAW("GET /healthz http/1.1\r\nHost: localhost\r\n\r\n"), 505, "http-version-not-supported"},
     {"a chunk-size line past 4 KiB", RAWGEN(gen_long_chunk_line), 400, "invalid-transfer-encoding"},
-    {"a Content-Length with a blank after its digits", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 2 \r\n\r\n{}"), 400, "invalid-content-length"},
-    {"a Content-Length with a tab after its digits", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Content-Length: 2\t\r\n\r\n{}"), 400, "invalid-content-length"},
-    {"a blank between a chunk size and its extension", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n2 ;x\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"a tab after a chunk size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n2\t\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"an empty line before the first chunk", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n\r\n2\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"a chunk longer than its size", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n2\r\n{}X\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
-    {"a trailer line without a colon", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\nnonsense\r\n\r\n"), 400, "invalid-header"},
+    {"a Content-Length with a blank after its digits", RAW_PUT("Content-Length: 2 \r\n\r\n{}"), 400, "invalid-content-length"},
+    {"a Content-Length with a tab after its digits", RAW_PUT("Content-Length: 2\t\r\n\r\n{}"), 400, "invalid-content-length"},
+    {"a blank between a chunk size and its extension", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n2 ;x\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a tab after a chunk size", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n2\t\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"an empty line before the first chunk", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n\r\n2\r\n{}\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a chunk longer than its size", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n2\r\n{}X\r\n0\r\n\r\n"), 400, "invalid-transfer-encoding"},
+    {"a trailer line without a colon", RAW_PUT("Transfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\nnonsense\r\n\r\n"), 400, "invalid-header"},
     {"a request line ending in a space", RAW("GET /healthz HTTP/1.1 \r\nHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
     {"a CR inside the request line", RAW("GET /healthz HTTP/1.1\rHost: localhost\r\nConnection: close\r\n\r\n"), 400, "invalid-path"},
     {"a CR inside a header line", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\rX: y\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
@@ -309,7 +315,7 @@ static const struct line lines[] = {
     {"a folded header (obs-fold)", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n  folded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a header folded with a tab", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Note: a\r\n\tfolded\r\nConnection: close\r\n\r\n"), 400, "invalid-header"},
     {"a NUL in the last header", RAW("GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nX-Last: v\0j\r\n\r\n"), 400, "invalid-header"},
-    {"a NUL in Transfer-Encoding", RAW("PUT " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Transfer-Encoding: chunked\0, gzip\r\n\r\n3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-header"},
+    {"a NUL in Transfer-Encoding", RAW_PUT("Transfer-Encoding: chunked\0, gzip\r\n\r\n3\r\nabc\r\n0\r\n\r\n"), 400, "invalid-header"},
     {"two Authorization headers", RAW("DELETE " BAD_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n" AUTH "Authorization: Bearer other\r\n\r\n"), 400, "invalid-header"},
 
     /* ---- JSON bodies ---- */
@@ -533,6 +539,24 @@ static char *gzipped(char *text, size_t text_len, int window_bits, size_t *len)
     return (char *)packed;
 }
 
+/* `text` compressed (new): windowBits 31 = gzip, 15 = zlib. */
+static char *packed_text(const char *text, int window_bits, size_t *len)
+{
+    size_t text_len = 0;
+    char *copy = text_copy(text, strlen(text), &text_len);
+    return gzipped(copy, text_len, window_bits, len);
+}
+
+/* `value` as compact JSON (new; `value` is stolen). */
+static char *dumped(json_t *value, size_t *len)
+{
+    char *text = json_dumps(value, JSON_COMPACT);
+    json_decref(value);
+    if (text != NULL)
+        *len = strlen(text);
+    return text;
+}
+
 static char *gen_deep_objects(size_t *len)
 {
     char *open = NULL, *close = NULL;
@@ -589,9 +613,7 @@ static char *gen_gzip_bomb_of_values(size_t *len)
 
 static char *gen_truncated(int window_bits, size_t *len)
 {
-    size_t text_len;
-    char *text = text_copy(GOOD_DOC, strlen(GOOD_DOC), &text_len);
-    char *packed = gzipped(text, text_len, window_bits, len);
+    char *packed = packed_text(GOOD_DOC, window_bits, len);
     if (packed != NULL)
         *len /= 2;
     return packed;
@@ -609,9 +631,7 @@ static char *gen_truncated_zlib(size_t *len)
 
 static char *gen_corrupt_gzip(size_t *len)
 {
-    size_t text_len;
-    char *text = text_copy(GOOD_DOC, strlen(GOOD_DOC), &text_len);
-    char *packed = gzipped(text, text_len, 31, len);
+    char *packed = packed_text(GOOD_DOC, 31, len);
     /* The header stays; the deflate data after it is replaced. */
     if (packed != NULL)
         for (size_t i = 10; i < *len; i++)
@@ -639,13 +659,9 @@ static char *gen_too_many_nodes(size_t *len)
         snprintf(id, sizeof id, "n%d", i);
         json_array_append_new(nodes, json_pack("{s:s}", "id", id));
     }
-    json_t *doc = json_pack("{s:s, s:{s:s}, s:o}", "file_version", "0.6.0.0", "asset_info", "id",
-                            BAD_PATH, "node_library", nodes);
-    char *text = json_dumps(doc, JSON_COMPACT);
-    json_decref(doc);
-    if (text != NULL)
-        *len = strlen(text);
-    return text;
+    return dumped(json_pack("{s:s, s:{s:s}, s:o}", "file_version", "0.6.0.0", "asset_info", "id",
+                            BAD_PATH, "node_library", nodes),
+                  len);
 }
 
 /* A modifier with `count` formulas of `ops` operations each (new). */
@@ -664,11 +680,7 @@ static char *formulas_doc(int count, int ops, size_t *len)
                             "file_version", "0.6.0.0", "asset_info", "id", BAD_PATH, "node_library",
                             "id", "a", "modifier_library", "id", "m", "channel", "id", "value",
                             "type", "float", "formulas", formulas);
-    char *text = json_dumps(doc, JSON_COMPACT);
-    json_decref(doc);
-    if (text != NULL)
-        *len = strlen(text);
-    return text;
+    return dumped(doc, len);
 }
 
 static char *gen_too_many_formulas(size_t *len)
@@ -690,12 +702,7 @@ static char *gen_too_many_channels(size_t *len)
         snprintf(key, sizeof key, "n%d?rotation/x", i);
         json_object_set_new(channels, key, json_integer(1));
     }
-    json_t *request = json_pack("{s:s, s:o}", "figure", KEYS_PATH "#Fig", "channels", channels);
-    char *text = json_dumps(request, JSON_COMPACT);
-    json_decref(request);
-    if (text != NULL)
-        *len = strlen(text);
-    return text;
+    return dumped(json_pack("{s:s, s:o}", "figure", KEYS_PATH "#Fig", "channels", channels), len);
 }
 
 /* "/data/" and 'p's, a '/' every 100 bytes, `len` bytes in all (new). */
@@ -711,49 +718,38 @@ static char *long_path(size_t len)
     return path;
 }
 
-static char *gen_long_asset_id(size_t *len)
+/* `before`, a 5,000-byte content path, `after` (new). */
+static char *around_long_path(const char *before, const char *after, size_t *len)
 {
     char *path = long_path(5000), *text = NULL;
-    int n = path != NULL ? asprintf(&text,
-                                    "{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"%s\"},"
-                                    "\"node_library\":[]}",
-                                    path)
-                         : -1;
+    int n = path != NULL ? asprintf(&text, "%s%s%s", before, path, after) : -1;
     free(path);
     if (n < 0)
         return NULL;
     *len = (size_t)n;
     return text;
+}
+
+static char *gen_long_asset_id(size_t *len)
+{
+    return around_long_path("{\"file_version\":\"0.6.0.0\",\"asset_info\":{\"id\":\"",
+                            "\"},\"node_library\":[]}", len);
 }
 
 static char *gen_long_parent(size_t *len)
 {
-    char *path = long_path(5000), *text = NULL;
-    int n = path != NULL ? asprintf(&text, DOC("[{\"id\":\"a\",\"parent\":\"%s#b\"}]"), path) : -1;
-    free(path);
-    if (n < 0)
-        return NULL;
-    *len = (size_t)n;
-    return text;
+    return around_long_path(DOC_OPEN "\"node_library\":[{\"id\":\"a\",\"parent\":\"", "#b\"}]}",
+                            len);
 }
 
 static char *gen_long_figure(size_t *len)
 {
-    char *path = long_path(5000), *text = NULL;
-    int n = path != NULL ? asprintf(&text, "{\"figure\":\"%s#Fig\"}", path) : -1;
-    free(path);
-    if (n < 0)
-        return NULL;
-    *len = (size_t)n;
-    return text;
+    return around_long_path("{\"figure\":\"", "#Fig\"}", len);
 }
 
 static char *gen_transforms_truncated_gzip(size_t *len)
 {
-    static const char request[] = "{" KEYS_FIG "}";
-    size_t text_len;
-    char *text = text_copy(request, sizeof request - 1, &text_len);
-    char *packed = gzipped(text, text_len, 31, len);
+    char *packed = packed_text("{" KEYS_FIG "}", 31, len);
     if (packed != NULL)
         *len -= 6;
     return packed;
