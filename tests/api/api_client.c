@@ -3,21 +3,19 @@
  */
 #include "api_client.h"
 
-#include <arpa/inet.h>
 #include <curl/curl.h>
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <netinet/in.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/prctl.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -295,12 +293,129 @@ static void remove_tree(const char *path)
 void api_server_cleanup(struct api_server *server)
 {
     api_server_stop(server);
-    if (server->dir[0] != '\0' && getenv("DSOND_API_KEEP") == NULL)
-        remove_tree(server->dir);
+    api_remove_dir(server->dir);
     for (int i = 0; i < server->arg_count; i++)
         free(server->args[i]);
     server->arg_count = 0;
     server->dir[0] = '\0';
+}
+
+void api_remove_dir(const char *dir)
+{
+    if (dir[0] != '\0' && getenv("DSOND_API_KEEP") == NULL)
+        remove_tree(dir);
+}
+
+bool api_temp_dir(const char *name, char *dir, size_t size)
+{
+    const char *tmp = getenv("TMPDIR");
+    snprintf(dir, size, "%s/dsond-%s-XXXXXX", tmp != NULL && tmp[0] != '\0' ? tmp : "/tmp", name);
+    if (mkdtemp(dir) == NULL) {
+        harness_fail(__FILE__, __LINE__, "mkdtemp %s: %s", dir, strerror(errno));
+        dir[0] = '\0';
+        return false;
+    }
+    return true;
+}
+
+void api_write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    if (f == NULL) {
+        harness_fail(__FILE__, __LINE__, "cannot write %s: %s", path, strerror(errno));
+        return;
+    }
+    fputs(text, f);
+    fclose(f);
+}
+
+int api_server_stop_with(struct api_server *server, int signal_number, double seconds)
+{
+    if (server->pid == 0)
+        return -1;
+    kill(server->pid, signal_number);
+    int result = api_wait_exit(server->pid, seconds);
+    if (result < 0)
+        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
+    server->pid = 0;
+    api_server_check_stderr(server);
+    return result;
+}
+
+long api_proc_status_kb(pid_t pid, const char *name)
+{
+    char path[64], line[256];
+    long value = -1;
+    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
+    FILE *file = fopen(path, "r");
+    if (file == NULL)
+        return -1;
+    size_t len = strlen(name);
+    while (fgets(line, sizeof line, file) != NULL)
+        if (strncmp(line, name, len) == 0 && line[len] == ':')
+            value = strtol(line + len + 1, NULL, 10);
+    fclose(file);
+    return value;
+}
+
+bool api_runs_under_asan(pid_t pid)
+{
+    char path[64], line[1024];
+    bool found = false;
+    snprintf(path, sizeof path, "/proc/%d/maps", (int)pid);
+    /* Read by lines: /proc files have no size for harness_read_file. */
+    FILE *file = fopen(path, "r");
+    while (file != NULL && !found && fgets(line, sizeof line, file) != NULL)
+        found = strstr(line, "libasan") != NULL;
+    if (file != NULL)
+        fclose(file);
+    return found;
+}
+
+/* ---- the log ---- */
+
+json_t *api_log_lines(const struct api_server *server, const char *msg, const char *request_id)
+{
+    json_t *found = json_array();
+    double deadline = api_now_seconds() + 2.0;
+    do {
+        json_array_clear(found);
+        char *data = harness_read_file(server->out_log, NULL);
+        char *save = NULL;
+        for (char *line = data != NULL ? strtok_r(data, "\n", &save) : NULL; line != NULL;
+             line = strtok_r(NULL, "\n", &save)) {
+            json_t *event = json_loads(line, 0, NULL);
+            const char *m = api_json_str(event, "msg");
+            const char *id = api_json_str(event, "request_id");
+            if (m != NULL && strcmp(m, msg) == 0 &&
+                (request_id == NULL || (id != NULL && strcmp(id, request_id) == 0)))
+                json_array_append(found, event);
+            json_decref(event);
+        }
+        free(data);
+        if (json_array_size(found) > 0)
+            break;
+        api_sleep_ms(20);
+    } while (api_now_seconds() < deadline);
+    return found;
+}
+
+void api_check_log_is_json(const struct api_server *server)
+{
+    char *data = harness_read_file(server->out_log, NULL);
+    char *save = NULL;
+    int lines = 0;
+    for (char *line = data != NULL ? strtok_r(data, "\n", &save) : NULL; line != NULL;
+         line = strtok_r(NULL, "\n", &save)) {
+        json_t *event = json_loads(line, 0, NULL);
+        CHECK_MSG(json_is_object(event) && api_json_str(event, "ts") != NULL &&
+                      api_json_str(event, "level") != NULL && api_json_str(event, "msg") != NULL,
+                  "log line is not {ts, level, msg, ...}: %.300s", line);
+        json_decref(event);
+        lines++;
+    }
+    CHECK(lines > 0);
+    free(data);
 }
 
 /* ---- requests ---- */
@@ -394,9 +509,29 @@ static int curl_ready(void)
     return 0;
 }
 
-int api_request(const struct api_server *server, const char *method, const char *path,
-                const void *body, size_t body_len, const char *const *headers,
-                struct api_response *out)
+/* A slow body: at most `chunk` bytes a read, `delay_ms` before each after the first. */
+static size_t on_read(char *buffer, size_t size, size_t count, void *context)
+{
+    struct api_slow_body *b = context;
+    size_t sent = atomic_load(&b->sent);
+    if (sent >= b->len)
+        return 0;
+    if (sent > 0 && b->delay_ms > 0)
+        api_sleep_ms(b->delay_ms);
+    size_t n = size * count;
+    if (n > b->chunk)
+        n = b->chunk;
+    if (n > b->len - sent)
+        n = b->len - sent;
+    memcpy(buffer, b->data + sent, n);
+    atomic_store(&b->sent, sent + n);
+    return n;
+}
+
+/* One request; the body is `body` (may be NULL) or, when `slow` is not NULL, read from it. */
+static int perform(const struct api_server *server, const char *method, const char *path,
+                   const void *body, size_t body_len, struct api_slow_body *slow,
+                   const char *const *headers, struct api_response *out)
 {
     struct buffer received = {0};
     struct curl_slist *list = NULL;
@@ -434,11 +569,21 @@ int api_request(const struct api_server *server, const char *method, const char 
     }
     if (!has_expect)
         list = curl_slist_append(list, "Expect:");
-    if (body != NULL && !has_type)
+    /* libcurl labels a body application/x-www-form-urlencoded, a type no
+     * write takes (415): name one that every write does. */
+    if ((body != NULL || slow != NULL) && !has_type)
         list = curl_slist_append(list, "Content-Type: application/json");
     curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
 
-    if (strcmp(method, "GET") == 0 && body == NULL) {
+    if (slow != NULL) {
+        curl_easy_setopt(curl, CURLOPT_UPLOAD, 1L);
+        if (strcmp(method, "PUT") != 0)
+            curl_easy_setopt(curl, CURLOPT_CUSTOMREQUEST, method);
+        curl_easy_setopt(curl, CURLOPT_READFUNCTION, on_read);
+        curl_easy_setopt(curl, CURLOPT_READDATA, slow);
+        curl_easy_setopt(curl, CURLOPT_INFILESIZE_LARGE, (curl_off_t)slow->len);
+        curl_easy_setopt(curl, CURLOPT_UPLOAD_BUFFERSIZE, (long)slow->chunk);
+    } else if (strcmp(method, "GET") == 0 && body == NULL) {
         curl_easy_setopt(curl, CURLOPT_HTTPGET, 1L);
     } else if (strcmp(method, "HEAD") == 0) {
         curl_easy_setopt(curl, CURLOPT_NOBODY, 1L);
@@ -466,6 +611,20 @@ int api_request(const struct api_server *server, const char *method, const char 
     if (out->body_len > 0)
         out->json = json_loadb(out->body, out->body_len, 0, NULL);
     return rc == CURLE_OK ? 0 : -1;
+}
+
+int api_request(const struct api_server *server, const char *method, const char *path,
+                const void *body, size_t body_len, const char *const *headers,
+                struct api_response *out)
+{
+    return perform(server, method, path, body, body_len, NULL, headers, out);
+}
+
+int api_request_slow(const struct api_server *server, const char *method, const char *path,
+                     struct api_slow_body *body, const char *const *headers,
+                     struct api_response *out)
+{
+    return perform(server, method, path, NULL, 0, body, headers, out);
 }
 
 bool api_response_header(const struct api_response *response, const char *name, char *out,
@@ -617,69 +776,6 @@ const char *api_describe(const struct api_response *response)
     return text;
 }
 
-int api_connect(int port, const char *source)
-{
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd < 0)
-        return -1;
-    if (source != NULL) {
-        struct sockaddr_in from = {.sin_family = AF_INET};
-        inet_pton(AF_INET, source, &from.sin_addr);
-        if (bind(fd, (struct sockaddr *)&from, sizeof from) != 0) {
-            close(fd);
-            return -1;
-        }
-    }
-    struct sockaddr_in to = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    if (connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-        close(fd);
-        return -1;
-    }
-    return fd;
-}
-
-bool api_send_all(int fd, const void *data, size_t len)
-{
-    const char *p = data;
-    while (len > 0) {
-        ssize_t n = send(fd, p, len, MSG_NOSIGNAL);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            return false;
-        p += n;
-        len -= (size_t)n;
-    }
-    return true;
-}
-
-void api_head_value(const char *head, size_t head_len, const char *name, char *out, size_t size)
-{
-    size_t name_len = strlen(name);
-    out[0] = '\0';
-    for (const char *line = head; line < head + head_len;) {
-        const char *end = memchr(line, '\n', (size_t)(head + head_len - line));
-        if (end == NULL)
-            end = head + head_len;
-        if ((size_t)(end - line) > name_len && strncasecmp(line, name, name_len) == 0 &&
-            line[name_len] == ':') {
-            const char *v = line + name_len + 1;
-            while (v < end && (*v == ' ' || *v == '\t'))
-                v++;
-            size_t n = (size_t)(end - v);
-            while (n > 0 && (v[n - 1] == '\r' || v[n - 1] == ' '))
-                n--;
-            if (n >= size)
-                n = size - 1;
-            memcpy(out, v, n);
-            out[n] = '\0';
-            return;
-        }
-        line = end + 1;
-    }
-}
-
 /* ---- shared by the test programs ---- */
 
 bool api_start(struct api_server *server, const char *const *args)
@@ -727,36 +823,59 @@ static bool starts_with(const char *text, const char *prefix)
     return text != NULL && strncmp(text, prefix, strlen(prefix)) == 0;
 }
 
-/* A problem answer: status, problem+json, stable code, detail, request id. */
-void api_check_problem_at(const struct api_response *r, long status, const char *code,
-                          const char *file, int line)
+void api_check_problem_answer_at(const struct api_problem_answer *got, long status,
+                                 const char *code, const char *field, const char *what,
+                                 const char *file, int line)
 {
-    if (r->status != status)
-        harness_fail(file, line, "expected a %ld %s problem, got %s", status, code,
-                     api_describe(r));
-    if (!starts_with(r->content_type, "application/problem+json"))
-        harness_fail(file, line, "problem Content-Type is \"%s\" (%s)", r->content_type, code);
-    if (!json_is_object(r->json)) {
-        harness_fail(file, line, "problem body is not a JSON object: %s", api_describe(r));
+    const char *label = what != NULL ? what : code;
+    const char *body = got->body != NULL ? got->body : "";
+    if (got->status != status)
+        harness_fail(file, line, "%s: expected a %ld %s problem, got status %ld: %.900s", label,
+                     status, code, got->status, body);
+    if (!starts_with(got->content_type, "application/problem+json"))
+        harness_fail(file, line, "%s: problem Content-Type is \"%s\"", label,
+                     got->content_type != NULL ? got->content_type : "");
+    if (!json_is_object(got->json)) {
+        harness_fail(file, line, "%s: problem body is not a JSON object: %.900s", label, body);
         return;
     }
-    json_t *st = json_object_get(r->json, "status");
+    json_t *st = json_object_get(got->json, "status");
     if (!json_is_integer(st) || json_integer_value(st) != status)
-        harness_fail(file, line, "problem \"status\" member is not %ld: %s", status, r->body);
-    const char *got_code = api_json_str(r->json, "code");
+        harness_fail(file, line, "%s: problem \"status\" member is not %ld: %s", label, status,
+                     body);
+    const char *got_code = api_json_str(got->json, "code");
     if (got_code == NULL || strcmp(got_code, code) != 0)
-        harness_fail(file, line, "problem code \"%s\", expected \"%s\": %s",
-                     got_code ? got_code : "(none)", code, r->body);
-    const char *detail = api_json_str(r->json, "detail");
+        harness_fail(file, line, "%s: problem code \"%s\", expected \"%s\": %s", label,
+                     got_code ? got_code : "(none)", code, body);
+    const char *detail = api_json_str(got->json, "detail");
     if (detail == NULL || detail[0] == '\0')
-        harness_fail(file, line, "problem without a detail: %s", r->body);
-    const char *type = api_json_str(r->json, "type");
+        harness_fail(file, line, "%s: problem without a detail: %s", label, body);
+    const char *type = api_json_str(got->json, "type");
     if (type == NULL || strstr(type, code) == NULL)
-        harness_fail(file, line, "problem type \"%s\" does not name %s", type ? type : "", code);
-    const char *rid = api_json_str(r->json, "request_id");
-    if (rid == NULL || strcmp(rid, r->request_id) != 0)
-        harness_fail(file, line, "problem request_id \"%s\" != X-Request-ID \"%s\"",
-                     rid ? rid : "(none)", r->request_id);
+        harness_fail(file, line, "%s: problem type \"%s\" does not name %s", label,
+                     type ? type : "", code);
+    if (field != NULL) {
+        const char *got_field = api_json_str(got->json, "field");
+        if (got_field == NULL || strcmp(got_field, field) != 0)
+            harness_fail(file, line, "%s: problem field \"%s\", expected \"%s\": %s", label,
+                         got_field != NULL ? got_field : "(none)", field, body);
+    }
+    if (got->request_id != NULL) {
+        const char *rid = api_json_str(got->json, "request_id");
+        if (rid == NULL || strcmp(rid, got->request_id) != 0)
+            harness_fail(file, line, "%s: problem request_id \"%s\" != X-Request-ID \"%s\"", label,
+                         rid ? rid : "(none)", got->request_id);
+    }
+}
+
+void api_check_problem_at(const struct api_response *r, long status, const char *code,
+                          const char *field, const char *what, const char *file, int line)
+{
+    if (r->status == 0)
+        harness_fail(file, line, "%s: expected a %ld %s problem, got %s",
+                     what != NULL ? what : code, status, code, api_describe(r));
+    struct api_problem_answer got = {r->status, r->content_type, r->json, r->body, r->request_id};
+    api_check_problem_answer_at(&got, status, code, field, what, file, line);
 }
 
 void api_check_ok_at(const struct api_response *r, long status, const char *file, int line)

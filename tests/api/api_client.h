@@ -12,9 +12,13 @@
 #define DSOND_API_CLIENT_H
 
 #include <jansson.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <sys/types.h>
+
+#include "../unit/harness.h"
+#include "raw_http.h"
 
 #define API_MAX_ARGS 16
 
@@ -59,6 +63,41 @@ void api_server_cleanup(struct api_server *server);
 /* Fails the test when the current stderr log holds a sanitizer report. */
 void api_server_check_stderr(const struct api_server *server);
 
+/*
+ * Sends `signal_number` (0: none, for a signal sent earlier) and waits at
+ * most `seconds` for the exit, as api_server_stop does, but leaves the
+ * server stopped so that the test decides what to check. Returns the exit
+ * status (128 + signal when killed), or -1 after a failure when it did not
+ * exit in time (it is then killed).
+ */
+int api_server_stop_with(struct api_server *server, int signal_number, double seconds);
+
+/* A new directory $TMPDIR/dsond-`name`-XXXXXX of the test's own (token
+ * files, config runs) into `dir`; false after recording a failure. */
+bool api_temp_dir(const char *name, char *dir, size_t size);
+/* Writes `text` to `path`, created or emptied; records a failure when it cannot. */
+void api_write_file(const char *path, const char *text);
+/* Removes `dir` and all in it, unless DSOND_API_KEEP is set. */
+void api_remove_dir(const char *dir);
+
+/* The "Name: 123 kB" line `name` (VmHWM, VmRSS, VmSize) of /proc/`pid`/status,
+ * in kB; -1 when absent. */
+long api_proc_status_kb(pid_t pid, const char *name);
+/* Whether process `pid` runs under AddressSanitizer (libasan is mapped),
+ * which reserves terabytes of address space and keeps freed blocks. */
+bool api_runs_under_asan(pid_t pid);
+
+/*
+ * The log lines (JSON objects) of the current run that have msg == `msg`
+ * and, when `request_id` is not NULL, that request id; new array. The log
+ * is read a few times for up to 2 s when nothing matches yet, because the
+ * server writes a request's line after the answer has left.
+ */
+json_t *api_log_lines(const struct api_server *server, const char *msg, const char *request_id);
+/* Records a failure unless every line of the stdout log is a JSON object
+ * with ts, level and msg, and there is one at least. */
+void api_check_log_is_json(const struct api_server *server);
+
 struct api_response {
     long status; /* HTTP status; 0 when the request failed */
     char content_type[128];
@@ -83,26 +122,29 @@ int api_request(const struct api_server *server, const char *method, const char 
                 const void *body, size_t body_len, const char *const *headers,
                 struct api_response *out);
 
+/* A body sent slowly: `chunk` bytes a read, `delay_ms` before each read
+ * after the first; `sent` counts the bytes handed to libcurl (another
+ * thread may watch it). */
+struct api_slow_body {
+    const char *data;
+    size_t len;
+    size_t chunk;
+    long delay_ms;
+    _Atomic size_t sent;
+};
+
+/* api_request with the body read from `body` (borrowed; its `sent` is
+ * updated), sent with Content-Length. Returns 0 when an HTTP answer arrived. */
+int api_request_slow(const struct api_server *server, const char *method, const char *path,
+                     struct api_slow_body *body, const char *const *headers,
+                     struct api_response *out);
+
 void api_response_free(struct api_response *response);
 
 /* The value of the answer's header `name` (case-insensitive; the first of
  * several) into `out`, trimmed; false when it has none. */
 bool api_response_header(const struct api_response *response, const char *name, char *out,
                          size_t size);
-
-/* ---- raw HTTP, for what libcurl will not send ---- */
-
-/* A TCP connection to 127.0.0.1:port, from `source` (an address of the
- * loopback network) when not NULL. Returns the socket or -1. */
-int api_connect(int port, const char *source);
-
-/* Sends all of `data`; false when the server closed (or reset) first. */
-bool api_send_all(int fd, const void *data, size_t len);
-
-/* The value of header `name` (case-insensitive, the first) in the head
- * `head` (head_len bytes, lines ending in CRLF or LF), trimmed, into `out`
- * (`size` bytes, cut to fit); "" when the head has none. */
-void api_head_value(const char *head, size_t head_len, const char *name, char *out, size_t size);
 
 /* Shorthands. */
 int api_get(const struct api_server *server, const char *path, struct api_response *out);
@@ -155,12 +197,36 @@ json_t *api_fixture_json(const char *name);
 /* `value` as compact JSON with sorted keys and 17 digits (new): comparable text. */
 char *api_dump(const json_t *value);
 
-/* Records a failure at file:line unless `r` is a problem answer: `status`,
- * problem+json, the stable `code`, a detail, a type naming the code and the
- * request id of X-Request-ID. */
+/* A problem answer as a client read it: libcurl (api_request) or a raw socket. */
+struct api_problem_answer {
+    long status;              /* 0 when no answer arrived */
+    const char *content_type; /* may be NULL */
+    const json_t *json;       /* the body parsed, or NULL */
+    const char *body;         /* the body's text for messages, or NULL */
+    const char *request_id;   /* the X-Request-ID header; NULL: not compared */
+};
+
+/* Records failures at file:line (prefixed `what`, or the code when NULL)
+ * unless `got` is a problem: `status`, problem+json, a "status" member of
+ * `status`, the stable `code`, a detail, a type naming the code, the
+ * offending `field` when `field` is not NULL, and, unless got->request_id is
+ * NULL, a request_id equal to it. */
+void api_check_problem_answer_at(const struct api_problem_answer *got, long status,
+                                 const char *code, const char *field, const char *what,
+                                 const char *file, int line);
+/* The same for an api_request answer, whose request id is always compared. */
 void api_check_problem_at(const struct api_response *r, long status, const char *code,
-                          const char *file, int line);
+                          const char *field, const char *what, const char *file, int line);
 /* Records a failure unless `r` is a `status` answer of a JSON object. */
 void api_check_ok_at(const struct api_response *r, long status, const char *file, int line);
+
+#define CHECK_STATUS(r, expected)                                                                  \
+    CHECK_MSG((r).status == (expected), "%s: expected status %d, got %s", #r, (int)(expected),     \
+              api_describe(&(r)))
+#define CHECK_PROBLEM(r, status, code)                                                             \
+    api_check_problem_at(&(r), (status), (code), NULL, NULL, __FILE__, __LINE__)
+#define CHECK_PROBLEM_FIELD(r, status, code, field)                                                \
+    api_check_problem_at(&(r), (status), (code), (field), NULL, __FILE__, __LINE__)
+#define CHECK_OK(r, status) api_check_ok_at(&(r), status, __FILE__, __LINE__)
 
 #endif

@@ -36,39 +36,6 @@
 
 /* ---- small helpers ---- */
 
-static char *fixture(const char *name, size_t *len)
-{
-    const char *dir = getenv("DSOND_FIXTURES");
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", dir != NULL && dir[0] != '\0' ? dir : "tests/fixtures",
-             name);
-    char *data = harness_read_file(path, len);
-    if (data == NULL)
-        harness_fail(__FILE__, __LINE__, "cannot read fixture %s", path);
-    return data;
-}
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
-
-/* Waits at most `seconds` for the server to exit after a signal sent
- * earlier; leaves it stopped. Returns the exit status, or -1 after a
- * failure when it did not exit in time. */
-static int wait_exit(struct api_server *server, double seconds)
-{
-    int result = api_wait_exit(server->pid, seconds);
-    if (result < 0)
-        harness_fail(__FILE__, __LINE__, "dsond did not exit within %.1f s of the signal", seconds);
-    server->pid = 0;
-    api_server_check_stderr(server);
-    return result;
-}
-
 /* ---- one request on a libcurl handle the caller may reuse ---- */
 
 struct answer {
@@ -288,7 +255,7 @@ TEST(a_write_still_waiting_when_the_drain_ends_is_answered_503_draining)
 {
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "1", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     sqlite3 *db = NULL;
     CHECK_INT(sqlite3_open(s.db, &db), SQLITE_OK);
@@ -296,14 +263,14 @@ TEST(a_write_still_waiting_when_the_drain_ends_is_answered_503_draining)
 
     struct upload u = {.port = s.port};
     snprintf(u.url, sizeof u.url, "%s", FIGURE_URL);
-    u.data = fixture("api_figure.dsf", &u.len);
+    u.data = api_fixture("api_figure.dsf", &u.len);
     pthread_create(&u.thread, NULL, upload_main, &u);
     /* The request is read and its handler waits for the lock. */
     api_sleep_ms(500);
     CHECK_MSG(!atomic_load(&u.done), "the upload was answered while the lock was held: %s",
               describe(&u.answer));
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 10.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 10.0), 0);
     pthread_join(u.thread, NULL);
     CHECK_MSG(is_draining(&u.answer), "the write waiting at the drain's end: %s",
               describe(&u.answer));
@@ -328,7 +295,7 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
     enum { BONES = 12000 };
     struct api_server s;
     static const char *const args[] = {"--drain-seconds", "1", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     struct upload u = {.port = s.port};
     snprintf(u.url, sizeof u.url, "/v1/files/data/dsond/Drain/Big.dsf");
@@ -343,7 +310,7 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
               "bytes sent; %s)",
               atomic_load(&u.sent), u.len, atomic_load(&u.done) ? describe(&u.answer) : "");
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 20.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 20.0), 0);
     pthread_join(u.thread, NULL);
     bool stored = u.answer.status == 201;
     CHECK_MSG(stored || is_draining(&u.answer), "the ingest in flight at SIGTERM: %s",
@@ -430,10 +397,10 @@ static void *client_main(void *argument)
 static void keep_alive_round(const char *const *args, int round)
 {
     struct api_server s;
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     size_t len = 0;
-    char *figure = fixture("api_figure.dsf", &len);
+    char *figure = api_fixture("api_figure.dsf", &len);
     struct api_response r;
     api_put(&s, FIGURE_URL, figure, len, &r);
     CHECK_MSG(r.status == 201, "PUT the figure: %s", api_describe(&r));
@@ -456,7 +423,7 @@ static void keep_alive_round(const char *const *args, int round)
     signal_time = api_now_seconds();
     atomic_store(&signalled, true);
     kill(s.pid, SIGTERM);
-    CHECK_INT(wait_exit(&s, 20.0), 0);
+    CHECK_INT(api_server_stop_with(&s, 0, 20.0), 0);
     long answered = 0, draining = 0, refused = 0, failed = 0, after = 0;
     for (int i = 0; i < CLIENTS; i++) {
         pthread_join(clients[i].thread, NULL);

@@ -109,13 +109,13 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
     const char *end = strstr(out->text, "\r\n\r\n");
     if (end != NULL) {
         size_t head_len = (size_t)(end - out->text);
-        api_head_value(out->text, head_len, "Content-Type", out->content_type,
+        raw_head_value(out->text, head_len, "Content-Type", out->content_type,
                        sizeof out->content_type);
-        api_head_value(out->text, head_len, "Retry-After", out->retry_after,
+        raw_head_value(out->text, head_len, "Retry-After", out->retry_after,
                        sizeof out->retry_after);
-        api_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
+        raw_head_value(out->text, head_len, "Connection", out->connection, sizeof out->connection);
         char length[32];
-        api_head_value(out->text, head_len, "Content-Length", length, sizeof length);
+        raw_head_value(out->text, head_len, "Content-Length", length, sizeof length);
         out->body = end + 4;
         size_t body_len = strlen(out->body);
         if (length[0] != '\0' && (size_t)atol(length) < body_len)
@@ -125,16 +125,16 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
 }
 
 /* One request on a new connection; the answer as raw_read gives it. */
-static void raw_exchange(int port, const void *request, size_t len, double timeout,
-                         struct raw_reply *out)
+static void exchange(int port, const void *request, size_t len, double timeout,
+                     struct raw_reply *out)
 {
-    int fd = api_connect(port, NULL);
+    int fd = raw_connect(port, NULL);
     if (fd < 0) {
         memset(out, 0, sizeof *out);
         out->text = strdup("(cannot connect)");
         return;
     }
-    api_send_all(fd, request, len);
+    raw_send_all(fd, request, len);
     raw_read(fd, timeout, out);
     close(fd);
 }
@@ -143,21 +143,12 @@ static void raw_exchange(int port, const void *request, size_t len, double timeo
 static void check_problem_at(const struct raw_reply *r, int status, const char *code,
                              const char *what, const char *file, int line)
 {
-    if (r->status != status)
-        harness_fail(file, line, "%s: expected %d %s, got %s", what, status, code, raw_describe(r));
-    if (strncmp(r->content_type, "application/problem+json", 24) != 0)
-        harness_fail(file, line, "%s: Content-Type \"%s\", not application/problem+json", what,
-                     r->content_type);
-    const char *got = json_string_value(json_object_get(r->json, "code"));
-    if (got == NULL || strcmp(got, code) != 0)
-        harness_fail(file, line, "%s: code \"%s\", expected \"%s\"", what,
-                     got != NULL ? got : "(none)", code);
-    if (json_integer_value(json_object_get(r->json, "status")) != status)
-        harness_fail(file, line, "%s: the body's status is not %d", what, status);
+    struct api_problem_answer got = {r->status, r->content_type, r->json, r->body, NULL};
+    api_check_problem_answer_at(&got, status, code, NULL, what, file, line);
     if (!r->closed)
         harness_fail(file, line, "%s: the connection was left open", what);
 }
-#define CHECK_PROBLEM(r, status, code, what)                                                       \
+#define CHECK_RAW_PROBLEM(r, status, code, what)                                                   \
     check_problem_at(r, status, code, what, __FILE__, __LINE__)
 
 /* GET /healthz answers 200 with its one known body. */
@@ -166,20 +157,12 @@ static void check_healthz_at(int port, const char *after, const char *file, int 
     static const char request[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
-    raw_exchange(port, request, sizeof request - 1, 5.0, &r);
+    exchange(port, request, sizeof request - 1, 5.0, &r);
     if (r.status != 200 || r.body == NULL || strcmp(r.body, HEALTHZ_ANSWER) != 0)
         harness_fail(file, line, "after %s: /healthz gave %s", after, raw_describe(&r));
     raw_reply_free(&r);
 }
 #define CHECK_HEALTHZ(port, after) check_healthz_at(port, after, __FILE__, __LINE__)
-
-static bool start(struct api_server *server, const char *const *args)
-{
-    if (api_server_start(server, args) == 0)
-        return true;
-    api_server_cleanup(server);
-    return false;
-}
 
 /* A request with a head of `pad` more bytes (in one header, or in `count`
  * headers of equal size) or a target of `target_pad` more bytes. New. */
@@ -209,7 +192,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
 {
     struct api_server s;
     static const char *const args[] = {"--max-body-bytes", "1K", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     static const struct {
         const char *what, *request;
@@ -276,8 +259,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
             request = chunked;
         }
         struct raw_reply r;
-        raw_exchange(s.port, request, strlen(request), 5.0, &r);
-        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
+        exchange(s.port, request, strlen(request), 5.0, &r);
+        CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
     }
@@ -300,8 +283,8 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
         char *request =
             padded_request(heads[i].path, heads[i].target_pad, heads[i].pad, heads[i].count, &len);
         struct raw_reply r;
-        raw_exchange(s.port, request, len, 5.0, &r);
-        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
+        exchange(s.port, request, len, 5.0, &r);
+        CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
@@ -310,7 +293,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
     size_t len;
     char *request = padded_request("/healthz?x=", 15 * 1024, 15 * 1024, 3, &len);
     struct raw_reply r;
-    raw_exchange(s.port, request, len, 5.0, &r);
+    exchange(s.port, request, len, 5.0, &r);
     CHECK_MSG(r.status == 200, "a 15 KiB target with 15 KiB of headers: %s", raw_describe(&r));
     raw_reply_free(&r);
     free(request);
@@ -321,7 +304,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
              "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
              "Content-Length: %zu\r\nContent-Length: %zu\r\n\r\n%s",
              strlen(FIGURE), strlen(FIGURE), FIGURE);
-    raw_exchange(s.port, twice, strlen(twice), 5.0, &r);
+    exchange(s.port, twice, strlen(twice), 5.0, &r);
     CHECK_MSG(r.status == 201, "the same Content-Length twice: %s", raw_describe(&r));
     raw_reply_free(&r);
     CHECK_INT(api_server_stop(&s), 0);
@@ -339,7 +322,7 @@ TEST(framing_versions_and_big_heads_are_refused_as_problems)
 TEST(what_libmicrohttpd_refused_itself_is_problem_json)
 {
     struct api_server s;
-    if (!start(&s, NULL))
+    if (!api_start(&s, NULL))
         return;
     static const struct {
         const char *what, *request;
@@ -372,8 +355,8 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         struct raw_reply r;
-        raw_exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
-        CHECK_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
+        exchange(s.port, cases[i].request, strlen(cases[i].request), 5.0, &r);
+        CHECK_RAW_PROBLEM(&r, cases[i].status, cases[i].code, cases[i].what);
         raw_reply_free(&r);
         CHECK_HEALTHZ(s.port, cases[i].what);
     }
@@ -391,8 +374,8 @@ TEST(what_libmicrohttpd_refused_itself_is_problem_json)
         char *request = padded_request(heads[i].path, heads[i].target_pad, heads[i].pad,
                                        heads[i].pad > 0 ? 1 : 0, &len);
         struct raw_reply r;
-        raw_exchange(s.port, request, len, 5.0, &r);
-        CHECK_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
+        exchange(s.port, request, len, 5.0, &r);
+        CHECK_RAW_PROBLEM(&r, heads[i].status, heads[i].code, heads[i].what);
         raw_reply_free(&r);
         free(request);
         CHECK_HEALTHZ(s.port, heads[i].what);
@@ -407,15 +390,15 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
 {
     struct api_server s;
     static const char *const args[] = {"--header-timeout", "1", "--min-body-rate", "2K", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     /* A chunk that claims 2^64-1 bytes never ends: before, the connection
      * was held until the idle timeout and closed with no answer. */
     static const char endless[] = "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\n"
                                   "Transfer-Encoding: chunked\r\n\r\nffffffffffffffff\r\nabc";
     struct raw_reply r;
-    raw_exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
-    CHECK_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
+    exchange(s.port, endless, sizeof endless - 1, 5.0, &r);
+    CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a chunk of 2^64-1 bytes");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
 
@@ -426,8 +409,8 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
                      "PUT " FIGURE_URL
                      " HTTP/1.1\r\nHost: localhost\r\nContent-Length: 100000\r\n\r\n");
     memset(stalled + n, ' ', 100);
-    raw_exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
-    CHECK_PROBLEM(&r, 408, "body-timeout", "a stalled body");
+    exchange(s.port, stalled, (size_t)n + 100, 5.0, &r);
+    CHECK_RAW_PROBLEM(&r, 408, "body-timeout", "a stalled body");
     CHECK_MSG(r.seconds >= 0.9 && r.seconds <= 2.5, "cut after %.2f s, expected 1-2.5", r.seconds);
     raw_reply_free(&r);
     CHECK_HEALTHZ(s.port, "the cut bodies");
@@ -438,17 +421,17 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
     char *body = malloc(body_len);
     memset(body, ' ', body_len);
     memcpy(body, FIGURE, strlen(FIGURE));
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     char head[256];
     n = snprintf(head, sizeof head,
                  "PUT " FIGURE_URL " HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n"
                  "Content-Length: %zu\r\n\r\n",
                  body_len);
-    bool sent = fd >= 0 && api_send_all(fd, head, (size_t)n);
+    bool sent = fd >= 0 && raw_send_all(fd, head, (size_t)n);
     for (size_t off = 0; sent && off < body_len; off += 1024) {
         if (off > 0)
             api_sleep_ms(250);
-        sent = api_send_all(fd, body + off, 1024);
+        sent = raw_send_all(fd, body + off, 1024);
     }
     raw_read(fd, 5.0, &r);
     CHECK_MSG(sent && r.status == 201, "a steady 4 KiB/s body: %s", raw_describe(&r));
@@ -464,24 +447,24 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
 {
     struct api_server s;
     static const char *const args[] = {"--header-timeout", "2", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     /* One byte every 250 ms: libmicrohttpd's idle timeout never fires on
      * that, the header deadline does, counted from the accept. */
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     double opened = api_now_seconds();
     bool alive = fd >= 0;
     for (size_t i = 0; alive && api_now_seconds() - opened < 6.0; i++) {
         struct pollfd p = {.fd = fd, .events = POLLIN};
         if (poll(&p, 1, 250) > 0)
             break;
-        alive = api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
+        alive = raw_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
     }
     struct raw_reply r;
     raw_read(fd, 3.0, &r);
     double lived = api_now_seconds() - opened;
-    CHECK_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
+    CHECK_RAW_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
     CHECK_MSG(lived >= 1.9 && lived <= 3.3, "the dribbler lived %.2f s, expected 2-3.3", lived);
     raw_reply_free(&r);
     if (fd >= 0)
@@ -490,8 +473,8 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     /* A keep-alive connection idle after its answer: the next request's
      * deadline runs from that answer. */
     static const char get[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
-    fd = api_connect(s.port, NULL);
-    api_send_all(fd, get, sizeof get - 1);
+    fd = raw_connect(s.port, NULL);
+    raw_send_all(fd, get, sizeof get - 1);
     raw_read(fd, 5.0, &r);
     CHECK_MSG(r.status == 200 && r.closed && r.seconds >= 1.9 && r.seconds <= 3.3,
               "an idle keep-alive connection: %s", raw_describe(&r));
@@ -520,7 +503,7 @@ static void *dribble_main(void *argument)
     struct dribbler *d = argument;
     static const char line[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\nX-Slow: ";
     while (!atomic_load(d->stop)) {
-        int fd = api_connect(d->port, NULL);
+        int fd = raw_connect(d->port, NULL);
         if (fd < 0) {
             api_sleep_ms(20);
             continue;
@@ -528,7 +511,7 @@ static void *dribble_main(void *argument)
         double opened = api_now_seconds();
         bool readable = false;
         for (size_t i = 0; !atomic_load(d->stop); i++) {
-            if (!api_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
+            if (!raw_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1)) {
                 readable = true;
                 break;
             }
@@ -563,7 +546,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
     /* 16 connections served, 16 more accepted as overflow; 24 slow
      * clients take all 16 and half the overflow, forever reconnecting. */
     static const char *const args[] = {"--max-connections", "16", "--header-timeout", "2", NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     enum { DRIBBLERS = 24 };
     _Atomic bool stop = false;
@@ -582,7 +565,7 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
             "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
         struct raw_reply r;
         double asked = api_now_seconds();
-        raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+        exchange(s.port, health, sizeof health - 1, 3.0, &r);
         double took = api_now_seconds() - asked;
         CHECK_MSG(r.status == 200 && r.body != NULL && strcmp(r.body, HEALTHZ_ANSWER) == 0,
                   "/healthz while the slow clients hold on: %s", raw_describe(&r));
@@ -592,9 +575,9 @@ TEST(healthz_answers_while_slow_clients_hold_every_connection)
         raw_reply_free(&r);
         /* Any other route, beyond --max-connections, is told to come back. */
         static const char files[] = "GET /v1/files HTTP/1.1\r\nHost: localhost\r\n\r\n";
-        raw_exchange(s.port, files, sizeof files - 1, 3.0, &r);
+        exchange(s.port, files, sizeof files - 1, 3.0, &r);
         if (r.status == 503) {
-            CHECK_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
+            CHECK_RAW_PROBLEM(&r, 503, "too-many-connections", "GET /v1/files beyond the limit");
             CHECK_STR(r.retry_after, "1");
             refused++;
         } else {
@@ -635,25 +618,25 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     struct api_server s;
     static const char *const args[] = {"--max-connections-per-ip", "4", "--header-timeout", "30",
                                        NULL};
-    if (!start(&s, args))
+    if (!api_start(&s, args))
         return;
     int held[4];
     for (int i = 0; i < 4; i++)
-        held[i] = api_connect(s.port, NULL);
+        held[i] = raw_connect(s.port, NULL);
     api_sleep_ms(200); /* all four accepted */
     static const char health[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n";
     struct raw_reply r;
-    raw_exchange(s.port, health, sizeof health - 1, 3.0, &r);
+    exchange(s.port, health, sizeof health - 1, 3.0, &r);
     CHECK_MSG(r.status == 0 && r.closed && r.seconds < 1.0,
               "a fifth connection from 127.0.0.1 was not closed at once: %s", raw_describe(&r));
     raw_reply_free(&r);
 
     /* Another address of this machine is another client. */
-    int other = api_connect(s.port, "127.0.0.2");
+    int other = raw_connect(s.port, "127.0.0.2");
     CHECK_MSG(other >= 0, "cannot connect from 127.0.0.2");
     if (other >= 0) {
-        api_send_all(other, health, sizeof health - 1);
+        raw_send_all(other, health, sizeof health - 1);
         raw_read(other, 3.0, &r);
         CHECK_MSG(r.status == 200, "from 127.0.0.2: %s", raw_describe(&r));
         raw_reply_free(&r);

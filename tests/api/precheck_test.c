@@ -72,8 +72,8 @@ static bool read_answer(int fd, struct answer *a)
     if (sscanf(head, "HTTP/1.%*d %d", &a->status) != 1)
         return false;
     char length[32];
-    api_head_value(head, used, "Content-Type", a->content_type, sizeof a->content_type);
-    api_head_value(head, used, "Content-Length", length, sizeof length);
+    raw_head_value(head, used, "Content-Type", a->content_type, sizeof a->content_type);
+    raw_head_value(head, used, "Content-Length", length, sizeof length);
     size_t body = (size_t)strtoul(length, NULL, 10), got = 0;
     if (body >= sizeof a->body)
         return false;
@@ -93,14 +93,16 @@ static bool read_answer(int fd, struct answer *a)
     return true;
 }
 
-static void check_problem(const struct answer *a, int status, const char *code, const char *what)
+static void check_problem_at(const struct answer *a, int status, const char *code, const char *what,
+                             const char *file, int line)
 {
-    CHECK_MSG(a->status == status, "%s: status %d, expected %d (%s)", what, a->status, status,
-              a->body);
-    CHECK_MSG(strncmp(a->content_type, "application/problem+json", 24) == 0,
-              "%s: Content-Type \"%s\"", what, a->content_type);
-    CHECK_MSG(strcmp(a->code, code) == 0, "%s: code \"%s\", expected \"%s\"", what, a->code, code);
+    json_t *json = json_loads(a->body, 0, NULL);
+    struct api_problem_answer got = {a->status, a->content_type, json, a->body, NULL};
+    api_check_problem_answer_at(&got, status, code, NULL, what, file, line);
+    json_decref(json);
 }
+#define CHECK_RAW_PROBLEM(a, status, code, what)                                                   \
+    check_problem_at((a), (status), (code), (what), __FILE__, __LINE__)
 
 static void check_healthz(const struct answer *a, const char *what)
 {
@@ -144,16 +146,16 @@ TEST(a_bad_head_after_keep_alive_requests_is_problem_json)
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         /* Two requests answered on the connection, then the bad one. */
-        int fd = api_connect(s.port, NULL);
+        int fd = raw_connect(s.port, NULL);
         CHECK(fd >= 0);
         for (int k = 0; k < 2 && fd >= 0; k++) {
-            api_send_all(fd, HEALTHZ, strlen(HEALTHZ));
+            raw_send_all(fd, HEALTHZ, strlen(HEALTHZ));
             CHECK_MSG(read_answer(fd, &a), "%s: no answer %d", cases[i].what, k);
             check_healthz(&a, cases[i].what);
         }
-        api_send_all(fd, cases[i].bad, strlen(cases[i].bad));
+        raw_send_all(fd, cases[i].bad, strlen(cases[i].bad));
         CHECK_MSG(read_answer(fd, &a), "%s: no answer", cases[i].what);
-        check_problem(&a, cases[i].status, cases[i].code, cases[i].what);
+        CHECK_RAW_PROBLEM(&a, cases[i].status, cases[i].code, cases[i].what);
         check_closed(fd, cases[i].what);
         close(fd);
     }
@@ -168,15 +170,15 @@ TEST(pipelined_requests_before_a_bad_head_are_answered_first)
     if (api_server_start(&s, NULL) != 0)
         return;
     static const char pipeline[] = HEALTHZ HEALTHZ "GET /healthz HTTP/0.9\r\n\r\n" HEALTHZ;
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     CHECK(fd >= 0);
-    api_send_all(fd, pipeline, sizeof pipeline - 1);
+    raw_send_all(fd, pipeline, sizeof pipeline - 1);
     for (int k = 0; k < 2; k++) {
         CHECK_MSG(read_answer(fd, &a), "pipelined request %d: no answer", k);
         check_healthz(&a, "a pipelined request before the bad one");
     }
     CHECK_MSG(read_answer(fd, &a), "the bad request: no answer");
-    check_problem(&a, 505, "http-version-not-supported", "HTTP/0.9 behind two requests");
+    CHECK_RAW_PROBLEM(&a, 505, "http-version-not-supported", "HTTP/0.9 behind two requests");
     check_closed(fd, "HTTP/0.9 behind two requests");
     close(fd);
     CHECK_INT(api_server_stop(&s), 0);
@@ -189,7 +191,7 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
     struct answer a;
     if (api_server_start(&s, NULL) != 0)
         return;
-    int fd = api_connect(s.port, NULL);
+    int fd = raw_connect(s.port, NULL);
     CHECK(fd >= 0);
     /* A Content-Length body that reads as a bad head: dsond's answer to the
      * body (not JSON), and the connection goes on. */
@@ -199,10 +201,10 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
                      "POST /v1/transforms HTTP/1.1\r\nHost: localhost\r\nContent-Type: "
                      "application/json\r\nContent-Length: %zu\r\n\r\n%s",
                      sizeof fake - 1, fake);
-    api_send_all(fd, request, (size_t)n);
+    raw_send_all(fd, request, (size_t)n);
     CHECK_MSG(read_answer(fd, &a), "a body like a head: no answer");
-    check_problem(&a, 400, "invalid-json", "a body like a head");
-    api_send_all(fd, HEALTHZ, strlen(HEALTHZ));
+    CHECK_RAW_PROBLEM(&a, 400, "invalid-json", "a body like a head");
+    raw_send_all(fd, HEALTHZ, strlen(HEALTHZ));
     CHECK_MSG(read_answer(fd, &a), "after a body like a head: no answer");
     check_healthz(&a, "after a body like a head");
     /* A chunked upload whose chunks hold head-like lines, with a chunk
@@ -217,15 +219,15 @@ TEST(bodies_that_look_like_heads_are_read_as_bodies)
                  "Transfer-Encoding: chunked\r\n\r\n"
                  "%zx;note=1\r\n%s\r\n%zX\r\n%s\r\n0\r\nX-Trailer: t\r\n\r\n",
                  sizeof part1 - 1, part1, sizeof part2 - 1, part2);
-    api_send_all(fd, chunked, (size_t)n);
+    raw_send_all(fd, chunked, (size_t)n);
     CHECK_MSG(read_answer(fd, &a), "a chunked upload: no answer");
     CHECK_MSG(a.status == 201, "a chunked upload with head-like chunks: %d %s", a.status, a.body);
     /* And then a bad head on the same connection is still found. */
     static const char bad[] =
         "GET /healthz HTTP/1.1\r\nHost: localhost\r\nContent-Length: -1\r\n\r\n";
-    api_send_all(fd, bad, sizeof bad - 1);
+    raw_send_all(fd, bad, sizeof bad - 1);
     CHECK_MSG(read_answer(fd, &a), "a bad head after a chunked upload: no answer");
-    check_problem(&a, 400, "invalid-content-length", "a bad head after a chunked upload");
+    CHECK_RAW_PROBLEM(&a, 400, "invalid-content-length", "a bad head after a chunked upload");
     check_closed(fd, "a bad head after a chunked upload");
     close(fd);
     CHECK_INT(api_server_stop(&s), 0);
