@@ -1824,8 +1824,8 @@ static int read_node_row(sqlite3_stmt *st, struct dson_node *node, struct err *e
     return 0;
 }
 
-static int load_channels(struct cache *cache, long long file_id, struct dson_node *node,
-                         struct err *err)
+static int get_channels(struct cache *cache, long long file_id, struct dson_node *node,
+                        struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_CHANNELS_OF_NODE, err);
     int rc;
@@ -1881,8 +1881,7 @@ static int read_channel_texts(const char *text, struct dson_node *node, struct e
     return 0;
 }
 
-static int load_refs(struct cache *cache, long long file_id, struct dson_node *node,
-                     struct err *err)
+static int get_refs(struct cache *cache, long long file_id, struct dson_node *node, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_REFS_OF_NODE, err);
     int rc;
@@ -1908,25 +1907,25 @@ static int load_refs(struct cache *cache, long long file_id, struct dson_node *n
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading references");
 }
 
-static int load_node(struct cache *cache, long long file_id, const char *node_id,
-                     struct dson_node *out, bool verbatim, struct err *err);
+static int get_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, bool verbatim, struct err *err);
 
-int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
-                    struct dson_node *out, struct err *err)
+int cache_get_node(struct cache *cache, long long file_id, const char *node_id,
+                   struct dson_node *out, struct err *err)
 {
-    return load_node(cache, file_id, node_id, out, true, err);
+    return get_node(cache, file_id, node_id, out, true, err);
 }
 
-int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
-                           struct dson_node *out, struct err *err)
+int cache_get_node_values(struct cache *cache, long long file_id, const char *node_id,
+                          struct dson_node *out, struct err *err)
 {
-    return load_node(cache, file_id, node_id, out, false, err);
+    return get_node(cache, file_id, node_id, out, false, err);
 }
 
 /* `verbatim`: also each channel's JSON as written (the channels table);
  * without it the pack in the node row is enough when there is one. */
-static int load_node(struct cache *cache, long long file_id, const char *node_id,
-                     struct dson_node *out, bool verbatim, struct err *err)
+static int get_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, bool verbatim, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_NODE_GET, err);
     if (st == NULL)
@@ -1959,8 +1958,8 @@ static int load_node(struct cache *cache, long long file_id, const char *node_id
         dson_node_free(out);
         return -1;
     }
-    if ((!packed && load_channels(cache, file_id, out, err) != 0) ||
-        load_refs(cache, file_id, out, err) != 0) {
+    if ((!packed && get_channels(cache, file_id, out, err) != 0) ||
+        get_refs(cache, file_id, out, err) != 0) {
         dson_node_free(out);
         return -1;
     }
@@ -2242,8 +2241,8 @@ int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struc
                         count, "listing root files", err);
 }
 
-int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
-                         size_t *count, struct err *err)
+int cache_get_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                        size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_INSTANCES_OF_FILE, err);
     if (st == NULL)
@@ -2253,8 +2252,8 @@ int cache_load_instances(struct cache *cache, long long file_id, struct dson_ins
                         (void **)out, count, "reading instances", err);
 }
 
-int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
-                          size_t *count, struct err *err)
+int cache_get_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                         size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
     if (st == NULL)
@@ -2340,7 +2339,7 @@ struct ref_copy {
 
 /* The reference of the current ST_FILE_REFS row into `node`, its texts in
  * `copies` (the row moves on before the node is handed over): "parent"
- * into parent_ref, the other field into source_ref (as load_refs). */
+ * into parent_ref, the other field into source_ref (as get_refs). */
 static int take_ref(sqlite3_stmt *refs, struct dson_node *node, struct ref_copy copies[2])
 {
     const char *field = (const char *)sqlite3_column_text(refs, 1);
@@ -2423,7 +2422,7 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
         /* Rows written before the pack read their channels one by one. */
         bool packed =
             unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6), &node) == 0;
-        int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
+        int failed = !packed && get_channels(cache, file_id, &node, err) != 0;
         if (!packed)
             /* NOLINTNEXTLINE(clang-analyzer-unix.Malloc): each raw is freed here */
             for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
@@ -2784,8 +2783,8 @@ int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *
                         count, "reading formulas", err);
 }
 
-int cache_load_modifier_instances(struct cache *cache, long long file_id,
-                                  struct dson_modifier **out, size_t *count, struct err *err)
+int cache_get_modifier_instances(struct cache *cache, long long file_id, struct dson_modifier **out,
+                                 size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_MODIFIERS_OF_FILE, err);
     if (st == NULL)

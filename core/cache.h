@@ -182,8 +182,8 @@ long long cache_load_count(const struct cache *cache);
 
 /* The instances (scene.nodes) of file `file_id`, in file order. *out is new:
  * cache_instance_array_free. */
-int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
-                         size_t *count, struct err *err);
+int cache_get_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                        size_t *count, struct err *err);
 void cache_instance_array_free(struct dson_instance *instances, size_t count);
 
 /* 1 when file `file_id` has a scene instance `instance_id`, 0 when not, -1 on error. */
@@ -192,8 +192,8 @@ int cache_has_instance(struct cache *cache, long long file_id, const char *insta
 
 /* The animations (scene.animations) of file `file_id`, in file order. *out
  * is new: cache_animation_array_free. */
-int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
-                          size_t *count, struct err *err);
+int cache_get_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                         size_t *count, struct err *err);
 void cache_animation_array_free(struct dson_animation *animations, size_t count);
 
 /* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
@@ -233,13 +233,13 @@ int cache_totals(struct cache *cache, long long *files, long long *nodes, struct
  * included, into *out (release with dson_node_free). ERR_NOT_FOUND
  * "node-not-found".
  */
-int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
-                    struct dson_node *out, struct err *err);
+int cache_get_node(struct cache *cache, long long file_id, const char *node_id,
+                   struct dson_node *out, struct err *err);
 
 /* The same without the channels' verbatim JSON (dson_channel.raw stays
  * NULL): what evaluating transforms needs, read from one row. */
-int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
-                           struct dson_node *out, struct err *err);
+int cache_get_node_values(struct cache *cache, long long file_id, const char *node_id,
+                          struct dson_node *out, struct err *err);
 
 /* The id of the first node (by ordinal) named `name` in the file; *id is
  * new. ERR_NOT_FOUND "node-not-found". */
@@ -276,7 +276,7 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err);
 
 /*
- * Every node of file `file_id` as cache_load_node_values reads one (label,
+ * Every node of file `file_id` as cache_get_node_values reads one (label,
  * source, parent, extra and the channels' raw JSON left NULL), handed to
  * `each` one at a time in node id order: what a walk that needs many nodes
  * of a file reads with one statement instead of three per node. The node
@@ -522,8 +522,8 @@ int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *
 
 /* The modifier instances (scene.modifiers) of file `file_id`, in file
  * order. Release with cache_modifier_instance_array_free. */
-int cache_load_modifier_instances(struct cache *cache, long long file_id,
-                                  struct dson_modifier **out, size_t *count, struct err *err);
+int cache_get_modifier_instances(struct cache *cache, long long file_id, struct dson_modifier **out,
+                                 size_t *count, struct err *err);
 void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t count);
 
 /* ---- Snapshots and change notices ---------------------------------------- */

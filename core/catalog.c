@@ -627,7 +627,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
 
     if (locate_node(cache, uri, NULL, "uri", &where, err) != 0)
         return -1;
-    if (cache_load_node(cache, where.file_id, where.node_id, &node, err) != 0)
+    if (cache_get_node(cache, where.file_id, where.node_id, &node, err) != 0)
         goto out;
     if (node.parent_ref.key != NULL) {
         long long parent_file = 0;
@@ -639,7 +639,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
         parent_uri = found ? uri_for_node(parent_path, parent_id)
                            : uri_for_node(node.parent_ref.path, node.parent_ref.id);
         if (found == 1) {
-            int loaded = cache_load_node(cache, parent_file, parent_id, &parent, err);
+            int loaded = cache_get_node(cache, parent_file, parent_id, &parent, err);
             free(parent_id);
             if (loaded != 0)
                 goto out;

@@ -453,13 +453,13 @@ static const struct hierarchy_def *row_find(const struct hierarchy_file *f, cons
 /* The definition of node `node_id` of file `file_id` (at `path`), reading
  * the whole file the first time one of its nodes is needed.
  * Errors: "node-not-found" when the file has no such node, and the cache's. */
-static int load_def(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
-                    const struct hierarchy_def **out, struct err *err)
+static int get_def(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                   const struct hierarchy_def **out, struct err *err)
 {
     if (file_entry(q, file_id, path) == NULL)
         return err_nomem(err);
     struct hierarchy_file *f = file_by_id(q, file_id);
-    if (!f->rows_loaded) {
+    if (!f->has_rows) {
         struct rows_read r = {q, NULL, 0, 0};
         struct hierarchy_index by_id = {0};
         if (cache_each_node_values(q->cache, file_id, read_row, &r, err) != 0 ||
@@ -474,7 +474,7 @@ static int load_def(struct hierarchy *q, long long file_id, const char *path, co
         f->rows = r.rows;
         f->row_count = r.count;
         f->by_id = by_id;
-        f->rows_loaded = true;
+        f->has_rows = true;
     }
     *out = row_find(f, node_id);
     if (*out == NULL)
@@ -620,7 +620,7 @@ static int group_ordinals(struct hierarchy *q, struct hierarchy_referrers *t, si
         const struct hierarchy_def *def;
         if (r->ordinal >= 0)
             continue;
-        if (load_def(q, r->file_id, r->path, r->node_id, &def, err) != 0)
+        if (get_def(q, r->file_id, r->path, r->node_id, &def, err) != 0)
             return -1;
         r->ordinal = def->ordinal;
     }
@@ -851,18 +851,18 @@ static int add_node(struct hierarchy *q, long long file_id, const char *path, co
                     long *index_out, struct err *err)
 {
     const struct hierarchy_def *def;
-    if (load_def(q, file_id, path, node_id, &def, err) != 0)
+    if (get_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
     return append_def(q, file_id, path, def, index_out, err);
 }
 
 /* The definition of node (file_id, node_id) as a dson_node of its own. */
-static int load_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
-                     struct dson_node *node, struct err *err)
+static int get_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                    struct dson_node *node, struct err *err)
 {
     const struct hierarchy_def *def;
     memset(node, 0, sizeof *node);
-    if (load_def(q, file_id, path, node_id, &def, err) != 0)
+    if (get_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
     return node_from_def(def, node, err);
 }
@@ -974,7 +974,7 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
             return -1;
     }
     if (found == 1) {
-        int rc = load_node(q, def_file, def_path, def_id, node, err);
+        int rc = get_node(q, def_file, def_path, def_id, node, err);
         *definition_uri = uri_for_node(def_path, def_id);
         free(def_path);
         free(def_id);
@@ -1064,7 +1064,7 @@ static int instantiate_descendants(struct hierarchy *q, long long file_id, const
                 struct dson_node node;
                 long index;
                 json_object_set_new(named, pair, json_true());
-                int loaded = load_node(q, child->file_id, child->path, child->node_id, &node, err);
+                int loaded = get_node(q, child->file_id, child->path, child->node_id, &node, err);
                 /* Its parent is the instance it hangs under, not a reference. */
                 if (loaded == 0)
                     dson_ref_free(&node.parent_ref);
@@ -1162,7 +1162,7 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
         goto out;
     }
     q->scene_count++;
-    if (cache_load_instances(q->cache, file_id, &instances, &count, err) != 0)
+    if (cache_get_instances(q->cache, file_id, &instances, &count, err) != 0)
         goto out;
     size_t first = q->count;
     for (size_t i = 0; i < count; i++) {
@@ -1435,7 +1435,7 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             const char *known_path = known->path;
             struct err attempt;
             err_init(&attempt);
-            int loaded = load_def(q, known_id, known_path, ref->id, &def, &attempt);
+            int loaded = get_def(q, known_id, known_path, ref->id, &def, &attempt);
             if (loaded != 0 && attempt.kind != ERR_NOT_FOUND) {
                 if (err != NULL) {
                     err_free(err);

@@ -102,12 +102,12 @@ struct hierarchy_index {
 };
 
 /* A file's path and key, once per file rather than once per node, and
- * once its nodes are read (rows_loaded) every node of it, found by id. */
+ * once its nodes are read (has_rows) every node of it, found by id. */
 struct hierarchy_file {
     long long file_id;
     char *path; /* NULL = empty slot */
     char *key;
-    bool rows_loaded;
+    bool has_rows;
     struct hierarchy_def *rows; /* in node id order */
     size_t row_count;
     struct hierarchy_index by_id; /* rows by id (hierarchy_slot.node = row) */

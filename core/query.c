@@ -360,7 +360,7 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
         goto out;
     }
     if (locate_file(cache, parsed.file_path, true, "pose", &file, err) != 0 ||
-        cache_load_animations(cache, file.file_id, &animations, &count, err) != 0)
+        cache_get_animations(cache, file.file_id, &animations, &count, err) != 0)
         goto out;
     pose = calloc(1, sizeof *pose);
     if (pose == NULL || (pose->entries = calloc(count + 1, sizeof *pose->entries)) == NULL)

@@ -1157,7 +1157,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
             err_nomem(err);
             goto next;
         }
-        if (cache_load_modifier_instances(c->cache, scene->file_id, &instances, &count, err) != 0)
+        if (cache_get_modifier_instances(c->cache, scene->file_id, &instances, &count, err) != 0)
             goto next;
         for (size_t i = 0; i < count; i++) {
             const struct dson_modifier *instance = &instances[i];

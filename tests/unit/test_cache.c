@@ -332,7 +332,7 @@ TEST(modifier_instances_of_a_scene)
     struct cache_file file = get_file(f.cache, "/scenes/s.duf");
     struct dson_modifier *instances = NULL;
     size_t count = 0;
-    CHECK_INT(cache_load_modifier_instances(f.cache, file.file_id, &instances, &count, &err), 0);
+    CHECK_INT(cache_get_modifier_instances(f.cache, file.file_id, &instances, &count, &err), 0);
     CHECK_INT(count, 2);
     if (count == 2) {
         CHECK_STR(instances[0].id, "Dial-1");
@@ -486,7 +486,7 @@ TEST(channel_packs_of_either_version_read_the_same)
         "\"scale\":[{\"id\":\"x\",\"value\":1.25}]}]}";
     if (fixture_ingest_text(&f, "/data/T/Packs.dsf", doc) != 0 ||
         cache_get_file(f.cache, "/data/t/packs.dsf", &file, &err) != 0 ||
-        cache_load_node_values(f.cache, file.file_id, "b", &written, &err) != 0) {
+        cache_get_node_values(f.cache, file.file_id, "b", &written, &err) != 0) {
         CHECK_MSG(false, "setup: %s %s", err.code, err.detail);
         goto out;
     }
@@ -520,7 +520,7 @@ TEST(channel_packs_of_either_version_read_the_same)
     for (size_t i = 0; i < sizeof packs / sizeof packs[0]; i++) {
         set_pack(&f, "b", packs[i].pack, packs[i].len);
         dson_node_free(&read);
-        CHECK_MSG(cache_load_node_values(f.cache, file.file_id, "b", &read, &err) == 0, "%s: %s",
+        CHECK_MSG(cache_get_node_values(f.cache, file.file_id, "b", &read, &err) == 0, "%s: %s",
                   packs[i].what, err.detail);
         CHECK_MSG(same_channels(&written, &read, packs[i].pack == full), "%s: other channels",
                   packs[i].what);

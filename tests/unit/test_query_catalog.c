@@ -136,7 +136,7 @@ TEST(cache_node_round_trip)
     struct cache_file f;
     CHECK_INT(cache_get_file(t.cache, "/data/test/fig.dsf", &f, &err), 0);
     struct dson_node n;
-    if (cache_load_node(t.cache, f.file_id, "A", &n, &err) == 0) {
+    if (cache_get_node(t.cache, f.file_id, "A", &n, &err) == 0) {
         CHECK_STR(n.id, "A");
         CHECK_STR(n.name, "boneA");
         CHECK_STR(n.label, "Bone A");
@@ -168,10 +168,10 @@ TEST(cache_node_round_trip)
         json_decref(want_extra);
         dson_node_free(&n);
     } else {
-        CHECK_MSG(0, "cache_load_node: %s", err.detail);
+        CHECK_MSG(0, "cache_get_node: %s", err.detail);
     }
     err_clear(&err);
-    CHECK_INT(cache_load_node(t.cache, f.file_id, "nope", &n, &err), -1);
+    CHECK_INT(cache_get_node(t.cache, f.file_id, "nope", &n, &err), -1);
     CHECK_INT(err.kind, ERR_NOT_FOUND);
     CHECK_STR(err.code, "node-not-found");
     err_clear(&err);

@@ -358,7 +358,7 @@ TEST(failing_ingest_keeps_stored_version)
         CHECK_INT(after.node_count, 3);
         CHECK_INT(after.generation, before.generation);
         struct dson_node node;
-        CHECK_INT(cache_load_node(t.cache, after.file_id, "B", &node, &err), 0);
+        CHECK_INT(cache_get_node(t.cache, after.file_id, "B", &node, &err), 0);
         CHECK_STR(node.parent, "#A");
         dson_node_free(&node);
         cache_file_free(&after);

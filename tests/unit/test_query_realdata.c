@@ -125,7 +125,7 @@ static void realdata_at_rest(const char *relative)
             struct dson_node n;
             struct err err;
             err_init(&err);
-            if (cache_load_node(t.cache, file_id, id, &n, &err) != 0) {
+            if (cache_get_node(t.cache, file_id, id, &n, &err) != 0) {
                 CHECK_MSG(0, "cannot load %s: %s", id, err.detail);
                 err_free(&err);
                 continue;

@@ -220,7 +220,7 @@ TEST(geograft_scenes_match_their_definitions)
         err_init(&err);
         const char *root = NULL;
         if (cache_get_file(f.cache, "/data/t/graft.duf", &file, &err) == 0 &&
-            cache_load_instances(f.cache, file.file_id, &instances, &count, &err) == 0)
+            cache_get_instances(f.cache, file.file_id, &instances, &count, &err) == 0)
             for (size_t i = 0; i < count && root == NULL; i++)
                 if (instances[i].parent_id == NULL && instances[i].url_ref.id != NULL &&
                     figure != NULL && strcmp(instances[i].url_ref.id, figure) == 0)
