@@ -362,9 +362,9 @@ static const char *const statement_sql[ST_COUNT] = {
 struct cache {
     sqlite3 *db;
     sqlite3_stmt *statements[ST_COUNT];
-    cache_loader_fn loader;
-    void *loader_context;
-    long long loads; /* files the loader brought in on this connection */
+    cache_ingest_fn ingest;
+    void *ingest_context;
+    long long ingests; /* files the loader brought in on this connection */
     cache_write_listener_fn listener;
     void *listener_context;
     cache_write_check_fn write_check; /* see cache_set_write_check */
@@ -1131,20 +1131,20 @@ int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_
     return 1;
 }
 
-void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context)
+void cache_set_ingest(struct cache *cache, cache_ingest_fn ingest, void *context)
 {
-    cache->loader = loader;
-    cache->loader_context = context;
+    cache->ingest = ingest;
+    cache->ingest_context = context;
 }
 
-int cache_load_missing(struct cache *cache, const char *content_path, struct err *err)
+int cache_ingest_missing(struct cache *cache, const char *content_path, struct err *err)
 {
-    if (cache->loader == NULL)
+    if (cache->ingest == NULL)
         return 0;
-    int loaded = cache->loader(cache->loader_context, cache, content_path, err);
-    if (loaded == 1)
-        cache->loads++;
-    return loaded;
+    int ingested = cache->ingest(cache->ingest_context, cache, content_path, err);
+    if (ingested == 1)
+        cache->ingests++;
+    return ingested;
 }
 
 /* Runs statement `id`, whose only parameter is a file id, to its end. */
@@ -2824,9 +2824,9 @@ void cache_read_end(struct cache *cache)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
 }
 
-long long cache_load_count(const struct cache *cache)
+long long cache_ingest_count(const struct cache *cache)
 {
-    return cache->loads;
+    return cache->ingests;
 }
 
 int cache_data_version(struct cache *cache, long long *version, struct err *err)

@@ -165,20 +165,20 @@ void cache_root_file_array_free(struct cache_root_entry *files, size_t count);
  * the cache. Returns 1 when it loaded the file, 0 when it has none, -1 on
  * error. `cache` is the connection that missed.
  */
-typedef int (*cache_loader_fn)(void *context, struct cache *cache, const char *content_path,
+typedef int (*cache_ingest_fn)(void *context, struct cache *cache, const char *content_path,
                                struct err *err);
 
 /* Installs (or with NULL removes) the connection's loader. */
-void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context);
+void cache_set_ingest(struct cache *cache, cache_ingest_fn ingest, void *context);
 
 /* Asks the loader for `content_path`: 1 loaded, 0 not available (or no
  * loader), -1 on error. */
-int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
+int cache_ingest_missing(struct cache *cache, const char *content_path, struct err *err);
 
 /* How many files the loader has brought in through this connection: a
  * reader inside a read transaction does not see them until it starts a
  * new one, so it compares counts to know. */
-long long cache_load_count(const struct cache *cache);
+long long cache_ingest_count(const struct cache *cache);
 
 /* The instances (scene.nodes) of file `file_id`, in file order. *out is new:
  * cache_instance_array_free. */

@@ -13,7 +13,7 @@
  * in its header: cache_resolve, cache_resolve_ref and cache_has_instance (a
  * reference or an instance may name what is not ingested yet),
  * cache_get_root_file (a file may have been uploaded, not scanned),
- * cache_load_missing with the cache_loader_fn it calls (scan_load; the
+ * cache_ingest_missing with the cache_ingest_fn it calls (scan_ingest; the
  * roots may not have the file) and roots_locate. Callers test `< 0`, then
  * `== 1`.
  *

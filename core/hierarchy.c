@@ -867,7 +867,7 @@ static int get_node(struct hierarchy *q, long long file_id, const char *path, co
     return node_from_def(def, node, err);
 }
 
-static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
+static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
 
 /* Merges an instance's normalised channel overrides into `node`, field by
  * field: a "value" override without a "current_value" one drops the
@@ -967,7 +967,7 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
     int found = 0;
     if (instance->url_ref.key != NULL) {
         found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
-        if (found == 0 && load_if_absent(q, &instance->url_ref, err) == 1)
+        if (found == 0 && ingest_if_absent(q, &instance->url_ref, err) == 1)
             found =
                 cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
         if (found < 0)
@@ -1385,19 +1385,19 @@ static int note_missing(struct hierarchy *q, const struct dson_ref *ref, struct 
 /* When the file a reference names is not in the cache at all, asks the
  * cache's loader for it: 1 loaded, 0 not (a load error counts as not: the
  * reference is then reported missing). */
-static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
+static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
 {
     struct cache_file present = {0};
-    struct err load_err;
+    struct err ingest_err;
     (void)err;
     if (cache_get_file(q->cache, ref->key, &present, NULL) == 0) {
         cache_file_free(&present);
         return 0;
     }
-    err_init(&load_err);
-    int loaded = cache_load_missing(q->cache, ref->path, &load_err);
-    err_free(&load_err);
-    return loaded == 1;
+    err_init(&ingest_err);
+    int ingested = cache_ingest_missing(q->cache, ref->path, &ingest_err);
+    err_free(&ingest_err);
+    return ingested == 1;
 }
 
 /* Links `index` to its parent, loading ancestors as needed, up to a root,
@@ -1459,7 +1459,7 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
         long long file_id = 0;
         char *path = NULL, *node_id = NULL;
         int found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
-        if (found == 0 && load_if_absent(q, ref, err) == 1)
+        if (found == 0 && ingest_if_absent(q, ref, err) == 1)
             found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
         if (found < 0)
             return -1;

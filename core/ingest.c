@@ -121,7 +121,7 @@ static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
 /* Asks the loader for every file that a reference of `file_id` names and
  * the cache lacks. A file that cannot be loaded stays unresolved: that is
  * not an error of this ingest. */
-static int load_missing_targets(struct cache *cache, long long file_id, struct err *err)
+static int ingest_missing_targets(struct cache *cache, long long file_id, struct err *err)
 {
     struct cache_ref *refs = NULL;
     size_t count = 0;
@@ -136,10 +136,10 @@ static int load_missing_targets(struct cache *cache, long long file_id, struct e
         char *key = uri_path_key(refs[i].target_path);
         struct cache_file present = {0};
         if (key != NULL && cache_get_file(cache, key, &present, NULL) != 0) {
-            struct err load_err;
-            err_init(&load_err);
-            cache_load_missing(cache, refs[i].target_path, &load_err);
-            err_free(&load_err);
+            struct err ingest_err;
+            err_init(&ingest_err);
+            cache_ingest_missing(cache, refs[i].target_path, &ingest_err);
+            err_free(&ingest_err);
         }
         cache_file_free(&present);
         free(key);
@@ -148,7 +148,7 @@ static int load_missing_targets(struct cache *cache, long long file_id, struct e
     return 0;
 }
 
-/* Whether a reference that load_missing_targets follows (a node's parent or
+/* Whether a reference that ingest_missing_targets follows (a node's parent or
  * source, a scene instance's definition) names another file: most files
  * name only themselves, and the search for missing targets is then spared.
  * True when unsure (out of memory). */
@@ -1089,11 +1089,11 @@ int ingest_commit(struct cache *cache, const struct ingest_prepared *prepared,
      * that listing fail) what was unresolved at the commit, which was true. */
     struct err after;
     err_init(&after);
-    long long loads = cache_load_count(cache);
+    long long ingests = cache_ingest_count(cache);
     json_t *unresolved = NULL;
     if (names_other_files(&prepared->doc, prepared->path) &&
-        load_missing_targets(cache, file_id, &after) == 0 && answer != NULL &&
-        cache_load_count(cache) != loads &&
+        ingest_missing_targets(cache, file_id, &after) == 0 && answer != NULL &&
+        cache_ingest_count(cache) != ingests &&
         ingest_unresolved_json(cache, file_id, &unresolved, NULL, &after) == 0)
         json_object_set_new(build.answer, "unresolved", unresolved);
     err_free(&after);

@@ -24,7 +24,7 @@
  * "modifiers", "formulas", "unresolved": [{from, field, target}]} and
  * *status says what happened.
  * References to files that are not in the cache are handed to the cache's
- * loader (cache_load_missing), so that files under a content root arrive
+ * loader (cache_ingest_missing), so that files under a content root arrive
  * with the file that needs them; what stays missing is listed.
  * Errors: those of decode_body, decode_json, dson_parse, dson_resolve_refs,
  * uri_normalize_path (ERR_TOO_LONG "path-too-long" for `path` or an

@@ -17,7 +17,7 @@ void located_node_free(struct located_node *node)
     memset(node, 0, sizeof *node);
 }
 
-int locate_file(struct cache *cache, const char *path, bool load, const char *field,
+int locate_file(struct cache *cache, const char *path, bool on_demand, const char *field,
                 struct cache_file *out, struct err *err)
 {
     char *normalized = NULL, *key = NULL;
@@ -35,12 +35,12 @@ int locate_file(struct cache *cache, const char *path, bool load, const char *fi
         goto out;
     }
     int got = cache_get_file(cache, key, out, &lookup);
-    if (got != 0 && lookup.kind == ERR_NOT_FOUND && load) {
+    if (got != 0 && lookup.kind == ERR_NOT_FOUND && on_demand) {
         /* Not in the cache: a content root may have it. */
-        int loaded = cache_load_missing(cache, normalized, err);
-        if (loaded < 0)
+        int ingested = cache_ingest_missing(cache, normalized, err);
+        if (ingested < 0)
             goto out;
-        if (loaded == 1) {
+        if (ingested == 1) {
             err_clear(&lookup);
             got = cache_get_file(cache, key, out, &lookup);
         }

@@ -23,7 +23,7 @@ struct located_node {
  * path; the loader's and the cache's. `field` (may be NULL) names the
  * request member in the detail and as the error's field.
  */
-int locate_file(struct cache *cache, const char *path, bool load, const char *field,
+int locate_file(struct cache *cache, const char *path, bool on_demand, const char *field,
                 struct cache_file *out, struct err *err);
 
 /* Releases the members of `node`. Accepts NULL. */

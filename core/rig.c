@@ -1071,11 +1071,11 @@ static int want_file(struct compile *c, const char *path, const char *key, struc
         cache_file_free(&present);
         return 0;
     }
-    struct err load_err;
-    err_init(&load_err);
+    struct err ingest_err;
+    err_init(&ingest_err);
     /* A load that fails leaves the input unresolved, as a missing file does. */
-    (void)cache_load_missing(c->cache, path, &load_err);
-    err_free(&load_err);
+    (void)cache_ingest_missing(c->cache, path, &ingest_err);
+    err_free(&ingest_err);
     return 0;
 }
 
@@ -1903,14 +1903,14 @@ int rig_compile(struct cache *cache, const struct limits *limits, const struct d
 {
     *out = NULL;
     for (int attempt = 0;; attempt++) {
-        long long loads = cache_load_count(cache);
+        long long ingests = cache_ingest_count(cache);
         struct rig *rig = NULL;
         struct err attempt_err;
         err_init(&attempt_err);
         int rc = compile_once(cache, limits, deadline, spec, &rig, &attempt_err);
         /* Files loaded meanwhile are not in the snapshot just read; out of
          * time, there is no point in another attempt. */
-        if (cache_load_count(cache) != loads && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
+        if (cache_ingest_count(cache) != ingests && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
             !deadline_passed(deadline)) {
             rig_free(rig);
             err_free(&attempt_err);

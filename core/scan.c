@@ -632,26 +632,26 @@ out:
     return rc;
 }
 
-int scan_load(void *context, struct cache *cache, const char *content_path, struct err *err)
+int scan_ingest(void *context, struct cache *cache, const char *content_path, struct err *err)
 {
-    struct scan_loader *loader = context;
+    struct scan_ingest_context *on_demand = context;
     char *host_path = NULL, *real_path = NULL;
     enum cache_store_status status;
-    if (loader == NULL || loader->roots == NULL || loader->depth >= SCAN_LOAD_DEPTH)
+    if (on_demand == NULL || on_demand->roots == NULL || on_demand->depth >= SCAN_INGEST_DEPTH)
         return 0;
-    int found = roots_locate(loader->roots, content_path, &host_path, &real_path, NULL, err);
+    int found = roots_locate(on_demand->roots, content_path, &host_path, &real_path, NULL, err);
     if (found <= 0)
         return found;
     struct ingest_prepared *prepared = NULL;
     struct cache_origin origin;
     unsigned long long bytes = 0;
     json_t *answer = NULL;
-    loader->depth++;
+    on_demand->depth++;
     int rc =
-        prepare_host_file(loader->limits, real_path, host_path, &origin, &prepared, &bytes, err);
+        prepare_host_file(on_demand->limits, real_path, host_path, &origin, &prepared, &bytes, err);
     if (rc == 0)
         rc = ingest_commit(cache, prepared, &origin, &answer, &status, err);
-    loader->depth--;
+    on_demand->depth--;
     json_decref(answer);
     ingest_prepared_free(prepared);
     free(host_path);

@@ -341,7 +341,7 @@ static int ingest_files(const struct config *config)
 {
     struct cache *cache = NULL;
     struct roots *roots = NULL;
-    struct scan_loader loader = {0};
+    struct scan_ingest_context on_demand = {0};
     struct err err;
     int failures = 0;
     char *as_path = NULL;
@@ -358,9 +358,9 @@ static int ingest_files(const struct config *config)
         roots_free(roots);
         return 1;
     }
-    loader.roots = roots;
-    loader.limits = &config->limits;
-    cache_set_loader(cache, scan_load, &loader);
+    on_demand.roots = roots;
+    on_demand.limits = &config->limits;
+    cache_set_ingest(cache, scan_ingest, &on_demand);
     cache_set_change_log(cache, config->limits.change_log);
     if (config->file_count == 0) {
         int status = scan_roots(config, cache, roots);

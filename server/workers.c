@@ -1,7 +1,7 @@
 /*
  * workers: the writer connection and the per-thread readers of a server
  * (see workers.h). A reader's miss loads the file through the writer
- * (load_through_writer), so that every write of this process goes through
+ * (ingest_through_writer), so that every write of this process goes through
  * the one connection whose listener drops the rigs it touches.
  */
 #include "workers.h"
@@ -23,8 +23,8 @@ struct workers {
     struct cache *writer;
     struct reserve *reserve; /* the disk space kept for deletes on a full disk */
     pthread_mutex_t writer_lock;
-    struct scan_loader writer_loader; /* used only with writer_lock held */
-    struct rig_cache *rigs;           /* compiled rigs, dropped by the writer's listener */
+    struct scan_ingest_context writer_ingest; /* used only with writer_lock held */
+    struct rig_cache *rigs;                   /* compiled rigs, dropped by the writer's listener */
     void (*changed)(void *context);
     void *changed_context;
     _Atomic double outside_check; /* when workers_rigs last looked for outside writes */
@@ -58,13 +58,13 @@ static void close_reader(void *slot)
 }
 
 /* A reader connection's miss: load the file through the writer. */
-static int load_through_writer(void *context, struct cache *reader, const char *content_path,
-                               struct err *err)
+static int ingest_through_writer(void *context, struct cache *reader, const char *content_path,
+                                 struct err *err)
 {
     struct workers *workers = context;
     (void)reader;
     pthread_mutex_lock(&workers->writer_lock);
-    int rc = scan_load(&workers->writer_loader, workers->writer, content_path, err);
+    int rc = scan_ingest(&workers->writer_ingest, workers->writer, content_path, err);
     pthread_mutex_unlock(&workers->writer_lock);
     if (rc == 1) {
         atomic_fetch_add(&workers->write_epoch, 1);
@@ -85,7 +85,7 @@ static struct cache *open_reader(struct workers *workers, struct err *err)
     }
     if (cache_open(workers->config->db_path, &cache, err) != 0)
         return NULL;
-    cache_set_loader(cache, load_through_writer, workers);
+    cache_set_ingest(cache, ingest_through_writer, workers);
     cache_set_reserve(cache, workers->reserve);
     return cache;
 }
@@ -142,8 +142,8 @@ int workers_open(const struct config *config, struct roots *roots, void (*change
     atomic_init(&workers->write_epoch, 0);
     pthread_mutex_init(&workers->writer_lock, NULL);
     pthread_mutex_init(&workers->stats_lock, NULL);
-    workers->writer_loader.roots = roots;
-    workers->writer_loader.limits = &config->limits;
+    workers->writer_ingest.roots = roots;
+    workers->writer_ingest.limits = &config->limits;
     if (pthread_key_create(&workers->reader_key, close_reader) != 0) {
         err_set(err, ERR_INTERNAL, "internal", "cannot create a thread key");
         goto fail;
@@ -169,7 +169,7 @@ int workers_open(const struct config *config, struct roots *roots, void (*change
             if (cache_open(config->db_path, &workers->writer, err) != 0)
                 goto fail;
         }
-        cache_set_loader(workers->writer, scan_load, &workers->writer_loader);
+        cache_set_ingest(workers->writer, scan_ingest, &workers->writer_ingest);
         cache_set_change_log(workers->writer, config->limits.change_log);
         cache_set_reserve(workers->writer, workers->reserve);
         reserve_probe(workers->reserve, workers->writer);
