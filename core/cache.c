@@ -1966,8 +1966,8 @@ static int get_node(struct cache *cache, long long file_id, const char *node_id,
     return 0;
 }
 
-int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
-                            struct err *err)
+int cache_resolve_name(struct cache *cache, long long file_id, const char *name, char **id,
+                       struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_NODE_BY_NAME, err);
     if (st == NULL)

@@ -243,8 +243,8 @@ int cache_get_node_values(struct cache *cache, long long file_id, const char *no
 
 /* The id of the first node (by ordinal) named `name` in the file; *id is
  * new. ERR_NOT_FOUND "node-not-found". */
-int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
-                            struct err *err);
+int cache_resolve_name(struct cache *cache, long long file_id, const char *name, char **id,
+                       struct err *err);
 
 /* Up to `limit` nodes of a file with ordinal > `after_ordinal`, in file order,
  * without their channels. Release with cache_node_array_free. */

@@ -11,7 +11,7 @@
 #include <time.h>
 
 #include "ingest.h"
-#include "locate.h"
+#include "resolve.h"
 #include "uri.h"
 #include "utf8.h"
 
@@ -247,7 +247,7 @@ out:
 static int find_file(struct cache *cache, const char *path, struct cache_file *file,
                      struct err *err)
 {
-    return locate_file(cache, path, false, NULL, file, err);
+    return resolve_file(cache, path, false, NULL, file, err);
 }
 
 int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err)
@@ -584,8 +584,8 @@ out:
 
 /*
  * 1 and *answer when `uri` names a scene instance, 0 when it names
- * something else (a definition, or nothing: locate_node says which), -1 on
- * error. The file is looked up as locate_node would, loading it from a
+ * something else (a definition, or nothing: resolve_node says which), -1 on
+ * error. The file is looked up as resolve_node would, loading it from a
  * content root when it is not in the cache.
  */
 static int instance_answer(struct cache *cache, const char *uri, json_t **answer, struct err *err)
@@ -599,7 +599,7 @@ static int instance_answer(struct cache *cache, const char *uri, json_t **answer
         return 0;
     if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
         parsed.file_path[0] == '\0' || parsed.node_path != NULL || parsed.property != NULL ||
-        locate_file(cache, parsed.file_path, true, "uri", &file, &probe) != 0)
+        resolve_file(cache, parsed.file_path, true, "uri", &file, &probe) != 0)
         goto out;
     rc = cache_has_instance(cache, file.file_id, parsed.asset_id, err);
     if (rc == 1 && instance_json(cache, &file, parsed.asset_id, answer, err) != 0)
@@ -616,7 +616,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     int instance = instance_answer(cache, uri, answer, err);
     if (instance != 0)
         return instance > 0 ? 0 : -1;
-    struct located_node where = {0};
+    struct resolved_node where = {0};
     struct dson_node node = {0}, parent = {0};
     struct cache_node_key *children = NULL, *derived = NULL;
     size_t child_count = 0, derived_count = 0;
@@ -625,7 +625,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     bool parent_found = false;
     int rc = -1;
 
-    if (locate_node(cache, uri, NULL, "uri", &where, err) != 0)
+    if (resolve_node(cache, uri, NULL, "uri", &where, err) != 0)
         return -1;
     if (cache_get_node(cache, where.file_id, where.node_id, &node, err) != 0)
         goto out;
@@ -707,7 +707,7 @@ out:
     json_decref(derived_list);
     json_decref(source);
     cache_node_key_array_free(derived, derived_count);
-    located_node_free(&where);
+    resolved_node_free(&where);
     dson_node_free(&node);
     dson_node_free(&parent);
     cache_node_key_array_free(children, child_count);
@@ -915,7 +915,7 @@ int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, stru
     int rc = -1;
     if (parse_modifier_uri(uri, &path, &id, err) != 0)
         return -1;
-    if (locate_file(cache, path, true, "uri", &file, err) != 0)
+    if (resolve_file(cache, path, true, "uri", &file, err) != 0)
         goto out;
     if (cache_get_modifier(cache, file.file_id, id, &m, err) != 0) {
         if (err != NULL && err->kind == ERR_NOT_FOUND)

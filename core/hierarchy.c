@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "locate.h"
+#include "resolve.h"
 #include "uri.h"
 #include "xform.h"
 
@@ -1535,7 +1535,7 @@ static int locate_instance(struct hierarchy *q, const char *uri, long *index, st
         goto out;
     path = parsed.file_path[0] != '\0' ? parsed.file_path : q->context_path;
     /* A probe: what is not an instance is looked up as a definition next. */
-    if (path == NULL || locate_file(q->cache, path, false, NULL, &file, NULL) != 0)
+    if (path == NULL || resolve_file(q->cache, path, false, NULL, &file, NULL) != 0)
         goto out;
     key = uri_path_key(file.path);
     if (key == NULL)
@@ -1564,8 +1564,8 @@ static int locate_and_add(struct hierarchy *q, const char *uri, const char *fiel
     int instance = locate_instance(q, uri, index, err);
     if (instance != 0)
         return instance < 0 ? -1 : 0;
-    struct located_node where;
-    if (locate_node(q->cache, uri, q->context_path, field, &where, err) != 0)
+    struct resolved_node where;
+    if (resolve_node(q->cache, uri, q->context_path, field, &where, err) != 0)
         return -1;
     char *key = uri_path_key(where.path);
     int rc = -1;
@@ -1579,7 +1579,7 @@ static int locate_and_add(struct hierarchy *q, const char *uri, const char *fiel
     rc = 0;
 out:
     free(key);
-    located_node_free(&where);
+    resolved_node_free(&where);
     return rc;
 }
 

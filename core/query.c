@@ -17,7 +17,7 @@
 #include "deadline.h"
 #include "eval.h"
 #include "keys.h"
-#include "locate.h"
+#include "resolve.h"
 #include "rig.h"
 #include "sha256.h"
 #include "svg.h"
@@ -359,7 +359,7 @@ static int build_pose(void *context, struct cache *cache, void **value, size_t *
         err_set_field(err, "pose");
         goto out;
     }
-    if (locate_file(cache, parsed.file_path, true, "pose", &file, err) != 0 ||
+    if (resolve_file(cache, parsed.file_path, true, "pose", &file, err) != 0 ||
         cache_get_animations(cache, file.file_id, &animations, &count, err) != 0)
         goto out;
     pose = calloc(1, sizeof *pose);

@@ -176,7 +176,7 @@ TEST(cache_node_round_trip)
     CHECK_STR(err.code, "node-not-found");
     err_clear(&err);
     char *id = NULL;
-    CHECK_INT(cache_find_node_by_name(t.cache, f.file_id, "boneA", &id, &err), 0);
+    CHECK_INT(cache_resolve_name(t.cache, f.file_id, "boneA", &id, &err), 0);
     CHECK_STR(id, "A");
     free(id);
     err_clear(&err);

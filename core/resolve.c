@@ -1,14 +1,14 @@
 /*
- * locate: URI -> (file, node id), through the cache.
+ * resolve: URI -> (file, node id), through the cache.
  */
-#include "locate.h"
+#include "resolve.h"
 
 #include <stdlib.h>
 #include <string.h>
 
 #include "uri.h"
 
-void located_node_free(struct located_node *node)
+void resolved_node_free(struct resolved_node *node)
 {
     if (node == NULL)
         return;
@@ -17,8 +17,8 @@ void located_node_free(struct located_node *node)
     memset(node, 0, sizeof *node);
 }
 
-int locate_file(struct cache *cache, const char *path, bool on_demand, const char *field,
-                struct cache_file *out, struct err *err)
+int resolve_file(struct cache *cache, const char *path, bool on_demand, const char *field,
+                 struct cache_file *out, struct err *err)
 {
     char *normalized = NULL, *key = NULL;
     struct err lookup;
@@ -67,8 +67,8 @@ out:
     return rc;
 }
 
-int locate_node(struct cache *cache, const char *uri, const char *context_path,
-                const char *field_name, struct located_node *out, struct err *err)
+int resolve_node(struct cache *cache, const char *uri, const char *context_path,
+                 const char *field_name, struct resolved_node *out, struct err *err)
 {
     struct uri parsed;
     struct cache_file file = {0};
@@ -104,7 +104,7 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
         err_nomem(err);
         goto out;
     }
-    if (locate_file(cache, path, true, field_name, &file, err) != 0)
+    if (resolve_file(cache, path, true, field_name, &file, err) != 0)
         goto out;
     key = uri_path_key(file.path);
     if (key == NULL) {
@@ -120,7 +120,7 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
     if (found == 1) {
         out->node_id = strdup(parsed.asset_id);
     } else if (parsed.scheme == URI_SCHEME_NAME) {
-        if (cache_find_node_by_name(cache, file.file_id, parsed.asset_id, &out->node_id, err) != 0)
+        if (cache_resolve_name(cache, file.file_id, parsed.asset_id, &out->node_id, err) != 0)
             goto not_found;
     } else {
         goto not_found;
@@ -128,7 +128,7 @@ int locate_node(struct cache *cache, const char *uri, const char *context_path,
     out->file_id = file.file_id;
     out->path = strdup(file.path);
     if (out->path == NULL || out->node_id == NULL) {
-        located_node_free(out);
+        resolved_node_free(out);
         err_nomem(err);
         goto out;
     }

@@ -1,15 +1,15 @@
 /*
- * locate: from a node URI written by a client to a node in the cache.
+ * resolve: from a node URI written by a client to a node in the cache.
  */
-#ifndef DSOND_LOCATE_H
-#define DSOND_LOCATE_H
+#ifndef DSOND_RESOLVE_H
+#define DSOND_RESOLVE_H
 
 #include <stdbool.h>
 
 #include "cache.h"
 #include "err.h"
 
-struct located_node {
+struct resolved_node {
     long long file_id;
     char *path;    /* decoded content path of the file (as stored) */
     char *node_id; /* decoded id */
@@ -23,11 +23,11 @@ struct located_node {
  * path; the loader's and the cache's. `field` (may be NULL) names the
  * request member in the detail and as the error's field.
  */
-int locate_file(struct cache *cache, const char *path, bool on_demand, const char *field,
-                struct cache_file *out, struct err *err);
+int resolve_file(struct cache *cache, const char *path, bool on_demand, const char *field,
+                 struct cache_file *out, struct err *err);
 
 /* Releases the members of `node`. Accepts NULL. */
-void located_node_free(struct located_node *node);
+void resolved_node_free(struct resolved_node *node);
 
 /*
  * Finds the node `uri` names: FILE#ID (FILE percent-encoded, matched
@@ -35,11 +35,11 @@ void located_node_free(struct located_node *node);
  * NULL. With the name scheme (`name:/FILE#NAME`) the fragment is a node name,
  * falling back to an id. Fills *out (new members).
  * `uri` is a request's, parsed with uri_parse_strict.
- * Errors: ERR_INVALID "invalid-uri" (field = `field_name`), locate_file's
+ * Errors: ERR_INVALID "invalid-uri" (field = `field_name`), resolve_file's
  * (uri_normalize_path's: ERR_TOO_LONG "path-too-long"...),
  * ERR_NOT_FOUND "file-not-found" / "node-not-found".
  */
-int locate_node(struct cache *cache, const char *uri, const char *context_path,
-                const char *field_name, struct located_node *out, struct err *err);
+int resolve_node(struct cache *cache, const char *uri, const char *context_path,
+                 const char *field_name, struct resolved_node *out, struct err *err);
 
 #endif
