@@ -330,7 +330,7 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
 /* The rig node for (key, id): the one of figure `figure` when there is
  * one, else the first; -1 when none. Two lookups, not a walk of the list:
  * a scene of a thousand copies of one figure has lists that long. */
-static long node_lookup(struct compile *c, const char *key, const char *id, long figure)
+static long find_node(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, -1);
@@ -899,7 +899,7 @@ static int attach_modifiers(struct compile *c, struct err *err)
             struct cache_modifier *definition = &found[m];
             size_t target_count = 0;
             long node = definition->parent_id != NULL
-                            ? node_lookup(c, keys->items[k], definition->parent_id, -1)
+                            ? find_node(c, keys->items[k], definition->parent_id, -1)
                             : -1;
             if (node >= 0) {
                 /* Every figure holding a copy of that node gets a copy. */
@@ -932,7 +932,7 @@ out:
 }
 
 /* The modifier copy for (key, id) in `figure`, else any copy; -1 when none. */
-static long modifier_lookup(struct compile *c, const char *key, const char *id, long figure)
+static long find_modifier(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
@@ -1086,11 +1086,11 @@ static long resolve_url(struct compile *c, const struct formula_url *url, long f
     const struct rig *rig = c->rig;
     long slot = -1;
     if (url->slot == FORMULA_PROPERTY_VALUE) {
-        long m = modifier_lookup(c, url->key, url->asset, figure);
+        long m = find_modifier(c, url->key, url->asset, figure);
         if (m >= 0)
             slot = (long)rig->modifiers[m].slot;
     } else if (url->slot >= 0) {
-        long node = node_lookup(c, url->key, url->asset, figure);
+        long node = find_node(c, url->key, url->asset, figure);
         if (node >= 0)
             slot = (long)rig_node_slot(node, url->slot);
     }
@@ -1109,10 +1109,10 @@ static int resolve_aliases(struct compile *c, struct err *err)
         /* Resolved one level here; resolve_url follows chains. */
         long target = -1;
         if (d->target.slot == FORMULA_PROPERTY_VALUE) {
-            long t = modifier_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            long t = find_modifier(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
             target = t >= 0 ? (long)rig->modifiers[t].slot : -1;
         } else if (d->target.slot >= 0) {
-            long node = node_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            long node = find_node(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
             target = node >= 0 ? (long)rig_node_slot(node, d->target.slot) : -1;
         }
         if (target == (long)rig->modifiers[m].slot)
