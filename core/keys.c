@@ -15,9 +15,9 @@ static int compare_texts(const char *a, const char *b)
     return strcmp(a != NULL ? a : "", b != NULL ? b : "");
 }
 
-/* The entries whose text is (`text`, `second`): *first and the count; they
+/* The entries whose text is (`text`, `id`): *first and the count; they
  * are in ascending index. */
-static size_t index_range(const struct rig_text_index *index, const char *text, const char *second,
+static size_t index_range(const struct rig_text_index *index, const char *text, const char *id,
                           size_t *first)
 {
     size_t low = 0, high = index->count;
@@ -26,7 +26,7 @@ static size_t index_range(const struct rig_text_index *index, const char *text, 
         const struct rig_text_entry *e = &index->entries[mid];
         int c = strcmp(e->text, text);
         if (c == 0)
-            c = compare_texts(e->second, second);
+            c = compare_texts(e->id, id);
         if (c < 0)
             low = mid + 1;
         else
@@ -34,16 +34,16 @@ static size_t index_range(const struct rig_text_index *index, const char *text, 
     }
     size_t end = low;
     while (end < index->count && strcmp(index->entries[end].text, text) == 0 &&
-           compare_texts(index->entries[end].second, second) == 0)
+           compare_texts(index->entries[end].id, id) == 0)
         end++;
     *first = low;
     return end - low;
 }
 
-static long index_first(const struct rig_text_index *index, const char *text, const char *second)
+static long index_first(const struct rig_text_index *index, const char *text, const char *id)
 {
     size_t first;
-    return index_range(index, text, second, &first) > 0 ? index->entries[first].index : -1;
+    return index_range(index, text, id, &first) > 0 ? index->entries[first].index : -1;
 }
 
 /* Breadth-first search below `from` for a node whose name (or id) is
@@ -143,12 +143,12 @@ static long match_node(const struct rig *rig, const struct channel_key *key, con
     return -1;
 }
 
-/* Of the modifiers listed under (text, second), the one of `figure`, else
+/* Of the modifiers listed under (text, id), the one of `figure`, else
  * the first; -1 when none. */
 static long modifier_of(const struct rig *rig, const struct rig_text_index *index, const char *text,
-                        const char *second, long figure)
+                        const char *id, long figure)
 {
-    size_t first, count = index_range(index, text, second, &first);
+    size_t first, count = index_range(index, text, id, &first);
     for (size_t k = 0; k < count; k++)
         if (rig->modifiers[index->entries[first + k].index].figure == figure)
             return index->entries[first + k].index;

@@ -1701,7 +1701,7 @@ static int compare_text_entries(const void *a, const void *b)
     /* A file's key is one string for all its nodes: equal without reading it. */
     int c = x->text == y->text ? 0 : strcmp(x->text, y->text);
     if (c == 0)
-        c = compare_texts(x->second, y->second);
+        c = compare_texts(x->id, y->id);
     return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
 }
 
@@ -1718,9 +1718,9 @@ enum text_field {
 };
 
 static bool text_of(const struct rig *rig, size_t i, enum text_field field, const char **text,
-                    const char **second)
+                    const char **id)
 {
-    *second = NULL;
+    *id = NULL;
     *text = NULL;
     assert(field < TEXT_MODIFIER_FILE_ID ? i < rig->node_count && rig->nodes != NULL
                                          : i < rig->modifier_count && rig->modifiers != NULL);
@@ -1738,19 +1738,19 @@ static bool text_of(const struct rig *rig, size_t i, enum text_field field, cons
         break;
     case TEXT_SOURCE:
         *text = n->source_key;
-        *second = n->source_id;
+        *id = n->source_id;
         break;
     case TEXT_DEFINITION_REF:
         *text = n->definition_key;
-        *second = n->definition_id;
+        *id = n->definition_id;
         break;
     case TEXT_FILE_ID:
         *text = n->key;
-        *second = n->id;
+        *id = n->id;
         break;
     case TEXT_MODIFIER_FILE_ID:
         *text = m->key;
-        *second = m->id;
+        *id = m->id;
         break;
     case TEXT_MODIFIER_ID:
         *text = m->id;
@@ -1771,9 +1771,9 @@ static int build_index(struct rig *rig, enum text_field field, struct rig_text_i
     if (out->entries == NULL)
         return err_nomem(err);
     for (size_t i = 0; i < count; i++) {
-        const char *text, *second;
-        if (text_of(rig, i, field, &text, &second))
-            out->entries[out->count++] = (struct rig_text_entry){text, second, (long)i};
+        const char *text, *id;
+        if (text_of(rig, i, field, &text, &id))
+            out->entries[out->count++] = (struct rig_text_entry){text, id, (long)i};
     }
     qsort(out->entries, out->count, sizeof *out->entries, compare_text_entries);
     rig->bytes += out->count * sizeof *out->entries;

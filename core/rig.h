@@ -121,10 +121,10 @@ struct rig_file {
     long long generation;
 };
 
-/* Sorted (text, second) → index lists for channel keys (see keys.h). */
+/* Sorted (text, id) → index lists for channel keys (see keys.h). */
 struct rig_text_entry {
     const char *text;
-    const char *second; /* NULL for single texts */
+    const char *id; /* NULL for single texts */
     long index;
 };
 struct rig_text_index {
