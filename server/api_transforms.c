@@ -11,8 +11,8 @@
 #include "utf8.h"
 
 /* Answers `query` as JSON, or with `svg` as a picture of the pose. */
-static void answer(const struct api_request *request, struct api_reply *reply, json_t *query,
-                   bool svg, struct err *err)
+static void reply_transforms(const struct api_request *request, struct api_reply *reply,
+                             json_t *query, bool svg, struct err *err)
 {
     char *text = NULL, tag[65];
     size_t len = 0;
@@ -49,7 +49,7 @@ void api_transforms_post(const struct api_request *request, struct api_reply *re
                decode_json(text, text_len, request->limits, &query, &err) == 0) {
         /* Gzip, zlib or plain, told by the bytes and inflated within
          * --max-inflated-bytes, as uploads are. */
-        answer(request, reply, query, false, &err);
+        reply_transforms(request, reply, query, false, &err);
     } else {
         api_reply_error(reply, &err);
     }
@@ -173,7 +173,7 @@ static void answer_get(const struct api_request *request, struct api_reply *repl
     if (json_array_size(builder.nodes) > 0)
         json_object_set(builder.query, "nodes", builder.nodes);
     json_object_set(builder.query, "channels", builder.channels);
-    answer(request, reply, builder.query, svg, &err);
+    reply_transforms(request, reply, builder.query, svg, &err);
 out:
     json_decref(builder.query);
     json_decref(builder.nodes);

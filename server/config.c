@@ -472,8 +472,8 @@ static const char *check_allowed_host(char *text)
 
 /* One origin or host (a flag) or a comma-separated list of them (the
  * environment), each checked and added. */
-static int apply_list(struct config *config, const struct option_spec *spec, const char *value,
-                      bool from_env)
+static int set_list_option(struct config *config, const struct option_spec *spec, const char *value,
+                           bool from_env)
 {
     bool origins = spec->kind == OPT_ORIGINS;
     char *copy = strdup(value), *save = NULL;
@@ -507,14 +507,14 @@ static int apply_list(struct config *config, const struct option_spec *spec, con
     return rc;
 }
 
-static int apply(struct config *config, const struct option_spec *spec, const char *value,
-                 bool from_env)
+static int set_option(struct config *config, const struct option_spec *spec, const char *value,
+                      bool from_env)
 {
     unsigned long long number;
     switch (spec->kind) {
     case OPT_ORIGINS:
     case OPT_HOSTS:
-        return apply_list(config, spec, value, from_env);
+        return set_list_option(config, spec, value, from_env);
     case OPT_PATH:
         if (value[0] == '\0')
             return bad_value(spec, value, from_env, "must not be empty");
@@ -824,7 +824,7 @@ int config_load(struct config *config, int argc, char **argv)
         const char *value = getenv(options[i].env);
         if (value == NULL || (options[i].serve_only && config->command != CONFIG_SERVE))
             continue;
-        int rc = apply(config, &options[i], value, true);
+        int rc = set_option(config, &options[i], value, true);
         if (rc != 0)
             return rc;
     }
@@ -912,7 +912,7 @@ int config_load(struct config *config, int argc, char **argv)
             free_items(&config->allowed_hosts, &config->allowed_host_count);
             hosts_from_flags = true;
         }
-        int rc = apply(config, spec, value, false);
+        int rc = set_option(config, spec, value, false);
         if (rc != 0)
             return rc;
     }
