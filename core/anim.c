@@ -7,7 +7,7 @@
 #include <string.h>
 #include <strings.h>
 
-static int invalid(struct err *err, const char *pointer, const char *why)
+static int invalid_animation(struct err *err, const char *pointer, const char *why)
 {
     err_set(err, ERR_UNPROCESSABLE, "invalid-animation", "%s: %s", pointer, why);
     err_set_field(err, pointer);
@@ -24,7 +24,7 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
                     struct err *err)
 {
     if (!json_is_array(array) || json_array_size(array) == 0)
-        return invalid(err, pointer, "keys must be a non-empty array of [time, value]");
+        return invalid_animation(err, pointer, "keys must be a non-empty array of [time, value]");
     size_t n = json_array_size(array);
     struct anim_key *out = calloc(n, sizeof *out);
     if (out == NULL)
@@ -36,7 +36,8 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
         if (!json_is_array(key) || json_array_size(key) < 2 || json_array_size(key) > 3 ||
             !json_is_number(json_array_get(key, 0)) || !json_is_number(json_array_get(key, 1))) {
             free(out);
-            return invalid(err, where, "a key is [time, value] or [time, value, [kind, ...]]");
+            return invalid_animation(err, where,
+                                     "a key is [time, value] or [time, value, [kind, ...]]");
         }
         out[i].time = json_number_value(json_array_get(key, 0));
         out[i].value = json_number_value(json_array_get(key, 1));
@@ -49,18 +50,19 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
                                                 : json_string_value(shape);
         if (name == NULL) {
             free(out);
-            return invalid(err, where, "the interpolation must be [\"NAME\", numbers...]");
+            return invalid_animation(err, where,
+                                     "the interpolation must be [\"NAME\", numbers...]");
         }
         size_t params = json_is_array(shape) ? json_array_size(shape) - 1 : 0;
         if (params > 3) {
             free(out);
-            return invalid(err, where, "too many interpolation parameters");
+            return invalid_animation(err, where, "too many interpolation parameters");
         }
         for (size_t p = 0; p < params; p++) {
             json_t *v = json_array_get(shape, p + 1);
             if (!json_is_number(v)) {
                 free(out);
-                return invalid(err, where, "interpolation parameters must be numbers");
+                return invalid_animation(err, where, "interpolation parameters must be numbers");
             }
             out[i].params[p] = json_number_value(v);
         }
@@ -77,7 +79,7 @@ int anim_parse_keys(json_t *array, const char *pointer, struct anim_key **keys, 
             free(out);
             char why[160];
             (void)snprintf(why, sizeof why, "unknown interpolation \"%.40s\"", name);
-            return invalid(err, where, why);
+            return invalid_animation(err, where, why);
         }
     }
     /* Sorting keeps equal times in file order only by chance; a stable order

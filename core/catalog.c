@@ -1102,7 +1102,7 @@ struct search_cursor {
     long after_ordinal;
 };
 
-static int bad_cursor(const char *text, const char *why, struct err *err)
+static int invalid_cursor(const char *text, const char *why, struct err *err)
 {
     err_set(err, ERR_INVALID, "invalid-parameter", "cursor \"%.60s\" %s", text, why);
     err_set_field(err, "cursor");
@@ -1125,9 +1125,9 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
         return 0;
     if ((text[0] != 'd' && text[0] != 'i') || text[1] == '\0' ||
         strchr(search_by_letters, text[1]) == NULL)
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     if (text[1] != search_by_letters[by])
-        return bad_cursor(text, "belongs to a search with other filters", err);
+        return invalid_cursor(text, "belongs to a search with other filters", err);
     out->phase = text[0] == 'i';
     if (text[2] == '\0')
         return 0;
@@ -1135,14 +1135,14 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
     size_t hex_len = dot != NULL ? (size_t)(dot - hex) : 0;
     char *file_end = NULL, *ordinal_end = NULL;
     if (dot == NULL || hex_len % 2 != 0 || !isdigit((unsigned char)dot[1]))
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     errno = 0;
     long long file = strtoll(dot + 1, &file_end, 10);
     long ordinal = file_end[0] == '.' && isdigit((unsigned char)file_end[1])
                        ? strtol(file_end + 1, &ordinal_end, 10)
                        : -1;
     if (errno != 0 || ordinal < 0 || ordinal_end == NULL || *ordinal_end != '\0')
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     out->after_sort = malloc(hex_len / 2 + 1);
     if (out->after_sort == NULL)
         return err_nomem(err);
@@ -1151,7 +1151,7 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
         if (high < 0 || low < 0 || (high == 0 && low == 0)) {
             free(out->after_sort);
             out->after_sort = NULL;
-            return bad_cursor(text, "is not one this server handed out", err);
+            return invalid_cursor(text, "is not one this server handed out", err);
         }
         out->after_sort[i / 2] = (char)(high * 16 + low);
     }
@@ -1238,7 +1238,7 @@ int catalog_search(struct cache *cache, const struct catalog_search_params *para
     if (!has_cursor) {
         cursor.phase = first_phase;
     } else if (cursor.phase < first_phase || cursor.phase > last_phase) {
-        bad_cursor(params->cursor, "belongs to a search of another kind", err);
+        invalid_cursor(params->cursor, "belongs to a search of another kind", err);
         goto out;
     }
     list = json_array();

@@ -48,7 +48,7 @@ void channel_key_free(struct channel_key *key)
     memset(key, 0, sizeof *key);
 }
 
-static int invalid(const char *text, struct err *err, const char *why)
+static int invalid_channel_key(const char *text, struct err *err, const char *why)
 {
     err_set(err, ERR_INVALID, "invalid-channel-key", "channel key \"%.200s\": %s", text, why);
     err_set_field(err, text);
@@ -61,7 +61,7 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
     int rc = -1;
     memset(out, 0, sizeof *out);
     if (strchr(text, '?') == NULL)
-        return invalid(text, err, "there is no '?PROPERTY' part");
+        return invalid_channel_key(text, err, "there is no '?PROPERTY' part");
     /* A request's key is parsed strictly: "%zz" and "%4" would otherwise stay
      * in the id as written, and the key be listed as unmatched. */
     if ((strict ? uri_parse_strict : uri_parse)(text, &parsed, err) != 0) {
@@ -72,13 +72,13 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
             char why[sizeof err->detail];
             (void)snprintf(why, sizeof why, "%s", err->detail);
             long long offset = err->offset;
-            invalid(text, err, why);
+            invalid_channel_key(text, err, why);
             err_set_offset(err, offset);
         }
         return -1;
     }
     if (parsed.property == NULL || parsed.property[0] == '\0') {
-        invalid(text, err, "the property after '?' is empty");
+        invalid_channel_key(text, err, "the property after '?' is empty");
         goto out;
     }
     bool is_value =
@@ -103,7 +103,8 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
                            strchr(parsed.node_selector, '/') == NULL;
         if ((parsed.node_selector != NULL && !modifier_ok) ||
             (parsed.file_path != NULL && parsed.file_path[0] != '\0') || parsed.asset_id != NULL) {
-            invalid(text, err, "an @selection key addresses a node's own channels only");
+            invalid_channel_key(text, err,
+                                "an @selection key addresses a node's own channels only");
             goto out;
         }
         out->form = CHANNEL_KEY_SELECTION;
@@ -114,7 +115,7 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
             goto nomem;
     } else if (parsed.asset_id != NULL) {
         if (parsed.asset_id[0] == '\0') {
-            invalid(text, err, "the node id after '#' is empty");
+            invalid_channel_key(text, err, "the node id after '#' is empty");
             goto out;
         }
         out->form = CHANNEL_KEY_URI;
@@ -126,15 +127,15 @@ static int parse_key(const char *text, bool strict, struct channel_key *out, str
         /* "NODE?PROP", or "NODE:?PROP" with the node written as a node path. */
         const char *node = parsed.node_path != NULL ? parsed.node_path : parsed.file_path;
         if (parsed.node_path != NULL && parsed.file_path != NULL && parsed.file_path[0] != '\0') {
-            invalid(text, err, "a file path needs '#ID' after it");
+            invalid_channel_key(text, err, "a file path needs '#ID' after it");
             goto out;
         }
         if (parsed.explicit_scheme) {
-            invalid(text, err, "name:// and id:// keys must start at @selection");
+            invalid_channel_key(text, err, "name:// and id:// keys must start at @selection");
             goto out;
         }
         if (node == NULL || node[0] == '\0') {
-            invalid(text, err, "the node before '?' is empty");
+            invalid_channel_key(text, err, "the node before '?' is empty");
             goto out;
         }
         out->form = CHANNEL_KEY_NODE;

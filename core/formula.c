@@ -37,7 +37,7 @@ void formula_url_free(struct formula_url *url)
     memset(url, 0, sizeof *url);
 }
 
-static int bad_url(const char *text, struct err *err, const char *why)
+static int invalid_formula_url(const char *text, struct err *err, const char *why)
 {
     err_set(err, ERR_UNPROCESSABLE, "invalid-formula-url", "formula url \"%.200s\": %s", text, why);
     err_set_field(err, text);
@@ -84,45 +84,46 @@ int formula_url_parse(const char *text, const char *file_path, struct formula_ur
     memset(&parsed, 0, sizeof parsed);
     err_init(&inner);
     if (text == NULL)
-        return bad_url("", err, "not a string");
+        return invalid_formula_url("", err, "not a string");
     if (uri_parse(text, &parsed, &inner) != 0) {
         if (inner.kind == ERR_INTERNAL)
             err_nomem(err);
         else if (strcmp(inner.code, "invalid-utf8") == 0)
             not_utf8(text, err, inner.detail); /* the client's own 400, not a DSON rule */
         else
-            bad_url(text, err, inner.detail);
+            invalid_formula_url(text, err, inner.detail);
         goto out;
     }
     if (parsed.explicit_scheme && parsed.scheme == URI_SCHEME_NAME) {
-        bad_url(text, err, "formulas address assets by id; the name scheme is not allowed");
+        invalid_formula_url(text, err,
+                            "formulas address assets by id; the name scheme is not allowed");
         goto out;
     }
     if (parsed.node_selector != NULL) {
-        bad_url(text, err, "a '#' comes before the ':' that ends the node");
+        invalid_formula_url(text, err, "a '#' comes before the ':' that ends the node");
         goto out;
     }
     if (parsed.asset_id == NULL) {
-        bad_url(text, err, "there is no '#ASSET' part");
+        invalid_formula_url(text, err, "there is no '#ASSET' part");
         goto out;
     }
     if (parsed.asset_id[0] == '\0') {
-        bad_url(text, err, "the asset id after '#' is empty");
+        invalid_formula_url(text, err, "the asset id after '#' is empty");
         goto out;
     }
     if (parsed.property == NULL || parsed.property[0] == '\0') {
-        bad_url(text, err, "there is no '?PROPERTY' part");
+        invalid_formula_url(text, err, "there is no '?PROPERTY' part");
         goto out;
     }
     if (has_control(parsed.asset_id) || has_control(parsed.property) ||
         (parsed.node_path != NULL && has_control(parsed.node_path))) {
-        bad_url(text, err, "a control character is encoded in it");
+        invalid_formula_url(text, err, "a control character is encoded in it");
         goto out;
     }
 
     if (parsed.file_path == NULL || parsed.file_path[0] == '\0') {
         if (file_path == NULL || file_path[0] == '\0') {
-            bad_url(text, err, "it names the formula's own file, which is not known");
+            invalid_formula_url(text, err, "it names the formula's own file, which is not known");
             goto out;
         }
         out->path = strdup(file_path);
@@ -139,7 +140,7 @@ int formula_url_parse(const char *text, const char *file_path, struct formula_ur
             if (inner.kind == ERR_INTERNAL)
                 err_nomem(err);
             else
-                bad_url(text, err, inner.detail);
+                invalid_formula_url(text, err, inner.detail);
             goto out;
         }
     }

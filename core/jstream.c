@@ -162,10 +162,10 @@ static int fail(struct jstream *s, struct err *err, enum err_kind kind, const ch
 /* "invalid-json" at byte `at`, with its line and column. The line is known
  * for bytes on the current line only; a token that began on an earlier line
  * cannot span one, as JSON tokens hold no raw newline. */
-static int invalid(struct jstream *s, struct err *err, size_t at, const char *fmt, ...)
+static int invalid_json(struct jstream *s, struct err *err, size_t at, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 
-static int invalid(struct jstream *s, struct err *err, size_t at, const char *fmt, ...)
+static int invalid_json(struct jstream *s, struct err *err, size_t at, const char *fmt, ...)
 {
     char what[256];
     va_list ap;
@@ -366,7 +366,7 @@ static int key_done(struct jstream *s, struct err *err)
     size_t len = s->str.len;
     if (l->mode == JSTREAM_BUILD) {
         if (json_object_get(l->value, key) != NULL)
-            return invalid(s, err, s->token_start, "duplicate object key \"%.100s\"", key);
+            return invalid_json(s, err, s->token_start, "duplicate object key \"%.100s\"", key);
         /* Only the pending key is kept; the object holds the others. */
         s->arena.len = l->key_base;
         if (buffer_add(&s->arena, key, len) != 0 || buffer_add(&s->arena, "", 1) != 0)
@@ -376,7 +376,7 @@ static int key_done(struct jstream *s, struct err *err)
         if (added < 0)
             return nomem(s, err);
         if (added > 0)
-            return invalid(s, err, s->token_start, "duplicate object key \"%.100s\"", key);
+            return invalid_json(s, err, s->token_start, "duplicate object key \"%.100s\"", key);
     }
     if (s->arena.len > s->limits->parse_bytes) {
         err_set(err, ERR_TOO_LARGE, "parse-too-large",
@@ -582,7 +582,7 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
         while (i < n && is_digit((unsigned char)t[i]))
             i++;
     else
-        return invalid(s, err, at, "invalid number");
+        return invalid_json(s, err, at, "invalid number");
     size_t int_digits = i - int_start;
     bool real = false;
     long first_nonzero = t[int_start] != '0' ? (long)int_digits - 1 : 0; /* decimal exponent */
@@ -591,7 +591,7 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
         real = true;
         i++;
         if (i >= n || !is_digit((unsigned char)t[i]))
-            return invalid(s, err, at, "invalid number");
+            return invalid_json(s, err, at, "invalid number");
         size_t frac_start = i;
         while (i < n && is_digit((unsigned char)t[i])) {
             if (zero && t[i] != '0') {
@@ -609,7 +609,7 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
         if (i < n && (t[i] == '+' || t[i] == '-'))
             exp_negative = t[i++] == '-';
         if (i >= n || !is_digit((unsigned char)t[i]))
-            return invalid(s, err, at, "invalid number");
+            return invalid_json(s, err, at, "invalid number");
         while (i < n && is_digit((unsigned char)t[i])) {
             if (exponent < 1000000)
                 exponent = exponent * 10 + (t[i] - '0');
@@ -619,7 +619,7 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
             exponent = -exponent;
     }
     if (i != n)
-        return invalid(s, err, at, "invalid number '%.*s'", (int)(n < 40 ? n : 40), t);
+        return invalid_json(s, err, at, "invalid number '%.*s'", (int)(n < 40 ? n : 40), t);
 
     char local[64], *text = NULL;
     if (!real) {
@@ -629,7 +629,8 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
             fits = memcmp(t + int_start, negative ? "9223372036854775808" : "9223372036854775807",
                           19) <= 0;
         if (!fits)
-            return invalid(s, err, at, negative ? "too big negative integer" : "too big integer");
+            return invalid_json(s, err, at,
+                                negative ? "too big negative integer" : "too big integer");
         if (!build)
             return 0;
         if (terminated(t, n, local, sizeof local, &text) != 0)
@@ -652,7 +653,7 @@ static int number_token(struct jstream *s, const char *t, size_t n, size_t at, b
     if (text != local)
         free(text);
     if (overflow)
-        return invalid(s, err, at, "real number overflow");
+        return invalid_json(s, err, at, "real number overflow");
     if (!build)
         return 0;
     *out = json_real(value);
@@ -670,7 +671,7 @@ static int literal_token(struct jstream *s, const char *t, size_t n, size_t at, 
     else if (n == 4 && memcmp(t, "null", 4) == 0)
         value = build ? json_null() : NULL;
     else
-        return invalid(s, err, at, "invalid token '%.*s'", (int)(n < 8 ? n : 8), t);
+        return invalid_json(s, err, at, "invalid token '%.*s'", (int)(n < 8 ? n : 8), t);
     *out = value;
     return 0;
 }
@@ -809,7 +810,7 @@ static int escape_done(struct jstream *s, size_t at, struct err *err)
     uint32_t v = s->hex_value;
     if (s->high != 0) {
         if (v < 0xDC00 || v > 0xDFFF)
-            return invalid(s, err, at, "invalid Unicode '\\u%04X\\u%04X'", s->high, v);
+            return invalid_json(s, err, at, "invalid Unicode '\\u%04X\\u%04X'", s->high, v);
         uint32_t cp = 0x10000 + ((s->high - 0xD800) << 10) + (v - 0xDC00);
         s->high = 0;
         s->str_state = S_NORMAL;
@@ -821,9 +822,9 @@ static int escape_done(struct jstream *s, size_t at, struct err *err)
         return 0;
     }
     if (v >= 0xDC00 && v <= 0xDFFF)
-        return invalid(s, err, at, "invalid Unicode '\\u%04X'", v);
+        return invalid_json(s, err, at, "invalid Unicode '\\u%04X'", v);
     if (v == 0)
-        return invalid(s, err, at, "\\u0000 is not allowed");
+        return invalid_json(s, err, at, "\\u0000 is not allowed");
     s->str_state = S_NORMAL;
     return collect_code_point(s, v, err);
 }
@@ -888,13 +889,13 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
                 s->str_state = S_ESCAPE;
                 break;
             case 3:
-                invalid(s, err, at, "control character 0x%x in a string", c);
+                invalid_json(s, err, at, "control character 0x%x in a string", c);
                 resume_in_string(s, i + 1);
                 goto error;
             default:
                 s->utf8_need = utf8_lead(c, &s->utf8_lo, &s->utf8_hi);
                 if (s->utf8_need == 0) {
-                    invalid(s, err, at, "unable to decode byte 0x%x", c);
+                    invalid_json(s, err, at, "unable to decode byte 0x%x", c);
                     resume_in_string(s, i + 1);
                     goto error;
                 }
@@ -908,7 +909,7 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
         }
         case S_UTF8:
             if (c < s->utf8_lo || c > s->utf8_hi) {
-                invalid(s, err, at, "unable to decode byte 0x%x", c);
+                invalid_json(s, err, at, "unable to decode byte 0x%x", c);
                 resume_in_string(s, i);
                 goto error;
             }
@@ -950,7 +951,7 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
                 i++;
                 continue;
             default:
-                invalid(s, err, at, "invalid escape '\\%c'", c >= 0x20 && c < 0x7F ? c : '?');
+                invalid_json(s, err, at, "invalid escape '\\%c'", c >= 0x20 && c < 0x7F ? c : '?');
                 resume_in_string(s, i + 1);
                 goto error;
             }
@@ -963,8 +964,8 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
         case S_HEX: {
             int h = hex_value(c);
             if (h < 0) {
-                invalid(s, err, at, "invalid escape: '%c' is not a hex digit",
-                        c >= 0x20 && c < 0x7F ? c : '?');
+                invalid_json(s, err, at, "invalid escape: '%c' is not a hex digit",
+                             c >= 0x20 && c < 0x7F ? c : '?');
                 resume_in_string(s, i);
                 goto error;
             }
@@ -979,7 +980,7 @@ static size_t scan_string(struct jstream *s, const char *p, size_t i, size_t n, 
         case S_LOW_BACKSLASH:
         case S_LOW_U:
             if (c != (s->str_state == S_LOW_BACKSLASH ? '\\' : 'u')) {
-                invalid(s, err, at, "invalid Unicode '\\u%04X'", s->high);
+                invalid_json(s, err, at, "invalid Unicode '\\u%04X'", s->high);
                 resume_in_string(s, i);
                 goto error;
             }
@@ -1159,8 +1160,8 @@ static bool is_space(unsigned char c)
 static int stray_comma(struct jstream *s, size_t at, struct err *err)
 {
     if (++s->stray_commas > MAX_STRAY_COMMAS)
-        return invalid(s, err, at, "more than %u commas before a closing bracket",
-                       MAX_STRAY_COMMAS);
+        return invalid_json(s, err, at, "more than %u commas before a closing bracket",
+                            MAX_STRAY_COMMAS);
     return close_container(s, err);
 }
 
@@ -1170,7 +1171,7 @@ static int structural(struct jstream *s, unsigned char c, size_t at, struct err 
     switch (s->expect) {
     case X_COLON:
         if (c != ':')
-            return invalid(s, err, at, "':' expected");
+            return invalid_json(s, err, at, "':' expected");
         s->expect = X_VALUE;
         return 0;
     case X_COMMA_OR_CLOSE: {
@@ -1181,7 +1182,8 @@ static int structural(struct jstream *s, unsigned char c, size_t at, struct err 
         }
         if (c == (l->is_object ? '}' : ']'))
             return close_container(s, err);
-        return invalid(s, err, at, l->is_object ? "'}' or ',' expected" : "']' or ',' expected");
+        return invalid_json(s, err, at,
+                            l->is_object ? "'}' or ',' expected" : "']' or ',' expected");
     }
     case X_KEY_OR_CLOSE:
     case X_KEY_AFTER_COMMA:
@@ -1191,9 +1193,9 @@ static int structural(struct jstream *s, unsigned char c, size_t at, struct err 
         }
         if (c == '}')
             return s->expect == X_KEY_OR_CLOSE ? close_container(s, err) : stray_comma(s, at, err);
-        return invalid(s, err, at, "string or '}' expected");
+        return invalid_json(s, err, at, "string or '}' expected");
     case X_END:
-        return invalid(s, err, at, "end of text expected");
+        return invalid_json(s, err, at, "end of text expected");
     case X_VALUE_OR_CLOSE:
     case X_VALUE_AFTER_COMMA:
         if (c == ']')
@@ -1230,8 +1232,8 @@ static int structural(struct jstream *s, unsigned char c, size_t at, struct err 
         return value_begin(s, JSTREAM_LITERAL, at, &s->value_mode, &s->value_unit_root, err);
     default:
         if (c >= 0x20 && c < 0x7F)
-            return invalid(s, err, at, "invalid token '%c'", c);
-        return invalid(s, err, at, "invalid byte 0x%x", c);
+            return invalid_json(s, err, at, "invalid token '%c'", c);
+        return invalid_json(s, err, at, "invalid byte 0x%x", c);
     }
 }
 
@@ -1435,9 +1437,10 @@ int jstream_finish(struct jstream *s, struct err *err)
             return -1;
     }
     if (s->token == T_STRING)
-        return invalid(s, err, s->offset, "premature end of text in a string");
+        return invalid_json(s, err, s->offset, "premature end of text in a string");
     if (s->expect != X_END)
-        return invalid(s, err, s->offset,
-                       s->depth > 0 || s->values > 0 ? "premature end of text" : "no JSON value");
+        return invalid_json(s, err, s->offset,
+                            s->depth > 0 || s->values > 0 ? "premature end of text"
+                                                          : "no JSON value");
     return 0;
 }
