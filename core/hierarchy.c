@@ -1310,7 +1310,7 @@ static int note_claim(struct hierarchy *q, long child, long parent, struct err *
 
 /* Adds every node under `root` (breadth first), following parent references
  * from any file. */
-static int load_subtree(struct hierarchy *q, long root, struct err *err)
+static int add_subtree(struct hierarchy *q, long root, struct err *err)
 {
     long *queue = NULL;
     size_t head = 0, tail = 0, capacity = 0;
@@ -1864,7 +1864,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         if (locate_and_add(q, figure, "figure", &root, err) != 0)
             return -1;
         q->context_path = q->nodes[root].path;
-        if (!q->nodes[root].is_instance && load_subtree(q, root, err) != 0)
+        if (!q->nodes[root].is_instance && add_subtree(q, root, err) != 0)
             return -1;
         if (node_count == 0)
             mark_subtree(q, root);
@@ -1887,7 +1887,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
             if (add_root(q, root, err) != 0)
                 return -1;
             if (q->root_count > before && !q->nodes[root].is_instance &&
-                load_subtree(q, root, err) != 0)
+                add_subtree(q, root, err) != 0)
                 return -1;
             if (q->context_path == NULL)
                 q->context_path = q->nodes[root].path;
