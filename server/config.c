@@ -768,7 +768,7 @@ static int add_file(struct config *config, const char *file)
     return config->files[config->file_count - 1] != NULL ? 0 : -1;
 }
 
-int config_load(struct config *config, int argc, char **argv)
+int config_parse(struct config *config, int argc, char **argv)
 {
     set_defaults(config);
     int first = 1;

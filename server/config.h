@@ -95,9 +95,9 @@ struct config {
  * CONFIG_EXIT_CONFIG) after printing the reason, naming the option, to
  * stderr. Release with config_free in both cases.
  */
-int config_load(struct config *config, int argc, char **argv);
+int config_parse(struct config *config, int argc, char **argv);
 
-/* Releases what config_load allocated. Accepts NULL. */
+/* Releases what config_parse allocated. Accepts NULL. */
 void config_free(struct config *config);
 
 /* Whether `text` is http://HOST[:PORT][/] (HOST a name, IPv4, or [IPv6]);

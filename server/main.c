@@ -526,7 +526,7 @@ out:
 int main(int argc, char **argv)
 {
     struct config config;
-    int rc = config_load(&config, argc, argv);
+    int rc = config_parse(&config, argc, argv);
     if (rc != 0) {
         config_free(&config);
         return rc;

@@ -295,7 +295,7 @@ static void start_once(void)
                     "2",
                     NULL};
     int argc = (int)(sizeof argv / sizeof argv[0]) - 1;
-    if (config_load(&fuzz.config, argc, argv) != 0)
+    if (config_parse(&fuzz.config, argc, argv) != 0)
         abort();
     /* The server's log lines (fd 1) go nowhere; stdout (a replay's RESULT
      * line) keeps the terminal. */
