@@ -1558,7 +1558,7 @@ out:
 
 /* Finds or loads the node `uri` names: a scene instance first, then a
  * definition. */
-static int locate_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
+static int resolve_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
                           struct err *err)
 {
     int instance = locate_instance(q, uri, index, err);
@@ -1861,7 +1861,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         return err_nomem(err);
     if (figure != NULL) {
         long root;
-        if (locate_and_add(q, figure, "figure", &root, err) != 0)
+        if (resolve_and_add(q, figure, "figure", &root, err) != 0)
             return -1;
         q->context_path = q->nodes[root].path;
         if (!q->nodes[root].is_instance && add_subtree(q, root, err) != 0)
@@ -1877,7 +1877,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         char field[32];
         (void)snprintf(field, sizeof field, "nodes/%zu", i);
         if (deadline_check(q->deadline, err) != 0 ||
-            locate_and_add(q, nodes[i], field, &index, err) != 0 ||
+            resolve_and_add(q, nodes[i], field, &index, err) != 0 ||
             link_ancestors(q, index, err) != 0)
             return -1;
         q->nodes[index].output = true;
