@@ -364,7 +364,7 @@ struct cache {
     sqlite3_stmt *statements[ST_COUNT];
     cache_ingest_fn ingest;
     void *ingest_context;
-    long long ingests; /* files the loader brought in on this connection */
+    long long ingests; /* files ingested on demand on this connection */
     cache_write_listener_fn listener;
     void *listener_context;
     cache_write_check_fn write_check; /* see cache_set_write_check */

@@ -131,7 +131,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
 int cache_set_origin(struct cache *cache, long long file_id, const struct cache_origin *origin,
                      struct err *err);
 
-/* A file read from a content root, as the last scan or load saw it. */
+/* A file read from a content root, as the last scan or on-demand ingest saw it. */
 struct cache_root_file {
     long long file_id;
     char *host_path;
@@ -160,22 +160,22 @@ int cache_list_root_files(struct cache *cache, struct cache_root_entry **out, si
 void cache_root_file_array_free(struct cache_root_entry *files, size_t count);
 
 /*
- * What a cache connection does on a miss: a loader reads the file at a
- * content path from wherever the backing store is (the content roots) into
- * the cache. Returns 1 when it loaded the file, 0 when it has none, -1 on
- * error. `cache` is the connection that missed.
+ * What a cache connection does on a miss: ingests the file at a content
+ * path from wherever the backing store is (the content roots) into the
+ * cache, on demand. Returns 1 when it ingested the file, 0 when it has
+ * none, -1 on error. `cache` is the connection that missed.
  */
 typedef int (*cache_ingest_fn)(void *context, struct cache *cache, const char *content_path,
                                struct err *err);
 
-/* Installs (or with NULL removes) the connection's loader. */
+/* Installs (or with NULL removes) the connection's on-demand ingest. */
 void cache_set_ingest(struct cache *cache, cache_ingest_fn ingest, void *context);
 
-/* Asks the loader for `content_path`: 1 loaded, 0 not available (or no
- * loader), -1 on error. */
+/* Ingests `content_path` on demand (the installed cache_ingest_fn): 1
+ * ingested, 0 not available (or none installed), -1 on error. */
 int cache_ingest_missing(struct cache *cache, const char *content_path, struct err *err);
 
-/* How many files the loader has brought in through this connection: a
+/* How many files were ingested on demand through this connection: a
  * reader inside a read transaction does not see them until it starts a
  * new one, so it compares counts to know. */
 long long cache_ingest_count(const struct cache *cache);
@@ -229,7 +229,7 @@ int cache_count_unresolved(struct cache *cache, long long *count, struct err *er
 int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err);
 
 /*
- * Loads node `node_id` of file `file_id`, channels and resolved-ref keys
+ * Gets node `node_id` of file `file_id`, channels and resolved-ref keys
  * included, into *out (release with dson_node_free). ERR_NOT_FOUND
  * "node-not-found".
  */
@@ -541,7 +541,7 @@ int cache_data_version(struct cache *cache, long long *version, struct err *err)
  * Opens a read transaction: every read until cache_read_end sees one
  * version of the cache, whatever writers commit meanwhile (the cache is in
  * WAL mode, so writers are not held up). Not nested, and no write of this
- * connection (a store, an on-demand load) may happen inside it.
+ * connection (a store, an on-demand ingest) may happen inside it.
  * Errors: ERR_UNAVAILABLE "cache-busy", ERR_INTERNAL "cache-error".
  */
 int cache_read_begin(struct cache *cache, struct err *err);
@@ -638,7 +638,7 @@ void cache_set_write_listener(struct cache *cache, cache_write_listener_fn liste
  * (nothing changed) with that error. It stays set until a write of the
  * connection commits, so that a write the cache retries (a delete on a
  * full disk) is checked again and what that write brings along (files
- * loaded on demand for it) is not; clear it with NULL once the write is
+ * ingested on demand for it) is not; clear it with NULL once the write is
  * done. `context` is borrowed.
  */
 typedef int (*cache_write_check_fn)(void *context, struct cache *cache, struct err *err);

@@ -243,7 +243,7 @@ out:
     return rc;
 }
 
-/* File views answer from the cache as it is: no on-demand loads. */
+/* File views answer from the cache as it is: no on-demand ingests. */
 static int find_file(struct cache *cache, const char *path, struct cache_file *file,
                      struct err *err)
 {
@@ -585,7 +585,7 @@ out:
 /*
  * 1 and *answer when `uri` names a scene instance, 0 when it names
  * something else (a definition, or nothing: resolve_node says which), -1 on
- * error. The file is looked up as resolve_node would, loading it from a
+ * error. The file is looked up as resolve_node would, ingesting it from a
  * content root when it is not in the cache.
  */
 static int instance_answer(struct cache *cache, const char *uri, json_t **answer, struct err *err)

@@ -81,7 +81,7 @@ static long index_find(const struct hierarchy *q, const struct hierarchy_index *
 }
 
 /* Adds node `node` unless a node with its pair is there already: the first
- * one loaded is the one found (what a scan in load order found), and a
+ * one added is the one found (what a scan in walk order found), and a
  * thousand namesakes do not make one long probe chain. One probe finds
  * either the pair or the empty slot it goes into. */
 /* Makes room in `index` for `more` entries (at most half full). */
@@ -845,7 +845,7 @@ static int append_node(struct hierarchy *q, long long file_id, const char *path,
     return append_def(q, file_id, path, &def, index_out, err);
 }
 
-/* Loads node (file_id, path, node_id) from the cache and appends it.
+/* Gets node (file_id, path, node_id) from the cache and appends it.
  * Errors: "node-not-found" when the file has no such node, and the cache's. */
 static int add_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
                     long *index_out, struct err *err)
@@ -1132,7 +1132,7 @@ static int note_conform(struct hierarchy *q, const char *scene_key, long followe
     return 0;
 }
 
-/* Loads every instance of the scene file into the query (once per file). */
+/* Adds every instance of the scene file to the walk (once per file). */
 static int add_scene(struct hierarchy *q, long long file_id, const char *path, struct err *err)
 {
     struct dson_instance *instances = NULL;
@@ -1267,13 +1267,13 @@ static int children_of(struct hierarchy *q, long at, size_t *count, struct err *
     return 0;
 }
 
-/* The first loaded node derived from (key, id) through `source`, or -1. */
+/* The first node added that is derived from (key, id) through `source`, or -1. */
 static long find_derived(const struct hierarchy *q, const char *key, const char *id)
 {
     return index_find(q, &q->by_source, INDEX_SOURCE, key, id);
 }
 
-/* The first loaded node of the file `key` whose name (then id) is `name`:
+/* The first node added of the file `key` whose name (then id) is `name`:
  * 1 and *found, 0 when none, -1 when out of memory. */
 static int find_by_name(struct hierarchy *q, const char *key, const char *name, long *found,
                         struct err *err)
@@ -1383,7 +1383,7 @@ static int note_missing(struct hierarchy *q, const struct dson_ref *ref, struct 
 }
 
 /* When the file a reference names is not in the cache at all, asks the
- * cache's loader for it: 1 loaded, 0 not (a load error counts as not: the
+ * cache to ingest it on demand: 1 ingested, 0 not (an error counts as not: the
  * reference is then reported missing). */
 static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
 {
@@ -1400,7 +1400,7 @@ static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, str
     return ingested == 1;
 }
 
-/* Links `index` to its parent, loading ancestors as needed, up to a root,
+/* Links `index` to its parent, adding ancestors as needed, up to a root,
  * a node already linked, or a parent missing from the cache. */
 static int link_ancestors(struct hierarchy *q, long index, struct err *err)
 {
@@ -1465,7 +1465,7 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             return -1;
         if (found == 0)
             return note_missing(q, ref, err);
-        /* By name, the node found may already be loaded under its id (by
+        /* By name, the node found may already be added under its id (by
          * id it is not: it was looked up above). */
         parent = -1;
         if (ref->by_name) {
@@ -1519,7 +1519,7 @@ static int add_root(struct hierarchy *q, long root, struct err *err)
 }
 
 /*
- * When `uri` names an instance of a scene (FILE.duf#instance_id), loads the
+ * When `uri` names an instance of a scene (FILE.duf#instance_id), adds the
  * scene's instances and sets *index: 1. When it names no instance: 0.
  */
 static int locate_instance(struct hierarchy *q, const char *uri, long *index, struct err *err)
@@ -1556,10 +1556,10 @@ out:
     return rc;
 }
 
-/* Finds or loads the node `uri` names: a scene instance first, then a
+/* Resolves the node `uri` names and adds it: a scene instance first, then a
  * definition. */
 static int resolve_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
-                          struct err *err)
+                           struct err *err)
 {
     int instance = locate_instance(q, uri, index, err);
     if (instance != 0)

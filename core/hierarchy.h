@@ -1,16 +1,16 @@
 /*
  * hierarchy: the nodes a rig needs, walked out of the cache.
  *
- * From a figure (or a list of nodes) this loads every node below it,
+ * From a figure (or a list of nodes) this adds every node below it,
  * following parent references from any file, the ancestors above it, the
  * derived nodes (`source`), and for a scene instance the whole scene with
  * its instanced descendants, stand-ins and followers. The result is a flat
- * array with parent links, in load order; core/rig.c turns it into a rig.
+ * array with parent links, in walk order; core/rig.c turns it into a rig.
  *
  * Every walk is iterative (a chain can be deeper than any stack) and linear
- * in the nodes it loads: nodes are found through hashes on (file key, node
+ * in the nodes it adds: nodes are found through hashes on (file key, node
  * id), (file key, name) and (source key, source id), never by scanning what
- * is loaded; each tree's root is kept by union-find, so a new parent link is
+ * is added; each tree's root is kept by union-find, so a new parent link is
  * checked for a cycle without walking to the root; the checks that need
  * the whole tree (a child claimed by two parents, conform_target followers)
  * run once at the end over a pre-order numbering of the forest.
@@ -61,7 +61,7 @@ struct hierarchy_node {
     const char *key;  /* the hierarchy's `files`) */
     struct hierarchy_def node;
     long parent;      /* index, or -1 */
-    long first_child; /* index, or -1; children in load order */
+    long first_child; /* index, or -1; children in walk order */
     long next_sibling;
     long last_child;
     bool output;

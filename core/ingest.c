@@ -118,8 +118,8 @@ static json_t *answer_json(const char *path, const char *sha256, size_t bytes,
     return answer;
 }
 
-/* Asks the loader for every file that a reference of `file_id` names and
- * the cache lacks. A file that cannot be loaded stays unresolved: that is
+/* Ingests on demand every file that a reference of `file_id` names and
+ * the cache lacks. A file that cannot be ingested stays unresolved: that is
  * not an error of this ingest. */
 static int ingest_missing_targets(struct cache *cache, long long file_id, struct err *err)
 {

@@ -23,8 +23,8 @@
  * *answer is new: {"uri", "path", "sha256", "bytes", "status", "nodes",
  * "modifiers", "formulas", "unresolved": [{from, field, target}]} and
  * *status says what happened.
- * References to files that are not in the cache are handed to the cache's
- * loader (cache_ingest_missing), so that files under a content root arrive
+ * Files that references name and the cache lacks are ingested on demand
+ * (cache_ingest_missing), so that files under a content root arrive
  * with the file that needs them; what stays missing is listed.
  * Errors: those of decode_body, decode_json, dson_parse, dson_resolve_refs,
  * uri_normalize_path (ERR_TOO_LONG "path-too-long" for `path` or an
@@ -49,7 +49,7 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
  *                           is given (it is then recorded)
  *   ingest_prepare          decodes, parses, validates and resolves; no
  *                           cache involved; *out is new (ingest_prepared_free)
- *   ingest_commit           stores, loads missing targets, answers (`answer`
+ *   ingest_commit           stores, ingests missing targets, answers (`answer`
  *                           NULL: no answer is made, as a scan needs none)
  * Errors as for ingest_upload.
  */

@@ -17,10 +17,10 @@ struct resolved_node {
 
 /*
  * The file at content path `path` (decoded; normalised here) into *out
- * (release with cache_file_free). With `load`, a file that is not in the
- * cache is asked of the cache's loader (the content roots) first.
+ * (release with cache_file_free). With `on_demand`, a file that is not in
+ * the cache is ingested on demand (from the content roots) first.
  * Errors: uri_normalize_path's; ERR_NOT_FOUND "file-not-found" naming the
- * path; the loader's and the cache's. `field` (may be NULL) names the
+ * path; cache_ingest_missing's and the cache's. `field` (may be NULL) names the
  * request member in the detail and as the error's field.
  */
 int resolve_file(struct cache *cache, const char *path, bool on_demand, const char *field,

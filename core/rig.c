@@ -23,8 +23,8 @@
 #include "hierarchy.h"
 #include "uri.h"
 
-/* A compile that loaded files on demand starts again on the new version;
- * each attempt can only add files, so this bounds a chain of loads. */
+/* A compile that ingested files on demand starts again on the new version;
+ * each attempt can only add files, so this bounds a chain of ingests. */
 #define RIG_COMPILE_ATTEMPTS 16
 
 /* ---- a text → index map (open addressing; keys owned) ---------------- */
@@ -260,7 +260,7 @@ struct compile {
     struct text_set file_keys; /* in the order first needed */
     struct text_set depends;
     struct text_set unresolved;
-    struct text_set asked;      /* files asked of the loader */
+    struct text_set asked;      /* files asked for on demand */
     struct text_set asset_keys; /* files the rig's nodes are defined in or derived from */
     long *figures;              /* distinct figure nodes */
     size_t figure_count;
@@ -1056,7 +1056,7 @@ double rig_slot_hold(const struct rig_slot *slot, double v, bool clamp)
     return v;
 }
 
-/* When the file at `path` is not in the cache, asks the loader for it once
+/* When the file at `path` is not in the cache, asks for it on demand once
  * (the compile then starts again); records the key as a dependency. */
 static int want_file(struct compile *c, const char *path, const char *key, struct err *err)
 {
@@ -1073,7 +1073,7 @@ static int want_file(struct compile *c, const char *path, const char *key, struc
     }
     struct err ingest_err;
     err_init(&ingest_err);
-    /* A load that fails leaves the input unresolved, as a missing file does. */
+    /* An ingest that fails leaves the input unresolved, as a missing file does. */
     (void)cache_ingest_missing(c->cache, path, &ingest_err);
     err_free(&ingest_err);
     return 0;
@@ -1908,7 +1908,7 @@ int rig_compile(struct cache *cache, const struct limits *limits, const struct d
         struct err attempt_err;
         err_init(&attempt_err);
         int rc = compile_once(cache, limits, deadline, spec, &rig, &attempt_err);
-        /* Files loaded meanwhile are not in the snapshot just read; out of
+        /* Files ingested meanwhile are not in the snapshot just read; out of
          * time, there is no point in another attempt. */
         if (cache_ingest_count(cache) != ingests && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
             !deadline_passed(deadline)) {

@@ -42,7 +42,7 @@ struct rig_node {
     char *type;
     char *uri;        /* uri_for_node(path, id) */
     long parent;      /* index (< own), or -1 */
-    long first_child; /* index, or -1; then next_sibling: children in load order */
+    long first_child; /* index, or -1; then next_sibling: children in walk order */
     long next_sibling;
     long pre, last; /* pre-order number, and the last one of its subtree: node x is
                        under-or-at n exactly when n.pre <= x.pre <= n.last */
@@ -124,7 +124,7 @@ struct rig_file {
 /* Sorted (text, id) → index lists for channel keys (see keys.h). */
 struct rig_text_entry {
     const char *text;
-    const char *id; /* NULL for single texts */
+    const char *id; /* of a (file key, id) pair; NULL when `text` is alone */
     long index;
 };
 struct rig_text_index {
@@ -180,7 +180,7 @@ struct rig {
 
 /*
  * Compiles the rig `spec` asks for from `cache` (one read transaction;
- * files that a content root can supply are loaded on demand, then the
+ * files that a content root can supply are ingested on demand, then the
  * compile starts again on the new version). *out is new (rig_free).
  * `deadline` (borrowed, may be NULL) is checked all along: the walk and
  * the compile are linear in the rig's nodes, modifiers and formulas, and

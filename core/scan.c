@@ -531,7 +531,7 @@ static bool key_walked(const struct walk *walk, const char *key)
 }
 
 /* Whether `host_path` lies under one of `roots` (their real paths, which
- * is how the walk and on-demand loads spell host paths). */
+ * is how the walk and on-demand ingests spell host paths). */
 static bool under_a_root(const struct roots *roots, const char *host_path)
 {
     if (host_path == NULL)

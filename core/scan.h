@@ -11,8 +11,8 @@
  * file whose content path (its name, or a folder's) is not UTF-8 is not
  * read: it is reported with code "invalid-utf8".
  *
- * The same module loads single files on demand (scan_ingest), which is what
- * a cache connection's loader calls on a miss.
+ * The same module ingests single files on demand (scan_ingest), which is
+ * what a cache connection calls on a miss (cache_ingest_fn).
  */
 #ifndef DSOND_SCAN_H
 #define DSOND_SCAN_H
@@ -29,7 +29,7 @@
 
 /* Failures listed in a progress report at most (the count goes on). */
 #define SCAN_FAILURES_LISTED 1000
-/* Nested on-demand loads at most (a file needing a file needing ...). */
+/* Nested on-demand ingests at most (a file needing a file needing ...). */
 #define SCAN_INGEST_DEPTH 16
 
 enum scan_state {
@@ -98,7 +98,7 @@ json_t *scan_progress_json(const struct scan_progress *progress);
  */
 int scan_open_file(const char *host_path, size_t limit, struct stat *info, struct err *err);
 
-/* What an on-demand loader needs; `depth` is its nesting guard. */
+/* What an on-demand ingest needs; `depth` is its nesting guard. */
 struct scan_ingest_context {
     const struct roots *roots;
     const struct limits *limits;
@@ -106,10 +106,10 @@ struct scan_ingest_context {
 };
 
 /*
- * Loads the file at `content_path` from the roots into `cache` (a writer).
- * Matches cache_ingest_fn with `context` a struct scan_ingest_context. Returns 1
- * loaded, 0 not under any root, -1 on error (the file's ingest failed, or
- * its path escapes its root).
+ * Ingests the file at `content_path` from the roots into `cache` (a
+ * writer). Matches cache_ingest_fn with `context` a struct
+ * scan_ingest_context. Returns 1 ingested, 0 not under any root, -1 on error (the file's ingest
+ * failed, or its path escapes its root).
  */
 int scan_ingest(void *context, struct cache *cache, const char *content_path, struct err *err);
 

@@ -2310,7 +2310,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
         err_nomem(err);
         goto fail;
     }
-    /* Read-only, nothing is loaded from the roots (a load is a write): a
+    /* Read-only, nothing is ingested from the roots (that is a write): a
      * replica need not mount them. */
     if (roots_open(config->content_roots, config->read_only ? 0 : config->content_root_count,
                    &server->roots, err) != 0)

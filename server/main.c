@@ -1,6 +1,6 @@
 /*
  * main: dsond's entry point: `serve` runs the daemon until SIGTERM/SIGINT;
- * `ingest` loads files into the cache offline (batch jobs, image builds).
+ * `ingest` ingests files into the cache offline (batch jobs, image builds).
  */
 #include <errno.h>
 #include <jansson.h>

@@ -1,6 +1,6 @@
 /*
  * workers: the writer connection and the per-thread readers of a server
- * (see workers.h). A reader's miss loads the file through the writer
+ * (see workers.h). A reader's miss ingests the file through the writer
  * (ingest_through_writer), so that every write of this process goes through
  * the one connection whose listener drops the rigs it touches.
  */
@@ -57,7 +57,7 @@ static void close_reader(void *slot)
     free(slot);
 }
 
-/* A reader connection's miss: load the file through the writer. */
+/* A reader connection's miss: ingest the file through the writer. */
 static int ingest_through_writer(void *context, struct cache *reader, const char *content_path,
                                  struct err *err)
 {
@@ -74,7 +74,7 @@ static int ingest_through_writer(void *context, struct cache *reader, const char
 }
 
 /* A new connection to the served cache: read-only (and without on-demand
- * loads, which write) on a read-only server. */
+ * ingests, which write) on a read-only server. */
 static struct cache *open_reader(struct workers *workers, struct err *err)
 {
     struct cache *cache = NULL;

@@ -2,7 +2,7 @@
  * workers: the cache connections of a server. One writer connection, behind
  * a lock, through which every write of this process goes (so that its
  * listener sees every change a compiled rig could depend on); one reader
- * connection per thread, opened on first use, whose misses load the file
+ * connection per thread, opened on first use, whose misses ingest the file
  * through the writer. Also what depends on the writer's contents: the
  * compiled rigs, the disk reserve, the write epoch /metrics reuses counts
  * by, and the generation of the cache file a follower swapped in.
@@ -22,7 +22,7 @@ struct workers;
 
 /*
  * Opens the writer (read-only on a read-only server, where nothing is
- * loaded and there is no reserve), the reserve and the rig cache.
+ * ingested and there is no reserve), the reserve and the rig cache.
  * `config` and `roots` are borrowed and must outlive *out (new,
  * workers_free). `changed` (may be NULL) is called with `context` after
  * every write that commits through the writer. Errors: the cache's

@@ -515,7 +515,7 @@ else
         done
         curl -s "$BASE_URL/v1/scan" >"$WORK/scan.json"
         [ "$state" = done ] || { echo "the scan ended \"$state\""; cat "$WORK/scan.json"; return 1; }
-        # A file another one needs is loaded on demand while the scan runs
+        # A file another one needs is ingested on demand while the scan runs
         # and then counts as unchanged: every file counts, none failed, and
         # every one is in the cache afterwards.
         local total failures missing

@@ -3,7 +3,7 @@
  * across files (wearables, characters derived through `source`, relative
  * paths, spaces, '#' and mismatched case in paths, cycles), the unresolved
  * -> resolved -> unresolved lifecycle, content roots (scans, rescans,
- * on-demand loading) and every way a content path could escape its root.
+ * on-demand ingests) and every way a content path could escape its root.
  *
  * The library is tests/fixtures/library (a content root); expected numbers
  * are computed by hand in the comments next to them.
@@ -434,7 +434,7 @@ TEST(files_under_a_root_load_on_demand)
     const char *args[] = {"--content-root", library_dir(), NULL};
     if (api_server_start(&s, args) != 0)
         return;
-    /* Nothing was scanned: the jacket is loaded for the query, and the base
+    /* Nothing was scanned: the jacket is ingested for the query, and the base
      * figure for the jacket's parent. */
     json_t *answer = transforms(&s, "{\"figure\": \"" JACKET_URI "#jacket_sleeve\"}", &status);
     CHECK_INT(status, 200);

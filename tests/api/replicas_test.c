@@ -411,7 +411,7 @@ TEST(read_only_serves_a_cache_it_never_writes)
         api_head_value(star_answer, got, "Allow", allow, sizeof allow);
         CHECK_MSG(strcmp(allow, "GET, HEAD, POST, OPTIONS") == 0, "OPTIONS *: %s", star_answer);
     }
-    /* No on-demand load from the content root either: that would write. */
+    /* No on-demand ingest from the content root either: that would write. */
     api_get(&s, "/v1/nodes?uri=/data/Root/Only.dsf%23Only", &r);
     CHECK_INT(r.status, 404);
     api_response_free(&r);

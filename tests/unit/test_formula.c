@@ -2,7 +2,7 @@
  * test_formula: formula URLs, parsing and its checks, the spline kinds,
  * evaluation, and the cache byte format, against core/formula.h.
  *
- * Formulas are written inline with single quotes, which load turns into
+ * Formulas are written inline with single quotes, which parse_formula turns into
  * double quotes before jansson parses them (no URL here contains a quote).
  * Spline values are computed by hand in the comments next to them.
  */

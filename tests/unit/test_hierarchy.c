@@ -254,7 +254,7 @@ TEST(a_child_claimed_by_a_parent_below_it_is_a_reference_cycle)
 }
 
 /* The answer's nodes as "uri<parent" (or "uri<" for a root), in order,
- * one line each: what a walk loaded, in the order it loaded it. */
+ * one line each: what a walk added, in the order it added it. */
 static void answer_shape(const json_t *answer, char *out, size_t size)
 {
     size_t i, used = 0;

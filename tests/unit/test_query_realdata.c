@@ -126,7 +126,7 @@ static void realdata_at_rest(const char *relative)
             struct err err;
             err_init(&err);
             if (cache_get_node(t.cache, file_id, id, &n, &err) != 0) {
-                CHECK_MSG(0, "cannot load %s: %s", id, err.detail);
+                CHECK_MSG(0, "cannot get %s: %s", id, err.detail);
                 err_free(&err);
                 continue;
             }
