@@ -639,9 +639,9 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
         parent_uri = found ? uri_for_node(parent_path, parent_id)
                            : uri_for_node(node.parent_ref.path, node.parent_ref.id);
         if (found == 1) {
-            int loaded = cache_get_node(cache, parent_file, parent_id, &parent, err);
+            int got = cache_get_node(cache, parent_file, parent_id, &parent, err);
             free(parent_id);
-            if (loaded != 0)
+            if (got != 0)
                 goto out;
             parent_found = true;
         }

@@ -437,7 +437,7 @@ static int read_row(void *context, const struct dson_node *node, struct err *err
     return 0;
 }
 
-/* The row of node `id` in `f` (rows loaded), or NULL. */
+/* The row of node `id` in `f` (has_rows), or NULL. */
 static const struct hierarchy_def *row_find(const struct hierarchy_file *f, const char *id)
 {
     if (f->by_id.size == 0)
@@ -1064,11 +1064,11 @@ static int instantiate_descendants(struct hierarchy *q, long long file_id, const
                 struct dson_node node;
                 long index;
                 json_object_set_new(named, pair, json_true());
-                int loaded = get_node(q, child->file_id, child->path, child->node_id, &node, err);
+                int got = get_node(q, child->file_id, child->path, child->node_id, &node, err);
                 /* Its parent is the instance it hangs under, not a reference. */
-                if (loaded == 0)
+                if (got == 0)
                     dson_ref_free(&node.parent_ref);
-                if (loaded != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
+                if (got != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
                     free(pair);
                     goto out;
                 }
@@ -1435,8 +1435,8 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             const char *known_path = known->path;
             struct err attempt;
             err_init(&attempt);
-            int loaded = get_def(q, known_id, known_path, ref->id, &def, &attempt);
-            if (loaded != 0 && attempt.kind != ERR_NOT_FOUND) {
+            int got = get_def(q, known_id, known_path, ref->id, &def, &attempt);
+            if (got != 0 && attempt.kind != ERR_NOT_FOUND) {
                 if (err != NULL) {
                     err_free(err);
                     *err = attempt;
@@ -1446,7 +1446,7 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
                 return -1;
             }
             err_free(&attempt);
-            if (loaded != 0)
+            if (got != 0)
                 return note_missing(q, ref, err);
             if (append_def(q, known_id, known_path, def, &parent, err) != 0)
                 return -1;
