@@ -153,7 +153,7 @@ static const struct option_spec options[] = {
      "bytes the DSON files of one bundle may have together once extracted", true},
     {"--read-only", "DSOND_READ_ONLY", OPT_BOOL, "false",
      "serve a cache that is never written: writes 405 read-only, no scans, no on-demand "
-     "loads (true/false)",
+     "ingests (true/false)",
      true},
     {"--follow", "DSOND_FOLLOW", OPT_URL, "(none)",
      "http://HOST:PORT of a writing dsond whose snapshot this one serves, fetching a new one "

@@ -2318,7 +2318,7 @@ int http_start(const struct config *config, struct http_server **out, unsigned *
     if (config->read_only && config->content_root_count > 0)
         log_event("info", "content roots unused",
                   json_pack("{s:s}", "detail",
-                            "a read-only dsond never loads from its content roots (that would "
+                            "a read-only dsond never ingests from its content roots (that would "
                             "write the cache); they are not opened"));
     /* Every write goes through the workers' one writer, so its listener
      * sees every change a compiled rig could depend on, and wakes long polls. */

@@ -68,7 +68,7 @@ static int ingest_through_writer(void *context, struct cache *reader, const char
     pthread_mutex_unlock(&workers->writer_lock);
     if (rc == 1) {
         atomic_fetch_add(&workers->write_epoch, 1);
-        log_event("info", "loaded on demand", json_pack("{s:s}", "path", content_path));
+        log_event("info", "ingested on demand", json_pack("{s:s}", "path", content_path));
     }
     return rc;
 }
