@@ -472,9 +472,10 @@ static int build_binding(void *context, struct cache *cache, void **value, size_
 
 /* Takes the value at `key` from the rig cache, or builds it for this
  * request alone when there is none. */
-static int obtain(struct rig_cache *rig_cache, const char *key, struct cache *cache,
-                  rig_cache_build_fn build, rig_cache_free_fn free_value, void *context,
-                  struct rig_cache_entry **entry, void **owned, const void **value, struct err *err)
+static int get_cached(struct rig_cache *rig_cache, const char *key, struct cache *cache,
+                      rig_cache_build_fn build, rig_cache_free_fn free_value, void *context,
+                      struct rig_cache_entry **entry, void **owned, const void **value,
+                      struct err *err)
 {
     *entry = NULL;
     *owned = NULL;
@@ -724,8 +725,8 @@ static int run_query(struct rig_cache *rig_cache, struct cache *cache, const str
         limits,
         {figure != NULL ? json_string_value(figure) : NULL, node_uris, json_array_size(nodes)},
         &deadline};
-    if (obtain(rig_cache, key, cache, build_rig, free_rig, &rig_request, &rig_entry, &own_rig,
-               &rig_value, err) != 0)
+    if (get_cached(rig_cache, key, cache, build_rig, free_rig, &rig_request, &rig_entry, &own_rig,
+                   &rig_value, err) != 0)
         goto out;
     const struct rig *rig = rig_value;
     const struct pose *pose = NULL;
@@ -736,8 +737,8 @@ static int run_query(struct rig_cache *rig_cache, struct cache *cache, const str
             err_nomem(err);
             goto out;
         }
-        if (obtain(rig_cache, pose_key, cache, build_pose, pose_free, &pose_request, &pose_entry,
-                   &own_pose, &pose_value, err) != 0)
+        if (get_cached(rig_cache, pose_key, cache, build_pose, pose_free, &pose_request,
+                       &pose_entry, &own_pose, &pose_value, err) != 0)
             goto out;
         pose = pose_value;
     }
@@ -749,8 +750,8 @@ static int run_query(struct rig_cache *rig_cache, struct cache *cache, const str
             err_nomem(err);
             goto out;
         }
-        int got = obtain(rig_cache, binding_key, cache, build_binding, binding_free,
-                         &binding_request, &binding_entry, &own_binding, &binding_value, err);
+        int got = get_cached(rig_cache, binding_key, cache, build_binding, binding_free,
+                             &binding_request, &binding_entry, &own_binding, &binding_value, err);
         free(binding_key);
         if (got != 0)
             goto out;
