@@ -30,15 +30,6 @@
  * once the first is found, so a document costs at most two parses. */
 #define MAX_COMMA_FIXES 65536u
 
-/* jansson counts every value on the path, the innermost scalar too, against
- * JSON_PARSER_MAX_DEPTH; so one level fewer of arrays and objects is what it
- * is guaranteed to accept. */
-#ifdef JSON_PARSER_MAX_DEPTH
-#define JANSSON_MAX_DEPTH ((unsigned)JSON_PARSER_MAX_DEPTH - 1u)
-#else
-#define JANSSON_MAX_DEPTH 2047u
-#endif
-
 /* err_set, plus the offset, in one expression so that callers can return it. */
 static int fail_at(struct err *err, enum err_kind kind, const char *code, long long offset,
                    const char *fmt, ...) __attribute__((format(printf, 5, 6)));
@@ -335,10 +326,6 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
     return 0;
 }
 
-/* Words of the bit set that says which open levels are objects: one bit for
- * each level up to the deepest the scan lets through. */
-#define LEVEL_WORDS ((JANSSON_MAX_DEPTH + 64u) / 64u)
-
 /* The bytes that may continue a number or a literal once it has started. */
 static bool is_token_byte(unsigned char c)
 {
@@ -370,43 +357,78 @@ static size_t string_end(const char *text, size_t len, size_t from)
     return len;
 }
 
-/*
- * Nesting depth and the number of values by one flat scan, so that a
- * hostile `[[[[...` or `[],[],[],...` is refused in linear time, constant
- * stack and no allocation. Strings are read as jansson's lexer reads them,
- * and a string right after `{` or after a comma inside an object is a key,
- * which is not a value. Wherever jansson is still parsing, the depth and the
- * count here are at least jansson's (exactly, for valid JSON); once it would
- * stop at an error, what follows only makes the count larger, never smaller.
- */
-static int check_shape(const char *text, size_t len, unsigned depth_limit, size_t value_limit,
-                       struct err *err)
+/* string_end for a scan in pieces, from text[i] inside a string: when the
+ * piece ends first, shape->escaped says whether a backslash takes the next
+ * piece's first byte. */
+static size_t shape_string_end(struct decode_shape *shape, const char *text, size_t len, size_t i)
 {
-    uint64_t is_object[LEVEL_WORDS] = {0}; /* bit d: level d+1 is an object */
-    unsigned depth = 0;
-    size_t values = 0;
-    bool key_next = false; /* a string here would be an object key */
+    if (shape->escaped) {
+        shape->escaped = false;
+        i++;
+    }
+    size_t end = string_end(text, len, i);
+    if (end < len) {
+        shape->in_string = false;
+        return end;
+    }
+    size_t slashes = 0; /* text[i] is not escaped: the run is counted from there */
+    while (len - slashes > i && text[len - slashes - 1] == '\\')
+        slashes++;
+    shape->escaped = slashes % 2 == 1;
+    return len;
+}
 
-    for (size_t i = 0; i < len; i++) {
+/*
+ * One flat scan, so that a hostile `[[[[...` or `[],[],[],...` is refused in
+ * linear time, constant stack and no allocation. Wherever jansson is still
+ * parsing, the depth and the count here are at least jansson's (exactly,
+ * for valid JSON); once it would stop at an error, what follows only makes
+ * the count larger, never smaller.
+ */
+int decode_shape_scan(struct decode_shape *shape, const char *text, size_t len, size_t offset,
+                      struct err *err)
+{
+    /* In locals, which the compiler need not reload after every read of
+     * `text` (a char may alias them); written back once at the end. */
+    unsigned depth = shape->depth;
+    size_t values = shape->values;
+    bool key_next = shape->key_next;
+    int rc = 0;
+    size_t i = 0;
+    /* Where the last piece ended inside a string or a token; within the
+     * loop, only the piece's end leaves one open. */
+    if (shape->in_string) {
+        i = shape_string_end(shape, text, len, 0);
+        if (i < len)
+            i++; /* past the closing quote */
+    } else if (shape->in_token) {
+        while (i < len && is_token_byte((unsigned char)text[i]))
+            i++;
+        shape->in_token = i == len;
+    }
+    for (; i < len; i++) {
         unsigned char c = (unsigned char)text[i];
-        size_t start = i;
+        size_t at = offset + i;
         bool value = true;
         switch (c) {
         case '"':
             value = !key_next;
-            i = string_end(text, len, i + 1);
             key_next = false;
+            shape->in_string = true;
+            i = shape_string_end(shape, text, len, i + 1);
             break;
         case '[':
         case '{':
-            if (depth == depth_limit)
-                return fail_at(err, ERR_INVALID, "json-too-deep", (long long)i,
-                               "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
-                               depth_limit, i, c);
+            if (depth == shape->depth_limit) {
+                rc = fail_at(err, ERR_INVALID, "json-too-deep", (long long)at,
+                             "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
+                             shape->depth_limit, at, c);
+                goto out;
+            }
             if (c == '{')
-                is_object[depth / 64] |= (uint64_t)1 << (depth % 64);
+                shape->is_object[depth / 64] |= (uint64_t)1 << (depth % 64);
             else
-                is_object[depth / 64] &= ~((uint64_t)1 << (depth % 64));
+                shape->is_object[depth / 64] &= ~((uint64_t)1 << (depth % 64));
             depth++;
             key_next = c == '{';
             break;
@@ -419,7 +441,8 @@ static int check_shape(const char *text, size_t len, unsigned depth_limit, size_
             value = false;
             break;
         case ',':
-            key_next = depth > 0 && ((is_object[(depth - 1) / 64] >> ((depth - 1) % 64)) & 1);
+            key_next =
+                depth > 0 && ((shape->is_object[(depth - 1) / 64] >> ((depth - 1) % 64)) & 1);
             value = false;
             break;
         case '-':
@@ -439,6 +462,7 @@ static int check_shape(const char *text, size_t len, unsigned depth_limit, size_
             /* A number or a literal, counted once however long it is. */
             while (i + 1 < len && is_token_byte((unsigned char)text[i + 1]))
                 i++;
+            shape->in_token = i + 1 == len; /* it may go on in the next piece */
             key_next = false;
             break;
         default:
@@ -446,16 +470,20 @@ static int check_shape(const char *text, size_t len, unsigned depth_limit, size_
             value = false;
             break;
         }
-        if (value && ++values > value_limit) {
-            fail_at(err, ERR_TOO_LARGE, "too-many-json-values", (long long)start,
-                    "the JSON text holds more than the limit of %zu values "
-                    "(--max-json-values): value %zu starts at byte %zu",
-                    value_limit, values, start);
-            err_add_extra(err, "limit_values", json_integer((json_int_t)value_limit));
-            return -1;
+        if (value && ++values > shape->value_limit) {
+            rc = fail_at(err, ERR_TOO_LARGE, "too-many-json-values", (long long)at,
+                         "the JSON text holds more than the limit of %zu values "
+                         "(--max-json-values): value %zu starts at byte %zu",
+                         shape->value_limit, values, at);
+            err_add_extra(err, "limit_values", json_integer((json_int_t)shape->value_limit));
+            goto out;
         }
     }
-    return 0;
+out:
+    shape->depth = depth;
+    shape->values = values;
+    shape->key_next = key_next;
+    return rc;
 }
 
 /*
@@ -694,8 +722,10 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
                 struct err *err)
 {
     /* jansson's own ceiling would answer "invalid-json"; ours answers first. */
-    unsigned depth_limit =
-        limits->json_depth < JANSSON_MAX_DEPTH ? limits->json_depth : JANSSON_MAX_DEPTH;
+    struct decode_shape shape = {.depth_limit = limits->json_depth < DECODE_MAX_DEPTH
+                                                    ? limits->json_depth
+                                                    : DECODE_MAX_DEPTH,
+                                 .value_limit = limits->json_values};
     char *copy = NULL; /* private text once the stray commas are dropped */
     size_t copy_len = 0;
     size_t *removed = NULL; /* offsets in `text`, ascending */
@@ -706,7 +736,7 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
     size_t comma;
     int rc = -1;
 
-    if (check_shape(text, len, depth_limit, limits->json_values, err) != 0)
+    if (decode_shape_scan(&shape, text, len, 0, err) != 0)
         goto out;
     value = parse_counted(text, len, limits->parse_bytes, &budget, &jerr);
     if (value == NULL && memory_failure(&budget, &jerr, err))
@@ -720,7 +750,7 @@ int decode_json(const char *text, size_t len, const struct limits *limits, json_
     }
     if (value == NULL) {
         if (json_error_code(&jerr) == json_error_stack_overflow) {
-            /* Unreachable while check_shape holds; kept so that a jansson built
+            /* Unreachable while decode_shape_scan holds; kept so that a jansson built
              * with a lower ceiling still answers with the right code. */
             size_t at =
                 original_offset(jerr.position > 0 ? (size_t)jerr.position : 0, removed, n_removed);

@@ -21,6 +21,7 @@
 #include <jansson.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "err.h"
 #include "limits.h"
@@ -89,6 +90,45 @@ int decode_body(const unsigned char *body, size_t len, size_t max_inflated, char
  */
 int decode_json(const char *text, size_t len, const struct limits *limits, json_t **out,
                 struct err *err);
+
+/* The deepest nesting decode_json lets through: jansson counts every value
+ * on the path, the innermost scalar too, against JSON_PARSER_MAX_DEPTH, so
+ * one level fewer of arrays and objects is what it is guaranteed to accept. */
+#ifdef JSON_PARSER_MAX_DEPTH
+#define DECODE_MAX_DEPTH ((unsigned)JSON_PARSER_MAX_DEPTH - 1u)
+#else
+#define DECODE_MAX_DEPTH 2047u
+#endif
+
+/*
+ * decode_json's flat scan of depth and values, fed in pieces: jstream goes
+ * on with it where a text stops being JSON, so that both refuse a text for
+ * the same limit at the same byte. Start from zero with the two limits set
+ * (depth_limit at most DECODE_MAX_DEPTH); jstream starts it from where its
+ * tokenizer was. Strings are read as jansson's lexer reads them (a
+ * backslash takes the next byte), and a string right after `{` or after a
+ * comma inside an object is a key, which is not a value.
+ */
+struct decode_shape {
+    unsigned depth_limit;
+    size_t value_limit;
+    unsigned depth;
+    size_t values;
+    uint64_t is_object[(DECODE_MAX_DEPTH + 64u) / 64u]; /* bit d: level d+1 is an object */
+    bool key_next;                                      /* a string here would be an object key */
+    bool in_string;                                     /* inside a string... */
+    bool escaped;                                       /* ...whose next byte a backslash takes */
+    bool in_token;                                      /* inside a number or a literal */
+};
+
+/*
+ * Scans the next `len` bytes of the text, the first of them at byte
+ * `offset` of the whole. Returns 0, or -1: ERR_INVALID "json-too-deep"
+ * (depth past depth_limit) or ERR_TOO_LARGE "too-many-json-values" (extra
+ * "limit_values"), offset = the byte, as decode_json reports them.
+ */
+int decode_shape_scan(struct decode_shape *shape, const char *text, size_t len, size_t offset,
+                      struct err *err);
 
 /*
  * The malloc that decode installs for jansson: malloc, charged to the

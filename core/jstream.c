@@ -24,11 +24,7 @@
 #include "decode.h"
 
 /* jansson's own ceiling; decode_json caps json_depth the same way. */
-#ifdef JSON_PARSER_MAX_DEPTH
-#define JSTREAM_MAX_DEPTH ((unsigned)JSON_PARSER_MAX_DEPTH - 1u)
-#else
-#define JSTREAM_MAX_DEPTH 2047u
-#endif
+#define JSTREAM_MAX_DEPTH DECODE_MAX_DEPTH
 /* Stray commas tolerated per text, as decode_json tolerates them. */
 #define MAX_STRAY_COMMAS 65536u
 /* Objects with more keys than this get a hash index for duplicate checks. */
@@ -55,9 +51,6 @@ enum string_state { S_NORMAL, S_ESCAPE, S_HEX, S_LOW_BACKSLASH, S_LOW_U, S_UTF8 
  * found not to be JSON: in plain text, inside a string, inside a number or
  * literal, or just past an object key. */
 enum resume_mode { R_NORMAL, R_STRING, R_TOKEN, R_AFTER_KEY };
-
-/* Words of the bit set of open levels that are objects, for the tail scan. */
-#define TAIL_WORDS ((JSTREAM_MAX_DEPTH + 64u) / 64u)
 
 /* One key of an open skipped or descended object. */
 struct key_entry {
@@ -135,9 +128,7 @@ struct jstream {
     bool tail;
     struct err refusal; /* the first refusal, or the tail's limit */
     bool refused, final;
-    unsigned t_depth;
-    uint64_t t_object[TAIL_WORDS];
-    bool t_key_next, t_string, t_escaped, t_token;
+    struct decode_shape tail_shape; /* decode_json's own scan, continued */
 };
 
 /* ------------------------------------------------------------ errors */
@@ -1017,112 +1008,31 @@ static int string_begin(struct jstream *s, bool key, struct err *err)
 
 /* ------------------------------------------------------------ the tail */
 
-/* The bytes that continue a number or literal in decode_json's flat scan. */
-static bool is_token_byte(unsigned char c)
-{
-    return is_digit(c) || is_letter(c) || c == '.' || c == '+' || c == '-';
-}
-
 /* Enters the tail: decode_json's flat scan, from the state the stream was
  * in where the text stopped being JSON. */
 static void tail_begin(struct jstream *s)
 {
+    struct decode_shape *t = &s->tail_shape;
     s->tail = true;
-    s->t_depth = s->depth;
-    memset(s->t_object, 0, sizeof s->t_object);
+    *t = (struct decode_shape){.depth_limit = s->depth_limit,
+                               .value_limit = s->limits->json_values,
+                               .depth = s->depth,
+                               .values = s->values};
     for (unsigned d = 0; d < s->depth; d++)
         if (s->levels[d].is_object)
-            s->t_object[d / 64] |= (uint64_t)1 << (d % 64);
-    s->t_key_next = s->resume_mode == R_NORMAL &&
-                    (s->expect == X_KEY_OR_CLOSE || s->expect == X_KEY_AFTER_COMMA);
-    s->t_string = s->resume_mode == R_STRING;
-    s->t_escaped = false;
-    s->t_token = s->resume_mode == R_TOKEN;
+            t->is_object[d / 64] |= (uint64_t)1 << (d % 64);
+    t->key_next = s->resume_mode == R_NORMAL &&
+                  (s->expect == X_KEY_OR_CLOSE || s->expect == X_KEY_AFTER_COMMA);
+    t->in_string = s->resume_mode == R_STRING;
+    t->in_token = s->resume_mode == R_TOKEN;
 }
 
 /* The flat scan over p[i..n): 0, or -1 with a limit found (err set). */
 static int tail_scan(struct jstream *s, const char *p, size_t i, size_t n, struct err *err)
 {
-    for (; i < n; i++) {
-        unsigned char c = (unsigned char)p[i];
-        if (s->t_string) {
-            if (s->t_escaped)
-                s->t_escaped = false;
-            else if (c == '\\')
-                s->t_escaped = true;
-            else if (c == '"')
-                s->t_string = false;
-            continue;
-        }
-        if (s->t_token) {
-            if (is_token_byte(c))
-                continue;
-            s->t_token = false;
-        }
-        size_t at = s->offset + i;
-        bool value = true;
-        switch (c) {
-        case '"':
-            value = !s->t_key_next;
-            s->t_string = true;
-            s->t_key_next = false;
-            break;
-        case '[':
-        case '{':
-            if (s->t_depth == s->depth_limit)
-                return fail(s, err, ERR_INVALID, "json-too-deep", at,
-                            "JSON nesting passes the depth limit of %u at byte %zu ('%c')",
-                            s->depth_limit, at, c);
-            if (c == '{')
-                s->t_object[s->t_depth / 64] |= (uint64_t)1 << (s->t_depth % 64);
-            else
-                s->t_object[s->t_depth / 64] &= ~((uint64_t)1 << (s->t_depth % 64));
-            s->t_depth++;
-            s->t_key_next = c == '{';
-            break;
-        case ']':
-        case '}':
-            if (s->t_depth > 0)
-                s->t_depth--;
-            s->t_key_next = false;
-            value = false;
-            break;
-        case ',':
-            s->t_key_next = s->t_depth > 0 &&
-                            ((s->t_object[(s->t_depth - 1) / 64] >> ((s->t_depth - 1) % 64)) & 1);
-            value = false;
-            break;
-        case '-':
-        case '0':
-        case '1':
-        case '2':
-        case '3':
-        case '4':
-        case '5':
-        case '6':
-        case '7':
-        case '8':
-        case '9':
-        case 't':
-        case 'f':
-        case 'n':
-            s->t_token = true;
-            s->t_key_next = false;
-            break;
-        default:
-            value = false;
-            break;
-        }
-        if (value && ++s->values > s->limits->json_values) {
-            fail(s, err, ERR_TOO_LARGE, "too-many-json-values", at,
-                 "the JSON text holds more than the limit of %zu values (--max-json-values): "
-                 "value %zu starts at byte %zu",
-                 s->limits->json_values, s->values, at);
-            err_add_extra(err, "limit_values", json_integer((json_int_t)s->limits->json_values));
-            return -1;
-        }
-    }
-    return 0;
+    int rc = decode_shape_scan(&s->tail_shape, p + i, n - i, s->offset + i, err);
+    s->values = s->tail_shape.values;
+    return rc;
 }
 
 /* Keeps a refusal (moved out of `from`) as the stream's answer. */

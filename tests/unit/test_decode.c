@@ -1442,6 +1442,55 @@ TEST(what_strtod_reads_and_json_does_not_write_is_refused)
     CHECK_INT(decode_json_number(NULL, &got), -1);
 }
 
+/* decode_shape_scan fed a text in pieces of every size says what it says of
+ * the text whole (jstream feeds it so): the same limit at the same byte,
+ * also when a piece ends inside a string, after a backslash, or in a number. */
+TEST(shape_scan_in_pieces_is_the_scan_whole)
+{
+    static const char *const texts[] = {
+        "[[[[[1]]]]]",
+        "[\"a\\\\\",[[[[0]]]]]",
+        "[\"\\\"[[[[[[\",1,2,3]",
+        "{\"k\\\\\\\"[[[[[\":[1,2],\"x\":{\"y\":[[[[true]]]]}}",
+        "[12345678,-1.5e+10,null,false,\"\\\\\\\\\",[[[[[]]]]]]",
+        "{\"a\":1,\"b\":2,\"c\":3,\"d\":4,\"e\":5,\"f\":6}",
+        "[\"unterminated \\\" [[[[[[[[",
+    };
+    for (size_t t = 0; t < sizeof texts / sizeof texts[0]; t++) {
+        const char *text = texts[t];
+        size_t len = strlen(text);
+        for (unsigned depth = 2; depth <= 6; depth += 4) {
+            for (size_t values = 3; values <= 12; values += 9) {
+                struct decode_shape whole = {.depth_limit = depth, .value_limit = values};
+                struct err want;
+                err_init(&want);
+                int want_rc = decode_shape_scan(&whole, text, len, 0, &want);
+                for (size_t piece = 1; piece <= len; piece++) {
+                    struct decode_shape cut = {.depth_limit = depth, .value_limit = values};
+                    struct err got;
+                    err_init(&got);
+                    int rc = 0;
+                    for (size_t at = 0; at < len && rc == 0; at += piece)
+                        rc = decode_shape_scan(&cut, text + at, len - at < piece ? len - at : piece,
+                                               at, &got);
+                    CHECK_MSG(rc == want_rc && strcmp(got.code, want.code) == 0 &&
+                                  got.offset == want.offset,
+                              "text %zu, depth %u, values %zu, pieces of %zu: %d %s@%lld, "
+                              "whole %d %s@%lld",
+                              t, depth, values, piece, rc, got.code, got.offset, want_rc, want.code,
+                              want.offset);
+                    if (want_rc == 0)
+                        CHECK_MSG(cut.values == whole.values && cut.depth == whole.depth,
+                                  "text %zu, pieces of %zu: %zu values, depth %u; whole %zu, %u", t,
+                                  piece, cut.values, cut.depth, whole.values, whole.depth);
+                    err_free(&got);
+                }
+                err_free(&want);
+            }
+        }
+    }
+}
+
 int main(int argc, char **argv)
 {
     return harness_main(argc, argv, "decode");
