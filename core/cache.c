@@ -1337,10 +1337,19 @@ static int compare_key_pointers(const void *a, const void *b)
 }
 
 /* Adds `key` to the list unless it is NULL or the file's own key. */
-static void touch(const char **keys, size_t *count, const char *key, const char *own_key)
+/* The keys touched_keys collects: every key but the file's own. */
+struct touched {
+    const char **keys;
+    size_t count;
+    const char *own_key;
+};
+
+static bool touch(void *context, const char *key)
 {
-    if (key != NULL && strcmp(key, own_key) != 0)
-        keys[(*count)++] = key;
+    struct touched *t = context;
+    if (strcmp(key, t->own_key) != 0)
+        t->keys[t->count++] = key;
+    return false; /* all of them */
 }
 
 /*
@@ -1358,28 +1367,21 @@ static void touch(const char **keys, size_t *count, const char *key, const char 
 static int touched_keys(const struct dson_file *doc, const char *own_key, const char ***out,
                         size_t *count, struct err *err)
 {
-    size_t capacity = doc->node_count * 2 + doc->modifier_def_count * 2 + doc->instance_count;
-    for (size_t i = 0; i < doc->formula_count; i++)
-        capacity += 1 + doc->formulas[i].formula.input_count;
+    /* At most one key per reference walked. */
+    size_t capacity = doc->node_count * 2 + doc->modifier_def_count + doc->formula_count;
     *out = NULL;
     *count = 0;
     if (capacity == 0)
         return 0;
     const char **keys = malloc(capacity * sizeof *keys);
-    size_t used = 0;
     if (keys == NULL)
         return err_nomem(err);
-    for (size_t i = 0; i < doc->node_count; i++) {
-        touch(keys, &used, doc->nodes[i].parent_ref.key, own_key);
-        touch(keys, &used, doc->nodes[i].source_ref.key, own_key);
-    }
-    for (size_t i = 0; i < doc->modifier_def_count; i++) {
-        touch(keys, &used, doc->modifier_defs[i].parent_ref.key, own_key);
-    }
-    for (size_t i = 0; i < doc->formula_count; i++) {
-        const struct formula *f = &doc->formulas[i].formula;
-        touch(keys, &used, f->output.key, own_key);
-    }
+    struct touched t = {keys, 0, own_key};
+    (void)dson_each_ref_key(doc,
+                            DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE | DSON_REF_MODIFIER_PARENT |
+                                DSON_REF_FORMULA_OUTPUT,
+                            touch, &t);
+    size_t used = t.count;
     qsort(keys, used, sizeof *keys, compare_key_pointers);
     size_t unique = 0;
     for (size_t i = 0; i < used; i++)

@@ -324,6 +324,34 @@ static int spill_node(struct dson_file *file, struct dson_node *node, char **rec
     return 0;
 }
 
+bool dson_each_ref_key(const struct dson_file *doc, unsigned fields,
+                       bool (*each)(void *context, const char *key), void *context)
+{
+    const char *key;
+    if (fields & (DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE))
+        for (size_t i = 0; i < doc->node_count; i++) {
+            if ((fields & DSON_REF_NODE_PARENT) && (key = doc->nodes[i].parent_ref.key) != NULL &&
+                each(context, key))
+                return true;
+            if ((fields & DSON_REF_NODE_SOURCE) && (key = doc->nodes[i].source_ref.key) != NULL &&
+                each(context, key))
+                return true;
+        }
+    if (fields & DSON_REF_MODIFIER_PARENT)
+        for (size_t i = 0; i < doc->modifier_def_count; i++)
+            if ((key = doc->modifier_defs[i].parent_ref.key) != NULL && each(context, key))
+                return true;
+    if (fields & DSON_REF_FORMULA_OUTPUT)
+        for (size_t i = 0; i < doc->formula_count; i++)
+            if ((key = doc->formulas[i].formula.output.key) != NULL && each(context, key))
+                return true;
+    if (fields & DSON_REF_INSTANCE_URL)
+        for (size_t i = 0; i < doc->instance_count; i++)
+            if ((key = doc->instances[i].url_ref.key) != NULL && each(context, key))
+                return true;
+    return false;
+}
+
 long dson_find_node(const struct dson_file *file, const char *id)
 {
     for (size_t i = 0; i < file->node_count; i++)

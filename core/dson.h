@@ -290,6 +290,28 @@ int dson_parse(json_t *root, const struct limits *limits, struct dson_file *out,
  */
 int dson_resolve_refs(struct dson_file *file, const char *file_path, struct err *err);
 
+/* The references of a document to a file, for dson_each_ref_key. */
+enum dson_ref_field {
+    DSON_REF_NODE_PARENT = 1u << 0,     /* nodes[].parent_ref */
+    DSON_REF_NODE_SOURCE = 1u << 1,     /* nodes[].source_ref */
+    DSON_REF_MODIFIER_PARENT = 1u << 2, /* modifier_defs[].parent_ref */
+    DSON_REF_FORMULA_OUTPUT = 1u << 3,  /* formulas[].formula.output */
+    DSON_REF_INSTANCE_URL = 1u << 4     /* instances[].url_ref */
+};
+
+/*
+ * Hands `each` the file key (lower case, as dson_ref.key) of every reference
+ * of `doc` in `fields` (enum dson_ref_field values or-ed) that names a
+ * file: node by node its parent then its source, then the modifiers', the
+ * formulas', the instances'. The one walk of what a file points at, for
+ * the sets that need it (the files whose rigs a store touches, whether an
+ * ingest must look for missing targets), so that they cannot drift apart.
+ * Stops at the first call that returns true and returns true; false when
+ * none did. Keys are borrowed from `doc` for the call.
+ */
+bool dson_each_ref_key(const struct dson_file *doc, unsigned fields,
+                       bool (*each)(void *context, const char *key), void *context);
+
 /* Index of the node with `id`, or -1. */
 long dson_find_node(const struct dson_file *file, const char *id);
 

@@ -152,19 +152,18 @@ static int ingest_missing_targets(struct cache *cache, long long file_id, struct
  * source, a scene instance's definition) names another file: most files
  * name only themselves, and the search for missing targets is then spared.
  * True when unsure (out of memory). */
+static bool is_other_key(void *own_key, const char *key)
+{
+    return strcmp(key, own_key) != 0;
+}
+
 static bool names_other_files(const struct dson_file *doc, const char *path)
 {
     char *own = uri_path_key(path);
-    bool other = own == NULL;
-    for (size_t i = 0; !other && i < doc->node_count; i++) {
-        const char *parent = doc->nodes[i].parent_ref.key, *source = doc->nodes[i].source_ref.key;
-        other = (parent != NULL && strcmp(parent, own) != 0) ||
-                (source != NULL && strcmp(source, own) != 0);
-    }
-    for (size_t i = 0; !other && i < doc->instance_count; i++) {
-        const char *url = doc->instances[i].url_ref.key;
-        other = url != NULL && strcmp(url, own) != 0;
-    }
+    bool other =
+        own == NULL ||
+        dson_each_ref_key(doc, DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE | DSON_REF_INSTANCE_URL,
+                          is_other_key, own);
     free(own);
     return other;
 }

@@ -603,6 +603,54 @@ TEST(resolve_same_file_parents)
     err_free(&err);
 }
 
+/* What dson_each_ref_key hands over: the keys of the fields asked, node by
+ * node parent then source; a true answer stops the walk. */
+struct ref_keys {
+    const char *keys[8];
+    size_t count, stop_after;
+};
+
+static bool collect_ref_key(void *context, const char *key)
+{
+    struct ref_keys *k = context;
+    if (k->count < 8)
+        k->keys[k->count] = key;
+    return ++k->count == k->stop_after;
+}
+
+TEST(each_ref_key_walks_the_fields_asked)
+{
+    struct dson_file doc;
+    struct err err;
+    err_init(&err);
+    int rc = resolve_text(DOC("{'id':'F'},{'id':'A','parent':'/data/Other/X.dsf#x'},"
+                              "{'id':'B','parent':'#F','source':'/data/Base/Y.dsf#y'}"),
+                          FIG_PATH, &doc, &err);
+    CHECK_MSG(rc == 0, "resolve failed: %s %s", err.code, err.detail);
+    if (rc == 0) {
+        struct ref_keys all = {0};
+        CHECK(!dson_each_ref_key(&doc, DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE, collect_ref_key,
+                                 &all));
+        CHECK_INT(all.count, 3);
+        if (all.count == 3) {
+            CHECK_STR(all.keys[0], "/data/other/x.dsf");
+            CHECK_STR(all.keys[1], "/data/t/fig.dsf");
+            CHECK_STR(all.keys[2], "/data/base/y.dsf");
+        }
+        struct ref_keys sources = {0};
+        CHECK(!dson_each_ref_key(
+            &doc, DSON_REF_NODE_SOURCE | DSON_REF_MODIFIER_PARENT | DSON_REF_INSTANCE_URL,
+            collect_ref_key, &sources));
+        CHECK_INT(sources.count, 1);
+        struct ref_keys first = {.stop_after = 2};
+        CHECK(dson_each_ref_key(&doc, DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE, collect_ref_key,
+                                &first));
+        CHECK_INT(first.count, 2);
+    }
+    dson_file_free(&doc);
+    err_free(&err);
+}
+
 TEST(resolve_same_file_absolute_parent_case_insensitive)
 {
     struct dson_file doc;
