@@ -12,10 +12,12 @@
  * "could not look" without reading err. Only these use it, each saying so
  * in its header: cache_resolve, cache_resolve_ref and cache_has_instance (a
  * reference or an instance may name what is not ingested yet),
+ * cache_ref_by_name (a node may have no such reference),
  * cache_get_root_file (a file may have been uploaded, not scanned),
- * cache_ingest_missing with the cache_ingest_fn it calls (scan_ingest; the
- * roots may not have the file) and roots_locate. Callers test `< 0`, then
- * `== 1`.
+ * cache_ingest_missing with the cache_ingest_fn it calls (scan_ingest,
+ * server/workers.c's ingest_through_writer; the roots may not have the
+ * file), roots_locate, and ingest_check_unchanged(_hash) (1: the cache has
+ * these bytes at that path already). Callers test `< 0`, then `== 1`.
  *
  * What cannot fail returns its answer instead: a bool, a count, or an index
  * with -1 for "none" (never an error). Outputs go through pointer

@@ -54,7 +54,8 @@ int ingest_upload(struct cache *cache, const struct limits *limits, const char *
  * Errors as for ingest_upload.
  */
 struct ingest_prepared;
-/* ingest_check_unchanged for a body whose SHA-256 (hex) and length are known. */
+/* ingest_check_unchanged for a body whose SHA-256 (hex) and length are known:
+ * 1 unchanged, 0 not, -1 on error, as it. */
 int ingest_check_unchanged_hash(struct cache *cache, const struct limits *limits, const char *path,
                                 const struct cache_origin *origin, const char *sha, size_t len,
                                 json_t **answer, struct err *err);
