@@ -1522,7 +1522,7 @@ static int add_root(struct hierarchy *q, long root, struct err *err)
  * When `uri` names an instance of a scene (FILE.duf#instance_id), adds the
  * scene's instances and sets *index: 1. When it names no instance: 0.
  */
-static int locate_instance(struct hierarchy *q, const char *uri, long *index, struct err *err)
+static int resolve_instance(struct hierarchy *q, const char *uri, long *index, struct err *err)
 {
     struct uri parsed;
     struct cache_file file = {0};
@@ -1561,7 +1561,7 @@ out:
 static int resolve_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
                            struct err *err)
 {
-    int instance = locate_instance(q, uri, index, err);
+    int instance = resolve_instance(q, uri, index, err);
     if (instance != 0)
         return instance < 0 ? -1 : 0;
     struct resolved_node where;
