@@ -362,9 +362,9 @@ static const char *const statement_sql[ST_COUNT] = {
 struct cache {
     sqlite3 *db;
     sqlite3_stmt *statements[ST_COUNT];
-    cache_loader_fn loader;
-    void *loader_context;
-    long long loads; /* files the loader brought in on this connection */
+    cache_ingest_fn ingest;
+    void *ingest_context;
+    long long ingests; /* files ingested on demand on this connection */
     cache_write_listener_fn listener;
     void *listener_context;
     cache_write_check_fn write_check; /* see cache_set_write_check */
@@ -1131,20 +1131,20 @@ int cache_get_root_file(struct cache *cache, const char *key, struct cache_root_
     return 1;
 }
 
-void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context)
+void cache_set_ingest(struct cache *cache, cache_ingest_fn ingest, void *context)
 {
-    cache->loader = loader;
-    cache->loader_context = context;
+    cache->ingest = ingest;
+    cache->ingest_context = context;
 }
 
-int cache_load_missing(struct cache *cache, const char *content_path, struct err *err)
+int cache_ingest_missing(struct cache *cache, const char *content_path, struct err *err)
 {
-    if (cache->loader == NULL)
+    if (cache->ingest == NULL)
         return 0;
-    int loaded = cache->loader(cache->loader_context, cache, content_path, err);
-    if (loaded == 1)
-        cache->loads++;
-    return loaded;
+    int ingested = cache->ingest(cache->ingest_context, cache, content_path, err);
+    if (ingested == 1)
+        cache->ingests++;
+    return ingested;
 }
 
 /* Runs statement `id`, whose only parameter is a file id, to its end. */
@@ -1337,10 +1337,19 @@ static int compare_key_pointers(const void *a, const void *b)
 }
 
 /* Adds `key` to the list unless it is NULL or the file's own key. */
-static void touch(const char **keys, size_t *count, const char *key, const char *own_key)
+/* The keys touched_keys collects: every key but the file's own. */
+struct touched {
+    const char **keys;
+    size_t count;
+    const char *own_key;
+};
+
+static bool touch(void *context, const char *key)
 {
-    if (key != NULL && strcmp(key, own_key) != 0)
-        keys[(*count)++] = key;
+    struct touched *t = context;
+    if (strcmp(key, t->own_key) != 0)
+        t->keys[t->count++] = key;
+    return false; /* all of them */
 }
 
 /*
@@ -1358,28 +1367,21 @@ static void touch(const char **keys, size_t *count, const char *key, const char 
 static int touched_keys(const struct dson_file *doc, const char *own_key, const char ***out,
                         size_t *count, struct err *err)
 {
-    size_t capacity = doc->node_count * 2 + doc->modifier_def_count * 2 + doc->instance_count;
-    for (size_t i = 0; i < doc->formula_count; i++)
-        capacity += 1 + doc->formulas[i].formula.input_count;
+    /* At most one key per reference walked. */
+    size_t capacity = doc->node_count * 2 + doc->modifier_def_count + doc->formula_count;
     *out = NULL;
     *count = 0;
     if (capacity == 0)
         return 0;
     const char **keys = malloc(capacity * sizeof *keys);
-    size_t used = 0;
     if (keys == NULL)
         return err_nomem(err);
-    for (size_t i = 0; i < doc->node_count; i++) {
-        touch(keys, &used, doc->nodes[i].parent_ref.key, own_key);
-        touch(keys, &used, doc->nodes[i].source_ref.key, own_key);
-    }
-    for (size_t i = 0; i < doc->modifier_def_count; i++) {
-        touch(keys, &used, doc->modifier_defs[i].parent_ref.key, own_key);
-    }
-    for (size_t i = 0; i < doc->formula_count; i++) {
-        const struct formula *f = &doc->formulas[i].formula;
-        touch(keys, &used, f->output.key, own_key);
-    }
+    struct touched t = {keys, 0, own_key};
+    (void)dson_each_ref_key(doc,
+                            DSON_REF_NODE_PARENT | DSON_REF_NODE_SOURCE | DSON_REF_MODIFIER_PARENT |
+                                DSON_REF_FORMULA_OUTPUT,
+                            touch, &t);
+    size_t used = t.count;
     qsort(keys, used, sizeof *keys, compare_key_pointers);
     size_t unique = 0;
     for (size_t i = 0; i < used; i++)
@@ -1824,8 +1826,8 @@ static int read_node_row(sqlite3_stmt *st, struct dson_node *node, struct err *e
     return 0;
 }
 
-static int load_channels(struct cache *cache, long long file_id, struct dson_node *node,
-                         struct err *err)
+static int get_channels(struct cache *cache, long long file_id, struct dson_node *node,
+                        struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_CHANNELS_OF_NODE, err);
     int rc;
@@ -1881,8 +1883,7 @@ static int read_channel_texts(const char *text, struct dson_node *node, struct e
     return 0;
 }
 
-static int load_refs(struct cache *cache, long long file_id, struct dson_node *node,
-                     struct err *err)
+static int get_refs(struct cache *cache, long long file_id, struct dson_node *node, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_REFS_OF_NODE, err);
     int rc;
@@ -1908,25 +1909,25 @@ static int load_refs(struct cache *cache, long long file_id, struct dson_node *n
     return rc == SQLITE_DONE ? 0 : sqlite_error(cache, rc, err, "reading references");
 }
 
-static int load_node(struct cache *cache, long long file_id, const char *node_id,
-                     struct dson_node *out, bool verbatim, struct err *err);
+static int get_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, bool verbatim, struct err *err);
 
-int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
-                    struct dson_node *out, struct err *err)
+int cache_get_node(struct cache *cache, long long file_id, const char *node_id,
+                   struct dson_node *out, struct err *err)
 {
-    return load_node(cache, file_id, node_id, out, true, err);
+    return get_node(cache, file_id, node_id, out, true, err);
 }
 
-int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
-                           struct dson_node *out, struct err *err)
+int cache_get_node_values(struct cache *cache, long long file_id, const char *node_id,
+                          struct dson_node *out, struct err *err)
 {
-    return load_node(cache, file_id, node_id, out, false, err);
+    return get_node(cache, file_id, node_id, out, false, err);
 }
 
 /* `verbatim`: also each channel's JSON as written (the channels table);
  * without it the pack in the node row is enough when there is one. */
-static int load_node(struct cache *cache, long long file_id, const char *node_id,
-                     struct dson_node *out, bool verbatim, struct err *err)
+static int get_node(struct cache *cache, long long file_id, const char *node_id,
+                    struct dson_node *out, bool verbatim, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_NODE_GET, err);
     if (st == NULL)
@@ -1959,16 +1960,16 @@ static int load_node(struct cache *cache, long long file_id, const char *node_id
         dson_node_free(out);
         return -1;
     }
-    if ((!packed && load_channels(cache, file_id, out, err) != 0) ||
-        load_refs(cache, file_id, out, err) != 0) {
+    if ((!packed && get_channels(cache, file_id, out, err) != 0) ||
+        get_refs(cache, file_id, out, err) != 0) {
         dson_node_free(out);
         return -1;
     }
     return 0;
 }
 
-int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
-                            struct err *err)
+int cache_resolve_name(struct cache *cache, long long file_id, const char *name, char **id,
+                       struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_NODE_BY_NAME, err);
     if (st == NULL)
@@ -2242,8 +2243,8 @@ int cache_list_root_keys(struct cache *cache, char ***keys, size_t *count, struc
                         count, "listing root files", err);
 }
 
-int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
-                         size_t *count, struct err *err)
+int cache_get_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                        size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_INSTANCES_OF_FILE, err);
     if (st == NULL)
@@ -2253,8 +2254,8 @@ int cache_load_instances(struct cache *cache, long long file_id, struct dson_ins
                         (void **)out, count, "reading instances", err);
 }
 
-int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
-                          size_t *count, struct err *err)
+int cache_get_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                         size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_ANIMATIONS_OF_FILE, err);
     if (st == NULL)
@@ -2340,7 +2341,7 @@ struct ref_copy {
 
 /* The reference of the current ST_FILE_REFS row into `node`, its texts in
  * `copies` (the row moves on before the node is handed over): "parent"
- * into parent_ref, the other field into source_ref (as load_refs). */
+ * into parent_ref, the other field into source_ref (as get_refs). */
 static int take_ref(sqlite3_stmt *refs, struct dson_node *node, struct ref_copy copies[2])
 {
     const char *field = (const char *)sqlite3_column_text(refs, 1);
@@ -2423,7 +2424,7 @@ int cache_each_node_values(struct cache *cache, long long file_id, cache_node_fn
         /* Rows written before the pack read their channels one by one. */
         bool packed =
             unpack_channels(sqlite3_column_blob(st, 6), sqlite3_column_bytes(st, 6), &node) == 0;
-        int failed = !packed && load_channels(cache, file_id, &node, err) != 0;
+        int failed = !packed && get_channels(cache, file_id, &node, err) != 0;
         if (!packed)
             /* NOLINTNEXTLINE(clang-analyzer-unix.Malloc): each raw is freed here */
             for (int slot = 0; slot < DSON_SLOT_COUNT; slot++) {
@@ -2784,8 +2785,8 @@ int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *
                         count, "reading formulas", err);
 }
 
-int cache_load_modifier_instances(struct cache *cache, long long file_id,
-                                  struct dson_modifier **out, size_t *count, struct err *err)
+int cache_get_modifier_instances(struct cache *cache, long long file_id, struct dson_modifier **out,
+                                 size_t *count, struct err *err)
 {
     sqlite3_stmt *st = statement(cache, ST_MODIFIERS_OF_FILE, err);
     if (st == NULL)
@@ -2825,9 +2826,9 @@ void cache_read_end(struct cache *cache)
         sqlite3_exec(cache->db, "ROLLBACK", NULL, NULL, NULL);
 }
 
-long long cache_load_count(const struct cache *cache)
+long long cache_ingest_count(const struct cache *cache)
 {
-    return cache->loads;
+    return cache->ingests;
 }
 
 int cache_data_version(struct cache *cache, long long *version, struct err *err)

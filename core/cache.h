@@ -131,7 +131,7 @@ int cache_store(struct cache *cache, const struct cache_upload *upload,
 int cache_set_origin(struct cache *cache, long long file_id, const struct cache_origin *origin,
                      struct err *err);
 
-/* A file read from a content root, as the last scan or load saw it. */
+/* A file read from a content root, as the last scan or on-demand ingest saw it. */
 struct cache_root_file {
     long long file_id;
     char *host_path;
@@ -160,30 +160,30 @@ int cache_list_root_files(struct cache *cache, struct cache_root_entry **out, si
 void cache_root_file_array_free(struct cache_root_entry *files, size_t count);
 
 /*
- * What a cache connection does on a miss: a loader reads the file at a
- * content path from wherever the backing store is (the content roots) into
- * the cache. Returns 1 when it loaded the file, 0 when it has none, -1 on
- * error. `cache` is the connection that missed.
+ * What a cache connection does on a miss: ingests the file at a content
+ * path from wherever the backing store is (the content roots) into the
+ * cache, on demand. Returns 1 when it ingested the file, 0 when it has
+ * none, -1 on error. `cache` is the connection that missed.
  */
-typedef int (*cache_loader_fn)(void *context, struct cache *cache, const char *content_path,
+typedef int (*cache_ingest_fn)(void *context, struct cache *cache, const char *content_path,
                                struct err *err);
 
-/* Installs (or with NULL removes) the connection's loader. */
-void cache_set_loader(struct cache *cache, cache_loader_fn loader, void *context);
+/* Installs (or with NULL removes) the connection's on-demand ingest. */
+void cache_set_ingest(struct cache *cache, cache_ingest_fn ingest, void *context);
 
-/* Asks the loader for `content_path`: 1 loaded, 0 not available (or no
- * loader), -1 on error. */
-int cache_load_missing(struct cache *cache, const char *content_path, struct err *err);
+/* Ingests `content_path` on demand (the installed cache_ingest_fn): 1
+ * ingested, 0 not available (or none installed), -1 on error. */
+int cache_ingest_missing(struct cache *cache, const char *content_path, struct err *err);
 
-/* How many files the loader has brought in through this connection: a
+/* How many files were ingested on demand through this connection: a
  * reader inside a read transaction does not see them until it starts a
  * new one, so it compares counts to know. */
-long long cache_load_count(const struct cache *cache);
+long long cache_ingest_count(const struct cache *cache);
 
 /* The instances (scene.nodes) of file `file_id`, in file order. *out is new:
  * cache_instance_array_free. */
-int cache_load_instances(struct cache *cache, long long file_id, struct dson_instance **out,
-                         size_t *count, struct err *err);
+int cache_get_instances(struct cache *cache, long long file_id, struct dson_instance **out,
+                        size_t *count, struct err *err);
 void cache_instance_array_free(struct dson_instance *instances, size_t count);
 
 /* 1 when file `file_id` has a scene instance `instance_id`, 0 when not, -1 on error. */
@@ -192,8 +192,8 @@ int cache_has_instance(struct cache *cache, long long file_id, const char *insta
 
 /* The animations (scene.animations) of file `file_id`, in file order. *out
  * is new: cache_animation_array_free. */
-int cache_load_animations(struct cache *cache, long long file_id, struct dson_animation **out,
-                          size_t *count, struct err *err);
+int cache_get_animations(struct cache *cache, long long file_id, struct dson_animation **out,
+                         size_t *count, struct err *err);
 void cache_animation_array_free(struct dson_animation *animations, size_t count);
 
 /* Metadata of the file at path key `key` into *out. ERR_NOT_FOUND "file-not-found". */
@@ -229,22 +229,22 @@ int cache_count_unresolved(struct cache *cache, long long *count, struct err *er
 int cache_totals(struct cache *cache, long long *files, long long *nodes, struct err *err);
 
 /*
- * Loads node `node_id` of file `file_id`, channels and resolved-ref keys
+ * Gets node `node_id` of file `file_id`, channels and resolved-ref keys
  * included, into *out (release with dson_node_free). ERR_NOT_FOUND
  * "node-not-found".
  */
-int cache_load_node(struct cache *cache, long long file_id, const char *node_id,
-                    struct dson_node *out, struct err *err);
+int cache_get_node(struct cache *cache, long long file_id, const char *node_id,
+                   struct dson_node *out, struct err *err);
 
 /* The same without the channels' verbatim JSON (dson_channel.raw stays
  * NULL): what evaluating transforms needs, read from one row. */
-int cache_load_node_values(struct cache *cache, long long file_id, const char *node_id,
-                           struct dson_node *out, struct err *err);
+int cache_get_node_values(struct cache *cache, long long file_id, const char *node_id,
+                          struct dson_node *out, struct err *err);
 
 /* The id of the first node (by ordinal) named `name` in the file; *id is
  * new. ERR_NOT_FOUND "node-not-found". */
-int cache_find_node_by_name(struct cache *cache, long long file_id, const char *name, char **id,
-                            struct err *err);
+int cache_resolve_name(struct cache *cache, long long file_id, const char *name, char **id,
+                       struct err *err);
 
 /* Up to `limit` nodes of a file with ordinal > `after_ordinal`, in file order,
  * without their channels. Release with cache_node_array_free. */
@@ -276,7 +276,7 @@ int cache_derived(struct cache *cache, const char *target_key, const char *targe
                   struct err *err);
 
 /*
- * Every node of file `file_id` as cache_load_node_values reads one (label,
+ * Every node of file `file_id` as cache_get_node_values reads one (label,
  * source, parent, extra and the channels' raw JSON left NULL), handed to
  * `each` one at a time in node id order: what a walk that needs many nodes
  * of a file reads with one statement instead of three per node. The node
@@ -522,8 +522,8 @@ int cache_formulas_of_owner(struct cache *cache, long long file_id, const char *
 
 /* The modifier instances (scene.modifiers) of file `file_id`, in file
  * order. Release with cache_modifier_instance_array_free. */
-int cache_load_modifier_instances(struct cache *cache, long long file_id,
-                                  struct dson_modifier **out, size_t *count, struct err *err);
+int cache_get_modifier_instances(struct cache *cache, long long file_id, struct dson_modifier **out,
+                                 size_t *count, struct err *err);
 void cache_modifier_instance_array_free(struct dson_modifier *modifiers, size_t count);
 
 /* ---- Snapshots and change notices ---------------------------------------- */
@@ -541,7 +541,7 @@ int cache_data_version(struct cache *cache, long long *version, struct err *err)
  * Opens a read transaction: every read until cache_read_end sees one
  * version of the cache, whatever writers commit meanwhile (the cache is in
  * WAL mode, so writers are not held up). Not nested, and no write of this
- * connection (a store, an on-demand load) may happen inside it.
+ * connection (a store, an on-demand ingest) may happen inside it.
  * Errors: ERR_UNAVAILABLE "cache-busy", ERR_INTERNAL "cache-error".
  */
 int cache_read_begin(struct cache *cache, struct err *err);
@@ -638,7 +638,7 @@ void cache_set_write_listener(struct cache *cache, cache_write_listener_fn liste
  * (nothing changed) with that error. It stays set until a write of the
  * connection commits, so that a write the cache retries (a delete on a
  * full disk) is checked again and what that write brings along (files
- * loaded on demand for it) is not; clear it with NULL once the write is
+ * ingested on demand for it) is not; clear it with NULL once the write is
  * done. `context` is borrowed.
  */
 typedef int (*cache_write_check_fn)(void *context, struct cache *cache, struct err *err);

@@ -11,7 +11,7 @@
 #include <time.h>
 
 #include "ingest.h"
-#include "locate.h"
+#include "resolve.h"
 #include "uri.h"
 #include "utf8.h"
 
@@ -243,11 +243,11 @@ out:
     return rc;
 }
 
-/* File views answer from the cache as it is: no on-demand loads. */
+/* File views answer from the cache as it is: no on-demand ingests. */
 static int find_file(struct cache *cache, const char *path, struct cache_file *file,
                      struct err *err)
 {
-    return locate_file(cache, path, false, NULL, file, err);
+    return resolve_file(cache, path, false, NULL, file, err);
 }
 
 int catalog_file(struct cache *cache, const char *path, json_t **answer, struct err *err)
@@ -584,8 +584,8 @@ out:
 
 /*
  * 1 and *answer when `uri` names a scene instance, 0 when it names
- * something else (a definition, or nothing: locate_node says which), -1 on
- * error. The file is looked up as locate_node would, loading it from a
+ * something else (a definition, or nothing: resolve_node says which), -1 on
+ * error. The file is looked up as resolve_node would, ingesting it from a
  * content root when it is not in the cache.
  */
 static int instance_answer(struct cache *cache, const char *uri, json_t **answer, struct err *err)
@@ -599,7 +599,7 @@ static int instance_answer(struct cache *cache, const char *uri, json_t **answer
         return 0;
     if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
         parsed.file_path[0] == '\0' || parsed.node_path != NULL || parsed.property != NULL ||
-        locate_file(cache, parsed.file_path, true, "uri", &file, &probe) != 0)
+        resolve_file(cache, parsed.file_path, true, "uri", &file, &probe) != 0)
         goto out;
     rc = cache_has_instance(cache, file.file_id, parsed.asset_id, err);
     if (rc == 1 && instance_json(cache, &file, parsed.asset_id, answer, err) != 0)
@@ -616,7 +616,7 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     int instance = instance_answer(cache, uri, answer, err);
     if (instance != 0)
         return instance > 0 ? 0 : -1;
-    struct located_node where = {0};
+    struct resolved_node where = {0};
     struct dson_node node = {0}, parent = {0};
     struct cache_node_key *children = NULL, *derived = NULL;
     size_t child_count = 0, derived_count = 0;
@@ -625,9 +625,9 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
     bool parent_found = false;
     int rc = -1;
 
-    if (locate_node(cache, uri, NULL, "uri", &where, err) != 0)
+    if (resolve_node(cache, uri, NULL, "uri", &where, err) != 0)
         return -1;
-    if (cache_load_node(cache, where.file_id, where.node_id, &node, err) != 0)
+    if (cache_get_node(cache, where.file_id, where.node_id, &node, err) != 0)
         goto out;
     if (node.parent_ref.key != NULL) {
         long long parent_file = 0;
@@ -639,9 +639,9 @@ int catalog_node(struct cache *cache, const char *uri, json_t **answer, struct e
         parent_uri = found ? uri_for_node(parent_path, parent_id)
                            : uri_for_node(node.parent_ref.path, node.parent_ref.id);
         if (found == 1) {
-            int loaded = cache_load_node(cache, parent_file, parent_id, &parent, err);
+            int got = cache_get_node(cache, parent_file, parent_id, &parent, err);
             free(parent_id);
-            if (loaded != 0)
+            if (got != 0)
                 goto out;
             parent_found = true;
         }
@@ -707,7 +707,7 @@ out:
     json_decref(derived_list);
     json_decref(source);
     cache_node_key_array_free(derived, derived_count);
-    located_node_free(&where);
+    resolved_node_free(&where);
     dson_node_free(&node);
     dson_node_free(&parent);
     cache_node_key_array_free(children, child_count);
@@ -915,7 +915,7 @@ int catalog_modifier(struct cache *cache, const char *uri, json_t **answer, stru
     int rc = -1;
     if (parse_modifier_uri(uri, &path, &id, err) != 0)
         return -1;
-    if (locate_file(cache, path, true, "uri", &file, err) != 0)
+    if (resolve_file(cache, path, true, "uri", &file, err) != 0)
         goto out;
     if (cache_get_modifier(cache, file.file_id, id, &m, err) != 0) {
         if (err != NULL && err->kind == ERR_NOT_FOUND)
@@ -1102,7 +1102,7 @@ struct search_cursor {
     long after_ordinal;
 };
 
-static int bad_cursor(const char *text, const char *why, struct err *err)
+static int invalid_cursor(const char *text, const char *why, struct err *err)
 {
     err_set(err, ERR_INVALID, "invalid-parameter", "cursor \"%.60s\" %s", text, why);
     err_set_field(err, "cursor");
@@ -1125,9 +1125,9 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
         return 0;
     if ((text[0] != 'd' && text[0] != 'i') || text[1] == '\0' ||
         strchr(search_by_letters, text[1]) == NULL)
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     if (text[1] != search_by_letters[by])
-        return bad_cursor(text, "belongs to a search with other filters", err);
+        return invalid_cursor(text, "belongs to a search with other filters", err);
     out->phase = text[0] == 'i';
     if (text[2] == '\0')
         return 0;
@@ -1135,14 +1135,14 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
     size_t hex_len = dot != NULL ? (size_t)(dot - hex) : 0;
     char *file_end = NULL, *ordinal_end = NULL;
     if (dot == NULL || hex_len % 2 != 0 || !isdigit((unsigned char)dot[1]))
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     errno = 0;
     long long file = strtoll(dot + 1, &file_end, 10);
     long ordinal = file_end[0] == '.' && isdigit((unsigned char)file_end[1])
                        ? strtol(file_end + 1, &ordinal_end, 10)
                        : -1;
     if (errno != 0 || ordinal < 0 || ordinal_end == NULL || *ordinal_end != '\0')
-        return bad_cursor(text, "is not one this server handed out", err);
+        return invalid_cursor(text, "is not one this server handed out", err);
     out->after_sort = malloc(hex_len / 2 + 1);
     if (out->after_sort == NULL)
         return err_nomem(err);
@@ -1151,7 +1151,7 @@ static int parse_search_cursor(const char *text, enum cache_search_by by, struct
         if (high < 0 || low < 0 || (high == 0 && low == 0)) {
             free(out->after_sort);
             out->after_sort = NULL;
-            return bad_cursor(text, "is not one this server handed out", err);
+            return invalid_cursor(text, "is not one this server handed out", err);
         }
         out->after_sort[i / 2] = (char)(high * 16 + low);
     }
@@ -1238,7 +1238,7 @@ int catalog_search(struct cache *cache, const struct catalog_search_params *para
     if (!has_cursor) {
         cursor.phase = first_phase;
     } else if (cursor.phase < first_phase || cursor.phase > last_phase) {
-        bad_cursor(params->cursor, "belongs to a search of another kind", err);
+        invalid_cursor(params->cursor, "belongs to a search of another kind", err);
         goto out;
     }
     list = json_array();

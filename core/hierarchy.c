@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "locate.h"
+#include "resolve.h"
 #include "uri.h"
 #include "xform.h"
 
@@ -81,7 +81,7 @@ static long index_find(const struct hierarchy *q, const struct hierarchy_index *
 }
 
 /* Adds node `node` unless a node with its pair is there already: the first
- * one loaded is the one found (what a scan in load order found), and a
+ * one added is the one found (what a scan in walk order found), and a
  * thousand namesakes do not make one long probe chain. One probe finds
  * either the pair or the empty slot it goes into. */
 /* Makes room in `index` for `more` entries (at most half full). */
@@ -437,7 +437,7 @@ static int read_row(void *context, const struct dson_node *node, struct err *err
     return 0;
 }
 
-/* The row of node `id` in `f` (rows loaded), or NULL. */
+/* The row of node `id` in `f` (has_rows), or NULL. */
 static const struct hierarchy_def *row_find(const struct hierarchy_file *f, const char *id)
 {
     if (f->by_id.size == 0)
@@ -453,13 +453,13 @@ static const struct hierarchy_def *row_find(const struct hierarchy_file *f, cons
 /* The definition of node `node_id` of file `file_id` (at `path`), reading
  * the whole file the first time one of its nodes is needed.
  * Errors: "node-not-found" when the file has no such node, and the cache's. */
-static int load_def(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
-                    const struct hierarchy_def **out, struct err *err)
+static int get_def(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                   const struct hierarchy_def **out, struct err *err)
 {
     if (file_entry(q, file_id, path) == NULL)
         return err_nomem(err);
     struct hierarchy_file *f = file_by_id(q, file_id);
-    if (!f->rows_loaded) {
+    if (!f->has_rows) {
         struct rows_read r = {q, NULL, 0, 0};
         struct hierarchy_index by_id = {0};
         if (cache_each_node_values(q->cache, file_id, read_row, &r, err) != 0 ||
@@ -474,7 +474,7 @@ static int load_def(struct hierarchy *q, long long file_id, const char *path, co
         f->rows = r.rows;
         f->row_count = r.count;
         f->by_id = by_id;
-        f->rows_loaded = true;
+        f->has_rows = true;
     }
     *out = row_find(f, node_id);
     if (*out == NULL)
@@ -620,7 +620,7 @@ static int group_ordinals(struct hierarchy *q, struct hierarchy_referrers *t, si
         const struct hierarchy_def *def;
         if (r->ordinal >= 0)
             continue;
-        if (load_def(q, r->file_id, r->path, r->node_id, &def, err) != 0)
+        if (get_def(q, r->file_id, r->path, r->node_id, &def, err) != 0)
             return -1;
         r->ordinal = def->ordinal;
     }
@@ -845,29 +845,29 @@ static int append_node(struct hierarchy *q, long long file_id, const char *path,
     return append_def(q, file_id, path, &def, index_out, err);
 }
 
-/* Loads node (file_id, path, node_id) from the cache and appends it.
+/* Gets node (file_id, path, node_id) from the cache and appends it.
  * Errors: "node-not-found" when the file has no such node, and the cache's. */
 static int add_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
                     long *index_out, struct err *err)
 {
     const struct hierarchy_def *def;
-    if (load_def(q, file_id, path, node_id, &def, err) != 0)
+    if (get_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
     return append_def(q, file_id, path, def, index_out, err);
 }
 
 /* The definition of node (file_id, node_id) as a dson_node of its own. */
-static int load_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
-                     struct dson_node *node, struct err *err)
+static int get_node(struct hierarchy *q, long long file_id, const char *path, const char *node_id,
+                    struct dson_node *node, struct err *err)
 {
     const struct hierarchy_def *def;
     memset(node, 0, sizeof *node);
-    if (load_def(q, file_id, path, node_id, &def, err) != 0)
+    if (get_def(q, file_id, path, node_id, &def, err) != 0)
         return -1;
     return node_from_def(def, node, err);
 }
 
-static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
+static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err);
 
 /* Merges an instance's normalised channel overrides into `node`, field by
  * field: a "value" override without a "current_value" one drops the
@@ -967,14 +967,14 @@ static int instance_node(struct hierarchy *q, const struct dson_instance *instan
     int found = 0;
     if (instance->url_ref.key != NULL) {
         found = cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
-        if (found == 0 && load_if_absent(q, &instance->url_ref, err) == 1)
+        if (found == 0 && ingest_if_absent(q, &instance->url_ref, err) == 1)
             found =
                 cache_resolve_ref(q->cache, &instance->url_ref, &def_file, &def_path, &def_id, err);
         if (found < 0)
             return -1;
     }
     if (found == 1) {
-        int rc = load_node(q, def_file, def_path, def_id, node, err);
+        int rc = get_node(q, def_file, def_path, def_id, node, err);
         *definition_uri = uri_for_node(def_path, def_id);
         free(def_path);
         free(def_id);
@@ -1064,11 +1064,11 @@ static int instantiate_descendants(struct hierarchy *q, long long file_id, const
                 struct dson_node node;
                 long index;
                 json_object_set_new(named, pair, json_true());
-                int loaded = load_node(q, child->file_id, child->path, child->node_id, &node, err);
+                int got = get_node(q, child->file_id, child->path, child->node_id, &node, err);
                 /* Its parent is the instance it hangs under, not a reference. */
-                if (loaded == 0)
+                if (got == 0)
                     dson_ref_free(&node.parent_ref);
-                if (loaded != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
+                if (got != 0 || append_node(q, file_id, path, &node, &index, err) != 0) {
                     free(pair);
                     goto out;
                 }
@@ -1132,7 +1132,7 @@ static int note_conform(struct hierarchy *q, const char *scene_key, long followe
     return 0;
 }
 
-/* Loads every instance of the scene file into the query (once per file). */
+/* Adds every instance of the scene file to the walk (once per file). */
 static int add_scene(struct hierarchy *q, long long file_id, const char *path, struct err *err)
 {
     struct dson_instance *instances = NULL;
@@ -1162,7 +1162,7 @@ static int add_scene(struct hierarchy *q, long long file_id, const char *path, s
         goto out;
     }
     q->scene_count++;
-    if (cache_load_instances(q->cache, file_id, &instances, &count, err) != 0)
+    if (cache_get_instances(q->cache, file_id, &instances, &count, err) != 0)
         goto out;
     size_t first = q->count;
     for (size_t i = 0; i < count; i++) {
@@ -1267,13 +1267,13 @@ static int children_of(struct hierarchy *q, long at, size_t *count, struct err *
     return 0;
 }
 
-/* The first loaded node derived from (key, id) through `source`, or -1. */
+/* The first node added that is derived from (key, id) through `source`, or -1. */
 static long find_derived(const struct hierarchy *q, const char *key, const char *id)
 {
     return index_find(q, &q->by_source, INDEX_SOURCE, key, id);
 }
 
-/* The first loaded node of the file `key` whose name (then id) is `name`:
+/* The first node added of the file `key` whose name (then id) is `name`:
  * 1 and *found, 0 when none, -1 when out of memory. */
 static int find_by_name(struct hierarchy *q, const char *key, const char *name, long *found,
                         struct err *err)
@@ -1310,7 +1310,7 @@ static int note_claim(struct hierarchy *q, long child, long parent, struct err *
 
 /* Adds every node under `root` (breadth first), following parent references
  * from any file. */
-static int load_subtree(struct hierarchy *q, long root, struct err *err)
+static int add_subtree(struct hierarchy *q, long root, struct err *err)
 {
     long *queue = NULL;
     size_t head = 0, tail = 0, capacity = 0;
@@ -1383,24 +1383,24 @@ static int note_missing(struct hierarchy *q, const struct dson_ref *ref, struct 
 }
 
 /* When the file a reference names is not in the cache at all, asks the
- * cache's loader for it: 1 loaded, 0 not (a load error counts as not: the
+ * cache to ingest it on demand: 1 ingested, 0 not (an error counts as not: the
  * reference is then reported missing). */
-static int load_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
+static int ingest_if_absent(struct hierarchy *q, const struct dson_ref *ref, struct err *err)
 {
     struct cache_file present = {0};
-    struct err load_err;
+    struct err ingest_err;
     (void)err;
     if (cache_get_file(q->cache, ref->key, &present, NULL) == 0) {
         cache_file_free(&present);
         return 0;
     }
-    err_init(&load_err);
-    int loaded = cache_load_missing(q->cache, ref->path, &load_err);
-    err_free(&load_err);
-    return loaded == 1;
+    err_init(&ingest_err);
+    int ingested = cache_ingest_missing(q->cache, ref->path, &ingest_err);
+    err_free(&ingest_err);
+    return ingested == 1;
 }
 
-/* Links `index` to its parent, loading ancestors as needed, up to a root,
+/* Links `index` to its parent, adding ancestors as needed, up to a root,
  * a node already linked, or a parent missing from the cache. */
 static int link_ancestors(struct hierarchy *q, long index, struct err *err)
 {
@@ -1435,8 +1435,8 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
             const char *known_path = known->path;
             struct err attempt;
             err_init(&attempt);
-            int loaded = load_def(q, known_id, known_path, ref->id, &def, &attempt);
-            if (loaded != 0 && attempt.kind != ERR_NOT_FOUND) {
+            int got = get_def(q, known_id, known_path, ref->id, &def, &attempt);
+            if (got != 0 && attempt.kind != ERR_NOT_FOUND) {
                 if (err != NULL) {
                     err_free(err);
                     *err = attempt;
@@ -1446,7 +1446,7 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
                 return -1;
             }
             err_free(&attempt);
-            if (loaded != 0)
+            if (got != 0)
                 return note_missing(q, ref, err);
             if (append_def(q, known_id, known_path, def, &parent, err) != 0)
                 return -1;
@@ -1459,13 +1459,13 @@ static int link_ancestors(struct hierarchy *q, long index, struct err *err)
         long long file_id = 0;
         char *path = NULL, *node_id = NULL;
         int found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
-        if (found == 0 && load_if_absent(q, ref, err) == 1)
+        if (found == 0 && ingest_if_absent(q, ref, err) == 1)
             found = cache_resolve_ref(q->cache, ref, &file_id, &path, &node_id, err);
         if (found < 0)
             return -1;
         if (found == 0)
             return note_missing(q, ref, err);
-        /* By name, the node found may already be loaded under its id (by
+        /* By name, the node found may already be added under its id (by
          * id it is not: it was looked up above). */
         parent = -1;
         if (ref->by_name) {
@@ -1519,10 +1519,10 @@ static int add_root(struct hierarchy *q, long root, struct err *err)
 }
 
 /*
- * When `uri` names an instance of a scene (FILE.duf#instance_id), loads the
+ * When `uri` names an instance of a scene (FILE.duf#instance_id), adds the
  * scene's instances and sets *index: 1. When it names no instance: 0.
  */
-static int locate_instance(struct hierarchy *q, const char *uri, long *index, struct err *err)
+static int resolve_instance(struct hierarchy *q, const char *uri, long *index, struct err *err)
 {
     struct uri parsed;
     struct cache_file file = {0};
@@ -1535,7 +1535,7 @@ static int locate_instance(struct hierarchy *q, const char *uri, long *index, st
         goto out;
     path = parsed.file_path[0] != '\0' ? parsed.file_path : q->context_path;
     /* A probe: what is not an instance is looked up as a definition next. */
-    if (path == NULL || locate_file(q->cache, path, false, NULL, &file, NULL) != 0)
+    if (path == NULL || resolve_file(q->cache, path, false, NULL, &file, NULL) != 0)
         goto out;
     key = uri_path_key(file.path);
     if (key == NULL)
@@ -1556,16 +1556,16 @@ out:
     return rc;
 }
 
-/* Finds or loads the node `uri` names: a scene instance first, then a
+/* Resolves the node `uri` names and adds it: a scene instance first, then a
  * definition. */
-static int locate_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
-                          struct err *err)
+static int resolve_and_add(struct hierarchy *q, const char *uri, const char *field, long *index,
+                           struct err *err)
 {
-    int instance = locate_instance(q, uri, index, err);
+    int instance = resolve_instance(q, uri, index, err);
     if (instance != 0)
         return instance < 0 ? -1 : 0;
-    struct located_node where;
-    if (locate_node(q->cache, uri, q->context_path, field, &where, err) != 0)
+    struct resolved_node where;
+    if (resolve_node(q->cache, uri, q->context_path, field, &where, err) != 0)
         return -1;
     char *key = uri_path_key(where.path);
     int rc = -1;
@@ -1579,7 +1579,7 @@ static int locate_and_add(struct hierarchy *q, const char *uri, const char *fiel
     rc = 0;
 out:
     free(key);
-    located_node_free(&where);
+    resolved_node_free(&where);
     return rc;
 }
 
@@ -1861,10 +1861,10 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         return err_nomem(err);
     if (figure != NULL) {
         long root;
-        if (locate_and_add(q, figure, "figure", &root, err) != 0)
+        if (resolve_and_add(q, figure, "figure", &root, err) != 0)
             return -1;
         q->context_path = q->nodes[root].path;
-        if (!q->nodes[root].is_instance && load_subtree(q, root, err) != 0)
+        if (!q->nodes[root].is_instance && add_subtree(q, root, err) != 0)
             return -1;
         if (node_count == 0)
             mark_subtree(q, root);
@@ -1877,7 +1877,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
         char field[32];
         (void)snprintf(field, sizeof field, "nodes/%zu", i);
         if (deadline_check(q->deadline, err) != 0 ||
-            locate_and_add(q, nodes[i], field, &index, err) != 0 ||
+            resolve_and_add(q, nodes[i], field, &index, err) != 0 ||
             link_ancestors(q, index, err) != 0)
             return -1;
         q->nodes[index].output = true;
@@ -1887,7 +1887,7 @@ int hierarchy_build(struct cache *cache, const struct limits *limits,
             if (add_root(q, root, err) != 0)
                 return -1;
             if (q->root_count > before && !q->nodes[root].is_instance &&
-                load_subtree(q, root, err) != 0)
+                add_subtree(q, root, err) != 0)
                 return -1;
             if (q->context_path == NULL)
                 q->context_path = q->nodes[root].path;

@@ -23,8 +23,8 @@
 #include "hierarchy.h"
 #include "uri.h"
 
-/* A compile that loaded files on demand starts again on the new version;
- * each attempt can only add files, so this bounds a chain of loads. */
+/* A compile that ingested files on demand starts again on the new version;
+ * each attempt can only add files, so this bounds a chain of ingests. */
 #define RIG_COMPILE_ATTEMPTS 16
 
 /* ---- a text → index map (open addressing; keys owned) ---------------- */
@@ -260,7 +260,7 @@ struct compile {
     struct text_set file_keys; /* in the order first needed */
     struct text_set depends;
     struct text_set unresolved;
-    struct text_set asked;      /* files asked of the loader */
+    struct text_set asked;      /* files asked for on demand */
     struct text_set asset_keys; /* files the rig's nodes are defined in or derived from */
     long *figures;              /* distinct figure nodes */
     size_t figure_count;
@@ -333,7 +333,7 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
  * a scene of a thousand copies of one figure has lists that long. */
 static int node_pairs(struct compile *c, struct err *err);
 
-static long node_lookup(struct compile *c, const char *key, const char *id, long figure)
+static long find_node(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     struct err made;
@@ -858,7 +858,7 @@ static int index_node_pairs(struct compile *c, struct err *err)
     return 0;
 }
 
-/* The (key, id) lists node_lookup reads, made at its first lookup: only
+/* The (key, id) lists find_node reads, made at its first lookup: only
  * modifiers and formulas look nodes up, and a rig of plain bones (a chain
  * of 100,000) then hashes none of its keys. Returns 0, or -1 (out of
  * memory) with `err` set. */
@@ -1006,7 +1006,7 @@ static int attach_modifiers(struct compile *c, struct err *err)
             struct cache_modifier *definition = &found[m];
             size_t target_count = 0;
             long node = definition->parent_id != NULL
-                            ? node_lookup(c, keys->items[k], definition->parent_id, -1)
+                            ? find_node(c, keys->items[k], definition->parent_id, -1)
                             : -1;
             if (node >= 0) {
                 /* Every figure holding a copy of that node gets a copy. */
@@ -1039,7 +1039,7 @@ out:
 }
 
 /* The modifier copy for (key, id) in `figure`, else any copy; -1 when none. */
-static long modifier_lookup(struct compile *c, const char *key, const char *id, long figure)
+static long find_modifier(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     const char *text = lookup_text(buffer, sizeof buffer, &spill, key, id, figure);
@@ -1163,7 +1163,7 @@ double rig_slot_hold(const struct rig_slot *slot, double v, bool clamp)
     return v;
 }
 
-/* When the file at `path` is not in the cache, asks the loader for it once
+/* When the file at `path` is not in the cache, asks for it on demand once
  * (the compile then starts again); records the key as a dependency. */
 static int want_file(struct compile *c, const char *path, const char *key, struct err *err)
 {
@@ -1178,11 +1178,11 @@ static int want_file(struct compile *c, const char *path, const char *key, struc
         cache_file_free(&present);
         return 0;
     }
-    struct err load_err;
-    err_init(&load_err);
-    /* A load that fails leaves the input unresolved, as a missing file does. */
-    (void)cache_load_missing(c->cache, path, &load_err);
-    err_free(&load_err);
+    struct err ingest_err;
+    err_init(&ingest_err);
+    /* An ingest that fails leaves the input unresolved, as a missing file does. */
+    (void)cache_ingest_missing(c->cache, path, &ingest_err);
+    err_free(&ingest_err);
     return 0;
 }
 
@@ -1193,11 +1193,11 @@ static long resolve_url(struct compile *c, const struct formula_url *url, long f
     const struct rig *rig = c->rig;
     long slot = -1;
     if (url->slot == FORMULA_PROPERTY_VALUE) {
-        long m = modifier_lookup(c, url->key, url->asset, figure);
+        long m = find_modifier(c, url->key, url->asset, figure);
         if (m >= 0)
             slot = (long)rig->modifiers[m].slot;
     } else if (url->slot >= 0) {
-        long node = node_lookup(c, url->key, url->asset, figure);
+        long node = find_node(c, url->key, url->asset, figure);
         if (node >= 0)
             slot = (long)rig_node_slot(node, url->slot);
     }
@@ -1216,10 +1216,10 @@ static int resolve_aliases(struct compile *c, struct err *err)
         /* Resolved one level here; resolve_url follows chains. */
         long target = -1;
         if (d->target.slot == FORMULA_PROPERTY_VALUE) {
-            long t = modifier_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            long t = find_modifier(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
             target = t >= 0 ? (long)rig->modifiers[t].slot : -1;
         } else if (d->target.slot >= 0) {
-            long node = node_lookup(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
+            long node = find_node(c, d->target.key, d->target.asset, rig->modifiers[m].figure);
             target = node >= 0 ? (long)rig_node_slot(node, d->target.slot) : -1;
         }
         if (target == (long)rig->modifiers[m].slot)
@@ -1264,7 +1264,7 @@ static int apply_scene_modifiers(struct compile *c, struct err *err)
             err_nomem(err);
             goto next;
         }
-        if (cache_load_modifier_instances(c->cache, scene->file_id, &instances, &count, err) != 0)
+        if (cache_get_modifier_instances(c->cache, scene->file_id, &instances, &count, err) != 0)
             goto next;
         for (size_t i = 0; i < count; i++) {
             const struct dson_modifier *instance = &instances[i];
@@ -1808,7 +1808,7 @@ static int compare_text_entries(const void *a, const void *b)
     /* A file's key is one string for all its nodes: equal without reading it. */
     int c = x->text == y->text ? 0 : strcmp(x->text, y->text);
     if (c == 0)
-        c = compare_texts(x->second, y->second);
+        c = compare_texts(x->id, y->id);
     return c != 0 ? c : (x->index > y->index) - (x->index < y->index);
 }
 
@@ -1825,9 +1825,9 @@ enum text_field {
 };
 
 static bool text_of(const struct rig *rig, size_t i, enum text_field field, const char **text,
-                    const char **second)
+                    const char **id)
 {
-    *second = NULL;
+    *id = NULL;
     *text = NULL;
     assert(field < TEXT_MODIFIER_FILE_ID ? i < rig->node_count && rig->nodes != NULL
                                          : i < rig->modifier_count && rig->modifiers != NULL);
@@ -1845,19 +1845,19 @@ static bool text_of(const struct rig *rig, size_t i, enum text_field field, cons
         break;
     case TEXT_SOURCE:
         *text = n->source_key;
-        *second = n->source_id;
+        *id = n->source_id;
         break;
     case TEXT_DEFINITION_REF:
         *text = n->definition_key;
-        *second = n->definition_id;
+        *id = n->definition_id;
         break;
     case TEXT_FILE_ID:
         *text = n->key;
-        *second = n->id;
+        *id = n->id;
         break;
     case TEXT_MODIFIER_FILE_ID:
         *text = m->key;
-        *second = m->id;
+        *id = m->id;
         break;
     case TEXT_MODIFIER_ID:
         *text = m->id;
@@ -1883,7 +1883,7 @@ static uint64_t text_prefix(const char *text)
 
 /* An entry with the prefixes of its two texts, for the sort alone. */
 struct sort_item {
-    uint64_t prefix[2]; /* of text, of second */
+    uint64_t prefix[2]; /* of text, of id */
     struct rig_text_entry entry;
 };
 
@@ -1895,7 +1895,7 @@ static int compare_sort_items(const void *a, const void *b)
 
 /*
  * Sorts `items` as compare_text_entries orders their entries: a radix sort
- * on the prefixes (second's, then text's: stable passes of a byte, those
+ * on the prefixes (the id's, then the text's: stable passes of a byte, those
  * where every item has the same byte skipped), then each run of equal
  * prefixes by the full comparison. The indexes of a 100,000-bone chain were
  * a sixth of its rig's compile by qsort and strcmp.
@@ -1925,10 +1925,10 @@ static void sort_items(struct sort_item *items, struct sort_item *scratch, size_
     }
     if (from != items)
         memcpy(items, from, count * sizeof *items);
-    /* Runs of one text prefix: where the texts are one text, the seconds'
+    /* Runs of one text prefix: where the texts are one text, the ids'
      * prefixes order them already and only runs equal in both are sorted
      * again; where the texts differ past their first eight bytes, the
-     * seconds' order is not theirs, and the whole run is sorted. */
+     * ids' order is not theirs, and the whole run is sorted. */
     for (size_t i = 0; i < count;) {
         size_t end = i + 1;
         bool one_text = true;
@@ -1962,9 +1962,9 @@ static int build_index(struct rig *rig, enum text_field field, struct rig_text_i
     if (out->entries == NULL)
         return err_nomem(err);
     for (size_t i = 0; i < count; i++) {
-        const char *text, *second;
-        if (text_of(rig, i, field, &text, &second))
-            out->entries[out->count++] = (struct rig_text_entry){text, second, (long)i};
+        const char *text, *id;
+        if (text_of(rig, i, field, &text, &id))
+            out->entries[out->count++] = (struct rig_text_entry){text, id, (long)i};
     }
     if (out->count > 1) {
         struct sort_item *items = malloc(2 * out->count * sizeof *items);
@@ -1972,7 +1972,7 @@ static int build_index(struct rig *rig, enum text_field field, struct rig_text_i
             return err_nomem(err);
         for (size_t i = 0; i < out->count; i++) {
             const struct rig_text_entry *e = &out->entries[i];
-            items[i] = (struct sort_item){{text_prefix(e->text), text_prefix(e->second)}, *e};
+            items[i] = (struct sort_item){{text_prefix(e->text), text_prefix(e->id)}, *e};
         }
         sort_items(items, items + out->count, out->count);
         for (size_t i = 0; i < out->count; i++)
@@ -2106,14 +2106,14 @@ int rig_compile(struct cache *cache, const struct limits *limits, const struct d
 {
     *out = NULL;
     for (int attempt = 0;; attempt++) {
-        long long loads = cache_load_count(cache);
+        long long ingests = cache_ingest_count(cache);
         struct rig *rig = NULL;
         struct err attempt_err;
         err_init(&attempt_err);
         int rc = compile_once(cache, limits, deadline, spec, &rig, &attempt_err);
-        /* Files loaded meanwhile are not in the snapshot just read; out of
+        /* Files ingested meanwhile are not in the snapshot just read; out of
          * time, there is no point in another attempt. */
-        if (cache_load_count(cache) != loads && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
+        if (cache_ingest_count(cache) != ingests && attempt + 1 < RIG_COMPILE_ATTEMPTS &&
             !deadline_passed(deadline)) {
             rig_free(rig);
             err_free(&attempt_err);

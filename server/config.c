@@ -153,7 +153,7 @@ static const struct option_spec options[] = {
      "bytes the DSON files of one bundle may have together once extracted", true},
     {"--read-only", "DSOND_READ_ONLY", OPT_BOOL, "false",
      "serve a cache that is never written: writes 405 read-only, no scans, no on-demand "
-     "loads (true/false)",
+     "ingests (true/false)",
      true},
     {"--follow", "DSOND_FOLLOW", OPT_URL, "(none)",
      "http://HOST:PORT of a writing dsond whose snapshot this one serves, fetching a new one "
@@ -472,8 +472,8 @@ static const char *check_allowed_host(char *text)
 
 /* One origin or host (a flag) or a comma-separated list of them (the
  * environment), each checked and added. */
-static int apply_list(struct config *config, const struct option_spec *spec, const char *value,
-                      bool from_env)
+static int set_list_option(struct config *config, const struct option_spec *spec, const char *value,
+                           bool from_env)
 {
     bool origins = spec->kind == OPT_ORIGINS;
     char *copy = strdup(value), *save = NULL;
@@ -507,14 +507,14 @@ static int apply_list(struct config *config, const struct option_spec *spec, con
     return rc;
 }
 
-static int apply(struct config *config, const struct option_spec *spec, const char *value,
-                 bool from_env)
+static int set_option(struct config *config, const struct option_spec *spec, const char *value,
+                      bool from_env)
 {
     unsigned long long number;
     switch (spec->kind) {
     case OPT_ORIGINS:
     case OPT_HOSTS:
-        return apply_list(config, spec, value, from_env);
+        return set_list_option(config, spec, value, from_env);
     case OPT_PATH:
         if (value[0] == '\0')
             return bad_value(spec, value, from_env, "must not be empty");
@@ -768,7 +768,7 @@ static int add_file(struct config *config, const char *file)
     return config->files[config->file_count - 1] != NULL ? 0 : -1;
 }
 
-int config_load(struct config *config, int argc, char **argv)
+int config_parse(struct config *config, int argc, char **argv)
 {
     set_defaults(config);
     int first = 1;
@@ -824,7 +824,7 @@ int config_load(struct config *config, int argc, char **argv)
         const char *value = getenv(options[i].env);
         if (value == NULL || (options[i].serve_only && config->command != CONFIG_SERVE))
             continue;
-        int rc = apply(config, &options[i], value, true);
+        int rc = set_option(config, &options[i], value, true);
         if (rc != 0)
             return rc;
     }
@@ -912,7 +912,7 @@ int config_load(struct config *config, int argc, char **argv)
             free_items(&config->allowed_hosts, &config->allowed_host_count);
             hosts_from_flags = true;
         }
-        int rc = apply(config, spec, value, false);
+        int rc = set_option(config, spec, value, false);
         if (rc != 0)
             return rc;
     }
