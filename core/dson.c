@@ -1,5 +1,7 @@
 /*
- * dson: reading and validating the node_library of a DSON document.
+ * dson: reading and validating a DSON document: its node_library, its
+ * modifier_library and their formulas, its scene (node and modifier
+ * instances, animations), from a parsed tree or as the stream's records.
  */
 #include "dson.h"
 
