@@ -6,6 +6,7 @@
  */
 #include "xform.h"
 
+#include <assert.h>
 #include <math.h>
 #include <string.h>
 
@@ -324,7 +325,10 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
      * xform_local_matrix reads. */
     bool composed = false;
 
+    /* inputs_in_order holds: a follower has its bone, a node that is not
+     * a root its parent. */
     if (node->follows) {
+        assert(followed != NULL);
         /* Keep our own local scale: our children cancel it, not the
          * followed bone's. */
         double own_local_scale[9];
@@ -332,6 +336,7 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
         *result = *followed;
         memcpy(result->local_scale, own_local_scale, sizeof own_local_scale);
     } else if (node->in_place) {
+        assert(parent != NULL);
         rebase(parent, node->parent_then, node->self_then, result);
     } else if (node->parent < 0) {
         memcpy(result->rotation, rl, sizeof rl);
@@ -339,6 +344,7 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
         for (int k = 0; k < 3; k++)
             result->position[k] = node->center[k] + node->translation[k];
     } else {
+        assert(parent != NULL);
         const struct xform_input *pin = &in[node->parent];
         xform_mat3_mul(parent->rotation, rl, result->rotation);
         if (node->inherits_scale) {
@@ -402,6 +408,7 @@ int xform_evaluate_worlds(const struct xform_input *in, struct xform_world *worl
 {
     if (!inputs_in_order(in, count))
         return -1;
+    assert(worlds != NULL || count == 0);
     for (size_t i = 0; i < count; i++)
         node_step(in, i, in[i].parent >= 0 ? &worlds[in[i].parent] : NULL,
                   in[i].follows ? &worlds[in[i].follow] : NULL, &worlds[i],
@@ -422,6 +429,7 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
 {
     if (!inputs_in_order(in, count))
         return -1;
+    assert(out != NULL || count == 0);
     for (size_t i = 0; i < count; i++) {
         struct xform_world parent, followed, world;
         if (in[i].parent >= 0)
