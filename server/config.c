@@ -24,6 +24,7 @@ enum option_kind {
     OPT_ROOTS,
     OPT_UINT,
     OPT_SIZE,
+    OPT_SIZE_OR_ZERO,    /* a size, or 0 for "off" */
     OPT_SECONDS,         /* 1-86400 */
     OPT_DURATION,        /* 0-3600: a wait that may be skipped */
     OPT_DECIMAL_SECONDS, /* 0.001-86400, with a fraction: a budget finer than a second */
@@ -96,6 +97,11 @@ static const struct option_spec options[] = {
      true},
     {"--rig-cache-bytes", "DSOND_RIG_CACHE_BYTES", OPT_SIZE, "256M",
      "memory for compiled rigs (figures ready to evaluate); least recently used go first", true},
+    {"--heap-keep-bytes", "DSOND_HEAP_KEEP_BYTES", OPT_SIZE_OR_ZERO, "64M",
+     "freed memory each of the C library's heaps keeps for the next query rather than handing "
+     "back to the system, and the size below which allocations come from those heaps (at most "
+     "32M); 0 leaves the C library's own settings (glibc's M_TRIM_THRESHOLD, M_MMAP_THRESHOLD)",
+     true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle: nothing received or sent (1-86400)", true},
     {"--header-timeout", "DSOND_HEADER_TIMEOUT", OPT_SECONDS, "10",
@@ -590,6 +596,11 @@ static int set_option(struct config *config, const struct option_spec *spec, con
             return bad_value(spec, value, from_env,
                              "expected a positive whole number, optionally with K, M or G");
         break;
+    case OPT_SIZE_OR_ZERO:
+        if (parse_unsigned(value, (unsigned long long)SIZE_MAX / 2, true, &number) != 0)
+            return bad_value(spec, value, from_env,
+                             "expected a whole number, optionally with K, M or G (0: off)");
+        break;
     }
     if (strcmp(spec->flag, "--threads") == 0) {
         if (number > 256)
@@ -642,6 +653,10 @@ static int set_option(struct config *config, const struct option_spec *spec, con
         config->max_head_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--rig-cache-bytes") == 0) {
         config->limits.rig_cache_bytes = (size_t)number;
+    } else if (strcmp(spec->flag, "--heap-keep-bytes") == 0) {
+        if (number > CONFIG_HEAP_KEEP_MAX)
+            return bad_value(spec, value, from_env, "at most 1G");
+        config->heap_keep_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--request-timeout") == 0) {
         config->limits.request_seconds = (unsigned)number;
     } else if (strcmp(spec->flag, "--header-timeout") == 0) {
@@ -694,6 +709,7 @@ static void set_defaults(struct config *config)
     config->db_path = strdup("./var/dsond.sqlite");
     config->drain_seconds = 10;
     config->storage_reserve = CONFIG_DEFAULT_STORAGE_RESERVE;
+    config->heap_keep_bytes = CONFIG_DEFAULT_HEAP_KEEP;
     config->max_changes_wait = 30;
     config->max_change_waiters = 256;
     config->max_snapshots = 2;
@@ -1071,6 +1087,8 @@ char *config_describe(const struct config *config)
                             json_integer((json_int_t)config->limits.parse_bytes));
         json_object_set_new(object, "rig_cache_bytes",
                             json_integer((json_int_t)config->limits.rig_cache_bytes));
+        json_object_set_new(object, "heap_keep_bytes",
+                            json_integer((json_int_t)config->heap_keep_bytes));
         json_object_set_new(object, "max_connections_per_ip",
                             json_integer(config->max_connections_per_ip));
         json_object_set_new(object, "header_timeout", json_integer(config->header_timeout));

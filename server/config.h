@@ -29,6 +29,10 @@ enum config_command {
     CONFIG_VERSION
 };
 
+/* --heap-keep-bytes: the default, and the most it may be. */
+#define CONFIG_DEFAULT_HEAP_KEEP ((size_t)64 << 20)
+#define CONFIG_HEAP_KEEP_MAX     ((size_t)1 << 30)
+
 /* What --max-head-bytes (and so --max-target-bytes) may be at most: the
  * head must fit the connection memory libmicrohttpd parses it in (its first
  * half, growing into the rest; see server/http.c). */
@@ -60,6 +64,9 @@ struct config {
     unsigned drain_delay_seconds;
     /* disk space kept back in <db>-reserve for deletes on a full disk */
     size_t storage_reserve;
+    /* freed memory the C library's heaps keep for the next query (0: its
+     * own settings); see main.c */
+    size_t heap_keep_bytes;
     /* writes need "Authorization: Bearer <token>" when token is set */
     char *token_file;            /* as given, or NULL */
     char *token;                 /* the file's first line; NULL when no token_file */

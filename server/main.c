@@ -4,6 +4,9 @@
  */
 #include <errno.h>
 #include <jansson.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <netdb.h>
 #include <signal.h>
 #include <stdio.h>
@@ -96,6 +99,30 @@ static const char *config_option_for(const char *code)
  * status: 0 after a stop, CONFIG_EXIT_CONFIG when the configuration cannot
  * be served, 1 for other start-up failures.
  */
+/*
+ * --heap-keep-bytes. glibc gives freed memory back to the system past
+ * 128 KiB at the top of a heap, and serves allocations past its mmap
+ * threshold (128 KiB, rising to at most 32 MiB as they are freed) with
+ * fresh mappings; a query's buffers are then new memory every time, and on
+ * a virtual machine a page touched for the first time costs more than most
+ * of the work (a 100,000-bone chain's leaf query: 0.18 s of page faults
+ * against 0.02 s kept). Readers run in heaps of their own, so each keeps
+ * up to `bytes`; mappings stay for allocations past 32 MiB, the most glibc
+ * takes. Returns -1 when the C library refused a setting.
+ */
+static int keep_heap(size_t bytes)
+{
+    if (bytes == 0)
+        return 0;
+#ifdef __GLIBC__
+    size_t mapped_above = bytes < ((size_t)32 << 20) ? bytes : ((size_t)32 << 20);
+    if (mallopt(M_MMAP_THRESHOLD, (int)mapped_above) != 1 ||
+        mallopt(M_TRIM_THRESHOLD, (int)bytes) != 1)
+        return -1;
+#endif
+    return 0;
+}
+
 static int serve(const struct config *config)
 {
     struct http_server *server = NULL;
@@ -116,6 +143,10 @@ static int serve(const struct config *config)
      * the signal killing the process. */
     (void)signal(SIGXFSZ, SIG_IGN);
 
+    if (keep_heap(config->heap_keep_bytes) != 0)
+        log_event("warn", "heap settings refused",
+                  json_pack("{s:I, s:s}", "heap_keep_bytes", (json_int_t)config->heap_keep_bytes,
+                            "detail", "the C library kept its own trim and mmap thresholds"));
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
     free(described);

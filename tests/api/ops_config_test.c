@@ -65,6 +65,7 @@ static const char *const option_envs[] = {"DSOND_LISTEN",
                                           "DSOND_MAX_PATH_BYTES",
                                           "DSOND_MAX_TARGET_BYTES",
                                           "DSOND_MAX_HEAD_BYTES",
+                                          "DSOND_HEAP_KEEP_BYTES",
                                           NULL};
 
 /*
@@ -185,6 +186,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {"--max-path-bytes", "DSOND_MAX_PATH_BYTES"},
         {"--max-target-bytes", "DSOND_MAX_TARGET_BYTES"},
         {"--max-head-bytes", "DSOND_MAX_HEAD_BYTES"},
+        {"--heap-keep-bytes", "DSOND_HEAP_KEEP_BYTES"},
     };
     const struct {
         int option; /* index into names */
@@ -321,6 +323,9 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {41, "1023"},
         {41, "97K"},
         {41, "8K"},
+        {42, "2G"},
+        {42, "-1"},
+        {42, "lots"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
@@ -437,6 +442,7 @@ TEST(help_lists_every_option_with_its_variable)
                                         "--max-path-bytes",
                                         "--max-target-bytes",
                                         "--max-head-bytes",
+                                        "--heap-keep-bytes",
                                         NULL};
     for (int i = 0; flags[i] != NULL; i++) {
         CHECK_MSG(help != NULL && strstr(help, flags[i]) != NULL, "--help lacks %s", flags[i]);
