@@ -126,6 +126,7 @@ bench: deps
 	@$(MAKE) --no-print-directory $(BUILD)/dsond $(BENCH_BIN)
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
 	@echo "== tests/bench/http_bench.sh"; DSOND_BIN=$(BUILD)/dsond tests/bench/http_bench.sh
+	@echo "== tests/bench/deep_http_bench.sh"; DSOND_BIN=$(BUILD)/dsond tests/bench/deep_http_bench.sh
 
 # libFuzzer builds (clang) in their own folder, the core instrumented too;
 # `make test` replays the same harnesses on their corpora with gcc.
