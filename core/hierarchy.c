@@ -475,6 +475,19 @@ static int get_def(struct hierarchy *q, long long file_id, const char *path, con
         f->row_count = r.count;
         f->by_id = by_id;
         f->has_rows = true;
+        /* A walk that reads a file mostly takes its nodes: room for them
+         * now rather than by doubling, which copied a 100,000-node chain's
+         * nodes over and over. Without that room, append_def grows. */
+        size_t want = q->count + r.count;
+        if (want > q->limits->nodes_per_query)
+            want = q->limits->nodes_per_query;
+        if (want > q->capacity) {
+            struct hierarchy_node *bigger = realloc(q->nodes, want * sizeof *bigger);
+            if (bigger != NULL) {
+                q->nodes = bigger;
+                q->capacity = want;
+            }
+        }
     }
     *out = row_find(f, node_id);
     if (*out == NULL)

@@ -1902,26 +1902,31 @@ static int compare_sort_items(const void *a, const void *b)
  */
 static void sort_items(struct sort_item *items, struct sort_item *scratch, size_t count)
 {
+    /* Every pass's counts in one read of the items: a byte is where it is
+     * whatever order the earlier passes left. */
+    static_assert(sizeof(size_t) * 16 * 256 <= 32768, "the counts fit the stack");
+    size_t counts[16][256];
+    memset(counts, 0, sizeof counts);
+    for (size_t i = 0; i < count; i++)
+        for (int pass = 0; pass < 16; pass++)
+            counts[pass][items[i].prefix[1 - pass / 8] >> (pass % 8 * 8) & 0xff]++;
     struct sort_item *from = items, *to = scratch;
-    for (int word = 1; word >= 0; word--) {
-        for (int shift = 0; shift < 64; shift += 8) {
-            size_t counts[256] = {0};
-            for (size_t i = 0; i < count; i++)
-                counts[from[i].prefix[word] >> shift & 0xff]++;
-            if (counts[from[0].prefix[word] >> shift & 0xff] == count)
-                continue; /* every item has this byte */
-            size_t at = 0;
-            for (int digit = 0; digit < 256; digit++) {
-                size_t n = counts[digit];
-                counts[digit] = at;
-                at += n;
-            }
-            for (size_t i = 0; i < count; i++)
-                to[counts[from[i].prefix[word] >> shift & 0xff]++] = from[i];
-            struct sort_item *swap = from;
-            from = to;
-            to = swap;
+    for (int pass = 0; pass < 16; pass++) {
+        int word = 1 - pass / 8, shift = pass % 8 * 8;
+        size_t *slot = counts[pass];
+        if (slot[items[0].prefix[word] >> shift & 0xff] == count)
+            continue; /* every item has this byte */
+        size_t at = 0;
+        for (int digit = 0; digit < 256; digit++) {
+            size_t n = slot[digit];
+            slot[digit] = at;
+            at += n;
         }
+        for (size_t i = 0; i < count; i++)
+            to[slot[from[i].prefix[word] >> shift & 0xff]++] = from[i];
+        struct sort_item *swap = from;
+        from = to;
+        to = swap;
     }
     if (from != items)
         memcpy(items, from, count * sizeof *items);
