@@ -69,7 +69,7 @@ static void stop_server(void)
     config_free(&fuzz.config);
     unlink(fuzz.token_file);
     char path[200];
-    const char *suffixes[] = {"", "-wal", "-shm"};
+    const char *suffixes[] = {"", "-wal", "-shm", "-reserve"};
     for (size_t i = 0; i < sizeof suffixes / sizeof suffixes[0]; i++) {
         snprintf(path, sizeof path, "%s%s", fuzz.db, suffixes[i]);
         unlink(path);
