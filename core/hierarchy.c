@@ -475,19 +475,12 @@ static int get_def(struct hierarchy *q, long long file_id, const char *path, con
         f->row_count = r.count;
         f->by_id = by_id;
         f->has_rows = true;
-        /* A walk that reads a file mostly takes its nodes: room for them
-         * now rather than by doubling, which copied a 100,000-node chain's
-         * nodes over and over. Without that room, append_def grows. */
-        size_t want = q->count + r.count;
-        if (want > q->limits->nodes_per_query)
-            want = q->limits->nodes_per_query;
-        if (want > q->capacity) {
-            struct hierarchy_node *bigger = realloc(q->nodes, want * sizeof *bigger);
-            if (bigger != NULL) {
-                q->nodes = bigger;
-                q->capacity = want;
-            }
-        }
+        /* A walk that reads a file mostly takes its nodes: append_def
+         * makes room for them at its next growth rather than doubling,
+         * which copied a 100,000-node chain's nodes over and over. (Not
+         * here: callers hold node pointers across this call.) */
+        if (q->count + r.count > q->expected_nodes)
+            q->expected_nodes = q->count + r.count;
     }
     *out = row_find(f, node_id);
     if (*out == NULL)
@@ -816,6 +809,11 @@ static int append_def(struct hierarchy *q, long long file_id, const char *path,
     }
     if (q->count == q->capacity) {
         size_t capacity = q->capacity == 0 ? 64 : q->capacity * 2;
+        if (capacity < q->expected_nodes)
+            capacity = q->expected_nodes < q->limits->nodes_per_query ? q->expected_nodes
+                                                                      : q->limits->nodes_per_query;
+        if (capacity <= q->count)
+            capacity = q->count + 1;
         struct hierarchy_node *bigger = realloc(q->nodes, capacity * sizeof *bigger);
         if (bigger == NULL)
             return err_nomem(err);

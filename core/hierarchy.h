@@ -163,6 +163,7 @@ struct hierarchy {
     const struct deadline *deadline; /* may be NULL */
     struct hierarchy_node *nodes;
     size_t count, capacity;
+    size_t expected_nodes;        /* room the next growth of `nodes` makes: the rows read so far */
     struct hierarchy_file *files; /* open addressing on file_id */
     size_t file_size, file_count;
     struct hierarchy_key_slot *file_keys; /* the same by key; file_key_size slots */
