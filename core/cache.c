@@ -548,6 +548,19 @@ out:
  * every later write would have to grow it, and nothing, deletes included,
  * could be written again.
  */
+/* Takes the reserve again after it was given back. When the disk lacks
+ * the room, the write-ahead log is what grew into it: the log is cut back
+ * to nothing (TRUNCATE hands its space to the filesystem) and the reserve
+ * tried once more, so that deletes alone can make the storage writable
+ * again. Best effort, as every checkpoint here. */
+static void retake_reserve(struct cache *cache)
+{
+    if (reserve_refill(cache->reserve))
+        return;
+    sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_TRUNCATE, NULL, NULL);
+    reserve_refill(cache->reserve);
+}
+
 static void make_room(struct cache *cache)
 {
     if (!reserve_release(cache->reserve))
@@ -556,7 +569,7 @@ static void make_room(struct cache *cache)
      * RESTART, not TRUNCATE: the WAL file stays the size it is, so that the
      * next write reuses it from its start instead of growing it again. */
     sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
-    reserve_refill(cache->reserve);
+    retake_reserve(cache);
 }
 
 /* SQLite's automatic checkpoint (sqlite3_wal_autocheckpoint's, at as many
@@ -1746,7 +1759,7 @@ int cache_delete_file(struct cache *cache, const char *key, struct cache_file *o
     if (released) {
         /* As make_room, the reserve already given back. */
         sqlite3_wal_checkpoint_v2(cache->db, NULL, SQLITE_CHECKPOINT_RESTART, NULL, NULL);
-        reserve_refill(cache->reserve);
+        retake_reserve(cache);
     }
     return rc;
 }

@@ -32,6 +32,7 @@ struct reserve {
     char *folder;   /* where both are: the filesystem that fills */
     size_t bytes;
     bool whole;    /* the file holds `bytes` of allocated space */
+    int fill_error; /* why the last fill failed (ENOSPC, EDQUOT, EFBIG...), 0 when whole */
     bool full;     /* a write failed for want of space, and space is not back */
     char why[240]; /* that write's error, for the readiness answer */
 };
@@ -58,6 +59,7 @@ static int fill(struct reserve *reserve)
     if (rc != 0 && ftruncate(reserve->fd, 0) != 0)
         rc = errno;
     reserve->whole = rc == 0;
+    reserve->fill_error = rc;
     return rc;
 }
 
@@ -184,14 +186,16 @@ bool reserve_release(struct reserve *reserve)
     return held;
 }
 
-void reserve_refill(struct reserve *reserve)
+bool reserve_refill(struct reserve *reserve)
 {
     if (reserve == NULL)
-        return;
+        return true;
     pthread_mutex_lock(&reserve->lock);
     if (!reserve->whole)
         fill(reserve);
+    bool whole = reserve->whole;
     pthread_mutex_unlock(&reserve->lock);
+    return whole;
 }
 
 static long long file_size(const char *path)
@@ -248,14 +252,18 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
      * write-ahead log, and small ones did until a delete found nothing. */
     if (!reserve->whole)
         fill(reserve);
-    bool whole = reserve->whole;
+    /* Only a disk without the room is a reason: a reserve larger than the
+     * file-size limit (EFBIG) can never be whole, and refusing every write
+     * for it would be worse than having no reserve. */
+    bool owed = !reserve->whole &&
+                (reserve->fill_error == ENOSPC || reserve->fill_error == EDQUOT);
     measure(reserve, &room);
     long long growth = at_least_zero(db_bytes - room.db_size);
     long long frames = at_least_zero(growth - room.wal_size);
-    bool fits = whole && growth <= room.db && frames <= room.wal && growth + frames <= room.disk;
+    bool fits = !owed && growth <= room.db && frames <= room.wal && growth + frames <= room.disk;
     if (!fits) {
         reserve->full = true;
-        if (whole)
+        if (!owed)
             (void)snprintf(reserve->why, sizeof reserve->why,
                            "a write would have grown the database by %lld bytes", growth);
         else
@@ -265,13 +273,15 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
     pthread_mutex_unlock(&reserve->lock);
     if (fits)
         return 0;
-    if (!whole)
-        return err_set(err, ERR_NO_SPACE, "insufficient-storage",
-                       "the disk under the cache is full: the %zu-byte storage reserve was given "
-                       "back and the disk has no room to take it again, so it is kept for "
-                       "deletes; nothing of this write was stored: DELETE files or free space "
-                       "on the disk, then retry",
-                       reserve->bytes);
+    if (owed) {
+        err_set(err, ERR_NO_SPACE, "insufficient-storage",
+                "the disk under the cache is full: the %zu-byte storage reserve was given back "
+                "and the disk has no room to take it again, so it is kept for deletes; nothing "
+                "of this write was stored: DELETE files or free space on the disk, then retry",
+                reserve->bytes);
+        err_add_extra(err, "reserve_bytes", json_integer((json_int_t)reserve->bytes));
+        return -1;
+    }
     return err_set(err, ERR_NO_SPACE, "insufficient-storage",
                    "the disk under the cache is full: this write adds %lld bytes to the "
                    "database and the disk has %lld free beside the storage reserve; nothing "

@@ -67,15 +67,20 @@ bool reserve_is_full(struct reserve *reserve);
 bool reserve_release(struct reserve *reserve);
 
 /* Takes the reserve's space again when the disk has it (after a delete
- * made room); nothing changes when it does not. Accepts NULL. */
-void reserve_refill(struct reserve *reserve);
+ * made room); nothing changes when it does not. Returns whether the
+ * reserve is whole now (true for NULL). */
+bool reserve_refill(struct reserve *reserve);
 
 /*
  * Before a write commits: 0 when the disk can take the database growing to
  * `db_bytes` (its size once the write is in) beside the reserve, counting
- * the WAL frames that growth needs beyond what the WAL can reuse. Else -1
- * with ERR_NO_SPACE "insufficient-storage", and the storage is full from
- * now on (the write is to be rolled back). 0 for a NULL reserve.
+ * the WAL frames that growth needs beyond what the WAL can reuse. A reserve
+ * given back and not yet whole is taken again first; while the disk has no
+ * room for it (ENOSPC, a quota), the write is refused, since even a write
+ * into free pages grows the WAL into the room the next delete needs. Else
+ * -1 with ERR_NO_SPACE "insufficient-storage" (extra reserve_bytes), and
+ * the storage is full from now on (the write is to be rolled back). 0 for a
+ * NULL reserve.
  */
 int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err *err);
 

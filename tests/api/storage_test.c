@@ -425,7 +425,10 @@ static void full_disk(void)
         if (api_server_restart(&s) != 0)
             goto out;
         check_not_ready(&s, __LINE__);
-        /* What the deletes freed inside the database still takes a file or two. */
+        /* The start gave the reserve back for the log's index, and the disk
+         * cannot take it again: writes are refused from the first (even
+         * one that free pages would take), so that the delete below has
+         * the reserve's room to run in. */
         refused = ingest_until_full(&s, &lib);
         if (refused < 0)
             goto out;
