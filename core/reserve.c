@@ -31,10 +31,10 @@ struct reserve {
     char *wal_path; /* and its write-ahead log, <db>-wal */
     char *folder;   /* where both are: the filesystem that fills */
     size_t bytes;
-    bool whole;    /* the file holds `bytes` of allocated space */
+    bool whole;     /* the file holds `bytes` of allocated space */
     int fill_error; /* why the last fill failed (ENOSPC, EDQUOT, EFBIG...), 0 when whole */
-    bool full;     /* a write failed for want of space, and space is not back */
-    char why[240]; /* that write's error, for the readiness answer */
+    bool full;      /* a write failed for want of space, and space is not back */
+    char why[240];  /* that write's error, for the readiness answer */
 };
 
 static bool is_space_errno(int code)
@@ -255,8 +255,7 @@ int reserve_check_growth(struct reserve *reserve, long long db_bytes, struct err
     /* Only a disk without the room is a reason: a reserve larger than the
      * file-size limit (EFBIG) can never be whole, and refusing every write
      * for it would be worse than having no reserve. */
-    bool owed = !reserve->whole &&
-                (reserve->fill_error == ENOSPC || reserve->fill_error == EDQUOT);
+    bool owed = !reserve->whole && (reserve->fill_error == ENOSPC || reserve->fill_error == EDQUOT);
     measure(reserve, &room);
     long long growth = at_least_zero(db_bytes - room.db_size);
     long long frames = at_least_zero(growth - room.wal_size);

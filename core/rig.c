@@ -265,7 +265,7 @@ struct compile {
     long *figures;              /* distinct figure nodes */
     size_t figure_count;
     bool *figure_listed;  /* per rig node: in `figures` */
-    bool node_pairs_made; /* node_heads and node_by_figure filled (node_pairs) */
+    bool node_pairs_made; /* node_heads and node_by_figure filled (make_node_pairs) */
     size_t formula_capacity, op_capacity, input_capacity, knot_capacity;
     /* A lookup could not make its (key, id) text: the compile fails at its
      * end rather than take the lookup for "not found" and answer wrongly. */
@@ -328,17 +328,17 @@ static const char *lookup_text(char *buffer, size_t size, char **spill, const ch
     return buffer;
 }
 
+static int make_node_pairs(struct compile *c, struct err *err);
+
 /* The rig node for (key, id): the one of figure `figure` when there is
  * one, else the first; -1 when none. Two lookups, not a walk of the list:
  * a scene of a thousand copies of one figure has lists that long. */
-static int node_pairs(struct compile *c, struct err *err);
-
 static long find_node(struct compile *c, const char *key, const char *id, long figure)
 {
     char buffer[512], *spill;
     struct err made;
     err_init(&made);
-    if (node_pairs(c, &made) != 0) {
+    if (make_node_pairs(c, &made) != 0) {
         err_free(&made);
         c->out_of_memory = true;
         return -1;
@@ -838,12 +838,8 @@ static int add_figure(struct compile *c, long figure, struct err *err)
     return 0;
 }
 
-/* (key, id) pairs of every node: derived-from pairs first (a morph written
- * for Genesis 9 acts on a character derived from it), then definitions.
- * A node is in a list once: only its own pairs can repeat it, so they are
- * compared with each other rather than the list searched. */
 /* The figures of the rig, each listed once (in `figures`). */
-static int index_node_pairs(struct compile *c, struct err *err)
+static int list_figures(struct compile *c, struct err *err)
 {
     struct rig *rig = c->rig;
     c->figure_listed = calloc(rig->node_count + 1, sizeof *c->figure_listed);
@@ -860,9 +856,13 @@ static int index_node_pairs(struct compile *c, struct err *err)
 
 /* The (key, id) lists find_node reads, made at its first lookup: only
  * modifiers and formulas look nodes up, and a rig of plain bones (a chain
- * of 100,000) then hashes none of its keys. Returns 0, or -1 (out of
- * memory) with `err` set. */
-static int node_pairs(struct compile *c, struct err *err)
+ * of 100,000) then hashes none of its keys. Derived-from pairs come first
+ * (a morph written for Genesis 9 acts on a character derived from it),
+ * then definitions. A node is in a list once: only its own pairs can
+ * repeat it, so they are compared with each other rather than the list
+ * searched. Made once: after a failure (out of memory) the compile fails
+ * through c->out_of_memory. Returns 0, or -1 with `err` set. */
+static int make_node_pairs(struct compile *c, struct err *err)
 {
     if (c->node_pairs_made)
         return 0;
@@ -2079,14 +2079,14 @@ static int compile_once(struct cache *cache, const struct limits *limits,
     if (hierarchy_build(cache, limits, deadline, spec->figure, spec->nodes, spec->node_count, &c.h,
                         err) != 0 ||
         freeze_nodes(&c, err) != 0 || mark_evaluated(c.rig, err) != 0 ||
-        build_heads(&c, err) != 0 || note_nodes_files(&c, err) != 0 ||
-        index_node_pairs(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
-        attach_modifiers(&c, err) != 0 || build_slots(&c, err) != 0 ||
-        resolve_aliases(&c, err) != 0 || apply_scene_modifiers(&c, err) != 0 ||
-        base_arrays(&c, c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
-        collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 ||
-        order_formulas(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
-        read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
+        build_heads(&c, err) != 0 || note_nodes_files(&c, err) != 0 || list_figures(&c, err) != 0 ||
+        deadline_check(deadline, err) != 0 || attach_modifiers(&c, err) != 0 ||
+        build_slots(&c, err) != 0 || resolve_aliases(&c, err) != 0 ||
+        apply_scene_modifiers(&c, err) != 0 || base_arrays(&c, c.rig, err) != 0 ||
+        deadline_check(deadline, err) != 0 || collect_formulas(&c, err) != 0 ||
+        finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
+        deadline_check(deadline, err) != 0 || read_files(&c, err) != 0 ||
+        build_indexes(c.rig, err) != 0)
         goto out;
     if (c.out_of_memory) {
         err_nomem(err);

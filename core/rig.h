@@ -64,8 +64,9 @@ struct rig_node {
     char *source_key; /* `source` by id: the node it is derived from; NULL otherwise */
     char *source_id;
     char *head; /* "uri":..,"id":..,"name":..,"type":..,"parent":.. as JSON text,
-                   escaped once here rather than in every answer; NULL when a
-                   text is not UTF-8 (the answer escapes it itself) */
+                   escaped once here rather than in every answer; NULL for a
+                   node that is not answered, or when a text is not UTF-8 (the
+                   answer escapes it itself) */
     size_t head_len;
 };
 

@@ -72,8 +72,8 @@ struct xform_input {
 };
 
 /* The world transform of one node as far as its children read it: what
- * an ancestor that is not answered needs, a quarter of an xform_output's
- * memory touched per node of a deep chain. */
+ * an ancestor that is not answered needs, half an xform_output's memory
+ * touched per node of a deep chain. */
 struct xform_world {
     double rotation[9];    /* G_rot, row-major */
     double scale[9];       /* G_scale, row-major */
@@ -126,8 +126,8 @@ void xform_local_matrix(const struct xform_output *parent, const struct xform_ou
 int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_t count);
 
 /* The same over every node a rig needs, with the full output only where
- * `answered[i]` (may be NULL: none): the others get their world alone, a
- * quarter of the memory. Same rules and returns; worlds and outputs are
+ * `answered[i]` (may be NULL: none): the others get their world alone, half
+ * the memory. Same rules and returns; worlds and outputs are
  * bit for bit xform_evaluate's. */
 int xform_evaluate_worlds(const struct xform_input *in, struct xform_world *worlds,
                           const bool *answered, struct xform_output *outputs, size_t count);

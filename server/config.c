@@ -100,7 +100,8 @@ static const struct option_spec options[] = {
     {"--heap-keep-bytes", "DSOND_HEAP_KEEP_BYTES", OPT_SIZE_OR_ZERO, "64M",
      "freed memory each of the C library's heaps keeps for the next query rather than handing "
      "back to the system, and the size below which allocations come from those heaps (at most "
-     "32M); 0 leaves the C library's own settings (glibc's M_TRIM_THRESHOLD, M_MMAP_THRESHOLD)",
+     "32M); 0 leaves the C library's own settings (glibc's M_TRIM_THRESHOLD, M_MMAP_THRESHOLD); "
+     "else 128K to 1G",
      true},
     {"--request-timeout", "DSOND_REQUEST_TIMEOUT", OPT_SECONDS, "60",
      "seconds a connection may stay idle: nothing received or sent (1-86400)", true},
@@ -654,8 +655,10 @@ static int set_option(struct config *config, const struct option_spec *spec, con
     } else if (strcmp(spec->flag, "--rig-cache-bytes") == 0) {
         config->limits.rig_cache_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--heap-keep-bytes") == 0) {
-        if (number > CONFIG_HEAP_KEEP_MAX)
-            return bad_value(spec, value, from_env, "at most 1G");
+        /* Below glibc's own 128 KiB, freed memory would go back on nearly
+         * every free and most allocations would be mappings: far slower. */
+        if (number != 0 && (number < CONFIG_HEAP_KEEP_MIN || number > CONFIG_HEAP_KEEP_MAX))
+            return bad_value(spec, value, from_env, "expected 0, or 128K to 1G");
         config->heap_keep_bytes = (size_t)number;
     } else if (strcmp(spec->flag, "--request-timeout") == 0) {
         config->limits.request_seconds = (unsigned)number;

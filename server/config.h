@@ -29,8 +29,10 @@ enum config_command {
     CONFIG_VERSION
 };
 
-/* --heap-keep-bytes: the default, and the most it may be. */
+/* --heap-keep-bytes: the default, and the least and most it may be (0
+ * aside): glibc's own trim threshold, and a bound on what RSS keeps. */
 #define CONFIG_DEFAULT_HEAP_KEEP ((size_t)64 << 20)
+#define CONFIG_HEAP_KEEP_MIN     ((size_t)128 << 10)
 #define CONFIG_HEAP_KEEP_MAX     ((size_t)1 << 30)
 
 /* What --max-head-bytes (and so --max-target-bytes) may be at most: the

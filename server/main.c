@@ -90,6 +90,36 @@ static const char *config_option_for(const char *code)
 }
 
 /*
+ * --heap-keep-bytes. glibc gives freed memory back to the system past
+ * 128 KiB at the top of a heap, and serves allocations past its mmap
+ * threshold (128 KiB, rising to at most 32 MiB on 64-bit systems as they
+ * are freed) with fresh mappings; a query's buffers are then new memory
+ * every time, and on a virtual machine a page touched for the first time
+ * costs more than most of the work (a 100,000-bone chain's leaf query:
+ * 0.18 s of page faults against 0.02 s kept). Each malloc arena (glibc
+ * makes up to 8 a CPU, shared by the threads) keeps up to `bytes`;
+ * mappings stay for allocations past glibc's most, 4 MiB times the size of
+ * a long. Returns 1 when the C library took the settings, 0 when `bytes`
+ * is 0 or the library is not glibc (nothing changed), -1 when glibc
+ * refused one.
+ */
+static int keep_heap(size_t bytes)
+{
+    if (bytes == 0)
+        return 0;
+#ifdef __GLIBC__
+    const size_t most_mapped = (size_t)4 * 1024 * 1024 * sizeof(long);
+    size_t mapped_above = bytes < most_mapped ? bytes : most_mapped;
+    if (mallopt(M_MMAP_THRESHOLD, (int)mapped_above) != 1 ||
+        mallopt(M_TRIM_THRESHOLD, (int)bytes) != 1)
+        return -1;
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+/*
  * Runs the daemon until SIGTERM or SIGINT, then stops gracefully: readiness
  * turns 503 for --drain-delay, new connections are refused, in-flight
  * requests get --drain-seconds to finish, and the cache is closed. What
@@ -99,30 +129,6 @@ static const char *config_option_for(const char *code)
  * status: 0 after a stop, CONFIG_EXIT_CONFIG when the configuration cannot
  * be served, 1 for other start-up failures.
  */
-/*
- * --heap-keep-bytes. glibc gives freed memory back to the system past
- * 128 KiB at the top of a heap, and serves allocations past its mmap
- * threshold (128 KiB, rising to at most 32 MiB as they are freed) with
- * fresh mappings; a query's buffers are then new memory every time, and on
- * a virtual machine a page touched for the first time costs more than most
- * of the work (a 100,000-bone chain's leaf query: 0.18 s of page faults
- * against 0.02 s kept). Readers run in heaps of their own, so each keeps
- * up to `bytes`; mappings stay for allocations past 32 MiB, the most glibc
- * takes. Returns -1 when the C library refused a setting.
- */
-static int keep_heap(size_t bytes)
-{
-    if (bytes == 0)
-        return 0;
-#ifdef __GLIBC__
-    size_t mapped_above = bytes < ((size_t)32 << 20) ? bytes : ((size_t)32 << 20);
-    if (mallopt(M_MMAP_THRESHOLD, (int)mapped_above) != 1 ||
-        mallopt(M_TRIM_THRESHOLD, (int)bytes) != 1)
-        return -1;
-#endif
-    return 0;
-}
-
 static int serve(const struct config *config)
 {
     struct http_server *server = NULL;
@@ -143,10 +149,14 @@ static int serve(const struct config *config)
      * the signal killing the process. */
     (void)signal(SIGXFSZ, SIG_IGN);
 
-    if (keep_heap(config->heap_keep_bytes) != 0)
-        log_event("warn", "heap settings refused",
+    int kept = keep_heap(config->heap_keep_bytes);
+    if (kept < 0 || (kept == 0 && config->heap_keep_bytes > 0))
+        log_event("warn", "heap settings not applied",
                   json_pack("{s:I, s:s}", "heap_keep_bytes", (json_int_t)config->heap_keep_bytes,
-                            "detail", "the C library kept its own trim and mmap thresholds"));
+                            "detail",
+                            kept < 0 ? "glibc refused them: it keeps its own trim and mmap "
+                                       "thresholds"
+                                     : "not glibc: the C library keeps its own settings"));
     char *described = config_describe(config);
     json_t *effective = described != NULL ? json_loads(described, 0, NULL) : NULL;
     free(described);

@@ -326,6 +326,7 @@ TEST(a_bad_value_of_any_option_exits_78_naming_it)
         {42, "2G"},
         {42, "-1"},
         {42, "lots"},
+        {42, "127K"},
     };
     char err[4096];
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {

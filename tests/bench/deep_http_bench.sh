@@ -11,9 +11,10 @@
 #                                       keeps the work folder)
 #
 # Prints, per setting, the first query's wall time (curl) and the daemon's
-# CPU time for it (/proc), then the median of the next ten. The target is
-# the issue's: a leaf query well under a second. Prints; asserts nothing;
-# fails only when it cannot measure.
+# CPU time for it (/proc), then the median of the next ten, and the two
+# settings' times as ratios. The target is the issue's: a leaf query well
+# under a second (PASS below 1 s). Prints; asserts nothing; fails only
+# when it cannot measure.
 set -u
 cd "$(dirname "$0")/../.." || exit 1
 
@@ -90,5 +91,9 @@ for keep in default 0; do
     verdict=$(awk -v s="${first#* }" 'BEGIN { print (s < 1.0 ? "PASS" : "MISS") }')
     printf '  --heap-keep-bytes %-7s first leaf query %.3f s (daemon CPU %.3f s), later %.3f s (median of 10), VmRSS %s MiB   < 1 s: %s\n' \
         "$keep" "${first#* }" "$(awk -v ms=$((after - before)) 'BEGIN { print ms / 1000 }')" "$later" "$rss" "$verdict"
+    eval "first_$keep=${first#* } later_$keep=$later"
     stop_server
 done
+# The two settings against each other, measured in this run.
+awk -v f="$first_default" -v f0="$first_0" -v l="$later_default" -v l0="$later_0" 'BEGIN {
+    printf "  kept against handed back (0): first query %.2fx the time, later ones %.2fx\n", f / f0, l / l0 }'
