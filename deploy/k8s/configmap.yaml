@@ -18,6 +18,10 @@ data:
   DSOND_MAX_INFLATED_BYTES: 256M
   # The parsed tree takes 7-13x the text; 512M still fits a 44 MB figure.
   DSOND_MAX_PARSE_BYTES: 512M
+  # Freed memory each malloc arena keeps for the next query (up to 8 arenas
+  # a CPU): with 4 threads and the rig cache's 256M, 32M rather than the
+  # default 64M keeps a busy pod well inside its 1Gi limit.
+  DSOND_HEAP_KEEP_BYTES: 32M
   DSOND_REQUEST_TIMEOUT: "30"
   # Slow clients: headers within 10 s, bodies at 8 KiB/s at least. No
   # per-address cap: through an ingress every client is the ingress.
