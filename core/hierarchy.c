@@ -260,61 +260,8 @@ long hierarchy_find(const struct hierarchy *q, const char *key, const char *id)
     return index_find(q, &q->by_id, INDEX_ID, key, id);
 }
 
-/* ---- blocks: the texts and channels of the nodes -------------------- */
-
-#define BLOCK_BYTES ((size_t)64 << 10)
-
-/* `size` bytes that live as long as `q`, aligned for anything unless
- * `text`; NULL when out of memory. */
-static void *block_alloc(struct hierarchy *q, size_t size, bool text)
-{
-    const size_t align = sizeof(max_align_t);
-    struct hierarchy_block *b = q->blocks;
-    if (b != NULL && !text)
-        b->used = (b->used + align - 1) / align * align;
-    if (b != NULL && b->used > b->size)
-        b->used = b->size;
-    if (b == NULL || b->size - b->used < size) {
-        size_t bytes = size > BLOCK_BYTES / 4 ? size : BLOCK_BYTES;
-        b = malloc(sizeof *b + bytes);
-        if (b == NULL)
-            return NULL;
-        b->used = 0;
-        b->size = bytes;
-        if (bytes == BLOCK_BYTES || q->blocks == NULL) {
-            b->next = q->blocks;
-            q->blocks = b;
-        } else { /* a big one goes behind, so the current block keeps filling */
-            b->next = q->blocks->next;
-            q->blocks->next = b;
-        }
-    }
-    void *at = (char *)b->data + b->used;
-    b->used += size;
-    return at;
-}
-
-static char *block_text(struct hierarchy *q, const char *text, bool *failed)
-{
-    if (text == NULL)
-        return NULL;
-    size_t len = strlen(text) + 1;
-    char *copy = block_alloc(q, len, true);
-    if (copy == NULL) {
-        *failed = true;
-        return NULL;
-    }
-    return memcpy(copy, text, len);
-}
-
-/* `text`, or `same` when that is the same text (a file's nodes name one
- * parent file: one copy of its path and key). */
-static char *block_text_shared(struct hierarchy *q, const char *text, char *same, bool *failed)
-{
-    if (text != NULL && same != NULL && strcmp(text, same) == 0)
-        return same;
-    return block_text(q, text, failed);
-}
+/* The nodes' texts and channels live in q->blocks (blocks.h), for as
+ * long as the walk. */
 
 static bool channel_is_default(const struct dson_channel *c)
 {
@@ -331,13 +278,13 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
 {
     bool failed = false;
     memset(def, 0, sizeof *def);
-    def->id = block_text(q, node->id, &failed);
+    def->id = blocks_text(&q->blocks, node->id, &failed);
     def->name = node->name != NULL && node->id != NULL && strcmp(node->name, node->id) == 0
                     ? def->id
-                    : block_text(q, node->name, &failed);
+                    : blocks_text(&q->blocks, node->name, &failed);
     def->type = previous != NULL && node->type != NULL && strcmp(node->type, previous->type) == 0
                     ? previous->type
-                    : block_text(q, node->type, &failed);
+                    : blocks_text(&q->blocks, node->type, &failed);
     def->order = node->order;
     def->inherits_scale = node->inherits_scale;
     def->ordinal = node->ordinal;
@@ -349,11 +296,11 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
         const struct dson_ref *same = previous == NULL ? NULL
                                       : r == 0         ? &previous->parent_ref
                                                        : &previous->source_ref;
-        copies[r]->path =
-            block_text_shared(q, refs[r]->path, same != NULL ? same->path : NULL, &failed);
+        copies[r]->path = blocks_text_shared(&q->blocks, refs[r]->path,
+                                             same != NULL ? same->path : NULL, &failed);
         copies[r]->key =
-            block_text_shared(q, refs[r]->key, same != NULL ? same->key : NULL, &failed);
-        copies[r]->id = block_text(q, refs[r]->id, &failed);
+            blocks_text_shared(&q->blocks, refs[r]->key, same != NULL ? same->key : NULL, &failed);
+        copies[r]->id = blocks_text(&q->blocks, refs[r]->id, &failed);
         copies[r]->by_name = refs[r]->by_name;
     }
     /* The channels the file says anything of, found in one pass. */
@@ -363,7 +310,8 @@ static int def_from_node(struct hierarchy *q, const struct dson_node *node,
         if (!channel_is_default(&node->channels[slot]))
             kept[count++] = slot;
     if (count > 0) {
-        struct hierarchy_channel *channels = block_alloc(q, count * sizeof *channels, false);
+        struct hierarchy_channel *channels =
+            blocks_alloc(&q->blocks, count * sizeof *channels, false);
         if (channels == NULL)
             return err_nomem(err);
         for (size_t k = 0; k < count; k++) {
@@ -521,17 +469,17 @@ static int read_referrer(void *context, const struct cache_referrer *r, struct e
     const struct hierarchy_referrer *previous = t->count > 0 ? &t->items[t->count - 1] : NULL;
     item->target_id = previous != NULL && strcmp(previous->target_id, r->target_id) == 0
                           ? previous->target_id
-                          : block_text(q, r->target_id, &failed);
+                          : blocks_text(&q->blocks, r->target_id, &failed);
     item->by_name = -1;
     item->file_id = r->file_id;
     item->path = file != NULL ? file->path : NULL;
     item->file_key = file != NULL ? file->key : NULL;
     if (read->last_path_key == NULL || read->last_file_id != r->file_id) {
-        read->last_path_key = block_text(q, r->path_key, &failed);
+        read->last_path_key = blocks_text(&q->blocks, r->path_key, &failed);
         read->last_file_id = r->file_id;
     }
     item->path_key = read->last_path_key;
-    item->node_id = block_text(q, r->node_id, &failed);
+    item->node_id = blocks_text(&q->blocks, r->node_id, &failed);
     item->ordinal = -1;
     item->group_end = -1;
     item->group_sorted = false;
@@ -781,11 +729,7 @@ void hierarchy_free(struct hierarchy *q)
     free(q->referrers);
     free(q->referrers_by_key.slots);
     free(q->children);
-    while (q->blocks != NULL) {
-        struct hierarchy_block *next = q->blocks->next;
-        free(q->blocks);
-        q->blocks = next;
-    }
+    blocks_free(&q->blocks);
     free(q->by_id.slots);
     free(q->by_name.slots);
     free(q->by_source.slots);

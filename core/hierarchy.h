@@ -28,6 +28,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "blocks.h"
 #include "cache.h"
 #include "deadline.h"
 #include "dson.h"
@@ -142,13 +143,6 @@ struct hierarchy_referrers {
     struct hierarchy_index groups; /* target_id → first of its group */
 };
 
-/* Where texts and small arrays live: blocks, never moved, freed at once. */
-struct hierarchy_block {
-    struct hierarchy_block *next;
-    size_t used, size;
-    max_align_t data[];
-};
-
 /* Checks left for the end of the walk (see hierarchy.c). */
 struct hierarchy_claim {
     long child, parent; /* `child`'s parent reference names `parent`, but it hangs elsewhere */
@@ -173,7 +167,7 @@ struct hierarchy {
     struct hierarchy_index referrers_by_key;    /* hierarchy_slot.node = index into referrers */
     const struct hierarchy_referrer **children; /* children_of's answer (reused) */
     size_t children_capacity;
-    struct hierarchy_block *blocks;
+    struct blocks blocks;           /* the nodes' texts and channels */
     struct hierarchy_index by_id;   /* (key, node.id) */
     struct hierarchy_index by_name; /* (key, node.name), once by_name_built */
     bool by_name_built;

@@ -365,67 +365,9 @@ static long find_node(struct compile *c, const char *key, const char *id, long f
 
 /* ---- step 1: nodes, parent-first ------------------------------------- */
 
-/*
- * The nodes' texts (ids, names, URIs, heads...) live in blocks the rig
- * owns: a chain of 100,000 bones was half a million allocations of a few
- * bytes, each with its own header, freed one by one again.
- */
-#define RIG_TEXT_BLOCK ((size_t)64 << 10)
-
-struct rig_texts {
-    struct rig_texts *next;
-    size_t used, size;
-    char data[];
-};
-
-/* `len` bytes of the rig's text blocks; NULL when out of memory. */
-static char *text_space(struct rig *rig, size_t len)
-{
-    struct rig_texts *b = rig->texts;
-    if (b == NULL || b->size - b->used < len) {
-        size_t size = len > RIG_TEXT_BLOCK / 4 ? len : RIG_TEXT_BLOCK;
-        struct rig_texts *fresh = malloc(sizeof *fresh + size);
-        if (fresh == NULL)
-            return NULL;
-        fresh->used = 0;
-        fresh->size = size;
-        if (b == NULL || size == RIG_TEXT_BLOCK) {
-            fresh->next = b;
-            rig->texts = fresh;
-        } else { /* a big one goes behind, so the current block keeps filling */
-            fresh->next = b->next;
-            b->next = fresh;
-        }
-        b = fresh;
-    }
-    char *at = b->data + b->used;
-    b->used += len;
-    return at;
-}
-
-/* A copy of `text` (NULL stays NULL) in the rig's text blocks. */
-static char *dup_or_null(struct rig *rig, const char *text, bool *failed)
-{
-    if (text == NULL)
-        return NULL;
-    size_t len = strlen(text) + 1;
-    char *copy = text_space(rig, len);
-    if (copy == NULL) {
-        *failed = true;
-        return NULL;
-    }
-    return memcpy(copy, text, len);
-}
-
-/* The same, when `text` is `same` (a name that is its id, a type that is
- * the one before): `same`'s copy, already made. */
-static char *dup_shared(struct rig *rig, const char *text, const char *same, char *same_copy,
-                        bool *failed)
-{
-    if (text != NULL && same != NULL && same_copy != NULL && strcmp(text, same) == 0)
-        return same_copy;
-    return dup_or_null(rig, text, failed);
-}
+/* The nodes' texts (ids, names, URIs, heads...) live in rig->texts
+ * (blocks.h): a chain of 100,000 bones was half a million allocations of a
+ * few bytes, each with its own header, freed one by one again. */
 
 /* Pre-order numbers and depths of the rig's trees, by one iterative walk
  * (a chain is as deep as it is long): the key searches below a node ask
@@ -531,8 +473,7 @@ static int freeze_nodes(struct compile *c, struct err *err)
     }
     rig->node_count = n;
     bool failed = false;
-    const char *previous_type = NULL;
-    char *previous_type_copy = NULL;
+    char *previous_type = NULL; /* the type of the node before, as copied */
     for (size_t p = 0; p < n; p++) {
         if (p % DEADLINE_STRIDE == 0 && deadline_check(c->deadline, err) != 0)
             goto out;
@@ -541,11 +482,10 @@ static int freeze_nodes(struct compile *c, struct err *err)
         to->path = shared_text(c, from->path);
         to->key = shared_text(c, from->key);
         failed = failed || to->path == NULL || to->key == NULL;
-        to->id = dup_or_null(rig, from->node.id, &failed);
-        to->name = dup_shared(rig, from->node.name, from->node.id, to->id, &failed);
-        to->type = dup_shared(rig, from->node.type, previous_type, previous_type_copy, &failed);
-        previous_type = from->node.type;
-        previous_type_copy = to->type;
+        to->id = blocks_text(&rig->texts, from->node.id, &failed);
+        to->name = blocks_text_shared(&rig->texts, from->node.name, to->id, &failed);
+        to->type = blocks_text_shared(&rig->texts, from->node.type, previous_type, &failed);
+        previous_type = to->type;
         /* The file's part of the URI is one text for all its nodes:
          * encoded once a file rather than once a node. */
         if (from->path != encoded_for) {
@@ -557,7 +497,8 @@ static int freeze_nodes(struct compile *c, struct err *err)
         char *encoded_id = from->node.id != NULL ? uri_encode(from->node.id) : NULL;
         size_t id_len = encoded_id != NULL ? strlen(encoded_id) : 0;
         to->uri = encoded_path != NULL && (encoded_id != NULL || from->node.id == NULL)
-                      ? text_space(rig, encoded_len + (encoded_id != NULL ? id_len + 1 : 0) + 1)
+                      ? blocks_alloc(&rig->texts,
+                                     encoded_len + (encoded_id != NULL ? id_len + 1 : 0) + 1, true)
                       : NULL;
         if (to->uri != NULL) {
             memcpy(to->uri, encoded_path, encoded_len + 1);
@@ -584,13 +525,13 @@ static int freeze_nodes(struct compile *c, struct err *err)
                 dson_default_inherits_scale(from->node.type, h->nodes[from->parent].node.type) != 0;
         else
             to->inherits_scale = true;
-        to->definition_uri = dup_or_null(rig, from->definition_uri, &failed);
-        to->definition_key = dup_or_null(rig, from->definition_key, &failed);
-        to->definition_id = dup_or_null(rig, from->definition_id, &failed);
+        to->definition_uri = blocks_text(&rig->texts, from->definition_uri, &failed);
+        to->definition_key = blocks_text(&rig->texts, from->definition_key, &failed);
+        to->definition_id = blocks_text(&rig->texts, from->definition_id, &failed);
         const struct dson_ref *source = &from->node.source_ref;
         if (source->key != NULL && !source->by_name) {
-            to->source_key = dup_or_null(rig, source->key, &failed);
-            to->source_id = dup_or_null(rig, source->id, &failed);
+            to->source_key = blocks_text(&rig->texts, source->key, &failed);
+            to->source_id = blocks_text(&rig->texts, source->id, &failed);
         }
         bool figure_typed = to->type != NULL && strcmp(to->type, "figure") == 0;
         to->figure = figure_typed || to->parent < 0 ? (long)p : rig->nodes[to->parent].figure;
@@ -754,7 +695,7 @@ static int build_heads(struct compile *c, struct err *err)
             used += name_len;
             escaped = put_json_text(c->scratch, &used, parts[k]);
         }
-        n->head = escaped ? text_space(rig, used + 1) : NULL;
+        n->head = escaped ? blocks_alloc(&rig->texts, used + 1, true) : NULL;
         if (n->head != NULL) {
             memcpy(n->head, c->scratch, used);
             n->head[used] = '\0';
@@ -2167,11 +2108,7 @@ void rig_free(struct rig *rig)
 {
     if (rig == NULL)
         return;
-    while (rig->texts != NULL) {
-        struct rig_texts *next = rig->texts->next;
-        free(rig->texts);
-        rig->texts = next;
-    }
+    blocks_free(&rig->texts);
     free(rig->nodes);
     free_texts(rig->file_texts, rig->file_text_count);
     for (size_t i = 0; i < rig->modifier_count; i++) {

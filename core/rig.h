@@ -19,6 +19,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "blocks.h"
 #include "cache.h"
 #include "deadline.h"
 #include "dson.h"
@@ -134,13 +135,11 @@ struct rig_text_index {
     size_t count;
 };
 
-struct rig_texts;
-
 struct rig {
     struct rig_node *nodes; /* parent-first */
     size_t node_count;
-    struct rig_texts *texts; /* blocks holding the nodes' texts */
-    char **file_texts;       /* the paths and keys nodes point to, one per file (owned) */
+    struct blocks texts; /* the nodes' texts */
+    char **file_texts;   /* the paths and keys nodes point to, one per file (owned) */
     size_t file_text_count;
     struct rig_modifier *modifiers;
     size_t modifier_count;
