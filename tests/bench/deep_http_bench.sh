@@ -18,31 +18,8 @@
 set -u
 cd "$(dirname "$0")/../.." || exit 1
 
-bin=${DSOND_BIN:-build/dsond}
-work=$(mktemp -d "${TMPDIR:-/tmp}/dsond-deep-bench.XXXXXX")
-server_pid=""
-stop_server() {
-    if [ -n "$server_pid" ] && kill -0 "$server_pid" 2>/dev/null; then
-        kill "$server_pid" 2>/dev/null
-        wait "$server_pid" 2>/dev/null
-    fi
-    server_pid=""
-}
-cleanup() {
-    stop_server
-    if [ -n "${BENCH_KEEP:-}" ]; then echo "deep_http_bench: kept $work" >&2; else rm -rf "$work"; fi
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-die() {
-    echo "deep_http_bench: $*" >&2
-    [ -s "$work/log" ] && tail -n 20 "$work/log" >&2
-    exit 1
-}
-
-command -v curl >/dev/null 2>&1 || die "curl is not installed (make deps installs it)"
-[ -x "$bin" ] || make --no-print-directory "$bin" >/dev/null || die "cannot build $bin"
+bench_name=deep_http_bench
+. tests/bench/bench_lib.sh
 
 bones=100000
 python3 - "$work/chain.dsf" "$bones" <<'EOF' || die "cannot write the chain"
@@ -67,19 +44,9 @@ leaf="/v1/transforms?node=/data/bench/Chain.dsf%23n$((bones - 1))&n1%3Frotation/
 echo "a chain of $bones bones ($(du -k "$work/chain.dsf" | cut -f1) KiB of JSON), --threads 2, $(nproc) CPUs:"
 for keep in default 0; do
     rm -f "$work"/db.sqlite*
-    args=(serve --listen 127.0.0.1:0 --db "$work/db.sqlite" --threads 2)
+    args=(--db "$work/db.sqlite" --threads 2)
     [ "$keep" = default ] || args+=(--heap-keep-bytes "$keep")
-    "$bin" "${args[@]}" > >(grep --line-buffered -v '"msg":"request"' >"$work/log") 2>&1 &
-    server_pid=$!
-    port=""
-    for _ in $(seq 1 100); do
-        port=$(grep -o '"msg":"listening".*"port":[0-9]*' "$work/log" 2>/dev/null | grep -o '"port":[0-9]*' | cut -d: -f2)
-        [ -n "$port" ] && break
-        kill -0 "$server_pid" 2>/dev/null || die "dsond exited at start"
-        sleep 0.1
-    done
-    [ -n "$port" ] || die "dsond did not say where it listens"
-    base="http://127.0.0.1:$port"
+    bench_start "${args[@]}"
     status=$(curl -s -o "$work/put.json" -w '%{http_code}' -T "$work/chain.dsf" "$base/v1/files/data/bench/Chain.dsf")
     [ "$status" = 201 ] || die "PUT answered $status: $(head -c 300 "$work/put.json")"
     before=$(cpu_ms)
@@ -92,7 +59,7 @@ for keep in default 0; do
     printf '  --heap-keep-bytes %-7s first leaf query %.3f s (daemon CPU %.3f s), later %.3f s (median of 10), VmRSS %s MiB   < 1 s: %s\n' \
         "$keep" "${first#* }" "$(awk -v ms=$((after - before)) 'BEGIN { print ms / 1000 }')" "$later" "$rss" "$verdict"
     eval "first_$keep=${first#* } later_$keep=$later"
-    stop_server
+    bench_stop
 done
 # The two settings against each other, measured in this run.
 awk -v f="$first_default" -v f0="$first_0" -v l="$later_default" -v l0="$later_0" 'BEGIN {

@@ -33,31 +33,11 @@
 set -u
 cd "$(dirname "$0")/../.." || exit 1
 
-bin=${DSOND_BIN:-build/dsond}
+bench_name=http_bench
+. tests/bench/bench_lib.sh
 seconds=${BENCH_SECONDS:-10}
-work=$(mktemp -d "${TMPDIR:-/tmp}/dsond-http-bench.XXXXXX")
-server_pid=""
-cleanup() {
-    if [ -n "$server_pid" ] && kill -0 "$server_pid" 2>/dev/null; then
-        kill "$server_pid" 2>/dev/null
-        wait "$server_pid" 2>/dev/null
-    fi
-    if [ -n "${BENCH_KEEP:-}" ]; then echo "http_bench: kept $work" >&2; else rm -rf "$work"; fi
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-die() {
-    echo "http_bench: $*" >&2
-    [ -s "$work/log" ] && tail -n 20 "$work/log" >&2
-    exit 1
-}
 
 command -v wrk >/dev/null 2>&1 || die "wrk is not installed (make bench installs it: apt-get install wrk)"
-command -v curl >/dev/null 2>&1 || die "curl is not installed (make deps installs it)"
-if [ ! -x "$bin" ]; then
-    make --no-print-directory "$bin" >/dev/null || die "cannot build $bin"
-fi
 
 # ---------------------------------------------------------------- the files
 python3 tests/bench/gen_rig_figure.py "$work/gen" || die "gen_rig_figure.py failed"
@@ -73,24 +53,7 @@ EOF
 }
 
 # ---------------------------------------------------------------- the server
-# The request lines (one per request: millions) are left out of the kept log.
-"$bin" serve --listen 127.0.0.1:0 --db "$work/db.sqlite" --threads 2 \
-    > >(grep --line-buffered -v '"msg":"request"' >"$work/log") 2>&1 &
-server_pid=$!
-port=""
-for _ in $(seq 1 100); do
-    port=$(grep -o '"msg":"listening".*"port":[0-9]*' "$work/log" 2>/dev/null | grep -o '"port":[0-9]*' | cut -d: -f2)
-    [ -n "$port" ] && break
-    kill -0 "$server_pid" 2>/dev/null || die "dsond exited at start"
-    sleep 0.1
-done
-[ -n "$port" ] || die "dsond did not say where it listens"
-base="http://127.0.0.1:$port"
-for _ in $(seq 1 100); do
-    [ "$(curl -s -o /dev/null -w '%{http_code}' "$base/healthz")" = 200 ] && break
-    sleep 0.1
-done
-[ "$(curl -s -o /dev/null -w '%{http_code}' "$base/healthz")" = 200 ] || die "GET /healthz does not answer 200"
+bench_start --db "$work/db.sqlite" --threads 2
 
 alive() { kill -0 "$server_pid" 2>/dev/null || die "dsond died"; }
 
