@@ -72,37 +72,15 @@ static const char *raw_describe(const struct raw_reply *r)
 
 /* Reads until the server closes or `timeout` seconds pass, then parses the
  * first answer. */
-static void raw_read(int fd, double timeout, struct raw_reply *out)
+static void raw_read_reply(int fd, double timeout, struct raw_reply *out)
 {
-    size_t cap = 4096;
     memset(out, 0, sizeof *out);
-    out->text = malloc(cap);
-    out->text[0] = '\0';
-    double start = api_now_seconds(), deadline = start + timeout;
-    for (;;) {
-        double left = deadline - api_now_seconds();
-        if (left <= 0)
-            break;
-        struct pollfd p = {.fd = fd, .events = POLLIN};
-        int ready = poll(&p, 1, (int)(left * 1000) + 1);
-        if (ready < 0 && errno == EINTR)
-            continue;
-        if (ready <= 0)
-            break;
-        if (out->len + 4096 + 1 > cap) {
-            cap *= 2;
-            out->text = realloc(out->text, cap);
-        }
-        ssize_t n = recv(fd, out->text + out->len, cap - out->len - 1, 0);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0) {
-            out->closed = true;
-            break;
-        }
-        out->len += (size_t)n;
-        out->text[out->len] = '\0';
-    }
+    double start = api_now_seconds();
+    struct raw_exchange got;
+    (void)raw_read(fd, timeout, 0, &got);
+    out->text = got.text != NULL ? got.text : strdup("");
+    out->len = got.text != NULL ? got.len : 0;
+    out->closed = got.closed;
     out->seconds = api_now_seconds() - start;
     if (strncmp(out->text, "HTTP/1.", 7) == 0 && out->len >= 12)
         out->status = atoi(out->text + 9);
@@ -124,7 +102,7 @@ static void raw_read(int fd, double timeout, struct raw_reply *out)
     }
 }
 
-/* One request on a new connection; the answer as raw_read gives it. */
+/* One request on a new connection; the answer as raw_read_reply gives it. */
 static void exchange(int port, const void *request, size_t len, double timeout,
                      struct raw_reply *out)
 {
@@ -135,7 +113,7 @@ static void exchange(int port, const void *request, size_t len, double timeout,
         return;
     }
     raw_send_all(fd, request, len);
-    raw_read(fd, timeout, out);
+    raw_read_reply(fd, timeout, out);
     close(fd);
 }
 
@@ -433,7 +411,7 @@ TEST(slow_bodies_are_cut_with_408_and_a_steady_one_is_not)
             api_sleep_ms(250);
         sent = raw_send_all(fd, body + off, 1024);
     }
-    raw_read(fd, 5.0, &r);
+    raw_read_reply(fd, 5.0, &r);
     CHECK_MSG(sent && r.status == 201, "a steady 4 KiB/s body: %s", raw_describe(&r));
     raw_reply_free(&r);
     if (fd >= 0)
@@ -462,7 +440,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
         alive = raw_send_all(fd, i < sizeof line - 1 ? line + i : "a", 1);
     }
     struct raw_reply r;
-    raw_read(fd, 3.0, &r);
+    raw_read_reply(fd, 3.0, &r);
     double lived = api_now_seconds() - opened;
     CHECK_RAW_PROBLEM(&r, 408, "header-timeout", "dribbled headers");
     CHECK_MSG(lived >= 1.9 && lived <= 3.3, "the dribbler lived %.2f s, expected 2-3.3", lived);
@@ -475,7 +453,7 @@ TEST(dribbled_headers_and_idle_keep_alive_meet_the_header_deadline)
     static const char get[] = "GET /healthz HTTP/1.1\r\nHost: localhost\r\n\r\n";
     fd = raw_connect(s.port, NULL);
     raw_send_all(fd, get, sizeof get - 1);
-    raw_read(fd, 5.0, &r);
+    raw_read_reply(fd, 5.0, &r);
     CHECK_MSG(r.status == 200 && r.closed && r.seconds >= 1.9 && r.seconds <= 3.3,
               "an idle keep-alive connection: %s", raw_describe(&r));
     const char *second = strstr(r.text, "HTTP/1.1 408 ");
@@ -523,7 +501,7 @@ static void *dribble_main(void *argument)
         }
         if (readable) {
             struct raw_reply r;
-            raw_read(fd, 2.0, &r);
+            raw_read_reply(fd, 2.0, &r);
             double lived = api_now_seconds() - opened;
             d->cut++;
             if (lived > d->longest)
@@ -637,7 +615,7 @@ TEST(one_address_past_its_cap_is_closed_others_get_in)
     CHECK_MSG(other >= 0, "cannot connect from 127.0.0.2");
     if (other >= 0) {
         raw_send_all(other, health, sizeof health - 1);
-        raw_read(other, 3.0, &r);
+        raw_read_reply(other, 3.0, &r);
         CHECK_MSG(r.status == 200, "from 127.0.0.2: %s", raw_describe(&r));
         raw_reply_free(&r);
         close(other);

@@ -115,24 +115,14 @@ static double now_seconds(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec / 1e9;
 }
 
-int raw_exchange(int port, const void *request, size_t len, double seconds, unsigned flags,
-                 struct raw_exchange *out)
+int raw_read(int fd, double seconds, unsigned flags, struct raw_exchange *out)
 {
     memset(out, 0, sizeof *out);
-    int fd = raw_connect(port, NULL);
-    if (fd < 0)
-        return -1;
     size_t cap = 1 << 16;
     out->text = malloc(cap);
-    if (out->text == NULL) {
-        close(fd);
+    if (out->text == NULL)
         return -1;
-    }
     out->text[0] = '\0';
-    /* A refusal may stop reading: what was answered is read all the same. */
-    (void)raw_send_all(fd, request, len);
-    if (flags & RAW_SHUT_WRITE)
-        shutdown(fd, SHUT_WR);
     double deadline = now_seconds() + seconds;
     size_t want = SIZE_MAX; /* with RAW_ONE_ANSWER: bytes in all, once the head is in */
     int rc = 0;
@@ -180,6 +170,21 @@ int raw_exchange(int port, const void *request, size_t len, double seconds, unsi
         if (poll(&p, 1, 200) == 1 && recv(fd, &byte, 1, MSG_PEEK) <= 0)
             out->closed = true;
     }
+    return rc;
+}
+
+int raw_exchange(int port, const void *request, size_t len, double seconds, unsigned flags,
+                 struct raw_exchange *out)
+{
+    memset(out, 0, sizeof *out);
+    int fd = raw_connect(port, NULL);
+    if (fd < 0)
+        return -1;
+    /* A refusal may stop reading: what was answered is read all the same. */
+    (void)raw_send_all(fd, request, len);
+    if (flags & RAW_SHUT_WRITE)
+        shutdown(fd, SHUT_WR);
+    int rc = raw_read(fd, seconds, flags & RAW_ONE_ANSWER, out);
     close(fd);
     return rc;
 }

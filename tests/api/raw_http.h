@@ -60,4 +60,10 @@ enum {
 int raw_exchange(int port, const void *request, size_t len, double seconds, unsigned flags,
                  struct raw_exchange *out);
 
+/* The reading half of raw_exchange, on a connection the caller made and
+ * keeps (it is not closed): for at most `seconds`, until the server closes
+ * or, with RAW_ONE_ANSWER, one answer is in. Returns 0, or -1 when out of
+ * memory (out then holds what was read, text NULL when nothing). */
+int raw_read(int fd, double seconds, unsigned flags, struct raw_exchange *out);
+
 #endif
