@@ -887,3 +887,37 @@ void api_check_ok_at(const struct api_response *r, long status, const char *file
     if (!json_is_object(r->json))
         harness_fail(file, line, "answer is not a JSON object: %s", api_describe(r));
 }
+
+char *api_big_figure(const char *path, int bones, int salt, size_t *len)
+{
+    size_t cap = (size_t)bones * 1600 + 4096, used = 0;
+    char *out = malloc(cap);
+    char pad[1201];
+    if (out == NULL)
+        return NULL;
+    memset(pad, 'a' + salt % 26, sizeof pad - 1);
+    pad[sizeof pad - 1] = '\0';
+    used += (size_t)snprintf(out + used, cap - used,
+                             "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"%s\", "
+                             "\"type\": \"figure\"}, \"node_library\": [{\"id\": \"Big\", "
+                             "\"name\": \"Big\", \"type\": \"figure\"}",
+                             path);
+    for (int i = 0; i < bones; i++) {
+        char parent[32];
+        if (i == 0)
+            snprintf(parent, sizeof parent, "#Big");
+        else
+            snprintf(parent, sizeof parent, "#b%d", (i - 1) / 2);
+        used += (size_t)snprintf(
+            out + used, cap - used,
+            ",\n{\"id\": \"b%d\", \"name\": \"b%d\", \"type\": \"bone\", \"parent\": \"%s\", "
+            "\"center_point\": [{\"id\": \"x\", \"value\": %d.5}, {\"id\": \"y\", \"value\": "
+            "%d}, {\"id\": \"z\", \"value\": 0}], \"rotation\": [{\"id\": \"x\", \"value\": 0, "
+            "\"min\": -90, \"max\": 90, \"clamped\": true}], \"extra\": [{\"type\": \"big\", "
+            "\"pad\": \"%s\"}]}",
+            i, i, parent, i % 100, salt, pad);
+    }
+    used += (size_t)snprintf(out + used, cap - used, "\n]}\n");
+    *len = used;
+    return out;
+}

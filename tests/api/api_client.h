@@ -194,6 +194,13 @@ char *api_fixture(const char *name, size_t *len);
 /* That fixture parsed (new), or NULL after recording a failure. */
 json_t *api_fixture_json(const char *name);
 
+/* A figure at content path `path` (its root "Big") with `bones` bones in a
+ * binary tree, each with a clamped rotation and about 1.2 KB of extra data
+ * (`salt` changes those bytes): megabytes that take the server a while to
+ * parse and store. New text (free), *len its length; NULL when out of
+ * memory. */
+char *api_big_figure(const char *path, int bones, int salt, size_t *len);
+
 /* `value` as compact JSON with sorted keys and 17 digits (new): comparable text. */
 char *api_dump(const json_t *value);
 

@@ -148,41 +148,6 @@ static const char *describe(const struct answer *a)
     return text;
 }
 
-/* ---- a big generated figure: seconds of work to parse and store ---- */
-
-/* A root and `bones` bones in a binary tree, each with ~1.2 KB of extra
- * data, at content path `path`. New text (free). */
-static char *big_figure(const char *path, int bones, int salt, size_t *len)
-{
-    size_t cap = (size_t)bones * 1500 + 4096, used = 0;
-    char *out = malloc(cap);
-    char pad[1201];
-    if (out == NULL)
-        return NULL;
-    memset(pad, 'a' + salt % 26, sizeof pad - 1);
-    pad[sizeof pad - 1] = '\0';
-    used += (size_t)snprintf(out + used, cap - used,
-                             "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"%s\", "
-                             "\"type\": \"figure\"}, \"node_library\": [{\"id\": \"Big\", "
-                             "\"name\": \"Big\", \"type\": \"figure\"}",
-                             path);
-    for (int i = 0; i < bones; i++) {
-        char parent[32];
-        if (i == 0)
-            snprintf(parent, sizeof parent, "#Big");
-        else
-            snprintf(parent, sizeof parent, "#b%d", (i - 1) / 2);
-        used += (size_t)snprintf(out + used, cap - used,
-                                 ",\n{\"id\": \"b%d\", \"type\": \"bone\", \"parent\": \"%s\", "
-                                 "\"center_point\": [{\"id\": \"x\", \"value\": %d.5}], "
-                                 "\"extra\": [{\"type\": \"drain\", \"pad\": \"%s\"}]}",
-                                 i, parent, i % 100, pad);
-    }
-    used += (size_t)snprintf(out + used, cap - used, "\n]}\n");
-    *len = used;
-    return out;
-}
-
 /* 1 when the file at `url` is in the cache with the bytes `data` and
  * `nodes` nodes, 0 when absent; a failure is recorded for anything else. */
 static int file_state(const struct api_server *s, const char *url, const char *data, size_t len,
@@ -299,7 +264,7 @@ TEST(an_ingest_outlasting_the_drain_is_answered_and_stored_whole_or_not_at_all)
         return;
     struct upload u = {.port = s.port};
     snprintf(u.url, sizeof u.url, "/v1/files/data/dsond/Drain/Big.dsf");
-    u.data = big_figure("/data/dsond/Drain/Big.dsf", BONES, 1, &u.len);
+    u.data = api_big_figure("/data/dsond/Drain/Big.dsf", BONES, 1, &u.len);
     pthread_create(&u.thread, NULL, upload_main, &u);
     /* Until the whole body is sent: dsond's handler then has the request. */
     double deadline = api_now_seconds() + 30.0;

@@ -30,43 +30,6 @@
 /* The generated figure: a root and this many bones, ~1.4 KB each. */
 #define BIG_BONES 2500
 
-/* ---- a big generated figure ---- */
-
-/* A figure of BIG_BONES bones in a binary tree, each with ~1.4 KB of
- * extra data: several MB that take the server a while to ingest. `salt`
- * changes the bytes. New text (free). */
-static char *big_figure(int salt, size_t *len)
-{
-    size_t cap = (size_t)BIG_BONES * 1600 + 4096, used = 0;
-    char *out = malloc(cap);
-    char pad[1201];
-    memset(pad, 'a' + salt % 26, sizeof pad - 1);
-    pad[sizeof pad - 1] = '\0';
-    used += (size_t)snprintf(out + used, cap - used,
-                             "{\"file_version\": \"0.6.0.0\", \"asset_info\": {\"id\": \"%s\", "
-                             "\"type\": \"figure\"}, \"node_library\": [{\"id\": \"Big\", "
-                             "\"name\": \"Big\", \"type\": \"figure\"}",
-                             BIG_PATH);
-    for (int i = 0; i < BIG_BONES; i++) {
-        char parent[32];
-        if (i == 0)
-            snprintf(parent, sizeof parent, "#Big");
-        else
-            snprintf(parent, sizeof parent, "#b%d", (i - 1) / 2);
-        used += (size_t)snprintf(
-            out + used, cap - used,
-            ",\n{\"id\": \"b%d\", \"name\": \"b%d\", \"type\": \"bone\", \"parent\": \"%s\", "
-            "\"center_point\": [{\"id\": \"x\", \"value\": %d.5}, {\"id\": \"y\", \"value\": "
-            "%d}, {\"id\": \"z\", \"value\": 0}], \"rotation\": [{\"id\": \"x\", \"value\": 0, "
-            "\"min\": -90, \"max\": 90, \"clamped\": true}], \"extra\": [{\"type\": \"ops\", "
-            "\"pad\": \"%s\"}]}",
-            i, i, parent, i % 100, salt, pad);
-    }
-    used += (size_t)snprintf(out + used, cap - used, "\n]}\n");
-    *len = used;
-    return out;
-}
-
 /* Whether the big file is in the cache whole: its bytes' hash, every node
  * in the node list. Returns 1 complete, 0 absent; records a failure and
  * returns -1 for anything else. */
@@ -274,7 +237,7 @@ TEST(sigterm_during_a_slow_upload_lets_it_finish)
     struct upload_thread u;
     memset(&u, 0, sizeof u);
     u.server = &s;
-    u.body.data = big_figure(1, &u.body.len);
+    u.body.data = api_big_figure(BIG_PATH, BIG_BONES, 1, &u.body.len);
     u.body.chunk = 256 * 1024;
     u.body.delay_ms = 40;
     pthread_create(&u.thread, NULL, upload_main, &u);
@@ -303,7 +266,7 @@ TEST(sigterm_with_a_short_drain_leaves_no_half_file)
     struct upload_thread u;
     memset(&u, 0, sizeof u);
     u.server = &s;
-    u.body.data = big_figure(2, &u.body.len);
+    u.body.data = api_big_figure(BIG_PATH, BIG_BONES, 2, &u.body.len);
     u.body.chunk = 128 * 1024;
     u.body.delay_ms = 150; /* ~4 s for the body: longer than the drain */
     pthread_create(&u.thread, NULL, upload_main, &u);
@@ -334,7 +297,7 @@ TEST(sigterm_while_the_ingest_runs_is_all_or_nothing)
     struct upload_thread u;
     memset(&u, 0, sizeof u);
     u.server = &s;
-    u.body.data = big_figure(3, &u.body.len);
+    u.body.data = api_big_figure(BIG_PATH, BIG_BONES, 3, &u.body.len);
     u.body.chunk = 1024 * 1024;
     u.body.delay_ms = 0;
     pthread_create(&u.thread, NULL, upload_main, &u);
