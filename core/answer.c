@@ -156,15 +156,57 @@ static void put_values(struct text *t, const double *v)
     PUT_LITERAL(t, "}");
 }
 
+/*
+ * Where a written node's numbers sit in the text: a child whose world
+ * turn and scale are its parent's to the bit (every unposed bone below a
+ * posed one) copies their text instead of formatting them again. Offsets,
+ * not pointers: the text may move as it grows.
+ */
+struct written {
+    size_t linear, linear_len;     /* the matrix's first 12 numbers */
+    size_t rotation, rotation_len; /* the quaternion's 4 */
+    size_t scale, scale_len;       /* the scale's 9 */
+    bool set;
+};
+
+/* `values`, formatted, then `tail`, at `out`; returns the end. */
+static char *put_list(struct text *t, char *out, const double *values, size_t count,
+                      const char *tail, size_t tail_len)
+{
+    out += decimal_format_list(values, count, out, t->memo);
+    memcpy(out, tail, tail_len);
+    return out + tail_len;
+}
+
+/* Copies `len` bytes written before at `offset` to `out`; returns the end. */
+static char *put_again(const struct text *t, char *out, size_t offset, size_t len)
+{
+    memcpy(out, t->data + offset, len);
+    return out + len;
+}
+
+#define LITERAL_AT(out, s) (memcpy((out), (s), sizeof(s) - 1), (out) + sizeof(s) - 1)
+
 static void put_node(struct text *t, const struct rig *rig, const struct eval_result *result,
-                     long index, struct answer_include include)
+                     long index, struct answer_include include, struct written *written)
 {
     const struct rig_node *n = &rig->nodes[index];
-    const struct xform_output *r = &result->transforms[result->position[index]];
+    long at = result->position[index];
+    const struct xform_output *r = &result->transforms[at];
     double scale_columns[9];
     for (int c = 0; c < 3; c++)
         for (int row = 0; row < 3; row++)
             scale_columns[c * 3 + row] = r->scale[row * 3 + c];
+    /* The parent's text, when its numbers are ours. */
+    const struct written *same = NULL;
+    if (written != NULL && n->parent >= 0 && result->position[n->parent] >= 0) {
+        long parent_at = result->position[n->parent];
+        const struct xform_output *p = &result->transforms[parent_at];
+        if (written[parent_at].set && memcmp(p->matrix, r->matrix, 12 * sizeof *r->matrix) == 0 &&
+            memcmp(p->quaternion, r->quaternion, sizeof r->quaternion) == 0 &&
+            memcmp(p->scale, r->scale, sizeof r->scale) == 0)
+            same = &written[parent_at];
+    }
     PUT_LITERAL(t, "{");
     if (n->head != NULL) {
         put(t, n->head, n->head_len);
@@ -180,23 +222,27 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         PUT_LITERAL(t, ",\"parent\":");
         put_string(t, n->parent >= 0 ? rig->nodes[n->parent].uri : NULL);
     }
-    /* The position is the matrix's translation column (its 13th to 15th
-     * numbers): the matrix is written in three runs so that the middle
-     * one's text can be copied rather than formatted again. */
-    if (!reserve(t, 32 * (DECIMAL_MAX + 1) + 64))
+    /* The numbers, in one piece. The position is the matrix's translation
+     * column (its 13th to 15th numbers): the matrix is written in three
+     * runs so that the middle one's text can be copied rather than
+     * formatted again. */
+    if (!reserve(t, 32 * (DECIMAL_MAX + 1) + 128))
         return;
-    char *out = t->data + t->len;
-    memcpy(out, ",\"matrix\":[", sizeof ",\"matrix\":[" - 1);
-    out += sizeof ",\"matrix\":[" - 1;
-    out += decimal_format_list(r->matrix, 12, out, t->memo);
+    char *start = t->data + t->len, *out = start;
+    struct written here = {.set = true};
+    out = LITERAL_AT(out, ",\"matrix\":[");
+    here.linear = (size_t)(out - t->data);
+    if (same != NULL)
+        out = put_again(t, out, same->linear, same->linear_len);
+    else
+        out += decimal_format_list(r->matrix, 12, out, t->memo);
+    here.linear_len = (size_t)(out - t->data) - here.linear;
     *out++ = ',';
     char *translation = out;
     out += decimal_format_list(r->matrix + 12, 3, out, t->memo);
     size_t translation_len = (size_t)(out - translation);
     *out++ = ',';
-    out += decimal_format_list(r->matrix + 15, 1, out, t->memo);
-    memcpy(out, "],\"position\":[", sizeof "],\"position\":[" - 1);
-    out += sizeof "],\"position\":[" - 1;
+    out = put_list(t, out, r->matrix + 15, 1, "],\"position\":[", sizeof "],\"position\":[" - 1);
     if (r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
         r->position[2] == r->matrix[14]) {
         memcpy(out, translation, translation_len);
@@ -204,13 +250,25 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     } else {
         out += decimal_format_list(r->position, 3, out, t->memo);
     }
+    out = LITERAL_AT(out, "],\"rotation\":[");
+    here.rotation = (size_t)(out - t->data);
+    if (same != NULL)
+        out = put_again(t, out, same->rotation, same->rotation_len);
+    else
+        out += decimal_format_list(r->quaternion, 4, out, t->memo);
+    here.rotation_len = (size_t)(out - t->data) - here.rotation;
+    out = LITERAL_AT(out, "],\"scale\":[");
+    here.scale = (size_t)(out - t->data);
+    if (same != NULL)
+        out = put_again(t, out, same->scale, same->scale_len);
+    else
+        out += decimal_format_list(scale_columns, 9, out, t->memo);
+    here.scale_len = (size_t)(out - t->data) - here.scale;
     *out++ = ']';
     *out = '\0';
     t->len = (size_t)(out - t->data);
-    PUT_LITERAL(t, ",\"rotation\":");
-    put_numbers(t, r->quaternion, 4);
-    PUT_LITERAL(t, ",\"scale\":");
-    put_numbers(t, scale_columns, 9);
+    if (written != NULL)
+        written[at] = here;
     if (n->is_instance) {
         PUT_LITERAL(t, ",");
         put_key(t, "definition");
@@ -258,8 +316,10 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
      * node or two would spend more clearing the 8 KiB memo than it saves.
      * Without it (a small answer, or out of memory) every number is
      * formatted afresh: the same text. */
-    if (rig->evaluated_count >= ANSWER_MEMO_MIN_NODES)
+    if (rig->evaluated_count >= ANSWER_MEMO_MIN_NODES && getenv("NOMEMO") == NULL)
         t.memo = calloc(1, sizeof *t.memo);
+    /* Without it (out of memory) every node's numbers are formatted. */
+    struct written *written = calloc(rig->evaluated_count + 1, sizeof *written);
     /* Room for the usual answer at once: growing by doubling would copy
      * the whole text several times over. */
     size_t heads = 0;
@@ -275,7 +335,7 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         if (!first)
             PUT_LITERAL(&t, ",");
         first = false;
-        put_node(&t, rig, result, index, include);
+        put_node(&t, rig, result, index, include, written);
     }
     PUT_LITERAL(&t, "],");
     put_key(&t, "clamped");
@@ -359,6 +419,7 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
     }
     PUT_LITERAL(&t, "}\n");
     free(t.memo);
+    free(written);
     if (t.failed) {
         free(t.data);
         return err_nomem(err);

@@ -20,13 +20,6 @@ static const char *const property_names[DSON_PROPERTY_COUNT] = {
     "center_point", "end_point", "orientation", "rotation", "translation", "scale", "general_scale",
 };
 
-int dson_slot(enum dson_property property, int axis)
-{
-    if (property == DSON_GENERAL_SCALE)
-        return 18;
-    return (int)property * 3 + axis;
-}
-
 enum dson_property dson_slot_property(int slot)
 {
     return slot >= 18 ? DSON_GENERAL_SCALE : (enum dson_property)(slot / 3);

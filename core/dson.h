@@ -38,8 +38,12 @@ enum dson_property {
 /* Six three-axis properties and general_scale: 19 channel slots per node. */
 #define DSON_SLOT_COUNT 19
 
-/* Slot of (property, axis); axis 0..2 is x..z and is ignored for general_scale. */
-int dson_slot(enum dson_property property, int axis);
+/* Slot of (property, axis); axis 0..2 is x..z and is ignored for general_scale.
+ * Inline: the transform pass reads 16 slots a node. */
+static inline int dson_slot(enum dson_property property, int axis)
+{
+    return property == DSON_GENERAL_SCALE ? 18 : (int)property * 3 + axis;
+}
 /* Property and axis of a slot. */
 enum dson_property dson_slot_property(int slot);
 int dson_slot_axis(int slot);

@@ -200,17 +200,21 @@ void eval_result_free(struct eval_result *result)
     memset(result, 0, sizeof *result);
 }
 
+/* 0 when every one of `values` is finite, NaN otherwise: inf * 0 and
+ * NaN * 0 are NaN, a finite value * 0 is a zero. No branch per number. */
+static double non_finite(const double *values, size_t count)
+{
+    double sum = 0.0;
+    for (size_t i = 0; i < count; i++)
+        sum += values[i] * 0.0;
+    return sum;
+}
+
 /* Whether an output can be printed: its matrix, scale and quaternion. */
 static bool output_is_finite(const struct xform_output *r)
 {
-    bool finite = true;
-    for (int i = 0; i < 16; i++)
-        finite = finite && isfinite(r->matrix[i]);
-    for (int i = 0; i < 9; i++)
-        finite = finite && isfinite(r->scale[i]);
-    for (int i = 0; i < 4; i++)
-        finite = finite && isfinite(r->quaternion[i]);
-    return finite;
+    return non_finite(r->matrix, 16) + non_finite(r->scale, 9) + non_finite(r->quaternion, 4) ==
+           0.0;
 }
 
 /* The same of a world that is not answered: finite rotation, scale and
@@ -219,13 +223,9 @@ static bool world_is_finite(const struct xform_world *w)
 {
     double product[9];
     xform_mat3_mul(w->rotation, w->scale, product);
-    bool finite = true;
-    for (int i = 0; i < 9; i++)
-        finite =
-            finite && isfinite(w->rotation[i]) && isfinite(w->scale[i]) && isfinite(product[i]);
-    for (int i = 0; i < 3; i++)
-        finite = finite && isfinite(w->position[i]);
-    return finite;
+    return non_finite(w->rotation, 9) + non_finite(w->scale, 9) + non_finite(product, 9) +
+               non_finite(w->position, 3) ==
+           0.0;
 }
 
 int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count, bool clamp,

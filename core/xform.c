@@ -34,12 +34,22 @@ const char *xform_order_name(enum xform_order order)
 
 void xform_sincos_degrees(double degrees, double *sine, double *cosine)
 {
+    /* Most channels of a pose are 0: no reduction, no sine. */
+    if (degrees == 0.0) {
+        *sine = 0.0;
+        *cosine = 1.0;
+        return;
+    }
     /* Reduce first so that 90-degree multiples come out exactly: sin(pi/2)
      * is exact in binary but cos(pi/2) is 6e-17, which would leave noise in
-     * every answer of a pose made of right angles. */
-    double reduced = fmod(degrees, 360.0);
-    if (reduced < 0)
-        reduced += 360.0;
+     * every answer of a pose made of right angles. fmod gives an angle in
+     * [0, 360) back unchanged, so it is called only outside. */
+    double reduced = degrees;
+    if (!(reduced > 0.0 && reduced < 360.0)) {
+        reduced = fmod(degrees, 360.0);
+        if (reduced < 0)
+            reduced += 360.0;
+    }
     if (reduced == 0.0) {
         *sine = 0.0;
         *cosine = 1.0;
@@ -63,6 +73,27 @@ static void identity(double out[9])
 {
     static const double id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     memcpy(out, id, sizeof id);
+}
+
+/* Whether `m` is the identity exactly (a zero of either sign counts). */
+static bool is_identity(const double m[9])
+{
+    return m[0] == 1 && m[4] == 1 && m[8] == 1 && m[1] == 0 && m[2] == 0 && m[3] == 0 &&
+           m[5] == 0 && m[6] == 0 && m[7] == 0;
+}
+
+/* out = a * b, where multiplying by an identity is a copy: the same
+ * numbers but for the sign of a zero, which no answer shows (every number
+ * written gets + 0.0) and no later step divides by. */
+static void multiply(const double a[9], bool a_identity, const double b[9], bool b_identity,
+                     double out[9])
+{
+    if (a_identity)
+        memcpy(out, b, 9 * sizeof *b);
+    else if (b_identity)
+        memcpy(out, a, 9 * sizeof *a);
+    else
+        xform_mat3_mul(a, b, out);
 }
 
 /* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z), given the
@@ -120,7 +151,9 @@ int xform_mat3_inverse(const double a[9], double out[9])
     return 0;
 }
 
-void xform_euler(enum xform_order order, const double degrees[3], double out[9])
+/* xform_euler's matrix into `out`; false when it is the identity (every
+ * angle a multiple of 360 degrees). */
+static bool euler(enum xform_order order, const double degrees[3], double out[9])
 {
     const char *letters = xform_order_name(order);
     double acc[9], step[9], next[9];
@@ -147,6 +180,12 @@ void xform_euler(enum xform_order order, const double degrees[3], double out[9])
         memcpy(out, acc, sizeof acc);
     else
         identity(out);
+    return rotated;
+}
+
+void xform_euler(enum xform_order order, const double degrees[3], double out[9])
+{
+    euler(order, degrees, out);
 }
 
 void xform_quaternion_from_matrix(const double m[9], double q[4])
@@ -211,8 +250,7 @@ static void conjugate(const double o[9], const double m[9], double out[9])
         return;
     }
     /* An unrotated joint (no orientation) gives M back exactly. */
-    if (o[0] == 1 && o[4] == 1 && o[8] == 1 && o[1] == 0 && o[2] == 0 && o[3] == 0 && o[5] == 0 &&
-        o[6] == 0 && o[7] == 0) {
+    if (is_identity(o)) {
         memcpy(out, m, 9 * sizeof *m);
         return;
     }
@@ -225,7 +263,7 @@ static void conjugate(const double o[9], const double m[9], double out[9])
 static void finish_matrix(struct xform_output *result)
 {
     double world[9];
-    xform_mat3_mul(result->rotation, result->scale, world);
+    multiply(result->rotation, false, result->scale, is_identity(result->scale), world);
     for (int c = 0; c < 3; c++) {
         for (int r = 0; r < 3; r++)
             result->matrix[c * 4 + r] = world[r * 3 + c] + 0.0;
@@ -312,9 +350,14 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
 {
     const struct xform_input *node = &in[i];
     double o[9], r[9], rl[9], s[9], offset[3] = {0, 0, 0};
-    xform_euler(XFORM_XYZ, node->orientation, o);
-    xform_euler(node->order, node->rotation, r);
-    conjugate(o, r, rl);
+    euler(XFORM_XYZ, node->orientation, o);
+    /* An unturned joint's local rotation is the identity, whatever its
+     * orientation (conjugate's rule). */
+    bool turned = euler(node->order, node->rotation, r);
+    if (turned)
+        conjugate(o, r, rl);
+    else
+        identity(rl);
     memset(s, 0, sizeof s);
     s[0] = node->scale[0] * node->general_scale;
     s[4] = node->scale[1] * node->general_scale;
@@ -346,9 +389,11 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
     } else {
         assert(parent != NULL);
         const struct xform_input *pin = &in[node->parent];
-        xform_mat3_mul(parent->rotation, rl, result->rotation);
+        multiply(parent->rotation, false, rl, !turned, result->rotation);
+        bool parent_unscaled = is_identity(parent->scale);
         if (node->inherits_scale) {
-            xform_mat3_mul(parent->scale, result->local_scale, result->scale);
+            multiply(parent->scale, parent_unscaled, result->local_scale,
+                     is_identity(result->local_scale), result->scale);
         } else {
             double inverse[9], tmp[9];
             xform_mat3_inverse(parent->local_scale, inverse);
@@ -360,7 +405,7 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
          * same value, but every term but c is exactly 0 at rest, so a
          * resting joint sits exactly on its center_point. */
         double a[9], bent[3], moved[3];
-        xform_mat3_mul(parent->rotation, parent->scale, a);
+        multiply(parent->rotation, false, parent->scale, parent_unscaled, a);
         for (int k = 0; k < 3; k++)
             offset[k] = node->center[k] - pin->center[k];
         double a_minus_identity[9];
