@@ -621,34 +621,121 @@ out:
 /* What a query's answer is written as. */
 enum answer_form { FORM_JSON, FORM_SVG };
 
+/* A number as text, for the validator: what snprintf's "%lld" writes. */
+static size_t integer_text(long long v, char out[24])
+{
+    char digits[24];
+    size_t n = 0;
+    unsigned long long magnitude = v < 0 ? 0ull - (unsigned long long)v : (unsigned long long)v;
+    do {
+        digits[n++] = (char)('0' + magnitude % 10);
+        magnitude /= 10;
+    } while (magnitude > 0);
+    size_t len = 0;
+    if (v < 0)
+        out[len++] = '-';
+    while (n > 0)
+        out[len++] = digits[--n];
+    return len;
+}
+
+/* Feeds `value` to the hash as a self-delimiting string of tagged parts
+ * (two requests hash alike only if they are the same JSON, members in the
+ * same order), without writing it out as text first: for a small query
+ * json_dumps cost more than the rest of the validator. Reals go in as
+ * their bits. The request was checked, so its depth is bounded. */
+static void hash_json(struct sha256 *hash, const json_t *value)
+{
+    char number[24];
+    size_t n;
+    switch (json_typeof(value)) {
+    case JSON_OBJECT: {
+        const char *key;
+        json_t *member;
+        sha256_update(hash, "{", 1);
+        json_object_foreach((json_t *)value, key, member)
+        {
+            size_t key_len = strlen(key);
+            n = integer_text((long long)key_len, number);
+            sha256_update(hash, number, n);
+            sha256_update(hash, ":", 1);
+            sha256_update(hash, key, key_len);
+            hash_json(hash, member);
+        }
+        sha256_update(hash, "}", 1);
+        break;
+    }
+    case JSON_ARRAY: {
+        size_t i;
+        json_t *item;
+        sha256_update(hash, "[", 1);
+        json_array_foreach(value, i, item)
+            hash_json(hash, item);
+        sha256_update(hash, "]", 1);
+        break;
+    }
+    case JSON_STRING:
+        n = integer_text((long long)json_string_length(value), number);
+        sha256_update(hash, "s", 1);
+        sha256_update(hash, number, n);
+        sha256_update(hash, ":", 1);
+        sha256_update(hash, json_string_value(value), json_string_length(value));
+        break;
+    case JSON_INTEGER:
+        n = integer_text((long long)json_integer_value(value), number);
+        sha256_update(hash, "i", 1);
+        sha256_update(hash, number, n);
+        sha256_update(hash, ";", 1);
+        break;
+    case JSON_REAL: {
+        double real = json_real_value(value);
+        sha256_update(hash, "r", 1);
+        sha256_update(hash, &real, sizeof real);
+        break;
+    }
+    case JSON_TRUE:
+        sha256_update(hash, "t", 1);
+        break;
+    case JSON_FALSE:
+        sha256_update(hash, "f", 1);
+        break;
+    case JSON_NULL:
+        sha256_update(hash, "n", 1);
+        break;
+    }
+}
+
+/* One file the answer was made from: its URI, content hash and generation. */
+static void hash_file(struct sha256 *hash, const char *label, const char *uri,
+                      const char *sha256, long long generation)
+{
+    char number[24];
+    size_t n = integer_text(generation, number);
+    sha256_update(hash, label, strlen(label) + 1);
+    if (uri != NULL)
+        sha256_update(hash, uri, strlen(uri) + 1);
+    sha256_update(hash, sha256, strlen(sha256) + 1);
+    sha256_update(hash, number, n);
+    sha256_update(hash, "\n", 1);
+}
+
 /* The answer's validator: a hash of what the answer is a function of. */
-static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *request,
-                      enum answer_form form, char tag[65], struct err *err)
+static void answer_tag(const struct rig *rig, const struct pose *pose, const json_t *request,
+                       enum answer_form form, char tag[65])
 {
     struct sha256 hash;
-    char *request_text = json_dumps(request, JSON_COMPACT | JSON_REAL_PRECISION(17));
-    if (request_text == NULL)
-        return err_nomem(err);
     sha256_init(&hash);
     static const char build[] = "dsond " DSOND_VERSION " " DSOND_COMMIT "\n";
     sha256_update(&hash, build, sizeof build - 1);
     /* The picture of a pose is another answer than its JSON. */
     if (form == FORM_SVG)
         sha256_update(&hash, "svg\n", 4);
-    sha256_update(&hash, request_text, strlen(request_text) + 1);
-    free(request_text);
-    for (size_t i = 0; i < rig->file_count; i++) {
-        char line[160];
-        int n = snprintf(line, sizeof line, "%s %lld\n", rig->files[i].sha256,
-                         rig->files[i].generation);
-        sha256_update(&hash, rig->files[i].uri, strlen(rig->files[i].uri) + 1);
-        sha256_update(&hash, line, (size_t)n);
-    }
-    if (pose != NULL) {
-        char line[160];
-        int n = snprintf(line, sizeof line, "pose %s %lld\n", pose->sha256, pose->generation);
-        sha256_update(&hash, line, (size_t)n);
-    }
+    hash_json(&hash, request);
+    for (size_t i = 0; i < rig->file_count; i++)
+        hash_file(&hash, "file", rig->files[i].uri, rig->files[i].sha256,
+                  rig->files[i].generation);
+    if (pose != NULL)
+        hash_file(&hash, "pose", NULL, pose->sha256, pose->generation);
     unsigned char digest[32];
     sha256_final(&hash, digest);
     static const char hex[] = "0123456789abcdef";
@@ -657,7 +744,6 @@ static int answer_tag(const struct rig *rig, const struct pose *pose, json_t *re
         tag[i * 2 + 1] = hex[digest[i] & 15];
     }
     tag[64] = '\0';
-    return 0;
 }
 
 /* ---- the query ------------------------------------------------------- */
@@ -811,11 +897,8 @@ static int run_query(struct rig_cache *rig_cache, struct cache *cache, const str
     } else if (answer_write(rig, &result, unmatched, include, text, len, err) != 0) {
         goto out;
     }
-    if (tag != NULL && answer_tag(rig, pose, request, form, tag, err) != 0) {
-        free(*text);
-        *text = NULL;
-        goto out;
-    }
+    if (tag != NULL)
+        answer_tag(rig, pose, request, form, tag);
     rc = 0;
 out:
     eval_result_free(&result);
