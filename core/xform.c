@@ -260,19 +260,32 @@ static void conjugate(const double o[9], const double m[9], double out[9])
     xform_mat3_mul(tmp, ot, out);
 }
 
-static void finish_matrix(struct xform_output *result)
+/* The matrix and quaternion of `result`. `parent` (may be NULL) is its
+ * parent's finished output: a child that turns and scales as its parent
+ * (every unposed bone below a posed one) takes them from there, the same
+ * numbers for less than the price of a square root. */
+static void finish_matrix(struct xform_output *result, const struct xform_output *parent)
 {
-    double world[9];
-    multiply(result->rotation, false, result->scale, is_identity(result->scale), world);
-    for (int c = 0; c < 3; c++) {
-        for (int r = 0; r < 3; r++)
-            result->matrix[c * 4 + r] = world[r * 3 + c] + 0.0;
-        result->matrix[c * 4 + 3] = 0.0;
+    bool same_turn =
+        parent != NULL && memcmp(parent->rotation, result->rotation, sizeof result->rotation) == 0;
+    if (same_turn && memcmp(parent->scale, result->scale, sizeof result->scale) == 0) {
+        memcpy(result->matrix, parent->matrix, 12 * sizeof *result->matrix);
+    } else {
+        double world[9];
+        multiply(result->rotation, false, result->scale, is_identity(result->scale), world);
+        for (int c = 0; c < 3; c++) {
+            for (int r = 0; r < 3; r++)
+                result->matrix[c * 4 + r] = world[r * 3 + c] + 0.0;
+            result->matrix[c * 4 + 3] = 0.0;
+        }
     }
     for (int k = 0; k < 3; k++)
         result->matrix[12 + k] = result->position[k] + 0.0;
     result->matrix[15] = 1.0;
-    xform_quaternion_from_matrix(result->rotation, result->quaternion);
+    if (same_turn)
+        memcpy(result->quaternion, parent->quaternion, sizeof result->quaternion);
+    else
+        xform_quaternion_from_matrix(result->rotation, result->quaternion);
 }
 
 void xform_local_matrix(const struct xform_output *parent, const struct xform_output *self,
@@ -343,10 +356,11 @@ static void rebase(const struct xform_world *parent_now, const struct xform_worl
 
 /* Node `i` of `in`: `parent` and `followed` are the worlds of its parent
  * and of the bone it follows (NULL when it has none); `output` (may be
- * NULL) gets what an answer prints of it too. */
+ * NULL) gets what an answer prints of it too, and `parent_output` (may be
+ * NULL) is the parent's, when it was written. */
 static void node_step(const struct xform_input *in, size_t i, const struct xform_world *parent,
                       const struct xform_world *followed, struct xform_world *result,
-                      struct xform_output *output)
+                      struct xform_output *output, const struct xform_output *parent_output)
 {
     const struct xform_input *node = &in[i];
     double o[9], r[9], rl[9], s[9], offset[3] = {0, 0, 0};
@@ -426,7 +440,7 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
     memcpy(output->scale, result->scale, sizeof output->scale);
     memcpy(output->position, result->position, sizeof output->position);
     memcpy(output->local_scale, result->local_scale, sizeof output->local_scale);
-    finish_matrix(output);
+    finish_matrix(output, parent_output);
     output->composed = composed;
     if (composed) {
         memcpy(output->local_rotation, rl, sizeof rl);
@@ -454,10 +468,14 @@ int xform_evaluate_worlds(const struct xform_input *in, struct xform_world *worl
     if (!inputs_in_order(in, count))
         return -1;
     assert(worlds != NULL || count == 0);
-    for (size_t i = 0; i < count; i++)
-        node_step(in, i, in[i].parent >= 0 ? &worlds[in[i].parent] : NULL,
+    for (size_t i = 0; i < count; i++) {
+        long parent = in[i].parent;
+        bool written = answered != NULL && answered[i];
+        bool parent_written = written && parent >= 0 && answered[parent];
+        node_step(in, i, parent >= 0 ? &worlds[parent] : NULL,
                   in[i].follows ? &worlds[in[i].follow] : NULL, &worlds[i],
-                  answered != NULL && answered[i] ? &outputs[i] : NULL);
+                  written ? &outputs[i] : NULL, parent_written ? &outputs[parent] : NULL);
+    }
     return 0;
 }
 
@@ -482,7 +500,7 @@ int xform_evaluate(const struct xform_input *in, struct xform_output *out, size_
         if (in[i].follows)
             world_in(&out[in[i].follow], &followed);
         node_step(in, i, in[i].parent >= 0 ? &parent : NULL, in[i].follows ? &followed : NULL,
-                  &world, &out[i]);
+                  &world, &out[i], in[i].parent >= 0 ? &out[in[i].parent] : NULL);
     }
     return 0;
 }
