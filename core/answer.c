@@ -202,9 +202,9 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     if (written != NULL && n->parent >= 0 && result->position[n->parent] >= 0) {
         long parent_at = result->position[n->parent];
         const struct xform_output *p = &result->transforms[parent_at];
-        if (written[parent_at].set && memcmp(p->matrix, r->matrix, 12 * sizeof *r->matrix) == 0 &&
-            memcmp(p->quaternion, r->quaternion, sizeof r->quaternion) == 0 &&
-            memcmp(p->scale, r->scale, sizeof r->scale) == 0)
+        if (written[parent_at].set && xform_same_bits(p->matrix, r->matrix, 12) &&
+            xform_same_bits(p->quaternion, r->quaternion, 4) &&
+            xform_same_bits(p->scale, r->scale, 9))
             same = &written[parent_at];
     }
     PUT_LITERAL(t, "{");

@@ -155,6 +155,11 @@ int xform_mat3_inverse(const double a[9], double out[9])
  * angle a multiple of 360 degrees). */
 static bool euler(enum xform_order order, const double degrees[3], double out[9])
 {
+    /* A joint at rest, and nearly every orientation. */
+    if (degrees[0] == 0.0 && degrees[1] == 0.0 && degrees[2] == 0.0) {
+        identity(out);
+        return false;
+    }
     const char *letters = xform_order_name(order);
     double acc[9], step[9], next[9];
     bool rotated = false;
@@ -267,8 +272,8 @@ static void conjugate(const double o[9], const double m[9], double out[9])
 static void finish_matrix(struct xform_output *result, const struct xform_output *parent)
 {
     bool same_turn =
-        parent != NULL && memcmp(parent->rotation, result->rotation, sizeof result->rotation) == 0;
-    if (same_turn && memcmp(parent->scale, result->scale, sizeof result->scale) == 0) {
+        parent != NULL && xform_same_bits(parent->rotation, result->rotation, 9);
+    if (same_turn && xform_same_bits(parent->scale, result->scale, 9)) {
         memcpy(result->matrix, parent->matrix, 12 * sizeof *result->matrix);
     } else {
         double world[9];
@@ -376,7 +381,11 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
     s[0] = node->scale[0] * node->general_scale;
     s[4] = node->scale[1] * node->general_scale;
     s[8] = node->scale[2] * node->general_scale;
-    conjugate(o, s, result->local_scale);
+    /* conjugate's first rule, before it compares O: k * I stays k * I. */
+    if (s[0] == s[4] && s[4] == s[8])
+        memcpy(result->local_scale, s, sizeof s);
+    else
+        conjugate(o, s, result->local_scale);
     /* Composed from its parent's world: not a root, a follower or
      * parent_in_place. Its own rotation and offset are what
      * xform_local_matrix reads. */

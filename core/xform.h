@@ -12,6 +12,8 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 /* Rotation orders as written in DSON: "ABC" applies A first (R = R_C R_B R_A). */
 enum xform_order { XFORM_XYZ = 0, XFORM_XZY, XFORM_YXZ, XFORM_YZX, XFORM_ZXY, XFORM_ZYX };
@@ -47,6 +49,20 @@ int xform_mat3_inverse(const double a[9], double out[9]);
 void xform_quaternion_from_matrix(const double rotation[9], double quaternion[4]);
 
 struct xform_world;
+
+/* Whether a[0..n) and b[0..n) hold the same bits: inline, without a
+ * branch per number, for the short runs (4 to 12) a transform compares. */
+static inline bool xform_same_bits(const double *a, const double *b, size_t n)
+{
+    uint64_t differ = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint64_t x, y;
+        memcpy(&x, &a[i], sizeof x);
+        memcpy(&y, &b[i], sizeof y);
+        differ |= x ^ y;
+    }
+    return differ == 0;
+}
 
 /* What one node contributes: its evaluated channel values and its parent. */
 struct xform_input {
