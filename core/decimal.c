@@ -12,6 +12,10 @@
 #include <stdio.h>
 #include <string.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 typedef unsigned __int128 u128;
 
 static const uint64_t ten_16 = 10000000000000000ull;
@@ -252,11 +256,13 @@ static size_t layout(double v, uint64_t digits, int k, char *out)
 }
 
 /*
- * The fast path, for 1e-4 <= |v| < 1e17 (the fixed notation of "%.17g",
+ * The fast path, for 1e-4 <= |v| < 2^52 (the fixed notation of "%.17g",
  * which nearly every number of an answer falls in): the digits from the
- * exact integer product of the mantissa and a power of ten, written eight
- * at a time by integer lanes, and laid out with fixed-size copies, so that the
- * processor has almost nothing to mispredict.
+ * exact integer product of the mantissa and a power of ten, rounded without
+ * a branch, turned into text sixteen at a time (SSE2 lanes, which every
+ * x86-64 has; integer lanes elsewhere) and laid out with fixed-size stores,
+ * so that the processor has almost nothing to mispredict. Rounding by
+ * comparison was a coin toss on every posed bone's numbers.
  */
 
 /* 8 decimal digits of v < 10^8 as 8 byte values 0-9, the first digit in the
@@ -279,45 +285,90 @@ static inline int trailing_zero_digits(uint64_t digits)
     return digits == 0 ? 8 : __builtin_clzll(digits) / 8;
 }
 
-/* Fixed-notation text of v with 1e-4 <= |v| < 1e17 into out (which has
+#if defined(__SSE2__)
+/* The 8 decimal digits of v < 10^8 in 16-bit lanes, the first digit in the
+ * lowest: v / 10^4 and v % 10^4 by one 32-bit multiply, then each half
+ * spread over four lanes and divided by 10^3, 10^2, 10 and 1 at once with
+ * 16-bit multiply-highs (W. Mula's reciprocals, exact below 10^4), then
+ * each lane less ten times its left neighbour. */
+static inline __m128i eight_digit_lanes(uint32_t v)
+{
+    const __m128i value = _mm_cvtsi32_si128((int)v);
+    const __m128i upper =
+        _mm_srli_epi64(_mm_mul_epu32(value, _mm_set1_epi32((int)0xd1b71759)), 45);
+    const __m128i lower = _mm_sub_epi32(value, _mm_mul_epu32(upper, _mm_set1_epi32(10000)));
+    const __m128i quadrupled = _mm_slli_epi64(_mm_unpacklo_epi16(upper, lower), 2);
+    const __m128i paired = _mm_unpacklo_epi16(quadrupled, quadrupled);
+    const __m128i spread = _mm_unpacklo_epi32(paired, paired);
+    const __m128i reciprocals =
+        _mm_setr_epi16(8389, 5243, 13108, (short)32768, 8389, 5243, 13108, (short)32768);
+    const __m128i shifts = _mm_setr_epi16(1 << 7, 1 << 11, 1 << 13, (short)(1 << 15), 1 << 7,
+                                          1 << 11, 1 << 13, (short)(1 << 15));
+    const __m128i prefixes = _mm_mulhi_epu16(_mm_mulhi_epu16(spread, reciprocals), shifts);
+    const __m128i tens = _mm_slli_epi64(_mm_mullo_epi16(prefixes, _mm_set1_epi16(10)), 16);
+    return _mm_sub_epi16(prefixes, tens);
+}
+#endif
+
+/* The 16 digits after the first of q (10^16 <= q < 10^17) as ASCII in two
+ * words (the first digit in the lowest byte of `high`), and the count of
+ * q's significant digits. `lanes`: by SSE2 where there is SSE2. */
+static inline void sixteen_digits(uint32_t middle, uint32_t last, bool lanes, uint64_t *high,
+                                  uint64_t *low, int *count)
+{
+#if defined(__SSE2__)
+    if (lanes) {
+        __m128i digits = _mm_packus_epi16(eight_digit_lanes(middle), eight_digit_lanes(last));
+        unsigned nonzero =
+            (unsigned)_mm_movemask_epi8(_mm_cmpeq_epi8(digits, _mm_setzero_si128())) ^ 0xFFFFu;
+        *count = nonzero == 0 ? 1 : 2 + (31 - __builtin_clz(nonzero));
+        digits = _mm_add_epi8(digits, _mm_set1_epi8('0'));
+        *high = (uint64_t)_mm_cvtsi128_si64(digits);
+        *low = (uint64_t)_mm_cvtsi128_si64(_mm_unpackhi_epi64(digits, digits));
+        return;
+    }
+#else
+    (void)lanes;
+#endif
+    *high = eight_digits(middle);
+    *low = eight_digits(last);
+    int zeros = *low == 0 ? 8 + trailing_zero_digits(*high) : trailing_zero_digits(*low);
+    *count = 17 - zeros;
+    *high += 0x3030303030303030ull;
+    *low += 0x3030303030303030ull;
+}
+
+/* Fixed-notation text of v with 1e-4 <= |v| < 2^52 into out (which has
  * DECIMAL_MAX bytes, some written past the returned length); false, with
- * nothing promised about out, when the digits could not be had this way. */
-static inline bool fixed_notation(double v, char *out, size_t *length)
+ * nothing promised about out, when the digits could not be had this way
+ * (below 2^-12 the shift passes 64 bits; from 2^52 it is not a right
+ * shift: both rare, both the general path's). */
+static inline bool fixed_notation(double v, char *out, size_t *length, bool lanes)
 {
     double magnitude = fabs(v);
-    if (!(magnitude >= 1e-4 && magnitude < 1e17))
+    if (!(magnitude >= 1e-4 && magnitude < 4503599627370496.0))
         return false;
     uint64_t bits;
     memcpy(&bits, &magnitude, sizeof bits);
-    int binary = (int)(bits >> 52) - 1023; /* 2^binary <= magnitude < 2^(binary + 1) */
-    int x = (binary * 78913) >> 18;        /* floor(log10(2^binary)), from below */
-    if (x + 1 <= 16 && magnitude >= nearest_tens[x + 8])
-        x++;
-    /* magnitude = mantissa * 2^e exactly, so magnitude * 10^n is the
+    int biased = (int)(bits >> 52);
+    int x = ((biased - 1023) * 78913) >> 18; /* floor(log10(2^(biased - 1023))), from below */
+    x += magnitude >= nearest_tens[x + 8];   /* x + 8 is 3 .. 23 here */
+    /* magnitude = mantissa * 2^-shift exactly, so magnitude * 10^n is the
      * integer product mantissa * 10^n (one 64x64-bit multiplication; 10^20
-     * is 10^19 * 10) shifted by e: the 17 digits and their rounding come
+     * is 10^19 * 10) shifted right: the 17 digits and their rounding come
      * out exact, from integers alone. */
     uint64_t mantissa = (bits & ((1ull << 52) - 1)) | (1ull << 52);
-    int e = (int)(bits >> 52) - 1075;
-    uint64_t q = 0;
-    u128 remainder = 0, half = 0;
+    int shift = 1075 - biased; /* 1 .. 66 */
+    uint64_t q;
+    u128 product;
     for (int attempt = 0;; attempt++) {
         if (attempt == 3 || x < -4 || x > 16)
             return false;
         int n = 16 - x;
-        u128 product = n <= 19 ? (u128)mantissa * powers_of_ten_64[n]
-                               : (u128)mantissa * powers_of_ten_64[19] * 10u;
-        u128 whole;
-        if (e >= 0) {
-            whole = product << e;
-            remainder = 0;
-            half = 1;
-        } else {
-            whole = product >> -e;
-            remainder = product & ((((u128)1) << -e) - 1);
-            half = ((u128)1) << (-e - 1);
-        }
+        product = n <= 19 ? (u128)mantissa * powers_of_ten_64[n]
+                          : (u128)mantissa * powers_of_ten_64[19] * 10u;
         /* The digit count is decided on the exact product, before rounding. */
+        u128 whole = product >> shift;
         if (whole < ten_16) {
             x--;
             continue;
@@ -329,41 +380,59 @@ static inline bool fixed_notation(double v, char *out, size_t *length)
         q = (uint64_t)whole;
         break;
     }
-    q += remainder > half || (remainder == half && (q & 1));
+    /* Half to even: add just under a half, and one more when the whole
+     * part is odd, then cut. */
+    u128 just_under_half = (((u128)1) << (shift - 1)) - 1;
+    q = (uint64_t)((product + just_under_half + (q & 1)) >> shift);
     if (q >= ten_17) { /* 99999999999999999.5 and up: 10^17 */
         if (x == 16)
             return false;
         q = ten_16;
         x++;
     }
-    /* The digits, padded with '0' so that fixed-size copies may overrun. */
-    char text[40];
-    uint64_t high = eight_digits((uint32_t)(q / 100000000ull % 100000000ull));
-    uint64_t low = eight_digits((uint32_t)(q % 100000000ull));
-    int zeros = low == 0 ? 8 + trailing_zero_digits(high) : trailing_zero_digits(low);
-    int count = 17 - zeros; /* significant digits; q >= 10^16, so at least 1 */
-    const uint64_t ascii = 0x3030303030303030ull;
-    text[0] = (char)('0' + q / ten_16);
-    high += ascii;
-    low += ascii;
-    memcpy(text + 1, &high, 8);
-    memcpy(text + 9, &low, 8);
-    memcpy(text + 17, "000000000000000000000000", 23);
+    uint64_t above = q / 100000000ull; /* the first 9 digits */
+    uint64_t leading = above / 100000000ull;
+    uint64_t high, low;
+    int count; /* significant digits; q >= 10^16, so at least 1 */
+    sixteen_digits((uint32_t)(above - leading * 100000000ull),
+                   (uint32_t)(q - above * 100000000ull), lanes, &high, &low, &count);
+    /* Stored straight into out, never through a buffer read back (a wide
+     * load of narrower stores stalls); stores may run past the end. */
     char *o = out;
     *o = '-';
     o += v < 0;
-    if (x >= 0) {
-        /* d...d.d...d, or d...d.0 for a whole number */
+    if (x >= 0 && x < 8) {
+        /* d...d.d...d (or d...d.0): the digits, then from digit x + 1 on
+         * again one byte further, after the point. */
+        o[0] = (char)('0' + leading);
+        memcpy(o + 1, &high, 8);
+        o[x + 1] = '.';
+        int bit_shift = 8 * x;
+        uint64_t after = bit_shift == 0 ? high : (high >> bit_shift) | (low << (64 - bit_shift));
+        uint64_t rest = low >> bit_shift;
+        memcpy(o + x + 2, &after, 8);
+        memcpy(o + x + 10, &rest, 8);
+        int digits = count > x + 2 ? count : x + 2;
+        o += digits + 1;
+    } else if (x < 0) {
+        /* 0.000d...d */
+        memcpy(o, "0.000000", 8);
+        o[1 - x] = (char)('0' + leading);
+        memcpy(o + 2 - x, &high, 8);
+        memcpy(o + 10 - x, &low, 8);
+        o += 1 - x + count;
+    } else {
+        /* 10^8 and above: the point falls in the last eight digits. */
+        char text[40];
+        text[0] = (char)('0' + leading);
+        memcpy(text + 1, &high, 8);
+        memcpy(text + 9, &low, 8);
+        memcpy(text + 17, "000000000000000000000000", 23);
         memcpy(o, text, 17);
         o[x + 1] = '.';
         memcpy(o + x + 2, text + x + 1, 16);
         int digits = count > x + 2 ? count : x + 2;
         o += digits + 1;
-    } else {
-        /* 0.000d...d */
-        memcpy(o, "0.000000", 8);
-        memcpy(o + 1 - x, text, 24);
-        o += 1 - x + count;
     }
     *o = '\0';
     *length = (size_t)(o - out);
@@ -391,7 +460,7 @@ static inline size_t format_one(double v, char *out)
         memcpy(out, "0.0", 4);
         return 3;
     }
-    if (fixed_notation(v, out, &length))
+    if (fixed_notation(v, out, &length, true))
         return length;
     return format_general(v, out);
 }
@@ -399,6 +468,19 @@ static inline size_t format_one(double v, char *out)
 size_t decimal_format(double v, char out[DECIMAL_MAX])
 {
     return format_one(v + 0.0, out); /* + 0.0: no -0 */
+}
+
+size_t decimal_format_portable(double v, char out[DECIMAL_MAX])
+{
+    size_t length;
+    v += 0.0;
+    if (v == 0.0) {
+        memcpy(out, "0.0", 4);
+        return 3;
+    }
+    if (fixed_notation(v, out, &length, false))
+        return length;
+    return format_general(v, out);
 }
 
 /* format_one through the memo: a hit is a fixed-size copy. */

@@ -23,13 +23,20 @@ static void reference(double v, char *out)
     }
 }
 
+/* decimal_format and its portable digit path against printf. */
 static int check_one(double v)
 {
-    char got[DECIMAL_MAX], want[64];
+    char got[DECIMAL_MAX], portable[DECIMAL_MAX], want[64];
     size_t n = decimal_format(v, got);
+    size_t portable_n = decimal_format_portable(v, portable);
     reference(v, want);
     if (strcmp(got, want) != 0 || n != strlen(want)) {
         harness_fail(__FILE__, __LINE__, "%a: \"%s\", printf says \"%s\"", v, got, want);
+        return 1;
+    }
+    if (strcmp(portable, want) != 0 || portable_n != strlen(want)) {
+        harness_fail(__FILE__, __LINE__, "%a: portably \"%s\", printf says \"%s\"", v, portable,
+                     want);
         return 1;
     }
     return 0;
@@ -44,6 +51,9 @@ TEST(chosen_values)
         1.7976931348623157e308, 99999999999999999.0, 9999999999999998.0, 0.1 + 0.2, 140.0, -3.0,
         49.848484848484851, 184.56030000000001, 1e-7, 4.35, 0.000123456, 12345.678,
         /* The edges of the fixed-notation fast path. */
+        0.000244140625, 0.00024414062499999997, 0.00024414062500000005, 4503599627370496.0,
+        4503599627370495.5, 4503599627370495.0, 4503599627370497.0, 99999999.999999985,
+        100000000.0, 12345678.901234567, 1.5, 2.5, 0.5e-3, 8.881784197001252e-16 * 1e12,
         0.0001, 0.00010000000000000002, 9.9999999999999991e-05, 0.99999999999999989,
         0.99999999999999994, 9.9999999999999982, 99999999999999984.0, 99999999999999992.0,
         1e16 - 2.0, 1e16 + 2.0, 0.001, 0.01, 123.0, 4503599627370497.5, -0.25, -1e-4,
