@@ -5,7 +5,8 @@
 # benchmarks; by hand, from the repository root:
 #
 #   tests/bench/http_bench.sh          (DSOND_BIN=build/dsond, BENCH_SECONDS=10,
-#                                       BENCH_KEEP=1 keeps the work folder)
+#                                       BENCH_ROUNDS=3, BENCH_KEEP=1 keeps the
+#                                       work folder)
 #
 # It starts dsond on a free port with a fresh cache and --threads 2, uploads
 # the demo files (deploy/demo) and the generated ones (gen_rig_figure.py: a
@@ -24,6 +25,10 @@
 # and, after (iii), the CPU time dsond and wrk each spent per request of
 # /healthz and of (i)-(iii): where two cores are shared, the client's share
 # of a 110 KB answer bounds the ratio whatever the daemon does.
+#
+# (i)-(iii) are measured in BENCH_ROUNDS rounds of /healthz, (i), (ii),
+# (iii), /healthz: a round's ratio divides by the mean of the /healthz runs
+# on either side of it, and a line gives the median round and the range.
 #
 # Each line ends in PASS or MISS against its target. A query that does not
 # answer 200, or answers with unmatched keys, is a MISS that says so and is
@@ -153,40 +158,66 @@ wrk_run() {
 
 verdict() { if [ "$1" = 1 ]; then echo PASS; else echo MISS; fi; }
 
-wrk_run 64 /healthz
-healthz=$rate
+declare -A rates skip notes query_rate
 declare -A cpu
-cpu[healthz]="$daemon_us $wrk_us"
-printf '%-48s %9.0f req/s%s\n' "GET /healthz -c64" "$healthz" "${wrk_note:+  ($wrk_note)}"
-
-declare -A rates skip
 for q in i ii iii; do
     var="url_$q"
     skip[$q]=$(probe "${!var}")
 done
 
-# ratio_line NAME LABEL TARGET_PCT: one ratio line from rates[NAME].
+# The rounds: /healthz, then (i) to (iii), BENCH_ROUNDS times (default 3).
+# Each query's ratio in a round is its rate over the mean of the /healthz
+# rates measured just before and just after it in the same run; a line
+# gives the median of the rounds' ratios and their range. On a shared
+# machine one pair of 10-second runs can land 10 points apart: the median
+# of pairs taken side by side is the figure, the range says how much to
+# trust it.
+rounds=${BENCH_ROUNDS:-3}
+healthz_rates=()
+declare -A ratios
+for ((round = 1; round <= rounds; round++)); do
+    wrk_run 64 /healthz
+    healthz_rates+=("$rate")
+    cpu[healthz]="$daemon_us $wrk_us"
+    before=$rate
+    for q in i ii iii; do
+        [ -n "${skip[$q]}" ] && continue
+        var="url_$q"
+        wrk_run 64 "${!var}"
+        rates[$q]="${rates[$q]:-} $rate"
+        notes[$q]=$wrk_note
+        cpu[$q]="$daemon_us $wrk_us"
+        query_rate[$q]=$rate
+    done
+    wrk_run 64 /healthz
+    healthz_rates+=("$rate")
+    for q in i ii iii; do
+        [ -n "${skip[$q]}" ] && continue
+        ratios[$q]="${ratios[$q]:-} $(awk -v r="${query_rate[$q]}" -v a="$before" -v b="$rate" 'BEGIN { printf "%.2f", 200 * r / (a + b) }')"
+    done
+done
+healthz=$(printf '%s\n' "${healthz_rates[@]}" | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+printf '%-48s %9.0f req/s (median of %d runs: %s)%s\n' "GET /healthz -c64" "$healthz" "${#healthz_rates[@]}" \
+    "$(printf '%.0f ' "${healthz_rates[@]}" | sed 's/ $//')" "${wrk_note:+  ($wrk_note)}"
+
+# median WORDS: the median of a list of numbers (the lower middle one).
+median() { printf '%s\n' $1 | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+# ratio_line NAME LABEL TARGET_PCT: one ratio line from ratios[NAME].
 ratio_line() {
     local name=$1 label=$2 target=$3
     if [ -n "${skip[$name]}" ]; then
         printf '%-48s %s  target >= %s %%  MISS\n' "($name) $label" "not measured: ${skip[$name]}" "$target"
         return
     fi
-    local pct ok
-    pct=$(awk -v r="${rates[$name]}" -v h="$healthz" 'BEGIN { printf "%.1f", 100 * r / h }')
+    local pct ok low high
+    pct=$(median "${ratios[$name]}")
+    low=$(printf '%s\n' ${ratios[$name]} | sort -n | head -1)
+    high=$(printf '%s\n' ${ratios[$name]} | sort -n | tail -1)
     ok=$(awk -v p="$pct" -v t="$target" 'BEGIN { print (p >= t) ? 1 : 0 }')
-    printf '%-48s %6.1f %% of /healthz (%8.0f req/s)  target >= %s %%  %s%s\n' "($name) $label" "$pct" \
-        "${rates[$name]}" "$target" "$(verdict "$ok")" "${notes[$name]:+  (${notes[$name]})}"
+    printf '%-48s %6.1f %% of /healthz (rounds %s-%s %%, %8.0f req/s)  target >= %s %%  %s%s\n' "($name) $label" \
+        "$pct" "$low" "$high" "$(median "${rates[$name]}")" "$target" "$(verdict "$ok")" \
+        "${notes[$name]:+  (${notes[$name]})}"
 }
-declare -A notes
-for q in i ii iii; do
-    [ -n "${skip[$q]}" ] && continue
-    var="url_$q"
-    wrk_run 64 "${!var}"
-    rates[$q]=$rate
-    notes[$q]=$wrk_note
-    cpu[$q]="$daemon_us $wrk_us"
-done
 ratio_line i "demo node l_hand, 2 keys" 75
 ratio_line ii "170-bone figure, 10 keys" 30
 ratio_line iii "170-bone figure, 500-key pose" 25
@@ -234,7 +265,7 @@ elif [ -n "${skip[ii]}" ]; then
     printf '%-48s %s  target <= 2x  MISS\n' "$label" "not measured: (ii) was not"
 else
     wrk_run 64 "$url_iv"
-    times=$(awk -v a="${rates[ii]}" -v b="$rate" 'BEGIN { printf "%.2f", a / b }')
+    times=$(awk -v a="$(median "${rates[ii]}")" -v b="$rate" 'BEGIN { printf "%.2f", a / b }')
     ok=$(awk -v t="$times" 'BEGIN { print (t <= 2) ? 1 : 0 }')
     printf '%-48s %6.2fx the time of (ii) (%8.0f req/s, %.1f %% of /healthz)  target <= 2x  %s%s\n' "$label" \
         "$times" "$rate" "$(awk -v r="$rate" -v h="$healthz" 'BEGIN { print 100 * r / h }')" "$(verdict "$ok")" \
