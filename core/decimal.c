@@ -341,8 +341,8 @@ static inline void sixteen_digits(uint32_t middle, uint32_t last, bool lanes, ui
 /* Fixed-notation text of v with 1e-4 <= |v| < 2^52 into out (which has
  * DECIMAL_MAX bytes, some written past the returned length); false, with
  * nothing promised about out, when the digits could not be had this way
- * (below 2^-12 the shift passes 64 bits; from 2^52 it is not a right
- * shift: both rare, both the general path's). */
+ * (from 2^52 on the mantissa is not shifted right but left: rare, and the
+ * general path's). */
 static inline bool fixed_notation(double v, char *out, size_t *length, bool lanes)
 {
     double magnitude = fabs(v);

@@ -96,18 +96,6 @@ static void multiply(const double a[9], bool a_identity, const double b[9], bool
         xform_mat3_mul(a, b, out);
 }
 
-/* Right-handed rotation about one axis (0 = x, 1 = y, 2 = z), given the
- * sine and cosine of its angle. */
-static void axis_rotation(int axis, double s, double c, double out[9])
-{
-    identity(out);
-    int a = (axis + 1) % 3, b = (axis + 2) % 3;
-    out[a * 3 + a] = c;
-    out[a * 3 + b] = -s;
-    out[b * 3 + a] = s;
-    out[b * 3 + b] = c;
-}
-
 void xform_mat3_mul(const double a[9], const double b[9], double out[9])
 {
     for (int r = 0; r < 3; r++)
@@ -161,7 +149,7 @@ static bool euler(enum xform_order order, const double degrees[3], double out[9]
         return false;
     }
     const char *letters = xform_order_name(order);
-    double acc[9], step[9], next[9];
+    identity(out);
     bool rotated = false;
     for (int i = 0; i < 3; i++) {
         int axis = letters[i] - 'X';
@@ -171,20 +159,17 @@ static bool euler(enum xform_order order, const double degrees[3], double out[9]
          * back the same numbers (but for the sign of a zero), so skip it. */
         if (s == 0.0 && c == 1.0)
             continue;
-        axis_rotation(axis, s, c, step);
-        if (!rotated) {
-            memcpy(acc, step, sizeof acc);
-            rotated = true;
-            continue;
+        /* Each later letter multiplies from the left (it is applied after):
+         * R_axis * M mixes M's rows a and b and keeps row axis, the same
+         * sums as the full product without its terms in 0. */
+        int a = (axis + 1) % 3, b = (axis + 2) % 3;
+        for (int column = 0; column < 3; column++) {
+            double row_a = out[a * 3 + column], row_b = out[b * 3 + column];
+            out[a * 3 + column] = c * row_a - s * row_b;
+            out[b * 3 + column] = s * row_a + c * row_b;
         }
-        /* Each later letter multiplies from the left: it is applied after. */
-        xform_mat3_mul(step, acc, next);
-        memcpy(acc, next, sizeof acc);
+        rotated = true;
     }
-    if (rotated)
-        memcpy(out, acc, sizeof acc);
-    else
-        identity(out);
     return rotated;
 }
 
