@@ -14,14 +14,10 @@
 #include "decimal.h"
 #include "dson.h"
 
-/* Nodes evaluated, at least, for an answer to use a decimal_memo. */
-#define ANSWER_MEMO_MIN_NODES 16
-
 struct text {
     char *data;
     size_t len, capacity;
     bool failed;
-    struct decimal_memo *memo; /* NULL: format every number afresh */
 };
 
 static bool reserve(struct text *t, size_t more)
@@ -110,7 +106,7 @@ static void put_numbers(struct text *t, const double *values, size_t count)
         return;
     char *out = t->data + t->len;
     *out++ = '[';
-    out += decimal_format_list(values, count, out, t->memo);
+    out += decimal_format_list(values, count, out);
     *out++ = ']';
     *out = '\0';
     t->len = (size_t)(out - t->data);
@@ -170,10 +166,10 @@ struct written {
 };
 
 /* `values`, formatted, then `tail`, at `out`; returns the end. */
-static char *put_list(struct text *t, char *out, const double *values, size_t count,
-                      const char *tail, size_t tail_len)
+static char *put_list(char *out, const double *values, size_t count, const char *tail,
+                      size_t tail_len)
 {
-    out += decimal_format_list(values, count, out, t->memo);
+    out += decimal_format_list(values, count, out);
     memcpy(out, tail, tail_len);
     return out + tail_len;
 }
@@ -235,34 +231,34 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
     if (same != NULL)
         out = put_again(t, out, same->linear, same->linear_len);
     else
-        out += decimal_format_list(r->matrix, 12, out, t->memo);
+        out += decimal_format_list(r->matrix, 12, out);
     here.linear_len = (size_t)(out - t->data) - here.linear;
     *out++ = ',';
     char *translation = out;
-    out += decimal_format_list(r->matrix + 12, 3, out, t->memo);
+    out += decimal_format_list(r->matrix + 12, 3, out);
     size_t translation_len = (size_t)(out - translation);
     *out++ = ',';
-    out = put_list(t, out, r->matrix + 15, 1, "],\"position\":[", sizeof "],\"position\":[" - 1);
+    out = put_list(out, r->matrix + 15, 1, "],\"position\":[", sizeof "],\"position\":[" - 1);
     if (r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
         r->position[2] == r->matrix[14]) {
         memcpy(out, translation, translation_len);
         out += translation_len;
     } else {
-        out += decimal_format_list(r->position, 3, out, t->memo);
+        out += decimal_format_list(r->position, 3, out);
     }
     out = LITERAL_AT(out, "],\"rotation\":[");
     here.rotation = (size_t)(out - t->data);
     if (same != NULL)
         out = put_again(t, out, same->rotation, same->rotation_len);
     else
-        out += decimal_format_list(r->quaternion, 4, out, t->memo);
+        out += decimal_format_list(r->quaternion, 4, out);
     here.rotation_len = (size_t)(out - t->data) - here.rotation;
     out = LITERAL_AT(out, "],\"scale\":[");
     here.scale = (size_t)(out - t->data);
     if (same != NULL)
         out = put_again(t, out, same->scale, same->scale_len);
     else
-        out += decimal_format_list(scale_columns, 9, out, t->memo);
+        out += decimal_format_list(scale_columns, 9, out);
     here.scale_len = (size_t)(out - t->data) - here.scale;
     *out++ = ']';
     *out = '\0';
@@ -312,13 +308,8 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
 {
     bool values = include.values;
     struct text t = {0};
-    /* Repeats are worth remembering only across many nodes: a query of a
-     * node or two would spend more clearing the 8 KiB memo than it saves.
-     * Without it (a small answer, or out of memory) every number is
-     * formatted afresh: the same text. */
-    if (rig->evaluated_count >= ANSWER_MEMO_MIN_NODES && getenv("NOMEMO") == NULL)
-        t.memo = calloc(1, sizeof *t.memo);
-    /* Without it (out of memory) every node's numbers are formatted. */
+    /* Where each node's numbers went. Without it (out of memory) every
+     * node's numbers are formatted: the same text. */
     struct written *written = calloc(rig->evaluated_count + 1, sizeof *written);
     /* Room for the usual answer at once: growing by doubling would copy
      * the whole text several times over. */
@@ -418,7 +409,6 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         PUT_LITERAL(&t, "]");
     }
     PUT_LITERAL(&t, "}\n");
-    free(t.memo);
     free(written);
     if (t.failed) {
         free(t.data);

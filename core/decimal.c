@@ -483,8 +483,8 @@ size_t decimal_format_portable(double v, char out[DECIMAL_MAX])
     return format_general(v, out);
 }
 
-/* format_one through the memo: a hit is a fixed-size copy. */
-static inline size_t format_remembered(double v, char *out, struct decimal_memo *memo)
+/* format_one, with the two numbers most of an answer's are first. */
+static inline size_t format_listed(double v, char *out)
 {
     if (v == 0.0) {
         memcpy(out, "0.0", 4);
@@ -494,37 +494,16 @@ static inline size_t format_remembered(double v, char *out, struct decimal_memo 
         memcpy(out, "1.0", 4);
         return 3;
     }
-    if (memo->bypass)
-        return format_one(v, out);
-    uint64_t bits;
-    memcpy(&bits, &v, sizeof bits);
-    size_t slot = (size_t)((bits * 0x9E3779B97F4A7C15ull) >> 56);
-    if (++memo->lookups == DECIMAL_MEMO_TRIAL)
-        memo->bypass = memo->hits < DECIMAL_MEMO_TRIAL / 8;
-    if (memo->entries[slot].bits == bits) {
-        memo->hits++;
-        memcpy(out, memo->entries[slot].text, DECIMAL_MEMO_TEXT);
-        return memo->entries[slot].len;
-    }
-    size_t length = format_one(v, out);
-    if (length <= DECIMAL_MEMO_TEXT) {
-        memo->entries[slot].bits = bits;
-        memcpy(memo->entries[slot].text, out, DECIMAL_MEMO_TEXT);
-        memo->entries[slot].len = (unsigned char)length;
-    }
-    return length;
+    return format_one(v, out);
 }
 
-size_t decimal_format_list(const double *values, size_t count, char *out, struct decimal_memo *memo)
+size_t decimal_format_list(const double *values, size_t count, char *out)
 {
     char *p = out;
     for (size_t i = 0; i < count; i++) {
         if (i > 0)
             *p++ = ',';
-        if (memo != NULL)
-            p += format_remembered(values[i] + 0.0, p, memo);
-        else
-            p += format_one(values[i] + 0.0, p);
+        p += format_listed(values[i] + 0.0, p);
     }
     *p = '\0';
     return (size_t)(p - out);

@@ -28,33 +28,9 @@ size_t decimal_format(double v, char out[DECIMAL_MAX]);
  * lanes), which an x86-64 build never takes otherwise: for the tests. */
 size_t decimal_format_portable(double v, char out[DECIMAL_MAX]);
 
-/*
- * The text of recently formatted values, so that a text which repeats a
- * number formats it once: in a skeleton's answer every unrotated child
- * repeats its parent's rotation, quaternion and scale. Direct-mapped by the
- * value's bits; start it zeroed (`= {0}` or calloc), one per text being
- * written (not shared between threads). 8 KiB. A text whose numbers do not
- * repeat (a posed figure: every bone turned) pays for looking and storing
- * and gets nothing back, so past DECIMAL_MEMO_TRIAL lookups with fewer
- * than one hit in eight the memo stands aside for the rest of the text.
- */
-#define DECIMAL_MEMO_TEXT  23
-#define DECIMAL_MEMO_TRIAL 512
-struct decimal_memo {
-    struct {
-        unsigned long long bits; /* of the value; 0 (the value +0) is empty */
-        char text[DECIMAL_MEMO_TEXT];
-        unsigned char len;
-    } entries[256];
-    unsigned lookups, hits;
-    bool bypass; /* decided after the trial: format every number afresh */
-};
-
 /* Writes `count` finite values separated by ',' into `out` (room for
  * count * (DECIMAL_MAX + 1) bytes), NUL-terminated; returns the length.
- * The same text as decimal_format's, faster for many values. `memo` (may
- * be NULL) is read and updated. */
-size_t decimal_format_list(const double *values, size_t count, char *out,
-                           struct decimal_memo *memo);
+ * The same text as decimal_format's, faster for many values. */
+size_t decimal_format_list(const double *values, size_t count, char *out);
 
 #endif

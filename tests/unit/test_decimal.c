@@ -128,15 +128,15 @@ TEST(lists_write_what_single_values_do)
         at += decimal_format(values[i], expected + at);
     }
     expected[at] = '\0';
-    size_t n = decimal_format_list(values, count, list, NULL);
+    size_t n = decimal_format_list(values, count, list);
     CHECK_INT(n, at);
     CHECK_STR(list, expected);
 }
 
-TEST(memo_gives_the_same_text)
+/* A long list of every magnitude, repeats, -0, 1.0 and texts longer than
+ * the fast path writes: the list is the single values joined by ','. */
+TEST(long_lists_write_what_single_values_do)
 {
-    /* Many more distinct values than the memo has entries, each repeated,
-     * so that hits, misses and evicted slots all occur. */
     enum { COUNT = 4000 };
     static double values[COUNT];
     uint64_t state = 0x2545f4914f6cdd1dull;
@@ -147,52 +147,27 @@ TEST(memo_gives_the_same_text)
         if (i % 3 == 0 || i < 600) {
             double unit = (double)(state >> 11) / 9007199254740992.0;
             values[i] = (unit - 0.5) * pow(10.0, (int)(state % 30) - 15);
+        } else if (i % 7 == 0) {
+            values[i] = 1.0;
         } else {
             values[i] = values[state % i]; /* an earlier value again */
         }
     }
     values[7] = -0.0;
     values[8] = 1e-300;
-    values[9] = -1.2345678901234567e-100; /* longer than a memo entry holds */
-    values[10] = values[9];
-    static char plain[COUNT * (DECIMAL_MAX + 1)], remembered[COUNT * (DECIMAL_MAX + 1)];
-    struct decimal_memo *memo = calloc(1, sizeof *memo);
-    CHECK(memo != NULL);
-    size_t n = decimal_format_list(values, COUNT, plain, NULL);
-    size_t m = decimal_format_list(values, COUNT, remembered, memo);
-    CHECK_INT(m, n);
-    CHECK(strcmp(plain, remembered) == 0);
-    /* The memo carries over from one list to the next. */
-    m = decimal_format_list(values, COUNT, remembered, memo);
-    CHECK_INT(m, n);
-    CHECK(strcmp(plain, remembered) == 0);
-    free(memo);
-}
-
-/* Numbers that do not repeat put the memo aside after its trial; numbers
- * that do keep it; the text is the same either way. */
-TEST(memo_stands_aside_when_nothing_repeats)
-{
-    enum { COUNT = 3 * DECIMAL_MEMO_TRIAL };
-    static double distinct[COUNT], repeated[COUNT];
+    values[9] = -1.2345678901234567e-100;
+    values[10] = 4503599627370496.0;
+    static char list[COUNT * (DECIMAL_MAX + 1)], joined[COUNT * (DECIMAL_MAX + 1)];
+    size_t at = 0;
     for (size_t i = 0; i < COUNT; i++) {
-        distinct[i] = 0.001 * (double)i + 0.5;
-        repeated[i] = 0.25 + (double)(i % 16);
+        if (i > 0)
+            joined[at++] = ',';
+        at += decimal_format(values[i], joined + at);
     }
-    static char plain[COUNT * (DECIMAL_MAX + 1)], remembered[COUNT * (DECIMAL_MAX + 1)];
-    const double *lists[2] = {distinct, repeated};
-    for (int which = 0; which < 2; which++) {
-        struct decimal_memo *memo = calloc(1, sizeof *memo);
-        CHECK(memo != NULL);
-        if (memo == NULL)
-            return;
-        size_t n = decimal_format_list(lists[which], COUNT, plain, NULL);
-        size_t m = decimal_format_list(lists[which], COUNT, remembered, memo);
-        CHECK_INT(m, n);
-        CHECK(strcmp(plain, remembered) == 0);
-        CHECK_INT(memo->bypass, which == 0);
-        free(memo);
-    }
+    joined[at] = '\0';
+    size_t n = decimal_format_list(values, COUNT, list);
+    CHECK_INT(n, at);
+    CHECK(strcmp(list, joined) == 0);
 }
 
 int main(int argc, char **argv)
