@@ -1856,6 +1856,9 @@ static int get_channels(struct cache *cache, long long file_id, struct dson_node
         int axis_index = axis[0] == 'y' ? 1 : axis[0] == 'z' ? 2 : 0;
         struct dson_channel *channel = &node->channels[dson_slot(property, axis_index)];
         channel->present = true;
+        /* raw is freed below before it is replaced, and by the caller: the
+         * analyzer loses track of it in the indexed element. */
+        // NOLINTNEXTLINE(clang-analyzer-unix.Malloc)
         channel->has_value = sqlite3_column_type(st, 2) != SQLITE_NULL;
         channel->value = sqlite3_column_double(st, 2);
         channel->has_current_value = sqlite3_column_type(st, 3) != SQLITE_NULL;
@@ -1866,6 +1869,9 @@ static int get_channels(struct cache *cache, long long file_id, struct dson_node
         channel->max = sqlite3_column_double(st, 5);
         channel->clamped = sqlite3_column_int(st, 6) != 0;
         channel->locked = sqlite3_column_int(st, 7) != 0;
+        /* One row per (property, axis) by the schema's key; a second would
+         * replace the first, not leak it. */
+        free(channel->raw);
         channel->raw = column_strdup(st, 8);
     }
     sqlite3_reset(st);

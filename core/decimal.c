@@ -294,8 +294,7 @@ static inline int trailing_zero_digits(uint64_t digits)
 static inline __m128i eight_digit_lanes(uint32_t v)
 {
     const __m128i value = _mm_cvtsi32_si128((int)v);
-    const __m128i upper =
-        _mm_srli_epi64(_mm_mul_epu32(value, _mm_set1_epi32((int)0xd1b71759)), 45);
+    const __m128i upper = _mm_srli_epi64(_mm_mul_epu32(value, _mm_set1_epi32((int)0xd1b71759)), 45);
     const __m128i lower = _mm_sub_epi32(value, _mm_mul_epu32(upper, _mm_set1_epi32(10000)));
     const __m128i quadrupled = _mm_slli_epi64(_mm_unpacklo_epi16(upper, lower), 2);
     const __m128i paired = _mm_unpacklo_epi16(quadrupled, quadrupled);
@@ -394,8 +393,8 @@ static inline bool fixed_notation(double v, char *out, size_t *length, bool lane
     uint64_t leading = above / 100000000ull;
     uint64_t high, low;
     int count; /* significant digits; q >= 10^16, so at least 1 */
-    sixteen_digits((uint32_t)(above - leading * 100000000ull),
-                   (uint32_t)(q - above * 100000000ull), lanes, &high, &low, &count);
+    sixteen_digits((uint32_t)(above - leading * 100000000ull), (uint32_t)(q - above * 100000000ull),
+                   lanes, &high, &low, &count);
     /* Stored straight into out, never through a buffer read back (a wide
      * load of narrower stores stalls); stores may run past the end. */
     char *o = out;

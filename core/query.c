@@ -670,7 +670,9 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         json_t *item;
         sha256_update(hash, "[", 1);
         json_array_foreach(value, i, item)
+        {
             hash_json(hash, item);
+        }
         sha256_update(hash, "]", 1);
         break;
     }
@@ -706,8 +708,8 @@ static void hash_json(struct sha256 *hash, const json_t *value)
 }
 
 /* One file the answer was made from: its URI, content hash and generation. */
-static void hash_file(struct sha256 *hash, const char *label, const char *uri,
-                      const char *sha256, long long generation)
+static void hash_file(struct sha256 *hash, const char *label, const char *uri, const char *sha256,
+                      long long generation)
 {
     char number[24];
     size_t n = integer_text(generation, number);
@@ -732,8 +734,7 @@ static void answer_tag(const struct rig *rig, const struct pose *pose, const jso
         sha256_update(&hash, "svg\n", 4);
     hash_json(&hash, request);
     for (size_t i = 0; i < rig->file_count; i++)
-        hash_file(&hash, "file", rig->files[i].uri, rig->files[i].sha256,
-                  rig->files[i].generation);
+        hash_file(&hash, "file", rig->files[i].uri, rig->files[i].sha256, rig->files[i].generation);
     if (pose != NULL)
         hash_file(&hash, "pose", NULL, pose->sha256, pose->generation);
     unsigned char digest[32];

@@ -256,8 +256,7 @@ static void conjugate(const double o[9], const double m[9], double out[9])
  * numbers for less than the price of a square root. */
 static void finish_matrix(struct xform_output *result, const struct xform_output *parent)
 {
-    bool same_turn =
-        parent != NULL && xform_same_bits(parent->rotation, result->rotation, 9);
+    bool same_turn = parent != NULL && xform_same_bits(parent->rotation, result->rotation, 9);
     if (same_turn && xform_same_bits(parent->scale, result->scale, 9)) {
         memcpy(result->matrix, parent->matrix, 12 * sizeof *result->matrix);
     } else {
