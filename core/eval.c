@@ -200,21 +200,23 @@ void eval_result_free(struct eval_result *result)
     memset(result, 0, sizeof *result);
 }
 
-/* 0 when every one of `values` is finite, NaN otherwise: inf * 0 and
- * NaN * 0 are NaN, a finite value * 0 is a zero. No branch per number. */
-static double non_finite(const double *values, size_t count)
+/* Whether every one of `values` is finite: an exponent field of all ones
+ * is an infinity or a NaN. Integer lanes, no branch per number. */
+static bool all_finite(const double *values, size_t count)
 {
-    double sum = 0.0;
-    for (size_t i = 0; i < count; i++)
-        sum += values[i] * 0.0;
-    return sum;
+    uint64_t non_finite = 0;
+    for (size_t i = 0; i < count; i++) {
+        uint64_t bits;
+        memcpy(&bits, &values[i], sizeof bits);
+        non_finite |= (((bits >> 52) & 0x7FF) + 1) >> 11;
+    }
+    return non_finite == 0;
 }
 
 /* Whether an output can be printed: its matrix, scale and quaternion. */
 static bool output_is_finite(const struct xform_output *r)
 {
-    return non_finite(r->matrix, 16) + non_finite(r->scale, 9) + non_finite(r->quaternion, 4) ==
-           0.0;
+    return all_finite(r->matrix, 16) && all_finite(r->scale, 9) && all_finite(r->quaternion, 4);
 }
 
 /* The same of a world that is not answered: finite rotation, scale and
@@ -223,9 +225,8 @@ static bool world_is_finite(const struct xform_world *w)
 {
     double product[9];
     xform_mat3_mul(w->rotation, w->scale, product);
-    return non_finite(w->rotation, 9) + non_finite(w->scale, 9) + non_finite(product, 9) +
-               non_finite(w->position, 3) ==
-           0.0;
+    return all_finite(w->rotation, 9) && all_finite(w->scale, 9) && all_finite(product, 9) &&
+           all_finite(w->position, 3);
 }
 
 int eval_run(const struct rig *rig, const struct eval_input *inputs, size_t input_count, bool clamp,

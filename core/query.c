@@ -707,16 +707,13 @@ static void hash_json(struct sha256 *hash, const json_t *value)
     }
 }
 
-/* One file the answer was made from: its URI, content hash and generation. */
-static void hash_file(struct sha256 *hash, const char *label, const char *uri, const char *sha256,
-                      long long generation)
+/* The pose preset the answer applied: its content hash and generation. */
+static void hash_pose(struct sha256 *hash, const struct pose *pose)
 {
     char number[24];
-    size_t n = integer_text(generation, number);
-    sha256_update(hash, label, strlen(label) + 1);
-    if (uri != NULL)
-        sha256_update(hash, uri, strlen(uri) + 1);
-    sha256_update(hash, sha256, strlen(sha256) + 1);
+    size_t n = integer_text(pose->generation, number);
+    sha256_update(hash, "pose", 5);
+    sha256_update(hash, pose->sha256, strlen(pose->sha256) + 1);
     sha256_update(hash, number, n);
     sha256_update(hash, "\n", 1);
 }
@@ -733,10 +730,10 @@ static void answer_tag(const struct rig *rig, const struct pose *pose, const jso
     if (form == FORM_SVG)
         sha256_update(&hash, "svg\n", 4);
     hash_json(&hash, request);
-    for (size_t i = 0; i < rig->file_count; i++)
-        hash_file(&hash, "file", rig->files[i].uri, rig->files[i].sha256, rig->files[i].generation);
+    /* The files, hashed when the rig was compiled. */
+    sha256_update(&hash, rig->files_digest, sizeof rig->files_digest);
     if (pose != NULL)
-        hash_file(&hash, "pose", NULL, pose->sha256, pose->generation);
+        hash_pose(&hash, pose);
     unsigned char digest[32];
     sha256_final(&hash, digest);
     static const char hex[] = "0123456789abcdef";

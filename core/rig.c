@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "hierarchy.h"
+#include "sha256.h"
 #include "uri.h"
 
 /* A compile that ingested files on demand starts again on the new version;
@@ -1735,6 +1736,16 @@ static int read_files(struct compile *c, struct err *err)
         if (to->uri == NULL || to->key == NULL)
             return err_nomem(err);
     }
+    struct sha256 hash;
+    sha256_init(&hash);
+    for (size_t i = 0; i < rig->file_count; i++) {
+        char generation[32];
+        int n = snprintf(generation, sizeof generation, "%lld\n", rig->files[i].generation);
+        sha256_update(&hash, rig->files[i].uri, strlen(rig->files[i].uri) + 1);
+        sha256_update(&hash, rig->files[i].sha256, strlen(rig->files[i].sha256) + 1);
+        sha256_update(&hash, generation, (size_t)n);
+    }
+    sha256_final(&hash, rig->files_digest);
     return 0;
 }
 

@@ -168,8 +168,11 @@ struct rig {
     const char *context_path; /* the first root's file path (borrowed from nodes) */
     struct rig_file *files;   /* every file the rig was built from, first needed first */
     size_t file_count;
-    char **unresolved; /* stand-ins' definitions and formula inputs not in the
-                          cache, as URIs */
+    unsigned char files_digest[32]; /* SHA-256 of each file's URI, content hash and
+                                       generation, in that order: what an answer's tag
+                                       says of where it came from, hashed once */
+    char **unresolved;              /* stand-ins' definitions and formula inputs not in the
+                                       cache, as URIs */
     size_t unresolved_count;
     char **cycle_outputs; /* outputs of formulas on a cycle (they contribute nothing) */
     size_t cycle_count;
