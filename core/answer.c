@@ -224,7 +224,7 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
      * formatted again. */
     if (!reserve(t, 32 * (DECIMAL_MAX + 1) + 128))
         return;
-    char *start = t->data + t->len, *out = start;
+    char *out = t->data + t->len;
     struct written here = {.set = true};
     out = LITERAL_AT(out, ",\"matrix\":[");
     here.linear = (size_t)(out - t->data);
