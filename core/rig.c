@@ -1711,6 +1711,9 @@ static int read_files(struct compile *c, struct err *err)
     rig->files = calloc(c->file_keys.count + 1, sizeof *rig->files);
     if (rig->files == NULL)
         return err_nomem(err);
+    /* The files_digest, file by file. */
+    struct sha256 hash;
+    sha256_init(&hash);
     for (size_t k = 0; k < c->file_keys.count; k++) {
         struct cache_file file = {0};
         struct err lookup;
@@ -1735,14 +1738,10 @@ static int read_files(struct compile *c, struct err *err)
         rig->file_count++;
         if (to->uri == NULL || to->key == NULL)
             return err_nomem(err);
-    }
-    struct sha256 hash;
-    sha256_init(&hash);
-    for (size_t i = 0; i < rig->file_count; i++) {
         char generation[32];
-        int n = snprintf(generation, sizeof generation, "%lld\n", rig->files[i].generation);
-        sha256_update(&hash, rig->files[i].uri, strlen(rig->files[i].uri) + 1);
-        sha256_update(&hash, rig->files[i].sha256, strlen(rig->files[i].sha256) + 1);
+        int n = snprintf(generation, sizeof generation, "%lld\n", to->generation);
+        sha256_update(&hash, to->uri, strlen(to->uri) + 1);
+        sha256_update(&hash, to->sha256, strlen(to->sha256) + 1);
         sha256_update(&hash, generation, (size_t)n);
     }
     sha256_final(&hash, rig->files_digest);
