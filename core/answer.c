@@ -152,33 +152,39 @@ static void put_values(struct text *t, const double *v)
     PUT_LITERAL(t, "}");
 }
 
+/* Where a run of numbers sits in the text: offsets, not pointers, as the
+ * text may move as it grows. */
+struct span {
+    size_t offset, len;
+};
+
 /*
- * Where a written node's numbers sit in the text: a child whose world
- * turn and scale are its parent's to the bit (every unposed bone below a
- * posed one) copies their text instead of formatting them again. Offsets,
- * not pointers: the text may move as it grows.
+ * Where a written node's numbers sit: a child whose world turn and scale
+ * are its parent's to the bit (every unposed bone below a posed one)
+ * copies their text instead of formatting them again.
  */
 struct written {
-    size_t linear, linear_len;     /* the matrix's first 12 numbers */
-    size_t rotation, rotation_len; /* the quaternion's 4 */
-    size_t scale, scale_len;       /* the scale's 9 */
+    struct span linear;   /* the matrix's first 12 numbers */
+    struct span rotation; /* the quaternion's 4 */
+    struct span scale;    /* the scale's 9 */
     bool set;
 };
 
-/* `values`, formatted, then `tail`, at `out`; returns the end. */
-static char *put_list(char *out, const double *values, size_t count, const char *tail,
-                      size_t tail_len)
+/* `count` values at `out`, copied from the text at `same` when it is not
+ * NULL (the same numbers written before), else formatted; `here` gets where
+ * they went. Returns the end. */
+static char *put_run(const struct text *t, char *out, const double *values, size_t count,
+                     const struct span *same, struct span *here)
 {
-    out += decimal_format_list(values, count, out);
-    memcpy(out, tail, tail_len);
-    return out + tail_len;
-}
-
-/* Copies `len` bytes written before at `offset` to `out`; returns the end. */
-static char *put_again(const struct text *t, char *out, size_t offset, size_t len)
-{
-    memcpy(out, t->data + offset, len);
-    return out + len;
+    here->offset = (size_t)(out - t->data);
+    if (same != NULL) {
+        memcpy(out, t->data + same->offset, same->len);
+        out += same->len;
+    } else {
+        out += decimal_format_list(values, count, out);
+    }
+    here->len = (size_t)(out - t->data) - here->offset;
+    return out;
 }
 
 #define LITERAL_AT(out, s) (memcpy((out), (s), sizeof(s) - 1), (out) + sizeof(s) - 1)
@@ -226,40 +232,22 @@ static void put_node(struct text *t, const struct rig *rig, const struct eval_re
         return;
     char *out = t->data + t->len;
     struct written here = {.set = true};
+    struct span translation;
     out = LITERAL_AT(out, ",\"matrix\":[");
-    here.linear = (size_t)(out - t->data);
-    if (same != NULL)
-        out = put_again(t, out, same->linear, same->linear_len);
-    else
-        out += decimal_format_list(r->matrix, 12, out);
-    here.linear_len = (size_t)(out - t->data) - here.linear;
+    out = put_run(t, out, r->matrix, 12, same != NULL ? &same->linear : NULL, &here.linear);
     *out++ = ',';
-    char *translation = out;
-    out += decimal_format_list(r->matrix + 12, 3, out);
-    size_t translation_len = (size_t)(out - translation);
+    out = put_run(t, out, r->matrix + 12, 3, NULL, &translation);
     *out++ = ',';
-    out = put_list(out, r->matrix + 15, 1, "],\"position\":[", sizeof "],\"position\":[" - 1);
-    if (r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
-        r->position[2] == r->matrix[14]) {
-        memcpy(out, translation, translation_len);
-        out += translation_len;
-    } else {
-        out += decimal_format_list(r->position, 3, out);
-    }
+    out += decimal_format_list(r->matrix + 15, 1, out);
+    out = LITERAL_AT(out, "],\"position\":[");
+    bool at_translation = r->position[0] == r->matrix[12] && r->position[1] == r->matrix[13] &&
+                          r->position[2] == r->matrix[14];
+    struct span position;
+    out = put_run(t, out, r->position, 3, at_translation ? &translation : NULL, &position);
     out = LITERAL_AT(out, "],\"rotation\":[");
-    here.rotation = (size_t)(out - t->data);
-    if (same != NULL)
-        out = put_again(t, out, same->rotation, same->rotation_len);
-    else
-        out += decimal_format_list(r->quaternion, 4, out);
-    here.rotation_len = (size_t)(out - t->data) - here.rotation;
+    out = put_run(t, out, r->quaternion, 4, same != NULL ? &same->rotation : NULL, &here.rotation);
     out = LITERAL_AT(out, "],\"scale\":[");
-    here.scale = (size_t)(out - t->data);
-    if (same != NULL)
-        out = put_again(t, out, same->scale, same->scale_len);
-    else
-        out += decimal_format_list(scale_columns, 9, out);
-    here.scale_len = (size_t)(out - t->data) - here.scale;
+    out = put_run(t, out, scale_columns, 9, same != NULL ? &same->scale : NULL, &here.scale);
     *out++ = ']';
     *out = '\0';
     t->len = (size_t)(out - t->data);

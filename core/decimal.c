@@ -438,13 +438,9 @@ static inline bool fixed_notation(double v, char *out, size_t *length, bool lane
     return true;
 }
 
-/* The general path: zero, then digits_of's exact range, then snprintf. */
+/* The general path: digits_of's exact range, then snprintf. */
 static size_t format_general(double v, char *out)
 {
-    if (v == 0.0) {
-        memcpy(out, "0.0", 4);
-        return 3;
-    }
     uint64_t digits = 0;
     int k = 0;
     if (digits_of(v, &digits, &k))
@@ -452,48 +448,37 @@ static size_t format_general(double v, char *out)
     return fallback(v, out);
 }
 
-static inline size_t format_one(double v, char *out)
+/* Any finite v (not -0); `lanes`: the fast path's SSE2 digits. */
+static inline size_t format_one(double v, char *out, bool lanes)
 {
     size_t length;
     if (v == 0.0) {
         memcpy(out, "0.0", 4);
         return 3;
     }
-    if (fixed_notation(v, out, &length, true))
+    if (fixed_notation(v, out, &length, lanes))
         return length;
     return format_general(v, out);
 }
 
 size_t decimal_format(double v, char out[DECIMAL_MAX])
 {
-    return format_one(v + 0.0, out); /* + 0.0: no -0 */
+    return format_one(v + 0.0, out, true); /* + 0.0: no -0 */
 }
 
 size_t decimal_format_portable(double v, char out[DECIMAL_MAX])
 {
-    size_t length;
-    v += 0.0;
-    if (v == 0.0) {
-        memcpy(out, "0.0", 4);
-        return 3;
-    }
-    if (fixed_notation(v, out, &length, false))
-        return length;
-    return format_general(v, out);
+    return format_one(v + 0.0, out, false);
 }
 
-/* format_one, with the two numbers most of an answer's are first. */
+/* format_one, with 1.0 (scale matrices are mostly ones) as short as 0.0. */
 static inline size_t format_listed(double v, char *out)
 {
-    if (v == 0.0) {
-        memcpy(out, "0.0", 4);
-        return 3;
-    }
-    if (v == 1.0) { /* scale matrices are mostly ones */
+    if (v == 1.0) {
         memcpy(out, "1.0", 4);
         return 3;
     }
-    return format_one(v, out);
+    return format_one(v, out, true);
 }
 
 size_t decimal_format_list(const double *values, size_t count, char *out)

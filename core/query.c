@@ -621,33 +621,24 @@ out:
 /* What a query's answer is written as. */
 enum answer_form { FORM_JSON, FORM_SVG };
 
-/* A number as text, for the validator: what snprintf's "%lld" writes. */
-static size_t integer_text(long long v, char out[24])
+/* `tag`, then `len` as its bytes, then the `len` bytes: each part of the
+ * validator's input says where it ends. */
+static void hash_part(struct sha256 *hash, char tag, const void *bytes, size_t len)
 {
-    char digits[24];
-    size_t n = 0;
-    unsigned long long magnitude = v < 0 ? 0ull - (unsigned long long)v : (unsigned long long)v;
-    do {
-        digits[n++] = (char)('0' + magnitude % 10);
-        magnitude /= 10;
-    } while (magnitude > 0);
-    size_t len = 0;
-    if (v < 0)
-        out[len++] = '-';
-    while (n > 0)
-        out[len++] = digits[--n];
-    return len;
+    unsigned char head[1 + sizeof len];
+    head[0] = (unsigned char)tag;
+    memcpy(head + 1, &len, sizeof len);
+    sha256_update(hash, head, sizeof head);
+    sha256_update(hash, bytes, len);
 }
 
-/* Feeds `value` to the hash as a self-delimiting string of tagged parts
- * (two requests hash alike only if they are the same JSON, members in the
- * same order), without writing it out as text first: for a small query
- * json_dumps cost more than the rest of the validator. Reals go in as
- * their bits. The request was checked, so its depth is bounded. */
+/* Feeds `value` to the hash as tagged parts (two requests hash alike only
+ * if they are the same JSON, members in the same order), without writing
+ * it out as text first: for a small query json_dumps cost more than the
+ * rest of the validator. Numbers go in as their bits. The request was
+ * checked, so its depth is bounded. */
 static void hash_json(struct sha256 *hash, const json_t *value)
 {
-    char number[24];
-    size_t n;
     switch (json_typeof(value)) {
     case JSON_OBJECT: {
         const char *key;
@@ -655,11 +646,7 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         sha256_update(hash, "{", 1);
         json_object_foreach((json_t *)value, key, member)
         {
-            size_t key_len = strlen(key);
-            n = integer_text((long long)key_len, number);
-            sha256_update(hash, number, n);
-            sha256_update(hash, ":", 1);
-            sha256_update(hash, key, key_len);
+            hash_part(hash, 'k', key, strlen(key));
             hash_json(hash, member);
         }
         sha256_update(hash, "}", 1);
@@ -677,22 +664,16 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         break;
     }
     case JSON_STRING:
-        n = integer_text((long long)json_string_length(value), number);
-        sha256_update(hash, "s", 1);
-        sha256_update(hash, number, n);
-        sha256_update(hash, ":", 1);
-        sha256_update(hash, json_string_value(value), json_string_length(value));
+        hash_part(hash, 's', json_string_value(value), json_string_length(value));
         break;
-    case JSON_INTEGER:
-        n = integer_text((long long)json_integer_value(value), number);
-        sha256_update(hash, "i", 1);
-        sha256_update(hash, number, n);
-        sha256_update(hash, ";", 1);
+    case JSON_INTEGER: {
+        json_int_t integer = json_integer_value(value);
+        hash_part(hash, 'i', &integer, sizeof integer);
         break;
+    }
     case JSON_REAL: {
         double real = json_real_value(value);
-        sha256_update(hash, "r", 1);
-        sha256_update(hash, &real, sizeof real);
+        hash_part(hash, 'r', &real, sizeof real);
         break;
     }
     case JSON_TRUE:
@@ -705,17 +686,6 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         sha256_update(hash, "n", 1);
         break;
     }
-}
-
-/* The pose preset the answer applied: its content hash and generation. */
-static void hash_pose(struct sha256 *hash, const struct pose *pose)
-{
-    char number[24];
-    size_t n = integer_text(pose->generation, number);
-    sha256_update(hash, "pose", 5);
-    sha256_update(hash, pose->sha256, strlen(pose->sha256) + 1);
-    sha256_update(hash, number, n);
-    sha256_update(hash, "\n", 1);
 }
 
 /* The answer's validator: a hash of what the answer is a function of. */
@@ -732,8 +702,11 @@ static void answer_tag(const struct rig *rig, const struct pose *pose, const jso
     hash_json(&hash, request);
     /* The files, hashed when the rig was compiled. */
     sha256_update(&hash, rig->files_digest, sizeof rig->files_digest);
-    if (pose != NULL)
-        hash_pose(&hash, pose);
+    /* The pose preset applied: its content hash and generation. */
+    if (pose != NULL) {
+        hash_part(&hash, 'p', pose->sha256, strlen(pose->sha256));
+        hash_part(&hash, 'g', &pose->generation, sizeof pose->generation);
+    }
     unsigned char digest[32];
     sha256_final(&hash, digest);
     static const char hex[] = "0123456789abcdef";

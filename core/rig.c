@@ -1738,11 +1738,9 @@ static int read_files(struct compile *c, struct err *err)
         rig->file_count++;
         if (to->uri == NULL || to->key == NULL)
             return err_nomem(err);
-        char generation[32];
-        int n = snprintf(generation, sizeof generation, "%lld\n", to->generation);
         sha256_update(&hash, to->uri, strlen(to->uri) + 1);
         sha256_update(&hash, to->sha256, strlen(to->sha256) + 1);
-        sha256_update(&hash, generation, (size_t)n);
+        sha256_update(&hash, &to->generation, sizeof to->generation);
     }
     sha256_final(&hash, rig->files_digest);
     return 0;

@@ -42,6 +42,22 @@ static int check_one(double v)
     return 0;
 }
 
+/* decimal_format_list of `values` against decimal_format's texts joined
+ * by ','. `list` and `joined` have count * (DECIMAL_MAX + 1) bytes. */
+static void check_list(const double *values, size_t count, char *list, char *joined)
+{
+    size_t at = 0;
+    for (size_t i = 0; i < count; i++) {
+        if (i > 0)
+            joined[at++] = ',';
+        at += decimal_format(values[i], joined + at);
+    }
+    joined[at] = '\0';
+    size_t n = decimal_format_list(values, count, list);
+    CHECK_INT(n, at);
+    CHECK_STR(list, joined);
+}
+
 TEST(chosen_values)
 {
     static const double values[] = {
@@ -117,19 +133,9 @@ TEST(lists_write_what_single_values_do)
                                     -0.25,
                                     1e16,
                                     33.0};
-    size_t count = sizeof values / sizeof values[0];
     char list[sizeof values / sizeof values[0] * (DECIMAL_MAX + 1)];
     char expected[sizeof list];
-    size_t at = 0;
-    for (size_t i = 0; i < count; i++) {
-        if (i > 0)
-            expected[at++] = ',';
-        at += decimal_format(values[i], expected + at);
-    }
-    expected[at] = '\0';
-    size_t n = decimal_format_list(values, count, list);
-    CHECK_INT(n, at);
-    CHECK_STR(list, expected);
+    check_list(values, sizeof values / sizeof values[0], list, expected);
 }
 
 /* A long list of every magnitude, repeats, -0, 1.0 and texts longer than
@@ -157,16 +163,7 @@ TEST(long_lists_write_what_single_values_do)
     values[9] = -1.2345678901234567e-100;
     values[10] = 4503599627370496.0;
     static char list[COUNT * (DECIMAL_MAX + 1)], joined[COUNT * (DECIMAL_MAX + 1)];
-    size_t at = 0;
-    for (size_t i = 0; i < COUNT; i++) {
-        if (i > 0)
-            joined[at++] = ',';
-        at += decimal_format(values[i], joined + at);
-    }
-    joined[at] = '\0';
-    size_t n = decimal_format_list(values, COUNT, list);
-    CHECK_INT(n, at);
-    CHECK(strcmp(list, joined) == 0);
+    check_list(values, COUNT, list, joined);
 }
 
 int main(int argc, char **argv)
