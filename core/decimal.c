@@ -31,28 +31,6 @@ __attribute__((constructor)) static void fill_powers(void)
         powers_of_ten[i] = powers_of_ten[i - 1] * 10;
 }
 
-/* 10^0 .. 10^19: every one that fits 64 bits. */
-static const uint64_t powers_of_ten_64[20] = {1ull,
-                                              10ull,
-                                              100ull,
-                                              1000ull,
-                                              10000ull,
-                                              100000ull,
-                                              1000000ull,
-                                              10000000ull,
-                                              100000000ull,
-                                              1000000000ull,
-                                              10000000000ull,
-                                              100000000000ull,
-                                              1000000000000ull,
-                                              10000000000000ull,
-                                              100000000000000ull,
-                                              1000000000000000ull,
-                                              10000000000000000ull,
-                                              100000000000000000ull,
-                                              1000000000000000000ull,
-                                              10000000000000000000ull};
-
 /* 10^0 .. 10^22: every one a double exactly. */
 static const double exact_tens[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                       1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
@@ -258,7 +236,7 @@ static size_t layout(double v, uint64_t digits, int k, char *out)
 /*
  * The fast path, for 1e-4 <= |v| < 2^52 (the fixed notation of "%.17g",
  * which nearly every number of an answer falls in): the digits from the
- * exact integer product of the mantissa and a power of ten, rounded without
+ * exact integer product of the mantissa and a power of five, rounded without
  * a branch, turned into text sixteen at a time (SSE2 lanes, which every
  * x86-64 has; integer lanes elsewhere) and laid out with fixed-size stores,
  * so that the processor has almost nothing to mispredict. Rounding by
@@ -337,37 +315,59 @@ static inline void sixteen_digits(uint32_t middle, uint32_t last, bool lanes, ui
     *low += 0x3030303030303030ull;
 }
 
-/* Fixed-notation text of v with 1e-4 <= |v| < 2^52 into out (which has
- * DECIMAL_MAX bytes, some written past the returned length); false, with
- * nothing promised about out, when the digits could not be had this way
- * (from 2^52 on the mantissa is not shifted right but left: rare, and the
- * general path's). */
-static inline bool fixed_notation(double v, char *out, size_t *length, bool lanes)
+/* 5^0 .. 5^20. */
+static const uint64_t powers_of_five[21] = {1ull,
+                                            5ull,
+                                            25ull,
+                                            125ull,
+                                            625ull,
+                                            3125ull,
+                                            15625ull,
+                                            78125ull,
+                                            390625ull,
+                                            1953125ull,
+                                            9765625ull,
+                                            48828125ull,
+                                            244140625ull,
+                                            1220703125ull,
+                                            6103515625ull,
+                                            30517578125ull,
+                                            152587890625ull,
+                                            762939453125ull,
+                                            3814697265625ull,
+                                            19073486328125ull,
+                                            95367431640625ull};
+
+/*
+ * The 17 digits q (10^16 <= q < 10^17) and decimal exponent x of the first
+ * of 1e-4 <= magnitude < 2^52, exactly rounded; false (rare: the guess of x
+ * missed twice) sends the value to the general path.
+ *
+ * magnitude = mantissa * 2^-shift exactly, so magnitude * 10^(16 - x) =
+ * mantissa * 5^n / 2^s with n = 16 - x and s = shift - n: one 64x64-bit
+ * product (below 2^100), and in this range 0 <= s < 64, so the whole part
+ * and the remainder come out of 64-bit shifts and masks, exact.
+ */
+static inline bool fast_digits(double magnitude, uint64_t *digits, int *exponent)
 {
-    double magnitude = fabs(v);
-    if (!(magnitude >= 1e-4 && magnitude < 4503599627370496.0))
-        return false;
     uint64_t bits;
     memcpy(&bits, &magnitude, sizeof bits);
     int biased = (int)(bits >> 52);
     int x = ((biased - 1023) * 78913) >> 18; /* floor(log10(2^(biased - 1023))), from below */
     x += magnitude >= nearest_tens[x + 8];   /* x + 8 is 3 .. 23 here */
-    /* magnitude = mantissa * 2^-shift exactly, so magnitude * 10^n is the
-     * integer product mantissa * 10^n (one 64x64-bit multiplication; 10^20
-     * is 10^19 * 10) shifted right: the 17 digits and their rounding come
-     * out exact, from integers alone. */
     uint64_t mantissa = (bits & ((1ull << 52) - 1)) | (1ull << 52);
     int shift = 1075 - biased; /* 1 .. 66 */
-    uint64_t q;
-    u128 product;
-    for (int attempt = 0;; attempt++) {
-        if (attempt == 3 || x < -4 || x > 16)
-            return false;
+    for (int attempt = 0; attempt < 3; attempt++) {
         int n = 16 - x;
-        product = n <= 19 ? (u128)mantissa * powers_of_ten_64[n]
-                          : (u128)mantissa * powers_of_ten_64[19] * 10u;
+        int s = shift - n;
+        if (n < 0 || n > 20 || s < 0 || s > 63)
+            return false;
+        u128 product = (u128)mantissa * powers_of_five[n];
+        uint64_t low = (uint64_t)product, high = (uint64_t)(product >> 64);
+        if ((high >> s) != 0)
+            return false; /* not from a guess of x one off */
+        uint64_t whole = (low >> s) | ((high << 1) << (63 - s));
         /* The digit count is decided on the exact product, before rounding. */
-        u128 whole = product >> shift;
         if (whole < ten_16) {
             x--;
             continue;
@@ -376,19 +376,27 @@ static inline bool fixed_notation(double v, char *out, size_t *length, bool lane
             x++;
             continue;
         }
-        q = (uint64_t)whole;
-        break;
+        /* Half to even: up when twice the remainder, plus one for an odd
+         * whole part, passes 2^s (never when s is 0: nothing remains). */
+        uint64_t remainder = low & ((1ull << s) - 1);
+        uint64_t q = whole + ((2 * remainder + (whole & 1)) > (1ull << s));
+        if (q >= ten_17) { /* 99999999999999999.5 and up: 10^17 */
+            q = ten_16;
+            x++;
+        }
+        *digits = q;
+        *exponent = x;
+        return true;
     }
-    /* Half to even: add just under a half, and one more when the whole
-     * part is odd, then cut. */
-    u128 just_under_half = (((u128)1) << (shift - 1)) - 1;
-    q = (uint64_t)((product + just_under_half + (q & 1)) >> shift);
-    if (q >= ten_17) { /* 99999999999999999.5 and up: 10^17 */
-        if (x == 16)
-            return false;
-        q = ten_16;
-        x++;
-    }
+    return false;
+}
+
+/* Writes the fixed-notation text of fast_digits' q and x (with a '-' when
+ * `negative`) at o; returns the end. Stores run up to DECIMAL_MAX bytes
+ * past o. */
+static inline __attribute__((always_inline)) char *fixed_text(char *o, bool negative, uint64_t q,
+                                                              int x, bool lanes)
+{
     uint64_t above = q / 100000000ull; /* the first 9 digits */
     uint64_t leading = above / 100000000ull;
     uint64_t high, low;
@@ -397,9 +405,8 @@ static inline bool fixed_notation(double v, char *out, size_t *length, bool lane
                    lanes, &high, &low, &count);
     /* Stored straight into out, never through a buffer read back (a wide
      * load of narrower stores stalls); stores may run past the end. */
-    char *o = out;
     *o = '-';
-    o += v < 0;
+    o += negative;
     if (x >= 0 && x < 8) {
         /* d...d.d...d (or d...d.0): the digits, then from digit x + 1 on
          * again one byte further, after the point. */
@@ -433,6 +440,27 @@ static inline bool fixed_notation(double v, char *out, size_t *length, bool lane
         int digits = count > x + 2 ? count : x + 2;
         o += digits + 1;
     }
+    return o;
+}
+
+static inline bool in_fast_range(double magnitude)
+{
+    return magnitude >= 1e-4 && magnitude < 4503599627370496.0;
+}
+
+/* Fixed-notation text of v with 1e-4 <= |v| < 2^52 into out (which has
+ * DECIMAL_MAX bytes, some written past the returned length); false, with
+ * nothing promised about out, when the digits could not be had this way
+ * (from 2^52 on the mantissa is not shifted right but left: rare, and the
+ * general path's). */
+static inline bool fixed_notation(double v, char *out, size_t *length, bool lanes)
+{
+    double magnitude = fabs(v);
+    uint64_t q;
+    int x;
+    if (!in_fast_range(magnitude) || !fast_digits(magnitude, &q, &x))
+        return false;
+    char *o = fixed_text(out, v < 0, q, x, lanes);
     *o = '\0';
     *length = (size_t)(o - out);
     return true;
@@ -471,23 +499,57 @@ size_t decimal_format_portable(double v, char out[DECIMAL_MAX])
     return format_one(v + 0.0, out, false);
 }
 
-/* format_one, with 1.0 (scale matrices are mostly ones) as short as 0.0. */
-static inline size_t format_listed(double v, char *out)
-{
-    if (v == 1.0) {
-        memcpy(out, "1.0", 4);
-        return 3;
-    }
-    return format_one(v, out, true);
-}
+/*
+ * A list goes in chunks, each in two passes: the digits of every value,
+ * then the text of every value. The digits of one value do not wait for
+ * the text of the one before, so the processor works on several values'
+ * chains of dependent multiplications at once: a tenth faster than one
+ * pass per value, on a whole figure's answer.
+ */
+enum { LIST_CHUNK = 16 };
+
+enum listed_kind { LISTED_ZERO, LISTED_ONE, LISTED_FAST, LISTED_GENERAL };
 
 size_t decimal_format_list(const double *values, size_t count, char *out)
 {
     char *p = out;
-    for (size_t i = 0; i < count; i++) {
-        if (i > 0)
-            *p++ = ',';
-        p += format_listed(values[i] + 0.0, p);
+    for (size_t start = 0; start < count; start += LIST_CHUNK) {
+        size_t n = count - start < LIST_CHUNK ? count - start : LIST_CHUNK;
+        uint64_t digits[LIST_CHUNK];
+        int exponents[LIST_CHUNK];
+        unsigned char kinds[LIST_CHUNK];
+        for (size_t i = 0; i < n; i++) {
+            double v = values[start + i];
+            double magnitude = fabs(v);
+            if (v == 0.0)
+                kinds[i] = LISTED_ZERO;
+            else if (v == 1.0) /* scale matrices are mostly ones */
+                kinds[i] = LISTED_ONE;
+            else if (in_fast_range(magnitude) && fast_digits(magnitude, &digits[i], &exponents[i]))
+                kinds[i] = LISTED_FAST;
+            else
+                kinds[i] = LISTED_GENERAL;
+        }
+        for (size_t i = 0; i < n; i++) {
+            if (start + i > 0)
+                *p++ = ',';
+            switch (kinds[i]) {
+            case LISTED_ZERO:
+                memcpy(p, "0.0", 4);
+                p += 3;
+                break;
+            case LISTED_ONE:
+                memcpy(p, "1.0", 4);
+                p += 3;
+                break;
+            case LISTED_FAST:
+                p = fixed_text(p, values[start + i] < 0, digits[i], exponents[i], true);
+                break;
+            default:
+                p += format_general(values[start + i] + 0.0, p);
+                break;
+            }
+        }
     }
     *p = '\0';
     return (size_t)(p - out);

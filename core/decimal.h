@@ -8,9 +8,10 @@
  * microsecond a number, and a whole figure's answer has thousands: most of
  * the fixed-notation range (1e-4 <= |v| < 2^52), nearly every number of an
  * answer, takes a branch-free path (exact integer digits, rounded without
- * comparing, sixteen written at a time), about 16 ns a number; the rest of
- * 1e-6 <= |v| < 1e38 is converted with 128-bit integer arithmetic, exactly;
- * the rest falls back to snprintf.
+ * comparing, sixteen written at a time), about 13 ns a number in a list,
+ * which goes in two passes (every value's digits, then every value's text);
+ * the rest of 1e-6 <= |v| < 1e38 is converted with 128-bit integer
+ * arithmetic, exactly; the rest falls back to snprintf.
  */
 #ifndef DSOND_DECIMAL_H
 #define DSOND_DECIMAL_H

@@ -101,6 +101,21 @@ TEST(random_doubles_match_printf)
     }
 }
 
+/* k / 2^e for small odd k: exact decimal expansions, many of them 18
+ * digits or more ending in 5, so ties at the 17th digit, at every binary
+ * exponent of the fast path (and past its ends). */
+TEST(short_binary_fractions_round_as_printf)
+{
+    int failures = 0;
+    for (int e = -60; e <= 80 && failures < 10; e++) {
+        for (uint64_t k = 1; k < 4096 && failures < 10; k += 2) {
+            double v = ldexp((double)k, -e);
+            failures += check_one(v) + check_one(-v);
+            failures += check_one(ldexp((double)((1ull << 52) + k), -e));
+        }
+    }
+}
+
 TEST(whole_numbers_and_ties)
 {
     for (int i = -1000; i <= 1000; i++)
