@@ -314,11 +314,15 @@ int main(void)
            ten.wall, gunzip10.wall, ten.wall / gunzip10.wall, ten.rss_kb / 1024.0,
            verdict(ten.rss_kb <= 64 * 1024 && ten.status == 0));
 
-    struct measure many = ingest(bones);
+    /* The best of the rounds, as for big.dsf: one run on a shared machine
+     * measures the neighbours as much as the ingest. */
+    struct measure many = {0};
+    for (int r = 0; r < rounds; r++)
+        keep_best(&many, ingest(bones));
     double mb = file_size(bones) / 1e6;
-    printf("ingest bones20k.dsf (20,001 nodes, %.0f MB): %.2f s [cpu %.2f], %.1f MB/s [cpu %.1f "
-           "MB/s] (target >= 40) %s; peak RSS %.1f MiB (target <= 64 MiB) %s\n",
-           mb, many.wall, many.cpu, mb / many.wall, mb / many.cpu,
+    printf("ingest bones20k.dsf (20,001 nodes, %.0f MB), best of %d: %.2f s [cpu %.2f], %.1f MB/s "
+           "[cpu %.1f MB/s] (target >= 40) %s; peak RSS %.1f MiB (target <= 64 MiB) %s\n",
+           mb, rounds, many.wall, many.cpu, mb / many.wall, mb / many.cpu,
            verdict(mb / many.wall >= 40 && many.status == 0), many.rss_kb / 1024.0,
            verdict(many.rss_kb <= 64 * 1024));
 
