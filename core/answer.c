@@ -50,6 +50,23 @@ static void put(struct text *t, const char *s, size_t n)
 
 #define PUT_LITERAL(t, s) put((t), (s), sizeof(s) - 1)
 
+/* A whole number as JSON writes it (generations: no printf per file). */
+static void put_integer(struct text *t, long long value)
+{
+    char digits[24];
+    size_t at = sizeof digits;
+    /* Through unsigned, so that the most negative value has its digits too. */
+    unsigned long long magnitude =
+        value < 0 ? 0ull - (unsigned long long)value : (unsigned long long)value;
+    do {
+        digits[--at] = (char)('0' + magnitude % 10);
+        magnitude /= 10;
+    } while (magnitude > 0);
+    if (value < 0)
+        digits[--at] = '-';
+    put(t, digits + at, sizeof digits - at);
+}
+
 static void put_string(struct text *t, const char *s)
 {
     static const char hex[] = "0123456789abcdef";
@@ -336,9 +353,7 @@ int answer_write(const struct rig *rig, const struct eval_result *result, json_t
         put_string(&t, rig->files[i].sha256);
         PUT_LITERAL(&t, ",");
         put_key(&t, "generation");
-        char number[32];
-        int n = snprintf(number, sizeof number, "%lld", rig->files[i].generation);
-        put(&t, number, (size_t)n);
+        put_integer(&t, rig->files[i].generation);
         PUT_LITERAL(&t, "}");
     }
     PUT_LITERAL(&t, "],");

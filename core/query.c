@@ -35,11 +35,24 @@ static int invalid_request(struct err *err, const char *field, const char *detai
 
 /* A URI member of the request (figure, nodes/N, pose) parses, strictly:
  * checked before anything is loaded. */
-static int check_uri(json_t *value, const char *field, struct err *err)
+enum { FIELD_TEXT_MAX = 32 };
+
+/* The request's field `name`, or its entry `index` ("nodes/3") when index
+ * is not -1, into `out`: written only when an error names it. */
+static const char *field_text(const char *name, long index, char out[FIELD_TEXT_MAX])
+{
+    if (index < 0)
+        return name;
+    (void)snprintf(out, FIELD_TEXT_MAX, "%s/%ld", name, index);
+    return out;
+}
+
+static int check_uri(json_t *value, const char *name, long index, struct err *err)
 {
     struct uri parsed;
     if (uri_parse_strict(json_string_value(value), &parsed, err) != 0) {
-        err_set_field(err, field);
+        char field[FIELD_TEXT_MAX];
+        err_set_field(err, field_text(name, index, field));
         return -1;
     }
     uri_free(&parsed);
@@ -81,15 +94,13 @@ static int check_request(json_t *request, struct err *err)
         json_t *entry;
         json_array_foreach(nodes, i, entry)
         {
-            char field[32];
-            (void)snprintf(field, sizeof field, "nodes/%zu", i);
             if (!json_is_string(entry))
                 return invalid_request(err, "nodes", "every entry of nodes must be a URI string");
-            if (check_uri(entry, field, err) != 0)
+            if (check_uri(entry, "nodes", (long)i, err) != 0)
                 return -1;
         }
     }
-    if (figure != NULL && check_uri(figure, "figure", err) != 0)
+    if (figure != NULL && check_uri(figure, "figure", -1, err) != 0)
         return -1;
     if (figure == NULL && (nodes == NULL || json_array_size(nodes) == 0))
         return invalid_request(err, "figure", "give a figure, nodes, or both");
@@ -117,7 +128,7 @@ static int check_request(json_t *request, struct err *err)
     json_t *time = json_object_get(request, "time");
     if (pose != NULL && !json_is_string(pose))
         return invalid_request(err, "pose", "pose must be the URI of an ingested preset file");
-    if (pose != NULL && check_uri(pose, "pose", err) != 0)
+    if (pose != NULL && check_uri(pose, "pose", -1, err) != 0)
         return -1;
     if (time != NULL && (!json_is_number(time) || !isfinite(json_number_value(time))))
         return invalid_request(err, "time", "time must be a number of seconds");
@@ -132,23 +143,27 @@ static int check_request(json_t *request, struct err *err)
  * does not parse, is not FILE#ID, has a file path that leaves the content,
  * or is "#id" with no file before it to read it against (`has_context`).
  * Checked up front so that a bad request costs no walk and loads nothing. */
-static int check_node_uri(const char *uri, const char *field, bool has_context, struct err *err)
+static int check_node_uri(const char *uri, const char *name, long index, bool has_context,
+                          struct err *err)
 {
     struct uri parsed;
     char *path = NULL;
+    char buffer[FIELD_TEXT_MAX];
     int rc = -1;
     if (uri_parse(uri, &parsed, err) != 0) {
-        err_set_field(err, field);
+        err_set_field(err, field_text(name, index, buffer));
         return -1;
     }
     if (parsed.asset_id == NULL || parsed.asset_id[0] == '\0' || parsed.file_path == NULL ||
         parsed.node_path != NULL) {
+        const char *field = field_text(name, index, buffer);
         err_set(err, ERR_INVALID, "invalid-uri",
                 "%s \"%.200s\" is not a node URI (expected /path/file.dsf#node_id)", field, uri);
         err_set_field(err, field);
         goto out;
     }
     if (parsed.file_path[0] == '\0' && !has_context) {
+        const char *field = field_text(name, index, buffer);
         err_set(err, ERR_INVALID, "invalid-uri",
                 "%s \"%.200s\" names no file, and there is no file to read it against", field, uri);
         err_set_field(err, field);
@@ -156,7 +171,7 @@ static int check_node_uri(const char *uri, const char *field, bool has_context, 
     }
     if (parsed.file_path[0] != '\0' &&
         uri_normalize_path(parsed.file_path, NULL, &path, err) != 0) {
-        err_set_field(err, field);
+        err_set_field(err, field_text(name, index, buffer));
         goto out;
     }
     rc = 0;
@@ -170,15 +185,14 @@ static int check_uris(json_t *request, struct err *err)
 {
     json_t *figure = json_object_get(request, "figure");
     json_t *pose = json_object_get(request, "pose");
-    if (figure != NULL && check_node_uri(json_string_value(figure), "figure", false, err) != 0)
+    if (figure != NULL && check_node_uri(json_string_value(figure), "figure", -1, false, err) != 0)
         return -1;
     size_t i;
     json_t *entry;
     json_array_foreach(json_object_get(request, "nodes"), i, entry)
     {
-        char field[32];
-        (void)snprintf(field, sizeof field, "nodes/%zu", i);
-        if (check_node_uri(json_string_value(entry), field, figure != NULL || i > 0, err) != 0)
+        if (check_node_uri(json_string_value(entry), "nodes", (long)i, figure != NULL || i > 0,
+                           err) != 0)
             return -1;
     }
     if (pose == NULL)
@@ -507,12 +521,21 @@ static char *rig_key(json_t *figure, json_t *nodes)
     if (key == NULL)
         return NULL;
     /* \x1e cannot be in a URI (control characters are refused). */
-    size_t at =
-        (size_t)snprintf(key, size, "rig\x1e%s", figure != NULL ? json_string_value(figure) : "");
+    memcpy(key, "rig\x1e", 4);
+    size_t at = 4;
+    if (figure != NULL) {
+        size_t n = strlen(json_string_value(figure));
+        memcpy(key + at, json_string_value(figure), n);
+        at += n;
+    }
     json_array_foreach(nodes, i, entry)
     {
-        at += (size_t)snprintf(key + at, size - at, "\x1e%s", json_string_value(entry));
+        size_t n = strlen(json_string_value(entry));
+        key[at++] = '\x1e';
+        memcpy(key + at, json_string_value(entry), n);
+        at += n;
     }
+    key[at] = '\0';
     return key;
 }
 
