@@ -10,6 +10,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "hex.h"
 #include "ingest.h"
 #include "resolve.h"
 #include "uri.h"
@@ -1107,11 +1108,6 @@ static int invalid_cursor(const char *text, const char *why, struct err *err)
     err_set(err, ERR_INVALID, "invalid-parameter", "cursor \"%.60s\" %s", text, why);
     err_set_field(err, "cursor");
     return -1;
-}
-
-static int hex_value(char c)
-{
-    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
 }
 
 /* "dn" / "in" (a phase from its start) or "dn.HEX.FILE.ORDINAL": phase,

@@ -22,6 +22,7 @@
 #include <string.h>
 
 #include "decode.h"
+#include "hex.h"
 
 /* jansson's own ceiling; decode_json caps json_depth the same way. */
 #define JSTREAM_MAX_DEPTH DECODE_MAX_DEPTH
@@ -732,15 +733,6 @@ static const unsigned char string_class[256] = {
     4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4,
     4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4,
 };
-
-static int hex_value(unsigned char c)
-{
-    if (is_digit(c))
-        return c - '0';
-    if ((c | 0x20) >= 'a' && (c | 0x20) <= 'f')
-        return (c | 0x20) - 'a' + 10;
-    return -1;
-}
 
 static int collect(struct jstream *s, const char *data, size_t len, struct err *err)
 {

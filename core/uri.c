@@ -7,19 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hex.h"
 #include "limits.h"
 #include "utf8.h"
-
-static int hex_value(int c)
-{
-    if (c >= '0' && c <= '9')
-        return c - '0';
-    if (c >= 'a' && c <= 'f')
-        return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F')
-        return c - 'A' + 10;
-    return -1;
-}
 
 /*
  * Percent-decodes `len` bytes of `text`; `offset` is where they start in the

@@ -15,6 +15,8 @@
 #include <sys/resource.h>
 #include <sys/socket.h>
 
+#include "hex.h"
+
 /* A chunk-size line (size and extensions) at most: libmicrohttpd's own
  * bound is its connection memory; a real client writes a few bytes. */
 #define PRECHECK_CHUNK_LINE_MAX 4096u
@@ -107,17 +109,6 @@ static void trim(const char **start, const char **end)
         (*start)++;
     while (*end > *start && is_blank((*end)[-1]))
         (*end)--;
-}
-
-static int hex_value(char c)
-{
-    if (c >= '0' && c <= '9')
-        return c - '0';
-    if (c >= 'a' && c <= 'f')
-        return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F')
-        return c - 'A' + 10;
-    return -1;
 }
 
 /* The request line: METHOD SP TARGET SP HTTP/1.x. A version that is not
