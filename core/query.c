@@ -33,8 +33,6 @@ static int invalid_request(struct err *err, const char *field, const char *detai
     return -1;
 }
 
-/* A URI member of the request (figure, nodes/N, pose) parses, strictly:
- * checked before anything is loaded. */
 enum { FIELD_TEXT_MAX = 32 };
 
 /* The request's field `name`, or its entry `index` ("nodes/3") when index
@@ -47,6 +45,8 @@ static const char *field_text(const char *name, long index, char out[FIELD_TEXT_
     return out;
 }
 
+/* A URI member of the request (figure, nodes/N, pose) parses, strictly:
+ * checked before anything is loaded. */
 static int check_uri(json_t *value, const char *name, long index, struct err *err)
 {
     struct uri parsed;
