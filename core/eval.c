@@ -163,6 +163,11 @@ static void node_input(const struct rig *rig, long node, const double *values,
     input->general_scale = v[dson_slot(DSON_GENERAL_SCALE, 0)];
     input->order = rig->nodes[node].order;
     input->inherits_scale = rig->nodes[node].inherits_scale;
+    /* The rig's matrix, when the angles are still the ones it was made of. */
+    input->orientation_matrix = NULL;
+    int32_t kept = rig->nodes[node].orientation;
+    if (kept > 0 && xform_same_bits(rig->orientations[kept - 1].degrees, input->orientation, 3))
+        input->orientation_matrix = rig->orientations[kept - 1].matrix;
 }
 
 static int clamped_entry(const struct rig *rig, long slot, const char *key, double requested,

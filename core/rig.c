@@ -1090,6 +1090,43 @@ static int base_arrays(const struct compile *c, struct rig *rig, struct err *err
     return 0;
 }
 
+/* The orientation matrices of the evaluated nodes that have one, at the
+ * angles the clamped base values hold (a query's default); a query whose
+ * angles differ computes its own. */
+static int orient_nodes(struct rig *rig, struct err *err)
+{
+    const double *values = rig->held_values[1];
+    size_t count = 0;
+    for (size_t k = 0; k < rig->evaluated_count; k++) {
+        const double *v = &values[rig_node_slot(rig->evaluated[k], 0)];
+        for (int axis = 0; axis < 3; axis++)
+            if (v[dson_slot(DSON_ORIENTATION, axis)] != 0.0) {
+                count++;
+                break;
+            }
+    }
+    if (count == 0 || count >= INT32_MAX)
+        return 0;
+    rig->orientations = malloc(count * sizeof *rig->orientations);
+    if (rig->orientations == NULL)
+        return err_nomem(err);
+    for (size_t k = 0; k < rig->evaluated_count; k++) {
+        long node = rig->evaluated[k];
+        const double *v = &values[rig_node_slot(node, 0)];
+        double degrees[3];
+        for (int axis = 0; axis < 3; axis++)
+            degrees[axis] = v[dson_slot(DSON_ORIENTATION, axis)];
+        if (degrees[0] == 0.0 && degrees[1] == 0.0 && degrees[2] == 0.0)
+            continue;
+        struct rig_orientation *o = &rig->orientations[rig->orientation_count++];
+        memcpy(o->degrees, degrees, sizeof degrees);
+        xform_euler(XFORM_XYZ, degrees, o->matrix);
+        rig->nodes[node].orientation = (int32_t)rig->orientation_count;
+    }
+    rig->bytes += count * sizeof *rig->orientations;
+    return 0;
+}
+
 double rig_slot_hold(const struct rig_slot *slot, double v, bool clamp)
 {
     if (clamp && slot->clamped) {
@@ -2032,10 +2069,10 @@ static int compile_once(struct cache *cache, const struct limits *limits,
         deadline_check(deadline, err) != 0 || attach_modifiers(&c, err) != 0 ||
         build_slots(&c, err) != 0 || resolve_aliases(&c, err) != 0 ||
         apply_scene_modifiers(&c, err) != 0 || base_arrays(&c, c.rig, err) != 0 ||
-        deadline_check(deadline, err) != 0 || collect_formulas(&c, err) != 0 ||
-        finish_pools(c.rig) != 0 || order_formulas(&c, err) != 0 ||
-        deadline_check(deadline, err) != 0 || read_files(&c, err) != 0 ||
-        build_indexes(c.rig, err) != 0)
+        orient_nodes(c.rig, err) != 0 || deadline_check(deadline, err) != 0 ||
+        collect_formulas(&c, err) != 0 || finish_pools(c.rig) != 0 ||
+        order_formulas(&c, err) != 0 || deadline_check(deadline, err) != 0 ||
+        read_files(&c, err) != 0 || build_indexes(c.rig, err) != 0)
         goto out;
     if (c.out_of_memory) {
         err_nomem(err);
@@ -2138,6 +2175,7 @@ void rig_free(struct rig *rig)
     free(rig->transform_steps);
     free(rig->all_steps);
     free(rig->evaluated);
+    free(rig->orientations);
     free(rig->roots);
     for (size_t i = 0; i < rig->file_count; i++) {
         free(rig->files[i].uri);

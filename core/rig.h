@@ -18,6 +18,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "blocks.h"
 #include "cache.h"
@@ -57,8 +58,9 @@ struct rig_node {
     bool evaluated; /* needed by an answered node (itself, an ancestor, a followed bone) */
     bool is_instance;
     bool stand_in;
+    bool inherits_scale; /* effective */
     enum xform_order order;
-    bool inherits_scale;  /* effective */
+    int32_t orientation;  /* 1 + its index in rig->orientations, or 0: none kept */
     char *definition_uri; /* instances: the definition, encoded; NULL for definitions */
     char *definition_key; /* instances: the definition's file key and id; NULL otherwise */
     char *definition_id;
@@ -69,6 +71,15 @@ struct rig_node {
                    node that is not answered, or when a text is not UTF-8 (the
                    answer escapes it itself) */
     size_t head_len;
+};
+
+/* An evaluated node's orientation matrix (xform_euler, XYZ) at the angles
+ * its channels hold before any request: most joints of a real figure are
+ * oriented and few queries change that, so the three sines and cosines are
+ * taken once here rather than in every query. */
+struct rig_orientation {
+    double degrees[3];
+    double matrix[9];
 };
 
 struct rig_modifier {
@@ -162,6 +173,8 @@ struct rig {
     size_t all_step_count;
     long *evaluated; /* indexes of the evaluated nodes, ascending */
     size_t evaluated_count;
+    struct rig_orientation *orientations; /* of the evaluated nodes with one (rig_node's) */
+    size_t orientation_count;
     bool any_in_place;
     long *roots; /* the @selection roots, first = the figure */
     size_t root_count;

@@ -353,7 +353,10 @@ static void node_step(const struct xform_input *in, size_t i, const struct xform
 {
     const struct xform_input *node = &in[i];
     double o[9], r[9], rl[9], s[9], offset[3] = {0, 0, 0};
-    euler(XFORM_XYZ, node->orientation, o);
+    if (node->orientation_matrix != NULL)
+        memcpy(o, node->orientation_matrix, sizeof o);
+    else
+        euler(XFORM_XYZ, node->orientation, o);
     /* An unturned joint's local rotation is the identity, whatever its
      * orientation (conjugate's rule). */
     bool turned = euler(node->order, node->rotation, r);

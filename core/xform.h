@@ -70,6 +70,10 @@ struct xform_input {
     double translation[3];
     double rotation[3];    /* degrees, x y z */
     double orientation[3]; /* degrees, always read in XYZ order */
+    /* xform_euler(XFORM_XYZ, orientation) when the caller has it at hand
+     * (a rig keeps its joints' own), so that it is not computed again;
+     * NULL: computed from `orientation`. */
+    const double *orientation_matrix;
     double scale[3];
     double general_scale;
     enum xform_order order;

@@ -1450,6 +1450,43 @@ TEST(a_dial_turns_a_bones_orientation)
     fixture_close(&f);
 }
 
+/* A joint's own orientation is kept in the rig as a matrix: a query at
+ * those angles uses it, and one that sets other angles (a key, or a dial
+ * through a formula) turns by its own. N oriented Rz(90), rotation/x 30:
+ * Tip at (50, 100, 86.60); at orientation/z 0 it turns about world +X:
+ * (0, 50, 86.60). */
+TEST(a_joints_own_orientation_and_another_asked_for)
+{
+    struct fixture f;
+    fixture_open(&f);
+    fixture_ingest_quoted(
+        &f, "/data/rig/Oriented.dsf",
+        "{'file_version':'0.6.0.0','asset_info':{},'node_library':["
+        "{'id':'O','type':'figure'},"
+        "{'id':'N','type':'bone','parent':'#O','center_point':[{'id':'y','value':100}],"
+        " 'orientation':[{'id':'z','value':90}],'rotation':[{'id':'x','value':30}]},"
+        "{'id':'Tip','type':'bone','parent':'#N',"
+        " 'center_point':[{'id':'y','value':100},{'id':'z','value':100}]}],"
+        "'modifier_library':[{'id':'M','parent':'#O','channel':{'id':'value','type':'float',"
+        " 'value':0},'formulas':[{'output':'N:#N?orientation/z','operations':["
+        "  {'op':'push','url':'O:#M?value'},{'op':'push','val':-90},{'op':'mult'}]}]}]}");
+    static const char *const asks[] = {
+        "{'figure':'/data/rig/Oriented.dsf#O'}",
+        "{'figure':'/data/rig/Oriented.dsf#O','channels':{'N?orientation/z':0}}",
+        "{'figure':'/data/rig/Oriented.dsf#O','channels':{'M?value':1}}",
+        "{'figure':'/data/rig/Oriented.dsf#O','channels':{'N?orientation/z':90}}",
+    };
+    static const double tips[][3] = {{50, 100, 0}, {0, 50, 0}, {0, 50, 0}, {50, 100, 0}};
+    for (size_t i = 0; i < sizeof asks / sizeof asks[0]; i++) {
+        json_t *answer = ask(&f, asks[i]);
+        CHECK_NEAR(pos(answer, "Tip", 0), tips[i][0], 1e-9);
+        CHECK_NEAR(pos(answer, "Tip", 1), tips[i][1], 1e-9);
+        CHECK_NEAR(pos(answer, "Tip", 2), 50 * sqrt(3), 1e-9);
+        json_decref(answer);
+    }
+    fixture_close(&f);
+}
+
 TEST(an_int_dial_is_a_whole_number)
 {
     struct fixture f;
