@@ -173,7 +173,8 @@ struct rig {
     size_t all_step_count;
     long *evaluated; /* indexes of the evaluated nodes, ascending */
     size_t evaluated_count;
-    struct rig_orientation *orientations; /* of the evaluated nodes with one (rig_node's) */
+    struct rig_orientation *orientations; /* of the evaluated nodes with one; a rig_node's
+                                             `orientation` names its entry */
     size_t orientation_count;
     bool any_in_place;
     long *roots; /* the @selection roots, first = the figure */
