@@ -13,6 +13,7 @@
 
 #include "decimal.h"
 #include "dson.h"
+#include "json_text.h"
 
 struct text {
     char *data;
@@ -50,21 +51,11 @@ static void put(struct text *t, const char *s, size_t n)
 
 #define PUT_LITERAL(t, s) put((t), (s), sizeof(s) - 1)
 
-/* A whole number as JSON writes it (generations: no printf per file). */
+/* A whole number (generations: no printf per file). */
 static void put_integer(struct text *t, long long value)
 {
-    char digits[24];
-    size_t at = sizeof digits;
-    /* Through unsigned, so that the most negative value has its digits too. */
-    unsigned long long magnitude =
-        value < 0 ? 0ull - (unsigned long long)value : (unsigned long long)value;
-    do {
-        digits[--at] = (char)('0' + magnitude % 10);
-        magnitude /= 10;
-    } while (magnitude > 0);
-    if (value < 0)
-        digits[--at] = '-';
-    put(t, digits + at, sizeof digits - at);
+    char digits[JSON_TEXT_INTEGER_MAX];
+    put(t, digits, json_text_integer(value, digits));
 }
 
 static void put_string(struct text *t, const char *s)

@@ -230,6 +230,7 @@ static size_t layout(double v, uint64_t digits, int k, char *out)
         p += count;
     }
     *p = '\0';
+    *p = '\0';
     return (size_t)(p - out);
 }
 
@@ -448,24 +449,6 @@ static inline bool in_fast_range(double magnitude)
     return magnitude >= 1e-4 && magnitude < 4503599627370496.0;
 }
 
-/* Fixed-notation text of v with 1e-4 <= |v| < 2^52 into out (which has
- * DECIMAL_MAX bytes, some written past the returned length); false, with
- * nothing promised about out, when the digits could not be had this way
- * (from 2^52 on the mantissa is not shifted right but left: rare, and the
- * general path's). */
-static inline bool fixed_notation(double v, char *out, size_t *length, bool lanes)
-{
-    double magnitude = fabs(v);
-    uint64_t q;
-    int x;
-    if (!in_fast_range(magnitude) || !fast_digits(magnitude, &q, &x))
-        return false;
-    char *o = fixed_text(out, v < 0, q, x, lanes);
-    *o = '\0';
-    *length = (size_t)(o - out);
-    return true;
-}
-
 /* The general path: digits_of's exact range, then snprintf. */
 static size_t format_general(double v, char *out)
 {
@@ -476,17 +459,57 @@ static size_t format_general(double v, char *out)
     return fallback(v, out);
 }
 
-/* Any finite v (not -0); `lanes`: the fast path's SSE2 digits. */
+/* How a value is written: 0.0 and 1.0 (scale matrices are mostly ones and
+ * zeros) as they are, the fast path's digits, or the general path. */
+enum number_kind { NUMBER_ZERO, NUMBER_ONE, NUMBER_FAST, NUMBER_GENERAL };
+
+/* v's kind, and for NUMBER_FAST its digits and exponent (fast_digits');
+ * 0 and 0 for the other kinds. */
+static inline enum number_kind classify(double v, uint64_t *digits, int *exponent)
+{
+    double magnitude = fabs(v);
+    *digits = 0;
+    *exponent = 0;
+    if (v == 0.0)
+        return NUMBER_ZERO;
+    if (v == 1.0)
+        return NUMBER_ONE;
+    if (in_fast_range(magnitude) && fast_digits(magnitude, digits, exponent))
+        return NUMBER_FAST;
+    return NUMBER_GENERAL;
+}
+
+/* The text of v (finite; -0 is NUMBER_ZERO) by its kind at out
+ * (DECIMAL_MAX bytes, some written past the end, no NUL); returns the
+ * end. `lanes`: the fast path's SSE2 digits. */
+static inline __attribute__((always_inline)) char *put_classified(char *out, double v,
+                                                                  enum number_kind kind,
+                                                                  uint64_t digits, int exponent,
+                                                                  bool lanes)
+{
+    switch (kind) {
+    case NUMBER_ZERO:
+        memcpy(out, "0.0", 4);
+        return out + 3;
+    case NUMBER_ONE:
+        memcpy(out, "1.0", 4);
+        return out + 3;
+    case NUMBER_FAST:
+        return fixed_text(out, v < 0, digits, exponent, lanes);
+    default:
+        return out + format_general(v, out);
+    }
+}
+
+/* Any finite v (not -0). */
 static inline size_t format_one(double v, char *out, bool lanes)
 {
-    size_t length;
-    if (v == 0.0) {
-        memcpy(out, "0.0", 4);
-        return 3;
-    }
-    if (fixed_notation(v, out, &length, lanes))
-        return length;
-    return format_general(v, out);
+    uint64_t digits;
+    int exponent;
+    enum number_kind kind = classify(v, &digits, &exponent);
+    char *end = put_classified(out, v, kind, digits, exponent, lanes);
+    *end = '\0';
+    return (size_t)(end - out);
 }
 
 size_t decimal_format(double v, char out[DECIMAL_MAX])
@@ -508,8 +531,6 @@ size_t decimal_format_portable(double v, char out[DECIMAL_MAX])
  */
 enum { LIST_CHUNK = 16 };
 
-enum listed_kind { LISTED_ZERO, LISTED_ONE, LISTED_FAST, LISTED_GENERAL };
-
 size_t decimal_format_list(const double *values, size_t count, char *out)
 {
     char *p = out;
@@ -517,38 +538,13 @@ size_t decimal_format_list(const double *values, size_t count, char *out)
         size_t n = count - start < LIST_CHUNK ? count - start : LIST_CHUNK;
         uint64_t digits[LIST_CHUNK];
         int exponents[LIST_CHUNK];
-        unsigned char kinds[LIST_CHUNK];
-        for (size_t i = 0; i < n; i++) {
-            double v = values[start + i];
-            double magnitude = fabs(v);
-            if (v == 0.0)
-                kinds[i] = LISTED_ZERO;
-            else if (v == 1.0) /* scale matrices are mostly ones */
-                kinds[i] = LISTED_ONE;
-            else if (in_fast_range(magnitude) && fast_digits(magnitude, &digits[i], &exponents[i]))
-                kinds[i] = LISTED_FAST;
-            else
-                kinds[i] = LISTED_GENERAL;
-        }
+        enum number_kind kinds[LIST_CHUNK];
+        for (size_t i = 0; i < n; i++)
+            kinds[i] = classify(values[start + i], &digits[i], &exponents[i]);
         for (size_t i = 0; i < n; i++) {
             if (start + i > 0)
                 *p++ = ',';
-            switch (kinds[i]) {
-            case LISTED_ZERO:
-                memcpy(p, "0.0", 4);
-                p += 3;
-                break;
-            case LISTED_ONE:
-                memcpy(p, "1.0", 4);
-                p += 3;
-                break;
-            case LISTED_FAST:
-                p = fixed_text(p, values[start + i] < 0, digits[i], exponents[i], true);
-                break;
-            default:
-                p += format_general(values[start + i] + 0.0, p);
-                break;
-            }
+            p = put_classified(p, values[start + i], kinds[i], digits[i], exponents[i], true);
         }
     }
     *p = '\0';

@@ -59,16 +59,25 @@ static char *unsigned_digits(unsigned long long value, char *end)
     return end;
 }
 
-static void put_integer(struct text *t, long long value)
+size_t json_text_integer(long long value, char out[JSON_TEXT_INTEGER_MAX])
 {
-    char digits[24];
+    char digits[JSON_TEXT_INTEGER_MAX];
     char *end = digits + sizeof digits;
     unsigned long long magnitude =
         value < 0 ? 0ULL - (unsigned long long)value : (unsigned long long)value;
     char *start = unsigned_digits(magnitude, end);
     if (value < 0)
         *--start = '-';
-    put(t, start, (size_t)(end - start));
+    size_t len = (size_t)(end - start);
+    memcpy(out, start, len);
+    out[len] = '\0';
+    return len;
+}
+
+static void put_integer(struct text *t, long long value)
+{
+    char digits[JSON_TEXT_INTEGER_MAX];
+    put(t, digits, json_text_integer(value, digits));
 }
 
 /* Scale of the short decimals: six places, what DAZ Studio writes. */

@@ -22,4 +22,11 @@ char *json_text_compact(const json_t *value);
 
 #define JSON_TEXT_MAX_DEPTH 256
 
+/* Room json_text_integer needs: a sign, 19 digits and the NUL. */
+#define JSON_TEXT_INTEGER_MAX 24
+
+/* Writes `value` in decimal, as JSON (and "%lld") writes it, into `out`,
+ * NUL-terminated; returns its length. Cannot fail. */
+size_t json_text_integer(long long value, char out[JSON_TEXT_INTEGER_MAX]);
+
 #endif

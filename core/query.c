@@ -520,20 +520,19 @@ static char *rig_key(json_t *figure, json_t *nodes)
     char *key = malloc(size);
     if (key == NULL)
         return NULL;
-    /* \x1e cannot be in a URI (control characters are refused). */
+    /* \x1e (and \0) cannot be in a URI: check_uri refused control
+     * characters, so each string's length is its C string's. */
     memcpy(key, "rig\x1e", 4);
     size_t at = 4;
     if (figure != NULL) {
-        size_t n = strlen(json_string_value(figure));
-        memcpy(key + at, json_string_value(figure), n);
-        at += n;
+        memcpy(key + at, json_string_value(figure), json_string_length(figure));
+        at += json_string_length(figure);
     }
     json_array_foreach(nodes, i, entry)
     {
-        size_t n = strlen(json_string_value(entry));
         key[at++] = '\x1e';
-        memcpy(key + at, json_string_value(entry), n);
-        at += n;
+        memcpy(key + at, json_string_value(entry), json_string_length(entry));
+        at += json_string_length(entry);
     }
     key[at] = '\0';
     return key;
@@ -644,17 +643,6 @@ out:
 /* What a query's answer is written as. */
 enum answer_form { FORM_JSON, FORM_SVG };
 
-/* `tag`, then `len` as its bytes, then the `len` bytes: each part of the
- * validator's input says where it ends. */
-static void hash_part(struct sha256 *hash, char tag, const void *bytes, size_t len)
-{
-    unsigned char head[1 + sizeof len];
-    head[0] = (unsigned char)tag;
-    memcpy(head + 1, &len, sizeof len);
-    sha256_update(hash, head, sizeof head);
-    sha256_update(hash, bytes, len);
-}
-
 /* Feeds `value` to the hash as tagged parts (two requests hash alike only
  * if they are the same JSON, members in the same order), without writing
  * it out as text first: for a small query json_dumps cost more than the
@@ -669,7 +657,7 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         sha256_update(hash, "{", 1);
         json_object_foreach((json_t *)value, key, member)
         {
-            hash_part(hash, 'k', key, strlen(key));
+            sha256_update_part(hash, 'k', key, strlen(key));
             hash_json(hash, member);
         }
         sha256_update(hash, "}", 1);
@@ -687,16 +675,16 @@ static void hash_json(struct sha256 *hash, const json_t *value)
         break;
     }
     case JSON_STRING:
-        hash_part(hash, 's', json_string_value(value), json_string_length(value));
+        sha256_update_part(hash, 's', json_string_value(value), json_string_length(value));
         break;
     case JSON_INTEGER: {
         json_int_t integer = json_integer_value(value);
-        hash_part(hash, 'i', &integer, sizeof integer);
+        sha256_update_part(hash, 'i', &integer, sizeof integer);
         break;
     }
     case JSON_REAL: {
         double real = json_real_value(value);
-        hash_part(hash, 'r', &real, sizeof real);
+        sha256_update_part(hash, 'r', &real, sizeof real);
         break;
     }
     case JSON_TRUE:
@@ -727,8 +715,8 @@ static void answer_tag(const struct rig *rig, const struct pose *pose, const jso
     sha256_update(&hash, rig->files_digest, sizeof rig->files_digest);
     /* The pose preset applied: its content hash and generation. */
     if (pose != NULL) {
-        hash_part(&hash, 'p', pose->sha256, strlen(pose->sha256));
-        hash_part(&hash, 'g', &pose->generation, sizeof pose->generation);
+        sha256_update_part(&hash, 'p', pose->sha256, strlen(pose->sha256));
+        sha256_update_part(&hash, 'g', &pose->generation, sizeof pose->generation);
     }
     unsigned char digest[32];
     sha256_final(&hash, digest);

@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "hierarchy.h"
+#include "json_text.h"
 #include "sha256.h"
 #include "uri.h"
 
@@ -128,15 +129,8 @@ static void map_free(struct name_map *map)
 static size_t build_text(char *out, const char *key, const char *id, long figure)
 {
     size_t key_len = strlen(key), id_len = strlen(id);
-    char reversed[24];
-    size_t digit_count = 0;
-    if (figure >= 0) {
-        unsigned long v = (unsigned long)figure;
-        do {
-            reversed[digit_count++] = (char)('0' + v % 10);
-            v /= 10;
-        } while (v != 0);
-    }
+    char digits[JSON_TEXT_INTEGER_MAX];
+    size_t digit_count = figure >= 0 ? json_text_integer(figure, digits) : 0;
     size_t need = key_len + 1 + id_len + (figure >= 0 ? 1 + digit_count : 0) + 1;
     if (out == NULL)
         return need;
@@ -148,8 +142,8 @@ static size_t build_text(char *out, const char *key, const char *id, long figure
     p += id_len;
     if (figure >= 0) {
         *p++ = '\x1f';
-        while (digit_count > 0)
-            *p++ = reversed[--digit_count];
+        memcpy(p, digits, digit_count);
+        p += digit_count;
     }
     *p = '\0';
     return need;
@@ -1090,21 +1084,26 @@ static int base_arrays(const struct compile *c, struct rig *rig, struct err *err
     return 0;
 }
 
+/* Node `node`'s orientation angles in `values` into `degrees`; whether
+ * any is not 0. */
+static bool node_orientation(const double *values, long node, double degrees[3])
+{
+    const double *v = &values[rig_node_slot(node, 0)];
+    for (int axis = 0; axis < 3; axis++)
+        degrees[axis] = v[dson_slot(DSON_ORIENTATION, axis)];
+    return degrees[0] != 0.0 || degrees[1] != 0.0 || degrees[2] != 0.0;
+}
+
 /* The orientation matrices of the evaluated nodes that have one, at the
  * angles the clamped base values hold (a query's default); a query whose
  * angles differ computes its own. */
 static int orient_nodes(struct rig *rig, struct err *err)
 {
     const double *values = rig->held_values[1];
+    double degrees[3];
     size_t count = 0;
-    for (size_t k = 0; k < rig->evaluated_count; k++) {
-        const double *v = &values[rig_node_slot(rig->evaluated[k], 0)];
-        for (int axis = 0; axis < 3; axis++)
-            if (v[dson_slot(DSON_ORIENTATION, axis)] != 0.0) {
-                count++;
-                break;
-            }
-    }
+    for (size_t k = 0; k < rig->evaluated_count; k++)
+        count += node_orientation(values, rig->evaluated[k], degrees);
     if (count == 0 || count >= INT32_MAX)
         return 0;
     rig->orientations = malloc(count * sizeof *rig->orientations);
@@ -1112,11 +1111,7 @@ static int orient_nodes(struct rig *rig, struct err *err)
         return err_nomem(err);
     for (size_t k = 0; k < rig->evaluated_count; k++) {
         long node = rig->evaluated[k];
-        const double *v = &values[rig_node_slot(node, 0)];
-        double degrees[3];
-        for (int axis = 0; axis < 3; axis++)
-            degrees[axis] = v[dson_slot(DSON_ORIENTATION, axis)];
-        if (degrees[0] == 0.0 && degrees[1] == 0.0 && degrees[2] == 0.0)
+        if (!node_orientation(values, node, degrees))
             continue;
         struct rig_orientation *o = &rig->orientations[rig->orientation_count++];
         memcpy(o->degrees, degrees, sizeof degrees);
@@ -1775,9 +1770,9 @@ static int read_files(struct compile *c, struct err *err)
         rig->file_count++;
         if (to->uri == NULL || to->key == NULL)
             return err_nomem(err);
-        sha256_update(&hash, to->uri, strlen(to->uri) + 1);
-        sha256_update(&hash, to->sha256, strlen(to->sha256) + 1);
-        sha256_update(&hash, &to->generation, sizeof to->generation);
+        sha256_update_part(&hash, 'u', to->uri, strlen(to->uri));
+        sha256_update_part(&hash, 'h', to->sha256, strlen(to->sha256));
+        sha256_update_part(&hash, 'g', &to->generation, sizeof to->generation);
     }
     sha256_final(&hash, rig->files_digest);
     return 0;

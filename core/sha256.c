@@ -202,6 +202,15 @@ void sha256_update(struct sha256 *ctx, const void *data, size_t len)
     }
 }
 
+void sha256_update_part(struct sha256 *ctx, char tag, const void *data, size_t len)
+{
+    unsigned char head[1 + sizeof len];
+    head[0] = (unsigned char)tag;
+    memcpy(head + 1, &len, sizeof len);
+    sha256_update(ctx, head, sizeof head);
+    sha256_update(ctx, data, len);
+}
+
 void sha256_final(struct sha256 *ctx, unsigned char digest[32])
 {
     /* FIPS 180-4 5.1.1: a 1 bit, zeros up to 56 mod 64, then the length in bits. */

@@ -18,6 +18,10 @@ struct sha256 {
 
 void sha256_init(struct sha256 *ctx);
 void sha256_update(struct sha256 *ctx, const void *data, size_t len);
+/* Hashes `tag`, then `len` as its bytes, then the `len` bytes: a part that
+ * says where it ends, so that parts in a row hash alike only when they are
+ * the same parts (validators built of several fields). */
+void sha256_update_part(struct sha256 *ctx, char tag, const void *data, size_t len);
 /* Writes the 32-byte digest; `ctx` must be re-initialised before reuse. */
 void sha256_final(struct sha256 *ctx, unsigned char digest[32]);
 /* One-shot: lowercase hex digest of `data` into `hex` (65 bytes, NUL-terminated). */

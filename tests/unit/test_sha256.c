@@ -177,6 +177,38 @@ TEST(context_reusable_after_init)
     CHECK_STR(hex, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
+/* Parts say where they end: "ab" then "c" is not "a" then "bc", nor the
+ * same bytes under another tag; the same parts hash alike. */
+TEST(parts_hash_apart_where_plain_bytes_would_not)
+{
+    static const struct {
+        char tags[2];
+        const char *parts[2];
+    } cases[] = {{{'s', 's'}, {"ab", "c"}}, {{'s', 's'}, {"a", "bc"}}, {{'k', 's'}, {"ab", "c"}}};
+    char hex[3][65];
+    for (int i = 0; i < 3; i++) {
+        struct sha256 ctx;
+        unsigned char digest[32];
+        sha256_init(&ctx);
+        for (int k = 0; k < 2; k++)
+            sha256_update_part(&ctx, cases[i].tags[k], cases[i].parts[k],
+                               strlen(cases[i].parts[k]));
+        sha256_final(&ctx, digest);
+        hex_of(digest, hex[i]);
+    }
+    CHECK(strcmp(hex[0], hex[1]) != 0);
+    CHECK(strcmp(hex[0], hex[2]) != 0);
+    struct sha256 again;
+    unsigned char digest[32];
+    char same[65];
+    sha256_init(&again);
+    sha256_update_part(&again, 's', "ab", 2);
+    sha256_update_part(&again, 's', "c", 1);
+    sha256_final(&again, digest);
+    hex_of(digest, same);
+    CHECK_STR(same, hex[0]);
+}
+
 TEST(hex_is_lowercase_and_terminated)
 {
     char hex[66];
